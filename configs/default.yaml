@@ -1,0 +1,46 @@
+# Default configuration: Table 1 of Yildirim (2004) with a realistic actuator.
+# Units are SI throughout; a key's suffix names its unit (_s, _m, _n, _m_s).
+# configs/paper.yaml is the same plant as the paper ran it: unlimited force.
+
+run:
+  controller: pid        # a registered controller, or "all" for every one
+  road: step             # step | bump
+  seed: 0                # episode seed: the same seed gives the same episode
+
+simulation:
+  timestep_s: 0.001      # physics step
+  control_period_s: 0.001  # the controller runs once per period (1 kHz); a multiple of the step
+  duration_s: 5.0        # the paper's figures span 0-5 s
+  integrator: RK4        # RK4 | Euler | implicit | implicitfast
+
+plant:                   # Table 1 of the paper
+  m1: 2500.0             # bus body mass, kg
+  m2: 320.0              # suspension (wheel) mass, kg
+  k1: 80000.0            # suspension spring constant, N/m
+  k2: 500000.0           # wheel and tyre spring constant, N/m
+  c1: 350.0              # suspension damping constant, N s/m
+  c2: 15020.0            # wheel and tyre damping constant, N s/m
+
+actuator:
+  # A realistic hydraulic actuator for a bus wheel station delivers about
+  # 20 kN, close to the 24.5 kN static load of the quarter body. The paper's
+  # runs are unlimited (configs/paper.yaml: null).
+  force_limit_n: 20000.0
+
+roads:
+  step:                  # the bus leaving a pothole (the paper's road input)
+    height_m: 0.1
+    rise_time_s: 0.02    # (1 - cos) rise, so that W' stays finite
+    start_s: 0.0
+  bump:                  # a (1 - cos) speed hump
+    height_m: 0.08
+    length_m: 3.0
+    speed_m_s: 10.0      # 36 km/h
+    start_m: 2.0         # distance from the wheel to the bump's start at t = 0
+
+controllers:             # parameters of each registered controller
+  passive: {}
+  p:   {kp: 126143.0}                             # N/m, gains of Section 4
+  pi:  {kp: 126143.0, ki: 167433.0}               # ki in N/(m s)
+  pd:  {kp: 126143.0, kd: 283452.0}               # kd in N s/m
+  pid: {kp: 126143.0, ki: 167433.0, kd: 283452.0}

@@ -1,0 +1,42 @@
+# The paper's runs as published: Table 1, the gains of Section 4 and an
+# unlimited actuator force. Units are SI throughout.
+
+run:
+  controller: pid        # a registered controller, or "all" for every one
+  road: step             # step | bump
+  seed: 0                # episode seed: the same seed gives the same episode
+
+simulation:
+  timestep_s: 0.001      # physics step
+  control_period_s: 0.001  # the controller runs once per period (1 kHz); a multiple of the step
+  duration_s: 5.0        # the paper's figures span 0-5 s
+  integrator: RK4        # RK4 | Euler | implicit | implicitfast
+
+plant:                   # Table 1 of the paper
+  m1: 2500.0             # bus body mass, kg
+  m2: 320.0              # suspension (wheel) mass, kg
+  k1: 80000.0            # suspension spring constant, N/m
+  k2: 500000.0           # wheel and tyre spring constant, N/m
+  c1: 350.0              # suspension damping constant, N s/m
+  c2: 15020.0            # wheel and tyre damping constant, N s/m
+
+actuator:
+  force_limit_n: null     # unlimited, as in the paper
+
+roads:
+  step:                  # the bus leaving a pothole (the paper's road input)
+    height_m: 0.1
+    rise_time_s: 0.02    # (1 - cos) rise, so that W' stays finite
+    start_s: 0.0
+  bump:                  # a (1 - cos) speed hump
+    height_m: 0.08
+    length_m: 3.0
+    speed_m_s: 10.0      # 36 km/h
+    start_m: 2.0         # distance from the wheel to the bump's start at t = 0
+
+controllers:             # parameters of each registered controller
+  passive: {}
+  p:   {kp: 126143.0}                             # N/m, gains of Section 4
+  pi:  {kp: 126143.0, ki: 167433.0}               # ki in N/(m s)
+  pd:  {kp: 126143.0, kd: 283452.0}               # kd in N s/m
+  pid: {kp: 126143.0, ki: 167433.0, kd: 283452.0}

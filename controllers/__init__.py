@@ -1,0 +1,11 @@
+"""Controllers of the quarter bus, found by name through the registry.
+
+Importing this package registers the built-in controllers; the neural one is
+registered lazily, so that torch is imported only when it is used.
+"""
+
+from controllers import passive, pid  # noqa: F401  (registration)
+from controllers.base import Controller
+from controllers.registry import controller_class, make, names, register, register_lazy
+
+__all__ = ["Controller", "controller_class", "make", "names", "register", "register_lazy"]

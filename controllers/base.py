@@ -1,0 +1,94 @@
+"""The one interface every controller implements: observation in, force out.
+
+Controllers never touch the simulator. They are built with the control period
+(the time step is given, never read from a clock), map an observation (the
+task's ordered dict of sensor readings) to the actuator force in N, and are
+``reset()`` between episodes.
+
+Observation values may be scalars or arrays of shape (n,) for n buses run
+side by side; a controller written with numpy operations handles both.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import math
+import typing
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from sim.errors import ConfigError
+
+
+@dataclasses.dataclass(frozen=True)
+class NoParams:
+    """A controller without parameters."""
+
+
+class Controller(abc.ABC):
+    """Base class of all controllers.
+
+    Subclasses set ``Params`` to a frozen dataclass of their parameters (read
+    from ``controllers.<name>`` of the config) and implement ``__call__``.
+
+    Args:
+        params: an instance of ``Params``.
+        control_period_s: time between two calls, s (> 0).
+        force_limit_n: the actuator's bound on |F|, N, or None if unlimited.
+    """
+
+    Params: ClassVar[type] = NoParams
+
+    def __init__(self, params: Any, control_period_s: float, force_limit_n: float | None = None):
+        if not isinstance(params, self.Params):
+            raise TypeError(f"params must be {self.Params.__name__}, got {type(params).__name__}")
+        if not (isinstance(control_period_s, (int, float)) and math.isfinite(control_period_s)
+                and control_period_s > 0):
+            raise ValueError(f"control_period_s must be a finite number > 0, got {control_period_s!r}")
+        if force_limit_n is not None and not (math.isfinite(force_limit_n) and force_limit_n > 0):
+            raise ValueError(f"force_limit_n must be a finite number > 0 or None, got {force_limit_n!r}")
+        self.params = params
+        self.control_period_s = float(control_period_s)
+        self.force_limit_n = force_limit_n
+
+    def reset(self) -> None:
+        """Forgets everything learnt from earlier observations (no-op by default)."""
+
+    @abc.abstractmethod
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> float | np.ndarray:
+        """Returns the actuator force F in N for this observation."""
+
+    def clip(self, force: float | np.ndarray) -> float | np.ndarray:
+        """Bounds a force by the actuator limit (identity when unlimited)."""
+        if self.force_limit_n is None:
+            return force
+        return np.clip(force, -self.force_limit_n, self.force_limit_n)
+
+    @classmethod
+    def params_from_mapping(cls, data: Mapping[str, Any] | None, where: str) -> Any:
+        """Builds ``Params`` from config data; errors name ``where`` and the key."""
+        data = dict(data or {})
+        fields = {f.name: f for f in dataclasses.fields(cls.Params)}
+        hints = typing.get_type_hints(cls.Params)
+        for key in data:
+            if key not in fields:
+                allowed = ", ".join(fields) or "none (this controller has no parameters)"
+                raise ConfigError(f"{where}.{key}: unknown key; allowed: {allowed}")
+        for key, value in data.items():
+            kind = hints[key]
+            if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not math.isfinite(value)):
+                raise ConfigError(f"{where}.{key}: {value!r} must be a finite number")
+            if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ConfigError(f"{where}.{key}: {value!r} must be an integer")
+            if kind is float:
+                data[key] = float(value)
+        try:
+            return cls.Params(**data)
+        except TypeError as error:  # a required parameter is missing
+            raise ConfigError(f"{where}: {error}") from None
+        except ValueError as error:  # Params.__post_init__ rejected a value
+            raise ConfigError(f"{where}.{error}") from None

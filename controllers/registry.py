@@ -1,0 +1,89 @@
+"""Controllers by name: the CLI, the tasks and the batch runner find them here.
+
+A controller registers itself with ``@register("name")``. Controllers with heavy
+dependencies (torch) are registered lazily by module path, so that running
+another controller never imports them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from controllers.base import Controller
+from sim.errors import ConfigError, UserError
+
+_CLASSES: dict[str, type[Controller]] = {}
+_LAZY: dict[str, str] = {}  # name -> "module:attribute", imported on first use
+
+
+def register(name: str) -> Callable[[type[Controller]], type[Controller]]:
+    """Class decorator: makes ``cls`` available as controller ``name``."""
+    if not name.isidentifier() or name == "all":
+        raise ValueError(f"controller name {name!r} must be an identifier other than 'all'")
+
+    def decorate(cls: type[Controller]) -> type[Controller]:
+        if not (isinstance(cls, type) and issubclass(cls, Controller)):
+            raise TypeError(f"{cls!r} registered as {name!r} is not a Controller subclass")
+        known = _CLASSES.get(name)
+        if known is not None and known is not cls:
+            raise ValueError(f"controller {name!r} is already registered to {known.__qualname__}")
+        _CLASSES[name] = cls
+        _LAZY.pop(name, None)
+        return cls
+
+    return decorate
+
+
+def register_lazy(name: str, target: str) -> None:
+    """Registers controller ``name`` to be imported from ``"module:Class"`` when first used."""
+    if name not in _CLASSES:
+        _LAZY[name] = target
+
+
+def names() -> tuple[str, ...]:
+    """Every registered controller name, in registration order."""
+    return tuple(dict.fromkeys([*_CLASSES, *_LAZY]))
+
+
+def controller_class(name: str) -> type[Controller]:
+    """Returns the class registered as ``name``.
+
+    Raises:
+        UserError: no controller has that name (the message lists the choices).
+    """
+    if name in _CLASSES:
+        return _CLASSES[name]
+    if name in _LAZY:
+        module_name, _, attribute = _LAZY[name].partition(":")
+        cls = getattr(importlib.import_module(module_name), attribute)
+        return register(name)(cls)
+    raise UserError(f"unknown controller {name!r}; choose one of: {', '.join(names())}")
+
+
+def make(
+    name: str,
+    control_period_s: float,
+    params: Mapping[str, Any] | None = None,
+    force_limit_n: float | None = None,
+    where: str | None = None,
+) -> Controller:
+    """Builds controller ``name`` from its config parameters.
+
+    Args:
+        name: a registered controller name.
+        control_period_s: time between two calls, s.
+        params: the ``controllers.<name>`` mapping of a config (None: the class defaults).
+        force_limit_n: the actuator's bound on |F|, N, or None if unlimited.
+        where: where ``params`` came from, for error messages.
+
+    Raises:
+        UserError: unknown name. ConfigError: a parameter is not allowed.
+    """
+    cls = controller_class(name)
+    built = cls.params_from_mapping(params, where or f"controllers.{name}")
+    return cls(built, control_period_s, force_limit_n)
+
+
+__all__ = ["ConfigError", "register", "register_lazy", "names", "controller_class", "make"]

@@ -1,0 +1,1 @@
+"""MJCF models of the quarter bus and the code that compiles them with given parameters."""

@@ -1,0 +1,318 @@
+"""Typed, frozen configuration read from YAML with ``yaml.safe_load``.
+
+A config file is merged over ``configs/default.yaml``: it may leave keys out,
+but every key it gives must exist there. Every error names the file (or
+option), the dotted key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
+from sim.errors import ConfigError
+
+CONFIG_DIR = pathlib.Path(__file__).resolve().parent.parent / "configs"
+DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
+ROAD_NAMES = ("step", "bump")
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0 else "must be > 0"
+
+
+def _non_negative(value: float) -> str | None:
+    return None if value >= 0 else "must be >= 0"
+
+
+def _check(rule, **kwargs):
+    return field(metadata={"check": rule}, **kwargs)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What to run: controller (a registered name or ``all``), road and seed."""
+
+    controller: str
+    road: str = _check(lambda v: None if v in ROAD_NAMES else f"must be one of {', '.join(ROAD_NAMES)}")
+    seed: int = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Time base: physics step, control period and episode length, all in s."""
+
+    timestep_s: float = _check(_positive)
+    control_period_s: float = _check(_positive)
+    duration_s: float = _check(_positive)
+    integrator: str = _check(
+        lambda v: None if v in INTEGRATOR_NAMES else f"must be one of {', '.join(INTEGRATOR_NAMES)}"
+    )
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    """Bound on |F| in N; null means unlimited, as in the paper's runs."""
+
+    force_limit_n: float | None = _check(_positive)
+
+
+@dataclass(frozen=True)
+class StepRoadConfig:
+    """Road step (the bus leaving a pothole): W rises by ``height_m`` in ``rise_time_s``."""
+
+    height_m: float
+    rise_time_s: float = _check(_positive)
+    start_s: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class BumpRoadConfig:
+    """A (1 - cos) bump ``length_m`` long crossed at ``speed_m_s``, starting ``start_m`` ahead."""
+
+    height_m: float
+    length_m: float = _check(_positive)
+    speed_m_s: float = _check(_positive)
+    start_m: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class RoadsConfig:
+    step: StepRoadConfig
+    bump: BumpRoadConfig
+
+
+@dataclass(frozen=True)
+class PlantConfig(PlantParameters):
+    """Table 1 parameters; each must be > 0."""
+
+    m1: float = _check(_positive)
+    m2: float = _check(_positive)
+    k1: float = _check(_positive)
+    k2: float = _check(_positive)
+    c1: float = _check(_positive)
+    c2: float = _check(_positive)
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole resolved configuration of a run.
+
+    ``controllers`` maps a controller name to its raw parameters; they are
+    validated by the controller's own ``Params`` when it is built, so that
+    building one controller never imports another's dependencies.
+    """
+
+    run: RunConfig
+    simulation: SimulationConfig
+    plant: PlantConfig
+    actuator: ActuatorConfig
+    roads: RoadsConfig
+    controllers: Mapping[str, Mapping[str, Any]]
+    source: str = field(default="<defaults>", compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Returns the config as plain data, as YAML would hold it."""
+        data = dataclasses.asdict(self)
+        data.pop("source")
+        return data
+
+    def replace(self, **changes: Any) -> "Config":
+        return dataclasses.replace(self, **changes)
+
+
+def _type_name(kind: Any) -> str:
+    if typing.get_origin(kind) in (typing.Union, types.UnionType):
+        return " or ".join("null" if a is type(None) else _type_name(a) for a in typing.get_args(kind))
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
+        kind, getattr(kind, "__name__", str(kind))
+    )
+
+
+def _convert(kind: Any, value: Any, key: str, source: str) -> Any:
+    """Converts one YAML value to ``kind``, or raises ConfigError naming it."""
+
+    def fail(problem: str) -> ConfigError:
+        return ConfigError(f"{source}: {key}: {value!r} {problem}")
+
+    origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in typing.get_args(kind):
+            return None
+        inner = [a for a in typing.get_args(kind) if a is not type(None)]
+        return _convert(inner[0], value, key, source)
+    if dataclasses.is_dataclass(kind):
+        if not isinstance(value, Mapping):
+            raise fail("is not a mapping of keys")
+        return _build(kind, value, key, source)
+    if origin in (Mapping, dict, typing.Mapping):
+        if not isinstance(value, Mapping):
+            raise fail("is not a mapping of keys")
+        return {k: _copy_free_form(v, f"{key}.{k}", source) for k, v in value.items()}
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise fail(f"must be {_type_name(kind)}")
+        if not math.isfinite(value):
+            raise fail("must be a finite number")
+        return float(value)
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise fail(f"must be {_type_name(kind)}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise fail(f"must be {_type_name(kind)}")
+        return value
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise fail(f"must be {_type_name(kind)}")
+        return value
+    raise TypeError(f"config type {kind!r} of {key} is not supported")
+
+
+def _copy_free_form(value: Any, key: str, source: str) -> Any:
+    """Copies free-form controller parameters, rejecting non-finite numbers."""
+    if isinstance(value, Mapping):
+        return {k: _copy_free_form(v, f"{key}.{k}", source) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copy_free_form(v, key, source) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{source}: {key}: {value!r} must be a finite number")
+    return value
+
+
+def _build(cls: type, data: Mapping[str, Any], prefix: str, source: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "source"}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
+        raise ConfigError(f"{source}: {key}: unknown key; allowed: {', '.join(fields)}")
+    values = {}
+    for name, spec in fields.items():
+        key = f"{prefix}.{name}" if prefix else name
+        if name not in data:
+            raise ConfigError(f"{source}: {key}: missing; every key of {prefix or 'the file'} is required")
+        value = _convert(hints[name], data[name], key, source)
+        rule = spec.metadata.get("check")
+        if rule is not None and value is not None:
+            problem = rule(value)
+            if problem:
+                raise ConfigError(f"{source}: {key}: {value!r} {problem}")
+        values[name] = value
+    return cls(**values)
+
+
+def _merge(base: Mapping[str, Any], override: Mapping[str, Any], prefix: str, source: str) -> dict:
+    """Returns ``base`` with ``override`` laid over it; unknown keys are errors."""
+    merged = dict(base)
+    # Controller parameters are free-form here; each controller checks its own.
+    free = prefix == "controllers" or prefix.startswith("controllers.")
+    for key, value in override.items():
+        dotted = f"{prefix}.{key}" if prefix else str(key)
+        if key not in base:
+            if not free:
+                raise ConfigError(f"{source}: {dotted}: unknown key; allowed: {', '.join(map(str, base))}")
+            merged[key] = value
+        elif isinstance(base[key], Mapping) and isinstance(value, Mapping):
+            merged[key] = _merge(base[key], value, dotted, source)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read config: {error.strerror or error}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"{path}: not valid YAML{where}: {getattr(error, 'problem', error)}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path}: top level must be a mapping of keys, not {type(data).__name__}")
+    return data
+
+
+def parse_set_option(text: str) -> tuple[list[str], Any]:
+    """Splits ``dotted.key=value`` (value read as YAML) into its key path and value."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise ConfigError(f"--set {text!r}: expected dotted.key=value, e.g. plant.m1=3000")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {text!r}: value {raw!r} is not valid YAML") from None
+    return key.split("."), value
+
+
+def _nest(path: list[str], value: Any) -> dict:
+    nested: Any = value
+    for part in reversed(path):
+        nested = {part: nested}
+    return nested
+
+
+def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = ()) -> Config:
+    """Reads a config file merged over the defaults, then applies ``--set`` overrides.
+
+    Args:
+        path: YAML file to lay over ``configs/default.yaml``; None for the defaults alone.
+        overrides: ``dotted.key=value`` strings, applied in order.
+
+    Raises:
+        ConfigError: the file cannot be read, or a key or value is not allowed.
+    """
+    data: Mapping[str, Any] = _read_yaml(DEFAULT_CONFIG_PATH)
+    source = str(DEFAULT_CONFIG_PATH)
+    if path is not None:
+        source = str(path)
+        data = _merge(data, _read_yaml(pathlib.Path(path)), "", source)
+    config = from_mapping(data, source)
+    for text in overrides:
+        # Validated after each option, so that an error names the option that caused it.
+        keys, value = parse_set_option(text)
+        data = _merge(data, _nest(keys, value), "", f"--set {text}")
+        config = dataclasses.replace(from_mapping(data, f"--set {text}"), source=source)
+    return config
+
+
+def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
+    """Builds a validated Config from plain data (every key required)."""
+    config = _build(Config, data, "", source)
+    config = dataclasses.replace(config, source=source)
+    _check_time_base(config.simulation, source)
+    return config
+
+
+def _check_time_base(simulation: SimulationConfig, source: str) -> None:
+    ratio = simulation.control_period_s / simulation.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ConfigError(
+            f"{source}: simulation.control_period_s: {simulation.control_period_s!r} must be a whole "
+            f"multiple of simulation.timestep_s ({simulation.timestep_s!r})"
+        )
+    if simulation.duration_s < simulation.control_period_s:
+        raise ConfigError(
+            f"{source}: simulation.duration_s: {simulation.duration_s!r} must be at least one "
+            f"control period ({simulation.control_period_s!r})"
+        )
+
+
+def dump_config(config: Config) -> str:
+    """Returns the config as YAML text that ``load_config`` reads back to the same config."""
+    return yaml.safe_dump(config.to_dict(), sort_keys=False)

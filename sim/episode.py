@@ -1,0 +1,104 @@
+"""Runs one episode: a controller drives a task's environment, the trace is recorded."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from dataclasses import dataclass, field
+
+from dm_control.rl.control import PhysicsError
+
+import controllers
+from controllers.base import Controller
+from sim import metrics as metrics_module
+from sim.config import Config
+from sim.errors import DivergenceError
+from sim.tasks import load
+from sim.trace import Trace
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode produced.
+
+    Attributes:
+        controller: the controller's registered name.
+        road: the task name (step, bump).
+        trace: rows recorded up to the end, or up to the divergence.
+        metrics: every metric of ``sim.metrics.METRICS`` (empty when failed).
+        status: "ok", or "failed" when the run diverged.
+        message: why it failed (empty when ok).
+        wall_time_s: seconds spent in the control loop.
+    """
+
+    controller: str
+    road: str
+    trace: Trace
+    metrics: dict = field(default_factory=dict)
+    status: str = "ok"
+    message: str = ""
+    wall_time_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def build_controller(config: Config, name: str) -> Controller:
+    """Builds controller ``name`` from ``config`` (its parameters, period and force limit)."""
+    controllers.controller_class(name)  # unknown names fail here with the list of choices
+    return controllers.make(
+        name,
+        config.simulation.control_period_s,
+        config.controllers.get(name),
+        config.actuator.force_limit_n,
+        where=f"{config.source}: controllers.{name}",
+    )
+
+
+def run_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
+                seed: int | None = None) -> EpisodeResult:
+    """Runs ``controller`` on ``road`` for ``config.simulation.duration_s``.
+
+    Args:
+        config: the resolved configuration.
+        controller: a Controller, a registered name, or None for ``config.run.controller``.
+        road: a task name, or None for ``config.run.road``.
+        seed: episode seed, or None for ``config.run.seed``.
+
+    Returns:
+        The result; a diverging run has status "failed" and is never given metrics.
+    """
+    road = road or config.run.road
+    seed = config.run.seed if seed is None else seed
+    if controller is None or isinstance(controller, str):
+        name = controller or config.run.controller
+        controller = build_controller(config, name)
+    else:
+        name = getattr(controller, "name", type(controller).__name__)
+    env = load(road, {"config": config, "random": seed, "record": True})
+    controller.reset()
+    status, message = "ok", ""
+    started = time.perf_counter()
+    try:
+        timestep = env.reset()
+        while not timestep.last():
+            timestep = env.step(controller(timestep.observation))
+    except (PhysicsError, DivergenceError, FloatingPointError) as error:
+        status = "failed"
+        message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
+    wall = time.perf_counter() - started
+    trace = env.task.recorder.trace()
+    result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
+    if result.ok:
+        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2)
+        if not (metrics_module.all_finite(values) and _trace_finite(trace)):
+            result.status, result.message = "failed", "diverged: the trace holds non-finite values"
+        else:
+            result.metrics = values
+    return result
+
+
+def _trace_finite(trace: Trace) -> bool:
+    return bool(np.all(np.isfinite(trace.to_array())))

@@ -1,0 +1,141 @@
+"""The quarter bus as a dm_control Physics, with accessors named for physical quantities."""
+
+from __future__ import annotations
+
+import mujoco
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper as dm_wrapper
+
+from models import quarter_bus as qb
+
+
+class Physics(dm_mujoco.Physics):
+    """Physics of the quarter bus; every quantity is a deviation from the rest state, SI units.
+
+    The road plate follows a ``Road`` given with ``set_road``: at the start of
+    every physics step its position and velocity are set to W(t) and W'(t), and
+    its drive gives it the constant acceleration that brings it to W(t + h) at
+    the step's end, whatever the tyre force. The road then follows the profile
+    to third order within each step, which the RK4 integrator needs to keep its
+    accuracy (a road held still within the step leaves errors near 1e-2).
+    """
+
+    _road = None
+
+    @classmethod
+    def from_mujoco_model(cls, model: mujoco.MjModel) -> "Physics":
+        """Wraps a compiled ``mujoco.MjModel`` (``from_model`` wants dm_control's wrapper)."""
+        return cls(dm_wrapper.MjData(dm_wrapper.MjModel(model)))
+
+    def set_road(self, road) -> None:
+        self._road = road
+
+    @property
+    def road(self):
+        return self._road
+
+    # -- state --------------------------------------------------------------------------
+    def body_displacement(self) -> float:
+        """Y1, m."""
+        return float(self.named.data.qpos[qb.BODY_JOINT][0])
+
+    def body_velocity(self) -> float:
+        """Y1', m/s."""
+        return float(self.named.data.qvel[qb.BODY_JOINT][0])
+
+    def wheel_displacement(self) -> float:
+        """Y2, m."""
+        return float(self.named.data.qpos[qb.WHEEL_JOINT][0])
+
+    def wheel_velocity(self) -> float:
+        """Y2', m/s."""
+        return float(self.named.data.qvel[qb.WHEEL_JOINT][0])
+
+    def road_height(self) -> float:
+        """W, m."""
+        return float(self.named.data.qpos[qb.ROAD_JOINT][0])
+
+    def road_rate(self) -> float:
+        """W', m/s."""
+        return float(self.named.data.qvel[qb.ROAD_JOINT][0])
+
+    # -- sensors ------------------------------------------------------------------------
+    def suspension_deflection(self) -> float:
+        """Y1 - Y2, m (the paper's output)."""
+        return float(self.named.data.sensordata["suspension_deflection"][0])
+
+    def suspension_velocity(self) -> float:
+        """Y1' - Y2', m/s."""
+        return float(self.named.data.sensordata["suspension_velocity"][0])
+
+    def tyre_deflection(self) -> float:
+        """Y2 - W, m (positive when the tyre is less compressed than at rest)."""
+        return float(self.named.data.sensordata["tyre_deflection"][0])
+
+    def _gravity(self) -> float:
+        return -float(self.model.opt.gravity[2])
+
+    def body_acceleration(self) -> float:
+        """Y1'', m/s^2: the body accelerometer with gravity taken out."""
+        return float(self.named.data.sensordata["body_accelerometer"][2]) - self._gravity()
+
+    def wheel_acceleration(self) -> float:
+        """Y2'', m/s^2: the wheel accelerometer with gravity taken out."""
+        return float(self.named.data.sensordata["wheel_accelerometer"][2]) - self._gravity()
+
+    def active_force(self) -> float:
+        """F, N: the force the actuator applies now."""
+        return float(self.named.data.ctrl[qb.ACTIVE_FORCE][0])
+
+    # -- actuation ----------------------------------------------------------------------
+    def set_active_force(self, force_n: float) -> None:
+        self.named.data.ctrl[qb.ACTIVE_FORCE] = force_n
+
+    def drive_road(self) -> None:
+        """Puts the road plate on the profile at the current time (see the class text)."""
+        road = self._road
+        if road is None:
+            return
+        model, data = self.model, self.data
+        h = model.opt.timestep
+        t = data.time
+        height, rate = road.height(t), road.rate(t)
+        road_joint = self._road_dof
+        data.qpos[road_joint] = height
+        data.qvel[road_joint] = rate
+        acceleration = 2.0 * (road.height(t + h) - height - rate * h) / (h * h)
+        # Cancel the tyre's reaction on the plate: the tyre tendon L = Y2 - W carries
+        # f = -k2 (L - L0) - c2 L', which acts on the plate as -f (its coefficient).
+        tyre = self._tyre_tendon
+        stretch = (data.qpos[self._wheel_dof] - height) - model.tendon_lengthspring[tyre, 0]
+        tyre_force = -model.tendon_stiffness[tyre] * stretch - model.tendon_damping[tyre] * (
+            data.qvel[self._wheel_dof] - rate
+        )
+        data.ctrl[self._road_actuator] = acceleration + tyre_force / self._road_mass
+
+    def _cache_ids(self) -> None:
+        model = self.model
+        self._road_dof = model.jnt_dofadr[model.joint(qb.ROAD_JOINT).id]
+        self._wheel_dof = model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id]
+        self._tyre_tendon = model.tendon(qb.TYRE_TENDON).id
+        road_actuator = model.actuator(qb.ROAD_DRIVE)
+        self._road_actuator = road_actuator.id
+        self._road_mass = float(road_actuator.gear[0])
+        body_mass = float(model.body("road_plate").mass[0])
+        if abs(body_mass - self._road_mass) > 1e-9 * body_mass:
+            raise ValueError(f"road_drive gear {self._road_mass} must equal the road plate mass {body_mass}")
+
+    def _reload_from_data(self, data) -> None:
+        super()._reload_from_data(data)
+        self._cache_ids()
+
+    # -- stepping -----------------------------------------------------------------------
+    def step(self, nstep: int = 1) -> None:
+        """Advances ``nstep`` physics steps with the road on its profile, then syncs every
+        derived quantity (sensors included) with the new state."""
+        with self.check_invalid_state():
+            for _ in range(nstep):
+                self.drive_road()
+                mujoco.mj_step(self.model.ptr, self.data.ptr)
+            self.drive_road()
+            mujoco.mj_forward(self.model.ptr, self.data.ptr)

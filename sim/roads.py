@@ -1,0 +1,103 @@
+"""Road profiles W(t) under the tyre, with their exact rates W'(t).
+
+Every profile is smooth enough that W' is finite and given in closed form:
+the tyre damper term c2 (W' - Y2') of Appendix A needs it, and a finite
+difference of W would be wrong at the edges of a rise.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Road(abc.ABC):
+    """A road height W(t) in m and its rate W'(t) in m/s, for scalar or array t in s."""
+
+    @property
+    @abc.abstractmethod
+    def height_m(self) -> float:
+        """The road's reference height, m: overshoot and settling are relative to it."""
+
+    @abc.abstractmethod
+    def height(self, t):
+        """W(t), m."""
+
+    @abc.abstractmethod
+    def rate(self, t):
+        """W'(t), m/s."""
+
+
+def _cosine_ramp(s):
+    """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s."""
+    s = np.clip(s, 0.0, 1.0)
+    inside = (s > 0.0) & (s < 1.0)
+    return 0.5 * (1.0 - np.cos(math.pi * s)), np.where(inside, 0.5 * math.pi * np.sin(math.pi * s), 0.0)
+
+
+@dataclass(frozen=True)
+class StepRoad(Road):
+    """The paper's road step: W rises by ``step_height_m`` as (1 - cos) over ``rise_time_s``.
+
+    Attributes:
+        step_height_m: final height, m (0.1 m: the bus leaving a pothole).
+        rise_time_s: duration of the rise, s; a short rise keeps W' finite.
+        start_s: time at which the rise begins, s.
+    """
+
+    step_height_m: float
+    rise_time_s: float
+    start_s: float = 0.0
+
+    @property
+    def height_m(self) -> float:
+        return abs(self.step_height_m)
+
+    def height(self, t):
+        ramp, _ = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
+        return (self.step_height_m * ramp)[()]
+
+    def rate(self, t):
+        _, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
+        return (self.step_height_m * slope / self.rise_time_s)[()]
+
+
+@dataclass(frozen=True)
+class BumpRoad(Road):
+    """A (1 - cos) bump of height ``bump_height_m`` and length ``length_m`` crossed at ``speed_m_s``.
+
+    Attributes:
+        bump_height_m: crest height, m.
+        length_m: length along the road, m.
+        speed_m_s: forward speed of the bus, m/s.
+        start_m: distance from the wheel to the bump's start at t = 0, m.
+    """
+
+    bump_height_m: float
+    length_m: float
+    speed_m_s: float
+    start_m: float = 0.0
+
+    @property
+    def height_m(self) -> float:
+        return abs(self.bump_height_m)
+
+    @property
+    def duration_s(self) -> float:
+        return self.length_m / self.speed_m_s
+
+    def _phase(self, t):
+        s = (np.asarray(t, dtype=float) * self.speed_m_s - self.start_m) / self.length_m
+        return s, (s > 0.0) & (s < 1.0)
+
+    def height(self, t):
+        s, inside = self._phase(t)
+        return np.where(inside, 0.5 * self.bump_height_m * (1.0 - np.cos(2 * math.pi * s)), 0.0)[()]
+
+    def rate(self, t):
+        s, inside = self._phase(t)
+        slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
+        return np.where(inside, slope, 0.0)[()]

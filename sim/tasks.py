@@ -1,0 +1,149 @@
+"""dm_control tasks of the quarter bus: the task owns the road, the observations and the reward.
+
+Task variants are small factories with one signature, registered by name in
+``TASKS``; ``load`` builds a viewer-free ``control.Environment`` as
+``dm_control.suite.load`` does.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+from dm_control.rl import control
+from dm_control.utils import rewards
+from dm_env import specs
+
+from models import quarter_bus as qb
+from sim.config import Config, load_config
+from sim.errors import DivergenceError, UserError
+from sim.physics import Physics
+from sim.roads import BumpRoad, Road, StepRoad
+from sim.trace import TraceRecorder
+
+# Each observation is what a sensor on a real bus gives, SI units:
+OBSERVATIONS = collections.OrderedDict(
+    suspension_deflection="Y1 - Y2, m: displacement sensor across the suspension",
+    suspension_velocity="Y1' - Y2', m/s: relative velocity sensor across the suspension",
+    body_acceleration="Y1'', m/s^2: accelerometer on the body, gravity removed",
+    body_velocity="Y1', m/s: body accelerometer integrated (ideal here: no drift)",
+    wheel_acceleration="Y2'', m/s^2: accelerometer on the wheel hub, gravity removed",
+    wheel_velocity="Y2', m/s: wheel accelerometer integrated (ideal here: no drift)",
+)
+
+# The reward is 1 while |Y1 - Y2| is inside the +/-2 % settling band of the road
+# height and falls off as a Gaussian, reaching 0.1 at one road height.
+_SETTLING_BAND = 0.02
+
+
+class QuarterBusTask(control.Task):
+    """Keep the suspension deflection Y1 - Y2 near R = 0 while the road moves the wheel.
+
+    Args:
+        road: the road profile under the tyre.
+        force_limit_n: bound on |F|, N, or None for unlimited (the paper's runs).
+        random: seed or ``np.random.RandomState``; the episode is the same for the same seed.
+        record: keep a ``TraceRecorder`` of every control step in ``self.recorder``.
+    """
+
+    def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False):
+        if not isinstance(random, np.random.RandomState):
+            random = np.random.RandomState(random)
+        self._random = random
+        self.road = road
+        self.force_limit_n = force_limit_n
+        self.recorder = TraceRecorder(capacity=1) if record else None
+
+    @property
+    def random(self) -> np.random.RandomState:
+        return self._random
+
+    def initialize_episode(self, physics: Physics) -> None:
+        """Starts at rest on the road, with no force."""
+        physics.data.qpos[:] = physics.model.key("rest").qpos
+        physics.data.qvel[:] = physics.model.key("rest").qvel
+        physics.data.ctrl[:] = 0.0
+        physics.set_road(self.road)
+        physics.drive_road()
+        if self.recorder is not None:
+            self.recorder.clear()
+
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        limit = math.inf if self.force_limit_n is None else self.force_limit_n
+        return specs.BoundedArray(shape=(1,), dtype=np.float64, minimum=-limit, maximum=limit,
+                                  name=qb.ACTIVE_FORCE)
+
+    def before_step(self, action, physics: Physics) -> None:
+        force = float(np.asarray(action, dtype=float).reshape(-1)[0])
+        if not math.isfinite(force):
+            raise DivergenceError(f"controller returned a non-finite force {force!r} at t={physics.data.time:.4f} s")
+        if self.force_limit_n is not None:
+            force = min(max(force, -self.force_limit_n), self.force_limit_n)
+        physics.set_active_force(force)
+        if self.recorder is not None:
+            physics.drive_road()
+            physics.forward()  # so that body_acc is Y1'' with this force applied
+            self.recorder.record(physics, force)
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        return collections.OrderedDict(
+            (name, np.array(getattr(physics, name)(), dtype=np.float64)) for name in OBSERVATIONS
+        )
+
+    def get_reward(self, physics: Physics) -> float:
+        height = max(self.road.height_m, 1e-6)
+        band = _SETTLING_BAND * height
+        return float(rewards.tolerance(physics.suspension_deflection(), bounds=(-band, band),
+                                       margin=height, sigmoid="gaussian", value_at_margin=0.1))
+
+
+def _environment(config: Config, road: Road, random, record: bool, environment_kwargs) -> control.Environment:
+    simulation = config.simulation
+    model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
+    physics = Physics.from_mujoco_model(model)
+    task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record)
+    steps = round(simulation.duration_s / simulation.control_period_s)
+    if record:
+        task.recorder = TraceRecorder(capacity=steps)
+    kwargs = dict(environment_kwargs or {})
+    # Half a period short of the end, so the episode has exactly `steps` steps
+    # whatever the rounding of duration / period.
+    kwargs.setdefault("time_limit", (steps - 0.5) * simulation.control_period_s)
+    kwargs.setdefault("control_timestep", simulation.control_period_s)
+    return control.Environment(physics, task, **kwargs)
+
+
+def step(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """The paper's road step (``roads.step`` of the config)."""
+    config = config or load_config()
+    road = config.roads.step
+    return _environment(config, StepRoad(road.height_m, road.rise_time_s, road.start_s),
+                        random, record, environment_kwargs)
+
+
+def bump(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A (1 - cos) bump crossed at constant speed (``roads.bump`` of the config)."""
+    config = config or load_config()
+    road = config.roads.bump
+    return _environment(config, BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m),
+                        random, record, environment_kwargs)
+
+
+TASKS = collections.OrderedDict(step=step, bump=bump)
+
+
+def load(task_name: str, task_kwargs=None, environment_kwargs=None) -> control.Environment:
+    """Returns the environment of task ``task_name``, as ``dm_control.suite.load`` does.
+
+    Args:
+        task_name: one of ``TASKS`` (step, bump).
+        task_kwargs: keyword arguments of the task factory (config, random, record).
+        environment_kwargs: keyword arguments of ``control.Environment``.
+
+    Raises:
+        UserError: unknown task name (the message lists the choices).
+    """
+    if task_name not in TASKS:
+        raise UserError(f"unknown task {task_name!r}; choose one of: {', '.join(TASKS)}")
+    return TASKS[task_name](**dict(task_kwargs or {}), environment_kwargs=environment_kwargs)
