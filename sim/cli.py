@@ -1,0 +1,88 @@
+"""Shared pieces of the command-line entry points: one-line errors, atomic output folders."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import importlib.util
+import os
+import pathlib
+import shutil
+import sys
+import tempfile
+
+from sim.errors import UserError
+
+USER_ERROR_EXIT = 2
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's name
+        self.exit(USER_ERROR_EXIT, f"{self.prog}: error: {message}\n")
+
+
+def prepare_rendering_backend() -> None:
+    """Entry points run offscreen: EGL unless the user chose a backend."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def report_user_error(prog: str, error: Exception) -> int:
+    print(f"{prog}: error: {error}", file=sys.stderr)
+    return USER_ERROR_EXIT
+
+
+def load_plugin(spec: str) -> None:
+    """Imports a module name or a .py file, so that its controllers register themselves."""
+    path = pathlib.Path(spec)
+    try:
+        if spec.endswith(".py"):
+            if not path.is_file():
+                raise UserError(f"--plugin {spec!r}: no such file")
+            module_spec = importlib.util.spec_from_file_location(path.stem, path)
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[path.stem] = module
+            module_spec.loader.exec_module(module)
+        else:
+            importlib.import_module(spec)
+    except UserError:
+        raise
+    except ModuleNotFoundError as error:
+        raise UserError(f"--plugin {spec!r}: cannot import: {error}") from None
+    except Exception as error:  # the user's own code failed while importing
+        raise UserError(f"--plugin {spec!r}: failed while importing: {type(error).__name__}: {error}") from None
+
+
+@contextlib.contextmanager
+def atomic_output_dir(target: pathlib.Path):
+    """Yields a fresh folder that replaces ``target`` only when the block succeeds.
+
+    Nothing is left behind when the block fails, and an existing ``target`` is
+    kept until the new one is complete.
+
+    Raises:
+        UserError: the parent of ``target`` cannot be created or written.
+    """
+    target = pathlib.Path(target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    except OSError as error:
+        raise UserError(f"--out {str(target)!r}: cannot write there: {error.strerror or error}") from None
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        if not target.is_dir():
+            shutil.rmtree(staging, ignore_errors=True)
+            raise UserError(f"--out {str(target)!r}: exists and is not a folder")
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        target.rename(old)
+    staging.rename(target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,51 @@
+"""Tables of metrics for the terminal and for markdown files."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from sim.metrics import METRICS
+
+# Short column titles for the comparison table.
+_TITLES = {
+    "peak_deflection_m": "peak |Y1-Y2| m",
+    "overshoot_pct": "overshoot %",
+    "settling_time_s": "settling s",
+    "rms_body_acc_m_s2": "RMS acc m/s2",
+    "peak_body_acc_m_s2": "peak acc m/s2",
+    "rms_suspension_travel_m": "RMS travel m",
+    "peak_dynamic_tyre_force_n": "peak tyre N",
+    "peak_force_n": "peak |F| N",
+    "actuator_energy_j": "energy J",
+}
+
+
+def format_value(name: str, value, duration_s: float | None = None) -> str:
+    if value is None:
+        return f"> {duration_s:g}" if name == "settling_time_s" and duration_s else "not settled"
+    if name == "settling_time_s":
+        return f"{value:.3f}"
+    if abs(value) >= 1000:
+        return f"{value:,.0f}"
+    return f"{value:.4g}"
+
+
+def comparison_table(results: Sequence, duration_s: float | None = None) -> str:
+    """A markdown table: one row per episode result, one column per metric."""
+    header = ["controller", "road", "status", *(_TITLES[name] for name in METRICS)]
+    rows = []
+    for result in results:
+        if result.ok:
+            cells = [format_value(name, result.metrics[name], duration_s) for name in METRICS]
+        else:
+            cells = ["-"] * len(METRICS)
+        rows.append([result.controller, result.road, result.status, *cells])
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+
+    def line(cells):
+        return "| " + " | ".join(str(c).rjust(w) if i > 2 else str(c).ljust(w)
+                                 for i, (c, w) in enumerate(zip(cells, widths))) + " |"
+
+    separator = "|" + "|".join(("-" * (w + 1) + ":") if i > 2 else ("-" * (w + 2))
+                               for i, w in enumerate(widths)) + "|"
+    return "\n".join([line(header), separator, *map(line, rows)])

@@ -1,0 +1,123 @@
+"""``python -m sim.run``: runs controllers on a road, prints their metrics, writes their files.
+
+Writes into ``--out DIR`` (default ``runs/<controller>-<road>``):
+``trace.csv`` (one row per control step, SI units), ``metrics.json`` and
+``config.yaml`` (the full resolved config: ``--config DIR/config.yaml``
+reproduces the run). With ``--ctrl all`` every registered controller runs on
+the same road, each into ``DIR/<controller>/``, and ``DIR/comparison.md``
+holds the table printed.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m sim.run"
+
+
+def build_parser() -> cli.ArgumentParser:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--ctrl", help="controller name, or 'all' (default: run.controller of the config)")
+    parser.add_argument("--road", help="road task: step | bump (default: run.road of the config)")
+    parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")
+    parser.add_argument("--seed", type=int, metavar="N", help="episode seed")
+    parser.add_argument("--out", type=pathlib.Path, metavar="DIR", help="output folder")
+    parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
+                        help="YAML config laid over configs/default.yaml (e.g. configs/paper.yaml)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                        help="override one config value, e.g. --set plant.m1=3000 (repeatable)")
+    parser.add_argument("--weights", metavar="FILE", help="weights file of the nn controller")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
+                        help="import a module that registers your own controller (repeatable)")
+    return parser
+
+
+def _overrides(args) -> list[str]:
+    """Turns the convenience flags into --set overrides, applied after the user's own."""
+    overrides = list(args.overrides)
+    for flag, key, value in (
+        ("--ctrl", "run.controller", args.ctrl),
+        ("--road", "run.road", args.road),
+        ("--duration", "simulation.duration_s", args.duration),
+        ("--seed", "run.seed", args.seed),
+        ("--weights", "controllers.nn.weights", args.weights),
+    ):
+        if value is not None:
+            overrides.append(f"{key}={json.dumps(value)}")
+    return overrides
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.prepare_rendering_backend()
+    try:
+        return _run(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _run(args) -> int:
+    import controllers
+    from sim.config import dump_config, load_config
+    from sim.episode import build_controller, run_episode
+    from sim.report import comparison_table
+
+    for plugin in args.plugin:
+        cli.load_plugin(plugin)
+    config = load_config(args.config, _overrides(args))
+    names = list(controllers.names()) if config.run.controller == "all" else [config.run.controller]
+    built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
+    out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
+
+    with cli.atomic_output_dir(out) as staging:
+        (staging / "config.yaml").write_text(dump_config(config))
+        results = []
+        for name in names:
+            result = run_episode(config, built[name])
+            result.controller = name
+            folder = staging if len(names) == 1 else staging / name
+            folder.mkdir(exist_ok=True)
+            _write_result(folder, result)
+            results.append(result)
+        table = comparison_table(results, config.simulation.duration_s)
+        if len(names) > 1:
+            (staging / "comparison.md").write_text(table + "\n")
+
+    print(f"{config.run.road} road, {config.simulation.duration_s:g} s, "
+          f"force limit {_limit_text(config.actuator.force_limit_n)}, config {config.source}")
+    print(table)
+    print(f"wrote {out}/")
+    failed = [r for r in results if not r.ok]
+    for result in failed:
+        print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _limit_text(limit) -> str:
+    return "none" if limit is None else f"{limit:g} N"
+
+
+def _write_result(folder: pathlib.Path, result) -> None:
+    from sim.metrics import METRICS
+
+    (folder / "trace.csv").write_text(result.trace.to_csv())
+    document = {
+        "controller": result.controller,
+        "road": result.road,
+        "status": result.status,
+        "message": result.message,
+        "metrics": result.metrics,
+        "units": {name: unit for name, (unit, _) in METRICS.items()},
+        "rows": len(result.trace),
+        "wall_time_s": result.wall_time_s,
+    }
+    (folder / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""The MuJoCo model against an independent solution of Appendix A (``python -m sim.validate``).
+
+Measures, for the road step and the bump, open loop (F = 0) and closed loop (PD
+with the paper's gains), the largest error of Y1 - Y2 relative to
+max(peak |Y1 - Y2|, road height), at the default time step and at a 10x
+smaller one (the control period stays 1 ms, so the reference is the same);
+and the open-loop poles of the MuJoCo model, linearised by central
+differences, next to those of Appendix A's state matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import mujoco
+import numpy as np
+
+from models import quarter_bus as qb
+from sim import appendix_a
+from sim.config import Config
+from sim.episode import build_controller, run_episode
+from sim.tasks import TASKS
+
+
+
+@dataclass(frozen=True)
+class ErrorCase:
+    road: str
+    controller: str  # passive (open loop) or pd
+    timestep_s: float
+    relative_error: float
+    peak_deflection_m: float
+
+
+def _road_of(config: Config, road: str):
+    env = TASKS[road](config)
+    return env.task.road
+
+
+def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
+    """Appendix A integrated by scipy for ``controller`` (passive: open loop) on ``road``."""
+    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
+    law = None if controller == "passive" else build_controller(config, controller)
+    return appendix_a.simulate(config.plant, _road_of(config, road), config.simulation.control_period_s,
+                               steps, law, config.actuator.force_limit_n)
+
+
+def relative_error(config: Config, road: str, controller: str, expected: dict) -> tuple[float, float]:
+    """Largest |error of Y1 - Y2| / max(peak |Y1 - Y2|, road height) of the MuJoCo run."""
+    result = run_episode(config, controller, road)
+    if not result.ok:
+        raise RuntimeError(f"{controller} on {road} failed: {result.message}")
+    simulated = result.trace.deflection
+    reference_deflection = expected["Y1"] - expected["Y2"]
+    peak = float(np.max(np.abs(reference_deflection)))
+    scale = max(peak, _road_of(config, road).height_m)
+    return float(np.max(np.abs(simulated - reference_deflection)) / scale), peak
+
+
+def error_table(config: Config, refinement: int = 10) -> list[ErrorCase]:
+    cases = []
+    fine = config.replace(simulation=_with_timestep(config, config.simulation.timestep_s / refinement))
+    for road in ("step", "bump"):
+        for controller in ("passive", "pd"):
+            expected = reference(config, road, controller)
+            for current in (config, fine):
+                error, peak = relative_error(current, road, controller, expected)
+                cases.append(ErrorCase(road, controller, current.simulation.timestep_s, error, peak))
+    return cases
+
+
+def _with_timestep(config: Config, timestep_s: float):
+    return replace(config.simulation, timestep_s=timestep_s)
+
+
+def linearised_poles(config: Config, perturbation: float = 1e-6) -> np.ndarray:
+    """Poles of the MuJoCo model about rest: eigenvalues of d(x')/dx by central differences.
+
+    x = (Y1, Y1', Y2, Y2') with the road held at rest; the model is linear, so
+    central differences are exact up to rounding.
+    """
+    model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+    data = mujoco.MjData(model)
+    body = model.jnt_dofadr[model.joint(qb.BODY_JOINT).id]
+    wheel = model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id]
+    # State index -> (array, dof); the slide joints have qpos and qvel at the same index.
+    coordinates = [("qpos", body), ("qvel", body), ("qpos", wheel), ("qvel", wheel)]
+
+    def rate(state: np.ndarray) -> np.ndarray:
+        mujoco.mj_resetDataKeyframe(model, data, model.key("rest").id)
+        for value, (array, index) in zip(state, coordinates):
+            getattr(data, array)[index] = value
+        mujoco.mj_forward(model, data)
+        return np.array([data.qvel[body], data.qacc[body], data.qvel[wheel], data.qacc[wheel]])
+
+    jacobian = np.zeros((4, 4))
+    for j in range(4):
+        step = np.zeros(4)
+        step[j] = perturbation
+        jacobian[:, j] = (rate(step) - rate(-step)) / (2 * perturbation)
+    poles = np.linalg.eigvals(jacobian)
+    return poles[np.lexsort((poles.imag, poles.real))]
+
+
+def format_poles(poles: np.ndarray) -> str:
+    return ", ".join(f"{p.real:.4f}{p.imag:+.4f}j" for p in poles)
