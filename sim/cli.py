@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import importlib
 import importlib.util
+import logging
 import os
 import pathlib
 import shutil
@@ -23,10 +24,22 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 - argparse's name
         self.exit(USER_ERROR_EXIT, f"{self.prog}: error: {message}\n")
 
+    def parse_or_exit_code(self, argv):
+        """Returns (args, None), or (None, exit code) after --help or a usage error."""
+        try:
+            return self.parse_args(argv), None
+        except SystemExit as stop:
+            return None, int(stop.code or 0)
+
 
 def prepare_rendering_backend() -> None:
-    """Entry points run offscreen: EGL unless the user chose a backend."""
+    """Entry points run offscreen: EGL unless the user chose a backend.
+
+    Also quiets dm_control's absl warnings: a diverging run is reported once,
+    in our own words, instead.
+    """
     os.environ.setdefault("MUJOCO_GL", "egl")
+    logging.getLogger("absl").setLevel(logging.ERROR)
 
 
 def report_user_error(prog: str, error: Exception) -> int:

@@ -283,12 +283,24 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
         source = str(path)
         data = _merge(data, _read_yaml(pathlib.Path(path)), "", source)
     config = from_mapping(data, source)
+    if not overrides:
+        return config
     for text in overrides:
-        # Validated after each option, so that an error names the option that caused it.
         keys, value = parse_set_option(text)
         data = _merge(data, _nest(keys, value), "", f"--set {text}")
-        config = dataclasses.replace(from_mapping(data, f"--set {text}"), source=source)
-    return config
+    try:
+        return dataclasses.replace(from_mapping(data, "--set"), source=source)
+    except ConfigError as error:
+        raise _blame_option(error, overrides, source) from None
+
+
+def _blame_option(error: ConfigError, overrides: list[str], source: str) -> ConfigError:
+    """Names the --set option whose key the error is about (the last one, if set twice)."""
+    message = str(error).removeprefix("--set: ")
+    for text in reversed(overrides):
+        if message.startswith(text.partition("=")[0] + ":"):
+            return ConfigError(f"--set {text}: {message}")
+    return ConfigError(f"{source} with --set {' '.join(overrides)}: {message}")
 
 
 def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:

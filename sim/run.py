@@ -53,7 +53,9 @@ def _overrides(args) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args, code = build_parser().parse_or_exit_code(argv)
+    if args is None:
+        return code
     cli.prepare_rendering_backend()
     try:
         return _run(args)

@@ -71,7 +71,8 @@ class QuarterBusTask(control.Task):
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         limit = math.inf if self.force_limit_n is None else self.force_limit_n
-        return specs.BoundedArray(shape=(1,), dtype=np.float64, minimum=-limit, maximum=limit,
+        return specs.BoundedArray(shape=(1,), dtype=np.float64, minimum=np.full(1, -limit),
+                                  maximum=np.full(1, limit),
                                   name=qb.ACTIVE_FORCE)
 
     def before_step(self, action, physics: Physics) -> None:

@@ -17,7 +17,9 @@ PAPER_CONFIG = "configs/paper.yaml"
 def main(argv: list[str] | None = None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=PAPER_CONFIG, help=f"config file (default {PAPER_CONFIG})")
-    args = parser.parse_args(argv)
+    args, code = parser.parse_or_exit_code(argv)
+    if args is None:
+        return code
     cli.prepare_rendering_backend()
     from sim import appendix_a, validation
     from sim.config import load_config

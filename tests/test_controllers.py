@@ -1,0 +1,123 @@
+"""The controller interface, the registry and the PID family."""
+
+import collections
+
+import numpy as np
+import pytest
+
+import controllers
+from controllers.base import Controller
+from controllers.pid import PID
+from sim.config import load_config
+from sim.episode import run_episode
+from sim.errors import ConfigError, UserError
+
+PAPER_GAINS = {"kp": 126143.0, "ki": 167433.0, "kd": 283452.0}
+
+
+def observation(deflection, velocity=0.0):
+    return {"suspension_deflection": np.asarray(deflection, dtype=float),
+            "suspension_velocity": np.asarray(velocity, dtype=float)}
+
+
+def test_pid_terms_by_hand():
+    pid = controllers.make("pid", 0.001, PAPER_GAINS)
+    force = pid(observation(0.01, -0.2))  # e = -0.01, de/dt = +0.2
+    p, i, d = -1261.43, 167433.0 * -0.01 * 0.001, 283452.0 * 0.2
+    assert pid.components == pytest.approx((p, i, d))
+    assert force == pytest.approx(p + i + d)
+    force = pid(observation(0.01, 0.0))
+    assert pid.components[1] == pytest.approx(2 * i)
+
+
+@pytest.mark.parametrize("name, gains, expected", [
+    ("p", {"kp": 10.0}, -10.0 * 0.5),
+    ("pi", {"kp": 10.0, "ki": 4.0}, -10.0 * 0.5 - 4.0 * 0.5 * 0.01),
+    ("pd", {"kp": 10.0, "kd": 3.0}, -10.0 * 0.5 - 3.0 * 2.0),
+], ids=["P", "PI", "PD"])
+def test_presets_are_one_pid_with_gains_left_out(name, gains, expected):
+    controller = controllers.make(name, 0.01, gains)
+    assert isinstance(controller, PID)
+    assert controller(observation(0.5, 2.0)) == pytest.approx(expected)
+
+
+def test_preset_rejects_a_gain_it_does_not_have():
+    with pytest.raises(ConfigError, match=r"controllers.pi.kd: unknown key; allowed: kp, ki, setpoint_m"):
+        controllers.make("pi", 0.001, {"kp": 1.0, "ki": 1.0, "kd": 1.0})
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"kp": -1.0, "ki": 0.0, "kd": 0.0}, r"controllers.pid.kp: -1.0 must be >= 0"),
+    ({"kp": "big", "ki": 0.0, "kd": 0.0}, r"controllers.pid.kp: 'big' must be a finite number"),
+    ({"kp": float("nan"), "ki": 0.0, "kd": 0.0}, r"controllers.pid.kp: nan must be a finite number"),
+    ({"kp": 1.0, "ki": 0.0}, r"controllers.pid: .*missing 1 required positional argument: 'kd'"),
+], ids=["negative", "string", "nan", "missing"])
+def test_bad_gains_are_one_line_errors(params, message):
+    with pytest.raises(ConfigError, match=message):
+        controllers.make("pid", 0.001, params)
+
+
+def test_anti_windup_holds_the_integral_while_saturated():
+    pid = controllers.make("pid", 0.001, {"kp": 0.0, "ki": 1e6, "kd": 0.0}, force_limit_n=100.0)
+    for _ in range(1000):
+        force = pid(observation(0.5))
+    assert force == -100.0
+    assert abs(pid.components[1]) <= 100.0
+    # Once the error reverses, the output leaves saturation at once instead of unwinding.
+    force = pid(observation(-0.5))
+    assert force > -100.0
+
+
+def test_pid_is_vectorised_over_a_batch():
+    deflections, velocities = np.array([0.01, -0.02, 0.0]), np.array([0.1, 0.0, -0.3])
+    batch = controllers.make("pid", 0.001, PAPER_GAINS, force_limit_n=20000.0)
+    singles = [controllers.make("pid", 0.001, PAPER_GAINS, force_limit_n=20000.0) for _ in deflections]
+    for step in range(20):
+        scale = np.cos(step / 3)
+        forces = batch(observation(deflections * scale, velocities * scale))
+        expected = [c(observation(d * scale, v * scale)) for c, d, v in zip(singles, deflections, velocities)]
+        np.testing.assert_array_equal(forces, expected)
+
+
+def test_reset_forgets_the_integral():
+    pid = controllers.make("pi", 0.001, {"kp": 1.0, "ki": 1000.0})
+    first = [pid(observation(0.1)) for _ in range(5)]
+    pid.reset()
+    assert [pid(observation(0.1)) for _ in range(5)] == first
+
+
+def test_passive_is_zero_and_vectorised():
+    passive = controllers.make("passive", 0.001)
+    assert passive(observation(0.3, 1.0)) == 0.0
+    np.testing.assert_array_equal(passive(observation([0.1, 0.2], [0.0, 1.0])), [0.0, 0.0])
+
+
+def test_unknown_controller_lists_the_choices():
+    with pytest.raises(UserError, match=r"unknown controller 'lqg'; choose one of: passive, pid, p, pi, pd"):
+        controllers.controller_class("lqg")
+
+
+def test_a_users_controller_plugs_in_by_registering_one_class():
+    @controllers.register("test_skyhook")
+    class Skyhook(Controller):
+        def __call__(self, observation):
+            return -2000.0 * observation["body_velocity"]
+
+    result = run_episode(load_config(overrides=["simulation.duration_s=1.0"]), "test_skyhook", "bump")
+    assert result.ok and result.metrics["peak_force_n"] > 0
+    assert np.all(np.isfinite(result.trace.F))
+
+
+def test_registering_another_class_under_a_taken_name_fails():
+    with pytest.raises(ValueError, match=r"controller 'pid' is already registered to PID"):
+        controllers.register("pid")(type("Other", (Controller,), {"__call__": lambda self, o: 0.0}))
+
+
+def test_bad_control_period_is_rejected():
+    with pytest.raises(ValueError, match=r"control_period_s must be a finite number > 0, got 0"):
+        controllers.make("pid", 0, PAPER_GAINS)
+
+
+def test_observation_may_be_an_ordered_dict_of_zero_d_arrays():
+    obs = collections.OrderedDict(suspension_deflection=np.array(0.01), suspension_velocity=np.array(0.0))
+    assert isinstance(controllers.make("p", 0.001, {"kp": 100.0})(obs), float)

@@ -1,0 +1,75 @@
+"""Metrics on hand-made traces whose values are known."""
+
+import numpy as np
+import pytest
+
+from sim import metrics
+from sim.trace import COLUMNS, Trace
+
+
+def make_trace(deflection, force=None, W=None, W_dot=None, Y2=None, Y2_dot=None, body_acc=None, dt=0.01):
+    n = len(deflection)
+    zeros = np.zeros(n)
+    Y2 = zeros if Y2 is None else np.asarray(Y2, float)
+    return Trace(t=np.arange(n) * dt, W=zeros if W is None else np.asarray(W, float),
+                 W_dot=zeros if W_dot is None else np.asarray(W_dot, float),
+                 Y1=np.asarray(deflection, float) + Y2, Y1_dot=zeros, Y2=Y2,
+                 Y2_dot=zeros if Y2_dot is None else np.asarray(Y2_dot, float),
+                 F=zeros if force is None else np.asarray(force, float),
+                 body_acc=zeros if body_acc is None else np.asarray(body_acc, float))
+
+
+def test_overshoot_and_peak():
+    values = metrics.compute(make_trace([0.0, -0.003, 0.005, 0.001]), 0.1, 1.0, 1.0)
+    assert values["peak_deflection_m"] == 0.005
+    assert values["overshoot_pct"] == pytest.approx(5.0)
+
+
+def test_settling_time_is_the_last_time_outside_the_band():
+    trace = make_trace([0.0, 0.01, 0.003, -0.0025, 0.0019, 0.001])  # band 0.002 for a 0.1 m road
+    assert metrics.settling_time_s(trace, 0.1) == pytest.approx(0.03)
+
+
+def test_settling_time_zero_when_never_outside_and_none_when_outside_at_the_end():
+    assert metrics.settling_time_s(make_trace([0.0, 0.001, -0.001]), 0.1) == 0.0
+    assert metrics.settling_time_s(make_trace([0.0, 0.001, 0.01]), 0.1) is None
+
+
+def test_rms_values():
+    values = metrics.compute(make_trace([3.0, -4.0], body_acc=[1.0, -7.0]), 1.0, 1.0, 1.0)
+    assert values["rms_suspension_travel_m"] == pytest.approx(np.sqrt(12.5))
+    assert values["rms_body_acc_m_s2"] == pytest.approx(5.0)
+    assert values["peak_body_acc_m_s2"] == 7.0
+
+
+def test_dynamic_tyre_force_includes_the_damper():
+    trace = make_trace([0.0, 0.0], W=[0.01, 0.0], W_dot=[0.0, 0.2], Y2=[0.0, 0.0], Y2_dot=[0.0, -0.1])
+    values = metrics.compute(trace, 0.1, k2=500000.0, c2=15020.0)
+    assert values["peak_dynamic_tyre_force_n"] == pytest.approx(max(5000.0, 15020.0 * 0.3))
+
+
+def test_actuator_energy_is_the_work_of_each_held_force():
+    trace = make_trace([0.0, 0.01, 0.0, 0.02], force=[100.0, 200.0, -50.0, 999.0])
+    values = metrics.compute(trace, 0.1, 1.0, 1.0)
+    assert values["actuator_energy_j"] == pytest.approx(100 * 0.01 + 200 * 0.01 + 50 * 0.02)
+    assert values["peak_force_n"] == 999.0
+
+
+def test_every_metric_is_documented():
+    values = metrics.compute(make_trace([0.0, 0.01]), 0.1, 1.0, 1.0)
+    assert list(values) == list(metrics.METRICS)
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="trace has no rows"):
+        metrics.compute(make_trace([]), 0.1, 1.0, 1.0)
+    with pytest.raises(ValueError, match="road_height_m must be > 0, got 0"):
+        metrics.compute(make_trace([0.0]), 0, 1.0, 1.0)
+
+
+def test_trace_csv_round_trip(tmp_path):
+    trace = make_trace([0.1, 1 / 3, -2e-17], force=[1.0, 2.0, np.pi])
+    path = tmp_path / "trace.csv"
+    path.write_text(trace.to_csv())
+    assert path.read_text().splitlines()[0] == ",".join(COLUMNS)
+    assert Trace.from_csv(path).to_array().tobytes() == trace.to_array().tobytes()

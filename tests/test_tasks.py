@@ -1,0 +1,88 @@
+"""dm_control tasks: specs, observations, reward, determinism, force limit, every controller."""
+
+import dm_env
+import numpy as np
+import pytest
+
+import controllers
+import sim
+from sim.config import load_config
+from sim.episode import run_episode
+from sim.errors import UserError
+from sim.tasks import OBSERVATIONS, TASKS
+
+DEFAULT = load_config()
+SHORT = load_config(overrides=["simulation.duration_s=0.5"])
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_observations_match_their_spec_and_are_finite(task):
+    env = sim.load(task, {"config": SHORT})
+    spec = env.observation_spec()
+    assert list(spec) == list(OBSERVATIONS)
+    timestep = env.reset()
+    for _ in range(50):
+        for name, value in timestep.observation.items():
+            spec[name].validate(value)
+            assert np.all(np.isfinite(value)), name
+        timestep = env.step(np.array([500.0]))
+        assert 0.0 <= timestep.reward <= 1.0
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_episode_has_duration_over_period_steps(task):
+    env = sim.load(task, {"config": SHORT})
+    timestep, steps = env.reset(), 0
+    while not timestep.last():
+        timestep = env.step(np.zeros(1))
+        steps += 1
+    assert steps == 500
+    assert timestep.step_type == dm_env.StepType.LAST
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_action_spec_is_the_force_limit(task):
+    spec = sim.load(task, {"config": DEFAULT}).action_spec()
+    assert spec.shape == (1,) and spec.minimum[0] == -20000.0 and spec.maximum[0] == 20000.0
+    unlimited = sim.load(task, {"config": load_config("configs/paper.yaml")}).action_spec()
+    assert np.isinf(unlimited.maximum[0])
+
+
+def test_force_beyond_the_limit_is_clipped():
+    env = sim.load("step", {"config": SHORT, "record": True})
+    env.reset()
+    env.step(np.array([1e6]))
+    env.step(np.array([-1e6]))
+    np.testing.assert_array_equal(env.task.recorder.trace().F, [20000.0, -20000.0])
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_same_seed_same_episode_bit_for_bit(task):
+    first = run_episode(SHORT, "pid", task, seed=7).trace.to_array()
+    second = run_episode(SHORT, "pid", task, seed=7).trace.to_array()
+    assert first.tobytes() == second.tobytes()
+
+
+def test_unknown_task_lists_the_choices():
+    with pytest.raises(UserError, match=r"unknown task 'pothole'; choose one of: step, bump"):
+        sim.load("pothole")
+
+
+def test_body_acceleration_observation_is_the_accelerometer_without_gravity():
+    env = sim.load("bump", {"config": SHORT})
+    env.reset()
+    for _ in range(300):
+        timestep = env.step(np.array([100.0]))
+    physics = env.physics
+    body = physics.model.jnt_dofadr[physics.model.joint("body_heave").id]
+    assert timestep.observation["body_acceleration"] == pytest.approx(physics.data.qacc[body], abs=1e-9)
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.parametrize("config_name", ["configs/default.yaml", "configs/paper.yaml"])
+@pytest.mark.parametrize("name", [n for n in controllers.names() if n != "nn"])
+def test_every_controller_runs_both_tasks_without_divergence(name, task, config_name):
+    result = run_episode(load_config(config_name), name, task)
+    assert result.ok, result.message
+    assert len(result.trace) == 5000
+    assert np.all(np.isfinite(result.trace.to_array()))
