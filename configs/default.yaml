@@ -44,3 +44,26 @@ controllers:             # parameters of each registered controller
   pi:  {kp: 126143.0, ki: 167433.0}               # ki in N/(m s)
   pd:  {kp: 126143.0, kd: 283452.0}               # kd in N s/m
   pid: {kp: 126143.0, ki: 167433.0, kd: 283452.0}
+  nn:                    # the neural controller of Fig. 3 (controllers/nn.py, docs/nn.md)
+    kp: 126143.0         # N/m, the P controller beside the network (Section 4's Kp)
+    learning_rate: 0.01  # eta of the normalised step: y moves by ~eta * F_P / force_scale_n per step
+    momentum: 0.01       # mu (Table 2)
+    alpha: 0.8           # output feedback (Table 2)
+    beta: 0.8            # hidden self-feedback (Table 2)
+    n_linear: 6          # Table 2: 6 + 6 hidden neurons
+    n_nonlinear: 6
+    activation: tanh     # Table 2: hyperbolic tangent
+    iterations: 50000    # N (Table 2): on-line steps of python -m sim.train
+    update: normalised   # plain (Table 2's gradient step) | normalised (NLMS-like, stable)
+    recurrence_bound: 0.95  # keeps beta + alpha ||WH||_1 <= 0.95: a contracting recurrence
+    leakage: 1.0e-6      # per-step weight decay (sigma modification): bounded weights
+    force_scale_n: 10000.0  # F_NN = force_scale_n * y; the error is F_P / force_scale_n
+    inputs:              # sensor -> scale in SI units (the network sees value / scale)
+      suspension_deflection: 0.01
+      suspension_velocity: 0.1
+      body_velocity: 0.1
+      body_acceleration: 1.0
+    weights: null        # pretrained weights (python -m sim.train), or null: random init
+    init_seed: 0
+    init_scale: 0.1
+    learn_online: true   # Fig. 3: the network keeps learning during control

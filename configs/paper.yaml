@@ -40,3 +40,26 @@ controllers:             # parameters of each registered controller
   pi:  {kp: 126143.0, ki: 167433.0}               # ki in N/(m s)
   pd:  {kp: 126143.0, kd: 283452.0}               # kd in N s/m
   pid: {kp: 126143.0, ki: 167433.0, kd: 283452.0}
+  nn:                    # Table 2 as published, with a plain gradient step (see docs/nn.md)
+    kp: 126143.0         # N/m, the P controller beside the network (Section 4's Kp)
+    learning_rate: 0.0001  # eta (Table 2)
+    momentum: 0.01       # mu (Table 2)
+    alpha: 0.8           # Table 2
+    beta: 0.8            # Table 2
+    n_linear: 6          # Table 2: 6 + 6
+    n_nonlinear: 6
+    activation: tanh     # Table 2: HT
+    iterations: 50000    # N (Table 2)
+    update: plain        # theta += eta * e * dy/dtheta + mu * last step
+    recurrence_bound: null  # no bound
+    leakage: 0.0
+    force_scale_n: 1.0   # the network's output and its error in N, as written
+    inputs:
+      suspension_deflection: 0.01
+      suspension_velocity: 0.1
+      body_velocity: 0.1
+      body_acceleration: 1.0
+    weights: null        # on-line learning from the initial weights, as the paper describes
+    init_seed: 0
+    init_scale: 0.1
+    learn_online: true

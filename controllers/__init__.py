@@ -8,4 +8,6 @@ from controllers import passive, pid  # noqa: F401  (registration)
 from controllers.base import Controller
 from controllers.registry import controller_class, make, names, register, register_lazy
 
+register_lazy("nn", "controllers.nn:NeuralController")  # imports torch only when used
+
 __all__ = ["Controller", "controller_class", "make", "names", "register", "register_lazy"]

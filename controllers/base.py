@@ -14,6 +14,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
+import types
 import typing
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -79,6 +80,14 @@ class Controller(abc.ABC):
                 raise ConfigError(f"{where}.{key}: unknown key; allowed: {allowed}")
         for key, value in data.items():
             kind = hints[key]
+            if typing.get_origin(kind) in (typing.Union, types.UnionType) and type(None) in typing.get_args(kind):
+                if value is None:
+                    continue
+                kind = next(a for a in typing.get_args(kind) if a is not type(None))
+            if kind is str and not isinstance(value, str):
+                raise ConfigError(f"{where}.{key}: {value!r} must be a string")
+            if kind is bool and not isinstance(value, bool):
+                raise ConfigError(f"{where}.{key}: {value!r} must be true or false")
             if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))
                                   or not math.isfinite(value)):
                 raise ConfigError(f"{where}.{key}: {value!r} must be a finite number")

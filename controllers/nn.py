@@ -1,0 +1,227 @@
+"""The proposed neural controller of Fig. 3: a P controller and a recurrent hybrid network, F = F_P + F_NN.
+
+The reference is R = 0, so the P controller gives F_P = Kp (0 - (Y1 - Y2)).
+The network (Eqs. 3-5, ``controllers.recurrent_hybrid``) sees sensor signals
+only and adds F_NN = force_scale_n * y. It learns on line, every control
+period, by feedback-error learning (Kawato 1987): the P controller's output is
+the network's error signal, e = F_P / force_scale_n, and the weights move
+along e * dy/dtheta, so that the network takes over what the feedback has to
+correct and F_P shrinks as it learns the inverse dynamics. dy/dtheta is exact
+through the recurrence (real-time recurrent learning, ``controllers.rtrl``).
+
+Two update rules (``update``): ``plain`` is the gradient step of Table 2,
+theta += eta e dy/dtheta + mu (last step); ``normalised`` divides the step by
+|dy/dtheta|^2, so that y moves by about eta e per step whatever the size of the
+gradient. ``recurrence_bound`` rho keeps beta + alpha ||WH||_1 <= rho < 1, so
+the network's recurrence is a contraction and its state stays bounded for
+bounded inputs; ``leakage`` pulls the weights towards zero (sigma
+modification), so that they cannot drift without bound under persistent
+excitation. See docs/nn.md.
+
+``reset()`` restores the loaded weights and zeroes the network state, so that
+every episode starts from the same weights; ``reset_state()`` keeps what was
+learnt (training carries the weights from episode to episode).
+Observations must be scalars (one bus).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from controllers import recurrent_hybrid as rh
+from controllers.base import Controller
+from controllers.rtrl import RTRLKernel
+from sim.errors import ConfigError
+
+PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
+# The sensor signals of sim.tasks.OBSERVATIONS (a test checks they match).
+SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
+           "body_velocity", "wheel_acceleration", "wheel_velocity")
+UPDATES = ("plain", "normalised")
+ACTIVATIONS = ("tanh",)
+
+
+@dataclasses.dataclass(frozen=True)
+class NeuralParams:
+    """Parameters of ``controllers.nn`` (Table 2 names in brackets).
+
+    Attributes:
+        kp: gain of the P controller of Fig. 3, N/m.
+        learning_rate: learning term (eta).
+        momentum: momentum term (mu).
+        alpha: output-feedback gain of Eqs. (3)-(4) (alpha).
+        beta: hidden self-feedback gain (beta).
+        n_linear: linear hidden neurons (n, first part).
+        n_nonlinear: non-linear hidden neurons (n, second part).
+        activation: activation of the non-linear neurons (AF): tanh.
+        iterations: on-line training steps of ``sim.train`` (N).
+        update: plain | normalised (see the module text).
+        recurrence_bound: rho < 1 bounding beta + alpha ||WH||_1, or null for none.
+        leakage: per-step weight decay (sigma modification), >= 0.
+        force_scale_n: the network's unit of force, N: F_NN = force_scale_n * y.
+        inputs: sensor name -> its scale (SI units); the network sees value / scale.
+        weights: weights file, or null to start from ``init_seed``/``init_scale``.
+            A relative path is looked up from the working folder, then from the project.
+        init_seed: seed of the initial weights when ``weights`` is null.
+        init_scale: initial weights are uniform in [-init_scale, init_scale].
+        learn_online: keep learning during control (Fig. 3); false freezes the weights.
+    """
+
+    kp: float
+    learning_rate: float
+    momentum: float
+    alpha: float
+    beta: float
+    n_linear: int
+    n_nonlinear: int
+    activation: str
+    iterations: int
+    update: str
+    recurrence_bound: float | None
+    leakage: float
+    force_scale_n: float
+    inputs: Mapping[str, float]
+    weights: str | None = None
+    init_seed: int = 0
+    init_scale: float = 0.1
+    learn_online: bool = True
+
+    def __post_init__(self):
+        def bad(key, value, problem):
+            return ValueError(f"{key}: {value!r} {problem}")
+
+        for key in ("kp", "learning_rate", "momentum", "leakage", "init_scale"):
+            if getattr(self, key) < 0:
+                raise bad(key, getattr(self, key), "must be >= 0")
+        if not 0 <= self.momentum < 1:
+            raise bad("momentum", self.momentum, "must be in [0, 1)")
+        if not 0 <= self.leakage < 1:
+            raise bad("leakage", self.leakage, "must be in [0, 1)")
+        for key in ("n_linear", "n_nonlinear", "iterations"):
+            if getattr(self, key) < 1:
+                raise bad(key, getattr(self, key), "must be >= 1")
+        if self.force_scale_n <= 0:
+            raise bad("force_scale_n", self.force_scale_n, "must be > 0")
+        if self.activation not in ACTIVATIONS:
+            raise bad("activation", self.activation, f"must be one of {', '.join(ACTIVATIONS)}")
+        if self.update not in UPDATES:
+            raise bad("update", self.update, f"must be one of {', '.join(UPDATES)}")
+        if self.recurrence_bound is not None and not self.beta < self.recurrence_bound < 1:
+            raise bad("recurrence_bound", self.recurrence_bound, f"must be in (beta={self.beta!r}, 1) or null")
+        if self.alpha == 0 and self.recurrence_bound is not None:
+            raise bad("recurrence_bound", self.recurrence_bound, "needs alpha != 0 (with alpha = 0 set it null)")
+        if not isinstance(self.inputs, Mapping) or not self.inputs:
+            raise bad("inputs", self.inputs, "must map sensor names to scales, e.g. {suspension_deflection: 0.01}")
+        for name, scale in self.inputs.items():
+            if name not in SENSORS:
+                raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(SENSORS)}")
+            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
+                raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
+        object.__setattr__(self, "inputs", {name: float(scale) for name, scale in self.inputs.items()})
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def resolve_weights_path(path: str) -> pathlib.Path:
+    """A relative path is taken from the working folder if it exists there, else from the project."""
+    given = pathlib.Path(path)
+    if given.is_absolute() or given.exists():
+        return given
+    shipped = PROJECT_ROOT / given
+    return shipped if shipped.exists() else given
+
+
+class NeuralController(Controller):
+    """F = F_P + F_NN of Fig. 3, learning on line; see the module text.
+
+    After each call ``components`` holds (F_P, F_NN) in N.
+
+    Raises:
+        ConfigError: the weights file is missing, corrupt, or does not fit the configured network.
+    """
+
+    Params = NeuralParams
+
+    def __init__(self, params: NeuralParams, control_period_s: float, force_limit_n: float | None = None):
+        super().__init__(params, control_period_s, force_limit_n)
+        self.input_names = tuple(params.inputs)
+        self._inverse_scales = np.array([1.0 / params.inputs[n] for n in self.input_names])
+        self.sizes = rh.Sizes(len(self.input_names), params.n_linear, params.n_nonlinear)
+        self.network = rh.RecurrentHybrid(self.sizes, params.alpha, params.beta)
+        self.weights_path = None
+        if params.weights is None:
+            rh.initialise(self.network, params.init_seed, params.init_scale)
+        else:
+            self.weights_path = resolve_weights_path(params.weights)
+            self._load(self.weights_path)
+        self._initial_theta = rh.flat_weights(self.network)
+        self.kernel = RTRLKernel(self.sizes.n_inputs, params.n_linear, params.n_nonlinear,
+                                 params.alpha, params.beta, self._initial_theta)
+        self._u = np.zeros(self.sizes.n_inputs)
+        self._learn_args = (params.learning_rate, params.momentum, params.update == "normalised",
+                            params.leakage, params.recurrence_bound)
+        self.reset()
+
+    def _load(self, path: pathlib.Path) -> None:
+        try:
+            document = rh.load_weights(path)
+        except rh.WeightsError as error:
+            raise ConfigError(str(error)) from None
+        if list(document.get("inputs", [])) != list(self.input_names):
+            raise ConfigError(f"{path}: weights were trained on inputs {document.get('inputs')!r}, "
+                              f"controllers.nn.inputs is {list(self.input_names)!r}")
+        for key, wanted in (("alpha", self.params.alpha), ("beta", self.params.beta)):
+            if document.get(key) != wanted:
+                raise ConfigError(f"{path}: weights were trained with {key}={document.get(key)!r}, "
+                                  f"controllers.nn.{key} is {wanted!r}")
+        for name, shape in self.sizes.shapes().items():
+            found = tuple(document["weights"][name].shape)
+            if found != shape:
+                raise ConfigError(f"{path}: {name} has shape {found}, controllers.nn wants {shape} "
+                                  f"({self.sizes.n_inputs} inputs, n_linear={self.sizes.n_linear}, "
+                                  f"n_nonlinear={self.sizes.n_nonlinear})")
+        with rh.torch.no_grad():
+            for name in rh.WEIGHT_NAMES:
+                getattr(self.network, name).copy_(document["weights"][name].to(rh.torch.float64))
+
+    # -- the control loop ---------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the loaded (or initial) weights, with the network at rest."""
+        self.kernel.theta[:] = self._initial_theta
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        """The network at rest, keeping the weights learnt so far."""
+        self.kernel.reset_state()
+        self.components = (0.0, 0.0)
+
+    def __call__(self, observation):
+        u = self._u
+        for i, name in enumerate(self.input_names):
+            u[i] = observation[name]
+        u *= self._inverse_scales
+        force_p = -self.params.kp * float(observation["suspension_deflection"])  # R = 0
+        kernel = self.kernel
+        force_nn = self.params.force_scale_n * kernel.forward(u)
+        if self.params.learn_online:
+            kernel.learn(force_p / self.params.force_scale_n, *self._learn_args)
+        self.components = (force_p, force_nn)
+        return self.clip(force_p + force_nn)
+
+    # -- weights ------------------------------------------------------------------------
+    def learnt_network(self) -> rh.RecurrentHybrid:
+        """The torch network with the weights learnt so far."""
+        network = rh.RecurrentHybrid(self.sizes, self.params.alpha, self.params.beta)
+        rh.set_flat_weights(network, self.kernel.theta)
+        return network
+
+    def save(self, path, config: dict, training: dict) -> None:
+        """Writes the weights learnt so far, with the config and the training that made them."""
+        rh.save_weights(path, self.learnt_network(), self.input_names, config, training)
