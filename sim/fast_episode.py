@@ -1,0 +1,209 @@
+"""A lean episode loop: the same Physics and Task as ``sim.episode.run_episode``, without the overhead.
+
+``run_episode`` steps a dm_control ``Environment``, which costs about 140 us
+per control step around a 6 us physics step: the reward and ``TimeStep`` of
+every step, dm_control's named indexing in each sensor read, and the road
+profile evaluated nine times per step. This loop builds the same environment
+(``sim.tasks.load``), resets it the same way, and then does exactly what
+``Environment.step`` -> ``QuarterBusTask.before_step`` -> ``Physics.step`` do,
+in the same order and with the same floating-point operations, on the raw
+MuJoCo arrays: the road plate is driven by ``_drive_road`` (the arithmetic of
+``Physics.drive_road``), the road profile is evaluated once for the whole
+episode (numpy's vectorised and scalar results are bitwise equal; a time off
+the grid falls back to the scalar call), and observations and trace rows read
+the same sensor and state entries as the accessors. The reward is not
+computed: nothing depends on it. A test checks that the traces are bit for
+bit those of ``run_episode``.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+
+import mujoco
+import numpy as np
+from dm_control.rl.control import PhysicsError
+
+from controllers.base import Controller
+from models import quarter_bus as qb
+from sim import metrics as metrics_module
+from sim.config import Config
+from sim.episode import EpisodeResult, build_controller
+from sim.errors import DivergenceError
+from sim.roads import Road
+from sim.tasks import OBSERVATIONS, load
+from sim.trace import COLUMNS, Trace
+
+
+class _TabulatedRoad:
+    """W(t), W'(t) of ``road`` looked up on the episode's time grid, computed there in one go."""
+
+    def __init__(self, road: Road, times: np.ndarray):
+        keys = times.tolist()
+        self._road = road
+        self._height = dict(zip(keys, np.asarray(road.height(times), dtype=float).tolist()))
+        self._rate = dict(zip(keys, np.asarray(road.rate(times), dtype=float).tolist()))
+
+    def height(self, t: float) -> float:
+        value = self._height.get(t)
+        return float(self._road.height(t)) if value is None else value
+
+    def rate(self, t: float) -> float:
+        value = self._rate.get(t)
+        return float(self._road.rate(t)) if value is None else value
+
+
+class _Loop:
+    """Raw-array views of one environment's physics, and the step of ``Environment.step``."""
+
+    def __init__(self, env, record: bool, steps: int):
+        physics = env.physics
+        self.model = model = physics.model.ptr
+        self.data = data = physics.data.ptr
+        self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
+        self.force_limit = env.task.force_limit_n
+        self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
+        joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
+        self.road_dof, self.wheel_dof, self.body_dof = joint(qb.ROAD_JOINT), joint(qb.WHEEL_JOINT), joint(qb.BODY_JOINT)
+        tyre = model.tendon(qb.TYRE_TENDON).id
+        self.tyre_spring_length = model.tendon_lengthspring[tyre, 0]
+        self.tyre_stiffness = model.tendon_stiffness[tyre]
+        self.tyre_damping = model.tendon_damping[tyre]
+        road_actuator = model.actuator(qb.ROAD_DRIVE)
+        self.road_actuator = road_actuator.id
+        self.road_mass = float(road_actuator.gear[0])
+        self.force_actuator = model.actuator(qb.ACTIVE_FORCE).id
+        sensor = lambda name: int(model.sensor_adr[model.sensor(name).id])  # noqa: E731
+        self.deflection_adr = sensor("suspension_deflection")
+        self.deflection_rate_adr = sensor("suspension_velocity")
+        self.body_acc_adr = sensor("body_accelerometer") + 2
+        self.wheel_acc_adr = sensor("wheel_accelerometer") + 2
+        self.gravity = -float(model.opt.gravity[2])
+        self.timestep = model.opt.timestep
+        # Every physics-step start time of the episode (and one step beyond), accumulated
+        # as MuJoCo accumulates data.time.
+        times = [float(data.time)]
+        for _ in range(steps * self.n_sub_steps + 1):
+            times.append(times[-1] + self.timestep)
+        grid = np.array(times)
+        self.road = _TabulatedRoad(env.task.road, np.concatenate([grid, grid + self.timestep]))
+        self.table = np.full((steps, len(COLUMNS)), np.nan) if record else None
+        self.rows = 0
+        self.warnings = data.warning
+        self.warnings_before = int(self.warnings.number.sum())
+
+    def drive_road(self) -> None:
+        """``Physics.drive_road`` on the raw arrays: the same operations in the same order."""
+        h = self.timestep
+        t = self.data.time
+        road = self.road
+        height, rate = road.height(t), road.rate(t)
+        qpos, qvel = self.qpos, self.qvel
+        qpos[self.road_dof] = height
+        qvel[self.road_dof] = rate
+        acceleration = 2.0 * (road.height(t + h) - height - rate * h) / (h * h)
+        stretch = (qpos[self.wheel_dof] - height) - self.tyre_spring_length
+        tyre_force = -self.tyre_stiffness * stretch - self.tyre_damping * (qvel[self.wheel_dof] - rate)
+        self.ctrl[self.road_actuator] = acceleration + tyre_force / self.road_mass
+
+    def observation(self) -> collections.OrderedDict:
+        """``QuarterBusTask.get_observation``: the same entries, in the same order."""
+        s, qvel, g = self.sensordata, self.qvel, self.gravity
+        values = (s[self.deflection_adr], s[self.deflection_rate_adr], s[self.body_acc_adr] - g,
+                  qvel[self.body_dof], s[self.wheel_acc_adr] - g, qvel[self.wheel_dof])
+        return collections.OrderedDict(
+            (name, np.array(float(v), dtype=np.float64)) for name, v in zip(OBSERVATIONS, values))
+
+    def step(self, action) -> None:
+        """``QuarterBusTask.before_step`` then ``Physics.step(n_sub_steps)``."""
+        model, data = self.model, self.data
+        force = float(np.asarray(action, dtype=float).reshape(-1)[0])
+        if not np.isfinite(force):
+            raise DivergenceError(f"controller returned a non-finite force {force!r} at t={data.time:.4f} s")
+        if self.force_limit is not None:
+            force = min(max(force, -self.force_limit), self.force_limit)
+        self.ctrl[self.force_actuator] = force
+        if self.table is not None:
+            self.drive_road()
+            mujoco.mj_forward(model, data)
+            self._check_warnings()
+            self._record(force)
+        for _ in range(self.n_sub_steps):
+            self.drive_road()
+            mujoco.mj_step(model, data)
+        self.drive_road()
+        mujoco.mj_forward(model, data)
+        self._check_warnings()
+
+    def _record(self, force: float) -> None:
+        qpos, qvel = self.qpos, self.qvel
+        if self.rows == len(self.table):
+            self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
+        self.table[self.rows] = (
+            self.data.time, qpos[self.road_dof], qvel[self.road_dof], qpos[self.body_dof], qvel[self.body_dof],
+            qpos[self.wheel_dof], qvel[self.wheel_dof], force, self.sensordata[self.body_acc_adr] - self.gravity,
+        )
+        self.rows += 1
+
+    def _check_warnings(self) -> None:
+        """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
+        total = int(self.warnings.number.sum())
+        if total > self.warnings_before:
+            names = [name for name, stat in zip(mujoco.mjtWarning.__members__, self.warnings) if stat.number]
+            raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
+
+    def trace(self) -> Trace:
+        rows = self.table[: self.rows]
+        return Trace(**{name: rows[:, i].copy() for i, name in enumerate(COLUMNS)})
+
+
+def run_fast_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
+                     seed: int | None = None, road_profile: Road | None = None,
+                     record: bool = True) -> EpisodeResult:
+    """Runs one episode as ``sim.episode.run_episode`` does, with the same result, faster.
+
+    Args:
+        config, controller, road, seed: as ``run_episode``.
+        road_profile: a road that replaces the task's configured one (training uses random roads).
+        record: keep the trace and compute the metrics; False runs the loop alone
+            (the result then has an empty trace and no metrics).
+
+    Returns:
+        The episode's result, with the same trace, metrics and status as ``run_episode``.
+    """
+    road = road or config.run.road
+    seed = config.run.seed if seed is None else seed
+    if controller is None or isinstance(controller, str):
+        name = controller or config.run.controller
+        controller = build_controller(config, name)
+    else:
+        name = getattr(controller, "name", type(controller).__name__)
+    env = load(road, {"config": config, "random": seed, "record": True})
+    if road_profile is not None:
+        env.task.road = road_profile
+    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
+    controller.reset()
+    status, message = "ok", ""
+    started = time.perf_counter()
+    observation = env.reset().observation
+    loop = _Loop(env, record, steps)
+    try:
+        for _ in range(steps):
+            loop.step(controller(observation))
+            observation = loop.observation()
+    except (PhysicsError, DivergenceError, FloatingPointError) as error:
+        status = "failed"
+        message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
+    wall = time.perf_counter() - started
+    trace = loop.trace() if record else Trace(*(np.zeros(0) for _ in COLUMNS))
+    result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
+    if result.ok and record:
+        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2)
+        if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
+            result.status, result.message = "failed", "diverged: the trace holds non-finite values"
+        else:
+            result.metrics = values
+    elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
+        result.status, result.message = "failed", "diverged: the state holds non-finite values"
+    return result
