@@ -35,61 +35,63 @@ class Physics(dm_mujoco.Physics):
         return self._road
 
     # -- state --------------------------------------------------------------------------
+    # Accessors read cached addresses: named indexing costs microseconds a call,
+    # as much as a whole physics step of this model.
     def body_displacement(self) -> float:
         """Y1, m."""
-        return float(self.named.data.qpos[qb.BODY_JOINT][0])
+        return float(self.data.qpos[self._body_dof])
 
     def body_velocity(self) -> float:
         """Y1', m/s."""
-        return float(self.named.data.qvel[qb.BODY_JOINT][0])
+        return float(self.data.qvel[self._body_dof])
 
     def wheel_displacement(self) -> float:
         """Y2, m."""
-        return float(self.named.data.qpos[qb.WHEEL_JOINT][0])
+        return float(self.data.qpos[self._wheel_dof])
 
     def wheel_velocity(self) -> float:
         """Y2', m/s."""
-        return float(self.named.data.qvel[qb.WHEEL_JOINT][0])
+        return float(self.data.qvel[self._wheel_dof])
 
     def road_height(self) -> float:
         """W, m."""
-        return float(self.named.data.qpos[qb.ROAD_JOINT][0])
+        return float(self.data.qpos[self._road_dof])
 
     def road_rate(self) -> float:
         """W', m/s."""
-        return float(self.named.data.qvel[qb.ROAD_JOINT][0])
+        return float(self.data.qvel[self._road_dof])
 
     # -- sensors ------------------------------------------------------------------------
+    def _sensor(self, name: str, axis: int = 0) -> float:
+        return float(self.data.sensordata[self._sensor_adr[name] + axis])
+
     def suspension_deflection(self) -> float:
         """Y1 - Y2, m (the paper's output)."""
-        return float(self.named.data.sensordata["suspension_deflection"][0])
+        return self._sensor("suspension_deflection")
 
     def suspension_velocity(self) -> float:
         """Y1' - Y2', m/s."""
-        return float(self.named.data.sensordata["suspension_velocity"][0])
+        return self._sensor("suspension_velocity")
 
     def tyre_deflection(self) -> float:
         """Y2 - W, m (positive when the tyre is less compressed than at rest)."""
-        return float(self.named.data.sensordata["tyre_deflection"][0])
-
-    def _gravity(self) -> float:
-        return -float(self.model.opt.gravity[2])
+        return self._sensor("tyre_deflection")
 
     def body_acceleration(self) -> float:
         """Y1'', m/s^2: the body accelerometer with gravity taken out."""
-        return float(self.named.data.sensordata["body_accelerometer"][2]) - self._gravity()
+        return self._sensor("body_accelerometer", 2) - self._gravity
 
     def wheel_acceleration(self) -> float:
         """Y2'', m/s^2: the wheel accelerometer with gravity taken out."""
-        return float(self.named.data.sensordata["wheel_accelerometer"][2]) - self._gravity()
+        return self._sensor("wheel_accelerometer", 2) - self._gravity
 
     def active_force(self) -> float:
         """F, N: the force the actuator applies now."""
-        return float(self.named.data.ctrl[qb.ACTIVE_FORCE][0])
+        return float(self.data.ctrl[self._force_actuator])
 
     # -- actuation ----------------------------------------------------------------------
     def set_active_force(self, force_n: float) -> None:
-        self.named.data.ctrl[qb.ACTIVE_FORCE] = force_n
+        self.data.ctrl[self._force_actuator] = force_n
 
     def drive_road(self) -> None:
         """Puts the road plate on the profile at the current time (see the class text)."""
@@ -99,11 +101,11 @@ class Physics(dm_mujoco.Physics):
         model, data = self.model, self.data
         h = model.opt.timestep
         t = data.time
-        height, rate = road.height(t), road.rate(t)
+        height, rate = road.at(t)
         road_joint = self._road_dof
         data.qpos[road_joint] = height
         data.qvel[road_joint] = rate
-        acceleration = 2.0 * (road.height(t + h) - height - rate * h) / (h * h)
+        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
         # Cancel the tyre's reaction on the plate: the tyre tendon L = Y2 - W carries
         # f = -k2 (L - L0) - c2 L', which acts on the plate as -f (its coefficient).
         tyre = self._tyre_tendon
@@ -115,8 +117,15 @@ class Physics(dm_mujoco.Physics):
 
     def _cache_ids(self) -> None:
         model = self.model
-        self._road_dof = model.jnt_dofadr[model.joint(qb.ROAD_JOINT).id]
-        self._wheel_dof = model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id]
+        self._road_dof = int(model.jnt_dofadr[model.joint(qb.ROAD_JOINT).id])
+        self._wheel_dof = int(model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id])
+        self._body_dof = int(model.jnt_dofadr[model.joint(qb.BODY_JOINT).id])
+        for joint in (qb.ROAD_JOINT, qb.WHEEL_JOINT, qb.BODY_JOINT):  # qpos and qvel share indices
+            if model.jnt_qposadr[model.joint(joint).id] != model.jnt_dofadr[model.joint(joint).id]:
+                raise ValueError(f"joint {joint} must have equal qpos and qvel addresses")
+        self._sensor_adr = {model.sensor(i).name: int(model.sensor_adr[i]) for i in range(model.nsensor)}
+        self._force_actuator = model.actuator(qb.ACTIVE_FORCE).id
+        self._gravity = -float(model.opt.gravity[2])
         self._tyre_tendon = model.tendon(qb.TYRE_TENDON).id
         road_actuator = model.actuator(qb.ROAD_DRIVE)
         self._road_actuator = road_actuator.id

@@ -30,6 +30,10 @@ class Road(abc.ABC):
     def rate(self, t):
         """W'(t), m/s."""
 
+    def at(self, t: float) -> tuple[float, float]:
+        """(W(t), W'(t)) for one time: the simulator's per-step call, kept cheap."""
+        return float(self.height(t)), float(self.rate(t))
+
 
 def _cosine_ramp(s):
     """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s."""
@@ -63,6 +67,15 @@ class StepRoad(Road):
     def rate(self, t):
         _, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
         return (self.step_height_m * slope / self.rise_time_s)[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        s = (t - self.start_s) / self.rise_time_s
+        if s <= 0.0:
+            return 0.0, 0.0
+        if s >= 1.0:
+            return self.step_height_m, 0.0
+        return (0.5 * self.step_height_m * (1.0 - math.cos(math.pi * s)),
+                0.5 * math.pi * self.step_height_m * math.sin(math.pi * s) / self.rise_time_s)
 
 
 @dataclass(frozen=True)
@@ -101,3 +114,10 @@ class BumpRoad(Road):
         s, inside = self._phase(t)
         slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
         return np.where(inside, slope, 0.0)[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        s = (t * self.speed_m_s - self.start_m) / self.length_m
+        if not 0.0 < s < 1.0:
+            return 0.0, 0.0
+        return (0.5 * self.bump_height_m * (1.0 - math.cos(2 * math.pi * s)),
+                math.pi * self.bump_height_m * math.sin(2 * math.pi * s) / self.duration_s)

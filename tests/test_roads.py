@@ -1,0 +1,48 @@
+"""Road profiles: exact rates, shapes, and the scalar fast path agreeing with the arrays."""
+
+import numpy as np
+import pytest
+
+from sim.roads import BumpRoad, StepRoad
+
+ROADS = {
+    "step": StepRoad(step_height_m=0.1, rise_time_s=0.02, start_s=0.1),
+    "pothole": StepRoad(step_height_m=-0.05, rise_time_s=0.01),
+    "bump": BumpRoad(bump_height_m=0.08, length_m=3.0, speed_m_s=10.0, start_m=2.0),
+}
+
+
+@pytest.mark.parametrize("name", list(ROADS))
+def test_rate_is_the_derivative_of_height(name):
+    road = ROADS[name]
+    t = np.linspace(0.0, 1.0, 20001)
+    h = 1e-7
+    numeric = (road.height(t + h) - road.height(t - h)) / (2 * h)
+    # The second derivative jumps at the ends of a rise: allow h |W''| there.
+    np.testing.assert_allclose(road.rate(t), numeric, atol=1e-4 * np.max(np.abs(numeric)))
+
+
+@pytest.mark.parametrize("name", list(ROADS))
+def test_scalar_path_equals_the_array_path(name):
+    road = ROADS[name]
+    for t in np.linspace(-0.1, 1.0, 2201):
+        height, rate = road.at(float(t))
+        assert height == pytest.approx(float(road.height(t)), rel=1e-14, abs=1e-17)
+        assert rate == pytest.approx(float(road.rate(t)), rel=1e-14, abs=1e-15)
+
+
+def test_step_rises_by_its_height_over_the_rise_time():
+    road = ROADS["step"]
+    assert road.height(0.1) == 0.0 and road.height(0.12) == pytest.approx(0.1)
+    assert road.height(0.11) == pytest.approx(0.05)
+    assert road.rate(0.11) == pytest.approx(0.5 * np.pi * 0.1 / 0.02)
+    assert road.height_m == 0.1 and ROADS["pothole"].height_m == 0.05
+
+
+def test_bump_is_crossed_at_speed():
+    road = ROADS["bump"]
+    start, duration = 2.0 / 10.0, 3.0 / 10.0
+    assert road.duration_s == pytest.approx(duration)
+    assert road.height(start) == 0.0 and road.height(start + duration) == pytest.approx(0.0, abs=1e-15)
+    assert road.height(start + duration / 2) == pytest.approx(0.08)
+    assert road.rate(start + duration / 4) == pytest.approx(np.pi * 0.08 / duration)
