@@ -119,11 +119,13 @@ class Config:
     roads: RoadsConfig
     controllers: Mapping[str, Mapping[str, Any]]
     source: str = field(default="<defaults>", compare=False)
+    overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set options applied
 
     def to_dict(self) -> dict[str, Any]:
         """Returns the config as plain data, as YAML would hold it."""
         data = dataclasses.asdict(self)
         data.pop("source")
+        data.pop("overrides")
         return data
 
     def replace(self, **changes: Any) -> "Config":
@@ -192,7 +194,7 @@ def _copy_free_form(value: Any, key: str, source: str) -> Any:
 
 def _build(cls: type, data: Mapping[str, Any], prefix: str, source: str) -> Any:
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "source"}
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in ("source", "overrides")}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
@@ -289,17 +291,21 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
         keys, value = parse_set_option(text)
         data = _merge(data, _nest(keys, value), "", f"--set {text}")
     try:
-        return dataclasses.replace(from_mapping(data, "--set"), source=source)
+        config = from_mapping(data, "--set")
     except ConfigError as error:
-        raise _blame_option(error, overrides, source) from None
+        raise blame_option(error, overrides, source) from None
+    return dataclasses.replace(config, source=source, overrides=tuple(overrides))
 
 
-def _blame_option(error: ConfigError, overrides: list[str], source: str) -> ConfigError:
-    """Names the --set option whose key the error is about (the last one, if set twice)."""
+def blame_option(error: ConfigError, overrides, source: str) -> ConfigError:
+    """Names the --set option whose key the error is about (the last one, if set twice),
+    else the file, for an error message that starts with the dotted key."""
     message = str(error).removeprefix("--set: ")
     for text in reversed(overrides):
         if message.startswith(text.partition("=")[0] + ":"):
             return ConfigError(f"--set {text}: {message}")
+    if not overrides:
+        return ConfigError(f"{source}: {message}")
     return ConfigError(f"{source} with --set {' '.join(overrides)}: {message}")
 
 

@@ -12,8 +12,8 @@ from dm_control.rl.control import PhysicsError
 import controllers
 from controllers.base import Controller
 from sim import metrics as metrics_module
-from sim.config import Config
-from sim.errors import DivergenceError
+from sim.config import Config, blame_option
+from sim.errors import ConfigError, DivergenceError
 from sim.tasks import load
 from sim.trace import Trace
 
@@ -48,13 +48,11 @@ class EpisodeResult:
 def build_controller(config: Config, name: str) -> Controller:
     """Builds controller ``name`` from ``config`` (its parameters, period and force limit)."""
     controllers.controller_class(name)  # unknown names fail here with the list of choices
-    return controllers.make(
-        name,
-        config.simulation.control_period_s,
-        config.controllers.get(name),
-        config.actuator.force_limit_n,
-        where=f"{config.source}: controllers.{name}",
-    )
+    try:
+        return controllers.make(name, config.simulation.control_period_s, config.controllers.get(name),
+                                config.actuator.force_limit_n, where=f"controllers.{name}")
+    except ConfigError as error:
+        raise blame_option(error, config.overrides, config.source) from None
 
 
 def run_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,

@@ -63,6 +63,8 @@ def test_plant_override_changes_the_physics(tmp_path):
     (["--set", "simulation.timestep_s=0"], r"simulation.timestep_s: 0.0 must be > 0"),
     (["--set", "plant.wheels=4"], r"plant.wheels: unknown key; allowed: m1, m2, k1, k2, c1, c2"),
     (["--set", "controllers.pid.kp=fast"], r"controllers.pid.kp: 'fast' must be a finite number"),
+    (["--set", "controllers.pid.kp=-1"], r"^[^:]+: error: --set controllers.pid.kp=-1: controllers.pid.kp: -1.0 must be >= 0"),
+    (["--set", "controllers.pd.ki=1"], r"--set controllers.pd.ki=1: controllers.pd.ki: unknown key; allowed: kp, kd"),
     (["--config", "no/such.yaml"], r"no/such.yaml: cannot read config"),
     (["--plugin", "no_such_module_xyz"], r"--plugin 'no_such_module_xyz': cannot import"),
     (["--seed", "-1"], r"run.seed: -1 must be >= 0"),
@@ -89,6 +91,9 @@ def test_a_bad_config_file_is_named(tmp_path, capsys):
     path.write_text("plant:\n  m2: -320\n")
     assert run.main(["--config", str(path), "--out", str(tmp_path / "o")]) == 2
     assert f"{path}: plant.m2: -320.0 must be > 0" in capsys.readouterr().err
+    path.write_text("controllers:\n  pid: {kp: 1.0, ki: 1.0, kd: 1.0, kf: 2.0}\n")
+    assert run.main(["--config", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert f"{path}: controllers.pid.kf: unknown key; allowed: kp, ki, kd, setpoint_m" in capsys.readouterr().err
 
 
 def test_diverging_run_is_reported_failed_never_as_a_result(tmp_path, capsys):
