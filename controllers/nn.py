@@ -197,6 +197,10 @@ class NeuralController(Controller):
         self.kernel.theta[:] = self._initial_theta
         self.reset_state()
 
+    def keep_learnt(self) -> None:
+        """Makes the weights learnt so far the ones ``reset()`` returns to (training)."""
+        self._initial_theta = self.kernel.theta.copy()
+
     def reset_state(self) -> None:
         """The network at rest, keeping the weights learnt so far."""
         self.kernel.reset_state()

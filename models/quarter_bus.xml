@@ -32,6 +32,11 @@
     <material name="rubber" rgba="0.08 0.08 0.08 1"/>
     <material name="hub" rgba="0.6 0.6 0.62 1"/>
     <material name="asphalt" rgba="0.25 0.25 0.27 1"/>
+    <!-- Drawing only (no mass, no contact): strut parts and windows. -->
+    <material name="steel" rgba="0.55 0.57 0.6 1" specular="0.6" shininess="0.6"/>
+    <material name="chrome" rgba="0.85 0.86 0.88 1" specular="0.9" shininess="0.9"/>
+    <material name="damper_body" rgba="0.15 0.2 0.3 1" specular="0.4"/>
+    <material name="glass" rgba="0.12 0.18 0.25 1" specular="0.8" shininess="0.8"/>
   </asset>
 
   <worldbody>
@@ -58,6 +63,16 @@
       <site name="wheel_imu" pos="0 0 0" size="0.03"/>
       <site name="tyre_contact" pos="0 0 -0.5" size="0.03"/>
       <site name="suspension_lower" pos="0 0 0.25" size="0.03"/>
+      <!-- Drawing only: the strut stands in front of the tyre (-y, towards the side
+           camera), spring k1 behind x < 0 and damper c1 at x > 0, on an axle beam. -->
+      <geom name="axle_stub" class="visual" type="cylinder" size="0.05"
+            fromto="0 -0.16 0  0 -0.33 0" material="steel"/>
+      <geom name="axle_beam" class="visual" type="box" size="0.3 0.03 0.035"
+            pos="0 -0.33 0" material="steel"/>
+      <geom name="damper_tube" class="visual" type="cylinder" size="0.055"
+            fromto="0.2 -0.33 0.03  0.2 -0.33 0.45" material="damper_body"/>
+      <site name="spring_lower" pos="-0.2 -0.33 0.035" size="0.02" group="4"/>
+      <site name="damper_lower" pos="0.2 -0.33 0.035" size="0.02" group="4"/>
     </body>
 
     <!-- Bus body (sprung) mass m1 = 2500 kg (Table 1), a quarter of the bus. -->
@@ -68,6 +83,16 @@
             material="body_paint"/>
       <site name="body_imu" pos="0 0 0" size="0.03"/>
       <site name="suspension_upper" pos="0 0 -0.35" size="0.03"/>
+      <!-- Drawing only: windows, the strut's upper mount and the damper rod, which
+           slides into the tube on the wheel as the suspension deflects. -->
+      <geom name="window_band" class="visual" type="box" size="1.05 0.005 0.13"
+            pos="0 -0.5 0.12" material="glass"/>
+      <geom name="strut_mount" class="visual" type="box" size="0.3 0.04 0.025"
+            pos="0 -0.33 -0.375" material="steel"/>
+      <geom name="damper_rod" class="visual" type="cylinder" size="0.022"
+            fromto="0.2 -0.33 -0.4  0.2 -0.33 -0.95" material="chrome"/>
+      <site name="spring_upper" pos="-0.2 -0.33 -0.4" size="0.02" group="4"/>
+      <site name="damper_upper" pos="0.2 -0.33 -0.4" size="0.02" group="4"/>
     </body>
   </worldbody>
 
