@@ -64,7 +64,7 @@ def test_plant_override_changes_the_physics(tmp_path):
     (["--set", "plant.wheels=4"], r"plant.wheels: unknown key; allowed: m1, m2, k1, k2, c1, c2"),
     (["--set", "controllers.pid.kp=fast"], r"controllers.pid.kp: 'fast' must be a finite number"),
     (["--set", "controllers.pid.kp=-1"], r"^[^:]+: error: --set controllers.pid.kp=-1: controllers.pid.kp: -1.0 must be >= 0"),
-    (["--set", "controllers.pd.ki=1"], r"--set controllers.pd.ki=1: controllers.pd.ki: unknown key; allowed: kp, kd, setpoint_m"),
+    (["--ctrl", "pd", "--set", "controllers.pd.ki=1"], r"--set controllers.pd.ki=1: controllers.pd.ki: unknown key; allowed: kp, kd, setpoint_m"),
     (["--config", "no/such.yaml"], r"no/such.yaml: cannot read config"),
     (["--plugin", "no_such_module_xyz"], r"--plugin 'no_such_module_xyz': cannot import"),
     (["--seed", "-1"], r"run.seed: -1 must be >= 0"),
