@@ -23,15 +23,19 @@ from controllers.base import Controller
 from controllers.registry import register
 
 
-def _check_gains(params) -> None:
-    for name in ("kp", "ki", "kd"):
-        value = getattr(params, name, 0.0)
-        if value < 0:
-            raise ValueError(f"{name}: {value!r} must be >= 0 (e = R - (Y1 - Y2) already carries the sign)")
+@dataclasses.dataclass(frozen=True)
+class _Gains:
+    """Checks, for every preset, that the gains it has are >= 0."""
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd"):
+            value = getattr(self, name, 0.0)
+            if value < 0:
+                raise ValueError(f"{name}: {value!r} must be >= 0 (e = R - (Y1 - Y2) already carries the sign)")
 
 
 @dataclasses.dataclass(frozen=True)
-class PIDParams:
+class PIDParams(_Gains):
     """Gains of Eq. (1) and the reference deflection.
 
     Attributes:
@@ -46,37 +50,25 @@ class PIDParams:
     kd: float
     setpoint_m: float = 0.0
 
-    def __post_init__(self):
-        _check_gains(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class PParams:
+class PParams(_Gains):
     kp: float
     setpoint_m: float = 0.0
 
-    def __post_init__(self):
-        _check_gains(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class PIParams:
+class PIParams(_Gains):
     kp: float
     ki: float
     setpoint_m: float = 0.0
 
-    def __post_init__(self):
-        _check_gains(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class PDParams:
+class PDParams(_Gains):
     kp: float
     kd: float
     setpoint_m: float = 0.0
-
-    def __post_init__(self):
-        _check_gains(self)
 
 
 @register("pid")
