@@ -63,7 +63,7 @@ controllers:             # parameters of each registered controller
       suspension_velocity: 0.1
       body_velocity: 0.1
       body_acceleration: 1.0
-    weights: null        # pretrained weights (python -m sim.train), or null: random init
+    weights: controllers/weights/nn_default.pt  # python -m sim.train --out ...; null: random init
     init_seed: 0
     init_scale: 0.1
     learn_online: true   # Fig. 3: the network keeps learning during control

@@ -157,6 +157,7 @@ def save_weights(path, network: RecurrentHybrid, inputs, config: dict, training:
     try:
         with os.fdopen(handle, "wb") as stream:
             torch.save(document, stream)
+        os.chmod(temporary, 0o644)  # mkstemp makes it private; a weights file is for sharing
         os.replace(temporary, path)
     except BaseException:
         os.unlink(temporary)

@@ -1,0 +1,138 @@
+"""``python -m sim.train --ctrl nn``: trains the neural controller on line over random roads.
+
+The controller drives the quarter bus exactly as in control (Fig. 3, learning
+on line every period) through a sequence of training episodes, and the
+weights learnt in one episode carry into the next; the network state is reset
+between episodes. Each episode lasts ``--episode-s`` (2 s) and meets one random
+road, drawn from ``--seed``:
+
+* a step (half the episodes): height uniform in +/-[0.02, 0.12] m (up or
+  down), rise time uniform in [0.01, 0.05] s, start uniform in [0, 0.5] s;
+* a (1 - cos) bump: height uniform in +/-[0.02, 0.12] m (a hump or a hole),
+  length uniform in [1, 5] m, speed uniform in [5, 20] m/s, start in [0, 3] m.
+
+An iteration is one control period (1 ms): ``--iterations`` (default: N of
+``controllers.nn.iterations``, Table 2: 50,000) counts on-line weight updates.
+The progress bar shows the running error, the RMS of the P controller's force
+F_P (the network's training signal) over the last episode. The output file
+holds the weights, the full configuration and this training's description.
+Training starts from the configured initial weights (``init_seed``) unless
+``--weights FILE`` gives a file to go on from.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import sys
+
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m sim.train"
+EPISODE_S = 2.0
+DEFAULT_OUT = pathlib.Path("runs") / "nn_weights.pt"
+
+
+def random_road(random):
+    """One training road drawn from ``random`` (a numpy RandomState); see the module text."""
+    from sim.roads import BumpRoad, StepRoad
+
+    sign = 1.0 if random.uniform() < 0.5 else -1.0
+    height = sign * random.uniform(0.02, 0.12)
+    if random.uniform() < 0.5:
+        return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 0.5))
+    return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 3.0))
+
+
+def build_parser() -> cli.ArgumentParser:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--ctrl", default="nn", help="controller to train (only nn learns)")
+    parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
+    parser.add_argument("--episode-s", type=float, default=EPISODE_S, metavar="S", help="length of a training episode, s")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the random roads")
+    parser.add_argument("--out", type=pathlib.Path, default=DEFAULT_OUT, metavar="FILE", help="weights file to write")
+    parser.add_argument("--weights", metavar="FILE", help="go on training from these weights")
+    parser.add_argument("--config", type=pathlib.Path, metavar="FILE", help="YAML config laid over configs/default.yaml")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                        help="override one config value (repeatable)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.prepare_rendering_backend()
+    try:
+        return _train(args, argv)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _train(args, argv) -> int:
+    import dataclasses
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from sim.config import load_config
+    from sim.episode import build_controller
+    from sim.fast_episode import run_fast_episode
+
+    if args.ctrl != "nn":
+        raise UserError(f"--ctrl {args.ctrl!r}: only the nn controller learns; use --ctrl nn")
+    if args.iterations is not None and args.iterations < 1:
+        raise UserError(f"--iterations {args.iterations}: must be >= 1")
+    if not (math.isfinite(args.episode_s) and args.episode_s > 0):
+        raise UserError(f"--episode-s {args.episode_s}: must be a number > 0")
+    if args.out.suffix != ".pt":
+        raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
+    overrides = [*args.overrides, f"controllers.nn.weights={json.dumps(args.weights)}", "run.controller=nn"]
+    config = load_config(args.config, overrides)
+    config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
+    controller = build_controller(config, "nn")
+    iterations = args.iterations or controller.params.iterations
+    steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
+    episodes = max(1, math.ceil(iterations / steps_per_episode))
+    random = np.random.RandomState(args.seed)
+    kp = controller.params.kp
+
+    done, running = 0, math.nan
+    with tqdm(total=episodes * steps_per_episode, unit="it", disable=args.quiet, file=sys.stderr,
+              desc="training nn") as bar:
+        for episode in range(episodes):
+            road = random_road(random)
+            result = run_fast_episode(config, controller, "step", args.seed + episode, road_profile=road)
+            if not result.ok:
+                print(f"{PROG}: training diverged in episode {episode + 1} ({road}): {result.message}; "
+                      f"no weights written", file=sys.stderr)
+                return 1
+            controller.keep_learnt()
+            force_p = kp * result.trace.deflection
+            running = float(np.sqrt(np.mean(force_p**2)))
+            done += len(result.trace)
+            bar.update(len(result.trace))
+            bar.set_postfix_str(f"RMS F_P {running:,.0f} N")
+
+    training = {
+        "iterations": done,
+        "episodes": episodes,
+        "episode_s": args.episode_s,
+        "seed": args.seed,
+        "roads": "random_road() of sim/train.py: steps and bumps, heights +/-[0.02, 0.12] m",
+        "last_episode_rms_force_p_n": running,
+        "started_from": args.weights or f"init_seed={controller.params.init_seed}, init_scale={controller.params.init_scale}",
+        "command": " ".join([PROG, *(argv if argv is not None else sys.argv[1:])]),
+    }
+    try:
+        controller.save(args.out, config.to_dict(), training)
+    except OSError as error:
+        raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
+    print(f"trained {done} iterations ({episodes} episodes of {args.episode_s:g} s); "
+          f"RMS F_P in the last episode {running:,.0f} N; wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
