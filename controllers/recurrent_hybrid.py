@@ -20,6 +20,7 @@ The state starts at x1 = x2 = 0, y = 0.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import torch
 from torch import nn
@@ -180,12 +181,13 @@ def load_weights(path) -> dict:
     if not path.exists():
         raise WeightsError(f"{path}: weights file not found")
     try:
-        document = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about foreign pickles; the error below says it
+            warnings.simplefilter("ignore")
+            document = torch.load(path, map_location="cpu", weights_only=True)
     except OSError as error:
         raise WeightsError(f"{path}: cannot read weights file: {error.strerror or error}") from None
     except Exception as error:  # torch raises many kinds for a damaged file
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
-        raise WeightsError(f"{path}: not a readable torch weights file ({type(error).__name__}: {first[:120]})") from None
+        raise WeightsError(f"{path}: not a readable torch weights file ({type(error).__name__})") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         found = document.get("format") if isinstance(document, dict) else type(document).__name__
         raise WeightsError(f"{path}: not recurrent-hybrid weights (format {found!r}, expected {FORMAT!r})")

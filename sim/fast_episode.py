@@ -2,18 +2,17 @@
 
 ``run_episode`` steps a dm_control ``Environment``, which costs about 140 us
 per control step around a 6 us physics step: the reward and ``TimeStep`` of
-every step, dm_control's named indexing in each sensor read, and the road
-profile evaluated nine times per step. This loop builds the same environment
-(``sim.tasks.load``), resets it the same way, and then does exactly what
-``Environment.step`` -> ``QuarterBusTask.before_step`` -> ``Physics.step`` do,
-in the same order and with the same floating-point operations, on the raw
-MuJoCo arrays: the road plate is driven by ``_drive_road`` (the arithmetic of
-``Physics.drive_road``), the road profile is evaluated once for the whole
-episode (numpy's vectorised and scalar results are bitwise equal; a time off
-the grid falls back to the scalar call), and observations and trace rows read
-the same sensor and state entries as the accessors. The reward is not
+every step and dm_control's named indexing in each sensor and state read.
+This loop builds the same environment (``sim.tasks.load``), resets it the
+same way, and then does exactly what ``Environment.step`` ->
+``QuarterBusTask.before_step`` -> ``Physics.step`` do, in the same order and
+with the same floating-point operations, on the raw MuJoCo arrays: the road
+plate is driven by ``_Loop.drive_road`` (the arithmetic of
+``Physics.drive_road``, with ``Road.at``), and observations and trace rows
+read the same sensor and state entries as the accessors. The reward is not
 computed: nothing depends on it. A test checks that the traces are bit for
-bit those of ``run_episode``.
+bit those of ``run_episode``; a change to ``Physics.drive_road`` or to the
+task must be mirrored here.
 """
 
 from __future__ import annotations
@@ -34,24 +33,6 @@ from sim.errors import DivergenceError
 from sim.roads import Road
 from sim.tasks import OBSERVATIONS, load
 from sim.trace import COLUMNS, Trace
-
-
-class _TabulatedRoad:
-    """W(t), W'(t) of ``road`` looked up on the episode's time grid, computed there in one go."""
-
-    def __init__(self, road: Road, times: np.ndarray):
-        keys = times.tolist()
-        self._road = road
-        self._height = dict(zip(keys, np.asarray(road.height(times), dtype=float).tolist()))
-        self._rate = dict(zip(keys, np.asarray(road.rate(times), dtype=float).tolist()))
-
-    def height(self, t: float) -> float:
-        value = self._height.get(t)
-        return float(self._road.height(t)) if value is None else value
-
-    def rate(self, t: float) -> float:
-        value = self._rate.get(t)
-        return float(self._road.rate(t)) if value is None else value
 
 
 class _Loop:
@@ -81,13 +62,7 @@ class _Loop:
         self.wheel_acc_adr = sensor("wheel_accelerometer") + 2
         self.gravity = -float(model.opt.gravity[2])
         self.timestep = model.opt.timestep
-        # Every physics-step start time of the episode (and one step beyond), accumulated
-        # as MuJoCo accumulates data.time.
-        times = [float(data.time)]
-        for _ in range(steps * self.n_sub_steps + 1):
-            times.append(times[-1] + self.timestep)
-        grid = np.array(times)
-        self.road = _TabulatedRoad(env.task.road, np.concatenate([grid, grid + self.timestep]))
+        self.road = env.task.road
         self.table = np.full((steps, len(COLUMNS)), np.nan) if record else None
         self.rows = 0
         self.warnings = data.warning
@@ -98,11 +73,11 @@ class _Loop:
         h = self.timestep
         t = self.data.time
         road = self.road
-        height, rate = road.height(t), road.rate(t)
+        height, rate = road.at(t)
         qpos, qvel = self.qpos, self.qvel
         qpos[self.road_dof] = height
         qvel[self.road_dof] = rate
-        acceleration = 2.0 * (road.height(t + h) - height - rate * h) / (h * h)
+        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
         stretch = (qpos[self.wheel_dof] - height) - self.tyre_spring_length
         tyre_force = -self.tyre_stiffness * stretch - self.tyre_damping * (qvel[self.wheel_dof] - rate)
         self.ctrl[self.road_actuator] = acceleration + tyre_force / self.road_mass

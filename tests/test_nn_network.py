@@ -59,7 +59,7 @@ def _random_network(seed, sizes=rh.Sizes(4, 6, 6), alpha=0.8, beta=0.8, scale=0.
     network = rh.RecurrentHybrid(sizes, alpha, beta)
     rh.initialise(network, seed, scale)
     if gain is not None:
-        norm = float(network.WH1.abs().sum() + network.WH2.abs().sum())
+        norm = float(network.WH1.detach().abs().sum() + network.WH2.detach().abs().sum())
         with torch.no_grad():
             for name in ("WH1", "WH2"):
                 getattr(network, name).mul_((gain - beta) / alpha / norm)

@@ -1,0 +1,41 @@
+"""sim.fast_episode gives bit for bit the traces of sim.episode.run_episode."""
+
+import numpy as np
+import pytest
+
+from sim.config import load_config
+from sim.episode import run_episode
+from sim.fast_episode import run_fast_episode
+from sim.roads import BumpRoad
+
+
+@pytest.mark.parametrize("config_path", [None, "configs/paper.yaml"], ids=["default", "paper"])
+@pytest.mark.parametrize("road", ["step", "bump"])
+@pytest.mark.parametrize("name", ["passive", "p", "pi", "pd", "pid"])
+def test_traces_are_bit_identical(config_path, road, name):
+    config = load_config(config_path, ["simulation.duration_s=1.0"])
+    slow, fast = run_episode(config, name, road, 3), run_fast_episode(config, name, road, 3)
+    assert slow.status == fast.status == "ok"
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
+    assert fast.metrics == slow.metrics
+
+
+def test_sub_stepped_control_is_bit_identical():
+    config = load_config(None, ["simulation.duration_s=0.5", "simulation.control_period_s=0.004"])
+    slow, fast = run_episode(config, "pid", "bump", 0), run_fast_episode(config, "pid", "bump", 0)
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
+
+
+def test_a_diverging_run_fails_at_the_same_time_with_the_same_message():
+    config = load_config("configs/paper.yaml", ["simulation.duration_s=0.5"])
+    slow, fast = run_episode(config, "nn", "step", 0), run_fast_episode(config, "nn", "step", 0)
+    assert slow.status == fast.status == "failed"
+    assert fast.message == slow.message
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
+
+
+def test_road_profile_replaces_the_task_road():
+    config = load_config(None, ["simulation.duration_s=0.5"])
+    road = BumpRoad(0.05, 2.0, 10.0, 0.0)
+    result = run_fast_episode(config, "passive", "step", 0, road_profile=road)
+    np.testing.assert_array_equal(result.trace.W, road.height(result.trace.t))

@@ -1,0 +1,169 @@
+"""The neural controller of Fig. 3: config, weights files, the CLI, and torch staying out of pid runs."""
+
+import pickle
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+import controllers
+from controllers import nn as nn_controller
+from controllers import recurrent_hybrid as rh
+from sim import run
+from sim.config import load_config
+from sim.episode import build_controller, run_episode
+from sim.errors import ConfigError
+from sim.tasks import OBSERVATIONS
+
+SHORT = ["--duration", "0.3"]
+
+
+def _observation(deflection=0.01, rate=-0.1):
+    values = dict.fromkeys(OBSERVATIONS, 0.0)
+    values.update(suspension_deflection=deflection, suspension_velocity=rate, body_acceleration=0.5)
+    return {name: np.array(value) for name, value in values.items()}
+
+
+def test_sensors_are_the_task_observations():
+    assert nn_controller.SENSORS == tuple(OBSERVATIONS)
+
+
+def test_nn_is_registered_lazily():
+    assert "nn" in controllers.names()
+    assert controllers.controller_class("nn") is nn_controller.NeuralController
+
+
+def test_force_is_p_plus_network_and_learning_moves_the_weights():
+    controller = build_controller(load_config(), "nn")
+    force = controller(_observation())
+    force_p, force_nn = controller.components
+    assert force_p == pytest.approx(-126143.0 * 0.01)
+    assert force == pytest.approx(force_p + force_nn)
+    before = controller.kernel.theta.copy()
+    controller(_observation())
+    assert not np.array_equal(before, controller.kernel.theta)
+    controller.reset()  # back to the loaded weights
+    np.testing.assert_array_equal(controller.kernel.theta, controller._initial_theta)
+
+
+def test_frozen_weights_do_not_learn():
+    controller = build_controller(load_config(overrides=["controllers.nn.learn_online=false"]), "nn")
+    before = controller.kernel.theta.copy()
+    for _ in range(5):
+        controller(_observation())
+    np.testing.assert_array_equal(before, controller.kernel.theta)
+
+
+def test_same_seed_same_episode():
+    config = load_config(overrides=["simulation.duration_s=0.3"])
+    a, b = (run_episode(config, "nn", "bump", 4) for _ in range(2))
+    np.testing.assert_array_equal(a.trace.to_array(), b.trace.to_array())
+
+
+@pytest.mark.parametrize("override, message", [
+    ("controllers.nn.update=sgd", r"controllers.nn.update: 'sgd' must be one of plain, normalised"),
+    ("controllers.nn.activation=relu", r"controllers.nn.activation: 'relu' must be one of tanh"),
+    ("controllers.nn.recurrence_bound=1.5", r"controllers.nn.recurrence_bound: 1.5 must be in \(beta=0.8, 1\)"),
+    ("controllers.nn.n_linear=0", r"controllers.nn.n_linear: 0 must be >= 1"),
+    ("controllers.nn.inputs.road_height=1.0", r"controllers.nn.inputs.road_height: 1.0 is not a sensor"),
+    ("controllers.nn.inputs.body_velocity=0", r"controllers.nn.inputs.body_velocity: 0 must be a number > 0"),
+    ("controllers.nn.weights=3", r"controllers.nn.weights: 3 must be a string"),
+    ("controllers.nn.learn_online=1", r"controllers.nn.learn_online: 1 must be true or false"),
+    ("controllers.nn.eta=1", r"controllers.nn.eta: unknown key"),
+], ids=["update", "activation", "bound", "size", "sensor", "scale", "weights", "bool", "unknown"])
+def test_bad_parameters_are_one_line_config_errors(override, message):
+    with pytest.raises(ConfigError, match=message):
+        build_controller(load_config(overrides=[override]), "nn")
+
+
+# -- weights files --------------------------------------------------------------------------
+def test_weights_round_trip(tmp_path):
+    config = load_config(overrides=["controllers.nn.weights=null", "controllers.nn.init_seed=3"])
+    controller = build_controller(config, "nn")
+    for _ in range(20):
+        controller(_observation(rate=0.2))  # learn something first
+    path = tmp_path / "w.pt"
+    controller.save(path, config.to_dict(), {"iterations": 20})
+    document = rh.load_weights(path)
+    assert document["config"]["controllers"]["nn"]["init_seed"] == 3
+    assert document["training"] == {"iterations": 20}
+    loaded = build_controller(load_config(overrides=[f"controllers.nn.weights={path}"]), "nn")
+    np.testing.assert_array_equal(loaded.kernel.theta, controller.kernel.theta)
+    assert loaded(_observation()) == build_controller(
+        load_config(overrides=[f"controllers.nn.weights={path}"]), "nn")(_observation())
+
+
+def test_shipped_weights_load_and_name_their_training():
+    document = rh.load_weights(nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt")
+    assert document["training"]["iterations"] >= 50000
+    assert document["config"]["controllers"]["nn"]["update"] == "normalised"
+
+
+def _bad_weights(kind, path):
+    if kind == "missing":
+        return path / "nowhere.pt"
+    target = path / f"{kind}.pt"
+    if kind == "corrupt":
+        target.write_bytes(b"\x80\x04 this is not a torch file")
+    elif kind == "truncated":
+        good = (nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt").read_bytes()
+        target.write_bytes(good[: len(good) // 2])
+    elif kind == "other_network":
+        torch.save(torch.nn.Linear(4, 1).state_dict(), target)
+    elif kind == "sizes":
+        network = rh.RecurrentHybrid(rh.Sizes(4, 5, 6), 0.8, 0.8)
+        inputs = ["suspension_deflection", "suspension_velocity", "body_velocity", "body_acceleration"]
+        rh.save_weights(target, network, inputs, {}, {})
+    elif kind == "inputs":
+        rh.save_weights(target, rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8),
+                        ["wheel_velocity"] * 4, {}, {})
+    elif kind == "pickle":
+        target.write_bytes(pickle.dumps({"format": rh.FORMAT, "payload": object}))
+    return target
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("missing", r"nowhere.pt: weights file not found"),
+    ("corrupt", r"corrupt.pt: not a readable torch weights file"),
+    ("truncated", r"truncated.pt: not a readable torch weights file"),
+    ("other_network", r"other_network.pt: not recurrent-hybrid weights \(format None"),
+    ("sizes", r"sizes.pt: WI1 has shape \(5, 4\), controllers.nn wants \(6, 4\)"),
+    ("inputs", r"inputs.pt: weights were trained on inputs \['wheel_velocity'"),
+    ("pickle", r"pickle.pt: not a readable torch weights file"),
+])
+def test_each_bad_weights_file_is_one_line_and_exit_2(tmp_path, capsys, kind, message):
+    path = _bad_weights(kind, tmp_path)
+    code = run.main(["--ctrl", "nn", "--weights", str(path), "--out", str(tmp_path / "out"), *SHORT])
+    error = capsys.readouterr().err
+    assert code == 2
+    assert error.count("\n") == 1 and "Traceback" not in error
+    assert str(path) in error
+    assert re.search(message, error), error
+    assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_cli_runs_nn_with_the_shipped_weights(tmp_path, capsys):
+    assert run.main(["--ctrl", "nn", "--out", str(tmp_path / "nn"), *SHORT]) == 0
+    assert "| nn " in capsys.readouterr().out
+
+
+def test_paper_values_diverge_and_are_reported_as_failed():
+    """Table 2 as published (plain gradient step, error in N): the run fails, it is not hidden."""
+    config = load_config("configs/paper.yaml", ["simulation.duration_s=0.5"])
+    result = run_episode(config, "nn", "step", 0)
+    assert result.status == "failed" and "diverged" in result.message
+    assert result.metrics == {}
+
+
+def test_pid_run_never_imports_torch(tmp_path):
+    code = (
+        "import sys; from sim import run; "
+        f"rc = run.main(['--ctrl', 'pid', '--duration', '0.05', '--out', {str(tmp_path / 'pid')!r}]); "
+        "assert rc == 0; assert 'torch' not in sys.modules, 'torch imported'; print('no torch')"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=nn_controller.PROJECT_ROOT)
+    assert done.returncode == 0, done.stderr
+    assert "no torch" in done.stdout
