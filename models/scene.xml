@@ -2,8 +2,9 @@
 
   The road itself is drawn by render/ (it scrolls under the wheel at the bump's
   speed), so nothing here moves. The quality settings are chosen for offscreen
-  rendering on a CPU (Mesa llvmpipe): a 2048 shadow map and 2x multisampling keep
-  a 1280x720 frame under 20 ms with shadows on (bench/bench_render.py measures it).
+  rendering on a CPU (Mesa llvmpipe), where multisampling doubles the cost of a
+  frame and the shadow pass is the largest part of it: no multisampling, a
+  1024 shadow map framed around the bus by statistic (bench/bench_render.py).
 -->
 <mujoco model="quarter_bus_scene">
   <include file="quarter_bus.xml"/>
@@ -25,12 +26,9 @@
   <asset>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.72 0.92" rgb2="0.95 0.97 1"
              width="256" height="1536"/>
-    <!-- 1 m squares (one texture tile is 2 x 2 squares, 2 m): render/ scrolls the
-         floor by the distance driven modulo 2 m. -->
-    <texture name="ground_checker" type="2d" builtin="checker" width="256" height="256"
-             rgb1="0.42 0.55 0.36" rgb2="0.34 0.47 0.29"/>
-    <material name="ground" texture="ground_checker" texrepeat="0.5 0.5" texuniform="true"
-              reflectance="0"/>
+    <!-- Plain: render/ draws darker bands on it that slide by as the bus drives
+         (a texture here would cost more than the whole bus on a CPU renderer). -->
+    <material name="ground" rgba="0.42 0.55 0.36 1" reflectance="0"/>
   </asset>
 
   <worldbody>
@@ -38,7 +36,7 @@
            diffuse="0.75 0.73 0.68" specular="0.2 0.2 0.2"/>
     <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 -0.3" material="ground"
           contype="0" conaffinity="0"/>
-    <camera name="side" pos="0 -6 1.0" xyaxes="1 0 0 0 0.2 1" fovy="45"/>
+    <camera name="side" pos="0 -5.8 1.5" xyaxes="1 0 0 0 0.16 1" fovy="45"/>
     <camera name="three_quarter" pos="4 -4.5 2.5" xyaxes="0.75 0.66 0 -0.25 0.28 0.93" fovy="45"/>
     <!-- Close to the strut: the spring and the damper fill the frame. -->
     <camera name="suspension" pos="0.2 -2.6 0.9" xyaxes="1 0 0 0 0.05 1" fovy="40"/>

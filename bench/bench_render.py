@@ -1,0 +1,79 @@
+"""Rendering speed: ms per frame to render and to encode a bump video, and the total vs real time.
+
+    python bench/bench_render.py [--size 1280x720] [--fps 30] [--ctrl pid] [--camera side]
+
+Runs one episode on the bump (its duration from the config, 5 s by default),
+then times three things on the same frames:
+  render   frames drawn and read back, nothing encoded;
+  encode   the frames already in memory encoded to MP4 (libx264, render/video.py);
+  total    what ``sim.run --video`` does: render and encode streamed together.
+The target is total <= the episode's duration (real time). The load of the
+machine is printed too: figures taken while other jobs run are slower.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+
+
+def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="1280x720", help="WxH, pixels")
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--ctrl", default="pid")
+    parser.add_argument("--camera", default="side")
+    args = parser.parse_args(argv)
+    width, height = (int(v) for v in args.size.lower().split("x"))
+
+    from render import movie, video
+    from render.frames import Episode, FrameRenderer, frame_times
+    from sim.config import load_config
+    from sim.episode import run_episode
+
+    config = load_config(overrides=['run.road="bump"'])
+    started = time.perf_counter()
+    result = run_episode(config, args.ctrl, "bump")
+    simulate_s = time.perf_counter() - started
+    duration = config.simulation.duration_s
+    times = frame_times(duration, args.fps)
+    load = os.getloadavg()[0]
+    print(f"{args.ctrl} on the bump, {duration:g} s at {args.fps:g} fps: {len(times)} frames of "
+          f"{width}x{height}, camera {args.camera}; {os.cpu_count()} CPUs, load average {load:.2f}")
+    print(f"simulate  {simulate_s:6.2f} s (not part of the rendering figures)")
+
+    with FrameRenderer(config, [Episode(result, config)], width, height, args.camera) as renderer:
+        renderer.render(0, 0.0)  # first frame compiles shaders: not timed
+        started = time.perf_counter()
+        frames = [renderer.render(0, t).copy() for t in times]
+        render_s = time.perf_counter() - started
+    with tempfile.TemporaryDirectory() as folder:
+        started = time.perf_counter()
+        video.write_video(pathlib.Path(folder) / "encode.mp4", frames, width, height, args.fps)
+        encode_s = time.perf_counter() - started
+        del frames
+        started = time.perf_counter()
+        movie.render_video(config, [result], pathlib.Path(folder) / "total.mp4", width, height,
+                           args.fps, args.camera)
+        total_s = time.perf_counter() - started
+
+    n = len(times)
+    print(f"render    {render_s:6.2f} s  {1000 * render_s / n:6.1f} ms/frame")
+    print(f"encode    {encode_s:6.2f} s  {1000 * encode_s / n:6.1f} ms/frame")
+    verdict = "within" if total_s <= duration else "SLOWER than"
+    print(f"total     {total_s:6.2f} s  {1000 * total_s / n:6.1f} ms/frame "
+          f"(render + encode streamed, context set-up included): {total_s / duration:.2f} x real time, "
+          f"{verdict} real time")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,65 @@
+"""``python -m render.compare``: several controllers crossing the same bump, side by side in one MP4.
+
+    python -m render.compare --ctrl passive,pid --road bump --out runs/compare-bump.mp4
+
+Each controller runs its own episode on the same road; its view is labelled
+with its name, and the live plots of every view share their axes. Up to three
+views are stacked, more are tiled two abreast; the video has --video-size.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+from render import backend, common
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m render.compare"
+
+
+def build_parser() -> cli.ArgumentParser:
+    return common.build_parser(PROG, __doc__.splitlines()[0], "passive,pid",
+                               "the MP4 to write (default runs/compare-<road>.mp4)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.prepare_rendering_backend()
+    try:
+        backend.import_mujoco()
+        return _run(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _run(args) -> int:
+    from render import movie, video
+    from render.options import still_name
+
+    out = args.out or pathlib.Path("runs") / f"compare-{args.road}.mp4"
+    if out.suffix.lower() != ".mp4":
+        raise UserError(f"--out {str(out)!r}: the file name must end in .mp4")
+    video.check_writable(out, "--out")
+    config, built = common.load(args)
+    results = common.run(config, built)
+    width, height = args.video_size_px
+    frames = movie.render_video(config, results, out, width, height, args.video_fps, args.camera)
+    written = [out]
+    if args.still:
+        paths = {t: out.with_name(f"{out.stem}-{still_name(t)}") for t in args.still}
+        movie.render_stills(config, results, paths, width, height, args.camera)
+        written.extend(paths.values())
+    print(f"{', '.join(built)} on the {args.road} road: {frames} frames of {width}x{height} "
+          f"at {args.video_fps:g} fps")
+    for path in written:
+        print(f"wrote {path}")
+    failed = [r for r in results if not r.ok]
+    for result in failed:
+        print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""What is drawn over a frame: the controller's name, the time, and live traces.
+
+Drawn in OpenGL by MuJoCo itself (``mjr_overlay`` for text, ``mjr_figure`` for
+the plots), after the scene and before the pixels are read, so it costs about a
+millisecond a frame. The plot axes are fixed for the whole episode (and shared
+by every tile of a comparison), so only the trace grows as time passes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+_MAX_POINTS = mujoco.mjMAXLINEPNT - 1
+_LINE_RGB = np.array([1.0, 0.55, 0.1], np.float32)
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One live plot: a trace column scaled to its display unit.
+
+    Attributes:
+        title: the plot's title, with its unit.
+        column: name of a ``sim.trace.Trace`` attribute (``deflection`` is Y1 - Y2).
+        scale: display value per SI value (1000 for m -> mm).
+    """
+
+    title: str
+    column: str
+    scale: float
+
+    def values(self, trace) -> np.ndarray:
+        return self.scale * np.asarray(getattr(trace, self.column), dtype=float)
+
+
+CHANNELS = (
+    Channel("suspension deflection Y1-Y2, mm", "deflection", 1000.0),
+    Channel("body acceleration, m/s^2", "body_acc", 1.0),
+)
+
+
+def shared_ranges(traces, channels=CHANNELS) -> list[tuple[float, float]]:
+    """y ranges of each channel covering every trace, with a 10 % margin (symmetric about 0)."""
+    ranges = []
+    for channel in channels:
+        peak = max(float(np.max(np.abs(channel.values(trace)))) for trace in traces)
+        peak = 1.1 * peak if peak > 0 else 1.0
+        ranges.append((-peak, peak))
+    return ranges
+
+
+class Overlay:
+    """Text and live plots of one episode, drawn into the current viewport.
+
+    Args:
+        label: headline, e.g. the controller's name.
+        caption: a second line, e.g. the road.
+        trace: the episode's ``sim.trace.Trace``.
+        duration_s: the time axis spans [0, duration_s].
+        ranges: y range of each channel (``shared_ranges``).
+    """
+
+    def __init__(self, label: str, caption: str, trace, duration_s: float, ranges):
+        self.label = label
+        self.caption = caption
+        stride = max(1, int(np.ceil(len(trace) / _MAX_POINTS)))
+        self._t = np.asarray(trace.t, dtype=float)[::stride]
+        self._figures = []
+        for channel, (low, high) in zip(CHANNELS, ranges):
+            figure = mujoco.MjvFigure()
+            mujoco.mjv_defaultFigure(figure)
+            figure.title = channel.title
+            figure.flg_extend = 0
+            figure.flg_ticklabel = [1, 1]
+            figure.range = [[0.0, duration_s], [low, high]]
+            figure.gridsize = [6, 5]
+            figure.figurergba = [0.0, 0.0, 0.0, 0.45]
+            figure.panergba = [0.05, 0.05, 0.08, 0.6]
+            figure.gridrgb = [0.45, 0.45, 0.45]
+            figure.textrgb = [1.0, 1.0, 1.0]
+            figure.linergb[0] = _LINE_RGB
+            figure.linewidth = 2.0
+            figure.xformat = "%.0f"
+            figure.yformat = "%.3g"
+            values = channel.values(trace)[::stride]
+            figure.linedata[0, 0:2 * len(values):2] = self._t
+            figure.linedata[0, 1:2 * len(values):2] = values
+            self._figures.append(figure)
+
+    def draw(self, context: mujoco.MjrContext, width: int, height: int, t: float) -> None:
+        """Draws the overlay for time ``t`` in s into the viewport (0, 0, width, height)."""
+        full = mujoco.MjrRect(0, 0, width, height)
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_BIG, mujoco.mjtGridPos.mjGRID_TOPLEFT, full,
+                           self.label, "", context)
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPRIGHT, full,
+                           "t", f"{t:5.2f} s", context)
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT, full,
+                           self.caption, "", context)
+        points = int(np.searchsorted(self._t, t, side="right"))
+        plot_w = max(width * 3 // 10, 120)
+        plot_h = max(height * 3 // 10, 80)
+        for k, figure in enumerate(self._figures):
+            figure.linepnt[0] = points
+            mujoco.mjr_figure(mujoco.MjrRect(k * plot_w, 0, plot_w, plot_h), figure, context)

@@ -1,0 +1,61 @@
+"""``python -m render.still``: one frame of an episode as a PNG (several controllers: tiled).
+
+    python -m render.still --ctrl pid --road bump --time 0.35 --out docs/img/pid-bump.png
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+from render import backend, common
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m render.still"
+
+
+def build_parser() -> cli.ArgumentParser:
+    parser = common.build_parser(PROG, __doc__.splitlines()[0], "pid",
+                                 "the PNG to write (default runs/still-<ctrl>-<road>-<T>s.png)")
+    parser.add_argument("--time", type=float, default=0.35, metavar="T",
+                        help="time of the frame in s (default %(default)s: the wheel on the bump)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.prepare_rendering_backend()
+    try:
+        backend.import_mujoco()
+        return _run(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _run(args) -> int:
+    from render import movie, video
+
+    if not math.isfinite(args.time):
+        raise UserError(f"--time {args.time!r}: must be a finite number of seconds")
+    name = args.ctrl.replace(",", "-")
+    out = args.out or pathlib.Path("runs") / f"still-{name}-{args.road}-{args.time:g}s.png"
+    if out.suffix.lower() != ".png":
+        raise UserError(f"--out {str(out)!r}: the file name must end in .png")
+    video.check_writable(out, "--out")
+    config, built = common.load(args)
+    duration = config.simulation.duration_s
+    if not 0 <= args.time < duration:
+        raise UserError(f"--time {args.time:g}: the time must be in [0, {duration:g}) s")
+    results = common.run(config, built)
+    width, height = args.video_size_px
+    paths = {args.time: out, **{t: out.with_name(f"{out.stem}-{t:g}s.png") for t in args.still}}
+    movie.render_stills(config, results, paths, width, height, args.camera)
+    for path in paths.values():
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
