@@ -41,8 +41,8 @@ def _run(args) -> int:
     out = args.out or pathlib.Path("runs") / f"compare-{args.road}.mp4"
     if out.suffix.lower() != ".mp4":
         raise UserError(f"--out {str(out)!r}: the file name must end in .mp4")
-    video.check_writable(out, "--out")
     config, built = common.load(args)
+    video.check_writable(out, "--out")  # after the options are known good, before any simulation
     results = common.run(config, built)
     width, height = args.video_size_px
     frames = movie.render_video(config, results, out, width, height, args.video_fps, args.camera)

@@ -43,11 +43,11 @@ def _run(args) -> int:
     out = args.out or pathlib.Path("runs") / f"still-{name}-{args.road}-{args.time:g}s.png"
     if out.suffix.lower() != ".png":
         raise UserError(f"--out {str(out)!r}: the file name must end in .png")
-    video.check_writable(out, "--out")
     config, built = common.load(args)
     duration = config.simulation.duration_s
     if not 0 <= args.time < duration:
         raise UserError(f"--time {args.time:g}: the time must be in [0, {duration:g}) s")
+    video.check_writable(out, "--out")  # after the options are known good, before any simulation
     results = common.run(config, built)
     width, height = args.video_size_px
     paths = {args.time: out, **{t: out.with_name(f"{out.stem}-{t:g}s.png") for t in args.still}}

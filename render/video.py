@@ -92,3 +92,25 @@ def write_png(path: pathlib.Path, image) -> None:
     mediapy = _mediapy()
     with _atomic_path(path) as temporary:
         mediapy.write_image(temporary, image)
+
+
+def write_text(path: pathlib.Path, text: str) -> None:
+    """Writes ``text`` to ``path`` atomically."""
+    with _atomic_path(path) as temporary:
+        temporary.write_text(text)
+
+
+def read_video(path: pathlib.Path):
+    """Decodes the video ``path`` into a (frames, height, width, 3) uint8 array.
+
+    ``mediapy.read_video`` (1.2.7) passes ffmpeg the option -vsync, which the
+    ffmpeg 9 of imageio-ffmpeg no longer has; imageio-ffmpeg's own reader is used.
+    """
+    import imageio_ffmpeg
+    import numpy as np
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    width, height = meta["size"]
+    frames = [np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3) for data in reader]
+    return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)

@@ -1,0 +1,89 @@
+"""``python -m render.ci_artifacts --out artifacts/``: the videos CI renders, and a manifest to check them.
+
+Writes into --out (git-ignored ``artifacts/``):
+  bump-pid.mp4                 the PID bus crossing the bump;
+  compare-passive-pid.mp4      passive (top) and PID (bottom) on the same bump;
+  manifest.json                for each video: frames, width, height, fps, and its views.
+Short and small (2 s, 640x360) so that CI renders them in seconds on a CPU;
+tests/test_render_artifacts.py decodes and checks them.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+from render import backend
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m render.ci_artifacts"
+DURATION_S = 2.0
+SIZE = (640, 360)
+FPS = 30.0
+CAMERA = "side"
+VIDEOS = {  # file name -> controllers, one view each
+    "bump-pid.mp4": ("pid",),
+    "compare-passive-pid.mp4": ("passive", "pid"),
+}
+
+
+def build_parser() -> cli.ArgumentParser:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("artifacts"), metavar="DIR",
+                        help="folder to write into (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=DURATION_S, metavar="S",
+                        help="episode length in s (default %(default)s)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.prepare_rendering_backend()
+    try:
+        backend.import_mujoco()
+        return _run(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _run(args) -> int:
+    from models import quarter_bus as qb
+    from render import movie, video
+    from render.frames import frame_count
+    from sim.config import load_config
+    from sim.episode import run_episode
+
+    if not 0 < args.duration <= 60:
+        raise UserError(f"--duration {args.duration:g}: must be in (0, 60] s")
+    config = load_config(overrides=['run.road="bump"', f"simulation.duration_s={args.duration!r}"])
+    backend.probe(qb.compile_model(config.plant, config.simulation.timestep_s))
+    results = {name: run_episode(config, name, "bump") for name in ("passive", "pid")}
+    for name, result in results.items():
+        result.controller = name
+        if not result.ok:
+            raise UserError(f"{name} on the bump: {result.message}")
+    width, height = SIZE
+    manifest = {}
+    # Each file is written atomically on its own: the folder may hold other CI artifacts.
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out {str(args.out)!r}: cannot write there: {error.strerror or error}") from None
+    for file_name, names in VIDEOS.items():
+        frames = movie.render_video(config, [results[n] for n in names], args.out / file_name,
+                                    width, height, FPS, CAMERA)
+        columns, tile_w, tile_h = movie.layout(len(names), width, height)
+        manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
+                               "expected_frames": frame_count(args.duration, FPS),
+                               "views": list(names), "columns": columns,
+                               "tile": [tile_w, tile_h], "camera": CAMERA}
+    video.write_text(args.out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    for file_name, entry in manifest.items():
+        print(f"wrote {args.out / file_name}: {entry['frames']} frames of {width}x{height}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
