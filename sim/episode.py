@@ -80,9 +80,11 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     status, message = "ok", ""
     started = time.perf_counter()
     try:
-        timestep = env.reset()
-        while not timestep.last():
-            timestep = env.step(controller(timestep.observation))
+        # A diverging controller overflows on its way to inf: that is reported below, once.
+        with np.errstate(over="ignore", invalid="ignore"):
+            timestep = env.reset()
+            while not timestep.last():
+                timestep = env.step(controller(timestep.observation))
     except (PhysicsError, DivergenceError, FloatingPointError) as error:
         status = "failed"
         message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
