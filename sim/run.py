@@ -3,7 +3,7 @@
 Writes into ``--out DIR`` (default ``runs/<controller>-<road>``):
 ``trace.csv`` (one row per control step, SI units), ``metrics.json`` and
 ``config.yaml`` (the full resolved config: ``--config DIR/config.yaml``
-reproduces the run). With ``--ctrl all`` every registered controller runs on
+reproduces the run), and with ``--video`` / ``--still T`` an MP4 / PNG of it. With ``--ctrl all`` every registered controller runs on
 the same road, each into ``DIR/<controller>/``, and ``DIR/comparison.md``
 holds the table printed.
 """
@@ -14,6 +14,7 @@ import json
 import pathlib
 import sys
 
+from render import options as video_options
 from sim import cli
 from sim.errors import UserError
 
@@ -34,6 +35,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--weights", metavar="FILE", help="weights file of the nn controller")
     parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
                         help="import a module that registers your own controller (repeatable)")
+    video_options.add_video_arguments(parser)
     return parser
 
 
@@ -74,6 +76,11 @@ def _run(args) -> int:
     config = load_config(args.config, _overrides(args))
     names = list(controllers.names()) if config.run.controller == "all" else [config.run.controller]
     built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
+    if video_options.wants_rendering(args):
+        from models.quarter_bus import compile_model
+
+        model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+        video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
 
     with cli.atomic_output_dir(out) as staging:
@@ -86,6 +93,7 @@ def _run(args) -> int:
             folder.mkdir(exist_ok=True)
             _write_result(folder, result)
             results.append(result)
+        video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging)
         table = comparison_table(results, config.simulation.duration_s)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")

@@ -139,3 +139,24 @@ def test_module_entry_point_runs_as_a_subprocess(tmp_path):
                                 *SHORT], capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0, completed.stderr
     assert "| p " in completed.stdout
+
+
+def test_video_flag_writes_a_video_beside_the_trace(tmp_path):
+    out = tmp_path / "v"
+    assert run.main(["--ctrl", "pid", "--road", "bump", "--duration", "0.4", "--video", "--video-size", "96x64",
+                     "--video-fps", "10", "--still", "0.2", "--out", str(out)]) == 0
+    assert (out / "video.mp4").stat().st_size > 0 and (out / "still-0.2s.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--video", "--camera", "drone"], r"--camera 'drone': unknown camera; choose one of: side"),
+    (["--video", "--video-size", "12x7"], r"--video-size '12x7'"),
+    (["--video", "--video-fps", "0"], r"--video-fps 0: must be > 0"),
+    (["--still", "9"], r"--still 9: the time must be in \[0, 0.5\) s"),
+])
+def test_bad_video_options_fail_before_any_work(tmp_path, capsys, argv, message):
+    out = tmp_path / "v"
+    assert run.main([*argv, *SHORT, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and __import__("re").search(message, err), err
+    assert not out.exists()
