@@ -14,10 +14,11 @@ from render.frames import Episode, FrameRenderer, frame_times
 def layout(count: int, width: int, height: int) -> tuple[int, int, int]:
     """Returns (columns, tile width, tile height) for ``count`` views in a ``width`` x ``height`` frame.
 
-    Up to three views are stacked (the side view is wide); more go in two
-    columns. Tile sides are even, as H.264 needs; the frame is padded to size.
+    Up to three views stand side by side (a tall view still holds the whole
+    bus, with room for its plots below); more go in two rows. Tile sides are
+    even, as H.264 needs; the frame is padded to size.
     """
-    columns = 1 if count <= 3 else 2
+    columns = count if count <= 3 else math.ceil(count / 2)
     rows = math.ceil(count / columns)
     return columns, (width // columns) // 2 * 2, (height // rows) // 2 * 2
 

@@ -36,8 +36,8 @@ class Channel:
 
 
 CHANNELS = (
-    Channel("suspension deflection Y1-Y2, mm", "deflection", 1000.0),
-    Channel("body acceleration, m/s^2", "body_acc", 1.0),
+    Channel("Y1-Y2, mm", "deflection", 1000.0),
+    Channel("body accel., m/s^2", "body_acc", 1.0),
 )
 
 
@@ -75,7 +75,7 @@ class Overlay:
             figure.flg_extend = 0
             figure.flg_ticklabel = [1, 1]
             figure.range = [[0.0, duration_s], [low, high]]
-            figure.gridsize = [6, 5]
+            figure.gridsize = [6, 3]
             figure.figurergba = [0.0, 0.0, 0.0, 0.45]
             figure.panergba = [0.05, 0.05, 0.08, 0.6]
             figure.gridrgb = [0.45, 0.45, 0.45]
@@ -96,11 +96,17 @@ class Overlay:
                            self.label, "", context)
         mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPRIGHT, full,
                            "t", f"{t:5.2f} s", context)
-        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT, full,
-                           self.caption, "", context)
+        if width >= 1.2 * height:  # a tall tile has no room for it beside the time
+            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT, full,
+                               self.caption, "", context)
         points = int(np.searchsorted(self._t, t, side="right"))
-        plot_w = max(width * 3 // 10, 120)
-        plot_h = max(height * 3 // 10, 80)
-        for k, figure in enumerate(self._figures):
+        for figure, rect in zip(self._figures, _plot_rects(width, height, len(self._figures))):
             figure.linepnt[0] = points
-            mujoco.mjr_figure(mujoco.MjrRect(k * plot_w, 0, plot_w, plot_h), figure, context)
+            mujoco.mjr_figure(rect, figure, context)
+
+
+def _plot_rects(width: int, height: int, count: int) -> list:
+    """The plots side by side at the bottom left: 36 % of a wide view each, half of a tall one."""
+    plot_w = width * 9 // 25 if width >= 1.2 * height else width // count
+    plot_h = max(height * 3 // 10, 80)
+    return [mujoco.MjrRect(k * plot_w, 0, max(plot_w, 120), plot_h) for k in range(count)]

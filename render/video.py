@@ -51,6 +51,9 @@ def _atomic_path(path: pathlib.Path):
     temporary = pathlib.Path(name)
     try:
         yield temporary
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it private; a result is not
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)

@@ -29,11 +29,12 @@ def artifacts(tmp_path_factory):
     return folder, manifest, videos
 
 
-def _bus_region(frame, tile_h, row=0):
-    """The middle of a view, where the bus and the wheel are and no overlay is drawn."""
-    tile = frame[row * tile_h:(row + 1) * tile_h]
-    h, w = tile.shape[:2]
-    return tile[int(0.12 * h):int(0.68 * h), int(0.3 * w):int(0.7 * w)].astype(int)
+def _bus_region(frame, tile, index=0, columns=1):
+    """The middle of view ``index``, where the bus and the wheel are and no overlay is drawn."""
+    w, h = tile
+    r, c = divmod(index, columns)
+    view = frame[r * h:(r + 1) * h, c * w:(c + 1) * w]
+    return view[int(0.15 * h):int(0.55 * h), int(0.3 * w):int(0.7 * w)].astype(int)
 
 
 @pytest.mark.parametrize("name", list(ci_artifacts.VIDEOS))
@@ -48,21 +49,21 @@ def test_video_decodes_with_frames_and_size_asked(artifacts, name):
 def test_consecutive_frames_differ_where_the_bus_moves(artifacts):
     _, manifest, videos = artifacts
     frames = videos["bump-pid.mp4"]
-    tile_h = manifest["bump-pid.mp4"]["tile"][1]
+    tile = manifest["bump-pid.mp4"]["tile"]
     fps = ci_artifacts.FPS
     for t in (0.25, 0.35, 0.45):  # the wheel on the bump
         k = int(t * fps)
-        change = np.abs(_bus_region(frames[k + 1], tile_h) - _bus_region(frames[k], tile_h)).mean()
+        change = np.abs(_bus_region(frames[k + 1], tile) - _bus_region(frames[k], tile)).mean()
         assert change > 1.0, f"frames {k} and {k + 1} are alike where the bus moves ({change:.2f})"
 
 
 def test_passive_and_pid_differ_at_the_same_instant_after_the_bump(artifacts):
     _, manifest, videos = artifacts
     entry = manifest["compare-passive-pid.mp4"]
-    assert entry["views"] == ["passive", "pid"] and entry["columns"] == 1
+    assert entry["views"] == ["passive", "pid"] and entry["columns"] == 2
     frame = videos["compare-passive-pid.mp4"][int(AFTER_BUMP_S * ci_artifacts.FPS)]
-    tile_h = entry["tile"][1]
-    passive, pid = _bus_region(frame, tile_h, 0), _bus_region(frame, tile_h, 1)
+    passive = _bus_region(frame, entry["tile"], 0, entry["columns"])
+    pid = _bus_region(frame, entry["tile"], 1, entry["columns"])
     difference = np.abs(passive - pid).mean()
     assert difference > 1.0, f"the passive and the PID bus look alike after the bump ({difference:.2f})"
 
