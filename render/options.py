@@ -102,10 +102,13 @@ def still_name(t: float) -> str:
     return f"still-{t:g}s.png"
 
 
-def write_video_outputs(args, config, results, out_dir: pathlib.Path) -> list[pathlib.Path]:
+def write_video_outputs(args, config, results, out_dir: pathlib.Path,
+                        nested: bool | None = None) -> list[pathlib.Path]:
     """Writes video.mp4 and the stills of each result beside its trace, in ``out_dir``.
 
-    One result: into ``out_dir``; several (``--ctrl all``): into ``out_dir/<controller>``.
+    Into ``out_dir/<controller>`` when ``nested`` (``--ctrl all``), else into
+    ``out_dir``; ``nested=None`` means "more than one result". Pass it when the
+    results given are a subset (e.g. only those that did not diverge).
     Returns the files written.
     """
     if not wants_rendering(args):
@@ -116,7 +119,7 @@ def write_video_outputs(args, config, results, out_dir: pathlib.Path) -> list[pa
     out_dir = pathlib.Path(out_dir)
     written = []
     for result in results:
-        folder = out_dir if len(results) == 1 else out_dir / result.controller
+        folder = out_dir / result.controller if (len(results) > 1 if nested is None else nested) else out_dir
         folder.mkdir(parents=True, exist_ok=True)
         if getattr(args, "video", False):
             movie.render_video(config, [result], folder / VIDEO_NAME, width, height, args.video_fps, args.camera)
