@@ -76,6 +76,7 @@ def _run(args) -> int:
                                     width, height, FPS, CAMERA)
         columns, tile_w, tile_h = movie.layout(len(names), width, height)
         manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
+                               "duration_s": args.duration,
                                "expected_frames": frame_count(args.duration, FPS),
                                "views": list(names), "columns": columns,
                                "tile": [tile_w, tile_h], "camera": CAMERA}

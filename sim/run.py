@@ -60,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
         return code
     cli.prepare_rendering_backend()
     try:
+        from render.backend import import_mujoco
+
+        import_mujoco()  # a broken MUJOCO_GL backend is one line here, not a traceback later
         return _run(args)
     except UserError as error:
         return cli.report_user_error(PROG, error)
@@ -93,7 +96,8 @@ def _run(args) -> int:
             folder.mkdir(exist_ok=True)
             _write_result(folder, result)
             results.append(result)
-        video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging)
+        video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
+                                          nested=len(names) > 1)
         table = comparison_table(results, config.simulation.duration_s)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")

@@ -1,12 +1,15 @@
 """The CI videos: they decode (with ffmpeg; mediapy.read_video 1.2.7 cannot drive ffmpeg 9), have the frames and size asked, and show what the simulation did.
 
-Runs ``render.ci_artifacts`` once (1 s episodes, 640x360: a few seconds on a CPU).
+Checks a fresh run of ``render.ci_artifacts`` (1 s episodes, 640x360: a few
+seconds on a CPU), and the videos that ``.ci/run`` rendered into ``artifacts/``
+(skipped, with the reason printed, where that folder has not been rendered).
 Rendering needs an OpenGL backend (MUJOCO_GL=egl: libegl1 + libgl1-mesa-dri);
 without one these tests fail with the backend's one-line message, never skip.
 """
 
 import json
 import os
+import pathlib
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # tests and entry points set it, never an import
 
@@ -19,11 +22,20 @@ DURATION_S = 1.0
 AFTER_BUMP_S = 0.6  # the bump (2 m ahead, 3 m long, 10 m/s) is behind the wheel after 0.5 s
 
 
-@pytest.fixture(scope="module")
-def artifacts(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("artifacts")
-    code = ci_artifacts.main(["--out", str(folder), "--duration", str(DURATION_S)])
-    assert code == 0, "render.ci_artifacts failed: see its one-line error above"
+CI_FOLDER = pathlib.Path(__file__).resolve().parent.parent / "artifacts"
+
+
+@pytest.fixture(scope="module", params=["fresh", "ci"])
+def artifacts(request, tmp_path_factory):
+    if request.param == "fresh":
+        folder = tmp_path_factory.mktemp("artifacts")
+        code = ci_artifacts.main(["--out", str(folder), "--duration", str(DURATION_S)])
+        assert code == 0, "render.ci_artifacts failed: see its one-line error above"
+    else:
+        folder = CI_FOLDER
+        if not (folder / "manifest.json").exists():
+            pytest.skip(f"{folder} holds no CI videos: .ci/run renders them with "
+                        "`python -m render.ci_artifacts --out artifacts/` before the tests")
     manifest = json.loads((folder / "manifest.json").read_text())
     videos = {name: video.read_video(folder / name) for name in manifest}  # decodes, or raises
     return folder, manifest, videos
@@ -41,7 +53,7 @@ def _bus_region(frame, tile, index=0, columns=1):
 def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     _, manifest, videos = artifacts
     entry, frames = manifest[name], videos[name]
-    assert entry["frames"] == entry["expected_frames"] == round(DURATION_S * ci_artifacts.FPS)
+    assert entry["frames"] == entry["expected_frames"] == round(entry["duration_s"] * ci_artifacts.FPS)
     assert frames.shape == (entry["expected_frames"], entry["height"], entry["width"], 3)
     assert (entry["width"], entry["height"]) == ci_artifacts.SIZE
 
