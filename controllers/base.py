@@ -64,9 +64,12 @@ class Controller(abc.ABC):
 
     def clip(self, force: float | np.ndarray) -> float | np.ndarray:
         """Bounds a force by the actuator limit (identity when unlimited)."""
-        if self.force_limit_n is None:
+        limit = self.force_limit_n
+        if limit is None:
             return force
-        return np.clip(force, -self.force_limit_n, self.force_limit_n)
+        if isinstance(force, float):  # one bus: np.clip costs more than the network's whole step
+            return min(max(force, -limit), limit)
+        return np.clip(force, -limit, limit)
 
     @classmethod
     def params_from_mapping(cls, data: Mapping[str, Any] | None, where: str) -> Any:

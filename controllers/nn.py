@@ -7,7 +7,8 @@ period, by feedback-error learning (Kawato 1987): the P controller's output is
 the network's error signal, e = F_P / force_scale_n, and the weights move
 along e * dy/dtheta, so that the network takes over what the feedback has to
 correct and F_P shrinks as it learns the inverse dynamics. dy/dtheta is exact
-through the recurrence (real-time recurrent learning, ``controllers.rtrl``).
+through the recurrence (real-time recurrent learning, ``controllers.rtrl``,
+run compiled by ``controllers.rtrl_compiled``).
 
 Two update rules (``update``): ``plain`` is the gradient step of Table 2,
 theta += eta e dy/dtheta + mu (last step); ``normalised`` divides the step by
@@ -36,7 +37,7 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
-from controllers.rtrl import RTRLKernel
+from controllers.rtrl_compiled import CompiledRTRLKernel
 from sim.errors import ConfigError
 
 PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -162,7 +163,7 @@ class NeuralController(Controller):
             self.weights_path = resolve_weights_path(params.weights)
             self._load(self.weights_path)
         self._initial_theta = rh.flat_weights(self.network)
-        self.kernel = RTRLKernel(self.sizes.n_inputs, params.n_linear, params.n_nonlinear,
+        self.kernel = CompiledRTRLKernel(self.sizes.n_inputs, params.n_linear, params.n_nonlinear,
                                  params.alpha, params.beta, self._initial_theta)
         self._u = np.zeros(self.sizes.n_inputs)
         self._learn_args = (params.learning_rate, params.momentum, params.update == "normalised",

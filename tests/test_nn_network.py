@@ -8,8 +8,15 @@ import torch
 
 from controllers import recurrent_hybrid as rh
 from controllers.rtrl import RTRLKernel
+from controllers.rtrl_compiled import CompiledRTRLKernel
 
 ALPHA, BETA = 0.5, 0.25
+
+
+@pytest.fixture(params=[RTRLKernel, CompiledRTRLKernel], ids=["numpy", "compiled"])
+def kernel_class(request):
+    """Both kernels: the numpy reference and the compiled one the controller runs."""
+    return request.param
 
 
 def _two_step_network():
@@ -46,9 +53,9 @@ def test_torch_network_matches_the_hand_computed_two_steps():
     np.testing.assert_allclose(last_x2.detach().numpy(), [x2], rtol=0, atol=1e-14)
 
 
-def test_kernel_matches_the_hand_computed_two_steps():
+def test_kernel_matches_the_hand_computed_two_steps(kernel_class):
     y1, y2, x1, x2 = _hand_two_steps()
-    kernel = RTRLKernel(1, 2, 1, ALPHA, BETA, rh.flat_weights(_two_step_network()))
+    kernel = kernel_class(1, 2, 1, ALPHA, BETA, rh.flat_weights(_two_step_network()))
     assert kernel.forward(np.array([1.0])) == pytest.approx(y1, abs=1e-14)
     assert kernel.forward(np.array([0.5])) == pytest.approx(y2, abs=1e-14)
     np.testing.assert_allclose(kernel.h, [*x1, x2], rtol=0, atol=1e-14)
@@ -71,10 +78,10 @@ def _autograd(network):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2], ids=lambda s: f"seed{s}")
-def test_rtrl_gradient_equals_torch_autograd_through_the_whole_history(seed):
+def test_rtrl_gradient_equals_torch_autograd_through_the_whole_history(seed, kernel_class):
     network = _random_network(seed)
     inputs = np.random.default_rng(seed).normal(size=(300, 4))
-    kernel = RTRLKernel(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
+    kernel = kernel_class(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
     outputs, _ = network(torch.tensor(inputs))
     for t, u in enumerate(inputs):
         y = kernel.forward(u)
@@ -88,10 +95,10 @@ def test_rtrl_gradient_equals_torch_autograd_through_the_whole_history(seed):
 
 
 @pytest.mark.parametrize("normalised", [False, True], ids=["plain", "normalised"])
-def test_one_online_update_is_the_autograd_step(normalised):
+def test_one_online_update_is_the_autograd_step(normalised, kernel_class):
     network = _random_network(5)
     inputs = np.random.default_rng(5).normal(size=(50, 4))
-    kernel = RTRLKernel(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
+    kernel = kernel_class(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
     for u in inputs:
         kernel.forward(u)
     outputs, _ = network(torch.tensor(inputs))
@@ -106,8 +113,8 @@ def test_one_online_update_is_the_autograd_step(normalised):
     np.testing.assert_allclose(kernel.theta - before, expected_step, rtol=0, atol=1e-12)
 
 
-def test_momentum_adds_mu_times_the_last_step():
-    kernel = RTRLKernel(4, 6, 6, 0.8, 0.8, rh.flat_weights(_random_network(3)))
+def test_momentum_adds_mu_times_the_last_step(kernel_class):
+    kernel = kernel_class(4, 6, 6, 0.8, 0.8, rh.flat_weights(_random_network(3)))
     kernel.forward(np.ones(4))
     first = kernel.theta.copy()
     kernel.learn(0.5, 0.01, momentum=0.0, normalised=False)
@@ -118,9 +125,9 @@ def test_momentum_adds_mu_times_the_last_step():
     np.testing.assert_allclose(kernel.theta - second, 0.01 * 0.5 * kernel.q + 0.3 * step_one, rtol=0, atol=1e-15)
 
 
-def test_recurrence_bound_keeps_the_recurrence_contracting():
+def test_recurrence_bound_keeps_the_recurrence_contracting(kernel_class):
     network = _random_network(4, scale=1.0, gain=None)
-    kernel = RTRLKernel(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
+    kernel = kernel_class(4, 6, 6, 0.8, 0.8, rh.flat_weights(network))
     assert network.recurrence_gain() > 0.95
     kernel.forward(np.ones(4))
     kernel.learn(0.0, 0.0, momentum=0.0, normalised=False, recurrence_bound=0.95)
@@ -134,3 +141,17 @@ def test_flat_weights_round_trip():
     rh.set_flat_weights(other, rh.flat_weights(network))
     for name in rh.WEIGHT_NAMES:
         assert torch.equal(getattr(network, name), getattr(other, name))
+
+
+@pytest.mark.parametrize("normalised, bound", [(True, 0.95), (False, None)], ids=["normalised", "plain"])
+def test_compiled_kernel_follows_the_numpy_kernel_while_learning(normalised, bound):
+    rng = np.random.default_rng(11)
+    theta = rng.uniform(-0.3, 0.3, 60)
+    reference, compiled = RTRLKernel(4, 6, 6, 0.8, 0.8, theta), CompiledRTRLKernel(4, 6, 6, 0.8, 0.8, theta)
+    for _ in range(2000):
+        u, error = rng.normal(size=4), rng.normal()
+        assert compiled.forward(u) == pytest.approx(reference.forward(u), abs=1e-12)
+        for kernel in (reference, compiled):
+            kernel.learn(error, 1e-3, 0.01, normalised, 1e-6, bound)
+    np.testing.assert_allclose(compiled.theta, reference.theta, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled.q, reference.q, rtol=0, atol=1e-12)
