@@ -67,8 +67,8 @@ class Controller(abc.ABC):
         limit = self.force_limit_n
         if limit is None:
             return force
-        if isinstance(force, float):  # one bus: np.clip costs more than the network's whole step
-            return min(max(force, -limit), limit)
+        if np.ndim(force) == 0:  # one bus: np.clip costs more than the network's whole step
+            return float(min(max(force, -limit), limit))
         return np.clip(force, -limit, limit)
 
     @classmethod

@@ -106,7 +106,7 @@ class PID(Controller):
             integral = np.where(winding_up, self._integral, integral)
         self._integral = integral
         self.components = (proportional, integral, derivative)
-        return self.clip(proportional + integral + derivative)[()]
+        return self.clip(np.asarray(proportional + integral + derivative)[()])
 
 
 @register("p")
