@@ -25,7 +25,9 @@ def build_parser() -> cli.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args, code = build_parser().parse_or_exit_code(argv)
+    if args is None:
+        return code
     cli.prepare_rendering_backend()
     try:
         backend.import_mujoco()
