@@ -42,6 +42,9 @@ class Controller(abc.ABC):
     """
 
     Params: ClassVar[type] = NoParams
+    # True when __call__ takes observation arrays of shape (n,) and keeps state per bus, so
+    # that sim.batch can run n buses through one controller (the batched model, sim.batch_physics).
+    vectorised: ClassVar[bool] = False
 
     def __init__(self, params: Any, control_period_s: float, force_limit_n: float | None = None):
         if not isinstance(params, self.Params):

@@ -12,5 +12,7 @@ from controllers.registry import register
 class Passive(Controller):
     """F = 0: the bus on its springs and dampers alone."""
 
+    vectorised = True
+
     def __call__(self, observation):
         return np.zeros_like(observation["suspension_deflection"], dtype=float)[()]

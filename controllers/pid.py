@@ -79,6 +79,7 @@ class PID(Controller):
     """
 
     Params = PIDParams
+    vectorised = True  # numpy operations only; the integral is kept per bus
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)

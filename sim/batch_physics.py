@@ -1,0 +1,355 @@
+"""Many independent quarter buses in one MjModel, stepped together: the batched episode of sim.batch.
+
+A Python loop around one bus costs tens of microseconds per control step
+around a 6 us physics step. Here N copies of the mechanism
+(``models/quarter_bus.xml``, attached N times to one ``mujoco.MjSpec`` with
+the prefixes ``bus0/``, ``bus1/``, ...) share one ``mj_step``, the road
+plates are driven with numpy over all copies exactly as
+``Physics.drive_road`` drives one, sensors and states are read through
+strided views, and one vectorised controller (``Controller.vectorised``)
+computes all N forces at once.
+
+The copies do not interact: each body rides its own slide joint under the
+world, tendons and actuators reference one copy only, and contacts are
+disabled. The visual geoms and drawing sites of the mechanism are left out
+(no mass, no contact: they change nothing but cost time in the kinematics),
+and the constraint stage is disabled (the model has no constraints).
+
+A copy that diverges (a non-finite force, or a state beyond
+``DIVERGED_LIMIT``) is frozen at rest so that it cannot poison the others
+(MuJoCo resets the whole model when one value blows up) and is then run
+again alone through ``sim.fast_episode``, whose result (status, message,
+trace) is the one of record. A MuJoCo warning belongs to the whole model:
+every copy still running is then run alone the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping, Sequence
+
+import mujoco
+import numpy as np
+
+from models import quarter_bus as qb
+from sim import metrics as metrics_module
+from sim.config import Config, PlantConfig
+from sim.episode import EpisodeResult, build_controller
+from sim.tasks import OBSERVATIONS, load
+from sim.trace import Trace
+
+COPY_PREFIX = "bus{}/"
+# A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
+# MuJoCo's own 1e10, past which it resets the whole model, and far beyond any real bus.
+DIVERGED_LIMIT = 1e6
+_SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
+_SCENE_ONLY = ("cameras", "lights", "keys")
+
+
+def copy_spec(plant, timestep_s: float, integrator: str = "RK4",
+              gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjSpec:
+    """One bus for the batch: ``build_spec`` without the world, the drawing geoms and sites."""
+    spec = qb.build_spec(plant, timestep_s, integrator, gravity_m_s2)
+    for kind in _SCENE_ONLY:
+        for element in list(getattr(spec, kind)):
+            spec.delete(element)
+    for geom in list(spec.geoms):
+        spec.delete(geom)
+    for site in list(spec.sites):
+        if site.name not in _SENSOR_SITES:
+            spec.delete(site)
+    return spec
+
+
+def build_batched_spec(plants: Sequence, timestep_s: float, integrator: str = "RK4",
+                       gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjSpec:
+    """Returns a spec holding one copy of the bus per plant, each with its own parameters.
+
+    Args:
+        plants: one ``PlantParameters`` per copy (at least one).
+        timestep_s, integrator, gravity_m_s2: as ``models.quarter_bus.build_spec``.
+    """
+    if not plants:
+        raise ValueError("plants is empty: a batch needs at least one bus")
+    parent = mujoco.MjSpec()
+    parent.modelname = f"quarter_bus_x{len(plants)}"
+    parent.copy_during_attach = True  # each attach copies, so the copies own their elements
+    first = copy_spec(plants[0], timestep_s, integrator, gravity_m_s2)
+    parent.option.timestep = first.option.timestep
+    parent.option.integrator = first.option.integrator
+    parent.option.gravity = first.option.gravity
+    parent.option.disableflags = first.option.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    for i, plant in enumerate(plants):
+        child = first if i == 0 else copy_spec(plant, timestep_s, integrator, gravity_m_s2)
+        parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
+    return parent
+
+
+_COMPILED: dict[tuple, mujoco.MjModel] = {}
+
+
+def batched_model(plants: Sequence, timestep_s: float, integrator: str = "RK4",
+                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjModel:
+    """A compiled model of ``len(plants)`` copies with the given plants.
+
+    Compiling N copies costs about as much as stepping them through a 5-s
+    episode (1.6 s for 256), so the model of each size is compiled once per
+    process from ``build_batched_spec`` and each batch only writes its plants
+    into the compiled copies (``set_plants``). A test checks that the result
+    steps bit for bit like a model compiled with those plants.
+    """
+    key = (len(plants), float(timestep_s), integrator, float(gravity_m_s2))
+    model = _COMPILED.get(key)
+    if model is None:
+        model = build_batched_spec(plants, timestep_s, integrator, gravity_m_s2).compile()
+        _COMPILED.clear()  # one size at a time: a model of 512 copies holds tens of MB
+        _COMPILED[key] = model
+    set_plants(model, plants, gravity_m_s2)
+    return model
+
+
+def set_plants(model: mujoco.MjModel, plants: Sequence, gravity_m_s2: float) -> None:
+    """Writes each copy's m1, m2, k1, k2, c1, c2 (and the spring preloads) into ``model``,
+    as ``build_spec`` sets them, then recomputes the constants that depend on them."""
+    for i, plant in enumerate(plants):
+        prefix = COPY_PREFIX.format(i)
+        model.body(prefix + "bus_body").mass[0] = plant.m1
+        model.body(prefix + "wheel").mass[0] = plant.m2
+        suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
+        for name, stiffness, damping, preload in (
+            (qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
+            (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload),
+        ):
+            tendon = model.tendon(prefix + name).id
+            model.tendon_stiffness[tendon] = stiffness
+            model.tendon_damping[tendon] = damping
+            model.tendon_lengthspring[tendon] = (preload, preload)
+    data = mujoco.MjData(model)
+    mujoco.mj_setConst(model, data)  # body_subtreemass and the other derived constants
+
+
+def _index(addresses: Sequence[int]):
+    """A slice when the addresses are evenly spaced (a strided view, no copies), else an array."""
+    addresses = np.asarray(addresses, dtype=int)
+    steps = np.diff(addresses)
+    if addresses.size == 1 or (steps.size and np.all(steps == steps[0]) and steps[0] > 0):
+        stride = int(steps[0]) if steps.size else 1
+        return slice(int(addresses[0]), int(addresses[-1]) + 1, stride)
+    return addresses
+
+
+class _Observation(Mapping):
+    """The task's observation for every copy, each an array of shape (n,).
+
+    Displacements and velocities are read from the state; the accelerations
+    need a forward pass, which is run only if the controller asks for one.
+    """
+
+    def __init__(self, batch: "BatchedBuses"):
+        self._batch = batch
+        self._values: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._values:
+            self._values[name] = self._batch.observe(name)
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(OBSERVATIONS)
+
+    def __len__(self) -> int:
+        return len(OBSERVATIONS)
+
+
+class BatchedBuses:
+    """Raw-array views of N copies in one model, and the steps of ``sim.fast_episode._Loop``."""
+
+    def __init__(self, model: mujoco.MjModel, road):
+        self.model, self.data = model, mujoco.MjData(model)
+        self.road = road
+        n = self.n = sum(1 for i in range(model.nbody) if model.body(i).name.endswith("/bus_body"))
+
+        def each(kind: str, name: str, address) -> list[int]:
+            return [int(address(getattr(model, kind)(COPY_PREFIX.format(i) + name))) for i in range(n)]
+
+        dof = lambda element: model.jnt_dofadr[element.id]  # noqa: E731
+        self.road_dof = _index(each("joint", qb.ROAD_JOINT, dof))
+        self.wheel_dof = _index(each("joint", qb.WHEEL_JOINT, dof))
+        self.body_dof = _index(each("joint", qb.BODY_JOINT, dof))
+        if not np.array_equal(model.jnt_qposadr, model.jnt_dofadr):
+            raise ValueError("every joint must have equal qpos and qvel addresses")
+        self.force_actuator = _index(each("actuator", qb.ACTIVE_FORCE, lambda a: a.id))
+        self.road_actuator = _index(each("actuator", qb.ROAD_DRIVE, lambda a: a.id))
+        sensor = lambda offset: lambda s: model.sensor_adr[s.id] + offset  # noqa: E731
+        self.body_acc_adr = _index(each("sensor", "body_accelerometer", sensor(2)))
+        self.wheel_acc_adr = _index(each("sensor", "wheel_accelerometer", sensor(2)))
+        tyre = np.array(each("tendon", qb.TYRE_TENDON, lambda t: t.id))
+        self.tyre_spring_length = model.tendon_lengthspring[tyre, 0].copy()
+        self.tyre_stiffness = model.tendon_stiffness[tyre].copy()
+        self.tyre_damping = model.tendon_damping[tyre].copy()
+        self.road_mass = float(model.actuator(COPY_PREFIX.format(0) + qb.ROAD_DRIVE).gear[0])
+        self.gravity = -float(model.opt.gravity[2])
+        self.timestep = model.opt.timestep
+        data = self.data
+        self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
+        self.warnings_before = 0
+
+    # -- the steps of the single-bus loop, over all copies ---------------------------------
+    def drive_road(self) -> None:
+        """``Physics.drive_road`` for every plate: the same operations in the same order."""
+        h = self.timestep
+        t = self.data.time
+        road = self.road
+        height, rate = road.at(t)
+        qpos, qvel = self.qpos, self.qvel
+        qpos[self.road_dof] = height
+        qvel[self.road_dof] = rate
+        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
+        stretch = (qpos[self.wheel_dof] - height) - self.tyre_spring_length
+        tyre_force = -self.tyre_stiffness * stretch - self.tyre_damping * (qvel[self.wheel_dof] - rate)
+        self.ctrl[self.road_actuator] = acceleration + tyre_force / self.road_mass
+
+    def reset(self) -> None:
+        """At rest on the road with no force, as ``QuarterBusTask.initialize_episode``."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.drive_road()
+        mujoco.mj_forward(self.model, self.data)
+        self._forward_done = True
+        self.warnings_before = int(self.data.warning.number.sum())
+
+    def observe(self, name: str) -> np.ndarray:
+        qpos, qvel = self.qpos, self.qvel
+        if name == "suspension_deflection":  # the tendon's length is exactly Y1 - Y2
+            return qpos[self.body_dof] - qpos[self.wheel_dof]
+        if name == "suspension_velocity":
+            return qvel[self.body_dof] - qvel[self.wheel_dof]
+        if name == "body_velocity":
+            return qvel[self.body_dof].copy()
+        if name == "wheel_velocity":
+            return qvel[self.wheel_dof].copy()
+        if name in ("body_acceleration", "wheel_acceleration"):
+            if not self._forward_done:  # as the single loop: road on its profile, then forward
+                self.drive_road()
+                mujoco.mj_forward(self.model, self.data)
+                self._forward_done = True
+            adr = self.body_acc_adr if name == "body_acceleration" else self.wheel_acc_adr
+            return self.sensordata[adr] - self.gravity
+        raise KeyError(name)
+
+    def new_warnings(self) -> bool:
+        return int(self.data.warning.number.sum()) > self.warnings_before
+
+
+@dataclasses.dataclass
+class _Columns:
+    """Per-copy columns of the trace, each (steps, n)."""
+
+    Y1: np.ndarray
+    Y1_dot: np.ndarray
+    Y2: np.ndarray
+    Y2_dot: np.ndarray
+    F: np.ndarray
+    body_acc: np.ndarray
+
+
+def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,
+                         seed: int) -> list[EpisodeResult]:
+    """Runs ``controller`` on ``road`` once per plant, all in one model; see the module text.
+
+    Args:
+        config: the common configuration (its plant is replaced by each of ``plants``).
+        plants: one ``PlantParameters`` per episode.
+        controller: a registered controller whose class is ``vectorised``.
+        road, seed: the task and episode seed, as ``run_episode``.
+
+    Returns:
+        One result per plant, in order, with the trace and metrics ``run_episode`` gives
+        (to rounding: the copies are different models, see docs/batch.md).
+    """
+    from sim.fast_episode import run_fast_episode
+
+    simulation = config.simulation
+    env = load(road, {"config": config, "random": seed})  # the task's road and force limit
+    force_limit = env.task.force_limit_n
+    steps = round(simulation.duration_s / simulation.control_period_s)
+    n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
+    ctrl = build_controller(config, controller)
+    if not getattr(type(ctrl), "vectorised", False):
+        raise ValueError(f"controller {controller!r} is not vectorised over a batch")
+    model = batched_model(plants, simulation.timestep_s, simulation.integrator)
+    batch = BatchedBuses(model, env.task.road)
+    n = batch.n
+    data, qpos, qvel = batch.data, batch.qpos, batch.qvel
+    columns = _Columns(*(np.empty((steps, n)) for _ in dataclasses.fields(_Columns)))
+    t_column, w_column, w_rate_column = np.empty(steps), np.empty(steps), np.empty(steps)
+    running = np.ones(n, dtype=bool)  # False once a copy diverged (it is then run alone)
+    ctrl.reset()
+    started = time.perf_counter()
+    batch.reset()
+    observation = _Observation(batch)
+    rows = steps
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
+        for k in range(steps):
+            force = np.array(ctrl(observation), dtype=float)
+            if force.shape != (n,):
+                force = np.broadcast_to(force, (n,)).copy()
+            bad = ~np.isfinite(force)
+            if bad.any():
+                running &= ~bad
+            force[~running] = 0.0
+            if force_limit is not None:
+                force = np.minimum(np.maximum(force, -force_limit), force_limit)
+            batch.ctrl[batch.force_actuator] = force
+            t = data.time
+            t_column[k] = t
+            w_column[k], w_rate_column[k] = batch.road.at(t)
+            columns.Y1[k] = qpos[batch.body_dof]
+            columns.Y1_dot[k] = qvel[batch.body_dof]
+            columns.Y2[k] = qpos[batch.wheel_dof]
+            columns.Y2_dot[k] = qvel[batch.wheel_dof]
+            columns.F[k] = force
+            for sub in range(n_sub_steps):
+                batch.drive_road()
+                mujoco.mj_step(model, data)
+                if sub == 0:  # mj_step's own forward pass: the sensors at t with this force
+                    columns.body_acc[k] = batch.sensordata[batch.body_acc_adr] - batch.gravity
+            batch._forward_done = False
+            if batch.new_warnings():  # the model's, not one copy's: run every live copy alone
+                running[:] = False
+                rows = k + 1
+                break
+            _freeze_diverged(batch, running)
+            observation = _Observation(batch)
+    wall_each = (time.perf_counter() - started) / n
+    results = []
+    for i, plant in enumerate(plants):
+        copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
+        result = None
+        if running[i]:
+            trace = Trace(t_column[:rows].copy(), w_column[:rows].copy(), w_rate_column[:rows].copy(),
+                          *(getattr(columns, f.name)[:rows, i].copy() for f in dataclasses.fields(_Columns)))
+            values = metrics_module.compute(trace, env.task.road.height_m, plant.k2, plant.c2)
+            if metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array()))):
+                result = EpisodeResult(controller, road, trace, metrics=values, wall_time_s=wall_each)
+        if result is None:  # diverged here: the single-bus run decides, in its own words
+            result = run_fast_episode(copy_config, controller, road, seed)
+            result.wall_time_s += wall_each
+        results.append(result)
+    return results
+
+
+def _freeze_diverged(batch: BatchedBuses, running: np.ndarray) -> None:
+    """Puts every copy whose state left the finite, plausible range back at rest, for good."""
+    qpos, qvel = batch.qpos, batch.qvel
+    # The plates follow the road, so the whole state's bound is every copy's (NaN fails it too).
+    if running.all() and np.abs(qpos).max() < DIVERGED_LIMIT and np.abs(qvel).max() < DIVERGED_LIMIT:
+        return
+    state = np.stack([qpos[batch.body_dof], qpos[batch.wheel_dof], qvel[batch.body_dof], qvel[batch.wheel_dof]])
+    wild = ~(np.abs(state) < DIVERGED_LIMIT).all(axis=0)  # NaN compares False: wild too
+    running &= ~wild
+    stop = ~running
+    for dofs in (batch.body_dof, batch.wheel_dof):
+        index = np.arange(batch.model.nv)[dofs][stop]
+        qpos[index] = 0.0
+        qvel[index] = 0.0
