@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from sim.errors import ConfigError
+from sim.errors import ConfigError, number_hint
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,7 +96,7 @@ class Controller(abc.ABC):
                 raise ConfigError(f"{where}.{key}: {value!r} must be true or false")
             if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))
                                   or not math.isfinite(value)):
-                raise ConfigError(f"{where}.{key}: {value!r} must be a finite number")
+                raise ConfigError(f"{where}.{key}: {value!r} must be a finite number{number_hint(value)}")
             if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ConfigError(f"{where}.{key}: {value!r} must be an integer")
             if kind is float:

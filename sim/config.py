@@ -19,11 +19,11 @@ from typing import Any
 import yaml
 
 from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
-from sim.errors import ConfigError
+from sim.errors import ConfigError, number_hint
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent.parent / "configs"
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
-ROAD_NAMES = ("step", "bump")
+ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")
 
 
 def _positive(value: float) -> str | None:
@@ -61,9 +61,27 @@ class SimulationConfig:
 
 @dataclass(frozen=True)
 class ActuatorConfig:
-    """Bound on |F| in N; null means unlimited, as in the paper's runs."""
+    """Bound on |F| in N; null means unlimited, as in the paper's runs.
+
+    ``bandwidth_hz`` (first-order lag) and ``rate_limit_n_s`` (bound on |F'|)
+    make the actuator realistic; null means ideal (``sim.realism``).
+    """
 
     force_limit_n: float | None = _check(_positive)
+    bandwidth_hz: float | None = _check(_positive)
+    rate_limit_n_s: float | None = _check(_positive)
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """Standard deviation of the Gaussian noise on each observation, SI units; 0 is a perfect sensor."""
+
+    suspension_deflection_std_m: float = _check(_non_negative)
+    suspension_velocity_std_m_s: float = _check(_non_negative)
+    body_acceleration_std_m_s2: float = _check(_non_negative)
+    body_velocity_std_m_s: float = _check(_non_negative)
+    wheel_acceleration_std_m_s2: float = _check(_non_negative)
+    wheel_velocity_std_m_s: float = _check(_non_negative)
 
 
 @dataclass(frozen=True)
@@ -86,9 +104,67 @@ class BumpRoadConfig:
 
 
 @dataclass(frozen=True)
+class IsoRoadConfig:
+    """ISO 8608 random road (``sim.iso8608``): class A-H crossed at ``speed_m_s``, from the run's seed."""
+
+    road_class: str = _check(lambda v: None if len(v) == 1 and v in "ABCDEFGH"
+                             else "must be one of A, B, C, D, E, F, G, H")
+    speed_m_s: float = _check(_positive)
+    length_m: float = _check(_positive)
+    waviness: float = _check(_positive)
+    n_min_cycles_m: float = _check(_positive)
+    n_max_cycles_m: float = _check(lambda v: None if 0 < v < 25 else "must be > 0 and < 25 (the 1 cm grid)")
+    fade_in_m: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class SineRoadConfig:
+    """W = amplitude_m sin(2 pi frequency_hz t)."""
+
+    amplitude_m: float
+    frequency_hz: float = _check(_positive)
+
+
+@dataclass(frozen=True)
+class ChirpRoadConfig:
+    """W = amplitude_m sin(phi), a linear sweep from start_hz to end_hz over sweep_s."""
+
+    amplitude_m: float
+    start_hz: float = _check(_positive)
+    end_hz: float = _check(_positive)
+    sweep_s: float = _check(_positive)
+
+
+@dataclass(frozen=True)
+class BumpsRoadConfig:
+    """``count`` (1 - cos) bumps, ``spacing_m`` apart start to start, the first ``start_m`` ahead."""
+
+    count: int = _check(lambda v: None if v >= 1 else "must be >= 1")
+    height_m: float
+    length_m: float = _check(_positive)
+    spacing_m: float = _check(_positive)
+    speed_m_s: float = _check(_positive)
+    start_m: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class CsvRoadConfig:
+    """A measured profile: CSV rows of distance_m,height_m (``sim.profiles.read_profile_csv``)."""
+
+    path: str
+    speed_m_s: float = _check(_positive)
+    start_m: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
 class RoadsConfig:
     step: StepRoadConfig
     bump: BumpRoadConfig
+    iso: IsoRoadConfig
+    sine: SineRoadConfig
+    chirp: ChirpRoadConfig
+    bumps: BumpsRoadConfig
+    csv: CsvRoadConfig
 
 
 @dataclass(frozen=True)
@@ -116,6 +192,7 @@ class Config:
     simulation: SimulationConfig
     plant: PlantConfig
     actuator: ActuatorConfig
+    sensors: SensorsConfig
     roads: RoadsConfig
     controllers: Mapping[str, Mapping[str, Any]]
     source: str = field(default="<defaults>", compare=False)
@@ -162,7 +239,7 @@ def _convert(kind: Any, value: Any, key: str, source: str) -> Any:
         return {k: _copy_free_form(v, f"{key}.{k}", source) for k, v in value.items()}
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(f"must be {_type_name(kind)}")
+            raise fail(f"must be {_type_name(kind)}{number_hint(value)}")
         if not math.isfinite(value):
             raise fail("must be a finite number")
         return float(value)
@@ -314,7 +391,20 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     config = _build(Config, data, "", source)
     config = dataclasses.replace(config, source=source)
     _check_time_base(config.simulation, source)
+    _check_roads(config.roads, source)
     return config
+
+
+def _check_roads(roads: RoadsConfig, source: str) -> None:
+    if roads.iso.n_min_cycles_m >= roads.iso.n_max_cycles_m:
+        raise ConfigError(f"{source}: roads.iso.n_min_cycles_m: {roads.iso.n_min_cycles_m!r} must be < "
+                          f"roads.iso.n_max_cycles_m ({roads.iso.n_max_cycles_m!r})")
+    if roads.iso.length_m * roads.iso.n_min_cycles_m < 1:
+        raise ConfigError(f"{source}: roads.iso.length_m: {roads.iso.length_m!r} must be at least "
+                          f"1 / roads.iso.n_min_cycles_m ({1 / roads.iso.n_min_cycles_m:g} m)")
+    if roads.bumps.spacing_m < roads.bumps.length_m:
+        raise ConfigError(f"{source}: roads.bumps.spacing_m: {roads.bumps.spacing_m!r} must be at least "
+                          f"roads.bumps.length_m ({roads.bumps.length_m!r}): bumps must not overlap")
 
 
 def _check_time_base(simulation: SimulationConfig, source: str) -> None:

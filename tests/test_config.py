@@ -51,6 +51,8 @@ def test_config_is_frozen():
     ("colour: red", r"config.yaml: colour: unknown key; allowed: run, simulation"),
     ("plant: {m1: heavy}", r"config.yaml: plant.m1: 'heavy' must be a number"),
     ("plant: {m1: true}", r"config.yaml: plant.m1: True must be a number"),
+    ("plant: {m1: 2.5e3}", None),
+    ("plant: {m1: 2e3}", r"plant.m1: '2e3' must be a number \(YAML reads 2e3 as text; write it with a decimal"),
     ("plant: {m1: -2500}", r"config.yaml: plant.m1: -2500.0 must be > 0"),
     ("plant: {k2: 0}", r"config.yaml: plant.k2: 0.0 must be > 0"),
     ("plant: {c1: .nan}", r"config.yaml: plant.c1: nan must be a finite number"),
@@ -66,8 +68,11 @@ def test_config_is_frozen():
     ("controllers: {pid: {kp: .nan}}", r"controllers.pid.kp: nan must be a finite number"),
     ("- a\n- b", r"config.yaml: top level must be a mapping of keys, not list"),
     ("plant: {m1: [", r"config.yaml: not valid YAML at line 1"),
-], ids=lambda v: v if len(v) < 30 else v[:30])
+], ids=lambda v: "accepted" if v is None else (v if len(v) < 30 else v[:30]))
 def test_bad_file_gives_one_line_naming_file_key_value_and_allowed(tmp_path, text, message):
+    if message is None:  # a control: the same key written as YAML's float is accepted
+        assert load_config(write(tmp_path, text)).plant.m1 == 2500.0
+        return
     with pytest.raises(ConfigError, match=message) as caught:
         load_config(write(tmp_path, text))
     assert "\n" not in str(caught.value)
