@@ -14,11 +14,12 @@ class DivergenceError(RuntimeError):
 
 
 def number_hint(value) -> str:
-    """Explains a number that YAML read as text: PyYAML (YAML 1.1) reads ``1e3`` as a string."""
+    """Explains a number that YAML read as text: PyYAML (YAML 1.1) reads ``1e3`` and ``2.5e3``
+    as strings; only a signed exponent after a decimal point (``2.5e+3``) is a float."""
     if isinstance(value, str):
         try:
             float(value)
         except ValueError:
             return ""
-        return f" (YAML reads {value} as text; write it with a decimal point, e.g. 1.0e3)"
+        return f" (YAML reads {value} as text: write e.g. 2.5e+3, with a point and a signed exponent, or 2500.0)"
     return ""
