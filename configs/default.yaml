@@ -4,7 +4,7 @@
 
 run:
   controller: pid        # a registered controller, or "all" for every one
-  road: step             # step | bump
+  road: step             # step | bump | iso | sine | chirp | bumps | csv
   seed: 0                # episode seed: the same seed gives the same episode
 
 simulation:
@@ -26,6 +26,16 @@ actuator:
   # 20 kN, close to the 24.5 kN static load of the quarter body. The paper's
   # runs are unlimited (configs/paper.yaml: null).
   force_limit_n: 20000.0
+  bandwidth_hz: null     # first-order lag of the force, Hz; null: ideal (configs/realistic.yaml sets it)
+  rate_limit_n_s: null   # bound on |dF/dt|, N/s; null: none
+
+sensors:                 # Gaussian noise std on each observation, SI units; 0: a perfect sensor
+  suspension_deflection_std_m: 0.0
+  suspension_velocity_std_m_s: 0.0
+  body_acceleration_std_m_s2: 0.0
+  body_velocity_std_m_s: 0.0
+  wheel_acceleration_std_m_s2: 0.0
+  wheel_velocity_std_m_s: 0.0
 
 roads:
   step:                  # the bus leaving a pothole (the paper's road input)
@@ -37,6 +47,33 @@ roads:
     length_m: 3.0
     speed_m_s: 10.0      # 36 km/h
     start_m: 2.0         # distance from the wheel to the bump's start at t = 0
+  iso:                   # ISO 8608 random road (sim/iso8608.py), phases from run.seed
+    road_class: C        # A (very good) .. H (very poor); Gd(0.1 /m) = 16e-6 m^3 x 4^(class index)
+    speed_m_s: 20.0      # 72 km/h
+    length_m: 1000.0     # the profile repeats after this; 1 / length_m is the frequency spacing
+    waviness: 2.0        # w of Gd(n) = Gd(n0) (n / n0)^-w
+    n_min_cycles_m: 0.011  # the standard's band of spatial frequencies
+    n_max_cycles_m: 2.83
+    fade_in_m: 5.0       # (1 - cos) ramp of the amplitude, so that the bus starts at rest on level road
+  sine:
+    amplitude_m: 0.01
+    frequency_hz: 1.0    # e.g. a 10 m wavelength at 10 m/s
+  chirp:                 # linear sweep, then the end frequency
+    amplitude_m: 0.005
+    start_hz: 0.5
+    end_hz: 20.0
+    sweep_s: 5.0
+  bumps:                 # a sequence of equal (1 - cos) bumps
+    count: 3
+    height_m: 0.05
+    length_m: 1.0
+    spacing_m: 8.0       # start to start
+    speed_m_s: 10.0
+    start_m: 2.0
+  csv:                   # a measured profile: rows distance_m,height_m (sim/profiles.py)
+    path: configs/roads/example_profile.csv  # relative: from the working folder, else the project
+    speed_m_s: 10.0
+    start_m: 0.0
 
 controllers:             # parameters of each registered controller
   passive: {}
