@@ -92,7 +92,8 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     trace = env.task.recorder.trace()
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
-        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2)
+        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2,
+                                        metrics_module.static_tyre_load_n(config.plant))
         if not (metrics_module.all_finite(values) and _trace_finite(trace)):
             result.status, result.message = "failed", "diverged: the trace holds non-finite values"
         else:

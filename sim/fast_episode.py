@@ -44,6 +44,7 @@ class _Loop:
         self.data = data = physics.data.ptr
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
+        self.realism, self.random = env.task.realism, env.task.random  # sim.realism, None when ideal
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
         self.road_dof, self.wheel_dof, self.body_dof = joint(qb.ROAD_JOINT), joint(qb.WHEEL_JOINT), joint(qb.BODY_JOINT)
@@ -87,8 +88,11 @@ class _Loop:
         s, qvel, g = self.sensordata, self.qvel, self.gravity
         values = (s[self.deflection_adr], s[self.deflection_rate_adr], s[self.body_acc_adr] - g,
                   qvel[self.body_dof], s[self.wheel_acc_adr] - g, qvel[self.wheel_dof])
-        return collections.OrderedDict(
+        observation = collections.OrderedDict(
             (name, np.array(float(v), dtype=np.float64)) for name, v in zip(OBSERVATIONS, values))
+        if self.realism is not None:
+            self.realism.observe(observation, self.random)
+        return observation
 
     def step(self, action) -> None:
         """``QuarterBusTask.before_step`` then ``Physics.step(n_sub_steps)``."""
@@ -96,7 +100,9 @@ class _Loop:
         force = float(np.asarray(action, dtype=float).reshape(-1)[0])
         if not np.isfinite(force):
             raise DivergenceError(f"controller returned a non-finite force {force!r} at t={data.time:.4f} s")
-        if self.force_limit is not None:
+        if self.realism is not None:
+            force = self.realism.actuate(force)
+        elif self.force_limit is not None:
             force = min(max(force, -self.force_limit), self.force_limit)
         self.ctrl[self.force_actuator] = force
         if self.table is not None:
@@ -174,7 +180,8 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     trace = loop.trace() if record else Trace(*(np.zeros(0) for _ in COLUMNS))
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok and record:
-        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2)
+        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2,
+                                        metrics_module.static_tyre_load_n(config.plant))
         if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
             result.status, result.message = "failed", "diverged: the trace holds non-finite values"
         else:

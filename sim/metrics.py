@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from sim.comfort import comfort_metrics
 from sim.trace import Trace
 
 SETTLING_BAND = 0.02  # settling band: +/-2 % of the road height
@@ -25,6 +26,14 @@ METRICS = {
     "peak_dynamic_tyre_force_n": ("N", "max |k2 (W - Y2) + c2 (W' - Y2')|"),
     "peak_force_n": ("N", "max |F|"),
     "actuator_energy_j": ("J", "sum over intervals of |F_k ((Y1-Y2)_(k+1) - (Y1-Y2)_k)|"),
+    # Beyond the paper (sim/comfort.py; README "Beyond the paper"):
+    "wk_rms_body_acc_m_s2": ("m/s^2", "sqrt(mean(a_w^2)), a_w = Y1'' through ISO 2631-1 Wk (comfort)"),
+    "vdv_m_s1_75": ("m/s^1.75", "(sum a_w^4 dt)^(1/4), vibration dose value"),
+    "rms_tyre_deflection_m": ("m", "sqrt(mean((Y2 - W)^2))"),
+    "rms_tyre_load_ratio": ("1", "sqrt(mean(Ft^2)) / ((m1 + m2) g), Ft the dynamic tyre force (road holding)"),
+    "tyre_lift_off_fraction": ("1", "fraction of rows with Ft < -(m1 + m2) g: a real tyre would leave the road"),
+    "rms_force_n": ("N", "sqrt(mean(F^2))"),
+    "mean_actuator_power_w": ("W", "mean(|F (Y1' - Y2')|)"),
 }
 
 
@@ -42,13 +51,15 @@ def settling_time_s(trace: Trace, road_height_m: float) -> float | None:
     return float(trace.t[outside[-1]])
 
 
-def compute(trace: Trace, road_height_m: float, k2: float, c2: float) -> dict[str, float | None]:
+def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
+            static_tyre_load_n: float | None = None) -> dict[str, float | None]:
     """Returns every metric of ``METRICS`` for ``trace``.
 
     Args:
         trace: the episode's rows (at least one).
         road_height_m: the road's reference height, m (> 0).
         k2: tyre stiffness, N/m; c2: tyre damping, N s/m (for the dynamic tyre force).
+        static_tyre_load_n: (m1 + m2) g, N; None leaves the two road-holding ratios None.
     """
     if len(trace) == 0:
         raise ValueError("trace has no rows")
@@ -68,7 +79,16 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float) -> dict[st
         "peak_dynamic_tyre_force_n": float(np.max(np.abs(tyre_force))),
         "peak_force_n": float(np.max(np.abs(trace.F))),
         "actuator_energy_j": float(np.sum(work)),
+        **comfort_metrics(trace.t, trace.body_acc, trace.F, trace.Y1_dot - trace.Y2_dot, tyre_force,
+                          trace.Y2 - trace.W, static_tyre_load_n),
     }
+
+
+def static_tyre_load_n(plant) -> float:
+    """(m1 + m2) g, N: the tyre's load at rest."""
+    from models.quarter_bus import STANDARD_GRAVITY_M_S2
+
+    return (plant.m1 + plant.m2) * STANDARD_GRAVITY_M_S2
 
 
 def all_finite(metrics: dict[str, float | None]) -> bool:

@@ -17,6 +17,13 @@ _TITLES = {
     "peak_dynamic_tyre_force_n": "peak tyre N",
     "peak_force_n": "peak |F| N",
     "actuator_energy_j": "energy J",
+    "wk_rms_body_acc_m_s2": "Wk RMS acc m/s2",
+    "vdv_m_s1_75": "VDV m/s1.75",
+    "rms_tyre_deflection_m": "RMS tyre defl m",
+    "rms_tyre_load_ratio": "RMS Ft/static",
+    "tyre_lift_off_fraction": "lift-off frac",
+    "rms_force_n": "RMS F N",
+    "mean_actuator_power_w": "power W",
 }
 
 

@@ -19,6 +19,7 @@ from models import quarter_bus as qb
 from sim.config import Config, load_config
 from sim.errors import DivergenceError, UserError
 from sim.physics import Physics
+from sim.realism import Realism
 from sim.roads import BumpRoad, Road, StepRoad
 from sim.trace import TraceRecorder
 
@@ -45,14 +46,18 @@ class QuarterBusTask(control.Task):
         force_limit_n: bound on |F|, N, or None for unlimited (the paper's runs).
         random: seed or ``np.random.RandomState``; the episode is the same for the same seed.
         record: keep a ``TraceRecorder`` of every control step in ``self.recorder``.
+        realism: actuator dynamics and sensor noise (``sim.realism``), or None for an ideal
+            actuator (bounded by ``force_limit_n``) and perfect sensors.
     """
 
-    def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False):
+    def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False,
+                 realism: Realism | None = None):
         if not isinstance(random, np.random.RandomState):
             random = np.random.RandomState(random)
         self._random = random
         self.road = road
         self.force_limit_n = force_limit_n
+        self.realism = realism
         self.recorder = TraceRecorder(capacity=1) if record else None
 
     @property
@@ -66,6 +71,8 @@ class QuarterBusTask(control.Task):
         physics.data.ctrl[:] = 0.0
         physics.set_road(self.road)
         physics.drive_road()
+        if self.realism is not None:
+            self.realism.reset()
         if self.recorder is not None:
             self.recorder.clear()
 
@@ -79,7 +86,9 @@ class QuarterBusTask(control.Task):
         force = float(np.asarray(action, dtype=float).reshape(-1)[0])
         if not math.isfinite(force):
             raise DivergenceError(f"controller returned a non-finite force {force!r} at t={physics.data.time:.4f} s")
-        if self.force_limit_n is not None:
+        if self.realism is not None:
+            force = self.realism.actuate(force)
+        elif self.force_limit_n is not None:
             force = min(max(force, -self.force_limit_n), self.force_limit_n)
         physics.set_active_force(force)
         if self.recorder is not None:
@@ -88,9 +97,12 @@ class QuarterBusTask(control.Task):
             self.recorder.record(physics, force)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        return collections.OrderedDict(
+        observation = collections.OrderedDict(
             (name, np.array(getattr(physics, name)(), dtype=np.float64)) for name in OBSERVATIONS
         )
+        if self.realism is not None:
+            self.realism.observe(observation, self._random)
+        return observation
 
     def get_reward(self, physics: Physics) -> float:
         height = max(self.road.height_m, 1e-6)
@@ -103,7 +115,8 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
     simulation = config.simulation
     model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
     physics = Physics.from_mujoco_model(model)
-    task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record)
+    task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record,
+                          realism=Realism.from_config(config))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = TraceRecorder(capacity=steps)
@@ -131,7 +144,62 @@ def bump(config: Config | None = None, random=None, record: bool = False, enviro
                         random, record, environment_kwargs)
 
 
-TASKS = collections.OrderedDict(step=step, bump=bump)
+def _random_state(random) -> np.random.RandomState:
+    return random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
+
+
+def iso(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """An ISO 8608 random road (``roads.iso``); its phases are drawn from ``random`` first."""
+    from sim.iso8608 import iso_road
+
+    config = config or load_config()
+    road, random = config.roads.iso, _random_state(random)
+    profile = iso_road(road.road_class, road.speed_m_s, random, road.length_m, road.waviness,
+                       (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
+    return _environment(config, profile, random, record, environment_kwargs)
+
+
+def sine(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A sinusoidal road W = A sin(2 pi f t) (``roads.sine``)."""
+    from sim.profiles import SineRoad
+
+    config = config or load_config()
+    road = config.roads.sine
+    return _environment(config, SineRoad(road.amplitude_m, road.frequency_hz), random, record, environment_kwargs)
+
+
+def chirp(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A linear frequency sweep (``roads.chirp``)."""
+    from sim.profiles import ChirpRoad
+
+    config = config or load_config()
+    road = config.roads.chirp
+    return _environment(config, ChirpRoad(road.amplitude_m, road.start_hz, road.end_hz, road.sweep_s),
+                        random, record, environment_kwargs)
+
+
+def bumps(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A sequence of equal (1 - cos) bumps (``roads.bumps``)."""
+    from sim.profiles import BumpsRoad
+
+    config = config or load_config()
+    road = config.roads.bumps
+    starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
+    return _environment(config, BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count,
+                                          road.speed_m_s), random, record, environment_kwargs)
+
+
+def csv(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A measured profile read from a CSV file (``roads.csv``)."""
+    from sim.profiles import csv_road, resolve_path
+
+    config = config or load_config()
+    road = config.roads.csv
+    return _environment(config, csv_road(resolve_path(road.path), road.speed_m_s, road.start_m),
+                        random, record, environment_kwargs)
+
+
+TASKS = collections.OrderedDict(step=step, bump=bump, iso=iso, sine=sine, chirp=chirp, bumps=bumps, csv=csv)
 
 
 def load(task_name: str, task_kwargs=None, environment_kwargs=None) -> control.Environment:

@@ -1,0 +1,105 @@
+"""Ride comfort (ISO 2631-1), road holding and actuator figures of an episode's trace.
+
+ISO 2631-1:1997 Annex A gives the vertical weighting Wk as the product of
+
+    band limiting   H_h(s) = 1 / (1 + sqrt(2) w1 / s + (w1 / s)^2)        f1 = 0.4 Hz (high-pass)
+                    H_l(s) = 1 / (1 + sqrt(2) s / w2 + (s / w2)^2)        f2 = 100 Hz (low-pass)
+    a-v transition  H_t(s) = (1 + s / w3) / (1 + s / (Q4 w4) + (s / w4)^2)  f3 = f4 = 12.5 Hz, Q4 = 0.63
+    upward step     H_s(s) = (1 + s / (Q5 w5) + (s / w5)^2) / (1 + s / (Q6 w6) + (s / w6)^2) (w5 / w6)^2
+                                                                          f5 = 2.37, f6 = 3.35 Hz, Q5 = Q6 = 0.91
+
+with w_i = 2 pi f_i. ``wk_filter`` discretises each section by the bilinear
+transform at the trace's sample rate, each of its frequencies pre-warped so
+that the digital section has the analogue corner exactly; when f2 is within
+10 % of the Nyquist frequency the low-pass is left out (the sampled signal
+holds nothing above Nyquist). The weighted signal a_w starts from rest, as
+the bus does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+# Wk of ISO 2631-1 Annex A (Table A.2): f1, f2, f3, f4, Q4, f5, Q5, f6, Q6.
+WK_PARAMETERS = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
+
+
+def _analog_sections(p: dict, warp) -> list[tuple[list[float], list[float]]]:
+    """(b, a) polynomials in s, highest power first, of each Wk section, with frequencies ``warp``ed."""
+    w = {name: warp(2.0 * math.pi * p[name]) for name in ("f1", "f2", "f3", "f4", "f5", "f6")}
+    w1, w2, w3, w4, w5, w6 = (w[f"f{i}"] for i in range(1, 7))
+    sections = [
+        ([1.0, 0.0, 0.0], [1.0, math.sqrt(2) * w1, w1 * w1]),           # high-pass, times s^2 / s^2
+        ([1.0], [1.0 / (w2 * w2), math.sqrt(2) / w2, 1.0]),              # low-pass
+        ([1.0 / w3, 1.0], [1.0 / (w4 * w4), 1.0 / (p["q4"] * w4), 1.0]),  # a-v transition
+        ([(w5 / w6) ** 2 / (w5 * w5), (w5 / w6) ** 2 / (p["q5"] * w5), (w5 / w6) ** 2],
+         [1.0 / (w6 * w6), 1.0 / (p["q6"] * w6), 1.0]),                  # upward step
+    ]
+    return sections
+
+
+def wk_analog_gain(frequency_hz) -> np.ndarray:
+    """|Wk(j 2 pi f)| of the standard's transfer function (no discretisation)."""
+    s = 2j * math.pi * np.asarray(frequency_hz, dtype=float)
+    gain = np.ones_like(s)
+    for b, a in _analog_sections(WK_PARAMETERS, lambda w: w):
+        gain = gain * np.polyval(b, s) / np.polyval(a, s)
+    return np.abs(gain)
+
+
+def wk_filter(sample_rate_hz: float) -> np.ndarray:
+    """Second-order sections (scipy ``sos``) of Wk at ``sample_rate_hz`` (module text)."""
+    if not sample_rate_hz > 0:
+        raise ValueError(f"sample_rate_hz must be > 0, got {sample_rate_hz!r}")
+    fs = float(sample_rate_hz)
+    low_pass = 2.0 * math.pi * WK_PARAMETERS["f2"] < 0.9 * math.pi * fs
+    parameters = WK_PARAMETERS if low_pass else dict(WK_PARAMETERS, f2=0.25 * fs)  # f2 dropped below
+    sections = _analog_sections(parameters, lambda w: 2.0 * fs * math.tan(w / (2.0 * fs)))
+    if not low_pass:
+        del sections[1]
+    sos = []
+    for b, a in sections:
+        bz, az = signal.bilinear(b, a, fs)
+        bz, az = np.pad(bz, (3 - len(bz), 0)), np.pad(az, (3 - len(az), 0))
+        sos.append(np.concatenate([bz, az]) / az[0])
+    return np.array(sos)
+
+
+def weighted_acceleration(acceleration_m_s2: np.ndarray, sample_rate_hz: float) -> np.ndarray:
+    """a_w(t): the acceleration through Wk, from rest, m/s^2."""
+    return signal.sosfilt(wk_filter(sample_rate_hz), np.asarray(acceleration_m_s2, dtype=float))
+
+
+def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyre_deflection,
+                    static_tyre_load_n: float | None) -> dict[str, float | None]:
+    """The figures of ``sim.metrics`` that go beyond the paper (README, "Beyond the paper").
+
+    Args:
+        t: row times, s (uniform). body_acc: Y1'', m/s^2. F: force, N.
+        suspension_velocity: Y1' - Y2', m/s. dynamic_tyre_force: k2 (W - Y2) + c2 (W' - Y2'), N
+            (positive: more compressed than at rest). tyre_deflection: Y2 - W, m.
+        static_tyre_load_n: (m1 + m2) g, N, or None (the road-holding ratios are then None).
+    """
+    rows = len(t)
+    weighted_rms = vdv = None
+    if rows >= 2:
+        dt = float(t[1] - t[0])
+        a_w = weighted_acceleration(body_acc, 1.0 / dt)
+        weighted_rms = float(np.sqrt(np.mean(a_w**2)))
+        vdv = float(np.sum(a_w**4) * dt) ** 0.25
+    load_ratio = lift_off = None
+    if static_tyre_load_n is not None:
+        load_ratio = float(np.sqrt(np.mean(dynamic_tyre_force**2))) / static_tyre_load_n
+        lift_off = float(np.mean(dynamic_tyre_force < -static_tyre_load_n))
+    return {
+        "wk_rms_body_acc_m_s2": weighted_rms,
+        "vdv_m_s1_75": vdv,
+        "rms_tyre_deflection_m": float(np.sqrt(np.mean(tyre_deflection**2))),
+        "rms_tyre_load_ratio": load_ratio,
+        "tyre_lift_off_fraction": lift_off,
+        "rms_force_n": float(np.sqrt(np.mean(F**2))),
+        "mean_actuator_power_w": float(np.mean(np.abs(F * suspension_velocity))),
+    }

@@ -1,0 +1,339 @@
+"""Roads beyond the paper's step and bump: sine, chirp, a sequence of bumps, a CSV profile.
+
+Every road here gives W(t) in m and W'(t) in m/s in closed form, or as the
+value and the exact derivative of one C1 piecewise cubic (``PiecewiseCubic``),
+so that W' is always the derivative of the W the simulator follows, never a
+finite difference. ISO 8608 random roads are in ``sim.iso8608``; they are
+``SampledRoad`` s, a piecewise cubic in distance crossed at constant speed.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from sim.errors import UserError
+from sim.roads import Road
+
+
+class PiecewiseCubic:
+    """p(x) = ((c3 s + c2) s + c1) s + c0 with s = x - x_i on [x_i, x_(i+1)], and its slope.
+
+    ``value_slope`` (one float) and ``values_slopes`` (arrays) do the same
+    floating-point operations in the same order, so they agree bit for bit.
+    Outside [x_0, x_n] the profile either repeats (``periodic``) or holds its
+    end values with zero slope (the end intervals must then have zero end slopes
+    for the profile to stay C1).
+
+    Args:
+        breaks: x_0 < ... < x_n, m.
+        coefficients: array (4, n), rows c3, c2, c1, c0 (scipy ``PPoly.c`` order).
+        periodic: repeat with period x_n - x_0.
+    """
+
+    def __init__(self, breaks: np.ndarray, coefficients: np.ndarray, periodic: bool = False):
+        breaks = np.asarray(breaks, dtype=float)
+        coefficients = np.asarray(coefficients, dtype=float)
+        if coefficients.shape != (4, len(breaks) - 1):
+            raise ValueError(f"coefficients must have shape (4, {len(breaks) - 1}), got {coefficients.shape}")
+        self.breaks, self.periodic = breaks, periodic
+        self.start, self.end = float(breaks[0]), float(breaks[-1])
+        self.period = self.end - self.start
+        steps = np.diff(breaks)
+        # A uniform grid is indexed by division, anything else by bisection.
+        self.uniform_step = float(steps[0]) if np.allclose(steps, steps[0], rtol=1e-9, atol=0) else None
+        self.c3, self.c2, self.c1, self.c0 = (row.copy() for row in coefficients)
+        self.d3, self.d2 = 3.0 * self.c3, 2.0 * self.c2  # slope coefficients
+        self._break_list = breaks.tolist()
+        self.end_value = float(((self.c3[-1] * steps[-1] + self.c2[-1]) * steps[-1] + self.c1[-1]) * steps[-1]
+                               + self.c0[-1])
+
+    def _wrap(self, x):
+        return self.start + (x - self.start) % self.period
+
+    def _index(self, x: float) -> int:
+        n = len(self.c0)
+        if self.uniform_step is not None:
+            i = int((x - self.start) / self.uniform_step)
+        else:
+            i = bisect.bisect_right(self._break_list, x) - 1
+        return min(max(i, 0), n - 1)
+
+    def value_slope(self, x: float) -> tuple[float, float]:
+        """(p(x), p'(x)) for one x, m and m/m."""
+        if self.periodic:
+            x = self._wrap(x)
+        elif x <= self.start:
+            return float(self.c0[0]), 0.0
+        elif x >= self.end:
+            return self.end_value, 0.0
+        i = self._index(x)
+        s = x - self._break_list[i]
+        c3, c2, c1, c0 = self.c3[i], self.c2[i], self.c1[i], self.c0[i]
+        return float(((c3 * s + c2) * s + c1) * s + c0), float((self.d3[i] * s + self.d2[i]) * s + c1)
+
+    def values_slopes(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(p(x), p'(x)) for an array of x."""
+        x = np.asarray(x, dtype=float)
+        if self.periodic:
+            x = self._wrap(x)
+        n = len(self.c0)
+        if self.uniform_step is not None:
+            i = np.clip(((x - self.start) / self.uniform_step).astype(np.int64), 0, n - 1)
+        else:
+            i = np.clip(np.searchsorted(self.breaks, x, side="right") - 1, 0, n - 1)
+        s = x - self.breaks[i]
+        c1 = self.c1[i]
+        value = ((self.c3[i] * s + self.c2[i]) * s + c1) * s + self.c0[i]
+        slope = (self.d3[i] * s + self.d2[i]) * s + c1
+        if not self.periodic:
+            before, after = x <= self.start, x >= self.end
+            value = np.where(before, self.c0[0], np.where(after, self.end_value, value))
+            slope = np.where(before | after, 0.0, slope)
+        return value, slope
+
+
+class SampledRoad(Road):
+    """A profile p(x) of distance x crossed at constant speed: W(t) = p(v t + x0), W' = v p'(v t + x0).
+
+    Args:
+        profile: the profile in distance, m (a ``PiecewiseCubic``).
+        speed_m_s: forward speed, m/s (> 0).
+        start_m: the distance under the tyre at t = 0, m.
+        reference_height_m: the road's reference height for overshoot and settling, m (> 0).
+    """
+
+    def __init__(self, profile: PiecewiseCubic, speed_m_s: float, start_m: float, reference_height_m: float):
+        if not speed_m_s > 0:
+            raise ValueError(f"speed_m_s must be > 0, got {speed_m_s!r}")
+        self.profile, self.speed_m_s, self.start_m = profile, float(speed_m_s), float(start_m)
+        self._height_m = float(reference_height_m)
+
+    @property
+    def height_m(self) -> float:
+        return self._height_m
+
+    def height(self, t):
+        return self.profile.values_slopes(self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)[0][()]
+
+    def rate(self, t):
+        return (self.speed_m_s * self.profile.values_slopes(
+            self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)[1])[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        value, slope = self.profile.value_slope(self.speed_m_s * t + self.start_m)
+        return value, self.speed_m_s * slope
+
+
+@dataclass(frozen=True)
+class SineRoad(Road):
+    """W = A sin(2 pi f t): a single frequency, e.g. a wavelength L crossed at speed v (f = v / L).
+
+    Attributes:
+        amplitude_m: A, m (> 0).
+        frequency_hz: f, Hz (> 0).
+    """
+
+    amplitude_m: float
+    frequency_hz: float
+
+    @property
+    def height_m(self) -> float:
+        return abs(self.amplitude_m)
+
+    def height(self, t):
+        return (self.amplitude_m * np.sin(2.0 * math.pi * self.frequency_hz * np.asarray(t, dtype=float)))[()]
+
+    def rate(self, t):
+        omega = 2.0 * math.pi * self.frequency_hz
+        return (self.amplitude_m * omega * np.cos(omega * np.asarray(t, dtype=float)))[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        omega = 2.0 * math.pi * self.frequency_hz
+        return self.amplitude_m * math.sin(omega * t), self.amplitude_m * omega * math.cos(omega * t)
+
+
+@dataclass(frozen=True)
+class ChirpRoad(Road):
+    """W = A sin(phi(t)), a linear sweep from ``start_hz`` to ``end_hz`` over ``sweep_s``, then ``end_hz``.
+
+    phi(t) = 2 pi (f0 t + (f1 - f0) t^2 / (2 T)) for t <= T, and W' = A cos(phi) phi' exactly.
+
+    Attributes:
+        amplitude_m: A, m. start_hz, end_hz: f0, f1, Hz. sweep_s: T, s.
+    """
+
+    amplitude_m: float
+    start_hz: float
+    end_hz: float
+    sweep_s: float
+
+    @property
+    def height_m(self) -> float:
+        return abs(self.amplitude_m)
+
+    def _phase(self, t):
+        t = np.asarray(t, dtype=float)
+        f0, f1, sweep = self.start_hz, self.end_hz, self.sweep_s
+        during = np.minimum(t, sweep)
+        phase = 2.0 * math.pi * (f0 * during + (f1 - f0) * during * during / (2.0 * sweep) + f1 * (t - during))
+        frequency = np.where(t < sweep, f0 + (f1 - f0) * during / sweep, f1)
+        return phase, 2.0 * math.pi * frequency
+
+    def height(self, t):
+        return (self.amplitude_m * np.sin(self._phase(t)[0]))[()]
+
+    def rate(self, t):
+        phase, omega = self._phase(t)
+        return (self.amplitude_m * omega * np.cos(phase))[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        f0, f1, sweep = self.start_hz, self.end_hz, self.sweep_s
+        during = min(t, sweep)
+        phase = 2.0 * math.pi * (f0 * during + (f1 - f0) * during * during / (2.0 * sweep) + f1 * (t - during))
+        omega = 2.0 * math.pi * (f0 + (f1 - f0) * during / sweep if t < sweep else f1)
+        return self.amplitude_m * math.sin(phase), self.amplitude_m * omega * math.cos(phase)
+
+
+@dataclass(frozen=True)
+class BumpsRoad(Road):
+    """A sequence of (1 - cos) bumps crossed at ``speed_m_s``; a negative height is a pothole.
+
+    Attributes:
+        starts_m: distance from the wheel at t = 0 to each bump's start, m, increasing.
+        heights_m: each bump's crest height, m.
+        lengths_m: each bump's length, m (> 0); bumps must not overlap.
+        speed_m_s: forward speed, m/s (> 0).
+    """
+
+    starts_m: tuple[float, ...]
+    heights_m: tuple[float, ...]
+    lengths_m: tuple[float, ...]
+    speed_m_s: float
+
+    def __post_init__(self):
+        if not (len(self.starts_m) == len(self.heights_m) == len(self.lengths_m) >= 1):
+            raise ValueError("starts_m, heights_m and lengths_m must have the same length >= 1")
+        if not self.speed_m_s > 0 or min(self.lengths_m) <= 0:
+            raise ValueError("speed_m_s and every length must be > 0")
+        ends = [s + n for s, n in zip(self.starts_m, self.lengths_m)]
+        if any(next_start < end for end, next_start in zip(ends, self.starts_m[1:])):
+            raise ValueError(f"bumps overlap: starts {self.starts_m}, lengths {self.lengths_m}")
+
+    @property
+    def height_m(self) -> float:
+        return max(abs(h) for h in self.heights_m)
+
+    def height(self, t):
+        x = self.speed_m_s * np.asarray(t, dtype=float)
+        total = np.zeros_like(x)
+        for start, height, length in zip(self.starts_m, self.heights_m, self.lengths_m):
+            s = (x - start) / length
+            total = total + np.where((s > 0.0) & (s < 1.0), 0.5 * height * (1.0 - np.cos(2 * math.pi * s)), 0.0)
+        return total[()]
+
+    def rate(self, t):
+        x = self.speed_m_s * np.asarray(t, dtype=float)
+        total = np.zeros_like(x)
+        for start, height, length in zip(self.starts_m, self.heights_m, self.lengths_m):
+            s = (x - start) / length
+            slope = math.pi * height * np.sin(2 * math.pi * s) * self.speed_m_s / length
+            total = total + np.where((s > 0.0) & (s < 1.0), slope, 0.0)
+        return total[()]
+
+    def at(self, t: float) -> tuple[float, float]:
+        x = self.speed_m_s * t
+        for start, height, length in zip(self.starts_m, self.heights_m, self.lengths_m):
+            s = (x - start) / length
+            if 0.0 < s < 1.0:
+                return (0.5 * height * (1.0 - math.cos(2 * math.pi * s)),
+                        math.pi * height * math.sin(2 * math.pi * s) * self.speed_m_s / length)
+        return 0.0, 0.0
+
+
+PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def resolve_path(path: str) -> pathlib.Path:
+    """A relative path is taken from the working folder if it exists there, else from the project
+    (the rule of the nn controller's weights)."""
+    given = pathlib.Path(path)
+    if given.is_absolute() or given.exists():
+        return given
+    shipped = PROJECT_ROOT / given
+    return shipped if shipped.exists() else given
+
+
+_CSV_ALLOWED = "rows of two finite numbers 'distance_m,height_m', distances strictly increasing"
+_CSV_MIN_ROWS = 4
+
+
+def read_profile_csv(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
+    """Reads a road profile: distance (m) and height (m) per row.
+
+    Lines starting with ``#`` and blank lines are skipped; the first other line
+    may be a header (``distance_m,height_m``). At least four rows are needed.
+
+    Raises:
+        UserError: one line naming the file, the line and what is allowed.
+    """
+    path = pathlib.Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise UserError(f"{path}: cannot read road profile: {error.strerror or error}") from None
+    distances, heights, header_seen = [], [], False
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
+            continue
+        if len(row) != 2:
+            raise UserError(f"{path}: line {number}: {len(row)} columns {row!r}; allowed: {_CSV_ALLOWED}")
+        try:
+            x, h = float(row[0]), float(row[1])
+        except ValueError:
+            if not distances and not header_seen:
+                header_seen = True  # a header line
+                continue
+            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not two numbers; "
+                            f"allowed: {_CSV_ALLOWED}") from None
+        if not (math.isfinite(x) and math.isfinite(h)):
+            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not finite; allowed: {_CSV_ALLOWED}")
+        if distances and x <= distances[-1]:
+            raise UserError(f"{path}: line {number}: distance {x!r} does not increase "
+                            f"(previous {distances[-1]!r}); allowed: {_CSV_ALLOWED}")
+        distances.append(x)
+        heights.append(h)
+    if len(distances) < _CSV_MIN_ROWS:
+        raise UserError(f"{path}: {len(distances)} data rows; allowed: at least {_CSV_MIN_ROWS} "
+                        f"{_CSV_ALLOWED.removeprefix('rows of ')}")
+    return np.array(distances), np.array(heights)
+
+
+def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -> SampledRoad:
+    """The CSV profile crossed at ``speed_m_s``, from distance ``start_m`` at t = 0.
+
+    W is a cubic spline through the rows with zero end slopes ("clamped"), held
+    flat beyond the ends, and W' is that spline's derivative times the speed. Heights
+    are taken relative to the height at ``start_m``, where the bus stands at rest.
+
+    Raises:
+        UserError: the file is malformed, ``start_m`` is outside the profile or the profile is flat.
+    """
+    distances, heights = read_profile_csv(path)
+    if not distances[0] <= start_m < distances[-1]:
+        raise UserError(f"{path}: start_m {start_m!r} is outside the profile "
+                        f"[{distances[0]!r}, {distances[-1]!r}) m")
+    spline = CubicSpline(distances, heights, bc_type="clamped")
+    coefficients = spline.c.copy()
+    coefficients[3] -= float(spline(start_m))
+    profile = PiecewiseCubic(distances, coefficients)
+    reference = float(np.max(np.abs(coefficients[3])))
+    if reference == 0.0:
+        raise UserError(f"{path}: every height is the same; allowed: a profile that is not flat")
+    return SampledRoad(profile, speed_m_s, start_m, reference)
