@@ -1,0 +1,119 @@
+"""``python -m sim.batch SWEEP.yaml``: a sweep of episodes, viewer-free, on every core or a Dask cluster.
+
+Reads a sweep file (``sim.sweep``; docs/batch.md), runs its episodes in
+chunks (``sim.batch_exec``) and writes into ``--out DIR`` (default
+``runs/sweeps/<sweep name>``) the results table, a summary per controller and
+plots (``sim.batch_results``). Finished chunks are on disk as they finish:
+after Ctrl-C or a killed process the same command computes only what is
+missing. Bad input is one line on stderr and exit code 2, before any work.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+import time
+
+from sim import cli
+from sim.errors import UserError
+
+PROG = "python -m sim.batch"
+_BATCHED_CHUNK = 256  # buses per batched model: per-step Python overhead under a quarter of mj_step
+_SINGLE_CHUNK = 4     # episodes per task for controllers run one at a time (nn: ~0.25 s each)
+INTERRUPTED_EXIT = 130
+
+
+def build_parser() -> cli.ArgumentParser:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("sweep", type=pathlib.Path, help="sweep file (YAML), e.g. configs/sweeps/robustness.yaml")
+    parser.add_argument("--out", type=pathlib.Path, metavar="DIR", help="output folder (default runs/sweeps/<name>)")
+    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on this dask.distributed scheduler's workers instead of locally")
+    parser.add_argument("--chunk-size", type=int, default=_BATCHED_CHUNK, metavar="N",
+                        help=f"buses per batched model, one task each (default {_BATCHED_CHUNK})")
+    parser.add_argument("--force", action="store_true", help="replace the output of a different sweep in --out")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, code = build_parser().parse_or_exit_code(argv)
+    if args is None:
+        return code
+    cli.prepare_rendering_backend()
+    try:
+        return _run(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _run(args) -> int:
+    from tqdm import tqdm
+
+    from sim import batch_exec, batch_results, sweep as sweep_module
+
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: must be >= 1")
+    if args.chunk_size < 1:
+        raise UserError(f"--chunk-size {args.chunk_size}: must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    sweep = sweep_module.load_sweep(args.sweep)
+    batch_exec.check_controllers(sweep.runs)
+    client = batch_exec.connect(args.scheduler) if args.scheduler else None
+    try:
+        out = args.out or pathlib.Path("runs") / "sweeps" / args.sweep.stem
+        batch_results.prepare(out, sweep, args.force)
+        done = batch_results.done_rows(out)
+        finished = set() if done is None else set(done["run_id"])
+        plan = sweep_module.chunks(sweep.runs, args.chunk_size, _SINGLE_CHUNK)
+        # A chunk keeps its composition on a resume, so its results are those of an uninterrupted run.
+        todo = [chunk for chunk in plan if not all(run.run_id in finished for run in chunk)]
+        todo = [tuple(run for run in chunk if run.run_id not in finished) for chunk in todo]
+        workers = args.workers or os.cpu_count() or 1
+        where = f"scheduler {args.scheduler}" if client else f"{workers} local worker{'s' * (workers > 1)}"
+        print(f"{args.sweep}: {sweep_module.describe(sweep)}; {len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})} "
+              f"to run in {len(todo)} chunks on {where}; output {out}/", file=sys.stderr)
+        started = time.perf_counter()
+        bar = tqdm(total=sum(len(c) for c in todo), unit="run", disable=args.quiet, file=sys.stderr,
+                   smoothing=0.1)
+
+        def on_chunk(chunk, rows) -> None:
+            batch_results.write_chunk(out, sweep_module.chunk_id(chunk), rows)
+            bar.update(len(chunk))
+
+        try:
+            if client is not None:
+                batch_exec.run_dask(client, todo, on_chunk)
+            else:
+                batch_exec.run_local(todo, workers, on_chunk)
+        except KeyboardInterrupt:
+            bar.close()
+            on_disk = batch_results.done_rows(out)
+            remaining = len(sweep.runs) - (0 if on_disk is None else len(on_disk))
+            print(f"{PROG}: interrupted; the finished runs are in {out}/chunks, {remaining} are missing: "
+                  "run the same command again to compute only those", file=sys.stderr)
+            return INTERRUPTED_EXIT
+        bar.close()
+        elapsed = time.perf_counter() - started
+    finally:
+        if client is not None:
+            client.close()
+
+    table = batch_results.finish(out, sweep)
+    text = batch_results.write_summary(out, table)
+    written = [] if args.no_plots else batch_results.plots(out, table, sweep.swept_parameters)
+    failed = int((table["status"] != "ok").sum())
+    ran = sum(len(c) for c in todo)
+    rate = f", {ran / elapsed:.1f} runs/s" if ran and elapsed > 0 else ""
+    print(text)
+    print(f"{len(table)} runs ({ran} run now in {elapsed:.1f} s{rate}), {failed} failed; wrote {out}/results.parquet, "
+          f"results.csv, summary.md{', plots/' if written else ''}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Runs the chunks of a sweep: one chunk in a worker, and the pools that hand chunks out.
+
+A chunk of a vectorised controller (``Controller.vectorised``) is one
+batched model (``sim.batch_physics``); any other chunk runs its episodes one
+after the other through ``sim.fast_episode`` (bit for bit ``run_episode``).
+Chunks go to a local process pool (every core by default) or to the workers
+of a dask.distributed scheduler; either way a chunk is one task.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing
+import signal
+from collections.abc import Callable, Iterable, Sequence
+
+import controllers
+from sim.errors import UserError
+from sim.metrics import METRICS
+from sim.sweep import Run
+
+_CONNECT_TIMEOUT_S = 5.0
+
+
+def result_row(run: Run, result) -> dict:
+    """One row of the results table: the run's parameters, every metric, status, wall time."""
+    row = run.parameters()
+    for name in METRICS:
+        value = result.metrics.get(name) if result.ok else None
+        row[name] = math.nan if value is None else float(value)  # settling NaN + ok: not settled
+    row.update(status=result.status, message=result.message, wall_time_s=float(result.wall_time_s))
+    return row
+
+
+def _failed_row(run: Run, error: Exception) -> dict:
+    from sim.episode import EpisodeResult
+    from sim.trace import Trace
+    import numpy as np
+
+    empty = Trace(*(np.zeros(0) for _ in range(9)))
+    return result_row(run, EpisodeResult(run.controller, run.road, empty, status="failed",
+                                         message=f"error: {type(error).__name__}: {error}"))
+
+
+def run_chunk(chunk: Sequence[Run]) -> list[dict]:
+    """Runs every run of ``chunk`` and returns their rows, in the chunk's order."""
+    logging.getLogger("absl").setLevel(logging.ERROR)
+    from sim.batch_physics import run_batched_episodes
+    from sim.fast_episode import run_fast_episode
+
+    first = chunk[0]
+    if getattr(controllers.controller_class(first.controller), "vectorised", False):
+        results = run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
+                                       first.road, first.seed)
+        return [result_row(run, result) for run, result in zip(chunk, results)]
+    rows = []
+    for run in chunk:
+        try:
+            result = run_fast_episode(run.config, run.controller, run.road, run.seed)
+        except Exception as error:  # noqa: BLE001 - one broken run is recorded, the sweep goes on
+            rows.append(_failed_row(run, error))
+            continue
+        rows.append(result_row(run, result))
+    return rows
+
+
+def _ignore_interrupt() -> None:
+    """Workers leave Ctrl-C to the main process, which stops them and keeps what is written."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[[Sequence[Run], list], None]) -> None:
+    """Runs ``chunks`` on ``workers`` local processes (in this process when 1), calling
+    ``on_chunk(chunk, rows)`` in this process as each finishes."""
+    if workers == 1 or len(chunks) == 1:
+        for chunk in chunks:
+            on_chunk(chunk, run_chunk(chunk))
+        return
+    context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo and threads
+    pool = context.Pool(min(workers, len(chunks)), initializer=_ignore_interrupt)
+    try:
+        for index, rows in pool.imap_unordered(_indexed_chunk, list(enumerate(chunks))):
+            on_chunk(chunks[index], rows)
+        pool.close()
+    except BaseException:
+        pool.terminate()  # unfinished chunks are dropped; finished ones are already on disk
+        raise
+    finally:
+        pool.join()
+
+
+def _indexed_chunk(item):
+    index, chunk = item
+    return index, run_chunk(chunk)
+
+
+def connect(address: str):
+    """A dask.distributed Client of the scheduler at ``address``, or a one-line UserError."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UserError("--scheduler needs dask.distributed: pip install dask distributed") from None
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    try:
+        return Client(address, timeout=_CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as error:
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise UserError(f"--scheduler {address!r}: cannot reach the scheduler: {reason}") from None
+
+
+def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequence[Run], list], None]) -> None:
+    """Runs ``chunks`` as one task each on the cluster of ``client``."""
+    from distributed import as_completed
+
+    futures = {client.submit(run_chunk, chunk, pure=False): chunk for chunk in chunks}
+    try:
+        for future in as_completed(futures):
+            on_chunk(futures[future], future.result())
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+
+
+def check_controllers(runs: Iterable[Run]) -> None:
+    """Builds each distinct controller once, so that bad parameters or weights fail before any work."""
+    from sim.episode import build_controller
+
+    seen = set()
+    for run in runs:
+        key = (run.controller, repr(run.config.controllers.get(run.controller)), run.config.actuator.force_limit_n)
+        if key not in seen:
+            seen.add(key)
+            build_controller(run.config, run.controller)

@@ -1,0 +1,411 @@
+"""Sweep files: which runs a batch makes, validated like every config (see docs/batch.md).
+
+A sweep file is YAML with these keys (all but ``controllers`` optional)::
+
+    base_config: configs/default.yaml  # laid over configs/default.yaml, as --config
+    duration_s: 5.0                    # each episode's length, s (default: the base config's)
+    controllers: [passive, pid, nn]    # registered names, or "all"
+    roads:                             # task name -> its roads.<name> keys; a list: one run per value
+      step: {}
+      bump: {speed_m_s: [5.0, 10.0]}
+    seeds: [0, 1]                      # episode seeds (default: run.seed of the base config)
+    plants:                            # groups of plants; the runs take every plant of every group
+      - name: nominal                  # no parameter: the base config's plant
+      - name: m1 +/-20 %
+        m1: {values: [-0.2, 0.2]}      # relative by default: m1 = base m1 x (1 + value)
+      - name: tyre grid
+        k2: {grid: [400000, 600000, 5], relative: false}   # start, stop, count; absolute N/m
+      - name: monte carlo
+        draws: 100                     # Monte Carlo draws of every uniform/normal parameter
+        seed: 1
+        m1: {uniform: [-0.2, 0.4]}
+        c1: {normal: [0.0, 0.1]}       # mean, standard deviation
+
+Within a group, ``values`` and ``grid`` parameters form a grid (their product)
+and each grid point takes ``draws`` random draws of the ``uniform`` and
+``normal`` ones. The runs are the product controllers x roads (with their
+values) x seeds x plants, in that order; each has a stable id, a hash of
+everything that decides its result.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import pathlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import yaml
+
+import controllers
+from sim import config as config_module
+from sim.config import Config, PlantConfig
+from sim.errors import ConfigError, UserError
+
+PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
+_TOP_KEYS = ("description", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
+_GROUP_KEYS = ("name", "draws", "seed", *PLANT_PARAMETERS)
+_SPEC_KINDS = ("values", "grid", "uniform", "normal")
+_PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One episode of a sweep.
+
+    Attributes:
+        index: its place in the sweep's order.
+        run_id: a hash of everything that decides its result (see ``run_id``).
+        config: the resolved configuration (controller, road, seed, plant, duration set).
+        plant_group: the name of the plant group it came from.
+        draw: its index within that group.
+        road_params: the road's parameters, as its ``roads.<name>`` section holds them.
+    """
+
+    index: int
+    run_id: str
+    config: Config
+    plant_group: str
+    draw: int
+    road_params: tuple[tuple[str, Any], ...]
+
+    @property
+    def controller(self) -> str:
+        return self.config.run.controller
+
+    @property
+    def road(self) -> str:
+        return self.config.run.road
+
+    @property
+    def seed(self) -> int:
+        return self.config.run.seed
+
+    def batch_key(self) -> str:
+        """Runs with the same key differ in their plant only, so they can share a batched model."""
+        data = _decisive(self.config)
+        data.pop("plant")
+        return _digest(data)
+
+    def parameters(self) -> dict[str, Any]:
+        """The run's columns of the results table: what was run, before what came of it."""
+        plant = self.config.plant
+        row = {"run_id": self.run_id, "index": self.index, "controller": self.controller, "road": self.road,
+               "seed": self.seed, "duration_s": self.config.simulation.duration_s,
+               "force_limit_n": self.config.actuator.force_limit_n, "plant_group": self.plant_group,
+               "draw": self.draw}
+        row.update({f"road.{key}": value for key, value in self.road_params})
+        row.update({name: getattr(plant, name) for name in PLANT_PARAMETERS})
+        return row
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    source: str
+    runs: tuple[Run, ...]
+    swept_parameters: tuple[str, ...]  # plant parameters that some group varies
+
+    @property
+    def sweep_id(self) -> str:
+        return _digest([run.run_id for run in self.runs])
+
+
+def _digest(data: Any) -> str:
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _decisive(config: Config) -> dict[str, Any]:
+    """The parts of a config that decide one run's result (not the other roads and controllers)."""
+    data = config.to_dict()
+    run = data["run"]
+    return {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
+            "road": data["roads"][run["road"]], "controller": data["controllers"].get(run["controller"])}
+
+
+def run_id(config: Config) -> str:
+    """A stable id of one run: a hash of its resolved, decisive parameters (float reprs exact)."""
+    return _digest(_decisive(config))
+
+
+class _Checker:
+    """Raises ConfigError naming the sweep file, the dotted key, the value and what is allowed."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, value: Any, problem: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {key}: {value!r} {problem}")
+
+    def number(self, key: str, value: Any, positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise self.fail(key, value, "must be a finite number")
+        if positive and value <= 0:
+            raise self.fail(key, value, "must be > 0")
+        return float(value)
+
+    def integer(self, key: str, value: Any, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.fail(key, value, f"must be an integer >= {minimum}")
+        return value
+
+    def mapping(self, key: str, value: Any, allowed: Sequence[str]) -> Mapping:
+        if not isinstance(value, Mapping):
+            raise self.fail(key, value, "must be a mapping of keys")
+        for name in value:
+            if name not in allowed:
+                raise ConfigError(f"{self.source}: {key}.{name}: unknown key; allowed: {', '.join(allowed)}")
+        return value
+
+    def nonempty_list(self, key: str, value: Any) -> list:
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, value, "must be a non-empty list")
+        return value
+
+
+def _resolve_path(text: str) -> pathlib.Path:
+    """A relative path is taken from the working folder if it exists there, else from the project."""
+    given = pathlib.Path(text)
+    if given.is_absolute() or given.exists():
+        return given
+    shipped = _PROJECT_ROOT / given
+    return shipped if shipped.exists() else given
+
+
+def load_sweep(path: str | pathlib.Path) -> Sweep:
+    """Reads and expands a sweep file; every error is a one-line ConfigError (see the module text).
+
+    Raises:
+        ConfigError: unreadable file, unknown key or parameter, empty or negative range,
+            a plant value <= 0, an empty product of runs.
+    """
+    path = pathlib.Path(path)
+    data = config_module._read_yaml(path)  # noqa: SLF001 - the same reading and errors as configs
+    return expand(data, str(path))
+
+
+def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
+    """Builds the runs of a sweep from plain data (see ``load_sweep``)."""
+    check = _Checker(source)
+    for name in data:
+        if name not in _TOP_KEYS:
+            raise ConfigError(f"{source}: {name}: unknown key; allowed: {', '.join(_TOP_KEYS)}")
+    if "controllers" not in data:
+        raise ConfigError(f"{source}: controllers: missing; give a list of controller names or \"all\"")
+    base_path = data.get("base_config")
+    if base_path is not None and not isinstance(base_path, str):
+        raise check.fail("base_config", base_path, "must be a path (a string)")
+    base_data = dict(config_module._read_yaml(config_module.DEFAULT_CONFIG_PATH))  # noqa: SLF001
+    if base_path is not None:
+        resolved = _resolve_path(base_path)
+        if not resolved.is_file():
+            raise check.fail("base_config", base_path, "is not a file")
+        base_data = config_module._merge(base_data, config_module._read_yaml(resolved), "", str(resolved))  # noqa: SLF001
+    base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
+    if "duration_s" in data:
+        duration = check.number("duration_s", data["duration_s"], positive=True)
+        base_data = config_module._merge(base_data, {"simulation": {"duration_s": duration}}, "", source)  # noqa: SLF001
+        try:
+            base = config_module.from_mapping(base_data, source)
+        except ConfigError as error:
+            raise ConfigError(f"{source}: duration_s: {error}") from None
+
+    names = _controllers(check, data["controllers"])
+    roads = _roads(check, data.get("roads", {"step": {}}), base_data)
+    seeds = [check.integer(f"seeds[{i}]", s, 0)
+             for i, s in enumerate(check.nonempty_list("seeds", data.get("seeds", [base.run.seed])))]
+    groups = data.get("plants", [{"name": "nominal"}])
+    plants, swept = _plants(check, groups, base.plant)
+
+    runs = []
+    for name, (road, road_values), seed, (group, draw, plant) in itertools.product(names, roads, seeds, plants):
+        merged = config_module._merge(base_data, {  # noqa: SLF001
+            "run": {"controller": name, "road": road, "seed": seed},
+            "roads": {road: dict(road_values)},
+            "plant": dataclasses.asdict(plant)}, "", source)
+        config = config_module.from_mapping(merged, source)
+        config = config.replace(source=source)
+        runs.append(Run(len(runs), run_id(config), config, group, draw,
+                        tuple(sorted(dataclasses.asdict(getattr(config.roads, road)).items()))))
+    if not runs:
+        raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
+    ids = [r.run_id for r in runs]
+    if len(set(ids)) != len(ids):
+        first = next(r for r in runs if ids.count(r.run_id) > 1)
+        raise ConfigError(f"{source}: run {first.controller}/{first.road}/seed {first.seed}/"
+                          f"{first.plant_group} appears more than once (identical parameters); remove the duplicate")
+    return Sweep(source, tuple(runs), swept)
+
+
+def _controllers(check: _Checker, value: Any) -> list[str]:
+    if value == "all":
+        return list(controllers.names())
+    names = check.nonempty_list("controllers", value)
+    for i, name in enumerate(names):
+        if not isinstance(name, str):
+            raise check.fail(f"controllers[{i}]", name, "must be a controller name")
+        try:
+            controllers.controller_class(name)
+        except UserError:
+            raise check.fail(f"controllers[{i}]", name,
+                             f"is not a registered controller; choose from {', '.join(controllers.names())}") from None
+    if len(set(names)) != len(names):
+        raise check.fail("controllers", names, "lists a controller twice")
+    return names
+
+
+def _roads(check: _Checker, value: Any, base_data: Mapping) -> list[tuple[str, tuple]]:
+    known = [f.name for f in dataclasses.fields(config_module.RoadsConfig)]
+    roads = check.mapping("roads", value, known)
+    if not roads:
+        raise check.fail("roads", value, f"must name at least one road of {', '.join(known)}")
+    expanded = []
+    for road, params in roads.items():
+        params = params or {}
+        allowed = list(base_data["roads"][road])
+        check.mapping(f"roads.{road}", params, allowed)
+        keys, choices = [], []
+        for key, choice in params.items():
+            options = choice if isinstance(choice, list) else [choice]
+            if not options:
+                raise check.fail(f"roads.{road}.{key}", choice, "must be a value or a non-empty list")
+            keys.append(key)
+            choices.append(options)
+        for combination in itertools.product(*choices):
+            values = tuple(zip(keys, combination))
+            # Every value is checked by the config's own rules, before any work.
+            merged = config_module._merge(base_data, {"roads": {road: dict(values)}}, "", check.source)  # noqa: SLF001
+            try:
+                config_module.from_mapping(merged, check.source)
+            except ConfigError as error:
+                raise ConfigError(str(error)) from None
+            expanded.append((road, values))
+    return expanded
+
+
+def _plants(check: _Checker, groups: Any, base: PlantConfig):
+    groups = check.nonempty_list("plants", groups)
+    plants, swept, names = [], set(), set()
+    for g, group in enumerate(groups):
+        where = f"plants[{g}]"
+        group = check.mapping(where, group or {}, _GROUP_KEYS)
+        name = group.get("name", f"group {g}")
+        if not isinstance(name, str) or not name:
+            raise check.fail(f"{where}.name", name, "must be a non-empty string")
+        if name in names:
+            raise check.fail(f"{where}.name", name, "is the name of an earlier group")
+        names.add(name)
+        grid_axes, random_specs = [], []
+        for parameter in PLANT_PARAMETERS:  # the canonical order, whatever the file's
+            if parameter in group:
+                kind, spec = _parameter_spec(check, f"{where}.{parameter}", group[parameter], getattr(base, parameter))
+                (grid_axes if kind in ("values", "grid") else random_specs).append((parameter, kind, spec))
+                swept.add(parameter)
+        draws = 1
+        if random_specs:
+            if "draws" not in group:
+                raise ConfigError(f"{check.source}: {where}.draws: missing; a uniform or normal parameter "
+                                  "needs a count of draws")
+            draws = check.integer(f"{where}.draws", group["draws"], 1)
+        elif "draws" in group or "seed" in group:
+            key = "draws" if "draws" in group else "seed"
+            raise check.fail(f"{where}.{key}", group[key], "needs a uniform or normal parameter to draw")
+        seed = check.integer(f"{where}.seed", group.get("seed", 0), 0)
+        rng = np.random.default_rng(seed)
+        grid = list(itertools.product(*[[(p, v) for v in spec] for p, _, spec in grid_axes]))
+        drawn = {p: _draw(rng, kind, spec, len(grid) * draws) for p, kind, spec in random_specs}
+        for k, point in enumerate(itertools.product(grid, range(draws))):
+            values, d = dict(point[0]), point[1]
+            for p, kind, spec in random_specs:
+                values[p] = drawn[p][k]
+            plant = dataclasses.replace(base, **values)
+            for parameter in PLANT_PARAMETERS:
+                value = getattr(plant, parameter)
+                if not (math.isfinite(value) and value > 0):
+                    raise check.fail(f"{where}.{parameter}", value,
+                                     f"must be > 0 (draw {k} of group {name!r}); narrow the range")
+            plants.append((name, k, plant))
+    return plants, tuple(p for p in PLANT_PARAMETERS if p in swept)
+
+
+def _parameter_spec(check: _Checker, key: str, value: Any, nominal: float):
+    """Returns (kind, spec): for values/grid the absolute values; for uniform/normal a draw rule."""
+    spec = check.mapping(key, value, (*_SPEC_KINDS, "relative"))
+    kinds = [k for k in _SPEC_KINDS if k in spec]
+    if len(kinds) != 1:
+        raise check.fail(key, dict(spec), f"must give exactly one of {', '.join(_SPEC_KINDS)}")
+    kind = kinds[0]
+    relative = spec.get("relative", True)
+    if not isinstance(relative, bool):
+        raise check.fail(f"{key}.relative", relative, "must be true or false")
+    raw = spec[kind]
+    to_value = (lambda x: nominal * (1.0 + x)) if relative else (lambda x: x)
+    if kind == "values":
+        values = [check.number(f"{key}.values[{i}]", v) for i, v in enumerate(check.nonempty_list(f"{key}.values", raw))]
+        return kind, [to_value(v) for v in values]
+    if not isinstance(raw, list) or len(raw) != (3 if kind == "grid" else 2):
+        shape = "[start, stop, count]" if kind == "grid" else ("[low, high]" if kind == "uniform" else "[mean, std]")
+        raise check.fail(f"{key}.{kind}", raw, f"must be {shape}")
+    if kind == "grid":
+        start, stop = (check.number(f"{key}.grid", v) for v in raw[:2])
+        count = check.integer(f"{key}.grid count", raw[2], 1)
+        if stop < start:
+            raise check.fail(f"{key}.grid", raw, "is a negative range: stop must be >= start")
+        if count > 1 and stop == start:
+            raise check.fail(f"{key}.grid", raw, "is an empty range: start == stop with count > 1")
+        return kind, [to_value(float(v)) for v in np.linspace(start, stop, count)]
+    a, b = (check.number(f"{key}.{kind}", v) for v in raw)
+    if kind == "uniform" and not b > a:
+        raise check.fail(f"{key}.uniform", raw, "is an empty or negative range: high must be > low")
+    if kind == "normal" and not b > 0:
+        raise check.fail(f"{key}.normal", raw, "needs a standard deviation > 0")
+    return kind, (a, b, nominal if relative else None)
+
+
+def _draw(rng: np.random.Generator, kind: str, spec, count: int) -> np.ndarray:
+    a, b, nominal = spec
+    x = rng.uniform(a, b, count) if kind == "uniform" else rng.normal(a, b, count)
+    return x if nominal is None else nominal * (1.0 + x)
+
+
+def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tuple[Run, ...]]:
+    """Splits runs into the work items of a batch, a deterministic function of the runs.
+
+    Runs that can share a batched model (same ``batch_key``, a vectorised
+    controller) go out ``batched_size`` at a time; the others ``single_size``
+    at a time, each then run alone.
+    """
+    groups: dict[tuple[bool, str], list[Run]] = {}
+    for run in runs:
+        vectorised = bool(getattr(controllers.controller_class(run.controller), "vectorised", False))
+        groups.setdefault((vectorised, run.batch_key() if vectorised else run.controller), []).append(run)
+    items = []
+    for (vectorised, _), members in groups.items():
+        size = batched_size if vectorised else single_size
+        count = -(-len(members) // size)  # as few chunks as the size allows, of near-equal length
+        bounds = np.linspace(0, len(members), count + 1).round().astype(int)
+        items.extend(tuple(members[lo:hi]) for lo, hi in zip(bounds[:-1], bounds[1:]))
+    return items
+
+
+def chunk_id(chunk: Sequence[Run]) -> str:
+    return _digest([run.run_id for run in chunk])
+
+
+def describe(sweep: Sweep) -> str:
+    """One line: how many runs of what."""
+    runs = sweep.runs
+    sizes = [len({key(r) for r in runs}) for key in (
+        lambda r: r.controller, lambda r: (r.road, r.road_params), lambda r: r.seed,
+        lambda r: (r.plant_group, r.draw))]
+    return f"{len(runs)} runs: {sizes[0]} controllers x {sizes[1]} roads x {sizes[2]} seeds x {sizes[3]} plants"
+
+
+def dump(sweep: Sweep) -> str:
+    """The run list as YAML (for the output folder): enough to see what was run."""
+    return yaml.safe_dump([run.parameters() for run in sweep.runs], sort_keys=False)
