@@ -22,6 +22,8 @@ plant:                   # Table 1 of the paper
 
 actuator:
   force_limit_n: null     # unlimited, as in the paper
+  bandwidth_hz: null      # an ideal actuator, as in the paper
+  rate_limit_n_s: null
 
 roads:
   step:                  # the bus leaving a pothole (the paper's road input)
@@ -40,6 +42,20 @@ controllers:             # parameters of each registered controller
   pi:  {kp: 126143.0, ki: 167433.0}               # ki in N/(m s)
   pd:  {kp: 126143.0, kd: 283452.0}               # kd in N s/m
   pid: {kp: 126143.0, ki: 167433.0, kd: 283452.0}
+  skyhook: {c_sky: 18400.0}          # N s/m: body damping ratio 0.7 on k1 k2/(k1+k2) (controllers/skyhook.py)
+  groundhook: {c_ground: 4000.0}     # N s/m: wheel-mode damping ratio 0.56 -> 0.71
+  hybrid: {c_sky: 18400.0, c_ground: 4000.0}
+  lqr:                   # controllers/lqr.py: J = (Y1''/a)^2 + (travel/s)^2 + (tyre/t)^2 + (F/Fr)^2
+    acc_ref_m_s2: 1.0
+    travel_ref_m: 0.05
+    tyre_ref_m: 0.005
+    force_ref_n: 5000.0
+    m1: 2500.0           # the design model: Table 1 (not linked to plant.*: robustness runs)
+    m2: 320.0
+    k1: 80000.0
+    k2: 500000.0
+    c1: 350.0
+    c2: 15020.0
   nn:                    # Table 2 as published, with a plain gradient step (see docs/nn.md)
     kp: 126143.0         # N/m, the P controller beside the network (Section 4's Kp)
     learning_rate: 0.0001  # eta (Table 2)

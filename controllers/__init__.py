@@ -4,7 +4,7 @@ Importing this package registers the built-in controllers; the neural one is
 registered lazily, so that torch is imported only when it is used.
 """
 
-from controllers import passive, pid  # noqa: F401  (registration)
+from controllers import passive, pid, skyhook, lqr  # noqa: F401  (registration)
 from controllers.base import Controller
 from controllers.registry import controller_class, make, names, register, register_lazy
 

@@ -1,0 +1,151 @@
+"""LQR from the linear quarter bus, with the tyre deflection estimated from the accelerometers.
+
+Design model (Appendix A written in the road-relative states of Hrovat's
+classic formulation, so no absolute position is needed):
+
+    x = (x1, x2, x3, x4) = (Y1 - Y2, Y1', Y2 - W, Y2'),   u = F,   disturbance W'
+    x1' = x2 - x4
+    x2' = (-k1 x1 - c1 (x2 - x4) + F) / m1                      (= Y1'', the body acceleration)
+    x3' = x4 - W'
+    x4' = (k1 x1 + c1 (x2 - x4) - k2 x3 - c2 (x4 - W') - F) / m2
+
+Cost, each term divided by the square of its reference value (Bryson's rule):
+
+    J = integral of (Y1'' / a_ref)^2 + (x1 / s_ref)^2 + (x3 / t_ref)^2 + (F / F_ref)^2 dt
+
+Y1'' = C x + D F holds F, so the cost has a cross term: Q = qa C'C + diag(qs, 0, qt, 0),
+N = qa C' D, R = qa D^2 + qf. The gain is continuous-time, F = -K x with
+K = R^-1 (B' P + N'), P from ``scipy.linalg.solve_continuous_are``; run at
+1 kHz with the force held (ZOH) over each period, the sampled loop's poles
+are those of the continuous design to within 0.1 % (tests/test_baselines.py).
+The design model is the controller's own copy of Table 1 (``m1`` .. ``c2``
+of its parameters), so changing ``plant.*`` alone tests robustness.
+
+States a bus measures: x1 (displacement sensor across the suspension), x2
+and x4 (integrated body and wheel accelerometers: the ``body_velocity`` and
+``wheel_velocity`` observations). The tyre deflection x3 is not measured. It
+is estimated without any road information: Newton's law for the whole quarter
+bus gives the dynamic tyre force from the two accelerometers,
+Ft = k2 (W - Y2) + c2 (W' - Y2') = m1 Y1'' + m2 Y2'' (the suspension and the
+actuator are internal forces), and the tyre, a spring and damper in parallel,
+obeys c2 x3' + k2 x3 = -Ft. The estimator integrates that first-order ODE
+(pole -k2 / c2 = -33 rad/s for Table 1), exactly over each period with Ft
+taken as the mean of its values at the period's ends:
+
+    x3_k = e^(-a T) x3_(k-1) - (1 - e^(-a T)) (Ft_(k-1) + Ft_k) / (2 k2),   a = k2 / c2,
+
+starting from the quasi-static x3_0 = -Ft_0 / k2. Its error decays with the
+tyre's own time constant (30 ms) and does not depend on the actuator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy import linalg
+
+from controllers.base import Controller
+from controllers.registry import register
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRParams:
+    """Cost references (Bryson's rule) and the design model.
+
+    Attributes:
+        acc_ref_m_s2: body acceleration that costs as much as each other reference, m/s^2.
+        travel_ref_m: suspension travel reference, m.
+        tyre_ref_m: tyre deflection reference, m (the static deflection is 0.55 mm per kN).
+        force_ref_n: actuator force reference, N.
+        m1, m2, k1, k2, c1, c2: the design model (Table 1), kg, N/m, N s/m.
+    """
+
+    acc_ref_m_s2: float = 1.0
+    travel_ref_m: float = 0.05
+    tyre_ref_m: float = 0.005
+    force_ref_n: float = 5000.0
+    m1: float = 2500.0
+    m2: float = 320.0
+    k1: float = 80000.0
+    k2: float = 500000.0
+    c1: float = 350.0
+    c2: float = 15020.0
+
+    def __post_init__(self):
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not value > 0:
+                raise ValueError(f"{field.name}: {value!r} must be > 0")
+
+
+def design_model(p: LQRParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """(A, B, E, C, D) of the module text: x' = A x + B F + E W', Y1'' = C x + D F."""
+    m1, m2, k1, k2, c1, c2 = p.m1, p.m2, p.k1, p.k2, p.c1, p.c2
+    a = np.array([
+        [0.0, 1.0, 0.0, -1.0],
+        [-k1 / m1, -c1 / m1, 0.0, c1 / m1],
+        [0.0, 0.0, 0.0, 1.0],
+        [k1 / m2, c1 / m2, -k2 / m2, -(c1 + c2) / m2],
+    ])
+    b = np.array([0.0, 1.0 / m1, 0.0, -1.0 / m2])
+    e = np.array([0.0, 0.0, -1.0, c2 / m2])
+    return a, b, e, a[1].copy(), 1.0 / m1
+
+
+def cost_matrices(p: LQRParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q, R, N) of J = integral x'Qx + 2 x'N F + F'RF (module text)."""
+    _, _, _, c, d = design_model(p)
+    qa, qs, qt, qf = (1.0 / p.acc_ref_m_s2**2, 1.0 / p.travel_ref_m**2, 1.0 / p.tyre_ref_m**2,
+                      1.0 / p.force_ref_n**2)
+    q = qa * np.outer(c, c) + np.diag([qs, 0.0, qt, 0.0])
+    return q, np.array([[qa * d * d + qf]]), (qa * d * c).reshape(4, 1)
+
+
+def lqr_gain(p: LQRParams) -> np.ndarray:
+    """K (shape (4,)) of F = -K x, N per state unit (N/m, N s/m, N/m, N s/m)."""
+    a, b, _, _, _ = design_model(p)
+    q, r, n = cost_matrices(p)
+    b = b.reshape(4, 1)
+    riccati = linalg.solve_continuous_are(a, b, q, r, s=n)
+    return np.linalg.solve(r, b.T @ riccati + n.T).ravel()
+
+
+@register("lqr")
+class LQR(Controller):
+    """F = -K (x1, x2, x3_hat, x4), clipped to the force limit; see the module text.
+
+    After each call ``tyre_deflection_estimate`` holds x3_hat, m. Vectorised over buses.
+    """
+
+    Params = LQRParams
+    vectorised = True
+
+    def __init__(self, params, control_period_s, force_limit_n=None):
+        super().__init__(params, control_period_s, force_limit_n)
+        self.gain = lqr_gain(params)
+        rate = params.k2 / params.c2
+        self._decay = math.exp(-rate * control_period_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self._tyre_force = None  # Ft at the previous call, N
+        self.tyre_deflection_estimate = 0.0
+
+    def __call__(self, observation):
+        p = self.params
+        tyre_force = (p.m1 * np.asarray(observation["body_acceleration"], dtype=float)
+                      + p.m2 * np.asarray(observation["wheel_acceleration"], dtype=float))
+        if self._tyre_force is None:
+            estimate = -tyre_force / p.k2
+        else:
+            mean_force = 0.5 * (self._tyre_force + tyre_force)
+            estimate = self._decay * self.tyre_deflection_estimate - (1.0 - self._decay) * mean_force / p.k2
+        self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
+        k1, k2, k3, k4 = self.gain
+        force = -(k1 * np.asarray(observation["suspension_deflection"], dtype=float)
+                  + k2 * np.asarray(observation["body_velocity"], dtype=float)
+                  + k3 * estimate
+                  + k4 * np.asarray(observation["wheel_velocity"], dtype=float))
+        return self.clip(force[()])
