@@ -15,7 +15,6 @@ import multiprocessing
 import signal
 from collections.abc import Callable, Iterable, Sequence
 
-import controllers
 from sim.errors import UserError
 from sim.metrics import METRICS
 from sim.sweep import Run
@@ -49,8 +48,10 @@ def run_chunk(chunk: Sequence[Run]) -> list[dict]:
     from sim.batch_physics import run_batched_episodes
     from sim.fast_episode import run_fast_episode
 
+    from sim.batch_physics import can_batch
+
     first = chunk[0]
-    if getattr(controllers.controller_class(first.controller), "vectorised", False):
+    if can_batch(first.config, first.controller):
         results = run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
                                        first.road, first.seed)
         return [result_row(run, result) for run, result in zip(chunk, results)]

@@ -15,8 +15,8 @@ disabled. The visual geoms and drawing sites of the mechanism are left out
 (no mass, no contact: they change nothing but cost time in the kinematics),
 and the constraint stage is disabled (the model has no constraints).
 
-A copy that diverges (a non-finite force, or a state beyond
-``DIVERGED_LIMIT``) is frozen at rest so that it cannot poison the others
+A copy that diverges (a force beyond ``DIVERGED_FORCE_N`` or a state beyond
+``DIVERGED_LIMIT``, non-finite ones included) is frozen at rest so that it cannot poison the others
 (MuJoCo resets the whole model when one value blows up) and is then run
 again alone through ``sim.fast_episode``, whose result (status, message,
 trace) is the one of record. A MuJoCo warning belongs to the whole model:
@@ -43,6 +43,8 @@ COPY_PREFIX = "bus{}/"
 # A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
 # MuJoCo's own 1e10, past which it resets the whole model, and far beyond any real bus.
 DIVERGED_LIMIT = 1e6
+# A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
+DIVERGED_FORCE_N = 1e9
 _SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
 _SCENE_ONLY = ("cameras", "lights", "keys")
 
@@ -253,6 +255,16 @@ class _Columns:
     body_acc: np.ndarray
 
 
+def can_batch(config: Config, controller: str) -> bool:
+    """Whether ``controller`` runs in a batched model under ``config``: it is vectorised, and the
+    config asks for an ideal actuator and perfect sensors (``sim.realism`` is not mirrored here)."""
+    import controllers
+    from sim.realism import Realism
+
+    return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
+        Realism.from_config(config) is None)
+
+
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,
                          seed: int) -> list[EpisodeResult]:
     """Runs ``controller`` on ``road`` once per plant, all in one model; see the module text.
@@ -274,9 +286,10 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     force_limit = env.task.force_limit_n
     steps = round(simulation.duration_s / simulation.control_period_s)
     n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
+    if not can_batch(config, controller):
+        raise ValueError(f"controller {controller!r} is not vectorised over a batch, or the config asks "
+                         "for actuator dynamics or sensor noise (sim.realism), which only the single path runs")
     ctrl = build_controller(config, controller)
-    if not getattr(type(ctrl), "vectorised", False):
-        raise ValueError(f"controller {controller!r} is not vectorised over a batch")
     model = batched_model(plants, simulation.timestep_s, simulation.integrator)
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
@@ -294,7 +307,7 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             force = np.array(ctrl(observation), dtype=float)
             if force.shape != (n,):
                 force = np.broadcast_to(force, (n,)).copy()
-            bad = ~np.isfinite(force)
+            bad = ~(np.abs(force) < DIVERGED_FORCE_N)  # NaN fails too
             if bad.any():
                 running &= ~bad
             force[~running] = 0.0
@@ -329,7 +342,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
         if running[i]:
             trace = Trace(t_column[:rows].copy(), w_column[:rows].copy(), w_rate_column[:rows].copy(),
                           *(getattr(columns, f.name)[:rows, i].copy() for f in dataclasses.fields(_Columns)))
-            values = metrics_module.compute(trace, env.task.road.height_m, plant.k2, plant.c2)
+            values = metrics_module.compute(trace, env.task.road.height_m, plant.k2, plant.c2,
+                                            metrics_module.static_tyre_load_n(plant))
             if metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array()))):
                 result = EpisodeResult(controller, road, trace, metrics=values, wall_time_s=wall_each)
         if result is None:  # diverged here: the single-bus run decides, in its own words

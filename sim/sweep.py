@@ -376,13 +376,14 @@ def _draw(rng: np.random.Generator, kind: str, spec, count: int) -> np.ndarray:
 def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tuple[Run, ...]]:
     """Splits runs into the work items of a batch, a deterministic function of the runs.
 
-    Runs that can share a batched model (same ``batch_key``, a vectorised
-    controller) go out ``batched_size`` at a time; the others ``single_size``
+    Runs that can share a batched model (same ``batch_key``, ``can_batch``) go out ``batched_size`` at a time; the others ``single_size``
     at a time, each then run alone.
     """
+    from sim.batch_physics import can_batch
+
     groups: dict[tuple[bool, str], list[Run]] = {}
     for run in runs:
-        vectorised = bool(getattr(controllers.controller_class(run.controller), "vectorised", False))
+        vectorised = can_batch(run.config, run.controller)
         groups.setdefault((vectorised, run.batch_key() if vectorised else run.controller), []).append(run)
     items = []
     for (vectorised, _), members in groups.items():

@@ -1,0 +1,132 @@
+"""The batched model: each copy gives the single-bus episode, and one copy cannot poison the others."""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+import sim.fast_episode
+from sim import batch_physics
+from sim.config import load_config
+from sim.episode import run_episode
+
+_DURATION_S = 0.6
+
+
+def _config(path=None, duration_s=_DURATION_S):
+    config = load_config(path)
+    return config.replace(simulation=dataclasses.replace(config.simulation, duration_s=duration_s))
+
+
+def _plants(base, count, seed=0):
+    rng = np.random.default_rng(seed)
+    return [dataclasses.replace(base, **{name: getattr(base, name) * rng.uniform(0.8, 1.4)
+                                         for name in ("m1", "m2", "k1", "k2", "c1", "c2")})
+            for _ in range(count)]
+
+
+def _relative_error(batched, alone) -> float:
+    """Largest difference of each trace column, relative to that column's largest value."""
+    a, b = batched.to_array(), alone.to_array()
+    assert a.shape == b.shape
+    scale = np.abs(b).max(axis=0)
+    scale[scale == 0] = 1.0
+    return float((np.abs(a - b) / scale).max())
+
+
+@pytest.mark.parametrize("road", ["step", "bump"])
+@pytest.mark.parametrize("controller", ["passive", "p", "pi", "pd", "pid"])
+def test_each_copy_gives_the_single_bus_episode(controller, road):
+    config = _config()
+    plants = _plants(config.plant, 5)
+    results = batch_physics.run_batched_episodes(config, plants, controller, road, seed=0)
+    for plant, result in zip(plants, results):
+        alone = run_episode(config.replace(plant=plant), controller, road, 0)
+        assert result.ok and alone.ok
+        assert _relative_error(result.trace, alone.trace) <= 1e-9
+        for name, value in alone.metrics.items():
+            if value is None:
+                assert result.metrics[name] is None
+            else:
+                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300)
+
+
+def test_a_large_sparse_batch_matches_too():
+    # 80 copies: past MuJoCo's switch to sparse matrices (nv >= 60), unlike the 3-dof single bus.
+    config = _config("configs/paper.yaml", duration_s=0.3)
+    plants = _plants(config.plant, 80, seed=3)
+    results = batch_physics.run_batched_episodes(config, plants, "pid", "step", seed=0)
+    for i in (0, 41, 79):
+        alone = run_episode(config.replace(plant=plants[i]), "pid", "step", 0)
+        assert _relative_error(results[i].trace, alone.trace) <= 1e-9
+
+
+def test_plants_written_into_a_compiled_model_step_as_a_model_compiled_with_them():
+    config = _config()
+    nominal = [config.plant] * 4
+    plants = _plants(config.plant, 4, seed=1)
+    batch_physics.batched_model(nominal, 0.001)  # compiled once with other plants
+    patched = batch_physics.batched_model(plants, 0.001)
+    compiled = batch_physics.build_batched_spec(plants, 0.001).compile()
+    for field in ("body_mass", "body_subtreemass", "tendon_stiffness", "tendon_damping", "tendon_lengthspring"):
+        np.testing.assert_array_equal(getattr(patched, field), getattr(compiled, field), err_msg=field)
+    states = []
+    for model in (patched, compiled):
+        data = mujoco.MjData(model)
+        data.qvel[:] = np.linspace(-0.3, 0.3, model.nv)
+        data.ctrl[:] = np.linspace(-500.0, 500.0, model.nu) * 0
+        for _ in range(200):
+            mujoco.mj_step(model, data)
+        states.append(np.concatenate([data.qpos, data.qvel, data.sensordata]))
+    np.testing.assert_array_equal(states[0], states[1])
+
+
+def test_the_batched_model_has_one_named_copy_per_plant_and_no_drawing_elements():
+    config = _config()
+    model = batch_physics.build_batched_spec(_plants(config.plant, 3), 0.001).compile()
+    assert model.nq == model.nv == 9 and model.nu == 6 and model.ngeom == 0
+    assert {model.body(i).name for i in range(1, model.nbody)} == {
+        f"bus{i}/{name}" for i in range(3) for name in ("road_plate", "wheel", "bus_body")}
+    with pytest.raises(ValueError, match="plants is empty"):
+        batch_physics.build_batched_spec([], 0.001)
+
+
+@pytest.mark.parametrize("m1", [80.0, 1.0], ids=["slow-divergence", "fast-divergence"])
+def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monkeypatch):
+    # PD with the paper's unlimited force: Kd / m1 far beyond what RK4 at 1 ms can hold.
+    config = _config("configs/paper.yaml")
+    plants = [config.plant, dataclasses.replace(config.plant, m1=m1), dataclasses.replace(config.plant, m1=3000.0)]
+    alone_calls = []
+    real = sim.fast_episode.run_fast_episode
+
+    def counted(*args, **kwargs):
+        alone_calls.append(args[0].plant.m1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sim.fast_episode, "run_fast_episode", counted)
+    results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0)
+    assert alone_calls == [m1]  # only the diverging copy was run again alone
+    diverged = run_episode(config.replace(plant=plants[1]), "pd", "step", 0)
+    assert not diverged.ok
+    assert (results[1].status, results[1].message) == (diverged.status, diverged.message)
+    for i in (0, 2):
+        alone = run_episode(config.replace(plant=plants[i]), "pd", "step", 0)
+        assert results[i].ok
+        np.testing.assert_array_equal(results[i].trace.to_array(), alone.trace.to_array())
+
+
+def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(monkeypatch):
+    config = _config(duration_s=0.05)
+    plants = _plants(config.plant, 3)
+    monkeypatch.setattr(batch_physics.BatchedBuses, "new_warnings", lambda self: self.data.time > 0.02)
+    results = batch_physics.run_batched_episodes(config, plants, "pid", "step", seed=0)
+    for plant, result in zip(plants, results):
+        alone = run_episode(config.replace(plant=plant), "pid", "step", 0)
+        np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())
+
+
+def test_a_controller_that_is_not_vectorised_is_refused():
+    config = _config()
+    with pytest.raises(ValueError, match="not vectorised"):
+        batch_physics.run_batched_episodes(config, [config.plant], "nn", "step", seed=0)
