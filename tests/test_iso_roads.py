@@ -1,0 +1,159 @@
+"""Roads beyond the paper: ISO 8608 spectra and seeds, sine, chirp, bump sequence, CSV profiles."""
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import sim
+from sim.config import load_config
+from sim.errors import ConfigError, UserError
+from sim.iso8608 import class_gd_m3, iso_psd_m3, iso_road, sinusoid_profile
+from sim.profiles import BumpsRoad, ChirpRoad, SineRoad, csv_road, read_profile_csv
+
+SHORT = load_config(overrides=["simulation.duration_s=0.5"])
+
+
+def test_class_values_are_the_geometric_means_four_times_apart():
+    assert class_gd_m3("A") == 16e-6 and class_gd_m3("C") == pytest.approx(256e-6)
+    assert class_gd_m3("H") == pytest.approx(16e-6 * 4**7)
+    assert iso_psd_m3(0.2, "A") == pytest.approx(16e-6 / 4)  # w = 2: a quarter at twice n0
+    with pytest.raises(ValueError, match=r"road class 'I' must be one of A, B"):
+        class_gd_m3("I")
+
+
+@pytest.mark.parametrize("road_class", ["A", "C", "E"])
+def test_welch_psd_is_within_10_percent_of_the_standard_in_every_octave_of_the_band(road_class):
+    length, grid = 2000.0, 0.01
+    profile = sinusoid_profile(lambda n: iso_psd_m3(n, road_class), (0.011, 2.83), length,
+                               np.random.RandomState(3), grid)
+    n, psd = signal.welch(profile.c0, fs=1.0 / grid, nperseg=2**15)  # 327.68 m segments, Hann
+    for low in 0.02 * 2.0 ** np.arange(7):  # octaves 0.02-0.04 ... 1.28-2.56 cycles/m
+        band = (n >= low) & (n < 2 * low)
+        ratio = np.mean(psd[band]) / np.mean(iso_psd_m3(n[band], road_class))
+        assert abs(ratio - 1) < 0.10, (low, ratio)
+
+
+def test_mean_square_over_a_period_is_the_standard_integral_over_the_band():
+    length = 500.0
+    profile = sinusoid_profile(lambda n: iso_psd_m3(n, "D"), (0.011, 2.83), length, np.random.RandomState(0))
+    k = np.arange(6, 1415 + 1)  # n_k = k / L inside [0.011, 2.83]
+    assert np.mean(profile.c0 ** 2) == pytest.approx(np.sum(iso_psd_m3(k / length, "D")) / length, rel=1e-9)
+
+
+def test_same_seed_same_road_and_another_seed_another():
+    a, b, c = (iso_road("C", 20.0, np.random.RandomState(s)) for s in (5, 5, 6))
+    t = np.linspace(0, 5, 1001)
+    np.testing.assert_array_equal(a.height(t), b.height(t))
+    assert not np.allclose(a.height(t), c.height(t))
+    first = sim.load("iso", {"config": SHORT, "random": 7, "record": True})
+    second = sim.load("iso", {"config": SHORT, "random": 7, "record": True})
+    np.testing.assert_array_equal(first.task.road.height(t), second.task.road.height(t))
+
+
+def test_fade_in_starts_the_road_level_and_at_rest():
+    road = iso_road("D", 10.0, np.random.RandomState(1), fade_in_m=5.0)
+    assert road.at(0.0) == (0.0, 0.0)
+
+
+def _roads():
+    return {
+        "iso": iso_road("C", 20.0, np.random.RandomState(2)),
+        "sine": SineRoad(0.01, 1.5),
+        "chirp": ChirpRoad(0.005, 0.5, 20.0, 3.0),
+        "bumps": BumpsRoad((1.0, 5.0), (0.05, -0.03), (1.0, 0.5), 10.0),
+        "csv": csv_road("configs/roads/example_profile.csv", 10.0, 0.0),
+    }
+
+
+@pytest.mark.parametrize("name", ["iso", "sine", "chirp", "bumps", "csv"])
+def test_scalar_path_agrees_with_the_arrays_and_rate_is_the_derivative(name):
+    road = _roads()[name]
+    t = np.random.RandomState(0).uniform(0.0, 6.0, 400)
+    scalar = np.array([road.at(float(x)) for x in t])
+    np.testing.assert_allclose(scalar[:, 0], road.height(t), rtol=1e-13, atol=1e-16)
+    np.testing.assert_allclose(scalar[:, 1], road.rate(t), rtol=1e-13, atol=1e-15)
+    h = 1e-6
+    numeric = (road.height(t + h) - road.height(t - h)) / (2 * h)
+    scale = np.max(np.abs(road.rate(t)))
+    np.testing.assert_allclose(road.rate(t), numeric, atol=1e-5 * scale)
+
+
+def test_chirp_sweeps_from_start_to_end_frequency():
+    road = ChirpRoad(1.0, 1.0, 9.0, 2.0)
+    assert road.rate(0.0) == pytest.approx(2 * np.pi * 1.0)
+    t = 3.0 + np.arange(200) * 1e-3  # after the sweep: 9 Hz
+    np.testing.assert_allclose(road.rate(t), 2 * np.pi * 9.0 * np.cos(2 * np.pi * (1.0 * 2 + 8.0 * 1.0 + 9.0 * (t - 2))))
+
+
+def test_bumps_are_the_sum_of_their_bumps():
+    road = BumpsRoad((1.0, 5.0), (0.05, -0.03), (1.0, 0.5), 10.0)
+    assert road.height(0.15) == pytest.approx(0.05) and road.height(0.525) == pytest.approx(-0.03)
+    assert road.height_m == 0.05
+    with pytest.raises(ValueError, match="bumps overlap"):
+        BumpsRoad((1.0, 1.5), (0.05, 0.05), (1.0, 1.0), 10.0)
+
+
+def test_csv_profile_passes_through_its_rows_relative_to_the_start(tmp_path):
+    path = tmp_path / "road.csv"
+    path.write_text("# a comment\ndistance_m,height_m\n0,0.01\n1,0.02\n2,0.05\n3,0.01\n4,0.01\n")
+    road = csv_road(path, speed_m_s=2.0, start_m=0.0)
+    np.testing.assert_allclose(road.height(np.array([0.5, 1.0, 1.5])), [0.01, 0.04, 0.0], atol=1e-15)
+    assert road.at(10.0) == (pytest.approx(0.0), 0.0)  # held flat past the end
+
+
+@pytest.mark.parametrize("text, message", [
+    ("0,0\n1,0\n2\n3,0\n", r"line 3: 1 columns \['2'\]; allowed: rows of two finite numbers"),
+    ("0,0\n1,0\n2,x\n3,0\n", r"line 3: '2,x' is not two numbers; allowed"),
+    ("0,0\n1,nan\n2,0\n3,0\n", r"line 2: '1,nan' is not finite"),
+    ("0,0\n2,0\n1,0\n3,0\n", r"line 3: distance 1.0 does not increase \(previous 2.0\)"),
+    ("0,0\n1,0\n2,0\n", r"3 data rows; allowed: at least 4"),
+    ("0,0\n1,0\n2,0\n3,0\n", r"every height is the same"),
+    ("distance_m,height_m\nfoo,bar\n0,0\n1,1\n2,0\n3,0\n", r"line 2: 'foo,bar' is not two numbers"),
+], ids=["columns", "not-a-number", "nan", "not-increasing", "too-few", "flat", "two-headers"])
+def test_malformed_csv_is_one_line_naming_file_line_and_what_is_allowed(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(UserError, match=message) as caught:
+        csv_road(path, 10.0)
+    assert str(caught.value).startswith(str(path)) and "\n" not in str(caught.value)
+
+
+def test_missing_csv_and_start_outside_the_profile(tmp_path):
+    with pytest.raises(UserError, match=r"nope.csv: cannot read road profile"):
+        read_profile_csv(tmp_path / "nope.csv")
+    with pytest.raises(UserError, match=r"start_m 500.0 is outside the profile"):
+        csv_road("configs/roads/example_profile.csv", 10.0, 500.0)
+
+
+def test_csv_task_error_reaches_the_cli_as_one_line(tmp_path, capsys):
+    from sim import run
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("0,0\n1\n")
+    code = run.main(["--ctrl", "passive", "--road", "csv", "--set", f"roads.csv.path={bad}",
+                     "--duration", "0.1", "--out", str(tmp_path / "out")])
+    assert code == 2 and "line 2: 1 columns" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("roads: {iso: {road_class: Z}}", r"roads.iso.road_class: 'Z' must be one of A, B, C"),
+    ("roads: {iso: {n_min_cycles_m: 3.0}}", r"roads.iso.n_min_cycles_m: 3.0 must be < roads.iso.n_max_cycles_m"),
+    ("roads: {iso: {n_max_cycles_m: 30}}", r"roads.iso.n_max_cycles_m: 30.0 must be > 0 and < 25"),
+    ("roads: {iso: {length_m: 50}}", r"roads.iso.length_m: 50.0 must be at least 1 / roads.iso.n_min_cycles_m"),
+    ("roads: {iso: {speed_m_s: 0}}", r"roads.iso.speed_m_s: 0.0 must be > 0"),
+    ("roads: {bumps: {spacing_m: 0.5}}", r"roads.bumps.spacing_m: 0.5 must be at least roads.bumps.length_m"),
+    ("roads: {bumps: {count: 0}}", r"roads.bumps.count: 0 must be >= 1"),
+    ("roads: {chirp: {end_hz: -1}}", r"roads.chirp.end_hz: -1.0 must be > 0"),
+    ("roads: {sine: {colour: red}}", r"roads.sine.colour: unknown key; allowed: amplitude_m, frequency_hz"),
+    ("actuator: {bandwidth_hz: 0}", r"actuator.bandwidth_hz: 0.0 must be > 0"),
+    ("actuator: {rate_limit_n_s: -1}", r"actuator.rate_limit_n_s: -1.0 must be > 0"),
+    ("sensors: {body_acceleration_std_m_s2: -0.1}", r"sensors.body_acceleration_std_m_s2: -0.1 must be >= 0"),
+    ("run: {road: gravel}", r"run.road: 'gravel' must be one of step, bump, iso, sine, chirp, bumps, csv"),
+], ids=lambda v: v[:36])
+def test_bad_road_and_realism_values_are_one_line_errors(tmp_path, text, message):
+    path = tmp_path / "config.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message) as caught:
+        load_config(path)
+    assert "\n" not in str(caught.value)
