@@ -94,11 +94,24 @@ def finish(out: pathlib.Path, sweep) -> pd.DataFrame:
     table = done_rows(out)
     table = table[table["run_id"].isin({run.run_id for run in sweep.runs})]
     table = table.sort_values("index", kind="stable").reset_index(drop=True)
+    table = table[_column_order(table.columns)]
     temporary = out / f".tmp-results-{os.getpid()}.parquet"
     table.to_parquet(temporary, index=False)
     os.replace(temporary, out / "results.parquet")
     _write_atomic(out / "results.csv", table.to_csv(index=False, float_format="%.17g"))
     return table
+
+
+def _column_order(columns) -> list[str]:
+    """What was run, then what came of it, whatever order the chunks were read in."""
+    from sim.metrics import METRICS
+    from sim.sweep import PLANT_PARAMETERS
+
+    first = ["run_id", "index", "controller", "road", "seed", "duration_s", "force_limit_n", "plant_group", "draw"]
+    roads = sorted(c for c in columns if c.startswith("road."))
+    last = [*PLANT_PARAMETERS, *METRICS, "status", "message", "wall_time_s"]
+    known = [c for c in [*first, *roads, *last] if c in columns]
+    return known + [c for c in columns if c not in known]
 
 
 def _cell(values: pd.Series, name: str) -> str:
