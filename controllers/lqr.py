@@ -17,7 +17,7 @@ Y1'' = C x + D F holds F, so the cost has a cross term: Q = qa C'C + diag(qs, 0,
 N = qa C' D, R = qa D^2 + qf. The gain is continuous-time, F = -K x with
 K = R^-1 (B' P + N'), P from ``scipy.linalg.solve_continuous_are``; run at
 1 kHz with the force held (ZOH) over each period, the sampled loop's poles
-are those of the continuous design to within 0.1 % (tests/test_baselines.py).
+are those of the continuous design to within 0.3 % (tests/test_baselines.py).
 The design model is the controller's own copy of Table 1 (``m1`` .. ``c2``
 of its parameters), so changing ``plant.*`` alone tests robustness.
 
