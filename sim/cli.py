@@ -68,22 +68,50 @@ def load_plugin(spec: str) -> None:
         raise UserError(f"--plugin {spec!r}: failed while importing: {type(error).__name__}: {error}") from None
 
 
+# Files that mark a folder as the output of an earlier run, which may be replaced.
+RUN_MARKERS = ("config.yaml",)
+
+
+def check_output_dir(target: pathlib.Path) -> pathlib.Path:
+    """Checks, before any work, that ``target`` may become (or replace) an output folder.
+
+    Only a missing folder, an empty one, or the output of an earlier run (it holds
+    ``config.yaml``) is replaced: never a file, a folder of other things, or the
+    working folder itself.
+
+    Raises:
+        UserError: one line naming --out, the path and what is allowed.
+    """
+    resolved = pathlib.Path(target).expanduser().resolve()
+    if resolved == pathlib.Path.cwd().resolve() or resolved == resolved.parent or resolved == pathlib.Path.home():
+        raise UserError(f"--out {str(target)!r}: is the working, home or root folder; name a folder of its own")
+    if resolved.exists():
+        if not resolved.is_dir():
+            raise UserError(f"--out {str(target)!r}: exists and is not a folder")
+        entries = [p.name for p in resolved.iterdir()]
+        if entries and not any(marker in entries for marker in RUN_MARKERS):
+            raise UserError(f"--out {str(target)!r}: holds files that are not an earlier run's output; "
+                            "choose a new or empty folder")
+    return resolved
+
+
 @contextlib.contextmanager
 def atomic_output_dir(target: pathlib.Path):
     """Yields a fresh folder that replaces ``target`` only when the block succeeds.
 
-    Nothing is left behind when the block fails, and an existing ``target`` is
-    kept until the new one is complete.
+    ``target`` is checked first (``check_output_dir``). Nothing is left behind
+    when the block fails, and an existing ``target`` is kept until the new one
+    is complete.
 
     Raises:
-        UserError: the parent of ``target`` cannot be created or written.
+        UserError: ``target`` may not be replaced, or its parent cannot be created or written.
     """
-    target = pathlib.Path(target)
+    given, target = target, check_output_dir(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     except OSError as error:
-        raise UserError(f"--out {str(target)!r}: cannot write there: {error.strerror or error}") from None
+        raise UserError(f"--out {str(given)!r}: cannot write there: {error.strerror or error}") from None
     try:
         yield staging
     except BaseException:
@@ -91,9 +119,6 @@ def atomic_output_dir(target: pathlib.Path):
         raise
     old = None
     if target.exists():
-        if not target.is_dir():
-            shutil.rmtree(staging, ignore_errors=True)
-            raise UserError(f"--out {str(target)!r}: exists and is not a folder")
         old = target.with_name(f".{target.name}.old-{os.getpid()}")
         target.rename(old)
     staging.rename(target)

@@ -85,6 +85,7 @@ def _run(args) -> int:
         model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
+    cli.check_output_dir(out)
 
     with cli.atomic_output_dir(out) as staging:
         (staging / "config.yaml").write_text(dump_config(config))

@@ -160,3 +160,30 @@ def test_bad_video_options_fail_before_any_work(tmp_path, capsys, argv, message)
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and __import__("re").search(message, err), err
     assert not out.exists()
+
+
+def test_out_never_replaces_a_folder_of_other_files(tmp_path, capsys):
+    precious = tmp_path / "mydocs"
+    precious.mkdir()
+    (precious / "thesis.tex").write_text("years of work")
+    assert run.main(["--out", str(precious), *SHORT]) == 2
+    assert "holds files that are not an earlier run's output" in capsys.readouterr().err
+    assert (precious / "thesis.tex").read_text() == "years of work"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mydocs"]
+
+
+@pytest.mark.parametrize("where", [".", "~"])
+def test_out_never_replaces_the_working_or_home_folder(tmp_path, capsys, monkeypatch, where):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "keep.txt").write_text("x")
+    assert run.main(["--out", where, *SHORT]) == 2
+    assert "name a folder of its own" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_out_replaces_an_earlier_run(tmp_path):
+    out = tmp_path / "run"
+    assert run.main(["--ctrl", "p", "--out", str(out), *SHORT]) == 0
+    assert run.main(["--ctrl", "pd", "--out", str(out), *SHORT]) == 0
+    assert json.loads((out / "metrics.json").read_text())["controller"] == "pd"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
