@@ -45,6 +45,26 @@ class EpisodeResult:
         return self.status == "ok"
 
 
+class ControllerError(RuntimeError):
+    """A controller raised, or returned something that is not one force."""
+
+
+def call_controller(controller: Controller, observation):
+    """Calls ``controller``; an exception of its own or a malformed force fails the episode.
+
+    A user's controller that raises must not take the other runs down with it
+    (``--ctrl all``, sweeps): the episode is recorded as failed, with the reason.
+    """
+    try:
+        force = controller(observation)
+    except Exception as error:
+        raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
+    if type(force) is not float:  # the common case costs nothing more
+        if isinstance(force, (bool, str, bytes)) or np.size(force) != 1 or not np.isrealobj(force):
+            raise ControllerError(f"controller returned {force!r}; the force in N must be one real number")
+    return force
+
+
 def build_controller(config: Config, name: str) -> Controller:
     """Builds controller ``name`` from ``config`` (its parameters, period and force limit)."""
     controllers.controller_class(name)  # unknown names fail here with the list of choices
@@ -84,8 +104,8 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
         with np.errstate(over="ignore", invalid="ignore"):
             timestep = env.reset()
             while not timestep.last():
-                timestep = env.step(controller(timestep.observation))
-    except (PhysicsError, DivergenceError, FloatingPointError) as error:
+                timestep = env.step(call_controller(controller, timestep.observation))
+    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status = "failed"
         message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall = time.perf_counter() - started

@@ -28,7 +28,7 @@ from controllers.base import Controller
 from models import quarter_bus as qb
 from sim import metrics as metrics_module
 from sim.config import Config
-from sim.episode import EpisodeResult, build_controller
+from sim.episode import ControllerError, EpisodeResult, build_controller, call_controller
 from sim.errors import DivergenceError
 from sim.roads import Road
 from sim.tasks import OBSERVATIONS, load
@@ -171,9 +171,9 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     loop = _Loop(env, record, steps)
     try:
         for _ in range(steps):
-            loop.step(controller(observation))
+            loop.step(call_controller(controller, observation))
             observation = loop.observation()
-    except (PhysicsError, DivergenceError, FloatingPointError) as error:
+    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status = "failed"
         message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall = time.perf_counter() - started

@@ -187,3 +187,24 @@ def test_out_replaces_an_earlier_run(tmp_path):
     assert run.main(["--ctrl", "pd", "--out", str(out), *SHORT]) == 0
     assert json.loads((out / "metrics.json").read_text())["controller"] == "pd"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+@pytest.mark.parametrize("body, reason", [
+    ("raise RuntimeError('sensor unplugged')", "controller raised RuntimeError: sensor unplugged"),
+    ("return [1.0, 2.0]", "controller returned [1.0, 2.0]; the force in N must be one real number"),
+    ("return '12'", "controller returned '12'"),
+], ids=["raises", "two_forces", "text"])
+def test_a_failing_plugin_controller_fails_alone(tmp_path, capsys, body, reason):
+    plugin = tmp_path / "broken_controller.py"
+    name = f"broken_{abs(hash(body)) % 10**6}"
+    plugin.write_text(
+        "from controllers import Controller, register\n\n"
+        f"@register('{name}')\n"
+        "class Broken(Controller):\n"
+        "    def __call__(self, observation):\n"
+        f"        {body}\n")
+    out = tmp_path / "o"
+    assert run.main(["--plugin", str(plugin), "--ctrl", "all", "--out", str(out), *SHORT]) == 1
+    assert reason in capsys.readouterr().err
+    assert json.loads((out / name / "metrics.json").read_text())["status"] == "failed"
+    assert json.loads((out / "pid" / "metrics.json").read_text())["status"] == "ok"
