@@ -24,7 +24,7 @@ PROG = "python -m sim.run"
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--ctrl", help="controller name, or 'all' (default: run.controller of the config)")
-    parser.add_argument("--road", help="road task: step | bump (default: run.road of the config)")
+    parser.add_argument("--road", help="road task: step | bump | iso | sine | chirp | bumps | csv (default: run.road of the config)")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")
     parser.add_argument("--seed", type=int, metavar="N", help="episode seed")
     parser.add_argument("--out", type=pathlib.Path, metavar="DIR", help="output folder")
