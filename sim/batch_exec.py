@@ -74,6 +74,8 @@ def _ignore_interrupt() -> None:
 def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[[Sequence[Run], list], None]) -> None:
     """Runs ``chunks`` on ``workers`` local processes (in this process when 1), calling
     ``on_chunk(chunk, rows)`` in this process as each finishes."""
+    if not chunks:
+        return
     if workers == 1 or len(chunks) == 1:
         for chunk in chunks:
             on_chunk(chunk, run_chunk(chunk))

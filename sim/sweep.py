@@ -73,6 +73,7 @@ class Run:
     plant_group: str
     draw: int
     road_params: tuple[tuple[str, Any], ...]
+    common_key: str = ""  # the hash of everything but the plant (see ``batch_key``)
 
     @property
     def controller(self) -> str:
@@ -88,9 +89,9 @@ class Run:
 
     def batch_key(self) -> str:
         """Runs with the same key differ in their plant only, so they can share a batched model."""
-        data = _decisive(self.config)
-        data.pop("plant")
-        return _digest(data)
+        if self.common_key:
+            return self.common_key
+        return _digest({**_decisive(self.config), "plant": None})
 
     def parameters(self) -> dict[str, Any]:
         """The run's columns of the results table: what was run, before what came of it."""
@@ -223,15 +224,19 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     plants, swept = _plants(check, groups, base.plant)
 
     runs = []
-    for name, (road, road_values), seed, (group, draw, plant) in itertools.product(names, roads, seeds, plants):
+    for name, (road, road_values), seed in itertools.product(names, roads, seeds):
+        # One validated config per combination; the plants (checked above) only replace its plant.
         merged = config_module._merge(base_data, {  # noqa: SLF001
             "run": {"controller": name, "road": road, "seed": seed},
-            "roads": {road: dict(road_values)},
-            "plant": dataclasses.asdict(plant)}, "", source)
-        config = config_module.from_mapping(merged, source)
-        config = config.replace(source=source)
-        runs.append(Run(len(runs), run_id(config), config, group, draw,
-                        tuple(sorted(dataclasses.asdict(getattr(config.roads, road)).items()))))
+            "roads": {road: dict(road_values)}}, "", source)
+        common = config_module.from_mapping(merged, source).replace(source=source)
+        decisive = _decisive(common)
+        key = _digest({**decisive, "plant": None})
+        road_params = tuple(sorted(dataclasses.asdict(getattr(common.roads, road)).items()))
+        for group, draw, plant in plants:
+            config = common.replace(plant=plant)
+            decisive["plant"] = dataclasses.asdict(plant)
+            runs.append(Run(len(runs), _digest(decisive), config, group, draw, road_params, key))
     if not runs:
         raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
     ids = [r.run_id for r in runs]
@@ -322,7 +327,7 @@ def _plants(check: _Checker, groups: Any, base: PlantConfig):
         for k, point in enumerate(itertools.product(grid, range(draws))):
             values, d = dict(point[0]), point[1]
             for p, kind, spec in random_specs:
-                values[p] = drawn[p][k]
+                values[p] = float(drawn[p][k])
             plant = dataclasses.replace(base, **values)
             for parameter in PLANT_PARAMETERS:
                 value = getattr(plant, parameter)
@@ -382,9 +387,13 @@ def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tup
     from sim.batch_physics import can_batch
 
     groups: dict[tuple[bool, str], list[Run]] = {}
+    batchable: dict[str, bool] = {}
     for run in runs:
-        vectorised = can_batch(run.config, run.controller)
-        groups.setdefault((vectorised, run.batch_key() if vectorised else run.controller), []).append(run)
+        key = run.batch_key()
+        if key not in batchable:
+            batchable[key] = can_batch(run.config, run.controller)
+        vectorised = batchable[key]
+        groups.setdefault((vectorised, key if vectorised else run.controller), []).append(run)
     items = []
     for (vectorised, _), members in groups.items():
         size = batched_size if vectorised else single_size
