@@ -77,6 +77,8 @@ class Controller(abc.ABC):
     @classmethod
     def params_from_mapping(cls, data: Mapping[str, Any] | None, where: str) -> Any:
         """Builds ``Params`` from config data; errors name ``where`` and the key."""
+        if data is not None and not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: {data!r} is not a mapping of parameter names to values")
         data = dict(data or {})
         fields = {f.name: f for f in dataclasses.fields(cls.Params)}
         hints = typing.get_type_hints(cls.Params)

@@ -34,6 +34,24 @@ def _non_negative(value: float) -> str | None:
     return None if value >= 0 else "must be >= 0"
 
 
+def _nonzero(value: float) -> str | None:
+    return None if value != 0 else "must not be 0 (overshoot and settling are relative to it)"
+
+
+_MIN_TIMESTEP_S = 1e-6  # below 1 us a 5-s episode takes hours, and rounding dominates
+
+
+def _timestep(value: float) -> str | None:
+    return None if value >= _MIN_TIMESTEP_S else f"must be >= {_MIN_TIMESTEP_S:g} s"
+
+
+_MAX_SEED = 2**32 - 1  # numpy's RandomState seeds
+
+
+def _seed(value: int) -> str | None:
+    return None if 0 <= value <= _MAX_SEED else f"must be in 0..{_MAX_SEED}"
+
+
 def _check(rule, **kwargs):
     return field(metadata={"check": rule}, **kwargs)
 
@@ -44,14 +62,14 @@ class RunConfig:
 
     controller: str
     road: str = _check(lambda v: None if v in ROAD_NAMES else f"must be one of {', '.join(ROAD_NAMES)}")
-    seed: int = _check(_non_negative)
+    seed: int = _check(_seed)
 
 
 @dataclass(frozen=True)
 class SimulationConfig:
     """Time base: physics step, control period and episode length, all in s."""
 
-    timestep_s: float = _check(_positive)
+    timestep_s: float = _check(_timestep)
     control_period_s: float = _check(_positive)
     duration_s: float = _check(_positive)
     integrator: str = _check(
@@ -88,7 +106,7 @@ class SensorsConfig:
 class StepRoadConfig:
     """Road step (the bus leaving a pothole): W rises by ``height_m`` in ``rise_time_s``."""
 
-    height_m: float
+    height_m: float = _check(_nonzero)
     rise_time_s: float = _check(_positive)
     start_s: float = _check(_non_negative)
 
@@ -97,7 +115,7 @@ class StepRoadConfig:
 class BumpRoadConfig:
     """A (1 - cos) bump ``length_m`` long crossed at ``speed_m_s``, starting ``start_m`` ahead."""
 
-    height_m: float
+    height_m: float = _check(_nonzero)
     length_m: float = _check(_positive)
     speed_m_s: float = _check(_positive)
     start_m: float = _check(_non_negative)
@@ -121,7 +139,7 @@ class IsoRoadConfig:
 class SineRoadConfig:
     """W = amplitude_m sin(2 pi frequency_hz t)."""
 
-    amplitude_m: float
+    amplitude_m: float = _check(_nonzero)
     frequency_hz: float = _check(_positive)
 
 
@@ -129,7 +147,7 @@ class SineRoadConfig:
 class ChirpRoadConfig:
     """W = amplitude_m sin(phi), a linear sweep from start_hz to end_hz over sweep_s."""
 
-    amplitude_m: float
+    amplitude_m: float = _check(_nonzero)
     start_hz: float = _check(_positive)
     end_hz: float = _check(_positive)
     sweep_s: float = _check(_positive)
@@ -140,7 +158,7 @@ class BumpsRoadConfig:
     """``count`` (1 - cos) bumps, ``spacing_m`` apart start to start, the first ``start_m`` ahead."""
 
     count: int = _check(lambda v: None if v >= 1 else "must be >= 1")
-    height_m: float
+    height_m: float = _check(_nonzero)
     length_m: float = _check(_positive)
     spacing_m: float = _check(_positive)
     speed_m_s: float = _check(_positive)
@@ -309,11 +327,21 @@ def _merge(base: Mapping[str, Any], override: Mapping[str, Any], prefix: str, so
     return merged
 
 
+def _find_config(path: pathlib.Path) -> pathlib.Path:
+    """A relative path is taken from the working folder, else from the project (configs/paper.yaml)."""
+    if path.is_absolute() or path.exists():
+        return path
+    in_project = CONFIG_DIR.parent / path
+    return in_project if in_project.exists() else path
+
+
 def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:
     try:
         text = path.read_text()
     except OSError as error:
         raise ConfigError(f"{path}: cannot read config: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}); a config is a YAML text file") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:
@@ -360,7 +388,7 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
     source = str(DEFAULT_CONFIG_PATH)
     if path is not None:
         source = str(path)
-        data = _merge(data, _read_yaml(pathlib.Path(path)), "", source)
+        data = _merge(data, _read_yaml(_find_config(pathlib.Path(path))), "", source)
     config = from_mapping(data, source)
     if not overrides:
         return config
@@ -418,6 +446,12 @@ def _check_time_base(simulation: SimulationConfig, source: str) -> None:
         raise ConfigError(
             f"{source}: simulation.duration_s: {simulation.duration_s!r} must be at least one "
             f"control period ({simulation.control_period_s!r})"
+        )
+    periods = simulation.duration_s / simulation.control_period_s
+    if abs(periods - round(periods)) > 1e-9 * periods:
+        raise ConfigError(
+            f"{source}: simulation.duration_s: {simulation.duration_s!r} must be a whole multiple of "
+            f"simulation.control_period_s ({simulation.control_period_s!r})"
         )
 
 

@@ -65,6 +65,19 @@ def call_controller(controller: Controller, observation):
     return force
 
 
+def check_controller_sections(config: Config) -> None:
+    """Every ``controllers.<name>`` of the config names a registered controller (plugins loaded first).
+
+    Raises:
+        ConfigError: naming the --set option or file, the key, and the registered names.
+    """
+    known = controllers.names()
+    for name in config.controllers:
+        if name not in known:
+            error = ConfigError(f"controllers.{name}: unknown controller; choose one of: {', '.join(known)}")
+            raise blame_option(error, config.overrides, config.source)
+
+
 def build_controller(config: Config, name: str) -> Controller:
     """Builds controller ``name`` from ``config`` (its parameters, period and force limit)."""
     controllers.controller_class(name)  # unknown names fail here with the list of choices

@@ -18,8 +18,10 @@ def number_hint(value) -> str:
     as strings; only a signed exponent after a decimal point (``2.5e+3``) is a float."""
     if isinstance(value, str):
         try:
-            float(value)
+            number = float(value)
         except ValueError:
+            return ""
+        if number != number or number in (float("inf"), float("-inf")):
             return ""
         return f" (YAML reads {value} as text: write e.g. 2.5e+3, with a point and a signed exponent, or 2500.0)"
     return ""

@@ -14,6 +14,8 @@ import json
 import pathlib
 import sys
 
+import yaml
+
 from render import options as video_options
 from sim import cli
 from sim.errors import UserError
@@ -50,8 +52,13 @@ def _overrides(args) -> list[str]:
         ("--weights", "controllers.nn.weights", args.weights),
     ):
         if value is not None:
-            overrides.append(f"{key}={json.dumps(value)}")
+            overrides.append(f"{key}={_yaml_scalar(value)}")
     return overrides
+
+
+def _yaml_scalar(value) -> str:
+    """``value`` as YAML text that reads back as the same value (PyYAML reads 1e-05 as a string)."""
+    return yaml.safe_dump(value, default_flow_style=True).removesuffix("\n...\n").strip()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,13 +78,14 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     import controllers
     from sim.config import dump_config, load_config
-    from sim.episode import build_controller, run_episode
+    from sim.episode import build_controller, check_controller_sections, run_episode
     from sim.report import comparison_table
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
     config = load_config(args.config, _overrides(args))
     names = list(controllers.names()) if config.run.controller == "all" else [config.run.controller]
+    check_controller_sections(config)
     built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model

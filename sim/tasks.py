@@ -17,7 +17,7 @@ from dm_env import specs
 
 from models import quarter_bus as qb
 from sim.config import Config, load_config
-from sim.errors import DivergenceError, UserError
+from sim.errors import ConfigError, DivergenceError, UserError
 from sim.physics import Physics
 from sim.realism import Realism
 from sim.roads import BumpRoad, Road, StepRoad
@@ -113,7 +113,11 @@ class QuarterBusTask(control.Task):
 
 def _environment(config: Config, road: Road, random, record: bool, environment_kwargs) -> control.Environment:
     simulation = config.simulation
-    model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
+    try:
+        model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
+    except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
+        raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
+                          f"values: {' '.join(str(error).split())}") from None
     physics = Physics.from_mujoco_model(model)
     task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record,
                           realism=Realism.from_config(config))

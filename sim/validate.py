@@ -21,13 +21,17 @@ def main(argv: list[str] | None = None) -> int:
     if args is None:
         return code
     cli.prepare_rendering_backend()
+    try:
+        return _validate(args)
+    except UserError as error:
+        return cli.report_user_error(PROG, error)
+
+
+def _validate(args) -> int:
     from sim import appendix_a, validation
     from sim.config import load_config
 
-    try:
-        config = load_config(args.config)
-    except UserError as error:
-        return cli.report_user_error(PROG, error)
+    config = load_config(args.config)
     print(f"Model error of Y1 - Y2 against Appendix A (scipy DOP853, rtol {appendix_a.RTOL:g}), "
           f"{config.simulation.duration_s:g} s, control period {config.simulation.control_period_s:g} s")
     print("| road | controller | timestep s | peak abs(Y1-Y2) m | max error / max(peak, road height) |")
@@ -37,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
               f"| {case.relative_error:.2e} |")
     print(f"Open-loop poles, MuJoCo model linearised: {validation.format_poles(validation.linearised_poles(config))}")
     print(f"Open-loop poles, Appendix A state matrix: {validation.format_poles(appendix_a.open_loop_poles(config.plant))}")
+    drive = validation.road_drive_errors(config)
+    print(f"Road plate, step, open loop, {config.simulation.timestep_s:g} s: held at W(t), W'(t) "
+          f"{drive['hold']:.2e}; secant velocity {drive['secant']:.2e}; the simulator's drive {drive['drive']:.2e}")
     return 0
 
 

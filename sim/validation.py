@@ -104,3 +104,38 @@ def linearised_poles(config: Config, perturbation: float = 1e-6) -> np.ndarray:
 
 def format_poles(poles: np.ndarray) -> str:
     return ", ".join(f"{p.real:.4f}{p.imag:+.4f}j" for p in poles)
+
+
+def road_drive_errors(config: Config, road: str = "step", expected: dict | None = None) -> dict[str, float]:
+    """Error of Y1 - Y2 (open loop) for three ways of moving the road plate, same reference.
+
+    ``hold``: position and velocity set to W(t), W'(t) at each step start, no drive;
+    ``secant``: velocity set to (W(t + h) - W(t)) / h instead; ``drive``: the
+    simulator's method (``Physics.drive_road``). Returns method -> relative error.
+    ``expected``: the reference of ``reference(config, road, "passive")``, if already computed.
+    """
+    expected = expected if expected is not None else reference(config, road, "passive")
+    profile = _road_of(config, road)
+    reference_deflection = expected["Y1"] - expected["Y2"]
+    scale = max(float(np.max(np.abs(reference_deflection))), profile.height_m)
+    simulation = config.simulation
+    sub_steps = round(simulation.control_period_s / simulation.timestep_s)
+    errors = {}
+    for method in ("hold", "secant"):
+        model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
+        data = mujoco.MjData(model)
+        road_dof = model.jnt_dofadr[model.joint(qb.ROAD_JOINT).id]
+        body = model.jnt_dofadr[model.joint(qb.BODY_JOINT).id]
+        wheel = model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id]
+        h = model.opt.timestep
+        deflection = np.zeros(len(reference_deflection))
+        for k in range(len(deflection)):
+            deflection[k] = data.qpos[body] - data.qpos[wheel]
+            for _ in range(sub_steps):
+                height, rate = profile.at(data.time)
+                data.qpos[road_dof] = height
+                data.qvel[road_dof] = rate if method == "hold" else (profile.at(data.time + h)[0] - height) / h
+                mujoco.mj_step(model, data)
+        errors[method] = float(np.max(np.abs(deflection - reference_deflection)) / scale)
+    errors["drive"] = relative_error(config, road, "passive", expected)[0]
+    return errors

@@ -84,3 +84,68 @@ def test_poles_of_the_linearised_mujoco_model():
 
 def test_poles_of_appendix_a():
     np.testing.assert_allclose(appendix_a.open_loop_poles(PAPER.plant), EXPECTED_POLES, atol=6e-4)
+
+
+def test_the_simulators_road_drive_is_what_makes_the_model_accurate(references):
+    errors = validation.road_drive_errors(PAPER, "step", references["step", "passive"])
+    print("road drive errors:", errors)
+    assert errors["hold"] > 10 * TOLERANCE  # the obvious method fails the tolerance
+    assert errors["secant"] < TOLERANCE and errors["drive"] < errors["secant"] / 10
+
+
+def _light_plate_error(expected, cancel: bool, mass_kg: float = 1000.0) -> float:
+    from models import quarter_bus as qb
+    from sim.physics import Physics
+    from sim.tasks import QuarterBusTask
+    from sim.trace import TraceRecorder
+
+    class Uncancelled(Physics):
+        def drive_road(self):  # the same drive without the tyre-reaction term
+            super().drive_road()
+            h, t = self.model.opt.timestep, self.data.time
+            height, rate = self.road.at(t)
+            self.data.ctrl[self._road_actuator] = 2.0 * (self.road.at(t + h)[0] - height - rate * h) / (h * h)
+
+    spec = qb.build_spec(PAPER.plant, PAPER.simulation.timestep_s)
+    spec.body("road_plate").mass = mass_kg
+    spec.actuator(qb.ROAD_DRIVE).gear = [mass_kg, 0, 0, 0, 0, 0]
+    physics = (Physics if cancel else Uncancelled).from_mujoco_model(spec.compile())
+    task = QuarterBusTask(validation._road_of(PAPER, "step"))
+    task.recorder = TraceRecorder(5000)
+    with physics.reset_context():
+        task.initialize_episode(physics)
+    for _ in range(5000):
+        task.before_step(np.zeros(1), physics)
+        physics.step()
+    reference = expected["Y1"] - expected["Y2"]
+    return float(np.max(np.abs(task.recorder.trace().deflection - reference)) / np.max(np.abs(reference)))
+
+
+def test_tyre_reaction_is_cancelled(references):
+    """On a 1 t road plate the tyre force would move the road; the drive cancels its reaction.
+    (The shipped 1e8 kg plate makes the reaction negligible either way.)"""
+    expected = references["step", "passive"]
+    assert _light_plate_error(expected, cancel=True) < TOLERANCE
+    assert _light_plate_error(expected, cancel=False) > 3 * TOLERANCE
+
+
+@pytest.mark.parametrize("road", ["step", "bump"])
+def test_wheel_rows_satisfy_the_second_equation_with_the_tyre_damper(road):
+    """m2 Y2'' = c1 (Y1' - Y2') + k1 (Y1 - Y2) + c2 (W' - Y2') + k2 (W - Y2) - F, step by step."""
+    import controllers
+    import sim
+
+    env = sim.load(road, {"config": PAPER, "record": True})
+    controller = controllers.make("pd", 0.001, PAPER.controllers["pd"])
+    p, physics = PAPER.plant, env.physics
+    timestep, worst, scale = env.reset(), 0.0, 0.0
+    for _ in range(1500):
+        env.task.before_step(np.array([controller(timestep.observation)]), physics)  # forwards with F_k
+        y1, y1d, y2, y2d = (physics.body_displacement(), physics.body_velocity(),
+                            physics.wheel_displacement(), physics.wheel_velocity())
+        w, wd, force = physics.road_height(), physics.road_rate(), physics.active_force()
+        expected = (p.c1 * (y1d - y2d) + p.k1 * (y1 - y2) + p.c2 * (wd - y2d) + p.k2 * (w - y2) - force) / p.m2
+        worst = max(worst, abs(physics.wheel_acceleration() - expected))
+        scale = max(scale, abs(expected))
+        timestep = env.step(np.array([force]))
+    assert worst <= 1e-9 * scale

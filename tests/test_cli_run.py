@@ -60,14 +60,20 @@ def test_plant_override_changes_the_physics(tmp_path):
     (["--duration", "abc"], r"argument --duration: invalid float value: 'abc'"),
     (["--set", "plant.m1=0"], r"--set plant.m1=0: plant.m1: 0.0 must be > 0"),
     (["--set", "plant.k1=.nan"], r"plant.k1: nan must be a finite number"),
-    (["--set", "simulation.timestep_s=0"], r"simulation.timestep_s: 0.0 must be > 0"),
+    (["--set", "simulation.timestep_s=0"], r"simulation.timestep_s: 0.0 must be >= 1e-06 s"),
     (["--set", "plant.wheels=4"], r"plant.wheels: unknown key; allowed: m1, m2, k1, k2, c1, c2"),
     (["--set", "controllers.pid.kp=fast"], r"controllers.pid.kp: 'fast' must be a finite number"),
     (["--set", "controllers.pid.kp=-1"], r"^[^:]+: error: --set controllers.pid.kp=-1: controllers.pid.kp: -1.0 must be >= 0"),
     (["--ctrl", "pd", "--set", "controllers.pd.ki=1"], r"--set controllers.pd.ki=1: controllers.pd.ki: unknown key; allowed: kp, kd, setpoint_m"),
     (["--config", "no/such.yaml"], r"no/such.yaml: cannot read config"),
     (["--plugin", "no_such_module_xyz"], r"--plugin 'no_such_module_xyz': cannot import"),
-    (["--seed", "-1"], r"run.seed: -1 must be >= 0"),
+    (["--seed", "-1"], r"run.seed: -1 must be in 0..4294967295"),
+    (["--seed", "99999999999"], r"run.seed: 99999999999 must be in 0..4294967295"),
+    (["--duration", "0.00001"], r"simulation.duration_s: 1e-05 must be at least one control period"),
+    (["--duration", "nan"], r"simulation.duration_s: nan must be a finite number$"),
+    (["--set", "controllers.pid=5"], r"controllers.pid: 5 is not a mapping of parameter names to values"),
+    (["--set", "controllers.pdi.kp=1.0"], r"--set controllers.pdi.kp=1.0: controllers.pdi: unknown controller; choose one of: passive"),
+    (["--set", "plant.m1=1.0e-300"], r"plant: MuJoCo cannot compile the model with these values"),
 ], ids=lambda v: " ".join(v) if isinstance(v, list) else None)
 def test_bad_input_is_one_line_exit_2_and_no_output(tmp_path, capsys, argv, message):
     out = tmp_path / "out"
@@ -208,3 +214,17 @@ def test_a_failing_plugin_controller_fails_alone(tmp_path, capsys, body, reason)
     assert reason in capsys.readouterr().err
     assert json.loads((out / name / "metrics.json").read_text())["status"] == "failed"
     assert json.loads((out / "pid" / "metrics.json").read_text())["status"] == "ok"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("controllers: {pd: {kp: -1.0, kd: 1.0}}", r"controllers.pd.kp: -1.0 must be >= 0"),
+    ("roads: {step: {height_m: 0.0}}", r"roads.step.height_m: 0.0 must not be 0"),
+])
+def test_validate_reports_bad_config_in_one_line(tmp_path, capsys, text, message):
+    from sim import validate
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert validate.main(["--config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and __import__("re").search(message, err), err

@@ -56,12 +56,17 @@ def test_config_is_frozen():
     ("plant: {m1: -2500}", r"config.yaml: plant.m1: -2500.0 must be > 0"),
     ("plant: {k2: 0}", r"config.yaml: plant.k2: 0.0 must be > 0"),
     ("plant: {c1: .nan}", r"config.yaml: plant.c1: nan must be a finite number"),
-    ("simulation: {timestep_s: -0.001}", r"simulation.timestep_s: -0.001 must be > 0"),
+    ("simulation: {timestep_s: -0.001}", r"simulation.timestep_s: -0.001 must be >= 1e-06 s"),
     ("simulation: {duration_s: .inf}", r"simulation.duration_s: inf must be a finite number"),
     ("simulation: {integrator: Verlet}", r"simulation.integrator: 'Verlet' must be one of RK4, Euler"),
     ("simulation: {control_period_s: 0.0015}", r"control_period_s: 0.0015 must be a whole multiple"),
     ("run: {road: gravel}", r"run.road: 'gravel' must be one of step, bump"),
     ("run: {seed: 1.5}", r"run.seed: 1.5 must be an integer"),
+    ("run: {seed: 4294967296}", r"run.seed: 4294967296 must be in 0..4294967295"),
+    ("roads: {step: {height_m: 0.0}}", r"roads.step.height_m: 0.0 must not be 0"),
+    ("roads: {bump: {height_m: 0.0}}", r"roads.bump.height_m: 0.0 must not be 0"),
+    ("simulation: {timestep_s: 1.0e-9}", r"simulation.timestep_s: 1e-09 must be >= 1e-06 s"),
+    ("simulation: {duration_s: 0.0025}", r"simulation.duration_s: 0.0025 must be a whole multiple of simulation.control_period_s"),
     ("actuator: {force_limit_n: -5}", r"actuator.force_limit_n: -5.0 must be > 0"),
     ("roads: {bump: {speed_m_s: 0}}", r"roads.bump.speed_m_s: 0.0 must be > 0"),
     ("plant: 3", r"config.yaml: plant: 3 is not a mapping of keys"),
@@ -76,6 +81,18 @@ def test_bad_file_gives_one_line_naming_file_key_value_and_allowed(tmp_path, tex
     with pytest.raises(ConfigError, match=message) as caught:
         load_config(write(tmp_path, text))
     assert "\n" not in str(caught.value)
+
+
+def test_a_file_that_is_not_text(tmp_path):
+    path = tmp_path / "binary.yaml"
+    path.write_bytes(b"plant: {m1: \xff\xfe}")
+    with pytest.raises(ConfigError, match=r"binary.yaml: not UTF-8 text \(byte 12\)"):
+        load_config(path)
+
+
+def test_a_relative_config_path_falls_back_to_the_project(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert load_config("configs/paper.yaml").actuator.force_limit_n is None
 
 
 def test_missing_file(tmp_path):
