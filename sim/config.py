@@ -327,6 +327,21 @@ def _merge(base: Mapping[str, Any], override: Mapping[str, Any], prefix: str, so
     return merged
 
 
+class _UniqueKeySafeLoader(yaml.SafeLoader):
+    """``yaml.safe_load``'s loader, except that a key given twice in one mapping is an error
+    (PyYAML would keep the last one silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} is given twice in one mapping", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def _find_config(path: pathlib.Path) -> pathlib.Path:
     """A relative path is taken from the working folder, else from the project (configs/paper.yaml)."""
     if path.is_absolute() or path.exists():
@@ -343,7 +358,7 @@ def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:
     except UnicodeDecodeError as error:
         raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}); a config is a YAML text file") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeySafeLoader)  # yaml.safe_load, duplicates refused
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""

@@ -73,6 +73,7 @@ def test_config_is_frozen():
     ("controllers: {pid: {kp: .nan}}", r"controllers.pid.kp: nan must be a finite number"),
     ("- a\n- b", r"config.yaml: top level must be a mapping of keys, not list"),
     ("plant: {m1: [", r"config.yaml: not valid YAML at line 1"),
+    ("plant:\n  m1: 1.0\n  m1: 2500.0\n", r"config.yaml: not valid YAML at line 3: key 'm1' is given twice in one mapping"),
 ], ids=lambda v: "accepted" if v is None else (v if len(v) < 30 else v[:30]))
 def test_bad_file_gives_one_line_naming_file_key_value_and_allowed(tmp_path, text, message):
     if message is None:  # a control: the same key written as YAML's float is accepted
