@@ -56,3 +56,16 @@ def comparison_table(results: Sequence, duration_s: float | None = None) -> str:
     separator = "|" + "|".join(("-" * (w + 1) + ":") if i > 2 else ("-" * (w + 2))
                                for i, w in enumerate(widths)) + "|"
     return "\n".join([line(header), separator, *map(line, rows)])
+
+
+def metric_table(result, duration_s: float | None = None) -> str:
+    """A markdown table of one episode's metrics: one row each, with its definition."""
+    rows = [["controller", result.controller, ""], ["road", result.road, ""], ["status", result.status, result.message]]
+    for name, (_, definition) in METRICS.items():
+        value = format_value(name, result.metrics[name], duration_s) if result.ok else "-"
+        rows.append([_TITLES[name], value, definition])
+    widths = [max(len(r[i]) for r in rows) for i in range(2)]
+    lines = [f"| {'metric'.ljust(widths[0])} | {'value'.rjust(widths[1])} | definition |",
+             f"|{'-' * (widths[0] + 2)}|{'-' * (widths[1] + 1)}:|------------|"]
+    lines += [f"| {a.ljust(widths[0])} | {b.rjust(widths[1])} | {c} |" for a, b, c in rows]
+    return "\n".join(lines)

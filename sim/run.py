@@ -79,7 +79,7 @@ def _run(args) -> int:
     import controllers
     from sim.config import dump_config, load_config
     from sim.episode import build_controller, check_controller_sections, run_episode
-    from sim.report import comparison_table
+    from sim.report import comparison_table, metric_table
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
@@ -107,7 +107,8 @@ def _run(args) -> int:
             results.append(result)
         video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
                                           nested=len(names) > 1)
-        table = comparison_table(results, config.simulation.duration_s)
+        table = (comparison_table(results, config.simulation.duration_s) if len(results) > 1
+                 else metric_table(results[0], config.simulation.duration_s))
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
 

@@ -1,6 +1,7 @@
 """``python -m sim.run``: happy paths, reproduction from config.yaml, and every bad input."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -17,7 +18,7 @@ def test_pid_run_prints_the_table_and_writes_its_files(tmp_path, capsys):
     out = tmp_path / "pid"
     assert run.main(["--ctrl", "pid", "--out", str(out), *SHORT]) == 0
     printed = capsys.readouterr().out
-    assert "| pid" in printed and "overshoot %" in printed
+    assert re.search(r"\| controller +\| +pid \|", printed) and re.search(r"\| overshoot % +\| +[0-9.]+ \|", printed)
     assert sorted(p.name for p in out.iterdir()) == ["config.yaml", "metrics.json", "trace.csv"]
     header = (out / "trace.csv").read_text().splitlines()[0]
     assert header.split(",") == list(COLUMNS)
@@ -112,7 +113,7 @@ def test_diverging_run_is_reported_failed_never_as_a_result(tmp_path, capsys):
     assert "diverged at t=" in captured.err and "Traceback" not in captured.err
     document = json.loads((out / "metrics.json").read_text())
     assert document["status"] == "failed" and document["metrics"] == {}
-    assert "| pd " in captured.out and " failed " in captured.out
+    assert re.search(r"\| status +\| +failed \| diverged at t=", captured.out)
 
 
 def test_plugin_file_registers_a_users_controller(tmp_path, capsys):
@@ -144,7 +145,7 @@ def test_module_entry_point_runs_as_a_subprocess(tmp_path):
     completed = subprocess.run([sys.executable, "-m", "sim.run", "--ctrl", "p", "--out", str(tmp_path / "o"),
                                 *SHORT], capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0, completed.stderr
-    assert "| p " in completed.stdout
+    assert re.search(r"\| controller +\| +p \|", completed.stdout)
 
 
 def test_video_flag_writes_a_video_beside_the_trace(tmp_path):

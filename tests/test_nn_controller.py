@@ -147,7 +147,7 @@ def test_each_bad_weights_file_is_one_line_and_exit_2(tmp_path, capsys, kind, me
 
 def test_cli_runs_nn_with_the_shipped_weights(tmp_path, capsys):
     assert run.main(["--ctrl", "nn", "--out", str(tmp_path / "nn"), *SHORT]) == 0
-    assert "| nn " in capsys.readouterr().out
+    assert re.search(r"\| controller +\| +nn \|", capsys.readouterr().out)
 
 
 def test_paper_values_diverge_and_are_reported_as_failed():
