@@ -20,6 +20,7 @@ weighted signal a_w starts from rest, as the bus does.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -56,7 +57,13 @@ def wk_filter(sample_rate_hz: float) -> np.ndarray:
     """Second-order sections (scipy ``sos``) of Wk at ``sample_rate_hz`` (module text)."""
     if not sample_rate_hz > 0:
         raise ValueError(f"sample_rate_hz must be > 0, got {sample_rate_hz!r}")
-    fs = float(sample_rate_hz)
+    # The design costs ~2 ms, as much as the rest of an episode's metrics: sim.batch computes
+    # thousands, so each rate is designed once (a fresh copy each call: callers may write to it).
+    return _wk_filter(float(sample_rate_hz)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _wk_filter(fs: float) -> np.ndarray:
     low_pass = 2.0 * math.pi * WK_PARAMETERS["f2"] < 0.9 * math.pi * fs
     parameters = WK_PARAMETERS if low_pass else dict(WK_PARAMETERS, f2=0.25 * fs)  # f2 dropped below
     sections = _analog_sections(parameters, lambda w: 2.0 * fs * math.tan(w / (2.0 * fs)))
