@@ -302,6 +302,7 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     batch.reset()
     observation = _Observation(batch)
     rows = steps
+    all_running = True
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
         for k in range(steps):
             force = np.array(ctrl(observation), dtype=float)
@@ -310,9 +311,11 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             bad = ~(np.abs(force) < DIVERGED_FORCE_N)  # NaN fails too
             if bad.any():
                 running &= ~bad
-            force[~running] = 0.0
-            if force_limit is not None:
-                force = np.minimum(np.maximum(force, -force_limit), force_limit)
+                all_running = False
+            if not all_running:
+                force[~running] = 0.0
+            if force_limit is not None:  # min(max(F, -limit), limit) of the single loop, over all copies
+                np.minimum(np.maximum(force, -force_limit, out=force), force_limit, out=force)
             batch.ctrl[batch.force_actuator] = force
             t = data.time
             t_column[k] = t
@@ -333,6 +336,7 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
                 rows = k + 1
                 break
             _freeze_diverged(batch, running)
+            all_running = bool(running.all())
             observation = _Observation(batch)
     wall_each = (time.perf_counter() - started) / n
     results = []
