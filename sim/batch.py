@@ -75,7 +75,8 @@ def _run(args) -> int:
         todo = [tuple(run for run in chunk if run.run_id not in finished) for chunk in todo]
         workers = args.workers or os.cpu_count() or 1
         where = f"scheduler {args.scheduler}" if client else f"{workers} local worker{'s' * (workers > 1)}"
-        print(f"{args.sweep}: {sweep_module.describe(sweep)}; {len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})} "
+        missing = len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})
+        print(f"{args.sweep}: {sweep_module.describe(sweep)}; {missing} "
               f"to run in {len(todo)} chunks on {where}; output {out}/", file=sys.stderr)
         started = time.perf_counter()
         bar = tqdm(total=sum(len(c) for c in todo), unit="run", disable=args.quiet, file=sys.stderr,

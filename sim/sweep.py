@@ -206,11 +206,13 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         resolved = _resolve_path(base_path)
         if not resolved.is_file():
             raise check.fail("base_config", base_path, "is not a file")
-        base_data = config_module._merge(base_data, config_module._read_yaml(resolved), "", str(resolved))  # noqa: SLF001
+        laid_over = config_module._read_yaml(resolved)  # noqa: SLF001
+        base_data = config_module._merge(base_data, laid_over, "", str(resolved))  # noqa: SLF001
     base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
     if "duration_s" in data:
         duration = check.number("duration_s", data["duration_s"], positive=True)
-        base_data = config_module._merge(base_data, {"simulation": {"duration_s": duration}}, "", source)  # noqa: SLF001
+        duration_data = {"simulation": {"duration_s": duration}}
+        base_data = config_module._merge(base_data, duration_data, "", source)  # noqa: SLF001
         try:
             base = config_module.from_mapping(base_data, source)
         except ConfigError as error:
@@ -351,7 +353,8 @@ def _parameter_spec(check: _Checker, key: str, value: Any, nominal: float):
     raw = spec[kind]
     to_value = (lambda x: nominal * (1.0 + x)) if relative else (lambda x: x)
     if kind == "values":
-        values = [check.number(f"{key}.values[{i}]", v) for i, v in enumerate(check.nonempty_list(f"{key}.values", raw))]
+        listed = check.nonempty_list(f"{key}.values", raw)
+        values = [check.number(f"{key}.values[{i}]", v) for i, v in enumerate(listed)]
         return kind, [to_value(v) for v in values]
     if not isinstance(raw, list) or len(raw) != (3 if kind == "grid" else 2):
         shape = "[start, stop, count]" if kind == "grid" else ("[low, high]" if kind == "uniform" else "[mean, std]")
@@ -381,8 +384,8 @@ def _draw(rng: np.random.Generator, kind: str, spec, count: int) -> np.ndarray:
 def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tuple[Run, ...]]:
     """Splits runs into the work items of a batch, a deterministic function of the runs.
 
-    Runs that can share a batched model (same ``batch_key``, ``can_batch``) go out ``batched_size`` at a time; the others ``single_size``
-    at a time, each then run alone.
+    Runs that can share a batched model (same ``batch_key``, ``can_batch``) go out
+    ``batched_size`` at a time; the others ``single_size`` at a time, each then run alone.
     """
     from sim.batch_physics import can_batch
 
