@@ -68,15 +68,17 @@ def load_plugin(spec: str) -> None:
         raise UserError(f"--plugin {spec!r}: failed while importing: {type(error).__name__}: {error}") from None
 
 
-# Files that mark a folder as the output of an earlier run, which may be replaced.
-RUN_MARKERS = ("config.yaml",)
+# Written into every output folder, so that a later run knows it may replace it;
+# config.yaml marks sim.run folders written before the marker existed.
+OUTPUT_MARKER = ".quarter-bus-output"
+RUN_MARKERS = (OUTPUT_MARKER, "config.yaml")
 
 
 def check_output_dir(target: pathlib.Path) -> pathlib.Path:
     """Checks, before any work, that ``target`` may become (or replace) an output folder.
 
     Only a missing folder, an empty one, or the output of an earlier run (it holds
-    ``config.yaml``) is replaced: never a file, a folder of other things, or the
+    ``OUTPUT_MARKER`` or ``config.yaml``) is replaced: never a file, a folder of other things, or the
     working folder itself.
 
     Raises:
@@ -112,6 +114,7 @@ def atomic_output_dir(target: pathlib.Path):
         staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     except OSError as error:
         raise UserError(f"--out {str(given)!r}: cannot write there: {error.strerror or error}") from None
+    (staging / OUTPUT_MARKER).write_text("written by quarter-bus; a later run may replace this folder\n")
     try:
         yield staging
     except BaseException:

@@ -19,7 +19,7 @@ def test_pid_run_prints_the_table_and_writes_its_files(tmp_path, capsys):
     assert run.main(["--ctrl", "pid", "--out", str(out), *SHORT]) == 0
     printed = capsys.readouterr().out
     assert re.search(r"\| controller +\| +pid \|", printed) and re.search(r"\| overshoot % +\| +[0-9.]+ \|", printed)
-    assert sorted(p.name for p in out.iterdir()) == ["config.yaml", "metrics.json", "trace.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".quarter-bus-output", "config.yaml", "metrics.json", "trace.csv"]
     header = (out / "trace.csv").read_text().splitlines()[0]
     assert header.split(",") == list(COLUMNS)
     trace = Trace.from_csv(out / "trace.csv")
@@ -229,3 +229,12 @@ def test_validate_reports_bad_config_in_one_line(tmp_path, capsys, text, message
     assert validate.main(["--config", str(path)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and __import__("re").search(message, err), err
+
+
+def test_compare_can_write_into_its_own_folder_again(tmp_path):
+    from sim import compare
+
+    out = tmp_path / "cmp"
+    for _ in range(2):
+        assert compare.main(["--duration", "0.2", "--no-robustness", "--out", str(out)]) == 0
+    assert (out / "comparison.md").exists()

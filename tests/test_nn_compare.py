@@ -6,7 +6,7 @@ from sim import compare
 def test_compare_writes_figures_and_table(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert compare.main(["--out", str(out), "--duration", "0.5", "--no-robustness"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["compare_default.png", "compare_paper.png", "comparison.md"]
+    assert sorted(p.name for p in out.iterdir()) == [".quarter-bus-output", "compare_default.png", "compare_paper.png", "comparison.md"]
     for name in ("compare_default.png", "compare_paper.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = (out / "comparison.md").read_text()
