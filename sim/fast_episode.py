@@ -67,7 +67,8 @@ class _Loop:
         self.table = np.full((steps, len(COLUMNS)), np.nan) if record else None
         self.rows = 0
         self.warnings = data.warning
-        self.warnings_before = int(self.warnings.number.sum())
+        self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
+        self.warnings_before = sum(self._warning_counts.tolist())
 
     def drive_road(self) -> None:
         """``Physics.drive_road`` on the raw arrays: the same operations in the same order."""
@@ -105,13 +106,16 @@ class _Loop:
         elif self.force_limit is not None:
             force = min(max(force, -self.force_limit), self.force_limit)
         self.ctrl[self.force_actuator] = force
+        # The road is already on its profile at this time (the last step ended with
+        # drive_road, as did the reset), and drive_road is idempotent: Physics.step's
+        # calls at the same time and state are skipped, with the same result.
         if self.table is not None:
-            self.drive_road()
             mujoco.mj_forward(model, data)
             self._check_warnings()
             self._record(force)
-        for _ in range(self.n_sub_steps):
-            self.drive_road()
+        for substep in range(self.n_sub_steps):
+            if substep:
+                self.drive_road()
             mujoco.mj_step(model, data)
         self.drive_road()
         mujoco.mj_forward(model, data)
@@ -129,8 +133,7 @@ class _Loop:
 
     def _check_warnings(self) -> None:
         """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
-        total = int(self.warnings.number.sum())
-        if total > self.warnings_before:
+        if sum(self._warning_counts.tolist()) > self.warnings_before:  # 4x cheaper than ndarray.sum
             names = [name for name, stat in zip(mujoco.mjtWarning.__members__, self.warnings) if stat.number]
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 

@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     import controllers
     from sim.config import dump_config, load_config
-    from sim.episode import build_controller, check_controller_sections, run_episode
+    from sim.episode import build_controller, check_controller_sections
+    from sim.fast_episode import run_fast_episode
     from sim.report import comparison_table, metric_table
 
     for plugin in args.plugin:
@@ -99,7 +100,8 @@ def _run(args) -> int:
         (staging / "config.yaml").write_text(dump_config(config))
         results = []
         for name in names:
-            result = run_episode(config, built[name])
+            # The lean loop: bit for bit the dm_control Environment's episode (tests/test_fast_episode.py).
+            result = run_fast_episode(config, built[name])
             result.controller = name
             folder = staging if len(names) == 1 else staging / name
             folder.mkdir(exist_ok=True)
