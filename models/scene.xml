@@ -34,7 +34,7 @@
   <worldbody>
     <light name="sun" pos="-3 -4 8" dir="0.3 0.45 -1" directional="true" castshadow="true"
            diffuse="0.75 0.73 0.68" specular="0.2 0.2 0.2"/>
-    <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 -0.3" material="ground"
+    <geom name="floor" type="plane" size="40 40 10" pos="0 0 -0.3" material="ground"
           contype="0" conaffinity="0"/>
     <camera name="side" pos="0 -5.8 1.5" xyaxes="1 0 0 0 0.16 1" fovy="45"/>
     <camera name="three_quarter" pos="4 -4.5 2.5" xyaxes="0.75 0.66 0 -0.25 0.28 0.93" fovy="45"/>

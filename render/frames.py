@@ -14,7 +14,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from render import backend
-from render.overlay import Overlay, shared_ranges
+from render.overlay import Overlay, plot_strip_height, shared_ranges
 from render.scene import HIDDEN_GROUP, Animator, build_render_model
 
 _MAX_GEOMS = 200
@@ -136,7 +136,17 @@ class FrameRenderer:
         mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self._scene)
         self._animator.animate(self._scene, self.data, driven_m)
-        mujoco.mjr_render(self._viewport, self._scene, self._mjr)
+        if overlay:
+            # Draw the scene only above the plot strip, through the part of the camera's
+            # frustum that the full frame would show there (the picture above is unchanged).
+            strip = plot_strip_height(self.height)
+            for camera in self._scene.camera:
+                span = camera.frustum_top - camera.frustum_bottom
+                camera.frustum_bottom += span * strip / self.height
+            viewport = mujoco.MjrRect(0, strip, self.width, self.height - strip)
+        else:
+            viewport = self._viewport
+        mujoco.mjr_render(viewport, self._scene, self._mjr)
         if overlay:
             self._overlays[index].draw(self._mjr, self.width, self.height, float(trace.t[row]))
         mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)

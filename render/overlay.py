@@ -2,7 +2,10 @@
 
 Drawn in OpenGL by MuJoCo itself (``mjr_overlay`` for text, ``mjr_figure`` for
 the plots), after the scene and before the pixels are read, so it costs about a
-millisecond a frame. The plot axes are fixed for the whole episode (and shared
+millisecond a frame. The plots fill a strip along the bottom of the frame
+(``plot_strip_height``) on a panel of their own, and the scene is drawn only
+above it: on a CPU renderer every pixel the scene would draw under the plots
+costs time. The plot axes are fixed for the whole episode (and shared
 by every tile of a comparison), so only the trace grows as time passes.
 """
 
@@ -76,7 +79,7 @@ class Overlay:
             figure.flg_ticklabel = [1, 1]
             figure.range = [[0.0, duration_s], [low, high]]
             figure.gridsize = [6, 3]
-            figure.figurergba = [0.0, 0.0, 0.0, 0.45]
+            figure.figurergba = [0.0, 0.0, 0.0, 0.0]
             figure.panergba = [0.05, 0.05, 0.08, 0.6]
             figure.gridrgb = [0.45, 0.45, 0.45]
             figure.textrgb = [1.0, 1.0, 1.0]
@@ -91,22 +94,31 @@ class Overlay:
 
     def draw(self, context: mujoco.MjrContext, width: int, height: int, t: float) -> None:
         """Draws the overlay for time ``t`` in s into the viewport (0, 0, width, height)."""
-        full = mujoco.MjrRect(0, 0, width, height)
-        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_BIG, mujoco.mjtGridPos.mjGRID_TOPLEFT, full,
+        strip = plot_strip_height(height)
+        scene = mujoco.MjrRect(0, strip, width, height - strip)
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_BIG, mujoco.mjtGridPos.mjGRID_TOPLEFT, scene,
                            self.label, "", context)
-        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPRIGHT, full,
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPRIGHT, scene,
                            "t", f"{t:5.2f} s", context)
         if width >= 1.2 * height:  # a tall tile has no room for it beside the time
-            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT, full,
+            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT, scene,
                                self.caption, "", context)
+        mujoco.mjr_rectangle(mujoco.MjrRect(0, 0, width, strip), *_STRIP_RGBA)
         points = int(np.searchsorted(self._t, t, side="right"))
         for figure, rect in zip(self._figures, _plot_rects(width, height, len(self._figures))):
             figure.linepnt[0] = points
             mujoco.mjr_figure(rect, figure, context)
 
 
+_STRIP_RGBA = (0.09, 0.10, 0.12, 1.0)
+
+
+def plot_strip_height(height: int) -> int:
+    """Height in pixels of the plot strip along the bottom of a frame ``height`` pixels high."""
+    return max(height * 3 // 10, 80)
+
+
 def _plot_rects(width: int, height: int, count: int) -> list:
-    """The plots side by side at the bottom left: 36 % of a wide view each, half of a tall one."""
-    plot_w = width * 9 // 25 if width >= 1.2 * height else width // count
-    plot_h = max(height * 3 // 10, 80)
-    return [mujoco.MjrRect(k * plot_w, 0, max(plot_w, 120), plot_h) for k in range(count)]
+    """The plots side by side across the strip, each an equal share of the width."""
+    plot_w = width // count
+    return [mujoco.MjrRect(k * plot_w, 0, plot_w, plot_strip_height(height)) for k in range(count)]
