@@ -58,15 +58,41 @@ def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     assert (entry["width"], entry["height"]) == ci_artifacts.SIZE
 
 
-def test_consecutive_frames_differ_where_the_bus_moves(artifacts):
+def _body_height_px(frames, tile):
+    """Row of the body paint's centroid in the upper middle of each frame (image rows grow downwards).
+
+    Only the orange body shell is counted, so the scrolling road, posts and tyre
+    marks (which move whatever the bus does) do not enter it.
+    """
+    w, h = tile
+    upper = frames[:, : int(0.45 * h), int(0.2 * w): int(0.8 * w)].astype(int)
+    red, green, blue = upper[..., 0], upper[..., 1], upper[..., 2]
+    paint = (red > 150) & (green > 90) & (green < 170) & (blue < 80)
+    rows = np.arange(upper.shape[1])[None, :, None]
+    return (paint * rows).sum(axis=(1, 2)) / np.maximum(paint.sum(axis=(1, 2)), 1)
+
+
+def _Y1_at_frames(controller, manifest_entry):
+    from sim.config import load_config
+    from sim.fast_episode import run_fast_episode
+
+    config = load_config(overrides=[f"simulation.duration_s={manifest_entry['duration_s']!r}"])
+    trace = run_fast_episode(config, controller, "bump").trace
+    t = np.arange(manifest_entry["frames"]) / manifest_entry["fps"]
+    return trace.Y1[np.minimum(np.round(t / (trace.t[1] - trace.t[0])).astype(int), len(trace) - 1)]
+
+
+def test_the_bus_in_the_video_moves_as_the_simulation_says(artifacts):
+    """The body's height in the frames follows the PID run's Y1 (and not the passive run's):
+    consecutive frames differ where the bus moves, and only as the bus moves."""
     _, manifest, videos = artifacts
-    frames = videos["bump-pid.mp4"]
-    tile = manifest["bump-pid.mp4"]["tile"]
-    fps = ci_artifacts.FPS
-    for t in (0.25, 0.35, 0.45):  # the wheel on the bump
-        k = int(t * fps)
-        change = np.abs(_bus_region(frames[k + 1], tile) - _bus_region(frames[k], tile)).mean()
-        assert change > 1.0, f"frames {k} and {k + 1} are alike where the bus moves ({change:.2f})"
+    entry = manifest["bump-pid.mp4"]
+    height = _body_height_px(videos["bump-pid.mp4"], entry["tile"])
+    assert np.ptp(height) > 3.0, f"the body hardly moves in the video ({np.ptp(height):.2f} px)"
+    own = np.corrcoef(height, _Y1_at_frames("pid", entry))[0, 1]
+    other = np.corrcoef(height, _Y1_at_frames("passive", entry))[0, 1]
+    assert own < -0.85, f"the body's height does not follow the simulated Y1 (correlation {own:.2f})"
+    assert own < other - 0.3, f"the video fits another run as well ({own:.2f} against {other:.2f})"
 
 
 def test_passive_and_pid_differ_at_the_same_instant_after_the_bump(artifacts):
