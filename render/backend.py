@@ -9,6 +9,7 @@ here, from the environment at the time of the call. A failure is a
 from __future__ import annotations
 
 import importlib
+import warnings
 import os
 
 from sim.errors import UserError
@@ -49,9 +50,11 @@ def create_context(width: int, height: int):
                                  f"use one of: {', '.join(_BACKENDS)}")
     module_name, advice = _BACKENDS[name]
     try:
-        module = importlib.import_module(module_name)
-        context = module.GLContext(width, height)
-        context.make_current()
+        with warnings.catch_warnings():  # glfw warns for each failed call: our one line says it all
+            warnings.simplefilter("ignore")
+            module = importlib.import_module(module_name)
+            context = module.GLContext(width, height)
+            context.make_current()
     except Exception as error:  # ImportError, OSError, RuntimeError, GLError: all mean "not usable"
         detail = " ".join(str(error).split())[:160] or type(error).__name__
         raise RenderBackendError(f"MUJOCO_GL={name}: cannot create an OpenGL context ({detail}); "
@@ -67,7 +70,9 @@ def import_mujoco():
     entry points call this first, before anything else imports mujoco.
     """
     try:
-        import mujoco
+        with warnings.catch_warnings():  # MUJOCO_GL=glfw without a display warns here already
+            warnings.simplefilter("ignore")
+            import mujoco
     except Exception as error:
         name = backend_name()
         advice = _BACKENDS.get(name, (None, "unset MUJOCO_GL or set it to egl"))[1]
@@ -86,8 +91,10 @@ def make_render_context(context, model, font_scale):
     import mujoco
 
     try:
-        render_context = mujoco.MjrContext(model, font_scale)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, render_context)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            render_context = mujoco.MjrContext(model, font_scale)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, render_context)
     except Exception as error:
         context.free()
         name = backend_name()

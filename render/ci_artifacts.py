@@ -2,7 +2,7 @@
 
 Writes into --out (git-ignored ``artifacts/``):
   bump-pid.mp4                 the PID bus crossing the bump;
-  compare-passive-pid.mp4      passive (top) and PID (bottom) on the same bump;
+  compare-passive-pid.mp4      passive (left) and PID (right) on the same bump;
   manifest.json                for each video: frames, width, height, fps, and its views.
 Short and small (2 s, 640x360) so that CI renders them in seconds on a CPU;
 tests/test_render_artifacts.py decodes and checks them.

@@ -4,7 +4,8 @@
 
 Each controller runs its own episode on the same road; its view is labelled
 with its name, and the live plots of every view share their axes. Up to three
-views are stacked, more are tiled two abreast; the video has --video-size.
+views sit side by side, more are tiled; the video has --video-size. A run that
+diverged is left out of the video (its reason is printed) and the exit code is 1.
 """
 
 from __future__ import annotations
@@ -46,6 +47,13 @@ def _run(args) -> int:
     config, built = common.load(args)
     video.check_writable(out, "--out")  # after the options are known good, before any simulation
     results = common.run(config, built)
+    failed = [r for r in results if not r.ok]
+    for result in failed:  # a diverged trace would freeze its view and swamp the shared axes
+        print(f"{PROG}: {result.controller} on {result.road}: {result.message}; left out of the video",
+              file=sys.stderr)
+    results = [r for r in results if r.ok]
+    if not results:
+        return 1
     width, height = args.video_size_px
     frames = movie.render_video(config, results, out, width, height, args.video_fps, args.camera)
     written = [out]
@@ -53,13 +61,10 @@ def _run(args) -> int:
         paths = {t: out.with_name(f"{out.stem}-{still_name(t)}") for t in args.still}
         movie.render_stills(config, results, paths, width, height, args.camera)
         written.extend(paths.values())
-    print(f"{', '.join(built)} on the {args.road} road: {frames} frames of {width}x{height} "
+    print(f"{', '.join(r.controller for r in results)} on the {args.road} road: {frames} frames of {width}x{height} "
           f"at {args.video_fps:g} fps")
     for path in written:
         print(f"wrote {path}")
-    failed = [r for r in results if not r.ok]
-    for result in failed:
-        print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
     return 1 if failed else 0
 
 

@@ -85,7 +85,7 @@ class Overlay:
             figure.textrgb = [1.0, 1.0, 1.0]
             figure.linergb[0] = _LINE_RGB
             figure.linewidth = 2.0
-            figure.xformat = "%.0f"
+            figure.xformat = "%.0f" if duration_s >= 3 else "%.1f"  # 1-s clips would read 0 0 0 1 1 1
             figure.yformat = "%.3g"
             values = channel.values(trace)[::stride]
             figure.linedata[0, 0:2 * len(values):2] = self._t

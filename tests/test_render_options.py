@@ -120,3 +120,15 @@ def test_sim_run_hook_writes_video_and_still_beside_the_trace(tmp_path):
     assert sorted(p.name for p in written) == ["still-0.3s.png", "video.mp4"]
     assert video.read_video(tmp_path / "video.mp4").shape == (10, 96, 160, 3)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["still-0.3s.png", "video.mp4"]
+
+
+def test_render_compare_leaves_a_diverged_run_out(tmp_path, capsys):
+    from render import compare
+
+    out = tmp_path / "cmp.mp4"
+    code = compare.main(["--ctrl", "pid,nn", "--road", "bump", "--config", "configs/paper.yaml", "--duration", "0.5",
+                         "--video-size", "320x180", "--video-fps", "10", "--out", str(out)])
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "nn on bump: diverged at t=" in captured.err and "left out of the video" in captured.err
+    assert out.exists() and captured.out.startswith("pid on the bump road")
