@@ -12,6 +12,7 @@ import pathlib
 import shutil
 import sys
 import tempfile
+import warnings
 
 from sim.errors import UserError
 
@@ -35,11 +36,13 @@ class ArgumentParser(argparse.ArgumentParser):
 def prepare_rendering_backend() -> None:
     """Entry points run offscreen: EGL unless the user chose a backend.
 
-    Also quiets dm_control's absl warnings: a diverging run is reported once,
-    in our own words, instead.
+    Also quiets dm_control's absl warnings and glfw's: a diverging run or a
+    missing display is reported once, in our own words, instead.
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.getLogger("absl").setLevel(logging.ERROR)
+    # MUJOCO_GL=glfw without a display: glfw warns at every call; the backend's one line says why.
+    warnings.filterwarnings("ignore", module="glfw")
 
 
 def report_user_error(prog: str, error: Exception) -> int:
