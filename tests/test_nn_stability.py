@@ -1,4 +1,9 @@
-"""The default neural controller never diverges: random steps and bumps, nominal and perturbed plants."""
+"""The default neural controller never diverges: random steps and bumps, nominal and perturbed plants.
+
+Each episode lasts 1.5 s, long enough for every road event to start within
+0.5 s and end (a 5 m bump at 5 m/s takes 1 s), and the weights learnt in one
+episode carry into the next: 100 episodes are 150,000 on-line updates.
+"""
 
 import dataclasses
 
@@ -11,7 +16,7 @@ from sim.fast_episode import run_fast_episode
 from sim.train import random_road
 
 EPISODES = 100
-DURATION_S = 0.4  # short, so that 700 episodes stay quick; every road starts within it
+DURATION_S = 1.5
 PLANTS = {
     "nominal": {},
     "m1+20%": {"m1": 1.2}, "m1-20%": {"m1": 0.8},
@@ -22,10 +27,10 @@ PLANTS = {
 
 def _road(random):
     road = random_road(random)
-    # Bring every road event inside the short episode.
+    # Every road event starts within the first 0.5 s, so that it ends inside the episode.
     if hasattr(road, "start_s"):
-        return dataclasses.replace(road, start_s=min(road.start_s, 0.1))
-    return dataclasses.replace(road, start_m=min(road.start_m, 0.1 * road.speed_m_s))
+        return dataclasses.replace(road, start_s=min(road.start_s, 0.5))
+    return dataclasses.replace(road, start_m=min(road.start_m, 0.5 * road.speed_m_s))
 
 
 @pytest.mark.parametrize("plant", PLANTS, ids=list(PLANTS))
@@ -43,6 +48,7 @@ def test_default_nn_learning_on_line_stays_finite(plant):
         assert np.isfinite(trace).all() and np.abs(trace[:, 7]).max() <= config.actuator.force_limit_n
         assert np.isfinite(controller.kernel.theta).all()
         assert not np.array_equal(controller.kernel.theta, controller._initial_theta)  # it learnt
+        controller.keep_learnt()  # the next episode goes on from here
 
 
 def test_default_nn_stays_finite_without_a_force_limit_too():
@@ -53,3 +59,4 @@ def test_default_nn_stays_finite_without_a_force_limit_too():
     for seed in range(EPISODES):
         result = run_fast_episode(config, controller, "step", seed, road_profile=_road(random))
         assert result.ok and np.isfinite(result.trace.to_array()).all(), result.message
+        controller.keep_learnt()
