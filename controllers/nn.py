@@ -191,6 +191,13 @@ class NeuralController(Controller):
         with rh.torch.no_grad():
             for name in rh.WEIGHT_NAMES:
                 getattr(self.network, name).copy_(document["weights"][name].to(rh.torch.float64))
+        bound = self.params.recurrence_bound
+        if bound is not None:
+            gain = self.params.beta + self.params.alpha * float(
+                self.network.WH1.detach().abs().sum() + self.network.WH2.detach().abs().sum())
+            if gain > bound:
+                raise ConfigError(f"{path}: the weights break the recurrence bound: beta + alpha ||WH||_1 = "
+                                  f"{gain:.4g} > controllers.nn.recurrence_bound {bound!r}")
 
     # -- the control loop ---------------------------------------------------------------
     def reset(self) -> None:

@@ -200,6 +200,9 @@ def load_weights(path) -> dict:
         tensor = weights[name]
         if not isinstance(tensor, torch.Tensor) or tensor.dim() != 2:
             raise WeightsError(f"{path}: {name} is not a matrix")
+        if tensor.layout != torch.strided or tensor.device.type != "cpu" or not tensor.dtype.is_floating_point:
+            raise WeightsError(f"{path}: {name} must be a dense real floating-point CPU matrix, "
+                               f"not {tensor.dtype} {tensor.layout} on {tensor.device.type}")
         if not bool(torch.isfinite(tensor).all()):
             raise WeightsError(f"{path}: {name} holds non-finite values")
     return document

@@ -122,6 +122,16 @@ def _bad_weights(kind, path):
                         ["wheel_velocity"] * 4, {}, {})
     elif kind == "pickle":
         target.write_bytes(pickle.dumps({"format": rh.FORMAT, "payload": object}))
+    elif kind in ("complex", "sparse", "unbounded"):
+        good = nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt"
+        document = torch.load(good, weights_only=True)
+        if kind == "complex":
+            document["weights"]["WH1"] = document["weights"]["WH1"].to(torch.complex128)
+        elif kind == "sparse":
+            document["weights"]["WI1"] = document["weights"]["WI1"].to_sparse()
+        else:
+            document["weights"]["WH2"] = document["weights"]["WH2"] * 100.0
+        torch.save(document, target)
     return target
 
 
@@ -133,6 +143,9 @@ def _bad_weights(kind, path):
     ("sizes", r"sizes.pt: WI1 has shape \(5, 4\), controllers.nn wants \(6, 4\)"),
     ("inputs", r"inputs.pt: weights were trained on inputs \['wheel_velocity'"),
     ("pickle", r"pickle.pt: not a readable torch weights file"),
+    ("complex", r"complex.pt: WH1 must be a dense real floating-point CPU matrix"),
+    ("sparse", r"sparse.pt: WI1 must be a dense real floating-point CPU matrix"),
+    ("unbounded", r"unbounded.pt: the weights break the recurrence bound: beta \+ alpha \|\|WH\|\|_1 = "),
 ])
 def test_each_bad_weights_file_is_one_line_and_exit_2(tmp_path, capsys, kind, message):
     path = _bad_weights(kind, tmp_path)
