@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import pathlib
 import sys
 
@@ -44,6 +45,18 @@ def random_road(random):
     if random.uniform() < 0.5:
         return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 0.5))
     return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 3.0))
+
+
+def _check_writable(path: pathlib.Path) -> None:
+    if path.is_dir():
+        raise UserError(f"--out {str(path)!r}: is a folder; name a .pt file")
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out {str(path)!r}: cannot write there: {error.strerror or error}") from None
+    if not os.access(parent, os.W_OK):
+        raise UserError(f"--out {str(path)!r}: cannot write there: the folder is not writable")
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -90,6 +103,7 @@ def _train(args, argv) -> int:
         raise UserError(f"--episode-s {args.episode_s}: must be a number > 0")
     if args.out.suffix != ".pt":
         raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
+    _check_writable(args.out)  # before training, not after it
     overrides = [*args.overrides, f"controllers.nn.weights={json.dumps(args.weights)}", "run.controller=nn"]
     config = load_config(args.config, overrides)
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
@@ -97,6 +111,9 @@ def _train(args, argv) -> int:
     iterations = args.iterations or controller.params.iterations
     steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
     episodes = max(1, math.ceil(iterations / steps_per_episode))
+    if episodes * steps_per_episode != iterations:
+        print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
+              f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)
     random = np.random.RandomState(args.seed)
     kp = controller.params.kp
 

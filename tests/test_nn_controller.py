@@ -180,3 +180,22 @@ def test_pid_run_never_imports_torch(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=nn_controller.PROJECT_ROOT)
     assert done.returncode == 0, done.stderr
     assert "no torch" in done.stdout
+
+
+def test_train_checks_its_output_before_training(tmp_path, capsys):
+    from sim import train
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert train.main(["--iterations", "10", "--quiet", "--out", str(blocker / "w.pt")]) == 2
+    assert "cannot write there" in capsys.readouterr().err
+
+
+def test_train_says_when_it_rounds_iterations_up(tmp_path, capsys):
+    from sim import train
+
+    out = tmp_path / "w.pt"
+    assert train.main(["--iterations", "10", "--episode-s", "0.01", "--quiet", "--out", str(out)]) == 0
+    assert out.exists() and "10 iterations" not in capsys.readouterr().err
+    assert train.main(["--iterations", "15", "--episode-s", "0.01", "--quiet", "--out", str(out)]) == 0
+    assert "15 iterations rounded up to 20, 2 whole episodes of 10 steps" in capsys.readouterr().err
