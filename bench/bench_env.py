@@ -6,7 +6,9 @@ Prints microseconds per control step (best of R repeats, each N steps) for:
   bare mj_step        mujoco.mj_step on the compiled model, nothing else
   physics step        sim.physics.Physics.step: road drive + mj_step + sync
   environment step    dm_control Environment.step with the PID controller
-  recorded episode    the same with the trace recorded (what sim.run does)
+  recorded episode    the same with the trace recorded
+  lean episode        sim.fast_episode with the trace and metrics (what sim.run runs; bit for bit
+                      the recorded episode), per step of a whole 5-s episode, build included
 and each one's ratio to the bare step.
 """
 
@@ -72,11 +74,19 @@ def main(argv=None) -> int:
                 timestep = environment.step(controller(timestep.observation))
         return run
 
+    from sim.fast_episode import run_fast_episode
+
+    def lean(steps):
+        episodes = max(1, steps // 5000)
+        for _ in range(episodes):
+            run_fast_episode(config, "pid", "step")
+
     figures = {
         "bare mj_step": best_of(args.repeats, args.steps, bare),
         "physics step": best_of(args.repeats, args.steps, physics_step),
         "environment step": best_of(args.repeats, args.steps, environment(False)),
         "recorded episode": best_of(args.repeats, args.steps, environment(True)),
+        "lean episode": best_of(args.repeats, max(5000, args.steps // 5000 * 5000), lean),
     }
     base = figures["bare mj_step"]
     print(f"{'what':<18} {'us/step':>9} {'x bare':>8}   (RK4, dt {config.simulation.timestep_s:g} s, "

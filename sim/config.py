@@ -445,6 +445,9 @@ def _check_roads(roads: RoadsConfig, source: str) -> None:
     if roads.iso.length_m * roads.iso.n_min_cycles_m < 1:
         raise ConfigError(f"{source}: roads.iso.length_m: {roads.iso.length_m!r} must be at least "
                           f"1 / roads.iso.n_min_cycles_m ({1 / roads.iso.n_min_cycles_m:g} m)")
+    if roads.iso.fade_in_m >= roads.iso.length_m:
+        raise ConfigError(f"{source}: roads.iso.fade_in_m: {roads.iso.fade_in_m!r} must be shorter than "
+                          f"roads.iso.length_m ({roads.iso.length_m!r})")
     if roads.bumps.spacing_m < roads.bumps.length_m:
         raise ConfigError(f"{source}: roads.bumps.spacing_m: {roads.bumps.spacing_m!r} must be at least "
                           f"roads.bumps.length_m ({roads.bumps.length_m!r}): bumps must not overlap")

@@ -274,6 +274,14 @@ _CSV_ALLOWED = "rows of two finite numbers 'distance_m,height_m', distances stri
 _CSV_MIN_ROWS = 4
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_profile_csv(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
     """Reads a road profile: distance (m) and height (m) per row.
 
@@ -288,6 +296,8 @@ def read_profile_csv(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
         text = path.read_text()
     except OSError as error:
         raise UserError(f"{path}: cannot read road profile: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise UserError(f"{path}: not UTF-8 text (byte {error.start}); allowed: {_CSV_ALLOWED}") from None
     distances, heights, header_seen = [], [], False
     for number, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
@@ -297,8 +307,8 @@ def read_profile_csv(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
         try:
             x, h = float(row[0]), float(row[1])
         except ValueError:
-            if not distances and not header_seen:
-                header_seen = True  # a header line
+            if not distances and not header_seen and not any(_is_number(cell) for cell in row):
+                header_seen = True  # a header line: words only, never a mistyped first row
                 continue
             raise UserError(f"{path}: line {number}: {','.join(row)!r} is not two numbers; "
                             f"allowed: {_CSV_ALLOWED}") from None

@@ -158,6 +158,12 @@ def iso(config: Config | None = None, random=None, record: bool = False, environ
 
     config = config or load_config()
     road, random = config.roads.iso, _random_state(random)
+    driven_m = road.speed_m_s * config.simulation.duration_s
+    if driven_m > road.length_m:
+        # The generated profile is periodic with its length; driving past it would repeat the
+        # road and its fade-in, with a jump where the period closes.
+        raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
+                          f"distance driven, speed x duration = {driven_m:g} m; make it at least that long")
     profile = iso_road(road.road_class, road.speed_m_s, random, road.length_m, road.waviness,
                        (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
     return _environment(config, profile, random, record, environment_kwargs)

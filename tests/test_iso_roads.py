@@ -109,13 +109,32 @@ def test_csv_profile_passes_through_its_rows_relative_to_the_start(tmp_path):
     ("0,0\n1,0\n2,0\n", r"3 data rows; allowed: at least 4"),
     ("0,0\n1,0\n2,0\n3,0\n", r"every height is the same"),
     ("distance_m,height_m\nfoo,bar\n0,0\n1,1\n2,0\n3,0\n", r"line 2: 'foo,bar' is not two numbers"),
-], ids=["columns", "not-a-number", "nan", "not-increasing", "too-few", "flat", "two-headers"])
+    ("0,0x\n1,0.01\n2,0\n3,0\n4,0\n", r"line 1: '0,0x' is not two numbers"),
+], ids=["columns", "not-a-number", "nan", "not-increasing", "too-few", "flat", "two-headers",
+        "mistyped-first-row"])
 def test_malformed_csv_is_one_line_naming_file_line_and_what_is_allowed(tmp_path, text, message):
     path = tmp_path / "bad.csv"
     path.write_text(text)
     with pytest.raises(UserError, match=message) as caught:
         csv_road(path, 10.0)
     assert str(caught.value).startswith(str(path)) and "\n" not in str(caught.value)
+
+
+def test_csv_that_is_not_text(tmp_path):
+    path = tmp_path / "binary.csv"
+    path.write_bytes(b"\xff\xfe0,0\n")
+    with pytest.raises(UserError, match=r"binary.csv: not UTF-8 text \(byte 0\)"):
+        read_profile_csv(path)
+
+
+def test_iso_road_shorter_than_the_drive_is_refused(tmp_path, capsys):
+    from sim import run
+
+    code = run.main(["--road", "iso", "--duration", "60", "--set", "roads.iso.speed_m_s=20.0",
+                     "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "roads.iso.length_m: 1000.0 m is shorter than the distance driven" in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_missing_csv_and_start_outside_the_profile(tmp_path):
