@@ -35,8 +35,8 @@ def _relative_error(batched, alone) -> float:
     return float((np.abs(a - b) / scale).max())
 
 
-@pytest.mark.parametrize("road", ["step", "bump"])
-@pytest.mark.parametrize("controller", ["passive", "p", "pi", "pd", "pid"])
+@pytest.mark.parametrize("road", ["step", "bump", "iso"])
+@pytest.mark.parametrize("controller", ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr"])
 def test_each_copy_gives_the_single_bus_episode(controller, road):
     config = _config()
     plants = _plants(config.plant, 5)
