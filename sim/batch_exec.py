@@ -45,16 +45,18 @@ def _failed_row(run: Run, error: Exception) -> dict:
 def run_chunk(chunk: Sequence[Run]) -> list[dict]:
     """Runs every run of ``chunk`` and returns their rows, in the chunk's order."""
     logging.getLogger("absl").setLevel(logging.ERROR)
-    from sim.batch_physics import run_batched_episodes
+    from sim.batch_physics import can_batch, run_batched_episodes
     from sim.fast_episode import run_fast_episode
-
-    from sim.batch_physics import can_batch
 
     first = chunk[0]
     if can_batch(first.config, first.controller):
-        results = run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
-                                       first.road, first.seed)
-        return [result_row(run, result) for run, result in zip(chunk, results)]
+        try:
+            results = run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
+                                           first.road, first.seed)
+        except Exception:  # noqa: BLE001 - the chunk's runs go one by one below, each recorded
+            pass
+        else:
+            return [result_row(run, result) for run, result in zip(chunk, results)]
     rows = []
     for run in chunk:
         try:

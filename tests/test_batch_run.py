@@ -177,3 +177,19 @@ def test_a_finished_sweep_run_again_computes_nothing_and_writes_the_same_table(t
     assert batch.main([str(path), *argv]) == 0
     assert "0 to run in 0 chunks" in capsys.readouterr().err
     pd.testing.assert_frame_equal(before, _table(out))
+
+
+def test_a_batched_chunk_that_raises_is_run_bus_by_bus(tmp_path, monkeypatch):
+    from sim import batch_exec, batch_physics
+
+    runs = [run for run in sweep.load_sweep(_write(tmp_path, _SWEEP)).runs if run.controller == "pid"][:3]
+    expected = batch_exec.run_chunk(runs)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the batched model failed")
+
+    monkeypatch.setattr(batch_physics, "run_batched_episodes", broken)
+    rows = batch_exec.run_chunk(runs)
+    assert [row["status"] for row in rows] == ["ok"] * 3
+    for row, reference in zip(rows, expected):
+        assert row["overshoot_pct"] == pytest.approx(reference["overshoot_pct"], rel=1e-9)
