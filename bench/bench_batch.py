@@ -4,7 +4,7 @@ RK4 at 1 ms), and the ceiling it is measured against, both in this run.
     python bench/bench_batch.py [--runs 10000] [--workers N] [--chunk-size 256]
 
 The ceiling is bare ``mj_step`` of the batched model (``--chunk-size`` copies, the model a worker
-steps) per copy-step, times the 5,000 steps of an episode, on every worker at once: what the
+steps, with its sensors off as the loop steps it) per copy-step, times the 5,000 steps of an episode, on every worker at once: what the
 machine gives if nothing but the physics ran. The sweep time is the wall time of
 ``python -m sim.batch`` in this process (sweep expansion, worker start-up, chunk files, table
 and summary included; plots left out).
@@ -44,6 +44,9 @@ def _ceiling_us_per_copy_step(copies: int, steps: int = 2000) -> float:
 
     plant = load_config().plant
     model = batched_model([plant] * copies, 0.001)
+    # As the batched loop steps it: sensors off (it reads states, and the accelerations it
+    # needs it computes), so the ceiling is the same mj_step, not a slower one.
+    model.opt.disableflags = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     data = mujoco.MjData(model)
     best = np.inf
     for _ in range(3):

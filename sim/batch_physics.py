@@ -186,6 +186,18 @@ class BatchedBuses:
         sensor = lambda offset: lambda s: model.sensor_adr[s.id] + offset  # noqa: E731
         self.body_acc_adr = _index(each("sensor", "body_accelerometer", sensor(2)))
         self.wheel_acc_adr = _index(each("sensor", "wheel_accelerometer", sensor(2)))
+        # The suspension's constants per copy: the trace's body acceleration is computed from them.
+        suspension = np.array(each("tendon", qb.SUSPENSION_TENDON, lambda t: t.id))
+        self.suspension_stiffness = model.tendon_stiffness[suspension].copy()
+        self.suspension_damping = model.tendon_damping[suspension].copy()
+        self.suspension_spring_length = model.tendon_lengthspring[suspension, 0].copy()
+        self.body_mass = np.array([model.body(COPY_PREFIX.format(i) + "bus_body").mass[0] for i in range(n)])
+        # Sensors are off while stepping (they cost a sixth of mj_step here) and on only for a
+        # forward pass that a controller reading an accelerometer asks for (``observe``).
+        sensor_bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._sensors_off = int(model.opt.disableflags) | sensor_bit
+        self._sensors_on = int(model.opt.disableflags) & ~sensor_bit
+        model.opt.disableflags = self._sensors_off
         tyre = np.array(each("tendon", qb.TYRE_TENDON, lambda t: t.id))
         self.tyre_spring_length = model.tendon_lengthspring[tyre, 0].copy()
         self.tyre_stiffness = model.tendon_stiffness[tyre].copy()
@@ -216,8 +228,7 @@ class BatchedBuses:
         """At rest on the road with no force, as ``QuarterBusTask.initialize_episode``."""
         mujoco.mj_resetData(self.model, self.data)
         self.drive_road()
-        mujoco.mj_forward(self.model, self.data)
-        self._forward_done = True
+        self.forward_with_sensors()
         self.warnings_before = int(self.data.warning.number.sum())
 
     def observe(self, name: str) -> np.ndarray:
@@ -233,11 +244,36 @@ class BatchedBuses:
         if name in ("body_acceleration", "wheel_acceleration"):
             if not self._forward_done:  # as the single loop: road on its profile, then forward
                 self.drive_road()
-                mujoco.mj_forward(self.model, self.data)
-                self._forward_done = True
+                self.forward_with_sensors()
             adr = self.body_acc_adr if name == "body_acceleration" else self.wheel_acc_adr
             return self.sensordata[adr] - self.gravity
         raise KeyError(name)
+
+    def forward_with_sensors(self) -> None:
+        """``mj_forward`` with the sensors computed (they are off while stepping)."""
+        model = self.model
+        model.opt.disableflags = self._sensors_on
+        try:
+            mujoco.mj_forward(model, self.data)
+        finally:
+            model.opt.disableflags = self._sensors_off
+        self._forward_done = True
+
+    def body_acceleration(self, force: np.ndarray) -> np.ndarray:
+        """Y1'' of every copy at the current state with ``force`` applied, m/s^2.
+
+        The body's slide joint has the mass matrix entry m1 alone, so MuJoCo's
+        forward dynamics give (f + F)/m1 - g with f the suspension tendon's force
+        -k1 (L - L0) - c1 L', L = Y1 - Y2 (the preload L0 carries the weight). The
+        single-bus path reads the same quantity from the accelerometer; they agree
+        to rounding (tests: 1e-9 of the column's largest value).
+        """
+        qpos, qvel = self.qpos, self.qvel
+        length = qpos[self.body_dof] - qpos[self.wheel_dof]
+        rate = qvel[self.body_dof] - qvel[self.wheel_dof]
+        tendon_force = (-self.suspension_stiffness * (length - self.suspension_spring_length)
+                        - self.suspension_damping * rate)
+        return (tendon_force + force) / self.body_mass - self.gravity
 
     def new_warnings(self) -> bool:
         return int(self.data.warning.number.sum()) > self.warnings_before
@@ -325,11 +361,10 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             columns.Y2[k] = qpos[batch.wheel_dof]
             columns.Y2_dot[k] = qvel[batch.wheel_dof]
             columns.F[k] = force
+            columns.body_acc[k] = batch.body_acceleration(force)  # Y1'' at t with this force
             for sub in range(n_sub_steps):
                 batch.drive_road()
                 mujoco.mj_step(model, data)
-                if sub == 0:  # mj_step's own forward pass: the sensors at t with this force
-                    columns.body_acc[k] = batch.sensordata[batch.body_acc_adr] - batch.gravity
             batch._forward_done = False
             if batch.new_warnings():  # the model's, not one copy's: run every live copy alone
                 running[:] = False

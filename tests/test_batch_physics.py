@@ -10,6 +10,7 @@ import sim.fast_episode
 from sim import batch_physics
 from sim.config import load_config
 from sim.episode import run_episode
+from sim.trace import COLUMNS
 
 _DURATION_S = 0.6
 
@@ -33,6 +34,15 @@ def _relative_error(batched, alone) -> float:
     scale = np.abs(b).max(axis=0)
     scale[scale == 0] = 1.0
     return float((np.abs(a - b) / scale).max())
+
+
+def _assert_same_trace(batched, alone):
+    """States and forces bit for bit; body_acc, which the batch computes from the suspension's
+    force rather than reading the accelerometer, to rounding."""
+    a, b = batched.to_array(), alone.to_array()
+    acc = COLUMNS.index("body_acc")
+    np.testing.assert_array_equal(np.delete(a, acc, axis=1), np.delete(b, acc, axis=1))
+    assert np.max(np.abs(a[:, acc] - b[:, acc])) <= 1e-12 * np.max(np.abs(b[:, acc]))
 
 
 @pytest.mark.parametrize("road", ["step", "bump", "iso"])
@@ -113,7 +123,7 @@ def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monke
     for i in (0, 2):
         alone = run_episode(config.replace(plant=plants[i]), "pd", "step", 0)
         assert results[i].ok
-        np.testing.assert_array_equal(results[i].trace.to_array(), alone.trace.to_array())
+        _assert_same_trace(results[i].trace, alone.trace)
 
 
 def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(monkeypatch):
