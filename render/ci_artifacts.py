@@ -39,15 +39,7 @@ def build_parser() -> cli.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, code = build_parser().parse_or_exit_code(argv)
-    if args is None:
-        return code
-    cli.prepare_rendering_backend()
-    try:
-        backend.import_mujoco()
-        return _run(args)
-    except UserError as error:
-        return cli.report_user_error(PROG, error)
+    return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
 
 def _run(args) -> int:

@@ -33,6 +33,23 @@ class ArgumentParser(argparse.ArgumentParser):
             return None, int(stop.code or 0)
 
 
+def run_entry_point(prog: str, parser: ArgumentParser, argv, body) -> int:
+    """The shape of every entry point's ``main``: parse ``argv``; pick the offscreen backend;
+    import mujoco through ``render.backend`` (a broken backend is one line, not a traceback);
+    return ``body(args)``. A UserError anywhere is one line on stderr and exit code 2."""
+    args, code = parser.parse_or_exit_code(argv)
+    if args is None:
+        return code
+    prepare_rendering_backend()
+    try:
+        from render.backend import import_mujoco  # here: render imports sim, not the reverse
+
+        import_mujoco()
+        return body(args)
+    except UserError as error:
+        return report_user_error(prog, error)
+
+
 def prepare_rendering_backend() -> None:
     """Entry points run offscreen: EGL unless the user chose a backend.
 

@@ -56,14 +56,7 @@ def build_parser() -> cli.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, code = build_parser().parse_or_exit_code(argv)
-    if args is None:
-        return code
-    cli.prepare_rendering_backend()
-    try:
-        return _compare(args, sys.argv[1:] if argv is None else argv)
-    except UserError as error:
-        return cli.report_user_error(PROG, error)
+    return cli.run_entry_point(PROG, build_parser(), argv, lambda args: _compare(args, sys.argv[1:] if argv is None else argv))
 
 
 def _configs(args):

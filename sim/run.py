@@ -18,7 +18,6 @@ import yaml
 
 from render import options as video_options
 from sim import cli
-from sim.errors import UserError
 
 PROG = "python -m sim.run"
 
@@ -62,17 +61,7 @@ def _yaml_scalar(value) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, code = build_parser().parse_or_exit_code(argv)
-    if args is None:
-        return code
-    cli.prepare_rendering_backend()
-    try:
-        from render.backend import import_mujoco
-
-        import_mujoco()  # a broken MUJOCO_GL backend is one line here, not a traceback later
-        return _run(args)
-    except UserError as error:
-        return cli.report_user_error(PROG, error)
+    return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
 
 def _run(args) -> int:

@@ -8,7 +8,6 @@ from __future__ import annotations
 import sys
 
 from sim import cli
-from sim.errors import UserError
 
 PROG = "python -m sim.validate"
 PAPER_CONFIG = "configs/paper.yaml"
@@ -17,14 +16,7 @@ PAPER_CONFIG = "configs/paper.yaml"
 def main(argv: list[str] | None = None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=PAPER_CONFIG, help=f"config file (default {PAPER_CONFIG})")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    cli.prepare_rendering_backend()
-    try:
-        return _validate(args)
-    except UserError as error:
-        return cli.report_user_error(PROG, error)
+    return cli.run_entry_point(PROG, parser, argv, _validate)
 
 
 def _validate(args) -> int:
