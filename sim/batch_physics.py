@@ -36,6 +36,7 @@ from models import quarter_bus as qb
 from sim import metrics as metrics_module
 from sim.config import Config, PlantConfig
 from sim.episode import EpisodeResult, build_controller
+from sim.physics import drive_road_plates
 from sim.tasks import OBSERVATIONS, load
 from sim.trace import Trace
 
@@ -211,18 +212,10 @@ class BatchedBuses:
 
     # -- the steps of the single-bus loop, over all copies ---------------------------------
     def drive_road(self) -> None:
-        """``Physics.drive_road`` for every plate: the same operations in the same order."""
-        h = self.timestep
-        t = self.data.time
-        road = self.road
-        height, rate = road.at(t)
-        qpos, qvel = self.qpos, self.qvel
-        qpos[self.road_dof] = height
-        qvel[self.road_dof] = rate
-        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
-        stretch = (qpos[self.wheel_dof] - height) - self.tyre_spring_length
-        tyre_force = -self.tyre_stiffness * stretch - self.tyre_damping * (qvel[self.wheel_dof] - rate)
-        self.ctrl[self.road_actuator] = acceleration + tyre_force / self.road_mass
+        """``Physics.drive_road`` for every plate at once (``sim.physics.drive_road_plates``)."""
+        drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl,
+                          self.road_dof, self.wheel_dof, self.road_actuator, self.tyre_spring_length,
+                          self.tyre_stiffness, self.tyre_damping, self.road_mass)
 
     def reset(self) -> None:
         """At rest on the road with no force, as ``QuarterBusTask.initialize_episode``."""

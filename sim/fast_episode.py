@@ -1,18 +1,17 @@
 """A lean episode loop: the same Physics and Task as ``sim.episode.run_episode``, without the overhead.
 
-``run_episode`` steps a dm_control ``Environment``, which costs about 140 us
-per control step around a 6 us physics step: the reward and ``TimeStep`` of
-every step and dm_control's named indexing in each sensor and state read.
+``run_episode`` steps a dm_control ``Environment``, which costs about 40 us
+per control step around a 6.5 us physics step: the reward and ``TimeStep`` of
+every step, and the dict and checks around them.
 This loop builds the same environment (``sim.tasks.load``), resets it the
 same way, and then does exactly what ``Environment.step`` ->
 ``QuarterBusTask.before_step`` -> ``Physics.step`` do, in the same order and
 with the same floating-point operations, on the raw MuJoCo arrays: the road
-plate is driven by ``_Loop.drive_road`` (the arithmetic of
-``Physics.drive_road``, with ``Road.at``), and observations and trace rows
-read the same sensor and state entries as the accessors. The reward is not
-computed: nothing depends on it. A test checks that the traces are bit for
-bit those of ``run_episode``; a change to ``Physics.drive_road`` or to the
-task must be mirrored here.
+plate is driven by ``sim.physics.drive_road_plates``, the function
+``Physics.drive_road`` calls, and observations and trace rows read the same
+sensor and state entries as the accessors. The reward is not computed:
+nothing depends on it. A test checks that the traces are bit for bit those of
+``run_episode``; a change to the task's step must be mirrored here.
 """
 
 from __future__ import annotations
@@ -30,6 +29,7 @@ from sim import metrics as metrics_module
 from sim.config import Config
 from sim.episode import ControllerError, EpisodeResult, build_controller, call_controller
 from sim.errors import DivergenceError
+from sim.physics import drive_road_plates
 from sim.roads import Road
 from sim.tasks import OBSERVATIONS, load
 from sim.trace import COLUMNS, Trace
@@ -71,18 +71,10 @@ class _Loop:
         self.warnings_before = sum(self._warning_counts.tolist())
 
     def drive_road(self) -> None:
-        """``Physics.drive_road`` on the raw arrays: the same operations in the same order."""
-        h = self.timestep
-        t = self.data.time
-        road = self.road
-        height, rate = road.at(t)
-        qpos, qvel = self.qpos, self.qvel
-        qpos[self.road_dof] = height
-        qvel[self.road_dof] = rate
-        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
-        stretch = (qpos[self.wheel_dof] - height) - self.tyre_spring_length
-        tyre_force = -self.tyre_stiffness * stretch - self.tyre_damping * (qvel[self.wheel_dof] - rate)
-        self.ctrl[self.road_actuator] = acceleration + tyre_force / self.road_mass
+        """``Physics.drive_road`` on the raw arrays (``sim.physics.drive_road_plates``)."""
+        drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl,
+                          self.road_dof, self.wheel_dof, self.road_actuator, self.tyre_spring_length,
+                          self.tyre_stiffness, self.tyre_damping, self.road_mass)
 
     def observation(self) -> collections.OrderedDict:
         """``QuarterBusTask.get_observation``: the same entries, in the same order."""

@@ -9,6 +9,27 @@ from dm_control.mujoco import wrapper as dm_wrapper
 from models import quarter_bus as qb
 
 
+def drive_road_plates(road, t, h, qpos, qvel, ctrl, road_dof, wheel_dof, road_actuator,
+                      tyre_spring_length, tyre_stiffness, tyre_damping, road_mass) -> None:
+    """Sets road plates on the profile at time ``t`` and their drives for the step of ``h`` s.
+
+    Position and velocity become W(t) and W'(t); the drive gives the constant
+    acceleration that reaches W(t + h) at the step's end, plus what cancels the
+    tyre's reaction: the tyre tendon L = Y2 - W carries f = -k2 (L - L0) - c2 L',
+    which acts on the plate as -f (its coefficient). The addresses and tyre
+    constants are one plate's (ints, floats) or many plates' (index arrays or
+    slices, arrays): the single bus, the lean loop and the batch all call this,
+    so that they do the same floating-point operations.
+    """
+    height, rate = road.at(t)
+    qpos[road_dof] = height
+    qvel[road_dof] = rate
+    acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
+    stretch = (qpos[wheel_dof] - height) - tyre_spring_length
+    tyre_force = -tyre_stiffness * stretch - tyre_damping * (qvel[wheel_dof] - rate)
+    ctrl[road_actuator] = acceleration + tyre_force / road_mass
+
+
 class Physics(dm_mujoco.Physics):
     """Physics of the quarter bus; every quantity is a deviation from the rest state, SI units.
 
@@ -95,25 +116,13 @@ class Physics(dm_mujoco.Physics):
 
     def drive_road(self) -> None:
         """Puts the road plate on the profile at the current time (see the class text)."""
-        road = self._road
-        if road is None:
+        if self._road is None:
             return
-        model, data = self.model, self.data
-        h = model.opt.timestep
-        t = data.time
-        height, rate = road.at(t)
-        road_joint = self._road_dof
-        data.qpos[road_joint] = height
-        data.qvel[road_joint] = rate
-        acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
-        # Cancel the tyre's reaction on the plate: the tyre tendon L = Y2 - W carries
-        # f = -k2 (L - L0) - c2 L', which acts on the plate as -f (its coefficient).
-        tyre = self._tyre_tendon
-        stretch = (data.qpos[self._wheel_dof] - height) - model.tendon_lengthspring[tyre, 0]
-        tyre_force = -model.tendon_stiffness[tyre] * stretch - model.tendon_damping[tyre] * (
-            data.qvel[self._wheel_dof] - rate
-        )
-        data.ctrl[self._road_actuator] = acceleration + tyre_force / self._road_mass
+        model, data, tyre = self.model, self.data, self._tyre_tendon
+        drive_road_plates(self._road, data.time, model.opt.timestep, data.qpos, data.qvel, data.ctrl,
+                          self._road_dof, self._wheel_dof, self._road_actuator,
+                          model.tendon_lengthspring[tyre, 0], model.tendon_stiffness[tyre],
+                          model.tendon_damping[tyre], self._road_mass)
 
     def _cache_ids(self) -> None:
         model = self.model
