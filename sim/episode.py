@@ -103,11 +103,7 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     """
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
-    if controller is None or isinstance(controller, str):
-        name = controller or config.run.controller
-        controller = build_controller(config, name)
-    else:
-        name = getattr(controller, "name", type(controller).__name__)
+    name, controller = resolve_controller(config, controller)
     env = load(road, {"config": config, "random": seed, "record": True})
     controller.reset()
     status, message = "ok", ""
@@ -125,14 +121,24 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     trace = env.task.recorder.trace()
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
-        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2,
-                                        metrics_module.static_tyre_load_n(config.plant))
-        if not (metrics_module.all_finite(values) and _trace_finite(trace)):
-            result.status, result.message = "failed", "diverged: the trace holds non-finite values"
-        else:
-            result.metrics = values
+        attach_metrics(result, config.plant, env.task.road.height_m)
     return result
 
 
-def _trace_finite(trace: Trace) -> bool:
-    return bool(np.all(np.isfinite(trace.to_array())))
+def resolve_controller(config: Config, controller: Controller | str | None) -> tuple[str, Controller]:
+    """(name, controller) for a Controller, a registered name, or None (``config.run.controller``)."""
+    if controller is None or isinstance(controller, str):
+        name = controller or config.run.controller
+        return name, build_controller(config, name)
+    return getattr(controller, "name", type(controller).__name__), controller
+
+
+def attach_metrics(result: EpisodeResult, plant, road_height_m: float) -> None:
+    """Gives a finished episode its metrics, or marks it failed if its trace is not finite."""
+    trace = result.trace
+    values = metrics_module.compute(trace, road_height_m, plant.k2, plant.c2,
+                                    metrics_module.static_tyre_load_n(plant))
+    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
+        result.status, result.message = "failed", "diverged: the trace holds non-finite values"
+    else:
+        result.metrics = values

@@ -25,9 +25,8 @@ from dm_control.rl.control import PhysicsError
 
 from controllers.base import Controller
 from models import quarter_bus as qb
-from sim import metrics as metrics_module
 from sim.config import Config
-from sim.episode import ControllerError, EpisodeResult, build_controller, call_controller
+from sim.episode import ControllerError, EpisodeResult, attach_metrics, call_controller, resolve_controller
 from sim.errors import DivergenceError
 from sim.physics import drive_road_plates
 from sim.roads import Road
@@ -150,11 +149,7 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     """
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
-    if controller is None or isinstance(controller, str):
-        name = controller or config.run.controller
-        controller = build_controller(config, name)
-    else:
-        name = getattr(controller, "name", type(controller).__name__)
+    name, controller = resolve_controller(config, controller)
     env = load(road, {"config": config, "random": seed, "record": True})
     if road_profile is not None:
         env.task.road = road_profile
@@ -175,12 +170,7 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     trace = loop.trace() if record else Trace(*(np.zeros(0) for _ in COLUMNS))
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok and record:
-        values = metrics_module.compute(trace, env.task.road.height_m, config.plant.k2, config.plant.c2,
-                                        metrics_module.static_tyre_load_n(config.plant))
-        if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
-            result.status, result.message = "failed", "diverged: the trace holds non-finite values"
-        else:
-            result.metrics = values
+        attach_metrics(result, config.plant, env.task.road.height_m)
     elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
         result.status, result.message = "failed", "diverged: the state holds non-finite values"
     return result
