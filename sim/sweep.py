@@ -44,7 +44,7 @@ import yaml
 
 import controllers
 from sim import config as config_module
-from sim.config import Config, PlantConfig
+from sim.config import CONFIG_DIR, Config, PlantConfig
 from sim.errors import ConfigError, UserError
 
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
@@ -122,11 +122,32 @@ def _digest(data: Any) -> str:
 
 
 def _decisive(config: Config) -> dict[str, Any]:
-    """The parts of a config that decide one run's result (not the other roads and controllers)."""
+    """The parts of a config that decide one run's result (not the other roads and controllers),
+    with the contents of the files it names (a weights file, a CSV road): replacing such a file
+    makes new runs, not a resume."""
     data = config.to_dict()
     run = data["run"]
+    road, controller = data["roads"][run["road"]], data["controllers"].get(run["controller"])
+    files = {}
+    for key, section in (("road", road), ("controller", controller)):
+        for name in ("path", "weights"):
+            value = (section or {}).get(name)
+            if isinstance(value, str):
+                files[f"{key}.{name}"] = _file_digest(value)
     return {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
-            "road": data["roads"][run["road"]], "controller": data["controllers"].get(run["controller"])}
+            "sensors": data["sensors"], "road": road, "controller": controller, "files": files}
+
+
+def _file_digest(path: str) -> str:
+    """sha256 of a file the run reads, found as the run finds it (a relative path: the working
+    folder, then the project), or a marker when it cannot be read (the run then fails alone)."""
+    found = pathlib.Path(path)
+    if not (found.is_absolute() or found.exists()):
+        found = CONFIG_DIR.parent / found
+    try:
+        return hashlib.sha256(found.read_bytes()).hexdigest()
+    except OSError:
+        return f"unreadable:{path}"
 
 
 def run_id(config: Config) -> str:

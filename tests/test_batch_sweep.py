@@ -138,3 +138,36 @@ def test_bad_options_are_one_line_and_exit_code_2(tmp_path, capsys, argv, messag
     assert batch.main([str(path), "--out", str(tmp_path / "out"), *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_run_ids_change_with_the_contents_of_the_files_a_run_reads(tmp_path):
+    profile = tmp_path / "road.csv"
+    profile.write_text("0,0\n1,0.01\n2,0.02\n3,0\n4,0\n")
+    path = tmp_path / "sweep.yaml"
+    path.write_text(textwrap.dedent(f"""
+        duration_s: 0.1
+        controllers: [passive]
+        roads: {{csv: {{path: {str(profile)!r}}}}}
+        plants: [{{name: nominal}}]
+    """))
+    first = sweep.load_sweep(path).runs[0].run_id
+    assert sweep.load_sweep(path).runs[0].run_id == first  # stable
+    profile.write_text("0,0\n1,0.02\n2,0.04\n3,0\n4,0\n")  # same path, other road
+    assert sweep.load_sweep(path).runs[0].run_id != first
+
+
+def test_run_ids_include_the_sensor_settings(tmp_path):
+    ids = []
+    for noise in ("0.0", "0.001"):
+        base = tmp_path / f"base-{noise}.yaml"
+        base.write_text(f"sensors: {{suspension_deflection_std_m: {noise}}}\n")
+        path = tmp_path / f"sweep-{noise}.yaml"
+        path.write_text(textwrap.dedent(f"""
+            base_config: {str(base)!r}
+            duration_s: 0.1
+            controllers: [pid]
+            roads: {{step: {{}}}}
+            plants: [{{name: nominal}}]
+        """))
+        ids.append(sweep.load_sweep(path).runs[0].run_id)
+    assert ids[0] != ids[1]  # a noisy sensor is another run
