@@ -38,6 +38,7 @@ import numpy as np
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
 from controllers.rtrl_compiled import CompiledRTRLKernel
+from sim.config import resolve_path
 from sim.errors import ConfigError
 
 PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -130,15 +131,6 @@ class NeuralParams:
         return dataclasses.asdict(self)
 
 
-def resolve_weights_path(path: str) -> pathlib.Path:
-    """A relative path is taken from the working folder if it exists there, else from the project."""
-    given = pathlib.Path(path)
-    if given.is_absolute() or given.exists():
-        return given
-    shipped = PROJECT_ROOT / given
-    return shipped if shipped.exists() else given
-
-
 class NeuralController(Controller):
     """F = F_P + F_NN of Fig. 3, learning on line; see the module text.
 
@@ -160,7 +152,7 @@ class NeuralController(Controller):
         if params.weights is None:
             rh.initialise(self.network, params.init_seed, params.init_scale)
         else:
-            self.weights_path = resolve_weights_path(params.weights)
+            self.weights_path = resolve_path(params.weights)
             self._load(self.weights_path)
         self._initial_theta = rh.flat_weights(self.network)
         self.kernel = CompiledRTRLKernel(self.sizes.n_inputs, params.n_linear, params.n_nonlinear,

@@ -342,12 +342,14 @@ class _UniqueKeySafeLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
-def _find_config(path: pathlib.Path) -> pathlib.Path:
-    """A relative path is taken from the working folder, else from the project (configs/paper.yaml)."""
-    if path.is_absolute() or path.exists():
-        return path
-    in_project = CONFIG_DIR.parent / path
-    return in_project if in_project.exists() else path
+def resolve_path(path: str | pathlib.Path) -> pathlib.Path:
+    """A relative path is taken from the working folder if it exists there, else from the
+    project (so ``configs/paper.yaml`` or a shipped weights file work from any folder)."""
+    given = pathlib.Path(path)
+    if given.is_absolute() or given.exists():
+        return given
+    in_project = CONFIG_DIR.parent / given
+    return in_project if in_project.exists() else given
 
 
 def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:
@@ -403,7 +405,7 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
     source = str(DEFAULT_CONFIG_PATH)
     if path is not None:
         source = str(path)
-        data = _merge(data, _read_yaml(_find_config(pathlib.Path(path))), "", source)
+        data = _merge(data, _read_yaml(resolve_path(path)), "", source)
     config = from_mapping(data, source)
     if not overrides:
         return config

@@ -257,17 +257,6 @@ class BumpsRoad(Road):
         return 0.0, 0.0
 
 
-PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
-
-
-def resolve_path(path: str) -> pathlib.Path:
-    """A relative path is taken from the working folder if it exists there, else from the project
-    (the rule of the nn controller's weights)."""
-    given = pathlib.Path(path)
-    if given.is_absolute() or given.exists():
-        return given
-    shipped = PROJECT_ROOT / given
-    return shipped if shipped.exists() else given
 
 
 _CSV_ALLOWED = "rows of two finite numbers 'distance_m,height_m', distances strictly increasing"

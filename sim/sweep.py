@@ -44,14 +44,13 @@ import yaml
 
 import controllers
 from sim import config as config_module
-from sim.config import CONFIG_DIR, Config, PlantConfig
+from sim.config import Config, PlantConfig, resolve_path
 from sim.errors import ConfigError, UserError
 
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
 _TOP_KEYS = ("description", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
 _GROUP_KEYS = ("name", "draws", "seed", *PLANT_PARAMETERS)
 _SPEC_KINDS = ("values", "grid", "uniform", "normal")
-_PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,11 +140,8 @@ def _decisive(config: Config) -> dict[str, Any]:
 def _file_digest(path: str) -> str:
     """sha256 of a file the run reads, found as the run finds it (a relative path: the working
     folder, then the project), or a marker when it cannot be read (the run then fails alone)."""
-    found = pathlib.Path(path)
-    if not (found.is_absolute() or found.exists()):
-        found = CONFIG_DIR.parent / found
     try:
-        return hashlib.sha256(found.read_bytes()).hexdigest()
+        return hashlib.sha256(resolve_path(path).read_bytes()).hexdigest()
     except OSError:
         return f"unreadable:{path}"
 
@@ -190,15 +186,6 @@ class _Checker:
         return value
 
 
-def _resolve_path(text: str) -> pathlib.Path:
-    """A relative path is taken from the working folder if it exists there, else from the project."""
-    given = pathlib.Path(text)
-    if given.is_absolute() or given.exists():
-        return given
-    shipped = _PROJECT_ROOT / given
-    return shipped if shipped.exists() else given
-
-
 def load_sweep(path: str | pathlib.Path) -> Sweep:
     """Reads and expands a sweep file; every error is a one-line ConfigError (see the module text).
 
@@ -224,7 +211,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         raise check.fail("base_config", base_path, "must be a path (a string)")
     base_data = dict(config_module._read_yaml(config_module.DEFAULT_CONFIG_PATH))  # noqa: SLF001
     if base_path is not None:
-        resolved = _resolve_path(base_path)
+        resolved = resolve_path(base_path)
         if not resolved.is_file():
             raise check.fail("base_config", base_path, "is not a file")
         laid_over = config_module._read_yaml(resolved)  # noqa: SLF001

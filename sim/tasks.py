@@ -16,7 +16,7 @@ from dm_control.utils import rewards
 from dm_env import specs
 
 from models import quarter_bus as qb
-from sim.config import Config, load_config
+from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.physics import Physics
 from sim.realism import Realism
@@ -201,7 +201,7 @@ def bumps(config: Config | None = None, random=None, record: bool = False, envir
 
 def csv(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A measured profile read from a CSV file (``roads.csv``)."""
-    from sim.profiles import csv_road, resolve_path
+    from sim.profiles import csv_road
 
     config = config or load_config()
     road = config.roads.csv
