@@ -39,7 +39,7 @@ plants:
 
 
 def _ceiling_us_per_copy_step(copies: int, steps: int = 2000) -> float:
-    from sim.batch_physics import batched_model
+    from sim.batch.physics import batched_model
     from sim.config import load_config
 
     plant = load_config().plant
@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--chunk-size", type=int, default=256)
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from sim import batch
+    from sim.batch import __main__ as batch
 
     per_copy_step_us = _ceiling_us_per_copy_step(args.chunk_size)
     steps = 5000

@@ -4,10 +4,10 @@
 
 Prints microseconds per control step (best of R repeats, each N steps) for:
   bare mj_step        mujoco.mj_step on the compiled model, nothing else
-  physics step        sim.physics.Physics.step: road drive + mj_step + sync
+  physics step        sim.suite.physics.Physics.step: road drive + mj_step + sync
   environment step    dm_control Environment.step with the PID controller
   recorded episode    the same with the trace recorded
-  lean episode        sim.fast_episode with the trace and metrics (what sim.run runs; bit for bit
+  lean episode        sim.suite.fast_episode with the trace and metrics (what sim.run runs; bit for bit
                       the recorded episode), per step of a whole 5-s episode, build included
 and each one's ratio to the bare step.
 """
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
                 timestep = environment.step(controller(timestep.observation))
         return run
 
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
 
     def lean(steps):
         episodes = max(1, steps // 5000)

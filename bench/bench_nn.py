@@ -4,9 +4,9 @@ Prints, each as the best of ``--repeats`` timings:
   1. a bare RK4 mj_step of this model, us per step;
   2. the network's forward pass plus its on-line update (controllers.rtrl), us per
      control step, and the controller call around it (sensor read, P term, clip);
-  3. a whole 5-s, 1 kHz nn episode (sim.fast_episode, built and reset included,
+  3. a whole 5-s, 1 kHz nn episode (sim.suite.fast_episode, built and reset included,
      imports excluded) against the bare mj_step loop of the same 5000 steps;
-     and the dm_control Environment loop (sim.episode.run_episode) for reference.
+     and the dm_control Environment loop (sim.suite.episode.run_episode) for reference.
 Targets (issue 3): (2) <= 3x (1); (3) <= 5x the bare loop.
 
     python bench/bench_nn.py [--repeats 5]
@@ -43,9 +43,9 @@ def main(argv=None) -> int:
 
     from models.quarter_bus import compile_model
     from sim.config import load_config
-    from sim.episode import build_controller, run_episode
-    from sim.fast_episode import run_fast_episode
-    from sim.tasks import OBSERVATIONS
+    from sim.suite.episode import build_controller, run_episode
+    from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.tasks import OBSERVATIONS
 
     config = load_config()
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
@@ -90,8 +90,8 @@ def main(argv=None) -> int:
     print(f"nn forward + on-line update (rtrl)       {network_us:8.2f} us/step  = {network_us / step_us:5.2f}x mj_step (target <= 3x)")
     print(f"nn controller call (sensors, P, clip)    {call_us:8.2f} us/step  = {call_us / step_us:5.2f}x mj_step")
     print(f"bare mj_step loop, {steps} steps         {bare * 1e3:8.2f} ms")
-    print(f"5-s nn episode, sim.fast_episode         {fast * 1e3:8.2f} ms     = {fast / bare:5.2f}x the bare loop (target <= 5x)")
-    print(f"5-s nn episode, sim.episode (dm_control) {slow * 1e3:8.2f} ms     = {slow / bare:5.2f}x the bare loop")
+    print(f"5-s nn episode, sim.suite.fast_episode         {fast * 1e3:8.2f} ms     = {fast / bare:5.2f}x the bare loop (target <= 5x)")
+    print(f"5-s nn episode, sim.suite.episode (dm_control) {slow * 1e3:8.2f} ms     = {slow / bare:5.2f}x the bare loop")
     return 0
 
 

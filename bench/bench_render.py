@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     from render import movie, video
     from render.frames import Episode, FrameRenderer, frame_times
     from sim.config import load_config
-    from sim.episode import run_episode
+    from sim.suite.episode import run_episode
 
     config = load_config(overrides=['run.road="bump"'])
     started = time.perf_counter()

@@ -47,7 +47,7 @@ roads:
     length_m: 3.0
     speed_m_s: 10.0      # 36 km/h
     start_m: 2.0         # distance from the wheel to the bump's start at t = 0
-  iso:                   # ISO 8608 random road (sim/iso8608.py), phases from run.seed
+  iso:                   # ISO 8608 random road (sim/roads/iso8608.py), phases from run.seed
     road_class: C        # A (very good) .. H (very poor); Gd(0.1 /m) = 16e-6 m^3 x 4^(class index)
     speed_m_s: 20.0      # 72 km/h
     length_m: 1000.0     # the profile repeats after this; 1 / length_m is the frequency spacing
@@ -70,7 +70,7 @@ roads:
     spacing_m: 8.0       # start to start
     speed_m_s: 10.0
     start_m: 2.0
-  csv:                   # a measured profile: rows distance_m,height_m (sim/profiles.py)
+  csv:                   # a measured profile: rows distance_m,height_m (sim/roads/profiles.py)
     path: configs/roads/example_profile.csv  # relative: from the working folder, else the project
     speed_m_s: 10.0
     start_m: 0.0

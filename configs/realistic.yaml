@@ -1,4 +1,4 @@
-# A realistic actuator and sensors (sim/realism.py), laid over configs/default.yaml:
+# A realistic actuator and sensors (sim/suite/realism.py), laid over configs/default.yaml:
 #   python -m sim.run --ctrl skyhook --road iso --config configs/realistic.yaml
 # Units are SI throughout. The plant and roads are those of default.yaml.
 

@@ -43,7 +43,7 @@ class Controller(abc.ABC):
 
     Params: ClassVar[type] = NoParams
     # True when __call__ takes observation arrays of shape (n,) and keeps state per bus, so
-    # that sim.batch can run n buses through one controller (the batched model, sim.batch_physics).
+    # that sim.batch can run n buses through one controller (the batched model, sim.batch.physics).
     vectorised: ClassVar[bool] = False
 
     def __init__(self, params: Any, control_period_s: float, force_limit_n: float | None = None):

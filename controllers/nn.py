@@ -42,7 +42,7 @@ from sim.config import resolve_path
 from sim.errors import ConfigError
 
 PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
-# The sensor signals of sim.tasks.OBSERVATIONS (a test checks they match).
+# The sensor signals of sim.suite.tasks.OBSERVATIONS (a test checks they match).
 SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
            "body_velocity", "wheel_acceleration", "wheel_velocity")
 UPDATES = ("plain", "normalised")

@@ -47,7 +47,7 @@ def _run(args) -> int:
     from render import movie, video
     from render.frames import frame_count
     from sim.config import load_config
-    from sim.episode import run_episode
+    from sim.suite.episode import run_episode
 
     if not 0 < args.duration <= 60:
         raise UserError(f"--duration {args.duration:g}: must be in (0, 60] s")

@@ -45,7 +45,7 @@ def load(args):
     """
     from models import quarter_bus as qb
     from sim.config import load_config
-    from sim.episode import build_controller
+    from sim.suite.episode import build_controller
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
@@ -68,7 +68,7 @@ def load(args):
 
 def run(config, built: dict) -> list:
     """Runs each controller on the config's road; the results are labelled with their names."""
-    from sim.episode import run_episode
+    from sim.suite.episode import run_episode
 
     results = []
     for name, controller in built.items():

@@ -31,8 +31,8 @@ def frame_times(duration_s: float, fps: float) -> np.ndarray:
 
 
 def episode_road(config, road_name: str):
-    """The ``sim.roads.Road`` of task ``road_name``, built by the task itself."""
-    from sim.tasks import load
+    """The ``sim.roads.base.Road`` of task ``road_name``, built by the task itself."""
+    from sim.suite.tasks import load
 
     return load(road_name, {"config": config}).task.road
 
@@ -46,7 +46,7 @@ class Episode:
     """One recorded episode as the renderer needs it.
 
     Args:
-        result: a ``sim.episode.EpisodeResult`` (its ``trace``, ``controller`` and ``road``).
+        result: a ``sim.suite.episode.EpisodeResult`` (its ``trace``, ``controller`` and ``road``).
         config: the config it was run with.
     """
 

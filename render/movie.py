@@ -42,7 +42,7 @@ def _renderer(config, results, width: int, height: int, camera: str) -> tuple[Fr
 
 def render_video(config, results, path: pathlib.Path, width: int, height: int, fps: float,
                  camera: str) -> int:
-    """Writes the MP4 ``path`` of ``results`` (``sim.episode.EpisodeResult``) side by side.
+    """Writes the MP4 ``path`` of ``results`` (``sim.suite.episode.EpisodeResult``) side by side.
 
     Returns:
         The number of frames: ``frames.frame_count(duration, fps)``.

@@ -26,7 +26,7 @@ class Channel:
 
     Attributes:
         title: the plot's title, with its unit.
-        column: name of a ``sim.trace.Trace`` attribute (``deflection`` is Y1 - Y2).
+        column: name of a ``sim.suite.trace.Trace`` attribute (``deflection`` is Y1 - Y2).
         scale: display value per SI value (1000 for m -> mm).
     """
 
@@ -60,7 +60,7 @@ class Overlay:
     Args:
         label: headline, e.g. the controller's name.
         caption: a second line, e.g. the road.
-        trace: the episode's ``sim.trace.Trace``.
+        trace: the episode's ``sim.suite.trace.Trace``.
         duration_s: the time axis spans [0, duration_s].
         ranges: y range of each channel (``shared_ranges``).
     """

@@ -7,7 +7,7 @@ suspension travel (RMS and peak), road holding (RMS dynamic tyre load over the
 static load, and the fraction of time the tyre would leave the road) and the
 force (RMS, peak, mean power). Each scenario's figures are those of the
 ``python -m sim.run`` command printed under the table (the same episodes:
-``sim.fast_episode`` is bit-identical to ``sim.run``'s runner). Writes
+``sim.suite.fast_episode`` is bit-identical to ``sim.run``'s runner). Writes
 ``DIR/benchmark.md`` (default ``runs/benchmark``).
 """
 
@@ -106,8 +106,8 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     import controllers
     from sim.config import load_config
-    from sim.episode import build_controller
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
 
     if args.duration is not None and not args.duration > 0:
         raise UserError(f"--duration {args.duration!r}: must be > 0")

@@ -82,8 +82,8 @@ def _configs(args):
 
 
 def _run(config, name, seed):
-    from sim.episode import build_controller
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
 
     controller = _build(config, name) if name.startswith("nn") else build_controller(config, name)
     import numpy as np
@@ -108,7 +108,7 @@ def _verdict(name, metrics) -> str:
 
 
 def _cells(result, duration):
-    from sim.report import format_value
+    from sim.analysis.report import format_value
 
     if not result.ok:
         return ["diverged", "-", "-", "-"]
@@ -206,7 +206,7 @@ def _compare(args, argv) -> int:
 
 
 def _build(config, name):
-    from sim.episode import build_controller
+    from sim.suite.episode import build_controller
 
     return build_controller(config.replace(controllers={**config.controllers, "nn": config.controllers[name]}), "nn")
 

@@ -82,7 +82,7 @@ class ActuatorConfig:
     """Bound on |F| in N; null means unlimited, as in the paper's runs.
 
     ``bandwidth_hz`` (first-order lag) and ``rate_limit_n_s`` (bound on |F'|)
-    make the actuator realistic; null means ideal (``sim.realism``).
+    make the actuator realistic; null means ideal (``sim.suite.realism``).
     """
 
     force_limit_n: float | None = _check(_positive)
@@ -123,7 +123,7 @@ class BumpRoadConfig:
 
 @dataclass(frozen=True)
 class IsoRoadConfig:
-    """ISO 8608 random road (``sim.iso8608``): class A-H crossed at ``speed_m_s``, from the run's seed."""
+    """ISO 8608 random road (``sim.roads.iso8608``): class A-H crossed at ``speed_m_s``, from the run's seed."""
 
     road_class: str = _check(lambda v: None if len(v) == 1 and v in "ABCDEFGH"
                              else "must be one of A, B, C, D, E, F, G, H")
@@ -167,7 +167,7 @@ class BumpsRoadConfig:
 
 @dataclass(frozen=True)
 class CsvRoadConfig:
-    """A measured profile: CSV rows of distance_m,height_m (``sim.profiles.read_profile_csv``)."""
+    """A measured profile: CSV rows of distance_m,height_m (``sim.roads.profiles.read_profile_csv``)."""
 
     path: str
     speed_m_s: float = _check(_positive)

@@ -16,7 +16,7 @@ solves M P + P M' + g g' = 0 (``scipy.linalg.solve_continuous_lyapunov``).
 
 The simulation it is compared with (``python -m sim.lyapunov``,
 tests/test_lyapunov.py) runs the MuJoCo bus on a road with exactly this PSD,
-made as a sum of sinusoids (``sim.iso8608.sinusoid_profile``) on the grid
+made as a sum of sinusoids (``sim.roads.iso8608.sinusoid_profile``) on the grid
 n_k = k / L. After the start-up transient, the mean square of any output over
 one period L / v is then exactly sum_k |H(j w_k)|^2 A_k^2 / 2, a Riemann sum of
 the integral the Lyapunov equation gives, with no sampling noise: the
@@ -34,8 +34,8 @@ import numpy as np
 from scipy import linalg
 
 from controllers.lqr import LQRParams, design_model, lqr_gain
-from sim.iso8608 import N0_CYCLES_M, class_gd_m3, sinusoid_profile
-from sim.profiles import SampledRoad
+from sim.roads.iso8608 import N0_CYCLES_M, class_gd_m3, sinusoid_profile
+from sim.roads.profiles import SampledRoad
 
 OUTPUTS = ("body_acc_m_s2", "suspension_travel_m", "tyre_deflection_m")
 
@@ -135,7 +135,7 @@ def sum_rms(plant, gain: np.ndarray, road: ShapingFilter, length_m: float,
 
 def simulate_rms(config, name: str, road: ShapingFilter, length_m: float, settle_s: float, seed: int = 0):
     """RMS of ``OUTPUTS`` of the MuJoCo bus over one road period after ``settle_s``."""
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
 
     period_s = length_m / road.speed_m_s
     steps = round(period_s / config.simulation.control_period_s)

@@ -67,9 +67,9 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     import controllers
     from sim.config import dump_config, load_config
-    from sim.episode import build_controller, check_controller_sections
-    from sim.fast_episode import run_fast_episode
-    from sim.report import comparison_table, metric_table
+    from sim.suite.episode import build_controller, check_controller_sections
+    from sim.suite.fast_episode import run_fast_episode
+    from sim.analysis.report import comparison_table, metric_table
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
@@ -118,7 +118,7 @@ def _limit_text(limit) -> str:
 
 
 def _write_result(folder: pathlib.Path, result) -> None:
-    from sim.metrics import METRICS
+    from sim.analysis.metrics import METRICS
 
     (folder / "trace.csv").write_text(result.trace.to_csv())
     document = {

@@ -38,7 +38,7 @@ DEFAULT_OUT = pathlib.Path("runs") / "nn_weights.pt"
 
 def random_road(random):
     """One training road drawn from ``random`` (a numpy RandomState); see the module text."""
-    from sim.roads import BumpRoad, StepRoad
+    from sim.roads.base import BumpRoad, StepRoad
 
     sign = 1.0 if random.uniform() < 0.5 else -1.0
     height = sign * random.uniform(0.02, 0.12)
@@ -85,8 +85,8 @@ def _train(args, argv) -> int:
     from tqdm import tqdm
 
     from sim.config import load_config
-    from sim.episode import build_controller
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
 
     if args.ctrl != "nn":
         raise UserError(f"--ctrl {args.ctrl!r}: only the nn controller learns; use --ctrl nn")

@@ -1,6 +1,6 @@
 """``python -m sim.validate``: prints the model's error against Appendix A and its poles.
 
-See ``sim.validation`` for what is measured.
+See ``sim.analysis.validation`` for what is measured.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _validate(args) -> int:
-    from sim import appendix_a, validation
+    from sim.analysis import appendix_a
+    from sim.analysis import validation
     from sim.config import load_config
 
     config = load_config(args.config)

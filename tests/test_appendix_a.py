@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from sim import appendix_a, validation
+from sim.analysis import appendix_a
+from sim.analysis import validation
 from sim.config import load_config
-from sim.episode import run_episode
+from sim.suite.episode import run_episode
 
 PAPER = load_config("configs/paper.yaml")
 TOLERANCE = 1e-3  # of max(peak |Y1 - Y2|, road height), at the default time step
@@ -95,9 +96,9 @@ def test_the_simulators_road_drive_is_what_makes_the_model_accurate(references):
 
 def _light_plate_error(expected, cancel: bool, mass_kg: float = 1000.0) -> float:
     from models import quarter_bus as qb
-    from sim.physics import Physics
-    from sim.tasks import QuarterBusTask
-    from sim.trace import TraceRecorder
+    from sim.suite.physics import Physics
+    from sim.suite.tasks import QuarterBusTask
+    from sim.suite.trace import TraceRecorder
 
     class Uncancelled(Physics):
         def drive_road(self):  # the same drive without the tyre-reaction term

@@ -11,7 +11,7 @@ import controllers
 from controllers.lqr import LQRParams, cost_matrices, design_model, lqr_gain
 from sim.config import load_config
 from sim.errors import ConfigError
-from sim.fast_episode import run_fast_episode
+from sim.suite.fast_episode import run_fast_episode
 
 PERIOD = 0.001
 

@@ -6,11 +6,11 @@ import mujoco
 import numpy as np
 import pytest
 
-import sim.fast_episode
-from sim import batch_physics
+import sim.suite.fast_episode
+from sim.batch import physics as batch_physics
 from sim.config import load_config
-from sim.episode import run_episode
-from sim.trace import COLUMNS
+from sim.suite.episode import run_episode
+from sim.suite.trace import COLUMNS
 
 _DURATION_S = 0.6
 
@@ -108,13 +108,13 @@ def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monke
     config = _config("configs/paper.yaml")
     plants = [config.plant, dataclasses.replace(config.plant, m1=m1), dataclasses.replace(config.plant, m1=3000.0)]
     alone_calls = []
-    real = sim.fast_episode.run_fast_episode
+    real = sim.suite.fast_episode.run_fast_episode
 
     def counted(*args, **kwargs):
         alone_calls.append(args[0].plant.m1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(sim.fast_episode, "run_fast_episode", counted)
+    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", counted)
     results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0)
     assert alone_calls == [m1]  # only the diverging copy was run again alone
     diverged = run_episode(config.replace(plant=plants[1]), "pd", "step", 0)

@@ -13,9 +13,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sim import batch, batch_results, sweep
-from sim.episode import run_episode
-from sim.metrics import METRICS
+from sim.batch import __main__ as batch
+from sim.batch import results as batch_results
+from sim.batch import sweep
+from sim.suite.episode import run_episode
+from sim.analysis.metrics import METRICS
 
 _SWEEP = """
 duration_s: 0.3
@@ -180,7 +182,8 @@ def test_a_finished_sweep_run_again_computes_nothing_and_writes_the_same_table(t
 
 
 def test_a_batched_chunk_that_raises_is_run_bus_by_bus(tmp_path, monkeypatch):
-    from sim import batch_exec, batch_physics
+    from sim.batch import execute as batch_exec
+    from sim.batch import physics as batch_physics
 
     runs = [run for run in sweep.load_sweep(_write(tmp_path, _SWEEP)).runs if run.controller == "pid"][:3]
     expected = batch_exec.run_chunk(runs)

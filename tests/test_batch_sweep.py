@@ -4,7 +4,8 @@ import textwrap
 
 import pytest
 
-from sim import batch, sweep
+from sim.batch import __main__ as batch
+from sim.batch import sweep
 from sim.errors import ConfigError
 
 _GOOD = """

@@ -25,7 +25,7 @@ def test_writes_and_prints_one_row_per_controller_and_scenario(tmp_path, capsys)
 
 def test_the_figures_are_those_of_the_sim_run_command(tmp_path):
     from sim.config import load_config
-    from sim.episode import run_episode
+    from sim.suite.episode import run_episode
 
     out = tmp_path / "bench"
     assert benchmark.main(["--ctrl", "hybrid", "--duration", "0.4", "--out", str(out)]) == 0

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim import run
-from sim.trace import COLUMNS, Trace
+from sim.suite.trace import COLUMNS, Trace
 
 SHORT = ["--duration", "0.5"]
 

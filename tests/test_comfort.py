@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from sim import comfort, metrics
-from sim.trace import Trace
+from sim.analysis import comfort
+from sim.analysis import metrics
+from sim.suite.trace import Trace
 
 # ISO 2631-1:1997 Table 3, Wk (the factor x 1000 / 1000) at one-third-octave frequencies.
 TABLE_3_WK = {0.5: 0.418, 1.0: 0.482, 2.0: 0.531, 4.0: 0.967, 8.0: 1.036, 16.0: 0.768, 31.5: 0.405}

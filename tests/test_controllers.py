@@ -9,7 +9,7 @@ import controllers
 from controllers.base import Controller
 from controllers.pid import PID
 from sim.config import load_config
-from sim.episode import run_episode
+from sim.suite.episode import run_episode
 from sim.errors import ConfigError, UserError
 
 PAPER_GAINS = {"kp": 126143.0, "ki": 167433.0, "kd": 283452.0}

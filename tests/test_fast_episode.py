@@ -1,12 +1,12 @@
-"""sim.fast_episode gives bit for bit the traces of sim.episode.run_episode."""
+"""sim.suite.fast_episode gives bit for bit the traces of sim.suite.episode.run_episode."""
 
 import numpy as np
 import pytest
 
 from sim.config import load_config
-from sim.episode import run_episode
-from sim.fast_episode import run_fast_episode
-from sim.roads import BumpRoad
+from sim.suite.episode import run_episode
+from sim.suite.fast_episode import run_fast_episode
+from sim.roads.base import BumpRoad
 
 
 @pytest.mark.parametrize("config_path", [None, "configs/paper.yaml"], ids=["default", "paper"])

@@ -7,8 +7,8 @@ from scipy import signal
 import sim
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
-from sim.iso8608 import class_gd_m3, iso_psd_m3, iso_road, sinusoid_profile
-from sim.profiles import BumpsRoad, ChirpRoad, SineRoad, csv_road, read_profile_csv
+from sim.roads.iso8608 import class_gd_m3, iso_psd_m3, iso_road, sinusoid_profile
+from sim.roads.profiles import BumpsRoad, ChirpRoad, SineRoad, csv_road, read_profile_csv
 
 SHORT = load_config(overrides=["simulation.duration_s=0.5"])
 

@@ -6,7 +6,7 @@ from scipy import integrate
 
 from sim import lyapunov
 from sim.config import load_config
-from sim.iso8608 import class_gd_m3
+from sim.roads.iso8608 import class_gd_m3
 
 CONFIG = load_config(None, ["actuator.force_limit_n=null"])
 ROAD = lyapunov.ShapingFilter(class_gd_m3("C"), 20.0)

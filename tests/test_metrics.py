@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sim import metrics
-from sim.trace import COLUMNS, Trace
+from sim.analysis import metrics
+from sim.suite.trace import COLUMNS, Trace
 
 
 def make_trace(deflection, force=None, W=None, W_dot=None, Y2=None, Y2_dot=None, body_acc=None, dt=0.01):

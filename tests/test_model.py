@@ -6,9 +6,9 @@ import pytest
 
 from models import quarter_bus as qb
 from sim.config import load_config
-from sim.physics import Physics
-from sim.roads import StepRoad
-from sim.tasks import QuarterBusTask
+from sim.suite.physics import Physics
+from sim.roads.base import StepRoad
+from sim.suite.tasks import QuarterBusTask
 
 TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
 

@@ -14,9 +14,9 @@ from controllers import nn as nn_controller
 from controllers import recurrent_hybrid as rh
 from sim import run
 from sim.config import load_config
-from sim.episode import build_controller, run_episode
+from sim.suite.episode import build_controller, run_episode
 from sim.errors import ConfigError
-from sim.tasks import OBSERVATIONS
+from sim.suite.tasks import OBSERVATIONS
 
 SHORT = ["--duration", "0.3"]
 

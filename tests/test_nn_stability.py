@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from sim.config import load_config
-from sim.episode import build_controller
-from sim.fast_episode import run_fast_episode
+from sim.suite.episode import build_controller
+from sim.suite.fast_episode import run_fast_episode
 from sim.train import random_road
 
 EPISODES = 100

@@ -1,4 +1,4 @@
-"""Actuator lag, rate limit, saturation and sensor noise (sim.realism) through the task and both runners."""
+"""Actuator lag, rate limit, saturation and sensor noise (sim.suite.realism) through the task and both runners."""
 
 import math
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from sim.config import load_config
-from sim.episode import run_episode
-from sim.fast_episode import run_fast_episode
-from sim.realism import Realism
+from sim.suite.episode import run_episode
+from sim.suite.fast_episode import run_fast_episode
+from sim.suite.realism import Realism
 
 
 def test_default_and_paper_configs_are_ideal():

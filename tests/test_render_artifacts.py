@@ -74,7 +74,7 @@ def _body_height_px(frames, tile):
 
 def _Y1_at_frames(controller, manifest_entry):
     from sim.config import load_config
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
 
     config = load_config(overrides=[f"simulation.duration_s={manifest_entry['duration_s']!r}"])
     trace = run_fast_episode(config, controller, "bump").trace

@@ -109,7 +109,7 @@ def test_failed_encoding_leaves_no_partial_file(tmp_path):
 
 
 def test_sim_run_hook_writes_video_and_still_beside_the_trace(tmp_path):
-    from sim.episode import run_episode
+    from sim.suite.episode import run_episode
 
     config = load_config(overrides=['run.road="bump"', "simulation.duration_s=0.5"])
     result = run_episode(config, "passive", "bump")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim.roads import BumpRoad, StepRoad
+from sim.roads.base import BumpRoad, StepRoad
 
 ROADS = {
     "step": StepRoad(step_height_m=0.1, rise_time_s=0.02, start_s=0.1),

@@ -7,9 +7,9 @@ import pytest
 import controllers
 import sim
 from sim.config import load_config
-from sim.episode import run_episode
+from sim.suite.episode import run_episode
 from sim.errors import UserError
-from sim.tasks import OBSERVATIONS, TASKS
+from sim.suite.tasks import OBSERVATIONS, TASKS
 
 DEFAULT = load_config()
 SHORT = load_config(overrides=["simulation.duration_s=0.5"])

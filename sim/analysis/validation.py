@@ -16,10 +16,10 @@ import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
-from sim import appendix_a
+from sim.analysis import appendix_a
 from sim.config import Config
-from sim.episode import build_controller, run_episode
-from sim.tasks import TASKS
+from sim.suite.episode import build_controller, run_episode
+from sim.suite.tasks import TASKS
 
 
 

@@ -18,10 +18,10 @@ from dm_env import specs
 from models import quarter_bus as qb
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
-from sim.physics import Physics
-from sim.realism import Realism
-from sim.roads import BumpRoad, Road, StepRoad
-from sim.trace import TraceRecorder
+from sim.suite.physics import Physics
+from sim.suite.realism import Realism
+from sim.roads.base import BumpRoad, Road, StepRoad
+from sim.suite.trace import TraceRecorder
 
 # Each observation is what a sensor on a real bus gives, SI units:
 OBSERVATIONS = collections.OrderedDict(
@@ -46,7 +46,7 @@ class QuarterBusTask(control.Task):
         force_limit_n: bound on |F|, N, or None for unlimited (the paper's runs).
         random: seed or ``np.random.RandomState``; the episode is the same for the same seed.
         record: keep a ``TraceRecorder`` of every control step in ``self.recorder``.
-        realism: actuator dynamics and sensor noise (``sim.realism``), or None for an ideal
+        realism: actuator dynamics and sensor noise (``sim.suite.realism``), or None for an ideal
             actuator (bounded by ``force_limit_n``) and perfect sensors.
     """
 
@@ -154,7 +154,7 @@ def _random_state(random) -> np.random.RandomState:
 
 def iso(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """An ISO 8608 random road (``roads.iso``); its phases are drawn from ``random`` first."""
-    from sim.iso8608 import iso_road
+    from sim.roads.iso8608 import iso_road
 
     config = config or load_config()
     road, random = config.roads.iso, _random_state(random)
@@ -171,7 +171,7 @@ def iso(config: Config | None = None, random=None, record: bool = False, environ
 
 def sine(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A sinusoidal road W = A sin(2 pi f t) (``roads.sine``)."""
-    from sim.profiles import SineRoad
+    from sim.roads.profiles import SineRoad
 
     config = config or load_config()
     road = config.roads.sine
@@ -180,7 +180,7 @@ def sine(config: Config | None = None, random=None, record: bool = False, enviro
 
 def chirp(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A linear frequency sweep (``roads.chirp``)."""
-    from sim.profiles import ChirpRoad
+    from sim.roads.profiles import ChirpRoad
 
     config = config or load_config()
     road = config.roads.chirp
@@ -190,7 +190,7 @@ def chirp(config: Config | None = None, random=None, record: bool = False, envir
 
 def bumps(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A sequence of equal (1 - cos) bumps (``roads.bumps``)."""
-    from sim.profiles import BumpsRoad
+    from sim.roads.profiles import BumpsRoad
 
     config = config or load_config()
     road = config.roads.bumps
@@ -201,7 +201,7 @@ def bumps(config: Config | None = None, random=None, record: bool = False, envir
 
 def csv(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A measured profile read from a CSV file (``roads.csv``)."""
-    from sim.profiles import csv_road
+    from sim.roads.profiles import csv_road
 
     config = config or load_config()
     road = config.roads.csv

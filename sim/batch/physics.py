@@ -18,7 +18,7 @@ and the constraint stage is disabled (the model has no constraints).
 A copy that diverges (a force beyond ``DIVERGED_FORCE_N`` or a state beyond
 ``DIVERGED_LIMIT``, non-finite ones included) is frozen at rest so that it cannot poison the others
 (MuJoCo resets the whole model when one value blows up) and is then run
-again alone through ``sim.fast_episode``, whose result (status, message,
+again alone through ``sim.suite.fast_episode``, whose result (status, message,
 trace) is the one of record. A MuJoCo warning belongs to the whole model:
 every copy still running is then run alone the same way.
 """
@@ -33,12 +33,12 @@ import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
-from sim import metrics as metrics_module
+from sim.analysis import metrics as metrics_module
 from sim.config import Config, PlantConfig
-from sim.episode import EpisodeResult, build_controller
-from sim.physics import drive_road_plates
-from sim.tasks import OBSERVATIONS, load
-from sim.trace import Trace
+from sim.suite.episode import EpisodeResult, build_controller
+from sim.suite.physics import drive_road_plates
+from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.trace import Trace
 
 COPY_PREFIX = "bus{}/"
 # A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
@@ -166,7 +166,7 @@ class _Observation(Mapping):
 
 
 class BatchedBuses:
-    """Raw-array views of N copies in one model, and the steps of ``sim.fast_episode._Loop``."""
+    """Raw-array views of N copies in one model, and the steps of ``sim.suite.fast_episode._Loop``."""
 
     def __init__(self, model: mujoco.MjModel, road):
         self.model, self.data = model, mujoco.MjData(model)
@@ -212,7 +212,7 @@ class BatchedBuses:
 
     # -- the steps of the single-bus loop, over all copies ---------------------------------
     def drive_road(self) -> None:
-        """``Physics.drive_road`` for every plate at once (``sim.physics.drive_road_plates``)."""
+        """``Physics.drive_road`` for every plate at once (``sim.suite.physics.drive_road_plates``)."""
         drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl,
                           self.road_dof, self.wheel_dof, self.road_actuator, self.tyre_spring_length,
                           self.tyre_stiffness, self.tyre_damping, self.road_mass)
@@ -286,9 +286,9 @@ class _Columns:
 
 def can_batch(config: Config, controller: str) -> bool:
     """Whether ``controller`` runs in a batched model under ``config``: it is vectorised, and the
-    config asks for an ideal actuator and perfect sensors (``sim.realism`` is not mirrored here)."""
+    config asks for an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored here)."""
     import controllers
-    from sim.realism import Realism
+    from sim.suite.realism import Realism
 
     return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
         Realism.from_config(config) is None)
@@ -308,7 +308,7 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
         One result per plant, in order, with the trace and metrics ``run_episode`` gives
         (to rounding: the copies are different models, see docs/batch.md).
     """
-    from sim.fast_episode import run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
 
     simulation = config.simulation
     env = load(road, {"config": config, "random": seed})  # the task's road and force limit
@@ -317,7 +317,7 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
     if not can_batch(config, controller):
         raise ValueError(f"controller {controller!r} is not vectorised over a batch, or the config asks "
-                         "for actuator dynamics or sensor noise (sim.realism), which only the single path runs")
+                         "for actuator dynamics or sensor noise (sim.suite.realism), which only the single path runs")
     ctrl = build_controller(config, controller)
     model = batched_model(plants, simulation.timestep_s, simulation.integrator)
     batch = BatchedBuses(model, env.task.road)

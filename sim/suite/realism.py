@@ -1,6 +1,6 @@
 """A realistic actuator and noisy sensors, between the controller and the bus.
 
-The task (``sim.tasks.QuarterBusTask``) calls ``Realism.actuate`` on each
+The task (``sim.suite.tasks.QuarterBusTask``) calls ``Realism.actuate`` on each
 command and ``Realism.observe`` on each observation when the config asks for
 any of it (``configs/realistic.yaml``); with an ideal actuator and perfect
 sensors (``configs/default.yaml``, ``configs/paper.yaml``) there is no
@@ -16,7 +16,7 @@ Actuator, once per control period T (the force is held over the period, as befor
 F_k is the force the bus feels and the trace records; the controller's
 command u_k is not recorded. Sensors: each observation gets Gaussian noise
 of its configured standard deviation, drawn from the task's random state in
-the order of ``sim.tasks.OBSERVATIONS``, so the same seed gives the same noise.
+the order of ``sim.suite.tasks.OBSERVATIONS``, so the same seed gives the same noise.
 The velocity "sensors" (integrated accelerometers on a real bus) get white
 noise too; their drift is not modelled.
 """

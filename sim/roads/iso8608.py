@@ -33,7 +33,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from sim.profiles import PiecewiseCubic, SampledRoad
+from sim.roads.profiles import PiecewiseCubic, SampledRoad
 
 N0_CYCLES_M = 0.1  # reference spatial frequency of ISO 8608
 CLASS_A_GD_M3 = 16e-6  # geometric mean of class A's Gd(n0)

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from models.quarter_bus import PlantParameters
-from sim.roads import Road
+from sim.roads.base import Road
 
 RTOL = 1e-12
 ATOL = 1e-14

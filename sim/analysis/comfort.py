@@ -84,7 +84,7 @@ def weighted_acceleration(acceleration_m_s2: np.ndarray, sample_rate_hz: float) 
 
 def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyre_deflection,
                     static_tyre_load_n: float | None) -> dict[str, float | None]:
-    """The figures of ``sim.metrics`` that go beyond the paper (README, "Beyond the paper").
+    """The figures of ``sim.analysis.metrics`` that go beyond the paper (README, "Beyond the paper").
 
     Args:
         t: row times, s (uniform). body_acc: Y1'', m/s^2. F: force, N.

@@ -3,7 +3,7 @@
 Every road here gives W(t) in m and W'(t) in m/s in closed form, or as the
 value and the exact derivative of one C1 piecewise cubic (``PiecewiseCubic``),
 so that W' is always the derivative of the W the simulator follows, never a
-finite difference. ISO 8608 random roads are in ``sim.iso8608``; they are
+finite difference. ISO 8608 random roads are in ``sim.roads.iso8608``; they are
 ``SampledRoad`` s, a piecewise cubic in distance crossed at constant speed.
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from sim.errors import UserError
-from sim.roads import Road
+from sim.roads.base import Road
 
 
 class PiecewiseCubic:

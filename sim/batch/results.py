@@ -104,8 +104,8 @@ def finish(out: pathlib.Path, sweep) -> pd.DataFrame:
 
 def _column_order(columns) -> list[str]:
     """What was run, then what came of it, whatever order the chunks were read in."""
-    from sim.metrics import METRICS
-    from sim.sweep import PLANT_PARAMETERS
+    from sim.analysis.metrics import METRICS
+    from sim.batch.sweep import PLANT_PARAMETERS
 
     first = ["run_id", "index", "controller", "road", "seed", "duration_s", "force_limit_n", "plant_group", "draw"]
     roads = sorted(c for c in columns if c.startswith("road."))
@@ -132,7 +132,7 @@ def summary(table: pd.DataFrame) -> tuple[str, pd.DataFrame]:
     Each cell is mean [5th, 95th percentile] over the runs that finished; settling is over the
     runs that settled within the episode, and ``unsettled`` counts the others.
     """
-    from sim.metrics import METRICS
+    from sim.analysis.metrics import METRICS
 
     lines, records = [], []
     order = list(dict.fromkeys(table["controller"]))

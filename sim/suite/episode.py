@@ -11,11 +11,11 @@ from dm_control.rl.control import PhysicsError
 
 import controllers
 from controllers.base import Controller
-from sim import metrics as metrics_module
+from sim.analysis import metrics as metrics_module
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError
-from sim.tasks import load
-from sim.trace import Trace
+from sim.suite.tasks import load
+from sim.suite.trace import Trace
 
 
 @dataclass
@@ -26,7 +26,7 @@ class EpisodeResult:
         controller: the controller's registered name.
         road: the task name (step, bump).
         trace: rows recorded up to the end, or up to the divergence.
-        metrics: every metric of ``sim.metrics.METRICS`` (empty when failed).
+        metrics: every metric of ``sim.analysis.metrics.METRICS`` (empty when failed).
         status: "ok", or "failed" when the run diverged.
         message: why it failed (empty when ok).
         wall_time_s: seconds spent in the control loop.

@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from sim.comfort import comfort_metrics
-from sim.trace import Trace
+from sim.analysis.comfort import comfort_metrics
+from sim.suite.trace import Trace
 
 SETTLING_BAND = 0.02  # settling band: +/-2 % of the road height
 
@@ -26,7 +26,7 @@ METRICS = {
     "peak_dynamic_tyre_force_n": ("N", "max |k2 (W - Y2) + c2 (W' - Y2')|"),
     "peak_force_n": ("N", "max |F|"),
     "actuator_energy_j": ("J", "sum over intervals of |F_k ((Y1-Y2)_(k+1) - (Y1-Y2)_k)|"),
-    # Beyond the paper (sim/comfort.py; README "Beyond the paper"):
+    # Beyond the paper (sim/analysis/comfort.py; README "Beyond the paper"):
     "wk_rms_body_acc_m_s2": ("m/s^2", "sqrt(mean(a_w^2)), a_w = Y1'' through ISO 2631-1 Wk (comfort)"),
     "vdv_m_s1_75": ("m/s^1.75", "(sum a_w^4 dt)^(1/4), vibration dose value"),
     "rms_tyre_deflection_m": ("m", "sqrt(mean((Y2 - W)^2))"),

@@ -1,9 +1,9 @@
 """``python -m sim.batch SWEEP.yaml``: a sweep of episodes, viewer-free, on every core or a Dask cluster.
 
-Reads a sweep file (``sim.sweep``; docs/batch.md), runs its episodes in
-chunks (``sim.batch_exec``) and writes into ``--out DIR`` (default
+Reads a sweep file (``sim.batch.sweep``; docs/batch.md), runs its episodes in
+chunks (``sim.batch.execute``) and writes into ``--out DIR`` (default
 ``runs/sweeps/<sweep name>``) the results table, a summary per controller and
-plots (``sim.batch_results``). Finished chunks are on disk as they finish:
+plots (``sim.batch.results``). Finished chunks are on disk as they finish:
 after Ctrl-C or a killed process the same command computes only what is
 missing. Bad input is one line on stderr and exit code 2, before any work.
 """
@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     from tqdm import tqdm
 
-    from sim import batch_exec, batch_results, sweep as sweep_module
+    from sim.batch import execute as batch_exec
+    from sim.batch import results as batch_results
+    from sim.batch import sweep as sweep_module
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: must be >= 1")

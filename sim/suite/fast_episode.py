@@ -1,13 +1,13 @@
-"""A lean episode loop: the same Physics and Task as ``sim.episode.run_episode``, without the overhead.
+"""A lean episode loop: the same Physics and Task as ``sim.suite.episode.run_episode``, without the overhead.
 
 ``run_episode`` steps a dm_control ``Environment``, which costs about 40 us
 per control step around a 6.5 us physics step: the reward and ``TimeStep`` of
 every step, and the dict and checks around them.
-This loop builds the same environment (``sim.tasks.load``), resets it the
+This loop builds the same environment (``sim.suite.tasks.load``), resets it the
 same way, and then does exactly what ``Environment.step`` ->
 ``QuarterBusTask.before_step`` -> ``Physics.step`` do, in the same order and
 with the same floating-point operations, on the raw MuJoCo arrays: the road
-plate is driven by ``sim.physics.drive_road_plates``, the function
+plate is driven by ``sim.suite.physics.drive_road_plates``, the function
 ``Physics.drive_road`` calls, and observations and trace rows read the same
 sensor and state entries as the accessors. The reward is not computed:
 nothing depends on it. A test checks that the traces are bit for bit those of
@@ -26,12 +26,12 @@ from dm_control.rl.control import PhysicsError
 from controllers.base import Controller
 from models import quarter_bus as qb
 from sim.config import Config
-from sim.episode import ControllerError, EpisodeResult, attach_metrics, call_controller, resolve_controller
+from sim.suite.episode import ControllerError, EpisodeResult, attach_metrics, call_controller, resolve_controller
 from sim.errors import DivergenceError
-from sim.physics import drive_road_plates
-from sim.roads import Road
-from sim.tasks import OBSERVATIONS, load
-from sim.trace import COLUMNS, Trace
+from sim.suite.physics import drive_road_plates
+from sim.roads.base import Road
+from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.trace import COLUMNS, Trace
 
 
 class _Loop:
@@ -43,7 +43,7 @@ class _Loop:
         self.data = data = physics.data.ptr
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
-        self.realism, self.random = env.task.realism, env.task.random  # sim.realism, None when ideal
+        self.realism, self.random = env.task.realism, env.task.random  # sim.suite.realism, None when ideal
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
         self.road_dof, self.wheel_dof, self.body_dof = joint(qb.ROAD_JOINT), joint(qb.WHEEL_JOINT), joint(qb.BODY_JOINT)
@@ -70,7 +70,7 @@ class _Loop:
         self.warnings_before = sum(self._warning_counts.tolist())
 
     def drive_road(self) -> None:
-        """``Physics.drive_road`` on the raw arrays (``sim.physics.drive_road_plates``)."""
+        """``Physics.drive_road`` on the raw arrays (``sim.suite.physics.drive_road_plates``)."""
         drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl,
                           self.road_dof, self.wheel_dof, self.road_actuator, self.tyre_spring_length,
                           self.tyre_stiffness, self.tyre_damping, self.road_mass)
@@ -136,7 +136,7 @@ class _Loop:
 def run_fast_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
                      seed: int | None = None, road_profile: Road | None = None,
                      record: bool = True) -> EpisodeResult:
-    """Runs one episode as ``sim.episode.run_episode`` does, with the same result, faster.
+    """Runs one episode as ``sim.suite.episode.run_episode`` does, with the same result, faster.
 
     Args:
         config, controller, road, seed: as ``run_episode``.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from sim.metrics import METRICS
+from sim.analysis.metrics import METRICS
 
 # Short column titles for the comparison table.
 _TITLES = {

@@ -1,8 +1,8 @@
 """Runs the chunks of a sweep: one chunk in a worker, and the pools that hand chunks out.
 
 A chunk of a vectorised controller (``Controller.vectorised``) is one
-batched model (``sim.batch_physics``); any other chunk runs its episodes one
-after the other through ``sim.fast_episode`` (bit for bit ``run_episode``).
+batched model (``sim.batch.physics``); any other chunk runs its episodes one
+after the other through ``sim.suite.fast_episode`` (bit for bit ``run_episode``).
 Chunks go to a local process pool (every core by default) or to the workers
 of a dask.distributed scheduler; either way a chunk is one task.
 """
@@ -16,8 +16,8 @@ import signal
 from collections.abc import Callable, Iterable, Sequence
 
 from sim.errors import UserError
-from sim.metrics import METRICS
-from sim.sweep import Run
+from sim.analysis.metrics import METRICS
+from sim.batch.sweep import Run
 
 _CONNECT_TIMEOUT_S = 5.0
 
@@ -33,8 +33,8 @@ def result_row(run: Run, result) -> dict:
 
 
 def _failed_row(run: Run, error: Exception) -> dict:
-    from sim.episode import EpisodeResult
-    from sim.trace import Trace
+    from sim.suite.episode import EpisodeResult
+    from sim.suite.trace import Trace
     import numpy as np
 
     empty = Trace(*(np.zeros(0) for _ in range(9)))
@@ -45,8 +45,8 @@ def _failed_row(run: Run, error: Exception) -> dict:
 def run_chunk(chunk: Sequence[Run]) -> list[dict]:
     """Runs every run of ``chunk`` and returns their rows, in the chunk's order."""
     logging.getLogger("absl").setLevel(logging.ERROR)
-    from sim.batch_physics import can_batch, run_batched_episodes
-    from sim.fast_episode import run_fast_episode
+    from sim.batch.physics import can_batch, run_batched_episodes
+    from sim.suite.fast_episode import run_fast_episode
 
     first = chunk[0]
     if can_batch(first.config, first.controller):
@@ -129,7 +129,7 @@ def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequen
 
 def check_controllers(runs: Iterable[Run]) -> None:
     """Builds each distinct controller once, so that bad parameters or weights fail before any work."""
-    from sim.episode import build_controller
+    from sim.suite.episode import build_controller
 
     seen = set()
     for run in runs:

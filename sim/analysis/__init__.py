@@ -1,0 +1,1 @@
+"""What a run is judged by: metrics, comfort, reports and the independent references of the equations."""
