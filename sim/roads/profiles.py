@@ -259,8 +259,16 @@ class BumpsRoad(Road):
 
 
 
-_CSV_ALLOWED = "rows of two finite numbers 'distance_m,height_m', distances strictly increasing"
 _CSV_MIN_ROWS = 4
+_COUNT_WORDS = {2: "two", 3: "three", 4: "four"}
+
+
+def _csv_allowed(columns: tuple[str, ...]) -> str:
+    count = _COUNT_WORDS.get(len(columns), str(len(columns)))
+    return f"rows of {count} finite numbers '{','.join(columns)}', distances strictly increasing"
+
+
+_CSV_ALLOWED = _csv_allowed(("distance_m", "height_m"))
 
 
 def _is_number(text: str) -> bool:
@@ -271,47 +279,61 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_profile_csv(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
-    """Reads a road profile: distance (m) and height (m) per row.
+def read_profile_csv(path: str | pathlib.Path, columns: tuple[str, ...] = ("distance_m", "height_m"),
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Reads a road profile: distance (m) and one height (m) per track, per row.
 
     Lines starting with ``#`` and blank lines are skipped; the first other line
     may be a header (``distance_m,height_m``). At least four rows are needed.
+
+    Args:
+        path: the CSV file.
+        columns: the names of its columns, distance first (``sim.roads.tracks``
+            reads ``distance_m,left_m,right_m`` for the full bus).
+
+    Returns:
+        (distances, heights): heights has shape (rows,) for one height column,
+        (rows, tracks) for more.
 
     Raises:
         UserError: one line naming the file, the line and what is allowed.
     """
     path = pathlib.Path(path)
+    allowed = _csv_allowed(tuple(columns))
+    width = len(columns)
     try:
         text = path.read_text()
     except OSError as error:
         raise UserError(f"{path}: cannot read road profile: {error.strerror or error}") from None
     except UnicodeDecodeError as error:
-        raise UserError(f"{path}: not UTF-8 text (byte {error.start}); allowed: {_CSV_ALLOWED}") from None
+        raise UserError(f"{path}: not UTF-8 text (byte {error.start}); allowed: {allowed}") from None
+    count = _COUNT_WORDS.get(width, str(width))
     distances, heights, header_seen = [], [], False
     for number, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
             continue
-        if len(row) != 2:
-            raise UserError(f"{path}: line {number}: {len(row)} columns {row!r}; allowed: {_CSV_ALLOWED}")
+        if len(row) != width:
+            raise UserError(f"{path}: line {number}: {len(row)} columns {row!r}; allowed: {allowed}")
         try:
-            x, h = float(row[0]), float(row[1])
+            x, *h = (float(cell) for cell in row)
         except ValueError:
             if not distances and not header_seen and not any(_is_number(cell) for cell in row):
                 header_seen = True  # a header line: words only, never a mistyped first row
                 continue
-            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not two numbers; "
-                            f"allowed: {_CSV_ALLOWED}") from None
-        if not (math.isfinite(x) and math.isfinite(h)):
-            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not finite; allowed: {_CSV_ALLOWED}")
+            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not {count} numbers; "
+                            f"allowed: {allowed}") from None
+        if not (math.isfinite(x) and all(math.isfinite(v) for v in h)):
+            raise UserError(f"{path}: line {number}: {','.join(row)!r} is not finite; allowed: {allowed}")
         if distances and x <= distances[-1]:
             raise UserError(f"{path}: line {number}: distance {x!r} does not increase "
-                            f"(previous {distances[-1]!r}); allowed: {_CSV_ALLOWED}")
+                            f"(previous {distances[-1]!r}); allowed: {allowed}")
         distances.append(x)
         heights.append(h)
     if len(distances) < _CSV_MIN_ROWS:
         raise UserError(f"{path}: {len(distances)} data rows; allowed: at least {_CSV_MIN_ROWS} "
-                        f"{_CSV_ALLOWED.removeprefix('rows of ')}")
-    return np.array(distances), np.array(heights)
+                        f"{allowed.removeprefix('rows of ')}")
+    heights = np.array(heights, dtype=float).reshape(len(distances), width - 1)
+    return np.array(distances), (heights[:, 0] if width == 2 else heights)
 
 
 def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -> SampledRoad:
@@ -325,6 +347,16 @@ def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -
         UserError: the file is malformed, ``start_m`` is outside the profile or the profile is flat.
     """
     distances, heights = read_profile_csv(path)
+    return profile_road(path, distances, heights, speed_m_s, start_m)
+
+
+def profile_road(path, distances: np.ndarray, heights: np.ndarray, speed_m_s: float,
+                 start_m: float = 0.0, reference_height_m: float | None = None) -> SampledRoad:
+    """The road of ``csv_road`` from rows already read (``read_profile_csv``) from ``path``.
+
+    ``reference_height_m`` replaces the profile's own (its largest |height|), so that
+    one flat track of a two-track road is allowed (``sim.roads.tracks``).
+    """
     if not distances[0] <= start_m < distances[-1]:
         raise UserError(f"{path}: start_m {start_m!r} is outside the profile "
                         f"[{distances[0]!r}, {distances[-1]!r}) m")
@@ -332,7 +364,7 @@ def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -
     coefficients = spline.c.copy()
     coefficients[3] -= float(spline(start_m))
     profile = PiecewiseCubic(distances, coefficients)
-    reference = float(np.max(np.abs(coefficients[3])))
+    reference = float(np.max(np.abs(coefficients[3]))) if reference_height_m is None else reference_height_m
     if reference == 0.0:
         raise UserError(f"{path}: every height is the same; allowed: a profile that is not flat")
     return SampledRoad(profile, speed_m_s, start_m, reference)

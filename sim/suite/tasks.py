@@ -132,81 +132,108 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
     return control.Environment(physics, task, **kwargs)
 
 
-def step(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
-    """The paper's road step (``roads.step`` of the config)."""
-    config = config or load_config()
-    road = config.roads.step
-    return _environment(config, StepRoad(road.height_m, road.rise_time_s, road.start_s),
-                        random, record, environment_kwargs)
-
-
-def bump(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
-    """A (1 - cos) bump crossed at constant speed (``roads.bump`` of the config)."""
-    config = config or load_config()
-    road = config.roads.bump
-    return _environment(config, BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m),
-                        random, record, environment_kwargs)
-
-
 def _random_state(random) -> np.random.RandomState:
     return random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
 
 
-def iso(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
-    """An ISO 8608 random road (``roads.iso``); its phases are drawn from ``random`` first."""
-    from sim.roads.iso8608 import iso_road
+# Road builders: (config, random state) -> the Road of that task. The quarter bus's tasks
+# and the bus's four-post rig (sim.suite.bus_tasks) build their roads here.
+def step_road(config: Config, random: np.random.RandomState) -> Road:
+    road = config.roads.step
+    return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
-    config = config or load_config()
-    road, random = config.roads.iso, _random_state(random)
+
+def bump_road(config: Config, random: np.random.RandomState) -> Road:
+    road = config.roads.bump
+    return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+
+
+def iso_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.iso8608 import iso_road as generate
+
+    road = config.roads.iso
     driven_m = road.speed_m_s * config.simulation.duration_s
     if driven_m > road.length_m:
         # The generated profile is periodic with its length; driving past it would repeat the
         # road and its fade-in, with a jump where the period closes.
         raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
                           f"distance driven, speed x duration = {driven_m:g} m; make it at least that long")
-    profile = iso_road(road.road_class, road.speed_m_s, random, road.length_m, road.waviness,
-                       (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
-    return _environment(config, profile, random, record, environment_kwargs)
+    return generate(road.road_class, road.speed_m_s, random, road.length_m, road.waviness,
+                    (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
+
+
+def sine_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.profiles import SineRoad
+
+    road = config.roads.sine
+    return SineRoad(road.amplitude_m, road.frequency_hz)
+
+
+def chirp_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.profiles import ChirpRoad
+
+    road = config.roads.chirp
+    return ChirpRoad(road.amplitude_m, road.start_hz, road.end_hz, road.sweep_s)
+
+
+def bumps_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.profiles import BumpsRoad
+
+    road = config.roads.bumps
+    starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
+    return BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count, road.speed_m_s)
+
+
+def csv_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.profiles import csv_road as read
+
+    road = config.roads.csv
+    return read(resolve_path(road.path), road.speed_m_s, road.start_m)
+
+
+ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, sine=sine_road, chirp=chirp_road,
+                                bumps=bumps_road, csv=csv_road)
+
+
+def _task(name: str, config: Config | None, random, record: bool, environment_kwargs) -> control.Environment:
+    config = config or load_config()
+    random = _random_state(random)  # the road draws first (iso), then the episode: one stream
+    return _environment(config, ROADS[name](config, random), random, record, environment_kwargs)
+
+
+def step(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """The paper's road step (``roads.step`` of the config)."""
+    return _task("step", config, random, record, environment_kwargs)
+
+
+def bump(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """A (1 - cos) bump crossed at constant speed (``roads.bump`` of the config)."""
+    return _task("bump", config, random, record, environment_kwargs)
+
+
+def iso(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
+    """An ISO 8608 random road (``roads.iso``); its phases are drawn from ``random`` first."""
+    return _task("iso", config, random, record, environment_kwargs)
 
 
 def sine(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A sinusoidal road W = A sin(2 pi f t) (``roads.sine``)."""
-    from sim.roads.profiles import SineRoad
-
-    config = config or load_config()
-    road = config.roads.sine
-    return _environment(config, SineRoad(road.amplitude_m, road.frequency_hz), random, record, environment_kwargs)
+    return _task("sine", config, random, record, environment_kwargs)
 
 
 def chirp(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A linear frequency sweep (``roads.chirp``)."""
-    from sim.roads.profiles import ChirpRoad
-
-    config = config or load_config()
-    road = config.roads.chirp
-    return _environment(config, ChirpRoad(road.amplitude_m, road.start_hz, road.end_hz, road.sweep_s),
-                        random, record, environment_kwargs)
+    return _task("chirp", config, random, record, environment_kwargs)
 
 
 def bumps(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A sequence of equal (1 - cos) bumps (``roads.bumps``)."""
-    from sim.roads.profiles import BumpsRoad
-
-    config = config or load_config()
-    road = config.roads.bumps
-    starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
-    return _environment(config, BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count,
-                                          road.speed_m_s), random, record, environment_kwargs)
+    return _task("bumps", config, random, record, environment_kwargs)
 
 
 def csv(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
     """A measured profile read from a CSV file (``roads.csv``)."""
-    from sim.roads.profiles import csv_road
-
-    config = config or load_config()
-    road = config.roads.csv
-    return _environment(config, csv_road(resolve_path(road.path), road.speed_m_s, road.start_m),
-                        random, record, environment_kwargs)
+    return _task("csv", config, random, record, environment_kwargs)
 
 
 TASKS = collections.OrderedDict(step=step, bump=bump, iso=iso, sine=sine, chirp=chirp, bumps=bumps, csv=csv)
