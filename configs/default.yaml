@@ -4,8 +4,9 @@
 
 run:
   controller: pid        # a registered controller, or "all" for every one
-  road: step             # step | bump | iso | sine | chirp | bumps | csv
+  road: step             # step | bump | iso | sine | chirp | bumps | csv (half/full bus: step | bump | pothole | kerb | rig | csv)
   seed: 0                # episode seed: the same seed gives the same episode
+  vehicle: quarter_bus   # quarter_bus | half_bus | full_bus (bus: below; docs/bus.md)
 
 simulation:
   timestep_s: 0.001      # physics step
@@ -42,6 +43,7 @@ roads:
     height_m: 0.1
     rise_time_s: 0.02    # (1 - cos) rise, so that W' stays finite
     start_s: 0.0
+    speed_m_s: 10.0      # half/full bus: the rear wheels meet the step wheelbase / speed later
   bump:                  # a (1 - cos) speed hump
     height_m: 0.08
     length_m: 3.0
@@ -74,6 +76,37 @@ roads:
     path: configs/roads/example_profile.csv  # relative: from the working folder, else the project
     speed_m_s: 10.0
     start_m: 0.0
+    two_track_path: configs/roads/example_two_track.csv  # full bus: rows distance_m,left_m,right_m
+  pothole:               # half/full bus: a (1 - cos) dip under the left track only
+    depth_m: 0.05
+    length_m: 1.0
+    speed_m_s: 10.0
+    start_m: 2.0         # distance from the front wheels to the pothole's start at t = 0
+  kerb:                  # half/full bus: a (1 - cos) bump under one track only
+    height_m: 0.1
+    length_m: 1.0
+    speed_m_s: 3.0       # a kerb is taken slowly
+    start_m: 1.0
+    side: left           # left | right (the half bus has the left track only)
+  rig:                   # half/full bus: the in-phase four-post rig
+    road: step           # any quarter-bus road (step | bump | iso | sine | chirp | bumps | csv) under every wheel at once
+
+bus:                     # run.vehicle half_bus / full_bus (models/bus.py, docs/bus.md "Parameters and sources")
+  # The full bus; the half bus is its left half (mass and inertias / 2). Each corner
+  # carries Table 1 (plant.*) and a static sprung load of plant.m1 = M / 4.
+  mass_kg: 10000.0       # body (sprung) mass M = 4 x 2500 kg
+  pitch_inertia_kg_m2: 127500.0   # Iyy of a uniform 12 m x 2.55 m x 3 m box, M (l^2 + h^2) / 12
+  roll_inertia_kg_m2: 12918.75    # Ixx, M (w^2 + h^2) / 12
+  yaw_inertia_kg_m2: 125418.75    # Izz, M (l^2 + w^2) / 12 (no yaw joint)
+  wheelbase_m: 6.0       # a = b = 3 m
+  track_m: 2.1
+  cg_x_m: 0.0            # centre of mass ahead of the wheelbase midpoint (|cg_x_m| < wheelbase / 2)
+  cg_y_m: 0.0            # left of the track midpoint (|cg_y_m| < track / 2; 0 for the half bus)
+  corners:               # a corner's own m2 k1 c1 k2 c2; null: plant.*
+    fl: {m2: null, k1: null, c1: null, k2: null, c2: null}
+    fr: {m2: null, k1: null, c1: null, k2: null, c2: null}
+    rl: {m2: null, k1: null, c1: null, k2: null, c2: null}
+    rr: {m2: null, k1: null, c1: null, k2: null, c2: null}
 
 controllers:             # parameters of each registered controller
   passive: {}

@@ -23,7 +23,12 @@ from sim.errors import ConfigError, number_hint
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent.parent / "configs"
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
-ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")
+ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")  # the quarter bus's roads
+# The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.bus_tasks).
+VEHICLE_NAMES = ("quarter_bus", "half_bus", "full_bus")
+BUS_ROAD_NAMES = ("step", "bump", "pothole", "kerb", "rig", "csv")
+VEHICLE_ROADS = {"quarter_bus": ROAD_NAMES, "half_bus": BUS_ROAD_NAMES, "full_bus": BUS_ROAD_NAMES}
+_ALL_ROADS = tuple(dict.fromkeys(ROAD_NAMES + BUS_ROAD_NAMES))
 
 
 def _positive(value: float) -> str | None:
@@ -58,11 +63,15 @@ def _check(rule, **kwargs):
 
 @dataclass(frozen=True)
 class RunConfig:
-    """What to run: controller (a registered name or ``all``), road and seed."""
+    """What to run: controller (a registered name or ``all``), road, seed and vehicle.
+
+    The road must be one of the vehicle's (``VEHICLE_ROADS``; checked in ``from_mapping``).
+    """
 
     controller: str
-    road: str = _check(lambda v: None if v in ROAD_NAMES else f"must be one of {', '.join(ROAD_NAMES)}")
+    road: str = _check(lambda v: None if v in _ALL_ROADS else f"must be one of {', '.join(_ALL_ROADS)}")
     seed: int = _check(_seed)
+    vehicle: str = _check(lambda v: None if v in VEHICLE_NAMES else f"must be one of {', '.join(VEHICLE_NAMES)}")
 
 
 @dataclass(frozen=True)
@@ -109,6 +118,7 @@ class StepRoadConfig:
     height_m: float = _check(_nonzero)
     rise_time_s: float = _check(_positive)
     start_s: float = _check(_non_negative)
+    speed_m_s: float = _check(_positive)  # bus vehicles: the rear wheels meet the step wheelbase / speed later
 
 
 @dataclass(frozen=True)
@@ -167,11 +177,44 @@ class BumpsRoadConfig:
 
 @dataclass(frozen=True)
 class CsvRoadConfig:
-    """A measured profile: CSV rows of distance_m,height_m (``sim.roads.profiles.read_profile_csv``)."""
+    """A measured profile: CSV rows of distance_m,height_m (``sim.roads.profiles.read_profile_csv``).
+
+    ``path`` serves the quarter bus and the half bus (one track); ``two_track_path``, rows of
+    distance_m,left_m,right_m, the full bus (``sim.roads.tracks.csv_tracks``).
+    """
 
     path: str
     speed_m_s: float = _check(_positive)
     start_m: float = _check(_non_negative)
+    two_track_path: str
+
+
+@dataclass(frozen=True)
+class PotholeRoadConfig:
+    """Bus vehicles: a (1 - cos) dip ``depth_m`` deep and ``length_m`` long under the left track only."""
+
+    depth_m: float = _check(_positive)
+    length_m: float = _check(_positive)
+    speed_m_s: float = _check(_positive)
+    start_m: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class KerbRoadConfig:
+    """Bus vehicles: a (1 - cos) bump under one track (``side``) only."""
+
+    height_m: float = _check(_nonzero)
+    length_m: float = _check(_positive)
+    speed_m_s: float = _check(_positive)
+    start_m: float = _check(_non_negative)
+    side: str = _check(lambda v: None if v in ("left", "right") else "must be one of left, right")
+
+
+@dataclass(frozen=True)
+class RigRoadConfig:
+    """Bus vehicles: the in-phase four-post rig, the quarter-bus road ``road`` under every wheel at once."""
+
+    road: str = _check(lambda v: None if v in ROAD_NAMES else f"must be one of {', '.join(ROAD_NAMES)}")
 
 
 @dataclass(frozen=True)
@@ -183,6 +226,9 @@ class RoadsConfig:
     chirp: ChirpRoadConfig
     bumps: BumpsRoadConfig
     csv: CsvRoadConfig
+    pothole: PotholeRoadConfig
+    kerb: KerbRoadConfig
+    rig: RigRoadConfig
 
 
 @dataclass(frozen=True)
@@ -195,6 +241,46 @@ class PlantConfig(PlantParameters):
     k2: float = _check(_positive)
     c1: float = _check(_positive)
     c2: float = _check(_positive)
+
+
+@dataclass(frozen=True)
+class CornerConfig:
+    """One wheel station's own Table 1 values; null takes ``plant.*``."""
+
+    m2: float | None = _check(_positive)
+    k1: float | None = _check(_positive)
+    c1: float | None = _check(_positive)
+    k2: float | None = _check(_positive)
+    c2: float | None = _check(_positive)
+
+
+@dataclass(frozen=True)
+class BusCornersConfig:
+    """Per-corner overrides: front left, front right, rear left, rear right."""
+
+    fl: CornerConfig
+    fr: CornerConfig
+    rl: CornerConfig
+    rr: CornerConfig
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """The full bus (``models.bus.BusParameters``); the half bus is its left half (mass and inertias / 2).
+
+    ``cg_x_m`` and ``cg_y_m`` place the centre of mass from the wheelbase and track
+    midpoint (x forward, y left); it must lie inside the wheelbase and the track.
+    """
+
+    mass_kg: float = _check(_positive)
+    pitch_inertia_kg_m2: float = _check(_positive)
+    roll_inertia_kg_m2: float = _check(_positive)
+    yaw_inertia_kg_m2: float = _check(_positive)
+    wheelbase_m: float = _check(_positive)
+    track_m: float = _check(_positive)
+    cg_x_m: float
+    cg_y_m: float
+    corners: BusCornersConfig
 
 
 @dataclass(frozen=True)
@@ -213,6 +299,7 @@ class Config:
     sensors: SensorsConfig
     roads: RoadsConfig
     controllers: Mapping[str, Mapping[str, Any]]
+    bus: BusConfig
     source: str = field(default="<defaults>", compare=False)
     overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set options applied
 
@@ -437,7 +524,35 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     config = dataclasses.replace(config, source=source)
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
+    _check_vehicle(config, source)
     return config
+
+
+def _check_vehicle(config: Config, source: str) -> None:
+    """The road is one of the vehicle's; the bus's centre of mass lies inside its wheelbase and track."""
+    run, bus = config.run, config.bus
+    roads = VEHICLE_ROADS[run.vehicle]
+    if run.road not in roads:
+        raise ConfigError(f"{source}: run.road: {run.road!r} is not a road of run.vehicle {run.vehicle}; "
+                          f"choose one of {', '.join(roads)}")
+    for key, value, span, name in (("cg_x_m", bus.cg_x_m, bus.wheelbase_m, "wheelbase_m"),
+                                   ("cg_y_m", bus.cg_y_m, bus.track_m, "track_m")):
+        if not abs(value) < span / 2:
+            raise ConfigError(f"{source}: bus.{key}: {value!r} must lie inside the bus: "
+                              f"|{key}| < bus.{name} / 2 = {span / 2:g} m")
+    if run.vehicle == "half_bus":
+        if bus.cg_y_m != 0:
+            raise ConfigError(f"{source}: bus.cg_y_m: {bus.cg_y_m!r} must be 0 for run.vehicle half_bus "
+                              "(the half bus has no roll: run the full_bus for a one-sided load)")
+        for corner in ("fr", "rr"):
+            values = dataclasses.asdict(getattr(bus.corners, corner))
+            for key, value in values.items():
+                if value is not None:
+                    raise ConfigError(f"{source}: bus.corners.{corner}.{key}: {value!r} must be null for "
+                                      f"run.vehicle half_bus (its corners are fl and rl)")
+    if run.road == "kerb" and run.vehicle == "half_bus" and config.roads.kerb.side != "left":
+        raise ConfigError(f"{source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for run.vehicle "
+                          "half_bus (the half bus stands on the left track only)")
 
 
 def _check_roads(roads: RoadsConfig, source: str) -> None:
