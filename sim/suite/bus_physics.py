@@ -1,0 +1,302 @@
+"""The half and full bus as a dm_control Physics, with accessors named for physical quantities.
+
+Every quantity is a deviation from the rest state, SI units, angles in rad
+(ISO 8855: x forward, y left, z up; pitch theta positive nose down, roll phi
+positive left side up). Per-corner accessors return arrays in the vehicle's
+corner order (``models.bus.CORNERS``); the body point above corner c at
+(x_c, y_c) from the centre of mass moves by Y1_c = Z - x_c theta + y_c phi,
+and its velocity and acceleration are the same combination of the body's
+joint velocities and accelerations (``body_point_*``): exactly the linear
+7-DOF (half bus: 4-DOF) model's, as the suspension tendons are.
+
+``BusLayout`` holds the addresses of one compiled bus model; the Physics and
+the lean loop (``sim.suite.bus_episode``) both read the state through it, with
+the same functions (``corner_observations``, ``body_observations``,
+``trace_row``), so that they do the same floating-point operations.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper as dm_wrapper
+
+from models import bus as mb
+from models import quarter_bus as qb
+from sim.suite.physics import drive_road_plates
+from sim.suite.tasks import OBSERVATIONS
+
+# Body observations (after the per-corner OBSERVATIONS), SI units, rad.
+BODY_OBSERVATIONS = collections.OrderedDict(
+    heave="Z, m: body heave at the centre of mass",
+    heave_velocity="Z', m/s",
+    heave_acceleration="Z'', m/s^2: accelerometer at the centre of mass, gravity removed",
+    pitch="theta, rad: positive nose down",
+    pitch_rate="theta', rad/s: gyro",
+    pitch_acceleration="theta'', rad/s^2",
+    roll="phi, rad: positive left side up (full bus)",
+    roll_rate="phi', rad/s: gyro (full bus)",
+    roll_acceleration="phi'', rad/s^2 (full bus)",
+)
+_ROLL_OBSERVATIONS = ("roll", "roll_rate", "roll_acceleration")
+
+
+def body_observation_names(vehicle: str) -> tuple[str, ...]:
+    """The body observations of ``vehicle``: the half bus has no roll."""
+    names = tuple(BODY_OBSERVATIONS)
+    return names if vehicle == "full_bus" else tuple(n for n in names if n not in _ROLL_OBSERVATIONS)
+
+
+class BusLayout:
+    """Addresses and constants of a compiled half- or full-bus model (see the module text)."""
+
+    def __init__(self, model: mujoco.MjModel):
+        joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
+        names = {model.joint(i).name for i in range(model.njnt)}
+        if mb.PITCH_JOINT not in names:
+            raise ValueError(f"model {model.names[:20]!r}... has no {mb.PITCH_JOINT} joint: not a bus")
+        self.vehicle = "full_bus" if mb.ROLL_JOINT in names else "half_bus"
+        self.corners = corners = mb.CORNERS[self.vehicle]
+        for i in range(model.njnt):  # qpos and qvel share indices (slide and hinge joints)
+            if model.jnt_qposadr[i] != model.jnt_dofadr[i]:
+                raise ValueError(f"joint {model.joint(i).name} must have equal qpos and qvel addresses")
+        self.heave_dof, self.pitch_dof = joint(mb.HEAVE_JOINT), joint(mb.PITCH_JOINT)
+        self.roll_dof = joint(mb.ROLL_JOINT) if self.vehicle == "full_bus" else None
+        name = mb.corner_name
+        index = lambda values: np.array(values, dtype=np.intp)  # noqa: E731
+        self.road_dof = index([joint(name(c, qb.ROAD_JOINT)) for c in corners])
+        self.wheel_dof = index([joint(name(c, qb.WHEEL_JOINT)) for c in corners])
+        self.force_actuator = index([model.actuator(name(c, qb.ACTIVE_FORCE)).id for c in corners])
+        self.road_actuator = index([model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners])
+        self.road_mass = np.array([float(model.actuator(name(c, qb.ROAD_DRIVE)).gear[0]) for c in corners])
+        for c, mass in zip(corners, self.road_mass):
+            plate = float(model.body(name(c, "road_plate")).mass[0])
+            if abs(plate - mass) > 1e-9 * plate:
+                raise ValueError(f"{c}_road_drive gear {mass} must equal the road plate mass {plate}")
+        tyres = [model.tendon(name(c, qb.TYRE_TENDON)).id for c in corners]
+        self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
+        self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
+        self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
+        sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
+        self.deflection_adr = index([sensor(c, "suspension_deflection") for c in corners])
+        self.deflection_rate_adr = index([sensor(c, "suspension_velocity") for c in corners])
+        self.tyre_deflection_adr = index([sensor(c, "tyre_deflection") for c in corners])
+        self.wheel_acc_adr = index([sensor(c, "wheel_accelerometer") + 2 for c in corners])
+        self.gravity = -float(model.opt.gravity[2])
+        # (x_c, y_c) from the centre of mass, read from the suspension tendons' coefficients
+        # (body_pitch -x_c, body_roll +y_c): the model itself says where its wheels are.
+        x, y = [], []
+        for c in corners:
+            tendon = model.tendon(name(c, qb.SUSPENSION_TENDON)).id
+            start, count = model.tendon_adr[tendon], model.tendon_num[tendon]
+            coefs = {int(model.wrap_objid[k]): float(model.wrap_prm[k]) for k in range(start, start + count)}
+            x.append(-coefs.get(model.joint(mb.PITCH_JOINT).id, 0.0))
+            y.append(coefs.get(model.joint(mb.ROLL_JOINT).id, 0.0) if self.roll_dof is not None else 0.0)
+        self.x_m, self.y_m = np.array(x), np.array(y)
+        body = [self.heave_dof, self.pitch_dof] + ([self.roll_dof] if self.roll_dof is not None else [])
+        self.body_dofs = index(body)
+
+    # -- the shared reads ---------------------------------------------------------------
+    def body_points(self, values: np.ndarray) -> np.ndarray:
+        """Z - x_c theta (+ y_c phi) of a qpos, qvel or qacc array: the body point above each corner."""
+        points = values[self.heave_dof] - self.x_m * values[self.pitch_dof]
+        if self.roll_dof is not None:
+            points = points + self.y_m * values[self.roll_dof]
+        return points
+
+    def corner_observations(self, qvel, qacc, sensordata) -> collections.OrderedDict:
+        """The quarter bus's OBSERVATIONS, each an array over the corners."""
+        values = (sensordata[self.deflection_adr], sensordata[self.deflection_rate_adr], self.body_points(qacc),
+                  self.body_points(qvel), sensordata[self.wheel_acc_adr] - self.gravity, qvel[self.wheel_dof])
+        return collections.OrderedDict(zip(OBSERVATIONS, values))
+
+    def body_observations(self, qpos, qvel, qacc) -> collections.OrderedDict:
+        """BODY_OBSERVATIONS, each a 0-d array."""
+        observation = collections.OrderedDict()
+        names = iter(BODY_OBSERVATIONS)
+        for dof in self.body_dofs:
+            for array in (qpos, qvel, qacc):
+                observation[next(names)] = np.array(float(array[dof]), dtype=np.float64)
+        return observation
+
+    def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
+        """One row of ``sim.suite.bus_trace.columns(corners)``."""
+        block = np.stack([qpos[self.road_dof], qvel[self.road_dof], self.body_points(qpos), self.body_points(qvel),
+                          qpos[self.wheel_dof], qvel[self.wheel_dof], np.asarray(forces_n, dtype=float),
+                          self.body_points(qacc)], axis=1)
+        body = np.stack([qpos[self.body_dofs], qvel[self.body_dofs], qacc[self.body_dofs]], axis=1)
+        return np.concatenate([[time], block.ravel(), body.ravel()])
+
+    def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
+        """Puts every road plate on its corner's road (``sim.suite.physics.drive_road_plates``)."""
+        drive_road_plates(road, time, timestep, qpos, qvel, ctrl, self.road_dof, self.wheel_dof, self.road_actuator,
+                          self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)
+
+
+class BusPhysics(dm_mujoco.Physics):
+    """Physics of the half or full bus (see the module text); roads from ``sim.roads.tracks``.
+
+    The road plates follow a ``VehicleRoad`` given with ``set_road``, driven as the
+    quarter bus's plate is (``sim.suite.physics.Physics``): at the start of every
+    physics step each is set on its corner's W(t), W'(t) and driven to W(t + h).
+    """
+
+    _road = None
+
+    @classmethod
+    def from_mujoco_model(cls, model: mujoco.MjModel) -> "BusPhysics":
+        """Wraps a compiled ``mujoco.MjModel`` (``from_model`` wants dm_control's wrapper)."""
+        return cls(dm_wrapper.MjData(dm_wrapper.MjModel(model)))
+
+    def _reload_from_data(self, data) -> None:
+        super()._reload_from_data(data)
+        self.layout = BusLayout(self.model.ptr)
+
+    def set_road(self, road) -> None:
+        if road is not None and tuple(road.corners) != self.layout.corners:
+            raise ValueError(f"road for corners {road.corners}, the {self.vehicle} has {self.layout.corners}")
+        self._road = road
+
+    @property
+    def road(self):
+        return self._road
+
+    @property
+    def vehicle(self) -> str:
+        return self.layout.vehicle
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        return self.layout.corners
+
+    def corner_positions_m(self) -> dict[str, tuple[float, float]]:
+        """{c: (x_c, y_c)} from the centre of mass, m, as the model's tendons hold them."""
+        layout = self.layout
+        return {c: (float(x), float(y)) for c, x, y in zip(layout.corners, layout.x_m, layout.y_m)}
+
+    # -- body ---------------------------------------------------------------------------
+    def _body(self, array, dof) -> float:
+        if dof is None:
+            raise ValueError("the half bus has no roll")
+        return float(array[dof])
+
+    def heave(self) -> float:
+        """Z, m."""
+        return self._body(self.data.qpos, self.layout.heave_dof)
+
+    def heave_velocity(self) -> float:
+        """Z', m/s."""
+        return self._body(self.data.qvel, self.layout.heave_dof)
+
+    def heave_acceleration(self) -> float:
+        """Z'', m/s^2."""
+        return self._body(self.data.qacc, self.layout.heave_dof)
+
+    def pitch(self) -> float:
+        """theta, rad (positive nose down)."""
+        return self._body(self.data.qpos, self.layout.pitch_dof)
+
+    def pitch_rate(self) -> float:
+        """theta', rad/s."""
+        return self._body(self.data.qvel, self.layout.pitch_dof)
+
+    def pitch_acceleration(self) -> float:
+        """theta'', rad/s^2."""
+        return self._body(self.data.qacc, self.layout.pitch_dof)
+
+    def roll(self) -> float:
+        """phi, rad (positive left side up; full bus only)."""
+        return self._body(self.data.qpos, self.layout.roll_dof)
+
+    def roll_rate(self) -> float:
+        """phi', rad/s (full bus only)."""
+        return self._body(self.data.qvel, self.layout.roll_dof)
+
+    def roll_acceleration(self) -> float:
+        """phi'', rad/s^2 (full bus only)."""
+        return self._body(self.data.qacc, self.layout.roll_dof)
+
+    # -- corners (arrays in corner order) ------------------------------------------------
+    def body_point_displacement(self) -> np.ndarray:
+        """Y1_c = Z - x_c theta + y_c phi, m."""
+        return self.layout.body_points(self.data.qpos)
+
+    def body_velocity(self) -> np.ndarray:
+        """Y1_c', m/s (the quarter bus's observation name)."""
+        return self.layout.body_points(self.data.qvel)
+
+    def body_acceleration(self) -> np.ndarray:
+        """Y1_c'', m/s^2 (the quarter bus's observation name)."""
+        return self.layout.body_points(self.data.qacc)
+
+    def wheel_displacement(self) -> np.ndarray:
+        """Y2_c, m."""
+        return self.data.qpos[self.layout.wheel_dof]
+
+    def wheel_velocity(self) -> np.ndarray:
+        """Y2_c', m/s."""
+        return self.data.qvel[self.layout.wheel_dof]
+
+    def wheel_acceleration(self) -> np.ndarray:
+        """Y2_c'', m/s^2: each wheel's accelerometer with gravity taken out."""
+        return self.data.sensordata[self.layout.wheel_acc_adr] - self.layout.gravity
+
+    def road_height(self) -> np.ndarray:
+        """W_c, m."""
+        return self.data.qpos[self.layout.road_dof]
+
+    def road_rate(self) -> np.ndarray:
+        """W_c', m/s."""
+        return self.data.qvel[self.layout.road_dof]
+
+    def suspension_deflection(self) -> np.ndarray:
+        """Y1_c - Y2_c, m (the sensor across each suspension)."""
+        return self.data.sensordata[self.layout.deflection_adr]
+
+    def suspension_velocity(self) -> np.ndarray:
+        """Y1_c' - Y2_c', m/s."""
+        return self.data.sensordata[self.layout.deflection_rate_adr]
+
+    def tyre_deflection(self) -> np.ndarray:
+        """Y2_c - W_c, m."""
+        return self.data.sensordata[self.layout.tyre_deflection_adr]
+
+    def active_force(self) -> np.ndarray:
+        """F_c, N: the forces the actuators apply now."""
+        return self.data.ctrl[self.layout.force_actuator]
+
+    def set_active_force(self, forces_n) -> None:
+        self.data.ctrl[self.layout.force_actuator] = forces_n
+
+    # -- task helpers -------------------------------------------------------------------
+    def corner_observations(self) -> collections.OrderedDict:
+        data = self.data
+        return self.layout.corner_observations(data.qvel, data.qacc, data.sensordata)
+
+    def body_observations(self) -> collections.OrderedDict:
+        data = self.data
+        return self.layout.body_observations(data.qpos, data.qvel, data.qacc)
+
+    def trace_row(self, forces_n) -> np.ndarray:
+        data = self.data
+        return self.layout.trace_row(data.time, data.qpos, data.qvel, data.qacc, forces_n)
+
+    def drive_road(self) -> None:
+        """Puts every road plate on its profile at the current time (see the class text)."""
+        if self._road is None:
+            return
+        data = self.data
+        self.layout.drive_road(self._road, data.time, self.model.opt.timestep, data.qpos, data.qvel, data.ctrl)
+
+    def step(self, nstep: int = 1) -> None:
+        """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every
+        derived quantity (sensors and accelerations included) with the new state."""
+        with self.check_invalid_state():
+            for _ in range(nstep):
+                self.drive_road()
+                mujoco.mj_step(self.model.ptr, self.data.ptr)
+            self.drive_road()
+            mujoco.mj_forward(self.model.ptr, self.data.ptr)
