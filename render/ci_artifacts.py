@@ -15,7 +15,7 @@ import pathlib
 import sys
 
 from render import backend
-from sim import cli
+from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m render.ci_artifacts"
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     from models import quarter_bus as qb
-    from render import movie, video
+    from render import movie
     from render.frames import frame_count
     from sim.config import load_config
     from sim.suite.episode import run_episode
@@ -53,6 +53,9 @@ def _run(args) -> int:
         raise UserError(f"--duration {args.duration:g}: must be in (0, 60] s")
     config = load_config(overrides=['run.road="bump"', f"simulation.duration_s={args.duration!r}"])
     backend.probe(qb.compile_model(config.plant, config.simulation.timestep_s))
+    # The folder may hold other CI artifacts: they stay; a file of another's where one of ours goes refuses.
+    ours = lambda relative: relative in (*VIDEOS, "manifest.json")  # noqa: E731
+    outputs.check_output_dir(args.out, may_keep=lambda relative: not ours(relative))
     results = {name: run_episode(config, name, "bump") for name in ("passive", "pid")}
     for name, result in results.items():
         result.controller = name
@@ -60,21 +63,18 @@ def _run(args) -> int:
             raise UserError(f"{name} on the bump: {result.message}")
     width, height = SIZE
     manifest = {}
-    # Each file is written atomically on its own: the folder may hold other CI artifacts.
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"--out {str(args.out)!r}: cannot write there: {error.strerror or error}") from None
-    for file_name, names in VIDEOS.items():
-        frames = movie.render_video(config, [results[n] for n in names], args.out / file_name,
-                                    width, height, FPS, CAMERA)
+    folder = outputs.OutputFolder.open(args.out, PROG, may_keep=lambda relative: not ours(relative))
+    for file_name, names in VIDEOS.items():  # each file complete under its name, or absent
+        temporary = folder.temporary(file_name)
+        frames = movie.render_video(config, [results[n] for n in names], temporary, width, height, FPS, CAMERA)
+        folder.commit(temporary, file_name)
         columns, tile_w, tile_h = movie.layout(len(names), width, height)
         manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
                                "duration_s": args.duration,
                                "expected_frames": frame_count(args.duration, FPS),
                                "views": list(names), "columns": columns,
                                "tile": [tile_w, tile_h], "camera": CAMERA}
-    video.write_text(args.out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    folder.write_text("manifest.json", json.dumps(manifest, indent=2) + "\n")
     for file_name, entry in manifest.items():
         print(f"wrote {args.out / file_name}: {entry['frames']} frames of {width}x{height}")
     return 0

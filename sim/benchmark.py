@@ -19,7 +19,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from sim import cli
+from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
@@ -121,6 +121,7 @@ def _run(args) -> int:
         configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
         for name in args.ctrl:
             build_controller(configs[scenario], name)
+    outputs.check_output_dir(args.out)  # before the work, not after it
     rows, failures, started = [], [], time.perf_counter()
     for scenario in SCENARIOS:
         for name in args.ctrl:
@@ -140,7 +141,7 @@ def _run(args) -> int:
         "",
         *(f"- {scenario.label}: `{run_command(scenario, args)}`" for scenario in SCENARIOS),
     ])
-    with cli.atomic_output_dir(args.out) as staging:
+    with outputs.staged_output_dir(args.out, PROG) as staging:
         (staging / "benchmark.md").write_text(text + "\n")
     print(text)
     print(f"wrote {args.out}/benchmark.md ({time.perf_counter() - started:.0f} s)")

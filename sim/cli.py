@@ -1,17 +1,14 @@
-"""Shared pieces of the command-line entry points: one-line errors, atomic output folders."""
+"""Shared pieces of the command-line entry points: one-line errors, plugins (output folders: sim.outputs)."""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import importlib.util
 import logging
 import os
 import pathlib
-import shutil
 import sys
-import tempfile
 import warnings
 
 from sim.errors import UserError
@@ -88,62 +85,4 @@ def load_plugin(spec: str) -> None:
         raise UserError(f"--plugin {spec!r}: failed while importing: {type(error).__name__}: {error}") from None
 
 
-# Written into every output folder, so that a later run knows it may replace it;
-# config.yaml marks sim.run folders written before the marker existed.
-OUTPUT_MARKER = ".quarter-bus-output"
-RUN_MARKERS = (OUTPUT_MARKER, "config.yaml")
-
-
-def check_output_dir(target: pathlib.Path) -> pathlib.Path:
-    """Checks, before any work, that ``target`` may become (or replace) an output folder.
-
-    Only a missing folder, an empty one, or the output of an earlier run (it holds
-    ``OUTPUT_MARKER`` or ``config.yaml``) is replaced: never a file, a folder of other things, or the
-    working folder itself.
-
-    Raises:
-        UserError: one line naming --out, the path and what is allowed.
-    """
-    resolved = pathlib.Path(target).expanduser().resolve()
-    if resolved == pathlib.Path.cwd().resolve() or resolved == resolved.parent or resolved == pathlib.Path.home():
-        raise UserError(f"--out {str(target)!r}: is the working, home or root folder; name a folder of its own")
-    if resolved.exists():
-        if not resolved.is_dir():
-            raise UserError(f"--out {str(target)!r}: exists and is not a folder")
-        entries = [p.name for p in resolved.iterdir()]
-        if entries and not any(marker in entries for marker in RUN_MARKERS):
-            raise UserError(f"--out {str(target)!r}: holds files that are not an earlier run's output; "
-                            "choose a new or empty folder")
-    return resolved
-
-
-@contextlib.contextmanager
-def atomic_output_dir(target: pathlib.Path):
-    """Yields a fresh folder that replaces ``target`` only when the block succeeds.
-
-    ``target`` is checked first (``check_output_dir``). Nothing is left behind
-    when the block fails, and an existing ``target`` is kept until the new one
-    is complete.
-
-    Raises:
-        UserError: ``target`` may not be replaced, or its parent cannot be created or written.
-    """
-    given, target = target, check_output_dir(target)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    except OSError as error:
-        raise UserError(f"--out {str(given)!r}: cannot write there: {error.strerror or error}") from None
-    (staging / OUTPUT_MARKER).write_text("written by quarter-bus; a later run may replace this folder\n")
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        target.rename(old)
-    staging.rename(target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+# The output-folder rule of every command is sim.outputs (check_output_dir, staged_output_dir).

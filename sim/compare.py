@@ -21,7 +21,7 @@ import dataclasses
 import pathlib
 import sys
 
-from sim import cli
+from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m sim.compare"
@@ -186,7 +186,7 @@ def _compare(args, argv) -> int:
     sections = [f"# The paper's comparison, {args.road} road\n",
                 f"Made by `{' '.join([PROG, *argv])}`; "
                 "overshoot is max |Y1 - Y2| / road height, settling the last time |Y1 - Y2| > 2 % of it.\n"]
-    with cli.atomic_output_dir(args.out) as staging:
+    with outputs.staged_output_dir(args.out, PROG) as staging:
         for label, config in configs:
             duration = config.simulation.duration_s
             results = [_run(config, name, args.seed) for name in TABLE_CONTROLLERS]

@@ -17,7 +17,7 @@ import sys
 import yaml
 
 from render import options as video_options
-from sim import cli
+from sim import cli, outputs
 
 PROG = "python -m sim.run"
 
@@ -83,9 +83,9 @@ def _run(args) -> int:
         model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
-    cli.check_output_dir(out)
+    outputs.check_output_dir(out)
 
-    with cli.atomic_output_dir(out) as staging:
+    with outputs.staged_output_dir(out, PROG) as staging:
         (staging / "config.yaml").write_text(dump_config(config))
         results = []
         for name in names:

@@ -108,4 +108,6 @@ def test_passive_and_pid_differ_at_the_same_instant_after_the_bump(artifacts):
 
 def test_no_temporary_file_is_left(artifacts):
     folder, manifest, _ = artifacts
-    assert sorted(p.name for p in folder.iterdir()) == sorted([*manifest, "manifest.json"])
+    from sim.outputs import MARKER  # the project's manifest of what it wrote (sim.outputs)
+
+    assert sorted(p.name for p in folder.iterdir()) == sorted([*manifest, "manifest.json", MARKER])

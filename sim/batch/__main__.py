@@ -61,8 +61,8 @@ def _run(args) -> int:
     client = batch_exec.connect(args.scheduler) if args.scheduler else None
     try:
         out = args.out or pathlib.Path("runs") / "sweeps" / args.sweep.stem
-        batch_results.prepare(out, sweep, args.force)
-        done = batch_results.done_rows(out)
+        folder = batch_results.prepare(out, sweep, args.force)
+        done = batch_results.done_rows(folder)
         finished = set() if done is None else set(done["run_id"])
         plan = sweep_module.chunks(sweep.runs, args.chunk_size, _SINGLE_CHUNK)
         # A chunk keeps its composition on a resume, so its results are those of an uninterrupted run.
@@ -78,7 +78,7 @@ def _run(args) -> int:
                    smoothing=0.1)
 
         def on_chunk(chunk, rows) -> None:
-            batch_results.write_chunk(out, sweep_module.chunk_id(chunk), rows)
+            batch_results.write_chunk(folder, sweep_module.chunk_id(chunk), rows)
             bar.update(len(chunk))
 
         try:
@@ -88,7 +88,7 @@ def _run(args) -> int:
                 batch_exec.run_local(todo, workers, on_chunk)
         except KeyboardInterrupt:
             bar.close()
-            on_disk = batch_results.done_rows(out)
+            on_disk = batch_results.done_rows(folder)
             remaining = len(sweep.runs) - (0 if on_disk is None else len(on_disk))
             print(f"{PROG}: interrupted; the finished runs are in {out}/chunks, {remaining} are missing: "
                   "run the same command again to compute only those", file=sys.stderr)
@@ -99,9 +99,9 @@ def _run(args) -> int:
         if client is not None:
             client.close()
 
-    table = batch_results.finish(out, sweep)
-    text = batch_results.write_summary(out, table)
-    written = [] if args.no_plots else batch_results.plots(out, table, sweep.swept_parameters)
+    table = batch_results.finish(folder, sweep)
+    text = batch_results.write_summary(folder, table)
+    written = [] if args.no_plots else batch_results.plots(folder, table, sweep.swept_parameters)
     failed = int((table["status"] != "ok").sum())
     ran = sum(len(c) for c in todo)
     rate = f", {ran / elapsed:.1f} runs/s" if ran and elapsed > 0 else ""

@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 from sim.errors import UserError
 from sim.analysis.metrics import METRICS
-from sim.batch.sweep import Run
+from sim.batch.sweep import Run, code_version
 
 _CONNECT_TIMEOUT_S = 5.0
 
@@ -28,7 +28,8 @@ def result_row(run: Run, result) -> dict:
     for name in METRICS:
         value = result.metrics.get(name) if result.ok else None
         row[name] = math.nan if value is None else float(value)  # settling NaN + ok: not settled
-    row.update(status=result.status, message=result.message, wall_time_s=float(result.wall_time_s))
+    row.update(status=result.status, message=result.message, wall_time_s=float(result.wall_time_s),
+               code_version=code_version())  # of the code that computed it (a cluster's worker's)
     return row
 
 

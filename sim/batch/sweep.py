@@ -31,6 +31,7 @@ everything that decides its result.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -120,10 +121,44 @@ def _digest(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+# The code that decides a run's result: the models, the simulation (suite, roads, metrics, the
+# batched loop, the config's rules) and the controllers. Entry points, rendering and the
+# documentation are left out: changing them changes no result.
+_CODE_PACKAGES = ("models", "controllers", "sim.suite", "sim.roads", "sim.analysis", "sim.batch")
+_CODE_MODULES = ("sim.config",)
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """``<package version>+<sha256 of the code that decides results, 12 hex digits>``, found
+    through the installed packages (so a checkout and an installed wheel agree when their code
+    does)."""
+    import importlib.metadata
+    import importlib.util
+
+    try:
+        version = importlib.metadata.version("quarter-bus")
+    except importlib.metadata.PackageNotFoundError:
+        version = "unknown"
+    files = []
+    for package in _CODE_PACKAGES:
+        for location in importlib.util.find_spec(package).submodule_search_locations or ():
+            root = pathlib.Path(location)
+            files += [(f"{package}/{p.relative_to(root).as_posix()}", p) for p in root.rglob("*")
+                      if p.suffix in (".py", ".xml") and "__pycache__" not in p.parts]
+    for module in _CODE_MODULES:
+        files.append((module, pathlib.Path(importlib.util.find_spec(module).origin)))
+    digest = hashlib.sha256()
+    for name, path in sorted(files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    return f"{version}+{digest.hexdigest()[:12]}"
+
+
 def _decisive(config: Config) -> dict[str, Any]:
     """The parts of a config that decide one run's result (not the other roads and controllers),
     with the contents of the files it names (a weights file, a CSV road): replacing such a file
-    makes new runs, not a resume."""
+    makes new runs, not a resume; and the code's version (``code_version``): changing the
+    simulator or a controller makes new runs too."""
     data = config.to_dict()
     run = data["run"]
     road, controller = data["roads"][run["road"]], data["controllers"].get(run["controller"])
@@ -134,7 +169,8 @@ def _decisive(config: Config) -> dict[str, Any]:
             if isinstance(value, str):
                 files[f"{key}.{name}"] = _file_digest(value)
     return {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
-            "sensors": data["sensors"], "road": road, "controller": controller, "files": files}
+            "sensors": data["sensors"], "road": road, "controller": controller, "files": files,
+            "code": code_version()}
 
 
 def _file_digest(path: str) -> str:
