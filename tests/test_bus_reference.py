@@ -1,0 +1,190 @@
+"""The bus model against its independent linear equations: poles, and the two exact reductions.
+
+(a) the MuJoCo model linearised at rest has the reference's state matrix and poles;
+(b) on the in-phase four-post rig the symmetric full bus moves in pure heave and every
+    corner is the quarter bus, trace for trace; (c) with the same road on the left and
+    the right track the full bus is the half bus.
+"""
+
+import types
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from models import bus
+from models import quarter_bus as qb
+from sim.analysis import appendix_a
+from sim.analysis import bus_reference as br
+from sim.analysis import bus_validation as bv
+from sim.roads.base import BumpRoad, StepRoad
+from sim.suite.physics import Physics
+
+TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
+KP, KD = 126143.0, 283452.0  # Section 4's PD gains, N/m and N s/m
+PERIOD_S = 0.001
+BUSES = ("half_bus", "full_bus")
+
+
+def moved(vehicle: str) -> bus.BusParameters:
+    """A loaded rear, a one-sided load (full bus) and a different station on every corner."""
+    params = bus.default_parameters(vehicle, TABLE_1)
+    corners = {c: bus.CornerParameters(m2=300.0 + 20 * i, k1=70000.0 + 9000 * i, c1=300.0 + 40 * i,
+                                       k2=450000.0 + 30000 * i, c2=14000.0 + 500 * i)
+               for i, c in enumerate(bus.CORNERS[vehicle])}
+    return replace(params, mass_kg=params.mass_kg * 1.3, cg_x_m=-0.8,
+                   cg_y_m=0.25 if vehicle == "full_bus" else 0.0, corners=corners)
+
+
+def pd(k, observation):
+    """Decoupled PD, the paper's gains, each corner on its own deflection."""
+    return -KP * observation["suspension_deflection"] - KD * observation["suspension_velocity"]
+
+
+def relative(actual, expected) -> float:
+    return float(np.max(np.abs(actual - expected)) / np.max(np.abs(expected)))
+
+
+# -- (a) poles -------------------------------------------------------------------------------
+@pytest.mark.parametrize("vehicle", BUSES)
+@pytest.mark.parametrize("make", [lambda v: bus.default_parameters(v, TABLE_1), moved], ids=["default", "moved"])
+def test_linearised_mujoco_poles_equal_the_reference(vehicle, make):
+    params = make(vehicle)
+    expected = br.poles(params)
+    simulated = bv.linearised_poles(params)
+    assert len(simulated) == len(expected) == 2 * (len(bus.body_dofs(vehicle)) + len(params.corners))
+    assert np.max(np.abs(simulated - expected) / np.abs(expected)) < 1e-6
+
+
+@pytest.mark.parametrize("vehicle", BUSES)
+def test_linearised_mujoco_state_matrix_is_the_reference_a(vehicle):
+    """Same coordinates in the same order (body, then the wheels in corner order): A itself agrees."""
+    params = moved(vehicle)
+    jacobian, names = bv.linearised_state_matrix(bus.compile_model(params, 0.001), vehicle)
+    a = br.state_matrices(params)[0]
+    assert names[:2] == ["body_heave", "body_pitch"]
+    assert np.max(np.abs(jacobian - a)) < 1e-8 * np.max(np.abs(a))
+
+
+def test_modes_are_named_heave_pitch_roll_and_four_wheel_hops():
+    found = br.modes(bus.default_parameters("full_bus", TABLE_1))
+    names = [m.name for m in found]
+    assert sorted(names[:3]) == ["heave", "pitch", "roll"]
+    assert len(set(names[3:])) == 4 and all(n.startswith("wheel hop") for n in names[3:])
+    assert all(0 < m.damping_ratio < 1 for m in found)
+
+
+def test_modes_of_a_moved_bus_stay_one_per_coordinate():
+    found = br.modes(moved("full_bus"))
+    assert len(found) == 7 and len({m.name for m in found}) == 7
+
+
+@pytest.mark.parametrize("vehicle", BUSES)
+def test_symmetric_bus_heave_and_in_phase_wheel_hop_are_the_quarter_bus(vehicle):
+    """M = n m1 on n Table 1 stations: the heave and in-phase wheel-hop poles are Appendix A's."""
+    found = {m.name: m.pole for m in br.modes(bus.default_parameters(vehicle, TABLE_1))}
+    quarter = appendix_a.open_loop_poles(TABLE_1)
+    quarter = quarter[quarter.imag > 0]
+    assert np.min(np.abs(quarter - found["heave"])) < 1e-9 * abs(found["heave"])
+    assert np.min(np.abs(quarter - found["wheel hop, in phase"])) < 1e-9 * abs(found["wheel hop, in phase"])
+
+
+def test_reference_on_the_rig_is_appendix_a():
+    """The two references agree with each other: the full bus on the rig is Appendix A per corner."""
+    params = bus.default_parameters("full_bus", TABLE_1)
+    road = StepRoad(step_height_m=0.1, rise_time_s=0.02)
+    steps = 1500
+    quarter = appendix_a.simulate(TABLE_1, road, PERIOD_S, steps)
+    four = br.simulate(params, br.corner_roads(bus.CORNERS["full_bus"], road.at), np.zeros((steps, 4)), PERIOD_S)
+    for c in bus.CORNERS["full_bus"]:
+        assert relative(four[f"Y1_{c}"], quarter["Y1"]) < 1e-9
+        assert relative(four[f"Y2_{c}"], quarter["Y2"]) < 1e-9
+
+
+# -- (b) the in-phase four-post rig ---------------------------------------------------------
+def quarter_run(road, steps, force_law):
+    """The quarter bus through its own Physics, F from ``force_law`` on its own deflection."""
+    physics = Physics.from_mujoco_model(qb.compile_model(TABLE_1, 0.001))
+    physics.set_road(road)
+    with physics.reset_context():
+        physics.data.qpos[:] = 0.0
+    physics.drive_road()
+    rows = {name: np.zeros(steps) for name in ("Y1", "Y1_dot", "Y2", "Y2_dot", "F")}
+    for k in range(steps):
+        observation = {"suspension_deflection": np.array([physics.suspension_deflection()]),
+                       "suspension_velocity": np.array([physics.suspension_velocity()])}
+        force = float(force_law(k, observation)[0])
+        for name, value in (("Y1", physics.body_displacement()), ("Y1_dot", physics.body_velocity()),
+                            ("Y2", physics.wheel_displacement()), ("Y2_dot", physics.wheel_velocity()),
+                            ("F", force)):
+            rows[name][k] = value
+        physics.set_active_force(force)
+        physics.step()
+    return rows
+
+
+class _Rig:
+    """The same quarter-bus road under every wheel at once."""
+
+    def __init__(self, road, corners):
+        self.road, self.n = road, corners
+
+    def at(self, t):
+        height, rate = self.road.at(t)
+        return np.full(self.n, height), np.full(self.n, rate)
+
+
+@pytest.mark.parametrize("road", [StepRoad(step_height_m=0.1, rise_time_s=0.02),
+                                  BumpRoad(bump_height_m=0.08, length_m=3.0, speed_m_s=10.0, start_m=2.0)],
+                         ids=["step", "bump"])
+@pytest.mark.parametrize("law", [None, pd], ids=["open_loop", "pd"])
+def test_four_post_rig_moves_the_symmetric_full_bus_in_pure_heave_as_the_quarter_bus(road, law):
+    params = bus.default_parameters("full_bus", TABLE_1)
+    steps = 2000
+    full = bv.run(bus.compile_model(params, 0.001), params, _Rig(road, 4), steps, PERIOD_S, law)
+    quarter = quarter_run(road, steps, law or (lambda k, o: np.zeros(1)))
+    assert np.max(np.abs(full["pitch"])) < 1e-15 and np.max(np.abs(full["roll"])) < 1e-15
+    for c in bus.CORNERS["full_bus"]:
+        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot"):
+            assert relative(full[f"{name}_{c}"], quarter[name]) < 1e-9, (c, name)
+        assert relative(full[f"Y1_{c}"] - full[f"Y2_{c}"], quarter["Y1"] - quarter["Y2"]) < 1e-9
+        if law is not None:
+            assert relative(full[f"F_{c}"], quarter["F"]) < 1e-9
+
+
+# -- (c) the same road on both tracks -------------------------------------------------------
+def _left_right_symmetric(params: bus.BusParameters) -> tuple[bus.BusParameters, bus.BusParameters]:
+    """A full bus with the same stations left and right, and its half bus (M/2, I/2)."""
+    front, rear = params.corners["fl"], params.corners["rl"]
+    full = replace(params, cg_y_m=0.0, corners={"fl": front, "fr": front, "rl": rear, "rr": rear})
+    half = bus.BusParameters(vehicle="half_bus", mass_kg=full.mass_kg / 2,
+                             pitch_inertia_kg_m2=full.pitch_inertia_kg_m2 / 2,
+                             roll_inertia_kg_m2=full.roll_inertia_kg_m2 / 2,
+                             yaw_inertia_kg_m2=full.yaw_inertia_kg_m2 / 2, wheelbase_m=full.wheelbase_m,
+                             track_m=full.track_m, cg_x_m=full.cg_x_m, cg_y_m=0.0,
+                             corners={"fl": front, "rl": rear})
+    return full, half
+
+
+@pytest.mark.parametrize("make", [lambda: bus.default_parameters("full_bus", TABLE_1), lambda: moved("full_bus")],
+                         ids=["default", "rear_loaded"])
+@pytest.mark.parametrize("law", [None, pd], ids=["open_loop", "pd"])
+def test_same_road_on_both_tracks_makes_the_full_bus_the_half_bus(make, law):
+    full_params, half_params = _left_right_symmetric(make())
+    speed = 10.0
+    profile = br.cosine_bump(0.08, 3.0, speed, 2.0)
+    delay = full_params.wheelbase_m / speed
+    steps = 2000
+    full = bv.run(bus.compile_model(full_params, 0.001), full_params,
+                  types.SimpleNamespace(at=br.corner_roads(bus.CORNERS["full_bus"], profile, rear_delay_s=delay)),
+                  steps, PERIOD_S, law)
+    half = bv.run(bus.compile_model(half_params, 0.001), half_params,
+                  types.SimpleNamespace(at=br.corner_roads(bus.CORNERS["half_bus"], profile, rear_delay_s=delay)),
+                  steps, PERIOD_S, law)
+    assert np.max(np.abs(full["roll"])) < 1e-15
+    for name in ("Z", "Z_dot", "pitch", "pitch_dot"):
+        assert relative(full[name], half[name]) < 1e-9, name
+    for left, right in (("fl", "fr"), ("rl", "rr")):
+        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot"):
+            assert relative(full[f"{name}_{left}"], half[f"{name}_{left}"]) < 1e-9, (left, name)
+            assert relative(full[f"{name}_{right}"], half[f"{name}_{left}"]) < 1e-9, (right, name)
