@@ -1,0 +1,241 @@
+"""Bus episodes: decoupled controllers on a half- or full-bus task, through dm_control or a lean loop.
+
+``run_bus_episode`` steps the dm_control ``Environment`` of
+``sim.suite.bus_tasks.load``. ``run_fast_bus_episode`` builds the same
+environment, resets it the same way, and then does exactly what
+``Environment.step`` -> ``BusTask.before_step`` -> ``BusPhysics.step`` do, in
+the same order, on the raw MuJoCo arrays, through the same functions
+(``sim.suite.bus_tasks.actuate`` and ``observe``, ``BusLayout.drive_road``,
+``corner_observations``, ``body_observations`` and ``trace_row``), without the
+reward and the ``TimeStep`` of every step. A test checks that the two give the
+same trace bit for bit (tests/test_bus_suite.py); a change to the task's step
+must be mirrored here. ``sim.run --vehicle half_bus|full_bus`` runs the lean loop.
+
+    from sim.config import load_config
+    from sim.suite.bus_episode import run_fast_bus_episode
+
+    config = load_config(None, ["run.vehicle=full_bus"])
+    result = run_fast_bus_episode(config, "pid", "pothole", seed=0)
+    result.trace.Z, result.trace["Y1_fl"], result.metrics["peak_roll_rad"]
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from dm_control.rl.control import PhysicsError
+
+import controllers
+from controllers.decoupled import Decoupled, check_per_corner
+from models import bus as mb
+from sim.analysis import bus_metrics
+from sim.analysis import metrics as quarter_metrics
+from sim.config import Config
+from sim.errors import DivergenceError
+from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
+from sim.suite.bus_trace import BusTrace, columns
+from sim.suite.episode import ControllerError, EpisodeResult, build_controller
+
+
+@dataclass
+class BusEpisodeResult(EpisodeResult):
+    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` is a ``BusTrace``; metrics of ``bus_metrics``."""
+
+    vehicle: str = "full_bus"
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        return mb.CORNERS[self.vehicle]
+
+
+def check_bus_controller(name: str) -> None:
+    """Refuses (UserError, one line) a controller that is unknown or cannot run per corner."""
+    check_per_corner(name, controllers.controller_class(name))
+
+
+def build_bus_controller(config: Config, name: str, vehicle: str | None = None,
+                         vectorise: bool | None = None) -> Decoupled:
+    """Controller ``name`` of ``config`` at every corner of ``vehicle`` (``controllers.decoupled``).
+
+    Raises:
+        UserError: unknown controller, one that cannot run per corner, or a parameter not allowed.
+    """
+    vehicle = vehicle or config.run.vehicle
+    check_bus_controller(name)
+    return Decoupled(lambda: build_controller(config, name), mb.CORNERS[vehicle], vectorise, name)
+
+
+def _resolve(config: Config, controller, vehicle: str) -> Decoupled:
+    if controller is None or isinstance(controller, str):
+        return build_bus_controller(config, controller or config.run.controller, vehicle)
+    if not isinstance(controller, Decoupled):
+        raise TypeError(f"a bus runs a controllers.decoupled.Decoupled (or a name), got {type(controller).__name__}")
+    if controller.corners != mb.CORNERS[vehicle]:
+        raise ValueError(f"controller for corners {controller.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")
+    return controller
+
+
+def call_bus_controller(controller: Decoupled, observation) -> np.ndarray:
+    """Calls ``controller``; its own exception or a malformed force fails the episode (ControllerError)."""
+    try:
+        return controller(observation)
+    except Exception as error:
+        raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
+
+
+def _episode_setup(config: Config, controller, road, seed, vehicle):
+    vehicle = vehicle or config.run.vehicle
+    if vehicle not in mb.CORNERS:
+        raise ValueError(f"vehicle {vehicle!r} is not a bus; the quarter bus runs sim.suite.fast_episode")
+    road = road or config.run.road
+    seed = config.run.seed if seed is None else seed
+    controller = _resolve(config, controller, vehicle)
+    env = load(vehicle, road, {"config": config, "random": seed, "record": True})
+    return vehicle, road, controller, env
+
+
+def run_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
+                    seed: int | None = None, vehicle: str | None = None) -> BusEpisodeResult:
+    """Runs ``controller`` at every corner on bus task ``road`` through the dm_control Environment.
+
+    Args:
+        config: the resolved configuration.
+        controller: a ``Decoupled``, a registered name, or None for ``config.run.controller``.
+        road: a bus task name, or None for ``config.run.road``.
+        seed: episode seed, or None for ``config.run.seed``.
+        vehicle: half_bus or full_bus, or None for ``config.run.vehicle``.
+
+    Returns:
+        The result; a diverging run has status "failed" and is never given metrics.
+    """
+    vehicle, road, controller, env = _episode_setup(config, controller, road, seed, vehicle)
+    controller.reset()
+    status, message = "ok", ""
+    started = time.perf_counter()
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            timestep = env.reset()
+            while not timestep.last():
+                timestep = env.step(call_bus_controller(controller, timestep.observation))
+    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
+        status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
+    wall = time.perf_counter() - started
+    result = BusEpisodeResult(controller.name, road, env.task.recorder.trace(), status=status, message=message,
+                              wall_time_s=wall, vehicle=vehicle)
+    if result.ok:
+        attach_bus_metrics(result, config, env.task.road.height_m)
+    return result
+
+
+class _BusLoop:
+    """Raw-array views of one bus environment's physics, and the step of ``Environment.step``."""
+
+    def __init__(self, env, record: bool, steps: int):
+        physics = env.physics
+        self.layout = physics.layout
+        self.model = model = physics.model.ptr
+        self.data = data = physics.data.ptr
+        self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
+        task = env.task
+        self.corners, self.force_limit, self.realism, self.random = (task.corners, task.force_limit_n,
+                                                                     task.realism, task.random)
+        self.road = task.road
+        self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
+                                                                       data.sensordata)
+        self.timestep = model.opt.timestep
+        self.table = np.full((max(steps, 1), len(columns(self.corners))), np.nan) if record else None
+        self.rows = 0
+        self.warnings = data.warning
+        self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
+        self.warnings_before = sum(self._warning_counts.tolist())
+
+    def drive_road(self) -> None:
+        self.layout.drive_road(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl)
+
+    def observation(self):
+        """``BusTask.get_observation``: the same entries, in the same order."""
+        observation = self.layout.corner_observations(self.qvel, self.qacc, self.sensordata)
+        observation.update(self.layout.body_observations(self.qpos, self.qvel, self.qacc))
+        return observe(observation, self.realism, self.random)
+
+    def step(self, action) -> None:
+        """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
+        model, data = self.model, self.data
+        forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
+        self.ctrl[self.layout.force_actuator] = forces
+        # The roads are already on their profiles at this time (the last step ended with
+        # drive_road, as did the reset), and drive_road is idempotent: the task's and
+        # BusPhysics.step's calls at the same time and state are skipped, with the same result.
+        if self.table is not None:
+            mujoco.mj_forward(model, data)
+            self._check_warnings()
+            if self.rows == len(self.table):
+                self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
+            self.table[self.rows] = self.layout.trace_row(data.time, self.qpos, self.qvel, self.qacc, forces)
+            self.rows += 1
+        for substep in range(self.n_sub_steps):
+            if substep:
+                self.drive_road()
+            mujoco.mj_step(model, data)
+        self.drive_road()
+        mujoco.mj_forward(model, data)
+        self._check_warnings()
+
+    def _check_warnings(self) -> None:
+        """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
+        if sum(self._warning_counts.tolist()) > self.warnings_before:
+            names = [name for name, stat in zip(mujoco.mjtWarning.__members__, self.warnings) if stat.number]
+            raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
+
+    def trace(self) -> BusTrace:
+        return BusTrace(self.corners, self.table[: self.rows].copy())
+
+
+def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
+                         seed: int | None = None, vehicle: str | None = None, record: bool = True,
+                         road_profile=None) -> BusEpisodeResult:
+    """Runs one bus episode as ``run_bus_episode`` does, with the same result, faster.
+
+    Args:
+        config, controller, road, seed, vehicle: as ``run_bus_episode``.
+        record: keep the trace and compute the metrics; False runs the loop alone.
+        road_profile: a ``sim.roads.tracks.VehicleRoad`` that replaces the task's road.
+    """
+    vehicle, road, controller, env = _episode_setup(config, controller, road, seed, vehicle)
+    if road_profile is not None:
+        if tuple(road_profile.corners) != mb.CORNERS[vehicle]:
+            raise ValueError(f"road for corners {road_profile.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")
+        env.task.road = road_profile
+    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
+    controller.reset()
+    status, message = "ok", ""
+    started = time.perf_counter()
+    observation = env.reset().observation
+    loop = _BusLoop(env, record, steps)
+    try:
+        for _ in range(steps):
+            loop.step(call_bus_controller(controller, observation))
+            observation = loop.observation()
+    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
+        status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
+    wall = time.perf_counter() - started
+    trace = loop.trace() if record else BusTrace(mb.CORNERS[vehicle], np.zeros((0, len(columns(mb.CORNERS[vehicle])))))
+    result = BusEpisodeResult(controller.name, road, trace, status=status, message=message, wall_time_s=wall,
+                              vehicle=vehicle)
+    if result.ok and record:
+        attach_bus_metrics(result, config, env.task.road.height_m)
+    elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
+        result.status, result.message = "failed", "diverged: the state holds non-finite values"
+    return result
+
+
+def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float) -> None:
+    """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite."""
+    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle))
+    if not (quarter_metrics.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
+        result.status, result.message = "failed", "diverged: the trace holds non-finite values"
+    else:
+        result.metrics = values
