@@ -6,6 +6,11 @@ Writes into ``--out DIR`` (default ``runs/<controller>-<road>``):
 reproduces the run), and with ``--video`` / ``--still T`` an MP4 / PNG of it. With ``--ctrl all`` every registered controller runs on
 the same road, each into ``DIR/<controller>/``, and ``DIR/comparison.md``
 holds the table printed.
+
+``--vehicle half_bus`` or ``full_bus`` runs the bus (docs/bus.md): each
+controller decoupled, one per wheel station on its own sensors; the default
+folder is ``runs/<vehicle>-<controller>-<road>`` and the trace has a block of
+columns per corner and the body's heave, pitch (and roll).
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ PROG = "python -m sim.run"
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--ctrl", help="controller name, or 'all' (default: run.controller of the config)")
+    parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config; "
+                        "the bus's roads: step | bump | pothole | kerb | rig | csv)")
     parser.add_argument("--road", help="road task: step | bump | iso | sine | chirp | bumps | csv (default: run.road of the config)")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")
     parser.add_argument("--seed", type=int, metavar="N", help="episode seed")
@@ -46,6 +53,7 @@ def _overrides(args) -> list[str]:
     for flag, key, value in (
         ("--ctrl", "run.controller", args.ctrl),
         ("--road", "run.road", args.road),
+        ("--vehicle", "run.vehicle", args.vehicle),
         ("--duration", "simulation.duration_s", args.duration),
         ("--seed", "run.seed", args.seed),
         ("--weights", "controllers.nn.weights", args.weights),
@@ -76,6 +84,8 @@ def _run(args) -> int:
     config = load_config(args.config, _overrides(args))
     names = list(controllers.names()) if config.run.controller == "all" else [config.run.controller]
     check_controller_sections(config)
+    if config.run.vehicle != "quarter_bus":
+        return _run_bus(args, config)
     built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model
@@ -113,21 +123,72 @@ def _run(args) -> int:
     return 1 if failed else 0
 
 
+def _run_bus(args, config) -> int:
+    """The half or full bus: each controller decoupled, one per corner (controllers/decoupled.py)."""
+    import controllers
+    from controllers.decoupled import runs_per_corner
+    from sim.analysis.bus_metrics import comparison_table, metric_table, metric_units
+    from sim.config import dump_config
+    from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+    from sim.suite.bus_tasks import compile_bus, vehicle_road
+
+    vehicle, road = config.run.vehicle, config.run.road
+    names = ([n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))]
+             if config.run.controller == "all" else [config.run.controller])
+    # Bad input fails before any work: a controller that cannot run per corner, the road
+    # (a CSV with the wrong number of tracks), values MuJoCo refuses, the video options.
+    built = {name: build_bus_controller(config, name) for name in names}
+    vehicle_road(config, road, random=config.run.seed)
+    model = compile_bus(config)
+    if video_options.wants_rendering(args):
+        video_options.check_video_arguments(args, model, config.simulation.duration_s)
+    out = args.out or pathlib.Path("runs") / f"{vehicle}-{config.run.controller}-{road}"
+    outputs.check_output_dir(out)
+
+    corners = built[names[0]].corners
+    with outputs.staged_output_dir(out, PROG) as staging:
+        (staging / "config.yaml").write_text(dump_config(config))
+        results = []
+        for name in names:
+            # The lean loop: bit for bit the dm_control Environment's episode (tests/test_bus_suite.py).
+            result = run_fast_bus_episode(config, built[name])
+            folder = staging if len(names) == 1 else staging / name
+            folder.mkdir(exist_ok=True)
+            _write_result(folder, result, metric_units(corners), vehicle)
+            results.append(result)
+        video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
+                                          nested=len(names) > 1)
+        table = (comparison_table(results, corners, config.simulation.duration_s) if len(results) > 1
+                 else metric_table(results[0], corners, config.simulation.duration_s))
+        if len(names) > 1:
+            (staging / "comparison.md").write_text(table + "\n")
+
+    print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, decoupled control, force limit "
+          f"{_limit_text(config.actuator.force_limit_n)} per corner, config {config.source}")
+    print(table)
+    print(f"wrote {out}/")
+    failed = [r for r in results if not r.ok]
+    for result in failed:
+        print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def _limit_text(limit) -> str:
     return "none" if limit is None else f"{limit:g} N"
 
 
-def _write_result(folder: pathlib.Path, result) -> None:
+def _write_result(folder: pathlib.Path, result, units: dict | None = None, vehicle: str | None = None) -> None:
     from sim.analysis.metrics import METRICS
 
     (folder / "trace.csv").write_text(result.trace.to_csv())
     document = {
         "controller": result.controller,
+        **({"vehicle": vehicle} if vehicle else {}),
         "road": result.road,
         "status": result.status,
         "message": result.message,
         "metrics": result.metrics,
-        "units": {name: unit for name, (unit, _) in METRICS.items()},
+        "units": units or {name: unit for name, (unit, _) in METRICS.items()},
         "rows": len(result.trace),
         "wall_time_s": result.wall_time_s,
     }
