@@ -151,3 +151,17 @@ controllers:             # parameters of each registered controller
     init_seed: 0
     init_scale: 0.1
     learn_online: true   # Fig. 3: the network keeps learning during control
+
+rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
+  control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)
+  history: 1             # frames of the observation the policy sees (oldest first)
+  reward:                # r = -(comfort (Y1''/a)^2 + travel ((Y1-Y2)/s)^2 + tyre ((Y2-W)/t)^2 + force (F/Fr)^2) per step
+    comfort: 1.0         # weights (>= 0); the references are controllers.lqr's: the RL policy and LQR share a cost
+    travel: 1.0
+    tyre: 1.0
+    force: 1.0
+    acc_ref_m_s2: 1.0
+    travel_ref_m: 0.05
+    tyre_ref_m: 0.005
+    force_ref_n: 5000.0
+    divergence_penalty: 1000.0  # the reward of the step that diverges (the episode then ends)

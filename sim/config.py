@@ -284,6 +284,32 @@ class BusConfig:
 
 
 @dataclass(frozen=True)
+class RewardConfig:
+    """Weights and references of the Gymnasium environments' reward (``sim.envs``, docs/rl.md):
+    r = -(comfort (Y1''/acc_ref)^2 + travel ((Y1-Y2)/travel_ref)^2 + tyre ((Y2-W)/tyre_ref)^2
+    + force (F/force_ref)^2) per step; a diverged episode ends with -divergence_penalty."""
+
+    comfort: float = _check(_non_negative)
+    travel: float = _check(_non_negative)
+    tyre: float = _check(_non_negative)
+    force: float = _check(_non_negative)
+    acc_ref_m_s2: float = _check(_positive)
+    travel_ref_m: float = _check(_positive)
+    tyre_ref_m: float = _check(_positive)
+    force_ref_n: float = _check(_positive)
+    divergence_penalty: float = _check(_non_negative)
+
+
+@dataclass(frozen=True)
+class RlConfig:
+    """The Gymnasium environments (``sim.envs``): the policy's period, its frames of history, the reward."""
+
+    control_period_s: float = _check(_positive)
+    history: int = _check(lambda v: None if 1 <= v <= 100 else "must be in 1..100")
+    reward: RewardConfig
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole resolved configuration of a run.
 
@@ -299,6 +325,7 @@ class Config:
     sensors: SensorsConfig
     roads: RoadsConfig
     controllers: Mapping[str, Mapping[str, Any]]
+    rl: RlConfig
     bus: BusConfig
     source: str = field(default="<defaults>", compare=False)
     overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set options applied

@@ -1,0 +1,61 @@
+"""Gymnasium environments of the quarter bus; importing this module registers them.
+
+    import gymnasium as gym
+    import sim.envs  # noqa: F401  (or gym.make("sim.envs:quarter_bus/Step-v0"))
+
+    env = gym.make("quarter_bus/Step-v0")                      # sim.envs.quarter.QuarterBusEnv
+    envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedQuarterBusEnv:
+                        vectorization_mode="vector_entry_point")  # 256 buses in one MjModel
+
+One id per road task of ``sim.suite.tasks`` (Step, Bump, Iso, Sine, Chirp, Bumps, Csv)
+and ``quarter_bus/Random-v0``, the training roads (steps, bumps and ISO B-D roads
+drawn per episode: ``sim.envs.setup.random_road``).
+
+* Observation: Box float32 of shape (6 x history,): the task's sensors in
+  ``sim.suite.tasks.OBSERVATIONS`` order, SI units -- suspension deflection Y1 - Y2 (m),
+  its rate (m/s), body acceleration Y1'' (m/s^2), body velocity Y1' (m/s), wheel
+  acceleration Y2'' (m/s^2), wheel velocity Y2' (m/s); ``history`` frames, oldest first.
+* Action: Box [-1, 1] of shape (1,): the force as a fraction of ``actuator.force_limit_n``
+  (clipped to the box), held over the policy's period ``rl.control_period_s`` (10 ms).
+* Reward per step: ``-(comfort (Y1''/a)^2 + travel ((Y1-Y2)/s)^2 + tyre ((Y2-W)/t)^2 +
+  force (F/Fr)^2)`` at the step's end, weights and references from ``rl.reward`` (or the
+  ``reward_weights`` option); each weighted term is in ``info`` (``reward_comfort`` ...).
+* Termination: divergence (a MuJoCo warning, or a state beyond 1e6), with reward
+  ``-rl.reward.divergence_penalty``; truncation at ``episode_s`` (default ``simulation.duration_s``).
+
+Options (keyword arguments of ``gym.make`` / ``gym.make_vec``): ``sim.envs.setup.Setup``.
+docs/rl.md has the whole description.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from sim.envs.setup import TASK_NAMES
+
+NAMESPACE = "quarter_bus"
+ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in TASK_NAMES}
+
+
+def register_all() -> None:
+    """Registers every id of ``ENV_IDS`` (idempotent)."""
+    for task, env_id in ENV_IDS.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(id=env_id, entry_point="sim.envs.quarter:QuarterBusEnv",
+                     vector_entry_point="sim.envs.vector:BatchedQuarterBusEnv",
+                     kwargs={"task": task}, disable_env_checker=False)
+
+
+def make(env_id: str, **options):
+    """``gym.make`` with an unknown id as one clear error (``sim.errors.UserError``) listing the ids."""
+    from sim.errors import UserError
+
+    if env_id not in ENV_IDS.values():
+        raise UserError(f"unknown environment id {env_id!r}; choose one of: {', '.join(ENV_IDS.values())}")
+    return gym.make(env_id, **options)
+
+
+register_all()
+
+__all__ = ["ENV_IDS", "NAMESPACE", "make", "register_all"]

@@ -1,0 +1,295 @@
+"""What the single and the batched Gymnasium environments share: options, roads, plants, reward.
+
+``Setup`` resolves an environment's options once (config, task, period, episode
+length, history, reward weights, randomisation) so that ``QuarterBusEnv`` (one
+bus, through ``sim.suite.fast_episode``'s lean loop) and ``BatchedQuarterBusEnv``
+(N buses in one MjModel, ``sim.batch.physics``) draw the same road and plant from
+the same seed and compute the same observation and reward. docs/rl.md has the
+spaces, units and the reward.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import pathlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from models import quarter_bus as qb
+from sim.config import Config, PlantConfig, RewardConfig, load_config
+from sim.errors import ConfigError, UserError
+from sim.roads.base import BumpRoad, Road, StepRoad
+from sim.suite.tasks import OBSERVATIONS, ROADS
+
+# The tasks with an environment id: the suite's roads and "random" (training: module text of
+# ``random_road``). Gymnasium ids are quarter_bus/<Name>-v0 (``sim.envs.ENV_IDS``).
+TASK_NAMES = (*ROADS, "random")
+REWARD_TERMS = ("comfort", "travel", "tyre", "force")
+PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
+_SPEC_KINDS = ("uniform", "normal", "values")
+# A state beyond this (m, m/s) is a divergence: the episode terminates (as sim.batch's bound).
+DIVERGED_LIMIT = 1e6
+# Fixed scales of the observations (SI units) for a policy network: value / scale is O(1) on
+# the roads of ``random_road``. Stored with a policy's weights (controllers/rl.py).
+OBSERVATION_SCALES = dict(suspension_deflection=0.05, suspension_velocity=0.5, body_acceleration=5.0,
+                          body_velocity=0.5, wheel_acceleration=50.0, wheel_velocity=1.0)
+_OPTION_NAMES = ("task", "config", "overrides", "episode_s", "control_period_s", "history", "reward_weights",
+                 "randomise", "plant")
+
+
+def _finite_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def reward_config(base: RewardConfig, weights: Mapping[str, Any] | None) -> RewardConfig:
+    """``base`` with ``weights`` (a mapping of REWARD_TERMS and reference keys) laid over it.
+
+    Raises:
+        ConfigError: an unknown key, a value that is not a finite number, a negative weight or
+            a reference that is not > 0 (one line naming the key and the value).
+    """
+    if weights is None:
+        return base
+    if not isinstance(weights, Mapping):
+        raise ConfigError(f"reward_weights: {weights!r} must be a mapping of term -> weight, e.g. {{'force': 0.1}}")
+    allowed = [f.name for f in dataclasses.fields(RewardConfig)]
+    values = {}
+    for key, value in weights.items():
+        if key not in allowed:
+            raise ConfigError(f"reward_weights.{key}: unknown key; allowed: {', '.join(allowed)}")
+        if not _finite_number(value):
+            raise ConfigError(f"reward_weights.{key}: {value!r} must be a finite number")
+        if key.endswith(("_ref_m_s2", "_ref_m", "_ref_n")) and not value > 0:
+            raise ConfigError(f"reward_weights.{key}: {value!r} must be > 0")
+        if not value >= 0:
+            raise ConfigError(f"reward_weights.{key}: {value!r} must be >= 0 (a weight rewards nothing "
+                              "by being negative)")
+        values[key] = float(value)
+    return dataclasses.replace(base, **values)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParameterSpec:
+    """How one plant parameter is drawn: ``kind`` uniform [a, b], normal (mean, std) or one of ``values``;
+    relative: parameter = base x (1 + draw), else the draw itself."""
+
+    name: str
+    kind: str
+    args: tuple[float, ...]
+    relative: bool = True
+
+    def draw(self, base: float, random: np.random.RandomState) -> float:
+        if self.kind == "uniform":
+            value = random.uniform(*self.args)
+        elif self.kind == "normal":
+            value = random.normal(*self.args)
+        else:
+            value = self.args[random.randint(len(self.args))]
+        return base * (1.0 + value) if self.relative else float(value)
+
+
+def parse_randomise(spec: Mapping[str, Any] | None, where: str = "randomise") -> tuple[ParameterSpec, ...]:
+    """Reads a domain-randomisation spec in the words of a sweep file's plant group (docs/batch.md)::
+
+        {"m1": {"uniform": [-0.2, 0.4]}, "c1": {"normal": [0.0, 0.1]}, "k2": {"values": [4e5, 6e5], "relative": False}}
+
+    Relative by default: m1 = base m1 x (1 + draw). Every episode draws every parameter, in
+    PLANT_PARAMETERS order, from the episode's random state after its road.
+
+    Raises:
+        ConfigError: an unknown parameter or kind, a malformed range (one line naming the key).
+    """
+    if spec is None:
+        return ()
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"{where}: {spec!r} must be a mapping of plant parameter -> {{uniform: [a, b]}}")
+    out = []
+    for name in spec:
+        if name not in PLANT_PARAMETERS:
+            raise ConfigError(f"{where}.{name}: unknown plant parameter; allowed: {', '.join(PLANT_PARAMETERS)}")
+    for name in PLANT_PARAMETERS:
+        if name not in spec:
+            continue
+        entry, key = spec[name], f"{where}.{name}"
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{key}: {entry!r} must be a mapping, e.g. {{uniform: [-0.2, 0.2]}}")
+        unknown = [k for k in entry if k not in (*_SPEC_KINDS, "relative")]
+        kinds = [k for k in entry if k in _SPEC_KINDS]
+        if unknown or len(kinds) != 1:
+            raise ConfigError(f"{key}: {dict(entry)!r} must hold exactly one of {', '.join(_SPEC_KINDS)} "
+                              "(and optionally relative: true|false)")
+        kind, relative = kinds[0], entry.get("relative", True)
+        if not isinstance(relative, bool):
+            raise ConfigError(f"{key}.relative: {relative!r} must be true or false")
+        args = entry[kind]
+        if (not isinstance(args, Sequence) or isinstance(args, str)
+                or not all(_finite_number(a) for a in args) or not args):
+            raise ConfigError(f"{key}.{kind}: {args!r} must be a list of finite numbers")
+        args = tuple(float(a) for a in args)
+        if kind == "uniform" and not (len(args) == 2 and args[0] <= args[1]):
+            raise ConfigError(f"{key}.uniform: {list(args)!r} must be [low, high] with low <= high")
+        if kind == "normal" and not (len(args) == 2 and args[1] >= 0):
+            raise ConfigError(f"{key}.normal: {list(args)!r} must be [mean, std] with std >= 0")
+        lowest = {"uniform": args[0], "values": min(args), "normal": -math.inf}[kind]
+        if relative and kind != "normal" and lowest <= -1:
+            raise ConfigError(f"{key}.{kind}: {list(args)!r} would make {name} <= 0 (relative: base x (1 + value))")
+        if not relative and kind != "normal" and lowest <= 0:
+            raise ConfigError(f"{key}.{kind}: {list(args)!r} must be > 0 (absolute values)")
+        out.append(ParameterSpec(name, kind, args, relative))
+    return tuple(out)
+
+
+# Training roads: each episode draws its kind first, then its parameters, from the episode's random state.
+RANDOM_ROAD_KINDS = ("step", "bump", "iso")
+_ISO_CLASSES = ("B", "C", "D")
+
+
+def random_road(random: np.random.RandomState, config: Config, episode_s: float) -> Road:
+    """One training road (task ``random``), drawn in this order from ``random``:
+
+    * the kind, uniform among step, bump and ISO;
+    * a step: height uniform in +/-[0.02, 0.12] m, rise time [0.01, 0.05] s, start [0, 1] s;
+    * a (1 - cos) bump or pothole: height +/-[0.02, 0.12] m, length [1, 5] m, speed [5, 20] m/s,
+      start [0, 10] m;
+    * an ISO 8608 road of class B, C or D (equally likely) at a speed uniform in [5, 25] m/s, the
+      other keys of ``roads.iso``, long enough for the episode (at least 100 m).
+    """
+    from sim.roads.iso8608 import iso_road
+
+    kind = RANDOM_ROAD_KINDS[random.randint(len(RANDOM_ROAD_KINDS))]
+    if kind in ("step", "bump"):
+        sign = 1.0 if random.uniform() < 0.5 else -1.0
+        height = sign * random.uniform(0.02, 0.12)
+        if kind == "step":
+            return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 1.0))
+        return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 10.0))
+    road_class = _ISO_CLASSES[random.randint(len(_ISO_CLASSES))]
+    speed = random.uniform(5.0, 25.0)
+    iso = config.roads.iso
+    length = max(100.0, 1.0 / iso.n_min_cycles_m, math.ceil(speed * episode_s + 10.0))
+    return iso_road(road_class, speed, random, length, iso.waviness, (iso.n_min_cycles_m, iso.n_max_cycles_m),
+                    iso.fade_in_m)
+
+
+class Setup:
+    """The resolved options of an environment (see ``sim.envs`` for what each means).
+
+    Raises:
+        UserError / ConfigError: an unknown task or option, or a value that is not allowed
+            (one line naming it).
+    """
+
+    def __init__(self, task: str = "step", config: Config | str | pathlib.Path | None = None,
+                 overrides: Sequence[str] = (), episode_s: float | None = None,
+                 control_period_s: float | None = None, history: int | None = None,
+                 reward_weights: Mapping[str, Any] | None = None, randomise: Mapping[str, Any] | None = None,
+                 plant: Mapping[str, float] | None = None):
+        if task not in TASK_NAMES:
+            raise UserError(f"unknown task {task!r}; choose one of: {', '.join(TASK_NAMES)}")
+        if isinstance(config, Config):
+            if overrides:
+                raise UserError("overrides: give --set strings with a config path, not with a Config object")
+        else:
+            config = load_config(config, list(overrides))
+        self.task = task
+        rl = config.rl
+        simulation = config.simulation
+        period = rl.control_period_s if control_period_s is None else control_period_s
+        if not (_finite_number(period) and period > 0):
+            raise UserError(f"control_period_s: {period!r} must be a finite number > 0")
+        substeps = period / simulation.timestep_s
+        if round(substeps) < 1 or abs(substeps - round(substeps)) > 1e-9 * substeps:
+            raise ConfigError(f"control_period_s: {period!r} s must be a whole multiple of "
+                              f"simulation.timestep_s ({simulation.timestep_s!r} s)")
+        if episode_s is None:
+            episode_s = simulation.duration_s
+        if not (_finite_number(episode_s) and episode_s > 0):
+            raise UserError(f"episode_s: {episode_s!r} must be a finite number > 0")
+        steps = episode_s / period
+        if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+            raise UserError(f"episode_s: {episode_s!r} s must be a whole multiple of the policy's period ({period!r} s)")
+        history = rl.history if history is None else history
+        if isinstance(history, bool) or not isinstance(history, int) or not 1 <= history <= 100:
+            raise UserError(f"history: {history!r} must be an integer in 1..100")
+        if config.actuator.force_limit_n is None:
+            raise ConfigError(f"{config.source}: actuator.force_limit_n: null (unlimited); the environments scale "
+                              "the action in [-1, 1] to the force limit, so they need one (e.g. 20000)")
+        base_plant = config.plant
+        if plant is not None:
+            if not isinstance(plant, Mapping):
+                raise UserError(f"plant: {plant!r} must be a mapping of {', '.join(PLANT_PARAMETERS)} -> value")
+            for key, value in plant.items():
+                if key not in PLANT_PARAMETERS:
+                    raise UserError(f"plant.{key}: unknown plant parameter; allowed: {', '.join(PLANT_PARAMETERS)}")
+                if not (_finite_number(value) and value > 0):
+                    raise UserError(f"plant.{key}: {value!r} must be a finite number > 0")
+            base_plant = dataclasses.replace(base_plant, **{k: float(v) for k, v in plant.items()})
+        self.reward = reward_config(rl.reward, reward_weights)
+        self.randomise = parse_randomise(randomise)
+        self.period_s = float(period)
+        self.substeps = int(round(substeps))
+        self.episode_s = float(episode_s)
+        self.steps = int(round(steps))
+        self.history = history
+        self.force_scale_n = float(config.actuator.force_limit_n)
+        self.base_plant = base_plant
+        # The episode's own config: the policy's period is the suite's control period (the lean
+        # loop holds the force over its substeps), and the episode length.
+        self.config = config.replace(
+            plant=base_plant,
+            simulation=dataclasses.replace(simulation, control_period_s=self.period_s, duration_s=self.episode_s))
+        if task == "iso":  # the generated road must be long enough for the episode (its own error)
+            ROADS["iso"](self.config, np.random.RandomState(0))
+
+    # -- one episode's draws ---------------------------------------------------------------
+    def draw(self, random: np.random.RandomState) -> tuple[Road, PlantConfig]:
+        """The episode's road, then its plant, from ``random`` (``sim.run``'s road for the same seed)."""
+        if self.task == "random":
+            road = random_road(random, self.config, self.episode_s)
+        else:
+            road = ROADS[self.task](self.config, random)
+        plant = self.base_plant
+        if self.randomise:
+            plant = dataclasses.replace(plant, **{p.name: p.draw(getattr(plant, p.name), random)
+                                                  for p in self.randomise})
+        return road, plant
+
+    # -- spaces ------------------------------------------------------------------------------
+    @property
+    def observation_size(self) -> int:
+        return len(OBSERVATIONS) * self.history
+
+    def reward_terms(self, body_acc, deflection, tyre_deflection, force):
+        """Each weighted term (<= 0) of the reward, for scalars or arrays of the step's end."""
+        r = self.reward
+        return {
+            "comfort": -r.comfort * (body_acc / r.acc_ref_m_s2) ** 2,
+            "travel": -r.travel * (deflection / r.travel_ref_m) ** 2,
+            "tyre": -r.tyre * (tyre_deflection / r.tyre_ref_m) ** 2,
+            "force": -r.force * (force / r.force_ref_n) ** 2,
+        }
+
+
+def write_plant(model, prefix: str, plant, gravity_m_s2: float) -> None:
+    """Writes ``plant`` into the copy ``prefix`` of a compiled model as ``models.quarter_bus.build_spec``
+    sets it (``sim.batch.physics.set_plants`` for one copy); the caller runs ``mj_setConst``."""
+    model.body(prefix + "bus_body").mass[0] = plant.m1
+    model.body(prefix + "wheel").mass[0] = plant.m2
+    suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
+    for name, stiffness, damping, preload in ((qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
+                                              (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload)):
+        tendon = model.tendon(prefix + name).id
+        model.tendon_stiffness[tendon] = stiffness
+        model.tendon_damping[tendon] = damping
+        model.tendon_lengthspring[tendon] = (preload, preload)
+
+
+def check_options(kwargs: Mapping[str, Any]) -> None:
+    """Unknown keyword options are one clear error (Gymnasium would raise a bare TypeError)."""
+    for key in kwargs:
+        if key not in _OPTION_NAMES:
+            raise UserError(f"unknown environment option {key!r}; allowed: {', '.join(_OPTION_NAMES)}")

@@ -1,0 +1,308 @@
+"""``BatchedQuarterBusEnv``: N quarter buses in one MjModel as a ``gymnasium.vector.VectorEnv``.
+
+The copies are ``sim.batch.physics``'s (``build_batched_spec``: N attached copies
+of models/quarter_bus.xml, no contacts, no constraints, sensors off while
+stepping) and are stepped by one ``mj_step``; the road plates are driven over all
+copies by ``sim.suite.physics.drive_road_plates``, the function the single bus and
+the lean loop call. Each copy has its own episode: its road, its plant (domain
+randomisation writes m1 ... c2 into that copy of the compiled model), its start
+time and step count, so that copies end and restart independently (autoreset).
+
+Copy i, reset with seed s + i (``reset(seed=s)``) and then autoreset from its own
+``np_random``, is ``QuarterBusEnv`` reset with seed s + i and reset without a seed
+after each episode: the same draws of road and plant, the same physics to rounding
+(tests/test_envs.py). Two things differ from the single environment, both exact in
+the mathematics: each copy's road is tabulated at the physics time steps when its
+episode starts (one gather per drive instead of N Python calls), and the two
+accelerations of the observation are computed from the state, the force and the
+copy's constants (the single bus reads them from its accelerometers after a
+forward pass; they agree to about 1e-12).
+
+A MuJoCo warning belongs to the whole model: every copy then terminates as
+diverged (never seen with a bounded actuator).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from models import quarter_bus as qb
+from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec
+from sim.envs.quarter import INFO_KEYS, action_space, check_action, observation_space
+from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
+from sim.errors import ConfigError, UserError
+from sim.suite.realism import Realism
+from sim.suite.tasks import OBSERVATIONS
+
+_MAX_COPIES = 65536
+
+
+class _RoadBank:
+    """Every copy's road tabulated at its episode's physics time steps: ``at(t)`` gives all copies'
+    (W, W') at model time t, each at its own episode time t - t0."""
+
+    def __init__(self, n: int, columns: int, timestep_s: float):
+        self.heights = np.zeros((n, columns))
+        self.rates = np.zeros((n, columns))
+        self.t0 = np.zeros(n)
+        self.rows = np.arange(n)
+        self.h = timestep_s
+        self.grid = np.arange(columns) * timestep_s
+        self.last = columns - 1
+
+    def set(self, i: int, road, t0: float) -> None:
+        self.heights[i] = road.height(self.grid)
+        self.rates[i] = road.rate(self.grid)
+        self.t0[i] = t0
+
+    def at(self, t: float):
+        k = np.rint((t - self.t0) / self.h).astype(np.intp)
+        np.clip(k, 0, self.last, out=k)
+        return self.heights[self.rows, k], self.rates[self.rows, k]
+
+
+class BatchedQuarterBusEnv(VectorEnv):
+    """``num_envs`` quarter buses stepped together (module text); options as ``QuarterBusEnv``.
+
+    Args:
+        num_envs: the number of copies N (>= 1).
+        task, **options: as ``sim.envs.quarter.QuarterBusEnv`` (``randomise`` draws each copy's
+            plant per episode; the config must ask for an ideal actuator and perfect sensors).
+        autoreset_mode: Gymnasium's NEXT_STEP (the default), SAME_STEP or DISABLED.
+        max_episode_steps: ignored (``gymnasium.make_vec`` passes the spec's; the episode length
+            is ``episode_s``).
+    """
+
+    def __init__(self, num_envs: int = 1, task: str = "step", render_mode: str | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, max_episode_steps=None,
+                 **options):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs <= _MAX_COPIES:
+            raise UserError(f"num_envs: {num_envs!r} must be an integer in 1..{_MAX_COPIES}")
+        if render_mode is not None:
+            raise UserError(f"render_mode {render_mode!r}: these environments do not render")
+        try:
+            autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise UserError(f"autoreset_mode {autoreset_mode!r}: choose one of "
+                            f"{', '.join(m.value for m in AutoresetMode)}") from None
+        check_options(options)
+        self.setup = setup = Setup(task, **options)
+        if Realism.from_config(setup.config) is not None:
+            raise ConfigError(f"{setup.config.source}: the batched environment runs an ideal actuator and perfect "
+                              "sensors (actuator.bandwidth_hz, rate_limit_n_s null, sensors.* 0); "
+                              "use vectorization_mode='sync' for sim.suite.realism")
+        n = self.num_envs = num_envs
+        self.single_observation_space = observation_space(setup)
+        self.single_action_space = action_space()
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.metadata = {"autoreset_mode": autoreset_mode}
+        self.render_mode = None
+        self.autoreset_mode = autoreset_mode
+
+        simulation = setup.config.simulation
+        self.gravity_m_s2 = qb.STANDARD_GRAVITY_M_S2
+        self.model = model = build_batched_spec([setup.base_plant] * n, simulation.timestep_s,
+                                                simulation.integrator, self.gravity_m_s2).compile()
+        self._scratch = mujoco.MjData(model)
+        self._bank = _RoadBank(n, setup.steps * setup.substeps + 2, simulation.timestep_s)
+        self.batch = batch = BatchedBuses(model, self._bank)
+        self.data = batch.data
+        self._dofs = np.arange(model.nv)
+        self._body = self._dofs[batch.body_dof]
+        self._wheel = self._dofs[batch.wheel_dof]
+        self._road = self._dofs[batch.road_dof]
+        self._force_ids = np.arange(model.nu)[batch.force_actuator]
+        self.wheel_mass = np.array([model.body(COPY_PREFIX.format(i) + "wheel").mass[0] for i in range(n)])
+        self.plants = [setup.base_plant] * n
+        self._np_randoms: list[np.random.Generator | None] = [None] * n
+        self._frames = np.zeros((n, setup.history, len(OBSERVATIONS)))
+        self._force = np.zeros(n)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._started = False
+
+    # -- Gymnasium API --------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if options:
+            raise UserError(f"reset options {sorted(options)!r}: only reset_mask is taken")
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise UserError(f"seed: {len(seeds)} seeds for {n} environments")
+        if mask is None:
+            index = np.arange(n)
+        else:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != (n,):
+                raise UserError(f"reset_mask must have shape ({n},), got {mask.shape}")
+            if not self._started and not mask.all():
+                raise UserError("the first reset must reset every environment (reset_mask all true)")
+            index = np.flatnonzero(mask)
+        for i in index:
+            if seeds[i] is not None:
+                self._np_randoms[i], _ = seeding.np_random(seeds[i])
+        episode_seeds = self._reset_copies(index, [seeds[i] for i in index])
+        self._started = True
+        self._autoreset[index] = False
+        info = self._info(np.zeros(n), np.zeros((len(REWARD_TERMS) + 1, n)))
+        info["seed"] = np.zeros(n, dtype=np.int64)
+        info["seed"][index] = episode_seeds
+        return self._observation(), info
+
+    def step(self, actions):
+        if not self._started:
+            raise UserError("call reset() before step()")
+        setup, batch, n = self.setup, self.batch, self.num_envs
+        force = check_action(actions, (n, 1))[:, 0] * setup.force_scale_n
+        resetting = self._autoreset.copy()  # NEXT_STEP: these copies restart now, their actions ignored
+        force[resetting] = 0.0
+        self._force = force
+        model, data = self.model, self.data
+        batch.ctrl[self._force_ids] = force
+        with np.errstate(over="ignore", invalid="ignore"):
+            for substep in range(setup.substeps):
+                if substep:
+                    batch.drive_road()
+                mujoco.mj_step(model, data)
+            batch.drive_road()
+            state = np.stack([batch.qpos[self._body], batch.qpos[self._wheel],
+                              batch.qvel[self._body], batch.qvel[self._wheel]])
+            diverged = ~(np.abs(state) < DIVERGED_LIMIT).all(axis=0)  # NaN fails too
+            if batch.new_warnings():
+                diverged[:] = True
+                batch.warnings_before = int(data.warning.number.sum())
+            self._steps += 1
+            frame = self._frame(force)
+            terms = self._terms(frame, force)
+        diverged &= ~resetting
+        reward = terms.sum(axis=0)
+        reward[diverged] = -setup.reward.divergence_penalty
+        terms[:, diverged] = 0.0
+        penalty = np.where(diverged, reward, 0.0)
+        frame[diverged] = 0.0
+        self._frames = np.roll(self._frames, -1, axis=1)
+        self._frames[:, -1] = frame
+        self._frames[diverged] = 0.0
+        terminated = diverged
+        truncated = ~diverged & (self._steps >= setup.steps) & ~resetting
+        done = terminated | truncated
+        info = self._info(force, np.concatenate([terms, penalty[None]]))
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            if resetting.any():
+                index = np.flatnonzero(resetting)
+                self._reset_copies(index, [None] * len(index))
+                reward[resetting] = 0.0
+                for key in INFO_KEYS:
+                    info[key][resetting] = 0.0
+            self._autoreset = done
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            observation = self._observation()
+            info["final_obs"] = np.array([observation[i] if done[i] else None for i in range(n)], dtype=object)
+            info["_final_obs"] = done.copy()
+            final = {key: info[key].copy() for key in INFO_KEYS}
+            info["final_info"] = np.array([{k: v[i] for k, v in final.items()} if done[i] else None
+                                           for i in range(n)], dtype=object)
+            info["_final_info"] = done.copy()
+            index = np.flatnonzero(done)
+            self._reset_copies(index, [None] * len(index))
+        elif self.autoreset_mode == AutoresetMode.DISABLED:
+            self._autoreset = done  # stepping them again is the caller's error (reset with reset_mask)
+        return self._observation(), reward, terminated, truncated, info
+
+    # -- the copies ---------------------------------------------------------------------------
+    def _reset_copies(self, index: np.ndarray, seeds: list) -> list[int]:
+        """Starts a new episode in each copy of ``index``: its draws, its plant, at rest on its road."""
+        setup, batch, model = self.setup, self.batch, self.model
+        if len(index) == self.num_envs:
+            self.data.time = 0.0  # every copy restarts: the model's clock too (no drift over training)
+        now = self.data.time
+        changed = False
+        episode_seeds = []
+        for i, seed in zip(index, seeds):
+            if seed is None:
+                if self._np_randoms[i] is None:
+                    self._np_randoms[i], _ = seeding.np_random()
+                seed = int(self._np_randoms[i].integers(2**32))
+            episode_seeds.append(seed)
+            random = np.random.RandomState(seed)
+            road, plant = setup.draw(random)
+            self._bank.set(i, road, now)
+            if plant != self.plants[i]:
+                self._set_plant(i, plant)
+                changed = True
+        if changed:
+            mujoco.mj_setConst(model, self._scratch)
+        for dofs in (self._body, self._wheel, self._road):
+            batch.qpos[dofs[index]] = 0.0
+            batch.qvel[dofs[index]] = 0.0
+        batch.ctrl[self._force_ids[index]] = 0.0
+        self._force[index] = 0.0
+        self._steps[index] = 0
+        batch.drive_road()  # idempotent for the copies that go on
+        force = np.zeros(self.num_envs)
+        frame = self._frame(force)
+        self._frames[index] = frame[index][:, None, :]
+        return episode_seeds
+
+    def _set_plant(self, i: int, plant) -> None:
+        prefix = COPY_PREFIX.format(i)
+        write_plant(self.model, prefix, plant, self.gravity_m_s2)
+        batch, model = self.batch, self.model
+        suspension, tyre = model.tendon(prefix + qb.SUSPENSION_TENDON).id, model.tendon(prefix + qb.TYRE_TENDON).id
+        batch.suspension_stiffness[i] = model.tendon_stiffness[suspension]
+        batch.suspension_damping[i] = model.tendon_damping[suspension]
+        batch.suspension_spring_length[i] = model.tendon_lengthspring[suspension, 0]
+        batch.tyre_stiffness[i] = model.tendon_stiffness[tyre]
+        batch.tyre_damping[i] = model.tendon_damping[tyre]
+        batch.tyre_spring_length[i] = model.tendon_lengthspring[tyre, 0]
+        batch.body_mass[i] = plant.m1
+        self.wheel_mass[i] = plant.m2
+        self.plants[i] = plant
+
+    def _frame(self, force: np.ndarray) -> np.ndarray:
+        """Every copy's observation (OBSERVATIONS order), (n, 6), at the current state with ``force``."""
+        batch = self.batch
+        qpos, qvel = batch.qpos, batch.qvel
+        y1, y2, w = qpos[self._body], qpos[self._wheel], qpos[self._road]
+        v1, v2, vw = qvel[self._body], qvel[self._wheel], qvel[self._road]
+        suspension = (-batch.suspension_stiffness * ((y1 - y2) - batch.suspension_spring_length)
+                      - batch.suspension_damping * (v1 - v2))
+        tyre = -batch.tyre_stiffness * ((y2 - w) - batch.tyre_spring_length) - batch.tyre_damping * (v2 - vw)
+        body_acc = (suspension + force) / batch.body_mass - batch.gravity
+        wheel_acc = (tyre - suspension - force) / self.wheel_mass - batch.gravity
+        return np.stack([y1 - y2, v1 - v2, body_acc, v1, wheel_acc, v2], axis=1)
+
+    def _terms(self, frame: np.ndarray, force: np.ndarray) -> np.ndarray:
+        batch = self.batch
+        tyre = batch.qpos[self._wheel] - batch.qpos[self._road]
+        terms = self.setup.reward_terms(frame[:, 2], frame[:, 0], tyre, force)
+        return np.stack([terms[t] for t in REWARD_TERMS])
+
+    def _observation(self) -> np.ndarray:
+        return self._frames.reshape(self.num_envs, -1).astype(np.float32)
+
+    def _info(self, force: np.ndarray, terms: np.ndarray) -> dict:
+        info = {f"reward_{t}": terms[j].copy() for j, t in enumerate(REWARD_TERMS)}
+        info["reward_divergence"] = terms[len(REWARD_TERMS)].copy()
+        info["force_n"] = np.array(force, dtype=float)
+        info["time_s"] = self.data.time - self._bank.t0
+        for key in INFO_KEYS:
+            info[f"_{key}"] = np.ones(self.num_envs, dtype=bool)
+        return info
+
+    def close_extras(self, **kwargs):
+        pass

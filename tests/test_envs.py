@@ -1,0 +1,222 @@
+"""The Gymnasium environments (sim.envs): check_env, seeds, reward, options, and the batched vector env."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import sim.envs  # noqa: E402  (registers the ids)
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from sim.envs.setup import OBSERVATION_SCALES, parse_randomise  # noqa: E402
+from sim.errors import ConfigError, UserError  # noqa: E402
+from sim.suite.tasks import OBSERVATIONS  # noqa: E402
+
+SPEC = {"m1": {"uniform": [-0.2, 0.4]}, "k1": {"uniform": [-0.2, 0.2]}, "c1": {"normal": [0.0, 0.1]}}
+
+
+@pytest.mark.parametrize("env_id", list(sim.envs.ENV_IDS.values()))
+def test_check_env_passes_for_every_id(env_id):
+    env = gym.make(env_id, episode_s=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # The sensors are physical quantities: their Box is unbounded, which check_env remarks on.
+        warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value is")
+        check_env(env.unwrapped)
+    assert env.observation_space.shape == (len(OBSERVATIONS),)
+    assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
+
+
+def _episode(env, seed, actions):
+    observation, _ = env.reset(seed=seed)
+    rows = [observation]
+    rewards = []
+    for action in actions:
+        observation, reward, terminated, truncated, info = env.step(action)
+        rows.append(observation)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(rows), np.array(rewards), terminated, truncated
+
+
+def test_seed_reproduces_the_iso_road_and_the_plant():
+    env = gym.make("quarter_bus/Iso-v0", episode_s=1.0, randomise=SPEC)
+    actions = np.random.default_rng(1).uniform(-1, 1, (100, 1)).astype(np.float32)
+    a = _episode(env, 7, actions)
+    plant_a, road_a = env.unwrapped.plant, env.unwrapped.road
+    b = _episode(env, 8, actions)
+    c = _episode(env, 7, actions)
+    assert np.array_equal(a[0], c[0]) and np.array_equal(a[1], c[1])
+    assert env.unwrapped.plant == plant_a and plant_a.m1 != 2500.0
+    assert not np.array_equal(a[0], b[0])
+    t = np.linspace(0, 1, 50)
+    assert np.array_equal(road_a.height(t), env.unwrapped.road.height(t))
+
+
+def test_the_iso_road_of_a_seed_is_sim_run_s():
+    from sim.config import load_config
+    from sim.suite.tasks import load
+
+    env = gym.make("quarter_bus/Iso-v0", episode_s=1.0)
+    env.reset(seed=11)
+    suite = load("iso", {"config": load_config(), "random": 11})
+    t = np.linspace(0, 1, 200)
+    assert np.array_equal(env.unwrapped.road.height(t), suite.task.road.height(t))
+
+
+def test_truncation_at_the_episode_length_and_reward_terms_in_info():
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.5)
+    env.reset(seed=0)
+    for k in range(50):
+        _, reward, terminated, truncated, info = env.step(np.array([0.3], dtype=np.float32))
+        assert not terminated
+        assert truncated == (k == 49)
+        terms = [info[f"reward_{t}"] for t in ("comfort", "travel", "tyre", "force")]
+        assert all(t <= 0 for t in terms)
+        assert reward == pytest.approx(sum(terms), rel=1e-12)
+        assert info["force_n"] == pytest.approx(6000.0)
+        assert info["reward_force"] == pytest.approx(-(6000.0 / 5000.0) ** 2)
+    assert info["time_s"] == pytest.approx(0.5)
+    with pytest.raises(UserError, match="call reset"):
+        env.step(np.zeros(1, dtype=np.float32))
+
+
+def test_reward_weights_weigh_each_term():
+    env = gym.make("quarter_bus/Bump-v0", episode_s=1.0, reward_weights={"comfort": 2.0, "tyre": 0.0})
+    base = gym.make("quarter_bus/Bump-v0", episode_s=1.0)
+    env.reset(seed=0)
+    base.reset(seed=0)
+    for _ in range(40):
+        _, _, _, _, info = env.step(np.zeros(1))
+        _, _, _, _, base_info = base.step(np.zeros(1))
+    assert info["reward_comfort"] == pytest.approx(2 * base_info["reward_comfort"])
+    assert info["reward_tyre"] == 0.0 and base_info["reward_tyre"] < 0
+    assert info["reward_travel"] == pytest.approx(base_info["reward_travel"])
+
+
+@pytest.mark.parametrize("weights, message", [
+    ({"comfort": -1.0}, r"reward_weights.comfort: -1.0 must be >= 0"),
+    ({"travel": "a lot"}, r"reward_weights.travel: 'a lot' must be a finite number"),
+    ({"force": float("nan")}, r"reward_weights.force: nan must be a finite number"),
+    ({"tyre": True}, r"reward_weights.tyre: True must be a finite number"),
+    ({"acc_ref_m_s2": 0.0}, r"reward_weights.acc_ref_m_s2: 0.0 must be > 0"),
+    ({"comfrot": 1.0}, r"reward_weights.comfrot: unknown key; allowed: comfort, travel"),
+    ([1, 2], r"must be a mapping"),
+])
+def test_bad_reward_weights_are_one_clear_error(weights, message):
+    with pytest.raises(ConfigError, match=message):
+        gym.make("quarter_bus/Step-v0", reward_weights=weights)
+
+
+def test_reward_weights_from_the_config_are_checked():
+    with pytest.raises(ConfigError, match=r"rl.reward.comfort: -2.0 must be >= 0"):
+        gym.make("quarter_bus/Step-v0", overrides=["rl.reward.comfort=-2"])
+    with pytest.raises(ConfigError, match=r"rl.reward.force: 'x' must be a number"):
+        gym.make("quarter_bus/Step-v0", overrides=["rl.reward.force=x"])
+
+
+@pytest.mark.parametrize("options, error, message", [
+    ({"colour": "red"}, UserError, r"unknown environment option 'colour'; allowed: task, config"),
+    ({"history": 0}, UserError, r"history: 0 must be an integer in 1..100"),
+    ({"control_period_s": 0.0015}, ConfigError, r"whole multiple of simulation.timestep_s"),
+    ({"episode_s": -1.0}, UserError, r"episode_s: -1.0 must be a finite number > 0"),
+    ({"task": "moon"}, UserError, r"unknown task 'moon'; choose one of: step, bump"),
+    ({"randomise": {"m9": {"uniform": [0, 1]}}}, ConfigError, r"randomise.m9: unknown plant parameter"),
+    ({"randomise": {"m1": {"uniform": [0.5, 0.1]}}}, ConfigError, r"randomise.m1.uniform: \[0.5, 0.1\] must be"),
+    ({"randomise": {"m1": {"uniform": [-1.5, 0.1]}}}, ConfigError, r"would make m1 <= 0"),
+    ({"plant": {"m1": -3}}, UserError, r"plant.m1: -3 must be a finite number > 0"),
+    ({"overrides": ["actuator.force_limit_n=null"]}, ConfigError, r"actuator.force_limit_n: null"),
+])
+def test_bad_options_are_one_clear_error(options, error, message):
+    with pytest.raises(error, match=message):
+        gym.make("quarter_bus/Step-v0", **options)
+
+
+def test_unknown_ids_are_one_clear_error():
+    with pytest.raises(UserError, match=r"unknown environment id 'quarter_bus/Moon-v0'; choose one of: "
+                                        r"quarter_bus/Step-v0"):
+        sim.envs.make("quarter_bus/Moon-v0")
+    with pytest.raises(gym.error.Error):  # Gymnasium's own error names the id too
+        gym.make("quarter_bus/Moon-v0")
+
+
+def test_history_stacks_frames_oldest_first():
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.5, history=3)
+    assert env.observation_space.shape == (18,)
+    first, _ = env.reset(seed=0)
+    assert np.array_equal(first[:6], first[12:])
+    one = gym.make("quarter_bus/Step-v0", episode_s=0.5)
+    one.reset(seed=0)
+    frames = [one.step(np.array([0.5]))[0] for _ in range(3)]
+    stacked = [env.step(np.array([0.5]))[0] for _ in range(3)][-1]
+    assert np.array_equal(stacked, np.concatenate(frames))
+
+
+def test_the_randomise_spec_reads_like_a_sweep_file():
+    specs = parse_randomise({"k2": {"values": [4e5, 6e5], "relative": False}, "m1": {"uniform": [0, 0.1]}})
+    assert [s.name for s in specs] == ["m1", "k2"]  # PLANT_PARAMETERS order
+    random = np.random.RandomState(0)
+    assert specs[1].draw(5e5, random) in (4e5, 6e5)
+    assert set(OBSERVATION_SCALES) == set(OBSERVATIONS)
+
+
+# -- the vector environment over the batched model --------------------------------------------------
+
+def _compare_vector_with_singles(task, n, steps, **options):
+    venv = gym.make_vec(sim.envs.ENV_IDS[task], num_envs=n, vectorization_mode="vector_entry_point", **options)
+    singles = [gym.make(sim.envs.ENV_IDS[task], **options) for _ in range(n)]
+    observation, _ = venv.reset(seed=5)
+    expected = np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_allclose(observation, expected, rtol=1e-6, atol=1e-9)
+    rng = np.random.default_rng(2)
+    done = np.zeros(n, dtype=bool)
+    ends = 0
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+        observation, reward, terminated, truncated, info = venv.step(action)
+        for i, env in enumerate(singles):
+            if done[i]:  # NEXT_STEP autoreset: this step restarts the copy, without a seed
+                single_obs, _ = env.reset()
+                single_reward, single_term, single_trunc = 0.0, False, False
+            else:
+                single_obs, single_reward, single_term, single_trunc, single_info = env.step(action[i])
+                assert info["reward_tyre"][i] == pytest.approx(single_info["reward_tyre"], rel=1e-6, abs=1e-12)
+            np.testing.assert_allclose(observation[i], single_obs, rtol=1e-5, atol=1e-9)
+            assert reward[i] == pytest.approx(single_reward, rel=1e-8, abs=1e-12)
+            assert (terminated[i], truncated[i]) == (single_term, single_trunc)
+        done = terminated | truncated
+        ends += int(done.sum())
+    return venv, ends
+
+
+@pytest.mark.parametrize("task", ["step", "iso", "random"])
+def test_the_vector_env_equals_single_envs_copy_for_copy(task):
+    venv, ends = _compare_vector_with_singles(task, 3, 65, episode_s=0.3, randomise=SPEC)
+    assert ends == 6  # two episodes of 30 steps ended in each copy: autoreset went through
+    assert type(venv).__name__ == "BatchedQuarterBusEnv"
+    assert len({p.m1 for p in venv.unwrapped.plants}) == 3  # a plant per copy
+
+
+def test_the_vector_env_checks_its_space_and_the_same_step_mode():
+    from gymnasium.vector import AutoresetMode
+
+    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        episode_s=0.05, autoreset_mode=AutoresetMode.SAME_STEP)
+    assert venv.observation_space.shape == (2, 6) and venv.action_space.shape == (2, 1)
+    observation, _ = venv.reset(seed=0)
+    assert observation in venv.observation_space
+    for _ in range(5):
+        observation, _, _, truncated, info = venv.step(np.zeros((2, 1), dtype=np.float32))
+    assert truncated.all() and info["_final_obs"].all()
+    np.testing.assert_array_equal(observation, venv.reset(seed=0)[0] * 0 + observation)
+    assert np.abs(observation).max() < 1e-12  # restarted at rest, the same step
+    assert np.abs(info["final_obs"][0]).max() > 0
+    with pytest.raises(ValueError, match=r"shape \(2, 1\)"):
+        venv.step(np.zeros(3))
+    with pytest.raises(UserError, match="num_envs: 0 must be an integer"):
+        gym.make_vec("quarter_bus/Step-v0", num_envs=0, vectorization_mode="vector_entry_point")
+    with pytest.raises(ConfigError, match="ideal actuator and perfect"):
+        gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                     overrides=["actuator.bandwidth_hz=20"])
