@@ -1,6 +1,7 @@
-"""``python -m sim.validate``: prints the model's error against Appendix A and its poles.
+"""``python -m sim.validate``: prints each vehicle's error against its independent reference, and its poles.
 
-See ``sim.analysis.validation`` for what is measured.
+The quarter bus against Appendix A (``sim.analysis.validation``); the half and the
+full bus against their linear 4-DOF and 7-DOF equations (``sim.analysis.bus_validation``).
 """
 
 from __future__ import annotations
@@ -11,21 +12,37 @@ from sim import cli
 
 PROG = "python -m sim.validate"
 PAPER_CONFIG = "configs/paper.yaml"
+VEHICLES = ("quarter_bus", "half_bus", "full_bus")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=PAPER_CONFIG, help=f"config file (default {PAPER_CONFIG})")
+    parser.add_argument("--vehicle", choices=("all", *VEHICLES), default="all",
+                        help="the vehicle to validate (default all)")
     return cli.run_entry_point(PROG, parser, argv, _validate)
 
 
 def _validate(args) -> int:
-    from sim.analysis import appendix_a
-    from sim.analysis import validation
     from sim.config import load_config
 
     config = load_config(args.config)
-    print(f"Model error of Y1 - Y2 against Appendix A (scipy DOP853, rtol {appendix_a.RTOL:g}), "
+    vehicles = VEHICLES if args.vehicle == "all" else (args.vehicle,)
+    for i, vehicle in enumerate(vehicles):
+        if i:
+            print()
+        if vehicle == "quarter_bus":
+            _quarter(config)
+        else:
+            _bus(config, vehicle)
+    return 0
+
+
+def _quarter(config) -> None:
+    from sim.analysis import appendix_a
+    from sim.analysis import validation
+
+    print(f"Quarter bus: model error of Y1 - Y2 against Appendix A (scipy DOP853, rtol {appendix_a.RTOL:g}), "
           f"{config.simulation.duration_s:g} s, control period {config.simulation.control_period_s:g} s")
     print("| road | controller | timestep s | peak abs(Y1-Y2) m | max error / max(peak, road height) |")
     print("|------|------------|-----------:|------------------:|-----------------------------------:|")
@@ -37,7 +54,43 @@ def _validate(args) -> int:
     drive = validation.road_drive_errors(config)
     print(f"Road plate, step, open loop, {config.simulation.timestep_s:g} s: held at W(t), W'(t) "
           f"{drive['hold']:.2e}; secant velocity {drive['secant']:.2e}; the simulator's drive {drive['drive']:.2e}")
-    return 0
+
+
+def _bus(config, vehicle: str) -> None:
+    from sim.analysis import appendix_a
+    from sim.analysis import bus_validation
+    from sim.suite.bus_tasks import bus_parameters
+
+    params = bus_parameters(config, vehicle)
+    dof = "7-DOF" if vehicle == "full_bus" else "4-DOF"
+    title = vehicle.replace("_", " ").capitalize()
+    print(f"{title}: model error of Y1_c - Y2_c against the linear {dof} equations (sim/analysis/bus_reference.py, "
+          f"scipy DOP853, rtol {appendix_a.RTOL:g}) on each run's own forces, {config.simulation.duration_s:g} s, "
+          f"control period {config.simulation.control_period_s:g} s; decoupled pd: one PD per corner")
+    print("| road | controller | timestep s | peak max_c abs(Y1_c-Y2_c) m | max_c error / max(peak, road height) "
+          "| order |")
+    print("|------|------------|-----------:|----------------------------:|-------------------------------------:"
+          "|------:|")
+    cases = bus_validation.error_table(config, vehicle)
+    for coarse, fine in zip(cases[::2], cases[1::2]):
+        order = bus_validation.convergence_order(coarse.relative_error, fine.relative_error,
+                                                 round(coarse.timestep_s / fine.timestep_s))
+        for case, shown in ((coarse, ""), (fine, f"{order:.2f}")):
+            print(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
+                  f"| {case.relative_error:.2e} | {shown} |")
+    if vehicle == "full_bus":
+        floor = bus_validation.rotation_floor(config)
+        print(f"Full bus, pothole, pd, timestep {floor['timestep_s']:g} s (integration error gone): "
+              f"{floor['depth']:.2e} at {floor['depth_m']:g} m deep, {floor['shallow']:.2e} at "
+              f"{floor['shallow_depth_m']:g} m: the rotation's second-order terms, ~ depth^2")
+    print(f"Open-loop modes, {title.lower()}: reference state matrix A against the MuJoCo model linearised "
+          "(road plates held)")
+    print("| mode | pole of A, rad/s | MuJoCo pole, rad/s | f Hz | damping ratio | abs difference / abs pole |")
+    print("|------|-----------------:|-------------------:|-----:|--------------:|--------------------------:|")
+    for name, pole, simulated, frequency, damping, difference in bus_validation.pole_table(
+            params, config.simulation.timestep_s):
+        print(f"| {name} | {pole.real:.5f}{pole.imag:+.5f}j | {simulated.real:.5f}{simulated.imag:+.5f}j "
+              f"| {frequency:.4f} | {damping:.4f} | {difference:.1e} |")
 
 
 if __name__ == "__main__":

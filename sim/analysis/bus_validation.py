@@ -9,10 +9,20 @@ own forces and roads (see ``error_table``).
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, replace
+
 import mujoco
 import numpy as np
 
 from models import bus
+from sim.analysis import bus_reference as br
+
+# The runs of the table: the roads each bus vehicle is validated on, open loop and with decoupled PD.
+ROADS = ("step", "bump", "pothole")
+CONTROLLERS = ("passive", "pd")
+# The road a run recorded must be the reference's own definition of it, to rounding.
+_ROAD_AGREEMENT_M = 1e-12
 
 
 def linearised_state_matrix(model: mujoco.MjModel, vehicle: str, perturbation: float = 1e-6
@@ -134,3 +144,136 @@ def run(model: mujoco.MjModel, params: bus.BusParameters, road, steps: int, cont
     if np.any(data.warning.number):
         raise RuntimeError(f"MuJoCo warnings during the run: {data.warning.number.tolist()}")
     return columns
+
+
+# -- the error table -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class ErrorCase:
+    vehicle: str
+    road: str
+    controller: str  # passive (open loop) or pd (decoupled: one PD per corner)
+    timestep_s: float
+    relative_error: float
+    peak_deflection_m: float
+
+
+def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.CornerRoad, float]:
+    """The road of bus task ``road`` in the reference's own terms, and its reference height, m.
+
+    step: the (1 - cos) step on both tracks; bump: the hump across the whole width;
+    pothole: a (1 - cos) dip under the left track only. The rear wheels meet each
+    wheelbase / speed later. Written here from the config's figures, independently of
+    ``sim.roads``; ``error_table`` checks that each run recorded this very road.
+    """
+    corners = bus.CORNERS[params.vehicle]
+    roads = config.roads
+    if road == "step":
+        r = roads.step
+        profile = br.cosine_step(r.height_m, r.rise_time_s, r.start_s)
+        return br.corner_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road == "bump":
+        r = roads.bump
+        profile = br.cosine_bump(r.height_m, r.length_m, r.speed_m_s, r.start_m)
+        return br.corner_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road == "pothole":
+        r = roads.pothole
+        profile = br.cosine_bump(-r.depth_m, r.length_m, r.speed_m_s, r.start_m)
+        return (br.corner_roads(corners, profile, br.level, rear_delay_s=params.wheelbase_m / r.speed_m_s),
+                abs(r.depth_m))
+    raise ValueError(f"road {road!r}: the table validates {ROADS}")
+
+
+def recorded_run(config, vehicle: str, road: str, controller: str):
+    """A run of the bus suite (``sim.suite.bus_tasks``), its trace recorded: (trace, corners)."""
+    from controllers.decoupled import Decoupled
+    from sim.suite import bus_tasks
+    from sim.suite.episode import build_controller
+
+    env = bus_tasks.load(vehicle, road, task_kwargs={"config": config, "record": True})
+    corners = bus.CORNERS[vehicle]
+    law = None if controller == "passive" else Decoupled(lambda: build_controller(config, controller), corners,
+                                                         name=controller)
+    step = env.reset()
+    while not step.last():
+        action = np.zeros(len(corners)) if law is None else law(step.observation)
+        step = env.step(action)
+    return env.task.recorder.trace(), corners
+
+
+def run_error(config, params: bus.BusParameters, road: str, controller: str) -> tuple[float, float]:
+    """Largest |error of Y1_c - Y2_c| over the corners / max(peak, road height), and the peak, m.
+
+    The reference integrates the run's own forces F_c (held over each control period)
+    on the reference's own road, after checking that the run recorded that road.
+    """
+    trace, corners = recorded_run(config, params.vehicle, road, controller)
+    profile, height = reference_road(config, params, road)
+    period = config.simulation.control_period_s
+    for k in range(len(trace)):
+        heights, rates = profile(float(trace["t"][k]))
+        recorded = np.array([trace[f"W_{c}"][k] for c in corners])
+        recorded_rate = np.array([trace[f"W_dot_{c}"][k] for c in corners])
+        if np.max(np.abs(recorded - heights)) > _ROAD_AGREEMENT_M * max(1.0, height) or \
+                np.max(np.abs(recorded_rate - rates)) > _ROAD_AGREEMENT_M * max(1.0, height) / period:
+            raise RuntimeError(f"{params.vehicle} {road}: the run's road at t={trace['t'][k]:.4f} s is "
+                               f"{recorded.tolist()}, the reference's {heights.tolist()}")
+    forces = np.column_stack([trace[f"F_{c}"] for c in corners])
+    expected = br.simulate(params, profile, forces, period)
+    simulated = np.column_stack([trace[f"Y1_{c}"] - trace[f"Y2_{c}"] for c in corners])
+    reference = np.column_stack([expected[f"Y1_{c}"] - expected[f"Y2_{c}"] for c in corners])
+    peak = float(np.max(np.abs(reference)))
+    return float(np.max(np.abs(simulated - reference)) / max(peak, height)), peak
+
+
+def error_table(config, vehicle: str, refinement: int = 10) -> list[ErrorCase]:
+    """Every road of ``ROADS`` open loop and with decoupled PD, at the config's time step and one
+    ``refinement`` times smaller (the control period stays the same)."""
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, vehicle)
+    params = bus_parameters(config, vehicle)
+    fine = config.replace(simulation=replace(config.simulation,
+                                             timestep_s=config.simulation.timestep_s / refinement))
+    cases = []
+    for road in ROADS:
+        for controller in CONTROLLERS:
+            for current in (config, fine):
+                error, peak = run_error(current, params, road, controller)
+                cases.append(ErrorCase(vehicle, road, controller, current.simulation.timestep_s, error, peak))
+    return cases
+
+
+def convergence_order(coarse: float, fine: float, refinement: int = 10) -> float:
+    """log(coarse / fine) / log(refinement): 3 for third-order convergence of the error."""
+    return math.log(coarse / fine) / math.log(refinement)
+
+
+def rotation_floor(config, refinement: int = 100, depth_scale: float = 0.1) -> dict[str, float]:
+    """The full bus's error on the pothole with decoupled PD at a time step ``refinement`` times smaller,
+    for the configured depth and one ``depth_scale`` as deep: what remains when the integration error
+    is gone is the rotation's second-order terms (pitch inertia Iyy cos^2 phi + Izz sin^2 phi, and the
+    gyroscopic terms), which the linear equations leave out; relative to the peak it scales with depth^2.
+    """
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, "full_bus")
+    params = bus_parameters(config, "full_bus")
+    fine = config.replace(simulation=replace(config.simulation,
+                                             timestep_s=config.simulation.timestep_s / refinement))
+    shallow = fine.replace(roads=replace(fine.roads, pothole=replace(
+        fine.roads.pothole, depth_m=fine.roads.pothole.depth_m * depth_scale)))
+    return {"depth": run_error(fine, params, "pothole", "pd")[0],
+            "shallow": run_error(shallow, params, "pothole", "pd")[0],
+            "timestep_s": fine.simulation.timestep_s,
+            "depth_m": config.roads.pothole.depth_m, "shallow_depth_m": shallow.roads.pothole.depth_m}
+
+
+def pole_table(params: bus.BusParameters, timestep_s: float = 0.001) -> list[tuple]:
+    """(mode, reference pole, MuJoCo pole, frequency Hz, damping ratio, |difference| / |pole|) per mode."""
+    simulated = linearised_poles(params, timestep_s)
+    rows = []
+    for mode in br.modes(params):
+        nearest = simulated[int(np.argmin(np.abs(simulated - mode.pole)))]
+        rows.append((mode.name, mode.pole, complex(nearest), mode.frequency_hz, mode.damping_ratio,
+                     abs(nearest - mode.pole) / abs(mode.pole)))
+    return rows
