@@ -30,11 +30,16 @@
   </asset>
 
   <worldbody>
-    <light name="sun" pos="-6 -10 14" dir="0.3 0.45 -1" directional="true" castshadow="true"
+    <!-- From the cameras' side (+y), so that the side they see is lit (render/). -->
+    <light name="sun" pos="-6 10 14" dir="0.3 -0.45 -1" directional="true" castshadow="true"
            diffuse="0.75 0.73 0.68" specular="0.2 0.2 0.2"/>
     <geom name="floor" type="plane" size="80 80 10" pos="0 0 -0.3" material="ground"
           contype="0" conaffinity="0"/>
-    <camera name="side" pos="0 -17 2.5" xyaxes="1 0 0 0 0.07 1" fovy="45"/>
-    <camera name="three_quarter" pos="-15 -10 5" xyaxes="0.555 -0.832 0 0.159 0.106 0.982" fovy="45"/>
+    <!-- Framed by render/ for a 12 m body, on the left (+y), the side of the pothole's track:
+         side looks at (0, 0, 0.35), the front (+x) to the left of the picture; three_quarter, from
+         behind on the left, looks at (0.5, -0.5, -0.2): the rear face, the left wheels and the road
+         beside the bus. -->
+    <camera name="side" pos="0 12 1.9" xyaxes="-1 0 0 0 -0.1281 0.9918" fovy="45"/>
+    <camera name="three_quarter" pos="-10 7.5 5" xyaxes="-0.6060 -0.7954 0 0.2915 -0.2221 0.9304" fovy="45"/>
   </worldbody>
 </mujoco>

@@ -35,8 +35,13 @@ def _compose(renderer: FrameRenderer, t: float, columns: int, width: int, height
 
 
 def _renderer(config, results, width: int, height: int, camera: str) -> tuple[FrameRenderer, int]:
+    from render.bus_frames import BusEpisode, BusFrameRenderer, is_bus_result
+
+    columns, tile_w, tile_h = layout(len(results), width, height)
+    if any(is_bus_result(result) for result in results):  # a half or full bus: its own scene
+        episodes = BusEpisode.from_results(results, config)
+        return BusFrameRenderer(episodes, tile_w, tile_h, camera), columns
     episodes = [Episode(result, config) for result in results]
-    columns, tile_w, tile_h = layout(len(episodes), width, height)
     return FrameRenderer(config, episodes, tile_w, tile_h, camera), columns
 
 

@@ -35,13 +35,27 @@ class Channel:
     scale: float
 
     def values(self, trace) -> np.ndarray:
-        return self.scale * np.asarray(getattr(trace, self.column), dtype=float)
+        return self.scale * np.asarray(column(trace, self.column), dtype=float)
+
+
+def column(trace, name: str) -> np.ndarray:
+    """Column ``name`` of a trace: its attribute, or its item (a trace kept as a mapping of columns)."""
+    if hasattr(trace, name):
+        return getattr(trace, name)
+    return trace[name]
 
 
 CHANNELS = (
     Channel("Y1-Y2, mm", "deflection", 1000.0),
     Channel("body accel., m/s^2", "body_acc", 1.0),
 )
+
+# The whole bus: the body's heave at its centre of mass, pitch (nose down > 0) and roll (left side up > 0).
+BUS_CHANNELS = {
+    "half_bus": (Channel("heave Z, mm", "Z", 1000.0), Channel("pitch, deg", "pitch", 180.0 / np.pi)),
+    "full_bus": (Channel("heave Z, mm", "Z", 1000.0), Channel("pitch, deg", "pitch", 180.0 / np.pi),
+                 Channel("roll, deg", "roll", 180.0 / np.pi)),
+}
 
 
 def shared_ranges(traces, channels=CHANNELS) -> list[tuple[float, float]]:
@@ -63,29 +77,34 @@ class Overlay:
         trace: the episode's ``sim.suite.trace.Trace``.
         duration_s: the time axis spans [0, duration_s].
         ranges: y range of each channel (``shared_ranges``).
+        channels: the plots, in order (the quarter bus's ``CHANNELS`` by default).
+        xformat: the time axis's tick format; None: whole seconds from 3 s on, else tenths.
     """
 
-    def __init__(self, label: str, caption: str, trace, duration_s: float, ranges):
+    def __init__(self, label: str, caption: str, trace, duration_s: float, ranges, channels=CHANNELS,
+                 xformat: str | None = None):
         self.label = label
         self.caption = caption
-        stride = max(1, int(np.ceil(len(trace) / _MAX_POINTS)))
-        self._t = np.asarray(trace.t, dtype=float)[::stride]
+        stride = max(1, int(np.ceil(len(column(trace, "t")) / _MAX_POINTS)))
+        self._t = np.asarray(column(trace, "t"), dtype=float)[::stride]
         self._figures = []
-        for channel, (low, high) in zip(CHANNELS, ranges):
+        for channel, (low, high) in zip(channels, ranges):
             figure = mujoco.MjvFigure()
             mujoco.mjv_defaultFigure(figure)
             figure.title = channel.title
             figure.flg_extend = 0
             figure.flg_ticklabel = [1, 1]
             figure.range = [[0.0, duration_s], [low, high]]
-            figure.gridsize = [6, 3]
+            figure.gridsize = [_X_TICKS, 3]
             figure.figurergba = [0.0, 0.0, 0.0, 0.0]
             figure.panergba = [0.05, 0.05, 0.08, 0.6]
             figure.gridrgb = [0.45, 0.45, 0.45]
             figure.textrgb = [1.0, 1.0, 1.0]
             figure.linergb[0] = _LINE_RGB
             figure.linewidth = 2.0
-            figure.xformat = "%.0f" if duration_s >= 3 else "%.1f"  # 1-s clips would read 0 0 0 1 1 1
+            if xformat is None:
+                xformat = "%.0f" if duration_s >= 3 else "%.1f"  # 1-s clips would read 0 0 0 1 1 1
+            figure.xformat = xformat
             figure.yformat = "%.3g"
             values = channel.values(trace)[::stride]
             figure.linedata[0, 0:2 * len(values):2] = self._t
@@ -111,6 +130,16 @@ class Overlay:
 
 
 _STRIP_RGBA = (0.09, 0.10, 0.12, 1.0)
+_X_TICKS = 6  # figure.gridsize[0]: ticks at k duration / 5
+
+
+def exact_xformat(duration_s: float) -> str:
+    """A tick format with as many decimals as the ticks k duration / 5 need (3 s: 0.6 s apart)."""
+    spacing = duration_s / (_X_TICKS - 1)
+    for decimals in range(3):
+        if abs(spacing * 10**decimals - round(spacing * 10**decimals)) < 1e-9:
+            return f"%.{decimals}f"
+    return "%.2f"
 
 
 def plot_strip_height(height: int) -> int:

@@ -1,0 +1,327 @@
+"""The render model of the half and the full bus: models/bus.py's bus plus a two-track road and the world.
+
+As for the quarter bus (render/scene.py), the bus stays put and the world
+scrolls past it. A road is drawn when it is a travelled road: each corner's
+road is its track's road, the rear wheels meeting it wheelbase / speed later
+(``sim.roads.tracks.track_road``). The profile of a track at distance s ahead
+of the front axle at t = 0 is then W_front(s / v), so the road under every
+wheel, scrolled by v t, is exactly the W_c of the trace. The two tracks are
+drawn as strips of their own: where the left and the right track differ (a
+pothole, a kerb) each track's own profile is drawn in a strip under its wheels
+and the rest of the road takes the flatter of the two, so that a pothole under
+the left wheels is a hole in the road, with walls. A road that is not
+travelled (the in-phase four-post rig) is drawn as the wheel stations' own
+road plates, each moving with its W_c, on a floor that does not move.
+
+The struts are drawn outboard of the tyres (the quarter bus's scene draws its
+strut in front of the tyre for the same reason): inboard, every spring and
+damper would hide behind a tyre and the body. Drawing only: the suspension
+acts at the corner in the physics, whichever side of the tyre it is drawn on.
+The cameras and the sun are models/bus_scene.xml's (framed for the render: on
+the left, the side of the left track, where the pothole is).
+
+Everything added is one mesh geom per colour or per part (see render/scene.py
+for why: llvmpipe spends time per geom per pass).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from models import bus
+from models import quarter_bus as qb
+from render.scene import (HIDDEN_GROUP, ROAD_SURFACE_GEOM, TYRE_RADIUS_M, _box, _block, _coil, _has_geom,
+                          _merge, _transform, _add_mesh_geom, _COLOURS, _SPRING_TURNS)
+
+LANE_HALF_WIDTH_M = 2.2  # a 3.5 m lane and its shoulders: the 2.55 m bus and a margin
+TRACK_INNER_M = 0.4  # a track's own strip, where the tracks differ: from this far inboard of its wheels
+# to the road's edge (a pothole at the edge of the road, seen beside the bus, not only under it)
+_ROAD_BOTTOM_M = -0.35
+_ROAD_SAMPLE_M = 0.1
+_SLAB_M = 3.0
+_STRIPE_M = 0.45
+_GROUND_Z_M = -0.299
+_BAND_PERIOD_M = 4.0
+_BAND_HALF_LENGTH_M = 40.0
+_BAND_Y_M = (-40.0, 12.0)
+_POST_PERIOD_M = 8.0
+_POST_Y_M = -(LANE_HALF_WIDTH_M + 0.8)  # on the far side of the lane from the cameras
+_TYRE_MARKS = 8
+_TYRE_MARK_RADIUS_M = 0.41
+_TYRE_FACE_Y_M = 0.166  # outboard face, in the wheel's frame (outboard is +y for every corner)
+_LEVEL_M = 1e-9
+
+# Parts of a wheel station's strut, drawn outboard: mirrored y in their frame.
+_WHEEL_STRUT_GEOMS = ("axle_stub", "axle_beam", "damper_tube")
+_WHEEL_STRUT_SITES = ("spring_lower", "damper_lower")
+_BODY_STRUT_GEOMS = ("strut_mount", "damper_rod")
+_BODY_STRUT_SITES = ("spring_upper", "damper_upper")
+
+_BUS_COLOURS = {**_COLOURS, "pothole_dark": (0.07, 0.06, 0.05, 1), "trim_white": (0.92, 0.92, 0.9, 1),
+                "trim_dark": (0.1, 0.1, 0.11, 1), "skirt_paint": (0.55, 0.33, 0.05, 1)}
+
+_SCROLLING_PERIOD = {"ground_bands": _BAND_PERIOD_M, "posts": _POST_PERIOD_M,
+                     "post_reflectors": _POST_PERIOD_M}
+
+
+def travelled_road(road, corners, geometry):
+    """The road's speed and its tracks' front-wheel roads, or None when it is not a travelled road.
+
+    A travelled road: the front corners carry each track's road and every rear
+    corner that same road ``wheelbase / speed`` later (``sim.roads.tracks.DelayedRoad``).
+
+    Args:
+        road: a ``sim.roads.tracks.VehicleRoad``.
+        corners: the vehicle's corners, in order.
+        geometry: {c: (x, y)} of each wheel, m (``models.bus.corner_geometry_m``).
+
+    Returns:
+        (speed m/s, {track: Road}) or None.
+    """
+    from sim.roads.tracks import FRONT_CORNERS, TRACK_OF_CORNER, DelayedRoad
+
+    fronts = {TRACK_OF_CORNER[c]: road.corner(c) for c in corners if c in FRONT_CORNERS}
+    speeds = []
+    for c in corners:
+        if c in FRONT_CORNERS:
+            continue
+        rear = road.corner(c)
+        front = fronts.get(TRACK_OF_CORNER[c])
+        if not isinstance(rear, DelayedRoad) or front is None or rear.road is not front:
+            return None
+        front_x = max(x for k, (x, _) in geometry.items() if k in FRONT_CORNERS)
+        speeds.append((front_x - geometry[c][0]) / rear.delay_s)
+    if not speeds or max(speeds) - min(speeds) > 1e-9 * max(speeds):
+        return None
+    return speeds[0], fronts
+
+
+def _profile(track_road, s: np.ndarray, speed_m_s: float) -> np.ndarray:
+    """Height of a track at distance ``s`` ahead of the front axle at t = 0: level behind it."""
+    heights = np.asarray(track_road.height(np.maximum(s, 0.0) / speed_m_s), dtype=float)
+    return np.where(s > 0.0, np.broadcast_to(heights, s.shape), 0.0)
+
+
+def _strips(tracks: dict, half_track_m: float) -> list:
+    """(y0, y1, profile name) across the road, right to left; profile 'base' is the flatter track."""
+    if len(tracks) == 1 or "right" not in tracks:
+        return [(-LANE_HALF_WIDTH_M, LANE_HALF_WIDTH_M, "left")]
+    inner = half_track_m - TRACK_INNER_M
+    return [(-LANE_HALF_WIDTH_M, -inner, "right"), (-inner, inner, "base"), (inner, LANE_HALF_WIDTH_M, "left")]
+
+
+def _road_parts(tracks: dict, speed_m_s: float, front_x_m: float, half_track_m: float, length_m: float) -> dict:
+    """The road's blocks by colour, in world x at t = 0 (the front axle at ``front_x_m``)."""
+    s = np.arange(-30.0, length_m + 40.0, _ROAD_SAMPLE_M)
+    heights = {name: _profile(road, s, speed_m_s) for name, road in tracks.items()}
+    if len(heights) == 2:
+        left, right = heights["left"], heights["right"]
+        if np.max(np.abs(left - right)) <= _LEVEL_M:  # one road across the width
+            heights = {"left": left}
+        else:
+            heights["base"] = np.where(np.abs(left) <= np.abs(right), left, right)
+    strips = _strips(heights, half_track_m)
+    # Keep the slab joints and every sample where some strip is not level.
+    rough = np.zeros(len(s) - 1, bool)
+    for h in heights.values():
+        rough |= np.abs(np.diff(h)) > _LEVEL_M
+    keep = np.abs(np.remainder(s + 1e-9, _SLAB_M)) < _ROAD_SAMPLE_M / 2
+    keep[[0, -1]] = True
+    keep[:-1] |= rough
+    keep[1:] |= rough
+    s = s[keep]
+    heights = {name: h[keep] for name, h in heights.items()}
+    parts: dict[str, list] = {}
+    for y0, y1, name in strips:
+        h = heights[name]
+        for i in range(len(s) - 1):
+            middle = 0.5 * (s[i] + s[i + 1])
+            if abs(h[i + 1] - h[i]) > _LEVEL_M or abs(h[i]) > _LEVEL_M:
+                if min(h[i], h[i + 1]) < -_LEVEL_M and max(h[i], h[i + 1]) <= _LEVEL_M:
+                    colour = "pothole_dark"
+                else:
+                    colour = ("bump_yellow", "bump_black")[int(math.floor(middle / _STRIPE_M)) % 2]
+            else:
+                colour = ("slab_light", "slab_dark")[int(math.floor(middle / _SLAB_M)) % 2]
+            parts.setdefault(colour, []).append(
+                _block(front_x_m + s[i], front_x_m + s[i + 1], y0, y1, _ROAD_BOTTOM_M, (h[i], h[i + 1])))
+    return {f"road_{name}": _merge(p) for name, p in parts.items()}
+
+
+def _periodic(period: float, make) -> tuple:
+    return _merge([make(x) for x in np.arange(-_BAND_HALF_LENGTH_M, _BAND_HALF_LENGTH_M + period, period)])
+
+
+def _tyre_marks():
+    parts = []
+    for k in range(_TYRE_MARKS):
+        a = 2 * math.pi * k / _TYRE_MARKS
+        c, s = math.cos(a), math.sin(a)
+        v, f = _box((-0.05, -0.004, -0.014), (0.05, 0.004, 0.014))
+        rotation = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
+        parts.append((v @ rotation.T + [_TYRE_MARK_RADIUS_M * c, _TYRE_FACE_Y_M, _TYRE_MARK_RADIUS_M * s], f))
+    return _merge(parts)
+
+
+def _mirror_y(element) -> None:
+    pos = list(element.pos)
+    element.pos = [pos[0], -pos[1], pos[2]]
+    fromto = getattr(element, "fromto", None)
+    if fromto is not None and not math.isnan(fromto[0]):
+        f = list(fromto)
+        element.fromto = [f[0], -f[1], f[2], f[3], -f[4], f[5]]
+
+
+def _trim(params, body_z_m: float) -> dict:
+    """Drawing only: windscreen, rear window, doors (right side), a white waist band and bumpers.
+
+    In the body's frame (origin at the centre of mass, ``body_z_m`` above the road); x, y, z in m.
+    """
+    length, width, _ = bus.BOX_SIZE_M
+    x0, y0 = -params.cg_x_m, -params.cg_y_m  # the box's centre in the body's frame
+    front, rear, side = x0 + length / 2, x0 - length / 2, width / 2
+    z = lambda world: world - body_z_m
+    e = 0.006
+    glass = [_box((front, y0 - side + 0.12, z(1.55)), (front + e, y0 + side - 0.12, z(3.15))),
+             _box((rear - e, y0 - side + 0.2, z(2.3)), (rear, y0 + side - 0.2, z(3.1)))]
+    for door_x in (front - 1.45, x0):  # front door and middle door on the kerb side (right, -y)
+        glass.append(_box((door_x - 0.6, y0 - side - e, z(0.45)), (door_x + 0.6, y0 - side, z(3.05))))
+    white = [_box((rear + 0.1, y0 + sign * side - (e if sign < 0 else 0), z(1.95)),
+                  (front - 0.1, y0 + sign * side + (e if sign > 0 else 0), z(2.08))) for sign in (1, -1)]
+    dark = [_box((front, y0 - side, z(0.35)), (front + 2 * e, y0 + side, z(0.65))),
+            _box((rear - 2 * e, y0 - side, z(0.35)), (rear, y0 + side, z(0.65)))]
+    return {"trim_glass": (_merge(glass), "glass"), "trim_white": (_merge(white), "trim_white"),
+            "trim_dark": (_merge(dark), "trim_dark")}
+
+
+class BusScene:
+    """A compiled render model of a half or full bus, and what a frame needs to move in it.
+
+    Args:
+        params: the bus (``models.bus.BusParameters``).
+        width, height: the largest frame drawn, pixels.
+        road: the episode's ``sim.roads.tracks.VehicleRoad``.
+        length_m: distance the bus drives in the episode, m (the road is built that far).
+
+    Attributes:
+        model: the compiled render model (its physics is never stepped).
+        speed_m_s: the road's speed; None when the road is drawn as road plates (the rig).
+    """
+
+    def __init__(self, params, width: int, height: int, road, duration_s: float):
+        self.params = params
+        self.corners = bus.CORNERS[params.vehicle]
+        geometry = bus.corner_geometry_m(params)
+        travelled = travelled_road(road, self.corners, geometry)
+        self.speed_m_s = None if travelled is None else travelled[0]
+        spec = bus.build_spec(params, timestep_s=0.001)
+        spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
+        spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
+        for name, rgba in _BUS_COLOURS.items():
+            spec.add_material(name=name, rgba=rgba)
+        for geom in spec.geoms:
+            if geom.name.startswith("body_skirt"):
+                geom.material = "skirt_paint"
+        body = spec.body(bus.BODY)
+        for name, ((vertices, faces), material) in _trim(params, float(body.pos[2])).items():
+            _add_mesh_geom(spec, body, name, vertices, faces, material)
+        for c in self.corners:
+            for name in _WHEEL_STRUT_GEOMS + _BODY_STRUT_GEOMS:
+                _mirror_y(spec.geom(bus.corner_name(c, name)))
+            for name in _WHEEL_STRUT_SITES + _BODY_STRUT_SITES:
+                _mirror_y(spec.site(bus.corner_name(c, name)))
+
+        meshes = {}
+        if travelled is not None:
+            for c in self.corners:
+                spec.geom(bus.corner_name(c, ROAD_SURFACE_GEOM)).group = HIDDEN_GROUP
+            front_x = max(x for x, _ in geometry.values())
+            half_track = params.track_m / 2 if params.vehicle == "full_bus" else 0.0
+            meshes.update(_road_parts(travelled[1], self.speed_m_s, front_x, half_track,
+                                      self.speed_m_s * duration_s))
+        meshes["ground_bands"] = _periodic(_BAND_PERIOD_M, lambda x: _box(
+            (x, _BAND_Y_M[0], _GROUND_Z_M - 0.001), (x + 0.5 * _BAND_PERIOD_M, _BAND_Y_M[1], _GROUND_Z_M)))
+        meshes["posts"] = _periodic(_POST_PERIOD_M, lambda x: _box(
+            (x - 0.06, _POST_Y_M - 0.06, -0.3), (x + 0.06, _POST_Y_M + 0.06, 0.8)))
+        meshes["post_reflectors"] = _periodic(_POST_PERIOD_M, lambda x: _box(
+            (x - 0.062, _POST_Y_M - 0.062, 0.8), (x + 0.062, _POST_Y_M + 0.062, 0.95)))
+        material = {"ground_bands": "ground_band", "posts": "post_white", "post_reflectors": "post_reflector"}
+        for name, (vertices, faces) in meshes.items():
+            _add_mesh_geom(spec, spec.worldbody, name, vertices, faces,
+                           material.get(name, name.replace("road_", "")))
+
+        # The coils are built at their rest length, from the compiled bus at rest.
+        rest = spec.compile()
+        rest_data = mujoco.MjData(rest)
+        mujoco.mj_kinematics(rest, rest_data)
+        self.rest_lengths_m = {}
+        for c in self.corners:
+            lower = rest_data.site_xpos[rest.site(bus.corner_name(c, "spring_lower")).id]
+            upper = rest_data.site_xpos[rest.site(bus.corner_name(c, "spring_upper")).id]
+            self.rest_lengths_m[c] = float(upper[2] - lower[2])
+            wheel = spec.body(bus.corner_name(c, "wheel"))
+            vertices, faces = _coil(self.rest_lengths_m[c])
+            site = np.array(spec.site(bus.corner_name(c, "spring_lower")).pos, dtype=float)
+            _add_mesh_geom(spec, wheel, bus.corner_name(c, "spring_coil"), vertices + site, faces, "spring_paint")
+            vertices, faces = _tyre_marks()
+            _add_mesh_geom(spec, wheel, bus.corner_name(c, "tyre_marks"), vertices, faces, "tyre_mark")
+        self.model = spec.compile()
+        self.animator = BusAnimator(self)
+
+
+class BusAnimator:
+    """Moves the added geoms of a ``BusScene`` in an ``MjvScene`` for one frame."""
+
+    def __init__(self, scene: BusScene):
+        model = scene.model
+        self.speed_m_s = scene.speed_m_s
+        self._scrolling = {}
+        for k in range(model.ngeom):
+            name = model.geom(k).name
+            if name.startswith("road_") and not name.endswith(ROAD_SURFACE_GEOM):
+                self._scrolling[k] = None
+            elif name in _SCROLLING_PERIOD:
+                self._scrolling[k] = _SCROLLING_PERIOD[name]
+        body_ids = {model.body(bus.BODY).id} | {model.body(bus.corner_name(c, "wheel")).id for c in scene.corners}
+        if scene.speed_m_s is None:  # the rig: the plates move with the road and cast shadows too
+            body_ids |= {model.body(bus.corner_name(c, "road_plate")).id for c in scene.corners}
+        self._casts = np.zeros(model.ngeom, bool)
+        self._casts[np.isin(model.geom_bodyid, list(body_ids))] = True
+        for name in ("posts", "post_reflectors"):
+            if _has_geom(model, name):
+                self._casts[model.geom(name).id] = True
+        self._coils = {}
+        self._marks = {}
+        for c in scene.corners:
+            self._coils[model.geom(bus.corner_name(c, "spring_coil")).id] = (
+                model.site(bus.corner_name(c, "spring_lower")).id, model.site(bus.corner_name(c, "spring_upper")).id,
+                scene.rest_lengths_m[c])
+            self._marks[model.geom(bus.corner_name(c, "tyre_marks")).id] = model.body(bus.corner_name(c, "wheel")).id
+
+    def animate(self, scene: mujoco.MjvScene, data: mujoco.MjData, t: float) -> None:
+        """Scrolls the world for time ``t``, turns the tyre marks, stretches each coil between its seats."""
+        driven = 0.0 if self.speed_m_s is None else self.speed_m_s * t
+        for k in range(scene.ngeom):
+            geom = scene.geoms[k]
+            if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM:
+                continue
+            # Only the bus (and the posts) cast shadows: every caster is drawn again into the shadow map.
+            geom.castshadow = int(self._casts[geom.objid])
+            if geom.objid in self._scrolling:
+                if self.speed_m_s is not None:
+                    period = self._scrolling[geom.objid]
+                    geom.pos[0] -= driven if period is None else math.fmod(driven, period)
+            elif geom.objid in self._coils:
+                lower_id, upper_id, rest = self._coils[geom.objid]
+                lower, upper = data.site_xpos[lower_id], data.site_xpos[upper_id]
+                # The coil's axis goes from its lower seat to its upper one: a shear and a stretch.
+                axis = (upper - lower) / rest
+                linear = np.array([[1.0, 0.0, axis[0]], [0.0, 1.0, axis[1]], [0.0, 0.0, axis[2]]])
+                _transform(geom, linear, lower)
+            elif geom.objid in self._marks:
+                a = -driven / TYRE_RADIUS_M  # rolling forward: clockwise seen from -y
+                c, s = math.cos(a), math.sin(a)
+                _transform(geom, np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]), data.xpos[self._marks[geom.objid]])
