@@ -188,3 +188,55 @@ def test_same_road_on_both_tracks_makes_the_full_bus_the_half_bus(make, law):
         for name in ("Y1", "Y1_dot", "Y2", "Y2_dot"):
             assert relative(full[f"{name}_{left}"], half[f"{name}_{left}"]) < 1e-9, (left, name)
             assert relative(full[f"{name}_{right}"], half[f"{name}_{left}"]) < 1e-9, (right, name)
+
+
+# -- the error table on short runs (the full one: python -m sim.validate) ---------------------
+def _short_paper(duration_s=1.5):
+    from sim.config import load_config
+
+    paper = load_config("configs/paper.yaml")
+    return paper.replace(simulation=replace(paper.simulation, duration_s=duration_s))
+
+
+@pytest.mark.parametrize("vehicle", BUSES)
+@pytest.mark.parametrize("road, controller", [("step", "passive"), ("pothole", "pd")])
+def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(_short_paper(), vehicle)
+    params = bus_parameters(config, vehicle)
+    fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / 10))
+    coarse_error, peak = bv.run_error(config, params, road, controller)
+    fine_error, _ = bv.run_error(fine, params, road, controller)
+    print(f"{vehicle} {road} {controller}: peak {peak:.5f} m, {coarse_error:.2e} at 1 ms, {fine_error:.2e} at 0.1 ms")
+    assert coarse_error <= 1e-5 * 2  # the quarter bus's figure, 1.2e-5 on the step
+    if vehicle == "half_bus":  # exactly linear: third order, 1000x for a 10x smaller step
+        assert fine_error < coarse_error / 500
+    else:  # down to the floor of the rotation's second-order terms (sim.analysis.bus_validation.rotation_floor)
+        assert fine_error < min(coarse_error / 20, 1e-7)
+
+
+def test_the_comparison_sees_a_wrong_roll_inertia():
+    """With Ixx 2 % off in the reference, the one-sided pothole's error is far above the bound."""
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(_short_paper(), "full_bus")
+    params = bus_parameters(config, "full_bus")
+    wrong = replace(params, roll_inertia_kg_m2=params.roll_inertia_kg_m2 * 1.02)
+    assert bv.run_error(config, params, "pothole", "passive")[0] < 1e-5
+    assert bv.run_error(config, wrong, "pothole", "passive")[0] > 1e-3
+
+
+def test_a_run_on_another_road_than_the_reference_is_refused():
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(_short_paper(0.5), "half_bus")
+    params = bus_parameters(config, "half_bus")
+    deeper = config.replace(roads=replace(config.roads, pothole=replace(config.roads.pothole, depth_m=0.06)))
+    original = bv.recorded_run
+    try:
+        bv.recorded_run = lambda c, v, r, k: original(deeper, v, r, k)
+        with pytest.raises(RuntimeError, match="the run's road"):
+            bv.run_error(config, params, "pothole", "passive")
+    finally:
+        bv.recorded_run = original
