@@ -72,6 +72,8 @@ def _bus(config, vehicle: str) -> None:
     print("|------|------------|-----------:|----------------------------:|-------------------------------------:"
           "|------:|")
     cases = bus_validation.error_table(config, vehicle)
+    if vehicle == "full_bus":
+        cases += bus_validation.equal_inertia_cases(config)
     for coarse, fine in zip(cases[::2], cases[1::2]):
         order = bus_validation.convergence_order(coarse.relative_error, fine.relative_error,
                                                  round(coarse.timestep_s / fine.timestep_s))
@@ -79,10 +81,9 @@ def _bus(config, vehicle: str) -> None:
             print(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
                   f"| {case.relative_error:.2e} | {shown} |")
     if vehicle == "full_bus":
-        floor = bus_validation.rotation_floor(config)
-        print(f"Full bus, pothole, pd, timestep {floor['timestep_s']:g} s (integration error gone): "
-              f"{floor['depth']:.2e} at {floor['depth_m']:g} m deep, {floor['shallow']:.2e} at "
-              f"{floor['shallow_depth_m']:g} m: the rotation's second-order terms, ~ depth^2")
+        print("Full bus: the pothole rolls and pitches the body at once; the model's rigid body then has the terms "
+              "(Izz - Iyy) x (angles)^2 that the linear equations leave out, which end the convergence at 0.1 ms; "
+              "with Izz = Iyy (last rows) they vanish and the order is the integrator's")
     print(f"Open-loop modes, {title.lower()}: reference state matrix A against the MuJoCo model linearised "
           "(road plates held)")
     print("| mode | pole of A, rad/s | MuJoCo pole, rad/s | f Hz | damping ratio | abs difference / abs pole |")

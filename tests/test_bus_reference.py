@@ -240,3 +240,16 @@ def test_a_run_on_another_road_than_the_reference_is_refused():
             bv.run_error(config, params, "pothole", "passive")
     finally:
         bv.recorded_run = original
+
+
+def test_with_equal_pitch_and_yaw_inertia_the_full_bus_converges_at_third_order():
+    """Izz = Iyy removes the rotation's second-order terms: what is left is the integrator's error."""
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(_short_paper(), "full_bus")
+    config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))
+    params = bus_parameters(config, "full_bus")
+    fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / 10))
+    coarse_error = bv.run_error(config, params, "pothole", "pd")[0]
+    fine_error = bv.run_error(fine, params, "pothole", "pd")[0]
+    assert 2.8 < bv.convergence_order(coarse_error, fine_error) < 3.2

@@ -248,24 +248,29 @@ def convergence_order(coarse: float, fine: float, refinement: int = 10) -> float
     return math.log(coarse / fine) / math.log(refinement)
 
 
-def rotation_floor(config, refinement: int = 100, depth_scale: float = 0.1) -> dict[str, float]:
-    """The full bus's error on the pothole with decoupled PD at a time step ``refinement`` times smaller,
-    for the configured depth and one ``depth_scale`` as deep: what remains when the integration error
-    is gone is the rotation's second-order terms (pitch inertia Iyy cos^2 phi + Izz sin^2 phi, and the
-    gyroscopic terms), which the linear equations leave out; relative to the peak it scales with depth^2.
+def equal_inertia_cases(config, refinement: int = 10) -> list[ErrorCase]:
+    """The full bus's pothole rows again with the yaw inertia set equal to the pitch inertia.
+
+    With hinges through the centre of mass the body's kinetic energy is
+    (Ixx phi'^2 + (Iyy cos^2 phi + Izz sin^2 phi) theta'^2) / 2: the only terms the linear
+    7-DOF equations leave out are (Izz - Iyy) times second-order terms in the angles
+    (``docs/bus.md``, "Model"). With Izz = Iyy they vanish and the MuJoCo model is
+    exactly linear, so these rows show the integration's own convergence, free of them.
     """
     from sim.suite.bus_tasks import bus_parameters, with_vehicle
 
     config = with_vehicle(config, "full_bus")
+    config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))
     params = bus_parameters(config, "full_bus")
     fine = config.replace(simulation=replace(config.simulation,
                                              timestep_s=config.simulation.timestep_s / refinement))
-    shallow = fine.replace(roads=replace(fine.roads, pothole=replace(
-        fine.roads.pothole, depth_m=fine.roads.pothole.depth_m * depth_scale)))
-    return {"depth": run_error(fine, params, "pothole", "pd")[0],
-            "shallow": run_error(shallow, params, "pothole", "pd")[0],
-            "timestep_s": fine.simulation.timestep_s,
-            "depth_m": config.roads.pothole.depth_m, "shallow_depth_m": shallow.roads.pothole.depth_m}
+    cases = []
+    for controller in CONTROLLERS:
+        for current in (config, fine):
+            error, peak = run_error(current, params, "pothole", controller)
+            cases.append(ErrorCase("full_bus", "pothole, Izz = Iyy", controller, current.simulation.timestep_s,
+                                   error, peak))
+    return cases
 
 
 def pole_table(params: bus.BusParameters, timestep_s: float = 0.001) -> list[tuple]:
