@@ -3,7 +3,8 @@
 Writes into --out (git-ignored ``artifacts/``):
   bump-pid.mp4                 the PID bus crossing the bump;
   compare-passive-pid.mp4      passive (left) and PID (right) on the same bump;
-  manifest.json                for each video: frames, width, height, fps, and its views.
+  full-bus-bump-pid.mp4        the full bus, decoupled PID, crossing the hump (side camera: it pitches);
+  manifest.json                for each video: frames, width, height, fps, its views, vehicle and road.
 Short and small (2 s, 640x360) so that CI renders them in seconds on a CPU;
 tests/test_render_artifacts.py decodes and checks them.
 """
@@ -23,9 +24,12 @@ DURATION_S = 2.0
 SIZE = (640, 360)
 FPS = 30.0
 CAMERA = "side"
-VIDEOS = {  # file name -> controllers, one view each
+VIDEOS = {  # file name -> controllers, one view each (the quarter bus on the bump)
     "bump-pid.mp4": ("pid",),
     "compare-passive-pid.mp4": ("passive", "pid"),
+}
+BUS_VIDEOS = {  # file name -> (vehicle, road, controller), one view
+    "full-bus-bump-pid.mp4": ("full_bus", "bump", "pid"),
 }
 
 
@@ -47,6 +51,7 @@ def _run(args) -> int:
     from render import movie
     from render.frames import frame_count
     from sim.config import load_config
+    from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
 
     if not 0 < args.duration <= 60:
@@ -54,7 +59,7 @@ def _run(args) -> int:
     config = load_config(overrides=['run.road="bump"', f"simulation.duration_s={args.duration!r}"])
     backend.probe(qb.compile_model(config.plant, config.simulation.timestep_s))
     # The folder may hold other CI artifacts: they stay; a file of another's where one of ours goes refuses.
-    ours = lambda relative: relative in (*VIDEOS, "manifest.json")  # noqa: E731
+    ours = lambda relative: relative in (*VIDEOS, *BUS_VIDEOS, "manifest.json")  # noqa: E731
     outputs.check_output_dir(args.out, may_keep=lambda relative: not ours(relative))
     results = {name: run_episode(config, name, "bump") for name in ("passive", "pid")}
     for name, result in results.items():
@@ -73,7 +78,20 @@ def _run(args) -> int:
                                "duration_s": args.duration,
                                "expected_frames": frame_count(args.duration, FPS),
                                "views": list(names), "columns": columns,
-                               "tile": [tile_w, tile_h], "camera": CAMERA}
+                               "tile": [tile_w, tile_h], "camera": CAMERA, "vehicle": "quarter_bus", "road": "bump"}
+    for file_name, (vehicle, road, name) in BUS_VIDEOS.items():
+        bus_config = load_config(overrides=[f'run.vehicle="{vehicle}"', f'run.road="{road}"',
+                                            f"simulation.duration_s={args.duration!r}"])
+        result = run_fast_bus_episode(bus_config, name, road)
+        if not result.ok:
+            raise UserError(f"{name} on the {vehicle}'s {road}: {result.message}")
+        temporary = folder.temporary(file_name)
+        frames = movie.render_video(bus_config, [result], temporary, width, height, FPS, CAMERA)
+        folder.commit(temporary, file_name)
+        manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
+                               "duration_s": args.duration, "expected_frames": frame_count(args.duration, FPS),
+                               "views": [name], "columns": 1, "tile": [width, height], "camera": CAMERA,
+                               "vehicle": vehicle, "road": road}
     folder.write_text("manifest.json", json.dumps(manifest, indent=2) + "\n")
     for file_name, entry in manifest.items():
         print(f"wrote {args.out / file_name}: {entry['frames']} frames of {width}x{height}")

@@ -49,7 +49,7 @@ def _bus_region(frame, tile, index=0, columns=1):
     return view[int(0.15 * h):int(0.55 * h), int(0.3 * w):int(0.7 * w)].astype(int)
 
 
-@pytest.mark.parametrize("name", list(ci_artifacts.VIDEOS))
+@pytest.mark.parametrize("name", [*ci_artifacts.VIDEOS, *ci_artifacts.BUS_VIDEOS])
 def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     _, manifest, videos = artifacts
     entry, frames = manifest[name], videos[name]
@@ -104,6 +104,67 @@ def test_passive_and_pid_differ_at_the_same_instant_after_the_bump(artifacts):
     pid = _bus_region(frame, entry["tile"], 1, entry["columns"])
     difference = np.abs(passive - pid).mean()
     assert difference > 1.0, f"the passive and the PID bus look alike after the bump ({difference:.2f})"
+
+
+BUS_VIDEO = "full-bus-bump-pid.mp4"
+
+
+def _body_line(frames):
+    """Slope (image rows per column) and middle row of the body's side, per frame.
+
+    In each column the body's upper paint runs from the roof edge down to the
+    skirt; the midpoint of those two edges, fitted with a straight line over the
+    ~480 columns that the body covers in nearly every frame, resolves a fraction
+    of a pixel. The bus's front is on the left of the side view, so a nose-down
+    pitch makes the slope negative, and heave up makes the middle row smaller.
+    """
+    h = frames.shape[1]
+    upper = frames[:, : int(0.45 * h)].astype(int)
+    red, green, blue = upper[..., 0], upper[..., 1], upper[..., 2]
+    paint = (red > 150) & (green > 90) & (green < 170) & (blue < 80)
+    columns = np.where(paint.any(axis=1).mean(axis=0) > 0.9)[0]
+    assert len(columns) > 200, f"the body is not in the upper middle of the frames ({len(columns)} columns)"
+    lo, hi = columns.min() + 8, columns.max() - 8
+    x = np.arange(lo, hi) - 0.5 * (lo + hi)
+    slopes, middles = [], []
+    for frame in paint[:, :, lo:hi]:
+        seen = frame.any(axis=0)
+        top = np.argmax(frame, axis=0)
+        bottom = frame.shape[0] - np.argmax(frame[::-1], axis=0)
+        slope, middle = np.polyfit(x[seen], 0.5 * (top + bottom)[seen].astype(float), 1)
+        slopes.append(slope)
+        middles.append(middle)
+    return np.array(slopes), np.array(middles), hi - lo
+
+
+def _bus_trace_at_frames(controller, entry, shift_s=0.0):
+    from sim.config import load_config
+    from sim.suite.bus_episode import run_fast_bus_episode
+
+    config = load_config(overrides=[f'run.vehicle="{entry["vehicle"]}"', f"simulation.duration_s={entry['duration_s']!r}"])
+    trace = run_fast_bus_episode(config, controller, entry["road"]).trace
+    t = np.arange(entry["frames"]) / entry["fps"] + shift_s
+    rows = np.clip(np.round(t / (trace.t[1] - trace.t[0])).astype(int), 0, len(trace) - 1)
+    return trace.pitch[rows], trace.Z[rows]
+
+
+def test_the_full_bus_in_the_video_pitches_and_heaves_as_the_simulation_says(artifacts):
+    """The body's tilt in the frames follows the PID run's pitch and its height the heave Z; a passive
+    run, or the same run 0.1 s early or late, fits worse: the frames show this run's motion, in time."""
+    _, manifest, videos = artifacts
+    entry = manifest[BUS_VIDEO]
+    assert (entry["vehicle"], entry["road"], entry["camera"]) == ("full_bus", "bump", "side")
+    slopes, middles, span = _body_line(videos[BUS_VIDEO])
+    assert np.ptp(slopes) * span > 3.0, f"the body hardly pitches in the video ({np.ptp(slopes) * span:.2f} px)"
+    assert np.ptp(middles) > 1.0, f"the body hardly heaves in the video ({np.ptp(middles):.2f} px)"
+    pitch, heave = _bus_trace_at_frames("pid", entry)
+    own_pitch, own_heave = np.corrcoef(slopes, pitch)[0, 1], np.corrcoef(middles, heave)[0, 1]
+    assert own_pitch < -0.9, f"the body's tilt does not follow the simulated pitch (correlation {own_pitch:.2f})"
+    assert own_heave < -0.9, f"the body's height does not follow the simulated heave (correlation {own_heave:.2f})"
+    for other, shift in (("passive", 0.0), ("pid", 0.1), ("pid", -0.1)):
+        other_pitch = np.corrcoef(slopes, _bus_trace_at_frames(other, entry, shift)[0])[0, 1]
+        assert own_pitch < other_pitch - 0.1, \
+            f"the video fits {other} shifted {shift:+g} s as well ({own_pitch:.2f} against {other_pitch:.2f})"
 
 
 def test_no_temporary_file_is_left(artifacts):
