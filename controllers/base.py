@@ -109,3 +109,7 @@ class Controller(abc.ABC):
             raise ConfigError(f"{where}: {error}") from None
         except ValueError as error:  # Params.__post_init__ rejected a value
             raise ConfigError(f"{where}.{error}") from None
+        except Exception as error:  # a user's Params whose __post_init__ raises something else
+            text = " ".join(str(error).split())[:160]
+            raise ConfigError(f"{where}: {cls.Params.__qualname__} rejected the parameters: "
+                              f"{type(error).__name__}: {text}") from None

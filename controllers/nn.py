@@ -46,6 +46,7 @@ PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
 SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
            "body_velocity", "wheel_acceleration", "wheel_velocity")
 UPDATES = ("plain", "normalised")
+MAX_HIDDEN = 1000  # n_linear + n_nonlinear: ~7 n^2 sensitivities, 56 MB at the bound
 ACTIVATIONS = ("tanh",)
 
 
@@ -108,6 +109,9 @@ class NeuralParams:
         for key in ("n_linear", "n_nonlinear", "iterations"):
             if getattr(self, key) < 1:
                 raise bad(key, getattr(self, key), "must be >= 1")
+        if self.n_linear + self.n_nonlinear > MAX_HIDDEN:
+            raise bad("n_nonlinear", self.n_nonlinear, f"with n_linear={self.n_linear!r} makes more than {MAX_HIDDEN} "
+                      "hidden neurons (RTRL holds hidden x weights sensitivities: memory grows as the square)")
         if self.force_scale_n <= 0:
             raise bad("force_scale_n", self.force_scale_n, "must be > 0")
         if self.activation not in ACTIVATIONS:

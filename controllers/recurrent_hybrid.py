@@ -178,8 +178,14 @@ def load_weights(path) -> dict:
     import pathlib
 
     path = pathlib.Path(path)
-    if not path.exists():
+    try:
+        found = path.exists()
+    except (OSError, ValueError) as error:  # a name too long, a NUL character
+        raise WeightsError(f"{str(path)[:80]!r}: cannot read weights file: {getattr(error, 'strerror', None) or error}") from None
+    if not found:
         raise WeightsError(f"{path}: weights file not found")
+    if not path.is_file():  # a folder, /dev/zero or a pipe (torch.load would wait on a pipe for ever)
+        raise WeightsError(f"{path}: not a regular file; a weights file is written by python -m sim.train")
     try:
         with warnings.catch_warnings():  # torch warns about foreign pickles; the error below says it
             warnings.simplefilter("ignore")
@@ -205,4 +211,17 @@ def load_weights(path) -> dict:
                                f"not {tensor.dtype} {tensor.layout} on {tensor.device.type}")
         if not bool(torch.isfinite(tensor).all()):
             raise WeightsError(f"{path}: {name} holds non-finite values")
+    # The fields the controller compares with its config: of the types save_weights writes.
+    inputs = document.get("inputs")
+    if not (isinstance(inputs, (list, tuple)) and all(isinstance(item, str) for item in inputs)):
+        raise WeightsError(f"{path}: inputs must be a list of sensor names, not {_shown(inputs)}")
+    for key in ("alpha", "beta"):
+        value = document.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or abs(value) == float("inf"):
+            raise WeightsError(f"{path}: {key} must be a finite number, not {_shown(value)}")
     return document
+
+
+def _shown(value) -> str:
+    text = f"{type(value).__name__} {value!r}"
+    return text if len(text) <= 60 else f"{text[:60]}..."

@@ -83,7 +83,20 @@ def make(
     """
     cls = controller_class(name)
     built = cls.params_from_mapping(params, where or f"controllers.{name}")
-    return cls(built, control_period_s, force_limit_n)
+    try:
+        controller = cls(built, control_period_s, force_limit_n)
+        controller.reset()  # every episode starts with it: a reset() that raises fails here, before any work
+    except UserError:
+        raise
+    except Exception as error:  # a user's controller that cannot be built: abstract, or raising in __init__
+        raise UserError(f"controller {name!r} ({cls.__module__}.{cls.__qualname__}) cannot be built: "
+                        f"{type(error).__name__}: {_shorten(error)}") from None
+    return controller
+
+
+def _shorten(error: Exception) -> str:
+    text = " ".join(str(error).split())
+    return text if len(text) <= 160 else f"{text[:160]}..."
 
 
 __all__ = ["ConfigError", "register", "register_lazy", "names", "controller_class", "make"]

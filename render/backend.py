@@ -8,7 +8,9 @@ here, from the environment at the time of the call. A failure is a
 
 from __future__ import annotations
 
+import gc
 import importlib
+import sys
 import warnings
 import os
 
@@ -49,16 +51,26 @@ def create_context(width: int, height: int):
         raise RenderBackendError(f"MUJOCO_GL={name!r} is not an offscreen backend; "
                                  f"use one of: {', '.join(_BACKENDS)}")
     module_name, advice = _BACKENDS[name]
+    failure = None
+    # A GLContext whose __init__ failed (no libOSMesa, no EGL) fails again in its __del__ when the
+    # error that holds it is dropped; Python prints that as "Exception ignored in ...". It is the
+    # same failure, already said in our one line: it is dropped under a silent unraisable hook.
+    hook, sys.unraisablehook = sys.unraisablehook, lambda unraisable: None
     try:
-        with warnings.catch_warnings():  # glfw warns for each failed call: our one line says it all
-            warnings.simplefilter("ignore")
-            module = importlib.import_module(module_name)
-            context = module.GLContext(width, height)
-            context.make_current()
-    except Exception as error:  # ImportError, OSError, RuntimeError, GLError: all mean "not usable"
-        detail = " ".join(str(error).split())[:160] or type(error).__name__
-        raise RenderBackendError(f"MUJOCO_GL={name}: cannot create an OpenGL context ({detail}); "
-                                 f"{advice}") from None
+        try:
+            with warnings.catch_warnings():  # glfw warns for each failed call: our one line says it all
+                warnings.simplefilter("ignore")
+                module = importlib.import_module(module_name)
+                context = module.GLContext(width, height)
+                context.make_current()
+        except Exception as error:  # ImportError, OSError, RuntimeError, GLError: all mean "not usable"
+            failure = " ".join(str(error).split())[:160] or type(error).__name__
+        if failure is not None:
+            gc.collect()  # the half-made context, should a cycle still hold it
+    finally:
+        sys.unraisablehook = hook
+    if failure is not None:
+        raise RenderBackendError(f"MUJOCO_GL={name}: cannot create an OpenGL context ({failure}); {advice}")
     return context
 
 

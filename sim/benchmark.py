@@ -65,7 +65,7 @@ def build_parser() -> cli.ArgumentParser:
                         help="controllers to run (default: all ten)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 20 s ISO)")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
+    parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
     return parser
 
 
@@ -121,6 +121,12 @@ def _run(args) -> int:
         configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
         for name in args.ctrl:
             build_controller(configs[scenario], name)
+    from sim import limits
+
+    estimates = [limits.episode_estimate(c.simulation.duration_s, c.simulation.timestep_s, c.simulation.control_period_s)
+                 for c in configs.values()]  # one episode held at a time; every one run
+    limits.check(f"{len(args.ctrl)} controllers x {len(SCENARIOS)} scenarios", max(m for m, _ in estimates),
+                 len(args.ctrl) * sum(t for _, t in estimates))
     outputs.check_output_dir(args.out)  # before the work, not after it
     rows, failures, started = [], [], time.perf_counter()
     for scenario in SCENARIOS:

@@ -9,11 +9,17 @@ import logging
 import os
 import pathlib
 import sys
+import traceback
 import warnings
 
 from sim.errors import UserError
 
 USER_ERROR_EXIT = 2
+FAILED_EXIT = 1        # a run that failed: it diverged, or a file could not be written while working
+INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
+MAX_SEED = 2**32 - 1   # numpy's RandomState seeds
+BUG_REPORT = ("this is a bug of quarter-bus, not of your input: please report it with the command line "
+              "and the traceback below")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -23,28 +29,93 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(USER_ERROR_EXIT, f"{self.prog}: error: {message}\n")
 
     def parse_or_exit_code(self, argv):
-        """Returns (args, None), or (None, exit code) after --help or a usage error."""
+        """Returns (args, None), or (None, exit code) after --help or a usage error.
+
+        Every text value is checked for a NUL character, and every path (an option of
+        ``type=pathlib.Path``) for a name or a length the file system cannot hold, so that such
+        a path is a usage error here rather than an OSError deep in the work.
+        """
         try:
-            return self.parse_args(argv), None
+            args = self.parse_args(argv)
+            for name, value in vars(args).items():
+                for item in value if isinstance(value, list) else [value]:
+                    problem = _value_problem(item)
+                    if problem:
+                        self.error(f"argument --{name.replace('_', '-')}: {problem}")
+            return args, None
         except SystemExit as stop:
             return None, int(stop.code or 0)
+
+
+_NAME_MAX = 255    # bytes in one file name (Linux, macOS)
+_PATH_MAX = 4096   # bytes in a whole path (Linux)
+
+
+def _value_problem(value) -> str | None:
+    """Why ``value`` (a parsed option) can never name a file or be one value, or None."""
+    if isinstance(value, str) and "\0" in value:
+        return f"{value!r} holds a NUL character"
+    if isinstance(value, pathlib.PurePath):
+        text = os.fsencode(str(value))
+        if b"\0" in text:
+            return f"{str(value)!r} holds a NUL character"
+        longest = max((len(part) for part in text.split(b"/")), default=0)
+        if longest > _NAME_MAX:
+            return f"{str(value)[:60]!r}...: a name in the path is {longest} bytes long (the limit is {_NAME_MAX})"
+        if len(text) > _PATH_MAX:
+            return f"{str(value)[:60]!r}...: the path is {len(text)} bytes long (the limit is {_PATH_MAX})"
+    return None
+
+
+def seed(text: str) -> int:
+    """argparse type of a ``--seed``: an integer in 0..2**32 - 1, numpy's range."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid seed {text!r}: an integer in 0..{MAX_SEED}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"seed {text} is out of range: an integer in 0..{MAX_SEED}")
+    return value
 
 
 def run_entry_point(prog: str, parser: ArgumentParser, argv, body) -> int:
     """The shape of every entry point's ``main``: parse ``argv``; pick the offscreen backend;
     import mujoco through ``render.backend`` (a broken backend is one line, not a traceback);
-    return ``body(args)``. A UserError anywhere is one line on stderr and exit code 2."""
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    prepare_rendering_backend()
+    return ``body(args)``.
+
+    Every way out is one line on stderr and an exit code: bad input (a ``UserError`` anywhere)
+    2; a file that cannot be read or written while working (``OSError``), or memory that runs out
+    in spite of ``sim.limits``, 1; Ctrl-C 130 (the commands write through staging folders and
+    temporary files, so nothing half-written is left). Anything else is a bug of the project:
+    a line that says so and how to report it, then the traceback, and exit code 1.
+    """
     try:
+        args, code = parser.parse_or_exit_code(argv)
+        if args is None:
+            return code
+        prepare_rendering_backend()
         from render.backend import import_mujoco  # here: render imports sim, not the reverse
 
         import_mujoco()
         return body(args)
     except UserError as error:
         return report_user_error(prog, error)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted (Ctrl-C); nothing half-written was left", file=sys.stderr)
+        return INTERRUPTED_EXIT
+    except MemoryError:
+        print(f"{prog}: error: out of memory (sim.limits refuses what it can estimate; this was beyond "
+              "that)", file=sys.stderr)
+        return FAILED_EXIT
+    except OSError as error:  # the disk filled up, a folder vanished, a file became unreadable
+        where = f" {error.filename}" if getattr(error, "filename", None) else ""
+        print(f"{prog}: error:{where} {error.strerror or error}", file=sys.stderr)
+        return FAILED_EXIT
+    except Exception as error:
+        detail = " ".join(f"{type(error).__name__}: {error}".split())[:200]
+        print(f"{prog}: internal error ({detail}); {BUG_REPORT}", file=sys.stderr)
+        traceback.print_exc()
+        return FAILED_EXIT
 
 
 def prepare_rendering_backend() -> None:

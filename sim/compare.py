@@ -18,6 +18,7 @@ network's weights trained on the nominal plant).
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import pathlib
 import sys
 
@@ -25,7 +26,7 @@ from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m sim.compare"
-PAPER_CONFIG = pathlib.Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
+PAPER_CONFIG = pathlib.Path(str(importlib.resources.files("configs") / "paper.yaml"))  # package data
 FIGURE_CONTROLLERS = ("nn", "pi", "pd", "pid", "passive")
 TABLE_CONTROLLERS = ("nn", "nn-table2", "pi", "pd", "pid", "passive")
 ROBUST_CONTROLLERS = ("nn", "pi", "pd", "pid")

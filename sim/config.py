@@ -8,6 +8,7 @@ option), the dotted key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import pathlib
 import types
@@ -19,9 +20,14 @@ from typing import Any
 import yaml
 
 from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
+from sim import inputs, limits
 from sim.errors import ConfigError, number_hint
 
-CONFIG_DIR = pathlib.Path(__file__).resolve().parent.parent / "configs"
+# The shipped configs are package data (the ``configs`` package), found through the package
+# whether it is a checkout or an installed wheel.
+CONFIG_DIR = pathlib.Path(str(importlib.resources.files("configs")))
+# Top-level packages that ship data files a config may name by a relative path.
+DATA_PACKAGES = ("configs", "controllers", "models")
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
 ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")  # the quarter bus's roads
 # The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.bus_tasks).
@@ -372,9 +378,13 @@ def _convert(kind: Any, value: Any, key: str, source: str) -> Any:
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise fail(f"must be {_type_name(kind)}{number_hint(value)}")
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:
+            raise fail("must be a finite number") from None
+        if not math.isfinite(number):
             raise fail("must be a finite number")
-        return float(value)
+        return number
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise fail(f"must be {_type_name(kind)}")
@@ -441,44 +451,29 @@ def _merge(base: Mapping[str, Any], override: Mapping[str, Any], prefix: str, so
     return merged
 
 
-class _UniqueKeySafeLoader(yaml.SafeLoader):
-    """``yaml.safe_load``'s loader, except that a key given twice in one mapping is an error
-    (PyYAML would keep the last one silently)."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} is given twice in one mapping", key_node.start_mark)
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
 def resolve_path(path: str | pathlib.Path) -> pathlib.Path:
     """A relative path is taken from the working folder if it exists there, else from the
-    project (so ``configs/paper.yaml`` or a shipped weights file work from any folder)."""
+    package data it names (``configs/paper.yaml``, ``configs/roads/example_profile.csv``,
+    ``controllers/weights/nn_default.pt``: the first part is a package of ``DATA_PACKAGES``),
+    so that shipped files are found from any folder, in a checkout or an installed wheel."""
     given = pathlib.Path(path)
-    if given.is_absolute() or given.exists():
+    try:
+        if given.is_absolute() or given.exists():
+            return given
+    except (OSError, ValueError):  # a name too long, a NUL: the reader says so in one line
         return given
-    in_project = CONFIG_DIR.parent / given
-    return in_project if in_project.exists() else given
+    parts = given.parts
+    if len(parts) > 1 and parts[0] in DATA_PACKAGES:
+        shipped = pathlib.Path(str(importlib.resources.files(parts[0]).joinpath(*parts[1:])))
+        if shipped.exists():
+            return shipped
+    return given
 
 
 def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read config: {error.strerror or error}") from None
-    except UnicodeDecodeError as error:
-        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}); a config is a YAML text file") from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeySafeLoader)  # yaml.safe_load, duplicates refused
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
-        raise ConfigError(f"{path}: not valid YAML{where}: {getattr(error, 'problem', error)}") from None
+    # A regular file of at most 1 MiB; YAML without what no config can use (sim.inputs).
+    text = inputs.read_text(path, "config", limits.MAX_CONFIG_BYTES)
+    data = inputs.load_yaml(text, str(path))
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
@@ -492,9 +487,12 @@ def parse_set_option(text: str) -> tuple[list[str], Any]:
     if not sep or not key or any(not part for part in key.split(".")):
         raise ConfigError(f"--set {text!r}: expected dotted.key=value, e.g. plant.m1=3000")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError:
-        raise ConfigError(f"--set {text!r}: value {raw!r} is not valid YAML") from None
+        value = inputs.load_yaml(raw, "") if raw.strip() else None
+    except ConfigError as error:
+        shown = raw if len(raw) <= 40 else f"{raw[:40]}..."
+        problem = str(error).partition("YAML")[2].removeprefix(" at line 1")
+        raise ConfigError(f"--set {text if len(text) <= 80 else text[:80] + '...'!r}: value {shown!r} "
+                          f"is not valid YAML{problem}") from None
     return key.split("."), value
 
 
@@ -551,6 +549,7 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     config = dataclasses.replace(config, source=source)
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
+    _check_sizes(config, source)
     _check_vehicle(config, source)
     return config
 
@@ -595,6 +594,21 @@ def _check_roads(roads: RoadsConfig, source: str) -> None:
     if roads.bumps.spacing_m < roads.bumps.length_m:
         raise ConfigError(f"{source}: roads.bumps.spacing_m: {roads.bumps.spacing_m!r} must be at least "
                           f"roads.bumps.length_m ({roads.bumps.length_m!r}): bumps must not overlap")
+
+
+def _check_sizes(config: Config, source: str) -> None:
+    """Bounds what one episode of ``config`` would hold and take (``sim.limits``), before any work."""
+    simulation = config.simulation
+    rows = simulation.duration_s / simulation.control_period_s
+    memory, time_s = limits.episode_estimate(simulation.duration_s, simulation.timestep_s,
+                                             simulation.control_period_s)
+    limits.check(f"{source}: simulation.duration_s: {simulation.duration_s!r} s ({rows:,.0f} trace rows at "
+                 f"{simulation.timestep_s:g}-s steps)", memory, time_s)
+    limits.check_count(f"{source}: roads.bumps.count: {config.roads.bumps.count!r}", config.roads.bumps.count,
+                       limits.MAX_BUMPS, "bumps")
+    points = config.roads.iso.length_m / 0.01  # sim.roads.iso8608's 1 cm grid
+    limits.check_count(f"{source}: roads.iso.length_m: {config.roads.iso.length_m!r} m", points,
+                       limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
 
 
 def _check_time_base(simulation: SimulationConfig, source: str) -> None:

@@ -25,7 +25,6 @@ comparison is exact up to that sum's discretisation (reported as ``sum``).
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import dataclass
@@ -34,10 +33,17 @@ import numpy as np
 from scipy import linalg
 
 from controllers.lqr import LQRParams, design_model, lqr_gain
+from sim import cli, limits
+from sim.errors import UserError
 from sim.roads.iso8608 import N0_CYCLES_M, class_gd_m3, sinusoid_profile
 from sim.roads.profiles import SampledRoad
 
 OUTPUTS = ("body_acc_m_s2", "suspension_travel_m", "tyre_deflection_m")
+PROG = "python -m sim.lyapunov"
+LINEAR_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "pd", "lqr")
+MAX_SPEED_M_S = 100.0        # 360 km/h: the filter's poles scale with the speed
+MIN_PERIOD_STEPS = 100       # the RMS is taken over one road period: at least 100 control periods
+N_MAX_CYCLES_M = 20.0        # the validation road's sinusoids reach 20 cycles/m
 
 
 @dataclass(frozen=True)
@@ -151,42 +157,71 @@ def simulate_rms(config, name: str, road: ShapingFilter, length_m: float, settle
     return dict(zip(OUTPUTS, (float(np.sqrt(np.mean(s[window] ** 2))) for s in series)))
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m sim.lyapunov``: the table of Lyapunov vs simulated RMS values."""
-    parser = argparse.ArgumentParser(prog="python -m sim.lyapunov", description=__doc__.splitlines()[0])
-    parser.add_argument("--ctrl", nargs="+", default=["passive", "skyhook", "lqr"])
-    parser.add_argument("--class", dest="road_class", default="C")
-    parser.add_argument("--speed", type=float, default=20.0)
+def build_parser() -> cli.ArgumentParser:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--ctrl", nargs="+", default=["passive", "skyhook", "lqr"],
+                        help=f"linear controllers: {', '.join(LINEAR_CONTROLLERS)}")
+    parser.add_argument("--class", dest="road_class", default="C", help="ISO 8608 class, A-H")
+    parser.add_argument("--speed", type=float, default=20.0, help="m/s")
     parser.add_argument("--length", type=float, default=1000.0, help="road period, m")
     parser.add_argument("--settle", type=float, default=40.0, help="start-up time left out, s")
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as stop:
-        return int(stop.code or 0)
-    import os
+    return parser
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim.lyapunov``: the table of Lyapunov vs simulated RMS values."""
+    return cli.run_entry_point(PROG, build_parser(), argv, _run)
+
+
+def _check_arguments(args, config) -> None:
+    """Every option, before any work: one line naming it and what is allowed."""
+    from sim.roads.iso8608 import ROAD_CLASSES
+
+    if not (len(args.road_class) == 1 and args.road_class in ROAD_CLASSES):
+        raise UserError(f"--class {args.road_class!r}: must be one of {', '.join(ROAD_CLASSES)}")
+    if not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED_M_S):
+        raise UserError(f"--speed {args.speed!r}: must be > 0 and <= {MAX_SPEED_M_S:g} m/s")
+    if not (math.isfinite(args.settle) and args.settle >= 0):
+        raise UserError(f"--settle {args.settle!r}: must be a finite number of seconds >= 0")
+    period = config.simulation.control_period_s
+    shortest = MIN_PERIOD_STEPS * period * args.speed
+    if not (math.isfinite(args.length) and args.length >= shortest):
+        raise UserError(f"--length {args.length!r}: must be at least {shortest:g} m, {MIN_PERIOD_STEPS} control "
+                        f"periods at {args.speed:g} m/s (the RMS is taken over one road period)")
+    limits.check_count(f"--length {args.length:g}", args.length * N_MAX_CYCLES_M, limits.MAX_ROAD_POINTS // 100,
+                       "sinusoids")
+    for name in args.ctrl:
+        if name not in LINEAR_CONTROLLERS:
+            raise UserError(f"--ctrl {name!r}: not a linear state feedback; choose from {', '.join(LINEAR_CONTROLLERS)}")
+    memory, time_s = limits.episode_estimate(args.settle + args.length / args.speed, config.simulation.timestep_s,
+                                             period)
+    limits.check(f"--settle {args.settle:g} with --length {args.length:g} at --speed {args.speed:g}: "
+                 f"{len(args.ctrl)} episodes", memory, time_s * len(args.ctrl))
+
+
+def _run(args) -> int:
     from sim.config import load_config
-    from sim.errors import UserError
 
-    try:
-        config = load_config(None, ["actuator.force_limit_n=null"])
-        road = ShapingFilter(class_gd_m3(args.road_class), args.speed)
-    except (UserError, ValueError) as error:
-        print(f"python -m sim.lyapunov: error: {error}", file=sys.stderr)
-        return 2
+    config = load_config(None, ["actuator.force_limit_n=null"])
+    _check_arguments(args, config)
+    road = ShapingFilter(class_gd_m3(args.road_class), args.speed)
+    rows = []
+    for name in args.ctrl:  # the whole table first: a failure leaves no half table behind
+        gain = feedback_gain(name, dict(config.controllers.get(name) or {}))
+        try:
+            exact = stationary_rms(config.plant, gain, road)
+            finite = sum_rms(config.plant, gain, road, args.length)
+            simulated = simulate_rms(config, name, road, args.length, args.settle)
+        except (ValueError, RuntimeError) as error:  # an unstable loop, a diverged simulation
+            print(f"{PROG}: {name}: {' '.join(str(error).split())}", file=sys.stderr)
+            return cli.FAILED_EXIT
+        rows += [f"| {name} | {output} | {exact[output]:.5g} | {finite[output]:.5g} | {simulated[output]:.5g} | "
+                 f"{simulated[output] / exact[output] - 1:+.2%} |" for output in OUTPUTS]
     print(f"ISO class {args.road_class} as filtered white noise, {args.speed:g} m/s, road period {args.length:g} m, "
           f"{args.settle:g} s left out; unlimited force")
     print("| controller | output | Lyapunov | sum of sinusoids | MuJoCo | MuJoCo / Lyapunov - 1 |")
     print("|---|---|---:|---:|---:|---:|")
-    for name in args.ctrl:
-        gain = feedback_gain(name, dict(config.controllers.get(name) or {}))
-        exact = stationary_rms(config.plant, gain, road)
-        finite = sum_rms(config.plant, gain, road, args.length)
-        simulated = simulate_rms(config, name, road, args.length, args.settle)
-        for output in OUTPUTS:
-            print(f"| {name} | {output} | {exact[output]:.5g} | {finite[output]:.5g} | {simulated[output]:.5g} | "
-                  f"{simulated[output] / exact[output] - 1:+.2%} |")
+    print("\n".join(rows))
     return 0
 
 

@@ -22,7 +22,7 @@ import sys
 import yaml
 
 from render import options as video_options
-from sim import cli, outputs
+from sim import cli, limits, outputs
 
 PROG = "python -m sim.run"
 
@@ -87,6 +87,7 @@ def _run(args) -> int:
     if config.run.vehicle != "quarter_bus":
         return _run_bus(args, config)
     built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
+    limits.check_episodes(config.simulation, len(names))  # --ctrl all holds every trace
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model
 

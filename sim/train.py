@@ -27,6 +27,7 @@ import math
 import os
 import pathlib
 import sys
+import tempfile
 
 from sim import cli
 from sim.errors import UserError
@@ -55,8 +56,11 @@ def _check_writable(path: pathlib.Path) -> None:
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UserError(f"--out {str(path)!r}: cannot write there: {error.strerror or error}") from None
-    if not os.access(parent, os.W_OK):
-        raise UserError(f"--out {str(path)!r}: cannot write there: the folder is not writable")
+    try:  # a real write, not os.access: root passes os.access for /proc, and /proc refuses new files
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{path.name}.", suffix=".probe"):
+            pass
+    except OSError as error:
+        raise UserError(f"--out {str(path)!r}: cannot write there: {error.strerror or error}") from None
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -64,7 +68,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--ctrl", default="nn", help="controller to train (only nn learns)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
     parser.add_argument("--episode-s", type=float, default=EPISODE_S, metavar="S", help="length of a training episode, s")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the random roads")
+    parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="seed of the random roads")
     parser.add_argument("--out", type=pathlib.Path, default=DEFAULT_OUT, metavar="FILE", help="weights file to write")
     parser.add_argument("--weights", metavar="FILE", help="go on training from these weights")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE", help="YAML config laid over configs/default.yaml")
@@ -104,6 +108,15 @@ def _train(args, argv) -> int:
     iterations = args.iterations or controller.params.iterations
     steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
     episodes = max(1, math.ceil(iterations / steps_per_episode))
+    from sim import limits
+
+    memory, episode_time_s = limits.episode_estimate(args.episode_s, config.simulation.timestep_s,
+                                                     config.simulation.control_period_s)
+    limits.check(f"--iterations {iterations:,}: {episodes:,} episodes of {args.episode_s:g} s", memory,
+                 episodes * episode_time_s)
+    if args.seed + episodes - 1 > cli.MAX_SEED:
+        raise UserError(f"--seed {args.seed}: the episodes take seeds {args.seed}..{args.seed + episodes - 1}, "
+                        f"beyond numpy's {cli.MAX_SEED}; choose a smaller seed")
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)

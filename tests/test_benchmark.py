@@ -39,7 +39,7 @@ def test_the_figures_are_those_of_the_sim_run_command(tmp_path):
     (["--ctrl", "nonesuch"], r"unknown controller 'nonesuch'; choose one of"),
     (["--duration", "-1"], r"--duration -1.0: must be > 0"),
     (["--config", "missing.yaml"], r"missing.yaml: cannot read config"),
-    (["--seed", "-3"], r"--seed -3: must be >= 0"),
+    (["--seed", "-3"], r"--seed: seed -3 is out of range: an integer in 0..4294967295"),
     (["--bogus"], r"unrecognized arguments: --bogus"),
 ], ids=["controller", "duration", "config", "seed", "option"])
 def test_user_errors_are_one_line_and_exit_2(tmp_path, capsys, argv, message):

@@ -46,6 +46,7 @@ import yaml
 import controllers
 from sim import config as config_module
 from sim.config import Config, PlantConfig, resolve_path
+from sim import limits
 from sim.errors import ConfigError, UserError
 
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
@@ -177,8 +178,11 @@ def _file_digest(path: str) -> str:
     """sha256 of a file the run reads, found as the run finds it (a relative path: the working
     folder, then the project), or a marker when it cannot be read (the run then fails alone)."""
     try:
-        return hashlib.sha256(resolve_path(path).read_bytes()).hexdigest()
-    except OSError:
+        resolved = resolve_path(path)
+        if not resolved.is_file():  # /dev/zero, a pipe or a folder would never end or fail here
+            return f"unreadable:{path}"
+        return hashlib.sha256(resolved.read_bytes()).hexdigest()
+    except (OSError, ValueError):
         return f"unreadable:{path}"
 
 
@@ -268,6 +272,13 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
              for i, s in enumerate(check.nonempty_list("seeds", data.get("seeds", [base.run.seed])))]
     groups = data.get("plants", [{"name": "nominal"}])
     plants, swept = _plants(check, groups, base.plant)
+    count = len(names) * len(roads) * len(seeds) * len(plants)
+    _check_runs(check, "the product of controllers, roads, seeds and plants", count, "runs")
+    limits.check(f"{source}: {count:,} runs of {base.simulation.duration_s:g} s",
+                 count * limits.SWEEP_RUN_BYTES,
+                 count * limits.episode_estimate(base.simulation.duration_s, base.simulation.timestep_s,
+                                                 base.simulation.control_period_s)[1],
+                 limits.SWEEP_TIME_LIMIT_S)
 
     runs = []
     for name, (road, road_values), seed in itertools.product(names, roads, seeds):
@@ -327,6 +338,7 @@ def _roads(check: _Checker, value: Any, base_data: Mapping) -> list[tuple[str, t
                 raise check.fail(f"roads.{road}.{key}", choice, "must be a value or a non-empty list")
             keys.append(key)
             choices.append(options)
+        _check_runs(check, f"roads.{road}", math.prod(len(c) for c in choices), "road variants")
         for combination in itertools.product(*choices):
             values = tuple(zip(keys, combination))
             # Every value is checked by the config's own rules, before any work.
@@ -367,6 +379,7 @@ def _plants(check: _Checker, groups: Any, base: PlantConfig):
             key = "draws" if "draws" in group else "seed"
             raise check.fail(f"{where}.{key}", group[key], "needs a uniform or normal parameter to draw")
         seed = check.integer(f"{where}.seed", group.get("seed", 0), 0)
+        _check_runs(check, where, len(plants) + math.prod(len(s) for _, _, s in grid_axes) * draws, "plants")
         rng = np.random.default_rng(seed)
         grid = list(itertools.product(*[[(p, v) for v in spec] for p, _, spec in grid_axes]))
         drawn = {p: _draw(rng, kind, spec, len(grid) * draws) for p, kind, spec in random_specs}
@@ -406,6 +419,7 @@ def _parameter_spec(check: _Checker, key: str, value: Any, nominal: float):
     if kind == "grid":
         start, stop = (check.number(f"{key}.grid", v) for v in raw[:2])
         count = check.integer(f"{key}.grid count", raw[2], 1)
+        _check_runs(check, f"{key}.grid", count, "grid points")
         if stop < start:
             raise check.fail(f"{key}.grid", raw, "is a negative range: stop must be >= start")
         if count > 1 and stop == start:
@@ -417,6 +431,11 @@ def _parameter_spec(check: _Checker, key: str, value: Any, nominal: float):
     if kind == "normal" and not b > 0:
         raise check.fail(f"{key}.normal", raw, "needs a standard deviation > 0")
     return kind, (a, b, nominal if relative else None)
+
+
+def _check_runs(check: _Checker, key: str, count: int, unit: str) -> None:
+    """Refuses a sweep (or a part of it) beyond ``limits.MAX_SWEEP_RUNS``, before it is expanded."""
+    limits.check_count(f"{check.source}: {key}", count, limits.MAX_SWEEP_RUNS, unit, limits.SWEEP_RUN_BYTES)
 
 
 def _draw(rng: np.random.Generator, kind: str, spec, count: int) -> np.ndarray:

@@ -260,6 +260,10 @@ class BumpsRoad(Road):
 
 
 _CSV_MIN_ROWS = 4
+# Bounds that no measured road comes near, so that the spline through the rows stays finite.
+_CSV_MAX_HEIGHT_M = 1000.0
+_CSV_MAX_DISTANCE_M = 1e9
+_CSV_MIN_SPACING_M = 1e-4
 _COUNT_WORDS = {2: "two", 3: "three", 4: "four"}
 
 
@@ -301,6 +305,9 @@ def read_profile_csv(path: str | pathlib.Path, columns: tuple[str, ...] = ("dist
     path = pathlib.Path(path)
     allowed = _csv_allowed(tuple(columns))
     width = len(columns)
+    from sim import inputs, limits
+
+    inputs.check_regular_file(path, "road profile", limits.MAX_CSV_BYTES)  # not /dev/zero, a pipe, 1 TB
     try:
         text = path.read_text()
     except OSError as error:
@@ -324,9 +331,15 @@ def read_profile_csv(path: str | pathlib.Path, columns: tuple[str, ...] = ("dist
                             f"allowed: {allowed}") from None
         if not (math.isfinite(x) and all(math.isfinite(v) for v in h)):
             raise UserError(f"{path}: line {number}: {','.join(row)!r} is not finite; allowed: {allowed}")
+        if abs(x) > _CSV_MAX_DISTANCE_M or any(abs(v) > _CSV_MAX_HEIGHT_M for v in h):
+            raise UserError(f"{path}: line {number}: {','.join(row)!r} is out of range: distances within "
+                            f"+/-{_CSV_MAX_DISTANCE_M:g} m, heights within +/-{_CSV_MAX_HEIGHT_M:g} m")
         if distances and x <= distances[-1]:
             raise UserError(f"{path}: line {number}: distance {x!r} does not increase "
                             f"(previous {distances[-1]!r}); allowed: {allowed}")
+        if distances and x - distances[-1] < _CSV_MIN_SPACING_M:
+            raise UserError(f"{path}: line {number}: distance {x!r} is {x - distances[-1]:.3g} m after the "
+                            f"previous row; rows must be at least {_CSV_MIN_SPACING_M:g} m apart")
         distances.append(x)
         heights.append(h)
     if len(distances) < _CSV_MIN_ROWS:

@@ -59,10 +59,22 @@ def call_controller(controller: Controller, observation):
         force = controller(observation)
     except Exception as error:
         raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
-    if type(force) is not float:  # the common case costs nothing more
-        if isinstance(force, (bool, str, bytes)) or np.size(force) != 1 or not np.isrealobj(force):
-            raise ControllerError(f"controller returned {force!r}; the force in N must be one real number")
+    if type(force) is not float and not _one_real_number(force):  # the common case costs nothing more
+        shown = repr(force) if len(repr(force)) <= 60 else f"{repr(force)[:60]}..."
+        raise ControllerError(f"controller returned {shown}; the force in N must be one real number")
     return force
+
+
+def _one_real_number(force) -> bool:
+    """An int, a float, a numpy real scalar or a one-element real array: not a bool, text, a dict,
+    an object, a complex number or an integer beyond float64."""
+    if isinstance(force, (bool, str, bytes)):
+        return False
+    try:
+        array = np.asarray(force)
+    except Exception:  # an object whose __array__ raises
+        return False
+    return array.size == 1 and array.dtype.kind in "iuf"
 
 
 def check_controller_sections(config: Config) -> None:
