@@ -52,7 +52,7 @@ roads:
   iso:                   # ISO 8608 random road (sim/roads/iso8608.py), phases from run.seed
     road_class: C        # A (very good) .. H (very poor); Gd(0.1 /m) = 16e-6 m^3 x 4^(class index)
     speed_m_s: 20.0      # 72 km/h
-    length_m: 1000.0     # the profile repeats after this; 1 / length_m is the frequency spacing
+    length_m: null       # m; null: the distance driven (speed x duration) + fade_in_m; 1 / length_m is the frequency spacing; a given length shorter than the drive is an error
     waviness: 2.0        # w of Gd(n) = Gd(n0) (n / n0)^-w
     n_min_cycles_m: 0.011  # the standard's band of spatial frequencies
     n_max_cycles_m: 2.83

@@ -21,6 +21,7 @@ import yaml
 
 from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
 from sim import inputs, limits
+from sim import inputs, limits
 from sim.errors import ConfigError, number_hint
 
 # The shipped configs are package data (the ``configs`` package), found through the package
@@ -144,7 +145,7 @@ class IsoRoadConfig:
     road_class: str = _check(lambda v: None if len(v) == 1 and v in "ABCDEFGH"
                              else "must be one of A, B, C, D, E, F, G, H")
     speed_m_s: float = _check(_positive)
-    length_m: float = _check(_positive)
+    length_m: float | None = _check(_positive)  # null: the run's distance plus the fade-in (iso8608.road_length_m)
     waviness: float = _check(_positive)
     n_min_cycles_m: float = _check(_positive)
     n_max_cycles_m: float = _check(lambda v: None if 0 < v < 25 else "must be > 0 and < 25 (the 1 cm grid)")
@@ -550,6 +551,7 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
     _check_sizes(config, source)
+    _check_sizes(config, source)
     _check_vehicle(config, source)
     return config
 
@@ -585,10 +587,10 @@ def _check_roads(roads: RoadsConfig, source: str) -> None:
     if roads.iso.n_min_cycles_m >= roads.iso.n_max_cycles_m:
         raise ConfigError(f"{source}: roads.iso.n_min_cycles_m: {roads.iso.n_min_cycles_m!r} must be < "
                           f"roads.iso.n_max_cycles_m ({roads.iso.n_max_cycles_m!r})")
-    if roads.iso.length_m * roads.iso.n_min_cycles_m < 1:
+    if roads.iso.length_m is not None and roads.iso.length_m * roads.iso.n_min_cycles_m < 1:
         raise ConfigError(f"{source}: roads.iso.length_m: {roads.iso.length_m!r} must be at least "
                           f"1 / roads.iso.n_min_cycles_m ({1 / roads.iso.n_min_cycles_m:g} m)")
-    if roads.iso.fade_in_m >= roads.iso.length_m:
+    if roads.iso.length_m is not None and roads.iso.fade_in_m >= roads.iso.length_m:
         raise ConfigError(f"{source}: roads.iso.fade_in_m: {roads.iso.fade_in_m!r} must be shorter than "
                           f"roads.iso.length_m ({roads.iso.length_m!r})")
     if roads.bumps.spacing_m < roads.bumps.length_m:
@@ -606,8 +608,29 @@ def _check_sizes(config: Config, source: str) -> None:
                  f"{simulation.timestep_s:g}-s steps)", memory, time_s)
     limits.check_count(f"{source}: roads.bumps.count: {config.roads.bumps.count!r}", config.roads.bumps.count,
                        limits.MAX_BUMPS, "bumps")
-    points = config.roads.iso.length_m / 0.01  # sim.roads.iso8608's 1 cm grid
-    limits.check_count(f"{source}: roads.iso.length_m: {config.roads.iso.length_m!r} m", points,
+    iso = config.roads.iso
+    iso_length_m = iso.length_m if iso.length_m is not None else (
+        iso.speed_m_s * simulation.duration_s + iso.fade_in_m)  # sim.roads.iso8608.road_length_m
+    points = iso_length_m / 0.01  # sim.roads.iso8608's 1 cm grid
+    limits.check_count(f"{source}: roads.iso.length_m: {iso_length_m!r} m", points,
+                       limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
+
+
+def _check_sizes(config: Config, source: str) -> None:
+    """Bounds what one episode of ``config`` would hold and take (``sim.limits``), before any work."""
+    simulation = config.simulation
+    rows = simulation.duration_s / simulation.control_period_s
+    memory, time_s = limits.episode_estimate(simulation.duration_s, simulation.timestep_s,
+                                             simulation.control_period_s)
+    limits.check(f"{source}: simulation.duration_s: {simulation.duration_s!r} s ({rows:,.0f} trace rows at "
+                 f"{simulation.timestep_s:g}-s steps)", memory, time_s)
+    limits.check_count(f"{source}: roads.bumps.count: {config.roads.bumps.count!r}", config.roads.bumps.count,
+                       limits.MAX_BUMPS, "bumps")
+    iso = config.roads.iso
+    iso_length_m = iso.length_m if iso.length_m is not None else (
+        iso.speed_m_s * simulation.duration_s + iso.fade_in_m)  # sim.roads.iso8608.road_length_m
+    points = iso_length_m / 0.01  # sim.roads.iso8608's 1 cm grid
+    limits.check_count(f"{source}: roads.iso.length_m: {iso_length_m!r} m", points,
                        limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
 
 
@@ -618,16 +641,30 @@ def _check_time_base(simulation: SimulationConfig, source: str) -> None:
             f"{source}: simulation.control_period_s: {simulation.control_period_s!r} must be a whole "
             f"multiple of simulation.timestep_s ({simulation.timestep_s!r})"
         )
-    if simulation.duration_s < simulation.control_period_s:
-        raise ConfigError(
-            f"{source}: simulation.duration_s: {simulation.duration_s!r} must be at least one "
-            f"control period ({simulation.control_period_s!r})"
-        )
     periods = simulation.duration_s / simulation.control_period_s
-    if abs(periods - round(periods)) > 1e-9 * periods:
+    if periods >= 1 and abs(periods - round(periods)) > 1e-9 * periods:
         raise ConfigError(
             f"{source}: simulation.duration_s: {simulation.duration_s!r} must be a whole multiple of "
             f"simulation.control_period_s ({simulation.control_period_s!r})"
+        )
+    check_enough_periods(simulation.duration_s, simulation.control_period_s, f"{source}: simulation.duration_s")
+
+
+# Fewer rows than this and the metrics are artefacts of the sampling, not the response: one row
+# has zero RMS values, "perfect" overshoot and settling and no actuator energy; the energy needs
+# two rows; peaks and settling need rows on both sides of the event. Ten periods (10 ms at the
+# 1 kHz control rate) is a floor against meaningless runs, not a recommendation.
+MIN_CONTROL_PERIODS = 10
+
+
+def check_enough_periods(duration_s: float, control_period_s: float, where: str) -> None:
+    """Raises ConfigError when an episode of ``duration_s`` has fewer than MIN_CONTROL_PERIODS
+    control periods of ``control_period_s``; ``where`` names the setting."""
+    if duration_s < MIN_CONTROL_PERIODS * control_period_s * (1 - 1e-9):
+        raise ConfigError(
+            f"{where}: {duration_s!r} must be at least {MIN_CONTROL_PERIODS} control periods "
+            f"({MIN_CONTROL_PERIODS} x {control_period_s!r} s = {MIN_CONTROL_PERIODS * control_period_s:g} s): "
+            "fewer rows give metrics that mean nothing"
         )
 
 

@@ -14,6 +14,12 @@ x3 = Y2 - W, x4 = Y2') and a linear state feedback F = -K x, the augmented
 state z = (x, u, W) obeys z' = M z + g xi, and its stationary covariance P
 solves M P + P M' + g g' = 0 (``scipy.linalg.solve_continuous_lyapunov``).
 
+This filtered noise is not the road ``--road iso`` generates (a band-limited sum of
+sinusoids with the standard's PSD inside 0.011-2.83 cycles/m and nothing outside): its
+corners take a few per cent off every output (3.4 % off the passive body acceleration on
+class C at 20 m/s). ``python -m sim.lyapunov`` prints both; the exact values of the
+generated road are ``sim.analysis.stationary``'s.
+
 The simulation it is compared with (``python -m sim.lyapunov``,
 tests/test_lyapunov.py) runs the MuJoCo bus on a road with exactly this PSD,
 made as a sum of sinusoids (``sim.roads.iso8608.sinusoid_profile``) on the grid
@@ -222,7 +228,39 @@ def _run(args) -> int:
     print("| controller | output | Lyapunov | sum of sinusoids | MuJoCo | MuJoCo / Lyapunov - 1 |")
     print("|---|---|---:|---:|---:|---:|")
     print("\n".join(rows))
+    _print_generated_road(args, config)
     return 0
+
+
+def _print_generated_road(args, config) -> None:
+    """The road ``--road iso`` really drives is not this filtered noise: its exact values (like with like)."""
+    from sim.analysis import stationary
+    from sim.analysis.frequency import linear_form, linearise
+    from sim.analysis.metrics import static_tyre_load_n
+    from sim.suite.episode import build_controller
+
+    duration = 600.0
+    road = stationary.IsoRoad(args.road_class, args.speed, args.speed * duration + config.roads.iso.fade_in_m)
+    plant = linearise(config.plant, config.simulation.control_period_s, config.simulation.timestep_s)
+    print(f"\nThe road --road iso generates (class {args.road_class}, {args.speed:g} m/s, a {duration:g}-s run: "
+          f"L = {road.length_m:g} m, band {road.band_cycles_m[0]:g}-{road.band_cycles_m[1]:g} cycles/m), "
+          "1 kHz sampled loop (sim.analysis.stationary; tests/test_stationary.py holds 600-s MuJoCo runs to 1 %):")
+    print("| controller | output | generator's lines | ideal band integral | filtered noise above | "
+          "filtered / generator - 1 |")
+    print("|---|---|---:|---:|---:|---:|")
+    pairs = (("body_acc_m_s2", "rms_body_acc_m_s2"), ("suspension_travel_m", "rms_suspension_travel_m"),
+             ("tyre_deflection_m", "rms_tyre_deflection_m"))
+    for name in args.ctrl:
+        exact = stationary.exact_rms(plant, linear_form(build_controller(config, name), sampled=True), road,
+                                     static_tyre_load_n(config.plant))
+        filtered = stationary_rms(config.plant, feedback_gain(name, dict(config.controllers.get(name) or {})),
+                                  ShapingFilter(class_gd_m3(args.road_class), args.speed))
+        for output, metric in pairs:
+            generator, ideal = exact["generator"][metric], exact["ideal"][metric]
+            print(f"| {name} | {output} | {generator:.5g} | {ideal:.5g} | {filtered[output]:.5g} | "
+                  f"{filtered[output] / generator - 1:+.2%} |")
+        print(f"| {name} | wk_rms_body_acc_m_s2 | {exact['generator']['wk_rms_body_acc_m_s2']:.5g} | "
+              f"{exact['ideal']['wk_rms_body_acc_m_s2']:.5g} | - | - |")
 
 
 if __name__ == "__main__":

@@ -131,10 +131,23 @@ def test_iso_road_shorter_than_the_drive_is_refused(tmp_path, capsys):
     from sim import run
 
     code = run.main(["--road", "iso", "--duration", "60", "--set", "roads.iso.speed_m_s=20.0",
-                     "--out", str(tmp_path / "o")])
+                     "--set", "roads.iso.length_m=1000", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and "roads.iso.length_m: 1000.0 m is shorter than the distance driven" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_iso_road_length_follows_the_run_unless_given():
+    from sim.config import load_config
+    from sim.suite.tasks import iso_road
+
+    config = load_config(None, ["simulation.duration_s=600", "roads.iso.speed_m_s=20.0"])
+    road = iso_road(config, np.random.RandomState(0))
+    assert road.profile.end == pytest.approx(20.0 * 600 + 5.0)  # the drive plus the 5 m fade-in
+    short = load_config(None, ["simulation.duration_s=1", "roads.iso.speed_m_s=20.0"])
+    assert iso_road(short, np.random.RandomState(0)).profile.end == pytest.approx(1 / 0.011)  # the band's lowest line
+    given = load_config(None, ["simulation.duration_s=1", "roads.iso.length_m=400"])
+    assert iso_road(given, np.random.RandomState(0)).profile.end == pytest.approx(400.0)
 
 
 def test_missing_csv_and_start_outside_the_profile(tmp_path):

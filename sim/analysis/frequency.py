@@ -37,7 +37,7 @@ Outputs (``OUTPUTS``): body acceleration Y1'' (m/s^2), suspension travel
 Y1 - Y2 (m), the dynamic tyre force Ft = k2 (W - Y2) + c2 (W' - Y2') (N,
 positive when the tyre is more compressed than at rest) and the tyre
 deflection Y2 - W (m), each per metre of road (displacement input) or per
-m/s of road rate (velocity input).
+m/s of road rate (velocity input); ``response`` also gives the force F (N).
 """
 
 from __future__ import annotations
@@ -352,9 +352,19 @@ def response(plant: LinearPlant, form: LinearController, frequency_hz: Sequence[
         rhs = np.einsum("ij,kj->ki", b, road)[..., None]
         states = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - a, rhs)[..., 0]
         values = states @ c.T + road @ d.T
+        kx, kz, kr = _force_law(plant, form.on_observations())
+        force = states[:, :len(plant.a)] @ kx + states[:, len(plant.a):] @ kz + road @ kr[columns]
     else:
-        values = _sampled_response(plant, form.on_observations(), omega, road, columns)
-    return dict(zip(OUTPUTS, values.T))
+        values, force = _sampled_response(plant, form.on_observations(), omega, road, columns)
+    return {**dict(zip(OUTPUTS, values.T)), "force": force}
+
+
+def _force_law(plant: LinearPlant, form: LinearController):
+    """(kx, kz, kr) of F = kx x + kz z + kr r in the continuous loop (the algebraic loop of the
+    accelerations solved)."""
+    dy = float(form.d @ plant.d_obs_force)
+    s = 1.0 / (1.0 - dy)
+    return s * (form.d @ plant.c_obs), s * form.c, s * (form.d @ plant.d_obs_road)
 
 
 def _sampled_response(plant: LinearPlant, form: LinearController, omega, road, columns) -> np.ndarray:
@@ -388,7 +398,7 @@ def _sampled_response(plant: LinearPlant, form: LinearController, omega, road, c
     x, z, p = states[:, :n], states[:, n:n + m], states[:, -1]
     force = x @ fx + z @ fz + p * fp + fr
     d_out_road = plant.d_out_road[:, columns] @ road.T  # (n_out, K)
-    return x @ plant.c_out.T + np.outer(force, plant.d_out_force) + d_out_road.T
+    return x @ plant.c_out.T + np.outer(force, plant.d_out_force) + d_out_road.T, force
 
 
 def sampled_loop_stable(plant: LinearPlant, form: LinearController) -> bool:
@@ -421,7 +431,7 @@ def road_response(plant: LinearPlant, form: LinearController, frequency_hz, spee
                   kind: str = "displacement") -> dict[str, np.ndarray]:
     """Response to one road met by every road input in turn, each delayed by its offset / speed."""
     frequency = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    total = {name: np.zeros(len(frequency), dtype=complex) for name in OUTPUTS}
+    total = {name: np.zeros(len(frequency), dtype=complex) for name in (*OUTPUTS, "force")}
     for index, offset in enumerate(plant.road_offsets_m):
         delay = np.exp(-2j * math.pi * frequency * offset / speed_m_s)
         for name, value in response(plant, form, frequency, kind, index).items():

@@ -7,8 +7,9 @@ The standard's displacement PSD (one-sided, in m^3 = m^2 per cycle/m) is
 with Gd(n0) = 16e-6 m^3 for class A (the geometric mean of its range) and four
 times more for each class after it (B 64e-6, C 256e-6, ... H 262 144e-6).
 
-Method (Shinozuka's, on an FFT grid): a profile of length L repeats with
-period L and holds the spatial frequencies n_k = k / L inside the band
+Method (Shinozuka's, on an FFT grid): a profile of length L (by default the
+distance the run drives plus the fade-in, ``road_length_m``; the bus never
+drives past its end) holds the spatial frequencies n_k = k / L inside the band
 [n_min, n_max] (the standard's 0.011 to 2.83 cycles/m by default), each with
 the deterministic amplitude sqrt(2 Gd(n_k) / L) and a phase drawn uniformly
 from the task's random state:
@@ -102,6 +103,16 @@ def _slope_spectrum(spectrum: np.ndarray, k: np.ndarray, length_m: float) -> np.
     slope = np.zeros_like(spectrum)
     slope[k] = spectrum[k] * (2j * math.pi * k / length_m)
     return slope
+
+
+def road_length_m(speed_m_s: float, duration_s: float, fade_in_m: float, n_min_cycles_m: float,
+                  length_m: float | None = None) -> float:
+    """The length of profile a run generates: ``length_m`` when given, else the distance driven
+    (speed x duration) plus the fade-in, and at least 1 / n_min so that the band's lowest
+    frequency is one of the lines. The profile is never driven past its end (``sim.suite.tasks.iso``)."""
+    if length_m is not None:
+        return float(length_m)
+    return float(max(speed_m_s * duration_s + fade_in_m, 1.0 / n_min_cycles_m))
 
 
 def iso_road(road_class: str, speed_m_s: float, random: np.random.RandomState, length_m: float = 1000.0,

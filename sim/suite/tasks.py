@@ -149,16 +149,19 @@ def bump_road(config: Config, random: np.random.RandomState) -> Road:
 
 
 def iso_road(config: Config, random: np.random.RandomState) -> Road:
-    from sim.roads.iso8608 import iso_road as generate
+    from sim.roads.iso8608 import iso_road as generate, road_length_m
 
     road = config.roads.iso
     driven_m = road.speed_m_s * config.simulation.duration_s
-    if driven_m > road.length_m:
-        # The generated profile is periodic with its length; driving past it would repeat the
-        # road and its fade-in, with a jump where the period closes.
+    if road.length_m is not None and driven_m > road.length_m:
+        # A given length must hold the drive: past its end the profile would start again, with
+        # its fade-in and a jump. Unset (null), the length follows the run (road_length_m).
         raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
-                          f"distance driven, speed x duration = {driven_m:g} m; make it at least that long")
-    return generate(road.road_class, road.speed_m_s, random, road.length_m, road.waviness,
+                          f"distance driven, speed x duration = {driven_m:g} m; make it at least that long, "
+                          "or null to follow the run")
+    length_m = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
+                             road.length_m)
+    return generate(road.road_class, road.speed_m_s, random, length_m, road.waviness,
                     (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
 
 
