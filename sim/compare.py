@@ -50,7 +50,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--road", default="step", help="road task: step | bump (default: step, as the paper)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs") / "compare", metavar="DIR")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s (default 5, as Figs. 4-7)")
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="episode seed")
+    parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed")
     parser.add_argument("--weights", metavar="FILE", help="weights of the nn controller (default: the shipped ones)")
     parser.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
     return parser
@@ -184,6 +184,10 @@ def _compare(args, argv) -> int:
         for name in TABLE_CONTROLLERS:
             if name.startswith("nn"):
                 _build(config, name)
+    from sim import limits
+
+    per_config = len(TABLE_CONTROLLERS) + (0 if args.no_robustness else len(PLANT_CHANGES) * len(ROBUST_CONTROLLERS))
+    limits.check_episodes(configs[0][1].simulation, len(configs) * per_config)
     sections = [f"# The paper's comparison, {args.road} road\n",
                 f"Made by `{' '.join([PROG, *argv])}`; "
                 "overshoot is max |Y1 - Y2| / road height, settling the last time |Y1 - Y2| > 2 % of it.\n"]
