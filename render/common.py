@@ -45,7 +45,7 @@ def load(args):
     """
     from models import quarter_bus as qb
     from sim.config import load_config
-    from sim.suite.episode import build_controller
+    from sim.suite.episode import build_controller, check_controller_sections
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
@@ -55,6 +55,7 @@ def load(args):
         if value is not None:
             overrides.append(f"{key}={json.dumps(value)}")
     config = load_config(args.config, overrides)
+    check_controller_sections(config)
     names = controller_names(args.ctrl)
     built = {name: build_controller(config, name) for name in names}
     model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)

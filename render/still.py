@@ -1,6 +1,8 @@
 """``python -m render.still``: one frame of an episode as a PNG (several controllers: tiled).
 
     python -m render.still --ctrl pid --road bump --time 0.35 --out docs/img/pid-bump.png
+
+A run that diverges is reported on stderr, no PNG is written, and the exit code is 1.
 """
 
 from __future__ import annotations
@@ -43,6 +45,11 @@ def _run(args) -> int:
         raise UserError(f"--time {args.time:g}: the time must be in [0, {duration:g}) s")
     video.check_writable(out, "--out")  # after the options are known good, before any simulation
     results = common.run(config, built)
+    failed = [r for r in results if not r.ok]
+    for result in failed:  # a frame of a diverged run shows a state that means nothing
+        print(f"{PROG}: {result.controller} on {result.road}: {result.message}; no still written", file=sys.stderr)
+    if failed:
+        return 1
     width, height = args.video_size_px
     paths = {args.time: out, **{t: out.with_name(f"{out.stem}-{t:g}s.png") for t in args.still}}
     movie.render_stills(config, results, paths, width, height, args.camera)

@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     import controllers
     from sim.config import load_config
-    from sim.suite.episode import build_controller
+    from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
     if args.duration is not None and not args.duration > 0:
@@ -119,6 +119,7 @@ def _run(args) -> int:
     for scenario in SCENARIOS:  # every config and controller is checked before any work
         duration = args.duration or scenario.duration_s
         configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
+        check_controller_sections(configs[scenario])
         for name in args.ctrl:
             build_controller(configs[scenario], name)
     from sim import limits

@@ -150,6 +150,8 @@ def load_plugin(spec: str) -> None:
             importlib.import_module(spec)
     except UserError:
         raise
+    except SystemExit as stop:  # a plugin registers controllers; ending the program is an error
+        raise UserError(f"--plugin {spec!r}: called sys.exit({stop.code!r}) while importing") from None
     except ModuleNotFoundError as error:
         raise UserError(f"--plugin {spec!r}: cannot import: {error}") from None
     except Exception as error:  # the user's own code failed while importing

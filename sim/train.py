@@ -88,8 +88,8 @@ def _train(args, argv) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from sim.config import load_config
-    from sim.suite.episode import build_controller
+    from sim.config import check_enough_periods, load_config
+    from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
     if args.ctrl != "nn":
@@ -100,11 +100,13 @@ def _train(args, argv) -> int:
         raise UserError(f"--episode-s {args.episode_s}: must be a number > 0")
     if args.out.suffix != ".pt":
         raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
-    _check_writable(args.out)  # before training, not after it
     overrides = [*args.overrides, f"controllers.nn.weights={json.dumps(args.weights)}", "run.controller=nn"]
     config = load_config(args.config, overrides)
+    check_controller_sections(config)
+    check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
     controller = build_controller(config, "nn")
+    _check_writable(args.out)  # after the input is known good (it may create folders), before training
     iterations = args.iterations or controller.params.iterations
     steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
     episodes = max(1, math.ceil(iterations / steps_per_episode))

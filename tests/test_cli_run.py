@@ -70,7 +70,7 @@ def test_plant_override_changes_the_physics(tmp_path):
     (["--plugin", "no_such_module_xyz"], r"--plugin 'no_such_module_xyz': cannot import"),
     (["--seed", "-1"], r"run.seed: -1 must be in 0..4294967295"),
     (["--seed", "99999999999"], r"run.seed: 99999999999 must be in 0..4294967295"),
-    (["--duration", "0.00001"], r"simulation.duration_s: 1e-05 must be at least one control period"),
+    (["--duration", "0.00001"], r"simulation.duration_s: 1e-05 must be at least 10 control periods"),
     (["--duration", "nan"], r"simulation.duration_s: nan must be a finite number$"),
     (["--set", "controllers.pid=5"], r"controllers.pid: 5 is not a mapping of parameter names to values"),
     (["--set", "controllers.pdi.kp=1.0"], r"--set controllers.pdi.kp=1.0: controllers.pdi: unknown controller; choose one of: passive"),

@@ -58,6 +58,7 @@ def _run(args) -> int:
         raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
     sweep = sweep_module.load_sweep(args.sweep)
     batch_exec.check_controllers(sweep.runs)
+    batch_exec.check_roads(sweep.runs)
     client = batch_exec.connect(args.scheduler) if args.scheduler else None
     try:
         out = args.out or pathlib.Path("runs") / "sweeps" / args.sweep.stem

@@ -129,12 +129,39 @@ def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequen
 
 
 def check_controllers(runs: Iterable[Run]) -> None:
-    """Builds each distinct controller once, so that bad parameters or weights fail before any work."""
-    from sim.suite.episode import build_controller
+    """Builds each distinct controller once, so that bad parameters or weights fail before any work;
+    the sections of the controllers that do not run are checked too."""
+    from sim.suite.episode import build_controller, check_controller_sections
 
     seen = set()
     for run in runs:
+        if not seen:
+            check_controller_sections(run.config)  # the base config's: the same in every run
         key = (run.controller, repr(run.config.controllers.get(run.controller)), run.config.actuator.force_limit_n)
         if key not in seen:
             seen.add(key)
             build_controller(run.config, run.controller)
+
+
+def check_roads(runs: Iterable[Run]) -> None:
+    """Builds each distinct road once (a CSV road reads and checks its file; an ISO road checks
+    its length against the distance driven), so that a bad road fails before any work.
+
+    Raises:
+        ConfigError: naming the sweep file and the road.
+    """
+    import numpy as np
+
+    from sim.errors import ConfigError
+    from sim.suite.tasks import ROADS
+
+    seen = set()
+    for run in runs:
+        key = (run.road, run.road_params, run.config.simulation.duration_s)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            ROADS[run.road](run.config, np.random.RandomState(run.seed))
+        except UserError as error:
+            raise ConfigError(f"{run.config.source}: roads.{run.road}: {error}") from None

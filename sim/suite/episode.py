@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -59,6 +60,8 @@ def call_controller(controller: Controller, observation):
         force = controller(observation)
     except Exception as error:
         raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
+    except SystemExit as stop:  # ending the program is not a controller's call: the run fails
+        raise ControllerError(f"controller called sys.exit({stop.code!r})") from None
     if type(force) is not float and not _one_real_number(force):  # the common case costs nothing more
         shown = repr(force) if len(repr(force)) <= 60 else f"{repr(force)[:60]}..."
         raise ControllerError(f"controller returned {shown}; the force in N must be one real number")
@@ -78,16 +81,32 @@ def _one_real_number(force) -> bool:
 
 
 def check_controller_sections(config: Config) -> None:
-    """Every ``controllers.<name>`` of the config names a registered controller (plugins loaded first).
+    """Every ``controllers.<name>`` of the config names a registered controller (plugins loaded
+    first) and holds only parameters it accepts, whether or not that controller runs this time:
+    a mistyped key is never written into a run's config.yaml unnoticed.
 
     Raises:
-        ConfigError: naming the --set option or file, the key, and the registered names.
+        ConfigError: naming the --set option or file, the key, and what is allowed.
     """
     known = controllers.names()
-    for name in config.controllers:
+    shipped = _shipped_sections()
+    for name, section in config.controllers.items():
         if name not in known:
             error = ConfigError(f"controllers.{name}: unknown controller; choose one of: {', '.join(known)}")
             raise blame_option(error, config.overrides, config.source)
+        if name in shipped and section == shipped[name]:
+            continue  # configs/default.yaml's own section (tested): nn's check would import torch
+        try:
+            controllers.controller_class(name).params_from_mapping(section, f"controllers.{name}")
+        except ConfigError as error:
+            raise blame_option(error, config.overrides, config.source) from None
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped_sections() -> dict:
+    from sim.config import load_config
+
+    return dict(load_config(None, []).controllers)
 
 
 def build_controller(config: Config, name: str) -> Controller:
