@@ -6,7 +6,6 @@
     the right track the full bus is the half bus.
 """
 
-import types
 from dataclasses import replace
 
 import numpy as np
@@ -17,11 +16,9 @@ from models import quarter_bus as qb
 from sim.analysis import appendix_a
 from sim.analysis import bus_reference as br
 from sim.analysis import bus_validation as bv
-from sim.roads.base import BumpRoad, StepRoad
-from sim.suite.physics import Physics
+from sim.roads.base import StepRoad
 
 TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
-KP, KD = 126143.0, 283452.0  # Section 4's PD gains, N/m and N s/m
 PERIOD_S = 0.001
 BUSES = ("half_bus", "full_bus")
 
@@ -34,11 +31,6 @@ def moved(vehicle: str) -> bus.BusParameters:
                for i, c in enumerate(bus.CORNERS[vehicle])}
     return replace(params, mass_kg=params.mass_kg * 1.3, cg_x_m=-0.8,
                    cg_y_m=0.25 if vehicle == "full_bus" else 0.0, corners=corners)
-
-
-def pd(k, observation):
-    """Decoupled PD, the paper's gains, each corner on its own deflection."""
-    return -KP * observation["suspension_deflection"] - KD * observation["suspension_velocity"]
 
 
 def relative(actual, expected) -> float:
@@ -101,91 +93,76 @@ def test_reference_on_the_rig_is_appendix_a():
         assert relative(four[f"Y2_{c}"], quarter["Y2"]) < 1e-9
 
 
-# -- (b) the in-phase four-post rig ---------------------------------------------------------
-def quarter_run(road, steps, force_law):
-    """The quarter bus through its own Physics, F from ``force_law`` on its own deflection."""
-    physics = Physics.from_mujoco_model(qb.compile_model(TABLE_1, 0.001))
-    physics.set_road(road)
-    with physics.reset_context():
-        physics.data.qpos[:] = 0.0
-    physics.drive_road()
-    rows = {name: np.zeros(steps) for name in ("Y1", "Y1_dot", "Y2", "Y2_dot", "F")}
-    for k in range(steps):
-        observation = {"suspension_deflection": np.array([physics.suspension_deflection()]),
-                       "suspension_velocity": np.array([physics.suspension_velocity()])}
-        force = float(force_law(k, observation)[0])
-        for name, value in (("Y1", physics.body_displacement()), ("Y1_dot", physics.body_velocity()),
-                            ("Y2", physics.wheel_displacement()), ("Y2_dot", physics.wheel_velocity()),
-                            ("F", force)):
-            rows[name][k] = value
-        physics.set_active_force(force)
-        physics.step()
-    return rows
+# -- (b) the in-phase four-post rig, (c) the same road on both tracks: through the bus suite --
+def _paper(duration_s=2.0, **bus_changes):
+    from sim.config import load_config
+
+    paper = load_config("configs/paper.yaml")
+    return paper.replace(simulation=replace(paper.simulation, duration_s=duration_s),
+                         bus=replace(paper.bus, **bus_changes))
 
 
-class _Rig:
-    """The same quarter-bus road under every wheel at once."""
+def _bus_run(config, controller, road, vehicle):
+    from sim.suite.bus_episode import run_bus_episode
 
-    def __init__(self, road, corners):
-        self.road, self.n = road, corners
-
-    def at(self, t):
-        height, rate = self.road.at(t)
-        return np.full(self.n, height), np.full(self.n, rate)
+    result = run_bus_episode(config, controller, road, vehicle=vehicle)
+    assert result.ok, result.message
+    return result.trace
 
 
-@pytest.mark.parametrize("road", [StepRoad(step_height_m=0.1, rise_time_s=0.02),
-                                  BumpRoad(bump_height_m=0.08, length_m=3.0, speed_m_s=10.0, start_m=2.0)],
-                         ids=["step", "bump"])
-@pytest.mark.parametrize("law", [None, pd], ids=["open_loop", "pd"])
-def test_four_post_rig_moves_the_symmetric_full_bus_in_pure_heave_as_the_quarter_bus(road, law):
-    params = bus.default_parameters("full_bus", TABLE_1)
-    steps = 2000
-    full = bv.run(bus.compile_model(params, 0.001), params, _Rig(road, 4), steps, PERIOD_S, law)
-    quarter = quarter_run(road, steps, law or (lambda k, o: np.zeros(1)))
+@pytest.mark.parametrize("road", ["step", "bump"])
+@pytest.mark.parametrize("controller", ["passive", "pd"])
+def test_four_post_rig_moves_the_symmetric_full_bus_in_pure_heave_as_the_quarter_bus(road, controller):
+    from sim.suite.episode import run_episode
+
+    config = _paper()
+    config = config.replace(roads=replace(config.roads, rig=replace(config.roads.rig, road=road)))
+    quarter = run_episode(config, controller, road)
+    assert quarter.ok, quarter.message
+    quarter = quarter.trace
+    full = _bus_run(config, controller, "rig", "full_bus")
+    assert len(full) == len(quarter) == 2000
     assert np.max(np.abs(full["pitch"])) < 1e-15 and np.max(np.abs(full["roll"])) < 1e-15
     for c in bus.CORNERS["full_bus"]:
-        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot"):
-            assert relative(full[f"{name}_{c}"], quarter[name]) < 1e-9, (c, name)
-        assert relative(full[f"Y1_{c}"] - full[f"Y2_{c}"], quarter["Y1"] - quarter["Y2"]) < 1e-9
-        if law is not None:
-            assert relative(full[f"F_{c}"], quarter["F"]) < 1e-9
+        np.testing.assert_array_equal(full[f"W_{c}"], quarter.W)
+        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot", "body_acc"):
+            assert relative(full[f"{name}_{c}"], getattr(quarter, name)) < 1e-9, (c, name)
+        assert relative(full[f"Y1_{c}"] - full[f"Y2_{c}"], quarter.Y1 - quarter.Y2) < 1e-9
+        if controller != "passive":
+            assert relative(full[f"F_{c}"], quarter.F) < 1e-9
 
 
-# -- (c) the same road on both tracks -------------------------------------------------------
-def _left_right_symmetric(params: bus.BusParameters) -> tuple[bus.BusParameters, bus.BusParameters]:
-    """A full bus with the same stations left and right, and its half bus (M/2, I/2)."""
-    front, rear = params.corners["fl"], params.corners["rl"]
-    full = replace(params, cg_y_m=0.0, corners={"fl": front, "fr": front, "rl": rear, "rr": rear})
-    half = bus.BusParameters(vehicle="half_bus", mass_kg=full.mass_kg / 2,
-                             pitch_inertia_kg_m2=full.pitch_inertia_kg_m2 / 2,
-                             roll_inertia_kg_m2=full.roll_inertia_kg_m2 / 2,
-                             yaw_inertia_kg_m2=full.yaw_inertia_kg_m2 / 2, wheelbase_m=full.wheelbase_m,
-                             track_m=full.track_m, cg_x_m=full.cg_x_m, cg_y_m=0.0,
-                             corners={"fl": front, "rl": rear})
-    return full, half
+def _stations(front: bus.CornerParameters, rear: bus.CornerParameters) -> dict:
+    keys = ("m2", "k1", "c1", "k2", "c2")
+    as_config = lambda s: {k: getattr(s, k) for k in keys}
+    return {"fl": as_config(front), "fr": as_config(front), "rl": as_config(rear), "rr": as_config(rear)}
 
 
-@pytest.mark.parametrize("make", [lambda: bus.default_parameters("full_bus", TABLE_1), lambda: moved("full_bus")],
-                         ids=["default", "rear_loaded"])
-@pytest.mark.parametrize("law", [None, pd], ids=["open_loop", "pd"])
-def test_same_road_on_both_tracks_makes_the_full_bus_the_half_bus(make, law):
-    full_params, half_params = _left_right_symmetric(make())
-    speed = 10.0
-    profile = br.cosine_bump(0.08, 3.0, speed, 2.0)
-    delay = full_params.wheelbase_m / speed
-    steps = 2000
-    full = bv.run(bus.compile_model(full_params, 0.001), full_params,
-                  types.SimpleNamespace(at=br.corner_roads(bus.CORNERS["full_bus"], profile, rear_delay_s=delay)),
-                  steps, PERIOD_S, law)
-    half = bv.run(bus.compile_model(half_params, 0.001), half_params,
-                  types.SimpleNamespace(at=br.corner_roads(bus.CORNERS["half_bus"], profile, rear_delay_s=delay)),
-                  steps, PERIOD_S, law)
+@pytest.mark.parametrize("loaded", [False, True], ids=["default", "rear_loaded"])
+@pytest.mark.parametrize("road", ["step", "bump"])
+@pytest.mark.parametrize("controller", ["passive", "pd"])
+def test_same_road_on_both_tracks_makes_the_full_bus_the_half_bus(loaded, road, controller):
+    """The suite's step and hump lie on both tracks: the full bus is two half buses of half its mass."""
+    changes = {}
+    if loaded:
+        from sim.config import load_config
+
+        base = load_config("configs/paper.yaml").bus
+        front = bus.CornerParameters(m2=300.0, k1=70000.0, c1=300.0, k2=450000.0, c2=14000.0)
+        rear = bus.CornerParameters(m2=360.0, k1=95000.0, c1=420.0, k2=520000.0, c2=16000.0)
+        corners = _stations(front, rear)
+        changes = dict(cg_x_m=-0.8, mass_kg=13000.0, corners=type(base.corners)(**{
+            c: type(base.corners.fl)(**values) for c, values in corners.items()}))
+    config = _paper(**changes)
+    full = _bus_run(config, controller, road, "full_bus")
+    half = _bus_run(config, controller, road, "half_bus")
     assert np.max(np.abs(full["roll"])) < 1e-15
     for name in ("Z", "Z_dot", "pitch", "pitch_dot"):
         assert relative(full[name], half[name]) < 1e-9, name
     for left, right in (("fl", "fr"), ("rl", "rr")):
-        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot"):
+        for name in ("Y1", "Y1_dot", "Y2", "Y2_dot", "F"):
+            if name == "F" and controller == "passive":
+                continue
             assert relative(full[f"{name}_{left}"], half[f"{name}_{left}"]) < 1e-9, (left, name)
             assert relative(full[f"{name}_{right}"], half[f"{name}_{left}"]) < 1e-9, (right, name)
 

@@ -63,89 +63,6 @@ def linearised_poles(params: bus.BusParameters, timestep_s: float = 0.001) -> np
     return values[np.lexsort((values.imag, values.real))]
 
 
-class _Samples:
-    """Where ``run`` reads a bus: the MuJoCo addresses of every corner, in corner order."""
-
-    def __init__(self, model: mujoco.MjModel, params: bus.BusParameters):
-        corners = bus.CORNERS[params.vehicle]
-        dof = lambda name: int(model.jnt_dofadr[model.joint(name).id])
-        self.body = [dof(name) for name in bus.body_dofs(params.vehicle)]
-        self.road = np.array([dof(bus.corner_name(c, bus.qb.ROAD_JOINT)) for c in corners])
-        self.wheel = np.array([dof(bus.corner_name(c, bus.qb.WHEEL_JOINT)) for c in corners])
-        self.drive = np.array([model.actuator(bus.corner_name(c, bus.qb.ROAD_DRIVE)).id for c in corners])
-        self.force = np.array([model.actuator(bus.corner_name(c, bus.qb.ACTIVE_FORCE)).id for c in corners])
-        self.tyre = np.array([model.tendon(bus.corner_name(c, bus.qb.TYRE_TENDON)).id for c in corners])
-        # Y1_c = Z - x_c theta + y_c phi: one row per corner on the body's coordinates.
-        positions = bus.corner_positions_m(params)
-        self.lever = np.array([(1.0, -positions[c][0], positions[c][1])[:len(self.body)] for c in corners])
-
-
-def run(model: mujoco.MjModel, params: bus.BusParameters, road, steps: int, control_period_s: float,
-        forces=None) -> dict[str, np.ndarray]:
-    """A minimal driver: ``steps`` control periods with every road plate on its road, as the suite drives them.
-
-    Args:
-        model: the compiled bus (``models.bus.compile_model``).
-        params: its parameters.
-        road: ``at(t) -> (W_c, W_c')`` in corner order.
-        steps: control periods to run.
-        control_period_s: the period, s (a whole number of time steps).
-        forces: None (open loop), or ``forces(k, observation) -> F_c`` (an array in corner order),
-            called at each period start with the corners' deflections and their rates.
-
-    Returns:
-        Arrays at the period starts named as trace.csv's columns (``bus_reference.simulate``'s).
-    """
-    from sim.suite.physics import drive_road_plates
-
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("rest").id)
-    where = _Samples(model, params)
-    h = model.opt.timestep
-    substeps = round(control_period_s / h)
-    if abs(substeps * h - control_period_s) > 1e-9 * control_period_s:
-        raise ValueError(f"control_period_s = {control_period_s!r} is not a multiple of the time step {h!r}")
-    tyre = (model.tendon_lengthspring[where.tyre, 0], model.tendon_stiffness[where.tyre],
-            model.tendon_damping[where.tyre], model.actuator_gear[where.drive, 0])
-    corners = bus.CORNERS[params.vehicle]
-    nb = len(where.body)
-    columns = {name: np.zeros(steps) for name in ("t", *(f"{n}_{c}" for c in corners for n in (
-        "W", "W_dot", "Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc")),
-        *(f"{b}{s}" for b in ("Z", "pitch", "roll")[:nb] for s in ("", "_dot", "_acc")))}
-
-    def drive():
-        drive_road_plates(road, data.time, h, data.qpos, data.qvel, data.ctrl, where.road, where.wheel,
-                          where.drive, *tyre)
-
-    drive()
-    for k in range(steps):
-        body_q, body_v = data.qpos[where.body], data.qvel[where.body]
-        y1, y1_dot = where.lever @ body_q, where.lever @ body_v
-        y2, y2_dot = data.qpos[where.wheel], data.qvel[where.wheel]
-        force = np.zeros(len(corners))
-        if forces is not None:
-            force = np.asarray(forces(k, {"suspension_deflection": y1 - y2, "suspension_velocity": y1_dot - y2_dot}),
-                               dtype=float)
-        data.ctrl[where.force] = force
-        mujoco.mj_forward(model, data)
-        body_a = data.qacc[where.body]
-        columns["t"][k] = data.time
-        for i, c in enumerate(corners):
-            for name, value in (("W", data.qpos[where.road[i]]), ("W_dot", data.qvel[where.road[i]]),
-                                ("Y1", y1[i]), ("Y1_dot", y1_dot[i]), ("Y2", y2[i]), ("Y2_dot", y2_dot[i]),
-                                ("F", force[i]), ("body_acc", where.lever[i] @ body_a)):
-                columns[f"{name}_{c}"][k] = value
-        for j, b in enumerate(("Z", "pitch", "roll")[:nb]):
-            columns[b][k], columns[f"{b}_dot"][k], columns[f"{b}_acc"][k] = body_q[j], body_v[j], body_a[j]
-        for _ in range(substeps):
-            drive()
-            mujoco.mj_step(model, data)
-        drive()
-    if np.any(data.warning.number):
-        raise RuntimeError(f"MuJoCo warnings during the run: {data.warning.number.tolist()}")
-    return columns
-
-
 # -- the error table -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class ErrorCase:
@@ -184,20 +101,14 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.Cor
 
 
 def recorded_run(config, vehicle: str, road: str, controller: str):
-    """A run of the bus suite (``sim.suite.bus_tasks``), its trace recorded: (trace, corners)."""
-    from controllers.decoupled import Decoupled
-    from sim.suite import bus_tasks
-    from sim.suite.episode import build_controller
+    """A run of the bus suite through the dm_control Environment (``sim.suite.bus_episode.run_bus_episode``,
+    one ``controller`` per corner), its trace recorded: (trace, corners)."""
+    from sim.suite.bus_episode import run_bus_episode
 
-    env = bus_tasks.load(vehicle, road, task_kwargs={"config": config, "record": True})
-    corners = bus.CORNERS[vehicle]
-    law = None if controller == "passive" else Decoupled(lambda: build_controller(config, controller), corners,
-                                                         name=controller)
-    step = env.reset()
-    while not step.last():
-        action = np.zeros(len(corners)) if law is None else law(step.observation)
-        step = env.step(action)
-    return env.task.recorder.trace(), corners
+    result = run_bus_episode(config, controller, road, vehicle=vehicle)
+    if not result.ok:
+        raise RuntimeError(f"{vehicle} {controller} on {road} failed: {result.message}")
+    return result.trace, bus.CORNERS[vehicle]
 
 
 def run_error(config, params: bus.BusParameters, road: str, controller: str) -> tuple[float, float]:
