@@ -21,6 +21,7 @@ import yaml
 
 from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
 from sim import inputs, limits
+from sim import inputs, limits
 from sim.errors import ConfigError, number_hint
 
 # The shipped configs are package data (the ``configs`` package), found through the package
@@ -549,6 +550,7 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     config = dataclasses.replace(config, source=source)
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
+    _check_sizes(config, source)
     _check_sizes(config, source)
     _check_vehicle(config, source)
     return config

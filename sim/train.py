@@ -67,7 +67,7 @@ def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--ctrl", default="nn", help="controller to train (only nn learns)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
-    parser.add_argument("--episode-s", type=float, default=EPISODE_S, metavar="S", help="length of a training episode, s")
+    parser.add_argument("--episode-s", type=float, metavar="S", help="length of a training episode, s (nn: 2, rl: 5)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="seed of the random roads")
     parser.add_argument("--out", type=pathlib.Path, default=DEFAULT_OUT, metavar="FILE", help="weights file to write")
     parser.add_argument("--weights", metavar="FILE", help="go on training from these weights")
@@ -75,6 +75,8 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                         help="override one config value (repeatable)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--envs", type=int, metavar="N", help="rl: buses in one model (default 64)")
+    parser.add_argument("--minutes", type=float, metavar="M", help="rl: stop after M minutes (after a whole rollout)")
     return parser
 
 
@@ -92,8 +94,14 @@ def _train(args, argv) -> int:
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
+    if args.ctrl == "rl":  # PPO on the batched Gymnasium env (sim.envs.train_cli, docs/rl.md)
+        from sim.envs.train_cli import train_rl
+
+        return train_rl(args, argv, PROG, _check_writable)
+    if args.episode_s is None:
+        args.episode_s = EPISODE_S
     if args.ctrl != "nn":
-        raise UserError(f"--ctrl {args.ctrl!r}: only the nn controller learns; use --ctrl nn")
+        raise UserError(f"--ctrl {args.ctrl!r}: only the nn and rl controllers learn; use --ctrl nn or --ctrl rl")
     if args.iterations is not None and args.iterations < 1:
         raise UserError(f"--iterations {args.iterations}: must be >= 1")
     if not (math.isfinite(args.episode_s) and args.episode_s > 0):
@@ -106,6 +114,7 @@ def _train(args, argv) -> int:
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
     controller = build_controller(config, "nn")
+    _check_writable(args.out)  # after the input is known good (it may create folders), before training
     iterations = args.iterations or controller.params.iterations
     steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
     episodes = max(1, math.ceil(iterations / steps_per_episode))
@@ -118,7 +127,6 @@ def _train(args, argv) -> int:
     if args.seed + episodes - 1 > cli.MAX_SEED:
         raise UserError(f"--seed {args.seed}: the episodes take seeds {args.seed}..{args.seed + episodes - 1}, "
                         f"beyond numpy's {cli.MAX_SEED}; choose a smaller seed")
-    _check_writable(args.out)  # after the input is known good (it may create folders), before training
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)

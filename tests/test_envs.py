@@ -61,7 +61,7 @@ def test_the_iso_road_of_a_seed_is_sim_run_s():
 
     env = gym.make("quarter_bus/Iso-v0", episode_s=1.0)
     env.reset(seed=11)
-    suite = load("iso", {"config": load_config(), "random": 11})
+    suite = load("iso", {"config": load_config(None, ["simulation.duration_s=1.0"]), "random": 11})  # --duration 1
     t = np.linspace(0, 1, 200)
     assert np.array_equal(env.unwrapped.road.height(t), suite.task.road.height(t))
 

@@ -45,26 +45,33 @@ _MAX_COPIES = 65536
 
 class _RoadBank:
     """Every copy's road tabulated at its episode's physics time steps: ``at(t)`` gives all copies'
-    (W, W') at model time t, each at its own episode time t - t0."""
+    (W, W') at model time t, each at its own episode time t - t0 (t0 a whole number of steps)."""
 
     def __init__(self, n: int, columns: int, timestep_s: float):
-        self.heights = np.zeros((n, columns))
-        self.rates = np.zeros((n, columns))
-        self.t0 = np.zeros(n)
-        self.rows = np.arange(n)
+        self.heights = np.zeros(n * columns)  # row i: copy i's episode, flat for np.take
+        self.rates = np.zeros(n * columns)
+        self.columns = columns
+        self.row_start = np.arange(n, dtype=np.intp) * columns
+        self.start_step = np.zeros(n, dtype=np.intp)  # the model step at which each copy's episode began
         self.h = timestep_s
         self.grid = np.arange(columns) * timestep_s
-        self.last = columns - 1
+        self._index = np.zeros(n, dtype=np.intp)
 
     def set(self, i: int, road, t0: float) -> None:
-        self.heights[i] = road.height(self.grid)
-        self.rates[i] = road.rate(self.grid)
-        self.t0[i] = t0
+        row = slice(i * self.columns, (i + 1) * self.columns)
+        self.heights[row] = road.height(self.grid)
+        self.rates[row] = road.rate(self.grid)
+        self.start_step[i] = round(t0 / self.h)
+
+    def t0(self) -> np.ndarray:
+        return self.start_step * self.h
 
     def at(self, t: float):
-        k = np.rint((t - self.t0) / self.h).astype(np.intp)
-        np.clip(k, 0, self.last, out=k)
-        return self.heights[self.rows, k], self.rates[self.rows, k]
+        index = self._index
+        np.subtract(round(t / self.h), self.start_step, out=index)
+        np.minimum(index, self.columns - 1, out=index)  # a copy left running past its episode holds its end
+        index += self.row_start
+        return self.heights.take(index), self.rates.take(index)
 
 
 class BatchedQuarterBusEnv(VectorEnv):
@@ -211,11 +218,12 @@ class BatchedQuarterBusEnv(VectorEnv):
             self._autoreset = done
         elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             observation = self._observation()
-            info["final_obs"] = np.array([observation[i] if done[i] else None for i in range(n)], dtype=object)
-            info["_final_obs"] = done.copy()
-            final = {key: info[key].copy() for key in INFO_KEYS}
-            info["final_info"] = np.array([{k: v[i] for k, v in final.items()} if done[i] else None
-                                           for i in range(n)], dtype=object)
+            final_obs, final_info = np.full(n, None, dtype=object), np.full(n, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = observation[i]
+                final_info[i] = {key: info[key][i] for key in INFO_KEYS}
+            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+            info["final_info"] = final_info
             info["_final_info"] = done.copy()
             index = np.flatnonzero(done)
             self._reset_copies(index, [None] * len(index))
@@ -299,7 +307,7 @@ class BatchedQuarterBusEnv(VectorEnv):
         info = {f"reward_{t}": terms[j].copy() for j, t in enumerate(REWARD_TERMS)}
         info["reward_divergence"] = terms[len(REWARD_TERMS)].copy()
         info["force_n"] = np.array(force, dtype=float)
-        info["time_s"] = self.data.time - self._bank.t0
+        info["time_s"] = self.data.time - self._bank.t0()
         for key in INFO_KEYS:
             info[f"_{key}"] = np.ones(self.num_envs, dtype=bool)
         return info

@@ -1,0 +1,149 @@
+"""The ``rl`` controller: a policy trained by ``python -m sim.train --ctrl rl`` (PPO, sim.envs.training).
+
+The policy file holds the actor as a plain state_dict with the spaces it was trained
+on (observation names, frames of history, scales, period, force scale) and is read
+with ``torch.load(weights_only=True)``: tensors, numbers and strings, never pickled
+objects. The controller does what the Gymnasium environment does (sim.envs): every
+policy period (10 ms, a whole number of control periods) it stacks the last
+``history`` observations, divides them by the file's scales, runs the network, clips
+its output to [-1, 1] and multiplies by the file's force scale; the force is held in
+between. It is vectorised: ``sim.batch`` runs it over many buses at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+
+from controllers.base import Controller
+from controllers.registry import register
+from sim.errors import UserError
+
+POLICY_FORMAT = "quarter-bus rl policy v1"
+DEFAULT_WEIGHTS = "controllers/weights/rl_default.pt"
+_KEYS = ("format", "state_dict", "hidden", "activation", "observations", "history", "observation_scales",
+         "control_period_s", "force_scale_n")
+
+
+@dataclasses.dataclass(frozen=True)
+class RLParams:
+    """Attributes: weights: the policy file (``python -m sim.train --ctrl rl --out FILE``)."""
+
+    weights: str = DEFAULT_WEIGHTS
+
+
+def policy_network(inputs: int, hidden, activation: str = "tanh"):
+    """The actor: inputs -> hidden layers (tanh) -> one output, the force fraction before clipping."""
+    import torch
+
+    if activation != "tanh":
+        raise ValueError(f"activation {activation!r}: only tanh is known")
+    layers, width = [], inputs
+    for size in hidden:
+        layers += [torch.nn.Linear(width, int(size)), torch.nn.Tanh()]
+        width = int(size)
+    layers.append(torch.nn.Linear(width, 1))
+    return torch.nn.Sequential(*layers).double()
+
+
+def load_policy(path, observations) -> tuple[object, dict]:
+    """Reads a policy file for the observation names ``observations``; returns (network, the file's data).
+
+    Raises:
+        UserError: the file is missing or not a policy file, or it was trained on another
+            observation space (one line naming the file and both spaces).
+    """
+    import torch
+
+    from sim.config import resolve_path
+
+    resolved = resolve_path(path)
+    if not pathlib.Path(resolved).is_file():
+        raise UserError(f"controllers.rl.weights: {str(path)!r}: no such policy file "
+                        "(python -m sim.train --ctrl rl --out FILE writes one)")
+    try:
+        data = torch.load(resolved, map_location="cpu", weights_only=True)
+    except Exception as error:  # not a torch file, or pickled objects weights_only refuses
+        raise UserError(f"{resolved}: not a policy file torch.load(weights_only=True) can read: "
+                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}") from None
+    if not isinstance(data, dict) or data.get("format") != POLICY_FORMAT or any(k not in data for k in _KEYS):
+        raise UserError(f"{resolved}: not a {POLICY_FORMAT!r} file (python -m sim.train --ctrl rl writes one)")
+    observations = list(observations)
+    history = data["history"]
+    trained = list(data["observations"])
+    if trained != observations:
+        raise UserError(f"{resolved}: the policy was trained on observations {trained} x {history} frames; this "
+                        f"controller observes {observations}: another observation space")
+    size = len(observations) * history
+    state = data["state_dict"]
+    first = state.get("0.weight")
+    if first is None or first.ndim != 2 or first.shape[1] != size or len(data["observation_scales"]) != size:
+        shape = None if first is None else tuple(first.shape)
+        raise UserError(f"{resolved}: the network's input (weights {shape}) does not match its observation space "
+                        f"of {len(observations)} sensors x {history} frames = {size}")
+    for name, tensor in state.items():
+        if not isinstance(tensor, torch.Tensor) or tensor.is_sparse or tensor.is_complex() \
+                or not bool(torch.isfinite(tensor).all()):
+            raise UserError(f"{resolved}: weights {name} must be finite real dense tensors")
+    network = policy_network(size, data["hidden"], data["activation"])
+    try:
+        network.load_state_dict({k: v.double() for k, v in state.items()})
+    except RuntimeError as error:
+        raise UserError(f"{resolved}: the weights do not fit the network of hidden sizes {data['hidden']}: "
+                        f"{str(error).splitlines()[0]}") from None
+    network.eval()
+    return network, data
+
+
+@register("rl")
+class RLController(Controller):
+    """Runs a trained policy (module text)."""
+
+    Params = RLParams
+    vectorised = True
+
+    def __init__(self, params: RLParams, control_period_s: float, force_limit_n: float | None = None):
+        super().__init__(params, control_period_s, force_limit_n)
+        import torch
+
+        from sim.suite.tasks import OBSERVATIONS
+
+        self._torch = torch
+        self.names = tuple(OBSERVATIONS)
+        self.network, data = load_policy(params.weights, self.names)
+        self.history = int(data["history"])
+        self.scales = np.asarray(data["observation_scales"], dtype=float)
+        self.force_scale_n = float(data["force_scale_n"])
+        self.policy_period_s = float(data["control_period_s"])
+        ratio = self.policy_period_s / self.control_period_s
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise UserError(f"{params.weights}: the policy acts every {self.policy_period_s:g} s, which is not a whole "
+                            f"number of control periods of {self.control_period_s:g} s (simulation.control_period_s)")
+        self.hold = int(round(ratio))
+        self.training = data.get("training", {})
+        self.reset()
+
+    def reset(self) -> None:
+        self._calls = 0
+        self._frames = None
+        self._force = 0.0
+
+    def __call__(self, observation):
+        if self._calls % self.hold == 0:
+            frame = np.stack([np.asarray(observation[name], dtype=float) for name in self.names], axis=-1)
+            if self._frames is None:
+                self._frames = np.repeat(frame[..., None, :], self.history, axis=-2)
+            else:
+                self._frames = np.concatenate([self._frames[..., 1:, :], frame[..., None, :]], axis=-2)
+            inputs = self._frames.reshape(*frame.shape[:-1], -1) / self.scales
+            with self._torch.no_grad():
+                output = self.network(self._torch.from_numpy(np.atleast_2d(inputs))).numpy()[:, 0]
+            force = np.clip(output, -1.0, 1.0) * self.force_scale_n
+            if not np.all(np.isfinite(force)):
+                force = np.where(np.isfinite(force), force, math.nan)
+            self._force = float(force[0]) if frame.ndim == 1 else force
+        self._calls += 1
+        return self.clip(self._force)

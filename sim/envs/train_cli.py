@@ -1,0 +1,62 @@
+"""``python -m sim.train --ctrl rl``: the command-line side of ``sim.envs.training.train``.
+
+Options it reads from sim.train's parser: ``--iterations`` (environment steps, default
+``DEFAULT_TIMESTEPS``), ``--episode-s`` (default 5 s), ``--envs`` (buses in one model,
+default 64), ``--minutes`` (stop after this wall time, after a whole rollout), ``--seed``,
+``--out`` (default runs/rl_weights.pt; the shipped policy is controllers/weights/rl_default.pt),
+``--config``/``--set`` (the rl.* section: period, history, reward), ``--quiet``.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+from sim.errors import UserError
+
+DEFAULT_TIMESTEPS = 4_000_000
+DEFAULT_ENVS = 64
+DEFAULT_EPISODE_S = 5.0
+DEFAULT_OUT = pathlib.Path("runs") / "rl_weights.pt"
+
+
+def train_rl(args, argv, prog: str, check_writable) -> int:
+    try:
+        import gymnasium  # noqa: F401
+        import stable_baselines3  # noqa: F401
+    except ImportError as error:
+        raise UserError(f"--ctrl rl needs the rl dependencies ({error.name} is missing): "
+                        "pip install -e '.[rl]'") from None
+    from sim.config import load_config
+    from sim.envs.setup import Setup
+    from sim.envs.training import TRAINING_RANDOMISE, save_policy, train
+
+    if args.weights is not None:
+        raise UserError("--weights: rl training starts from a new network; leave --weights out")
+    timesteps = DEFAULT_TIMESTEPS if args.iterations is None else args.iterations
+    if timesteps < 1:
+        raise UserError(f"--iterations {timesteps}: must be >= 1")
+    envs = DEFAULT_ENVS if args.envs is None else args.envs
+    if not 1 <= envs <= 4096:
+        raise UserError(f"--envs {envs}: must be in 1..4096")
+    episode_s = DEFAULT_EPISODE_S if args.episode_s is None else args.episode_s
+    if not (math.isfinite(episode_s) and episode_s > 0):
+        raise UserError(f"--episode-s {episode_s}: must be a number > 0")
+    if args.minutes is not None and not (math.isfinite(args.minutes) and args.minutes > 0):
+        raise UserError(f"--minutes {args.minutes}: must be a number > 0")
+    out = DEFAULT_OUT if args.out == pathlib.Path("runs") / "nn_weights.pt" else args.out
+    if out.suffix != ".pt":
+        raise UserError(f"--out {str(out)!r}: a weights file ends in .pt")
+    config = load_config(args.config, list(args.overrides))
+    setup = Setup("random", config, episode_s=episode_s, randomise=TRAINING_RANDOMISE)  # the options, checked now
+    check_writable(out)
+    state, description = train(config, timesteps, envs, args.seed, episode_s, args.minutes, not args.quiet,
+                               print)
+    description["command"] = " ".join([prog, *(argv if argv is not None else sys.argv[1:])])
+    try:
+        save_policy(out, state, setup, description)
+    except OSError as error:
+        raise UserError(f"--out {str(out)!r}: cannot write: {error.strerror or error}") from None
+    print(f"wrote {out}")
+    return 0
