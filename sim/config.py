@@ -21,7 +21,6 @@ import yaml
 
 from models.quarter_bus import INTEGRATOR_NAMES, PlantParameters
 from sim import inputs, limits
-from sim import inputs, limits
 from sim.errors import ConfigError, number_hint
 
 # The shipped configs are package data (the ``configs`` package), found through the package
@@ -551,7 +550,6 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
     _check_sizes(config, source)
-    _check_sizes(config, source)
     _check_vehicle(config, source)
     return config
 
@@ -596,24 +594,6 @@ def _check_roads(roads: RoadsConfig, source: str) -> None:
     if roads.bumps.spacing_m < roads.bumps.length_m:
         raise ConfigError(f"{source}: roads.bumps.spacing_m: {roads.bumps.spacing_m!r} must be at least "
                           f"roads.bumps.length_m ({roads.bumps.length_m!r}): bumps must not overlap")
-
-
-def _check_sizes(config: Config, source: str) -> None:
-    """Bounds what one episode of ``config`` would hold and take (``sim.limits``), before any work."""
-    simulation = config.simulation
-    rows = simulation.duration_s / simulation.control_period_s
-    memory, time_s = limits.episode_estimate(simulation.duration_s, simulation.timestep_s,
-                                             simulation.control_period_s)
-    limits.check(f"{source}: simulation.duration_s: {simulation.duration_s!r} s ({rows:,.0f} trace rows at "
-                 f"{simulation.timestep_s:g}-s steps)", memory, time_s)
-    limits.check_count(f"{source}: roads.bumps.count: {config.roads.bumps.count!r}", config.roads.bumps.count,
-                       limits.MAX_BUMPS, "bumps")
-    iso = config.roads.iso
-    iso_length_m = iso.length_m if iso.length_m is not None else (
-        iso.speed_m_s * simulation.duration_s + iso.fade_in_m)  # sim.roads.iso8608.road_length_m
-    points = iso_length_m / 0.01  # sim.roads.iso8608's 1 cm grid
-    limits.check_count(f"{source}: roads.iso.length_m: {iso_length_m!r} m", points,
-                       limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
 
 
 def _check_sizes(config: Config, source: str) -> None:
