@@ -114,7 +114,6 @@ def _train(args, argv) -> int:
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
     controller = build_controller(config, "nn")
-    _check_writable(args.out)  # after the input is known good (it may create folders), before training
     iterations = args.iterations or controller.params.iterations
     steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
     episodes = max(1, math.ceil(iterations / steps_per_episode))
@@ -127,6 +126,7 @@ def _train(args, argv) -> int:
     if args.seed + episodes - 1 > cli.MAX_SEED:
         raise UserError(f"--seed {args.seed}: the episodes take seeds {args.seed}..{args.seed + episodes - 1}, "
                         f"beyond numpy's {cli.MAX_SEED}; choose a smaller seed")
+    _check_writable(args.out)  # after the input is known good (it may create folders), before training
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)
