@@ -84,6 +84,9 @@ def _bus(config, vehicle: str) -> None:
         print("Full bus: the pothole rolls and pitches the body at once; the model's rigid body then has the terms "
               "(Izz - Iyy) x (angles)^2 that the linear equations leave out, which end the convergence at 0.1 ms; "
               "with Izz = Iyy (last rows) they vanish and the order is the integrator's")
+    difference = bus_validation.trace_road_difference(config, vehicle, "step")
+    print(f"Reference on the run's recorded W_c, W_c' (cubic Hermite between samples) instead of the exact road, "
+          f"step, open loop: differs by {difference:.2e}")
     print(f"Open-loop modes, {title.lower()}: reference state matrix A against the MuJoCo model linearised "
           "(road plates held)")
     print("| mode | pole of A, rad/s | MuJoCo pole, rad/s | f Hz | damping ratio | abs difference / abs pole |")

@@ -230,3 +230,18 @@ def test_with_equal_pitch_and_yaw_inertia_the_full_bus_converges_at_third_order(
     coarse_error = bv.run_error(config, params, "pothole", "pd")[0]
     fine_error = bv.run_error(fine, params, "pothole", "pd")[0]
     assert 2.8 < bv.convergence_order(coarse_error, fine_error) < 3.2
+
+
+def test_recorded_road_is_exact_for_cubics_and_passes_through_the_samples():
+    t = np.linspace(0.0, 1.0, 11)
+    heights = np.column_stack([2 * t**3 - t, t**2])
+    rates = np.column_stack([6 * t**2 - 1, 2 * t])
+    road = br.recorded_road(t, heights, rates)
+    for time in (0.0, 0.123, 0.5, 0.977):
+        height, rate = road(time)
+        np.testing.assert_allclose(height, [2 * time**3 - time, time**2], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(rate, [6 * time**2 - 1, 2 * time], rtol=0, atol=1e-13)
+
+
+def test_reference_on_the_recorded_road_is_close_to_the_exact_one():
+    assert bv.trace_road_difference(_short_paper(), "full_bus", "step") < 1e-6

@@ -193,3 +193,23 @@ def pole_table(params: bus.BusParameters, timestep_s: float = 0.001) -> list[tup
         rows.append((mode.name, mode.pole, complex(nearest), mode.frequency_hz, mode.damping_ratio,
                      abs(nearest - mode.pole) / abs(mode.pole)))
     return rows
+
+
+def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
+    """How far the reference moves when its road is the run's recorded W_c, W_c' (cubic Hermite
+    between samples, ``bus_reference.recorded_road``) instead of the exact road: max difference of
+    Y1_c - Y2_c / max(peak, road height), open loop. The way to validate a road known only by samples."""
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, vehicle)
+    params = bus_parameters(config, vehicle)
+    trace, corners = recorded_run(config, vehicle, road, "passive")
+    exact, height = reference_road(config, params, road)
+    sampled = br.recorded_road(trace["t"], np.column_stack([trace[f"W_{c}"] for c in corners]),
+                               np.column_stack([trace[f"W_dot_{c}"] for c in corners]))
+    forces = np.zeros((len(trace), len(corners)))
+    period = config.simulation.control_period_s
+    deflection = lambda out: np.column_stack([out[f"Y1_{c}"] - out[f"Y2_{c}"] for c in corners])
+    on_exact = deflection(br.simulate(params, exact, forces, period))
+    on_samples = deflection(br.simulate(params, sampled, forces, period))
+    return float(np.max(np.abs(on_exact - on_samples)) / max(float(np.max(np.abs(on_exact))), height))
