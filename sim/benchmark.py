@@ -1,7 +1,9 @@
 """``python -m sim.benchmark``: every controller on every standard scenario, one markdown table.
 
 Scenarios: the paper's 0.1 m road step (5 s), the 0.08 m x 3 m bump at 10 m/s
-(5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (20 s each, seed 0).
+(5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (60 s, five seeds each: their
+rows are the seeds' means, and a second table sets the exact stationary values of
+``sim.analysis.stationary`` beside the mean and its 95 % confidence interval).
 Columns: comfort (ISO 2631-1 Wk-weighted RMS body acceleration and VDV),
 suspension travel (RMS and peak), road holding (RMS dynamic tyre load over the
 static load, and the fraction of time the tyre would leave the road) and the
@@ -37,8 +39,16 @@ class Scenario:
 SCENARIOS = (
     Scenario("step 0.1 m", "step", 5.0),
     Scenario("bump 0.08 m, 10 m/s", "bump", 5.0),
-    Scenario("ISO C, 20 m/s", "iso", 20.0, ("roads.iso.road_class=C", "roads.iso.speed_m_s=20")),
-    Scenario("ISO D, 10 m/s", "iso", 20.0, ("roads.iso.road_class=D", "roads.iso.speed_m_s=10")),
+    Scenario("ISO C, 20 m/s", "iso", 60.0, ("roads.iso.road_class=C", "roads.iso.speed_m_s=20")),
+    Scenario("ISO D, 10 m/s", "iso", 60.0, ("roads.iso.road_class=D", "roads.iso.speed_m_s=10")),
+)
+DEFAULT_SEEDS = 5  # ISO roads: episodes per controller, seeds seed .. seed + 4 (module text)
+# ISO rows: the exact stationary value (sim.analysis.stationary) beside the seeds' mean and 95 % interval.
+STATIONARY_COLUMNS = (
+    ("wk_rms_body_acc_m_s2", "Wk RMS acc m/s2", 1.0, "{:.3f}"),
+    ("rms_suspension_travel_m", "RMS travel mm", 1000.0, "{:.2f}"),
+    ("rms_tyre_load_ratio", "RMS Ft/static", 1.0, "{:.4f}"),
+    ("rms_force_n", "RMS F N", 1.0, "{:,.0f}"),
 )
 
 # (metric, column title, scale, format)
@@ -64,8 +74,13 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=list(CONTROLLERS),
                         help="controllers to run (default: all ten)")
     parser.add_argument("--duration", type=float, metavar="S",
-                        help="one episode length for every scenario, s (default: 5 s step and bump, 20 s ISO)")
+                        help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
+    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, metavar="N",
+                        help=f"ISO roads: episodes per controller, seeds --seed .. --seed + N - 1, for the mean and "
+                             f"its 95 %% interval (default {DEFAULT_SEEDS})")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
+                        help="import a module that registers your own controller (repeatable)")
     return parser
 
 
@@ -77,9 +92,60 @@ def run_command(scenario: Scenario, args) -> str:
     for override in scenario.overrides:
         parts += ["--set", override]
     parts += ["--duration", f"{args.duration or scenario.duration_s:g}"]
+    for plugin in args.plugin:
+        parts += ["--plugin", plugin]
+    seeds = _seeds(scenario, args)
+    if len(seeds) > 1:
+        return shlex.join(parts) + f" --seed N  (N = {seeds[0]} .. {seeds[-1]})"
     if args.seed:
         parts += ["--seed", str(args.seed)]
     return shlex.join(parts)
+
+
+def _seeds(scenario: Scenario, args) -> list[int]:
+    """The seeds a scenario runs: every --seeds for an ISO road, one for the deterministic roads."""
+    return list(range(args.seed, args.seed + (args.seeds if scenario.road == "iso" else 1)))
+
+
+def _mean_metrics(results) -> dict:
+    """The seeds' mean of each metric (None where any is None)."""
+    import numpy as np
+
+    return {name: (None if any(r.metrics[name] is None for r in results)
+                   else float(np.mean([r.metrics[name] for r in results]))) for name in results[0].metrics}
+
+
+def _interval(values) -> float | None:
+    """Half-width of the 95 % confidence interval of the mean (Student's t), or None for one value."""
+    import numpy as np
+    from scipy import stats
+
+    if len(values) < 2:
+        return None
+    return float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / np.sqrt(len(values)))
+
+
+def _stationary_cells(config, name: str, results) -> list[str]:
+    """Exact | mean +/- 95 % of each ``STATIONARY_COLUMNS`` metric, for an ISO row."""
+    from sim.analysis import frequency, stationary
+
+    limit = config.actuator.force_limit_n
+    try:
+        unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+        exact = stationary.exact_for_config(unlimited, name)["generator"]
+        note = ""
+    except frequency.NotLinearError:
+        exact, note = None, "not linear"
+    if exact is not None and limit is not None and any(r.metrics["peak_force_n"] >= limit * (1 - 1e-9)
+                                                       for r in results):
+        exact, note = None, "saturates"
+    cells = []
+    for metric, _, scale, form in STATIONARY_COLUMNS:
+        values = [r.metrics[metric] * scale for r in results]
+        mean, half = sum(values) / len(values), _interval(values)
+        spread = "" if half is None else f" ± {form.format(half)}"
+        cells += [note or form.format(exact[metric] * scale), f"{form.format(mean)}{spread}"]
+    return cells
 
 
 def _cells(result) -> list[str]:
@@ -99,6 +165,27 @@ def table(rows: list[tuple[str, str, list[str]]]) -> str:
     return "\n".join(lines)
 
 
+def _stationary_text(rows, configs, args) -> list[str]:
+    """The ISO rows against the exact stationary values (sim.analysis.stationary)."""
+    if not rows:
+        return []
+    iso = [s for s in SCENARIOS if s.road == "iso"]
+    seeds = _seeds(iso[0], args)
+    header = ["scenario", "controller"]
+    for _, title, _, _ in STATIONARY_COLUMNS:
+        header += [f"{title}: exact", "mean ± 95 %"]
+    lines = [f"ISO roads: the exact stationary value of the linear loop on the road the generator drives "
+             f"(sim.analysis.stationary: its lines, the 1 kHz sampled loop, unlimited force) beside the mean of "
+             f"{len(seeds)} episodes of {configs[iso[0]].simulation.duration_s:g} s (seeds {seeds[0]}-{seeds[-1]}) and "
+             "its 95 % confidence interval (Student's t). A run starts at rest, so its mean square falls short by "
+             "about the start-up's share: most for passive and groundhook, whose body mode (0.84 Hz, 2 % of "
+             "critical) takes ~10 s to fill; 'saturates': the force limit was reached, the linear value does not apply.",
+             "",
+             "| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (2 * len(STATIONARY_COLUMNS))]
+    lines += ["| " + " | ".join([scenario, name, *cells]) + " |" for scenario, name, cells in rows]
+    return [*lines, ""]
+
+
 def main(argv: list[str] | None = None) -> int:
     return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
@@ -113,6 +200,10 @@ def _run(args) -> int:
         raise UserError(f"--duration {args.duration!r}: must be > 0")
     if args.seed < 0:
         raise UserError(f"--seed {args.seed!r}: must be >= 0")
+    if not 1 <= args.seeds <= 1000:
+        raise UserError(f"--seeds {args.seeds!r}: must be 1 to 1000")
+    for plugin in args.plugin:
+        cli.load_plugin(plugin)
     for name in args.ctrl:
         controllers.controller_class(name)  # unknown names fail here, with the choices
     configs = {}
@@ -127,15 +218,24 @@ def _run(args) -> int:
     estimates = [limits.episode_estimate(c.simulation.duration_s, c.simulation.timestep_s, c.simulation.control_period_s)
                  for c in configs.values()]  # one episode held at a time; every one run
     limits.check(f"{len(args.ctrl)} controllers x {len(SCENARIOS)} scenarios", max(m for m, _ in estimates),
-                 len(args.ctrl) * sum(t for _, t in estimates))
+                 len(args.ctrl) * sum(t * len(_seeds(s, args)) for s, (_, t) in zip(SCENARIOS, estimates)))
     outputs.check_output_dir(args.out)  # before the work, not after it
-    rows, failures, started = [], [], time.perf_counter()
+    rows, stationary_rows, failures, started = [], [], [], time.perf_counter()
     for scenario in SCENARIOS:
         for name in args.ctrl:
-            result = run_fast_episode(configs[scenario], name, scenario.road, args.seed)
-            rows.append((scenario.label, name, _cells(result)))
-            if not result.ok:
-                failures.append(f"{name} on {scenario.label}: {result.message}")
+            results = [run_fast_episode(configs[scenario], name, scenario.road, seed) for seed in _seeds(scenario, args)]
+            failed = [r for r in results if not r.ok]
+            if failed:
+                rows.append((scenario.label, name, _cells(failed[0])))
+                failures += [f"{name} on {scenario.label}: {r.message}" for r in failed]
+                continue
+            if len(results) == 1:
+                rows.append((scenario.label, name, _cells(results[0])))
+            else:
+                mean = type(results[0])(name, scenario.road, results[0].trace, _mean_metrics(results))
+                rows.append((f"{scenario.label} (mean of {len(results)})", name, _cells(mean)))
+            if scenario.road == "iso":
+                stationary_rows.append((scenario.label, name, _stationary_cells(configs[scenario], name, results)))
     config = configs[SCENARIOS[0]]
     limit = config.actuator.force_limit_n
     text = "\n".join([
@@ -144,6 +244,7 @@ def _run(args) -> int:
         "",
         table(rows),
         "",
+        *_stationary_text(stationary_rows, configs, args),
         "Each scenario's figures, for every controller:",
         "",
         *(f"- {scenario.label}: `{run_command(scenario, args)}`" for scenario in SCENARIOS),

@@ -9,7 +9,8 @@ Layout of ``DIR``::
                         rows; written to a temporary name, then renamed, so that each file is
                         complete or absent (a damaged one is computed again)
     results.parquet     one row per run, in the sweep's order (and results.csv, the same table)
-    summary.md          per road, per controller: runs, failures, mean [5th, 95th percentile]
+    summary.md          per road, per controller: runs, failures, mean [5th, 95th percentile]; runs
+                        repeated over seeds: mean +/- 95 % confidence interval
     plots/*.png         distributions per controller; metrics against each swept parameter
 """
 
@@ -35,7 +36,14 @@ SUMMARY_METRICS = {
     "peak_dynamic_tyre_force_n": "peak tyre N",
     "peak_force_n": "peak abs(F) N",
     "actuator_energy_j": "energy J",
+    "wk_rms_body_acc_m_s2": "Wk RMS acc m/s2",
+    "rms_suspension_travel_m": "RMS travel m",
+    "rms_tyre_load_ratio": "RMS Ft/static",
 }
+# Repeated runs (the same controller, road and plant, the seeds differ): mean +/- 95 % interval.
+REPEAT_METRICS = ("wk_rms_body_acc_m_s2", "rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio",
+                  "rms_force_n")
+_REPEAT_TITLES = {"rms_force_n": "RMS F N"}
 _PLOT_METRICS = ("overshoot_pct", "settling_time_s", "rms_body_acc_m_s2", "peak_force_n")
 
 
@@ -223,7 +231,44 @@ def summary(table: pd.DataFrame) -> tuple[str, pd.DataFrame]:
                                 "p5": np.percentile(values, 5) if len(values) else np.nan,
                                 "p95": np.percentile(values, 95) if len(values) else np.nan})
         lines.append("")
+    lines += _repeated_runs(table)
     return "\n".join(lines).rstrip() + "\n", pd.DataFrame(records)
+
+
+def _interval(values: pd.Series) -> float:
+    """Half-width of the 95 % confidence interval of the mean (Student's t); NaN for one value."""
+    from scipy import stats
+
+    if len(values) < 2:
+        return float("nan")
+    return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
+
+
+def _repeated_runs(table: pd.DataFrame) -> list[str]:
+    """Runs that differ only in their seed: each group's mean +/- 95 % interval of ``REPEAT_METRICS``."""
+    from sim.batch.sweep import PLANT_PARAMETERS
+
+    if "seed" not in table or table["seed"].nunique() < 2:
+        return []
+    ok = table[table["status"] == "ok"]
+    varied = [name for name in (*(c for c in ok if str(c).startswith("road.")), *PLANT_PARAMETERS, "force_limit_n",
+                                "duration_s") if name in ok and ok[name].nunique(dropna=False) > 1]
+    keys = ["road", "controller", *varied]
+    metrics = [name for name in REPEAT_METRICS if name in ok]
+    lines = ["### repeated runs: mean ± 95 % confidence interval over the seeds (Student's t)", "",
+             "| " + " | ".join([*keys, "seeds"]) + " | " + " | ".join(SUMMARY_METRICS.get(m, _REPEAT_TITLES.get(m, m)) for m in metrics) + " |",
+             "|" + "---|" * len(keys) + "---:|" + "---:|" * len(metrics)]
+    for group, rows in ok.groupby(keys, sort=False):
+        if rows["seed"].nunique() < 2:
+            continue
+        group = group if isinstance(group, tuple) else (group,)
+        cells = []
+        for name in metrics:
+            values = rows[name].dropna()
+            cells.append("-" if values.empty else f"{_number(values.mean())} ± {_number(_interval(values))}")
+        lines.append("| " + " | ".join([*(str(v) for v in group), str(rows['seed'].nunique())]) + " | "
+                     + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def write_summary(folder: outputs.OutputFolder, table: pd.DataFrame) -> str:
