@@ -9,6 +9,8 @@ Y1_c = Z - x_c pitch + y_c roll, as the physics has them.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -20,6 +22,8 @@ from render.overlay import BUS_CHANNELS, Overlay, column, exact_xformat, plot_st
 from render.scene import HIDDEN_GROUP
 
 _MAX_BUS_GEOMS = 400
+_FRAMED_ASPECT = 16 / 9
+_MIN_PLOT_PX_FOR_6_TICKS = 280
 
 
 class BusEpisode:
@@ -128,14 +132,22 @@ class BusFrameRenderer:
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._camera.fixedcamid = self.model.camera(camera).id
+        # The cameras are framed for 16:9; a narrower tile (a comparison's) widens the vertical field of
+        # view so that it still holds the whole 12 m bus.
+        camera_id = self.model.camera(camera).id
+        aspect = width / height
+        if aspect < _FRAMED_ASPECT:
+            half = math.radians(self.model.cam_fovy[camera_id]) / 2
+            self.model.cam_fovy[camera_id] = math.degrees(2 * math.atan(math.tan(half) * _FRAMED_ASPECT / aspect))
         self._viewport = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty((height, width, 3), dtype=np.uint8)
         self._addresses = [[self.model.joint(joint).qposadr[0] for joint, _ in e.coordinates]
                            for e in self.episodes]
         channels = BUS_CHANNELS[first.vehicle]
         ranges = shared_ranges([episode.trace for episode in self.episodes], channels)
-        self._overlays = [Overlay(e.label, e.caption, e.trace, duration, ranges, channels, exact_xformat(duration))
-                          for e in self.episodes]
+        xticks = 6 if width / len(channels) >= _MIN_PLOT_PX_FOR_6_TICKS else 3
+        self._overlays = [Overlay(e.label, e.caption, e.trace, duration, ranges, channels,
+                                  exact_xformat(duration, xticks), xticks) for e in self.episodes]
 
     def set_state(self, index: int, t: float) -> float:
         """Sets the model to episode ``index``'s trace row at time ``t``; returns that row's time."""

@@ -14,7 +14,10 @@ def build_parser(prog: str, description: str, default_ctrl: str, out_help: str) 
     parser = cli.ArgumentParser(prog=prog, description=description)
     parser.add_argument("--ctrl", default=default_ctrl, metavar="A,B,...",
                         help="controllers, comma-separated, each in its own labelled view (default %(default)s)")
-    parser.add_argument("--road", default="bump", help="road task: step | bump (default %(default)s)")
+    parser.add_argument("--vehicle", metavar="NAME",
+                        help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config, the quarter bus)")
+    parser.add_argument("--road", default="bump", help="road task: step | bump; a half or full bus also: pothole | "
+                        "kerb | rig | csv (default %(default)s)")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")
     parser.add_argument("--seed", type=int, metavar="N", help="episode seed")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE", help="YAML config over configs/default.yaml")
@@ -50,15 +53,23 @@ def load(args):
     for plugin in args.plugin:
         cli.load_plugin(plugin)
     overrides = list(args.overrides)
-    for key, value in (("run.road", args.road), ("simulation.duration_s", args.duration),
+    for key, value in (("run.road", args.road), ("run.vehicle", args.vehicle), ("simulation.duration_s", args.duration),
                        ("run.seed", args.seed), ("controllers.nn.weights", args.weights)):
         if value is not None:
             overrides.append(f"{key}={json.dumps(value)}")
     config = load_config(args.config, overrides)
     check_controller_sections(config)
     names = controller_names(args.ctrl)
-    built = {name: build_controller(config, name) for name in names}
-    model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+    if config.run.vehicle == "quarter_bus":
+        built = {name: build_controller(config, name) for name in names}
+        model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+    else:  # a half or full bus: each controller decoupled, one per corner; its road and model checked now
+        from sim.suite.bus_episode import build_bus_controller
+        from sim.suite.bus_tasks import compile_bus, vehicle_road
+
+        built = {name: build_bus_controller(config, name) for name in names}
+        vehicle_road(config, config.run.road, random=config.run.seed)
+        model = compile_bus(config)
     options.check_video_arguments(args, model, config.simulation.duration_s)
     if not options.wants_rendering(args):
         from render import backend
@@ -68,12 +79,16 @@ def load(args):
 
 
 def run(config, built: dict) -> list:
-    """Runs each controller on the config's road; the results are labelled with their names."""
+    """Runs each controller on the config's road (and vehicle); the results are labelled with their names."""
+    from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
 
     results = []
     for name, controller in built.items():
-        result = run_episode(config, controller)
+        if config.run.vehicle == "quarter_bus":
+            result = run_episode(config, controller)
+        else:
+            result = run_fast_bus_episode(config, controller)
         result.controller = name
         results.append(result)
     return results

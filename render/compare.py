@@ -1,6 +1,7 @@
 """``python -m render.compare``: several controllers crossing the same bump, side by side in one MP4.
 
     python -m render.compare --ctrl passive,pid --road bump --out runs/compare-bump.mp4
+    python -m render.compare --vehicle full_bus --ctrl passive,pid --road pothole --camera three_quarter
 
 Each controller runs its own episode on the same road; its view is labelled
 with its name, and the live plots of every view share their axes. Up to three
@@ -22,7 +23,7 @@ PROG = "python -m render.compare"
 
 def build_parser() -> cli.ArgumentParser:
     return common.build_parser(PROG, __doc__.splitlines()[0], "passive,pid",
-                               "the MP4 to write (default runs/compare-<road>.mp4)")
+                               "the MP4 to write (default runs/compare-[<vehicle>-]<road>.mp4)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,7 +34,8 @@ def _run(args) -> int:
     from render import movie, video
     from render.options import still_name
 
-    out = args.out or pathlib.Path("runs") / f"compare-{args.road}.mp4"
+    vehicle = f"{args.vehicle}-" if args.vehicle not in (None, "quarter_bus") else ""
+    out = args.out or pathlib.Path("runs") / f"compare-{vehicle}{args.road}.mp4"
     if out.suffix.lower() != ".mp4":
         raise UserError(f"--out {str(out)!r}: the file name must end in .mp4")
     config, built = common.load(args)

@@ -79,10 +79,11 @@ class Overlay:
         ranges: y range of each channel (``shared_ranges``).
         channels: the plots, in order (the quarter bus's ``CHANNELS`` by default).
         xformat: the time axis's tick format; None: whole seconds from 3 s on, else tenths.
+        xticks: ticks on the time axis (narrow plots: fewer, so that their labels do not run together).
     """
 
     def __init__(self, label: str, caption: str, trace, duration_s: float, ranges, channels=CHANNELS,
-                 xformat: str | None = None):
+                 xformat: str | None = None, xticks: int = 6):
         self.label = label
         self.caption = caption
         stride = max(1, int(np.ceil(len(column(trace, "t")) / _MAX_POINTS)))
@@ -95,7 +96,7 @@ class Overlay:
             figure.flg_extend = 0
             figure.flg_ticklabel = [1, 1]
             figure.range = [[0.0, duration_s], [low, high]]
-            figure.gridsize = [_X_TICKS, 3]
+            figure.gridsize = [xticks, 3]
             figure.figurergba = [0.0, 0.0, 0.0, 0.0]
             figure.panergba = [0.05, 0.05, 0.08, 0.6]
             figure.gridrgb = [0.45, 0.45, 0.45]
@@ -130,12 +131,11 @@ class Overlay:
 
 
 _STRIP_RGBA = (0.09, 0.10, 0.12, 1.0)
-_X_TICKS = 6  # figure.gridsize[0]: ticks at k duration / 5
 
 
-def exact_xformat(duration_s: float) -> str:
-    """A tick format with as many decimals as the ticks k duration / 5 need (3 s: 0.6 s apart)."""
-    spacing = duration_s / (_X_TICKS - 1)
+def exact_xformat(duration_s: float, xticks: int = 6) -> str:
+    """A tick format with as many decimals as the ticks k duration / (xticks - 1) need (3 s, 6 ticks: 0.6 s)."""
+    spacing = duration_s / (xticks - 1)
     for decimals in range(3):
         if abs(spacing * 10**decimals - round(spacing * 10**decimals)) < 1e-9:
             return f"%.{decimals}f"

@@ -1,6 +1,7 @@
 """``python -m render.still``: one frame of an episode as a PNG (several controllers: tiled).
 
     python -m render.still --ctrl pid --road bump --time 0.35 --out docs/img/pid-bump.png
+    python -m render.still --vehicle full_bus --ctrl pid --road pothole --time 0.5 --camera three_quarter
 
 A run that diverges is reported on stderr, no PNG is written, and the exit code is 1.
 """
@@ -20,7 +21,7 @@ PROG = "python -m render.still"
 
 def build_parser() -> cli.ArgumentParser:
     parser = common.build_parser(PROG, __doc__.splitlines()[0], "pid",
-                                 "the PNG to write (default runs/still-<ctrl>-<road>-<T>s.png)")
+                                 "the PNG to write (default runs/still-[<vehicle>-]<ctrl>-<road>-<T>s.png)")
     parser.add_argument("--time", type=float, default=0.35, metavar="T",
                         help="time of the frame in s (default %(default)s: the wheel on the bump)")
     return parser
@@ -36,7 +37,8 @@ def _run(args) -> int:
     if not math.isfinite(args.time):
         raise UserError(f"--time {args.time!r}: must be a finite number of seconds")
     name = args.ctrl.replace(",", "-")
-    out = args.out or pathlib.Path("runs") / f"still-{name}-{args.road}-{args.time:g}s.png"
+    vehicle = f"{args.vehicle}-" if args.vehicle not in (None, "quarter_bus") else ""
+    out = args.out or pathlib.Path("runs") / f"still-{vehicle}{name}-{args.road}-{args.time:g}s.png"
     if out.suffix.lower() != ".png":
         raise UserError(f"--out {str(out)!r}: the file name must end in .png")
     config, built = common.load(args)

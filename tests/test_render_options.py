@@ -132,3 +132,35 @@ def test_render_compare_leaves_a_diverged_run_out(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "nn on bump: diverged at t=" in captured.err and "left out of the video" in captured.err
     assert out.exists() and captured.out.startswith("pid on the bump road")
+
+
+@pytest.mark.parametrize("entry, argv, message", [
+    (still, ["--vehicle", "full_bus", "--road", "iso"], "'iso' is not a road of run.vehicle full_bus"),
+    (still, ["--vehicle", "lorry"], "lorry"),
+    (compare, ["--vehicle", "full_bus", "--road", "pothole", "--camera", "suspension"],
+     "--camera 'suspension': unknown camera; choose one of: side, three_quarter"),
+    (still, ["--vehicle", "half_bus", "--road", "kerb", "--set", 'roads.kerb.side="right"'], "right"),
+], ids=["road", "vehicle", "camera", "kerb-side"])
+def test_bus_entry_point_errors_are_one_line_exit_2(capsys, tmp_path, monkeypatch, entry, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert entry.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert re.search(re.escape(message), err), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_render_still_of_the_full_bus_on_the_pothole(tmp_path, capsys):
+    """--vehicle full_bus runs decoupled control per corner and draws the bus (not the quarter bus)."""
+    import mediapy
+    import numpy as np
+
+    out = tmp_path / "bus.png"
+    code = still.main(["--vehicle", "full_bus", "--ctrl", "pid", "--road", "pothole", "--duration", "0.6",
+                       "--time", "0.5", "--video-size", "320x180", "--camera", "three_quarter", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    image = mediapy.read_image(out)
+    assert image.shape == (180, 320, 3)
+    assert capsys.readouterr().out.strip() == f"wrote {out}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bus.png"]
+    assert np.ptp(image[: int(0.7 * 180)].reshape(-1, 3), axis=0).max() > 100  # a picture, not a blank
