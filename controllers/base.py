@@ -72,7 +72,7 @@ class Controller(abc.ABC):
             return force
         if np.ndim(force) == 0:  # one bus: np.clip costs more than the network's whole step
             return float(min(max(force, -limit), limit))
-        return np.clip(force, -limit, limit)
+        return np.minimum(np.maximum(force, -limit), limit)  # np.clip's result, at a third of its cost
 
     @classmethod
     def params_from_mapping(cls, data: Mapping[str, Any] | None, where: str) -> Any:

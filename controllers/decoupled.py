@@ -78,11 +78,10 @@ class Decoupled:
         """The force of every corner, N, array in corner order, from each corner's own sensors."""
         n = len(self.corners)
         if self.vectorised:
-            forces = self.controllers[0]({key: observation[key] for key in CORNER_SENSORS})
-            forces = np.asarray(forces)
-            if forces.shape != (n,) or not np.isrealobj(forces) or forces.dtype.kind not in "fiu":
+            forces = np.asarray(self.controllers[0]({key: observation[key] for key in CORNER_SENSORS}))
+            if forces.shape != (n,) or forces.dtype.kind not in "fiu":  # complex, bool, text: refused
                 raise ValueError(f"vectorised controller returned {forces!r}; expected {n} real forces in N")
-            return forces.astype(float)
+            return forces if forces.dtype == np.float64 else forces.astype(float)
         forces = np.empty(n)
         for i, (corner, controller) in enumerate(zip(self.corners, self.controllers)):
             force = controller({key: observation[key][i] for key in CORNER_SENSORS})

@@ -107,6 +107,7 @@ class VehicleRoad:
             raise ValueError(f"reference_height_m must be a finite number > 0, got {reference_height_m!r}")
         self.corners, self.roads, self.name = tuple(corners), tuple(roads), name
         self._height_m = float(reference_height_m)
+        self._last_t, self._last = None, None
 
     @property
     def height_m(self) -> float:
@@ -118,9 +119,18 @@ class VehicleRoad:
         return self.roads[self.corners.index(corner)]
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(W_c(t), W_c'(t)) of every corner, m and m/s, in corner order."""
+        """(W_c(t), W_c'(t)) of every corner, m and m/s, in corner order (read-only arrays).
+
+        The last answer is kept: the road plates ask for t + h at one step and for the
+        same t at the next (``sim.suite.physics.drive_road_plates``).
+        """
+        if t == self._last_t:
+            return self._last
         values = [road.at(t) for road in self.roads]
-        return np.array([v[0] for v in values]), np.array([v[1] for v in values])
+        heights, rates = np.array([v[0] for v in values]), np.array([v[1] for v in values])
+        heights.flags.writeable = rates.flags.writeable = False
+        self._last_t, self._last = t, (heights, rates)
+        return self._last
 
     def height(self, t) -> np.ndarray:
         """W_c(t) for an array of t: shape (len(t), corners), m."""

@@ -6,8 +6,13 @@ environment, resets it the same way, and then does exactly what
 ``Environment.step`` -> ``BusTask.before_step`` -> ``BusPhysics.step`` do, in
 the same order, on the raw MuJoCo arrays, through the same functions
 (``sim.suite.bus_tasks.actuate`` and ``observe``, ``BusLayout.drive_road``,
-``corner_observations``, ``body_observations`` and ``trace_row``), without the
-reward and the ``TimeStep`` of every step. A test checks that the two give the
+``observations`` and ``trace_row``), without the reward and the ``TimeStep``
+of every step. One MuJoCo call is saved too: ``mj_step`` begins with a full
+``mj_forward``, but the state was synced by the last step's ``mj_forward``
+(or the reset's) and only the active forces changed since, so the loop
+recomputes the acceleration stage alone (``mj_forwardSkip``) and calls the
+rest of ``mj_step`` itself (its checks and ``mj_RungeKutta``): the same
+floating-point operations on the same inputs. A test checks that the two give the
 same trace bit for bit (tests/test_bus_suite.py); a change to the task's step
 must be mirrored here. ``sim.run --vehicle half_bus|full_bus`` runs the lean loop.
 
@@ -38,6 +43,10 @@ from sim.errors import DivergenceError
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
+from sim.suite.physics import drive_road_plates
+
+# mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
+_ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
 
 @dataclass
@@ -45,6 +54,7 @@ class BusEpisodeResult(EpisodeResult):
     """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` is a ``BusTrace``; metrics of ``bus_metrics``."""
 
     vehicle: str = "full_bus"
+    cpu_time_s: float = 0.0  # the process's CPU time in the control loop (bench/bench_bus.py)
 
     @property
     def corners(self) -> tuple[str, ...]:
@@ -114,7 +124,7 @@ def run_bus_episode(config: Config, controller: Decoupled | str | None = None, r
     vehicle, road, controller, env = _episode_setup(config, controller, road, seed, vehicle)
     controller.reset()
     status, message = "ok", ""
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             timestep = env.reset()
@@ -122,9 +132,9 @@ def run_bus_episode(config: Config, controller: Decoupled | str | None = None, r
                 timestep = env.step(call_bus_controller(controller, timestep.observation))
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
     result = BusEpisodeResult(controller.name, road, env.task.recorder.trace(), status=status, message=message,
-                              wall_time_s=wall, vehicle=vehicle)
+                              wall_time_s=wall, vehicle=vehicle, cpu_time_s=cpu)
     if result.ok:
         attach_bus_metrics(result, config, env.task.road.height_m)
     return result
@@ -146,19 +156,29 @@ class _BusLoop:
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
+        self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        layout = self.layout
+        self._plates = (layout.road_dof, layout.wheel_dof, layout.road_actuator, layout.tyre_spring_length,
+                        layout.tyre_stiffness, layout.tyre_damping, layout.road_mass)
         self.table = np.full((max(steps, 1), len(columns(self.corners))), np.nan) if record else None
         self.rows = 0
         self.warnings = data.warning
         self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
         self.warnings_before = sum(self._warning_counts.tolist())
 
+    def _record(self, forces) -> None:
+        if self.rows == len(self.table):
+            self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
+        self.table[self.rows] = self.layout.trace_row(self.data.time, self.qpos, self.qvel, self.qacc, forces)
+        self.rows += 1
+
     def drive_road(self) -> None:
-        self.layout.drive_road(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl)
+        """``BusLayout.drive_road``: ``sim.suite.physics.drive_road_plates`` with the layout's addresses."""
+        drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl, *self._plates)
 
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
-        observation = self.layout.corner_observations(self.qvel, self.qacc, self.sensordata)
-        observation.update(self.layout.body_observations(self.qpos, self.qvel, self.qacc))
+        observation = self.layout.observations(self.qpos, self.qvel, self.qacc, self.sensordata)
         return observe(observation, self.realism, self.random)
 
     def step(self, action) -> None:
@@ -169,16 +189,28 @@ class _BusLoop:
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
         # BusPhysics.step's calls at the same time and state are skipped, with the same result.
-        if self.table is not None:
-            mujoco.mj_forward(model, data)
-            self._check_warnings()
-            if self.rows == len(self.table):
-                self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
-            self.table[self.rows] = self.layout.trace_row(data.time, self.qpos, self.qvel, self.qacc, forces)
-            self.rows += 1
-        for substep in range(self.n_sub_steps):
-            if substep:
-                self.drive_road()
+        # mj_step = checks, mj_forward, mj_checkAcc, mj_RungeKutta. The positions and velocities
+        # are those of the last mj_forward, so only the accelerations are redone, unless a check
+        # reset the state (a diverged run), which then gets the full mj_forward, as in mj_step.
+        if self.rk4:
+            mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
+            if self.table is not None:
+                self._check_warnings()
+                self._record(forces)
+            mujoco.mj_checkPos(model, data)
+            mujoco.mj_checkVel(model, data)
+            if sum(self._warning_counts.tolist()) != self.warnings_before:
+                mujoco.mj_forward(model, data)  # a check reset the state (any earlier warning has raised)
+            mujoco.mj_checkAcc(model, data)
+            mujoco.mj_RungeKutta(model, data, 4)
+        else:  # the other integrators: mj_step itself
+            if self.table is not None:
+                mujoco.mj_forward(model, data)
+                self._check_warnings()
+                self._record(forces)
+            mujoco.mj_step(model, data)
+        for substep in range(1, self.n_sub_steps):
+            self.drive_road()
             mujoco.mj_step(model, data)
         self.drive_road()
         mujoco.mj_forward(model, data)
@@ -212,7 +244,7 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
     controller.reset()
     status, message = "ok", ""
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     observation = env.reset().observation
     loop = _BusLoop(env, record, steps)
     try:
@@ -221,10 +253,10 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
             observation = loop.observation()
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
     trace = loop.trace() if record else BusTrace(mb.CORNERS[vehicle], np.zeros((0, len(columns(mb.CORNERS[vehicle])))))
     result = BusEpisodeResult(controller.name, road, trace, status=status, message=message, wall_time_s=wall,
-                              vehicle=vehicle)
+                              vehicle=vehicle, cpu_time_s=cpu)
     if result.ok and record:
         attach_bus_metrics(result, config, env.task.road.height_m)
     elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):

@@ -11,8 +11,8 @@ joint velocities and accelerations (``body_point_*``): exactly the linear
 
 ``BusLayout`` holds the addresses of one compiled bus model; the Physics and
 the lean loop (``sim.suite.bus_episode``) both read the state through it, with
-the same functions (``corner_observations``, ``body_observations``,
-``trace_row``), so that they do the same floating-point operations.
+the same functions (``observations``, ``trace_row``, ``drive_road``), so that
+they do the same floating-point operations.
 """
 
 from __future__ import annotations
@@ -50,27 +50,44 @@ def body_observation_names(vehicle: str) -> tuple[str, ...]:
     return names if vehicle == "full_bus" else tuple(n for n in names if n not in _ROLL_OBSERVATIONS)
 
 
+def _index(values) -> slice | np.ndarray:
+    """Addresses as a slice when they are evenly spaced (a view is several times cheaper to index)."""
+    values = [int(v) for v in values]
+    steps = {b - a for a, b in zip(values, values[1:])}
+    if len(values) == 1:
+        return slice(values[0], values[0] + 1)
+    if len(steps) == 1 and (step := steps.pop()) > 0:
+        return slice(values[0], values[-1] + step, step)
+    return np.array(values, dtype=np.intp)
+
+
 class BusLayout:
-    """Addresses and constants of a compiled half- or full-bus model (see the module text)."""
+    """Addresses and constants of a compiled half- or full-bus model (see the module text).
+
+    The reads gather what they need from one concatenated copy of qpos, qvel, qacc
+    (and sensordata) with precomputed indices, so that a whole observation or trace
+    row costs a handful of numpy calls, whatever the number of corners.
+    """
 
     def __init__(self, model: mujoco.MjModel):
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
         names = {model.joint(i).name for i in range(model.njnt)}
         if mb.PITCH_JOINT not in names:
-            raise ValueError(f"model {model.names[:20]!r}... has no {mb.PITCH_JOINT} joint: not a bus")
+            raise ValueError(f"model has no {mb.PITCH_JOINT} joint: not a bus")
         self.vehicle = "full_bus" if mb.ROLL_JOINT in names else "half_bus"
         self.corners = corners = mb.CORNERS[self.vehicle]
+        self.n = n = len(corners)
         for i in range(model.njnt):  # qpos and qvel share indices (slide and hinge joints)
             if model.jnt_qposadr[i] != model.jnt_dofadr[i]:
                 raise ValueError(f"joint {model.joint(i).name} must have equal qpos and qvel addresses")
         self.heave_dof, self.pitch_dof = joint(mb.HEAVE_JOINT), joint(mb.PITCH_JOINT)
         self.roll_dof = joint(mb.ROLL_JOINT) if self.vehicle == "full_bus" else None
         name = mb.corner_name
-        index = lambda values: np.array(values, dtype=np.intp)  # noqa: E731
-        self.road_dof = index([joint(name(c, qb.ROAD_JOINT)) for c in corners])
-        self.wheel_dof = index([joint(name(c, qb.WHEEL_JOINT)) for c in corners])
-        self.force_actuator = index([model.actuator(name(c, qb.ACTIVE_FORCE)).id for c in corners])
-        self.road_actuator = index([model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners])
+        road_dofs = [joint(name(c, qb.ROAD_JOINT)) for c in corners]
+        wheel_dofs = [joint(name(c, qb.WHEEL_JOINT)) for c in corners]
+        self.road_dof, self.wheel_dof = _index(road_dofs), _index(wheel_dofs)
+        self.force_actuator = _index([model.actuator(name(c, qb.ACTIVE_FORCE)).id for c in corners])
+        self.road_actuator = _index([model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners])
         self.road_mass = np.array([float(model.actuator(name(c, qb.ROAD_DRIVE)).gear[0]) for c in corners])
         for c, mass in zip(corners, self.road_mass):
             plate = float(model.body(name(c, "road_plate")).mass[0])
@@ -81,10 +98,12 @@ class BusLayout:
         self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
         self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
         sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
-        self.deflection_adr = index([sensor(c, "suspension_deflection") for c in corners])
-        self.deflection_rate_adr = index([sensor(c, "suspension_velocity") for c in corners])
-        self.tyre_deflection_adr = index([sensor(c, "tyre_deflection") for c in corners])
-        self.wheel_acc_adr = index([sensor(c, "wheel_accelerometer") + 2 for c in corners])
+        deflection = [sensor(c, "suspension_deflection") for c in corners]
+        deflection_rate = [sensor(c, "suspension_velocity") for c in corners]
+        tyre_deflection = [sensor(c, "tyre_deflection") for c in corners]
+        wheel_acc = [sensor(c, "wheel_accelerometer") + 2 for c in corners]
+        self.deflection_adr, self.deflection_rate_adr = _index(deflection), _index(deflection_rate)
+        self.tyre_deflection_adr, self.wheel_acc_adr = _index(tyre_deflection), _index(wheel_acc)
         self.gravity = -float(model.opt.gravity[2])
         # (x_c, y_c) from the centre of mass, read from the suspension tendons' coefficients
         # (body_pitch -x_c, body_roll +y_c): the model itself says where its wheels are.
@@ -97,7 +116,48 @@ class BusLayout:
             y.append(coefs.get(model.joint(mb.ROLL_JOINT).id, 0.0) if self.roll_dof is not None else 0.0)
         self.x_m, self.y_m = np.array(x), np.array(y)
         body = [self.heave_dof, self.pitch_dof] + ([self.roll_dof] if self.roll_dof is not None else [])
-        self.body_dofs = index(body)
+        self.body_dofs = _index(body)
+
+        # Every observation and trace entry is one expression of gathered values,
+        #     a - x b + y c,
+        # over concatenate((qpos, qvel, qacc, <sensordata or forces, time>, [0, 1])): a body point
+        # (a = heave, b = pitch, c = roll), a copied value (x = y = 0 on the zeros), or a value less
+        # gravity (b = the one, x = g). One numpy expression then gives them all.
+        nq = model.nq
+        vel, acc = nq, 2 * nq
+        body_entries = [(o + dof, None, 0.0, None, 0.0) for dof in body for o in (0, vel, acc)]
+
+        def point(offset):  # the body point above each corner in qpos (0), qvel or qacc
+            return [(offset + self.heave_dof, offset + self.pitch_dof, xc,
+                     None if self.roll_dof is None else offset + self.roll_dof, yc) for xc, yc in zip(x, y)]
+
+        def copied(addresses, minus=0.0):
+            return [(a, "one" if minus else None, minus, None, 0.0) for a in addresses]
+
+        sens = 3 * nq
+        self._obs_gather = self._gather(
+            copied(sens + a for a in deflection) + copied(sens + a for a in deflection_rate) + point(acc)
+            + point(vel) + copied((sens + a for a in wheel_acc), self.gravity) + copied(vel + d for d in wheel_dofs)
+            + body_entries, zero=3 * nq + model.nsensordata)
+        forces = 3 * nq  # then the time
+        corner_entries = []
+        for i in range(n):
+            y1, y1_dot, y1_acc = (point(o)[i] for o in (0, vel, acc))
+            corner_entries += copied([road_dofs[i], vel + road_dofs[i]]) + [y1, y1_dot] + copied(
+                [wheel_dofs[i], vel + wheel_dofs[i], forces + i]) + [y1_acc]
+        self._row_gather = self._gather(copied([forces + n]) + corner_entries + body_entries, zero=forces + n + 1)
+        self._constants = np.array([0.0, 1.0])
+        self._body_names = body_observation_names(self.vehicle)
+
+    @staticmethod
+    def _gather(entries, zero: int):
+        """Index and coefficient arrays of ``entries`` (a, b, x, c, y); None is the zero slot."""
+        one = zero + 1
+        a = [e[0] for e in entries]
+        b = [one if e[1] == "one" else zero if e[1] is None else e[1] for e in entries]
+        c = [zero if e[3] is None else e[3] for e in entries]
+        return (np.array(a), np.array(b), np.array([e[2] for e in entries]), np.array(c),
+                np.array([e[4] for e in entries]))
 
     # -- the shared reads ---------------------------------------------------------------
     def body_points(self, values: np.ndarray) -> np.ndarray:
@@ -107,28 +167,24 @@ class BusLayout:
             points = points + self.y_m * values[self.roll_dof]
         return points
 
-    def corner_observations(self, qvel, qacc, sensordata) -> collections.OrderedDict:
-        """The quarter bus's OBSERVATIONS, each an array over the corners."""
-        values = (sensordata[self.deflection_adr], sensordata[self.deflection_rate_adr], self.body_points(qacc),
-                  self.body_points(qvel), sensordata[self.wheel_acc_adr] - self.gravity, qvel[self.wheel_dof])
-        return collections.OrderedDict(zip(OBSERVATIONS, values))
+    @staticmethod
+    def _evaluate(source, gather) -> np.ndarray:
+        a, b, x, c, y = gather
+        return source[a] - x * source[b] + y * source[c]
 
-    def body_observations(self, qpos, qvel, qacc) -> collections.OrderedDict:
-        """BODY_OBSERVATIONS, each a 0-d array."""
-        observation = collections.OrderedDict()
-        names = iter(BODY_OBSERVATIONS)
-        for dof in self.body_dofs:
-            for array in (qpos, qvel, qacc):
-                observation[next(names)] = np.array(float(array[dof]), dtype=np.float64)
+    def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
+        """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
+        values = self._evaluate(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)), self._obs_gather)
+        n6 = 6 * self.n
+        observation = collections.OrderedDict(zip(OBSERVATIONS, values[:n6].reshape(6, self.n)))
+        body = values[n6:]
+        for i, key in enumerate(self._body_names):
+            observation[key] = body[i, ...]
         return observation
 
     def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
         """One row of ``sim.suite.bus_trace.columns(corners)``."""
-        block = np.stack([qpos[self.road_dof], qvel[self.road_dof], self.body_points(qpos), self.body_points(qvel),
-                          qpos[self.wheel_dof], qvel[self.wheel_dof], np.asarray(forces_n, dtype=float),
-                          self.body_points(qacc)], axis=1)
-        body = np.stack([qpos[self.body_dofs], qvel[self.body_dofs], qacc[self.body_dofs]], axis=1)
-        return np.concatenate([[time], block.ravel(), body.ravel()])
+        return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
     def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
         """Puts every road plate on its corner's road (``sim.suite.physics.drive_road_plates``)."""
@@ -234,11 +290,11 @@ class BusPhysics(dm_mujoco.Physics):
 
     def wheel_displacement(self) -> np.ndarray:
         """Y2_c, m."""
-        return self.data.qpos[self.layout.wheel_dof]
+        return self.data.qpos[self.layout.wheel_dof].copy()
 
     def wheel_velocity(self) -> np.ndarray:
         """Y2_c', m/s."""
-        return self.data.qvel[self.layout.wheel_dof]
+        return self.data.qvel[self.layout.wheel_dof].copy()
 
     def wheel_acceleration(self) -> np.ndarray:
         """Y2_c'', m/s^2: each wheel's accelerometer with gravity taken out."""
@@ -246,39 +302,36 @@ class BusPhysics(dm_mujoco.Physics):
 
     def road_height(self) -> np.ndarray:
         """W_c, m."""
-        return self.data.qpos[self.layout.road_dof]
+        return self.data.qpos[self.layout.road_dof].copy()
 
     def road_rate(self) -> np.ndarray:
         """W_c', m/s."""
-        return self.data.qvel[self.layout.road_dof]
+        return self.data.qvel[self.layout.road_dof].copy()
 
     def suspension_deflection(self) -> np.ndarray:
         """Y1_c - Y2_c, m (the sensor across each suspension)."""
-        return self.data.sensordata[self.layout.deflection_adr]
+        return self.data.sensordata[self.layout.deflection_adr].copy()
 
     def suspension_velocity(self) -> np.ndarray:
         """Y1_c' - Y2_c', m/s."""
-        return self.data.sensordata[self.layout.deflection_rate_adr]
+        return self.data.sensordata[self.layout.deflection_rate_adr].copy()
 
     def tyre_deflection(self) -> np.ndarray:
         """Y2_c - W_c, m."""
-        return self.data.sensordata[self.layout.tyre_deflection_adr]
+        return self.data.sensordata[self.layout.tyre_deflection_adr].copy()
 
     def active_force(self) -> np.ndarray:
         """F_c, N: the forces the actuators apply now."""
-        return self.data.ctrl[self.layout.force_actuator]
+        return self.data.ctrl[self.layout.force_actuator].copy()
 
     def set_active_force(self, forces_n) -> None:
         self.data.ctrl[self.layout.force_actuator] = forces_n
 
     # -- task helpers -------------------------------------------------------------------
-    def corner_observations(self) -> collections.OrderedDict:
+    def observations(self) -> collections.OrderedDict:
+        """Every corner's OBSERVATIONS (arrays in corner order), then the body's."""
         data = self.data
-        return self.layout.corner_observations(data.qvel, data.qacc, data.sensordata)
-
-    def body_observations(self) -> collections.OrderedDict:
-        data = self.data
-        return self.layout.body_observations(data.qpos, data.qvel, data.qacc)
+        return self.layout.observations(data.qpos, data.qvel, data.qacc, data.sensordata)
 
     def trace_row(self, forces_n) -> np.ndarray:
         data = self.data

@@ -208,9 +208,7 @@ class BusTask(control.Task):
             self.recorder.record(physics, forces)
 
     def get_observation(self, physics: BusPhysics) -> collections.OrderedDict:
-        observation = physics.corner_observations()
-        observation.update(physics.body_observations())
-        return observe(observation, self.realism, self._random)
+        return observe(physics.observations(), self.realism, self._random)
 
     def get_reward(self, physics: BusPhysics) -> float:
         height = max(self.road.height_m, 1e-6)
@@ -225,13 +223,14 @@ def actuate(action, corners, force_limit_n, realism, time_s: float) -> np.ndarra
     if forces.shape != (len(corners),):
         raise DivergenceError(f"controller returned {forces.size} forces at t={time_s:.4f} s; "
                               f"the bus needs {len(corners)} ({', '.join(corners)})")
-    if not np.isfinite(forces).all():
-        bad = [f"{c}={f!r}" for c, f in zip(corners, forces.tolist()) if not math.isfinite(f)]
+    values = forces.tolist()  # a few floats: Python arithmetic costs less than numpy calls
+    if not all(map(math.isfinite, values)):
+        bad = [f"{c}={f!r}" for c, f in zip(corners, values) if not math.isfinite(f)]
         raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
     if realism is not None:
-        return np.array([station.actuate(force) for station, force in zip(realism, forces.tolist())])
+        return np.array([station.actuate(force) for station, force in zip(realism, values)])
     if force_limit_n is not None:
-        return np.minimum(np.maximum(forces, -force_limit_n), force_limit_n)
+        return np.array([min(max(force, -force_limit_n), force_limit_n) for force in values])
     return forces
 
 

@@ -1,0 +1,91 @@
+"""A 5-s full-bus decoupled-PID episode through ``sim.run``'s loop next to the bare ``mj_step`` loop of
+the same model, measured in the same run.
+
+    python bench/bench_bus.py [--vehicle full_bus] [--road pothole] [--ctrl pid] [--repeats R]
+
+Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 steps at 1 ms):
+  bare mj_step        mujoco.mj_step on the compiled bus model, nothing else
+  lean loop           sim.suite.bus_episode.run_fast_bus_episode's control loop (result.wall_time_s):
+                      road plates, four PID corners, trace rows
+  lean episode        the whole call sim.run makes: environment build, loop, trace and metrics
+  dm_control episode  sim.suite.bus_episode.run_bus_episode (the Environment; bit for bit the lean one)
+and each one's ratio to the bare step. Target (issue 10): the lean episode <= 3x the bare loop.
+
+Each figure is the process's CPU time (``time.process_time``), so that the other
+programs of a shared machine, which take the cores away for a while, do not
+count; the wall-clock figures are printed beside them. The repeats interleave
+the four, so a slow moment of the machine costs each alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicle", default="full_bus", choices=("half_bus", "full_bus"))
+    parser.add_argument("--road", default="pothole")
+    parser.add_argument("--ctrl", default="pid")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+    import mujoco
+
+    from sim.config import load_config
+    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.bus_tasks import compile_bus
+
+    config = load_config(None, [f"run.vehicle={args.vehicle}", "simulation.duration_s=5.0"])
+    simulation = config.simulation
+    steps = round(simulation.duration_s / simulation.timestep_s)
+    model = compile_bus(config)
+    data = mujoco.MjData(model)
+
+    def bare() -> None:
+        mujoco.mj_resetDataKeyframe(model, data, model.key("rest").id)
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+
+    def timed(body):
+        cpu, wall = time.process_time(), time.perf_counter()
+        value = body()
+        return time.process_time() - cpu, time.perf_counter() - wall, value
+
+    names = ("bare mj_step", "lean loop", "lean episode", "dm_control episode")
+    cpu = {name: [] for name in names}
+    wall = {name: [] for name in names}
+    for _ in range(args.repeats):  # interleaved, so that a busy moment costs every figure alike
+        for name, body in (("bare mj_step", bare),
+                           ("lean episode", lambda: run_fast_bus_episode(config, args.ctrl, args.road, 0)),
+                           ("dm_control episode", lambda: run_bus_episode(config, args.ctrl, args.road, 0))):
+            seconds, elapsed, result = timed(body)
+            cpu[name].append(seconds)
+            wall[name].append(elapsed)
+            if name == "lean episode":
+                if not result.ok:
+                    print(f"bench_bus: the episode failed: {result.message}", file=sys.stderr)
+                    return 1
+                cpu["lean loop"].append(result.cpu_time_s)
+                wall["lean loop"].append(result.wall_time_s)
+
+    base, base_wall = min(cpu["bare mj_step"]), min(wall["bare mj_step"])
+    print(f"{args.vehicle}, {args.road} road, decoupled {args.ctrl}, {simulation.duration_s:g} s = {steps} steps "
+          f"(RK4, dt {simulation.timestep_s:g} s), best of {args.repeats}, load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"{'what':<20} {'CPU s':>8} {'us/step':>8} {'x bare':>7}   {'wall s':>8} {'x bare':>7}")
+    for name in names:
+        seconds, elapsed = min(cpu[name]), min(wall[name])
+        print(f"{name:<20} {seconds:8.4f} {seconds / steps * 1e6:8.2f} {seconds / base:7.2f}   "
+              f"{elapsed:8.4f} {elapsed / base_wall:7.2f}")
+    ratio = min(cpu["lean episode"]) / base
+    print(f"sim.run's episode is {ratio:.2f}x the bare mj_step loop (target <= 3x): {'met' if ratio <= 3 else 'NOT met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
