@@ -25,8 +25,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _validate(args) -> int:
     from sim.config import load_config
+    from sim.suite.episode import check_controller_sections
 
     config = load_config(args.config)
+    check_controller_sections(config)  # a mistyped key is an error here too, not only in sim.run
     vehicles = VEHICLES if args.vehicle == "all" else (args.vehicle,)
     for i, vehicle in enumerate(vehicles):
         if i:

@@ -140,7 +140,7 @@ def test_keys_of_a_controller_that_does_not_run_are_checked(tmp_path, capsys, ar
     assert not out.exists()
 
 
-@pytest.mark.parametrize("command", ["render.still", "sim.benchmark", "sim.batch", "sim.train"])
+@pytest.mark.parametrize("command", ["render.still", "sim.benchmark", "sim.batch", "sim.train", "sim.validate"])
 def test_every_command_checks_the_sections_of_controllers_it_does_not_run(tmp_path, capsys, command):
     import importlib
 
@@ -154,6 +154,7 @@ def test_every_command_checks_the_sections_of_controllers_it_does_not_run(tmp_pa
                       "--out", str(out), "--workers", "1", "--quiet"],
         "sim.train": ["--config", str(config), "--iterations", "10", "--episode-s", "0.01", "--quiet",
                       "--out", str(tmp_path / "w.pt")],
+        "sim.validate": ["--config", str(config)],
     }[command]
     module = importlib.import_module({"sim.batch": "sim.batch.__main__"}.get(command, command))
     assert module.main(argv) == 2
