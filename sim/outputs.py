@@ -175,11 +175,8 @@ def _remove_written(folder: pathlib.Path) -> bool:
     """Removes the files ``folder``'s manifest lists, the manifest, then the folders left empty.
     Returns True when ``folder`` is gone (it held nothing else)."""
     manifest = read_manifest(folder) or {}
-    for relative in manifest:
-        with contextlib.suppress(OSError):
-            (folder / relative).unlink()
-    for relative in list(_entries(folder)):
-        if _is_stale_temporary(relative):
+    for relative in list(_entries(folder)):  # what is there, never a path the manifest merely names
+        if relative in manifest or _is_stale_temporary(relative):
             with contextlib.suppress(OSError):
                 (folder / relative).unlink()
     with contextlib.suppress(OSError):

@@ -253,3 +253,15 @@ def test_ci_artifacts_keep_other_files_and_never_overwrite_one(tmp_path, capsys)
     assert (out / "coverage.xml").read_text() == "another job's artifact"
     assert set(outputs.read_manifest(out)) == {*ci_artifacts.VIDEOS, *ci_artifacts.BUS_VIDEOS, "manifest.json"}
     assert ci_artifacts.main(["--out", str(out), "--duration", "0.2"]) == 0  # its own files: replaced
+
+
+def test_a_manifest_that_names_a_file_outside_its_folder_never_removes_it(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _run(out) == 0
+    outside = tmp_path / "thesis.tex"
+    outside.write_text("years of work")
+    manifest = json.loads((out / outputs.MARKER).read_text())
+    manifest["files"]["../thesis.tex"] = "0" * 64
+    (out / outputs.MARKER).write_text(json.dumps(manifest))
+    assert _run(out) == 0
+    assert outside.read_text() == "years of work"
