@@ -61,6 +61,22 @@ def test_every_vehicle_is_a_domain_and_the_quarter_bus_keeps_its_tasks(config):
         load("full_bus", "iso")
 
 
+def test_sim_suite_load_is_the_one_door_with_dm_control_s_signature(config):
+    import sim
+    import sim.suite
+
+    env = sim.suite.load("full_bus", "pothole", task_kwargs={"config": config, "random": 0},
+                         environment_kwargs={"time_limit": 0.01})
+    assert env.action_spec().shape == (4,) and env.physics.vehicle == "full_bus"
+    steps = 0
+    timestep = env.reset()
+    while not timestep.last():
+        timestep = env.step(np.zeros(4))
+        steps += 1
+    assert steps == 10  # the environment_kwargs reached control.Environment
+    assert sim.load("step", {"config": config}).action_spec().shape == (1,)  # the quarter bus's door stays
+
+
 def test_half_bus_has_no_roll(config):
     env = load("half_bus", "step", {"config": config})
     env.reset()
