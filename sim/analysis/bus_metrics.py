@@ -82,14 +82,15 @@ _BODY_TITLES = {
 _WORST_CORNER = ("peak_deflection_m", "rms_body_acc_m_s2", "peak_dynamic_tyre_force_n", "peak_force_n")
 
 
-def _markdown(header, rows, left: int) -> str:
+def _markdown(header, rows, left) -> str:
+    """A markdown table; the columns in ``left`` are text (left-aligned), the others numbers."""
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
 
     def line(cells):
-        return "| " + " | ".join(str(c).ljust(w) if i < left else str(c).rjust(w)
+        return "| " + " | ".join(str(c).ljust(w) if i in left else str(c).rjust(w)
                                  for i, (c, w) in enumerate(zip(cells, widths))) + " |"
 
-    separator = "|" + "|".join(("-" * (w + 2)) if i < left else ("-" * (w + 1) + ":")
+    separator = "|" + "|".join(("-" * (w + 2)) if i in left else ("-" * (w + 1) + ":")
                                for i, w in enumerate(widths)) + "|"
     return "\n".join([line(header), separator, *map(line, rows)])
 
@@ -99,10 +100,11 @@ def metric_table(result, corners, duration_s: float | None = None) -> str:
     ok = result.ok
     rows = [[_TITLES[name], *((format_value(name, result.metrics[f"{c}_{name}"], duration_s) if ok else "-")
                               for c in corners)] for name in quarter_metrics.METRICS]
-    corner_table = _markdown([f"{result.controller} on {result.road} ({result.status})", *corners], rows, 1)
+    corner_table = _markdown([f"{result.controller} on {result.road} ({result.status})", *corners], rows, {0})
     body_rows = [[_BODY_TITLES[name], format_value(name, result.metrics[name]) if ok else "-",
                   BODY_METRICS[name][2]] for name in body_metric_names(corners)]
-    return corner_table + "\n\n" + _markdown(["body", "value", "definition"], body_rows, 1)
+    table = corner_table + "\n\n" + _markdown(["body", "value", "definition"], body_rows, {0, 2})
+    return table if ok else f"{table}\n\n{result.message}"
 
 
 def comparison_table(results, corners, duration_s: float | None = None) -> str:
@@ -119,4 +121,4 @@ def comparison_table(results, corners, duration_s: float | None = None) -> str:
         else:
             cells = ["-"] * (len(_WORST_CORNER) + len(body))
         rows.append([result.controller, result.road, result.status, *cells])
-    return _markdown(header, rows, 3)
+    return _markdown(header, rows, {0, 1, 2})
