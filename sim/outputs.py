@@ -128,9 +128,9 @@ def not_written_here(folder: pathlib.Path, may_differ: Callable[[str], bool] = _
 def _refusal(given, option: str, foreign: list[str], manifest: bool) -> UserError:
     shown = ", ".join(foreign[:_NAMES_SHOWN]) + (f" and {len(foreign) - _NAMES_SHOWN} more"
                                                  if len(foreign) > _NAMES_SHOWN else "")
-    why = "" if manifest else ", and no manifest of what this project wrote"
+    why = "" if manifest else " and no manifest of what quarter-bus wrote"
     return UserError(f"{option} {str(given)!r}: holds files that are not an earlier run's output "
-                     f"({shown}{why}); nothing was changed: move them away or choose another folder")
+                     f"({shown}){why}; nothing was changed: move them away or choose another folder")
 
 
 def check_output_dir(target, option: str = "--out", may_differ: Callable[[str], bool] = _never,
