@@ -107,7 +107,8 @@ def test_diverging_run_is_reported_failed_never_as_a_result(tmp_path, capsys):
     out = tmp_path / "div"
     # The paper's PD gains sampled at 10 ms are unstable: the run blows up.
     code = run.main(["--ctrl", "pd", "--config", "configs/paper.yaml", "--set", "simulation.timestep_s=0.01",
-                     "--set", "simulation.control_period_s=0.01", "--out", str(out)])
+                     "--set", "simulation.control_period_s=0.01", "--set", "roads.step.rise_time_s=0.05",
+                     "--out", str(out)])
     assert code == 1
     captured = capsys.readouterr()
     assert "diverged at t=" in captured.err and "Traceback" not in captured.err

@@ -46,3 +46,32 @@ def test_bump_is_crossed_at_speed():
     assert road.height(start) == 0.0 and road.height(start + duration) == pytest.approx(0.0, abs=1e-15)
     assert road.height(start + duration / 2) == pytest.approx(0.08)
     assert road.rate(start + duration / 4) == pytest.approx(np.pi * 0.08 / duration)
+
+
+@pytest.mark.parametrize("overrides, key", [
+    (["roads.step.rise_time_s=0.002"], "roads.step.rise_time_s"),
+    (["roads.step.rise_time_s=0.02", "simulation.timestep_s=0.01", "simulation.control_period_s=0.01"],
+     "roads.step.rise_time_s"),
+    (["run.road=bump", "roads.bump.length_m=0.05"], "roads.bump.length_m / speed_m_s / 2"),
+    (["run.road=bumps", "roads.bumps.length_m=0.05"], "roads.bumps.length_m / speed_m_s / 2"),
+], ids=["step-2-steps", "coarse-timestep", "bump", "bumps"])
+def test_a_rise_shorter_than_five_physics_steps_is_one_line(tmp_path, capsys, overrides, key):
+    from sim import run
+
+    road = next((o.split("=")[1] for o in overrides if o.startswith("run.road=")), "step")
+    argv = ["--ctrl", "passive", "--road", road, "--out", str(tmp_path / "o")]
+    for override in overrides:
+        if not override.startswith("run.road="):
+            argv += ["--set", override]
+    assert run.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{key}: the rise lasts" in err and "needs at least 5" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_rise_of_five_steps_runs():
+    from sim.config import load_config
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["roads.step.rise_time_s=0.005", "simulation.duration_s=0.05"])
+    assert run_fast_episode(config, "passive", "step", 0).ok

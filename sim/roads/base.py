@@ -35,6 +35,25 @@ class Road(abc.ABC):
         return float(self.height(t)), float(self.rate(t))
 
 
+# A road step or bump rising within fewer physics steps than this is refused: the road plate
+# follows the profile to third order only within a step, and a rise in n steps changes the
+# response (PID on the 0.1 m step, 1 ms steps: peak deflection -8.0 % at n = 1, -1.7 % at 2,
+# -0.27 % at 5, against Appendix A on the exact road; docs/beyond.md, "Roads").
+MIN_RISE_STEPS = 5
+
+
+def check_rise(rise_s: float, timestep_s: float, key: str, source: str) -> None:
+    """Refuses a rise shorter than ``MIN_RISE_STEPS`` physics steps (ConfigError, one line)."""
+    from sim.errors import ConfigError
+
+    steps = rise_s / timestep_s
+    if steps < MIN_RISE_STEPS * (1 - 1e-9):
+        raise ConfigError(
+            f"{source}: {key}: the rise lasts {rise_s:g} s, {steps:.3g} physics steps of {timestep_s:g} s; it needs "
+            f"at least {MIN_RISE_STEPS} (a rise in 1, 2, 5 steps changes the peak deflection by -8 %, -1.7 %, "
+            f"-0.3 %): make the rise longer or simulation.timestep_s shorter")
+
+
 def _cosine_ramp(s):
     """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s."""
     s = np.clip(s, 0.0, 1.0)

@@ -20,7 +20,7 @@ from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.physics import Physics
 from sim.suite.realism import Realism
-from sim.roads.base import BumpRoad, Road, StepRoad
+from sim.roads.base import BumpRoad, Road, StepRoad, check_rise
 from sim.suite.trace import TraceRecorder
 
 # Each observation is what a sensor on a real bus gives, SI units:
@@ -140,11 +140,14 @@ def _random_state(random) -> np.random.RandomState:
 # and the bus's four-post rig (sim.suite.bus_tasks) build their roads here.
 def step_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.step
+    check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source)
     return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
 
 def bump_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.bump
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.bump.length_m / speed_m_s / 2", config.source)  # a (1 - cos) bump rises over half its length
     return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
 
 
@@ -183,6 +186,8 @@ def bumps_road(config: Config, random: np.random.RandomState) -> Road:
     from sim.roads.profiles import BumpsRoad
 
     road = config.roads.bumps
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.bumps.length_m / speed_m_s / 2", config.source)
     starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
     return BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count, road.speed_m_s)
 
