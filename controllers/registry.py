@@ -88,6 +88,9 @@ def make(
         controller.reset()  # every episode starts with it: a reset() that raises fails here, before any work
     except UserError:
         raise
+    except SystemExit as stop:  # ending the program is not a controller's call (issue 9)
+        raise UserError(f"controller {name!r} ({cls.__module__}.{cls.__qualname__}) cannot be built: "
+                        f"it called sys.exit({stop.code!r})") from None
     except Exception as error:  # a user's controller that cannot be built: abstract, or raising in __init__
         raise UserError(f"controller {name!r} ({cls.__module__}.{cls.__qualname__}) cannot be built: "
                         f"{type(error).__name__}: {_shorten(error)}") from None

@@ -111,6 +111,29 @@ def test_a_controller_that_exits_when_called_fails_its_run(tmp_path, capsys, cod
     assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
 
 
+@pytest.mark.parametrize("method", ["__init__", "reset"])
+def test_a_controller_that_exits_while_being_built_is_bad_input(tmp_path, capsys, method):
+    plugin = tmp_path / f"exits_in_{method.strip('_')}.py"
+    name = f"quitter_{method.strip('_')}"
+    arguments = "self, *args, **kwargs" if method == "__init__" else "self"
+    plugin.write_text(textwrap.dedent(f"""
+        import sys
+        from controllers import Controller, register
+
+        @register("{name}")
+        class Quitter(Controller):
+            def {method}({arguments}):
+                sys.exit(0)
+
+            def __call__(self, observation):
+                return 0.0
+        """))
+    out = tmp_path / "o"
+    assert run.main(["--plugin", str(plugin), "--ctrl", name, "--duration", "0.1", "--out", str(out)]) == 2
+    _one_line(capsys, "sys.exit(0)", name)
+    assert not out.exists()
+
+
 # --- roads that read files, checked before a sweep ------------------------------------------------
 
 @pytest.mark.parametrize("content, needle", [(None, "absent.csv"), ("0.0,0.0\n1.0,nan\n2.0,0.0\n", "nan")],
