@@ -63,6 +63,7 @@ _BODY_STRUT_SITES = ("spring_upper", "damper_upper")
 _BUS_COLOURS = {**_COLOURS, "pothole_dark": (0.07, 0.06, 0.05, 1), "trim_white": (0.92, 0.92, 0.9, 1),
                 "trim_dark": (0.1, 0.1, 0.11, 1), "skirt_paint": (0.55, 0.33, 0.05, 1)}
 
+SHADOW_CASTERS = ("body_shell", "body_skirt_0", "body_skirt_1", "body_skirt_2", "posts")
 _SCROLLING_PERIOD = {"ground_bands": _BAND_PERIOD_M, "posts": _POST_PERIOD_M,
                      "post_reflectors": _POST_PERIOD_M}
 
@@ -153,6 +154,68 @@ def _road_parts(tracks: dict, speed_m_s: float, front_x_m: float, half_track_m: 
 
 def _periodic(period: float, make) -> tuple:
     return _merge([make(x) for x in np.arange(-_BAND_HALF_LENGTH_M, _BAND_HALF_LENGTH_M + period, period)])
+
+
+def _cylinder(radius: float, half_length: float, sides: int = 16):
+    """A closed cylinder along z, centred at 0: shared side vertices (smooth), caps of their own."""
+    a = 2 * math.pi * np.arange(sides) / sides
+    ring = np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+    low = np.column_stack([ring, np.full(sides, -half_length)])
+    high = np.column_stack([ring, np.full(sides, half_length)])
+    vertices = [low, high, low, high, [[0, 0, -half_length], [0, 0, half_length]]]
+    faces = []
+    for i in range(sides):
+        j = (i + 1) % sides
+        faces += [(i, j, sides + j), (i, sides + j, sides + i)]  # side, outward
+        faces += [(4 * sides, 2 * sides + j, 2 * sides + i),  # bottom cap, facing -z
+                  (4 * sides + 1, 3 * sides + i, 3 * sides + j)]  # top cap, facing +z
+    return np.concatenate(vertices), np.array(faces)
+
+
+def _primitive(model, geom_id: int):
+    """A box or cylinder geom of ``model`` as a mesh in its body's frame."""
+    size = model.geom_size[geom_id]
+    kind = int(model.geom_type[geom_id])
+    if kind == int(mujoco.mjtGeom.mjGEOM_BOX):
+        vertices, faces = _box(-size, size)
+    elif kind == int(mujoco.mjtGeom.mjGEOM_CYLINDER):
+        vertices, faces = _cylinder(size[0], size[1])
+    else:
+        raise ValueError(f"geom {model.geom(geom_id).name}: only boxes and cylinders are merged")
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, model.geom_quat[geom_id])
+    return vertices @ rotation.reshape(3, 3).T + model.geom_pos[geom_id], faces
+
+
+def _merge_static_parts(spec, model, body_names) -> dict:
+    """Each body's box and cylinder geoms of one look become one mesh geom (their originals hidden).
+
+    llvmpipe spends time per geom and per pass whatever the geom's size: the 4 struts' mounts and rods,
+    the window bands, the skirts and each wheel's axle pieces drawn as one geom per material.
+    Returns {original geom name: the merged geom's name}.
+    """
+    merged_into = {}
+    primitive = (int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
+    for body_name in body_names:
+        body_id = model.body(body_name).id
+        groups: dict[tuple, list[int]] = {}
+        for k in np.where(model.geom_bodyid == body_id)[0]:
+            if int(model.geom_type[k]) not in primitive or model.geom_group[k] == HIDDEN_GROUP or model.geom_matid[k] < 0:
+                continue
+            m = model.geom_matid[k]
+            look = (tuple(model.mat_rgba[m]), float(model.mat_specular[m]), float(model.mat_shininess[m]),
+                    float(model.mat_reflectance[m]), float(model.mat_emission[m]), tuple(model.geom_rgba[k]))
+            groups.setdefault(look, []).append(int(k))
+        for ids in groups.values():
+            if len(ids) < 2:
+                continue
+            for k in ids:
+                spec.geom(model.geom(k).name).group = HIDDEN_GROUP
+            vertices, faces = _merge([_primitive(model, k) for k in ids])
+            name = f"merged_{model.geom(ids[0]).name}"
+            _add_mesh_geom(spec, spec.body(body_name), name, vertices, faces, model.mat(model.geom_matid[ids[0]]).name)
+            merged_into.update({model.geom(k).name: name for k in ids})
+    return merged_into
 
 
 def _tyre_marks():
@@ -268,6 +331,7 @@ class BusScene:
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "spring_coil"), vertices + site, faces, "spring_paint")
             vertices, faces = _tyre_marks()
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "tyre_marks"), vertices, faces, "tyre_mark")
+        self.merged_into = _merge_static_parts(spec, rest, [bus.BODY] + [bus.corner_name(c, "wheel") for c in self.corners])
         self.model = spec.compile()
         self.animator = BusAnimator(self)
 
@@ -285,14 +349,17 @@ class BusAnimator:
                 self._scrolling[k] = None
             elif name in _SCROLLING_PERIOD:
                 self._scrolling[k] = _SCROLLING_PERIOD[name]
-        body_ids = {model.body(bus.BODY).id} | {model.body(bus.corner_name(c, "wheel")).id for c in scene.corners}
-        if scene.speed_m_s is None:  # the rig: the plates move with the road and cast shadows too
-            body_ids |= {model.body(bus.corner_name(c, "road_plate")).id for c in scene.corners}
-        self._casts = np.zeros(model.ngeom, bool)
-        self._casts[np.isin(model.geom_bodyid, list(body_ids))] = True
-        for name in ("posts", "post_reflectors"):
+        # Every caster is drawn once more, into the shadow map: only the shapes whose shadows show cast
+        # (the body, the tyres, the posts; the rig's plates). A strut's or a coil's shadow would be a texel
+        # or two of the map, and falls in the body's shadow anyway.
+        casters = list(SHADOW_CASTERS) + [bus.corner_name(c, "tyre_geom") for c in scene.corners]
+        if scene.speed_m_s is None:  # the rig: the plates move with the road
+            casters += [bus.corner_name(c, ROAD_SURFACE_GEOM) for c in scene.corners]
+        self.casts = np.zeros(model.ngeom, bool)
+        for name in casters:
+            name = scene.merged_into.get(name, name)
             if _has_geom(model, name):
-                self._casts[model.geom(name).id] = True
+                self.casts[model.geom(name).id] = True
         self._coils = {}
         self._marks = {}
         for c in scene.corners:
@@ -308,8 +375,7 @@ class BusAnimator:
             geom = scene.geoms[k]
             if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM:
                 continue
-            # Only the bus (and the posts) cast shadows: every caster is drawn again into the shadow map.
-            geom.castshadow = int(self._casts[geom.objid])
+            geom.castshadow = int(self.casts[geom.objid])
             if geom.objid in self._scrolling:
                 if self.speed_m_s is not None:
                     period = self._scrolling[geom.objid]
