@@ -1,7 +1,7 @@
 """A 5-s full-bus decoupled-PID episode through ``sim.run``'s loop next to the bare ``mj_step`` loop of
 the same model, measured in the same run.
 
-    python bench/bench_bus.py [--vehicle full_bus] [--road pothole] [--ctrl pid] [--repeats R]
+    python bench/bench_bus.py [--vehicle full_bus] [--road pothole] [--ctrl pid] [--repeats R] [--breakdown]
 
 Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 steps at 1 ms):
   bare mj_step        mujoco.mj_step on the compiled bus model, nothing else
@@ -10,6 +10,7 @@ Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 s
   lean episode        the whole call sim.run makes: environment build, loop, trace and metrics
   dm_control episode  sim.suite.bus_episode.run_bus_episode (the Environment; bit for bit the lean one)
 and each one's ratio to the bare step. Target (issue 10): the lean episode <= 3x the bare loop.
+``--breakdown`` also prints the CPU cost of each piece of the lean loop's step, us per call.
 
 Each figure is the process's CPU time (``time.process_time``), so that the other
 programs of a shared machine, which take the cores away for a while, do not
@@ -31,6 +32,7 @@ def main(argv=None) -> int:
     parser.add_argument("--road", default="pothole")
     parser.add_argument("--ctrl", default="pid")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--breakdown", action="store_true", help="also time each piece of the lean loop's step")
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -84,7 +86,41 @@ def main(argv=None) -> int:
               f"{elapsed:8.4f} {elapsed / base_wall:7.2f}")
     ratio = min(cpu["lean episode"]) / base
     print(f"sim.run's episode is {ratio:.2f}x the bare mj_step loop (target <= 3x): {'met' if ratio <= 3 else 'NOT met'}")
+    if args.breakdown:
+        _breakdown(config, args)
     return 0
+
+
+def _breakdown(config, args) -> None:
+    """CPU time of each piece of ``_BusLoop.step`` and the controller call, best of 5 x 20 000 calls."""
+    import timeit
+
+    import mujoco
+    import numpy as np
+
+    from sim.suite.bus_episode import _BusLoop, _episode_setup, call_bus_controller
+    from sim.suite.bus_tasks import actuate
+
+    _, _, controller, env = _episode_setup(config, args.ctrl, args.road, 0, None)
+    observation = env.reset().observation
+    loop = _BusLoop(env, True, 1)
+    model, data, layout = loop.model, loop.data, loop.layout
+    forces = np.zeros(len(loop.corners))
+    pieces = {
+        "bare mj_step": lambda: mujoco.mj_step(model, data),
+        "mj_RungeKutta": lambda: mujoco.mj_RungeKutta(model, data, 4),
+        "mj_forward": lambda: mujoco.mj_forward(model, data),
+        "mj_forwardSkip (accelerations)": lambda: mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1),
+        "road plates (drive_road_plates)": loop.drive_road,
+        f"decoupled {args.ctrl} (every corner)": lambda: call_bus_controller(controller, observation),
+        "observation": loop.observation,
+        "trace row": lambda: layout.trace_row(0.1, loop.qpos, loop.qvel, loop.qacc, forces),
+        "actuate (checks, limit)": lambda: actuate(forces, loop.corners, config.actuator.force_limit_n, None, 0.0),
+    }
+    print(f"{'piece of the step':<36} {'CPU us/call':>11}")
+    for name, body in pieces.items():
+        best = min(timeit.repeat(body, number=20000, repeat=5, timer=time.process_time)) / 20000 * 1e6
+        print(f"{name:<36} {best:11.2f}")
 
 
 if __name__ == "__main__":
