@@ -44,8 +44,8 @@ ROLL_JOINT = "body_roll"
 BOX_SIZE_M = (12.0, 2.55, 3.0)
 DEFAULT_WHEELBASE_M = 6.0  # a = b = 3.0 m, typical of a 12 m two-axle city bus (the issue's choice)
 DEFAULT_TRACK_M = 2.1
-# Height of the body's centre of mass above the road at rest: the quarter bus's bus_body
-# height (it has no effect on the linear dynamics; the body joints pass through it).
+# The quarter bus's body: deleted from every attached station; its height above the road is the
+# bus's centre-of-mass height (no effect on the linear dynamics: the body's joints pass through it).
 _QUARTER_BODY = "bus_body"
 # Parts of the quarter bus's own body shell that the whole bus replaces with its own.
 _QUARTER_SHELL_GEOMS = ("body_shell", "window_band")
@@ -267,7 +267,7 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
         _copy_body_parts(quarter_body, mount, c)
         _make_suspension(spec, station, c, coefficients[c])
         _set_station(spec, c, params.corners[c], forces[c])
-    _add_body_sensors(spec, station)
+    _add_body_sensors(spec)
     nq = len(body_dofs(params.vehicle)) + 2 * len(CORNERS[params.vehicle])
     spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * (2 * len(CORNERS[params.vehicle])))
     return spec
@@ -356,7 +356,7 @@ def _make_suspension(spec: mujoco.MjSpec, station: mujoco.MjSpec, corner: str, c
                             objname=corner_name(corner, "body_imu"))
 
 
-def _add_body_sensors(spec: mujoco.MjSpec, station: mujoco.MjSpec) -> None:
+def _add_body_sensors(spec: mujoco.MjSpec) -> None:
     """The body's own accelerometer (at the centre of mass) and gyro."""
     spec.add_sensor(name="body_accelerometer", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname="body_imu")
