@@ -151,6 +151,8 @@ controllers:             # parameters of each registered controller
     init_seed: 0
     init_scale: 0.1
     learn_online: true   # Fig. 3: the network keeps learning during control
+  rl:                    # the RL baseline (controllers/rl.py, docs/rl.md): a policy of python -m sim.train --ctrl rl
+    weights: controllers/weights/rl_default.pt  # its period, spaces and force scale are in the file
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

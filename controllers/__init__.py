@@ -9,5 +9,6 @@ from controllers.base import Controller
 from controllers.registry import controller_class, make, names, register, register_lazy
 
 register_lazy("nn", "controllers.nn:NeuralController")  # imports torch only when used
+register_lazy("rl", "controllers.rl:RLController")  # the PPO policy of python -m sim.train --ctrl rl (torch)
 
 __all__ = ["Controller", "controller_class", "make", "names", "register", "register_lazy"]
