@@ -16,8 +16,9 @@ def build_parser(prog: str, description: str, default_ctrl: str, out_help: str) 
                         help="controllers, comma-separated, each in its own labelled view (default %(default)s)")
     parser.add_argument("--vehicle", metavar="NAME",
                         help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config, the quarter bus)")
-    parser.add_argument("--road", default="bump", help="road task: step | bump; a half or full bus also: pothole | "
-                        "kerb | rig | csv (default %(default)s)")
+    parser.add_argument("--road", default="bump", help="road task: every road of sim.run (step | bump | iso | sine | "
+                        "chirp | bumps | csv); a half or full bus: step | bump | pothole | kerb | rig | csv "
+                        "(default %(default)s)")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")
     parser.add_argument("--seed", type=int, metavar="N", help="episode seed")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE", help="YAML config over configs/default.yaml")

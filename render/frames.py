@@ -31,10 +31,11 @@ def frame_times(duration_s: float, fps: float) -> np.ndarray:
 
 
 def episode_road(config, road_name: str):
-    """The ``sim.roads.base.Road`` of task ``road_name``, built by the task itself."""
+    """The ``sim.roads.base.Road`` of task ``road_name``, built by the task itself from the run's
+    seed (an ISO road's phases come from it: the road drawn is the one the episode drove)."""
     from sim.suite.tasks import load
 
-    return load(road_name, {"config": config}).task.road
+    return load(road_name, {"config": config, "random": config.run.seed}).task.road
 
 
 def scroll_speed_m_s(config, road) -> float:
@@ -53,6 +54,7 @@ class Episode:
     def __init__(self, result, config):
         self.trace = result.trace
         self.label = result.controller
+        self.road_name, self.seed = result.road, config.run.seed
         self.road = episode_road(config, result.road)
         self.speed_m_s = scroll_speed_m_s(config, self.road)
         self.caption = _caption(result.road, config, self.speed_m_s)
@@ -95,7 +97,8 @@ class FrameRenderer:
         self.width, self.height = width, height
         self.episodes = list(episodes)
         first = self.episodes[0]
-        if any(e.road != first.road or e.speed_m_s != first.speed_m_s for e in self.episodes):
+        if any((e.road_name, e.seed, e.speed_m_s) != (first.road_name, first.seed, first.speed_m_s)
+               for e in self.episodes):
             raise ValueError("episodes drawn together must share their road and speed")
         duration = max(episode.duration_s for episode in self.episodes)
         self.model, rest_length = build_render_model(config.plant, width, height, first.road,

@@ -53,6 +53,11 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed")
     parser.add_argument("--weights", metavar="FILE", help="weights of the nn controller (default: the shipped ones)")
     parser.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
+    parser.add_argument("--ctrl", action="append", default=[], metavar="NAME",
+                        help="also run this controller (e.g. a plugin's) in the figures and the claims table "
+                             "(repeatable)")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
+                        help="import a module that registers your own controller (repeatable)")
     return parser
 
 
@@ -154,7 +159,7 @@ def figure(results, title, path) -> None:
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    shown = [r for r in results if r.controller in FIGURE_CONTROLLERS and len(r.trace)]
+    shown = [r for r in results if r.controller != "nn-table2" and len(r.trace)]  # FIGURE_CONTROLLERS and --ctrl
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     for result in shown:
         trace = result.trace
@@ -179,14 +184,25 @@ def _compare(args, argv) -> int:
 
     if args.road not in ROAD_NAMES:
         raise UserError(f"--road {args.road!r}: choose one of {', '.join(ROAD_NAMES)}")
+    import controllers
+    from sim.suite.episode import build_controller
+
+    for plugin in args.plugin:
+        cli.load_plugin(plugin)
+    extra = [name for name in dict.fromkeys(args.ctrl) if name not in TABLE_CONTROLLERS]
+    for name in extra:
+        controllers.controller_class(name)  # an unknown name fails here, with the choices
     configs = _configs(args)
+    for _, config in configs:
+        for name in extra:
+            build_controller(config, name)
     for _, config in configs:  # bad weights or parameters fail before any work
         for name in TABLE_CONTROLLERS:
             if name.startswith("nn"):
                 _build(config, name)
     from sim import limits
 
-    per_config = len(TABLE_CONTROLLERS) + (0 if args.no_robustness else len(PLANT_CHANGES) * len(ROBUST_CONTROLLERS))
+    per_config = len(TABLE_CONTROLLERS) + len(extra) + (0 if args.no_robustness else len(PLANT_CHANGES) * len(ROBUST_CONTROLLERS))
     limits.check_episodes(configs[0][1].simulation, len(configs) * per_config)
     sections = [f"# The paper's comparison, {args.road} road\n",
                 f"Made by `{' '.join([PROG, *argv])}`; "
@@ -194,7 +210,7 @@ def _compare(args, argv) -> int:
     with outputs.staged_output_dir(args.out, PROG) as staging:
         for label, config in configs:
             duration = config.simulation.duration_s
-            results = [_run(config, name, args.seed) for name in TABLE_CONTROLLERS]
+            results = [_run(config, name, args.seed) for name in (*TABLE_CONTROLLERS, *extra)]
             limit = config.actuator.force_limit_n
             limit_text = "unlimited force" if limit is None else f"|F| <= {limit:g} N"
             title = f"{args.road} road, {label} config ({limit_text})"

@@ -36,6 +36,9 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--force", action="store_true", help="replace the output of a different sweep in --out")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
+                        help="import a module that registers your own controller, here and in every worker "
+                             "(repeatable)")
     return parser
 
 
@@ -56,6 +59,8 @@ def _run(args) -> int:
         raise UserError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    plugins = batch_exec.plugin_specs(args.plugin)
+    batch_exec.load_plugins(plugins)  # before the sweep names its controllers
     sweep = sweep_module.load_sweep(args.sweep)
     batch_exec.check_controllers(sweep.runs)
     batch_exec.check_roads(sweep.runs)
@@ -84,9 +89,9 @@ def _run(args) -> int:
 
         try:
             if client is not None:
-                batch_exec.run_dask(client, todo, on_chunk)
+                batch_exec.run_dask(client, todo, on_chunk, plugins)
             else:
-                batch_exec.run_local(todo, workers, on_chunk)
+                batch_exec.run_local(todo, workers, on_chunk, plugins)
         except KeyboardInterrupt:
             bar.close()
             on_disk = batch_results.done_rows(folder)

@@ -20,6 +20,25 @@ from sim.analysis.metrics import METRICS
 from sim.batch.sweep import Run, code_version
 
 _CONNECT_TIMEOUT_S = 5.0
+_LOADED_PLUGINS: set[str] = set()  # the --plugin specs this process has imported
+
+
+def plugin_specs(specs: Iterable[str]) -> tuple[str, ...]:
+    """The --plugin specs as a worker elsewhere can load them: a .py file by its absolute path."""
+    import pathlib
+
+    return tuple(str(pathlib.Path(spec).resolve()) if spec.endswith(".py") else spec for spec in specs)
+
+
+def load_plugins(specs: Iterable[str]) -> None:
+    """Imports each --plugin once per process (``sim.cli.load_plugin``): the main process before
+    the sweep is read, every worker (local process or dask) before its first chunk."""
+    from sim import cli
+
+    for spec in specs:
+        if spec not in _LOADED_PLUGINS:
+            cli.load_plugin(spec)
+            _LOADED_PLUGINS.add(spec)
 
 
 def result_row(run: Run, result) -> dict:
@@ -43,9 +62,11 @@ def _failed_row(run: Run, error: Exception) -> dict:
                                          message=f"error: {type(error).__name__}: {error}"))
 
 
-def run_chunk(chunk: Sequence[Run]) -> list[dict]:
-    """Runs every run of ``chunk`` and returns their rows, in the chunk's order."""
+def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
+    """Runs every run of ``chunk`` and returns their rows, in the chunk's order; ``plugins``
+    (``plugin_specs``) are imported first, so that their controllers exist in this worker."""
     logging.getLogger("absl").setLevel(logging.ERROR)
+    load_plugins(plugins)
     from sim.batch.physics import can_batch, run_batched_episodes
     from sim.suite.fast_episode import run_fast_episode
 
@@ -74,19 +95,21 @@ def _ignore_interrupt() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[[Sequence[Run], list], None]) -> None:
+def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[[Sequence[Run], list], None],
+              plugins: Sequence[str] = ()) -> None:
     """Runs ``chunks`` on ``workers`` local processes (in this process when 1), calling
-    ``on_chunk(chunk, rows)`` in this process as each finishes."""
+    ``on_chunk(chunk, rows)`` in this process as each finishes; each worker imports ``plugins``."""
     if not chunks:
         return
     if workers == 1 or len(chunks) == 1:
         for chunk in chunks:
-            on_chunk(chunk, run_chunk(chunk))
+            on_chunk(chunk, run_chunk(chunk, plugins))
         return
     context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo and threads
     pool = context.Pool(min(workers, len(chunks)), initializer=_ignore_interrupt)
     try:
-        for index, rows in pool.imap_unordered(_indexed_chunk, list(enumerate(chunks))):
+        items = [(index, chunk, tuple(plugins)) for index, chunk in enumerate(chunks)]
+        for index, rows in pool.imap_unordered(_indexed_chunk, items):
             on_chunk(chunks[index], rows)
         pool.close()
     except BaseException:
@@ -97,8 +120,8 @@ def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[
 
 
 def _indexed_chunk(item):
-    index, chunk = item
-    return index, run_chunk(chunk)
+    index, chunk, plugins = item
+    return index, run_chunk(chunk, plugins)
 
 
 def connect(address: str):
@@ -115,11 +138,13 @@ def connect(address: str):
         raise UserError(f"--scheduler {address!r}: cannot reach the scheduler: {reason}") from None
 
 
-def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequence[Run], list], None]) -> None:
-    """Runs ``chunks`` as one task each on the cluster of ``client``."""
+def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequence[Run], list], None],
+             plugins: Sequence[str] = ()) -> None:
+    """Runs ``chunks`` as one task each on the cluster of ``client``; each worker imports ``plugins``
+    (a plugin file must be at the same absolute path on the workers, a module importable there)."""
     from distributed import as_completed
 
-    futures = {client.submit(run_chunk, chunk, pure=False): chunk for chunk in chunks}
+    futures = {client.submit(run_chunk, chunk, tuple(plugins), pure=False): chunk for chunk in chunks}
     try:
         for future in as_completed(futures):
             on_chunk(futures[future], future.result())
