@@ -43,10 +43,11 @@ _ROAD_BOTTOM_M = -0.35
 _ROAD_SAMPLE_M = 0.1
 _SLAB_M = 3.0
 _STRIPE_M = 0.45
-_GROUND_Z_M = -0.299
-_BAND_PERIOD_M = 4.0
+_GROUND_Z_M = -0.3  # the floor of models/bus_scene.xml, which the ground's two meshes replace
+_BAND_PERIOD_M = 4.0  # a dark band 2 m wide every 4 m
 _BAND_HALF_LENGTH_M = 40.0
-_BAND_Y_M = (-40.0, 12.0)
+_GROUND_HALF_LENGTH_M = 84.0  # as far as the floor reaches (80 m), and a period more to scroll
+_GROUND_Y_M = (-80.0, 30.0)
 _POST_PERIOD_M = 8.0
 _POST_Y_M = -(LANE_HALF_WIDTH_M + 0.8)  # on the far side of the lane from the cameras
 _TYRE_MARKS = 8
@@ -64,7 +65,7 @@ _BUS_COLOURS = {**_COLOURS, "pothole_dark": (0.07, 0.06, 0.05, 1), "trim_white":
                 "trim_dark": (0.1, 0.1, 0.11, 1), "skirt_paint": (0.55, 0.33, 0.05, 1)}
 
 SHADOW_CASTERS = ("body_shell", "body_skirt_0", "body_skirt_1", "body_skirt_2", "posts")
-_SCROLLING_PERIOD = {"ground_bands": _BAND_PERIOD_M, "posts": _POST_PERIOD_M,
+_SCROLLING_PERIOD = {"ground_light": _BAND_PERIOD_M, "ground_dark": _BAND_PERIOD_M, "posts": _POST_PERIOD_M,
                      "post_reflectors": _POST_PERIOD_M}
 
 
@@ -150,6 +151,24 @@ def _road_parts(tracks: dict, speed_m_s: float, front_x_m: float, half_track_m: 
             parts.setdefault(colour, []).append(
                 _block(front_x_m + s[i], front_x_m + s[i + 1], y0, y1, _ROAD_BOTTOM_M, (h[i], h[i + 1])))
     return {f"road_{name}": _merge(p) for name, p in parts.items()}
+
+
+def _quad(x0, x1, y0, y1, z):
+    """An upward-facing rectangle."""
+    return np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]), np.array([(0, 1, 2), (0, 2, 3)])
+
+
+def _ground(road_half_width_m: float | None) -> dict:
+    """The ground in light and dark bands, each pixel drawn once: no floor under it, no ground under the road.
+
+    (The floor plane with bands laid on it drew the banded half of the ground twice in every pass.)
+    """
+    ys = [_GROUND_Y_M] if road_half_width_m is None else [(_GROUND_Y_M[0], -road_half_width_m),
+                                                           (road_half_width_m, _GROUND_Y_M[1])]
+    starts = np.arange(-_GROUND_HALF_LENGTH_M, _GROUND_HALF_LENGTH_M, _BAND_PERIOD_M)
+    half = _BAND_PERIOD_M / 2
+    return {name: _merge([_quad(x + offset, x + offset + half, y0, y1, _GROUND_Z_M) for x in starts for y0, y1 in ys])
+            for name, offset in (("ground_light", 0.0), ("ground_dark", half))}
 
 
 def _periodic(period: float, make) -> tuple:
@@ -305,13 +324,14 @@ class BusScene:
             half_track = params.track_m / 2 if params.vehicle == "full_bus" else 0.0
             meshes.update(_road_parts(travelled[1], self.speed_m_s, front_x, half_track,
                                       self.speed_m_s * duration_s))
-        meshes["ground_bands"] = _periodic(_BAND_PERIOD_M, lambda x: _box(
-            (x, _BAND_Y_M[0], _GROUND_Z_M - 0.001), (x + 0.5 * _BAND_PERIOD_M, _BAND_Y_M[1], _GROUND_Z_M)))
+        spec.geom("floor").group = HIDDEN_GROUP
+        meshes.update(_ground(None if travelled is None else LANE_HALF_WIDTH_M))
         meshes["posts"] = _periodic(_POST_PERIOD_M, lambda x: _box(
             (x - 0.06, _POST_Y_M - 0.06, -0.3), (x + 0.06, _POST_Y_M + 0.06, 0.8)))
         meshes["post_reflectors"] = _periodic(_POST_PERIOD_M, lambda x: _box(
             (x - 0.062, _POST_Y_M - 0.062, 0.8), (x + 0.062, _POST_Y_M + 0.062, 0.95)))
-        material = {"ground_bands": "ground_band", "posts": "post_white", "post_reflectors": "post_reflector"}
+        material = {"ground_light": "ground", "ground_dark": "ground_band", "posts": "post_white",
+                    "post_reflectors": "post_reflector"}
         for name, (vertices, faces) in meshes.items():
             _add_mesh_geom(spec, spec.worldbody, name, vertices, faces,
                            material.get(name, name.replace("road_", "")))
