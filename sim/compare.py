@@ -129,13 +129,17 @@ def _markdown(header, rows) -> str:
     return "\n".join([line(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|", *map(line, rows)])
 
 
-def claims_table(results, duration) -> str:
+def claims_table(results, duration, force_limit_n=None) -> str:
+    """The claims table; under a force limit a PD/PID verdict says it rests on the limit (docs/nn.md)."""
     header = ["controller", "overshoot %", "settling s", "peak body acc m/s2", "peak |F| N", "paper claims", "verdict"]
     rows = []
     for result in results:
         claim = CLAIMS.get(result.controller, (None, None, "-"))[2]
         status = "" if result.ok else f" ({result.message.split(':')[0]})"
-        rows.append([result.controller + status, *_cells(result, duration), claim, _verdict(result.controller, result.metrics)])
+        verdict = _verdict(result.controller, result.metrics)
+        if force_limit_n is not None and result.controller in ("pd", "pid") and "holds" in verdict:
+            verdict += f" (with the {force_limit_n / 1000:g} kN limit; unlimited: the paper-config table)"
+        rows.append([result.controller + status, *_cells(result, duration), claim, verdict])
     return _markdown(header, rows)
 
 
@@ -215,7 +219,7 @@ def _compare(args, argv) -> int:
             limit_text = "unlimited force" if limit is None else f"|F| <= {limit:g} N"
             title = f"{args.road} road, {label} config ({limit_text})"
             figure(results, title, staging / f"compare_{label}.png")
-            sections.append(f"## {title}\n\n![{title}](compare_{label}.png)\n\n{claims_table(results, duration)}\n")
+            sections.append(f"## {title}\n\n![{title}](compare_{label}.png)\n\n{claims_table(results, duration, limit)}\n")
             if not args.no_robustness:
                 sections.append(f"### Robustness, {label} config (weights trained on the nominal plant)\n\n"
                                 f"{robustness_table(config, args.seed)}\n")
