@@ -1,14 +1,17 @@
-"""Rendering speed: ms per frame to render and to encode a bump video, and the total vs real time.
+"""Rendering speed: ms per frame to render and to encode a video, and the total vs real time.
 
     python bench/bench_render.py [--size 1280x720] [--fps 30] [--ctrl pid] [--camera side]
+    python bench/bench_render.py --vehicle full_bus [--road pothole] [--camera three_quarter]
 
-Runs one episode on the bump (its duration from the config, 5 s by default),
-then times three things on the same frames:
+Runs one episode (the quarter bus on the bump, or a half or full bus with
+decoupled control on --road, the pothole by default; its duration from the
+config, 5 s by default), then times three things on the same frames:
   render   frames drawn and read back, nothing encoded;
   encode   the frames already in memory encoded to MP4 (libx264, render/video.py);
   total    what ``sim.run --video`` does: render and encode streamed together.
 The target is total <= the episode's duration (real time). The load of the
-machine is printed too: figures taken while other jobs run are slower.
+machine is printed too: figures taken while other jobs run are slower (the
+render's CPU time, all of llvmpipe's threads, changes less with the load).
 """
 
 from __future__ import annotations
@@ -30,30 +33,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--ctrl", default="pid")
     parser.add_argument("--camera", default="side")
+    parser.add_argument("--vehicle", default="quarter_bus", choices=("quarter_bus", "half_bus", "full_bus"))
+    parser.add_argument("--road", help="road task (default: bump for the quarter bus, pothole for a bus)")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
 
     from render import movie, video
+    from render.bus_frames import BusEpisode, BusFrameRenderer
     from render.frames import Episode, FrameRenderer, frame_times
     from sim.config import load_config
+    from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
 
-    config = load_config(overrides=['run.road="bump"'])
+    bus = args.vehicle != "quarter_bus"
+    road = args.road or ("pothole" if bus else "bump")
+    config = load_config(overrides=[f'run.road="{road}"', f'run.vehicle="{args.vehicle}"'])
     started = time.perf_counter()
-    result = run_episode(config, args.ctrl, "bump")
+    result = run_fast_bus_episode(config, args.ctrl, road) if bus else run_episode(config, args.ctrl, road)
     simulate_s = time.perf_counter() - started
     duration = config.simulation.duration_s
     times = frame_times(duration, args.fps)
     load = os.getloadavg()[0]
-    print(f"{args.ctrl} on the bump, {duration:g} s at {args.fps:g} fps: {len(times)} frames of "
+    print(f"{args.vehicle}, {args.ctrl} on the {road}, {duration:g} s at {args.fps:g} fps: {len(times)} frames of "
           f"{width}x{height}, camera {args.camera}; {os.cpu_count()} CPUs, load average {load:.2f}")
     print(f"simulate  {simulate_s:6.2f} s (not part of the rendering figures)")
 
-    with FrameRenderer(config, [Episode(result, config)], width, height, args.camera) as renderer:
+    if bus:
+        renderer = BusFrameRenderer(BusEpisode.from_results([result], config), width, height, args.camera)
+    else:
+        renderer = FrameRenderer(config, [Episode(result, config)], width, height, args.camera)
+    with renderer:
         renderer.render(0, 0.0)  # first frame compiles shaders: not timed
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         frames = [renderer.render(0, t).copy() for t in times]
-        render_s = time.perf_counter() - started
+        render_s, render_cpu_s = time.perf_counter() - started, time.process_time() - cpu_started
     with tempfile.TemporaryDirectory() as folder:
         started = time.perf_counter()
         video.write_video(pathlib.Path(folder) / "encode.mp4", frames, width, height, args.fps)
@@ -65,7 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         total_s = time.perf_counter() - started
 
     n = len(times)
-    print(f"render    {render_s:6.2f} s  {1000 * render_s / n:6.1f} ms/frame")
+    print(f"scene     {renderer._scene.ngeom} geoms, shadow map {renderer.model.vis.quality.shadowsize} px")
+    print(f"render    {render_s:6.2f} s  {1000 * render_s / n:6.1f} ms/frame "
+          f"({1000 * render_cpu_s / n:.1f} ms of CPU a frame, all threads: less sensitive to other jobs)")
     print(f"encode    {encode_s:6.2f} s  {1000 * encode_s / n:6.1f} ms/frame")
     verdict = "within" if total_s <= duration else "SLOWER than"
     print(f"total     {total_s:6.2f} s  {1000 * total_s / n:6.1f} ms/frame "
