@@ -3,7 +3,7 @@
 For the paper's plant with an unlimited actuator (``configs/paper.yaml``) and
 with the 20 kN actuator of ``configs/default.yaml``, runs on the same road:
 ``nn`` (the stabilised default of ``controllers.nn`` with the shipped
-weights), ``nn-table2`` (``controllers.nn`` of configs/paper.yaml: Table 2 as
+weights, learning on line), ``nn-frozen`` (the same weights, not learning), ``nn-table2`` (``controllers.nn`` of configs/paper.yaml: Table 2 as
 published, learning from its initial weights), PI, PD, PID and passive.
 
 Writes into ``--out DIR`` (default ``runs/compare``): ``compare_paper.png`` and
@@ -28,7 +28,7 @@ from sim.errors import UserError
 PROG = "python -m sim.compare"
 PAPER_CONFIG = pathlib.Path(str(importlib.resources.files("configs") / "paper.yaml"))  # package data
 FIGURE_CONTROLLERS = ("nn", "pi", "pd", "pid", "passive")
-TABLE_CONTROLLERS = ("nn", "nn-table2", "pi", "pd", "pid", "passive")
+TABLE_CONTROLLERS = ("nn", "nn-frozen", "nn-table2", "pi", "pd", "pid", "passive")
 ROBUST_CONTROLLERS = ("nn", "pi", "pd", "pid")
 PLANT_CHANGES = (("nominal", {}), ("m1 +20 %", {"m1": 1.2}), ("m1 -20 %", {"m1": 0.8}),
                  ("k1 +20 %", {"k1": 1.2}), ("k1 -20 %", {"k1": 0.8}), ("c1 +20 %", {"c1": 1.2}),
@@ -42,7 +42,7 @@ CLAIMS = {
     "pd": (lambda o: o > 10.0, lambda s: s is None or s > 1.5, "overshoot > 10 %, settling long, unsteady"),
     "pid": (lambda o: o > 5.0, lambda s: s is None or s > 3.0, "overshoot > 5 %, settling > 3 s"),
 }
-CLAIMS["nn-table2"] = CLAIMS["nn"]
+CLAIMS["nn-table2"] = CLAIMS["nn-frozen"] = CLAIMS["nn"]
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -82,7 +82,8 @@ def _configs(args):
     stabilised = default.controllers["nn"]
     result = []
     for label, config in (("paper", paper), ("default", default)):
-        controllers = {**config.controllers, "nn": stabilised, "nn-table2": table2}
+        frozen = {**stabilised, "learn_online": False}  # the shipped weights, no learning during the run
+        controllers = {**config.controllers, "nn": stabilised, "nn-frozen": frozen, "nn-table2": table2}
         result.append((label, config.replace(controllers=controllers)))
     return result
 

@@ -10,7 +10,7 @@ def test_compare_writes_figures_and_table(tmp_path, capsys):
     for name in ("compare_default.png", "compare_paper.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = (out / "comparison.md").read_text()
-    for name in ("| nn ", "| nn-table2", "| pi ", "| pd ", "| pid ", "| passive "):
+    for name in ("| nn ", "| nn-frozen ", "| nn-table2", "| pi ", "| pd ", "| pid ", "| passive "):
         assert table.count(name) == 2, name
     assert "overshoot < 1 %, settling < 1 s" in table and "verdict" in table
     assert "| nn-table2 (diverged at t=" in table  # Table 2 as published diverges, and says so
