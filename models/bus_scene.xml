@@ -37,9 +37,9 @@
           contype="0" conaffinity="0"/>
     <!-- Framed by render/ for a 12 m body, on the left (+y), the side of the pothole's track:
          side looks at (0, 0, 0.35), the front (+x) to the left of the picture; three_quarter, from
-         behind on the left, looks at (0.5, -0.5, -0.2): the rear face, the left wheels and the road
+         behind on the left, looks at (-1, -0.5, -0.7): the rear face, the left wheels and the road
          beside the bus. -->
     <camera name="side" pos="0 12 1.9" xyaxes="-1 0 0 0 -0.1281 0.9918" fovy="45"/>
-    <camera name="three_quarter" pos="-10 7.5 5" xyaxes="-0.6060 -0.7954 0 0.2915 -0.2221 0.9304" fovy="45"/>
+    <camera name="three_quarter" pos="-9.5 8 4.6" xyaxes="-0.7071 -0.7071 0 0.2853 -0.2853 0.9150" fovy="45"/>
   </worldbody>
 </mujoco>
