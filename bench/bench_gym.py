@@ -2,14 +2,17 @@
 (sim.envs.vector, N buses in one MjModel) against Gymnasium's SyncVectorEnv of N single
 environments and against the bare mj_step of the same batched model, all in this run.
 
-    python bench/bench_gym.py [--env quarter_bus/Random-v0] [--sizes 1 16 256] [--seconds 3]
+    python bench/bench_gym.py [--env quarter_bus/Random-v0] [--sizes 1 16 256] [--rounds 3] [--seconds 3]
 
 One environment step is one policy period (rl.control_period_s, 10 ms: 10 physics steps of 1 ms,
 RK4) of one bus. The ceiling is N / (10 x the time of one bare mj_step of the batched model of N
 copies, sensors off as the env steps it): what the machine gives if nothing but the physics ran.
-Each figure steps random actions for whole episodes (autoresets, new roads and plants included)
-for at least --seconds; the training roads and plants (quarter_bus/Random-v0 with the domain
-randomisation of sim.envs.training) by default.
+The batched figure steps random actions through a whole episode (500 steps) and the step that
+autoresets every copy (new roads and plants drawn and tabulated); after each env step the ceiling's
+10 bare mj_step calls of the same model are timed, so that both meet the same load on a shared
+machine; each is the best of --rounds episodes. The
+SyncVectorEnv figure steps for at least --seconds. By default the training roads and plants
+(quarter_bus/Random-v0 with the domain randomisation of sim.envs.training).
 """
 
 from __future__ import annotations
@@ -24,41 +27,54 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
 
-def _steps_per_s(env, n: int, seconds: float, min_steps: int, seed: int = 0) -> float:
-    rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1, 1, size=(64, n, 1)).astype(np.float32)
-    env.reset(seed=seed)
-    env.step(actions[0])  # warm-up
+def _batched_and_ceiling(venv, n: int, rounds: int) -> tuple[float, float]:
+    """Env steps/s of the batched env over one whole episode and its autoreset, and the ceiling: each
+    env step is followed by as many bare mj_step calls of the same model (on a second MjData, so
+    that the env's copies are left alone), so both are timed under the same load of a shared
+    machine; the best of ``rounds`` episodes of each."""
+    import mujoco
+
+    env = venv.unwrapped
+    steps = env.setup.steps + 1  # a whole episode, then the step that restarts every copy
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 1)).astype(np.float32)
+    model, bare = env.model, mujoco.MjData(env.model)  # the model's sensors are off, as the env steps it
+    substeps = env.setup.substeps
+    best_env = best_mj = float("inf")
+    clock = time.perf_counter
+    for _ in range(rounds):
+        venv.reset(seed=0)
+        env_s = mj_s = 0.0
+        for action in actions:
+            t0 = clock()
+            venv.step(action)
+            t1 = clock()
+            for _ in range(substeps):
+                mujoco.mj_step(model, bare)
+            t2 = clock()
+            env_s += t1 - t0
+            mj_s += t2 - t1
+        best_env, best_mj = min(best_env, env_s), min(best_mj, mj_s)
+    return n * steps / best_env, n * steps / best_mj
+
+
+def _sync(env, n: int, seconds: float) -> float:
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(64, n, 1)).astype(np.float32)
+    env.reset(seed=0)
     steps, started = 0, time.perf_counter()
     while True:
         env.step(actions[steps % 64])
         steps += 1
         elapsed = time.perf_counter() - started
-        if elapsed >= seconds and steps >= min_steps:
+        if elapsed >= seconds and steps >= 3:
             return n * steps / elapsed
-
-
-def _ceiling(venv, seconds: float) -> float:
-    import mujoco
-
-    env = venv.unwrapped
-    model, data = env.model, env.data  # sensors are off: the env keeps them so while stepping
-    mujoco.mj_step(model, data)
-    calls, started = 0, time.perf_counter()
-    while True:
-        for _ in range(50):
-            mujoco.mj_step(model, data)
-        calls += 50
-        elapsed = time.perf_counter() - started
-        if elapsed >= seconds:
-            return env.num_envs / (env.setup.substeps * elapsed / calls)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="quarter_bus/Random-v0")
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 256])
-    parser.add_argument("--seconds", type=float, default=3.0, help="least time per figure, s")
+    parser.add_argument("--rounds", type=int, default=3, help="batched and ceiling: best of this many episodes")
+    parser.add_argument("--seconds", type=float, default=3.0, help="SyncVectorEnv: least time stepped, s")
     parser.add_argument("--no-randomise", action="store_true", help="the nominal plant in every copy")
     args = parser.parse_args(argv)
 
@@ -74,11 +90,9 @@ def main(argv=None) -> int:
           f"{'batched/sync':>13}")
     for n in args.sizes:
         venv = gym.make_vec(args.env, num_envs=n, vectorization_mode="vector_entry_point", **options)
-        episode = venv.unwrapped.setup.steps
-        batched = _steps_per_s(venv, n, args.seconds, episode + 2)
-        ceiling = _ceiling(venv, args.seconds)
+        batched, ceiling = _batched_and_ceiling(venv, n, args.rounds)
         sync_env = gym.make_vec(args.env, num_envs=n, vectorization_mode="sync", **options)
-        sync = _steps_per_s(sync_env, n, args.seconds, 3)
+        sync = _sync(sync_env, n, args.seconds)
         print(f"{n:>5} {batched:>12,.0f} {sync:>14,.0f} {ceiling:>13,.0f} {batched / ceiling:>16.2f} "
               f"{batched / sync:>13.1f}", flush=True)
         venv.close()

@@ -37,6 +37,7 @@ from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec
 from sim.envs.quarter import INFO_KEYS, action_space, check_action, observation_space
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
 from sim.errors import ConfigError, UserError
+from sim.roads.profiles import SampledRoad
 from sim.suite.realism import Realism
 from sim.suite.tasks import OBSERVATIONS
 
@@ -59,8 +60,12 @@ class _RoadBank:
 
     def set(self, i: int, road, t0: float) -> None:
         row = slice(i * self.columns, (i + 1) * self.columns)
-        self.heights[row] = road.height(self.grid)
-        self.rates[row] = road.rate(self.grid)
+        if isinstance(road, SampledRoad):  # ISO and CSV roads: height and rate from one evaluation
+            value, slope = road.profile.values_slopes(road.speed_m_s * self.grid + road.start_m)
+            self.heights[row], self.rates[row] = value, road.speed_m_s * slope
+        else:
+            self.heights[row] = road.height(self.grid)
+            self.rates[row] = road.rate(self.grid)
         self.start_step[i] = round(t0 / self.h)
 
     def t0(self) -> np.ndarray:
