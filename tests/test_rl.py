@@ -131,3 +131,17 @@ def test_the_clis_say_one_line_and_exit_2(tmp_path, capsys):
     assert train_cli.main(["--ctrl", "rl", "--envs", "0", "--quiet"]) == 2
     assert train_cli.main(["--ctrl", "pid"]) == 2
     assert "only the nn and rl controllers learn" in capsys.readouterr().err
+
+
+def test_the_cost_of_an_episode_is_the_reward_s_terms(capsys):
+    from sim.envs import evaluate
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["simulation.duration_s=0.5"])
+    trace = run_fast_episode(config, "passive", "bump", 0).trace
+    cost = evaluate.episode_cost(trace, config.rl.reward)
+    assert cost["force"] == 0.0 and cost["total"] == pytest.approx(cost["comfort"] + cost["travel"] + cost["tyre"])
+    assert cost["travel"] == pytest.approx(np.mean(((trace.Y1 - trace.Y2) / 0.05) ** 2))
+    assert evaluate.main(["--seeds", "0"]) == 2
+    assert evaluate.main(["--ctrl", "moon"]) == 2
+    assert "unknown controller 'moon'" in capsys.readouterr().err
