@@ -109,6 +109,9 @@ class Controller(abc.ABC):
             raise ConfigError(f"{where}: {error}") from None
         except ValueError as error:  # Params.__post_init__ rejected a value
             raise ConfigError(f"{where}.{error}") from None
+        except SystemExit as stop:  # ending the program is not a parameter check's call
+            raise ConfigError(f"{where}: {cls.Params.__qualname__} called sys.exit({stop.code!r}) while "
+                              "checking the parameters") from None
         except Exception as error:  # a user's Params whose __post_init__ raises something else
             text = " ".join(str(error).split())[:160]
             raise ConfigError(f"{where}: {cls.Params.__qualname__} rejected the parameters: "

@@ -85,9 +85,16 @@ def import_mujoco():
         with warnings.catch_warnings():  # MUJOCO_GL=glfw without a display warns here already
             warnings.simplefilter("ignore")
             import mujoco
+
+            # dm_control picks its renderer at import too, from MUJOCO_GL and PYOPENGL_PLATFORM
+            # (MUJOCO_GL=osmesa with PYOPENGL_PLATFORM=egl is an ImportError there).
+            import dm_control.mujoco  # noqa: F401
     except Exception as error:
         name = backend_name()
         advice = _BACKENDS.get(name, (None, "unset MUJOCO_GL or set it to egl"))[1]
+        platform = os.environ.get("PYOPENGL_PLATFORM")
+        if platform and platform.strip().lower() != name:
+            advice = f"PYOPENGL_PLATFORM={platform} disagrees with it: unset PYOPENGL_PLATFORM; {advice}"
         detail = " ".join(str(error).split())[:160] or type(error).__name__
         raise RenderBackendError(f"MUJOCO_GL={name}: importing mujoco failed ({detail}); {advice}") from None
     return mujoco

@@ -167,8 +167,9 @@ def load_yaml(text: str, source: str) -> Any:
     Raises:
         ConfigError: ``{source}: not valid YAML at line N: <problem>``.
     """
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)  # its reader refuses control characters already
         node = loader.get_single_node()
         if node is None:
             return None
@@ -177,8 +178,10 @@ def load_yaml(text: str, source: str) -> Any:
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""
-        raise ConfigError(f"{source}: not valid YAML{where}: {getattr(error, 'problem', None) or error}") from None
+        problem = " ".join(str(getattr(error, "problem", None) or error).split())  # one line, always
+        raise ConfigError(f"{source}: not valid YAML{where}: {problem}") from None
     except RecursionError:  # belt and braces: the depth bound above comes first
         raise ConfigError(f"{source}: not valid YAML: nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()

@@ -34,6 +34,8 @@ class LimitError(ConfigError):
 
 
 def format_bytes(count: float) -> str:
+    if not math.isfinite(count):
+        return "an unbounded amount"
     for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if count >= size:
             return f"{count / size:.3g} {unit}"
@@ -41,6 +43,8 @@ def format_bytes(count: float) -> str:
 
 
 def format_seconds(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "for ever"
     for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
         if seconds >= size:
             return f"{seconds / size:.3g} {unit}"

@@ -112,6 +112,10 @@ def _train(args, argv) -> int:
     config = load_config(args.config, overrides)
     check_controller_sections(config)
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
+    from sim import limits
+
+    limits.check(f"--episode-s {args.episode_s:g}", *limits.episode_estimate(
+        args.episode_s, config.simulation.timestep_s, config.simulation.control_period_s))  # before any rounding
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
     controller = build_controller(config, "nn")
     iterations = args.iterations or controller.params.iterations

@@ -233,7 +233,7 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
         ConfigError: unreadable file, unknown key or parameter, empty or negative range,
             a plant value <= 0, an empty product of runs.
     """
-    path = pathlib.Path(path)
+    path = resolve_path(path)  # the working folder, then the shipped sweeps (configs/sweeps/...)
     data = config_module._read_yaml(path)  # noqa: SLF001 - the same reading and errors as configs
     return expand(data, str(path))
 
