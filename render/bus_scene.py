@@ -54,6 +54,7 @@ _TYRE_MARKS = 8
 _TYRE_MARK_RADIUS_M = 0.41
 _TYRE_FACE_Y_M = 0.166  # outboard face, in the wheel's frame (outboard is +y for every corner)
 _LEVEL_M = 1e-9
+_CYLINDER_STACKS = 2
 
 # Parts of a wheel station's strut, drawn outboard: mirrored y in their frame.
 _WHEEL_STRUT_GEOMS = ("axle_stub", "axle_beam", "damper_tube")
@@ -302,6 +303,10 @@ class BusScene:
         spec = bus.build_spec(params, timestep_s=0.001)
         spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
         spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
+        # MuJoCo draws a cylinder in numstacks bands along its axis (16 by default) and its caps in as
+        # many rings: for the tyres, hubs and damper tubes that is vertex work in every pass with no
+        # change to the picture (2 draws the same pixels; there is no sphere in the scene).
+        spec.visual.quality.numstacks = _CYLINDER_STACKS
         for name, rgba in _BUS_COLOURS.items():
             spec.add_material(name=name, rgba=rgba)
         for geom in spec.geoms:
