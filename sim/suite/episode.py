@@ -94,8 +94,8 @@ def check_controller_sections(config: Config) -> None:
         if name not in known:
             error = ConfigError(f"controllers.{name}: unknown controller; choose one of: {', '.join(known)}")
             raise blame_option(error, config.overrides, config.source)
-        if name in shipped and section == shipped[name]:
-            continue  # configs/default.yaml's own section (tested): nn's check would import torch
+        if section in shipped.get(name, ()):
+            continue  # a shipped config's own section (all tested valid): nn's check imports torch
         try:
             controllers.controller_class(name).params_from_mapping(section, f"controllers.{name}")
         except ConfigError as error:
@@ -103,10 +103,15 @@ def check_controller_sections(config: Config) -> None:
 
 
 @functools.lru_cache(maxsize=1)
-def _shipped_sections() -> dict:
-    from sim.config import load_config
+def _shipped_sections() -> dict[str, list]:
+    """Each controller's sections in the configs the project ships (configs/*.yaml, resolved)."""
+    from sim.config import CONFIG_DIR, load_config
 
-    return dict(load_config(None, []).controllers)
+    sections: dict[str, list] = {}
+    for path in sorted(CONFIG_DIR.glob("*.yaml")):
+        for name, section in load_config(path, []).controllers.items():
+            sections.setdefault(name, []).append(section)
+    return sections
 
 
 def build_controller(config: Config, name: str) -> Controller:
