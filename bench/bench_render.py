@@ -86,8 +86,43 @@ def main(argv: list[str] | None = None) -> int:
     print(f"total     {total_s:6.2f} s  {1000 * total_s / n:6.1f} ms/frame "
           f"(render + encode streamed, context set-up included): {total_s / duration:.2f} x real time, "
           f"{verdict} real time")
+    if bus:
+        _against_quarter(result, config, width, height, args)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
+
+
+def _against_quarter(result, config, width, height, args, batches: int = 5, frames: int = 30) -> None:
+    """The bus's render against the quarter bus's (PID on the bump, side camera) in this one process.
+
+    Batches of frames alternate between the two, so that other jobs on the machine slow both alike:
+    the ratio of their CPU times a frame holds when the wall times do not.
+    """
+    from render.bus_frames import BusEpisode, BusFrameRenderer
+    from render.frames import Episode, FrameRenderer
+    from sim.config import load_config
+    from sim.suite.episode import run_episode
+
+    quarter_config = load_config(overrides=['run.road="bump"'])
+    quarter = run_episode(quarter_config, args.ctrl, "bump")
+    quarter_episode = Episode(quarter, quarter_config)
+    bus_episodes = BusEpisode.from_results([result], config)
+    renderers = {"quarter bus": FrameRenderer(quarter_config, [quarter_episode], width, height, "side"),
+                 args.vehicle.replace("_", " "): BusFrameRenderer(bus_episodes, width, height, args.camera)}
+    cpu = {name: [] for name in renderers}
+    for _ in range(batches):
+        for name, renderer in renderers.items():
+            renderer._context.make_current()
+            renderer.render(0, 0.0)
+            started = time.process_time()
+            for k in range(frames):
+                renderer.render(0, 0.2 + k / args.fps)
+            cpu[name].append((time.process_time() - started) / frames)
+    for renderer in renderers.values():
+        renderer.close()
+    (q_name, q), (b_name, b) = ((name, sorted(v)[len(v) // 2]) for name, v in cpu.items())
+    print(f"against   {b_name} {1000 * b:.1f} ms of CPU a frame ({args.camera}), {q_name} {1000 * q:.1f} (side), "
+          f"alternating in this process: {b / q:.2f} x the quarter bus")
 
 
 if __name__ == "__main__":

@@ -32,9 +32,8 @@ import mujoco
 import numpy as np
 
 from models import bus
-from models import quarter_bus as qb
 from render.scene import (HIDDEN_GROUP, ROAD_SURFACE_GEOM, TYRE_RADIUS_M, _box, _block, _coil, _has_geom,
-                          _merge, _transform, _add_mesh_geom, _COLOURS, _SPRING_TURNS)
+                          _merge, _transform, _add_mesh_geom, _COLOURS)
 
 LANE_HALF_WIDTH_M = 2.2  # a 3.5 m lane and its shoulders: the 2.55 m bus and a margin
 TRACK_INNER_M = 0.4  # a track's own strip, where the tracks differ: from this far inboard of its wheels
@@ -220,7 +219,8 @@ def _merge_static_parts(spec, model, body_names) -> dict:
         body_id = model.body(body_name).id
         groups: dict[tuple, list[int]] = {}
         for k in np.where(model.geom_bodyid == body_id)[0]:
-            if int(model.geom_type[k]) not in primitive or model.geom_group[k] == HIDDEN_GROUP or model.geom_matid[k] < 0:
+            hidden = model.geom_group[k] == HIDDEN_GROUP
+            if int(model.geom_type[k]) not in primitive or hidden or model.geom_matid[k] < 0:
                 continue
             m = model.geom_matid[k]
             look = (tuple(model.mat_rgba[m]), float(model.mat_specular[m]), float(model.mat_shininess[m]),
@@ -287,7 +287,7 @@ class BusScene:
         params: the bus (``models.bus.BusParameters``).
         width, height: the largest frame drawn, pixels.
         road: the episode's ``sim.roads.tracks.VehicleRoad``.
-        length_m: distance the bus drives in the episode, m (the road is built that far).
+        duration_s: length of the episode, s (the road is built as far as the bus drives in it).
 
     Attributes:
         model: the compiled render model (its physics is never stepped).
@@ -356,7 +356,8 @@ class BusScene:
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "spring_coil"), vertices + site, faces, "spring_paint")
             vertices, faces = _tyre_marks()
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "tyre_marks"), vertices, faces, "tyre_mark")
-        self.merged_into = _merge_static_parts(spec, rest, [bus.BODY] + [bus.corner_name(c, "wheel") for c in self.corners])
+        bodies = [bus.BODY] + [bus.corner_name(c, "wheel") for c in self.corners]
+        self.merged_into = _merge_static_parts(spec, rest, bodies)
         self.model = spec.compile()
         self.animator = BusAnimator(self)
 

@@ -141,7 +141,8 @@ def _bus_trace_at_frames(controller, entry, shift_s=0.0):
     from sim.config import load_config
     from sim.suite.bus_episode import run_fast_bus_episode
 
-    config = load_config(overrides=[f'run.vehicle="{entry["vehicle"]}"', f"simulation.duration_s={entry['duration_s']!r}"])
+    config = load_config(overrides=[f'run.vehicle="{entry["vehicle"]}"',
+                                    f"simulation.duration_s={entry['duration_s']!r}"])
     trace = run_fast_bus_episode(config, controller, entry["road"]).trace
     t = np.arange(entry["frames"]) / entry["fps"] + shift_s
     rows = np.clip(np.round(t / (trace.t[1] - trace.t[0])).astype(int), 0, len(trace) - 1)
