@@ -1,5 +1,8 @@
 """``python -m sim.train --ctrl nn``: trains the neural controller on line over random roads.
 
+``--ctrl rl`` trains the RL baseline instead: PPO on the batched Gymnasium environment
+(``sim.envs.train_cli``, docs/rl.md; ``--envs``, ``--minutes`` are its own options).
+
 The controller drives the quarter bus exactly as in control (Fig. 3, learning
 on line every period) through a sequence of training episodes, and the
 weights learnt in one episode carry into the next; the network state is reset
@@ -65,7 +68,7 @@ def _check_writable(path: pathlib.Path) -> None:
 
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--ctrl", default="nn", help="controller to train (only nn learns)")
+    parser.add_argument("--ctrl", default="nn", help="controller to train: nn, or rl (PPO on sim.envs, docs/rl.md)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
     parser.add_argument("--episode-s", type=float, metavar="S", help="length of a training episode, s (nn: 2, rl: 5)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="seed of the random roads")
