@@ -66,6 +66,9 @@ def _run(args) -> int:
         raise UserError(f"--fmin {args.fmin!r} --fmax {args.fmax!r}: need 0 < fmin < fmax")
     if args.points < 2:
         raise UserError(f"--points {args.points!r}: must be >= 2")
+    from sim import limits
+
+    limits.check_count(f"--points {args.points}", args.points, 100_000, "frequencies")  # before any work
     config = load_config(args.config, args.overrides)
     simulation = config.simulation
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)

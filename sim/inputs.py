@@ -178,6 +178,8 @@ def load_yaml(text: str, source: str) -> Any:
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""
+        if isinstance(error, yaml.reader.ReaderError):  # a control character: its line from its position
+            where = f" at line {text.count(chr(10), 0, error.position) + 1}"
         problem = " ".join(str(getattr(error, "problem", None) or error).split())  # one line, always
         raise ConfigError(f"{source}: not valid YAML{where}: {problem}") from None
     except RecursionError:  # belt and braces: the depth bound above comes first

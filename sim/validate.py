@@ -33,10 +33,16 @@ def _validate(args) -> int:
     for i, vehicle in enumerate(vehicles):
         if i:
             print()
-        if vehicle == "quarter_bus":
-            _quarter(config)
-        else:
-            _bus(config, vehicle)
+        try:
+            if vehicle == "quarter_bus":
+                _quarter(config)
+            else:
+                _bus(config, vehicle)
+        except RuntimeError as error:  # the validation raises on a run that diverged: a failed run
+            if "diverged" not in str(error):
+                raise
+            print(f"{PROG}: {vehicle}: {' '.join(str(error).split())}", file=sys.stderr)
+            return cli.FAILED_EXIT
     return 0
 
 
