@@ -54,6 +54,7 @@ _TYRE_MARK_RADIUS_M = 0.41
 _TYRE_FACE_Y_M = 0.166  # outboard face, in the wheel's frame (outboard is +y for every corner)
 _LEVEL_M = 1e-9
 _CYLINDER_STACKS = 2
+_ROUGH_FRACTION = 0.3
 
 # Parts of a wheel station's strut, drawn outboard: mirrored y in their frame.
 _WHEEL_STRUT_GEOMS = ("axle_stub", "axle_beam", "damper_tube")
@@ -119,21 +120,25 @@ def _road_parts(tracks: dict, speed_m_s: float, front_x_m: float, half_track_m: 
     """The road's blocks by colour, in world x at t = 0 (the front axle at ``front_x_m``)."""
     s = np.arange(-30.0, length_m + 40.0, _ROAD_SAMPLE_M)
     heights = {name: _profile(road, s, speed_m_s) for name, road in tracks.items()}
+    if len(heights) == 2 and np.max(np.abs(heights["left"] - heights["right"])) <= _LEVEL_M:
+        heights = {"left": heights["left"]}  # one road across the width
+    changing = np.zeros(len(s) - 1, bool)
+    for h in heights.values():
+        changing |= np.abs(np.diff(h)) > _LEVEL_M
+    # A road that changes along most of its length (a measured profile) is a rough road, not a road
+    # with a few features: it is drawn in the slabs' colours, its shape shown by the light alone.
+    rough_road = changing.mean() > _ROUGH_FRACTION
     if len(heights) == 2:
         left, right = heights["left"], heights["right"]
-        if np.max(np.abs(left - right)) <= _LEVEL_M:  # one road across the width
-            heights = {"left": left}
-        else:
-            heights["base"] = np.where(np.abs(left) <= np.abs(right), left, right)
+        # Between the tracks: the flatter of the two (a pothole or kerb stays in its own track).
+        flatter = np.where(np.abs(left) <= np.abs(right), left, right)
+        heights["base"] = 0.5 * (left + right) if rough_road else flatter
     strips = _strips(heights, half_track_m)
     # Keep the slab joints and every sample where some strip is not level.
-    rough = np.zeros(len(s) - 1, bool)
-    for h in heights.values():
-        rough |= np.abs(np.diff(h)) > _LEVEL_M
     keep = np.abs(np.remainder(s + 1e-9, _SLAB_M)) < _ROAD_SAMPLE_M / 2
     keep[[0, -1]] = True
-    keep[:-1] |= rough
-    keep[1:] |= rough
+    keep[:-1] |= changing
+    keep[1:] |= changing
     s = s[keep]
     heights = {name: h[keep] for name, h in heights.items()}
     parts: dict[str, list] = {}
@@ -141,7 +146,7 @@ def _road_parts(tracks: dict, speed_m_s: float, front_x_m: float, half_track_m: 
         h = heights[name]
         for i in range(len(s) - 1):
             middle = 0.5 * (s[i] + s[i + 1])
-            if abs(h[i + 1] - h[i]) > _LEVEL_M or abs(h[i]) > _LEVEL_M:
+            if abs(h[i + 1] - h[i]) > _LEVEL_M and not rough_road:
                 if min(h[i], h[i + 1]) < -_LEVEL_M and max(h[i], h[i + 1]) <= _LEVEL_M:
                     colour = "pothole_dark"
                 else:
