@@ -98,6 +98,9 @@ def caption(road_name: str, config, vehicle: str) -> str:
     if road_name == "step":
         r = roads.step
         return f"{name}, road step {r.height_m * 100:g} cm at {r.speed_m_s * 3.6:.0f} km/h"
+    if road_name == "iso":
+        r = roads.iso
+        return f"{name}, ISO 8608 class {r.road_class} road, two tracks, at {r.speed_m_s * 3.6:.0f} km/h"
     if road_name == "rig":
         return f"{name}, four-post rig: {roads.rig.road} under every wheel"
     return f"{name}, {road_name}"
