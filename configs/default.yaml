@@ -4,7 +4,7 @@
 
 run:
   controller: pid        # a registered controller, or "all" for every one
-  road: step             # step | bump | iso | sine | chirp | bumps | csv (half/full bus: step | bump | pothole | kerb | rig | csv)
+  road: step             # step | bump | iso | sine | chirp | bumps | csv (half/full bus: step | bump | pothole | kerb | rig | iso | csv)
   seed: 0                # episode seed: the same seed gives the same episode
   vehicle: quarter_bus   # quarter_bus | half_bus | full_bus (bus: below; docs/bus.md)
 
@@ -57,6 +57,8 @@ roads:
     n_min_cycles_m: 0.011  # the standard's band of spatial frequencies
     n_max_cycles_m: 2.83
     fade_in_m: 5.0       # (1 - cos) ramp of the amplitude, so that the bus starts at rest on level road
+    coherence_model: isotropic   # half/full bus: left-right track coherence (sim/roads/two_track.py): isotropic (Dodds & Robson 1973, Kamash & Robson 1978) | independent | identical
+    coherence_separation_m: null # m, the distance between the wheel tracks; null: bus.track_m
   sine:
     amplitude_m: 0.01
     frequency_hz: 1.0    # e.g. a 10 m wavelength at 10 m/s

@@ -32,7 +32,7 @@ DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
 ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")  # the quarter bus's roads
 # The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.bus_tasks).
 VEHICLE_NAMES = ("quarter_bus", "half_bus", "full_bus")
-BUS_ROAD_NAMES = ("step", "bump", "pothole", "kerb", "rig", "csv")
+BUS_ROAD_NAMES = ("step", "bump", "pothole", "kerb", "rig", "iso", "csv")
 VEHICLE_ROADS = {"quarter_bus": ROAD_NAMES, "half_bus": BUS_ROAD_NAMES, "full_bus": BUS_ROAD_NAMES}
 _ALL_ROADS = tuple(dict.fromkeys(ROAD_NAMES + BUS_ROAD_NAMES))
 
@@ -149,6 +149,10 @@ class IsoRoadConfig:
     n_min_cycles_m: float = _check(_positive)
     n_max_cycles_m: float = _check(lambda v: None if 0 < v < 25 else "must be > 0 and < 25 (the 1 cm grid)")
     fade_in_m: float = _check(_non_negative)
+    # half/full bus: the coherence of the left and right tracks (sim.roads.two_track)
+    coherence_model: str = _check(lambda v: None if v in ("isotropic", "independent", "identical")
+                                  else "must be one of isotropic, independent, identical")
+    coherence_separation_m: float | None = _check(_positive)  # null: bus.track_m
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ def iso_psd_m3(n_cycles_m, road_class: str, waviness: float = 2.0):
 
 def sinusoid_profile(psd: Callable[[np.ndarray], np.ndarray], band_cycles_m: tuple[float, float],
                      length_m: float, random: np.random.RandomState, grid_m: float = DEFAULT_GRID_M,
-                     fade_in_m: float = 0.0) -> PiecewiseCubic:
+                     fade_in_m: float = 0.0, phases: np.ndarray | None = None) -> PiecewiseCubic:
     """A periodic profile of length ``length_m`` with one-sided PSD ``psd`` over the band (module text).
 
     Args:
@@ -68,6 +68,8 @@ def sinusoid_profile(psd: Callable[[np.ndarray], np.ndarray], band_cycles_m: tup
         random: draws the phases (one uniform number per component, in order of n).
         grid_m: spacing of the Hermite nodes, m; L / grid_m is rounded to a whole number.
         fade_in_m: length of the (1 - cos) amplitude ramp at x = 0, m (0: none).
+        phases: the phases of the lines, in order of n (one per line), instead of drawing them
+            (``sim.roads.two_track``: the right track's); ``random`` is then not used.
     """
     n_min, n_max = band_cycles_m
     if not 0 < n_min < n_max:
@@ -81,7 +83,12 @@ def sinusoid_profile(psd: Callable[[np.ndarray], np.ndarray], band_cycles_m: tup
         raise ValueError(f"length {length_m!r} m holds no frequency k / L inside the band {band_cycles_m!r}")
     n = k / length_m
     amplitude = np.sqrt(2.0 * psd(n) / length_m)
-    phase = random.uniform(0.0, 2.0 * math.pi, size=len(k))
+    if phases is None:
+        phase = random.uniform(0.0, 2.0 * math.pi, size=len(k))
+    else:
+        phase = np.asarray(phases, dtype=float)
+        if phase.shape != k.shape:
+            raise ValueError(f"phases: {phase.size} given for {len(k)} lines")
     # z(x_j) = sum_k a_k cos(2 pi k j / N + phi_k) = Re(sum_k a_k e^(i phi_k) e^(2 pi i k j / N)).
     spectrum = np.zeros(nodes, dtype=complex)
     spectrum[k] = amplitude * np.exp(1j * phase)

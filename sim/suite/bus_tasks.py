@@ -8,6 +8,7 @@ tasks of ``sim.suite.tasks``; ``half_bus`` and ``full_bus`` have ``BUS_TASKS``:
 - ``pothole``: a (1 - cos) dip under the left track only (``roads.pothole``);
 - ``kerb``: a (1 - cos) bump under one track (``roads.kerb``);
 - ``rig``: the in-phase four-post rig, the quarter-bus road ``roads.rig.road`` under every wheel at once;
+- ``iso``: two ISO 8608 tracks with the coherence of ``roads.iso.coherence_model`` (``sim.roads.two_track``);
 - ``csv``: a measured road, one height column per track (``roads.csv``).
 
 As ``dm_control.suite.load``::
@@ -129,6 +130,31 @@ def _rig_tracks(config: Config, params, random) -> VehicleRoad:
     return rig_road(mb.CORNERS[params.vehicle], quarter_tasks.ROADS[name](config, random), "rig")
 
 
+def _iso_tracks(config: Config, params, random) -> VehicleRoad:
+    from sim.roads.iso8608 import road_length_m
+    from sim.roads.two_track import two_track_roads
+
+    road = config.roads.iso
+    driven_m = road.speed_m_s * config.simulation.duration_s
+    if road.length_m is not None and driven_m > road.length_m:  # the quarter bus's rule (sim.suite.tasks.iso_road)
+        raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
+                          f"distance driven, speed x duration = {driven_m:g} m; make it at least that long, "
+                          "or null to follow the run")
+    length_m = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
+                             road.length_m)
+    if params.wheelbase_m >= length_m:
+        raise ConfigError(f"{config.source}: bus.wheelbase_m: {params.wheelbase_m!r} m makes the rear wheels' delay "
+                          f"({params.wheelbase_m / road.speed_m_s:g} s) longer than the generated profile "
+                          f"({length_m:g} m, {length_m / road.speed_m_s:g} s at roads.iso.speed_m_s); "
+                          "make roads.iso.length_m longer than the wheelbase")
+    separation_m = road.coherence_separation_m if road.coherence_separation_m is not None else params.track_m
+    corners = mb.CORNERS[params.vehicle]
+    tracks = two_track_roads(road.road_class, road.speed_m_s, random, length_m, road.waviness,
+                             (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m, road.coherence_model,
+                             separation_m, right="fr" in corners)
+    return track_road(corners, tracks, params.wheelbase_m, road.speed_m_s, "iso")
+
+
 def _csv_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.csv
     path = road.two_track_path if params.vehicle == "full_bus" else road.path
@@ -137,7 +163,7 @@ def _csv_tracks(config: Config, params, random) -> VehicleRoad:
 
 
 ROADS = collections.OrderedDict(step=_step_tracks, bump=_bump_tracks, pothole=_pothole_tracks, kerb=_kerb_tracks,
-                                rig=_rig_tracks, csv=_csv_tracks)
+                                rig=_rig_tracks, iso=_iso_tracks, csv=_csv_tracks)
 
 
 def vehicle_road(config: Config, task_name: str, vehicle: str | None = None, random=None) -> VehicleRoad:
@@ -284,6 +310,7 @@ BUS_TASKS = collections.OrderedDict(
     pothole=_bus_task("pothole", "A (1 - cos) dip under the left track only (``roads.pothole``)."),
     kerb=_bus_task("kerb", "A (1 - cos) bump under one track (``roads.kerb``)."),
     rig=_bus_task("rig", "The in-phase four-post rig: ``roads.rig.road`` under every wheel at once."),
+    iso=_bus_task("iso", "Two ISO 8608 tracks with a published coherence (``roads.iso``, ``sim.roads.two_track``)."),
     csv=_bus_task("csv", "A measured road, one height column per track (``roads.csv``)."),
 )
 
