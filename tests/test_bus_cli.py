@@ -118,10 +118,10 @@ def test_bad_input_is_one_line_and_exit_code_2_before_any_work(tmp_path, capsys,
 
 
 @pytest.mark.parametrize("vehicle, text, message", [
-    ("full_bus", "distance_m,height_m\n0,0\n1,0.02\n2,0\n3,0\n", r"2 columns .* allowed: rows of three finite numbers "
-                                                                "'distance_m,left_m,right_m'"),
+    ("full_bus", "distance_m,a_m,b_m,c_m\n0,0,0,0\n1,0.02,0,0\n2,0,0,0\n3,0,0,0\n",
+     r"4 columns .* allowed: rows of 'distance_m,left_m,right_m' \(one height per track\) or 'distance_m,height_m'"),
     ("half_bus", "distance_m,left_m,right_m\n0,0,0\n1,0.02,0\n2,0,0\n3,0,0\n", r"3 columns .* allowed: rows of two"),
-], ids=["full-bus-one-track", "half-bus-two-tracks"])
+], ids=["full-bus-four-columns", "half-bus-two-tracks"])
 def test_csv_with_the_wrong_number_of_tracks_is_refused_before_any_work(tmp_path, capsys, vehicle, text, message):
     path = tmp_path / "road.csv"
     path.write_text(text)

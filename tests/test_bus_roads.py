@@ -25,7 +25,7 @@ def _ids(cases):
 def _speed(task: str) -> float:
     return {"step": CONFIG.roads.step.speed_m_s, "bump": CONFIG.roads.bump.speed_m_s,
             "pothole": CONFIG.roads.pothole.speed_m_s, "kerb": CONFIG.roads.kerb.speed_m_s,
-            "csv": CONFIG.roads.csv.speed_m_s}[task]
+            "iso": CONFIG.roads.iso.speed_m_s, "csv": CONFIG.roads.csv.speed_m_s}[task]
 
 
 @pytest.mark.parametrize("vehicle, task", NOT_RIG, ids=_ids(NOT_RIG))
@@ -122,13 +122,14 @@ def test_half_bus_csv_reads_the_single_track_file():
 
 
 @pytest.mark.parametrize("vehicle, text, message", [
-    ("full_bus", "distance_m,height_m\n0,0\n1,0.01\n2,0\n3,0\n", r"line 1: 2 columns .*allowed: rows of three finite "
-                                                                r"numbers 'distance_m,left_m,right_m'"),
-    ("full_bus", "0,0\n1,0.01\n2,0,0\n3,0,0\n", r"line 1: 2 columns \['0', '0'\]; allowed: rows of three"),
+    ("full_bus", "distance_m,height_m,x,y\n0,0,0,0\n1,0.01,0,0\n2,0,0,0\n3,0,0,0\n",
+     r"line 1: 4 columns .*allowed: rows of 'distance_m,left_m,right_m' \(one height per track\) or "
+     r"'distance_m,height_m' \(one profile under both tracks\)"),
+    ("full_bus", "0,0\n1,0.01\n2,0,0\n3,0,0\n", r"line 3: 3 columns \['2', '0', '0'\]; allowed: rows of two"),
     ("half_bus", "0,0,0\n1,0.01,0\n2,0,0\n3,0,0\n", r"line 1: 3 columns .*allowed: rows of two finite numbers "
                                                     r"'distance_m,height_m'"),
     ("full_bus", "0,0,0\n1,0,0\n2,0,0\n3,0,0\n", r"every height is the same"),
-], ids=["full-with-one-track", "full-short-row", "half-with-two-tracks", "flat"])
+], ids=["full-with-four-columns", "full-short-row", "half-with-two-tracks", "flat"])
 def test_csv_with_the_wrong_number_of_tracks_is_one_line(tmp_path, vehicle, text, message):
     path = tmp_path / "road.csv"
     path.write_text(text)

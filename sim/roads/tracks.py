@@ -184,10 +184,13 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
     """A measured two-track road (or one track for the half bus) read from a CSV file.
 
     Columns: ``distance_m,left_m,right_m`` when a corner runs on the right track
-    (the full bus), ``distance_m,height_m`` when only the left one is used (the
-    half bus: the quarter bus's own file format). Each track is a spline as in
+    (the full bus), or ``distance_m,height_m``, one profile under both tracks;
+    ``distance_m,height_m`` when only the left one is used (the half bus: the
+    quarter bus's own file format). Each track is a spline as in
     ``sim.roads.profiles.csv_road``, relative to its height at ``start_m``; a
-    flat track is allowed when the other one is not.
+    flat track is allowed when the other one is not. A header line, when there
+    is one, must name the columns as these do (so that left and right are never
+    swapped unseen).
 
     Raises:
         UserError: one line naming the file, the line and the columns allowed
@@ -196,12 +199,59 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
     from sim.roads.profiles import profile_road, read_profile_csv
 
     names = tuple(dict.fromkeys(TRACK_OF_CORNER[c] for c in corners))
-    columns = ("distance_m", "height_m") if names == ("left",) else ("distance_m", *(f"{n}_m" for n in names))
+    single = ("distance_m", "height_m")
+    columns = single if names == ("left",) else ("distance_m", *(f"{n}_m" for n in names))
+    allowed = [columns] if columns == single else [columns, single]
+    first = _first_row(path)
+    if first is not None and len(allowed) > 1:
+        widths = [len(c) for c in allowed]
+        if len(first[1]) not in widths:
+            raise UserError(f"{path}: line {first[0]}: {len(first[1])} columns {first[1]!r}; allowed: rows of "
+                            f"'{','.join(columns)}' (one height per track) or '{','.join(single)}' (one "
+                            "profile under both tracks)")
+        columns = allowed[widths.index(len(first[1]))]
+    if first is not None and not any(_is_number(cell) for cell in first[1]) and len(first[1]) == len(columns) \
+            and [cell.strip() for cell in first[1]] != list(columns):
+        raise UserError(f"{path}: line {first[0]}: header {','.join(first[1])!r} does not name the columns; "
+                        f"allowed: {' or '.join(repr(','.join(c)) for c in allowed)}")
     distances, heights = read_profile_csv(path, columns)
     heights = heights.reshape(len(distances), -1)
+    if heights.shape[1] < len(names):  # one profile under both tracks
+        heights = np.repeat(heights, len(names), axis=1)
     flat = [bool(np.all(heights[:, i] == heights[0, i])) for i in range(len(names))]
     if all(flat):
         raise UserError(f"{path}: every height is the same; allowed: a profile that is not flat")
     tracks = {track: LevelRoad() if flat[i] else profile_road(path, distances, heights[:, i], speed_m_s, start_m)
               for i, track in enumerate(names)}
     return track_road(corners, tracks, wheelbase_m, speed_m_s, "csv")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _first_row(path) -> tuple[int, list[str]] | None:
+    """(line number, cells) of the file's first line that is not blank or a comment; None when the
+    file cannot be read as text (``read_profile_csv`` then says why, in one line)."""
+    import csv
+    import pathlib
+
+    from sim import inputs, limits
+    from sim.errors import ConfigError
+
+    try:
+        inputs.check_regular_file(pathlib.Path(path), "road profile", limits.MAX_CSV_BYTES)
+        text = pathlib.Path(path).read_text()
+    except (ConfigError, OSError, UnicodeDecodeError, ValueError):
+        return None
+    try:
+        for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+            if row and "".join(row).strip() and not row[0].lstrip().startswith("#"):
+                return number, row
+    except csv.Error:
+        return None
+    return None
