@@ -109,6 +109,14 @@ bus:                     # run.vehicle half_bus / full_bus (models/bus.py, docs/
     fr: {m2: null, k1: null, c1: null, k2: null, c2: null}
     rl: {m2: null, k1: null, c1: null, k2: null, c2: null}
     rr: {m2: null, k1: null, c1: null, k2: null, c2: null}
+  seats:                 # passengers (sim/analysis/seats.py, docs/ride.md): x forward of the wheelbase midpoint, y left of the track midpoint, m; inside the 12 m x 2.55 m body
+    - {name: driver, x_m: 5.2, y_m: 0.55}        # behind the front axle's overhang, left-hand drive
+    - {name: front_left, x_m: 3.8, y_m: 0.8}     # the front row, over the front axle (3 m ahead)
+    - {name: front_right, x_m: 3.8, y_m: -0.8}
+    - {name: middle_left, x_m: 0.0, y_m: 0.8}    # between the axles
+    - {name: middle_right, x_m: 0.0, y_m: -0.8}
+    - {name: rear_left, x_m: -5.2, y_m: 0.8}     # the rear row, behind the rear axle
+    - {name: rear_right, x_m: -5.2, y_m: -0.8}
 
 controllers:             # parameters of each registered controller
   passive: {}

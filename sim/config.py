@@ -275,6 +275,20 @@ class BusCornersConfig:
 
 
 @dataclass(frozen=True)
+class SeatConfig:
+    """A passenger's seat (``sim.analysis.seats``): its place on the floor from the wheelbase and track
+    midpoint, x forward, y left, m; it must lie inside the body (``SEAT_BODY_HALF_SIZE_M``)."""
+
+    name: str = _check(lambda v: None if v.isidentifier() else "must be a word of letters, digits and _")
+    x_m: float
+    y_m: float
+
+
+# Half the length and width of the bus body (models.bus.BOX_SIZE_M: 12 m x 2.55 m), m.
+SEAT_BODY_HALF_SIZE_M = (6.0, 1.275)
+
+
+@dataclass(frozen=True)
 class BusConfig:
     """The full bus (``models.bus.BusParameters``); the half bus is its left half (mass and inertias / 2).
 
@@ -291,6 +305,7 @@ class BusConfig:
     cg_x_m: float
     cg_y_m: float
     corners: BusCornersConfig
+    seats: list[SeatConfig]  # the passengers' seats (sim.analysis.seats, docs/ride.md)
 
 
 @dataclass(frozen=True)
@@ -375,6 +390,11 @@ def _convert(kind: Any, value: Any, key: str, source: str) -> Any:
         if not isinstance(value, Mapping):
             raise fail("is not a mapping of keys")
         return _build(kind, value, key, source)
+    if origin is list:
+        if not isinstance(value, list):
+            raise fail("is not a list")
+        inner = typing.get_args(kind)[0]
+        return [_convert(inner, item, f"{key}[{i}]", source) for i, item in enumerate(value)]
     if origin in (Mapping, dict, typing.Mapping):
         if not isinstance(value, Mapping):
             raise fail("is not a mapping of keys")
@@ -551,9 +571,9 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     """Builds a validated Config from plain data (every key required)."""
     config = _build(Config, data, "", source)
     config = dataclasses.replace(config, source=source)
+    _check_sizes(config, source)  # first: the time base's rounding would overflow on a duration of 1e308
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
-    _check_sizes(config, source)
     _check_vehicle(config, source)
     return config
 
@@ -580,6 +600,17 @@ def _check_vehicle(config: Config, source: str) -> None:
                 if value is not None:
                     raise ConfigError(f"{source}: bus.corners.{corner}.{key}: {value!r} must be null for "
                                       f"run.vehicle half_bus (its corners are fl and rl)")
+    names = [seat.name for seat in bus.seats]
+    for i, seat in enumerate(bus.seats):
+        if names.index(seat.name) != i:
+            raise ConfigError(f"{source}: bus.seats[{i}].name: {seat.name!r} is the name of bus.seats"
+                              f"[{names.index(seat.name)}] too; every seat needs its own name")
+        for key, value, half in (("x_m", seat.x_m, SEAT_BODY_HALF_SIZE_M[0]), ("y_m", seat.y_m,
+                                                                             SEAT_BODY_HALF_SIZE_M[1])):
+            if not abs(value) < half:
+                raise ConfigError(f"{source}: bus.seats[{i}].{key}: {value!r} puts seat {seat.name} outside the "
+                                  f"body: |{key}| < {half:g} m (the body is 12 m x 2.55 m about the wheelbase "
+                                  "and track midpoint)")
     if run.road == "kerb" and run.vehicle == "half_bus" and config.roads.kerb.side != "left":
         raise ConfigError(f"{source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for run.vehicle "
                           "half_bus (the half bus stands on the left track only)")

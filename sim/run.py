@@ -129,6 +129,7 @@ def _run_bus(args, config) -> int:
     import controllers
     from controllers.decoupled import runs_per_corner
     from sim.analysis.bus_metrics import comparison_table, metric_table, metric_units
+    from sim.analysis.seats import metric_units as seat_units, seat_table
     from sim.config import dump_config
     from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
     from sim.suite.bus_tasks import compile_bus, vehicle_road
@@ -155,12 +156,14 @@ def _run_bus(args, config) -> int:
             result = run_fast_bus_episode(config, built[name])
             folder = staging if len(names) == 1 else staging / name
             folder.mkdir(exist_ok=True)
-            _write_result(folder, result, metric_units(corners), vehicle)
+            _write_result(folder, result, {**metric_units(corners), **seat_units(config, len(corners) == 4)}, vehicle)
             results.append(result)
         video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
                                           nested=len(names) > 1)
         table = (comparison_table(results, corners, config.simulation.duration_s) if len(results) > 1
                  else metric_table(results[0], corners, config.simulation.duration_s))
+        if len(results) == 1 and results[0].ok and config.bus.seats:
+            table += "\n\n" + seat_table(results[0].metrics, config)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
 

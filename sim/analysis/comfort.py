@@ -28,44 +28,64 @@ from scipy import signal
 
 # Wk of ISO 2631-1 Annex A (Table A.2): f1, f2, f3, f4, Q4, f5, Q5, f6, Q6.
 WK_PARAMETERS = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
+# We (rotational vibration) and Wf (motion sickness, Annex D) of the same table; an infinite f3 is
+# an a-v transition without its numerator's zero, infinite f5 = f6 no upward step (the standard's "-").
+WE_PARAMETERS = dict(f1=0.4, f2=100.0, f3=1.0, f4=1.0, q4=0.63, f5=math.inf, q5=1.0, f6=math.inf, q6=1.0)
+WF_PARAMETERS = dict(f1=0.08, f2=0.63, f3=math.inf, f4=0.25, q4=0.86, f5=0.0625, q5=0.80, f6=0.1, q6=0.80)
+WEIGHTINGS = {"Wk": WK_PARAMETERS, "We": WE_PARAMETERS, "Wf": WF_PARAMETERS}
 
 
 def _analog_sections(p: dict, warp) -> list[tuple[list[float], list[float]]]:
     """(b, a) polynomials in s, highest power first, of each Wk section, with frequencies ``warp``ed."""
-    w = {name: warp(2.0 * math.pi * p[name]) for name in ("f1", "f2", "f3", "f4", "f5", "f6")}
+    w = {name: math.inf if math.isinf(p[name]) else warp(2.0 * math.pi * p[name])
+         for name in ("f1", "f2", "f3", "f4", "f5", "f6")}
     w1, w2, w3, w4, w5, w6 = (w[f"f{i}"] for i in range(1, 7))
     sections = [
         ([1.0, 0.0, 0.0], [1.0, math.sqrt(2) * w1, w1 * w1]),           # high-pass, times s^2 / s^2
         ([1.0], [1.0 / (w2 * w2), math.sqrt(2) / w2, 1.0]),              # low-pass
-        ([1.0 / w3, 1.0], [1.0 / (w4 * w4), 1.0 / (p["q4"] * w4), 1.0]),  # a-v transition
-        ([(w5 / w6) ** 2 / (w5 * w5), (w5 / w6) ** 2 / (p["q5"] * w5), (w5 / w6) ** 2],
-         [1.0 / (w6 * w6), 1.0 / (p["q6"] * w6), 1.0]),                  # upward step
+        ([1.0 / w3, 1.0], [1.0 / (w4 * w4), 1.0 / (p["q4"] * w4), 1.0]),  # a-v transition (1 / inf = 0)
     ]
+    if math.isfinite(w5):
+        sections.append(([(w5 / w6) ** 2 / (w5 * w5), (w5 / w6) ** 2 / (p["q5"] * w5), (w5 / w6) ** 2],
+                         [1.0 / (w6 * w6), 1.0 / (p["q6"] * w6), 1.0]))  # upward step
     return sections
 
 
 def wk_analog_gain(frequency_hz) -> np.ndarray:
     """|Wk(j 2 pi f)| of the standard's transfer function (no discretisation)."""
+    return analog_gain("Wk", frequency_hz)
+
+
+def analog_gain(weighting: str, frequency_hz) -> np.ndarray:
+    """|W(j 2 pi f)| of ``weighting`` (Wk, We, Wf: ``WEIGHTINGS``), the standard's transfer function."""
     s = 2j * math.pi * np.asarray(frequency_hz, dtype=float)
     gain = np.ones_like(s)
-    for b, a in _analog_sections(WK_PARAMETERS, lambda w: w):
+    for b, a in _analog_sections(WEIGHTINGS[weighting], lambda w: w):
         gain = gain * np.polyval(b, s) / np.polyval(a, s)
     return np.abs(gain)
 
 
 def wk_filter(sample_rate_hz: float) -> np.ndarray:
     """Second-order sections (scipy ``sos``) of Wk at ``sample_rate_hz`` (module text)."""
+    return weighting_filter("Wk", sample_rate_hz)
+
+
+def weighting_filter(weighting: str, sample_rate_hz: float) -> np.ndarray:
+    """Second-order sections of ``weighting`` (Wk, We, Wf) at ``sample_rate_hz``, designed as Wk is."""
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting {weighting!r} must be one of {', '.join(WEIGHTINGS)}")
     if not sample_rate_hz > 0:
         raise ValueError(f"sample_rate_hz must be > 0, got {sample_rate_hz!r}")
     # The design costs ~2 ms, as much as the rest of an episode's metrics: sim.batch computes
     # thousands, so each rate is designed once (a fresh copy each call: callers may write to it).
-    return _wk_filter(float(sample_rate_hz)).copy()
+    return _design(weighting, float(sample_rate_hz)).copy()
 
 
-@functools.lru_cache(maxsize=16)
-def _wk_filter(fs: float) -> np.ndarray:
-    low_pass = 2.0 * math.pi * WK_PARAMETERS["f2"] < 0.9 * math.pi * fs
-    parameters = WK_PARAMETERS if low_pass else dict(WK_PARAMETERS, f2=0.25 * fs)  # f2 dropped below
+@functools.lru_cache(maxsize=48)
+def _design(weighting: str, fs: float) -> np.ndarray:
+    p = WEIGHTINGS[weighting]
+    low_pass = 2.0 * math.pi * p["f2"] < 0.9 * math.pi * fs
+    parameters = p if low_pass else dict(p, f2=0.25 * fs)  # f2 dropped below
     sections = _analog_sections(parameters, lambda w: 2.0 * fs * math.tan(w / (2.0 * fs)))
     if not low_pass:
         del sections[1]
@@ -77,9 +97,9 @@ def _wk_filter(fs: float) -> np.ndarray:
     return np.array(sos)
 
 
-def weighted_acceleration(acceleration_m_s2: np.ndarray, sample_rate_hz: float) -> np.ndarray:
-    """a_w(t): the acceleration through Wk, from rest, m/s^2."""
-    return signal.sosfilt(wk_filter(sample_rate_hz), np.asarray(acceleration_m_s2, dtype=float))
+def weighted_acceleration(acceleration_m_s2: np.ndarray, sample_rate_hz: float, weighting: str = "Wk") -> np.ndarray:
+    """a_w(t): the acceleration through ``weighting`` (default Wk), from rest, m/s^2 (rad/s^2 for We)."""
+    return signal.sosfilt(weighting_filter(weighting, sample_rate_hz), np.asarray(acceleration_m_s2, dtype=float))
 
 
 def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyre_deflection,
