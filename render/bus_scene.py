@@ -7,11 +7,14 @@ road is its track's road, the rear wheels meeting it wheelbase / speed later
 of the front axle at t = 0 is then W_front(s / v), so the road under every
 wheel, scrolled by v t, is exactly the W_c of the trace. The two tracks are
 drawn as strips of their own: where the left and the right track differ (a
-pothole, a kerb) each track's own profile is drawn in a strip under its wheels
-and the rest of the road takes the flatter of the two, so that a pothole under
-the left wheels is a hole in the road, with walls. A road that is not
+pothole, a kerb) each track's own profile is drawn from just inboard of its
+wheels to the road's edge and the middle takes the flatter of the two, so that
+a pothole under the left wheels is a hole in the road, with walls, seen beside
+the bus. Stripes mark where a profile changes (a pothole is dark); a road that
+changes along most of its length (a measured one) keeps the slabs' colours,
+its shape shown by the light. A road that is not
 travelled (the in-phase four-post rig) is drawn as the wheel stations' own
-road plates, each moving with its W_c, on a floor that does not move.
+road plates, each moving with its W_c, on ground that does not move.
 
 The struts are drawn outboard of the tyres (the quarter bus's scene draws its
 strut in front of the tyre for the same reason): inboard, every spring and
