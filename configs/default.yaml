@@ -163,6 +163,27 @@ controllers:             # parameters of each registered controller
     learn_online: true   # Fig. 3: the network keeps learning during control
   rl:                    # the RL baseline (controllers/rl.py, docs/rl.md): a policy of python -m sim.train --ctrl rl
     weights: controllers/weights/rl_default.pt  # its period, spaces and force scale are in the file
+  # Whole-vehicle (coupled) controllers of the half and full bus (controllers/coupled.py, docs/coupled.md)
+  modal_skyhook:         # Q = -(c_heave Z', c_pitch theta', c_roll phi') - k_roll phi, F = pinv(T) Q, clipped per corner
+    c_corner: 18400.0    # N s/m: a null modal gain is this per-corner skyhook's equivalent (c * sum of lever^2)
+    c_heave: null        # N s/m (null: c_corner x corners = 73 600 on the full bus)
+    c_pitch: null        # N m s/rad (null: c_corner sum x_c^2 = 662 400)
+    c_roll: null         # N m s/rad (null: c_corner sum y_c^2 = 81 144; full bus only)
+    k_roll: 0.0          # N m/rad on the roll angle (the roll option; roll_skyhook sets it)
+  roll_skyhook:          # modal skyhook aimed at the sideways rocking (issue 13 part 2)
+    c_corner: 18400.0
+    c_heave: null
+    c_pitch: null
+    c_roll: 184000.0     # N m s/rad: critical damping of the roll mode stiffened by k_roll
+    k_roll: 350000.0     # N m/rad: about the suspension's own roll stiffness k1 sum y_c^2 = 352 800
+  full_lqr:              # controllers/full_lqr.py: 14-state (half bus 8) LQR on sim/analysis/bus_reference.py's model
+    acc_ref_m_s2: 1.0            # Bryson references: J = sum (z_i / ref_i)^2; the per-corner lqr's body-point one
+    heave_acc_ref_m_s2: null     # m/s^2 (null: acc_ref / sqrt(corners) = 0.5 on the full bus)
+    pitch_acc_ref_rad_s2: null   # rad/s^2 (null: acc_ref / sqrt(sum x_c^2) = 1/6)
+    roll_acc_ref_rad_s2: null    # rad/s^2 (null: acc_ref / sqrt(sum y_c^2) = 0.476; full bus only)
+    travel_ref_m: 0.05
+    tyre_ref_m: 0.005
+    force_ref_n: 5000.0
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

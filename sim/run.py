@@ -135,7 +135,10 @@ def _run_bus(args, config) -> int:
     from sim.suite.bus_tasks import compile_bus, vehicle_road
 
     vehicle, road = config.run.vehicle, config.run.road
-    names = ([n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))]
+    from controllers.coupled import COUPLED
+
+    # --ctrl all: every decoupled controller, then the whole-vehicle ones (controllers/coupled.py).
+    names = ([n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(COUPLED)
              if config.run.controller == "all" else [config.run.controller])
     # Bad input fails before any work: a controller that cannot run per corner, the road
     # (a CSV with the wrong number of tracks), values MuJoCo refuses, the video options.
@@ -167,7 +170,10 @@ def _run_bus(args, config) -> int:
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
 
-    print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, decoupled control, force limit "
+    whole = sum(name in COUPLED for name in names)
+    scheme = ("decoupled control" if not whole else "whole-vehicle control" if whole == len(names)
+              else "decoupled and whole-vehicle control")
+    print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, {scheme}, force limit "
           f"{_limit_text(config.actuator.force_limit_n)} per corner, config {config.source}")
     print(table)
     print(f"wrote {out}/")

@@ -34,12 +34,13 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 
 import controllers
+from controllers import coupled
 from controllers.decoupled import Decoupled, check_per_corner
 from models import bus as mb
 from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
-from sim.config import Config
-from sim.errors import DivergenceError
+from sim.config import Config, blame_option
+from sim.errors import ConfigError, DivergenceError
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
@@ -63,25 +64,34 @@ class BusEpisodeResult(EpisodeResult):
 
 def check_bus_controller(name: str) -> None:
     """Refuses (UserError, one line) a controller that is unknown or cannot run per corner."""
+    if coupled.is_coupled(name):  # a whole-vehicle controller (controllers/coupled.py)
+        return
     check_per_corner(name, controllers.controller_class(name))
 
 
 def build_bus_controller(config: Config, name: str, vehicle: str | None = None,
-                         vectorise: bool | None = None) -> Decoupled:
-    """Controller ``name`` of ``config`` at every corner of ``vehicle`` (``controllers.decoupled``).
+                         vectorise: bool | None = None) -> Decoupled | coupled.WholeVehicleController:
+    """Controller ``name`` of ``config`` at every corner of ``vehicle`` (``controllers.decoupled``),
+    or the whole-vehicle controller ``name`` of ``controllers.coupled`` built for that bus.
 
     Raises:
         UserError: unknown controller, one that cannot run per corner, or a parameter not allowed.
     """
     vehicle = vehicle or config.run.vehicle
     check_bus_controller(name)
+    if coupled.is_coupled(name):
+        try:
+            return coupled.make_coupled(name, bus_parameters(config, vehicle), config.simulation.control_period_s,
+                                        config.controllers.get(name), config.actuator.force_limit_n)
+        except ConfigError as error:
+            raise blame_option(error, config.overrides, config.source) from None
     return Decoupled(lambda: build_controller(config, name), mb.CORNERS[vehicle], vectorise, name)
 
 
 def _resolve(config: Config, controller, vehicle: str) -> Decoupled:
     if controller is None or isinstance(controller, str):
         return build_bus_controller(config, controller or config.run.controller, vehicle)
-    if not isinstance(controller, Decoupled):
+    if not isinstance(controller, (Decoupled, coupled.WholeVehicleController)):
         raise TypeError(f"a bus runs a controllers.decoupled.Decoupled (or a name), got {type(controller).__name__}")
     if controller.corners != mb.CORNERS[vehicle]:
         raise ValueError(f"controller for corners {controller.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")

@@ -88,7 +88,9 @@ def check_controller_sections(config: Config) -> None:
     Raises:
         ConfigError: naming the --set option or file, the key, and what is allowed.
     """
-    known = controllers.names()
+    from controllers.coupled import COUPLED  # the bus's whole-vehicle controllers, beside the registry's
+
+    known = (*controllers.names(), *COUPLED)
     shipped = _shipped_sections()
     for name, section in config.controllers.items():
         if name not in known:
@@ -97,7 +99,8 @@ def check_controller_sections(config: Config) -> None:
         if section in shipped.get(name, ()):
             continue  # a shipped config's own section (all tested valid): nn's check imports torch
         try:
-            controllers.controller_class(name).params_from_mapping(section, f"controllers.{name}")
+            cls = COUPLED[name] if name in COUPLED else controllers.controller_class(name)
+            cls.params_from_mapping(section, f"controllers.{name}")
         except ConfigError as error:
             raise blame_option(error, config.overrides, config.source) from None
 

@@ -1,0 +1,150 @@
+"""Coupled (whole-vehicle) control of the half and the full bus (issue 13).
+
+The decoupled scheme of the paper (``controllers/decoupled.py``) runs one
+quarter-bus controller per wheel station on that station's own sensors. A
+coupled controller sees the whole bus at once, the body's heave, pitch (and
+roll) as well as every corner, and returns all the corners' forces together.
+They are registered here, beside the decoupled ones (``COUPLED``), not in
+``controllers.registry``: they cannot run on the quarter bus, so the quarter
+bus's ``--ctrl all``, its sweeps and its tests never see them. Their
+parameters are ``controllers.<name>`` of the config, as for every controller.
+
+Sign conventions are those of ``sim/analysis/bus_reference.py`` (ISO 8855; F_c
+acts +F on the body point above corner c, -F on its wheel). The corner forces
+F act on the body's coordinates (Z, theta, phi) through the body rows of the
+reference's force input B_F, the corner-to-modal map
+
+    T = [[1 ...], [-x_c ...], [+y_c ...]]       (heave force, pitch moment, roll moment) = T F,
+
+x_c, y_c the corner's place from the centre of mass (``bus_reference.positions_m``).
+
+- ``modal_skyhook``: skyhook dampers on the body's modes. The body's heave,
+  pitch and roll velocities (``heave_velocity``: the integrated accelerometer at
+  the centre of mass; ``pitch_rate`` and ``roll_rate``: the gyro) give the wanted
+  modal force and moments Q = -(c_heave Z', c_pitch theta', c_roll phi') (and,
+  the roll option of issue 13 part 2, -k_roll phi on the roll angle,
+  ``roll`` = the gyro integrated), distributed to the corners by the minimum-norm
+  least-squares solution of T F = Q, F = pinv(T) Q = T' (T T')^-1 Q (half bus:
+  T is 2 x 2 and invertible, F = T^-1 Q), then each corner's force clipped to the
+  actuator limit. Clipping a corner changes the modal forces the others give
+  (no redistribution after saturation). A gain left null is the modal gain
+  equivalent to the decoupled skyhook's c_sky at every corner: c_heave = c_corner
+  sum_c 1, c_pitch = c_corner sum_c x_c^2, c_roll = c_corner sum_c y_c^2; on a
+  bus whose T has orthogonal rows (the default: centre of mass midway), that
+  modal skyhook gives exactly the decoupled skyhook's forces (a test).
+- ``full_lqr``: ``FullLQR``, the full-state LQR on the reference's 7-DOF (4-DOF)
+  model, module text there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from controllers.coupled_base import WholeVehicleController, corner_to_modal_map, distribution_matrix
+from models.bus import BusParameters
+
+
+def _non_negative(obj) -> None:
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if value is not None and not value >= 0:
+            raise ValueError(f"{field.name}: {value!r} must be >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModalSkyhookParams:
+    """Attributes (module text):
+        c_corner: per-corner skyhook damping the null modal gains are made equivalent to, N s/m.
+        c_heave: heave damping, N s/m (null: c_corner x number of corners).
+        c_pitch: pitch damping, N m s/rad (null: c_corner sum x_c^2).
+        c_roll: roll damping, N m s/rad (null: c_corner sum y_c^2; the half bus has no roll).
+        k_roll: roll-angle stiffness to the sky, N m/rad (the roll option; 0: off).
+    """
+
+    c_corner: float = 18400.0
+    c_heave: float | None = None
+    c_pitch: float | None = None
+    c_roll: float | None = None
+    k_roll: float = 0.0
+
+    def __post_init__(self):
+        _non_negative(self)
+
+
+class ModalSkyhook(WholeVehicleController):
+    """Skyhook on heave, pitch and roll, distributed by pinv of the corner-to-modal map (module text)."""
+
+    Params = ModalSkyhookParams
+    name = "modal_skyhook"
+
+    def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
+        super().__init__(params, control_period_s, force_limit_n, bus)
+        t = corner_to_modal_map(bus)
+        self.distribution = np.linalg.pinv(t)
+        levers = (t**2).sum(axis=1)  # sum 1, sum x^2, sum y^2
+        p = params
+        gains = [p.c_heave, p.c_pitch, p.c_roll][: len(levers)]
+        self.modal_damping = np.array([p.c_corner * lever if g is None else g for g, lever in zip(gains, levers)])
+
+    def modal_forces(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Q: the wanted heave force (N) and pitch (and roll) moments (N m)."""
+        rates = [observation["heave_velocity"], observation["pitch_rate"]]
+        if self.full:
+            rates.append(observation["roll_rate"])
+        q = -self.modal_damping * np.array(rates, dtype=float)
+        if self.full and self.params.k_roll:
+            q[2] -= self.params.k_roll * float(observation["roll"])
+        return q
+
+    def __call__(self, observation):
+        return self.clip(self.distribution @ self.modal_forces(observation))
+
+
+@dataclasses.dataclass(frozen=True)
+class RollSkyhookParams(ModalSkyhookParams):
+    """The roll option as its own controller: modal skyhook with a stiffer roll loop (docs/coupled.md).
+
+    Defaults: k_roll = 350 000 N m/rad, about the suspension's own roll stiffness
+    k1 sum y_c^2 = 352 800 N m/rad (the roll angle held twice as stiffly), and
+    c_roll = 184 000 N m s/rad, critical damping 2 sqrt(k I_xx) of the roll mode so
+    stiffened (k = 304 138 in series with the tyres + 350 000; I_xx = 12 918.75).
+    """
+
+    c_roll: float | None = 184000.0
+    k_roll: float = 350000.0
+
+
+class RollSkyhook(ModalSkyhook):
+    Params = RollSkyhookParams
+    name = "roll_skyhook"
+
+
+from controllers.full_lqr import FullLQR  # noqa: E402
+
+# The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.bus_episode builds them).
+COUPLED: dict[str, type[WholeVehicleController]] = {
+    "modal_skyhook": ModalSkyhook,
+    "roll_skyhook": RollSkyhook,
+    "full_lqr": FullLQR,
+}
+
+
+def is_coupled(name: str) -> bool:
+    return name in COUPLED
+
+
+def make_coupled(name: str, bus: BusParameters, control_period_s: float, params: Mapping | None = None,
+                 force_limit_n: float | None = None, where: str | None = None) -> WholeVehicleController:
+    """Builds whole-vehicle controller ``name`` for ``bus`` (ConfigError on a parameter not allowed)."""
+    cls = COUPLED[name]
+    built = cls.params_from_mapping(params, where or f"controllers.{name}")
+    controller = cls(built, control_period_s, force_limit_n, bus)
+    controller.reset()
+    return controller
+
+
+__all__ = ["COUPLED", "ModalSkyhook", "RollSkyhook", "FullLQR", "WholeVehicleController", "corner_to_modal_map",
+           "distribution_matrix", "is_coupled", "make_coupled"]
