@@ -96,13 +96,20 @@ def two_track_profiles(road_class: str, random: np.random.RandomState, length_m:
     def psd(n):
         return iso_psd_m3(n, road_class, waviness)
 
-    left_phases = random.uniform(0.0, 2.0 * math.pi, size=len(rho))  # the very draw of iso8608.iso_road
-    left = sinusoid_profile(psd, band_cycles_m, length_m, random, grid_m, fade_in_m, phases=left_phases)
     if not right:
-        return left, None
+        left_phases = random.uniform(0.0, 2.0 * math.pi, size=len(rho))  # the very draw of iso8608.iso_road
+        return sinusoid_profile(psd, band_cycles_m, length_m, random, grid_m, fade_in_m, phases=left_phases), None
+    left_phases, phases = line_phases(random, rho)
+    return (sinusoid_profile(psd, band_cycles_m, length_m, random, grid_m, fade_in_m, phases=left_phases),
+            sinusoid_profile(psd, band_cycles_m, length_m, random, grid_m, fade_in_m, phases=phases))
+
+
+def line_phases(random: np.random.RandomState, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) phases of the lines of coherence ``rho`` (module text), in the order they are drawn:
+    the left phases (as ``sim.roads.iso8608.iso_road``), then one uniform number per line for s_k."""
+    left = random.uniform(0.0, 2.0 * math.pi, size=len(rho))
     signs = np.where(random.uniform(0.0, 1.0, size=len(rho)) < 0.5, -1.0, 1.0)
-    phases = left_phases + signs * np.arccos(rho)
-    return left, sinusoid_profile(psd, band_cycles_m, length_m, random, grid_m, fade_in_m, phases=phases)
+    return left, left + signs * np.arccos(rho)
 
 
 def two_track_roads(road_class: str, speed_m_s: float, random: np.random.RandomState, length_m: float,
