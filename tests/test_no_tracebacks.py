@@ -140,6 +140,7 @@ def test_a_road_or_weights_file_that_is_not_regular_is_one_line(tmp_path, capsys
 
 @pytest.mark.parametrize("module, argv", [
     ("sim.run", ["--duration", "1e9"]),
+    ("sim.run", ["--duration", "1.7976931348623157e308"]),
     ("sim.run", ["--ctrl", "all", "--duration", "7000"]),
     ("sim.run", ["--road", "iso", "--set", "roads.iso.length_m=1000000000000.0"]),
     ("sim.run", ["--road", "bumps", "--set", "roads.bumps.count=100000000"]),
@@ -153,7 +154,7 @@ def test_a_road_or_weights_file_that_is_not_regular_is_one_line(tmp_path, capsys
     ("render.still", ["--duration", "1e9"]),
     ("render.compare", ["--duration", "1e9"]),
     ("sim.frequency", ["--points", "1000000000000"]),
-], ids=["run_1e9_s", "run_all_7000_s", "iso_1e12_m", "bumps_1e8", "compare", "benchmark", "train_episode",
+], ids=["run_1e9_s", "run_max_float_s", "run_all_7000_s", "iso_1e12_m", "bumps_1e8", "compare", "benchmark", "train_episode",
         "train_iterations", "train_episode_max_float", "lyapunov_settle", "lyapunov_length", "still", "render_compare", "frequency_points"])
 def test_an_unbounded_size_is_refused_with_its_estimate_and_the_limit(tmp_path, capsys, module, argv):
     started = time.perf_counter()
