@@ -22,6 +22,9 @@ plant:                   # Table 1 of the paper
   c1: 350.0              # suspension damping constant, N s/m
   c2: 15020.0            # wheel and tyre damping constant, N s/m
 
+nonlinear:               # the plant beyond the paper's linear one (docs/nonlinear.md); all off: the paper's plant, traces unchanged
+  tyre_liftoff: false    # true: the tyre pushes but cannot pull, max(0, k2 d + c2 d') with d its compression; the wheel flies while that would be < 0 (every vehicle)
+
 actuator:
   # A realistic hydraulic actuator for a bus wheel station delivers about
   # 20 kN, close to the 24.5 kN static load of the quarter body. The paper's

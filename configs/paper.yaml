@@ -20,6 +20,9 @@ plant:                   # Table 1 of the paper
   c1: 350.0              # suspension damping constant, N s/m
   c2: 15020.0            # wheel and tyre damping constant, N s/m
 
+nonlinear:               # the paper's linear plant (docs/nonlinear.md)
+  tyre_liftoff: false
+
 actuator:
   force_limit_n: null     # unlimited, as in the paper
   bandwidth_hz: null      # an ideal actuator, as in the paper

@@ -5,6 +5,9 @@
 simulation:
   control_period_s: 0.002  # a 500 Hz suspension ECU; physics stays at 1 ms
 
+nonlinear:                 # the plant a real bus is (docs/nonlinear.md)
+  tyre_liftoff: true       # the tyre pushes but cannot pull: the wheel leaves the road on the 0.1 m step
+
 actuator:
   force_limit_n: 20000.0   # as default.yaml: close to the quarter body's 24.5 kN static load
   bandwidth_hz: 10.0       # first-order lag: a hydraulic or electromagnetic actuator's force bandwidth

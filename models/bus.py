@@ -236,8 +236,12 @@ def static_corner_loads_n(params: BusParameters, gravity_m_s2: float = qb.STANDA
 
 
 def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjSpec:
-    """Returns the bus scene's spec: the body, one attached wheel station per corner, preloads set."""
+               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False) -> mujoco.MjSpec:
+    """Returns the bus scene's spec: the body, one attached wheel station per corner, preloads set.
+
+    ``tyre_liftoff``: every corner's tyre pushes but cannot pull, the quarter bus's
+    mechanism (``models.quarter_bus.make_tyre_one_sided``) on each corner's tyre tendon.
+    """
     if integrator not in qb.INTEGRATOR_NAMES:
         raise ValueError(f"integrator {integrator!r}: expected one of {qb.INTEGRATOR_NAMES}")
     spec = mujoco.MjSpec.from_file(str(SCENE_PATH))
@@ -267,16 +271,20 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
         _copy_body_parts(quarter_body, mount, c)
         _make_suspension(spec, station, c, coefficients[c])
         _set_station(spec, c, params.corners[c], forces[c])
+        if tyre_liftoff:
+            station_params = params.corners[c]
+            qb.make_tyre_one_sided(spec, f"{c}_", station_params.k2, station_params.c2,
+                                   forces[c][1] / station_params.k2)
     _add_body_sensors(spec)
     nq = len(body_dofs(params.vehicle)) + 2 * len(CORNERS[params.vehicle])
-    spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * (2 * len(CORNERS[params.vehicle])))
+    spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * len(spec.actuators))
     return spec
 
 
 def compile_model(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjModel:
+                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False) -> mujoco.MjModel:
     """Compiles ``build_spec``."""
-    return build_spec(params, timestep_s, integrator, gravity_m_s2).compile()
+    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff).compile()
 
 
 def _add_body(spec: mujoco.MjSpec, params: BusParameters, height: float) -> mujoco.MjsBody:

@@ -326,6 +326,13 @@ class RewardConfig:
 
 
 @dataclass(frozen=True)
+class NonlinearConfig:
+    """The plant beyond the paper's linear one (docs/nonlinear.md); all off: the paper's plant."""
+
+    tyre_liftoff: bool = False  # the tyre pushes but cannot pull (models.quarter_bus.make_tyre_one_sided)
+
+
+@dataclass(frozen=True)
 class RlConfig:
     """The Gymnasium environments (``sim.envs``): the policy's period, its frames of history, the reward."""
 
@@ -352,6 +359,7 @@ class Config:
     controllers: Mapping[str, Mapping[str, Any]]
     rl: RlConfig
     bus: BusConfig
+    nonlinear: NonlinearConfig
     source: str = field(default="<defaults>", compare=False)
     overrides: tuple[str, ...] = field(default=(), compare=False)  # the --set options applied
 

@@ -91,7 +91,8 @@ def _run(args) -> int:
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model
 
-        model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+        model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator,
+                              tyre_liftoff=config.nonlinear.tyre_liftoff)
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
     outputs.check_output_dir(out)

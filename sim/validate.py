@@ -62,6 +62,23 @@ def _quarter(config) -> None:
     drive = validation.road_drive_errors(config)
     print(f"Road plate, step, open loop, {config.simulation.timestep_s:g} s: held at W(t), W'(t) "
           f"{drive['hold']:.2e}; secant velocity {drive['secant']:.2e}; the simulator's drive {drive['drive']:.2e}")
+    _quarter_nonlinear(config)
+
+
+def _quarter_nonlinear(config) -> None:
+    from sim.analysis import nonlinear_validation
+
+    print()
+    print("Quarter bus, nonlinear plant (nonlinear.tyre_liftoff: true): model error of Y1 - Y2 against the one-sided "
+          "tyre's reference (sim/analysis/nonlinear.py: scipy DOP853, lift-off and landing located by events)")
+    print("| road | controller | timestep s | peak abs(Y1-Y2) m | max error / peak | flights: reference (s) "
+          "| flights: model metric (s) |")
+    print("|------|------------|-----------:|------------------:|-----------------:|-----------------------:"
+          "|--------------------------:|")
+    for case in nonlinear_validation.error_table(config):
+        print(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
+              f"| {case.relative_error:.2e} | {case.reference_flights} ({case.reference_airborne_s:.5f}) "
+              f"| {case.model_flights} ({case.model_airborne_s:.3f}) |")
 
 
 def _bus(config, vehicle: str) -> None:

@@ -34,6 +34,9 @@ METRICS = {
     "tyre_lift_off_fraction": ("1", "fraction of rows with Ft < -(m1 + m2) g: a real tyre would leave the road"),
     "rms_force_n": ("N", "sqrt(mean(F^2))"),
     "mean_actuator_power_w": ("W", "mean(|F (Y1' - Y2')|)"),
+    # Tyre lift-off (sim/analysis/nonlinear.py, docs/nonlinear.md): on the linear plant the flights it would take
+    "airborne_time_s": ("s", "rows with (m1 + m2) g + Ft <= 0 (the tyre would not push: the wheel flies) x period"),
+    "airborne_count": ("1", "separate runs of such rows: the wheel's flights"),
 }
 
 
@@ -81,7 +84,16 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
         "actuator_energy_j": float(np.sum(work)),
         **comfort_metrics(trace.t, trace.body_acc, trace.F, trace.Y1_dot - trace.Y2_dot, tyre_force,
                           trace.Y2 - trace.W, static_tyre_load_n),
+        **_airborne(trace, tyre_force, static_tyre_load_n),
     }
+
+
+def _airborne(trace: Trace, tyre_force: np.ndarray, static_tyre_load_n: float | None) -> dict:
+    if static_tyre_load_n is None:
+        return {"airborne_time_s": None, "airborne_count": None}
+    from sim.analysis.nonlinear import airborne_metrics
+
+    return airborne_metrics(trace.t, static_tyre_load_n + tyre_force > 0.0)
 
 
 def static_tyre_load_n(plant) -> float:

@@ -24,6 +24,8 @@ _TITLES = {
     "tyre_lift_off_fraction": "lift-off frac",
     "rms_force_n": "RMS F N",
     "mean_actuator_power_w": "power W",
+    "airborne_time_s": "airborne s",
+    "airborne_count": "flights",
 }
 
 

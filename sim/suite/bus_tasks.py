@@ -85,7 +85,8 @@ def compile_bus(config: Config, vehicle: str | None = None):
     params = bus_parameters(config, vehicle)
     simulation = config.simulation
     try:
-        return mb.compile_model(params, simulation.timestep_s, simulation.integrator)
+        return mb.compile_model(params, simulation.timestep_s, simulation.integrator,
+                                tyre_liftoff=config.nonlinear.tyre_liftoff)
     except ValueError as error:
         raise ConfigError(f"{config.source}: bus: MuJoCo cannot compile the model with these values: "
                           f"{' '.join(str(error).split())}") from None

@@ -114,7 +114,8 @@ class QuarterBusTask(control.Task):
 def _environment(config: Config, road: Road, random, record: bool, environment_kwargs) -> control.Environment:
     simulation = config.simulation
     try:
-        model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator)
+        model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
+                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
     except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
         raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
                           f"values: {' '.join(str(error).split())}") from None

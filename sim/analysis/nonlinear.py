@@ -1,0 +1,115 @@
+"""The nonlinear quarter bus solved without MuJoCo: the independent reference of tyre lift-off.
+
+The tyre pushes but cannot pull. With d = d0 - (Y2 - W) its compression (d0 the
+static one, (m1 + m2) g / k2), the total tyre force is
+
+    Ft = max(0, k2 d + c2 d')
+
+so the wheel leaves the road when k2 d + c2 d' would fall below zero, flies
+with no tyre force, and lands when it would push again. The motion, in
+deviations from the rest state (gravity and the static loads cancel):
+
+    m1 Y1'' = -c1 (Y1' - Y2') - k1 (Y1 - Y2) + F
+    m2 Y2'' =  c1 (Y1' - Y2') + k1 (Y1 - Y2) - F + Ft - (m1 + m2) g
+
+Each control period (F held) is integrated by scipy's DOP853 at rtol 1e-12 in
+smooth pieces: an event on k2 d + c2 d' = 0 (solve_ivp's root finder) locates
+every lift-off and landing to round-off, and integration restarts there on the
+other branch. Nothing here imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from models.quarter_bus import STANDARD_GRAVITY_M_S2, PlantParameters
+from sim.analysis.appendix_a import ATOL, RTOL, observation
+from sim.roads.base import Road
+
+_MAX_SWITCHES_PER_PERIOD = 50  # a chattering contact would be a bug here, not physics
+
+
+def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
+    """The linear tyre's total force k2 d + c2 d', N (negative: it would pull), for arrays or floats.
+
+    ``static_load_n`` is (m1 + m2) g = k2 d0; displacements are deviations from rest.
+    """
+    return static_load_n + k2 * (np.asarray(W) - Y2) + c2 * (np.asarray(W_dot) - Y2_dot)
+
+
+def airborne_metrics(t, would_push: np.ndarray) -> dict[str, float]:
+    """``airborne_time_s`` (rows where the tyre would not push, times the row spacing) and
+    ``airborne_count`` (how many separate runs of such rows): the wheel's flights."""
+    flying = ~np.asarray(would_push, dtype=bool)
+    spacing = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    starts = int(np.count_nonzero(flying[1:] & ~flying[:-1])) + int(bool(flying[:1].any()))
+    return {"airborne_time_s": float(np.count_nonzero(flying)) * spacing, "airborne_count": float(starts)}
+
+
+def simulate_liftoff(
+    plant: PlantParameters,
+    road: Road,
+    control_period_s: float,
+    steps: int,
+    controller: Callable | None = None,
+    force_limit_n: float | None = None,
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
+) -> dict[str, np.ndarray]:
+    """Integrates the quarter bus with a one-sided tyre over ``steps`` control periods from rest.
+
+    Arguments as ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period
+    starts (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: an array of
+    (time s, 1.0 at a landing / 0.0 at a lift-off), located by the root finder.
+    """
+    m1, m2, k1, k2, c1, c2 = plant.m1, plant.m2, plant.k1, plant.k2, plant.c1, plant.c2
+    static = (m1 + m2) * gravity_m_s2
+
+    def tyre(t, x):
+        return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
+
+    def derivative(t, x, force, contact):
+        suspension = k1 * (x[0] - x[2]) + c1 * (x[1] - x[3])
+        tyre_force = tyre(t, x) if contact else 0.0
+        return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
+
+    def event(t, x, force, contact):
+        return tyre(t, x)
+
+    event.terminal = True
+    x = np.zeros(4)
+    contact = True
+    previous_acc = np.zeros(2)
+    rows = np.zeros((steps, 7))
+    events = []
+    for k in range(steps):
+        t = k * control_period_s
+        force = 0.0
+        if controller is not None:
+            force = float(controller(observation(x, previous_acc)))
+        if force_limit_n is not None:
+            force = min(max(force, -force_limit_n), force_limit_n)
+        rows[k] = (t, *x, force, derivative(t, x, force, contact)[1])
+        end = (k + 1) * control_period_s
+        start = t
+        for _ in range(_MAX_SWITCHES_PER_PERIOD):
+            event.direction = -1.0 if contact else 1.0
+            solution = solve_ivp(derivative, (start, end), x, method="DOP853", rtol=RTOL, atol=ATOL,
+                                 args=(force, contact), events=event)
+            if solution.status != 1:
+                x = solution.y[:, -1]
+                break
+            start, x = float(solution.t_events[0][0]), solution.y_events[0][0]
+            contact = not contact
+            events.append((start, 1.0 if contact else 0.0))
+            if start >= end:
+                break
+        else:
+            raise RuntimeError(f"the reference tyre switched over {_MAX_SWITCHES_PER_PERIOD} times in one "
+                               f"period at t={t:.4f} s")
+        previous_acc = derivative(end, x, force, contact)[[1, 3]]
+    result = dict(zip(("t", "Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc"), rows.T))
+    result["events"] = np.array(events).reshape(-1, 2)
+    return result

@@ -1,0 +1,77 @@
+"""The nonlinear MuJoCo model against its independent reference (``python -m sim.validate``).
+
+The quarter bus with the one-sided tyre (``nonlinear.tyre_liftoff``) on the
+paper's 0.1 m road step, which lifts the wheel off the road, against
+``sim.analysis.nonlinear.simulate_liftoff`` (scipy, lift-off and landing located
+by events): the largest error of Y1 - Y2 over the peak |Y1 - Y2|, and the
+flights of both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sim.analysis import nonlinear
+from sim.config import Config
+from sim.suite.episode import build_controller
+from sim.suite.fast_episode import run_fast_episode
+from sim.suite.tasks import TASKS
+
+
+@dataclass(frozen=True)
+class LiftoffCase:
+    road: str
+    controller: str
+    timestep_s: float
+    relative_error: float      # max |error of Y1 - Y2| / peak |Y1 - Y2|
+    peak_deflection_m: float
+    reference_airborne_s: float  # total flight time, from the reference's located events
+    reference_flights: int
+    model_airborne_s: float    # the run's airborne_time_s metric (rows, so to one control period)
+    model_flights: int
+
+
+def with_liftoff(config: Config, on: bool = True) -> Config:
+    return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=on))
+
+
+def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
+    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
+    law = None if controller == "passive" else build_controller(config, controller)
+    return nonlinear.simulate_liftoff(config.plant, TASKS[road](config).task.road,
+                                      config.simulation.control_period_s, steps, law,
+                                      config.actuator.force_limit_n)
+
+
+def flights(events: np.ndarray, duration_s: float) -> tuple[float, int]:
+    """(total airborne time s, number of lift-offs) from the reference's events."""
+    airborne, count, left = 0.0, 0, None
+    for time, landing in events:
+        if landing == 0.0:
+            left, count = time, count + 1
+        elif left is not None:
+            airborne, left = airborne + time - left, None
+    if left is not None:
+        airborne += duration_s - left
+    return airborne, count
+
+
+def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
+    config = with_liftoff(config)
+    fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / refinement))
+    cases = []
+    for road, controller in (("step", "passive"), ("step", "pd")):
+        expected = reference(config, road, controller)
+        airborne, count = flights(expected["events"], config.simulation.duration_s)
+        deflection = expected["Y1"] - expected["Y2"]
+        peak = float(np.max(np.abs(deflection)))
+        for current in ((config, fine) if controller == "passive" else (config,)):
+            result = run_fast_episode(current, controller, road)
+            if not result.ok:
+                raise RuntimeError(f"{controller} on {road} with tyre lift-off failed: {result.message}")
+            error = float(np.max(np.abs(result.trace.deflection - deflection))) / peak
+            cases.append(LiftoffCase(road, controller, current.simulation.timestep_s, error, peak, airborne, count,
+                                     result.metrics["airborne_time_s"], int(result.metrics["airborne_count"])))
+    return cases

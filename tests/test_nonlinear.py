@@ -1,0 +1,90 @@
+"""Tyre lift-off (issue 14): the one-sided tyre inside the MuJoCo model against its event-located reference."""
+
+import numpy as np
+import pytest
+
+from models import quarter_bus as qb
+from sim.analysis import appendix_a, liftoff_mechanisms, nonlinear, nonlinear_validation
+from sim.config import load_config
+from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.bus_tasks import compile_bus
+from sim.suite.fast_episode import run_fast_episode
+from sim.suite.tasks import TASKS
+
+PAPER = "configs/paper.yaml"
+
+
+def _config(path=PAPER, *overrides):
+    return load_config(path, ["simulation.duration_s=1.0", *overrides])
+
+
+def test_off_in_default_and_paper_on_in_realistic():
+    assert load_config(None).nonlinear.tyre_liftoff is False
+    assert load_config(PAPER).nonlinear.tyre_liftoff is False
+    assert load_config("configs/realistic.yaml").nonlinear.tyre_liftoff is True
+
+
+def test_off_leaves_the_model_linear_and_on_moves_the_tyre_into_a_clipped_actuator():
+    plant = load_config(PAPER).plant
+    off = qb.compile_model(plant, 1e-3)
+    on = qb.compile_model(plant, 1e-3, tyre_liftoff=True)
+    tyre = off.tendon(qb.TYRE_TENDON).id
+    assert off.nu == 2 and off.tendon_stiffness[tyre] == plant.k2
+    assert on.nu == 3 and on.tendon_stiffness[tyre] == 0 and on.tendon_damping[tyre] == 0
+    actuator = on.actuator(qb.TYRE_FORCE)
+    assert actuator.forcerange[0] == 0.0 and actuator.biasprm[1] == -plant.k2 and actuator.biasprm[2] == -plant.c2
+    for name in ("half_bus", "full_bus"):
+        assert compile_bus(_config(PAPER, f"run.vehicle={name}")).nu == 2 * (2 if name == "half_bus" else 4)
+        model = compile_bus(_config(PAPER, f"run.vehicle={name}", "nonlinear.tyre_liftoff=true"))
+        assert sum(model.actuator(i).name.endswith("_" + qb.TYRE_FORCE) for i in range(model.nu)) == (
+            2 if name == "half_bus" else 4)
+
+
+def test_the_paper_step_lifts_the_wheel_and_the_model_meets_the_reference():
+    config = nonlinear_validation.with_liftoff(_config())
+    expected = nonlinear_validation.reference(config, "step", "passive")
+    assert len(expected["events"]) == 2 and list(expected["events"][:, 1]) == [0.0, 1.0]  # one flight, landed
+    result = run_fast_episode(config, "passive", "step")
+    deflection = expected["Y1"] - expected["Y2"]
+    error = np.max(np.abs(result.trace.deflection - deflection)) / np.max(np.abs(deflection))
+    assert error < 1e-4  # measured 1.2e-5; the issue's bound is 1e-3
+    assert result.metrics["airborne_count"] == 1
+    airborne, _ = nonlinear_validation.flights(expected["events"], config.simulation.duration_s)
+    assert abs(result.metrics["airborne_time_s"] - airborne) <= config.simulation.control_period_s
+    # The lift-off is really tested: the linear tyre's solution misses by far more than the tolerance.
+    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, len(deflection))
+    assert np.max(np.abs(linear["Y1"] - linear["Y2"] - deflection)) / np.max(np.abs(deflection)) > 100 * error
+
+
+def test_the_flying_wheel_feels_no_tyre_force():
+    config = nonlinear_validation.with_liftoff(_config())
+    result = run_fast_episode(config, "passive", "step")
+    trace, plant = result.trace, config.plant
+    static = (plant.m1 + plant.m2) * qb.STANDARD_GRAVITY_M_S2
+    would = nonlinear.total_tyre_force_n(plant.k2, plant.c2, static, trace.W, trace.W_dot, trace.Y2, trace.Y2_dot)
+    flying = np.flatnonzero(would < -1000.0)
+    assert flying.size > 3
+    # Free flight between rows: Y2'' = -(m1 + m2) g / m2 + suspension / m2 (no tyre term).
+    k = flying[len(flying) // 2]
+    h = trace.t[1] - trace.t[0]
+    suspension = plant.k1 * trace.deflection[k] + plant.c1 * (trace.Y1_dot[k] - trace.Y2_dot[k])
+    free = (suspension - static) / plant.m2
+    measured = (trace.Y2_dot[k + 1] - trace.Y2_dot[k - 1]) / (2 * h)
+    assert measured == pytest.approx(free, rel=2e-2)
+
+
+def test_the_bus_corners_carry_the_same_tyre():
+    """On the in-phase rig the symmetric full bus is four quarter buses: the same flights, the same motion."""
+    quarter = run_fast_episode(_config(PAPER, "nonlinear.tyre_liftoff=true"), "passive", "step")
+    bus = run_fast_bus_episode(_config(PAPER, "nonlinear.tyre_liftoff=true", "run.vehicle=full_bus",
+                                       "roads.rig.road=step"), "passive", "rig")
+    for corner in ("fl", "fr", "rl", "rr"):
+        assert np.max(np.abs(bus.trace[f"Y1_{corner}"] - bus.trace[f"Y2_{corner}"] - quarter.trace.deflection)) < 1e-12
+        assert bus.metrics[f"{corner}_airborne_count"] == quarter.metrics["airborne_count"] == 1
+        assert bus.metrics[f"{corner}_airborne_time_s"] == quarter.metrics["airborne_time_s"]
+
+
+def test_the_actuator_is_the_most_exact_of_the_three_mechanisms():
+    errors = liftoff_mechanisms.errors(duration_s=0.5)
+    assert errors["actuator"] < errors["contact"] < errors["deadband"]
+    assert errors["actuator"] < 5e-5
