@@ -68,3 +68,24 @@ def test_the_rig_is_no_travelled_road():
     result = run_fast_bus_episode(config, "passive", "rig")
     (episode,) = BusEpisode.from_results([result], config)
     assert bus_scene.travelled_road(episode.road, episode.corners, bus.corner_geometry_m(episode.params)) is None
+
+
+def test_sim_run_hook_writes_a_full_bus_video_and_still(tmp_path):
+    """options.write_video_outputs, which sim.run --vehicle full_bus --video calls, draws a bus result."""
+    import argparse
+
+    from render import options, video
+    from sim.suite.bus_tasks import compile_bus
+
+    config = load_config(overrides=['run.vehicle="full_bus"', 'run.road="pothole"', "simulation.duration_s=0.5"])
+    result = run_fast_bus_episode(config, "passive", "pothole")
+    parser = argparse.ArgumentParser()
+    options.add_video_arguments(parser)
+    args = parser.parse_args(["--video", "--video-size", "160x96", "--video-fps", "20", "--still", "0.3",
+                              "--camera", "three_quarter"])
+    options.check_video_arguments(args, compile_bus(config), 0.5)
+    written = options.write_video_outputs(args, config, [result], tmp_path)
+    assert sorted(p.name for p in written) == ["still-0.3s.png", "video.mp4"]
+    frames = video.read_video(tmp_path / "video.mp4")
+    assert frames.shape == (10, 96, 160, 3)
+    assert np.abs(np.diff(frames.astype(int), axis=0)).mean(axis=(1, 2, 3)).min() > 0  # the road scrolls
