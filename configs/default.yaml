@@ -187,6 +187,8 @@ controllers:             # parameters of each registered controller
     travel_ref_m: 0.05
     tyre_ref_m: 0.005
     force_ref_n: 5000.0
+    roll_ref_rad: null           # rad: the roll option, a term (phi/ref)^2 in J (null: none; full bus only)
+    roll_angle: estimated        # phi of the state estimate: estimated (relative to the road's plane) | gyro (in space)
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

@@ -8,7 +8,7 @@ deflection. Cost, each term over the square of its reference (Bryson's rule, as
 ``controllers/lqr.py``):
 
     J = integral (Z''/a_z)^2 + (theta''/a_theta)^2 + (phi''/a_phi)^2
-                 + sum_c ((Y1_c - Y2_c)/s)^2 + (Y2_c/t)^2 + (F_c/F_r)^2 dt;
+                 + sum_c ((Y1_c - Y2_c)/s)^2 + (Y2_c/t)^2 + (F_c/F_r)^2 [+ (phi/phi_r)^2] dt;
 
 by default (null modal references) a_z, a_theta, a_phi are the per-corner LQR's
 acc_ref over sqrt(sum_c lever_c^2), so that on the default bus J is the sum of the
@@ -64,6 +64,12 @@ class FullLQRParams:
         travel_ref_m: each corner's suspension travel, m.
         tyre_ref_m: each corner's tyre deflection, m.
         force_ref_n: each corner's actuator force, N.
+        roll_ref_rad: the roll angle, rad (the roll option of issue 13: a term (phi/phi_r)^2 in J;
+            null: none; full bus only).
+        roll_angle: where the estimate's phi comes from: "estimated" (the least squares of (d, t) with
+            the others: the body's roll relative to the plane of the road under the wheels) or "gyro"
+            (the ``roll`` observation, the gyro integrated: the body's roll in space; the other
+            coordinates then the least squares of (d, t) given it). Full bus only.
 
     With the null modal references, sum_c (Y1_c''/acc_ref)^2 = (Z''/a_z)^2 + (theta''/a_theta)^2 +
     (phi''/a_phi)^2 whenever T's rows are orthogonal (the default bus): the cost is then exactly the
@@ -77,11 +83,16 @@ class FullLQRParams:
     travel_ref_m: float = 0.05
     tyre_ref_m: float = 0.005
     force_ref_n: float = 5000.0
+    roll_ref_rad: float | None = None
+    roll_angle: str = "estimated"
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if value is not None and not value > 0:
+            if field.name == "roll_angle":
+                if value not in ("estimated", "gyro"):
+                    raise ValueError(f"roll_angle: {value!r} must be 'estimated' or 'gyro'")
+            elif value is not None and not value > 0:
                 raise ValueError(f"{field.name}: {value!r} must be > 0")
 
 
@@ -112,6 +123,8 @@ def design(bus: BusParameters, p: FullLQRParams):
     positions = np.zeros((2 * nc, 2 * n))
     positions[:nc, :n], positions[nc:, :n] = travel, tyre
     q[:n, :n] += travel.T @ travel / p.travel_ref_m**2 + tyre.T @ tyre / p.tyre_ref_m**2
+    if p.roll_ref_rad is not None and nb == 3:
+        q[2, 2] += 1.0 / p.roll_ref_rad**2  # the roll angle phi, the third coordinate
     r = d_acc.T @ w_acc @ d_acc + np.eye(nc) / p.force_ref_n**2
     cross = c_acc.T @ w_acc @ d_acc
     return a, b, q, r, cross, np.vstack([travel, tyre])
@@ -138,7 +151,17 @@ class FullLQR(WholeVehicleController):
         self.gain = lqr_gain(bus, params)
         *_, g = design(bus, params)
         n = g.shape[1]
-        self.position_gain = self.gain[:, :n] @ np.linalg.pinv(g)  # on (d, t_hat)
+        self.roll_from_gyro = self.full and params.roll_angle == "gyro"
+        if self.roll_from_gyro:  # q = S (d, t, phi): phi given, the rest the least squares of (d, t) - G_phi phi
+            rest = [i for i in range(n) if i != 2]
+            solve = np.linalg.pinv(g[:, rest])
+            select = np.zeros((n, g.shape[0] + 1))
+            select[rest, :-1] = solve
+            select[rest, -1] = -solve @ g[:, 2]
+            select[2, -1] = 1.0
+            self.position_gain = self.gain[:, :n] @ select  # on (d, t_hat, phi)
+        else:
+            self.position_gain = self.gain[:, :n] @ np.linalg.pinv(g)  # on (d, t_hat)
         self.velocity_gain = self.gain[:, n:]
         stations = [bus.corners[c] for c in self.corners]
         self._m2, self._k1, self._c1, self._k2, self._c2 = (np.array([getattr(s, k) for s in stations])
@@ -166,7 +189,8 @@ class FullLQR(WholeVehicleController):
         if self.full:
             rates.append(float(observation["roll_rate"]))
         velocities = np.concatenate([rates, np.asarray(observation["wheel_velocity"], dtype=float)])
-        force = -(self.position_gain @ np.concatenate([d, estimate]) + self.velocity_gain @ velocities)
+        positions = [d, estimate, [float(observation["roll"])]] if self.roll_from_gyro else [d, estimate]
+        force = -(self.position_gain @ np.concatenate(positions) + self.velocity_gain @ velocities)
         self._force = np.asarray(self.clip(force), dtype=float)
         return self._force
 

@@ -121,6 +121,8 @@ def _python_control_gain(bus, p):
     weights = np.diag([1 / r**2 for r in refs] + [1 / p.travel_ref_m**2] * nc + [1 / p.tyre_ref_m**2] * nc
                       + [1 / p.force_ref_n**2] * nc)
     q, r = cz.T @ weights @ cz, dz.T @ weights @ dz
+    if p.roll_ref_rad is not None and nb == 3:
+        q[2, 2] += 1 / p.roll_ref_rad**2
     gain, _, _ = control.lqr(a, b, (q + q.T) / 2, (r + r.T) / 2, cz.T @ weights @ dz)
     return np.asarray(gain)
 
@@ -129,7 +131,8 @@ def _python_control_gain(bus, p):
     ("full_bus", ()), ("half_bus", ()),
     ("full_bus", ("bus.cg_x_m=-0.5", "bus.cg_y_m=0.2", "bus.corners.rl.k1=90000.0")),
 ])
-@pytest.mark.parametrize("refs", [{}, {"roll_acc_ref_rad_s2": 0.2, "force_ref_n": 2000.0, "heave_acc_ref_m_s2": 0.3}])
+@pytest.mark.parametrize("refs", [{}, {"roll_acc_ref_rad_s2": 0.2, "force_ref_n": 2000.0, "heave_acc_ref_m_s2": 0.3},
+                                  {"roll_ref_rad": 0.001}])
 def test_full_lqr_gain_matches_python_control(vehicle, overrides, refs):
     bus = _bus(vehicle, *overrides)
     p = FullLQRParams(**refs)
@@ -205,6 +208,7 @@ def test_sim_run_full_bus_pothole(tmp_path, capsys, name):
     (["--vehicle", "full_bus", "--ctrl", "full_lqr", "--set", "controllers.full_lqr.travel_ref_m=0"],
      "travel_ref_m"),
     (["--vehicle", "full_bus", "--ctrl", "full_lqr", "--set", "controllers.full_lqr.bogus=1"], "bogus"),
+    (["--vehicle", "full_bus", "--ctrl", "full_lqr", "--set", "controllers.full_lqr.roll_angle=imu"], "roll_angle"),
     (["--ctrl", "full_lqr"], "full_lqr"),  # the quarter bus has no whole-vehicle controller
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, argv, words):
@@ -227,3 +231,28 @@ def test_null_modal_references_make_the_cost_the_sum_of_the_per_corner_costs():
     for acc in np.random.default_rng(0).normal(size=(3, 3)):
         corners = sum(((acc[0] - x * acc[1] + y * acc[2]) / 0.7) ** 2 for x, y in where.values())
         assert math.isclose(corners, sum((a / r) ** 2 for a, r in zip(acc, refs)), rel_tol=1e-12)
+
+
+def test_full_lqr_roll_option_reduces_the_roll_of_the_pothole():
+    config = _config("full_bus", "simulation.duration_s=2.0")
+    plain = run_fast_bus_episode(config, "full_lqr", "pothole", seed=0).metrics
+    config = _config("full_bus", "simulation.duration_s=2.0", "controllers.full_lqr.roll_ref_rad=0.0005",
+                     "controllers.full_lqr.roll_angle=gyro")
+    roll = run_fast_bus_episode(config, "full_lqr", "pothole", seed=0).metrics
+    assert roll["peak_roll_rad"] < 0.5 * plain["peak_roll_rad"]
+
+
+@pytest.mark.parametrize("roll_angle", ["estimated", "gyro"])
+def test_full_lqr_state_estimate_is_exact_when_the_road_is_a_plane(roll_angle):
+    # Any q seen from its suspension deflections, tyre deflections (and roll angle): the controller's
+    # force is -K x for that very q (the road a plane: (d, t) = G q exactly).
+    bus = _bus("full_bus", "bus.cg_x_m=-0.5", "bus.cg_y_m=0.2")
+    controller = coupled.make_coupled("full_lqr", bus, 1e-3, {"roll_angle": roll_angle})
+    *_, g = design(bus, controller.params)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        q, v = rng.normal(size=7) * 0.01, rng.normal(size=7) * 0.1
+        d, t = (g @ q)[:4], (g @ q)[4:]
+        positions = np.concatenate([d, t, [q[2]]] if roll_angle == "gyro" else [d, t])
+        force = -(controller.position_gain @ positions + controller.velocity_gain @ v)
+        assert np.allclose(force, -controller.gain @ np.concatenate([q, v]), rtol=1e-9, atol=1e-9)
