@@ -28,14 +28,14 @@ class Payload:
 @pytest.fixture(scope="module")
 def short_training():
     config = load_config()
-    state, description = train(config, 24576, num_envs=16, seed=0, episode_s=0.5, progress=False,
+    state, description = train(config, 49152, num_envs=16, seed=0, episode_s=0.5, progress=False,
                                on_line=lambda line: None, randomise={}, env_id="quarter_bus/Bump-v0")
     return config, state, description
 
 
 def test_a_short_training_run_is_finite_and_improves(short_training):
     config, state, description = short_training
-    assert description["timesteps"] == 24576 and description["episodes"] == 480
+    assert description["timesteps"] == 49152 and description["episodes"] == 976
     assert all(bool(torch.isfinite(t).all()) for t in state.values())
     assert np.isfinite(description["first_tenth_mean_return"])
     # The episodes of the last tenth of training (the same bump, the same plant) are better than the first's.

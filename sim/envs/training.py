@@ -38,6 +38,8 @@ HIDDEN = (64, 64)
 PPO_SETTINGS = dict(n_steps=64, batch_size=1024, n_epochs=5, gamma=0.99, gae_lambda=0.95, learning_rate=3e-4,
                     clip_range=0.2, ent_coef=0.0, max_grad_norm=0.5)
 LOG_STD_INIT = -1.0  # exploration noise of the force: std e^-1 = 0.37 of the force limit
+# The learning rate falls linearly from PPO_SETTINGS' to 0 over --iterations (SB3's progress_remaining).
+ANNEAL_LEARNING_RATE = True
 
 
 def observation_scales(history: int) -> np.ndarray:
@@ -171,9 +173,12 @@ def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: 
     env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=PPO_SETTINGS["gamma"])
     settings = dict(PPO_SETTINGS)
     settings["batch_size"] = min(settings["batch_size"], settings["n_steps"] * num_envs)
-    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
+    rate = settings.pop("learning_rate")
+    schedule = (lambda remaining: rate * remaining) if ANNEAL_LEARNING_RATE else rate
+    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, learning_rate=schedule,
                 policy_kwargs=dict(net_arch=dict(pi=list(HIDDEN), vf=list(HIDDEN)), activation_fn=torch.nn.Tanh,
                                    log_std_init=LOG_STD_INIT), **settings)
+    settings["learning_rate"] = f"{rate:g} x the fraction of --iterations left" if ANNEAL_LEARNING_RATE else rate
     returns: list[tuple[int, float]] = []
     started = time.perf_counter()
     deadline = None if max_minutes is None else started + 60.0 * max_minutes
@@ -218,7 +223,7 @@ def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: 
     last = float(np.mean([r for _, r in returns[-tenth:]])) if returns else math.nan
     description = {
         "algorithm": "PPO",
-        "settings": {k: float(v) if isinstance(v, float) else v for k, v in settings.items()},
+        "settings": dict(settings),
         "log_std_init": LOG_STD_INIT,
         "env": env_id,
         "randomise": {k: dict(v) for k, v in randomise.items()},
