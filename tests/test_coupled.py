@@ -256,3 +256,21 @@ def test_full_lqr_state_estimate_is_exact_when_the_road_is_a_plane(roll_angle):
         positions = np.concatenate([d, t, [q[2]]] if roll_angle == "gyro" else [d, t])
         force = -(controller.position_gain @ positions + controller.velocity_gain @ v)
         assert np.allclose(force, -controller.gain @ np.concatenate([q, v]), rtol=1e-9, atol=1e-9)
+
+
+def test_coupled_table_reads_the_runs_own_metrics(tmp_path, capsys):
+    from sim.analysis import coupled_table
+
+    for name in ("skyhook", "modal_skyhook"):
+        assert run.main(["--vehicle", "full_bus", "--ctrl", name, "--road", "kerb", "--out",
+                         str(tmp_path / "kerb" / name), "--duration", "0.3"]) == 0
+    capsys.readouterr()
+    assert coupled_table.main([str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {line.split(" | ")[0][2:]: line for line in lines if line.startswith("| ") and "scheme" not in line}
+    assert set(rows) == {"skyhook", "modal_skyhook"}
+    assert " | decoupled | " in rows["skyhook"] and " | coupled | " in rows["modal_skyhook"]
+    metrics = json.loads((tmp_path / "kerb" / "skyhook" / "metrics.json").read_text())["metrics"]
+    assert f"| {metrics['rms_heave_acc_m_s2']:.4g} |" in rows["skyhook"]
+    assert f"| {max(metrics[c + '_peak_force_n'] for c in mb.CORNERS['full_bus']):.4g} |" in rows["skyhook"]
+    assert coupled_table.main([str(tmp_path / "missing")]) == 2
