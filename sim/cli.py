@@ -108,7 +108,7 @@ def run_entry_point(prog: str, parser: ArgumentParser, argv, body) -> int:
               "that)", file=sys.stderr)
         return FAILED_EXIT
     except OSError as error:  # the disk filled up, a folder vanished, a file became unreadable
-        where = f" {error.filename}" if getattr(error, "filename", None) else ""
+        where = f" {one_line(str(error.filename))}" if getattr(error, "filename", None) else ""
         print(f"{prog}: error:{where} {error.strerror or error}", file=sys.stderr)
         return FAILED_EXIT
     except Exception as error:
@@ -131,8 +131,14 @@ def prepare_rendering_backend() -> None:
 
 
 def report_user_error(prog: str, error: Exception) -> int:
-    print(f"{prog}: error: {error}", file=sys.stderr)
+    print(f"{prog}: error: {one_line(str(error))}", file=sys.stderr)
     return USER_ERROR_EXIT
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line: a line break a user typed (``--set 'a=1\\n'``) or a plugin's message
+    holds is shown escaped, as ``\\n``, so that an error stays one line."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
 def load_plugin(spec: str) -> None:

@@ -59,7 +59,8 @@ def call_controller(controller: Controller, observation):
     try:
         force = controller(observation)
     except Exception as error:
-        raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
+        text = " ".join(str(error).split())  # a message of several lines stays one line
+        raise ControllerError(f"controller raised {type(error).__name__}: {text}") from error
     except SystemExit as stop:  # ending the program is not a controller's call: the run fails
         raise ControllerError(f"controller called sys.exit({stop.code!r})") from None
     if type(force) is not float and not _one_real_number(force):  # the common case costs nothing more
