@@ -108,7 +108,7 @@ HOSTILE_FLOATS = [0.0, -0.0, -1.0, 1e-300, 5e-324, 1e-9, 1e9, 1e12, 1e20, 1e300,
                   math.inf, -math.inf, math.nan]
 HOSTILE_INTS = [0, -1, 1, 2**31, 2**32 - 1, 2**32, 2**63 - 1, 2**63, 2**64, 10**20, 10**400, -(10**30)]
 HOSTILE_TEXT = ["", " ", "\x00", "1e9", "2.5e+3", "nan", ".inf", "null", "~", "yes", "[", "{", "&a", "*a", "!!binary",
-                "!!python/object:os.system", "x" * 300, "é", "\ud800", "../../etc/passwd", "/dev/zero", "-", "--help"]
+                "!!python/object:os.system", "x" * 300, "é", "\ud800", "a\nb", "line\r\n", "../../etc/passwd", "/dev/zero", "-", "--help"]
 
 scalars = st.one_of(
     st.none(), st.booleans(),
@@ -228,7 +228,7 @@ def number_text(cheap_max: float | None = None) -> st.SearchStrategy[str]:
 
 
 def seed_text() -> st.SearchStrategy[str]:
-    return st.one_of(st.integers(-(2**70), 2**70).map(str), st.sampled_from([str(v) for v in HOSTILE_INTS]),
+    return st.one_of(st.integers(0, 2**32 - 1).map(str), st.integers(-(2**70), 2**70).map(str), st.sampled_from([str(v) for v in HOSTILE_INTS]),
                      st.sampled_from(HOSTILE_TEXT))
 
 
@@ -286,7 +286,7 @@ def sweep_texts(draw) -> str:
 RETURNS = ["0.0", "1.0", "float('nan')", "float('inf')", "object()", "{'F': 1.0}", "[1.0]", "'1.0'", "None", "10**400",
            "1+2j", "True", "__import__('numpy').array([1.0, 2.0])", "__import__('numpy').float32(3.0)", "-1e308"]
 RAISES_IN = ["nowhere", "__init__", "reset", "__call__", "__post_init__", "import", "abstract"]
-RAISED = ["RuntimeError('boom')", "ValueError('bad')", "TypeError('bad')", "ZeroDivisionError()", "KeyError('k')",
+RAISED = ["RuntimeError('boom')", "RuntimeError('two\\nlines')", "ValueError('bad')", "TypeError('bad')", "ZeroDivisionError()", "KeyError('k')",
           "MemoryError()", "RecursionError()", "SystemExit(0)", "SystemExit(3)", "OSError(28, 'No space left on device')"]
 
 

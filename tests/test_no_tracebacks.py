@@ -414,3 +414,15 @@ def test_validate_of_a_plant_the_model_cannot_hold_is_a_failed_run_in_one_line(t
     (tmp_path / "stiff.yaml").write_text("simulation: {duration_s: 0.05}\nplant: {k2: 1.0e+12}\n")
     one_line(capsys, _main("sim.validate")(["--config", str(tmp_path / "stiff.yaml"), "--vehicle", "quarter_bus"]), 1,
              r"^python -m sim.validate: quarter_bus: .*diverged")
+
+
+# --- line breaks in what a user typed or a plugin said --------------------------------------------
+
+def test_a_line_break_in_an_option_or_a_plugins_message_stays_one_line(tmp_path, capsys):
+    line = one_line(capsys, _main("sim.run")(["--set", "bogus=1\n2", "--duration", "0.05"]), 2, r"bogus=1\\n2")
+    assert "\n" not in line
+    plugin = tmp_path / "multiline.py"
+    plugin.write_text(PLUGIN_HEAD + "@register('multiline')\nclass C(Controller):\n    def __call__(self, o):\n"
+                      "        raise RuntimeError('first line\\nsecond line')\n")
+    one_line(capsys, _main("sim.run")(["--plugin", str(plugin), "--ctrl", "multiline", "--duration", "0.05",
+                                       "--out", str(tmp_path / "out")]), 1, r"RuntimeError: first line second line")
