@@ -2,8 +2,8 @@
 
     python -m sim.analysis.coupled_table ROOT        # ROOT/<road>/<label>/metrics.json, one folder per run
 
-Prints one markdown table per road: the body's RMS heave, pitch and roll
-accelerations, the peak roll, and over the corners the largest peak suspension
+Prints one markdown table per road: the body's RMS heave and pitch
+accelerations, its RMS and peak roll angle and roll acceleration, and over the corners the largest peak suspension
 travel, the largest peak dynamic tyre force, the largest RMS tyre-load ratio, the
 largest peak actuator force and the corners' summed mean actuator power.
 Nothing is computed here but maxima and sums of the runs' own metrics.
@@ -19,8 +19,8 @@ from controllers.coupled import COUPLED
 
 CORNERS = ("fl", "fr", "rl", "rr")
 ORDER = ("passive", "pd", "skyhook", "lqr", "nn", "modal_skyhook", "full_lqr", "roll_skyhook", "full_lqr_roll")
-HEADER = ("| controller | scheme | RMS heave acc m/s2 | RMS pitch acc rad/s2 | RMS roll acc rad/s2 | peak roll rad "
-          "| max peak travel m | max peak dyn. tyre force N | max RMS tyre-load ratio | max peak F N "
+HEADER = ("| controller | scheme | RMS heave acc m/s2 | RMS pitch acc rad/s2 | RMS roll rad | peak roll rad "
+          "| RMS roll acc rad/s2 | peak roll acc rad/s2 | max peak travel m | max peak dyn. tyre force N | max RMS tyre-load ratio | max peak F N "
           "| total mean power W |")
 
 
@@ -32,7 +32,8 @@ def row(label: str, document: dict) -> str:
     def worst(key):
         return max(m[f"{c}_{key}"] for c in CORNERS)
 
-    values = [m["rms_heave_acc_m_s2"], m["rms_pitch_acc_rad_s2"], m["rms_roll_acc_rad_s2"], m["peak_roll_rad"],
+    values = [m["rms_heave_acc_m_s2"], m["rms_pitch_acc_rad_s2"], m["rms_roll_rad"], m["peak_roll_rad"],
+              m["rms_roll_acc_rad_s2"], m["peak_roll_acc_rad_s2"],
               worst("peak_deflection_m"), worst("peak_dynamic_tyre_force_n"), worst("rms_tyre_load_ratio"),
               worst("peak_force_n"), sum(m[f"{c}_mean_actuator_power_w"] for c in CORNERS)]
     shown = [f"{v:.4g}" for v in values]
