@@ -24,6 +24,12 @@ plant:                   # Table 1 of the paper
 
 nonlinear:               # the plant beyond the paper's linear one (docs/nonlinear.md); all off: the paper's plant, traces unchanged
   tyre_liftoff: false    # true: the tyre pushes but cannot pull, max(0, k2 d + c2 d') with d its compression; the wheel flies while that would be < 0 (every vehicle)
+  bump_stops: false      # true: the suspension travel Y1 - Y2 ends in progressive rubber stops, springs inside the model (every corner)
+  compression_travel_m: 0.08   # rattle space from rest to the compression (jounce) stop, m; > 0
+  rebound_travel_m: 0.08       # from rest to the rebound stop, m; > 0
+  stop_stiffness_n_m: [800000.0, 1600000.0, 4000000.0]  # the rate each stage adds, N/m: 10, 30 and 80 x k1 after 0, 10 and 20 mm
+  stop_stage_spacing_m: 0.01   # travel between stages, m
+  stop_stiffness_source: "assumption of this project, no measured bus bump stop at hand: a rubber stop stiffens as it is squeezed; 10, 30 and 80 x k1 over 20 mm"
 
 actuator:
   # A realistic hydraulic actuator for a bus wheel station delivers about

@@ -236,11 +236,14 @@ def static_corner_loads_n(params: BusParameters, gravity_m_s2: float = qb.STANDA
 
 
 def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False) -> mujoco.MjSpec:
+               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
+               bump_stops: qb.BumpStops | None = None) -> mujoco.MjSpec:
     """Returns the bus scene's spec: the body, one attached wheel station per corner, preloads set.
 
     ``tyre_liftoff``: every corner's tyre pushes but cannot pull, the quarter bus's
-    mechanism (``models.quarter_bus.make_tyre_one_sided``) on each corner's tyre tendon.
+    mechanism (``models.quarter_bus.make_tyre_one_sided``) on each corner's tyre tendon;
+    ``bump_stops``: every corner's suspension travel ends in the quarter bus's stops
+    (``models.quarter_bus.add_bump_stops`` over the corner's suspension coefficients).
     """
     if integrator not in qb.INTEGRATOR_NAMES:
         raise ValueError(f"integrator {integrator!r}: expected one of {qb.INTEGRATOR_NAMES}")
@@ -275,6 +278,8 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
             station_params = params.corners[c]
             qb.make_tyre_one_sided(spec, f"{c}_", station_params.k2, station_params.c2,
                                    forces[c][1] / station_params.k2)
+        if bump_stops is not None:
+            qb.add_bump_stops(spec, f"{c}_", coefficients[c], bump_stops)
     _add_body_sensors(spec)
     nq = len(body_dofs(params.vehicle)) + 2 * len(CORNERS[params.vehicle])
     spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * len(spec.actuators))
@@ -282,9 +287,10 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
 
 
 def compile_model(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False) -> mujoco.MjModel:
+                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
+                  bump_stops: qb.BumpStops | None = None) -> mujoco.MjModel:
     """Compiles ``build_spec``."""
-    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff).compile()
+    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops).compile()
 
 
 def _add_body(spec: mujoco.MjSpec, params: BusParameters, height: float) -> mujoco.MjsBody:

@@ -9,6 +9,7 @@ import pathlib
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 SCENE_PATH = pathlib.Path(__file__).with_name("scene.xml")
 STANDARD_GRAVITY_M_S2 = 9.81
@@ -66,6 +67,7 @@ def build_spec(
     integrator: str = "RK4",
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     tyre_liftoff: bool = False,
+    bump_stops: BumpStops | None = None,
 ) -> mujoco.MjSpec:
     """Returns the scene's spec with ``plant`` and the simulation options applied.
 
@@ -92,31 +94,79 @@ def build_spec(
         tendon.springlength = [preload, preload]
     if tyre_liftoff:
         make_tyre_one_sided(spec, "", plant.k2, plant.c2, tyre_preload)
+    if bump_stops is not None:
+        add_bump_stops(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, bump_stops)
     return spec
+
+
+STOP_TENDON = "bump_stop"  # bump stop stage i: tendon "bump_stop_<i>" (bump_stops)
+
+
+@dataclass(frozen=True)
+class BumpStops:
+    """Rubber bump stops on the suspension travel s = Y1 - Y2 (deviation from rest), SI units.
+
+    Attributes:
+        compression_m: travel from rest to the compression (jounce) stop, s = -compression_m; > 0.
+        rebound_m: travel from rest to the rebound stop, s = +rebound_m; > 0.
+        stiffness_n_m: the rate each stage adds, N/m; stage i engages ``i * stage_spacing_m``
+            beyond the stop, so the stop is a progressive (piecewise linear, stiffening) spring.
+        stage_spacing_m: travel between stages, m.
+    """
+
+    compression_m: float
+    rebound_m: float
+    stiffness_n_m: tuple[float, ...]
+    stage_spacing_m: float
+
+    def stages(self) -> list[tuple[float, float, float]]:
+        """[(low, high, stiffness)]: stage i pushes back outside the travel band [low, high]."""
+        return [(-(self.compression_m + i * self.stage_spacing_m), self.rebound_m + i * self.stage_spacing_m, k)
+                for i, k in enumerate(self.stiffness_n_m)]
+
+    def force_n(self, travel_m):
+        """The stops' force on the body (+: up), for an array or a float of s = Y1 - Y2."""
+        s = np.asarray(travel_m, dtype=float)
+        force = np.zeros_like(s)
+        for low, high, k in self.stages():
+            force = force - k * (np.minimum(s - low, 0.0) + np.maximum(s - high, 0.0))
+        return force[()]
+
+
+def add_bump_stops(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], stops: BumpStops) -> None:
+    """Adds the stops inside the model: per stage, a fixed tendon over the suspension's joints
+    (``coefficients``: joint name -> coef, so its length is s) with a spring whose dead band is
+    the stage's free travel: springlength [low, high], no force inside, k (bound - s) outside."""
+    for i, (low, high, stiffness) in enumerate(stops.stages()):
+        tendon = spec.add_tendon(name=f"{prefix}{STOP_TENDON}_{i}")
+        for joint, coef in coefficients.items():
+            tendon.wrap_joint(joint, coef)
+        tendon.stiffness = [stiffness, 0.0, 0.0]
+        tendon.damping = [0.0, 0.0, 0.0]
+        tendon.springlength = [low, high]
 
 
 def make_tyre_one_sided(spec: mujoco.MjSpec, prefix: str, k2: float, c2: float, preload_m: float) -> None:
     """Makes the tyre tendon ``prefix + "tyre"`` push but never pull, inside the model.
 
-    The tendon's own linear spring and damper are removed and an actuator on the
-    tendon carries the whole tyre force instead: its affine bias is the tyre's
-    spring-damper, k2 (d0 - L) - c2 L' with L = Y2 - W and d0 the static
-    compression (the preload), and its force range [0, inf) clips it, so the
-    force is max(0, k2 (d0 - L) - c2 L'). MuJoCo evaluates it at every RK4
-    stage: the wheel leaves the road inside the step at which the force would
-    turn negative, flies with no tyre force, and lands when it would push again.
-    Its control is unused (gain 0). Measured against a tendon spring with a dead
-    band and a one-sided contact: docs/nonlinear.md.
+    The tendon keeps its linear spring-damper T = k2 (d0 - L) - c2 L' (L = Y2 - W,
+    d0 the static compression, the preload), and an actuator on the tendon adds
+    what takes the pull away: its affine bias is -T and its force range [0, inf)
+    clips it, so it gives max(0, -T) and the tyre's total is max(0, T). MuJoCo
+    evaluates it at every RK4 stage: the wheel leaves the road inside the step
+    at which T would turn negative, flies with no tyre force, and lands when T
+    would push again. While the tyre pushes the actuator gives exactly 0, so a
+    run that never lifts a wheel is the linear model's bit for bit. Its control
+    is unused (gain 0). Measured against a tendon spring with a dead band and a
+    one-sided contact: docs/nonlinear.md.
     """
     tendon = spec.tendon(prefix + TYRE_TENDON)
-    tendon.stiffness = [0.0, 0.0, 0.0]
-    tendon.damping = [0.0, 0.0, 0.0]
     actuator = spec.add_actuator(name=prefix + TYRE_FORCE, target=tendon.name,
                                  trntype=mujoco.mjtTrn.mjTRN_TENDON)
     actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
     actuator.gainprm = [0.0] * len(actuator.gainprm)
     actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    actuator.biasprm = [k2 * preload_m, -k2, -c2] + [0.0] * (len(actuator.biasprm) - 3)
+    actuator.biasprm = [-k2 * preload_m, k2, c2] + [0.0] * (len(actuator.biasprm) - 3)
     actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
     actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     actuator.forcerange = [0.0, 1.0e300]
@@ -128,6 +178,7 @@ def compile_model(
     integrator: str = "RK4",
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     tyre_liftoff: bool = False,
+    bump_stops: BumpStops | None = None,
 ) -> mujoco.MjModel:
     """Compiles the scene with ``plant`` and the simulation options applied."""
-    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff).compile()
+    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops).compile()

@@ -329,7 +329,17 @@ class RewardConfig:
 class NonlinearConfig:
     """The plant beyond the paper's linear one (docs/nonlinear.md); all off: the paper's plant."""
 
-    tyre_liftoff: bool = False  # the tyre pushes but cannot pull (models.quarter_bus.make_tyre_one_sided)
+    tyre_liftoff: bool  # the tyre pushes but cannot pull (models.quarter_bus.make_tyre_one_sided)
+    bump_stops: bool    # the suspension travel ends in progressive rubber stops (models.quarter_bus.add_bump_stops)
+    compression_travel_m: float = _check(lambda v: None if v > 0 else (
+        "must be > 0: the compression stop lies inside the static deflection, the suspension would rest on it "
+        "(travel is measured from the rest state)"))
+    rebound_travel_m: float = _check(lambda v: None if v > 0 else (
+        "must be > 0: the rest state already violates this rebound limit (travel is measured from the rest state)"))
+    stop_stiffness_n_m: list[float] = _check(lambda v: None if v and all(k > 0 for k in v) else (
+        "must be a non-empty list of rates > 0 (N/m), one per stage"))
+    stop_stage_spacing_m: float = _check(_positive)
+    stop_stiffness_source: str  # where the rates come from (cite it)
 
 
 @dataclass(frozen=True)

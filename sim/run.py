@@ -90,9 +90,11 @@ def _run(args) -> int:
     limits.check_episodes(config.simulation, len(names))  # --ctrl all holds every trace
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model
+        from sim.analysis import nonlinear
 
         model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator,
-                              tyre_liftoff=config.nonlinear.tyre_liftoff)
+                              tyre_liftoff=config.nonlinear.tyre_liftoff,
+                              bump_stops=nonlinear.bump_stops(config.nonlinear))
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
     outputs.check_output_dir(out)

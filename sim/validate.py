@@ -69,17 +69,17 @@ def _quarter_nonlinear(config) -> None:
     from sim.analysis import nonlinear_validation
 
     print()
-    print("Quarter bus, nonlinear plant (nonlinear.tyre_liftoff: true): model error of Y1 - Y2 against the one-sided "
-          "tyre's reference (sim/analysis/nonlinear.py: scipy DOP853, lift-off and landing located by events)")
-    print("| road | controller | timestep s | peak abs(Y1-Y2) m | max error / peak | flights: reference (s) "
-          "| flights: model metric (s) |")
-    print("|------|------------|-----------:|------------------:|-----------------:|-----------------------:"
-          "|--------------------------:|")
+    print("Quarter bus, nonlinear plant (configs' nonlinear section; bump stops as default.yaml sets them): model "
+          "error of Y1 - Y2 against the nonlinear reference (sim/analysis/nonlinear.py: scipy DOP853, lift-off, "
+          "landing and each stop stage's contact located by events), road step")
+    print("| plant | controller | timestep s | peak abs(Y1-Y2) m | max error / peak | flights: reference (s) "
+          "| flights: model metric (s) | stop hits | peak stop force N |")
+    print("|-------|------------|-----------:|------------------:|-----------------:|-----------------------:"
+          "|--------------------------:|----------:|------------------:|")
     for case in nonlinear_validation.error_table(config):
-        print(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
+        print(f"| {case.plant} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
               f"| {case.relative_error:.2e} | {case.reference_flights} ({case.reference_airborne_s:.5f}) "
-              f"| {case.model_flights} ({case.model_airborne_s:.3f}) |")
-
+              f"| {case.model_flights} ({case.model_airborne_s:.3f}) | {case.stop_hits} | {case.peak_stop_force_n:.0f} |")
 
 def _bus(config, vehicle: str) -> None:
     from sim.analysis import appendix_a

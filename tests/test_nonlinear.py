@@ -30,9 +30,9 @@ def test_off_leaves_the_model_linear_and_on_moves_the_tyre_into_a_clipped_actuat
     on = qb.compile_model(plant, 1e-3, tyre_liftoff=True)
     tyre = off.tendon(qb.TYRE_TENDON).id
     assert off.nu == 2 and off.tendon_stiffness[tyre] == plant.k2
-    assert on.nu == 3 and on.tendon_stiffness[tyre] == 0 and on.tendon_damping[tyre] == 0
-    actuator = on.actuator(qb.TYRE_FORCE)
-    assert actuator.forcerange[0] == 0.0 and actuator.biasprm[1] == -plant.k2 and actuator.biasprm[2] == -plant.c2
+    assert on.nu == 3 and on.tendon_stiffness[tyre] == plant.k2 and on.tendon_damping[tyre] == plant.c2
+    actuator = on.actuator(qb.TYRE_FORCE)  # adds max(0, -T) to the tendon's T
+    assert actuator.forcerange[0] == 0.0 and actuator.biasprm[1] == plant.k2 and actuator.biasprm[2] == plant.c2
     for name in ("half_bus", "full_bus"):
         assert compile_bus(_config(PAPER, f"run.vehicle={name}")).nu == 2 * (2 if name == "half_bus" else 4)
         model = compile_bus(_config(PAPER, f"run.vehicle={name}", "nonlinear.tyre_liftoff=true"))
@@ -88,3 +88,76 @@ def test_the_actuator_is_the_most_exact_of_the_three_mechanisms():
     errors = liftoff_mechanisms.errors(duration_s=0.5)
     assert errors["actuator"] < errors["contact"] < errors["deadband"]
     assert errors["actuator"] < 5e-5
+
+
+# -- bump stops ---------------------------------------------------------------------------
+def test_stops_are_off_in_default_and_paper_on_in_realistic():
+    assert load_config(None).nonlinear.bump_stops is False
+    assert load_config(PAPER).nonlinear.bump_stops is False
+    assert load_config("configs/realistic.yaml").nonlinear.bump_stops is True
+    assert nonlinear.bump_stops(load_config(None).nonlinear) is None
+    assert qb.compile_model(load_config(PAPER).plant, 1e-3).ntendon == 2
+
+
+def test_the_stop_law_is_progressive_and_zero_inside_the_rattle_space():
+    stops = nonlinear.bump_stops(load_config("configs/realistic.yaml").nonlinear)
+    assert stops.force_n(0.0) == 0.0 and stops.force_n(-stops.compression_m + 1e-9) == 0.0
+    assert stops.force_n(stops.rebound_m - 1e-9) == 0.0
+    beyond = np.array([0.005, 0.015, 0.025])
+    compression = stops.force_n(-stops.compression_m - beyond)
+    rebound = stops.force_n(stops.rebound_m + beyond)
+    assert np.all(compression > 0) and np.all(rebound < 0)  # the compression stop pushes the body up
+    rates = np.diff(compression) / np.diff(beyond)
+    assert rates[1] > rates[0]  # stiffens
+
+
+def test_the_model_stops_meet_the_reference_on_the_paper_step():
+    config = nonlinear_validation.with_plant(_config(), "bump stops")
+    expected = nonlinear_validation.reference(config, "step", "passive")
+    deflection = expected["Y1"] - expected["Y2"]
+    result = run_fast_episode(config, "passive", "step")
+    error = np.max(np.abs(result.trace.deflection - deflection)) / np.max(np.abs(deflection))
+    assert error < 1e-4  # measured 4.2e-5; the issue's bound is 1e-3
+    assert result.metrics["stop_hits"] >= 1 and result.metrics["peak_stop_force_n"] > 10000.0
+    stops = nonlinear.bump_stops(config.nonlinear)
+    assert result.metrics["peak_stop_force_n"] == pytest.approx(np.max(np.abs(stops.force_n(deflection))), rel=1e-2)
+    # The stops are really tested: the travel without them goes 9 mm further.
+    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, len(deflection))
+    assert np.max(np.abs(linear["Y1"] - linear["Y2"] - deflection)) / np.max(np.abs(deflection)) > 100 * error
+
+
+def test_the_bus_corners_carry_the_same_stops():
+    overrides = ("nonlinear.tyre_liftoff=true", "nonlinear.bump_stops=true")
+    quarter = run_fast_episode(_config(PAPER, *overrides), "passive", "step")
+    bus = run_fast_bus_episode(_config(PAPER, *overrides, "run.vehicle=full_bus", "roads.rig.road=step"),
+                               "passive", "rig")
+    assert quarter.metrics["stop_hits"] >= 1
+    for corner in ("fl", "fr", "rl", "rr"):
+        assert np.max(np.abs(bus.trace[f"Y1_{corner}"] - bus.trace[f"Y2_{corner}"] - quarter.trace.deflection)) < 1e-12
+        assert bus.metrics[f"{corner}_stop_hits"] == quarter.metrics["stop_hits"]
+        assert bus.metrics[f"{corner}_peak_stop_force_n"] == pytest.approx(quarter.metrics["peak_stop_force_n"])
+
+
+@pytest.mark.parametrize("option, words", [
+    ("nonlinear.compression_travel_m=0", "inside the static deflection"),
+    ("nonlinear.rebound_travel_m=-0.01", "rest state already violates"),
+    ("nonlinear.stop_stiffness_n_m=[1000000.0, -1.0]", "rates > 0"),
+])
+def test_bad_stops_are_one_line_and_exit_2(tmp_path, option, words):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "sim.run", "--set", option, "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    lines = [line for line in done.stderr.splitlines() if "GLFW" not in line and "warnings.warn" not in line]
+    assert len(lines) == 1 and words in lines[0], done.stderr
+
+
+@pytest.mark.parametrize("option", ["nonlinear.tyre_liftoff=true", "nonlinear.bump_stops=true"])
+def test_configured_but_never_engaged_is_the_linear_model_bit_for_bit(option):
+    """The paper's PD on the step keeps the wheel on the road and inside the rattle space."""
+    linear = run_fast_episode(_config(), "pd", "step")
+    configured = run_fast_episode(_config(PAPER, option), "pd", "step")
+    assert configured.metrics["airborne_count"] == 0 and configured.metrics.get("stop_hits", 0) == 0
+    assert np.array_equal(configured.trace.to_array(), linear.trace.to_array())

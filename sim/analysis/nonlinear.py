@@ -25,11 +25,29 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from models.quarter_bus import STANDARD_GRAVITY_M_S2, PlantParameters
+from models.quarter_bus import STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters
 from sim.analysis.appendix_a import ATOL, RTOL, observation
 from sim.roads.base import Road
 
 _MAX_SWITCHES_PER_PERIOD = 50  # a chattering contact would be a bug here, not physics
+
+
+def bump_stops(nonlinear_config) -> BumpStops | None:
+    """The config's ``nonlinear`` section as the model's stops; None when ``bump_stops`` is off."""
+    if not nonlinear_config.bump_stops:
+        return None
+    return BumpStops(nonlinear_config.compression_travel_m, nonlinear_config.rebound_travel_m,
+                     tuple(nonlinear_config.stop_stiffness_n_m), nonlinear_config.stop_stage_spacing_m)
+
+
+def stop_metrics(t, deflection: np.ndarray, stops: BumpStops) -> dict[str, float]:
+    """``stop_hits`` (separate runs of rows beyond either stop) and ``peak_stop_force_n``
+    (max |stop force| over the rows, from the stops' law on the recorded Y1 - Y2)."""
+    s = np.asarray(deflection, dtype=float)
+    beyond = (s < -stops.compression_m) | (s > stops.rebound_m)
+    hits = int(np.count_nonzero(beyond[1:] & ~beyond[:-1])) + int(bool(beyond[:1].any()))
+    force = np.abs(stops.force_n(s))
+    return {"stop_hits": float(hits), "peak_stop_force_n": float(np.max(force)) if force.size else 0.0}
 
 
 def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
@@ -49,7 +67,15 @@ def airborne_metrics(t, would_push: np.ndarray) -> dict[str, float]:
     return {"airborne_time_s": float(np.count_nonzero(flying)) * spacing, "airborne_count": float(starts)}
 
 
-def simulate_liftoff(
+def simulate_liftoff(plant: PlantParameters, road: Road, control_period_s: float, steps: int,
+                     controller: Callable | None = None, force_limit_n: float | None = None,
+                     gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> dict[str, np.ndarray]:
+    """``simulate_nonlinear`` with the one-sided tyre alone."""
+    return simulate_nonlinear(plant, road, control_period_s, steps, controller, force_limit_n, gravity_m_s2,
+                              tyre_liftoff=True)
+
+
+def simulate_nonlinear(
     plant: PlantParameters,
     road: Road,
     control_period_s: float,
@@ -57,28 +83,44 @@ def simulate_liftoff(
     controller: Callable | None = None,
     force_limit_n: float | None = None,
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
+    tyre_liftoff: bool = False,
+    stops: BumpStops | None = None,
 ) -> dict[str, np.ndarray]:
-    """Integrates the quarter bus with a one-sided tyre over ``steps`` control periods from rest.
+    """Integrates the nonlinear quarter bus over ``steps`` control periods from rest.
 
-    Arguments as ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period
-    starts (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: an array of
-    (time s, 1.0 at a landing / 0.0 at a lift-off), located by the root finder.
+    ``tyre_liftoff``: the one-sided tyre (else the linear one); ``stops``: the bump stops'
+    piecewise linear force on s = Y1 - Y2 (+ on the body, - on the wheel), each stage's
+    bound a located event, so every piece is smooth. Arguments otherwise as
+    ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period starts
+    (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: (time s, 1.0 at a landing /
+    0.0 at a lift-off), located by the root finder.
     """
     m1, m2, k1, k2, c1, c2 = plant.m1, plant.m2, plant.k1, plant.k2, plant.c1, plant.c2
     static = (m1 + m2) * gravity_m_s2
+    bounds = [b for low, high, _ in (stops.stages() if stops is not None else []) for b in (low, high)]
 
     def tyre(t, x):
         return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
 
-    def derivative(t, x, force, contact):
+    def derivative(t, x, force, contact, skip):
         suspension = k1 * (x[0] - x[2]) + c1 * (x[1] - x[3])
+        if stops is not None:
+            suspension = suspension - stops.force_n(x[0] - x[2])
         tyre_force = tyre(t, x) if contact else 0.0
         return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
 
-    def event(t, x, force, contact):
+    def tyre_event(t, x, force, contact, skip):
         return tyre(t, x)
 
-    event.terminal = True
+    tyre_event.terminal = True
+
+    def bound_event(i):
+        def event(t, x, force, contact, skip):
+            return 1.0 if i == skip else x[0] - x[2] - bounds[i]  # the bound just crossed is not re-found at once
+        event.terminal = True
+        return event
+
+    stop_events = [bound_event(i) for i in range(len(bounds))]
     x = np.zeros(4)
     contact = True
     previous_acc = np.zeros(2)
@@ -91,25 +133,32 @@ def simulate_liftoff(
             force = float(controller(observation(x, previous_acc)))
         if force_limit_n is not None:
             force = min(max(force, -force_limit_n), force_limit_n)
-        rows[k] = (t, *x, force, derivative(t, x, force, contact)[1])
+        rows[k] = (t, *x, force, derivative(t, x, force, contact, -1)[1])
         end = (k + 1) * control_period_s
-        start = t
+        start, skip = t, -1
         for _ in range(_MAX_SWITCHES_PER_PERIOD):
-            event.direction = -1.0 if contact else 1.0
+            tyre_event.direction = -1.0 if contact else 1.0
+            active = ([tyre_event] if tyre_liftoff else []) + stop_events
             solution = solve_ivp(derivative, (start, end), x, method="DOP853", rtol=RTOL, atol=ATOL,
-                                 args=(force, contact), events=event)
+                                 args=(force, contact, skip), events=active or None)
             if solution.status != 1:
                 x = solution.y[:, -1]
                 break
-            start, x = float(solution.t_events[0][0]), solution.y_events[0][0]
-            contact = not contact
-            events.append((start, 1.0 if contact else 0.0))
+            hit = min((float(times[0]), i) for i, times in enumerate(solution.t_events) if len(times))
+            start, which = hit
+            x = solution.y_events[which][0]
+            if tyre_liftoff and which == 0:
+                contact = not contact
+                events.append((start, 1.0 if contact else 0.0))
+                skip = -1
+            else:
+                skip = which - (1 if tyre_liftoff else 0)
             if start >= end:
                 break
         else:
-            raise RuntimeError(f"the reference tyre switched over {_MAX_SWITCHES_PER_PERIOD} times in one "
+            raise RuntimeError(f"the reference switched over {_MAX_SWITCHES_PER_PERIOD} times in one "
                                f"period at t={t:.4f} s")
-        previous_acc = derivative(end, x, force, contact)[[1, 3]]
+        previous_acc = derivative(end, x, force, contact, -1)[[1, 3]]
     result = dict(zip(("t", "Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc"), rows.T))
     result["events"] = np.array(events).reshape(-1, 2)
     return result

@@ -31,18 +31,30 @@ class LiftoffCase:
     reference_flights: int
     model_airborne_s: float    # the run's airborne_time_s metric (rows, so to one control period)
     model_flights: int
+    plant: str = "tyre lift-off"  # which nonlinearities are on
+    stop_hits: int = 0         # the run's stop_hits metric (0 without stops)
+    peak_stop_force_n: float = 0.0
+
+
+PLANTS = {"tyre lift-off": (True, False), "bump stops": (False, True), "lift-off + stops": (True, True)}
 
 
 def with_liftoff(config: Config, on: bool = True) -> Config:
     return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=on))
 
 
+def with_plant(config: Config, plant: str) -> Config:
+    tyre, stops = PLANTS[plant]
+    return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=tyre, bump_stops=stops))
+
+
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
     law = None if controller == "passive" else build_controller(config, controller)
-    return nonlinear.simulate_liftoff(config.plant, TASKS[road](config).task.road,
-                                      config.simulation.control_period_s, steps, law,
-                                      config.actuator.force_limit_n)
+    return nonlinear.simulate_nonlinear(config.plant, TASKS[road](config).task.road,
+                                        config.simulation.control_period_s, steps, law,
+                                        config.actuator.force_limit_n, tyre_liftoff=config.nonlinear.tyre_liftoff,
+                                        stops=nonlinear.bump_stops(config.nonlinear))
 
 
 def flights(events: np.ndarray, duration_s: float) -> tuple[float, int]:
@@ -58,20 +70,29 @@ def flights(events: np.ndarray, duration_s: float) -> tuple[float, int]:
     return airborne, count
 
 
+def case(config: Config, road: str, controller: str, plant: str, expected: dict | None = None) -> LiftoffCase:
+    """The run of ``config`` with ``plant``'s nonlinearities against the reference (``expected``: reuse one)."""
+    config = with_plant(config, plant)
+    expected = reference(config, road, controller) if expected is None else expected
+    airborne, count = flights(expected["events"], config.simulation.duration_s)
+    deflection = expected["Y1"] - expected["Y2"]
+    peak = float(np.max(np.abs(deflection)))
+    result = run_fast_episode(config, controller, road)
+    if not result.ok:
+        raise RuntimeError(f"{controller} on {road} with {plant} failed: {result.message}")
+    error = float(np.max(np.abs(result.trace.deflection - deflection))) / peak
+    metrics = result.metrics
+    return LiftoffCase(road, controller, config.simulation.timestep_s, error, peak, airborne, count,
+                       metrics["airborne_time_s"], int(metrics["airborne_count"]), plant,
+                       int(metrics.get("stop_hits", 0)), float(metrics.get("peak_stop_force_n", 0.0)))
+
+
 def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
-    config = with_liftoff(config)
     fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / refinement))
     cases = []
-    for road, controller in (("step", "passive"), ("step", "pd")):
-        expected = reference(config, road, controller)
-        airborne, count = flights(expected["events"], config.simulation.duration_s)
-        deflection = expected["Y1"] - expected["Y2"]
-        peak = float(np.max(np.abs(deflection)))
-        for current in ((config, fine) if controller == "passive" else (config,)):
-            result = run_fast_episode(current, controller, road)
-            if not result.ok:
-                raise RuntimeError(f"{controller} on {road} with tyre lift-off failed: {result.message}")
-            error = float(np.max(np.abs(result.trace.deflection - deflection))) / peak
-            cases.append(LiftoffCase(road, controller, current.simulation.timestep_s, error, peak, airborne, count,
-                                     result.metrics["airborne_time_s"], int(result.metrics["airborne_count"])))
+    for plant, controller, refine in (("tyre lift-off", "passive", True), ("tyre lift-off", "pd", False),
+                                      ("bump stops", "passive", True), ("lift-off + stops", "passive", False)):
+        expected = reference(with_plant(config, plant), "step", controller)
+        for current in ((config, fine) if refine else (config,)):
+            cases.append(case(current, "step", controller, plant, expected))
     return cases

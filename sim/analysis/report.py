@@ -27,6 +27,11 @@ _TITLES = {
     "airborne_time_s": "airborne s",
     "airborne_count": "flights",
 }
+# Bump stops (sim/analysis/nonlinear.py): in the metrics only when nonlinear.bump_stops is on.
+STOP_METRICS = {
+    "stop_hits": ("stop hits", "separate runs of rows with Y1 - Y2 beyond either stop"),
+    "peak_stop_force_n": ("peak stop N", "max |stop force| of the stops' law on the rows' Y1 - Y2"),
+}
 
 
 def format_value(name: str, value, duration_s: float | None = None) -> str:
@@ -66,6 +71,9 @@ def metric_table(result, duration_s: float | None = None) -> str:
     for name, (_, definition) in METRICS.items():
         value = format_value(name, result.metrics[name], duration_s) if result.ok else "-"
         rows.append([_TITLES[name], value, definition])
+    for name, (title, definition) in STOP_METRICS.items():  # only with nonlinear.bump_stops on
+        if result.ok and name in result.metrics:
+            rows.append([title, format_value(name, result.metrics[name], duration_s), definition])
     widths = [max(len(r[i]) for r in rows) for i in range(2)]
     lines = [f"| {'metric'.ljust(widths[0])} | {'value'.rjust(widths[1])} | definition |",
              f"|{'-' * (widths[0] + 2)}|{'-' * (widths[1] + 1)}:|------------|"]

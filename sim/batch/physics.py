@@ -291,7 +291,8 @@ def can_batch(config: Config, controller: str) -> bool:
     from sim.suite.realism import Realism
 
     return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
-        Realism.from_config(config) is None) and not config.nonlinear.tyre_liftoff  # the linear tyre only
+        Realism.from_config(config) is None) and not (
+        config.nonlinear.tyre_liftoff or config.nonlinear.bump_stops)  # the linear plant only
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,

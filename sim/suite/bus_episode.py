@@ -284,3 +284,6 @@ def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: 
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
     else:
         result.metrics = values
+        from sim.suite.episode import attach_stop_metrics
+
+        attach_stop_metrics(result, config)

@@ -34,6 +34,7 @@ from dm_env import specs
 
 from models import bus as mb
 from models import quarter_bus as qb
+from sim.analysis import nonlinear
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.roads.base import BumpRoad, StepRoad
@@ -86,7 +87,8 @@ def compile_bus(config: Config, vehicle: str | None = None):
     simulation = config.simulation
     try:
         return mb.compile_model(params, simulation.timestep_s, simulation.integrator,
-                                tyre_liftoff=config.nonlinear.tyre_liftoff)
+                                tyre_liftoff=config.nonlinear.tyre_liftoff,
+                                bump_stops=nonlinear.bump_stops(config.nonlinear))
     except ValueError as error:
         raise ConfigError(f"{config.source}: bus: MuJoCo cannot compile the model with these values: "
                           f"{' '.join(str(error).split())}") from None

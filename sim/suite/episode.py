@@ -162,6 +162,7 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
         attach_metrics(result, config.plant, env.task.road.height_m)
+        attach_stop_metrics(result, config)
     return result
 
 
@@ -171,6 +172,23 @@ def resolve_controller(config: Config, controller: Controller | str | None) -> t
         name = controller or config.run.controller
         return name, build_controller(config, name)
     return getattr(controller, "name", type(controller).__name__), controller
+
+
+def attach_stop_metrics(result, config: Config) -> None:
+    """With ``nonlinear.bump_stops`` on, adds ``stop_hits`` and ``peak_stop_force_n`` (the bus: per corner)."""
+    from sim.analysis import nonlinear
+
+    stops = nonlinear.bump_stops(config.nonlinear)
+    if stops is None or not result.ok:
+        return
+    corners = getattr(result, "corners", None)
+    if corners is None:
+        result.metrics.update(nonlinear.stop_metrics(result.trace.t, result.trace.deflection, stops))
+        return
+    for corner in corners:
+        deflection = result.trace[f"Y1_{corner}"] - result.trace[f"Y2_{corner}"]
+        for name, value in nonlinear.stop_metrics(result.trace.t, deflection, stops).items():
+            result.metrics[f"{corner}_{name}"] = value
 
 
 def attach_metrics(result: EpisodeResult, plant, road_height_m: float) -> None:

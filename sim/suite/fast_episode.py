@@ -26,7 +26,8 @@ from dm_control.rl.control import PhysicsError
 from controllers.base import Controller
 from models import quarter_bus as qb
 from sim.config import Config
-from sim.suite.episode import ControllerError, EpisodeResult, attach_metrics, call_controller, resolve_controller
+from sim.suite.episode import (ControllerError, EpisodeResult, attach_metrics, attach_stop_metrics,
+                               call_controller, resolve_controller)
 from sim.errors import DivergenceError
 from sim.suite.physics import drive_road_plates
 from sim.roads.base import Road
@@ -171,6 +172,7 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok and record:
         attach_metrics(result, config.plant, env.task.road.height_m)
+        attach_stop_metrics(result, config)
     elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
         result.status, result.message = "failed", "diverged: the state holds non-finite values"
     return result

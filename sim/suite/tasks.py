@@ -16,6 +16,7 @@ from dm_control.utils import rewards
 from dm_env import specs
 
 from models import quarter_bus as qb
+from sim.analysis import nonlinear
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.physics import Physics
@@ -115,7 +116,8 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
     simulation = config.simulation
     try:
         model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
-                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
+                                 tyre_liftoff=config.nonlinear.tyre_liftoff,
+                                 bump_stops=nonlinear.bump_stops(config.nonlinear))
     except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
         raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
                           f"values: {' '.join(str(error).split())}") from None
