@@ -48,6 +48,7 @@ OUTPUTS = ("body_acc_m_s2", "suspension_travel_m", "tyre_deflection_m")
 PROG = "python -m sim.lyapunov"
 LINEAR_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "pd", "lqr")
 MAX_SPEED_M_S = 100.0        # 360 km/h: the filter's poles scale with the speed
+MIN_SPEED_M_S = 0.1          # slower, the road filter's poles sit at 0 and the Lyapunov equation is singular
 MIN_PERIOD_STEPS = 100       # the RMS is taken over one road period: at least 100 control periods
 N_MAX_CYCLES_M = 20.0        # the validation road's sinusoids reach 20 cycles/m
 
@@ -185,8 +186,8 @@ def _check_arguments(args, config) -> None:
 
     if not (len(args.road_class) == 1 and args.road_class in ROAD_CLASSES):
         raise UserError(f"--class {args.road_class!r}: must be one of {', '.join(ROAD_CLASSES)}")
-    if not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED_M_S):
-        raise UserError(f"--speed {args.speed!r}: must be > 0 and <= {MAX_SPEED_M_S:g} m/s")
+    if not (math.isfinite(args.speed) and MIN_SPEED_M_S <= args.speed <= MAX_SPEED_M_S):
+        raise UserError(f"--speed {args.speed!r}: must be in [{MIN_SPEED_M_S:g}, {MAX_SPEED_M_S:g}] m/s")
     if not (math.isfinite(args.settle) and args.settle >= 0):
         raise UserError(f"--settle {args.settle!r}: must be a finite number of seconds >= 0")
     period = config.simulation.control_period_s

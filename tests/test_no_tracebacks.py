@@ -319,7 +319,7 @@ def test_train_episode_shorter_or_not_whole_periods_is_one_line(tmp_path, capsys
 
 @pytest.mark.parametrize("argv", [
     ["--class", "Z"], ["--class", ""], ["--speed", "0"], ["--speed", "-1"], ["--speed", "nan"], ["--speed", "inf"],
-    ["--speed", "1e300"], ["--length", "0"], ["--length", "-5"], ["--length", "nan"], ["--length", "0.001"],
+    ["--speed", "1e300"], ["--speed", "2e-142", "--length", "2e-142"], ["--length", "0"], ["--length", "-5"], ["--length", "nan"], ["--length", "0.001"],
     ["--length", "1e12"], ["--settle", "-1"], ["--settle", "1e9"], ["--ctrl", "pid"], ["--ctrl", "bogus"],
     ["--bogus"], ["--speed", "x"],
 ], ids=lambda a: "_".join(a).lstrip("-") or "empty")
