@@ -30,6 +30,13 @@ nonlinear:               # the plant beyond the paper's linear one (docs/nonline
   stop_stiffness_n_m: [800000.0, 1600000.0, 4000000.0]  # the rate each stage adds, N/m: 10, 30 and 80 x k1 after 0, 10 and 20 mm
   stop_stage_spacing_m: 0.01   # travel between stages, m
   stop_stiffness_source: "assumption of this project, no measured bus bump stop at hand: a rubber stop stiffens as it is squeezed; 10, 30 and 80 x k1 over 20 mm"
+  spring_hardening: false      # true: the spring force is k1 (s + eps s^3) (Duffing form), s = Y1 - Y2 from rest; tabled inside the model
+  spring_epsilon_1_m2: 50.0    # eps, 1/m^2: +50 % rate-equivalent force at 10 cm (an assumption, no measured bus spring here)
+  spring_table_start_m: 0.01   # the table of k1 eps s^3: |s| = start + i step, i = 0..stages, linear between, last slope beyond
+  spring_table_step_m: 0.01
+  spring_table_stages: 10
+  damper_asymmetric: false     # true: rebound (s' > 0) damping damper_rebound_ratio x c1, compression c1
+  damper_rebound_ratio: 3.0    # an assumption: dampers are commonly valved harder in rebound than in compression
 
 actuator:
   # A realistic hydraulic actuator for a bus wheel station delivers about

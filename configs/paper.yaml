@@ -23,6 +23,8 @@ plant:                   # Table 1 of the paper
 nonlinear:               # the paper's linear plant (docs/nonlinear.md)
   tyre_liftoff: false
   bump_stops: false
+  spring_hardening: false
+  damper_asymmetric: false
 
 actuator:
   force_limit_n: null     # unlimited, as in the paper

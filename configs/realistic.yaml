@@ -8,6 +8,8 @@ simulation:
 nonlinear:                 # the plant a real bus is (docs/nonlinear.md)
   tyre_liftoff: true       # the tyre pushes but cannot pull: the wheel leaves the road on the 0.1 m step
   bump_stops: true         # the travel ends in stops (default.yaml's rattle space): the passive 0.1 m step reaches them
+  spring_hardening: true   # k1 (s + eps s^3), default.yaml's eps
+  damper_asymmetric: true  # rebound 3 x c1
 
 actuator:
   force_limit_n: 20000.0   # as default.yaml: close to the quarter body's 24.5 kN static load

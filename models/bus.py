@@ -237,7 +237,8 @@ def static_corner_loads_n(params: BusParameters, gravity_m_s2: float = qb.STANDA
 
 def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4",
                gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
-               bump_stops: qb.BumpStops | None = None) -> mujoco.MjSpec:
+               bump_stops: qb.BumpStops | None = None,
+               suspension: qb.SuspensionNonlinearity | None = None) -> mujoco.MjSpec:
     """Returns the bus scene's spec: the body, one attached wheel station per corner, preloads set.
 
     ``tyre_liftoff``: every corner's tyre pushes but cannot pull, the quarter bus's
@@ -280,6 +281,9 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
                                    forces[c][1] / station_params.k2)
         if bump_stops is not None:
             qb.add_bump_stops(spec, f"{c}_", coefficients[c], bump_stops)
+        if suspension is not None:
+            qb.add_suspension_nonlinearity(spec, f"{c}_", coefficients[c], params.corners[c].k1,
+                                           params.corners[c].c1, suspension)
     _add_body_sensors(spec)
     nq = len(body_dofs(params.vehicle)) + 2 * len(CORNERS[params.vehicle])
     spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * len(spec.actuators))
@@ -288,9 +292,10 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
 
 def compile_model(params: BusParameters, timestep_s: float, integrator: str = "RK4",
                   gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
-                  bump_stops: qb.BumpStops | None = None) -> mujoco.MjModel:
+                  bump_stops: qb.BumpStops | None = None,
+                  suspension: qb.SuspensionNonlinearity | None = None) -> mujoco.MjModel:
     """Compiles ``build_spec``."""
-    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops).compile()
+    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension).compile()
 
 
 def _add_body(spec: mujoco.MjSpec, params: BusParameters, height: float) -> mujoco.MjsBody:

@@ -68,6 +68,7 @@ def build_spec(
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     tyre_liftoff: bool = False,
     bump_stops: BumpStops | None = None,
+    suspension: SuspensionNonlinearity | None = None,
 ) -> mujoco.MjSpec:
     """Returns the scene's spec with ``plant`` and the simulation options applied.
 
@@ -96,6 +97,8 @@ def build_spec(
         make_tyre_one_sided(spec, "", plant.k2, plant.c2, tyre_preload)
     if bump_stops is not None:
         add_bump_stops(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, bump_stops)
+    if suspension is not None:
+        add_suspension_nonlinearity(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, plant.k1, plant.c1, suspension)
     return spec
 
 
@@ -133,12 +136,71 @@ class BumpStops:
         return force[()]
 
 
-def add_bump_stops(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], stops: BumpStops) -> None:
+SPRING_TABLE_TENDON = "spring_table"  # hardening spring stage i: tendon "spring_table_<i>"
+REBOUND_DAMPER = "rebound_damper"  # the asymmetric damper's extra rebound damping: an actuator on the suspension
+
+
+@dataclass(frozen=True)
+class SuspensionNonlinearity:
+    """A hardening spring and an asymmetric damper on the suspension travel s = Y1 - Y2.
+
+    Attributes:
+        epsilon_1_m2: eps of the hardening spring k1 (s + eps s^3), 1/m^2; None: linear spring.
+        table_start_m, table_step_m, table_stages: the spring's table: its extra force
+            k1 eps s^3 is tabled at |s| = start + i step (i = 0 .. stages) and interpolated
+            linearly (0 below start, the last slope beyond the table).
+        rebound_ratio: rebound damping / compression damping (c1); None or 1: symmetric.
+    """
+
+    epsilon_1_m2: float | None
+    table_start_m: float
+    table_step_m: float
+    table_stages: int
+    rebound_ratio: float | None
+
+    def spring_table(self, k1: float) -> BumpStops | None:
+        """The hardening spring's table as dead-band stages (the stops' form), for a spring of rate k1."""
+        if self.epsilon_1_m2 is None:
+            return None
+        bounds = self.table_start_m + self.table_step_m * np.arange(self.table_stages + 1)
+        extra = k1 * self.epsilon_1_m2 * bounds**3
+        extra[0] = 0.0
+        slopes = np.diff(extra) / np.diff(bounds)
+        rates = np.diff(np.concatenate([[0.0], slopes]))
+        return BumpStops(self.table_start_m, self.table_start_m, tuple(float(r) for r in rates), self.table_step_m)
+
+    def extra_rebound_damping(self, c1: float) -> float:
+        return 0.0 if self.rebound_ratio is None else (self.rebound_ratio - 1.0) * c1
+
+
+def add_suspension_nonlinearity(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], k1: float,
+                                c1: float, nonlinearity: SuspensionNonlinearity) -> None:
+    """Adds the hardening spring's table (dead-band tendons over the suspension's joints) and the
+    asymmetric damper: an actuator on the suspension tendon, affine bias -(ratio - 1) c1 s', its
+    force range (-inf, 0] so that it acts in rebound (s' > 0) only (control unused)."""
+    table = nonlinearity.spring_table(k1)
+    if table is not None:
+        add_bump_stops(spec, prefix, coefficients, table, SPRING_TABLE_TENDON)
+    extra = nonlinearity.extra_rebound_damping(c1)
+    if extra > 0.0:
+        actuator = spec.add_actuator(name=prefix + REBOUND_DAMPER, target=prefix + SUSPENSION_TENDON,
+                                     trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        actuator.gainprm = [0.0] * len(actuator.gainprm)
+        actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        actuator.biasprm = [0.0, 0.0, -extra] + [0.0] * (len(actuator.biasprm) - 3)
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = [-1.0e300, 0.0]
+
+
+def add_bump_stops(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], stops: BumpStops,
+                   name: str = STOP_TENDON) -> None:
     """Adds the stops inside the model: per stage, a fixed tendon over the suspension's joints
     (``coefficients``: joint name -> coef, so its length is s) with a spring whose dead band is
     the stage's free travel: springlength [low, high], no force inside, k (bound - s) outside."""
     for i, (low, high, stiffness) in enumerate(stops.stages()):
-        tendon = spec.add_tendon(name=f"{prefix}{STOP_TENDON}_{i}")
+        tendon = spec.add_tendon(name=f"{prefix}{name}_{i}")
         for joint, coef in coefficients.items():
             tendon.wrap_joint(joint, coef)
         tendon.stiffness = [stiffness, 0.0, 0.0]
@@ -179,6 +241,7 @@ def compile_model(
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     tyre_liftoff: bool = False,
     bump_stops: BumpStops | None = None,
+    suspension: SuspensionNonlinearity | None = None,
 ) -> mujoco.MjModel:
     """Compiles the scene with ``plant`` and the simulation options applied."""
-    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops).compile()
+    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension).compile()

@@ -340,6 +340,14 @@ class NonlinearConfig:
         "must be a non-empty list of rates > 0 (N/m), one per stage"))
     stop_stage_spacing_m: float = _check(_positive)
     stop_stiffness_source: str  # where the rates come from (cite it)
+    spring_hardening: bool      # the suspension spring k1 (s + eps s^3), tabled (models.quarter_bus.SuspensionNonlinearity)
+    spring_epsilon_1_m2: float = _check(_positive)
+    spring_table_start_m: float = _check(_positive)
+    spring_table_step_m: float = _check(_positive)
+    spring_table_stages: int = _check(lambda v: None if 1 <= v <= 1000 else "must be in 1..1000")
+    damper_asymmetric: bool     # rebound damping damper_rebound_ratio x c1, compression c1
+    damper_rebound_ratio: float = _check(lambda v: None if v >= 1 else (
+        "must be >= 1: rebound damping is at least the compression damping c1 (an asymmetric damper)"))
 
 
 @dataclass(frozen=True)

@@ -161,3 +161,53 @@ def test_configured_but_never_engaged_is_the_linear_model_bit_for_bit(option):
     configured = run_fast_episode(_config(PAPER, option), "pd", "step")
     assert configured.metrics["airborne_count"] == 0 and configured.metrics.get("stop_hits", 0) == 0
     assert np.array_equal(configured.trace.to_array(), linear.trace.to_array())
+
+
+# -- hardening spring and asymmetric damper -----------------------------------------------
+def test_spring_and_damper_are_off_in_default_and_paper_on_in_realistic():
+    for path, on in ((None, False), (PAPER, False), ("configs/realistic.yaml", True)):
+        n = load_config(path).nonlinear
+        assert n.spring_hardening is on and n.damper_asymmetric is on
+    assert nonlinear.suspension_nonlinearity(load_config(None).nonlinear) is None
+
+
+def test_the_spring_table_meets_the_cubic_at_its_points_and_hardens():
+    n = nonlinear.suspension_nonlinearity(load_config("configs/realistic.yaml").nonlinear)
+    k1 = 80000.0
+    table = n.spring_table(k1)
+    points = n.table_start_m + n.table_step_m * np.arange(1, n.table_stages + 1)
+    for sign in (1.0, -1.0):  # symmetric: the body is pushed back towards rest
+        assert np.allclose(-sign * table.force_n(sign * points), k1 * n.epsilon_1_m2 * points**3, rtol=1e-12)
+    assert table.force_n(0.5 * n.table_start_m) == 0.0 and all(r > 0 for r in table.stiffness_n_m)
+
+
+def test_the_model_spring_and_damper_meet_the_reference():
+    config = _config()
+    case = nonlinear_validation.case(config, "step", "passive", "spring + damper")
+    assert case.relative_error < 1e-4  # measured 1.25e-5
+    # Really tested: the linear plant's solution misses by far more.
+    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, 1000)
+    expected = nonlinear_validation.reference(nonlinear_validation.with_plant(config, "spring + damper"), "step",
+                                              "passive")
+    miss = np.max(np.abs(linear["Y1"] - linear["Y2"] - (expected["Y1"] - expected["Y2"])))
+    assert miss / case.peak_deflection_m > 100 * case.relative_error
+
+
+def test_all_four_on_the_bus_corners_are_the_quarter_bus():
+    overrides = ("nonlinear.tyre_liftoff=true", "nonlinear.bump_stops=true", "nonlinear.spring_hardening=true",
+                 "nonlinear.damper_asymmetric=true")
+    quarter = run_fast_episode(_config(PAPER, *overrides), "passive", "step")
+    bus = run_fast_bus_episode(_config(PAPER, *overrides, "run.vehicle=half_bus", "roads.rig.road=step"),
+                               "passive", "rig")
+    for corner in ("fl", "rl"):
+        assert np.max(np.abs(bus.trace[f"Y1_{corner}"] - bus.trace[f"Y2_{corner}"] - quarter.trace.deflection)) < 1e-12
+
+
+def test_a_rebound_ratio_below_one_is_one_line_and_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "sim.run", "--set", "nonlinear.damper_rebound_ratio=0.5", "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    lines = [line for line in done.stderr.splitlines() if "GLFW" not in line and "warnings.warn" not in line]
+    assert done.returncode == 2 and len(lines) == 1 and "at least the compression damping" in lines[0]

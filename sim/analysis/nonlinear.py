@@ -25,7 +25,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from models.quarter_bus import STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters
+from models.quarter_bus import STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SuspensionNonlinearity
 from sim.analysis.appendix_a import ATOL, RTOL, observation
 from sim.roads.base import Road
 
@@ -48,6 +48,16 @@ def stop_metrics(t, deflection: np.ndarray, stops: BumpStops) -> dict[str, float
     hits = int(np.count_nonzero(beyond[1:] & ~beyond[:-1])) + int(bool(beyond[:1].any()))
     force = np.abs(stops.force_n(s))
     return {"stop_hits": float(hits), "peak_stop_force_n": float(np.max(force)) if force.size else 0.0}
+
+
+def suspension_nonlinearity(nonlinear_config) -> SuspensionNonlinearity | None:
+    """The config's hardening spring and asymmetric damper; None when both are off."""
+    n = nonlinear_config
+    if not (n.spring_hardening or n.damper_asymmetric):
+        return None
+    return SuspensionNonlinearity(n.spring_epsilon_1_m2 if n.spring_hardening else None, n.spring_table_start_m,
+                                  n.spring_table_step_m, n.spring_table_stages,
+                                  n.damper_rebound_ratio if n.damper_asymmetric else None)
 
 
 def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
@@ -85,6 +95,7 @@ def simulate_nonlinear(
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     tyre_liftoff: bool = False,
     stops: BumpStops | None = None,
+    suspension: SuspensionNonlinearity | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrates the nonlinear quarter bus over ``steps`` control periods from rest.
 
@@ -97,15 +108,19 @@ def simulate_nonlinear(
     """
     m1, m2, k1, k2, c1, c2 = plant.m1, plant.m2, plant.k1, plant.k2, plant.c1, plant.c2
     static = (m1 + m2) * gravity_m_s2
-    bounds = [b for low, high, _ in (stops.stages() if stops is not None else []) for b in (low, high)]
+    table = suspension.spring_table(k1) if suspension is not None else None
+    extra_damping = suspension.extra_rebound_damping(c1) if suspension is not None else 0.0
+    laws = [law for law in (stops, table) if law is not None]
+    bounds = [b for law in laws for low, high, _ in law.stages() for b in (low, high)]
 
     def tyre(t, x):
         return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
 
     def derivative(t, x, force, contact, skip):
         suspension = k1 * (x[0] - x[2]) + c1 * (x[1] - x[3])
-        if stops is not None:
-            suspension = suspension - stops.force_n(x[0] - x[2])
+        for law in laws:
+            suspension = suspension - law.force_n(x[0] - x[2])
+        suspension = suspension + extra_damping * max(x[1] - x[3], 0.0)
         tyre_force = tyre(t, x) if contact else 0.0
         return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
 
@@ -116,11 +131,15 @@ def simulate_nonlinear(
 
     def bound_event(i):
         def event(t, x, force, contact, skip):
-            return 1.0 if i == skip else x[0] - x[2] - bounds[i]  # the bound just crossed is not re-found at once
+            return 1.0 if i in skip else x[0] - x[2] - bounds[i]  # a bound just crossed is not re-found at once
         event.terminal = True
         return event
 
-    stop_events = [bound_event(i) for i in range(len(bounds))]
+    def rebound_event(t, x, force, contact, skip):
+        return 1.0 if len(bounds) in skip else x[1] - x[3]  # s' = 0: the damper changes its rate
+
+    rebound_event.terminal = True
+    stop_events = [bound_event(i) for i in range(len(bounds))] + ([rebound_event] if extra_damping > 0 else [])
     x = np.zeros(4)
     contact = True
     previous_acc = np.zeros(2)
@@ -133,9 +152,9 @@ def simulate_nonlinear(
             force = float(controller(observation(x, previous_acc)))
         if force_limit_n is not None:
             force = min(max(force, -force_limit_n), force_limit_n)
-        rows[k] = (t, *x, force, derivative(t, x, force, contact, -1)[1])
+        rows[k] = (t, *x, force, derivative(t, x, force, contact, ())[1])
         end = (k + 1) * control_period_s
-        start, skip = t, -1
+        start, skip = t, frozenset()
         for _ in range(_MAX_SWITCHES_PER_PERIOD):
             tyre_event.direction = -1.0 if contact else 1.0
             active = ([tyre_event] if tyre_liftoff else []) + stop_events
@@ -145,20 +164,23 @@ def simulate_nonlinear(
                 x = solution.y[:, -1]
                 break
             hit = min((float(times[0]), i) for i, times in enumerate(solution.t_events) if len(times))
+            same_instant = hit[0] <= start + 1e-14
             start, which = hit
             x = solution.y_events[which][0]
             if tyre_liftoff and which == 0:
                 contact = not contact
                 events.append((start, 1.0 if contact else 0.0))
-                skip = -1
+                skip = skip if same_instant else frozenset()
             else:
-                skip = which - (1 if tyre_liftoff else 0)
+                # Events that fall on one instant are all set aside until time moves on.
+                index = which - (1 if tyre_liftoff else 0)
+                skip = (skip | {index}) if same_instant else frozenset({index})
             if start >= end:
                 break
         else:
             raise RuntimeError(f"the reference switched over {_MAX_SWITCHES_PER_PERIOD} times in one "
                                f"period at t={t:.4f} s")
-        previous_acc = derivative(end, x, force, contact, -1)[[1, 3]]
+        previous_acc = derivative(end, x, force, contact, ())[[1, 3]]
     result = dict(zip(("t", "Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc"), rows.T))
     result["events"] = np.array(events).reshape(-1, 2)
     return result

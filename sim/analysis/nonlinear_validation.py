@@ -36,7 +36,10 @@ class LiftoffCase:
     peak_stop_force_n: float = 0.0
 
 
-PLANTS = {"tyre lift-off": (True, False), "bump stops": (False, True), "lift-off + stops": (True, True)}
+# plant -> (tyre_liftoff, bump_stops, spring_hardening, damper_asymmetric)
+PLANTS = {"tyre lift-off": (True, False, False, False), "bump stops": (False, True, False, False),
+          "lift-off + stops": (True, True, False, False), "spring + damper": (False, False, True, True),
+          "all four": (True, True, True, True)}
 
 
 def with_liftoff(config: Config, on: bool = True) -> Config:
@@ -44,8 +47,9 @@ def with_liftoff(config: Config, on: bool = True) -> Config:
 
 
 def with_plant(config: Config, plant: str) -> Config:
-    tyre, stops = PLANTS[plant]
-    return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=tyre, bump_stops=stops))
+    tyre, stops, spring, damper = PLANTS[plant]
+    return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=tyre, bump_stops=stops,
+                                            spring_hardening=spring, damper_asymmetric=damper))
 
 
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
@@ -54,7 +58,8 @@ def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarra
     return nonlinear.simulate_nonlinear(config.plant, TASKS[road](config).task.road,
                                         config.simulation.control_period_s, steps, law,
                                         config.actuator.force_limit_n, tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                        stops=nonlinear.bump_stops(config.nonlinear))
+                                        stops=nonlinear.bump_stops(config.nonlinear),
+                                        suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
 
 
 def flights(events: np.ndarray, duration_s: float) -> tuple[float, int]:
@@ -91,7 +96,9 @@ def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
     fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / refinement))
     cases = []
     for plant, controller, refine in (("tyre lift-off", "passive", True), ("tyre lift-off", "pd", False),
-                                      ("bump stops", "passive", True), ("lift-off + stops", "passive", False)):
+                                      ("bump stops", "passive", True), ("lift-off + stops", "passive", False),
+                                      ("spring + damper", "passive", True), ("all four", "passive", False),
+                                      ("all four", "pd", False)):
         expected = reference(with_plant(config, plant), "step", controller)
         for current in ((config, fine) if refine else (config,)):
             cases.append(case(current, "step", controller, plant, expected))

@@ -292,7 +292,8 @@ def can_batch(config: Config, controller: str) -> bool:
 
     return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
         Realism.from_config(config) is None) and not (
-        config.nonlinear.tyre_liftoff or config.nonlinear.bump_stops)  # the linear plant only
+        config.nonlinear.tyre_liftoff or config.nonlinear.bump_stops or config.nonlinear.spring_hardening
+        or config.nonlinear.damper_asymmetric)  # the linear plant only
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,

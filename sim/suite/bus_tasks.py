@@ -88,7 +88,8 @@ def compile_bus(config: Config, vehicle: str | None = None):
     try:
         return mb.compile_model(params, simulation.timestep_s, simulation.integrator,
                                 tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                bump_stops=nonlinear.bump_stops(config.nonlinear))
+                                bump_stops=nonlinear.bump_stops(config.nonlinear),
+                                suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
     except ValueError as error:
         raise ConfigError(f"{config.source}: bus: MuJoCo cannot compile the model with these values: "
                           f"{' '.join(str(error).split())}") from None

@@ -117,7 +117,8 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
     try:
         model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
                                  tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                 bump_stops=nonlinear.bump_stops(config.nonlinear))
+                                 bump_stops=nonlinear.bump_stops(config.nonlinear),
+                                 suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
     except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
         raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
                           f"values: {' '.join(str(error).split())}") from None
