@@ -220,3 +220,14 @@ def test_the_vector_env_checks_its_space_and_the_same_step_mode():
     with pytest.raises(ConfigError, match="ideal actuator and perfect"):
         gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
                      overrides=["actuator.bandwidth_hz=20"])
+
+
+def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():
+    options = {"overrides": ["nonlinear.tyre_liftoff=true"], "episode_s": 0.2}
+    env = gym.make("quarter_bus/Bump-v0", **options)
+    env.reset(seed=0)
+    assert np.isfinite(env.step(np.ones(1))[0]).all()
+    with pytest.raises(ConfigError, match=r"nonlinear.tyre_liftoff is on: the batched environment runs the linear"):
+        gym.make_vec("quarter_bus/Bump-v0", num_envs=2, vectorization_mode="vector_entry_point", **options)
+    with pytest.raises(ConfigError, match=r"nonlinear.tyre_liftoff is on: .* randomise and plant need the linear"):
+        gym.make("quarter_bus/Bump-v0", randomise=SPEC, **options)

@@ -81,7 +81,7 @@ class QuarterBusEnv(gym.Env):
         self._frames = np.zeros((setup.history, len(OBSERVATIONS)))
         self._steps = 0
         self._done = True
-        self.plant = setup.base_plant
+        self.plant = self._written_plant = setup.base_plant
         self.road = None
 
     def reset(self, *, seed: int | None = None, options=None):
@@ -91,8 +91,10 @@ class QuarterBusEnv(gym.Env):
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**32))
         random = np.random.RandomState(episode_seed)
         self.road, self.plant = self.setup.draw(random)
-        write_plant(self._model, "", self.plant, self._gravity)
-        mujoco.mj_setConst(self._model, self._scratch)
+        if self.plant != self._written_plant:  # the model was compiled with the base plant
+            write_plant(self._model, "", self.plant, self._gravity)
+            mujoco.mj_setConst(self._model, self._scratch)
+            self._written_plant = self.plant
         task = self._env.task
         task.road = self.road
         task._random = random  # noqa: SLF001 - the task's episode stream (sensor noise, when configured)

@@ -230,6 +230,11 @@ class Setup:
             base_plant = dataclasses.replace(base_plant, **{k: float(v) for k, v in plant.items()})
         self.reward = reward_config(rl.reward, reward_weights)
         self.randomise = parse_randomise(randomise)
+        self.nonlinear = nonlinear_options(config)
+        if self.nonlinear and (self.randomise or plant is not None):
+            raise ConfigError(f"{config.source}: nonlinear.{self.nonlinear[0]} is on: the environments write only the "
+                              "linear plant's values into a compiled model, so randomise and plant need the linear "
+                              "plant (nonlinear.* false)")
         self.period_s = float(period)
         self.substeps = int(round(substeps))
         self.episode_s = float(episode_s)
@@ -286,6 +291,14 @@ def write_plant(model, prefix: str, plant, gravity_m_s2: float) -> None:
         model.tendon_stiffness[tendon] = stiffness
         model.tendon_damping[tendon] = damping
         model.tendon_lengthspring[tendon] = (preload, preload)
+
+
+def nonlinear_options(config: Config) -> list[str]:
+    """The ``nonlinear.*`` switches of the config that are on (the plant beyond the paper's linear one)."""
+    section = getattr(config, "nonlinear", None)
+    if section is None:
+        return []
+    return [f.name for f in dataclasses.fields(section) if getattr(section, f.name) is True]
 
 
 def check_options(kwargs: Mapping[str, Any]) -> None:

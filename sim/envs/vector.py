@@ -109,6 +109,9 @@ class BatchedQuarterBusEnv(VectorEnv):
             raise ConfigError(f"{setup.config.source}: the batched environment runs an ideal actuator and perfect "
                               "sensors (actuator.bandwidth_hz, rate_limit_n_s null, sensors.* 0); "
                               "use vectorization_mode='sync' for sim.suite.realism")
+        if setup.nonlinear:
+            raise ConfigError(f"{setup.config.source}: nonlinear.{setup.nonlinear[0]} is on: the batched environment "
+                              "runs the linear plant, as sim.batch does; use vectorization_mode='sync'")
         n = self.num_envs = num_envs
         self.single_observation_space = observation_space(setup)
         self.single_action_space = action_space()
