@@ -260,7 +260,9 @@ def test_metrics_are_the_quarter_bus_metrics_per_corner_plus_the_body(config):
     assert result.metrics["peak_roll_rad"] == np.max(np.abs(trace.roll)) > 0
     assert result.metrics["rms_pitch_acc_rad_s2"] == pytest.approx(np.sqrt(np.mean(trace.pitch_acc**2)))
     assert result.metrics["peak_heave_acc_m_s2"] == np.max(np.abs(trace.Z_acc))
-    assert set(bus_metrics.metric_units(result.corners)) == set(result.metrics)
+    from sim.analysis import seats  # and the seats' ISO 2631-1 figures (issue 12, docs/ride.md)
+
+    assert set(bus_metrics.metric_units(result.corners)) | set(seats.metric_units(config)) == set(result.metrics)
     half = run_fast_bus_episode(config, "pid", "pothole", 0, "half_bus")
     assert "peak_roll_rad" not in half.metrics and "peak_pitch_rad" in half.metrics
 
