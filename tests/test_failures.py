@@ -166,13 +166,15 @@ def test_keys_of_a_controller_that_does_not_run_are_checked(tmp_path, capsys, ar
 def test_every_section_of_every_shipped_config_is_valid():
     """check_controller_sections skips these (checking nn's would import torch): they must be valid."""
     import controllers
+    from controllers.coupled import COUPLED  # the bus's whole-vehicle controllers (docs/coupled.md)
     from sim.config import CONFIG_DIR, load_config
 
     paths = sorted(CONFIG_DIR.glob("*.yaml"))
     assert {p.name for p in paths} >= {"default.yaml", "paper.yaml", "realistic.yaml"}
     for path in paths:
         for name, section in load_config(path, []).controllers.items():
-            controllers.controller_class(name).params_from_mapping(section, f"{path.name}: controllers.{name}")
+            cls = COUPLED[name] if name in COUPLED else controllers.controller_class(name)
+            cls.params_from_mapping(section, f"{path.name}: controllers.{name}")
 
 
 @pytest.mark.parametrize("command", ["render.still", "sim.benchmark", "sim.batch", "sim.train", "sim.validate"])
