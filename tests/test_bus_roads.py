@@ -163,3 +163,16 @@ def test_track_road_needs_a_road_for_every_track_it_uses():
     with pytest.raises(ValueError, match=r"one road per corner"):
         VehicleRoad(("fl", "rl"), [LevelRoad()], 0.1)
     assert rig_road(("fl", "rl"), StepRoad(0.1, 0.02)).height_m == 0.1
+
+
+@pytest.mark.parametrize("task, key", [
+    ("step", "roads.step.rise_time_s=0.002"),
+    ("bump", "roads.bump.length_m=0.05"),
+    ("pothole", "roads.pothole.length_m=0.05"),
+    ("kerb", "roads.kerb.length_m=0.02"),
+])
+def test_a_bus_road_rising_within_fewer_than_five_physics_steps_is_refused(task, key):
+    # The quarter bus's rule (sim.roads.base.check_rise) holds for every bus road with a rise.
+    config = load_config(None, ["run.vehicle=full_bus", key])
+    with pytest.raises(UserError, match=r"physics steps .* it needs at least 5"):
+        vehicle_road(config, task)

@@ -37,7 +37,7 @@ from models import quarter_bus as qb
 from sim.analysis import nonlinear
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
-from sim.roads.base import BumpRoad, StepRoad
+from sim.roads.base import BumpRoad, check_rise
 from sim.roads.tracks import LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
 from sim.suite import tasks as quarter_tasks
 from sim.suite.bus_physics import BusPhysics, body_observation_names
@@ -97,21 +97,21 @@ def compile_bus(config: Config, vehicle: str | None = None):
 
 # -- roads -----------------------------------------------------------------------------
 def _step_tracks(config: Config, params, random) -> VehicleRoad:
-    road = config.roads.step
-    step = StepRoad(road.height_m, road.rise_time_s, road.start_s)
+    step = quarter_tasks.step_road(config, random)  # the quarter bus's step, its rise checked
     return track_road(mb.CORNERS[params.vehicle], {"left": step, "right": step}, params.wheelbase_m,
-                      road.speed_m_s, "step")
+                      config.roads.step.speed_m_s, "step")
 
 
 def _bump_tracks(config: Config, params, random) -> VehicleRoad:
-    road = config.roads.bump
-    hump = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+    hump = quarter_tasks.bump_road(config, random)  # the quarter bus's hump, its rise checked
     return track_road(mb.CORNERS[params.vehicle], {"left": hump, "right": hump}, params.wheelbase_m,
-                      road.speed_m_s, "bump")
+                      config.roads.bump.speed_m_s, "bump")
 
 
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.pothole
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.pothole.length_m / speed_m_s / 2", config.source)  # a (1 - cos) dip falls over half its length
     dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
                       road.speed_m_s, "pothole")
@@ -123,6 +123,8 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
     if road.side == "right" and "fr" not in corners:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.kerb.length_m / speed_m_s / 2", config.source)
     kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
