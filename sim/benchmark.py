@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     import controllers
-    from sim.config import load_config
+    from sim.config import check_quarter_bus, load_config
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
@@ -210,6 +210,7 @@ def _run(args) -> int:
     for scenario in SCENARIOS:  # every config and controller is checked before any work
         duration = args.duration or scenario.duration_s
         configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
+        check_quarter_bus(configs[scenario], "python -m sim.benchmark")
         check_controller_sections(configs[scenario])
         for name in args.ctrl:
             build_controller(configs[scenario], name)

@@ -593,6 +593,19 @@ def blame_option(error: ConfigError, overrides, source: str) -> ConfigError:
     return ConfigError(f"{source} with --set {' '.join(overrides)}: {message}")
 
 
+def check_quarter_bus(config: Config, command: str) -> None:
+    """Refuses a config whose ``run.vehicle`` is a bus, for a command that runs the quarter bus only.
+
+    Raises:
+        ConfigError: naming the --set option or file, the vehicle and where the bus runs.
+    """
+    if config.run.vehicle != "quarter_bus":
+        error = ConfigError(f"run.vehicle: {config.run.vehicle!r}: {command} runs the quarter_bus only; "
+                            "run the half and full bus with python -m sim.run --vehicle (or sim.validate, "
+                            "render.still, render.compare)")
+        raise blame_option(error, config.overrides, config.source)
+
+
 def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     """Builds a validated Config from plain data (every key required)."""
     config = _build(Config, data, "", source)

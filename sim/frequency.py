@@ -53,7 +53,7 @@ def _run(args) -> int:
     import numpy as np
 
     from sim.analysis import frequency as fr
-    from sim.config import load_config
+    from sim.config import check_quarter_bus, load_config
     from sim.errors import UserError
     from sim.suite.episode import build_controller
 
@@ -70,6 +70,7 @@ def _run(args) -> int:
 
     limits.check_count(f"--points {args.points}", args.points, 100_000, "frequencies")  # before any work
     config = load_config(args.config, args.overrides)
+    check_quarter_bus(config, "python -m sim.frequency")
     simulation = config.simulation
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
     forms = {}

@@ -93,7 +93,7 @@ def _train(args, argv) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from sim.config import check_enough_periods, load_config
+    from sim.config import check_enough_periods, check_quarter_bus, load_config
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
@@ -113,6 +113,7 @@ def _train(args, argv) -> int:
         raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
     overrides = [*args.overrides, f"controllers.nn.weights={json.dumps(args.weights)}", "run.controller=nn"]
     config = load_config(args.config, overrides)
+    check_quarter_bus(config, "python -m sim.train")
     check_controller_sections(config)
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
     from sim import limits

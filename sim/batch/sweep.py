@@ -257,6 +257,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         laid_over = config_module._read_yaml(resolved)  # noqa: SLF001
         base_data = config_module._merge(base_data, laid_over, "", str(resolved))  # noqa: SLF001
     base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
+    config_module.check_quarter_bus(base, "python -m sim.batch")
     if "duration_s" in data:
         duration = check.number("duration_s", data["duration_s"], positive=True)
         duration_data = {"simulation": {"duration_s": duration}}

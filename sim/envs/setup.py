@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from models import quarter_bus as qb
-from sim.config import Config, PlantConfig, RewardConfig, load_config
+from sim.config import Config, PlantConfig, RewardConfig, check_quarter_bus, load_config
 from sim.errors import ConfigError, UserError
 from sim.roads.base import BumpRoad, Road, StepRoad
 from sim.suite.tasks import OBSERVATIONS, ROADS
@@ -195,6 +195,7 @@ class Setup:
                 raise UserError("overrides: give --set strings with a config path, not with a Config object")
         else:
             config = load_config(config, list(overrides))
+        check_quarter_bus(config, "sim.envs")
         self.task = task
         rl = config.rl
         simulation = config.simulation
