@@ -16,10 +16,9 @@ import numpy as np
 
 from models import bus
 from models import quarter_bus as qb
-from render import backend
 from render.bus_scene import BusScene
-from render.overlay import BUS_CHANNELS, Overlay, column, exact_xformat, plot_strip_height, shared_ranges
-from render.scene import HIDDEN_GROUP
+from render.frames import OffscreenRenderer
+from render.overlay import BUS_CHANNELS, Overlay, column, exact_xformat, shared_ranges
 
 _MAX_BUS_GEOMS = 400
 _FRAMED_ASPECT = 16 / 9
@@ -106,7 +105,7 @@ def caption(road_name: str, config, vehicle: str) -> str:
     return f"{name}, {road_name}"
 
 
-class BusFrameRenderer:
+class BusFrameRenderer(OffscreenRenderer):
     """Renders frames of bus episodes offscreen, each ``width`` x ``height`` pixels (as ``FrameRenderer``).
 
     Args:
@@ -116,25 +115,13 @@ class BusFrameRenderer:
     """
 
     def __init__(self, episodes, width: int, height: int, camera: str):
-        self.width, self.height = width, height
         self.episodes = list(episodes)
         first = self.episodes[0]
         if any(e.road is not first.road or e.params != first.params for e in self.episodes):
             raise ValueError("episodes drawn together must share their bus and road")
         duration = max(episode.duration_s for episode in self.episodes)
         self.scene = BusScene(first.params, width, height, first.road, duration)
-        self.model = self.scene.model
-        self.data = mujoco.MjData(self.model)
-        self._context = backend.create_context(width, height)
-        font = mujoco.mjtFontScale.mjFONTSCALE_150 if height >= 540 else mujoco.mjtFontScale.mjFONTSCALE_100
-        self._mjr = backend.make_render_context(self._context, self.model, font)
-        self._scene = mujoco.MjvScene(self.model, maxgeom=_MAX_BUS_GEOMS)
-        self._option = mujoco.MjvOption()
-        self._option.sitegroup[:] = 0
-        self._option.geomgroup[HIDDEN_GROUP] = 0
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = self.model.camera(camera).id
+        super().__init__(self.scene.model, width, height, camera, _MAX_BUS_GEOMS)
         # The cameras are framed for 16:9; a narrower tile (a comparison's) widens the vertical field of
         # view so that it still holds the whole 12 m bus.
         camera_id = self.model.camera(camera).id
@@ -142,8 +129,6 @@ class BusFrameRenderer:
         if aspect < _FRAMED_ASPECT:
             half = math.radians(self.model.cam_fovy[camera_id]) / 2
             self.model.cam_fovy[camera_id] = math.degrees(2 * math.atan(math.tan(half) * _FRAMED_ASPECT / aspect))
-        self._viewport = mujoco.MjrRect(0, 0, width, height)
-        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
         self._addresses = [[self.model.joint(joint).qposadr[0] for joint, _ in e.coordinates]
                            for e in self.episodes]
         channels = BUS_CHANNELS[first.vehicle]
@@ -167,33 +152,4 @@ class BusFrameRenderer:
         The array is reused by the next call: copy it to keep it.
         """
         t_row = self.set_state(index, t)
-        mujoco.mj_camlight(self.model, self.data)
-        mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
-        self.scene.animator.animate(self._scene, self.data, t_row)
-        if overlay:
-            # The scene only above the plot strip, through that part of the camera's frustum.
-            strip = plot_strip_height(self.height)
-            for camera in self._scene.camera:
-                span = camera.frustum_top - camera.frustum_bottom
-                camera.frustum_bottom += span * strip / self.height
-            viewport = mujoco.MjrRect(0, strip, self.width, self.height - strip)
-        else:
-            viewport = self._viewport
-        mujoco.mjr_render(viewport, self._scene, self._mjr)
-        if overlay:
-            self._overlays[index].draw(self._mjr, self.width, self.height, t_row)
-        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)
-        return np.flipud(self._pixels)
-
-    def close(self) -> None:
-        if self._context is not None:
-            self._mjr.free()
-            self._context.free()
-            self._context = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+        return self._draw(self.scene.animator, t_row, self._overlays[index] if overlay else None, t_row)

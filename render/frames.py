@@ -77,7 +77,70 @@ def _caption(road_name: str, config, speed_m_s: float) -> str:
     return road_name
 
 
-class FrameRenderer:
+class OffscreenRenderer:
+    """What every renderer shares: one OpenGL context, the scene, a fixed camera and the plot strip.
+
+    A subclass sets the model's state for a frame and calls ``_draw``. Use as a context
+    manager, or call ``close``.
+
+    Raises:
+        render.backend.RenderBackendError: no usable OpenGL backend.
+    """
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str, max_geoms: int):
+        self.width, self.height = width, height
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._context = backend.create_context(width, height)
+        font = mujoco.mjtFontScale.mjFONTSCALE_150 if height >= 540 else mujoco.mjtFontScale.mjFONTSCALE_100
+        self._mjr = backend.make_render_context(self._context, model, font)
+        self._scene = mujoco.MjvScene(model, maxgeom=max_geoms)
+        self._option = mujoco.MjvOption()
+        self._option.sitegroup[:] = 0
+        self._option.geomgroup[HIDDEN_GROUP] = 0
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = model.camera(camera).id
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+
+    def _draw(self, animator, animate_at, overlay: Overlay | None, t_s: float) -> np.ndarray:
+        """Draws the model's current state (kinematics done), animated by ``animator.animate(scene,
+        data, animate_at)``, with ``overlay``'s plot strip at time ``t_s`` (None: no strip)."""
+        mujoco.mj_camlight(self.model, self.data)
+        mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        animator.animate(self._scene, self.data, animate_at)
+        if overlay is not None:
+            # Draw the scene only above the plot strip, through the part of the camera's
+            # frustum that the full frame would show there (the picture above is unchanged).
+            strip = plot_strip_height(self.height)
+            for camera in self._scene.camera:
+                span = camera.frustum_top - camera.frustum_bottom
+                camera.frustum_bottom += span * strip / self.height
+            viewport = mujoco.MjrRect(0, strip, self.width, self.height - strip)
+        else:
+            viewport = self._viewport
+        mujoco.mjr_render(viewport, self._scene, self._mjr)
+        if overlay is not None:
+            overlay.draw(self._mjr, self.width, self.height, t_s)
+        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)
+        return np.flipud(self._pixels)
+
+    def close(self) -> None:
+        if self._context is not None:
+            self._mjr.free()
+            self._context.free()
+            self._context = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class FrameRenderer(OffscreenRenderer):
     """Renders frames of episodes offscreen, each ``width`` x ``height`` pixels.
 
     One OpenGL context serves every episode given, so the tiles of a comparison
@@ -94,29 +157,16 @@ class FrameRenderer:
     """
 
     def __init__(self, config, episodes, width: int, height: int, camera: str):
-        self.width, self.height = width, height
         self.episodes = list(episodes)
         first = self.episodes[0]
         if any((e.road_name, e.seed, e.speed_m_s) != (first.road_name, first.seed, first.speed_m_s)
                for e in self.episodes):
             raise ValueError("episodes drawn together must share their road and speed")
         duration = max(episode.duration_s for episode in self.episodes)
-        self.model, rest_length = build_render_model(config.plant, width, height, first.road,
-                                                     first.speed_m_s, first.speed_m_s * duration)
-        self._animator = Animator(self.model, rest_length)
-        self.data = mujoco.MjData(self.model)
-        self._context = backend.create_context(width, height)
-        font = mujoco.mjtFontScale.mjFONTSCALE_150 if height >= 540 else mujoco.mjtFontScale.mjFONTSCALE_100
-        self._mjr = backend.make_render_context(self._context, self.model, font)
-        self._scene = mujoco.MjvScene(self.model, maxgeom=_MAX_GEOMS)
-        self._option = mujoco.MjvOption()
-        self._option.sitegroup[:] = 0
-        self._option.geomgroup[HIDDEN_GROUP] = 0
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = self.model.camera(camera).id
-        self._viewport = mujoco.MjrRect(0, 0, width, height)
-        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        model, rest_length = build_render_model(config.plant, width, height, first.road,
+                                                first.speed_m_s, first.speed_m_s * duration)
+        self._animator = Animator(model, rest_length)
+        super().__init__(model, width, height, camera, _MAX_GEOMS)
         self._qpos = {name: self.model.joint(name).qposadr[0]
                       for name in (qb.ROAD_JOINT, qb.WHEEL_JOINT, qb.BODY_JOINT)}
         ranges = shared_ranges([episode.trace for episode in self.episodes])
@@ -135,37 +185,8 @@ class FrameRenderer:
         self.data.qpos[self._qpos[qb.WHEEL_JOINT]] = trace.Y2[row]
         self.data.qpos[self._qpos[qb.BODY_JOINT]] = trace.Y1[row]
         mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
-        mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
-        self._animator.animate(self._scene, self.data, driven_m)
-        if overlay:
-            # Draw the scene only above the plot strip, through the part of the camera's
-            # frustum that the full frame would show there (the picture above is unchanged).
-            strip = plot_strip_height(self.height)
-            for camera in self._scene.camera:
-                span = camera.frustum_top - camera.frustum_bottom
-                camera.frustum_bottom += span * strip / self.height
-            viewport = mujoco.MjrRect(0, strip, self.width, self.height - strip)
-        else:
-            viewport = self._viewport
-        mujoco.mjr_render(viewport, self._scene, self._mjr)
-        if overlay:
-            self._overlays[index].draw(self._mjr, self.width, self.height, float(trace.t[row]))
-        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._mjr)
-        return np.flipud(self._pixels)
-
-    def close(self) -> None:
-        if self._context is not None:
-            self._mjr.free()
-            self._context.free()
-            self._context = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+        return self._draw(self._animator, driven_m, self._overlays[index] if overlay else None,
+                          float(trace.t[row]))
 
 
 def tile(frames, columns: int) -> np.ndarray:
