@@ -120,12 +120,7 @@ def _run(args) -> int:
 
     print(f"{config.run.road} road, {config.simulation.duration_s:g} s, "
           f"force limit {_limit_text(config.actuator.force_limit_n)}, config {config.source}")
-    print(table)
-    print(f"wrote {out}/")
-    failed = [r for r in results if not r.ok]
-    for result in failed:
-        print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
-    return 1 if failed else 0
+    return _report(table, out, results)
 
 
 def _run_bus(args, config) -> int:
@@ -179,6 +174,11 @@ def _run_bus(args, config) -> int:
               else "decoupled and whole-vehicle control")
     print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, {scheme}, force limit "
           f"{_limit_text(config.actuator.force_limit_n)} per corner, config {config.source}")
+    return _report(table, out, results)
+
+
+def _report(table: str, out, results) -> int:
+    """Prints the table and where it was written, each failed run on stderr; exit code 1 if any failed."""
     print(table)
     print(f"wrote {out}/")
     failed = [r for r in results if not r.ok]
