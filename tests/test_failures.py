@@ -12,15 +12,6 @@ from sim.batch import __main__ as batch
 from sim.batch import sweep as sweep_module
 
 
-@pytest.fixture(autouse=True)
-def _own_registry(monkeypatch):
-    """The plugins registered here stay here: a later ``--ctrl all`` must not meet them."""
-    from controllers import registry
-
-    monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))
-    monkeypatch.setattr(registry, "_LAZY", dict(registry._LAZY))  # importing nn moves it from here
-
-
 def _one_line(capsys, *needles):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1, err

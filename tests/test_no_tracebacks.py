@@ -25,12 +25,8 @@ ENTRY_POINTS = {  # module -> arguments that make it read a config file given af
 
 
 @pytest.fixture(autouse=True)
-def _own_registry_and_folder(monkeypatch, tmp_path):
-    """Plugins registered here stay here; default outputs land in tmp_path."""
-    from controllers import registry
-
-    monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))
-    monkeypatch.setattr(registry, "_LAZY", dict(registry._LAZY))
+def _in_tmp_path(monkeypatch, tmp_path):
+    """Default outputs land in tmp_path (tests/conftest.py keeps each test's plugins to itself)."""
     monkeypatch.chdir(tmp_path)
 
 
