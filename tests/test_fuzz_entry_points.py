@@ -120,7 +120,7 @@ def test_sim_lyapunov_on_generated_options(sandbox, road_class, speed, length, s
                                        "--ctrl", ctrl], sandbox, sandbox / "never")
 
 
-@bounded(10)
+@bounded(3)  # a valid config costs a whole validation (8.5 s): 10 examples took 86 s of a one-minute module
 @given(text=fz.config_texts())
 def test_sim_validate_on_generated_configs(sandbox, text):
     config = fz.write(sandbox, "config.yaml", text)  # the quarter bus: the bus tables take a minute each
