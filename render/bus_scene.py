@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from models import bus
-from render.scene import (HIDDEN_GROUP, ROAD_SURFACE_GEOM, TYRE_RADIUS_M, _box, _block, _coil, _has_geom,
+from render.scene import (HIDDEN_GROUP, ROAD_SURFACE_GEOM, TYRE_RADIUS_M, _box, _tyre_marks, _block, _coil, _has_geom,
                           _merge, _transform, _add_mesh_geom, _COLOURS)
 
 LANE_HALF_WIDTH_M = 2.2  # a 3.5 m lane and its shoulders: the 2.55 m bus and a margin
@@ -52,8 +52,6 @@ _GROUND_HALF_LENGTH_M = 84.0  # as far as the floor reaches (80 m), and a period
 _GROUND_Y_M = (-80.0, 30.0)
 _POST_PERIOD_M = 8.0
 _POST_Y_M = -(LANE_HALF_WIDTH_M + 0.8)  # on the far side of the lane from the cameras
-_TYRE_MARKS = 8
-_TYRE_MARK_RADIUS_M = 0.41
 _TYRE_FACE_Y_M = 0.166  # outboard face, in the wheel's frame (outboard is +y for every corner)
 _LEVEL_M = 1e-9
 _CYLINDER_STACKS = 2
@@ -246,17 +244,6 @@ def _merge_static_parts(spec, model, body_names) -> dict:
     return merged_into
 
 
-def _tyre_marks():
-    parts = []
-    for k in range(_TYRE_MARKS):
-        a = 2 * math.pi * k / _TYRE_MARKS
-        c, s = math.cos(a), math.sin(a)
-        v, f = _box((-0.05, -0.004, -0.014), (0.05, 0.004, 0.014))
-        rotation = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
-        parts.append((v @ rotation.T + [_TYRE_MARK_RADIUS_M * c, _TYRE_FACE_Y_M, _TYRE_MARK_RADIUS_M * s], f))
-    return _merge(parts)
-
-
 def _mirror_y(element) -> None:
     pos = list(element.pos)
     element.pos = [pos[0], -pos[1], pos[2]]
@@ -362,7 +349,7 @@ class BusScene:
             vertices, faces = _coil(self.rest_lengths_m[c])
             site = np.array(spec.site(bus.corner_name(c, "spring_lower")).pos, dtype=float)
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "spring_coil"), vertices + site, faces, "spring_paint")
-            vertices, faces = _tyre_marks()
+            vertices, faces = _tyre_marks(_TYRE_FACE_Y_M)
             _add_mesh_geom(spec, wheel, bus.corner_name(c, "tyre_marks"), vertices, faces, "tyre_mark")
         bodies = [bus.BODY] + [bus.corner_name(c, "wheel") for c in self.corners]
         self.merged_into = _merge_static_parts(spec, rest, bodies)

@@ -129,14 +129,15 @@ def _coil(length_m: float):
     return vertices, np.array(faces)
 
 
-def _tyre_marks():
+def _tyre_marks(face_y_m: float = _TYRE_FACE_Y_M):
+    """Marks on the tyre's face at y = ``face_y_m`` in the wheel's frame (the bus's face outboard, +y)."""
     parts = []
     for k in range(_TYRE_MARKS):
         a = 2 * math.pi * k / _TYRE_MARKS
         c, s = math.cos(a), math.sin(a)
         v, f = _box((-0.05, -0.004, -0.014), (0.05, 0.004, 0.014))
         rotation = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
-        parts.append((v @ rotation.T + [_TYRE_MARK_RADIUS_M * c, _TYRE_FACE_Y_M, _TYRE_MARK_RADIUS_M * s], f))
+        parts.append((v @ rotation.T + [_TYRE_MARK_RADIUS_M * c, face_y_m, _TYRE_MARK_RADIUS_M * s], f))
     return _merge(parts)
 
 
