@@ -202,6 +202,30 @@ controllers:             # parameters of each registered controller
     force_ref_n: 5000.0
     roll_ref_rad: null           # rad: the roll option, a term (phi/ref)^2 in J (null: none; full bus only)
     roll_angle: estimated        # phi of the state estimate: estimated (relative to the road's plane) | gyro (in space)
+  nn_coupled:            # one recurrent hybrid network for the whole bus (controllers/nn_coupled.py, docs/coupled.md)
+    kp: 126143.0         # N/m, the P controller beside the network at every corner (as controllers.nn)
+    learning_rate: 0.01  # the normalised step moves each y_c by ~eta * F_P,c / force_scale_n (as nn)
+    momentum: 0.01
+    alpha: 0.8
+    beta: 0.8
+    n_linear_per_station: 6      # hidden: nn's 6 + 6 once per station (24 + 24 on the full bus)
+    n_nonlinear_per_station: 6
+    activation: tanh
+    update: normalised
+    recurrence_bound: 0.95
+    leakage: 1.0e-6
+    force_scale_n: 10000.0
+    inputs:              # per station, stacked over the stations; sensor -> scale (SI)
+      suspension_deflection: 0.01
+      suspension_velocity: 0.1
+      body_velocity: 0.1
+      body_acceleration: 1.0
+    coupling: full       # full: the cross-station weights learn (from zero) | none: held at zero (= decoupled nn)
+    output_feedback: station  # station: alpha y_c into station c's neurons | all: alpha sum_c y_c (J all ones)
+    weights: controllers/weights/nn_default.pt  # the decoupled nn's weights, at every station; null: random
+    init_seed: 0
+    init_scale: 0.1
+    learn_online: true
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

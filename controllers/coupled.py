@@ -34,6 +34,9 @@ x_c, y_c the corner's place from the centre of mass (``bus_reference.positions_m
   modal skyhook gives exactly the decoupled skyhook's forces (a test).
 - ``full_lqr``: ``FullLQR``, the full-state LQR on the reference's 7-DOF (4-DOF)
   model, module text there.
+- ``nn_coupled``: ``NeuralCoupled``, the coupled neural scheme: one recurrent hybrid
+  network for the whole bus, every station's signals in, every corner's force out,
+  learning on line beside a P controller per corner (``controllers/nn_coupled.py``).
 """
 
 from __future__ import annotations
@@ -123,12 +126,14 @@ class RollSkyhook(ModalSkyhook):
 
 
 from controllers.full_lqr import FullLQR  # noqa: E402
+from controllers.nn_coupled import NeuralCoupled  # noqa: E402  (torch and numba only when built)
 
 # The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.bus_episode builds them).
 COUPLED: dict[str, type[WholeVehicleController]] = {
     "modal_skyhook": ModalSkyhook,
     "roll_skyhook": RollSkyhook,
     "full_lqr": FullLQR,
+    "nn_coupled": NeuralCoupled,
 }
 
 
@@ -146,5 +151,5 @@ def make_coupled(name: str, bus: BusParameters, control_period_s: float, params:
     return controller
 
 
-__all__ = ["COUPLED", "ModalSkyhook", "RollSkyhook", "FullLQR", "WholeVehicleController", "corner_to_modal_map",
+__all__ = ["COUPLED", "ModalSkyhook", "RollSkyhook", "FullLQR", "NeuralCoupled", "WholeVehicleController", "corner_to_modal_map",
            "distribution_matrix", "is_coupled", "make_coupled"]

@@ -1,0 +1,284 @@
+"""The coupled neural scheme (issue 13): one recurrent hybrid network (Eqs. 3-5) for the whole bus.
+
+The decoupled scheme (``controllers.nn`` at every corner, ``controllers/decoupled.py``)
+runs one network per wheel station on that station's own signals. Here one
+network sees every station: its input layer takes the same per-station signals
+(``inputs``, each over its scale) of all the stations, stacked station by
+station, u = (u_fl, u_fr, u_rl, u_rr) (the half bus: fl, rl), and its output
+layer gives one force per corner, F_NN,c = force_scale_n * y_c. Beside it, at
+every corner, the P controller of Fig. 3, F_P,c = -Kp (Y1 - Y2)_c, and the
+same training signal: feedback-error learning with corner c's error
+e_c = F_P,c / force_scale_n (``controllers.rtrl_coupled``: the step moves y_c by
+about learning_rate * e_c, the same rule as the decoupled network's).
+F_c = F_P,c + F_NN,c, clipped to the actuator limit at each corner.
+
+Hidden layer: the decoupled network's n_linear + n_nonlinear neurons once per
+station (``n_linear_per_station``, ``n_nonlinear_per_station``; 4 x (6 + 6)
+on the full bus), so that the coupled network holds the decoupled scheme
+exactly and has the same capacity per corner; what coupling adds are the
+cross-station weights: every station's signals into every hidden neuron
+(WI), every hidden neuron into every force (WH).
+
+- ``coupling``: ``full`` (the cross-station weights learn on line; they start
+  at zero) or ``none`` (held at zero: with ``output_feedback: station`` the
+  network is then the four decoupled networks, trace for trace, a test).
+- ``output_feedback``: Eqs. (3)-(4)'s alpha J y(t). ``station``: each
+  station's hidden neurons get its own force, alpha y_c (J block-diagonal, as
+  in four decoupled networks); ``all``: J all ones as the paper writes it for
+  nO outputs, every hidden neuron gets alpha * sum_c y_c. With ``all`` the
+  four stations' WH share one recurrence bound (beta + alpha ||WH||_1 <= rho
+  over all of WH), which the decoupled weights placed at each station break
+  4x over: it needs ``weights: null`` or ``recurrence_bound: null``.
+- ``weights``: a weights file of the decoupled network (``python -m sim.train``,
+  the per-station inputs and sizes), placed at every station; null: every
+  station's block drawn from ``init_seed`` / ``init_scale`` as the decoupled
+  network draws its own. The cross-station weights start at zero: at t = 0 the
+  coupled network is the decoupled scheme, and coupling grows only as it learns.
+
+After each call ``components`` holds (F_P, F_NN), arrays over the corners, N.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from controllers.coupled_base import WholeVehicleController
+from controllers.decoupled import CORNER_SENSORS
+from sim.errors import ConfigError
+
+UPDATES = ("plain", "normalised")  # as controllers.nn
+COUPLINGS = ("full", "none")
+OUTPUT_FEEDBACKS = ("station", "all")
+ACTIVATIONS = ("tanh",)
+MAX_HIDDEN_PER_STATION = 100  # RTRL holds hidden x weights sensitivities: ~25 MB on the full bus at the bound
+
+
+@dataclasses.dataclass(frozen=True)
+class NeuralCoupledParams:
+    """Parameters of ``controllers.nn_coupled`` (module text; the others as ``controllers.nn.NeuralParams``).
+
+    Attributes:
+        kp: gain of the P controller beside the network at every corner, N/m.
+        learning_rate, momentum: eta and mu of the on-line step.
+        alpha, beta: output-feedback and self-feedback gains of Eqs. (3)-(4).
+        n_linear_per_station, n_nonlinear_per_station: hidden neurons per wheel station.
+        activation: tanh.
+        update: plain | normalised.
+        recurrence_bound: rho < 1 (module text), or null for none.
+        leakage: per-step weight decay, in [0, 1).
+        force_scale_n: F_NN,c = force_scale_n * y_c, N.
+        inputs: sensor name -> its scale (SI units), the same at every station.
+        coupling: full | none.
+        output_feedback: station | all.
+        weights: a decoupled network's weights file, placed at every station, or null.
+        init_seed, init_scale: the stations' initial weights when ``weights`` is null.
+        learn_online: keep learning during control; false freezes the weights.
+    """
+
+    kp: float
+    learning_rate: float
+    momentum: float
+    alpha: float
+    beta: float
+    n_linear_per_station: int
+    n_nonlinear_per_station: int
+    activation: str
+    update: str
+    recurrence_bound: float | None
+    leakage: float
+    force_scale_n: float
+    inputs: Mapping[str, float]
+    coupling: str = "full"
+    output_feedback: str = "station"
+    weights: str | None = None
+    init_seed: int = 0
+    init_scale: float = 0.1
+    learn_online: bool = True
+
+    def __post_init__(self):
+        def bad(key, value, problem):
+            return ValueError(f"{key}: {value!r} {problem}")
+
+        for key in ("kp", "learning_rate", "init_scale"):
+            if getattr(self, key) < 0:
+                raise bad(key, getattr(self, key), "must be >= 0")
+        for key in ("momentum", "leakage"):
+            if not 0 <= getattr(self, key) < 1:
+                raise bad(key, getattr(self, key), "must be in [0, 1)")
+        for key in ("n_linear_per_station", "n_nonlinear_per_station"):
+            if getattr(self, key) < 1:
+                raise bad(key, getattr(self, key), "must be >= 1")
+        if self.n_linear_per_station + self.n_nonlinear_per_station > MAX_HIDDEN_PER_STATION:
+            raise bad("n_nonlinear_per_station", self.n_nonlinear_per_station,
+                      f"with n_linear_per_station={self.n_linear_per_station!r} makes more than "
+                      f"{MAX_HIDDEN_PER_STATION} hidden neurons a station (RTRL memory grows as the square)")
+        if self.force_scale_n <= 0:
+            raise bad("force_scale_n", self.force_scale_n, "must be > 0")
+        for key, allowed in (("activation", ACTIVATIONS), ("update", UPDATES), ("coupling", COUPLINGS),
+                             ("output_feedback", OUTPUT_FEEDBACKS)):
+            if getattr(self, key) not in allowed:
+                raise bad(key, getattr(self, key), f"must be one of {', '.join(allowed)}")
+        if self.recurrence_bound is not None and not self.beta < self.recurrence_bound < 1:
+            raise bad("recurrence_bound", self.recurrence_bound, f"must be in (beta={self.beta!r}, 1) or null")
+        if self.alpha == 0 and self.recurrence_bound is not None:
+            raise bad("recurrence_bound", self.recurrence_bound, "needs alpha != 0 (with alpha = 0 set it null)")
+        if not isinstance(self.inputs, Mapping) or not self.inputs:
+            raise bad("inputs", self.inputs, "must map sensor names to scales, e.g. {suspension_deflection: 0.01}")
+        for name, scale in self.inputs.items():
+            if name not in CORNER_SENSORS:
+                raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(CORNER_SENSORS)}")
+            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
+                raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
+        object.__setattr__(self, "inputs", {name: float(scale) for name, scale in self.inputs.items()})
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """Where each station's neurons and weights sit in the coupled network (hidden: all linear, then all tanh).
+
+    Station s owns inputs s*nI .. s*nI + nI - 1, linear neurons s*n1 .., tanh neurons S*n1 + s*n2 ..
+    """
+
+    n_stations: int
+    n_inputs: int  # per station
+    n_linear: int  # per station
+    n_nonlinear: int  # per station
+
+    @property
+    def n_hidden(self) -> int:
+        return self.n_stations * (self.n_linear + self.n_nonlinear)
+
+    def hidden_station(self) -> np.ndarray:
+        """The station of every hidden neuron."""
+        s = self.n_stations
+        return np.concatenate([np.repeat(np.arange(s), self.n_linear), np.repeat(np.arange(s), self.n_nonlinear)])
+
+    def own_weights(self) -> np.ndarray:
+        """Per weight of theta = [WI, WH]: True where it connects a station to itself."""
+        station = self.hidden_station()
+        wi = station[:, None] == (np.arange(self.n_stations * self.n_inputs) // self.n_inputs)[None, :]
+        wh = np.arange(self.n_stations)[:, None] == station[None, :]
+        return np.concatenate([wi.reshape(-1), wh.reshape(-1)])
+
+    def place(self, per_station: list[Mapping[str, np.ndarray]]) -> np.ndarray:
+        """theta = [WI, WH] with station s's WI1, WI2, WH1, WH2 (one network's) in its block, zero elsewhere."""
+        s, ni, n1, n2 = self.n_stations, self.n_inputs, self.n_linear, self.n_nonlinear
+        wi = np.zeros((self.n_hidden, s * ni))
+        wh = np.zeros((s, self.n_hidden))
+        for k, w in enumerate(per_station):
+            cols = slice(k * ni, (k + 1) * ni)
+            lin, nl = slice(k * n1, (k + 1) * n1), slice(s * n1 + k * n2, s * n1 + (k + 1) * n2)
+            wi[lin, cols], wi[nl, cols] = w["WI1"], w["WI2"]
+            wh[k, lin], wh[k, nl] = np.reshape(w["WH1"], -1), np.reshape(w["WH2"], -1)
+        return np.concatenate([wi.reshape(-1), wh.reshape(-1)])
+
+
+class NeuralCoupled(WholeVehicleController):
+    """F = F_P + F_NN at every corner from one network over all stations, learning on line (module text).
+
+    Raises:
+        ConfigError: the weights file is missing, corrupt, does not fit the per-station network, or breaks
+            the recurrence bound of the coupled network.
+    """
+
+    Params = NeuralCoupledParams
+    name = "nn_coupled"
+
+    def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
+        super().__init__(params, control_period_s, force_limit_n, bus)
+        from controllers.rtrl_coupled import CoupledRTRLKernel  # numba: compiled on first use
+
+        p = params
+        self.input_names = tuple(p.inputs)
+        n_stations = len(self.corners)
+        self.layout = Layout(n_stations, len(self.input_names), p.n_linear_per_station, p.n_nonlinear_per_station)
+        self._inverse_scales = np.array([1.0 / p.inputs[n] for n in self.input_names])
+        station = self.layout.hidden_station()
+        feedback_of = station if p.output_feedback == "station" else np.full(len(station), -1)
+        free = self.layout.own_weights() if p.coupling == "none" else None
+        self._initial_theta = self.layout.place([self._station_weights()] * n_stations)
+        self.kernel = CoupledRTRLKernel(n_stations * self.layout.n_inputs, n_stations * p.n_linear_per_station,
+                                        n_stations * p.n_nonlinear_per_station, n_stations, p.alpha, p.beta,
+                                        self._initial_theta, feedback_of, free)
+        # Loaded weights must keep the bound, as controllers.nn's; drawn ones are scaled into it by the
+        # first step, as controllers.nn's are.
+        if self.weights_path is not None and p.recurrence_bound is not None \
+                and self.kernel.recurrence_gain() > p.recurrence_bound:
+            raise ConfigError(
+                f"{self.weights_path}: the weights at every station break the recurrence bound of the coupled network "
+                f"(output_feedback: {p.output_feedback}): beta + alpha ||WH||_1 = {self.kernel.recurrence_gain():.4g} "
+                f"> controllers.nn_coupled.recurrence_bound {p.recurrence_bound!r}"
+                + ("; with output_feedback: all the stations share one bound: set weights: null or "
+                   "recurrence_bound: null" if p.output_feedback == "all" else ""))
+        self._u = np.zeros(self.kernel.n_inputs)
+        self._learn_args = (p.learning_rate, p.momentum, p.update == "normalised", p.leakage, p.recurrence_bound)
+        self.reset()
+
+    def _station_weights(self) -> dict[str, np.ndarray]:
+        """One station's WI1, WI2, WH1, WH2: the weights file's, or drawn as controllers.nn draws them."""
+        from controllers import recurrent_hybrid as rh  # torch, only when the controller is built
+        from sim.config import resolve_path
+
+        p = self.params
+        sizes = rh.Sizes(len(self.input_names), p.n_linear_per_station, p.n_nonlinear_per_station)
+        self.weights_path = None
+        if p.weights is None:
+            network = rh.RecurrentHybrid(sizes, p.alpha, p.beta)
+            rh.initialise(network, p.init_seed, p.init_scale)
+            return {name: getattr(network, name).detach().numpy().copy() for name in rh.WEIGHT_NAMES}
+        path = self.weights_path = resolve_path(p.weights)
+        try:
+            document = rh.load_weights(path)
+        except rh.WeightsError as error:
+            raise ConfigError(str(error)) from None
+        if list(document.get("inputs", [])) != list(self.input_names):
+            raise ConfigError(f"{path}: weights were trained on inputs {document.get('inputs')!r}, "
+                              f"controllers.nn_coupled.inputs is {list(self.input_names)!r}")
+        for key, wanted in (("alpha", p.alpha), ("beta", p.beta)):
+            if document.get(key) != wanted:
+                raise ConfigError(f"{path}: weights were trained with {key}={document.get(key)!r}, "
+                                  f"controllers.nn_coupled.{key} is {wanted!r}")
+        for name, shape in sizes.shapes().items():
+            found = tuple(document["weights"][name].shape)
+            if found != shape:
+                raise ConfigError(f"{path}: {name} has shape {found}, controllers.nn_coupled wants {shape} a station "
+                                  f"({sizes.n_inputs} inputs, n_linear_per_station={sizes.n_linear}, "
+                                  f"n_nonlinear_per_station={sizes.n_nonlinear})")
+        return {name: document["weights"][name].to(rh.torch.float64).numpy().copy() for name in rh.WEIGHT_NAMES}
+
+    # -- the control loop ---------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the initial weights (the cross-station ones zero), with the network at rest."""
+        self.kernel.theta[:] = self._initial_theta
+        self.kernel.reset_state()
+        zero = np.zeros(len(self.corners))
+        self.components = (zero, zero.copy())
+
+    def __call__(self, observation):
+        p = self.params
+        u = self._u.reshape(len(self.corners), -1)  # station-major view of the input
+        for i, name in enumerate(self.input_names):
+            u[:, i] = observation[name]
+        u *= self._inverse_scales
+        force_p = -p.kp * np.asarray(observation["suspension_deflection"], dtype=float)  # R = 0 at every corner
+        kernel = self.kernel
+        force_nn = p.force_scale_n * kernel.forward(self._u)
+        if p.learn_online:
+            kernel.learn(force_p / p.force_scale_n, *self._learn_args)
+        self.components = (force_p, force_nn)
+        return self.clip(force_p + force_nn)
+
+    def cross_station_weights(self) -> np.ndarray:
+        """The weights that connect one station to another (zero at the start), flat."""
+        return self.kernel.theta[~self.layout.own_weights()]
+
+
+__all__ = ["NeuralCoupled", "NeuralCoupledParams", "Layout"]
