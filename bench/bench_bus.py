@@ -76,7 +76,7 @@ def main(argv=None) -> int:
                 wall["lean loop"].append(result.wall_time_s)
 
     base, base_wall = min(cpu["bare mj_step"]), min(wall["bare mj_step"])
-    print(f"{args.vehicle}, {args.road} road, decoupled {args.ctrl}, {simulation.duration_s:g} s = {steps} steps "
+    print(f"{args.vehicle}, {args.road} road, {_scheme(args.ctrl)} {args.ctrl}, {simulation.duration_s:g} s = {steps} steps "
           f"(RK4, dt {simulation.timestep_s:g} s), best of {args.repeats}, load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"{'what':<20} {'CPU s':>8} {'us/step':>8} {'x bare':>7}   {'wall s':>8} {'x bare':>7}")
@@ -89,6 +89,12 @@ def main(argv=None) -> int:
     if args.breakdown:
         _breakdown(config, args)
     return 0
+
+
+def _scheme(name: str) -> str:
+    from controllers.coupled import is_coupled
+
+    return "whole-vehicle" if is_coupled(name) else "decoupled"
 
 
 def _breakdown(config, args) -> None:
@@ -112,7 +118,7 @@ def _breakdown(config, args) -> None:
         "mj_forward": lambda: mujoco.mj_forward(model, data),
         "mj_forwardSkip (accelerations)": lambda: mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1),
         "road plates (drive_road_plates)": loop.drive_road,
-        f"decoupled {args.ctrl} (every corner)": lambda: call_bus_controller(controller, observation),
+        f"{_scheme(args.ctrl)} {args.ctrl} (every corner)": lambda: call_bus_controller(controller, observation),
         "observation": loop.observation,
         "trace row": lambda: layout.trace_row(0.1, loop.qpos, loop.qvel, loop.qacc, forces),
         "actuate (checks, limit)": lambda: actuate(forces, loop.corners, config.actuator.force_limit_n, None, 0.0),

@@ -175,6 +175,13 @@ def test_forces_are_p_plus_network_clipped_per_corner():
     assert np.allclose(force_p, -126143.0 * observation["suspension_deflection"], rtol=1e-15)
     assert np.array_equal(force, np.clip(force_p + force_nn, -500.0, 500.0))
     assert force[0] == -500.0 and force[3] == -500.0  # F_P alone is -12.6 kN and -3.8 kN there
+    theta = controller.kernel.theta.copy()
+    assert controller.cross_station_weights().any() or not np.array_equal(theta, controller._initial_theta)  # learnt
+    frozen = coupled.make_coupled("nn_coupled", bus_parameters(config, "full_bus"), 1e-3,
+                                  {**config.controllers["nn_coupled"], "learn_online": False}, 500.0)
+    for _ in range(3):
+        frozen(observation)
+    assert np.array_equal(frozen.kernel.theta, frozen._initial_theta)
 
 
 # -- the command line ---------------------------------------------------------------------------
@@ -217,6 +224,20 @@ def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys, setting, words):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err, err
     assert not out.exists()
+
+
+def test_coupled_table_reads_the_iso_road_and_labels_variants_by_their_controller(tmp_path, capsys):
+    from sim.analysis import coupled_table
+
+    for label, extra in (("nn", ["--ctrl", "nn"]), ("nn_coupled_frozen", ["--ctrl", "nn_coupled", "--set",
+                                                                          "controllers.nn_coupled.learn_online=false"])):
+        assert run.main(["--vehicle", "full_bus", "--road", "iso", *extra, "--out", str(tmp_path / "iso" / label),
+                         "--duration", "0.1"]) == 0
+    capsys.readouterr()
+    assert coupled_table.main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("**iso**")
+    assert "| nn | decoupled | " in out and "| nn_coupled_frozen | coupled | " in out
 
 
 def test_all_ones_feedback_runs_from_random_weights(tmp_path):

@@ -18,7 +18,8 @@ import sys
 from controllers.coupled import COUPLED
 
 CORNERS = ("fl", "fr", "rl", "rr")
-ORDER = ("passive", "pd", "skyhook", "lqr", "nn", "modal_skyhook", "full_lqr", "roll_skyhook", "full_lqr_roll")
+ORDER = ("passive", "pd", "skyhook", "lqr", "nn", "modal_skyhook", "full_lqr", "roll_skyhook", "full_lqr_roll",
+         "nn_coupled")
 HEADER = ("| controller | scheme | RMS heave acc m/s2 | RMS pitch acc rad/s2 | RMS roll rad | peak roll rad "
           "| RMS roll acc rad/s2 | peak roll acc rad/s2 | max peak travel m | max peak dyn. tyre force N | max RMS tyre-load ratio | max peak F N "
           "| total mean power W |")
@@ -27,7 +28,7 @@ HEADER = ("| controller | scheme | RMS heave acc m/s2 | RMS pitch acc rad/s2 | R
 def row(label: str, document: dict) -> str:
     m = document["metrics"]
     scheme = ("open loop" if label == "passive" else
-              "coupled" if label in COUPLED or label.startswith("full_lqr") else "decoupled")
+              "coupled" if any(label == n or label.startswith(n + "_") for n in COUPLED) else "decoupled")
 
     def worst(key):
         return max(m[f"{c}_{key}"] for c in CORNERS)
@@ -42,7 +43,7 @@ def row(label: str, document: dict) -> str:
 
 def tables(root: pathlib.Path) -> str:
     parts = []
-    for road in ("step", "bump", "pothole", "kerb"):
+    for road in ("step", "bump", "pothole", "kerb", "iso"):
         folder = root / road
         if not folder.is_dir():
             continue
