@@ -186,12 +186,14 @@ controllers:             # parameters of each registered controller
     c_pitch: null        # N m s/rad (null: c_corner sum x_c^2 = 662 400)
     c_roll: null         # N m s/rad (null: c_corner sum y_c^2 = 81 144; full bus only)
     k_roll: 0.0          # N m/rad on the roll angle (the roll option; roll_skyhook sets it)
+    saturation: clip     # clip (pinv(T) Q clipped per corner) | forces | accelerations: box least squares of T F = Q
   roll_skyhook:          # modal skyhook aimed at the sideways rocking (issue 13 part 2)
     c_corner: 18400.0
     c_heave: null
     c_pitch: null
     c_roll: 184000.0     # N m s/rad: critical damping of the roll mode stiffened by k_roll
     k_roll: 350000.0     # N m/rad: about the suspension's own roll stiffness k1 sum y_c^2 = 352 800
+    saturation: clip
   full_lqr:              # controllers/full_lqr.py: 14-state (half bus 8) LQR on sim/analysis/bus_reference.py's model
     acc_ref_m_s2: 1.0            # Bryson references: J = sum (z_i / ref_i)^2; the per-corner lqr's body-point one
     heave_acc_ref_m_s2: null     # m/s^2 (null: acc_ref / sqrt(corners) = 0.5 on the full bus)

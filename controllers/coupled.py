@@ -27,7 +27,12 @@ x_c, y_c the corner's place from the centre of mass (``bus_reference.positions_m
   least-squares solution of T F = Q, F = pinv(T) Q = T' (T T')^-1 Q (half bus:
   T is 2 x 2 and invertible, F = T^-1 Q), then each corner's force clipped to the
   actuator limit. Clipping a corner changes the modal forces the others give
-  (no redistribution after saturation). A gain left null is the modal gain
+  (no redistribution after saturation: ``saturation: clip``, the default). With
+  ``saturation: forces`` or ``accelerations`` F is the nearest in least squares to
+  T F = Q within the box |F_c| <= F_max, of least norm among those, the error
+  measured in N and N m, or in the body's heave, pitch and roll accelerations
+  (/M, /Iyy, /Ixx) (``controllers.box_distribution``; the same F as pinv(T) Q
+  whenever no corner saturates). A gain left null is the modal gain
   equivalent to the decoupled skyhook's c_sky at every corner: c_heave = c_corner
   sum_c 1, c_pitch = c_corner sum_c x_c^2, c_roll = c_corner sum_c y_c^2; on a
   bus whose T has orthogonal rows (the default: centre of mass midway), that
@@ -50,9 +55,14 @@ from controllers.coupled_base import WholeVehicleController, corner_to_modal_map
 from models.bus import BusParameters
 
 
+SATURATIONS = ("clip", "forces", "accelerations")
+
+
 def _non_negative(obj) -> None:
     for field in dataclasses.fields(obj):
         value = getattr(obj, field.name)
+        if isinstance(value, str):
+            continue
         if value is not None and not value >= 0:
             raise ValueError(f"{field.name}: {value!r} must be >= 0")
 
@@ -65,6 +75,8 @@ class ModalSkyhookParams:
         c_pitch: pitch damping, N m s/rad (null: c_corner sum x_c^2).
         c_roll: roll damping, N m s/rad (null: c_corner sum y_c^2; the half bus has no roll).
         k_roll: roll-angle stiffness to the sky, N m/rad (the roll option; 0: off).
+        saturation: clip (pinv(T) Q clipped per corner) | forces | accelerations (the box-constrained
+            least squares of T F = Q, its error in N and N m or in the body's modal accelerations; module text).
     """
 
     c_corner: float = 18400.0
@@ -72,8 +84,11 @@ class ModalSkyhookParams:
     c_pitch: float | None = None
     c_roll: float | None = None
     k_roll: float = 0.0
+    saturation: str = "clip"
 
     def __post_init__(self):
+        if self.saturation not in SATURATIONS:
+            raise ValueError(f"saturation: {self.saturation!r} must be one of {', '.join(SATURATIONS)}")
         _non_negative(self)
 
 
@@ -91,6 +106,13 @@ class ModalSkyhook(WholeVehicleController):
         p = params
         gains = [p.c_heave, p.c_pitch, p.c_roll][: len(levers)]
         self.modal_damping = np.array([p.c_corner * lever if g is None else g for g, lever in zip(gains, levers)])
+        self.box = None
+        if p.saturation != "clip" and force_limit_n is not None:
+            from controllers.box_distribution import BoxDistribution
+
+            inertias = [bus.mass_kg, bus.pitch_inertia_kg_m2, bus.roll_inertia_kg_m2][: len(levers)]
+            weights = 1.0 / np.array(inertias) if p.saturation == "accelerations" else None
+            self.box = BoxDistribution(t, force_limit_n, weights)
 
     def modal_forces(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Q: the wanted heave force (N) and pitch (and roll) moments (N m)."""
@@ -103,6 +125,8 @@ class ModalSkyhook(WholeVehicleController):
         return q
 
     def __call__(self, observation):
+        if self.box is not None:
+            return self.box(self.modal_forces(observation))
         return self.clip(self.distribution @ self.modal_forces(observation))
 
 
