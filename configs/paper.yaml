@@ -85,3 +85,27 @@ controllers:             # parameters of each registered controller
     init_seed: 0
     init_scale: 0.1
     learn_online: true
+  nn_coupled:            # the coupled network (docs/coupled.md) with nn's Table 2 values above, for the bus
+    kp: 126143.0
+    learning_rate: 0.0001
+    momentum: 0.01
+    alpha: 0.8
+    beta: 0.8
+    n_linear_per_station: 6
+    n_nonlinear_per_station: 6
+    activation: tanh
+    update: plain
+    recurrence_bound: null
+    leakage: 0.0
+    force_scale_n: 1.0
+    inputs:
+      suspension_deflection: 0.01
+      suspension_velocity: 0.1
+      body_velocity: 0.1
+      body_acceleration: 1.0
+    coupling: full
+    output_feedback: station
+    weights: null
+    init_seed: 0
+    init_scale: 0.1
+    learn_online: true
