@@ -18,8 +18,9 @@ of the convex set of minimisers; a free corner strictly inside the box can move 
 of T_free without changing the residual, so F_free must be orthogonal to it). Every set's solution is
 affine in Q, precomputed, so one call is a few array operations: among the candidates inside the box,
 the smallest residual, then the least norm. With W, T and Q are W T and W Q throughout (the
-unweighted pinv(T) Q is kept inside the box: it is W's too, T having full row rank). tests/test_box_distribution.py checks it by hand and against
-``scipy.optimize.lsq_linear`` (the residual) and ``scipy.optimize.minimize`` (the least norm).
+unweighted pinv(T) Q is kept inside the box: it is W's too, T having full row rank).
+tests/test_box_distribution.py checks it by hand, against ``scipy.optimize.lsq_linear`` (the
+residual) and along T's null space (the least norm).
 """
 
 from __future__ import annotations

@@ -132,7 +132,8 @@ class NeuralCoupledParams:
         for name, scale in self.inputs.items():
             if name not in CORNER_SENSORS:
                 raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(CORNER_SENSORS)}")
-            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
+            if isinstance(scale, bool) or not isinstance(scale, (int, float)) \
+                    or not (math.isfinite(scale) and scale > 0):
                 raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
         object.__setattr__(self, "inputs", {name: float(scale) for name, scale in self.inputs.items()})
 
