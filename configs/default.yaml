@@ -54,6 +54,13 @@ sensors:                 # Gaussian noise std on each observation, SI units; 0: 
   wheel_acceleration_std_m_s2: 0.0
   wheel_velocity_std_m_s: 0.0
 
+preview:                 # road preview (docs/preview.md): a look-ahead sensor ahead of each wheel; off by default
+  range_m: 0.0           # m of road ahead each scan covers, one sample per control period of travel; 0: no sensor
+  delay_s: 0.0           # a scan reaches the controller this late, s; a whole number of control periods
+  noise_std_m: 0.0       # Gaussian noise on each sample of each scan, m
+  dropout: 0.0           # probability that a period's scan is lost (the controller keeps the last one), [0, 1]
+  rear: own              # bus: own (every wheel its own sensor) | wheelbase (the rear wheels get the front wheels' scans of their track, wheelbase / speed old)
+
 roads:
   step:                  # the bus leaving a pothole (the paper's road input)
     height_m: 0.1

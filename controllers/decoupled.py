@@ -28,6 +28,8 @@ from sim.errors import UserError
 # The per-corner sensors, the keys of sim.suite.tasks.OBSERVATIONS (a test checks they match).
 CORNER_SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
                   "body_velocity", "wheel_acceleration", "wheel_velocity")
+# The road preview of each corner, when the bus has the sensor (sim.suite.preview.OBSERVATIONS).
+PREVIEW_SENSORS = ("road_preview", "road_preview_age_s")
 
 
 def runs_per_corner(cls: type) -> bool:
@@ -77,14 +79,15 @@ class Decoupled:
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """The force of every corner, N, array in corner order, from each corner's own sensors."""
         n = len(self.corners)
+        keys = CORNER_SENSORS if PREVIEW_SENSORS[0] not in observation else CORNER_SENSORS + PREVIEW_SENSORS
         if self.vectorised:
-            forces = np.asarray(self.controllers[0]({key: observation[key] for key in CORNER_SENSORS}))
+            forces = np.asarray(self.controllers[0]({key: observation[key] for key in keys}))
             if forces.shape != (n,) or forces.dtype.kind not in "fiu":  # complex, bool, text: refused
                 raise ValueError(f"vectorised controller returned {forces!r}; expected {n} real forces in N")
             return forces if forces.dtype == np.float64 else forces.astype(float)
         forces = np.empty(n)
         for i, (corner, controller) in enumerate(zip(self.corners, self.controllers)):
-            force = controller({key: observation[key][i] for key in CORNER_SENSORS})
+            force = controller({key: observation[key][i] for key in keys})
             if type(force) is not float:  # the common case costs nothing more
                 if isinstance(force, (bool, str, bytes)) or np.size(force) != 1 or not np.isrealobj(force):
                     raise ValueError(f"corner {corner}: controller returned {force!r}; the force in N must be "

@@ -134,6 +134,13 @@ class LQR(Controller):
         self.tyre_deflection_estimate = 0.0
 
     def __call__(self, observation):
+        x1, x2, x3, x4 = self.state_estimate(observation)
+        k1, k2, k3, k4 = self.gain
+        force = -(k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
+        return self.clip(force[()])
+
+    def state_estimate(self, observation) -> tuple:
+        """(x1, x2, x3_hat, x4) of the module text from ``observation``; advances the x3 estimator."""
         p = self.params
         tyre_force = (p.m1 * np.asarray(observation["body_acceleration"], dtype=float)
                       + p.m2 * np.asarray(observation["wheel_acceleration"], dtype=float))
@@ -143,9 +150,6 @@ class LQR(Controller):
             mean_force = 0.5 * (self._tyre_force + tyre_force)
             estimate = self._decay * self.tyre_deflection_estimate - (1.0 - self._decay) * mean_force / p.k2
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
-        k1, k2, k3, k4 = self.gain
-        force = -(k1 * np.asarray(observation["suspension_deflection"], dtype=float)
-                  + k2 * np.asarray(observation["body_velocity"], dtype=float)
-                  + k3 * estimate
-                  + k4 * np.asarray(observation["wheel_velocity"], dtype=float))
-        return self.clip(force[()])
+        return (np.asarray(observation["suspension_deflection"], dtype=float),
+                np.asarray(observation["body_velocity"], dtype=float), estimate,
+                np.asarray(observation["wheel_velocity"], dtype=float))

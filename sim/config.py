@@ -117,6 +117,39 @@ class SensorsConfig:
     wheel_velocity_std_m_s: float = _check(_non_negative)
 
 
+# -- road preview (docs/preview.md) -----------------------------------------------------
+PREVIEW_REAR_SOURCES = ("own", "wheelbase")  # a bus's rear wheels: their own sensor, or the front's record
+
+
+@dataclass(frozen=True)
+class PreviewConfig:
+    """The look-ahead road sensor (``sim.suite.preview``); ``range_m`` 0 is no sensor (the default).
+
+    It scans the road ahead of each wheel on its own track, ``range_m`` m, one sample per control
+    period of travel; the scan reaches the controller ``delay_s`` late, each sample with Gaussian
+    noise of ``noise_std_m``, and a period's scan is lost with probability ``dropout`` (the last
+    one is held). ``rear``: a bus's rear wheels scan with a sensor of their own, or get the front
+    wheel's scans of their track, taken wheelbase / speed earlier (wheelbase preview).
+    """
+
+    range_m: float = _check(_non_negative)
+    delay_s: float = _check(_non_negative)
+    noise_std_m: float = _check(_non_negative)
+    dropout: float = _check(lambda v: None if 0 <= v <= 1 else "must be a probability in [0, 1]")
+    rear: str = _check(lambda v: None if v in PREVIEW_REAR_SOURCES
+                       else f"must be one of {', '.join(PREVIEW_REAR_SOURCES)}")
+
+
+def _check_preview(config: "Config", source: str) -> None:
+    """The sensor's delay is a whole number of control periods (the scans come once a period)."""
+    delay, period = config.preview.delay_s, config.simulation.control_period_s
+    periods = delay / period
+    if abs(periods - round(periods)) > 1e-9 * max(periods, 1.0):
+        raise ConfigError(f"{source}: preview.delay_s: {delay!r} must be a whole multiple of "
+                          f"simulation.control_period_s ({period!r}): a scan arrives once a period")
+# -- end road preview ------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class StepRoadConfig:
     """Road step (the bus leaving a pothole): W rises by ``height_m`` in ``rise_time_s``."""
@@ -373,6 +406,7 @@ class Config:
     plant: PlantConfig
     actuator: ActuatorConfig
     sensors: SensorsConfig
+    preview: PreviewConfig  # the road-preview sensor (docs/preview.md)
     roads: RoadsConfig
     controllers: Mapping[str, Mapping[str, Any]]
     rl: RlConfig
@@ -613,6 +647,7 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     _check_sizes(config, source)  # first: the time base's rounding would overflow on a duration of 1e308
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
+    _check_preview(config, source)
     _check_vehicle(config, source)
     return config
 

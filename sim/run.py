@@ -87,6 +87,7 @@ def _run(args) -> int:
     if config.run.vehicle != "quarter_bus":
         return _run_bus(args, config)
     built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
+    _preview_check(config, built)
     limits.check_episodes(config.simulation, len(names))  # --ctrl all holds every trace
     if video_options.wants_rendering(args):
         from models.quarter_bus import compile_model
@@ -143,6 +144,7 @@ def _run_bus(args, config) -> int:
     # (a CSV with the wrong number of tracks), values MuJoCo refuses, the video options.
     built = {name: build_bus_controller(config, name) for name in names}
     vehicle_road(config, road, random=config.run.seed)
+    _preview_check(config, built)
     model = compile_bus(config)
     if video_options.wants_rendering(args):
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
@@ -175,6 +177,14 @@ def _run_bus(args, config) -> int:
     print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, {scheme}, force limit "
           f"{_limit_text(config.actuator.force_limit_n)} per corner, config {config.source}")
     return _report(table, out, results)
+
+
+def _preview_check(config, built: dict) -> None:
+    """The road-preview sensor against the road (one line, exit 2) and who reads it (warnings, docs/preview.md)."""
+    from sim.suite import preview
+
+    for warning in preview.check_run(config, config.run.road, built):
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
 
 
 def _report(table: str, out, results) -> int:

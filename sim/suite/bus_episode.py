@@ -163,6 +163,7 @@ class _BusLoop:
         self.corners, self.force_limit, self.realism, self.random = (task.corners, task.force_limit_n,
                                                                      task.realism, task.random)
         self.road = task.road
+        self.preview = task.preview  # sim.suite.preview, None when off
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
@@ -189,7 +190,7 @@ class _BusLoop:
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
         observation = self.layout.observations(self.qpos, self.qvel, self.qacc, self.sensordata)
-        return observe(observation, self.realism, self.random)
+        return observe(observation, self.realism, self.random, self.preview, self.data.time)
 
     def step(self, action) -> None:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
@@ -250,6 +251,9 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     if road_profile is not None:
         if tuple(road_profile.corners) != mb.CORNERS[vehicle]:
             raise ValueError(f"road for corners {road_profile.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")
+        if env.task.preview is not None:  # its scans are of the configured road
+            raise ValueError("a road_profile replaces the task's road, but the road-preview sensors scan the "
+                             "configured one; run it with preview.range_m 0")
         env.task.road = road_profile
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
     controller.reset()

@@ -201,12 +201,13 @@ class BusTask(control.Task):
     """
 
     def __init__(self, road: VehicleRoad, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: list[Realism] | None = None):
+                 realism: list[Realism] | None = None, preview=None):
         self._random = _random_state(random)
         self.road = road
         self.corners = tuple(road.corners)
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.preview = preview  # the road-preview sensors (sim.suite.preview), None when off
         self.recorder = BusTraceRecorder(self.corners, 1) if record else None
 
     @property
@@ -222,6 +223,8 @@ class BusTask(control.Task):
         physics.drive_road()
         for station in self.realism or ():
             station.reset()
+        if self.preview is not None:
+            self.preview.reset()
         if self.recorder is not None:
             self.recorder.clear()
 
@@ -240,7 +243,7 @@ class BusTask(control.Task):
             self.recorder.record(physics, forces)
 
     def get_observation(self, physics: BusPhysics) -> collections.OrderedDict:
-        return observe(physics.observations(), self.realism, self._random)
+        return observe(physics.observations(), self.realism, self._random, self.preview, physics.data.time)
 
     def get_reward(self, physics: BusPhysics) -> float:
         height = max(self.road.height_m, 1e-6)
@@ -266,12 +269,16 @@ def actuate(action, corners, force_limit_n, realism, time_s: float) -> np.ndarra
     return forces
 
 
-def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState) -> collections.OrderedDict:
-    """Adds each corner sensor's noise (``sim.suite.realism``), drawn in OBSERVATIONS order, corner by corner."""
+def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState, preview=None,
+            time_s: float = 0.0) -> collections.OrderedDict:
+    """Adds each corner sensor's noise (``sim.suite.realism``), drawn in OBSERVATIONS order, corner by corner,
+    then the road preview's scans at ``time_s`` (``sim.suite.preview``) when there is a preview sensor."""
     if realism:
         n = len(realism)
         for name, std in realism[0].noise:
             observation[name] = observation[name] + std * random.standard_normal(n)
+    if preview is not None:
+        preview.observe(observation, time_s, random)
     return observation
 
 
@@ -281,12 +288,13 @@ def observation_names(vehicle: str) -> tuple[str, ...]:
 
 
 def _environment(config: Config, vehicle: str, road: VehicleRoad, random, record: bool,
-                 environment_kwargs) -> control.Environment:
+                 environment_kwargs, preview=None) -> control.Environment:
     simulation = config.simulation
     physics = BusPhysics.from_mujoco_model(compile_bus(config, vehicle))
     template = Realism.from_config(config)
     realism = None if template is None else [Realism.from_config(config) for _ in road.corners]
-    task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism)
+    task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism,
+                   preview=preview)
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = BusTraceRecorder(road.corners, steps)
@@ -303,7 +311,10 @@ def _bus_task(name: str, doc: str):
         config = config or load_config()
         random = _random_state(random)  # the road draws first (rig on iso), then the episode
         road = vehicle_road(config, name, vehicle, random)
-        return _environment(config, vehicle, road, random, record, environment_kwargs)
+        from sim.suite import preview
+
+        sensors = preview.for_bus(config, name, road, config.bus.wheelbase_m)
+        return _environment(config, vehicle, road, random, record, environment_kwargs, sensors)
 
     factory.__name__ = factory.__qualname__ = name
     factory.__doc__ = doc

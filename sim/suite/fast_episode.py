@@ -45,6 +45,7 @@ class _Loop:
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
         self.realism, self.random = env.task.realism, env.task.random  # sim.suite.realism, None when ideal
+        self.preview = env.task.preview  # sim.suite.preview, None when off
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
         self.road_dof, self.wheel_dof, self.body_dof = joint(qb.ROAD_JOINT), joint(qb.WHEEL_JOINT), joint(qb.BODY_JOINT)
@@ -85,6 +86,8 @@ class _Loop:
             (name, np.array(float(v), dtype=np.float64)) for name, v in zip(OBSERVATIONS, values))
         if self.realism is not None:
             self.realism.observe(observation, self.random)
+        if self.preview is not None:
+            self.preview.observe(observation, self.data.time, self.random)
         return observation
 
     def step(self, action) -> None:
@@ -153,6 +156,9 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     name, controller = resolve_controller(config, controller)
     env = load(road, {"config": config, "random": seed, "record": True})
     if road_profile is not None:
+        if env.task.preview is not None:  # its scans are of the configured road
+            raise ValueError("a road_profile replaces the task's road, but the road-preview sensor scans the "
+                             "configured one; run it with preview.range_m 0")
         env.task.road = road_profile
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
     controller.reset()

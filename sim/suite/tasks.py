@@ -52,13 +52,14 @@ class QuarterBusTask(control.Task):
     """
 
     def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: Realism | None = None):
+                 realism: Realism | None = None, preview=None):
         if not isinstance(random, np.random.RandomState):
             random = np.random.RandomState(random)
         self._random = random
         self.road = road
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.preview = preview  # the road-preview sensor (sim.suite.preview), None when off
         self.recorder = TraceRecorder(capacity=1) if record else None
 
     @property
@@ -74,6 +75,8 @@ class QuarterBusTask(control.Task):
         physics.drive_road()
         if self.realism is not None:
             self.realism.reset()
+        if self.preview is not None:
+            self.preview.reset()
         if self.recorder is not None:
             self.recorder.clear()
 
@@ -103,6 +106,8 @@ class QuarterBusTask(control.Task):
         )
         if self.realism is not None:
             self.realism.observe(observation, self._random)
+        if self.preview is not None:
+            self.preview.observe(observation, physics.data.time, self._random)
         return observation
 
     def get_reward(self, physics: Physics) -> float:
@@ -112,7 +117,8 @@ class QuarterBusTask(control.Task):
                                        margin=height, sigmoid="gaussian", value_at_margin=0.1))
 
 
-def _environment(config: Config, road: Road, random, record: bool, environment_kwargs) -> control.Environment:
+def _environment(config: Config, road: Road, random, record: bool, environment_kwargs,
+                 preview=None) -> control.Environment:
     simulation = config.simulation
     try:
         model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
@@ -124,7 +130,7 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
                           f"values: {' '.join(str(error).split())}") from None
     physics = Physics.from_mujoco_model(model)
     task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record,
-                          realism=Realism.from_config(config))
+                          realism=Realism.from_config(config), preview=preview)
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = TraceRecorder(capacity=steps)
@@ -210,7 +216,10 @@ ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, si
 def _task(name: str, config: Config | None, random, record: bool, environment_kwargs) -> control.Environment:
     config = config or load_config()
     random = _random_state(random)  # the road draws first (iso), then the episode: one stream
-    return _environment(config, ROADS[name](config, random), random, record, environment_kwargs)
+    road = ROADS[name](config, random)
+    from sim.suite import preview
+
+    return _environment(config, road, random, record, environment_kwargs, preview.for_quarter_bus(config, name, road))
 
 
 def step(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):

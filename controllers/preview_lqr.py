@@ -1,0 +1,141 @@
+"""Discrete-time optimal preview control (Tomizuka 1976; Hac 1992; Youn 2000) of the quarter bus.
+
+Design model: ``controllers/lqr.py``'s (its road-relative states, its cost
+references, its copy of Table 1), sampled at the control period T with the
+force held (ZOH) and the road rate W' held at its mean over each period:
+
+    x_(k+1) = Ad x_k + Bd F_k + Ed w_k,    w_k = (W_(k+1) - W_k) / T,
+
+Ad = e^(A T), Bd = int_0^T e^(A s) ds B, Ed likewise with E. The continuous
+cost J = int x'Qx + 2 x'N F + F'RF dt of ``lqr.py`` over one period, with F held
+and the road's share left out, is the exact quadratic form (Van Loan 1978)
+x_k'Qd x_k + 2 x_k'Nd F_k + F_k'Rd F_k.
+
+Preview: the sensor (``sim.suite.preview``) gives W_k .. W_(k+N), so w_k ..
+w_(k+N-1) are known; beyond them the road is unknown (zero mean). The plant is
+augmented with the shift register z_k = (w_k .. w_(k+N-1)), z_(k+1) = S z_k +
+e_N w_(k+N) (S shifts up), and the LQ problem on (x, z) gives F = -K x - sum_j
+Kf_j w_(k+j). Its Riccati equation splits (Tomizuka 1976): the x block is the
+plain discrete Riccati equation, so K is the discrete LQR's gain for the same
+cost whatever N, and the feed-forward gains are, with G = (Rd + Bd'P Bd)^-1
+and the closed loop Ac = Ad - Bd K,
+
+    Kf_j = G Bd' (Ac')^j P Ed,   j = 0 .. N-1
+
+(``preview_gains``; tests/test_preview.py checks them against the whole
+augmented Riccati equation solved by scipy and by python-control). As T -> 0
+this is Hac's continuous preview law, F_ff = -int_0^tp R^-1 B' e^(Ac' s) P E W'(t + s) ds.
+
+The state estimate is ``lqr.py``'s (the tyre deflection from the two
+accelerometers; no road sensor needed for the feedback). A scan ``age`` periods
+old (``road_preview_age_s``: delay, dropouts) is re-registered: its sample
+j + age is the road j periods ahead, and the part beyond its end is taken level
+(w = 0), so that a stale scan shortens the preview instead of shifting it.
+Without a scan (``preview.range_m`` 0) the controller is the discrete LQR.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from scipy import linalg
+
+from controllers.lqr import LQR, LQRParams, cost_matrices, design_model
+from controllers.registry import register
+
+
+def discrete_model(p: LQRParams, period_s: float):
+    """(Ad, Bd, Ed, Qd, Rd, Nd) of the module text; Bd, Ed and Nd are columns."""
+    a, b, e, _, _ = design_model(p)
+    q, r, n = cost_matrices(p)
+    size = 4
+    # [x; F; W']' = [[A, B, E], [0, 0, 0], [0, 0, 0]] [x; F; W'], held over the period.
+    block = np.zeros((size + 2, size + 2))
+    block[:size, :size], block[:size, size], block[:size, size + 1] = a, b, e
+    held = linalg.expm(block * period_s)
+    ad, bd, ed = held[:size, :size], held[:size, size:size + 1], held[:size, size + 1:size + 2]
+    # Van Loan: expm([[-Abar', Qbar], [0, Abar]] T) = [[., F12], [0, F22]], Qd_bar = F22' F12 (x and F only).
+    abar = np.zeros((size + 1, size + 1))
+    abar[:size, :size], abar[:size, size:] = a, b.reshape(size, 1)
+    qbar = np.block([[q, n], [n.T, r]])
+    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
+    m = size + 1
+    qd_bar = van_loan[m:, m:].T @ van_loan[:m, m:]
+    qd_bar = 0.5 * (qd_bar + qd_bar.T)
+    return ad, bd, ed, qd_bar[:size, :size], qd_bar[size:, size:], qd_bar[:size, size:]
+
+
+@functools.lru_cache(maxsize=32)
+def _design(p: LQRParams, period_s: float):
+    ad, bd, ed, qd, rd, nd = discrete_model(p, period_s)
+    riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+    g = np.linalg.inv(rd + bd.T @ riccati @ bd)
+    k = g @ (bd.T @ riccati @ ad + nd.T)
+    return ad, bd, ed, riccati, g, k
+
+
+def feedback_gain(p: LQRParams, period_s: float) -> np.ndarray:
+    """K (shape (4,)) of F = -K x: the discrete LQR of the module text, N per state unit."""
+    return _design(p, period_s)[5].ravel().copy()
+
+
+def preview_gains(p: LQRParams, period_s: float, samples: int) -> np.ndarray:
+    """Kf_j, j = 0 .. samples - 1 (shape (samples,)), N s/m: F_ff = -sum_j Kf_j w_(k+j) (module text)."""
+    ad, bd, ed, riccati, g, k = _design(p, period_s)
+    closed_t = (ad - bd @ k).T
+    gains = np.empty(samples)
+    v = riccati @ ed  # (Ac')^j P Ed
+    row = g @ bd.T
+    for j in range(samples):
+        gains[j] = (row @ v).item()
+        v = closed_t @ v
+    return gains
+
+
+@register("preview_lqr")
+class PreviewLQR(LQR):
+    """F = -K x_hat - sum_j Kf_j w_(k+j), clipped to the force limit; see the module text.
+
+    Reads ``road_preview`` and ``road_preview_age_s`` (``sim.suite.preview``) when the bus
+    has the sensor; vectorised over buses or corners (scans of shape (n, N + 1)).
+    """
+
+    Params = LQRParams  # the cost keys and design model of controllers/lqr.py
+    vectorised = True
+    uses_preview = True  # sim.run warns when the sensor is off, and about the controllers that ignore it
+
+    def __init__(self, params, control_period_s, force_limit_n=None):
+        super().__init__(params, control_period_s, force_limit_n)
+        self.gain = feedback_gain(params, control_period_s)
+        self._preview = {}  # N -> Kf
+
+    def preview_gains(self, samples: int) -> np.ndarray:
+        """Kf for a scan of ``samples`` + 1 points (cached)."""
+        if samples not in self._preview:
+            self._preview[samples] = preview_gains(self.params, self.control_period_s, samples)
+        return self._preview[samples]
+
+    def feedforward(self, scan, age_s) -> np.ndarray:
+        """-sum_j Kf_j w_(k+j) from a scan (N + 1 heights, m; or (n, N + 1)) ``age_s`` old, N."""
+        scan = np.asarray(scan, dtype=float)
+        rows = np.atleast_2d(scan)
+        samples = rows.shape[-1] - 1
+        if samples < 1:
+            return np.zeros(scan.shape[:-1])[()]
+        shift = np.rint(np.asarray(age_s, dtype=float).reshape(-1) / self.control_period_s).astype(np.int64)
+        if np.any(shift):  # re-register a stale scan; beyond its end the road is taken level
+            index = np.minimum(np.arange(samples + 1)[None, :] + np.maximum(shift, 0)[:, None], samples)
+            rows = np.take_along_axis(rows, np.broadcast_to(index, rows.shape), axis=-1)
+        rates = np.diff(rows, axis=-1) / self.control_period_s  # w_k .. w_(k+N-1), m/s
+        force = -(rates @ self.preview_gains(samples))
+        return force.reshape(scan.shape[:-1])[()]
+
+    def __call__(self, observation):
+        x1, x2, x3, x4 = self.state_estimate(observation)
+        k1, k2, k3, k4 = self.gain
+        force = -(k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
+        scan = observation.get("road_preview")
+        if scan is not None:
+            force = force + self.feedforward(scan, observation.get("road_preview_age_s", 0.0))
+        return self.clip(np.asarray(force)[()])
