@@ -33,7 +33,6 @@ All random numbers come from the task's random state, so the same seed gives the
 from __future__ import annotations
 
 import collections
-import math
 
 import numpy as np
 
@@ -157,7 +156,7 @@ class RoadPreview:
         level = np.zeros(self.n + 1)
         # Each wheel's delivered (scan, step it was taken); a sensor's history for its followers.
         self._delivered = {i: (level, -self.delay) for i in self.sensors}
-        self._history = {i: collections.deque([(level, -math.inf)]) for i in self.sensors}
+        self._history = {i: collections.deque([(level, None)]) for i in self.sensors}  # None: before the start
 
     def _scan(self, wheel: int, step: int, random) -> np.ndarray:
         scan = self.samples[wheel, step: step + self.n + 1]
@@ -185,7 +184,7 @@ class RoadPreview:
                 while len(history) > 1 and history[1][1] <= k - lag:
                     history.popleft()  # a newer scan old enough for this wheel supersedes it
                 scan, step = history[0]
-                if step <= k - lag:
+                if step is not None and step <= k - lag:
                     scans[i], ages[i] = scan, (k - lag - step) * self.period
                 else:  # the front has seen nothing of this wheel's road yet: the level road
                     scans[i], ages[i] = 0.0, 0.0

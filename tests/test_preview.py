@@ -1,0 +1,218 @@
+"""Road preview: the look-ahead sensor (sim.suite.preview) and the preview LQR (controllers/preview_lqr.py).
+
+The preview gains are checked against the whole augmented Riccati equation
+(the plant and the road's shift register), solved by scipy and by
+python-control, not against the closed-form recursion the controller uses.
+"""
+
+import re
+
+import numpy as np
+import pytest
+from scipy import integrate, linalg
+
+from controllers.lqr import LQRParams, cost_matrices, design_model, lqr_gain
+from controllers.preview_lqr import PreviewLQR, discrete_model, feedback_gain, preview_gains
+from sim.analysis.preview import run
+from sim.config import load_config
+from sim.errors import ConfigError
+
+
+def _augmented(p, period, n):
+    """(A, B, Q, R, S) of the plant with the N-sample register of road rates w_k .. w_(k+N-1)."""
+    ad, bd, ed, qd, rd, nd = discrete_model(p, period)
+    size = 4 + n
+    a = np.zeros((size, size))
+    a[:4, :4], a[:4, 4] = ad, ed.ravel()
+    a[4:-1, 5:] = np.eye(n - 1)  # the register shifts up; its last entry is the unknown road
+    b = np.zeros((size, 1))
+    b[:4] = bd
+    q = np.zeros((size, size))
+    q[:4, :4] = qd
+    s = np.zeros((size, 1))
+    s[:4] = nd
+    return a, b, q, rd, s
+
+
+@pytest.mark.parametrize("period, n", [(0.001, 1), (0.001, 40), (0.002, 150)], ids=["1ms-N1", "1ms-N40", "2ms-N150"])
+def test_preview_gains_solve_the_augmented_riccati_equation(period, n):
+    p = LQRParams()
+    a, b, q, r, s = _augmented(p, period, n)
+    riccati = linalg.solve_discrete_are(a, b, q, r, s=s)
+    gain = np.linalg.solve(r + b.T @ riccati @ b, b.T @ riccati @ a + s.T).ravel()
+    np.testing.assert_allclose(gain[:4], feedback_gain(p, period), rtol=1e-9)
+    kf = preview_gains(p, period, n)
+    np.testing.assert_allclose(gain[4:], kf, rtol=0, atol=1e-9 * np.max(np.abs(kf)))
+
+
+def test_preview_gains_agree_with_python_control_dlqr():
+    control = pytest.importorskip("control", reason="python-control is the second independent solver")
+    p, period, n = LQRParams(), 0.001, 60
+    a, b, q, r, s = _augmented(p, period, n)
+    gain, _, _ = control.dlqr(a, b, q, r, s)
+    kf = preview_gains(p, period, n)
+    np.testing.assert_allclose(np.asarray(gain).ravel()[:4], feedback_gain(p, period), rtol=1e-8)
+    np.testing.assert_allclose(np.asarray(gain).ravel()[4:], kf, rtol=0, atol=1e-8 * np.max(np.abs(kf)))
+
+
+def test_sampled_cost_is_the_continuous_cost_over_a_period():
+    """Van Loan's Qd, Nd, Rd against a quadrature of the continuous integrand with F held."""
+    p, period = LQRParams(), 0.002
+    a, b, _, _, _ = design_model(p)
+    q, r, n = cost_matrices(p)
+    abar = np.zeros((5, 5))
+    abar[:4, :4], abar[:4, 4] = a, b
+    qbar = np.block([[q, n], [n.T, r]])
+    quad, _ = integrate.quad_vec(lambda t: linalg.expm(abar * t).T @ qbar @ linalg.expm(abar * t), 0, period,
+                                 epsrel=1e-12)
+    _, _, _, qd, rd, nd = discrete_model(p, period)
+    np.testing.assert_allclose(np.block([[qd, nd], [nd.T, rd]]), quad, rtol=1e-8, atol=1e-12 * np.abs(quad).max())
+
+
+def test_zero_horizon_is_the_discrete_lqr_and_tends_to_lqr_as_the_period_shrinks():
+    """The feedback part is lqr.py's gain sampled: equal in the limit, first order in T (measured)."""
+    p = LQRParams()
+    continuous = lqr_gain(p)
+    errors = [np.max(np.abs(feedback_gain(p, t) - continuous) / np.abs(continuous)) for t in (0.001, 0.0005)]
+    assert errors[0] < 0.025  # 2.3 % at 1 kHz (the tyre-deflection gain), docs/preview.md
+    assert 0.45 < errors[1] / errors[0] < 0.55  # O(T): halving T halves it
+    controller = PreviewLQR(p, 0.001)
+    np.testing.assert_array_equal(controller.gain, feedback_gain(p, 0.001))
+
+
+def _config(*overrides):
+    return load_config(None, ["simulation.duration_s=2", *overrides])
+
+
+def test_perfect_preview_beats_the_plain_lqr_on_its_own_cost_on_the_bump():
+    plain = run(_config(), "lqr", "bump")
+    discrete = run(_config(), "preview_lqr", "bump")
+    preview = run(_config("preview.range_m=2"), "preview_lqr", "bump")
+    assert abs(discrete.cost - plain.cost) < 0.01 * plain.cost  # no sensor: the sampled LQR, within 1 %
+    assert preview.cost < 0.85 * plain.cost  # 2 m of preview at 10 m/s: -20 % (docs/preview.md)
+    assert preview.metrics["rms_tyre_load_ratio"] < plain.metrics["rms_tyre_load_ratio"]
+
+
+def test_longer_preview_never_costs_more_on_the_bump():
+    costs = [run(_config(f"preview.range_m={r}"), "preview_lqr", "bump").cost for r in (0.5, 1.0, 2.0, 4.0)]
+    assert costs == sorted(costs, reverse=True)
+
+
+# -- the sensor ------------------------------------------------------------------------------
+def _observations(config, road="bump", steps=300, seed=0):
+    from sim.suite.tasks import load
+
+    env = load(road, {"config": config, "random": seed})
+    observations = [env.reset().observation]
+    for _ in range(steps):
+        observations.append(env.step([0.0]).observation)
+    return env, observations
+
+
+def test_a_perfect_sensor_scans_the_road_ahead():
+    env, observations = _observations(_config("preview.range_m=0.5"))
+    road, period = env.task.road, 0.001
+    for k in (0, 150, 300):
+        scan = observations[k]["road_preview"]
+        assert scan.shape == (51,)  # 0.5 m at 10 m/s and 1 ms: 50 samples ahead
+        np.testing.assert_array_equal(scan, road.height(period * (k + np.arange(51))))
+        assert observations[k]["road_preview_age_s"] == 0.0
+
+
+def test_delay_noise_and_dropout():
+    config = _config("preview.range_m=0.5", "preview.delay_s=0.01", "preview.noise_std_m=0.001",
+                     "preview.dropout=0.3")
+    env, observations = _observations(config)
+    ages = np.array([float(o["road_preview_age_s"]) for o in observations])
+    assert ages.min() == pytest.approx(0.01) and ages[:10].tolist() == pytest.approx(0.001 * (10 + np.arange(10)))
+    held = np.mean(ages[11:] > 0.0105)
+    assert 0.2 < held < 0.4  # a period's scan lost with probability 0.3
+    k = 200
+    taken = k - round(ages[k] / 0.001)
+    error = observations[k]["road_preview"] - env.task.road.height(0.001 * (taken + np.arange(51)))
+    assert 0.0005 < np.std(error) < 0.0015
+    _, again = _observations(config)  # the same seed, the same scans
+    np.testing.assert_array_equal(again[k]["road_preview"], observations[k]["road_preview"])
+    _, other = _observations(config, seed=1)
+    assert not np.array_equal(other[k]["road_preview"], observations[k]["road_preview"])
+
+
+def test_the_rear_wheels_get_the_front_wheels_scans_wheelbase_over_speed_later():
+    from sim.suite.bus_tasks import load
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1", "preview.range_m=0.5",
+                                "preview.rear=wheelbase", "preview.noise_std_m=0.001"])
+    env = load("full_bus", "bump", {"config": config, "random": 0})
+    observation, scans = env.reset().observation, []
+    for _ in range(900):
+        observation = env.step(np.zeros(4)).observation
+        scans.append(observation["road_preview"].copy())
+    # 6 m / 10 m/s = 600 periods: the rear's scan now is the front's of 600 periods ago, its noise too.
+    np.testing.assert_array_equal(scans[850][2], scans[250][0])
+    np.testing.assert_array_equal(scans[850][3], scans[250][1])
+    truth = env.task.road.height(0.001 * (851 + np.arange(51)))[:, 2]
+    assert 0.0005 < np.std(scans[850][2] - truth) < 0.0015 and np.abs(truth).max() > 0.01
+
+
+def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
+    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.episode import run_episode
+    from sim.suite.fast_episode import run_fast_episode
+
+    noisy = ["simulation.duration_s=0.6", "preview.range_m=0.5", "preview.delay_s=0.005", "preview.noise_std_m=0.001",
+             "preview.dropout=0.2"]
+    config = load_config(None, noisy)
+    slow, fast = run_episode(config, "preview_lqr", "bump"), run_fast_episode(config, "preview_lqr", "bump")
+    np.testing.assert_array_equal(slow.trace.to_array(), fast.trace.to_array())
+    config = load_config(None, [*noisy, "run.vehicle=half_bus", "preview.rear=wheelbase"])
+    slow, fast = run_bus_episode(config, "preview_lqr", "bump"), run_fast_bus_episode(config, "preview_lqr", "bump")
+    np.testing.assert_array_equal(slow.trace.to_array(), fast.trace.to_array())
+    assert np.abs(fast.trace.to_array()).max() > 0
+
+
+def test_the_sensor_changes_nothing_for_a_controller_that_ignores_it():
+    from sim.suite.fast_episode import run_fast_episode
+
+    plain = run_fast_episode(_config(), "pid", "bump")
+    scanned = run_fast_episode(_config("preview.range_m=1", "preview.noise_std_m=0.01"), "pid", "bump")
+    np.testing.assert_array_equal(plain.trace.to_array(), scanned.trace.to_array())
+
+
+# -- bad input -------------------------------------------------------------------------------
+@pytest.mark.parametrize("options, match", [
+    (["--set", "preview.range_m=-1"], r"--set preview.range_m=-1: preview.range_m: -1.0 must be >= 0"),
+    (["--set", "preview.dropout=1.5"], r"preview.dropout: 1.5 must be a probability in \[0, 1\]"),
+    (["--set", "preview.delay_s=0.0015"], r"preview.delay_s: 0.0015 must be a whole multiple"),
+    (["--road", "iso", "--set", "preview.range_m=6"], r"preview.range_m: 6.0 m looks past the end of the iso road"),
+    (["--road", "csv", "--duration", "20", "--set", "preview.range_m=2"],
+     r"looks past the end of the csv road: the run ends at 200 m"),
+    (["--road", "sine", "--set", "preview.range_m=2"], r"the sine road has none"),
+    (["--set", "preview.range_m=0.001"], r"shorter than one sample"),
+    (["--set", "preview.rear=front"], r"preview.rear: 'front' must be one of own, wheelbase"),
+], ids=["negative", "dropout", "delay", "iso-end", "csv-end", "no-speed", "below-a-sample", "rear"])
+def test_bad_preview_input_is_one_line_and_exit_2(options, match, capsys, tmp_path):
+    from sim import run as sim_run
+
+    assert sim_run.main(["--ctrl", "preview_lqr", "--out", str(tmp_path / "out"), *options]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert re.search(match, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_bus_range_beyond_the_iso_road_is_refused_before_work():
+    from sim.suite import preview
+
+    config = load_config(None, ["run.vehicle=full_bus", "run.road=iso", "preview.range_m=6"])
+    with pytest.raises(ConfigError, match="looks past the end of the iso road"):
+        preview.sample_count(config, "iso")
+
+
+def test_warnings_for_who_ignores_or_lacks_the_preview(capsys, tmp_path):
+    from sim import run as sim_run
+
+    assert sim_run.main(["--ctrl", "pid", "--duration", "0.1", "--out", str(tmp_path / "a"),
+                         "--set", "preview.range_m=1"]) == 0
+    assert "warning: preview: pid does not use the road preview" in capsys.readouterr().err
+    assert sim_run.main(["--ctrl", "preview_lqr", "--duration", "0.1", "--out", str(tmp_path / "b")]) == 0
+    assert "preview_lqr without a road preview" in capsys.readouterr().err
