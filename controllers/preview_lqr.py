@@ -110,6 +110,14 @@ class PreviewLQR(LQR):
         self.gain = feedback_gain(params, control_period_s)
         self._preview = {}  # N -> Kf
 
+    def linear_form(self, sampled: bool = False):
+        """Refused: ``sim.analysis.frequency``'s loop has no input for the road ahead, and the LQR's form
+        (which ``isinstance`` would give) would describe this controller without its preview."""
+        from sim.analysis.frequency import NotLinearError
+
+        raise NotLinearError("preview_lqr reads the road ahead (road_preview), an input the frequency-domain "
+                             "loop of sim.analysis.frequency does not have")
+
     def preview_gains(self, samples: int) -> np.ndarray:
         """Kf for a scan of ``samples`` + 1 points (cached)."""
         if samples not in self._preview:

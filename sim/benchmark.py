@@ -25,7 +25,10 @@ from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
-CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl")
+CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl",
+               "preview_lqr")
+# A controller that reads a sensor the default bus lacks runs with it on: the road preview (docs/preview.md).
+CONTROLLER_OVERRIDES = {"preview_lqr": ("preview.range_m=2",)}
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
                         help="YAML config laid over configs/default.yaml (e.g. configs/realistic.yaml)")
     parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=list(CONTROLLERS),
-                        help="controllers to run (default: all eleven)")
+                        help="controllers to run (default: all twelve)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
@@ -206,14 +209,20 @@ def _run(args) -> int:
         cli.load_plugin(plugin)
     for name in args.ctrl:
         controllers.controller_class(name)  # unknown names fail here, with the choices
-    configs = {}
+    from sim.suite import preview
+
+    configs, own = {}, {}  # own: (scenario, controller) -> its config with CONTROLLER_OVERRIDES
     for scenario in SCENARIOS:  # every config and controller is checked before any work
         duration = args.duration or scenario.duration_s
         configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
         check_quarter_bus(configs[scenario], "python -m sim.benchmark")
         check_controller_sections(configs[scenario])
         for name in args.ctrl:
-            build_controller(configs[scenario], name)
+            if name in CONTROLLER_OVERRIDES:
+                own[scenario, name] = load_config(args.config, [*scenario.overrides, *CONTROLLER_OVERRIDES[name],
+                                                                f"simulation.duration_s={duration!r}"])
+                preview.sample_count(own[scenario, name], scenario.road)
+            build_controller(own.get((scenario, name), configs[scenario]), name)
     from sim import limits
 
     estimates = [limits.episode_estimate(c.simulation.duration_s, c.simulation.timestep_s, c.simulation.control_period_s)
@@ -224,7 +233,8 @@ def _run(args) -> int:
     rows, stationary_rows, failures, started = [], [], [], time.perf_counter()
     for scenario in SCENARIOS:
         for name in args.ctrl:
-            results = [run_fast_episode(configs[scenario], name, scenario.road, seed) for seed in _seeds(scenario, args)]
+            results = [run_fast_episode(own.get((scenario, name), configs[scenario]), name, scenario.road, seed)
+                       for seed in _seeds(scenario, args)]
             failed = [r for r in results if not r.ok]
             if failed:
                 rows.append((scenario.label, name, _cells(failed[0])))
@@ -249,6 +259,8 @@ def _run(args) -> int:
         "Each scenario's figures, for every controller:",
         "",
         *(f"- {scenario.label}: `{run_command(scenario, args)}`" for scenario in SCENARIOS),
+        *(f"- {name}: the same command with `--ctrl {name} --set {' --set '.join(CONTROLLER_OVERRIDES[name])}`"
+          for name in args.ctrl if name in CONTROLLER_OVERRIDES),
     ])
     with outputs.staged_output_dir(args.out, PROG) as staging:
         (staging / "benchmark.md").write_text(text + "\n")

@@ -216,3 +216,49 @@ def test_warnings_for_who_ignores_or_lacks_the_preview(capsys, tmp_path):
     assert "warning: preview: pid does not use the road preview" in capsys.readouterr().err
     assert sim_run.main(["--ctrl", "preview_lqr", "--duration", "0.1", "--out", str(tmp_path / "b")]) == 0
     assert "preview_lqr without a road preview" in capsys.readouterr().err
+
+
+# -- the bus and the benchmark -----------------------------------------------------------------
+def _rear_cost(*options):
+    import types
+
+    from sim.analysis.preview import lqr_cost
+    from sim.suite.bus_episode import run_fast_bus_episode
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1.5", *options])
+    result = run_fast_bus_episode(config, "preview_lqr", "bump")
+    assert result.ok, result.message
+    trace = result.trace
+    return sum(lqr_cost(types.SimpleNamespace(body_acc=trace[f"body_acc_{c}"], Y1=trace[f"Y1_{c}"], Y2=trace[f"Y2_{c}"],
+                                              W=trace[f"W_{c}"], F=trace[f"F_{c}"]), LQRParams(), 0.001)
+               for c in ("rl", "rr"))
+
+
+def test_on_the_bus_the_wheelbase_preview_hides_the_sensor_delay_from_the_rear_wheels():
+    blind = _rear_cost()
+    own = _rear_cost("preview.range_m=2", "preview.delay_s=0.05")
+    wheelbase = _rear_cost("preview.range_m=2", "preview.delay_s=0.05", "preview.rear=wheelbase")
+    assert wheelbase < own < blind  # 50 ms of the 600 ms wheelbase delay: the rear's scans are never late
+
+
+def test_the_benchmark_runs_preview_lqr_with_the_sensor_on(tmp_path, capsys):
+    from sim import benchmark
+
+    out = tmp_path / "bench"
+    assert benchmark.main(["--ctrl", "lqr", "preview_lqr", "--duration", "1", "--seeds", "1", "--out", str(out)]) == 0
+    text = (out / "benchmark.md").read_text()
+    rows = {line.split("|")[2].strip(): line for line in text.splitlines() if line.startswith("| bump")}
+    assert rows["lqr"] != rows["preview_lqr"]
+    assert "--ctrl preview_lqr --set preview.range_m=2" in text
+
+
+def test_sim_batch_refuses_a_preview_it_cannot_give(tmp_path, capsys):
+    from sim.batch.__main__ import main
+
+    base = tmp_path / "base.yaml"
+    base.write_text("preview: {range_m: 2.0}\n")
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(f"base_config: {base}\ncontrollers: [preview_lqr]\nduration_s: 0.1\n")
+    assert main([str(sweep), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "has no road-preview sensor" in err, err

@@ -258,6 +258,10 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         base_data = config_module._merge(base_data, laid_over, "", str(resolved))  # noqa: SLF001
     base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
     config_module.check_quarter_bus(base, "python -m sim.batch")
+    if base.preview.range_m > 0:  # road preview (docs/preview.md): the batched loop has no such sensor
+        raise ConfigError(f"{base.source}: preview.range_m: {base.preview.range_m!r} m: the batched loop of "
+                          "python -m sim.batch has no road-preview sensor; run preview with python -m sim.run "
+                          "or sim.benchmark")
     if "duration_s" in data:
         duration = check.number("duration_s", data["duration_s"], positive=True)
         duration_data = {"simulation": {"duration_s": duration}}

@@ -247,7 +247,7 @@ def for_bus(config, road_name: str, road, wheelbase_m: float) -> RoadPreview | N
 def check_run(config, road_name: str, controllers: dict, vehicle: str | None = None) -> list[str]:
     """Checks the sensor against the road before any work (ConfigError, one line) and returns the
     warnings of a run of ``controllers`` (name -> built controller): those that ignore the scans
-    when there is a sensor, those that want them when there is none."""
+    when there is a sensor; without one, a preview controller run on its own (not in ``--ctrl all``)."""
     n = sample_count(config, road_name, vehicle)
     warnings = []
     if n:
@@ -257,7 +257,7 @@ def check_run(config, road_name: str, controllers: dict, vehicle: str | None = N
                             "road preview; the sensor runs, its scans are not read")
     else:
         wanting = [name for name, c in controllers.items() if _uses_preview(c)]
-        if wanting:
+        if wanting and len(controllers) == 1:
             warnings.append(f"preview: {', '.join(wanting)} without a road preview (preview.range_m is 0): "
                             "the feedback part alone, the discrete LQR")
     return warnings
