@@ -94,7 +94,12 @@ def bus_table() -> None:
             ("preview_lqr", ("preview.range_m=2", "preview.rear=wheelbase")),
             ("preview_lqr", ("preview.range_m=2", "preview.rear=wheelbase", "preview.delay_s=0.05",
                              "preview.noise_std_m=0.001")),
-            ("preview_lqr", ("preview.range_m=2", "preview.delay_s=0.05", "preview.noise_std_m=0.001")))
+            ("preview_lqr", ("preview.range_m=2", "preview.delay_s=0.05", "preview.noise_std_m=0.001")),
+            ("preview_lqr", ("preview.range_m=2", "preview.rear=both", "preview.delay_s=0.05",
+                             "preview.noise_std_m=0.001")),
+            ("preview_lqr", ("preview.range_m=2", "preview.noise_std_m=0.005")),
+            ("preview_lqr", ("preview.range_m=2", "preview.rear=wheelbase", "preview.noise_std_m=0.005")),
+            ("preview_lqr", ("preview.range_m=2", "preview.rear=both", "preview.noise_std_m=0.005")))
     plain = None
     for name, options in rows:
         config = load_config(None, ["run.vehicle=full_bus", *options])

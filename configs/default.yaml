@@ -59,7 +59,7 @@ preview:                 # road preview (docs/preview.md): a look-ahead sensor a
   delay_s: 0.0           # a scan reaches the controller this late, s; a whole number of control periods
   noise_std_m: 0.0       # Gaussian noise on each sample of each scan, m
   dropout: 0.0           # probability that a period's scan is lost (the controller keeps the last one), [0, 1]
-  rear: own              # bus: own (every wheel its own sensor) | wheelbase (the rear wheels get the front wheels' scans of their track, wheelbase / speed old)
+  rear: own              # bus: own (every wheel its own sensor) | wheelbase (the rear wheels get the front wheels' scans of their track, wheelbase / speed old, instead) | both (own and the front's, fused)
 
 roads:
   step:                  # the bus leaving a pothole (the paper's road input)

@@ -118,7 +118,7 @@ class SensorsConfig:
 
 
 # -- road preview (docs/preview.md) -----------------------------------------------------
-PREVIEW_REAR_SOURCES = ("own", "wheelbase")  # a bus's rear wheels: their own sensor, or the front's record
+PREVIEW_REAR_SOURCES = ("own", "wheelbase", "both")  # a bus's rear wheels: own sensor, the front's record, both
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ class PreviewConfig:
     period of travel; the scan reaches the controller ``delay_s`` late, each sample with Gaussian
     noise of ``noise_std_m``, and a period's scan is lost with probability ``dropout`` (the last
     one is held). ``rear``: a bus's rear wheels scan with a sensor of their own, or get the front
-    wheel's scans of their track, taken wheelbase / speed earlier (wheelbase preview).
+    wheel's scans of their track, taken wheelbase / speed earlier (wheelbase preview), or both, fused.
     """
 
     range_m: float = _check(_non_negative)

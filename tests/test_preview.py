@@ -154,6 +154,26 @@ def test_the_rear_wheels_get_the_front_wheels_scans_wheelbase_over_speed_later()
     assert 0.0005 < np.std(scans[850][2] - truth) < 0.0015 and np.abs(truth).max() > 0.01
 
 
+def test_with_rear_both_the_rear_wheels_fuse_their_own_scan_and_the_fronts():
+    from sim.suite.bus_tasks import load
+
+    def rear_errors(rear):
+        config = load_config(None, ["run.vehicle=half_bus", "simulation.duration_s=1", "preview.range_m=0.5",
+                                    f"preview.rear={rear}", "preview.noise_std_m=0.002"])
+        env = load("half_bus", "bump", {"config": config, "random": 0})
+        env.reset()
+        errors = []
+        for k in range(1, 901):
+            observation = env.step(np.zeros(2)).observation
+            if k > 600:  # the front's record reaches the rear wheel
+                assert observation["road_preview_age_s"][1] == 0.0
+                errors.append(observation["road_preview"][1] - env.task.road.height(0.001 * (k + np.arange(51)))[:, 1])
+        return np.std(errors)
+
+    own, both = rear_errors("own"), rear_errors("both")
+    assert 0.0018 < own < 0.0022 and 0.0013 < both < 0.0016  # two independent scans: the noise / sqrt(2)
+
+
 def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
     from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
     from sim.suite.episode import run_episode
@@ -164,9 +184,11 @@ def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
     config = load_config(None, noisy)
     slow, fast = run_episode(config, "preview_lqr", "bump"), run_fast_episode(config, "preview_lqr", "bump")
     np.testing.assert_array_equal(slow.trace.to_array(), fast.trace.to_array())
-    config = load_config(None, [*noisy, "run.vehicle=half_bus", "preview.rear=wheelbase"])
-    slow, fast = run_bus_episode(config, "preview_lqr", "bump"), run_fast_bus_episode(config, "preview_lqr", "bump")
-    np.testing.assert_array_equal(slow.trace.to_array(), fast.trace.to_array())
+    for rear in ("wheelbase", "both"):
+        config = load_config(None, [*noisy, "run.vehicle=half_bus", f"preview.rear={rear}"])
+        slow = run_bus_episode(config, "preview_lqr", "bump")
+        fast = run_fast_bus_episode(config, "preview_lqr", "bump")
+        np.testing.assert_array_equal(slow.trace.to_array(), fast.trace.to_array())
     assert np.abs(fast.trace.to_array()).max() > 0
 
 
@@ -188,7 +210,7 @@ def test_the_sensor_changes_nothing_for_a_controller_that_ignores_it():
      r"looks past the end of the csv road: the run ends at 200 m"),
     (["--road", "sine", "--set", "preview.range_m=2"], r"the sine road has none"),
     (["--set", "preview.range_m=0.001"], r"shorter than one sample"),
-    (["--set", "preview.rear=front"], r"preview.rear: 'front' must be one of own, wheelbase"),
+    (["--set", "preview.rear=front"], r"preview.rear: .front. must be one of own, wheelbase, both"),
 ], ids=["negative", "dropout", "delay", "iso-end", "csv-end", "no-speed", "below-a-sample", "rear"])
 def test_bad_preview_input_is_one_line_and_exit_2(options, match, capsys, tmp_path):
     from sim import run as sim_run

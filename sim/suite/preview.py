@@ -15,10 +15,13 @@ What reaches the controller, once a control period:
 - before the first scan arrives (the first d periods), the level road the bus stood
   on (W = 0: every road here starts level);
 - on a bus with ``rear: wheelbase``, a rear wheel has no sensor: it gets the front
-  wheel's delivered scans of its track, taken m = round(wheelbase / (v T)) periods
-  earlier (what the front sensor saw of the road the rear wheel now meets, with its
+  wheel's latest delivered scan of its track taken at least m = round(wheelbase / (v T))
+  periods earlier (what the front sensor saw of the road the rear wheel now meets, with its
   noise and dropouts; samples up to v T / 2 off the rear wheel's points, the
-  rounding of m); until the first such scan exists, the level road.
+  rounding of m); until the first such scan exists, the level road;
+- with ``rear: both``, a rear wheel has its own sensor as well, and gets the two scans
+  fused: each re-registered to now by its age, averaged where both reach (independent
+  noise: its variance halves), the one that reaches where the other does not; age 0.
 
 Observation keys (added after the other sensors', whose noise is drawn first):
 
@@ -137,26 +140,31 @@ class RoadPreview:
         noise_std_m: the noise of each sample, m.
         dropout: the probability that a period's scan is lost.
         control_period_s: T, s.
-        followers: rear wheel index -> (front wheel index, m): the rear wheels of ``rear: wheelbase``.
+        followers: rear wheel index -> (front wheel index, m): the rear wheels of ``rear: wheelbase`` or ``both``.
+        fuse: ``rear: both``: the followers have sensors of their own too, fused with the front's record.
         single: the quarter bus (scans of shape (N + 1,)), else (wheels, N + 1).
     """
 
     def __init__(self, samples: np.ndarray, n: int, delay_periods: int, noise_std_m: float, dropout: float,
-                 control_period_s: float, followers: dict[int, tuple[int, int]] | None = None, single: bool = False):
+                 control_period_s: float, followers: dict[int, tuple[int, int]] | None = None, single: bool = False,
+                 fuse: bool = False):
         self.samples, self.n, self.delay = np.asarray(samples, dtype=float), int(n), int(delay_periods)
         self.noise_std_m, self.dropout, self.period = float(noise_std_m), float(dropout), float(control_period_s)
         self.followers = dict(followers or {})
+        self.fuse = bool(fuse)
         self.wheels = self.samples.shape[0]
-        self.sensors = [i for i in range(self.wheels) if i not in self.followers]
+        self.sensors = [i for i in range(self.wheels) if self.fuse or i not in self.followers]
+        self._fronts = sorted({front for front, _ in self.followers.values()})
         self.single = single
         self.reset()
 
     def reset(self) -> None:
         """No scan delivered yet; each wheel sees the level road (module text)."""
         level = np.zeros(self.n + 1)
-        # Each wheel's delivered (scan, step it was taken); a sensor's history for its followers.
-        self._delivered = {i: (level, -self.delay) for i in self.sensors}
-        self._history = {i: collections.deque([(level, None)]) for i in self.sensors}  # None: before the start
+        # Each sensor's delivered (scan, step it was taken, measured: not the level road assumed at the start);
+        # the history of the scans a front sensor delivered, for its followers.
+        self._delivered = {i: (level, -self.delay, False) for i in self.sensors}
+        self._history = {i: collections.deque([(level, None)]) for i in self._fronts}  # None: before the start
 
     def _scan(self, wheel: int, step: int, random) -> np.ndarray:
         scan = self.samples[wheel, step: step + self.n + 1]
@@ -174,8 +182,9 @@ class RoadPreview:
             if taken < 0 or (self.dropout > 0 and random.uniform() < self.dropout and k > 0):
                 continue  # nothing due yet, or this period's scan is lost: the last one stays
             if self._delivered[i][1] != taken:
-                self._delivered[i] = (self._scan(i, taken, random), taken)
-                self._history[i].append(self._delivered[i])
+                self._delivered[i] = (self._scan(i, taken, random), taken, True)
+                if i in self._history:
+                    self._history[i].append(self._delivered[i][:2])
         scans, ages = np.empty((self.wheels, self.n + 1)), np.empty(self.wheels)
         for i in range(self.wheels):
             if i in self.followers:
@@ -184,21 +193,34 @@ class RoadPreview:
                 while len(history) > 1 and history[1][1] <= k - lag:
                     history.popleft()  # a newer scan old enough for this wheel supersedes it
                 scan, step = history[0]
-                if step is not None and step <= k - lag:
-                    scans[i], ages[i] = scan, (k - lag - step) * self.period
-                else:  # the front has seen nothing of this wheel's road yet: the level road
+                parts = [(scan, k - lag - step)] if step is not None and step <= k - lag else []
+                if self.fuse and self._delivered[i][2]:
+                    parts.append((self._delivered[i][0], k - self._delivered[i][1]))
+                if not parts:  # the front has seen nothing of this wheel's road yet: the level road
                     scans[i], ages[i] = 0.0, 0.0
+                elif len(parts) == 1:
+                    scans[i], ages[i] = parts[0][0], parts[0][1] * self.period
+                else:
+                    scans[i], ages[i] = self._fused(parts), 0.0
             else:
-                scan, step = self._delivered[i]
+                scan, step, _ = self._delivered[i]
                 scans[i], ages[i] = scan, (k - step) * self.period
-        if not self.followers:
-            for history in self._history.values():  # nobody reads them: keep the last only
-                while len(history) > 1:
-                    history.popleft()
         if self.single:
             observation["road_preview"], observation["road_preview_age_s"] = scans[0], np.array(ages[0])
         else:
             observation["road_preview"], observation["road_preview_age_s"] = scans, ages
+
+
+    def _fused(self, parts) -> np.ndarray:
+        """Two scans of one road, each re-registered to now (sample j + age is j periods ahead), averaged where
+        both reach; beyond one's end the other's samples, beyond both the nearer end held."""
+        index = np.arange(self.n + 1)
+        aligned, valid = [], []
+        for scan, age in parts:
+            aligned.append(scan[np.minimum(index + age, self.n)])
+            valid.append(index + age <= self.n)
+        (a, b), (va, vb) = aligned, valid
+        return np.where(va == vb, 0.5 * (a + b), np.where(va, a, b))
 
 
 def _steps(config) -> int:
@@ -234,14 +256,14 @@ def for_bus(config, road_name: str, road, wheelbase_m: float) -> RoadPreview | N
     corners = list(road.corners)
     samples = np.asarray(road.height(_sample_times(config, n)), dtype=float).T  # (corners, times)
     followers = {}
-    if config.preview.rear == "wheelbase":
+    if config.preview.rear in ("wheelbase", "both"):
         lag = round(wheelbase_m / (speed_m_s(config, road_name) * config.simulation.control_period_s))
         for i, corner in enumerate(corners):
             if corner.startswith("r"):
                 front = "f" + corner[1]
                 assert TRACK_OF_CORNER[front] == TRACK_OF_CORNER[corner]
                 followers[i] = (corners.index(front), lag)
-    return RoadPreview(samples, n, followers=followers, **_common(config))
+    return RoadPreview(samples, n, followers=followers, fuse=config.preview.rear == "both", **_common(config))
 
 
 def check_run(config, road_name: str, controllers: dict, vehicle: str | None = None) -> list[str]:
