@@ -210,7 +210,6 @@ class RoadPreview:
         else:
             observation["road_preview"], observation["road_preview_age_s"] = scans, ages
 
-
     def _fused(self, parts) -> np.ndarray:
         """Two scans of one road, each re-registered to now (sample j + age is j periods ahead), averaged where
         both reach; beyond one's end the other's samples, beyond both the nearer end held."""
