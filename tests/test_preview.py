@@ -80,6 +80,16 @@ def test_zero_horizon_is_the_discrete_lqr_and_tends_to_lqr_as_the_period_shrinks
     np.testing.assert_array_equal(controller.gain, feedback_gain(p, 0.001))
 
 
+def test_a_stale_scan_is_re_registered_not_shifted_in_time():
+    controller = PreviewLQR(LQRParams(), 0.001)
+    scan = np.random.RandomState(0).standard_normal(41) * 0.01
+    shifted = np.concatenate([scan[7:], np.full(7, scan[-1])])  # what is left ahead, the rest level
+    assert controller.feedforward(scan, 0.007) == controller.feedforward(shifted, 0.0)
+    both = controller.feedforward(np.vstack([scan, scan]), np.array([0.0, 0.007]))  # per corner, vectorised
+    np.testing.assert_allclose(both, [controller.feedforward(scan, 0.0), controller.feedforward(shifted, 0.0)], rtol=1e-12)
+    assert controller.feedforward(scan, 0.05) == 0.0  # older than the scan is long: nothing ahead is known
+
+
 def _config(*overrides):
     return load_config(None, ["simulation.duration_s=2", *overrides])
 
