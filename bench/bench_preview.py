@@ -1,6 +1,6 @@
 """What road preview buys the LQR, and how the sensor's delay, noise and dropouts erode it (docs/preview.md).
 
-    python bench/bench_preview.py [--part gain|erosion|bus|all] [--iso-duration 20]
+    python bench/bench_preview.py [--part gain|erosion|comfort|bus|all] [--iso-duration 20]
 
 Every row is one quarter-bus (or bus) episode of ``sim.suite.fast_episode`` with the default
 config (20 kN actuator, 1 kHz control) and the ``--set`` options printed beside it; J is the
@@ -83,6 +83,24 @@ def erosion_table(iso_duration_s: float) -> None:
                         plain.cost))
 
 
+def comfort_table(iso_duration_s: float) -> None:
+    """The same comparison with the cost weighted towards comfort (a smaller acc_ref for both controllers)."""
+    from sim.analysis.preview import run
+    from sim.config import load_config
+
+    for label, road, overrides in (ROADS[1], ROADS[3]):
+        duration = iso_duration_s if road == "iso" else 5.0
+        for ref in (1.0, 0.3, 0.1):
+            base = (*overrides, f"simulation.duration_s={duration:g}", f"controllers.lqr.acc_ref_m_s2={ref:g}",
+                    f"controllers.preview_lqr.acc_ref_m_s2={ref:g}")
+            print(f"\n{label}, {duration:g} s, seed 0, acc_ref_m_s2 {ref:g} (both)\n\n{_header()}")
+            plain = run(load_config(None, list(base)), "lqr", road)
+            print(_line("lqr", (), plain, plain.cost))
+            options = ("preview.range_m=2",)
+            print(_line("preview_lqr", options, run(load_config(None, [*base, *options]), "preview_lqr", road),
+                        plain.cost))
+
+
 def bus_table() -> None:
     """The full bus on the bump: per corner, the rear wheels with their own sensor or the wheelbase preview."""
     from sim.config import load_config
@@ -126,13 +144,15 @@ def _corner_cost(trace, corner, config) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("gain", "erosion", "bus", "all"), default="all")
+    parser.add_argument("--part", choices=("gain", "erosion", "comfort", "bus", "all"), default="all")
     parser.add_argument("--iso-duration", type=float, default=20.0, metavar="S")
     args = parser.parse_args(argv)
     if args.part in ("gain", "all"):
         gain_table(args.iso_duration)
     if args.part in ("erosion", "all"):
         erosion_table(args.iso_duration)
+    if args.part in ("comfort", "all"):
+        comfort_table(args.iso_duration)
     if args.part in ("bus", "all"):
         bus_table()
     return 0
