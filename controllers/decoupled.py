@@ -76,15 +76,20 @@ class Decoupled:
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """The force of every corner, N, array in corner order, from each corner's own sensors."""
+        return self.corner_forces({key: observation[key] for key in CORNER_SENSORS})
+
+    def corner_forces(self, sensors: dict[str, np.ndarray]) -> np.ndarray:
+        """``__call__`` on a dict that holds the ``CORNER_SENSORS`` alone (what the vectorised
+        controller is given), as the bus's lean loop builds it (``sim.suite.bus_episode``)."""
         n = len(self.corners)
         if self.vectorised:
-            forces = np.asarray(self.controllers[0]({key: observation[key] for key in CORNER_SENSORS}))
+            forces = np.asarray(self.controllers[0](sensors))
             if forces.shape != (n,) or forces.dtype.kind not in "fiu":  # complex, bool, text: refused
                 raise ValueError(f"vectorised controller returned {forces!r}; expected {n} real forces in N")
             return forces if forces.dtype == np.float64 else forces.astype(float)
         forces = np.empty(n)
         for i, (corner, controller) in enumerate(zip(self.corners, self.controllers)):
-            force = controller({key: observation[key][i] for key in CORNER_SENSORS})
+            force = controller({key: sensors[key][i] for key in CORNER_SENSORS})
             if type(force) is not float:  # the common case costs nothing more
                 if isinstance(force, (bool, str, bytes)) or np.size(force) != 1 or not np.isrealobj(force):
                     raise ValueError(f"corner {corner}: controller returned {force!r}; the force in N must be "

@@ -90,12 +90,27 @@ class PID(Controller):
         self.reset()
 
     def reset(self) -> None:
-        self._integral = 0.0  # the I term itself, N
-        self.components = (0.0, 0.0, 0.0)
+        self._integral = 0.0  # the I term itself, N (a list of floats per bus on the float path)
+        self._components, self._float_terms = (0.0, 0.0, 0.0), None
+
+    @property
+    def components(self) -> tuple:
+        """The (P, I, D) terms of the last call, N: floats for one bus, arrays for several."""
+        if self._float_terms is not None:  # the float path's, by the expressions of its call
+            deflections, rates, integrals, one = self._float_terms
+            terms = ([self.kp * (self.setpoint_m - measured) for measured in deflections], integrals,
+                     [self.kd * -measured_rate for measured_rate in rates])
+            self._components, self._float_terms = (tuple(term[0] for term in terms) if one
+                                                    else tuple(np.array(term) for term in terms)), None
+        return self._components
 
     def __call__(self, observation):
-        error = self.setpoint_m - np.asarray(observation["suspension_deflection"], dtype=float)
-        error_rate = -np.asarray(observation["suspension_velocity"], dtype=float)
+        deflection = np.asarray(observation["suspension_deflection"], dtype=float)
+        rate = np.asarray(observation["suspension_velocity"], dtype=float)
+        if deflection.ndim <= 1 and deflection.size <= _FLOAT_PATH_MAX and rate.shape == deflection.shape:
+            return self._call_floats(deflection, rate)
+        error = self.setpoint_m - deflection
+        error_rate = -rate
         proportional = self.kp * error
         derivative = self.kd * error_rate
         integral = self._integral + self.ki * error * self.control_period_s
@@ -106,8 +121,57 @@ class PID(Controller):
             winding_up = (np.abs(unclamped) > limit) & (np.sign(error) == np.sign(unclamped))
             integral = np.where(winding_up, self._integral, integral)
         self._integral = integral
-        self.components = (proportional, integral, derivative)
+        self._components, self._float_terms = (proportional, integral, derivative), None
         return self.clip(np.asarray(proportional + integral + derivative)[()])
+
+    def _call_floats(self, deflection: np.ndarray, rate: np.ndarray):
+        """``__call__`` for one bus or a few (a bus's corners) on Python floats: the same
+        operations in the same order, so the same IEEE results to the last bit (a test compares
+        the two paths), for a fraction of the cost of some twenty numpy calls on four numbers.
+        The bounds are comparisons, which pass a NaN through as np.minimum / np.maximum do."""
+        one = deflection.ndim == 0
+        deflections, rates = ([deflection.item()], [rate.item()]) if one else (deflection.tolist(), rate.tolist())
+        previous = self._integral
+        if not isinstance(previous, list):  # 0.0 after reset, or an array left by the array path
+            previous = np.broadcast_to(np.asarray(previous, dtype=float), (len(deflections),)).tolist()
+        kp, ki, kd, period, setpoint, limit = (self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m,
+                                               self.force_limit_n)
+        if limit is not None:
+            limit = float(limit)
+        integrals, forces = [], []
+        for measured, measured_rate, held in zip(deflections, rates, previous):
+            error = setpoint - measured
+            proportional = kp * error
+            derivative = kd * -measured_rate
+            integral = held + ki * error * period
+            if limit is not None:
+                if integral > limit:
+                    integral = limit
+                elif integral < -limit:
+                    integral = -limit
+                unclamped = proportional + integral + derivative
+                if abs(unclamped) > limit and _sign(error) == _sign(unclamped):  # winding up: hold it
+                    integral = held
+            force = proportional + integral + derivative
+            if limit is not None:
+                if force > limit:
+                    force = limit
+                elif force < -limit:
+                    force = -limit
+            integrals.append(integral)
+            forces.append(force)
+        self._integral = integrals
+        self._float_terms = (deflections, rates, integrals, one)  # components, computed when asked
+        return forces[0] if one else np.array(forces)
+
+
+# Up to this many buses (a bus's corners), the PID runs on Python floats (PID._call_floats).
+_FLOAT_PATH_MAX = 8
+
+
+def _sign(value: float) -> int:
+    """np.sign's answer for a number (NaN aside, which never reaches the comparison that uses it)."""
+    return (value > 0.0) - (value < 0.0)
 
 
 @register("p")

@@ -108,6 +108,7 @@ class VehicleRoad:
         self.corners, self.roads, self.name = tuple(corners), tuple(roads), name
         self._height_m = float(reference_height_m)
         self._last_t, self._last = None, None
+        self._values_t, self._values = None, None
 
     @property
     def height_m(self) -> float:
@@ -126,11 +127,22 @@ class VehicleRoad:
         """
         if t == self._last_t:
             return self._last
-        values = [road.at(t) for road in self.roads]
-        heights, rates = np.array([v[0] for v in values]), np.array([v[1] for v in values])
+        heights, rates = (np.array(values) for values in self.values(t))
         heights.flags.writeable = rates.flags.writeable = False
         self._last_t, self._last = t, (heights, rates)
         return self._last
+
+    def values(self, t: float) -> tuple[list[float], list[float]]:
+        """``at(t)`` as two lists of Python floats (the same numbers): the bus's road plates do
+        their few operations per corner on floats, cheaper than numpy calls on four numbers.
+
+        The last answer is kept, as ``at``'s is (do not modify the lists).
+        """
+        if t == self._values_t:
+            return self._values
+        pairs = [road.at(t) for road in self.roads]
+        self._values_t, self._values = t, ([float(p[0]) for p in pairs], [float(p[1]) for p in pairs])
+        return self._values
 
     def height(self, t) -> np.ndarray:
         """W_c(t) for an array of t: shape (len(t), corners), m."""

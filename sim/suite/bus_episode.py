@@ -35,7 +35,7 @@ from dm_control.rl.control import PhysicsError
 
 import controllers
 from controllers import coupled
-from controllers.decoupled import Decoupled, check_per_corner
+from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner
 from models import bus as mb
 from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
@@ -44,7 +44,6 @@ from sim.errors import ConfigError, DivergenceError
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
-from sim.suite.physics import drive_road_plates
 
 # mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
@@ -167,29 +166,59 @@ class _BusLoop:
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
         self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-        layout = self.layout
-        self._plates = (layout.road_dof, layout.wheel_dof, layout.road_actuator, layout.tyre_spring_length,
-                        layout.tyre_stiffness, layout.tyre_damping, layout.road_mass)
-        self.table = np.full((max(steps, 1), len(columns(self.corners))), np.nan) if record else None
+        # What each trace row is computed from (BusLayout.trace_rows, once at the end): the state
+        # copied in one call a step, rather than the row's few numpy operations every step.
+        self.width = self.layout.trace_source_width
+        self.sources = self._new_sources(max(steps, 1)) if record else None
         self.rows = 0
         self.warnings = data.warning
         self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
         self.warnings_before = sum(self._warning_counts.tolist())
 
+    def _new_sources(self, rows: int) -> np.ndarray:
+        sources = np.full((rows, self.width), np.nan)
+        sources[:, -2:] = (0.0, 1.0)  # the constants of BusLayout.trace_row's concatenation
+        return sources
+
     def _record(self, forces) -> None:
-        if self.rows == len(self.table):
-            self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
-        self.table[self.rows] = self.layout.trace_row(self.data.time, self.qpos, self.qvel, self.qacc, forces)
+        """The row of ``BusLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept."""
+        if self.rows == len(self.sources):
+            self.sources = np.vstack([self.sources, self._new_sources(len(self.sources))])
+        row = self.sources[self.rows]
+        np.concatenate((self.qpos, self.qvel, self.qacc, forces), out=row[:-3])
+        row[-3] = self.data.time
         self.rows += 1
 
     def drive_road(self) -> None:
-        """``BusLayout.drive_road``: ``sim.suite.physics.drive_road_plates`` with the layout's addresses."""
-        drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl, *self._plates)
+        """``BusPhysics.drive_road``: ``BusLayout.drive_road`` on the raw arrays."""
+        self.layout.drive_road(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl)
 
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
         observation = self.layout.observations(self.qpos, self.qvel, self.qacc, self.sensordata)
         return observe(observation, self.realism, self.random)
+
+    def corner_observation(self) -> dict:
+        """``observation``'s corner sensors alone (the same numbers and noise draws): what a
+        ``Decoupled`` controller reads of it (``Decoupled.corner_forces``)."""
+        observation = self.layout.corner_observations(self.qpos, self.qvel, self.qacc, self.sensordata)
+        return observe(observation, self.realism, self.random)
+
+    def run(self, controller, observation, steps: int) -> None:
+        """``steps`` control steps from ``observation`` (the reset's): the controller, then ``step``.
+
+        A ``Decoupled`` controller reads the corner sensors alone, so that is all that is
+        built for it; any other controller gets the whole observation.
+        """
+        if isinstance(controller, Decoupled):
+            call, observe_next = controller.corner_forces, self.corner_observation
+            observation = {key: observation[key] for key in CORNER_SENSORS}
+        else:
+            call, observe_next = controller, self.observation
+        step = self.step
+        for _ in range(steps):
+            step(call_bus_controller(call, observation))
+            observation = observe_next()
 
     def step(self, action) -> None:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
@@ -204,7 +233,7 @@ class _BusLoop:
         # reset the state (a diverged run), which then gets the full mj_forward, as in mj_step.
         if self.rk4:
             mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
-            if self.table is not None:
+            if self.sources is not None:
                 self._check_warnings()
                 self._record(forces)
             mujoco.mj_checkPos(model, data)
@@ -214,7 +243,7 @@ class _BusLoop:
             mujoco.mj_checkAcc(model, data)
             mujoco.mj_RungeKutta(model, data, 4)
         else:  # the other integrators: mj_step itself
-            if self.table is not None:
+            if self.sources is not None:
                 mujoco.mj_forward(model, data)
                 self._check_warnings()
                 self._record(forces)
@@ -233,7 +262,7 @@ class _BusLoop:
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 
     def trace(self) -> BusTrace:
-        return BusTrace(self.corners, self.table[: self.rows].copy())
+        return BusTrace(self.corners, self.layout.trace_rows(self.sources[: self.rows]))
 
 
 def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
@@ -258,9 +287,7 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     observation = env.reset().observation
     loop = _BusLoop(env, record, steps)
     try:
-        for _ in range(steps):
-            loop.step(call_bus_controller(controller, observation))
-            observation = loop.observation()
+        loop.run(controller, observation, steps)
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started

@@ -26,7 +26,6 @@ from dm_control.mujoco import wrapper as dm_wrapper
 
 from models import bus as mb
 from models import quarter_bus as qb
-from sim.suite.physics import drive_road_plates
 from sim.suite.tasks import OBSERVATIONS
 
 # Body observations (after the per-corner OBSERVATIONS), SI units, rad.
@@ -97,6 +96,8 @@ class BusLayout:
         self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
         self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
         self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
+        self._tyres = [tuple(map(float, v)) for v in zip(self.tyre_spring_length, self.tyre_stiffness,
+                                                          self.tyre_damping, self.road_mass)]
         sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
         deflection = [sensor(c, "suspension_deflection") for c in corners]
         deflection_rate = [sensor(c, "suspension_velocity") for c in corners]
@@ -146,6 +147,8 @@ class BusLayout:
             corner_entries += copied([road_dofs[i], vel + road_dofs[i]]) + [y1, y1_dot] + copied(
                 [wheel_dofs[i], vel + wheel_dofs[i], forces + i]) + [y1_acc]
         self._row_gather = self._gather(copied([forces + n]) + corner_entries + body_entries, zero=forces + n + 1)
+        self._corner_gather = tuple(g[: 6 * n] for g in self._obs_gather)  # the OBSERVATIONS alone
+        self.trace_source_width = forces + n + 3  # qpos, qvel, qacc, forces, then time, 0, 1
         self._constants = np.array([0.0, 1.0])
         self._body_names = body_observation_names(self.vehicle)
 
@@ -169,8 +172,9 @@ class BusLayout:
 
     @staticmethod
     def _evaluate(source, gather) -> np.ndarray:
+        """The entries of one source row, or of every row of a table of them (the same operations)."""
         a, b, x, c, y = gather
-        return source[a] - x * source[b] + y * source[c]
+        return source[..., a] - x * source[..., b] + y * source[..., c]
 
     def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
         """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
@@ -182,14 +186,35 @@ class BusLayout:
             observation[key] = body[i, ...]
         return observation
 
+    def corner_observations(self, qpos, qvel, qacc, sensordata) -> dict:
+        """``observations``' first entries, the quarter bus's OBSERVATIONS alone (each an array over
+        the corners), the same numbers: all that a decoupled controller reads (``controllers.decoupled``)."""
+        values = self._evaluate(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)), self._corner_gather)
+        return dict(zip(OBSERVATIONS, values.reshape(6, self.n)))
+
     def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
         """One row of ``sim.suite.bus_trace.columns(corners)``."""
         return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
+    def trace_rows(self, sources: np.ndarray) -> np.ndarray:
+        """``trace_row`` of every row of ``sources`` at once, each row what ``trace_row`` concatenates
+        (qpos, qvel, qacc, forces, time, 0, 1; ``trace_source_width`` columns): the same numbers."""
+        return self._evaluate(sources, self._row_gather)
+
     def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
-        """Puts every road plate on its corner's road (``sim.suite.physics.drive_road_plates``)."""
-        drive_road_plates(road, time, timestep, qpos, qvel, ctrl, self.road_dof, self.wheel_dof, self.road_actuator,
-                          self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)
+        """Puts every road plate on its corner's road: ``sim.suite.physics.drive_road_plates``'s
+        operations, in its order, on Python floats, one corner at a time (a few numbers: a numpy
+        call costs more than the arithmetic). IEEE doubles either way, so the results are the
+        same to the last bit (tests/test_bus_suite.py compares the two)."""
+        heights, rates = road.values(time)
+        ahead = road.values(time + timestep)[0]
+        qpos[self.road_dof] = heights
+        qvel[self.road_dof] = rates
+        h, hh = timestep, timestep * timestep
+        ctrl[self.road_actuator] = [
+            2.0 * (w_next - w - w_dot * h) / hh + (-k * ((y2 - w) - length) - c * (y2_dot - w_dot)) / mass
+            for w_next, w, w_dot, y2, y2_dot, (length, k, c, mass)
+            in zip(ahead, heights, rates, qpos[self.wheel_dof].tolist(), qvel[self.wheel_dof].tolist(), self._tyres)]
 
 
 class BusPhysics(dm_mujoco.Physics):

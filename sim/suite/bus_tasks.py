@@ -249,21 +249,23 @@ class BusTask(control.Task):
                                                margin=height, sigmoid="gaussian", value_at_margin=0.1)))
 
 
-def actuate(action, corners, force_limit_n, realism, time_s: float) -> np.ndarray:
-    """The forces applied for ``action`` (one per corner): checked, through each corner's actuator, bounded."""
-    forces = np.array(action, dtype=float).reshape(-1)
-    if forces.shape != (len(corners),):
-        raise DivergenceError(f"controller returned {forces.size} forces at t={time_s:.4f} s; "
+def actuate(action, corners, force_limit_n, realism, time_s: float) -> list[float]:
+    """The forces applied for ``action`` (one per corner), N, a list in corner order: checked, through
+    each corner's actuator, bounded. A few floats: Python arithmetic costs less than numpy calls."""
+    values = np.asarray(action, dtype=float).reshape(-1).tolist()
+    if len(values) != len(corners):
+        raise DivergenceError(f"controller returned {len(values)} forces at t={time_s:.4f} s; "
                               f"the bus needs {len(corners)} ({', '.join(corners)})")
-    values = forces.tolist()  # a few floats: Python arithmetic costs less than numpy calls
-    if not all(map(math.isfinite, values)):
+    if not math.isfinite(sum(values)):  # finite when every force is (NaN and inf carry through a sum)
         bad = [f"{c}={f!r}" for c, f in zip(corners, values) if not math.isfinite(f)]
-        raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
+        if bad:
+            raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
     if realism is not None:
-        return np.array([station.actuate(force) for station, force in zip(realism, values)])
+        return [station.actuate(force) for station, force in zip(realism, values)]
     if force_limit_n is not None:
-        return np.array([min(max(force, -force_limit_n), force_limit_n) for force in values])
-    return forces
+        limit = float(force_limit_n)
+        return [limit if force > limit else -limit if force < -limit else force for force in values]
+    return values
 
 
 def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState) -> collections.OrderedDict:
