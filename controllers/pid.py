@@ -132,12 +132,10 @@ class PID(Controller):
         one = deflection.ndim == 0
         deflections, rates = ([deflection.item()], [rate.item()]) if one else (deflection.tolist(), rate.tolist())
         previous = self._integral
-        if not isinstance(previous, list):  # 0.0 after reset, or an array left by the array path
+        if type(previous) is not list:  # 0.0 after reset, or an array left by the array path
             previous = np.broadcast_to(np.asarray(previous, dtype=float), (len(deflections),)).tolist()
-        kp, ki, kd, period, setpoint, limit = (self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m,
-                                               self.force_limit_n)
-        if limit is not None:
-            limit = float(limit)
+        kp, ki, kd, period, setpoint = self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m
+        limit = None if self.force_limit_n is None else float(self.force_limit_n)
         integrals, forces = [], []
         for measured, measured_rate, held in zip(deflections, rates, previous):
             error = setpoint - measured

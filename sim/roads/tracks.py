@@ -133,15 +133,19 @@ class VehicleRoad:
         return self._last
 
     def values(self, t: float) -> tuple[list[float], list[float]]:
-        """``at(t)`` as two lists of Python floats (the same numbers): the bus's road plates do
+        """``at(t)`` as two lists of the numbers each road's ``at`` gives: the bus's road plates do
         their few operations per corner on floats, cheaper than numpy calls on four numbers.
 
         The last answer is kept, as ``at``'s is (do not modify the lists).
         """
         if t == self._values_t:
             return self._values
-        pairs = [road.at(t) for road in self.roads]
-        self._values_t, self._values = t, ([float(p[0]) for p in pairs], [float(p[1]) for p in pairs])
+        heights, rates = [], []
+        for road in self.roads:
+            height, rate = road.at(t)
+            heights.append(height)
+            rates.append(rate)
+        self._values_t, self._values = t, (heights, rates)
         return self._values
 
     def height(self, t) -> np.ndarray:

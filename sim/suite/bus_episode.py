@@ -165,6 +165,7 @@ class _BusLoop:
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
+        self.views = self.layout.memoryviews(data)  # for drive_road, valid while env lives
         self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         # What each trace row is computed from (BusLayout.trace_rows, once at the end): the state
         # copied in one call a step, rather than the row's few numpy operations every step.
@@ -191,7 +192,7 @@ class _BusLoop:
 
     def drive_road(self) -> None:
         """``BusPhysics.drive_road``: ``BusLayout.drive_road`` on the raw arrays."""
-        self.layout.drive_road(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl)
+        self.layout.drive_road(self.road, self.data.time, self.timestep, *self.views)
 
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
@@ -202,7 +203,7 @@ class _BusLoop:
         """``observation``'s corner sensors alone (the same numbers and noise draws): what a
         ``Decoupled`` controller reads of it (``Decoupled.corner_forces``)."""
         observation = self.layout.corner_observations(self.qpos, self.qvel, self.qacc, self.sensordata)
-        return observe(observation, self.realism, self.random)
+        return observe(observation, self.realism, self.random) if self.realism else observation
 
     def run(self, controller, observation, steps: int) -> None:
         """``steps`` control steps from ``observation`` (the reset's): the controller, then ``step``.
@@ -222,23 +223,25 @@ class _BusLoop:
 
     def step(self, action) -> None:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
-        model, data = self.model, self.data
+        model, data, layout, counts = self.model, self.data, self.layout, self._warning_counts
         forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
-        self.ctrl[self.layout.force_actuator] = forces
+        self.ctrl[layout.force_actuator] = forces
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
         # BusPhysics.step's calls at the same time and state are skipped, with the same result.
         # mj_step = checks, mj_forward, mj_checkAcc, mj_RungeKutta. The positions and velocities
         # are those of the last mj_forward, so only the accelerations are redone, unless a check
         # reset the state (a diverged run), which then gets the full mj_forward, as in mj_step.
+        # (The warning counts are compared inline: a call each costs as much as the comparison.)
         if self.rk4:
             mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
             if self.sources is not None:
-                self._check_warnings()
+                if sum(counts.tolist()) > self.warnings_before:
+                    self._check_warnings()
                 self._record(forces)
             mujoco.mj_checkPos(model, data)
             mujoco.mj_checkVel(model, data)
-            if sum(self._warning_counts.tolist()) != self.warnings_before:
+            if sum(counts.tolist()) != self.warnings_before:
                 mujoco.mj_forward(model, data)  # a check reset the state (any earlier warning has raised)
             mujoco.mj_checkAcc(model, data)
             mujoco.mj_RungeKutta(model, data, 4)
@@ -251,9 +254,10 @@ class _BusLoop:
         for substep in range(1, self.n_sub_steps):
             self.drive_road()
             mujoco.mj_step(model, data)
-        self.drive_road()
+        layout.drive_road(self.road, data.time, self.timestep, *self.views)
         mujoco.mj_forward(model, data)
-        self._check_warnings()
+        if sum(counts.tolist()) > self.warnings_before:
+            self._check_warnings()
 
     def _check_warnings(self) -> None:
         """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""

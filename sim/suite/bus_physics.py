@@ -96,8 +96,10 @@ class BusLayout:
         self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
         self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
         self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
-        self._tyres = [tuple(map(float, v)) for v in zip(self.tyre_spring_length, self.tyre_stiffness,
-                                                          self.tyre_damping, self.road_mass)]
+        # Per corner: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
+        self._plates = [(int(r), int(w), int(a), *map(float, v)) for r, w, a, *v in zip(
+            road_dofs, wheel_dofs, [model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners],
+            self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)]
         sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
         deflection = [sensor(c, "suspension_deflection") for c in corners]
         deflection_rate = [sensor(c, "suspension_velocity") for c in corners]
@@ -174,7 +176,9 @@ class BusLayout:
     def _evaluate(source, gather) -> np.ndarray:
         """The entries of one source row, or of every row of a table of them (the same operations)."""
         a, b, x, c, y = gather
-        return source[..., a] - x * source[..., b] + y * source[..., c]
+        if source.ndim == 1:  # one row (source[..., a] costs five times source[a])
+            return source[a] - x * source[b] + y * source[c]
+        return source[:, a] - x * source[:, b] + y * source[:, c]
 
     def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
         """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
@@ -205,16 +209,25 @@ class BusLayout:
         """Puts every road plate on its corner's road: ``sim.suite.physics.drive_road_plates``'s
         operations, in its order, on Python floats, one corner at a time (a few numbers: a numpy
         call costs more than the arithmetic). IEEE doubles either way, so the results are the
-        same to the last bit (tests/test_bus_suite.py compares the two)."""
+        same to the last bit (tests/test_bus_suite.py compares the two).
+
+        ``qpos``, ``qvel``, ``ctrl``: MuJoCo's arrays, or memoryviews of them (``memoryviews``),
+        which read and write one number several times cheaper than an array does.
+        """
         heights, rates = road.values(time)
         ahead = road.values(time + timestep)[0]
-        qpos[self.road_dof] = heights
-        qvel[self.road_dof] = rates
         h, hh = timestep, timestep * timestep
-        ctrl[self.road_actuator] = [
-            2.0 * (w_next - w - w_dot * h) / hh + (-k * ((y2 - w) - length) - c * (y2_dot - w_dot)) / mass
-            for w_next, w, w_dot, y2, y2_dot, (length, k, c, mass)
-            in zip(ahead, heights, rates, qpos[self.wheel_dof].tolist(), qvel[self.wheel_dof].tolist(), self._tyres)]
+        for w_next, w, w_dot, (road_dof, wheel_dof, actuator, length, k, c, mass) in zip(ahead, heights, rates,
+                                                                                        self._plates):
+            qpos[road_dof] = w
+            qvel[road_dof] = w_dot
+            tyre_force = -k * ((qpos[wheel_dof] - w) - length) - c * (qvel[wheel_dof] - w_dot)
+            ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
+
+    @staticmethod
+    def memoryviews(data) -> tuple[memoryview, memoryview, memoryview]:
+        """Memoryviews of ``data``'s qpos, qvel and ctrl, for ``drive_road`` (valid while ``data`` lives)."""
+        return memoryview(data.qpos), memoryview(data.qvel), memoryview(data.ctrl)
 
 
 class BusPhysics(dm_mujoco.Physics):
@@ -235,6 +248,7 @@ class BusPhysics(dm_mujoco.Physics):
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self.layout = BusLayout(self.model.ptr)
+        self._views = BusLayout.memoryviews(data)
 
     def set_road(self, road) -> None:
         if road is not None and tuple(road.corners) != self.layout.corners:
@@ -366,8 +380,7 @@ class BusPhysics(dm_mujoco.Physics):
         """Puts every road plate on its profile at the current time (see the class text)."""
         if self._road is None:
             return
-        data = self.data
-        self.layout.drive_road(self._road, data.time, self.model.opt.timestep, data.qpos, data.qvel, data.ctrl)
+        self.layout.drive_road(self._road, self.data.time, self.model.opt.timestep, *self._views)
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every
