@@ -41,6 +41,7 @@ from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError
+from sim.suite.bus_physics import ObservationSource
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
@@ -166,11 +167,15 @@ class _BusLoop:
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
         self.views = self.layout.memoryviews(data)  # for drive_road, valid while env lives
+        self.source = ObservationSource(data)
         self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         # What each trace row is computed from (BusLayout.trace_rows, once at the end): the state
         # copied in one call a step, rather than the row's few numpy operations every step.
         self.width = self.layout.trace_source_width
-        self.sources = self._new_sources(max(steps, 1)) if record else None
+        self.sources = None
+        if record:
+            self._use_sources(self._new_sources(max(steps, 1)))
+        self._state_views = (memoryview(data.qpos), memoryview(data.qvel), memoryview(data.qacc))
         self.rows = 0
         self.warnings = data.warning
         self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
@@ -181,13 +186,23 @@ class _BusLoop:
         sources[:, -2:] = (0.0, 1.0)  # the constants of BusLayout.trace_row's concatenation
         return sources
 
+    def _use_sources(self, sources: np.ndarray) -> None:
+        self.sources, self._flat = sources, memoryview(sources.reshape(-1))
+
     def _record(self, forces) -> None:
-        """The row of ``BusLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept."""
+        """The row of ``BusLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept:
+        (qpos, qvel, qacc, forces, time) copied in through memoryviews."""
         if self.rows == len(self.sources):
-            self.sources = np.vstack([self.sources, self._new_sources(len(self.sources))])
-        row = self.sources[self.rows]
-        np.concatenate((self.qpos, self.qvel, self.qacc, forces), out=row[:-3])
-        row[-3] = self.data.time
+            self._use_sources(np.vstack([self.sources, self._new_sources(len(self.sources))]))
+        flat, start = self._flat, self.rows * self.width
+        for view in self._state_views:
+            end = start + len(view)
+            flat[start:end] = view
+            start = end
+        for force in forces:
+            flat[start] = force
+            start += 1
+        flat[start] = self.data.time
         self.rows += 1
 
     def drive_road(self) -> None:
@@ -196,13 +211,13 @@ class _BusLoop:
 
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
-        observation = self.layout.observations(self.qpos, self.qvel, self.qacc, self.sensordata)
+        observation = self.layout.observations_of(self.source.refresh())
         return observe(observation, self.realism, self.random)
 
     def corner_observation(self) -> dict:
         """``observation``'s corner sensors alone (the same numbers and noise draws): what a
         ``Decoupled`` controller reads of it (``Decoupled.corner_forces``)."""
-        observation = self.layout.corner_observations(self.qpos, self.qvel, self.qacc, self.sensordata)
+        observation = self.layout.corner_observations_of(self.source.refresh())
         return observe(observation, self.realism, self.random) if self.realism else observation
 
     def run(self, controller, observation, steps: int) -> None:

@@ -182,7 +182,12 @@ class BusLayout:
 
     def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
         """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
-        values = self._evaluate(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)), self._obs_gather)
+        return self.observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
+
+    def observations_of(self, source: np.ndarray) -> collections.OrderedDict:
+        """``observations`` from their source, (qpos, qvel, qacc, sensordata, 0, 1) in one array
+        (``ObservationSource`` keeps one up to date for a loop)."""
+        values = self._evaluate(source, self._obs_gather)
         n6 = 6 * self.n
         observation = collections.OrderedDict(zip(OBSERVATIONS, values[:n6].reshape(6, self.n)))
         body = values[n6:]
@@ -193,8 +198,11 @@ class BusLayout:
     def corner_observations(self, qpos, qvel, qacc, sensordata) -> dict:
         """``observations``' first entries, the quarter bus's OBSERVATIONS alone (each an array over
         the corners), the same numbers: all that a decoupled controller reads (``controllers.decoupled``)."""
-        values = self._evaluate(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)), self._corner_gather)
-        return dict(zip(OBSERVATIONS, values.reshape(6, self.n)))
+        return self.corner_observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
+
+    def corner_observations_of(self, source: np.ndarray) -> dict:
+        """``corner_observations`` from their source (as ``observations_of``)."""
+        return dict(zip(OBSERVATIONS, self._evaluate(source, self._corner_gather).reshape(6, self.n)))
 
     def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
         """One row of ``sim.suite.bus_trace.columns(corners)``."""
@@ -228,6 +236,26 @@ class BusLayout:
     def memoryviews(data) -> tuple[memoryview, memoryview, memoryview]:
         """Memoryviews of ``data``'s qpos, qvel and ctrl, for ``drive_road`` (valid while ``data`` lives)."""
         return memoryview(data.qpos), memoryview(data.qvel), memoryview(data.ctrl)
+
+
+class ObservationSource:
+    """(qpos, qvel, qacc, sensordata, 0, 1) of one MjData in one buffer, what ``BusLayout.observations_of``
+    reads: ``refresh()`` copies MuJoCo's arrays in through memoryviews, a fraction of the cost of
+    ``np.concatenate`` (the values are the same; valid while ``data`` lives)."""
+
+    def __init__(self, data):
+        arrays = (data.qpos, data.qvel, data.qacc, data.sensordata)
+        self.buffer = np.empty(sum(len(a) for a in arrays) + 2)
+        self.buffer[-2:] = (0.0, 1.0)
+        view, start, self._copies = memoryview(self.buffer), 0, []
+        for array in arrays:
+            self._copies.append((view[start:start + len(array)], memoryview(array)))
+            start += len(array)
+
+    def refresh(self) -> np.ndarray:
+        for target, source in self._copies:
+            target[:] = source
+        return self.buffer
 
 
 class BusPhysics(dm_mujoco.Physics):
