@@ -593,6 +593,20 @@ def blame_option(error: ConfigError, overrides, source: str) -> ConfigError:
     return ConfigError(f"{source} with --set {' '.join(overrides)}: {message}")
 
 
+def origin(source: str, overrides, keys) -> str:
+    """Where the values of the dotted ``keys`` came from, for a message about them: the ``--set``
+    options that set them (or a section above them; the last one of each key), else ``source``."""
+    chosen = {}
+    for text in overrides:
+        key = text.partition("=")[0].strip()
+        for wanted in keys:
+            if wanted == key or wanted.startswith(key + "."):
+                chosen[wanted] = text
+    if not chosen:
+        return source
+    return ", ".join(f"--set {text}" for text in dict.fromkeys(chosen.values()))
+
+
 def check_quarter_bus(config: Config, command: str) -> None:
     """Refuses a config whose ``run.vehicle`` is a bus, for a command that runs the quarter bus only.
 

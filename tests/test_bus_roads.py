@@ -174,5 +174,6 @@ def test_track_road_needs_a_road_for_every_track_it_uses():
 def test_a_bus_road_rising_within_fewer_than_five_physics_steps_is_refused(task, key):
     # The quarter bus's rule (sim.roads.base.check_rise) holds for every bus road with a rise.
     config = load_config(None, ["run.vehicle=full_bus", key])
-    with pytest.raises(UserError, match=r"physics steps .* it needs at least 5"):
+    with pytest.raises(UserError, match=r"physics steps .* it needs at least 5") as error:
         vehicle_road(config, task)
+    assert str(error.value).startswith(f"--set {key}: roads.{task}.")  # where the value came from

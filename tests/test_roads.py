@@ -1,8 +1,11 @@
 """Road profiles: exact rates, shapes, and the scalar fast path agreeing with the arrays."""
 
+import re
+
 import numpy as np
 import pytest
 
+from sim.errors import ConfigError
 from sim.roads.base import BumpRoad, StepRoad
 
 ROADS = {
@@ -67,6 +70,31 @@ def test_a_rise_shorter_than_five_physics_steps_is_one_line(tmp_path, capsys, ov
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{key}: the rise lasts" in err and "needs at least 5" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("overrides, where", [
+    (["roads.step.rise_time_s=0.002"], "--set roads.step.rise_time_s=0.002"),
+    (["roads.step.rise_time_s=0.02", "simulation.timestep_s=0.01", "simulation.control_period_s=0.01"],
+     "--set roads.step.rise_time_s=0.02, --set simulation.timestep_s=0.01"),
+    (["roads.step.rise_time_s=0.5", "roads.step.rise_time_s=0.003"], "--set roads.step.rise_time_s=0.003"),
+], ids=["rise", "rise-and-timestep", "set-twice"])
+def test_a_too_short_rise_names_the_set_options_it_came_from(overrides, where):
+    from sim.config import load_config
+    from sim.suite.tasks import step_road
+
+    with pytest.raises(ConfigError) as error:
+        step_road(load_config(None, overrides), None)
+    assert str(error.value).startswith(f"{where}: roads.step.rise_time_s: the rise lasts")
+
+
+def test_a_too_short_rise_from_a_file_names_the_file(tmp_path):
+    from sim.config import load_config
+    from sim.suite.tasks import step_road
+
+    path = tmp_path / "short.yaml"
+    path.write_text("roads:\n  step:\n    rise_time_s: 0.002\n")
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: roads.step.rise_time_s: the rise lasts"):
+        step_road(load_config(path, ["run.seed=3"]), None)  # a --set of another key is not blamed
 
 
 def test_a_rise_of_five_steps_runs():

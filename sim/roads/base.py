@@ -42,14 +42,20 @@ class Road(abc.ABC):
 MIN_RISE_STEPS = 5
 
 
-def check_rise(rise_s: float, timestep_s: float, key: str, source: str) -> None:
-    """Refuses a rise shorter than ``MIN_RISE_STEPS`` physics steps (ConfigError, one line)."""
+def check_rise(rise_s: float, timestep_s: float, key: str, source: str, overrides=(), keys=()) -> None:
+    """Refuses a rise shorter than ``MIN_RISE_STEPS`` physics steps (ConfigError, one line).
+
+    The message names the ``--set`` options among ``overrides`` that set one of the dotted
+    ``keys`` the rise is made of (``simulation.timestep_s`` is always one), else ``source``.
+    """
+    from sim.config import origin
     from sim.errors import ConfigError
 
     steps = rise_s / timestep_s
     if steps < MIN_RISE_STEPS * (1 - 1e-9):
+        where = origin(source, overrides, (*keys, "simulation.timestep_s"))
         raise ConfigError(
-            f"{source}: {key}: the rise lasts {rise_s:g} s, {steps:.3g} physics steps of {timestep_s:g} s; it needs "
+            f"{where}: {key}: the rise lasts {rise_s:g} s, {steps:.3g} physics steps of {timestep_s:g} s; it needs "
             f"at least {MIN_RISE_STEPS} (a rise in 1, 2, 5 steps changes the peak deflection by -8 %, -1.7 %, "
             f"-0.3 %): make the rise longer or simulation.timestep_s shorter")
 

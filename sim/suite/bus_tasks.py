@@ -111,7 +111,8 @@ def _bump_tracks(config: Config, params, random) -> VehicleRoad:
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.pothole
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.pothole.length_m / speed_m_s / 2", config.source)  # a (1 - cos) dip falls over half its length
+               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
+               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
     dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
                       road.speed_m_s, "pothole")
@@ -124,7 +125,8 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.kerb.length_m / speed_m_s / 2", config.source)
+               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
     kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",

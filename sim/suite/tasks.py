@@ -144,14 +144,16 @@ def _random_state(random) -> np.random.RandomState:
 # and the bus's four-post rig (sim.suite.bus_tasks) build their roads here.
 def step_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.step
-    check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source)
+    check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source,
+               config.overrides, ("roads.step.rise_time_s",))
     return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
 
 def bump_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.bump
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.bump.length_m / speed_m_s / 2", config.source)  # a (1 - cos) bump rises over half its length
+               "roads.bump.length_m / speed_m_s / 2", config.source,  # a (1 - cos) bump rises over half its length
+               config.overrides, ("roads.bump.length_m", "roads.bump.speed_m_s"))
     return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
 
 
@@ -191,7 +193,8 @@ def bumps_road(config: Config, random: np.random.RandomState) -> Road:
 
     road = config.roads.bumps
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.bumps.length_m / speed_m_s / 2", config.source)
+               "roads.bumps.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.bumps.length_m", "roads.bumps.speed_m_s"))
     starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
     return BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count, road.speed_m_s)
 
