@@ -5,7 +5,7 @@ the same model, measured in the same run.
 
 Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 steps at 1 ms):
   bare mj_step        mujoco.mj_step on the compiled bus model, nothing else
-  lean loop           sim.suite.bus_episode.run_fast_bus_episode's control loop (result.wall_time_s):
+  lean loop           sim.suite.bus_episode.run_fast_bus_episode's control loop (result.cpu_time_s):
                       road plates, four PID corners, trace rows
   lean episode        the whole call sim.run makes: environment build, loop, trace and metrics
   dm_control episode  sim.suite.bus_episode.run_bus_episode (the Environment; bit for bit the lean one)
@@ -92,35 +92,48 @@ def main(argv=None) -> int:
 
 
 def _breakdown(config, args) -> None:
-    """CPU time of each piece of ``_BusLoop.step`` and the controller call, best of 5 x 20 000 calls."""
+    """CPU time of each piece of the lean loop's step (``_BusLoop.run`` and ``step``), best of 5 x 20 000 calls."""
     import timeit
 
     import mujoco
-    import numpy as np
 
+    from controllers.decoupled import Decoupled
     from sim.suite.bus_episode import _BusLoop, _episode_setup, call_bus_controller
     from sim.suite.bus_tasks import actuate
 
     _, _, controller, env = _episode_setup(config, args.ctrl, args.road, 0, None)
-    observation = env.reset().observation
+    env.reset()
     loop = _BusLoop(env, True, 1)
-    model, data, layout = loop.model, loop.data, loop.layout
-    forces = np.zeros(len(loop.corners))
+    model, data = loop.model, loop.data
+    decoupled = isinstance(controller, Decoupled)
+    observe = loop.corner_observation if decoupled else loop.observation
+    call = controller.corner_forces if decoupled else controller
+    observation = observe()
+    forces = actuate(call(observation), loop.corners, config.actuator.force_limit_n, None, 0.0)
+
+    def record():
+        loop._record(forces)  # noqa: SLF001 - the loop's own piece
+        loop.rows = 0
+
     pieces = {
         "bare mj_step": lambda: mujoco.mj_step(model, data),
         "mj_RungeKutta": lambda: mujoco.mj_RungeKutta(model, data, 4),
         "mj_forward": lambda: mujoco.mj_forward(model, data),
         "mj_forwardSkip (accelerations)": lambda: mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1),
-        "road plates (drive_road_plates)": loop.drive_road,
-        f"decoupled {args.ctrl} (every corner)": lambda: call_bus_controller(controller, observation),
-        "observation": loop.observation,
-        "trace row": lambda: layout.trace_row(0.1, loop.qpos, loop.qvel, loop.qacc, forces),
+        "mj_checkPos, Vel, Acc": lambda: (mujoco.mj_checkPos(model, data), mujoco.mj_checkVel(model, data),
+                                          mujoco.mj_checkAcc(model, data)),
+        "road plates (BusLayout.drive_road)": loop.drive_road,
+        f"decoupled {args.ctrl} (every corner)" if decoupled else args.ctrl: lambda: call_bus_controller(
+            call, observation),
+        "observation" + (" (corner sensors)" if decoupled else ""): observe,
+        "trace row (its source copied)": record,
         "actuate (checks, limit)": lambda: actuate(forces, loop.corners, config.actuator.force_limit_n, None, 0.0),
     }
     print(f"{'piece of the step':<36} {'CPU us/call':>11}")
     for name, body in pieces.items():
         best = min(timeit.repeat(body, number=20000, repeat=5, timer=time.process_time)) / 20000 * 1e6
         print(f"{name:<36} {best:11.2f}")
+    print("(road plates timed at one t: both of its road evaluations are done; the loop reuses the last step's)")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,12 @@ environment, resets it the same way, and then does exactly what
 the same order, on the raw MuJoCo arrays, through the same functions
 (``sim.suite.bus_tasks.actuate`` and ``observe``, ``BusLayout.drive_road``,
 ``observations`` and ``trace_row``), without the reward and the ``TimeStep``
-of every step. One MuJoCo call is saved too: ``mj_step`` begins with a full
+of every step. A ``Decoupled`` controller reads only the corner sensors, so only
+those are built for it (``BusLayout.corner_observations_of``); the trace rows are
+computed once at the end from the state copied each step (``BusLayout.trace_rows``,
+the same operations on the whole table); MuJoCo's arrays are read and written through
+memoryviews where single numbers are (docs/bus.md, "Speed"). One MuJoCo call is saved
+too: ``mj_step`` begins with a full
 ``mj_forward``, but the state was synced by the last step's ``mj_forward``
 (or the reset's) and only the active forces changed since, so the loop
 recomputes the acceleration stage alone (``mj_forwardSkip``) and calls the
