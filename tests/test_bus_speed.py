@@ -148,3 +148,23 @@ def test_corner_forces_are_the_decoupled_call(bus, name):
     sensors = layout.corner_observations(data.qpos, data.qvel, data.qacc, data.sensordata)
     for _ in range(3):
         assert _same_bits(whole(observation), corners.corner_forces(sensors))
+
+
+def test_a_decoupled_subclass_with_its_own_call_gets_the_whole_observation():
+    """The lean loop gives a Decoupled the corner sensors alone only when its __call__ is Decoupled's."""
+    from controllers.decoupled import Decoupled
+    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+
+    class Seeing(Decoupled):
+        def __call__(self, observation):
+            self.seen = list(observation)
+            return super().__call__(observation)
+
+    from sim.suite.episode import build_controller
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.02"])
+    seeing = Seeing(lambda: build_controller(config, "pid"), mb.CORNERS["full_bus"], name="pid")
+    fast = run_fast_bus_episode(config, seeing, "pothole", 0)
+    assert fast.ok and "roll" in seeing.seen and len(seeing.seen) == 15
+    slow = run_bus_episode(config, seeing, "pothole", 0)
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())

@@ -229,9 +229,10 @@ class _BusLoop:
         """``steps`` control steps from ``observation`` (the reset's): the controller, then ``step``.
 
         A ``Decoupled`` controller reads the corner sensors alone, so that is all that is
-        built for it; any other controller gets the whole observation.
+        built for it (unless a subclass has its own ``__call__``); any other controller gets
+        the whole observation.
         """
-        if isinstance(controller, Decoupled):
+        if isinstance(controller, Decoupled) and type(controller).__call__ is Decoupled.__call__:
             call, observe_next = controller.corner_forces, self.corner_observation
             observation = {key: observation[key] for key in CORNER_SENSORS}
         else:
