@@ -7,7 +7,12 @@ environment, resets it the same way, and then does exactly what
 the same order, on the raw MuJoCo arrays, through the same functions
 (``sim.suite.bus_tasks.actuate`` and ``observe``, ``BusLayout.drive_road``,
 ``observations`` and ``trace_row``), without the reward and the ``TimeStep``
-of every step. One MuJoCo call is saved too: ``mj_step`` begins with a full
+of every step. A ``Decoupled`` controller reads only the corner sensors, so only
+those are built for it (``BusLayout.corner_observations_of``); the trace rows are
+computed once at the end from the state copied each step (``BusLayout.trace_rows``,
+the same operations on the whole table); MuJoCo's arrays are read and written through
+memoryviews where single numbers are (docs/bus.md, "Speed"). One MuJoCo call is saved
+too: ``mj_step`` begins with a full
 ``mj_forward``, but the state was synced by the last step's ``mj_forward``
 (or the reset's) and only the active forces changed since, so the loop
 recomputes the acceleration stage alone (``mj_forwardSkip``) and calls the
@@ -35,16 +40,16 @@ from dm_control.rl.control import PhysicsError
 
 import controllers
 from controllers import coupled
-from controllers.decoupled import Decoupled, check_per_corner
+from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner
 from models import bus as mb
 from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError
+from sim.suite.bus_physics import ObservationSource
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
-from sim.suite.physics import drive_road_plates
 
 # mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
@@ -167,55 +172,104 @@ class _BusLoop:
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
+        self.views = self.layout.memoryviews(data)  # for drive_road, valid while env lives
+        self.source = ObservationSource(data)
         self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-        layout = self.layout
-        self._plates = (layout.road_dof, layout.wheel_dof, layout.road_actuator, layout.tyre_spring_length,
-                        layout.tyre_stiffness, layout.tyre_damping, layout.road_mass)
-        self.table = np.full((max(steps, 1), len(columns(self.corners))), np.nan) if record else None
+        # What each trace row is computed from (BusLayout.trace_rows, once at the end): the state
+        # copied in one call a step, rather than the row's few numpy operations every step.
+        self.width = self.layout.trace_source_width
+        self.sources = None
+        if record:
+            self._use_sources(self._new_sources(max(steps, 1)))
+        self._state_views = (memoryview(data.qpos), memoryview(data.qvel), memoryview(data.qacc))
         self.rows = 0
         self.warnings = data.warning
         self._warning_counts = data.warning.number  # a live view of MuJoCo's counters
         self.warnings_before = sum(self._warning_counts.tolist())
 
+    def _new_sources(self, rows: int) -> np.ndarray:
+        sources = np.full((rows, self.width), np.nan)
+        sources[:, -2:] = (0.0, 1.0)  # the constants of BusLayout.trace_row's concatenation
+        return sources
+
+    def _use_sources(self, sources: np.ndarray) -> None:
+        self.sources, self._flat = sources, memoryview(sources.reshape(-1))
+
     def _record(self, forces) -> None:
-        if self.rows == len(self.table):
-            self.table = np.vstack([self.table, np.full_like(self.table, np.nan)])
-        self.table[self.rows] = self.layout.trace_row(self.data.time, self.qpos, self.qvel, self.qacc, forces)
+        """The row of ``BusLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept:
+        (qpos, qvel, qacc, forces, time) copied in through memoryviews."""
+        if self.rows == len(self.sources):
+            self._use_sources(np.vstack([self.sources, self._new_sources(len(self.sources))]))
+        flat, start = self._flat, self.rows * self.width
+        for view in self._state_views:
+            end = start + len(view)
+            flat[start:end] = view
+            start = end
+        for force in forces:
+            flat[start] = force
+            start += 1
+        flat[start] = self.data.time
         self.rows += 1
 
     def drive_road(self) -> None:
-        """``BusLayout.drive_road``: ``sim.suite.physics.drive_road_plates`` with the layout's addresses."""
-        drive_road_plates(self.road, self.data.time, self.timestep, self.qpos, self.qvel, self.ctrl, *self._plates)
+        """``BusPhysics.drive_road``: ``BusLayout.drive_road`` on the raw arrays."""
+        self.layout.drive_road(self.road, self.data.time, self.timestep, *self.views)
 
     def observation(self):
         """``BusTask.get_observation``: the same entries, in the same order."""
-        observation = self.layout.observations(self.qpos, self.qvel, self.qacc, self.sensordata)
+        observation = self.layout.observations_of(self.source.refresh())
         return observe(observation, self.realism, self.random, self.preview, self.data.time)
+
+    def corner_observation(self) -> dict:
+        """``observation``'s corner sensors alone (the same numbers and noise draws): what a
+        ``Decoupled`` controller reads of it (``Decoupled.corner_forces``)."""
+        observation = self.layout.corner_observations_of(self.source.refresh())
+        return observe(observation, self.realism, self.random) if self.realism else observation
+
+    def run(self, controller, observation, steps: int) -> None:
+        """``steps`` control steps from ``observation`` (the reset's): the controller, then ``step``.
+
+        A ``Decoupled`` controller reads the corner sensors alone, so that is all that is
+        built for it (unless a subclass has its own ``__call__``); any other controller gets
+        the whole observation.
+        """
+        if isinstance(controller, Decoupled) and type(controller).__call__ is Decoupled.__call__ \
+                and self.preview is None:  # with a preview sensor, the whole observation (its draws in order)
+            call, observe_next = controller.corner_forces, self.corner_observation
+            observation = {key: observation[key] for key in CORNER_SENSORS}
+        else:
+            call, observe_next = controller, self.observation
+        step = self.step
+        for _ in range(steps):
+            step(call_bus_controller(call, observation))
+            observation = observe_next()
 
     def step(self, action) -> None:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
-        model, data = self.model, self.data
+        model, data, layout, counts = self.model, self.data, self.layout, self._warning_counts
         forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
-        self.ctrl[self.layout.force_actuator] = forces
+        self.ctrl[layout.force_actuator] = forces
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
         # BusPhysics.step's calls at the same time and state are skipped, with the same result.
         # mj_step = checks, mj_forward, mj_checkAcc, mj_RungeKutta. The positions and velocities
         # are those of the last mj_forward, so only the accelerations are redone, unless a check
         # reset the state (a diverged run), which then gets the full mj_forward, as in mj_step.
+        # (The warning counts are compared inline: a call each costs as much as the comparison.)
         if self.rk4:
             mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
-            if self.table is not None:
-                self._check_warnings()
+            if self.sources is not None:
+                if sum(counts.tolist()) > self.warnings_before:
+                    self._check_warnings()
                 self._record(forces)
             mujoco.mj_checkPos(model, data)
             mujoco.mj_checkVel(model, data)
-            if sum(self._warning_counts.tolist()) != self.warnings_before:
+            if sum(counts.tolist()) != self.warnings_before:
                 mujoco.mj_forward(model, data)  # a check reset the state (any earlier warning has raised)
             mujoco.mj_checkAcc(model, data)
             mujoco.mj_RungeKutta(model, data, 4)
         else:  # the other integrators: mj_step itself
-            if self.table is not None:
+            if self.sources is not None:
                 mujoco.mj_forward(model, data)
                 self._check_warnings()
                 self._record(forces)
@@ -223,9 +277,10 @@ class _BusLoop:
         for substep in range(1, self.n_sub_steps):
             self.drive_road()
             mujoco.mj_step(model, data)
-        self.drive_road()
+        layout.drive_road(self.road, data.time, self.timestep, *self.views)
         mujoco.mj_forward(model, data)
-        self._check_warnings()
+        if sum(counts.tolist()) > self.warnings_before:
+            self._check_warnings()
 
     def _check_warnings(self) -> None:
         """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
@@ -234,7 +289,7 @@ class _BusLoop:
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 
     def trace(self) -> BusTrace:
-        return BusTrace(self.corners, self.table[: self.rows].copy())
+        return BusTrace(self.corners, self.layout.trace_rows(self.sources[: self.rows]))
 
 
 def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
@@ -262,9 +317,7 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     observation = env.reset().observation
     loop = _BusLoop(env, record, steps)
     try:
-        for _ in range(steps):
-            loop.step(call_bus_controller(controller, observation))
-            observation = loop.observation()
+        loop.run(controller, observation, steps)
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started

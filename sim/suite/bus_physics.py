@@ -26,7 +26,6 @@ from dm_control.mujoco import wrapper as dm_wrapper
 
 from models import bus as mb
 from models import quarter_bus as qb
-from sim.suite.physics import drive_road_plates
 from sim.suite.tasks import OBSERVATIONS
 
 # Body observations (after the per-corner OBSERVATIONS), SI units, rad.
@@ -97,6 +96,10 @@ class BusLayout:
         self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
         self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
         self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
+        # Per corner: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
+        self._plates = [(int(r), int(w), int(a), *map(float, v)) for r, w, a, *v in zip(
+            road_dofs, wheel_dofs, [model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners],
+            self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)]
         sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
         deflection = [sensor(c, "suspension_deflection") for c in corners]
         deflection_rate = [sensor(c, "suspension_velocity") for c in corners]
@@ -146,6 +149,8 @@ class BusLayout:
             corner_entries += copied([road_dofs[i], vel + road_dofs[i]]) + [y1, y1_dot] + copied(
                 [wheel_dofs[i], vel + wheel_dofs[i], forces + i]) + [y1_acc]
         self._row_gather = self._gather(copied([forces + n]) + corner_entries + body_entries, zero=forces + n + 1)
+        self._corner_gather = tuple(g[: 6 * n] for g in self._obs_gather)  # the OBSERVATIONS alone
+        self.trace_source_width = forces + n + 3  # qpos, qvel, qacc, forces, then time, 0, 1
         self._constants = np.array([0.0, 1.0])
         self._body_names = body_observation_names(self.vehicle)
 
@@ -169,12 +174,20 @@ class BusLayout:
 
     @staticmethod
     def _evaluate(source, gather) -> np.ndarray:
+        """The entries of one source row, or of every row of a table of them (the same operations)."""
         a, b, x, c, y = gather
-        return source[a] - x * source[b] + y * source[c]
+        if source.ndim == 1:  # one row (source[..., a] costs five times source[a])
+            return source[a] - x * source[b] + y * source[c]
+        return source[:, a] - x * source[:, b] + y * source[:, c]
 
     def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
         """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
-        values = self._evaluate(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)), self._obs_gather)
+        return self.observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
+
+    def observations_of(self, source: np.ndarray) -> collections.OrderedDict:
+        """``observations`` from their source, (qpos, qvel, qacc, sensordata, 0, 1) in one array
+        (``ObservationSource`` keeps one up to date for a loop)."""
+        values = self._evaluate(source, self._obs_gather)
         n6 = 6 * self.n
         observation = collections.OrderedDict(zip(OBSERVATIONS, values[:n6].reshape(6, self.n)))
         body = values[n6:]
@@ -182,14 +195,67 @@ class BusLayout:
             observation[key] = body[i, ...]
         return observation
 
+    def corner_observations(self, qpos, qvel, qacc, sensordata) -> dict:
+        """``observations``' first entries, the quarter bus's OBSERVATIONS alone (each an array over
+        the corners), the same numbers: all that a decoupled controller reads (``controllers.decoupled``)."""
+        return self.corner_observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
+
+    def corner_observations_of(self, source: np.ndarray) -> dict:
+        """``corner_observations`` from their source (as ``observations_of``)."""
+        return dict(zip(OBSERVATIONS, self._evaluate(source, self._corner_gather).reshape(6, self.n)))
+
     def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
         """One row of ``sim.suite.bus_trace.columns(corners)``."""
         return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
+    def trace_rows(self, sources: np.ndarray) -> np.ndarray:
+        """``trace_row`` of every row of ``sources`` at once, each row what ``trace_row`` concatenates
+        (qpos, qvel, qacc, forces, time, 0, 1; ``trace_source_width`` columns): the same numbers."""
+        return self._evaluate(sources, self._row_gather)
+
     def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
-        """Puts every road plate on its corner's road (``sim.suite.physics.drive_road_plates``)."""
-        drive_road_plates(road, time, timestep, qpos, qvel, ctrl, self.road_dof, self.wheel_dof, self.road_actuator,
-                          self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)
+        """Puts every road plate on its corner's road: ``sim.suite.physics.drive_road_plates``'s
+        operations, in its order, on Python floats, one corner at a time (a few numbers: a numpy
+        call costs more than the arithmetic). IEEE doubles either way, so the results are the
+        same to the last bit (tests/test_bus_suite.py compares the two).
+
+        ``qpos``, ``qvel``, ``ctrl``: MuJoCo's arrays, or memoryviews of them (``memoryviews``),
+        which read and write one number several times cheaper than an array does.
+        """
+        heights, rates = road.values(time)
+        ahead = road.values(time + timestep)[0]
+        h, hh = timestep, timestep * timestep
+        for w_next, w, w_dot, (road_dof, wheel_dof, actuator, length, k, c, mass) in zip(ahead, heights, rates,
+                                                                                        self._plates):
+            qpos[road_dof] = w
+            qvel[road_dof] = w_dot
+            tyre_force = -k * ((qpos[wheel_dof] - w) - length) - c * (qvel[wheel_dof] - w_dot)
+            ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
+
+    @staticmethod
+    def memoryviews(data) -> tuple[memoryview, memoryview, memoryview]:
+        """Memoryviews of ``data``'s qpos, qvel and ctrl, for ``drive_road`` (valid while ``data`` lives)."""
+        return memoryview(data.qpos), memoryview(data.qvel), memoryview(data.ctrl)
+
+
+class ObservationSource:
+    """(qpos, qvel, qacc, sensordata, 0, 1) of one MjData in one buffer, what ``BusLayout.observations_of``
+    reads: ``refresh()`` copies MuJoCo's arrays in through memoryviews, a fraction of the cost of
+    ``np.concatenate`` (the values are the same; valid while ``data`` lives)."""
+
+    def __init__(self, data):
+        arrays = (data.qpos, data.qvel, data.qacc, data.sensordata)
+        self.buffer = np.empty(sum(len(a) for a in arrays) + 2)
+        self.buffer[-2:] = (0.0, 1.0)
+        view, start, self._copies = memoryview(self.buffer), 0, []
+        for array in arrays:
+            self._copies.append((view[start:start + len(array)], memoryview(array)))
+            start += len(array)
+
+    def refresh(self) -> np.ndarray:
+        for target, source in self._copies:
+            target[:] = source
+        return self.buffer
 
 
 class BusPhysics(dm_mujoco.Physics):
@@ -210,6 +276,7 @@ class BusPhysics(dm_mujoco.Physics):
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self.layout = BusLayout(self.model.ptr)
+        self._views = BusLayout.memoryviews(data)
 
     def set_road(self, road) -> None:
         if road is not None and tuple(road.corners) != self.layout.corners:
@@ -341,8 +408,7 @@ class BusPhysics(dm_mujoco.Physics):
         """Puts every road plate on its profile at the current time (see the class text)."""
         if self._road is None:
             return
-        data = self.data
-        self.layout.drive_road(self._road, data.time, self.model.opt.timestep, data.qpos, data.qvel, data.ctrl)
+        self.layout.drive_road(self._road, self.data.time, self.model.opt.timestep, *self._views)
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every

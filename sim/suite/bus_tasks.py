@@ -111,7 +111,8 @@ def _bump_tracks(config: Config, params, random) -> VehicleRoad:
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.pothole
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.pothole.length_m / speed_m_s / 2", config.source)  # a (1 - cos) dip falls over half its length
+               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
+               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
     dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
                       road.speed_m_s, "pothole")
@@ -124,7 +125,8 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.kerb.length_m / speed_m_s / 2", config.source)
+               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
     kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
@@ -252,21 +254,23 @@ class BusTask(control.Task):
                                                margin=height, sigmoid="gaussian", value_at_margin=0.1)))
 
 
-def actuate(action, corners, force_limit_n, realism, time_s: float) -> np.ndarray:
-    """The forces applied for ``action`` (one per corner): checked, through each corner's actuator, bounded."""
-    forces = np.array(action, dtype=float).reshape(-1)
-    if forces.shape != (len(corners),):
-        raise DivergenceError(f"controller returned {forces.size} forces at t={time_s:.4f} s; "
+def actuate(action, corners, force_limit_n, realism, time_s: float) -> list[float]:
+    """The forces applied for ``action`` (one per corner), N, a list in corner order: checked, through
+    each corner's actuator, bounded. A few floats: Python arithmetic costs less than numpy calls."""
+    values = np.asarray(action, dtype=float).reshape(-1).tolist()
+    if len(values) != len(corners):
+        raise DivergenceError(f"controller returned {len(values)} forces at t={time_s:.4f} s; "
                               f"the bus needs {len(corners)} ({', '.join(corners)})")
-    values = forces.tolist()  # a few floats: Python arithmetic costs less than numpy calls
-    if not all(map(math.isfinite, values)):
+    if not math.isfinite(sum(values)):  # finite when every force is (NaN and inf carry through a sum)
         bad = [f"{c}={f!r}" for c, f in zip(corners, values) if not math.isfinite(f)]
-        raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
+        if bad:
+            raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
     if realism is not None:
-        return np.array([station.actuate(force) for station, force in zip(realism, values)])
+        return [station.actuate(force) for station, force in zip(realism, values)]
     if force_limit_n is not None:
-        return np.array([min(max(force, -force_limit_n), force_limit_n) for force in values])
-    return forces
+        limit = float(force_limit_n)
+        return [limit if force > limit else -limit if force < -limit else force for force in values]
+    return values
 
 
 def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState, preview=None,
