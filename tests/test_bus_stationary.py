@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.analysis import seats
-from sim.analysis.bus_stationary import exact_seat_rms
+from sim.analysis.bus_stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
 
@@ -37,11 +37,13 @@ def test_less_coherence_heaves_less_and_rolls_more():
 
 
 @pytest.mark.parametrize("name, seconds", [("skyhook", 60.0), ("passive", 600.0)])
-def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat(name, seconds):
+def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_corner(name, seconds):
     """One episode (skyhook 60 s, about 9 s here under load; passive 600 s, about 100 s: its body modes,
-    damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run falls short)."""
+    damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run falls short): every seat's
+    acceleration, every corner's travel, tyre load and force (skyhook) from the same run."""
     config = load_config(None, [*BASE, "run.vehicle=full_bus", f"simulation.duration_s={seconds}"])
     exact = exact_seat_rms(config, controller=name)
+    corners = exact_corner_rms(config, controller=name)
     start = time.perf_counter()
     result = run_fast_bus_episode(config, name, "iso", config.run.seed)
     print(f"{name}: {seconds:g}-s full-bus episode in {time.perf_counter() - start:.1f} s")
@@ -50,3 +52,9 @@ def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat(name, s
         rms = float(np.sqrt(np.mean(seats.seat_acceleration(result.trace, x, y) ** 2)))
         assert rms == pytest.approx(exact[seat]["rms_m_s2"], rel=0.02), seat
         assert result.metrics[f"seat_{seat}_wk_rms_m_s2"] == pytest.approx(exact[seat]["wk_rms_m_s2"], rel=0.02)
+    for corner, values in corners.items():
+        for metric in CORNER_METRICS:
+            if metric == "rms_force_n" and name == "passive":
+                assert values[metric] == 0.0 and result.metrics[f"{corner}_{metric}"] == 0.0
+                continue
+            assert result.metrics[f"{corner}_{metric}"] == pytest.approx(values[metric], rel=0.02), (corner, metric)

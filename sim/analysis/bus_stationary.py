@@ -21,12 +21,18 @@ Wk-weighted value multiplies by the digital Wk filter the metrics run at the tra
 rate (``sim.analysis.frequency.wk_gain``), so that it is the value of ``seat_<s>_wk_rms_m_s2``.
 The half bus runs on the left track only (h_R = 0).
 
+Each corner's suspension travel, dynamic tyre load and force (``exact_corner_rms``) are
+summed the same way, from that output's response to each corner's road: the tyre load
+k2 (W_c - Y2_c) + c2 (W_c' - Y2_c') holds the corner's own road directly.
+
 A finite episode starts at rest and drives its road once (a period of the road is the
 distance driven plus the fade-in): its mean square falls short of the stationary one by
 the start-up's share, which ``tests/test_bus_stationary.py`` bounds for a long run.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -57,18 +63,22 @@ def corner_responses(params, frequency_hz, c_sky_n_s_m: float = 0.0) -> np.ndarr
     return np.array(out)
 
 
-def exact_seat_rms(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
-    """{seat: {"rms_m_s2", "wk_rms_m_s2", "expected_rms_m_s2", "expected_wk_rms_m_s2"}} (module text).
+@dataclass(frozen=True)
+class _Lines:
+    """The road's lines as one run drives them (module text): what every exact value sums over."""
 
-    Args:
-        config: the run's config (``run.vehicle`` a bus; ``roads.iso``, ``bus.seats``).
-        seed: the road's seed (default ``run.seed``): the generator values are that road's.
-        controller: ``passive`` or ``skyhook`` (decoupled, ``controllers.skyhook.c_sky``; unlimited force).
-    """
+    omega: np.ndarray       # w_k = 2 pi n_k v, rad/s
+    weight: np.ndarray      # Gd(n_k) / L: each track's mean square on the line, m^2
+    rho: np.ndarray         # the coherence model's rho(n_k)
+    delta: np.ndarray       # this seed's right-minus-left phase on the line
+    late: np.ndarray        # exp(-j w_k wheelbase / v): the rear wheels' delay
+    wk: np.ndarray          # |Wk|^2 of the digital filter at the trace's rate
+
+
+def _setup(config, seed, controller):
     if controller not in ("passive", "skyhook"):
         raise ValueError(f"controller {controller!r}: the exact values are for passive and skyhook")
     c_sky = float(config.controllers["skyhook"]["c_sky"]) if controller == "skyhook" else 0.0
-    from sim.analysis.seats import seat_positions_m
     from sim.suite.bus_tasks import bus_parameters
 
     params = bus_parameters(config)
@@ -79,29 +89,88 @@ def exact_seat_rms(config, seed: int | None = None, controller: str = "passive")
     separation = road.coherence_separation_m if road.coherence_separation_m is not None else params.track_m
     rho = coherence(n, road.coherence_model, separation, road.waviness)
     left, right = line_phases(np.random.RandomState(config.run.seed if seed is None else seed), rho)
-    delta = right - left
-    weight = iso_psd_m3(n, road.road_class, road.waviness) / length
     f = n * road.speed_m_s
     omega = 2.0 * np.pi * f
-    h = corner_responses(params, f, c_sky)
-    corners = list(bus_parameters(config).corners)
-    late = np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s)
-    wk = fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2
-    full = params.vehicle == "full_bus"
+    lines = _Lines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
+                   np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
+                   fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2)
+    return params, c_sky, lines, corner_responses(params, f, c_sky)
+
+
+def _mean_squares(g: np.ndarray, corners, lines: _Lines) -> tuple[np.ndarray, np.ndarray]:
+    """(generator, expected) mean square per line of an output whose response to corner c's road is g[:, c]."""
+    h_left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
+    h_right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
+        else np.zeros_like(h_left)
+    base = np.abs(h_left) ** 2 + np.abs(h_right) ** 2
+    cross = h_left * np.conj(h_right)
+    return (lines.weight * (base + 2.0 * np.real(cross * np.exp(-1j * lines.delta))),
+            lines.weight * (base + 2.0 * lines.rho * np.real(cross)))
+
+
+def _rms(mean_square: np.ndarray) -> float:
+    return float(np.sqrt(mean_square.sum()))
+
+
+def exact_seat_rms(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
+    """{seat: {"rms_m_s2", "wk_rms_m_s2", "expected_rms_m_s2", "expected_wk_rms_m_s2"}} (module text).
+
+    Args:
+        config: the run's config (``run.vehicle`` a bus; ``roads.iso``, ``bus.seats``).
+        seed: the road's seed (default ``run.seed``): the generator values are that road's.
+        controller: ``passive`` or ``skyhook`` (decoupled, ``controllers.skyhook.c_sky``; unlimited force).
+    """
+    from sim.analysis.seats import seat_positions_m
+
+    params, _, lines, h = _setup(config, seed, controller)
+    corners = list(params.corners)
     out = {}
     for seat, (x, y) in seat_positions_m(config).items():
         row = np.zeros(h.shape[1])
         row[0], row[1] = 1.0, -x
-        if full:
+        if params.vehicle == "full_bus":
             row[2] = y
-        g = -(omega**2)[:, None] * np.einsum("j,fjc->fc", row, h)  # seat acceleration per corner road
-        h_left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * late
-        h_right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * late) if full else np.zeros_like(h_left)
-        base = np.abs(h_left) ** 2 + np.abs(h_right) ** 2
-        cross = h_left * np.conj(h_right)
-        generator = weight * (base + 2.0 * np.real(cross * np.exp(-1j * delta)))
-        expected = weight * (base + 2.0 * rho * np.real(cross))
-        out[seat] = {"rms_m_s2": float(np.sqrt(generator.sum())), "wk_rms_m_s2": float(np.sqrt((generator * wk).sum())),
-                     "expected_rms_m_s2": float(np.sqrt(expected.sum())),
-                     "expected_wk_rms_m_s2": float(np.sqrt((expected * wk).sum()))}
+        g = -(lines.omega**2)[:, None] * np.einsum("j,fjc->fc", row, h)  # seat acceleration per corner road
+        generator, expected = _mean_squares(g, corners, lines)
+        out[seat] = {"rms_m_s2": _rms(generator), "wk_rms_m_s2": _rms(generator * lines.wk),
+                     "expected_rms_m_s2": _rms(expected), "expected_wk_rms_m_s2": _rms(expected * lines.wk)}
+    return out
+
+
+CORNER_METRICS = ("rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n")
+
+
+def exact_corner_rms(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
+    """{corner: {metric: RMS, "expected_" + metric: RMS}} for ``CORNER_METRICS`` (the names of ``bus_metrics``).
+
+    At corner c (x_c, y_c from the centre of mass): the suspension travel Y1_c - Y2_c,
+    Y1_c = Z - x_c theta + y_c phi; the dynamic tyre load k2 (W_c - Y2_c) + c2 (W_c' - Y2_c')
+    over the corner's static tyre load (``models.bus.static_spring_forces_n``), the road W_c
+    entering directly; the active force F_c = -c_sky Y1_c' (0 for passive). Arguments as
+    ``exact_seat_rms``.
+    """
+    from models import bus as mb
+
+    params, c_sky, lines, h = _setup(config, seed, controller)
+    eq = bus_reference.equations(params)
+    corners, nb = list(eq.corners), eq.body_coordinates
+    static = mb.static_spring_forces_n(params)
+    jw = 1j * lines.omega
+    out = {}
+    for i, corner in enumerate(corners):
+        body = eq.force_input[:, i].copy()
+        body[nb:] = 0.0                                 # Y1_c
+        y1 = np.einsum("j,fjc->fc", body, h)
+        y2 = h[:, nb + i, :]
+        station = params.corners[corner]
+        tyre = (station.k2 + jw * station.c2)[:, None]
+        own_road = np.zeros(len(corners))
+        own_road[i] = 1.0
+        outputs = {"rms_suspension_travel_m": y1 - y2,
+                   "rms_tyre_load_ratio": tyre * (own_road[None, :] - y2) / static[corner][1],
+                   "rms_force_n": -c_sky * jw[:, None] * y1}
+        out[corner] = {}
+        for name, g in outputs.items():
+            generator, expected = _mean_squares(g, corners, lines)
+            out[corner][name], out[corner][f"expected_{name}"] = _rms(generator), _rms(expected)
     return out
