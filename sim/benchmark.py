@@ -4,6 +4,7 @@ Scenarios: the paper's 0.1 m road step (5 s), the 0.08 m x 3 m bump at 10 m/s
 (5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (60 s, five seeds each: their
 rows are the seeds' means, and a second table sets the exact stationary values of
 ``sim.analysis.stationary`` beside the mean and its 95 % confidence interval).
+``--vehicle half_bus|full_bus`` runs the bus's benchmark instead (``sim.bus_benchmark``).
 Columns: comfort (ISO 2631-1 Wk-weighted RMS body acceleration and VDV),
 suspension travel (RMS and peak), road holding (RMS dynamic tyre load over the
 static load, and the fraction of time the tyre would leave the road) and the
@@ -71,14 +72,17 @@ def build_parser() -> cli.ArgumentParser:
                         help="output folder (default runs/benchmark)")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
                         help="YAML config laid over configs/default.yaml (e.g. configs/realistic.yaml)")
-    parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=list(CONTROLLERS),
-                        help="controllers to run (default: all eleven)")
+    parser.add_argument("--vehicle", metavar="NAME",
+                        help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config); the bus: "
+                             "sim/bus_benchmark.py, its own controllers, scenarios and tables")
+    parser.add_argument("--ctrl", nargs="+", metavar="NAME",
+                        help="controllers to run (default: all eleven; the bus: sim.bus_benchmark.CONTROLLERS)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
-    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, metavar="N",
+    parser.add_argument("--seeds", type=int, metavar="N",
                         help=f"ISO roads: episodes per controller, seeds --seed .. --seed + N - 1, for the mean and "
-                             f"its 95 %% interval (default {DEFAULT_SEEDS})")
+                             f"its 95 %% interval (default {DEFAULT_SEEDS}; the bus: 3)")
     parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
                         help="import a module that registers your own controller (repeatable)")
     return parser
@@ -87,6 +91,8 @@ def build_parser() -> cli.ArgumentParser:
 def run_command(scenario: Scenario, args) -> str:
     """The ``sim.run`` command that gives the same figures for every controller of ``scenario``."""
     parts = ["python", "-m", "sim.run", "--ctrl", "all", "--road", scenario.road]
+    if getattr(args, "vehicle", None) not in (None, "quarter_bus"):
+        parts[3:3] = ["--vehicle", args.vehicle]
     if args.config is not None:
         parts += ["--config", str(args.config)]
     for override in scenario.overrides:
@@ -190,20 +196,44 @@ def main(argv: list[str] | None = None) -> int:
     return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
 
+VEHICLES = ("quarter_bus", "half_bus", "full_bus")
+
+
 def _run(args) -> int:
+    from sim.config import load_config
+
+    _check_arguments(args)
+    vehicle = args.vehicle or load_config(args.config, []).run.vehicle
+    if vehicle not in VEHICLES:
+        raise UserError(f"--vehicle {vehicle!r}: choose one of {', '.join(VEHICLES)}")
+    for plugin in args.plugin:
+        cli.load_plugin(plugin)
+    if vehicle != "quarter_bus":
+        from sim import bus_benchmark
+
+        args.vehicle = vehicle
+        return bus_benchmark.run(args)
+    args.ctrl = args.ctrl or list(CONTROLLERS)
+    args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    return _run_quarter_bus(args)
+
+
+def _check_arguments(args) -> None:
+    """The flags every vehicle shares (one line, exit 2)."""
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration {args.duration!r}: must be > 0")
+    if args.seed < 0:
+        raise UserError(f"--seed {args.seed!r}: must be >= 0")
+    if args.seeds is not None and not 1 <= args.seeds <= 1000:
+        raise UserError(f"--seeds {args.seeds!r}: must be 1 to 1000")
+
+
+def _run_quarter_bus(args) -> int:
     import controllers
     from sim.config import check_quarter_bus, load_config
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration {args.duration!r}: must be > 0")
-    if args.seed < 0:
-        raise UserError(f"--seed {args.seed!r}: must be >= 0")
-    if not 1 <= args.seeds <= 1000:
-        raise UserError(f"--seeds {args.seeds!r}: must be 1 to 1000")
-    for plugin in args.plugin:
-        cli.load_plugin(plugin)
     for name in args.ctrl:
         controllers.controller_class(name)  # unknown names fail here, with the choices
     configs = {}

@@ -1,0 +1,338 @@
+"""``python -m sim.benchmark --vehicle half_bus|full_bus``: the bus's controllers on its scenarios, markdown tables.
+
+Controllers (``CONTROLLERS``, one a line): passive and the decoupled ones (one per wheel
+station on its own sensors, ``controllers.decoupled``), then the whole-vehicle ones of
+``controllers.coupled`` (docs/coupled.md). Scenarios (``SCENARIOS``): the 0.1 m step, the
+0.08 m x 3 m hump at 10 m/s, the 0.05 m x 1 m pothole under the left track at 10 m/s
+(5 s each), the two-track ISO 8608 road (isotropic coherence, docs/ride.md) of class C at
+20 m/s and D at 10 m/s: 60 s, **three seeds** (``DEFAULT_SEEDS``; the quarter bus's
+benchmark runs five: a 60-s full-bus episode costs about 3.6 s of CPU against the quarter
+bus's 1.5, the NN's 18 s), each ISO row the seeds' mean. ``DIR/benchmark.md`` holds:
+
+1. a row per scenario and controller: the passengers (the worst seat's ISO 2631-1 Wk RMS and
+   its name, the highest VDV and MSDV over the seats), the body (RMS and peak pitch and roll,
+   angle and acceleration), the corners (the largest over the corners of the peak travel, the
+   RMS dynamic tyre load over the static load, the RMS and peak force);
+2. ISO roads: every seat's Wk RMS beside the quarter bus's on the same road (the bus's left
+   track is the quarter bus's road seed for seed, ``sim.roads.two_track``): how far the quarter
+   bus's figure is from the worst seat, the best and the RMS over all seats;
+3. ISO roads: the exact stationary values of ``sim.analysis.bus_stationary`` (passive and
+   decoupled skyhook) beside the seeds' mean and its 95 % interval.
+
+Each figure is that of the ``python -m sim.run --vehicle ...`` command printed under the tables
+(the same episodes: ``run_fast_bus_episode`` is what ``sim.run`` runs).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from sim import benchmark as quarter
+from sim import outputs
+from sim.benchmark import Scenario
+
+# Adding a controller to the bus benchmark is adding its name here.
+CONTROLLERS = (
+    "passive",
+    "pd",
+    "pid",
+    "skyhook",
+    "lqr",
+    "nn",
+    "modal_skyhook",   # whole-vehicle: controllers.coupled.COUPLED
+    "roll_skyhook",
+    "full_lqr",
+)
+SCENARIOS = (
+    Scenario("step 0.1 m", "step", 5.0),
+    Scenario("hump 0.08 m, 10 m/s", "bump", 5.0),
+    Scenario("pothole 0.05 m left, 10 m/s", "pothole", 5.0),
+    *(s for s in quarter.SCENARIOS if s.road == "iso"),   # ISO C at 20 m/s, D at 10 m/s
+)
+DEFAULT_SEEDS = 3
+EXACT_CONTROLLERS = ("passive", "skyhook")  # those sim.analysis.bus_stationary computes
+
+
+# -- the figures of a row: functions of (metrics, corners, seats) ----------------------------
+def worst_seat(metrics: dict, seats, name: str = "wk_rms_m_s2") -> str | None:
+    """The seat with the largest ``seat_<s>_<name>``, or None when the bus has no seats."""
+    return max(seats, key=lambda s: metrics[f"seat_{s}_{name}"]) if seats else None
+
+
+def _over_seats(name: str) -> Callable:
+    return lambda m, corners, seats: max((m[f"seat_{s}_{name}"] for s in seats), default=None)
+
+
+def _over_corners(name: str) -> Callable:
+    return lambda m, corners, seats: max(m[f"{c}_{name}"] for c in corners)
+
+
+def _body(name: str) -> Callable:
+    return lambda m, corners, seats: m[name]
+
+
+@dataclass(frozen=True)
+class Column:
+    title: str
+    value: Callable  # (metrics, corners, seats) -> a number, a name or None
+    scale: float = 1.0
+    form: str = "{:.3f}"
+    roll: bool = False  # the full bus only
+
+    def cell(self, metrics: dict, corners, seats) -> str:
+        value = self.value(metrics, corners, seats)
+        if value is None:
+            return "-"
+        return value if isinstance(value, str) else self.form.format(value * self.scale)
+
+
+COLUMNS = (
+    Column("worst seat", lambda m, corners, seats: worst_seat(m, seats)),
+    Column("worst seat Wk RMS m/s2", _over_seats("wk_rms_m_s2")),
+    Column("max VDV m/s1.75", _over_seats("vdv_m_s1_75")),
+    Column("max MSDV m/s1.5", _over_seats("msdv_m_s1_5"), 1.0, "{:.4f}"),
+    Column("RMS pitch mrad", _body("rms_pitch_rad"), 1000.0, "{:.2f}"),
+    Column("peak pitch mrad", _body("peak_pitch_rad"), 1000.0, "{:.2f}"),
+    Column("RMS pitch acc rad/s2", _body("rms_pitch_acc_rad_s2")),
+    Column("peak pitch acc rad/s2", _body("peak_pitch_acc_rad_s2")),
+    Column("RMS roll mrad", _body("rms_roll_rad"), 1000.0, "{:.2f}", roll=True),
+    Column("peak roll mrad", _body("peak_roll_rad"), 1000.0, "{:.2f}", roll=True),
+    Column("RMS roll acc rad/s2", _body("rms_roll_acc_rad_s2"), roll=True),
+    Column("peak roll acc rad/s2", _body("peak_roll_acc_rad_s2"), roll=True),
+    Column("max peak travel mm", _over_corners("peak_deflection_m"), 1000.0, "{:.1f}"),
+    Column("max RMS Ft/static", _over_corners("rms_tyre_load_ratio")),
+    Column("max RMS F N", _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
+    Column("max peak F N", _over_corners("peak_force_n"), 1.0, "{:,.0f}"),
+)
+
+
+def columns(corners) -> tuple[Column, ...]:
+    return tuple(c for c in COLUMNS if len(corners) == 4 or not c.roll)
+
+
+def _markdown(header, rows) -> list[str]:
+    """A markdown table: the first two columns text, the others numbers."""
+    return ["| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (len(header) - 2),
+            *("| " + " | ".join(row) + " |" for row in rows)]
+
+
+def main_table(rows, corners) -> list[str]:
+    """``rows``: (scenario label, controller, metrics or None for a failed run)."""
+    cols = columns(corners)
+    cells = []
+    for label, name, metrics, seats in rows:
+        cells.append([label, name, *((c.cell(metrics, corners, seats) for c in cols) if metrics is not None
+                                     else ["failed", *[""] * (len(cols) - 1)])])
+    return _markdown(["scenario", "controller", *(c.title for c in cols)], cells)
+
+
+# -- the ISO roads: the seats against the quarter bus, and the exact values -----------------
+def _percent(quarter_value: float, bus_value: float) -> str:
+    return f"{100.0 * (quarter_value / bus_value - 1.0):+.0f} %"
+
+
+def seat_table(rows, seats) -> list[str]:
+    """``rows``: (label, controller, bus metrics, quarter bus's Wk RMS or None); one column a seat."""
+    header = ["scenario", "controller", *seats, "quarter bus", "vs worst", "vs best", "vs all seats"]
+    cells = []
+    for label, name, metrics, quarter_wk in rows:
+        wk = [metrics[f"seat_{s}_wk_rms_m_s2"] for s in seats]
+        row = [label, name, *(f"{v:.3f}" for v in wk)]
+        if quarter_wk is None or not wk:
+            row += ["-", "", "", ""]
+        else:
+            everyone = math.sqrt(sum(v * v for v in wk) / len(wk))
+            row += [f"{quarter_wk:.3f}", _percent(quarter_wk, max(wk)), _percent(quarter_wk, min(wk)),
+                    _percent(quarter_wk, everyone)]
+        cells.append(row)
+    return _markdown(header, cells)
+
+
+EXACT_COLUMNS = (  # (title, exact value from the seat and corner dicts, metric of a run, scale, format)
+    ("worst seat Wk RMS m/s2", lambda seat, corner, s: seat[s]["wk_rms_m_s2"],
+     lambda m, corners, s: m[f"seat_{s}_wk_rms_m_s2"], 1.0, "{:.3f}"),
+    ("max RMS travel mm", lambda seat, corner, s: max(v["rms_suspension_travel_m"] for v in corner.values()),
+     _over_corners("rms_suspension_travel_m"), 1000.0, "{:.2f}"),
+    ("max RMS Ft/static", lambda seat, corner, s: max(v["rms_tyre_load_ratio"] for v in corner.values()),
+     _over_corners("rms_tyre_load_ratio"), 1.0, "{:.4f}"),
+    ("max RMS F N", lambda seat, corner, s: max(v["rms_force_n"] for v in corner.values()),
+     _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
+)
+
+
+def exact_cells(config, name: str, results, seeds) -> list[str]:
+    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of passive or skyhook.
+
+    The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
+    the worst seat is the one the runs' mean names.
+    """
+    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+
+    unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+    limit = config.actuator.force_limit_n
+    saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
+                                          for r in results for c in r.corners)
+    seat = worst_seat(quarter._mean_metrics(results), [s.name for s in config.bus.seats])
+    exact = [(exact_seat_rms(unlimited, seed, name), exact_corner_rms(unlimited, seed, name)) for seed in seeds]
+    cells = []
+    for index, (_, value, metric, scale, form) in enumerate(EXACT_COLUMNS):
+        if seat is None and index == 0:  # no seats
+            cells += ["-", "-"]
+            continue
+        runs = [metric(r.metrics, r.corners, seat) * scale for r in results]
+        half = quarter._interval(runs)
+        spread = "" if half is None else f" ± {form.format(half)}"
+        exact_value = sum(value(s, c, seat) for s, c in exact) / len(exact) * scale
+        cells += ["saturates" if saturates else form.format(exact_value),
+                  f"{form.format(sum(runs) / len(runs))}{spread}"]
+    return cells
+
+
+def _episodes(seeds, duration_s: float) -> str:
+    which = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
+    return f"{len(seeds)} episode{'s' * (len(seeds) != 1)} of {duration_s:g} s ({which})"
+
+
+def exact_table(rows, seeds, duration_s: float) -> list[str]:
+    header = ["scenario", "controller"]
+    for title, *_ in EXACT_COLUMNS:
+        header += [f"{title}: exact", "mean ± 95 %"]
+    return [f"ISO roads, {' and '.join(EXACT_CONTROLLERS)} (the controllers sim.analysis.bus_stationary has): the "
+            "exact stationary value of the linear bus on each seed's two-track road (its lines, the rear wheels' "
+            "delay, the right track's phases; decoupled skyhook continuous, unlimited force), averaged over the "
+            f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
+            "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
+            "limit was reached.", "", *_markdown(header, rows)]
+
+
+# -- the command -----------------------------------------------------------------------------
+def _configs(args, vehicle: str) -> dict:
+    """Every scenario's config for ``vehicle`` (the user's, the scenario's roads, the duration)."""
+    from sim.config import load_config
+
+    return {s: load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
+                                         f"run.vehicle={vehicle}"]) for s in SCENARIOS}
+
+
+def _check(args, configs, quarter_configs) -> None:
+    """Every controller, road and size, before any work (one line, exit 2)."""
+    from sim import limits
+    from sim.suite.bus_episode import build_bus_controller
+    from sim.suite.bus_tasks import vehicle_road
+    from sim.suite.episode import build_controller, check_controller_sections
+
+    for scenario, config in configs.items():
+        check_controller_sections(config)
+        for name in args.ctrl:
+            build_bus_controller(config, name)
+        vehicle_road(config, scenario.road, random=args.seed)  # the road's own checks (one seed: they hold for all)
+    for config in quarter_configs.values():
+        for name in _quarter_names(args.ctrl):
+            build_controller(config, name)
+    corners = len(build_bus_controller(configs[SCENARIOS[0]], args.ctrl[0]).corners)
+    estimates = {s: limits.episode_estimate(c.simulation.duration_s, c.simulation.timestep_s,
+                                            c.simulation.control_period_s) for s, c in configs.items()}
+    # A bus episode is taken as a corner's quarter-bus episode per corner (its trace, its steps).
+    limits.check(f"{len(args.ctrl)} controllers x {len(SCENARIOS)} scenarios on the {args.vehicle}",
+                 corners * max(m for m, _ in estimates.values()),
+                 len(args.ctrl) * sum((corners + 1) * t * len(quarter._seeds(s, args)) for s, (_, t) in estimates.items()))
+
+
+def _quarter_names(names) -> list[str]:
+    """The controllers that also run on the quarter bus (not the whole-vehicle ones)."""
+    from controllers.coupled import is_coupled
+
+    return [n for n in names if not is_coupled(n)]
+
+
+def run(args) -> int:
+    """The bus's benchmark (module text); ``args`` as ``sim.benchmark``'s parser gives them, checked."""
+    import sys
+
+    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_episode
+
+    args.ctrl = args.ctrl or list(CONTROLLERS)
+    args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    configs = _configs(args, args.vehicle)
+    iso = [s for s in SCENARIOS if s.road == "iso"]
+    quarter_configs = {s: c for s, c in zip(iso, _configs_quarter(args, iso))}
+    _check(args, configs, quarter_configs)
+    outputs.check_output_dir(args.out)
+    rows, seat_rows, exact_rows, failures, started = [], [], [], [], time.perf_counter()
+    corners = ()
+    for scenario in SCENARIOS:
+        config = configs[scenario]
+        seats = tuple(s.name for s in config.bus.seats)
+        seeds = quarter._seeds(scenario, args)
+        for name in args.ctrl:
+            results = [run_fast_bus_episode(config, name, scenario.road, seed) for seed in seeds]
+            corners = results[0].corners
+            failed = [r for r in results if not r.ok]
+            label = scenario.label if len(seeds) == 1 else f"{scenario.label} (mean of {len(seeds)})"
+            if failed:
+                rows.append((label, name, None, seats))
+                failures += [f"{name} on {scenario.label}: {r.message}" for r in failed]
+                continue
+            mean = quarter._mean_metrics(results)
+            rows.append((label, name, mean, seats))
+            if scenario.road != "iso":
+                continue
+            quarter_wk = None
+            if name in _quarter_names([name]):
+                runs = [run_fast_episode(quarter_configs[scenario], name, "iso", seed) for seed in seeds]
+                quarter_wk = (sum(r.metrics["wk_rms_body_acc_m_s2"] for r in runs) / len(runs)
+                              if all(r.ok for r in runs) else None)
+                failures += [f"{name} on {scenario.label} (quarter bus): {r.message}" for r in runs if not r.ok]
+            seat_rows.append((label, name, mean, quarter_wk))
+            if name in EXACT_CONTROLLERS:
+                exact_rows.append([scenario.label, name, *exact_cells(config, name, results, seeds)])
+    text = "\n".join(_document(args, configs, rows, seat_rows, exact_rows, corners, iso))
+    with outputs.staged_output_dir(args.out, quarter.PROG) as staging:
+        (staging / "benchmark.md").write_text(text + "\n")
+    print(text)
+    print(f"wrote {args.out}/benchmark.md ({time.perf_counter() - started:.0f} s)")
+    for failure in failures:
+        print(f"{quarter.PROG}: {failure}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def _configs_quarter(args, scenarios) -> list:
+    from sim.config import load_config
+
+    return [load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
+                                      "run.vehicle=quarter_bus"]) for s in scenarios]
+
+
+def _document(args, configs, rows, seat_rows, exact_rows, corners, iso) -> list[str]:
+    config = configs[SCENARIOS[0]]
+    limit = config.actuator.force_limit_n
+    seeds = quarter._seeds(iso[0], args)
+    seats = tuple(s.name for s in config.bus.seats)
+    iso_config = configs[iso[0]]
+    quarter_args = copy.copy(args)
+    quarter_args.vehicle = None
+    lines = [f"Benchmark of the {args.vehicle}: config {config.source}, force limit "
+             f"{'none' if limit is None else f'{limit:g} N'} per corner, seed {args.seed}; ISO roads "
+             f"({iso_config.roads.iso.coherence_model} coherence): {len(seeds)} seeds of "
+             f"{iso_config.simulation.duration_s:g} s each (the quarter bus's benchmark runs 5), the rows their mean. "
+             "Seats: ISO 2631-1 Wk RMS of the worst seat (by Wk) and the highest VDV and MSDV over the seats; "
+             "corners: the largest over the corners.", "",
+             *main_table(rows, corners), ""]
+    if seat_rows:
+        quarter_seeds = "the same seeds" if len(seeds) > 1 else f"seed {seeds[0]}"
+        lines += [f"ISO roads: each seat's Wk RMS, m/s2, and the quarter bus's (one corner of the bus alone: "
+                  f"`python -m sim.run --ctrl NAME --road iso`, its road the bus's left track, {quarter_seeds}); "
+                  "'vs': quarter bus / seat - 1 (negative: the quarter bus understates what that seat feels) "
+                  "against the worst seat, the best and the RMS over all seats. The whole-vehicle controllers "
+                  "have no quarter bus.", "", *seat_table(seat_rows, seats), ""]
+    if exact_rows:
+        lines += [*exact_table(exact_rows, seeds, iso_config.simulation.duration_s), ""]
+    lines += ["Each scenario's figures, for every controller:", "",
+              *(f"- {s.label}: `{quarter.run_command(s, args)}`" for s in SCENARIOS),
+              *(f"- {s.label}, the quarter bus: `{quarter.run_command(s, quarter_args)}`" for s in iso)]
+    return lines

@@ -1,0 +1,159 @@
+"""python -m sim.benchmark --vehicle half_bus|full_bus: the bus's tables hold the runs' own metrics.json figures."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from sim import benchmark, bus_benchmark
+from sim import run as sim_run
+
+DURATION = "0.3"
+ISO_C = ["--set", "roads.iso.road_class=C", "--set", "roads.iso.speed_m_s=20"]
+
+
+def _tables(text: str) -> list[list[list[str]]]:
+    """Every markdown table of ``text``: its rows below the header, each a list of cells."""
+    tables, previous = [], ""
+    for line in text.splitlines():
+        if line.startswith("|---"):
+            tables.append([])
+        elif line.startswith("| ") and previous.startswith("|"):
+            tables[-1].append([cell.strip() for cell in line.strip("|").split("|")])
+        previous = line
+    return tables
+
+
+def _sim_run_metrics(tmp_path, name: str, argv: list[str]) -> dict:
+    """metrics.json of the ``python -m sim.run`` command the benchmark prints, for controller ``name``."""
+    out = tmp_path / f"run-{name}-{len(list(tmp_path.iterdir()))}"
+    assert sim_run.main([*argv, "--ctrl", name, "--duration", DURATION, "--out", str(out)]) == 0
+    return json.loads((out / "metrics.json").read_text())["metrics"]
+
+
+@pytest.fixture(scope="module")
+def full_bus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "full"
+    code = benchmark.main(["--vehicle", "full_bus", "--ctrl", "passive", "skyhook", "full_lqr", "--duration", DURATION,
+                           "--seeds", "1", "--out", str(out)])
+    assert code == 0
+    return (out / "benchmark.md").read_text()
+
+
+def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
+    main, seats, exact = _tables(full_bus)
+    assert len(main) == 3 * len(bus_benchmark.SCENARIOS)
+    assert all(len(row) == 2 + len(bus_benchmark.COLUMNS) for row in main)
+    iso = [s for s in bus_benchmark.SCENARIOS if s.road == "iso"]
+    assert len(seats) == 3 * len(iso) and all(len(row) == 2 + 7 + 4 for row in seats)
+    assert [row[1] for row in exact] == ["passive", "skyhook"] * len(iso)  # the controllers with exact values
+    assert "python -m sim.run --vehicle full_bus --ctrl all --road pothole --duration 0.3" in full_bus
+
+
+def test_the_main_row_is_the_sim_run_commands_metrics_json(full_bus, tmp_path):
+    main = _tables(full_bus)[0]
+    for name in ("skyhook", "full_lqr"):
+        m = _sim_run_metrics(tmp_path, name, ["--vehicle", "full_bus", "--road", "iso", *ISO_C])
+        row = next(r for r in main if r[0] == "ISO C, 20 m/s" and r[1] == name)
+        wk = {k[len("seat_"):-len("_wk_rms_m_s2")]: v for k, v in m.items() if k.endswith("_wk_rms_m_s2")}
+        worst = max(wk, key=wk.get)
+        corners = ("fl", "fr", "rl", "rr")
+        expected = [worst, f"{wk[worst]:.3f}",
+                    f"{max(v for k, v in m.items() if k.endswith('_vdv_m_s1_75')):.3f}",
+                    f"{max(v for k, v in m.items() if k.endswith('_msdv_m_s1_5')):.4f}"]
+        assert row[2:6] == expected
+        body = [f"{1000 * m[f'{kind}_pitch_rad']:.2f}" for kind in ("rms", "peak")]
+        body += [f"{m[f'{kind}_pitch_acc_rad_s2']:.3f}" for kind in ("rms", "peak")]
+        body += [f"{1000 * m[f'{kind}_roll_rad']:.2f}" for kind in ("rms", "peak")]
+        body += [f"{m[f'{kind}_roll_acc_rad_s2']:.3f}" for kind in ("rms", "peak")]
+        assert row[6:14] == body
+        assert row[14:] == [f"{1000 * max(m[f'{c}_peak_deflection_m'] for c in corners):.1f}",
+                            f"{max(m[f'{c}_rms_tyre_load_ratio'] for c in corners):.3f}",
+                            f"{max(m[f'{c}_rms_force_n'] for c in corners):,.0f}",
+                            f"{max(m[f'{c}_peak_force_n'] for c in corners):,.0f}"]
+
+
+def test_the_seat_table_is_every_seats_figure_beside_the_quarter_bus_on_the_same_road(full_bus, tmp_path):
+    seats = _tables(full_bus)[1]
+    bus = _sim_run_metrics(tmp_path, "skyhook", ["--vehicle", "full_bus", "--road", "iso", *ISO_C])
+    quarter = _sim_run_metrics(tmp_path, "skyhook", ["--road", "iso", *ISO_C])["wk_rms_body_acc_m_s2"]
+    row = next(r for r in seats if r[0] == "ISO C, 20 m/s" and r[1] == "skyhook")
+    names = ["driver", "front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right"]
+    wk = [bus[f"seat_{s}_wk_rms_m_s2"] for s in names]
+    assert row[2:9] == [f"{v:.3f}" for v in wk]
+    everyone = np.sqrt(np.mean(np.square(wk)))
+    assert row[9:] == [f"{quarter:.3f}", *(f"{100 * (quarter / v - 1):+.0f} %" for v in (max(wk), min(wk), everyone))]
+    assert next(r for r in seats if r[1] == "full_lqr")[9] == "-"  # a whole-vehicle controller has no quarter bus
+
+
+def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
+    from scipy import stats
+
+    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+    from sim.config import load_config
+
+    out = tmp_path / "bench"
+    assert benchmark.main(["--vehicle", "full_bus", "--ctrl", "skyhook", "--duration", DURATION, "--seeds", "2",
+                           "--out", str(out)]) == 0
+    exact_rows = _tables((out / "benchmark.md").read_text())[2]
+    row = next(r for r in exact_rows if r[0] == "ISO C, 20 m/s")
+    config = load_config(None, ["run.vehicle=full_bus", "roads.iso.road_class=C", "roads.iso.speed_m_s=20",
+                                f"simulation.duration_s={DURATION}", "actuator.force_limit_n=null"])
+    runs = [_sim_run_metrics(tmp_path, "skyhook", ["--vehicle", "full_bus", "--road", "iso", *ISO_C, "--seed", str(s)])
+            for s in (0, 1)]
+    travel = [max(m[f"{c}_rms_suspension_travel_m"] for c in ("fl", "fr", "rl", "rr")) * 1000 for m in runs]
+    half = stats.t.ppf(0.975, 1) * np.std(travel, ddof=1) / np.sqrt(2)
+    exact = np.mean([max(v["rms_suspension_travel_m"] for v in exact_corner_rms(config, s, "skyhook").values())
+                     for s in (0, 1)]) * 1000
+    assert row[4:6] == [f"{exact:.2f}", f"{np.mean(travel):.2f} ± {half:.2f}"]
+    seat = max(runs[0], key=lambda k: np.mean([m[k] for m in runs]) if k.endswith("_wk_rms_m_s2") else -1)
+    seat = seat[len("seat_"):-len("_wk_rms_m_s2")]
+    assert row[2] == f"{np.mean([exact_seat_rms(config, s, 'skyhook')[seat]['wk_rms_m_s2'] for s in (0, 1)]):.3f}"
+
+
+def test_the_half_bus_has_no_roll_columns(tmp_path):
+    out = tmp_path / "bench"
+    assert benchmark.main(["--vehicle", "half_bus", "--ctrl", "passive", "--duration", "0.2", "--seeds", "1",
+                           "--out", str(out)]) == 0
+    text = (out / "benchmark.md").read_text()
+    main = _tables(text)[0]
+    assert len(main) == len(bus_benchmark.SCENARIOS)
+    assert all(len(row) == 2 + len(bus_benchmark.COLUMNS) - 4 for row in main) and " roll " not in text.split("\n\n")[1]
+
+
+def test_adding_a_controller_to_the_bus_benchmark_is_its_name_in_controllers():
+    import controllers
+    from controllers.coupled import COUPLED
+
+    assert set(bus_benchmark.CONTROLLERS) >= {"passive", "pd", "pid", "skyhook", "lqr", "nn", *COUPLED}
+    assert all(n in controllers.names() or n in COUPLED for n in bus_benchmark.CONTROLLERS)
+
+
+def _config(tmp_path, text: str) -> str:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--vehicle", "lorry"], r"--vehicle 'lorry': choose one of quarter_bus, half_bus, full_bus"),
+    (["--vehicle", "quarter_bus", "--ctrl", "full_lqr"], r"unknown controller 'full_lqr'"),
+    (["--ctrl", "nonesuch"], r"unknown controller 'nonesuch'"),
+    (["--seeds", "0"], r"--seeds 0: must be 1 to 1000"),
+    (["--config", "roads:\n  iso:\n    coherence_model: ammon\n"],
+     r"roads.iso.coherence_model: 'ammon' must be one of isotropic, independent, identical"),
+    (["--config", "roads:\n  iso:\n    coherence_separation_m: -1\n"], r"roads.iso.coherence_separation_m: -1.0 must be > 0"),
+    (["--config", "bus:\n  seats: [{name: a, x_m: 7.0, y_m: 0.0}]\n"], r"bus.seats\[0\].x_m: 7.0 puts seat a outside"),
+    (["--config", "roads:\n  iso:\n    length_m: 100\nbus:\n  wheelbase_m: 120\n", "--duration", "1"],
+     r"bus.wheelbase_m: 120.0 m makes the rear wheels' delay \(6 s\) longer than the generated profile"),
+], ids=["vehicle", "coupled-on-quarter", "controller", "seeds", "coherence", "separation", "seat", "delay"])
+def test_bus_user_errors_are_one_line_and_exit_2_before_any_work(tmp_path, capsys, argv, message):
+    argv = [_config(tmp_path, a) if argv[i - 1:i] == ["--config"] else a for i, a in enumerate(argv)]
+    if "--vehicle" not in argv:
+        argv = ["--vehicle", "full_bus", *argv]
+    out = tmp_path / "bench"
+    assert benchmark.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(message, err), err
+    assert not out.exists()
