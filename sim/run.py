@@ -128,7 +128,7 @@ def _run_bus(args, config) -> int:
     import controllers
     from controllers.decoupled import runs_per_corner
     from sim.analysis.bus_metrics import comparison_table, metric_table, metric_units
-    from sim.analysis.seats import metric_units as seat_units, seat_table
+    from sim.analysis.seats import metric_units as seat_units, seat_comparison_table, seat_table
     from sim.config import dump_config
     from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
     from sim.suite.bus_tasks import compile_bus, vehicle_road
@@ -166,6 +166,8 @@ def _run_bus(args, config) -> int:
                  else metric_table(results[0], corners, config.simulation.duration_s))
         if len(results) == 1 and results[0].ok and config.bus.seats:
             table += "\n\n" + seat_table(results[0].metrics, config)
+        elif len(results) > 1 and config.bus.seats:  # --ctrl all: every controller's seats
+            table += "\n\n" + seat_comparison_table(results, config)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
 

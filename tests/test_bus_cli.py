@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from sim import run
+from sim.config import load_config
 from sim.suite.bus_trace import BusTrace, columns
 from sim.suite.trace import COLUMNS
 
@@ -56,6 +57,15 @@ def test_all_runs_every_controller_decoupled(tmp_path, capsys):
         assert f"| {name} " in table
         assert json.loads((out / name / "metrics.json").read_text())["status"] == "ok"
     assert (out / "comparison.md").read_text().startswith("| controller")
+    # every controller's seats (docs/ride.md): each seat's Wk RMS and the largest MSDV, as its metrics.json has them
+    seats = [seat.name for seat in load_config().bus.seats]
+    assert re.search(r"\| controller +\| " + r" +\| ".join(f"{s} Wk" for s in seats), table)
+    for name in sorted(p.name for p in out.iterdir() if p.is_dir()):
+        metrics = json.loads((out / name / "metrics.json").read_text())["metrics"]
+        row = next(line for line in table.splitlines() if line.startswith(f"| {name} ") and line.count("|") == 13)
+        cells = [cell.strip() for cell in row.strip("|").split("|")][1:]
+        assert cells[:7] == [f"{metrics[f'seat_{s}_wk_rms_m_s2']:.4g}" for s in seats], name
+        assert cells[10] == f"{max(metrics[f'seat_{s}_msdv_m_s1_5'] for s in seats):.4g}", name
 
 
 def test_set_moves_the_centre_of_mass_and_changes_the_motion(tmp_path):

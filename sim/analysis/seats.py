@@ -123,3 +123,20 @@ def seat_table(metrics: dict, config) -> str:
     return (f"{table}\n\nISO 2631-1 at each seat: Wk vertical z_s'' = Z'' - x theta'' + y phi'' (x, y from the "
             f"centre of mass); total value sqrt(a_wz^2 + (0.63 a_wrx)^2 + (0.4 a_wry)^2); MSDV of Wf (Annex D); "
             f"{', '.join(rotations)}")
+
+
+def seat_comparison_table(results, config) -> str:
+    """Several episodes (``--ctrl all``): a row per controller, each seat's Wk RMS, then the worst seat's
+    figures (the largest Wk RMS, and the largest VDV, total value and MSDV over the seats)."""
+    from sim.analysis.bus_metrics import _markdown
+
+    names = [seat.name for seat in config.bus.seats]
+    rows = []
+    for result in results:
+        m = result.metrics if result.ok else {}
+        worst = [max((m[f"seat_{s}_{metric}"] for s in names), default=None) if m else None for metric in SEAT_METRICS]
+        rows.append([result.controller, *(f"{m[f'seat_{s}_wk_rms_m_s2']:.4g}" if m else "-" for s in names),
+                     *("-" if v is None else f"{v:.4g}" for v in worst)])
+    header = ["controller", *(f"{s} Wk" for s in names), *(f"max {title}" for _, title in SEAT_METRICS.values())]
+    return (f"{_markdown(header, rows, {0})}\n\nISO 2631-1 at each seat (docs/ride.md); the last columns: "
+            "each seat's Wk RMS (m/s2), then the largest over the seats; each controller's metrics.json holds every seat's figures")
