@@ -135,3 +135,35 @@ def test_sim_run_prints_and_writes_every_seat(tmp_path, capsys, vehicle):
             key = f"seat_{name}_{metric}"
             assert document["metrics"][key] > 0 and document["units"][key] == seats.SEAT_METRICS[metric][0]
     assert ("we_rms_roll_acc_rad_s2" in document["metrics"]) == (vehicle == "full_bus")
+
+
+
+# ISO 2631-1:1997 Table A.2, typed from the standard (the same constants as an independent public
+# implementation, E. L. Zechmann's whole_body_filter.m for ISO 2631-1, lists for We and Wf).
+TABLE_A2 = {"We": dict(f1=0.4, f2=100.0, f3=1.0, f4=1.0, q4=0.63),
+            "Wf": dict(f1=0.08, f2=0.63, f3=None, f4=0.25, q4=0.86, f5=0.0625, q5=0.80, f6=0.1, q6=0.80)}
+
+
+def _table_a2_transfer_function(f1, f2, f3, f4, q4, f5=None, q5=None, f6=None, q6=None):
+    """(num, den) in s of Annex A's product H_h H_l H_t H_s, multiplied out here with numpy (not comfort's code)."""
+    w1, w2, w4 = (2 * math.pi * f for f in (f1, f2, f4))
+    num = np.polymul([1.0, 0.0, 0.0], [w2 * w2])
+    den = np.polymul([1.0, math.sqrt(2) * w1, w1 * w1], [1.0, math.sqrt(2) * w2, w2 * w2])
+    num = np.polymul(num, [1.0] if f3 is None else [1.0 / (2 * math.pi * f3), 1.0])
+    den = np.polymul(den, [1.0 / w4**2, 1.0 / (q4 * w4), 1.0])
+    if f5 is not None:
+        w5, w6 = 2 * math.pi * f5, 2 * math.pi * f6
+        num = np.polymul(num, np.array([1.0 / w5**2, 1.0 / (q5 * w5), 1.0]) * (w5 / w6) ** 2)
+        den = np.polymul(den, [1.0 / w6**2, 1.0 / (q6 * w6), 1.0])
+    return num, den
+
+
+@pytest.mark.parametrize("name, table", [("We", TABLE_4_WE), ("Wf", TABLE_3_WF)])
+def test_table_a2_transfer_functions_give_the_code_and_the_tables_of_weights(name, table):
+    """The weights from the standard's analytic parameters, built independently (scipy.signal.freqs),
+    are the code's analogue gain and the tables of weights the tests hold (within the printed digits)."""
+    f = np.array(list(table))
+    _, h = signal.freqs(*_table_a2_transfer_function(**TABLE_A2[name]), worN=2 * math.pi * f)
+    assert np.allclose(np.abs(h), comfort.analog_gain(name, f), rtol=1e-12, atol=0)
+    expected = np.array(list(table.values())) / 1000.0
+    assert np.all(np.abs(np.abs(h) - expected) <= np.array([_tolerance(v) for v in table.values()]))
