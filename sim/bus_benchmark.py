@@ -58,9 +58,20 @@ EXACT_CONTROLLERS = ("passive", "skyhook")  # those sim.analysis.bus_stationary 
 
 
 # -- the figures of a row: functions of (metrics, corners, seats) ----------------------------
+TIE = 1e-9  # seats this close (relative) to the worst are as bad: a symmetric road's left and right seats
+
+
+def worst_seats(metrics: dict, seats, name: str = "wk_rms_m_s2") -> list[str]:
+    """The seats with the largest ``seat_<s>_<name>`` (every one within ``TIE`` of it), in ``seats``' order."""
+    if not seats:
+        return []
+    top = max(metrics[f"seat_{s}_{name}"] for s in seats)
+    return [s for s in seats if metrics[f"seat_{s}_{name}"] >= top * (1.0 - TIE)]
+
+
 def worst_seat(metrics: dict, seats, name: str = "wk_rms_m_s2") -> str | None:
-    """The seat with the largest ``seat_<s>_<name>``, or None when the bus has no seats."""
-    return max(seats, key=lambda s: metrics[f"seat_{s}_{name}"]) if seats else None
+    """The first of ``worst_seats``, or None when the bus has no seats."""
+    return next(iter(worst_seats(metrics, seats, name)), None)
 
 
 def _over_seats(name: str) -> Callable:
@@ -91,7 +102,7 @@ class Column:
 
 
 COLUMNS = (
-    Column("worst seat", lambda m, corners, seats: worst_seat(m, seats)),
+    Column("worst seat", lambda m, corners, seats: " = ".join(worst_seats(m, seats)) or None),
     Column("worst seat Wk RMS m/s2", _over_seats("wk_rms_m_s2")),
     Column("max VDV m/s1.75", _over_seats("vdv_m_s1_75")),
     Column("max MSDV m/s1.5", _over_seats("msdv_m_s1_5"), 1.0, "{:.4f}"),
@@ -225,11 +236,12 @@ def _check(args, configs, quarter_configs) -> None:
     from sim.suite.bus_tasks import vehicle_road
     from sim.suite.episode import build_controller, check_controller_sections
 
-    for scenario, config in configs.items():
+    for scenario, config in configs.items():  # the roads' own checks first (one seed: they hold for all)
+        vehicle_road(config, scenario.road, random=args.seed)
+    for config in configs.values():
         check_controller_sections(config)
         for name in args.ctrl:
             build_bus_controller(config, name)
-        vehicle_road(config, scenario.road, random=args.seed)  # the road's own checks (one seed: they hold for all)
     for config in quarter_configs.values():
         for name in _quarter_names(args.ctrl):
             build_controller(config, name)

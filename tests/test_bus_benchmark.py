@@ -58,6 +58,7 @@ def test_the_main_row_is_the_sim_run_commands_metrics_json(full_bus, tmp_path):
         row = next(r for r in main if r[0] == "ISO C, 20 m/s" and r[1] == name)
         wk = {k[len("seat_"):-len("_wk_rms_m_s2")]: v for k, v in m.items() if k.endswith("_wk_rms_m_s2")}
         worst = max(wk, key=wk.get)
+        assert [s for s, v in wk.items() if v >= wk[worst] * (1 - 1e-9)] == [worst]  # no tie on the two-track road
         corners = ("fl", "fr", "rl", "rr")
         expected = [worst, f"{wk[worst]:.3f}",
                     f"{max(v for k, v in m.items() if k.endswith('_vdv_m_s1_75')):.3f}",
@@ -110,6 +111,12 @@ def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
     seat = max(runs[0], key=lambda k: np.mean([m[k] for m in runs]) if k.endswith("_wk_rms_m_s2") else -1)
     seat = seat[len("seat_"):-len("_wk_rms_m_s2")]
     assert row[2] == f"{np.mean([exact_seat_rms(config, s, 'skyhook')[seat]['wk_rms_m_s2'] for s in (0, 1)]):.3f}"
+
+
+def test_seats_alike_on_a_symmetric_road_are_named_together():
+    metrics = {"seat_a_wk_rms_m_s2": 0.5, "seat_b_wk_rms_m_s2": 0.7 * (1 + 1e-14), "seat_c_wk_rms_m_s2": 0.7}
+    assert bus_benchmark.COLUMNS[0].cell(metrics, (), ("a", "b", "c")) == "b = c"
+    assert bus_benchmark.worst_seat(metrics, ("a", "b", "c")) == "b" and bus_benchmark.worst_seat({}, ()) is None
 
 
 def test_the_half_bus_has_no_roll_columns(tmp_path):
