@@ -183,7 +183,7 @@ def exact_cells(config, name: str, results, seeds) -> list[str]:
     """
     from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
 
-    unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+    unlimited = _unlimited(config)
     limit = config.actuator.force_limit_n
     saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
                                           for r in results for c in r.corners)
@@ -220,13 +220,53 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
             "limit was reached.", "", *_markdown(header, rows)]
 
 
+def _unlimited(config):
+    return config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+
+
+def models_row(label: str, name: str, quarter_config, half_config, full_config) -> list[str]:
+    """One road and controller: the exact Wk RMS of the quarter bus, the half bus's and the full bus's seats.
+
+    Seed-free: the quarter bus's value does not depend on the phases (``sim.analysis.stationary``, its
+    1 kHz sampled loop); the buses' are the expected values over the right track's phases
+    (``bus_stationary``'s ``expected_wk_rms_m_s2``; skyhook continuous). All unlimited force.
+    """
+    from sim.analysis import stationary
+    from sim.analysis.bus_stationary import exact_seat_rms
+
+    quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
+    cells, worst = [label, name, f"{quarter_wk:.3f}"], {}
+    for vehicle, config in (("half", half_config), ("full", full_config)):
+        seats = {} if config is None else {
+            s: v["expected_wk_rms_m_s2"] for s, v in exact_seat_rms(_unlimited(config), None, name).items()}
+        if not seats:
+            cells += ["-", "-", "-"] + (["-", "-"] if vehicle == "full" else [])
+            continue
+        worst[vehicle] = top = max(seats.values())
+        everyone = math.sqrt(sum(v * v for v in seats.values()) / len(seats))
+        cells += [f"{' = '.join(worst_seats({f'seat_{k}_wk_rms_m_s2': v for k, v in seats.items()}, list(seats)))} "
+                  f"{top:.3f}", f"{everyone:.3f}", _percent(quarter_wk, top)]
+        if vehicle == "full":
+            cells += [_percent(quarter_wk, everyone), _percent(worst["half"], top) if "half" in worst else "-"]
+    return cells
+
+
+def models_table(rows) -> list[str]:
+    header = ["scenario", "controller", "quarter bus", "half bus: worst seat", "all seats", "quarter vs worst",
+              "full bus: worst seat", "all seats", "quarter vs worst", "quarter vs all", "half vs full, worst"]
+    return ["ISO roads, the three models on the same road, exact (seed-free): the quarter bus's Wk RMS "
+            "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.bus_stationary, "
+            "expected over the right track's phases), m/s2; 'all seats': the RMS over the seats; "
+            "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *_markdown(header, rows)]
+
+
 # -- the command -----------------------------------------------------------------------------
-def _configs(args, vehicle: str) -> dict:
-    """Every scenario's config for ``vehicle`` (the user's, the scenario's roads, the duration)."""
+def _configs(args, vehicle: str, scenarios=SCENARIOS) -> dict:
+    """Each scenario's config for ``vehicle`` (the user's, the scenario's roads, the duration)."""
     from sim.config import load_config
 
     return {s: load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
-                                         f"run.vehicle={vehicle}"]) for s in SCENARIOS}
+                                         f"run.vehicle={vehicle}"]) for s in scenarios}
 
 
 def _check(args, configs, quarter_configs) -> None:
@@ -261,6 +301,17 @@ def _quarter_names(names) -> list[str]:
     return [n for n in names if not is_coupled(n)]
 
 
+def _models_configs(args, vehicle: str, scenarios) -> dict:
+    """The configs of the three models' table: {scenario: config, or None where the user's config does not
+    make that vehicle (e.g. a centre of mass off the centre line, which the half bus cannot have)."""
+    from sim.errors import ConfigError
+
+    try:
+        return _configs(args, vehicle, scenarios)
+    except ConfigError:
+        return dict.fromkeys(scenarios)
+
+
 def run(args) -> int:
     """The bus's benchmark (module text); ``args`` as ``sim.benchmark``'s parser gives them, checked."""
     import sys
@@ -272,10 +323,11 @@ def run(args) -> int:
     args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
     configs = _configs(args, args.vehicle)
     iso = [s for s in SCENARIOS if s.road == "iso"]
-    quarter_configs = {s: c for s, c in zip(iso, _configs_quarter(args, iso))}
+    quarter_configs = _configs(args, "quarter_bus", iso)
+    buses = {v: _models_configs(args, v, iso) for v in ("half_bus", "full_bus")}
     _check(args, configs, quarter_configs)
     outputs.check_output_dir(args.out)
-    rows, seat_rows, exact_rows, failures, started = [], [], [], [], time.perf_counter()
+    rows, seat_rows, exact_rows, model_rows, failures, started = [], [], [], [], [], time.perf_counter()
     corners = ()
     for scenario in SCENARIOS:
         config = configs[scenario]
@@ -303,7 +355,9 @@ def run(args) -> int:
             seat_rows.append((label, name, mean, quarter_wk))
             if name in EXACT_CONTROLLERS:
                 exact_rows.append([scenario.label, name, *exact_cells(config, name, results, seeds)])
-    text = "\n".join(_document(args, configs, rows, seat_rows, exact_rows, corners, iso))
+                model_rows.append(models_row(scenario.label, name, quarter_configs[scenario],
+                                             *(buses[v][scenario] for v in ("half_bus", "full_bus"))))
+    text = "\n".join(_document(args, configs, rows, seat_rows, exact_rows, corners, iso, model_rows))
     with outputs.staged_output_dir(args.out, quarter.PROG) as staging:
         (staging / "benchmark.md").write_text(text + "\n")
     print(text)
@@ -313,14 +367,7 @@ def run(args) -> int:
     return 1 if failures else 0
 
 
-def _configs_quarter(args, scenarios) -> list:
-    from sim.config import load_config
-
-    return [load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
-                                      "run.vehicle=quarter_bus"]) for s in scenarios]
-
-
-def _document(args, configs, rows, seat_rows, exact_rows, corners, iso) -> list[str]:
+def _document(args, configs, rows, seat_rows, exact_rows, corners, iso, model_rows) -> list[str]:
     config = configs[SCENARIOS[0]]
     limit = config.actuator.force_limit_n
     seeds = quarter._seeds(iso[0], args)
@@ -343,7 +390,7 @@ def _document(args, configs, rows, seat_rows, exact_rows, corners, iso) -> list[
                   "against the worst seat, the best and the RMS over all seats. The whole-vehicle controllers "
                   "have no quarter bus.", "", *seat_table(seat_rows, seats), ""]
     if exact_rows:
-        lines += [*exact_table(exact_rows, seeds, iso_config.simulation.duration_s), ""]
+        lines += [*exact_table(exact_rows, seeds, iso_config.simulation.duration_s), "", *models_table(model_rows), ""]
     lines += ["Each scenario's figures, for every controller:", "",
               *(f"- {s.label}: `{quarter.run_command(s, args)}`" for s in SCENARIOS),
               *(f"- {s.label}, the quarter bus: `{quarter.run_command(s, quarter_args)}`" for s in iso)]

@@ -42,12 +42,13 @@ def full_bus(tmp_path_factory):
 
 
 def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
-    main, seats, exact = _tables(full_bus)
+    main, seats, exact, models = _tables(full_bus)
     assert len(main) == 3 * len(bus_benchmark.SCENARIOS)
     assert all(len(row) == 2 + len(bus_benchmark.COLUMNS) for row in main)
     iso = [s for s in bus_benchmark.SCENARIOS if s.road == "iso"]
     assert len(seats) == 3 * len(iso) and all(len(row) == 2 + 7 + 4 for row in seats)
     assert [row[1] for row in exact] == ["passive", "skyhook"] * len(iso)  # the controllers with exact values
+    assert [row[1] for row in models] == ["passive", "skyhook"] * len(iso) and all(len(r) == 11 for r in models)
     assert "python -m sim.run --vehicle full_bus --ctrl all --road pothole --duration 0.3" in full_bus
 
 
@@ -111,6 +112,25 @@ def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
     seat = max(runs[0], key=lambda k: np.mean([m[k] for m in runs]) if k.endswith("_wk_rms_m_s2") else -1)
     seat = seat[len("seat_"):-len("_wk_rms_m_s2")]
     assert row[2] == f"{np.mean([exact_seat_rms(config, s, 'skyhook')[seat]['wk_rms_m_s2'] for s in (0, 1)]):.3f}"
+
+
+def test_the_three_models_table_is_stationary_and_bus_stationarys_exact_values(full_bus):
+    from sim.analysis import stationary
+    from sim.analysis.bus_stationary import exact_seat_rms
+    from sim.config import load_config
+
+    row = next(r for r in _tables(full_bus)[3] if r[0] == "ISO D, 10 m/s" and r[1] == "passive")
+    base = ["roads.iso.road_class=D", "roads.iso.speed_m_s=10", f"simulation.duration_s={DURATION}",
+            "actuator.force_limit_n=null"]
+    quarter = stationary.exact_for_config(load_config(None, base), "passive")["generator"]["wk_rms_body_acc_m_s2"]
+    assert row[2] == f"{quarter:.3f}"
+    for column, vehicle in ((3, "half_bus"), (6, "full_bus")):
+        seats = exact_seat_rms(load_config(None, [*base, f"run.vehicle={vehicle}"]), controller="passive")
+        wk = {name: v["expected_wk_rms_m_s2"] for name, v in seats.items()}
+        worst = max(wk, key=wk.get)
+        assert row[column] == f"{worst} {wk[worst]:.3f}"
+        assert row[column + 1] == f"{np.sqrt(np.mean(np.square(list(wk.values())))):.3f}"
+        assert row[column + 2] == f"{100 * (quarter / wk[worst] - 1):+.0f} %"
 
 
 def test_seats_alike_on_a_symmetric_road_are_named_together():
