@@ -73,8 +73,8 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
                         help="YAML config laid over configs/default.yaml (e.g. configs/realistic.yaml)")
     parser.add_argument("--vehicle", metavar="NAME",
-                        help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config); the bus: "
-                             "sim/bus_benchmark.py, its own controllers, scenarios and tables")
+                        help="quarter_bus (default) | half_bus | full_bus; the bus: sim/bus_benchmark.py, its own "
+                             "controllers, scenarios and tables")
     parser.add_argument("--ctrl", nargs="+", metavar="NAME",
                         help="controllers to run (default: all eleven; the bus: sim.bus_benchmark.CONTROLLERS)")
     parser.add_argument("--duration", type=float, metavar="S",
@@ -200,18 +200,14 @@ VEHICLES = ("quarter_bus", "half_bus", "full_bus")
 
 
 def _run(args) -> int:
-    from sim.config import load_config
-
     _check_arguments(args)
-    vehicle = args.vehicle or load_config(args.config, []).run.vehicle
-    if vehicle not in VEHICLES:
-        raise UserError(f"--vehicle {vehicle!r}: choose one of {', '.join(VEHICLES)}")
+    if args.vehicle is not None and args.vehicle not in VEHICLES:
+        raise UserError(f"--vehicle {args.vehicle!r}: choose one of {', '.join(VEHICLES)}")
     for plugin in args.plugin:
         cli.load_plugin(plugin)
-    if vehicle != "quarter_bus":
+    if args.vehicle not in (None, "quarter_bus"):
         from sim import bus_benchmark
 
-        args.vehicle = vehicle
         return bus_benchmark.run(args)
     args.ctrl = args.ctrl or list(CONTROLLERS)
     args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
@@ -239,8 +235,11 @@ def _run_quarter_bus(args) -> int:
     configs = {}
     for scenario in SCENARIOS:  # every config and controller is checked before any work
         duration = args.duration or scenario.duration_s
-        configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
-        check_quarter_bus(configs[scenario], "python -m sim.benchmark")
+        # --vehicle quarter_bus runs a bus config's quarter bus; without --vehicle a bus config is refused
+        vehicle = ["run.vehicle=quarter_bus"] if args.vehicle == "quarter_bus" else []
+        configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}",
+                                                      *vehicle])
+        check_quarter_bus(configs[scenario], "python -m sim.benchmark without --vehicle half_bus|full_bus")
         check_controller_sections(configs[scenario])
         for name in args.ctrl:
             build_controller(configs[scenario], name)

@@ -184,3 +184,11 @@ def test_bus_user_errors_are_one_line_and_exit_2_before_any_work(tmp_path, capsy
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and re.search(message, err), err
     assert not out.exists()
+
+
+def test_vehicle_quarter_bus_runs_the_quarter_bus_of_a_bus_config(tmp_path):
+    out = tmp_path / "bench"
+    assert benchmark.main(["--vehicle", "quarter_bus", "--config", _config(tmp_path, "run:\n  vehicle: full_bus\n"),
+                           "--ctrl", "passive", "--duration", "0.1", "--seeds", "1", "--out", str(out)]) == 0
+    text = (out / "benchmark.md").read_text()
+    assert text.startswith("Benchmark: config") and len(_tables(text)[0]) == len(benchmark.SCENARIOS)
