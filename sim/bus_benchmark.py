@@ -187,8 +187,10 @@ def exact_cells(config, name: str, results, seeds) -> list[str]:
     limit = config.actuator.force_limit_n
     saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
                                           for r in results for c in r.corners)
+    note = not_linear(config, name) or ("saturates" if saturates else "")
     seat = worst_seat(quarter._mean_metrics(results), [s.name for s in config.bus.seats])
-    exact = [(exact_seat_rms(unlimited, seed, name), exact_corner_rms(unlimited, seed, name)) for seed in seeds]
+    exact = [] if note else [(exact_seat_rms(unlimited, seed, name), exact_corner_rms(unlimited, seed, name))
+                             for seed in seeds]
     cells = []
     for index, (_, value, metric, scale, form) in enumerate(EXACT_COLUMNS):
         if seat is None and index == 0:  # no seats
@@ -197,9 +199,8 @@ def exact_cells(config, name: str, results, seeds) -> list[str]:
         runs = [metric(r.metrics, r.corners, seat) * scale for r in results]
         half = quarter._interval(runs)
         spread = "" if half is None else f" ± {form.format(half)}"
-        exact_value = sum(value(s, c, seat) for s, c in exact) / len(exact) * scale
-        cells += ["saturates" if saturates else form.format(exact_value),
-                  f"{form.format(sum(runs) / len(runs))}{spread}"]
+        exact_text = note or form.format(sum(value(s, c, seat) for s, c in exact) / len(exact) * scale)
+        cells += [exact_text, f"{form.format(sum(runs) / len(runs))}{spread}"]
     return cells
 
 
@@ -217,7 +218,20 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
             "delay, the right track's phases; decoupled skyhook continuous, unlimited force), averaged over the "
             f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
             "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
-            "limit was reached.", "", *_markdown(header, rows)]
+            "limit was reached; 'nonlinear plant', 'not linear' (actuator dynamics or sensor noise): the config "
+            "leaves the linear model.", "", *_markdown(header, rows)]
+
+
+def not_linear(config, name: str) -> str:
+    """Why the linear exact values do not apply to ``name`` under ``config`` ("" where they do)."""
+    from sim.suite.realism import Realism
+
+    plant = config.nonlinear
+    if plant.tyre_liftoff or plant.bump_stops or plant.spring_hardening or plant.damper_asymmetric:
+        return "nonlinear plant"
+    if name != "passive" and Realism.from_config(config) is not None:
+        return "not linear"  # actuator lag, rate limit or sensor noise
+    return ""
 
 
 def _unlimited(config):
@@ -234,6 +248,9 @@ def models_row(label: str, name: str, quarter_config, half_config, full_config) 
     from sim.analysis import stationary
     from sim.analysis.bus_stationary import exact_seat_rms
 
+    note = not_linear(quarter_config, name)
+    if note:
+        return [label, name, note, *[""] * 8]
     quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
     cells, worst = [label, name, f"{quarter_wk:.3f}"], {}
     for vehicle, config in (("half", half_config), ("full", full_config)):

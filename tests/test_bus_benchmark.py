@@ -8,6 +8,7 @@ import pytest
 
 from sim import benchmark, bus_benchmark
 from sim import run as sim_run
+from sim.config import load_config
 
 DURATION = "0.3"
 ISO_C = ["--set", "roads.iso.road_class=C", "--set", "roads.iso.speed_m_s=20"]
@@ -192,3 +193,13 @@ def test_vehicle_quarter_bus_runs_the_quarter_bus_of_a_bus_config(tmp_path):
                            "--ctrl", "passive", "--duration", "0.1", "--seeds", "1", "--out", str(out)]) == 0
     text = (out / "benchmark.md").read_text()
     assert text.startswith("Benchmark: config") and len(_tables(text)[0]) == len(benchmark.SCENARIOS)
+
+
+def test_a_config_beyond_the_linear_model_gets_no_exact_value(tmp_path):
+    out = tmp_path / "bench"
+    assert benchmark.main(["--vehicle", "full_bus", "--config", "configs/realistic.yaml", "--ctrl", "passive",
+                           "--duration", "0.2", "--seeds", "1", "--out", str(out)]) == 0
+    _, _, exact, models = _tables((out / "benchmark.md").read_text())
+    assert all(row[2] == row[4] == "nonlinear plant" for row in exact) and all(r[2] == "nonlinear plant" for r in models)
+    assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "skyhook") == "not linear"
+    assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "passive") == ""
