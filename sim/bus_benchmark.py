@@ -86,6 +86,12 @@ def _body(name: str) -> Callable:
     return lambda m, corners, seats: m[name]
 
 
+def _worst_text(worst, seats) -> str | None:
+    if len(seats) > 1 and len(worst) == len(seats):
+        return "all alike"  # e.g. a run too short to reach the road's event
+    return " = ".join(worst) or None
+
+
 @dataclass(frozen=True)
 class Column:
     title: str
@@ -102,7 +108,7 @@ class Column:
 
 
 COLUMNS = (
-    Column("worst seat", lambda m, corners, seats: " = ".join(worst_seats(m, seats)) or None),
+    Column("worst seat", lambda m, corners, seats: _worst_text(worst_seats(m, seats), seats)),
     Column("worst seat Wk RMS m/s2", _over_seats("wk_rms_m_s2")),
     Column("max VDV m/s1.75", _over_seats("vdv_m_s1_75")),
     Column("max MSDV m/s1.5", _over_seats("msdv_m_s1_5"), 1.0, "{:.4f}"),

@@ -138,6 +138,8 @@ def test_seats_alike_on_a_symmetric_road_are_named_together():
     metrics = {"seat_a_wk_rms_m_s2": 0.5, "seat_b_wk_rms_m_s2": 0.7 * (1 + 1e-14), "seat_c_wk_rms_m_s2": 0.7}
     assert bus_benchmark.COLUMNS[0].cell(metrics, (), ("a", "b", "c")) == "b = c"
     assert bus_benchmark.worst_seat(metrics, ("a", "b", "c")) == "b" and bus_benchmark.worst_seat({}, ()) is None
+    still = dict.fromkeys(metrics, 0.0)
+    assert bus_benchmark.COLUMNS[0].cell(still, (), ("a", "b", "c")) == "all alike"
 
 
 def test_the_half_bus_has_no_roll_columns(tmp_path):
