@@ -16,8 +16,10 @@ bus's 1.5, the NN's 18 s), each ISO row the seeds' mean. ``DIR/benchmark.md`` ho
 2. ISO roads: every seat's Wk RMS beside the quarter bus's on the same road (the bus's left
    track is the quarter bus's road seed for seed, ``sim.roads.two_track``): how far the quarter
    bus's figure is from the worst seat, the best and the RMS over all seats;
-3. ISO roads: the exact stationary values of ``sim.analysis.bus_stationary`` (passive and
-   decoupled skyhook) beside the seeds' mean and its 95 % interval.
+3. ISO roads: the exact stationary values of ``sim.analysis.bus_stationary`` (the decoupled
+   controllers with a linear form: passive, PD, PID, skyhook, LQR) beside the seeds' mean and its
+   95 % interval;
+4. ISO roads, the same controllers: the quarter, half and full bus on the same road, exact.
 
 Each figure is that of the ``python -m sim.run --vehicle ...`` command printed under the tables
 (the same episodes: ``run_fast_bus_episode`` is what ``sim.run`` runs).
@@ -54,7 +56,21 @@ SCENARIOS = (
     *(s for s in quarter.SCENARIOS if s.road == "iso"),   # ISO C at 20 m/s, D at 10 m/s
 )
 DEFAULT_SEEDS = 3
-EXACT_CONTROLLERS = ("passive", "skyhook")  # those sim.analysis.bus_stationary computes
+
+
+def has_exact_values(config, name: str) -> bool:
+    """Whether ``sim.analysis.bus_stationary`` computes ``name``: a decoupled controller with a linear form."""
+    from controllers.coupled import is_coupled
+    from sim.analysis.bus_stationary import linear_controller
+    from sim.analysis.frequency import NotLinearError
+
+    if is_coupled(name):
+        return False
+    try:
+        linear_controller(config, name)
+    except NotLinearError:
+        return False
+    return True
 
 
 # -- the figures of a row: functions of (metrics, corners, seats) ----------------------------
@@ -182,7 +198,7 @@ EXACT_COLUMNS = (  # (title, exact value from the seat and corner dicts, metric 
 
 
 def exact_cells(config, name: str, results, seeds) -> list[str]:
-    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of passive or skyhook.
+    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of a controller ``has_exact_values``.
 
     The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
     the worst seat is the one the runs' mean names.
@@ -219,9 +235,10 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
     header = ["scenario", "controller"]
     for title, *_ in EXACT_COLUMNS:
         header += [f"{title}: exact", "mean ± 95 %"]
-    return [f"ISO roads, {' and '.join(EXACT_CONTROLLERS)} (the controllers sim.analysis.bus_stationary has): the "
+    return ["ISO roads, the decoupled controllers with a linear form (sim.analysis.bus_stationary): the "
             "exact stationary value of the linear bus on each seed's two-track road (its lines, the rear wheels' "
-            "delay, the right track's phases; decoupled skyhook continuous, unlimited force), averaged over the "
+            "delay, the right track's phases; the controller continuous, the 1 kHz sampling left out; unlimited "
+            "force), averaged over the "
             f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
             "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
             "limit was reached; 'nonlinear plant', 'not linear' (actuator dynamics or sensor noise): the config "
@@ -249,7 +266,7 @@ def models_row(label: str, name: str, quarter_config, half_config, full_config) 
 
     Seed-free: the quarter bus's value does not depend on the phases (``sim.analysis.stationary``, its
     1 kHz sampled loop); the buses' are the expected values over the right track's phases
-    (``bus_stationary``'s ``expected_wk_rms_m_s2``; skyhook continuous). All unlimited force.
+    (``bus_stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
     """
     from sim.analysis import stationary
     from sim.analysis.bus_stationary import exact_seat_rms
@@ -376,7 +393,7 @@ def run(args) -> int:
                               if all(r.ok for r in runs) else None)
                 failures += [f"{name} on {scenario.label} (quarter bus): {r.message}" for r in runs if not r.ok]
             seat_rows.append((label, name, mean, quarter_wk))
-            if name in EXACT_CONTROLLERS:
+            if has_exact_values(config, name):
                 exact_rows.append([scenario.label, name, *exact_cells(config, name, results, seeds)])
                 model_rows.append(models_row(scenario.label, name, quarter_configs[scenario],
                                              *(buses[v][scenario] for v in ("half_bus", "full_bus"))))

@@ -1,9 +1,10 @@
 """Exact stationary RMS of each seat's vertical acceleration on the two-track ISO 8608 road.
 
 From the linear equations of ``sim.analysis.bus_reference`` (written without MuJoCo),
-M q'' + C q' + K q = K_W W + C_W W' (passive: F = 0; decoupled skyhook adds
-c_sky to the damping of every body point, ``corner_responses``), each corner's road W_c gives
-q(jw) = (K - w^2 M + jw C)^-1 (K_W + jw C_W) W(jw), and a seat at (x_s, y_s) from
+M q'' + C q' + K q = K_W W + C_W W' + B_F F, with a decoupled controller at every corner
+(``decoupled_responses``: any with a linear form, ``sim.analysis.frequency.linear_form``, in
+continuous time, the 1 kHz sampling left out; F_c = K(jw) y_c on the corner's observations, so
+that F = G q), each corner's road W_c gives q(jw) = (K - w^2 M + jw C - B_F G)^-1 (K_W + jw C_W) W(jw), and a seat at (x_s, y_s) from
 the centre of mass has the acceleration -w^2 (Z - x_s theta + y_s phi).
 
 The road (``sim.roads.two_track``): the lines n_k = k / L, crossed at speed v, are
@@ -42,25 +43,52 @@ from sim.roads.iso8608 import iso_psd_m3, road_length_m
 from sim.roads.two_track import band_lines, coherence, line_phases
 
 
-def corner_responses(params, frequency_hz, c_sky_n_s_m: float = 0.0) -> np.ndarray:
-    """q per unit road height under each corner: shape (frequencies, coordinates, corners), complex.
+# Each corner's observation (sim.suite.tasks.OBSERVATIONS) as (power of jw, body point or wheel or both):
+# Y1_c the body point above the corner, Y2_c its wheel (the quarter bus's sensors, per corner).
+_OBSERVATION_ROWS = {"suspension_deflection": (0, 1, -1), "suspension_velocity": (1, 1, -1),
+                     "body_acceleration": (2, 1, 0), "body_velocity": (1, 1, 0),
+                     "wheel_acceleration": (2, 0, 1), "wheel_velocity": (1, 0, 1)}
 
-    ``c_sky_n_s_m`` > 0 closes the decoupled skyhook loop, F_c = -c_sky Y1_c' at every corner
-    (continuous: the 1 kHz sampling is left out), a damper from each body point to the sky.
+
+def decoupled_responses(params, frequency_hz, form=None) -> tuple[np.ndarray, np.ndarray]:
+    """(h, g): q per unit road height under each corner, shape (frequencies, coordinates, corners), and
+    each corner's force per unit q, shape (frequencies, corners, coordinates); complex.
+
+    ``form`` (``sim.analysis.frequency.LinearController``, continuous; None: passive) is the controller
+    at every corner, on that corner's observations: F_c = K(jw) y_c, K = D + C (jw - A)^-1 B, y_c
+    the corner's observations of its body point Y1_c = Z - x_c theta + y_c phi and its wheel Y2_c.
+    The closed loop is (K - w^2 M + jw C - B_F G) q = (K_W + jw C_W) W, G the corners' force rows.
     """
     eq = bus_reference.equations(params)
-    damping = eq.damping.copy()
-    nb = eq.body_coordinates
-    for i in range(len(eq.corners)):
-        lever = eq.force_input[:, i]          # where F_c acts: +1 Z, -x theta, +y phi, -1 on the wheel
-        body = lever.copy()
-        body[nb:] = 0.0                       # Y1_c' = Z' - x theta' + y phi'
-        damping += c_sky_n_s_m * np.outer(lever, body)
-    out = []
+    nb, corners = eq.body_coordinates, len(eq.corners)
+    points = np.zeros((corners, 2, len(eq.coordinates)))   # (corner, body point | wheel, coordinate)
+    for i in range(corners):
+        points[i, 0] = eq.force_input[:, i]
+        points[i, 0, nb:] = 0.0
+        points[i, 1, nb + i] = 1.0
+    h_out, g_out = [], []
     for omega in 2.0 * np.pi * np.asarray(frequency_hz, dtype=float):
-        dynamic = eq.stiffness - omega**2 * eq.mass + 1j * omega * damping
-        out.append(np.linalg.solve(dynamic, eq.road_stiffness + 1j * omega * eq.road_damping))
-    return np.array(out)
+        jw = 1j * omega
+        g = np.zeros((corners, len(eq.coordinates)), dtype=complex)
+        if form is not None:
+            gain = form.d.astype(complex)
+            if len(form.a):
+                gain = gain + form.c @ np.linalg.solve(jw * np.eye(len(form.a)) - form.a, form.b)
+            for k, name in enumerate(form.inputs):
+                power, body, wheel = _OBSERVATION_ROWS[name]
+                g += gain[k] * jw**power * (body * points[:, 0] + wheel * points[:, 1])
+        dynamic = eq.stiffness - omega**2 * eq.mass + 1j * omega * eq.damping - eq.force_input @ g
+        h_out.append(np.linalg.solve(dynamic, eq.road_stiffness + 1j * omega * eq.road_damping))
+        g_out.append(g)
+    return np.array(h_out), np.array(g_out)
+
+
+def corner_responses(params, frequency_hz, c_sky_n_s_m: float = 0.0) -> np.ndarray:
+    """q per unit road height under each corner with decoupled skyhook F_c = -c_sky Y1_c' (0: passive)."""
+    from sim.analysis.frequency import LinearController
+
+    form = LinearController.static({"body_velocity": -c_sky_n_s_m}) if c_sky_n_s_m else None
+    return decoupled_responses(params, frequency_hz, form)[0]
 
 
 @dataclass(frozen=True)
@@ -75,12 +103,18 @@ class _Lines:
     wk: np.ndarray          # |Wk|^2 of the digital filter at the trace's rate
 
 
+def linear_controller(config, controller: str):
+    """The continuous linear form of decoupled controller ``controller`` of ``config`` (NotLinearError if none)."""
+    from sim.analysis import frequency
+    from sim.suite.episode import build_controller
+
+    return frequency.linear_form(build_controller(config, controller), sampled=False)
+
+
 def _setup(config, seed, controller):
-    if controller not in ("passive", "skyhook"):
-        raise ValueError(f"controller {controller!r}: the exact values are for passive and skyhook")
-    c_sky = float(config.controllers["skyhook"]["c_sky"]) if controller == "skyhook" else 0.0
     from sim.suite.bus_tasks import bus_parameters
 
+    form = linear_controller(config, controller)
     params = bus_parameters(config)
     road = config.roads.iso
     length = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
@@ -94,7 +128,8 @@ def _setup(config, seed, controller):
     lines = _Lines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
                    np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
                    fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2)
-    return params, c_sky, lines, corner_responses(params, f, c_sky)
+    h, g = decoupled_responses(params, f, form)
+    return params, g, lines, h
 
 
 def _mean_squares(g: np.ndarray, corners, lines: _Lines) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +153,11 @@ def exact_seat_rms(config, seed: int | None = None, controller: str = "passive")
     Args:
         config: the run's config (``run.vehicle`` a bus; ``roads.iso``, ``bus.seats``).
         seed: the road's seed (default ``run.seed``): the generator values are that road's.
-        controller: ``passive`` or ``skyhook`` (decoupled, ``controllers.skyhook.c_sky``; unlimited force).
+        controller: a decoupled controller with a linear form (passive, p, pi, pd, pid, skyhook, groundhook,
+            hybrid, lqr; ``config.controllers``), unlimited force.
+
+    Raises:
+        sim.analysis.frequency.NotLinearError: ``controller`` has no linear form (nn, rl).
     """
     from sim.analysis.seats import seat_positions_m
 
@@ -146,12 +185,12 @@ def exact_corner_rms(config, seed: int | None = None, controller: str = "passive
     At corner c (x_c, y_c from the centre of mass): the suspension travel Y1_c - Y2_c,
     Y1_c = Z - x_c theta + y_c phi; the dynamic tyre load k2 (W_c - Y2_c) + c2 (W_c' - Y2_c')
     over the corner's static tyre load (``models.bus.static_spring_forces_n``), the road W_c
-    entering directly; the active force F_c = -c_sky Y1_c' (0 for passive). Arguments as
+    entering directly; the active force F_c = G_c q (0 for passive). Arguments as
     ``exact_seat_rms``.
     """
     from models import bus as mb
 
-    params, c_sky, lines, h = _setup(config, seed, controller)
+    params, force_rows, lines, h = _setup(config, seed, controller)
     eq = bus_reference.equations(params)
     corners, nb = list(eq.corners), eq.body_coordinates
     static = mb.static_spring_forces_n(params)
@@ -168,7 +207,7 @@ def exact_corner_rms(config, seed: int | None = None, controller: str = "passive
         own_road[i] = 1.0
         outputs = {"rms_suspension_travel_m": y1 - y2,
                    "rms_tyre_load_ratio": tyre * (own_road[None, :] - y2) / static[corner][1],
-                   "rms_force_n": -c_sky * jw[:, None] * y1}
+                   "rms_force_n": np.einsum("fj,fjc->fc", force_rows[:, i, :], h)}
         out[corner] = {}
         for name, g in outputs.items():
             generator, expected = _mean_squares(g, corners, lines)
