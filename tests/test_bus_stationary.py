@@ -36,11 +36,12 @@ def test_less_coherence_heaves_less_and_rolls_more():
     assert abs(roll["identical"]) < 1e-12 * centre["identical"] and 0 < roll["isotropic"] < roll["independent"]
 
 
-@pytest.mark.parametrize("name, seconds", [("skyhook", 60.0), ("passive", 600.0)])
+@pytest.mark.parametrize("name, seconds", [("skyhook", 60.0), ("lqr", 60.0), ("pd", 60.0), ("passive", 600.0)])
 def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_corner(name, seconds):
-    """One episode (skyhook 60 s, about 9 s here under load; passive 600 s, about 100 s: its body modes,
-    damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run falls short): every seat's
-    acceleration, every corner's travel, tyre load and force (skyhook) from the same run."""
+    """One episode (skyhook, LQR, PD 60 s, about 4 s each on a quiet machine, 9 s under load; passive 600 s,
+    about 36 s quiet: its body modes, damping ratio 0.02, take 9 to 13 s to build up from rest, so a short
+    run falls short): every seat's acceleration, every corner's travel, tyre load and force from the same
+    run. The exact values leave the 1 kHz sampling out (continuous controllers)."""
     config = load_config(None, [*BASE, "run.vehicle=full_bus", f"simulation.duration_s={seconds}"])
     exact = exact_seat_rms(config, controller=name)
     corners = exact_corner_rms(config, controller=name)
@@ -58,3 +59,15 @@ def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_cor
                 assert values[metric] == 0.0 and result.metrics[f"{corner}_{metric}"] == 0.0
                 continue
             assert result.metrics[f"{corner}_{metric}"] == pytest.approx(values[metric], rel=0.02), (corner, metric)
+
+
+def test_the_linear_forms_loop_is_the_skyhook_damping():
+    from sim.analysis.bus_stationary import corner_responses, decoupled_responses
+    from sim.analysis.frequency import LinearController
+    from sim.suite.bus_tasks import bus_parameters
+
+    params = bus_parameters(load_config(None, ["run.vehicle=full_bus"]))
+    f = np.array([0.5, 1.3, 7.0])
+    h, g = decoupled_responses(params, f, LinearController.static({"body_velocity": -9000.0}))
+    assert np.allclose(h, corner_responses(params, f, 9000.0), rtol=1e-12, atol=0)
+    assert np.allclose(g[:, 0, 0], -9000.0 * 2j * np.pi * f)  # F_fl = -c Y1_fl', Y1_fl = Z - x theta + y phi
