@@ -205,3 +205,9 @@ def test_a_config_beyond_the_linear_model_gets_no_exact_value(tmp_path):
     assert all(row[2] == row[4] == "nonlinear plant" for row in exact) and all(r[2] == "nonlinear plant" for r in models)
     assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "skyhook") == "not linear"
     assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "passive") == ""
+
+
+def test_exact_values_are_for_the_decoupled_linear_controllers():
+    config = load_config(None, ["run.vehicle=full_bus"])
+    assert [n for n in ("passive", "pd", "lqr", "skyhook", "full_lqr", "modal_skyhook")
+            if bus_benchmark.has_exact_values(config, n)] == ["passive", "pd", "lqr", "skyhook"]
