@@ -4,6 +4,7 @@ Scenarios: the paper's 0.1 m road step (5 s), the 0.08 m x 3 m bump at 10 m/s
 (5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (60 s, five seeds each: their
 rows are the seeds' means, and a second table sets the exact stationary values of
 ``sim.analysis.stationary`` beside the mean and its 95 % confidence interval).
+``--vehicle half_bus|full_bus`` runs the bus's benchmark instead (``sim.bus_benchmark``).
 Columns: comfort (ISO 2631-1 Wk-weighted RMS body acceleration and VDV),
 suspension travel (RMS and peak), road holding (RMS dynamic tyre load over the
 static load, and the fraction of time the tyre would leave the road) and the
@@ -74,14 +75,17 @@ def build_parser() -> cli.ArgumentParser:
                         help="output folder (default runs/benchmark)")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
                         help="YAML config laid over configs/default.yaml (e.g. configs/realistic.yaml)")
-    parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=list(CONTROLLERS),
-                        help="controllers to run (default: all twelve)")
+    parser.add_argument("--vehicle", metavar="NAME",
+                        help="quarter_bus (default) | half_bus | full_bus; the bus: sim/bus_benchmark.py, its own "
+                             "controllers, scenarios and tables")
+    parser.add_argument("--ctrl", nargs="+", metavar="NAME",
+                        help="controllers to run (default: all twelve; the bus: sim.bus_benchmark.CONTROLLERS)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
-    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, metavar="N",
+    parser.add_argument("--seeds", type=int, metavar="N",
                         help=f"ISO roads: episodes per controller, seeds --seed .. --seed + N - 1, for the mean and "
-                             f"its 95 %% interval (default {DEFAULT_SEEDS})")
+                             f"its 95 %% interval (default {DEFAULT_SEEDS}; the bus: 3)")
     parser.add_argument("--plugin", action="append", default=[], metavar="MODULE|FILE.py",
                         help="import a module that registers your own controller (repeatable)")
     return parser
@@ -90,6 +94,8 @@ def build_parser() -> cli.ArgumentParser:
 def run_command(scenario: Scenario, args) -> str:
     """The ``sim.run`` command that gives the same figures for every controller of ``scenario``."""
     parts = ["python", "-m", "sim.run", "--ctrl", "all", "--road", scenario.road]
+    if getattr(args, "vehicle", None) not in (None, "quarter_bus"):
+        parts[3:3] = ["--vehicle", args.vehicle]
     if args.config is not None:
         parts += ["--config", str(args.config)]
     for override in scenario.overrides:
@@ -193,20 +199,40 @@ def main(argv: list[str] | None = None) -> int:
     return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
 
+VEHICLES = ("quarter_bus", "half_bus", "full_bus")
+
+
 def _run(args) -> int:
+    _check_arguments(args)
+    if args.vehicle is not None and args.vehicle not in VEHICLES:
+        raise UserError(f"--vehicle {args.vehicle!r}: choose one of {', '.join(VEHICLES)}")
+    for plugin in args.plugin:
+        cli.load_plugin(plugin)
+    if args.vehicle not in (None, "quarter_bus"):
+        from sim import bus_benchmark
+
+        return bus_benchmark.run(args)
+    args.ctrl = args.ctrl or list(CONTROLLERS)
+    args.seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    return _run_quarter_bus(args)
+
+
+def _check_arguments(args) -> None:
+    """The flags every vehicle shares (one line, exit 2)."""
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration {args.duration!r}: must be > 0")
+    if args.seed < 0:
+        raise UserError(f"--seed {args.seed!r}: must be >= 0")
+    if args.seeds is not None and not 1 <= args.seeds <= 1000:
+        raise UserError(f"--seeds {args.seeds!r}: must be 1 to 1000")
+
+
+def _run_quarter_bus(args) -> int:
     import controllers
     from sim.config import check_quarter_bus, load_config
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration {args.duration!r}: must be > 0")
-    if args.seed < 0:
-        raise UserError(f"--seed {args.seed!r}: must be >= 0")
-    if not 1 <= args.seeds <= 1000:
-        raise UserError(f"--seeds {args.seeds!r}: must be 1 to 1000")
-    for plugin in args.plugin:
-        cli.load_plugin(plugin)
     for name in args.ctrl:
         controllers.controller_class(name)  # unknown names fail here, with the choices
     from sim.suite import preview
@@ -214,13 +240,16 @@ def _run(args) -> int:
     configs, own = {}, {}  # own: (scenario, controller) -> its config with CONTROLLER_OVERRIDES
     for scenario in SCENARIOS:  # every config and controller is checked before any work
         duration = args.duration or scenario.duration_s
-        configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}"])
-        check_quarter_bus(configs[scenario], "python -m sim.benchmark")
+        # --vehicle quarter_bus runs a bus config's quarter bus; without --vehicle a bus config is refused
+        vehicle = ["run.vehicle=quarter_bus"] if args.vehicle == "quarter_bus" else []
+        configs[scenario] = load_config(args.config, [*scenario.overrides, f"simulation.duration_s={duration!r}",
+                                                      *vehicle])
+        check_quarter_bus(configs[scenario], "python -m sim.benchmark without --vehicle half_bus|full_bus")
         check_controller_sections(configs[scenario])
         for name in args.ctrl:
             if name in CONTROLLER_OVERRIDES:
                 own[scenario, name] = load_config(args.config, [*scenario.overrides, *CONTROLLER_OVERRIDES[name],
-                                                                f"simulation.duration_s={duration!r}"])
+                                                                f"simulation.duration_s={duration!r}", *vehicle])
                 preview.sample_count(own[scenario, name], scenario.road)
             build_controller(own.get((scenario, name), configs[scenario]), name)
     from sim import limits
