@@ -2,7 +2,9 @@
 
 A chunk of a vectorised controller (``Controller.vectorised``) is one
 batched model (``sim.batch.physics``); any other chunk runs its episodes one
-after the other through ``sim.suite.fast_episode`` (bit for bit ``run_episode``).
+after the other through ``sim.suite.fast_episode`` (bit for bit ``run_episode``);
+a bus chunk runs its episodes one after the other through the bus's lean loop
+(``sim.batch.bus_runs``).
 Chunks go to a local process pool (every core by default) or to the workers
 of a dask.distributed scheduler; either way a chunk is one task.
 """
@@ -67,6 +69,10 @@ def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
     (``plugin_specs``) are imported first, so that their controllers exist in this worker."""
     logging.getLogger("absl").setLevel(logging.ERROR)
     load_plugins(plugins)
+    if chunk[0].design is not None:  # the bus: its lean loop, run by run (sim.batch.bus_runs)
+        from sim.batch.bus_runs import run_bus_chunk
+
+        return run_bus_chunk(chunk)
     from sim.batch.physics import can_batch, run_batched_episodes
     from sim.suite.fast_episode import run_fast_episode
 
@@ -158,6 +164,11 @@ def check_controllers(runs: Iterable[Run]) -> None:
     the sections of the controllers that do not run are checked too."""
     from sim.suite.episode import build_controller, check_controller_sections
 
+    runs = list(runs)
+    if runs and runs[0].design is not None:
+        from sim.batch.bus_runs import check_bus_controllers
+
+        return check_bus_controllers(runs)
     seen = set()
     for run in runs:
         if not seen:
@@ -180,6 +191,11 @@ def check_roads(runs: Iterable[Run]) -> None:
     from sim.errors import ConfigError
     from sim.suite.tasks import ROADS
 
+    runs = list(runs)
+    if runs and runs[0].design is not None:
+        from sim.batch.bus_runs import check_bus_roads
+
+        return check_bus_roads(runs)
     seen = set()
     for run in runs:
         key = (run.road, run.road_params, run.config.simulation.duration_s)

@@ -183,6 +183,10 @@ def _column_order(columns) -> list[str]:
 
     first = ["run_id", "index", "controller", "road", "seed", "duration_s", "force_limit_n", "plant_group", "draw"]
     roads = sorted(c for c in columns if c.startswith("road."))
+    if "vehicle" in columns:  # a bus sweep: its rows come in their own order (sim.batch.bus_runs.result_row)
+        last = ["status", "message", "wall_time_s", "code_version"]
+        middle = [c for c in columns if c not in (*first, *roads, *last)]
+        return [c for c in [*first, *roads] if c in columns] + middle + last
     last = [*PLANT_PARAMETERS, *METRICS, "status", "message", "wall_time_s", "code_version"]
     known = [c for c in [*first, *roads, *last] if c in columns]
     return known + [c for c in columns if c not in known]
@@ -208,6 +212,10 @@ def summary(table: pd.DataFrame) -> tuple[str, pd.DataFrame]:
     """
     from sim.analysis.metrics import METRICS
 
+    if "vehicle" in table:  # a bus sweep
+        from sim.batch import bus_results
+
+        return bus_results.summary(table)
     lines, records = [], []
     order = list(dict.fromkeys(table["controller"]))
     for road, of_road in table.groupby("road", sort=False):
@@ -294,6 +302,11 @@ def plots(folder: outputs.OutputFolder, table: pd.DataFrame, swept: tuple[str, .
         written.append(folder.commit(temporary, f"plots/{name}"))
         plt.close(figure)
 
+    if "vehicle" in table:  # a bus sweep
+        from sim.batch import bus_results
+
+        bus_results.plots(save, table, swept)
+        return written
     ok = table[table["status"] == "ok"]
     controllers = list(dict.fromkeys(table["controller"]))
     roads = list(dict.fromkeys(table["road"]))

@@ -50,8 +50,7 @@ from sim import limits
 from sim.errors import ConfigError, UserError
 
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
-_TOP_KEYS = ("description", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
-_GROUP_KEYS = ("name", "draws", "seed", *PLANT_PARAMETERS)
+_TOP_KEYS = ("description", "vehicle", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
 _SPEC_KINDS = ("values", "grid", "uniform", "normal")
 
 
@@ -75,6 +74,15 @@ class Run:
     draw: int
     road_params: tuple[tuple[str, Any], ...]
     common_key: str = ""  # the hash of everything but the plant (see ``batch_key``)
+    # A bus run: the sweep's base config with this run's controller, road and seed, on the nominal
+    # bus. Every controller is built from it (a model-based one is designed on the nominal bus)
+    # and then runs on ``config``'s perturbed bus. None for the quarter bus, whose controllers
+    # carry their own design model (controllers.lqr's m1 ... c2), never the plant's.
+    design: Config | None = None
+
+    @property
+    def vehicle(self) -> str:
+        return self.config.run.vehicle
 
     @property
     def controller(self) -> str:
@@ -102,6 +110,16 @@ class Run:
                "force_limit_n": self.config.actuator.force_limit_n, "plant_group": self.plant_group,
                "draw": self.draw}
         row.update({f"road.{key}": value for key, value in self.road_params})
+        if self.design is not None:
+            from controllers.coupled import is_coupled
+            from sim.batch.bus_plants import plant_columns
+
+            row["vehicle"] = self.vehicle
+            row["scheme"] = "coupled" if is_coupled(self.controller) else "decoupled"
+            plant = plant_columns(self.config, self.vehicle)
+            row["nominal_plant"] = plant == plant_columns(self.design, self.vehicle)  # the design's own bus
+            row.update(plant)
+            return row
         row.update({name: getattr(plant, name) for name in PLANT_PARAMETERS})
         return row
 
@@ -169,9 +187,12 @@ def _decisive(config: Config) -> dict[str, Any]:
             value = (section or {}).get(name)
             if isinstance(value, str):
                 files[f"{key}.{name}"] = _file_digest(value)
-    return {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
-            "sensors": data["sensors"], "road": road, "controller": controller, "files": files,
-            "code": code_version()}
+    decisive = {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
+                "sensors": data["sensors"], "road": road, "controller": controller, "files": files,
+                "code": code_version()}
+    if run["vehicle"] != "quarter_bus":  # the bus, its seats (metrics) and what its model is built with
+        decisive.update(bus=data["bus"], nonlinear=data["nonlinear"])
+    return decisive
 
 
 def _file_digest(path: str) -> str:
@@ -256,8 +277,10 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
             raise check.fail("base_config", base_path, "is not a file")
         laid_over = config_module._read_yaml(resolved)  # noqa: SLF001
         base_data = config_module._merge(base_data, laid_over, "", str(resolved))  # noqa: SLF001
+    vehicle = _vehicle(check, data, base_data)
+    if vehicle != "quarter_bus":
+        base_data = config_module._merge(base_data, {"run": {"vehicle": vehicle, "road": "step"}}, "", source)  # noqa: SLF001
     base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
-    config_module.check_quarter_bus(base, "python -m sim.batch")
     if "duration_s" in data:
         duration = check.number("duration_s", data["duration_s"], positive=True)
         duration_data = {"simulation": {"duration_s": duration}}
@@ -267,12 +290,18 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         except ConfigError as error:
             raise ConfigError(f"{source}: duration_s: {error}") from None
 
-    names = _controllers(check, data["controllers"])
-    roads = _roads(check, data.get("roads", {"step": {}}), base_data)
+    names = _controllers(check, data["controllers"], vehicle)
+    roads = _roads(check, data.get("roads", {"step": {}}), base_data, vehicle)
     seeds = [check.integer(f"seeds[{i}]", s, 0)
              for i, s in enumerate(check.nonempty_list("seeds", data.get("seeds", [base.run.seed])))]
     groups = data.get("plants", [{"name": "nominal"}])
-    plants, swept = _plants(check, groups, base.plant)
+    if vehicle == "quarter_bus":
+        space = _QuarterPlants(base.plant)
+    else:
+        from sim.batch.bus_plants import BusPlantSpace
+
+        space = BusPlantSpace(base, vehicle)
+    plants, swept = _plants(check, groups, space)
     count = len(names) * len(roads) * len(seeds) * len(plants)
     _check_runs(check, "the product of controllers, roads, seeds and plants", count, "runs")
     limits.check(f"{source}: {count:,} runs of {base.simulation.duration_s:g} s",
@@ -289,12 +318,18 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
             "roads": {road: dict(road_values)}}, "", source)
         common = config_module.from_mapping(merged, source).replace(source=source)
         decisive = _decisive(common)
-        key = _digest({**decisive, "plant": None})
+        key = _digest({**decisive, "plant": None, "bus": None})
         road_params = tuple(sorted(dataclasses.asdict(getattr(common.roads, road)).items()))
+        design = None if vehicle == "quarter_bus" else common
+        if design is not None:  # the nominal bus every controller is designed on decides the result too
+            decisive["design"] = {"bus": decisive["bus"], "plant": decisive["plant"]}
         for group, draw, plant in plants:
-            config = common.replace(plant=plant)
-            decisive["plant"] = dataclasses.asdict(plant)
-            runs.append(Run(len(runs), _digest(decisive), config, group, draw, road_params, key))
+            config = space.apply(common, plant)
+            if vehicle == "quarter_bus":
+                decisive["plant"] = dataclasses.asdict(plant)
+            else:
+                decisive["bus"] = dataclasses.asdict(plant)
+            runs.append(Run(len(runs), _digest(decisive), config, group, draw, road_params, key, design))
     if not runs:
         raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
     ids = [r.run_id for r in runs]
@@ -305,25 +340,62 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     return Sweep(source, tuple(runs), swept)
 
 
-def _controllers(check: _Checker, value: Any) -> list[str]:
-    if value == "all":
+def _vehicle(check: _Checker, data: Mapping, base_data: Mapping) -> str:
+    """The sweep's ``vehicle`` (default quarter_bus); a bus base config needs it said in the sweep."""
+    if "vehicle" not in data:
+        configured = base_data.get("run", {}).get("vehicle", "quarter_bus")
+        if configured != "quarter_bus":
+            raise ConfigError(f"{check.source}: run.vehicle: {configured!r} of the base config: a sweep without "
+                              f"a vehicle key runs the quarter_bus only; add 'vehicle: {configured}' to the sweep file")
+        return "quarter_bus"
+    vehicle = data["vehicle"]
+    if vehicle not in config_module.VEHICLE_NAMES:
+        raise check.fail("vehicle", vehicle, f"is not a vehicle; choose one of {', '.join(config_module.VEHICLE_NAMES)}")
+    return vehicle
+
+
+def vehicle_controllers(vehicle: str) -> list[str]:
+    """The controllers a sweep of ``vehicle`` may name: the registered ones (the bus: those that run per
+    corner, decoupled), then, for the bus, the whole-vehicle ones (``controllers.coupled.COUPLED``)."""
+    if vehicle == "quarter_bus":
         return list(controllers.names())
+    from controllers.coupled import COUPLED
+    from controllers.decoupled import runs_per_corner
+
+    return [n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(COUPLED)
+
+
+def _controllers(check: _Checker, value: Any, vehicle: str = "quarter_bus") -> list[str]:
+    known = vehicle_controllers(vehicle)
+    if value == "all":
+        return known
     names = check.nonempty_list("controllers", value)
     for i, name in enumerate(names):
         if not isinstance(name, str):
             raise check.fail(f"controllers[{i}]", name, "must be a controller name")
+        if name in known:
+            continue
+        if vehicle == "quarter_bus":
+            from controllers.coupled import is_coupled
+
+            if is_coupled(name):
+                raise check.fail(f"controllers[{i}]", name, "is a whole-vehicle controller of the bus; "
+                                 "set vehicle: full_bus or half_bus, or choose from " + ", ".join(known))
         try:
             controllers.controller_class(name)
         except UserError:
-            raise check.fail(f"controllers[{i}]", name,
-                             f"is not a registered controller; choose from {', '.join(controllers.names())}") from None
+            what = "a registered controller" if vehicle == "quarter_bus" else f"a controller of the {vehicle}"
+            raise check.fail(f"controllers[{i}]", name, f"is not {what}; choose from {', '.join(known)}") from None
+        raise check.fail(f"controllers[{i}]", name,
+                         f"is not a controller of the {vehicle} (it cannot run per corner); choose from "
+                         f"{', '.join(known)}")
     if len(set(names)) != len(names):
         raise check.fail("controllers", names, "lists a controller twice")
     return names
 
 
-def _roads(check: _Checker, value: Any, base_data: Mapping) -> list[tuple[str, tuple]]:
-    known = [f.name for f in dataclasses.fields(config_module.RoadsConfig)]
+def _roads(check: _Checker, value: Any, base_data: Mapping, vehicle: str = "quarter_bus") -> list[tuple[str, tuple]]:
+    known = list(config_module.VEHICLE_ROADS[vehicle])
     roads = check.mapping("roads", value, known)
     if not roads:
         raise check.fail("roads", value, f"must name at least one road of {', '.join(known)}")
@@ -352,22 +424,57 @@ def _roads(check: _Checker, value: Any, base_data: Mapping) -> list[tuple[str, t
     return expanded
 
 
-def _plants(check: _Checker, groups: Any, base: PlantConfig):
+class _QuarterPlants:
+    """The quarter bus's plant parameters (``PLANT_PARAMETERS``) as ``_plants`` draws them."""
+
+    names = PLANT_PARAMETERS
+
+    def __init__(self, base: PlantConfig):
+        self.base = base
+
+    def relative_default(self, name: str) -> bool:
+        return True
+
+    def check_relative(self, name: str, relative: bool) -> str | None:
+        return None
+
+    def nominal(self, name: str) -> float:
+        return getattr(self.base, name)
+
+    def make(self, values: Mapping[str, float], relative: Mapping[str, bool]) -> PlantConfig:
+        return dataclasses.replace(self.base, **values)
+
+    @staticmethod
+    def apply(config: Config, plant: PlantConfig) -> Config:
+        return config.replace(plant=plant)
+
+    def problem(self, plant: PlantConfig):
+        for parameter in PLANT_PARAMETERS:
+            value = getattr(plant, parameter)
+            if not (math.isfinite(value) and value > 0):
+                return parameter, value, "must be > 0"
+        return None
+
+
+def _plants(check: _Checker, groups: Any, space):
+    """[(group name, draw, plant section)] and the swept parameter names, from ``space``
+    (``_QuarterPlants`` or ``sim.batch.bus_plants.BusPlantSpace``)."""
     groups = check.nonempty_list("plants", groups)
     plants, swept, names = [], set(), set()
     for g, group in enumerate(groups):
         where = f"plants[{g}]"
-        group = check.mapping(where, group or {}, _GROUP_KEYS)
+        group = check.mapping(where, group or {}, ("name", "draws", "seed", *space.names))
         name = group.get("name", f"group {g}")
         if not isinstance(name, str) or not name:
             raise check.fail(f"{where}.name", name, "must be a non-empty string")
         if name in names:
             raise check.fail(f"{where}.name", name, "is the name of an earlier group")
         names.add(name)
-        grid_axes, random_specs = [], []
-        for parameter in PLANT_PARAMETERS:  # the canonical order, whatever the file's
+        grid_axes, random_specs, relative = [], [], {}
+        for parameter in space.names:  # the canonical order, whatever the file's
             if parameter in group:
-                kind, spec = _parameter_spec(check, f"{where}.{parameter}", group[parameter], getattr(base, parameter))
+                key = f"{where}.{parameter}"
+                kind, spec, relative[parameter] = _parameter_spec(check, key, group[parameter], space, parameter)
                 (grid_axes if kind in ("values", "grid") else random_specs).append((parameter, kind, spec))
                 swept.add(parameter)
         draws = 1
@@ -385,29 +492,39 @@ def _plants(check: _Checker, groups: Any, base: PlantConfig):
         grid = list(itertools.product(*[[(p, v) for v in spec] for p, _, spec in grid_axes]))
         drawn = {p: _draw(rng, kind, spec, len(grid) * draws) for p, kind, spec in random_specs}
         for k, point in enumerate(itertools.product(grid, range(draws))):
-            values, d = dict(point[0]), point[1]
+            values = dict(point[0])
             for p, kind, spec in random_specs:
                 values[p] = float(drawn[p][k])
-            plant = dataclasses.replace(base, **values)
-            for parameter in PLANT_PARAMETERS:
-                value = getattr(plant, parameter)
-                if not (math.isfinite(value) and value > 0):
-                    raise check.fail(f"{where}.{parameter}", value,
-                                     f"must be > 0 (draw {k} of group {name!r}); narrow the range")
+            plant = space.make(values, relative)
+            wrong = space.problem(plant)
+            if wrong is not None:
+                parameter, value, problem = wrong
+                raise check.fail(f"{where}.{parameter}", value, f"{problem} (draw {k} of group {name!r}); "
+                                 "narrow the range")
             plants.append((name, k, plant))
-    return plants, tuple(p for p in PLANT_PARAMETERS if p in swept)
+    return plants, tuple(p for p in space.names if p in swept)
 
 
-def _parameter_spec(check: _Checker, key: str, value: Any, nominal: float):
-    """Returns (kind, spec): for values/grid the absolute values; for uniform/normal a draw rule."""
+def _parameter_spec(check: _Checker, key: str, value: Any, space, parameter: str):
+    """Returns (kind, spec, relative): for values/grid the values (absolute, or a factor: see
+    ``space.nominal``); for uniform/normal a draw rule."""
     spec = check.mapping(key, value, (*_SPEC_KINDS, "relative"))
     kinds = [k for k in _SPEC_KINDS if k in spec]
     if len(kinds) != 1:
         raise check.fail(key, dict(spec), f"must give exactly one of {', '.join(_SPEC_KINDS)}")
     kind = kinds[0]
-    relative = spec.get("relative", True)
+    relative = spec.get("relative", space.relative_default(parameter))
     if not isinstance(relative, bool):
         raise check.fail(f"{key}.relative", relative, "must be true or false")
+    refused = space.check_relative(parameter, relative)
+    if refused:
+        raise check.fail(f"{key}.relative", relative, refused)
+    nominal = space.nominal(parameter)
+    kind, rule = _spec_values(check, key, kind, spec, relative, nominal)
+    return kind, rule, relative
+
+
+def _spec_values(check: _Checker, key: str, kind: str, spec: Mapping, relative: bool, nominal: float):
     raw = spec[kind]
     to_value = (lambda x: nominal * (1.0 + x)) if relative else (lambda x: x)
     if kind == "values":
@@ -458,7 +575,7 @@ def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tup
     for run in runs:
         key = run.batch_key()
         if key not in batchable:
-            batchable[key] = can_batch(run.config, run.controller)
+            batchable[key] = run.design is None and can_batch(run.config, run.controller)  # the bus: one by one
         vectorised = batchable[key]
         groups.setdefault((vectorised, key if vectorised else run.controller), []).append(run)
     items = []
