@@ -1,7 +1,7 @@
 # Decoupled against coupled control of the full bus, over the uncertainty a real bus has: its load
 # and where it sits (issue 13; the verdict: docs/coupled.md, "Robustness verdict").
 # python -m sim.batch configs/sweeps/bus-robustness.yaml   (docs/batch.md; results in runs/sweeps/bus-robustness/)
-# 13 controllers x 3 roads x 28 plants = 1,092 five-second episodes.
+# 14 controllers x 3 roads x 28 plants = 1,176 five-second episodes.
 # Every controller is designed on the nominal bus (the base config) and then runs on each plant.
 description: the full bus, nominal and loaded, off-centre, with other inertias, a worn damper, a low tyre, Monte Carlo
 vehicle: full_bus
@@ -10,8 +10,8 @@ duration_s: 5.0
 controllers:
   # decoupled: one quarter-bus controller per wheel station, on that station's own sensors
   [passive, p, pi, pd, pid, nn, skyhook, groundhook, hybrid, lqr,
-  # coupled: one controller for the whole bus (controllers/coupled.py, controllers/full_lqr.py)
-   modal_skyhook, roll_skyhook, full_lqr]
+  # coupled: one controller for the whole bus (controllers/coupled.py, full_lqr.py, nn_coupled.py)
+   modal_skyhook, roll_skyhook, full_lqr, nn_coupled]
 roads:
   pothole: {}                       # 5 cm x 1 m under the left track only, at 10 m/s: heave, pitch and roll
   bump: {}                          # the hump: 8 cm x 3 m under both tracks at 10 m/s

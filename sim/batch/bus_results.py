@@ -37,6 +37,7 @@ VERDICT_METRICS = {
 ROBUSTNESS_METRICS = ("rms_heave_acc_m_s2", "max_seat_wk_rms_m_s2", "rms_roll_rad", "max_rms_suspension_travel_m",
                       "max_rms_tyre_load_ratio")
 _NEGLIGIBLE = 1e-9
+_COLOURS = {"decoupled": "tab:blue", "coupled": "tab:orange", "passive": "lightgrey"}
 
 
 def _number(value: float) -> str:
@@ -166,7 +167,7 @@ def plots(save, table: pd.DataFrame, swept: tuple[str, ...]) -> None:
                 boxes = axis.boxplot([data[k] for k in shown], positions=[k + 1 for k in shown], whis=(0, 100),
                                      patch_artist=True, widths=0.6, medianprops={"color": "black"})
                 for k, box in zip(shown, boxes["boxes"]):
-                    box.set_facecolor("tab:orange" if scheme[controllers[k]] == "coupled" else "tab:blue")
+                    box.set_facecolor(_COLOURS.get(scheme[controllers[k]], "white"))
             axis.axhline(1.0, color="grey", lw=0.8)
             axis.set_xticks(range(1, len(controllers) + 1), controllers, rotation=60, fontsize=7)
             axis.set_title(f"{road}: {VERDICT_METRICS[name]}", fontsize=8)
@@ -174,7 +175,7 @@ def plots(save, table: pd.DataFrame, swept: tuple[str, ...]) -> None:
             axis.grid(alpha=0.3)
         axes[i][0].set_ylabel("m / m on the nominal bus", fontsize=8)
     figure.suptitle("Change from each controller's own nominal-bus run over the perturbed buses (blue: decoupled, "
-                    "orange: coupled; boxes 25-75 %, whiskers best and worst plant)", fontsize=9)
+                    "orange: coupled, grey: passive; boxes 25-75 %, whiskers best and worst plant)", fontsize=9)
     figure.tight_layout()
     save(figure, "robustness.png")
     for parameter in swept:

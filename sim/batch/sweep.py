@@ -115,7 +115,8 @@ class Run:
             from sim.batch.bus_plants import plant_columns
 
             row["vehicle"] = self.vehicle
-            row["scheme"] = "coupled" if is_coupled(self.controller) else "decoupled"
+            row["scheme"] = ("coupled" if is_coupled(self.controller) else
+                             "passive" if self.controller == "passive" else "decoupled")
             plant = plant_columns(self.config, self.vehicle)
             row["nominal_plant"] = plant == plant_columns(self.design, self.vehicle)  # the design's own bus
             row.update(plant)
