@@ -27,8 +27,15 @@ plants:
   - name: crowd on one side         # 1.5 t standing on one side: +15 %, centre of mass 0.2 m left or right
     mass_kg: {values: [0.15]}
     cg_y_m: {values: [0.2, -0.2]}
-  - name: pitch inertia +/-20 %
-    pitch_inertia_kg_m2: {values: [-0.2, 0.2]}
+  # A long, narrow body has pitch and yaw inertias of nearly the sum of the three (a 12 m box: Iyy = 127,500,
+  # Izz = 125,419, Ixx = 12,919 kg m^2), so a load spread along the bus changes both together: moving one
+  # alone by 20 % breaks A + B >= C, which no rigid body does (refused in one line).
+  - name: pitch inertia -20 %       # the load nearer the middle
+    pitch_inertia_kg_m2: {values: [-0.2]}
+    yaw_inertia_kg_m2: {values: [-0.2]}
+  - name: pitch inertia +20 %       # the load at the ends
+    pitch_inertia_kg_m2: {values: [0.2]}
+    yaw_inertia_kg_m2: {values: [0.2]}
   - name: roll inertia +/-20 %
     roll_inertia_kg_m2: {values: [-0.2, 0.2]}
   - name: worn damper fl            # the front left passive damper at a fifth of its rate
@@ -39,7 +46,7 @@ plants:
     draws: 16
     seed: 2004
     mass_kg: {uniform: [-0.2, 0.2]}
-    pitch_inertia_kg_m2: {uniform: [-0.2, 0.2]}
+    pitch_inertia_kg_m2: {uniform: [-0.05, 0.05]}   # alone, as wide as A + B >= C allows with roll -20 %
     roll_inertia_kg_m2: {uniform: [-0.2, 0.2]}
     cg_x_m: {uniform: [-0.5, 0.5]}
     cg_y_m: {uniform: [-0.2, 0.2]}

@@ -3,8 +3,10 @@
 A bus sweep (``vehicle: half_bus`` or ``full_bus``) perturbs the ``bus``
 section of its base config. Its parameter names:
 
-- the body: ``mass_kg``, ``pitch_inertia_kg_m2``, ``roll_inertia_kg_m2``
-  (relative by default, as the quarter bus's ``m1``), and the centre of mass
+- the body: ``mass_kg``, ``pitch_inertia_kg_m2``, ``roll_inertia_kg_m2``,
+  ``yaw_inertia_kg_m2`` (relative by default, as the quarter bus's ``m1``; the
+  principal inertias of a body satisfy A + B >= C, which MuJoCo checks: a pitch
+  inertia raised alone beyond roll + yaw is refused), and the centre of mass
   ``cg_x_m`` (a loaded rear: negative), ``cg_y_m`` (a crowd on the left:
   positive), always absolute, in m from the wheelbase and track midpoint
   (a relative change of a position at 0 would mean nothing);
@@ -29,7 +31,8 @@ from models import bus as mb
 from sim.config import Config
 from sim.errors import ConfigError
 
-BODY_PARAMETERS = ("mass_kg", "pitch_inertia_kg_m2", "roll_inertia_kg_m2", "cg_x_m", "cg_y_m")
+BODY_PARAMETERS = ("mass_kg", "pitch_inertia_kg_m2", "roll_inertia_kg_m2", "yaw_inertia_kg_m2", "cg_x_m", "cg_y_m")
+INERTIAS = ("roll_inertia_kg_m2", "pitch_inertia_kg_m2", "yaw_inertia_kg_m2")
 CORNER_PARAMETERS = ("m2", "k1", "c1", "k2", "c2")
 POSITIONS = ("cg_x_m", "cg_y_m")  # absolute only
 _NOT_HALF_BUS = ("roll_inertia_kg_m2", "cg_y_m")
@@ -127,14 +130,20 @@ class BusPlantSpace:
                                          f"= {span / 2:g} m")
             elif not (math.isfinite(value) and value > 0):
                 return name, value, "must be > 0"
+        inertias = [float(getattr(bus, name)) for name in INERTIAS]
+        for i, name in enumerate(INERTIAS):  # A + B >= C of every rigid body (MuJoCo refuses the model)
+            others = [n for n in INERTIAS if n != name]
+            if inertias[i] > sum(inertias) - inertias[i]:
+                return name, inertias[i], (f"exceeds {others[0]} + {others[1]} = {sum(inertias) - inertias[i]:g} "
+                                           "kg m^2, which no rigid body does (A + B >= C); perturb the others with it")
         for corner, values in corner_values(config, self.vehicle).items():
             for parameter, value in values.items():
                 if not (math.isfinite(value) and value > 0):
                     return f"{corner}.{parameter}", value, "must be > 0"
-        from sim.suite.bus_tasks import bus_parameters
+        from sim.suite.bus_tasks import compile_bus
 
-        try:
-            bus_parameters(config, self.vehicle)
+        try:  # anything else MuJoCo refuses (12 ms a plant): refused here, not as failed runs
+            compile_bus(config, self.vehicle)
         except ConfigError as error:
             return "bus", float("nan"), str(error)
         return None
