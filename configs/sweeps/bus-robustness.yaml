@@ -19,14 +19,19 @@ roads:
 seeds: [0]                          # one ISO road (the same under every plant and controller)
 plants:
   - name: nominal                   # the base config's bus
-  - name: mass +/-20 %              # an empty or a full bus, the centre of mass where it was
-    mass_kg: {values: [-0.2, 0.2]}
+  - name: mass -20 %                # an empty bus, the centre of mass where it was
+    mass_kg: {values: [-0.2]}
+  - name: mass +20 %                # a full bus, the load spread evenly
+    mass_kg: {values: [0.2]}
   - name: loaded rear               # 2 t of passengers over the rear axle: +20 %, centre of mass 0.5 m back
     mass_kg: {values: [0.2]}
     cg_x_m: {values: [-0.5]}
-  - name: crowd on one side         # 1.5 t standing on one side: +15 %, centre of mass 0.2 m left or right
+  - name: crowd left                # 1.5 t standing on the left: +15 %, centre of mass 0.2 m left
     mass_kg: {values: [0.15]}
-    cg_y_m: {values: [0.2, -0.2]}
+    cg_y_m: {values: [0.2]}
+  - name: crowd right               # the same on the right (the pothole is under the left track)
+    mass_kg: {values: [0.15]}
+    cg_y_m: {values: [-0.2]}
   # A long, narrow body has pitch and yaw inertias of nearly the sum of the three (a 12 m box: Iyy = 127,500,
   # Izz = 125,419, Ixx = 12,919 kg m^2), so a load spread along the bus changes both together: moving one
   # alone by 20 % breaks A + B >= C, which no rigid body does (refused in one line).
@@ -36,8 +41,10 @@ plants:
   - name: pitch inertia +20 %       # the load at the ends
     pitch_inertia_kg_m2: {values: [0.2]}
     yaw_inertia_kg_m2: {values: [0.2]}
-  - name: roll inertia +/-20 %
-    roll_inertia_kg_m2: {values: [-0.2, 0.2]}
+  - name: roll inertia -20 %
+    roll_inertia_kg_m2: {values: [-0.2]}
+  - name: roll inertia +20 %
+    roll_inertia_kg_m2: {values: [0.2]}
   - name: worn damper fl            # the front left passive damper at a fifth of its rate
     fl.c1: {values: [-0.8]}
   - name: low tyre rr               # the rear right tyre 25 % softer

@@ -34,8 +34,8 @@ VERDICT_METRICS = {
     "total_mean_actuator_power_w": "total mean power W",
 }
 # The figures whose change from the nominal bus the robustness table gives.
-ROBUSTNESS_METRICS = ("rms_heave_acc_m_s2", "max_seat_wk_rms_m_s2", "rms_roll_rad", "max_rms_suspension_travel_m",
-                      "max_rms_tyre_load_ratio")
+ROBUSTNESS_METRICS = ("rms_heave_acc_m_s2", "max_seat_wk_rms_m_s2", "rms_pitch_acc_rad_s2", "rms_roll_rad",
+                      "max_rms_suspension_travel_m", "max_rms_tyre_load_ratio")
 _NEGLIGIBLE = 1e-9
 _COLOURS = {"decoupled": "tab:blue", "coupled": "tab:orange", "passive": "lightgrey"}
 
@@ -71,8 +71,10 @@ def ratios(table: pd.DataFrame, metrics) -> pd.DataFrame:
     return out
 
 
-def _plant_name(row) -> str:
-    return f"{row['plant_group']}" + (f" #{int(row['draw'])}" if int(row["draw"]) else "")
+def _plant_name(row, sizes) -> str:
+    """The plant group, and the draw where the group has several plants (``#0`` the first)."""
+    group = row["plant_group"]
+    return f"{group} #{int(row['draw'])}" if sizes.get(group, 1) > 1 else str(group)
 
 
 def records(table: pd.DataFrame) -> pd.DataFrame:
@@ -80,6 +82,7 @@ def records(table: pd.DataFrame) -> pd.DataFrame:
     the spread and worst change from the nominal bus in %."""
     metrics = [m for m in VERDICT_METRICS if m in table]
     ratio = ratios(table, metrics)
+    sizes = table.drop_duplicates(["plant_group", "draw"]).groupby("plant_group").size().to_dict()
     out = []
     for (road, controller), rows in table.groupby(["road", "controller"], sort=False):
         ok = rows[rows["status"] == "ok"]
@@ -97,10 +100,10 @@ def records(table: pd.DataFrame) -> pd.DataFrame:
                 "p95": np.percentile(values, 95) if len(values) else np.nan,
                 "std": values.std(ddof=0) if len(values) else np.nan,
                 "worst": values.max() if len(values) else np.nan,
-                "worst_plant": _plant_name(ok.loc[worst_at]) if worst_at is not None else "",
+                "worst_plant": _plant_name(ok.loc[worst_at], sizes) if worst_at is not None else "",
                 "spread_pct": 100 * r.std(ddof=0) if len(r) else np.nan,
                 "worst_change_pct": 100 * (r.max() - 1) if len(r) else np.nan,
-                "worst_change_plant": _plant_name(ok.loc[r.idxmax()]) if len(r) else "",
+                "worst_change_plant": _plant_name(ok.loc[r.idxmax()], sizes) if len(r) else "",
             })
     return pd.DataFrame(out)
 
