@@ -239,3 +239,30 @@ def test_a_quarter_bus_sweep_refuses_a_coupled_controller_and_the_half_bus_its_r
     assert batch.main([str(path), "--out", str(tmp_path / "b"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "plants[0].cg_y_m: unknown key" in err and "rr.c2" not in err
+
+
+def test_the_robustness_summary_is_each_plant_over_the_same_controllers_nominal_run_by_hand():
+    from sim.batch import bus_results
+
+    rows = []
+    for controller, heave, roll in (("skyhook", (1.0, 1.2, 0.9), (0.0, 0.01, 0.02)),
+                                    ("full_lqr", (2.0, 2.2, 3.0), (0.5, 0.5, 0.4))):
+        for draw, (group, h, r) in enumerate(zip(("nominal", "heavy", "light"), heave, roll)):
+            rows.append({"controller": controller, "road": "pothole", "seed": 0, "road.depth_m": 0.05,
+                         "plant_group": group, "draw": 0, "nominal_plant": group == "nominal", "vehicle": "full_bus",
+                         "scheme": "coupled" if controller == "full_lqr" else "decoupled", "status": "ok",
+                         "rms_heave_acc_m_s2": h, "rms_roll_rad": r})
+    long = bus_results.records(pd.DataFrame(rows)).set_index(["controller", "metric"])
+    heave = long.loc[("skyhook", "rms_heave_acc_m_s2")]
+    assert heave["nominal"] == 1.0 and heave["worst"] == 1.2 and heave["worst_plant"] == "heavy"
+    assert heave["spread_pct"] == pytest.approx(100 * np.std([1.0, 1.2, 0.9]))
+    assert heave["worst_change_pct"] == pytest.approx(20.0) and heave["worst_change_plant"] == "heavy"
+    lqr = long.loc[("full_lqr", "rms_heave_acc_m_s2")]
+    assert lqr["worst_change_pct"] == pytest.approx(50.0) and lqr["worst_change_plant"] == "light"
+    assert lqr["mean"] == pytest.approx(7.2 / 3) and lqr["p95"] == pytest.approx(np.percentile([2.0, 2.2, 3.0], 95))
+    # A nominal roll of 0 gives no ratio: no spread, no change; the worst value stays.
+    roll = long.loc[("skyhook", "rms_roll_rad")]
+    assert np.isnan(roll["spread_pct"]) and np.isnan(roll["worst_change_pct"]) and roll["worst"] == 0.02
+    assert long.loc[("full_lqr", "rms_roll_rad")]["worst_change_pct"] == pytest.approx(0.0)
+    text, _ = bus_results.summary(pd.DataFrame(rows))
+    assert "| skyhook | decoupled | 1; ±12.5 %; +20.0 % (heavy) |" in text
