@@ -45,13 +45,14 @@ def metric_units(corners) -> dict[str, str]:
 
 
 def compute(trace: BusTrace, road_height_m: float, params: mb.BusParameters,
-            gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> dict[str, float | None]:
+            gravity_m_s2: float = STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False) -> dict[str, float | None]:
     """Every metric of the module text for ``trace``.
 
     Args:
         trace: the episode's rows (at least one).
         road_height_m: the road's reference height, m (> 0).
         params: the bus (each corner's k2, c2 and its static tyre load).
+        tyre_liftoff: the tyres cannot pull (``sim.analysis.metrics.compute``).
     """
     if len(trace) == 0:
         raise ValueError("trace has no rows")
@@ -62,7 +63,7 @@ def compute(trace: BusTrace, road_height_m: float, params: mb.BusParameters,
     for corner in trace.corners:
         station = params.corners[corner]
         corner_values = quarter_metrics.compute(trace.corner(corner), road_height_m, station.k2, station.c2,
-                                                static[corner][1])
+                                                static[corner][1], tyre_liftoff)
         values.update({f"{corner}_{name}": value for name, value in corner_values.items()})
     for name in body_metric_names(trace.corners):
         column = trace[BODY_METRICS[name][0]]

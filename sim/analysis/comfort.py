@@ -122,7 +122,7 @@ def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyr
     load_ratio = lift_off = None
     if static_tyre_load_n is not None:
         load_ratio = float(np.sqrt(np.mean(dynamic_tyre_force**2))) / static_tyre_load_n
-        lift_off = float(np.mean(dynamic_tyre_force < -static_tyre_load_n))
+        lift_off = float(np.mean(dynamic_tyre_force <= -static_tyre_load_n))  # <=: the one-sided tyre's force
     return {
         "wk_rms_body_acc_m_s2": weighted_rms,
         "vdv_m_s1_75": vdv,

@@ -23,7 +23,8 @@ METRICS = {
     "rms_body_acc_m_s2": ("m/s^2", "sqrt(mean(Y1''^2))"),
     "peak_body_acc_m_s2": ("m/s^2", "max |Y1''|"),
     "rms_suspension_travel_m": ("m", "sqrt(mean((Y1 - Y2)^2))"),
-    "peak_dynamic_tyre_force_n": ("N", "max |k2 (W - Y2) + c2 (W' - Y2')|"),
+    "peak_dynamic_tyre_force_n": ("N", "max |Ft|, Ft = k2 (W - Y2) + c2 (W' - Y2'); with tyre lift-off the plant's "
+                                  "max(Ft, -(m1 + m2) g)"),
     "peak_force_n": ("N", "max |F|"),
     "actuator_energy_j": ("J", "sum over intervals of |F_k ((Y1-Y2)_(k+1) - (Y1-Y2)_k)|"),
     # Beyond the paper (sim/analysis/comfort.py; README "Beyond the paper"):
@@ -31,7 +32,7 @@ METRICS = {
     "vdv_m_s1_75": ("m/s^1.75", "(sum a_w^4 dt)^(1/4), vibration dose value"),
     "rms_tyre_deflection_m": ("m", "sqrt(mean((Y2 - W)^2))"),
     "rms_tyre_load_ratio": ("1", "sqrt(mean(Ft^2)) / ((m1 + m2) g), Ft the dynamic tyre force (road holding)"),
-    "tyre_lift_off_fraction": ("1", "fraction of rows with Ft < -(m1 + m2) g: a real tyre would leave the road"),
+    "tyre_lift_off_fraction": ("1", "fraction of rows with Ft <= -(m1 + m2) g: a real tyre would leave the road"),
     "rms_force_n": ("N", "sqrt(mean(F^2))"),
     "mean_actuator_power_w": ("W", "mean(|F (Y1' - Y2')|)"),
     # Tyre lift-off (sim/analysis/nonlinear.py, docs/nonlinear.md): on the linear plant the flights it would take
@@ -55,7 +56,7 @@ def settling_time_s(trace: Trace, road_height_m: float) -> float | None:
 
 
 def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
-            static_tyre_load_n: float | None = None) -> dict[str, float | None]:
+            static_tyre_load_n: float | None = None, tyre_liftoff: bool = False) -> dict[str, float | None]:
     """Returns every metric of ``METRICS`` for ``trace``.
 
     Args:
@@ -63,6 +64,8 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
         road_height_m: the road's reference height, m (> 0).
         k2: tyre stiffness, N/m; c2: tyre damping, N s/m (for the dynamic tyre force).
         static_tyre_load_n: (m1 + m2) g, N; None leaves the two road-holding ratios None.
+        tyre_liftoff: the plant's tyre cannot pull (``nonlinear.tyre_liftoff``): the tyre metrics use
+            the force it has, max(Ft, -(m1 + m2) g) (0 in total while airborne), not the linear Ft.
     """
     if len(trace) == 0:
         raise ValueError("trace has no rows")
@@ -71,6 +74,9 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
     deflection = trace.deflection
     peak = float(np.max(np.abs(deflection)))
     tyre_force = k2 * (trace.W - trace.Y2) + c2 * (trace.W_dot - trace.Y2_dot)
+    linear_tyre_force = tyre_force  # the flights: where the linear tyre would pull (its total <= 0)
+    if tyre_liftoff and static_tyre_load_n is not None:
+        tyre_force = np.maximum(tyre_force, -static_tyre_load_n)  # the one-sided tyre's dynamic force
     work = np.abs(trace.F[:-1] * np.diff(deflection))
     return {
         "peak_deflection_m": peak,
@@ -84,7 +90,7 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
         "actuator_energy_j": float(np.sum(work)),
         **comfort_metrics(trace.t, trace.body_acc, trace.F, trace.Y1_dot - trace.Y2_dot, tyre_force,
                           trace.Y2 - trace.W, static_tyre_load_n),
-        **_airborne(trace, tyre_force, static_tyre_load_n),
+        **_airborne(trace, linear_tyre_force, static_tyre_load_n),
     }
 
 

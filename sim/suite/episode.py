@@ -161,7 +161,7 @@ def run_episode(config: Config, controller: Controller | str | None = None, road
     trace = env.task.recorder.trace()
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
-        attach_metrics(result, config.plant, env.task.road.height_m)
+        attach_metrics(result, config.plant, env.task.road.height_m, config.nonlinear.tyre_liftoff)
         attach_stop_metrics(result, config)
     return result
 
@@ -191,11 +191,11 @@ def attach_stop_metrics(result, config: Config) -> None:
             result.metrics[f"{corner}_{name}"] = value
 
 
-def attach_metrics(result: EpisodeResult, plant, road_height_m: float) -> None:
+def attach_metrics(result: EpisodeResult, plant, road_height_m: float, tyre_liftoff: bool = False) -> None:
     """Gives a finished episode its metrics, or marks it failed if its trace is not finite."""
     trace = result.trace
     values = metrics_module.compute(trace, road_height_m, plant.k2, plant.c2,
-                                    metrics_module.static_tyre_load_n(plant))
+                                    metrics_module.static_tyre_load_n(plant), tyre_liftoff)
     if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
     else:
