@@ -37,6 +37,15 @@ nonlinear:               # the plant beyond the paper's linear one (docs/nonline
   spring_table_stages: 10
   damper_asymmetric: false     # true: rebound (s' > 0) damping damper_rebound_ratio x c1, compression c1
   damper_rebound_ratio: 3.0    # an assumption: dampers are commonly valved harder in rebound than in compression
+  # -- issue 14 items 3 and 4: the quadratic and the semi-active damper (docs/nonlinear.md) --
+  damper_quadratic: false      # true: the damper force is c1 s' + c_q s'|s'| (orifice flow: pressure ~ flow^2), tabled in s' inside the model
+  damper_quadratic_n_s2_m2: 2000.0      # c_q, N s^2/m^2: +2 kN at 1 m/s (an assumption, no measured bus damper here)
+  damper_quadratic_table_step_m_s: 0.1  # the table: exact at |s'| = i step, i = 0..stages, linear between, last slope beyond
+  damper_quadratic_table_stages: 20
+  semi_active: false           # true: the actuator is a continuously variable damper: F = -c s', c in [c_min, c_max] (every corner)
+  semi_active_c_min_n_s_m: 1000.0       # c_min, N s/m (>= 0): the valve fully open
+  semi_active_c_max_n_s_m: 25000.0      # c_max, N s/m: the valve closed (above skyhook's c_sky = 18 400)
+  semi_active_response_time_s: 0.01     # time constant of the first-order lag of c, s (>= control period); an assumption of the order of MR and CVSA valves
 
 actuator:
   # A realistic hydraulic actuator for a bus wheel station delivers about
@@ -143,6 +152,13 @@ controllers:             # parameters of each registered controller
   skyhook: {c_sky: 18400.0}          # N s/m: body damping ratio 0.7 on k1 k2/(k1+k2) (controllers/skyhook.py)
   groundhook: {c_ground: 4000.0}     # N s/m: wheel-mode damping ratio 0.56 -> 0.71
   hybrid: {c_sky: 18400.0, c_ground: 4000.0}
+  # -- issue 14: semi-active laws (controllers/semi_active.py, docs/nonlinear.md); on-off c_on, c_off = the damper's c_max, c_min --
+  sa_skyhook: {c_sky: 18400.0}                  # F = -c_sky Y1' when Y1' (Y1' - Y2') > 0, else 0
+  sa_groundhook: {c_ground: 4000.0}             # F = +c_ground Y2' when Y2' (Y1' - Y2') < 0, else 0
+  sa_hybrid: {c_sky: 18400.0, c_ground: 4000.0} # the sum of the two clipped terms
+  sa_skyhook_onoff: {c_on: 25000.0, c_off: 1000.0}     # F = -c (Y1' - Y2'), c_on when skyhook would dissipate
+  sa_groundhook_onoff: {c_on: 25000.0, c_off: 1000.0}
+  sa_hybrid_onoff: {c_on: 25000.0, c_off: 1000.0, c_sky: 18400.0, c_ground: 4000.0}
   lqr:                   # controllers/lqr.py: J = (Y1''/a)^2 + (travel/s)^2 + (tyre/t)^2 + (F/Fr)^2
     acc_ref_m_s2: 1.0
     travel_ref_m: 0.05

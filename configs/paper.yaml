@@ -25,6 +25,8 @@ nonlinear:               # the paper's linear plant (docs/nonlinear.md)
   bump_stops: false
   spring_hardening: false
   damper_asymmetric: false
+  damper_quadratic: false
+  semi_active: false
 
 actuator:
   force_limit_n: null     # unlimited, as in the paper

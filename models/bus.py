@@ -238,7 +238,8 @@ def static_corner_loads_n(params: BusParameters, gravity_m_s2: float = qb.STANDA
 def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4",
                gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
                bump_stops: qb.BumpStops | None = None,
-               suspension: qb.SuspensionNonlinearity | None = None) -> mujoco.MjSpec:
+               suspension: qb.SuspensionNonlinearity | None = None,
+               semi_active: qb.SemiActiveDamper | None = None) -> mujoco.MjSpec:
     """Returns the bus scene's spec: the body, one attached wheel station per corner, preloads set.
 
     ``tyre_liftoff``: every corner's tyre pushes but cannot pull, the quarter bus's
@@ -284,18 +285,23 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
         if suspension is not None:
             qb.add_suspension_nonlinearity(spec, f"{c}_", coefficients[c], params.corners[c].k1,
                                            params.corners[c].c1, suspension)
+        if semi_active is not None:
+            qb.make_damper_semi_active(spec, f"{c}_", semi_active, integrator)
     _add_body_sensors(spec)
     nq = len(body_dofs(params.vehicle)) + 2 * len(CORNERS[params.vehicle])
-    spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * len(spec.actuators))
+    spec.add_key(name="rest", qpos=[0.0] * nq, qvel=[0.0] * nq, ctrl=[0.0] * len(spec.actuators),
+                 act=[semi_active.c_min_n_s_m] * len(CORNERS[params.vehicle]) if semi_active is not None else [])
     return spec
 
 
 def compile_model(params: BusParameters, timestep_s: float, integrator: str = "RK4",
                   gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
                   bump_stops: qb.BumpStops | None = None,
-                  suspension: qb.SuspensionNonlinearity | None = None) -> mujoco.MjModel:
+                  suspension: qb.SuspensionNonlinearity | None = None,
+                  semi_active: qb.SemiActiveDamper | None = None) -> mujoco.MjModel:
     """Compiles ``build_spec``."""
-    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension).compile()
+    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension,
+                      semi_active).compile()
 
 
 def _add_body(spec: mujoco.MjSpec, params: BusParameters, height: float) -> mujoco.MjsBody:

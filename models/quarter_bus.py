@@ -69,11 +69,13 @@ def build_spec(
     tyre_liftoff: bool = False,
     bump_stops: BumpStops | None = None,
     suspension: SuspensionNonlinearity | None = None,
+    semi_active: SemiActiveDamper | None = None,
 ) -> mujoco.MjSpec:
     """Returns the scene's spec with ``plant`` and the simulation options applied.
 
     ``tyre_liftoff``: the tyre pushes but cannot pull (``make_tyre_one_sided``);
-    False leaves the paper's linear tyre, the model unchanged.
+    False leaves the paper's linear tyre, the model unchanged. ``semi_active``: the
+    active force becomes a continuously variable damper (``make_damper_semi_active``).
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_PATH))
     spec.option.timestep = timestep_s
@@ -99,7 +101,57 @@ def build_spec(
         add_bump_stops(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, bump_stops)
     if suspension is not None:
         add_suspension_nonlinearity(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, plant.k1, plant.c1, suspension)
+    if semi_active is not None:
+        make_damper_semi_active(spec, "", semi_active, integrator)
+        spec.key("rest").act = [semi_active.c_min_n_s_m]
     return spec
+
+
+@dataclass(frozen=True)
+class SemiActiveDamper:
+    """A continuously variable damper in place of the actuator: F = -c s' (+F on the body), SI units.
+
+    Attributes:
+        c_min_n_s_m, c_max_n_s_m: the range of its damping coefficient c, N s/m (0 <= c_min <= c_max).
+        response_time_s: time constant of the first-order lag of c on its command, s.
+    """
+
+    c_min_n_s_m: float
+    c_max_n_s_m: float
+    response_time_s: float
+
+    def coefficient(self, force_n, deflection_rate_m_s):
+        """The command c whose force -c s' is nearest the requested ``force_n`` at this s' (floats or
+        arrays): -force / s' clipped to [c_min, c_max], so a request that would push (F s' > 0) gets
+        c_min. At s' = 0 every c gives no force; the command is then c_min (the valve open)."""
+        force = np.asarray(force_n, dtype=float)
+        rate = np.asarray(deflection_rate_m_s, dtype=float)
+        moving = rate != 0.0
+        wanted = np.divide(-force, rate, out=np.zeros(np.broadcast(force, rate).shape), where=moving)
+        c = np.clip(np.where(moving, wanted, self.c_min_n_s_m), self.c_min_n_s_m, self.c_max_n_s_m)
+        return float(c) if c.ndim == 0 else c
+
+
+def make_damper_semi_active(spec: mujoco.MjSpec, prefix: str, damper: SemiActiveDamper, integrator: str) -> None:
+    """Makes the actuator ``prefix + "active_force"`` a semi-active damper, inside the model.
+
+    Its control is the commanded coefficient (clamped to [c_min, c_max]); its activation c follows it
+    with MuJoCo's first-order filter (time constant ``response_time_s``; under RK4 the plain filter, which
+    RK4 integrates to its order: MuJoCo's "filterexact" applies its exact decay to RK4's averaged rate and
+    misses the exact lag by about 5 % of each step's change at h/tau = 0.1, measured; the exact one under the
+    other integrators), and its force is
+    gain x activation with the affine gain -s' (the tendon's velocity): F = -c s' at every RK4 stage,
+    so F s' = -c s'^2 <= 0 always, whatever the command. The episode starts at c = c_min.
+    """
+    actuator = spec.actuator(prefix + ACTIVE_FORCE)
+    actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTER if integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+    actuator.dynprm = [damper.response_time_s] + [0.0] * (len(actuator.dynprm) - 1)
+    actuator.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
+    actuator.gainprm = [0.0, 0.0, -1.0] + [0.0] * (len(actuator.gainprm) - 3)
+    actuator.biastype = mujoco.mjtBias.mjBIAS_NONE
+    actuator.biasprm = [0.0] * len(actuator.biasprm)
+    actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    actuator.ctrlrange = [damper.c_min_n_s_m, damper.c_max_n_s_m]
 
 
 STOP_TENDON = "bump_stop"  # bump stop stage i: tendon "bump_stop_<i>" (bump_stops)
@@ -138,11 +190,12 @@ class BumpStops:
 
 SPRING_TABLE_TENDON = "spring_table"  # hardening spring stage i: tendon "spring_table_<i>"
 REBOUND_DAMPER = "rebound_damper"  # the asymmetric damper's extra rebound damping: an actuator on the suspension
+QUADRATIC_DAMPER = "quadratic_damper"  # its table's stage i: actuators "quadratic_damper_<rebound|compression>_<i>"
 
 
 @dataclass(frozen=True)
 class SuspensionNonlinearity:
-    """A hardening spring and an asymmetric damper on the suspension travel s = Y1 - Y2.
+    """A hardening spring and an asymmetric or quadratic damper on the suspension travel s = Y1 - Y2.
 
     Attributes:
         epsilon_1_m2: eps of the hardening spring k1 (s + eps s^3), 1/m^2; None: linear spring.
@@ -150,6 +203,9 @@ class SuspensionNonlinearity:
             k1 eps s^3 is tabled at |s| = start + i step (i = 0 .. stages) and interpolated
             linearly (0 below start, the last slope beyond the table).
         rebound_ratio: rebound damping / compression damping (c1); None or 1: symmetric.
+        quadratic_n_s2_m2: c_q of the quadratic damper's extra force c_q s'|s'| (on top of c1 s'),
+            N s^2/m^2; None: none. Tabled in s' as the spring is in s: exact at |s'| = i step
+            (i = 0 .. stages), linear between, the last slope beyond.
     """
 
     epsilon_1_m2: float | None
@@ -157,6 +213,9 @@ class SuspensionNonlinearity:
     table_step_m: float
     table_stages: int
     rebound_ratio: float | None
+    quadratic_n_s2_m2: float | None = None
+    quadratic_step_m_s: float = 0.1
+    quadratic_stages: int = 20
 
     def spring_table(self, k1: float) -> BumpStops | None:
         """The hardening spring's table as dead-band stages (the stops' form), for a spring of rate k1."""
@@ -171,6 +230,16 @@ class SuspensionNonlinearity:
 
     def extra_rebound_damping(self, c1: float) -> float:
         return 0.0 if self.rebound_ratio is None else (self.rebound_ratio - 1.0) * c1
+
+    def damper_table(self) -> BumpStops | None:
+        """The quadratic damper's extra force as a law in the deflection rate v = s' (the stops' form:
+        ``force_n(v)`` is its force on the body, -c_q v|v| at the table's points); None without it."""
+        if self.quadratic_n_s2_m2 is None:
+            return None
+        knots = self.quadratic_step_m_s * np.arange(self.quadratic_stages + 1)
+        slopes = self.quadratic_n_s2_m2 * np.diff(knots**2) / np.diff(knots)
+        rates = np.diff(np.concatenate([[0.0], slopes]))
+        return BumpStops(0.0, 0.0, tuple(float(r) for r in rates), self.quadratic_step_m_s)
 
 
 def add_suspension_nonlinearity(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], k1: float,
@@ -192,6 +261,27 @@ def add_suspension_nonlinearity(spec: mujoco.MjSpec, prefix: str, coefficients: 
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         actuator.forcerange = [-1.0e300, 0.0]
+    damper = nonlinearity.damper_table()
+    if damper is not None:
+        add_velocity_table(spec, prefix, damper)
+
+
+def add_velocity_table(spec: mujoco.MjSpec, prefix: str, law: BumpStops) -> None:
+    """Adds a piecewise linear force in the suspension's deflection rate v = s' (``law``: stage i, band
+    [low, high], rate k): per stage two actuators on the suspension tendon (control unused), one with
+    affine bias -k (v - high) and force range (-inf, 0] (it gives -k max(0, v - high)), one with bias
+    -k (v - low) and range [0, inf) (k max(0, low - v)); MuJoCo evaluates them at every RK4 stage."""
+    for i, (low, high, rate) in enumerate(law.stages()):
+        for side, bound, forcerange in (("rebound", high, [-1.0e300, 0.0]), ("compression", low, [0.0, 1.0e300])):
+            actuator = spec.add_actuator(name=f"{prefix}{QUADRATIC_DAMPER}_{side}_{i}",
+                                         target=prefix + SUSPENSION_TENDON, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+            actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            actuator.gainprm = [0.0] * len(actuator.gainprm)
+            actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            actuator.biasprm = [rate * bound, 0.0, -rate] + [0.0] * (len(actuator.biasprm) - 3)
+            actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            actuator.forcerange = forcerange
 
 
 def add_bump_stops(spec: mujoco.MjSpec, prefix: str, coefficients: dict[str, float], stops: BumpStops,
@@ -242,6 +332,8 @@ def compile_model(
     tyre_liftoff: bool = False,
     bump_stops: BumpStops | None = None,
     suspension: SuspensionNonlinearity | None = None,
+    semi_active: SemiActiveDamper | None = None,
 ) -> mujoco.MjModel:
     """Compiles the scene with ``plant`` and the simulation options applied."""
-    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension).compile()
+    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension,
+                      semi_active).compile()

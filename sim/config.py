@@ -348,6 +348,15 @@ class NonlinearConfig:
     damper_asymmetric: bool     # rebound damping damper_rebound_ratio x c1, compression c1
     damper_rebound_ratio: float = _check(lambda v: None if v >= 1 else (
         "must be >= 1: rebound damping is at least the compression damping c1 (an asymmetric damper)"))
+    # -- issue 14 items 3 and 4 (docs/nonlinear.md): the quadratic damper, the semi-active damper --
+    damper_quadratic: bool      # true: the damper adds c_q s'|s'| to c1 s' (orifice flow), tabled inside the model
+    damper_quadratic_n_s2_m2: float = _check(_positive)
+    damper_quadratic_table_step_m_s: float = _check(_positive)
+    damper_quadratic_table_stages: int = _check(lambda v: None if 1 <= v <= 200 else "must be in 1..200")
+    semi_active: bool           # true: the actuator is a continuously variable damper, F = -c s', c in [c_min, c_max]
+    semi_active_c_min_n_s_m: float = _check(_non_negative)
+    semi_active_c_max_n_s_m: float = _check(_positive)
+    semi_active_response_time_s: float = _check(_positive)
 
 
 @dataclass(frozen=True)
@@ -614,7 +623,29 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     _check_time_base(config.simulation, source)
     _check_roads(config.roads, source)
     _check_vehicle(config, source)
+    _check_semi_active(config, source)
     return config
+
+
+def _check_semi_active(config: Config, source: str) -> None:
+    """The semi-active damper's range is ordered and its valve is not faster than the ECU commands it;
+    its own response time replaces the actuator's lag and rate limit, which must then be null."""
+    n = config.nonlinear
+    if not n.semi_active:
+        return
+    if n.semi_active_c_min_n_s_m > n.semi_active_c_max_n_s_m:
+        raise ConfigError(f"{source}: nonlinear.semi_active_c_min_n_s_m: {n.semi_active_c_min_n_s_m!r} must be "
+                          f"<= nonlinear.semi_active_c_max_n_s_m ({n.semi_active_c_max_n_s_m!r})")
+    period = config.simulation.control_period_s
+    if n.semi_active_response_time_s < period * (1 - 1e-9):
+        raise ConfigError(f"{source}: nonlinear.semi_active_response_time_s: {n.semi_active_response_time_s!r} "
+                          f"must be >= simulation.control_period_s ({period!r}): the coefficient is commanded "
+                          "once a period, a faster valve is not resolved")
+    for key in ("bandwidth_hz", "rate_limit_n_s"):
+        if getattr(config.actuator, key) is not None:
+            raise ConfigError(f"{source}: actuator.{key}: {getattr(config.actuator, key)!r} must be null with "
+                              "nonlinear.semi_active on: the damper's response time is its lag "
+                              f"(--set actuator.{key}=null)")
 
 
 def _check_vehicle(config: Config, source: str) -> None:

@@ -95,7 +95,8 @@ def _run(args) -> int:
         model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator,
                               tyre_liftoff=config.nonlinear.tyre_liftoff,
                               bump_stops=nonlinear.bump_stops(config.nonlinear),
-                              suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
+                              suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                              semi_active=nonlinear.semi_active_damper(config.nonlinear))
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
     outputs.check_output_dir(out)

@@ -25,7 +25,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from models.quarter_bus import STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SuspensionNonlinearity
+from models.quarter_bus import (STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SemiActiveDamper,
+                                SuspensionNonlinearity)
 from sim.analysis.appendix_a import ATOL, RTOL, observation
 from sim.roads.base import Road
 
@@ -53,11 +54,21 @@ def stop_metrics(t, deflection: np.ndarray, stops: BumpStops) -> dict[str, float
 def suspension_nonlinearity(nonlinear_config) -> SuspensionNonlinearity | None:
     """The config's hardening spring and asymmetric damper; None when both are off."""
     n = nonlinear_config
-    if not (n.spring_hardening or n.damper_asymmetric):
+    if not (n.spring_hardening or n.damper_asymmetric or n.damper_quadratic):
         return None
     return SuspensionNonlinearity(n.spring_epsilon_1_m2 if n.spring_hardening else None, n.spring_table_start_m,
                                   n.spring_table_step_m, n.spring_table_stages,
-                                  n.damper_rebound_ratio if n.damper_asymmetric else None)
+                                  n.damper_rebound_ratio if n.damper_asymmetric else None,
+                                  n.damper_quadratic_n_s2_m2 if n.damper_quadratic else None,
+                                  n.damper_quadratic_table_step_m_s, n.damper_quadratic_table_stages)
+
+
+def semi_active_damper(nonlinear_config) -> SemiActiveDamper | None:
+    """The config's semi-active damper (``nonlinear.semi_active``); None when it is off."""
+    n = nonlinear_config
+    if not n.semi_active:
+        return None
+    return SemiActiveDamper(n.semi_active_c_min_n_s_m, n.semi_active_c_max_n_s_m, n.semi_active_response_time_s)
 
 
 def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
@@ -110,8 +121,12 @@ def simulate_nonlinear(
     static = (m1 + m2) * gravity_m_s2
     table = suspension.spring_table(k1) if suspension is not None else None
     extra_damping = suspension.extra_rebound_damping(c1) if suspension is not None else 0.0
+    damper = suspension.damper_table() if suspension is not None else None  # the quadratic damper, in s'
     laws = [law for law in (stops, table) if law is not None]
     bounds = [b for law in laws for low, high, _ in law.stages() for b in (low, high)]
+    # Bounds in s' (the rates change there): the two-rate damper's 0 and the quadratic table's knots.
+    rate_bounds = sorted({0.0} if extra_damping > 0 else set()) if damper is None else sorted(
+        {b for low, high, _ in damper.stages() for b in (low, high)})
 
     def tyre(t, x):
         return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
@@ -121,6 +136,8 @@ def simulate_nonlinear(
         for law in laws:
             suspension = suspension - law.force_n(x[0] - x[2])
         suspension = suspension + extra_damping * max(x[1] - x[3], 0.0)
+        if damper is not None:
+            suspension = suspension - damper.force_n(x[1] - x[3])
         tyre_force = tyre(t, x) if contact else 0.0
         return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
 
@@ -135,11 +152,13 @@ def simulate_nonlinear(
         event.terminal = True
         return event
 
-    def rebound_event(t, x, force, contact, skip):
-        return 1.0 if len(bounds) in skip else x[1] - x[3]  # s' = 0: the damper changes its rate
+    def rate_event(i):
+        def event(t, x, force, contact, skip):
+            return 1.0 if len(bounds) + i in skip else x[1] - x[3] - rate_bounds[i]  # a damper rate changes
+        event.terminal = True
+        return event
 
-    rebound_event.terminal = True
-    stop_events = [bound_event(i) for i in range(len(bounds))] + ([rebound_event] if extra_damping > 0 else [])
+    stop_events = [bound_event(i) for i in range(len(bounds))] + [rate_event(i) for i in range(len(rate_bounds))]
     x = np.zeros(4)
     contact = True
     previous_acc = np.zeros(2)

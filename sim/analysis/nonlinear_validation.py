@@ -36,10 +36,11 @@ class LiftoffCase:
     peak_stop_force_n: float = 0.0
 
 
-# plant -> (tyre_liftoff, bump_stops, spring_hardening, damper_asymmetric)
-PLANTS = {"tyre lift-off": (True, False, False, False), "bump stops": (False, True, False, False),
-          "lift-off + stops": (True, True, False, False), "spring + damper": (False, False, True, True),
-          "all four": (True, True, True, True)}
+# plant -> (tyre_liftoff, bump_stops, spring_hardening, damper_asymmetric, damper_quadratic)
+PLANTS = {"tyre lift-off": (True, False, False, False, False), "bump stops": (False, True, False, False, False),
+          "lift-off + stops": (True, True, False, False, False), "spring + damper": (False, False, True, True, False),
+          "all four": (True, True, True, True, False), "quadratic damper": (False, False, False, False, True),
+          "all five": (True, True, True, True, True)}
 
 
 def with_liftoff(config: Config, on: bool = True) -> Config:
@@ -47,9 +48,10 @@ def with_liftoff(config: Config, on: bool = True) -> Config:
 
 
 def with_plant(config: Config, plant: str) -> Config:
-    tyre, stops, spring, damper = PLANTS[plant]
+    tyre, stops, spring, damper, quadratic = PLANTS[plant]
     return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=tyre, bump_stops=stops,
-                                            spring_hardening=spring, damper_asymmetric=damper))
+                                            spring_hardening=spring, damper_asymmetric=damper,
+                                            damper_quadratic=quadratic))
 
 
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
@@ -98,7 +100,8 @@ def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
     for plant, controller, refine in (("tyre lift-off", "passive", True), ("tyre lift-off", "pd", False),
                                       ("bump stops", "passive", True), ("lift-off + stops", "passive", False),
                                       ("spring + damper", "passive", True), ("all four", "passive", False),
-                                      ("all four", "pd", False)):
+                                      ("all four", "pd", False), ("quadratic damper", "passive", True),
+                                      ("all five", "passive", False)):
         expected = reference(with_plant(config, plant), "step", controller)
         for current in ((config, fine) if refine else (config,)):
             cases.append(case(current, "step", controller, plant, expected))

@@ -291,9 +291,8 @@ def can_batch(config: Config, controller: str) -> bool:
     from sim.suite.realism import Realism
 
     return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
-        Realism.from_config(config) is None) and not (
-        config.nonlinear.tyre_liftoff or config.nonlinear.bump_stops or config.nonlinear.spring_hardening
-        or config.nonlinear.damper_asymmetric)  # the linear plant only
+        Realism.from_config(config) is None) and not any(  # the linear plant only: every nonlinear.* switch off
+        getattr(config.nonlinear, f.name) is True for f in dataclasses.fields(config.nonlinear))
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,

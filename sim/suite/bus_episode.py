@@ -163,6 +163,7 @@ class _BusLoop:
         self.corners, self.force_limit, self.realism, self.random = (task.corners, task.force_limit_n,
                                                                      task.realism, task.random)
         self.road = task.road
+        self.semi_active = task.semi_active  # every corner's semi-active damper, None for the actuators
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
@@ -195,6 +196,8 @@ class _BusLoop:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
         model, data = self.model, self.data
         forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
+        if self.semi_active is not None:
+            forces = self.semi_active.coefficient(forces, self.sensordata[self.layout.deflection_rate_adr])
         self.ctrl[self.layout.force_actuator] = forces
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
@@ -206,7 +209,7 @@ class _BusLoop:
             mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
             if self.table is not None:
                 self._check_warnings()
-                self._record(forces)
+                self._record(self._recorded(forces))
             mujoco.mj_checkPos(model, data)
             mujoco.mj_checkVel(model, data)
             if sum(self._warning_counts.tolist()) != self.warnings_before:
@@ -217,7 +220,7 @@ class _BusLoop:
             if self.table is not None:
                 mujoco.mj_forward(model, data)
                 self._check_warnings()
-                self._record(forces)
+                self._record(self._recorded(forces))
             mujoco.mj_step(model, data)
         for substep in range(1, self.n_sub_steps):
             self.drive_road()
@@ -225,6 +228,10 @@ class _BusLoop:
         self.drive_road()
         mujoco.mj_forward(model, data)
         self._check_warnings()
+
+    def _recorded(self, forces):
+        """The forces of the trace row: the commands, or the semi-active dampers' forces -c s' now."""
+        return forces if self.semi_active is None else self.data.actuator_force[self.layout.force_actuator].copy()
 
     def _check_warnings(self) -> None:
         """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
@@ -276,7 +283,8 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
 
 def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float) -> None:
     """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite."""
-    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle))
+    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
+                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
     from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
 
     values.update(seats.compute(result.trace, config))

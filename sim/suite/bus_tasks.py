@@ -89,7 +89,8 @@ def compile_bus(config: Config, vehicle: str | None = None):
         return mb.compile_model(params, simulation.timestep_s, simulation.integrator,
                                 tyre_liftoff=config.nonlinear.tyre_liftoff,
                                 bump_stops=nonlinear.bump_stops(config.nonlinear),
-                                suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
+                                suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                                semi_active=nonlinear.semi_active_damper(config.nonlinear))
     except ValueError as error:
         raise ConfigError(f"{config.source}: bus: MuJoCo cannot compile the model with these values: "
                           f"{' '.join(str(error).split())}") from None
@@ -198,15 +199,17 @@ class BusTask(control.Task):
         random: seed or ``np.random.RandomState``; the same seed gives the same episode.
         record: keep a ``BusTraceRecorder`` of every control step in ``self.recorder``.
         realism: one ``sim.suite.realism.Realism`` per corner (actuator dynamics, sensor noise), or None.
+        semi_active: every corner's actuator is this semi-active damper (``sim.suite.tasks.QuarterBusTask``).
     """
 
     def __init__(self, road: VehicleRoad, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: list[Realism] | None = None):
+                 realism: list[Realism] | None = None, semi_active: qb.SemiActiveDamper | None = None):
         self._random = _random_state(random)
         self.road = road
         self.corners = tuple(road.corners)
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.semi_active = semi_active
         self.recorder = BusTraceRecorder(self.corners, 1) if record else None
 
     @property
@@ -218,6 +221,7 @@ class BusTask(control.Task):
         physics.data.qpos[:] = physics.model.key("rest").qpos
         physics.data.qvel[:] = physics.model.key("rest").qvel
         physics.data.ctrl[:] = 0.0
+        physics.data.act[:] = physics.model.key("rest").act  # a semi-active damper's c starts at c_min
         physics.set_road(self.road)
         physics.drive_road()
         for station in self.realism or ():
@@ -233,10 +237,14 @@ class BusTask(control.Task):
 
     def before_step(self, action, physics: BusPhysics) -> None:
         forces = actuate(action, self.corners, self.force_limit_n, self.realism, physics.data.time)
+        if self.semi_active is not None:
+            forces = self.semi_active.coefficient(forces, physics.suspension_velocity())
         physics.set_active_force(forces)
         if self.recorder is not None:
             physics.drive_road()
             physics.forward()  # so that the accelerations are those with these forces applied
+            if self.semi_active is not None:  # the dampers' forces now, -c s'
+                forces = physics.data.actuator_force[physics.layout.force_actuator].copy()
             self.recorder.record(physics, forces)
 
     def get_observation(self, physics: BusPhysics) -> collections.OrderedDict:
@@ -286,7 +294,8 @@ def _environment(config: Config, vehicle: str, road: VehicleRoad, random, record
     physics = BusPhysics.from_mujoco_model(compile_bus(config, vehicle))
     template = Realism.from_config(config)
     realism = None if template is None else [Realism.from_config(config) for _ in road.corners]
-    task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism)
+    task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism,
+                   semi_active=nonlinear.semi_active_damper(config.nonlinear))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = BusTraceRecorder(road.corners, steps)

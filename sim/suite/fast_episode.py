@@ -45,6 +45,7 @@ class _Loop:
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
         self.realism, self.random = env.task.realism, env.task.random  # sim.suite.realism, None when ideal
+        self.semi_active = env.task.semi_active  # the semi-active damper, None for the actuator
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
         self.road_dof, self.wheel_dof, self.body_dof = joint(qb.ROAD_JOINT), joint(qb.WHEEL_JOINT), joint(qb.BODY_JOINT)
@@ -97,6 +98,8 @@ class _Loop:
             force = self.realism.actuate(force)
         elif self.force_limit is not None:
             force = min(max(force, -self.force_limit), self.force_limit)
+        if self.semi_active is not None:
+            force = self.semi_active.coefficient(force, self.sensordata[self.deflection_rate_adr])
         self.ctrl[self.force_actuator] = force
         # The road is already on its profile at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: Physics.step's
@@ -104,7 +107,7 @@ class _Loop:
         if self.table is not None:
             mujoco.mj_forward(model, data)
             self._check_warnings()
-            self._record(force)
+            self._record(force if self.semi_active is None else float(data.actuator_force[self.force_actuator]))
         for substep in range(self.n_sub_steps):
             if substep:
                 self.drive_road()
@@ -171,7 +174,7 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
     trace = loop.trace() if record else Trace(*(np.zeros(0) for _ in COLUMNS))
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok and record:
-        attach_metrics(result, config.plant, env.task.road.height_m)
+        attach_metrics(result, config.plant, env.task.road.height_m, config.nonlinear.tyre_liftoff)
         attach_stop_metrics(result, config)
     elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
         result.status, result.message = "failed", "diverged: the state holds non-finite values"

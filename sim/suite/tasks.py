@@ -49,16 +49,20 @@ class QuarterBusTask(control.Task):
         record: keep a ``TraceRecorder`` of every control step in ``self.recorder``.
         realism: actuator dynamics and sensor noise (``sim.suite.realism``), or None for an ideal
             actuator (bounded by ``force_limit_n``) and perfect sensors.
+        semi_active: the model's actuator is this semi-active damper (``nonlinear.semi_active``): each
+            requested force becomes the nearest coefficient at the current s', and the trace records the
+            damper's force -c s'.
     """
 
     def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: Realism | None = None):
+                 realism: Realism | None = None, semi_active: qb.SemiActiveDamper | None = None):
         if not isinstance(random, np.random.RandomState):
             random = np.random.RandomState(random)
         self._random = random
         self.road = road
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.semi_active = semi_active
         self.recorder = TraceRecorder(capacity=1) if record else None
 
     @property
@@ -70,6 +74,7 @@ class QuarterBusTask(control.Task):
         physics.data.qpos[:] = physics.model.key("rest").qpos
         physics.data.qvel[:] = physics.model.key("rest").qvel
         physics.data.ctrl[:] = 0.0
+        physics.data.act[:] = physics.model.key("rest").act  # a semi-active damper's c starts at c_min
         physics.set_road(self.road)
         physics.drive_road()
         if self.realism is not None:
@@ -91,10 +96,14 @@ class QuarterBusTask(control.Task):
             force = self.realism.actuate(force)
         elif self.force_limit_n is not None:
             force = min(max(force, -self.force_limit_n), self.force_limit_n)
+        if self.semi_active is not None:
+            force = self.semi_active.coefficient(force, physics.suspension_velocity())
         physics.set_active_force(force)
         if self.recorder is not None:
             physics.drive_road()
             physics.forward()  # so that body_acc is Y1'' with this force applied
+            if self.semi_active is not None:  # the damper's force now, -c s'
+                force = float(physics.data.actuator_force[physics.model.actuator(qb.ACTIVE_FORCE).id])
             self.recorder.record(physics, force)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
@@ -118,13 +127,14 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
         model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
                                  tyre_liftoff=config.nonlinear.tyre_liftoff,
                                  bump_stops=nonlinear.bump_stops(config.nonlinear),
-                                 suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
+                                 suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                                 semi_active=nonlinear.semi_active_damper(config.nonlinear))
     except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
         raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
                           f"values: {' '.join(str(error).split())}") from None
     physics = Physics.from_mujoco_model(model)
     task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record,
-                          realism=Realism.from_config(config))
+                          realism=Realism.from_config(config), semi_active=nonlinear.semi_active_damper(config.nonlinear))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = TraceRecorder(capacity=steps)
