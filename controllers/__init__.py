@@ -5,6 +5,7 @@ registered lazily, so that torch is imported only when it is used.
 """
 
 from controllers import passive, pid, skyhook, lqr  # noqa: F401  (registration)
+from controllers import semi_active  # noqa: F401  (issue 14: sa_skyhook, sa_groundhook, sa_hybrid and their on-off forms)
 from controllers.base import Controller
 from controllers.registry import controller_class, make, names, register, register_lazy
 

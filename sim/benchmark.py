@@ -25,7 +25,10 @@ from sim import cli, outputs
 from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
-CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl")
+CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl",
+               # issue 14: the semi-active laws (controllers/semi_active.py); through the semi-active damper
+               # with --config and nonlinear.semi_active on, else through the actuator (docs/nonlinear.md)
+               "sa_skyhook", "sa_skyhook_onoff", "sa_groundhook", "sa_groundhook_onoff", "sa_hybrid", "sa_hybrid_onoff")
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE",
                         help="YAML config laid over configs/default.yaml (e.g. configs/realistic.yaml)")
     parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=list(CONTROLLERS),
-                        help="controllers to run (default: all eleven)")
+                        help=f"controllers to run (default: all {len(CONTROLLERS)})")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
