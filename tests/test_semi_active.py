@@ -165,3 +165,31 @@ def test_configured_but_off_is_the_actuator_bit_for_bit():
     plain = load_config(PAPER, ["simulation.duration_s=0.5"])
     assert np.array_equal(run_fast_episode(on_keys, "pd", "step").trace.to_array(),
                           run_fast_episode(plain, "pd", "step").trace.to_array())
+
+
+@pytest.mark.parametrize("name", ["sa_skyhook", "pd"])
+def test_the_model_damper_meets_the_independent_reference(name):
+    """sim.analysis.nonlinear integrates c' = (c_cmd - c) / tau and F = -c v without MuJoCo."""
+    from sim.analysis import nonlinear_validation
+
+    config = load_config(PAPER, ["simulation.duration_s=1.0"])
+    case = nonlinear_validation.case(config, "step", name, "semi-active damper")
+    assert case.relative_error < 1e-4  # measured 1.2e-5 (sa_skyhook), 1.7e-5 (pd) over 5 s
+    # Really tested: the same law through the ideal actuator misses the damper's solution by far more.
+    active = run_fast_episode(config, name, "step").trace.deflection
+    expected = nonlinear_validation.reference(nonlinear_validation.with_plant(config, "semi-active damper"), "step",
+                                              name)
+    miss = np.max(np.abs(active - (expected["Y1"] - expected["Y2"])))
+    assert miss / case.peak_deflection_m > 100 * case.relative_error
+
+
+@pytest.mark.parametrize("option", ["nonlinear.semi_active=true", "nonlinear.damper_quadratic=true"])
+def test_the_batched_model_and_the_environments_leave_the_new_plants_to_the_single_loop(option):
+    """sim.batch mirrors the linear plant only: with either switch it runs the episodes one by one
+    (run_fast_episode, which honours the switch), and the Gymnasium environments refuse it."""
+    from sim.batch.physics import can_batch
+    from sim.envs.setup import nonlinear_options
+
+    config = load_config(PAPER, [option])
+    assert can_batch(load_config(PAPER), "sa_skyhook") and not can_batch(config, "sa_skyhook")
+    assert nonlinear_options(config) == [option.split(".")[1].split("=")[0]]

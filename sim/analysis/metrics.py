@@ -23,8 +23,7 @@ METRICS = {
     "rms_body_acc_m_s2": ("m/s^2", "sqrt(mean(Y1''^2))"),
     "peak_body_acc_m_s2": ("m/s^2", "max |Y1''|"),
     "rms_suspension_travel_m": ("m", "sqrt(mean((Y1 - Y2)^2))"),
-    "peak_dynamic_tyre_force_n": ("N", "max |Ft|, Ft = k2 (W - Y2) + c2 (W' - Y2'); with tyre lift-off the plant's "
-                                  "max(Ft, -(m1 + m2) g)"),
+    "peak_dynamic_tyre_force_n": ("N", "max |Ft|, Ft = k2 (W - Y2) + c2 (W' - Y2'), >= -(m1 + m2) g with lift-off"),
     "peak_force_n": ("N", "max |F|"),
     "actuator_energy_j": ("J", "sum over intervals of |F_k ((Y1-Y2)_(k+1) - (Y1-Y2)_k)|"),
     # Beyond the paper (sim/analysis/comfort.py; README "Beyond the paper"):

@@ -107,12 +107,15 @@ def simulate_nonlinear(
     tyre_liftoff: bool = False,
     stops: BumpStops | None = None,
     suspension: SuspensionNonlinearity | None = None,
+    semi_active: SemiActiveDamper | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrates the nonlinear quarter bus over ``steps`` control periods from rest.
 
     ``tyre_liftoff``: the one-sided tyre (else the linear one); ``stops``: the bump stops'
     piecewise linear force on s = Y1 - Y2 (+ on the body, - on the wheel), each stage's
-    bound a located event, so every piece is smooth. Arguments otherwise as
+    bound a located event, so every piece is smooth. ``semi_active``: the force is the damper's
+    -c (Y1' - Y2'), its coefficient c a fifth state, c' = (c_cmd - c) / response time, c_cmd the
+    request mapped at the period's start (``SemiActiveDamper.coefficient``), c = c_min at rest. Arguments otherwise as
     ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period starts
     (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: (time s, 1.0 at a landing /
     0.0 at a lift-off), located by the root finder.
@@ -139,7 +142,11 @@ def simulate_nonlinear(
         if damper is not None:
             suspension = suspension - damper.force_n(x[1] - x[3])
         tyre_force = tyre(t, x) if contact else 0.0
-        return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
+        if semi_active is None:
+            return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
+        variable = -x[4] * (x[1] - x[3])  # the semi-active damper's force; ``force`` is its commanded c here
+        return np.array([x[1], (-suspension + variable) / m1, x[3], (suspension - variable + tyre_force - static) / m2,
+                         (force - x[4]) / semi_active.response_time_s])
 
     def tyre_event(t, x, force, contact, skip):
         return tyre(t, x)
@@ -159,7 +166,7 @@ def simulate_nonlinear(
         return event
 
     stop_events = [bound_event(i) for i in range(len(bounds))] + [rate_event(i) for i in range(len(rate_bounds))]
-    x = np.zeros(4)
+    x = np.zeros(4) if semi_active is None else np.array([0.0, 0.0, 0.0, 0.0, semi_active.c_min_n_s_m])
     contact = True
     previous_acc = np.zeros(2)
     rows = np.zeros((steps, 7))
@@ -171,7 +178,11 @@ def simulate_nonlinear(
             force = float(controller(observation(x, previous_acc)))
         if force_limit_n is not None:
             force = min(max(force, -force_limit_n), force_limit_n)
-        rows[k] = (t, *x, force, derivative(t, x, force, contact, ())[1])
+        applied = force
+        if semi_active is not None:  # the command is a coefficient; the row holds the damper's force now
+            force = semi_active.coefficient(force, x[1] - x[3])
+            applied = -x[4] * (x[1] - x[3])
+        rows[k] = (t, *x[:4], applied, derivative(t, x, force, contact, ())[1])
         end = (k + 1) * control_period_s
         start, skip = t, frozenset()
         for _ in range(_MAX_SWITCHES_PER_PERIOD):

@@ -36,11 +36,16 @@ class LiftoffCase:
     peak_stop_force_n: float = 0.0
 
 
-# plant -> (tyre_liftoff, bump_stops, spring_hardening, damper_asymmetric, damper_quadratic)
-PLANTS = {"tyre lift-off": (True, False, False, False, False), "bump stops": (False, True, False, False, False),
-          "lift-off + stops": (True, True, False, False, False), "spring + damper": (False, False, True, True, False),
-          "all four": (True, True, True, True, False), "quadratic damper": (False, False, False, False, True),
-          "all five": (True, True, True, True, True)}
+# plant -> (tyre_liftoff, bump_stops, spring_hardening, damper_asymmetric, damper_quadratic, semi_active)
+PLANTS = {"tyre lift-off": (True, False, False, False, False, False),
+          "bump stops": (False, True, False, False, False, False),
+          "lift-off + stops": (True, True, False, False, False, False),
+          "spring + damper": (False, False, True, True, False, False),
+          "all four": (True, True, True, True, False, False),
+          "quadratic damper": (False, False, False, False, True, False),
+          "all five": (True, True, True, True, True, False),
+          "semi-active damper": (False, False, False, False, False, True),
+          "all five + semi-active": (True, True, True, True, True, True)}
 
 
 def with_liftoff(config: Config, on: bool = True) -> Config:
@@ -48,10 +53,10 @@ def with_liftoff(config: Config, on: bool = True) -> Config:
 
 
 def with_plant(config: Config, plant: str) -> Config:
-    tyre, stops, spring, damper, quadratic = PLANTS[plant]
+    tyre, stops, spring, damper, quadratic, semi_active = PLANTS[plant]
     return config.replace(nonlinear=replace(config.nonlinear, tyre_liftoff=tyre, bump_stops=stops,
                                             spring_hardening=spring, damper_asymmetric=damper,
-                                            damper_quadratic=quadratic))
+                                            damper_quadratic=quadratic, semi_active=semi_active))
 
 
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
@@ -61,7 +66,8 @@ def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarra
                                         config.simulation.control_period_s, steps, law,
                                         config.actuator.force_limit_n, tyre_liftoff=config.nonlinear.tyre_liftoff,
                                         stops=nonlinear.bump_stops(config.nonlinear),
-                                        suspension=nonlinear.suspension_nonlinearity(config.nonlinear))
+                                        suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                                        semi_active=nonlinear.semi_active_damper(config.nonlinear))
 
 
 def flights(events: np.ndarray, duration_s: float) -> tuple[float, int]:
@@ -101,7 +107,8 @@ def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
                                       ("bump stops", "passive", True), ("lift-off + stops", "passive", False),
                                       ("spring + damper", "passive", True), ("all four", "passive", False),
                                       ("all four", "pd", False), ("quadratic damper", "passive", True),
-                                      ("all five", "passive", False)):
+                                      ("all five", "passive", False), ("semi-active damper", "sa_skyhook", True),
+                                      ("all five + semi-active", "pd", False)):
         expected = reference(with_plant(config, plant), "step", controller)
         for current in ((config, fine) if refine else (config,)):
             cases.append(case(current, "step", controller, plant, expected))
