@@ -136,12 +136,13 @@ def make_damper_semi_active(spec: mujoco.MjSpec, prefix: str, damper: SemiActive
     """Makes the actuator ``prefix + "active_force"`` a semi-active damper, inside the model.
 
     Its control is the commanded coefficient (clamped to [c_min, c_max]); its activation c follows it
-    with MuJoCo's first-order filter (time constant ``response_time_s``; under RK4 the plain filter, which
-    RK4 integrates to its order: MuJoCo's "filterexact" applies its exact decay to RK4's averaged rate and
-    misses the exact lag by about 5 % of each step's change at h/tau = 0.1, measured; the exact one under the
-    other integrators), and its force is
+    through MuJoCo's first-order filter with time constant ``response_time_s``, and its force is
     gain x activation with the affine gain -s' (the tendon's velocity): F = -c s' at every RK4 stage,
     so F s' = -c s'^2 <= 0 always, whatever the command. The episode starts at c = c_min.
+
+    Under RK4 the filter is the plain one, which RK4 integrates to its order; MuJoCo's "filterexact"
+    applies its exact decay to RK4's averaged rate and misses the exact lag by about 5 % of each
+    step's change at h/tau = 0.1 (measured), so it serves the other integrators only.
     """
     actuator = spec.actuator(prefix + ACTIVE_FORCE)
     actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTER if integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
