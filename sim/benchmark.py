@@ -133,6 +133,9 @@ def _stationary_cells(config, name: str, results) -> list[str]:
     from sim.analysis import frequency, stationary
 
     limit = config.actuator.force_limit_n
+    if config.nonlinear.semi_active:  # the damper's F = -c s' is no linear loop, whatever the law (issue 14)
+        return [cell for metric, _, scale, form in STATIONARY_COLUMNS
+                for cell in ("not linear", _mean_cell([r.metrics[metric] * scale for r in results], form))]
     try:
         unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
         exact = stationary.exact_for_config(unlimited, name)["generator"]
@@ -145,10 +148,13 @@ def _stationary_cells(config, name: str, results) -> list[str]:
     cells = []
     for metric, _, scale, form in STATIONARY_COLUMNS:
         values = [r.metrics[metric] * scale for r in results]
-        mean, half = sum(values) / len(values), _interval(values)
-        spread = "" if half is None else f" ± {form.format(half)}"
-        cells += [note or form.format(exact[metric] * scale), f"{form.format(mean)}{spread}"]
+        cells += [note or form.format(exact[metric] * scale), _mean_cell(values, form)]
     return cells
+
+
+def _mean_cell(values, form: str) -> str:
+    mean, half = sum(values) / len(values), _interval(values)
+    return f"{form.format(mean)}" + ("" if half is None else f" ± {form.format(half)}")
 
 
 def _cells(result) -> list[str]:
