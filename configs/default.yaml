@@ -63,6 +63,13 @@ sensors:                 # Gaussian noise std on each observation, SI units; 0: 
   wheel_acceleration_std_m_s2: 0.0
   wheel_velocity_std_m_s: 0.0
 
+preview:                 # road preview (docs/preview.md): a look-ahead sensor ahead of each wheel; off by default
+  range_m: 0.0           # m of road ahead each scan covers, one sample per control period of travel; 0: no sensor
+  delay_s: 0.0           # a scan reaches the controller this late, s; a whole number of control periods
+  noise_std_m: 0.0       # Gaussian noise on each sample of each scan, m
+  dropout: 0.0           # probability that a period's scan is lost (the controller keeps the last one), [0, 1]
+  rear: own              # bus: own (every wheel its own sensor) | wheelbase (the rear wheels get the front wheels' scans of their track, wheelbase / speed old, instead) | both (own and the front's, fused)
+
 roads:
   step:                  # the bus leaving a pothole (the paper's road input)
     height_m: 0.1
@@ -202,12 +209,14 @@ controllers:             # parameters of each registered controller
     c_pitch: null        # N m s/rad (null: c_corner sum x_c^2 = 662 400)
     c_roll: null         # N m s/rad (null: c_corner sum y_c^2 = 81 144; full bus only)
     k_roll: 0.0          # N m/rad on the roll angle (the roll option; roll_skyhook sets it)
+    saturation: clip     # clip (pinv(T) Q clipped per corner) | forces | accelerations: box least squares of T F = Q
   roll_skyhook:          # modal skyhook aimed at the sideways rocking (issue 13 part 2)
     c_corner: 18400.0
     c_heave: null
     c_pitch: null
     c_roll: 184000.0     # N m s/rad: critical damping of the roll mode stiffened by k_roll
     k_roll: 350000.0     # N m/rad: about the suspension's own roll stiffness k1 sum y_c^2 = 352 800
+    saturation: clip
   full_lqr:              # controllers/full_lqr.py: 14-state (half bus 8) LQR on sim/analysis/bus_reference.py's model
     acc_ref_m_s2: 1.0            # Bryson references: J = sum (z_i / ref_i)^2; the per-corner lqr's body-point one
     heave_acc_ref_m_s2: null     # m/s^2 (null: acc_ref / sqrt(corners) = 0.5 on the full bus)
@@ -218,6 +227,30 @@ controllers:             # parameters of each registered controller
     force_ref_n: 5000.0
     roll_ref_rad: null           # rad: the roll option, a term (phi/ref)^2 in J (null: none; full bus only)
     roll_angle: estimated        # phi of the state estimate: estimated (relative to the road's plane) | gyro (in space)
+  nn_coupled:            # one recurrent hybrid network for the whole bus (controllers/nn_coupled.py, docs/coupled.md)
+    kp: 126143.0         # N/m, the P controller beside the network at every corner (as controllers.nn)
+    learning_rate: 0.01  # the normalised step moves each y_c by ~eta * F_P,c / force_scale_n (as nn)
+    momentum: 0.01
+    alpha: 0.8
+    beta: 0.8
+    n_linear_per_station: 6      # hidden: nn's 6 + 6 once per station (24 + 24 on the full bus)
+    n_nonlinear_per_station: 6
+    activation: tanh
+    update: normalised
+    recurrence_bound: 0.95
+    leakage: 1.0e-6
+    force_scale_n: 10000.0
+    inputs:              # per station, stacked over the stations; sensor -> scale (SI)
+      suspension_deflection: 0.01
+      suspension_velocity: 0.1
+      body_velocity: 0.1
+      body_acceleration: 1.0
+    coupling: full       # full: the cross-station weights learn (from zero) | none: held at zero (= decoupled nn)
+    output_feedback: station  # station: alpha y_c into station c's neurons | all: alpha sum_c y_c (J all ones)
+    weights: controllers/weights/nn_default.pt  # the decoupled nn's weights, at every station; null: random
+    init_seed: 0
+    init_scale: 0.1
+    learn_online: true
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

@@ -112,7 +112,8 @@ def _bump_tracks(config: Config, params, random) -> VehicleRoad:
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.pothole
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.pothole.length_m / speed_m_s / 2", config.source)  # a (1 - cos) dip falls over half its length
+               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
+               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
     dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
                       road.speed_m_s, "pothole")
@@ -125,7 +126,8 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.kerb.length_m / speed_m_s / 2", config.source)
+               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
     kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
@@ -203,12 +205,14 @@ class BusTask(control.Task):
     """
 
     def __init__(self, road: VehicleRoad, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: list[Realism] | None = None, semi_active: qb.SemiActiveDamper | None = None):
+                 realism: list[Realism] | None = None, preview=None,
+                 semi_active: qb.SemiActiveDamper | None = None):
         self._random = _random_state(random)
         self.road = road
         self.corners = tuple(road.corners)
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.preview = preview  # the road-preview sensors (sim.suite.preview), None when off
         self.semi_active = semi_active
         self.recorder = BusTraceRecorder(self.corners, 1) if record else None
 
@@ -226,6 +230,8 @@ class BusTask(control.Task):
         physics.drive_road()
         for station in self.realism or ():
             station.reset()
+        if self.preview is not None:
+            self.preview.reset()
         if self.recorder is not None:
             self.recorder.clear()
 
@@ -248,7 +254,7 @@ class BusTask(control.Task):
             self.recorder.record(physics, forces)
 
     def get_observation(self, physics: BusPhysics) -> collections.OrderedDict:
-        return observe(physics.observations(), self.realism, self._random)
+        return observe(physics.observations(), self.realism, self._random, self.preview, physics.data.time)
 
     def get_reward(self, physics: BusPhysics) -> float:
         height = max(self.road.height_m, 1e-6)
@@ -257,29 +263,35 @@ class BusTask(control.Task):
                                                margin=height, sigmoid="gaussian", value_at_margin=0.1)))
 
 
-def actuate(action, corners, force_limit_n, realism, time_s: float) -> np.ndarray:
-    """The forces applied for ``action`` (one per corner): checked, through each corner's actuator, bounded."""
-    forces = np.array(action, dtype=float).reshape(-1)
-    if forces.shape != (len(corners),):
-        raise DivergenceError(f"controller returned {forces.size} forces at t={time_s:.4f} s; "
+def actuate(action, corners, force_limit_n, realism, time_s: float) -> list[float]:
+    """The forces applied for ``action`` (one per corner), N, a list in corner order: checked, through
+    each corner's actuator, bounded. A few floats: Python arithmetic costs less than numpy calls."""
+    values = np.asarray(action, dtype=float).reshape(-1).tolist()
+    if len(values) != len(corners):
+        raise DivergenceError(f"controller returned {len(values)} forces at t={time_s:.4f} s; "
                               f"the bus needs {len(corners)} ({', '.join(corners)})")
-    values = forces.tolist()  # a few floats: Python arithmetic costs less than numpy calls
-    if not all(map(math.isfinite, values)):
+    if not math.isfinite(sum(values)):  # finite when every force is (NaN and inf carry through a sum)
         bad = [f"{c}={f!r}" for c, f in zip(corners, values) if not math.isfinite(f)]
-        raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
+        if bad:
+            raise DivergenceError(f"controller returned a non-finite force {', '.join(bad)} at t={time_s:.4f} s")
     if realism is not None:
-        return np.array([station.actuate(force) for station, force in zip(realism, values)])
+        return [station.actuate(force) for station, force in zip(realism, values)]
     if force_limit_n is not None:
-        return np.array([min(max(force, -force_limit_n), force_limit_n) for force in values])
-    return forces
+        limit = float(force_limit_n)
+        return [limit if force > limit else -limit if force < -limit else force for force in values]
+    return values
 
 
-def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState) -> collections.OrderedDict:
-    """Adds each corner sensor's noise (``sim.suite.realism``), drawn in OBSERVATIONS order, corner by corner."""
+def observe(observation: collections.OrderedDict, realism, random: np.random.RandomState, preview=None,
+            time_s: float = 0.0) -> collections.OrderedDict:
+    """Adds each corner sensor's noise (``sim.suite.realism``), drawn in OBSERVATIONS order, corner by corner,
+    then the road preview's scans at ``time_s`` (``sim.suite.preview``) when there is a preview sensor."""
     if realism:
         n = len(realism)
         for name, std in realism[0].noise:
             observation[name] = observation[name] + std * random.standard_normal(n)
+    if preview is not None:
+        preview.observe(observation, time_s, random)
     return observation
 
 
@@ -289,13 +301,13 @@ def observation_names(vehicle: str) -> tuple[str, ...]:
 
 
 def _environment(config: Config, vehicle: str, road: VehicleRoad, random, record: bool,
-                 environment_kwargs) -> control.Environment:
+                 environment_kwargs, preview=None) -> control.Environment:
     simulation = config.simulation
     physics = BusPhysics.from_mujoco_model(compile_bus(config, vehicle))
     template = Realism.from_config(config)
     realism = None if template is None else [Realism.from_config(config) for _ in road.corners]
     task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism,
-                   semi_active=nonlinear.semi_active_damper(config.nonlinear))
+                   preview=preview, semi_active=nonlinear.semi_active_damper(config.nonlinear))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = BusTraceRecorder(road.corners, steps)
@@ -312,7 +324,10 @@ def _bus_task(name: str, doc: str):
         config = config or load_config()
         random = _random_state(random)  # the road draws first (rig on iso), then the episode
         road = vehicle_road(config, name, vehicle, random)
-        return _environment(config, vehicle, road, random, record, environment_kwargs)
+        from sim.suite import preview
+
+        sensors = preview.for_bus(config, name, road, config.bus.wheelbase_m)
+        return _environment(config, vehicle, road, random, record, environment_kwargs, sensors)
 
     factory.__name__ = factory.__qualname__ = name
     factory.__doc__ = doc

@@ -55,13 +55,14 @@ class QuarterBusTask(control.Task):
     """
 
     def __init__(self, road: Road, force_limit_n: float | None = None, random=None, record: bool = False,
-                 realism: Realism | None = None, semi_active: qb.SemiActiveDamper | None = None):
+                 realism: Realism | None = None, preview=None, semi_active: qb.SemiActiveDamper | None = None):
         if not isinstance(random, np.random.RandomState):
             random = np.random.RandomState(random)
         self._random = random
         self.road = road
         self.force_limit_n = force_limit_n
         self.realism = realism
+        self.preview = preview  # the road-preview sensor (sim.suite.preview), None when off
         self.semi_active = semi_active
         self.recorder = TraceRecorder(capacity=1) if record else None
 
@@ -79,6 +80,8 @@ class QuarterBusTask(control.Task):
         physics.drive_road()
         if self.realism is not None:
             self.realism.reset()
+        if self.preview is not None:
+            self.preview.reset()
         if self.recorder is not None:
             self.recorder.clear()
 
@@ -112,6 +115,8 @@ class QuarterBusTask(control.Task):
         )
         if self.realism is not None:
             self.realism.observe(observation, self._random)
+        if self.preview is not None:
+            self.preview.observe(observation, physics.data.time, self._random)
         return observation
 
     def get_reward(self, physics: Physics) -> float:
@@ -121,7 +126,8 @@ class QuarterBusTask(control.Task):
                                        margin=height, sigmoid="gaussian", value_at_margin=0.1))
 
 
-def _environment(config: Config, road: Road, random, record: bool, environment_kwargs) -> control.Environment:
+def _environment(config: Config, road: Road, random, record: bool, environment_kwargs,
+                 preview=None) -> control.Environment:
     simulation = config.simulation
     try:
         model = qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
@@ -134,7 +140,8 @@ def _environment(config: Config, road: Road, random, record: bool, environment_k
                           f"values: {' '.join(str(error).split())}") from None
     physics = Physics.from_mujoco_model(model)
     task = QuarterBusTask(road, config.actuator.force_limit_n, random=random, record=record,
-                          realism=Realism.from_config(config), semi_active=nonlinear.semi_active_damper(config.nonlinear))
+                          realism=Realism.from_config(config), preview=preview,
+                          semi_active=nonlinear.semi_active_damper(config.nonlinear))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
         task.recorder = TraceRecorder(capacity=steps)
@@ -154,14 +161,16 @@ def _random_state(random) -> np.random.RandomState:
 # and the bus's four-post rig (sim.suite.bus_tasks) build their roads here.
 def step_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.step
-    check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source)
+    check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source,
+               config.overrides, ("roads.step.rise_time_s",))
     return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
 
 def bump_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.bump
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.bump.length_m / speed_m_s / 2", config.source)  # a (1 - cos) bump rises over half its length
+               "roads.bump.length_m / speed_m_s / 2", config.source,  # a (1 - cos) bump rises over half its length
+               config.overrides, ("roads.bump.length_m", "roads.bump.speed_m_s"))
     return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
 
 
@@ -201,7 +210,8 @@ def bumps_road(config: Config, random: np.random.RandomState) -> Road:
 
     road = config.roads.bumps
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.bumps.length_m / speed_m_s / 2", config.source)
+               "roads.bumps.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.bumps.length_m", "roads.bumps.speed_m_s"))
     starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
     return BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count, road.speed_m_s)
 
@@ -220,7 +230,10 @@ ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, si
 def _task(name: str, config: Config | None, random, record: bool, environment_kwargs) -> control.Environment:
     config = config or load_config()
     random = _random_state(random)  # the road draws first (iso), then the episode: one stream
-    return _environment(config, ROADS[name](config, random), random, record, environment_kwargs)
+    road = ROADS[name](config, random)
+    from sim.suite import preview
+
+    return _environment(config, road, random, record, environment_kwargs, preview.for_quarter_bus(config, name, road))
 
 
 def step(config: Config | None = None, random=None, record: bool = False, environment_kwargs=None):
