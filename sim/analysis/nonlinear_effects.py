@@ -17,7 +17,7 @@ import sys
 from sim import cli
 
 PROG = "python -m sim.analysis.nonlinear_effects"
-QUARTER = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl",
+QUARTER = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl", "preview_lqr",
            "sa_skyhook", "sa_skyhook_onoff", "sa_groundhook", "sa_groundhook_onoff", "sa_hybrid", "sa_hybrid_onoff")
 # Through the damper: the soft damper (passive: c_min), the laws written for it, and the PID family and the
 # NN, whose requests it clips (a law that asks to push gets c_min).
@@ -52,14 +52,16 @@ def _table(header, rows) -> str:
 
 
 def quarter_tables(config_path: str, names, seeds: int) -> str:
+    from sim.benchmark import CONTROLLER_OVERRIDES  # a controller that needs a sensor on (preview_lqr)
     from sim.config import load_config
     from sim.suite.fast_episode import run_fast_episode
 
     parts = []
     for label, road, duration, overrides in ROADS:
-        config = load_config(config_path, [*overrides, f"simulation.duration_s={duration!r}"])
         rows = []
         for name in names:
+            config = load_config(config_path, [*overrides, *CONTROLLER_OVERRIDES.get(name, ()),
+                                               f"simulation.duration_s={duration!r}"])
             runs = [run_fast_episode(config, name, road, seed=seed) for seed in range(seeds if road == "iso" else 1)]
             failed = [r for r in runs if not r.ok]
             if failed:
