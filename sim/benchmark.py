@@ -27,7 +27,10 @@ from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
 CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl",
-               "preview_lqr")
+               "preview_lqr",
+               # issue 14: the semi-active laws (controllers/semi_active.py); through the semi-active damper
+               # with --config and nonlinear.semi_active on, else through the actuator (docs/semiactive.md)
+               "sa_skyhook", "sa_skyhook_onoff", "sa_groundhook", "sa_groundhook_onoff", "sa_hybrid", "sa_hybrid_onoff")
 # A controller that reads a sensor the default bus lacks runs with it on: the road preview (docs/preview.md).
 CONTROLLER_OVERRIDES = {"preview_lqr": ("preview.range_m=2",)}
 
@@ -79,7 +82,7 @@ def build_parser() -> cli.ArgumentParser:
                         help="quarter_bus (default) | half_bus | full_bus; the bus: sim/bus_benchmark.py, its own "
                              "controllers, scenarios and tables")
     parser.add_argument("--ctrl", nargs="+", metavar="NAME",
-                        help="controllers to run (default: all twelve; the bus: sim.bus_benchmark.CONTROLLERS)")
+                        help=f"controllers to run (default: all {len(CONTROLLERS)}; the bus: sim.bus_benchmark.CONTROLLERS)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
@@ -139,6 +142,9 @@ def _stationary_cells(config, name: str, results) -> list[str]:
     from sim.analysis import frequency, stationary
 
     limit = config.actuator.force_limit_n
+    if config.nonlinear.semi_active:  # the damper's F = -c s' is no linear loop, whatever the law (issue 14)
+        return [cell for metric, _, scale, form in STATIONARY_COLUMNS
+                for cell in ("not linear", _mean_cell([r.metrics[metric] * scale for r in results], form))]
     try:
         unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
         exact = stationary.exact_for_config(unlimited, name)["generator"]
@@ -151,10 +157,13 @@ def _stationary_cells(config, name: str, results) -> list[str]:
     cells = []
     for metric, _, scale, form in STATIONARY_COLUMNS:
         values = [r.metrics[metric] * scale for r in results]
-        mean, half = sum(values) / len(values), _interval(values)
-        spread = "" if half is None else f" ± {form.format(half)}"
-        cells += [note or form.format(exact[metric] * scale), f"{form.format(mean)}{spread}"]
+        cells += [note or form.format(exact[metric] * scale), _mean_cell(values, form)]
     return cells
+
+
+def _mean_cell(values, form: str) -> str:
+    mean, half = sum(values) / len(values), _interval(values)
+    return f"{form.format(mean)}" + ("" if half is None else f" ± {form.format(half)}")
 
 
 def _cells(result) -> list[str]:

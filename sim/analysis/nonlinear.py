@@ -25,7 +25,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from models.quarter_bus import STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SuspensionNonlinearity
+from models.quarter_bus import (STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SemiActiveDamper,
+                                SuspensionNonlinearity)
 from sim.analysis.appendix_a import ATOL, RTOL, observation
 from sim.roads.base import Road
 
@@ -53,11 +54,21 @@ def stop_metrics(t, deflection: np.ndarray, stops: BumpStops) -> dict[str, float
 def suspension_nonlinearity(nonlinear_config) -> SuspensionNonlinearity | None:
     """The config's hardening spring and asymmetric damper; None when both are off."""
     n = nonlinear_config
-    if not (n.spring_hardening or n.damper_asymmetric):
+    if not (n.spring_hardening or n.damper_asymmetric or n.damper_quadratic):
         return None
     return SuspensionNonlinearity(n.spring_epsilon_1_m2 if n.spring_hardening else None, n.spring_table_start_m,
                                   n.spring_table_step_m, n.spring_table_stages,
-                                  n.damper_rebound_ratio if n.damper_asymmetric else None)
+                                  n.damper_rebound_ratio if n.damper_asymmetric else None,
+                                  n.damper_quadratic_n_s2_m2 if n.damper_quadratic else None,
+                                  n.damper_quadratic_table_step_m_s, n.damper_quadratic_table_stages)
+
+
+def semi_active_damper(nonlinear_config) -> SemiActiveDamper | None:
+    """The config's semi-active damper (``nonlinear.semi_active``); None when it is off."""
+    n = nonlinear_config
+    if not n.semi_active:
+        return None
+    return SemiActiveDamper(n.semi_active_c_min_n_s_m, n.semi_active_c_max_n_s_m, n.semi_active_response_time_s)
 
 
 def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
@@ -96,12 +107,15 @@ def simulate_nonlinear(
     tyre_liftoff: bool = False,
     stops: BumpStops | None = None,
     suspension: SuspensionNonlinearity | None = None,
+    semi_active: SemiActiveDamper | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrates the nonlinear quarter bus over ``steps`` control periods from rest.
 
     ``tyre_liftoff``: the one-sided tyre (else the linear one); ``stops``: the bump stops'
     piecewise linear force on s = Y1 - Y2 (+ on the body, - on the wheel), each stage's
-    bound a located event, so every piece is smooth. Arguments otherwise as
+    bound a located event, so every piece is smooth. ``semi_active``: the force is the damper's
+    -c (Y1' - Y2'), its coefficient c a fifth state, c' = (c_cmd - c) / response time, c_cmd the
+    request mapped at the period's start (``SemiActiveDamper.coefficient``), c = c_min at rest. Arguments otherwise as
     ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period starts
     (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: (time s, 1.0 at a landing /
     0.0 at a lift-off), located by the root finder.
@@ -110,8 +124,12 @@ def simulate_nonlinear(
     static = (m1 + m2) * gravity_m_s2
     table = suspension.spring_table(k1) if suspension is not None else None
     extra_damping = suspension.extra_rebound_damping(c1) if suspension is not None else 0.0
+    damper = suspension.damper_table() if suspension is not None else None  # the quadratic damper, in s'
     laws = [law for law in (stops, table) if law is not None]
     bounds = [b for law in laws for low, high, _ in law.stages() for b in (low, high)]
+    # Bounds in s' (the rates change there): the two-rate damper's 0 and the quadratic table's knots.
+    rate_bounds = sorted({0.0} if extra_damping > 0 else set()) if damper is None else sorted(
+        {b for low, high, _ in damper.stages() for b in (low, high)})
 
     def tyre(t, x):
         return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
@@ -121,8 +139,14 @@ def simulate_nonlinear(
         for law in laws:
             suspension = suspension - law.force_n(x[0] - x[2])
         suspension = suspension + extra_damping * max(x[1] - x[3], 0.0)
+        if damper is not None:
+            suspension = suspension - damper.force_n(x[1] - x[3])
         tyre_force = tyre(t, x) if contact else 0.0
-        return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
+        if semi_active is None:
+            return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
+        variable = -x[4] * (x[1] - x[3])  # the semi-active damper's force; ``force`` is its commanded c here
+        return np.array([x[1], (-suspension + variable) / m1, x[3], (suspension - variable + tyre_force - static) / m2,
+                         (force - x[4]) / semi_active.response_time_s])
 
     def tyre_event(t, x, force, contact, skip):
         return tyre(t, x)
@@ -135,12 +159,14 @@ def simulate_nonlinear(
         event.terminal = True
         return event
 
-    def rebound_event(t, x, force, contact, skip):
-        return 1.0 if len(bounds) in skip else x[1] - x[3]  # s' = 0: the damper changes its rate
+    def rate_event(i):
+        def event(t, x, force, contact, skip):
+            return 1.0 if len(bounds) + i in skip else x[1] - x[3] - rate_bounds[i]  # a damper rate changes
+        event.terminal = True
+        return event
 
-    rebound_event.terminal = True
-    stop_events = [bound_event(i) for i in range(len(bounds))] + ([rebound_event] if extra_damping > 0 else [])
-    x = np.zeros(4)
+    stop_events = [bound_event(i) for i in range(len(bounds))] + [rate_event(i) for i in range(len(rate_bounds))]
+    x = np.zeros(4) if semi_active is None else np.array([0.0, 0.0, 0.0, 0.0, semi_active.c_min_n_s_m])
     contact = True
     previous_acc = np.zeros(2)
     rows = np.zeros((steps, 7))
@@ -152,7 +178,11 @@ def simulate_nonlinear(
             force = float(controller(observation(x, previous_acc)))
         if force_limit_n is not None:
             force = min(max(force, -force_limit_n), force_limit_n)
-        rows[k] = (t, *x, force, derivative(t, x, force, contact, ())[1])
+        applied = force
+        if semi_active is not None:  # the command is a coefficient; the row holds the damper's force now
+            force = semi_active.coefficient(force, x[1] - x[3])
+            applied = -x[4] * (x[1] - x[3])
+        rows[k] = (t, *x[:4], applied, derivative(t, x, force, contact, ())[1])
         end = (k + 1) * control_period_s
         start, skip = t, frozenset()
         for _ in range(_MAX_SWITCHES_PER_PERIOD):

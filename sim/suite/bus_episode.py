@@ -169,6 +169,7 @@ class _BusLoop:
                                                                      task.realism, task.random)
         self.road = task.road
         self.preview = task.preview  # sim.suite.preview, None when off
+        self.semi_active = task.semi_active  # every corner's semi-active damper, None for the actuators
         self.qpos, self.qvel, self.qacc, self.ctrl, self.sensordata = (data.qpos, data.qvel, data.qacc, data.ctrl,
                                                                        data.sensordata)
         self.timestep = model.opt.timestep
@@ -248,6 +249,8 @@ class _BusLoop:
         """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
         model, data, layout, counts = self.model, self.data, self.layout, self._warning_counts
         forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
+        if self.semi_active is not None:
+            forces = self.semi_active.coefficient(forces, self.sensordata[layout.deflection_rate_adr])
         self.ctrl[layout.force_actuator] = forces
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
@@ -261,7 +264,7 @@ class _BusLoop:
             if self.sources is not None:
                 if sum(counts.tolist()) > self.warnings_before:
                     self._check_warnings()
-                self._record(forces)
+                self._record(self._recorded(forces))
             mujoco.mj_checkPos(model, data)
             mujoco.mj_checkVel(model, data)
             if sum(counts.tolist()) != self.warnings_before:
@@ -272,7 +275,7 @@ class _BusLoop:
             if self.sources is not None:
                 mujoco.mj_forward(model, data)
                 self._check_warnings()
-                self._record(forces)
+                self._record(self._recorded(forces))
             mujoco.mj_step(model, data)
         for substep in range(1, self.n_sub_steps):
             self.drive_road()
@@ -281,6 +284,10 @@ class _BusLoop:
         mujoco.mj_forward(model, data)
         if sum(counts.tolist()) > self.warnings_before:
             self._check_warnings()
+
+    def _recorded(self, forces):
+        """The forces of the trace row: the commands, or the semi-active dampers' forces -c s' now."""
+        return forces if self.semi_active is None else self.data.actuator_force[self.layout.force_actuator].copy()
 
     def _check_warnings(self) -> None:
         """As ``Physics.check_invalid_state``: any new MuJoCo warning is a PhysicsError."""
@@ -333,7 +340,8 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
 
 def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float) -> None:
     """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite."""
-    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle))
+    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
+                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
     from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
 
     values.update(seats.compute(result.trace, config))
