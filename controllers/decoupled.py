@@ -9,7 +9,7 @@ corner's force. Two ways, the same forces:
   PID's integral, the nn's network, which learns on line on its own corner);
 - one vectorised instance over the corners (``vectorise=True``, for controllers
   whose class says ``vectorised``: P, PI, PD, PID, skyhook, groundhook, hybrid,
-  passive): the observation arrays of all corners in one call, state kept per corner.
+  passive, nn): the observation arrays of all corners in one call, state kept per corner.
 
 By default (``vectorise=None``) a vectorised class runs vectorised. A controller
 class that sets ``per_corner = False`` (a whole-vehicle controller, or one that

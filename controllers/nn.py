@@ -22,7 +22,13 @@ excitation. See docs/nn.md.
 ``reset()`` restores the loaded weights and zeroes the network state, so that
 every episode starts from the same weights; ``reset_state()`` keeps what was
 learnt (training carries the weights from episode to episode).
-Observations must be scalars (one bus).
+
+Observations are scalars (one bus) or arrays of shape (n,) (n buses: ``vectorised``,
+as ``sim.batch`` runs it): then n networks, each with its own weights, momentum,
+state and sensitivities, all starting from the loaded weights, step in one compiled
+call (``controllers.rtrl_compiled.CompiledRTRLBatch``), each doing the one-bus
+operations in their order, so each bus's force is the one-bus run's bit for bit.
+Training (``keep_learnt``, ``save``) is one-bus only.
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
-from controllers.rtrl_compiled import CompiledRTRLKernel
+from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
 from sim.config import resolve_path
 from sim.errors import ConfigError
 
@@ -145,6 +151,7 @@ class NeuralController(Controller):
     """
 
     Params = NeuralParams
+    vectorised = True  # arrays of n buses: n networks in one compiled call per step (module text)
 
     def __init__(self, params: NeuralParams, control_period_s: float, force_limit_n: float | None = None):
         super().__init__(params, control_period_s, force_limit_n)
@@ -208,9 +215,12 @@ class NeuralController(Controller):
     def reset_state(self) -> None:
         """The network at rest, keeping the weights learnt so far."""
         self.kernel.reset_state()
+        self.batch = None  # the n networks of a vectorised run, made at its first call
         self.components = (0.0, 0.0)
 
     def __call__(self, observation):
+        if np.ndim(observation["suspension_deflection"]) != 0:
+            return self._call_batch(observation)
         u = self._u
         for i, name in enumerate(self.input_names):
             u[i] = observation[name]
@@ -220,6 +230,28 @@ class NeuralController(Controller):
         force_nn = self.params.force_scale_n * kernel.forward(u)
         if self.params.learn_online:
             kernel.learn(force_p / self.params.force_scale_n, *self._learn_args)
+        self.components = (force_p, force_nn)
+        return self.clip(force_p + force_nn)
+
+    def _call_batch(self, observation):
+        """``__call__`` over n buses at once: the same operations per bus, on arrays of shape (n,)."""
+        params = self.params
+        deflection = np.asarray(observation["suspension_deflection"], dtype=float)
+        n = deflection.shape[0]
+        batch = self.batch
+        if batch is None or batch.n_copies != n:
+            if batch is not None:
+                raise ValueError(f"controllers.nn: {n} buses after {batch.n_copies} in one episode; reset() first")
+            self.batch = batch = CompiledRTRLBatch(n, self.sizes.n_inputs, params.n_linear, params.n_nonlinear,
+                                                   params.alpha, params.beta, self.kernel.theta)
+            self._u_batch = np.empty((n, self.sizes.n_inputs))
+        u = self._u_batch
+        for i, name in enumerate(self.input_names):
+            u[:, i] = observation[name]
+        u *= self._inverse_scales
+        force_p = -params.kp * deflection  # R = 0
+        y = batch.step(u, force_p / params.force_scale_n, params.learn_online, *self._learn_args)
+        force_nn = params.force_scale_n * y
         self.components = (force_p, force_nn)
         return self.clip(force_p + force_nn)
 

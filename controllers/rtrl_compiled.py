@@ -92,3 +92,56 @@ class CompiledRTRLKernel(RTRLKernel):
         bound = math.nan if recurrence_bound is None else float(recurrence_bound)
         _learn(self.theta, self.velocity, self.q, float(error), float(learning_rate), float(momentum),
                bool(normalised), float(leakage), bound, self.alpha, self.beta, self.n_hidden * self.n_inputs)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _step_batch(theta, WI, WH, velocity, h, S, q, a, y, u, errors, learn, learning_rate, momentum, normalised,
+                leakage, bound, alpha, beta, n_linear):  # pragma: no cover - compiled
+    """``_forward`` then (if ``learn``) ``_learn`` for every copy c: the single kernel's functions on
+    copy c's rows, so each copy does the single kernel's operations in its order (bit for bit)."""
+    wh_start = WI.shape[1] * WI.shape[2]
+    for c in range(theta.shape[0]):
+        y[c] = _forward(WI[c], WH[c], h[c], S[c], q[c], a[c], u[c], alpha, beta, y[c], n_linear)
+        if learn:
+            _learn(theta[c], velocity[c], q[c], errors[c], learning_rate, momentum, normalised, leakage, bound,
+                   alpha, beta, wh_start)
+
+
+class CompiledRTRLBatch:
+    """The state of ``CompiledRTRLKernel`` for ``n_copies`` independent networks, stepped in one call.
+
+    Every array of the single kernel gains a leading copy axis (weights, momentum, hidden state,
+    sensitivities), each copy starting from ``theta``. ``step`` advances all copies by one control
+    step (forward, then the on-line update) with one compiled call.
+    """
+
+    def __init__(self, n_copies: int, n_inputs: int, n_linear: int, n_nonlinear: int, alpha: float, beta: float,
+                 theta: np.ndarray):
+        n = n_linear + n_nonlinear
+        self.n_copies, self.n_inputs, self.n_linear, self.n_hidden = n_copies, n_inputs, n_linear, n
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.n_params = n * n_inputs + n
+        theta = np.asarray(theta, dtype=np.float64).reshape(-1)
+        if theta.shape != (self.n_params,):
+            raise ValueError(f"theta has {theta.size} values, the sizes want {self.n_params}")
+        self.theta = np.tile(theta, (n_copies, 1))
+        self.WI = self.theta[:, : n * n_inputs].reshape(n_copies, n, n_inputs)  # views of theta
+        self.WH = self.theta[:, n * n_inputs:]
+        assert np.shares_memory(self.WI, self.theta) and np.shares_memory(self.WH, self.theta)
+        self.velocity = np.zeros((n_copies, self.n_params))
+        self.h = np.zeros((n_copies, n))
+        self.y = np.zeros(n_copies)
+        self.S = np.zeros((n_copies, n, self.n_params))
+        self.q = np.zeros((n_copies, self.n_params))
+        self._a = np.zeros((n_copies, n))
+
+    def step(self, u: np.ndarray, errors: np.ndarray, learn: bool, learning_rate: float, momentum: float,
+             normalised: bool, leakage: float = 0.0, recurrence_bound: float | None = None) -> np.ndarray:
+        """Advances every copy with its input row ``u[c]`` and (if ``learn``) learns from ``errors[c]``,
+        as ``forward`` then ``learn`` of the single kernel; returns y of every copy (a view: copy to keep)."""
+        bound = math.nan if recurrence_bound is None else float(recurrence_bound)
+        _step_batch(self.theta, self.WI, self.WH, self.velocity, self.h, self.S, self.q, self._a, self.y,
+                    np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(errors, dtype=np.float64),
+                    bool(learn), float(learning_rate), float(momentum), bool(normalised), float(leakage), bound,
+                    self.alpha, self.beta, self.n_linear)
+        return self.y

@@ -136,7 +136,10 @@ def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(monkeypatch):
         np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())
 
 
-def test_a_controller_that_is_not_vectorised_is_refused():
+def test_a_controller_that_is_not_vectorised_is_refused(monkeypatch):
+    from controllers.nn import NeuralController
+
+    monkeypatch.setattr(NeuralController, "vectorised", False)  # every quarter-bus controller is vectorised
     config = _config()
     with pytest.raises(ValueError, match="not vectorised"):
         batch_physics.run_batched_episodes(config, [config.plant], "nn", "step", seed=0)

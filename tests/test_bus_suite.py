@@ -165,7 +165,7 @@ def test_on_the_rig_every_corner_is_the_quarter_bus(vehicle, name):
     np.testing.assert_array_equal(bus.trace.pitch, 0.0)
 
 
-@pytest.mark.parametrize("name", ["pid", "pd", "skyhook", "hybrid", "passive"])
+@pytest.mark.parametrize("name", ["pid", "pd", "skyhook", "hybrid", "passive", "nn"])
 def test_one_vectorised_controller_gives_the_forces_of_one_per_corner(config, name):
     vectorised = build_bus_controller(config, name, "full_bus")
     instances = build_bus_controller(config, name, "full_bus", vectorise=False)
@@ -177,7 +177,7 @@ def test_one_vectorised_controller_gives_the_forces_of_one_per_corner(config, na
 
 
 def test_each_corner_network_learns_on_its_own(config):
-    controller = build_bus_controller(config, "nn", "full_bus")
+    controller = build_bus_controller(config, "nn", "full_bus", vectorise=False)
     assert not controller.vectorised and len({id(c) for c in controller.controllers}) == 4
     initial = controller.controllers[0].kernel.theta.copy()
     result = run_fast_bus_episode(config, controller, "pothole", 0, "full_bus")
@@ -199,8 +199,11 @@ class _Malformed(Controller):
         return "1.0"
 
 
-def test_a_controller_that_cannot_run_per_corner_is_refused(config):
+def test_a_controller_that_cannot_run_per_corner_is_refused(config, monkeypatch):
     from controllers.base import NoParams
+    from controllers.nn import NeuralController
+
+    monkeypatch.setattr(NeuralController, "vectorised", False)  # every quarter-bus controller is vectorised
 
     with pytest.raises(UserError, match=r"controller 'whole' cannot run per corner \(_Whole.per_corner is False\)"):
         Decoupled(lambda: _Whole(NoParams(), 0.001), ("fl", "rl"), name="whole")

@@ -20,7 +20,7 @@ from sim.errors import UserError
 
 PROG = "python -m sim.batch"
 _BATCHED_CHUNK = 256  # buses per batched model: per-step Python overhead under a quarter of mj_step
-_SINGLE_CHUNK = 4     # episodes per task for controllers run one at a time (nn: ~0.25 s each)
+_SINGLE_CHUNK = 4     # episodes per task for controllers run one at a time (~0.25 s each)
 INTERRUPTED_EXIT = 130
 
 
