@@ -34,6 +34,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
+from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.physics import drive_road_plates
@@ -252,8 +253,9 @@ class BatchedBuses:
             model.opt.disableflags = self._sensors_off
         self._forward_done = True
 
-    def body_acceleration(self, force: np.ndarray) -> np.ndarray:
-        """Y1'' of every copy at the current state with ``force`` applied, m/s^2.
+    def body_acceleration(self, force: np.ndarray, Y1=None, Y1_dot=None, Y2=None, Y2_dot=None) -> np.ndarray:
+        """Y1'' of every copy at the current state (or the given one, arrays of shape (..., n))
+        with ``force`` applied, m/s^2.
 
         The body's slide joint has the mass matrix entry m1 alone, so MuJoCo's
         forward dynamics give (f + F)/m1 - g with f the suspension tendon's force
@@ -261,9 +263,11 @@ class BatchedBuses:
         single-bus path reads the same quantity from the accelerometer; they agree
         to rounding (tests: 1e-9 of the column's largest value).
         """
-        qpos, qvel = self.qpos, self.qvel
-        length = qpos[self.body_dof] - qpos[self.wheel_dof]
-        rate = qvel[self.body_dof] - qvel[self.wheel_dof]
+        if Y1 is None:
+            qpos, qvel = self.qpos, self.qvel
+            Y1, Y1_dot, Y2, Y2_dot = qpos[self.body_dof], qvel[self.body_dof], qpos[self.wheel_dof], qvel[self.wheel_dof]
+        length = Y1 - Y2
+        rate = Y1_dot - Y2_dot
         tendon_force = (-self.suspension_stiffness * (length - self.suspension_spring_length)
                         - self.suspension_damping * rate)
         return (tendon_force + force) / self.body_mass - self.gravity
@@ -325,7 +329,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
     data, qpos, qvel = batch.data, batch.qpos, batch.qvel
-    columns = _Columns(*(np.empty((steps, n)) for _ in dataclasses.fields(_Columns)))
+    # Whole state rows per step (two contiguous copies); the trace's columns are cut out after the loop.
+    qpos_rows, qvel_rows, force_rows = np.empty((steps, model.nq)), np.empty((steps, model.nv)), np.empty((steps, n))
     t_column, w_column, w_rate_column = np.empty(steps), np.empty(steps), np.empty(steps)
     running = np.ones(n, dtype=bool)  # False once a copy diverged (it is then run alone)
     ctrl.reset()
@@ -334,11 +339,11 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     observation = _Observation(batch)
     rows = steps
     all_running = True
+    force_actuator, road_at, actuator_ctrl = batch.force_actuator, batch.road.at, batch.ctrl
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
         for k in range(steps):
-            force = np.array(ctrl(observation), dtype=float)
-            if force.shape != (n,):
-                force = np.broadcast_to(force, (n,)).copy()
+            force = force_rows[k]
+            force[:] = ctrl(observation)  # a scalar is broadcast to every copy
             bad = ~(np.abs(force) < DIVERGED_FORCE_N)  # NaN fails too
             if bad.any():
                 running &= ~bad
@@ -347,16 +352,12 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
                 force[~running] = 0.0
             if force_limit is not None:  # min(max(F, -limit), limit) of the single loop, over all copies
                 np.minimum(np.maximum(force, -force_limit, out=force), force_limit, out=force)
-            batch.ctrl[batch.force_actuator] = force
+            actuator_ctrl[force_actuator] = force
             t = data.time
             t_column[k] = t
-            w_column[k], w_rate_column[k] = batch.road.at(t)
-            columns.Y1[k] = qpos[batch.body_dof]
-            columns.Y1_dot[k] = qvel[batch.body_dof]
-            columns.Y2[k] = qpos[batch.wheel_dof]
-            columns.Y2_dot[k] = qvel[batch.wheel_dof]
-            columns.F[k] = force
-            columns.body_acc[k] = batch.body_acceleration(force)  # Y1'' at t with this force
+            w_column[k], w_rate_column[k] = road_at(t)
+            qpos_rows[k] = qpos
+            qvel_rows[k] = qvel
             for sub in range(n_sub_steps):
                 batch.drive_road()
                 mujoco.mj_step(model, data)
@@ -368,19 +369,31 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             _freeze_diverged(batch, running)
             all_running = bool(running.all())
             observation = _Observation(batch)
+    # One contiguous row per copy, as batch_metrics wants them and each copy's trace holds them.
+    qpos_rows, qvel_rows = qpos_rows[:rows], qvel_rows[:rows]
+    force_rows = force_rows[:rows]
+    states = (qpos_rows[:, batch.body_dof], qvel_rows[:, batch.body_dof], qpos_rows[:, batch.wheel_dof],
+              qvel_rows[:, batch.wheel_dof])
+    t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
+    with np.errstate(over="ignore", invalid="ignore"):  # a frozen or diverged copy's rows are not used
+        body_acc = batch.body_acceleration(force_rows, *states)  # Y1'' at each row's state with its force
+        columns = _Columns(*(np.ascontiguousarray(a.T) for a in (*states, force_rows, body_acc)))
+        values = batch_metrics.compute_rows(
+            t_column, w_column, w_rate_column, *(getattr(columns, f.name) for f in dataclasses.fields(_Columns)),
+            env.task.road.height_m, [p.k2 for p in plants], [p.c2 for p in plants],
+            [metrics_module.static_tyre_load_n(p) for p in plants])
+        finite = np.isfinite(np.concatenate([t_column, w_column, w_rate_column])).all() & np.logical_and.reduce(
+            [np.isfinite(getattr(columns, f.name)).all(axis=1) for f in dataclasses.fields(_Columns)])
     wall_each = (time.perf_counter() - started) / n
     results = []
     for i, plant in enumerate(plants):
-        copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
         result = None
-        if running[i]:
-            trace = Trace(t_column[:rows].copy(), w_column[:rows].copy(), w_rate_column[:rows].copy(),
-                          *(getattr(columns, f.name)[:rows, i].copy() for f in dataclasses.fields(_Columns)))
-            values = metrics_module.compute(trace, env.task.road.height_m, plant.k2, plant.c2,
-                                            metrics_module.static_tyre_load_n(plant))
-            if metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array()))):
-                result = EpisodeResult(controller, road, trace, metrics=values, wall_time_s=wall_each)
+        if running[i] and finite[i] and metrics_module.all_finite(values[i]):
+            trace = Trace(t_column.copy(), w_column.copy(), w_rate_column.copy(),
+                          *(getattr(columns, f.name)[i] for f in dataclasses.fields(_Columns)))
+            result = EpisodeResult(controller, road, trace, metrics=values[i], wall_time_s=wall_each)
         if result is None:  # diverged here: the single-bus run decides, in its own words
+            copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
             result = run_fast_episode(copy_config, controller, road, seed)
             result.wall_time_s += wall_each
         results.append(result)
