@@ -210,6 +210,7 @@ class BatchedBuses:
         data = self.data
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         self.warnings_before = 0
+        self._warning_counts = data.warning.number  # a live view: one read per step
 
     # -- the steps of the single-bus loop, over all copies ---------------------------------
     def drive_road(self) -> None:
@@ -223,7 +224,7 @@ class BatchedBuses:
         mujoco.mj_resetData(self.model, self.data)
         self.drive_road()
         self.forward_with_sensors()
-        self.warnings_before = int(self.data.warning.number.sum())
+        self.warnings_before = int(self._warning_counts.sum())
 
     def observe(self, name: str) -> np.ndarray:
         qpos, qvel = self.qpos, self.qvel
@@ -273,7 +274,7 @@ class BatchedBuses:
         return (tendon_force + force) / self.body_mass - self.gravity
 
     def new_warnings(self) -> bool:
-        return int(self.data.warning.number.sum()) > self.warnings_before
+        return int(self._warning_counts.sum()) > self.warnings_before
 
 
 @dataclasses.dataclass
