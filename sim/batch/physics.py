@@ -26,6 +26,7 @@ every copy still running is then run alone the same way.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Mapping, Sequence
 
@@ -34,6 +35,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
+from sim.batch import loop_kernels
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
@@ -255,7 +257,7 @@ class BatchedBuses:
         self._forward_done = True
 
     def body_acceleration(self, force: np.ndarray, Y1=None, Y1_dot=None, Y2=None, Y2_dot=None) -> np.ndarray:
-        """Y1'' of every copy at the current state (or the given one, arrays of shape (..., n))
+        """Y1'' of every copy at the current state (or the given one: arrays of shape (copies, steps))
         with ``force`` applied, m/s^2.
 
         The body's slide joint has the mass matrix entry m1 alone, so MuJoCo's
@@ -269,9 +271,11 @@ class BatchedBuses:
             Y1, Y1_dot, Y2, Y2_dot = qpos[self.body_dof], qvel[self.body_dof], qpos[self.wheel_dof], qvel[self.wheel_dof]
         length = Y1 - Y2
         rate = Y1_dot - Y2_dot
-        tendon_force = (-self.suspension_stiffness * (length - self.suspension_spring_length)
-                        - self.suspension_damping * rate)
-        return (tendon_force + force) / self.body_mass - self.gravity
+        per_copy = (-1,) + (1,) * (np.ndim(length) - 1)  # rows of (copies, steps) arrays are copies
+        stiffness, damping, spring_length, mass = (value.reshape(per_copy) for value in (
+            self.suspension_stiffness, self.suspension_damping, self.suspension_spring_length, self.body_mass))
+        tendon_force = -stiffness * (length - spring_length) - damping * rate
+        return (tendon_force + force) / mass - self.gravity
 
     def new_warnings(self) -> bool:
         return int(self._warning_counts.sum()) > self.warnings_before
@@ -330,8 +334,12 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
     data, qpos, qvel = batch.data, batch.qpos, batch.qvel
-    # Whole state rows per step (two contiguous copies); the trace's columns are cut out after the loop.
-    qpos_rows, qvel_rows, force_rows = np.empty((steps, model.nq)), np.empty((steps, model.nv)), np.empty((steps, n))
+    # One row per copy (copies, steps), written a column per step: each copy's trace is then a
+    # contiguous row, as batch_metrics wants it, with no transpose after the loop.
+    recorded = _Columns(*(np.empty((n, steps)) for _ in dataclasses.fields(_Columns)))
+    Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows, force_rows = (recorded.Y1, recorded.Y1_dot, recorded.Y2,
+                                                              recorded.Y2_dot, recorded.F)
+    force = np.empty(n)
     t_column, w_column, w_rate_column = np.empty(steps), np.empty(steps), np.empty(steps)
     running = np.ones(n, dtype=bool)  # False once a copy diverged (it is then run alone)
     ctrl.reset()
@@ -340,25 +348,21 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     observation = _Observation(batch)
     rows = steps
     all_running = True
-    force_actuator, road_at, actuator_ctrl = batch.force_actuator, batch.road.at, batch.ctrl
+    road_at, actuator_ctrl = batch.road.at, batch.ctrl
+    force_adr, body_adr, wheel_adr = (np.arange(size)[where] for size, where in (
+        (model.nu, batch.force_actuator), (model.nq, batch.body_dof), (model.nq, batch.wheel_dof)))
+    limit = math.nan if force_limit is None else float(force_limit)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
         for k in range(steps):
-            force = force_rows[k]
             force[:] = ctrl(observation)  # a scalar is broadcast to every copy
-            bad = ~(np.abs(force) < DIVERGED_FORCE_N)  # NaN fails too
-            if bad.any():
-                running &= ~bad
-                all_running = False
-            if not all_running:
-                force[~running] = 0.0
-            if force_limit is not None:  # min(max(F, -limit), limit) of the single loop, over all copies
-                np.minimum(np.maximum(force, -force_limit, out=force), force_limit, out=force)
-            actuator_ctrl[force_actuator] = force
+            # Stop copies whose force diverged (NaN too), zero the stopped ones' forces, clip as the
+            # single loop does (min(max(F, -limit), limit)), apply, and record column k.
+            all_running = loop_kernels.apply_and_record(
+                force, running, all_running, limit, DIVERGED_FORCE_N, actuator_ctrl, force_adr, k, qpos, qvel,
+                body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
             t = data.time
             t_column[k] = t
             w_column[k], w_rate_column[k] = road_at(t)
-            qpos_rows[k] = qpos
-            qvel_rows[k] = qvel
             for sub in range(n_sub_steps):
                 batch.drive_road()
                 mujoco.mj_step(model, data)
@@ -367,18 +371,15 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
                 running[:] = False
                 rows = k + 1
                 break
-            _freeze_diverged(batch, running)
-            all_running = bool(running.all())
+            if not (all_running and loop_kernels.bounded(qpos, qvel, DIVERGED_LIMIT)):
+                _freeze_diverged(batch, running)
+                all_running = bool(running.all())
             observation = _Observation(batch)
-    # One contiguous row per copy, as batch_metrics wants them and each copy's trace holds them.
-    qpos_rows, qvel_rows = qpos_rows[:rows], qvel_rows[:rows]
-    force_rows = force_rows[:rows]
-    states = (qpos_rows[:, batch.body_dof], qvel_rows[:, batch.body_dof], qpos_rows[:, batch.wheel_dof],
-              qvel_rows[:, batch.wheel_dof])
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
     with np.errstate(over="ignore", invalid="ignore"):  # a frozen or diverged copy's rows are not used
-        body_acc = batch.body_acceleration(force_rows, *states)  # Y1'' at each row's state with its force
-        columns = _Columns(*(np.ascontiguousarray(a.T) for a in (*states, force_rows, body_acc)))
+        columns = _Columns(*(getattr(recorded, f.name)[:, :rows] for f in dataclasses.fields(_Columns)))
+        columns.body_acc[:] = batch.body_acceleration(columns.F, columns.Y1, columns.Y1_dot, columns.Y2,
+                                                      columns.Y2_dot)  # Y1'' at each row's state with its force
         values = batch_metrics.compute_rows(
             t_column, w_column, w_rate_column, *(getattr(columns, f.name) for f in dataclasses.fields(_Columns)),
             env.task.road.height_m, [p.k2 for p in plants], [p.c2 for p in plants],

@@ -1,0 +1,56 @@
+"""The per-step bookkeeping of the batched loop (``sim.batch.physics``) compiled with numba.
+
+Between the controller call and ``mj_step`` the loop checks, clips, applies and
+records N forces and records N states: a dozen small numpy calls per step, a
+quarter of the loop's time beside ``mj_step`` at 256 copies. These loops do the
+same element-wise operations (comparisons, copies, min/max of the force limit:
+no arithmetic that rounds), so the results are bit for bit those of the numpy
+code they replace. Compiled on first use and cached beside this file.
+"""
+
+from __future__ import annotations
+
+import numba
+
+
+@numba.njit(cache=True)
+def apply_and_record(force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
+                     body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover
+    """Marks copies whose |force| is not below ``diverged_force`` (NaN included) as stopped, zeroes
+    the force of every stopped copy, clips to +-``force_limit`` (NaN: no limit), writes the forces
+    into ``ctrl`` and records column ``k`` of the force and state rows. Returns whether every copy
+    still runs."""
+    n = force.shape[0]
+    for i in range(n):
+        if not abs(force[i]) < diverged_force:
+            running[i] = False
+            all_running = False
+    for i in range(n):
+        f = force[i]
+        if not all_running and not running[i]:
+            f = 0.0
+        if force_limit == force_limit:
+            if f < -force_limit:
+                f = -force_limit
+            if f > force_limit:
+                f = force_limit
+        force[i] = f
+        ctrl[force_adr[i]] = f
+        force_rows[i, k] = f
+        Y1_rows[i, k] = qpos[body_adr[i]]
+        Y1_dot_rows[i, k] = qvel[body_adr[i]]
+        Y2_rows[i, k] = qpos[wheel_adr[i]]
+        Y2_dot_rows[i, k] = qvel[wheel_adr[i]]
+    return all_running
+
+
+@numba.njit(cache=True)
+def bounded(qpos, qvel, limit):  # pragma: no cover - compiled
+    """Whether every |qpos| and |qvel| is below ``limit`` (NaN is not)."""
+    for x in qpos:
+        if not abs(x) < limit:
+            return False
+    for x in qvel:
+        if not abs(x) < limit:
+            return False
+    return True
