@@ -11,6 +11,8 @@ at 1 ms) of Monte Carlo plants (m1, k1, c1 as bench/bench_batch.py draws them):
      step for all copies), us per copy-step and episodes/s, metrics included;
   3. ``--single`` of the same episodes one at a time (``sim.suite.fast_episode``, the path nn
      sweeps took before the nn was vectorised), episodes/s.
+Wall times, then this process's CPU time (``time.process_time``), which a shared machine's other
+processes do not inflate.
 """
 
 from __future__ import annotations
@@ -70,13 +72,13 @@ def main(argv=None) -> int:
     run_fast_episode(config.replace(plant=plants[0]), "nn", "step", 0)
 
     bare = _bare_us_per_copy_step(plants, min(steps, 2000))
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     results = run_batched_episodes(config, plants, "nn", "step", 0)
-    batched_s = time.perf_counter() - started
-    started = time.perf_counter()
+    batched_s, batched_cpu = time.perf_counter() - started, time.process_time() - cpu
+    started, cpu = time.perf_counter(), time.process_time()
     for plant in plants[: args.single]:
         run_fast_episode(config.replace(plant=plant), "nn", "step", 0)
-    single_s = time.perf_counter() - started
+    single_s, single_cpu = time.perf_counter() - started, time.process_time() - cpu
     bare = min(bare, _bare_us_per_copy_step(plants, min(steps, 2000)))
     failed = sum(not r.ok for r in results)
 
@@ -89,6 +91,9 @@ def main(argv=None) -> int:
           f"{batched_rate:.1f} episodes/s = {batched_rate / ceiling:.2f} of the ceiling ({failed} not ok)")
     print(f"nn one at a time, {args.single} episodes: {single_s:.2f} s = {single_rate:.2f} episodes/s; "
           f"batched is {batched_rate / single_rate:.1f}x")
+    print(f"CPU time of this process: batched {batched_cpu / (steps * args.copies) * 1e6:.3f} us per copy-step, "
+          f"one at a time {single_cpu / args.single:.3f} s per episode; batched is "
+          f"{(single_cpu / args.single) / (batched_cpu / args.copies):.1f}x")
     return 0
 
 
