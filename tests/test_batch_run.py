@@ -58,7 +58,10 @@ def test_a_run_gives_the_same_metrics_alone_in_a_local_batch_and_on_a_cluster(tm
     # The same code path on every executor: bit for bit (chunks of 2 or 256 buses included).
     pd.testing.assert_frame_equal(one, _table(tmp_path / "pool"))
     pd.testing.assert_frame_equal(one, _table(tmp_path / "cluster"))
-    # Alone through run_episode: to 1e-9 relative (batched copies), bit for bit (nn: the same loop).
+    # Alone through run_episode: to 1e-9 relative (batched copies); nn's, whose batched copies have
+    # the single run's states and forces bit for bit, exactly but for the body acceleration's figures
+    # (the batch computes Y1'' from the suspension force, the single run reads the accelerometer).
+    from_body_acc = {"rms_body_acc_m_s2", "peak_body_acc_m_s2", "wk_rms_body_acc_m_s2", "vdv_m_s1_75"}
     runs = {run.run_id: run for run in sweep.load_sweep(path).runs}
     for row in one.itertuples(index=False):
         run = runs[row.run_id]
@@ -68,7 +71,7 @@ def test_a_run_gives_the_same_metrics_alone_in_a_local_batch_and_on_a_cluster(tm
             got = getattr(row, name)
             if value is None:
                 assert np.isnan(got), (row.run_id, name)
-            elif run.controller == "nn":
+            elif run.controller == "nn" and name not in from_body_acc:
                 assert got == value, (row.run_id, name)
             else:
                 assert got == pytest.approx(value, rel=1e-9, abs=1e-300), (row.run_id, name)
