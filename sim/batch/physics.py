@@ -49,6 +49,7 @@ COPY_PREFIX = "bus{}/"
 DIVERGED_LIMIT = 1e6
 # A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
 DIVERGED_FORCE_N = 1e9
+_POST_BLOCK = 16  # copies per block of the trace's body_acc and the metrics after the loop
 _SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
 _SCENE_ONLY = ("cameras", "lights", "keys")
 
@@ -256,9 +257,10 @@ class BatchedBuses:
             model.opt.disableflags = self._sensors_off
         self._forward_done = True
 
-    def body_acceleration(self, force: np.ndarray, Y1=None, Y1_dot=None, Y2=None, Y2_dot=None) -> np.ndarray:
-        """Y1'' of every copy at the current state (or the given one: arrays of shape (copies, steps))
-        with ``force`` applied, m/s^2.
+    def body_acceleration(self, force: np.ndarray, Y1=None, Y1_dot=None, Y2=None, Y2_dot=None,
+                          copies: slice = slice(None)) -> np.ndarray:
+        """Y1'' of every copy at the current state (or the given one: arrays of shape (copies, steps)
+        of the copies ``copies``) with ``force`` applied, m/s^2.
 
         The body's slide joint has the mass matrix entry m1 alone, so MuJoCo's
         forward dynamics give (f + F)/m1 - g with f the suspension tendon's force
@@ -273,7 +275,8 @@ class BatchedBuses:
         rate = Y1_dot - Y2_dot
         per_copy = (-1,) + (1,) * (np.ndim(length) - 1)  # rows of (copies, steps) arrays are copies
         stiffness, damping, spring_length, mass = (value.reshape(per_copy) for value in (
-            self.suspension_stiffness, self.suspension_damping, self.suspension_spring_length, self.body_mass))
+            self.suspension_stiffness[copies], self.suspension_damping[copies], self.suspension_spring_length[copies],
+            self.body_mass[copies]))
         tendon_force = -stiffness * (length - spring_length) - damping * rate
         return (tendon_force + force) / mass - self.gravity
 
@@ -283,7 +286,7 @@ class BatchedBuses:
 
 @dataclasses.dataclass
 class _Columns:
-    """Per-copy columns of the trace, each (steps, n)."""
+    """Per-copy rows of the trace, each (copies, steps)."""
 
     Y1: np.ndarray
     Y1_dot: np.ndarray
@@ -335,7 +338,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     n = batch.n
     data, qpos, qvel = batch.data, batch.qpos, batch.qvel
     # One row per copy (copies, steps), written a column per step: each copy's trace is then a
-    # contiguous row, as batch_metrics wants it, with no transpose after the loop.
+    # contiguous row, as batch_metrics wants it, with no transpose after the loop (a transpose of
+    # the whole table costs more than the strided writes).
     recorded = _Columns(*(np.empty((n, steps)) for _ in dataclasses.fields(_Columns)))
     Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows, force_rows = (recorded.Y1, recorded.Y1_dot, recorded.Y2,
                                                               recorded.Y2_dot, recorded.F)
@@ -376,14 +380,19 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
                 all_running = bool(running.all())
             observation = _Observation(batch)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
+    columns = _Columns(*(getattr(recorded, f.name)[:, :rows] for f in dataclasses.fields(_Columns)))
+    values = []
+    # A few copies at a time: whole-chunk temporaries (10 MB each at 256 x 5,000) are fresh memory
+    # every time, and their page faults cost more than the arithmetic.
     with np.errstate(over="ignore", invalid="ignore"):  # a frozen or diverged copy's rows are not used
-        columns = _Columns(*(getattr(recorded, f.name)[:, :rows] for f in dataclasses.fields(_Columns)))
-        columns.body_acc[:] = batch.body_acceleration(columns.F, columns.Y1, columns.Y1_dot, columns.Y2,
-                                                      columns.Y2_dot)  # Y1'' at each row's state with its force
-        values = batch_metrics.compute_rows(
-            t_column, w_column, w_rate_column, *(getattr(columns, f.name) for f in dataclasses.fields(_Columns)),
-            env.task.road.height_m, [p.k2 for p in plants], [p.c2 for p in plants],
-            [metrics_module.static_tyre_load_n(p) for p in plants])
+        for lo in range(0, n, _POST_BLOCK):
+            block = slice(lo, min(lo + _POST_BLOCK, n))
+            rows_of = [getattr(columns, f.name)[block] for f in dataclasses.fields(_Columns)]
+            rows_of[-1][:] = batch.body_acceleration(*rows_of[4:5], *rows_of[:4], copies=block)  # Y1'' at each row
+            values += batch_metrics.compute_rows(
+                t_column, w_column, w_rate_column, *rows_of, env.task.road.height_m,
+                [p.k2 for p in plants[block]], [p.c2 for p in plants[block]],
+                [metrics_module.static_tyre_load_n(p) for p in plants[block]])
         finite = np.isfinite(np.concatenate([t_column, w_column, w_rate_column])).all() & np.logical_and.reduce(
             [np.isfinite(getattr(columns, f.name)).all(axis=1) for f in dataclasses.fields(_Columns)])
     wall_each = (time.perf_counter() - started) / n
