@@ -89,7 +89,8 @@ def _loop_ratios(pairs: int, copies: int, controller: str) -> int:
     config = load_config()
     rng = np.random.default_rng(1)
     base = config.plant
-    plants = [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)), k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)),
+    plants = [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)),
+                                  k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)),
                                   c1=base.c1 * (1 + rng.uniform(-0.2, 0.2))) for _ in range(copies)]
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
     run_batched_episodes(config, plants[:2], controller, "step", 0)  # imports, numba, road tables

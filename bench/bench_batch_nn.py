@@ -4,7 +4,7 @@ one at a time, and against bare ``mj_step`` of the same batched model, all in th
     python bench/bench_batch_nn.py [--copies 256] [--single 8] [--duration 5.0]
 
 Each figure is for five-second (``--duration``) nn episodes on the road step (1 kHz control, RK4
-at 1 ms) of Monte Carlo plants (m1, k1, c1 as bench/bench_batch.py draws them):
+at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py draws them from):
   1. bare ``mj_step`` of the ``--copies``-copy model, sensors off as the loop steps it, us per
      copy-step: the ceiling; timed before and after the rest, the faster kept (the machine is shared);
   2. the batched chunk (``sim.batch.physics.run_batched_episodes``: one compiled nn call per control
@@ -32,7 +32,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
 def _plants(base, count: int, seed: int = 1):
     rng = np.random.default_rng(seed)
-    return [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)), k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)),
+    return [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)),
+                                k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)),
                                 c1=base.c1 * (1 + rng.uniform(-0.2, 0.2))) for _ in range(count)]
 
 

@@ -270,7 +270,8 @@ class BatchedBuses:
         """
         if Y1 is None:
             qpos, qvel = self.qpos, self.qvel
-            Y1, Y1_dot, Y2, Y2_dot = qpos[self.body_dof], qvel[self.body_dof], qpos[self.wheel_dof], qvel[self.wheel_dof]
+            body, wheel = self.body_dof, self.wheel_dof
+            Y1, Y1_dot, Y2, Y2_dot = qpos[body], qvel[body], qpos[wheel], qvel[wheel]
         length = Y1 - Y2
         rate = Y1_dot - Y2_dot
         per_copy = (-1,) + (1,) * (np.ndim(length) - 1)  # rows of (copies, steps) arrays are copies
