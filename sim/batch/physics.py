@@ -26,6 +26,7 @@ every copy still running is then run alone the same way.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Mapping, Sequence
 
@@ -34,6 +35,8 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
+from sim.batch import loop_kernels
+from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.physics import drive_road_plates
@@ -46,6 +49,7 @@ COPY_PREFIX = "bus{}/"
 DIVERGED_LIMIT = 1e6
 # A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
 DIVERGED_FORCE_N = 1e9
+_POST_BLOCK = 16  # copies per block of the trace's body_acc and the metrics after the loop
 _SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
 _SCENE_ONLY = ("cameras", "lights", "keys")
 
@@ -209,6 +213,7 @@ class BatchedBuses:
         data = self.data
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
         self.warnings_before = 0
+        self._warning_counts = data.warning.number  # a live view: one read per step
 
     # -- the steps of the single-bus loop, over all copies ---------------------------------
     def drive_road(self) -> None:
@@ -222,7 +227,7 @@ class BatchedBuses:
         mujoco.mj_resetData(self.model, self.data)
         self.drive_road()
         self.forward_with_sensors()
-        self.warnings_before = int(self.data.warning.number.sum())
+        self.warnings_before = int(self._warning_counts.sum())
 
     def observe(self, name: str) -> np.ndarray:
         qpos, qvel = self.qpos, self.qvel
@@ -252,8 +257,10 @@ class BatchedBuses:
             model.opt.disableflags = self._sensors_off
         self._forward_done = True
 
-    def body_acceleration(self, force: np.ndarray) -> np.ndarray:
-        """Y1'' of every copy at the current state with ``force`` applied, m/s^2.
+    def body_acceleration(self, force: np.ndarray, Y1=None, Y1_dot=None, Y2=None, Y2_dot=None,
+                          copies: slice = slice(None)) -> np.ndarray:
+        """Y1'' of every copy at the current state (or the given one: arrays of shape (copies, steps)
+        of the copies ``copies``) with ``force`` applied, m/s^2.
 
         The body's slide joint has the mass matrix entry m1 alone, so MuJoCo's
         forward dynamics give (f + F)/m1 - g with f the suspension tendon's force
@@ -261,20 +268,26 @@ class BatchedBuses:
         single-bus path reads the same quantity from the accelerometer; they agree
         to rounding (tests: 1e-9 of the column's largest value).
         """
-        qpos, qvel = self.qpos, self.qvel
-        length = qpos[self.body_dof] - qpos[self.wheel_dof]
-        rate = qvel[self.body_dof] - qvel[self.wheel_dof]
-        tendon_force = (-self.suspension_stiffness * (length - self.suspension_spring_length)
-                        - self.suspension_damping * rate)
-        return (tendon_force + force) / self.body_mass - self.gravity
+        if Y1 is None:
+            qpos, qvel = self.qpos, self.qvel
+            body, wheel = self.body_dof, self.wheel_dof
+            Y1, Y1_dot, Y2, Y2_dot = qpos[body], qvel[body], qpos[wheel], qvel[wheel]
+        length = Y1 - Y2
+        rate = Y1_dot - Y2_dot
+        per_copy = (-1,) + (1,) * (np.ndim(length) - 1)  # rows of (copies, steps) arrays are copies
+        stiffness, damping, spring_length, mass = (value.reshape(per_copy) for value in (
+            self.suspension_stiffness[copies], self.suspension_damping[copies], self.suspension_spring_length[copies],
+            self.body_mass[copies]))
+        tendon_force = -stiffness * (length - spring_length) - damping * rate
+        return (tendon_force + force) / mass - self.gravity
 
     def new_warnings(self) -> bool:
-        return int(self.data.warning.number.sum()) > self.warnings_before
+        return int(self._warning_counts.sum()) > self.warnings_before
 
 
 @dataclasses.dataclass
 class _Columns:
-    """Per-copy columns of the trace, each (steps, n)."""
+    """Per-copy rows of the trace, each (copies, steps)."""
 
     Y1: np.ndarray
     Y1_dot: np.ndarray
@@ -324,7 +337,13 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
     data, qpos, qvel = batch.data, batch.qpos, batch.qvel
-    columns = _Columns(*(np.empty((steps, n)) for _ in dataclasses.fields(_Columns)))
+    # One row per copy (copies, steps), written a column per step: each copy's trace is then a
+    # contiguous row, as batch_metrics wants it, with no transpose after the loop (a transpose of
+    # the whole table costs more than the strided writes).
+    recorded = _Columns(*(np.empty((n, steps)) for _ in dataclasses.fields(_Columns)))
+    Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows, force_rows = (recorded.Y1, recorded.Y1_dot, recorded.Y2,
+                                                              recorded.Y2_dot, recorded.F)
+    force = np.empty(n)
     t_column, w_column, w_rate_column = np.empty(steps), np.empty(steps), np.empty(steps)
     running = np.ones(n, dtype=bool)  # False once a copy diverged (it is then run alone)
     ctrl.reset()
@@ -333,29 +352,21 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     observation = _Observation(batch)
     rows = steps
     all_running = True
+    road_at, actuator_ctrl = batch.road.at, batch.ctrl
+    force_adr, body_adr, wheel_adr = (np.arange(size)[where] for size, where in (
+        (model.nu, batch.force_actuator), (model.nq, batch.body_dof), (model.nq, batch.wheel_dof)))
+    limit = math.nan if force_limit is None else float(force_limit)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
         for k in range(steps):
-            force = np.array(ctrl(observation), dtype=float)
-            if force.shape != (n,):
-                force = np.broadcast_to(force, (n,)).copy()
-            bad = ~(np.abs(force) < DIVERGED_FORCE_N)  # NaN fails too
-            if bad.any():
-                running &= ~bad
-                all_running = False
-            if not all_running:
-                force[~running] = 0.0
-            if force_limit is not None:  # min(max(F, -limit), limit) of the single loop, over all copies
-                np.minimum(np.maximum(force, -force_limit, out=force), force_limit, out=force)
-            batch.ctrl[batch.force_actuator] = force
+            force[:] = ctrl(observation)  # a scalar is broadcast to every copy
+            # Stop copies whose force diverged (NaN too), zero the stopped ones' forces, clip as the
+            # single loop does (min(max(F, -limit), limit)), apply, and record column k.
+            all_running = loop_kernels.apply_and_record(
+                force, running, all_running, limit, DIVERGED_FORCE_N, actuator_ctrl, force_adr, k, qpos, qvel,
+                body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
             t = data.time
             t_column[k] = t
-            w_column[k], w_rate_column[k] = batch.road.at(t)
-            columns.Y1[k] = qpos[batch.body_dof]
-            columns.Y1_dot[k] = qvel[batch.body_dof]
-            columns.Y2[k] = qpos[batch.wheel_dof]
-            columns.Y2_dot[k] = qvel[batch.wheel_dof]
-            columns.F[k] = force
-            columns.body_acc[k] = batch.body_acceleration(force)  # Y1'' at t with this force
+            w_column[k], w_rate_column[k] = road_at(t)
             for sub in range(n_sub_steps):
                 batch.drive_road()
                 mujoco.mj_step(model, data)
@@ -364,22 +375,36 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
                 running[:] = False
                 rows = k + 1
                 break
-            _freeze_diverged(batch, running)
-            all_running = bool(running.all())
+            if not (all_running and loop_kernels.bounded(qpos, qvel, DIVERGED_LIMIT)):
+                _freeze_diverged(batch, running)
+                all_running = bool(running.all())
             observation = _Observation(batch)
+    t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
+    columns = _Columns(*(getattr(recorded, f.name)[:, :rows] for f in dataclasses.fields(_Columns)))
+    values = []
+    # A few copies at a time: whole-chunk temporaries (10 MB each at 256 x 5,000) are fresh memory
+    # every time, and their page faults cost more than the arithmetic.
+    with np.errstate(over="ignore", invalid="ignore"):  # a frozen or diverged copy's rows are not used
+        for lo in range(0, n, _POST_BLOCK):
+            block = slice(lo, min(lo + _POST_BLOCK, n))
+            rows_of = [getattr(columns, f.name)[block] for f in dataclasses.fields(_Columns)]
+            rows_of[-1][:] = batch.body_acceleration(*rows_of[4:5], *rows_of[:4], copies=block)  # Y1'' at each row
+            values += batch_metrics.compute_rows(
+                t_column, w_column, w_rate_column, *rows_of, env.task.road.height_m,
+                [p.k2 for p in plants[block]], [p.c2 for p in plants[block]],
+                [metrics_module.static_tyre_load_n(p) for p in plants[block]])
+        finite = np.isfinite(np.concatenate([t_column, w_column, w_rate_column])).all() & np.logical_and.reduce(
+            [np.isfinite(getattr(columns, f.name)).all(axis=1) for f in dataclasses.fields(_Columns)])
     wall_each = (time.perf_counter() - started) / n
     results = []
     for i, plant in enumerate(plants):
-        copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
         result = None
-        if running[i]:
-            trace = Trace(t_column[:rows].copy(), w_column[:rows].copy(), w_rate_column[:rows].copy(),
-                          *(getattr(columns, f.name)[:rows, i].copy() for f in dataclasses.fields(_Columns)))
-            values = metrics_module.compute(trace, env.task.road.height_m, plant.k2, plant.c2,
-                                            metrics_module.static_tyre_load_n(plant))
-            if metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array()))):
-                result = EpisodeResult(controller, road, trace, metrics=values, wall_time_s=wall_each)
+        if running[i] and finite[i] and metrics_module.all_finite(values[i]):
+            trace = Trace(t_column.copy(), w_column.copy(), w_rate_column.copy(),
+                          *(getattr(columns, f.name)[i] for f in dataclasses.fields(_Columns)))
+            result = EpisodeResult(controller, road, trace, metrics=values[i], wall_time_s=wall_each)
         if result is None:  # diverged here: the single-bus run decides, in its own words
+            copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
             result = run_fast_episode(copy_config, controller, road, seed)
             result.wall_time_s += wall_each
         results.append(result)
