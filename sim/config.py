@@ -650,6 +650,14 @@ def origin(source: str, overrides, keys) -> str:
     return ", ".join(f"--set {text}" for text in dict.fromkeys(chosen.values()))
 
 
+def nonlinear_switches(config: Config) -> list[str]:
+    """The ``nonlinear.*`` switches of the config that are on (the plant beyond the paper's linear one)."""
+    section = getattr(config, "nonlinear", None)
+    if section is None:
+        return []
+    return [f.name for f in dataclasses.fields(section) if getattr(section, f.name) is True]
+
+
 def check_quarter_bus(config: Config, command: str) -> None:
     """Refuses a config whose ``run.vehicle`` is a bus, for a command that runs the quarter bus only.
 

@@ -24,11 +24,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _validate(args) -> int:
-    from sim.config import load_config
+    from sim.config import load_config, nonlinear_switches
+    from sim.errors import UserError
     from sim.suite.episode import check_controller_sections
 
     config = load_config(args.config)
     check_controller_sections(config)  # a mistyped key is an error here too, not only in sim.run
+    switches = nonlinear_switches(config)
+    if switches:  # the linear tables would report the plant's nonlinearity as model error
+        raise UserError(f"--config {args.config}: {', '.join('nonlinear.' + s for s in switches)} on: the tables "
+                        "hold the model to the linear equations (Appendix A, the bus's), and the nonlinear table "
+                        f"switches each nonlinearity on by itself; give a config with them off (default {PAPER_CONFIG})")
     vehicles = VEHICLES if args.vehicle == "all" else (args.vehicle,)
     for i, vehicle in enumerate(vehicles):
         if i:

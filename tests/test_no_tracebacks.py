@@ -412,6 +412,15 @@ def test_validate_of_a_plant_the_model_cannot_hold_is_a_failed_run_in_one_line(t
              r"^python -m sim.validate: quarter_bus: .*diverged")
 
 
+def test_validate_of_a_nonlinear_config_is_refused_in_one_line_before_any_work(tmp_path, capsys):
+    # The linear tables would report the plant's lift-off or stops as model error.
+    (tmp_path / "stops.yaml").write_text("nonlinear: {bump_stops: true}\n")
+    line = one_line(capsys, _main("sim.validate")(["--config", str(tmp_path / "stops.yaml")]), 2,
+                    r"^python -m sim.validate: error: --config .*stops.yaml: nonlinear.bump_stops on: ")
+    assert "configs/paper.yaml" in line
+    assert capsys.readouterr().out == ""  # refused before any table
+
+
 # --- line breaks in what a user typed or a plugin said --------------------------------------------
 
 def test_a_line_break_in_an_option_or_a_plugins_message_stays_one_line(tmp_path, capsys):

@@ -295,11 +295,10 @@ def write_plant(model, prefix: str, plant, gravity_m_s2: float) -> None:
 
 
 def nonlinear_options(config: Config) -> list[str]:
-    """The ``nonlinear.*`` switches of the config that are on (the plant beyond the paper's linear one)."""
-    section = getattr(config, "nonlinear", None)
-    if section is None:
-        return []
-    return [f.name for f in dataclasses.fields(section) if getattr(section, f.name) is True]
+    """The ``nonlinear.*`` switches of the config that are on (``sim.config.nonlinear_switches``)."""
+    from sim.config import nonlinear_switches
+
+    return nonlinear_switches(config)
 
 
 def check_options(kwargs: Mapping[str, Any]) -> None:
