@@ -141,10 +141,13 @@ def _stationary_cells(config, name: str, results) -> list[str]:
     """Exact | mean +/- 95 % of each ``STATIONARY_COLUMNS`` metric, for an ISO row."""
     from sim.analysis import frequency, stationary
 
+    from sim.config import nonlinear_switches
+
     limit = config.actuator.force_limit_n
-    if config.nonlinear.semi_active:  # the damper's F = -c s' is no linear loop, whatever the law (issue 14)
+    if nonlinear_switches(config):  # lift-off, stops, a nonlinear spring or damper: the exact values are the
+        # linear plant's, not this one's (the semi-active damper's F = -c s' is no linear loop, whatever the law)
         return [cell for metric, _, scale, form in STATIONARY_COLUMNS
-                for cell in ("not linear", _mean_cell([r.metrics[metric] * scale for r in results], form))]
+                for cell in ("nonlinear plant", _mean_cell([r.metrics[metric] * scale for r in results], form))]
     try:
         unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
         exact = stationary.exact_for_config(unlimited, name)["generator"]

@@ -195,14 +195,17 @@ def test_the_batched_model_and_the_environments_leave_the_new_plants_to_the_sing
     assert nonlinear_options(config) == [option.split(".")[1].split("=")[0]]
 
 
-def test_the_benchmark_gives_no_linear_value_for_the_damper():
-    """sim.benchmark's exact stationary column is the linear actuator loop's: not the damper's."""
+@pytest.mark.parametrize("config_file, overrides", [("configs/semi_active.yaml", []),
+                                                    (None, ["nonlinear.bump_stops=true"])])
+def test_the_benchmark_gives_no_linear_value_for_a_nonlinear_plant(config_file, overrides):
+    """sim.benchmark's exact stationary column is the linear actuator loop's: not the damper's, nor that
+    of a plant with stops (or lift-off, a nonlinear spring or damper)."""
     from sim import benchmark
 
-    config = load_config("configs/semi_active.yaml", ["simulation.duration_s=2.0", "roads.iso.road_class=D",
-                                                      "roads.iso.speed_m_s=10"])
+    config = load_config(config_file, ["simulation.duration_s=2.0", "roads.iso.road_class=D",
+                                       "roads.iso.speed_m_s=10", *overrides])
     results = [run_fast_episode(config, "passive", "iso", seed=seed) for seed in (0, 1)]
     cells = benchmark._stationary_cells(config, "passive", results)
-    assert cells[::2] == ["not linear"] * len(benchmark.STATIONARY_COLUMNS)
+    assert cells[::2] == ["nonlinear plant"] * len(benchmark.STATIONARY_COLUMNS)
     mean = sum(r.metrics["wk_rms_body_acc_m_s2"] for r in results) / 2
     assert cells[1].startswith(f"{mean:.3f} ± ")
