@@ -34,7 +34,6 @@ Training (``keep_learnt``, ``save``) is one-bus only.
 from __future__ import annotations
 
 import dataclasses
-import math
 import pathlib
 from collections.abc import Mapping
 from typing import Any
@@ -43,6 +42,7 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
+from controllers.network_params import check_recurrence_and_inputs
 from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
 from sim.config import resolve_path
 from sim.errors import ConfigError
@@ -124,18 +124,7 @@ class NeuralParams:
             raise bad("activation", self.activation, f"must be one of {', '.join(ACTIVATIONS)}")
         if self.update not in UPDATES:
             raise bad("update", self.update, f"must be one of {', '.join(UPDATES)}")
-        if self.recurrence_bound is not None and not self.beta < self.recurrence_bound < 1:
-            raise bad("recurrence_bound", self.recurrence_bound, f"must be in (beta={self.beta!r}, 1) or null")
-        if self.alpha == 0 and self.recurrence_bound is not None:
-            raise bad("recurrence_bound", self.recurrence_bound, "needs alpha != 0 (with alpha = 0 set it null)")
-        if not isinstance(self.inputs, Mapping) or not self.inputs:
-            raise bad("inputs", self.inputs, "must map sensor names to scales, e.g. {suspension_deflection: 0.01}")
-        for name, scale in self.inputs.items():
-            if name not in SENSORS:
-                raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(SENSORS)}")
-            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
-                raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
-        object.__setattr__(self, "inputs", {name: float(scale) for name, scale in self.inputs.items()})
+        check_recurrence_and_inputs(self, SENSORS)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -41,7 +41,6 @@ After each call ``components`` holds (F_P, F_NN), arrays over the corners, N.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -49,6 +48,7 @@ import numpy as np
 
 from controllers.coupled_base import WholeVehicleController
 from controllers.decoupled import CORNER_SENSORS
+from controllers.network_params import check_recurrence_and_inputs
 from sim.errors import ConfigError
 
 UPDATES = ("plain", "normalised")  # as controllers.nn
@@ -123,19 +123,7 @@ class NeuralCoupledParams:
                              ("output_feedback", OUTPUT_FEEDBACKS)):
             if getattr(self, key) not in allowed:
                 raise bad(key, getattr(self, key), f"must be one of {', '.join(allowed)}")
-        if self.recurrence_bound is not None and not self.beta < self.recurrence_bound < 1:
-            raise bad("recurrence_bound", self.recurrence_bound, f"must be in (beta={self.beta!r}, 1) or null")
-        if self.alpha == 0 and self.recurrence_bound is not None:
-            raise bad("recurrence_bound", self.recurrence_bound, "needs alpha != 0 (with alpha = 0 set it null)")
-        if not isinstance(self.inputs, Mapping) or not self.inputs:
-            raise bad("inputs", self.inputs, "must map sensor names to scales, e.g. {suspension_deflection: 0.01}")
-        for name, scale in self.inputs.items():
-            if name not in CORNER_SENSORS:
-                raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(CORNER_SENSORS)}")
-            if isinstance(scale, bool) or not isinstance(scale, (int, float)) \
-                    or not (math.isfinite(scale) and scale > 0):
-                raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
-        object.__setattr__(self, "inputs", {name: float(scale) for name, scale in self.inputs.items()})
+        check_recurrence_and_inputs(self, CORNER_SENSORS)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -41,43 +41,11 @@ import numpy as np
 
 from controllers.base import Controller
 from controllers.registry import register
+from controllers.skyhook import GroundhookParams, HybridParams, SkyhookParams, _non_negative
 
 
-def _non_negative(**values: float) -> None:
-    for name, value in values.items():
-        if value < 0:
-            raise ValueError(f"{name}: {value!r} must be >= 0 (a damper's coefficient, module text)")
-
-
-@dataclasses.dataclass(frozen=True)
-class SaSkyhookParams:
-    """Attributes: c_sky: damping to the sky, N s/m (>= 0)."""
-
-    c_sky: float = 18400.0
-
-    def __post_init__(self):
-        _non_negative(c_sky=self.c_sky)
-
-
-@dataclasses.dataclass(frozen=True)
-class SaGroundhookParams:
-    """Attributes: c_ground: damping to the ground, N s/m (>= 0)."""
-
-    c_ground: float = 4000.0
-
-    def __post_init__(self):
-        _non_negative(c_ground=self.c_ground)
-
-
-@dataclasses.dataclass(frozen=True)
-class SaHybridParams:
-    """Attributes: c_sky, c_ground: N s/m (>= 0)."""
-
-    c_sky: float = 18400.0
-    c_ground: float = 4000.0
-
-    def __post_init__(self):
-        _non_negative(c_sky=self.c_sky, c_ground=self.c_ground)
+# The continuous laws take their active twins' parameters (and checks): the same gains, a dissipative force.
+SaSkyhookParams, SaGroundhookParams, SaHybridParams = SkyhookParams, GroundhookParams, HybridParams
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,35 @@
+"""The parameter checks the paper's network shares between its decoupled and its coupled form.
+
+Kept apart from ``controllers.nn`` so that checking (and importing ``controllers.coupled``) does not
+import torch and numba, which only building a network needs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+
+def check_recurrence_and_inputs(params, sensors) -> None:
+    """The checks the decoupled and the coupled network's parameters share (``NeuralParams``,
+    ``controllers.nn_coupled.NeuralCoupledParams``): the recurrence bound and the inputs, which it
+    makes floats (params is frozen: set through object.__setattr__).
+
+    Raises:
+        ValueError: "key: value problem", the config prefixes the section.
+    """
+    def bad(key, value, problem):
+        return ValueError(f"{key}: {value!r} {problem}")
+
+    if params.recurrence_bound is not None and not params.beta < params.recurrence_bound < 1:
+        raise bad("recurrence_bound", params.recurrence_bound, f"must be in (beta={params.beta!r}, 1) or null")
+    if params.alpha == 0 and params.recurrence_bound is not None:
+        raise bad("recurrence_bound", params.recurrence_bound, "needs alpha != 0 (with alpha = 0 set it null)")
+    if not isinstance(params.inputs, Mapping) or not params.inputs:
+        raise bad("inputs", params.inputs, "must map sensor names to scales, e.g. {suspension_deflection: 0.01}")
+    for name, scale in params.inputs.items():
+        if name not in sensors:
+            raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(sensors)}")
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
+            raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
+    object.__setattr__(params, "inputs", {name: float(scale) for name, scale in params.inputs.items()})
