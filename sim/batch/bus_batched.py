@@ -1,0 +1,303 @@
+"""Many half or full buses in one MjModel, stepped together: the batched bus episode of sim.batch.
+
+Each copy is the bus of its own (perturbed) config, ``models.bus.build_spec`` as
+``sim.suite.bus_tasks.compile_bus`` calls it (so each copy's preloads and rest
+state are its own plant's), attached to one ``mujoco.MjSpec`` under the prefix
+``bus<i>/``. The attached copies keep their element order, so copy i's qpos,
+qvel, qacc, ctrl and sensordata are the i-th equal block of the batched
+model's (checked against the copy's own compiled model when built). Each copy's
+episode starts from its own environment (``sim.suite.bus_tasks.load``, reset as
+``run_fast_bus_episode`` resets it: the same road, the same rest state), then all
+copies run the lean loop's step (``sim.suite.bus_episode._BusLoop.step``) at
+once: the road plates driven with ``BusLayout.drive_road``'s operations on
+arrays over every copy and corner, one call of one vectorised controller over
+all N x corners, the forces bounded as ``actuate`` bounds them, the trace's
+sources copied each step and turned into each copy's ``BusTrace`` by its own
+``BusLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
+operations in the same order give the same bits (tests/test_bus_batched.py).
+
+Only what the lean loop does with plain arrays runs here: a decoupled
+vectorised controller (``Controller.vectorised``), no realism (noise draws),
+no road preview, and the linear bus (a bump stop or tyre lift-off adds
+constraints, whose solver would couple the copies' iterations). ``eligible``
+says whether a run qualifies; ``sim.batch.bus_runs`` runs the rest in chunks.
+A copy that fails, or any MuJoCo warning (it belongs to the whole model), sends
+the whole chunk through ``run_fast_bus_episode`` one run at a time, whose
+results are the ones of record.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+import controllers
+from controllers import coupled
+from controllers.decoupled import Decoupled
+from models import bus as mb
+from sim.config import Config
+from sim.suite import bus_tasks
+from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
+from sim.suite.bus_trace import BusTrace
+from sim.suite.episode import build_controller
+
+COPY_PREFIX = "bus{}/"
+_ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
+_SCENE_ONLY = ("cameras", "lights", "keys")
+
+
+class Fallback(Exception):
+    """The batched run cannot give the result of record: run every copy alone."""
+
+
+def eligible(config: Config, controller: str) -> bool:
+    """Whether a bus run of ``controller`` on ``config`` can run batched (module text)."""
+    if coupled.is_coupled(controller):
+        return False
+    try:
+        if not getattr(controllers.controller_class(controller), "vectorised", False):
+            return False
+    except Exception:  # noqa: BLE001 - an unknown name is refused elsewhere, with its own message
+        return False
+    nonlinear = config.nonlinear
+    if nonlinear.tyre_liftoff or bus_tasks.nonlinear.bump_stops(nonlinear) is not None \
+            or bus_tasks.nonlinear.suspension_nonlinearity(nonlinear) is not None:
+        return False
+    if bus_tasks.Realism.from_config(config) is not None:
+        return False
+    return config.simulation.integrator == "RK4"
+
+
+def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
+    """The bus spec ``compile_bus`` compiles, without its scene-only elements."""
+    simulation = config.simulation
+    spec = mb.build_spec(bus_tasks.bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
+    for kind in _SCENE_ONLY:
+        for element in list(getattr(spec, kind)):
+            spec.delete(element)
+    return spec
+
+
+def build_batched_model(configs: Sequence[Config], vehicle: str) -> mujoco.MjModel:
+    """One model of ``len(configs)`` buses, copy i the bus of ``configs[i]`` (at least one)."""
+    if not configs:
+        raise ValueError("configs is empty: a batch needs at least one bus")
+    parent = mujoco.MjSpec()
+    parent.modelname = f"{vehicle}_x{len(configs)}"
+    parent.copy_during_attach = True
+    first = _copy_spec(configs[0], vehicle)
+    parent.option.timestep = first.option.timestep
+    parent.option.integrator = first.option.integrator
+    parent.option.gravity = first.option.gravity
+    parent.option.disableflags = first.option.disableflags
+    for i, config in enumerate(configs):
+        child = first if i == 0 else _copy_spec(config, vehicle)
+        parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
+    return parent.compile()
+
+
+def _check_blocks(model: mujoco.MjModel, single: mujoco.MjModel, i: int) -> None:
+    """Copy i's joints, actuators and sensors sit at i x (the single model's sizes) + their own address."""
+    prefix = COPY_PREFIX.format(i)
+    for j in range(single.njnt):
+        name = single.joint(j).name
+        if model.jnt_qposadr[model.joint(prefix + name).id] != i * single.nq + single.jnt_qposadr[j]:
+            raise ValueError(f"copy {i}: joint {name} is not in its block")
+    for a in range(single.nu):
+        if model.actuator(prefix + single.actuator(a).name).id != i * single.nu + a:
+            raise ValueError(f"copy {i}: actuator {single.actuator(a).name} is not in its block")
+    for s in range(single.nsensor):
+        name = single.sensor(s).name
+        if model.sensor_adr[model.sensor(prefix + name).id] != i * single.nsensordata + single.sensor_adr[s]:
+            raise ValueError(f"copy {i}: sensor {name} is not in its block")
+
+
+class BatchedBusEpisodes:
+    """N bus episodes of one vehicle and one controller configuration, run at once (module text).
+
+    Args:
+        configs: each copy's config (its plant), as the run's ``config``.
+        design: the config the controller is built from (the sweep's design, one for all copies).
+        controller: a vectorised decoupled controller's name.
+        roads, seeds: each copy's road task and seed.
+        vehicle: half_bus or full_bus.
+    """
+
+    def __init__(self, configs: Sequence[Config], design: Config, controller: str, roads: Sequence[str],
+                 seeds: Sequence[int], vehicle: str):
+        self.configs, self.design, self.controller_name = list(configs), design, controller
+        self.roads, self.seeds, self.vehicle = list(roads), list(seeds), vehicle
+        self.n_copies = n_copies = len(self.configs)
+        simulation = self.configs[0].simulation
+        for config in self.configs:
+            if (config.simulation.timestep_s, config.simulation.control_period_s, config.simulation.duration_s,
+                    config.actuator.force_limit_n) != (simulation.timestep_s, simulation.control_period_s,
+                                                       simulation.duration_s, self.configs[0].actuator.force_limit_n):
+                raise ValueError("the copies of a batch must share timestep, control period, duration and force limit")
+            if not eligible(config, controller):
+                raise ValueError(f"controller {controller!r} on this config cannot run batched (sim.batch.bus_batched)")
+        self.steps = round(simulation.duration_s / simulation.control_period_s)
+        self.force_limit = self.configs[0].actuator.force_limit_n
+        # Each copy's own environment, reset as the lean loop resets it: its road and its rest state.
+        self.envs = [bus_tasks.load(vehicle, road, {"config": config, "random": seed, "record": False})
+                     for config, road, seed in zip(self.configs, self.roads, self.seeds)]
+        for env in self.envs:
+            if env.task.preview is not None:
+                raise ValueError("a road preview cannot run batched")
+        self.model = model = build_batched_model(self.configs, vehicle)
+        single = self.envs[0].physics.model.ptr
+        self.nq, self.nu, self.ns = single.nq, single.nu, single.nsensordata
+        if model.nq != n_copies * self.nq or model.nu != n_copies * self.nu or model.nsensordata != n_copies * self.ns:
+            raise ValueError("the batched model is not N copies of the bus")
+        for i, env in enumerate(self.envs):
+            _check_blocks(model, env.physics.model.ptr, i)
+        self.layouts = [env.physics.layout for env in self.envs]
+        self.n_sub_steps = self.envs[0]._n_sub_steps  # noqa: SLF001 - the Environment's own count
+        self.data = mujoco.MjData(model)
+
+    def _plates(self):
+        """Per (copy, corner) arrays of drive_road's addresses (flat) and tyre constants."""
+        layouts = self.layouts
+        rows = np.array([[plate for plate in layout._plates] for layout in layouts])  # noqa: SLF001
+        offsets = np.arange(self.n_copies)[:, None]
+        road = (rows[:, :, 0].astype(int) + offsets * self.nq)
+        wheel = (rows[:, :, 1].astype(int) + offsets * self.nq)
+        actuator = (rows[:, :, 2].astype(int) + offsets * self.nu)
+        return road.ravel(), wheel.ravel(), actuator.ravel(), *(rows[:, :, k].ravel() for k in range(3, 7))
+
+    def _drive_road(self, t: float) -> None:
+        """``BusLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
+        road_dof, wheel_dof, actuator, length, k, c, mass = self._plate_arrays
+        h = self.timestep
+        hh = h * h
+        values = [env.task.road.values(t) for env in self.envs]
+        w = np.concatenate([np.asarray(v[0], dtype=float) for v in values])
+        w_dot = np.concatenate([np.asarray(v[1], dtype=float) for v in values])
+        w_next = np.concatenate([np.asarray(env.task.road.values(t + h)[0], dtype=float) for env in self.envs])
+        qpos, qvel, ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        qpos[road_dof] = w
+        qvel[road_dof] = w_dot
+        tyre_force = -k * ((qpos[wheel_dof] - w) - length) - c * (qvel[wheel_dof] - w_dot)
+        ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
+
+    def _corner_observation(self) -> dict:
+        """Every copy's ``BusLayout.corner_observations_of``, flattened copy by copy."""
+        data, n = self.data, self.n_copies
+        source = self._source
+        q, s = self.nq, self.ns
+        source[:, :q] = data.qpos.reshape(n, q)
+        source[:, q:2 * q] = data.qvel.reshape(n, q)
+        source[:, 2 * q:3 * q] = data.qacc.reshape(n, q)
+        source[:, 3 * q:3 * q + s] = data.sensordata.reshape(n, s)
+        a, b, x, c, y = self._gather
+        values = source[:, a] - x * source[:, b] + y * source[:, c]  # (copies, 6 x corners)
+        corners = len(self.layouts[0].corners)
+        values = values.reshape(n, 6, corners).transpose(1, 0, 2).reshape(6, n * corners)
+        return dict(zip(bus_tasks.OBSERVATIONS, values))
+
+    def run(self) -> list[BusEpisodeResult]:
+        """Every copy's result, as ``run_fast_bus_episode`` gives it."""
+        self.fell_back = False
+        try:
+            return self.run_batched()
+        except Fallback:
+            self.fell_back = True  # said by the attribute, so that a test can tell the two paths apart
+            return self.run_alone()
+
+    def run_alone(self) -> list[BusEpisodeResult]:
+        """Every copy through ``run_fast_bus_episode``, one after the other."""
+        from sim.suite.bus_episode import build_bus_controller
+
+        return [run_fast_bus_episode(config, build_bus_controller(self.design, self.controller_name, self.vehicle),
+                                     road, seed, self.vehicle)
+                for config, road, seed in zip(self.configs, self.roads, self.seeds)]
+
+    def run_batched(self) -> list[BusEpisodeResult]:
+        """Every copy's result from the batched model; Fallback where only the runs alone can say."""
+        model, data, n = self.model, self.data, self.n_copies
+        corners = self.layouts[0].corners
+        m = len(corners)
+        self.timestep = model.opt.timestep
+        self._plate_arrays = self._plates()
+        gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
+        for g in gathers[1:]:
+            if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
+                raise ValueError("the copies' observation addresses differ")
+        self._gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
+                        np.stack([g[4] for g in gathers]))
+        self._source = np.empty((n, 3 * self.nq + self.ns + 2))
+        self._source[:, -2:] = (0.0, 1.0)
+        controller = Decoupled(lambda: build_controller(self.design, self.controller_name),
+                               tuple(f"{i}.{c}" for i in range(n) for c in corners), True, self.controller_name)
+        controller.reset()
+        started, cpu_started = time.perf_counter(), time.process_time()
+        mujoco.mj_resetData(model, data)
+        for i, env in enumerate(self.envs):  # each copy's reset state (dm_control's reset of its own env)
+            env.reset()
+            single = env.physics.data
+            data.qpos[i * self.nq:(i + 1) * self.nq] = single.qpos
+            data.qvel[i * self.nq:(i + 1) * self.nq] = single.qvel
+            data.ctrl[i * self.nu:(i + 1) * self.nu] = single.ctrl
+        mujoco.mj_forward(model, data)
+        force_actuator = np.concatenate([np.arange(self.nu)[layout.force_actuator] + i * self.nu
+                                         for i, layout in enumerate(self.layouts)])
+        width = self.layouts[0].trace_source_width
+        sources = np.full((self.steps, n, width), np.nan)
+        sources[:, :, -2:] = (0.0, 1.0)
+        q = self.nq
+        warnings = data.warning.number
+        before = int(sum(warnings.tolist()))
+        limit = None if self.force_limit is None else float(self.force_limit)
+        observation = self._corner_observation()
+        with np.errstate(over="ignore", invalid="ignore"):
+            for step in range(self.steps):
+                try:
+                    forces = controller.corner_forces(observation)
+                except Exception as error:  # noqa: BLE001 - the runs alone give each copy's own failure
+                    raise Fallback from error
+                if not np.isfinite(forces).all():
+                    raise Fallback
+                if limit is not None:
+                    forces = np.clip(forces, -limit, limit)
+                data.ctrl[force_actuator] = forces
+                mujoco.mj_forwardSkip(model, data, _ACCELERATION_STAGE, 1)
+                row = sources[step]
+                row[:, :q] = data.qpos.reshape(n, q)
+                row[:, q:2 * q] = data.qvel.reshape(n, q)
+                row[:, 2 * q:3 * q] = data.qacc.reshape(n, q)
+                row[:, 3 * q:3 * q + m] = forces.reshape(n, m)
+                row[:, 3 * q + m] = data.time
+                mujoco.mj_checkPos(model, data)
+                mujoco.mj_checkVel(model, data)
+                mujoco.mj_checkAcc(model, data)
+                if int(sum(warnings.tolist())) != before:
+                    raise Fallback
+                mujoco.mj_RungeKutta(model, data, 4)
+                for _ in range(1, self.n_sub_steps):
+                    self._drive_road(data.time)
+                    mujoco.mj_step(model, data)
+                self._drive_road(data.time)
+                mujoco.mj_forward(model, data)
+                if int(sum(warnings.tolist())) != before:
+                    raise Fallback
+                observation = self._corner_observation()
+        wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+        results = []
+        for i, (config, env, layout) in enumerate(zip(self.configs, self.envs, self.layouts)):
+            trace = BusTrace(corners, layout.trace_rows(sources[:, i]))
+            result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
+                                      vehicle=self.vehicle, cpu_time_s=cpu / n)
+            attach_bus_metrics(result, config, env.task.road.height_m)
+            if not result.ok:
+                raise Fallback
+            results.append(result)
+        return results
+
+
+def run_batched_bus_episodes(configs: Sequence[Config], design: Config, controller: str, roads: Sequence[str],
+                             seeds: Sequence[int], vehicle: str) -> list[BusEpisodeResult]:
+    """Every copy's ``BusEpisodeResult`` of one batched run (``BatchedBusEpisodes``)."""
+    return BatchedBusEpisodes(configs, design, controller, roads, seeds, vehicle).run()
