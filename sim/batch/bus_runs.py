@@ -78,8 +78,11 @@ def run_bus_chunk(chunk: Sequence[Run]) -> list[dict]:
     """Runs every bus run of ``chunk`` in turn; an exception fails its run alone (a failed row)."""
     from sim.suite.bus_episode import BusEpisodeResult, build_bus_controller, run_fast_bus_episode
 
-    rows = []
     names = metric_names(chunk[0])
+    batched = _run_batched(chunk)  # a chunk of one vectorised controller's plants (sim.batch.bus_batched)
+    if batched is not None:
+        return [result_row(run, result, names) for run, result in zip(chunk, batched)]
+    rows = []
     for run in chunk:
         try:
             controller = build_bus_controller(run.design, run.controller, run.vehicle)
@@ -95,6 +98,23 @@ def run_bus_chunk(chunk: Sequence[Run]) -> list[dict]:
                                       vehicle=run.vehicle)
         rows.append(result_row(run, result, names))
     return rows
+
+
+def _run_batched(chunk: Sequence[Run]):
+    """The chunk's results from one batched model, or None: not eligible, or a copy failed (then each
+    run goes alone, its own result of record)."""
+    from sim.batch.bus_batched import BatchedBusEpisodes, eligible
+
+    first = chunk[0]
+    if len(chunk) < 2 or any(run.batch_key() != first.batch_key() for run in chunk) \
+            or not eligible(first.config, first.controller):
+        return None
+    try:
+        return BatchedBusEpisodes([run.config for run in chunk], first.design, first.controller,
+                                  [run.road for run in chunk], [run.seed for run in chunk],
+                                  first.vehicle).run_batched()
+    except Exception:  # noqa: BLE001 - Fallback or a build error: the runs one by one say what failed
+        return None
 
 
 def check_bus_controllers(runs: Iterable[Run]) -> None:
