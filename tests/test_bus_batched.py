@@ -114,3 +114,16 @@ def test_a_sweeps_vectorised_bus_chunks_run_batched_and_give_the_rows_of_the_run
                 same = row[key] == value or (isinstance(value, float) and math.isnan(value) and math.isnan(row[key]))
                 assert same, (chunk[0].controller, key, row[key], value)
     assert calls == [3, 3, 3, 3]  # every batched chunk through the batched model, no chunk of one
+
+
+def test_a_plant_finds_its_nominal_run_whether_a_missing_road_value_reads_none_or_nan():
+    # Chunk files of one road and of mixed roads give an absent road parameter as NaN or None (pd.concat);
+    # the summary's ratio must not depend on how the runs were chunked (found comparing the batched sweep).
+    import pandas as pd
+
+    from sim.batch import bus_results
+
+    table = pd.DataFrame({"status": ["ok", "ok"], "road": ["iso", "iso"], "seed": [0, 0], "controller": ["nn", "nn"],
+                          "road.length_m": pd.Series([None, math.nan], dtype=object), "nominal_plant": [True, False],
+                          "rms_heave_acc_m_s2": [0.5, 0.6]})
+    assert bus_results.ratios(table, ["rms_heave_acc_m_s2"])["rms_heave_acc_m_s2"].tolist() == [1.0, 0.6 / 0.5]

@@ -55,7 +55,10 @@ def ratios(table: pd.DataFrame, metrics) -> pd.DataFrame:
     """r = m / m_nominal of every finished run (module text); NaN where no nominal run or value."""
     ok = table[table["status"] == "ok"]
     keys = [*_case_columns(ok), "controller"]
-    keyed = pd.Series([repr(tuple(row)) for row in ok[keys].itertuples(index=False)], index=ok.index, dtype=object)
+    # A parameter a road does not have (or one left null) reads None or NaN depending on which runs
+    # shared its chunk file: both are "no value" here, or a plant would miss its nominal run.
+    keyed = pd.Series([repr(tuple(None if pd.isna(v) else v for v in row)) for row in ok[keys].itertuples(index=False)],
+                      index=ok.index, dtype=object)
     nominal = ok[ok["nominal_plant"].astype(bool)]
     nominal_key = keyed[nominal.index]
     out = pd.DataFrame(index=ok.index)
