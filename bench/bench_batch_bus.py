@@ -1,0 +1,112 @@
+"""Speed of the batched bus (sim.batch.bus_batched) against the chunked path and its ceiling, in one run.
+
+    python bench/bench_batch_bus.py [--copies 28] [--vehicle full_bus] [--controller pid] [--road pothole]
+                                    [--duration 5.0] [--repeat 3]
+
+On one core, in this process, ``--repeat`` times in turn:
+
+- ceiling: bare ``mj_step`` of the batched model (``--copies`` perturbed buses, the model the batched
+  loop steps) for an episode's physics steps, from rest: what the machine gives if nothing but the
+  physics ran;
+- batched: ``BatchedBusEpisodes.run_batched`` of the same copies (the loop, the controller, the trace,
+  the metrics; the environments and the model are built before the clock starts);
+- chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
+  took before (each episode's environment included, as the sweep's chunk pays it).
+
+It prints episodes/s of each (wall and CPU time, ``time.process_time``: on a shared machine the wall
+time also holds other processes' slices) and the batched loop's share of its ceiling, the median of
+the repeats. The copies are the plants of a Monte Carlo group like configs/sweeps/bus-robustness.yaml's
+(mass +-20 %, centre of mass +-0.5 m / +-0.2 m, every k1 +-20 %), drawn with a fixed seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import statistics
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+
+
+def _plants(base, copies: int, vehicle: str):
+    rng = np.random.default_rng(2004)
+    configs = []
+    for _ in range(copies):
+        bus = base.bus
+        corners = {c: dataclasses.replace(getattr(bus.corners, c), k1=base.plant.k1 * rng.uniform(0.8, 1.2))
+                   for c in ("fl", "fr", "rl", "rr")}
+        fields = dict(mass_kg=bus.mass_kg * rng.uniform(0.8, 1.2), cg_x_m=rng.uniform(-0.5, 0.5),
+                      corners=dataclasses.replace(bus.corners, **corners))
+        if vehicle == "full_bus":
+            fields["cg_y_m"] = rng.uniform(-0.2, 0.2)
+        configs.append(base.replace(bus=dataclasses.replace(bus, **fields)))
+    return configs
+
+
+def _timed(function):
+    wall, cpu = time.perf_counter(), time.process_time()
+    function()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--copies", type=int, default=28)
+    parser.add_argument("--vehicle", choices=("half_bus", "full_bus"), default="full_bus")
+    parser.add_argument("--controller", default="pid")
+    parser.add_argument("--road", default="pothole")
+    parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args(argv)
+    if args.copies < 1 or args.repeat < 1 or not args.duration > 0:
+        parser.error("--copies and --repeat must be >= 1, --duration > 0")
+
+    from sim.batch.bus_batched import BatchedBusEpisodes
+    from sim.config import load_config
+    from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+
+    base = load_config(None, [f"run.vehicle={args.vehicle}", f"simulation.duration_s={args.duration}"])
+    configs = _plants(base, args.copies, args.vehicle)
+    n = args.copies
+    roads, seeds = [args.road] * n, [0] * n
+    figures = {"ceiling": [], "batched": [], "chunked": []}
+    for _ in range(args.repeat):
+        episodes = BatchedBusEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
+        model, data = episodes.model, mujoco.MjData(episodes.model)
+        physics_steps = episodes.steps * episodes.n_sub_steps
+
+        def bare():
+            for _ in range(physics_steps):
+                mujoco.mj_step(model, data)
+
+        figures["ceiling"].append(_timed(bare))
+        figures["batched"].append(_timed(episodes.run_batched))
+
+        def chunked():
+            for config in configs:
+                run_fast_bus_episode(config, build_bus_controller(base, args.controller, args.vehicle), args.road,
+                                     0, args.vehicle)
+
+        figures["chunked"].append(_timed(chunked))
+    print(f"{n} x {args.vehicle}, {args.controller} on {args.road}, {args.duration:g} s episodes "
+          f"({episodes.steps} control steps, {physics_steps} physics steps), median of {args.repeat}:")
+    medians = {}
+    for name, values in figures.items():
+        wall = statistics.median(v[0] for v in values)
+        cpu = statistics.median(v[1] for v in values)
+        medians[name] = (wall, cpu)
+        print(f"  {name:8s} {n / wall:8.1f} episodes/s wall   {n / cpu:8.1f} episodes/s CPU")
+    for label, index in (("wall", 0), ("CPU", 1)):
+        ceiling, batched, chunked = (medians[k][index] for k in ("ceiling", "batched", "chunked"))
+        print(f"  {label}: batched = {ceiling / batched:.2f} of the ceiling, {chunked / batched:.1f}x the chunked path")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
