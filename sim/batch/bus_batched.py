@@ -155,6 +155,16 @@ class BatchedBusEpisodes:
         for i, env in enumerate(self.envs):
             _check_blocks(model, env.physics.model.ptr, i)
         self.layouts = [env.physics.layout for env in self.envs]
+        # Copies whose road is built from the same inputs (vehicle_road reads the roads and simulation
+        # sections, the wheelbase and track, and the seed's stream) share one road object's values.
+        keys, self._roads, group = {}, [], []
+        for config, env, road, seed in zip(self.configs, self.envs, self.roads, self.seeds):
+            key = (road, seed, repr(config.roads), repr(config.simulation), config.bus.wheelbase_m, config.bus.track_m)
+            if key not in keys:
+                keys[key] = len(self._roads)
+                self._roads.append(env.task.road)
+            group.append(keys[key])
+        self._road_of_copy = np.array(group)
         self.n_sub_steps = self.envs[0]._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.data = mujoco.MjData(model)
 
@@ -173,10 +183,11 @@ class BatchedBusEpisodes:
         road_dof, wheel_dof, actuator, length, k, c, mass = self._plate_arrays
         h = self.timestep
         hh = h * h
-        values = [env.task.road.values(t) for env in self.envs]
-        w = np.concatenate([np.asarray(v[0], dtype=float) for v in values])
-        w_dot = np.concatenate([np.asarray(v[1], dtype=float) for v in values])
-        w_next = np.concatenate([np.asarray(env.task.road.values(t + h)[0], dtype=float) for env in self.envs])
+        roads, group = self._roads, self._road_of_copy  # each distinct road evaluated once
+        values = [road.values(t) for road in roads]
+        w = np.array([v[0] for v in values], dtype=float)[group].ravel()
+        w_dot = np.array([v[1] for v in values], dtype=float)[group].ravel()
+        w_next = np.array([road.values(t + h)[0] for road in roads], dtype=float)[group].ravel()
         qpos, qvel, ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
         qpos[road_dof] = w
         qvel[road_dof] = w_dot
