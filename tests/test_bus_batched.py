@@ -49,7 +49,8 @@ def test_every_copy_of_a_batched_full_bus_is_the_run_alone_bit_for_bit(controlle
     base = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.6"])
     configs = [base, _plant(base, 1.2, -0.5, 0.0), _plant(base, 1.15, 0.0, 0.2, 0.8),
                _plant(base, 0.9, 0.3, -0.1, corner=("fl", {"c1": 800.0, "k2": 2.0e5, "m2": 900.0}))]
-    _assert_same_as_alone("full_bus", controller, configs, base, ["step", "pothole", "pothole", "step"], [0, 0, 0, 2])  # two copies share one road
+    roads, seeds = ["step", "pothole", "pothole", "step"], [0, 0, 0, 2]  # copies 1 and 2 share one road
+    _assert_same_as_alone("full_bus", controller, configs, base, roads, seeds)
 
 
 def test_every_copy_of_a_batched_half_bus_is_the_run_alone_bit_for_bit():
