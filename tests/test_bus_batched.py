@@ -103,8 +103,12 @@ def test_a_sweeps_vectorised_bus_chunks_run_batched_and_give_the_rows_of_the_run
     assert all(len(c) <= 4 for c in chunks if c[0].controller == "nn")
     calls = []
     original = bus_batched.BatchedBusEpisodes.run_batched
-    monkeypatch.setattr(bus_batched.BatchedBusEpisodes, "run_batched",
-                        lambda self: calls.append(self.n_copies) or original(self))
+    def counted(self):
+        results = original(self)
+        calls.append(len(results))  # only once the batched model has given every copy's result
+        return results
+
+    monkeypatch.setattr(bus_batched.BatchedBusEpisodes, "run_batched", counted)
     for chunk in batched:
         rows = bus_runs.run_bus_chunk(chunk)
         alone = [row for run in chunk for row in bus_runs.run_bus_chunk((run,))]  # a chunk of one: the lean loop
