@@ -44,7 +44,7 @@ def _assert_same_as_alone(vehicle, controller, configs, design, roads, seeds):
             assert batched.metrics[key] == value or (math.isnan(value) and math.isnan(batched.metrics[key])), key
 
 
-@pytest.mark.parametrize("controller", ["pid", "skyhook"])
+@pytest.mark.parametrize("controller", ["pid", "skyhook", "nn"])
 def test_every_copy_of_a_batched_full_bus_is_the_run_alone_bit_for_bit(controller):
     base = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.6"])
     configs = [base, _plant(base, 1.2, -0.5, 0.0), _plant(base, 1.15, 0.0, 0.2, 0.8),
@@ -61,8 +61,8 @@ def test_every_copy_of_a_batched_half_bus_is_the_run_alone_bit_for_bit():
 
 def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_batched():
     base = load_config(None, ["run.vehicle=full_bus"])
-    assert all(bus_batched.eligible(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr"))
-    assert not any(bus_batched.eligible(base, name) for name in ("nn", "modal_skyhook", "full_lqr", "nn_coupled"))
+    assert all(bus_batched.eligible(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr", "nn"))
+    assert not any(bus_batched.eligible(base, name) for name in ("modal_skyhook", "full_lqr", "nn_coupled"))
     assert not bus_batched.eligible(base.replace(nonlinear=dataclasses.replace(base.nonlinear, tyre_liftoff=True)),
                                     "pid")
 

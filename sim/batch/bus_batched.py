@@ -17,7 +17,8 @@ sources copied each step and turned into each copy's ``BusTrace`` by its own
 operations in the same order give the same bits (tests/test_bus_batched.py).
 
 Only what the lean loop does with plain arrays runs here: a decoupled
-vectorised controller (``Controller.vectorised``), no realism (noise draws),
+vectorised controller (``Controller.vectorised``; the nn too, one network per
+corner of every copy in its batched kernel), no realism (noise draws),
 no road preview, and the linear bus (a bump stop or tyre lift-off adds
 constraints, whose solver would couple the copies' iterations). ``eligible``
 says whether a run qualifies; ``sim.batch.bus_runs`` runs the rest in chunks.
