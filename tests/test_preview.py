@@ -184,6 +184,20 @@ def test_with_rear_both_the_rear_wheels_fuse_their_own_scan_and_the_fronts():
     assert 0.0018 < own < 0.0022 and 0.0013 < both < 0.0016  # two independent scans: the noise / sqrt(2)
 
 
+def test_two_stale_scans_fused_hold_the_farther_end_beyond_both():
+    """Where neither scan reaches, the younger scan's far end is held (as one stale scan is), not the
+    mean of two ends measured at different places, which would be a false step in the road."""
+    from types import SimpleNamespace
+
+    from sim.suite.preview import RoadPreview
+
+    n, road = 5, lambda position: position + 2.0  # a ramp: height 2 m under the wheel now
+    scan = lambda age: road(np.arange(n + 1) - age)  # sample j of a scan age periods old: j - age ahead
+    for parts in ([(scan(2), 2), (scan(1), 1)], [(scan(1), 1), (scan(2), 2)]):
+        fused = RoadPreview._fused(SimpleNamespace(n=n), parts)
+        np.testing.assert_array_equal(fused, [2.0, 3.0, 4.0, 5.0, 6.0, 6.0])
+
+
 def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
     from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
     from sim.suite.episode import run_episode

@@ -212,14 +212,17 @@ class RoadPreview:
 
     def _fused(self, parts) -> np.ndarray:
         """Two scans of one road, each re-registered to now (sample j + age is j periods ahead), averaged where
-        both reach; beyond one's end the other's samples, beyond both the nearer end held."""
+        both reach; beyond one's end the other's samples; beyond both, the far end of the scan that reaches
+        farther (the younger) held, as a single stale scan is (averaging the two held ends, heights of two
+        different places, would put a false step there)."""
         index = np.arange(self.n + 1)
         aligned, valid = [], []
         for scan, age in parts:
             aligned.append(scan[np.minimum(index + age, self.n)])
             valid.append(index + age <= self.n)
         (a, b), (va, vb) = aligned, valid
-        return np.where(va == vb, 0.5 * (a + b), np.where(va, a, b))
+        farther = a if parts[0][1] <= parts[1][1] else b
+        return np.where(va & vb, 0.5 * (a + b), np.where(va, a, np.where(vb, b, farther)))
 
 
 def _steps(config) -> int:
