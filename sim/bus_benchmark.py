@@ -250,8 +250,9 @@ def not_linear(config, name: str) -> str:
     """Why the linear exact values do not apply to ``name`` under ``config`` ("" where they do)."""
     from sim.suite.realism import Realism
 
-    plant = config.nonlinear
-    if plant.tyre_liftoff or plant.bump_stops or plant.spring_hardening or plant.damper_asymmetric:
+    from sim.config import nonlinear_switches
+
+    if nonlinear_switches(config):  # every nonlinear.* switch, the semi-active and quadratic dampers too
         return "nonlinear plant"
     if name != "passive" and Realism.from_config(config) is not None:
         return "not linear"  # actuator lag, rate limit or sensor noise

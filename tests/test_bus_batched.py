@@ -63,8 +63,10 @@ def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_b
     base = load_config(None, ["run.vehicle=full_bus"])
     assert all(bus_batched.eligible(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr", "nn"))
     assert not any(bus_batched.eligible(base, name) for name in ("modal_skyhook", "full_lqr", "nn_coupled"))
-    assert not bus_batched.eligible(base.replace(nonlinear=dataclasses.replace(base.nonlinear, tyre_liftoff=True)),
-                                    "pid")
+    for switch in ("tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric", "damper_quadratic",
+                   "semi_active"):  # every nonlinear element: the batched copies would run the linear bus
+        assert not bus_batched.eligible(base.replace(nonlinear=dataclasses.replace(base.nonlinear, **{switch: True})),
+                                        "pid"), switch
 
 
 def test_a_diverging_copy_sends_the_chunk_to_the_runs_alone():

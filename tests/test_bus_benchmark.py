@@ -211,3 +211,14 @@ def test_exact_values_are_for_the_decoupled_linear_controllers():
     config = load_config(None, ["run.vehicle=full_bus"])
     assert [n for n in ("passive", "pd", "lqr", "skyhook", "full_lqr", "modal_skyhook")
             if bus_benchmark.has_exact_values(config, n)] == ["passive", "pd", "lqr", "skyhook"]
+
+
+@pytest.mark.parametrize("switch", ["tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric",
+                                    "damper_quadratic", "semi_active"])
+def test_no_exact_value_for_any_nonlinear_plant(switch):
+    """The exact stationary values are the linear loop's: any nonlinear.* switch makes them another plant's."""
+    from sim import bus_benchmark
+
+    config = load_config(None, ["run.vehicle=full_bus", f"nonlinear.{switch}=true"])
+    assert bus_benchmark.not_linear(config, "skyhook") == "nonlinear plant"
+    assert bus_benchmark.not_linear(load_config(None, ["run.vehicle=full_bus"]), "skyhook") == ""

@@ -39,7 +39,7 @@ import controllers
 from controllers import coupled
 from controllers.decoupled import Decoupled
 from models import bus as mb
-from sim.config import Config
+from sim.config import Config, nonlinear_switches
 from sim.suite import bus_tasks
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
 from sim.suite.bus_trace import BusTrace
@@ -63,10 +63,8 @@ def eligible(config: Config, controller: str) -> bool:
             return False
     except Exception:  # noqa: BLE001 - an unknown name is refused elsewhere, with its own message
         return False
-    nonlinear = config.nonlinear
-    if nonlinear.tyre_liftoff or bus_tasks.nonlinear.bump_stops(nonlinear) is not None \
-            or bus_tasks.nonlinear.suspension_nonlinearity(nonlinear) is not None:
-        return False
+    if nonlinear_switches(config):  # stops and lift-off couple the copies' solver; the semi-active damper and the
+        return False                # nonlinear spring and dampers are elements the batched copies do not build
     if bus_tasks.Realism.from_config(config) is not None:
         return False
     return config.simulation.integrator == "RK4"
