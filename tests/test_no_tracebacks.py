@@ -347,9 +347,12 @@ def test_ctrl_c_in_sim_run_is_one_line_exit_130_and_nothing_half_written(tmp_pat
 def test_ctrl_c_of_a_sim_run_process_is_one_line_exit_130(tmp_path):
     """SIGINT from the terminal, to the real process, while it runs a long episode."""
     out = tmp_path / "runs" / "long"
+    # The process starts with SIGINT at its default, as from a terminal: a test run started in the
+    # background of a shell without job control inherits SIGINT ignored, and Python keeps it so.
     process = subprocess.Popen([sys.executable, "-m", "sim.run", "--ctrl", "pid", "--duration", "600", "--out",
                                 str(out)], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               env={**os.environ, "MUJOCO_GL": "egl"})
+                               env={**os.environ, "MUJOCO_GL": "egl"},
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir()):  # the staging folder
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
