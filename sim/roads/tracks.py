@@ -212,7 +212,7 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
         UserError: one line naming the file, the line and the columns allowed
             (a file with the wrong number of tracks is refused here).
     """
-    from sim.roads.profiles import profile_road, read_profile_csv
+    from sim.roads.profiles import _is_number, profile_road, read_profile_csv
 
     names = tuple(dict.fromkeys(TRACK_OF_CORNER[c] for c in corners))
     single = ("distance_m", "height_m")
@@ -240,14 +240,6 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
     tracks = {track: LevelRoad() if flat[i] else profile_road(path, distances, heights[:, i], speed_m_s, start_m)
               for i, track in enumerate(names)}
     return track_road(corners, tracks, wheelbase_m, speed_m_s, "csv")
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _first_row(path) -> tuple[int, list[str]] | None:
