@@ -303,10 +303,16 @@ def _run_quarter_bus(args) -> int:
         *(f"- {name}: the same command with `--ctrl {name} --set {' --set '.join(CONTROLLER_OVERRIDES[name])}`"
           for name in args.ctrl if name in CONTROLLER_OVERRIDES),
     ])
-    with outputs.staged_output_dir(args.out, PROG) as staging:
+    return publish(text, args.out, failures, started)
+
+
+def publish(text: str, out: pathlib.Path, failures: list[str], started: float) -> int:
+    """Writes ``out/benchmark.md`` through a staging folder, prints it and each failure (the quarter bus's and the
+    bus's benchmark); exit code 1 when a run failed."""
+    with outputs.staged_output_dir(out, PROG) as staging:
         (staging / "benchmark.md").write_text(text + "\n")
     print(text)
-    print(f"wrote {args.out}/benchmark.md ({time.perf_counter() - started:.0f} s)")
+    print(f"wrote {out}/benchmark.md ({time.perf_counter() - started:.0f} s)")
     for failure in failures:
         print(f"{PROG}: {failure}", file=sys.stderr)
     return 1 if failures else 0

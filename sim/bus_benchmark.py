@@ -356,8 +356,6 @@ def _models_configs(args, vehicle: str, scenarios) -> dict:
 
 def run(args) -> int:
     """The bus's benchmark (module text); ``args`` as ``sim.benchmark``'s parser gives them, checked."""
-    import sys
-
     from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.fast_episode import run_fast_episode
 
@@ -400,13 +398,7 @@ def run(args) -> int:
                 model_rows.append(models_row(scenario.label, name, quarter_configs[scenario],
                                              *(buses[v][scenario] for v in ("half_bus", "full_bus"))))
     text = "\n".join(_document(args, configs, rows, seat_rows, exact_rows, corners, iso, model_rows))
-    with outputs.staged_output_dir(args.out, quarter.PROG) as staging:
-        (staging / "benchmark.md").write_text(text + "\n")
-    print(text)
-    print(f"wrote {args.out}/benchmark.md ({time.perf_counter() - started:.0f} s)")
-    for failure in failures:
-        print(f"{quarter.PROG}: {failure}", file=sys.stderr)
-    return 1 if failures else 0
+    return quarter.publish(text, args.out, failures, started)
 
 
 def _document(args, configs, rows, seat_rows, exact_rows, corners, iso, model_rows) -> list[str]:
