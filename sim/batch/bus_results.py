@@ -155,6 +155,8 @@ def plots(save, table: pd.DataFrame, swept: tuple[str, ...]) -> None:
     plant); ``metrics-vs-<parameter>.png``: RMS heave acceleration and roll against each swept parameter."""
     import matplotlib.pyplot as plt
 
+    from sim.batch.results import metrics_against
+
     ok = table[table["status"] == "ok"]
     metrics = [m for m in ROBUSTNESS_METRICS if m in ok]
     ratio = ratios(table, metrics)
@@ -188,19 +190,5 @@ def plots(save, table: pd.DataFrame, swept: tuple[str, ...]) -> None:
         if parameter not in ok:
             continue
         names = [m for m in ("rms_heave_acc_m_s2", "rms_roll_rad") if m in ok]
-        figure, axes = plt.subplots(len(names), len(roads), figsize=(5.5 * len(roads), 3.5 * len(names)),
-                                    squeeze=False)
-        for column, road in enumerate(roads):
-            rows = ok[ok["road"] == road]
-            for row_index, name in enumerate(names):
-                axis = axes[row_index][column]
-                for controller in controllers:
-                    mine = rows[rows["controller"] == controller]
-                    axis.scatter(mine[parameter], mine[name], s=6, label=controller)
-                axis.set_xlabel(parameter)
-                axis.set_ylabel(VERDICT_METRICS[name])
-                axis.set_title(f"{road} road")
-                axis.grid(alpha=0.3)
-        axes[0][0].legend(fontsize=7, markerscale=2)
-        figure.tight_layout()
-        save(figure, f"metrics-vs-{parameter}.png")
+        save(metrics_against(ok, roads, controllers, parameter, {name: VERDICT_METRICS[name] for name in names}, 7),
+             f"metrics-vs-{parameter}.png")

@@ -323,19 +323,30 @@ def plots(folder: outputs.OutputFolder, table: pd.DataFrame, swept: tuple[str, .
         figure.tight_layout()
         save(figure, f"distribution-{road}.png")
     for parameter in swept:
-        figure, axes = plt.subplots(2, len(roads), figsize=(5.5 * len(roads), 7), squeeze=False)
-        for column, road in enumerate(roads):
-            rows = ok[ok["road"] == road]
-            for row_index, name in enumerate(("overshoot_pct", "settling_time_s")):
-                axis = axes[row_index][column]
-                for controller in controllers:
-                    mine = rows[rows["controller"] == controller]
-                    axis.scatter(mine[parameter], mine[name], s=6, label=controller)
-                axis.set_xlabel(parameter)
-                axis.set_ylabel(SUMMARY_METRICS[name])
-                axis.set_title(f"{road} road")
-                axis.grid(alpha=0.3)
-        axes[0][0].legend(fontsize=8, markerscale=2)
-        figure.tight_layout()
-        save(figure, f"metrics-vs-{parameter}.png")
+        save(metrics_against(ok, roads, controllers, parameter,
+                             {name: SUMMARY_METRICS[name] for name in ("overshoot_pct", "settling_time_s")}, 8),
+             f"metrics-vs-{parameter}.png")
     return written
+
+
+def metrics_against(ok, roads, controllers, parameter: str, labels: dict[str, str], legend_size: float):
+    """A figure: each metric of ``labels`` (row) on each road (column) against a swept ``parameter``, a scatter
+    of every controller's runs (the quarter bus's and the bus's sweeps)."""
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(len(labels), len(roads), figsize=(5.5 * len(roads), 3.5 * len(labels)),
+                                squeeze=False)
+    for column, road in enumerate(roads):
+        rows = ok[ok["road"] == road]
+        for row_index, (name, label) in enumerate(labels.items()):
+            axis = axes[row_index][column]
+            for controller in controllers:
+                mine = rows[rows["controller"] == controller]
+                axis.scatter(mine[parameter], mine[name], s=6, label=controller)
+            axis.set_xlabel(parameter)
+            axis.set_ylabel(label)
+            axis.set_title(f"{road} road")
+            axis.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=legend_size, markerscale=2)
+    figure.tight_layout()
+    return figure
