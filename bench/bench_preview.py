@@ -1,6 +1,6 @@
 """What road preview buys the LQR, and how the sensor's delay, noise and dropouts erode it (docs/preview.md).
 
-    python bench/bench_preview.py [--part gain|erosion|comfort|bus|all] [--iso-duration 20]
+    python bench/bench_preview.py [--part check|gain|erosion|comfort|bus|all] [--iso-duration 20]
 
 Every row is one quarter-bus (or bus) episode of ``sim.suite.fast_episode`` with the default
 config (20 kN actuator, 1 kHz control) and the ``--set`` options printed beside it; J is the
@@ -142,11 +142,27 @@ def _corner_cost(trace, corner, config) -> float:
     return lqr_cost(corner_trace, LQRParams(), config.simulation.control_period_s)
 
 
+def check_table() -> None:
+    """preview_lqr's gains against the augmented Riccati equation solved by scipy (docs/preview.md)."""
+    from controllers.lqr import LQRParams
+    from sim.analysis.preview import gain_check
+
+    print("preview_lqr's gains against scipy.linalg.solve_discrete_are on the augmented plant (4 + N states)")
+    print("| period s | N | feedback gain, max relative difference | preview gains, max difference / largest |")
+    print("|---:|---:|---:|---:|")
+    for period, n in ((0.001, 1), (0.001, 40), (0.002, 150)):
+        feedback, preview = gain_check(LQRParams(), period, n)
+        print(f"| {period:g} | {n} | {feedback:.1e} | {preview:.1e} |")
+    print()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("gain", "erosion", "comfort", "bus", "all"), default="all")
+    parser.add_argument("--part", choices=("check", "gain", "erosion", "comfort", "bus", "all"), default="all")
     parser.add_argument("--iso-duration", type=float, default=20.0, metavar="S")
     args = parser.parse_args(argv)
+    if args.part in ("check", "all"):
+        check_table()
     if args.part in ("gain", "all"):
         gain_table(args.iso_duration)
     if args.part in ("erosion", "all"):

@@ -13,25 +13,9 @@ from scipy import integrate, linalg
 
 from controllers.lqr import LQRParams, cost_matrices, design_model, lqr_gain
 from controllers.preview_lqr import PreviewLQR, discrete_model, feedback_gain, preview_gains
-from sim.analysis.preview import run
+from sim.analysis.preview import augmented_model as _augmented, gain_check, run
 from sim.config import load_config
 from sim.errors import ConfigError
-
-
-def _augmented(p, period, n):
-    """(A, B, Q, R, S) of the plant with the N-sample register of road rates w_k .. w_(k+N-1)."""
-    ad, bd, ed, qd, rd, nd = discrete_model(p, period)
-    size = 4 + n
-    a = np.zeros((size, size))
-    a[:4, :4], a[:4, 4] = ad, ed.ravel()
-    a[4:-1, 5:] = np.eye(n - 1)  # the register shifts up; its last entry is the unknown road
-    b = np.zeros((size, 1))
-    b[:4] = bd
-    q = np.zeros((size, size))
-    q[:4, :4] = qd
-    s = np.zeros((size, 1))
-    s[:4] = nd
-    return a, b, q, rd, s
 
 
 @pytest.mark.parametrize("period, n", [(0.001, 1), (0.001, 40), (0.002, 150)], ids=["1ms-N1", "1ms-N40", "2ms-N150"])
@@ -43,6 +27,7 @@ def test_preview_gains_solve_the_augmented_riccati_equation(period, n):
     np.testing.assert_allclose(gain[:4], feedback_gain(p, period), rtol=1e-9)
     kf = preview_gains(p, period, n)
     np.testing.assert_allclose(gain[4:], kf, rtol=0, atol=1e-9 * np.max(np.abs(kf)))
+    assert max(gain_check(p, period, n)) < 1e-9  # the figure bench/bench_preview.py --part check prints
 
 
 def test_preview_gains_agree_with_python_control_dlqr():

@@ -52,3 +52,38 @@ def run(config, controller: str, road: str, seed: int | None = None) -> Row:
 def gain_pct(plain: float, preview: float) -> float:
     """How much lower ``preview`` is than ``plain``, % of ``plain``."""
     return 100.0 * (plain - preview) / plain
+
+
+def augmented_model(params: LQRParams, period_s: float, n: int):
+    """(A, B, Q, R, S) of the sampled plant with the N-sample register of road rates w_k .. w_(k+N-1): the whole
+    preview problem as one Riccati equation, for the independent check of ``controllers.preview_lqr``'s gains
+    (which come from its closed-form recursion instead)."""
+    from controllers.preview_lqr import discrete_model
+
+    ad, bd, ed, qd, rd, nd = discrete_model(params, period_s)
+    size = 4 + n
+    a = np.zeros((size, size))
+    a[:4, :4], a[:4, 4] = ad, ed.ravel()
+    a[4:-1, 5:] = np.eye(n - 1)  # the register shifts up; its last entry is the unknown road
+    b = np.zeros((size, 1))
+    b[:4] = bd
+    q = np.zeros((size, size))
+    q[:4, :4] = qd
+    s = np.zeros((size, 1))
+    s[:4] = nd
+    return a, b, q, rd, s
+
+
+def gain_check(params: LQRParams, period_s: float, n: int) -> tuple[float, float]:
+    """The largest difference of ``preview_lqr``'s feedback gain (relative) and preview gains (over the largest
+    preview gain) from the gain of the augmented Riccati equation solved by scipy."""
+    from scipy import linalg
+
+    from controllers.preview_lqr import feedback_gain, preview_gains
+
+    a, b, q, r, s = augmented_model(params, period_s, n)
+    riccati = linalg.solve_discrete_are(a, b, q, r, s=s)
+    gain = np.linalg.solve(r + b.T @ riccati @ b, b.T @ riccati @ a + s.T).ravel()
+    feedback, kf = feedback_gain(params, period_s), preview_gains(params, period_s, n)
+    return (float(np.max(np.abs(gain[:4] - feedback) / np.abs(feedback))),
+            float(np.max(np.abs(gain[4:] - kf)) / np.max(np.abs(kf))))
