@@ -301,11 +301,11 @@ def can_batch(config: Config, controller: str) -> bool:
     """Whether ``controller`` runs in a batched model under ``config``: it is vectorised, and the
     config asks for an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored here)."""
     import controllers
+    from sim.config import nonlinear_switches
     from sim.suite.realism import Realism
 
     return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
-        Realism.from_config(config) is None) and not any(  # the linear plant only: every nonlinear.* switch off
-        getattr(config.nonlinear, f.name) is True for f in dataclasses.fields(config.nonlinear))
+        Realism.from_config(config) is None) and not nonlinear_switches(config)  # the linear plant only
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,
