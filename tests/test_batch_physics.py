@@ -126,13 +126,25 @@ def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monke
         _assert_same_trace(results[i].trace, alone.trace)
 
 
-def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(monkeypatch):
-    config = _config(duration_s=0.05)
-    plants = _plants(config.plant, 3)
-    monkeypatch.setattr(batch_physics.BatchedBuses, "new_warnings", lambda self: self.data.time > 0.02)
-    results = batch_physics.run_batched_episodes(config, plants, "pid", "step", seed=0)
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled-loop", "python-loop"])
+def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(compiled, monkeypatch):
+    # m1 = 1e-4 kg under the paper's unlimited PD: qacc passes 1e10 in the first step, before any
+    # state leaves DIVERGED_LIMIT, and MuJoCo warns (and resets the whole model).
+    config = _config("configs/paper.yaml", duration_s=0.05)
+    plants = [config.plant, dataclasses.replace(config.plant, m1=1e-4), dataclasses.replace(config.plant, m1=3000.0)]
+    alone_calls = []
+    real = sim.suite.fast_episode.run_fast_episode
+
+    def counted(*args, **kwargs):
+        alone_calls.append(args[0].plant.m1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", counted)
+    results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0, compiled=compiled)
+    assert alone_calls == [plant.m1 for plant in plants]  # every copy, not only the one that warned
     for plant, result in zip(plants, results):
-        alone = run_episode(config.replace(plant=plant), "pid", "step", 0)
+        alone = run_episode(config.replace(plant=plant), "pd", "step", 0)
+        assert (result.status, result.message) == (alone.status, alone.message)
         np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())
 
 

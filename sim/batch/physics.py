@@ -35,7 +35,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
-from sim.batch import loop_kernels
+from sim.batch import compiled_loop, loop_kernels
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
@@ -51,7 +51,8 @@ DIVERGED_LIMIT = 1e6
 DIVERGED_FORCE_N = 1e9
 _POST_BLOCK = 16  # copies per block of the trace's body_acc and the metrics after the loop
 _SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
-_SCENE_ONLY = ("cameras", "lights", "keys")
+# Drawn, never simulated: the skybox texture alone, built per copy, was nine tenths of compiling 256.
+_SCENE_ONLY = ("cameras", "lights", "keys", "textures", "materials")
 
 
 def copy_spec(plant, timestep_s: float, integrator: str = "RK4",
@@ -82,13 +83,16 @@ def build_batched_spec(plants: Sequence, timestep_s: float, integrator: str = "R
     parent = mujoco.MjSpec()
     parent.modelname = f"quarter_bus_x{len(plants)}"
     parent.copy_during_attach = True  # each attach copies, so the copies own their elements
-    first = copy_spec(plants[0], timestep_s, integrator, gravity_m_s2)
-    parent.option.timestep = first.option.timestep
-    parent.option.integrator = first.option.integrator
-    parent.option.gravity = first.option.gravity
-    parent.option.disableflags = first.option.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    children = {}  # one spec per distinct plant: each attach copies it
     for i, plant in enumerate(plants):
-        child = first if i == 0 else copy_spec(plant, timestep_s, integrator, gravity_m_s2)
+        child = children.get(plant)
+        if child is None:
+            child = children[plant] = copy_spec(plant, timestep_s, integrator, gravity_m_s2)
+        if i == 0:
+            parent.option.timestep = child.option.timestep
+            parent.option.integrator = child.option.integrator
+            parent.option.gravity = child.option.gravity
+            parent.option.disableflags = child.option.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
         parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
     return parent
 
@@ -100,16 +104,17 @@ def batched_model(plants: Sequence, timestep_s: float, integrator: str = "RK4",
                   gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjModel:
     """A compiled model of ``len(plants)`` copies with the given plants.
 
-    Compiling N copies costs about as much as stepping them through a 5-s
-    episode (1.6 s for 256), so the model of each size is compiled once per
-    process from ``build_batched_spec`` and each batch only writes its plants
-    into the compiled copies (``set_plants``). A test checks that the result
-    steps bit for bit like a model compiled with those plants.
+    Building and compiling N copies costs a quarter of stepping them through a
+    5-s episode (0.5 s for 256, nearly all of it ``MjSpec.attach``), so the model
+    of each size is compiled once per process from ``build_batched_spec`` and
+    each batch only writes its plants into the compiled copies (``set_plants``).
+    A test checks that the result steps bit for bit like a model compiled with
+    those plants.
     """
     key = (len(plants), float(timestep_s), integrator, float(gravity_m_s2))
     model = _COMPILED.get(key)
-    if model is None:
-        model = build_batched_spec(plants, timestep_s, integrator, gravity_m_s2).compile()
+    if model is None:  # copies of one plant: one copy_spec, and set_plants writes the others below
+        model = build_batched_spec([plants[0]] * len(plants), timestep_s, integrator, gravity_m_s2).compile()
         _COMPILED.clear()  # one size at a time: a model of 512 copies holds tens of MB
         _COMPILED[key] = model
     set_plants(model, plants, gravity_m_s2)
@@ -309,7 +314,7 @@ def can_batch(config: Config, controller: str) -> bool:
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,
-                         seed: int) -> list[EpisodeResult]:
+                         seed: int, compiled: bool = True) -> list[EpisodeResult]:
     """Runs ``controller`` on ``road`` once per plant, all in one model; see the module text.
 
     Args:
@@ -317,6 +322,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
         plants: one ``PlantParameters`` per episode.
         controller: a registered controller whose class is ``vectorised``.
         road, seed: the task and episode seed, as ``run_episode``.
+        compiled: run the loop compiled whole when the controller's law is one of
+            ``sim.batch.compiled_loop``'s (the same results, bit for bit); False: the Python loop.
 
     Returns:
         One result per plant, in order, with the trace and metrics ``run_episode`` gives
@@ -336,7 +343,6 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     model = batched_model(plants, simulation.timestep_s, simulation.integrator)
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
-    data, qpos, qvel = batch.data, batch.qpos, batch.qvel
     # One row per copy (copies, steps), written a column per step: each copy's trace is then a
     # contiguous row, as batch_metrics wants it, with no transpose after the loop (a transpose of
     # the whole table costs more than the strided writes).
@@ -349,36 +355,14 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     ctrl.reset()
     started = time.perf_counter()
     batch.reset()
-    observation = _Observation(batch)
-    rows = steps
-    all_running = True
-    road_at, actuator_ctrl = batch.road.at, batch.ctrl
-    force_adr, body_adr, wheel_adr = (np.arange(size)[where] for size, where in (
-        (model.nu, batch.force_actuator), (model.nq, batch.body_dof), (model.nq, batch.wheel_dof)))
-    limit = math.nan if force_limit is None else float(force_limit)
-    with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
-        for k in range(steps):
-            force[:] = ctrl(observation)  # a scalar is broadcast to every copy
-            # Stop copies whose force diverged (NaN too), zero the stopped ones' forces, clip as the
-            # single loop does (min(max(F, -limit), limit)), apply, and record column k.
-            all_running = loop_kernels.apply_and_record(
-                force, running, all_running, limit, DIVERGED_FORCE_N, actuator_ctrl, force_adr, k, qpos, qvel,
-                body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
-            t = data.time
-            t_column[k] = t
-            w_column[k], w_rate_column[k] = road_at(t)
-            for sub in range(n_sub_steps):
-                batch.drive_road()
-                mujoco.mj_step(model, data)
-            batch._forward_done = False
-            if batch.new_warnings():  # the model's, not one copy's: run every live copy alone
-                running[:] = False
-                rows = k + 1
-                break
-            if not (all_running and loop_kernels.bounded(qpos, qvel, DIVERGED_LIMIT)):
-                _freeze_diverged(batch, running)
-                all_running = bool(running.all())
-            observation = _Observation(batch)
+    law = compiled_loop.law_of(ctrl) if compiled else None
+    loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
+                      force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
+    if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
+        rows = compiled_loop.run(batch, law, ctrl.force_limit_n, force_limit, DIVERGED_FORCE_N, DIVERGED_LIMIT,
+                                 *loop_arguments[1:])
+    else:
+        rows = _python_loop(batch, ctrl, *loop_arguments)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
     columns = _Columns(*(getattr(recorded, f.name)[:, :rows] for f in dataclasses.fields(_Columns)))
     values = []
@@ -409,6 +393,44 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             result.wall_time_s += wall_each
         results.append(result)
     return results
+
+
+def _python_loop(batch: BatchedBuses, ctrl, force_limit, steps: int, n_sub_steps: int, force, running,
+                 t_column, w_column, w_rate_column, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
+    """The episode of a reset ``batch`` with any vectorised controller; fills the columns and rows
+    and returns how many rows were run (fewer after a MuJoCo warning)."""
+    model, data, qpos, qvel = batch.model, batch.data, batch.qpos, batch.qvel
+    observation = _Observation(batch)
+    rows = steps
+    all_running = True
+    road_at, actuator_ctrl = batch.road.at, batch.ctrl
+    force_adr, body_adr, wheel_adr = (np.arange(size)[where] for size, where in (
+        (model.nu, batch.force_actuator), (model.nq, batch.body_dof), (model.nq, batch.wheel_dof)))
+    limit = math.nan if force_limit is None else float(force_limit)
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
+        for k in range(steps):
+            force[:] = ctrl(observation)  # a scalar is broadcast to every copy
+            # Stop copies whose force diverged (NaN too), zero the stopped ones' forces, clip as the
+            # single loop does (min(max(F, -limit), limit)), apply, and record column k.
+            all_running = loop_kernels.apply_and_record(
+                force, running, all_running, limit, DIVERGED_FORCE_N, actuator_ctrl, force_adr, k, qpos, qvel,
+                body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
+            t = data.time
+            t_column[k] = t
+            w_column[k], w_rate_column[k] = road_at(t)
+            for sub in range(n_sub_steps):
+                batch.drive_road()
+                mujoco.mj_step(model, data)
+            batch._forward_done = False
+            if batch.new_warnings():  # the model's, not one copy's: run every live copy alone
+                running[:] = False
+                rows = k + 1
+                break
+            if not (all_running and loop_kernels.bounded(qpos, qvel, DIVERGED_LIMIT)):
+                _freeze_diverged(batch, running)
+                all_running = bool(running.all())
+            observation = _Observation(batch)
+    return rows
 
 
 def _freeze_diverged(batch: BatchedBuses, running: np.ndarray) -> None:

@@ -1,0 +1,242 @@
+"""The batched quarter-bus episode compiled whole: control law, bookkeeping, road drive and ``mj_step``.
+
+The Python loop of ``sim.batch.physics`` spends about 110 us per control step
+on 256 copies around 380 us of ``mj_step``: the controller's numpy calls, the
+loop's own bookkeeping and the road drive. For the controllers whose law is
+written out here (passive, the PID family and the skyhook family, each only in
+its library form: a subclass that changes ``__call__``, ``reset`` or ``clip``
+keeps the Python loop) the whole episode runs in one numba call, which calls
+MuJoCo's ``mj_step`` from the C library the bindings loaded, with the
+bindings' own model and data pointers.
+
+Bit for bit the Python loop: every law, check and drive does the same IEEE
+operations in the same order as the numpy code it replaces (the bounds by
+comparisons, which let NaN through as ``np.minimum`` / ``np.maximum`` do), and
+the road is read from a table of ``road.at`` at the times ``mj_step`` reaches,
+t += h from the reset; ``run`` checks the final ``data.time`` against that table.
+Tests compare the two loops column by column and metric by metric.
+
+A MuJoCo *error* (not a warning) inside a compiled ``mj_step`` would have no
+Python frame to raise into; the quarter bus raises none (no contacts, no
+constraints, a fixed-size stack), and warnings are read from ``data.warning`` as
+the Python loop reads them.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import pathlib
+
+import mujoco
+import numba
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from sim.batch import loop_kernels
+
+# Law codes of ``_episode``.
+PASSIVE, PID, DAMPERS = 0, 1, 2
+
+
+def law_of(controller) -> tuple[int, np.ndarray] | None:
+    """(law code, parameters) of ``controller`` when its law is compiled here, else None."""
+    from controllers.base import Controller
+    from controllers.passive import Passive
+    from controllers.pid import PID as PIDController
+    from controllers.skyhook import _Dampers
+
+    kind = type(controller)
+    if kind.clip is not Controller.clip or mj_step_address() is None:
+        return None
+    if isinstance(controller, Passive) and kind.__call__ is Passive.__call__:
+        return PASSIVE, np.zeros(0)
+    if isinstance(controller, PIDController) and kind.__call__ is PIDController.__call__ \
+            and kind.reset is PIDController.reset:
+        return PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
+                              controller.setpoint_m])
+    if isinstance(controller, _Dampers) and kind.__call__ is _Dampers.__call__:
+        params = controller.params
+        return DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])
+    return None
+
+
+_MJ_STEP: list = []  # [address or None], found once per process
+
+
+def mj_step_address() -> int | None:
+    """The address of ``mj_step`` in the libmujoco the bindings loaded (None if it cannot be found:
+    the Python loop then runs)."""
+    if not _MJ_STEP:
+        address = None
+        libraries = sorted(pathlib.Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+        if len(libraries) == 1 and hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address"):
+            # dlopen of a file already loaded returns that same library, not a second copy.
+            address = ctypes.cast(ctypes.CDLL(str(libraries[0])).mj_step, ctypes.c_void_p).value
+        _MJ_STEP.append(address)
+    return _MJ_STEP[0]
+
+
+@intrinsic
+def _call_mj_step(typingctx, function, model, data):
+    """Calls the C function at address ``function`` as ``void f(const mjModel*, mjData*)``.
+    The address is an argument, not a global, so that numba can cache the compiled loop."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        function_type = ir.FunctionType(ir.VoidType(), [pointer, pointer])
+        callee = builder.inttoptr(args[0], function_type.as_pointer())
+        builder.call(callee, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
+        return context.get_dummy_value()
+
+    return types.void(types.intp, types.intp, types.intp), codegen
+
+
+def road_table(road, time_s: float, h: float, sub_steps: int):
+    """The plates' drive for each of ``sub_steps`` physics steps from ``time_s``, as
+    ``sim.suite.physics.drive_road_plates`` computes it: times (one more: the time after the last
+    step), W, W' and the drive's constant acceleration at each step's start."""
+    times = np.empty(sub_steps + 1)
+    height, rate, acceleration = np.empty(sub_steps), np.empty(sub_steps), np.empty(sub_steps)
+    t = time_s
+    for j in range(sub_steps):
+        times[j] = t
+        w, w_rate = road.at(t)
+        height[j], rate[j] = w, w_rate
+        acceleration[j] = 2.0 * (road.at(t + h)[0] - w - w_rate * h) / (h * h)
+        t = t + h  # as mj_step advances data.time
+    times[sub_steps] = t
+    return times, height, rate, acceleration
+
+
+@numba.njit(cache=True)
+def _law(law, gains, memory, limit, qpos, qvel, body_adr, wheel_adr, force):  # pragma: no cover - compiled
+    """The controller's forces for every copy into ``force``, as its ``__call__`` on arrays."""
+    n = force.shape[0]
+    has_limit = limit == limit
+    if law == PASSIVE:
+        for i in range(n):
+            force[i] = 0.0
+        return
+    for i in range(n):
+        if law == PID:  # controllers.pid.PID.__call__, array path
+            kp, ki, kd, period, setpoint = gains[0], gains[1], gains[2], gains[3], gains[4]
+            error = setpoint - (qpos[body_adr[i]] - qpos[wheel_adr[i]])
+            error_rate = -(qvel[body_adr[i]] - qvel[wheel_adr[i]])
+            proportional = kp * error
+            derivative = kd * error_rate
+            held = memory[i]
+            integral = held + ki * error * period
+            if has_limit:
+                if integral < -limit:
+                    integral = -limit
+                if integral > limit:
+                    integral = limit
+                unclamped = proportional + integral + derivative
+                if abs(unclamped) > limit and np.sign(error) == np.sign(unclamped):
+                    integral = held
+            memory[i] = integral
+            f = proportional + integral + derivative
+        else:  # DAMPERS: controllers.skyhook._Dampers.__call__
+            f = -gains[0] * qvel[body_adr[i]] + gains[1] * qvel[wheel_adr[i]]
+        if has_limit:  # Controller.clip: np.minimum(np.maximum(f, -limit), limit)
+            if f < -limit:
+                f = -limit
+            if f > limit:
+                f = limit
+        force[i] = f
+
+
+@numba.njit(cache=True)
+def _episode(step_function, model_ptr, data_ptr, law, gains, memory, controller_limit, force_limit,
+             diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, ctrl,
+             warning_counts, warnings_before, addresses, tyre, road_mass, force, running,
+             force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
+    """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs)."""
+    body_adr, wheel_adr, road_adr, force_adr, road_actuator = (addresses[0], addresses[1], addresses[2],
+                                                               addresses[3], addresses[4])
+    spring_length, stiffness, damping = tyre[0], tyre[1], tyre[2]
+    n = force.shape[0]
+    h_index = 0
+    all_running = True
+    for k in range(steps):
+        _law(law, gains, memory, controller_limit, qpos, qvel, body_adr, wheel_adr, force)
+        all_running = loop_kernels.apply_and_record(
+            force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
+            body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
+        for _ in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
+            w, w_rate, drive = height[h_index], rate[h_index], acceleration[h_index]
+            for i in range(n):
+                qpos[road_adr[i]] = w
+                qvel[road_adr[i]] = w_rate
+                stretch = (qpos[wheel_adr[i]] - w) - spring_length[i]
+                tyre_force = -stiffness[i] * stretch - damping[i] * (qvel[wheel_adr[i]] - w_rate)
+                ctrl[road_actuator[i]] = drive + tyre_force / road_mass
+            _call_mj_step(step_function, model_ptr, data_ptr)
+            h_index += 1
+        if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
+            for i in range(n):
+                running[i] = False
+            return k + 1, False
+        if not (all_running and loop_kernels.bounded(qpos, qvel, diverged_limit)):
+            all_running = _freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, diverged_limit)
+    return steps, all_running
+
+
+@numba.njit(cache=True)
+def _freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, limit):  # pragma: no cover
+    """``sim.batch.physics._freeze_diverged``; returns whether every copy still runs."""
+    if all_running and loop_kernels.bounded(qpos, qvel, limit):
+        return True
+    n = running.shape[0]
+    every = True
+    for i in range(n):
+        b, w = body_adr[i], wheel_adr[i]
+        if not (abs(qpos[b]) < limit and abs(qpos[w]) < limit and abs(qvel[b]) < limit and abs(qvel[w]) < limit):
+            running[i] = False
+        if not running[i]:
+            qpos[b] = 0.0
+            qpos[w] = 0.0
+            qvel[b] = 0.0
+            qvel[w] = 0.0
+            every = False
+    return every
+
+
+def run(batch, law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
+        diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
+        t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
+        Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
+    """Runs the episode of ``batch`` (reset) with ``law`` (``law_of``), filling the columns and rows as
+    the Python loop does; returns the number of rows run.
+
+    Raises:
+        RuntimeError: ``data.time`` did not advance as the road table assumed (the rows are then
+            not the Python loop's; nothing here has happened if MuJoCo keeps its t += h).
+    """
+    model, data = batch.model, batch.data
+    h = model.opt.timestep
+    times, height, rate, acceleration = road_table(batch.road, data.time, h, steps * sub_steps)
+    code, gains = law
+    memory = np.zeros(batch.n)
+    n = batch.n
+    addresses = np.stack([np.arange(size)[where] for size, where in (
+        (model.nq, batch.body_dof), (model.nq, batch.wheel_dof), (model.nq, batch.road_dof),
+        (model.nu, batch.force_actuator), (model.nu, batch.road_actuator))]).astype(np.int64)
+    assert addresses.shape == (5, n)
+    tyre = np.stack([batch.tyre_spring_length, batch.tyre_stiffness, batch.tyre_damping])
+    rows, _ = _episode(
+        mj_step_address(), model._address, data._address, code, gains, memory,  # noqa: SLF001
+        np.nan if controller_limit is None else float(controller_limit),
+        np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps,
+        height, rate, acceleration, batch.qpos, batch.qvel, batch.ctrl, batch._warning_counts,  # noqa: SLF001
+        batch.warnings_before, addresses, tyre, float(batch.road_mass), force, running,
+        force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
+    if rows == steps and data.time != times[-1]:
+        raise RuntimeError(f"data.time {data.time!r} after {steps * sub_steps} steps, the road table has "
+                           f"{times[-1]!r}")
+    control = times[:rows * sub_steps:sub_steps]
+    t_column[:rows] = control
+    w_column[:rows] = height[:rows * sub_steps:sub_steps]
+    w_rate_column[:rows] = rate[:rows * sub_steps:sub_steps]
+    return rows
