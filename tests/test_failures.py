@@ -263,3 +263,19 @@ def test_a_damaged_chunk_is_computed_again_with_a_line_saying_so(tmp_path, capsy
     assert f"chunk {chunk.name}" in err and "computed again" in err and "Traceback" not in err, err
     assert "to run in 1 chunks" in err, err  # only the damaged chunk
     pd.testing.assert_frame_equal(expected, pd.read_parquet(out / "results.parquet").drop(columns="wall_time_s"))
+
+
+def test_the_rows_checksum_sees_the_last_bit_of_a_float_a_nan_and_a_changed_text():
+    import numpy as np
+
+    from sim.batch.results import _rows_digest
+
+    rows = pd.DataFrame({"x": [0.1, 2.5, np.nan], "status": ["ok", "ok", "failed"], "n": [1, 2, 3]})
+    digest = _rows_digest(rows)
+    assert _rows_digest(rows.copy()) == digest
+    changes = [("x", 0, np.nextafter(0.1, 1.0)), ("x", 2, 0.0), ("status", 1, "ok "), ("n", 2, 4)]
+    for column, row, value in changes:
+        changed = rows.copy()
+        changed.loc[row, column] = value
+        assert _rows_digest(changed) != digest, (column, row, value)
+    assert _rows_digest(rows.rename(columns={"x": "y"})) != digest

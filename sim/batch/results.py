@@ -100,8 +100,19 @@ def prepare(out: pathlib.Path, sweep, force: bool) -> outputs.OutputFolder:
 
 
 def _rows_digest(table: pd.DataFrame) -> str:
-    """sha256 of a chunk's rows, as they read back (every float to its last bit)."""
-    return hashlib.sha256(table.to_csv(index=False, float_format="%.17g").encode()).hexdigest()
+    """sha256 of a chunk's rows, as they read back: each column's name, dtype and values, numbers
+    by their bytes (every float to its last bit, NaN's too), other values by their repr.
+    (Printing the table as CSV with 17 digits gave the same guarantee at 40 times the cost: half
+    the main process's time in a sweep of 10,000 runs.)"""
+    digest = hashlib.sha256()
+    for name in table.columns:
+        column = table[name]
+        digest.update(f"\0{name}\0{column.dtype}\0".encode())
+        if column.dtype.kind in "biuf":
+            digest.update(np.ascontiguousarray(column.to_numpy()).tobytes())
+        else:
+            digest.update("\x1f".join(map(repr, column.tolist())).encode())
+    return digest.hexdigest()
 
 
 def write_chunk(folder: outputs.OutputFolder, chunk_id: str, rows: list[dict]) -> None:
