@@ -10,7 +10,6 @@ import math
 
 import numpy as np
 
-from sim.analysis.comfort import comfort_metrics
 from sim.suite.trace import Trace
 
 SETTLING_BAND = 0.02  # settling band: +/-2 % of the road height
@@ -77,6 +76,9 @@ def compute(trace: Trace, road_height_m: float, k2: float, c2: float,
     if tyre_liftoff and static_tyre_load_n is not None:
         tyre_force = np.maximum(tyre_force, -static_tyre_load_n)  # the one-sided tyre's dynamic force
     work = np.abs(trace.F[:-1] * np.diff(deflection))
+    # Here, not at the top: a sweep's main process needs METRICS' names, not scipy.signal (0.7 s).
+    from sim.analysis.comfort import comfort_metrics
+
     return {
         "peak_deflection_m": peak,
         "overshoot_pct": 100.0 * peak / road_height_m,
