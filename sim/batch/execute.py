@@ -73,7 +73,8 @@ def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
         from sim.batch.bus_runs import run_bus_chunk
 
         return run_bus_chunk(chunk)
-    from sim.batch.physics import can_batch, run_batched_episodes
+    from sim.batch.eligibility import can_batch
+    from sim.batch.physics import run_batched_episodes
     from sim.suite.fast_episode import run_fast_episode
 
     first = chunk[0]

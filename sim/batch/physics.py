@@ -36,6 +36,7 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels
+from sim.batch.eligibility import can_batch
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
@@ -300,17 +301,6 @@ class _Columns:
     Y2_dot: np.ndarray
     F: np.ndarray
     body_acc: np.ndarray
-
-
-def can_batch(config: Config, controller: str) -> bool:
-    """Whether ``controller`` runs in a batched model under ``config``: it is vectorised, and the
-    config asks for an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored here)."""
-    import controllers
-    from sim.config import nonlinear_switches
-    from sim.suite.realism import Realism
-
-    return bool(getattr(controllers.controller_class(controller), "vectorised", False)) and (
-        Realism.from_config(config) is None) and not nonlinear_switches(config)  # the linear plant only
 
 
 def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,

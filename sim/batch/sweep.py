@@ -573,7 +573,7 @@ def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tup
     Runs that can share a batched model (same ``batch_key``, ``can_batch``) go out
     ``batched_size`` at a time; the others ``single_size`` at a time, each then run alone.
     """
-    from sim.batch.physics import can_batch
+    from sim.batch.eligibility import can_batch
 
     groups: dict[tuple[bool, str], list[Run]] = {}
     batchable: dict[str, bool] = {}
