@@ -73,7 +73,7 @@ def test_a_diverging_copy_sends_the_chunk_to_the_runs_alone():
     base = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.3"])
     configs = [base, _plant(base, 1.2)]
     episodes = bus_batched.BatchedBusEpisodes(configs, base, "pid", ["pothole", "pothole"], [0, 0], "full_bus")
-    episodes.run_batched = lambda: (_ for _ in ()).throw(bus_batched.Fallback())  # as a diverged copy raises it
+    episodes.run_batched = lambda compiled=True: (_ for _ in ()).throw(bus_batched.Fallback())  # as a diverged copy raises it
     results = episodes.run()
     assert episodes.fell_back
     alone = run_fast_bus_episode(configs[1], "pid", "pothole", 0, "full_bus")

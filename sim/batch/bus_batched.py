@@ -39,6 +39,7 @@ import controllers
 from controllers import coupled
 from controllers.decoupled import Decoupled
 from models import bus as mb
+from sim.batch import bus_compiled_loop, compiled_loop
 from sim.config import Config, nonlinear_switches
 from sim.suite import bus_tasks
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
@@ -208,11 +209,11 @@ class BatchedBusEpisodes:
         values = values.reshape(n, 6, corners).transpose(1, 0, 2).reshape(6, n * corners)
         return dict(zip(bus_tasks.OBSERVATIONS, values))
 
-    def run(self) -> list[BusEpisodeResult]:
-        """Every copy's result, as ``run_fast_bus_episode`` gives it."""
+    def run(self, compiled: bool = True) -> list[BusEpisodeResult]:
+        """Every copy's result, as ``run_fast_bus_episode`` gives it (``compiled``: as ``run_batched``)."""
         self.fell_back = False
         try:
-            return self.run_batched()
+            return self.run_batched(compiled)
         except Fallback:
             self.fell_back = True  # said by the attribute, so that a test can tell the two paths apart
             return self.run_alone()
@@ -225,8 +226,11 @@ class BatchedBusEpisodes:
                                      road, seed, self.vehicle)
                 for config, road, seed in zip(self.configs, self.roads, self.seeds)]
 
-    def run_batched(self) -> list[BusEpisodeResult]:
-        """Every copy's result from the batched model; Fallback where only the runs alone can say."""
+    def run_batched(self, compiled: bool = True) -> list[BusEpisodeResult]:
+        """Every copy's result from the batched model; Fallback where only the runs alone can say.
+        ``compiled``: the loop in one compiled call (``sim.batch.bus_compiled_loop``) when the
+        controller's law is one of ``sim.batch.compiled_loop``'s, the same results bit for bit;
+        False: this Python loop."""
         model, data, n = self.model, self.data, self.n_copies
         corners = self.layouts[0].corners
         m = len(corners)
@@ -261,9 +265,16 @@ class BatchedBusEpisodes:
         warnings = data.warning.number
         before = int(sum(warnings.tolist()))
         limit = None if self.force_limit is None else float(self.force_limit)
-        observation = self._corner_observation()
+        inner = controller.controllers[0]
+        law = compiled_loop.law_of(inner) if compiled else None
+        mj = bus_compiled_loop.functions() if law is not None else None
+        if mj is not None:
+            if bus_compiled_loop.run(self, law, inner.force_limit_n, mj, force_actuator, sources,
+                                     before) != bus_compiled_loop.DONE:
+                raise Fallback
         with np.errstate(over="ignore", invalid="ignore"):
-            for step in range(self.steps):
+            observation = self._corner_observation()
+            for step in range(self.steps if mj is None else 0):
                 try:
                     forces = controller.corner_forces(observation)
                 except Exception as error:  # noqa: BLE001 - the runs alone give each copy's own failure
@@ -297,7 +308,8 @@ class BatchedBusEpisodes:
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
         results = []
         for i, (config, env, layout) in enumerate(zip(self.configs, self.envs, self.layouts)):
-            trace = BusTrace(corners, layout.trace_rows(sources[:, i]))
+            rows = layout.trace_rows(sources[:, i]) if mj is None else bus_compiled_loop.trace_rows(layout, sources[:, i])
+            trace = BusTrace(corners, rows)
             result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
                                       vehicle=self.vehicle, cpu_time_s=cpu / n)
             attach_bus_metrics(result, config, env.task.road.height_m)

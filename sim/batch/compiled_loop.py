@@ -62,34 +62,57 @@ def law_of(controller) -> tuple[int, np.ndarray] | None:
     return None
 
 
-_MJ_STEP: list = []  # [address or None], found once per process
+_LIBRARY: list = []  # [ctypes.CDLL or None], found once per process
+
+
+def mujoco_function(name: str) -> int | None:
+    """The address of MuJoCo's C function ``name`` in the libmujoco the bindings loaded (None if it
+    cannot be found: the Python loop then runs)."""
+    if not _LIBRARY:
+        library = None
+        files = sorted(pathlib.Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+        if len(files) == 1 and hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address"):
+            # dlopen of a file already loaded returns that same library, not a second copy.
+            library = ctypes.CDLL(str(files[0]))
+        _LIBRARY.append(library)
+    return None if _LIBRARY[0] is None else ctypes.cast(getattr(_LIBRARY[0], name), ctypes.c_void_p).value
 
 
 def mj_step_address() -> int | None:
-    """The address of ``mj_step`` in the libmujoco the bindings loaded (None if it cannot be found:
-    the Python loop then runs)."""
-    if not _MJ_STEP:
-        address = None
-        libraries = sorted(pathlib.Path(mujoco.__file__).parent.glob("libmujoco.so*"))
-        if len(libraries) == 1 and hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address"):
-            # dlopen of a file already loaded returns that same library, not a second copy.
-            address = ctypes.cast(ctypes.CDLL(str(libraries[0])).mj_step, ctypes.c_void_p).value
-        _MJ_STEP.append(address)
-    return _MJ_STEP[0]
+    """``mujoco_function("mj_step")``."""
+    return mujoco_function("mj_step")
+
+
+def _codegen_call(int_arguments: int):
+    """Code that calls the C function at an address with (mjModel*, mjData*, int x ``int_arguments``)."""
+    def codegen(context, builder, signature, args):
+        pointer, integer = ir.IntType(8).as_pointer(), ir.IntType(32)
+        function_type = ir.FunctionType(ir.VoidType(), [pointer, pointer] + [integer] * int_arguments)
+        callee = builder.inttoptr(args[0], function_type.as_pointer())
+        ints = [builder.trunc(value, integer) for value in args[3:]]
+        builder.call(callee, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer), *ints])
+        return context.get_dummy_value()
+
+    return codegen
+
+
+# The address is an argument, not a global, so that numba can cache the compiled loops.
+@intrinsic
+def call_model_data(typingctx, function, model, data):
+    """Calls ``void f(const mjModel*, mjData*)`` at address ``function`` (mj_step, mj_forward, ...)."""
+    return types.void(types.intp, types.intp, types.intp), _codegen_call(0)
 
 
 @intrinsic
-def _call_mj_step(typingctx, function, model, data):
-    """Calls the C function at address ``function`` as ``void f(const mjModel*, mjData*)``.
-    The address is an argument, not a global, so that numba can cache the compiled loop."""
-    def codegen(context, builder, signature, args):
-        pointer = ir.IntType(8).as_pointer()
-        function_type = ir.FunctionType(ir.VoidType(), [pointer, pointer])
-        callee = builder.inttoptr(args[0], function_type.as_pointer())
-        builder.call(callee, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
-        return context.get_dummy_value()
+def call_model_data_int(typingctx, function, model, data, value):
+    """Calls ``void f(const mjModel*, mjData*, int)`` at address ``function`` (mj_RungeKutta)."""
+    return types.void(types.intp, types.intp, types.intp, types.intp), _codegen_call(1)
 
-    return types.void(types.intp, types.intp, types.intp), codegen
+
+@intrinsic
+def call_model_data_int_int(typingctx, function, model, data, first, second):
+    """Calls ``void f(const mjModel*, mjData*, int, int)`` at address ``function`` (mj_forwardSkip)."""
+    return types.void(types.intp, types.intp, types.intp, types.intp, types.intp), _codegen_call(2)
 
 
 def road_table(road, time_s: float, h: float, sub_steps: int):
@@ -110,19 +133,22 @@ def road_table(road, time_s: float, h: float, sub_steps: int):
 
 
 @numba.njit(cache=True)
-def _law(law, gains, memory, limit, qpos, qvel, body_adr, wheel_adr, force):  # pragma: no cover - compiled
-    """The controller's forces for every copy into ``force``, as its ``__call__`` on arrays."""
+def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_velocity, force):  # pragma: no cover
+    """The controller's forces for every copy (or corner) into ``force``, as its ``__call__`` on
+    arrays of the observations suspension_deflection, suspension_velocity, body_velocity and
+    wheel_velocity; ``memory`` is its state (the PID's integral term), ``limit`` its force limit
+    (NaN: none)."""
     n = force.shape[0]
     has_limit = limit == limit
-    if law == PASSIVE:
+    if code == PASSIVE:
         for i in range(n):
             force[i] = 0.0
         return
     for i in range(n):
-        if law == PID:  # controllers.pid.PID.__call__, array path
+        if code == PID:  # controllers.pid.PID.__call__, array path
             kp, ki, kd, period, setpoint = gains[0], gains[1], gains[2], gains[3], gains[4]
-            error = setpoint - (qpos[body_adr[i]] - qpos[wheel_adr[i]])
-            error_rate = -(qvel[body_adr[i]] - qvel[wheel_adr[i]])
+            error = setpoint - deflection[i]
+            error_rate = -rate[i]
             proportional = kp * error
             derivative = kd * error_rate
             held = memory[i]
@@ -138,7 +164,7 @@ def _law(law, gains, memory, limit, qpos, qvel, body_adr, wheel_adr, force):  # 
             memory[i] = integral
             f = proportional + integral + derivative
         else:  # DAMPERS: controllers.skyhook._Dampers.__call__
-            f = -gains[0] * qvel[body_adr[i]] + gains[1] * qvel[wheel_adr[i]]
+            f = -gains[0] * body_velocity[i] + gains[1] * wheel_velocity[i]
         if has_limit:  # Controller.clip: np.minimum(np.maximum(f, -limit), limit)
             if f < -limit:
                 f = -limit
@@ -148,7 +174,7 @@ def _law(law, gains, memory, limit, qpos, qvel, body_adr, wheel_adr, force):  # 
 
 
 @numba.njit(cache=True)
-def _episode(step_function, model_ptr, data_ptr, law, gains, memory, controller_limit, force_limit,
+def _episode(step_function, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit,
              diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, ctrl,
              warning_counts, warnings_before, addresses, tyre, road_mass, force, running,
              force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
@@ -159,8 +185,15 @@ def _episode(step_function, model_ptr, data_ptr, law, gains, memory, controller_
     n = force.shape[0]
     h_index = 0
     all_running = True
+    observed = np.empty((4, n))  # as sim.batch.physics.BatchedBuses.observe reads them
     for k in range(steps):
-        _law(law, gains, memory, controller_limit, qpos, qvel, body_adr, wheel_adr, force)
+        for i in range(n):
+            b, w = body_adr[i], wheel_adr[i]
+            observed[0, i] = qpos[b] - qpos[w]
+            observed[1, i] = qvel[b] - qvel[w]
+            observed[2, i] = qvel[b]
+            observed[3, i] = qvel[w]
+        law(code, gains, memory, controller_limit, observed[0], observed[1], observed[2], observed[3], force)
         all_running = loop_kernels.apply_and_record(
             force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
             body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
@@ -172,7 +205,7 @@ def _episode(step_function, model_ptr, data_ptr, law, gains, memory, controller_
                 stretch = (qpos[wheel_adr[i]] - w) - spring_length[i]
                 tyre_force = -stiffness[i] * stretch - damping[i] * (qvel[wheel_adr[i]] - w_rate)
                 ctrl[road_actuator[i]] = drive + tyre_force / road_mass
-            _call_mj_step(step_function, model_ptr, data_ptr)
+            call_model_data(step_function, model_ptr, data_ptr)
             h_index += 1
         if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
             for i in range(n):
@@ -203,11 +236,11 @@ def _freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, limi
     return every
 
 
-def run(batch, law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
+def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
         diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
         t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
         Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
-    """Runs the episode of ``batch`` (reset) with ``law`` (``law_of``), filling the columns and rows as
+    """Runs the episode of ``batch`` (reset) with ``controller_law`` (``law_of``), filling the columns and rows as
     the Python loop does; returns the number of rows run.
 
     Raises:
@@ -217,7 +250,7 @@ def run(batch, law: tuple[int, np.ndarray], controller_limit, force_limit, diver
     model, data = batch.model, batch.data
     h = model.opt.timestep
     times, height, rate, acceleration = road_table(batch.road, data.time, h, steps * sub_steps)
-    code, gains = law
+    code, gains = controller_law
     memory = np.zeros(batch.n)
     n = batch.n
     addresses = np.stack([np.arange(size)[where] for size, where in (
