@@ -59,6 +59,8 @@ def _run(args) -> int:
         raise UserError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    if not args.scheduler and args.workers != 1:
+        batch_exec.start_fork_server()  # the workers' imports, beside the sweep's reading below
     plugins = batch_exec.plugin_specs(args.plugin)
     batch_exec.load_plugins(plugins)  # before the sweep names its controllers
     sweep = sweep_module.load_sweep(args.sweep)

@@ -97,6 +97,33 @@ def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
     return rows
 
 
+# What every local worker imports before its first chunk: preloaded once in the fork server.
+_WORKER_MODULES = ["sim.batch.execute", "sim.batch.physics", "sim.batch.bus_batched", "sim.suite.fast_episode"]
+
+
+def worker_context():
+    """The start method of the local workers: forkserver where the platform has it, else spawn.
+
+    Either way no worker is forked from a process holding MuJoCo models or threads. The fork
+    server imports ``_WORKER_MODULES`` once and each worker is a fork of it (about a second of
+    imports saved per worker); ``start_fork_server`` starts it early, beside the main process's
+    own reading of the sweep.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(_WORKER_MODULES)
+    return context
+
+
+def start_fork_server() -> None:
+    """Starts the fork server now (its imports then run beside the caller's work); no-op without one."""
+    if worker_context().get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def _ignore_interrupt() -> None:
     """Workers leave Ctrl-C to the main process, which stops them and keeps what is written."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -112,7 +139,7 @@ def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[
         for chunk in chunks:
             on_chunk(chunk, run_chunk(chunk, plugins))
         return
-    context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo and threads
+    context = worker_context()
     pool = context.Pool(min(workers, len(chunks)), initializer=_ignore_interrupt)
     try:
         items = [(index, chunk, tuple(plugins)) for index, chunk in enumerate(chunks)]
