@@ -34,7 +34,7 @@ def _same(compiled, python):
     for a, b in zip(compiled, python, strict=True):
         assert (a.status, a.message) == (b.status, b.message)
         np.testing.assert_array_equal(a.trace.to_array(), b.trace.to_array())
-        assert a.metrics.keys() == b.metrics.keys()
+        assert list(a.metrics) == list(b.metrics)  # the same figures, in the same order
         for name, value in a.metrics.items():
             assert value == b.metrics[name] or (value != value and b.metrics[name] != b.metrics[name]), name
 
@@ -86,12 +86,28 @@ def test_a_mujoco_warning_in_the_compiled_loop_sends_the_chunk_to_the_runs_alone
     assert python.fell_back
 
 
-def test_the_compiled_trace_rows_are_the_layouts():
-    base, configs = _configs("full_bus", count=1)
-    layout = _episodes(base, configs, "pid", "pothole", "full_bus").layouts[0]
-    sources = np.random.default_rng(3).normal(size=(50, layout.trace_source_width))
-    sources[:, -2:] = (0.0, 1.0)
-    np.testing.assert_array_equal(bus_compiled_loop.trace_rows(layout, sources), layout.trace_rows(sources))
+def test_the_compiled_trace_tables_are_the_layouts_trace_rows():
+    base, configs = _configs("full_bus", count=3)
+    layouts = _episodes(base, configs, "pid", "pothole", "full_bus").layouts
+    sources = np.random.default_rng(3).normal(size=(50, 3, layouts[0].trace_source_width))
+    sources[:, :, -2:] = (0.0, 1.0)
+    tables = bus_compiled_loop.trace_tables(layouts, sources)
+    for i, layout in enumerate(layouts):
+        np.testing.assert_array_equal(tables[:, i, :].T, layout.trace_rows(sources[:, i]))
+
+
+def test_the_figures_of_every_copy_at_once_are_each_copys_own():
+    from sim.batch import metrics as batch_metrics
+    from sim.suite.bus_episode import attach_bus_metrics
+
+    base, configs = _configs("full_bus", count=3, duration_s=0.5)
+    results = _episodes(base, configs, "skyhook", "iso", "full_bus").run_batched(compiled=False)
+    traces = [result.trace for result in results]
+    height = _episodes(base, configs, "skyhook", "iso", "full_bus").envs[0].task.road.height_m
+    for figures, result, config in zip(batch_metrics.bus_rows(traces, configs, "full_bus", height), results, configs):
+        attach_bus_metrics(result, config, height)
+        assert list(figures) == list(result.metrics)
+        assert figures == result.metrics
 
 
 def test_the_road_tables_have_the_times_the_steps_reach():

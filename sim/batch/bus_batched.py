@@ -40,6 +40,7 @@ from controllers import coupled
 from controllers.decoupled import Decoupled
 from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
+from sim.batch import metrics as batch_metrics
 from sim.config import Config, nonlinear_switches
 from sim.suite import bus_tasks
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
@@ -258,9 +259,6 @@ class BatchedBusEpisodes:
         mujoco.mj_forward(model, data)
         force_actuator = np.concatenate([np.arange(self.nu)[layout.force_actuator] + i * self.nu
                                          for i, layout in enumerate(self.layouts)])
-        width = self.layouts[0].trace_source_width
-        sources = np.full((self.steps, n, width), np.nan)
-        sources[:, :, -2:] = (0.0, 1.0)
         q = self.nq
         warnings = data.warning.number
         before = int(sum(warnings.tolist()))
@@ -268,6 +266,8 @@ class BatchedBusEpisodes:
         inner = controller.controllers[0]
         law = compiled_loop.law_of(inner) if compiled else None
         mj = bus_compiled_loop.functions() if law is not None else None
+        sources = np.empty((self.steps, n, self.layouts[0].trace_source_width))  # each step's trace sources
+        sources[:, :, -2:] = (0.0, 1.0)
         if mj is not None:
             if bus_compiled_loop.run(self, law, inner.force_limit_n, mj, force_actuator, sources,
                                      before) != bus_compiled_loop.DONE:
@@ -306,13 +306,26 @@ class BatchedBusEpisodes:
                     raise Fallback
                 observation = self._corner_observation()
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+        figures = [None] * n
+        if mj is None:
+            traces = [BusTrace(corners, layout.trace_rows(sources[:, i])) for i, layout in enumerate(self.layouts)]
+        else:  # every copy's trace in one table, and their figures at once: the same numbers
+            tables = bus_compiled_loop.trace_tables(self.layouts, sources)
+            traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
+            heights = {env.task.road.height_m for env in self.envs}
+            if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
+                index = traces[0]._index  # noqa: SLF001
+                try:
+                    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails below
+                        figures = batch_metrics.bus_rows(traces, self.configs, self.vehicle, heights.pop(),
+                                                         lambda column: tables[index[column]])
+                except ValueError:  # the copies' seats differ: each copy's own figures below
+                    pass
         results = []
-        for i, (config, env, layout) in enumerate(zip(self.configs, self.envs, self.layouts)):
-            rows = layout.trace_rows(sources[:, i]) if mj is None else bus_compiled_loop.trace_rows(layout, sources[:, i])
-            trace = BusTrace(corners, rows)
+        for i, (config, env, trace) in enumerate(zip(self.configs, self.envs, traces)):
             result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
                                       vehicle=self.vehicle, cpu_time_s=cpu / n)
-            attach_bus_metrics(result, config, env.task.road.height_m)
+            attach_bus_metrics(result, config, env.task.road.height_m, figures[i])
             if not result.ok:
                 raise Fallback
             results.append(result)

@@ -101,8 +101,10 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
              times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
              force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
              a, b, x, cc, y, sources, skip_stage):  # pragma: no cover - compiled
-    """The loop of ``BatchedBusEpisodes.run_batched``; returns (DONE, steps) or (why, step) for a Fallback."""
-    n, width = sources.shape[1], sources.shape[2]
+    """The loop of ``BatchedBusEpisodes.run_batched``; returns (DONE, steps) or (why, step) for a Fallback.
+    Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
+    in step order, where the trace's own layout (a column per line) measured 1.7 times slower."""
+    n = sources.shape[1]
     corners = x.shape[1] // 6
     total = n * corners
     observed = np.empty((4, total))
@@ -154,28 +156,49 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
 
 
 @numba.njit(cache=True)
-def evaluate_rows(sources, a, b, x, c, y):  # pragma: no cover - compiled
-    """``BusLayout.trace_rows(sources)``: sources[:, a] - x sources[:, b] + y sources[:, c], the same
-    operations element by element, without the three gathered copies of the table."""
-    rows, entries = sources.shape[0], a.shape[0]
-    out = np.empty((rows, entries))
-    for r in range(rows):
-        for e in range(entries):
-            out[r, e] = (sources[r, a[e]] - x[e] * sources[r, b[e]]) + y[e] * sources[r, c[e]]
+def _evaluate_tables(sources, a, b, x, c, y):  # pragma: no cover - compiled
+    """``BusLayout.trace_rows`` of every copy: out[e, i, r] = sources[r, i, a[e]] - x[i, e] sources[r, i, b[e]]
+    + y[i, e] sources[r, i, c[e]], element by element the same operations."""
+    rows, n, entries = sources.shape[0], sources.shape[1], a.shape[0]
+    out = np.empty((entries, n, rows))
+    for i in range(n):  # this order reads each source row once and keeps the written lines in cache
+        for r in range(rows):
+            for e in range(entries):
+                out[e, i, r] = (sources[r, i, a[e]] - x[i, e] * sources[r, i, b[e]]) + y[i, e] * sources[r, i, c[e]]
     return out
 
 
-def trace_rows(layout, sources: np.ndarray) -> np.ndarray:
-    """``layout.trace_rows(sources)`` through ``evaluate_rows`` (a test holds the two equal)."""
-    a, b, x, c, y = layout._row_gather  # noqa: SLF001
-    return evaluate_rows(sources, a.astype(np.int64), b.astype(np.int64), x, c.astype(np.int64), y)
+def trace_tables(layouts, sources: np.ndarray) -> np.ndarray:
+    """Every copy's ``layout.trace_rows(sources[:, i])`` at once, as one array (columns, copies, rows):
+    copy i's trace table is ``out[:, i, :].T``, and one column of every copy ``out[k]``, contiguous
+    (what ``sim.batch.metrics.bus_rows`` reads). A test holds it to ``trace_rows``.
+
+    Raises:
+        ValueError: the copies' gathers differ in more than their lever arms.
+    """
+    return _evaluate_tables(sources, *row_gather(layouts))
+
+
+def row_gather(layouts):
+    """The copies' trace gathers as the kernels take them: a, b, c shared (int64), x and y per copy.
+
+    Raises:
+        ValueError: the copies' gathers differ in more than their lever arms.
+    """
+    gathers = [layout._row_gather for layout in layouts]  # noqa: SLF001
+    a, b, _, c, _ = gathers[0]
+    if any(not (np.array_equal(g[0], a) and np.array_equal(g[1], b) and np.array_equal(g[3], c)) for g in gathers):
+        raise ValueError("the copies' trace addresses differ")
+    x, y = np.stack([g[2] for g in gathers]), np.stack([g[4] for g in gathers])
+    return a.astype(np.int64), b.astype(np.int64), x, c.astype(np.int64), y
 
 
 def run(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuator: np.ndarray,
         sources: np.ndarray, warnings_before: int) -> int:
     """Runs the loop of ``episodes`` (a ``BatchedBusEpisodes`` reset and forwarded, its plates and
-    gather set) with ``controller_law`` (``compiled_loop.law_of``), filling ``sources``; returns
-    DONE, NON_FINITE_FORCE or WARNING.
+    gather set) with ``controller_law`` (``compiled_loop.law_of``), filling ``sources`` (steps,
+    copies, ``trace_source_width``: the last two columns 0 and 1 already); returns DONE,
+    NON_FINITE_FORCE or WARNING.
 
     Raises:
         RuntimeError: ``data.time`` did not advance as the road table assumed.

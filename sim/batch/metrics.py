@@ -12,6 +12,8 @@ metric), which is what keeps batched and single results the same.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy import signal
 
@@ -83,3 +85,96 @@ def compute_rows(t: np.ndarray, W: np.ndarray, W_dot: np.ndarray, Y1: np.ndarray
         values["airborne_count"] = float(int(flights[i]))
         results.append({name: values[name] for name in METRICS})
     return results
+
+
+def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: float,
+             column_rows=None) -> list[dict[str, float | None]]:
+    """``attach_bus_metrics``' figures (``sim.analysis.bus_metrics.compute`` then ``sim.analysis.seats.compute``)
+    for every copy of a batched bus chunk at once, in their order, the same numbers to the last bit.
+
+    Each corner's quarter-bus metrics are ``compute_rows`` over the copies' rows of that corner; the
+    body's and the seats' figures are the same expressions over (copies, steps) arrays, each row
+    contiguous, so that every reduction sums a row as numpy sums the one-copy column, and sosfilt
+    runs its recursion along each row. A test compares every figure with the per-copy functions.
+
+    Args:
+        traces: each copy's ``BusTrace`` (equal times and columns: one vehicle).
+        configs: each copy's config (its bus: the corners' k2 and c2, the static loads, the seats).
+        vehicle: half_bus or full_bus.
+        road_height_m: the metrics' reference height, m (the copies' road).
+        column_rows: column name -> that column of every copy, (copies, steps) with contiguous rows;
+            by default stacked from ``traces``.
+    """
+    from models import bus as mb
+    from sim.analysis import bus_metrics, seats
+    from sim.suite.bus_tasks import bus_parameters
+
+    first = traces[0]
+    corners, t = tuple(first.corners), np.asarray(first.t, dtype=float)
+    if len({tuple(seat.name for seat in config.bus.seats) for config in configs}) != 1:
+        raise ValueError("the copies' seats differ: their metrics are computed one copy at a time")
+    params = [bus_parameters(config, vehicle) for config in configs]
+    statics = [mb.static_spring_forces_n(p) for p in params]
+    values: list[dict] = [{} for _ in traces]
+
+    def rows(column: str) -> np.ndarray:
+        if column_rows is not None:
+            return column_rows(column)
+        return np.stack([trace[column] for trace in traces])
+
+    for corner in corners:
+        corner_rows = compute_rows(
+            t, *(rows(f"{name}_{corner}") for name in ("W", "W_dot", "Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc")),
+            road_height_m, [p.corners[corner].k2 for p in params], [p.corners[corner].c2 for p in params],
+            [static[corner][1] for static in statics])
+        for copy, row in zip(values, corner_rows):
+            copy.update({f"{corner}_{name}": value for name, value in row.items()})
+    for name in bus_metrics.body_metric_names(corners):
+        column = rows(bus_metrics.BODY_METRICS[name][0])
+        figures = np.sqrt(np.mean(column**2, axis=1)) if name.startswith("rms") else np.max(np.abs(column), axis=1)
+        for copy, figure in zip(values, figures):
+            copy[name] = float(figure)
+    if len(t) < 2:
+        for copy, config in zip(values, configs):
+            copy.update({name: None for name in seats.metric_names(config, "roll_acc" in first.columns)})
+        return values
+    _seat_rows(values, traces, configs, t, rows)
+    return values
+
+
+def _seat_rows(values, traces, configs, t, rows) -> None:
+    """``sim.analysis.seats.compute`` of every copy into ``values`` (see ``bus_rows``)."""
+    from sim.analysis import comfort, seats
+
+    dt = float(t[1] - t[0])
+    fs = 1.0 / dt
+    roll = "roll_acc" in traces[0].columns
+
+    def rms(x):
+        return np.sqrt(np.mean(x**2, axis=1))
+
+    pitch_we = rms(comfort.weighted_acceleration(rows("pitch_acc"), fs, "We"))
+    roll_we = rms(comfort.weighted_acceleration(rows("roll_acc"), fs, "We")) if roll else None
+    rotation_sq = []
+    for i, copy in enumerate(values):
+        copy["we_rms_pitch_acc_rad_s2"] = float(pitch_we[i])
+        if roll:
+            copy["we_rms_roll_acc_rad_s2"] = float(roll_we[i])
+        rotation_sq.append((seats.K_PITCH_M_RAD * copy["we_rms_pitch_acc_rad_s2"]) ** 2 + (
+            (seats.K_ROLL_M_RAD * copy["we_rms_roll_acc_rad_s2"]) ** 2 if roll else 0.0))
+    positions = [seats.seat_positions_m(config) for config in configs]
+    heave, pitch = rows("Z_acc"), rows("pitch_acc")
+    roll_acc = rows("roll_acc") if roll else None
+    for seat in positions[0]:
+        x = np.array([[p[seat][0]] for p in positions])
+        acc = heave - x * pitch  # seats.seat_acceleration, each row with its copy's lever arms
+        if roll:
+            acc = acc + np.array([[p[seat][1]] for p in positions]) * roll_acc
+        a_wk = comfort.weighted_acceleration(acc, fs, "Wk")
+        a_wf = comfort.weighted_acceleration(acc, fs, "Wf")
+        wk, vdv, msdv = rms(a_wk), np.sum(a_wk**4, axis=1), np.sum(a_wf**2, axis=1)
+        for i, copy in enumerate(values):
+            copy[f"seat_{seat}_wk_rms_m_s2"] = float(wk[i])
+            copy[f"seat_{seat}_vdv_m_s1_75"] = float(vdv[i] * dt) ** 0.25
+            copy[f"seat_{seat}_vibration_total_m_s2"] = float(np.sqrt((seats.K_Z * float(wk[i])) ** 2 + rotation_sq[i]))
+            copy[f"seat_{seat}_msdv_m_s1_5"] = float(np.sqrt(msdv[i] * dt))

@@ -338,13 +338,15 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     return result
 
 
-def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float) -> None:
-    """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite."""
-    values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
-                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
-    from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
+def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float, values=None) -> None:
+    """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite.
+    ``values``: its figures already computed (``sim.batch.metrics.bus_rows``), else computed here."""
+    if values is None:
+        values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
+                                     tyre_liftoff=config.nonlinear.tyre_liftoff)
+        from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
 
-    values.update(seats.compute(result.trace, config))
+        values.update(seats.compute(result.trace, config))
     if not (quarter_metrics.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
     else:
