@@ -231,10 +231,9 @@ class BatchedBusEpisodes:
         """Every copy's result from the batched model; Fallback where only the runs alone can say.
         ``compiled``: the loop in one compiled call (``sim.batch.bus_compiled_loop``) when the
         controller's law is one of ``sim.batch.compiled_loop``'s, the same results bit for bit;
-        False: this Python loop."""
+        False: ``_python_loop``."""
         model, data, n = self.model, self.data, self.n_copies
         corners = self.layouts[0].corners
-        m = len(corners)
         self.timestep = model.opt.timestep
         self._plate_arrays = self._plates()
         gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
@@ -259,10 +258,7 @@ class BatchedBusEpisodes:
         mujoco.mj_forward(model, data)
         force_actuator = np.concatenate([np.arange(self.nu)[layout.force_actuator] + i * self.nu
                                          for i, layout in enumerate(self.layouts)])
-        q = self.nq
-        warnings = data.warning.number
-        before = int(sum(warnings.tolist()))
-        limit = None if self.force_limit is None else float(self.force_limit)
+        before = int(sum(data.warning.number.tolist()))
         inner = controller.controllers[0]
         law = compiled_loop.law_of(inner) if compiled else None
         mj = bus_compiled_loop.functions() if law is not None else None
@@ -272,9 +268,47 @@ class BatchedBusEpisodes:
             if bus_compiled_loop.run(self, law, inner.force_limit_n, mj, force_actuator, sources,
                                      before) != bus_compiled_loop.DONE:
                 raise Fallback
+        else:
+            self._python_loop(controller, force_actuator, sources, before)
+        wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+        figures = [None] * n
+        if mj is None:
+            traces = [BusTrace(corners, layout.trace_rows(sources[:, i])) for i, layout in enumerate(self.layouts)]
+        else:  # every copy's trace in one table, and their figures at once: the same numbers
+            tables = bus_compiled_loop.trace_tables(self.layouts, sources)
+            traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
+            heights = {env.task.road.height_m for env in self.envs}
+            if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
+                index = traces[0]._index  # noqa: SLF001
+                try:
+                    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails below
+                        figures = batch_metrics.bus_rows(traces, self.configs, self.vehicle, heights.pop(),
+                                                         lambda column: tables[index[column]])
+                except ValueError:  # the copies' seats differ: each copy's own figures below
+                    pass
+        results = []
+        for i, (config, env, trace) in enumerate(zip(self.configs, self.envs, traces)):
+            result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
+                                      vehicle=self.vehicle, cpu_time_s=cpu / n)
+            attach_bus_metrics(result, config, env.task.road.height_m, figures[i])
+            if not result.ok:
+                raise Fallback
+            results.append(result)
+        return results
+
+
+    def _python_loop(self, controller: Decoupled, force_actuator: np.ndarray, sources: np.ndarray,
+                     before: int) -> None:
+        """The episode of the reset and forwarded copies with any vectorised decoupled controller, filling
+        ``sources`` (``bus_compiled_loop._episode`` is this loop compiled for some laws); Fallback where
+        only the runs alone can say."""
+        model, data, n, q = self.model, self.data, self.n_copies, self.nq
+        m = len(self.layouts[0].corners)
+        warnings = data.warning.number
+        limit = None if self.force_limit is None else float(self.force_limit)
         with np.errstate(over="ignore", invalid="ignore"):
             observation = self._corner_observation()
-            for step in range(self.steps if mj is None else 0):
+            for step in range(self.steps):
                 try:
                     forces = controller.corner_forces(observation)
                 except Exception as error:  # noqa: BLE001 - the runs alone give each copy's own failure
@@ -305,32 +339,6 @@ class BatchedBusEpisodes:
                 if int(sum(warnings.tolist())) != before:
                     raise Fallback
                 observation = self._corner_observation()
-        wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
-        figures = [None] * n
-        if mj is None:
-            traces = [BusTrace(corners, layout.trace_rows(sources[:, i])) for i, layout in enumerate(self.layouts)]
-        else:  # every copy's trace in one table, and their figures at once: the same numbers
-            tables = bus_compiled_loop.trace_tables(self.layouts, sources)
-            traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
-            heights = {env.task.road.height_m for env in self.envs}
-            if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
-                index = traces[0]._index  # noqa: SLF001
-                try:
-                    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails below
-                        figures = batch_metrics.bus_rows(traces, self.configs, self.vehicle, heights.pop(),
-                                                         lambda column: tables[index[column]])
-                except ValueError:  # the copies' seats differ: each copy's own figures below
-                    pass
-        results = []
-        for i, (config, env, trace) in enumerate(zip(self.configs, self.envs, traces)):
-            result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
-                                      vehicle=self.vehicle, cpu_time_s=cpu / n)
-            attach_bus_metrics(result, config, env.task.road.height_m, figures[i])
-            if not result.ok:
-                raise Fallback
-            results.append(result)
-        return results
-
 
 def run_batched_bus_episodes(configs: Sequence[Config], design: Config, controller: str, roads: Sequence[str],
                              seeds: Sequence[int], vehicle: str) -> list[BusEpisodeResult]:
