@@ -14,20 +14,14 @@ from sim.batch import physics as batch_physics
 from sim.config import load_config
 from sim.suite.episode import build_controller
 from sim.suite.tasks import load
+from tests import test_batch_physics
+from tests.test_batch_physics import _plants
 
 _LAWS = ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid"]
 
 
 def _config(path=None, duration_s=0.4):
-    config = load_config(path)
-    return config.replace(simulation=dataclasses.replace(config.simulation, duration_s=duration_s))
-
-
-def _plants(base, count, seed=0):
-    rng = np.random.default_rng(seed)
-    return [dataclasses.replace(base, **{name: getattr(base, name) * rng.uniform(0.8, 1.4)
-                                         for name in ("m1", "m2", "k1", "k2", "c1", "c2")})
-            for _ in range(count)]
+    return test_batch_physics._config(path, duration_s)
 
 
 def _assert_same(compiled, python):

@@ -27,6 +27,19 @@ def _plants(base, count, seed=0):
             for _ in range(count)]
 
 
+def _count_runs_alone(monkeypatch) -> list:
+    """The m1 of every episode the batch runs again alone (``run_fast_episode``), as they happen."""
+    calls = []
+    real = sim.suite.fast_episode.run_fast_episode
+
+    def counted(*args, **kwargs):
+        calls.append(args[0].plant.m1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", counted)
+    return calls
+
+
 def _relative_error(batched, alone) -> float:
     """Largest difference of each trace column, relative to that column's largest value."""
     a, b = batched.to_array(), alone.to_array()
@@ -107,14 +120,7 @@ def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monke
     # PD with the paper's unlimited force: Kd / m1 far beyond what RK4 at 1 ms can hold.
     config = _config("configs/paper.yaml")
     plants = [config.plant, dataclasses.replace(config.plant, m1=m1), dataclasses.replace(config.plant, m1=3000.0)]
-    alone_calls = []
-    real = sim.suite.fast_episode.run_fast_episode
-
-    def counted(*args, **kwargs):
-        alone_calls.append(args[0].plant.m1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", counted)
+    alone_calls = _count_runs_alone(monkeypatch)
     results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0)
     assert alone_calls == [m1]  # only the diverging copy was run again alone
     diverged = run_episode(config.replace(plant=plants[1]), "pd", "step", 0)
@@ -132,14 +138,7 @@ def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(compiled, monkey
     # state leaves DIVERGED_LIMIT, and MuJoCo warns (and resets the whole model).
     config = _config("configs/paper.yaml", duration_s=0.05)
     plants = [config.plant, dataclasses.replace(config.plant, m1=1e-4), dataclasses.replace(config.plant, m1=3000.0)]
-    alone_calls = []
-    real = sim.suite.fast_episode.run_fast_episode
-
-    def counted(*args, **kwargs):
-        alone_calls.append(args[0].plant.m1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", counted)
+    alone_calls = _count_runs_alone(monkeypatch)
     results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0, compiled=compiled)
     assert alone_calls == [plant.m1 for plant in plants]  # every copy, not only the one that warned
     for plant, result in zip(plants, results):
