@@ -102,6 +102,14 @@ def weighted_acceleration(acceleration_m_s2: np.ndarray, sample_rate_hz: float, 
     return signal.sosfilt(weighting_filter(weighting, sample_rate_hz), np.asarray(acceleration_m_s2, dtype=float))
 
 
+def fourth_powers(a_w: np.ndarray) -> np.ndarray:
+    """a_w^4 as (a_w^2)^2, for the VDV: two roundings, as accurate as pow(a, 4) to within an ulp or
+    two, and some fifty times cheaper than numpy's ``a_w**4`` (a libm pow per element: it was nine
+    tenths of a batched chunk's metrics). Every VDV of the project takes its fourth powers here, so
+    that a batched run's and a single run's agree to the last bit."""
+    return np.square(np.square(a_w))
+
+
 def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyre_deflection,
                     static_tyre_load_n: float | None) -> dict[str, float | None]:
     """The figures of ``sim.analysis.metrics`` that go beyond the paper (README, "Beyond the paper").
@@ -118,7 +126,7 @@ def comfort_metrics(t, body_acc, F, suspension_velocity, dynamic_tyre_force, tyr
         dt = float(t[1] - t[0])
         a_w = weighted_acceleration(body_acc, 1.0 / dt)
         weighted_rms = float(np.sqrt(np.mean(a_w**2)))
-        vdv = float(np.sum(a_w**4) * dt) ** 0.25
+        vdv = float(np.sum(fourth_powers(a_w)) * dt) ** 0.25
     load_ratio = lift_off = None
     if static_tyre_load_n is not None:
         load_ratio = float(np.sqrt(np.mean(dynamic_tyre_force**2))) / static_tyre_load_n

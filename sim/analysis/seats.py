@@ -100,7 +100,7 @@ def compute(trace, config) -> dict[str, float]:
         a_wf = comfort.weighted_acceleration(acc, fs, "Wf")
         wk = rms(a_wk)
         values[f"seat_{seat}_wk_rms_m_s2"] = wk
-        values[f"seat_{seat}_vdv_m_s1_75"] = float(np.sum(a_wk**4) * dt) ** 0.25
+        values[f"seat_{seat}_vdv_m_s1_75"] = float(np.sum(comfort.fourth_powers(a_wk)) * dt) ** 0.25
         values[f"seat_{seat}_vibration_total_m_s2"] = float(np.sqrt((K_Z * wk) ** 2 + rotation_sq))
         values[f"seat_{seat}_msdv_m_s1_5"] = float(np.sqrt(np.sum(a_wf**2) * dt))
     return values

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import signal
 
-from sim.analysis.comfort import weighting_filter
+from sim.analysis.comfort import fourth_powers, weighting_filter
 from sim.analysis.metrics import METRICS, SETTLING_BAND
 
 
@@ -69,7 +69,7 @@ def compute_rows(t: np.ndarray, W: np.ndarray, W_dot: np.ndarray, Y1: np.ndarray
         dt = float(t[1] - t[0])
         a_w = signal.sosfilt(weighting_filter("Wk", 1.0 / dt), body_acc, axis=1)
         weighted_rms = np.sqrt(np.mean(a_w**2, axis=1))
-        vdv_sums = np.sum(a_w**4, axis=1)
+        vdv_sums = np.sum(fourth_powers(a_w), axis=1)
     # The last row outside the settling band, per copy (-1: none).
     outside = abs_deflection > SETTLING_BAND * road_height_m
     last_outside = np.where(outside.any(axis=1), steps - 1 - np.argmax(outside[:, ::-1], axis=1), -1)
@@ -172,7 +172,7 @@ def _seat_rows(values, traces, configs, t, rows) -> None:
             acc = acc + np.array([[p[seat][1]] for p in positions]) * roll_acc
         a_wk = comfort.weighted_acceleration(acc, fs, "Wk")
         a_wf = comfort.weighted_acceleration(acc, fs, "Wf")
-        wk, vdv, msdv = rms(a_wk), np.sum(a_wk**4, axis=1), np.sum(a_wf**2, axis=1)
+        wk, vdv, msdv = rms(a_wk), np.sum(comfort.fourth_powers(a_wk), axis=1), np.sum(a_wf**2, axis=1)
         for i, copy in enumerate(values):
             copy[f"seat_{seat}_wk_rms_m_s2"] = float(wk[i])
             copy[f"seat_{seat}_vdv_m_s1_75"] = float(vdv[i] * dt) ** 0.25
