@@ -35,19 +35,24 @@ def functions() -> np.ndarray | None:
 
 def road_tables(roads, time_s: float, h: float, physics_steps: int):
     """Times (``physics_steps`` + 1, t += h from ``time_s``) and, at each, every road's corner heights,
-    rates and heights at t + h, shape (times, roads, corners): what ``_drive_road`` evaluates."""
+    rates and heights at t + h, shape (times, roads, corners): what ``_drive_road`` evaluates
+    (``road.values``: each corner's ``at``). The height at t + h of one time is the height at the
+    next, the same float, so each corner's road is evaluated once a time."""
     times = np.empty(physics_steps + 1)
     t = time_s
     for j in range(physics_steps + 1):
         times[j] = t
         t = t + h
-    shape = (physics_steps + 1, len(roads), len(roads[0].values(time_s)[0]))
+    instants = times.tolist()
+    shape = (physics_steps + 1, len(roads), len(roads[0].roads))
     heights, rates, ahead = np.empty(shape), np.empty(shape), np.empty(shape)
     for g, road in enumerate(roads):
-        for j, t in enumerate(times):
-            values = road.values(t)
-            heights[j, g], rates[j, g] = values
-            ahead[j, g] = road.values(t + h)[0]
+        for corner, corner_road in enumerate(road.roads):
+            at = corner_road.at
+            values = np.array([at(t) for t in instants], dtype=float)
+            heights[:, g, corner], rates[:, g, corner] = values[:, 0], values[:, 1]
+        ahead[:-1, g] = heights[1:, g]
+        ahead[-1, g] = road.values(instants[-1] + h)[0]
     return times, heights, rates, ahead
 
 
