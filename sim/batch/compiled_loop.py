@@ -36,7 +36,7 @@ from numba.extending import intrinsic
 
 from sim.batch import loop_kernels
 
-# Law codes of ``_episode``.
+# Law codes of ``law``.
 PASSIVE, PID, DAMPERS = 0, 1, 2
 
 
