@@ -14,7 +14,10 @@ arrays over every copy and corner, one call of one vectorised controller over
 all N x corners, the forces bounded as ``actuate`` bounds them, the trace's
 sources copied each step and turned into each copy's ``BusTrace`` by its own
 ``BusLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
-operations in the same order give the same bits (tests/test_bus_batched.py).
+operations in the same order give the same bits (tests/test_bus_batched.py). For the
+laws of ``sim.batch.compiled_loop`` the loop is one compiled call
+(``sim.batch.bus_compiled_loop``), and the traces and metrics of every copy are computed
+at once (``trace_tables``, ``sim.batch.metrics.bus_rows``): the same numbers.
 
 Only what the lean loop does with plain arrays runs here: a decoupled
 vectorised controller (``Controller.vectorised``; the nn too, one network per

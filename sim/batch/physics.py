@@ -7,7 +7,9 @@ the prefixes ``bus0/``, ``bus1/``, ...) share one ``mj_step``, the road
 plates are driven with numpy over all copies exactly as
 ``Physics.drive_road`` drives one, sensors and states are read through
 strided views, and one vectorised controller (``Controller.vectorised``)
-computes all N forces at once.
+computes all N forces at once. For passive, the PID family and the skyhook
+family the whole loop, ``mj_step`` included, is one compiled call instead
+(``sim.batch.compiled_loop``), bit for bit this one (``_python_loop``).
 
 The copies do not interact: each body rides its own slide joint under the
 world, tendons and actuators reference one copy only, and contacts are
