@@ -2,12 +2,13 @@
 RK4 at 1 ms), and the ceiling it is measured against, both in this run.
 
     python bench/bench_batch.py [--runs 10000] [--workers N] [--chunk-size 256]
-    python bench/bench_batch.py --loop 5 [--chunk-size 256] [--controller pid]
+    python bench/bench_batch.py --loop 5 [--chunk-size 256] [--controller pid] [--python-loop]
 
 ``--loop K`` times the batched loop alone instead, on one core, in this process: K times in turn
 bare ``mj_step`` of the chunk's model for an episode's 5,000 steps, then one chunk of the same
 episodes through ``sim.batch.physics.run_batched_episodes`` (env, controller, loop, metrics,
-results), so that both see the same load; it prints each pair's ratio and the median, in wall
+results; with ``--python-loop`` the Python loop a controller without a compiled law gets, not the
+compiled one), so that both see the same load; it prints each pair's ratio and the median, in wall
 time and in this process's CPU time (``time.process_time``: on a shared, loaded machine the
 wall time of either half also holds other processes' time slices, the CPU time does not).
 
@@ -80,7 +81,7 @@ def _ceiling_episodes_s(copies: int, workers: int, steps: int = 5000) -> tuple[f
     return sum(1e6 / (us * steps) for us in each), float(np.mean(each))
 
 
-def _loop_ratios(pairs: int, copies: int, controller: str) -> int:
+def _loop_ratios(pairs: int, copies: int, controller: str, compiled: bool = True) -> int:
     import dataclasses
 
     from sim.batch.physics import batched_model, run_batched_episodes
@@ -104,7 +105,7 @@ def _loop_ratios(pairs: int, copies: int, controller: str) -> int:
             mujoco.mj_step(model, data)
         bare, bare_cpu = time.perf_counter() - started, time.process_time() - cpu
         started, cpu = time.perf_counter(), time.process_time()
-        run_batched_episodes(config, plants, controller, "step", 0)
+        run_batched_episodes(config, plants, controller, "step", 0, compiled=compiled)
         loop, loop_cpu = time.perf_counter() - started, time.process_time() - cpu
         ratios.append((bare / loop, bare_cpu / loop_cpu))
         per = 1e6 / (steps * copies)
@@ -113,7 +114,7 @@ def _loop_ratios(pairs: int, copies: int, controller: str) -> int:
               f"(CPU time: {bare_cpu / loop_cpu:.2f})")
     wall, cpu = np.median(ratios, axis=0)
     print(f"median of {pairs}: {wall:.2f} of the ceiling in wall time, {cpu:.2f} in CPU time "
-          f"({copies} copies, {controller}, one core)")
+          f"({copies} copies, {controller}, {'compiled' if compiled else 'Python'} loop, one core)")
     return 0
 
 
@@ -124,12 +125,14 @@ def main(argv=None) -> int:
     parser.add_argument("--chunk-size", type=int, default=256)
     parser.add_argument("--loop", type=int, metavar="K", help="time the batched loop alone, K pairs (module text)")
     parser.add_argument("--controller", default="pid", help="with --loop: the controller (default pid)")
+    parser.add_argument("--python-loop", action="store_true",
+                        help="with --loop: time the Python loop even where the controller's law is compiled")
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     if args.loop is not None:
         if args.loop < 1 or args.chunk_size < 1:
             parser.error("--loop and --chunk-size must be >= 1")
-        return _loop_ratios(args.loop, args.chunk_size, args.controller)
+        return _loop_ratios(args.loop, args.chunk_size, args.controller, not args.python_loop)
     from sim.batch import __main__ as batch
 
     ceiling_before, us_before = _ceiling_episodes_s(args.chunk_size, args.workers)
