@@ -75,7 +75,7 @@ def _observe(observed, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, 
     """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations of ``_OBSERVED``."""
     n = x.shape[0]
     for row in range(4):
-        kind = (0, 1, 3, 5)[row]
+        kind = _OBSERVED[row]
         for i in range(n):
             for corner in range(corners):
                 e = kind * corners + corner
