@@ -18,7 +18,7 @@ import mujoco
 import numba
 import numpy as np
 
-from sim.batch import compiled_loop
+from sim.batch import compiled_loop, loop_kernels
 from sim.batch.compiled_loop import call_model_data, call_model_data_int, call_model_data_int_int
 
 # What the kernel returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
@@ -38,11 +38,7 @@ def road_tables(roads, time_s: float, h: float, physics_steps: int):
     rates and heights at t + h, shape (times, roads, corners): what ``_drive_road`` evaluates
     (``road.values``: each corner's ``at``). The height at t + h of one time is the height at the
     next, the same float, so each corner's road is evaluated once a time."""
-    times = np.empty(physics_steps + 1)
-    t = time_s
-    for j in range(physics_steps + 1):
-        times[j] = t
-        t = t + h
+    times = compiled_loop.step_times(time_s, h, physics_steps)
     instants = times.tolist()
     shape = (physics_steps + 1, len(roads), len(roads[0].roads))
     heights, rates, ahead = np.empty(shape), np.empty(shape), np.empty(shape)
@@ -123,12 +119,7 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
             if not np.isfinite(forces[f]):
                 return NON_FINITE_FORCE, step
         for f in range(total):
-            value = forces[f]
-            if force_limit == force_limit:  # np.clip(forces, -limit, limit) of finite forces
-                if value < -force_limit:
-                    value = -force_limit
-                if value > force_limit:
-                    value = force_limit
+            value = loop_kernels.clip(forces[f], force_limit)  # np.clip(forces, -limit, limit): finite
             forces[f] = value
             ctrl[force_actuator[f]] = value
         call_model_data_int_int(mj[0], model_ptr, data_ptr, skip_stage, 1)  # mj_forwardSkip, sensors skipped

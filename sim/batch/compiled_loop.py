@@ -115,20 +115,27 @@ def call_model_data_int_int(typingctx, function, model, data, first, second):
     return types.void(types.intp, types.intp, types.intp, types.intp, types.intp), _codegen_call(2)
 
 
+def step_times(time_s: float, h: float, steps: int) -> np.ndarray:
+    """``data.time`` at the start of each of ``steps`` physics steps from ``time_s``, then after the
+    last: t += h, as ``mj_step`` advances it."""
+    times = np.empty(steps + 1)
+    t = time_s
+    for j in range(steps + 1):
+        times[j] = t
+        t = t + h
+    return times
+
+
 def road_table(road, time_s: float, h: float, sub_steps: int):
     """The plates' drive for each of ``sub_steps`` physics steps from ``time_s``, as
     ``sim.suite.physics.drive_road_plates`` computes it: times (one more: the time after the last
-    step), W, W' and the drive's constant acceleration at each step's start."""
-    times = np.empty(sub_steps + 1)
+    step, ``step_times``), W, W' and the drive's constant acceleration at each step's start."""
+    times = step_times(time_s, h, sub_steps)
     height, rate, acceleration = np.empty(sub_steps), np.empty(sub_steps), np.empty(sub_steps)
-    t = time_s
-    for j in range(sub_steps):
-        times[j] = t
+    for j, t in enumerate(times[:-1].tolist()):
         w, w_rate = road.at(t)
         height[j], rate[j] = w, w_rate
         acceleration[j] = 2.0 * (road.at(t + h)[0] - w - w_rate * h) / (h * h)
-        t = t + h  # as mj_step advances data.time
-    times[sub_steps] = t
     return times, height, rate, acceleration
 
 
@@ -154,10 +161,7 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
             held = memory[i]
             integral = held + ki * error * period
             if has_limit:
-                if integral < -limit:
-                    integral = -limit
-                if integral > limit:
-                    integral = limit
+                integral = loop_kernels.clip(integral, limit)
                 unclamped = proportional + integral + derivative
                 if abs(unclamped) > limit and np.sign(error) == np.sign(unclamped):
                     integral = held
@@ -165,12 +169,7 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
             f = proportional + integral + derivative
         else:  # DAMPERS: controllers.skyhook._Dampers.__call__
             f = -gains[0] * body_velocity[i] + gains[1] * wheel_velocity[i]
-        if has_limit:  # Controller.clip: np.minimum(np.maximum(f, -limit), limit)
-            if f < -limit:
-                f = -limit
-            if f > limit:
-                f = limit
-        force[i] = f
+        force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
 
 
 @numba.njit(cache=True)

@@ -14,6 +14,17 @@ import numba
 
 
 @numba.njit(cache=True)
+def clip(value, limit):  # pragma: no cover - compiled
+    """``np.minimum(np.maximum(value, -limit), limit)`` of one number: NaN passes, and a NaN limit
+    (no limit) bounds nothing, as the comparisons are then false."""
+    if value < -limit:
+        value = -limit
+    if value > limit:
+        value = limit
+    return value
+
+
+@numba.njit(cache=True)
 def apply_and_record(force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
                      body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover
     """Marks copies whose |force| is not below ``diverged_force`` (NaN included) as stopped, zeroes
@@ -29,11 +40,7 @@ def apply_and_record(force, running, all_running, force_limit, diverged_force, c
         f = force[i]
         if not all_running and not running[i]:
             f = 0.0
-        if force_limit == force_limit:
-            if f < -force_limit:
-                f = -force_limit
-            if f > force_limit:
-                f = force_limit
+        f = clip(f, force_limit)
         force[i] = f
         ctrl[force_adr[i]] = f
         force_rows[i, k] = f
