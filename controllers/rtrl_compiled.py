@@ -19,6 +19,22 @@ from controllers.rtrl import _NORMALISE_EPS, RTRLKernel
 
 
 @numba.njit(cache=True, fastmath=False)
+def activate(h, S, a, n_linear):  # pragma: no cover - compiled
+    """h = a for the first ``n_linear`` neurons, tanh(a) for the rest, each sensitivity row of a tanh
+    neuron times its slope 1 - h^2 (the forward pass's last stage; the coupled kernel's too)."""
+    n_params = S.shape[1]
+    for i in range(h.shape[0]):
+        if i < n_linear:
+            h[i] = a[i]
+        else:
+            value = math.tanh(a[i])
+            h[i] = value
+            slope = 1.0 - value * value
+            for p in range(n_params):
+                S[i, p] *= slope
+
+
+@numba.njit(cache=True, fastmath=False)
 def _forward(WI, WH, h, S, q, a, u, alpha, beta, y, n_linear):  # pragma: no cover - compiled
     n, n_inputs = WI.shape
     n_params = S.shape[1]
@@ -32,15 +48,7 @@ def _forward(WI, WH, h, S, q, a, u, alpha, beta, y, n_linear):  # pragma: no cov
             S[i, p] = beta * S[i, p] + alpha * q[p]
         for k in range(n_inputs):
             S[i, i * n_inputs + k] += u[k]
-    for i in range(n):
-        if i < n_linear:
-            h[i] = a[i]
-        else:
-            value = math.tanh(a[i])
-            h[i] = value
-            slope = 1.0 - value * value
-            for p in range(n_params):
-                S[i, p] *= slope
+    activate(h, S, a, n_linear)
     for p in range(n_params):
         total = 0.0
         for i in range(n):

@@ -45,6 +45,7 @@ import numba
 import numpy as np
 
 from controllers.rtrl import _NORMALISE_EPS
+from controllers.rtrl_compiled import activate
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -75,15 +76,7 @@ def _forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear)
                 S[i, p] = beta * S[i, p] + alpha * Q[o, p]
         for k in range(n_inputs):
             S[i, i * n_inputs + k] += u[k]
-    for i in range(n):
-        if i < n_linear:
-            h[i] = a[i]
-        else:
-            value = math.tanh(a[i])
-            h[i] = value
-            slope = 1.0 - value * value
-            for p in range(n_params):
-                S[i, p] *= slope
+    activate(h, S, a, n_linear)
     offset = n * n_inputs
     for o in range(n_out):
         for p in range(n_params):
