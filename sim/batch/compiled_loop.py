@@ -211,28 +211,9 @@ def _episode(step_function, model_ptr, data_ptr, code, gains, memory, controller
                 running[i] = False
             return k + 1, False
         if not (all_running and loop_kernels.bounded(qpos, qvel, diverged_limit)):
-            all_running = _freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, diverged_limit)
+            all_running = loop_kernels.freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running,
+                                                       diverged_limit)
     return steps, all_running
-
-
-@numba.njit(cache=True)
-def _freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, limit):  # pragma: no cover
-    """``sim.batch.physics._freeze_diverged``; returns whether every copy still runs."""
-    if all_running and loop_kernels.bounded(qpos, qvel, limit):
-        return True
-    n = running.shape[0]
-    every = True
-    for i in range(n):
-        b, w = body_adr[i], wheel_adr[i]
-        if not (abs(qpos[b]) < limit and abs(qpos[w]) < limit and abs(qvel[b]) < limit and abs(qvel[w]) < limit):
-            running[i] = False
-        if not running[i]:
-            qpos[b] = 0.0
-            qpos[w] = 0.0
-            qvel[b] = 0.0
-            qvel[w] = 0.0
-            every = False
-    return every
 
 
 def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,

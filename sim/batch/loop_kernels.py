@@ -61,3 +61,25 @@ def bounded(qpos, qvel, limit):  # pragma: no cover - compiled
         if not abs(x) < limit:
             return False
     return True
+
+
+@numba.njit(cache=True)
+def freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, limit):  # pragma: no cover
+    """Puts every copy whose body or wheel state left (-limit, limit) (NaN included) back at rest, for
+    good, and keeps every stopped copy there; returns whether every copy still runs. The plates
+    follow the road, so a bound on the whole state is every copy's (the quick check first)."""
+    if all_running and bounded(qpos, qvel, limit):
+        return True
+    n = running.shape[0]
+    every = True
+    for i in range(n):
+        b, w = body_adr[i], wheel_adr[i]
+        if not (abs(qpos[b]) < limit and abs(qpos[w]) < limit and abs(qvel[b]) < limit and abs(qvel[w]) < limit):
+            running[i] = False
+        if not running[i]:
+            qpos[b] = 0.0
+            qpos[w] = 0.0
+            qvel[b] = 0.0
+            qvel[w] = 0.0
+            every = False
+    return every

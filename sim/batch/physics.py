@@ -419,23 +419,7 @@ def _python_loop(batch: BatchedBuses, ctrl, force_limit, steps: int, n_sub_steps
                 rows = k + 1
                 break
             if not (all_running and loop_kernels.bounded(qpos, qvel, DIVERGED_LIMIT)):
-                _freeze_diverged(batch, running)
-                all_running = bool(running.all())
+                all_running = loop_kernels.freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running,
+                                                           DIVERGED_LIMIT)
             observation = _Observation(batch)
     return rows
-
-
-def _freeze_diverged(batch: BatchedBuses, running: np.ndarray) -> None:
-    """Puts every copy whose state left the finite, plausible range back at rest, for good."""
-    qpos, qvel = batch.qpos, batch.qvel
-    # The plates follow the road, so the whole state's bound is every copy's (NaN fails it too).
-    if running.all() and np.abs(qpos).max() < DIVERGED_LIMIT and np.abs(qvel).max() < DIVERGED_LIMIT:
-        return
-    state = np.stack([qpos[batch.body_dof], qpos[batch.wheel_dof], qvel[batch.body_dof], qvel[batch.wheel_dof]])
-    wild = ~(np.abs(state) < DIVERGED_LIMIT).all(axis=0)  # NaN compares False: wild too
-    running &= ~wild
-    stop = ~running
-    for dofs in (batch.body_dof, batch.wheel_dof):
-        index = np.arange(batch.model.nv)[dofs][stop]
-        qpos[index] = 0.0
-        qvel[index] = 0.0
