@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import numpy as np
@@ -19,6 +18,7 @@ from sim.batch import bus_runs
 from sim.batch import results as batch_results
 from sim.batch import sweep
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+from tests.test_batch_run import _table, _write
 
 _SWEEP = """
 vehicle: full_bus
@@ -32,16 +32,6 @@ plants:
     cg_x_m: {values: [-0.6]}
 """
 _ARGV = ["--quiet", "--no-plots"]
-
-
-def _write(tmp_path, text, name="sweep.yaml"):
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text))
-    return path
-
-
-def _table(out) -> pd.DataFrame:
-    return pd.read_parquet(out / "results.parquet").drop(columns="wall_time_s")
 
 
 def test_the_plants_of_a_bus_sweep_change_the_bus_as_the_file_says(tmp_path):
