@@ -100,7 +100,7 @@ class Run:
         """Runs with the same key differ in their plant only, so they can share a batched model."""
         if self.common_key:
             return self.common_key
-        return _digest({**_decisive(self.config), "plant": None})
+        return _digest({**decisive(self.config), "plant": None})
 
     def parameters(self) -> dict[str, Any]:
         """The run's columns of the results table: what was run, before what came of it."""
@@ -141,59 +141,92 @@ def _digest(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-# The code that decides a run's result: the models, the simulation (suite, roads, metrics, the
-# batched loop, the config's rules) and the controllers. Entry points, rendering and the
-# documentation are left out: changing them changes no result.
-_CODE_PACKAGES = ("models", "controllers", "sim.suite", "sim.roads", "sim.analysis", "sim.batch")
-_CODE_MODULES = ("sim.config",)
+# The code that decides a run's result: every module of the project but rendering (pictures
+# only), with the models, the shipped weights, configs and roads, and the versions of the
+# libraries that compute it (a new MuJoCo or numpy may move a result in its last digits).
+# Entry points are included too: hashing a module that cannot change a result costs a resume
+# after an edit, leaving out one that can returns stale rows.
+_CODE_PACKAGES = ("models", "controllers", "sim", "configs")
+_CODE_SUFFIXES = (".py", ".xml", ".pt", ".yaml", ".csv")
+_LIBRARIES = ("mujoco", "dm-control", "numpy", "scipy", "numba", "llvmlite", "torch")
 
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """``<package version>+<sha256 of the code that decides results, 12 hex digits>``, found
-    through the installed packages (so a checkout and an installed wheel agree when their code
-    does)."""
+    """``<package version>+<sha256 of the code and libraries that decide results, 12 hex>``,
+    found through the installed packages (so a checkout and an installed wheel agree when their
+    code does)."""
     import importlib.metadata
     import importlib.util
 
-    try:
-        version = importlib.metadata.version("quarter-bus")
-    except importlib.metadata.PackageNotFoundError:
-        version = "unknown"
+    def version_of(distribution: str) -> str:
+        try:
+            return importlib.metadata.version(distribution)
+        except importlib.metadata.PackageNotFoundError:
+            return "unknown"
+
     files = []
     for package in _CODE_PACKAGES:
         for location in importlib.util.find_spec(package).submodule_search_locations or ():
             root = pathlib.Path(location)
             files += [(f"{package}/{p.relative_to(root).as_posix()}", p) for p in root.rglob("*")
-                      if p.suffix in (".py", ".xml") and "__pycache__" not in p.parts]
-    for module in _CODE_MODULES:
-        files.append((module, pathlib.Path(importlib.util.find_spec(module).origin)))
+                      if p.suffix in _CODE_SUFFIXES and "__pycache__" not in p.parts]
     digest = hashlib.sha256()
     for name, path in sorted(files):
         digest.update(name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
-    return f"{version}+{digest.hexdigest()[:12]}"
+    for library in _LIBRARIES:
+        digest.update(f"{library}=={version_of(library)}".encode() + b"\0")
+    return f"{version_of('quarter-bus')}+{digest.hexdigest()[:12]}"
 
 
-def _decisive(config: Config) -> dict[str, Any]:
-    """The parts of a config that decide one run's result (not the other roads and controllers),
-    with the contents of the files it names (a weights file, a CSV road): replacing such a file
-    makes new runs, not a resume; and the code's version (``code_version``): changing the
-    simulator or a controller makes new runs too."""
+# The sections of a config that change no run's result, each with the reason. Every other key
+# the schema holds is hashed: a key added to the schema decides results until it is listed here
+# (tests/test_run_id.py changes every key in turn). Of ``roads`` and ``controllers`` only the
+# run's own road and controller are read; the others are left out in ``decisive``.
+COSMETIC = {
+    "rl": "read by sim.envs and sim.train only: the rl controller takes its period, history and "
+          "scales from its policy file (controllers.rl)",
+}
+
+
+def decisive(config: Config) -> dict[str, Any]:
+    """Everything that decides one run's result: the whole config (``Config.to_dict``, the
+    schema) less the ``COSMETIC`` sections and the other roads' and controllers' sections, with
+    the contents of the files it names (a weights file, a CSV road, a plugin's module: replacing
+    such a file makes new runs, not a resume) and the code's version (``code_version``)."""
     data = config.to_dict()
+    for section in COSMETIC:
+        del data[section]
     run = data["run"]
-    road, controller = data["roads"][run["road"]], data["controllers"].get(run["controller"])
+    data["roads"] = {run["road"]: data["roads"][run["road"]]}
+    data["controllers"] = {run["controller"]: data["controllers"].get(run["controller"])}
     files = {}
-    for key, section in (("road", road), ("controller", controller)):
+    for key, section in (("road", data["roads"][run["road"]]), ("controller", data["controllers"][run["controller"]])):
         for name in ("path", "weights"):
             value = (section or {}).get(name)
             if isinstance(value, str):
                 files[f"{key}.{name}"] = _file_digest(value)
-    decisive = {"run": run, "simulation": data["simulation"], "plant": data["plant"], "actuator": data["actuator"],
-                "sensors": data["sensors"], "road": road, "controller": controller, "files": files,
-                "code": code_version()}
-    if run["vehicle"] != "quarter_bus":  # the bus, its seats (metrics) and what its model is built with
-        decisive.update(bus=data["bus"], nonlinear=data["nonlinear"])
-    return decisive
+    plugin = _plugin_file(run["controller"])
+    if plugin is not None:
+        files["controller.module"] = _file_digest(plugin)
+    data["files"] = files
+    data["code"] = code_version()
+    return data
+
+
+def _plugin_file(name: str) -> str | None:
+    """The source file of a plugin controller (``--plugin``), which ``code_version`` does not
+    hash; None for the project's own controllers and for names it cannot find."""
+    import inspect
+
+    try:
+        cls = controllers.controller_class(name)
+        path = pathlib.Path(inspect.getsourcefile(cls) or "")
+    except (UserError, TypeError, OSError):  # a coupled bus controller: the project's own
+        return None
+    package = pathlib.Path(controllers.__file__).resolve().parent.parent
+    ours = any(path.resolve().is_relative_to(package / p) for p in _CODE_PACKAGES)
+    return None if ours or not path.is_file() else str(path)
 
 
 def _file_digest(path: str) -> str:
@@ -210,7 +243,7 @@ def _file_digest(path: str) -> str:
 
 def run_id(config: Config) -> str:
     """A stable id of one run: a hash of its resolved, decisive parameters (float reprs exact)."""
-    return _digest(_decisive(config))
+    return _digest(decisive(config))
 
 
 class _Checker:
@@ -322,19 +355,19 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
             "run": {"controller": name, "road": road, "seed": seed},
             "roads": {road: dict(road_values)}}, "", source)
         common = config_module.from_mapping(merged, source).replace(source=source)
-        decisive = _decisive(common)
-        key = _digest({**decisive, "plant": None, "bus": None})
+        hashed = decisive(common)
+        key = _digest({**hashed, "plant": None, "bus": None})
         road_params = tuple(sorted(dataclasses.asdict(getattr(common.roads, road)).items()))
         design = None if vehicle == "quarter_bus" else common
         if design is not None:  # the nominal bus every controller is designed on decides the result too
-            decisive["design"] = {"bus": decisive["bus"], "plant": decisive["plant"]}
+            hashed["design"] = {"bus": hashed["bus"], "plant": hashed["plant"]}
         for group, draw, plant in plants:
             config = space.apply(common, plant)
             if vehicle == "quarter_bus":
-                decisive["plant"] = dataclasses.asdict(plant)
+                hashed["plant"] = dataclasses.asdict(plant)
             else:
-                decisive["bus"] = dataclasses.asdict(plant)
-            runs.append(Run(len(runs), _digest(decisive), config, group, draw, road_params, key, design))
+                hashed["bus"] = dataclasses.asdict(plant)
+            runs.append(Run(len(runs), _digest(hashed), config, group, draw, road_params, key, design))
     if not runs:
         raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
     ids = [r.run_id for r in runs]
