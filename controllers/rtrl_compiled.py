@@ -5,20 +5,20 @@ small numpy calls, not in arithmetic (a 12 x 60 sensitivity matrix). These
 loops do the same operations in compiled code. Sums run in a different order
 from numpy's, so results agree to rounding (tests: 1e-12 against
 ``torch.autograd`` and the numpy kernel), not bit for bit.
-Compiled on first use and cached beside this file (``cache=True``).
+Compiled on first use and cached beside this file (``controllers.numba_cache.cached_njit``).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from controllers.numba_cache import cached_njit
 from controllers.rtrl import _NORMALISE_EPS, RTRLKernel
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def activate(h, S, a, n_linear):  # pragma: no cover - compiled
     """h = a for the first ``n_linear`` neurons, tanh(a) for the rest, each sensitivity row of a tanh
     neuron times its slope 1 - h^2 (the forward pass's last stage; the coupled kernel's too)."""
@@ -34,7 +34,7 @@ def activate(h, S, a, n_linear):  # pragma: no cover - compiled
                 S[i, p] *= slope
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _forward(WI, WH, h, S, q, a, u, alpha, beta, y, n_linear):  # pragma: no cover - compiled
     n, n_inputs = WI.shape
     n_params = S.shape[1]
@@ -62,7 +62,7 @@ def _forward(WI, WH, h, S, q, a, u, alpha, beta, y, n_linear):  # pragma: no cov
     return output
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _learn(theta, velocity, q, error, learning_rate, momentum, normalised, leakage, bound, alpha, beta,
            wh_start):  # pragma: no cover - compiled
     scale = learning_rate * error
@@ -102,7 +102,7 @@ class CompiledRTRLKernel(RTRLKernel):
                bool(normalised), float(leakage), bound, self.alpha, self.beta, self.n_hidden * self.n_inputs)
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _step_batch(theta, WI, WH, velocity, h, S, q, a, y, u, errors, learn, learning_rate, momentum, normalised,
                 leakage, bound, alpha, beta, n_linear):  # pragma: no cover - compiled
     """``_forward`` then (if ``learn``) ``_learn`` for every copy c: the single kernel's functions on

@@ -41,14 +41,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from controllers.numba_cache import cached_njit
 from controllers.rtrl import _NORMALISE_EPS
 from controllers.rtrl_compiled import activate
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear):  # pragma: no cover - compiled
     n, n_inputs = WI.shape
     n_out, n_params = Q.shape
@@ -93,7 +93,7 @@ def _forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear)
         y[o] = output
 
 
-@numba.njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _learn(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, normalised, leakage, bound,
            alpha, beta, wh_start, n_hidden, bound_per_output):  # pragma: no cover - compiled
     n_out, n_params = Q.shape

@@ -15,9 +15,9 @@ the times the steps reach (t += h), checked against ``data.time`` at the end.
 from __future__ import annotations
 
 import mujoco
-import numba
 import numpy as np
 
+from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, loop_kernels
 from sim.batch.compiled_loop import call_model_data, call_model_data_int, call_model_data_int_int
 
@@ -52,7 +52,7 @@ def road_tables(roads, time_s: float, h: float, physics_steps: int):
     return times, heights, rates, ahead
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
     """Column ``column`` of copy i's (qpos, qvel, qacc, sensordata, 0, 1) row."""
     if column < q:
@@ -66,7 +66,7 @@ def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover 
     return 0.0 if column == 3 * q + s else 1.0
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _observe(observed, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
     """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations of ``_OBSERVED``."""
     n = x.shape[0]
@@ -81,7 +81,7 @@ def _observe(observed, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, 
                                                                                  sensordata)
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, corners, h,
                 qpos, qvel, ctrl):  # pragma: no cover - compiled
     """``BatchedBusEpisodes._drive_road`` at the table's time j."""
@@ -97,7 +97,7 @@ def _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, 
             ctrl[actuator[f]] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass[f]
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, steps, sub_steps, h,
              times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
              force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
@@ -151,7 +151,7 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
     return DONE, steps
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _evaluate_tables(sources, a, b, x, c, y):  # pragma: no cover - compiled
     """``BusLayout.trace_rows`` of every copy: out[e, i, r] = sources[r, i, a[e]] - x[i, e] sources[r, i, b[e]]
     + y[i, e] sources[r, i, c[e]], element by element the same operations."""

@@ -28,12 +28,12 @@ import ctypes
 import pathlib
 
 import mujoco
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels
 
 # Law codes of ``law``.
@@ -139,7 +139,7 @@ def road_table(road, time_s: float, h: float, sub_steps: int):
     return times, height, rate, acceleration
 
 
-@numba.njit(cache=True)
+@cached_njit
 def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_velocity, force):  # pragma: no cover
     """The controller's forces for every copy (or corner) into ``force``, as its ``__call__`` on
     arrays of the observations suspension_deflection, suspension_velocity, body_velocity and
@@ -172,7 +172,7 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
         force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _episode(step_function, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit,
              diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, ctrl,
              warning_counts, warnings_before, addresses, tyre, road_mass, force, running,

@@ -5,15 +5,15 @@ records N forces and records N states: a dozen small numpy calls per step, a
 quarter of the loop's time beside ``mj_step`` at 256 copies. These loops do the
 same element-wise operations (comparisons, copies, min/max of the force limit:
 no arithmetic that rounds), so the results are bit for bit those of the numpy
-code they replace. Compiled on first use and cached beside this file.
+code they replace. Compiled on first use and cached beside this file (``controllers.numba_cache``).
 """
 
 from __future__ import annotations
 
-import numba
+from controllers.numba_cache import cached_njit
 
 
-@numba.njit(cache=True)
+@cached_njit
 def clip(value, limit):  # pragma: no cover - compiled
     """``np.minimum(np.maximum(value, -limit), limit)`` of one number: NaN passes, and a NaN limit
     (no limit) bounds nothing, as the comparisons are then false."""
@@ -24,7 +24,7 @@ def clip(value, limit):  # pragma: no cover - compiled
     return value
 
 
-@numba.njit(cache=True)
+@cached_njit
 def apply_and_record(force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
                      body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover
     """Marks copies whose |force| is not below ``diverged_force`` (NaN included) as stopped, zeroes
@@ -51,7 +51,7 @@ def apply_and_record(force, running, all_running, force_limit, diverged_force, c
     return all_running
 
 
-@numba.njit(cache=True)
+@cached_njit
 def bounded(qpos, qvel, limit):  # pragma: no cover - compiled
     """Whether every |qpos| and |qvel| is below ``limit`` (NaN is not)."""
     for x in qpos:
@@ -63,7 +63,7 @@ def bounded(qpos, qvel, limit):  # pragma: no cover - compiled
     return True
 
 
-@numba.njit(cache=True)
+@cached_njit
 def freeze_diverged(qpos, qvel, body_adr, wheel_adr, running, all_running, limit):  # pragma: no cover
     """Puts every copy whose body or wheel state left (-limit, limit) (NaN included) back at rest, for
     good, and keeps every stopped copy there; returns whether every copy still runs. The plates

@@ -1,0 +1,145 @@
+"""numba's on-disk cache, keyed on the source of everything a compiled function inlines.
+
+numba stamps a cached function with the hash of its own file only. A kernel that calls a
+compiled function of another module (``bus_compiled_loop._episode`` calls ``compiled_loop.law``)
+has that function compiled into it, so after the other module changes the cache still serves
+the old code. ``cached_njit`` is ``numba.njit(cache=True)`` with a stamp that hashes the
+function's file and, transitively, every module of the project that a module holding compiled
+code imports (found in its import statements, so constants imported by name count too).
+Library modules (the standard library, numpy, numba ...) are left out: their versions are
+numba's own business.
+
+The locators are numba's own (``NUMBA_CACHE_DIR``, the ``__pycache__`` beside the file, the
+user-wide cache), with the stamp replaced; they take only functions marked by ``cached_njit``.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import importlib.util
+import pathlib
+import sys
+import sysconfig
+
+import numba
+from numba.core import caching
+
+_MARK = "_quarter_bus_import_stamp"
+_PROJECT_PACKAGES = ("models", "controllers", "sim", "render", "configs")
+_LIBRARY_DIRS = tuple(pathlib.Path(sysconfig.get_paths()[key]).resolve()
+                      for key in ("stdlib", "platstdlib", "purelib", "platlib"))
+
+
+def cached_njit(function=None, **options):
+    """``numba.njit(cache=True, **options)`` whose cache notices a change in any module the
+    function's module imports (see the module text). Use as ``@cached_njit`` or
+    ``@cached_njit(fastmath=False)``."""
+    def decorate(function):
+        setattr(function, _MARK, True)
+        return numba.njit(cache=True, **options)(function)
+
+    return decorate if function is None else decorate(function)
+
+
+def _is_library(name: str, path: pathlib.Path) -> bool:
+    if name.partition(".")[0] in _PROJECT_PACKAGES:
+        return False
+    return any(path.is_relative_to(root) for root in _LIBRARY_DIRS)
+
+
+@functools.lru_cache(maxsize=None)
+def _imported_modules(path: pathlib.Path, package: str, mtime_ns: int, size: int) -> tuple[str, ...]:
+    """The modules a source file imports (``from x import y``: x, and x.y if y is a module)."""
+    names = []
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package) \
+                if node.level else node.module
+            names.append(base)
+            names += [f"{base}.{alias.name}" for alias in node.names]
+    return tuple(names)
+
+
+def _module_file(name: str) -> pathlib.Path | None:
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError, AttributeError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    path = pathlib.Path(spec.origin).resolve()
+    return None if _is_library(name, path) else path
+
+
+@functools.lru_cache(maxsize=None)
+def _file_digest(path: pathlib.Path, mtime_ns: int, size: int) -> bytes:
+    return hashlib.sha256(path.read_bytes()).digest()
+
+
+def source_stamp(py_file: str, module_name: str) -> str:
+    """sha256 over the function's file and every project module reached through the imports of
+    modules that use numba (a module that does not compile code inlines nothing of its imports)."""
+    start = pathlib.Path(py_file).resolve()
+    package = module_name.rpartition(".")[0] if not start.name == "__init__.py" else module_name
+    seen, todo, digest = {start}, [(start, package)], hashlib.sha256()
+    while todo:
+        path, package = todo.pop()
+        stat = path.stat()
+        digest.update(str(path).encode() + b"\0" + _file_digest(path, stat.st_mtime_ns, stat.st_size))
+        if path != start and b"numba" not in path.read_bytes():
+            continue
+        for name in _imported_modules(path, package, stat.st_mtime_ns, stat.st_size):
+            found = _module_file(name)
+            if found is not None and found not in seen:
+                seen.add(found)
+                todo.append((found, name if found.name == "__init__.py" else name.rpartition(".")[0]))
+    return digest.hexdigest()
+
+
+class _ImportStampMixin:
+    """A numba locator that stamps with ``source_stamp`` and takes marked functions only."""
+
+    def get_source_stamp(self):
+        return source_stamp(self._py_file, self._module_name)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not getattr(py_func, _MARK, False) or getattr(sys, "frozen", False):
+            return None
+        locator = super().from_function(py_func, py_file)
+        if locator is not None:
+            locator._module_name = py_func.__module__
+        return locator
+
+
+def _numba_locator(name: str) -> type:
+    """numba's locator class ``name`` (numba before 0.61 spelt them with a leading underscore)."""
+    return getattr(caching, name, None) or getattr(caching, f"_{name}")
+
+
+class _UserProvidedLocator(_ImportStampMixin, _numba_locator("UserProvidedCacheLocator")):
+    pass
+
+
+class _InTreeLocator(_ImportStampMixin, _numba_locator("InTreeCacheLocator")):
+    pass
+
+
+class _UserWideLocator(_ImportStampMixin, _numba_locator("UserWideCacheLocator")):
+    pass
+
+
+def _install() -> None:
+    """Puts the locators first in numba's list (a private class attribute: numba reads it for
+    every cached function unless NUMBA_CACHE_LOCATOR_CLASSES names other classes)."""
+    locators = _numba_locator("CacheImpl")._locator_classes  # noqa: SLF001
+    for locator in reversed((_UserProvidedLocator, _InTreeLocator, _UserWideLocator)):
+        if locator not in locators:
+            locators.insert(0, locator)
+
+
+_install()
