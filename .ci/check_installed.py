@@ -3,11 +3,14 @@
 Builds the project as a wheel from a copy of the source (so the checkout gets no build/ folder),
 installs it with ``pip install --no-deps`` into a fresh virtual environment that reuses the
 dependencies of the running one through a ``.pth`` line (nothing is downloaded, torch included),
-and runs, from an unrelated empty folder, ``python -m sim.run --ctrl nn`` (shipped weights,
+and runs, from an unrelated folder, ``python -m sim.run --ctrl nn`` (shipped weights,
 configs/default.yaml) and ``python -m sim.batch`` on the shipped robustness sweep, shortened
 (``--short``, the default: its base config and two of its plant groups, 0.2-s episodes, pid and nn) or whole
-(``--full``). Checks that every module and data file comes from the installed package, never from
-the checkout, and that both commands exit 0 with their outputs written.
+(``--full``). That folder holds a module or package under each of the project's top-level names
+but sim (``models.py``, ``render.py``, ``configs/`` and ``controllers/`` packages, each failing on
+import), as a user's working folder may (docs/guarantees.md). Checks that every module and data
+file comes from the installed package, never from the checkout or that folder, and that both
+commands exit 0 with their outputs written.
 
     python .ci/check_installed.py [--full] [--keep]
 """
@@ -42,6 +45,12 @@ plants:
     seed: 2004
     m1: {uniform: [-0.2, 0.4]}
 """
+# A user's modules under the project's top-level names (``python -m`` puts the folder first on the
+# path): each fails on import, so that a command that imports one fails.
+SHADOWS = {"models.py": "raise ImportError('the working folder models.py was imported')\n",
+           "render.py": "raise ImportError('the working folder render.py was imported')\n",
+           "configs/__init__.py": "raise ImportError('the working folder configs/ was imported')\n",
+           "controllers/__init__.py": "raise ImportError('the working folder controllers/ was imported')\n"}
 
 
 def run(command, cwd, env, timeout=1200):
@@ -74,8 +83,14 @@ def main(argv: list[str]) -> int:
         run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-build-isolation",
              "--quiet", str(source)], work, env)
         elsewhere.mkdir()
-        where = run([python, "-c", "import configs, controllers, models, render, sim, sim.config as c; "
-                     "print(sim.__file__); print(c.DEFAULT_CONFIG_PATH); print(c.resolve_path('configs/sweeps/robustness.yaml')); "
+        for name, text in SHADOWS.items():
+            (elsewhere / name).parent.mkdir(exist_ok=True)
+            (elsewhere / name).write_text(text)
+        # sim first, as every command imports it first (a script importing its own models before sim
+        # gets its own: docs/guarantees.md).
+        where = run([python, "-c", "import sim, configs, controllers, models, render, sim.config as c; "
+                     "print(sim.__file__); print(c.DEFAULT_CONFIG_PATH); print(models.__file__); print(render.__file__); "
+                     "print(configs.__file__); print(controllers.__file__); print(c.resolve_path('configs/sweeps/robustness.yaml')); "
                      "print(c.resolve_path('controllers/weights/nn_default.pt')); print(c.resolve_path('configs/roads/example_profile.csv'))"],
                     elsewhere, env).stdout.split()
         for path in where:
@@ -95,7 +110,7 @@ def main(argv: list[str]) -> int:
         print(done.stdout.splitlines()[-1])
         assert len(table) > 1, table
         print(f"check_installed: ok: the wheel, installed without the checkout, ran sim.run --ctrl nn and "
-              f"sim.batch {sweep} ({len(table) - 1} runs) from {elsewhere}")
+              f"sim.batch {sweep} ({len(table) - 1} runs) from {elsewhere}, beside {', '.join(SHADOWS)}")
         return 0
     finally:
         if keep:
