@@ -544,23 +544,47 @@ def _merge(base: Mapping[str, Any], override: Mapping[str, Any], prefix: str, so
     return merged
 
 
-def resolve_path(path: str | pathlib.Path) -> pathlib.Path:
+def resolve_path(path: str | pathlib.Path, written_in: str | pathlib.Path | None = None) -> pathlib.Path:
     """A relative path is taken from the working folder if it exists there, else from the
     package data it names (``configs/paper.yaml``, ``configs/roads/example_profile.csv``,
     ``controllers/weights/nn_default.pt``: the first part is a package of ``DATA_PACKAGES``),
-    so that shipped files are found from any folder, in a checkout or an installed wheel."""
+    so that shipped files are found from any folder, in a checkout or an installed wheel.
+
+    ``written_in``: the file that names ``path``. A path written in a shipped file (the
+    ``base_config: configs/default.yaml`` of a shipped sweep) means the shipped file it names,
+    first: a user's own ``configs/default.yaml`` in the working folder does not replace it."""
     given = pathlib.Path(path)
+    shipped = _shipped(given)
+    if shipped is not None and written_in is not None and _is_package_data(pathlib.Path(written_in)):
+        return shipped
     try:
         if given.is_absolute() or given.exists():
             return given
     except (OSError, ValueError):  # a name too long, a NUL: the reader says so in one line
         return given
+    return given if shipped is None else shipped
+
+
+def _shipped(given: pathlib.Path) -> pathlib.Path | None:
+    """The package data file a relative path names (``configs/...``), if there is one."""
     parts = given.parts
-    if len(parts) > 1 and parts[0] in DATA_PACKAGES:
+    if given.is_absolute() or len(parts) < 2 or parts[0] not in DATA_PACKAGES:
+        return None
+    try:
         shipped = pathlib.Path(str(importlib.resources.files(parts[0]).joinpath(*parts[1:])))
-        if shipped.exists():
-            return shipped
-    return given
+        return shipped if shipped.exists() else None
+    except (OSError, ValueError):
+        return None
+
+
+def _is_package_data(path: pathlib.Path) -> bool:
+    """Whether ``path`` is a file of the installed (or checked-out) data packages."""
+    try:
+        where = path.resolve()
+        return any(where.is_relative_to(pathlib.Path(str(importlib.resources.files(name))).resolve())
+                   for name in DATA_PACKAGES)
+    except (OSError, ValueError):
+        return False
 
 
 def _read_yaml(path: pathlib.Path) -> Mapping[str, Any]:

@@ -20,6 +20,9 @@ import sys
 import pytest
 import yaml
 
+from sim import config as config_module
+from sim.batch import sweep as sweep_module
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 _PLUGIN = """\
@@ -88,3 +91,24 @@ def test_render_still_beside_the_users_models_configs_and_controllers(crowded):
                     "--video-size", "64x48", "--out", "still.png")
     assert done.returncode == 0, done.stderr[-2000:]
     assert (crowded / "still.png").stat().st_size > 0
+
+
+def test_a_shipped_sweep_takes_the_shipped_base_config_beside_a_users_configs_default(crowded, monkeypatch):
+    monkeypatch.chdir(crowded)
+    sweep = sweep_module.load_sweep("configs/sweeps/robustness.yaml")
+    assert sweep.runs and sweep.runs[0].config.actuator.force_limit_n == 20000.0  # the shipped default's
+    # The user's own sweep naming configs/default.yaml means the user's file: the working folder first.
+    (crowded / "sweep.yaml").write_text("base_config: configs/default.yaml\ncontrollers: [passive]\n")
+    with pytest.raises(ValueError, match=r"configs/default.yaml: name: unknown key"):
+        sweep_module.load_sweep("sweep.yaml")
+
+
+def test_resolve_path_prefers_the_shipped_file_only_for_paths_written_in_shipped_files(crowded, monkeypatch):
+    monkeypatch.chdir(crowded)
+    shipped = config_module.CONFIG_DIR / "default.yaml"
+    assert config_module.resolve_path("configs/default.yaml") == pathlib.Path("configs/default.yaml")
+    assert config_module.resolve_path("configs/default.yaml", written_in="sweep.yaml") == pathlib.Path(
+        "configs/default.yaml")
+    written_in = config_module.CONFIG_DIR / "sweeps" / "robustness.yaml"
+    assert config_module.resolve_path("configs/default.yaml", written_in=written_in) == shipped
+    assert config_module.resolve_path("configs/paper.yaml") == config_module.CONFIG_DIR / "paper.yaml"

@@ -273,7 +273,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
         raise check.fail("base_config", base_path, "must be a path (a string)")
     base_data = dict(config_module._read_yaml(config_module.DEFAULT_CONFIG_PATH))  # noqa: SLF001
     if base_path is not None:
-        resolved = resolve_path(base_path)
+        resolved = resolve_path(base_path, written_in=source)  # a shipped sweep's: the shipped config
         if not resolved.is_file():
             raise check.fail("base_config", base_path, "is not a file")
         laid_over = config_module._read_yaml(resolved)  # noqa: SLF001
