@@ -125,7 +125,8 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_code_2_before_any_work(tm
     out = tmp_path / "out"
     assert batch.main([str(path), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:9': cannot reach the scheduler" in err
+    assert err.count("\n") == 1
+    assert "--scheduler 'tcp://127.0.0.1:9': cannot connect to the scheduler at 127.0.0.1:9" in err
     assert not out.exists()
 
 

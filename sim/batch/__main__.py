@@ -51,6 +51,7 @@ def _run(args) -> int:
 
     from sim.batch import execute as batch_exec
     from sim.batch import results as batch_results
+    from sim.batch import scheduler
     from sim.batch import sweep as sweep_module
 
     if args.workers is not None and args.workers < 1:
@@ -59,6 +60,8 @@ def _run(args) -> int:
         raise UserError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    if args.scheduler is not None:
+        scheduler.parse_address(args.scheduler)  # a typo is told at once, before the sweep is read
     if not args.scheduler and args.workers != 1:
         batch_exec.start_fork_server()  # the workers' imports, beside the sweep's reading below
     plugins = batch_exec.plugin_specs(args.plugin)
@@ -66,7 +69,7 @@ def _run(args) -> int:
     sweep = sweep_module.load_sweep(args.sweep)
     batch_exec.check_controllers(sweep.runs)
     batch_exec.check_roads(sweep.runs)
-    client = batch_exec.connect(args.scheduler) if args.scheduler else None
+    client = scheduler.connect(args.scheduler) if args.scheduler is not None else None
     try:
         out = args.out or pathlib.Path("runs") / "sweeps" / args.sweep.stem
         folder = batch_results.prepare(out, sweep, args.force)

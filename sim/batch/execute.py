@@ -21,7 +21,6 @@ from sim.errors import UserError
 from sim.analysis.metrics import METRICS
 from sim.batch.sweep import Run, code_version
 
-_CONNECT_TIMEOUT_S = 5.0
 _LOADED_PLUGINS: set[str] = set()  # the --plugin specs this process has imported
 
 
@@ -156,20 +155,6 @@ def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[
 def _indexed_chunk(item):
     index, chunk, plugins = item
     return index, run_chunk(chunk, plugins)
-
-
-def connect(address: str):
-    """A dask.distributed Client of the scheduler at ``address``, or a one-line UserError."""
-    try:
-        from distributed import Client
-    except ImportError:
-        raise UserError("--scheduler needs dask.distributed: pip install dask distributed") from None
-    logging.getLogger("distributed").setLevel(logging.CRITICAL)
-    try:
-        return Client(address, timeout=_CONNECT_TIMEOUT_S)
-    except (OSError, TimeoutError, ValueError) as error:
-        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise UserError(f"--scheduler {address!r}: cannot reach the scheduler: {reason}") from None
 
 
 def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequence[Run], list], None],
