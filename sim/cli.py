@@ -12,6 +12,7 @@ import sys
 import traceback
 import warnings
 
+from sim import PROJECT_PACKAGES
 from sim.errors import UserError
 
 USER_ERROR_EXIT = 2
@@ -141,13 +142,21 @@ def one_line(text: str) -> str:
     return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
+_PLUGIN_MODULES: set[str] = set()  # the module names load_plugin gave .py files (a later one may reuse one)
+
+
 def load_plugin(spec: str) -> None:
-    """Imports a module name or a .py file, so that its controllers register themselves."""
+    """Imports a module name or a .py file, so that its controllers register themselves.
+
+    A file is imported under its stem, which must not be a module already imported or one of the
+    project's packages: a ``controllers.py`` would replace the project's ``controllers``."""
     path = pathlib.Path(spec)
     try:
         if spec.endswith(".py"):
             if not path.is_file():
                 raise UserError(f"--plugin {spec!r}: no such file")
+            _check_plugin_name(spec, path.stem)
+            _PLUGIN_MODULES.add(path.stem)
             module_spec = importlib.util.spec_from_file_location(path.stem, path)
             module = importlib.util.module_from_spec(module_spec)
             sys.modules[path.stem] = module
@@ -162,6 +171,19 @@ def load_plugin(spec: str) -> None:
         raise UserError(f"--plugin {spec!r}: cannot import: {error}") from None
     except Exception as error:  # the user's own code failed while importing
         raise UserError(f"--plugin {spec!r}: failed while importing: {type(error).__name__}: {error}") from None
+
+
+def _check_plugin_name(spec: str, name: str) -> None:
+    """A .py plugin is imported under its file's stem: neither one of the project's packages nor a
+    module already imported, which it would replace for everything imported after it."""
+    if name in ("sim", *PROJECT_PACKAGES):
+        what = f"the project's {name} package"
+    elif name in sys.modules and name not in _PLUGIN_MODULES:
+        what = f"the module {name} ({getattr(sys.modules[name], '__file__', None) or 'built in'})"
+    else:
+        return
+    raise UserError(f"--plugin {spec!r}: its module name {name!r} is taken by {what}, which the file would "
+                    "replace; rename the file (e.g. my_ctrl.py)")
 
 
 # The output-folder rule of every command is sim.outputs (check_output_dir, staged_output_dir).

@@ -112,3 +112,24 @@ def test_resolve_path_prefers_the_shipped_file_only_for_paths_written_in_shipped
     written_in = config_module.CONFIG_DIR / "sweeps" / "robustness.yaml"
     assert config_module.resolve_path("configs/default.yaml", written_in=written_in) == shipped
     assert config_module.resolve_path("configs/paper.yaml") == config_module.CONFIG_DIR / "paper.yaml"
+
+
+@pytest.mark.parametrize("stem, taken", [
+    ("controllers", "the project's controllers package"),
+    ("models", "the project's models package"),
+    ("sim", "the project's sim package"),
+    ("json", "the module json ("),
+], ids=["controllers", "models", "sim", "stdlib-json"])
+def test_a_plugin_file_named_like_a_package_in_use_is_refused_in_one_line(tmp_path, capsys, stem, taken):
+    # Imported under its stem, controllers.py would replace the project's controllers for all after it.
+    plugin = tmp_path / f"{stem}.py"
+    plugin.write_text(_PLUGIN)
+    from sim import run
+
+    assert run.main(["--plugin", str(plugin), "--ctrl", "folder_sky", "--duration", "0.1",
+                     "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--plugin {str(plugin)!r}: its module name {stem!r} is taken by {taken}" in err
+    assert err.rstrip().endswith("rename the file (e.g. my_ctrl.py)") and not (tmp_path / "out").exists()
+    assert sys.modules[stem].__file__ != str(plugin)
+
