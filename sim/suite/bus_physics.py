@@ -18,11 +18,15 @@ they do the same floating-point operations.
 from __future__ import annotations
 
 import collections
+import warnings
 
 import mujoco
 import numpy as np
-from dm_control import mujoco as dm_mujoco
-from dm_control.mujoco import wrapper as dm_wrapper
+
+with warnings.catch_warnings():  # dm_control's GLFW probe warns without a display: sim.suite.physics
+    warnings.filterwarnings("ignore", module="glfw")
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.mujoco import wrapper as dm_wrapper
 
 from models import bus as mb
 from models import quarter_bus as qb

@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import warnings
+
 import mujoco
-from dm_control import mujoco as dm_mujoco
-from dm_control.mujoco import wrapper as dm_wrapper
+
+# dm_control picks its OpenGL backend when dm_control.mujoco is first imported: with MUJOCO_GL
+# unset it tries GLFW first, and glfw.init() without a display reports GLFWError as a Python
+# warning ("X11: The DISPLAY environment variable is missing"), printed on import. The suite
+# never renders through dm_control (render/ has its own offscreen context), so those warnings
+# are dropped here, and only here: MUJOCO_GL itself is the entry points' to set.
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", module="glfw")
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.mujoco import wrapper as dm_wrapper
 
 from models import quarter_bus as qb
 
