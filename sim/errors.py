@@ -25,3 +25,11 @@ def number_hint(value) -> str:
             return ""
         return f" (YAML reads {value} as text: write e.g. 2.5e+3, with a point and a signed exponent, or 2500.0)"
     return ""
+
+
+class MissingExtraError(ModuleNotFoundError, UserError):
+    """An optional extra of pyproject.toml (``rl``, ``dev``) is not installed.
+
+    Both an ImportError (``import sim.envs.quarter`` without Gymnasium fails as an import does)
+    and a UserError (entry points print it as one line and exit with 2).
+    """

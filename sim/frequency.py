@@ -100,7 +100,7 @@ def _run(args) -> int:
         try:
             reference = f"{fr.reference_difference(config.plant, controller, plant, frequency):.1e}"
         except ImportError:
-            reference = "python-control not installed"
+            reference = "not checked: python-control (the dev extra) not installed"
         except fr.NotLinearError:
             reference = "no reference (plugin)"
         low = frequency <= 20.0

@@ -25,20 +25,26 @@ drawn per episode: ``sim.envs.setup.random_road``).
 
 Options (keyword arguments of ``gym.make`` / ``gym.make_vec``): ``sim.envs.setup.Setup``.
 docs/rl.md has the whole description.
+
+Without the ``rl`` extra (Gymnasium), ``import sim.envs`` still works and registers nothing, so
+that ``python -m sim.envs.evaluate`` (which needs no Gymnasium) runs; ``make``, ``register_all``
+and importing ``sim.envs.quarter`` / ``sim.envs.vector`` then raise
+``sim.errors.MissingExtraError`` (an ImportError and a UserError) naming the extra.
 """
 
 from __future__ import annotations
 
-import gymnasium as gym
-
 from sim.envs.setup import TASK_NAMES
+from sim.errors import MissingExtraError
+from sim.extras import require
 
 NAMESPACE = "quarter_bus"
 ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in TASK_NAMES}
 
 
 def register_all() -> None:
-    """Registers every id of ``ENV_IDS`` (idempotent)."""
+    """Registers every id of ``ENV_IDS`` (idempotent); ``MissingExtraError`` without Gymnasium."""
+    gym = require("rl", "gymnasium", "sim.envs")
     for task, env_id in ENV_IDS.items():
         if env_id in gym.registry:
             continue
@@ -51,11 +57,15 @@ def make(env_id: str, **options):
     """``gym.make`` with an unknown id as one clear error (``sim.errors.UserError``) listing the ids."""
     from sim.errors import UserError
 
+    gym = require("rl", "gymnasium", "sim.envs")
     if env_id not in ENV_IDS.values():
         raise UserError(f"unknown environment id {env_id!r}; choose one of: {', '.join(ENV_IDS.values())}")
     return gym.make(env_id, **options)
 
 
-register_all()
+try:
+    register_all()
+except MissingExtraError:  # registered once Gymnasium is there: sim.envs.evaluate needs none
+    pass
 
 __all__ = ["ENV_IDS", "NAMESPACE", "make", "register_all"]

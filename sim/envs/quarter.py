@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
 from sim.errors import DivergenceError, UserError
+from sim.extras import require
 from sim.suite.fast_episode import _Loop
 from sim.suite.tasks import OBSERVATIONS, load
+
+gym = require("rl", "gymnasium", "sim.envs")
 
 INFO_KEYS = (*(f"reward_{term}" for term in REWARD_TERMS), "reward_divergence", "force_n", "time_s")
 

@@ -14,6 +14,7 @@ import pathlib
 import sys
 
 from sim.errors import UserError
+from sim.extras import EXTRAS, require
 
 DEFAULT_TIMESTEPS = 4_000_000
 DEFAULT_ENVS = 64
@@ -22,12 +23,8 @@ DEFAULT_OUT = pathlib.Path("runs") / "rl_weights.pt"
 
 
 def train_rl(args, argv, prog: str, check_writable) -> int:
-    try:
-        import gymnasium  # noqa: F401
-        import stable_baselines3  # noqa: F401
-    except ImportError as error:
-        raise UserError(f"--ctrl rl needs the rl dependencies ({error.name} is missing): "
-                        "pip install -e '.[rl]'") from None
+    for module in EXTRAS["rl"]:  # before any work: a missing extra is one line naming it (exit 2)
+        require("rl", module, "--ctrl rl")
     from sim.config import load_config
     from sim.envs.setup import Setup
     from sim.envs.training import TRAINING_RANDOMISE, save_policy, train

@@ -28,18 +28,22 @@ import dataclasses
 
 import mujoco
 import numpy as np
-from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
-from models import quarter_bus as qb
-from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec
-from sim.envs.quarter import INFO_KEYS, action_space, check_action, observation_space
-from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
-from sim.errors import ConfigError, UserError
-from sim.roads.profiles import SampledRoad
-from sim.suite.realism import Realism
-from sim.suite.tasks import OBSERVATIONS
+from sim.extras import require
+
+require("rl", "gymnasium", "sim.envs")  # first: without the rl extra, one line naming it
+from gymnasium.utils import seeding  # noqa: E402
+from gymnasium.vector import AutoresetMode, VectorEnv  # noqa: E402
+from gymnasium.vector.utils import batch_space  # noqa: E402
+
+from models import quarter_bus as qb  # noqa: E402
+from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec  # noqa: E402
+from sim.envs.quarter import INFO_KEYS, action_space, check_action, observation_space  # noqa: E402
+from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
+from sim.errors import ConfigError, UserError  # noqa: E402
+from sim.roads.profiles import SampledRoad  # noqa: E402
+from sim.suite.realism import Realism  # noqa: E402
+from sim.suite.tasks import OBSERVATIONS  # noqa: E402
 
 _MAX_COPIES = 65536
 
