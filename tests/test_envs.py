@@ -126,12 +126,85 @@ def test_reward_weights_from_the_config_are_checked():
     ({"randomise": {"m9": {"uniform": [0, 1]}}}, ConfigError, r"randomise.m9: unknown plant parameter"),
     ({"randomise": {"m1": {"uniform": [0.5, 0.1]}}}, ConfigError, r"randomise.m1.uniform: \[0.5, 0.1\] must be"),
     ({"randomise": {"m1": {"uniform": [-1.5, 0.1]}}}, ConfigError, r"would make m1 <= 0"),
-    ({"plant": {"m1": -3}}, UserError, r"plant.m1: -3 must be a finite number > 0"),
+    ({"plant": {"m1": -3}}, UserError, r"plant.m1: -3 must be a finite number > 1e-15 kg, MuJoCo's least mass"),
+    ({"plant": {"m2": 1e-300}}, UserError, r"plant.m2: 1e-300 must be a finite number > 1e-15 kg"),
     ({"overrides": ["actuator.force_limit_n=null"]}, ConfigError, r"actuator.force_limit_n: null"),
 ])
 def test_bad_options_are_one_clear_error(options, error, message):
     with pytest.raises(error, match=message):
         gym.make("quarter_bus/Step-v0", **options)
+
+
+# An absurd episode length, and randomisation ranges that reach a non-physical plant: each is a
+# ValueError naming the option, the value and what is allowed, raised by gym.make before any work
+# (they were a MemoryError inside the ISO generator, a PhysicsError at reset, or silent divergence).
+@pytest.mark.parametrize("task, options, message", [
+    ("step", {"episode_s": 0.0}, r"episode_s: 0.0 must be a finite number > 0"),
+    ("step", {"episode_s": -5.0}, r"episode_s: -5.0 must be a finite number > 0"),
+    ("step", {"episode_s": float("nan")}, r"episode_s: nan must be a finite number > 0"),
+    ("step", {"episode_s": float("inf")}, r"episode_s: inf must be a finite number > 0"),
+    ("step", {"episode_s": 1e12}, r"episode_s: 1000000000000.0 s \(100,000,000,000,000 policy steps of 0.01 s\): "
+                                  r"would take about 3.17e\+03 years; the limit is 6 h"),
+    ("iso", {"episode_s": 1e12}, r"episode_s: 1000000000000.0 s .*the limit is 6 h"),
+    ("iso", {"episode_s": 20000.0}, r"episode_s: 20000.0 s \(2,000,000 policy steps of 0.01 s\): its ISO road of "
+                                    r"400,005 m: 40,000,500 profile points .*; the limit is 20,000,000 profile points"),
+    ("random", {"episode_s": 10000.0}, r"episode_s: 10000.0 s .*: its ISO road of 250,010 m: 25,001,000 profile "
+                                       r"points .*; the limit is 20,000,000"),
+    ("step", {"randomise": {"m1": {"normal": [0.0, 0.5]}}},
+     r"randomise.m1.normal: \[0.0, 0.5\] would make m1 <= 0 \(relative: base x \(1 \+ value\); mean - 5 std = "
+     r"-2.5\): a non-physical plant"),
+    ("step", {"randomise": {"k2": {"normal": [5e5, 2e5], "relative": False}}},
+     r"randomise.k2.normal: \[500000.0, 200000.0\] must be > 0 \(absolute values; mean - 5 std = -500000\)"),
+    ("step", {"randomise": {"k1": {"uniform": [-2.0, 0.5]}}}, r"randomise.k1.uniform: \[-2.0, 0.5\] would make k1 <= 0"),
+    ("step", {"randomise": {"c2": {"values": [-1.0], "relative": False}}}, r"randomise.c2.values: \[-1.0\] must be > 0"),
+    ("step", {"randomise": {"m1": {"uniform": [0.0, 1e308]}}},
+     r"randomise.m1.uniform: \[0.0, 1e\+308\] \(base 2500 x \(1 \+ value\)\) reaches m1 = inf kg: a non-physical "
+     r"plant; each value must be a finite number > 1e-15"),
+    ("step", {"randomise": {"m2": {"values": [1e-300, 300.0], "relative": False}}},
+     r"randomise.m2.values: \[1e-300, 300.0\] \(absolute values\) reaches m2 = 1e-300 kg: a non-physical plant"),
+])
+def test_absurd_episodes_and_non_physical_plants_are_refused_at_make(task, options, message):
+    with pytest.raises(ValueError, match=message) as caught:
+        gym.make(sim.envs.ENV_IDS[task], **options)
+    assert isinstance(caught.value, UserError) and "\n" not in str(caught.value)
+
+
+def test_the_batched_env_refuses_a_road_bank_beyond_the_memory_limit():
+    with pytest.raises(ConfigError, match=r"episode_s: 10000.0 s x num_envs 4096: every copy's road at every "
+                                          r"physics step \(40,960,008,192 values\): needs about 610 GiB of memory; "
+                                          r"the limit is 4 GiB"):
+        gym.make_vec("quarter_bus/Step-v0", num_envs=4096, vectorization_mode="vector_entry_point", episode_s=1e4)
+
+
+def test_reset_takes_no_options_and_says_where_they_go():
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.1)
+    with pytest.raises(UserError, match=r"reset options \['episode_s'\]: none are taken; give options to "
+                                        r"gymnasium.make"):
+        env.reset(seed=0, options={"episode_s": -1.0})
+    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_s=0.1)
+    with pytest.raises(UserError, match=r"reset options \['episode_s'\]: only reset_mask is taken"):
+        venv.reset(seed=0, options={"episode_s": float("nan")})
+
+
+@pytest.mark.parametrize("vector", [False, True], ids=["single", "batched"])
+def test_a_non_physical_draw_is_refused_at_reset_before_the_plant_is_written(monkeypatch, vector):
+    # A normal draw is unbounded: beyond NORMAL_SIGMAS (5) it can still be non-physical. With the
+    # bound at 0.5 std, a spread of 0.9 passes make and draws m1 < 0 on about one seed in eight.
+    import sim.envs.setup
+
+    monkeypatch.setattr(sim.envs.setup, "NORMAL_SIGMAS", 0.5)
+    options = {"episode_s": 0.1, "randomise": {"m1": {"normal": [0.0, 0.9]}}}
+    seeds = [s for s in range(40) if np.random.RandomState(s).normal(0.0, 0.9) <= -1]  # the step road draws nothing
+    assert seeds
+    if vector:
+        env = gym.make_vec("quarter_bus/Step-v0", num_envs=1, vectorization_mode="vector_entry_point", **options)
+    else:
+        env = gym.make("quarter_bus/Step-v0", **options)
+    with pytest.raises(ConfigError, match=r"randomise.m1.normal: \[0.0, 0.9\] drew m1 = -[0-9.e+]+ kg for this "
+                                          r"episode: a non-physical plant; narrow the spread"):
+        env.reset(seed=seeds[0])
+    plants = env.unwrapped.plants if vector else [env.unwrapped._written_plant]
+    assert all(p.m1 == 2500.0 for p in plants)  # nothing was written into the model
 
 
 def test_unknown_ids_are_one_clear_error():

@@ -31,6 +31,12 @@ TASK_NAMES = (*ROADS, "random")
 REWARD_TERMS = ("comfort", "travel", "tyre", "force")
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
 _SPEC_KINDS = ("uniform", "normal", "values")
+PLANT_UNITS = dict(m1="kg", m2="kg", k1="N/m", k2="N/m", c1="N s/m", c2="N s/m")
+# A normal draw is unbounded: a spec is refused when its mean minus this many standard deviations
+# gives a non-physical parameter (one draw in 3.5 million falls below; such a draw is refused at reset).
+NORMAL_SIGMAS = 5.0
+# MuJoCo refuses a moving body lighter than mjMINVAL (1e-15 kg); a mass must be above it.
+_MIN_MASS_KG = 1e-15
 # A state beyond this (m, m/s) is a divergence: the episode terminates (as sim.batch's bound).
 DIVERGED_LIMIT = 1e6
 # Fixed scales of the observations (SI units) for a policy network: value / scale is O(1) on
@@ -91,6 +97,15 @@ class ParameterSpec:
             value = self.args[random.randint(len(self.args))]
         return base * (1.0 + value) if self.relative else float(value)
 
+    def extremes(self, base: float) -> tuple[float, float]:
+        """The least and the greatest value it draws from ``base`` (a normal's: mean -/+ NORMAL_SIGMAS std)."""
+        if self.kind == "normal":
+            low, high = self.args[0] - NORMAL_SIGMAS * self.args[1], self.args[0] + NORMAL_SIGMAS * self.args[1]
+        else:
+            low, high = min(self.args), max(self.args)
+        with np.errstate(over="ignore"):
+            return tuple(float(base * (1.0 + np.float64(v))) if self.relative else float(v) for v in (low, high))
+
 
 def parse_randomise(spec: Mapping[str, Any] | None, where: str = "randomise") -> tuple[ParameterSpec, ...]:
     """Reads a domain-randomisation spec in the words of a sweep file's plant group (docs/batch.md)::
@@ -134,18 +149,45 @@ def parse_randomise(spec: Mapping[str, Any] | None, where: str = "randomise") ->
             raise ConfigError(f"{key}.uniform: {list(args)!r} must be [low, high] with low <= high")
         if kind == "normal" and not (len(args) == 2 and args[1] >= 0):
             raise ConfigError(f"{key}.normal: {list(args)!r} must be [mean, std] with std >= 0")
-        lowest = {"uniform": args[0], "values": min(args), "normal": -math.inf}[kind]
-        if relative and kind != "normal" and lowest <= -1:
-            raise ConfigError(f"{key}.{kind}: {list(args)!r} would make {name} <= 0 (relative: base x (1 + value))")
-        if not relative and kind != "normal" and lowest <= 0:
-            raise ConfigError(f"{key}.{kind}: {list(args)!r} must be > 0 (absolute values)")
+        lowest = {"uniform": args[0], "values": min(args), "normal": args[0] - NORMAL_SIGMAS * args[-1]}[kind]
+        tail = f"; mean - {NORMAL_SIGMAS:g} std = {lowest:g}" if kind == "normal" else ""
+        if relative and lowest <= -1:
+            raise ConfigError(f"{key}.{kind}: {list(args)!r} would make {name} <= 0 (relative: base x (1 + value)"
+                              f"{tail}): a non-physical plant")
+        if not relative and lowest <= 0:
+            raise ConfigError(f"{key}.{kind}: {list(args)!r} must be > 0 (absolute values{tail}): a non-physical "
+                              "plant")
         out.append(ParameterSpec(name, kind, args, relative))
     return tuple(out)
+
+
+def physical(name: str, value: float) -> bool:
+    """Whether ``value`` is a physical plant parameter ``name``: finite and > 0 (a mass above MuJoCo's least)."""
+    return math.isfinite(value) and value > (_MIN_MASS_KG if name.startswith("m") else 0.0)
+
+
+def check_randomised_plant(specs: Sequence[ParameterSpec], base: PlantConfig, where: str = "randomise") -> None:
+    """Refuses a spec that can draw a non-physical plant from ``base`` (overflow to inf, a mass below MuJoCo's
+    least), before any episode: ``ConfigError`` naming the key, the range and the values it reaches."""
+    for spec in specs:
+        low, high = spec.extremes(getattr(base, spec.name))
+        for value in (low, high):
+            if not physical(spec.name, value):
+                basis = f"base {getattr(base, spec.name):g} x (1 + value)" if spec.relative else "absolute values"
+                raise ConfigError(f"{where}.{spec.name}.{spec.kind}: {list(spec.args)!r} ({basis}) reaches "
+                                  f"{spec.name} = {value:g} {PLANT_UNITS[spec.name]}: a non-physical plant; each "
+                                  f"value must be a finite number > {_MIN_MASS_KG if spec.name[0] == 'm' else 0:g}")
 
 
 # Training roads: each episode draws its kind first, then its parameters, from the episode's random state.
 RANDOM_ROAD_KINDS = ("step", "bump", "iso")
 _ISO_CLASSES = ("B", "C", "D")
+RANDOM_ISO_SPEEDS_M_S = (5.0, 25.0)
+
+
+def random_iso_length_m(speed_m_s: float, config: Config, episode_s: float) -> float:
+    """The length of a training ISO road (``random_road``): the distance of the episode and 10 m, at least 100 m."""
+    return max(100.0, 1.0 / config.roads.iso.n_min_cycles_m, math.ceil(speed_m_s * episode_s + 10.0))
 
 
 def random_road(random: np.random.RandomState, config: Config, episode_s: float) -> Road:
@@ -168,9 +210,9 @@ def random_road(random: np.random.RandomState, config: Config, episode_s: float)
             return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 1.0))
         return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 10.0))
     road_class = _ISO_CLASSES[random.randint(len(_ISO_CLASSES))]
-    speed = random.uniform(5.0, 25.0)
+    speed = random.uniform(*RANDOM_ISO_SPEEDS_M_S)
     iso = config.roads.iso
-    length = max(100.0, 1.0 / iso.n_min_cycles_m, math.ceil(speed * episode_s + 10.0))
+    length = random_iso_length_m(speed, config, episode_s)
     return iso_road(road_class, speed, random, length, iso.waviness, (iso.n_min_cycles_m, iso.n_max_cycles_m),
                     iso.fade_in_m)
 
@@ -213,6 +255,7 @@ class Setup:
         steps = episode_s / period
         if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
             raise UserError(f"episode_s: {episode_s!r} s must be a whole multiple of the policy's period ({period!r} s)")
+        check_episode_size(task, config, float(episode_s), float(period))
         history = rl.history if history is None else history
         if isinstance(history, bool) or not isinstance(history, int) or not 1 <= history <= 100:
             raise UserError(f"history: {history!r} must be an integer in 1..100")
@@ -226,11 +269,13 @@ class Setup:
             for key, value in plant.items():
                 if key not in PLANT_PARAMETERS:
                     raise UserError(f"plant.{key}: unknown plant parameter; allowed: {', '.join(PLANT_PARAMETERS)}")
-                if not (_finite_number(value) and value > 0):
-                    raise UserError(f"plant.{key}: {value!r} must be a finite number > 0")
+                if not (_finite_number(value) and physical(key, float(value))):
+                    least = f"{_MIN_MASS_KG:g} kg, MuJoCo's least mass" if key.startswith("m") else "0"
+                    raise UserError(f"plant.{key}: {value!r} must be a finite number > {least}")
             base_plant = dataclasses.replace(base_plant, **{k: float(v) for k, v in plant.items()})
         self.reward = reward_config(rl.reward, reward_weights)
         self.randomise = parse_randomise(randomise)
+        check_randomised_plant(self.randomise, base_plant)
         self.nonlinear = nonlinear_options(config)
         if self.nonlinear and (self.randomise or plant is not None):
             raise ConfigError(f"{config.source}: nonlinear.{self.nonlinear[0]} is on: the environments write only the "
@@ -260,8 +305,13 @@ class Setup:
             road = ROADS[self.task](self.config, random)
         plant = self.base_plant
         if self.randomise:
-            plant = dataclasses.replace(plant, **{p.name: p.draw(getattr(plant, p.name), random)
-                                                  for p in self.randomise})
+            values = {p.name: p.draw(getattr(plant, p.name), random) for p in self.randomise}
+            for spec in self.randomise:  # only a normal's tail, beyond NORMAL_SIGMAS, can fail here
+                if not physical(spec.name, values[spec.name]):
+                    raise ConfigError(f"randomise.{spec.name}.{spec.kind}: {list(spec.args)!r} drew {spec.name} = "
+                                      f"{values[spec.name]:g} {PLANT_UNITS[spec.name]} for this episode: a "
+                                      "non-physical plant; narrow the spread")
+            plant = dataclasses.replace(plant, **values)
         return road, plant
 
     # -- spaces ------------------------------------------------------------------------------
@@ -299,6 +349,28 @@ def nonlinear_options(config: Config) -> list[str]:
     from sim.config import nonlinear_switches
 
     return nonlinear_switches(config)
+
+
+def check_episode_size(task: str, config: Config, episode_s: float, period_s: float) -> None:
+    """Refuses an episode whose time or road would pass ``sim.limits``' bounds (``LimitError``, a ConfigError
+    naming ``episode_s`` with the estimate and the limit), before anything is built."""
+    from sim import limits
+    from sim.roads.iso8608 import DEFAULT_GRID_M, road_length_m
+
+    simulation = config.simulation
+    steps = episode_s / period_s
+    physics_steps = episode_s / simulation.timestep_s
+    what = f"episode_s: {episode_s!r} s ({steps:,.0f} policy steps of {period_s:g} s)"
+    limits.check(what, 0.0, physics_steps * limits.STEP_COST_S)
+    iso = config.roads.iso
+    if task == "iso":
+        length_m = road_length_m(iso.speed_m_s, episode_s, iso.fade_in_m, iso.n_min_cycles_m, iso.length_m)
+    elif task == "random":
+        length_m = random_iso_length_m(RANDOM_ISO_SPEEDS_M_S[1], config, episode_s)
+    else:
+        return
+    limits.check_count(f"{what}: its ISO road of {length_m:,.0f} m", length_m / DEFAULT_GRID_M,
+                       limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
 
 
 def check_options(kwargs: Mapping[str, Any]) -> None:

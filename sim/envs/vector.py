@@ -40,12 +40,14 @@ from models import quarter_bus as qb  # noqa: E402
 from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec  # noqa: E402
 from sim.envs.quarter import INFO_KEYS, action_space, check_action, observation_space  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
+from sim import limits  # noqa: E402
 from sim.errors import ConfigError, UserError  # noqa: E402
 from sim.roads.profiles import SampledRoad  # noqa: E402
 from sim.suite.realism import Realism  # noqa: E402
 from sim.suite.tasks import OBSERVATIONS  # noqa: E402
 
 _MAX_COPIES = 65536
+_ROAD_BANK_BYTES = 16  # per copy and physics step: the road's height and rate, float64
 
 
 class _RoadBank:
@@ -117,6 +119,9 @@ class BatchedQuarterBusEnv(VectorEnv):
             raise ConfigError(f"{setup.config.source}: nonlinear.{setup.nonlinear[0]} is on: the batched environment "
                               "runs the linear plant, as sim.batch does; use vectorization_mode='sync'")
         n = self.num_envs = num_envs
+        columns = setup.steps * setup.substeps + 2
+        limits.check(f"episode_s: {setup.episode_s!r} s x num_envs {n}: every copy's road at every physics step "
+                     f"({n * columns:,} values)", n * columns * _ROAD_BANK_BYTES, 0.0)
         self.single_observation_space = observation_space(setup)
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, n)
@@ -130,7 +135,7 @@ class BatchedQuarterBusEnv(VectorEnv):
         self.model = model = build_batched_spec([setup.base_plant] * n, simulation.timestep_s,
                                                 simulation.integrator, self.gravity_m_s2).compile()
         self._scratch = mujoco.MjData(model)
-        self._bank = _RoadBank(n, setup.steps * setup.substeps + 2, simulation.timestep_s)
+        self._bank = _RoadBank(n, columns, simulation.timestep_s)
         self.batch = batch = BatchedBuses(model, self._bank)
         self.data = batch.data
         self._dofs = np.arange(model.nv)
