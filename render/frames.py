@@ -89,20 +89,37 @@ class OffscreenRenderer:
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str, max_geoms: int):
         self.width, self.height = width, height
-        self.model = model
-        self.data = mujoco.MjData(model)
+        self._camera_name, self._max_geoms = camera, max_geoms
         self._context = backend.create_context(width, height)
-        font = mujoco.mjtFontScale.mjFONTSCALE_150 if height >= 540 else mujoco.mjtFontScale.mjFONTSCALE_100
-        self._mjr = backend.make_render_context(self._context, model, font)
-        self._scene = mujoco.MjvScene(model, maxgeom=max_geoms)
+        self._mjr = None
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0
         self._option.geomgroup[HIDDEN_GROUP] = 0
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = model.camera(camera).id
         self._viewport = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        self.use_model(model)
+
+    def use_model(self, model: mujoco.MjModel) -> None:
+        """Draws ``model`` from now on, in the same OpenGL context (a new road is a new render model).
+
+        The first ``MjrContext`` of a process costs about 0.5 s on Mesa (shader set-up), a later one
+        about 40 ms: keeping the context makes a new episode of a live renderer cheap.
+        """
+        if self._mjr is not None:
+            self._mjr.free()
+            self._mjr = None
+        self.model = model
+        self.data = mujoco.MjData(model)
+        font = mujoco.mjtFontScale.mjFONTSCALE_150 if self.height >= 540 else mujoco.mjtFontScale.mjFONTSCALE_100
+        try:
+            self._mjr = backend.make_render_context(self._context, model, font)
+        except backend.RenderBackendError:
+            self._context = None  # make_render_context freed it
+            raise
+        self._scene = mujoco.MjvScene(model, maxgeom=self._max_geoms)
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = model.camera(self._camera_name).id
 
     def _draw(self, animator, animate_at, overlay: Overlay | None, t_s: float) -> np.ndarray:
         """Draws the model's current state (kinematics done), animated by ``animator.animate(scene,
@@ -129,7 +146,9 @@ class OffscreenRenderer:
 
     def close(self) -> None:
         if self._context is not None:
-            self._mjr.free()
+            if self._mjr is not None:
+                self._mjr.free()
+                self._mjr = None
             self._context.free()
             self._context = None
 

@@ -23,6 +23,7 @@ from sim.suite.tasks import OBSERVATIONS, load
 
 gym = require("rl", "gymnasium", "sim.envs")
 
+RENDER_MODES = ("rgb_array",)
 INFO_KEYS = (*(f"reward_{term}" for term in REWARD_TERMS), "reward_divergence", "force_n", "time_s")
 
 
@@ -54,7 +55,10 @@ class QuarterBusEnv(gym.Env):
     Args:
         task: a road task of ``sim.suite.tasks`` (step, bump, iso, sine, chirp, bumps, csv) or
             ``random`` (training roads: ``sim.envs.setup.random_road``).
-        render_mode: None (the videos are ``render.compare`` with the ``rl`` controller).
+        render_mode: None, or ``rgb_array``: ``render()`` returns the frame of the current state
+            (``render.live``; Stable-Baselines3's ``make_vec_env`` asks for it, and Gymnasium's
+            RecordVideo records it). Comparison videos of trained policies: ``render.compare --ctrl rl``.
+        render_size: (width, height) of the frames, pixels (default 480 x 270; rgb_array only).
         **options: ``config`` (a Config or a YAML path laid over configs/default.yaml),
             ``overrides`` (``--set`` strings), ``episode_s``, ``control_period_s``, ``history``,
             ``reward_weights``, ``randomise`` (a sweep-like spec), ``plant`` (parameter values):
@@ -64,14 +68,18 @@ class QuarterBusEnv(gym.Env):
     the road, then the randomised plant, are drawn from ``numpy.random.RandomState(s)``.
     """
 
-    metadata = {"render_modes": []}
+    # render_fps: one frame per step, i.e. 1 / rl.control_period_s (100 with the default 10 ms; the
+    # instance's metadata has its own period's).
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}
 
-    def __init__(self, task: str = "step", render_mode: str | None = None, **options):
-        if render_mode is not None:
-            raise UserError(f"render_mode {render_mode!r}: these environments do not render; "
-                            "videos: python -m render.compare --ctrl rl")
+    def __init__(self, task: str = "step", render_mode: str | None = None,
+                 render_size: tuple[int, int] | None = None, **options):
+        check_render_mode(render_mode)
+        self.render_mode = render_mode
+        self._render_size = check_render_size(render_size, render_mode)
         check_options(options)
         self.setup = setup = Setup(task, **options)
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / setup.period_s}
         self.observation_space = observation_space(setup)
         self.action_space = action_space()
         # One suite environment for every episode: each reset writes its road and plant.
@@ -85,6 +93,10 @@ class QuarterBusEnv(gym.Env):
         self._done = True
         self.plant = self._written_plant = setup.base_plant
         self.road = None
+        self._episodes = 0  # episodes started: the renderer draws the current one's road
+        self._renderer = None  # render.live.LiveRenderer, made by the first render()
+        self._drawn_episode = 0
+        self._drawn_state = (0.0, 0.0, 0.0)  # W, Y2, Y1 of the last finite state drawn
 
     def reset(self, *, seed: int | None = None, options=None):
         super().reset(seed=seed)
@@ -104,6 +116,7 @@ class QuarterBusEnv(gym.Env):
         self._loop = _Loop(self._env, False, self.setup.steps)
         self._frames[:] = [float(observation[name]) for name in OBSERVATIONS]
         self._steps, self._done = 0, False
+        self._episodes += 1
         info = {key: 0.0 for key in INFO_KEYS}
         info["seed"] = episode_seed
         return self._observation(), info
@@ -146,3 +159,64 @@ class QuarterBusEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         return self._frames.reshape(-1).astype(np.float32)
+
+    def render(self):
+        """The frame of the current state, (height, width, 3) uint8 (``render_size``, default 480 x 270),
+        drawn by the project's renderer (``render.live``: the video's scene, the road scrolling at its
+        speed); None when made with ``render_mode=None`` (Gymnasium's convention).
+
+        The first call creates the OpenGL context (``MUJOCO_GL``, egl when unset; a missing backend is
+        ``render.backend.RenderBackendError``, one line). A diverged state shows the last finite one.
+        """
+        if self.render_mode is None:
+            return None
+        if self._loop is None:
+            raise UserError("render(): there is no episode to draw yet: call reset() first")
+        loop = self._loop
+        state = (float(loop.qpos[loop.road_dof]), float(loop.qpos[loop.wheel_dof]), float(loop.qpos[loop.body_dof]))
+        if all(math.isfinite(v) and abs(v) < DIVERGED_LIMIT for v in state):
+            self._drawn_state = state
+        if self._renderer is None:
+            from render.live import LiveRenderer
+
+            width, height = self._render_size
+            self._renderer = LiveRenderer(self.setup.config, self.plant, self.road, self.setup.episode_s,
+                                          width, height)
+            self._drawn_episode = self._episodes
+        elif self._drawn_episode != self._episodes:
+            self._renderer.new_episode(self.plant, self.road, self.setup.episode_s)
+            self._drawn_episode = self._episodes
+        return self._renderer.render(*self._drawn_state, float(loop.data.time))
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
+
+
+def check_render_mode(render_mode) -> None:
+    """None or ``rgb_array``; anything else is a UserError naming the allowed modes."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise UserError(f"render_mode {render_mode!r}: allowed: None, " + ", ".join(repr(m) for m in RENDER_MODES)
+                        + " (frames of height x width x 3 uint8; videos: gymnasium.wrappers.RecordVideo)")
+
+
+def check_render_size(size, render_mode) -> tuple[int, int]:
+    """``render_size`` (width, height) in pixels: even, within render.options' bounds; only with rgb_array."""
+    from render.live import DEFAULT_RENDER_SIZE
+    from render.options import MAX_SIZE, MIN_SIDE
+
+    if size is None:
+        return DEFAULT_RENDER_SIZE
+    if render_mode is None:
+        raise UserError(f"render_size {size!r}: given with render_mode=None, it would do nothing; "
+                        "add render_mode='rgb_array'")
+    if (isinstance(size, (str, bytes)) or not hasattr(size, "__len__") or len(size) != 2
+            or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in size)):
+        raise UserError(f"render_size {size!r}: must be (width, height), two integers of pixels")
+    width, height = int(size[0]), int(size[1])
+    if not (MIN_SIDE <= width <= MAX_SIZE[0] and MIN_SIDE <= height <= MAX_SIZE[1]) or width % 2 or height % 2:
+        raise UserError(f"render_size {size!r}: width must be {MIN_SIDE}..{MAX_SIZE[0]} and height "
+                        f"{MIN_SIDE}..{MAX_SIZE[1]} pixels, both even (H.264 videos)")
+    return width, height

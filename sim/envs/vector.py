@@ -103,7 +103,9 @@ class BatchedQuarterBusEnv(VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs <= _MAX_COPIES:
             raise UserError(f"num_envs: {num_envs!r} must be an integer in 1..{_MAX_COPIES}")
         if render_mode is not None:
-            raise UserError(f"render_mode {render_mode!r}: these environments do not render")
+            raise UserError(f"render_mode {render_mode!r}: the batched environment does not render; allowed: None "
+                            "(gymnasium.make_vec(..., vectorization_mode='sync', render_mode='rgb_array') renders "
+                            "each copy)")
         try:
             autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
