@@ -182,3 +182,43 @@ def test_record_video_writes_the_episode(tmp_path):
     assert video.shape[1:] == (270, 480, 3) and video.shape[0] in (STEPS, STEPS + 1)
     assert next(imageio_ffmpeg.read_frames(str(videos[0])))["fps"] == pytest.approx(100.0)
     assert np.abs(video[0].astype(int) - first).mean() < 6  # our frame, through H.264's losses
+
+
+def test_check_env_passes_with_rendering_and_sync_vectors_render_each_copy():
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("quarter_bus/Step-v0", render_mode="rgb_array", render_size=(64, 48), **SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value is")
+        check_env(env.unwrapped)  # its render check included
+    env.close()
+    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="sync", render_mode="rgb_array",
+                        render_size=(64, 48), **SHORT)
+    venv.reset(seed=0)
+    frames = venv.render()
+    assert len(frames) == 2 and all(f.shape == (48, 64, 3) for f in frames)
+    venv.close()
+
+
+def test_a_state_that_is_not_finite_draws_the_last_finite_one():
+    env = gym.make("quarter_bus/Step-v0", render_mode="rgb_array", render_size=(64, 48), **SHORT).unwrapped
+    env.reset(seed=0)
+    before = env.render()
+    env._loop.qpos[:] = np.nan  # what a diverged episode leaves
+    after = env.render()
+    assert np.array_equal(before, after)
+    env.close()
+
+
+def test_each_episode_draws_its_own_road():
+    env = gym.make("quarter_bus/Iso-v0", render_mode="rgb_array", render_size=(160, 90), **SHORT)
+    frames = []
+    for seed in (3, 4, 3):
+        env.reset(seed=seed)
+        frames.append(env.render())
+    assert not np.array_equal(frames[0], frames[1])  # another ISO road ahead of the wheel
+    assert np.array_equal(frames[0], frames[2])
+    env.close()
