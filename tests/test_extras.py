@@ -87,7 +87,8 @@ def test_require_refuses_a_module_that_is_not_of_the_extra():
 
 def test_the_extras_are_pyproject_s():
     import pathlib
-    import tomllib
+
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python 3.11's; the project allows 3.10")
 
     pyproject = tomllib.loads((pathlib.Path(__file__).parents[1] / "pyproject.toml").read_text())
     declared = pyproject["project"]["optional-dependencies"]
