@@ -3,6 +3,7 @@
 import textwrap
 
 import pytest
+import yaml
 
 from sim.batch import __main__ as batch
 from sim.batch import sweep
@@ -172,3 +173,13 @@ def test_run_ids_include_the_sensor_settings(tmp_path):
         """))
         ids.append(sweep.load_sweep(path).runs[0].run_id)
     assert ids[0] != ids[1]  # a noisy sensor is another run
+
+
+def test_a_grid_that_holds_the_nominal_plant_is_refused_naming_that_group():
+    """docs/batch.md's old example: the base k2 is 500 000 N/m, so the grid's third point (draw 2) is the
+    nominal group's plant; the message names the repeating group and draw, then the one it repeats."""
+    text = ("controllers: [pid]\nplants:\n  - name: nominal\n"
+            "  - name: tyre grid\n    k2: {grid: [400000, 600000, 5], relative: false}\n")
+    with pytest.raises(ConfigError, match=r"run pid/step/seed 0/plant group 'tyre grid' draw 2 is identical "
+                                          r"to run pid/step/seed 0/plant group 'nominal' draw 0"):
+        sweep.expand(yaml.safe_load(text), "s.yaml")

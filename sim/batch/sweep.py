@@ -14,7 +14,7 @@ A sweep file is YAML with these keys (all but ``controllers`` optional)::
       - name: m1 +/-20 %
         m1: {values: [-0.2, 0.2]}      # relative by default: m1 = base m1 x (1 + value)
       - name: tyre grid
-        k2: {grid: [400000, 600000, 5], relative: false}   # start, stop, count; absolute N/m
+        k2: {grid: [350000, 650000, 4], relative: false}   # start, stop, count; absolute N/m
       - name: monte carlo
         draws: 100                     # Monte Carlo draws of every uniform/normal parameter
         seed: 1
@@ -337,12 +337,17 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
             runs.append(Run(len(runs), _digest(decisive), config, group, draw, road_params, key, design))
     if not runs:
         raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
-    ids = [r.run_id for r in runs]
-    if len(set(ids)) != len(ids):
-        first = next(r for r in runs if ids.count(r.run_id) > 1)
-        raise ConfigError(f"{source}: run {first.controller}/{first.road}/seed {first.seed}/"
-                          f"{first.plant_group} appears more than once (identical parameters); remove the duplicate")
+    seen: dict[str, Run] = {}
+    for run in runs:  # the later of two identical runs is the one to remove: name it, and what it repeats
+        first = seen.setdefault(run.run_id, run)
+        if first is not run:
+            raise ConfigError(f"{source}: run {_named(run)} is identical to run {_named(first)} (the same run "
+                              "appears more than once: identical parameters); remove the duplicate")
     return Sweep(source, tuple(runs), swept)
+
+
+def _named(run: Run) -> str:
+    return f"{run.controller}/{run.road}/seed {run.seed}/plant group {run.plant_group!r} draw {run.draw}"
 
 
 def _vehicle(check: _Checker, data: Mapping, base_data: Mapping) -> str:
