@@ -110,6 +110,7 @@ def _run(args) -> int:
         stable = "stable" if fr.sampled_loop_stable(plant, sampled) else "UNSTABLE"
         mode_text = ", ".join(f"{f:.2f} ({z:.2f})" for f, z in modes)
         print(f"| {name} | {mode_text} | {reference} | {gap:.2%} | {stable} |")
+    _print_peaks(plant, forms, resonance["body"], args.fmin, args.fmax)
     if args.check_sine:
         _check_sine(config, forms, plant)
 
@@ -118,6 +119,20 @@ def _run(args) -> int:
         _figures(staging, frequency, responses, resonance, config.plant, fr.wk_gain(frequency))
     print(f"wrote {args.out}/transmissibility.png, bode.png, frequency_response.csv")
     return 0
+
+
+def _print_peaks(plant, forms, body_hz: float, fmin: float, fmax: float) -> None:
+    """Each controller's body transmissibility peak, located on the response (not read off the grid)."""
+    from sim.analysis import frequency as fr
+
+    print(f"\nbody transmissibility |Y1/W|, 1 kHz sampled loop: its peak in [{fmin:g}, {fmax:g}] Hz, located "
+          f"by a bounded minimiser on the response (not read off the grid), and its value at the passive "
+          f"body mode, {body_hz:.3f} Hz")
+    print("| controller | peak | at Hz | at the body mode |")
+    print("|---|---:|---:|---:|")
+    for name, (_, _, sampled) in forms.items():
+        peak_hz, peak = fr.transmissibility_peak(plant, sampled, fmin, fmax)
+        print(f"| {name} | {peak:.4g} | {peak_hz:.4f} | {fr.body_transmissibility(plant, sampled, body_hz)[0]:.4g} |")
 
 
 def _check_sine(config, forms, plant) -> None:

@@ -521,3 +521,30 @@ def sine_fit(t: np.ndarray, values: np.ndarray, frequency_hz: float) -> complex:
     basis = np.column_stack([np.cos(w * t), -np.sin(w * t), np.ones_like(t)])
     coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
     return complex(coefficients[0], coefficients[1])
+
+
+def body_transmissibility(plant: LinearPlant, form: LinearController, frequency_hz) -> np.ndarray:
+    """|Y1/W|, the body's displacement per metre of road displacement: |Y1''/W| / omega^2."""
+    frequency = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    return np.abs(response(plant, form, frequency)["body_acc"]) / (2.0 * math.pi * frequency) ** 2
+
+
+def transmissibility_peak(plant: LinearPlant, form: LinearController, fmin_hz: float = 0.1,
+                          fmax_hz: float = 100.0) -> tuple[float, float]:
+    """(frequency Hz, |Y1/W|) of the body transmissibility's largest peak in [fmin_hz, fmax_hz].
+
+    A fine log grid (2001 points) brackets the peak; scipy's bounded minimiser then locates it on
+    the response itself to 1e-9 Hz, so the value is the peak's, not a grid point's (a 400-point grid
+    misses the passive bus's lightly damped body peak, 24.34 at 0.8355 Hz, by 5 %).
+    """
+    from scipy.optimize import minimize_scalar
+
+    grid = np.logspace(math.log10(fmin_hz), math.log10(fmax_hz), 2001)
+    values = body_transmissibility(plant, form, grid)
+    k = int(np.argmax(values))
+    low, high = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    found = minimize_scalar(lambda f: -body_transmissibility(plant, form, [f])[0], bounds=(low, high),
+                            method="bounded", options={"xatol": 1e-9})
+    if -found.fun < values[k]:  # the peak at an end of the band: the grid point is the maximum
+        return float(grid[k]), float(values[k])
+    return float(found.x), float(-found.fun)
