@@ -22,7 +22,7 @@ import sys
 import yaml
 
 from render import options as video_options
-from sim import cli, limits, outputs
+from sim import cli, limits, outputs, run_folder
 
 PROG = "python -m sim.run"
 
@@ -101,6 +101,8 @@ def _run(args) -> int:
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
     outputs.check_output_dir(out)
+    kept = run_folder.files_to_keep(out, dump_config(config),  # an earlier run's video is never lost
+                                    run_folder.written_files(names, args.video, args.still))
 
     with outputs.staged_output_dir(out, PROG) as staging:
         (staging / "config.yaml").write_text(dump_config(config))
@@ -119,6 +121,7 @@ def _run(args) -> int:
                  else metric_table(results[0], config.simulation.duration_s))
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
+        run_folder.keep(out, staging, kept)
 
     print(f"{config.run.road} road, {config.simulation.duration_s:g} s, "
           f"force limit {_limit_text(config.actuator.force_limit_n)}, config {config.source}")
@@ -151,6 +154,8 @@ def _run_bus(args, config) -> int:
         video_options.check_video_arguments(args, model, config.simulation.duration_s)
     out = args.out or pathlib.Path("runs") / f"{vehicle}-{config.run.controller}-{road}"
     outputs.check_output_dir(out)
+    kept = run_folder.files_to_keep(out, dump_config(config),  # an earlier run's video is never lost
+                                    run_folder.written_files(names, args.video, args.still))
 
     corners = built[names[0]].corners
     with outputs.staged_output_dir(out, PROG) as staging:
@@ -173,6 +178,7 @@ def _run_bus(args, config) -> int:
             table += "\n\n" + seat_comparison_table(results, config)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
+        run_folder.keep(out, staging, kept)
 
     whole = sum(name in COUPLED for name in names)
     scheme = ("decoupled control" if not whole else "whole-vehicle control" if whole == len(names)
