@@ -144,7 +144,7 @@ NOT_HERE: dict[str, str] = {
 IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[dev,rl]' "
          "&& python -m sim.run --ctrl pid", ". .venv/bin/activate && python -m pytest -q")
 
-# a command that ran already on the same page, in the same copy: run once
+# a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
 
 # command -> (exit code, what its one stderr line says)
