@@ -135,8 +135,8 @@ NOT_HERE: dict[str, str] = {
     "pip install -e '.[dev,rl]'": "installs from the package index: CI's set-up command installs the same extras",
     "python -m sim.batch my_sweep.yaml --scheduler tcp://10.0.0.5:8786":
         "needs a dask.distributed cluster at that address (tests/test_batch_run.py runs a LocalCluster)",
-    "python -m sim.validate": "sim.validate is being made fast by its own change of issue 20 (6.5 min today); "
-                              "its tests run it",
+    "python -m sim.validate": "takes 6.5 min today, beyond this test's budget; issue 20 brings its default "
+                              "within 60 s, and then it belongs in the slow tier",
     "python -m pytest tests/test_two_track.py": "a test file of this suite: the suite runs it",
     "python -m pytest tests/test_bus_stationary.py": "a test file of this suite: the suite runs it",
 }
