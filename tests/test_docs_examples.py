@@ -289,8 +289,7 @@ def plan(page: str) -> tuple[list[Step], list[tuple[str, str]], dict[str, str]]:
             for command in then:
                 steps.append(Step(command, command, "the command the page gives for it", _slow(page, command)))
             continue
-        if block.kind == "file":
-            continue  # a file no command of the page names: nothing to run
+        assert block.kind != "file", f"{page}:{block.line}: a ```{block.label} block: say in SAVED which command reads it"
         if block.kind == "python":
             name = f"doc_block_{pathlib.PurePath(page).stem}_{block.line}.py"
             files[name] = block.text
