@@ -189,3 +189,23 @@ def test_bad_road_and_realism_values_are_one_line_errors(tmp_path, text, message
     with pytest.raises(ConfigError, match=message) as caught:
         load_config(path)
     assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("waviness", [1.5, 2.0, 3.0], ids=["w1.5", "w2", "w3"])
+def test_iso_task_road_psd_slope_follows_the_configured_waviness(waviness):
+    # Through the task a user loads (sim.load("iso")): the road the physics drives, sampled every
+    # 1 cm of distance, has a Welch PSD whose log-log slope over the band is -w (Gd ~ n^-w, ISO 8608).
+    config = load_config(overrides=["simulation.duration_s=100", "roads.iso.speed_m_s=20.0",
+                                    f"roads.iso.waviness={waviness}"])
+    env = sim.load("iso", {"config": config, "random": 4})
+    env.reset()
+    road = env.physics.road
+    x = np.arange(10.0, 2000.0, 0.01)  # past the 5 m fade-in
+    heights = road.height(x / 20.0)
+    n, psd = signal.welch(heights, fs=100.0, nperseg=2**14)  # 164 m segments
+    band = (n >= 0.05) & (n <= 2.0)
+    slope = np.polyfit(np.log(n[band]), np.log(psd[band]), 1)[0]
+    assert slope == pytest.approx(-waviness, abs=0.15), slope
+    # and the level at n0 = 0.1 cycles/m is class C's Gd(n0) = 256e-6 m^3, whatever w
+    near = (n > 0.08) & (n < 0.125)
+    assert np.mean(psd[near] * (n[near] / 0.1) ** waviness) == pytest.approx(256e-6, rel=0.25)
