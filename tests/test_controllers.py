@@ -121,3 +121,58 @@ def test_bad_control_period_is_rejected():
 def test_observation_may_be_an_ordered_dict_of_zero_d_arrays():
     obs = collections.OrderedDict(suspension_deflection=np.array(0.01), suspension_velocity=np.array(0.0))
     assert isinstance(controllers.make("p", 0.001, {"kp": 100.0})(obs), float)
+
+
+# Anti-windup with kp > 0, worked by hand (limit L = 1000 N, kp = 1e5 N/m, ki = 1e5 N/(m s),
+# kd = 1e3 N s/m, dt = 0.01 s, e = -(Y1 - Y2)):
+#   phase A, 50 steps at e = 0.002 m: P = 200 N, I grows by ki e dt = 2 N a step to 100 N, F = 300 N;
+#   phase B, 200 steps at e = 0.02 m: P = 2000 N alone saturates; I + 20 N would push further the
+#     way the error pushes, so I is held at 100 N and F = L = 1000 N (without anti-windup I would
+#     reach the clamp L = 1000 N after 45 steps);
+#   phase C, e = -0.005 m at rate Y1' - Y2' = 0.1 m/s: P = -500 N, D = kd (-0.1) = -100 N,
+#     I = 100 - 5 = 95 N, so the first step's F = -505 N: out of saturation and of the error's sign
+#     at once (a wound-up I of 1000 N would give F = +395 N, and some 180 steps to change sign).
+_WINDUP_GAINS = {"kp": 1e5, "ki": 1e5, "kd": 1e3}
+_WINDUP_LIMIT_N, _WINDUP_PERIOD_S = 1000.0, 0.01
+_WINDUP_PHASES = [(-0.002, 0.0, 50), (-0.02, 0.0, 200), (0.005, 0.1, 3)]  # (Y1 - Y2, its rate, steps)
+
+
+def _pid_steps(copies):
+    """(forces, integrals) of ``copies`` buses run through the phases by the controller's __call__."""
+    pid = controllers.make("pid", _WINDUP_PERIOD_S, _WINDUP_GAINS, force_limit_n=_WINDUP_LIMIT_N)
+    forces, integrals = [], []
+    for deflection, rate, steps in _WINDUP_PHASES:
+        for _ in range(steps):
+            shape = () if copies is None else (copies,)
+            forces.append(np.asarray(pid(observation(np.full(shape, deflection), np.full(shape, rate)))))
+            integrals.append(np.asarray(pid.components[1]))
+    return np.array(forces).reshape(len(forces), -1), np.array(integrals).reshape(len(forces), -1)
+
+
+def _compiled_law_steps(copies):
+    from sim.batch import compiled_loop
+
+    gains = np.array([_WINDUP_GAINS["kp"], _WINDUP_GAINS["ki"], _WINDUP_GAINS["kd"], _WINDUP_PERIOD_S, 0.0])
+    memory, force = np.zeros(copies), np.zeros(copies)
+    forces, integrals = [], []
+    for deflection, rate, steps in _WINDUP_PHASES:
+        for _ in range(steps):
+            compiled_loop.law(compiled_loop.PID, gains, memory, _WINDUP_LIMIT_N, np.full(copies, deflection),
+                              np.full(copies, rate), np.zeros(copies), np.zeros(copies), force)
+            forces.append(force.copy())
+            integrals.append(memory.copy())
+    return np.array(forces), np.array(integrals)
+
+
+@pytest.mark.parametrize("run", [lambda: _pid_steps(None), lambda: _pid_steps(16),
+                                 lambda: _compiled_law_steps(4)],
+                         ids=["one-bus-float-path", "array-path", "compiled-law"])
+def test_anti_windup_with_kp_holds_the_integral_and_leaves_saturation_at_once(run):
+    forces, integrals = run()
+    a, b = 50, 250  # the ends of phases A and B
+    np.testing.assert_allclose(integrals[a - 1], 100.0, rtol=1e-9)
+    np.testing.assert_allclose(forces[a - 1], 300.0, rtol=1e-9)
+    np.testing.assert_allclose(forces[a:b], _WINDUP_LIMIT_N)  # saturated all through phase B ...
+    np.testing.assert_allclose(integrals[a:b], 100.0, rtol=1e-9)  # ... with the integral held
+    np.testing.assert_allclose(forces[b], -505.0, rtol=1e-9)  # the first step after the reversal
+    np.testing.assert_allclose(integrals[b], 95.0, rtol=1e-9)
