@@ -199,3 +199,51 @@ def test_train_says_when_it_rounds_iterations_up(tmp_path, capsys):
     assert out.exists() and "10 iterations" not in capsys.readouterr().err
     assert train.main(["--iterations", "15", "--episode-s", "0.01", "--quiet", "--out", str(out)]) == 0
     assert "15 iterations rounded up to 20, 2 whole episodes of 10 steps" in capsys.readouterr().err
+
+
+def test_one_learning_step_of_the_default_update_is_the_rules_formula_by_hand():
+    # The default (normalised) update of docs/nn.md on its first step from rest, worked by hand:
+    # h = 0, y = 0 before it, so a = WI u, h' = [a_lin; tanh(a_nl)], y = WH h' and
+    #   dy/dWI[i, k] = WH[i] g_i u_k  (g = 1 linear, 1 - tanh^2 non-linear),  dy/dWH[i] = h'_i;
+    # e = F_P / force_scale_n, step = eta e q / (1e-8 + |q|^2) (+ mu 0: no last step),
+    # theta' = (theta + step)(1 - leakage), WH' scaled down if beta + alpha ||WH'||_1 > rho.
+    controller = build_controller(load_config(), "nn")
+    params = controller.params
+    assert (params.update, params.learning_rate) == ("normalised", 0.01)  # the default rule
+    theta = controller.kernel.theta.copy()
+    observation = _observation(deflection=0.004, rate=0.05)
+    controller(observation)
+    u = np.array([float(observation[name]) / params.inputs[name] for name in params.inputs])
+    n_hidden = params.n_linear + params.n_nonlinear
+    WI, WH = theta[:n_hidden * len(u)].reshape(n_hidden, len(u)), theta[n_hidden * len(u):]
+    a = WI @ u
+    h = np.concatenate([a[:params.n_linear], np.tanh(a[params.n_linear:])])
+    slope = np.concatenate([np.ones(params.n_linear), 1.0 - np.tanh(a[params.n_linear:]) ** 2])
+    q = np.concatenate([np.outer(WH * slope, u).ravel(), h])
+    error = -params.kp * 0.004 / params.force_scale_n
+    expected = (theta + params.learning_rate * error * q / (1e-8 + q @ q)) * (1.0 - params.leakage)
+    allowed = (params.recurrence_bound - params.beta) / params.alpha
+    norm = np.abs(expected[n_hidden * len(u):]).sum()
+    if norm > allowed:
+        expected[n_hidden * len(u):] *= allowed / norm
+    change = controller.kernel.theta - theta
+    assert np.max(np.abs(expected - theta)) > 1e-4  # a step worth comparing (leakage alone moves ~1e-6)
+    np.testing.assert_allclose(change, expected - theta, rtol=1e-9, atol=1e-14)
+    assert controller.components[1] == pytest.approx(params.force_scale_n * float(WH @ h), rel=1e-12)
+
+
+def test_training_over_repeated_episodes_shrinks_the_teachers_force():
+    # Feedback-error learning (Fig. 3): the P controller's force F_P is the network's error signal,
+    # so training on the same road, the weights carried from episode to episode, makes RMS F_P fall.
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(overrides=["simulation.duration_s=1.0", "controllers.nn.weights=null"])
+    controller = build_controller(config, "nn")
+    rms = []
+    for _ in range(4):
+        result = run_fast_episode(config, controller, "step", 0)
+        assert result.ok
+        controller.keep_learnt()
+        rms.append(float(np.sqrt(np.mean((controller.params.kp * result.trace.deflection) ** 2))))
+    assert all(later < earlier for earlier, later in zip(rms, rms[1:])), rms
+    assert rms[-1] < 0.8 * rms[0], rms  # measured 4735 -> 3340 N
