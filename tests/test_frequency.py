@@ -93,3 +93,68 @@ def test_a_nonlinear_controller_is_one_line(tmp_path, capsys):
     assert entry.main(["--ctrl", "nn", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no linear state-space form" in err
+
+
+def _appendix_a_response(f_hz, k_susp, c_susp, c_sky=0.0):
+    """The outputs per metre of road W at f, from Appendix A solved by hand (Cramer's rule):
+        (m1 s^2 + (c + c_sky) s + k) Y1 - (c s + k) Y2 = 0
+        -((c + c_sky) s + k) Y1 + (m2 s^2 + (c + c2) s + k + k2) Y2 = (c2 s + k2) W
+    with the suspension's k, c (k1 + Kp and c1 + Kd for a PD: F = -(Kp + Kd s)(Y1 - Y2)) and a
+    skyhook F = -c_sky Y1' (+F on the body, -F on the wheel)."""
+    p = CONFIG.plant
+    s = 2j * np.pi * np.asarray(f_hz)
+    a11, a12 = p.m1 * s**2 + (c_susp + c_sky) * s + k_susp, -(c_susp * s + k_susp)
+    a21, a22 = -((c_susp + c_sky) * s + k_susp), p.m2 * s**2 + (c_susp + p.c2) * s + k_susp + p.k2
+    road = p.c2 * s + p.k2
+    det = a11 * a22 - a12 * a21
+    y1, y2 = -a12 * road / det, a11 * road / det
+    return {"body_acc": s**2 * y1, "suspension_travel": y1 - y2,
+            "dynamic_tyre_force": p.k2 * (1 - y2) + p.c2 * s * (1 - y2), "tyre_deflection": y2 - 1}
+
+
+def _wk_by_hand(f_hz):
+    """|Wk| of ISO 2631-1 Annex A, its four sections written out (f1 0.4, f2 100, f3 = f4 12.5 Hz, Q4 0.63,
+    f5 2.37, Q5 0.91, f6 3.35 Hz, Q6 0.91)."""
+    s = 2j * np.pi * np.asarray(f_hz)
+    w1, w2, w3, w4, w5, w6 = (2 * np.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
+    high = 1 / (1 + np.sqrt(2) * w1 / s + (w1 / s) ** 2)
+    low = 1 / (1 + np.sqrt(2) * s / w2 + (s / w2) ** 2)
+    transition = (1 + s / w3) / (1 + s / (0.63 * w4) + (s / w4) ** 2)
+    step = (1 + s / (0.91 * w5) + (s / w5) ** 2) / (1 + s / (0.91 * w6) + (s / w6) ** 2) * (w5 / w6) ** 2
+    return np.abs(high * low * transition * step)
+
+
+def test_every_csv_column_is_appendix_a_at_its_frequency(tmp_path):
+    # The entry point's CSV, column by column, against the hand-written transfer functions: passive,
+    # PD (Kp, Kd added to k1, c1) and skyhook; continuous loop to the CSV's 8 digits; the sampled loop
+    # of the passive bus is the same (no controller samples it), the controllers' within the
+    # 1 ms sampling's few per cent below 2 Hz; W' columns are the W columns over omega.
+    out = tmp_path / "freq"
+    assert entry.main(["--ctrl", "passive,pd,skyhook", "--points", "25", "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "frequency_response.csv").open()))
+    grid = np.logspace(-1, 2, 25)  # the entry point's frequencies (--fmin 0.1, --fmax 100); the CSV has 6 digits
+    pd_gains, c_sky = CONFIG.controllers["pd"], CONFIG.controllers["skyhook"]["c_sky"]
+    p = CONFIG.plant
+    laws = {"passive": (p.k1, p.c1, 0.0), "pd": (p.k1 + pd_gains["kp"], p.c1 + pd_gains["kd"], 0.0),
+            "skyhook": (p.k1, p.c1, c_sky)}
+    checked = 0
+    for row in rows:
+        f = grid[np.argmin(np.abs(grid - float(row["frequency_hz"])))]
+        assert float(row["frequency_hz"]) == pytest.approx(f, rel=1e-5)
+        exact = row["loop"] == "continuous" or row["controller"] == "passive"
+        if not exact and f > 2.0:
+            continue
+        expected = _appendix_a_response(f, *laws[row["controller"]])
+        magnitude_tol, phase_tol = (2e-7, 1e-3) if exact else (0.05, 3.0)
+        for output, unit in fr.OUTPUT_UNITS.items():
+            value = expected[output]
+            assert float(row[f"{output}_per_m_road ({unit}/m)"]) == pytest.approx(abs(value), rel=magnitude_tol), \
+                (row["controller"], row["loop"], f, output)
+            phase = float(row[f"{output}_phase_deg"]) - np.degrees(np.angle(value))
+            assert abs((phase + 180) % 360 - 180) < phase_tol, (row["controller"], row["loop"], f, output)
+            assert float(row[f"{output}_per_m_s_road_rate ({unit}/(m/s))"]) == pytest.approx(
+                abs(value) / (2 * np.pi * f), rel=magnitude_tol), (row["controller"], row["loop"], f, output)
+        if f <= 31.5:
+            assert float(row["wk_gain"]) == pytest.approx(_wk_by_hand(f), rel=0.005)
+        checked += 1
+    assert checked > 3 * 25 + 10
