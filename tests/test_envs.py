@@ -231,3 +231,27 @@ def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():
         gym.make_vec("quarter_bus/Bump-v0", num_envs=2, vectorization_mode="vector_entry_point", **options)
     with pytest.raises(ConfigError, match=r"nonlinear.tyre_liftoff is on: .* randomise and plant need the linear"):
         gym.make("quarter_bus/Bump-v0", randomise=SPEC, **options)
+
+
+def test_a_randomised_plant_moves_as_appendix_a_with_its_drawn_parameters():
+    # Every parameter drawn: the plant the env writes into its compiled model (sim.envs.setup.write_plant)
+    # must move as Appendix A, solved by scipy without MuJoCo, with the drawn m1, m2, k1, k2, c1, c2.
+    from sim.analysis import appendix_a
+
+    spec = {name: {"uniform": [-0.3, 0.3]} for name in ("m1", "m2", "k1", "k2", "c1", "c2")}
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.3, randomise=spec)
+    rows = [env.reset(seed=3)[0]]
+    done = False
+    while not done:
+        observation, _, terminated, truncated, _ = env.step(np.zeros(1, dtype=np.float32))
+        rows.append(observation)
+        done = terminated or truncated
+    rows, unwrapped = np.array(rows, dtype=float), env.unwrapped
+    assert unwrapped.plant.c2 != 15020.0 and unwrapped.plant.m2 != 320.0  # a drawn plant, written at reset
+    reference = appendix_a.simulate(unwrapped.plant, unwrapped.road, unwrapped.setup.config.simulation.control_period_s,
+                                    len(rows))
+    names = list(OBSERVATIONS)
+    for name, expected in (("suspension_deflection", reference["Y1"] - reference["Y2"]),
+                           ("body_velocity", reference["Y1_dot"]), ("wheel_velocity", reference["Y2_dot"])):
+        column = rows[:, names.index(name)]
+        assert np.max(np.abs(column - expected)) < 1e-4 * np.max(np.abs(expected)), name  # measured 1e-5
