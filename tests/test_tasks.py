@@ -86,3 +86,19 @@ def test_every_controller_runs_both_tasks_without_divergence(name, task, config_
     assert result.ok, result.message
     assert len(result.trace) == 5000
     assert np.all(np.isfinite(result.trace.to_array()))
+
+
+@pytest.mark.parametrize("fraction, expected", [
+    (0.0, 1.0), (0.019, 1.0), (-0.019, 1.0),  # inside the +/-2 % settling band of the road height
+    (0.02 + 0.5, 0.1 ** 0.25),                  # half the margin outside: exp(-(s d)^2 / 2), s^2 = -2 ln 0.1
+    (-(0.02 + 1.0), 0.1),                       # one road height outside the band: value_at_margin
+], ids=["zero", "inside", "inside-below", "half-margin", "margin"])
+def test_reward_is_one_in_the_settling_band_and_a_gaussian_outside(fraction, expected):
+    env = sim.load("step", {"config": SHORT})
+    env.reset()
+    physics = env.physics
+    height = env.task.road.height_m  # the 0.1 m step
+    physics.named.data.qpos["body_heave"] += fraction * height  # the wheel stays: Y1 - Y2 moves by as much
+    physics.forward()
+    assert physics.suspension_deflection() == pytest.approx(fraction * height, abs=1e-12)
+    assert env.task.get_reward(physics) == pytest.approx(expected, rel=1e-9)
