@@ -73,3 +73,12 @@ def test_trace_csv_round_trip(tmp_path):
     path.write_text(trace.to_csv())
     assert path.read_text().splitlines()[0] == ",".join(COLUMNS)
     assert Trace.from_csv(path).to_array().tobytes() == trace.to_array().tobytes()
+
+
+def test_dynamic_tyre_force_adds_spring_and_damper_in_the_same_row():
+    # Ft = k2 (W - Y2) + c2 (W' - Y2'): row 1 compresses the tyre (W above Y2) while closing it
+    # (W' > Y2'), so both terms push: 5000 + 15020 x 0.3 = 9506 N; row 0 opens it: -4506 N.
+    trace = make_trace([0.0, 0.0], W=[0.0, 0.01], W_dot=[-0.2, 0.2], Y2_dot=[0.1, -0.1])
+    values = metrics.compute(trace, 0.1, k2=500000.0, c2=15020.0, static_tyre_load_n=30000.0)
+    assert values["peak_dynamic_tyre_force_n"] == pytest.approx(9506.0)
+    assert values["rms_tyre_load_ratio"] == pytest.approx(np.sqrt((9506.0**2 + 4506.0**2) / 2) / 30000.0)
