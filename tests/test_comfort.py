@@ -85,3 +85,19 @@ def test_every_new_metric_has_a_unit_and_a_definition():
                  "tyre_lift_off_fraction", "rms_force_n", "mean_actuator_power_w"):
         unit, definition = metrics.METRICS[name]
         assert unit and definition
+
+
+def test_episode_vdv_and_weighted_rms_of_a_4_hz_sine_by_hand():
+    # Through the episode metrics (sim.analysis.metrics.compute, as sim.run reports them): 20 s of
+    # Y1'' = sin(2 pi 4 t) weighted by Wk (gain G at 4 Hz) give a_w ~ G sin, so
+    # VDV = (sum a_w^4 dt)^(1/4) ~ (3/8 G^4 T)^(1/4) and the weighted RMS ~ G / sqrt(2); the filter's
+    # start-up (a 0.4 Hz high-pass, some 2 s) moves each by under 2 %.
+    from sim.analysis import metrics
+
+    n, dt = 20000, 0.001
+    t = np.arange(n) * dt
+    values = metrics.compute(_trace(n, dt, body_acc=np.sin(2 * np.pi * 4.0 * t)), 0.1, 1.0, 1.0)
+    gain = comfort.wk_analog_gain(4.0)
+    assert values["vdv_m_s1_75"] == pytest.approx((3 / 8 * gain**4 * 20.0) ** 0.25, rel=0.02)
+    assert values["wk_rms_body_acc_m_s2"] == pytest.approx(gain / np.sqrt(2), rel=0.02)
+    assert values["rms_body_acc_m_s2"] == pytest.approx(1 / np.sqrt(2), rel=1e-6)
