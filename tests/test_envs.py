@@ -233,25 +233,51 @@ def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():
         gym.make("quarter_bus/Bump-v0", randomise=SPEC, **options)
 
 
+def _zero_force_episode_and_appendix_a(**options):
+    """The Step env's observations and infos under zero force, and Appendix A (scipy, no MuJoCo) with
+    the episode's plant and road at the same instants (row 0: the reset)."""
+    from sim.analysis import appendix_a
+
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.3, **options)
+    rows, infos = [env.reset(seed=3)[0]], [None]
+    done = False
+    while not done:
+        observation, _, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
+        rows.append(observation)
+        infos.append(info)
+        done = terminated or truncated
+    unwrapped = env.unwrapped
+    reference = appendix_a.simulate(unwrapped.plant, unwrapped.road, unwrapped.setup.config.simulation.control_period_s,
+                                    len(rows))
+    reference["W"] = unwrapped.road.height(reference["t"])
+    return np.array(rows, dtype=float), infos, reference, unwrapped
+
+
 def test_a_randomised_plant_moves_as_appendix_a_with_its_drawn_parameters():
     # Every parameter drawn: the plant the env writes into its compiled model (sim.envs.setup.write_plant)
     # must move as Appendix A, solved by scipy without MuJoCo, with the drawn m1, m2, k1, k2, c1, c2.
-    from sim.analysis import appendix_a
-
     spec = {name: {"uniform": [-0.3, 0.3]} for name in ("m1", "m2", "k1", "k2", "c1", "c2")}
-    env = gym.make("quarter_bus/Step-v0", episode_s=0.3, randomise=spec)
-    rows = [env.reset(seed=3)[0]]
-    done = False
-    while not done:
-        observation, _, terminated, truncated, _ = env.step(np.zeros(1, dtype=np.float32))
-        rows.append(observation)
-        done = terminated or truncated
-    rows, unwrapped = np.array(rows, dtype=float), env.unwrapped
+    rows, _, reference, unwrapped = _zero_force_episode_and_appendix_a(randomise=spec)
     assert unwrapped.plant.c2 != 15020.0 and unwrapped.plant.m2 != 320.0  # a drawn plant, written at reset
-    reference = appendix_a.simulate(unwrapped.plant, unwrapped.road, unwrapped.setup.config.simulation.control_period_s,
-                                    len(rows))
     names = list(OBSERVATIONS)
     for name, expected in (("suspension_deflection", reference["Y1"] - reference["Y2"]),
                            ("body_velocity", reference["Y1_dot"]), ("wheel_velocity", reference["Y2_dot"])):
         column = rows[:, names.index(name)]
         assert np.max(np.abs(column - expected)) < 1e-4 * np.max(np.abs(expected)), name  # measured 1e-5
+
+
+def test_each_reward_term_is_its_formula_on_the_states_of_appendix_a():
+    # r = -(comfort (Y1''/a)^2 + travel ((Y1 - Y2)/s)^2 + tyre ((Y2 - W)/t)^2 + force (F/Fr)^2), weights 1
+    # and references a = 1 m/s^2, s = 0.05 m, t = 0.005 m (configs/default.yaml rl.reward): the
+    # states from Appendix A, the body acceleration from the observation (F = 0 here).
+    rows, infos, reference, _ = _zero_force_episode_and_appendix_a()
+    body_acc = rows[:, list(OBSERVATIONS).index("body_acceleration")]
+    for k in range(1, len(rows)):
+        info = infos[k]
+        travel = -(((reference["Y1"] - reference["Y2"])[k]) / 0.05) ** 2
+        tyre = -(((reference["Y2"] - reference["W"])[k]) / 0.005) ** 2
+        assert info["reward_travel"] == pytest.approx(travel, rel=1e-3, abs=1e-9), k
+        assert info["reward_tyre"] == pytest.approx(tyre, rel=1e-3, abs=1e-9), k
+        assert info["reward_comfort"] == pytest.approx(-body_acc[k] ** 2, rel=1e-5, abs=1e-12), k
+        assert info["reward_force"] == 0.0
+    assert min(info["reward_travel"] for info in infos[1:]) < -1.0  # the 0.1 m step moves the suspension
