@@ -2,6 +2,7 @@
 
 import textwrap
 
+import numpy as np
 import pytest
 
 from sim.batch import __main__ as batch
@@ -172,3 +173,26 @@ def test_run_ids_include_the_sensor_settings(tmp_path):
         """))
         ids.append(sweep.load_sweep(path).runs[0].run_id)
     assert ids[0] != ids[1]  # a noisy sensor is another run
+
+
+def test_monte_carlo_draws_have_the_distributions_the_file_gives(tmp_path):
+    # 2000 draws: c1 uniform in 350 x (1 + [-0.2, 0.2]) (std 350 x 0.4 / sqrt(12) = 40.4 N s/m) and
+    # m2 normal about 320 kg with std 320 x 0.05 = 16 kg; the sample std is within 5 % of each
+    # (the estimate's own spread is about 1.6 %, so over 3 of its standard deviations).
+    text = """
+    controllers: [passive]
+    roads: {step: {}}
+    plants:
+      - name: mc
+        draws: 2000
+        seed: 5
+        c1: {uniform: [-0.2, 0.2]}
+        m2: {normal: [0.0, 0.05]}
+    """
+    runs = sweep.load_sweep(_write(tmp_path, text)).runs
+    c1 = np.array([r.config.plant.c1 for r in runs])
+    m2 = np.array([r.config.plant.m2 for r in runs])
+    assert len(runs) == 2000 and 280.0 <= c1.min() < 285.0 and 415.0 < c1.max() <= 420.0
+    assert np.std(c1) == pytest.approx(350 * 0.4 / np.sqrt(12), rel=0.05)
+    assert np.mean(m2) == pytest.approx(320.0, abs=3 * 16 / np.sqrt(2000))
+    assert np.std(m2) == pytest.approx(16.0, rel=0.05)
