@@ -281,3 +281,19 @@ def test_each_reward_term_is_its_formula_on_the_states_of_appendix_a():
         assert info["reward_comfort"] == pytest.approx(-body_acc[k] ** 2, rel=1e-5, abs=1e-12), k
         assert info["reward_force"] == 0.0
     assert min(info["reward_travel"] for info in infos[1:]) < -1.0  # the 0.1 m step moves the suspension
+
+
+def test_a_diverging_step_ends_the_episode_with_minus_the_penalty_in_both_envs():
+    # A 1 g wheel on a 500 kN/m tyre: RK4 at 1 ms is unstable on the first step (configs/default.yaml:
+    # rl.reward.divergence_penalty = 1000, the reward of that step), terminated, not truncated.
+    plant = {"m2": 1e-3}
+    env = gym.make("quarter_bus/Step-v0", episode_s=0.5, plant=plant)
+    env.reset(seed=0)
+    observation, reward, terminated, truncated, info = env.step(np.ones(1, dtype=np.float32))
+    assert (reward, terminated, truncated, info["reward_divergence"]) == (-1000.0, True, False, -1000.0)
+    assert np.all(observation == 0.0)
+    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        episode_s=0.5, plant=plant)
+    venv.reset(seed=0)
+    _, rewards, terminated, truncated, _ = venv.step(np.ones((2, 1), dtype=np.float32))
+    assert list(rewards) == [-1000.0, -1000.0] and terminated.all() and not truncated.any()
