@@ -14,6 +14,15 @@ in the tree itself, so an interrupted round leaves nothing mutated. ``--tests-fr
     python bench/mutations.py --tests-from 3318bd6
     python bench/mutations.py --list
 
+Measured on 2026-12-23 (2 shared cores; about 20 minutes a round):
+
+    python bench/mutations.py --tests-from 3318bd6   # the suite before issue 20's tests (run in parts)
+        caught 39 of 51 (76 %); escaped: iso_waviness, pid_antiwindup, nn_eta_zero_shared,
+        frequency_csv_swap, env_plant_damping, reward_band, tyre_force_damping_sign, vdv_root,
+        fourth_powers, env_reward_travel, sweep_normal_std, env_divergence_sign
+    python bench/mutations.py                        # with them
+        caught 51 of 51 (100 %)
+
 numba's on-disk cache does not see a change in a function that a compiled loop inlines from
 another file; a mutation of a file that holds compiled code (or that compiled code imports from)
 therefore runs with a fresh, empty cache folder (it compiles again: slower).

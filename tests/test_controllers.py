@@ -131,7 +131,7 @@ def test_observation_may_be_an_ordered_dict_of_zero_d_arrays():
 #     reach the clamp L = 1000 N after 45 steps);
 #   phase C, e = -0.005 m at rate Y1' - Y2' = 0.1 m/s: P = -500 N, D = kd (-0.1) = -100 N,
 #     I = 100 - 5 = 95 N, so the first step's F = -505 N: out of saturation and of the error's sign
-#     at once (a wound-up I of 1000 N would give F = +395 N, and some 180 steps to change sign).
+#     at once (a wound-up I of 1000 N would give F = +395 N, and 80 steps more to change sign).
 _WINDUP_GAINS = {"kp": 1e5, "ki": 1e5, "kd": 1e3}
 _WINDUP_LIMIT_N, _WINDUP_PERIOD_S = 1000.0, 0.01
 _WINDUP_PHASES = [(-0.002, 0.0, 50), (-0.02, 0.0, 200), (0.005, 0.1, 3)]  # (Y1 - Y2, its rate, steps)
