@@ -1,6 +1,8 @@
 """sim.analysis.frequency: the linearised MuJoCo loop equals Appendix A; the sampled loop equals the simulator."""
 
+import contextlib
 import csv
+import io
 
 import numpy as np
 import pytest
@@ -77,15 +79,24 @@ def test_a_plugin_declares_its_linear_form_and_the_nn_is_refused():
         fr.linear_form(Nonlinear())
 
 
-def test_the_entry_point_writes_figures_and_csv(tmp_path, capsys):
-    out = tmp_path / "freq"
-    assert entry.main(["--ctrl", "passive,skyhook,lqr,pd", "--points", "30", "--out", str(out)]) == 0
+@pytest.fixture(scope="module")
+def entry_point_run(tmp_path_factory):
+    """One run of the entry point (some 14 s), shared by the tests that read what it writes."""
+    out = tmp_path_factory.mktemp("frequency") / "freq"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = entry.main(["--ctrl", "passive,skyhook,lqr,pd", "--points", "30", "--out", str(out)])
+    return code, out, printed.getvalue()
+
+
+def test_the_entry_point_writes_figures_and_csv(entry_point_run):
+    code, out, printed = entry_point_run
+    assert code == 0
     assert (out / "transmissibility.png").stat().st_size > 10_000
     assert (out / "bode.png").stat().st_size > 10_000
     rows = list(csv.DictReader((out / "frequency_response.csv").open()))
     assert len(rows) == 4 * 2 * 30
     assert {row["controller"] for row in rows} == {"passive", "skyhook", "lqr", "pd"}
-    printed = capsys.readouterr().out
     assert "wheel hop 6.777 Hz" in printed
 
 
@@ -124,15 +135,15 @@ def _wk_by_hand(f_hz):
     return np.abs(high * low * transition * step)
 
 
-def test_every_csv_column_is_appendix_a_at_its_frequency(tmp_path):
+def test_every_csv_column_is_appendix_a_at_its_frequency(entry_point_run):
     # The entry point's CSV, column by column, against the hand-written transfer functions: passive,
     # PD (Kp, Kd added to k1, c1) and skyhook; continuous loop to the CSV's 8 digits; the sampled loop
     # of the passive bus is the same (no controller samples it), the controllers' within the
     # 1 ms sampling's few per cent below 2 Hz; W' columns are the W columns over omega.
-    out = tmp_path / "freq"
-    assert entry.main(["--ctrl", "passive,pd,skyhook", "--points", "25", "--out", str(out)]) == 0
-    rows = list(csv.DictReader((out / "frequency_response.csv").open()))
-    grid = np.logspace(-1, 2, 25)  # the entry point's frequencies (--fmin 0.1, --fmax 100); the CSV has 6 digits
+    code, out, _ = entry_point_run
+    assert code == 0
+    rows = [row for row in csv.DictReader((out / "frequency_response.csv").open()) if row["controller"] != "lqr"]
+    grid = np.logspace(-1, 2, 30)  # the entry point's frequencies (--fmin 0.1, --fmax 100); the CSV has 6 digits
     pd_gains, c_sky = CONFIG.controllers["pd"], CONFIG.controllers["skyhook"]["c_sky"]
     p = CONFIG.plant
     laws = {"passive": (p.k1, p.c1, 0.0), "pd": (p.k1 + pd_gains["kp"], p.c1 + pd_gains["kd"], 0.0),
@@ -157,4 +168,4 @@ def test_every_csv_column_is_appendix_a_at_its_frequency(tmp_path):
         if f <= 31.5:
             assert float(row["wk_gain"]) == pytest.approx(_wk_by_hand(f), rel=0.005)
         checked += 1
-    assert checked > 3 * 25 + 10
+    assert checked > 3 * 30 + 20
