@@ -22,6 +22,8 @@ Measured on 2026-12-23 (2 shared cores; about 20 minutes a round):
         fourth_powers, env_reward_travel, sweep_normal_std, env_divergence_sign
     python bench/mutations.py                        # with them
         caught 51 of 51 (100 %)
+    python bench/mutations.py --only run_id numba_stamp   # the run id and the compiled cache (lead)
+        caught 3 of 3 (100 %); all three escape the suite of 3318bd6, whose run id and cache they are
 
 numba's on-disk cache does not see a change in a function that a compiled loop inlines from
 another file; a mutation of a file that holds compiled code (or that compiled code imports from)
@@ -264,6 +266,16 @@ MUTATIONS = [
     M("sweep_normal_std", "batch", "a sweep's normal draws have twice the configured standard deviation",
       [("sim/batch/sweep.py", "rng.normal(a, b, count)", "rng.normal(a, 2.0 * b, count)")],
       ["tests/test_batch_sweep.py", "-k", "not scheduler"]),
+    M("run_id_controller", "batch", "the run id leaves out the run's controller section (issue 20's fifth)",
+      [("sim/batch/sweep.py", 'data["controllers"] = {run["controller"]: data["controllers"].get(run["controller"])}',
+        'data["controllers"] = {run["controller"]: None}')],
+      ["tests/test_run_id.py", "-k", "every_key"]),
+    M("run_id_section", "batch", "the run id leaves out the nonlinear section (the stale resume of issue 20)",
+      [("sim/batch/sweep.py", "    data[\"files\"] = files\n", "    data[\"files\"] = files\n    data.pop(\"nonlinear\")\n")],
+      ["tests/test_run_id.py"]),
+    M("numba_stamp_imports", "batch", "the compiled kernels' cache stamp hashes each kernel's own file only",
+      [("controllers/numba_cache.py", 'if path != start and b"numba" not in path.read_bytes():', "if True:")],
+      ["tests/test_numba_cache.py"]),
     M("env_divergence_sign", "envs", "a diverged step is rewarded +penalty in both envs",
       [("sim/envs/quarter.py", "reward = -self.setup.reward.divergence_penalty", "reward = self.setup.reward.divergence_penalty"),
        ("sim/envs/vector.py", "reward[diverged] = -setup.reward.divergence_penalty",
