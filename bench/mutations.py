@@ -23,8 +23,8 @@ Measured on 2026-12-23 (2 shared cores; about 20 minutes a round):
     python bench/mutations.py                        # with them
         caught 51 of 51 (100 %)
     python bench/mutations.py --only run_id numba_stamp   # the run id and the compiled cache (lead)
-        caught 3 of 3 (100 %); 3318bd6 had the first and third bug itself (tests/test_run_id.py and
-        tests/test_numba_cache.py fail there), so they cannot be applied to it
+        caught 3 of 3 (100 %); the first escaped 3318bd6's suite (issue 20), which had the second
+        and third bugs in its code (tests/test_run_id.py and tests/test_numba_cache.py fail there)
 
 numba's on-disk cache does not see a change in a function that a compiled loop inlines from
 another file; a mutation of a file that holds compiled code (or that compiled code imports from)
