@@ -24,6 +24,36 @@ import numpy as np
 from sim.errors import ConfigError, number_hint
 
 
+# Every number a controller is given is 0 or of a magnitude inside this range (SI units): the
+# built-in controllers' figures lie between 1e-6 (leakage) and 7e5 (a pitch damping, N m s/rad),
+# and a number beyond it (a reference scale of 1e-300, a gain of 1e300) is a typo whose squares
+# and inverses overflow, or a denormal that divides to infinity, not a design.
+PARAMETER_MAGNITUDE_RANGE = (1e-12, 1e12)
+
+
+def magnitude_problem(value: float) -> str | None:
+    """Why ``value`` (a controller's number) is degenerate, or None (``PARAMETER_MAGNITUDE_RANGE``)."""
+    low, high = PARAMETER_MAGNITUDE_RANGE
+    if value == 0 or low <= abs(value) <= high:
+        return None
+    return f"must be 0 or of magnitude {low:g} to {high:g} (a controller's numbers, SI units)"
+
+
+def _check_magnitudes(value: Any, key: str, in_mapping: bool = False) -> None:
+    """Raises ConfigError at the first degenerate number of ``value``: a float, or a number of a
+    mapping (``controllers.nn.inputs``, whose scales may be written as integers). Integer
+    parameters (neuron counts, seeds) have bounds of their own."""
+    if isinstance(value, Mapping):
+        for name, item in value.items():
+            _check_magnitudes(item, f"{key}.{name}", in_mapping=True)
+        return
+    number = isinstance(value, float) or (in_mapping and isinstance(value, int) and not isinstance(value, bool))
+    if number:
+        problem = magnitude_problem(float(value)) if abs(value) < 1e308 else magnitude_problem(math.inf)
+        if problem:
+            raise ConfigError(f"{key}: {value!r} {problem}")
+
+
 @dataclasses.dataclass(frozen=True)
 class NoParams:
     """A controller without parameters."""
@@ -103,6 +133,7 @@ class Controller(abc.ABC):
                 raise ConfigError(f"{where}.{key}: {value!r} must be an integer")
             if kind is float:
                 data[key] = float(value)
+            _check_magnitudes(data[key], f"{where}.{key}")
         try:
             return cls.Params(**data)
         except TypeError as error:  # a required parameter is missing

@@ -97,6 +97,7 @@ class ModalSkyhook(WholeVehicleController):
 
     Params = ModalSkyhookParams
     name = "modal_skyhook"
+    roll_params = ("c_roll", "k_roll")
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import ClassVar
 
 import numpy as np
@@ -9,6 +10,7 @@ import numpy as np
 from controllers.base import Controller
 from models.bus import CORNERS, BusParameters
 from sim.analysis import bus_reference
+from sim.errors import ConfigError
 
 
 def corner_to_modal_map(bus: BusParameters) -> np.ndarray:
@@ -36,6 +38,7 @@ class WholeVehicleController(Controller):
 
     per_corner: ClassVar[bool] = False  # controllers.decoupled refuses it
     name: ClassVar[str] = ""
+    roll_params: ClassVar[tuple[str, ...]] = ()  # parameters of the roll, which the half bus does not have
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus: BusParameters | None = None):
         super().__init__(params, control_period_s, force_limit_n)
@@ -44,3 +47,14 @@ class WholeVehicleController(Controller):
         self.bus = bus
         self.corners = CORNERS[bus.vehicle]
         self.full = bus.vehicle == "full_bus"
+        if not self.full:
+            self._refuse_roll_params(params)
+
+    def _refuse_roll_params(self, params) -> None:
+        """On the half bus a roll parameter does nothing: one set to other than its default is refused."""
+        defaults = {f.name: f.default for f in dataclasses.fields(params)}
+        for key in self.roll_params:
+            value = getattr(params, key)
+            if value != defaults[key]:
+                raise ConfigError(f"controllers.{self.name}.{key}: {value!r} does nothing on the {self.bus.vehicle} "
+                                  f"(it has no roll); allowed: its default {defaults[key]!r}, or run.vehicle full_bus")

@@ -47,6 +47,7 @@ import numpy as np
 from scipy import linalg
 
 from controllers.coupled_base import WholeVehicleController, corner_to_modal_map
+from controllers.lqr import checked_design
 from models.bus import BusParameters
 from sim.analysis import bus_reference
 
@@ -137,6 +138,12 @@ def lqr_gain(bus: BusParameters, p: FullLQRParams) -> np.ndarray:
     return np.linalg.solve(r, b.T @ riccati + cross.T)
 
 
+def _gain_and_loop(bus: BusParameters, p: FullLQRParams) -> tuple[np.ndarray, np.ndarray]:
+    a, b, *_ = design(bus, p)
+    gain = lqr_gain(bus, p)
+    return gain, a - b @ gain
+
+
 class FullLQR(WholeVehicleController):
     """F = -K x_hat, clipped per corner to the force limit; x_hat of the module text.
 
@@ -145,10 +152,11 @@ class FullLQR(WholeVehicleController):
 
     Params = FullLQRParams
     name = "full_lqr"
+    roll_params = ("roll_acc_ref_rad_s2", "roll_ref_rad", "roll_angle")
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
-        self.gain = lqr_gain(bus, params)
+        self.gain = checked_design(self.name, params, lambda: _gain_and_loop(bus, params))
         *_, g = design(bus, params)
         n = g.shape[1]
         self.roll_from_gyro = self.full and params.roll_angle == "gyro"

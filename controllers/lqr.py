@@ -48,6 +48,7 @@ from scipy import linalg
 
 from controllers.base import Controller
 from controllers.registry import register
+from sim.errors import ConfigError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,6 +113,42 @@ def lqr_gain(p: LQRParams) -> np.ndarray:
     return np.linalg.solve(r, b.T @ riccati + n.T).ravel()
 
 
+def checked_design(name: str, params, solve, discrete: bool = False):
+    """``solve()`` -> (gain, closed-loop matrix), refused unless the gain is finite and the loop stable.
+
+    Degenerate references or design models pass each their own check (``controllers.base``'s
+    magnitudes, > 0) and still leave the Riccati equation without a finite stabilising solution
+    (a weight matrix singular in floating point, an overflow): that is bad input, not a bug.
+
+    Raises:
+        ConfigError: one line naming ``controllers.<name>``, the values that differ from the
+        defaults, and why the design fails.
+    """
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise"):
+            gain, closed = solve()
+            poles = np.linalg.eigvals(closed)
+        if not np.isfinite(gain).all():
+            reason = "the gain is not finite"
+        elif (np.abs(poles).max() >= 1.0) if discrete else (poles.real.max() >= 0.0):
+            reason = "the closed loop it gives is not stable"
+        else:
+            return gain
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+        reason = f"the Riccati equation has no finite solution ({' '.join(str(error).split())[:80]})"
+    changed = [f"{f.name}={getattr(params, f.name)!r}" for f in dataclasses.fields(params)
+               if f.default is not dataclasses.MISSING and getattr(params, f.name) != f.default]
+    raise ConfigError(f"controllers.{name}: the LQR design fails with "
+                      f"{', '.join(changed) or 'these parameters'}: {reason}; allowed: references (and a design "
+                      "model) within about 1e6 of the defaults, the cost's terms weighed against each other")
+
+
+def _gain_and_loop(p: LQRParams) -> tuple[np.ndarray, np.ndarray]:
+    a, b, *_ = design_model(p)
+    gain = lqr_gain(p)
+    return gain, a - np.outer(b, gain)
+
+
 @register("lqr")
 class LQR(Controller):
     """F = -K (x1, x2, x3_hat, x4), clipped to the force limit; see the module text.
@@ -121,10 +158,11 @@ class LQR(Controller):
 
     Params = LQRParams
     vectorised = True
+    design_name = "lqr"  # the config section its design errors name
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        self.gain = lqr_gain(params)
+        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(params))
         rate = params.k2 / params.c2
         self._decay = math.exp(-rate * control_period_s)
         self.reset()

@@ -41,7 +41,7 @@ import functools
 import numpy as np
 from scipy import linalg
 
-from controllers.lqr import LQR, LQRParams, cost_matrices, design_model
+from controllers.lqr import LQR, LQRParams, checked_design, cost_matrices, design_model
 from controllers.registry import register
 
 
@@ -93,6 +93,11 @@ def preview_gains(p: LQRParams, period_s: float, samples: int) -> np.ndarray:
     return gains
 
 
+def _gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    ad, bd, _, _, _, k = _design(p, period_s)
+    return k.ravel().copy(), ad - bd @ k
+
+
 @register("preview_lqr")
 class PreviewLQR(LQR):
     """F = -K x_hat - sum_j Kf_j w_(k+j), clipped to the force limit; see the module text.
@@ -103,11 +108,13 @@ class PreviewLQR(LQR):
 
     Params = LQRParams  # the cost keys and design model of controllers/lqr.py
     vectorised = True
+    design_name = "preview_lqr"
     uses_preview = True  # sim.run warns when the sensor is off, and about the controllers that ignore it
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        self.gain = feedback_gain(params, control_period_s)
+        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(params, control_period_s),
+                                   discrete=True)
         self._preview = {}  # N -> Kf
 
     def linear_form(self, sampled: bool = False):

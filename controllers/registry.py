@@ -16,6 +16,9 @@ from sim.errors import ConfigError, UserError
 
 _CLASSES: dict[str, type[Controller]] = {}
 _LAZY: dict[str, str] = {}  # name -> "module:attribute", imported on first use
+# The whole-vehicle controllers of the half and full bus (controllers.coupled.COUPLED, kept there so
+# that the quarter bus never imports the bus): their names are taken, by module.
+_WHOLE_VEHICLE: dict[str, str] = {}
 
 
 def register(name: str) -> Callable[[type[Controller]], type[Controller]]:
@@ -26,14 +29,38 @@ def register(name: str) -> Callable[[type[Controller]], type[Controller]]:
     def decorate(cls: type[Controller]) -> type[Controller]:
         if not (isinstance(cls, type) and issubclass(cls, Controller)):
             raise TypeError(f"{cls!r} registered as {name!r} is not a Controller subclass")
-        known = _CLASSES.get(name)
-        if known is not None and known is not cls:
-            raise ValueError(f"controller {name!r} is already registered to {known.__qualname__}")
+        taken = _taken_by(name, cls)
+        if taken:
+            raise ValueError(f"controller name {name!r} is taken by {taken}; register yours under another name")
         _CLASSES[name] = cls
         _LAZY.pop(name, None)
         return cls
 
     return decorate
+
+
+def _taken_by(name: str, cls: type) -> str | None:
+    """What already holds controller ``name`` if it is not ``cls``: a class (module and name), a
+    lazily imported one, or a whole-vehicle controller of the bus; None when the name is free."""
+    known = _CLASSES.get(name)
+    if known is not None and known is not cls:
+        built_in = "the built-in " if known.__module__.startswith("controllers.") else ""
+        return f"{built_in}{known.__module__}.{known.__qualname__}"
+    target = _LAZY.get(name)
+    if target is not None and target != f"{cls.__module__}:{cls.__qualname__}":
+        return f"the built-in {target.replace(':', '.')}"
+    if name in _WHOLE_VEHICLE:
+        return f"the built-in whole-vehicle controller of {_WHOLE_VEHICLE[name]} (the half and full bus)"
+    return None
+
+
+def reserve_whole_vehicle(name: str, module: str) -> None:
+    """Marks ``name`` as a whole-vehicle controller of ``module`` (built by ``controllers.coupled``)."""
+    _WHOLE_VEHICLE[name] = module
+
+
+def whole_vehicle_names() -> tuple[str, ...]:
+    return tuple(_WHOLE_VEHICLE)
 
 
 def register_lazy(name: str, target: str) -> None:
@@ -45,6 +72,11 @@ def register_lazy(name: str, target: str) -> None:
 def names() -> tuple[str, ...]:
     """Every registered controller name, in registration order."""
     return tuple(dict.fromkeys([*_CLASSES, *_LAZY]))
+
+
+def loaded_class(name: str) -> type[Controller] | None:
+    """The class of controller ``name`` if it is imported already (never imports a lazy one), else None."""
+    return _CLASSES.get(name)
 
 
 def controller_class(name: str) -> type[Controller]:
@@ -59,6 +91,10 @@ def controller_class(name: str) -> type[Controller]:
         module_name, _, attribute = _LAZY[name].partition(":")
         cls = getattr(importlib.import_module(module_name), attribute)
         return register(name)(cls)
+    if name in _WHOLE_VEHICLE:
+        raise UserError(f"controller {name!r} is a whole-vehicle controller of the half and full bus "
+                        f"({_WHOLE_VEHICLE[name]}): run it with --vehicle half_bus or full_bus; the quarter bus's "
+                        f"are: {', '.join(names())}")
     raise UserError(f"unknown controller {name!r}; choose one of: {', '.join(names())}")
 
 

@@ -8,6 +8,7 @@ option), the dotted key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.resources
 import math
 import pathlib
@@ -738,9 +739,60 @@ def _check_vehicle(config: Config, source: str) -> None:
                 raise ConfigError(f"{source}: bus.seats[{i}].{key}: {value!r} puts seat {seat.name} outside the "
                                   f"body: |{key}| < {half:g} m (the body is 12 m x 2.55 m about the wheelbase "
                                   "and track midpoint)")
+    _check_vehicle_keys(config, source)
     if run.road == "kerb" and run.vehicle == "half_bus" and config.roads.kerb.side != "left":
         raise ConfigError(f"{source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for run.vehicle "
                           "half_bus (the half bus stands on the left track only)")
+
+
+# Keys (or sections) that only some vehicles read: set to anything but their default on another
+# vehicle, they would do nothing, so they are refused. The road sections of roads not run are not
+# here: a config holds every road, and only the one run is read, whatever the vehicle.
+VEHICLE_ONLY_KEYS = {
+    "bus": ("half_bus", "full_bus"),                      # the quarter bus is plant.* alone
+    "bus.roll_inertia_kg_m2": ("full_bus",),              # the half bus has no roll
+    "bus.yaw_inertia_kg_m2": ("full_bus",),               # enters through the roll (docs/bus.md)
+    "bus.track_m": ("full_bus",),                         # the half bus's wheels lie in one plane
+    "roads.step.speed_m_s": ("half_bus", "full_bus"),     # the rear wheels' delay; the quarter bus has one wheel
+    "roads.iso.coherence_model": ("full_bus",),           # two tracks; the half bus runs on the left one
+    "roads.iso.coherence_separation_m": ("full_bus",),
+    "preview.rear": ("half_bus", "full_bus"),             # a bus's rear wheels
+}
+
+
+@functools.lru_cache(maxsize=1)
+def _default_data() -> dict:
+    return dict(_read_yaml(DEFAULT_CONFIG_PATH))
+
+
+def _check_vehicle_keys(config: "Config", source: str) -> None:
+    """Refuses a key of ``VEHICLE_ONLY_KEYS`` set to other than its default on a vehicle that does not read it."""
+    data, defaults = config.to_dict(), _default_data()
+    for dotted, vehicles in VEHICLE_ONLY_KEYS.items():
+        if config.run.vehicle in vehicles:
+            continue
+        for key, value, default in _differences(_at(data, dotted), _at(defaults, dotted), dotted):
+            raise ConfigError(f"{source}: {key}: {value!r} does nothing for run.vehicle {config.run.vehicle} "
+                              f"(it is read by the {' and '.join(vehicles)} only); allowed: its default "
+                              f"{default!r}, or run.vehicle {' or '.join(vehicles)}")
+
+
+def _at(data, dotted: str):
+    for part in dotted.split("."):
+        data = data[part]
+    return data
+
+
+def _differences(value, default, key: str):
+    """(dotted key, value, default) of each leaf of ``value`` that differs from ``default``."""
+    if isinstance(value, Mapping) and isinstance(default, Mapping):
+        for name in value:
+            yield from _differences(value[name], default.get(name), f"{key}.{name}")
+    elif isinstance(value, list) and isinstance(default, list) and len(value) == len(default):
+        for i, (item, base) in enumerate(zip(value, default)):
+            yield from _differences(item, base, f"{key}[{i}]")
+    elif value != default:
+        yield key, value, default
 
 
 def _check_roads(roads: RoadsConfig, source: str) -> None:
@@ -772,8 +824,12 @@ def _check_sizes(config: Config, source: str) -> None:
     iso_length_m = iso.length_m if iso.length_m is not None else (
         iso.speed_m_s * simulation.duration_s + iso.fade_in_m)  # sim.roads.iso8608.road_length_m
     points = iso_length_m / 0.01  # sim.roads.iso8608's 1 cm grid
+    # The full bus makes two tracks (sim.roads.two_track), the others one.
+    point_bytes = limits.TWO_TRACK_POINT_BYTES if config.run.vehicle == "full_bus" else limits.ROAD_POINT_BYTES
     limits.check_count(f"{source}: roads.iso.length_m: {iso_length_m!r} m", points,
-                       limits.MAX_ROAD_POINTS, "profile points", limits.ROAD_POINT_BYTES)
+                       limits.MAX_ROAD_POINTS, "profile points", point_bytes)
+    limits.check(f"{source}: roads.iso.length_m: {iso_length_m!r} m ({points:,.0f} profile points of "
+                 f"{point_bytes} bytes, run.vehicle {config.run.vehicle})", points * point_bytes, 0.0)
 
 
 def _check_time_base(simulation: SimulationConfig, source: str) -> None:

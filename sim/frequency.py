@@ -26,6 +26,25 @@ PROG = "python -m sim.frequency"
 DEFAULT_CONTROLLERS = "passive,skyhook,lqr,pd"
 
 
+MIN_FREQUENCY_HZ = 1e-4  # a period of 2.8 h: below it |Y1/W| = |body_acc| / omega^2 is rounding, not a response
+
+
+def check_band(fmin_hz: float, fmax_hz: float, control_period_s: float) -> None:
+    """Refuses a band outside what the loop can mean (UserError, one line): the sampled loop is periodic
+    in frequency above the Nyquist frequency of the control period (what lies there is its alias), and
+    the displacement responses divide by omega^2, which overflows or underflows far out."""
+    from sim.errors import UserError
+
+    nyquist_hz = 0.5 / control_period_s
+    if not fmax_hz <= nyquist_hz:
+        raise UserError(f"--fmax {fmax_hz!r}: above the Nyquist frequency of simulation.control_period_s "
+                        f"({nyquist_hz:g} Hz at {control_period_s:g} s), where the sampled loop only repeats itself; "
+                        f"allowed: fmax <= {nyquist_hz:g} Hz")
+    if not fmin_hz >= MIN_FREQUENCY_HZ:
+        raise UserError(f"--fmin {fmin_hz!r}: below {MIN_FREQUENCY_HZ:g} Hz the responses are rounding; "
+                        f"allowed: fmin >= {MIN_FREQUENCY_HZ:g} Hz")
+
+
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--ctrl", default=DEFAULT_CONTROLLERS, metavar="A,B,...",
@@ -72,6 +91,7 @@ def _run(args) -> int:
     config = load_config(args.config, args.overrides)
     check_quarter_bus(config, "python -m sim.frequency")
     simulation = config.simulation
+    check_band(args.fmin, args.fmax, simulation.control_period_s)
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
     forms = {}
     for name in names:

@@ -23,7 +23,10 @@ SWEEP_RUN_BYTES = 40_000                # one run of an expanded sweep, its Conf
 MAX_SWEEP_RUNS = 100_000                # ~4 GiB of expanded runs
 MAX_BUMPS = 10_000                      # roads.bumps.count: each is a Python tuple entry scanned every step
 MAX_ROAD_POINTS = 20_000_000            # ISO profile nodes (length / 1 cm grid): ~10 arrays of float64 each
-ROAD_POINT_BYTES = 160
+# Peak bytes per profile node while the road is made (python bench/bench_road_memory.py, a 20 km
+# road: quarter and half bus 194, full bus 282 with its second, coherent track)
+ROAD_POINT_BYTES = 200
+TWO_TRACK_POINT_BYTES = 290
 MAX_CONFIG_BYTES = 1 << 20              # a config or sweep file (YAML): 1 MiB
 MAX_CSV_BYTES = 64 << 20                # a CSV road profile: 64 MiB
 MAX_NETWORK_NEURONS = 1_000             # nn: n_linear + n_nonlinear (RTRL costs grow with the cube)

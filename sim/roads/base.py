@@ -60,6 +60,24 @@ def check_rise(rise_s: float, timestep_s: float, key: str, source: str, override
             f"-0.3 %): make the rise longer or simulation.timestep_s shorter")
 
 
+def check_reached(start_s: float, duration_s: float, key: str, what: str, source: str, overrides=(),
+                  keys=()) -> None:
+    """Refuses a road feature (a step, bump, pothole, kerb) that starts after the run ends: the run
+    would cross level road only and report metrics of nothing (ConfigError, one line).
+
+    ``key`` is the dotted key of where it starts, ``what`` the feature; the message names the ``--set``
+    options among ``overrides`` that set one of ``keys`` or ``simulation.duration_s``, else ``source``.
+    """
+    from sim.config import origin
+    from sim.errors import ConfigError
+
+    if start_s >= duration_s:
+        where = origin(source, overrides, (*keys, "simulation.duration_s"))
+        raise ConfigError(f"{where}: {key}: {what} starts at t = {start_s:g} s, at or after the end of the run "
+                          f"(simulation.duration_s {duration_s:g} s): the run would never meet it; allowed: a start "
+                          "before the end (a longer run or a nearer feature)")
+
+
 def _cosine_ramp(s):
     """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s."""
     s = np.clip(s, 0.0, 1.0)

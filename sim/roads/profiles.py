@@ -349,7 +349,8 @@ def read_profile_csv(path: str | pathlib.Path, columns: tuple[str, ...] = ("dist
     return np.array(distances), (heights[:, 0] if width == 2 else heights)
 
 
-def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -> SampledRoad:
+def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0,
+             duration_s: float | None = None) -> SampledRoad:
     """The CSV profile crossed at ``speed_m_s``, from distance ``start_m`` at t = 0.
 
     W is a cubic spline through the rows with zero end slopes ("clamped"), held
@@ -357,10 +358,24 @@ def csv_road(path: str | pathlib.Path, speed_m_s: float, start_m: float = 0.0) -
     are taken relative to the height at ``start_m``, where the bus stands at rest.
 
     Raises:
-        UserError: the file is malformed, ``start_m`` is outside the profile or the profile is flat.
+        UserError: the file is malformed, ``start_m`` is outside the profile, the profile is flat, or
+            it ends before a run of ``duration_s`` does (``check_profile_length``).
     """
     distances, heights = read_profile_csv(path)
-    return profile_road(path, distances, heights, speed_m_s, start_m)
+    road = profile_road(path, distances, heights, speed_m_s, start_m)
+    if duration_s is not None:
+        check_profile_length(path, distances, speed_m_s, start_m, duration_s)
+    return road
+
+
+def check_profile_length(path, distances: np.ndarray, speed_m_s: float, start_m: float, duration_s: float) -> None:
+    """Refuses a profile that ends before the run does: past its last row the road is held flat, and
+    the rest of the run would measure level road as if it were the profile's (UserError, one line)."""
+    end_m = start_m + speed_m_s * duration_s
+    if end_m > distances[-1] * (1 + 1e-12):
+        raise UserError(f"{path}: the profile ends at {distances[-1]:g} m, the run drives from {start_m:g} m to "
+                        f"{end_m:g} m (start_m + speed_m_s x simulation.duration_s); allowed: a run that ends on "
+                        f"the profile, at most {(distances[-1] - start_m) / speed_m_s:g} s at {speed_m_s:g} m/s")
 
 
 def profile_road(path, distances: np.ndarray, heights: np.ndarray, speed_m_s: float,

@@ -196,7 +196,8 @@ def rig_road(corners: Sequence[str], road: Road, name: str = "rig") -> VehicleRo
     return VehicleRoad(corners, [road] * len(corners), road.height_m, name)
 
 
-def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, wheelbase_m: float) -> VehicleRoad:
+def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, wheelbase_m: float,
+               duration_s: float | None = None) -> VehicleRoad:
     """A measured two-track road (or one track for the half bus) read from a CSV file.
 
     Columns: ``distance_m,left_m,right_m`` when a corner runs on the right track
@@ -212,7 +213,7 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
         UserError: one line naming the file, the line and the columns allowed
             (a file with the wrong number of tracks is refused here).
     """
-    from sim.roads.profiles import _is_number, profile_road, read_profile_csv
+    from sim.roads.profiles import _is_number, check_profile_length, profile_road, read_profile_csv
 
     names = tuple(dict.fromkeys(TRACK_OF_CORNER[c] for c in corners))
     single = ("distance_m", "height_m")
@@ -239,6 +240,8 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
         raise UserError(f"{path}: every height is the same; allowed: a profile that is not flat")
     tracks = {track: LevelRoad() if flat[i] else profile_road(path, distances, heights[:, i], speed_m_s, start_m)
               for i, track in enumerate(names)}
+    if duration_s is not None:  # the front wheels drive farthest; the rear ones wheelbase behind them
+        check_profile_length(path, distances, speed_m_s, start_m, duration_s)
     return track_road(corners, tracks, wheelbase_m, speed_m_s, "csv")
 
 

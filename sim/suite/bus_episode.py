@@ -40,12 +40,12 @@ from dm_control.rl.control import PhysicsError
 
 import controllers
 from controllers import coupled
-from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner
+from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner, runs_per_corner
 from models import bus as mb
 from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
-from sim.errors import ConfigError, DivergenceError
+from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.bus_physics import ObservationSource
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.bus_trace import BusTrace, columns
@@ -67,10 +67,21 @@ class BusEpisodeResult(EpisodeResult):
         return mb.CORNERS[self.vehicle]
 
 
+def bus_controller_names() -> tuple[str, ...]:
+    """The controllers a bus runs: each registered one that runs per corner, then the whole-vehicle ones
+    (a lazily registered one is a built-in, per corner, and is not imported to ask)."""
+    from controllers.registry import loaded_class
+
+    per_corner = [n for n in controllers.names() if loaded_class(n) is None or runs_per_corner(loaded_class(n))]
+    return (*per_corner, *coupled.COUPLED)
+
+
 def check_bus_controller(name: str) -> None:
     """Refuses (UserError, one line) a controller that is unknown or cannot run per corner."""
     if coupled.is_coupled(name):  # a whole-vehicle controller (controllers/coupled.py)
         return
+    if name not in controllers.names():  # the bus's own list, not the quarter bus's
+        raise UserError(f"unknown controller {name!r} of the bus; choose one of: {', '.join(bus_controller_names())}")
     check_per_corner(name, controllers.controller_class(name))
 
 

@@ -37,7 +37,7 @@ from models import quarter_bus as qb
 from sim.analysis import nonlinear
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
-from sim.roads.base import BumpRoad, check_rise
+from sim.roads.base import BumpRoad, check_reached, check_rise
 from sim.roads.tracks import LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
 from sim.suite import tasks as quarter_tasks
 from sim.suite.bus_physics import BusPhysics, body_observation_names
@@ -72,13 +72,31 @@ def bus_parameters(config: Config, vehicle: str | None = None) -> mb.BusParamete
             key: getattr(plant, key) if getattr(overrides, key) is None else getattr(overrides, key)
             for key in ("m2", "k1", "c1", "k2", "c2")})
     try:
-        return mb.BusParameters(vehicle=vehicle, mass_kg=bus.mass_kg * share,
-                                pitch_inertia_kg_m2=bus.pitch_inertia_kg_m2 * share,
-                                roll_inertia_kg_m2=bus.roll_inertia_kg_m2 * share,
-                                yaw_inertia_kg_m2=bus.yaw_inertia_kg_m2 * share, wheelbase_m=bus.wheelbase_m,
-                                track_m=bus.track_m, cg_x_m=bus.cg_x_m, cg_y_m=bus.cg_y_m, corners=stations)
+        params = mb.BusParameters(vehicle=vehicle, mass_kg=bus.mass_kg * share,
+                                  pitch_inertia_kg_m2=bus.pitch_inertia_kg_m2 * share,
+                                  roll_inertia_kg_m2=bus.roll_inertia_kg_m2 * share,
+                                  yaw_inertia_kg_m2=bus.yaw_inertia_kg_m2 * share, wheelbase_m=bus.wheelbase_m,
+                                  track_m=bus.track_m, cg_x_m=bus.cg_x_m, cg_y_m=bus.cg_y_m, corners=stations)
     except ValueError as error:
         raise ConfigError(f"{config.source}: bus: {error} (run.vehicle {vehicle})") from None
+    _check_static_loads(config, params)
+    return params
+
+
+def _check_static_loads(config: Config, params: mb.BusParameters) -> None:
+    """Every corner carries the body at rest: a centre of mass far towards one corner (inside the
+    wheelbase and track, the config's own check) leaves the diagonal one a load <= 0 on four
+    springs, the body hanging from that wheel and its tyre pulling on the road. Such a rest state
+    is no bus at all (with ``nonlinear.tyre_liftoff`` it could not even be one), so it is refused."""
+    from sim.config import origin
+
+    for corner, (suspension, tyre) in mb.static_spring_forces_n(params).items():
+        if not suspension > 0:
+            where = origin(config.source, config.overrides, ("bus.cg_x_m", "bus.cg_y_m", "bus.wheelbase_m", "bus.track_m"))
+            raise ConfigError(f"{where}: bus.cg_x_m, bus.cg_y_m: ({config.bus.cg_x_m:g}, {config.bus.cg_y_m:g}) m "
+                              f"leave corner {corner} a static load of {suspension:.0f} N at rest (its tyre "
+                              f"{tyre:.0f} N, < 0 is a tyre in tension): the body would hang from that wheel; "
+                              f"allowed: a centre of mass (and stations) that load every corner, > 0 N")
 
 
 def compile_bus(config: Config, vehicle: str | None = None):
@@ -114,6 +132,8 @@ def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
                "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
                config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.pothole.start_m / speed_m_s",
+                  "the pothole", config.source, config.overrides, ("roads.pothole.start_m", "roads.pothole.speed_m_s"))
     dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
                       road.speed_m_s, "pothole")
@@ -128,6 +148,8 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
                "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
                ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.kerb.start_m / speed_m_s",
+                  "the kerb", config.source, config.overrides, ("roads.kerb.start_m", "roads.kerb.speed_m_s"))
     kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
@@ -168,7 +190,7 @@ def _csv_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.csv
     path = road.two_track_path if params.vehicle == "full_bus" else road.path
     return csv_tracks(resolve_path(path), mb.CORNERS[params.vehicle], road.speed_m_s, road.start_m,
-                      params.wheelbase_m)
+                      params.wheelbase_m, config.simulation.duration_s)
 
 
 ROADS = collections.OrderedDict(step=_step_tracks, bump=_bump_tracks, pothole=_pothole_tracks, kerb=_kerb_tracks,

@@ -92,6 +92,10 @@ def sample_count(config, road_name: str, vehicle: str | None = None) -> int:
     if n > MAX_SAMPLES:
         raise _error(config, f"{where} holds {n} samples of {spacing:g} m; allowed: at most {MAX_SAMPLES}")
     _check_reach(config, road_name, speed, n * spacing, where, vehicle or config.run.vehicle)
+    delay, duration = config.preview.delay_s, config.simulation.duration_s
+    if delay >= duration:  # the first scan would arrive after the run: a preview run without preview
+        raise _error(config, f"preview.delay_s: {delay!r} s is at or after the end of the run (simulation.duration_s "
+                             f"{duration:g} s): no scan would reach the controller; allowed: a delay shorter than the run")
     return n
 
 

@@ -21,7 +21,7 @@ from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.physics import Physics
 from sim.suite.realism import Realism
-from sim.roads.base import BumpRoad, Road, StepRoad, check_rise
+from sim.roads.base import BumpRoad, Road, StepRoad, check_reached, check_rise
 from sim.suite.trace import TraceRecorder
 
 # Each observation is what a sensor on a real bus gives, SI units:
@@ -163,6 +163,8 @@ def step_road(config: Config, random: np.random.RandomState) -> Road:
     road = config.roads.step
     check_rise(road.rise_time_s, config.simulation.timestep_s, "roads.step.rise_time_s", config.source,
                config.overrides, ("roads.step.rise_time_s",))
+    check_reached(road.start_s, config.simulation.duration_s, "roads.step.start_s", "the step", config.source,
+                  config.overrides, ("roads.step.start_s",))
     return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
 
@@ -171,6 +173,8 @@ def bump_road(config: Config, random: np.random.RandomState) -> Road:
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
                "roads.bump.length_m / speed_m_s / 2", config.source,  # a (1 - cos) bump rises over half its length
                config.overrides, ("roads.bump.length_m", "roads.bump.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.bump.start_m / speed_m_s",
+                  "the bump", config.source, config.overrides, ("roads.bump.start_m", "roads.bump.speed_m_s"))
     return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
 
 
@@ -213,6 +217,10 @@ def bumps_road(config: Config, random: np.random.RandomState) -> Road:
                "roads.bumps.length_m / speed_m_s / 2", config.source, config.overrides,
                ("roads.bumps.length_m", "roads.bumps.speed_m_s"))
     starts = tuple(road.start_m + i * road.spacing_m for i in range(road.count))
+    # The first bump: a run that meets some of the bumps measures those (a short run of a long
+    # sequence is a common, meaningful choice); one that meets none measures level road.
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.bumps.start_m / speed_m_s",
+                  "the first bump", config.source, config.overrides, ("roads.bumps.start_m", "roads.bumps.speed_m_s"))
     return BumpsRoad(starts, (road.height_m,) * road.count, (road.length_m,) * road.count, road.speed_m_s)
 
 
@@ -220,7 +228,7 @@ def csv_road(config: Config, random: np.random.RandomState) -> Road:
     from sim.roads.profiles import csv_road as read
 
     road = config.roads.csv
-    return read(resolve_path(road.path), road.speed_m_s, road.start_m)
+    return read(resolve_path(road.path), road.speed_m_s, road.start_m, config.simulation.duration_s)
 
 
 ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, sine=sine_road, chirp=chirp_road,
