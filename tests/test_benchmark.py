@@ -92,7 +92,7 @@ def test_a_plugin_controller_enters_the_benchmark(tmp_path):
         "    def __call__(self, observation):\n"
         "        return self.clip(-self.params.c_sky * observation['body_velocity'])\n")
     out = tmp_path / "bench"
-    assert benchmark.main(["--plugin", str(plugin), "--ctrl", "bench_sky", "--duration", "0.2", "--seeds", "2",
+    assert benchmark.main(["--plugin", str(plugin), "--ctrl", "bench_sky", "--duration", "0.3", "--seeds", "2",
                            "--out", str(out)]) == 0
     text = (out / "benchmark.md").read_text()
     assert "| step 0.1 m | bench_sky |" in text and "| ISO C, 20 m/s | bench_sky | not linear |" in text

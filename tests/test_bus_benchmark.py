@@ -144,7 +144,7 @@ def test_seats_alike_on_a_symmetric_road_are_named_together():
 
 def test_the_half_bus_has_no_roll_columns(tmp_path):
     out = tmp_path / "bench"
-    assert benchmark.main(["--vehicle", "half_bus", "--ctrl", "passive", "--duration", "0.2", "--seeds", "1",
+    assert benchmark.main(["--vehicle", "half_bus", "--ctrl", "passive", "--duration", "0.3", "--seeds", "1",
                            "--out", str(out)]) == 0
     text = (out / "benchmark.md").read_text()
     main = _tables(text)[0]
@@ -192,7 +192,7 @@ def test_bus_user_errors_are_one_line_and_exit_2_before_any_work(tmp_path, capsy
 def test_vehicle_quarter_bus_runs_the_quarter_bus_of_a_bus_config(tmp_path):
     out = tmp_path / "bench"
     assert benchmark.main(["--vehicle", "quarter_bus", "--config", _config(tmp_path, "run:\n  vehicle: full_bus\n"),
-                           "--ctrl", "passive", "--duration", "0.1", "--seeds", "1", "--out", str(out)]) == 0
+                           "--ctrl", "passive", "--duration", "0.3", "--seeds", "1", "--out", str(out)]) == 0
     text = (out / "benchmark.md").read_text()
     assert text.startswith("Benchmark: config") and len(_tables(text)[0]) == len(benchmark.SCENARIOS)
 
@@ -200,7 +200,7 @@ def test_vehicle_quarter_bus_runs_the_quarter_bus_of_a_bus_config(tmp_path):
 def test_a_config_beyond_the_linear_model_gets_no_exact_value(tmp_path):
     out = tmp_path / "bench"
     assert benchmark.main(["--vehicle", "full_bus", "--config", "configs/realistic.yaml", "--ctrl", "passive",
-                           "--duration", "0.2", "--seeds", "1", "--out", str(out)]) == 0
+                           "--duration", "0.3", "--seeds", "1", "--out", str(out)]) == 0
     _, _, exact, models = _tables((out / "benchmark.md").read_text())
     assert all(row[2] == row[4] == "nonlinear plant" for row in exact) and all(r[2] == "nonlinear plant" for r in models)
     assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "skyhook") == "not linear"

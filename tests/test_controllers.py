@@ -109,7 +109,7 @@ def test_a_users_controller_plugs_in_by_registering_one_class():
 
 
 def test_registering_another_class_under_a_taken_name_fails():
-    with pytest.raises(ValueError, match=r"controller 'pid' is already registered to PID"):
+    with pytest.raises(ValueError, match=r"controller name 'pid' is taken by the built-in controllers\.pid\.PID"):
         controllers.register("pid")(type("Other", (Controller,), {"__call__": lambda self, o: 0.0}))
 
 

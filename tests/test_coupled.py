@@ -263,7 +263,7 @@ def test_coupled_table_reads_the_runs_own_metrics(tmp_path, capsys):
 
     for name in ("skyhook", "modal_skyhook"):
         assert run.main(["--vehicle", "full_bus", "--ctrl", name, "--road", "kerb", "--out",
-                         str(tmp_path / "kerb" / name), "--duration", "0.3"]) == 0
+                         str(tmp_path / "kerb" / name), "--duration", "0.5"]) == 0
     capsys.readouterr()
     assert coupled_table.main([str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -41,7 +41,7 @@ def _compare(out):
 
 def _benchmark(out):
     from sim import benchmark
-    return benchmark.main(["--ctrl", "passive", "--duration", "0.2", "--out", str(out)])
+    return benchmark.main(["--ctrl", "passive", "--duration", "0.3", "--out", str(out)])
 
 
 def _batch(out, *extra):

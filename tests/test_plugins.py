@@ -106,7 +106,7 @@ def test_render_compare_takes_every_road_of_sim_run_and_a_plugin(tmp_path, capsy
     plugin.write_text(_PLUGIN.replace("plugin_sky", f"render_sky_{road}"))
     out = tmp_path / f"{road}.mp4"
     code = compare.main(["--plugin", str(plugin), "--ctrl", f"passive,render_sky_{road}", "--road", road,
-                         "--duration", "0.2", "--video-size", "320x180", "--out", str(out)])
+                         "--duration", "0.3", "--video-size", "320x180", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 0, err  # without an OpenGL backend this fails with its one line, as every render test
     assert out.stat().st_size > 0
