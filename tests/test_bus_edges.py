@@ -303,3 +303,28 @@ def test_a_200_km_two_track_road_is_refused_with_its_estimate():
     assert math.isclose(2e7 * 290 / 2**30, 5.4, rel_tol=0.01)
     load_config(None, ["run.vehicle=full_bus", "run.road=iso", "roads.iso.length_m=100000.0"])  # 2.7 GiB
 
+
+
+# -- diverging runs: one line each ------------------------------------------------------------------
+def test_ctrl_all_with_diverging_runs_reports_one_line_per_run(tmp_path, capsys):
+    # unlimited force and gains 1e11 (inside the magnitude range): pd and skyhook leave MuJoCo's range
+    argv = ["--vehicle", "half_bus", "--ctrl", "all", "--set", "actuator.force_limit_n=null",
+            "--set", "controllers.pd.kd=1.0e+11", "--set", "controllers.skyhook.c_sky=1.0e+11",
+            "--duration", "0.1", "--out", str(tmp_path / "all")]
+    assert run.main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    diverged = sorted(line.split(": ")[1].split(" on ")[0] for line in lines)
+    assert diverged == ["pd", "skyhook"], lines
+    assert all(re.match(r"python -m sim\.run: (pd|skyhook) on step: diverged at t=", line) for line in lines)
+
+
+def test_render_compare_with_a_diverging_run_reports_it_in_one_line(tmp_path, capsys):
+    from render import compare
+
+    argv = ["--vehicle", "half_bus", "--ctrl", "passive,pd", "--set", "actuator.force_limit_n=null",
+            "--set", "controllers.pd.kd=1.0e+11", "--duration", "0.3", "--video-size", "64x48",
+            "--out", str(tmp_path / "c.mp4")]
+    assert compare.main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and re.match(r"python -m render\.compare: pd on bump: diverged at t=.*; left out of the "
+                                        r"video$", lines[0]), lines
