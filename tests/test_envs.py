@@ -223,7 +223,7 @@ def test_the_vector_env_checks_its_space_and_the_same_step_mode():
 
 
 def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():
-    options = {"overrides": ["nonlinear.tyre_liftoff=true"], "episode_s": 0.2}
+    options = {"overrides": ["nonlinear.tyre_liftoff=true"], "episode_s": 0.3}
     env = gym.make("quarter_bus/Bump-v0", **options)
     env.reset(seed=0)
     assert np.isfinite(env.step(np.ones(1))[0]).all()
