@@ -307,8 +307,10 @@ def _configs(args, vehicle: str, scenarios=SCENARIOS) -> dict:
     """Each scenario's config for ``vehicle`` (the user's, the scenario's roads, the duration)."""
     from sim.config import load_config
 
+    # The quarter bus's reference runs read the user's bus config too: its bus keys are the bus's.
     return {s: load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
-                                         f"run.vehicle={vehicle}"]) for s in scenarios}
+                                         f"run.vehicle={vehicle}"], vehicle_keys=vehicle != "quarter_bus")
+            for s in scenarios}
 
 
 def _check(args, configs, quarter_configs) -> None:

@@ -597,12 +597,14 @@ def _nest(path: list[str], value: Any) -> dict:
     return nested
 
 
-def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = ()) -> Config:
+def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (), vehicle_keys: bool = True) -> Config:
     """Reads a config file merged over the defaults, then applies ``--set`` overrides.
 
     Args:
         path: YAML file to lay over ``configs/default.yaml``; None for the defaults alone.
         overrides: ``dotted.key=value`` strings, applied in order.
+        vehicle_keys: refuse a key the vehicle does not read (``VEHICLE_ONLY_KEYS``); False for a
+            command's own second look at a config on another vehicle (the bus benchmark's quarter bus).
 
     Raises:
         ConfigError: the file cannot be read, or a key or value is not allowed.
@@ -612,14 +614,15 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
     if path is not None:
         source = str(path)
         data = _merge(data, _read_yaml(resolve_path(path)), "", source)
-    config = from_mapping(data, source)
+    # The file alone: its own errors name it; a key of another vehicle waits for --set run.vehicle.
+    config = from_mapping(data, source, vehicle_keys=vehicle_keys and not overrides)
     if not overrides:
         return config
     for text in overrides:
         keys, value = parse_set_option(text)
         data = _merge(data, _nest(keys, value), "", f"--set {text}")
     try:
-        config = from_mapping(data, "--set")
+        config = from_mapping(data, "--set", vehicle_keys=vehicle_keys)
     except ConfigError as error:
         raise blame_option(error, overrides, source) from None
     return dataclasses.replace(config, source=source, overrides=tuple(overrides))
@@ -672,8 +675,9 @@ def check_quarter_bus(config: Config, command: str) -> None:
         raise blame_option(error, config.overrides, config.source)
 
 
-def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
-    """Builds a validated Config from plain data (every key required)."""
+def from_mapping(data: Mapping[str, Any], source: str = "<mapping>", vehicle_keys: bool = True) -> Config:
+    """Builds a validated Config from plain data (every key required); ``vehicle_keys``: refuse a key
+    the vehicle does not read (``VEHICLE_ONLY_KEYS``)."""
     config = _build(Config, data, "", source)
     config = dataclasses.replace(config, source=source)
     _check_sizes(config, source)  # first: the time base's rounding would overflow on a duration of 1e308
@@ -681,6 +685,8 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     _check_roads(config.roads, source)
     _check_preview(config, source)
     _check_vehicle(config, source)
+    if vehicle_keys:
+        _check_vehicle_keys(config, source)
     _check_semi_active(config, source)
     return config
 
@@ -739,7 +745,6 @@ def _check_vehicle(config: Config, source: str) -> None:
                 raise ConfigError(f"{source}: bus.seats[{i}].{key}: {value!r} puts seat {seat.name} outside the "
                                   f"body: |{key}| < {half:g} m (the body is 12 m x 2.55 m about the wheelbase "
                                   "and track midpoint)")
-    _check_vehicle_keys(config, source)
     if run.road == "kerb" and run.vehicle == "half_bus" and config.roads.kerb.side != "left":
         raise ConfigError(f"{source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for run.vehicle "
                           "half_bus (the half bus stands on the left track only)")

@@ -28,7 +28,7 @@ def _validate(args) -> int:
     from sim.errors import UserError
     from sim.suite.episode import check_controller_sections
 
-    config = load_config(args.config)
+    config = load_config(args.config, vehicle_keys=False)  # one config for every vehicle: each reads its keys
     check_controller_sections(config)  # a mistyped key is an error here too, not only in sim.run
     switches = nonlinear_switches(config)
     if switches:  # the linear tables would report the plant's nonlinearity as model error

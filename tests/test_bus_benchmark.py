@@ -168,7 +168,8 @@ def _config(tmp_path, text: str) -> str:
 
 @pytest.mark.parametrize("argv, message", [
     (["--vehicle", "lorry"], r"--vehicle 'lorry': choose one of quarter_bus, half_bus, full_bus"),
-    (["--vehicle", "quarter_bus", "--ctrl", "full_lqr"], r"unknown controller 'full_lqr'"),
+    (["--vehicle", "quarter_bus", "--ctrl", "full_lqr"], r"controller 'full_lqr' is a whole-vehicle controller of the "
+                                                         r"half and full bus"),
     (["--ctrl", "nonesuch"], r"unknown controller 'nonesuch'"),
     (["--seeds", "0"], r"--seeds 0: must be 1 to 1000"),
     (["--config", "roads:\n  iso:\n    coherence_model: ammon\n"],

@@ -257,6 +257,17 @@ def test_a_plugin_over_a_built_in_name_is_refused(tmp_path, capsys, name, holder
                      _one_error_line(capsys))
 
 
+def test_a_plugin_over_a_lazily_registered_name_is_refused_before_it_is_imported(tmp_path, capsys, monkeypatch):
+    # As a fresh command finds it: nn registered by module path only (torch not imported yet).
+    from controllers import registry
+
+    monkeypatch.setattr(registry, "_CLASSES", {k: v for k, v in registry._CLASSES.items() if k != "nn"})
+    monkeypatch.setitem(registry._LAZY, "nn", "controllers.nn:NeuralController")
+    argv = ["--plugin", str(_plugin(tmp_path, "nn")), "--ctrl", "nn", "--duration", "0.2", "--out", str(tmp_path / "o")]
+    assert run.main(argv) == 2
+    assert "controller name 'nn' is taken by the built-in controllers.nn.NeuralController" in _one_error_line(capsys)
+
+
 def test_the_registry_reserves_exactly_the_whole_vehicle_controllers():
     assert set(whole_vehicle_names()) == set(coupled.COUPLED)
     assert {cls.__module__ for cls in coupled.COUPLED.values()} >= {"controllers.coupled"}
@@ -328,3 +339,14 @@ def test_render_compare_with_a_diverging_run_reports_it_in_one_line(tmp_path, ca
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and re.match(r"python -m render\.compare: pd on bump: diverged at t=.*; left out of the "
                                         r"video$", lines[0]), lines
+
+
+def test_a_bus_config_file_runs_the_bus_chosen_by_an_option(tmp_path):
+    # The file alone is a quarter-bus config (no run.vehicle); --vehicle / --set run.vehicle makes it the bus's.
+    path = tmp_path / "heavy.yaml"
+    path.write_text("bus:\n  mass_kg: 12000.0\n  track_m: 2.3\n")
+    assert load_config(path, ["run.vehicle=full_bus"]).bus.mass_kg == 12000.0
+    with pytest.raises(ConfigError, match=r"bus.mass_kg: 12000.0 does nothing for run.vehicle quarter_bus"):
+        load_config(path)
+    with pytest.raises(ConfigError, match=r"bus.track_m: 2.3 does nothing for run.vehicle half_bus"):
+        load_config(path, ["run.vehicle=half_bus"])
