@@ -17,7 +17,7 @@ def test_identical_tracks_make_the_full_bus_the_half_bus():
     seat = ["bus.seats=[{name: a, x_m: 4.0, y_m: 0.0}, {name: b, x_m: -5.0, y_m: 0.0}]",
             "roads.iso.coherence_model=identical", "simulation.duration_s=60"]
     full = exact_seat_rms(load_config(None, [*BASE, *seat, "run.vehicle=full_bus"]))
-    half = exact_seat_rms(load_config(None, [*BASE, *seat, "run.vehicle=half_bus"]))
+    half = exact_seat_rms(load_config(None, [*BASE, *seat[::2], "run.vehicle=half_bus"]))  # one track: no coherence
     for name in ("a", "b"):
         for key, value in full[name].items():
             assert value == pytest.approx(half[name][key], rel=1e-9)
