@@ -22,7 +22,7 @@ from tests.test_batch_run import _table, _write
 
 _SWEEP = """
 vehicle: full_bus
-duration_s: 0.2
+duration_s: 0.3
 controllers: [pid, nn, modal_skyhook, full_lqr]
 roads: {pothole: {}}
 plants:
@@ -37,7 +37,7 @@ _ARGV = ["--quiet", "--no-plots"]
 def test_the_plants_of_a_bus_sweep_change_the_bus_as_the_file_says(tmp_path):
     text = """
     vehicle: full_bus
-    duration_s: 0.2
+    duration_s: 0.3
     controllers: all
     roads: {pothole: {}, bump: {}, iso: {road_class: C, speed_m_s: 20.0}}
     plants:
@@ -89,7 +89,7 @@ def test_a_bus_sweep_gives_what_sim_run_gives_and_designs_on_the_nominal_bus(tmp
         run = runs[row["run_id"]]
         where = tmp_path / f"run-{row['index']}"
         argv = ["--vehicle", "full_bus", "--ctrl", run.controller, "--road", "pothole", "--out", str(where),
-                "--set", "simulation.duration_s=0.2"]
+                "--set", "simulation.duration_s=0.3"]
         if not row["nominal_plant"]:
             argv += ["--set", "bus.mass_kg=12000", "--set", "bus.cg_x_m=-0.6"]
         assert sim_run.main(argv) == 0
@@ -209,7 +209,7 @@ def test_bad_bus_sweep_input_is_one_line_and_exit_code_2_before_any_work(tmp_pat
     base = {"vehicle": "vehicle: full_bus", "controllers": "controllers: [pid]", "roads": "roads: {pothole: {}}",
             "plants": "plants:\n  - name: nominal"}
     base[change.split(":")[0]] = change
-    path = _write(tmp_path, "duration_s: 0.1\n" + "\n".join(base.values()) + "\n")
+    path = _write(tmp_path, "duration_s: 0.3\n" + "\n".join(base.values()) + "\n")
     out = tmp_path / "out"
     assert batch.main([str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
@@ -224,7 +224,7 @@ def test_a_quarter_bus_sweep_refuses_a_coupled_controller_and_the_half_bus_its_r
     path = _write(tmp_path, "controllers: [full_lqr]\nduration_s: 0.1\n")
     assert batch.main([str(path), "--out", str(tmp_path / "a"), "--quiet"]) == 2
     assert "'full_lqr' is a whole-vehicle controller of the bus; set vehicle: full_bus" in capsys.readouterr().err
-    path = _write(tmp_path, "vehicle: half_bus\ncontrollers: [pid]\nduration_s: 0.1\nroads: {bump: {}}\n"
+    path = _write(tmp_path, "vehicle: half_bus\ncontrollers: [pid]\nduration_s: 0.3\nroads: {bump: {}}\n"
                             "plants:\n  - {cg_y_m: {values: [0.2]}}\n", "half.yaml")
     assert batch.main([str(path), "--out", str(tmp_path / "b"), "--quiet"]) == 2
     err = capsys.readouterr().err
