@@ -282,11 +282,11 @@ def test_bus_parameters_come_from_the_config(config):
     assert full == mb.default_parameters("full_bus", config.plant)
     half = bus_parameters(config, "half_bus")
     assert half == mb.default_parameters("half_bus", config.plant)
-    moved = load_config(None, ["bus.cg_x_m=-0.5", "bus.corners.rl.k1=90000.0"])
+    moved = load_config(None, ["run.vehicle=full_bus", "bus.cg_x_m=-0.5", "bus.corners.rl.k1=90000.0"])
     params = bus_parameters(moved, "full_bus")
     assert params.cg_x_m == -0.5 and params.corners["rl"].k1 == 90000.0 and params.corners["fl"].k1 == 80000.0
     with pytest.raises(ConfigError, match=r"bus: cg_y_m = 0.3: the half bus has no roll"):
-        bus_parameters(load_config(None, ["bus.cg_y_m=0.3"]), "half_bus")
+        bus_parameters(load_config(None, ["run.vehicle=full_bus", "bus.cg_y_m=0.3"]), "half_bus")
     with pytest.raises(ConfigError, match=r"run.vehicle: 'quarter_bus' is not a bus"):
         bus_parameters(config, "quarter_bus")
 
