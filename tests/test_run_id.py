@@ -64,16 +64,22 @@ def _set(data, path, value):
 
 
 def _changed_config(data, path, value):
-    candidates, tried = _candidates(value), {value}
+    """A config with the leaf at ``path`` changed, and the new value; None when the config refuses
+    every other value because the key does nothing for this vehicle (sim.config.VEHICLE_ONLY_KEYS):
+    then no run of this vehicle can differ in it."""
+    candidates, tried, vehicle_only = _candidates(value), {value}, False
     while candidates:
         candidate = candidates.pop(0)
         tried.add(candidate)
         try:
             return config_module.from_mapping(_set(data, path, candidate)), candidate
         except ConfigError as error:  # "must be one of a, b, c": the allowed words are candidates too
+            vehicle_only = "does nothing for run.vehicle" in str(error)
             allowed = re.search(r"one of ([\w, ]+)", str(error))
             if isinstance(value, str) and allowed:
                 candidates += [w for w in allowed.group(1).split(", ") if w not in tried and w not in candidates]
+    if vehicle_only:
+        return None, None
     raise AssertionError(f"{'.'.join(map(str, path))}: no other value of {value!r} is accepted; "
                          "add one to _candidates so the key's effect on the run id is checked")
 
@@ -100,6 +106,8 @@ def test_every_key_of_the_schema_changes_the_run_id_or_is_cosmetic_with_a_reason
     for path, value in _leaves(original.to_dict()):
         changed, candidate = _changed_config(data, path, value)
         name = ".".join(map(str, path))
+        if changed is None:
+            continue  # refused for this vehicle: its runs cannot differ in it
         reason = _cosmetic_reason(path, run if path[:1] != ("run",) else changed.to_dict()["run"])
         if reason is None:
             assert sweep.run_id(changed) != reference, f"{name}: {value!r} -> {candidate!r} keeps the run id"
@@ -108,7 +116,8 @@ def test_every_key_of_the_schema_changes_the_run_id_or_is_cosmetic_with_a_reason
             assert sweep.run_id(changed) == reference, f"{name} ({reason}) changes the run id"
             cosmetic.append(name)
     # The sections the old hand-written list left out for the quarter bus are in.
-    for section in ("nonlinear", "preview", "bus", "sensors", "actuator", "simulation"):
+    bus = ("bus",) if run["vehicle"] != "quarter_bus" else ()  # the quarter bus refuses a bus section
+    for section in ("nonlinear", "preview", "sensors", "actuator", "simulation", *bus):
         assert any(name.startswith(section + ".") for name in decisive), section
     assert any(name.startswith("roads.") for name in cosmetic)
     assert any(name.startswith("rl.") for name in cosmetic)
