@@ -131,7 +131,7 @@ REWRITE: dict[str, list[tuple[str, str]]] = {
 NOT_HERE: dict[str, str] = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[dev,rl]' "
     "&& python -m sim.run --ctrl pid": "installs from the package index into a new venv: CI runs it (.ci/run)",
-    ". .venv/bin/activate && python -m pytest -q": "the test suite itself (this test is part of it): CI runs it (.ci/run)",
+    ". .venv/bin/activate && python -m pytest -q -n auto": "the test suite itself (this test is part of it): CI runs it (.ci/run)",
     "pip install -e '.[dev,rl]'": "installs from the package index: CI's set-up command installs the same extras",
     "python -m sim.batch my_sweep.yaml --scheduler tcp://10.0.0.5:8786":
         "needs a dask.distributed cluster at that address (tests/test_batch_run.py runs a LocalCluster)",
@@ -142,7 +142,7 @@ NOT_HERE: dict[str, str] = {
 }
 # commands that CI runs as written: each must be a line of .ci/run
 IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[dev,rl]' "
-         "&& python -m sim.run --ctrl pid", ". .venv/bin/activate && python -m pytest -q")
+         "&& python -m sim.run --ctrl pid", ". .venv/bin/activate && python -m pytest -q -n auto")
 
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
