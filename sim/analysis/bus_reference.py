@@ -18,8 +18,10 @@ point above it is Y1_c = Z - x_c theta + y_c phi. With the suspension force
 that is M q'' + C q' + K q = K_W W + C_W W' + B_F F, with the matrices below
 written entry by entry from these equations. State x = (q, q'); x' = A x +
 B_W W + B_Wd W' + B_F F. F is held over each control period (zero-order hold),
-as the simulator applies it; each period is integrated by scipy's DOP853 at
-the tolerances of ``sim.analysis.appendix_a``. Corner positions are computed
+as the simulator applies it; the equations being linear, the motion is the
+road's response from rest, integrated once over the run by scipy's DOP853, plus
+the held forces' response, exact per period from the matrix exponential
+(``sim.analysis.appendix_a.road_response`` and ``held_input_matrices``). Corner positions are computed
 here from the wheelbase, track and centre of mass, not taken from the model.
 """
 
@@ -30,11 +32,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from models.bus import CORNERS, BusParameters
-from sim.analysis.appendix_a import ATOL, RTOL
+from sim.analysis.appendix_a import held_input_matrices, road_response
 
 # Road of every corner at t: (W_c(t), W_c'(t)), arrays in corner order, m and m/s.
 CornerRoad = Callable[[float], tuple[np.ndarray, np.ndarray]]
@@ -258,18 +259,19 @@ def simulate(params: BusParameters, road: CornerRoad, forces_n: np.ndarray, cont
         heights, rates = road(t)
         return a @ x + b_w @ heights + b_wd @ rates + b_f @ force
 
+    times = np.arange(steps + 1) * control_period_s
+    free = road_response(lambda t, x: derivative(t, x, np.zeros(len(eq.corners))), 2 * n, times)
+    phi, gamma = held_input_matrices(a, b_f, control_period_s)
     states = np.zeros((steps, 2 * n))
     rates_out = np.zeros((steps, 2 * n))
     roads = np.zeros((steps, 2, len(eq.corners)))
-    x = np.zeros(2 * n)
+    held = np.zeros(2 * n)  # the part the forces held so far add
     for k in range(steps):
-        t = k * control_period_s
-        states[k] = x
+        t = times[k]
+        states[k] = x = free[k] + held
         rates_out[k] = derivative(t, x, forces_n[k])
         roads[k] = road(t)
-        solution = solve_ivp(derivative, (t, (k + 1) * control_period_s), x, method="DOP853",
-                             rtol=RTOL, atol=ATOL, args=(forces_n[k],))
-        x = solution.y[:, -1]
+        held = phi @ held + gamma @ forces_n[k]
     return _columns(eq, np.arange(steps) * control_period_s, states, rates_out, roads, forces_n)
 
 

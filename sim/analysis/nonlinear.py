@@ -27,9 +27,10 @@ from scipy.integrate import solve_ivp
 
 from models.quarter_bus import (STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SemiActiveDamper,
                                 SuspensionNonlinearity)
-from sim.analysis.appendix_a import ATOL, RTOL, observation
+from sim.analysis.appendix_a import observation
 from sim.roads.base import Road
 
+RTOL, ATOL = 1e-12, 1e-14  # each smooth piece's tolerances (m, m/s)
 _MAX_SWITCHES_PER_PERIOD = 50  # a chattering contact would be a bug here, not physics
 
 
@@ -69,6 +70,26 @@ def semi_active_damper(nonlinear_config) -> SemiActiveDamper | None:
     if not n.semi_active:
         return None
     return SemiActiveDamper(n.semi_active_c_min_n_s_m, n.semi_active_c_max_n_s_m, n.semi_active_response_time_s)
+
+
+def _scalar_law(law: BumpStops) -> Callable[[float], float]:
+    """``law.force_n`` for one float, from the law's stages: stage i pushes back by k (bound - s)
+    outside its band [low, high]. Where the bands widen stage by stage (each engages farther out),
+    the first band that holds s holds it for every later stage too, and the sum stops there."""
+    stages = law.stages()
+    nested = all(b[0] <= a[0] and b[1] >= a[1] for a, b in zip(stages, stages[1:]))
+
+    def force(s: float) -> float:
+        total = 0.0
+        for low, high, k in stages:
+            if s < low:
+                total = total - k * (s - low)
+            elif s > high:
+                total = total - k * (s - high)
+            elif nested:
+                break
+        return total
+    return force
 
 
 def total_tyre_force_n(k2: float, c2: float, static_load_n: float, W, W_dot, Y2, Y2_dot):
@@ -131,22 +152,31 @@ def simulate_nonlinear(
     rate_bounds = sorted({0.0} if extra_damping > 0 else set()) if damper is None else sorted(
         {b for low, high, _ in damper.stages() for b in (low, high)})
 
+    # The right-hand side runs some 10^5 times a run: plain floats, and each piecewise linear law a
+    # scalar function of its own stages (``_scalar_law``), not numpy on one number.
+    stage_laws = [_scalar_law(law) for law in laws]
+    rate_law = _scalar_law(damper) if damper is not None else None
+    response_time_s = semi_active.response_time_s if semi_active is not None else None
+
     def tyre(t, x):
         return total_tyre_force_n(k2, c2, static, road.height(t), road.rate(t), x[2], x[3])
 
     def derivative(t, x, force, contact, skip):
-        suspension = k1 * (x[0] - x[2]) + c1 * (x[1] - x[3])
-        for law in laws:
-            suspension = suspension - law.force_n(x[0] - x[2])
-        suspension = suspension + extra_damping * max(x[1] - x[3], 0.0)
-        if damper is not None:
-            suspension = suspension - damper.force_n(x[1] - x[3])
-        tyre_force = tyre(t, x) if contact else 0.0
-        if semi_active is None:
-            return np.array([x[1], (-suspension + force) / m1, x[3], (suspension - force + tyre_force - static) / m2])
-        variable = -x[4] * (x[1] - x[3])  # the semi-active damper's force; ``force`` is its commanded c here
-        return np.array([x[1], (-suspension + variable) / m1, x[3], (suspension - variable + tyre_force - static) / m2,
-                         (force - x[4]) / semi_active.response_time_s])
+        y1, v1, y2, v2 = x[:4].tolist()
+        s, rate = y1 - y2, v1 - v2
+        suspension = k1 * s + c1 * rate
+        for law in stage_laws:
+            suspension = suspension - law(s)
+        if rate > 0.0:
+            suspension = suspension + extra_damping * rate
+        if rate_law is not None:
+            suspension = suspension - rate_law(rate)
+        tyre_force = float(tyre(t, x)) if contact else 0.0
+        if response_time_s is None:
+            return np.array([v1, (-suspension + force) / m1, v2, (suspension - force + tyre_force - static) / m2])
+        variable = -x[4] * rate  # the semi-active damper's force; ``force`` is its commanded c here
+        return np.array([v1, (-suspension + variable) / m1, v2, (suspension - variable + tyre_force - static) / m2,
+                         (force - x[4]) / response_time_s])
 
     def tyre_event(t, x, force, contact, skip):
         return tyre(t, x)
