@@ -150,3 +150,29 @@ def test_wheel_rows_satisfy_the_second_equation_with_the_tyre_damper(road):
         scale = max(scale, abs(expected))
         timestep = env.step(np.array([force]))
     assert worst <= 1e-9 * scale
+
+
+def test_reference_equals_appendix_a_integrated_period_by_period():
+    """The reference sums the road's response (one integration) and the held forces' (expm): against
+    Appendix A integrated period by period with the force in the loop, nothing shared but the matrices."""
+    from scipy.integrate import solve_ivp
+
+    from sim.suite.episode import build_controller
+
+    plant, period, steps = PAPER.plant, PAPER.simulation.control_period_s, 300
+    road = validation._road_of(PAPER, "step")
+    law = build_controller(PAPER, "pd")
+    a, b = appendix_a.state_matrices(plant)
+    x, acc, rows = np.zeros(4), np.zeros(2), []
+    for k in range(steps):
+        force = float(law(appendix_a.observation(x, acc)))
+        rows.append((*x, force))
+        f = lambda t, y: a @ y + b @ (force, road.height(t), road.rate(t))
+        x = solve_ivp(f, (k * period, (k + 1) * period), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        acc = f((k + 1) * period, x)[[1, 3]]
+    expected = np.array(rows)
+    actual = appendix_a.simulate(plant, road, period, steps, build_controller(PAPER, "pd"))
+    assert np.max(np.abs(expected[:, 4])) > 1000.0  # the PD pushes: the forces' part is tested
+    np.testing.assert_allclose(actual["F"], expected[:, 4], rtol=0, atol=1e-6)
+    for i, (name, atol) in enumerate((("Y1", 1e-12), ("Y1_dot", 1e-11), ("Y2", 1e-12), ("Y2_dot", 1e-11))):
+        np.testing.assert_allclose(actual[name], expected[:, i], rtol=0, atol=atol, err_msg=name)  # m, m/s

@@ -245,3 +245,31 @@ def test_recorded_road_is_exact_for_cubics_and_passes_through_the_samples():
 
 def test_reference_on_the_recorded_road_is_close_to_the_exact_one():
     assert bv.trace_road_difference(_short_paper(), "full_bus", "step") < 1e-6
+
+
+@pytest.mark.parametrize("vehicle", BUSES)
+def test_reference_equals_the_equations_integrated_period_by_period(vehicle):
+    """The reference sums the road's response (one integration) and the held forces' (expm): against
+    x' = A x + B_W W + B_Wd W' + B_F F integrated period by period, on a moved bus, a pothole and
+    forces that change every period."""
+    from scipy.integrate import solve_ivp
+
+    params, steps = moved(vehicle), 300
+    corners = bus.CORNERS[vehicle]
+    road = br.corner_roads(corners, br.cosine_bump(-0.05, 1.0, 10.0, 0.5), br.level, rear_delay_s=0.06)
+    forces = 3000.0 * np.sin(np.arange(steps)[:, None] * 0.05 + np.arange(len(corners)))
+    a, b_w, b_wd, b_f = br.state_matrices(params)
+    x, states = np.zeros(len(a)), []
+    for k in range(steps):
+        states.append(x)
+        f = lambda t, y: a @ y + b_w @ road(t)[0] + b_wd @ road(t)[1] + b_f @ forces[k]
+        x = solve_ivp(f, (k * PERIOD_S, (k + 1) * PERIOD_S), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    expected = np.array(states)
+    actual = br.simulate(params, road, forces, PERIOD_S)
+    n = len(a) // 2
+    for i, corner in enumerate(corners):
+        np.testing.assert_allclose(actual[f"Y2_{corner}"], expected[:, n - len(corners) + i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(actual[f"Y2_dot_{corner}"], expected[:, 2 * n - len(corners) + i], rtol=0,
+                                   atol=1e-11)
+    np.testing.assert_allclose(actual["Z"], expected[:, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(actual["pitch"], expected[:, 1], rtol=0, atol=1e-12)

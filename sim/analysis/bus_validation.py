@@ -136,9 +136,10 @@ def run_error(config, params: bus.BusParameters, road: str, controller: str) -> 
     return float(np.max(np.abs(simulated - reference)) / max(peak, height)), peak
 
 
-def error_table(config, vehicle: str, refinement: int = 10) -> list[ErrorCase]:
-    """Every road of ``ROADS`` open loop and with decoupled PD, at the config's time step and one
-    ``refinement`` times smaller (the control period stays the same)."""
+def error_table(config, vehicle: str, refinement: int = 10, refined=None, on_case=None) -> list[ErrorCase]:
+    """Every road of ``ROADS`` open loop and with decoupled PD, at the config's time step and, for
+    the (road, controller) pairs in ``refined`` (None: all), one ``refinement`` times smaller (the
+    control period stays the same); ``on_case(case)`` after each run."""
     from sim.suite.bus_tasks import bus_parameters, with_vehicle
 
     config = with_vehicle(config, vehicle)
@@ -148,9 +149,11 @@ def error_table(config, vehicle: str, refinement: int = 10) -> list[ErrorCase]:
     cases = []
     for road in ROADS:
         for controller in CONTROLLERS:
-            for current in (config, fine):
+            for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
                 error, peak = run_error(current, params, road, controller)
                 cases.append(ErrorCase(vehicle, road, controller, current.simulation.timestep_s, error, peak))
+                if on_case is not None:
+                    on_case(cases[-1])
     return cases
 
 
@@ -159,7 +162,7 @@ def convergence_order(coarse: float, fine: float, refinement: int = 10) -> float
     return math.log(coarse / fine) / math.log(refinement)
 
 
-def equal_inertia_cases(config, refinement: int = 10) -> list[ErrorCase]:
+def equal_inertia_cases(config, refinement: int = 10, controllers=CONTROLLERS, on_case=None) -> list[ErrorCase]:
     """The full bus's pothole rows again with the yaw inertia set equal to the pitch inertia.
 
     With hinges through the centre of mass the body's kinetic energy is
@@ -167,6 +170,7 @@ def equal_inertia_cases(config, refinement: int = 10) -> list[ErrorCase]:
     7-DOF equations leave out are (Izz - Iyy) times second-order terms in the angles
     (``docs/bus.md``, "Model"). With Izz = Iyy they vanish and the MuJoCo model is
     exactly linear, so these rows show the integration's own convergence, free of them.
+    Each of ``controllers`` at both time steps; ``on_case(case)`` after each run.
     """
     from sim.suite.bus_tasks import bus_parameters, with_vehicle
 
@@ -176,11 +180,13 @@ def equal_inertia_cases(config, refinement: int = 10) -> list[ErrorCase]:
     fine = config.replace(simulation=replace(config.simulation,
                                              timestep_s=config.simulation.timestep_s / refinement))
     cases = []
-    for controller in CONTROLLERS:
+    for controller in controllers:
         for current in (config, fine):
             error, peak = run_error(current, params, "pothole", controller)
             cases.append(ErrorCase("full_bus", "pothole, Izz = Iyy", controller, current.simulation.timestep_s,
                                    error, peak))
+            if on_case is not None:
+                on_case(cases[-1])
     return cases
 
 

@@ -100,16 +100,23 @@ def case(config: Config, road: str, controller: str, plant: str, expected: dict 
                        int(metrics.get("stop_hits", 0)), float(metrics.get("peak_stop_force_n", 0.0)))
 
 
-def error_table(config: Config, refinement: int = 10) -> list[LiftoffCase]:
+# The rows of the table: (plant, controller, with a run at a ``refinement`` times smaller step too).
+ROWS = (("tyre lift-off", "passive", True), ("tyre lift-off", "pd", False),
+        ("bump stops", "passive", True), ("lift-off + stops", "passive", False),
+        ("spring + damper", "passive", True), ("all four", "passive", False),
+        ("all four", "pd", False), ("quadratic damper", "passive", True),
+        ("all five", "passive", False), ("semi-active damper", "sa_skyhook", True),
+        ("all five + semi-active", "pd", False))
+
+
+def error_table(config: Config, refinement: int = 10, rows=ROWS, on_case=None) -> list[LiftoffCase]:
+    """Each row of ``rows`` (as ``ROWS``) on the road step; ``on_case(case)`` after each run."""
     fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / refinement))
     cases = []
-    for plant, controller, refine in (("tyre lift-off", "passive", True), ("tyre lift-off", "pd", False),
-                                      ("bump stops", "passive", True), ("lift-off + stops", "passive", False),
-                                      ("spring + damper", "passive", True), ("all four", "passive", False),
-                                      ("all four", "pd", False), ("quadratic damper", "passive", True),
-                                      ("all five", "passive", False), ("semi-active damper", "sa_skyhook", True),
-                                      ("all five + semi-active", "pd", False)):
+    for plant, controller, refine in rows:
         expected = reference(with_plant(config, plant), "step", controller)
         for current in ((config, fine) if refine else (config,)):
             cases.append(case(current, "step", controller, plant, expected))
+            if on_case is not None:
+                on_case(cases[-1])
     return cases

@@ -57,15 +57,22 @@ def relative_error(config: Config, road: str, controller: str, expected: dict) -
     return float(np.max(np.abs(simulated - reference_deflection)) / scale), peak
 
 
-def error_table(config: Config, refinement: int = 10) -> list[ErrorCase]:
+# The rows of the table: each road open loop and with the paper's PD.
+CASES = (("step", "passive"), ("step", "pd"), ("bump", "passive"), ("bump", "pd"))
+
+
+def error_table(config: Config, refinement: int = 10, refined=None, on_case=None) -> list[ErrorCase]:
+    """Each of ``CASES`` at the config's time step and, for those in ``refined`` (road, controller
+    pairs; None: all), at one ``refinement`` times smaller; ``on_case(case)`` after each run."""
     cases = []
     fine = config.replace(simulation=_with_timestep(config, config.simulation.timestep_s / refinement))
-    for road in ("step", "bump"):
-        for controller in ("passive", "pd"):
-            expected = reference(config, road, controller)
-            for current in (config, fine):
-                error, peak = relative_error(current, road, controller, expected)
-                cases.append(ErrorCase(road, controller, current.simulation.timestep_s, error, peak))
+    for road, controller in CASES:
+        expected = reference(config, road, controller)
+        for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
+            error, peak = relative_error(current, road, controller, expected)
+            cases.append(ErrorCase(road, controller, current.simulation.timestep_s, error, peak))
+            if on_case is not None:
+                on_case(cases[-1])
     return cases
 
 
