@@ -4,10 +4,11 @@ The quarter bus against Appendix A (``sim.analysis.validation``) and its nonline
 the event-located reference (``sim.analysis.nonlinear_validation``); the half and the full bus
 against their linear 4-DOF and 7-DOF equations (``sim.analysis.bus_validation``).
 
-By default every model and every table, on shorter runs (``DEFAULT_DURATION_S``) and with the
-convergence study (the run again at a ten times smaller time step) on the open-loop rows only, and
-the nonlinear plant's rows one per nonlinearity and one with all of them; ``--full`` runs the whole
-study: the config's duration, every row at both time steps, every nonlinear combination.
+By default every model and every table, on shorter runs (``DEFAULT_DURATION_S``), with the
+convergence study (the run again at a ten times smaller time step) on the linear models' open-loop
+rows only, and the nonlinear plant's rows one per nonlinearity and one with all of them, at the
+config's time step; ``--full`` runs the whole study: the config's duration, every linear row at
+both time steps, every nonlinear combination, and the nonlinear plant's convergence rows.
 """
 
 from __future__ import annotations
@@ -20,13 +21,13 @@ from sim import cli
 PROG = "python -m sim.validate"
 PAPER_CONFIG = "configs/paper.yaml"
 VEHICLES = ("quarter_bus", "half_bus", "full_bus")
-# The default's runs, s: every road's event and the largest error of every row fall before it
-# (configs/paper.yaml: the last, the bus's rear wheels leaving the pothole, at 0.9 s).
-DEFAULT_DURATION_S = 1.5
+# The default's runs, s: every road's event falls before it (configs/paper.yaml: the last, the
+# bus's rear wheels leaving the pothole, at 0.9 s), and every linear row's largest error (at 0.02-0.62 s).
+DEFAULT_DURATION_S = 1.0
 # The default's convergence study: the open-loop rows (closed loop: --full).
 _REFINED = {(road, "passive") for road in ("step", "bump", "pothole")}
 # The default's nonlinear rows: each nonlinearity alone, then all of them (the rest: --full).
-_DEFAULT_NONLINEAR_ROWS = (("tyre lift-off", "passive", True), ("bump stops", "passive", False),
+_DEFAULT_NONLINEAR_ROWS = (("tyre lift-off", "passive", False), ("bump stops", "passive", False),
                            ("spring + damper", "passive", False), ("quadratic damper", "passive", False),
                            ("semi-active damper", "sa_skyhook", False), ("all five + semi-active", "pd", False))
 
@@ -38,8 +39,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the vehicle to validate (default all)")
     parser.add_argument("--full", action="store_true",
                         help=f"the whole study: the config's duration (default: at most {DEFAULT_DURATION_S:g} s), "
-                             "the convergence study on every row (default: open loop only), every nonlinear "
-                             "combination (default: each nonlinearity alone and all together)")
+                             "the convergence study on every row (default: the linear open-loop rows), every "
+                             "nonlinear combination (default: each nonlinearity alone and all together)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar (it is off anyway when stderr is "
                                                              "not a terminal)")
     return cli.run_entry_point(PROG, parser, argv, _validate)
@@ -134,7 +135,8 @@ def _quarter_nonlinear(config, full: bool, study: str, tick) -> list[str]:
              "error of Y1 - Y2 against the nonlinear reference (sim/analysis/nonlinear.py: scipy DOP853, lift-off, "
              f"landing and each stop stage's contact located by events), road step, "
              f"{config.simulation.duration_s:g} s; {study}: "
-             + ("every combination" if full else "each nonlinearity alone and all together"),
+             + ("every combination, and the 0.1x time step on some" if full
+                else "each nonlinearity alone and all together, at the config's time step"),
              "| plant | controller | timestep s | peak abs(Y1-Y2) m | max error / peak | flights: reference (s) "
              "| flights: model metric (s) | stop hits | peak stop force N |",
              "|-------|------------|-----------:|------------------:|-----------------:|-----------------------:"
