@@ -45,12 +45,19 @@ def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarra
                                steps, law, config.actuator.force_limit_n)
 
 
-def relative_error(config: Config, road: str, controller: str, expected: dict) -> tuple[float, float]:
-    """Largest |error of Y1 - Y2| / max(peak |Y1 - Y2|, road height) of the MuJoCo run."""
+def _run_deflection(config: Config, road: str, controller: str) -> np.ndarray:
+    """Y1 - Y2 of the MuJoCo run; RuntimeError if it failed (diverged)."""
     result = run_episode(config, controller, road)
     if not result.ok:
         raise RuntimeError(f"{controller} on {road} failed: {result.message}")
-    simulated = result.trace.deflection
+    return result.trace.deflection
+
+
+def relative_error(config: Config, road: str, controller: str, expected: dict,
+                   simulated: np.ndarray | None = None) -> tuple[float, float]:
+    """Largest |error of Y1 - Y2| / max(peak |Y1 - Y2|, road height) of the MuJoCo run
+    (``simulated``: its Y1 - Y2, if already run)."""
+    simulated = _run_deflection(config, road, controller) if simulated is None else simulated
     reference_deflection = expected["Y1"] - expected["Y2"]
     peak = float(np.max(np.abs(reference_deflection)))
     scale = max(peak, _road_of(config, road).height_m)
@@ -67,9 +74,12 @@ def error_table(config: Config, refinement: int = 10, refined=None, on_case=None
     cases = []
     fine = config.replace(simulation=_with_timestep(config, config.simulation.timestep_s / refinement))
     for road, controller in CASES:
+        # The model's run first: a plant it cannot hold diverges there at once, where the
+        # reference's explicit integrator would crawl through the stiffness first.
+        first = _run_deflection(config, road, controller)
         expected = reference(config, road, controller)
         for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
-            error, peak = relative_error(current, road, controller, expected)
+            error, peak = relative_error(current, road, controller, expected, first if current is config else None)
             cases.append(ErrorCase(road, controller, current.simulation.timestep_s, error, peak))
             if on_case is not None:
                 on_case(cases[-1])
