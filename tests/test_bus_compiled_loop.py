@@ -12,7 +12,7 @@ from sim.config import load_config
 _LAWS = ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid"]
 
 
-def _configs(vehicle, count=3, duration_s=0.3, extra=()):
+def _configs(vehicle, count=3, duration_s=0.35, extra=()):  # the kerb starts at 0.333 s
     base = load_config(None, [f"run.vehicle={vehicle}", f"simulation.duration_s={duration_s}", *extra])
     rng = np.random.default_rng(7)
     configs = []

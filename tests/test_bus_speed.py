@@ -162,7 +162,7 @@ def test_a_decoupled_subclass_with_its_own_call_gets_the_whole_observation():
 
     from sim.suite.episode import build_controller
 
-    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.02"])
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.25"])
     seeing = Seeing(lambda: build_controller(config, "pid"), mb.CORNERS["full_bus"], name="pid")
     fast = run_fast_bus_episode(config, seeing, "pothole", 0)
     assert fast.ok and "roll" in seeing.seen and len(seeing.seen) == 15

@@ -28,8 +28,8 @@ import sim.envs  # noqa: E402  (registers the ids)
 from sim.errors import UserError  # noqa: E402
 
 IDS = list(sim.envs.ENV_IDS.values())
-SHORT = {"episode_s": 0.1}  # 10 policy steps of 10 ms
-STEPS = 10
+SHORT = {"episode_s": 0.25}  # 25 policy steps of 10 ms: the bump and the first of the bumps start at 0.2 s
+STEPS = 25
 
 
 class _ConstantPolicy:

@@ -198,7 +198,7 @@ def test_sim_run_runs_it(tmp_path, capsys, vehicle):
 def test_bus_ctrl_all_runs_it(tmp_path, capsys):
     out = tmp_path / "all"
     assert run.main(["--vehicle", "half_bus", "--ctrl", "all", "--road", "pothole", "--out", str(out),
-                     "--duration", "0.05"]) == 0
+                     "--duration", "0.25"]) == 0
     assert "| nn_coupled " in capsys.readouterr().out
     assert json.loads((out / "nn_coupled" / "metrics.json").read_text())["status"] == "ok"
 

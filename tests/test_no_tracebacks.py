@@ -17,7 +17,7 @@ import pytest
 ENTRY_POINTS = {  # module -> arguments that make it read a config file given after them
     "sim.run": ["--duration", "0.05", "--config"],
     "sim.validate": ["--config"],
-    "sim.benchmark": ["--ctrl", "pid", "--duration", "0.05", "--config"],
+    "sim.benchmark": ["--ctrl", "pid", "--duration", "0.25", "--config"],
     "sim.train": ["--iterations", "10", "--quiet", "--config"],
     "render.still": ["--duration", "0.5", "--time", "0.1", "--config"],
     "render.compare": ["--duration", "0.5", "--config"],
@@ -296,7 +296,8 @@ def test_an_output_path_that_cannot_be_written_is_one_line(tmp_path, capsys, mod
     for case, (out, pattern) in _hostile_outputs(tmp_path).items():
         head = {"sim.batch": [str(sweep), "--quiet"], "sim.train": ["--iterations", "10", "--quiet"],
                 "sim.benchmark": ["--ctrl", "pid"], "render.still": ["--time", "0.1"]}.get(module, [])
-        duration = [] if module in ("sim.batch", "sim.train") else ["--duration", "0.5" if "render" in module else "0.05"]
+        seconds = "0.5" if "render" in module else "0.25" if module == "sim.benchmark" else "0.05"  # its bump: 0.2 s
+        duration = [] if module in ("sim.batch", "sim.train") else ["--duration", seconds]
         code = _main(module)([*head, *duration, "--out", out + suffix])
         one_line(capsys, code, 2, pattern)
     nothing_written(tmp_path, {"sweep.yaml"})

@@ -246,13 +246,13 @@ def test_ci_artifacts_keep_other_files_and_never_overwrite_one(tmp_path, capsys)
     out.mkdir()
     (out / "coverage.xml").write_text("another job's artifact")
     (out / "manifest.json").write_text("another job's manifest")
-    _refused(capsys, ci_artifacts.main(["--out", str(out), "--duration", "0.2"]), out, "manifest.json")
+    _refused(capsys, ci_artifacts.main(["--out", str(out), "--duration", "0.3"]), out, "manifest.json")
     assert sorted(p.name for p in out.iterdir()) == ["coverage.xml", "manifest.json"]
     (out / "manifest.json").unlink()
-    assert ci_artifacts.main(["--out", str(out), "--duration", "0.2"]) == 0
+    assert ci_artifacts.main(["--out", str(out), "--duration", "0.3"]) == 0
     assert (out / "coverage.xml").read_text() == "another job's artifact"
     assert set(outputs.read_manifest(out)) == {*ci_artifacts.VIDEOS, *ci_artifacts.BUS_VIDEOS, "manifest.json"}
-    assert ci_artifacts.main(["--out", str(out), "--duration", "0.2"]) == 0  # its own files: replaced
+    assert ci_artifacts.main(["--out", str(out), "--duration", "0.3"]) == 0  # its own files: replaced
 
 
 def test_a_manifest_that_names_a_file_outside_its_folder_never_removes_it(tmp_path, capsys):

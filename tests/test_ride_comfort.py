@@ -60,7 +60,7 @@ class _Trace:
 
 def _config(*seat_places):
     text = ", ".join(f"{{name: s{i}, x_m: {x}, y_m: {y}}}" for i, (x, y) in enumerate(seat_places))
-    return load_config(None, [f"bus.seats=[{text}]"])
+    return load_config(None, ["run.vehicle=full_bus", f"bus.seats=[{text}]"])
 
 
 def test_seat_figures_by_hand_on_sines():

@@ -63,7 +63,7 @@ def test_the_same_config_with_other_results_is_refused_and_changes_nothing(tmp_p
 @pytest.mark.parametrize("vehicle", ["half_bus"])
 def test_the_bus_keeps_its_earlier_still_too(tmp_path, vehicle):
     out = tmp_path / "bus"
-    common = ["--vehicle", vehicle, "--ctrl", "passive", "--road", "bump", "--duration", "0.2", "--out", str(out)]
+    common = ["--vehicle", vehicle, "--ctrl", "passive", "--road", "bump", "--duration", "0.3", "--out", str(out)]
     assert sim_run.main([*common, "--still", "0.1", *_SMALL]) == 0
     still = (out / "still-0.1s.png").read_bytes()
     assert sim_run.main(common) == 0

@@ -9,7 +9,7 @@ import pytest
 
 from sim import validate
 
-SHORT = "simulation: {duration_s: 0.05}\n"
+SHORT = "simulation: {duration_s: 0.3}\n"  # the hump and the pothole start at 0.2 s
 
 
 def test_without_a_terminal_the_bar_is_off_and_the_tables_on_stdout(tmp_path, capsys):
@@ -17,7 +17,7 @@ def test_without_a_terminal_the_bar_is_off_and_the_tables_on_stdout(tmp_path, ca
     assert validate.main(["--vehicle", "half_bus", "--config", str(tmp_path / "short.yaml")]) == 0
     captured = capsys.readouterr()
     assert captured.err == ""
-    assert captured.out.startswith("Half bus: model error") and "0.05 s" in captured.out
+    assert captured.out.startswith("Half bus: model error") and "0.3 s" in captured.out
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a pseudo-terminal of Linux's termios")

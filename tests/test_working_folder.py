@@ -87,7 +87,7 @@ def test_sim_batch_and_its_workers_beside_the_users_modules(crowded):
 def test_render_still_beside_the_users_models_configs_and_controllers(crowded):
     # render.py itself is the one name render's commands cannot protect, as sim.py is for sim's.
     (crowded / "render.py").unlink()
-    done = _command(crowded, "render.still", "--ctrl", "pid", "--duration", "0.2", "--time", "0.1",
+    done = _command(crowded, "render.still", "--ctrl", "pid", "--duration", "0.3", "--time", "0.1",
                     "--video-size", "64x48", "--out", "still.png")
     assert done.returncode == 0, done.stderr[-2000:]
     assert (crowded / "still.png").stat().st_size > 0
