@@ -32,10 +32,10 @@ IGNORED = shutil.ignore_patterns(".git", ".venv", "runs", "artifacts", "build", 
                                  ".pytest_cache", ".hypothesis", ".benchmarks")
 SHORT_SWEEP = """\
 # configs/sweeps/robustness.yaml, shortened for CI: its base config (found in the package) and plants,
-# 0.2-s episodes, two controllers (pid batched; nn, which reads the shipped weights, run alone)
+# 0.3-s episodes (the bump starts at 0.2 s: a shorter run is refused), two controllers (pid batched; nn, which reads the shipped weights, run alone)
 description: robustness, short
 base_config: configs/default.yaml
-duration_s: 0.2
+duration_s: 0.3
 controllers: [pid, nn]
 roads: {step: {}, bump: {}}
 plants:
