@@ -158,6 +158,17 @@ def _compare(name: str, old: dict, new: dict) -> list[str]:
     return problems
 
 
+def _read_goldens(path: pathlib.Path) -> dict | None:
+    """The goldens in ``path`` ({"cases": {}} when it does not exist); None for any other file."""
+    if not path.exists():
+        return {"cases": {}}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("cases"), dict) else None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("freeze", "check"))
@@ -171,7 +182,11 @@ def main(argv=None) -> int:
     if not selected:
         print(f"goldens: --only {args.only!r} matches no case", file=sys.stderr)
         return 2
-    goldens = json.loads(args.goldens.read_text()) if args.goldens.is_file() else {"cases": {}}
+    goldens = _read_goldens(args.goldens)
+    if goldens is None:  # never overwrite (or read as goldens) a file this tool did not write
+        print(f"goldens: --goldens {str(args.goldens)!r}: not a goldens file of this tool; choose another path",
+              file=sys.stderr)
+        return 2
     if args.action == "check" and not goldens["cases"]:
         print(f"goldens: {args.goldens} holds no goldens; run freeze first", file=sys.stderr)
         return 2
