@@ -5,7 +5,7 @@
 
 ``freeze`` runs each case below (the commands a user runs: every controller on every road of
 every vehicle through ``sim.run --ctrl all``, the benchmark tables, the frequency responses, a
-small sweep of each vehicle) in a temporary folder and records, per output file, its sha256;
+small sweep of each vehicle, the validation tables) in a temporary folder and records, per output file, its sha256;
 of a ``metrics.json`` and a sweep's ``results.csv`` it also keeps the numbers, so that ``check``
 can say by how much a changed file moved (its largest relative difference) instead of only that
 it changed. ``check`` runs the same cases and compares: byte for byte, except the fields that
@@ -66,6 +66,7 @@ def cases() -> dict[str, tuple[str, list[str]]]:
                                                   "--no-plots", "--sweep-text",
                                                   _SMALL_SWEEP.format(vehicle=vehicle, road=road)])
     found["frequency/quarter_bus"] = ("sim.frequency", ["--out", "{out}"])
+    found["validate/all"] = ("sim.validate", ["--quiet"])  # its tables are what it prints
     return found
 
 
