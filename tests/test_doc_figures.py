@@ -1,0 +1,252 @@
+"""Figures that README.md and docs/*.md give beside the command that prints them (issue 20).
+
+``FIGURES``: a figure in a sentence. A row names the page, words of the page that hold the figure
+(compared with the page's whitespace folded, so a reflowed line still matches), the figure as the
+page writes it, the command the page names beside it, and where that command's stdout prints it (a
+regex; its group is the value). ``TABLES``: a table of a page against a table the command prints,
+cell by cell, through the rows and columns that the row lists (doc label -> printed label).
+
+The test checks that the page still holds the words and still names the command, runs the command
+once as the page writes it (in a temporary folder that sees the checkout's ``configs/`` and
+``bench/``, so that what it writes lands there), and compares each printed value rounded as the
+page rounds it. Only deterministic figures are here (no timings); a command of more than ~10 s is
+in the slow tier. tests/test_docs_examples.py's ``FIGURES`` holds the figures of the pages' code
+blocks and tests/test_validate_figures.py those of ``python -m sim.validate``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class Figure:
+    page: str
+    words: str  # of the page, holding the figure
+    figure: str  # as the page writes it
+    command: str  # as the page names it
+    printed: str  # regex of the command's stdout; group 1 is the value
+    scale: float = 1.0  # the page's unit per the printed one (1e-3: N printed, kN written)
+
+
+@dataclasses.dataclass(frozen=True)
+class Table:
+    page: str
+    doc_after: str  # the page's table is the first one after the first line holding this
+    command: str
+    printed_after: str  # the printed table is the first one after the first stdout line holding this
+    rows: dict[str, str]  # the page's row label -> the printed row label
+    columns: dict[str, str]  # the page's column -> the printed column
+
+
+# -- the commands ----------------------------------------------------------------------------------
+_PAPER_ALL = "python -m sim.run --ctrl all --config configs/paper.yaml"
+_DEFAULT_ALL = "python -m sim.run --ctrl all"
+_COMPARE = "python -m sim.compare"
+_STIFF_PD = ("python -m sim.run --ctrl pd --set controllers.pd.kp=20000000.0 --set controllers.pd.kd=2000000.0 "
+             "--set actuator.force_limit_n=null --set simulation.timestep_s=0.0001 --set "
+             "simulation.control_period_s=0.0001 --duration 1")
+_RISE_10_MS = "python -m sim.run --ctrl passive --set roads.step.rise_time_s=0.01"
+_RISE_50_MS = "python -m sim.run --ctrl passive --set roads.step.rise_time_s=0.05"
+_BUS_POTHOLE = "python -m sim.run --vehicle full_bus --ctrl pid --road pothole"
+_SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
+                   "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
+
+# the commands of more than ~10 s here (the others start Python and run one short episode)
+SLOW = {_PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD}
+# a command that ends with another exit code than 0, by design (its one stderr line says why)
+EXIT = {_PAPER_ALL: 1}
+
+
+def _metric(name: str) -> str:
+    """The value of one metric in the table ``sim.run`` prints for one controller."""
+    return r"\| " + re.escape(name) + r"\s+\|\s+([\d.,]+) \|"
+
+
+def _cell(row: str, column: int) -> str:
+    """Column ``column`` (0: the first after the label) of row ``row`` of a printed table."""
+    return r"\| " + re.escape(row) + r"\s+\|" + r"[^\n]*?\|" * column + r"\s*([^|\n]+?)\s*\|"
+
+
+FIGURES = (
+    # docs/nn.md: the overshoot that holding Y1 - Y2 costs, through the paper's unlimited actuator
+    Figure("docs/nn.md", "holds the overshoot to **0.88 %**", "0.88", _STIFF_PD, _metric("overshoot %")),
+    Figure("docs/nn.md", "a peak force of **123 kN**", "123", _STIFF_PD, _metric("peak |F| N"), 1e-3),
+    Figure("docs/nn.md", "(settling 0 s;", "0", _STIFF_PD, _metric("settling s")),
+    Figure("docs/nn.md", "peak body acceleration 49 m/s²", "49", _STIFF_PD, _metric("peak acc m/s2")),
+    Figure("docs/nn.md", "Wk RMS 4.9 m/s²", "4.9", _STIFF_PD, _metric("Wk RMS acc m/s2")),
+    Figure("docs/nn.md", "leave the road 6.6 % of the time", "6.6", _STIFF_PD, _metric("lift-off frac"), 100.0),
+    # docs/controllers.md: the passive bus's peak tyre force against the step's rise time
+    Figure("docs/controllers.md", "with 10 ms 225 kN", "225", _RISE_10_MS, _metric("peak tyre N"), 1e-3),
+    Figure("docs/controllers.md", "with 50 ms 36 kN", "36", _RISE_50_MS, _metric("peak tyre N"), 1e-3),
+    # docs/controllers.md: the 20 kN default
+    Figure("docs/controllers.md", "saturate: overshoot 69.7 %, PD settles at 4.83 s", "69.7", _DEFAULT_ALL,
+           _cell("pd", 3)),
+    Figure("docs/controllers.md", "saturate: overshoot 69.7 %, PD settles at 4.83 s", "4.83", _DEFAULT_ALL,
+           _cell("pd", 4)),
+    # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
+    Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
+)
+
+_PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
+                  "peak acc m/s2": "peak acc m/s2", "peak tyre N": "peak tyre N", "peak abs(F) N": "peak |F| N",
+                  "energy J": "energy J"}
+_COMPARE_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s",
+                    "peak body acc m/s²": "peak body acc m/s2", "peak \\|F\\| N": "peak |F| N"}
+_COMPARE_ROWS = {"nn (stabilised, shipped weights)": "nn", "nn, frozen (the same weights, not learning)": "nn-frozen",
+                 "pi": "pi", "pd": "pd", "pid": "pid", "passive": "passive"}
+_ROBUSTNESS_ROWS = {"nominal": "nominal", "m1 +20 %": "m1 +20 %", "m1 −20 %": "m1 -20 %", "k1 +20 %": "k1 +20 %",
+                    "k1 −20 %": "k1 -20 %", "c1 +20 %": "c1 +20 %", "c1 −20 %": "c1 -20 %",
+                    "m1 +40 % (loaded)": "m1 +40 % (loaded)"}
+TABLES = (
+    Table("docs/controllers.md", "# Results: the PID family on the paper's step", _PAPER_ALL, "step road, 5 s",
+          {"passive": "passive", "P": "p", "PI": "pi", "PD": "pd", "PID": "pid"}, _PAPER_COLUMNS),
+    Table("docs/nn.md", "Paper's plant, unlimited force", _COMPARE, "## step road, paper config", _COMPARE_ROWS,
+          _COMPARE_COLUMNS),
+    Table("docs/nn.md", "Default, 20 kN actuator", _COMPARE, "## step road, default config", _COMPARE_ROWS,
+          _COMPARE_COLUMNS),
+    Table("docs/nn.md", "Robustness (overshoot % / settling s", _COMPARE, "### Robustness, paper config",
+          _ROBUSTNESS_ROWS, {"nn, unlimited": "nn overshoot % / settling s",
+                             "pid, unlimited": "pid overshoot % / settling s"}),
+    Table("docs/nn.md", "Robustness (overshoot % / settling s", _COMPARE, "### Robustness, default config",
+          _ROBUSTNESS_ROWS, {"nn, 20 kN": "nn overshoot % / settling s", "pid, 20 kN": "pid overshoot % / settling s"}),
+)
+
+
+# -- reading tables and comparing figures ----------------------------------------------------------
+def _cells(line: str) -> list[str]:
+    """A markdown row's cells; a cell may hold a bare ``|`` (``peak |F| N``) where no space is beside it."""
+    return [cell.strip() for cell in re.split(r"(?<=\s)\|(?=\s)", " " + line.strip().strip("|") + " ")]
+
+
+def table_after(text: str, after: str) -> dict[str, dict[str, str]]:
+    """The first markdown table after the first line of ``text`` holding ``after``: row label -> column -> cell."""
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if after in line), None)
+    assert start is not None, f"no line holds {after!r}"
+    first = next(i for i in range(start, len(lines)) if lines[i].lstrip().startswith("|"))
+    header, rows = _cells(lines[first]), {}
+    for line in lines[first + 2:]:
+        if not line.lstrip().startswith("|"):
+            break
+        cells = _cells(line)
+        rows[cells[0]] = dict(zip(header, cells))
+    return rows
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text.replace(",", ""))
+    except ValueError:
+        return None
+
+
+def agrees(figure: str, printed: str) -> bool:
+    """``printed`` is ``figure`` as the page rounds it: to its decimals (``4.83``), to its significant digits
+    in scientific notation (``1.7e-5``), or equal as text (``> 5``; ``67.23 / 0.326`` part by part)."""
+    figure, printed = " ".join(figure.split()), " ".join(printed.split())
+    if figure == printed:
+        return True
+    if " / " in figure and " / " in printed:
+        return all(agrees(f, p) for f, p in zip(figure.split(" / "), printed.split(" / ")))
+    value, quoted = _number(printed), _number(figure)
+    if value is None or quoted is None:
+        return False
+    if "e" in figure.lower():
+        mantissa = figure.lower().split("e")[0]
+        digits = len(mantissa.replace(".", "").lstrip("0"))
+        return float(f"{value:.{digits - 1}e}") == quoted
+    decimals = len(figure.replace(",", "").partition(".")[2])
+    return f"{value:.{decimals}f}" == f"{quoted:.{decimals}f}"
+
+
+def _folded(page: str) -> str:
+    return " ".join((ROOT / page).read_text().split())
+
+
+# -- running a command once ------------------------------------------------------------------------
+_OUTPUTS: dict[str, str] = {}
+
+
+def run(command: str, tmp_path_factory) -> str:
+    """The stdout of ``command`` as the page writes it, run once in a folder beside the checkout."""
+    if command not in _OUTPUTS:
+        folder = tmp_path_factory.mktemp("doc-figures")
+        for name in ("configs", "bench"):
+            (folder / name).symlink_to(ROOT / name)
+        path = os.pathsep.join([str(pathlib.Path(sys.executable).parent), os.environ.get("PATH", "")])
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl", "PATH": path}
+        done = subprocess.run(["bash", "-c", command], cwd=folder, env=env, capture_output=True, text=True,
+                              timeout=1800, check=False)
+        assert done.returncode == EXIT.get(command, 0), f"{command!r}: exit {done.returncode}\n{done.stderr[-2000:]}"
+        assert "Traceback" not in done.stderr, f"{command!r} printed a traceback\n{done.stderr[-2000:]}"
+        _OUTPUTS[command] = done.stdout
+    return _OUTPUTS[command]
+
+
+def _value(figure: Figure, out: str) -> str | None:
+    found = re.search(figure.printed, out, re.MULTILINE)
+    if not found:
+        return None
+    value = found.group(1).strip()
+    return value if figure.scale == 1.0 else repr(figure.scale * float(value.replace(",", "")))
+
+
+def problems_of(command: str, out: str) -> list[str]:
+    problems = []
+    for figure in (f for f in FIGURES if f.command == command):
+        text = _folded(figure.page)
+        if " ".join(figure.words.split()) not in text:
+            problems.append(f"{figure.page} no longer says {figure.words!r}")
+            continue
+        assert figure.figure in figure.words, f"FIGURES: {figure.figure!r} is not in {figure.words!r}"
+        value = _value(figure, out)
+        if value is None or not agrees(figure.figure, value):
+            problems.append(f"{figure.page} gives {figure.figure} ({figure.words!r}); the command prints {value}")
+    for table in (t for t in TABLES if t.command == command):
+        doc = table_after((ROOT / table.page).read_text(), table.doc_after)
+        printed = table_after(out, table.printed_after)
+        for doc_row, printed_row in table.rows.items():
+            assert doc_row in doc, f"{table.page}: the table after {table.doc_after!r} has no row {doc_row!r}"
+            if printed_row not in printed:
+                problems.append(f"{command!r} prints no row {printed_row!r} after {table.printed_after!r}")
+                continue
+            for doc_column, printed_column in table.columns.items():
+                figure, value = doc[doc_row][doc_column], printed[printed_row][printed_column]
+                if not agrees(figure, value):
+                    problems.append(f"{table.page}: {doc_row} / {doc_column} is {figure}; the command prints {value}")
+    return problems
+
+
+# -- the tests -------------------------------------------------------------------------------------
+COMMANDS = sorted({f.command for f in FIGURES} | {t.command for t in TABLES})
+
+
+def test_every_command_is_named_by_its_page():
+    """A figure's command must stand in its page, so that a reader can run it (a ``python -c`` line
+    may be wrapped there: compared with whitespace folded)."""
+    for item in (*FIGURES, *TABLES):
+        assert " ".join(item.command.split()) in _folded(item.page), f"{item.page} does not name {item.command!r}"
+
+
+def test_the_comparison_catches_a_changed_figure():
+    assert agrees("4.83", "4.833") and agrees("123", "123") and agrees("1.7e-5", "1.74e-05")
+    assert agrees("67.23 / 0.326", "67.23 / 0.326") and agrees("20,000", "20,000") and agrees("> 5", "> 5")
+    assert not agrees("4.84", "4.833") and not agrees("1.8e-5", "1.74e-05") and not agrees("> 5", "4.9")
+    assert not agrees("67.23 / 0.327", "67.23 / 0.326")
+
+
+@pytest.mark.parametrize("command", [pytest.param(c, marks=[pytest.mark.slow] if c in SLOW else [], id=c[:70])
+                                     for c in COMMANDS])
+def test_the_pages_figures_are_what_the_command_prints(command, tmp_path_factory):
+    problems = problems_of(command, run(command, tmp_path_factory))
+    assert not problems, "\n".join(problems)
