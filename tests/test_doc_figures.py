@@ -2,7 +2,7 @@
 
 ``FIGURES``: a figure in a sentence. A row names the page, words of the page that hold the figure
 (compared with the page's whitespace folded, so a reflowed line still matches), the figure as the
-page writes it, the command the page names beside it, and where that command's stdout prints it (a
+page writes it, the command the page names beside it, and where that command's output prints it (a
 regex; its group is the value). ``TABLES``: a table of a page against a table the command prints,
 cell by cell, through the rows and columns that the row lists (doc label -> printed label).
 
@@ -34,7 +34,7 @@ class Figure:
     words: str  # of the page, holding the figure
     figure: str  # as the page writes it
     command: str  # as the page names it
-    printed: str  # regex of the command's stdout; group 1 is the value
+    printed: str  # regex of what the command prints (stdout, then stderr); group 1 is the value
     scale: float = 1.0  # the page's unit per the printed one (1e-3: N printed, kN written)
 
 
@@ -43,7 +43,7 @@ class Table:
     page: str
     doc_after: str  # the page's table is the first one after the first line holding this
     command: str
-    printed_after: str  # the printed table is the first one after the first stdout line holding this
+    printed_after: str  # the printed table is the first one after the first printed line holding this
     rows: dict[str, str]  # the page's row label -> the printed row label
     columns: dict[str, str]  # the page's column -> the printed column
 
@@ -58,13 +58,16 @@ _STIFF_PD = ("python -m sim.run --ctrl pd --set controllers.pd.kp=20000000.0 --s
 _RISE_10_MS = "python -m sim.run --ctrl passive --set roads.step.rise_time_s=0.01"
 _RISE_50_MS = "python -m sim.run --ctrl passive --set roads.step.rise_time_s=0.05"
 _BUS_POTHOLE = "python -m sim.run --vehicle full_bus --ctrl pid --road pothole"
+_ROLL_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole --config configs/paper.yaml"
+_ROLL_PD = "python -m sim.run --vehicle full_bus --ctrl pd --road pothole --config configs/paper.yaml"
+_NN_10_KN = "python -m sim.run --ctrl nn --config configs/paper.yaml --set controllers.nn.force_scale_n=10000.0"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
 SLOW = {_PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
-EXIT = {_PAPER_ALL: 1}
+EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
 
 def _metric(name: str) -> str:
@@ -93,6 +96,16 @@ FIGURES = (
            _cell("pd", 3)),
     Figure("docs/controllers.md", "saturate: overshoot 69.7 %, PD settles at 4.83 s", "4.83", _DEFAULT_ALL,
            _cell("pd", 4)),
+    # docs/nn.md: Table 2's plain step with the error in units of 10 kN (the run fails: its stderr line)
+    Figure("docs/nn.md", "diverges too, later, at t = 0.506 s", "0.506", _NN_10_KN, r"diverged at t=(\S+) s"),
+    # docs/bus.md: the largest roll of the validation's pothole, open loop and with decoupled PD
+    Figure("docs/bus.md", "pothole (2.8e-3 rad open loop", "2.8e-3", _ROLL_PASSIVE, _metric("peak roll rad")),
+    Figure("docs/bus.md", "6.4e-3 rad with decoupled PD", "6.4e-3", _ROLL_PD, _metric("peak roll rad")),
+    # docs/bus.md: one decoupled-PID run on the pothole, the body's figures
+    Figure("docs/bus.md", "RMS heave acceleration 0.3996 m/s^2", "0.3996", _BUS_POTHOLE, _metric("RMS heave acc m/s2")),
+    Figure("docs/bus.md", "peak pitch 0.001341 rad", "0.001341", _BUS_POTHOLE, _metric("peak pitch rad")),
+    Figure("docs/bus.md", "peak roll 0.005058 rad", "0.005058", _BUS_POTHOLE, _metric("peak roll rad")),
+    Figure("docs/bus.md", "peak roll acceleration 1.854 rad/s^2", "1.854", _BUS_POTHOLE, _metric("peak roll acc rad/s2")),
     # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
     Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
 )
@@ -119,6 +132,9 @@ TABLES = (
                              "pid, unlimited": "pid overshoot % / settling s"}),
     Table("docs/nn.md", "Robustness (overshoot % / settling s", _COMPARE, "### Robustness, default config",
           _ROBUSTNESS_ROWS, {"nn, 20 kN": "nn overshoot % / settling s", "pid, 20 kN": "pid overshoot % / settling s"}),
+    Table("docs/bus.md", "One run, `python -m sim.run --vehicle full_bus --ctrl pid --road pothole`", _BUS_POTHOLE,
+          "full_bus, pothole road", {"peak abs(Y1-Y2) m": "peak |Y1-Y2| m", "peak abs(F) N": "peak |F| N"},
+          {corner: corner for corner in ("fl", "fr", "rl", "rr")}),
 )
 
 
@@ -178,7 +194,8 @@ _OUTPUTS: dict[str, str] = {}
 
 
 def run(command: str, tmp_path_factory) -> str:
-    """The stdout of ``command`` as the page writes it, run once in a folder beside the checkout."""
+    """What ``command`` prints (stdout, then stderr) as the page writes it, run once in a folder beside the
+    checkout."""
     if command not in _OUTPUTS:
         folder = tmp_path_factory.mktemp("doc-figures")
         for name in ("configs", "bench"):
@@ -189,7 +206,7 @@ def run(command: str, tmp_path_factory) -> str:
                               timeout=1800, check=False)
         assert done.returncode == EXIT.get(command, 0), f"{command!r}: exit {done.returncode}\n{done.stderr[-2000:]}"
         assert "Traceback" not in done.stderr, f"{command!r} printed a traceback\n{done.stderr[-2000:]}"
-        _OUTPUTS[command] = done.stdout
+        _OUTPUTS[command] = done.stdout + "\n" + done.stderr
     return _OUTPUTS[command]
 
 
