@@ -46,6 +46,7 @@ class Table:
     printed_after: str  # the printed table is the first one after the first printed line holding this
     rows: dict[str, str]  # the page's row label -> the printed row label
     columns: dict[str, str]  # the page's column -> the printed column
+    key_columns: int = 1  # a row's label: its first cells, joined by " / " (a table with a row per pair)
 
 
 # -- the commands ----------------------------------------------------------------------------------
@@ -61,11 +62,13 @@ _BUS_POTHOLE = "python -m sim.run --vehicle full_bus --ctrl pid --road pothole"
 _ROLL_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole --config configs/paper.yaml"
 _ROLL_PD = "python -m sim.run --vehicle full_bus --ctrl pd --road pothole --config configs/paper.yaml"
 _NN_10_KN = "python -m sim.run --ctrl nn --config configs/paper.yaml --set controllers.nn.force_scale_n=10000.0"
+_LYAPUNOV = "python -m sim.lyapunov"
+_FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD}
+SLOW = {_PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -120,6 +123,9 @@ _COMPARE_ROWS = {"nn (stabilised, shipped weights)": "nn", "nn, frozen (the same
 _ROBUSTNESS_ROWS = {"nominal": "nominal", "m1 +20 %": "m1 +20 %", "m1 −20 %": "m1 -20 %", "k1 +20 %": "k1 +20 %",
                     "k1 −20 %": "k1 -20 %", "c1 +20 %": "c1 +20 %", "c1 −20 %": "c1 -20 %",
                     "m1 +40 % (loaded)": "m1 +40 % (loaded)"}
+_LYAPUNOV_ROWS = {f"{c} / {o}": f"{c} / {o}" for c in ("passive", "skyhook", "lqr")
+                  for o in ("body_acc_m_s2", "suspension_travel_m", "tyre_deflection_m")}
+_WK_ROWS = {f"{c} / wk_rms_body_acc_m_s2": f"{c} / wk_rms_body_acc_m_s2" for c in ("passive", "skyhook", "lqr")}
 TABLES = (
     Table("docs/controllers.md", "# Results: the PID family on the paper's step", _PAPER_ALL, "step road, 5 s",
           {"passive": "passive", "P": "p", "PI": "pi", "PD": "pd", "PID": "pid"}, _PAPER_COLUMNS),
@@ -135,6 +141,18 @@ TABLES = (
     Table("docs/bus.md", "One run, `python -m sim.run --vehicle full_bus --ctrl pid --road pothole`", _BUS_POTHOLE,
           "full_bus, pothole road", {"peak abs(Y1-Y2) m": "peak |Y1-Y2| m", "peak abs(F) N": "peak |F| N"},
           {corner: corner for corner in ("fl", "fr", "rl", "rr")}),
+    Table("docs/beyond.md", "(column \"sum of sinusoids\"). `python -m sim.lyapunov`", _LYAPUNOV,
+          "as filtered white noise", _LYAPUNOV_ROWS, {c: c for c in ("Lyapunov", "sum of sinusoids", "MuJoCo",
+                                                                     "MuJoCo / Lyapunov - 1")}, key_columns=2),
+    Table("docs/beyond.md", "sim.lyapunov` prints both after the table above", _LYAPUNOV,
+          "The road --road iso generates", {**_LYAPUNOV_ROWS, **_WK_ROWS},
+          {"generator's lines": "generator's lines", "ideal band integral": "ideal band integral",
+           "filtered noise (Lyapunov)": "filtered noise above", "filtered / generator - 1": "filtered / generator - 1"},
+          key_columns=2),
+    # the "vs Appendix A" column (1e-11) is rounding, whose digits may change with the BLAS library: left out
+    Table("docs/beyond.md", "deflection) to 3e-11 for every built-in linear controller", _FREQUENCY,
+          "passive modes: body", {c: c for c in ("passive", "skyhook", "lqr", "pd")},
+          {c: c for c in ("closed-loop modes Hz (damping)", "sampled vs continuous, max below 20 Hz")}),
 )
 
 
@@ -144,8 +162,9 @@ def _cells(line: str) -> list[str]:
     return [cell.strip() for cell in re.split(r"(?<=\s)\|(?=\s)", " " + line.strip().strip("|") + " ")]
 
 
-def table_after(text: str, after: str) -> dict[str, dict[str, str]]:
-    """The first markdown table after the first line of ``text`` holding ``after``: row label -> column -> cell."""
+def table_after(text: str, after: str, key_columns: int = 1) -> dict[str, dict[str, str]]:
+    """The first markdown table after the first line of ``text`` holding ``after``: row label (its first
+    ``key_columns`` cells, joined by " / ") -> column -> cell."""
     lines = text.splitlines()
     start = next((i for i, line in enumerate(lines) if after in line), None)
     assert start is not None, f"no line holds {after!r}"
@@ -155,7 +174,7 @@ def table_after(text: str, after: str) -> dict[str, dict[str, str]]:
         if not line.lstrip().startswith("|"):
             break
         cells = _cells(line)
-        rows[cells[0]] = dict(zip(header, cells))
+        rows[" / ".join(cells[:key_columns])] = dict(zip(header, cells))
     return rows
 
 
@@ -230,8 +249,8 @@ def problems_of(command: str, out: str) -> list[str]:
         if value is None or not agrees(figure.figure, value):
             problems.append(f"{figure.page} gives {figure.figure} ({figure.words!r}); the command prints {value}")
     for table in (t for t in TABLES if t.command == command):
-        doc = table_after((ROOT / table.page).read_text(), table.doc_after)
-        printed = table_after(out, table.printed_after)
+        doc = table_after((ROOT / table.page).read_text(), table.doc_after, table.key_columns)
+        printed = table_after(out, table.printed_after, table.key_columns)
         for doc_row, printed_row in table.rows.items():
             assert doc_row in doc, f"{table.page}: the table after {table.doc_after!r} has no row {doc_row!r}"
             if printed_row not in printed:
