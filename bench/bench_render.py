@@ -39,8 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     width, height = (int(v) for v in args.size.lower().split("x"))
 
     from render import movie, video
-    from render.bus_frames import BusEpisode, BusFrameRenderer
-    from render.frames import Episode, FrameRenderer, frame_times
+    from render.episodes import Episode
+    from render.frames import FrameRenderer, frame_times
     from sim.config import load_config
     from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
@@ -58,10 +58,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{width}x{height}, camera {args.camera}; {os.cpu_count()} CPUs, load average {load:.2f}")
     print(f"simulate  {simulate_s:6.2f} s (not part of the rendering figures)")
 
-    if bus:
-        renderer = BusFrameRenderer(BusEpisode.from_results([result], config), width, height, args.camera)
-    else:
-        renderer = FrameRenderer(config, [Episode(result, config)], width, height, args.camera)
+    renderer = FrameRenderer(Episode.from_results([result], config), width, height, args.camera)
     with renderer:
         renderer.render(0, 0.0)  # first frame compiles shaders: not timed
         started, cpu_started = time.perf_counter(), time.process_time()
@@ -98,17 +95,16 @@ def _against_quarter(result, config, width, height, args, batches: int = 5, fram
     Batches of frames alternate between the two, so that other jobs on the machine slow both alike:
     the ratio of their CPU times a frame holds when the wall times do not.
     """
-    from render.bus_frames import BusEpisode, BusFrameRenderer
-    from render.frames import Episode, FrameRenderer
+    from render.episodes import Episode
+    from render.frames import FrameRenderer
     from sim.config import load_config
     from sim.suite.episode import run_episode
 
     quarter_config = load_config(overrides=['run.road="bump"'])
     quarter = run_episode(quarter_config, args.ctrl, "bump")
-    quarter_episode = Episode(quarter, quarter_config)
-    bus_episodes = BusEpisode.from_results([result], config)
-    renderers = {"quarter bus": FrameRenderer(quarter_config, [quarter_episode], width, height, "side"),
-                 args.vehicle.replace("_", " "): BusFrameRenderer(bus_episodes, width, height, args.camera)}
+    renderers = {"quarter bus": FrameRenderer(Episode.from_results([quarter], quarter_config), width, height, "side"),
+                 args.vehicle.replace("_", " "): FrameRenderer(Episode.from_results([result], config), width, height,
+                                                               args.camera)}
     cpu = {name: [] for name in renderers}
     for _ in range(batches):
         for name, renderer in renderers.items():

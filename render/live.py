@@ -15,12 +15,13 @@ import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
-from render.frames import OffscreenRenderer, scroll_speed_m_s
+from render.episodes import scroll_speed_m_s
+from render.offscreen import OffscreenRenderer
 from render.options import DEFAULT_CAMERA
-from render.scene import Animator, build_render_model
+from render.road_meshes import TravelledRoad
+from render.scene import Scene
 
 DEFAULT_RENDER_SIZE = (480, 270)  # pixels: small frames, ~70 ms each on a CPU (Mesa llvmpipe)
-_MAX_GEOMS = 200
 
 
 class LiveRenderer(OffscreenRenderer):
@@ -42,7 +43,7 @@ class LiveRenderer(OffscreenRenderer):
                  camera: str = DEFAULT_CAMERA):
         self._config = config
         model = self._compile(plant, road, duration_s, width, height)
-        super().__init__(model, width, height, camera, _MAX_GEOMS)
+        super().__init__(model, width, height, camera)
         self._index()
 
     def new_episode(self, plant, road, duration_s: float) -> None:
@@ -55,14 +56,12 @@ class LiveRenderer(OffscreenRenderer):
         qpos = self.data.qpos
         qpos[self._qpos[0]], qpos[self._qpos[1]], qpos[self._qpos[2]] = road_m, wheel_m, body_m
         mujoco.mj_kinematics(self.model, self.data)
-        return self._draw(self._animator, self._speed_m_s * t_s, None, t_s).copy()
+        return self._draw(self.scene.animator, self._speed_m_s * t_s, None, t_s).copy()
 
     def _compile(self, plant, road, duration_s, width, height):
         self._speed_m_s = scroll_speed_m_s(self._config, road)
-        model, rest_length = build_render_model(plant, width, height, road, self._speed_m_s,
-                                                self._speed_m_s * duration_s)
-        self._animator = Animator(model, rest_length)
-        return model
+        self.scene = Scene(plant, width, height, TravelledRoad(self._speed_m_s, {"left": road}), duration_s)
+        return self.scene.model
 
     def _index(self) -> None:
         self._qpos = [int(self.model.joint(name).qposadr[0]) for name in (qb.ROAD_JOINT, qb.WHEEL_JOINT, qb.BODY_JOINT)]

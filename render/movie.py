@@ -8,7 +8,8 @@ import pathlib
 import numpy as np
 
 from render import video
-from render.frames import Episode, FrameRenderer, frame_times
+from render.episodes import Episode
+from render.frames import FrameRenderer, frame_times
 
 
 def layout(count: int, width: int, height: int) -> tuple[int, int, int]:
@@ -35,14 +36,8 @@ def _compose(renderer: FrameRenderer, t: float, columns: int, width: int, height
 
 
 def _renderer(config, results, width: int, height: int, camera: str) -> tuple[FrameRenderer, int]:
-    from render.bus_frames import BusEpisode, BusFrameRenderer, is_bus_result
-
     columns, tile_w, tile_h = layout(len(results), width, height)
-    if any(is_bus_result(result) for result in results):  # a half or full bus: its own scene
-        episodes = BusEpisode.from_results(results, config)
-        return BusFrameRenderer(episodes, tile_w, tile_h, camera), columns
-    episodes = [Episode(result, config) for result in results]
-    return FrameRenderer(config, episodes, tile_w, tile_h, camera), columns
+    return FrameRenderer(Episode.from_results(results, config), tile_w, tile_h, camera), columns
 
 
 def render_video(config, results, path: pathlib.Path, width: int, height: int, fps: float,

@@ -50,12 +50,24 @@ CHANNELS = (
     Channel("body accel., m/s^2", "body_acc", 1.0),
 )
 
-# The whole bus: the body's heave at its centre of mass, pitch (nose down > 0) and roll (left side up > 0).
-BUS_CHANNELS = {
-    "half_bus": (Channel("heave Z, mm", "Z", 1000.0), Channel("pitch, deg", "pitch", 180.0 / np.pi)),
-    "full_bus": (Channel("heave Z, mm", "Z", 1000.0), Channel("pitch, deg", "pitch", 180.0 / np.pi),
-                 Channel("roll, deg", "roll", 180.0 / np.pi)),
-}
+# A body with pitch (and roll): its heave at the centre of mass, pitch (nose down > 0), roll (left side up > 0).
+BODY_CHANNELS = {"heave": Channel("heave Z, mm", "Z", 1000.0), "pitch": Channel("pitch, deg", "pitch", 180.0 / np.pi),
+                 "roll": Channel("roll, deg", "roll", 180.0 / np.pi)}
+_MIN_PLOT_PX_FOR_6_TICKS = 280
+
+
+def plots(body_dofs, width: int, duration_s: float) -> tuple:
+    """(channels, xformat, xticks) of the plot strip of a vehicle with ``body_dofs`` in a ``width``-pixel view.
+
+    A body in heave only (the quarter bus): its suspension's deflection and the body's acceleration,
+    the time axis as ``Overlay``'s default. A body that pitches: its heave, pitch (and roll), with
+    exact tick labels, fewer where a plot is narrow.
+    """
+    if tuple(body_dofs) == ("heave",):
+        return CHANNELS, None, 6
+    channels = tuple(BODY_CHANNELS[dof] for dof in body_dofs)
+    xticks = 6 if width / len(channels) >= _MIN_PLOT_PX_FOR_6_TICKS else 3
+    return channels, exact_xformat(duration_s, xticks), xticks
 
 
 def shared_ranges(traces, channels=CHANNELS) -> list[tuple[float, float]]:

@@ -1,14 +1,11 @@
-"""The render model: the scene plus the road, ground bands, posts, spring coil and tyre marks.
+"""The render model of any vehicle: its spec, the road under its stations, the world, coils and tyre marks.
 
-The bus stays at x = 0 and the world scrolls past it at the road's speed: the
-road profile ahead of the wheel is W(t + x / v), so the road under the tyre is
-exactly the W of the trace. Scrolling (rather than driving the bus along a long
-road) keeps the sun's shadow map small and sharp around the bus.
-
-Everything added is a mesh geom (group 1, no mass, no contact) built once; a
-frame only moves, turns or stretches those geoms in the ``MjvScene``. On a CPU
-renderer (Mesa llvmpipe) each geom drawn costs tens of microseconds per pass
-whatever its size, so a road of 60 boxes is one mesh per colour, not 60 geoms.
+One builder for the quarter, half and full bus: a ``models.vehicle.Vehicle`` is N wheel stations
+under one body, and every station gets the same drawing (its spring coil stretched between its
+seats, marks on its tyre that turn as it rolls, its road plate replaced by the scrolling road,
+``render.road_meshes``). The world around it (``render.worlds``) is the quarter bus's or the
+bus's. The physics of this copy is never stepped: a frame sets its joints from a trace or a live
+state. Everything added is one mesh geom per colour or per part (``render.meshes`` says why).
 """
 
 from __future__ import annotations
@@ -18,228 +15,230 @@ import math
 import mujoco
 import numpy as np
 
+from models import bus
 from models import quarter_bus as qb
+from models import vehicle as mv
+from render import meshes
+from render.road_meshes import road_parts
+from render.worlds import BUS_WORLD, MATERIALS, QUARTER_BUS_WORLD
 
-ROAD_SURFACE_GEOM = "road_surface"  # the plate under the tyre: the scrolling road replaces it
-TYRE_RADIUS_M = 0.5  # tyre_geom of quarter_bus.xml
-HIDDEN_GROUP = 3  # geom group left out of the render (mjvOption.geomgroup)
-
-_ROAD_RANGE_M = (-20.0, 30.0)  # road built this far behind the start and ahead of the end
-_ROAD_SAMPLE_M = 0.15  # profile resolution where the road is not flat
-_SLAB_M = 3.0  # concrete slabs in two shades: the road's own motion cue
-_STRIPE_M = 0.45  # yellow/black stripes on a bump
-_ROAD_HALF_WIDTH_M = 1.4
-_ROAD_BOTTOM_M = -0.35  # below the floor (z = -0.3 in scene.xml)
-_BAND_PERIOD_M = 2.0  # dark ground band 1 m wide every 2 m
-_BAND_X_M = 20.0
-_BAND_Y_M = (-4.0, 30.0)
-_GROUND_Z_M = -0.299
-_POST_PERIOD_M = 5.0
-_POST_Y_M = 1.9
-_SPRING_TURNS = 7
-_SPRING_RADIUS_M = 0.075
-_SPRING_WIRE_M = 0.012
-_TYRE_MARKS = 8
-_TYRE_MARK_RADIUS_M = 0.41
-_TYRE_FACE_Y_M = -0.166
-
-_COLOURS = {  # material name -> rgba
-    "slab_light": (0.34, 0.34, 0.36, 1), "slab_dark": (0.27, 0.27, 0.29, 1),
-    "bump_yellow": (0.95, 0.75, 0.1, 1), "bump_black": (0.12, 0.12, 0.12, 1),
-    "ground_band": (0.33, 0.46, 0.28, 1), "post_white": (0.92, 0.92, 0.9, 1),
-    "post_reflector": (0.85, 0.1, 0.05, 1), "spring_paint": (0.15, 0.65, 0.25, 1),
-    "tyre_mark": (0.85, 0.85, 0.85, 1),
-}
-# Geoms that scroll with the road, and the period after which each repeats (None: never).
-_SCROLLING = {"road_slab_light": None, "road_slab_dark": None, "road_bump_yellow": None,
-              "road_bump_black": None, "ground_bands": _BAND_PERIOD_M,
-              "posts": _POST_PERIOD_M, "post_reflectors": _POST_PERIOD_M}
-_CASTS_SHADOW = ("posts", "post_reflectors")  # besides every geom of the bus and the wheel
+BODY = "bus_body"
+# Parts of a wheel station's strut, drawn outboard (World.outboard_struts): mirrored y in their frame.
+_WHEEL_STRUT_GEOMS = ("axle_stub", "axle_beam", "damper_tube")
+_WHEEL_STRUT_SITES = ("spring_lower", "damper_lower")
+_BODY_STRUT_GEOMS = ("strut_mount", "damper_rod")
+_BODY_STRUT_SITES = ("spring_upper", "damper_upper")
 
 
-def _box(lo, hi):
-    """Vertices and faces of an axis-aligned box from corner ``lo`` to corner ``hi``."""
-    (x0, y0, z0), (x1, y1, z1) = lo, hi
-    return _block(x0, x1, y0, y1, z0, (z1, z1))
+def element(station: str, name: str) -> str:
+    """The model's name of a station's element: ``wheel`` on a one-station vehicle, ``fl_wheel`` otherwise."""
+    return bus.corner_name(station, name) if station else name
 
 
-def _block(x0, x1, y0, y1, bottom, top):
-    """A block over [x0, x1] x [y0, y1] from z = ``bottom`` up to a top sloping from top[0] to top[1].
+def vehicle_spec(params):
+    """(``Vehicle``, its ``MjSpec`` in its world, that world's ``World``) of ``params``.
 
-    Four vertices per face, so that each face is shaded flat.
+    ``params``: a ``models.bus.BusParameters`` (the half or full bus), else the quarter bus's plant.
     """
-    corners = np.array([[x0, y0, bottom], [x1, y0, bottom], [x1, y1, bottom], [x0, y1, bottom],
-                        [x0, y0, top[0]], [x1, y0, top[1]], [x1, y1, top[1]], [x0, y1, top[0]]])
-    quads = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (2, 3, 7, 6), (1, 2, 6, 5), (3, 0, 4, 7)]
-    vertices, faces = [], []
-    for quad in quads:
-        base = len(vertices)
-        vertices.extend(corners[list(quad)])
-        faces.extend([(base, base + 1, base + 2), (base, base + 2, base + 3)])
-    return np.array(vertices), np.array(faces)
+    if isinstance(params, bus.BusParameters):
+        return mv.from_bus(params), bus.build_spec(params, timestep_s=0.001), BUS_WORLD
+    return mv.from_plant(params), qb.build_spec(params, timestep_s=0.001), QUARTER_BUS_WORLD
 
 
-def _merge(parts):
-    vertices, faces, offset = [], [], 0
-    for v, f in parts:
-        vertices.append(v)
-        faces.append(f + offset)
-        offset += len(v)
-    return np.concatenate(vertices), np.concatenate(faces)
+class Scene:
+    """A compiled render model of a vehicle, and what a frame needs to move in it.
 
+    Args:
+        params: the vehicle's parameters (``vehicle_spec``).
+        width, height: the largest frame drawn, pixels.
+        road: the ``render.road_meshes.TravelledRoad`` drawn; None: each station's road plate moves with
+            its own W (the four-post rig).
+        duration_s: length of the episode, s (the road is built as far as the vehicle drives in it).
 
-def _road_parts(road, speed_m_s: float, length_m: float) -> dict:
-    """The road's blocks by colour; s is the distance along the road, W(s / v) its height."""
-    s = np.arange(_ROAD_RANGE_M[0], length_m + _ROAD_RANGE_M[1], _ROAD_SAMPLE_M)
-    h = np.asarray(road.height(s / speed_m_s), dtype=float)
-    rough = np.abs(np.diff(h)) > 1e-9
-    keep = np.abs(np.remainder(s + 1e-9, _SLAB_M)) < _ROAD_SAMPLE_M / 2
-    keep[[0, -1]] = True
-    keep[:-1] |= rough
-    keep[1:] |= rough
-    s, h = s[keep], h[keep]
-    parts = {name: [] for name in ("slab_light", "slab_dark", "bump_yellow", "bump_black")}
-    for i in range(len(s) - 1):
-        middle = 0.5 * (s[i] + s[i + 1])
-        if abs(h[i + 1] - h[i]) > 1e-9:
-            name = ("bump_yellow", "bump_black")[int(math.floor(middle / _STRIPE_M)) % 2]
-        else:
-            name = ("slab_light", "slab_dark")[int(math.floor(middle / _SLAB_M)) % 2]
-        parts[name].append(_block(s[i], s[i + 1], -_ROAD_HALF_WIDTH_M, _ROAD_HALF_WIDTH_M,
-                                  _ROAD_BOTTOM_M, (h[i], h[i + 1])))
-    return {f"road_{name}": _merge(p) for name, p in parts.items() if p}
-
-
-def _coil(length_m: float):
-    """A coil of ``_SPRING_TURNS`` from z = 0 to ``length_m``: a square tube along a helix."""
-    n = _SPRING_TURNS * 12
-    u = np.linspace(0.0, 1.0, n + 1)
-    angle = 2 * math.pi * _SPRING_TURNS * u
-    centre = np.column_stack([_SPRING_RADIUS_M * np.cos(angle), _SPRING_RADIUS_M * np.sin(angle), length_m * u])
-    radial = np.column_stack([np.cos(angle), np.sin(angle), np.zeros_like(u)])
-    up = np.array([0.0, 0.0, 1.0])
-    r = _SPRING_WIRE_M
-    ring = [centre + r * radial, centre + r * up, centre - r * radial, centre - r * up]
-    vertices = np.concatenate(ring)  # vertex (k, i) at k * (n + 1) + i
-    faces = []
-    for k in range(4):
-        a, b = k * (n + 1), ((k + 1) % 4) * (n + 1)
-        for i in range(n):
-            faces.extend([(a + i, b + i, b + i + 1), (a + i, b + i + 1, a + i + 1)])
-    return vertices, np.array(faces)
-
-
-def _tyre_marks(face_y_m: float = _TYRE_FACE_Y_M):
-    """Marks on the tyre's face at y = ``face_y_m`` in the wheel's frame (the bus's face outboard, +y)."""
-    parts = []
-    for k in range(_TYRE_MARKS):
-        a = 2 * math.pi * k / _TYRE_MARKS
-        c, s = math.cos(a), math.sin(a)
-        v, f = _box((-0.05, -0.004, -0.014), (0.05, 0.004, 0.014))
-        rotation = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
-        parts.append((v @ rotation.T + [_TYRE_MARK_RADIUS_M * c, face_y_m, _TYRE_MARK_RADIUS_M * s], f))
-    return _merge(parts)
-
-
-def _periodic(period: float, make) -> tuple:
-    return _merge([make(x) for x in np.arange(-_BAND_X_M, _BAND_X_M + period, period)])
-
-
-def build_render_model(plant, width: int, height: int, road, speed_m_s: float, length_m: float):
-    """Compiles the scene for drawing ``road`` driven at ``speed_m_s`` over ``length_m``.
-
-    The physics of this copy is never stepped; the trace's W, Y1 and Y2 are set
-    as its joint positions frame by frame. Returns the model and the rest length
-    of the spring coil, m.
+    Attributes:
+        vehicle, world: the ``Vehicle`` and the ``World`` it is drawn in.
+        model: the compiled render model (its physics is never stepped).
+        speed_m_s: the road's speed; None when the road is drawn as road plates.
+        animator: the ``Animator`` of its frames.
     """
-    spec = qb.build_spec(plant, timestep_s=0.001)
-    spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
-    spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
-    spec.geom(ROAD_SURFACE_GEOM).group = HIDDEN_GROUP
-    for name, rgba in _COLOURS.items():
-        spec.add_material(name=name, rgba=rgba)
 
-    meshes = dict(_road_parts(road, speed_m_s, length_m))
-    meshes["ground_bands"] = _periodic(_BAND_PERIOD_M, lambda x: _box(
-        (x, _BAND_Y_M[0], _GROUND_Z_M - 0.001), (x + 0.5 * _BAND_PERIOD_M, _BAND_Y_M[1], _GROUND_Z_M)))
-    meshes["posts"] = _periodic(_POST_PERIOD_M, lambda x: _box(
-        (x - 0.05, _POST_Y_M - 0.05, -0.3), (x + 0.05, _POST_Y_M + 0.05, 0.56)))
-    meshes["post_reflectors"] = _periodic(_POST_PERIOD_M, lambda x: _box(
-        (x - 0.052, _POST_Y_M - 0.052, 0.56), (x + 0.052, _POST_Y_M + 0.052, 0.68)))
-    material = {"ground_bands": "ground_band", "posts": "post_white", "post_reflectors": "post_reflector"}
-    for name, (vertices, faces) in meshes.items():
-        _add_mesh_geom(spec, spec.worldbody, name, vertices, faces,
-                       material.get(name, name.replace("road_", "")))
+    def __init__(self, params, width: int, height: int, road, duration_s: float):
+        self.vehicle, spec, world = vehicle_spec(params)
+        self.world = world
+        self.speed_m_s = None if road is None else road.speed_m_s
+        stations = self.vehicle.station_names
+        spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
+        spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
+        if world.cylinder_stacks is not None:
+            spec.visual.quality.numstacks = world.cylinder_stacks
+        for name, rgba in meshes.COLOURS.items():
+            spec.add_material(name=name, rgba=rgba)
+        for geom in spec.geoms:
+            if geom.name.startswith("body_skirt"):
+                geom.material = "skirt_paint"
+        body = spec.body(BODY)
+        if world.trim:
+            for name, ((vertices, faces), material) in trim(spec).items():
+                meshes.add_mesh_geom(spec, body, name, vertices, faces, material)
+        if world.outboard_struts:
+            for s in stations:
+                for name in _WHEEL_STRUT_GEOMS + _BODY_STRUT_GEOMS:
+                    _mirror_y(spec.geom(element(s, name)))
+                for name in _WHEEL_STRUT_SITES + _BODY_STRUT_SITES:
+                    _mirror_y(spec.site(element(s, name)))
 
-    lower = np.array(spec.site("spring_lower").pos, dtype=float)
-    upper = np.array(spec.site("spring_upper").pos, dtype=float)
-    rest_length = float(upper[2] + spec.body("bus_body").pos[2] - lower[2] - spec.body("wheel").pos[2])
-    vertices, faces = _coil(rest_length)
-    _add_mesh_geom(spec, spec.body("wheel"), "spring_coil", vertices + lower, faces, "spring_paint")
-    vertices, faces = _tyre_marks()
-    _add_mesh_geom(spec, spec.body("wheel"), "tyre_marks", vertices, faces, "tyre_mark")
-    return spec.compile(), rest_length
+        parts = {}
+        if road is not None:
+            for s in stations:
+                spec.geom(element(s, meshes.ROAD_SURFACE_GEOM)).group = meshes.HIDDEN_GROUP
+            parts.update(road_parts(road, road.speed_m_s * duration_s, world))
+        if world.ground_half_length_m is not None:  # the ground's tiles replace the floor
+            spec.geom("floor").group = meshes.HIDDEN_GROUP
+        parts.update(world.ground(travelled=road is not None))
+        parts.update(world.posts())
+        for name, (vertices, faces) in parts.items():
+            meshes.add_mesh_geom(spec, spec.worldbody, name, vertices, faces,
+                                 MATERIALS.get(name, name.replace("road_", "")))
+
+        # The coils are built at their rest length, from the compiled vehicle at rest.
+        rest = spec.compile()
+        rest_data = mujoco.MjData(rest)
+        mujoco.mj_kinematics(rest, rest_data)
+        self.rest_lengths_m = {}
+        for s in stations:
+            lower = rest_data.site_xpos[rest.site(element(s, "spring_lower")).id]
+            upper = rest_data.site_xpos[rest.site(element(s, "spring_upper")).id]
+            self.rest_lengths_m[s] = float(upper[2] - lower[2])
+            wheel = spec.body(element(s, "wheel"))
+            vertices, faces = meshes.coil(self.rest_lengths_m[s])
+            seat = np.array(spec.site(element(s, "spring_lower")).pos, dtype=float)
+            meshes.add_mesh_geom(spec, wheel, element(s, "spring_coil"), vertices + seat, faces, "spring_paint")
+            vertices, faces = meshes.tyre_marks(world.tyre_face_y_m)
+            meshes.add_mesh_geom(spec, wheel, element(s, "tyre_marks"), vertices, faces, "tyre_mark")
+        self.bodies = [BODY] + [element(s, "wheel") for s in stations]
+        self.merged_into = _merge_static_parts(spec, rest, self.bodies) if world.merge_static else {}
+        self.model = spec.compile()
+        self.animator = Animator(self)
 
 
-def _add_mesh_geom(spec, body, name, vertices, faces, material) -> None:
-    spec.add_mesh(name=name, uservert=np.asarray(vertices, float).ravel().tolist(),
-                  userface=np.asarray(faces, int).ravel().tolist(),
-                  inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL)
-    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, material=material,
-                  contype=0, conaffinity=0, group=1, density=0)
+def _merge_static_parts(spec, model, body_names) -> dict:
+    """Each body's box and cylinder geoms of one look become one mesh geom (their originals hidden).
+
+    llvmpipe spends time per geom and per pass whatever the geom's size: the 4 struts' mounts and rods,
+    the window bands, the skirts and each wheel's axle pieces drawn as one geom per material.
+    Returns {original geom name: the merged geom's name}.
+    """
+    merged_into = {}
+    primitive = (int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
+    for body_name in body_names:
+        body_id = model.body(body_name).id
+        groups: dict[tuple, list[int]] = {}
+        for k in np.where(model.geom_bodyid == body_id)[0]:
+            hidden = model.geom_group[k] == meshes.HIDDEN_GROUP
+            if int(model.geom_type[k]) not in primitive or hidden or model.geom_matid[k] < 0:
+                continue
+            m = model.geom_matid[k]
+            look = (tuple(model.mat_rgba[m]), float(model.mat_specular[m]), float(model.mat_shininess[m]),
+                    float(model.mat_reflectance[m]), float(model.mat_emission[m]), tuple(model.geom_rgba[k]))
+            groups.setdefault(look, []).append(int(k))
+        for ids in groups.values():
+            if len(ids) < 2:
+                continue
+            for k in ids:
+                spec.geom(model.geom(k).name).group = meshes.HIDDEN_GROUP
+            vertices, faces = meshes.merge([meshes.primitive(model, k) for k in ids])
+            name = f"merged_{model.geom(ids[0]).name}"
+            meshes.add_mesh_geom(spec, spec.body(body_name), name, vertices, faces,
+                                 model.mat(model.geom_matid[ids[0]]).name)
+            merged_into.update({model.geom(k).name: name for k in ids})
+    return merged_into
+
+
+def _mirror_y(element_spec) -> None:
+    pos = list(element_spec.pos)
+    element_spec.pos = [pos[0], -pos[1], pos[2]]
+    fromto = getattr(element_spec, "fromto", None)
+    if fromto is not None and not math.isnan(fromto[0]):
+        f = list(fromto)
+        element_spec.fromto = [f[0], -f[1], f[2], f[3], -f[4], f[5]]
+
+
+def trim(spec) -> dict:
+    """Drawing only: windscreen, rear window, doors (right side), a white waist band and bumpers.
+
+    On the body's box (``models.bus.BOX_SIZE_M``, centred where its ``body_shell`` is), in the body's frame
+    (origin at the centre of mass); x, y, z in m. Returns {mesh name: (shape, material)}.
+    """
+    length, width, _ = bus.BOX_SIZE_M
+    body_z_m = float(spec.body(BODY).pos[2])  # the centre of mass above the road
+    x0, y0 = (float(v) for v in spec.geom("body_shell").pos[:2])  # the box's centre in the body's frame
+    front, rear, side = x0 + length / 2, x0 - length / 2, width / 2
+    z = lambda world: world - body_z_m  # noqa: E731
+    e = 0.006
+    box = meshes.box
+    glass = [box((front, y0 - side + 0.12, z(1.55)), (front + e, y0 + side - 0.12, z(3.15))),
+             box((rear - e, y0 - side + 0.2, z(2.3)), (rear, y0 + side - 0.2, z(3.1)))]
+    for door_x in (front - 1.45, x0):  # front door and middle door on the kerb side (right, -y)
+        glass.append(box((door_x - 0.6, y0 - side - e, z(0.45)), (door_x + 0.6, y0 - side, z(3.05))))
+    white = [box((rear + 0.1, y0 + sign * side - (e if sign < 0 else 0), z(1.95)),
+                 (front - 0.1, y0 + sign * side + (e if sign > 0 else 0), z(2.08))) for sign in (1, -1)]
+    dark = [box((front, y0 - side, z(0.35)), (front + 2 * e, y0 + side, z(0.65))),
+            box((rear - 2 * e, y0 - side, z(0.35)), (rear, y0 + side, z(0.65)))]
+    return {"trim_glass": (meshes.merge(glass), "glass"), "trim_white": (meshes.merge(white), "trim_white"),
+            "trim_dark": (meshes.merge(dark), "trim_dark")}
 
 
 class Animator:
-    """Moves the added geoms in an ``MjvScene`` for one frame.
+    """Moves the added geoms of a ``Scene`` in an ``MjvScene`` for one frame."""
 
-    Args:
-        model: the render model (``build_render_model``).
-        rest_length_m: the spring coil's length as built, m.
-    """
-
-    def __init__(self, model: mujoco.MjModel, rest_length_m: float):
-        self.rest_length_m = rest_length_m
-        ids = {model.geom(name).id: name for name in list(_SCROLLING) + ["spring_coil", "tyre_marks", "floor"]
-               if _has_geom(model, name)}
-        self._names = ids
-        self._shadow_ids = {model.geom(n).id for n in _CASTS_SHADOW if _has_geom(model, n)}
-        self._body_ids = {model.body("bus_body").id, model.body("wheel").id}
-        self._lower = model.site("spring_lower").id
-        self._upper = model.site("spring_upper").id
-        self._wheel = model.body("wheel").id
-        self._geom_body = model.geom_bodyid.copy()
+    def __init__(self, scene: Scene):
+        model, world, stations = scene.model, scene.world, scene.vehicle.station_names
+        self.speed_m_s = scene.speed_m_s
+        periods = world.scroll_periods()
+        self._scrolling = {}
+        for k in range(model.ngeom):
+            name = model.geom(k).name
+            if name.startswith("road_") and not name.endswith(meshes.ROAD_SURFACE_GEOM):
+                self._scrolling[k] = None  # the road: built as long as the drive
+            elif name in periods:
+                self._scrolling[k] = periods[name]
+        casters = list(world.shadow_geoms) + [element(s, g) for s in stations for g in world.shadow_station_geoms]
+        if scene.speed_m_s is None:  # the rig: the plates move with the road
+            casters += [element(s, meshes.ROAD_SURFACE_GEOM) for s in stations]
+        self.casts = np.zeros(model.ngeom, bool)
+        if world.shadow_from_bodies:
+            for name in scene.bodies:
+                self.casts[model.geom_bodyid == model.body(name).id] = True
+        for name in casters:
+            name = scene.merged_into.get(name, name)
+            if meshes.has_geom(model, name):
+                self.casts[model.geom(name).id] = True
+        self._coils = {}
+        self._marks = {}
+        for s in stations:
+            self._coils[model.geom(element(s, "spring_coil")).id] = (
+                model.site(element(s, "spring_lower")).id, model.site(element(s, "spring_upper")).id,
+                scene.rest_lengths_m[s])
+            self._marks[model.geom(element(s, "tyre_marks")).id] = model.body(element(s, "wheel")).id
 
     def animate(self, scene: mujoco.MjvScene, data: mujoco.MjData, driven_m: float) -> None:
-        """Scrolls the road by ``driven_m``, turns the tyre marks, stretches the coil to Y1 - Y2."""
+        """Scrolls the world by ``driven_m``, turns the tyre marks, stretches each coil between its seats."""
         for k in range(scene.ngeom):
             geom = scene.geoms[k]
             if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM:
                 continue
-            # Only the bus casts shadows: every caster is drawn once more into the shadow map.
-            geom.castshadow = int(self._geom_body[geom.objid] in self._body_ids or geom.objid in self._shadow_ids)
-            name = self._names.get(geom.objid)
-            if name is None or name == "floor":
-                continue
-            if name == "spring_coil":
-                lower, upper = data.site_xpos[self._lower], data.site_xpos[self._upper]
-                scale = np.diag([1.0, 1.0, (upper[2] - lower[2]) / self.rest_length_m])
-                _transform(geom, scale, lower)
-            elif name == "tyre_marks":
-                a = -driven_m / TYRE_RADIUS_M  # rolling forward: clockwise seen from -y
-                c, s = math.cos(a), math.sin(a)
-                _transform(geom, np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]]), data.xpos[self._wheel])
-            else:
-                period = _SCROLLING[name]
-                shift = driven_m if period is None else math.fmod(driven_m, period)
-                geom.pos[0] -= shift
-
-
-def _has_geom(model, name: str) -> bool:
-    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name) >= 0
-
-
-def _transform(geom, linear: np.ndarray, about: np.ndarray) -> None:
-    """Applies the world-frame map x -> about + linear (x - about) to a scene geom."""
-    pos = np.array(geom.pos, dtype=float)
-    geom.pos[:] = about + linear @ (pos - about)
-    geom.mat[:] = linear @ np.array(geom.mat, dtype=float).reshape(3, 3)
+            geom.castshadow = int(self.casts[geom.objid])
+            if geom.objid in self._scrolling:
+                if self.speed_m_s is not None:
+                    period = self._scrolling[geom.objid]
+                    geom.pos[0] -= driven_m if period is None else math.fmod(driven_m, period)
+            elif geom.objid in self._coils:
+                lower_id, upper_id, rest = self._coils[geom.objid]
+                lower, upper = data.site_xpos[lower_id], data.site_xpos[upper_id]
+                # The coil's axis goes from its lower seat to its upper one: a shear and a stretch.
+                axis = (upper - lower) / rest
+                linear = np.array([[1.0, 0.0, axis[0]], [0.0, 1.0, axis[1]], [0.0, 0.0, axis[2]]])
+                meshes.transform(geom, linear, lower)
+            elif geom.objid in self._marks:
+                a = -driven_m / meshes.TYRE_RADIUS_M  # rolling forward: clockwise seen from -y
+                meshes.transform(geom, meshes.about_y(a), data.xpos[self._marks[geom.objid]])

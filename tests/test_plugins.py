@@ -113,7 +113,7 @@ def test_render_compare_takes_every_road_of_sim_run_and_a_plugin(tmp_path, capsy
 
 
 def test_render_draws_the_iso_road_the_episode_drove():
-    from render.frames import episode_road
+    from render.episodes import episode_road
     from sim.config import load_config
     from sim.suite.fast_episode import run_fast_episode
 
