@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from models import bus
+from models import quarter_bus as qb
 from models import vehicle as mv
 from render.overlay import column
 from render.road_meshes import TravelledRoad
@@ -22,7 +23,6 @@ from render.scene import element
 
 _BODY_JOINTS = {"heave": bus.HEAVE_JOINT, "pitch": bus.PITCH_JOINT, "roll": bus.ROLL_JOINT}
 _BODY_COLUMNS = {"heave": "Z", "pitch": "pitch", "roll": "roll"}
-ROAD_JOINT, WHEEL_JOINT = "road_heave", "wheel_heave"  # each station's (models/quarter_bus.xml)
 
 
 @dataclass(frozen=True)
@@ -163,9 +163,8 @@ class Episode:
                 name = vehicle.column("Y1", vehicle.stations[0].name)  # the body above its one station
             self.coordinates.append((_BODY_JOINTS[dof], np.asarray(column(trace, name), dtype=float)))
         for s in vehicle.station_names:
-            self.coordinates.append((element(s, ROAD_JOINT), np.asarray(column(trace, vehicle.column("W", s)), float)))
-            self.coordinates.append((element(s, WHEEL_JOINT), np.asarray(column(trace, vehicle.column("Y2", s)),
-                                                                         float)))
+            for joint, base in ((qb.ROAD_JOINT, "W"), (qb.WHEEL_JOINT, "Y2")):
+                self.coordinates.append((element(s, joint), np.asarray(column(trace, vehicle.column(base, s)), float)))
 
     @classmethod
     def from_results(cls, results, config) -> list["Episode"]:

@@ -22,7 +22,6 @@ from render import meshes
 from render.road_meshes import road_parts
 from render.worlds import BUS_WORLD, MATERIALS, QUARTER_BUS_WORLD
 
-BODY = "bus_body"
 # Parts of a wheel station's strut, drawn outboard (World.outboard_struts): mirrored y in their frame.
 _WHEEL_STRUT_GEOMS = ("axle_stub", "axle_beam", "damper_tube")
 _WHEEL_STRUT_SITES = ("spring_lower", "damper_lower")
@@ -76,7 +75,7 @@ class Scene:
         for geom in spec.geoms:
             if geom.name.startswith("body_skirt"):
                 geom.material = "skirt_paint"
-        body = spec.body(BODY)
+        body = spec.body(bus.BODY)
         if world.trim:
             for name, ((vertices, faces), material) in trim(spec).items():
                 meshes.add_mesh_geom(spec, body, name, vertices, faces, material)
@@ -115,7 +114,7 @@ class Scene:
             meshes.add_mesh_geom(spec, wheel, element(s, "spring_coil"), vertices + seat, faces, "spring_paint")
             vertices, faces = meshes.tyre_marks(world.tyre_face_y_m)
             meshes.add_mesh_geom(spec, wheel, element(s, "tyre_marks"), vertices, faces, "tyre_mark")
-        self.bodies = [BODY] + [element(s, "wheel") for s in stations]
+        self.bodies = [bus.BODY] + [element(s, "wheel") for s in stations]
         self.merged_into = _merge_static_parts(spec, rest, self.bodies) if world.merge_static else {}
         self.model = spec.compile()
         self.animator = Animator(self)
@@ -170,7 +169,7 @@ def trim(spec) -> dict:
     (origin at the centre of mass); x, y, z in m. Returns {mesh name: (shape, material)}.
     """
     length, width, _ = bus.BOX_SIZE_M
-    body_z_m = float(spec.body(BODY).pos[2])  # the centre of mass above the road
+    body_z_m = float(spec.body(bus.BODY).pos[2])  # the centre of mass above the road
     x0, y0 = (float(v) for v in spec.geom("body_shell").pos[:2])  # the box's centre in the body's frame
     front, rear, side = x0 + length / 2, x0 - length / 2, width / 2
     z = lambda world: world - body_z_m  # noqa: E731
