@@ -24,12 +24,10 @@ DURATION_S = 2.0
 SIZE = (640, 360)
 FPS = 30.0
 CAMERA = "side"
-VIDEOS = {  # file name -> controllers, one view each (the quarter bus on the bump)
-    "bump-pid.mp4": ("pid",),
-    "compare-passive-pid.mp4": ("passive", "pid"),
-}
-BUS_VIDEOS = {  # file name -> (vehicle, road, controller), one view
-    "full-bus-bump-pid.mp4": ("full_bus", "bump", "pid"),
+VIDEOS = {  # file name -> (vehicle, road, controllers: one view each)
+    "bump-pid.mp4": ("quarter_bus", "bump", ("pid",)),
+    "compare-passive-pid.mp4": ("quarter_bus", "bump", ("passive", "pid")),
+    "full-bus-bump-pid.mp4": ("full_bus", "bump", ("pid",)),
 }
 
 
@@ -48,49 +46,38 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     from models import quarter_bus as qb
-    from render import movie
+    from render import common, movie
     from render.frames import frame_count
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
-    from sim.suite.episode import run_episode
 
     if not 0 < args.duration <= 60:
         raise UserError(f"--duration {args.duration:g}: must be in (0, 60] s")
-    config = load_config(overrides=['run.road="bump"', f"simulation.duration_s={args.duration!r}"])
-    backend.probe(qb.compile_model(config.plant, config.simulation.timestep_s))
+    configs = {vehicle: load_config(overrides=[f'run.vehicle="{vehicle}"', f'run.road="{road}"',
+                                               f"simulation.duration_s={args.duration!r}"])
+               for vehicle, road, _ in VIDEOS.values()}
+    quarter = configs["quarter_bus"]
+    backend.probe(qb.compile_model(quarter.plant, quarter.simulation.timestep_s))
     # The folder may hold other CI artifacts: they stay; a file of another's where one of ours goes refuses.
-    ours = lambda relative: relative in (*VIDEOS, *BUS_VIDEOS, "manifest.json")  # noqa: E731
+    ours = lambda relative: relative in (*VIDEOS, "manifest.json")  # noqa: E731
     outputs.check_output_dir(args.out, may_keep=lambda relative: not ours(relative))
-    results = {name: run_episode(config, name, "bump") for name in ("passive", "pid")}
-    for name, result in results.items():
-        result.controller = name
-        if not result.ok:
-            raise UserError(f"{name} on the bump: {result.message}")
+    results = {}  # (vehicle, controller) -> its episode, run once for every video that shows it
+    for vehicle, road, names in VIDEOS.values():
+        for result in common.run(configs[vehicle], {n: n for n in names if (vehicle, n) not in results}):
+            if not result.ok:
+                raise UserError(f"{result.controller} on the {vehicle}'s {road}: {result.message}")
+            results[vehicle, result.controller] = result
     width, height = SIZE
     manifest = {}
     folder = outputs.OutputFolder.open(args.out, PROG, may_keep=lambda relative: not ours(relative))
-    for file_name, names in VIDEOS.items():  # each file complete under its name, or absent
+    for file_name, (vehicle, road, names) in VIDEOS.items():  # each file complete under its name, or absent
         temporary = folder.temporary(file_name)
-        frames = movie.render_video(config, [results[n] for n in names], temporary, width, height, FPS, CAMERA)
+        frames = movie.render_video(configs[vehicle], [results[vehicle, n] for n in names], temporary, width, height,
+                                    FPS, CAMERA)
         folder.commit(temporary, file_name)
         columns, tile_w, tile_h = movie.layout(len(names), width, height)
         manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
-                               "duration_s": args.duration,
-                               "expected_frames": frame_count(args.duration, FPS),
-                               "views": list(names), "columns": columns,
-                               "tile": [tile_w, tile_h], "camera": CAMERA, "vehicle": "quarter_bus", "road": "bump"}
-    for file_name, (vehicle, road, name) in BUS_VIDEOS.items():
-        bus_config = load_config(overrides=[f'run.vehicle="{vehicle}"', f'run.road="{road}"',
-                                            f"simulation.duration_s={args.duration!r}"])
-        result = run_fast_bus_episode(bus_config, name, road)
-        if not result.ok:
-            raise UserError(f"{name} on the {vehicle}'s {road}: {result.message}")
-        temporary = folder.temporary(file_name)
-        frames = movie.render_video(bus_config, [result], temporary, width, height, FPS, CAMERA)
-        folder.commit(temporary, file_name)
-        manifest[file_name] = {"frames": frames, "width": width, "height": height, "fps": FPS,
                                "duration_s": args.duration, "expected_frames": frame_count(args.duration, FPS),
-                               "views": [name], "columns": 1, "tile": [width, height], "camera": CAMERA,
+                               "views": list(names), "columns": columns, "tile": [tile_w, tile_h], "camera": CAMERA,
                                "vehicle": vehicle, "road": road}
     folder.write_text("manifest.json", json.dumps(manifest, indent=2) + "\n")
     for file_name, entry in manifest.items():

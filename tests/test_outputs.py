@@ -251,7 +251,7 @@ def test_ci_artifacts_keep_other_files_and_never_overwrite_one(tmp_path, capsys)
     (out / "manifest.json").unlink()
     assert ci_artifacts.main(["--out", str(out), "--duration", "0.3"]) == 0
     assert (out / "coverage.xml").read_text() == "another job's artifact"
-    assert set(outputs.read_manifest(out)) == {*ci_artifacts.VIDEOS, *ci_artifacts.BUS_VIDEOS, "manifest.json"}
+    assert set(outputs.read_manifest(out)) == {*ci_artifacts.VIDEOS, "manifest.json"}
     assert ci_artifacts.main(["--out", str(out), "--duration", "0.3"]) == 0  # its own files: replaced
 
 

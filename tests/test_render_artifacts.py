@@ -49,7 +49,7 @@ def _bus_region(frame, tile, index=0, columns=1):
     return view[int(0.15 * h):int(0.55 * h), int(0.3 * w):int(0.7 * w)].astype(int)
 
 
-@pytest.mark.parametrize("name", [*ci_artifacts.VIDEOS, *ci_artifacts.BUS_VIDEOS])
+@pytest.mark.parametrize("name", list(ci_artifacts.VIDEOS))
 def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     _, manifest, videos = artifacts
     entry, frames = manifest[name], videos[name]
