@@ -59,25 +59,33 @@ def scroll_speed_m_s(config, road) -> float:
 
 def stage(config, road_name: str, vehicle_name: str) -> Stage:
     """The ``Stage`` of ``vehicle_name`` on road task ``road_name`` of ``config`` (its seed's road)."""
-    if vehicle_name not in bus.CORNERS:  # the quarter bus: one road under its one wheel at x = 0
-        road = episode_road(config, road_name)
-        speed = scroll_speed_m_s(config, road)
-        vehicle = mv.from_plant(config.plant)
-        return Stage(vehicle, config.plant, road_name, TravelledRoad(speed, {"left": road}),
-                     caption(road_name, config, vehicle, speed))
-    from sim.suite.bus_tasks import bus_parameters, vehicle_road
+    if vehicle_name not in bus.CORNERS:  # the quarter bus
+        params, road = config.plant, episode_road(config, road_name)
+        vehicle, speed = mv.from_plant(params), scroll_speed_m_s(config, road)
+    else:
+        from sim.suite.bus_tasks import bus_parameters, vehicle_road
 
-    params = bus_parameters(config, vehicle_name)
-    road = vehicle_road(config, road_name, vehicle_name, config.run.seed)
+        params = bus_parameters(config, vehicle_name)
+        road = vehicle_road(config, road_name, vehicle_name, config.run.seed)
+        vehicle, speed = mv.from_bus(params), getattr(getattr(config.roads, road_name, None), "speed_m_s", None)
+    return Stage(vehicle, params, road_name, drawn_road(config, params, road),
+                 caption(road_name, config, vehicle, speed))
+
+
+def drawn_road(config, params, road) -> TravelledRoad | None:
+    """How ``road`` is drawn under the vehicle of ``params`` (``render.scene.vehicle_spec``).
+
+    The quarter bus's ``sim.roads.base.Road`` lies under its one wheel at x = 0; a bus's
+    ``sim.roads.tracks.VehicleRoad`` is drawn as its tracks when it is travelled, else (the rig) None.
+    """
+    if not isinstance(params, bus.BusParameters):
+        return TravelledRoad(scroll_speed_m_s(config, road), {"left": road})
     geometry = bus.corner_geometry_m(params)
     travelled = travelled_road(road, bus.CORNERS[params.vehicle], geometry)
-    drawn = None
-    if travelled is not None:
-        half_track = params.track_m / 2 if params.vehicle == "full_bus" else 0.0
-        drawn = TravelledRoad(travelled[0], travelled[1], max(x for x, _ in geometry.values()), half_track)
-    vehicle = mv.from_bus(params)
-    speed = getattr(getattr(config.roads, road_name, None), "speed_m_s", None)
-    return Stage(vehicle, params, road_name, drawn, caption(road_name, config, vehicle, speed))
+    if travelled is None:
+        return None
+    half_track = params.track_m / 2 if params.vehicle == "full_bus" else 0.0
+    return TravelledRoad(travelled[0], travelled[1], max(x for x, _ in geometry.values()), half_track)
 
 
 def travelled_road(road, corners, geometry):

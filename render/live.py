@@ -15,10 +15,9 @@ import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
-from render.episodes import scroll_speed_m_s
+from render.episodes import drawn_road
 from render.offscreen import OffscreenRenderer
 from render.options import DEFAULT_CAMERA
-from render.road_meshes import TravelledRoad
 from render.scene import Scene
 
 DEFAULT_RENDER_SIZE = (480, 270)  # pixels: small frames, ~70 ms each on a CPU (Mesa llvmpipe)
@@ -56,11 +55,10 @@ class LiveRenderer(OffscreenRenderer):
         qpos = self.data.qpos
         qpos[self._qpos[0]], qpos[self._qpos[1]], qpos[self._qpos[2]] = road_m, wheel_m, body_m
         mujoco.mj_kinematics(self.model, self.data)
-        return self._draw(self.scene.animator, self._speed_m_s * t_s, None, t_s).copy()
+        return self._draw(self.scene.animator, self.scene.speed_m_s * t_s, None, t_s).copy()
 
     def _compile(self, plant, road, duration_s, width, height):
-        self._speed_m_s = scroll_speed_m_s(self._config, road)
-        self.scene = Scene(plant, width, height, TravelledRoad(self._speed_m_s, {"left": road}), duration_s)
+        self.scene = Scene(plant, width, height, drawn_road(self._config, plant, road), duration_s)
         return self.scene.model
 
     def _index(self) -> None:
