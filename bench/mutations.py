@@ -72,7 +72,7 @@ MUTATIONS = [
        ("sim/batch/compiled_loop.py", "                    integral = held\n", "                    pass\n")],
       ["tests/test_controllers.py", "tests/test_batch_compiled_loop.py", "-k", "pid or windup"], fresh_numba=True),
     M("nn_eta_zero", "controllers", "the network's learning rate is 0 for the default (normalised) update",
-      [("controllers/rtrl_compiled.py", "        scale /= _NORMALISE_EPS + total\n",
+      [("controllers/rtrl_compiled.py", "        scale /= NORMALISE_EPS + total\n",
         "        scale = 0.0 * total\n")],
       ["tests/test_nn_controller.py", "tests/test_nn_network.py"], fresh_numba=True),
     M("nn_eta_zero_shared", "controllers", "the learning rate given to both kernels is 0 for the normalised update",

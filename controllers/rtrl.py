@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-_NORMALISE_EPS = 1e-8  # keeps the normalised step finite when the gradient vanishes
+NORMALISE_EPS = 1e-8  # keeps the normalised step finite when the gradient vanishes
 
 
 class RTRLKernel:
@@ -121,7 +121,7 @@ class RTRLKernel:
         q = self.q
         scale = learning_rate * error
         if normalised:
-            scale /= _NORMALISE_EPS + float(q @ q)
+            scale /= NORMALISE_EPS + float(q @ q)
         step = np.multiply(q, scale, out=self._step)
         if momentum:
             step += momentum * self.velocity

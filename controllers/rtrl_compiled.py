@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from controllers.rtrl import _NORMALISE_EPS, RTRLKernel
+from controllers.rtrl import NORMALISE_EPS, RTRLKernel
 
 
 @cached_njit(fastmath=False)
@@ -70,7 +70,7 @@ def _learn(theta, velocity, q, error, learning_rate, momentum, normalised, leaka
         total = 0.0
         for p in range(q.shape[0]):
             total += q[p] * q[p]
-        scale /= _NORMALISE_EPS + total
+        scale /= NORMALISE_EPS + total
     keep = 1.0 - leakage
     for p in range(q.shape[0]):
         step = q[p] * scale + momentum * velocity[p]

@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from controllers.rtrl import _NORMALISE_EPS
+from controllers.rtrl import NORMALISE_EPS
 from controllers.rtrl_compiled import activate
 
 
@@ -109,7 +109,7 @@ def _learn(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, no
                 gram[o, r] = total
                 gram[r, o] = total
         for o in range(n_out):
-            gram[o, o] = _NORMALISE_EPS + gram[o, o]
+            gram[o, o] = NORMALISE_EPS + gram[o, o]
         # Gaussian elimination without pivoting (the matrix is symmetric positive definite): on a
         # diagonal matrix it gives x_o = lr e_o / (eps + |q_o|^2) exactly, as controllers.rtrl.
         for k in range(n_out):

@@ -41,7 +41,7 @@ import numpy as np
 
 from controllers.base import Controller
 from controllers.registry import register
-from controllers.skyhook import GroundhookParams, HybridParams, SkyhookParams, _non_negative
+from controllers.skyhook import GroundhookParams, HybridParams, SkyhookParams, non_negative
 
 
 # The continuous laws take their active twins' parameters (and checks): the same gains, a dissipative force.
@@ -56,7 +56,7 @@ class OnOffParams:
     c_off: float = 1000.0
 
     def __post_init__(self):
-        _non_negative(c_on=self.c_on, c_off=self.c_off)
+        non_negative(c_on=self.c_on, c_off=self.c_off)
         if self.c_off > self.c_on:
             raise ValueError(f"c_off: {self.c_off!r} must be <= c_on ({self.c_on!r})")
 
@@ -71,7 +71,7 @@ class HybridOnOffParams(OnOffParams):
 
     def __post_init__(self):
         super().__post_init__()
-        _non_negative(c_sky=self.c_sky, c_ground=self.c_ground)
+        non_negative(c_sky=self.c_sky, c_ground=self.c_ground)
 
 
 class _SemiActive(Controller):

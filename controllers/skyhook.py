@@ -26,7 +26,7 @@ from controllers.base import Controller
 from controllers.registry import register
 
 
-def _non_negative(**values: float) -> None:
+def non_negative(**values: float) -> None:
     for name, value in values.items():
         if value < 0:
             raise ValueError(f"{name}: {value!r} must be >= 0 (the sign of each term is fixed, module text)")
@@ -39,7 +39,7 @@ class SkyhookParams:
     c_sky: float = 18400.0
 
     def __post_init__(self):
-        _non_negative(c_sky=self.c_sky)
+        non_negative(c_sky=self.c_sky)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,7 +49,7 @@ class GroundhookParams:
     c_ground: float = 4000.0
 
     def __post_init__(self):
-        _non_negative(c_ground=self.c_ground)
+        non_negative(c_ground=self.c_ground)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,10 +60,10 @@ class HybridParams:
     c_ground: float = 4000.0
 
     def __post_init__(self):
-        _non_negative(c_sky=self.c_sky, c_ground=self.c_ground)
+        non_negative(c_sky=self.c_sky, c_ground=self.c_ground)
 
 
-class _Dampers(Controller):
+class Dampers(Controller):
     """F = -c_sky Y1' + c_ground Y2' (a missing gain is 0), clipped to the force limit; vectorised."""
 
     vectorised = True
@@ -77,21 +77,21 @@ class _Dampers(Controller):
 
 
 @register("skyhook")
-class Skyhook(_Dampers):
+class Skyhook(Dampers):
     """F = -c_sky Y1'."""
 
     Params = SkyhookParams
 
 
 @register("groundhook")
-class Groundhook(_Dampers):
+class Groundhook(Dampers):
     """F = +c_ground Y2'."""
 
     Params = GroundhookParams
 
 
 @register("hybrid")
-class Hybrid(_Dampers):
+class Hybrid(Dampers):
     """F = -c_sky Y1' + c_ground Y2'."""
 
     Params = HybridParams

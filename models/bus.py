@@ -252,7 +252,7 @@ def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4"
     spec = mujoco.MjSpec.from_file(str(SCENE_PATH))
     spec.modelname = params.vehicle
     spec.option.timestep = timestep_s
-    spec.option.integrator = qb._INTEGRATORS[integrator]
+    spec.option.integrator = qb.INTEGRATORS[integrator]
     spec.option.gravity = [0.0, 0.0, -gravity_m_s2]
 
     station = mujoco.MjSpec.from_file(str(QUARTER_BUS_PATH))

@@ -24,13 +24,13 @@ ACTIVE_FORCE = "active_force"
 ROAD_DRIVE = "road_drive"
 TYRE_FORCE = "tyre_force"  # the one-sided tyre (tyre_liftoff): an actuator on the tyre tendon
 
-_INTEGRATORS = {
+INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-INTEGRATOR_NAMES = tuple(_INTEGRATORS)
+INTEGRATOR_NAMES = tuple(INTEGRATORS)
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ def build_spec(
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_PATH))
     spec.option.timestep = timestep_s
-    spec.option.integrator = _INTEGRATORS[integrator]
+    spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = [0.0, 0.0, -gravity_m_s2]
     spec.body("bus_body").mass = plant.m1
     spec.body("wheel").mass = plant.m2

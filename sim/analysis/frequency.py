@@ -216,7 +216,7 @@ def linear_form(controller, sampled: bool = False) -> LinearController:
     from controllers.lqr import LQR
     from controllers.passive import Passive
     from controllers.pid import PID
-    from controllers.skyhook import _Dampers  # noqa: PLC2701 - the family's shared base
+    from controllers.skyhook import Dampers as _Dampers  # the family's shared base
 
     declared = getattr(controller, "linear_form", None)
     if callable(declared):
@@ -454,7 +454,7 @@ def reference_response(plant_parameters, controller, frequency_hz) -> dict[str, 
     from controllers.lqr import LQR
     from controllers.passive import Passive
     from controllers.pid import PID
-    from controllers.skyhook import _Dampers  # noqa: PLC2701
+    from controllers.skyhook import Dampers as _Dampers
     from sim.analysis.appendix_a import state_matrices
 
     p = plant_parameters

@@ -45,7 +45,7 @@ def law_of(controller) -> tuple[int, np.ndarray] | None:
     from controllers.base import Controller
     from controllers.passive import Passive
     from controllers.pid import PID as PIDController
-    from controllers.skyhook import _Dampers
+    from controllers.skyhook import Dampers
 
     kind = type(controller)
     if kind.clip is not Controller.clip or mj_step_address() is None:
@@ -56,7 +56,7 @@ def law_of(controller) -> tuple[int, np.ndarray] | None:
             and kind.reset is PIDController.reset:
         return PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
                               controller.setpoint_m])
-    if isinstance(controller, _Dampers) and kind.__call__ is _Dampers.__call__:
+    if isinstance(controller, Dampers) and kind.__call__ is Dampers.__call__:
         params = controller.params
         return DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])
     return None
@@ -167,7 +167,7 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
                     integral = held
             memory[i] = integral
             f = proportional + integral + derivative
-        else:  # DAMPERS: controllers.skyhook._Dampers.__call__
+        else:  # DAMPERS: controllers.skyhook.Dampers.__call__
             f = -gains[0] * body_velocity[i] + gains[1] * wheel_velocity[i]
         force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
 

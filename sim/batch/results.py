@@ -138,7 +138,7 @@ def _read_chunk(path: pathlib.Path) -> pd.DataFrame:
         ValueError: why the file cannot be used (unreadable, truncated, or not what it says).
     """
     import pyarrow.parquet as pq
-    from sim.batch.sweep import _digest
+    from sim.batch.sweep import short_digest
 
     try:
         table = pq.read_table(path)
@@ -148,7 +148,7 @@ def _read_chunk(path: pathlib.Path) -> pd.DataFrame:
         raise ValueError("it holds no checksum") from None
     except Exception as error:  # noqa: BLE001 - pyarrow raises many kinds for a damaged file
         raise ValueError(f"it cannot be read ({type(error).__name__}: {str(error).splitlines()[0][:120]})") from None
-    if stamp.get("chunk_id") != path.stem or _digest(stamp.get("run_ids")) != path.stem:
+    if stamp.get("chunk_id") != path.stem or short_digest(stamp.get("run_ids")) != path.stem:
         raise ValueError("its run ids are not those of its name")
     if "run_id" not in rows or list(rows["run_id"]) != stamp["run_ids"]:
         raise ValueError("its rows are not those of its run ids")

@@ -100,7 +100,7 @@ class Run:
         """Runs with the same key differ in their plant only, so they can share a batched model."""
         if self.common_key:
             return self.common_key
-        return _digest({**decisive(self.config), "plant": None})
+        return short_digest({**decisive(self.config), "plant": None})
 
     def parameters(self) -> dict[str, Any]:
         """The run's columns of the results table: what was run, before what came of it."""
@@ -133,10 +133,11 @@ class Sweep:
 
     @property
     def sweep_id(self) -> str:
-        return _digest([run.run_id for run in self.runs])
+        return short_digest([run.run_id for run in self.runs])
 
 
-def _digest(data: Any) -> str:
+def short_digest(data: Any) -> str:
+    """The first 16 hex digits of the sha256 of ``data`` as canonical JSON: run, chunk and sweep ids."""
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -243,7 +244,7 @@ def _file_digest(path: str) -> str:
 
 def run_id(config: Config) -> str:
     """A stable id of one run: a hash of its resolved, decisive parameters (float reprs exact)."""
-    return _digest(decisive(config))
+    return short_digest(decisive(config))
 
 
 class _Checker:
@@ -356,7 +357,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
             "roads": {road: dict(road_values)}}, "", source)
         common = config_module.from_mapping(merged, source).replace(source=source)
         hashed = decisive(common)
-        key = _digest({**hashed, "plant": None, "bus": None})
+        key = short_digest({**hashed, "plant": None, "bus": None})
         road_params = tuple(sorted(dataclasses.asdict(getattr(common.roads, road)).items()))
         design = None if vehicle == "quarter_bus" else common
         if design is not None:  # the nominal bus every controller is designed on decides the result too
@@ -367,7 +368,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
                 hashed["plant"] = dataclasses.asdict(plant)
             else:
                 hashed["bus"] = dataclasses.asdict(plant)
-            runs.append(Run(len(runs), _digest(hashed), config, group, draw, road_params, key, design))
+            runs.append(Run(len(runs), short_digest(hashed), config, group, draw, road_params, key, design))
     if not runs:
         raise ConfigError(f"{source}: the product of controllers, roads, seeds and plants is empty")
     seen: dict[str, Run] = {}
@@ -636,7 +637,7 @@ def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tup
 
 
 def chunk_id(chunk: Sequence[Run]) -> str:
-    return _digest([run.run_id for run in chunk])
+    return short_digest([run.run_id for run in chunk])
 
 
 def describe(sweep: Sweep) -> str:
