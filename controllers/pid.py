@@ -16,6 +16,7 @@ saturated in the direction the error pushes it (conditional integration).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -71,6 +72,38 @@ class PDParams(_Gains):
     setpoint_m: float = 0.0
 
 
+def pid_law(kp, ki, kd, period, setpoint, limit, held, measured, measured_rate):
+    """One step of Eq. (1) for one bus, written once: the Python controller calls it on floats,
+    ``controllers.pid_compiled`` compiles it with numba for arrays and for ``sim.batch``'s loops.
+
+    Args:
+        kp, ki, kd: the gains, N/m, N/(m s), N s/m; period: the control period, s.
+        setpoint: the reference deflection R, m.
+        limit: the force limit, N; NaN for none (the comparisons are then false).
+        held: the I term after the previous step, N.
+        measured, measured_rate: the deflection Y1 - Y2, m, and its rate, m/s.
+
+    Returns:
+        (F before the controller's clip, N; the I term now, N). The integral is clamped to
+        +-limit and held while the output is saturated the way the error pushes it (module
+        text). Comparisons only bound a value, so a NaN passes as through np.minimum/np.maximum;
+        the sign test is written as comparisons, which numba and Python read alike.
+    """
+    error = setpoint - measured
+    proportional = kp * error
+    derivative = kd * -measured_rate
+    integral = held + ki * error * period
+    if limit == limit:
+        if integral > limit:
+            integral = limit
+        elif integral < -limit:
+            integral = -limit
+        unclamped = proportional + integral + derivative
+        if abs(unclamped) > limit and (error > 0.0) == (unclamped > 0.0) and (error < 0.0) == (unclamped < 0.0):
+            integral = held  # winding up: hold it
+    return proportional + integral + derivative, integral
+
+
 @register("pid")
 class PID(Controller):
     """F = Kp e + Ki integral(e) + Kd de/dt with e = R - (Y1 - Y2); see the module text.
@@ -79,7 +112,7 @@ class PID(Controller):
     """
 
     Params = PIDParams
-    vectorised = True  # numpy operations only; the integral is kept per bus
+    vectorised = True  # the integral is kept per bus
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
@@ -91,17 +124,20 @@ class PID(Controller):
 
     def reset(self) -> None:
         self._integral = 0.0  # the I term itself, N (a list of floats per bus on the float path)
-        self._components, self._float_terms = (0.0, 0.0, 0.0), None
+        self._components, self._terms = (0.0, 0.0, 0.0), None
 
     @property
     def components(self) -> tuple:
         """The (P, I, D) terms of the last call, N: floats for one bus, arrays for several."""
-        if self._float_terms is not None:  # the float path's, by the expressions of its call
-            deflections, rates, integrals, one = self._float_terms
-            terms = ([self.kp * (self.setpoint_m - measured) for measured in deflections], integrals,
-                     [self.kd * -measured_rate for measured_rate in rates])
-            self._components, self._float_terms = (tuple(term[0] for term in terms) if one
-                                                    else tuple(np.array(term) for term in terms)), None
+        if self._terms is not None:  # by the expressions of pid_law
+            deflections, rates, integrals, one = self._terms
+            if one is None:  # the array path's
+                terms = (self.kp * (self.setpoint_m - deflections), integrals, self.kd * -rates)
+            else:
+                terms = ([self.kp * (self.setpoint_m - measured) for measured in deflections], integrals,
+                         [self.kd * -measured_rate for measured_rate in rates])
+                terms = tuple(term[0] for term in terms) if one else tuple(np.array(term) for term in terms)
+            self._components, self._terms = terms, None
         return self._components
 
     def __call__(self, observation):
@@ -109,67 +145,46 @@ class PID(Controller):
         rate = np.asarray(observation["suspension_velocity"], dtype=float)
         if deflection.ndim <= 1 and deflection.size <= _FLOAT_PATH_MAX and rate.shape == deflection.shape:
             return self._call_floats(deflection, rate)
-        error = self.setpoint_m - deflection
-        error_rate = -rate
-        proportional = self.kp * error
-        derivative = self.kd * error_rate
-        integral = self._integral + self.ki * error * self.control_period_s
-        if self.force_limit_n is not None:
-            limit = self.force_limit_n
-            integral = np.minimum(np.maximum(integral, -limit), limit)  # np.clip, at a third of its cost
-            unclamped = proportional + integral + derivative
-            winding_up = (np.abs(unclamped) > limit) & (np.sign(error) == np.sign(unclamped))
-            integral = np.where(winding_up, self._integral, integral)
-        self._integral = integral
-        self._components, self._float_terms = (proportional, integral, derivative), None
-        return self.clip(np.asarray(proportional + integral + derivative)[()])
+        from controllers import pid_compiled  # numba, imported by the first batch that needs it
+
+        shape = np.broadcast_shapes(deflection.shape, rate.shape, np.shape(self._integral))
+        deflection, rate = (np.ascontiguousarray(np.broadcast_to(v, shape)).ravel() for v in (deflection, rate))
+        held = np.ascontiguousarray(np.broadcast_to(np.asarray(self._integral, dtype=float), shape)).ravel()
+        integral, force = np.empty(deflection.size), np.empty(deflection.size)
+        pid_compiled.forces(self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m,
+                            math.nan if self.force_limit_n is None else float(self.force_limit_n),
+                            held, deflection, rate, integral, force)
+        self._integral = integral = integral.reshape(shape)
+        self._terms = (deflection.reshape(shape), rate.reshape(shape), integral, None)
+        return self.clip(force.reshape(shape)[()])
 
     def _call_floats(self, deflection: np.ndarray, rate: np.ndarray):
-        """``__call__`` for one bus or a few (a bus's corners) on Python floats: the same
-        operations in the same order, so the same IEEE results to the last bit (a test compares
-        the two paths), for a fraction of the cost of some twenty numpy calls on four numbers.
-        The bounds are comparisons, which pass a NaN through as np.minimum / np.maximum do."""
+        """``__call__`` for one bus or a few (a bus's corners) on Python floats, for a fraction of
+        the cost of a numba call on four numbers; the same ``pid_law``, so the same IEEE results
+        to the last bit (a test compares the two paths)."""
         one = deflection.ndim == 0
         deflections, rates = ([deflection.item()], [rate.item()]) if one else (deflection.tolist(), rate.tolist())
         previous = self._integral
         if type(previous) is not list:  # 0.0 after reset, or an array left by the array path
             previous = np.broadcast_to(np.asarray(previous, dtype=float), (len(deflections),)).tolist()
         kp, ki, kd, period, setpoint = self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m
-        limit = None if self.force_limit_n is None else float(self.force_limit_n)
+        limit = math.nan if self.force_limit_n is None else float(self.force_limit_n)
         integrals, forces = [], []
         for measured, measured_rate, held in zip(deflections, rates, previous):
-            error = setpoint - measured
-            proportional = kp * error
-            derivative = kd * -measured_rate
-            integral = held + ki * error * period
-            if limit is not None:
-                if integral > limit:
-                    integral = limit
-                elif integral < -limit:
-                    integral = -limit
-                unclamped = proportional + integral + derivative
-                if abs(unclamped) > limit and _sign(error) == _sign(unclamped):  # winding up: hold it
-                    integral = held
-            force = proportional + integral + derivative
-            if limit is not None:
-                if force > limit:
-                    force = limit
-                elif force < -limit:
-                    force = -limit
+            force, integral = pid_law(kp, ki, kd, period, setpoint, limit, held, measured, measured_rate)
+            if force > limit:  # Controller.clip by comparisons (false for no limit, NaN)
+                force = limit
+            elif force < -limit:
+                force = -limit
             integrals.append(integral)
             forces.append(force)
         self._integral = integrals
-        self._float_terms = (deflections, rates, integrals, one)  # components, computed when asked
+        self._terms = (deflections, rates, integrals, one)  # components, computed when asked
         return forces[0] if one else np.array(forces)
 
 
 # Up to this many buses (a bus's corners), the PID runs on Python floats (PID._call_floats).
 _FLOAT_PATH_MAX = 8
-
-
-def _sign(value: float) -> int:
-    """np.sign's answer for a number (NaN aside, which never reaches the comparison that uses it)."""
-    return (value > 0.0) - (value < 0.0)
 
 
 @register("p")

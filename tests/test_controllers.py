@@ -176,3 +176,63 @@ def test_anti_windup_with_kp_holds_the_integral_and_leaves_saturation_at_once(ru
     np.testing.assert_allclose(integrals[a:b], 100.0, rtol=1e-9)  # ... with the integral held
     np.testing.assert_allclose(forces[b], -505.0, rtol=1e-9)  # the first step after the reversal
     np.testing.assert_allclose(integrals[b], 95.0, rtol=1e-9)
+
+
+def _numpy_pid_steps(deflections, rates, limit):
+    """The PID of Eq. (1) in numpy, by its own expressions (the controller's array path before the law
+    was written once): the reference the one law is held to, bit for bit."""
+    kp, ki, kd, period, setpoint = _SHARED_GAINS
+    integral, forces, integrals = np.zeros(deflections.shape[1]), [], []
+    for deflection, rate in zip(deflections, rates):
+        error = setpoint - deflection
+        proportional, derivative = kp * error, kd * -rate
+        new = integral + ki * error * period
+        if limit is not None:
+            new = np.minimum(np.maximum(new, -limit), limit)
+            unclamped = proportional + new + derivative
+            new = np.where((np.abs(unclamped) > limit) & (np.sign(error) == np.sign(unclamped)), integral, new)
+        integral = new
+        force = proportional + integral + derivative
+        forces.append(force if limit is None else np.minimum(np.maximum(force, -limit), limit))
+        integrals.append(integral)
+    return np.array(forces), np.array(integrals)
+
+
+_SHARED_GAINS = (1.2e5, 4e6, 3e3, 0.001, 0.001)  # kp, ki, kd, period, setpoint: saturates and winds up
+
+
+@pytest.mark.parametrize("limit", [2000.0, None], ids=["limited", "unlimited"])
+@pytest.mark.parametrize("path", ["float-path", "array-path", "compiled-law"])
+def test_the_one_pid_law_is_the_numpy_law_bit_for_bit(path, limit):
+    """Every path that runs the PID (floats for a few buses, the numba array path, sim.batch's compiled law)
+    against the numpy expressions, on deflections that saturate, exact zeros of e (the sign test) and a NaN."""
+    from sim.batch import compiled_loop
+
+    n = 4 if path == "float-path" else 16
+    rng = np.random.default_rng(11)
+    deflections, rates = rng.normal(0.0, 0.02, (300, n)), rng.normal(0.0, 0.5, (300, n))
+    deflections[::7, ::2] = _SHARED_GAINS[4]  # e = 0
+    deflections[150, 1] = np.nan
+    expected_forces, expected_integrals = _numpy_pid_steps(deflections, rates, limit)
+    kp, ki, kd, period, setpoint = _SHARED_GAINS
+    if path == "compiled-law":
+        memory, force, forces, integrals = np.zeros(n), np.zeros(n), [], []
+        for deflection, rate in zip(deflections, rates):
+            compiled_loop.law(compiled_loop.PID, np.array(_SHARED_GAINS), memory, np.nan if limit is None else limit,
+                              deflection, rate, np.zeros(n), np.zeros(n), force)
+            forces.append(force.copy())
+            integrals.append(memory.copy())
+    else:
+        pid = controllers.make("pid", period, {"kp": kp, "ki": ki, "kd": kd, "setpoint_m": setpoint},
+                               force_limit_n=limit)
+        forces, integrals = [], []
+        for deflection, rate in zip(deflections, rates):
+            forces.append(np.asarray(pid(observation(deflection, rate))))
+            integrals.append(np.asarray(pid.components[1]))
+            p, _, d = pid.components
+            np.testing.assert_array_equal(p, kp * (setpoint - deflection))
+            np.testing.assert_array_equal(d, kd * -rate)
+    np.testing.assert_array_equal(np.array(forces), expected_forces)
+    np.testing.assert_array_equal(np.array(integrals), expected_integrals)
+    assert np.isnan(expected_forces[150:, 1]).all()  # the NaN stays in its bus's integral ...
+    assert np.isfinite(np.delete(expected_forces, 1, axis=1)).all()  # ... and nowhere else

@@ -33,6 +33,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels
 
@@ -146,27 +147,15 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
     wheel_velocity; ``memory`` is its state (the PID's integral term), ``limit`` its force limit
     (NaN: none)."""
     n = force.shape[0]
-    has_limit = limit == limit
     if code == PASSIVE:
         for i in range(n):
             force[i] = 0.0
         return
     for i in range(n):
-        if code == PID:  # controllers.pid.PID.__call__, array path
-            kp, ki, kd, period, setpoint = gains[0], gains[1], gains[2], gains[3], gains[4]
-            error = setpoint - deflection[i]
-            error_rate = -rate[i]
-            proportional = kp * error
-            derivative = kd * error_rate
-            held = memory[i]
-            integral = held + ki * error * period
-            if has_limit:
-                integral = loop_kernels.clip(integral, limit)
-                unclamped = proportional + integral + derivative
-                if abs(unclamped) > limit and np.sign(error) == np.sign(unclamped):
-                    integral = held
+        if code == PID:  # controllers.pid.pid_law, as PID.__call__ runs it
+            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[i],
+                                           deflection[i], rate[i])
             memory[i] = integral
-            f = proportional + integral + derivative
         else:  # DAMPERS: controllers.skyhook.Dampers.__call__
             f = -gains[0] * body_velocity[i] + gains[1] * wheel_velocity[i]
         force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
