@@ -232,7 +232,7 @@ def test_a_quarter_bus_sweep_refuses_a_coupled_controller_and_the_half_bus_its_r
 
 
 def test_the_robustness_summary_is_each_plant_over_the_same_controllers_nominal_run_by_hand():
-    from sim.batch import bus_results
+    from sim.batch import summary
 
     rows = []
     for controller, heave, roll in (("skyhook", (1.0, 1.2, 0.9), (0.0, 0.01, 0.02)),
@@ -242,7 +242,7 @@ def test_the_robustness_summary_is_each_plant_over_the_same_controllers_nominal_
                          "plant_group": group, "draw": 0, "nominal_plant": group == "nominal", "vehicle": "full_bus",
                          "scheme": "coupled" if controller == "full_lqr" else "decoupled", "status": "ok",
                          "rms_heave_acc_m_s2": h, "rms_roll_rad": r})
-    long = bus_results.records(pd.DataFrame(rows)).set_index(["controller", "metric"])
+    long = summary.records(pd.DataFrame(rows)).set_index(["controller", "metric"])
     heave = long.loc[("skyhook", "rms_heave_acc_m_s2")]
     assert heave["nominal"] == 1.0 and heave["worst"] == 1.2 and heave["worst_plant"] == "heavy"
     assert heave["spread_pct"] == pytest.approx(100 * np.std([1.0, 1.2, 0.9]))
@@ -254,5 +254,5 @@ def test_the_robustness_summary_is_each_plant_over_the_same_controllers_nominal_
     roll = long.loc[("skyhook", "rms_roll_rad")]
     assert np.isnan(roll["spread_pct"]) and np.isnan(roll["worst_change_pct"]) and roll["worst"] == 0.02
     assert long.loc[("full_lqr", "rms_roll_rad")]["worst_change_pct"] == pytest.approx(0.0)
-    text, _ = bus_results.summary(pd.DataFrame(rows))
+    text, _ = summary.summary(pd.DataFrame(rows))
     assert "| skyhook | decoupled | 1; ±12.5 %; +20.0 % (heavy) |" in text

@@ -6,7 +6,7 @@ import pytest
 from scipy import stats
 
 from sim.analysis.metrics import METRICS
-from sim.batch import results
+from sim.batch import summary
 
 
 def _table(seeds=3):
@@ -22,14 +22,14 @@ def _table(seeds=3):
 
 
 def test_the_summary_has_wk_travel_and_tyre_load_columns():
-    text, _ = results.summary(_table())
+    text, _ = summary.summary(_table())
     header = text.splitlines()[2]
     for title in ("Wk RMS acc m/s2", "RMS travel m", "RMS Ft/static"):
         assert title in header
 
 
 def test_repeated_runs_get_the_mean_and_its_95_percent_interval():
-    text, _ = results.summary(_table())
+    text, _ = summary.summary(_table())
     values = np.array([1.0, 2.0, 3.0]) + 0.25
     half = stats.t.ppf(0.975, 2) * np.std(values, ddof=1) / np.sqrt(3)
     row = next(line for line in text.splitlines() if line.startswith("| iso | pd | 2500.0 | 3 |"))
@@ -38,5 +38,5 @@ def test_repeated_runs_get_the_mean_and_its_95_percent_interval():
 
 
 def test_no_repeat_section_without_repeated_seeds():
-    text, _ = results.summary(_table(seeds=1))
+    text, _ = summary.summary(_table(seeds=1))
     assert "repeated runs" not in text

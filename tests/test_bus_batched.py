@@ -128,9 +128,9 @@ def test_a_plant_finds_its_nominal_run_whether_a_missing_road_value_reads_none_o
     # the summary's ratio must not depend on how the runs were chunked (found comparing the batched sweep).
     import pandas as pd
 
-    from sim.batch import bus_results
+    from sim.batch import summary
 
     table = pd.DataFrame({"status": ["ok", "ok"], "road": ["iso", "iso"], "seed": [0, 0], "controller": ["nn", "nn"],
                           "road.length_m": pd.Series([None, math.nan], dtype=object), "nominal_plant": [True, False],
                           "rms_heave_acc_m_s2": [0.5, 0.6]})
-    assert bus_results.ratios(table, ["rms_heave_acc_m_s2"])["rms_heave_acc_m_s2"].tolist() == [1.0, 0.6 / 0.5]
+    assert summary.ratios(table, ["rms_heave_acc_m_s2"])["rms_heave_acc_m_s2"].tolist() == [1.0, 0.6 / 0.5]

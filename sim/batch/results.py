@@ -9,8 +9,8 @@ Layout of ``DIR``::
                         rows; written to a temporary name, then renamed, so that each file is
                         complete or absent (a damaged one is computed again)
     results.parquet     one row per run, in the sweep's order (and results.csv, the same table)
-    summary.md          per road, per controller: runs, failures, mean [5th, 95th percentile]; runs
-                        repeated over seeds: mean +/- 95 % confidence interval
+    summary.md          per road, per controller: the figures over the runs (sim.batch.summary)
+    summary.csv         the same figures, one row per road, controller and metric
     plots/*.png         distributions per controller; metrics against each swept parameter
 """
 
@@ -25,27 +25,8 @@ import numpy as np
 import pandas as pd
 
 from sim import outputs
+from sim.batch import summary
 from sim.errors import UserError
-
-# The metrics of the summary table and its plots, with short titles.
-SUMMARY_METRICS = {
-    "overshoot_pct": "overshoot %",
-    "settling_time_s": "settling s",
-    "rms_body_acc_m_s2": "RMS acc m/s2",
-    "peak_body_acc_m_s2": "peak acc m/s2",
-    "peak_dynamic_tyre_force_n": "peak tyre N",
-    "peak_force_n": "peak abs(F) N",
-    "actuator_energy_j": "energy J",
-    "wk_rms_body_acc_m_s2": "Wk RMS acc m/s2",
-    "rms_suspension_travel_m": "RMS travel m",
-    "rms_tyre_load_ratio": "RMS Ft/static",
-}
-# Repeated runs (the same controller, road and plant, the seeds differ): mean +/- 95 % interval.
-REPEAT_METRICS = ("wk_rms_body_acc_m_s2", "rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio",
-                  "rms_force_n")
-_REPEAT_TITLES = {"rms_force_n": "RMS F N"}
-_PLOT_METRICS = ("overshoot_pct", "settling_time_s", "rms_body_acc_m_s2", "peak_force_n")
-
 
 PROG = "python -m sim.batch"
 # What a sweep writes into its folder; anything else there is left alone (sim.outputs).
@@ -203,103 +184,15 @@ def _column_order(columns) -> list[str]:
     return known + [c for c in columns if c not in known]
 
 
-def _cell(values: pd.Series, name: str) -> str:
-    values = values.dropna()
-    if values.empty:
-        return "-"
-    mean, low, high = values.mean(), np.percentile(values, 5), np.percentile(values, 95)
-    return f"{_number(mean)} [{_number(low)}, {_number(high)}]"
-
-
-def _number(value: float) -> str:
-    return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3g}"
-
-
-def summary(table: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    """Markdown (one table per road) and a long table of mean, p5, p95 of every metric per controller.
-
-    Each cell is mean [5th, 95th percentile] over the runs that finished; settling is over the
-    runs that settled within the episode, and ``unsettled`` counts the others.
-    """
-    from sim.analysis.metrics import METRICS
-
-    if "vehicle" in table:  # a bus sweep
-        from sim.batch import bus_results
-
-        return bus_results.summary(table)
-    lines, records = [], []
-    order = list(dict.fromkeys(table["controller"]))
-    for road, of_road in table.groupby("road", sort=False):
-        lines += [f"### {road} ({len(of_road)} runs)", "",
-                  "| controller | runs | failed | unsettled | " + " | ".join(SUMMARY_METRICS.values()) + " |",
-                  "|---|---:|---:|---:|" + "---:|" * len(SUMMARY_METRICS)]
-        for controller in order:
-            rows = of_road[of_road["controller"] == controller]
-            if rows.empty:
-                continue
-            ok = rows[rows["status"] == "ok"]
-            unsettled = int(ok["settling_time_s"].isna().sum())
-            cells = [_cell(ok[name], name) for name in SUMMARY_METRICS]
-            lines.append(f"| {controller} | {len(rows)} | {len(rows) - len(ok)} | {unsettled} | "
-                         + " | ".join(cells) + " |")
-            for name in METRICS:
-                values = ok[name].dropna()
-                records.append({"road": road, "controller": controller, "metric": name, "runs": len(rows),
-                                "failed": len(rows) - len(ok), "values": len(values),
-                                "mean": values.mean() if len(values) else np.nan,
-                                "p5": np.percentile(values, 5) if len(values) else np.nan,
-                                "p95": np.percentile(values, 95) if len(values) else np.nan})
-        lines.append("")
-    lines += _repeated_runs(table)
-    return "\n".join(lines).rstrip() + "\n", pd.DataFrame(records)
-
-
-def _interval(values: pd.Series) -> float:
-    """Half-width of the 95 % confidence interval of the mean (Student's t); NaN for one value."""
-    from scipy import stats
-
-    if len(values) < 2:
-        return float("nan")
-    return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
-
-
-def _repeated_runs(table: pd.DataFrame) -> list[str]:
-    """Runs that differ only in their seed: each group's mean +/- 95 % interval of ``REPEAT_METRICS``."""
-    from sim.batch.sweep import PLANT_PARAMETERS
-
-    if "seed" not in table or table["seed"].nunique() < 2:
-        return []
-    ok = table[table["status"] == "ok"]
-    varied = [name for name in (*(c for c in ok if str(c).startswith("road.")), *PLANT_PARAMETERS, "force_limit_n",
-                                "duration_s") if name in ok and ok[name].nunique(dropna=False) > 1]
-    keys = ["road", "controller", *varied]
-    metrics = [name for name in REPEAT_METRICS if name in ok]
-    lines = ["### repeated runs: mean ± 95 % confidence interval over the seeds (Student's t)", "",
-             "| " + " | ".join([*keys, "seeds"]) + " | " + " | ".join(SUMMARY_METRICS.get(m, _REPEAT_TITLES.get(m, m)) for m in metrics) + " |",
-             "|" + "---|" * len(keys) + "---:|" + "---:|" * len(metrics)]
-    for group, rows in ok.groupby(keys, sort=False):
-        if rows["seed"].nunique() < 2:
-            continue
-        group = group if isinstance(group, tuple) else (group,)
-        cells = []
-        for name in metrics:
-            values = rows[name].dropna()
-            cells.append("-" if values.empty else f"{_number(values.mean())} ± {_number(_interval(values))}")
-        lines.append("| " + " | ".join([*(str(v) for v in group), str(rows['seed'].nunique())]) + " | "
-                     + " | ".join(cells) + " |")
-    return [*lines, ""]
-
-
 def write_summary(folder: outputs.OutputFolder, table: pd.DataFrame) -> str:
-    text, long_table = summary(table)
+    text, long_table = summary.summary(table)
     folder.write_text("summary.md", text)
     folder.write_text("summary.csv", long_table.to_csv(index=False, float_format="%.17g"))
     return text
 
 
 def plots(folder: outputs.OutputFolder, table: pd.DataFrame, swept: tuple[str, ...]) -> list[pathlib.Path]:
-    """Box plots of the key metrics per controller (one figure per road), and each key metric
-    against each swept plant parameter. Returns the files written."""
+    """The plots of ``sim.batch.summary.plots`` under ``plots/``. Returns the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -313,51 +206,5 @@ def plots(folder: outputs.OutputFolder, table: pd.DataFrame, swept: tuple[str, .
         written.append(folder.commit(temporary, f"plots/{name}"))
         plt.close(figure)
 
-    if "vehicle" in table:  # a bus sweep
-        from sim.batch import bus_results
-
-        bus_results.plots(save, table, swept)
-        return written
-    ok = table[table["status"] == "ok"]
-    controllers = list(dict.fromkeys(table["controller"]))
-    roads = list(dict.fromkeys(table["road"]))
-    for road in roads:
-        rows = ok[ok["road"] == road]
-        figure, axes = plt.subplots(1, len(_PLOT_METRICS), figsize=(4 * len(_PLOT_METRICS), 4))
-        for axis, name in zip(axes, _PLOT_METRICS):
-            data = [rows.loc[rows["controller"] == c, name].dropna().to_numpy() for c in controllers]
-            axis.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
-            axis.set_xticks(range(1, len(controllers) + 1), controllers, rotation=30)
-            axis.set_title(SUMMARY_METRICS[name] + (" (settled runs)" if name == "settling_time_s" else ""))
-            axis.grid(alpha=0.3)
-        figure.suptitle(f"{road} road: {len(table[table['road'] == road])} runs; boxes 25-75 %, whiskers 5-95 %")
-        figure.tight_layout()
-        save(figure, f"distribution-{road}.png")
-    for parameter in swept:
-        save(metrics_against(ok, roads, controllers, parameter,
-                             {name: SUMMARY_METRICS[name] for name in ("overshoot_pct", "settling_time_s")}, 8),
-             f"metrics-vs-{parameter}.png")
+    summary.plots(save, table, swept)
     return written
-
-
-def metrics_against(ok, roads, controllers, parameter: str, labels: dict[str, str], legend_size: float):
-    """A figure: each metric of ``labels`` (row) on each road (column) against a swept ``parameter``, a scatter
-    of every controller's runs (the quarter bus's and the bus's sweeps)."""
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(len(labels), len(roads), figsize=(5.5 * len(roads), 3.5 * len(labels)),
-                                squeeze=False)
-    for column, road in enumerate(roads):
-        rows = ok[ok["road"] == road]
-        for row_index, (name, label) in enumerate(labels.items()):
-            axis = axes[row_index][column]
-            for controller in controllers:
-                mine = rows[rows["controller"] == controller]
-                axis.scatter(mine[parameter], mine[name], s=6, label=controller)
-            axis.set_xlabel(parameter)
-            axis.set_ylabel(label)
-            axis.set_title(f"{road} road")
-            axis.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=legend_size, markerscale=2)
-    figure.tight_layout()
-    return figure
