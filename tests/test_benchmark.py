@@ -5,6 +5,7 @@ import re
 import pytest
 
 from sim import benchmark
+from sim.benchmark import tables
 
 
 def test_writes_and_prints_one_row_per_controller_and_scenario(tmp_path, capsys):
@@ -18,11 +19,11 @@ def test_writes_and_prints_one_row_per_controller_and_scenario(tmp_path, capsys)
     first = lines[: lines.index("", 3)]  # the main table ends at the first blank line after it
     rows = [line for line in first if line.startswith("| ") and "scenario" not in line]
     assert len(rows) == 3 * len(benchmark.SCENARIOS)
-    assert all(len(row.split("|")) == len(benchmark.COLUMNS) + 4 for row in rows)
+    assert all(len(row.split("|")) == len(tables.QUARTER_BUS_COLUMNS) + 4 for row in rows)
     iso = [s for s in benchmark.SCENARIOS if s.road == "iso"]
     stationary = [line for line in lines[len(first):] if line.startswith("| ISO")]
     assert len(stationary) == 3 * len(iso)
-    assert all(len(row.split("|")) == 2 * len(benchmark.STATIONARY_COLUMNS) + 4 for row in stationary)
+    assert all(len(row.split("|")) == 2 * len(tables.STATIONARY_COLUMNS) + 4 for row in stationary)
     passive_step = next(row for row in rows if "step" in row and "passive" in row)
     assert "| 0 | 0 | 0 |" in passive_step  # no force, no power
     assert ("python -m sim.run --ctrl all --road iso --set roads.iso.road_class=D --set roads.iso.speed_m_s=10 "

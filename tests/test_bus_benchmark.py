@@ -6,7 +6,8 @@ import re
 import numpy as np
 import pytest
 
-from sim import benchmark, bus_benchmark
+from sim import benchmark
+from sim.benchmark import tables as bench_tables
 from sim import run as sim_run
 from sim.config import load_config
 
@@ -44,9 +45,9 @@ def full_bus(tmp_path_factory):
 
 def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
     main, seats, exact, models = _tables(full_bus)
-    assert len(main) == 3 * len(bus_benchmark.SCENARIOS)
-    assert all(len(row) == 2 + len(bus_benchmark.COLUMNS) for row in main)
-    iso = [s for s in bus_benchmark.SCENARIOS if s.road == "iso"]
+    assert len(main) == 3 * len(benchmark.BUS_SCENARIOS)
+    assert all(len(row) == 2 + len(bench_tables.BUS_COLUMNS) for row in main)
+    iso = [s for s in benchmark.BUS_SCENARIOS if s.road == "iso"]
     assert len(seats) == 3 * len(iso) and all(len(row) == 2 + 7 + 4 for row in seats)
     assert [row[1] for row in exact] == ["passive", "skyhook"] * len(iso)  # the controllers with exact values
     assert [row[1] for row in models] == ["passive", "skyhook"] * len(iso) and all(len(r) == 11 for r in models)
@@ -136,10 +137,10 @@ def test_the_three_models_table_is_stationary_and_bus_stationarys_exact_values(f
 
 def test_seats_alike_on_a_symmetric_road_are_named_together():
     metrics = {"seat_a_wk_rms_m_s2": 0.5, "seat_b_wk_rms_m_s2": 0.7 * (1 + 1e-14), "seat_c_wk_rms_m_s2": 0.7}
-    assert bus_benchmark.COLUMNS[0].cell(metrics, (), ("a", "b", "c")) == "b = c"
-    assert bus_benchmark.worst_seat(metrics, ("a", "b", "c")) == "b" and bus_benchmark.worst_seat({}, ()) is None
+    assert bench_tables.BUS_COLUMNS[0].cell(metrics, (), ("a", "b", "c")) == "b = c"
+    assert bench_tables.worst_seat(metrics, ("a", "b", "c")) == "b" and bench_tables.worst_seat({}, ()) is None
     still = dict.fromkeys(metrics, 0.0)
-    assert bus_benchmark.COLUMNS[0].cell(still, (), ("a", "b", "c")) == "all alike"
+    assert bench_tables.BUS_COLUMNS[0].cell(still, (), ("a", "b", "c")) == "all alike"
 
 
 def test_the_half_bus_has_no_roll_columns(tmp_path):
@@ -148,16 +149,16 @@ def test_the_half_bus_has_no_roll_columns(tmp_path):
                            "--out", str(out)]) == 0
     text = (out / "benchmark.md").read_text()
     main = _tables(text)[0]
-    assert len(main) == len(bus_benchmark.SCENARIOS)
-    assert all(len(row) == 2 + len(bus_benchmark.COLUMNS) - 4 for row in main) and " roll " not in text.split("\n\n")[1]
+    assert len(main) == len(benchmark.BUS_SCENARIOS)
+    assert all(len(row) == 2 + len(bench_tables.BUS_COLUMNS) - 4 for row in main) and " roll " not in text.split("\n\n")[1]
 
 
 def test_adding_a_controller_to_the_bus_benchmark_is_its_name_in_controllers():
     import controllers
     from controllers.coupled import COUPLED
 
-    assert set(bus_benchmark.CONTROLLERS) >= {"passive", "pd", "pid", "skyhook", "lqr", "nn", *COUPLED}
-    assert all(n in controllers.names() or n in COUPLED for n in bus_benchmark.CONTROLLERS)
+    assert set(benchmark.BUS_CONTROLLERS) >= {"passive", "pd", "pid", "skyhook", "lqr", "nn", *COUPLED}
+    assert all(n in controllers.names() or n in COUPLED for n in benchmark.BUS_CONTROLLERS)
 
 
 def _config(tmp_path, text: str) -> str:
@@ -204,22 +205,20 @@ def test_a_config_beyond_the_linear_model_gets_no_exact_value(tmp_path):
                            "--duration", "0.3", "--seeds", "1", "--out", str(out)]) == 0
     _, _, exact, models = _tables((out / "benchmark.md").read_text())
     assert all(row[2] == row[4] == "nonlinear plant" for row in exact) and all(r[2] == "nonlinear plant" for r in models)
-    assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "skyhook") == "not linear"
-    assert bus_benchmark.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "passive") == ""
+    assert bench_tables.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "skyhook") == "not linear"
+    assert bench_tables.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "passive") == ""
 
 
 def test_exact_values_are_for_the_decoupled_linear_controllers():
     config = load_config(None, ["run.vehicle=full_bus"])
     assert [n for n in ("passive", "pd", "lqr", "skyhook", "full_lqr", "modal_skyhook")
-            if bus_benchmark.has_exact_values(config, n)] == ["passive", "pd", "lqr", "skyhook"]
+            if bench_tables.has_exact_values(config, n)] == ["passive", "pd", "lqr", "skyhook"]
 
 
 @pytest.mark.parametrize("switch", ["tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric",
                                     "damper_quadratic", "semi_active"])
 def test_no_exact_value_for_any_nonlinear_plant(switch):
     """The exact stationary values are the linear loop's: any nonlinear.* switch makes them another plant's."""
-    from sim import bus_benchmark
-
     config = load_config(None, ["run.vehicle=full_bus", f"nonlinear.{switch}=true"])
-    assert bus_benchmark.not_linear(config, "skyhook") == "nonlinear plant"
-    assert bus_benchmark.not_linear(load_config(None, ["run.vehicle=full_bus"]), "skyhook") == ""
+    assert bench_tables.not_linear(config, "skyhook") == "nonlinear plant"
+    assert bench_tables.not_linear(load_config(None, ["run.vehicle=full_bus"]), "skyhook") == ""

@@ -200,12 +200,12 @@ def test_the_batched_model_and_the_environments_leave_the_new_plants_to_the_sing
 def test_the_benchmark_gives_no_linear_value_for_a_nonlinear_plant(config_file, overrides):
     """sim.benchmark's exact stationary column is the linear actuator loop's: not the damper's, nor that
     of a plant with stops (or lift-off, a nonlinear spring or damper)."""
-    from sim import benchmark
+    from sim.benchmark import tables
 
     config = load_config(config_file, ["simulation.duration_s=2.0", "roads.iso.road_class=D",
                                        "roads.iso.speed_m_s=10", *overrides])
     results = [run_fast_episode(config, "passive", "iso", seed=seed) for seed in (0, 1)]
-    cells = benchmark._stationary_cells(config, "passive", results)
-    assert cells[::2] == ["nonlinear plant"] * len(benchmark.STATIONARY_COLUMNS)
+    cells = tables.stationary_cells(config, "passive", results)
+    assert cells[::2] == ["nonlinear plant"] * len(tables.STATIONARY_COLUMNS)
     mean = sum(r.metrics["wk_rms_body_acc_m_s2"] for r in results) / 2
     assert cells[1].startswith(f"{mean:.3f} ± ")

@@ -1,0 +1,350 @@
+"""The tables of ``python -m sim.benchmark``: the main table of every vehicle, the ISO roads' tables.
+
+The main table is one row per scenario and controller of ``Column`` cells, functions of the run's
+metrics, its corners and its seats (the quarter bus: one station "", no seats). The ISO roads'
+tables set the exact stationary values beside the seeds' mean and 95 % interval: the quarter
+bus's from ``sim.analysis.stationary``; the bus's from ``sim.analysis.bus_stationary``, with each
+seat against the quarter bus's figure and the three models on the same road.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+
+# -- the figures of a row: functions of (metrics, corners, seats) ----------------------------
+TIE = 1e-9  # seats this close (relative) to the worst are as bad: a symmetric road's left and right seats
+
+
+def worst_seats(metrics: dict, seats, name: str = "wk_rms_m_s2") -> list[str]:
+    """The seats with the largest ``seat_<s>_<name>`` (every one within ``TIE`` of it), in ``seats``' order."""
+    if not seats:
+        return []
+    top = max(metrics[f"seat_{s}_{name}"] for s in seats)
+    return [s for s in seats if metrics[f"seat_{s}_{name}"] >= top * (1.0 - TIE)]
+
+
+def worst_seat(metrics: dict, seats, name: str = "wk_rms_m_s2") -> str | None:
+    """The first of ``worst_seats``, or None when the bus has no seats."""
+    return next(iter(worst_seats(metrics, seats, name)), None)
+
+
+def _over_seats(name: str) -> Callable:
+    return lambda m, corners, seats: max((m[f"seat_{s}_{name}"] for s in seats), default=None)
+
+
+def _over_corners(name: str) -> Callable:
+    return lambda m, corners, seats: max(m[f"{c}_{name}"] for c in corners)
+
+
+def _body(name: str) -> Callable:
+    return lambda m, corners, seats: m[name]
+
+
+def _worst_text(worst, seats) -> str | None:
+    if len(seats) > 1 and len(worst) == len(seats):
+        return "all alike"  # e.g. a run too short to reach the road's event
+    return " = ".join(worst) or None
+
+
+@dataclass(frozen=True)
+class Column:
+    title: str
+    value: Callable  # (metrics, corners, seats) -> a number, a name or None
+    scale: float = 1.0
+    form: str = "{:.3f}"
+    roll: bool = False  # the full bus only
+
+    def cell(self, metrics: dict, corners, seats) -> str:
+        value = self.value(metrics, corners, seats)
+        if value is None:
+            return "-"
+        return value if isinstance(value, str) else self.form.format(value * self.scale)
+
+
+def _markdown(header, rows) -> list[str]:
+    """A markdown table: the first two columns text, the others numbers."""
+    return ["| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (len(header) - 2),
+            *("| " + " | ".join(row) + " |" for row in rows)]
+
+
+def main_table(rows, cols) -> list[str]:
+    """``rows``: (scenario label, controller, metrics or None for a failed run, corners, seats)."""
+    cells = []
+    for label, name, metrics, corners, seats in rows:
+        cells.append([label, name, *((c.cell(metrics, corners, seats) for c in cols) if metrics is not None
+                                     else ["failed", *[""] * (len(cols) - 1)])])
+    return _markdown(["scenario", "controller", *(c.title for c in cols)], cells)
+
+
+# The quarter bus's main table: (metric, column title, scale, format).
+QUARTER_BUS_COLUMNS = tuple(Column(title, _body(name), scale, form) for name, title, scale, form in (
+    ("wk_rms_body_acc_m_s2", "Wk RMS acc m/s2", 1.0, "{:.3f}"),
+    ("vdv_m_s1_75", "VDV m/s1.75", 1.0, "{:.3f}"),
+    ("rms_suspension_travel_m", "RMS travel mm", 1000.0, "{:.1f}"),
+    ("peak_deflection_m", "peak travel mm", 1000.0, "{:.1f}"),
+    ("rms_tyre_load_ratio", "RMS Ft/static", 1.0, "{:.3f}"),
+    ("tyre_lift_off_fraction", "lift-off %", 100.0, "{:.1f}"),
+    ("rms_force_n", "RMS F N", 1.0, "{:,.0f}"),
+    ("peak_force_n", "peak F N", 1.0, "{:,.0f}"),
+    ("mean_actuator_power_w", "power W", 1.0, "{:,.0f}"),
+))
+# ISO rows: the exact stationary value (sim.analysis.stationary) beside the seeds' mean and 95 % interval.
+STATIONARY_COLUMNS = (
+    ("wk_rms_body_acc_m_s2", "Wk RMS acc m/s2", 1.0, "{:.3f}"),
+    ("rms_suspension_travel_m", "RMS travel mm", 1000.0, "{:.2f}"),
+    ("rms_tyre_load_ratio", "RMS Ft/static", 1.0, "{:.4f}"),
+    ("rms_force_n", "RMS F N", 1.0, "{:,.0f}"),
+)
+
+
+def mean_metrics(results) -> dict:
+    """The seeds' mean of each metric (None where any is None)."""
+    import numpy as np
+
+    return {name: (None if any(r.metrics[name] is None for r in results)
+                   else float(np.mean([r.metrics[name] for r in results]))) for name in results[0].metrics}
+
+
+def interval(values) -> float | None:
+    """Half-width of the 95 % confidence interval of the mean (Student's t), or None for one value."""
+    import numpy as np
+    from scipy import stats
+
+    if len(values) < 2:
+        return None
+    return float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / np.sqrt(len(values)))
+
+
+def stationary_cells(config, name: str, results) -> list[str]:
+    """Exact | mean +/- 95 % of each ``STATIONARY_COLUMNS`` metric, for an ISO row."""
+    from sim.analysis import frequency, stationary
+
+    from sim.config import nonlinear_switches
+
+    limit = config.actuator.force_limit_n
+    if nonlinear_switches(config):  # lift-off, stops, a nonlinear spring or damper: the exact values are the
+        # linear plant's, not this one's (the semi-active damper's F = -c s' is no linear loop, whatever the law)
+        return [cell for metric, _, scale, form in STATIONARY_COLUMNS
+                for cell in ("nonlinear plant", mean_cell([r.metrics[metric] * scale for r in results], form))]
+    try:
+        unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+        exact = stationary.exact_for_config(unlimited, name)["generator"]
+        note = ""
+    except frequency.NotLinearError:
+        exact, note = None, "not linear"
+    if exact is not None and limit is not None and any(r.metrics["peak_force_n"] >= limit * (1 - 1e-9)
+                                                       for r in results):
+        exact, note = None, "saturates"
+    cells = []
+    for metric, _, scale, form in STATIONARY_COLUMNS:
+        values = [r.metrics[metric] * scale for r in results]
+        cells += [note or form.format(exact[metric] * scale), mean_cell(values, form)]
+    return cells
+
+
+def mean_cell(values, form: str) -> str:
+    """The mean of ``values`` and its 95 % interval (none for one value)."""
+    mean, half = sum(values) / len(values), interval(values)
+    return f"{form.format(mean)}" + ("" if half is None else f" ± {form.format(half)}")
+
+
+def stationary_text(rows, seeds, duration_s: float) -> list[str]:
+    """The quarter bus's ISO rows against the exact stationary values (sim.analysis.stationary)."""
+    if not rows:
+        return []
+    header = ["scenario", "controller"]
+    for _, title, _, _ in STATIONARY_COLUMNS:
+        header += [f"{title}: exact", "mean ± 95 %"]
+    lines = [f"ISO roads: the exact stationary value of the linear loop on the road the generator drives "
+             f"(sim.analysis.stationary: its lines, the 1 kHz sampled loop, unlimited force) beside the mean of "
+             f"{len(seeds)} episodes of {duration_s:g} s (seeds {seeds[0]}-{seeds[-1]}) and "
+             "its 95 % confidence interval (Student's t). A run starts at rest, so its mean square falls short by "
+             "about the start-up's share: most for passive and groundhook, whose body mode (0.84 Hz, 2 % of "
+             "critical) takes ~10 s to fill; 'saturates': the force limit was reached, the linear value does not apply.",
+             "",
+             "| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (2 * len(STATIONARY_COLUMNS))]
+    lines += ["| " + " | ".join([scenario, name, *cells]) + " |" for scenario, name, cells in rows]
+    return [*lines, ""]
+
+
+BUS_COLUMNS = (
+    Column("worst seat", lambda m, corners, seats: _worst_text(worst_seats(m, seats), seats)),
+    Column("worst seat Wk RMS m/s2", _over_seats("wk_rms_m_s2")),
+    Column("max VDV m/s1.75", _over_seats("vdv_m_s1_75")),
+    Column("max MSDV m/s1.5", _over_seats("msdv_m_s1_5"), 1.0, "{:.4f}"),
+    Column("RMS pitch mrad", _body("rms_pitch_rad"), 1000.0, "{:.2f}"),
+    Column("peak pitch mrad", _body("peak_pitch_rad"), 1000.0, "{:.2f}"),
+    Column("RMS pitch acc rad/s2", _body("rms_pitch_acc_rad_s2")),
+    Column("peak pitch acc rad/s2", _body("peak_pitch_acc_rad_s2")),
+    Column("RMS roll mrad", _body("rms_roll_rad"), 1000.0, "{:.2f}", roll=True),
+    Column("peak roll mrad", _body("peak_roll_rad"), 1000.0, "{:.2f}", roll=True),
+    Column("RMS roll acc rad/s2", _body("rms_roll_acc_rad_s2"), roll=True),
+    Column("peak roll acc rad/s2", _body("peak_roll_acc_rad_s2"), roll=True),
+    Column("max peak travel mm", _over_corners("peak_deflection_m"), 1000.0, "{:.1f}"),
+    Column("max RMS Ft/static", _over_corners("rms_tyre_load_ratio")),
+    Column("max RMS F N", _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
+    Column("max peak F N", _over_corners("peak_force_n"), 1.0, "{:,.0f}"),
+)
+
+
+def bus_columns(corners) -> tuple[Column, ...]:
+    """The bus's main table's columns: roll only on the full bus."""
+    return tuple(c for c in BUS_COLUMNS if len(corners) == 4 or not c.roll)
+
+
+def has_exact_values(config, name: str) -> bool:
+    """Whether ``sim.analysis.bus_stationary`` computes ``name``: a decoupled controller with a linear form."""
+    from controllers.coupled import is_coupled
+    from sim.analysis.bus_stationary import linear_controller
+    from sim.analysis.frequency import NotLinearError
+
+    if is_coupled(name):
+        return False
+    try:
+        linear_controller(config, name)
+    except NotLinearError:
+        return False
+    return True
+
+
+# -- the bus's ISO roads: the seats against the quarter bus, and the exact values ------------
+def _percent(quarter_value: float, bus_value: float) -> str:
+    return f"{100.0 * (quarter_value / bus_value - 1.0):+.0f} %"
+
+
+def seat_table(rows, seats) -> list[str]:
+    """``rows``: (label, controller, bus metrics, quarter bus's Wk RMS or None); one column a seat."""
+    header = ["scenario", "controller", *seats, "quarter bus", "vs worst", "vs best", "vs all seats"]
+    cells = []
+    for label, name, metrics, quarter_wk in rows:
+        wk = [metrics[f"seat_{s}_wk_rms_m_s2"] for s in seats]
+        row = [label, name, *(f"{v:.3f}" for v in wk)]
+        if quarter_wk is None or not wk:
+            row += ["-", "", "", ""]
+        else:
+            everyone = math.sqrt(sum(v * v for v in wk) / len(wk))
+            row += [f"{quarter_wk:.3f}", _percent(quarter_wk, max(wk)), _percent(quarter_wk, min(wk)),
+                    _percent(quarter_wk, everyone)]
+        cells.append(row)
+    return _markdown(header, cells)
+
+
+EXACT_COLUMNS = (  # (title, exact value from the seat and corner dicts, metric of a run, scale, format)
+    ("worst seat Wk RMS m/s2", lambda seat, corner, s: seat[s]["wk_rms_m_s2"],
+     lambda m, corners, s: m[f"seat_{s}_wk_rms_m_s2"], 1.0, "{:.3f}"),
+    ("max RMS travel mm", lambda seat, corner, s: max(v["rms_suspension_travel_m"] for v in corner.values()),
+     _over_corners("rms_suspension_travel_m"), 1000.0, "{:.2f}"),
+    ("max RMS Ft/static", lambda seat, corner, s: max(v["rms_tyre_load_ratio"] for v in corner.values()),
+     _over_corners("rms_tyre_load_ratio"), 1.0, "{:.4f}"),
+    ("max RMS F N", lambda seat, corner, s: max(v["rms_force_n"] for v in corner.values()),
+     _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
+)
+
+
+def exact_cells(config, name: str, results, seeds) -> list[str]:
+    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of a controller ``has_exact_values``.
+
+    The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
+    the worst seat is the one the runs' mean names.
+    """
+    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+
+    unlimited = _unlimited(config)
+    limit = config.actuator.force_limit_n
+    saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
+                                          for r in results for c in r.corners)
+    note = not_linear(config, name) or ("saturates" if saturates else "")
+    seat = worst_seat(mean_metrics(results), [s.name for s in config.bus.seats])
+    exact = [] if note else [(exact_seat_rms(unlimited, seed, name), exact_corner_rms(unlimited, seed, name))
+                             for seed in seeds]
+    cells = []
+    for index, (_, value, metric, scale, form) in enumerate(EXACT_COLUMNS):
+        if seat is None and index == 0:  # no seats
+            cells += ["-", "-"]
+            continue
+        runs = [metric(r.metrics, r.corners, seat) * scale for r in results]
+        half = interval(runs)
+        spread = "" if half is None else f" ± {form.format(half)}"
+        exact_text = note or form.format(sum(value(s, c, seat) for s, c in exact) / len(exact) * scale)
+        cells += [exact_text, f"{form.format(sum(runs) / len(runs))}{spread}"]
+    return cells
+
+
+def _episodes(seeds, duration_s: float) -> str:
+    which = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
+    return f"{len(seeds)} episode{'s' * (len(seeds) != 1)} of {duration_s:g} s ({which})"
+
+
+def exact_table(rows, seeds, duration_s: float) -> list[str]:
+    header = ["scenario", "controller"]
+    for title, *_ in EXACT_COLUMNS:
+        header += [f"{title}: exact", "mean ± 95 %"]
+    return ["ISO roads, the decoupled controllers with a linear form (sim.analysis.bus_stationary): the "
+            "exact stationary value of the linear bus on each seed's two-track road (its lines, the rear wheels' "
+            "delay, the right track's phases; the controller continuous, the 1 kHz sampling left out; unlimited "
+            "force), averaged over the "
+            f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
+            "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
+            "limit was reached; 'nonlinear plant', 'not linear' (actuator dynamics or sensor noise): the config "
+            "leaves the linear model.", "", *_markdown(header, rows)]
+
+
+def not_linear(config, name: str) -> str:
+    """Why the linear exact values do not apply to ``name`` under ``config`` ("" where they do)."""
+    from sim.suite.realism import Realism
+
+    from sim.config import nonlinear_switches
+
+    if nonlinear_switches(config):  # every nonlinear.* switch, the semi-active and quadratic dampers too
+        return "nonlinear plant"
+    if name != "passive" and Realism.from_config(config) is not None:
+        return "not linear"  # actuator lag, rate limit or sensor noise
+    return ""
+
+
+def _unlimited(config):
+    return config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
+
+
+def models_row(label: str, name: str, quarter_config, half_config, full_config) -> list[str]:
+    """One road and controller: the exact Wk RMS of the quarter bus, the half bus's and the full bus's seats.
+
+    Seed-free: the quarter bus's value does not depend on the phases (``sim.analysis.stationary``, its
+    1 kHz sampled loop); the buses' are the expected values over the right track's phases
+    (``bus_stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
+    """
+    from sim.analysis import stationary
+    from sim.analysis.bus_stationary import exact_seat_rms
+
+    note = not_linear(quarter_config, name)
+    if note:
+        return [label, name, note, *[""] * 8]
+    quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
+    cells, worst = [label, name, f"{quarter_wk:.3f}"], {}
+    for vehicle, config in (("half", half_config), ("full", full_config)):
+        seats = {} if config is None else {
+            s: v["expected_wk_rms_m_s2"] for s, v in exact_seat_rms(_unlimited(config), None, name).items()}
+        if not seats:
+            cells += ["-", "-", "-"] + (["-", "-"] if vehicle == "full" else [])
+            continue
+        worst[vehicle] = top = max(seats.values())
+        everyone = math.sqrt(sum(v * v for v in seats.values()) / len(seats))
+        cells += [f"{' = '.join(worst_seats({f'seat_{k}_wk_rms_m_s2': v for k, v in seats.items()}, list(seats)))} "
+                  f"{top:.3f}", f"{everyone:.3f}", _percent(quarter_wk, top)]
+        if vehicle == "full":
+            cells += [_percent(quarter_wk, everyone), _percent(worst["half"], top) if "half" in worst else "-"]
+    return cells
+
+
+def models_table(rows) -> list[str]:
+    header = ["scenario", "controller", "quarter bus", "half bus: worst seat", "all seats", "quarter vs worst",
+              "full bus: worst seat", "all seats", "quarter vs worst", "quarter vs all", "half vs full, worst"]
+    return ["ISO roads, the three models on the same road, exact (seed-free): the quarter bus's Wk RMS "
+            "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.bus_stationary, "
+            "expected over the right track's phases), m/s2; 'all seats': the RMS over the seats; "
+            "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *_markdown(header, rows)]
+
+
