@@ -9,14 +9,14 @@ They are registered here, beside the decoupled ones (``COUPLED``), not in
 bus's ``--ctrl all``, its sweeps and its tests never see them. Their
 parameters are ``controllers.<name>`` of the config, as for every controller.
 
-Sign conventions are those of ``sim/analysis/bus_reference.py`` (ISO 8855; F_c
+Sign conventions are those of ``sim/analysis/reference.py`` (ISO 8855; F_c
 acts +F on the body point above corner c, -F on its wheel). The corner forces
 F act on the body's coordinates (Z, theta, phi) through the body rows of the
 reference's force input B_F, the corner-to-modal map
 
     T = [[1 ...], [-x_c ...], [+y_c ...]]       (heave force, pitch moment, roll moment) = T F,
 
-x_c, y_c the corner's place from the centre of mass (``bus_reference.positions_m``).
+x_c, y_c the corner's place from the centre of mass (``models.bus.corner_positions_m``).
 
 - ``modal_skyhook``: skyhook dampers on the body's modes. The body's heave,
   pitch and roll velocities (``heave_velocity``: the integrated accelerometer at

@@ -8,14 +8,13 @@ from typing import ClassVar
 import numpy as np
 
 from controllers.base import Controller
-from models.bus import CORNERS, BusParameters
-from sim.analysis import bus_reference
+from models.bus import CORNERS, BusParameters, corner_positions_m
 from sim.errors import ConfigError
 
 
 def corner_to_modal_map(bus: BusParameters) -> np.ndarray:
     """T (rows heave, pitch, [roll]; columns the corners): the body's generalised forces of the corner forces."""
-    where = bus_reference.positions_m(bus)
+    where = corner_positions_m(bus)
     corners = CORNERS[bus.vehicle]
     rows = [[1.0] * len(corners), [-where[c][0] for c in corners]]
     if bus.vehicle == "full_bus":

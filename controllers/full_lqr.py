@@ -1,6 +1,6 @@
 """Full-state LQR of the whole bus on the reference's linear 7-DOF (half bus: 4-DOF) model.
 
-Design model: ``sim.analysis.bus_reference.state_matrices`` of the bus the
+Design model: ``sim.analysis.reference.state_matrices`` of the bus the
 controller is built for (its own copy, taken when it is built), road held level
 (W = 0): x = (q, q'), q = (Z, theta, [phi], Y2_c...), 14 states for the full
 bus, 8 for the half bus; x' = A x + B_F F. With the road level, Y2_c is the tyre
@@ -49,7 +49,8 @@ from scipy import linalg
 from controllers.coupled_base import WholeVehicleController, corner_to_modal_map
 from controllers.lqr import checked_design
 from models.bus import BusParameters
-from sim.analysis import bus_reference
+from models.vehicle import from_bus
+from sim.analysis import reference
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,15 +107,16 @@ def modal_references(bus: BusParameters, p: FullLQRParams) -> list[float]:
 
 def design(bus: BusParameters, p: FullLQRParams):
     """(A, B, Q, R, N, G) of the module text, from the reference's matrices."""
-    a, _, _, b = bus_reference.state_matrices(bus)
-    eq = bus_reference.equations(bus)
-    n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.corners)
+    vehicle = from_bus(bus)
+    a, _, _, b = reference.state_matrices(vehicle)
+    eq = reference.equations(vehicle)
+    n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.stations)
     refs = modal_references(bus, p)
     c_acc, d_acc = a[n:n + nb], b[n:n + nb]
     travel = np.zeros((nc, n))
     tyre = np.zeros((nc, n))
-    for i, corner in enumerate(eq.corners):
-        x, y = eq.positions_m[corner]
+    for i, station in enumerate(vehicle.stations):
+        x, y = station.x_m, station.y_m
         travel[i, :nb] = [1.0, -x, y][:nb]
         travel[i, nb + i] = -1.0
         tyre[i, nb + i] = 1.0

@@ -104,8 +104,8 @@ def _runs(vehicle: str, full: bool) -> int:
 
 
 def _quarter(config, full: bool, study: str, tick) -> list[str]:
-    from sim.analysis import appendix_a
-    from sim.analysis import validation
+    from models.vehicle import from_plant
+    from sim.analysis import reference, validation
 
     lines = [f"Quarter bus: model error of Y1 - Y2 against Appendix A (scipy DOP853 and the matrix exponential), "
              f"{config.simulation.duration_s:g} s, control period {config.simulation.control_period_s:g} s; "
@@ -118,7 +118,7 @@ def _quarter(config, full: bool, study: str, tick) -> list[str]:
     lines.append(f"Open-loop poles, MuJoCo model linearised: "
                  f"{validation.format_poles(validation.linearised_poles(config))}")
     lines.append(f"Open-loop poles, Appendix A state matrix: "
-                 f"{validation.format_poles(appendix_a.open_loop_poles(config.plant))}")
+                 f"{validation.format_poles(reference.poles(from_plant(config.plant)))}")
     drive = validation.road_drive_errors(config)
     tick()
     lines.append(f"Road plate, step, open loop, {config.simulation.timestep_s:g} s: held at W(t), W'(t) "

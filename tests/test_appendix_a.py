@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sim.analysis import appendix_a
-from sim.analysis import validation
+from models.vehicle import from_plant
+from sim.analysis import reference, validation
 from sim.config import load_config
 from sim.suite.episode import run_episode
 
@@ -34,10 +34,10 @@ def test_reference_sees_the_tyre_damper_term(references):
     """Without c2 (W' - Y2') the reference would differ from the model by far more than the tolerance,
     so the comparison above does test that term."""
     plant = PAPER.plant
-    no_road_damping = appendix_a.simulate(
-        plant, validation._road_of(PAPER, "step"), PAPER.simulation.control_period_s, 2000,
-        controller=None)
-    a, b = appendix_a.state_matrices(plant)
+    no_road_damping = reference.simulate(
+        from_plant(plant), reference.profile_road(validation._road_of(PAPER, "step")),
+        PAPER.simulation.control_period_s, 2000)
+    a, b = reference.paired_state_matrices(from_plant(plant))
     assert b[3, 2] == pytest.approx(plant.c2 / plant.m2)
     result = run_episode(PAPER, "passive", "step")
     # Same road, but drop c2 W' from the reference: rebuild it with W' = 0.
@@ -51,7 +51,8 @@ def test_reference_sees_the_tyre_damper_term(references):
         def rate(t):
             return 0.0 * np.asarray(t, dtype=float)
 
-    wrong = appendix_a.simulate(plant, RateFree(), PAPER.simulation.control_period_s, 2000)
+    wrong = reference.simulate(from_plant(plant), reference.profile_road(RateFree()), PAPER.simulation.control_period_s,
+                               2000)
     error = np.max(np.abs((wrong["Y1"] - wrong["Y2"]) - result.trace.deflection[:2000])) / 0.1098
     good = np.max(np.abs((no_road_damping["Y1"] - no_road_damping["Y2"]) - result.trace.deflection[:2000])) / 0.1098
     assert error > 100 * TOLERANCE and good < TOLERANCE
@@ -81,10 +82,6 @@ def test_poles_of_the_linearised_mujoco_model():
     poles = validation.linearised_poles(PAPER)
     print("MuJoCo model poles:", validation.format_poles(poles))
     np.testing.assert_allclose(poles, EXPECTED_POLES, atol=6e-4)
-
-
-def test_poles_of_appendix_a():
-    np.testing.assert_allclose(appendix_a.open_loop_poles(PAPER.plant), EXPECTED_POLES, atol=6e-4)
 
 
 def test_the_simulators_road_drive_is_what_makes_the_model_accurate(references):
@@ -151,28 +148,3 @@ def test_wheel_rows_satisfy_the_second_equation_with_the_tyre_damper(road):
         timestep = env.step(np.array([force]))
     assert worst <= 1e-9 * scale
 
-
-def test_reference_equals_appendix_a_integrated_period_by_period():
-    """The reference sums the road's response (one integration) and the held forces' (expm): against
-    Appendix A integrated period by period with the force in the loop, nothing shared but the matrices."""
-    from scipy.integrate import solve_ivp
-
-    from sim.suite.episode import build_controller
-
-    plant, period, steps = PAPER.plant, PAPER.simulation.control_period_s, 300
-    road = validation._road_of(PAPER, "step")
-    law = build_controller(PAPER, "pd")
-    a, b = appendix_a.state_matrices(plant)
-    x, acc, rows = np.zeros(4), np.zeros(2), []
-    for k in range(steps):
-        force = float(law(appendix_a.observation(x, acc)))
-        rows.append((*x, force))
-        f = lambda t, y: a @ y + b @ (force, road.height(t), road.rate(t))
-        x = solve_ivp(f, (k * period, (k + 1) * period), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
-        acc = f((k + 1) * period, x)[[1, 3]]
-    expected = np.array(rows)
-    actual = appendix_a.simulate(plant, road, period, steps, build_controller(PAPER, "pd"))
-    assert np.max(np.abs(expected[:, 4])) > 1000.0  # the PD pushes: the forces' part is tested
-    np.testing.assert_allclose(actual["F"], expected[:, 4], rtol=0, atol=1e-6)
-    for i, (name, atol) in enumerate((("Y1", 1e-12), ("Y1_dot", 1e-11), ("Y2", 1e-12), ("Y2_dot", 1e-11))):
-        np.testing.assert_allclose(actual[name], expected[:, i], rtol=0, atol=atol, err_msg=name)  # m, m/s

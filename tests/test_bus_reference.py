@@ -1,4 +1,5 @@
-"""The bus model against its independent linear equations: poles, and the two exact reductions.
+"""The bus model against its independent linear equations (sim.analysis.reference): poles, and the two exact
+reductions (the reference's own checks: tests/test_reference.py).
 
 (a) the MuJoCo model linearised at rest has the reference's state matrix and poles;
 (b) on the in-phase four-post rig the symmetric full bus moves in pure heave and every
@@ -13,10 +14,9 @@ import pytest
 
 from models import bus
 from models import quarter_bus as qb
-from sim.analysis import appendix_a
-from sim.analysis import bus_reference as br
+from models.vehicle import from_bus
 from sim.analysis import bus_validation as bv
-from sim.roads.base import StepRoad
+from sim.analysis import reference as ref
 
 TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
 PERIOD_S = 0.001
@@ -42,7 +42,7 @@ def relative(actual, expected) -> float:
 @pytest.mark.parametrize("make", [lambda v: bus.default_parameters(v, TABLE_1), moved], ids=["default", "moved"])
 def test_linearised_mujoco_poles_equal_the_reference(vehicle, make):
     params = make(vehicle)
-    expected = br.poles(params)
+    expected = ref.poles(from_bus(params))
     simulated = bv.linearised_poles(params)
     assert len(simulated) == len(expected) == 2 * (len(bus.body_dofs(vehicle)) + len(params.corners))
     assert np.max(np.abs(simulated - expected) / np.abs(expected)) < 1e-6
@@ -53,44 +53,9 @@ def test_linearised_mujoco_state_matrix_is_the_reference_a(vehicle):
     """Same coordinates in the same order (body, then the wheels in corner order): A itself agrees."""
     params = moved(vehicle)
     jacobian, names = bv.linearised_state_matrix(bus.compile_model(params, 0.001), vehicle)
-    a = br.state_matrices(params)[0]
+    a = ref.state_matrices(from_bus(params))[0]
     assert names[:2] == ["body_heave", "body_pitch"]
     assert np.max(np.abs(jacobian - a)) < 1e-8 * np.max(np.abs(a))
-
-
-def test_modes_are_named_heave_pitch_roll_and_four_wheel_hops():
-    found = br.modes(bus.default_parameters("full_bus", TABLE_1))
-    names = [m.name for m in found]
-    assert sorted(names[:3]) == ["heave", "pitch", "roll"]
-    assert len(set(names[3:])) == 4 and all(n.startswith("wheel hop") for n in names[3:])
-    assert all(0 < m.damping_ratio < 1 for m in found)
-
-
-def test_modes_of_a_moved_bus_stay_one_per_coordinate():
-    found = br.modes(moved("full_bus"))
-    assert len(found) == 7 and len({m.name for m in found}) == 7
-
-
-@pytest.mark.parametrize("vehicle", BUSES)
-def test_symmetric_bus_heave_and_in_phase_wheel_hop_are_the_quarter_bus(vehicle):
-    """M = n m1 on n Table 1 stations: the heave and in-phase wheel-hop poles are Appendix A's."""
-    found = {m.name: m.pole for m in br.modes(bus.default_parameters(vehicle, TABLE_1))}
-    quarter = appendix_a.open_loop_poles(TABLE_1)
-    quarter = quarter[quarter.imag > 0]
-    assert np.min(np.abs(quarter - found["heave"])) < 1e-9 * abs(found["heave"])
-    assert np.min(np.abs(quarter - found["wheel hop, in phase"])) < 1e-9 * abs(found["wheel hop, in phase"])
-
-
-def test_reference_on_the_rig_is_appendix_a():
-    """The two references agree with each other: the full bus on the rig is Appendix A per corner."""
-    params = bus.default_parameters("full_bus", TABLE_1)
-    road = StepRoad(step_height_m=0.1, rise_time_s=0.02)
-    steps = 1500
-    quarter = appendix_a.simulate(TABLE_1, road, PERIOD_S, steps)
-    four = br.simulate(params, br.corner_roads(bus.CORNERS["full_bus"], road.at), np.zeros((steps, 4)), PERIOD_S)
-    for c in bus.CORNERS["full_bus"]:
-        assert relative(four[f"Y1_{c}"], quarter["Y1"]) < 1e-9
-        assert relative(four[f"Y2_{c}"], quarter["Y2"]) < 1e-9
 
 
 # -- (b) the in-phase four-post rig, (c) the same road on both tracks: through the bus suite --
@@ -232,44 +197,5 @@ def test_with_equal_pitch_and_yaw_inertia_the_full_bus_converges_at_third_order(
     assert 2.8 < bv.convergence_order(coarse_error, fine_error) < 3.2
 
 
-def test_recorded_road_is_exact_for_cubics_and_passes_through_the_samples():
-    t = np.linspace(0.0, 1.0, 11)
-    heights = np.column_stack([2 * t**3 - t, t**2])
-    rates = np.column_stack([6 * t**2 - 1, 2 * t])
-    road = br.recorded_road(t, heights, rates)
-    for time in (0.0, 0.123, 0.5, 0.977):
-        height, rate = road(time)
-        np.testing.assert_allclose(height, [2 * time**3 - time, time**2], rtol=0, atol=1e-14)
-        np.testing.assert_allclose(rate, [6 * time**2 - 1, 2 * time], rtol=0, atol=1e-13)
-
-
 def test_reference_on_the_recorded_road_is_close_to_the_exact_one():
     assert bv.trace_road_difference(_short_paper(), "full_bus", "step") < 1e-6
-
-
-@pytest.mark.parametrize("vehicle", BUSES)
-def test_reference_equals_the_equations_integrated_period_by_period(vehicle):
-    """The reference sums the road's response (one integration) and the held forces' (expm): against
-    x' = A x + B_W W + B_Wd W' + B_F F integrated period by period, on a moved bus, a pothole and
-    forces that change every period."""
-    from scipy.integrate import solve_ivp
-
-    params, steps = moved(vehicle), 300
-    corners = bus.CORNERS[vehicle]
-    road = br.corner_roads(corners, br.cosine_bump(-0.05, 1.0, 10.0, 0.5), br.level, rear_delay_s=0.06)
-    forces = 3000.0 * np.sin(np.arange(steps)[:, None] * 0.05 + np.arange(len(corners)))
-    a, b_w, b_wd, b_f = br.state_matrices(params)
-    x, states = np.zeros(len(a)), []
-    for k in range(steps):
-        states.append(x)
-        f = lambda t, y: a @ y + b_w @ road(t)[0] + b_wd @ road(t)[1] + b_f @ forces[k]
-        x = solve_ivp(f, (k * PERIOD_S, (k + 1) * PERIOD_S), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
-    expected = np.array(states)
-    actual = br.simulate(params, road, forces, PERIOD_S)
-    n = len(a) // 2
-    for i, corner in enumerate(corners):
-        np.testing.assert_allclose(actual[f"Y2_{corner}"], expected[:, n - len(corners) + i], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(actual[f"Y2_dot_{corner}"], expected[:, 2 * n - len(corners) + i], rtol=0,
-                                   atol=1e-11)
-    np.testing.assert_allclose(actual["Z"], expected[:, 0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(actual["pitch"], expected[:, 1], rtol=0, atol=1e-12)

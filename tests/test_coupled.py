@@ -12,7 +12,8 @@ from controllers.coupled_base import corner_to_modal_map, distribution_matrix
 from controllers.full_lqr import FullLQRParams, design, lqr_gain
 from models import bus as mb
 from sim import run
-from sim.analysis import bus_reference
+from models.vehicle import from_bus
+from sim.analysis import reference
 from sim.config import load_config
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
 from sim.suite.bus_tasks import bus_parameters
@@ -42,7 +43,7 @@ def test_distribution_of_the_default_full_bus_by_hand():
 def test_distribution_of_a_loaded_bus_gives_the_modal_forces_with_least_norm():
     bus = _bus("full_bus", "bus.cg_x_m=-0.5", "bus.cg_y_m=0.2")
     t, p = corner_to_modal_map(bus), distribution_matrix(bus)
-    where = bus_reference.positions_m(bus)
+    where = mb.corner_positions_m(bus)
     assert t[1, 0] == -where["fl"][0] and t[2, 1] == where["fr"][1]  # -x_c and +y_c
     assert np.allclose(t @ p, np.eye(3), atol=1e-12)
     # Least norm: F is orthogonal to T's null space (the warp), found here by hand: n with T n = 0.
@@ -106,11 +107,12 @@ def test_roll_skyhook_reduces_the_roll_of_the_pothole():
 def _python_control_gain(bus, p):
     """K of python-control's lqr, the cost built here from the reference's matrices by another route:
     z = (accelerations, travel, tyre, F) = Cz x + Dz F, travel_c = B_F[:, c]' q (the lever of corner c)."""
-    a, _, _, b = bus_reference.state_matrices(bus)
-    eq = bus_reference.equations(bus)
-    n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.corners)
+    vehicle = from_bus(bus)
+    a, _, _, b = reference.state_matrices(vehicle)
+    eq = reference.equations(vehicle)
+    n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.stations)
     refs = [p.heave_acc_ref_m_s2, p.pitch_acc_ref_rad_s2, p.roll_acc_ref_rad_s2][:nb]
-    levers = [nc, sum(eq.positions_m[c][0] ** 2 for c in eq.corners), sum(eq.positions_m[c][1] ** 2 for c in eq.corners)]
+    levers = [nc, sum(s.x_m ** 2 for s in vehicle.stations), sum(s.y_m ** 2 for s in vehicle.stations)]
     refs = [p.acc_ref_m_s2 / math.sqrt(lever) if ref is None else ref for ref, lever in zip(refs, levers)]
     cz = np.zeros((nb + 3 * nc, 2 * n))
     dz = np.zeros((nb + 3 * nc, nc))
@@ -227,7 +229,7 @@ def test_null_modal_references_make_the_cost_the_sum_of_the_per_corner_costs():
     bus, p = _bus(), FullLQRParams(acc_ref_m_s2=0.7)
     refs = modal_references(bus, p)
     assert np.allclose(refs, [0.7 / 2, 0.7 / 6, 0.7 / math.sqrt(4.41)])
-    where = bus_reference.positions_m(bus)
+    where = mb.corner_positions_m(bus)
     for acc in np.random.default_rng(0).normal(size=(3, 3)):
         corners = sum(((acc[0] - x * acc[1] + y * acc[2]) / 0.7) ** 2 for x, y in where.values())
         assert math.isclose(corners, sum((a / r) ** 2 for a, r in zip(acc, refs)), rel_tol=1e-12)

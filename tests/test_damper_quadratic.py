@@ -6,7 +6,8 @@ import pytest
 
 from models import quarter_bus as qb
 from sim import run as sim_run
-from sim.analysis import appendix_a, nonlinear, nonlinear_validation
+from models.vehicle import from_plant
+from sim.analysis import reference, nonlinear, nonlinear_validation
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
 from sim.suite.fast_episode import run_fast_episode
@@ -42,7 +43,7 @@ def test_the_model_quadratic_damper_meets_the_reference():
     case = nonlinear_validation.case(config, "step", "passive", "quadratic damper")
     assert case.relative_error < 1e-4  # measured 1.46e-5 over 5 s
     # Really tested: the linear damper's solution misses by far more.
-    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, 1000)
+    linear = reference.simulate(from_plant(config.plant), reference.profile_road(TASKS["step"](config).task.road), 1e-3, 1000)
     expected = nonlinear_validation.reference(nonlinear_validation.with_plant(config, "quadratic damper"), "step",
                                               "passive")
     miss = np.max(np.abs(linear["Y1"] - linear["Y2"] - (expected["Y1"] - expected["Y2"])))

@@ -309,7 +309,8 @@ def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():
 def _zero_force_episode_and_appendix_a(**options):
     """The Step env's observations and infos under zero force, and Appendix A (scipy, no MuJoCo) with
     the episode's plant and road at the same instants (row 0: the reset)."""
-    from sim.analysis import appendix_a
+    from models.vehicle import from_plant
+    from sim.analysis import reference
 
     env = gym.make("quarter_bus/Step-v0", episode_s=0.3, **options)
     rows, infos = [env.reset(seed=3)[0]], [None]
@@ -320,10 +321,9 @@ def _zero_force_episode_and_appendix_a(**options):
         infos.append(info)
         done = terminated or truncated
     unwrapped = env.unwrapped
-    reference = appendix_a.simulate(unwrapped.plant, unwrapped.road, unwrapped.setup.config.simulation.control_period_s,
-                                    len(rows))
-    reference["W"] = unwrapped.road.height(reference["t"])
-    return np.array(rows, dtype=float), infos, reference, unwrapped
+    expected = reference.simulate(from_plant(unwrapped.plant), reference.profile_road(unwrapped.road),
+                                  unwrapped.setup.config.simulation.control_period_s, len(rows))
+    return np.array(rows, dtype=float), infos, expected, unwrapped
 
 
 def test_a_randomised_plant_moves_as_appendix_a_with_its_drawn_parameters():

@@ -20,10 +20,11 @@ FREQUENCIES = np.logspace(-1, 2, 40)
 
 
 def test_the_linearised_model_is_appendix_a():
-    from sim.analysis.appendix_a import open_loop_poles
+    from models.vehicle import from_plant
+    from sim.analysis.reference import poles
 
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(PLANT.a)),
-                               np.sort_complex(open_loop_poles(CONFIG.plant)), rtol=1e-9)
+                               np.sort_complex(poles(from_plant(CONFIG.plant))), rtol=1e-9)
     resonance = fr.resonances_hz(PLANT)
     assert resonance["body"] == pytest.approx(0.836, abs=1e-3)
     assert resonance["wheel_hop"] == pytest.approx(6.777, abs=1e-3)

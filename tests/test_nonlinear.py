@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from models import quarter_bus as qb
-from sim.analysis import appendix_a, liftoff_mechanisms, nonlinear, nonlinear_validation
+from models.vehicle import from_plant
+from sim.analysis import reference, liftoff_mechanisms, nonlinear, nonlinear_validation
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
 from sim.suite.bus_tasks import compile_bus
@@ -52,7 +53,7 @@ def test_the_paper_step_lifts_the_wheel_and_the_model_meets_the_reference():
     airborne, _ = nonlinear_validation.flights(expected["events"], config.simulation.duration_s)
     assert abs(result.metrics["airborne_time_s"] - airborne) <= config.simulation.control_period_s
     # The lift-off is really tested: the linear tyre's solution misses by far more than the tolerance.
-    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, len(deflection))
+    linear = reference.simulate(from_plant(config.plant), reference.profile_road(TASKS["step"](config).task.road), 1e-3, len(deflection))
     assert np.max(np.abs(linear["Y1"] - linear["Y2"] - deflection)) / np.max(np.abs(deflection)) > 100 * error
 
 
@@ -122,7 +123,7 @@ def test_the_model_stops_meet_the_reference_on_the_paper_step():
     stops = nonlinear.bump_stops(config.nonlinear)
     assert result.metrics["peak_stop_force_n"] == pytest.approx(np.max(np.abs(stops.force_n(deflection))), rel=1e-2)
     # The stops are really tested: the travel without them goes 9 mm further.
-    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, len(deflection))
+    linear = reference.simulate(from_plant(config.plant), reference.profile_road(TASKS["step"](config).task.road), 1e-3, len(deflection))
     assert np.max(np.abs(linear["Y1"] - linear["Y2"] - deflection)) / np.max(np.abs(deflection)) > 100 * error
 
 
@@ -186,7 +187,7 @@ def test_the_model_spring_and_damper_meet_the_reference():
     case = nonlinear_validation.case(config, "step", "passive", "spring + damper")
     assert case.relative_error < 1e-4  # measured 1.25e-5
     # Really tested: the linear plant's solution misses by far more.
-    linear = appendix_a.simulate(config.plant, TASKS["step"](config).task.road, 1e-3, 1000)
+    linear = reference.simulate(from_plant(config.plant), reference.profile_road(TASKS["step"](config).task.road), 1e-3, 1000)
     expected = nonlinear_validation.reference(nonlinear_validation.with_plant(config, "spring + damper"), "step",
                                               "passive")
     miss = np.max(np.abs(linear["Y1"] - linear["Y2"] - (expected["Y1"] - expected["Y2"])))

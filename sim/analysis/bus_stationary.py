@@ -1,6 +1,6 @@
 """Exact stationary RMS of each seat's vertical acceleration on the two-track ISO 8608 road.
 
-From the linear equations of ``sim.analysis.bus_reference`` (written without MuJoCo),
+From the linear equations of ``sim.analysis.reference`` (written without MuJoCo),
 M q'' + C q' + K q = K_W W + C_W W' + B_F F, with a decoupled controller at every corner
 (``decoupled_responses``: any with a linear form, ``sim.analysis.frequency.linear_form``, in
 continuous time, the 1 kHz sampling left out; F_c = K(jw) y_c on the corner's observations, so
@@ -37,7 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.analysis import bus_reference
+from models.vehicle import from_bus
+from sim.analysis import reference
 from sim.analysis import frequency as fr
 from sim.roads.iso8608 import iso_psd_m3, road_length_m
 from sim.roads.two_track import band_lines, coherence, line_phases
@@ -59,8 +60,8 @@ def decoupled_responses(params, frequency_hz, form=None) -> tuple[np.ndarray, np
     the corner's observations of its body point Y1_c = Z - x_c theta + y_c phi and its wheel Y2_c.
     The closed loop is (K - w^2 M + jw C - B_F G) q = (K_W + jw C_W) W, G the corners' force rows.
     """
-    eq = bus_reference.equations(params)
-    nb, corners = eq.body_coordinates, len(eq.corners)
+    eq = reference.equations(from_bus(params))
+    nb, corners = eq.body_coordinates, len(eq.stations)
     points = np.zeros((corners, 2, len(eq.coordinates)))   # (corner, body point | wheel, coordinate)
     for i in range(corners):
         points[i, 0] = eq.force_input[:, i]
@@ -191,8 +192,8 @@ def exact_corner_rms(config, seed: int | None = None, controller: str = "passive
     from models import bus as mb
 
     params, force_rows, lines, h = _setup(config, seed, controller)
-    eq = bus_reference.equations(params)
-    corners, nb = list(eq.corners), eq.body_coordinates
+    eq = reference.equations(from_bus(params))
+    corners, nb = list(eq.stations), eq.body_coordinates
     static = mb.static_spring_forces_n(params)
     jw = 1j * lines.omega
     out = {}

@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from models import bus
-from sim.analysis import bus_reference as br
+from models.vehicle import from_bus
+from sim.analysis import reference as br
 
 # The runs of the table: the roads each bus vehicle is validated on, open loop and with decoupled PD.
 ROADS = ("step", "bump", "pothole")
@@ -57,7 +58,7 @@ def linearised_state_matrix(model: mujoco.MjModel, vehicle: str, perturbation: f
 
 
 def linearised_poles(params: bus.BusParameters, timestep_s: float = 0.001) -> np.ndarray:
-    """Eigenvalues of the linearised MuJoCo bus, sorted as ``bus_reference.poles``, rad/s."""
+    """Eigenvalues of the linearised MuJoCo bus, sorted as ``sim.analysis.reference.poles``, rad/s."""
     model = bus.compile_model(params, timestep_s)
     values = np.linalg.eigvals(linearised_state_matrix(model, params.vehicle)[0])
     return values[np.lexsort((values.imag, values.real))]
@@ -74,7 +75,7 @@ class ErrorCase:
     peak_deflection_m: float
 
 
-def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.CornerRoad, float]:
+def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.StationRoad, float]:
     """The road of bus task ``road`` in the reference's own terms, and its reference height, m.
 
     step: the (1 - cos) step on both tracks; bump: the hump across the whole width;
@@ -87,15 +88,15 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.Cor
     if road == "step":
         r = roads.step
         profile = br.cosine_step(r.height_m, r.rise_time_s, r.start_s)
-        return br.corner_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+        return br.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
     if road == "bump":
         r = roads.bump
         profile = br.cosine_bump(r.height_m, r.length_m, r.speed_m_s, r.start_m)
-        return br.corner_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+        return br.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
     if road == "pothole":
         r = roads.pothole
         profile = br.cosine_bump(-r.depth_m, r.length_m, r.speed_m_s, r.start_m)
-        return (br.corner_roads(corners, profile, br.level, rear_delay_s=params.wheelbase_m / r.speed_m_s),
+        return (br.station_roads(corners, profile, br.level, rear_delay_s=params.wheelbase_m / r.speed_m_s),
                 abs(r.depth_m))
     raise ValueError(f"road {road!r}: the table validates {ROADS}")
 
@@ -129,7 +130,7 @@ def run_error(config, params: bus.BusParameters, road: str, controller: str) -> 
             raise RuntimeError(f"{params.vehicle} {road}: the run's road at t={trace['t'][k]:.4f} s is "
                                f"{recorded.tolist()}, the reference's {heights.tolist()}")
     forces = np.column_stack([trace[f"F_{c}"] for c in corners])
-    expected = br.simulate(params, profile, forces, period)
+    expected = br.simulate(from_bus(params), profile, period, len(forces), forces_n=forces)
     simulated = np.column_stack([trace[f"Y1_{c}"] - trace[f"Y2_{c}"] for c in corners])
     reference = np.column_stack([expected[f"Y1_{c}"] - expected[f"Y2_{c}"] for c in corners])
     peak = float(np.max(np.abs(reference)))
@@ -194,7 +195,7 @@ def pole_table(params: bus.BusParameters, timestep_s: float = 0.001) -> list[tup
     """(mode, reference pole, MuJoCo pole, frequency Hz, damping ratio, |difference| / |pole|) per mode."""
     simulated = linearised_poles(params, timestep_s)
     rows = []
-    for mode in br.modes(params):
+    for mode in br.modes(from_bus(params)):
         nearest = simulated[int(np.argmin(np.abs(simulated - mode.pole)))]
         rows.append((mode.name, mode.pole, complex(nearest), mode.frequency_hz, mode.damping_ratio,
                      abs(nearest - mode.pole) / abs(mode.pole)))
@@ -203,7 +204,7 @@ def pole_table(params: bus.BusParameters, timestep_s: float = 0.001) -> list[tup
 
 def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
     """How far the reference moves when its road is the run's recorded W_c, W_c' (cubic Hermite
-    between samples, ``bus_reference.recorded_road``) instead of the exact road: max difference of
+    between samples, ``sim.analysis.reference.recorded_road``) instead of the exact road: max difference of
     Y1_c - Y2_c / max(peak, road height), open loop. The way to validate a road known only by samples."""
     from sim.suite.bus_tasks import bus_parameters, with_vehicle
 
@@ -216,6 +217,6 @@ def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
     forces = np.zeros((len(trace), len(corners)))
     period = config.simulation.control_period_s
     deflection = lambda out: np.column_stack([out[f"Y1_{c}"] - out[f"Y2_{c}"] for c in corners])
-    on_exact = deflection(br.simulate(params, exact, forces, period))
-    on_samples = deflection(br.simulate(params, sampled, forces, period))
+    on_exact = deflection(br.simulate(from_bus(params), exact, period, len(forces), forces_n=forces))
+    on_samples = deflection(br.simulate(from_bus(params), sampled, period, len(forces), forces_n=forces))
     return float(np.max(np.abs(on_exact - on_samples)) / max(float(np.max(np.abs(on_exact))), height))

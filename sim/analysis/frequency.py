@@ -442,7 +442,7 @@ def road_response(plant: LinearPlant, form: LinearController, frequency_hz, spee
 # -- the independent reference: Appendix A and python-control ---------------------------------
 
 def reference_response(plant_parameters, controller, frequency_hz) -> dict[str, np.ndarray]:
-    """The continuous closed loop from Appendix A (``sim.analysis.appendix_a``) with python-control.
+    """The continuous closed loop from Appendix A (``sim.analysis.reference``, one station) with python-control.
 
     Written from the equations, not from MuJoCo or ``linear_form``: the controllers' laws as
     the papers state them, the LQR with the true tyre deflection (its estimator obeys the tyre's
@@ -455,10 +455,11 @@ def reference_response(plant_parameters, controller, frequency_hz) -> dict[str, 
     from controllers.passive import Passive
     from controllers.pid import PID
     from controllers.skyhook import _Dampers  # noqa: PLC2701
-    from sim.analysis.appendix_a import state_matrices
+    from models.vehicle import from_plant
+    from sim.analysis.reference import paired_state_matrices
 
     p = plant_parameters
-    a, b = state_matrices(p)  # x = (Y1, Y1', Y2, Y2'), u = (F, W, W')
+    a, b = paired_state_matrices(from_plant(p))  # x = (Y1, Y1', Y2, Y2'), u = (F, W, W')
     # measured: defl, defl rate, Y1', Y2', Y2 - W; outputs: Y1'', defl, Ft, Y2 - W
     c_meas = np.array([[1, 0, -1, 0], [0, 1, 0, -1], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], dtype=float)
     d_meas = np.zeros((5, 3))

@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 
 from models.quarter_bus import (STANDARD_GRAVITY_M_S2, BumpStops, PlantParameters, SemiActiveDamper,
                                 SuspensionNonlinearity)
-from sim.analysis.appendix_a import observation
+from sim.analysis.reference import station_observation
 from sim.roads.base import Road
 
 RTOL, ATOL = 1e-12, 1e-14  # each smooth piece's tolerances (m, m/s)
@@ -137,7 +137,7 @@ def simulate_nonlinear(
     bound a located event, so every piece is smooth. ``semi_active``: the force is the damper's
     -c (Y1' - Y2'), its coefficient c a fifth state, c' = (c_cmd - c) / response time, c_cmd the
     request mapped at the period's start (``SemiActiveDamper.coefficient``), c = c_min at rest. Arguments otherwise as
-    ``sim.analysis.appendix_a.simulate``. Returns the same arrays at the period starts
+    ``sim.analysis.reference.simulate`` on the quarter bus. Returns the same arrays at the period starts
     (t, Y1, Y1_dot, Y2, Y2_dot, F, body_acc) and ``events``: (time s, 1.0 at a landing /
     0.0 at a lift-off), located by the root finder.
     """
@@ -205,7 +205,7 @@ def simulate_nonlinear(
         t = k * control_period_s
         force = 0.0
         if controller is not None:
-            force = float(controller(observation(x, previous_acc)))
+            force = float(controller(station_observation(x[0], x[1], previous_acc[0], x[2], x[3], previous_acc[1])))
         if force_limit_n is not None:
             force = min(max(force, -force_limit_n), force_limit_n)
         applied = force

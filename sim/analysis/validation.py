@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
-from sim.analysis import appendix_a
+from models.vehicle import from_plant
+from sim.analysis import reference as ref
 from sim.config import Config
 from sim.suite.episode import build_controller, run_episode
 from sim.suite.tasks import TASKS
@@ -40,9 +41,9 @@ def _road_of(config: Config, road: str):
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
     """Appendix A integrated by scipy for ``controller`` (passive: open loop) on ``road``."""
     steps = round(config.simulation.duration_s / config.simulation.control_period_s)
-    law = None if controller == "passive" else build_controller(config, controller)
-    return appendix_a.simulate(config.plant, _road_of(config, road), config.simulation.control_period_s,
-                               steps, law, config.actuator.force_limit_n)
+    laws = None if controller == "passive" else [build_controller(config, controller)]
+    return ref.simulate(from_plant(config.plant), ref.profile_road(_road_of(config, road)),
+                        config.simulation.control_period_s, steps, laws, force_limit_n=config.actuator.force_limit_n)
 
 
 def _run_deflection(config: Config, road: str, controller: str) -> np.ndarray:
