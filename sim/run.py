@@ -77,6 +77,7 @@ def _run(args) -> int:
     from sim.config import dump_config, load_config
     from sim.suite.episode import build_controller, check_controller_sections
     from sim.suite.fast_episode import run_fast_episode
+    from models.vehicle import from_plant
     from sim.analysis.report import comparison_table, metric_table
 
     for plugin in args.plugin:
@@ -117,8 +118,8 @@ def _run(args) -> int:
             results.append(result)
         video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
                                           nested=len(names) > 1)
-        table = (comparison_table(results, config.simulation.duration_s) if len(results) > 1
-                 else metric_table(results[0], config.simulation.duration_s))
+        table = (comparison_table(results, from_plant(config.plant), config.simulation.duration_s) if len(results) > 1
+                 else metric_table(results[0], from_plant(config.plant), config.simulation.duration_s))
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
         run_folder.keep(out, staging, kept)
@@ -132,11 +133,13 @@ def _run_bus(args, config) -> int:
     """The half or full bus: each controller decoupled, one per corner (controllers/decoupled.py)."""
     import controllers
     from controllers.decoupled import runs_per_corner
-    from sim.analysis.bus_metrics import comparison_table, metric_table, metric_units
+    from models.vehicle import from_bus
+    from sim.analysis.metrics import metric_units
+    from sim.analysis.report import comparison_table, metric_table
     from sim.analysis.seats import metric_units as seat_units, seat_comparison_table, seat_table
     from sim.config import dump_config
     from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
-    from sim.suite.bus_tasks import compile_bus, vehicle_road
+    from sim.suite.bus_tasks import bus_parameters, compile_bus, vehicle_road
 
     vehicle, road = config.run.vehicle, config.run.road
     from controllers.coupled import COUPLED
@@ -158,6 +161,7 @@ def _run_bus(args, config) -> int:
                                     run_folder.written_files(names, args.video, args.still))
 
     corners = built[names[0]].corners
+    described = from_bus(bus_parameters(config, vehicle))
     with outputs.staged_output_dir(out, PROG) as staging:
         (staging / "config.yaml").write_text(dump_config(config))
         results = []
@@ -166,12 +170,12 @@ def _run_bus(args, config) -> int:
             result = run_fast_bus_episode(config, built[name])
             folder = staging if len(names) == 1 else staging / name
             folder.mkdir(exist_ok=True)
-            _write_result(folder, result, {**metric_units(corners), **seat_units(config, len(corners) == 4)}, vehicle)
+            _write_result(folder, result, {**metric_units(described), **seat_units(config, len(corners) == 4)}, vehicle)
             results.append(result)
         video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
                                           nested=len(names) > 1)
-        table = (comparison_table(results, corners, config.simulation.duration_s) if len(results) > 1
-                 else metric_table(results[0], corners, config.simulation.duration_s))
+        table = (comparison_table(results, described, config.simulation.duration_s) if len(results) > 1
+                 else metric_table(results[0], described, config.simulation.duration_s))
         if len(results) == 1 and results[0].ok and config.bus.seats:
             table += "\n\n" + seat_table(results[0].metrics, config)
         elif len(results) > 1 and config.bus.seats:  # --ctrl all: every controller's seats

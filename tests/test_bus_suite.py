@@ -10,7 +10,7 @@ import controllers
 from controllers.base import Controller
 from controllers.decoupled import CORNER_SENSORS, Decoupled
 from models import bus as mb
-from sim.analysis import bus_metrics
+from models.vehicle import from_bus
 from sim.analysis import metrics as quarter_metrics
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
@@ -265,7 +265,7 @@ def test_metrics_are_the_quarter_bus_metrics_per_corner_plus_the_body(config):
     assert result.metrics["peak_heave_acc_m_s2"] == np.max(np.abs(trace.Z_acc))
     from sim.analysis import seats  # and the seats' ISO 2631-1 figures (issue 12, docs/ride.md)
 
-    assert set(bus_metrics.metric_units(result.corners)) | set(seats.metric_units(config)) == set(result.metrics)
+    assert set(quarter_metrics.metric_units(from_bus(params))) | set(seats.metric_units(config)) == set(result.metrics)
     half = run_fast_bus_episode(config, "pid", "pothole", 0, "half_bus")
     assert "peak_roll_rad" not in half.metrics and "peak_pitch_rad" in half.metrics
 

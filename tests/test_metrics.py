@@ -82,3 +82,54 @@ def test_dynamic_tyre_force_adds_spring_and_damper_in_the_same_row():
     values = metrics.compute(trace, 0.1, k2=500000.0, c2=15020.0, static_tyre_load_n=30000.0)
     assert values["peak_dynamic_tyre_force_n"] == pytest.approx(9506.0)
     assert values["rms_tyre_load_ratio"] == pytest.approx(np.sqrt((9506.0**2 + 4506.0**2) / 2) / 30000.0)
+
+
+# -- a vehicle's metrics: its stations', then its body's ---------------------------------------
+def _vehicle(name):
+    from models import bus as mb
+    from models import quarter_bus as qb
+    from models.vehicle import from_bus, from_plant
+
+    plant = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
+    return from_plant(plant) if name == "quarter_bus" else from_bus(mb.default_parameters(name, plant))
+
+
+def test_one_station_vehicle_metrics_are_the_station_metrics_unsuffixed():
+    vehicle = _vehicle("quarter_bus")
+    trace = make_trace([0.0, 0.02, -0.01], force=[10.0, -5.0, 2.0], W=[0.0, 0.01, 0.02], body_acc=[0.0, 3.0, -1.0])
+    station = vehicle.stations[0]
+    expected = metrics.compute(trace, 0.1, station.k2, station.c2, 30000.0, True)
+    values = metrics.vehicle_metrics(trace, 0.1, vehicle, {"": 30000.0}, True)
+    assert list(values.items()) == list(expected.items())  # the same names in the same order, the same numbers
+    assert metrics.metric_units(vehicle) == {name: unit for name, (unit, _) in metrics.METRICS.items()}
+    assert metrics.body_metric_names(vehicle) == ()
+
+
+@pytest.mark.parametrize("name, dofs", [("half_bus", ("heave", "pitch")), ("full_bus", ("heave", "pitch", "roll"))])
+def test_several_stations_prefix_theirs_and_add_the_body_dofs(name, dofs):
+    vehicle = _vehicle(name)
+    units = metrics.metric_units(vehicle)
+    for station in vehicle.station_names:
+        assert all(units[f"{station}_{m}"] == unit for m, (unit, _) in metrics.METRICS.items())
+    body = metrics.body_metric_names(vehicle)
+    assert {metrics.BODY_METRICS[b][0].split("_")[0] for b in body} == {"Z", *dofs[1:]}
+    assert len(units) == len(vehicle.stations) * len(metrics.METRICS) + 4 * len(dofs) - 2  # heave: its acceleration only
+
+
+def test_several_stations_compute_each_station_on_its_columns():
+    from sim.suite.bus_trace import BusTrace, columns
+
+    vehicle = _vehicle("half_bus")
+    rng = np.random.default_rng(1)
+    table = rng.normal(size=(50, len(columns(vehicle.station_names))))
+    table[:, 0] = np.arange(50) * 0.01
+    trace = BusTrace(vehicle.station_names, table)
+    static = {"fl": 20000.0, "rl": 25000.0}
+    values = metrics.vehicle_metrics(trace, 0.1, vehicle, static)
+    for s in vehicle.stations:
+        expected = metrics.compute(trace.corner(s.name), 0.1, s.k2, s.c2, static[s.name])
+        assert {m: values[f"{s.name}_{m}"] for m in expected} == expected
+    assert values["peak_pitch_rad"] == np.max(np.abs(trace.pitch))
+    assert values["rms_heave_acc_m_s2"] == np.sqrt(np.mean(trace.Z_acc**2))
+    with pytest.raises(ValueError, match="trace of stations"):
+        metrics.vehicle_metrics(trace, 0.1, _vehicle("full_bus"), None)

@@ -1,15 +1,25 @@
 """Performance figures of an episode, each a function of the trace alone (see README).
 
 Every metric here can be recomputed from ``trace.csv``; ``road_height_m`` is the
-road's reference height (the step height, or the bump's crest).
+road's reference height (the step height, or the bump's crest). A vehicle's metrics
+(``vehicle_metrics``) loop over its stations and its body dofs:
+
+- per station s: every metric of ``METRICS`` (``compute``) on that station's columns, with its
+  own k2, c2 and static tyre load, named ``metric_name(name, s)``: unsuffixed on one station
+  (``peak_deflection_m``), prefixed on several (``fl_peak_deflection_m``);
+- the body (``BODY_METRICS``): RMS and peak of the heave acceleration, and of each rotation's
+  angle and angular acceleration it has. A one-station body is its station's body point (Y1 = Z),
+  whose figures its station's already are: it has none of its own.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
+from models.vehicle import Vehicle
 from sim.suite.trace import Trace
 
 SETTLING_BAND = 0.02  # settling band: +/-2 % of the road height
@@ -37,6 +47,42 @@ METRICS = {
     "airborne_time_s": ("s", "rows with (m1 + m2) g + Ft <= 0 (the tyre would not push: the wheel flies) x period"),
     "airborne_count": ("1", "separate runs of such rows: the wheel's flights"),
 }
+
+
+# name -> (column, unit, definition): the body's figures (a vehicle of several stations).
+BODY_METRICS = {
+    "rms_heave_acc_m_s2": ("Z_acc", "m/s^2", "sqrt(mean(Z''^2))"),
+    "peak_heave_acc_m_s2": ("Z_acc", "m/s^2", "max |Z''|"),
+    "rms_pitch_rad": ("pitch", "rad", "sqrt(mean(theta^2))"),
+    "peak_pitch_rad": ("pitch", "rad", "max |theta|"),
+    "rms_pitch_acc_rad_s2": ("pitch_acc", "rad/s^2", "sqrt(mean(theta''^2))"),
+    "peak_pitch_acc_rad_s2": ("pitch_acc", "rad/s^2", "max |theta''|"),
+    "rms_roll_rad": ("roll", "rad", "sqrt(mean(phi^2))"),
+    "peak_roll_rad": ("roll", "rad", "max |phi|"),
+    "rms_roll_acc_rad_s2": ("roll_acc", "rad/s^2", "sqrt(mean(phi''^2))"),
+    "peak_roll_acc_rad_s2": ("roll_acc", "rad/s^2", "max |phi''|"),
+}
+_DOF_OF_COLUMN = {"Z": "heave", "pitch": "pitch", "roll": "roll"}  # a body column's first word -> its dof
+
+
+def metric_name(name: str, station: str) -> str:
+    """Metric ``name`` of ``station``: unsuffixed on a one-station vehicle (station ""), else ``<station>_<name>``."""
+    return f"{station}_{name}" if station else name
+
+
+def body_metric_names(vehicle: Vehicle) -> tuple[str, ...]:
+    """The body's metrics of ``vehicle``: those of its body dofs; none on one station (module text)."""
+    if len(vehicle.stations) == 1:
+        return ()
+    return tuple(name for name, (column, _, _) in BODY_METRICS.items()
+                 if _DOF_OF_COLUMN[column.split("_")[0]] in vehicle.body_dofs)
+
+
+def metric_units(vehicle: Vehicle) -> dict[str, str]:
+    """Every metric name of ``vehicle`` with its unit (for ``metrics.json``), stations first."""
+    units = {metric_name(name, s): unit for s in vehicle.station_names for name, (unit, _) in METRICS.items()}
+    units.update({name: BODY_METRICS[name][1] for name in body_metric_names(vehicle)})
+    return units
 
 
 def settling_time_s(trace: Trace, road_height_m: float) -> float | None:
@@ -101,6 +147,34 @@ def _airborne(trace: Trace, tyre_force: np.ndarray, static_tyre_load_n: float | 
     from sim.analysis.nonlinear import airborne_metrics
 
     return airborne_metrics(trace.t, static_tyre_load_n + tyre_force > 0.0)
+
+
+def vehicle_metrics(trace, road_height_m: float, vehicle: Vehicle, static_tyre_loads_n: Mapping[str, float] | None,
+                    tyre_liftoff: bool = False) -> dict[str, float | None]:
+    """Every metric of ``metric_units(vehicle)`` for ``trace`` (module text).
+
+    Args:
+        trace: the episode's rows: one station's ``Trace``, or a trace of several whose ``corner(s)``
+            is station s's (``sim.suite.bus_trace.BusTrace``).
+        road_height_m: the road's reference height, m (> 0).
+        vehicle: the vehicle (each station's k2, c2).
+        static_tyre_loads_n: {station: its tyre's load at rest, N}; None leaves the road-holding ratios None.
+        tyre_liftoff: the tyres cannot pull (``compute``).
+    """
+    if len(trace) == 0:
+        raise ValueError("trace has no rows")
+    if len(vehicle.stations) > 1 and tuple(trace.corners) != vehicle.station_names:
+        raise ValueError(f"trace of stations {tuple(trace.corners)}, vehicle {vehicle.name} of {vehicle.station_names}")
+    values: dict[str, float | None] = {}
+    for s in vehicle.stations:
+        own = trace if len(vehicle.stations) == 1 else trace.corner(s.name)
+        static = None if static_tyre_loads_n is None else static_tyre_loads_n[s.name]
+        station_values = compute(own, road_height_m, s.k2, s.c2, static, tyre_liftoff)
+        values.update({metric_name(name, s.name): value for name, value in station_values.items()})
+    for name in body_metric_names(vehicle):
+        column = trace[BODY_METRICS[name][0]]
+        values[name] = float(np.sqrt(np.mean(column**2)) if name.startswith("rms") else np.max(np.abs(column)))
+    return values
 
 
 def static_tyre_load_n(plant) -> float:

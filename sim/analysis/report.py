@@ -1,13 +1,18 @@
-"""Tables of metrics for the terminal and for markdown files."""
+"""Tables of metrics for the terminal and for markdown files, for any vehicle.
+
+One station: a row per metric (``metric_table``), a column per metric (``comparison_table``).
+Several: a column per station and the body's figures below; the comparison shows the worst
+station's headline metrics, then the body's.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from sim.analysis.metrics import METRICS
+from sim.analysis.metrics import BODY_METRICS, METRICS, metric_name
 
-# Short column titles for the comparison table.
-_TITLES = {
+# Short column titles for the tables.
+TITLES = {
     "peak_deflection_m": "peak |Y1-Y2| m",
     "overshoot_pct": "overshoot %",
     "settling_time_s": "settling s",
@@ -27,6 +32,15 @@ _TITLES = {
     "airborne_time_s": "airborne s",
     "airborne_count": "flights",
 }
+BODY_TITLES = {
+    "rms_heave_acc_m_s2": "RMS heave acc m/s2", "peak_heave_acc_m_s2": "peak heave acc m/s2",
+    "rms_pitch_rad": "RMS pitch rad", "peak_pitch_rad": "peak pitch rad",
+    "rms_pitch_acc_rad_s2": "RMS pitch acc rad/s2", "peak_pitch_acc_rad_s2": "peak pitch acc rad/s2",
+    "rms_roll_rad": "RMS roll rad", "peak_roll_rad": "peak roll rad",
+    "rms_roll_acc_rad_s2": "RMS roll acc rad/s2", "peak_roll_acc_rad_s2": "peak roll acc rad/s2",
+}
+# The comparison table's station columns on several stations: the worst station's value.
+_WORST_STATION = ("peak_deflection_m", "rms_body_acc_m_s2", "peak_dynamic_tyre_force_n", "peak_force_n")
 # Bump stops (sim/analysis/nonlinear.py): in the metrics only when nonlinear.bump_stops is on.
 STOP_METRICS = {
     "stop_hits": ("stop hits", "separate runs of rows with Y1 - Y2 beyond either stop"),
@@ -44,33 +58,47 @@ def format_value(name: str, value, duration_s: float | None = None) -> str:
     return f"{value:.4g}"
 
 
-def comparison_table(results: Sequence, duration_s: float | None = None) -> str:
-    """A markdown table: one row per episode result, one column per metric."""
-    header = ["controller", "road", "status", *(_TITLES[name] for name in METRICS)]
-    rows = []
-    for result in results:
-        if result.ok:
-            cells = [format_value(name, result.metrics[name], duration_s) for name in METRICS]
-        else:
-            cells = ["-"] * len(METRICS)
-        rows.append([result.controller, result.road, result.status, *cells])
+def markdown(header, rows, left) -> str:
+    """A markdown table; the columns in ``left`` are text (left-aligned), the others numbers."""
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
 
     def line(cells):
-        return "| " + " | ".join(str(c).rjust(w) if i > 2 else str(c).ljust(w)
+        return "| " + " | ".join(str(c).ljust(w) if i in left else str(c).rjust(w)
                                  for i, (c, w) in enumerate(zip(cells, widths))) + " |"
 
-    separator = "|" + "|".join(("-" * (w + 1) + ":") if i > 2 else ("-" * (w + 2))
+    separator = "|" + "|".join(("-" * (w + 2)) if i in left else ("-" * (w + 1) + ":")
                                for i, w in enumerate(widths)) + "|"
     return "\n".join([line(header), separator, *map(line, rows)])
 
 
-def metric_table(result, duration_s: float | None = None) -> str:
-    """A markdown table of one episode's metrics: one row each, with its definition."""
+def comparison_table(results: Sequence, vehicle, duration_s: float | None = None) -> str:
+    """A markdown table, one row per episode result: on one station every metric; on several the worst
+    station's headline metrics, then the body's (``vehicle``: a ``models.vehicle.Vehicle``)."""
+    from sim.analysis.metrics import body_metric_names
+
+    stations, body = vehicle.station_names, body_metric_names(vehicle)
+    columns = list(METRICS) if len(stations) == 1 else list(_WORST_STATION)
+    titles = [TITLES[n] for n in METRICS] if len(stations) == 1 else [f"{TITLES[n]} (worst)" for n in _WORST_STATION]
+    rows = []
+    for result in results:
+        if result.ok:
+            cells = [format_value(n, max(result.metrics[metric_name(n, s)] for s in stations), duration_s)
+                     for n in columns] + [format_value(n, result.metrics[n]) for n in body]
+        else:
+            cells = ["-"] * (len(columns) + len(body))
+        rows.append([result.controller, result.road, result.status, *cells])
+    return markdown(["controller", "road", "status", *titles, *(BODY_TITLES[n] for n in body)], rows, {0, 1, 2})
+
+
+def metric_table(result, vehicle, duration_s: float | None = None) -> str:
+    """A markdown table of one episode's metrics: on one station a row each with its definition; on
+    several a row per metric with a column per station, then the body's figures."""
+    if len(vehicle.stations) > 1:
+        return _station_columns_table(result, vehicle, duration_s)
     rows = [["controller", result.controller, ""], ["road", result.road, ""], ["status", result.status, result.message]]
     for name, (_, definition) in METRICS.items():
         value = format_value(name, result.metrics[name], duration_s) if result.ok else "-"
-        rows.append([_TITLES[name], value, definition])
+        rows.append([TITLES[name], value, definition])
     for name, (title, definition) in STOP_METRICS.items():  # only with nonlinear.bump_stops on
         if result.ok and name in result.metrics:
             rows.append([title, format_value(name, result.metrics[name], duration_s), definition])
@@ -79,3 +107,16 @@ def metric_table(result, duration_s: float | None = None) -> str:
              f"|{'-' * (widths[0] + 2)}|{'-' * (widths[1] + 1)}:|------------|"]
     lines += [f"| {a.ljust(widths[0])} | {b.rjust(widths[1])} | {c} |" for a, b, c in rows]
     return "\n".join(lines)
+
+
+def _station_columns_table(result, vehicle, duration_s: float | None) -> str:
+    from sim.analysis.metrics import body_metric_names
+
+    ok, stations = result.ok, vehicle.station_names
+    rows = [[TITLES[name], *((format_value(name, result.metrics[metric_name(name, s)], duration_s) if ok else "-")
+                             for s in stations)] for name in METRICS]
+    station_table = markdown([f"{result.controller} on {result.road} ({result.status})", *stations], rows, {0})
+    body_rows = [[BODY_TITLES[name], format_value(name, result.metrics[name]) if ok else "-",
+                  BODY_METRICS[name][2]] for name in body_metric_names(vehicle)]
+    table = station_table + "\n\n" + markdown(["body", "value", "definition"], body_rows, {0, 2})
+    return table if ok else f"{table}\n\n{result.message}"

@@ -108,7 +108,7 @@ def compute(trace, config) -> dict[str, float]:
 
 def seat_table(metrics: dict, config) -> str:
     """A markdown table: a row per seat (its place, Wk RMS, VDV, total value, MSDV), then the We rotations."""
-    from sim.analysis.bus_metrics import _markdown
+    from sim.analysis.report import markdown
 
     def cell(value, digits=4):
         return "-" if value is None else f"{value:.{digits}g}"
@@ -117,7 +117,7 @@ def seat_table(metrics: dict, config) -> str:
     for seat in config.bus.seats:
         rows.append([seat.name, f"{seat.x_m:g}", f"{seat.y_m:g}",
                      *(cell(metrics.get(f"seat_{seat.name}_{name}")) for name in SEAT_METRICS)])
-    table = _markdown(["seat", "x m", "y m", *(title for _, title in SEAT_METRICS.values())], rows, {0})
+    table = markdown(["seat", "x m", "y m", *(title for _, title in SEAT_METRICS.values())], rows, {0})
     rotations = [f"We RMS {axis.split('_')[0]} acc {cell(metrics[name])} rad/s2"
                  for name, (_, axis) in BODY_ROTATION_METRICS.items() if name in metrics]
     return (f"{table}\n\nISO 2631-1 at each seat: Wk vertical z_s'' = Z'' - x theta'' + y phi'' (x, y from the "
@@ -128,7 +128,7 @@ def seat_table(metrics: dict, config) -> str:
 def seat_comparison_table(results, config) -> str:
     """Several episodes (``--ctrl all``): a row per controller, each seat's Wk RMS, then the worst seat's
     figures (the largest Wk RMS, and the largest VDV, total value and MSDV over the seats)."""
-    from sim.analysis.bus_metrics import _markdown
+    from sim.analysis.report import markdown
 
     names = [seat.name for seat in config.bus.seats]
     rows = []
@@ -138,5 +138,5 @@ def seat_comparison_table(results, config) -> str:
         rows.append([result.controller, *(f"{m[f'seat_{s}_wk_rms_m_s2']:.4g}" if m else "-" for s in names),
                      *("-" if v is None else f"{v:.4g}" for v in worst)])
     header = ["controller", *(f"{s} Wk" for s in names), *(f"max {title}" for _, title in SEAT_METRICS.values())]
-    return (f"{_markdown(header, rows, {0})}\n\nISO 2631-1 at each seat (docs/ride.md); the last columns: "
+    return (f"{markdown(header, rows, {0})}\n\nISO 2631-1 at each seat (docs/ride.md); the last columns: "
             "each seat's Wk RMS (m/s2), then the largest over the seats; each controller's metrics.json holds every seat's figures")

@@ -11,7 +11,7 @@ is designed on the nominal bus, as a controller built for a bus before it is
 loaded would be: that is what a robustness test asks of it.
 
 A row holds the run's parameters (the bus's columns: ``sim.batch.bus_plants``),
-every metric of the bus episode (``sim.analysis.bus_metrics``, ``seats``) and the
+every metric of the bus episode (``sim.analysis.metrics``, ``seats``) and the
 few whole-bus figures of the summary (``BUS_SUMMARY``), each a maximum or a sum
 over the corners or seats of the episode's own metrics.
 """
@@ -41,10 +41,13 @@ BUS_SUMMARY = {
 
 def metric_names(run: Run) -> list[str]:
     """Every metric of a bus episode of ``run``'s vehicle and seats, in a fixed order."""
-    from sim.analysis import bus_metrics, seats
+    from models.vehicle import from_bus
+    from sim.analysis import metrics, seats
+    from sim.suite.bus_tasks import bus_parameters
 
     corners = mb.CORNERS[run.vehicle]
-    return [*bus_metrics.metric_units(corners), *seats.metric_units(run.config, len(corners) == 4)]
+    return [*metrics.metric_units(from_bus(bus_parameters(run.config, run.vehicle))),
+            *seats.metric_units(run.config, len(corners) == 4)]
 
 
 def whole_bus_figures(metrics: dict, corners: Sequence[str], seat_names: Sequence[str]) -> dict[str, float]:

@@ -89,7 +89,7 @@ def compute_rows(t: np.ndarray, W: np.ndarray, W_dot: np.ndarray, Y1: np.ndarray
 
 def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: float,
              column_rows=None) -> list[dict[str, float | None]]:
-    """``attach_bus_metrics``' figures (``sim.analysis.bus_metrics.compute`` then ``sim.analysis.seats.compute``)
+    """``attach_bus_metrics``' figures (``sim.analysis.metrics.vehicle_metrics`` then ``sim.analysis.seats.compute``)
     for every copy of a batched bus chunk at once, in their order, the same numbers to the last bit.
 
     Each corner's quarter-bus metrics are ``compute_rows`` over the copies' rows of that corner; the
@@ -106,7 +106,8 @@ def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: f
             by default stacked from ``traces``.
     """
     from models import bus as mb
-    from sim.analysis import bus_metrics, seats
+    from models.vehicle import from_bus
+    from sim.analysis import metrics, seats
     from sim.suite.bus_tasks import bus_parameters
 
     first = traces[0]
@@ -129,8 +130,8 @@ def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: f
             [static[corner][1] for static in statics])
         for copy, row in zip(values, corner_rows):
             copy.update({f"{corner}_{name}": value for name, value in row.items()})
-    for name in bus_metrics.body_metric_names(corners):
-        column = rows(bus_metrics.BODY_METRICS[name][0])
+    for name in metrics.body_metric_names(from_bus(params[0])):
+        column = rows(metrics.BODY_METRICS[name][0])
         figures = np.sqrt(np.mean(column**2, axis=1)) if name.startswith("rms") else np.max(np.abs(column), axis=1)
         for copy, figure in zip(values, figures):
             copy[name] = float(figure)

@@ -42,7 +42,7 @@ import controllers
 from controllers import coupled
 from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner, runs_per_corner
 from models import bus as mb
-from sim.analysis import bus_metrics
+from models.vehicle import from_bus
 from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError, UserError
@@ -57,7 +57,7 @@ _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
 @dataclass
 class BusEpisodeResult(EpisodeResult):
-    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` is a ``BusTrace``; metrics of ``bus_metrics``."""
+    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` is a ``BusTrace``; metrics of ``sim.analysis.metrics.vehicle_metrics``."""
 
     vehicle: str = "full_bus"
     cpu_time_s: float = 0.0  # the process's CPU time in the control loop (bench/bench_bus.py)
@@ -353,8 +353,10 @@ def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: 
     """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite.
     ``values``: its figures already computed (``sim.batch.metrics.bus_rows``), else computed here."""
     if values is None:
-        values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
-                                     tyre_liftoff=config.nonlinear.tyre_liftoff)
+        params = bus_parameters(config, result.vehicle)
+        static = {corner: forces[1] for corner, forces in mb.static_spring_forces_n(params).items()}
+        values = quarter_metrics.vehicle_metrics(result.trace, road_height_m, from_bus(params), static,
+                                                 tyre_liftoff=config.nonlinear.tyre_liftoff)
         from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
 
         values.update(seats.compute(result.trace, config))
