@@ -8,6 +8,7 @@ import controllers
 import sim
 from sim.config import load_config
 from sim.suite.episode import run_episode
+from sim.suite.fast_episode import run_fast_episode
 from sim.errors import UserError
 from sim.suite.tasks import OBSERVATIONS, TASKS
 
@@ -78,13 +79,23 @@ def test_body_acceleration_observation_is_the_accelerometer_without_gravity():
     assert timestep.observation["body_acceleration"] == pytest.approx(physics.data.qacc[body], abs=1e-9)
 
 
+# 1 s holds the step (at 0 s), the whole bump (0.2-0.5 s at 10 m/s) and the first swing of the wheel
+# and body after each: where a controller's force on either road would blow up. The lean loop is the
+# one sim.run, sim.compare and sim.benchmark run (tests/test_fast_episode.py: the same trace as
+# run_episode's); the 5-s runs of every controller are those of `sim.run --ctrl all` (the goldens).
+MATRIX_DURATION_S = 1.0
+# read once: a config is frozen, and reading one costs more than the episode (0.2 s)
+MATRIX_CONFIGS = {name: load_config(name, [f"simulation.duration_s={MATRIX_DURATION_S}"])
+                  for name in ("configs/default.yaml", "configs/paper.yaml")}
+
+
 @pytest.mark.parametrize("task", list(TASKS))
-@pytest.mark.parametrize("config_name", ["configs/default.yaml", "configs/paper.yaml"])
+@pytest.mark.parametrize("config_name", list(MATRIX_CONFIGS))
 @pytest.mark.parametrize("name", [n for n in controllers.names() if n != "nn"])
 def test_every_controller_runs_both_tasks_without_divergence(name, task, config_name):
-    result = run_episode(load_config(config_name), name, task)
+    result = run_fast_episode(MATRIX_CONFIGS[config_name], name, task)
     assert result.ok, result.message
-    assert len(result.trace) == 5000
+    assert len(result.trace) == 1000
     assert np.all(np.isfinite(result.trace.to_array()))
 
 
