@@ -131,6 +131,7 @@ def test_the_quarter_bus_lqr_of_a_sweep_is_designed_on_its_own_table_1_not_on_th
     assert abs(row["rms_body_acc_m_s2"] / redesigned.metrics["rms_body_acc_m_s2"] - 1) > 1e-6
 
 
+@pytest.mark.cluster
 def test_a_bus_sweep_gives_one_table_locally_in_a_pool_and_on_a_cluster(tmp_path):
     from distributed import LocalCluster
 

@@ -43,6 +43,7 @@ def _table(out) -> pd.DataFrame:
     return pd.read_parquet(out / "results.parquet").drop(columns="wall_time_s")
 
 
+@pytest.mark.cluster
 def test_a_run_gives_the_same_metrics_alone_in_a_local_batch_and_on_a_cluster(tmp_path):
     from distributed import LocalCluster
 

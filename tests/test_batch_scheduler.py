@@ -15,6 +15,8 @@ from sim.batch import __main__ as batch
 from sim.batch import scheduler
 from sim.errors import UserError
 
+pytestmark = pytest.mark.cluster
+
 MARGIN_S = 1.5  # the loaded test machine's scheduling, on top of a stated time: a bound on a timeout
 
 

@@ -36,6 +36,7 @@ def test_less_coherence_heaves_less_and_rolls_more():
     assert abs(roll["identical"]) < 1e-12 * centre["identical"] and 0 < roll["isotropic"] < roll["independent"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, seconds", [("skyhook", 60.0), ("lqr", 60.0), ("pd", 60.0), ("passive", 600.0)])
 def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_corner(name, seconds):
     """One episode (skyhook, LQR, PD 60 s, about 4 s each on a quiet machine, 9 s under load; passive 600 s,

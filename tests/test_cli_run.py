@@ -149,6 +149,7 @@ def test_module_entry_point_runs_as_a_subprocess(tmp_path):
     assert re.search(r"\| controller +\| +p \|", completed.stdout)
 
 
+@pytest.mark.render
 def test_video_flag_writes_a_video_beside_the_trace(tmp_path):
     out = tmp_path / "v"
     assert run.main(["--ctrl", "pid", "--road", "bump", "--duration", "0.4", "--video", "--video-size", "96x64",

@@ -83,6 +83,7 @@ def rendered():
     return frames
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("env_id", IDS)
 def test_render_returns_a_frame_of_the_scene(rendered, env_id):
     rest, moved, again, metadata = rendered[env_id]
@@ -94,6 +95,7 @@ def test_render_returns_a_frame_of_the_scene(rendered, env_id):
     assert metadata["render_modes"] == ["rgb_array"] and metadata["render_fps"] == pytest.approx(100.0)
 
 
+@pytest.mark.render
 def test_render_size_and_the_period_set_the_frame_and_the_fps():
     env = gym.make("quarter_bus/Step-v0", render_mode="rgb_array", render_size=(64, 48), control_period_s=0.02,
                    episode_s=0.2)
@@ -158,6 +160,7 @@ def test_the_renderer_is_lazy():
     assert env._renderer is None
 
 
+@pytest.mark.render
 def test_record_video_writes_the_episode(tmp_path):
     pytest.importorskip("moviepy", reason="Gymnasium's RecordVideo writes with moviepy (the rl extra installs it)")
     import imageio_ffmpeg
@@ -184,6 +187,7 @@ def test_record_video_writes_the_episode(tmp_path):
     assert np.abs(video[0].astype(int) - first).mean() < 6  # our frame, through H.264's losses
 
 
+@pytest.mark.render
 def test_check_env_passes_with_rendering_and_sync_vectors_render_each_copy():
     import warnings
 
@@ -203,6 +207,7 @@ def test_check_env_passes_with_rendering_and_sync_vectors_render_each_copy():
     venv.close()
 
 
+@pytest.mark.render
 def test_a_state_that_is_not_finite_draws_the_last_finite_one():
     env = gym.make("quarter_bus/Step-v0", render_mode="rgb_array", render_size=(64, 48), **SHORT).unwrapped
     env.reset(seed=0)

@@ -33,6 +33,7 @@ def _write(tmp_path, text, name="sweep.yaml"):
 _DIVERGING = ["--ctrl", "pd", "--config", "configs/paper.yaml", "--set", "plant.m1=1.0", "--duration", "0.5"]
 
 
+@pytest.mark.render
 def test_render_still_of_a_diverged_run_reports_it_and_exits_1(tmp_path, capsys):
     from render import still
 

@@ -18,6 +18,8 @@ from hypothesis import strategies as st
 
 from tests import fuzz_support as fz
 
+pytestmark = pytest.mark.fuzz
+
 SCALE = float(os.environ.get("QB_FUZZ_EXAMPLES", "1"))
 # CI (scale 1) draws the same examples every run, so that its time is the same every run;
 # a larger scale (tests/fuzz_long.py) draws new ones each time.

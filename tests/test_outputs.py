@@ -239,6 +239,7 @@ def test_no_folder_is_created_before_the_input_is_validated(tmp_path, capsys, co
     assert not (tmp_path / "new").exists()
 
 
+@pytest.mark.render
 def test_ci_artifacts_keep_other_files_and_never_overwrite_one(tmp_path, capsys):
     from render import ci_artifacts
 

@@ -67,6 +67,7 @@ plants:
 """
 
 
+@pytest.mark.cluster
 def test_a_plugin_controller_runs_in_a_sweep_on_local_workers_and_on_dask(tmp_path):
     from distributed import LocalCluster
 
@@ -98,6 +99,7 @@ def test_a_sweep_naming_a_plugin_controller_without_plugin_is_one_line(tmp_path,
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("road", ["iso", "sine", "chirp", "bumps", "csv"])
 def test_render_compare_takes_every_road_of_sim_run_and_a_plugin(tmp_path, capsys, road):
     from render import compare
@@ -112,6 +114,7 @@ def test_render_compare_takes_every_road_of_sim_run_and_a_plugin(tmp_path, capsy
     assert out.stat().st_size > 0
 
 
+@pytest.mark.render
 def test_render_draws_the_iso_road_the_episode_drove():
     from render.frames import episode_road
     from sim.config import load_config

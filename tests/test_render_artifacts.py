@@ -18,6 +18,8 @@ import pytest
 
 from render import ci_artifacts, video
 
+pytestmark = pytest.mark.render
+
 DURATION_S = 1.0
 AFTER_BUMP_S = 0.6  # the bump (2 m ahead, 3 m long, 10 m/s) is behind the wheel after 0.5 s
 

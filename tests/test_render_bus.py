@@ -22,6 +22,7 @@ def episode(request):
     return BusEpisode.from_results([result], config)[0]
 
 
+@pytest.mark.render
 def test_the_body_above_each_wheel_moves_by_its_traced_Y1(episode):
     """Set from Z, pitch and roll, the body point above corner c rises by the trace's Y1_c (ISO 8855 signs),
     and each wheel by Y2_c: what is drawn is what was simulated."""
@@ -46,6 +47,7 @@ def test_the_body_above_each_wheel_moves_by_its_traced_Y1(episode):
         assert moved > 1e-3, "the episode hardly moves the body: the check above proves nothing"
 
 
+@pytest.mark.render
 def test_the_drawn_road_under_each_wheel_is_its_traced_W(episode):
     """The track profiles the road is built from (sampled every 0.1 m) at distance s ahead of the front axle
     are W_front(s / v); scrolled by v t, the profile under each wheel is that wheel's W_c of the trace
@@ -70,6 +72,7 @@ def test_the_rig_is_no_travelled_road():
     assert bus_scene.travelled_road(episode.road, episode.corners, bus.corner_geometry_m(episode.params)) is None
 
 
+@pytest.mark.render
 def test_sim_run_hook_writes_a_full_bus_video_and_still(tmp_path):
     """options.write_video_outputs, which sim.run --vehicle full_bus --video calls, draws a bus result."""
     import argparse

@@ -108,6 +108,7 @@ def test_failed_encoding_leaves_no_partial_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.render
 def test_sim_run_hook_writes_video_and_still_beside_the_trace(tmp_path):
     from sim.suite.episode import run_episode
 
@@ -122,6 +123,7 @@ def test_sim_run_hook_writes_video_and_still_beside_the_trace(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["still-0.3s.png", "video.mp4"]
 
 
+@pytest.mark.render
 def test_render_compare_leaves_a_diverged_run_out(tmp_path, capsys):
     from render import compare
 
@@ -150,6 +152,7 @@ def test_bus_entry_point_errors_are_one_line_exit_2(capsys, tmp_path, monkeypatc
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.render
 def test_render_still_of_the_full_bus_on_the_pothole(tmp_path, capsys):
     """--vehicle full_bus runs decoupled control per corner and draws the bus (not the quarter bus)."""
     import mediapy

@@ -17,6 +17,7 @@ def _first_run(tmp_path, *media):
     return out, {path.name: path.read_bytes() for path in out.iterdir()}
 
 
+@pytest.mark.render
 def test_reproducing_a_run_keeps_its_video(tmp_path, capsys):
     out, before = _first_run(tmp_path, "--video", *_SMALL)
     assert sim_run.main(["--config", str(out / "config.yaml"), "--out", str(out)]) == 0
@@ -60,6 +61,7 @@ def test_the_same_config_with_other_results_is_refused_and_changes_nothing(tmp_p
     assert {path.name: path.read_bytes() for path in out.iterdir()} == before
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("vehicle", ["half_bus"])
 def test_the_bus_keeps_its_earlier_still_too(tmp_path, vehicle):
     out = tmp_path / "bus"

@@ -34,6 +34,7 @@ def test_the_filtered_noise_of_sim_lyapunov_is_not_the_generated_road():
     assert 0.02 < exact / filtered["body_acc_m_s2"] - 1 < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["passive", "skyhook", "lqr"])
 def test_a_600_s_run_is_within_1_percent_of_the_exact_value(name):
     """One 600-s episode each (about 12 s on a quiet 2-core machine, 35 s under load)."""

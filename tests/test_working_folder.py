@@ -84,6 +84,7 @@ def test_sim_batch_and_its_workers_beside_the_users_modules(crowded):
     assert len(rows) == 3 and all(",ok," in row for row in rows[1:]), rows
 
 
+@pytest.mark.render
 def test_render_still_beside_the_users_models_configs_and_controllers(crowded):
     # render.py itself is the one name render's commands cannot protect, as sim.py is for sim's.
     (crowded / "render.py").unlink()
