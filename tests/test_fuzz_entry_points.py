@@ -18,7 +18,9 @@ from hypothesis import strategies as st
 
 from tests import fuzz_support as fz
 
-pytestmark = pytest.mark.fuzz
+# slow too: the module costs about 90 s of CPU (each property 2 to 19 s); the fast tier keeps the
+# hand-written one-line-error cases of tests/test_no_tracebacks.py for the same entry points
+pytestmark = [pytest.mark.fuzz, pytest.mark.slow]
 
 SCALE = float(os.environ.get("QB_FUZZ_EXAMPLES", "1"))
 # CI (scale 1) draws the same examples every run, so that its time is the same every run;
