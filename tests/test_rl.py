@@ -33,6 +33,7 @@ def short_training():
     return config, state, description
 
 
+@pytest.mark.slow  # short_training: a 49152-step PPO run
 def test_a_short_training_run_is_finite_and_improves(short_training):
     config, state, description = short_training
     assert description["timesteps"] == 49152 and description["episodes"] == 976
@@ -42,6 +43,7 @@ def test_a_short_training_run_is_finite_and_improves(short_training):
     assert description["last_tenth_mean_return"] > description["first_tenth_mean_return"]
 
 
+@pytest.mark.slow  # short_training: a 49152-step PPO run
 def test_the_rl_controller_in_sim_run_is_the_env_s_policy(short_training, tmp_path):
     from sim.suite.fast_episode import run_fast_episode
 
@@ -71,6 +73,7 @@ def test_the_rl_controller_in_sim_run_is_the_env_s_policy(short_training, tmp_pa
     assert np.abs(forces).max() > 100.0  # the policy acts
 
 
+@pytest.mark.slow  # short_training: a 49152-step PPO run
 def test_the_rl_controller_runs_batched_as_alone(short_training, tmp_path):
     from sim.batch.physics import run_batched_episodes
     from sim.suite.fast_episode import run_fast_episode
@@ -88,6 +91,7 @@ def test_the_rl_controller_runs_batched_as_alone(short_training, tmp_path):
     np.testing.assert_allclose(batched[1].trace.F, alone.trace.F, rtol=1e-6, atol=1e-3)
 
 
+@pytest.mark.slow  # short_training: a 49152-step PPO run
 def test_policy_files_for_another_space_or_pickles_are_one_clear_error(short_training, tmp_path):
     config, state, _ = short_training
     setup = Setup("step", config, episode_s=1.0)
