@@ -143,15 +143,15 @@ def test_the_bus_corners_carry_the_same_stops():
     ("nonlinear.rebound_travel_m=-0.01", "rest state already violates"),
     ("nonlinear.stop_stiffness_n_m=[1000000.0, -1.0]", "rates > 0"),
 ])
-def test_bad_stops_are_one_line_and_exit_2(tmp_path, option, words):
-    import subprocess
-    import sys
+def test_bad_stops_are_one_line_and_exit_2(tmp_path, capsys, option, words):
+    from sim import run  # in-process main(argv): tests/test_cli_run.py runs sim.run across the process boundary
 
-    done = subprocess.run([sys.executable, "-m", "sim.run", "--set", option, "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2
-    lines = [line for line in done.stderr.splitlines() if "GLFW" not in line and "warnings.warn" not in line]
-    assert len(lines) == 1 and words in lines[0], done.stderr
+    code = run.main(["--set", option, "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and words in lines[0], err
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("option", ["nonlinear.tyre_liftoff=true", "nonlinear.bump_stops=true"])
@@ -203,11 +203,11 @@ def test_all_four_on_the_bus_corners_are_the_quarter_bus():
         assert np.max(np.abs(bus.trace[f"Y1_{corner}"] - bus.trace[f"Y2_{corner}"] - quarter.trace.deflection)) < 1e-12
 
 
-def test_a_rebound_ratio_below_one_is_one_line_and_exit_2(tmp_path):
-    import subprocess
-    import sys
+def test_a_rebound_ratio_below_one_is_one_line_and_exit_2(tmp_path, capsys):
+    from sim import run  # in-process main(argv), as above
 
-    done = subprocess.run([sys.executable, "-m", "sim.run", "--set", "nonlinear.damper_rebound_ratio=0.5", "--out",
-                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
-    lines = [line for line in done.stderr.splitlines() if "GLFW" not in line and "warnings.warn" not in line]
-    assert done.returncode == 2 and len(lines) == 1 and "at least the compression damping" in lines[0]
+    code = run.main(["--set", "nonlinear.damper_rebound_ratio=0.5", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1 and "at least the compression damping" in lines[0], err
+    assert not (tmp_path / "out").exists()
