@@ -1,8 +1,11 @@
 """python -m sim.compare writes its figures and its table of claims and verdicts."""
 
+import pytest
+
 from sim import compare
 
 
+@pytest.mark.slow  # about 10 s of CPU: every controller, its figures drawn
 def test_compare_writes_figures_and_table(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert compare.main(["--out", str(out), "--duration", "0.5", "--no-robustness"]) == 0
