@@ -34,6 +34,7 @@ def _road(random):
 
 
 @pytest.mark.parametrize("plant", PLANTS, ids=list(PLANTS))
+@pytest.mark.slow  # 100 episodes of 1.5 s with on-line learning: about 25 s of CPU per plant
 def test_default_nn_learning_on_line_stays_finite(plant):
     base = load_config(overrides=[f"simulation.duration_s={DURATION_S}"])
     scaled = {key: getattr(base.plant, key) * factor for key, factor in PLANTS[plant].items()}
@@ -51,6 +52,7 @@ def test_default_nn_learning_on_line_stays_finite(plant):
         controller.keep_learnt()  # the next episode goes on from here
 
 
+@pytest.mark.slow  # 100 episodes of 1.5 s with on-line learning: about 25 s of CPU per plant
 def test_default_nn_stays_finite_without_a_force_limit_too():
     """The paper's unlimited actuator: the bounds of the network alone keep it finite."""
     config = load_config(overrides=[f"simulation.duration_s={DURATION_S}", "actuator.force_limit_n=null"])
