@@ -40,6 +40,7 @@ def episode(request):
     return Episode.from_results([result], config)[0]
 
 
+@pytest.mark.render
 def test_the_body_above_each_station_moves_by_its_traced_Y1(episode):
     """Set from the trace (Z, pitch and roll; the quarter bus's Y1), the body point above station s rises by
     the trace's Y1_s (ISO 8855 signs), and each wheel by Y2_s: what is drawn is what was simulated."""
@@ -66,6 +67,7 @@ def test_the_body_above_each_station_moves_by_its_traced_Y1(episode):
         assert moved > 1e-3, "the episode hardly moves the body: the check above proves nothing"
 
 
+@pytest.mark.render
 def test_the_drawn_road_under_each_wheel_is_its_traced_W(episode):
     """The track profiles the road is built from, at distance s ahead of the front wheels, are W_front(s / v);
     scrolled by v t, the profile under each wheel is that wheel's W_s of the trace (a rear one wheelbase /
@@ -93,6 +95,7 @@ def test_the_rig_is_no_travelled_road():
     assert stage(config, "bump", "full_bus").road is not None
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("vehicle, camera", [("quarter_bus", "side"), ("full_bus", "three_quarter")])
 def test_sim_run_hook_writes_a_video_and_still(tmp_path, vehicle, camera):
     """options.write_video_outputs, which sim.run --video calls, draws a result of every vehicle."""
