@@ -62,13 +62,15 @@ _BUS_POTHOLE = "python -m sim.run --vehicle full_bus --ctrl pid --road pothole"
 _ROLL_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole --config configs/paper.yaml"
 _ROLL_PD = "python -m sim.run --vehicle full_bus --ctrl pd --road pothole --config configs/paper.yaml"
 _NN_10_KN = "python -m sim.run --ctrl nn --config configs/paper.yaml --set controllers.nn.force_scale_n=10000.0"
+_SEATS_SKYHOOK = "python -m sim.run --vehicle full_bus --ctrl skyhook --road iso --duration 60"
+_SEATS_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road iso --duration 60"
 _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
+SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -109,6 +111,14 @@ FIGURES = (
     Figure("docs/bus.md", "peak pitch 0.001341 rad", "0.001341", _BUS_POTHOLE, _metric("peak pitch rad")),
     Figure("docs/bus.md", "peak roll 0.005058 rad", "0.005058", _BUS_POTHOLE, _metric("peak roll rad")),
     Figure("docs/bus.md", "peak roll acceleration 1.854 rad/s^2", "1.854", _BUS_POTHOLE, _metric("peak roll acc rad/s2")),
+    # README.md: the seats' Wk RMS on the two-track ISO road, 60 s (the seat table's fourth column)
+    *(Figure("README.md", words, figure, _SEATS_SKYHOOK, _cell(seat, 2)) for words, figure, seat in (
+        ("gives Wk RMS 0.176 m/s^2 at the driver", "0.176", "driver"), ("0.150 in the front row", "0.150", "front_left"),
+        ("0.104 in the middle", "0.104", "middle_left"), ("0.166 at the rear", "0.166", "rear_left"))),
+    *(Figure("README.md", "--duration 60`: 0.701, 0.588, 0.352, 0.531, and on the right 0.37 in the middle, 0.56 at",
+             figure, _SEATS_PASSIVE, _cell(seat, 2)) for figure, seat in (
+        ("0.701", "driver"), ("0.588", "front_left"), ("0.352", "middle_left"), ("0.531", "rear_left"),
+        ("0.37", "middle_right"), ("0.56", "rear_right"))),
     # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
     Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
 )
