@@ -10,7 +10,7 @@ estimator, the modal skyhooks' distribution pinv(T) and their null modal gains)
 is designed on the nominal bus, as a controller built for a bus before it is
 loaded would be: that is what a robustness test asks of it.
 
-A row holds the run's parameters (the bus's columns: ``sim.batch.bus_plants``),
+A row holds the run's parameters (the bus's columns: ``sim.batch.plants``),
 every metric of the bus episode (``sim.analysis.bus_metrics``, ``seats``) and the
 few whole-bus figures of the summary (``BUS_SUMMARY``), each a maximum or a sum
 over the corners or seats of the episode's own metrics.

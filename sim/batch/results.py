@@ -171,7 +171,7 @@ def finish(folder: outputs.OutputFolder, sweep) -> pd.DataFrame:
 def _column_order(columns) -> list[str]:
     """What was run, then what came of it, whatever order the chunks were read in."""
     from sim.analysis.metrics import METRICS
-    from sim.batch.sweep import PLANT_PARAMETERS
+    from sim.batch.plants import PLANT_PARAMETERS
 
     first = ["run_id", "index", "controller", "road", "seed", "duration_s", "force_limit_n", "plant_group", "draw"]
     roads = sorted(c for c in columns if c.startswith("road."))

@@ -128,7 +128,7 @@ def _interval(values: pd.Series) -> float:
 
 def _repeated_runs(table: pd.DataFrame) -> list[str]:
     """Runs that differ only in their seed: each group's mean +/- 95 % interval of ``REPEAT_METRICS``."""
-    from sim.batch.sweep import PLANT_PARAMETERS
+    from sim.batch.plants import PLANT_PARAMETERS
 
     if "seed" not in table or table["seed"].nunique() < 2:
         return []

@@ -45,11 +45,11 @@ import yaml
 
 import controllers
 from sim import config as config_module
-from sim.config import Config, PlantConfig, resolve_path
+from sim.batch.plants import PLANT_PARAMETERS, plant_columns, plant_space
+from sim.config import Config, resolve_path
 from sim import limits
 from sim.errors import ConfigError, UserError
 
-PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
 _TOP_KEYS = ("description", "vehicle", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
 _SPEC_KINDS = ("values", "grid", "uniform", "normal")
 
@@ -112,7 +112,6 @@ class Run:
         row.update({f"road.{key}": value for key, value in self.road_params})
         if self.design is not None:
             from controllers.coupled import is_coupled
-            from sim.batch.bus_plants import plant_columns
 
             row["vehicle"] = self.vehicle
             row["scheme"] = ("coupled" if is_coupled(self.controller) else
@@ -334,12 +333,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     seeds = [check.integer(f"seeds[{i}]", s, 0)
              for i, s in enumerate(check.nonempty_list("seeds", data.get("seeds", [base.run.seed])))]
     groups = data.get("plants", [{"name": "nominal"}])
-    if vehicle == "quarter_bus":
-        space = _QuarterPlants(base.plant)
-    else:
-        from sim.batch.bus_plants import BusPlantSpace
-
-        space = BusPlantSpace(base, vehicle)
+    space = plant_space(base, vehicle)
     plants, swept = _plants(check, groups, space)
     count = len(names) * len(roads) * len(seeds) * len(plants)
     _check_runs(check, "the product of controllers, roads, seeds and plants", count, "runs")
@@ -468,41 +462,9 @@ def _roads(check: _Checker, value: Any, base_data: Mapping, vehicle: str = "quar
     return expanded
 
 
-class _QuarterPlants:
-    """The quarter bus's plant parameters (``PLANT_PARAMETERS``) as ``_plants`` draws them."""
-
-    names = PLANT_PARAMETERS
-
-    def __init__(self, base: PlantConfig):
-        self.base = base
-
-    def relative_default(self, name: str) -> bool:
-        return True
-
-    def check_relative(self, name: str, relative: bool) -> str | None:
-        return None
-
-    def nominal(self, name: str) -> float:
-        return getattr(self.base, name)
-
-    def make(self, values: Mapping[str, float], relative: Mapping[str, bool]) -> PlantConfig:
-        return dataclasses.replace(self.base, **values)
-
-    @staticmethod
-    def apply(config: Config, plant: PlantConfig) -> Config:
-        return config.replace(plant=plant)
-
-    def problem(self, plant: PlantConfig):
-        for parameter in PLANT_PARAMETERS:
-            value = getattr(plant, parameter)
-            if not (math.isfinite(value) and value > 0):
-                return parameter, value, "must be > 0"
-        return None
-
-
 def _plants(check: _Checker, groups: Any, space):
     """[(group name, draw, plant section)] and the swept parameter names, from ``space``
-    (``_QuarterPlants`` or ``sim.batch.bus_plants.BusPlantSpace``)."""
+    (``sim.batch.plants.plant_space``)."""
     groups = check.nonempty_list("plants", groups)
     plants, swept, names = [], set(), set()
     for g, group in enumerate(groups):

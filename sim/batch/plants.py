@@ -1,4 +1,11 @@
-"""The plants of a bus sweep: perturbations of the body and of each wheel station (docs/batch.md).
+"""The plants of a sweep: what ``sim.batch.sweep`` perturbs, per vehicle (docs/batch.md).
+
+``plant_space(base, vehicle)`` is what the sweep draws its plants from: the names of the
+parameters, their nominal values, how a plant is made from drawn values and applied to a config,
+and why a plant cannot be built.
+
+A quarter-bus sweep perturbs the ``plant`` section, Table 1's ``PLANT_PARAMETERS`` (relative by
+default), each > 0.
 
 A bus sweep (``vehicle: half_bus`` or ``full_bus``) perturbs the ``bus``
 section of its base config. Its parameter names:
@@ -28,9 +35,10 @@ import math
 from collections.abc import Mapping
 
 from models import bus as mb
-from sim.config import Config
+from sim.config import Config, PlantConfig
 from sim.errors import ConfigError
 
+PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")  # the quarter bus's
 BODY_PARAMETERS = ("mass_kg", "pitch_inertia_kg_m2", "roll_inertia_kg_m2", "yaw_inertia_kg_m2", "cg_x_m", "cg_y_m")
 INERTIAS = ("roll_inertia_kg_m2", "pitch_inertia_kg_m2", "yaw_inertia_kg_m2")
 CORNER_PARAMETERS = ("m2", "k1", "c1", "k2", "c2")
@@ -60,6 +68,43 @@ def corner_values(config: Config, vehicle: str) -> dict[str, dict[str, float]]:
         values[corner] = {p: getattr(config.plant, p) if getattr(overrides, p) is None else getattr(overrides, p)
                           for p in CORNER_PARAMETERS}
     return values
+
+
+def plant_space(base: Config, vehicle: str):
+    """The plant space of a sweep of ``vehicle`` on the ``base`` config."""
+    return QuarterBusPlantSpace(base.plant) if vehicle == "quarter_bus" else BusPlantSpace(base, vehicle)
+
+
+class QuarterBusPlantSpace:
+    """The quarter bus's plant parameters (``PLANT_PARAMETERS``) as ``sim.batch.sweep`` draws them."""
+
+    names = PLANT_PARAMETERS
+
+    def __init__(self, base: PlantConfig):
+        self.base = base
+
+    def relative_default(self, name: str) -> bool:
+        return True
+
+    def check_relative(self, name: str, relative: bool) -> str | None:
+        return None
+
+    def nominal(self, name: str) -> float:
+        return getattr(self.base, name)
+
+    def make(self, values: Mapping[str, float], relative: Mapping[str, bool]) -> PlantConfig:
+        return dataclasses.replace(self.base, **values)
+
+    @staticmethod
+    def apply(config: Config, plant: PlantConfig) -> Config:
+        return config.replace(plant=plant)
+
+    def problem(self, plant: PlantConfig):
+        for parameter in PLANT_PARAMETERS:
+            value = getattr(plant, parameter)
+            if not (math.isfinite(value) and value > 0):
+                return parameter, value, "must be > 0"
+        return None
 
 
 class BusPlantSpace:
