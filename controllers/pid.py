@@ -73,8 +73,8 @@ class PDParams(_Gains):
 
 
 def pid_law(kp, ki, kd, period, setpoint, limit, held, measured, measured_rate):
-    """One step of Eq. (1) for one bus, written once: the Python controller calls it on floats,
-    ``controllers.pid_compiled`` compiles it with numba for arrays and for ``sim.batch``'s loops.
+    """One step of Eq. (1) for one bus: the Python controller calls it on floats (a few buses),
+    ``controllers.pid_compiled`` compiles it with numba for ``sim.batch``'s loops.
 
     Args:
         kp, ki, kd: the gains, N/m, N/(m s), N s/m; period: the control period, s.
@@ -112,7 +112,7 @@ class PID(Controller):
     """
 
     Params = PIDParams
-    vectorised = True  # the integral is kept per bus
+    vectorised = True  # numpy operations for many buses; the integral is kept per bus
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
@@ -124,20 +124,17 @@ class PID(Controller):
 
     def reset(self) -> None:
         self._integral = 0.0  # the I term itself, N (a list of floats per bus on the float path)
-        self._components, self._terms = (0.0, 0.0, 0.0), None
+        self._components, self._float_terms = (0.0, 0.0, 0.0), None
 
     @property
     def components(self) -> tuple:
         """The (P, I, D) terms of the last call, N: floats for one bus, arrays for several."""
-        if self._terms is not None:  # by the expressions of pid_law
-            deflections, rates, integrals, one = self._terms
-            if one is None:  # the array path's
-                terms = (self.kp * (self.setpoint_m - deflections), integrals, self.kd * -rates)
-            else:
-                terms = ([self.kp * (self.setpoint_m - measured) for measured in deflections], integrals,
-                         [self.kd * -measured_rate for measured_rate in rates])
-                terms = tuple(term[0] for term in terms) if one else tuple(np.array(term) for term in terms)
-            self._components, self._terms = terms, None
+        if self._float_terms is not None:  # the float path's, by the expressions of pid_law
+            deflections, rates, integrals, one = self._float_terms
+            terms = ([self.kp * (self.setpoint_m - measured) for measured in deflections], integrals,
+                     [self.kd * -measured_rate for measured_rate in rates])
+            self._components, self._float_terms = (tuple(term[0] for term in terms) if one
+                                             else tuple(np.array(term) for term in terms)), None
         return self._components
 
     def __call__(self, observation):
@@ -145,23 +142,27 @@ class PID(Controller):
         rate = np.asarray(observation["suspension_velocity"], dtype=float)
         if deflection.ndim <= 1 and deflection.size <= _FLOAT_PATH_MAX and rate.shape == deflection.shape:
             return self._call_floats(deflection, rate)
-        from controllers import pid_compiled  # numba, imported by the first batch that needs it
-
-        shape = np.broadcast_shapes(deflection.shape, rate.shape, np.shape(self._integral))
-        deflection, rate = (np.ascontiguousarray(np.broadcast_to(v, shape)).ravel() for v in (deflection, rate))
-        held = np.ascontiguousarray(np.broadcast_to(np.asarray(self._integral, dtype=float), shape)).ravel()
-        integral, force = np.empty(deflection.size), np.empty(deflection.size)
-        pid_compiled.forces(self.kp, self.ki, self.kd, self.control_period_s, self.setpoint_m,
-                            math.nan if self.force_limit_n is None else float(self.force_limit_n),
-                            held, deflection, rate, integral, force)
-        self._integral = integral = integral.reshape(shape)
-        self._terms = (deflection.reshape(shape), rate.reshape(shape), integral, None)
-        return self.clip(force.reshape(shape)[()])
+        # Many buses: numpy, the same operations as pid_law element by element (a test holds them
+        # to each other bit for bit); a numba call here measured slower than these array operations.
+        error = self.setpoint_m - deflection
+        error_rate = -rate
+        proportional = self.kp * error
+        derivative = self.kd * error_rate
+        integral = self._integral + self.ki * error * self.control_period_s
+        if self.force_limit_n is not None:
+            limit = self.force_limit_n
+            integral = np.minimum(np.maximum(integral, -limit), limit)  # np.clip, at a third of its cost
+            unclamped = proportional + integral + derivative
+            winding_up = (np.abs(unclamped) > limit) & (np.sign(error) == np.sign(unclamped))
+            integral = np.where(winding_up, self._integral, integral)
+        self._integral = integral
+        self._components, self._float_terms = (proportional, integral, derivative), None
+        return self.clip(np.asarray(proportional + integral + derivative)[()])
 
     def _call_floats(self, deflection: np.ndarray, rate: np.ndarray):
         """``__call__`` for one bus or a few (a bus's corners) on Python floats, for a fraction of
-        the cost of a numba call on four numbers; the same ``pid_law``, so the same IEEE results
-        to the last bit (a test compares the two paths)."""
+        the cost of some twenty numpy calls on four numbers; ``pid_law``, the law the compiled loops run
+        too (a test holds both paths to the numpy expressions bit for bit)."""
         one = deflection.ndim == 0
         deflections, rates = ([deflection.item()], [rate.item()]) if one else (deflection.tolist(), rate.tolist())
         previous = self._integral
@@ -179,7 +180,7 @@ class PID(Controller):
             integrals.append(integral)
             forces.append(force)
         self._integral = integrals
-        self._terms = (deflections, rates, integrals, one)  # components, computed when asked
+        self._float_terms = (deflections, rates, integrals, one)  # components, computed when asked
         return forces[0] if one else np.array(forces)
 
 
