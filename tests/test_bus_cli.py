@@ -9,8 +9,7 @@ import yaml
 
 from sim import run
 from sim.config import load_config
-from sim.suite.bus_trace import BusTrace, columns
-from sim.suite.trace import COLUMNS
+from sim.suite.trace import COLUMNS, Trace, bus_columns
 
 SHORT = ["--duration", "0.5"]
 
@@ -25,8 +24,8 @@ def test_full_bus_pid_pothole_writes_trace_metrics_and_config(tmp_path, capsys):
     names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     assert names == ["config.yaml", "metrics.json", "trace.csv"]
     header = (out / "trace.csv").read_text().splitlines()[0].split(",")
-    assert header == list(columns(("fl", "fr", "rl", "rr")))
-    trace = BusTrace.from_csv(out / "trace.csv")
+    assert header == list(bus_columns(("fl", "fr", "rl", "rr")))
+    trace = Trace.from_csv(out / "trace.csv")
     assert len(trace) == 500 and trace.roll.max() > 0  # the left track's pothole rolls the bus
     document = json.loads((out / "metrics.json").read_text())
     assert document["vehicle"] == "full_bus" and document["status"] == "ok" and document["rows"] == 500
@@ -72,7 +71,7 @@ def test_set_moves_the_centre_of_mass_and_changes_the_motion(tmp_path):
     base = ["--vehicle", "full_bus", "--ctrl", "passive", "--road", "bump", *SHORT]
     assert run.main([*base, "--out", str(tmp_path / "a")]) == 0
     assert run.main([*base, "--set", "bus.cg_x_m=-1.0", "--out", str(tmp_path / "b")]) == 0
-    a, b = (BusTrace.from_csv(tmp_path / n / "trace.csv") for n in "ab")
+    a, b = (Trace.from_csv(tmp_path / n / "trace.csv") for n in "ab")
     assert not np.array_equal(a.pitch, b.pitch)
 
 

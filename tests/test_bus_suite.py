@@ -18,7 +18,7 @@ from sim.roads.tracks import LevelRoad, VehicleRoad
 from sim.suite.bus_episode import build_bus_controller, run_bus_episode, run_fast_bus_episode
 from sim.suite.bus_physics import BODY_OBSERVATIONS
 from sim.suite.bus_tasks import BUS_TASKS, DOMAINS, bus_parameters, load, observation_names
-from sim.suite.bus_trace import BusTrace, columns
+from sim.suite.trace import Trace, bus_columns
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.tasks import OBSERVATIONS
 
@@ -237,11 +237,11 @@ def test_trace_columns_are_the_contracts_and_round_trip_through_csv(tmp_path, co
                ["Z", "Z_dot", "Z_acc", "pitch", "pitch_dot", "pitch_acc", "roll", "roll_dot", "roll_acc"]
     assert list(result.trace.columns) == expected and len(result.trace) == 500
     half = run_fast_bus_episode(config, "pid", "pothole", 0, "half_bus")
-    assert list(half.trace.columns) == list(columns(("fl", "rl"))) and "roll" not in half.trace.columns
+    assert list(half.trace.columns) == list(bus_columns(("fl", "rl"))) and "roll" not in half.trace.columns
     path = tmp_path / "trace.csv"
     path.write_text(result.trace.to_csv())
-    np.testing.assert_array_equal(BusTrace.from_csv(path).to_array(), result.trace.to_array())
-    assert BusTrace.from_csv(path).corners == ("fl", "fr", "rl", "rr")
+    np.testing.assert_array_equal(Trace.from_csv(path).to_array(), result.trace.to_array())
+    assert Trace.from_csv(path).corners == ("fl", "fr", "rl", "rr")
     # Y1_c is the body point above the corner: Z - x_c theta + y_c phi.
     positions = mb.corner_positions_m(bus_parameters(config, "full_bus"))
     trace = result.trace

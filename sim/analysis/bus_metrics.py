@@ -15,7 +15,7 @@ from models import bus as mb
 from models.quarter_bus import STANDARD_GRAVITY_M_S2
 from sim.analysis import metrics as quarter_metrics
 from sim.analysis.report import _TITLES, format_value
-from sim.suite.bus_trace import BusTrace
+from sim.suite.trace import Trace as BusTrace
 
 # name -> (column, unit, definition)
 BODY_METRICS = {

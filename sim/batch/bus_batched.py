@@ -47,7 +47,7 @@ from sim.batch import metrics as batch_metrics
 from sim.config import Config, nonlinear_switches
 from sim.suite import bus_tasks
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
-from sim.suite.bus_trace import BusTrace
+from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
 
 COPY_PREFIX = "bus{}/"

@@ -90,7 +90,7 @@ def run_bus_chunk(chunk: Sequence[Run]) -> list[dict]:
         except Exception as error:  # noqa: BLE001 - one broken run is recorded, the sweep goes on
             import numpy as np
 
-            from sim.suite.bus_trace import BusTrace, columns
+            from sim.suite.trace import BusTrace, bus_columns as columns
 
             corners = mb.CORNERS[run.vehicle]
             result = BusEpisodeResult(run.controller, run.road, BusTrace(corners, np.zeros((0, len(columns(corners))))),

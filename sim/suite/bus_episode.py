@@ -48,7 +48,7 @@ from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.bus_physics import ObservationSource
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
-from sim.suite.bus_trace import BusTrace, columns
+from sim.suite.trace import Trace, bus_columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
 
 # mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
@@ -57,7 +57,7 @@ _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
 @dataclass
 class BusEpisodeResult(EpisodeResult):
-    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` is a ``BusTrace``; metrics of ``bus_metrics``."""
+    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` has the bus's columns; metrics of ``bus_metrics``."""
 
     vehicle: str = "full_bus"
     cpu_time_s: float = 0.0  # the process's CPU time in the control loop (bench/bench_bus.py)
@@ -306,8 +306,8 @@ class _BusLoop:
             names = [name for name, stat in zip(mujoco.mjtWarning.__members__, self.warnings) if stat.number]
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 
-    def trace(self) -> BusTrace:
-        return BusTrace(self.corners, self.layout.trace_rows(self.sources[: self.rows]))
+    def trace(self) -> Trace:
+        return Trace.from_table(bus_columns(self.corners), self.layout.trace_rows(self.sources[: self.rows]))
 
 
 def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
@@ -339,7 +339,8 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
-    trace = loop.trace() if record else BusTrace(mb.CORNERS[vehicle], np.zeros((0, len(columns(mb.CORNERS[vehicle])))))
+    names = bus_columns(mb.CORNERS[vehicle])
+    trace = loop.trace() if record else Trace.from_table(names, np.zeros((0, len(names))))
     result = BusEpisodeResult(controller.name, road, trace, status=status, message=message, wall_time_s=wall,
                               vehicle=vehicle, cpu_time_s=cpu)
     if result.ok and record:

@@ -209,7 +209,7 @@ class BusLayout:
         return dict(zip(OBSERVATIONS, self._evaluate(source, self._corner_gather).reshape(6, self.n)))
 
     def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
-        """One row of ``sim.suite.bus_trace.columns(corners)``."""
+        """One row of ``sim.suite.trace.bus_columns(corners)``."""
         return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
     def trace_rows(self, sources: np.ndarray) -> np.ndarray:

@@ -41,9 +41,9 @@ from sim.roads.base import BumpRoad, check_reached, check_rise
 from sim.roads.tracks import LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
 from sim.suite import tasks as quarter_tasks
 from sim.suite.bus_physics import BusPhysics, body_observation_names
-from sim.suite.bus_trace import BusTraceRecorder
 from sim.suite.realism import Realism
 from sim.suite.tasks import OBSERVATIONS
+from sim.suite.trace import TraceRecorder, bus_columns
 
 BUS_VEHICLES = tuple(mb.CORNERS)
 _SETTLING_BAND = 0.02  # as the quarter bus's reward: the +/-2 % band of the road height
@@ -221,7 +221,7 @@ class BusTask(control.Task):
         road: a ``sim.roads.tracks.VehicleRoad`` for the vehicle's corners.
         force_limit_n: bound on each |F_c|, N, or None for unlimited.
         random: seed or ``np.random.RandomState``; the same seed gives the same episode.
-        record: keep a ``BusTraceRecorder`` of every control step in ``self.recorder``.
+        record: keep a ``sim.suite.trace.TraceRecorder`` of every control step in ``self.recorder``.
         realism: one ``sim.suite.realism.Realism`` per corner (actuator dynamics, sensor noise), or None.
         semi_active: every corner's actuator is this semi-active damper (``sim.suite.tasks.QuarterBusTask``).
     """
@@ -236,7 +236,7 @@ class BusTask(control.Task):
         self.realism = realism
         self.preview = preview  # the road-preview sensors (sim.suite.preview), None when off
         self.semi_active = semi_active
-        self.recorder = BusTraceRecorder(self.corners, 1) if record else None
+        self.recorder = TraceRecorder(1, bus_columns(self.corners)) if record else None
 
     @property
     def random(self) -> np.random.RandomState:
@@ -332,7 +332,7 @@ def _environment(config: Config, vehicle: str, road: VehicleRoad, random, record
                    preview=preview, semi_active=nonlinear.semi_active_damper(config.nonlinear))
     steps = round(simulation.duration_s / simulation.control_period_s)
     if record:
-        task.recorder = BusTraceRecorder(road.corners, steps)
+        task.recorder = TraceRecorder(steps, bus_columns(road.corners))
     kwargs = dict(environment_kwargs or {})
     # As the quarter bus: half a period short of the end, so the episode has exactly `steps` steps.
     kwargs.setdefault("time_limit", (steps - 0.5) * simulation.control_period_s)

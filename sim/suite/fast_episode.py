@@ -136,8 +136,7 @@ class _Loop:
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 
     def trace(self) -> Trace:
-        rows = self.table[: self.rows]
-        return Trace(**{name: rows[:, i].copy() for i, name in enumerate(COLUMNS)})
+        return Trace.from_table(COLUMNS, self.table[: self.rows])
 
 
 def run_fast_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,

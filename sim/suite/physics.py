@@ -120,6 +120,12 @@ class Physics(dm_mujoco.Physics):
         """F, N: the force the actuator applies now."""
         return float(self.data.ctrl[self._force_actuator])
 
+    def trace_row(self, force_n: float) -> tuple:
+        """One row of ``sim.suite.trace.COLUMNS`` with the force ``force_n`` applied."""
+        return (self.data.time, self.road_height(), self.road_rate(), self.body_displacement(),
+                self.body_velocity(), self.wheel_displacement(), self.wheel_velocity(), force_n,
+                self.body_acceleration())
+
     # -- actuation ----------------------------------------------------------------------
     def set_active_force(self, force_n: float) -> None:
         self.data.ctrl[self._force_actuator] = force_n
