@@ -128,7 +128,7 @@ def _breakdown(config, args) -> None:
         "mj_forwardSkip (accelerations)": lambda: mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1),
         "mj_checkPos, Vel, Acc": lambda: (mujoco.mj_checkPos(model, data), mujoco.mj_checkVel(model, data),
                                           mujoco.mj_checkAcc(model, data)),
-        "road plates (BusLayout.drive_road)": loop.drive_road,
+        "road plates (StationLayout.drive_road)": loop.drive_road,
         f"decoupled {args.ctrl} (every corner)" if decoupled else f"{_scheme(args.ctrl)} {args.ctrl}": lambda: call_bus_controller(
             call, observation),
         "observation" + (" (corner sensors)" if decoupled else ""): observe,

@@ -254,7 +254,7 @@ MUTATIONS = [
       [("models/quarter_bus.py", "np.where(moving, wanted, self.c_min_n_s_m)", "np.where(moving, wanted, self.c_max_n_s_m)")],
       ["tests/test_semi_active.py", "-k", "nearest or hand"]),
     M("bus_roll_point", "physics", "the bus's body point above a corner takes - y_c phi for + y_c phi",
-      [("sim/suite/bus_physics.py", "points = points + self.y_m * values[self.roll_dof]",
+      [("sim/suite/layout.py", "points = points + self.y_m * values[self.roll_dof]",
         "points = points - self.y_m * values[self.roll_dof]")],
       ["tests/test_bus_model.py", "tests/test_bus_suite.py", "-k", "accessors or body_point or tendon"]),
     M("wk_highpass_q", "metrics", "Wk's band-limiting high-pass has 2 w1 for sqrt(2) w1 (a Q of 1/2)",

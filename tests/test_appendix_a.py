@@ -105,7 +105,7 @@ def _light_plate_error(expected, cancel: bool, mass_kg: float = 1000.0) -> float
             super().drive_road()
             h, t = self.model.opt.timestep, self.data.time
             height, rate = self.road.at(t)
-            self.data.ctrl[self._road_actuator] = 2.0 * (self.road.at(t + h)[0] - height - rate * h) / (h * h)
+            self.data.ctrl[self.layout.road_actuator] = 2.0 * (self.road.at(t + h)[0] - height - rate * h) / (h * h)
 
     spec = qb.build_spec(PAPER.plant, PAPER.simulation.timestep_s)
     spec.body("road_plate").mass = mass_kg

@@ -17,7 +17,7 @@ from models import bus as mb
 from sim.config import load_config
 from sim.errors import DivergenceError
 from sim.suite.bus_episode import build_bus_controller
-from sim.suite.bus_physics import BusLayout, ObservationSource
+from sim.suite.layout import ObservationSource, StationLayout
 from sim.suite.bus_tasks import actuate, compile_bus, vehicle_road
 from sim.suite.physics import drive_road_plates
 
@@ -37,7 +37,7 @@ def bus(request):
     data.qvel[:] = rng.normal(0.0, 0.3, model.nv)
     data.ctrl[:] = rng.normal(0.0, 5e3, model.nu)
     mujoco.mj_forward(model, data)
-    return config, model, data, BusLayout(model)
+    return config, model, data, StationLayout(model)
 
 
 # -- the PID on floats -------------------------------------------------------------------
@@ -84,7 +84,7 @@ def test_the_bus_road_drive_is_drive_road_plates_bit_for_bit(bus, road_name):
         fast, slow = mujoco.MjData(model), mujoco.MjData(model)
         for copy in (fast, slow):
             copy.qpos[:], copy.qvel[:], copy.ctrl[:] = data.qpos, data.qvel, data.ctrl
-        layout.drive_road(road, t, model.opt.timestep, *BusLayout.memoryviews(fast))
+        layout.drive_road(road, t, model.opt.timestep, *StationLayout.memoryviews(fast))
         drive_road_plates(road, t, model.opt.timestep, slow.qpos, slow.qvel, slow.ctrl, layout.road_dof,
                           layout.wheel_dof, layout.road_actuator, layout.tyre_spring_length, layout.tyre_stiffness,
                           layout.tyre_damping, layout.road_mass)

@@ -16,7 +16,7 @@ from sim.config import load_config
 from sim.errors import ConfigError, UserError
 from sim.roads.tracks import LevelRoad, VehicleRoad
 from sim.suite.bus_episode import build_bus_controller, run_bus_episode, run_fast_bus_episode
-from sim.suite.bus_physics import BODY_OBSERVATIONS
+from sim.suite.layout import BODY_OBSERVATIONS
 from sim.suite.bus_tasks import BUS_TASKS, DOMAINS, bus_parameters, load, observation_names
 from sim.suite.trace import Trace, bus_columns
 from sim.suite.fast_episode import run_fast_episode

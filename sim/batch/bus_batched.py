@@ -9,11 +9,11 @@ model's (checked against the copy's own compiled model when built). Each copy's
 episode starts from its own environment (``sim.suite.bus_tasks.load``, reset as
 ``run_fast_bus_episode`` resets it: the same road, the same rest state), then all
 copies run the lean loop's step (``sim.suite.bus_episode._BusLoop.step``) at
-once: the road plates driven with ``BusLayout.drive_road``'s operations on
+once: the road plates driven with ``StationLayout.drive_road``'s operations on
 arrays over every copy and corner, one call of one vectorised controller over
 all N x corners, the forces bounded as ``actuate`` bounds them, the trace's
 sources copied each step and turned into each copy's ``BusTrace`` by its own
-``BusLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
+``StationLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
 operations in the same order give the same bits (tests/test_bus_batched.py). For the
 laws of ``sim.batch.compiled_loop`` the loop is one compiled call
 (``sim.batch.bus_compiled_loop``), and the traces and metrics of every copy are computed
@@ -183,7 +183,7 @@ class BatchedBusEpisodes:
         return road.ravel(), wheel.ravel(), actuator.ravel(), *(rows[:, :, k].ravel() for k in range(3, 7))
 
     def _drive_road(self, t: float) -> None:
-        """``BusLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
+        """``StationLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
         road_dof, wheel_dof, actuator, length, k, c, mass = self._plate_arrays
         h = self.timestep
         hh = h * h
@@ -199,7 +199,7 @@ class BatchedBusEpisodes:
         ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
 
     def _corner_observation(self) -> dict:
-        """Every copy's ``BusLayout.corner_observations_of``, flattened copy by copy."""
+        """Every copy's ``StationLayout.corner_observations_of``, flattened copy by copy."""
         data, n = self.data, self.n_copies
         source = self._source
         q, s = self.nq, self.ns

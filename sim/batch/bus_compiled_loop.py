@@ -153,7 +153,7 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
 
 @cached_njit
 def _evaluate_tables(sources, a, b, x, c, y):  # pragma: no cover - compiled
-    """``BusLayout.trace_rows`` of every copy: out[e, i, r] = sources[r, i, a[e]] - x[i, e] sources[r, i, b[e]]
+    """``StationLayout.trace_rows`` of every copy: out[e, i, r] = sources[r, i, a[e]] - x[i, e] sources[r, i, b[e]]
     + y[i, e] sources[r, i, c[e]], element by element the same operations."""
     rows, n, entries = sources.shape[0], sources.shape[1], a.shape[0]
     out = np.empty((entries, n, rows))

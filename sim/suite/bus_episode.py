@@ -3,13 +3,13 @@
 ``run_bus_episode`` steps the dm_control ``Environment`` of
 ``sim.suite.bus_tasks.load``. ``run_fast_bus_episode`` builds the same
 environment, resets it the same way, and then does exactly what
-``Environment.step`` -> ``BusTask.before_step`` -> ``BusPhysics.step`` do, in
+``Environment.step`` -> ``BusTask.before_step`` -> ``Physics.step`` do, in
 the same order, on the raw MuJoCo arrays, through the same functions
-(``sim.suite.bus_tasks.actuate`` and ``observe``, ``BusLayout.drive_road``,
+(``sim.suite.bus_tasks.actuate`` and ``observe``, ``StationLayout.drive_road``,
 ``observations`` and ``trace_row``), without the reward and the ``TimeStep``
 of every step. A ``Decoupled`` controller reads only the corner sensors, so only
-those are built for it (``BusLayout.corner_observations_of``); the trace rows are
-computed once at the end from the state copied each step (``BusLayout.trace_rows``,
+those are built for it (``StationLayout.corner_observations_of``); the trace rows are
+computed once at the end from the state copied each step (``StationLayout.trace_rows``,
 the same operations on the whole table); MuJoCo's arrays are read and written through
 memoryviews where single numbers are (docs/bus.md, "Speed"). One MuJoCo call is saved
 too: ``mj_step`` begins with a full
@@ -46,7 +46,7 @@ from sim.analysis import bus_metrics
 from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError, UserError
-from sim.suite.bus_physics import ObservationSource
+from sim.suite.layout import ObservationSource
 from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
 from sim.suite.trace import Trace, bus_columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
@@ -187,7 +187,7 @@ class _BusLoop:
         self.views = self.layout.memoryviews(data)  # for drive_road, valid while env lives
         self.source = ObservationSource(data)
         self.rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-        # What each trace row is computed from (BusLayout.trace_rows, once at the end): the state
+        # What each trace row is computed from (StationLayout.trace_rows, once at the end): the state
         # copied in one call a step, rather than the row's few numpy operations every step.
         self.width = self.layout.trace_source_width
         self.sources = None
@@ -201,14 +201,14 @@ class _BusLoop:
 
     def _new_sources(self, rows: int) -> np.ndarray:
         sources = np.full((rows, self.width), np.nan)
-        sources[:, -2:] = (0.0, 1.0)  # the constants of BusLayout.trace_row's concatenation
+        sources[:, -2:] = (0.0, 1.0)  # the constants of StationLayout.trace_row's concatenation
         return sources
 
     def _use_sources(self, sources: np.ndarray) -> None:
         self.sources, self._flat = sources, memoryview(sources.reshape(-1))
 
     def _record(self, forces) -> None:
-        """The row of ``BusLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept:
+        """The row of ``StationLayout.trace_row(time, qpos, qvel, qacc, forces)``, its source kept:
         (qpos, qvel, qacc, forces, time) copied in through memoryviews."""
         if self.rows == len(self.sources):
             self._use_sources(np.vstack([self.sources, self._new_sources(len(self.sources))]))
@@ -224,7 +224,7 @@ class _BusLoop:
         self.rows += 1
 
     def drive_road(self) -> None:
-        """``BusPhysics.drive_road``: ``BusLayout.drive_road`` on the raw arrays."""
+        """``Physics.drive_road``: ``StationLayout.drive_road`` on the raw arrays."""
         self.layout.drive_road(self.road, self.data.time, self.timestep, *self.views)
 
     def observation(self):
@@ -257,7 +257,7 @@ class _BusLoop:
             observation = observe_next()
 
     def step(self, action) -> None:
-        """``BusTask.before_step`` then ``BusPhysics.step(n_sub_steps)``."""
+        """``BusTask.before_step`` then ``Physics.step(n_sub_steps)``."""
         model, data, layout, counts = self.model, self.data, self.layout, self._warning_counts
         forces = actuate(action, self.corners, self.force_limit, self.realism, data.time)
         if self.semi_active is not None:
@@ -265,7 +265,7 @@ class _BusLoop:
         self.ctrl[layout.force_actuator] = forces
         # The roads are already on their profiles at this time (the last step ended with
         # drive_road, as did the reset), and drive_road is idempotent: the task's and
-        # BusPhysics.step's calls at the same time and state are skipped, with the same result.
+        # Physics.step's calls at the same time and state are skipped, with the same result.
         # mj_step = checks, mj_forward, mj_checkAcc, mj_RungeKutta. The positions and velocities
         # are those of the last mj_forward, so only the accelerations are redone, unless a check
         # reset the state (a diverged run), which then gets the full mj_forward, as in mj_step.

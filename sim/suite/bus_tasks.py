@@ -17,7 +17,7 @@ As ``dm_control.suite.load``::
 
 Observations: the quarter bus's (``sim.suite.tasks.OBSERVATIONS``), each an
 array over the corners in ``models.bus.CORNERS`` order, then the body's
-(``sim.suite.bus_physics.BODY_OBSERVATIONS``; the half bus has no roll). The
+(``sim.suite.layout.BODY_OBSERVATIONS``; the half bus has no roll). The
 action is the active force of every corner, N, in the same order.
 """
 
@@ -40,7 +40,8 @@ from sim.errors import ConfigError, DivergenceError, UserError
 from sim.roads.base import BumpRoad, check_reached, check_rise
 from sim.roads.tracks import LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
 from sim.suite import tasks as quarter_tasks
-from sim.suite.bus_physics import BusPhysics, body_observation_names
+from sim.suite.layout import body_observation_names
+from sim.suite.physics import Physics
 from sim.suite.realism import Realism
 from sim.suite.tasks import OBSERVATIONS
 from sim.suite.trace import TraceRecorder, bus_columns
@@ -242,7 +243,7 @@ class BusTask(control.Task):
     def random(self) -> np.random.RandomState:
         return self._random
 
-    def initialize_episode(self, physics: BusPhysics) -> None:
+    def initialize_episode(self, physics: Physics) -> None:
         """Starts at rest on the road, with no force."""
         physics.data.qpos[:] = physics.model.key("rest").qpos
         physics.data.qvel[:] = physics.model.key("rest").qvel
@@ -257,13 +258,13 @@ class BusTask(control.Task):
         if self.recorder is not None:
             self.recorder.clear()
 
-    def action_spec(self, physics: BusPhysics) -> specs.BoundedArray:
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
         n = len(self.corners)
         limit = math.inf if self.force_limit_n is None else self.force_limit_n
         return specs.BoundedArray(shape=(n,), dtype=np.float64, minimum=np.full(n, -limit),
                                   maximum=np.full(n, limit), name=qb.ACTIVE_FORCE)
 
-    def before_step(self, action, physics: BusPhysics) -> None:
+    def before_step(self, action, physics: Physics) -> None:
         forces = actuate(action, self.corners, self.force_limit_n, self.realism, physics.data.time)
         if self.semi_active is not None:
             forces = self.semi_active.coefficient(forces, physics.suspension_velocity())
@@ -275,10 +276,10 @@ class BusTask(control.Task):
                 forces = physics.data.actuator_force[physics.layout.force_actuator].copy()
             self.recorder.record(physics, forces)
 
-    def get_observation(self, physics: BusPhysics) -> collections.OrderedDict:
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
         return observe(physics.observations(), self.realism, self._random, self.preview, physics.data.time)
 
-    def get_reward(self, physics: BusPhysics) -> float:
+    def get_reward(self, physics: Physics) -> float:
         height = max(self.road.height_m, 1e-6)
         band = _SETTLING_BAND * height
         return float(np.mean(rewards.tolerance(physics.suspension_deflection(), bounds=(-band, band),
@@ -325,7 +326,7 @@ def observation_names(vehicle: str) -> tuple[str, ...]:
 def _environment(config: Config, vehicle: str, road: VehicleRoad, random, record: bool,
                  environment_kwargs, preview=None) -> control.Environment:
     simulation = config.simulation
-    physics = BusPhysics.from_mujoco_model(compile_bus(config, vehicle))
+    physics = Physics.from_mujoco_model(compile_bus(config, vehicle))
     template = Realism.from_config(config)
     realism = None if template is None else [Realism.from_config(config) for _ in road.corners]
     task = BusTask(road, config.actuator.force_limit_n, random=random, record=record, realism=realism,

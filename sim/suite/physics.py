@@ -1,10 +1,20 @@
-"""The quarter bus as a dm_control Physics, with accessors named for physical quantities."""
+"""Any vehicle as a dm_control Physics, with accessors named for physical quantities.
+
+Every quantity is a deviation from the rest state, SI units, angles in rad. The
+accessors are by station (``road_height``, ``body_displacement``, ... : the station's
+value) and by body dof (``heave``, ``pitch``, ``roll`` and their rates and
+accelerations). A station's value is squeezed as ``models.vehicle`` names are: a float
+on a one-station vehicle (the quarter bus), an array in station order otherwise. The
+addresses are the model's own (``sim.suite.layout.StationLayout``).
+"""
 
 from __future__ import annotations
 
+import collections
 import warnings
 
 import mujoco
+import numpy as np
 
 # dm_control picks its OpenGL backend when dm_control.mujoco is first imported: with MUJOCO_GL
 # unset it tries GLFW first, and glfw.init() without a display reports GLFWError as a Python
@@ -16,7 +26,7 @@ with warnings.catch_warnings():
     from dm_control import mujoco as dm_mujoco
     from dm_control.mujoco import wrapper as dm_wrapper
 
-from models import quarter_bus as qb
+from sim.suite.layout import StationLayout
 
 
 def drive_road_plates(road, t, h, qpos, qvel, ctrl, road_dof, wheel_dof, road_actuator,
@@ -41,14 +51,15 @@ def drive_road_plates(road, t, h, qpos, qvel, ctrl, road_dof, wheel_dof, road_ac
 
 
 class Physics(dm_mujoco.Physics):
-    """Physics of the quarter bus; every quantity is a deviation from the rest state, SI units.
+    """Physics of a vehicle (see the module text).
 
-    The road plate follows a ``Road`` given with ``set_road``: at the start of
-    every physics step its position and velocity are set to W(t) and W'(t), and
-    its drive gives it the constant acceleration that brings it to W(t + h) at
-    the step's end, whatever the tyre force. The road then follows the profile
-    to third order within each step, which the RK4 integrator needs to keep its
-    accuracy (a road held still within the step leaves errors near 1e-2).
+    The road plates follow the road given with ``set_road`` (a ``Road`` under the one station
+    of a body in heave alone, else a ``sim.roads.tracks.VehicleRoad``): at the start of every
+    physics step each plate's position and velocity are set to W(t) and W'(t), and its drive
+    gives it the constant acceleration that brings it to W(t + h) at the step's end, whatever
+    the tyre force. The road then follows the profile to third order within each step, which
+    the RK4 integrator needs to keep its accuracy (a road held still within the step leaves
+    errors near 1e-2).
     """
 
     _road = None
@@ -58,118 +69,171 @@ class Physics(dm_mujoco.Physics):
         """Wraps a compiled ``mujoco.MjModel`` (``from_model`` wants dm_control's wrapper)."""
         return cls(dm_wrapper.MjData(dm_wrapper.MjModel(model)))
 
+    def _reload_from_data(self, data) -> None:
+        super()._reload_from_data(data)
+        self.layout = StationLayout(self.model.ptr)
+        self._views = StationLayout.memoryviews(data)
+
     def set_road(self, road) -> None:
+        if road is not None and not self.layout.direct and tuple(road.corners) != self.layout.stations:
+            raise ValueError(f"road for corners {road.corners}, the {self.vehicle} has {self.layout.stations}")
         self._road = road
 
     @property
     def road(self):
         return self._road
 
-    # -- state --------------------------------------------------------------------------
-    # Accessors read cached addresses: named indexing costs microseconds a call,
-    # as much as a whole physics step of this model.
-    def body_displacement(self) -> float:
-        """Y1, m."""
-        return float(self.data.qpos[self._body_dof])
+    @property
+    def vehicle(self) -> str:
+        return self.layout.vehicle
 
-    def body_velocity(self) -> float:
+    @property
+    def stations(self) -> tuple[str, ...]:
+        return self.layout.stations
+
+    corners = stations  # the bus's name
+
+    def corner_positions_m(self) -> dict[str, tuple[float, float]]:
+        """{s: (x_s, y_s)} from the centre of mass, m, as the model's tendons hold them."""
+        layout = self.layout
+        return {c: (float(x), float(y)) for c, x, y in zip(layout.stations, layout.x_m, layout.y_m)}
+
+    # -- body (by dof) --------------------------------------------------------------------
+    def _body(self, array, dof, name: str) -> float:
+        if dof is None:
+            raise ValueError(f"the {self.vehicle.replace('_', ' ')} has no {name}")
+        return float(array[dof])
+
+    def heave(self) -> float:
+        """Z, m."""
+        return self._body(self.data.qpos, self.layout.heave_dof, "heave")
+
+    def heave_velocity(self) -> float:
+        """Z', m/s."""
+        return self._body(self.data.qvel, self.layout.heave_dof, "heave")
+
+    def heave_acceleration(self) -> float:
+        """Z'', m/s^2."""
+        return self._body(self.data.qacc, self.layout.heave_dof, "heave")
+
+    def pitch(self) -> float:
+        """theta, rad (positive nose down)."""
+        return self._body(self.data.qpos, self.layout.pitch_dof, "pitch")
+
+    def pitch_rate(self) -> float:
+        """theta', rad/s."""
+        return self._body(self.data.qvel, self.layout.pitch_dof, "pitch")
+
+    def pitch_acceleration(self) -> float:
+        """theta'', rad/s^2."""
+        return self._body(self.data.qacc, self.layout.pitch_dof, "pitch")
+
+    def roll(self) -> float:
+        """phi, rad (positive left side up)."""
+        return self._body(self.data.qpos, self.layout.roll_dof, "roll")
+
+    def roll_rate(self) -> float:
+        """phi', rad/s."""
+        return self._body(self.data.qvel, self.layout.roll_dof, "roll")
+
+    def roll_acceleration(self) -> float:
+        """phi'', rad/s^2."""
+        return self._body(self.data.qacc, self.layout.roll_dof, "roll")
+
+    # -- stations (a float for one station, else an array in station order) ---------------
+    # Accessors read cached addresses: named indexing costs microseconds a call, as much as a
+    # whole physics step of the quarter bus.
+    def _station(self, values: np.ndarray):
+        return float(values[0]) if self.layout.direct else values.copy()
+
+    def body_displacement(self):
+        """Y1, m: the body point above each station, Z - x theta + y phi."""
+        return self._station(self.layout.body_points(self.data.qpos))
+
+    body_point_displacement = body_displacement  # the bus's name
+
+    def body_velocity(self):
         """Y1', m/s."""
-        return float(self.data.qvel[self._body_dof])
+        return self._station(self.layout.body_points(self.data.qvel))
 
-    def wheel_displacement(self) -> float:
+    def body_acceleration(self):
+        """Y1'', m/s^2 (a body in heave alone: its accelerometer with gravity taken out)."""
+        layout = self.layout
+        if layout.direct:
+            return float(self.data.sensordata[layout._sensors[2]]) - layout.gravity  # noqa: SLF001
+        return layout.body_points(self.data.qacc)
+
+    def wheel_displacement(self):
         """Y2, m."""
-        return float(self.data.qpos[self._wheel_dof])
+        return self._station(self.data.qpos[self.layout.wheel_dof])
 
-    def wheel_velocity(self) -> float:
+    def wheel_velocity(self):
         """Y2', m/s."""
-        return float(self.data.qvel[self._wheel_dof])
+        return self._station(self.data.qvel[self.layout.wheel_dof])
 
-    def road_height(self) -> float:
+    def wheel_acceleration(self):
+        """Y2'', m/s^2: each wheel's accelerometer with gravity taken out."""
+        values = self.data.sensordata[self.layout.wheel_acc_adr]
+        return float(values[0]) - self.layout.gravity if self.layout.direct else values - self.layout.gravity
+
+    def road_height(self):
         """W, m."""
-        return float(self.data.qpos[self._road_dof])
+        return self._station(self.data.qpos[self.layout.road_dof])
 
-    def road_rate(self) -> float:
+    def road_rate(self):
         """W', m/s."""
-        return float(self.data.qvel[self._road_dof])
+        return self._station(self.data.qvel[self.layout.road_dof])
 
-    # -- sensors ------------------------------------------------------------------------
-    def _sensor(self, name: str, axis: int = 0) -> float:
-        return float(self.data.sensordata[self._sensor_adr[name] + axis])
+    def suspension_deflection(self):
+        """Y1 - Y2, m (the sensor across each suspension; the paper's output)."""
+        return self._station(self.data.sensordata[self.layout.deflection_adr])
 
-    def suspension_deflection(self) -> float:
-        """Y1 - Y2, m (the paper's output)."""
-        return self._sensor("suspension_deflection")
-
-    def suspension_velocity(self) -> float:
+    def suspension_velocity(self):
         """Y1' - Y2', m/s."""
-        return self._sensor("suspension_velocity")
+        return self._station(self.data.sensordata[self.layout.deflection_rate_adr])
 
-    def tyre_deflection(self) -> float:
+    def tyre_deflection(self):
         """Y2 - W, m (positive when the tyre is less compressed than at rest)."""
-        return self._sensor("tyre_deflection")
+        return self._station(self.data.sensordata[self.layout.tyre_deflection_adr])
 
-    def body_acceleration(self) -> float:
-        """Y1'', m/s^2: the body accelerometer with gravity taken out."""
-        return self._sensor("body_accelerometer", 2) - self._gravity
+    def active_force(self):
+        """F, N: the forces the actuators apply now."""
+        return self._station(self.data.ctrl[self.layout.force_actuator])
 
-    def wheel_acceleration(self) -> float:
-        """Y2'', m/s^2: the wheel accelerometer with gravity taken out."""
-        return self._sensor("wheel_accelerometer", 2) - self._gravity
+    def set_active_force(self, forces_n) -> None:
+        self.data.ctrl[self.layout.force_actuator] = forces_n
 
-    def active_force(self) -> float:
-        """F, N: the force the actuator applies now."""
-        return float(self.data.ctrl[self._force_actuator])
+    # -- the task's reads -----------------------------------------------------------------
+    def observations(self) -> collections.OrderedDict:
+        """Every station's OBSERVATIONS, then the body's (``StationLayout.observations``)."""
+        data = self.data
+        return self.layout.observations(data.qpos, data.qvel, data.qacc, data.sensordata)
 
-    def trace_row(self, force_n: float) -> tuple:
-        """One row of ``sim.suite.trace.COLUMNS`` with the force ``force_n`` applied."""
-        return (self.data.time, self.road_height(), self.road_rate(), self.body_displacement(),
-                self.body_velocity(), self.wheel_displacement(), self.wheel_velocity(), force_n,
-                self.body_acceleration())
+    def trace_row(self, forces_n):
+        """One row of ``sim.suite.trace.columns(vehicle)`` with ``forces_n`` applied."""
+        data = self.data
+        return self.layout.trace_row(data.time, data.qpos, data.qvel, data.qacc, forces_n, data.sensordata)
 
-    # -- actuation ----------------------------------------------------------------------
-    def set_active_force(self, force_n: float) -> None:
-        self.data.ctrl[self._force_actuator] = force_n
-
+    # -- stepping -------------------------------------------------------------------------
     def drive_road(self) -> None:
-        """Puts the road plate on the profile at the current time (see the class text)."""
+        """Puts every road plate on its profile at the current time (see the class text)."""
         if self._road is None:
             return
-        model, data, tyre = self.model, self.data, self._tyre_tendon
-        drive_road_plates(self._road, data.time, model.opt.timestep, data.qpos, data.qvel, data.ctrl,
-                          self._road_dof, self._wheel_dof, self._road_actuator,
-                          model.tendon_lengthspring[tyre, 0], model.tendon_stiffness[tyre],
-                          model.tendon_damping[tyre], self._road_mass)
+        data, layout = self.data, self.layout
+        if layout.direct:  # drive_road_plates's operations, as the lean loop and the batch do them
+            road_dof, wheel_dof, actuator, length, k, c, mass = layout._plates[0]  # noqa: SLF001
+            drive_road_plates(self._road, data.time, self.model.opt.timestep, data.qpos, data.qvel, data.ctrl,
+                              road_dof, wheel_dof, actuator, length, k, c, mass)
+        else:
+            layout.drive_road(self._road, data.time, self.model.opt.timestep, *self._views)
 
-    def _cache_ids(self) -> None:
-        model = self.model
-        self._road_dof = int(model.jnt_dofadr[model.joint(qb.ROAD_JOINT).id])
-        self._wheel_dof = int(model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id])
-        self._body_dof = int(model.jnt_dofadr[model.joint(qb.BODY_JOINT).id])
-        for joint in (qb.ROAD_JOINT, qb.WHEEL_JOINT, qb.BODY_JOINT):  # qpos and qvel share indices
-            if model.jnt_qposadr[model.joint(joint).id] != model.jnt_dofadr[model.joint(joint).id]:
-                raise ValueError(f"joint {joint} must have equal qpos and qvel addresses")
-        self._sensor_adr = {model.sensor(i).name: int(model.sensor_adr[i]) for i in range(model.nsensor)}
-        self._force_actuator = model.actuator(qb.ACTIVE_FORCE).id
-        self._gravity = -float(model.opt.gravity[2])
-        self._tyre_tendon = model.tendon(qb.TYRE_TENDON).id
-        road_actuator = model.actuator(qb.ROAD_DRIVE)
-        self._road_actuator = road_actuator.id
-        self._road_mass = float(road_actuator.gear[0])
-        body_mass = float(model.body("road_plate").mass[0])
-        if abs(body_mass - self._road_mass) > 1e-9 * body_mass:
-            raise ValueError(f"road_drive gear {self._road_mass} must equal the road plate mass {body_mass}")
-
-    def _reload_from_data(self, data) -> None:
-        super()._reload_from_data(data)
-        self._cache_ids()
-
-    # -- stepping -----------------------------------------------------------------------
     def step(self, nstep: int = 1) -> None:
-        """Advances ``nstep`` physics steps with the road on its profile, then syncs every
-        derived quantity (sensors included) with the new state."""
+        """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every
+        derived quantity (sensors and accelerations included) with the new state."""
         with self.check_invalid_state():
             for _ in range(nstep):
                 self.drive_road()
                 mujoco.mj_step(self.model.ptr, self.data.ptr)
             self.drive_road()
             mujoco.mj_forward(self.model.ptr, self.data.ptr)
+

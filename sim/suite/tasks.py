@@ -19,20 +19,11 @@ from models import quarter_bus as qb
 from sim.analysis import nonlinear
 from sim.config import Config, load_config, resolve_path
 from sim.errors import ConfigError, DivergenceError, UserError
+from sim.suite.layout import OBSERVATIONS
 from sim.suite.physics import Physics
 from sim.suite.realism import Realism
 from sim.roads.base import BumpRoad, Road, StepRoad, check_reached, check_rise
 from sim.suite.trace import TraceRecorder
-
-# Each observation is what a sensor on a real bus gives, SI units:
-OBSERVATIONS = collections.OrderedDict(
-    suspension_deflection="Y1 - Y2, m: displacement sensor across the suspension",
-    suspension_velocity="Y1' - Y2', m/s: relative velocity sensor across the suspension",
-    body_acceleration="Y1'', m/s^2: accelerometer on the body, gravity removed",
-    body_velocity="Y1', m/s: body accelerometer integrated (ideal here: no drift)",
-    wheel_acceleration="Y2'', m/s^2: accelerometer on the wheel hub, gravity removed",
-    wheel_velocity="Y2', m/s: wheel accelerometer integrated (ideal here: no drift)",
-)
 
 # The reward is 1 while |Y1 - Y2| is inside the +/-2 % settling band of the road
 # height and falls off as a Gaussian, reaching 0.1 at one road height.

@@ -1,38 +1,49 @@
-"""The half and full bus as a dm_control Physics, with accessors named for physical quantities.
+"""Where a compiled vehicle keeps its state: the addresses every reader of one episode shares.
 
-Every quantity is a deviation from the rest state, SI units, angles in rad
-(ISO 8855: x forward, y left, z up; pitch theta positive nose down, roll phi
-positive left side up). Per-corner accessors return arrays in the vehicle's
-corner order (``models.bus.CORNERS``); the body point above corner c at
-(x_c, y_c) from the centre of mass moves by Y1_c = Z - x_c theta + y_c phi,
-and its velocity and acceleration are the same combination of the body's
-joint velocities and accelerations (``body_point_*``): exactly the linear
-7-DOF (half bus: 4-DOF) model's, as the suspension tendons are.
+``StationLayout`` holds the addresses and constants of a compiled model of any vehicle (one
+body on N wheel stations, ``models.vehicle``), found from the model itself: a station is a
+road plate joint ``road_heave`` (the quarter bus's one station, unsuffixed) or ``<s>_road_heave``
+(the bus's ``fl``, ...), in the model's order; the body's dofs are the joints ``body_heave``,
+``body_pitch``, ``body_roll`` it has. The Physics (``sim.suite.physics``) and the lean loops
+read the state through it, with the same functions (``observations``, ``trace_row``,
+``drive_road``), so that they do the same floating-point operations.
 
-``BusLayout`` holds the addresses of one compiled bus model; the Physics and
-the lean loop (``sim.suite.bus_episode``) both read the state through it, with
-the same functions (``observations``, ``trace_row``, ``drive_road``), so that
-they do the same floating-point operations.
+Two ways to read, one per body (both the same numbers in exact arithmetic):
+
+- a body in heave alone (the quarter bus): every quantity is one MuJoCo number, read as it is:
+  the body point is the heave coordinate, and its acceleration is the body accelerometer less
+  gravity (on a body that only slides, the accelerometer reads exactly that);
+- a body that pitches (and rolls): the body point above station s at (x_s, y_s) moves as
+  Z - x_s theta + y_s phi, the linear 7-DOF (half bus: 4-DOF) model's combination of the body's
+  joint positions, velocities and accelerations (an accelerometer on a rotating body would
+  also read its centripetal terms and the tilt of gravity). Every observation and trace entry
+  is then one numpy expression over the gathered state.
+
+Per-station values are in station order (``stations``); ISO 8855 (x forward, y left; pitch
+positive nose down, roll positive left side up); SI units, rad.
 """
 
 from __future__ import annotations
 
 import collections
-import warnings
 
 import mujoco
 import numpy as np
 
-with warnings.catch_warnings():  # dm_control's GLFW probe warns without a display: sim.suite.physics
-    warnings.filterwarnings("ignore", module="glfw")
-    from dm_control import mujoco as dm_mujoco
-    from dm_control.mujoco import wrapper as dm_wrapper
-
-from models import bus as mb
 from models import quarter_bus as qb
-from sim.suite.tasks import OBSERVATIONS
+from models.bus import HEAVE_JOINT, PITCH_JOINT, ROLL_JOINT
 
-# Body observations (after the per-corner OBSERVATIONS), SI units, rad.
+# Each station's observation is what a sensor on a real bus gives, SI units:
+OBSERVATIONS = collections.OrderedDict(
+    suspension_deflection="Y1 - Y2, m: displacement sensor across the suspension",
+    suspension_velocity="Y1' - Y2', m/s: relative velocity sensor across the suspension",
+    body_acceleration="Y1'', m/s^2: accelerometer on the body, gravity removed",
+    body_velocity="Y1', m/s: body accelerometer integrated (ideal here: no drift)",
+    wheel_acceleration="Y2'', m/s^2: accelerometer on the wheel hub, gravity removed",
+    wheel_velocity="Y2', m/s: wheel accelerometer integrated (ideal here: no drift)",
+)
+
+# Body observations of a body that pitches (after the per-station OBSERVATIONS), SI units, rad.
 BODY_OBSERVATIONS = collections.OrderedDict(
     heave="Z, m: body heave at the centre of mass",
     heave_velocity="Z', m/s",
@@ -48,9 +59,17 @@ _ROLL_OBSERVATIONS = ("roll", "roll_rate", "roll_acceleration")
 
 
 def body_observation_names(vehicle: str) -> tuple[str, ...]:
-    """The body observations of ``vehicle``: the half bus has no roll."""
+    """The body observations of ``vehicle``: none on the quarter bus (its body point is its heave),
+    no roll on the half bus."""
+    if vehicle == "quarter_bus":
+        return ()
     names = tuple(BODY_OBSERVATIONS)
     return names if vehicle == "full_bus" else tuple(n for n in names if n not in _ROLL_OBSERVATIONS)
+
+
+def element_name(station: str, element: str) -> str:
+    """The compiled name of a station's element: ``road_heave`` on the quarter bus, ``fl_road_heave``."""
+    return f"{station}_{element}" if station else element
 
 
 def _index(values) -> slice | np.ndarray:
@@ -64,28 +83,33 @@ def _index(values) -> slice | np.ndarray:
     return np.array(values, dtype=np.intp)
 
 
-class BusLayout:
-    """Addresses and constants of a compiled half- or full-bus model (see the module text).
+class StationLayout:
+    """Addresses and constants of a compiled vehicle model (see the module text).
 
-    The reads gather what they need from one concatenated copy of qpos, qvel, qacc
-    (and sensordata) with precomputed indices, so that a whole observation or trace
-    row costs a handful of numpy calls, whatever the number of corners.
+    The reads of a pitching body gather what they need from one concatenated copy of qpos,
+    qvel, qacc (and sensordata) with precomputed indices, so that a whole observation or trace
+    row costs a handful of numpy calls, whatever the number of stations.
     """
 
     def __init__(self, model: mujoco.MjModel):
         joint = lambda name: int(model.jnt_dofadr[model.joint(name).id])  # noqa: E731
-        names = {model.joint(i).name for i in range(model.njnt)}
-        if mb.PITCH_JOINT not in names:
-            raise ValueError(f"model has no {mb.PITCH_JOINT} joint: not a bus")
-        self.vehicle = "full_bus" if mb.ROLL_JOINT in names else "half_bus"
-        self.corners = corners = mb.CORNERS[self.vehicle]
+        joints = [model.joint(i).name for i in range(model.njnt)]
+        if HEAVE_JOINT not in joints:
+            raise ValueError(f"model has no {HEAVE_JOINT} joint: not a vehicle")
+        self.stations = self.corners = corners = tuple(
+            j.removesuffix(qb.ROAD_JOINT).removesuffix("_") for j in joints if j.endswith(qb.ROAD_JOINT))
         self.n = n = len(corners)
+        self.direct = PITCH_JOINT not in joints  # a body in heave alone: every read is one number
+        if self.direct and n != 1:
+            raise ValueError(f"a body in heave alone carries one station, the model has {corners}")
+        self.vehicle = "quarter_bus" if self.direct else "full_bus" if ROLL_JOINT in joints else "half_bus"
         for i in range(model.njnt):  # qpos and qvel share indices (slide and hinge joints)
             if model.jnt_qposadr[i] != model.jnt_dofadr[i]:
                 raise ValueError(f"joint {model.joint(i).name} must have equal qpos and qvel addresses")
-        self.heave_dof, self.pitch_dof = joint(mb.HEAVE_JOINT), joint(mb.PITCH_JOINT)
-        self.roll_dof = joint(mb.ROLL_JOINT) if self.vehicle == "full_bus" else None
-        name = mb.corner_name
+        self.heave_dof = joint(HEAVE_JOINT)
+        self.pitch_dof = None if self.direct else joint(PITCH_JOINT)
+        self.roll_dof = joint(ROLL_JOINT) if self.vehicle == "full_bus" else None
+        name = element_name
         road_dofs = [joint(name(c, qb.ROAD_JOINT)) for c in corners]
         wheel_dofs = [joint(name(c, qb.WHEEL_JOINT)) for c in corners]
         self.road_dof, self.wheel_dof = _index(road_dofs), _index(wheel_dofs)
@@ -95,12 +119,12 @@ class BusLayout:
         for c, mass in zip(corners, self.road_mass):
             plate = float(model.body(name(c, "road_plate")).mass[0])
             if abs(plate - mass) > 1e-9 * plate:
-                raise ValueError(f"{c}_road_drive gear {mass} must equal the road plate mass {plate}")
+                raise ValueError(f"{name(c, qb.ROAD_DRIVE)} gear {mass} must equal the road plate mass {plate}")
         tyres = [model.tendon(name(c, qb.TYRE_TENDON)).id for c in corners]
         self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
         self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
         self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
-        # Per corner: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
+        # Per station: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
         self._plates = [(int(r), int(w), int(a), *map(float, v)) for r, w, a, *v in zip(
             road_dofs, wheel_dofs, [model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners],
             self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)]
@@ -112,6 +136,9 @@ class BusLayout:
         self.deflection_adr, self.deflection_rate_adr = _index(deflection), _index(deflection_rate)
         self.tyre_deflection_adr, self.wheel_acc_adr = _index(tyre_deflection), _index(wheel_acc)
         self.gravity = -float(model.opt.gravity[2])
+        if self.direct:
+            self._direct_reads(model, corners[0], road_dofs[0], wheel_dofs[0])
+            return
         # (x_c, y_c) from the centre of mass, read from the suspension tendons' coefficients
         # (body_pitch -x_c, body_roll +y_c): the model itself says where its wheels are.
         x, y = [], []
@@ -119,8 +146,8 @@ class BusLayout:
             tendon = model.tendon(name(c, qb.SUSPENSION_TENDON)).id
             start, count = model.tendon_adr[tendon], model.tendon_num[tendon]
             coefs = {int(model.wrap_objid[k]): float(model.wrap_prm[k]) for k in range(start, start + count)}
-            x.append(-coefs.get(model.joint(mb.PITCH_JOINT).id, 0.0))
-            y.append(coefs.get(model.joint(mb.ROLL_JOINT).id, 0.0) if self.roll_dof is not None else 0.0)
+            x.append(-coefs.get(model.joint(PITCH_JOINT).id, 0.0))
+            y.append(coefs.get(model.joint(ROLL_JOINT).id, 0.0) if self.roll_dof is not None else 0.0)
         self.x_m, self.y_m = np.array(x), np.array(y)
         body = [self.heave_dof, self.pitch_dof] + ([self.roll_dof] if self.roll_dof is not None else [])
         self.body_dofs = _index(body)
@@ -158,6 +185,17 @@ class BusLayout:
         self._constants = np.array([0.0, 1.0])
         self._body_names = body_observation_names(self.vehicle)
 
+    def _direct_reads(self, model, station: str, road_dof: int, wheel_dof: int) -> None:
+        """The one station of a body in heave alone: its observations and trace entries, each one
+        MuJoCo number (the body point is the heave; its acceleration the accelerometer less gravity)."""
+        sensor = lambda s: int(model.sensor_adr[model.sensor(element_name(station, s)).id])  # noqa: E731
+        self.x_m = self.y_m = np.zeros(1)
+        self.body_dofs = _index([self.heave_dof])
+        self._road, self._wheel, self._body = road_dof, wheel_dof, self.heave_dof
+        self._sensors = (sensor("suspension_deflection"), sensor("suspension_velocity"),
+                         sensor("body_accelerometer") + 2, sensor("wheel_accelerometer") + 2)
+        self._body_names = ()
+
     @staticmethod
     def _gather(entries, zero: int):
         """Index and coefficient arrays of ``entries`` (a, b, x, c, y); None is the zero slot."""
@@ -171,6 +209,8 @@ class BusLayout:
     # -- the shared reads ---------------------------------------------------------------
     def body_points(self, values: np.ndarray) -> np.ndarray:
         """Z - x_c theta (+ y_c phi) of a qpos, qvel or qacc array: the body point above each corner."""
+        if self.direct:
+            return values[self.body_dofs]
         points = values[self.heave_dof] - self.x_m * values[self.pitch_dof]
         if self.roll_dof is not None:
             points = points + self.y_m * values[self.roll_dof]
@@ -185,7 +225,13 @@ class BusLayout:
         return source[:, a] - x * source[:, b] + y * source[:, c]
 
     def observations(self, qpos, qvel, qacc, sensordata) -> collections.OrderedDict:
-        """The quarter bus's OBSERVATIONS (each an array over the corners), then the body's (0-d arrays)."""
+        """The OBSERVATIONS (each an array over the stations, or a 0-d array of the one station of a body
+        in heave alone), then the body's (0-d arrays; none for a body in heave alone)."""
+        if self.direct:
+            deflection, rate, body_acc, wheel_acc = (sensordata[a] for a in self._sensors)
+            g = self.gravity
+            values = (deflection, rate, body_acc - g, qvel[self._body], wheel_acc - g, qvel[self._wheel])
+            return collections.OrderedDict((k, np.array(float(v), dtype=np.float64)) for k, v in zip(OBSERVATIONS, values))
         return self.observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
 
     def observations_of(self, source: np.ndarray) -> collections.OrderedDict:
@@ -208,8 +254,12 @@ class BusLayout:
         """``corner_observations`` from their source (as ``observations_of``)."""
         return dict(zip(OBSERVATIONS, self._evaluate(source, self._corner_gather).reshape(6, self.n)))
 
-    def trace_row(self, time: float, qpos, qvel, qacc, forces_n) -> np.ndarray:
-        """One row of ``sim.suite.trace.bus_columns(corners)``."""
+    def trace_row(self, time: float, qpos, qvel, qacc, forces_n, sensordata=None):
+        """One row of ``sim.suite.trace.columns(vehicle)`` (``forces_n``: one per station, or the one
+        force of a body in heave alone, whose body acceleration is its accelerometer's, in ``sensordata``)."""
+        if self.direct:
+            return (time, qpos[self._road], qvel[self._road], qpos[self._body], qvel[self._body], qpos[self._wheel],
+                    qvel[self._wheel], forces_n, sensordata[self._sensors[2]] - self.gravity)
         return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
     def trace_rows(self, sources: np.ndarray) -> np.ndarray:
@@ -218,7 +268,7 @@ class BusLayout:
         return self._evaluate(sources, self._row_gather)
 
     def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
-        """Puts every road plate on its corner's road: ``sim.suite.physics.drive_road_plates``'s
+        """Puts every road plate on its station's road: ``sim.suite.physics.drive_road_plates``'s
         operations, in its order, on Python floats, one corner at a time (a few numbers: a numpy
         call costs more than the arithmetic). IEEE doubles either way, so the results are the
         same to the last bit (tests/test_bus_suite.py compares the two).
@@ -243,7 +293,7 @@ class BusLayout:
 
 
 class ObservationSource:
-    """(qpos, qvel, qacc, sensordata, 0, 1) of one MjData in one buffer, what ``BusLayout.observations_of``
+    """(qpos, qvel, qacc, sensordata, 0, 1) of one MjData in one buffer, what ``StationLayout.observations_of``
     reads: ``refresh()`` copies MuJoCo's arrays in through memoryviews, a fraction of the cost of
     ``np.concatenate`` (the values are the same; valid while ``data`` lives)."""
 
@@ -262,164 +312,3 @@ class ObservationSource:
         return self.buffer
 
 
-class BusPhysics(dm_mujoco.Physics):
-    """Physics of the half or full bus (see the module text); roads from ``sim.roads.tracks``.
-
-    The road plates follow a ``VehicleRoad`` given with ``set_road``, driven as the
-    quarter bus's plate is (``sim.suite.physics.Physics``): at the start of every
-    physics step each is set on its corner's W(t), W'(t) and driven to W(t + h).
-    """
-
-    _road = None
-
-    @classmethod
-    def from_mujoco_model(cls, model: mujoco.MjModel) -> "BusPhysics":
-        """Wraps a compiled ``mujoco.MjModel`` (``from_model`` wants dm_control's wrapper)."""
-        return cls(dm_wrapper.MjData(dm_wrapper.MjModel(model)))
-
-    def _reload_from_data(self, data) -> None:
-        super()._reload_from_data(data)
-        self.layout = BusLayout(self.model.ptr)
-        self._views = BusLayout.memoryviews(data)
-
-    def set_road(self, road) -> None:
-        if road is not None and tuple(road.corners) != self.layout.corners:
-            raise ValueError(f"road for corners {road.corners}, the {self.vehicle} has {self.layout.corners}")
-        self._road = road
-
-    @property
-    def road(self):
-        return self._road
-
-    @property
-    def vehicle(self) -> str:
-        return self.layout.vehicle
-
-    @property
-    def corners(self) -> tuple[str, ...]:
-        return self.layout.corners
-
-    def corner_positions_m(self) -> dict[str, tuple[float, float]]:
-        """{c: (x_c, y_c)} from the centre of mass, m, as the model's tendons hold them."""
-        layout = self.layout
-        return {c: (float(x), float(y)) for c, x, y in zip(layout.corners, layout.x_m, layout.y_m)}
-
-    # -- body ---------------------------------------------------------------------------
-    def _body(self, array, dof) -> float:
-        if dof is None:
-            raise ValueError("the half bus has no roll")
-        return float(array[dof])
-
-    def heave(self) -> float:
-        """Z, m."""
-        return self._body(self.data.qpos, self.layout.heave_dof)
-
-    def heave_velocity(self) -> float:
-        """Z', m/s."""
-        return self._body(self.data.qvel, self.layout.heave_dof)
-
-    def heave_acceleration(self) -> float:
-        """Z'', m/s^2."""
-        return self._body(self.data.qacc, self.layout.heave_dof)
-
-    def pitch(self) -> float:
-        """theta, rad (positive nose down)."""
-        return self._body(self.data.qpos, self.layout.pitch_dof)
-
-    def pitch_rate(self) -> float:
-        """theta', rad/s."""
-        return self._body(self.data.qvel, self.layout.pitch_dof)
-
-    def pitch_acceleration(self) -> float:
-        """theta'', rad/s^2."""
-        return self._body(self.data.qacc, self.layout.pitch_dof)
-
-    def roll(self) -> float:
-        """phi, rad (positive left side up; full bus only)."""
-        return self._body(self.data.qpos, self.layout.roll_dof)
-
-    def roll_rate(self) -> float:
-        """phi', rad/s (full bus only)."""
-        return self._body(self.data.qvel, self.layout.roll_dof)
-
-    def roll_acceleration(self) -> float:
-        """phi'', rad/s^2 (full bus only)."""
-        return self._body(self.data.qacc, self.layout.roll_dof)
-
-    # -- corners (arrays in corner order) ------------------------------------------------
-    def body_point_displacement(self) -> np.ndarray:
-        """Y1_c = Z - x_c theta + y_c phi, m."""
-        return self.layout.body_points(self.data.qpos)
-
-    def body_velocity(self) -> np.ndarray:
-        """Y1_c', m/s (the quarter bus's observation name)."""
-        return self.layout.body_points(self.data.qvel)
-
-    def body_acceleration(self) -> np.ndarray:
-        """Y1_c'', m/s^2 (the quarter bus's observation name)."""
-        return self.layout.body_points(self.data.qacc)
-
-    def wheel_displacement(self) -> np.ndarray:
-        """Y2_c, m."""
-        return self.data.qpos[self.layout.wheel_dof].copy()
-
-    def wheel_velocity(self) -> np.ndarray:
-        """Y2_c', m/s."""
-        return self.data.qvel[self.layout.wheel_dof].copy()
-
-    def wheel_acceleration(self) -> np.ndarray:
-        """Y2_c'', m/s^2: each wheel's accelerometer with gravity taken out."""
-        return self.data.sensordata[self.layout.wheel_acc_adr] - self.layout.gravity
-
-    def road_height(self) -> np.ndarray:
-        """W_c, m."""
-        return self.data.qpos[self.layout.road_dof].copy()
-
-    def road_rate(self) -> np.ndarray:
-        """W_c', m/s."""
-        return self.data.qvel[self.layout.road_dof].copy()
-
-    def suspension_deflection(self) -> np.ndarray:
-        """Y1_c - Y2_c, m (the sensor across each suspension)."""
-        return self.data.sensordata[self.layout.deflection_adr].copy()
-
-    def suspension_velocity(self) -> np.ndarray:
-        """Y1_c' - Y2_c', m/s."""
-        return self.data.sensordata[self.layout.deflection_rate_adr].copy()
-
-    def tyre_deflection(self) -> np.ndarray:
-        """Y2_c - W_c, m."""
-        return self.data.sensordata[self.layout.tyre_deflection_adr].copy()
-
-    def active_force(self) -> np.ndarray:
-        """F_c, N: the forces the actuators apply now."""
-        return self.data.ctrl[self.layout.force_actuator].copy()
-
-    def set_active_force(self, forces_n) -> None:
-        self.data.ctrl[self.layout.force_actuator] = forces_n
-
-    # -- task helpers -------------------------------------------------------------------
-    def observations(self) -> collections.OrderedDict:
-        """Every corner's OBSERVATIONS (arrays in corner order), then the body's."""
-        data = self.data
-        return self.layout.observations(data.qpos, data.qvel, data.qacc, data.sensordata)
-
-    def trace_row(self, forces_n) -> np.ndarray:
-        data = self.data
-        return self.layout.trace_row(data.time, data.qpos, data.qvel, data.qacc, forces_n)
-
-    def drive_road(self) -> None:
-        """Puts every road plate on its profile at the current time (see the class text)."""
-        if self._road is None:
-            return
-        self.layout.drive_road(self._road, self.data.time, self.model.opt.timestep, *self._views)
-
-    def step(self, nstep: int = 1) -> None:
-        """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every
-        derived quantity (sensors and accelerations included) with the new state."""
-        with self.check_invalid_state():
-            for _ in range(nstep):
-                self.drive_road()
-                mujoco.mj_step(self.model.ptr, self.data.ptr)
-            self.drive_road()
-            mujoco.mj_forward(self.model.ptr, self.data.ptr)
