@@ -40,7 +40,7 @@ def main(argv=None) -> int:
 
     from sim.config import load_config
     from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
-    from sim.suite.bus_tasks import compile_bus
+    from sim.suite.vehicles import compile_bus
 
     config = load_config(None, [f"run.vehicle={args.vehicle}", "simulation.duration_s=5.0"])
     simulation = config.simulation
@@ -105,7 +105,7 @@ def _breakdown(config, args) -> None:
 
     from controllers.decoupled import Decoupled
     from sim.suite.bus_episode import _BusLoop, _episode_setup, call_bus_controller
-    from sim.suite.bus_tasks import actuate
+    from sim.suite.tasks import actuate
 
     _, _, controller, env = _episode_setup(config, args.ctrl, args.road, 0, None)
     env.reset()

@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     from controllers.rtrl_compiled import CompiledRTRLKernel
     from controllers.rtrl_coupled import CoupledRTRLKernel
     from sim.config import load_config
-    from sim.suite.bus_tasks import compile_bus
+    from sim.suite.vehicles import compile_bus
 
     config = load_config(None, ["run.vehicle=full_bus"])
     model = compile_bus(config)

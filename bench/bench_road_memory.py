@@ -25,8 +25,8 @@ def main() -> None:
     import numpy as np
 
     from sim.config import load_config
-    from sim.suite.bus_tasks import vehicle_road
-    from sim.suite.tasks import iso_road
+    from sim.suite.roads import vehicle_road
+    from sim.suite.roads import iso_road
 
     print("| vehicle | road m | peak MiB | bytes per node |")
     print("|---|---:|---:|---:|")

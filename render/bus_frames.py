@@ -58,7 +58,8 @@ class BusEpisode:
     @classmethod
     def from_results(cls, results, config) -> list["BusEpisode"]:
         """The episodes of ``sim.suite.episode.EpisodeResult`` s of one bus on one road (traces: ``BusTrace``)."""
-        from sim.suite.bus_tasks import bus_parameters, vehicle_road
+        from sim.suite.roads import vehicle_road
+        from sim.suite.vehicles import bus_parameters
 
         first = results[0]
         vehicle = first.trace.vehicle

@@ -66,7 +66,8 @@ def load(args):
         model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
     else:  # a half or full bus: each controller decoupled, one per corner; its road and model checked now
         from sim.suite.bus_episode import build_bus_controller
-        from sim.suite.bus_tasks import compile_bus, vehicle_road
+        from sim.suite.roads import vehicle_road
+        from sim.suite.vehicles import compile_bus
 
         built = {name: build_bus_controller(config, name) for name in names}
         vehicle_road(config, config.run.road, random=config.run.seed)

@@ -33,7 +33,7 @@ def frame_times(duration_s: float, fps: float) -> np.ndarray:
 def episode_road(config, road_name: str):
     """The ``sim.roads.base.Road`` of task ``road_name``, built by the task itself from the run's
     seed (an ISO road's phases come from it: the road drawn is the one the episode drove)."""
-    from sim.suite.tasks import load
+    from sim.suite.tasks import load_task as load
 
     return load(road_name, {"config": config, "random": config.run.seed}).task.road
 

@@ -40,7 +40,7 @@ sys.meta_path.insert(0, _ProjectPackages)
 
 
 def load(task_name, task_kwargs=None, environment_kwargs=None):
-    """See ``sim.suite.tasks.load`` (imported here lazily, so that ``import sim`` stays light)."""
-    from sim.suite.tasks import load as _load
+    """See ``sim.suite.tasks.load_task`` (imported here lazily, so that ``import sim`` stays light)."""
+    from sim.suite.tasks import load_task as _load
 
     return _load(task_name, task_kwargs, environment_kwargs)

@@ -317,7 +317,7 @@ def _check(args, configs, quarter_configs) -> None:
     """Every controller, road and size, before any work (one line, exit 2)."""
     from sim import limits
     from sim.suite.bus_episode import build_bus_controller
-    from sim.suite.bus_tasks import vehicle_road
+    from sim.suite.roads import vehicle_road
     from sim.suite.episode import build_controller, check_controller_sections
 
     for scenario, config in configs.items():  # the roads' own checks first (one seed: they hold for all)

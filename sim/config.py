@@ -31,7 +31,7 @@ CONFIG_DIR = pathlib.Path(str(importlib.resources.files("configs")))
 DATA_PACKAGES = ("configs", "controllers", "models")
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "default.yaml"
 ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")  # the quarter bus's roads
-# The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.bus_tasks).
+# The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.roads).
 VEHICLE_NAMES = ("quarter_bus", "half_bus", "full_bus")
 BUS_ROAD_NAMES = ("step", "bump", "pothole", "kerb", "rig", "iso", "csv")
 VEHICLE_ROADS = {"quarter_bus": ROAD_NAMES, "half_bus": BUS_ROAD_NAMES, "full_bus": BUS_ROAD_NAMES}

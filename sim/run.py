@@ -136,7 +136,8 @@ def _run_bus(args, config) -> int:
     from sim.analysis.seats import metric_units as seat_units, seat_comparison_table, seat_table
     from sim.config import dump_config
     from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
-    from sim.suite.bus_tasks import compile_bus, vehicle_road
+    from sim.suite.roads import vehicle_road
+    from sim.suite.vehicles import compile_bus
 
     vehicle, road = config.run.vehicle, config.run.road
     from controllers.coupled import COUPLED

@@ -151,7 +151,7 @@ def _quarter_nonlinear(config, full: bool, study: str, tick) -> list[str]:
 
 def _bus(config, vehicle: str, full: bool, study: str, tick) -> list[str]:
     from sim.analysis import bus_validation
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     params = bus_parameters(config, vehicle)
     dof = "7-DOF" if vehicle == "full_bus" else "4-DOF"

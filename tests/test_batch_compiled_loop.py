@@ -13,7 +13,7 @@ from sim.batch import compiled_loop
 from sim.batch import physics as batch_physics
 from sim.config import load_config
 from sim.suite.episode import build_controller
-from sim.suite.tasks import load
+from sim.suite.tasks import load_task as load
 from tests import test_batch_physics
 from tests.test_batch_physics import _plants
 

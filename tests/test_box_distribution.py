@@ -10,7 +10,7 @@ from controllers.coupled_base import corner_to_modal_map
 from sim import run
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
-from sim.suite.bus_tasks import bus_parameters
+from sim.suite.vehicles import bus_parameters
 
 
 def _bus(vehicle="full_bus", *overrides):

@@ -21,9 +21,10 @@ from sim import frequency, run
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
 from sim.suite.bus_episode import build_bus_controller, bus_controller_names
-from sim.suite.bus_tasks import bus_parameters, vehicle_road
+from sim.suite.roads import vehicle_road
+from sim.suite.vehicles import bus_parameters
 from sim.suite.preview import sample_count
-from sim.suite.tasks import ROADS as QUARTER_ROADS
+from sim.suite.roads import ROADS as QUARTER_ROADS
 
 
 def _one_error_line(capsys, prog: str = "python -m sim.run") -> str:

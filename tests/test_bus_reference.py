@@ -178,7 +178,7 @@ def _short_paper(duration_s=1.5):
 @pytest.mark.parametrize("vehicle", BUSES)
 @pytest.mark.parametrize("road, controller", [("step", "passive"), ("pothole", "pd")])
 def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(_short_paper(), vehicle)
     params = bus_parameters(config, vehicle)
@@ -195,7 +195,7 @@ def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
 
 def test_the_comparison_sees_a_wrong_roll_inertia():
     """With Ixx 2 % off in the reference, the one-sided pothole's error is far above the bound."""
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(_short_paper(), "full_bus")
     params = bus_parameters(config, "full_bus")
@@ -205,7 +205,7 @@ def test_the_comparison_sees_a_wrong_roll_inertia():
 
 
 def test_a_run_on_another_road_than_the_reference_is_refused():
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(_short_paper(0.5), "half_bus")
     params = bus_parameters(config, "half_bus")
@@ -221,7 +221,7 @@ def test_a_run_on_another_road_than_the_reference_is_refused():
 
 def test_with_equal_pitch_and_yaw_inertia_the_full_bus_converges_at_third_order():
     """Izz = Iyy removes the rotation's second-order terms: what is left is the integrator's error."""
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(_short_paper(), "full_bus")
     config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))

@@ -8,8 +8,9 @@ from sim.config import ROAD_NAMES, load_config
 from sim.errors import UserError
 from sim.roads.base import BumpRoad, StepRoad
 from sim.roads.tracks import DelayedRoad, LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
-from sim.suite import tasks as quarter_tasks
-from sim.suite.bus_tasks import ROADS, vehicle_road
+from sim.suite import roads as quarter_tasks
+from sim.suite.roads import TRACK_ROADS as ROADS
+from sim.suite.roads import vehicle_road
 
 CONFIG = load_config()
 WHEELBASE_M = CONFIG.bus.wheelbase_m

@@ -18,7 +18,9 @@ from sim.config import load_config
 from sim.errors import DivergenceError
 from sim.suite.bus_episode import build_bus_controller
 from sim.suite.layout import ObservationSource, StationLayout
-from sim.suite.bus_tasks import actuate, compile_bus, vehicle_road
+from sim.suite.roads import vehicle_road
+from sim.suite.tasks import actuate
+from sim.suite.vehicles import compile_bus
 from sim.suite.physics import drive_road_plates
 
 

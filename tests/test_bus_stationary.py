@@ -64,7 +64,7 @@ def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_cor
 def test_the_linear_forms_loop_is_the_skyhook_damping():
     from sim.analysis.bus_stationary import corner_responses, decoupled_responses
     from sim.analysis.frequency import LinearController
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     params = bus_parameters(load_config(None, ["run.vehicle=full_bus"]))
     f = np.array([0.5, 1.3, 7.0])

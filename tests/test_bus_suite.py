@@ -17,7 +17,8 @@ from sim.errors import ConfigError, UserError
 from sim.roads.tracks import LevelRoad, VehicleRoad
 from sim.suite.bus_episode import build_bus_controller, run_bus_episode, run_fast_bus_episode
 from sim.suite.layout import BODY_OBSERVATIONS
-from sim.suite.bus_tasks import BUS_TASKS, DOMAINS, bus_parameters, load, observation_names
+from sim.suite.tasks import BUS_TASKS, DOMAINS, load, observation_names
+from sim.suite.vehicles import bus_parameters
 from sim.suite.trace import Trace, bus_columns
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.tasks import OBSERVATIONS

@@ -15,7 +15,7 @@ from sim import run
 from sim.analysis import bus_reference
 from sim.config import load_config
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
-from sim.suite.bus_tasks import bus_parameters
+from sim.suite.vehicles import bus_parameters
 
 
 def _config(vehicle="full_bus", *overrides):

@@ -57,7 +57,7 @@ def test_seed_reproduces_the_iso_road_and_the_plant():
 
 def test_the_iso_road_of_a_seed_is_sim_run_s():
     from sim.config import load_config
-    from sim.suite.tasks import load
+    from sim.suite.tasks import load_task as load
 
     env = gym.make("quarter_bus/Iso-v0", episode_s=1.0)
     env.reset(seed=11)

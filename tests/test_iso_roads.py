@@ -139,7 +139,7 @@ def test_iso_road_shorter_than_the_drive_is_refused(tmp_path, capsys):
 
 def test_iso_road_length_follows_the_run_unless_given():
     from sim.config import load_config
-    from sim.suite.tasks import iso_road
+    from sim.suite.roads import iso_road
 
     config = load_config(None, ["simulation.duration_s=600", "roads.iso.speed_m_s=20.0"])
     road = iso_road(config, np.random.RandomState(0))

@@ -20,7 +20,7 @@ from models import bus as mb
 from sim import run
 from sim.config import load_config
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
-from sim.suite.bus_tasks import bus_parameters
+from sim.suite.vehicles import bus_parameters
 
 EPS = 1e-8  # the normalised step's eps (controllers.rtrl._NORMALISE_EPS)
 LAYOUT = Layout(n_stations=4, n_inputs=3, n_linear=2, n_nonlinear=3)  # small: autograd stays quick

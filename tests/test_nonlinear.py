@@ -7,7 +7,7 @@ from models import quarter_bus as qb
 from sim.analysis import appendix_a, liftoff_mechanisms, nonlinear, nonlinear_validation
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
-from sim.suite.bus_tasks import compile_bus
+from sim.suite.vehicles import compile_bus
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.tasks import TASKS
 

@@ -6,7 +6,7 @@ import pytest
 import sim.suite
 from models import vehicle as mv
 from sim.config import load_config
-from sim.suite.bus_tasks import bus_parameters
+from sim.suite.vehicles import bus_parameters
 from sim.suite.layout import OBSERVATIONS
 
 VEHICLES = ["quarter_bus", "half_bus", "full_bus"]

@@ -95,7 +95,7 @@ def test_longer_preview_never_costs_more_on_the_bump():
 
 # -- the sensor ------------------------------------------------------------------------------
 def _observations(config, road="bump", steps=300, seed=0):
-    from sim.suite.tasks import load
+    from sim.suite.tasks import load_task as load
 
     env = load(road, {"config": config, "random": seed})
     observations = [env.reset().observation]
@@ -133,7 +133,7 @@ def test_delay_noise_and_dropout():
 
 
 def test_the_rear_wheels_get_the_front_wheels_scans_wheelbase_over_speed_later():
-    from sim.suite.bus_tasks import load
+    from sim.suite.tasks import load
 
     config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1", "preview.range_m=0.5",
                                 "preview.rear=wheelbase", "preview.noise_std_m=0.001"])
@@ -150,7 +150,7 @@ def test_the_rear_wheels_get_the_front_wheels_scans_wheelbase_over_speed_later()
 
 
 def test_with_rear_both_the_rear_wheels_fuse_their_own_scan_and_the_fronts():
-    from sim.suite.bus_tasks import load
+    from sim.suite.tasks import load
 
     def rear_errors(rear):
         config = load_config(None, ["run.vehicle=half_bus", "simulation.duration_s=1", "preview.range_m=0.5",

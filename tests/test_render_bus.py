@@ -75,7 +75,7 @@ def test_sim_run_hook_writes_a_full_bus_video_and_still(tmp_path):
     import argparse
 
     from render import options, video
-    from sim.suite.bus_tasks import compile_bus
+    from sim.suite.vehicles import compile_bus
 
     config = load_config(overrides=['run.vehicle="full_bus"', 'run.road="pothole"', "simulation.duration_s=0.5"])
     result = run_fast_bus_episode(config, "passive", "pothole")

@@ -80,7 +80,7 @@ def test_a_rise_shorter_than_five_physics_steps_is_one_line(tmp_path, capsys, ov
 ], ids=["rise", "rise-and-timestep", "set-twice"])
 def test_a_too_short_rise_names_the_set_options_it_came_from(overrides, where):
     from sim.config import load_config
-    from sim.suite.tasks import step_road
+    from sim.suite.roads import step_road
 
     with pytest.raises(ConfigError) as error:
         step_road(load_config(None, overrides), None)
@@ -89,7 +89,7 @@ def test_a_too_short_rise_names_the_set_options_it_came_from(overrides, where):
 
 def test_a_too_short_rise_from_a_file_names_the_file(tmp_path):
     from sim.config import load_config
-    from sim.suite.tasks import step_road
+    from sim.suite.roads import step_road
 
     path = tmp_path / "short.yaml"
     path.write_text("roads:\n  step:\n    rise_time_s: 0.002\n")

@@ -23,7 +23,7 @@ from sim import run
 from sim.config import load_config
 from sim.roads.iso8608 import iso_psd_m3, iso_road
 from sim.roads.two_track import coherence, two_track_profiles
-from sim.suite.bus_tasks import vehicle_road
+from sim.suite.roads import vehicle_road
 
 LENGTH_M, DX_M, SEEDS, SEGMENT = 1000.0, 0.05, 32, 4096
 BANDS = 2.0 ** np.arange(-4, 2)

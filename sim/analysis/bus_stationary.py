@@ -112,7 +112,7 @@ def linear_controller(config, controller: str):
 
 
 def _setup(config, seed, controller):
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     form = linear_controller(config, controller)
     params = bus_parameters(config)

@@ -140,7 +140,7 @@ def error_table(config, vehicle: str, refinement: int = 10, refined=None, on_cas
     """Every road of ``ROADS`` open loop and with decoupled PD, at the config's time step and, for
     the (road, controller) pairs in ``refined`` (None: all), one ``refinement`` times smaller (the
     control period stays the same); ``on_case(case)`` after each run."""
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(config, vehicle)
     params = bus_parameters(config, vehicle)
@@ -172,7 +172,7 @@ def equal_inertia_cases(config, refinement: int = 10, controllers=CONTROLLERS, o
     exactly linear, so these rows show the integration's own convergence, free of them.
     Each of ``controllers`` at both time steps; ``on_case(case)`` after each run.
     """
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(config, "full_bus")
     config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))
@@ -205,7 +205,7 @@ def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
     """How far the reference moves when its road is the run's recorded W_c, W_c' (cubic Hermite
     between samples, ``bus_reference.recorded_road``) instead of the exact road: max difference of
     Y1_c - Y2_c / max(peak, road height), open loop. The way to validate a road known only by samples."""
-    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+    from sim.suite.vehicles import bus_parameters, with_vehicle
 
     config = with_vehicle(config, vehicle)
     params = bus_parameters(config, vehicle)

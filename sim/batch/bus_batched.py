@@ -1,12 +1,12 @@
 """Many half or full buses in one MjModel, stepped together: the batched bus episode of sim.batch.
 
 Each copy is the bus of its own (perturbed) config, ``models.bus.build_spec`` as
-``sim.suite.bus_tasks.compile_bus`` calls it (so each copy's preloads and rest
+``sim.suite.vehicles.compile_bus`` calls it (so each copy's preloads and rest
 state are its own plant's), attached to one ``mujoco.MjSpec`` under the prefix
 ``bus<i>/``. The attached copies keep their element order, so copy i's qpos,
 qvel, qacc, ctrl and sensordata are the i-th equal block of the batched
 model's (checked against the copy's own compiled model when built). Each copy's
-episode starts from its own environment (``sim.suite.bus_tasks.load``, reset as
+episode starts from its own environment (``sim.suite.tasks.load``, reset as
 ``run_fast_bus_episode`` resets it: the same road, the same rest state), then all
 copies run the lean loop's step (``sim.suite.bus_episode._BusLoop.step``) at
 once: the road plates driven with ``StationLayout.drive_road``'s operations on
@@ -45,7 +45,8 @@ from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, nonlinear_switches
-from sim.suite import bus_tasks
+from sim.suite import tasks as bus_tasks
+from sim.suite.vehicles import bus_parameters
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
 from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
@@ -78,7 +79,7 @@ def eligible(config: Config, controller: str) -> bool:
 def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
     """The bus spec ``compile_bus`` compiles, without its scene-only elements."""
     simulation = config.simulation
-    spec = mb.build_spec(bus_tasks.bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
+    spec = mb.build_spec(bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
     for kind in _SCENE_ONLY:
         for element in list(getattr(spec, kind)):
             spec.delete(element)

@@ -140,7 +140,7 @@ class BusPlantSpace:
             for parameter, value in values.items():
                 if not (math.isfinite(value) and value > 0):
                     return f"{corner}.{parameter}", value, "must be > 0"
-        from sim.suite.bus_tasks import compile_bus
+        from sim.suite.vehicles import compile_bus
 
         try:  # anything else MuJoCo refuses (12 ms a plant): refused here, not as failed runs
             compile_bus(config, self.vehicle)

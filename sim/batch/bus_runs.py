@@ -139,7 +139,7 @@ def check_bus_roads(runs: Iterable[Run]) -> None:
         ConfigError: naming the sweep file and the road.
     """
     from sim.errors import ConfigError, UserError
-    from sim.suite.bus_tasks import vehicle_road
+    from sim.suite.roads import vehicle_road
 
     seen = set()
     for run in runs:

@@ -107,7 +107,7 @@ def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: f
     """
     from models import bus as mb
     from sim.analysis import bus_metrics, seats
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     first = traces[0]
     corners, t = tuple(first.corners), np.asarray(first.t, dtype=float)

@@ -43,7 +43,8 @@ from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.physics import drive_road_plates
-from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.tasks import OBSERVATIONS
+from sim.suite.tasks import load_task as load
 from sim.suite.trace import Trace
 
 COPY_PREFIX = "bus{}/"

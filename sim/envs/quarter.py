@@ -19,7 +19,8 @@ from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, w
 from sim.errors import DivergenceError, UserError
 from sim.extras import require
 from sim.suite.fast_episode import _Loop
-from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.tasks import OBSERVATIONS
+from sim.suite.tasks import load_task as load
 
 gym = require("rl", "gymnasium", "sim.envs")
 

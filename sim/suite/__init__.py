@@ -3,14 +3,14 @@
 ``sim.suite.load(domain_name, task_name, task_kwargs=None, environment_kwargs=None)``
 returns a viewer-free ``dm_control.rl.control.Environment``, as
 ``dm_control.suite.load`` does, with the vehicles as domains (``quarter_bus``,
-``half_bus``, ``full_bus``; ``sim.suite.bus_tasks.DOMAINS``)::
+``half_bus``, ``full_bus``; ``sim.suite.tasks.DOMAINS``)::
 
     env = sim.suite.load("full_bus", "pothole", task_kwargs={"random": 0})
 """
 
 
 def load(domain_name, task_name, task_kwargs=None, environment_kwargs=None):
-    """See ``sim.suite.bus_tasks.load`` (imported here lazily, so that ``import sim.suite`` stays light)."""
-    from sim.suite.bus_tasks import load as _load
+    """See ``sim.suite.tasks.load`` (imported here lazily, so that ``import sim.suite`` stays light)."""
+    from sim.suite.tasks import load as _load
 
     return _load(domain_name, task_name, task_kwargs, environment_kwargs)

@@ -1,11 +1,11 @@
 """Bus episodes: decoupled controllers on a half- or full-bus task, through dm_control or a lean loop.
 
 ``run_bus_episode`` steps the dm_control ``Environment`` of
-``sim.suite.bus_tasks.load``. ``run_fast_bus_episode`` builds the same
+``sim.suite.tasks.load``. ``run_fast_bus_episode`` builds the same
 environment, resets it the same way, and then does exactly what
 ``Environment.step`` -> ``BusTask.before_step`` -> ``Physics.step`` do, in
 the same order, on the raw MuJoCo arrays, through the same functions
-(``sim.suite.bus_tasks.actuate`` and ``observe``, ``StationLayout.drive_road``,
+(``sim.suite.tasks.actuate`` and ``observe``, ``StationLayout.drive_road``,
 ``observations`` and ``trace_row``), without the reward and the ``TimeStep``
 of every step. A ``Decoupled`` controller reads only the corner sensors, so only
 those are built for it (``StationLayout.corner_observations_of``); the trace rows are
@@ -47,7 +47,8 @@ from sim.analysis import metrics as quarter_metrics
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError, UserError
 from sim.suite.layout import ObservationSource
-from sim.suite.bus_tasks import actuate, bus_parameters, load, observe
+from sim.suite.tasks import actuate, load, observe
+from sim.suite.vehicles import bus_parameters
 from sim.suite.trace import Trace, bus_columns
 from sim.suite.episode import ControllerError, EpisodeResult, build_controller
 

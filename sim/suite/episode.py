@@ -15,7 +15,7 @@ from controllers.base import Controller
 from sim.analysis import metrics as metrics_module
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError
-from sim.suite.tasks import load
+from sim.suite.tasks import load_task as load
 from sim.suite.trace import Trace
 
 

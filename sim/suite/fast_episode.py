@@ -31,7 +31,8 @@ from sim.suite.episode import (ControllerError, EpisodeResult, attach_metrics, a
 from sim.errors import DivergenceError
 from sim.suite.physics import drive_road_plates
 from sim.roads.base import Road
-from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.tasks import OBSERVATIONS
+from sim.suite.tasks import load_task as load
 from sim.suite.trace import COLUMNS, Trace
 
 
@@ -44,7 +45,8 @@ class _Loop:
         self.data = data = physics.data.ptr
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
-        self.realism, self.random = env.task.realism, env.task.random  # sim.suite.realism, None when ideal
+        realism = env.task.realism  # one sim.suite.realism.Realism per station, None when ideal
+        self.realism, self.random = (realism[0] if realism else None), env.task.random
         self.preview = env.task.preview  # sim.suite.preview, None when off
         self.semi_active = env.task.semi_active  # the semi-active damper, None for the actuator
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata

@@ -56,11 +56,11 @@ def stations_of(names: Sequence[str]) -> tuple[str, ...]:
 
 
 class _Names:
-    """The column names of a bus known by its corner names alone (``bus_columns``)."""
+    """The column names of a vehicle known by its station names alone (``bus_columns``)."""
 
     def __init__(self, stations: Sequence[str]):
         self.station_names = self.stations = tuple(stations)
-        self.body_dofs = ("heave", "pitch", "roll")[:3 if len(self.stations) == 4 else 2]
+        self.body_dofs = ("heave", "pitch", "roll")[:{1: 1, 2: 2}.get(len(self.stations), 3)]
 
     @staticmethod
     def column(base: str, station: str) -> str:  # models.vehicle.Vehicle.column's rule
@@ -68,8 +68,9 @@ class _Names:
 
 
 def bus_columns(corners: Sequence[str]) -> tuple[str, ...]:
-    """``columns`` of the half (two corners) or full bus (four), from its corner names alone: the
-    callers that know no ``Vehicle`` (``sim.batch``'s, while they move to ``columns(vehicle)``)."""
+    """``columns`` of the quarter bus (one station ""), the half (two corners) or full bus (four),
+    from the station names alone: for the callers that know no ``Vehicle`` (the task's recorder,
+    ``sim.batch``'s, while they move to ``columns(vehicle)``)."""
     return columns(_Names(corners))
 
 
