@@ -8,7 +8,7 @@ Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 s
   lean loop           sim.suite.bus_episode.run_fast_bus_episode's control loop (result.cpu_time_s):
                       road plates, four PID corners, trace rows
   lean episode        the whole call sim.run makes: environment build, loop, trace and metrics
-  dm_control episode  sim.suite.bus_episode.run_bus_episode (the Environment; bit for bit the lean one)
+  dm_control episode  sim.suite.episode.run_episode (the Environment; bit for bit the lean one)
 and each one's ratio to the bare step. Target (issue 10): the lean episode <= 3x the bare loop.
 ``--breakdown`` also prints the CPU cost of each piece of the lean loop's step, us per call.
 
@@ -39,7 +39,8 @@ def main(argv=None) -> int:
     import mujoco
 
     from sim.config import load_config
-    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
     from sim.suite.vehicles import compile_bus
 
     config = load_config(None, [f"run.vehicle={args.vehicle}", "simulation.duration_s=5.0"])

@@ -73,33 +73,28 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    import controllers
+    """Every vehicle: the quarter bus's controllers, or the bus's, each decoupled (one per station,
+    controllers/decoupled.py) or whole-vehicle (controllers/coupled.py)."""
     from sim.config import dump_config, load_config
-    from sim.suite.episode import build_controller, check_controller_sections
+    from sim.suite.episode import check_controller_sections, controller_names, build_vehicle_controller
     from sim.suite.fast_episode import run_fast_episode
-    from sim.analysis.report import comparison_table, metric_table
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
     config = load_config(args.config, _overrides(args))
-    names = list(controllers.names()) if config.run.controller == "all" else [config.run.controller]
     check_controller_sections(config)
-    if config.run.vehicle != "quarter_bus":
-        return _run_bus(args, config)
-    built = {name: build_controller(config, name) for name in names}  # bad input fails before any work
-    _preview_check(config, built)
-    limits.check_episodes(config.simulation, len(names))  # --ctrl all holds every trace
+    vehicle, road = config.run.vehicle, config.run.road
+    names = controller_names(config)
+    # Bad input fails before any work: a controller that cannot run (per station), the road (a CSV
+    # with the wrong number of tracks), values MuJoCo refuses, the video options.
+    built = {name: build_vehicle_controller(config, name) for name in names}
+    model = _checked_model(config, built, len(names))
     if video_options.wants_rendering(args):
-        from models.quarter_bus import compile_model
-        from sim.analysis import nonlinear
+        from sim.suite.vehicles import compile_vehicle
 
-        model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator,
-                              tyre_liftoff=config.nonlinear.tyre_liftoff,
-                              bump_stops=nonlinear.bump_stops(config.nonlinear),
-                              suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
-                              semi_active=nonlinear.semi_active_damper(config.nonlinear))
-        video_options.check_video_arguments(args, model, config.simulation.duration_s)
-    out = args.out or pathlib.Path("runs") / f"{config.run.controller}-{config.run.road}"
+        video_options.check_video_arguments(args, model or compile_vehicle(config), config.simulation.duration_s)
+    default = f"{config.run.controller}-{road}" if vehicle == "quarter_bus" else f"{vehicle}-{config.run.controller}-{road}"
+    out = args.out or pathlib.Path("runs") / default
     outputs.check_output_dir(out)
     kept = run_folder.files_to_keep(out, dump_config(config),  # an earlier run's video is never lost
                                     run_folder.written_files(names, args.video, args.still))
@@ -108,85 +103,89 @@ def _run(args) -> int:
         (staging / "config.yaml").write_text(dump_config(config))
         results = []
         for name in names:
-            # The lean loop: bit for bit the dm_control Environment's episode (tests/test_fast_episode.py).
-            result = run_fast_episode(config, built[name])
+            # The lean loop: bit for bit the dm_control Environment's episode (tests/test_fast_episode.py,
+            # tests/test_bus_suite.py).
+            result = run_fast_episode(config, built[name], vehicle=vehicle)
             result.controller = name
             folder = staging if len(names) == 1 else staging / name
             folder.mkdir(exist_ok=True)
-            _write_result(folder, result)
+            _write_result(folder, result, *_units(config, vehicle))
             results.append(result)
         video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
                                           nested=len(names) > 1)
-        table = (comparison_table(results, config.simulation.duration_s) if len(results) > 1
-                 else metric_table(results[0], config.simulation.duration_s))
+        table = _table(config, results)
         if len(names) > 1:
             (staging / "comparison.md").write_text(table + "\n")
         run_folder.keep(out, staging, kept)
 
-    print(f"{config.run.road} road, {config.simulation.duration_s:g} s, "
-          f"force limit {_limit_text(config.actuator.force_limit_n)}, config {config.source}")
+    print(_headline(config, names))
     return _report(table, out, results)
 
 
-def _run_bus(args, config) -> int:
-    """The half or full bus: each controller decoupled, one per corner (controllers/decoupled.py)."""
-    import controllers
-    from controllers.decoupled import runs_per_corner
-    from sim.analysis.bus_metrics import comparison_table, metric_table, metric_units
-    from sim.analysis.seats import metric_units as seat_units, seat_comparison_table, seat_table
-    from sim.config import dump_config
-    from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+def _checked_model(config, built: dict, episodes: int):
+    """The checks before any work, in each vehicle's order; the bus's compiled model (None for the
+    quarter bus, compiled only for a video)."""
     from sim.suite.roads import vehicle_road
     from sim.suite.vehicles import compile_bus
 
-    vehicle, road = config.run.vehicle, config.run.road
-    from controllers.coupled import COUPLED
-
-    # --ctrl all: every decoupled controller, then the whole-vehicle ones (controllers/coupled.py).
-    names = ([n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(COUPLED)
-             if config.run.controller == "all" else [config.run.controller])
-    # Bad input fails before any work: a controller that cannot run per corner, the road
-    # (a CSV with the wrong number of tracks), values MuJoCo refuses, the video options.
-    built = {name: build_bus_controller(config, name) for name in names}
-    vehicle_road(config, road, random=config.run.seed)
+    if config.run.vehicle == "quarter_bus":
+        _preview_check(config, built)
+        limits.check_episodes(config.simulation, episodes)  # --ctrl all holds every trace
+        return None
+    vehicle_road(config, config.run.road, random=config.run.seed)
     _preview_check(config, built)
-    model = compile_bus(config)
-    if video_options.wants_rendering(args):
-        video_options.check_video_arguments(args, model, config.simulation.duration_s)
-    out = args.out or pathlib.Path("runs") / f"{vehicle}-{config.run.controller}-{road}"
-    outputs.check_output_dir(out)
-    kept = run_folder.files_to_keep(out, dump_config(config),  # an earlier run's video is never lost
-                                    run_folder.written_files(names, args.video, args.still))
+    return compile_bus(config)
 
-    corners = built[names[0]].corners
-    with outputs.staged_output_dir(out, PROG) as staging:
-        (staging / "config.yaml").write_text(dump_config(config))
-        results = []
-        for name in names:
-            # The lean loop: bit for bit the dm_control Environment's episode (tests/test_bus_suite.py).
-            result = run_fast_bus_episode(config, built[name])
-            folder = staging if len(names) == 1 else staging / name
-            folder.mkdir(exist_ok=True)
-            _write_result(folder, result, {**metric_units(corners), **seat_units(config, len(corners) == 4)}, vehicle)
-            results.append(result)
-        video_options.write_video_outputs(args, config, [r for r in results if r.ok], staging,
-                                          nested=len(names) > 1)
-        table = (comparison_table(results, corners, config.simulation.duration_s) if len(results) > 1
-                 else metric_table(results[0], corners, config.simulation.duration_s))
-        if len(results) == 1 and results[0].ok and config.bus.seats:
-            table += "\n\n" + seat_table(results[0].metrics, config)
-        elif len(results) > 1 and config.bus.seats:  # --ctrl all: every controller's seats
-            table += "\n\n" + seat_comparison_table(results, config)
-        if len(names) > 1:
-            (staging / "comparison.md").write_text(table + "\n")
-        run_folder.keep(out, staging, kept)
+
+def _units(config, vehicle: str) -> tuple[dict | None, str | None]:
+    """(units, vehicle) of metrics.json: the quarter bus's are ``METRICS``' and it names no vehicle."""
+    if vehicle == "quarter_bus":
+        return None, None
+    from sim.analysis.bus_metrics import metric_units
+    from sim.analysis.seats import metric_units as seat_units
+
+    corners = _corners(config)
+    return {**metric_units(corners), **seat_units(config, len(corners) == 4)}, vehicle
+
+
+def _corners(config) -> tuple[str, ...]:
+    from models.bus import CORNERS
+
+    return CORNERS[config.run.vehicle]
+
+
+def _table(config, results) -> str:
+    """The table printed (and, for several controllers, comparison.md)."""
+    duration = config.simulation.duration_s
+    if config.run.vehicle == "quarter_bus":
+        from sim.analysis.report import comparison_table, metric_table
+
+        return comparison_table(results, duration) if len(results) > 1 else metric_table(results[0], duration)
+    from sim.analysis.bus_metrics import comparison_table, metric_table
+    from sim.analysis.seats import seat_comparison_table, seat_table
+
+    corners = _corners(config)
+    table = (comparison_table(results, corners, duration) if len(results) > 1
+             else metric_table(results[0], corners, duration))
+    if len(results) == 1 and results[0].ok and config.bus.seats:
+        table += "\n\n" + seat_table(results[0].metrics, config)
+    elif len(results) > 1 and config.bus.seats:  # --ctrl all: every controller's seats
+        table += "\n\n" + seat_comparison_table(results, config)
+    return table
+
+
+def _headline(config, names) -> str:
+    limit = _limit_text(config.actuator.force_limit_n)
+    if config.run.vehicle == "quarter_bus":
+        return (f"{config.run.road} road, {config.simulation.duration_s:g} s, "
+                f"force limit {limit}, config {config.source}")
+    from controllers.coupled import COUPLED
 
     whole = sum(name in COUPLED for name in names)
     scheme = ("decoupled control" if not whole else "whole-vehicle control" if whole == len(names)
               else "decoupled and whole-vehicle control")
-    print(f"{vehicle}, {road} road, {config.simulation.duration_s:g} s, {scheme}, force limit "
-          f"{_limit_text(config.actuator.force_limit_n)} per corner, config {config.source}")
-    return _report(table, out, results)
+    return (f"{config.run.vehicle}, {config.run.road} road, {config.simulation.duration_s:g} s, {scheme}, "
+            f"force limit {limit} per corner, config {config.source}")
 
 
 def _preview_check(config, built: dict) -> None:

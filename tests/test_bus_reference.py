@@ -103,7 +103,7 @@ def _paper(duration_s=2.0, **bus_changes):
 
 
 def _bus_run(config, controller, road, vehicle):
-    from sim.suite.bus_episode import run_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
 
     result = run_bus_episode(config, controller, road, vehicle=vehicle)
     assert result.ok, result.message

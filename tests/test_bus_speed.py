@@ -155,7 +155,8 @@ def test_corner_forces_are_the_decoupled_call(bus, name):
 def test_a_decoupled_subclass_with_its_own_call_gets_the_whole_observation():
     """The lean loop gives a Decoupled the corner sensors alone only when its __call__ is Decoupled's."""
     from controllers.decoupled import Decoupled
-    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
 
     class Seeing(Decoupled):
         def __call__(self, observation):

@@ -15,7 +15,9 @@ from sim.analysis import metrics as quarter_metrics
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
 from sim.roads.tracks import LevelRoad, VehicleRoad
-from sim.suite.bus_episode import build_bus_controller, run_bus_episode, run_fast_bus_episode
+from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.episode import build_bus_controller
+from sim.suite.episode import run_episode as run_bus_episode
 from sim.suite.layout import BODY_OBSERVATIONS
 from sim.suite.tasks import BUS_TASKS, DOMAINS, load, observation_names
 from sim.suite.vehicles import bus_parameters

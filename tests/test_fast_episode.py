@@ -39,3 +39,16 @@ def test_road_profile_replaces_the_task_road():
     road = BumpRoad(0.05, 2.0, 10.0, 0.0)
     result = run_fast_episode(config, "passive", "step", 0, road_profile=road)
     np.testing.assert_array_equal(result.trace.W, road.height(result.trace.t))
+
+
+@pytest.mark.parametrize("vehicle, road", [("quarter_bus", "bump"), ("half_bus", "step"), ("full_bus", "pothole")])
+@pytest.mark.parametrize("name", ["passive", "skyhook"])
+def test_one_door_for_every_vehicle_dm_control_and_lean_loop_agree(vehicle, road, name):
+    """run_episode and run_fast_episode take every vehicle: the same trace and metrics to the bit."""
+    config = load_config(None, ["simulation.duration_s=0.4", f"run.vehicle={vehicle}"])
+    slow = run_episode(config, name, road, 2, vehicle=vehicle)
+    fast = run_fast_episode(config, name, road, 2, vehicle=vehicle)
+    assert slow.status == fast.status == "ok", (slow.message, fast.message)
+    assert slow.trace.stations == fast.trace.stations == (("",) if vehicle == "quarter_bus" else slow.corners)
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
+    assert fast.metrics == slow.metrics and len(fast.trace) == 400

@@ -184,7 +184,8 @@ def test_two_stale_scans_fused_hold_the_farther_end_beyond_both():
 
 
 def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
-    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
     from sim.suite.episode import run_episode
     from sim.suite.fast_episode import run_fast_episode
 

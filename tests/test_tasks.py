@@ -102,3 +102,26 @@ def test_reward_is_one_in_the_settling_band_and_a_gaussian_outside(fraction, exp
     physics.forward()
     assert physics.suspension_deflection() == pytest.approx(fraction * height, abs=1e-12)
     assert env.task.get_reward(physics) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("domain, task, stations", [("quarter_bus", "step", 1), ("half_bus", "step", 2),
+                                                    ("full_bus", "step", 4)])
+def test_one_task_family_for_every_vehicle(domain, task, stations):
+    """sim.suite.load's VehicleTask: one force per station, the same seed the same episode."""
+    import sim.suite
+    from sim.suite.tasks import VehicleTask, observation_names
+
+    def episode():
+        env = sim.suite.load(domain, task, {"config": SHORT, "random": 3})
+        assert isinstance(env.task, VehicleTask) and env.action_spec().shape == (stations,)
+        timestep, seen = env.reset(), []
+        assert list(timestep.observation) == list(observation_names(domain))
+        for _ in range(20):
+            timestep = env.step(np.full(stations, 300.0))
+            seen.append(np.concatenate([np.ravel(v) for v in timestep.observation.values()]))
+            assert 0.0 <= timestep.reward <= 1.0
+        return np.array(seen)
+
+    np.testing.assert_array_equal(episode(), episode())
+    with pytest.raises(UserError, match="unknown task 'moon'"):
+        sim.suite.load(domain, "moon")

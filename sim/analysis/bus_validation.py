@@ -101,9 +101,9 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[br.Cor
 
 
 def recorded_run(config, vehicle: str, road: str, controller: str):
-    """A run of the bus suite through the dm_control Environment (``sim.suite.bus_episode.run_bus_episode``,
+    """A run of the bus suite through the dm_control Environment (``sim.suite.episode.run_episode``,
     one ``controller`` per corner), its trace recorded: (trace, corners)."""
-    from sim.suite.bus_episode import run_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
 
     result = run_bus_episode(config, controller, road, vehicle=vehicle)
     if not result.ok:

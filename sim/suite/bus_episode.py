@@ -1,6 +1,6 @@
-"""Bus episodes: decoupled controllers on a half- or full-bus task, through dm_control or a lean loop.
+"""The bus's lean episode loop: the same episode as ``sim.suite.episode.run_episode``, without the overhead.
 
-``run_bus_episode`` steps the dm_control ``Environment`` of
+``sim.suite.episode.run_episode`` steps the dm_control ``Environment`` of
 ``sim.suite.tasks.load``. ``run_fast_bus_episode`` builds the same
 environment, resets it the same way, and then does exactly what
 ``Environment.step`` -> ``BusTask.before_step`` -> ``Physics.step`` do, in
@@ -32,95 +32,26 @@ must be mirrored here. ``sim.run --vehicle half_bus|full_bus`` runs the lean loo
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
-import controllers
-from controllers import coupled
-from controllers.decoupled import CORNER_SENSORS, Decoupled, check_per_corner, runs_per_corner
+from controllers.decoupled import CORNER_SENSORS, Decoupled
 from models import bus as mb
-from sim.analysis import bus_metrics
-from sim.analysis import metrics as quarter_metrics
-from sim.config import Config, blame_option
-from sim.errors import ConfigError, DivergenceError, UserError
+from sim.config import Config
+from sim.errors import DivergenceError
+# The bus's controllers and results are sim.suite.episode's (one episode layer); their callers
+# that import them from here keep working while they move.
+from sim.suite.episode import (BusEpisodeResult, ControllerError, attach_bus_metrics, build_bus_controller,  # noqa: F401
+                               bus_controller_names, call_bus_controller, check_bus_controller,
+                               resolve_bus_controller)
 from sim.suite.layout import ObservationSource
 from sim.suite.tasks import actuate, load, observe
-from sim.suite.vehicles import bus_parameters
 from sim.suite.trace import Trace, bus_columns
-from sim.suite.episode import ControllerError, EpisodeResult, build_controller
 
 # mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
-
-
-@dataclass
-class BusEpisodeResult(EpisodeResult):
-    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` has the bus's columns; metrics of ``bus_metrics``."""
-
-    vehicle: str = "full_bus"
-    cpu_time_s: float = 0.0  # the process's CPU time in the control loop (bench/bench_bus.py)
-
-    @property
-    def corners(self) -> tuple[str, ...]:
-        return mb.CORNERS[self.vehicle]
-
-
-def bus_controller_names() -> tuple[str, ...]:
-    """The controllers a bus runs: each registered one that runs per corner, then the whole-vehicle ones
-    (a lazily registered one is a built-in, per corner, and is not imported to ask)."""
-    from controllers.registry import loaded_class
-
-    per_corner = [n for n in controllers.names() if loaded_class(n) is None or runs_per_corner(loaded_class(n))]
-    return (*per_corner, *coupled.COUPLED)
-
-
-def check_bus_controller(name: str) -> None:
-    """Refuses (UserError, one line) a controller that is unknown or cannot run per corner."""
-    if coupled.is_coupled(name):  # a whole-vehicle controller (controllers/coupled.py)
-        return
-    if name not in controllers.names():  # the bus's own list, not the quarter bus's
-        raise UserError(f"unknown controller {name!r} of the bus; choose one of: {', '.join(bus_controller_names())}")
-    check_per_corner(name, controllers.controller_class(name))
-
-
-def build_bus_controller(config: Config, name: str, vehicle: str | None = None,
-                         vectorise: bool | None = None) -> Decoupled | coupled.WholeVehicleController:
-    """Controller ``name`` of ``config`` at every corner of ``vehicle`` (``controllers.decoupled``),
-    or the whole-vehicle controller ``name`` of ``controllers.coupled`` built for that bus.
-
-    Raises:
-        UserError: unknown controller, one that cannot run per corner, or a parameter not allowed.
-    """
-    vehicle = vehicle or config.run.vehicle
-    check_bus_controller(name)
-    if coupled.is_coupled(name):
-        try:
-            return coupled.make_coupled(name, bus_parameters(config, vehicle), config.simulation.control_period_s,
-                                        config.controllers.get(name), config.actuator.force_limit_n)
-        except ConfigError as error:
-            raise blame_option(error, config.overrides, config.source) from None
-    return Decoupled(lambda: build_controller(config, name), mb.CORNERS[vehicle], vectorise, name)
-
-
-def _resolve(config: Config, controller, vehicle: str) -> Decoupled:
-    if controller is None or isinstance(controller, str):
-        return build_bus_controller(config, controller or config.run.controller, vehicle)
-    if not isinstance(controller, (Decoupled, coupled.WholeVehicleController)):
-        raise TypeError(f"a bus runs a controllers.decoupled.Decoupled (or a name), got {type(controller).__name__}")
-    if controller.corners != mb.CORNERS[vehicle]:
-        raise ValueError(f"controller for corners {controller.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")
-    return controller
-
-
-def call_bus_controller(controller: Decoupled, observation) -> np.ndarray:
-    """Calls ``controller``; its own exception or a malformed force fails the episode (ControllerError)."""
-    try:
-        return controller(observation)
-    except Exception as error:
-        raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
 
 
 def _episode_setup(config: Config, controller, road, seed, vehicle):
@@ -129,42 +60,9 @@ def _episode_setup(config: Config, controller, road, seed, vehicle):
         raise ValueError(f"vehicle {vehicle!r} is not a bus; the quarter bus runs sim.suite.fast_episode")
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
-    controller = _resolve(config, controller, vehicle)
+    controller = resolve_bus_controller(config, controller, vehicle)
     env = load(vehicle, road, {"config": config, "random": seed, "record": True})
     return vehicle, road, controller, env
-
-
-def run_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
-                    seed: int | None = None, vehicle: str | None = None) -> BusEpisodeResult:
-    """Runs ``controller`` at every corner on bus task ``road`` through the dm_control Environment.
-
-    Args:
-        config: the resolved configuration.
-        controller: a ``Decoupled``, a registered name, or None for ``config.run.controller``.
-        road: a bus task name, or None for ``config.run.road``.
-        seed: episode seed, or None for ``config.run.seed``.
-        vehicle: half_bus or full_bus, or None for ``config.run.vehicle``.
-
-    Returns:
-        The result; a diverging run has status "failed" and is never given metrics.
-    """
-    vehicle, road, controller, env = _episode_setup(config, controller, road, seed, vehicle)
-    controller.reset()
-    status, message = "ok", ""
-    started, cpu_started = time.perf_counter(), time.process_time()
-    try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            timestep = env.reset()
-            while not timestep.last():
-                timestep = env.step(call_bus_controller(controller, timestep.observation))
-    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
-        status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
-    wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
-    result = BusEpisodeResult(controller.name, road, env.task.recorder.trace(), status=status, message=message,
-                              wall_time_s=wall, vehicle=vehicle, cpu_time_s=cpu)
-    if result.ok:
-        attach_bus_metrics(result, config, env.task.road.height_m)
-    return result
 
 
 class _BusLoop:
@@ -314,10 +212,10 @@ class _BusLoop:
 def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = None, road: str | None = None,
                          seed: int | None = None, vehicle: str | None = None, record: bool = True,
                          road_profile=None) -> BusEpisodeResult:
-    """Runs one bus episode as ``run_bus_episode`` does, with the same result, faster.
+    """Runs one bus episode as ``sim.suite.episode.run_episode`` does, with the same result, faster.
 
     Args:
-        config, controller, road, seed, vehicle: as ``run_bus_episode``.
+        config, controller, road, seed, vehicle: as ``sim.suite.episode.run_episode``.
         record: keep the trace and compute the metrics; False runs the loop alone.
         road_profile: a ``sim.roads.tracks.VehicleRoad`` that replaces the task's road.
     """
@@ -349,21 +247,3 @@ def run_fast_bus_episode(config: Config, controller: Decoupled | str | None = No
     elif result.ok and not (np.isfinite(loop.qpos).all() and np.isfinite(loop.qvel).all()):
         result.status, result.message = "failed", "diverged: the state holds non-finite values"
     return result
-
-
-def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float, values=None) -> None:
-    """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite.
-    ``values``: its figures already computed (``sim.batch.metrics.bus_rows``), else computed here."""
-    if values is None:
-        values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
-                                     tyre_liftoff=config.nonlinear.tyre_liftoff)
-        from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
-
-        values.update(seats.compute(result.trace, config))
-    if not (quarter_metrics.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
-        result.status, result.message = "failed", "diverged: the trace holds non-finite values"
-    else:
-        result.metrics = values
-        from sim.suite.episode import attach_stop_metrics
-
-        attach_stop_metrics(result, config)

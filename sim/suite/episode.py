@@ -1,4 +1,11 @@
-"""Runs one episode: a controller drives a task's environment, the trace is recorded."""
+"""One episode of any vehicle: a controller drives a task's environment, the trace is recorded.
+
+``run_episode`` steps the dm_control ``Environment`` of ``sim.suite.tasks.load`` for the quarter,
+half and full bus; the lean loops that give the same episode bit for bit are
+``sim.suite.fast_episode`` (the quarter bus) and ``sim.suite.bus_episode`` (the bus). The bus
+runs each registered controller per station (``controllers.decoupled``) or a whole-vehicle one
+(``controllers.coupled``); its result is a ``BusEpisodeResult`` with metrics by station and body.
+"""
 
 from __future__ import annotations
 
@@ -11,11 +18,16 @@ from dataclasses import dataclass, field
 from dm_control.rl.control import PhysicsError
 
 import controllers
+from controllers import coupled
 from controllers.base import Controller
+from controllers.decoupled import Decoupled, check_per_corner, runs_per_corner
+from models import bus as mb
+from sim.analysis import bus_metrics
 from sim.analysis import metrics as metrics_module
 from sim.config import Config, blame_option
-from sim.errors import ConfigError, DivergenceError
-from sim.suite.tasks import load_task as load
+from sim.errors import ConfigError, DivergenceError, UserError
+from sim.suite.tasks import load
+from sim.suite.vehicles import bus_parameters
 from sim.suite.trace import Trace
 
 
@@ -128,42 +140,74 @@ def build_controller(config: Config, name: str) -> Controller:
         raise blame_option(error, config.overrides, config.source) from None
 
 
-def run_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
-                seed: int | None = None) -> EpisodeResult:
-    """Runs ``controller`` on ``road`` for ``config.simulation.duration_s``.
+def run_episode(config: Config, controller=None, road: str | None = None, seed: int | None = None,
+                vehicle: str | None = None) -> EpisodeResult:
+    """Runs ``controller`` on ``road`` for ``config.simulation.duration_s`` through the dm_control Environment.
 
     Args:
         config: the resolved configuration.
-        controller: a Controller, a registered name, or None for ``config.run.controller``.
+        controller: a Controller (the bus: a ``Decoupled`` or whole-vehicle controller), a registered
+            name, or None for ``config.run.controller``.
         road: a task name, or None for ``config.run.road``.
         seed: episode seed, or None for ``config.run.seed``.
+        vehicle: quarter_bus, half_bus or full_bus, or None for ``config.run.vehicle``.
 
     Returns:
-        The result; a diverging run has status "failed" and is never given metrics.
+        The result (a ``BusEpisodeResult`` on the bus); a diverging run has status "failed" and is
+        never given metrics.
     """
+    vehicle = vehicle or config.run.vehicle
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
-    name, controller = resolve_controller(config, controller)
-    env = load(road, {"config": config, "random": seed, "record": True})
+    if vehicle == "quarter_bus":
+        name, controller = resolve_controller(config, controller)
+        call = call_controller
+    else:
+        controller = resolve_bus_controller(config, controller, vehicle)
+        name, call = controller.name, call_bus_controller
+    env = load(vehicle, road, {"config": config, "random": seed, "record": True})
     controller.reset()
     status, message = "ok", ""
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     try:
         # A diverging controller overflows on its way to inf: that is reported below, once.
         with np.errstate(over="ignore", invalid="ignore"):
             timestep = env.reset()
             while not timestep.last():
-                timestep = env.step(call_controller(controller, timestep.observation))
+                timestep = env.step(call(controller, timestep.observation))
     except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
         status = "failed"
         message = f"diverged at t={env.physics.data.time:.4f} s: {error}"
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
     trace = env.task.recorder.trace()
+    if vehicle != "quarter_bus":
+        result = BusEpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall,
+                                  vehicle=vehicle, cpu_time_s=cpu)
+        if result.ok:
+            attach_bus_metrics(result, config, env.task.road.height_m)
+        return result
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
         attach_metrics(result, config.plant, env.task.road.height_m, config.nonlinear.tyre_liftoff)
         attach_stop_metrics(result, config)
     return result
+
+
+def controller_names(config: Config) -> list[str]:
+    """``run.controller``, or for 'all' every controller ``run.vehicle`` runs: the quarter bus every
+    registered one; the bus each that runs per station, then the whole-vehicle ones (controllers/coupled.py)."""
+    if config.run.controller != "all":
+        return [config.run.controller]
+    if config.run.vehicle == "quarter_bus":
+        return list(controllers.names())
+    return [n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(coupled.COUPLED)
+
+
+def build_vehicle_controller(config: Config, name: str, vehicle: str | None = None):
+    """Controller ``name`` of ``config`` for ``vehicle`` (default ``run.vehicle``): the quarter bus's, or the
+    bus's (``build_bus_controller``)."""
+    vehicle = vehicle or config.run.vehicle
+    return build_controller(config, name) if vehicle == "quarter_bus" else build_bus_controller(config, name, vehicle)
 
 
 def resolve_controller(config: Config, controller: Controller | str | None) -> tuple[str, Controller]:
@@ -200,3 +244,87 @@ def attach_metrics(result: EpisodeResult, plant, road_height_m: float, tyre_lift
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
     else:
         result.metrics = values
+
+
+@dataclass
+class BusEpisodeResult(EpisodeResult):
+    """``sim.suite.episode.EpisodeResult`` of a bus: ``trace`` has the bus's columns; metrics of ``bus_metrics``."""
+
+    vehicle: str = "full_bus"
+    cpu_time_s: float = 0.0  # the process's CPU time in the control loop (bench/bench_bus.py)
+
+    @property
+    def corners(self) -> tuple[str, ...]:
+        return mb.CORNERS[self.vehicle]
+
+
+def bus_controller_names() -> tuple[str, ...]:
+    """The controllers a bus runs: each registered one that runs per corner, then the whole-vehicle ones
+    (a lazily registered one is a built-in, per corner, and is not imported to ask)."""
+    from controllers.registry import loaded_class
+
+    per_corner = [n for n in controllers.names() if loaded_class(n) is None or runs_per_corner(loaded_class(n))]
+    return (*per_corner, *coupled.COUPLED)
+
+
+def check_bus_controller(name: str) -> None:
+    """Refuses (UserError, one line) a controller that is unknown or cannot run per corner."""
+    if coupled.is_coupled(name):  # a whole-vehicle controller (controllers/coupled.py)
+        return
+    if name not in controllers.names():  # the bus's own list, not the quarter bus's
+        raise UserError(f"unknown controller {name!r} of the bus; choose one of: {', '.join(bus_controller_names())}")
+    check_per_corner(name, controllers.controller_class(name))
+
+
+def build_bus_controller(config: Config, name: str, vehicle: str | None = None,
+                         vectorise: bool | None = None) -> Decoupled | coupled.WholeVehicleController:
+    """Controller ``name`` of ``config`` at every corner of ``vehicle`` (``controllers.decoupled``),
+    or the whole-vehicle controller ``name`` of ``controllers.coupled`` built for that bus.
+
+    Raises:
+        UserError: unknown controller, one that cannot run per corner, or a parameter not allowed.
+    """
+    vehicle = vehicle or config.run.vehicle
+    check_bus_controller(name)
+    if coupled.is_coupled(name):
+        try:
+            return coupled.make_coupled(name, bus_parameters(config, vehicle), config.simulation.control_period_s,
+                                        config.controllers.get(name), config.actuator.force_limit_n)
+        except ConfigError as error:
+            raise blame_option(error, config.overrides, config.source) from None
+    return Decoupled(lambda: build_controller(config, name), mb.CORNERS[vehicle], vectorise, name)
+
+
+def resolve_bus_controller(config: Config, controller, vehicle: str) -> Decoupled:
+    """The ``Decoupled`` or whole-vehicle controller for a Controller of the bus, a registered name, or None."""
+    if controller is None or isinstance(controller, str):
+        return build_bus_controller(config, controller or config.run.controller, vehicle)
+    if not isinstance(controller, (Decoupled, coupled.WholeVehicleController)):
+        raise TypeError(f"a bus runs a controllers.decoupled.Decoupled (or a name), got {type(controller).__name__}")
+    if controller.corners != mb.CORNERS[vehicle]:
+        raise ValueError(f"controller for corners {controller.corners}, the {vehicle} has {mb.CORNERS[vehicle]}")
+    return controller
+
+
+def call_bus_controller(controller: Decoupled, observation) -> np.ndarray:
+    """Calls ``controller``; its own exception or a malformed force fails the episode (ControllerError)."""
+    try:
+        return controller(observation)
+    except Exception as error:
+        raise ControllerError(f"controller raised {type(error).__name__}: {error}") from error
+
+
+def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: float, values=None) -> None:
+    """Gives a finished bus episode its metrics, or marks it failed if its trace is not finite.
+    ``values``: its figures already computed (``sim.batch.metrics.bus_rows``), else computed here."""
+    if values is None:
+        values = bus_metrics.compute(result.trace, road_height_m, bus_parameters(config, result.vehicle),
+                                     tyre_liftoff=config.nonlinear.tyre_liftoff)
+        from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
+
+        values.update(seats.compute(result.trace, config))
+    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
+        result.status, result.message = "failed", "diverged: the trace holds non-finite values"
+    else:
+        result.metrics = values
+        attach_stop_metrics(result, config)

@@ -143,7 +143,7 @@ class _Loop:
 
 def run_fast_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
                      seed: int | None = None, road_profile: Road | None = None,
-                     record: bool = True) -> EpisodeResult:
+                     record: bool = True, vehicle: str | None = None) -> EpisodeResult:
     """Runs one episode as ``sim.suite.episode.run_episode`` does, with the same result, faster.
 
     Args:
@@ -151,10 +151,16 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
         road_profile: a road that replaces the task's configured one (training uses random roads).
         record: keep the trace and compute the metrics; False runs the loop alone
             (the result then has an empty trace and no metrics).
+        vehicle: quarter_bus (this module's loop), or half_bus / full_bus (the bus's loop,
+            ``sim.suite.bus_episode``); None: the quarter bus (the callers of its own loop).
 
     Returns:
         The episode's result, with the same trace, metrics and status as ``run_episode``.
     """
+    if vehicle not in (None, "quarter_bus"):
+        from sim.suite.bus_episode import run_fast_bus_episode
+
+        return run_fast_bus_episode(config, controller, road, seed, vehicle, record, road_profile)
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
     name, controller = resolve_controller(config, controller)
