@@ -47,7 +47,7 @@ class Stage:
 def episode_road(config, road_name: str):
     """The ``sim.roads.base.Road`` of quarter-bus task ``road_name``, built by the task itself from the run's
     seed (an ISO road's phases come from it: the road drawn is the one the episode drove)."""
-    from sim.suite.tasks import load
+    from sim.suite.tasks import load_task as load
 
     return load(road_name, {"config": config, "random": config.run.seed}).task.road
 
@@ -63,7 +63,8 @@ def stage(config, road_name: str, vehicle_name: str) -> Stage:
         params, road = config.plant, episode_road(config, road_name)
         vehicle, speed = mv.from_plant(params), scroll_speed_m_s(config, road)
     else:
-        from sim.suite.bus_tasks import bus_parameters, vehicle_road
+        from sim.suite.roads import vehicle_road
+        from sim.suite.vehicles import bus_parameters
 
         params = bus_parameters(config, vehicle_name)
         road = vehicle_road(config, road_name, vehicle_name, config.run.seed)

@@ -17,8 +17,10 @@ from models import bus as mb
 from sim.config import load_config
 from sim.errors import DivergenceError
 from sim.suite.bus_episode import build_bus_controller
-from sim.suite.bus_physics import BusLayout, ObservationSource
-from sim.suite.bus_tasks import actuate, compile_bus, vehicle_road
+from sim.suite.layout import ObservationSource, StationLayout
+from sim.suite.roads import vehicle_road
+from sim.suite.tasks import actuate
+from sim.suite.vehicles import compile_bus
 from sim.suite.physics import drive_road_plates
 
 
@@ -37,7 +39,7 @@ def bus(request):
     data.qvel[:] = rng.normal(0.0, 0.3, model.nv)
     data.ctrl[:] = rng.normal(0.0, 5e3, model.nu)
     mujoco.mj_forward(model, data)
-    return config, model, data, BusLayout(model)
+    return config, model, data, StationLayout(model)
 
 
 # -- the PID on floats -------------------------------------------------------------------
@@ -84,7 +86,7 @@ def test_the_bus_road_drive_is_drive_road_plates_bit_for_bit(bus, road_name):
         fast, slow = mujoco.MjData(model), mujoco.MjData(model)
         for copy in (fast, slow):
             copy.qpos[:], copy.qvel[:], copy.ctrl[:] = data.qpos, data.qvel, data.ctrl
-        layout.drive_road(road, t, model.opt.timestep, *BusLayout.memoryviews(fast))
+        layout.drive_road(road, t, model.opt.timestep, *StationLayout.memoryviews(fast))
         drive_road_plates(road, t, model.opt.timestep, slow.qpos, slow.qvel, slow.ctrl, layout.road_dof,
                           layout.wheel_dof, layout.road_actuator, layout.tyre_spring_length, layout.tyre_stiffness,
                           layout.tyre_damping, layout.road_mass)
@@ -153,7 +155,8 @@ def test_corner_forces_are_the_decoupled_call(bus, name):
 def test_a_decoupled_subclass_with_its_own_call_gets_the_whole_observation():
     """The lean loop gives a Decoupled the corner sensors alone only when its __call__ is Decoupled's."""
     from controllers.decoupled import Decoupled
-    from sim.suite.bus_episode import run_bus_episode, run_fast_bus_episode
+    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.episode import run_episode as run_bus_episode
 
     class Seeing(Decoupled):
         def __call__(self, observation):

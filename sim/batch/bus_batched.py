@@ -1,19 +1,19 @@
 """Many half or full buses in one MjModel, stepped together: the batched bus episode of sim.batch.
 
 Each copy is the bus of its own (perturbed) config, ``models.bus.build_spec`` as
-``sim.suite.bus_tasks.compile_bus`` calls it (so each copy's preloads and rest
+``sim.suite.vehicles.compile_bus`` calls it (so each copy's preloads and rest
 state are its own plant's), attached to one ``mujoco.MjSpec`` under the prefix
 ``bus<i>/``. The attached copies keep their element order, so copy i's qpos,
 qvel, qacc, ctrl and sensordata are the i-th equal block of the batched
 model's (checked against the copy's own compiled model when built). Each copy's
-episode starts from its own environment (``sim.suite.bus_tasks.load``, reset as
+episode starts from its own environment (``sim.suite.tasks.load``, reset as
 ``run_fast_bus_episode`` resets it: the same road, the same rest state), then all
 copies run the lean loop's step (``sim.suite.bus_episode._BusLoop.step``) at
-once: the road plates driven with ``BusLayout.drive_road``'s operations on
+once: the road plates driven with ``StationLayout.drive_road``'s operations on
 arrays over every copy and corner, one call of one vectorised controller over
 all N x corners, the forces bounded as ``actuate`` bounds them, the trace's
 sources copied each step and turned into each copy's ``BusTrace`` by its own
-``BusLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
+``StationLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
 operations in the same order give the same bits (tests/test_bus_batched.py). For the
 laws of ``sim.batch.compiled_loop`` the loop is one compiled call
 (``sim.batch.bus_compiled_loop``), and the traces and metrics of every copy are computed
@@ -45,9 +45,10 @@ from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, nonlinear_switches
-from sim.suite import bus_tasks
+from sim.suite import tasks as bus_tasks
+from sim.suite.vehicles import bus_parameters
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
-from sim.suite.bus_trace import BusTrace
+from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
 
 COPY_PREFIX = "bus{}/"
@@ -78,7 +79,7 @@ def eligible(config: Config, controller: str) -> bool:
 def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
     """The bus spec ``compile_bus`` compiles, without its scene-only elements."""
     simulation = config.simulation
-    spec = mb.build_spec(bus_tasks.bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
+    spec = mb.build_spec(bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
     for kind in _SCENE_ONLY:
         for element in list(getattr(spec, kind)):
             spec.delete(element)
@@ -183,7 +184,7 @@ class BatchedBusEpisodes:
         return road.ravel(), wheel.ravel(), actuator.ravel(), *(rows[:, :, k].ravel() for k in range(3, 7))
 
     def _drive_road(self, t: float) -> None:
-        """``BusLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
+        """``StationLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
         road_dof, wheel_dof, actuator, length, k, c, mass = self._plate_arrays
         h = self.timestep
         hh = h * h
@@ -199,7 +200,7 @@ class BatchedBusEpisodes:
         ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
 
     def _corner_observation(self) -> dict:
-        """Every copy's ``BusLayout.corner_observations_of``, flattened copy by copy."""
+        """Every copy's ``StationLayout.corner_observations_of``, flattened copy by copy."""
         data, n = self.data, self.n_copies
         source = self._source
         q, s = self.nq, self.ns

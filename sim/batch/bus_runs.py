@@ -93,7 +93,7 @@ def run_bus_chunk(chunk: Sequence[Run]) -> list[dict]:
         except Exception as error:  # noqa: BLE001 - one broken run is recorded, the sweep goes on
             import numpy as np
 
-            from sim.suite.bus_trace import BusTrace, columns
+            from sim.suite.trace import BusTrace, bus_columns as columns
 
             corners = mb.CORNERS[run.vehicle]
             result = BusEpisodeResult(run.controller, run.road, BusTrace(corners, np.zeros((0, len(columns(corners))))),
@@ -142,7 +142,7 @@ def check_bus_roads(runs: Iterable[Run]) -> None:
         ConfigError: naming the sweep file and the road.
     """
     from sim.errors import ConfigError, UserError
-    from sim.suite.bus_tasks import vehicle_road
+    from sim.suite.roads import vehicle_road
 
     seen = set()
     for run in runs:

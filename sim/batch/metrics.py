@@ -108,7 +108,7 @@ def bus_rows(traces: Sequence, configs: Sequence, vehicle: str, road_height_m: f
     from models import bus as mb
     from models.vehicle import from_bus
     from sim.analysis import metrics, seats
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     first = traces[0]
     corners, t = tuple(first.corners), np.asarray(first.t, dtype=float)

@@ -31,7 +31,8 @@ from sim.suite.episode import (ControllerError, EpisodeResult, attach_metrics, a
 from sim.errors import DivergenceError
 from sim.suite.physics import drive_road_plates
 from sim.roads.base import Road
-from sim.suite.tasks import OBSERVATIONS, load
+from sim.suite.tasks import OBSERVATIONS
+from sim.suite.tasks import load_task as load
 from sim.suite.trace import COLUMNS, Trace
 
 
@@ -44,7 +45,8 @@ class _Loop:
         self.data = data = physics.data.ptr
         self.n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.force_limit = env.task.force_limit_n
-        self.realism, self.random = env.task.realism, env.task.random  # sim.suite.realism, None when ideal
+        realism = env.task.realism  # one sim.suite.realism.Realism per station, None when ideal
+        self.realism, self.random = (realism[0] if realism else None), env.task.random
         self.preview = env.task.preview  # sim.suite.preview, None when off
         self.semi_active = env.task.semi_active  # the semi-active damper, None for the actuator
         self.qpos, self.qvel, self.ctrl, self.sensordata = data.qpos, data.qvel, data.ctrl, data.sensordata
@@ -136,13 +138,12 @@ class _Loop:
             raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(names)}")
 
     def trace(self) -> Trace:
-        rows = self.table[: self.rows]
-        return Trace(**{name: rows[:, i].copy() for i, name in enumerate(COLUMNS)})
+        return Trace.from_table(COLUMNS, self.table[: self.rows])
 
 
 def run_fast_episode(config: Config, controller: Controller | str | None = None, road: str | None = None,
                      seed: int | None = None, road_profile: Road | None = None,
-                     record: bool = True) -> EpisodeResult:
+                     record: bool = True, vehicle: str | None = None) -> EpisodeResult:
     """Runs one episode as ``sim.suite.episode.run_episode`` does, with the same result, faster.
 
     Args:
@@ -150,10 +151,16 @@ def run_fast_episode(config: Config, controller: Controller | str | None = None,
         road_profile: a road that replaces the task's configured one (training uses random roads).
         record: keep the trace and compute the metrics; False runs the loop alone
             (the result then has an empty trace and no metrics).
+        vehicle: quarter_bus (this module's loop), or half_bus / full_bus (the bus's loop,
+            ``sim.suite.bus_episode``); None: the quarter bus (the callers of its own loop).
 
     Returns:
         The episode's result, with the same trace, metrics and status as ``run_episode``.
     """
+    if vehicle not in (None, "quarter_bus"):
+        from sim.suite.bus_episode import run_fast_bus_episode
+
+        return run_fast_bus_episode(config, controller, road, seed, vehicle, record, road_profile)
     road = road or config.run.road
     seed = config.run.seed if seed is None else seed
     name, controller = resolve_controller(config, controller)
