@@ -62,7 +62,7 @@ DEFAULT_SEEDS = 3
 def has_exact_values(config, name: str) -> bool:
     """Whether ``sim.analysis.bus_stationary`` computes ``name``: a decoupled controller with a linear form."""
     from controllers.coupled import is_coupled
-    from sim.analysis.bus_stationary import linear_controller
+    from sim.analysis.stationary import linear_controller
     from sim.analysis.frequency import NotLinearError
 
     if is_coupled(name):
@@ -204,7 +204,7 @@ def exact_cells(config, name: str, results, seeds) -> list[str]:
     The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
     the worst seat is the one the runs' mean names.
     """
-    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
 
     unlimited = _unlimited(config)
     limit = config.actuator.force_limit_n
@@ -271,7 +271,7 @@ def models_row(label: str, name: str, quarter_config, half_config, full_config) 
     (``bus_stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
     """
     from sim.analysis import stationary
-    from sim.analysis.bus_stationary import exact_seat_rms
+    from sim.analysis.stationary import exact_seat_rms
 
     note = not_linear(quarter_config, name)
     if note:

@@ -93,7 +93,7 @@ def test_the_seat_table_is_every_seats_figure_beside_the_quarter_bus_on_the_same
 def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
     from scipy import stats
 
-    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
     from sim.config import load_config
 
     out = tmp_path / "bench"
@@ -117,7 +117,7 @@ def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
 
 def test_the_three_models_table_is_stationary_and_bus_stationarys_exact_values(full_bus):
     from sim.analysis import stationary
-    from sim.analysis.bus_stationary import exact_seat_rms
+    from sim.analysis.stationary import exact_seat_rms
     from sim.config import load_config
 
     row = next(r for r in _tables(full_bus)[3] if r[0] == "ISO D, 10 m/s" and r[1] == "passive")

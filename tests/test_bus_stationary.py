@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.analysis import seats
-from sim.analysis.bus_stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
+from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
 from sim.config import load_config
 from sim.suite.bus_episode import run_fast_bus_episode
 
@@ -62,12 +62,13 @@ def test_a_long_run_is_within_2_percent_of_the_exact_value_at_every_seat_and_cor
 
 
 def test_the_linear_forms_loop_is_the_skyhook_damping():
-    from sim.analysis.bus_stationary import corner_responses, decoupled_responses
+    from models.vehicle import from_bus
+    from sim.analysis.stationary import skyhook_responses, station_responses
     from sim.analysis.frequency import LinearController
     from sim.suite.bus_tasks import bus_parameters
 
-    params = bus_parameters(load_config(None, ["run.vehicle=full_bus"]))
+    vehicle = from_bus(bus_parameters(load_config(None, ["run.vehicle=full_bus"])))
     f = np.array([0.5, 1.3, 7.0])
-    h, g = decoupled_responses(params, f, LinearController.static({"body_velocity": -9000.0}))
-    assert np.allclose(h, corner_responses(params, f, 9000.0), rtol=1e-12, atol=0)
+    h, g = station_responses(vehicle, f, LinearController.static({"body_velocity": -9000.0}))
+    assert np.allclose(h, skyhook_responses(vehicle, f, 9000.0), rtol=1e-12, atol=0)
     assert np.allclose(g[:, 0, 0], -9000.0 * 2j * np.pi * f)  # F_fl = -c Y1_fl', Y1_fl = Z - x theta + y phi

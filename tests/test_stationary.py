@@ -23,6 +23,27 @@ def test_the_lines_are_those_the_generator_sums():
     assert n[0] >= 0.011 and n[-1] <= 2.83 and np.allclose(np.diff(n), 1 / 400.0)
 
 
+
+@pytest.mark.parametrize("controller", ["passive", "skyhook", "pd"])
+def test_one_stations_response_through_the_reference_is_appendix_a_by_python_control(controller):
+    """station_responses (the reference's equations, any vehicle) on one station: the body's
+    acceleration, the travel and the tyre deflection per metre of road are those of Appendix A's
+    closed loop built with python-control (sim.analysis.frequency.reference_response)."""
+    from models.vehicle import from_plant
+    from sim.analysis import frequency as fr
+    from sim.suite.episode import build_controller
+
+    f = np.array([0.3, 1.1, 4.0, 11.0, 35.0])
+    law = build_controller(CONFIG, controller)
+    expected = fr.reference_response(CONFIG.plant, law, f)
+    h, _ = stationary.station_responses(from_plant(CONFIG.plant), f,
+                                        None if controller == "passive" else fr.linear_form(law, sampled=False))
+    heave, wheel = h[:, 0, 0], h[:, 1, 0]
+    omega = 2 * np.pi * f
+    for name, value in (("body_acc", -omega**2 * heave), ("suspension_travel", heave - wheel),
+                        ("tyre_deflection", wheel - 1.0)):
+        np.testing.assert_allclose(value, expected[name], rtol=1e-9, err_msg=name)
+
 def test_the_road_length_follows_the_run():
     assert stationary.IsoRoad.from_config(CONFIG).length_m == pytest.approx(20.0 * 600 + 5.0)
 
