@@ -2,7 +2,7 @@
 
 The quarter bus against Appendix A (``sim.analysis.validation``) and its nonlinear plant against
 the event-located reference (``sim.analysis.nonlinear_validation``); the half and the full bus
-against their linear 4-DOF and 7-DOF equations (``sim.analysis.bus_validation``).
+against their linear 4-DOF and 7-DOF equations (``sim.analysis.validation``).
 
 By default every model and every table, on shorter runs (``DEFAULT_DURATION_S``), with the
 convergence study (the run again at a ten times smaller time step) on the linear models' open-loop
@@ -90,16 +90,16 @@ def _validate(args) -> int:
 
 def _runs(vehicle: str, full: bool) -> int:
     """How many runs (each a MuJoCo episode with its reference) ``vehicle``'s tables take: the bar's length."""
-    from sim.analysis import bus_validation, nonlinear_validation, validation
+    from sim.analysis import nonlinear_validation, validation
 
     if vehicle == "quarter_bus":
         linear = len(validation.CASES) + sum(full or case in _REFINED for case in validation.CASES)
         rows = nonlinear_validation.ROWS if full else _DEFAULT_NONLINEAR_ROWS
         return linear + 1 + sum(1 + refine for _, _, refine in rows)  # + 1: the road plate's drives
-    pairs = [(road, controller) for road in bus_validation.ROADS for controller in bus_validation.CONTROLLERS]
+    pairs = [(road, controller) for road in validation.ROADS for controller in validation.CONTROLLERS]
     runs = len(pairs) + sum(full or pair in _REFINED for pair in pairs) + 1  # + 1: the recorded road's run
     if vehicle == "full_bus":
-        runs += 2 * (len(bus_validation.CONTROLLERS) if full else 1)
+        runs += 2 * (len(validation.CONTROLLERS) if full else 1)
     return runs
 
 
@@ -116,7 +116,7 @@ def _quarter(config, full: bool, study: str, tick) -> list[str]:
         lines.append(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
                      f"| {case.relative_error:.2e} |")
     lines.append(f"Open-loop poles, MuJoCo model linearised: "
-                 f"{validation.format_poles(validation.linearised_poles(config))}")
+                 f"{validation.format_poles(validation.quarter_poles(config))}")
     lines.append(f"Open-loop poles, Appendix A state matrix: "
                  f"{validation.format_poles(reference.poles(from_plant(config.plant)))}")
     drive = validation.road_drive_errors(config)
@@ -150,7 +150,9 @@ def _quarter_nonlinear(config, full: bool, study: str, tick) -> list[str]:
 
 
 def _bus(config, vehicle: str, full: bool, study: str, tick) -> list[str]:
-    from sim.analysis import bus_validation
+    from models import bus
+    from models.vehicle import from_bus
+    from sim.analysis import validation
     from sim.suite.bus_tasks import bus_parameters
 
     params = bus_parameters(config, vehicle)
@@ -164,23 +166,23 @@ def _bus(config, vehicle: str, full: bool, study: str, tick) -> list[str]:
              "| order |",
              "|------|------------|-----------:|----------------------------:|-------------------------------------:"
              "|------:|"]
-    cases = bus_validation.error_table(config, vehicle, refined=None if full else _REFINED, on_case=tick)
+    cases = validation.error_table(config, vehicle, refined=None if full else _REFINED, on_case=tick)
     if vehicle == "full_bus":
-        cases += bus_validation.equal_inertia_cases(
-            config, controllers=bus_validation.CONTROLLERS if full else ("passive",), on_case=tick)
+        cases += validation.equal_inertia_cases(
+            config, controllers=validation.CONTROLLERS if full else ("passive",), on_case=tick)
     for i, case in enumerate(cases):
         coarse = cases[i - 1] if i else None
         shown = ""
         if coarse is not None and (coarse.road, coarse.controller) == (case.road, case.controller):
             refinement = round(coarse.timestep_s / case.timestep_s)
-            shown = f"{bus_validation.convergence_order(coarse.relative_error, case.relative_error, refinement):.2f}"
+            shown = f"{validation.convergence_order(coarse.relative_error, case.relative_error, refinement):.2f}"
         lines.append(f"| {case.road} | {case.controller} | {case.timestep_s:g} | {case.peak_deflection_m:.5f} "
                      f"| {case.relative_error:.2e} | {shown} |")
     if vehicle == "full_bus":
         lines.append("Full bus: the pothole rolls and pitches the body at once; the model's rigid body then has the "
                      "terms (Izz - Iyy) x (angles)^2 that the linear equations leave out, which end the convergence "
                      "at 0.1 ms; with Izz = Iyy (last rows) they vanish and the order is the integrator's")
-    difference = bus_validation.trace_road_difference(config, vehicle, "step")
+    difference = validation.trace_road_difference(config, vehicle, "step")
     tick()
     lines.append(f"Reference on the run's recorded W_c, W_c' (cubic Hermite between samples) instead of the exact "
                  f"road, step, open loop: differs by {difference:.2e}")
@@ -188,8 +190,8 @@ def _bus(config, vehicle: str, full: bool, study: str, tick) -> list[str]:
                  "(road plates held)")
     lines.append("| mode | pole of A, rad/s | MuJoCo pole, rad/s | f Hz | damping ratio | abs difference / abs pole |")
     lines.append("|------|-----------------:|-------------------:|-----:|--------------:|--------------------------:|")
-    for name, pole, simulated, frequency, damping, difference in bus_validation.pole_table(
-            params, config.simulation.timestep_s):
+    for name, pole, simulated, frequency, damping, difference in validation.pole_table(
+            bus.compile_model(params, config.simulation.timestep_s), from_bus(params)):
         lines.append(f"| {name} | {pole.real:.5f}{pole.imag:+.5f}j | {simulated.real:.5f}{simulated.imag:+.5f}j "
                      f"| {frequency:.4f} | {damping:.4f} | {difference:.1e} |")
     return lines

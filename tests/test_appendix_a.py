@@ -79,7 +79,7 @@ EXPECTED_POLES = np.array([-23.976 - 35.187j, -23.976 + 35.187j, -0.1098 - 5.250
 
 
 def test_poles_of_the_linearised_mujoco_model():
-    poles = validation.linearised_poles(PAPER)
+    poles = validation.quarter_poles(PAPER)
     print("MuJoCo model poles:", validation.format_poles(poles))
     np.testing.assert_allclose(poles, EXPECTED_POLES, atol=6e-4)
 
@@ -148,3 +148,15 @@ def test_wheel_rows_satisfy_the_second_equation_with_the_tyre_damper(road):
         timestep = env.step(np.array([force]))
     assert worst <= 1e-9 * scale
 
+
+def test_linearised_mujoco_state_matrix_is_the_references_a():
+    """The one linearisation (sim.analysis.validation.linearised_state_matrix) on the one station:
+    the MuJoCo quarter bus's d(x')/dx, x = (Y1, Y2, Y1', Y2'), is the reference's A itself."""
+    from models import quarter_bus as qb
+
+    vehicle = from_plant(PAPER.plant)
+    names = validation.joint_names(vehicle)
+    assert names == [qb.BODY_JOINT, qb.WHEEL_JOINT]
+    jacobian = validation.linearised_state_matrix(qb.compile_model(PAPER.plant, PAPER.simulation.timestep_s), names)
+    a = reference.state_matrices(vehicle)[0]
+    assert np.max(np.abs(jacobian - a)) < 1e-8 * np.max(np.abs(a))

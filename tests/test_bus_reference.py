@@ -15,7 +15,7 @@ import pytest
 from models import bus
 from models import quarter_bus as qb
 from models.vehicle import from_bus
-from sim.analysis import bus_validation as bv
+from sim.analysis import validation as bv
 from sim.analysis import reference as ref
 
 TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
@@ -43,7 +43,7 @@ def relative(actual, expected) -> float:
 def test_linearised_mujoco_poles_equal_the_reference(vehicle, make):
     params = make(vehicle)
     expected = ref.poles(from_bus(params))
-    simulated = bv.linearised_poles(params)
+    simulated = bv.linearised_poles(bus.compile_model(params, 0.001), from_bus(params))
     assert len(simulated) == len(expected) == 2 * (len(bus.body_dofs(vehicle)) + len(params.corners))
     assert np.max(np.abs(simulated - expected) / np.abs(expected)) < 1e-6
 
@@ -52,7 +52,8 @@ def test_linearised_mujoco_poles_equal_the_reference(vehicle, make):
 def test_linearised_mujoco_state_matrix_is_the_reference_a(vehicle):
     """Same coordinates in the same order (body, then the wheels in corner order): A itself agrees."""
     params = moved(vehicle)
-    jacobian, names = bv.linearised_state_matrix(bus.compile_model(params, 0.001), vehicle)
+    names = bv.joint_names(from_bus(params))
+    jacobian = bv.linearised_state_matrix(bus.compile_model(params, 0.001), names)
     a = ref.state_matrices(from_bus(params))[0]
     assert names[:2] == ["body_heave", "body_pitch"]
     assert np.max(np.abs(jacobian - a)) < 1e-8 * np.max(np.abs(a))
@@ -154,7 +155,7 @@ def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
     assert coarse_error <= 1e-5 * 2  # the quarter bus's figure, 1.2e-5 on the step
     if vehicle == "half_bus":  # exactly linear: third order, 1000x for a 10x smaller step
         assert fine_error < coarse_error / 500
-    else:  # down to the floor of the rotation's second-order terms (sim.analysis.bus_validation.rotation_floor)
+    else:  # down to the floor of the rotation's second-order terms (sim.analysis.validation.equal_inertia_cases)
         assert fine_error < min(coarse_error / 20, 1e-7)
 
 

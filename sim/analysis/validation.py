@@ -1,41 +1,138 @@
-"""The MuJoCo model against an independent solution of Appendix A (``python -m sim.validate``).
+"""The MuJoCo models against their independent reference, ``sim.analysis.reference`` (``python -m sim.validate``).
 
-Measures, for the road step and the bump, open loop (F = 0) and closed loop (PD
-with the paper's gains), the largest error of Y1 - Y2 relative to
-max(peak |Y1 - Y2|, road height), at the default time step and at a 10x
-smaller one (the control period stays 1 ms, so the reference is the same);
-and the open-loop poles of the MuJoCo model, linearised by central
-differences, next to those of Appendix A's state matrix.
+For every vehicle: each run's largest error of Y1 - Y2 (over the stations) relative to
+max(peak |Y1 - Y2|, road height), at the config's time step and a 10x smaller one (the control
+period stays 1 ms, so the reference is the same); and the open-loop poles of the MuJoCo model,
+linearised about rest by central differences of mj_forward (``linearised_state_matrix``; the
+road plates held at W = 0, W' = 0, as the reference's road is, so that their 1e8 kg play no
+part), beside the eigenvalues of the reference's state matrix.
+
+The reference gets a run's forces one of two ways. The quarter bus's table (``CASES``: step and
+bump, open loop and the paper's PD) closes the controller's loop in the reference itself, on the
+reference's own states and the run's road (``reference``). The bus's table (``ROADS`` x
+``CONTROLLERS``, decoupled PD: one per station) replays each run's recorded forces on the road
+written here from the config (``reference_road``), after checking the run recorded that road
+(``run_error``). Either works on any vehicle; each table keeps the one its figures were made with.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 
+from models import bus
 from models import quarter_bus as qb
-from models.vehicle import from_plant
+from models.vehicle import Vehicle, from_bus, from_plant
 from sim.analysis import reference as ref
 from sim.config import Config
 from sim.suite.episode import build_controller, run_episode
 from sim.suite.tasks import TASKS
 
+# The quarter bus's runs: each road open loop and with the paper's PD.
+CASES = (("step", "passive"), ("step", "pd"), ("bump", "passive"), ("bump", "pd"))
+# The bus's runs: the roads each bus vehicle is validated on, open loop and with decoupled PD.
+ROADS = ("step", "bump", "pothole")
+CONTROLLERS = ("passive", "pd")
+# The road a run recorded must be the reference's own definition of it, to rounding.
+_ROAD_AGREEMENT_M = 1e-12
 
 
 @dataclass(frozen=True)
 class ErrorCase:
+    vehicle: str
     road: str
-    controller: str  # passive (open loop) or pd
+    controller: str  # passive (open loop) or pd (on the bus: one PD per corner)
     timestep_s: float
     relative_error: float
     peak_deflection_m: float
 
 
+# -- the open-loop poles ---------------------------------------------------------------------
+def joint_names(vehicle: Vehicle) -> list[str]:
+    """The joints of q in the reference's order: the body's dofs, then each station's wheel."""
+    body = {"heave": bus.HEAVE_JOINT, "pitch": bus.PITCH_JOINT, "roll": bus.ROLL_JOINT}
+    return [body[d] for d in vehicle.body_dofs] + [f"{s}_{qb.WHEEL_JOINT}" if s else qb.WHEEL_JOINT
+                                                  for s in vehicle.station_names]
+
+
+def linearised_state_matrix(model: mujoco.MjModel, names: list[str], perturbation: float = 1e-6) -> np.ndarray:
+    """d(x')/dx of the MuJoCo model at rest, x = (q, q') of the joints ``names`` (``joint_names``).
+
+    The forces are linear in the joint coordinates (fixed tendons) and the body's rotation
+    enters the mass matrix at second order, so central differences are exact up to rounding
+    and O(perturbation^2).
+    """
+    data = mujoco.MjData(model)
+    dofs = [int(model.jnt_dofadr[model.joint(name).id]) for name in names]
+    for name, dof in zip(names, dofs):
+        if model.jnt_qposadr[model.joint(name).id] != dof:
+            raise ValueError(f"joint {name} must have equal qpos and qvel addresses")
+    n = len(dofs)
+
+    def rate(state: np.ndarray) -> np.ndarray:
+        mujoco.mj_resetDataKeyframe(model, data, model.key("rest").id)
+        data.qpos[dofs] = state[:n]
+        data.qvel[dofs] = state[n:]
+        mujoco.mj_forward(model, data)
+        return np.concatenate([data.qvel[dofs], data.qacc[dofs]])
+
+    jacobian = np.zeros((2 * n, 2 * n))
+    for j in range(2 * n):
+        step = np.zeros(2 * n)
+        step[j] = perturbation
+        jacobian[:, j] = (rate(step) - rate(-step)) / (2 * perturbation)
+    return jacobian
+
+
+def linearised_poles(model: mujoco.MjModel, vehicle: Vehicle) -> np.ndarray:
+    """Eigenvalues of the linearised MuJoCo model, sorted as ``sim.analysis.reference.poles``, rad/s."""
+    values = np.linalg.eigvals(linearised_state_matrix(model, joint_names(vehicle)))
+    return values[np.lexsort((values.imag, values.real))]
+
+
+def pole_table(model: mujoco.MjModel, vehicle: Vehicle) -> list[tuple]:
+    """(mode, reference pole, MuJoCo pole, frequency Hz, damping ratio, |difference| / |pole|) per mode."""
+    simulated = linearised_poles(model, vehicle)
+    rows = []
+    for mode in ref.modes(vehicle):
+        nearest = simulated[int(np.argmin(np.abs(simulated - mode.pole)))]
+        rows.append((mode.name, mode.pole, complex(nearest), mode.frequency_hz, mode.damping_ratio,
+                     abs(nearest - mode.pole) / abs(mode.pole)))
+    return rows
+
+
+def quarter_poles(config: Config) -> np.ndarray:
+    """``linearised_poles`` of the config's quarter bus."""
+    simulation = config.simulation
+    return linearised_poles(qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator),
+                            from_plant(config.plant))
+
+
+def format_poles(poles: np.ndarray) -> str:
+    return ", ".join(f"{p.real:.4f}{p.imag:+.4f}j" for p in poles)
+
+
+def convergence_order(coarse: float, fine: float, refinement: int = 10) -> float:
+    """log(coarse / fine) / log(refinement): 3 for third-order convergence of the error."""
+    return math.log(coarse / fine) / math.log(refinement)
+
+
+def error_table(config: Config, vehicle: str = "quarter_bus", refinement: int = 10, refined=None,
+                on_case=None) -> list[ErrorCase]:
+    """Every run of ``vehicle``'s table (module text) at the config's time step and, for the (road,
+    controller) pairs in ``refined`` (None: all), at one ``refinement`` times smaller (the control
+    period stays the same); ``on_case(case)`` after each run."""
+    if vehicle == "quarter_bus":
+        return _quarter_table(config, refinement, refined, on_case)
+    return _bus_table(config, vehicle, refinement, refined, on_case)
+
+
+# -- the quarter bus's table: the controller's loop closed in the reference ---------------------
 def _road_of(config: Config, road: str):
-    env = TASKS[road](config)
-    return env.task.road
+    return TASKS[road](config).task.road
 
 
 def reference(config: Config, road: str, controller: str) -> dict[str, np.ndarray]:
@@ -65,13 +162,7 @@ def relative_error(config: Config, road: str, controller: str, expected: dict,
     return float(np.max(np.abs(simulated - reference_deflection)) / scale), peak
 
 
-# The rows of the table: each road open loop and with the paper's PD.
-CASES = (("step", "passive"), ("step", "pd"), ("bump", "passive"), ("bump", "pd"))
-
-
-def error_table(config: Config, refinement: int = 10, refined=None, on_case=None) -> list[ErrorCase]:
-    """Each of ``CASES`` at the config's time step and, for those in ``refined`` (road, controller
-    pairs; None: all), at one ``refinement`` times smaller; ``on_case(case)`` after each run."""
+def _quarter_table(config: Config, refinement: int, refined, on_case) -> list[ErrorCase]:
     cases = []
     fine = config.replace(simulation=_with_timestep(config, config.simulation.timestep_s / refinement))
     for road, controller in CASES:
@@ -81,7 +172,7 @@ def error_table(config: Config, refinement: int = 10, refined=None, on_case=None
         expected = reference(config, road, controller)
         for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
             error, peak = relative_error(current, road, controller, expected, first if current is config else None)
-            cases.append(ErrorCase(road, controller, current.simulation.timestep_s, error, peak))
+            cases.append(ErrorCase("quarter_bus", road, controller, current.simulation.timestep_s, error, peak))
             if on_case is not None:
                 on_case(cases[-1])
     return cases
@@ -89,39 +180,6 @@ def error_table(config: Config, refinement: int = 10, refined=None, on_case=None
 
 def _with_timestep(config: Config, timestep_s: float):
     return replace(config.simulation, timestep_s=timestep_s)
-
-
-def linearised_poles(config: Config, perturbation: float = 1e-6) -> np.ndarray:
-    """Poles of the MuJoCo model about rest: eigenvalues of d(x')/dx by central differences.
-
-    x = (Y1, Y1', Y2, Y2') with the road held at rest; the model is linear, so
-    central differences are exact up to rounding.
-    """
-    model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
-    data = mujoco.MjData(model)
-    body = model.jnt_dofadr[model.joint(qb.BODY_JOINT).id]
-    wheel = model.jnt_dofadr[model.joint(qb.WHEEL_JOINT).id]
-    # State index -> (array, dof); the slide joints have qpos and qvel at the same index.
-    coordinates = [("qpos", body), ("qvel", body), ("qpos", wheel), ("qvel", wheel)]
-
-    def rate(state: np.ndarray) -> np.ndarray:
-        mujoco.mj_resetDataKeyframe(model, data, model.key("rest").id)
-        for value, (array, index) in zip(state, coordinates):
-            getattr(data, array)[index] = value
-        mujoco.mj_forward(model, data)
-        return np.array([data.qvel[body], data.qacc[body], data.qvel[wheel], data.qacc[wheel]])
-
-    jacobian = np.zeros((4, 4))
-    for j in range(4):
-        step = np.zeros(4)
-        step[j] = perturbation
-        jacobian[:, j] = (rate(step) - rate(-step)) / (2 * perturbation)
-    poles = np.linalg.eigvals(jacobian)
-    return poles[np.lexsort((poles.imag, poles.real))]
-
-
-def format_poles(poles: np.ndarray) -> str:
-    return ", ".join(f"{p.real:.4f}{p.imag:+.4f}j" for p in poles)
 
 
 def road_drive_errors(config: Config, road: str = "step", expected: dict | None = None) -> dict[str, float]:
@@ -157,3 +215,132 @@ def road_drive_errors(config: Config, road: str = "step", expected: dict | None 
         errors[method] = float(np.max(np.abs(deflection - reference_deflection)) / scale)
     errors["drive"] = relative_error(config, road, "passive", expected)[0]
     return errors
+
+
+# -- the bus's table: each run's recorded forces replayed --------------------------------------
+def reference_road(config, params: bus.BusParameters, road: str) -> tuple[ref.StationRoad, float]:
+    """The road of bus task ``road`` in the reference's own terms, and its reference height, m.
+
+    step: the (1 - cos) step on both tracks; bump: the hump across the whole width;
+    pothole: a (1 - cos) dip under the left track only. The rear wheels meet each
+    wheelbase / speed later. Written here from the config's figures, independently of
+    ``sim.roads``; ``error_table`` checks that each run recorded this very road.
+    """
+    corners = bus.CORNERS[params.vehicle]
+    roads = config.roads
+    if road == "step":
+        r = roads.step
+        profile = ref.cosine_step(r.height_m, r.rise_time_s, r.start_s)
+        return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road == "bump":
+        r = roads.bump
+        profile = ref.cosine_bump(r.height_m, r.length_m, r.speed_m_s, r.start_m)
+        return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road == "pothole":
+        r = roads.pothole
+        profile = ref.cosine_bump(-r.depth_m, r.length_m, r.speed_m_s, r.start_m)
+        return (ref.station_roads(corners, profile, ref.level, rear_delay_s=params.wheelbase_m / r.speed_m_s),
+                abs(r.depth_m))
+    raise ValueError(f"road {road!r}: the table validates {ROADS}")
+
+
+def recorded_run(config, vehicle: str, road: str, controller: str):
+    """A run of the bus suite through the dm_control Environment (``sim.suite.bus_episode.run_bus_episode``,
+    one ``controller`` per corner), its trace recorded: (trace, corners)."""
+    from sim.suite.bus_episode import run_bus_episode
+
+    result = run_bus_episode(config, controller, road, vehicle=vehicle)
+    if not result.ok:
+        raise RuntimeError(f"{vehicle} {controller} on {road} failed: {result.message}")
+    return result.trace, bus.CORNERS[vehicle]
+
+
+def run_error(config, params: bus.BusParameters, road: str, controller: str) -> tuple[float, float]:
+    """Largest |error of Y1_c - Y2_c| over the corners / max(peak, road height), and the peak, m.
+
+    The reference integrates the run's own forces F_c (held over each control period)
+    on the reference's own road, after checking that the run recorded that road.
+    """
+    trace, corners = recorded_run(config, params.vehicle, road, controller)
+    profile, height = reference_road(config, params, road)
+    period = config.simulation.control_period_s
+    for k in range(len(trace)):
+        heights, rates = profile(float(trace["t"][k]))
+        recorded = np.array([trace[f"W_{c}"][k] for c in corners])
+        recorded_rate = np.array([trace[f"W_dot_{c}"][k] for c in corners])
+        if np.max(np.abs(recorded - heights)) > _ROAD_AGREEMENT_M * max(1.0, height) or \
+                np.max(np.abs(recorded_rate - rates)) > _ROAD_AGREEMENT_M * max(1.0, height) / period:
+            raise RuntimeError(f"{params.vehicle} {road}: the run's road at t={trace['t'][k]:.4f} s is "
+                               f"{recorded.tolist()}, the reference's {heights.tolist()}")
+    forces = np.column_stack([trace[f"F_{c}"] for c in corners])
+    expected = ref.simulate(from_bus(params), profile, period, len(forces), forces_n=forces)
+    simulated = np.column_stack([trace[f"Y1_{c}"] - trace[f"Y2_{c}"] for c in corners])
+    reference = np.column_stack([expected[f"Y1_{c}"] - expected[f"Y2_{c}"] for c in corners])
+    peak = float(np.max(np.abs(reference)))
+    return float(np.max(np.abs(simulated - reference)) / max(peak, height)), peak
+
+
+def _bus_table(config, vehicle: str, refinement: int, refined, on_case) -> list[ErrorCase]:
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, vehicle)
+    params = bus_parameters(config, vehicle)
+    fine = config.replace(simulation=replace(config.simulation,
+                                             timestep_s=config.simulation.timestep_s / refinement))
+    cases = []
+    for road in ROADS:
+        for controller in CONTROLLERS:
+            for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
+                error, peak = run_error(current, params, road, controller)
+                cases.append(ErrorCase(vehicle, road, controller, current.simulation.timestep_s, error, peak))
+                if on_case is not None:
+                    on_case(cases[-1])
+    return cases
+
+
+def equal_inertia_cases(config, refinement: int = 10, controllers=CONTROLLERS, on_case=None) -> list[ErrorCase]:
+    """The full bus's pothole rows again with the yaw inertia set equal to the pitch inertia.
+
+    With hinges through the centre of mass the body's kinetic energy is
+    (Ixx phi'^2 + (Iyy cos^2 phi + Izz sin^2 phi) theta'^2) / 2: the only terms the linear
+    7-DOF equations leave out are (Izz - Iyy) times second-order terms in the angles
+    (``docs/bus.md``, "Model"). With Izz = Iyy they vanish and the MuJoCo model is
+    exactly linear, so these rows show the integration's own convergence, free of them.
+    Each of ``controllers`` at both time steps; ``on_case(case)`` after each run.
+    """
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, "full_bus")
+    config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))
+    params = bus_parameters(config, "full_bus")
+    fine = config.replace(simulation=replace(config.simulation,
+                                             timestep_s=config.simulation.timestep_s / refinement))
+    cases = []
+    for controller in controllers:
+        for current in (config, fine):
+            error, peak = run_error(current, params, "pothole", controller)
+            cases.append(ErrorCase("full_bus", "pothole, Izz = Iyy", controller, current.simulation.timestep_s,
+                                   error, peak))
+            if on_case is not None:
+                on_case(cases[-1])
+    return cases
+
+
+def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
+    """How far the reference moves when its road is the run's recorded W_c, W_c' (cubic Hermite
+    between samples, ``sim.analysis.reference.recorded_road``) instead of the exact road: max difference of
+    Y1_c - Y2_c / max(peak, road height), open loop. The way to validate a road known only by samples."""
+    from sim.suite.bus_tasks import bus_parameters, with_vehicle
+
+    config = with_vehicle(config, vehicle)
+    params = bus_parameters(config, vehicle)
+    trace, corners = recorded_run(config, vehicle, road, "passive")
+    exact, height = reference_road(config, params, road)
+    sampled = ref.recorded_road(trace["t"], np.column_stack([trace[f"W_{c}"] for c in corners]),
+                               np.column_stack([trace[f"W_dot_{c}"] for c in corners]))
+    forces = np.zeros((len(trace), len(corners)))
+    period = config.simulation.control_period_s
+    deflection = lambda out: np.column_stack([out[f"Y1_{c}"] - out[f"Y2_{c}"] for c in corners])
+    on_exact = deflection(ref.simulate(from_bus(params), exact, period, len(forces), forces_n=forces))
+    on_samples = deflection(ref.simulate(from_bus(params), sampled, period, len(forces), forces_n=forces))
+    return float(np.max(np.abs(on_exact - on_samples)) / max(float(np.max(np.abs(on_exact))), height))
