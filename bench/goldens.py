@@ -70,8 +70,9 @@ def cases() -> dict[str, tuple[str, list[str]]]:
     return found
 
 
-def _run_case(module: str, argv: list[str], out: pathlib.Path) -> str:
-    """Runs one command's ``main`` in this process; returns what it printed on stdout."""
+def _run_case(module: str, argv: list[str], out: pathlib.Path, root: str) -> str:
+    """Runs one command's ``main`` in this process; returns what it printed on stdout, with this
+    checkout's path written as ``root`` (the freeze's checkout: where a checkout lies is no result)."""
     import importlib
 
     out.mkdir(parents=True, exist_ok=True)
@@ -90,7 +91,7 @@ def _run_case(module: str, argv: list[str], out: pathlib.Path) -> str:
         raise SystemExit(f"goldens: {module} {' '.join(argv)} exited {code}")
     if module == "sim.batch":  # its table is summary.md; the line after it has the wall-clock time
         return ""
-    return printed.getvalue().replace(str(out), "{out}")
+    return printed.getvalue().replace(str(out), "{out}").replace(str(_ROOT), root)
 
 
 def _without_code(data):
@@ -196,7 +197,7 @@ def main(argv=None) -> int:
         root = args.keep or pathlib.Path(scratch)
         for name, (module, case_argv) in selected.items():
             folder = root / name.replace("/", "-")
-            recorded = _record(folder, _run_case(module, case_argv, folder))
+            recorded = _record(folder, _run_case(module, case_argv, folder, goldens.setdefault("root", str(_ROOT))))
             if args.action == "freeze":
                 goldens["cases"][name] = recorded
                 print(f"froze {name}: {len(recorded)} files", flush=True)

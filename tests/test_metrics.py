@@ -117,7 +117,7 @@ def test_several_stations_prefix_theirs_and_add_the_body_dofs(name, dofs):
 
 
 def test_several_stations_compute_each_station_on_its_columns():
-    from sim.suite.bus_trace import BusTrace, columns
+    from sim.suite.trace import BusTrace, bus_columns as columns
 
     vehicle = _vehicle("half_bus")
     rng = np.random.default_rng(1)

@@ -155,7 +155,7 @@ def vehicle_metrics(trace, road_height_m: float, vehicle: Vehicle, static_tyre_l
 
     Args:
         trace: the episode's rows: one station's ``Trace``, or a trace of several whose ``corner(s)``
-            is station s's (``sim.suite.bus_trace.BusTrace``).
+            is station s's (``sim.suite.trace.Trace``).
         road_height_m: the road's reference height, m (> 0).
         vehicle: the vehicle (each station's k2, c2).
         static_tyre_loads_n: {station: its tyre's load at rest, N}; None leaves the road-holding ratios None.

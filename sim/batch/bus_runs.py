@@ -43,7 +43,7 @@ def metric_names(run: Run) -> list[str]:
     """Every metric of a bus episode of ``run``'s vehicle and seats, in a fixed order."""
     from models.vehicle import from_bus
     from sim.analysis import metrics, seats
-    from sim.suite.bus_tasks import bus_parameters
+    from sim.suite.vehicles import bus_parameters
 
     corners = mb.CORNERS[run.vehicle]
     return [*metrics.metric_units(from_bus(bus_parameters(run.config, run.vehicle))),

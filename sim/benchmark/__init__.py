@@ -24,7 +24,7 @@ mean. The bus's ``benchmark.md`` holds:
 2. ISO roads: every seat's Wk RMS beside the quarter bus's on the same road (the bus's left
    track is the quarter bus's road seed for seed, ``sim.roads.two_track``): how far the quarter
    bus's figure is from the worst seat, the best and the RMS over all seats;
-3. ISO roads: the exact stationary values of ``sim.analysis.bus_stationary`` (the decoupled
+3. ISO roads: the exact stationary values of ``sim.analysis.stationary`` (the decoupled
    controllers with a linear form: passive, PD, PID, skyhook, LQR) beside the seeds' mean and its
    95 % interval;
 4. ISO roads, the same controllers: the quarter, half and full bus on the same road, exact.
@@ -273,7 +273,7 @@ class _BusPlan:
         """Every controller, road and size, before any work (one line, exit 2)."""
         from sim import limits
         from sim.suite.bus_episode import build_bus_controller
-        from sim.suite.bus_tasks import vehicle_road
+        from sim.suite.roads import vehicle_road
         from sim.suite.episode import build_controller, check_controller_sections
 
         args, configs = self.args, self.configs

@@ -3,7 +3,7 @@
 The main table is one row per scenario and controller of ``Column`` cells, functions of the run's
 metrics, its corners and its seats (the quarter bus: one station "", no seats). The ISO roads'
 tables set the exact stationary values beside the seeds' mean and 95 % interval: the quarter
-bus's from ``sim.analysis.stationary``; the bus's from ``sim.analysis.bus_stationary``, with each
+bus's from ``sim.analysis.stationary``; the bus's from ``sim.analysis.stationary``, with each
 seat against the quarter bus's figure and the three models on the same road.
 """
 
@@ -196,9 +196,9 @@ def bus_columns(corners) -> tuple[Column, ...]:
 
 
 def has_exact_values(config, name: str) -> bool:
-    """Whether ``sim.analysis.bus_stationary`` computes ``name``: a decoupled controller with a linear form."""
+    """Whether ``sim.analysis.stationary`` computes ``name``: a decoupled controller with a linear form."""
     from controllers.coupled import is_coupled
-    from sim.analysis.bus_stationary import linear_controller
+    from sim.analysis.stationary import linear_controller
     from sim.analysis.frequency import NotLinearError
 
     if is_coupled(name):
@@ -250,7 +250,7 @@ def exact_cells(config, name: str, results, seeds) -> list[str]:
     The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
     the worst seat is the one the runs' mean names.
     """
-    from sim.analysis.bus_stationary import exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
 
     unlimited = _unlimited(config)
     limit = config.actuator.force_limit_n
@@ -282,7 +282,7 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
     header = ["scenario", "controller"]
     for title, *_ in EXACT_COLUMNS:
         header += [f"{title}: exact", "mean ± 95 %"]
-    return ["ISO roads, the decoupled controllers with a linear form (sim.analysis.bus_stationary): the "
+    return ["ISO roads, the decoupled controllers with a linear form (sim.analysis.stationary): the "
             "exact stationary value of the linear bus on each seed's two-track road (its lines, the rear wheels' "
             "delay, the right track's phases; the controller continuous, the 1 kHz sampling left out; unlimited "
             "force), averaged over the "
@@ -314,10 +314,10 @@ def models_row(label: str, name: str, quarter_config, half_config, full_config) 
 
     Seed-free: the quarter bus's value does not depend on the phases (``sim.analysis.stationary``, its
     1 kHz sampled loop); the buses' are the expected values over the right track's phases
-    (``bus_stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
+    (``sim.analysis.stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
     """
     from sim.analysis import stationary
-    from sim.analysis.bus_stationary import exact_seat_rms
+    from sim.analysis.stationary import exact_seat_rms
 
     note = not_linear(quarter_config, name)
     if note:
@@ -343,7 +343,7 @@ def models_table(rows) -> list[str]:
     header = ["scenario", "controller", "quarter bus", "half bus: worst seat", "all seats", "quarter vs worst",
               "full bus: worst seat", "all seats", "quarter vs worst", "quarter vs all", "half vs full, worst"]
     return ["ISO roads, the three models on the same road, exact (seed-free): the quarter bus's Wk RMS "
-            "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.bus_stationary, "
+            "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.stationary, "
             "expected over the right track's phases), m/s2; 'all seats': the RMS over the seats; "
             "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *_markdown(header, rows)]
 

@@ -137,7 +137,7 @@ class Trace:
             raise KeyError(f"station {station!r}: the trace has {', '.join(map(repr, self.stations))}")
         return Trace(self.t.copy(), *(self[f"{b}_{station}" if station else b].copy() for b in STATION_COLUMNS))
 
-    corner = station  # the bus's name (sim.analysis.bus_metrics, while it moves)
+    corner = station  # the bus's name, while its callers move
 
     @property
     def deflection(self) -> np.ndarray:
