@@ -129,9 +129,9 @@ def _dotted_paths(data, prefix=""):
 
 
 def _default_data() -> dict:
-    from sim.config import DEFAULT_CONFIG_PATH, _read_yaml
+    from sim.config import DEFAULT_CONFIG_PATH, read_yaml
 
-    return _read_yaml(DEFAULT_CONFIG_PATH)
+    return read_yaml(DEFAULT_CONFIG_PATH)
 
 
 DEFAULT_KEYS = None

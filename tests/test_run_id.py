@@ -97,7 +97,7 @@ def _cosmetic_reason(path, run) -> str | None:
 
 @pytest.mark.parametrize("base", _BASES)
 def test_every_key_of_the_schema_changes_the_run_id_or_is_cosmetic_with_a_reason(base):
-    data = config_module._merge(config_module.load_config(None, []).to_dict(), _BASES[base], "", "test")  # noqa: SLF001
+    data = config_module.merge(config_module.load_config(None, []).to_dict(), _BASES[base], "", "test")
     data["controllers"].setdefault("skyhook", {"c_sky": 1000.0})  # another controller's section
     original = config_module.from_mapping(data)
     reference = sweep.run_id(original)

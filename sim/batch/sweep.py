@@ -289,7 +289,7 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
             a plant value <= 0, an empty product of runs.
     """
     path = resolve_path(path)  # the working folder, then the shipped sweeps (configs/sweeps/...)
-    data = config_module._read_yaml(path)  # noqa: SLF001 - the same reading and errors as configs
+    data = config_module.read_yaml(path)  # the same reading and errors as configs
     return expand(data, str(path))
 
 
@@ -304,16 +304,16 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     base_path = data.get("base_config")
     if base_path is not None and not isinstance(base_path, str):
         raise check.fail("base_config", base_path, "must be a path (a string)")
-    base_data = dict(config_module._read_yaml(config_module.DEFAULT_CONFIG_PATH))  # noqa: SLF001
+    base_data = dict(config_module.read_yaml(config_module.DEFAULT_CONFIG_PATH))
     if base_path is not None:
         resolved = resolve_path(base_path, written_in=source)  # a shipped sweep's: the shipped config
         if not resolved.is_file():
             raise check.fail("base_config", base_path, "is not a file")
-        laid_over = config_module._read_yaml(resolved)  # noqa: SLF001
-        base_data = config_module._merge(base_data, laid_over, "", str(resolved))  # noqa: SLF001
+        laid_over = config_module.read_yaml(resolved)
+        base_data = config_module.merge(base_data, laid_over, "", str(resolved))
     vehicle = _vehicle(check, data, base_data)
     if vehicle != "quarter_bus":
-        base_data = config_module._merge(base_data, {"run": {"vehicle": vehicle, "road": "step"}}, "", source)  # noqa: SLF001
+        base_data = config_module.merge(base_data, {"run": {"vehicle": vehicle, "road": "step"}}, "", source)
     base = config_module.from_mapping(base_data, str(base_path or config_module.DEFAULT_CONFIG_PATH))
     if base.preview.range_m > 0:  # road preview (docs/preview.md): the batched loop has no such sensor
         raise ConfigError(f"{base.source}: preview.range_m: {base.preview.range_m!r} m: the batched loop of "
@@ -322,7 +322,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     if "duration_s" in data:
         duration = check.number("duration_s", data["duration_s"], positive=True)
         duration_data = {"simulation": {"duration_s": duration}}
-        base_data = config_module._merge(base_data, duration_data, "", source)  # noqa: SLF001
+        base_data = config_module.merge(base_data, duration_data, "", source)
         try:
             base = config_module.from_mapping(base_data, source)
         except ConfigError as error:
@@ -351,7 +351,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     runs = []
     for name, (road, road_values), seed in itertools.product(names, roads, seeds):
         # One validated config per combination; the plants (checked above) only replace its plant.
-        merged = config_module._merge(base_data, {  # noqa: SLF001
+        merged = config_module.merge(base_data, {
             "run": {"controller": name, "road": road, "seed": seed},
             "roads": {road: dict(road_values)}}, "", source)
         common = config_module.from_mapping(merged, source).replace(source=source)
@@ -458,7 +458,7 @@ def _roads(check: _Checker, value: Any, base_data: Mapping, vehicle: str = "quar
         for combination in itertools.product(*choices):
             values = tuple(zip(keys, combination))
             # Every value is checked by the config's own rules, before any work.
-            merged = config_module._merge(base_data, {"roads": {road: dict(values)}}, "", check.source)  # noqa: SLF001
+            merged = config_module.merge(base_data, {"roads": {road: dict(values)}}, "", check.source)
             try:
                 config_module.from_mapping(merged, check.source)
             except ConfigError as error:
