@@ -217,7 +217,7 @@ controllers:             # parameters of each registered controller
     c_roll: 184000.0     # N m s/rad: critical damping of the roll mode stiffened by k_roll
     k_roll: 350000.0     # N m/rad: about the suspension's own roll stiffness k1 sum y_c^2 = 352 800
     saturation: clip
-  full_lqr:              # controllers/full_lqr.py: 14-state (half bus 8) LQR on sim/analysis/bus_reference.py's model
+  full_lqr:              # controllers/full_lqr.py: 14-state (half bus 8) LQR on sim/analysis/reference.py's model
     acc_ref_m_s2: 1.0            # Bryson references: J = sum (z_i / ref_i)^2; the per-corner lqr's body-point one
     heave_acc_ref_m_s2: null     # m/s^2 (null: acc_ref / sqrt(corners) = 0.5 on the full bus)
     pitch_acc_ref_rad_s2: null   # rad/s^2 (null: acc_ref / sqrt(sum x_c^2) = 1/6)
