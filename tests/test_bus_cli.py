@@ -164,3 +164,12 @@ def test_a_controller_that_cannot_run_per_corner_is_refused(tmp_path, capsys, fo
     all_out = tmp_path / "all"
     assert run.main(["--vehicle", "half_bus", "--ctrl", "all", "--out", str(all_out), "--duration", "0.1"]) == 0
     assert not (all_out / "whole_vehicle_demo").exists() and (all_out / "pid" / "trace.csv").is_file()
+
+
+def test_help_lists_every_vehicles_roads(capsys):
+    from sim.config import VEHICLE_ROADS
+
+    assert run.main(["--help"]) == 0
+    road_help = " ".join(capsys.readouterr().out.split("--road ROAD")[-1].split("--duration", 1)[0].split())
+    for vehicle, roads in VEHICLE_ROADS.items():
+        assert f"{vehicle}: {' | '.join(roads)}" in road_help

@@ -1,0 +1,44 @@
+"""README's table "What each vehicle has": its counts and lists are what the code runs."""
+
+import pathlib
+import re
+
+import pytest
+
+from sim.benchmark import BUS_CONTROLLERS, CONTROLLERS
+from sim.config import VEHICLE_NAMES, VEHICLE_ROADS, load_config
+from sim.suite.episode import controller_names
+
+README = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def _row(feature: str) -> dict[str, str]:
+    """{vehicle: cell} of the table's row whose first cell starts with ``feature``."""
+    table = README.split("## What each vehicle has", 1)[1].split("\n## ", 1)[0]
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0].startswith(feature):
+            found = dict(zip(VEHICLE_NAMES, cells[1:]))
+            # "the same as the half bus", "the same 22", "yes (as the half bus)": the half bus's cell
+            return {v: found["half_bus"] if "the same" in c or "as the half bus" in c else c for v, c in found.items()}
+    raise AssertionError(f"README's vehicle table has no row {feature!r}")
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_roads_row_lists_the_vehicles_roads(vehicle):
+    listed = [r.split()[-1] for r in _row("roads")[vehicle].split(", ")]  # "two-track iso" -> "iso"
+    assert listed == list(VEHICLE_ROADS[vehicle])
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_controller_count_is_what_ctrl_all_runs(vehicle):
+    config = load_config(None, [f"run.vehicle={vehicle}", "run.controller=all",
+                                f"run.road={VEHICLE_ROADS[vehicle][0]}"])
+    count = int(re.match(r"(\d+)", _row("controllers in")[vehicle]).group(1))
+    assert count == len(controller_names(config))
+
+
+def test_benchmark_counts_are_its_controller_lists():
+    row = _row("`sim.benchmark`")
+    assert row["quarter_bus"] == f"{len(CONTROLLERS)} controllers"
+    assert row["half_bus"] == row["full_bus"] == f"{len(BUS_CONTROLLERS)} controllers"
