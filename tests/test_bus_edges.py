@@ -93,8 +93,11 @@ def test_an_lqr_design_without_a_stable_finite_gain_is_refused(vehicle, name, ke
 
 
 def test_the_quarter_bus_lqr_design_is_checked_too():
+    # Which check refuses it is rounding: the Riccati solver fails (here) or returns a gain whose
+    # closed loop is unstable (on the machine this test was written on; not scipy's version: 1.16.3,
+    # 1.17.0 and 1.17.1 fail alike here). Both are the design's one-line refusal.
     with pytest.raises(ConfigError, match=r"controllers\.preview_lqr: the LQR design fails with tyre_ref_m=1e-12: the "
-                                          r"closed loop it gives is not stable"):
+                                          r"(closed loop it gives is not stable|Riccati equation has no finite solution)"):
         controllers.make("preview_lqr", 0.001, {"tyre_ref_m": 1e-12})
     with pytest.raises(ConfigError, match=r"controllers\.lqr: the LQR design fails with m1=1e-11"):
         controllers.make("lqr", 0.001, {"m1": 1e-11})

@@ -283,7 +283,7 @@ class BatchedBusEpisodes:
             traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
             heights = {env.task.road.height_m for env in self.envs}
             if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
-                index = traces[0]._index  # noqa: SLF001
+                index = {name: i for i, name in enumerate(traces[0].columns)}  # the table's rows
                 try:
                     with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails below
                         figures = batch_metrics.bus_rows(traces, self.configs, self.vehicle, heights.pop(),
