@@ -15,6 +15,14 @@ out of both. It prints one line per case and exits 1 when any differs.
 Pictures and videos (``.png``, ``.mp4``) are not compared: matplotlib and ffmpeg are not this
 project's code, and every number a figure draws is in a compared CSV beside it. ``--keep DIR``
 keeps every case's output there, to diff a changed file against a freeze made on the old commit.
+
+Freeze and check on the same machine: the last bits of LAPACK's results depend on the machine (its
+CPU, the libraries' builds), and so do the traces of every controller designed with scipy (LQR,
+preview LQR) and of the bus's two-track ISO road. Measured: goldens frozen by an earlier session on
+another machine of this project and checked here on the same commit differ by 2e-12 to 3e-10
+relative in the half bus's traces and metrics (more in figures that are zero but for rounding: its
+pitch on the in-phase rig, 1e-11 rad/s^2), and the full bus's differ likewise. On one machine the
+runs repeat to the bit.
 """
 
 from __future__ import annotations
