@@ -1,7 +1,9 @@
 """Quarter-bus active suspension: dm_control suite, episodes, metrics and CLIs.
 
-``sim.load(task_name, task_kwargs=None, environment_kwargs=None)`` returns a
-viewer-free ``dm_control.rl.control.Environment``, as ``suite.load`` does.
+``sim.load(domain_name, task_name, task_kwargs=None, environment_kwargs=None)`` returns a
+viewer-free ``dm_control.rl.control.Environment``, as ``dm_control.suite.load`` does, with the
+vehicles as domains (``quarter_bus``, ``half_bus``, ``full_bus``); ``sim.load(task_name, ...)``
+is the same function with the quarter bus as the default domain.
 
 Importing ``sim`` (every ``python -m sim.X`` does it first) makes the project's other top-level
 packages come from where ``sim`` came from (``_ProjectPackages``), whatever the working folder holds.
@@ -39,8 +41,29 @@ sys.meta_path[:] = [finder for finder in sys.meta_path if getattr(finder, "__qua
 sys.meta_path.insert(0, _ProjectPackages)
 
 
-def load(task_name, task_kwargs=None, environment_kwargs=None):
-    """See ``sim.suite.tasks.load_task`` (imported here lazily, so that ``import sim`` stays light)."""
-    from sim.suite.tasks import load_task as _load
+def load(domain_name, task_name=None, task_kwargs=None, environment_kwargs=None):
+    """The environment of ``task_name`` on vehicle ``domain_name`` (``sim.suite.tasks.load``).
 
-    return _load(task_name, task_kwargs, environment_kwargs)
+    ``load("full_bus", "pothole", {"random": 0})`` is dm_control's form. A first argument that is
+    no vehicle is a quarter-bus task, the arguments after it shifted by one:
+    ``load("step", {"random": 0})`` is ``load("quarter_bus", "step", {"random": 0})``. No task
+    name is a vehicle's name, so the two forms never meet.
+
+    Raises:
+        UserError: an unknown vehicle or task, or a vehicle without a task (the message lists the choices).
+    """
+    from sim.suite.tasks import DOMAINS, load as _load
+
+    if domain_name in DOMAINS:
+        if not isinstance(task_name, str):
+            from sim.errors import UserError
+
+            raise UserError(f"sim.load({domain_name!r}, ...): name one of the {domain_name}'s tasks second: "
+                            f"{', '.join(DOMAINS[domain_name])}")
+        return _load(domain_name, task_name, task_kwargs, environment_kwargs)
+    if task_name is not None:  # load(task, task_kwargs[, environment_kwargs]): positional, shifted by one
+        if environment_kwargs is not None:
+            raise TypeError("sim.load(task_name, task_kwargs, environment_kwargs) takes at most three arguments "
+                            "when its first is a quarter-bus task")
+        task_kwargs, environment_kwargs = task_name, task_kwargs
+    return _load("quarter_bus", domain_name, task_kwargs, environment_kwargs)

@@ -80,6 +80,35 @@ def test_sim_suite_load_is_the_one_door_with_dm_control_s_signature(config):
     assert sim.load("step", {"config": config}).action_spec().shape == (1,)  # the quarter bus's door stays
 
 
+def test_sim_load_takes_dm_control_s_form_for_every_vehicle_and_the_quarter_bus_as_its_default(config):
+    import sim
+
+    kwargs = {"config": config, "random": 3}
+    for vehicle, forces in (("quarter_bus", 1), ("half_bus", 2), ("full_bus", 4)):
+        env = sim.load(vehicle, "bump", kwargs, {"time_limit": 0.01})
+        assert env.action_spec().shape == (forces,) and env.physics.vehicle == vehicle
+    assert sim.load("full_bus", "pothole", task_kwargs=kwargs).physics.vehicle == "full_bus"
+    # the quarter bus's one-argument form is the same function: the same task, the same road
+    for short in (sim.load("iso", kwargs), sim.load("iso", task_kwargs=kwargs)):
+        full = sim.load("quarter_bus", "iso", kwargs)
+        assert short.physics.vehicle == "quarter_bus"
+        np.testing.assert_array_equal([short.task.road.height(t) for t in (0.5, 1.0)],
+                                      [full.task.road.height(t) for t in (0.5, 1.0)])
+    steps, timestep = 0, None
+    env = sim.load("step", kwargs, {"time_limit": 0.005})  # environment_kwargs, shifted by one
+    timestep = env.reset()
+    while not timestep.last():
+        timestep, steps = env.step([0.0]), steps + 1
+    assert steps == 5
+    with pytest.raises(UserError, match=r"sim\.load\('full_bus', \.\.\.\): name one of the full_bus's tasks second: "
+                                        r"step, bump, pothole"):
+        sim.load("full_bus", kwargs)
+    with pytest.raises(UserError, match=r"unknown task 'pothole'; choose one of: step, bump, iso"):
+        sim.load("pothole")
+    with pytest.raises(TypeError, match="at most three arguments"):
+        sim.load("step", kwargs, {}, {})
+
+
 def test_half_bus_has_no_roll(config):
     env = load("half_bus", "step", {"config": config})
     env.reset()
