@@ -136,6 +136,7 @@ def caption(road_name: str, config, vehicle: mv.Vehicle, speed_m_s: float | None
     r = getattr(roads, road_name, None)
     texts = {
         "bump": lambda: f"hump {r.height_m * 100:g} cm x {r.length_m:g} m {at}",
+        "bumps": lambda: f"{r.count} humps {r.height_m * 100:g} cm x {r.length_m:g} m, {r.spacing_m:g} m apart {at}",
         "pothole": lambda: f"pothole {r.depth_m * 100:g} cm x {r.length_m:g} m under the left wheels {at}",
         "kerb": lambda: f"kerb {r.height_m * 100:g} cm under the {r.side} wheels {at}",
         "step": lambda: f"road step {r.height_m * 100:g} cm {at}",

@@ -32,8 +32,7 @@ def build_parser() -> cli.ArgumentParser:
 
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--ctrl", help="controller name, or 'all' (default: run.controller of the config)")
-    parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config; "
-                        "the bus's roads: step | bump | pothole | kerb | rig | csv)")
+    parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config)")
     roads = "; ".join(f"{vehicle}: {' | '.join(names)}" for vehicle, names in VEHICLE_ROADS.items())
     parser.add_argument("--road", help=f"road task ({roads}; default: run.road of the config)")
     parser.add_argument("--duration", type=float, metavar="S", help="episode length in s")

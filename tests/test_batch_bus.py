@@ -198,7 +198,7 @@ _BAD = [
     ("plants:\n  - {pitch_inertia_kg_m2: {values: [0.2]}}",
      r"plants\[0\]\.pitch_inertia_kg_m2: 153000\.0 exceeds roll_inertia_kg_m2 \+ yaw_inertia_kg_m2 = 138338 kg m\^2"),
     ("controllers: [modal_skyhookk]", r"controllers\[0\]: 'modal_skyhookk' is not a controller of the full_bus; choose from"),
-    ("roads: {sine: {}}", r"roads\.sine: unknown key; allowed: step, bump, pothole"),
+    ("roads: {sine: {}}", r"roads\.sine: unknown key; allowed: step, bump, bumps, pothole"),
     ("vehicle: truck", r"vehicle: 'truck' is not a vehicle; choose one of quarter_bus, half_bus, full_bus"),
 ]
 

@@ -24,7 +24,7 @@ def _ids(cases):
 
 
 def _speed(task: str) -> float:
-    return {"step": CONFIG.roads.step.speed_m_s, "bump": CONFIG.roads.bump.speed_m_s,
+    return {"step": CONFIG.roads.step.speed_m_s, "bump": CONFIG.roads.bump.speed_m_s, "bumps": CONFIG.roads.bumps.speed_m_s,
             "pothole": CONFIG.roads.pothole.speed_m_s, "kerb": CONFIG.roads.kerb.speed_m_s,
             "iso": CONFIG.roads.iso.speed_m_s, "csv": CONFIG.roads.csv.speed_m_s}[task]
 
@@ -76,6 +76,25 @@ def test_bump_crosses_the_whole_width_and_the_pothole_is_under_the_left_track_on
     np.testing.assert_array_equal(heights[:, right], 0.0)
     assert heights[:, left].min() == pytest.approx(-CONFIG.roads.pothole.depth_m, rel=1e-6)
     assert heights[:, left].max() == 0.0 and pothole.height_m == CONFIG.roads.pothole.depth_m
+
+
+@pytest.mark.parametrize("vehicle", ["half_bus", "full_bus"])
+def test_the_bus_bumps_are_the_quarter_bus_sequence_under_every_front_wheel(vehicle):
+    config = load_config(None, ["roads.bumps.count=4", "roads.bumps.spacing_m=5.0", "roads.bumps.height_m=0.03"])
+    road = vehicle_road(config, "bumps", vehicle, 0)
+    quarter = quarter_tasks.ROADS["bumps"](config, np.random.RandomState(0))
+    times = np.linspace(0.0, 4.0, 4001)
+    for corner in ("fl", "fr"):
+        if corner in CORNERS[vehicle]:
+            np.testing.assert_array_equal(road.corner(corner).height(times), quarter.height(times))
+    # four humps of 3 cm, 5 m apart at 10 m/s, the first at 2 m: each front wheel is on a hump from
+    # 0.2 + 0.5 k s for 0.1 s (1 m at 10 m/s)
+    front = road.corner("fl").height(times)
+    assert front.max() == pytest.approx(0.03, rel=1e-6) and road.height_m == pytest.approx(0.03)
+    for k in range(4):
+        on = (times > 0.2 + 0.5 * k) & (times < 0.3 + 0.5 * k)
+        assert front[on].max() == pytest.approx(0.03, rel=1e-3)
+    assert np.all(front[(times > 1.8)] == 0.0)
 
 
 @pytest.mark.parametrize("side", ["left", "right"])

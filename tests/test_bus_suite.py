@@ -60,7 +60,7 @@ def test_every_vehicle_is_a_domain_and_the_quarter_bus_keeps_its_tasks(config):
     assert env.action_spec().shape == (1,)
     with pytest.raises(UserError, match=r"unknown vehicle 'truck'; choose one of: quarter_bus, half_bus, full_bus"):
         load("truck", "step")
-    with pytest.raises(UserError, match=r"unknown task 'sine' of the full_bus; choose one of: step, bump, pothole"):
+    with pytest.raises(UserError, match=r"unknown task 'sine' of the full_bus; choose one of: step, bump, bumps, pothole"):
         load("full_bus", "sine")
 
 
@@ -101,7 +101,7 @@ def test_sim_load_takes_dm_control_s_form_for_every_vehicle_and_the_quarter_bus_
         timestep, steps = env.step([0.0]), steps + 1
     assert steps == 5
     with pytest.raises(UserError, match=r"sim\.load\('full_bus', \.\.\.\): name one of the full_bus's tasks second: "
-                                        r"step, bump, pothole"):
+                                        r"step, bump, bumps, pothole"):
         sim.load("full_bus", kwargs)
     with pytest.raises(UserError, match=r"unknown task 'pothole'; choose one of: step, bump, iso"):
         sim.load("pothole")

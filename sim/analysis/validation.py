@@ -221,7 +221,8 @@ def road_drive_errors(config: Config, road: str = "step", expected: dict | None 
 def reference_road(config, params: bus.BusParameters, road: str) -> tuple[ref.StationRoad, float]:
     """The road of bus task ``road`` in the reference's own terms, and its reference height, m.
 
-    step: the (1 - cos) step on both tracks; bump: the hump across the whole width;
+    step: the (1 - cos) step on both tracks; bump: the hump across the whole width; bumps: the
+    humps of the sequence, each across the whole width (not in ``ROADS``' table; tests hold it);
     pothole: a (1 - cos) dip under the left track only. The rear wheels meet each
     wheelbase / speed later. Written here from the config's figures, independently of
     ``sim.roads``; ``error_table`` checks that each run recorded this very road.
@@ -235,6 +236,15 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[ref.St
     if road == "bump":
         r = roads.bump
         profile = ref.cosine_bump(r.height_m, r.length_m, r.speed_m_s, r.start_m)
+        return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road == "bumps":
+        r = roads.bumps
+        humps = [ref.cosine_bump(r.height_m, r.length_m, r.speed_m_s, r.start_m + i * r.spacing_m) for i in range(r.count)]
+
+        def profile(t: float) -> tuple[float, float]:  # the humps' sum: they never overlap (spacing >= length)
+            values = [hump(t) for hump in humps]
+            return sum(v[0] for v in values), sum(v[1] for v in values)
+
         return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
     if road == "pothole":
         r = roads.pothole

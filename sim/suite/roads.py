@@ -115,6 +115,12 @@ def _bump_tracks(config: Config, params, random) -> VehicleRoad:
                       config.roads.bump.speed_m_s, "bump")
 
 
+def _bumps_tracks(config: Config, params, random) -> VehicleRoad:
+    bumps = bumps_road(config, random)  # the quarter bus's sequence, its checks included, across the whole width
+    return track_road(mb.CORNERS[params.vehicle], {"left": bumps, "right": bumps}, params.wheelbase_m,
+                      config.roads.bumps.speed_m_s, "bumps")
+
+
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
     road = config.roads.pothole
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
@@ -181,8 +187,8 @@ def _csv_tracks(config: Config, params, random) -> VehicleRoad:
                       params.wheelbase_m, config.simulation.duration_s)
 
 
-TRACK_ROADS = collections.OrderedDict(step=_step_tracks, bump=_bump_tracks, pothole=_pothole_tracks, kerb=_kerb_tracks,
-                                rig=_rig_tracks, iso=_iso_tracks, csv=_csv_tracks)
+TRACK_ROADS = collections.OrderedDict(step=_step_tracks, bump=_bump_tracks, bumps=_bumps_tracks, pothole=_pothole_tracks,
+                                      kerb=_kerb_tracks, rig=_rig_tracks, iso=_iso_tracks, csv=_csv_tracks)
 
 
 def vehicle_road(config: Config, task_name: str, vehicle: str | None = None, random=None) -> VehicleRoad:

@@ -218,7 +218,7 @@ _DOCS = {
            "tracks on the bus (``sim.roads.two_track``).",
     "sine": "A sinusoidal road W = A sin(2 pi f t) (``roads.sine``).",
     "chirp": "A linear frequency sweep (``roads.chirp``).",
-    "bumps": "A sequence of equal (1 - cos) bumps (``roads.bumps``).",
+    "bumps": "A sequence of equal (1 - cos) bumps (``roads.bumps``), across the bus's whole width.",
     "csv": "A measured profile read from a CSV file (``roads.csv``; one height column per track on the bus).",
     "pothole": "A (1 - cos) dip under the left track only (``roads.pothole``).",
     "kerb": "A (1 - cos) bump under one track (``roads.kerb``).",
