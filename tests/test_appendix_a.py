@@ -160,3 +160,29 @@ def test_linearised_mujoco_state_matrix_is_the_references_a():
     jacobian = validation.linearised_state_matrix(qb.compile_model(PAPER.plant, PAPER.simulation.timestep_s), names)
     a = reference.state_matrices(vehicle)[0]
     assert np.max(np.abs(jacobian - a)) < 1e-8 * np.max(np.abs(a))
+
+
+@pytest.mark.parametrize("road", ["pothole", "kerb"])
+@pytest.mark.parametrize("controller", ["passive", "pd"], ids=["open_loop", "pd_closed_loop"])
+def test_the_quarter_bus_on_the_pothole_and_the_kerb_matches_appendix_a(road, controller):
+    """The bus's one-sided roads under the quarter bus's one wheel (the left track), against Appendix A on
+    the road written here from the config's figures, not by sim.roads."""
+    from sim.suite.episode import build_controller
+
+    config = PAPER
+    r = getattr(config.roads, road)
+    height = -r.depth_m if road == "pothole" else r.height_m
+    profile = reference.cosine_bump(height, r.length_m, r.speed_m_s, r.start_m)
+    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
+    laws = None if controller == "passive" else [build_controller(config, controller)]
+    expected = reference.simulate(from_plant(config.plant), lambda t: tuple(np.array([v]) for v in profile(t)),
+                                  config.simulation.control_period_s, steps, laws,
+                                  force_limit_n=config.actuator.force_limit_n)
+    result = run_episode(config, controller, road)
+    assert result.ok
+    deflection = expected["Y1"] - expected["Y2"]
+    scale = max(float(np.max(np.abs(deflection))), abs(height))
+    error = float(np.max(np.abs(result.trace.deflection - deflection))) / scale
+    print(f"{road} {controller}: peak {np.max(np.abs(deflection)):.5f} m, error {error:.2e} at 1 ms")
+    assert error <= TOLERANCE
+    np.testing.assert_allclose(result.trace.W, [profile(t)[0] for t in result.trace.t], rtol=0, atol=1e-12)

@@ -103,7 +103,7 @@ class WholeVehicle(Controller):
     (["--vehicle", "truck"], r"run.vehicle: 'truck' must be one of quarter_bus, half_bus, full_bus"),
     (["--vehicle", "full_bus", "--road", "sine"], r"run.road: 'sine' is not a road of run.vehicle full_bus; "
                                                   r"choose one of step, bump, bumps, pothole, kerb, rig, iso, csv"),
-    (["--road", "pothole"], r"run.road: 'pothole' is not a road of run.vehicle quarter_bus"),
+    (["--road", "rig"], r"run.road: 'rig' is not a road of run.vehicle quarter_bus"),
     (["--vehicle", "full_bus", "--set", "bus.mass_kg=0"], r"bus.mass_kg: 0.0 must be > 0"),
     (["--vehicle", "full_bus", "--set", "bus.roll_inertia_kg_m2=-5"], r"bus.roll_inertia_kg_m2: -5.0 must be > 0"),
     (["--vehicle", "full_bus", "--set", "bus.corners.fr.m2=-320"], r"bus.corners.fr.m2: -320.0 must be > 0"),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from models.bus import CORNERS
-from sim.config import ROAD_NAMES, load_config
+from sim.config import RIG_ROAD_NAMES, load_config
 from sim.errors import UserError
 from sim.roads.base import BumpRoad, StepRoad
 from sim.roads.tracks import DelayedRoad, LevelRoad, VehicleRoad, csv_tracks, rig_road, track_road
@@ -116,7 +116,7 @@ def test_half_bus_kerb_on_the_right_is_refused():
         vehicle_road(config, "kerb", "half_bus")
 
 
-@pytest.mark.parametrize("name", ROAD_NAMES)
+@pytest.mark.parametrize("name", RIG_ROAD_NAMES)
 def test_rig_puts_the_quarter_bus_road_under_every_wheel_at_once(name):
     config = load_config(None, [f"roads.rig.road={name}"])
     rig = vehicle_road(config, "rig", "full_bus", 7)

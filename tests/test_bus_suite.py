@@ -55,7 +55,7 @@ def test_observations_match_their_spec_and_stay_finite_reward_in_range(config, v
 
 def test_every_vehicle_is_a_domain_and_the_quarter_bus_keeps_its_tasks(config):
     assert tuple(DOMAINS) == mb.VEHICLES
-    assert list(DOMAINS["quarter_bus"]) == ["step", "bump", "iso", "sine", "chirp", "bumps", "csv"]
+    assert list(DOMAINS["quarter_bus"]) == ["step", "bump", "iso", "sine", "chirp", "bumps", "csv", "pothole", "kerb"]
     env = load("quarter_bus", "step", {"config": config})
     assert env.action_spec().shape == (1,)
     with pytest.raises(UserError, match=r"unknown vehicle 'truck'; choose one of: quarter_bus, half_bus, full_bus"):
@@ -103,8 +103,8 @@ def test_sim_load_takes_dm_control_s_form_for_every_vehicle_and_the_quarter_bus_
     with pytest.raises(UserError, match=r"sim\.load\('full_bus', \.\.\.\): name one of the full_bus's tasks second: "
                                         r"step, bump, bumps, pothole"):
         sim.load("full_bus", kwargs)
-    with pytest.raises(UserError, match=r"unknown task 'pothole'; choose one of: step, bump, iso"):
-        sim.load("pothole")
+    with pytest.raises(UserError, match=r"unknown task 'rig'; choose one of: step, bump, iso"):
+        sim.load("rig")
     with pytest.raises(TypeError, match="at most three arguments"):
         sim.load("step", kwargs, {}, {})
 

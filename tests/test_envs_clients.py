@@ -28,7 +28,9 @@ import sim.envs  # noqa: E402  (registers the ids)
 from sim.errors import UserError  # noqa: E402
 
 IDS = list(sim.envs.ENV_IDS.values())
-SHORT = {"episode_s": 0.25}  # 25 policy steps of 10 ms: the bump and the first of the bumps start at 0.2 s
+# 25 policy steps of 10 ms: the bump, the first of the bumps and the pothole start at 0.2 s, and so does
+# the kerb brought to 0.6 m ahead (its default, 1 m at 3 m/s, is met at 0.33 s)
+SHORT = {"episode_s": 0.25, "overrides": ("roads.kerb.start_m=0.6",)}
 STEPS = 25
 
 

@@ -64,7 +64,7 @@ def test_sim_envs_imports_without_gymnasium_and_its_envs_say_which_extra():
         "        print(type(error).__name__, error)\n")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert lines[0] == "8"
+    assert lines[0] == "10"
     assert len(lines) == 4
     for line in lines[1:]:
         assert line.startswith("MissingExtraError sim.envs needs the rl extra (gymnasium is not installed): pip "

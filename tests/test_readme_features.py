@@ -26,7 +26,8 @@ def _row(feature: str) -> dict[str, str]:
 
 @pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
 def test_roads_row_lists_the_vehicles_roads(vehicle):
-    listed = [r.split()[-1] for r in _row("roads")[vehicle].split(", ")]  # "two-track iso" -> "iso"
+    cell = re.sub(r" \([^)]*\)", "", _row("roads")[vehicle])  # "kerb (left)" -> "kerb"
+    listed = [r.split()[-1] for r in cell.split(", ")]  # "two-track iso" -> "iso"
     assert listed == list(VEHICLE_ROADS[vehicle])
 
 

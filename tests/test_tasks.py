@@ -65,8 +65,8 @@ def test_same_seed_same_episode_bit_for_bit(task):
 
 
 def test_unknown_task_lists_the_choices():
-    with pytest.raises(UserError, match=r"unknown task 'pothole'; choose one of: step, bump"):
-        sim.load("pothole")
+    with pytest.raises(UserError, match=r"unknown task 'rig'; choose one of: step, bump"):
+        sim.load("rig")
 
 
 def test_body_acceleration_observation_is_the_accelerometer_without_gravity():

@@ -24,6 +24,6 @@ from sim.config.roads import (BumpRoadConfig, BumpsRoadConfig, ChirpRoadConfig, 
                               KerbRoadConfig, PotholeRoadConfig, RigRoadConfig, RoadsConfig, SineRoadConfig,
                               StepRoadConfig)
 from sim.config.root import VEHICLE_ONLY_KEYS, Config, from_mapping
-from sim.config.run import BUS_ROAD_NAMES, ROAD_NAMES, VEHICLE_NAMES, VEHICLE_ROADS, RunConfig
+from sim.config.run import BUS_ROAD_NAMES, RIG_ROAD_NAMES, ROAD_NAMES, VEHICLE_NAMES, VEHICLE_ROADS, RunConfig
 from sim.config.sensors import SensorsConfig
 from sim.config.simulation import MIN_CONTROL_PERIODS, SimulationConfig, check_enough_periods

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 from sim import limits
 from sim.config.schema import checked, non_negative, nonzero, one_of, positive
-from sim.config.run import ROAD_NAMES
+from sim.config.run import RIG_ROAD_NAMES
 from sim.errors import ConfigError
 
 
@@ -113,7 +113,7 @@ class KerbRoadConfig:
 class RigRoadConfig:
     """Bus vehicles: the in-phase four-post rig, the quarter-bus road ``road`` under every wheel at once."""
 
-    road: str = checked(one_of(ROAD_NAMES))
+    road: str = checked(one_of(RIG_ROAD_NAMES))
 
 
 @dataclass(frozen=True)
@@ -164,7 +164,8 @@ def check_roads(roads: RoadsConfig, source: str) -> None:
 
 
 def check_kerb_side(config: "Config", source: str) -> None:
-    """The half bus meets a kerb on its own (left) track only."""
-    if config.run.road == "kerb" and config.run.vehicle == "half_bus" and config.roads.kerb.side != "left":
+    """The quarter and the half bus meet a kerb on their own (left) track only."""
+    vehicle = config.run.vehicle
+    if config.run.road == "kerb" and vehicle in ("quarter_bus", "half_bus") and config.roads.kerb.side != "left":
         raise ConfigError(f"{source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for run.vehicle "
-                          "half_bus (the half bus stands on the left track only)")
+                          f"{vehicle} (the {vehicle.replace('_', ' ')} stands on the left track only)")

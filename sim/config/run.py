@@ -5,7 +5,9 @@ from dataclasses import dataclass
 from sim.config.schema import checked, in_range, one_of
 from sim.errors import ConfigError
 
-ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")  # the quarter bus's roads
+ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv", "pothole", "kerb")  # the quarter bus's roads
+# The roads the bus's in-phase rig carries under every wheel (roads.rig.road): a one-sided road has no meaning there.
+RIG_ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")
 # The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.roads).
 VEHICLE_NAMES = ("quarter_bus", "half_bus", "full_bus")
 BUS_ROAD_NAMES = ("step", "bump", "bumps", "pothole", "kerb", "rig", "iso", "csv")

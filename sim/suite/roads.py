@@ -98,8 +98,38 @@ def csv_road(config: Config, random: np.random.RandomState) -> Road:
     return read(resolve_path(road.path), road.speed_m_s, road.start_m, config.simulation.duration_s)
 
 
+def pothole_road(config: Config, random: np.random.RandomState) -> Road:
+    """The (1 - cos) dip of ``roads.pothole`` under the left track: the quarter bus stands on it."""
+    road = config.roads.pothole
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
+               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.pothole.start_m / speed_m_s",
+                  "the pothole", config.source, config.overrides, ("roads.pothole.start_m", "roads.pothole.speed_m_s"))
+    return BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
+
+
+def _kerb_profile(config: Config) -> Road:
+    road = config.roads.kerb
+    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
+               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
+               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.kerb.start_m / speed_m_s",
+                  "the kerb", config.source, config.overrides, ("roads.kerb.start_m", "roads.kerb.speed_m_s"))
+    return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+
+
+def kerb_road(config: Config, random: np.random.RandomState) -> Road:
+    """The (1 - cos) kerb of ``roads.kerb``: the quarter bus stands on the left track, so only a left kerb
+    (``roads.kerb.side``; the config refuses a right one for the quarter bus)."""
+    if config.roads.kerb.side != "left":
+        raise ConfigError(f"{config.source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for the "
+                          "quarter_bus (the quarter bus stands on the left track only)")
+    return _kerb_profile(config)
+
+
 ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, sine=sine_road, chirp=chirp_road,
-                                bumps=bumps_road, csv=csv_road)
+                                bumps=bumps_road, csv=csv_road, pothole=pothole_road, kerb=kerb_road)
 
 
 # The bus's: (config, parameters, random state) -> the VehicleRoad of that task.
@@ -122,15 +152,9 @@ def _bumps_tracks(config: Config, params, random) -> VehicleRoad:
 
 
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
-    road = config.roads.pothole
-    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
-               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
-    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.pothole.start_m / speed_m_s",
-                  "the pothole", config.source, config.overrides, ("roads.pothole.start_m", "roads.pothole.speed_m_s"))
-    dip = BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
+    dip = pothole_road(config, random)  # the quarter bus's dip, its checks included, under the left track only
     return track_road(mb.CORNERS[params.vehicle], {"left": dip, "right": LevelRoad()}, params.wheelbase_m,
-                      road.speed_m_s, "pothole")
+                      config.roads.pothole.speed_m_s, "pothole")
 
 
 def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
@@ -139,19 +163,14 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
     if road.side == "right" and "fr" not in corners:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
-    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
-               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
-    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.kerb.start_m / speed_m_s",
-                  "the kerb", config.source, config.overrides, ("roads.kerb.start_m", "roads.kerb.speed_m_s"))
-    kerb = BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+    kerb = _kerb_profile(config)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
                       reference_height_m=kerb.height_m)
 
 
 def _rig_tracks(config: Config, params, random) -> VehicleRoad:
-    name = config.roads.rig.road
+    name = config.roads.rig.road  # one of sim.config.RIG_ROAD_NAMES
     return rig_road(mb.CORNERS[params.vehicle], ROADS[name](config, random), "rig")
 
 
