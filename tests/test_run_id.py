@@ -22,6 +22,9 @@ _BASES = {  # (vehicle, controller, road): the run whose id every key is changed
     "quarter-pid-step": {"run": {"vehicle": "quarter_bus", "controller": "pid", "road": "step"}},
     "quarter-lqr-iso": {"run": {"vehicle": "quarter_bus", "controller": "lqr", "road": "iso"}},
     "full-pid-pothole": {"run": {"vehicle": "full_bus", "controller": "pid", "road": "pothole"}},
+    # the rig reads two road sections: its own and the road it carries under every wheel
+    "full-skyhook-rig-bump": {"run": {"vehicle": "full_bus", "controller": "skyhook", "road": "rig"},
+                              "roads": {"rig": {"road": "bump"}}},
 }
 
 
@@ -84,12 +87,13 @@ def _changed_config(data, path, value):
                          "add one to _candidates so the key's effect on the run id is checked")
 
 
-def _cosmetic_reason(path, run) -> str | None:
-    """Why a key cannot change this run's result, or None when it can."""
+def _cosmetic_reason(path, run, carried) -> str | None:
+    """Why a key cannot change this run's result, or None when it can (``carried``: the road the
+    rig carries, read on the rig only)."""
     if path[0] in sweep.COSMETIC:
         return sweep.COSMETIC[path[0]]
-    if path[0] == "roads" and path[1] != run["road"]:
-        return "another road's section: only run.road's is read"
+    if path[0] == "roads" and path[1] != run["road"] and not (run["road"] == "rig" and path[1] == carried):
+        return "another road's section: only run.road's (and on the rig the carried road's) is read"
     if path[0] == "controllers" and path[1] != run["controller"]:
         return "another controller's section: only run.controller's is built"
     return None
@@ -108,7 +112,8 @@ def test_every_key_of_the_schema_changes_the_run_id_or_is_cosmetic_with_a_reason
         name = ".".join(map(str, path))
         if changed is None:
             continue  # refused for this vehicle: its runs cannot differ in it
-        reason = _cosmetic_reason(path, run if path[:1] != ("run",) else changed.to_dict()["run"])
+        now = changed.to_dict()
+        reason = _cosmetic_reason(path, run if path[:1] != ("run",) else now["run"], now["roads"]["rig"]["road"])
         if reason is None:
             assert sweep.run_id(changed) != reference, f"{name}: {value!r} -> {candidate!r} keeps the run id"
             decisive.append(name)
@@ -190,3 +195,17 @@ def test_a_sweep_resumed_with_another_plant_section_is_refused_not_answered(tmp_
     linear_run = run_episode(sweep.load_sweep(linear).runs[0].config, "pid").metrics
     assert row["peak_deflection_m"] == fresh["peak_deflection_m"]
     assert not math.isclose(fresh["peak_deflection_m"], linear_run["peak_deflection_m"], rel_tol=1e-6)
+
+
+def test_the_rig_s_carried_road_and_the_full_bus_s_two_track_file_are_part_of_the_run_id(tmp_path):
+    """A rig run reads the section of the road it carries, and a full-bus CSV run the two-track file:
+    a change of either is a new run (before: the same id, so a resumed sweep answered old rows)."""
+    rig = ["run.vehicle=full_bus", "run.road=rig", "roads.rig.road=step"]
+    assert sweep.run_id(config_module.load_config(None, rig)) != \
+        sweep.run_id(config_module.load_config(None, [*rig, "roads.step.height_m=0.05"]))
+    track = tmp_path / "tracks.csv"
+    track.write_text("distance_m,left_m,right_m\n0,0,0\n10,0.01,0\n20,0,0\n")
+    csv = ["run.vehicle=full_bus", "run.road=csv", f"roads.csv.two_track_path={track}"]
+    first = sweep.run_id(config_module.load_config(None, csv))
+    track.write_text("distance_m,left_m,right_m\n0,0,0\n10,0.02,0\n20,0,0\n")
+    assert sweep.run_id(config_module.load_config(None, csv)) != first

@@ -198,13 +198,13 @@ def decisive(config: Config) -> dict[str, Any]:
     for section in COSMETIC:
         del data[section]
     run = data["run"]
-    data["roads"] = {run["road"]: data["roads"][run["road"]]}
+    data["roads"] = {road: data["roads"][road] for road in roads_read(data)}
     data["controllers"] = {run["controller"]: data["controllers"].get(run["controller"])}
     files = {}
-    for key, section in (("road", data["roads"][run["road"]]), ("controller", data["controllers"][run["controller"]])):
-        for name in ("path", "weights"):
-            value = (section or {}).get(name)
-            if isinstance(value, str):
+    sections = [(f"road.{road}", section) for road, section in data["roads"].items()]
+    for key, section in (*sections, ("controller", data["controllers"][run["controller"]])):
+        for name, value in (section or {}).items():  # a road's path, the full bus's two_track_path, weights
+            if isinstance(value, str) and (name == "weights" or name.endswith("path")):
                 files[f"{key}.{name}"] = _file_digest(value)
     plugin = _plugin_file(run["controller"])
     if plugin is not None:
@@ -212,6 +212,13 @@ def decisive(config: Config) -> dict[str, Any]:
     data["files"] = files
     data["code"] = code_version()
     return data
+
+
+def roads_read(data: dict) -> tuple[str, ...]:
+    """The road sections a run of config ``data`` (``Config.to_dict``) reads: its road's, and on the
+    rig the section of the road the rig carries (``roads.rig.road``)."""
+    road = data["run"]["road"]
+    return (road, data["roads"]["rig"]["road"]) if road == "rig" else (road,)
 
 
 def _plugin_file(name: str) -> str | None:
