@@ -35,14 +35,20 @@ def step_road(config: Config, random: np.random.RandomState) -> Road:
     return StepRoad(road.height_m, road.rise_time_s, road.start_s)
 
 
-def bump_road(config: Config, random: np.random.RandomState) -> Road:
-    road = config.roads.bump
+def _crossed_bump(config: Config, key: str, height_m: float) -> BumpRoad:
+    """The (1 - cos) bump of section ``roads.<key>`` (bump, pothole, kerb), ``height_m`` high (< 0: a
+    dip), its rise and its start checked."""
+    road = getattr(config.roads, key)
     check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.bump.length_m / speed_m_s / 2", config.source,  # a (1 - cos) bump rises over half its length
-               config.overrides, ("roads.bump.length_m", "roads.bump.speed_m_s"))
-    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.bump.start_m / speed_m_s",
-                  "the bump", config.source, config.overrides, ("roads.bump.start_m", "roads.bump.speed_m_s"))
-    return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+               f"roads.{key}.length_m / speed_m_s / 2", config.source,  # a (1 - cos) bump rises over half its length
+               config.overrides, (f"roads.{key}.length_m", f"roads.{key}.speed_m_s"))
+    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, f"roads.{key}.start_m / speed_m_s",
+                  f"the {key}", config.source, config.overrides, (f"roads.{key}.start_m", f"roads.{key}.speed_m_s"))
+    return BumpRoad(height_m, road.length_m, road.speed_m_s, road.start_m)
+
+
+def bump_road(config: Config, random: np.random.RandomState) -> Road:
+    return _crossed_bump(config, "bump", config.roads.bump.height_m)
 
 
 def iso_road(config: Config, random: np.random.RandomState) -> Road:
@@ -100,23 +106,7 @@ def csv_road(config: Config, random: np.random.RandomState) -> Road:
 
 def pothole_road(config: Config, random: np.random.RandomState) -> Road:
     """The (1 - cos) dip of ``roads.pothole`` under the left track: the quarter bus stands on it."""
-    road = config.roads.pothole
-    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.pothole.length_m / speed_m_s / 2", config.source,  # a (1 - cos) dip falls over half its length
-               config.overrides, ("roads.pothole.length_m", "roads.pothole.speed_m_s"))
-    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.pothole.start_m / speed_m_s",
-                  "the pothole", config.source, config.overrides, ("roads.pothole.start_m", "roads.pothole.speed_m_s"))
-    return BumpRoad(-road.depth_m, road.length_m, road.speed_m_s, road.start_m)
-
-
-def _kerb_profile(config: Config) -> Road:
-    road = config.roads.kerb
-    check_rise(road.length_m / road.speed_m_s / 2, config.simulation.timestep_s,
-               "roads.kerb.length_m / speed_m_s / 2", config.source, config.overrides,
-               ("roads.kerb.length_m", "roads.kerb.speed_m_s"))
-    check_reached(road.start_m / road.speed_m_s, config.simulation.duration_s, "roads.kerb.start_m / speed_m_s",
-                  "the kerb", config.source, config.overrides, ("roads.kerb.start_m", "roads.kerb.speed_m_s"))
-    return BumpRoad(road.height_m, road.length_m, road.speed_m_s, road.start_m)
+    return _crossed_bump(config, "pothole", -config.roads.pothole.depth_m)
 
 
 def kerb_road(config: Config, random: np.random.RandomState) -> Road:
@@ -125,7 +115,7 @@ def kerb_road(config: Config, random: np.random.RandomState) -> Road:
     if config.roads.kerb.side != "left":
         raise ConfigError(f"{config.source}: roads.kerb.side: {config.roads.kerb.side!r} must be left for the "
                           "quarter_bus (the quarter bus stands on the left track only)")
-    return _kerb_profile(config)
+    return _crossed_bump(config, "kerb", config.roads.kerb.height_m)
 
 
 ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, sine=sine_road, chirp=chirp_road,
@@ -163,7 +153,7 @@ def _kerb_tracks(config: Config, params, random) -> VehicleRoad:
     if road.side == "right" and "fr" not in corners:
         raise ConfigError(f"{config.source}: roads.kerb.side: 'right' must be left for the {params.vehicle} "
                           "(the half bus stands on the left track only)")
-    kerb = _kerb_profile(config)
+    kerb = _crossed_bump(config, "kerb", road.height_m)
     other = "left" if road.side == "right" else "right"
     return track_road(corners, {road.side: kerb, other: LevelRoad()}, params.wheelbase_m, road.speed_m_s, "kerb",
                       reference_height_m=kerb.height_m)
