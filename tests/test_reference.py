@@ -6,8 +6,6 @@
     but the matrices; (c) modes, the rig, the stations' places and the recorded road.
 """
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -18,8 +16,8 @@ from models import quarter_bus as qb
 from models.vehicle import from_bus, from_plant
 from sim.analysis import reference as ref
 from sim.roads.base import StepRoad
+from tests.reference_support import TABLE_1, moved, relative
 
-TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
 ODD = qb.PlantParameters(m1=2317.3, m2=291.7, k1=81234.5, k2=478901.3, c1=371.9, c2=14321.7)  # no exact quotients
 PERIOD_S = 0.001
 EXPECTED_POLES = np.array([-23.976 - 35.187j, -23.976 + 35.187j, -0.1098 - 5.2504j, -0.1098 + 5.2504j])
@@ -35,20 +33,6 @@ def appendix_a(p: qb.PlantParameters) -> tuple[np.ndarray, np.ndarray]:
                   [p.k1 / p.m2, p.c1 / p.m2, -(p.k1 + p.k2) / p.m2, -(p.c1 + p.c2) / p.m2]])
     b = np.array([[0.0, 0.0, 0.0], [1.0 / p.m1, 0.0, 0.0], [0.0, 0.0, 0.0], [-1.0 / p.m2, p.k2 / p.m2, p.c2 / p.m2]])
     return a, b
-
-
-def moved(vehicle: str) -> bus.BusParameters:
-    """A loaded rear, a one-sided load (full bus) and a different station on every corner."""
-    params = bus.default_parameters(vehicle, TABLE_1)
-    corners = {c: bus.CornerParameters(m2=300.0 + 20 * i, k1=70000.0 + 9000 * i, c1=300.0 + 40 * i,
-                                       k2=450000.0 + 30000 * i, c2=14000.0 + 500 * i)
-               for i, c in enumerate(bus.CORNERS[vehicle])}
-    return replace(params, mass_kg=params.mass_kg * 1.3, cg_x_m=-0.8,
-                   cg_y_m=0.25 if vehicle == "full_bus" else 0.0, corners=corners)
-
-
-def relative(actual, expected) -> float:
-    return float(np.max(np.abs(actual - expected)) / np.max(np.abs(expected)))
 
 
 # -- (a) one station is Appendix A -----------------------------------------------------------
