@@ -66,6 +66,7 @@ _SEATS_SKYHOOK = "python -m sim.run --vehicle full_bus --ctrl skyhook --road iso
 _SEATS_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road iso --duration 60"
 _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
+_HOLDING = "python bench/holding_force.py"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
@@ -87,6 +88,11 @@ def _cell(row: str, column: int) -> str:
 
 FIGURES = (
     # docs/nn.md: the overshoot that holding Y1 - Y2 costs, through the paper's unlimited actuator
+    # docs/nn.md: the force that holds Y1 = Y2 on the step, from the two masses riding the tyre together
+    Figure("docs/nn.md", "that peaks at **124 kN**", "124", _HOLDING, r"peak active force ([\d.]+) kN"),
+    Figure("README.md", "needs about 124 kN at the step's rise", "124", _HOLDING, r"peak active force ([\d.]+) kN"),
+    Figure("docs/nn.md", "(at t = 11 ms;", "11", _HOLDING, r"at t = ([\d.]+) ms"),
+    Figure("docs/nn.md", "the tyre force then peaks at 140 kN", "140", _HOLDING, r"peak tyre force ([\d.]+) kN"),
     Figure("docs/nn.md", "holds the overshoot to **0.88 %**", "0.88", _STIFF_PD, _metric("overshoot %")),
     Figure("docs/nn.md", "a peak force of **123 kN**", "123", _STIFF_PD, _metric("peak |F| N"), 1e-3),
     Figure("docs/nn.md", "(settling 0 s;", "0", _STIFF_PD, _metric("settling s")),
