@@ -116,8 +116,10 @@ class WholeVehicle(Controller):
     (["--vehicle", "half_bus", "--road", "kerb", "--set", "roads.kerb.side=right"], r"roads.kerb.side: 'right' must be "
                                                                                     r"left for run.vehicle half_bus"),
     (["--vehicle", "full_bus", "--set", "bus.corners.xx.k1=1.0"], r"bus.corners.xx: unknown key; allowed: fl, fr"),
+    (["--road", "kerb", "--set", "roads.kerb.side=right"], r"roads.kerb.side: 'right' must be left for run.vehicle "
+                                                           r"quarter_bus \(the quarter bus stands on the left track only\)"),
 ], ids=["vehicle", "road-of-bus", "road-of-quarter", "mass", "inertia", "corner-mass", "cg-x", "cg-y", "half-cg-y",
-        "half-corner", "half-kerb", "corner-name"])
+        "half-corner", "half-kerb", "corner-name", "quarter-kerb"])
 def test_bad_input_is_one_line_and_exit_code_2_before_any_work(tmp_path, capsys, argv, message):
     out = tmp_path / "o"
     assert run.main([*argv, "--out", str(out)]) == 2

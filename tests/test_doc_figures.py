@@ -302,3 +302,10 @@ def test_the_comparison_catches_a_changed_figure():
 def test_the_pages_figures_are_what_the_command_prints(command, tmp_path_factory):
     problems = problems_of(command, run(command, tmp_path_factory))
     assert not problems, "\n".join(problems)
+
+
+def test_the_holding_force_script_refuses_a_bad_config_in_one_line(tmp_path):
+    result = subprocess.run([sys.executable, str(ROOT / "bench" / "holding_force.py"), "--config",
+                             str(tmp_path / "missing.yaml")], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.count("\n") == 1 and "missing.yaml" in result.stderr and "Traceback" not in result.stderr
