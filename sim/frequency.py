@@ -1,21 +1,26 @@
 """``python -m sim.frequency``: closed-loop frequency response of linear controllers, figures and CSV.
 
 For each controller of ``--ctrl`` (comma-separated; linear ones only: passive, p, pi, pd, pid,
-skyhook, groundhook, hybrid, lqr, or a plugin that declares ``linear_form``), the responses from
-the road (displacement W and velocity W') to the body acceleration, the suspension travel, the
-dynamic tyre force and the tyre deflection, from the MuJoCo model linearised about rest
-(``sim.analysis.frequency``). Two loops: ``sampled``, the 1 kHz discrete loop the simulator
-runs (exact at the samples), and ``continuous``, the usual approximation. Each controller's
-continuous loop is checked against Appendix A solved with python-control, and the sampled
-loop against a simulated sine (``--check-sine``). Writes into ``--out DIR``
-(default ``runs/frequency``): ``transmissibility.png``, ``bode.png`` and ``frequency_response.csv``.
-The force limit is not part of a linear model: these are the unlimited actuator's responses.
+skyhook, groundhook, hybrid, lqr, or a plugin that declares ``linear_form``; on the half and
+full bus also full_lqr, modal_skyhook and roll_skyhook), the responses from the road to the
+outputs, from the MuJoCo model linearised about rest (``sim.analysis.frequency``). The quarter
+bus (``--vehicle quarter_bus``, the default config's): from the road (displacement W and
+velocity W') to the body acceleration, the suspension travel, the dynamic tyre force and the
+tyre deflection, each controller's continuous loop checked against Appendix A solved with
+python-control, and the sampled loop against a simulated sine (``--check-sine``). The half and
+full bus: from each track (the half bus's left; the full bus's left and right, the rear wheels
+wheelbase / ``--speed`` later) to the heave, pitch and roll, each seat's Wk-weighted
+acceleration, each corner's body acceleration, travel, tyre force, tyre deflection and force,
+each continuous loop checked against the same law on the reference's state matrices
+(``sim.analysis.frequency_reference``). Two loops: ``sampled``, the 1 kHz discrete loop the
+simulator runs (exact at the samples), and ``continuous``, the usual approximation. Writes into
+``--out DIR`` (default ``runs/frequency``): ``transmissibility.png``, ``bode.png`` and
+``frequency_response.csv`` (``sim.analysis.frequency_files``). The force limit is not part of a
+linear model: these are the unlimited actuator's responses.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import pathlib
 import sys
@@ -59,6 +64,9 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--fmin", type=float, default=0.1, metavar="HZ", help="lowest frequency (default 0.1 Hz)")
     parser.add_argument("--fmax", type=float, default=100.0, metavar="HZ", help="highest frequency (default 100 Hz)")
     parser.add_argument("--points", type=int, default=400, metavar="N", help="frequencies, log-spaced (default 400)")
+    parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config)")
+    parser.add_argument("--speed", type=float, metavar="M/S",
+                        help="the bus's speed, which sets the rear wheels' delay (default roads.iso.speed_m_s)")
     parser.add_argument("--check-sine", action="store_true",
                         help="also simulate sine roads at 1, 6.8 and 20 Hz and compare with the sampled loop")
     return parser
@@ -69,12 +77,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    import numpy as np
-
     from sim.analysis import frequency as fr
-    from sim.config import check_quarter_bus, load_config
+    from sim.config import load_config
     from sim.errors import UserError
-    from sim.suite.episode import build_controller
+    from sim.suite.episode import build_vehicle_controller
 
     for plugin in args.plugin:
         cli.load_plugin(plugin)
@@ -88,20 +94,37 @@ def _run(args) -> int:
     from sim import limits
 
     limits.check_count(f"--points {args.points}", args.points, 100_000, "frequencies")  # before any work
-    config = load_config(args.config, args.overrides)
-    check_quarter_bus(config, "python -m sim.frequency")
-    simulation = config.simulation
-    check_band(args.fmin, args.fmax, simulation.control_period_s)
-    plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
+    overrides = args.overrides + ([f"run.vehicle={args.vehicle}"] if args.vehicle else [])
+    config = load_config(args.config, overrides)
+    check_band(args.fmin, args.fmax, config.simulation.control_period_s)
+    if args.speed is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise UserError(f"--speed {args.speed!r}: must be a finite number > 0 (m/s)")
+    if config.run.vehicle != "quarter_bus" and args.check_sine:
+        raise UserError(f"--check-sine: the quarter bus's only; the {config.run.vehicle}'s sampled loop is held to "
+                        "simulated sines by tests/test_frequency_vehicles.py")
+    plant = fr.linearise_config(config)
     forms = {}
     for name in names:
-        controller = build_controller(config, name)
+        controller = build_vehicle_controller(config, name)
         try:
-            forms[name] = (controller, fr.linear_form(controller, sampled=False), fr.linear_form(controller, sampled=True))
+            forms[name] = (controller, fr.vehicle_law(controller, plant.vehicle, sampled=False),
+                           fr.vehicle_law(controller, plant.vehicle, sampled=True))
         except fr.NotLinearError as error:
             raise UserError(f"--ctrl {name}: {error}") from None
     outputs.check_output_dir(args.out)
+    if config.run.vehicle == "quarter_bus":
+        return _quarter_bus(args, config, plant, forms)
+    return _vehicle(args, config, plant, forms)
 
+
+def _quarter_bus(args, config, plant, forms) -> int:
+    import numpy as np
+
+    from sim.analysis import frequency as fr
+    from sim.analysis import frequency_files as files
+    from sim.analysis.frequency_reference import reference_difference
+
+    simulation = config.simulation
     frequency = np.logspace(math.log10(args.fmin), math.log10(args.fmax), args.points)
     rate = 1.0 / simulation.control_period_s
     resonance = fr.resonances_hz(plant)
@@ -116,9 +139,9 @@ def _run(args) -> int:
         responses[name] = {
             loop: {kind: fr.response(plant, form, frequency, kind) for kind in ("displacement", "velocity")}
             for loop, form in (("sampled", sampled), ("continuous", continuous))}
-        modes = fr.modes_of(fr._continuous_loop(plant, continuous)[0])  # noqa: SLF001
+        modes = fr.closed_loop_modes(plant, continuous)
         try:
-            reference = f"{fr.reference_difference(config.plant, controller, plant, frequency):.1e}"
+            reference = f"{reference_difference(config.plant, controller, plant, frequency):.1e}"
         except ImportError:
             reference = "not checked: python-control (the dev extra) not installed"
         except fr.NotLinearError:
@@ -135,8 +158,9 @@ def _run(args) -> int:
         _check_sine(config, forms, plant)
 
     with outputs.staged_output_dir(args.out, PROG) as staging:
-        (staging / "frequency_response.csv").write_text(_csv(frequency, responses, fr.wk_gain(frequency, rate)))
-        _figures(staging, frequency, responses, resonance, config.plant, fr.wk_gain(frequency))
+        (staging / "frequency_response.csv").write_text(files.quarter_csv(frequency, responses,
+                                                                          fr.wk_gain(frequency, rate)))
+        files.quarter_figures(staging, frequency, responses, resonance, config.plant, fr.wk_gain(frequency))
     print(f"wrote {args.out}/transmissibility.png, bode.png, frequency_response.csv")
     return 0
 
@@ -153,6 +177,85 @@ def _print_peaks(plant, forms, body_hz: float, fmin: float, fmax: float) -> None
     for name, (_, _, sampled) in forms.items():
         peak_hz, peak = fr.transmissibility_peak(plant, sampled, fmin, fmax)
         print(f"| {name} | {peak:.4g} | {peak_hz:.4f} | {fr.body_transmissibility(plant, sampled, body_hz)[0]:.4g} |")
+
+
+def _vehicle(args, config, plant, forms) -> int:
+    """Half and full bus: each track's responses, the table against the reference's plant, the peaks, the files."""
+    import numpy as np
+
+    from models import bus as mb
+    from sim.analysis import frequency as fr
+    from sim.analysis import frequency_files as files
+    from sim.analysis import reference
+    from sim.analysis.frequency_plant import BODY_OUTPUTS
+    from sim.analysis.frequency_reference import vehicle_reference_difference
+    from sim.analysis.seats import seat_positions_m
+    from sim.suite.vehicles import bus_parameters
+
+    simulation, vehicle = config.simulation, plant.vehicle
+    speed = config.roads.iso.speed_m_s if args.speed is None else args.speed
+    seats = seat_positions_m(config)
+    plant = plant.with_seats(seats)
+    frequency = np.logspace(math.log10(args.fmin), math.log10(args.fmax), args.points)
+    rate = 1.0 / simulation.control_period_s
+    wk = fr.wk_response(frequency, rate)
+    tracks = fr.tracks(vehicle)
+    title = vehicle.name.replace("_", " ")
+    print(f"{title} linearised from MuJoCo (config {config.source}); control period "
+          f"{simulation.control_period_s * 1000:g} ms; tracks: {', '.join(tracks)}, the rear wheels "
+          f"{max(s.x_m for s in vehicle.stations) - min(s.x_m for s in vehicle.stations):g} m behind the front ones "
+          f"at {speed:g} m/s; the force limit is not part of a linear model")
+    modes = reference.modes(vehicle)
+    print("passive modes (sim.analysis.reference): " + ", ".join(f"{m.name} {m.frequency_hz:.3f} Hz" for m in modes))
+    print("| controller | slowest closed-loop modes Hz (damping) | vs the reference's state matrices | "
+          "sampled vs continuous below 20 Hz, of the largest | sampled loop |")
+    print("|---|---|---:|---:|---|")
+    responses = {}
+    body = [BODY_OUTPUTS[d] for d in vehicle.body_dofs]
+    compared = [o for o in plant.outputs if not o.startswith(("seat_", "tyre_deflection"))]
+    for name, (_, continuous, sampled) in forms.items():
+        responses[name] = {loop: {track: _weighted(fr.track_response(plant, form, frequency, stations, speed), wk)
+                                  for track, stations in tracks.items()}
+                           for loop, form in (("sampled", sampled), ("continuous", continuous))}
+        low = frequency <= 20.0
+        gap = max(float(np.max(np.abs(responses[name]["sampled"][t][k][low] - responses[name]["continuous"][t][k][low])
+                               / np.max(np.abs(responses[name]["continuous"][t][k][low]))))
+                  for t in tracks for k in compared)  # over each output's largest: a track's wheels cancel at some f
+        mode_text = ", ".join(f"{f:.2f} ({z:.2f})" for f, z in fr.closed_loop_modes(plant, continuous)[:4])
+        reference_text = f"{vehicle_reference_difference(plant, continuous, frequency):.1e}"
+        stable = "stable" if fr.sampled_loop_stable(plant, sampled) else "UNSTABLE"
+        print(f"| {name} | {mode_text} | {reference_text} | {gap:.2%} | {stable} |")
+    print(f"\nbody transmissibility to each track, 1 kHz sampled loop: the peak in [{args.fmin:g}, {args.fmax:g}] Hz "
+          "of |Z/W| (heave), |theta/W| and |phi/W| (pitch and roll, mrad/m), located by a bounded minimiser on "
+          "the response (not read off the grid)")
+    header = [f"{dof} peak | at Hz" for dof in vehicle.body_dofs]
+    print(f"| controller | track | {' | '.join(header)} |")
+    print("|---|---|" + "---:|---:|" * len(body))
+    for name, (_, _, sampled) in forms.items():
+        for track, stations in tracks.items():
+            cells = []
+            for output, scale in zip(body, (1.0, 1000.0, 1000.0)):
+                def magnitude(f, output=output, stations=stations):
+                    f = np.atleast_1d(np.asarray(f, dtype=float))
+                    value = fr.track_response(plant, sampled, f, stations, speed)[output]
+                    return np.abs(value) / (2 * math.pi * f) ** 2
+                peak_hz, peak = fr.peak(magnitude, args.fmin, args.fmax)
+                cells += [f"{peak * scale:.4g}", f"{peak_hz:.4f}"]
+            print(f"| {name} | {track} | {' | '.join(cells)} |")
+    static = {c: forces[1] for c, forces in mb.static_spring_forces_n(bus_parameters(config)).items()}
+    marks = [(m.name, m.frequency_hz) for m in modes if m.name in vehicle.body_dofs]
+    with outputs.staged_output_dir(args.out, PROG) as staging:
+        (staging / "frequency_response.csv").write_text(files.vehicle_csv(frequency, responses, np.abs(wk)))
+        files.vehicle_figures(staging, frequency, responses, vehicle, static, marks)
+    print(f"wrote {args.out}/transmissibility.png, bode.png, frequency_response.csv")
+    return 0
+
+
+def _weighted(response: dict, wk) -> dict:
+    """A track's response with each seat's acceleration through the digital Wk filter (``seat_<s>_wk_acc``)."""
+    return {(f"{k.removesuffix('_acc')}_wk_acc" if k.startswith("seat_") else k): (v * wk if k.startswith("seat_")
+                                                                                  else v)
+            for k, v in response.items()}
 
 
 def _check_sine(config, forms, plant) -> None:
@@ -196,95 +299,6 @@ def sine_outputs(trace, plant) -> dict:
         "dynamic_tyre_force": plant.k2 * (trace.W - trace.Y2) + plant.c2 * (trace.W_dot - trace.Y2_dot),
         "tyre_deflection": trace.Y2 - trace.W,
     }
-
-
-def _csv(frequency, responses, wk) -> str:
-    import numpy as np
-
-    from sim.analysis.frequency import OUTPUT_UNITS, OUTPUTS
-
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    header = ["controller", "loop", "frequency_hz", "wk_gain"]
-    for output in OUTPUTS:
-        unit = OUTPUT_UNITS[output]
-        header += [f"{output}_per_m_road ({unit}/m)", f"{output}_phase_deg",
-                   f"{output}_per_m_s_road_rate ({unit}/(m/s))"]
-    writer.writerow(header)
-    for name, loops in responses.items():
-        for loop, kinds in loops.items():
-            for i, f in enumerate(frequency):
-                row = [name, loop, f"{f:.6g}", f"{wk[i]:.6g}"]
-                for output in OUTPUTS:
-                    value = kinds["displacement"][output][i]
-                    row += [f"{abs(value):.8g}", f"{math.degrees(np.angle(value)):.4f}",
-                            f"{abs(kinds['velocity'][output][i]):.8g}"]
-                writer.writerow(row)
-    return buffer.getvalue()
-
-
-def _figures(folder, frequency, responses, resonance, plant, wk) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    omega = 2 * math.pi * frequency
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-
-    def mark(ax):
-        for label, f in (("body", resonance["body"]), ("wheel hop", resonance["wheel_hop"])):
-            ax.axvline(f, color="0.6", lw=0.8, ls="--")
-            ax.text(f, 1.0, f" {label}\n {f:.2f} Hz", transform=ax.get_xaxis_transform(), fontsize=7,
-                    va="top", color="0.35")
-
-    panels = (
-        ("body acceleration per road rate |Y1''/W'|, 1/s", lambda r: np.abs(r["velocity"]["body_acc"])),
-        ("body transmissibility |Y1/W|", lambda r: np.abs(r["displacement"]["body_acc"]) / omega**2),
-        ("suspension travel |(Y1-Y2)/W|", lambda r: np.abs(r["displacement"]["suspension_travel"])),
-        ("dynamic tyre force |Ft/(k2 W)|", lambda r: np.abs(r["displacement"]["dynamic_tyre_force"]) / plant.k2),
-    )
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
-    for ax, (title, value) in zip(axes.flat, panels):
-        for colour, (name, loops) in zip(colours, responses.items()):
-            ax.loglog(frequency, value(loops["sampled"]), color=colour, lw=1.6, label=f"{name}")
-            ax.loglog(frequency, value(loops["continuous"]), color=colour, lw=0.8, ls=":")
-        ax.set_title(title, fontsize=10)
-        ax.grid(True, which="both", alpha=0.3)
-        mark(ax)
-    weighting = axes[0, 0].twinx()
-    weighting.semilogx(frequency, wk, color="k", lw=1.0, ls="-.", label="ISO 2631-1 Wk (right axis)")
-    weighting.set_ylabel("|Wk|")
-    weighting.set_ylim(0, 1.2)
-    weighting.legend(loc="lower left", fontsize=8)
-    axes[0, 1].legend(fontsize=8, title="solid: 1 kHz sampled loop; dotted: continuous", title_fontsize=7)
-    for ax in axes[1]:
-        ax.set_xlabel("frequency, Hz")
-    fig.suptitle("Quarter bus, closed loop from the linearised MuJoCo model (unlimited actuator)")
-    fig.tight_layout()
-    fig.savefig(folder / "transmissibility.png", dpi=120)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True)
-    outputs = (("body_acc", "Y1''/W, (m/s^2)/m"), ("suspension_travel", "(Y1-Y2)/W"),
-               ("dynamic_tyre_force", "Ft/W, N/m"))
-    for column, (output, label) in enumerate(outputs):
-        for colour, (name, loops) in zip(colours, responses.items()):
-            value = loops["sampled"]["displacement"][output]
-            axes[0, column].semilogx(frequency, 20 * np.log10(np.abs(value)), color=colour, label=name)
-            axes[1, column].semilogx(frequency, np.degrees(np.unwrap(np.angle(value))), color=colour)
-        axes[0, column].set_title(f"{label}: gain, dB", fontsize=10)
-        axes[1, column].set_title("phase, degrees", fontsize=10)
-        axes[1, column].set_xlabel("frequency, Hz")
-        for ax in axes[:, column]:
-            ax.grid(True, which="both", alpha=0.3)
-            mark(ax)
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Bode: road displacement to each output, 1 kHz sampled loop (unlimited actuator)")
-    fig.tight_layout()
-    fig.savefig(folder / "bode.png", dpi=120)
-    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -72,7 +72,7 @@ def test_sim_envs_imports_without_gymnasium_and_its_envs_say_which_extra():
 
 
 def test_the_frequency_reference_without_python_control_names_the_dev_extra(monkeypatch):
-    from sim.analysis import frequency
+    from sim.analysis import frequency_reference as frequency
 
     monkeypatch.setitem(sys.modules, "control", None)
     with pytest.raises(MissingExtraError, match=r"the Appendix A reference \(python-control\) needs the dev extra "

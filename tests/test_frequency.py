@@ -34,7 +34,9 @@ def test_the_linearised_model_is_appendix_a():
 def test_continuous_loop_equals_the_python_control_reference(name):
     pytest.importorskip("control")
     controller = build_controller(CONFIG, name)
-    assert fr.reference_difference(CONFIG.plant, controller, PLANT, FREQUENCIES) < 1e-8
+    from sim.analysis.frequency_reference import reference_difference
+
+    assert reference_difference(CONFIG.plant, controller, PLANT, FREQUENCIES) < 1e-8
 
 
 def test_velocity_input_is_displacement_over_jw():

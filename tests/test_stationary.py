@@ -35,7 +35,9 @@ def test_one_stations_response_through_the_reference_is_appendix_a_by_python_con
 
     f = np.array([0.3, 1.1, 4.0, 11.0, 35.0])
     law = build_controller(CONFIG, controller)
-    expected = fr.reference_response(CONFIG.plant, law, f)
+    from sim.analysis.frequency_reference import reference_response
+
+    expected = reference_response(CONFIG.plant, law, f)
     h, _ = stationary.station_responses(from_plant(CONFIG.plant), f,
                                         None if controller == "passive" else fr.linear_form(law, sampled=False))
     heave, wheel = h[:, 0, 0], h[:, 1, 0]

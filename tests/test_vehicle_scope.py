@@ -2,7 +2,7 @@
 
 import pytest
 
-from sim import benchmark, frequency, train
+from sim import benchmark, train
 from sim.batch import __main__ as batch
 from sim.config import load_config
 from sim.errors import ConfigError
@@ -14,9 +14,8 @@ _BUS_CONFIG = "run:\n  vehicle: full_bus\n"
 @pytest.mark.parametrize("main, argv", [
     (train.main, ["--ctrl", "nn", "--iterations", "1", "--out", "{tmp}/w.pt", "--config", "{config}"]),
     (benchmark.main, ["--out", "{tmp}/bench", "--config", "{config}"]),
-    (frequency.main, ["--ctrl", "passive", "--out", "{tmp}/freq", "--config", "{config}"]),
     (batch.main, ["{sweep}", "--out", "{tmp}/sweep"]),
-], ids=["train", "benchmark", "frequency", "batch"])
+], ids=["train", "benchmark", "batch"])  # sim.frequency runs every vehicle: tests/test_frequency_vehicles.py
 def test_a_quarter_bus_command_refuses_a_bus_config(tmp_path, capsys, main, argv):
     config = tmp_path / "bus.yaml"
     config.write_text(_BUS_CONFIG)
