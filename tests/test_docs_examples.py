@@ -136,7 +136,7 @@ NOT_HERE: dict[str, str] = {
     "python -m sim.batch my_sweep.yaml --scheduler tcp://10.0.0.5:8786":
         "needs a dask.distributed cluster at that address (tests/test_batch_run.py runs a LocalCluster)",
     "python -m pytest tests/test_two_track.py": "a test file of this suite: the suite runs it",
-    "python -m pytest tests/test_bus_stationary.py": "a test file of this suite: the suite runs it",
+    "python -m pytest tests/test_stationary.py": "a test file of this suite: the suite runs it",
 }
 # commands that CI runs as written: each must be a line of .ci/run
 IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[dev,rl]' "

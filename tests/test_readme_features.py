@@ -43,3 +43,33 @@ def test_benchmark_counts_are_its_controller_lists():
     row = _row("`sim.benchmark`")
     assert row["quarter_bus"] == f"{len(CONTROLLERS)} controllers"
     assert row["half_bus"] == row["full_bus"] == f"{len(BUS_CONTROLLERS)} controllers"
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_frequency_row_names_the_tracks_sim_frequency_drives(vehicle):
+    from sim.analysis.frequency import tracks
+    from sim.suite.vehicles import vehicle_of
+
+    cell = _row("frequency response")[vehicle]
+    assert cell.startswith("yes")
+    if vehicle != "quarter_bus":
+        found = tracks(vehicle_of(load_config(None, [f"run.vehicle={vehicle}"])))
+        for track in ("left", "right"):
+            assert (track in cell) == (track in found), (vehicle, track)
+        assert ("roll" in cell) == (vehicle == "full_bus")
+
+
+def test_stationary_row_lists_the_whole_vehicle_controllers_with_exact_values():
+    from controllers.coupled import COUPLED
+    from sim.analysis.frequency import NotLinearError
+    from sim.analysis.stationary import linear_controller
+
+    cell = _row("exact stationary statistics")["full_bus"]
+    config = load_config(None, ["run.vehicle=full_bus"])
+    for name in COUPLED:
+        try:
+            linear_controller(config, name)
+            linear = True
+        except NotLinearError:
+            linear = False
+        assert (name in cell) == linear, name

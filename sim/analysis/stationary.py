@@ -27,7 +27,9 @@ station's road from the reference's equations (``sim.analysis.reference``, writt
 MuJoCo), M q'' + C q' + K q = K_W W + C_W W' + B_F F, with a decoupled controller at every
 station (``station_responses``: any with a linear form, ``sim.analysis.frequency.linear_form``,
 in continuous time, the 1 kHz sampling left out; F_s = K(jw) y_s on the station's
-observations, so that F = G q): each station's road W_s gives
+observations) or a whole-vehicle linear one (full_lqr, modal_skyhook, roll_skyhook:
+``sim.analysis.frequency.vehicle_law``, F = K(jw) y on every station's observations and the
+body's), so that F = G q: each station's road W_s gives
 q(jw) = (K - w^2 M + jw C - B_F G)^-1 (K_W + jw C_W) W(jw), and a seat at (x, y) from the centre
 of mass has the acceleration -w^2 (Z - x theta + y phi). The front wheels meet each track's
 line with its phase, the rear ones wheelbase / v later (the factor exp(-j w_k d)), the right
@@ -47,8 +49,7 @@ corner's own road directly.
 
 A finite episode starts at rest: its mean square falls short of the stationary one by about
 the start-up transient's share (the quarter bus's passive body mode decays with a 9.5 s time
-constant), which tests/test_stationary.py bounds for 600-s runs and tests/test_bus_stationary.py
-for a long bus run.
+constant), which tests/test_stationary.py bounds for 600-s quarter-bus runs and for long bus runs.
 """
 
 from __future__ import annotations
@@ -158,6 +159,8 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
     ``form`` (``sim.analysis.frequency.LinearController``, continuous; None: passive) is the controller
     at every corner, on that corner's observations: F_c = K(jw) y_c, K = D + C (jw - A)^-1 B, y_c
     the corner's observations of its body point Y1_c = Z - x_c theta + y_c phi and its wheel Y2_c.
+    A ``sim.analysis.frequency.VehicleLaw`` (continuous: full_lqr, modal_skyhook) is one law of the
+    whole vehicle, F = K(jw) y on every corner's observations and the body's (``_observation_rows``).
     The closed loop is (K - w^2 M + jw C - B_F G) q = (K_W + jw C_W) W, G the corners' force rows.
     """
     eq = reference.equations(vehicle)
@@ -166,6 +169,7 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
     for i in range(corners):
         points[i, 0] = eq.body_point(i)
         points[i, 1, nb + i] = 1.0
+    rows = _observation_rows(vehicle, points, form.inputs) if isinstance(form, fr.VehicleLaw) else None
     h_out, g_out = [], []
     for omega in 2.0 * np.pi * np.asarray(frequency_hz, dtype=float):
         jw = 1j * omega
@@ -174,6 +178,9 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
             gain = form.d.astype(complex)
             if len(form.a):
                 gain = gain + form.c @ np.linalg.solve(jw * np.eye(len(form.a)) - form.a, form.b)
+        if rows is not None:  # a whole-vehicle law: F = K(jw) y, y = sum over powers of (jw)^p rows_p q
+            g = gain @ sum(jw**power * rows[power] for power in range(3))
+        elif form is not None:
             for k, name in enumerate(form.inputs):
                 power, body, wheel = _OBSERVATION_ROWS[name]
                 g += gain[k] * jw**power * (body * points[:, 0] + wheel * points[:, 1])
@@ -181,6 +188,26 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
         h_out.append(np.linalg.solve(dynamic, eq.road_stiffness + 1j * omega * eq.road_damping))
         g_out.append(g)
     return np.array(h_out), np.array(g_out)
+
+
+def _observation_rows(vehicle: Vehicle, points: np.ndarray, names) -> np.ndarray:
+    """(3, observations, coordinates): observation ``names[k]`` is sum_p (jw)^p rows[p, k] . q: a corner's
+    (``_OBSERVATION_ROWS``, named by ``Vehicle.column``) or a body dof's value, rate or acceleration."""
+    rows = np.zeros((3, len(names), points.shape[2]))
+    corner = {vehicle.column(base, s.name): (base, i) for i, s in enumerate(vehicle.stations) for base in _OBSERVATION_ROWS}
+    body = {}
+    for j, dof in enumerate(vehicle.body_dofs):
+        rate = "heave_velocity" if dof == "heave" else f"{dof}_rate"
+        body.update({dof: (0, j), rate: (1, j), f"{dof}_acceleration": (2, j)})
+    for k, name in enumerate(names):
+        if name in corner:
+            base, i = corner[name]
+            power, on_body, on_wheel = _OBSERVATION_ROWS[base]
+            rows[power, k] = on_body * points[i, 0] + on_wheel * points[i, 1]
+        else:
+            power, j = body[name]
+            rows[power, k, j] = 1.0
+    return rows
 
 
 def skyhook_responses(vehicle: Vehicle, frequency_hz, c_sky_n_s_m: float = 0.0) -> np.ndarray:
@@ -204,9 +231,15 @@ class _Lines:
 
 
 def linear_controller(config, controller: str):
-    """The continuous linear form of decoupled controller ``controller`` of ``config`` (NotLinearError if none)."""
-    from sim.suite.episode import build_controller
+    """The continuous linear form of controller ``controller`` of ``config``: a decoupled one's station law,
+    or a whole-vehicle one's ``VehicleLaw`` on ``run.vehicle`` (full_lqr, modal_skyhook, roll_skyhook);
+    NotLinearError if none."""
+    from controllers.coupled import is_coupled
+    from sim.suite.episode import build_bus_controller, build_controller
+    from sim.suite.vehicles import vehicle_of
 
+    if is_coupled(controller):
+        return fr.vehicle_law(build_bus_controller(config, controller), vehicle_of(config), sampled=False)
     return fr.linear_form(build_controller(config, controller), sampled=False)
 
 
@@ -253,10 +286,11 @@ def exact_seat_rms(config, seed: int | None = None, controller: str = "passive")
         config: the run's config (``run.vehicle`` a bus; ``roads.iso``, ``bus.seats``).
         seed: the road's seed (default ``run.seed``): the generator values are that road's.
         controller: a decoupled controller with a linear form (passive, p, pi, pd, pid, skyhook, groundhook,
-            hybrid, lqr; ``config.controllers``), unlimited force.
+            hybrid, lqr) or a whole-vehicle linear one (full_lqr, modal_skyhook, roll_skyhook;
+            ``config.controllers``), unlimited force.
 
     Raises:
-        sim.analysis.frequency.NotLinearError: ``controller`` has no linear form (nn, rl).
+        sim.analysis.frequency.NotLinearError: ``controller`` has no linear form (nn, rl, nn_coupled).
     """
     from sim.analysis.seats import seat_positions_m
 
