@@ -66,12 +66,13 @@ _SEATS_SKYHOOK = "python -m sim.run --vehicle full_bus --ctrl skyhook --road iso
 _SEATS_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road iso --duration 60"
 _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
+_BUS_FREQUENCY = "python -m sim.frequency --vehicle full_bus --ctrl passive,skyhook,pid,lqr,full_lqr,modal_skyhook --points 100"
 _HOLDING = "python bench/holding_force.py"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
+SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -87,6 +88,15 @@ def _cell(row: str, column: int) -> str:
 
 
 FIGURES = (
+    # docs/beyond.md: the full bus's body transmissibility peaks per track
+    Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
+           r"\| passive \| left \| ([\d.]+) \|"),
+    Figure("docs/beyond.md", "a pitch peak 2957 mrad/m at 0.7022 Hz", "2957", _BUS_FREQUENCY,
+           r"\| passive \| left \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|"),
+    Figure("docs/beyond.md", "and a roll peak 9357 mrad/m at 0.7717 Hz", "9357", _BUS_FREQUENCY,
+           r"\| passive \| left \| [\d.]+ \| [\d.]+ \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|"),
+    Figure("docs/beyond.md", "full_lqr's are 0.5039, 77.98 and", "77.98", _BUS_FREQUENCY,
+           r"\| full_lqr \| left \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|"),
     # docs/nn.md: the overshoot that holding Y1 - Y2 costs, through the paper's unlimited actuator
     # docs/nn.md: the force that holds Y1 = Y2 on the step, from the two masses riding the tyre together
     Figure("docs/nn.md", "that peaks at **124 kN**", "124", _HOLDING, r"peak active force ([\d.]+) kN"),
@@ -169,6 +179,9 @@ TABLES = (
     Table("docs/beyond.md", "deflection) to 3e-11 for every built-in linear controller", _FREQUENCY,
           "passive modes: body", {c: c for c in ("passive", "skyhook", "lqr", "pd")},
           {c: c for c in ("closed-loop modes Hz (damping)", "sampled vs continuous, max below 20 Hz")}),
+    Table("docs/beyond.md", "per track. From `python -m sim.frequency --vehicle full_bus", _BUS_FREQUENCY,
+          "passive modes (sim.analysis.reference)", {c: c for c in ("passive", "skyhook", "full_lqr", "modal_skyhook")},
+          {"slowest closed-loop modes Hz (damping)": "slowest closed-loop modes Hz (damping)"}),
 )
 
 

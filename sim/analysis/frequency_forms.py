@@ -155,8 +155,8 @@ def linear_form(controller, sampled: bool = False) -> LinearController:
         b = np.vstack([x3_input, ft])
         return LinearController(inputs, a, b, -k3 * x3_state, static - k3 * x3_input, True)
     raise NotLinearError(f"controller {type(controller).__name__} has no linear state-space form; linear ones: "
-                         "passive, p, pi, pd, pid, skyhook, groundhook, hybrid, lqr, full_lqr, modal_skyhook, "
-                         "roll_skyhook, or a plugin with linear_form(sampled)")
+                         "passive, p, pi, pd, pid, skyhook, groundhook, hybrid, lqr, or a plugin with linear_form(sampled); "
+                         "on the half and full bus also full_lqr, modal_skyhook, roll_skyhook")
 
 
 def decoupled_law(forms, vehicle) -> VehicleLaw:
