@@ -179,25 +179,49 @@ def test_the_symmetric_full_bus_does_not_roll_on_in_phase_tracks(name):
     np.testing.assert_allclose(left["roll_acc"], -right["roll_acc"], rtol=1e-7)
 
 
-@pytest.mark.parametrize("name", ["pid", "full_lqr"])
-def test_the_sampled_loop_is_the_simulators_sine_response_on_the_full_bus(name):
+_LINEAR = ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr", "full_lqr", "modal_skyhook"]
+
+
+@pytest.mark.parametrize("vehicle, name", [(v, n) for v in VEHICLES for n in _LINEAR] + [("full_bus", "roll_skyhook")])
+def test_every_linear_controllers_loop_on_mujoco_is_its_loop_on_the_reference_plant(vehicle, name):
+    """The same law closed on the linearised MuJoCo bus and on the reference's state matrices, every
+    corner's road and output, continuous loop; the sampled loop stable exactly where the reference's
+    continuous poles are all damped (the decoupled PI is not: its integral on each corner's deflection
+    undamps the bus's pitch mode, +0.073 rad/s on the half bus, while it is stable on the quarter bus; an 80-s
+    half-bus bump run with pi grows its pitch 2.1 to 2.3 times every 10 s, e^(0.073 x 10) = 2.08)."""
+    from sim.analysis.frequency_reference import vehicle_reference_difference
+
+    config = _config(vehicle)
+    plant = fr.linearise_config(config)
+    controller = build_vehicle_controller(config, name)
+    law = fr.vehicle_law(controller, plant.vehicle, sampled=False)
+    assert vehicle_reference_difference(plant, law, np.logspace(-1, 1.5, 15)) < 1e-5
+    damped = bool(np.max(fr.closed_loop_poles(fr.reference_plant(plant.vehicle), law).real) < 0)
+    assert fr.sampled_loop_stable(plant, fr.vehicle_law(controller, plant.vehicle, sampled=True)) == damped
+    assert damped == (name != "pi"), name
+
+
+@pytest.mark.parametrize("vehicle, name", [("full_bus", "pid"), ("full_bus", "full_lqr"), ("half_bus", "lqr")])
+def test_the_sampled_loop_is_the_simulators_sine_response_on_the_bus(vehicle, name):
     """A 6.8 Hz sine under the left track only (rear wheels wheelbase / speed later), 6 s: the body's heave,
     pitch and roll accelerations fitted over the last 2 s are the sampled loop's to 1e-3."""
+    from models.bus import CORNERS
     from sim.roads.profiles import SineRoad
     from sim.roads.tracks import LevelRoad, track_road
     from sim.suite.bus_episode import run_fast_bus_episode
     from sim.suite.vehicles import bus_parameters
 
-    config = load_config(None, ["run.vehicle=full_bus", "actuator.force_limit_n=null", "simulation.duration_s=6"])
+    config = load_config(None, [f"run.vehicle={vehicle}", "actuator.force_limit_n=null", "simulation.duration_s=6"])
     params, f, speed = bus_parameters(config), 6.8, 20.0
-    road = track_road(("fl", "fr", "rl", "rr"), {"left": SineRoad(0.001, f), "right": LevelRoad()},
+    road = track_road(CORNERS[vehicle], {"left": SineRoad(0.001, f), "right": LevelRoad()},
                       params.wheelbase_m, speed)
     trace = run_fast_bus_episode(config, name, "step", 0, road_profile=road).trace
     plant = fr.linearise_config(config)
     law = fr.vehicle_law(build_vehicle_controller(config, name), plant.vehicle, sampled=True)
     predicted = fr.track_response(plant, law, [f], fr.tracks(plant.vehicle)["left"], speed)
     window = trace.t >= 4.0
-    for column, output in (("Z_acc", "Z_acc"), ("pitch_acc", "pitch_acc"), ("roll_acc", "roll_acc")):
+    for column, output in (("Z_acc", "Z_acc"), ("pitch_acc", "pitch_acc"), ("roll_acc", "roll_acc"))[
+            :len(plant.vehicle.body_dofs)]:
         simulated = fr.sine_fit(trace.t[window], trace[column][window], f) / (-1j * 0.001)
         assert abs(simulated / predicted[output][0] - 1) < 1e-3, column
 
