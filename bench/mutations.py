@@ -239,8 +239,8 @@ MUTATIONS = [
         "truncated = not diverged and self._steps > self.setup.steps")],
       ["tests/test_envs.py", "-k", "not check_env"]),
     M("env_force_scale", "envs", "the vector env applies half the force the action asks (0.5 force_scale_n)",
-      [("sim/envs/vector.py", "force = check_action(actions, (n, 1))[:, 0] * setup.force_scale_n",
-        "force = check_action(actions, (n, 1))[:, 0] * (0.5 * setup.force_scale_n)")],
+      [("sim/envs/copies.py", "force = check_action(actions, (n, self._stations)) * setup.force_scale_n",
+        "force = check_action(actions, (n, self._stations)) * (0.5 * setup.force_scale_n)")],
       ["tests/test_envs.py", "-k", "not check_env"]),
     # -- a second round, aimed at what every copy shares ----------------------------------------
     M("trace_road_rate", "physics", "the trace records the wheel's velocity as W'",
@@ -279,7 +279,7 @@ MUTATIONS = [
       ["tests/test_numba_cache.py"]),
     M("env_divergence_sign", "envs", "a diverged step is rewarded +penalty in both envs",
       [("sim/envs/quarter.py", "reward = -self.setup.reward.divergence_penalty", "reward = self.setup.reward.divergence_penalty"),
-       ("sim/envs/vector.py", "reward[diverged] = -setup.reward.divergence_penalty",
+       ("sim/envs/copies.py", "reward[diverged] = -setup.reward.divergence_penalty",
         "reward[diverged] = setup.reward.divergence_penalty")],
       ["tests/test_envs.py", "tests/test_failures.py", "-k", "not check_env"]),
 ]

@@ -80,6 +80,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--envs", type=int, metavar="N", help="rl: buses in one model (default 64)")
     parser.add_argument("--minutes", type=float, metavar="M", help="rl: stop after M minutes (after a whole rollout)")
+    parser.add_argument("--vehicle", metavar="V", help="rl: quarter_bus (default), half_bus or full_bus")
     return parser
 
 
@@ -101,6 +102,8 @@ def _train(args, argv) -> int:
         from sim.envs.train_cli import train_rl
 
         return train_rl(args, argv, PROG, _check_writable)
+    if args.vehicle not in (None, "quarter_bus"):  # not silently ignored: the nn path trains the quarter bus
+        raise UserError(f"--vehicle {args.vehicle!r}: --ctrl nn trains the quarter bus; --ctrl rl trains a bus")
     if args.episode_s is None:
         args.episode_s = EPISODE_S
     if args.ctrl != "nn":

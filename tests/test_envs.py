@@ -203,7 +203,7 @@ def test_a_non_physical_draw_is_refused_at_reset_before_the_plant_is_written(mon
     with pytest.raises(ConfigError, match=r"randomise.m1.normal: \[0.0, 0.9\] drew m1 = -[0-9.e+]+ kg for this "
                                           r"episode: a non-physical plant; narrow the spread"):
         env.reset(seed=seeds[0])
-    plants = env.unwrapped.plants if vector else [env.unwrapped._written_plant]
+    plants = env.unwrapped.plants if vector else [env.unwrapped.stepper.written_plant]
     assert all(p.m1 == 2500.0 for p in plants)  # nothing was written into the model
 
 

@@ -210,11 +210,12 @@ def test_check_env_passes_with_rendering_and_sync_vectors_render_each_copy():
 
 
 @pytest.mark.render
-def test_a_state_that_is_not_finite_draws_the_last_finite_one():
-    env = gym.make("quarter_bus/Step-v0", render_mode="rgb_array", render_size=(64, 48), **SHORT).unwrapped
+@pytest.mark.parametrize("env_id", ["quarter_bus/Step-v0", "full_bus/Step-v0"])
+def test_a_state_that_is_not_finite_draws_the_last_finite_one(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", render_size=(64, 48), **SHORT).unwrapped
     env.reset(seed=0)
     before = env.render()
-    env._loop.qpos[:] = np.nan  # what a diverged episode leaves
+    env.stepper.data.qpos[:] = np.nan  # what a diverged episode leaves
     after = env.render()
     assert np.array_equal(before, after)
     env.close()

@@ -43,3 +43,12 @@ def test_benchmark_counts_are_its_controller_lists():
     row = _row("`sim.benchmark`")
     assert row["quarter_bus"] == f"{len(CONTROLLERS)} controllers"
     assert row["half_bus"] == row["full_bus"] == f"{len(BUS_CONTROLLERS)} controllers"
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_gymnasium_row_counts_the_registered_ids(vehicle):
+    pytest.importorskip("gymnasium")
+    import sim.envs
+
+    count = int(re.match(r"(\d+)", _row("Gymnasium ids")[vehicle].removeprefix("the same ")).group(1))
+    assert count == len(sim.envs.VEHICLE_ENV_IDS[vehicle])

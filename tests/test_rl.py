@@ -149,3 +149,35 @@ def test_the_cost_of_an_episode_is_the_reward_s_terms(capsys):
     assert evaluate.main(["--seeds", "0"]) == 2
     assert evaluate.main(["--ctrl", "moon"]) == 2
     assert "unknown controller 'moon'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("vehicle, stations", [("half_bus", 2), ("full_bus", 4)])
+def test_sim_train_rl_trains_a_policy_of_the_whole_bus(vehicle, stations, tmp_path, capsys):
+    # A short budget: 2 rollouts of 8 buses x 64 steps (the default n_steps), 1-s episodes.
+    from sim import train as train_cli
+
+    out = tmp_path / f"{vehicle}.pt"
+    assert train_cli.main(["--vehicle", vehicle, "--ctrl", "rl", "--iterations", "1024", "--envs", "8",
+                           "--episode-s", "1", "--quiet", "--out", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    data = torch.load(out, weights_only=True)
+    setup = Setup("random", load_config(), episode_s=1.0, vehicle=vehicle)
+    assert data["format"] == f"{vehicle} rl policy v1" and data["vehicle"] == vehicle
+    assert data["observations"] == list(setup.observation_names) and len(data["stations"]) == stations
+    assert data["training"]["env"] == f"{vehicle}/Random-v0" and data["training"]["timesteps"] == 1024
+    scales = dict(zip(data["observations"], data["observation_scales"]))
+    assert scales["suspension_deflection_rl"] == pytest.approx(0.05) and scales["pitch"] == pytest.approx(0.02)
+    weights = data["state_dict"]  # the actor: every station sensor and body dof -> one force fraction per station
+    assert weights["0.weight"].shape == (64, len(data["observations"])) and weights["4.weight"].shape == (stations, 64)
+    assert all(torch.isfinite(t).all() for t in data["state_dict"].values())
+    with pytest.raises(UserError, match=rf"not a 'quarter-bus rl policy v1' file"):
+        RLController(RLParams(str(out)), 0.001, 20000.0)  # the quarter bus's controller refuses it
+
+
+def test_sim_train_refuses_a_bus_for_nn_and_an_unknown_vehicle(capsys):
+    from sim import train as train_cli
+
+    assert train_cli.main(["--vehicle", "full_bus", "--ctrl", "nn", "--quiet"]) == 2
+    assert "--ctrl nn trains the quarter bus" in capsys.readouterr().err
+    assert train_cli.main(["--vehicle", "tram", "--ctrl", "rl", "--quiet"]) == 2
+    assert "--vehicle 'tram': choose one of quarter_bus, half_bus, full_bus" in capsys.readouterr().err

@@ -1,9 +1,14 @@
-"""Gymnasium environments of the quarter bus; importing this module registers them.
+"""Gymnasium environments of every vehicle; importing this module registers them.
+
+The quarter bus's ids are ``quarter_bus/<Task>-v0`` (below); the half and full bus's
+``half_bus/<Task>-v0`` and ``full_bus/<Task>-v0``, one per road of the vehicle and Random
+(``VEHICLE_ENV_IDS``): the same ``sim.envs.quarter.VehicleEnv`` with one force per station,
+batched by ``sim.envs.bus_vector.BatchedBusEnv`` (docs/rl.md, "The half and full bus").
 
     import gymnasium as gym
     import sim.envs  # noqa: F401  (or gym.make("sim.envs:quarter_bus/Step-v0"))
 
-    env = gym.make("quarter_bus/Step-v0")                      # sim.envs.quarter.QuarterBusEnv
+    env = gym.make("quarter_bus/Step-v0")                      # sim.envs.quarter.VehicleEnv
     envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedQuarterBusEnv:
                         vectorization_mode="vector_entry_point")  # 256 buses in one MjModel
 
@@ -34,23 +39,32 @@ and importing ``sim.envs.quarter`` / ``sim.envs.vector`` then raise
 
 from __future__ import annotations
 
-from sim.envs.setup import TASK_NAMES
+from sim.envs.setup import VEHICLE_TASKS
 from sim.errors import MissingExtraError
 from sim.extras import require
 
-NAMESPACE = "quarter_bus"
-ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in TASK_NAMES}
+NAMESPACE = "quarter_bus"  # the quarter bus's ids; every vehicle's namespace is its name
+ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in VEHICLE_TASKS[NAMESPACE]}
+# Every vehicle's ids: {vehicle: {task: id}}; the quarter bus's are ENV_IDS.
+VEHICLE_ENV_IDS = {vehicle: {task: f"{vehicle}/{task.capitalize()}-v0" for task in tasks}
+                   for vehicle, tasks in VEHICLE_TASKS.items()}
+ALL_ENV_IDS = tuple(env_id for ids in VEHICLE_ENV_IDS.values() for env_id in ids.values())
+# The batched plant of each vehicle (sim.batch.physics for the quarter bus, sim.batch.bus_batched for the bus).
+_VECTOR_ENTRY_POINTS = {"quarter_bus": "sim.envs.vector:BatchedQuarterBusEnv"}
+_BUS_VECTOR_ENTRY_POINT = "sim.envs.bus_vector:BatchedBusEnv"
 
 
 def register_all() -> None:
-    """Registers every id of ``ENV_IDS`` (idempotent); ``MissingExtraError`` without Gymnasium."""
+    """Registers every id of ``VEHICLE_ENV_IDS`` (idempotent); ``MissingExtraError`` without Gymnasium."""
     gym = require("rl", "gymnasium", "sim.envs")
-    for task, env_id in ENV_IDS.items():
-        if env_id in gym.registry:
-            continue
-        gym.register(id=env_id, entry_point="sim.envs.quarter:QuarterBusEnv",
-                     vector_entry_point="sim.envs.vector:BatchedQuarterBusEnv",
-                     kwargs={"task": task}, disable_env_checker=False)
+    for vehicle, ids in VEHICLE_ENV_IDS.items():
+        for task, env_id in ids.items():
+            if env_id in gym.registry:
+                continue
+            kwargs = {"task": task} if vehicle == "quarter_bus" else {"task": task, "vehicle": vehicle}
+            gym.register(id=env_id, entry_point="sim.envs.quarter:VehicleEnv",
+                         vector_entry_point=_VECTOR_ENTRY_POINTS.get(vehicle, _BUS_VECTOR_ENTRY_POINT),
+                         kwargs=kwargs, disable_env_checker=False)
 
 
 def make(env_id: str, **options):
@@ -58,8 +72,8 @@ def make(env_id: str, **options):
     from sim.errors import UserError
 
     gym = require("rl", "gymnasium", "sim.envs")
-    if env_id not in ENV_IDS.values():
-        raise UserError(f"unknown environment id {env_id!r}; choose one of: {', '.join(ENV_IDS.values())}")
+    if env_id not in ALL_ENV_IDS:
+        raise UserError(f"unknown environment id {env_id!r}; choose one of: {', '.join(ALL_ENV_IDS)}")
     return gym.make(env_id, **options)
 
 
@@ -68,4 +82,4 @@ try:
 except MissingExtraError:  # registered once Gymnasium is there: sim.envs.evaluate needs none
     pass
 
-__all__ = ["ENV_IDS", "NAMESPACE", "make", "register_all"]
+__all__ = ["ALL_ENV_IDS", "ENV_IDS", "NAMESPACE", "VEHICLE_ENV_IDS", "make", "register_all"]

@@ -1,26 +1,24 @@
-"""``QuarterBusEnv``: one quarter bus as a Gymnasium environment, stepped by the suite's lean loop.
+"""``VehicleEnv``: one quarter, half or full bus as a Gymnasium environment.
 
-The episode is the suite's (``sim.suite.tasks.load``: the same Physics, Task and
-road as ``python -m sim.run``), stepped by ``sim.suite.fast_episode._Loop``: one
-``step`` is one policy period (``rl.control_period_s``, 10 ms) over which the
-force is held, i.e. ``period / simulation.timestep_s`` physics steps with the
-road plate driven at each. Spaces, reward and options: ``sim.envs`` and docs/rl.md.
+The episode is the suite's (``sim.suite.tasks.load``: the same Physics, Task and road as
+``python -m sim.run --vehicle V``), advanced by the vehicle's stepper (``sim.envs.steppers``:
+the lean loop on the quarter bus, the suite's ``Environment.step`` on the bus): one ``step``
+is one policy period (``rl.control_period_s``, 10 ms) over which the forces are held, i.e.
+``period / simulation.timestep_s`` physics steps with the road plates driven at each.
+Spaces, reward and options: ``sim.envs`` and docs/rl.md.
 """
 
 from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
-from dm_control.rl.control import PhysicsError
 
-from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
-from sim.errors import DivergenceError, UserError
+from models import quarter_bus as qb
+from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options
+from sim.envs.steppers import stepper
+from sim.errors import UserError
 from sim.extras import require
-from sim.suite.fast_episode import _Loop
-from sim.suite.tasks import OBSERVATIONS
-from sim.suite.tasks import load_task as load
 
 gym = require("rl", "gymnasium", "sim.envs")
 
@@ -29,14 +27,15 @@ INFO_KEYS = (*(f"reward_{term}" for term in REWARD_TERMS), "reward_divergence", 
 
 
 def observation_space(setup: Setup) -> gym.spaces.Box:
-    """The task's sensors (``sim.suite.tasks.OBSERVATIONS`` order, SI units), ``history`` frames oldest first."""
+    """The station sensors at every station, then the body's dofs (``Setup.observation_names``, SI units),
+    ``history`` frames oldest first."""
     size = setup.observation_size
     return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
 
 
-def action_space() -> gym.spaces.Box:
-    """The actuator force as a fraction of ``actuator.force_limit_n``."""
-    return gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+def action_space(setup: Setup) -> gym.spaces.Box:
+    """Each station's actuator force as a fraction of ``actuator.force_limit_n``, in station order."""
+    return gym.spaces.Box(-1.0, 1.0, shape=(len(setup.stations),), dtype=np.float32)
 
 
 def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
@@ -50,22 +49,23 @@ def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
     return np.clip(values, -1.0, 1.0)
 
 
-class QuarterBusEnv(gym.Env):
-    """One quarter bus on a road task; ``gymnasium.make("quarter_bus/Step-v0", **options)`` builds it.
+class VehicleEnv(gym.Env):
+    """One vehicle on a road task; ``gymnasium.make("full_bus/Pothole-v0", **options)`` builds it.
 
     Args:
-        task: a road task of ``sim.suite.tasks`` (step, bump, iso, sine, chirp, bumps, csv) or
-            ``random`` (training roads: ``sim.envs.setup.random_road``).
+        task: a road task of the vehicle (``sim.suite.tasks.DOMAINS``) or ``random`` (training roads:
+            ``sim.envs.roads``).
+        vehicle: quarter_bus, half_bus or full_bus (the id's namespace).
         render_mode: None, or ``rgb_array``: ``render()`` returns the frame of the current state
-            (``render.live``; Stable-Baselines3's ``make_vec_env`` asks for it, and Gymnasium's
-            RecordVideo records it). Comparison videos of trained policies: ``render.compare --ctrl rl``.
+            (``render.live`` for the quarter bus, ``sim.envs.frames`` for the bus; Stable-Baselines3's
+            ``make_vec_env`` asks for it, and Gymnasium's RecordVideo records it).
         render_size: (width, height) of the frames, pixels (default 480 x 270; rgb_array only).
         **options: ``config`` (a Config or a YAML path laid over configs/default.yaml),
             ``overrides`` (``--set`` strings), ``episode_s``, ``control_period_s``, ``history``,
-            ``reward_weights``, ``randomise`` (a sweep-like spec), ``plant`` (parameter values):
-            ``sim.envs.setup.Setup``.
+            ``reward_weights``; the quarter bus also ``randomise`` (a sweep-like spec) and ``plant``
+            (parameter values): ``sim.envs.setup.Setup``.
 
-    ``reset(seed=s)`` gives the episode of ``python -m sim.run --seed s`` (the same ISO road);
+    ``reset(seed=s)`` gives the episode of ``python -m sim.run --vehicle V --seed s`` (the same ISO road);
     the road, then the randomised plant, are drawn from ``numpy.random.RandomState(s)``.
     """
 
@@ -73,31 +73,28 @@ class QuarterBusEnv(gym.Env):
     # instance's metadata has its own period's).
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}
 
-    def __init__(self, task: str = "step", render_mode: str | None = None,
+    def __init__(self, task: str = "step", vehicle: str = "quarter_bus", render_mode: str | None = None,
                  render_size: tuple[int, int] | None = None, **options):
         check_render_mode(render_mode)
         self.render_mode = render_mode
         self._render_size = check_render_size(render_size, render_mode)
         check_options(options)
-        self.setup = setup = Setup(task, **options)
+        self.setup = setup = Setup(task, vehicle=vehicle, **options)
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / setup.period_s}
         self.observation_space = observation_space(setup)
-        self.action_space = action_space()
-        # One suite environment for every episode: each reset writes its road and plant.
-        self._env = load("step", {"config": setup.config, "random": 0})
-        self._model = self._env.physics.model.ptr
-        self._scratch = mujoco.MjData(self._model)
-        self._gravity = -float(self._model.opt.gravity[2])
-        self._loop = None
-        self._frames = np.zeros((setup.history, len(OBSERVATIONS)))
+        self.action_space = action_space(setup)
+        self._stations = len(setup.stations)
+        # One suite environment for every episode: each reset writes its road (and plant).
+        self.stepper = stepper(setup)
+        self._frames = np.zeros((setup.history, len(setup.observation_names)))
         self._steps = 0
         self._done = True
-        self.plant = self._written_plant = setup.base_plant
+        self.plant = setup.base_plant
         self.road = None
         self._episodes = 0  # episodes started: the renderer draws the current one's road
-        self._renderer = None  # render.live.LiveRenderer, made by the first render()
+        self._renderer = None  # made by the first render()
         self._drawn_episode = 0
-        self._drawn_state = (0.0, 0.0, 0.0)  # W, Y2, Y1 of the last finite state drawn
+        self._drawn_state = None  # the joints of the last finite state drawn
 
     def reset(self, *, seed: int | None = None, options=None):
         super().reset(seed=seed)
@@ -106,16 +103,7 @@ class QuarterBusEnv(gym.Env):
         episode_seed = seed if seed is not None else int(self.np_random.integers(2**32))
         random = np.random.RandomState(episode_seed)
         self.road, self.plant = self.setup.draw(random)
-        if self.plant != self._written_plant:  # the model was compiled with the base plant
-            write_plant(self._model, "", self.plant, self._gravity)
-            mujoco.mj_setConst(self._model, self._scratch)
-            self._written_plant = self.plant
-        task = self._env.task
-        task.road = self.road
-        task._random = random  # noqa: SLF001 - the task's episode stream (sensor noise, when configured)
-        observation = self._env.reset().observation
-        self._loop = _Loop(self._env, False, self.setup.steps)
-        self._frames[:] = [float(observation[name]) for name in OBSERVATIONS]
+        self._frames[:] = self.stepper.start(self.road, self.plant, random)
         self._steps, self._done = 0, False
         self._episodes += 1
         info = {key: 0.0 for key in INFO_KEYS}
@@ -125,35 +113,25 @@ class QuarterBusEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise UserError("the episode has ended (terminated or truncated): call reset() first")
-        fraction = float(check_action(action, (1,))[0])
-        force = fraction * self.setup.force_scale_n
-        loop = self._loop
-        diverged = False
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):
-                loop.step(force)
-                observation = loop.observation()
-        except (PhysicsError, DivergenceError, FloatingPointError):
-            diverged = True
+        forces = check_action(action, (self._stations,)) * self.setup.force_scale_n
+        diverged, frame, body_acc, deflection, tyre = self.stepper.step(forces)
         self._steps += 1
-        state = np.concatenate([loop.qpos, loop.qvel])
-        diverged = diverged or not bool(np.all(np.abs(state) < DIVERGED_LIMIT))
         info = {key: 0.0 for key in INFO_KEYS}
-        info["force_n"], info["time_s"] = force, float(loop.data.time)
+        info["force_n"] = float(forces[0]) if self._stations == 1 else forces
+        info["time_s"] = self.stepper.time_s()
         if diverged:
             reward = -self.setup.reward.divergence_penalty
             info["reward_divergence"] = reward
             self._frames[:] = 0.0  # the state is not finite: the last observation is zeros
         else:
             self._frames = np.roll(self._frames, -1, axis=0)
-            self._frames[-1] = [float(observation[name]) for name in OBSERVATIONS]
-            tyre = float(loop.qpos[loop.wheel_dof] - loop.qpos[loop.road_dof])
-            terms = self.setup.reward_terms(float(observation["body_acceleration"]),
-                                            float(observation["suspension_deflection"]), tyre, force)
+            self._frames[-1] = frame
+            # One station: its Python floats, as ever. N stations: each term the mean over the stations.
+            terms = self.setup.reward_terms(body_acc, deflection, tyre, info["force_n"])
             reward = 0.0
             for term in REWARD_TERMS:
-                info[f"reward_{term}"] = float(terms[term])
-                reward += float(terms[term])
+                info[f"reward_{term}"] = float(np.mean(terms[term]))
+                reward += info[f"reward_{term}"]
         truncated = not diverged and self._steps >= self.setup.steps
         self._done = diverged or truncated
         return self._observation(), float(reward), diverged, truncated, info
@@ -163,37 +141,54 @@ class QuarterBusEnv(gym.Env):
 
     def render(self):
         """The frame of the current state, (height, width, 3) uint8 (``render_size``, default 480 x 270),
-        drawn by the project's renderer (``render.live``: the video's scene, the road scrolling at its
-        speed); None when made with ``render_mode=None`` (Gymnasium's convention).
+        drawn by the project's renderer (the video's scene, the road scrolling at its speed); None when
+        made with ``render_mode=None`` (Gymnasium's convention).
 
         The first call creates the OpenGL context (``MUJOCO_GL``, egl when unset; a missing backend is
         ``render.backend.RenderBackendError``, one line). A diverged state shows the last finite one.
         """
         if self.render_mode is None:
             return None
-        if self._loop is None:
+        if not self.stepper.started:
             raise UserError("render(): there is no episode to draw yet: call reset() first")
-        loop = self._loop
-        state = (float(loop.qpos[loop.road_dof]), float(loop.qpos[loop.wheel_dof]), float(loop.qpos[loop.body_dof]))
-        if all(math.isfinite(v) and abs(v) < DIVERGED_LIMIT for v in state):
-            self._drawn_state = state
-        if self._renderer is None:
+        joints = self.stepper.joint_positions()
+        if all(math.isfinite(v) and abs(v) < DIVERGED_LIMIT for v in joints.values()) or self._drawn_state is None:
+            self._drawn_state = joints
+        if self._renderer is None or self._drawn_episode != self._episodes:
+            self._new_drawing()
+        setup, t = self.setup, self.stepper.time_s()
+        if setup.vehicle == "quarter_bus":
+            state = self._drawn_state
+            return self._renderer.render(state[qb.ROAD_JOINT], state[qb.WHEEL_JOINT], state[qb.BODY_JOINT], t)
+        return self._renderer.render(self._drawn_state, t)
+
+    def _new_drawing(self) -> None:
+        """The renderer of this episode's road: made by the first render(), its context kept after."""
+        setup = self.setup
+        if self._renderer is not None:
+            if setup.vehicle == "quarter_bus":
+                self._renderer.new_episode(self.plant, self.road, setup.episode_s)
+            else:
+                self._renderer.new_episode(self.road, setup.episode_s)
+        elif setup.vehicle == "quarter_bus":
             from render.live import LiveRenderer
 
-            width, height = self._render_size
-            self._renderer = LiveRenderer(self.setup.config, self.plant, self.road, self.setup.episode_s,
-                                          width, height)
-            self._drawn_episode = self._episodes
-        elif self._drawn_episode != self._episodes:
-            self._renderer.new_episode(self.plant, self.road, self.setup.episode_s)
-            self._drawn_episode = self._episodes
-        return self._renderer.render(*self._drawn_state, float(loop.data.time))
+            self._renderer = LiveRenderer(setup.config, self.plant, self.road, setup.episode_s, *self._render_size)
+        else:
+            from sim.envs.frames import VehicleFrames
+
+            self._renderer = VehicleFrames(setup.config, setup.vehicle, self.road, setup.episode_s,
+                                           *self._render_size)
+        self._drawn_episode = self._episodes
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
         super().close()
+
+
+QuarterBusEnv = VehicleEnv  # the quarter bus's name, while its callers move
 
 
 def check_render_mode(render_mode) -> None:

@@ -22,12 +22,14 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.config import Config, PlantConfig, RewardConfig, check_quarter_bus, load_config
 from sim.errors import ConfigError, UserError
-from sim.roads.base import BumpRoad, Road, StepRoad
-from sim.suite.tasks import OBSERVATIONS, ROADS
+from sim.envs.roads import RANDOM_ISO_SPEEDS_M_S, episode_road, random_iso_length_m
+from sim.roads.base import Road
+from sim.suite.tasks import DOMAINS, OBSERVATIONS, body_observation_names
 
-# The tasks with an environment id: the suite's roads and "random" (training: module text of
-# ``random_road``). Gymnasium ids are quarter_bus/<Name>-v0 (``sim.envs.ENV_IDS``).
-TASK_NAMES = (*ROADS, "random")
+# The tasks with an environment id, per vehicle: the suite's roads of that vehicle and "random"
+# (training: ``sim.envs.roads``). Gymnasium ids are <vehicle>/<Name>-v0 (``sim.envs.ENV_IDS``).
+VEHICLE_TASKS = {vehicle: (*tasks, "random") for vehicle, tasks in DOMAINS.items()}
+TASK_NAMES = VEHICLE_TASKS["quarter_bus"]
 REWARD_TERMS = ("comfort", "travel", "tyre", "force")
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
 _SPEC_KINDS = ("uniform", "normal", "values")
@@ -179,44 +181,6 @@ def check_randomised_plant(specs: Sequence[ParameterSpec], base: PlantConfig, wh
                                   f"value must be a finite number > {_MIN_MASS_KG if spec.name[0] == 'm' else 0:g}")
 
 
-# Training roads: each episode draws its kind first, then its parameters, from the episode's random state.
-RANDOM_ROAD_KINDS = ("step", "bump", "iso")
-_ISO_CLASSES = ("B", "C", "D")
-RANDOM_ISO_SPEEDS_M_S = (5.0, 25.0)
-
-
-def random_iso_length_m(speed_m_s: float, config: Config, episode_s: float) -> float:
-    """The length of a training ISO road (``random_road``): the distance of the episode and 10 m, at least 100 m."""
-    return max(100.0, 1.0 / config.roads.iso.n_min_cycles_m, math.ceil(speed_m_s * episode_s + 10.0))
-
-
-def random_road(random: np.random.RandomState, config: Config, episode_s: float) -> Road:
-    """One training road (task ``random``), drawn in this order from ``random``:
-
-    * the kind, uniform among step, bump and ISO;
-    * a step: height uniform in +/-[0.02, 0.12] m, rise time [0.01, 0.05] s, start [0, 1] s;
-    * a (1 - cos) bump or pothole: height +/-[0.02, 0.12] m, length [1, 5] m, speed [5, 20] m/s,
-      start [0, 10] m;
-    * an ISO 8608 road of class B, C or D (equally likely) at a speed uniform in [5, 25] m/s, the
-      other keys of ``roads.iso``, long enough for the episode (at least 100 m).
-    """
-    from sim.roads.iso8608 import iso_road
-
-    kind = RANDOM_ROAD_KINDS[random.randint(len(RANDOM_ROAD_KINDS))]
-    if kind in ("step", "bump"):
-        sign = 1.0 if random.uniform() < 0.5 else -1.0
-        height = sign * random.uniform(0.02, 0.12)
-        if kind == "step":
-            return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 1.0))
-        return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 10.0))
-    road_class = _ISO_CLASSES[random.randint(len(_ISO_CLASSES))]
-    speed = random.uniform(*RANDOM_ISO_SPEEDS_M_S)
-    iso = config.roads.iso
-    length = random_iso_length_m(speed, config, episode_s)
-    return iso_road(road_class, speed, random, length, iso.waviness, (iso.n_min_cycles_m, iso.n_max_cycles_m),
-                    iso.fade_in_m)
-
-
 class Setup:
     """The resolved options of an environment (see ``sim.envs`` for what each means).
 
@@ -229,16 +193,26 @@ class Setup:
                  overrides: Sequence[str] = (), episode_s: float | None = None,
                  control_period_s: float | None = None, history: int | None = None,
                  reward_weights: Mapping[str, Any] | None = None, randomise: Mapping[str, Any] | None = None,
-                 plant: Mapping[str, float] | None = None):
-        if task not in TASK_NAMES:
-            raise UserError(f"unknown task {task!r}; choose one of: {', '.join(TASK_NAMES)}")
+                 plant: Mapping[str, float] | None = None, vehicle: str = "quarter_bus"):
+        if vehicle not in VEHICLE_TASKS:
+            raise UserError(f"unknown vehicle {vehicle!r}; choose one of: {', '.join(VEHICLE_TASKS)}")
+        if task not in VEHICLE_TASKS[vehicle]:
+            raise UserError(f"unknown task {task!r}" + ("" if vehicle == "quarter_bus" else f" of the {vehicle}")
+                            + f"; choose one of: {', '.join(VEHICLE_TASKS[vehicle])}")
         if isinstance(config, Config):
             if overrides:
                 raise UserError("overrides: give --set strings with a config path, not with a Config object")
         else:
             config = load_config(config, list(overrides))
-        check_quarter_bus(config, "sim.envs")
-        self.task = task
+        if vehicle == "quarter_bus":
+            check_quarter_bus(config, "sim.envs")
+        elif randomise is not None or plant is not None:
+            raise UserError(f"{'randomise' if randomise is not None else 'plant'}: the {vehicle}'s environments take "
+                            "their plant from the config's bus section (overrides=['bus.mass_kg=...']); randomise "
+                            "and plant are the quarter bus's options")
+        else:  # its own name in run.vehicle, so that every reader of the config builds this vehicle
+            config = config.replace(run=dataclasses.replace(config.run, vehicle=vehicle))
+        self.task, self.vehicle = task, vehicle
         rl = config.rl
         simulation = config.simulation
         period = rl.control_period_s if control_period_s is None else control_period_s
@@ -294,15 +268,20 @@ class Setup:
             plant=base_plant,
             simulation=dataclasses.replace(simulation, control_period_s=self.period_s, duration_s=self.episode_s))
         if task == "iso":  # the generated road must be long enough for the episode (its own error)
-            ROADS["iso"](self.config, np.random.RandomState(0))
+            episode_road("iso", self.config, vehicle, np.random.RandomState(0), self.episode_s)
+        # The observation's names: each station sensor at every station (``models.vehicle`` names them:
+        # unsuffixed on the quarter bus), then the body's degrees of freedom (none on the quarter bus).
+        from sim.suite.vehicles import vehicle_of
+
+        stations = vehicle_of(self.config, vehicle)
+        self.stations = stations.station_names
+        self.observation_names = (*(name for base in OBSERVATIONS for name in stations.columns(base)),
+                                  *body_observation_names(vehicle))
 
     # -- one episode's draws ---------------------------------------------------------------
     def draw(self, random: np.random.RandomState) -> tuple[Road, PlantConfig]:
         """The episode's road, then its plant, from ``random`` (``sim.run``'s road for the same seed)."""
-        if self.task == "random":
-            road = random_road(random, self.config, self.episode_s)
-        else:
-            road = ROADS[self.task](self.config, random)
+        road = episode_road(self.task, self.config, self.vehicle, random, self.episode_s)
         plant = self.base_plant
         if self.randomise:
             values = {p.name: p.draw(getattr(plant, p.name), random) for p in self.randomise}
@@ -317,7 +296,7 @@ class Setup:
     # -- spaces ------------------------------------------------------------------------------
     @property
     def observation_size(self) -> int:
-        return len(OBSERVATIONS) * self.history
+        return len(self.observation_names) * self.history
 
     def reward_terms(self, body_acc, deflection, tyre_deflection, force):
         """Each weighted term (<= 0) of the reward, for scalars or arrays of the step's end."""

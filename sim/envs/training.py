@@ -9,7 +9,7 @@ The task is a linear plant with a quadratic cost, where an on-policy method with
 millions of samples is reliable.
 
 Training: ``train`` (``python -m sim.train --ctrl rl``) steps ``quarter_bus/Random-v0``
-(steps, bumps and ISO B-D roads per episode, ``sim.envs.setup.random_road``) with each
+(steps, bumps and ISO B-D roads per episode, ``sim.envs.roads.random_road``) with each
 copy's plant drawn per episode from ``TRAINING_RANDOMISE`` (the robustness sweep's Monte
 Carlo ranges), N copies in one model. The policy sees the observation divided by
 ``OBSERVATION_SCALES``; rewards are normalised by a running estimate of the return's
@@ -17,6 +17,12 @@ spread (SB3's VecNormalize, rewards only: the shipped policy needs no statistics
 The actor (the mean of PPO's Gaussian) is saved as a plain state_dict with its
 spaces (``save_policy``) and loaded with ``torch.load(weights_only=True)`` by the
 ``rl`` controller (controllers/rl.py).
+
+``python -m sim.train --vehicle half_bus|full_bus --ctrl rl`` trains the same PPO on that bus's
+``<vehicle>/Random-v0`` (the same training roads under both tracks, the rear wheels delayed; the
+config's bus, not randomised): one policy for the whole bus, its observation every station's
+sensors and the body's dofs, its action one force per station. Its file says its vehicle in its
+format (``<vehicle> rl policy v1``): the quarter bus's ``rl`` controller refuses it in one line.
 """
 
 from __future__ import annotations
@@ -28,12 +34,14 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from sim.envs.setup import OBSERVATION_SCALES
-from sim.suite.tasks import OBSERVATIONS
 
 # Domain randomisation of training: the robustness sweep's Monte Carlo group (configs/sweeps/robustness.yaml).
 TRAINING_RANDOMISE = {"m1": {"uniform": [-0.2, 0.4]}, "k1": {"uniform": [-0.2, 0.2]}, "c1": {"uniform": [-0.2, 0.2]}}
 TRAINING_ENV = "quarter_bus/Random-v0"
 POLICY_FORMAT = "quarter-bus rl policy v1"
+# The body's observations of the bus (SI units, rad), scaled as the station sensors are: O(1) on the training roads.
+BODY_OBSERVATION_SCALES = dict(heave=0.05, heave_velocity=0.5, heave_acceleration=5.0, pitch=0.02, pitch_rate=0.2,
+                               pitch_acceleration=2.0, roll=0.02, roll_rate=0.2, roll_acceleration=2.0)
 HIDDEN = (64, 64)
 PPO_SETTINGS = dict(n_steps=64, batch_size=1024, n_epochs=5, gamma=0.99, gae_lambda=0.95, learning_rate=3e-4,
                     clip_range=0.2, ent_coef=0.0, max_grad_norm=0.5)
@@ -42,8 +50,16 @@ LOG_STD_INIT = -1.0  # exploration noise of the force: std e^-1 = 0.37 of the fo
 ANNEAL_LEARNING_RATE = True
 
 
-def observation_scales(history: int) -> np.ndarray:
-    return np.tile([OBSERVATION_SCALES[name] for name in OBSERVATIONS], history).astype(np.float32)
+def observation_scales(history: int, names=None) -> np.ndarray:
+    """The scale of every entry of the observation of ``names`` (a ``Setup.observation_names``; default the quarter
+    bus's sensors) over ``history`` frames: a station sensor's ``OBSERVATION_SCALES``, a body dof's own."""
+    from sim.suite.tasks import OBSERVATIONS
+
+    scales = []
+    for name in OBSERVATIONS if names is None else names:
+        base = next((b for b in OBSERVATION_SCALES if name == b or name.startswith(b + "_")), None)
+        scales.append(OBSERVATION_SCALES[base] if base is not None else BODY_OBSERVATION_SCALES[name])
+    return np.tile(scales, history).astype(np.float32)
 
 
 def sb3_vec_env(venv):
@@ -56,7 +72,7 @@ def sb3_vec_env(venv):
             import gymnasium as gym
 
             self.env = env
-            self.scales = observation_scales(env.setup.history)
+            self.scales = observation_scales(env.setup.history, env.setup.observation_names)
             space = gym.spaces.Box(-np.inf, np.inf, shape=env.single_observation_space.shape, dtype=np.float32)
             super().__init__(env.num_envs, space, env.single_action_space)
             self._actions = None
@@ -76,7 +92,7 @@ def sb3_vec_env(venv):
             return [None if seed is None else seed + i for i in range(self.num_envs)]
 
         def step_async(self, actions):
-            self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 1)
+            self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
 
         def step_wait(self):
             observation, reward, terminated, truncated, info = self.env.step(self._actions)
@@ -129,29 +145,34 @@ def save_policy(path, state_dict: Mapping, setup, training: Mapping) -> None:
     """Writes the policy file the ``rl`` controller loads (plain tensors, numbers and strings only)."""
     import torch
 
+    vehicle = getattr(setup, "vehicle", "quarter_bus")
+    spaces = {} if vehicle == "quarter_bus" else {"vehicle": vehicle, "stations": list(setup.stations)}
     torch.save({
-        "format": POLICY_FORMAT,
+        "format": POLICY_FORMAT if vehicle == "quarter_bus" else f"{vehicle} rl policy v1",
         "algorithm": "PPO (stable-baselines3)",
         "state_dict": dict(state_dict),
         "hidden": list(HIDDEN),
         "activation": "tanh",
-        "observations": list(OBSERVATIONS),
+        "observations": list(setup.observation_names),
         "history": int(setup.history),
-        "observation_scales": [float(v) for v in observation_scales(setup.history)],
+        "observation_scales": [float(v) for v in observation_scales(setup.history, setup.observation_names)],
         "control_period_s": float(setup.period_s),
         "force_scale_n": float(setup.force_scale_n),
         "training": dict(training),
+        **spaces,
     }, path)
 
 
 def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: float = 5.0,
           max_minutes: float | None = None, progress: bool = True, on_line: Callable[[str], None] = print,
-          randomise: Mapping | None = None, env_id: str = TRAINING_ENV) -> tuple[dict, dict]:
+          randomise: Mapping | None = None, env_id: str = TRAINING_ENV,
+          vehicle: str = "quarter_bus") -> tuple[dict, dict]:
     """Trains PPO; returns (the actor's state_dict, a description of the training).
 
     ``timesteps`` counts environment steps (one bus, one policy period); training stops early,
     after a whole rollout, once ``max_minutes`` have passed. The description holds the mean
-    return of the episodes finished in the first and in the last tenth of the training.
+    return of the episodes finished in the first and in the last tenth of the training. ``vehicle``: a bus
+    trains on its own ``<vehicle>/Random-v0`` (``env_id`` and ``randomise`` are the quarter bus's).
     """
     import gymnasium as gym
     import torch
@@ -165,9 +186,11 @@ def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: 
 
     torch.set_num_threads(1)  # two cores shared: one for the simulator's process is plenty
     randomise = TRAINING_RANDOMISE if randomise is None else randomise
+    options = {"randomise": randomise}
+    if vehicle != "quarter_bus":
+        env_id, randomise, options = sim.envs.VEHICLE_ENV_IDS[vehicle]["random"], {}, {}
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
-                        autoreset_mode=AutoresetMode.SAME_STEP, config=config, episode_s=episode_s,
-                        randomise=randomise)
+                        autoreset_mode=AutoresetMode.SAME_STEP, config=config, episode_s=episode_s, **options)
     env = sb3_vec_env(venv.unwrapped)
     env.seed(seed)
     env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=PPO_SETTINGS["gamma"])

@@ -1,0 +1,232 @@
+"""The half and full bus's Gymnasium environments: check_env on every id, seeds, the physics against the
+independent reference (sim.analysis.reference) and against sim.run's lean loop, the vector env against
+the single one, Stable-Baselines3's clients and rendering."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import sim.envs  # noqa: E402  (registers the ids)
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from sim.errors import ConfigError, UserError  # noqa: E402
+from sim.suite.tasks import OBSERVATIONS  # noqa: E402
+
+BUSES = ["half_bus", "full_bus"]
+STATIONS = {"half_bus": ("fl", "rl"), "full_bus": ("fl", "fr", "rl", "rr")}
+BODY = {"half_bus": ("heave", "pitch"), "full_bus": ("heave", "pitch", "roll")}
+# The first policy steps reach every road: the bump, bumps and pothole start at 0.2 s, the kerb brought
+# to 0.6 m ahead (at 3 m/s: 0.2 s).
+SHORT = {"episode_s": 0.3, "overrides": ("roads.kerb.start_m=0.6",)}
+BUS_IDS = [env_id for vehicle in BUSES for env_id in sim.envs.VEHICLE_ENV_IDS[vehicle].values()]
+# check_env on every id costs about 2 s each here: the step task of each bus in the fast tier, the rest slow.
+CHECKED = [pytest.param(i, marks=() if i.endswith("/Step-v0") else pytest.mark.slow) for i in BUS_IDS]
+
+
+def _names(vehicle):
+    body = [f"{dof}{suffix}" for dof in BODY[vehicle] for suffix in ("", "_velocity" if dof == "heave" else "_rate",
+                                                                      "_acceleration")]
+    return [f"{base}_{s}" for base in OBSERVATIONS for s in STATIONS[vehicle]] + body
+
+
+def test_every_road_of_each_bus_has_an_id():
+    from sim.config import VEHICLE_ROADS
+
+    for vehicle in BUSES:
+        tasks = set(sim.envs.VEHICLE_ENV_IDS[vehicle])
+        assert tasks == set(VEHICLE_ROADS[vehicle]) | {"random"}, vehicle
+        assert all(env_id in gym.registry for env_id in sim.envs.VEHICLE_ENV_IDS[vehicle].values())
+
+
+@pytest.mark.parametrize("env_id", CHECKED)
+def test_check_env_passes_for_every_bus_id(env_id):
+    vehicle = env_id.split("/")[0]
+    env = gym.make(env_id, **SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value is")
+        check_env(env.unwrapped)
+    n = len(STATIONS[vehicle])
+    assert env.observation_space.shape == (len(_names(vehicle)),)
+    assert env.action_space.shape == (n,) and (env.action_space.low == -1).all() and (env.action_space.high == 1).all()
+
+
+@pytest.mark.parametrize("vehicle", BUSES)
+def test_the_observation_names_are_the_station_columns_then_the_body(vehicle):
+    env = gym.make(f"{vehicle}/Step-v0", **SHORT)
+    assert list(env.unwrapped.setup.observation_names) == _names(vehicle)
+    assert env.unwrapped.setup.observation_size == len(_names(vehicle))
+
+
+def _episode(env, seed, actions):
+    rows, rewards, infos = [env.reset(seed=seed)[0]], [], []
+    for action in actions:
+        observation, reward, terminated, truncated, info = env.step(action)
+        rows.append(observation)
+        rewards.append(reward)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return np.array(rows, dtype=float), np.array(rewards), infos, (terminated, truncated)
+
+
+@pytest.mark.parametrize("env_id", ["half_bus/Iso-v0", "full_bus/Random-v0"])
+def test_the_same_seed_gives_the_same_episode(env_id):
+    env = gym.make(env_id, episode_s=0.3)
+    n = env.action_space.shape[0]
+    actions = np.random.default_rng(1).uniform(-1, 1, (30, n)).astype(np.float32)
+    a, b, c = (_episode(env, seed, actions) for seed in (7, 8, 7))
+    assert np.array_equal(a[0], c[0]) and np.array_equal(a[1], c[1])
+    assert not np.array_equal(a[0], b[0])
+    assert a[3] == (False, True) and len(a[1]) == 30
+
+
+def _fixed_force_rows(vehicle, task, fractions, seed=3, **options):
+    env = gym.make(f"{vehicle}/{task.capitalize()}-v0", episode_s=0.3, **options)
+    rows, _, infos, _ = _episode(env, seed, [np.array(fractions, dtype=np.float32)] * 30)
+    return env.unwrapped, rows, infos
+
+
+@pytest.mark.parametrize("vehicle, task", [("half_bus", "step"), ("full_bus", "pothole"), ("full_bus", "iso")])
+def test_a_fixed_action_moves_the_bus_as_the_reference_equations(vehicle, task):
+    # The independent check: M q'' + C q' + K q = K_W W + C_W W' + B_F F of the same bus, integrated by
+    # scipy without MuJoCo (sim.analysis.reference), on the episode's own road with the env's forces.
+    from sim.analysis import reference
+    from sim.suite.vehicles import vehicle_of
+
+    fractions = [0.3, -0.2, 0.1, 0.0][:len(STATIONS[vehicle])]
+    env, rows, infos = _fixed_force_rows(vehicle, task, fractions)
+    forces = np.array([info["force_n"] for info in infos])
+    assert np.allclose(forces, np.array(fractions) * 20000.0, rtol=1e-6)  # Box fraction x actuator.force_limit_n
+    road = env.road
+    roads = lambda t: tuple(map(np.asarray, road.values(t)))  # noqa: E731 - (W_s, W_s') in station order
+    expected = reference.simulate(vehicle_of(env.setup.config, vehicle), roads, env.setup.period_s, len(rows),
+                                  forces_n=np.vstack([forces, forces[-1:]]))
+    names = env.setup.observation_names
+    for s in STATIONS[vehicle]:
+        for name, value in ((f"suspension_deflection_{s}", expected[f"Y1_{s}"] - expected[f"Y2_{s}"]),
+                            (f"body_velocity_{s}", expected[f"Y1_dot_{s}"]),
+                            (f"wheel_velocity_{s}", expected[f"Y2_dot_{s}"])):
+            column = rows[:, names.index(name)]
+            assert np.max(np.abs(column - value)) < 1e-4 * np.max(np.abs(value)), name
+    for dof, column in (("heave", "Z"), ("pitch", "pitch"), ("roll", "roll")):
+        if dof in BODY[vehicle]:
+            value = expected[column]
+            assert np.max(np.abs(rows[:, names.index(dof)] - value)) < 1e-4 * np.max(np.abs(value)), dof
+    # The reward's terms: each the quarter bus's formula at every station, their mean (weights 1).
+    k = 10
+    travel = np.mean([-((expected[f"Y1_{s}"][k] - expected[f"Y2_{s}"][k]) / 0.05) ** 2 for s in STATIONS[vehicle]])
+    tyre = np.mean([-((expected[f"Y2_{s}"][k] - expected[f"W_{s}"][k]) / 0.005) ** 2 for s in STATIONS[vehicle]])
+    assert infos[k - 1]["reward_travel"] == pytest.approx(travel, rel=1e-3, abs=1e-9)
+    assert infos[k - 1]["reward_tyre"] == pytest.approx(tyre, rel=1e-3, abs=1e-9)
+    assert infos[k - 1]["reward_force"] == pytest.approx(np.mean(-(np.array(fractions) * 4.0) ** 2), rel=1e-6)
+
+
+@pytest.mark.parametrize("vehicle, task", [("half_bus", "bump"), ("full_bus", "kerb")])
+def test_zero_action_is_sim_run_s_passive_episode(vehicle, task):
+    # sim.run --vehicle V --ctrl passive runs the bus's lean loop; the env's rows are its trace's rows.
+    from sim.suite.bus_episode import run_fast_bus_episode
+
+    env, rows, _ = _fixed_force_rows(vehicle, task, [0.0] * len(STATIONS[vehicle]), overrides=SHORT["overrides"])
+    result = run_fast_bus_episode(env.setup.config, "passive", task, 3, vehicle)
+    trace, names = result.trace, env.setup.observation_names
+    assert len(trace["t"]) == len(rows) - 1
+    for s in STATIONS[vehicle]:
+        np.testing.assert_allclose(rows[:-1, names.index(f"suspension_deflection_{s}")],
+                                   np.asarray(trace[f"Y1_{s}"]) - np.asarray(trace[f"Y2_{s}"]), rtol=0, atol=1e-7)
+        np.testing.assert_allclose(rows[:-1, names.index(f"wheel_velocity_{s}")], trace[f"Y2_dot_{s}"],
+                                   rtol=0, atol=1e-6)
+    np.testing.assert_allclose(rows[:-1, names.index("heave")], trace["Z"], rtol=0, atol=1e-7)
+    assert np.abs(rows[:, names.index("heave")]).max() > 1e-4  # the road moved the bus
+
+
+@pytest.mark.parametrize("env_id", ["half_bus/Step-v0", "full_bus/Iso-v0", "full_bus/Random-v0"])
+def test_the_vector_env_equals_single_envs_copy_for_copy(env_id):
+    n, steps = 3, 65  # 30-step episodes: two autoresets in each copy
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", episode_s=0.3)
+    assert type(venv).__name__ == "BatchedBusEnv"
+    singles = [gym.make(env_id, episode_s=0.3) for _ in range(n)]
+    m = venv.single_action_space.shape[0]
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, m)).astype(np.float32)
+    observation, _ = venv.reset(seed=10)
+    expected = [env.reset(seed=10 + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_allclose(observation, np.array(expected), rtol=1e-6, atol=1e-6)
+    restart = np.zeros(n, dtype=bool)
+    ends = 0
+    for k in range(steps):
+        observation, reward, terminated, truncated, _ = venv.step(actions[k])
+        for i, env in enumerate(singles):
+            if restart[i]:  # NEXT_STEP autoreset: this step restarts the copy, as reset() without a seed
+                single_obs, single_reward, single_term, single_trunc = env.reset()[0], 0.0, False, False
+            else:
+                single_obs, single_reward, single_term, single_trunc, _ = env.step(actions[k, i])
+            np.testing.assert_allclose(observation[i], single_obs, rtol=1e-6, atol=1e-9)
+            assert reward[i] == pytest.approx(single_reward, rel=1e-9, abs=1e-12)
+            assert (terminated[i], truncated[i]) == (single_term, single_trunc)
+        restart = terminated | truncated
+        ends += int(restart.sum())
+    assert ends == 2 * n
+
+
+def test_bus_options_that_are_the_quarter_bus_s_are_refused():
+    with pytest.raises(UserError, match="randomise: the full_bus's environments take their plant from the config"):
+        gym.make("full_bus/Step-v0", randomise={"m1": {"uniform": [0, 0.1]}})
+    with pytest.raises(UserError, match="unknown task 'sine' of the half_bus; choose one of: step, bump"):
+        sim.envs.quarter.VehicleEnv(task="sine", vehicle="half_bus")
+    with pytest.raises(ConfigError, match="preview.range_m: 5.0: the half_bus's environments have no road-preview"):
+        gym.make("half_bus/Step-v0", overrides=["preview.range_m=5"])
+    with pytest.raises(ConfigError, match="ideal actuator and perfect"):
+        gym.make_vec("full_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                     overrides=["actuator.bandwidth_hz=20"])
+    env = gym.make("half_bus/Step-v0", episode_s=0.1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"must have shape \(2,\)"):
+        env.step(np.zeros(4))
+
+
+class _ConstantPolicy:
+    def __init__(self, fraction: float, stations: int):
+        self.fraction, self.stations = fraction, stations
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.full((len(observation), self.stations), self.fraction, dtype=np.float32), None
+
+
+@pytest.mark.parametrize("env_id", [pytest.param(i, marks=() if i.endswith("/Step-v0") else pytest.mark.slow)
+                                    for i in BUS_IDS])
+def test_sb3_make_vec_env_and_evaluate_policy_run_every_bus_id(env_id):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    stations = len(STATIONS[env_id.split("/")[0]])
+    venv = make_vec_env(env_id, n_envs=2, env_kwargs={**SHORT, "episode_s": 0.25})
+    rewards, lengths = evaluate_policy(_ConstantPolicy(0.5, stations), venv, n_eval_episodes=2,
+                                       return_episode_rewards=True)
+    assert lengths == [25, 25]
+    # Half the 20 kN limit against the 5 kN reference at every station: the force term alone is -4 a step.
+    assert all(np.isfinite(rewards)) and max(rewards) <= -4.0 * 25
+    venv.close()
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("vehicle, task", [("half_bus", "bump"), ("full_bus", "rig")])
+def test_rendering_returns_frames_of_the_moving_bus(vehicle, task):
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    env = gym.make(f"{vehicle}/{task.capitalize()}-v0", render_mode="rgb_array", render_size=(240, 136), **SHORT)
+    env.reset(seed=0)
+    rest = env.render()
+    n = env.action_space.shape[0]
+    for _ in range(25):
+        env.step(np.ones(n, dtype=np.float32))
+    moved = env.render()
+    env.reset(seed=0)
+    again = env.render()
+    env.close()
+    assert rest.shape == (136, 240, 3) and rest.dtype == np.uint8 and rest.std() > 5  # a picture, not a blank
+    assert np.abs(moved.astype(int) - rest.astype(int)).mean() > 0.1  # the bus and its road moved
+    assert np.array_equal(rest, again)  # the same episode, drawn again in the same context
