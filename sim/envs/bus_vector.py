@@ -73,6 +73,8 @@ class BatchedBusEnv(CopiesEnv):
         self._qpos, self._qvel, self._qacc = blocks(data.qpos, nq), blocks(data.qvel, nq), blocks(data.qacc, nq)
         self._ctrl, self._sensors = blocks(data.ctrl, nu), blocks(data.sensordata, ns)
         self._act = blocks(data.act, one.na)
+        # drive_road reads and writes single numbers: through memoryviews, several times cheaper (StationLayout)
+        self._views = [tuple(memoryview(block[i]) for block in (self._qpos, self._qvel, self._ctrl)) for i in range(n)]
         self._keys = observation_names(setup.vehicle)
         self._roads = [None] * n
         self._time = np.zeros(n)  # each copy's episode time, s
@@ -82,8 +84,9 @@ class BatchedBusEnv(CopiesEnv):
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _drive(self) -> None:
         layout, h = self.layout, self._h
-        for i, road in enumerate(self._roads):
-            layout.drive_road(road, float(self._time[i]), h, self._qpos[i], self._qvel[i], self._ctrl[i])
+        times = self._time.tolist()
+        for road, t, views in zip(self._roads, times, self._views):
+            layout.drive_road(road, t, h, *views)
 
     def _advance(self, forces: np.ndarray):
         """Every copy one policy period on: ``Physics.step(substeps)`` of each, in one model."""
