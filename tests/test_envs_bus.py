@@ -89,7 +89,9 @@ def _fixed_force_rows(vehicle, task, fractions, seed=3, **options):
     return env.unwrapped, rows, infos
 
 
-@pytest.mark.parametrize("vehicle, task", [("half_bus", "step"), ("full_bus", "pothole"), ("full_bus", "iso")])
+# The ISO road's reference integrates a sampled two-track profile: about 10 s here, the slow tier.
+@pytest.mark.parametrize("vehicle, task", [("half_bus", "step"), ("full_bus", "pothole"),
+                                           pytest.param("full_bus", "iso", marks=pytest.mark.slow)])
 def test_a_fixed_action_moves_the_bus_as_the_reference_equations(vehicle, task):
     # The independent check: M q'' + C q' + K q = K_W W + C_W W' + B_F F of the same bus, integrated by
     # scipy without MuJoCo (sim.analysis.reference), on the episode's own road with the env's forces.
