@@ -239,8 +239,8 @@ MUTATIONS = [
         "truncated = not diverged and self._steps > self.setup.steps")],
       ["tests/test_envs.py", "-k", "not check_env"]),
     M("env_force_scale", "envs", "the vector env applies half the force the action asks (0.5 force_scale_n)",
-      [("sim/envs/copies.py", "force = check_action(actions, (n, self._stations)) * setup.force_scale_n",
-        "force = check_action(actions, (n, self._stations)) * (0.5 * setup.force_scale_n)")],
+      [("sim/envs/copies.py", "            force = fractions * setup.force_scale_n",
+        "            force = fractions * (0.5 * setup.force_scale_n)")],
       ["tests/test_envs.py", "-k", "not check_env"]),
     # -- a second round, aimed at what every copy shares ----------------------------------------
     M("trace_road_rate", "physics", "the trace records the wheel's velocity as W'",

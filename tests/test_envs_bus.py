@@ -232,3 +232,56 @@ def test_rendering_returns_frames_of_the_moving_bus(vehicle, task):
     assert rest.shape == (136, 240, 3) and rest.dtype == np.uint8 and rest.std() > 5  # a picture, not a blank
     assert np.abs(moved.astype(int) - rest.astype(int)).mean() > 0.1  # the bus and its road moved
     assert np.array_equal(rest, again)  # the same episode, drawn again in the same context
+
+
+# -- the body's forces as the action (action="body", sim.envs.actions) -------------------------------
+
+@pytest.mark.parametrize("vehicle", BUSES)
+def test_body_actions_reach_the_corners_as_the_wanted_generalised_forces(vehicle):
+    from controllers.coupled_base import corner_to_modal_map
+    from sim.suite.vehicles import bus_parameters
+
+    env = gym.make(f"{vehicle}/Step-v0", action="body", **SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value is")
+        check_env(env.unwrapped)
+    dofs = len(BODY[vehicle])
+    assert env.action_space.shape == (dofs,)
+    t = corner_to_modal_map(bus_parameters(env.unwrapped.setup.config, vehicle))
+    # the most each mode gets from the corners at 20 kN: heave N x 20 kN, pitch sum |x| x 20 kN, roll sum |y| x 20 kN
+    scales = np.abs(t).sum(axis=1) * 20000.0
+    env.reset(seed=0)
+    inside = np.array([0.3, -0.2, 0.1][:dofs], dtype=np.float32)  # within the box: exactly Q, pinv(T) Q
+    forces = env.step(inside)[4]["force_n"]
+    np.testing.assert_allclose(t @ forces, inside.astype(float) * scales, rtol=1e-9)
+    np.testing.assert_allclose(forces, np.linalg.pinv(t) @ (inside.astype(float) * scales), rtol=1e-9)
+    forces = env.step(np.ones(dofs, dtype=np.float32))[4]["force_n"]  # every mode at its most at once: clipped
+    assert np.abs(forces).max() <= 20000.0 * (1 + 1e-12)
+    # the same corner forces given per station make the same episode
+    stations = gym.make(f"{vehicle}/Step-v0", **SHORT)
+    body, corner = env.reset(seed=4)[0], stations.reset(seed=4)[0]
+    for _ in range(5):
+        body, _, _, _, info = env.step(inside)
+        corner = stations.step((info["force_n"] / 20000.0).astype(np.float32))[0]
+    np.testing.assert_allclose(body, corner, rtol=1e-5, atol=1e-7)
+
+
+def test_body_actions_batched_equal_single_and_the_quarter_bus_refuses_them():
+    venv = gym.make_vec("full_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point", action="body",
+                        episode_s=0.1)
+    single = gym.make("full_bus/Step-v0", action="body", episode_s=0.1)
+    assert venv.single_action_space.shape == (3,)
+    actions = np.random.default_rng(3).uniform(-1, 1, (5, 2, 3)).astype(np.float32)
+    venv.reset(seed=0)
+    single.reset(seed=1)
+    for k in range(5):
+        observation, reward, _, _, info = venv.step(actions[k])
+        expected, expected_reward, _, _, expected_info = single.step(actions[k, 1])
+        np.testing.assert_allclose(info["force_n"][1], expected_info["force_n"], rtol=1e-12)
+        np.testing.assert_allclose(observation[1], expected, rtol=1e-6, atol=1e-9)
+        assert reward[1] == pytest.approx(expected_reward, rel=1e-9)
+    with pytest.raises(UserError, match="action 'body': the quarter bus's one force is its body's heave force"):
+        gym.make("quarter_bus/Step-v0", action="body")
+    with pytest.raises(UserError, match="action 'modal': choose one of stations, body"):
+        gym.make("half_bus/Step-v0", action="modal")

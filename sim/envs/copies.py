@@ -122,7 +122,11 @@ class CopiesEnv(VectorEnv):
         if not self._started:
             raise UserError("call reset() before step()")
         setup, n = self.setup, self.num_envs
-        force = check_action(actions, (n, self._stations)) * setup.force_scale_n
+        fractions = check_action(actions, (n, setup.actions.size))
+        if setup.actions.body:  # the body's forces to the corners, within their limits (sim.envs.actions)
+            force = setup.actions.forces(fractions)
+        else:
+            force = fractions * setup.force_scale_n
         resetting = self._autoreset.copy()  # NEXT_STEP: these copies restart now, their actions ignored
         force[resetting] = 0.0
         self._force = force

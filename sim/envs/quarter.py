@@ -34,8 +34,9 @@ def observation_space(setup: Setup) -> gym.spaces.Box:
 
 
 def action_space(setup: Setup) -> gym.spaces.Box:
-    """Each station's actuator force as a fraction of ``actuator.force_limit_n``, in station order."""
-    return gym.spaces.Box(-1.0, 1.0, shape=(len(setup.stations),), dtype=np.float32)
+    """Each station's actuator force as a fraction of ``actuator.force_limit_n``, in station order; with
+    ``action="body"`` the body's forces as fractions of the most the corners give (``sim.envs.actions``)."""
+    return gym.spaces.Box(-1.0, 1.0, shape=(setup.actions.size,), dtype=np.float32)
 
 
 def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
@@ -62,7 +63,8 @@ class VehicleEnv(gym.Env):
         render_size: (width, height) of the frames, pixels (default 480 x 270; rgb_array only).
         **options: ``config`` (a Config or a YAML path laid over configs/default.yaml),
             ``overrides`` (``--set`` strings), ``episode_s``, ``control_period_s``, ``history``,
-            ``reward_weights``; the quarter bus also ``randomise`` (a sweep-like spec) and ``plant``
+            ``reward_weights``, ``action`` (``stations``, or ``body`` on the bus: ``sim.envs.actions``); the
+            quarter bus also ``randomise`` (a sweep-like spec) and ``plant``
             (parameter values): ``sim.envs.setup.Setup``.
 
     ``reset(seed=s)`` gives the episode of ``python -m sim.run --vehicle V --seed s`` (the same ISO road);
@@ -113,7 +115,11 @@ class VehicleEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise UserError("the episode has ended (terminated or truncated): call reset() first")
-        forces = check_action(action, (self._stations,)) * self.setup.force_scale_n
+        fractions = check_action(action, (self.setup.actions.size,))
+        if self.setup.actions.body:  # the body's forces to the corners, within their limits (sim.envs.actions)
+            forces = self.setup.actions.forces(fractions)
+        else:
+            forces = fractions * self.setup.force_scale_n
         diverged, frame, body_acc, deflection, tyre = self.stepper.step(forces)
         self._steps += 1
         info = {key: 0.0 for key in INFO_KEYS}

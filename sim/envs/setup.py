@@ -46,7 +46,7 @@ DIVERGED_LIMIT = 1e6
 OBSERVATION_SCALES = dict(suspension_deflection=0.05, suspension_velocity=0.5, body_acceleration=5.0,
                           body_velocity=0.5, wheel_acceleration=50.0, wheel_velocity=1.0)
 _OPTION_NAMES = ("task", "config", "overrides", "episode_s", "control_period_s", "history", "reward_weights",
-                 "randomise", "plant")
+                 "randomise", "plant", "action")
 
 
 def _finite_number(value) -> bool:
@@ -193,7 +193,7 @@ class Setup:
                  overrides: Sequence[str] = (), episode_s: float | None = None,
                  control_period_s: float | None = None, history: int | None = None,
                  reward_weights: Mapping[str, Any] | None = None, randomise: Mapping[str, Any] | None = None,
-                 plant: Mapping[str, float] | None = None, vehicle: str = "quarter_bus"):
+                 plant: Mapping[str, float] | None = None, vehicle: str = "quarter_bus", action: str = "stations"):
         if vehicle not in VEHICLE_TASKS:
             raise UserError(f"unknown vehicle {vehicle!r}; choose one of: {', '.join(VEHICLE_TASKS)}")
         if task not in VEHICLE_TASKS[vehicle]:
@@ -275,6 +275,9 @@ class Setup:
 
         stations = vehicle_of(self.config, vehicle)
         self.stations = stations.station_names
+        from sim.envs.actions import ActionMap
+
+        self.actions = ActionMap(action, vehicle, self.config, self.force_scale_n, self.stations)
         self.observation_names = (*(name for base in OBSERVATIONS for name in stations.columns(base)),
                                   *body_observation_names(vehicle))
 
