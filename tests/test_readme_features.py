@@ -73,3 +73,12 @@ def test_stationary_row_lists_the_whole_vehicle_controllers_with_exact_values():
         except NotLinearError:
             linear = False
         assert (name in cell) == linear, name
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_gymnasium_row_counts_the_registered_ids(vehicle):
+    pytest.importorskip("gymnasium")
+    import sim.envs
+
+    count = int(re.match(r"(\d+)", _row("Gymnasium ids")[vehicle].removeprefix("the same ")).group(1))
+    assert count == len(sim.envs.VEHICLE_ENV_IDS[vehicle])
