@@ -17,6 +17,7 @@ blocks and tests/test_validate_figures.py those of ``python -m sim.validate``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import pathlib
 import re
@@ -67,11 +68,30 @@ _SEATS_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road iso
 _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
 _HOLDING = "python bench/holding_force.py"
+_REALISTIC_PASSIVE = "python -m sim.run --ctrl passive --config configs/realistic.yaml"
+_REALISTIC_PD = "python -m sim.run --ctrl pd --config configs/realistic.yaml"
+_REALISTIC_C1 = "python -m sim.run --ctrl passive --config configs/realistic.yaml --set plant.c1=1350"
+_PAPER_PASSIVE = "python -m sim.run --ctrl passive --config configs/paper.yaml"
+_LIFTOFF_MECHANISMS = "python -m sim.analysis.liftoff_mechanisms"
+_BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole"
+_EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
+                  "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
+                  "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
+_BUS_MODES = ("python -c \"from sim.config import load_config; from sim.suite.vehicles import bus_parameters; "
+              "from models.vehicle import from_bus; from sim.analysis import reference as ref, frequency as fr; "
+              "print(fr.modes_of(ref.state_matrices(from_bus(bus_parameters(load_config(None, "
+              "['run.vehicle=full_bus']))))[0])[:3])\"")
+_EXACT_CORNERS = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_corner_rms; \\\n"
+                  "print(exact_corner_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=600']), "
+                  "controller='passive'))\"")
+_EVALUATE = "python -m sim.envs.evaluate"
+_VALIDATE_QUARTER_FULL = "python -m sim.validate --vehicle quarter_bus --full"
+_RL_SWEEP = "python -m sim.batch configs/sweeps/rl.yaml"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
+SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -84,6 +104,32 @@ def _metric(name: str) -> str:
 def _cell(row: str, column: int) -> str:
     """Column ``column`` (0: the first after the label) of row ``row`` of a printed table."""
     return r"\| " + re.escape(row) + r"\s+\|" + r"[^\n]*?\|" * column + r"\s*([^|\n]+?)\s*\|"
+
+
+_DEGREES_PER_RAD = 180.0 / math.pi
+_SWEEP_COLUMNS = {"Wk RMS acc m/s2": 10, "RMS travel m": 11, "RMS Ft/static": 12}  # in sim.batch's printed tables
+
+
+def _sweep(road: str, controller: str, column: str, part: int = 0) -> str:
+    """Part ``part`` (0: the median, 1: the lowest, 2: the highest) of a cell "median [low, high]" of the table
+    ``sim.batch`` prints for ``road``."""
+    numbers = [r"[\d.,]+"] * 3
+    numbers[part] = r"([\d.,]+)"
+    return (r"### " + re.escape(road) + r" \([\s\S]*?^\| " + re.escape(controller) + r"\s+\|" +
+            r"[^\n]*?\|" * _SWEEP_COLUMNS[column] + r"\s*{} \[{}, {}\]\s*\|".format(*numbers))
+
+
+def _exact(name: str, key: str) -> str:
+    """The value of ``key`` under ``name`` in the dict that ``sim.analysis.stationary`` returns, as printed."""
+    return r"'" + re.escape(name) + r"': \{[^}]*?'" + re.escape(key) + r"': (?:np\.float64\()?([\d.e-]+)"
+
+
+def _mode(index: int, part: int) -> str:
+    """Part ``part`` (0: frequency Hz, 1: damping ratio) of mode ``index`` of a printed list of (f, zeta) pairs."""
+    number = r"(?:np\.float64\()?{}\)?"
+    pair = r"\(" + number.format(r"[\d.e-]+") + ", " + number.format(r"[\d.e-]+") + r"\)"
+    wanted = r"\(" + ", ".join(number.format(r"([\d.e-]+)" if i == part else r"[\d.e-]+") for i in range(2)) + r"\)"
+    return r"^\[" + (pair + ", ") * index + wanted
 
 
 FIGURES = (
@@ -127,6 +173,26 @@ FIGURES = (
         ("0.37", "middle_right"), ("0.56", "rear_right"))),
     # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
     Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
+    # docs/nonlinear.md: the realistic plant on the step, passive and PD; the paper's linear tyre's push and flight
+    Figure("docs/nonlinear.md", "peak |Y1-Y2| 0.0995 m, airborne", "0.0995", _REALISTIC_PASSIVE, _metric("peak |Y1-Y2| m")),
+    Figure("docs/nonlinear.md", "airborne 0.012 s in 1 flight", "0.012", _REALISTIC_PASSIVE, _metric("airborne s")),
+    Figure("docs/nonlinear.md", "airborne 0.012 s in 1 flight", "1", _REALISTIC_PASSIVE, _metric("flights")),
+    Figure("docs/nonlinear.md", "in 1 flight, 2 stop hits", "2", _REALISTIC_PASSIVE, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "peak stop force 30 810 N", "30 810", _REALISTIC_PASSIVE, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "peak 0.08682 m, no flight", "0.08682", _REALISTIC_PD, _metric("peak |Y1-Y2| m")),
+    Figure("docs/nonlinear.md", "no flight, 1 stop hit, 5 460 N", "1", _REALISTIC_PD, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "no flight, 1 stop hit, 5 460 N", "5 460", _REALISTIC_PD, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "1", _REALISTIC_C1, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "24 347", _REALISTIC_C1, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "96.8", _REALISTIC_C1,
+           _metric("peak |Y1-Y2| m"), 1e3),
+    Figure("docs/nonlinear.md", "peak tyre 106 432 N, airborne 0.011 s", "106 432", _PAPER_PASSIVE, _metric("peak tyre N")),
+    Figure("docs/nonlinear.md", "peak tyre 106 432 N, airborne 0.011 s", "0.011", _PAPER_PASSIVE, _metric("airborne s")),
+    # docs/nonlinear.md: MuJoCo's three one-sided tyres against the event-located reference
+    *(Figure("docs/nonlinear.md", words, figure, _LIFTOFF_MECHANISMS, rf"^{name}\s+(\S+)$") for words, figure, name in (
+        ("still pulls in flight) | 3.20e-03 |", "3.20e-03", "deadband"),
+        ("(MuJoCo's smallest) | 4.73e-05 |", "4.73e-05", "contact"),
+        ("to its spring-damper T (used) | 1.21e-05 |", "1.21e-05", "actuator"))),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
@@ -165,6 +231,19 @@ TABLES = (
           {"generator's lines": "generator's lines", "ideal band integral": "ideal band integral",
            "filtered noise (Lyapunov)": "filtered noise above", "filtered / generator - 1": "filtered / generator - 1"},
           key_columns=2),
+    # docs/nonlinear.md: the nonlinear plant against the event-located reference, every row of --full
+    Table("docs/nonlinear.md", "python -m sim.validate --vehicle quarter_bus --full` prints", _VALIDATE_QUARTER_FULL,
+          "Quarter bus, nonlinear plant", {f"{plant} / {ctrl} / {dt}": f"{plant} / {ctrl} / {dt}" for plant, ctrl, dt in (
+              ("tyre lift-off", "passive", "0.001"), ("tyre lift-off", "passive", "0.0001"), ("tyre lift-off", "pd", "0.001"),
+              ("bump stops", "passive", "0.001"), ("bump stops", "passive", "0.0001"),
+              ("lift-off + stops", "passive", "0.001"), ("spring + damper", "passive", "0.001"),
+              ("spring + damper", "passive", "0.0001"), ("all four", "passive", "0.001"), ("all four", "pd", "0.001"),
+              ("quadratic damper", "passive", "0.001"), ("quadratic damper", "passive", "0.0001"),
+              ("all five", "passive", "0.001"), ("semi-active damper", "sa_skyhook", "0.001"),
+              ("semi-active damper", "sa_skyhook", "0.0001"), ("all five + semi-active", "pd", "0.001"))},
+          {c: c for c in ("peak abs(Y1-Y2) m",
+              "max error / peak", "flights: reference (s)", "flights: model metric (s)", "stop hits", "peak stop force N")},
+          key_columns=3),
     # the "vs Appendix A" column (1e-11) is rounding, whose digits may change with the BLAS library: left out
     Table("docs/beyond.md", "deflection) to 3e-11 for every built-in linear controller", _FREQUENCY,
           "passive modes: body", {c: c for c in ("passive", "skyhook", "lqr", "pd")},
@@ -195,8 +274,9 @@ def table_after(text: str, after: str, key_columns: int = 1) -> dict[str, dict[s
 
 
 def _number(text: str) -> float | None:
+    """A figure as a float: its thousands separated by commas (``20,000``) or by spaces (``30 810``)."""
     try:
-        return float(text.replace(",", ""))
+        return float(re.sub(r"(?<=\d) (?=\d{3}(?!\d))", "", text.replace(",", "")))
     except ValueError:
         return None
 
@@ -293,6 +373,7 @@ def test_every_command_is_named_by_its_page():
 def test_the_comparison_catches_a_changed_figure():
     assert agrees("4.83", "4.833") and agrees("123", "123") and agrees("1.7e-5", "1.74e-05")
     assert agrees("67.23 / 0.326", "67.23 / 0.326") and agrees("20,000", "20,000") and agrees("> 5", "> 5")
+    assert agrees("30 810", "30,810") and not agrees("30 811", "30,810") and not agrees("3 0810", "30,810")
     assert not agrees("4.84", "4.833") and not agrees("1.8e-5", "1.74e-05") and not agrees("> 5", "4.9")
     assert not agrees("67.23 / 0.327", "67.23 / 0.326")
 
