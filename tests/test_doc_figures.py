@@ -193,6 +193,10 @@ FIGURES = (
         ("still pulls in flight) | 3.20e-03 |", "3.20e-03", "deadband"),
         ("(MuJoCo's smallest) | 4.73e-05 |", "4.73e-05", "contact"),
         ("to its spring-damper T (used) | 1.21e-05 |", "1.21e-05", "actuator"))),
+    # docs/render.md: the pothole's peak roll, decoupled PID and passive, in degrees
+    Figure("docs/render.md", "at most 0.29 deg with decoupled PID", "0.29", _BUS_POTHOLE, _metric("peak roll rad"),
+           _DEGREES_PER_RAD),
+    Figure("docs/render.md", "(0.16 deg passive", "0.16", _BUS_POTHOLE_PASSIVE, _metric("peak roll rad"), _DEGREES_PER_RAD),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
