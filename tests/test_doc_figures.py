@@ -77,6 +77,8 @@ _BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --ro
 _EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
                   "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
                   "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
+_EXACT_SEATS_600 = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
+                    "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=600'])))\"")
 _BUS_MODES = ("python -c \"from sim.config import load_config; from sim.suite.vehicles import bus_parameters; "
               "from models.vehicle import from_bus; from sim.analysis import reference as ref, frequency as fr; "
               "print(fr.modes_of(ref.state_matrices(from_bus(bus_parameters(load_config(None, "
@@ -197,6 +199,36 @@ FIGURES = (
     Figure("docs/render.md", "at most 0.29 deg with decoupled PID", "0.29", _BUS_POTHOLE, _metric("peak roll rad"),
            _DEGREES_PER_RAD),
     Figure("docs/render.md", "(0.16 deg passive", "0.16", _BUS_POTHOLE_PASSIVE, _metric("peak roll rad"), _DEGREES_PER_RAD),
+    # docs/ride.md: the exact (seed-free) passive seats on ISO D at 10 m/s, the bus's body modes, the exact corners
+    Figure("docs/ride.md", "on ISO D at 10 m/s 1.150 against 0.187", "1.150", _EXACT_SEATS_D, _exact("driver", "expected_wk_rms_m_s2")),
+    Figure("docs/ride.md", "on ISO D at 10 m/s 1.150 against 0.187", "0.187", _EXACT_SEATS_D,
+           _exact("middle_left", "expected_wk_rms_m_s2")),
+    *(Figure("docs/ride.md", "(0.836 Hz; pitch 0.70 Hz, roll 0.77 Hz, each damped about 2 %", figure, _BUS_MODES,
+             _mode(index, 0)) for index, figure in enumerate(("0.70", "0.77", "0.836"))),
+    *(Figure("docs/ride.md", "each damped about 2 %", "2", _BUS_MODES, _mode(index, 1), 100.0) for index in range(3)),
+    *(Figure("docs/ride.md", "travel fl 46.4, fr 47.0, rl 37.4, rr 36.9 mm; tyre load ratio 0.226, 0.227, 0.211, 0.211",
+             figure, _EXACT_CORNERS, _exact(corner, metric), scale)
+      for corner, figures in (("fl", ("46.4", "0.226")), ("fr", ("47.0", "0.227")), ("rl", ("37.4", "0.211")),
+                              ("rr", ("36.9", "0.211")))
+      for figure, metric, scale in zip(figures, ("rms_suspension_travel_m", "rms_tyre_load_ratio"), (1e3, 1.0))),
+    # docs/ride.md: the generator's exact passive seat values on the 600-s road of seed 0, unweighted / Wk
+    *(Figure("docs/ride.md", "passive 600 s: driver 1.632 / 0.779, front row 1.384 / 0.663 and 1.396 / 0.669, middle "
+             "0.916 / 0.444 and 0.920 / 0.446, rear 1.314 / 0.630 and 1.302 / 0.625", figure, _EXACT_SEATS_600,
+             _exact(seat, key))
+      for seat, figures in (("driver", ("1.632", "0.779")), ("front_left", ("1.384", "0.663")),
+                            ("front_right", ("1.396", "0.669")), ("middle_left", ("0.916", "0.444")),
+                            ("middle_right", ("0.920", "0.446")), ("rear_left", ("1.314", "0.630")),
+                            ("rear_right", ("1.302", "0.625")))
+      for figure, key in zip(figures, ("rms_m_s2", "wk_rms_m_s2"))),
+    # docs/ride.md: the passive seats' total value against their Wk RMS, and the We-weighted pitch and roll (ISO C, 60 s)
+    Figure("docs/ride.md", "(0.387 against 0.352 m/s^2 on the left)", "0.387", _SEATS_PASSIVE, _cell("middle_left", 4)),
+    Figure("docs/ride.md", "(0.387 against 0.352 m/s^2 on the left)", "0.352", _SEATS_PASSIVE, _cell("middle_left", 2)),
+    Figure("docs/ride.md", "the driver's 2.6 % (0.719 against 0.701)", "0.719", _SEATS_PASSIVE, _cell("driver", 4)),
+    Figure("docs/ride.md", "the driver's 2.6 % (0.719 against 0.701)", "0.701", _SEATS_PASSIVE, _cell("driver", 2)),
+    Figure("docs/ride.md", "We RMS pitch 0.195 and roll 0.223 rad/s^2", "0.195", _SEATS_PASSIVE,
+           r"We RMS pitch acc ([\d.]+) rad/s2"),
+    Figure("docs/ride.md", "We RMS pitch 0.195 and roll 0.223 rad/s^2", "0.223", _SEATS_PASSIVE,
+           r"We RMS roll acc ([\d.]+) rad/s2"),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
