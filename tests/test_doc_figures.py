@@ -229,6 +229,36 @@ FIGURES = (
            r"We RMS pitch acc ([\d.]+) rad/s2"),
     Figure("docs/ride.md", "We RMS pitch 0.195 and roll 0.223 rad/s^2", "0.223", _SEATS_PASSIVE,
            r"We RMS roll acc ([\d.]+) rad/s2"),
+    # docs/rl.md: the five controllers on perturbed plants, median [range] over the sweep's 22 plants
+    *(Figure("docs/rl.md", words, figure, _RL_SWEEP, _sweep(road, controller, column, part), scale)
+      for words, column, scale, cells in (
+          ("step: skyhook 0.215 [0.168, 0.287], rl 0.220 [0.166, 0.303], lqr 0.222 [0.176, 0.290]; bump: rl 0.147 "
+           "[0.107, 0.212], lqr 0.164 [0.130, 0.218], skyhook 0.180 [0.138, 0.245].", "Wk RMS acc m/s2", 1.0,
+           (("step", "skyhook", ("0.215", "0.168", "0.287")), ("step", "rl", ("0.220", "0.166", "0.303")),
+            ("step", "lqr", ("0.222", "0.176", "0.290")), ("bump", "rl", ("0.147", "0.107", "0.212")),
+            ("bump", "lqr", ("0.164", "0.130", "0.218")), ("bump", "skyhook", ("0.180", "0.138", "0.245")))),
+          ("RMS Ft/static: step: lqr 0.165, rl 0.166, skyhook 0.167; bump: skyhook 0.0281, lqr 0.0291, rl 0.0293.",
+           "RMS Ft/static", 1.0,
+           (("step", "lqr", ("0.165",)), ("step", "rl", ("0.166",)), ("step", "skyhook", ("0.167",)),
+            ("bump", "skyhook", ("0.0281",)), ("bump", "lqr", ("0.0291",)), ("bump", "rl", ("0.0293",)))),
+          ("RMS travel, mm: step: skyhook 19.5, lqr 20.5, rl 21.3; bump: lqr and skyhook 12.5, rl 13.8.", "RMS travel m",
+           1e3,
+           (("step", "skyhook", ("19.5",)), ("step", "lqr", ("20.5",)), ("step", "rl", ("21.3",)),
+            ("bump", "lqr", ("12.5",)), ("bump", "skyhook", ("12.5",)), ("bump", "rl", ("13.8",)))))
+      for road, controller, figures in cells for part, figure in enumerate(figures)),
+    # docs/rl.md: the cost the policy was trained on, a row per scenario, a column per controller
+    *(Figure("docs/rl.md", f"| {scenario} | " + " | ".join(row) + " |", figure.strip("*"), _EVALUATE,
+             r"^\| " + re.escape(printed) + r" \| " + controller + r" \| ([\d.]+) \|")
+      for scenario, printed, row in (
+          ("step 0.1 m", "step 0.1 m", ("6.225", "0.903", "**0.874**", "8.492", "0.940")),
+          ("bump 0.08 m, 10 m/s", "bump 0.08 m, 10 m/s", ("2.212", "0.256", "**0.240**", "14.435", "0.248")),
+          ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("3.422", "0.496", "**0.478**", "9.048", "0.515")),
+          ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("8.961", "0.930", "**0.898**", "18.520", "0.963")))
+      for controller, figure in zip(("passive", "skyhook", "lqr", "nn", "rl"), row)),
+    Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.150", _EVALUATE,
+           r"^\| step 0\.1 m \| rl \| [\d.]+ \| ([\d.]+) \|"),
+    Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.111", _EVALUATE,
+           r"^\| step 0\.1 m \| lqr \| [\d.]+ \| ([\d.]+) \|"),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
