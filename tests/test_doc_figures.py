@@ -456,3 +456,35 @@ def test_the_holding_force_script_refuses_a_bad_config_in_one_line(tmp_path):
                              str(tmp_path / "missing.yaml")], capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.count("\n") == 1 and "missing.yaml" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_guarantees_limits_and_fuzz_figures_are_the_code_s():
+    """docs/guarantees.md's limits are the constants that enforce them, and its fuzz figures the properties'
+    ``max_examples`` (what ``--hypothesis-show-statistics`` shows each property stop at): read from the code,
+    not run."""
+    from sim import cli, inputs, limits, lyapunov
+
+    page = _folded("docs/guarantees.md")
+    expected = {
+        "600 bytes per trace row": limits.ROW_BYTES == 600, "100 us per physics step": limits.STEP_COST_S == 100e-6,
+        "40 kB per sweep run": limits.SWEEP_RUN_BYTES == 40_000, "more than 4 GiB or 6 h":
+            limits.MEMORY_LIMIT_BYTES == 4 * 2**30 and limits.TIME_LIMIT_S == 6 * 3600,
+        "at most 100,000 runs or 30 days of one core":
+            limits.MAX_SWEEP_RUNS == 100_000 and limits.SWEEP_TIME_LIMIT_S == 30 * 86400,
+        "at most 10,000 bumps": limits.MAX_BUMPS == 10_000,
+        "ISO roads of at most 200 km": limits.MAX_ROAD_POINTS * 0.01 == 200_000,  # sim/config/roads.py's 1 cm grid
+        "at most 1,000 nn hidden neurons": limits.MAX_NETWORK_NEURONS == 1_000,
+        "`sim.lyapunov --speed` in [0.1, 100] m/s": (lyapunov.MIN_SPEED_M_S, lyapunov.MAX_SPEED_M_S) == (0.1, 100.0),
+        "seeds in 0..2^32 - 1": cli.MAX_SEED == 2**32 - 1,
+        "nesting is at most 64 levels": inputs.MAX_DEPTH == 64, "within +/-(2^63 - 1)": inputs.MAX_INT == 2**63 - 1,
+        "aliases expand to at most 200,000 values": inputs.MAX_NODES == 200_000,
+        "of at most 1 MiB": limits.MAX_CONFIG_BYTES == 2**20, "at most 64 MiB": limits.MAX_CSV_BYTES == 64 * 2**20,
+    }
+    for words, holds in expected.items():
+        assert words in page, f"docs/guarantees.md no longer says {words!r}"
+        assert holds, f"docs/guarantees.md says {words!r}; the code does not"
+    examples = [int(n) for n in re.findall(r"^@bounded\((\d+)\)", (ROOT / "tests/test_fuzz_entry_points.py").read_text(),
+                                            re.MULTILINE)]
+    found = re.search(r"(\d+) Hypothesis properties, ([\d,]+) generated", page)
+    assert found, "docs/guarantees.md no longer says how many properties and cases the fuzz module has"
+    assert (int(found.group(1)), int(found.group(2).replace(",", ""))) == (len(examples), sum(examples))
