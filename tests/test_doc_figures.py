@@ -17,6 +17,7 @@ blocks and tests/test_validate_figures.py those of ``python -m sim.validate``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import pathlib
 import re
@@ -68,6 +69,27 @@ _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
 _BUS_FREQUENCY = "python -m sim.frequency --vehicle full_bus --ctrl passive,skyhook,pid,lqr,full_lqr,modal_skyhook --points 100"
 _HOLDING = "python bench/holding_force.py"
+_REALISTIC_PASSIVE = "python -m sim.run --ctrl passive --config configs/realistic.yaml"
+_REALISTIC_PD = "python -m sim.run --ctrl pd --config configs/realistic.yaml"
+_REALISTIC_C1 = "python -m sim.run --ctrl passive --config configs/realistic.yaml --set plant.c1=1350"
+_PAPER_PASSIVE = "python -m sim.run --ctrl passive --config configs/paper.yaml"
+_LIFTOFF_MECHANISMS = "python -m sim.analysis.liftoff_mechanisms"
+_BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole"
+_EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
+                  "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
+                  "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
+_EXACT_SEATS_600 = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
+                    "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=600'])))\"")
+_BUS_MODES = ("python -c \"from sim.config import load_config; from sim.suite.vehicles import bus_parameters; "
+              "from models.vehicle import from_bus; from sim.analysis import reference as ref, frequency as fr; "
+              "print(fr.modes_of(ref.state_matrices(from_bus(bus_parameters(load_config(None, "
+              "['run.vehicle=full_bus']))))[0])[:3])\"")
+_EXACT_CORNERS = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_corner_rms; \\\n"
+                  "print(exact_corner_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=600']), "
+                  "controller='passive'))\"")
+_EVALUATE = "python -m sim.envs.evaluate"
+_VALIDATE_QUARTER_FULL = "python -m sim.validate --vehicle quarter_bus --full"
+_RL_SWEEP = "python -m sim.batch configs/sweeps/rl.yaml"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
@@ -75,6 +97,7 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
 SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
+SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 
 
 def _metric(name: str) -> str:
@@ -85,6 +108,32 @@ def _metric(name: str) -> str:
 def _cell(row: str, column: int) -> str:
     """Column ``column`` (0: the first after the label) of row ``row`` of a printed table."""
     return r"\| " + re.escape(row) + r"\s+\|" + r"[^\n]*?\|" * column + r"\s*([^|\n]+?)\s*\|"
+
+
+_DEGREES_PER_RAD = 180.0 / math.pi
+_SWEEP_COLUMNS = {"Wk RMS acc m/s2": 10, "RMS travel m": 11, "RMS Ft/static": 12}  # in sim.batch's printed tables
+
+
+def _sweep(road: str, controller: str, column: str, part: int = 0) -> str:
+    """Part ``part`` (0: the median, 1: the lowest, 2: the highest) of a cell "median [low, high]" of the table
+    ``sim.batch`` prints for ``road``."""
+    numbers = [r"[\d.,]+"] * 3
+    numbers[part] = r"([\d.,]+)"
+    return (r"### " + re.escape(road) + r" \([\s\S]*?^\| " + re.escape(controller) + r"\s+\|" +
+            r"[^\n]*?\|" * _SWEEP_COLUMNS[column] + r"\s*{} \[{}, {}\]\s*\|".format(*numbers))
+
+
+def _exact(name: str, key: str) -> str:
+    """The value of ``key`` under ``name`` in the dict that ``sim.analysis.stationary`` returns, as printed."""
+    return r"'" + re.escape(name) + r"': \{[^}]*?'" + re.escape(key) + r"': (?:np\.float64\()?([\d.e-]+)"
+
+
+def _mode(index: int, part: int) -> str:
+    """Part ``part`` (0: frequency Hz, 1: damping ratio) of mode ``index`` of a printed list of (f, zeta) pairs."""
+    number = r"(?:np\.float64\()?{}\)?"
+    pair = r"\(" + number.format(r"[\d.e-]+") + ", " + number.format(r"[\d.e-]+") + r"\)"
+    wanted = r"\(" + ", ".join(number.format(r"([\d.e-]+)" if i == part else r"[\d.e-]+") for i in range(2)) + r"\)"
+    return r"^\[" + (pair + ", ") * index + wanted
 
 
 FIGURES = (
@@ -137,6 +186,90 @@ FIGURES = (
         ("0.37", "middle_right"), ("0.56", "rear_right"))),
     # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
     Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
+    # docs/nonlinear.md: the realistic plant on the step, passive and PD; the paper's linear tyre's push and flight
+    Figure("docs/nonlinear.md", "peak |Y1-Y2| 0.0995 m, airborne", "0.0995", _REALISTIC_PASSIVE, _metric("peak |Y1-Y2| m")),
+    Figure("docs/nonlinear.md", "airborne 0.012 s in 1 flight", "0.012", _REALISTIC_PASSIVE, _metric("airborne s")),
+    Figure("docs/nonlinear.md", "airborne 0.012 s in 1 flight", "1", _REALISTIC_PASSIVE, _metric("flights")),
+    Figure("docs/nonlinear.md", "in 1 flight, 2 stop hits", "2", _REALISTIC_PASSIVE, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "peak stop force 30 810 N", "30 810", _REALISTIC_PASSIVE, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "peak 0.08682 m, no flight", "0.08682", _REALISTIC_PD, _metric("peak |Y1-Y2| m")),
+    Figure("docs/nonlinear.md", "no flight, 1 stop hit, 5 460 N", "1", _REALISTIC_PD, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "no flight, 1 stop hit, 5 460 N", "5 460", _REALISTIC_PD, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "1", _REALISTIC_C1, _metric("stop hits")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "24 347", _REALISTIC_C1, _metric("peak stop N")),
+    Figure("docs/nonlinear.md", "(no flight, 1 hit at 24 347 N, 96.8 mm;", "96.8", _REALISTIC_C1,
+           _metric("peak |Y1-Y2| m"), 1e3),
+    Figure("docs/nonlinear.md", "peak tyre 106 432 N, airborne 0.011 s", "106 432", _PAPER_PASSIVE, _metric("peak tyre N")),
+    Figure("docs/nonlinear.md", "peak tyre 106 432 N, airborne 0.011 s", "0.011", _PAPER_PASSIVE, _metric("airborne s")),
+    # docs/nonlinear.md: MuJoCo's three one-sided tyres against the event-located reference
+    *(Figure("docs/nonlinear.md", words, figure, _LIFTOFF_MECHANISMS, rf"^{name}\s+(\S+)$") for words, figure, name in (
+        ("still pulls in flight) | 3.20e-03 |", "3.20e-03", "deadband"),
+        ("(MuJoCo's smallest) | 4.73e-05 |", "4.73e-05", "contact"),
+        ("to its spring-damper T (used) | 1.21e-05 |", "1.21e-05", "actuator"))),
+    # docs/render.md: the pothole's peak roll, decoupled PID and passive, in degrees
+    Figure("docs/render.md", "at most 0.29 deg with decoupled PID", "0.29", _BUS_POTHOLE, _metric("peak roll rad"),
+           _DEGREES_PER_RAD),
+    Figure("docs/render.md", "(0.16 deg passive", "0.16", _BUS_POTHOLE_PASSIVE, _metric("peak roll rad"), _DEGREES_PER_RAD),
+    # docs/ride.md: the exact (seed-free) passive seats on ISO D at 10 m/s, the bus's body modes, the exact corners
+    Figure("docs/ride.md", "on ISO D at 10 m/s 1.150 against 0.187", "1.150", _EXACT_SEATS_D, _exact("driver", "expected_wk_rms_m_s2")),
+    Figure("docs/ride.md", "on ISO D at 10 m/s 1.150 against 0.187", "0.187", _EXACT_SEATS_D,
+           _exact("middle_left", "expected_wk_rms_m_s2")),
+    *(Figure("docs/ride.md", "(0.836 Hz; pitch 0.70 Hz, roll 0.77 Hz, each damped about 2 %", figure, _BUS_MODES,
+             _mode(index, 0)) for index, figure in enumerate(("0.70", "0.77", "0.836"))),
+    *(Figure("docs/ride.md", "each damped about 2 %", "2", _BUS_MODES, _mode(index, 1), 100.0) for index in range(3)),
+    *(Figure("docs/ride.md", "travel fl 46.4, fr 47.0, rl 37.4, rr 36.9 mm; tyre load ratio 0.226, 0.227, 0.211, 0.211",
+             figure, _EXACT_CORNERS, _exact(corner, metric), scale)
+      for corner, figures in (("fl", ("46.4", "0.226")), ("fr", ("47.0", "0.227")), ("rl", ("37.4", "0.211")),
+                              ("rr", ("36.9", "0.211")))
+      for figure, metric, scale in zip(figures, ("rms_suspension_travel_m", "rms_tyre_load_ratio"), (1e3, 1.0))),
+    # docs/ride.md: the generator's exact passive seat values on the 600-s road of seed 0, unweighted / Wk
+    *(Figure("docs/ride.md", "passive 600 s: driver 1.632 / 0.779, front row 1.384 / 0.663 and 1.396 / 0.669, middle "
+             "0.916 / 0.444 and 0.920 / 0.446, rear 1.314 / 0.630 and 1.302 / 0.625", figure, _EXACT_SEATS_600,
+             _exact(seat, key))
+      for seat, figures in (("driver", ("1.632", "0.779")), ("front_left", ("1.384", "0.663")),
+                            ("front_right", ("1.396", "0.669")), ("middle_left", ("0.916", "0.444")),
+                            ("middle_right", ("0.920", "0.446")), ("rear_left", ("1.314", "0.630")),
+                            ("rear_right", ("1.302", "0.625")))
+      for figure, key in zip(figures, ("rms_m_s2", "wk_rms_m_s2"))),
+    # docs/ride.md: the passive seats' total value against their Wk RMS, and the We-weighted pitch and roll (ISO C, 60 s)
+    Figure("docs/ride.md", "(0.387 against 0.352 m/s^2 on the left)", "0.387", _SEATS_PASSIVE, _cell("middle_left", 4)),
+    Figure("docs/ride.md", "(0.387 against 0.352 m/s^2 on the left)", "0.352", _SEATS_PASSIVE, _cell("middle_left", 2)),
+    Figure("docs/ride.md", "the driver's 2.6 % (0.719 against 0.701)", "0.719", _SEATS_PASSIVE, _cell("driver", 4)),
+    Figure("docs/ride.md", "the driver's 2.6 % (0.719 against 0.701)", "0.701", _SEATS_PASSIVE, _cell("driver", 2)),
+    Figure("docs/ride.md", "We RMS pitch 0.195 and roll 0.223 rad/s^2", "0.195", _SEATS_PASSIVE,
+           r"We RMS pitch acc ([\d.]+) rad/s2"),
+    Figure("docs/ride.md", "We RMS pitch 0.195 and roll 0.223 rad/s^2", "0.223", _SEATS_PASSIVE,
+           r"We RMS roll acc ([\d.]+) rad/s2"),
+    # docs/rl.md: the five controllers on perturbed plants, median [range] over the sweep's 22 plants
+    *(Figure("docs/rl.md", words, figure, _RL_SWEEP, _sweep(road, controller, column, part), scale)
+      for words, column, scale, cells in (
+          ("step: skyhook 0.215 [0.168, 0.287], rl 0.220 [0.166, 0.303], lqr 0.222 [0.176, 0.290]; bump: rl 0.147 "
+           "[0.107, 0.212], lqr 0.164 [0.130, 0.218], skyhook 0.180 [0.138, 0.245].", "Wk RMS acc m/s2", 1.0,
+           (("step", "skyhook", ("0.215", "0.168", "0.287")), ("step", "rl", ("0.220", "0.166", "0.303")),
+            ("step", "lqr", ("0.222", "0.176", "0.290")), ("bump", "rl", ("0.147", "0.107", "0.212")),
+            ("bump", "lqr", ("0.164", "0.130", "0.218")), ("bump", "skyhook", ("0.180", "0.138", "0.245")))),
+          ("RMS Ft/static: step: lqr 0.165, rl 0.166, skyhook 0.167; bump: skyhook 0.0281, lqr 0.0291, rl 0.0293.",
+           "RMS Ft/static", 1.0,
+           (("step", "lqr", ("0.165",)), ("step", "rl", ("0.166",)), ("step", "skyhook", ("0.167",)),
+            ("bump", "skyhook", ("0.0281",)), ("bump", "lqr", ("0.0291",)), ("bump", "rl", ("0.0293",)))),
+          ("RMS travel, mm: step: skyhook 19.5, lqr 20.5, rl 21.3; bump: lqr and skyhook 12.5, rl 13.8.", "RMS travel m",
+           1e3,
+           (("step", "skyhook", ("19.5",)), ("step", "lqr", ("20.5",)), ("step", "rl", ("21.3",)),
+            ("bump", "lqr", ("12.5",)), ("bump", "skyhook", ("12.5",)), ("bump", "rl", ("13.8",)))))
+      for road, controller, figures in cells for part, figure in enumerate(figures)),
+    # docs/rl.md: the cost the policy was trained on, a row per scenario, a column per controller
+    *(Figure("docs/rl.md", f"| {scenario} | " + " | ".join(row) + " |", figure.strip("*"), _EVALUATE,
+             r"^\| " + re.escape(printed) + r" \| " + controller + r" \| ([\d.]+) \|")
+      for scenario, printed, row in (
+          ("step 0.1 m", "step 0.1 m", ("6.225", "0.903", "**0.874**", "8.492", "0.940")),
+          ("bump 0.08 m, 10 m/s", "bump 0.08 m, 10 m/s", ("2.212", "0.256", "**0.240**", "14.435", "0.248")),
+          ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("3.422", "0.496", "**0.478**", "9.048", "0.515")),
+          ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("8.961", "0.930", "**0.898**", "18.520", "0.963")))
+      for controller, figure in zip(("passive", "skyhook", "lqr", "nn", "rl"), row)),
+    Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.150", _EVALUATE,
+           r"^\| step 0\.1 m \| rl \| [\d.]+ \| ([\d.]+) \|"),
+    Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.111", _EVALUATE,
+           r"^\| step 0\.1 m \| lqr \| [\d.]+ \| ([\d.]+) \|"),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
@@ -175,6 +308,19 @@ TABLES = (
           {"generator's lines": "generator's lines", "ideal band integral": "ideal band integral",
            "filtered noise (Lyapunov)": "filtered noise above", "filtered / generator - 1": "filtered / generator - 1"},
           key_columns=2),
+    # docs/nonlinear.md: the nonlinear plant against the event-located reference, every row of --full
+    Table("docs/nonlinear.md", "python -m sim.validate --vehicle quarter_bus --full` prints", _VALIDATE_QUARTER_FULL,
+          "Quarter bus, nonlinear plant", {f"{plant} / {ctrl} / {dt}": f"{plant} / {ctrl} / {dt}" for plant, ctrl, dt in (
+              ("tyre lift-off", "passive", "0.001"), ("tyre lift-off", "passive", "0.0001"), ("tyre lift-off", "pd", "0.001"),
+              ("bump stops", "passive", "0.001"), ("bump stops", "passive", "0.0001"),
+              ("lift-off + stops", "passive", "0.001"), ("spring + damper", "passive", "0.001"),
+              ("spring + damper", "passive", "0.0001"), ("all four", "passive", "0.001"), ("all four", "pd", "0.001"),
+              ("quadratic damper", "passive", "0.001"), ("quadratic damper", "passive", "0.0001"),
+              ("all five", "passive", "0.001"), ("semi-active damper", "sa_skyhook", "0.001"),
+              ("semi-active damper", "sa_skyhook", "0.0001"), ("all five + semi-active", "pd", "0.001"))},
+          {c: c for c in ("peak abs(Y1-Y2) m",
+              "max error / peak", "flights: reference (s)", "flights: model metric (s)", "stop hits", "peak stop force N")},
+          key_columns=3),
     # the "vs Appendix A" column (1e-11) is rounding, whose digits may change with the BLAS library: left out
     Table("docs/beyond.md", "deflection) to 3e-11 for every built-in linear controller", _FREQUENCY,
           "passive modes: body", {c: c for c in ("passive", "skyhook", "lqr", "pd")},
@@ -208,8 +354,9 @@ def table_after(text: str, after: str, key_columns: int = 1) -> dict[str, dict[s
 
 
 def _number(text: str) -> float | None:
+    """A figure as a float: its thousands separated by commas (``20,000``) or by spaces (``30 810``)."""
     try:
-        return float(text.replace(",", ""))
+        return float(re.sub(r"(?<=\d) (?=\d{3}(?!\d))", "", text.replace(",", "")))
     except ValueError:
         return None
 
@@ -306,6 +453,7 @@ def test_every_command_is_named_by_its_page():
 def test_the_comparison_catches_a_changed_figure():
     assert agrees("4.83", "4.833") and agrees("123", "123") and agrees("1.7e-5", "1.74e-05")
     assert agrees("67.23 / 0.326", "67.23 / 0.326") and agrees("20,000", "20,000") and agrees("> 5", "> 5")
+    assert agrees("30 810", "30,810") and not agrees("30 811", "30,810") and not agrees("3 0810", "30,810")
     assert not agrees("4.84", "4.833") and not agrees("1.8e-5", "1.74e-05") and not agrees("> 5", "4.9")
     assert not agrees("67.23 / 0.327", "67.23 / 0.326")
 
@@ -322,3 +470,35 @@ def test_the_holding_force_script_refuses_a_bad_config_in_one_line(tmp_path):
                              str(tmp_path / "missing.yaml")], capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.count("\n") == 1 and "missing.yaml" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_guarantees_limits_and_fuzz_figures_are_the_code_s():
+    """docs/guarantees.md's limits are the constants that enforce them, and its fuzz figures the properties'
+    ``max_examples`` (what ``--hypothesis-show-statistics`` shows each property stop at): read from the code,
+    not run."""
+    from sim import cli, inputs, limits, lyapunov
+
+    page = _folded("docs/guarantees.md")
+    expected = {
+        "600 bytes per trace row": limits.ROW_BYTES == 600, "100 us per physics step": limits.STEP_COST_S == 100e-6,
+        "40 kB per sweep run": limits.SWEEP_RUN_BYTES == 40_000, "more than 4 GiB or 6 h":
+            limits.MEMORY_LIMIT_BYTES == 4 * 2**30 and limits.TIME_LIMIT_S == 6 * 3600,
+        "at most 100,000 runs or 30 days of one core":
+            limits.MAX_SWEEP_RUNS == 100_000 and limits.SWEEP_TIME_LIMIT_S == 30 * 86400,
+        "at most 10,000 bumps": limits.MAX_BUMPS == 10_000,
+        "ISO roads of at most 200 km": limits.MAX_ROAD_POINTS * 0.01 == 200_000,  # sim/config/roads.py's 1 cm grid
+        "at most 1,000 nn hidden neurons": limits.MAX_NETWORK_NEURONS == 1_000,
+        "`sim.lyapunov --speed` in [0.1, 100] m/s": (lyapunov.MIN_SPEED_M_S, lyapunov.MAX_SPEED_M_S) == (0.1, 100.0),
+        "seeds in 0..2^32 - 1": cli.MAX_SEED == 2**32 - 1,
+        "nesting is at most 64 levels": inputs.MAX_DEPTH == 64, "within +/-(2^63 - 1)": inputs.MAX_INT == 2**63 - 1,
+        "aliases expand to at most 200,000 values": inputs.MAX_NODES == 200_000,
+        "of at most 1 MiB": limits.MAX_CONFIG_BYTES == 2**20, "at most 64 MiB": limits.MAX_CSV_BYTES == 64 * 2**20,
+    }
+    for words, holds in expected.items():
+        assert words in page, f"docs/guarantees.md no longer says {words!r}"
+        assert holds, f"docs/guarantees.md says {words!r}; the code does not"
+    examples = [int(n) for n in re.findall(r"^@bounded\((\d+)\)", (ROOT / "tests/test_fuzz_entry_points.py").read_text(),
+                                            re.MULTILINE)]
+    found = re.search(r"(\d+) Hypothesis properties, ([\d,]+) generated", page)
+    assert found, "docs/guarantees.md no longer says how many properties and cases the fuzz module has"
+    assert (int(found.group(1)), int(found.group(2).replace(",", ""))) == (len(examples), sum(examples))
