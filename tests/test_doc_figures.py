@@ -68,11 +68,16 @@ _LYAPUNOV = "python -m sim.lyapunov"
 _FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
 _BUS_FREQUENCY = "python -m sim.frequency --vehicle full_bus --ctrl passive,skyhook,pid,lqr,full_lqr,modal_skyhook --points 100"
 _HOLDING = "python bench/holding_force.py"
+# issue 24: the spring and damper each controller adds, per vehicle and road (sim.analysis.effective)
+_EFFECTIVE = {(v, r): f"python -m sim.analysis.effective --vehicle {v} --road {r}"
+              for v in ("quarter_bus", "full_bus") for r in ("step", "bump", "iso")}
+_P_HOLD = "python -m sim.run --ctrl passive --road step --set plant.k1=206143.0 --set plant.c1=286.9285"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY}
+SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY,
+        *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -137,6 +142,8 @@ FIGURES = (
         ("0.37", "middle_right"), ("0.56", "rear_right"))),
     # docs/semiactive.md: PD through the semi-active damper against the independent reference, 5 s
     Figure("docs/semiactive.md", "measured 1.2e-5 and 1.7e-5 over 5 s", "1.7e-5", _SEMI_ACTIVE_PD, r"^(\S+)$"),
+    # docs/nn.md: P's comfort is the spring's with the hold's half-period lag as a damper (issue 24)
+    Figure("docs/nn.md", "gives Wk RMS 1.270 m/s², P's own figure", "1.270", _P_HOLD, _metric("Wk RMS acc m/s2")),
 )
 
 _PAPER_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s", "RMS acc m/s2": "RMS acc m/s2",
@@ -152,6 +159,9 @@ _ROBUSTNESS_ROWS = {"nominal": "nominal", "m1 +20 %": "m1 +20 %", "m1 −20 %": 
 _LYAPUNOV_ROWS = {f"{c} / {o}": f"{c} / {o}" for c in ("passive", "skyhook", "lqr")
                   for o in ("body_acc_m_s2", "suspension_travel_m", "tyre_deflection_m")}
 _WK_ROWS = {f"{c} / wk_rms_body_acc_m_s2": f"{c} / wk_rms_body_acc_m_s2" for c in ("passive", "skyhook", "lqr")}
+_EFFECTIVE_COLUMNS = ("k_eff kN/m", "c_eff kN s/m", "R^2", "rel. RMS resid.", "Wk m/s2", "Wk equiv.", "Wk spring only",
+                      "Wk passive", "explained", "spring explains", "VDV m/s1.75 / equiv.", "peak travel mm / equiv.",
+                      "RMS travel mm / equiv.", "RMS tyre load / equiv.")
 TABLES = (
     Table("docs/controllers.md", "# Results: the PID family on the paper's step", _PAPER_ALL, "step road, 5 s",
           {"passive": "passive", "P": "p", "PI": "pi", "PD": "pd", "PID": "pid"}, _PAPER_COLUMNS),
@@ -182,6 +192,11 @@ TABLES = (
     Table("docs/beyond.md", "per track. From `python -m sim.frequency --vehicle full_bus", _BUS_FREQUENCY,
           "passive modes (sim.analysis.reference)", {c: c for c in ("passive", "skyhook", "full_lqr", "modal_skyhook")},
           {"slowest closed-loop modes Hz (damping)": "slowest closed-loop modes Hz (damping)"}),
+    # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)
+    *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
+            f"**{vehicle}, {'ISO' if road == 'iso' else road}",
+            {c: c for c in ("p", "pd", "pid", "nn (shipped)", "nn (untrained)")}, {c: c for c in _EFFECTIVE_COLUMNS})
+      for (vehicle, road), command in _EFFECTIVE.items()),
 )
 
 

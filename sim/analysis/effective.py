@@ -11,8 +11,9 @@ those springs and dampers added (k1 + k_eff, c1 + c_eff at every station: ``plan
 road beside the controller: where its comfort equals the controller's, the added spring and damper
 explain the controller's comfort loss against the passive vehicle. The share explained is
 (equivalent - passive) / (controller - passive) of the Wk-weighted RMS body acceleration (the worst
-seat on the bus); the spring alone (k1 + k_eff, c1 kept) runs too, the share that the stiffness explains. A fitted k1 + k_eff <= 0 or c1 + c_eff <= 0 is no passive spring or damper (the
-config refuses it): that row is not run, and says so.
+seat on the bus); the spring alone (k1 + k_eff, c1 kept) runs too: the share the stiffness explains.
+A fitted k1 + k_eff <= 0 or c1 + c_eff <= 0 is no passive spring or damper (the config refuses it):
+that run is not made, and the table says "not run".
 
 Each episode is ``sim.suite.fast_episode`` (bit for bit ``python -m sim.run``'s), on
 ``configs/default.yaml`` (the 20 kN actuator, 1 kHz control, RK4 at 1 ms).
@@ -104,7 +105,8 @@ def equivalent_overrides(config, fits: dict[str, SpringDamperFit], damper: bool 
     for s, fit in fits.items():
         corner = getattr(config.bus.corners, s) if s else None
         k1 = (corner.k1 if corner and corner.k1 is not None else config.plant.k1) + fit.stiffness_n_m
-        c1 = (corner.c1 if corner and corner.c1 is not None else config.plant.c1) + (fit.damping_n_s_m if damper else 0.0)
+        c1 = corner.c1 if corner and corner.c1 is not None else config.plant.c1
+        c1 += fit.damping_n_s_m if damper else 0.0
         if k1 <= 0.0 or c1 <= 0.0:
             return None
         prefix = f"bus.corners.{s}." if s else "plant."
