@@ -1,17 +1,18 @@
-"""Compiles the quarter-bus scene with the plant and simulation parameters of a config.
+"""The quarter bus's Table 1 plant, the names of the station's elements, and its nonlinear mechanisms.
 
-Parameters reach the model through ``mujoco.MjSpec``, never by editing XML text.
+The model is ``models.builder``'s (one station "" under a body in heave, ``build_spec`` here);
+the mechanisms below (one-sided tyre, bump stops, hardening spring, asymmetric and quadratic
+damper, semi-active damper) are added to any station of it by prefix. Parameters reach the
+model through ``mujoco.MjSpec``, never by editing XML text.
 """
 
 from __future__ import annotations
 
-import pathlib
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-SCENE_PATH = pathlib.Path(__file__).with_name("scene.xml")
 STANDARD_GRAVITY_M_S2 = 9.81
 
 # Element names used across the project (they repeat the MJCF names).
@@ -71,40 +72,18 @@ def build_spec(
     suspension: SuspensionNonlinearity | None = None,
     semi_active: SemiActiveDamper | None = None,
 ) -> mujoco.MjSpec:
-    """Returns the scene's spec with ``plant`` and the simulation options applied.
+    """The spec of the quarter bus of ``plant``: ``models.builder.build_spec`` of
+    ``models.vehicle.from_plant(plant)`` (the quarter bus's door, for the callers that hold its plant).
 
     ``tyre_liftoff``: the tyre pushes but cannot pull (``make_tyre_one_sided``);
     False leaves the paper's linear tyre, the model unchanged. ``semi_active``: the
     active force becomes a continuously variable damper (``make_damper_semi_active``).
     """
-    spec = mujoco.MjSpec.from_file(str(SCENE_PATH))
-    spec.option.timestep = timestep_s
-    spec.option.integrator = INTEGRATORS[integrator]
-    spec.option.gravity = [0.0, 0.0, -gravity_m_s2]
-    spec.body("bus_body").mass = plant.m1
-    spec.body("wheel").mass = plant.m2
+    from models import builder  # above this module: it builds with the mechanisms below
+    from models.vehicle import from_plant
 
-    suspension_preload, tyre_preload = static_deflections_m(plant, gravity_m_s2)
-    for name, stiffness, damping, preload in (
-        (SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
-        (TYRE_TENDON, plant.k2, plant.c2, tyre_preload),
-    ):
-        tendon = spec.tendon(name)
-        tendon.stiffness = [stiffness, 0.0, 0.0]
-        tendon.damping = [damping, 0.0, 0.0]
-        # Length is zero at rest, so a spring preloaded by its static load holds
-        # the weight above it and the deviation dynamics are those of Appendix A.
-        tendon.springlength = [preload, preload]
-    if tyre_liftoff:
-        make_tyre_one_sided(spec, "", plant.k2, plant.c2, tyre_preload)
-    if bump_stops is not None:
-        add_bump_stops(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, bump_stops)
-    if suspension is not None:
-        add_suspension_nonlinearity(spec, "", {BODY_JOINT: 1.0, WHEEL_JOINT: -1.0}, plant.k1, plant.c1, suspension)
-    if semi_active is not None:
-        make_damper_semi_active(spec, "", semi_active, integrator)
-        spec.key("rest").act = [semi_active.c_min_n_s_m]
-    return spec
+    return builder.build_spec(from_plant(plant), timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops,
+                              suspension, semi_active)
 
 
 @dataclass(frozen=True)

@@ -61,6 +61,11 @@ class Vehicle:
         body_dofs: a prefix of ``BODY_DOFS``: the body's joints.
         mass_kg: the body's (sprung) mass, kg (the quarter bus: m1).
         pitch_inertia_kg_m2, roll_inertia_kg_m2: about the centre of mass (0 where the dof is absent).
+        cg_m: (x, y) of the centre of mass from the point the stations are laid out about (the
+            wheelbase and track midpoint), m: where a body of its own stands in the world.
+        body_inertia_kg_m2: (Ixx, Iyy, Izz) of a body of its own about its centre of mass, as the
+            model holds it (MuJoCo wants all three, the dofs it lacks included), kg m^2; unused
+            by a body in heave alone, which is its one station's own (``models.builder``).
     """
 
     name: str
@@ -69,6 +74,8 @@ class Vehicle:
     mass_kg: float
     pitch_inertia_kg_m2: float = 0.0
     roll_inertia_kg_m2: float = 0.0
+    cg_m: tuple[float, float] = (0.0, 0.0)
+    body_inertia_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
         if not self.stations:
@@ -118,4 +125,7 @@ def from_bus(params: mb.BusParameters) -> Vehicle:
     dofs = _BODY_DOFS_BY_STATIONS.get(len(stations), BODY_DOFS)
     return Vehicle(name=params.vehicle, stations=stations, body_dofs=dofs, mass_kg=params.mass_kg,
                    pitch_inertia_kg_m2=params.pitch_inertia_kg_m2,
-                   roll_inertia_kg_m2=params.roll_inertia_kg_m2 if "roll" in dofs else 0.0)
+                   roll_inertia_kg_m2=params.roll_inertia_kg_m2 if "roll" in dofs else 0.0,
+                   cg_m=(params.cg_x_m, params.cg_y_m),
+                   body_inertia_kg_m2=(params.roll_inertia_kg_m2, params.pitch_inertia_kg_m2,
+                                       params.yaw_inertia_kg_m2))

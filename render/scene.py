@@ -15,8 +15,7 @@ import math
 import mujoco
 import numpy as np
 
-from models import bus
-from models import quarter_bus as qb
+from models import builder, bus
 from models import vehicle as mv
 from render import meshes
 from render.road_meshes import road_parts
@@ -31,7 +30,7 @@ _BODY_STRUT_SITES = ("spring_upper", "damper_upper")
 
 def element(station: str, name: str) -> str:
     """The model's name of a station's element: ``wheel`` on a one-station vehicle, ``fl_wheel`` otherwise."""
-    return bus.corner_name(station, name) if station else name
+    return builder.element_name(station, name)
 
 
 def vehicle_spec(params):
@@ -40,8 +39,10 @@ def vehicle_spec(params):
     ``params``: a ``models.bus.BusParameters`` (the half or full bus), else the quarter bus's plant.
     """
     if isinstance(params, bus.BusParameters):
-        return mv.from_bus(params), bus.build_spec(params, timestep_s=0.001), BUS_WORLD
-    return mv.from_plant(params), qb.build_spec(params, timestep_s=0.001), QUARTER_BUS_WORLD
+        vehicle, world = mv.from_bus(params), BUS_WORLD
+    else:
+        vehicle, world = mv.from_plant(params), QUARTER_BUS_WORLD
+    return vehicle, builder.build_spec(vehicle, timestep_s=0.001), world
 
 
 class Scene:

@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from models import builder
 from models import quarter_bus as qb
 from sim.config import load_config
 from sim.suite.physics import Physics
@@ -15,7 +16,7 @@ TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=35
 
 @pytest.fixture(scope="module")
 def model():
-    return mujoco.MjModel.from_xml_path(str(qb.SCENE_PATH))
+    return mujoco.MjModel.from_xml_path(str(builder.ONE_STATION_SCENE_PATH))
 
 
 @pytest.mark.parametrize("kind, count", [

@@ -1,16 +1,15 @@
 """A config's vehicle: its parameters, its ``models.vehicle.Vehicle`` and its compiled model.
 
-``compile_vehicle(config, vehicle)`` is the one door to a compiled model (the quarter bus and
-the bus keep their MjSpec builders, ``models.quarter_bus`` and ``models.bus``);
-``vehicle_of`` gives the ``Vehicle`` every per-station name and read comes from.
+``compile_vehicle(config, vehicle)`` is the one door to a compiled model (``models.builder``, the
+one MjSpec builder, of ``vehicle_of``: the ``Vehicle`` every per-station name and read comes from).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+from models import builder
 from models import bus as mb
-from models import quarter_bus as qb
 from models.vehicle import Vehicle, from_bus, from_plant
 from sim.analysis import nonlinear
 from sim.config import Config
@@ -69,43 +68,35 @@ def _check_static_loads(config: Config, params: mb.BusParameters) -> None:
                               f"allowed: a centre of mass (and stations) that load every corner, > 0 N")
 
 
-def compile_bus(config: Config, vehicle: str | None = None):
-    """The compiled model of ``config``'s bus; MuJoCo's refusals become one ConfigError line."""
-    params = bus_parameters(config, vehicle)
+def compile_vehicle(config: Config, vehicle: str | None = None):
+    """The compiled model of ``vehicle`` (default ``run.vehicle``) of ``config``: the one door every
+    episode, scene and check goes through (``models.builder``, of ``vehicle_of``); MuJoCo's refusals
+    become one ConfigError line naming the section of the values (``plant``, or ``bus``)."""
+    vehicle = vehicle or config.run.vehicle
     simulation = config.simulation
     try:
-        return mb.compile_model(params, simulation.timestep_s, simulation.integrator,
-                                tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                bump_stops=nonlinear.bump_stops(config.nonlinear),
-                                suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
-                                semi_active=nonlinear.semi_active_damper(config.nonlinear))
-    except ValueError as error:
-        raise ConfigError(f"{config.source}: bus: MuJoCo cannot compile the model with these values: "
-                          f"{' '.join(str(error).split())}") from None
-
-
-def compile_quarter_bus(config: Config):
-    """The compiled model of ``config``'s quarter bus; MuJoCo's refusals become one ConfigError line."""
-    simulation = config.simulation
-    try:
-        return qb.compile_model(config.plant, simulation.timestep_s, simulation.integrator,
-                                tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                bump_stops=nonlinear.bump_stops(config.nonlinear),
-                                suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
-                                semi_active=nonlinear.semi_active_damper(config.nonlinear))
+        return builder.compile_model(vehicle_of(config, vehicle), simulation.timestep_s, simulation.integrator,
+                                     tyre_liftoff=config.nonlinear.tyre_liftoff,
+                                     bump_stops=nonlinear.bump_stops(config.nonlinear),
+                                     suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                                     semi_active=nonlinear.semi_active_damper(config.nonlinear))
     except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
-        raise ConfigError(f"{config.source}: plant: MuJoCo cannot compile the model with these "
+        section = "plant" if vehicle == "quarter_bus" else "bus"
+        raise ConfigError(f"{config.source}: {section}: MuJoCo cannot compile the model with these "
                           f"values: {' '.join(str(error).split())}") from None
 
 
-def compile_vehicle(config: Config, vehicle: str | None = None):
-    """The compiled model of ``vehicle`` (default ``run.vehicle``) of ``config``: the one entry.
-
-    The quarter bus and the bus have their builders (``models.quarter_bus``, ``models.bus``);
-    this is the door every episode, scene and check goes through.
-    """
+def compile_bus(config: Config, vehicle: str | None = None):
+    """``compile_vehicle`` of ``config``'s bus (``vehicle`` a bus, default run.vehicle)."""
     vehicle = vehicle or config.run.vehicle
-    return compile_quarter_bus(config) if vehicle == "quarter_bus" else compile_bus(config, vehicle)
+    if vehicle not in mb.CORNERS:
+        bus_parameters(config, vehicle)  # its one line: the vehicle is not a bus
+    return compile_vehicle(config, vehicle)
+
+
+def compile_quarter_bus(config: Config):
+    """``compile_vehicle`` of ``config``'s quarter bus."""
+    return compile_vehicle(config, "quarter_bus")
 
 
 def vehicle_of(config: Config, vehicle: str | None = None) -> Vehicle:
