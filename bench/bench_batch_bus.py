@@ -69,7 +69,8 @@ def main(argv=None) -> int:
 
     from sim.batch.bus_batched import BatchedBusEpisodes
     from sim.config import load_config
-    from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+    from sim.suite.episode import build_bus_controller
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     base = load_config(None, [f"run.vehicle={args.vehicle}", f"simulation.duration_s={args.duration}"])
     configs = _plants(base, args.copies, args.vehicle)

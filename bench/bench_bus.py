@@ -5,7 +5,7 @@ the same model, measured in the same run.
 
 Prints, per physics step (best of R repeats, each one whole 5-s episode = 5000 steps at 1 ms):
   bare mj_step        mujoco.mj_step on the compiled bus model, nothing else
-  lean loop           sim.suite.bus_episode.run_fast_bus_episode's control loop (result.cpu_time_s):
+  lean loop           sim.suite.fast_episode.run_fast_bus_episode's control loop (result.cpu_time_s):
                       road plates, four PID corners, trace rows
   lean episode        the whole call sim.run makes: environment build, loop, trace and metrics
   dm_control episode  sim.suite.episode.run_episode (the Environment; bit for bit the lean one)
@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     import mujoco
 
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode as run_bus_episode
     from sim.suite.vehicles import compile_bus
 
@@ -99,18 +99,20 @@ def _scheme(name: str) -> str:
 
 
 def _breakdown(config, args) -> None:
-    """CPU time of each piece of the lean loop's step (``_BusLoop.run`` and ``step``), best of 5 x 20 000 calls."""
+    """CPU time of each piece of the lean loop's step (``EpisodeLoop.run`` and ``step``), best of 5 x 20 000 calls."""
     import timeit
 
     import mujoco
 
     from controllers.decoupled import Decoupled
-    from sim.suite.bus_episode import _BusLoop, _episode_setup, call_bus_controller
-    from sim.suite.tasks import actuate
+    from sim.suite.episode import call_bus_controller, resolve_bus_controller
+    from sim.suite.fast_episode import EpisodeLoop
+    from sim.suite.tasks import actuate, load
 
-    _, _, controller, env = _episode_setup(config, args.ctrl, args.road, 0, None)
+    controller = resolve_bus_controller(config, args.ctrl, args.vehicle)
+    env = load(args.vehicle, args.road, {"config": config, "random": 0, "record": True})
     env.reset()
-    loop = _BusLoop(env, True, 1)
+    loop = EpisodeLoop(env, True, 1)
     model, data = loop.model, loop.data
     decoupled = isinstance(controller, Decoupled)
     observe = loop.corner_observation if decoupled else loop.observation

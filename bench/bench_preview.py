@@ -104,7 +104,7 @@ def comfort_table(iso_duration_s: float) -> None:
 def bus_table() -> None:
     """The full bus on the bump: per corner, the rear wheels with their own sensor or the wheelbase preview."""
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     print("\nfull bus, bump 0.08 m x 3 m at 10 m/s, 5 s: J summed over the corners\n")
     print("| controller | --set | J | J rear | peak pitch acc rad/s2 | J vs lqr |\n|---|---|---:|---:|---:|---:|")

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     from render.episodes import Episode
     from render.frames import FrameRenderer, frame_times
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
 
     bus = args.vehicle != "quarter_bus"

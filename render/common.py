@@ -65,7 +65,7 @@ def load(args):
         built = {name: build_controller(config, name) for name in names}
         model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
     else:  # a half or full bus: each controller decoupled, one per corner; its road and model checked now
-        from sim.suite.bus_episode import build_bus_controller
+        from sim.suite.episode import build_bus_controller
         from sim.suite.roads import vehicle_road
         from sim.suite.vehicles import compile_bus
 
@@ -82,7 +82,7 @@ def load(args):
 
 def run(config, built: dict) -> list:
     """Runs each controller on the config's road (and vehicle); the results are labelled with their names."""
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode
 
     results = []

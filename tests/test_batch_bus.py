@@ -17,7 +17,8 @@ from sim.batch import __main__ as batch
 from sim.batch import bus_runs
 from sim.batch import results as batch_results
 from sim.batch import sweep
-from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+from sim.suite.episode import build_bus_controller
+from sim.suite.fast_episode import run_fast_bus_episode
 from tests.test_batch_run import _table, _write
 
 _SWEEP = """

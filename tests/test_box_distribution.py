@@ -9,7 +9,7 @@ from controllers.box_distribution import BoxDistribution
 from controllers.coupled_base import corner_to_modal_map
 from sim import run
 from sim.config import load_config
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.vehicles import bus_parameters
 
 

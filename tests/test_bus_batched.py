@@ -11,7 +11,8 @@ import pytest
 
 from sim.batch import bus_batched, bus_runs, sweep
 from sim.config import load_config
-from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+from sim.suite.episode import build_bus_controller
+from sim.suite.fast_episode import run_fast_bus_episode
 
 
 def _plant(base, mass=1.0, cg_x=0.0, cg_y=0.0, roll=1.0, corner=None):

@@ -98,7 +98,7 @@ def test_the_compiled_trace_tables_are_the_layouts_trace_rows():
 
 def test_the_figures_of_every_copy_at_once_are_each_copys_own():
     from sim.batch import metrics as batch_metrics
-    from sim.suite.bus_episode import attach_bus_metrics
+    from sim.suite.episode import attach_bus_metrics
 
     base, configs = _configs("full_bus", count=3, duration_s=0.5)
     results = _episodes(base, configs, "skyhook", "iso", "full_bus").run_batched(compiled=False)

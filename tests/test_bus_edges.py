@@ -20,7 +20,7 @@ from controllers.registry import whole_vehicle_names
 from sim import frequency, run
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
-from sim.suite.bus_episode import build_bus_controller, bus_controller_names
+from sim.suite.episode import build_bus_controller, bus_controller_names
 from sim.suite.roads import vehicle_road
 from sim.suite.vehicles import bus_parameters
 from sim.suite.preview import sample_count

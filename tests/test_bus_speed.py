@@ -1,6 +1,6 @@
 """The bus loop's float and memoryview shortcuts give the numbers of the numpy code they replace, bit for bit.
 
-The lean loop (sim.suite.bus_episode) and the Environment both use them, so the lean-loop tests of
+The lean loop (sim.suite.fast_episode) and the Environment both use them, so the lean-loop tests of
 tests/test_bus_suite.py cannot see a shortcut that is wrong in both; these compare each one with the
 numpy operations it stands for, on random states, to the last bit (``tobytes``: -0.0 is not 0.0).
 """
@@ -16,7 +16,7 @@ from controllers.pid import PID, PIDParams
 from models import bus as mb
 from sim.config import load_config
 from sim.errors import DivergenceError
-from sim.suite.bus_episode import build_bus_controller
+from sim.suite.episode import build_bus_controller
 from sim.suite.layout import ObservationSource, StationLayout
 from sim.suite.roads import vehicle_road
 from sim.suite.tasks import actuate
@@ -155,7 +155,7 @@ def test_corner_forces_are_the_decoupled_call(bus, name):
 def test_a_decoupled_subclass_with_its_own_call_gets_the_whole_observation():
     """The lean loop gives a Decoupled the corner sensors alone only when its __call__ is Decoupled's."""
     from controllers.decoupled import Decoupled
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode as run_bus_episode
 
     class Seeing(Decoupled):

@@ -8,7 +8,7 @@ import pytest
 from sim.analysis import seats
 from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
 from sim.config import load_config
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 
 BASE = ["run.road=iso", "actuator.force_limit_n=null"]
 

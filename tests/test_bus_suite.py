@@ -15,7 +15,7 @@ from sim.analysis import metrics as quarter_metrics
 from sim.config import load_config
 from sim.errors import ConfigError, UserError
 from sim.roads.tracks import LevelRoad, VehicleRoad
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.episode import build_bus_controller
 from sim.suite.episode import run_episode as run_bus_episode
 from sim.suite.layout import BODY_OBSERVATIONS

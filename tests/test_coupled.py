@@ -15,7 +15,8 @@ from sim import run
 from models.vehicle import from_bus
 from sim.analysis import reference
 from sim.config import load_config
-from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+from sim.suite.episode import build_bus_controller
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.vehicles import bus_parameters
 
 

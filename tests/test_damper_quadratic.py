@@ -9,7 +9,7 @@ from sim import run as sim_run
 from models.vehicle import from_plant
 from sim.analysis import reference, nonlinear, nonlinear_validation
 from sim.config import load_config
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.tasks import TASKS
 

@@ -19,7 +19,8 @@ from controllers.rtrl_coupled import CoupledRTRLKernel
 from models import bus as mb
 from sim import run
 from sim.config import load_config
-from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+from sim.suite.episode import build_bus_controller
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.vehicles import bus_parameters
 
 EPS = 1e-8  # the normalised step's eps (controllers.rtrl.NORMALISE_EPS)

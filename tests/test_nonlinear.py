@@ -7,7 +7,7 @@ from models import quarter_bus as qb
 from models.vehicle import from_plant
 from sim.analysis import reference, liftoff_mechanisms, nonlinear, nonlinear_validation
 from sim.config import load_config
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.vehicles import compile_bus
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.tasks import TASKS

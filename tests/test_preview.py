@@ -184,7 +184,7 @@ def test_two_stale_scans_fused_hold_the_farther_end_beyond_both():
 
 
 def test_fast_loops_give_the_dm_control_episodes_bit_for_bit_with_the_sensor():
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.episode import run_episode as run_bus_episode
     from sim.suite.episode import run_episode
     from sim.suite.fast_episode import run_fast_episode
@@ -255,7 +255,7 @@ def _rear_cost(*options):
     import types
 
     from sim.analysis.preview import lqr_cost
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1.5", *options])
     result = run_fast_bus_episode(config, "preview_lqr", "bump")

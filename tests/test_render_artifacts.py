@@ -141,7 +141,7 @@ def _body_line(frames):
 
 def _bus_trace_at_frames(controller, entry, shift_s=0.0):
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     config = load_config(overrides=[f'run.vehicle="{entry["vehicle"]}"',
                                     f"simulation.duration_s={entry['duration_s']!r}"])

@@ -25,7 +25,7 @@ def _result(vehicle: str, controller: str, road: str, duration_s: float = DURATI
 
         result = run_fast_episode(config, controller, road)
     else:
-        from sim.suite.bus_episode import run_fast_bus_episode
+        from sim.suite.fast_episode import run_fast_bus_episode
 
         result = run_fast_bus_episode(config, controller, road)
     assert result.ok, result.message

@@ -90,7 +90,7 @@ def test_seat_figures_by_hand_on_sines():
 
 
 def test_a_seat_above_a_corner_feels_that_corners_body_acceleration():
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     # A moved centre of mass: seat places are from the wheelbase and track midpoint, as the corners'.
     config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1.0", "bus.cg_x_m=-0.5",

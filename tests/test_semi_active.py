@@ -9,7 +9,7 @@ from models import quarter_bus as qb
 from sim import run as sim_run
 from sim.analysis import nonlinear
 from sim.config import load_config
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.vehicles import compile_bus
 from sim.suite.episode import run_episode
 from sim.suite.fast_episode import run_fast_episode

@@ -86,7 +86,7 @@ def quarter_tables(config_path: str, names, seeds: int) -> str:
 def bus_tables(config_path: str, names) -> str:
     from models.bus import CORNERS
     from sim.config import load_config
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     corners = CORNERS["full_bus"]
     header = ["controller", *(f"{c} flights (s)" for c in corners), *(f"{c} hits (peak N)" for c in corners),

@@ -272,7 +272,7 @@ class _BusPlan:
     def _check(self) -> None:
         """Every controller, road and size, before any work (one line, exit 2)."""
         from sim import limits
-        from sim.suite.bus_episode import build_bus_controller
+        from sim.suite.episode import build_bus_controller
         from sim.suite.roads import vehicle_road
         from sim.suite.episode import build_controller, check_controller_sections
 
@@ -295,7 +295,7 @@ class _BusPlan:
                      len(args.ctrl) * sum((corners + 1) * t * len(_seeds(s, args)) for s, (_, t) in estimates.items()))
 
     def episode(self, scenario, name: str, seed: int):
-        from sim.suite.bus_episode import run_fast_bus_episode
+        from sim.suite.fast_episode import run_fast_bus_episode
 
         result = run_fast_bus_episode(self.configs[scenario], name, scenario.road, seed)
         self.corners = result.corners

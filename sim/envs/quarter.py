@@ -1,7 +1,7 @@
 """``QuarterBusEnv``: one quarter bus as a Gymnasium environment, stepped by the suite's lean loop.
 
 The episode is the suite's (``sim.suite.tasks.load``: the same Physics, Task and
-road as ``python -m sim.run``), stepped by ``sim.suite.fast_episode._Loop``: one
+road as ``python -m sim.run``), stepped by ``sim.suite.fast_episode.EpisodeLoop``: one
 ``step`` is one policy period (``rl.control_period_s``, 10 ms) over which the
 force is held, i.e. ``period / simulation.timestep_s`` physics steps with the
 road plate driven at each. Spaces, reward and options: ``sim.envs`` and docs/rl.md.
@@ -18,7 +18,7 @@ from dm_control.rl.control import PhysicsError
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant
 from sim.errors import DivergenceError, UserError
 from sim.extras import require
-from sim.suite.fast_episode import _Loop
+from sim.suite.fast_episode import EpisodeLoop
 from sim.suite.tasks import OBSERVATIONS
 from sim.suite.tasks import load_task as load
 
@@ -114,7 +114,7 @@ class QuarterBusEnv(gym.Env):
         task.road = self.road
         task._random = random  # noqa: SLF001 - the task's episode stream (sensor noise, when configured)
         observation = self._env.reset().observation
-        self._loop = _Loop(self._env, False, self.setup.steps)
+        self._loop = EpisodeLoop(self._env, False, self.setup.steps)
         self._frames[:] = [float(observation[name]) for name in OBSERVATIONS]
         self._steps, self._done = 0, False
         self._episodes += 1

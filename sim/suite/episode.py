@@ -1,8 +1,8 @@
 """One episode of any vehicle: a controller drives a task's environment, the trace is recorded.
 
 ``run_episode`` steps the dm_control ``Environment`` of ``sim.suite.tasks.load`` for the quarter,
-half and full bus; the lean loops that give the same episode bit for bit are
-``sim.suite.fast_episode`` (the quarter bus) and ``sim.suite.bus_episode`` (the bus). The bus
+half and full bus; the lean loop that gives the same episode bit for bit is
+``sim.suite.fast_episode``'s, for every vehicle. The bus
 runs each registered controller per station (``controllers.decoupled``) or a whole-vehicle one
 (``controllers.coupled``); its result is a ``BusEpisodeResult`` with metrics by station and body.
 """

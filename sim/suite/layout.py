@@ -26,11 +26,13 @@ positive nose down, roll positive left side up); SI units, rad.
 from __future__ import annotations
 
 import collections
+import copy
 
 import mujoco
 import numpy as np
 
 from models import quarter_bus as qb
+from models.builder import element_name
 from models.bus import HEAVE_JOINT, PITCH_JOINT, ROLL_JOINT
 
 # Each station's observation is what a sensor on a real bus gives, SI units:
@@ -55,6 +57,7 @@ BODY_OBSERVATIONS = collections.OrderedDict(
     roll_rate="phi', rad/s: gyro (full bus)",
     roll_acceleration="phi'', rad/s^2 (full bus)",
 )
+_OBSERVATION_NAMES = tuple(OBSERVATIONS)
 _ROLL_OBSERVATIONS = ("roll", "roll_rate", "roll_acceleration")
 
 
@@ -67,9 +70,25 @@ def body_observation_names(vehicle: str) -> tuple[str, ...]:
     return names if vehicle == "full_bus" else tuple(n for n in names if n not in _ROLL_OBSERVATIONS)
 
 
-def element_name(station: str, element: str) -> str:
-    """The compiled name of a station's element: ``road_heave`` on the quarter bus, ``fl_road_heave``."""
-    return f"{station}_{element}" if station else element
+def drive_road_plates(road, t, h, qpos, qvel, ctrl, road_dof, wheel_dof, road_actuator,
+                      tyre_spring_length, tyre_stiffness, tyre_damping, road_mass) -> None:
+    """Sets road plates on the profile at time ``t`` and their drives for the step of ``h`` s.
+
+    Position and velocity become W(t) and W'(t); the drive gives the constant
+    acceleration that reaches W(t + h) at the step's end, plus what cancels the
+    tyre's reaction: the tyre tendon L = Y2 - W carries f = -k2 (L - L0) - c2 L',
+    which acts on the plate as -f (its coefficient). The addresses and tyre
+    constants are one plate's (ints, floats) or many plates' (index arrays or
+    slices, arrays): the Physics, the lean loop and the batch all call this,
+    so that they do the same floating-point operations.
+    """
+    height, rate = road.at(t)
+    qpos[road_dof] = height
+    qvel[road_dof] = rate
+    acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
+    stretch = (qpos[wheel_dof] - height) - tyre_spring_length
+    tyre_force = -tyre_stiffness * stretch - tyre_damping * (qvel[wheel_dof] - rate)
+    ctrl[road_actuator] = acceleration + tyre_force / road_mass
 
 
 def _index(values) -> slice | np.ndarray:
@@ -120,14 +139,9 @@ class StationLayout:
             plate = float(model.body(name(c, "road_plate")).mass[0])
             if abs(plate - mass) > 1e-9 * plate:
                 raise ValueError(f"{name(c, qb.ROAD_DRIVE)} gear {mass} must equal the road plate mass {plate}")
-        tyres = [model.tendon(name(c, qb.TYRE_TENDON)).id for c in corners]
-        self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
-        self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
-        self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
-        # Per station: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
-        self._plates = [(int(r), int(w), int(a), *map(float, v)) for r, w, a, *v in zip(
-            road_dofs, wheel_dofs, [model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners],
-            self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)]
+        self._tyres = [model.tendon(name(c, qb.TYRE_TENDON)).id for c in corners]
+        self._plate_dofs = (road_dofs, wheel_dofs, [model.actuator(name(c, qb.ROAD_DRIVE)).id for c in corners])
+        self._read_tyres(model)
         sensor = lambda c, s: int(model.sensor_adr[model.sensor(name(c, s)).id])  # noqa: E731
         deflection = [sensor(c, "suspension_deflection") for c in corners]
         deflection_rate = [sensor(c, "suspension_velocity") for c in corners]
@@ -185,6 +199,22 @@ class StationLayout:
         self._constants = np.array([0.0, 1.0])
         self._body_names = body_observation_names(self.vehicle)
 
+    def _read_tyres(self, model) -> None:
+        tyres = self._tyres
+        self.tyre_spring_length = np.array([model.tendon_lengthspring[t, 0] for t in tyres])
+        self.tyre_stiffness = np.array([model.tendon_stiffness[t] for t in tyres])
+        self.tyre_damping = np.array([model.tendon_damping[t] for t in tyres])
+        # Per station: its plate's dof, its wheel's dof, its road drive, and the tyre's constants as floats.
+        self._plates = [(int(r), int(w), int(a), *map(float, v)) for r, w, a, *v in zip(
+            *self._plate_dofs, self.tyre_spring_length, self.tyre_stiffness, self.tyre_damping, self.road_mass)]
+
+    def with_tyres_of(self, model: mujoco.MjModel) -> "StationLayout":
+        """This layout with the tyre constants ``model`` holds now (its plant rewritten since it was
+        compiled: the Gymnasium environment's drawn plants, ``sim.envs.setup.write_plant``)."""
+        layout = copy.copy(self)
+        layout._read_tyres(model)
+        return layout
+
     def _direct_reads(self, model, station: str, road_dof: int, wheel_dof: int) -> None:
         """The one station of a body in heave alone: its observations and trace entries, each one
         MuJoCo number (the body point is the heave; its acceleration the accelerometer less gravity)."""
@@ -195,6 +225,12 @@ class StationLayout:
         self._sensors = (sensor("suspension_deflection"), sensor("suspension_velocity"),
                          sensor("body_accelerometer") + 2, sensor("wheel_accelerometer") + 2)
         self._body_names = ()
+        # A trace row's source is (qpos, qvel, sensordata, force, time, 0, 1): its entries are copied as
+        # they are (no arithmetic, so a -0.0 stays -0.0) but the body's acceleration, its sensor less g.
+        nq, force = model.nq, 2 * model.nq + model.nsensordata
+        self._direct_row = np.array([force + 1, road_dof, nq + road_dof, self.heave_dof, nq + self.heave_dof,
+                                     wheel_dof, nq + wheel_dof, force, 2 * nq + self._sensors[2]])
+        self.trace_source_width = force + 4
 
     @staticmethod
     def _gather(entries, zero: int):
@@ -228,11 +264,17 @@ class StationLayout:
         """The OBSERVATIONS (each an array over the stations, or a 0-d array of the one station of a body
         in heave alone), then the body's (0-d arrays; none for a body in heave alone)."""
         if self.direct:
-            deflection, rate, body_acc, wheel_acc = (sensordata[a] for a in self._sensors)
-            g = self.gravity
-            values = (deflection, rate, body_acc - g, qvel[self._body], wheel_acc - g, qvel[self._wheel])
-            return collections.OrderedDict((k, np.array(float(v), dtype=np.float64)) for k, v in zip(OBSERVATIONS, values))
+            return self._direct_observations(qvel, sensordata)
         return self.observations_of(np.concatenate((qpos, qvel, qacc, sensordata, self._constants)))
+
+    def _direct_observations(self, qvel, sensordata) -> collections.OrderedDict:
+        """A body in heave alone's OBSERVATIONS: arrays or memoryviews of MuJoCo's (``reader``), the same
+        numbers either way (a memoryview reads a Python float, an array a float64: IEEE doubles)."""
+        deflection, rate, body_acc, wheel_acc = self._sensors
+        g = self.gravity
+        values = (sensordata[deflection], sensordata[rate], sensordata[body_acc] - g, qvel[self._body],
+                  sensordata[wheel_acc] - g, qvel[self._wheel])
+        return collections.OrderedDict(zip(_OBSERVATION_NAMES, [np.array(v) for v in values]))
 
     def observations_of(self, source: np.ndarray) -> collections.OrderedDict:
         """``observations`` from their source, (qpos, qvel, qacc, sensordata, 0, 1) in one array
@@ -262,20 +304,41 @@ class StationLayout:
                     qvel[self._wheel], forces_n, sensordata[self._sensors[2]] - self.gravity)
         return self._evaluate(np.concatenate((qpos, qvel, qacc, forces_n, (time, 0.0, 1.0))), self._row_gather)
 
+    def trace_arrays(self, data) -> tuple:
+        """The arrays of ``data`` a trace row's source begins with (``trace_rows``), then come the
+        forces and the time: qpos, qvel, qacc; for a body in heave alone qpos, qvel, sensordata."""
+        return (data.qpos, data.qvel, data.sensordata if self.direct else data.qacc)
+
     def trace_rows(self, sources: np.ndarray) -> np.ndarray:
-        """``trace_row`` of every row of ``sources`` at once, each row what ``trace_row`` concatenates
-        (qpos, qvel, qacc, forces, time, 0, 1; ``trace_source_width`` columns): the same numbers."""
+        """``trace_row`` of every row of ``sources`` at once, each row ``trace_arrays``, the forces, the
+        time, 0, 1 (``trace_source_width`` columns): the same numbers."""
+        if self.direct:
+            rows = sources[:, self._direct_row]
+            rows[:, -1] -= self.gravity
+            return rows
         return self._evaluate(sources, self._row_gather)
 
+    def reader(self, data):
+        """A function of no arguments that returns ``observations`` of ``data`` now (for a loop; valid
+        while ``data`` lives): a pitching body's reads through one ``ObservationSource``."""
+        if self.direct:  # memoryviews: a number each, several times cheaper than an array's
+            qvel, sensordata = memoryview(data.qvel), memoryview(data.sensordata)
+            return lambda: self._direct_observations(qvel, sensordata)
+        source = ObservationSource(data)
+        return lambda: self.observations_of(source.refresh())
+
     def drive_road(self, road, time: float, timestep: float, qpos, qvel, ctrl) -> None:
-        """Puts every road plate on its station's road: ``sim.suite.physics.drive_road_plates``'s
-        operations, in its order, on Python floats, one corner at a time (a few numbers: a numpy
-        call costs more than the arithmetic). IEEE doubles either way, so the results are the
+        """Puts every road plate on its station's road: ``drive_road_plates``'s operations, in its
+        order, on Python floats, one corner at a time (a few numbers: a numpy call costs more than
+        the arithmetic); a body in heave alone calls ``drive_road_plates`` on its one plate. IEEE doubles either way, so the results are the
         same to the last bit (tests/test_bus_suite.py compares the two).
 
         ``qpos``, ``qvel``, ``ctrl``: MuJoCo's arrays, or memoryviews of them (``memoryviews``),
         which read and write one number several times cheaper than an array does.
         """
+        if self.direct:  # the one station's ``Road`` (``at``, not a track's ``values``)
+            drive_road_plates(road, time, timestep, qpos, qvel, ctrl, *self._plates[0])
+            return
         heights, rates = road.values(time)
         ahead = road.values(time + timestep)[0]
         h, hh = timestep, timestep * timestep

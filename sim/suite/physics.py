@@ -26,28 +26,7 @@ with warnings.catch_warnings():
     from dm_control import mujoco as dm_mujoco
     from dm_control.mujoco import wrapper as dm_wrapper
 
-from sim.suite.layout import StationLayout
-
-
-def drive_road_plates(road, t, h, qpos, qvel, ctrl, road_dof, wheel_dof, road_actuator,
-                      tyre_spring_length, tyre_stiffness, tyre_damping, road_mass) -> None:
-    """Sets road plates on the profile at time ``t`` and their drives for the step of ``h`` s.
-
-    Position and velocity become W(t) and W'(t); the drive gives the constant
-    acceleration that reaches W(t + h) at the step's end, plus what cancels the
-    tyre's reaction: the tyre tendon L = Y2 - W carries f = -k2 (L - L0) - c2 L',
-    which acts on the plate as -f (its coefficient). The addresses and tyre
-    constants are one plate's (ints, floats) or many plates' (index arrays or
-    slices, arrays): the single bus, the lean loop and the batch all call this,
-    so that they do the same floating-point operations.
-    """
-    height, rate = road.at(t)
-    qpos[road_dof] = height
-    qvel[road_dof] = rate
-    acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)
-    stretch = (qpos[wheel_dof] - height) - tyre_spring_length
-    tyre_force = -tyre_stiffness * stretch - tyre_damping * (qvel[wheel_dof] - rate)
-    ctrl[road_actuator] = acceleration + tyre_force / road_mass
+from sim.suite.layout import StationLayout, drive_road_plates  # noqa: F401 - its callers' door
 
 
 class Physics(dm_mujoco.Physics):
@@ -219,13 +198,7 @@ class Physics(dm_mujoco.Physics):
         """Puts every road plate on its profile at the current time (see the class text)."""
         if self._road is None:
             return
-        data, layout = self.data, self.layout
-        if layout.direct:  # drive_road_plates's operations, as the lean loop and the batch do them
-            road_dof, wheel_dof, actuator, length, k, c, mass = layout._plates[0]  # noqa: SLF001
-            drive_road_plates(self._road, data.time, self.model.opt.timestep, data.qpos, data.qvel, data.ctrl,
-                              road_dof, wheel_dof, actuator, length, k, c, mass)
-        else:
-            layout.drive_road(self._road, data.time, self.model.opt.timestep, *self._views)
+        self.layout.drive_road(self._road, self.data.time, self.model.opt.timestep, *self._views)
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps with the roads on their profiles, then syncs every
