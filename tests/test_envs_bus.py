@@ -129,7 +129,7 @@ def test_a_fixed_action_moves_the_bus_as_the_reference_equations(vehicle, task):
 @pytest.mark.parametrize("vehicle, task", [("half_bus", "bump"), ("full_bus", "kerb")])
 def test_zero_action_is_sim_run_s_passive_episode(vehicle, task):
     # sim.run --vehicle V --ctrl passive runs the bus's lean loop; the env's rows are its trace's rows.
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
     env, rows, _ = _fixed_force_rows(vehicle, task, [0.0] * len(STATIONS[vehicle]), overrides=SHORT["overrides"])
     result = run_fast_bus_episode(env.setup.config, "passive", task, 3, vehicle)

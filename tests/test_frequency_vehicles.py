@@ -208,7 +208,7 @@ def test_the_sampled_loop_is_the_simulators_sine_response_on_the_bus(vehicle, na
     from models.bus import CORNERS
     from sim.roads.profiles import SineRoad
     from sim.roads.tracks import LevelRoad, track_road
-    from sim.suite.bus_episode import run_fast_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
     from sim.suite.vehicles import bus_parameters
 
     config = load_config(None, [f"run.vehicle={vehicle}", "actuator.force_limit_n=null", "simulation.duration_s=6"])

@@ -12,7 +12,7 @@ from sim.analysis import seats, stationary
 from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
 from sim.config import load_config
 from sim.roads.iso8608 import class_gd_m3, iso_psd_m3, sinusoid_profile
-from sim.suite.bus_episode import run_fast_bus_episode
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.fast_episode import run_fast_episode
 
 CONFIG = load_config(None, ["actuator.force_limit_n=null", "run.road=iso", "simulation.duration_s=600"])

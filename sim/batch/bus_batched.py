@@ -8,7 +8,7 @@ qvel, qacc, ctrl and sensordata are the i-th equal block of the batched
 model's (checked against the copy's own compiled model when built). Each copy's
 episode starts from its own environment (``sim.suite.tasks.load``, reset as
 ``run_fast_bus_episode`` resets it: the same road, the same rest state), then all
-copies run the lean loop's step (``sim.suite.bus_episode._BusLoop.step``) at
+copies run the lean loop's step (``sim.suite.fast_episode.EpisodeLoop.step``) at
 once: the road plates driven with ``StationLayout.drive_road``'s operations on
 arrays over every copy and corner, one call of one vectorised controller over
 all N x corners, the forces bounded as ``actuate`` bounds them, the trace's

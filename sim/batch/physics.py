@@ -179,7 +179,7 @@ class _Observation(Mapping):
 
 
 class BatchedBuses:
-    """Raw-array views of N copies in one model, and the steps of ``sim.suite.fast_episode._Loop``."""
+    """Raw-array views of N copies in one model, and the steps of ``sim.suite.fast_episode.EpisodeLoop``."""
 
     def __init__(self, model: mujoco.MjModel, road):
         self.model, self.data = model, mujoco.MjData(model)

@@ -24,7 +24,7 @@ from dm_control.rl.control import PhysicsError
 from models import quarter_bus as qb
 from sim.envs.setup import DIVERGED_LIMIT, Setup, write_plant
 from sim.errors import ConfigError, DivergenceError
-from sim.suite.fast_episode import _Loop
+from sim.suite.fast_episode import EpisodeLoop
 from sim.suite.tasks import OBSERVATIONS, load, observation_names
 
 _FAILURES = (PhysicsError, DivergenceError, FloatingPointError)
@@ -51,7 +51,7 @@ class LeanStepper:
         task.road = road
         task._random = random  # noqa: SLF001 - the task's episode stream (sensor noise, when configured)
         observation = self._env.reset().observation
-        self._loop = _Loop(self._env, False, self.setup.steps)
+        self._loop = EpisodeLoop(self._env, False, self.setup.steps)
         return np.array([float(observation[name]) for name in OBSERVATIONS])
 
     def step(self, forces: np.ndarray):
