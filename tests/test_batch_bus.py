@@ -14,7 +14,7 @@ import pytest
 
 from sim import run as sim_run
 from sim.batch import __main__ as batch
-from sim.batch import bus_runs
+from sim.batch import rows as batch_rows
 from sim.batch import results as batch_results
 from sim.batch import sweep
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
@@ -84,7 +84,7 @@ def test_a_bus_sweep_gives_what_sim_run_gives_and_designs_on_the_nominal_bus(tmp
     table = _table(tmp_path / "out")
     assert len(table) == 4 * 2 and (table["status"] == "ok").all()
     runs = {run.run_id: run for run in sweep.load_sweep(path).runs}
-    names = bus_runs.metric_names(next(iter(runs.values())))
+    names = batch_rows.metric_names(next(iter(runs.values())))
     for row in table.to_dict("records"):
         run = runs[row["run_id"]]
         where = tmp_path / f"run-{row['index']}"

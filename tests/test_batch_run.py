@@ -185,18 +185,46 @@ def test_a_finished_sweep_run_again_computes_nothing_and_writes_the_same_table(t
     pd.testing.assert_frame_equal(before, _table(out))
 
 
-def test_a_batched_chunk_that_raises_is_run_bus_by_bus(tmp_path, monkeypatch):
+_FALLBACK_SWEEP = """
+duration_s: 0.3
+controllers: [pid]
+roads: {{step: {{}}}}
+plants:
+  - name: mc
+    draws: 3
+    seed: 5
+    {parameter}: {{uniform: [-0.2, 0.4]}}
+"""
+
+
+@pytest.mark.parametrize("vehicle, parameter", [("quarter_bus", "m1"), ("full_bus", "mass_kg")])
+def test_a_batched_chunk_that_falls_back_is_run_bus_by_bus_and_a_bug_raises(tmp_path, monkeypatch, vehicle,
+                                                                            parameter):
+    from sim.batch import bus_batched
     from sim.batch import execute as batch_exec
     from sim.batch import physics as batch_physics
+    from sim.batch.eligibility import Fallback
 
-    runs = [run for run in sweep.load_sweep(_write(tmp_path, _SWEEP)).runs if run.controller == "pid"][:3]
+    text = f"vehicle: {vehicle}" + _FALLBACK_SWEEP.format(parameter=parameter)
+    runs = sweep.load_sweep(_write(tmp_path, text)).runs
     expected = batch_exec.run_chunk(runs)
+    where, name = ((batch_physics, "run_batched_episodes") if vehicle == "quarter_bus"
+                   else (bus_batched.BatchedBusEpisodes, "run_batched"))
 
-    def broken(*args, **kwargs):
-        raise RuntimeError("the batched model failed")
+    def falls_back(*args, **kwargs):
+        raise Fallback("a copy diverged")
 
-    monkeypatch.setattr(batch_physics, "run_batched_episodes", broken)
-    rows = batch_exec.run_chunk(runs)
+    monkeypatch.setattr(where, name, falls_back)
+    rows = batch_exec.run_chunk(runs)  # each run alone: its result of record
     assert [row["status"] for row in rows] == ["ok"] * 3
     for row, reference in zip(rows, expected):
-        assert row["overshoot_pct"] == pytest.approx(reference["overshoot_pct"], rel=1e-9)
+        for key, value in reference.items():
+            if key != "wall_time_s" and isinstance(value, float):
+                assert row[key] == pytest.approx(value, rel=1e-9, nan_ok=True), key
+
+    def bug(*args, **kwargs):
+        raise RuntimeError("a bug in the batched model")
+
+    monkeypatch.setattr(where, name, bug)
+    with pytest.raises(RuntimeError, match="a bug in the batched model"):
+        batch_exec.run_chunk(runs)

@@ -9,7 +9,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from sim.batch import bus_batched, bus_runs, sweep
+from sim.batch import bus_batched, execute, sweep
+from sim.batch.eligibility import can_batch
 from sim.config import load_config
 from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
 
@@ -61,11 +62,11 @@ def test_every_copy_of_a_batched_half_bus_is_the_run_alone_bit_for_bit():
 
 def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_batched():
     base = load_config(None, ["run.vehicle=full_bus"])
-    assert all(bus_batched.eligible(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr", "nn"))
-    assert not any(bus_batched.eligible(base, name) for name in ("modal_skyhook", "full_lqr", "nn_coupled"))
+    assert all(can_batch(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr", "nn"))
+    assert not any(can_batch(base, name) for name in ("modal_skyhook", "full_lqr", "nn_coupled"))
     for switch in ("tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric", "damper_quadratic",
                    "semi_active"):  # every nonlinear element: the batched copies would run the linear bus
-        assert not bus_batched.eligible(base.replace(nonlinear=dataclasses.replace(base.nonlinear, **{switch: True})),
+        assert not can_batch(base.replace(nonlinear=dataclasses.replace(base.nonlinear, **{switch: True})),
                                         "pid"), switch
 
 
@@ -112,8 +113,8 @@ def test_a_sweeps_vectorised_bus_chunks_run_batched_and_give_the_rows_of_the_run
 
     monkeypatch.setattr(bus_batched.BatchedBusEpisodes, "run_batched", counted)
     for chunk in batched:
-        rows = bus_runs.run_bus_chunk(chunk)
-        alone = [row for run in chunk for row in bus_runs.run_bus_chunk((run,))]  # a chunk of one: the lean loop
+        rows = execute.run_chunk(chunk)
+        alone = [row for run in chunk for row in execute.run_chunk((run,))]  # a chunk of one: the lean loop
         for row, expected in zip(rows, alone):
             for key, value in expected.items():
                 if key in ("wall_time_s",):

@@ -217,9 +217,7 @@ def test_a_sweep_resumed_after_the_code_changed_is_never_mixed_with_the_old_resu
     assert batch.main([str(path), "--out", str(out), *_ARGV]) == 0
     old_version = sweep_module.code_version()
     capsys.readouterr()
-    import sim.batch.execute as execute
-    for module in (sweep_module, execute):
-        monkeypatch.setattr(module, "code_version", lambda: "0.1.0+changedcode")
+    monkeypatch.setattr(sweep_module, "code_version", lambda: "0.1.0+changedcode")  # rows read it there
     assert batch.main([str(path), "--out", str(out), *_ARGV]) == 2
     _one_line(capsys, "other code", old_version, "--force")
     assert batch.main([str(path), "--out", str(out), *_ARGV, "--force"]) == 0

@@ -23,8 +23,9 @@ Only what the lean loop does with plain arrays runs here: a decoupled
 vectorised controller (``Controller.vectorised``; the nn too, one network per
 corner of every copy in its batched kernel), no realism (noise draws),
 no road preview, and the linear bus (a bump stop or tyre lift-off adds
-constraints, whose solver would couple the copies' iterations). ``eligible``
-says whether a run qualifies; ``sim.batch.bus_runs`` runs the rest in chunks.
+constraints, whose solver would couple the copies' iterations).
+``sim.batch.eligibility.can_batch`` says whether a run qualifies; ``sim.batch.execute``
+runs the rest one by one.
 A copy that fails, or any MuJoCo warning (it belongs to the whole model), sends
 the whole chunk through ``run_fast_bus_episode`` one run at a time, whose
 results are the ones of record.
@@ -38,13 +39,12 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-import controllers
-from controllers import coupled
 from controllers.decoupled import Decoupled
 from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
-from sim.config import Config, nonlinear_switches
+from sim.batch.eligibility import Fallback, can_batch
+from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.vehicles import bus_parameters
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
@@ -54,26 +54,6 @@ from sim.suite.episode import build_controller
 COPY_PREFIX = "bus{}/"
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 _SCENE_ONLY = ("cameras", "lights", "keys")
-
-
-class Fallback(Exception):
-    """The batched run cannot give the result of record: run every copy alone."""
-
-
-def eligible(config: Config, controller: str) -> bool:
-    """Whether a bus run of ``controller`` on ``config`` can run batched (module text)."""
-    if coupled.is_coupled(controller):
-        return False
-    try:
-        if not getattr(controllers.controller_class(controller), "vectorised", False):
-            return False
-    except Exception:  # noqa: BLE001 - an unknown name is refused elsewhere, with its own message
-        return False
-    if nonlinear_switches(config):  # stops and lift-off couple the copies' solver; the semi-active damper and the
-        return False                # nonlinear spring and dampers are elements the batched copies do not build
-    if bus_tasks.Realism.from_config(config) is not None:
-        return False
-    return config.simulation.integrator == "RK4"
 
 
 def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
@@ -142,8 +122,9 @@ class BatchedBusEpisodes:
                     config.actuator.force_limit_n) != (simulation.timestep_s, simulation.control_period_s,
                                                        simulation.duration_s, self.configs[0].actuator.force_limit_n):
                 raise ValueError("the copies of a batch must share timestep, control period, duration and force limit")
-            if not eligible(config, controller):
-                raise ValueError(f"controller {controller!r} on this config cannot run batched (sim.batch.bus_batched)")
+            if not can_batch(config, controller):
+                raise ValueError(f"controller {controller!r} on this config cannot run batched "
+                                 "(sim.batch.eligibility.can_batch)")
         self.steps = round(simulation.duration_s / simulation.control_period_s)
         self.force_limit = self.configs[0].actuator.force_limit_n
         # Each copy's own environment, reset as the lean loop resets it: its road and its rest state.
@@ -243,7 +224,7 @@ class BatchedBusEpisodes:
         gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
         for g in gathers[1:]:
             if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
-                raise ValueError("the copies' observation addresses differ")
+                raise Fallback("the copies' observation addresses differ")
         self._gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
                         np.stack([g[4] for g in gathers]))
         self._source = np.empty((n, 3 * self.nq + self.ns + 2))

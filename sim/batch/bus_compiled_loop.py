@@ -20,6 +20,7 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, loop_kernels
 from sim.batch.compiled_loop import call_model_data, call_model_data_int, call_model_data_int_int
+from sim.batch.eligibility import Fallback
 
 # What the kernel returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
 DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
@@ -170,7 +171,7 @@ def trace_tables(layouts, sources: np.ndarray) -> np.ndarray:
     (what ``sim.batch.metrics.bus_rows`` reads). A test holds it to ``trace_rows``.
 
     Raises:
-        ValueError: the copies' gathers differ in more than their lever arms.
+        Fallback: the copies' gathers differ in more than their lever arms.
     """
     return _evaluate_tables(sources, *row_gather(layouts))
 
@@ -179,12 +180,12 @@ def row_gather(layouts):
     """The copies' trace gathers as the kernels take them: a, b, c shared (int64), x and y per copy.
 
     Raises:
-        ValueError: the copies' gathers differ in more than their lever arms.
+        Fallback: the copies' gathers differ in more than their lever arms.
     """
     gathers = [layout._row_gather for layout in layouts]  # noqa: SLF001
     a, b, _, c, _ = gathers[0]
     if any(not (np.array_equal(g[0], a) and np.array_equal(g[1], b) and np.array_equal(g[3], c)) for g in gathers):
-        raise ValueError("the copies' trace addresses differ")
+        raise Fallback("the copies' trace addresses differ")
     x, y = np.stack([g[2] for g in gathers]), np.stack([g[4] for g in gathers])
     return a.astype(np.int64), b.astype(np.int64), x, c.astype(np.int64), y
 
@@ -197,7 +198,7 @@ def run(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuat
     NON_FINITE_FORCE or WARNING.
 
     Raises:
-        RuntimeError: ``data.time`` did not advance as the road table assumed.
+        Fallback: ``data.time`` did not advance as the road table assumed.
     """
     model, data = episodes.model, episodes.data
     h = model.opt.timestep
@@ -220,6 +221,6 @@ def run(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuat
         *(np.ascontiguousarray(v) for v in (a.astype(np.int64), b.astype(np.int64), x, cc.astype(np.int64), y)),
         sources, int(mujoco.mjtStage.mjSTAGE_VEL))
     if status == DONE and data.time != times[-1]:
-        raise RuntimeError(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
+        raise Fallback(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
     return status
 

@@ -36,6 +36,7 @@ from numba.extending import intrinsic
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels
+from sim.batch.eligibility import Fallback
 
 # Law codes of ``law``.
 PASSIVE, PID, DAMPERS = 0, 1, 2
@@ -213,7 +214,7 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
     the Python loop does; returns the number of rows run.
 
     Raises:
-        RuntimeError: ``data.time`` did not advance as the road table assumed (the rows are then
+        Fallback: ``data.time`` did not advance as the road table assumed (the rows are then
             not the Python loop's; nothing here has happened if MuJoCo keeps its t += h).
     """
     model, data = batch.model, batch.data
@@ -235,7 +236,7 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
         batch.warnings_before, addresses, tyre, float(batch.road_mass), force, running,
         force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if rows == steps and data.time != times[-1]:
-        raise RuntimeError(f"data.time {data.time!r} after {steps * sub_steps} steps, the road table has "
+        raise Fallback(f"data.time {data.time!r} after {steps * sub_steps} steps, the road table has "
                            f"{times[-1]!r}")
     control = times[:rows * sub_steps:sub_steps]
     t_column[:rows] = control

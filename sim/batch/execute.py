@@ -1,10 +1,15 @@
 """Runs the chunks of a sweep: one chunk in a worker, and the pools that hand chunks out.
 
-A chunk of a vectorised controller (``Controller.vectorised``) is one
-batched model (``sim.batch.physics``); any other chunk runs its episodes one
-after the other through ``sim.suite.fast_episode`` (bit for bit ``run_episode``);
-a bus chunk runs its episodes one after the other through the bus's lean loop
-(``sim.batch.bus_runs``).
+A chunk of runs that can share a batched model (``sim.batch.eligibility``) is
+one batched model (``sim.batch.physics``, ``sim.batch.bus_batched``); any other
+chunk runs its episodes one after the other through its vehicle's lean loop
+(``sim.suite.fast_episode``, ``sim.suite.bus_episode``: bit for bit ``run_episode``).
+A bus run's controller is built from the run's ``design`` config, the sweep's
+base config on the nominal bus, and then runs on the run's own (perturbed) bus:
+a decoupled controller's parameters never depend on the bus; a model-based
+whole-vehicle controller (``full_lqr``'s gain and estimator, the modal skyhooks'
+distribution) is designed on the nominal bus, as a controller built for a bus
+before it is loaded would be: that is what a robustness test asks of it.
 Chunks go to a local process pool (every core by default) or to the workers
 of a dask.distributed scheduler; either way a chunk is one task.
 """
@@ -12,14 +17,14 @@ of a dask.distributed scheduler; either way a chunk is one task.
 from __future__ import annotations
 
 import logging
-import math
 import multiprocessing
 import signal
 from collections.abc import Callable, Iterable, Sequence
 
+from sim.batch import rows
+from sim.batch.eligibility import Fallback
+from sim.batch.sweep import Run
 from sim.errors import UserError
-from sim.analysis.metrics import METRICS
-from sim.batch.sweep import Run, code_version
 
 _LOADED_PLUGINS: set[str] = set()  # the --plugin specs this process has imported
 
@@ -42,58 +47,67 @@ def load_plugins(specs: Iterable[str]) -> None:
             _LOADED_PLUGINS.add(spec)
 
 
-def result_row(run: Run, result) -> dict:
-    """One row of the results table: the run's parameters, every metric, status, wall time."""
-    row = run.parameters()
-    for name in METRICS:
-        value = result.metrics.get(name) if result.ok else None
-        row[name] = math.nan if value is None else float(value)  # settling NaN + ok: not settled
-    row.update(status=result.status, message=result.message, wall_time_s=float(result.wall_time_s),
-               code_version=code_version())  # of the code that computed it (a cluster's worker's)
-    return row
-
-
-def _failed_row(run: Run, error: Exception) -> dict:
-    from sim.suite.episode import EpisodeResult
-    from sim.suite.trace import Trace
-    import numpy as np
-
-    empty = Trace(*(np.zeros(0) for _ in range(9)))
-    return result_row(run, EpisodeResult(run.controller, run.road, empty, status="failed",
-                                         message=f"error: {type(error).__name__}: {error}"))
-
-
 def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
-    """Runs every run of ``chunk`` and returns their rows, in the chunk's order; ``plugins``
-    (``plugin_specs``) are imported first, so that their controllers exist in this worker."""
+    """Runs every run of ``chunk`` and returns their rows (``sim.batch.rows``), in the chunk's order;
+    ``plugins`` (``plugin_specs``) are imported first, so that their controllers exist in this worker.
+
+    A chunk of runs that share a batched model runs in it; any other chunk, or one whose batched
+    model cannot give every result of record (``Fallback``), runs its episodes one after the other
+    through the vehicle's lean loop, where an exception fails its run alone (a failed row).
+    """
     logging.getLogger("absl").setLevel(logging.ERROR)
     load_plugins(plugins)
-    if chunk[0].design is not None:  # the bus: its lean loop, run by run (sim.batch.bus_runs)
-        from sim.batch.bus_runs import run_bus_chunk
-
-        return run_bus_chunk(chunk)
-    from sim.batch.eligibility import can_batch
-    from sim.batch.physics import run_batched_episodes
-    from sim.suite.fast_episode import run_fast_episode
-
-    first = chunk[0]
-    if can_batch(first.config, first.controller):
-        try:
-            results = run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
-                                           first.road, first.seed)
-        except Exception:  # noqa: BLE001 - the chunk's runs go one by one below, each recorded
-            pass
-        else:
-            return [result_row(run, result) for run, result in zip(chunk, results)]
-    rows = []
+    names = rows.metric_names(chunk[0])
+    results = _run_batched(chunk)
+    if results is not None:
+        return [rows.result_row(run, result, names) for run, result in zip(chunk, results)]
+    table = []
     for run in chunk:
         try:
-            result = run_fast_episode(run.config, run.controller, run.road, run.seed)
+            result = _run_alone(run)
         except Exception as error:  # noqa: BLE001 - one broken run is recorded, the sweep goes on
-            rows.append(_failed_row(run, error))
+            table.append(rows.failed_row(run, error, names))
             continue
-        rows.append(result_row(run, result))
-    return rows
+        table.append(rows.result_row(run, result, names))
+    return table
+
+
+def _run_batched(chunk: Sequence[Run]):
+    """The chunk's results from one batched model, or None: its runs cannot share one, or the model
+    cannot give every result of record (``Fallback``: then each run goes alone)."""
+    from sim.batch.eligibility import can_batch
+
+    first = chunk[0]
+    if not can_batch(first.config, first.controller):
+        return None
+    try:
+        if first.design is None:  # the quarter bus: a diverged copy is run alone inside
+            from sim.batch.physics import run_batched_episodes
+
+            return run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
+                                        first.road, first.seed)
+        if len(chunk) < 2 or any(run.batch_key() != first.batch_key() for run in chunk):
+            return None
+        from sim.batch.bus_batched import BatchedBusEpisodes
+
+        return BatchedBusEpisodes([run.config for run in chunk], first.design, first.controller,
+                                  [run.road for run in chunk], [run.seed for run in chunk],
+                                  first.vehicle).run_batched()
+    except Fallback:
+        return None
+
+
+def _run_alone(run: Run):
+    """The result of ``run`` through its vehicle's lean loop (bit for bit ``run_episode``): on the bus
+    with the controller designed on the sweep's nominal bus (``Run.design``)."""
+    if run.design is None:
+        from sim.suite.fast_episode import run_fast_episode
+
+        return run_fast_episode(run.config, run.controller, run.road, run.seed)
+    from sim.suite.bus_episode import build_bus_controller, run_fast_bus_episode
+
+    controller = build_bus_controller(run.design, run.controller, run.vehicle)
+    return run_fast_bus_episode(run.config, controller, run.road, run.seed, run.vehicle)
 
 
 # What every local worker imports before its first chunk: preloaded once in the fork server.
@@ -173,23 +187,26 @@ def run_dask(client, chunks: Sequence[Sequence[Run]], on_chunk: Callable[[Sequen
 
 
 def check_controllers(runs: Iterable[Run]) -> None:
-    """Builds each distinct controller once, so that bad parameters or weights fail before any work;
-    the sections of the controllers that do not run are checked too."""
+    """Builds each distinct controller once, as its runs build it (a bus's on the sweep's nominal bus,
+    ``Run.design``), so that bad parameters or weights fail before any work; the sections of the
+    controllers that do not run are checked too."""
     from sim.suite.episode import build_controller, check_controller_sections
 
-    runs = list(runs)
-    if runs and runs[0].design is not None:
-        from sim.batch.bus_runs import check_bus_controllers
-
-        return check_bus_controllers(runs)
     seen = set()
     for run in runs:
+        design = run.config if run.design is None else run.design
         if not seen:
-            check_controller_sections(run.config)  # the base config's: the same in every run
-        key = (run.controller, repr(run.config.controllers.get(run.controller)), run.config.actuator.force_limit_n)
-        if key not in seen:
-            seen.add(key)
+            check_controller_sections(design)  # the base config's: the same in every run
+        key = (run.controller, repr(design.controllers.get(run.controller)), design.actuator.force_limit_n)
+        if key in seen:
+            continue
+        seen.add(key)
+        if run.design is None:
             build_controller(run.config, run.controller)
+        else:
+            from sim.suite.bus_episode import build_bus_controller
+
+            build_bus_controller(run.design, run.controller, run.vehicle)
 
 
 def check_roads(runs: Iterable[Run]) -> None:
@@ -202,20 +219,21 @@ def check_roads(runs: Iterable[Run]) -> None:
     import numpy as np
 
     from sim.errors import ConfigError
-    from sim.suite.tasks import ROADS
 
-    runs = list(runs)
-    if runs and runs[0].design is not None:
-        from sim.batch.bus_runs import check_bus_roads
-
-        return check_bus_roads(runs)
     seen = set()
     for run in runs:
-        key = (run.road, run.road_params, run.config.simulation.duration_s)
+        key = (run.road, run.road_params, run.config.simulation.duration_s, run.seed)
         if key in seen:
             continue
         seen.add(key)
         try:
-            ROADS[run.road](run.config, np.random.RandomState(run.seed))
+            if run.design is None:
+                from sim.suite.tasks import ROADS
+
+                ROADS[run.road](run.config, np.random.RandomState(run.seed))
+            else:
+                from sim.suite.roads import vehicle_road
+
+                vehicle_road(run.design, run.road, run.vehicle, random=run.seed)
         except UserError as error:
             raise ConfigError(f"{run.config.source}: roads.{run.road}: {error}") from None

@@ -38,7 +38,7 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels
-from sim.batch.eligibility import can_batch
+from sim.batch.eligibility import Fallback, can_batch
 from sim.batch import metrics as batch_metrics
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
@@ -402,7 +402,10 @@ def _python_loop(batch: BatchedBuses, ctrl, force_limit, steps: int, n_sub_steps
     limit = math.nan if force_limit is None else float(force_limit)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging copy is handled below
         for k in range(steps):
-            force[:] = ctrl(observation)  # a scalar is broadcast to every copy
+            try:
+                force[:] = ctrl(observation)  # a scalar is broadcast to every copy
+            except Exception as error:  # noqa: BLE001 - the runs alone give each copy's own failure
+                raise Fallback(f"the controller failed on the batch: {error}") from error
             # Stop copies whose force diverged (NaN too), zero the stopped ones' forces, clip as the
             # single loop does (min(max(F, -limit), limit)), apply, and record column k.
             all_running = loop_kernels.apply_and_record(

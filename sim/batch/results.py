@@ -175,7 +175,7 @@ def _column_order(columns) -> list[str]:
 
     first = ["run_id", "index", "controller", "road", "seed", "duration_s", "force_limit_n", "plant_group", "draw"]
     roads = sorted(c for c in columns if c.startswith("road."))
-    if "vehicle" in columns:  # a bus sweep: its rows come in their own order (sim.batch.bus_runs.result_row)
+    if "vehicle" in columns:  # a bus sweep: its rows come in their own order (sim.batch.rows.result_row)
         last = ["status", "message", "wall_time_s", "code_version"]
         middle = [c for c in columns if c not in (*first, *roads, *last)]
         return [c for c in [*first, *roads] if c in columns] + middle + last

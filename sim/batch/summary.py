@@ -46,7 +46,7 @@ _REPEAT_TITLES = {"rms_force_n": "RMS F N"}
 _PLOT_METRICS = ("overshoot_pct", "settling_time_s", "rms_body_acc_m_s2", "peak_force_n")
 
 # The figures of the summary: name -> title. Each is a metric of the bus episode or a whole-bus
-# figure of sim.batch.bus_runs.BUS_SUMMARY.
+# figure of sim.batch.rows.BUS_SUMMARY.
 VERDICT_METRICS = {
     "rms_heave_acc_m_s2": "RMS heave acc m/s2",
     "max_seat_wk_rms_m_s2": "worst seat Wk RMS m/s2",

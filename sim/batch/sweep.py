@@ -365,12 +365,7 @@ def chunks(runs: Sequence[Run], batched_size: int, single_size: int) -> list[tup
     for run in runs:
         key = run.batch_key()
         if key not in batchable:
-            if run.design is None:
-                batchable[key] = can_batch(run.config, run.controller)
-            else:  # the bus: a vectorised decoupled controller batched (sim.batch.bus_batched), the rest one by one
-                from sim.batch.bus_batched import eligible
-
-                batchable[key] = eligible(run.config, run.controller)
+            batchable[key] = can_batch(run.config, run.controller)
         vectorised = batchable[key]
         groups.setdefault((vectorised, key if vectorised else run.controller), []).append(run)
     items = []
