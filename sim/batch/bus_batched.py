@@ -40,64 +40,17 @@ import mujoco
 import numpy as np
 
 from controllers.decoupled import Decoupled
-from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
+from sim.batch.copies import build_batched_model, check_blocks
 from sim.batch.eligibility import Fallback, can_batch
 from sim.config import Config
 from sim.suite import tasks as bus_tasks
-from sim.suite.vehicles import bus_parameters
 from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
 from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
 
-COPY_PREFIX = "bus{}/"
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
-_SCENE_ONLY = ("cameras", "lights", "keys")
-
-
-def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
-    """The bus spec ``compile_bus`` compiles, without its scene-only elements."""
-    simulation = config.simulation
-    spec = mb.build_spec(bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
-    for kind in _SCENE_ONLY:
-        for element in list(getattr(spec, kind)):
-            spec.delete(element)
-    return spec
-
-
-def build_batched_model(configs: Sequence[Config], vehicle: str) -> mujoco.MjModel:
-    """One model of ``len(configs)`` buses, copy i the bus of ``configs[i]`` (at least one)."""
-    if not configs:
-        raise ValueError("configs is empty: a batch needs at least one bus")
-    parent = mujoco.MjSpec()
-    parent.modelname = f"{vehicle}_x{len(configs)}"
-    parent.copy_during_attach = True
-    first = _copy_spec(configs[0], vehicle)
-    parent.option.timestep = first.option.timestep
-    parent.option.integrator = first.option.integrator
-    parent.option.gravity = first.option.gravity
-    parent.option.disableflags = first.option.disableflags
-    for i, config in enumerate(configs):
-        child = first if i == 0 else _copy_spec(config, vehicle)
-        parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
-    return parent.compile()
-
-
-def _check_blocks(model: mujoco.MjModel, single: mujoco.MjModel, i: int) -> None:
-    """Copy i's joints, actuators and sensors sit at i x (the single model's sizes) + their own address."""
-    prefix = COPY_PREFIX.format(i)
-    for j in range(single.njnt):
-        name = single.joint(j).name
-        if model.jnt_qposadr[model.joint(prefix + name).id] != i * single.nq + single.jnt_qposadr[j]:
-            raise ValueError(f"copy {i}: joint {name} is not in its block")
-    for a in range(single.nu):
-        if model.actuator(prefix + single.actuator(a).name).id != i * single.nu + a:
-            raise ValueError(f"copy {i}: actuator {single.actuator(a).name} is not in its block")
-    for s in range(single.nsensor):
-        name = single.sensor(s).name
-        if model.sensor_adr[model.sensor(prefix + name).id] != i * single.nsensordata + single.sensor_adr[s]:
-            raise ValueError(f"copy {i}: sensor {name} is not in its block")
 
 
 class BatchedBusEpisodes:
@@ -139,7 +92,7 @@ class BatchedBusEpisodes:
         if model.nq != n_copies * self.nq or model.nu != n_copies * self.nu or model.nsensordata != n_copies * self.ns:
             raise ValueError("the batched model is not N copies of the bus")
         for i, env in enumerate(self.envs):
-            _check_blocks(model, env.physics.model.ptr, i)
+            check_blocks(model, env.physics.model.ptr, i)
         self.layouts = [env.physics.layout for env in self.envs]
         # Copies whose road is built from the same inputs (vehicle_road reads the roads and simulation
         # sections, the wheelbase and track, and the seed's stream) share one road object's values.

@@ -11,11 +11,8 @@ computes all N forces at once. For passive, the PID family and the skyhook
 family the whole loop, ``mj_step`` included, is one compiled call instead
 (``sim.batch.compiled_loop``), bit for bit this one (``_python_loop``).
 
-The copies do not interact: each body rides its own slide joint under the
-world, tendons and actuators reference one copy only, and contacts are
-disabled. The visual geoms and drawing sites of the mechanism are left out
-(no mass, no contact: they change nothing but cost time in the kinematics),
-and the constraint stage is disabled (the model has no constraints).
+The copies (``sim.batch.copies``: ``build_batched_spec``, ``batched_model``)
+do not interact, and leave out what is only drawn.
 
 A copy that diverges (a force beyond ``DIVERGED_FORCE_N`` or a state beyond
 ``DIVERGED_LIMIT``, non-finite ones included) is frozen at rest so that it cannot poison the others
@@ -40,6 +37,8 @@ from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels
 from sim.batch.eligibility import Fallback, can_batch
 from sim.batch import metrics as batch_metrics
+# build_batched_spec: sim.envs.vector builds its copies through this module's name.
+from sim.batch.copies import COPY_PREFIX, batched_model, build_batched_spec  # noqa: F401
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.physics import drive_road_plates
@@ -47,104 +46,12 @@ from sim.suite.tasks import OBSERVATIONS
 from sim.suite.tasks import load_task as load
 from sim.suite.trace import Trace
 
-COPY_PREFIX = "bus{}/"
 # A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
 # MuJoCo's own 1e10, past which it resets the whole model, and far beyond any real bus.
 DIVERGED_LIMIT = 1e6
 # A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
 DIVERGED_FORCE_N = 1e9
 _POST_BLOCK = 16  # copies per block of the trace's body_acc and the metrics after the loop
-_SENSOR_SITES = ("body_imu", "wheel_imu")  # the sites the sensors read; the rest only draw
-# Drawn, never simulated: the skybox texture alone, built per copy, was nine tenths of compiling 256.
-_SCENE_ONLY = ("cameras", "lights", "keys", "textures", "materials")
-
-
-def copy_spec(plant, timestep_s: float, integrator: str = "RK4",
-              gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjSpec:
-    """One bus for the batch: ``build_spec`` without the world, the drawing geoms and sites."""
-    spec = qb.build_spec(plant, timestep_s, integrator, gravity_m_s2)
-    for kind in _SCENE_ONLY:
-        for element in list(getattr(spec, kind)):
-            spec.delete(element)
-    for geom in list(spec.geoms):
-        spec.delete(geom)
-    for site in list(spec.sites):
-        if site.name not in _SENSOR_SITES:
-            spec.delete(site)
-    return spec
-
-
-def build_batched_spec(plants: Sequence, timestep_s: float, integrator: str = "RK4",
-                       gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjSpec:
-    """Returns a spec holding one copy of the bus per plant, each with its own parameters.
-
-    Args:
-        plants: one ``PlantParameters`` per copy (at least one).
-        timestep_s, integrator, gravity_m_s2: as ``models.quarter_bus.build_spec``.
-    """
-    if not plants:
-        raise ValueError("plants is empty: a batch needs at least one bus")
-    parent = mujoco.MjSpec()
-    parent.modelname = f"quarter_bus_x{len(plants)}"
-    parent.copy_during_attach = True  # each attach copies, so the copies own their elements
-    children = {}  # one spec per distinct plant: each attach copies it
-    for i, plant in enumerate(plants):
-        child = children.get(plant)
-        if child is None:
-            child = children[plant] = copy_spec(plant, timestep_s, integrator, gravity_m_s2)
-        if i == 0:
-            parent.option.timestep = child.option.timestep
-            parent.option.integrator = child.option.integrator
-            parent.option.gravity = child.option.gravity
-            parent.option.disableflags = child.option.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-        parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
-    return parent
-
-
-_COMPILED: dict[tuple, mujoco.MjModel] = {}
-
-
-def batched_model(plants: Sequence, timestep_s: float, integrator: str = "RK4",
-                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> mujoco.MjModel:
-    """A compiled model of ``len(plants)`` copies with the given plants.
-
-    Building and compiling N copies costs a quarter of stepping them through a
-    5-s episode (0.5 s for 256, nearly all of it ``MjSpec.attach``), so the model
-    of each size is compiled once per process from ``build_batched_spec`` and
-    each batch only writes its plants into the compiled copies (``set_plants``).
-    A test checks that the result steps bit for bit like a model compiled with
-    those plants.
-    """
-    key = (len(plants), float(timestep_s), integrator, float(gravity_m_s2))
-    model = _COMPILED.get(key)
-    if model is None:  # copies of one plant: one copy_spec, and set_plants writes the others below
-        model = build_batched_spec([plants[0]] * len(plants), timestep_s, integrator, gravity_m_s2).compile()
-        _COMPILED.clear()  # one size at a time: a model of 512 copies holds tens of MB
-        _COMPILED[key] = model
-    set_plants(model, plants, gravity_m_s2)
-    return model
-
-
-def set_plants(model: mujoco.MjModel, plants: Sequence, gravity_m_s2: float) -> None:
-    """Writes each copy's m1, m2, k1, k2, c1, c2 (and the spring preloads) into ``model``,
-    as ``build_spec`` sets them, then recomputes the constants that depend on them."""
-    for i, plant in enumerate(plants):
-        prefix = COPY_PREFIX.format(i)
-        model.body(prefix + "bus_body").mass[0] = plant.m1
-        model.body(prefix + "wheel").mass[0] = plant.m2
-        suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
-        for name, stiffness, damping, preload in (
-            (qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
-            (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload),
-        ):
-            tendon = model.tendon(prefix + name).id
-            model.tendon_stiffness[tendon] = stiffness
-            model.tendon_damping[tendon] = damping
-            model.tendon_lengthspring[tendon] = (preload, preload)
-    data = mujoco.MjData(model)
-    mujoco.mj_setConst(model, data)  # body_subtreemass and the other derived constants
-
-
 def _index(addresses: Sequence[int]):
     """A slice when the addresses are evenly spaced (a strided view, no copies), else an array."""
     addresses = np.asarray(addresses, dtype=int)
