@@ -160,3 +160,18 @@ def check_blocks(model: mujoco.MjModel, single: mujoco.MjModel, i: int) -> None:
         name = single.sensor(s).name
         if model.sensor_adr[model.sensor(prefix + name).id] != i * single.nsensordata + single.sensor_adr[s]:
             raise ValueError(f"copy {i}: sensor {name} is not in its block")
+
+
+def batched_vehicle_model(configs: Sequence[Config], vehicle: str | None = None) -> mujoco.MjModel:
+    """The batched model of ``vehicle`` (default: the first config's ``run.vehicle``), copy i the vehicle
+    of ``configs[i]`` (its plant, or its bus): for N copies what ``sim.suite.vehicles.compile_vehicle``
+    is for one. The copies share the first config's simulation section. The quarter bus's model is
+    the one ``batched_model`` keeps per size: the next call of that size writes its own plants into it.
+    """
+    if not configs:
+        raise ValueError("configs is empty: a batch needs at least one vehicle")
+    vehicle = vehicle or configs[0].run.vehicle
+    if vehicle != "quarter_bus":
+        return build_batched_model(configs, vehicle)
+    simulation = configs[0].simulation
+    return batched_model([config.plant for config in configs], simulation.timestep_s, simulation.integrator)
