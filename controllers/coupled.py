@@ -153,7 +153,7 @@ class RollSkyhook(ModalSkyhook):
 from controllers.full_lqr import FullLQR  # noqa: E402
 from controllers.nn_coupled import NeuralCoupled  # noqa: E402  (torch and numba only when built)
 
-# The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.bus_episode builds them).
+# The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.episode.build_bus_controller builds them).
 COUPLED: dict[str, type[WholeVehicleController]] = {
     "modal_skyhook": ModalSkyhook,
     "roll_skyhook": RollSkyhook,

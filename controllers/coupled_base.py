@@ -32,7 +32,7 @@ class WholeVehicleController(Controller):
 
     Built with the bus (``models.bus.BusParameters``) besides the parameters, the
     control period and the force limit; ``corners`` and ``name`` are what
-    ``sim.suite.bus_episode`` reads.
+    ``sim.suite.fast_episode`` reads.
     """
 
     per_corner: ClassVar[bool] = False  # controllers.decoupled refuses it

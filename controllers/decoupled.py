@@ -84,7 +84,7 @@ class Decoupled:
     def corner_forces(self, sensors: dict[str, np.ndarray]) -> np.ndarray:
         """``__call__`` on a dict that holds the ``CORNER_SENSORS`` alone, or with the
         ``PREVIEW_SENSORS`` when the bus has them (what the vectorised controller is given), as
-        the bus's lean loop builds it (``sim.suite.bus_episode``)."""
+        the bus's lean loop builds it (``sim.suite.episode.build_bus_controller``)."""
         n = len(self.corners)
         if self.vectorised:
             forces = np.asarray(self.controllers[0](sensors))

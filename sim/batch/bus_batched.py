@@ -23,8 +23,9 @@ Only what the lean loop does with plain arrays runs here: a decoupled
 vectorised controller (``Controller.vectorised``; the nn too, one network per
 corner of every copy in its batched kernel), no realism (noise draws),
 no road preview, and the linear bus (a bump stop or tyre lift-off adds
-constraints, whose solver would couple the copies' iterations). ``eligible``
-says whether a run qualifies; ``sim.batch.bus_runs`` runs the rest in chunks.
+constraints, whose solver would couple the copies' iterations).
+``sim.batch.eligibility.can_batch`` says whether a run qualifies; ``sim.batch.execute``
+runs the rest one by one.
 A copy that fails, or any MuJoCo warning (it belongs to the whole model), sends
 the whole chunk through ``run_fast_bus_episode`` one run at a time, whose
 results are the ones of record.
@@ -38,86 +39,19 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-import controllers
-from controllers import coupled
 from controllers.decoupled import Decoupled
-from models import bus as mb
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
-from sim.config import Config, nonlinear_switches
+from sim.batch.copies import build_batched_model, check_blocks
+from sim.batch.eligibility import Fallback, can_batch
+from sim.config import Config
 from sim.suite import tasks as bus_tasks
-from sim.suite.vehicles import bus_parameters
-from sim.suite.bus_episode import BusEpisodeResult, attach_bus_metrics, run_fast_bus_episode
+from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
+from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
 
-COPY_PREFIX = "bus{}/"
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
-_SCENE_ONLY = ("cameras", "lights", "keys")
-
-
-class Fallback(Exception):
-    """The batched run cannot give the result of record: run every copy alone."""
-
-
-def eligible(config: Config, controller: str) -> bool:
-    """Whether a bus run of ``controller`` on ``config`` can run batched (module text)."""
-    if coupled.is_coupled(controller):
-        return False
-    try:
-        if not getattr(controllers.controller_class(controller), "vectorised", False):
-            return False
-    except Exception:  # noqa: BLE001 - an unknown name is refused elsewhere, with its own message
-        return False
-    if nonlinear_switches(config):  # stops and lift-off couple the copies' solver; the semi-active damper and the
-        return False                # nonlinear spring and dampers are elements the batched copies do not build
-    if bus_tasks.Realism.from_config(config) is not None:
-        return False
-    return config.simulation.integrator == "RK4"
-
-
-def _copy_spec(config: Config, vehicle: str) -> mujoco.MjSpec:
-    """The bus spec ``compile_bus`` compiles, without its scene-only elements."""
-    simulation = config.simulation
-    spec = mb.build_spec(bus_parameters(config, vehicle), simulation.timestep_s, simulation.integrator)
-    for kind in _SCENE_ONLY:
-        for element in list(getattr(spec, kind)):
-            spec.delete(element)
-    return spec
-
-
-def build_batched_model(configs: Sequence[Config], vehicle: str) -> mujoco.MjModel:
-    """One model of ``len(configs)`` buses, copy i the bus of ``configs[i]`` (at least one)."""
-    if not configs:
-        raise ValueError("configs is empty: a batch needs at least one bus")
-    parent = mujoco.MjSpec()
-    parent.modelname = f"{vehicle}_x{len(configs)}"
-    parent.copy_during_attach = True
-    first = _copy_spec(configs[0], vehicle)
-    parent.option.timestep = first.option.timestep
-    parent.option.integrator = first.option.integrator
-    parent.option.gravity = first.option.gravity
-    parent.option.disableflags = first.option.disableflags
-    for i, config in enumerate(configs):
-        child = first if i == 0 else _copy_spec(config, vehicle)
-        parent.attach(child, prefix=COPY_PREFIX.format(i), frame=parent.worldbody.add_frame())
-    return parent.compile()
-
-
-def _check_blocks(model: mujoco.MjModel, single: mujoco.MjModel, i: int) -> None:
-    """Copy i's joints, actuators and sensors sit at i x (the single model's sizes) + their own address."""
-    prefix = COPY_PREFIX.format(i)
-    for j in range(single.njnt):
-        name = single.joint(j).name
-        if model.jnt_qposadr[model.joint(prefix + name).id] != i * single.nq + single.jnt_qposadr[j]:
-            raise ValueError(f"copy {i}: joint {name} is not in its block")
-    for a in range(single.nu):
-        if model.actuator(prefix + single.actuator(a).name).id != i * single.nu + a:
-            raise ValueError(f"copy {i}: actuator {single.actuator(a).name} is not in its block")
-    for s in range(single.nsensor):
-        name = single.sensor(s).name
-        if model.sensor_adr[model.sensor(prefix + name).id] != i * single.nsensordata + single.sensor_adr[s]:
-            raise ValueError(f"copy {i}: sensor {name} is not in its block")
 
 
 class BatchedBusEpisodes:
@@ -142,8 +76,9 @@ class BatchedBusEpisodes:
                     config.actuator.force_limit_n) != (simulation.timestep_s, simulation.control_period_s,
                                                        simulation.duration_s, self.configs[0].actuator.force_limit_n):
                 raise ValueError("the copies of a batch must share timestep, control period, duration and force limit")
-            if not eligible(config, controller):
-                raise ValueError(f"controller {controller!r} on this config cannot run batched (sim.batch.bus_batched)")
+            if not can_batch(config, controller):
+                raise ValueError(f"controller {controller!r} on this config cannot run batched "
+                                 "(sim.batch.eligibility.can_batch)")
         self.steps = round(simulation.duration_s / simulation.control_period_s)
         self.force_limit = self.configs[0].actuator.force_limit_n
         # Each copy's own environment, reset as the lean loop resets it: its road and its rest state.
@@ -158,7 +93,7 @@ class BatchedBusEpisodes:
         if model.nq != n_copies * self.nq or model.nu != n_copies * self.nu or model.nsensordata != n_copies * self.ns:
             raise ValueError("the batched model is not N copies of the bus")
         for i, env in enumerate(self.envs):
-            _check_blocks(model, env.physics.model.ptr, i)
+            check_blocks(model, env.physics.model.ptr, i)
         self.layouts = [env.physics.layout for env in self.envs]
         # Copies whose road is built from the same inputs (vehicle_road reads the roads and simulation
         # sections, the wheelbase and track, and the seed's stream) share one road object's values.
@@ -225,7 +160,7 @@ class BatchedBusEpisodes:
 
     def run_alone(self) -> list[BusEpisodeResult]:
         """Every copy through ``run_fast_bus_episode``, one after the other."""
-        from sim.suite.bus_episode import build_bus_controller
+        from sim.suite.episode import build_bus_controller
 
         return [run_fast_bus_episode(config, build_bus_controller(self.design, self.controller_name, self.vehicle),
                                      road, seed, self.vehicle)
@@ -243,7 +178,7 @@ class BatchedBusEpisodes:
         gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
         for g in gathers[1:]:
             if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
-                raise ValueError("the copies' observation addresses differ")
+                raise Fallback("the copies' observation addresses differ")
         self._gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
                         np.stack([g[4] for g in gathers]))
         self._source = np.empty((n, 3 * self.nq + self.ns + 2))

@@ -1,6 +1,6 @@
 """``BatchedBusEnv``: N half or full buses in one MjModel as a ``gymnasium.vector.VectorEnv``.
 
-The copies are ``sim.batch.bus_batched``'s (``build_batched_model``: N attached copies of the
+The copies are ``sim.batch.copies``'s (``build_batched_model``: N attached copies of the
 bus's spec, copy i's qpos, qvel, qacc, ctrl and sensordata the i-th equal block of the model's),
 stepped together by one ``mj_step``. Each copy is read and driven through views of its blocks
 with the single bus's own functions (``StationLayout.drive_road`` and ``observations`` of the
@@ -25,7 +25,7 @@ from sim.extras import require
 require("rl", "gymnasium", "sim.envs")  # first: without the rl extra, one line naming it
 from gymnasium.vector import AutoresetMode  # noqa: E402
 
-from sim.batch.bus_batched import COPY_PREFIX, build_batched_model  # noqa: E402
+from sim.batch.copies import COPY_PREFIX, build_batched_model  # noqa: E402
 from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options  # noqa: E402
 from sim.errors import ConfigError  # noqa: E402

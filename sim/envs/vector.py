@@ -34,7 +34,8 @@ require("rl", "gymnasium", "sim.envs")  # first: without the rl extra, one line 
 from gymnasium.vector import AutoresetMode  # noqa: E402
 
 from models import quarter_bus as qb  # noqa: E402
-from sim.batch.physics import COPY_PREFIX, BatchedBuses, build_batched_spec  # noqa: E402
+from sim.batch.copies import COPY_PREFIX, build_batched_spec  # noqa: E402
+from sim.batch.physics import BatchedBuses  # noqa: E402
 from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
 from sim import limits  # noqa: E402
