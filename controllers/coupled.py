@@ -1,12 +1,17 @@
-"""Coupled (whole-vehicle) control of the half and the full bus (issue 13).
+"""Coupled (whole-vehicle) control of every vehicle with a body (issue 13; the quarter bus: issue 21).
 
 The decoupled scheme of the paper (``controllers/decoupled.py``) runs one
 quarter-bus controller per wheel station on that station's own sensors. A
 coupled controller sees the whole bus at once, the body's heave, pitch (and
 roll) as well as every corner, and returns all the corners' forces together.
 They are registered here, beside the decoupled ones (``COUPLED``), not in
-``controllers.registry``: they cannot run on the quarter bus, so the quarter
-bus's ``--ctrl all``, its sweeps and its tests never see them. Their
+``controllers.registry`` (which reserves their names). On the quarter bus (one station
+under a body in heave only, ``models.vehicle.from_plant``) T = [[1]] and each reduces to
+its station law: ``modal_skyhook`` and ``roll_skyhook`` (whose roll loop has no roll to act
+on, as on the half bus) are the skyhook F = -c_heave Y1', ``full_lqr`` is ``lqr``'s design,
+``nn_coupled`` is the ``nn`` (tests/test_coupled_one_station.py); ``controllers.one_station``
+runs them on the quarter bus's observation. A pitch or roll parameter set on a vehicle
+without that dof is refused in one line. Their
 parameters are ``controllers.<name>`` of the config, as for every controller.
 
 Sign conventions are those of ``sim/analysis/reference.py`` (ISO 8855; F_c
@@ -53,6 +58,7 @@ import numpy as np
 
 from controllers.coupled_base import WholeVehicleController, corner_to_modal_map, distribution_matrix
 from models.bus import BusParameters
+from models.vehicle import Vehicle
 
 
 SATURATIONS = ("clip", "forces", "accelerations")
@@ -97,30 +103,29 @@ class ModalSkyhook(WholeVehicleController):
 
     Params = ModalSkyhookParams
     name = "modal_skyhook"
+    linear_law = True  # clipped at the limit, as every law here
+    pitch_params = ("c_pitch",)
     roll_params = ("c_roll", "k_roll")
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
-        t = corner_to_modal_map(bus)
+        t = corner_to_modal_map(self.vehicle)
         self.distribution = np.linalg.pinv(t)
         levers = (t**2).sum(axis=1)  # sum 1, sum x^2, sum y^2
-        p = params
+        p, vehicle = params, self.vehicle
         gains = [p.c_heave, p.c_pitch, p.c_roll][: len(levers)]
         self.modal_damping = np.array([p.c_corner * lever if g is None else g for g, lever in zip(gains, levers)])
         self.box = None
         if p.saturation != "clip" and force_limit_n is not None:
             from controllers.box_distribution import BoxDistribution
 
-            inertias = [bus.mass_kg, bus.pitch_inertia_kg_m2, bus.roll_inertia_kg_m2][: len(levers)]
+            inertias = [vehicle.mass_kg, vehicle.pitch_inertia_kg_m2, vehicle.roll_inertia_kg_m2][: len(levers)]
             weights = 1.0 / np.array(inertias) if p.saturation == "accelerations" else None
             self.box = BoxDistribution(t, force_limit_n, weights)
 
     def modal_forces(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Q: the wanted heave force (N) and pitch (and roll) moments (N m)."""
-        rates = [observation["heave_velocity"], observation["pitch_rate"]]
-        if self.full:
-            rates.append(observation["roll_rate"])
-        q = -self.modal_damping * np.array(rates, dtype=float)
+        q = -self.modal_damping * np.array(self.body_rates(observation))
         if self.full and self.params.k_roll:
             q[2] -= self.params.k_roll * float(observation["roll"])
         return q
@@ -166,9 +171,25 @@ def is_coupled(name: str) -> bool:
     return name in COUPLED
 
 
-def make_coupled(name: str, bus: BusParameters, control_period_s: float, params: Mapping | None = None,
+def vehicle_controller_names(vehicle: str) -> tuple[str, ...]:
+    """Every controller that runs on ``vehicle``: the registered ones in registration order (the bus:
+    those that run per station, decoupled; a lazily registered one is a built-in, per station, and is
+    not imported to ask), then the whole-vehicle ones, which run on every vehicle (the quarter bus as
+    one station). ``--ctrl all``, the benchmark and a sweep's ``controllers: all`` run this list."""
+    import controllers
+    from controllers.decoupled import runs_per_corner
+    from controllers.registry import loaded_class
+
+    if vehicle == "quarter_bus":
+        return (*controllers.names(), *COUPLED)
+    per_corner = [n for n in controllers.names() if loaded_class(n) is None or runs_per_corner(loaded_class(n))]
+    return (*per_corner, *COUPLED)
+
+
+def make_coupled(name: str, bus: BusParameters | Vehicle, control_period_s: float, params: Mapping | None = None,
                  force_limit_n: float | None = None, where: str | None = None) -> WholeVehicleController:
-    """Builds whole-vehicle controller ``name`` for ``bus`` (ConfigError on a parameter not allowed)."""
+    """Builds whole-vehicle controller ``name`` for ``bus`` (a bus's parameters, or any ``Vehicle``:
+    the quarter bus's ``models.vehicle.from_plant``) (ConfigError on a parameter not allowed)."""
     cls = COUPLED[name]
     built = cls.params_from_mapping(params, where or f"controllers.{name}")
     controller = cls(built, control_period_s, force_limit_n, bus)
@@ -177,4 +198,4 @@ def make_coupled(name: str, bus: BusParameters, control_period_s: float, params:
 
 
 __all__ = ["COUPLED", "ModalSkyhook", "RollSkyhook", "FullLQR", "NeuralCoupled", "WholeVehicleController", "corner_to_modal_map",
-           "distribution_matrix", "is_coupled", "make_coupled"]
+           "distribution_matrix", "is_coupled", "make_coupled", "vehicle_controller_names"]

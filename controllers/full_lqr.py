@@ -1,4 +1,4 @@
-"""Full-state LQR of the whole bus on the reference's linear 7-DOF (half bus: 4-DOF) model.
+"""Full-state LQR of the whole bus on the reference's linear 7-DOF (half bus: 4-DOF; quarter bus: 2-DOF) model.
 
 Design model: ``sim.analysis.reference.state_matrices`` of the bus the
 controller is built for (its own copy, taken when it is built), road held level
@@ -18,6 +18,12 @@ The accelerations are rows of A and B_F, so the cost has a cross term:
 with z = C x + D F, Q = C' W C, N = C' W D, R = D' W D + I/F_r^2, and F = -K x,
 K = R^-1 (B_F' P + N'), P from ``scipy.linalg.solve_continuous_are``
 (tests/test_coupled.py checks K against python-control's ``lqr``).
+
+On the quarter bus (one station under a body in heave only) x = (Z, Y2, Z', Y2') and J is
+``controllers/lqr.py``'s term by term, so K is lqr's gain in these coordinates (lqr's x =
+(Z - Y2, Z', Y2, Y2') = M x, K = K_lqr M; tests/test_coupled_one_station.py, to 1e-9, and
+both against python-control). The two differ in the tyre estimate's Ft only: lqr's
+m1 Y1'' + m2 Y2'' and this m2 Y2'' + f, equal in the model, not in the last bits.
 
 State estimate from sensors a bus carries, no road sensor and no absolute
 height: velocities measured: Z' (integrated accelerometer at the centre of
@@ -46,10 +52,10 @@ import math
 import numpy as np
 from scipy import linalg
 
-from controllers.coupled_base import WholeVehicleController, corner_to_modal_map
+from controllers.coupled_base import WholeVehicleController, as_vehicle, corner_to_modal_map
 from controllers.lqr import checked_design
 from models.bus import BusParameters
-from models.vehicle import from_bus
+from models.vehicle import Vehicle
 from sim.analysis import reference
 
 
@@ -98,20 +104,20 @@ class FullLQRParams:
                 raise ValueError(f"{field.name}: {value!r} must be > 0")
 
 
-def modal_references(bus: BusParameters, p: FullLQRParams) -> list[float]:
-    """(a_z, a_theta[, a_phi]): the given ones, or acc_ref / sqrt(sum of the corners' lever^2)."""
+def modal_references(bus: BusParameters | Vehicle, p: FullLQRParams) -> list[float]:
+    """(a_z[, a_theta[, a_phi]]): the given ones, or acc_ref / sqrt(sum of the corners' lever^2)."""
     levers = (corner_to_modal_map(bus) ** 2).sum(axis=1)
     given = [p.heave_acc_ref_m_s2, p.pitch_acc_ref_rad_s2, p.roll_acc_ref_rad_s2][: len(levers)]
     return [p.acc_ref_m_s2 / math.sqrt(lever) if ref is None else ref for ref, lever in zip(given, levers)]
 
 
-def design(bus: BusParameters, p: FullLQRParams):
-    """(A, B, Q, R, N, G) of the module text, from the reference's matrices."""
-    vehicle = from_bus(bus)
+def design(bus: BusParameters | Vehicle, p: FullLQRParams):
+    """(A, B, Q, R, N, G) of the module text, from the reference's matrices of ``bus`` (any vehicle)."""
+    vehicle = as_vehicle(bus)
     a, _, _, b = reference.state_matrices(vehicle)
     eq = reference.equations(vehicle)
     n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.stations)
-    refs = modal_references(bus, p)
+    refs = modal_references(vehicle, p)
     c_acc, d_acc = a[n:n + nb], b[n:n + nb]
     travel = np.zeros((nc, n))
     tyre = np.zeros((nc, n))
@@ -133,14 +139,14 @@ def design(bus: BusParameters, p: FullLQRParams):
     return a, b, q, r, cross, np.vstack([travel, tyre])
 
 
-def lqr_gain(bus: BusParameters, p: FullLQRParams) -> np.ndarray:
+def lqr_gain(bus: BusParameters | Vehicle, p: FullLQRParams) -> np.ndarray:
     """K (corners x 2n) of F = -K x, x = (q, q') of the reference."""
     a, b, q, r, cross, _ = design(bus, p)
     riccati = linalg.solve_continuous_are(a, b, q, r, s=cross)
     return np.linalg.solve(r, b.T @ riccati + cross.T)
 
 
-def _gain_and_loop(bus: BusParameters, p: FullLQRParams) -> tuple[np.ndarray, np.ndarray]:
+def _gain_and_loop(bus: BusParameters | Vehicle, p: FullLQRParams) -> tuple[np.ndarray, np.ndarray]:
     a, b, *_ = design(bus, p)
     gain = lqr_gain(bus, p)
     return gain, a - b @ gain
@@ -154,12 +160,15 @@ class FullLQR(WholeVehicleController):
 
     Params = FullLQRParams
     name = "full_lqr"
+    linear_law = True  # clipped at the limit, as every law here
+    pitch_params = ("pitch_acc_ref_rad_s2",)
     roll_params = ("roll_acc_ref_rad_s2", "roll_ref_rad", "roll_angle")
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
-        self.gain = checked_design(self.name, params, lambda: _gain_and_loop(bus, params))
-        *_, g = design(bus, params)
+        vehicle = self.vehicle
+        self.gain = checked_design(self.name, params, lambda: _gain_and_loop(vehicle, params))
+        *_, g = design(vehicle, params)
         n = g.shape[1]
         self.roll_from_gyro = self.full and params.roll_angle == "gyro"
         if self.roll_from_gyro:  # q = S (d, t, phi): phi given, the rest the least squares of (d, t) - G_phi phi
@@ -173,7 +182,7 @@ class FullLQR(WholeVehicleController):
         else:
             self.position_gain = self.gain[:, :n] @ np.linalg.pinv(g)  # on (d, t_hat)
         self.velocity_gain = self.gain[:, n:]
-        stations = [bus.corners[c] for c in self.corners]
+        stations = vehicle.stations
         self._m2, self._k1, self._c1, self._k2, self._c2 = (np.array([getattr(s, k) for s in stations])
                                                             for k in ("m2", "k1", "c1", "k2", "c2"))
         self._decay = np.exp(-self._k2 / self._c2 * control_period_s)
@@ -195,10 +204,7 @@ class FullLQR(WholeVehicleController):
             mean = 0.5 * (self._tyre_force + tyre_force)
             estimate = self._decay * self.tyre_deflection_estimate - (1.0 - self._decay) * mean / self._k2
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
-        rates = [float(observation["heave_velocity"]), float(observation["pitch_rate"])]
-        if self.full:
-            rates.append(float(observation["roll_rate"]))
-        velocities = np.concatenate([rates, np.asarray(observation["wheel_velocity"], dtype=float)])
+        velocities = np.concatenate([self.body_rates(observation), np.asarray(observation["wheel_velocity"], dtype=float)])
         positions = [d, estimate, [float(observation["roll"])]] if self.roll_from_gyro else [d, estimate]
         force = -(self.position_gain @ np.concatenate(positions) + self.velocity_gain @ velocities)
         self._force = np.asarray(self.clip(force), dtype=float)

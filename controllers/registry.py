@@ -16,8 +16,8 @@ from sim.errors import ConfigError, UserError
 
 _CLASSES: dict[str, type[Controller]] = {}
 _LAZY: dict[str, str] = {}  # name -> "module:attribute", imported on first use
-# The whole-vehicle controllers of the half and full bus (controllers.coupled.COUPLED, kept there so
-# that the quarter bus never imports the bus): their names are taken, by module.
+# The whole-vehicle controllers (controllers.coupled.COUPLED, kept there so that a registered
+# controller's run never imports them): their names are taken, by module.
 _WHOLE_VEHICLE: dict[str, str] = {}
 
 
@@ -41,7 +41,7 @@ def register(name: str) -> Callable[[type[Controller]], type[Controller]]:
 
 def _taken_by(name: str, cls: type) -> str | None:
     """What already holds controller ``name`` if it is not ``cls``: a class (module and name), a
-    lazily imported one, or a whole-vehicle controller of the bus; None when the name is free."""
+    lazily imported one, or a whole-vehicle controller; None when the name is free."""
     known = _CLASSES.get(name)
     if known is not None and known is not cls:
         built_in = "the built-in " if known.__module__.startswith("controllers.") else ""
@@ -50,7 +50,7 @@ def _taken_by(name: str, cls: type) -> str | None:
     if target is not None and target != f"{cls.__module__}:{cls.__qualname__}":
         return f"the built-in {target.replace(':', '.')}"
     if name in _WHOLE_VEHICLE:
-        return f"the built-in whole-vehicle controller of {_WHOLE_VEHICLE[name]} (the half and full bus)"
+        return f"the built-in whole-vehicle controller of {_WHOLE_VEHICLE[name]} (every vehicle)"
     return None
 
 
@@ -92,9 +92,9 @@ def controller_class(name: str) -> type[Controller]:
         cls = getattr(importlib.import_module(module_name), attribute)
         return register(name)(cls)
     if name in _WHOLE_VEHICLE:
-        raise UserError(f"controller {name!r} is a whole-vehicle controller of the half and full bus "
-                        f"({_WHOLE_VEHICLE[name]}): run it with --vehicle half_bus or full_bus; the quarter bus's "
-                        f"are: {', '.join(names())}")
+        raise UserError(f"controller {name!r} is a whole-vehicle controller ({_WHOLE_VEHICLE[name]}), which "
+                        f"sim.run, sim.batch and sim.benchmark run on every vehicle; here choose one of: "
+                        f"{', '.join(names())}")
     raise UserError(f"unknown controller {name!r}; choose one of: {', '.join(names())}")
 
 

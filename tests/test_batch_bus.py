@@ -221,10 +221,7 @@ def test_bad_bus_sweep_input_is_one_line_and_exit_code_2_before_any_work(tmp_pat
     assert not out.exists()
 
 
-def test_a_quarter_bus_sweep_refuses_a_coupled_controller_and_the_half_bus_its_roll(tmp_path, capsys):
-    path = _write(tmp_path, "controllers: [full_lqr]\nduration_s: 0.1\n")
-    assert batch.main([str(path), "--out", str(tmp_path / "a"), "--quiet"]) == 2
-    assert "'full_lqr' is a whole-vehicle controller of the bus; set vehicle: full_bus" in capsys.readouterr().err
+def test_the_half_bus_refuses_a_roll_plant_parameter(tmp_path, capsys):
     path = _write(tmp_path, "vehicle: half_bus\ncontrollers: [pid]\nduration_s: 0.3\nroads: {bump: {}}\n"
                             "plants:\n  - {cg_y_m: {values: [0.2]}}\n", "half.yaml")
     assert batch.main([str(path), "--out", str(tmp_path / "b"), "--quiet"]) == 2

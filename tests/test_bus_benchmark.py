@@ -153,12 +153,17 @@ def test_the_half_bus_has_no_roll_columns(tmp_path):
     assert all(len(row) == 2 + len(bench_tables.BUS_COLUMNS) - 4 for row in main) and " roll " not in text.split("\n\n")[1]
 
 
-def test_adding_a_controller_to_the_bus_benchmark_is_its_name_in_controllers():
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "half_bus", "full_bus"])
+def test_the_benchmark_runs_every_controller_sim_run_ctrl_all_runs(vehicle):
     import controllers
     from controllers.coupled import COUPLED
+    from controllers.decoupled import runs_per_corner
+    from sim.suite.episode import controller_names
 
-    assert set(benchmark.BUS_CONTROLLERS) >= {"passive", "pd", "pid", "skyhook", "lqr", "nn", *COUPLED}
-    assert all(n in controllers.names() or n in COUPLED for n in benchmark.BUS_CONTROLLERS)
+    config = load_config(None, [f"run.vehicle={vehicle}", "run.controller=all"])
+    assert benchmark.controllers_of(vehicle) == tuple(controller_names(config))
+    decoupled = [n for n in controllers.names() if vehicle == "quarter_bus" or runs_per_corner(controllers.controller_class(n))]
+    assert benchmark.controllers_of(vehicle) == (*decoupled, *COUPLED)  # every registered one, then the coupled
 
 
 def _config(tmp_path, text: str) -> str:
@@ -169,8 +174,6 @@ def _config(tmp_path, text: str) -> str:
 
 @pytest.mark.parametrize("argv, message", [
     (["--vehicle", "lorry"], r"--vehicle 'lorry': choose one of quarter_bus, half_bus, full_bus"),
-    (["--vehicle", "quarter_bus", "--ctrl", "full_lqr"], r"controller 'full_lqr' is a whole-vehicle controller of the "
-                                                         r"half and full bus"),
     (["--ctrl", "nonesuch"], r"unknown controller 'nonesuch'"),
     (["--seeds", "0"], r"--seeds 0: must be 1 to 1000"),
     (["--config", "roads:\n  iso:\n    coherence_model: ammon\n"],

@@ -9,6 +9,7 @@ a road too large for memory; the bus's own list of controllers.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 
@@ -251,7 +252,7 @@ def _plugin(tmp_path, name: str):
 @pytest.mark.parametrize(("name", "holder"), [
     ("skyhook", r"the built-in controllers\.skyhook\.Skyhook"),
     ("nn", r"the built-in controllers\.nn\.NeuralController"),  # registered lazily: never imported to ask
-    ("full_lqr", r"the built-in whole-vehicle controller of controllers\.coupled \(the half and full bus\)"),
+    ("full_lqr", r"the built-in whole-vehicle controller of controllers\.coupled \(every vehicle\)"),
 ])
 def test_a_plugin_over_a_built_in_name_is_refused(tmp_path, capsys, name, holder):
     argv = ["--plugin", str(_plugin(tmp_path, name)), "--ctrl", name, "--vehicle", "full_bus", "--duration", "0.2",
@@ -286,9 +287,10 @@ def test_the_unknown_controller_message_of_the_bus_lists_the_bus_controllers(tmp
     assert {"modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled", "pid", "lqr"} <= set(listed)
 
 
-def test_a_whole_vehicle_controller_on_the_quarter_bus_says_where_it_runs(tmp_path, capsys):
-    assert run.main(["--ctrl", "full_lqr", "--out", str(tmp_path / "o")]) == 2
-    assert "'full_lqr' is a whole-vehicle controller of the half and full bus" in _one_error_line(capsys)
+def test_a_whole_vehicle_controller_runs_on_the_quarter_bus_as_one_station(tmp_path, capsys):
+    assert run.main(["--ctrl", "full_lqr", "--duration", "0.2", "--out", str(tmp_path / "o")]) == 0
+    document = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert document["controller"] == "full_lqr" and document["status"] == "ok" and "vehicle" not in document
 
 
 # -- frequency band ---------------------------------------------------------------------------------

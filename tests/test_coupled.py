@@ -211,7 +211,6 @@ def test_sim_run_full_bus_pothole(tmp_path, capsys, name):
      "travel_ref_m"),
     (["--vehicle", "full_bus", "--ctrl", "full_lqr", "--set", "controllers.full_lqr.bogus=1"], "bogus"),
     (["--vehicle", "full_bus", "--ctrl", "full_lqr", "--set", "controllers.full_lqr.roll_angle=imu"], "roll_angle"),
-    (["--ctrl", "full_lqr"], "full_lqr"),  # the quarter bus has no whole-vehicle controller
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, argv, words):
     assert run.main([*argv, "--road", "pothole" if "--vehicle" in argv else "step", "--out",

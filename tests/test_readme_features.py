@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from sim.benchmark import BUS_CONTROLLERS, CONTROLLERS
+from sim.benchmark import controllers_of
 from sim.config import VEHICLE_NAMES, VEHICLE_ROADS, load_config
 from sim.suite.episode import controller_names
 
@@ -39,7 +39,7 @@ def test_controller_count_is_what_ctrl_all_runs(vehicle):
     assert count == len(controller_names(config))
 
 
-def test_benchmark_counts_are_its_controller_lists():
-    row = _row("`sim.benchmark`")
-    assert row["quarter_bus"] == f"{len(CONTROLLERS)} controllers"
-    assert row["half_bus"] == row["full_bus"] == f"{len(BUS_CONTROLLERS)} controllers"
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_benchmark_counts_are_its_controller_lists(vehicle):
+    count = int(re.match(r"(\d+)", _row("`sim.benchmark`")[vehicle]).group(1))
+    assert count == len(controllers_of(vehicle))

@@ -400,14 +400,12 @@ def _vehicle(check: _Checker, data: Mapping, base_data: Mapping) -> str:
 
 
 def vehicle_controllers(vehicle: str) -> list[str]:
-    """The controllers a sweep of ``vehicle`` may name: the registered ones (the bus: those that run per
-    corner, decoupled), then, for the bus, the whole-vehicle ones (``controllers.coupled.COUPLED``)."""
-    if vehicle == "quarter_bus":
-        return list(controllers.names())
-    from controllers.coupled import COUPLED
-    from controllers.decoupled import runs_per_corner
+    """The controllers a sweep of ``vehicle`` may name (``controllers.coupled.vehicle_controller_names``):
+    the registered ones (the bus: those that run per corner, decoupled), then the whole-vehicle ones
+    (``controllers.coupled.COUPLED``; the quarter bus as one station)."""
+    from controllers.coupled import vehicle_controller_names
 
-    return [n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(COUPLED)
+    return list(vehicle_controller_names(vehicle))
 
 
 def _controllers(check: _Checker, value: Any, vehicle: str = "quarter_bus") -> list[str]:
@@ -420,12 +418,6 @@ def _controllers(check: _Checker, value: Any, vehicle: str = "quarter_bus") -> l
             raise check.fail(f"controllers[{i}]", name, "must be a controller name")
         if name in known:
             continue
-        if vehicle == "quarter_bus":
-            from controllers.coupled import is_coupled
-
-            if is_coupled(name):
-                raise check.fail(f"controllers[{i}]", name, "is a whole-vehicle controller of the bus; "
-                                 "set vehicle: full_bus or half_bus, or choose from " + ", ".join(known))
         try:
             controllers.controller_class(name)
         except UserError:

@@ -1,21 +1,24 @@
 """``python -m sim.benchmark [--vehicle V]``: every controller on every standard scenario of a vehicle, markdown tables.
 
-The quarter bus (default): ``CONTROLLERS`` on ``SCENARIOS``: the paper's 0.1 m road step (5 s),
-the 0.08 m x 3 m bump at 10 m/s (5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (60 s,
-five seeds each: their rows are the seeds' means, and a second table sets the exact stationary
-values of ``sim.analysis.stationary`` beside the mean and its 95 % confidence interval).
-Columns: comfort (ISO 2631-1 Wk-weighted RMS body acceleration and VDV), suspension travel
-(RMS and peak), road holding (RMS dynamic tyre load over the static load, and the fraction of
-time the tyre would leave the road) and the force (RMS, peak, mean power).
+Controllers (``controllers_of``): every one that applies, ``sim.run --ctrl all``'s list (the registered
+ones in registration order, a plugin's too, then the whole-vehicle ones: on the quarter bus these run
+on its one station, where they are its station laws; on the bus the others run one per station,
+``controllers.decoupled``). ``rl`` on the bus is the quarter bus's policy at every station (no policy
+is trained on the bus); ``preview_lqr`` runs with the road preview on (``CONTROLLER_OVERRIDES``).
 
-The half and full bus (``--vehicle half_bus|full_bus``): ``BUS_CONTROLLERS``, one a line: passive
-and the decoupled ones (one per wheel station on its own sensors, ``controllers.decoupled``),
-then the whole-vehicle ones of ``controllers.coupled`` (docs/coupled.md), on ``BUS_SCENARIOS``:
-the 0.1 m step, the 0.08 m x 3 m hump at 10 m/s, the 0.05 m x 1 m pothole under the left track
-at 10 m/s (5 s each), the two-track ISO 8608 road (isotropic coherence, docs/ride.md) of class C
-at 20 m/s and D at 10 m/s: 60 s, **three seeds** (``BUS_DEFAULT_SEEDS``: a 60-s full-bus episode
-costs about 3.6 s of CPU against the quarter bus's 1.5, the NN's 18 s), each ISO row the seeds'
-mean. The bus's ``benchmark.md`` holds:
+The quarter bus (default), ``SCENARIOS``: the paper's 0.1 m road step (5 s), the 0.08 m x 3 m bump
+at 10 m/s (5 s), ISO 8608 class C at 20 m/s and class D at 10 m/s (60 s, five seeds each: their rows
+are the seeds' means, and a second table sets the exact stationary values of
+``sim.analysis.stationary`` beside the mean and its 95 % confidence interval). Columns: comfort (ISO
+2631-1 Wk-weighted RMS body acceleration and VDV), suspension travel (RMS and peak), road holding
+(RMS dynamic tyre load over the static load, and the fraction of time the tyre would leave the road)
+and the force (RMS, peak, mean power).
+
+The half and full bus (``--vehicle half_bus|full_bus``), ``BUS_SCENARIOS``: the 0.1 m step, the
+0.08 m x 3 m hump at 10 m/s, the 0.05 m x 1 m pothole under the left track at 10 m/s (5 s each), the
+two-track ISO 8608 road (isotropic coherence, docs/ride.md) of class C at 20 m/s and D at 10 m/s:
+60 s, **three seeds** (``BUS_DEFAULT_SEEDS``: a 60-s full-bus episode costs about 3.6 s of CPU
+against the quarter bus's 1.5, the NN's 18 s), each ISO row the seeds' mean. ``benchmark.md`` holds:
 
 1. a row per scenario and controller: the passengers (the worst seat's ISO 2631-1 Wk RMS and
    its name, the highest VDV and MSDV over the seats), the body (RMS and peak pitch and roll,
@@ -25,14 +28,12 @@ mean. The bus's ``benchmark.md`` holds:
    track is the quarter bus's road seed for seed, ``sim.roads.two_track``): how far the quarter
    bus's figure is from the worst seat, the best and the RMS over all seats;
 3. ISO roads: the exact stationary values of ``sim.analysis.stationary`` (the decoupled
-   controllers with a linear form: passive, PD, PID, skyhook, LQR) beside the seeds' mean and its
-   95 % interval;
+   controllers with a linear form) beside the seeds' mean and its 95 % interval;
 4. ISO roads, the same controllers: the quarter, half and full bus on the same road, exact.
 
 Each scenario's figures are those of the ``python -m sim.run`` command printed under the tables
-(the same episodes: ``sim.suite.fast_episode`` is bit-identical to ``sim.run``'s runner, and
-``run_fast_bus_episode`` is what ``sim.run`` runs for the bus). Writes ``DIR/benchmark.md``
-(default ``runs/benchmark``); the tables are ``sim.benchmark.tables``.
+(the same episodes, the lean loops ``sim.run`` runs). Writes ``DIR/benchmark.md`` (default
+``runs/benchmark``); the tables are ``sim.benchmark.tables``.
 """
 
 from __future__ import annotations
@@ -49,11 +50,6 @@ from sim.benchmark import tables
 from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
-CONTROLLERS = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl",
-               "preview_lqr",
-               # issue 14: the semi-active laws (controllers/semi_active.py); through the semi-active damper
-               # with --config and nonlinear.semi_active on, else through the actuator (docs/semiactive.md)
-               "sa_skyhook", "sa_skyhook_onoff", "sa_groundhook", "sa_groundhook_onoff", "sa_hybrid", "sa_hybrid_onoff")
 # A controller that reads a sensor the default bus lacks runs with it on: the road preview (docs/preview.md).
 CONTROLLER_OVERRIDES = {"preview_lqr": ("preview.range_m=2",)}
 
@@ -73,19 +69,6 @@ SCENARIOS = (
     Scenario("ISO D, 10 m/s", "iso", 60.0, ("roads.iso.road_class=D", "roads.iso.speed_m_s=10")),
 )
 DEFAULT_SEEDS = 5  # ISO roads: episodes per controller, seeds seed .. seed + 4 (module text)
-# Adding a controller to the bus benchmark is adding its name here.
-BUS_CONTROLLERS = (
-    "passive",
-    "pd",
-    "pid",
-    "skyhook",
-    "lqr",
-    "nn",
-    "modal_skyhook",   # whole-vehicle: controllers.coupled.COUPLED
-    "roll_skyhook",
-    "full_lqr",
-    "nn_coupled",
-)
 BUS_SCENARIOS = (
     Scenario("step 0.1 m", "step", 5.0),
     Scenario("hump 0.08 m, 10 m/s", "bump", 5.0),
@@ -94,6 +77,12 @@ BUS_SCENARIOS = (
 )
 BUS_DEFAULT_SEEDS = 3
 VEHICLES = ("quarter_bus", "half_bus", "full_bus")
+
+
+def controllers_of(vehicle: str) -> tuple[str, ...]:
+    """Every controller that applies to ``vehicle`` (module text): ``sim.run --ctrl all``'s list."""
+    from controllers.coupled import vehicle_controller_names
+    return vehicle_controller_names(vehicle)
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -106,7 +95,7 @@ def build_parser() -> cli.ArgumentParser:
                         help="quarter_bus (default) | half_bus | full_bus; the bus: its own controllers, "
                              "scenarios and tables (module text)")
     parser.add_argument("--ctrl", nargs="+", metavar="NAME",
-                        help=f"controllers to run (default: all {len(CONTROLLERS)}; the bus: BUS_CONTROLLERS)")
+                        help="controllers to run (default: every one that applies to the vehicle, as sim.run --ctrl all)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="one episode length for every scenario, s (default: 5 s step and bump, 60 s ISO)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="episode seed (the ISO roads' phases)")
@@ -147,7 +136,6 @@ def main(argv: list[str] | None = None) -> int:
     return cli.run_entry_point(PROG, build_parser(), argv, _run)
 
 
-
 def _run(args) -> int:
     _check_arguments(args)
     if args.vehicle is not None and args.vehicle not in VEHICLES:
@@ -155,7 +143,7 @@ def _run(args) -> int:
     for plugin in args.plugin:
         cli.load_plugin(plugin)
     bus = args.vehicle not in (None, "quarter_bus")
-    args.ctrl = args.ctrl or list(BUS_CONTROLLERS if bus else CONTROLLERS)
+    args.ctrl = args.ctrl or list(controllers_of(args.vehicle or "quarter_bus"))  # after the plugins: theirs too
     args.seeds = (BUS_DEFAULT_SEEDS if bus else DEFAULT_SEEDS) if args.seeds is None else args.seeds
     plan = _BusPlan(args) if bus else _QuarterBusPlan(args)  # every config and controller checked: no work yet
     outputs.check_output_dir(args.out)  # before the work, not after it
@@ -192,14 +180,13 @@ class _QuarterBusPlan:
     scenarios = SCENARIOS
 
     def __init__(self, args):
-        import controllers
         from sim import limits
         from sim.config import check_quarter_bus, load_config
         from sim.suite import preview
-        from sim.suite.episode import build_controller, check_controller_sections
+        from sim.suite.episode import build_controller, check_controller_sections, check_quarter_bus_controller
 
         for name in args.ctrl:
-            controllers.controller_class(name)  # unknown names fail here, with the choices
+            check_quarter_bus_controller(name)  # unknown names fail here, with the choices
         self.args, self.configs, self.own = args, {}, {}  # own: (scenario, controller) -> with CONTROLLER_OVERRIDES
         self.stationary_rows = []
         for scenario in SCENARIOS:
@@ -249,8 +236,7 @@ class _QuarterBusPlan:
             "Each scenario's figures, for every controller:",
             "",
             *(f"- {scenario.label}: `{run_command(scenario, args)}`" for scenario in SCENARIOS),
-            *(f"- {name}: the same command with `--ctrl {name} --set {' --set '.join(CONTROLLER_OVERRIDES[name])}`"
-              for name in args.ctrl if name in CONTROLLER_OVERRIDES),
+            *_override_lines(args.ctrl),
         ]
 
 
@@ -264,6 +250,10 @@ class _BusPlan:
         self.args, self.configs = args, _configs(args, args.vehicle, BUS_SCENARIOS)
         self.iso = [s for s in BUS_SCENARIOS if s.road == "iso"]
         self.quarter_configs = _configs(args, "quarter_bus", self.iso)
+        # (vehicle, scenario, controller) -> its config with CONTROLLER_OVERRIDES, as the quarter bus's plan
+        self.own = {(v, s, n): c for n in args.ctrl if n in CONTROLLER_OVERRIDES
+                    for v, scenarios in ((args.vehicle, BUS_SCENARIOS), ("quarter_bus", self.iso))
+                    for s, c in _configs(args, v, scenarios, CONTROLLER_OVERRIDES[n]).items()}
         self.buses = {v: _models_configs(args, v, self.iso) for v in ("half_bus", "full_bus")}
         self.corners = ()
         self.seat_rows, self.exact_rows, self.model_rows = [], [], []
@@ -272,6 +262,7 @@ class _BusPlan:
     def _check(self) -> None:
         """Every controller, road and size, before any work (one line, exit 2)."""
         from sim import limits
+        from sim.suite import preview
         from sim.suite.bus_episode import build_bus_controller
         from sim.suite.roads import vehicle_road
         from sim.suite.episode import build_controller, check_controller_sections
@@ -279,13 +270,15 @@ class _BusPlan:
         args, configs = self.args, self.configs
         for scenario, config in configs.items():  # the roads' own checks first (one seed: they hold for all)
             vehicle_road(config, scenario.road, random=args.seed)
-        for config in configs.values():
+        for (vehicle, scenario, _), config in self.own.items():
+            preview.sample_count(config, scenario.road, vehicle)
+        for scenario, config in configs.items():
             check_controller_sections(config)
             for name in args.ctrl:
-                build_bus_controller(config, name)
-        for config in self.quarter_configs.values():
+                build_bus_controller(self.config(scenario, name), name)
+        for scenario in self.quarter_configs:
             for name in _quarter_names(args.ctrl):
-                build_controller(config, name)
+                build_controller(self.config(scenario, name, "quarter_bus"), name)
         corners = len(build_bus_controller(configs[BUS_SCENARIOS[0]], args.ctrl[0]).corners)
         estimates = {s: limits.episode_estimate(c.simulation.duration_s, c.simulation.timestep_s,
                                                 c.simulation.control_period_s) for s, c in configs.items()}
@@ -297,19 +290,25 @@ class _BusPlan:
     def episode(self, scenario, name: str, seed: int):
         from sim.suite.bus_episode import run_fast_bus_episode
 
-        result = run_fast_bus_episode(self.configs[scenario], name, scenario.road, seed)
+        result = run_fast_bus_episode(self.config(scenario, name), name, scenario.road, seed)
         self.corners = result.corners
         return result
+
+    def config(self, scenario, name: str, vehicle: str | None = None):
+        """The config ``name`` runs ``scenario`` with on ``vehicle`` (default the bus): with its overrides."""
+        vehicle = vehicle or self.args.vehicle
+        plain = self.configs if vehicle == self.args.vehicle else self.quarter_configs
+        return self.own.get((vehicle, scenario, name), plain[scenario])
 
     def iso_rows(self, scenario, name: str, results, seeds) -> list[str]:
         """The rows of the seat, exact and models tables; returns the quarter bus's failures."""
         from sim.suite.fast_episode import run_fast_episode
 
-        config, failures = self.configs[scenario], []
+        config, failures = self.config(scenario, name), []
         label = scenario.label if len(seeds) == 1 else f"{scenario.label} (mean of {len(seeds)})"
         quarter_wk = None
         if name in _quarter_names([name]):
-            runs = [run_fast_episode(self.quarter_configs[scenario], name, "iso", seed) for seed in seeds]
+            runs = [run_fast_episode(self.config(scenario, name, "quarter_bus"), name, "iso", seed) for seed in seeds]
             quarter_wk = (sum(r.metrics["wk_rms_body_acc_m_s2"] for r in runs) / len(runs)
                           if all(r.ok for r in runs) else None)
             failures += [f"{name} on {scenario.label} (quarter bus): {r.message}" for r in runs if not r.ok]
@@ -341,23 +340,31 @@ class _BusPlan:
             lines += [f"ISO roads: each seat's Wk RMS, m/s2, and the quarter bus's (one corner of the bus alone: "
                       f"`python -m sim.run --ctrl NAME --road iso`, its road the bus's left track, {quarter_seeds}); "
                       "'vs': quarter bus / seat - 1 (negative: the quarter bus understates what that seat feels) "
-                      "against the worst seat, the best and the RMS over all seats. The whole-vehicle controllers "
-                      "have no quarter bus.", "", *tables.seat_table(self.seat_rows, seats), ""]
+                      "against the worst seat, the best and the RMS over all seats. The whole-vehicle controllers' "
+                      "quarter-bus cells stay empty: on one station each is a decoupled law above (modal and roll "
+                      "skyhook: skyhook; full_lqr: lqr; nn_coupled: nn).", "", *tables.seat_table(self.seat_rows, seats), ""]
         if self.exact_rows:
             lines += [*tables.exact_table(self.exact_rows, seeds, iso_config.simulation.duration_s), "",
                       *tables.models_table(self.model_rows), ""]
         lines += ["Each scenario's figures, for every controller:", "",
                   *(f"- {s.label}: `{run_command(s, args)}`" for s in BUS_SCENARIOS),
-                  *(f"- {s.label}, the quarter bus: `{run_command(s, quarter_args)}`" for s in iso)]
+                  *(f"- {s.label}, the quarter bus: `{run_command(s, quarter_args)}`" for s in iso),
+                  *_override_lines(args.ctrl)]
         return lines
 
 
-def _configs(args, vehicle: str, scenarios) -> dict:
-    """Each scenario's config for ``vehicle`` (the user's, the scenario's roads, the duration)."""
+def _override_lines(names) -> list[str]:
+    """The command-list lines of the controllers run with ``CONTROLLER_OVERRIDES``."""
+    return [f"- {name}: the same command with `--ctrl {name} --set {' --set '.join(CONTROLLER_OVERRIDES[name])}`"
+            for name in names if name in CONTROLLER_OVERRIDES]
+
+
+def _configs(args, vehicle: str, scenarios, extra=()) -> dict:
+    """Each scenario's config for ``vehicle`` (the user's, the scenario's roads, ``extra``, the duration)."""
     from sim.config import load_config
 
     # The quarter bus's reference runs read the user's bus config too: its bus keys are the bus's.
-    return {s: load_config(args.config, [*s.overrides, f"simulation.duration_s={args.duration or s.duration_s!r}",
+    return {s: load_config(args.config, [*s.overrides, *extra, f"simulation.duration_s={args.duration or s.duration_s!r}",
                                          f"run.vehicle={vehicle}"], vehicle_keys=vehicle != "quarter_bus")
             for s in scenarios}
 
@@ -374,9 +381,8 @@ def _models_configs(args, vehicle: str, scenarios) -> dict:
 
 
 def _quarter_names(names) -> list[str]:
-    """The controllers that also run on the quarter bus (not the whole-vehicle ones)."""
+    """The decoupled controllers, whose quarter bus is one corner of the bus alone (the seat table's column)."""
     from controllers.coupled import is_coupled
-
     return [n for n in names if not is_coupled(n)]
 
 

@@ -129,12 +129,16 @@ def stationary_cells(config, name: str, results) -> list[str]:
         # linear plant's, not this one's (the semi-active damper's F = -c s' is no linear loop, whatever the law)
         return [cell for metric, _, scale, form in STATIONARY_COLUMNS
                 for cell in ("nonlinear plant", mean_cell([r.metrics[metric] * scale for r in results], form))]
+    from controllers.coupled import COUPLED
+
     try:
+        if name in COUPLED:  # a whole-vehicle law: sim.analysis.stationary has no form for it (linear or not)
+            raise frequency.NotLinearError(name)
         unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
         exact = stationary.exact_for_config(unlimited, name)["generator"]
         note = ""
     except frequency.NotLinearError:
-        exact, note = None, "not linear"
+        exact, note = None, "no form" if getattr(COUPLED.get(name), "linear_law", False) else "not linear"
     if exact is not None and limit is not None and any(r.metrics["peak_force_n"] >= limit * (1 - 1e-9)
                                                        for r in results):
         exact, note = None, "saturates"
@@ -163,7 +167,10 @@ def stationary_text(rows, seeds, duration_s: float) -> list[str]:
              f"{len(seeds)} episodes of {duration_s:g} s (seeds {seeds[0]}-{seeds[-1]}) and "
              "its 95 % confidence interval (Student's t). A run starts at rest, so its mean square falls short by "
              "about the start-up's share: most for passive and groundhook, whose body mode (0.84 Hz, 2 % of "
-             "critical) takes ~10 s to fill; 'saturates': the force limit was reached, the linear value does not apply.",
+             "critical) takes ~10 s to fill; 'saturates': the force limit was reached, the linear value does not apply."
+             + (" 'no form': a linear whole-vehicle law sim.analysis.stationary has no form for (on one station "
+                "modal and roll skyhook are skyhook, full_lqr is lqr's design)." if any(
+                 "no form" in cells for _, _, cells in rows) else ""),
              "",
              "| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (2 * len(STATIONARY_COLUMNS))]
     lines += ["| " + " | ".join([scenario, name, *cells]) + " |" for scenario, name, cells in rows]

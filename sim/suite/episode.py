@@ -5,6 +5,8 @@ half and full bus; the lean loops that give the same episode bit for bit are
 ``sim.suite.fast_episode`` (the quarter bus) and ``sim.suite.bus_episode`` (the bus). The bus
 runs each registered controller per station (``controllers.decoupled``) or a whole-vehicle one
 (``controllers.coupled``); its result is a ``BusEpisodeResult`` with metrics by station and body.
+The quarter bus runs the whole-vehicle ones too, built for its one station
+(``build_controller``, ``controllers.one_station``): its loop is unchanged.
 """
 
 from __future__ import annotations
@@ -20,9 +22,9 @@ from dm_control.rl.control import PhysicsError
 import controllers
 from controllers import coupled
 from controllers.base import Controller
-from controllers.decoupled import Decoupled, check_per_corner, runs_per_corner
+from controllers.decoupled import Decoupled, check_per_corner
 from models import bus as mb
-from models.vehicle import from_bus
+from models.vehicle import from_bus, from_plant
 from sim.analysis import metrics as metrics_module
 from sim.config import Config, blame_option
 from sim.errors import ConfigError, DivergenceError, UserError
@@ -130,9 +132,28 @@ def _shipped_sections() -> dict[str, list]:
     return sections
 
 
+def check_quarter_bus_controller(name: str) -> None:
+    """Refuses (UserError, one line) a name that is neither registered nor whole-vehicle, listing the
+    quarter bus's controllers."""
+    if name not in controllers.names() and not coupled.is_coupled(name):
+        raise UserError(f"unknown controller {name!r}; choose one of: "
+                        f"{', '.join(coupled.vehicle_controller_names('quarter_bus'))}")
+
+
 def build_controller(config: Config, name: str) -> Controller:
-    """Builds controller ``name`` from ``config`` (its parameters, period and force limit)."""
-    controllers.controller_class(name)  # unknown names fail here with the list of choices
+    """Builds the quarter bus's controller ``name`` from ``config`` (its parameters, period and force
+    limit): a registered one, or a whole-vehicle one of ``controllers.coupled`` built for the one-station
+    vehicle of ``config.plant`` (``controllers.one_station``)."""
+    check_quarter_bus_controller(name)
+    if coupled.is_coupled(name):
+        from controllers.one_station import OneStation
+
+        try:
+            return OneStation(coupled.make_coupled(name, from_plant(config.plant), config.simulation.control_period_s,
+                                                   config.controllers.get(name), config.actuator.force_limit_n))
+        except ConfigError as error:
+            raise blame_option(error, config.overrides, config.source) from None
+    controllers.controller_class(name)  # a lazily registered one is imported here
     try:
         return controllers.make(name, config.simulation.control_period_s, config.controllers.get(name),
                                 config.actuator.force_limit_n, where=f"controllers.{name}")
@@ -194,13 +215,11 @@ def run_episode(config: Config, controller=None, road: str | None = None, seed: 
 
 
 def controller_names(config: Config) -> list[str]:
-    """``run.controller``, or for 'all' every controller ``run.vehicle`` runs: the quarter bus every
-    registered one; the bus each that runs per station, then the whole-vehicle ones (controllers/coupled.py)."""
+    """``run.controller``, or for 'all' every controller ``run.vehicle`` runs
+    (``controllers.coupled.vehicle_controller_names``)."""
     if config.run.controller != "all":
         return [config.run.controller]
-    if config.run.vehicle == "quarter_bus":
-        return list(controllers.names())
-    return [n for n in controllers.names() if runs_per_corner(controllers.controller_class(n))] + list(coupled.COUPLED)
+    return list(coupled.vehicle_controller_names(config.run.vehicle))
 
 
 def build_vehicle_controller(config: Config, name: str, vehicle: str | None = None):
@@ -259,12 +278,8 @@ class BusEpisodeResult(EpisodeResult):
 
 
 def bus_controller_names() -> tuple[str, ...]:
-    """The controllers a bus runs: each registered one that runs per corner, then the whole-vehicle ones
-    (a lazily registered one is a built-in, per corner, and is not imported to ask)."""
-    from controllers.registry import loaded_class
-
-    per_corner = [n for n in controllers.names() if loaded_class(n) is None or runs_per_corner(loaded_class(n))]
-    return (*per_corner, *coupled.COUPLED)
+    """The controllers a bus runs: each registered one that runs per corner, then the whole-vehicle ones."""
+    return coupled.vehicle_controller_names("full_bus")
 
 
 def check_bus_controller(name: str) -> None:
