@@ -12,7 +12,7 @@ from controllers.registry import controller_class, make, names, register, regist
 
 register_lazy("nn", "controllers.nn:NeuralController")  # imports torch only when used
 register_lazy("rl", "controllers.rl:RLController")  # the PPO policy of python -m sim.train --ctrl rl (torch)
-# The bus's whole-vehicle controllers (controllers.coupled.COUPLED; a test holds the two lists equal):
+# The whole-vehicle controllers (controllers.coupled.COUPLED; a test holds the two lists equal):
 # a plugin may not take their names.
 for _name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled"):
     reserve_whole_vehicle(_name, "controllers.coupled")

@@ -3,9 +3,10 @@
 Writes into ``--out DIR`` (default ``runs/<controller>-<road>``):
 ``trace.csv`` (one row per control step, SI units), ``metrics.json`` and
 ``config.yaml`` (the full resolved config: ``--config DIR/config.yaml``
-reproduces the run), and with ``--video`` / ``--still T`` an MP4 / PNG of it. With ``--ctrl all`` every registered controller runs on
-the same road, each into ``DIR/<controller>/``, and ``DIR/comparison.md``
-holds the table printed.
+reproduces the run), and with ``--video`` / ``--still T`` an MP4 / PNG of it. With ``--ctrl all`` every
+controller of the vehicle runs on the same road (``controllers.coupled.vehicle_controller_names``: the
+registered ones, then the whole-vehicle ones, on the quarter bus built for its one station), each into
+``DIR/<controller>/``, and ``DIR/comparison.md`` holds the table printed.
 
 ``--vehicle half_bus`` or ``full_bus`` runs the bus (docs/bus.md): each
 controller decoupled, one per wheel station on its own sensors; the default

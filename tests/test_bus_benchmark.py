@@ -182,7 +182,7 @@ def _config(tmp_path, text: str) -> str:
     (["--config", "bus:\n  seats: [{name: a, x_m: 7.0, y_m: 0.0}]\n"], r"bus.seats\[0\].x_m: 7.0 puts seat a outside"),
     (["--config", "roads:\n  iso:\n    length_m: 100\nbus:\n  wheelbase_m: 120\n", "--duration", "1"],
      r"bus.wheelbase_m: 120.0 m makes the rear wheels' delay \(6 s\) longer than the generated profile"),
-], ids=["vehicle", "coupled-on-quarter", "controller", "seeds", "coherence", "separation", "seat", "delay"])
+], ids=["vehicle", "controller", "seeds", "coherence", "separation", "seat", "delay"])
 def test_bus_user_errors_are_one_line_and_exit_2_before_any_work(tmp_path, capsys, argv, message):
     argv = [_config(tmp_path, a) if argv[i - 1:i] == ["--config"] else a for i, a in enumerate(argv)]
     if "--vehicle" not in argv:
