@@ -150,6 +150,21 @@ def test_the_dm_control_environment_gives_the_lean_loops_episode(name):
     assert np.array_equal(slow.trace.to_array(), fast.trace.to_array())
 
 
+def test_sim_load_drives_them_as_any_quarter_bus_controller():
+    """dm_control's own loop over sim.load's environment, a controller of build_controller: the lean loop's trace."""
+    import sim
+
+    config = _config(duration="0.3")
+    controller = build_controller(config, "full_lqr")
+    env = sim.load("quarter_bus", "bump", {"config": config, "random": 0, "record": True})
+    controller.reset()
+    timestep = env.reset()
+    while not timestep.last():
+        timestep = env.step(controller(timestep.observation))
+    fast = run_fast_episode(config, "full_lqr", "bump", 0).trace.to_array()
+    assert np.array_equal(env.task.recorder.trace().to_array(), fast)
+
+
 def test_sim_run_ctrl_all_runs_the_whole_vehicle_controllers_on_the_quarter_bus(tmp_path, capsys):
     out = tmp_path / "all"
     assert run.main(["--ctrl", "all", "--road", "bump", "--duration", "0.3", "--out", str(out)]) == 0
