@@ -103,7 +103,7 @@ class ModalSkyhook(WholeVehicleController):
 
     Params = ModalSkyhookParams
     name = "modal_skyhook"
-    linear_law = True  # clipped at the limit, as every law here
+    linear_law = True  # linear between the force limits (sim.benchmark: "no form", not "not linear")
     pitch_params = ("c_pitch",)
     roll_params = ("c_roll", "k_roll")
 

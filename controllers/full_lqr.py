@@ -160,7 +160,7 @@ class FullLQR(WholeVehicleController):
 
     Params = FullLQRParams
     name = "full_lqr"
-    linear_law = True  # clipped at the limit, as every law here
+    linear_law = True  # linear between the force limits (sim.benchmark: "no form", not "not linear")
     pitch_params = ("pitch_acc_ref_rad_s2",)
     roll_params = ("roll_acc_ref_rad_s2", "roll_ref_rad", "roll_angle")
 
