@@ -43,3 +43,42 @@ def test_controller_count_is_what_ctrl_all_runs(vehicle):
 def test_benchmark_counts_are_its_controller_lists(vehicle):
     count = int(re.match(r"(\d+)", _row("`sim.benchmark`")[vehicle]).group(1))
     assert count == len(controllers_of(vehicle))
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_frequency_row_names_the_tracks_sim_frequency_drives(vehicle):
+    from sim.analysis.frequency import tracks
+    from sim.suite.vehicles import vehicle_of
+
+    cell = _row("frequency response")[vehicle]
+    assert cell.startswith("yes")
+    if vehicle != "quarter_bus":
+        found = tracks(vehicle_of(load_config(None, [f"run.vehicle={vehicle}"])))
+        for track in ("left", "right"):
+            assert (track in cell) == (track in found), (vehicle, track)
+        assert ("roll" in cell) == (vehicle == "full_bus")
+
+
+def test_stationary_row_lists_the_whole_vehicle_controllers_with_exact_values():
+    from controllers.coupled import COUPLED
+    from sim.analysis.frequency import NotLinearError
+    from sim.analysis.stationary import linear_controller
+
+    cell = _row("exact stationary statistics")["full_bus"]
+    config = load_config(None, ["run.vehicle=full_bus"])
+    for name in COUPLED:
+        try:
+            linear_controller(config, name)
+            linear = True
+        except NotLinearError:
+            linear = False
+        assert (name in cell) == linear, name
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_gymnasium_row_counts_the_registered_ids(vehicle):
+    pytest.importorskip("gymnasium")
+    import sim.envs
+
+    count = int(re.match(r"(\d+)", _row("Gymnasium ids")[vehicle].removeprefix("the same ")).group(1))
+    assert count == len(sim.envs.VEHICLE_ENV_IDS[vehicle])
