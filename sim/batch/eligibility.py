@@ -30,7 +30,7 @@ def can_batch(config: Config, controller: str) -> bool:
     from sim.errors import UserError
     from sim.suite.realism import Realism
 
-    if is_coupled(controller):
+    if is_coupled(controller):  # a whole-vehicle controller on one station: the lean loop, run by run
         return False
     try:
         vectorised = bool(getattr(controllers.controller_class(controller), "vectorised", False))
