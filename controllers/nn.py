@@ -28,7 +28,7 @@ as ``sim.batch`` runs it): then n networks, each with its own weights, momentum,
 state and sensitivities, all starting from the loaded weights, step in one compiled
 call (``controllers.rtrl_compiled.CompiledRTRLBatch``), each doing the one-bus
 operations in their order, so each bus's force is the one-bus run's bit for bit.
-Training (``keep_learnt``, ``save``) is one-bus only.
+Training (``keep_learnt``) keeps the mean of the n networks; ``save`` writes one network.
 """
 
 from __future__ import annotations
@@ -198,7 +198,11 @@ class NeuralController(Controller):
         self.reset_state()
 
     def keep_learnt(self) -> None:
-        """Makes the weights learnt so far the ones ``reset()`` returns to (training)."""
+        """Makes the weights learnt so far the ones ``reset()`` returns to (training). After a vectorised
+        run (the bus's corners, each network learning on its own signals) that is their mean: one network
+        for every corner (within the recurrence bound, which is convex)."""
+        if self.batch is not None:
+            self.kernel.theta[:] = self.batch.theta.mean(axis=0)
         self._initial_theta = self.kernel.theta.copy()
 
     def reset_state(self) -> None:

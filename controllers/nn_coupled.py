@@ -55,6 +55,7 @@ UPDATES = ("plain", "normalised")  # as controllers.nn
 COUPLINGS = ("full", "none")
 OUTPUT_FEEDBACKS = ("station", "all")
 ACTIVATIONS = ("tanh",)
+_BOUND_ROUNDING = 1e-12  # the recurrence gain of loaded weights may exceed the bound by this (rounding)
 MAX_HIDDEN_PER_STATION = 100  # RTRL holds hidden x weights sensitivities: ~25 MB on the full bus at the bound
 
 
@@ -193,14 +194,15 @@ class NeuralCoupled(WholeVehicleController):
         station = self.layout.hidden_station()
         feedback_of = station if p.output_feedback == "station" else np.full(len(station), -1)
         free = self.layout.own_weights() if p.coupling == "none" else None
-        self._initial_theta = self.layout.place([self._station_weights()] * n_stations)
+        self._initial_theta = self._initial_weights()
         self.kernel = CoupledRTRLKernel(n_stations * self.layout.n_inputs, n_stations * p.n_linear_per_station,
                                         n_stations * p.n_nonlinear_per_station, n_stations, p.alpha, p.beta,
                                         self._initial_theta, feedback_of, free)
         # Loaded weights must keep the bound, as controllers.nn's; drawn ones are scaled into it by the
         # first step, as controllers.nn's are.
+        # Learnt weights sit on the bound, which the step keeps to rounding: an ulp over is not a breach.
         if self.weights_path is not None and p.recurrence_bound is not None \
-                and self.kernel.recurrence_gain() > p.recurrence_bound:
+                and self.kernel.recurrence_gain() > p.recurrence_bound + _BOUND_ROUNDING:
             raise ConfigError(
                 f"{self.weights_path}: the weights at every station break the recurrence bound of the coupled network "
                 f"(output_feedback: {p.output_feedback}): beta + alpha ||WH||_1 = {self.kernel.recurrence_gain():.4g} "
@@ -211,23 +213,60 @@ class NeuralCoupled(WholeVehicleController):
         self._learn_args = (p.learning_rate, p.momentum, p.update == "normalised", p.leakage, p.recurrence_bound)
         self.reset()
 
-    def _station_weights(self) -> dict[str, np.ndarray]:
-        """One station's WI1, WI2, WH1, WH2: the weights file's, or drawn as controllers.nn draws them."""
+    def _initial_weights(self) -> np.ndarray:
+        """theta at the start: a whole-vehicle weights file's (``python -m sim.train --ctrl nn_coupled``, one
+        output per station), or one station's weights (a decoupled nn file, or drawn) placed at every station
+        with the cross-station weights zero."""
         from controllers import recurrent_hybrid as rh  # torch, only when the controller is built
         from sim.config import resolve_path
 
         p = self.params
+        n_stations = self.layout.n_stations
         sizes = rh.Sizes(len(self.input_names), p.n_linear_per_station, p.n_nonlinear_per_station)
         self.weights_path = None
         if p.weights is None:
             network = rh.RecurrentHybrid(sizes, p.alpha, p.beta)
             rh.initialise(network, p.init_seed, p.init_scale)
-            return {name: getattr(network, name).detach().numpy().copy() for name in rh.WEIGHT_NAMES}
+            weights = {name: getattr(network, name).detach().numpy().copy() for name in rh.WEIGHT_NAMES}
+            return self.layout.place([weights] * n_stations)
         path = self.weights_path = resolve_path(p.weights)
         try:
             document = rh.load_weights(path)
         except rh.WeightsError as error:
             raise ConfigError(str(error)) from None
+        outputs = int(document["weights"]["WH1"].shape[0])
+        if outputs > 1:  # a whole-vehicle network: every weight, the cross-station ones included
+            return self._whole_vehicle_weights(path, document, outputs)
+        return self.layout.place([self._station_weights(path, document, sizes)] * n_stations)
+
+    def _whole_vehicle_weights(self, path, document, outputs: int) -> np.ndarray:
+        """theta of a whole-vehicle weights file, checked against this vehicle and network."""
+        from controllers import recurrent_hybrid as rh
+
+        p, layout = self.params, self.layout
+        if outputs != layout.n_stations:
+            raise ConfigError(f"{path}: a coupled network of {outputs} stations; this vehicle has {layout.n_stations} "
+                              f"({', '.join(self.corners)}): train one with python -m sim.train --ctrl nn_coupled "
+                              "--vehicle V")
+        trained = document.get("config", {}).get("controllers", {}).get("nn_coupled", {})
+        feedback = trained.get("output_feedback") if isinstance(trained, dict) else None
+        if feedback != p.output_feedback:
+            raise ConfigError(f"{path}: weights were trained with output_feedback={feedback!r}, "
+                              f"controllers.nn_coupled.output_feedback is {p.output_feedback!r}")
+        if p.coupling == "none":
+            raise ConfigError(f"{path}: a coupled network's weights (cross-station weights learnt); coupling: none "
+                              "holds those at zero: give it a decoupled nn's weights file (controllers.nn_coupled."
+                              "weights)")
+        self._check_inputs_and_gains(path, document)
+        sizes = rh.Sizes(layout.n_stations * layout.n_inputs, layout.n_stations * layout.n_linear,
+                         layout.n_stations * layout.n_nonlinear, layout.n_stations)
+        self._check_shapes(path, document, sizes, "")
+        w = {name: document["weights"][name].to(rh.torch.float64).numpy() for name in rh.WEIGHT_NAMES}
+        wi, wh = np.vstack([w["WI1"], w["WI2"]]), np.hstack([w["WH1"], w["WH2"]])
+        return np.concatenate([wi.reshape(-1), wh.reshape(-1)])
+
+    def _check_inputs_and_gains(self, path, document) -> None:
+        p = self.params
         if list(document.get("inputs", [])) != list(self.input_names):
             raise ConfigError(f"{path}: weights were trained on inputs {document.get('inputs')!r}, "
                               f"controllers.nn_coupled.inputs is {list(self.input_names)!r}")
@@ -235,17 +274,27 @@ class NeuralCoupled(WholeVehicleController):
             if document.get(key) != wanted:
                 raise ConfigError(f"{path}: weights were trained with {key}={document.get(key)!r}, "
                                   f"controllers.nn_coupled.{key} is {wanted!r}")
+
+    @staticmethod
+    def _check_shapes(path, document, sizes, per: str) -> None:
         for name, shape in sizes.shapes().items():
             found = tuple(document["weights"][name].shape)
             if found != shape:
-                raise ConfigError(f"{path}: {name} has shape {found}, controllers.nn_coupled wants {shape} a station "
+                raise ConfigError(f"{path}: {name} has shape {found}, controllers.nn_coupled wants {shape}{per} "
                                   f"({sizes.n_inputs} inputs, n_linear_per_station={sizes.n_linear}, "
                                   f"n_nonlinear_per_station={sizes.n_nonlinear})")
+
+    def _station_weights(self, path, document, sizes) -> dict[str, np.ndarray]:
+        """One station's WI1, WI2, WH1, WH2 from a decoupled nn's weights file."""
+        from controllers import recurrent_hybrid as rh
+
+        self._check_inputs_and_gains(path, document)
+        self._check_shapes(path, document, sizes, " a station")
         return {name: document["weights"][name].to(rh.torch.float64).numpy().copy() for name in rh.WEIGHT_NAMES}
 
     # -- the control loop ---------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the initial weights (the cross-station ones zero), with the network at rest."""
+        """Back to the initial weights (or those kept by ``keep_learnt``), with the network at rest."""
         self.kernel.theta[:] = self._initial_theta
         self.kernel.reset_state()
         zero = np.zeros(len(self.corners))
@@ -264,6 +313,24 @@ class NeuralCoupled(WholeVehicleController):
             kernel.learn(force_p / p.force_scale_n, *self._learn_args)
         self.components = (force_p, force_nn)
         return self.clip(force_p + force_nn)
+
+    def keep_learnt(self) -> None:
+        """Makes the weights learnt so far the ones ``reset()`` returns to (training, ``sim.train``)."""
+        self._initial_theta = self.kernel.theta.copy()
+
+    def save(self, path, config: dict, training: dict) -> None:
+        """Writes the weights learnt so far as one network of record with an output per station
+        (``recurrent_hybrid.save_weights``), with the config and the training that made them."""
+        from controllers import recurrent_hybrid as rh
+
+        layout = self.layout
+        sizes = rh.Sizes(layout.n_stations * layout.n_inputs, layout.n_stations * layout.n_linear,
+                         layout.n_stations * layout.n_nonlinear, layout.n_stations)
+        network = rh.RecurrentHybrid(sizes, self.params.alpha, self.params.beta)
+        with rh.torch.no_grad():
+            for name, value in self.kernel.to_network_weights().items():
+                getattr(network, name).copy_(rh.torch.from_numpy(value))
+        rh.save_weights(path, network, self.input_names, config, training)
 
     def cross_station_weights(self) -> np.ndarray:
         """The weights that connect one station to another (zero at the start), flat."""

@@ -1,18 +1,24 @@
-"""``python -m sim.train --ctrl nn``: trains the neural controller on line over random roads.
+"""``python -m sim.train --ctrl nn|nn_coupled [--vehicle V]``: trains a neural controller on line over random roads.
 
 ``--ctrl rl`` trains the RL baseline instead: PPO on the batched Gymnasium environment
 (``sim.envs.train_cli``, docs/rl.md; ``--envs``, ``--minutes`` are its own options).
 
-The controller drives the quarter bus exactly as in control (Fig. 3, learning
-on line every period) through a sequence of training episodes, and the
-weights learnt in one episode carry into the next; the network state is reset
-between episodes. Each episode lasts ``--episode-s`` (2 s) and meets one random
-road, drawn from ``--seed``:
+The controller drives the vehicle (``--vehicle``, default ``run.vehicle``: the quarter bus)
+exactly as in control (Fig. 3, learning on line every period) through a sequence of training
+episodes, and the weights learnt in one episode carry into the next; the network state is reset
+between episodes (``sim.suite.training``). Each episode lasts ``--episode-s`` (2 s) and meets one
+random road, drawn from ``--seed``:
 
 * a step (half the episodes): height uniform in +/-[0.02, 0.12] m (up or
   down), rise time uniform in [0.01, 0.05] s, start uniform in [0, 0.5] s;
 * a (1 - cos) bump: height uniform in +/-[0.02, 0.12] m (a hump or a hole),
-  length uniform in [1, 5] m, speed uniform in [5, 20] m/s, start in [0, 3] m.
+  length uniform in [1, 5] m, speed uniform in [5, 20] m/s, start in [0, 3] m;
+* on the bus, under its track(s): the full bus's under both, the left or the right one.
+
+``--ctrl nn`` on the bus trains one network for every corner: each corner's copy learns on its
+own signals during an episode, and the next starts every corner from their mean. ``--ctrl
+nn_coupled`` (half and full bus) trains the one network of the whole bus, its cross-station
+weights included, and writes it as a network with one output per station.
 
 An iteration is one control period (1 ms): ``--iterations`` (default: N of
 ``controllers.nn.iterations``, Table 2: 50,000) counts on-line weight updates.
@@ -38,17 +44,7 @@ from sim.errors import UserError
 PROG = "python -m sim.train"
 EPISODE_S = 2.0
 DEFAULT_OUT = pathlib.Path("runs") / "nn_weights.pt"
-
-
-def random_road(random):
-    """One training road drawn from ``random`` (a numpy RandomState); see the module text."""
-    from sim.roads.base import BumpRoad, StepRoad
-
-    sign = 1.0 if random.uniform() < 0.5 else -1.0
-    height = sign * random.uniform(0.02, 0.12)
-    if random.uniform() < 0.5:
-        return StepRoad(height, random.uniform(0.01, 0.05), random.uniform(0.0, 0.5))
-    return BumpRoad(height, random.uniform(1.0, 5.0), random.uniform(5.0, 20.0), random.uniform(0.0, 3.0))
+LEARNERS = ("nn", "nn_coupled")  # the networks that learn on line (rl: PPO, sim.envs)
 
 
 def _check_writable(path: pathlib.Path) -> None:
@@ -68,7 +64,9 @@ def _check_writable(path: pathlib.Path) -> None:
 
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--ctrl", default="nn", help="controller to train: nn, or rl (PPO on sim.envs, docs/rl.md)")
+    parser.add_argument("--ctrl", default="nn",
+                        help="controller to train: nn, nn_coupled (half/full bus), or rl (PPO on sim.envs, docs/rl.md)")
+    parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (default: run.vehicle of the config)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
     parser.add_argument("--episode-s", type=float, metavar="S", help="length of a training episode, s (nn: 2, rl: 5)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="seed of the random roads")
@@ -88,45 +86,62 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _train(args, argv) -> int:
-    import dataclasses
-
-    import numpy as np
-    from tqdm import tqdm
-
-    from sim.config import check_enough_periods, check_quarter_bus, load_config
-    from sim.suite.episode import build_controller, check_controller_sections
-    from sim.suite.fast_episode import run_fast_episode
-
     if args.ctrl == "rl":  # PPO on the batched Gymnasium env (sim.envs.train_cli, docs/rl.md)
+        if args.vehicle not in (None, "quarter_bus"):  # until sim.envs has the bus: refused, not ignored
+            raise UserError(f"--vehicle {args.vehicle}: --ctrl rl trains on the quarter_bus only (sim.envs)")
         from sim.envs.train_cli import train_rl
 
         return train_rl(args, argv, PROG, _check_writable)
+    return _train_network(args, argv)
+
+
+def _network_config(args):
+    """The config of an nn or nn_coupled training run, checked; its duration is one episode."""
+    import dataclasses
+
+    from sim.config import blame_option, check_enough_periods, load_config
+    from sim.errors import ConfigError
+    from sim.suite.episode import check_controller_sections
+
     if args.episode_s is None:
         args.episode_s = EPISODE_S
-    if args.ctrl != "nn":
-        raise UserError(f"--ctrl {args.ctrl!r}: only the nn and rl controllers learn; use --ctrl nn or --ctrl rl")
+    if args.ctrl not in LEARNERS:
+        raise UserError(f"--ctrl {args.ctrl!r}: only the nn, nn_coupled and rl controllers learn; "
+                        "use --ctrl nn, nn_coupled or rl")
     if args.iterations is not None and args.iterations < 1:
         raise UserError(f"--iterations {args.iterations}: must be >= 1")
     if not (math.isfinite(args.episode_s) and args.episode_s > 0):
         raise UserError(f"--episode-s {args.episode_s}: must be a number > 0")
     if args.out.suffix != ".pt":
         raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
-    overrides = [*args.overrides, f"controllers.nn.weights={json.dumps(args.weights)}", "run.controller=nn"]
+    overrides = [*args.overrides, *([f"run.vehicle={args.vehicle}"] if args.vehicle is not None else []),
+                 f"controllers.{args.ctrl}.weights={json.dumps(args.weights)}", f"run.controller={args.ctrl}"]
     config = load_config(args.config, overrides)
-    check_quarter_bus(config, "python -m sim.train")
+    if args.ctrl == "nn_coupled" and config.run.vehicle == "quarter_bus":
+        error = ConfigError(f"run.vehicle: 'quarter_bus': --ctrl nn_coupled trains the one network of a bus's "
+                            "stations; the quarter bus's one station is --ctrl nn; choose --vehicle half_bus or full_bus")
+        raise blame_option(error, config.overrides, config.source)
     check_controller_sections(config)
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
     from sim import limits
 
     limits.check(f"--episode-s {args.episode_s:g}", *limits.episode_estimate(
         args.episode_s, config.simulation.timestep_s, config.simulation.control_period_s))  # before any rounding
-    config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
-    controller = build_controller(config, "nn")
-    iterations = args.iterations or controller.params.iterations
-    steps_per_episode = round(args.episode_s / config.simulation.control_period_s)
-    episodes = max(1, math.ceil(iterations / steps_per_episode))
-    from sim import limits
+    return config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.episode_s))
 
+
+def _train_network(args, argv) -> int:
+    from tqdm import tqdm
+
+    from sim import limits
+    from sim.suite import training
+
+    config = _network_config(args)
+    vehicle = config.run.vehicle
+    controller = training.build_learner(config, args.ctrl, vehicle)
+    network = training.learning_network(controller)
+    iterations = args.iterations or _default_iterations(config, args.ctrl)
+    episodes, steps_per_episode = training.episodes_for(iterations, args.episode_s, config.simulation.control_period_s)
     memory, episode_time_s = limits.episode_estimate(args.episode_s, config.simulation.timestep_s,
                                                      config.simulation.control_period_s)
     limits.check(f"--iterations {iterations:,}: {episodes:,} episodes of {args.episode_s:g} s", memory,
@@ -138,43 +153,50 @@ def _train(args, argv) -> int:
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)
-    random = np.random.RandomState(args.seed)
-    kp = controller.params.kp
+    desc = f"training {args.ctrl}" + ("" if vehicle == "quarter_bus" else f" on the {vehicle}")
+    with tqdm(total=episodes * steps_per_episode, unit="it", disable=args.quiet, file=sys.stderr, desc=desc) as bar:
+        def progress(steps, rms):
+            bar.update(steps)
+            bar.set_postfix_str(f"RMS F_P {rms:,.0f} N")
 
-    done, running = 0, math.nan
-    with tqdm(total=episodes * steps_per_episode, unit="it", disable=args.quiet, file=sys.stderr,
-              desc="training nn") as bar:
-        for episode in range(episodes):
-            road = random_road(random)
-            result = run_fast_episode(config, controller, "step", args.seed + episode, road_profile=road)
-            if not result.ok:
-                print(f"{PROG}: training diverged in episode {episode + 1} ({road}): {result.message}; "
-                      f"no weights written", file=sys.stderr)
-                return 1
-            controller.keep_learnt()
-            force_p = kp * result.trace.deflection
-            running = float(np.sqrt(np.mean(force_p**2)))
-            done += len(result.trace)
-            bar.update(len(result.trace))
-            bar.set_postfix_str(f"RMS F_P {running:,.0f} N")
+        log = training.train_online(config, controller, vehicle, episodes, args.seed, progress)
+    if log.failed is not None:
+        print(f"{PROG}: {log.failed}; no weights written", file=sys.stderr)
+        return 1
+    running = log.rms_force_p_n[-1]
+    try:
+        network.save(args.out, config.to_dict(), _description(args, argv, network, log, episodes, vehicle))
+    except OSError as error:
+        raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
+    print(f"trained {log.iterations} iterations ({episodes} episodes of {args.episode_s:g} s); "
+          f"RMS F_P in the last episode {running:,.0f} N; wrote {args.out}")
+    return 0
 
+
+def _default_iterations(config, name: str) -> int:
+    """N of Table 2 (``controllers.nn.iterations``), for the coupled network too (its own section has none)."""
+    return int(config.controllers["nn"]["iterations"])
+
+
+def _description(args, argv, network, log, episodes: int, vehicle: str) -> dict:
+    """The training description the weights file holds (the quarter bus's keys as before, the bus's added)."""
+    params = network.params
     training = {
-        "iterations": done,
+        "iterations": log.iterations,
         "episodes": episodes,
         "episode_s": args.episode_s,
         "seed": args.seed,
-        "roads": "random_road() of sim/train.py: steps and bumps, heights +/-[0.02, 0.12] m",
-        "last_episode_rms_force_p_n": running,
-        "started_from": args.weights or f"init_seed={controller.params.init_seed}, init_scale={controller.params.init_scale}",
+        "roads": "random_road() of sim/suite/training.py: steps and bumps, heights +/-[0.02, 0.12] m",
+        "last_episode_rms_force_p_n": log.rms_force_p_n[-1],
+        "started_from": args.weights or f"init_seed={params.init_seed}, init_scale={params.init_scale}",
         "command": " ".join([PROG, *(argv if argv is not None else sys.argv[1:])]),
     }
-    try:
-        controller.save(args.out, config.to_dict(), training)
-    except OSError as error:
-        raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
-    print(f"trained {done} iterations ({episodes} episodes of {args.episode_s:g} s); "
-          f"RMS F_P in the last episode {running:,.0f} N; wrote {args.out}")
-    return 0
+    if vehicle != "quarter_bus":
+        training.update(vehicle=vehicle, controller=args.ctrl,
+                        roads="random_vehicle_road() of sim/suite/training.py: the quarter bus's steps and bumps "
+                              "(+/-[0.02, 0.12] m) under the bus's tracks",
+                        rms_force_p_n=log.rms_force_p_n)
+    return training
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import pytest
 from sim.config import load_config
 from sim.suite.episode import build_controller
 from sim.suite.fast_episode import run_fast_episode
-from sim.train import random_road
+from sim.suite.training import random_road
 
 EPISODES = 100
 DURATION_S = 1.5

@@ -18,6 +18,7 @@ from sim.config.run import RunConfig, check_road_of_vehicle
 from sim.config.schema import build
 from sim.config.sensors import SensorsConfig
 from sim.config.simulation import SimulationConfig, check_size, check_time_base
+from sim.config.vehicle_weights import resolve_vehicle_weights
 from sim.errors import ConfigError
 
 
@@ -60,6 +61,7 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>", vehicle_key
     the vehicle does not read (``VEHICLE_ONLY_KEYS``)."""
     config = build(Config, data, "", source)
     config = dataclasses.replace(config, source=source)
+    config = config.replace(controllers=resolve_vehicle_weights(config.controllers, config.run.vehicle, source))
     # The sizes first: the time base's rounding would overflow on a duration of 1e308.
     check_size(config.simulation, source)
     check_road_sizes(config, source)
