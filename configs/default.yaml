@@ -196,7 +196,10 @@ controllers:             # parameters of each registered controller
       suspension_velocity: 0.1
       body_velocity: 0.1
       body_acceleration: 1.0
-    weights: controllers/weights/nn_default.pt  # python -m sim.train --out ...; null: random init
+    weights:             # per vehicle, each trained on it (python -m sim.train --vehicle V, docs/nn.md); one file for all, or null: random init
+      quarter_bus: controllers/weights/nn_default.pt
+      half_bus: controllers/weights/nn_half_bus.pt   # one network for every corner (each learns on line on its own)
+      full_bus: controllers/weights/nn_full_bus.pt
     init_seed: 0
     init_scale: 0.1
     learn_online: true   # Fig. 3: the network keeps learning during control
@@ -247,7 +250,10 @@ controllers:             # parameters of each registered controller
       body_acceleration: 1.0
     coupling: full       # full: the cross-station weights learn (from zero) | none: held at zero (= decoupled nn)
     output_feedback: station  # station: alpha y_c into station c's neurons | all: alpha sum_c y_c (J all ones)
-    weights: controllers/weights/nn_default.pt  # the decoupled nn's weights, at every station; null: random
+    weights:             # per vehicle: the whole-bus network trained on it (python -m sim.train --ctrl nn_coupled --vehicle V); or a decoupled nn's file, at every station; null: random
+      quarter_bus: controllers/weights/nn_default.pt   # one station: the nn's
+      half_bus: controllers/weights/nn_coupled_half_bus.pt
+      full_bus: controllers/weights/nn_coupled_full_bus.pt
     init_seed: 0
     init_scale: 0.1
     learn_online: true

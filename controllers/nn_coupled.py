@@ -29,11 +29,14 @@ cross-station weights: every station's signals into every hidden neuron
   four stations' WH share one recurrence bound (beta + alpha ||WH||_1 <= rho
   over all of WH), which the decoupled weights placed at each station break
   4x over: it needs ``weights: null`` or ``recurrence_bound: null``.
-- ``weights``: a weights file of the decoupled network (``python -m sim.train``,
-  the per-station inputs and sizes), placed at every station; null: every
-  station's block drawn from ``init_seed`` / ``init_scale`` as the decoupled
-  network draws its own. The cross-station weights start at zero: at t = 0 the
-  coupled network is the decoupled scheme, and coupling grows only as it learns.
+- ``weights``: a whole-bus network's file (``python -m sim.train --ctrl nn_coupled
+  --vehicle V``: one output per station, the cross-station weights learnt; the
+  default of each bus), read whole; or a weights file of the decoupled network
+  (``python -m sim.train``, the per-station inputs and sizes), placed at every
+  station; null: every station's block drawn from ``init_seed`` / ``init_scale``
+  as the decoupled network draws its own. From a decoupled file or null the
+  cross-station weights start at zero: at t = 0 the coupled network is the
+  decoupled scheme, and coupling grows only as it learns.
 
 After each call ``components`` holds (F_P, F_NN), arrays over the corners, N.
 """
@@ -76,7 +79,8 @@ class NeuralCoupledParams:
         inputs: sensor name -> its scale (SI units), the same at every station.
         coupling: full | none.
         output_feedback: station | all.
-        weights: a decoupled network's weights file, placed at every station, or null.
+        weights: a whole-bus network's file (``sim.train --ctrl nn_coupled``), a decoupled network's file placed
+            at every station, or null.
         init_seed, init_scale: the stations' initial weights when ``weights`` is null.
         learn_online: keep learning during control; false freezes the weights.
     """

@@ -53,6 +53,9 @@ class Table:
 _PAPER_ALL = "python -m sim.run --ctrl all --config configs/paper.yaml"
 _DEFAULT_ALL = "python -m sim.run --ctrl all"
 _COMPARE = "python -m sim.compare"
+# docs/nn.md: the bus's networks, trained on the bus, against the quarter bus's weights (issue 21)
+_BUS_COMPARES = {(vehicle, road): f"python -m sim.compare --vehicle {vehicle} --road {road} --no-robustness"
+                 for vehicle in ("half_bus", "full_bus") for road in ("bump", "pothole", "iso")}
 _STIFF_PD = ("python -m sim.run --ctrl pd --set controllers.pd.kp=20000000.0 --set controllers.pd.kd=2000000.0 "
              "--set actuator.force_limit_n=null --set simulation.timestep_s=0.0001 --set "
              "simulation.control_period_s=0.0001 --duration 1")
@@ -71,7 +74,8 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode)
-SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY}
+SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY,
+        *_BUS_COMPARES.values()}
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 
@@ -136,6 +140,13 @@ _COMPARE_COLUMNS = {"overshoot %": "overshoot %", "settling s": "settling s",
                     "peak body acc m/s²": "peak body acc m/s2", "peak \\|F\\| N": "peak |F| N"}
 _COMPARE_ROWS = {"nn (stabilised, shipped weights)": "nn", "nn, frozen (the same weights, not learning)": "nn-frozen",
                  "pi": "pi", "pd": "pd", "pid": "pid", "passive": "passive"}
+_BUS_NN_ROWS = {"nn (this bus's weights)": "nn", "nn-quarter (the quarter bus's weights)": "nn-quarter",
+                "nn_coupled (this bus's weights)": "nn_coupled",
+                "nn_coupled-quarter (the quarter bus's weights at every station)": "nn_coupled-quarter",
+                "passive": "passive"}
+_BUS_NN_COLUMNS = {name: name for name in ("overshoot % (worst corner)", "settling s (worst corner)", "RMS heave acc m/s2",
+                                           "RMS pitch acc rad/s2", "worst seat Wk RMS m/s2")}
+_BUS_NN_COLUMNS["peak \\|F\\| N"] = "peak |F| N"
 _ROBUSTNESS_ROWS = {"nominal": "nominal", "m1 +20 %": "m1 +20 %", "m1 −20 %": "m1 -20 %", "k1 +20 %": "k1 +20 %",
                     "k1 −20 %": "k1 -20 %", "c1 +20 %": "c1 +20 %", "c1 −20 %": "c1 -20 %",
                     "m1 +40 % (loaded)": "m1 +40 % (loaded)"}
@@ -154,6 +165,9 @@ TABLES = (
                              "pid, unlimited": "pid overshoot % / settling s"}),
     Table("docs/nn.md", "Robustness (overshoot % / settling s", _COMPARE, "### Robustness, default config",
           _ROBUSTNESS_ROWS, {"nn, 20 kN": "nn overshoot % / settling s", "pid, 20 kN": "pid overshoot % / settling s"}),
+    *(Table("docs/nn.md", f"`{command}`, default config (20 kN)", command, f"## {road} road, default config",
+            _BUS_NN_ROWS, {**_BUS_NN_COLUMNS, **({"RMS roll rad": "RMS roll rad"} if vehicle == "full_bus" else {})})
+      for (vehicle, road), command in _BUS_COMPARES.items()),
     Table("docs/bus.md", "One run, `python -m sim.run --vehicle full_bus --ctrl pid --road pothole`", _BUS_POTHOLE,
           "full_bus, pothole road", {"peak abs(Y1-Y2) m": "peak |Y1-Y2| m", "peak abs(F) N": "peak |F| N"},
           {corner: corner for corner in ("fl", "fr", "rl", "rr")}),

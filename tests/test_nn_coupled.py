@@ -140,7 +140,9 @@ def test_recurrence_bound_holds_after_learning(feedback):
 @pytest.mark.parametrize("vehicle,road", [("full_bus", "pothole"), ("half_bus", "bump")])
 def test_cross_station_weights_held_at_zero_give_the_decoupled_nn(vehicle, road):
     decoupled = run_fast_bus_episode(_config(vehicle), "nn", road, seed=0)
-    masked = run_fast_bus_episode(_config(vehicle, "controllers.nn_coupled.coupling=none"), "nn_coupled", road, seed=0)
+    own = _config(vehicle).controllers["nn"]["weights"]  # the vehicle's decoupled nn weights, at every station
+    masked = run_fast_bus_episode(_config(vehicle, "controllers.nn_coupled.coupling=none",
+                                          f"controllers.nn_coupled.weights={own}"), "nn_coupled", road, seed=0)
     assert decoupled.ok and masked.ok
     a, b = decoupled.trace.to_array(), masked.trace.to_array()
     assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
@@ -149,7 +151,8 @@ def test_cross_station_weights_held_at_zero_give_the_decoupled_nn(vehicle, road)
 
 
 def test_coupled_network_starts_as_the_decoupled_one_and_learns_cross_station_weights():
-    config = _config("full_bus")
+    own = _config("full_bus").controllers["nn"]["weights"]  # a decoupled file: cross-station weights start at zero
+    config = _config("full_bus", f"controllers.nn_coupled.weights={own}")
     coupled_nn = build_bus_controller(config, "nn_coupled")
     assert isinstance(coupled_nn, NeuralCoupled) and not coupled_nn.cross_station_weights().any()
     decoupled = run_fast_bus_episode(config, "nn", "pothole", seed=0).trace
@@ -203,6 +206,9 @@ def test_bus_ctrl_all_runs_it(tmp_path, capsys):
     assert json.loads((out / "nn_coupled" / "metrics.json").read_text())["status"] == "ok"
 
 
+DECOUPLED = "weights=controllers/weights/nn_full_bus.pt"  # a decoupled nn's file, placed at every station
+
+
 @pytest.mark.parametrize("setting,words", [
     ("coupling=some", "controllers.nn_coupled.coupling: 'some' must be one of full, none"),
     ("output_feedback=sum", "output_feedback: 'sum' must be one of station, all"),
@@ -213,14 +219,19 @@ def test_bus_ctrl_all_runs_it(tmp_path, capsys):
     ("recurrence_bound=0.5", "recurrence_bound: 0.5 must be in (beta=0.8, 1) or null"),
     ("inputs.road_height=1.0", "inputs.road_height: 1.0 is not a sensor"),
     ("weights=missing.pt", "missing.pt: weights file not found"),
-    ("n_linear_per_station=5", "WI1 has shape (6, 4), controllers.nn_coupled wants (5, 4) a station"),
-    ("output_feedback=all", "the stations share one bound"),  # the decoupled weights break it 4x over
+    (f"n_linear_per_station=5 {DECOUPLED}", "WI1 has shape (6, 4), controllers.nn_coupled wants (5, 4) a station"),
+    (f"output_feedback=all {DECOUPLED}", "the stations share one bound"),  # the decoupled weights break it 4x over
+    # the default: the whole-bus network trained on the full bus (python -m sim.train --ctrl nn_coupled)
+    ("n_linear_per_station=5", "WI1 has shape (24, 16), controllers.nn_coupled wants (20, 16)"),
+    ("output_feedback=all", "weights were trained with output_feedback='station'"),
+    ("coupling=none", "coupling: none holds those at zero"),
+    ("weights=controllers/weights/nn_coupled_half_bus.pt", "a coupled network of 2 stations; this vehicle has 4"),
     ("bogus=1", "controllers.nn_coupled.bogus: unknown key"),
 ])
 def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys, setting, words):
     out = tmp_path / "x"
     assert run.main(["--vehicle", "full_bus", "--ctrl", "nn_coupled", "--road", "pothole", "--out", str(out),
-                     "--duration", "0.1", "--set", f"controllers.nn_coupled.{setting}"]) == 2
+                     "--duration", "0.1", *(a for part in setting.split() for a in ("--set", f"controllers.nn_coupled.{part}"))]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err, err
     assert not out.exists()

@@ -43,3 +43,23 @@ def test_benchmark_counts_are_its_controller_lists():
     row = _row("`sim.benchmark`")
     assert row["quarter_bus"] == f"{len(CONTROLLERS)} controllers"
     assert row["half_bus"] == row["full_bus"] == f"{len(BUS_CONTROLLERS)} controllers"
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_compare_row_says_every_vehicle_has_it(vehicle):
+    # tests/test_compare_vehicles.py runs sim.compare --vehicle on each bus
+    assert _row("`sim.compare`")[vehicle].startswith("yes")
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
+def test_training_row_lists_the_networks_trained_on_the_vehicle(vehicle):
+    from controllers import recurrent_hybrid as rh
+    from sim.config import resolve_path
+
+    cell = _row("training (`sim.train`)")[vehicle]
+    listed = [name.strip() for name in cell.split(";")[0].split(" (")[0].split(",")]
+    config = load_config(None, [f"run.vehicle={vehicle}"])
+    for name in ("nn", "nn_coupled"):
+        trained = rh.load_weights(resolve_path(config.controllers[name]["weights"]))["training"]
+        on_it = trained.get("vehicle", "quarter_bus") == vehicle and trained.get("controller", "nn") == name
+        assert (name in listed) == on_it, (name, cell)
