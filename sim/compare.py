@@ -51,12 +51,13 @@ CLAIMS = {
     "pd": (lambda o: o > 10.0, lambda s: s is None or s > 1.5, "overshoot > 10 %, settling long, unsteady"),
     "pid": (lambda o: o > 5.0, lambda s: s is None or s > 3.0, "overshoot > 5 %, settling > 3 s"),
 }
-CLAIMS["nn-table2"] = CLAIMS["nn-frozen"] = CLAIMS["nn-quarter"] = CLAIMS["nn_coupled"] = CLAIMS["nn_coupled-quarter"] = CLAIMS["nn"]
+CLAIMS.update(dict.fromkeys(("nn-table2", "nn-frozen", "nn-quarter", "nn_coupled", "nn_coupled-quarter"), CLAIMS["nn"]))
 
 
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--vehicle", default="quarter_bus", help="quarter_bus | half_bus | full_bus (default: quarter_bus)")
+    parser.add_argument("--vehicle", default="quarter_bus",
+                        help="quarter_bus | half_bus | full_bus (default: quarter_bus)")
     parser.add_argument("--road", default="step", help="road task: step | bump | ... of the vehicle (default: step, "
                                                        "as the paper)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs") / "compare", metavar="DIR")
@@ -146,7 +147,8 @@ def _cells(result, duration):
         return [format_value("overshoot_pct", m["overshoot_pct"]),
                 format_value("settling_time_s", m["settling_time_s"], duration),
                 format_value("peak_body_acc_m_s2", m["peak_body_acc_m_s2"]), format_value("peak_force_n", m["peak_force_n"])]
-    return [format_value("overshoot_pct", m["overshoot_pct"]), format_value("settling_time_s", m["settling_time_s"], duration),
+    return [format_value("overshoot_pct", m["overshoot_pct"]),
+            format_value("settling_time_s", m["settling_time_s"], duration),
             *(format_value(key, m[key]) for key in _figure_keys(result)[2:])]
 
 
@@ -297,7 +299,8 @@ def _compare(args, argv) -> int:
 
     per_config = len(table) + len(extra) + (0 if args.no_robustness else len(PLANT_CHANGES) * len(ROBUST_CONTROLLERS))
     limits.check_episodes(configs[0][1].simulation, len(configs) * per_config)
-    on = "" if args.vehicle == "quarter_bus" else f", the {args.vehicle.replace('_', ' ')} (every controller at every corner)"
+    on = "" if args.vehicle == "quarter_bus" else \
+        f", the {args.vehicle.replace('_', ' ')} (every controller at every corner)"
     sections = [f"# The paper's comparison, {args.road} road{on}\n",
                 f"Made by `{' '.join([PROG, *argv])}`; "
                 "overshoot is max |Y1 - Y2| / road height, settling the last time |Y1 - Y2| > 2 % of it.\n"]

@@ -118,8 +118,9 @@ def _network_config(args):
                  f"controllers.{args.ctrl}.weights={json.dumps(args.weights)}", f"run.controller={args.ctrl}"]
     config = load_config(args.config, overrides)
     if args.ctrl == "nn_coupled" and config.run.vehicle == "quarter_bus":
-        error = ConfigError(f"run.vehicle: 'quarter_bus': --ctrl nn_coupled trains the one network of a bus's "
-                            "stations; the quarter bus's one station is --ctrl nn; choose --vehicle half_bus or full_bus")
+        error = ConfigError("run.vehicle: 'quarter_bus': --ctrl nn_coupled trains the one network of a bus's "
+                            "stations; the quarter bus's one station is --ctrl nn; "
+                            "choose --vehicle half_bus or full_bus")
         raise blame_option(error, config.overrides, config.source)
     check_controller_sections(config)
     check_enough_periods(args.episode_s, config.simulation.control_period_s, "--episode-s")
@@ -135,12 +136,13 @@ def _train_network(args, argv) -> int:
 
     from sim import limits
     from sim.suite import training
+    from sim.suite.episode import build_vehicle_controller
 
     config = _network_config(args)
     vehicle = config.run.vehicle
-    controller = training.build_learner(config, args.ctrl, vehicle)
+    controller = build_vehicle_controller(config, args.ctrl, vehicle)
     network = training.learning_network(controller)
-    iterations = args.iterations or _default_iterations(config, args.ctrl)
+    iterations = args.iterations or _default_iterations(config)
     episodes, steps_per_episode = training.episodes_for(iterations, args.episode_s, config.simulation.control_period_s)
     memory, episode_time_s = limits.episode_estimate(args.episode_s, config.simulation.timestep_s,
                                                      config.simulation.control_period_s)
@@ -173,7 +175,7 @@ def _train_network(args, argv) -> int:
     return 0
 
 
-def _default_iterations(config, name: str) -> int:
+def _default_iterations(config) -> int:
     """N of Table 2 (``controllers.nn.iterations``), for the coupled network too (its own section has none)."""
     return int(config.controllers["nn"]["iterations"])
 

@@ -52,6 +52,12 @@ RUN_AS: dict[str, tuple[str, str]] = {
     "python -m sim.compare": ("python -m sim.compare --duration 0.5 --no-robustness",
                               _SHORT_WHY + "; the robustness table is 176 more runs"),
     "python -m sim.benchmark": ("python -m sim.benchmark --duration 0.5 --seeds 1", _SHORT_WHY + ", one ISO seed"),
+    "python -m sim.compare --vehicle full_bus --road pothole": (
+        "python -m sim.compare --vehicle full_bus --road pothole --duration 0.5 --no-robustness",
+        "0.5 s holds the front axle's pass over the pothole (0.2-0.3 s); the robustness table is 64 more runs"),
+    "python -m sim.train --vehicle full_bus --ctrl nn_coupled --out runs/nn_coupled.pt": (
+        "python -m sim.train --vehicle full_bus --ctrl nn_coupled --out runs/nn_coupled.pt --iterations 1000 --quiet",
+        "2 of the 25 episodes: the same training code, the weights carried once"),
     "python -m sim.batch configs/sweeps/robustness.yaml": (
         "python -m sim.batch configs/sweeps/robustness.yaml --quiet", _SWEEP_WHY + " (the copy's sweep file, REWRITE)"),
     "python -m sim.run --vehicle full_bus --ctrl pid --road pothole --video": (
@@ -170,6 +176,7 @@ SLOW = {  # README's commands that take more than ~10 s
     "python -m sim.batch configs/sweeps/robustness.yaml", "python -m sim.run --vehicle full_bus --ctrl pid --road pothole --video",
     "python -m sim.benchmark --vehicle full_bus", "python -m sim.batch configs/sweeps/bus-robustness.yaml",
     "python -m sim.frequency --ctrl passive,skyhook,lqr,pd",
+    "python -m sim.compare --vehicle full_bus --road pothole",
 }
 
 

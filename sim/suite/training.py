@@ -78,20 +78,14 @@ class TrainingLog:
     failed: str | None = None
 
 
-def build_learner(config: Config, name: str, vehicle: str):
-    """Controller ``name`` (nn or nn_coupled) of ``config`` for ``vehicle``, as ``sim.run`` builds it."""
-    from sim.suite.episode import build_vehicle_controller
-
-    return build_vehicle_controller(config, name, vehicle)
-
-
 def train_online(config: Config, controller, vehicle: str, episodes: int, seed: int,
                  progress: Callable[[int, float], None] | None = None) -> TrainingLog:
     """Runs ``episodes`` training episodes of ``config.simulation.duration_s`` each; episode k has seed ``seed + k``.
 
     Args:
         config: the run's config (its duration is the episode's length).
-        controller: from ``build_learner``; it keeps what it learns (``keep_learnt``) after each episode.
+        controller: nn or nn_coupled, as ``sim.suite.episode.build_vehicle_controller`` builds it; it keeps
+            what it learns (``keep_learnt``) after each episode.
         vehicle: quarter_bus, half_bus or full_bus.
         episodes: how many.
         seed: of the roads' ``RandomState`` and the first episode.
