@@ -11,12 +11,12 @@ from sim.envs.setup import Setup
 _BUS_CONFIG = "run:\n  vehicle: full_bus\n"
 
 
+# sim.train's nn runs every vehicle now (tests/test_train_vehicles.py); its --ctrl rl with a bus: below.
 @pytest.mark.parametrize("main, argv", [
-    (train.main, ["--ctrl", "nn", "--iterations", "1", "--out", "{tmp}/w.pt", "--config", "{config}"]),
     (benchmark.main, ["--out", "{tmp}/bench", "--config", "{config}"]),
     (frequency.main, ["--ctrl", "passive", "--out", "{tmp}/freq", "--config", "{config}"]),
     (batch.main, ["{sweep}", "--out", "{tmp}/sweep"]),
-], ids=["train", "benchmark", "frequency", "batch"])
+], ids=["benchmark", "frequency", "batch"])
 def test_a_quarter_bus_command_refuses_a_bus_config(tmp_path, capsys, main, argv):
     config = tmp_path / "bus.yaml"
     config.write_text(_BUS_CONFIG)
@@ -34,3 +34,11 @@ def test_a_quarter_bus_command_refuses_a_bus_config(tmp_path, capsys, main, argv
 def test_the_gym_environments_refuse_a_bus_config():
     with pytest.raises(ConfigError, match=r"run.vehicle: 'full_bus': sim.envs runs the quarter_bus only"):
         Setup("step", load_config(None, ["run.vehicle=full_bus"]))
+
+
+def test_train_rl_refuses_a_bus_vehicle_in_one_line(tmp_path, capsys):
+    out = tmp_path / "rl.pt"
+    assert train.main(["--ctrl", "rl", "--vehicle", "half_bus", "--iterations", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--vehicle half_bus: --ctrl rl trains on the quarter_bus only" in err, err
+    assert not out.exists()
