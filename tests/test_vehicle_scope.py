@@ -11,11 +11,11 @@ from sim.envs.setup import Setup
 _BUS_CONFIG = "run:\n  vehicle: full_bus\n"
 
 
+# sim.train runs every vehicle now: nn and nn_coupled (tests/test_train_vehicles.py), rl (tests/test_envs_bus.py).
 @pytest.mark.parametrize("main, argv", [
-    (train.main, ["--ctrl", "nn", "--iterations", "1", "--out", "{tmp}/w.pt", "--config", "{config}"]),
     (benchmark.main, ["--out", "{tmp}/bench", "--config", "{config}"]),
     (batch.main, ["{sweep}", "--out", "{tmp}/sweep"]),
-], ids=["train", "benchmark", "batch"])  # sim.frequency runs every vehicle: tests/test_frequency_vehicles.py
+], ids=["benchmark", "batch"])  # sim.frequency runs every vehicle: tests/test_frequency_vehicles.py
 def test_a_quarter_bus_command_refuses_a_bus_config(tmp_path, capsys, main, argv):
     config = tmp_path / "bus.yaml"
     config.write_text(_BUS_CONFIG)
@@ -33,3 +33,4 @@ def test_a_quarter_bus_command_refuses_a_bus_config(tmp_path, capsys, main, argv
 def test_the_gym_environments_refuse_a_bus_config():
     with pytest.raises(ConfigError, match=r"run.vehicle: 'full_bus': sim.envs runs the quarter_bus only"):
         Setup("step", load_config(None, ["run.vehicle=full_bus"]))
+
