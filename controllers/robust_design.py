@@ -1,0 +1,285 @@
+"""H-infinity and H2 synthesis of a quarter-bus station controller from weighted performance channels.
+
+Design plant: the quarter bus of ``controllers.lqr.design_model`` (Appendix A in Hrovat's road-relative
+states x = (Y1 - Y2, Y1', Y2 - W, Y2'), input F, disturbance W'), with the generalised plant
+
+    inputs   w = (d, n1, n2, n3), u = F               W' = v_r d (the road-input weight, m/s)
+    outputs  z = (q_a Wk(s) Y1'', x1 / s_ref, x3 / t_ref, F / F_ref)
+    measured y = (x1 + e1 n1, Y1'' + e2 n2, Y2'' + e3 n3)
+
+where y are the sensors every other controller gets (``suspension_deflection``,
+``body_acceleration``, ``wheel_acceleration``) with their noise levels e_i. A velocity road
+weight is a constant because a random road's velocity is white (ISO 8608: displacement PSD ~ n^-2).
+
+Wk(s) is the rational approximation of ISO 2631-1's Wk that keeps the weighting proper and drops
+its band limiting: the a-v transition times the upward step, H_t(s) H_s(s) (4 states), from the
+standard's parameters ``sim.analysis.comfort.WK_PARAMETERS``. Against the standard's whole filter
+(``comfort.wk_analog_gain``, band limits included) it is within 2.7 % from 1 to 20 Hz, 10 % from
+0.8 to 50 Hz (tests/test_robust_design.py prints and holds these figures); below 0.8 Hz and above
+50 Hz it over-weights (the band limits it drops), where a bus body's response is small.
+
+The accelerations feel F directly (D22 = (0, 1/m1, -1/m2)): the synthesis is done for y0 = y - D22 F
+(D22 = 0, as ``h2syn`` needs) and the controller forms y0 from its own force (``controllers.hinf``).
+Synthesis: ``control.hinfsyn`` (slycot SB10AD) or ``control.h2syn`` (SB10HD).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from controllers.lqr import LQRParams, design_model
+from sim.analysis.comfort import WK_PARAMETERS
+from sim.errors import ConfigError
+
+# The three shipped designs (after MathWorks' "Robust Control of an Active Suspension"): the weight on
+# Wk-weighted body acceleration (per m/s^2), the travel and tyre references (m), the force reference (N).
+PRESETS = {
+    "comfort": dict(acc_weight=1.0, travel_ref_m=0.08, tyre_ref_m=0.02, force_ref_n=4000.0),
+    "balanced": dict(acc_weight=1.0, travel_ref_m=0.05, tyre_ref_m=0.005, force_ref_n=5000.0),
+    "road_holding": dict(acc_weight=0.3, travel_ref_m=0.05, tyre_ref_m=0.002, force_ref_n=5000.0),
+}
+MEASUREMENTS = ("suspension_deflection", "body_acceleration", "wheel_acceleration")
+PERFORMANCE = ("weighted_body_acc", "suspension_travel", "tyre_deflection", "force")
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustParams:
+    """Weights of the generalised plant (module text) and the design model.
+
+    Attributes:
+        preset: comfort, balanced or road_holding: the defaults of the four weights below.
+        acc_weight, travel_ref_m, tyre_ref_m, force_ref_n: q_a (per m/s^2), s_ref (m), t_ref (m), F_ref (N);
+            None: the preset's.
+        acc_weight_num, acc_weight_den: a rational weight on the body acceleration in place of Wk(s)
+            (polynomials in s, highest power first, proper); None: the Wk approximation.
+        road_velocity_m_s: v_r, the road-input weight, m/s.
+        deflection_noise_m, body_acc_noise_m_s2, wheel_acc_noise_m_s2: e1, e2, e3, the sensors' noise weights.
+        norm_max: the synthesis fails unless the closed loop's norm (gamma of H-infinity, or the H2 norm)
+            is at most this; None: any.
+        m1, m2, k1, k2, c1, c2: the design model (Table 1), kg, N/m, N s/m.
+    """
+
+    preset: str = "balanced"
+    acc_weight: float | None = None
+    travel_ref_m: float | None = None
+    tyre_ref_m: float | None = None
+    force_ref_n: float | None = None
+    acc_weight_num: tuple[float, ...] | None = None
+    acc_weight_den: tuple[float, ...] | None = None
+    road_velocity_m_s: float = 0.1
+    deflection_noise_m: float = 1e-4
+    body_acc_noise_m_s2: float = 0.01
+    wheel_acc_noise_m_s2: float = 0.1
+    norm_max: float | None = None
+    m1: float = 2500.0
+    m2: float = 320.0
+    k1: float = 80000.0
+    k2: float = 500000.0
+    c1: float = 350.0
+    c2: float = 15020.0
+
+    def __post_init__(self):
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset: {self.preset!r} is not a design; choose one of: {', '.join(PRESETS)}")
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if field.name in ("preset", "acc_weight_num", "acc_weight_den") or value is None:
+                continue
+            if not value > 0:
+                raise ValueError(f"{field.name}: {value!r} must be > 0")
+        given = (self.acc_weight_num is None, self.acc_weight_den is None)
+        if given[0] != given[1]:
+            raise ValueError("acc_weight_num: give acc_weight_num and acc_weight_den together, or neither")
+        if self.acc_weight_num is not None:
+            num = _polynomial("acc_weight_num", self.acc_weight_num)
+            den = _polynomial("acc_weight_den", self.acc_weight_den)
+            if den[0] == 0.0:
+                raise ValueError(f"acc_weight_den: {list(den)} must have a nonzero leading coefficient")
+            if len(np.trim_zeros(num, "f")) > len(den):
+                raise ValueError(f"acc_weight_num: {list(num)} over {list(den)} is improper (a numerator of "
+                                 "higher degree than the denominator); allowed: a proper weight")
+            if np.roots(den).real.max(initial=-1.0) >= 0.0:
+                raise ValueError(f"acc_weight_den: {list(den)} has a pole in the closed right half-plane; "
+                                 "allowed: a stable weight")
+            object.__setattr__(self, "acc_weight_num", tuple(num))
+            object.__setattr__(self, "acc_weight_den", tuple(den))
+
+    def weight(self, name: str) -> float:
+        """acc_weight, travel_ref_m, tyre_ref_m or force_ref_n: the value given, else the preset's."""
+        value = getattr(self, name)
+        return PRESETS[self.preset][name] if value is None else value
+
+
+def _polynomial(name: str, value) -> np.ndarray:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) == 0:
+        raise ValueError(f"{name}: {value!r} must be a non-empty list of numbers (a polynomial in s)")
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+        raise ValueError(f"{name}: {list(value)!r} must be a list of finite numbers (one per power of s)")
+    return np.asarray(value, dtype=float)
+
+
+def wk_rational() -> tuple[np.ndarray, np.ndarray]:
+    """(num, den) in s of H_t(s) H_s(s), the Wk approximation of the module text."""
+    p = WK_PARAMETERS
+    w3, w4, w5, w6 = (2.0 * math.pi * p[f] for f in ("f3", "f4", "f5", "f6"))
+    transition = ([1.0 / w3, 1.0], [1.0 / w4**2, 1.0 / (p["q4"] * w4), 1.0])
+    step = ([(w5 / w6) ** 2 / w5**2, (w5 / w6) ** 2 / (p["q5"] * w5), (w5 / w6) ** 2],
+            [1.0 / w6**2, 1.0 / (p["q6"] * w6), 1.0])
+    return np.polymul(transition[0], step[0]), np.polymul(transition[1], step[1])
+
+
+def _weight_ss(params: RobustParams):
+    from scipy import signal
+
+    if params.acc_weight_num is None:
+        num, den = wk_rational()
+    else:
+        num, den = np.asarray(params.acc_weight_num), np.asarray(params.acc_weight_den)
+    a, b, c, d = signal.tf2ss(num, den)
+    return a, b.ravel(), c.ravel(), float(d.ravel()[0]) if d.size else 0.0
+
+
+def design_lqr_params(params: RobustParams) -> LQRParams:
+    return LQRParams(m1=params.m1, m2=params.m2, k1=params.k1, k2=params.k2, c1=params.c1, c2=params.c2)
+
+
+def generalised_plant(params: RobustParams):
+    """``control.StateSpace`` P: inputs (d, n1, n2, n3, F), outputs (z, y0) of the module text (D22 = 0)."""
+    import control
+
+    a_p, b_p, e_p, c_acc, d_acc = design_model(design_lqr_params(params))
+    a_w, b_w, c_w, d_w = _weight_ss(params)
+    n_p, n_w = len(a_p), len(a_w)
+    q_a = params.weight("acc_weight")
+    v_r = params.road_velocity_m_s
+    a = np.zeros((n_p + n_w, n_p + n_w))
+    a[:n_p, :n_p] = a_p
+    a[n_p:, :n_p] = np.outer(b_w, c_acc)
+    a[n_p:, n_p:] = a_w
+    b = np.zeros((n_p + n_w, 5))
+    b[:n_p, 0] = e_p * v_r
+    b[:n_p, 4] = b_p
+    b[n_p:, 4] = b_w * d_acc
+    c = np.zeros((7, n_p + n_w))
+    d = np.zeros((7, 5))
+    c[0, :n_p], c[0, n_p:], d[0, 4] = q_a * d_w * c_acc, q_a * c_w, q_a * d_w * d_acc
+    c[1, 0] = 1.0 / params.weight("travel_ref_m")
+    c[2, 2] = 1.0 / params.weight("tyre_ref_m")
+    d[3, 4] = 1.0 / params.weight("force_ref_n")
+    c[4, 0] = 1.0                                            # suspension deflection
+    c[5, :n_p] = c_acc                                       # body acceleration less F / m1
+    c[6, :n_p] = a_p[3]                                      # wheel acceleration less -F / m2
+    d[4, 1], d[5, 2] = params.deflection_noise_m, params.body_acc_noise_m_s2
+    d[6, 0], d[6, 3] = e_p[3] * v_r, params.wheel_acc_noise_m_s2
+    return control.ss(a, b, c, d)
+
+
+def force_feedthrough(params: RobustParams) -> np.ndarray:
+    """D22: how F enters the measured (deflection, body acceleration, wheel acceleration), per N."""
+    _, b_p, _, _, d_acc = design_model(design_lqr_params(params))
+    return np.array([0.0, d_acc, b_p[3]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Synthesis:
+    """A synthesised controller y0 -> F (continuous) and what the synthesis reports.
+
+    Attributes:
+        a, b, c, d: the controller on y0 = y - D22 F (z' = a z + b y0, F = c z + d y0).
+        closed_loop: the synthesis's closed loop w -> z (``control.StateSpace``).
+        gamma: hinfsyn's gamma (its bound on the H-infinity norm), or the H2 norm for h2.
+        norm: the closed loop's norm from every input (H-infinity or H2, as synthesised).
+        road_norm: the same norm from the road input d alone.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    closed_loop: object
+    gamma: float
+    norm: float
+    road_norm: float
+
+
+def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
+    """``kind`` "hinf" or "h2" on ``generalised_plant(params)``, F scaled by F_ref for conditioning.
+
+    H2: ``control.h2syn`` (slycot SB10HD). H-infinity: slycot's SB10AD at a given gamma (``control.hinfsyn``
+    always starts its search at gamma = 1e100 and, for the comfort weights, returns a controller whose
+    closed loop exceeds the gamma it reports). A gamma counts as achieved only when the closed loop is
+    stable and its norm, computed anew (``control.norm``), is at most gamma: the bisection (1 %) keeps
+    the smallest achieved one and the design is the central controller at 1.05 times it.
+
+    Raises:
+        ConfigError: one line naming ``controllers.<name>``, when the synthesis finds no stabilising
+        controller, or none with a norm below ``norm_max``.
+    """
+    import control
+
+    plant = generalised_plant(params)
+    scale = params.weight("force_ref_n")
+    a, b, c, d = (np.array(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    b[:, 4] *= scale
+    d[:, 4] *= scale
+    scaled = control.ss(a, b, c, d)
+    try:
+        with np.errstate(all="ignore"):
+            if kind == "h2":
+                controller = control.h2syn(scaled, 3, 1)
+            else:
+                controller = _hinf_central(scaled, params.norm_max)
+    except Exception as error:  # slycot's ValueError / ArithmeticError: no stabilising solution
+        text = " ".join(str(error).split())[:120]
+        raise ConfigError(f"controllers.{name}: the {kind} synthesis finds no stabilising controller for "
+                          f"these weights ({text}); allowed: weights and a design model that leave the "
+                          "plant stabilisable from F and every sensor noisy") from None
+    if controller is None:
+        raise ConfigError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: no stabilising "
+                          f"{kind} controller has a closed-loop norm below it for these weights; allowed: a "
+                          "larger norm_max, or other weights")
+    closed = scaled.lft(controller, nu=1, ny=3)
+    p = 2 if kind == "h2" else "inf"
+    norm = float(control.norm(closed, p))
+    if not np.all(np.linalg.eigvals(closed.A).real < 0) or not math.isfinite(norm):
+        raise ConfigError(f"controllers.{name}: the {kind} synthesis returned a closed loop that is not stable; "
+                          "allowed: weights that leave the plant stabilisable from F")
+    if params.norm_max is not None and norm > params.norm_max:
+        raise ConfigError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: the {kind} synthesis's "
+                          f"closed-loop norm is {norm:.6g} for these weights; allowed: norm_max >= {norm:.6g}, "
+                          "or other weights")
+    gamma = getattr(controller, "gamma", norm)
+    return Synthesis(np.asarray(controller.A), np.asarray(controller.B), scale * np.asarray(controller.C).ravel(),
+                     scale * np.asarray(controller.D).ravel(), closed, float(gamma), norm,
+                     float(control.norm(closed[:, 0], p)))
+
+
+def _hinf_central(plant, gamma_max: float | None):
+    """The central H-infinity controller at 1.05 x the smallest verified gamma (``synthesise``), or None
+    when no gamma up to ``gamma_max`` is achieved."""
+    import control
+    import slycot
+
+    def achieved(gamma):
+        try:
+            out = slycot.sb10ad(plant.nstates, 5, 7, 1, 3, gamma, plant.A, plant.B, plant.C, plant.D, job=4)
+        except (ValueError, ArithmeticError):
+            return None
+        closed = control.ss(*out[5:9])
+        if np.linalg.eigvals(closed.A).real.max() >= 0 or control.norm(closed, "inf") > gamma * (1 + 1e-9):
+            return None
+        controller = control.ss(*out[1:5])
+        controller.gamma = gamma
+        return controller
+
+    high = 1e2 if gamma_max is None else gamma_max
+    if achieved(high) is None:
+        return None
+    low = 1e-4 * high
+    while high / low > 1.01:
+        middle = math.sqrt(low * high)
+        low, high = (low, middle) if achieved(middle) is not None else (middle, high)
+    return achieved(min(1.05 * high, gamma_max or math.inf)) or achieved(high)

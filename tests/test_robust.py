@@ -1,0 +1,76 @@
+"""hinf and h2: the closed loop the project linearises has the norm the synthesis reported, and bad designs
+are refused in one line (controllers.hinf, controllers.robust_design)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, signal
+
+import controllers
+from controllers.robust_design import PRESETS, wk_rational
+from sim.analysis import frequency as fr
+from sim.config import load_config
+from sim.errors import ConfigError
+
+PERIOD_S = 0.001
+
+
+@pytest.fixture(scope="module")
+def quarter_plant():
+    """The quarter bus's plant from the reference's Appendix A equations (no MuJoCo)."""
+    config = load_config(None, ["actuator.force_limit_n=null"])
+    return fr.reference_plant(fr.linearise_config(config).vehicle, PERIOD_S)
+
+
+def _weighted(plant, controller, sampled):
+    """||z(j 2 pi f)|| per unit of the road-input d, from the project's closed-loop response (velocity input)."""
+    p = controller.params
+    num, den = wk_rational()
+    form = controller.linear_form(sampled)
+
+    def norm_at(frequency_hz):
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        r = fr.response(plant, form, f, kind="velocity")
+        wk = signal.freqs(num, den, 2 * math.pi * f)[1]
+        z = np.stack([p.weight("acc_weight") * wk * r["body_acc"], r["suspension_travel"] / p.weight("travel_ref_m"),
+                      r["tyre_deflection"] / p.weight("tyre_ref_m"), r["force"] / p.weight("force_ref_n")])
+        return p.road_velocity_m_s * np.linalg.norm(z, axis=0)
+    return norm_at
+
+
+def _h2(norm_at, fmax_hz, poles):
+    """sqrt(2 * integral_0^inf ||T(j 2 pi f)||^2 df): quadrature on a log axis cut at every decade and every
+    pole's frequency up to ``fmax_hz``, and beyond it the tail of a response that falls as 1/f (the tyre's
+    deflection per road velocity), ||T(fmax)||^2 fmax."""
+    cuts = sorted({*range(-8, int(math.log10(fmax_hz)) + 1), math.log10(fmax_hz),
+                   *(math.log10(abs(p) / (2 * math.pi)) for p in poles if 1e-8 < abs(p) / (2 * math.pi) < fmax_hz)})
+    total = 0.0
+    for low, high in zip(cuts[:-1], cuts[1:]):
+        value, _ = integrate.quad(lambda u: norm_at([10 ** u])[0] ** 2 * 10 ** u * math.log(10), low, high,
+                                  epsabs=0, epsrel=1e-12, limit=400)
+        total += value
+    return math.sqrt(2.0 * (total + norm_at([fmax_hz])[0] ** 2 * fmax_hz))
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+@pytest.mark.parametrize("kind", ["hinf", "h2"])
+def test_the_projects_closed_loop_has_the_synthesised_norm(quarter_plant, kind, preset):
+    controller = controllers.make(kind, PERIOD_S, {"preset": preset})
+    reported = controller.synthesis
+    continuous = _weighted(quarter_plant, controller, sampled=False)
+    sampled = _weighted(quarter_plant, controller, sampled=True)
+    if kind == "hinf":
+        ours = fr.peak(continuous, 1e-3, 1e3)[1]
+        ours_sampled = fr.peak(sampled, 1e-3, 499.0)[1]
+    else:
+        ours = _h2(continuous, 1e6, fr.closed_loop_poles(quarter_plant, controller.linear_form()))
+        ours_sampled = None
+    print(f"{kind} {preset}: synthesis {reported.road_norm:.9g} (road input; all inputs {reported.norm:.6g}, "
+          f"gamma {reported.gamma:.6g}), project's loop {ours:.9g}, sampled loop "
+          f"{'' if ours_sampled is None else f'{ours_sampled:.6g}'}")
+    assert ours == pytest.approx(reported.road_norm, rel=1e-6)
+    assert reported.road_norm <= reported.norm <= reported.gamma * (1 + 1e-9)
+    if ours_sampled is not None:
+        assert ours_sampled == pytest.approx(ours, rel=0.05)  # the 1 kHz loop is close to the continuous one
+    assert fr.sampled_loop_stable(quarter_plant, controller.linear_form(sampled=True))
