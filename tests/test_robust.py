@@ -74,3 +74,28 @@ def test_the_projects_closed_loop_has_the_synthesised_norm(quarter_plant, kind, 
     if ours_sampled is not None:
         assert ours_sampled == pytest.approx(ours, rel=0.05)  # the 1 kHz loop is close to the continuous one
     assert fr.sampled_loop_stable(quarter_plant, controller.linear_form(sampled=True))
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"acc_weight_num": [1.0, 0.0, 0.0], "acc_weight_den": [1.0, 1.0]}, r"acc_weight_num: .* is improper"),
+    ({"acc_weight_num": [[1.0]], "acc_weight_den": [1.0, 1.0]}, r"acc_weight_num: .* list of finite numbers"),
+    ({"acc_weight_num": [1.0]}, r"acc_weight_num: give acc_weight_num and acc_weight_den together"),
+    ({"acc_weight_num": [1.0], "acc_weight_den": [1.0, -1.0]}, r"acc_weight_den: .* right half-plane"),
+    ({"preset": "sporty"}, r"preset: 'sporty' is not a design"),
+    ({"norm_max": 0.01}, r"controllers.hinf.norm_max: 0.01 is infeasible"),
+    ({"gain": 1.0}, r"controllers.hinf.gain: unknown key"),
+], ids=["improper", "wrong-shape", "half-given", "unstable", "preset", "gamma-infeasible", "unknown-key"])
+def test_bad_designs_are_refused_in_one_line(params, match):
+    with pytest.raises(ConfigError, match=match):
+        controllers.make("hinf", PERIOD_S, params)
+
+
+def test_an_infeasible_gamma_stops_sim_run_before_any_run(tmp_path, capsys):
+    from sim import run
+
+    config = tmp_path / "bad.yaml"
+    config.write_text("controllers:\n  hinf:\n    norm_max: 0.01\n")
+    code = run.main(["--config", str(config), "--ctrl", "hinf", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "norm_max: 0.01 is infeasible" in err[0], err
+    assert not (tmp_path / "out").exists()
