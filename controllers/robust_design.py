@@ -14,9 +14,9 @@ weight is a constant because a random road's velocity is white (ISO 8608: displa
 Wk(s) is the rational approximation of ISO 2631-1's Wk that keeps the weighting proper and drops
 its band limiting: the a-v transition times the upward step, H_t(s) H_s(s) (4 states), from the
 standard's parameters ``sim.analysis.comfort.WK_PARAMETERS``. Against the standard's whole filter
-(``comfort.wk_analog_gain``, band limits included) it is within 2.7 % from 1 to 20 Hz, 10 % from
-0.8 to 50 Hz (tests/test_robust_design.py prints and holds these figures); below 0.8 Hz and above
-50 Hz it over-weights (the band limits it drops), where a bus body's response is small.
+(``comfort.wk_analog_gain``, band limits included) its gain is within 1.3 % from 1 to 20 Hz, 3.1 % from
+0.8 to 50 Hz and 19 % from 0.5 to 80 Hz (tests/test_robust.py prints and holds these figures); beyond,
+it over-weights (the band limits it drops), where a bus body's response is small.
 
 The accelerations feel F directly (D22 = (0, 1/m1, -1/m2)): the synthesis is done for y0 = y - D22 F
 (D22 = 0, as ``h2syn`` needs) and the controller forms y0 from its own force (``controllers.hinf``).

@@ -99,3 +99,15 @@ def test_an_infeasible_gamma_stops_sim_run_before_any_run(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "norm_max: 0.01 is infeasible" in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("band_hz, bound", [((1.0, 20.0), 0.013), ((0.8, 50.0), 0.031), ((0.5, 80.0), 0.19)],
+                         ids=["1-20Hz", "0.8-50Hz", "0.5-80Hz"])
+def test_the_wk_approximation_error_against_the_standards_filter(band_hz, bound):
+    from sim.analysis.comfort import wk_analog_gain
+
+    f = np.logspace(math.log10(band_hz[0]), math.log10(band_hz[1]), 4001)
+    num, den = wk_rational()
+    error = np.abs(np.abs(signal.freqs(num, den, 2 * math.pi * f)[1]) / wk_analog_gain(f) - 1).max()
+    print(f"Wk approximation, {band_hz[0]:g}-{band_hz[1]:g} Hz: largest gain error {100 * error:.2f} %")
+    assert 0.5 * bound < error < bound
