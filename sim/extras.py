@@ -15,7 +15,7 @@ from sim.errors import MissingExtraError
 # extra -> the modules it provides (import names), as pyproject.toml's [project.optional-dependencies] lists them.
 EXTRAS = {
     "rl": ("gymnasium", "stable_baselines3"),
-    "dev": ("pytest", "pytest_benchmark", "control", "hypothesis"),
+    "dev": ("pytest", "pytest_benchmark", "hypothesis"),
 }
 
 

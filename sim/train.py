@@ -113,6 +113,10 @@ def _network_config(args):
         raise UserError(f"--episode-s {args.episode_s}: must be a number > 0")
     if args.out.suffix != ".pt":
         raise UserError(f"--out {str(args.out)!r}: a weights file ends in .pt")
+    from sim.config import VEHICLE_NAMES
+
+    if args.vehicle is not None and args.vehicle not in VEHICLE_NAMES:
+        raise UserError(f"--vehicle {args.vehicle!r}: choose one of {', '.join(VEHICLE_NAMES)}")
     overrides = [*args.overrides, *([f"run.vehicle={args.vehicle}"] if args.vehicle is not None else []),
                  f"controllers.{args.ctrl}.weights={json.dumps(args.weights)}", f"run.controller={args.ctrl}"]
     config = load_config(args.config, overrides)

@@ -7,8 +7,8 @@ in the checkout is written), with ``PYTHONPATH`` on that copy so that its code i
 A command runs exactly as written unless ``RUN_AS`` gives a reduced form (a shorter ``--duration``,
 fewer seeds or draws: the table says which and why); a command that cannot run here is in
 ``NOT_HERE`` with the reason, which the test prints as its skip reason. Each command must end with
-its expected exit code (0 unless ``EXIT`` says otherwise, then with one line on stderr that says
-why) and never with a traceback. The commands that take long run in the ``slow`` tier (all but ``DEFAULT_PAGES`` and, of those, ``SLOW``);
+its expected exit code (0 unless ``EXIT`` says otherwise, then with the stderr lines it gives, one
+for each run that says why) and never with a traceback. The commands that take long run in the ``slow`` tier (all but ``DEFAULT_PAGES`` and, of those, ``SLOW``);
 README's test command runs both tiers (``-m "not slow"`` leaves the slow one out).
 
 ``FIGURES``: figures that a page gives beside the command that prints them, checked against that
@@ -115,6 +115,9 @@ RUN_AS: dict[str, tuple[str, str]] = {
     "python -m sim.train --ctrl rl --minutes 15": (
         "python -m sim.train --ctrl rl --minutes 0.01 --envs 4 --episode-s 0.5 --quiet",
         "one short rollout of 4 buses trains and writes the weights like 15 minutes do"),
+    "python -m sim.train --vehicle full_bus --ctrl rl --minutes 15": (
+        "python -m sim.train --vehicle full_bus --ctrl rl --minutes 0.01 --envs 2 --episode-s 0.5 --quiet",
+        "one short rollout of 2 full buses trains and writes the weights like 15 minutes do"),
     "python -m sim.run --ctrl rl --road bump": (f"python -m sim.run --ctrl rl --road bump {_SHORT}", _SHORT_WHY),
     "python -m sim.benchmark --ctrl passive skyhook lqr nn rl": (
         "python -m sim.benchmark --ctrl passive skyhook lqr nn rl --duration 0.5 --seeds 1", _SHORT_WHY),
@@ -151,9 +154,10 @@ IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
 
-# command -> (exit code, what its one stderr line says)
-EXIT: dict[str, tuple[int, str]] = {
-    "python -m sim.run --ctrl all --config configs/paper.yaml": (1, r"nn on step: diverged at t=0\.0130 s"),
+# command -> (exit code, what each of its stderr lines says, one pattern a line, in order)
+EXIT: dict[str, tuple[int, tuple[str, ...]]] = {
+    "python -m sim.run --ctrl all --config configs/paper.yaml": (
+        1, (r"nn on step: diverged at t=0\.0130 s", r"nn_coupled on step: diverged at t=0\.0130 s")),
 }
 
 # (page, kind, n-th block of that kind on the page) -> (file name in the copy, [(text, replacement)], then run)
@@ -275,7 +279,7 @@ class Step:
     why: str  # of the reduction ("" when none)
     slow: bool
     exit_code: int = 0
-    stderr: str | None = None
+    stderr: tuple[str, ...] | None = None
 
 
 def plan(page: str) -> tuple[list[Step], list[tuple[str, str]], dict[str, str]]:
@@ -384,8 +388,10 @@ def _failures(results: list[dict]) -> list[str]:
             failures.append(f"{step.run!r}: exit {rc}, expected {step.exit_code}\n    {tail}")
         elif "Traceback (most recent call last)" in err:
             failures.append(f"{step.run!r}: printed a traceback\n    {tail}")
-        elif step.stderr is not None and not (len(lines) == 1 and re.search(step.stderr, lines[0])):
-            failures.append(f"{step.run!r}: expected one stderr line matching {step.stderr!r}, got\n    {tail}")
+        elif step.stderr is not None and not (len(lines) == len(step.stderr) and all(
+                re.search(pattern, line) for pattern, line in zip(step.stderr, lines))):
+            failures.append(f"{step.run!r}: expected {len(step.stderr)} stderr line(s) matching {step.stderr!r}, "
+                            f"got\n    {tail}")
     return failures
 
 

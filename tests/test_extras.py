@@ -71,15 +71,6 @@ def test_sim_envs_imports_without_gymnasium_and_its_envs_say_which_extra():
                                "install -e '.[rl]'"), line
 
 
-def test_the_frequency_reference_without_python_control_names_the_dev_extra(monkeypatch):
-    from sim.analysis import frequency_reference as frequency
-
-    monkeypatch.setitem(sys.modules, "control", None)
-    with pytest.raises(MissingExtraError, match=r"the Appendix A reference \(python-control\) needs the dev extra "
-                                                r"\(control is not installed\): pip install -e '\.\[dev\]'"):
-        frequency.reference_response(None, None, [1.0])
-
-
 def test_require_refuses_a_module_that_is_not_of_the_extra():
     with pytest.raises(ValueError, match=r"'numpy' is not a module of the 'rl' extra"):
         require("rl", "numpy")
@@ -96,6 +87,6 @@ def test_the_extras_are_pyproject_s():
     names = {extra: {d.split(">")[0].split("<")[0].split("=")[0].strip().lower() for d in deps}
              for extra, deps in declared.items()}
     imports = {"gymnasium": "gymnasium", "stable_baselines3": "stable-baselines3", "pytest": "pytest",
-               "pytest_benchmark": "pytest-benchmark", "control": "control", "hypothesis": "hypothesis"}
+               "pytest_benchmark": "pytest-benchmark", "hypothesis": "hypothesis"}
     for extra, modules in EXTRAS.items():
         assert {imports[m] for m in modules} <= names[extra], extra

@@ -32,7 +32,6 @@ def test_the_linearised_model_is_appendix_a():
 
 @pytest.mark.parametrize("name", ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr"])
 def test_continuous_loop_equals_the_python_control_reference(name):
-    pytest.importorskip("control")
     controller = build_controller(CONFIG, name)
     from sim.analysis.frequency_reference import reference_difference
 

@@ -31,7 +31,7 @@ def test_preview_gains_solve_the_augmented_riccati_equation(period, n):
 
 
 def test_preview_gains_agree_with_python_control_dlqr():
-    control = pytest.importorskip("control", reason="python-control is the second independent solver")
+    import control  # python-control, the second independent solver (a dependency)
     p, period, n = LQRParams(), 0.001, 60
     a, b, q, r, s = _augmented(p, period, n)
     gain, _, _ = control.dlqr(a, b, q, r, s)

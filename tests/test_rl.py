@@ -134,7 +134,7 @@ def test_the_clis_say_one_line_and_exit_2(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and "rl.reward.comfort: -1.0 must be >= 0" in err
     assert train_cli.main(["--ctrl", "rl", "--envs", "0", "--quiet"]) == 2
     assert train_cli.main(["--ctrl", "pid"]) == 2
-    assert "only the nn and rl controllers learn" in capsys.readouterr().err
+    assert "only the nn, nn_coupled and rl controllers learn" in capsys.readouterr().err
 
 
 def test_the_cost_of_an_episode_is_the_reward_s_terms(capsys):
@@ -174,10 +174,10 @@ def test_sim_train_rl_trains_a_policy_of_the_whole_bus(vehicle, stations, tmp_pa
         RLController(RLParams(str(out)), 0.001, 20000.0)  # the quarter bus's controller refuses it
 
 
-def test_sim_train_refuses_a_bus_for_nn_and_an_unknown_vehicle(capsys):
+def test_sim_train_refuses_an_unknown_vehicle(capsys):
     from sim import train as train_cli
 
-    assert train_cli.main(["--vehicle", "full_bus", "--ctrl", "nn", "--quiet"]) == 2
-    assert "--ctrl nn trains the quarter bus" in capsys.readouterr().err
-    assert train_cli.main(["--vehicle", "tram", "--ctrl", "rl", "--quiet"]) == 2
-    assert "--vehicle 'tram': choose one of quarter_bus, half_bus, full_bus" in capsys.readouterr().err
+    for ctrl in ("rl", "nn", "nn_coupled"):
+        assert train_cli.main(["--vehicle", "tram", "--ctrl", ctrl, "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert "--vehicle 'tram': choose one of quarter_bus, half_bus, full_bus" in err and len(err.splitlines()) == 1, err

@@ -24,9 +24,8 @@ def reference_response(plant_parameters, controller, frequency_hz) -> dict[str, 
     the papers state them, the LQR with the true tyre deflection (its estimator obeys the tyre's
     own ODE, so in steady state it equals x3), a road displacement input.
     """
-    from sim.extras import require
+    import control  # python-control: a dependency (the hinf and h2 synthesis need it too)
 
-    control = require("dev", "control", "the Appendix A reference (python-control)")
     from controllers.lqr import LQR
     from controllers.passive import Passive
     from controllers.pid import PID
