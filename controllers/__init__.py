@@ -14,6 +14,7 @@ register_lazy("nn", "controllers.nn:NeuralController")  # imports torch only whe
 register_lazy("rl", "controllers.rl:RLController")  # the PPO policy of python -m sim.train --ctrl rl (torch)
 register_lazy("hinf", "controllers.hinf:HInf")  # python-control and slycot, imported only when used (docs/robust.md)
 register_lazy("h2", "controllers.hinf:H2")
+register_lazy("mpc", "controllers.mpc:MPC")  # OSQP, imported only when used (docs/robust.md, "MPC")
 # The whole-vehicle controllers (controllers.coupled.COUPLED; a test holds the two lists equal):
 # a plugin may not take their names.
 for _name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled"):

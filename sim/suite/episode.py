@@ -153,9 +153,14 @@ def build_controller(config: Config, name: str) -> Controller:
                                                    config.controllers.get(name), config.actuator.force_limit_n))
         except ConfigError as error:
             raise blame_option(error, config.overrides, config.source) from None
-    controllers.controller_class(name)  # a lazily registered one is imported here
+    cls = controllers.controller_class(name)  # a lazily registered one is imported here
+    params = config.controllers.get(name)
+    from_config = getattr(cls, "defaults_from_config", None)  # keys whose null means the config's (mpc)
+    if callable(from_config):
+        params = dict(params or {})
+        params.update({key: value for key, value in from_config(config).items() if params.get(key) is None})
     try:
-        return controllers.make(name, config.simulation.control_period_s, config.controllers.get(name),
+        return controllers.make(name, config.simulation.control_period_s, params,
                                 config.actuator.force_limit_n, where=f"controllers.{name}")
     except ConfigError as error:
         raise blame_option(error, config.overrides, config.source) from None
@@ -206,11 +211,13 @@ def run_episode(config: Config, controller=None, road: str | None = None, seed: 
                                   vehicle=vehicle, cpu_time_s=cpu)
         if result.ok:
             attach_bus_metrics(result, config, env.task.road.height_m)
+        attach_controller_metrics(result, controller)
         return result
     result = EpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall)
     if result.ok:
         attach_metrics(result, config.plant, env.task.road.height_m, config.nonlinear.tyre_liftoff)
         attach_stop_metrics(result, config)
+    attach_controller_metrics(result, controller)
     return result
 
 
@@ -252,6 +259,29 @@ def attach_stop_metrics(result, config: Config) -> None:
         deflection = result.trace[f"Y1_{corner}"] - result.trace[f"Y2_{corner}"]
         for name, value in nonlinear.stop_metrics(result.trace.t, deflection, stops).items():
             result.metrics[f"{corner}_{name}"] = value
+
+
+def attach_controller_metrics(result, controller, metrics: bool = True) -> None:
+    """Adds a controller's own episode figures (``episode_metrics()``: counts, summed over a bus's corners;
+    ``mpc_max_*`` the largest) to the metrics of a finished episode, and its ``episode_message()`` (the mpc's
+    failed solves) to the result's message, so that a run with failures never reads as a clean success.
+    ``metrics`` False: the message alone (a loop run without its record has no metrics)."""
+    parts = getattr(controller, "controllers", None) or [controller]  # a Decoupled bus: one per corner
+    corners = getattr(controller, "corners", ()) if len(parts) > 1 else ()
+    figures, messages = {}, []
+    for i, part in enumerate(parts):
+        figures_of = getattr(part, "episode_metrics", None)
+        if not callable(figures_of):
+            continue
+        for key, value in figures_of().items():
+            figures[key] = max(figures.get(key, value), value) if "_max_" in key else figures.get(key, 0) + value
+        text = getattr(part, "episode_message", lambda: "")()
+        if text:
+            messages.append(f"{corners[i]}: {text}" if corners else text)
+    if result.ok and metrics:
+        result.metrics.update(figures)
+    if messages:
+        result.message = "; ".join(filter(None, [result.message, *messages]))
 
 
 def attach_metrics(result: EpisodeResult, plant, road_height_m: float, tyre_liftoff: bool = False) -> None:

@@ -46,7 +46,8 @@ from sim.config import Config
 from sim.errors import DivergenceError
 from sim.suite.layout import ObservationSource
 from sim.suite.episode import (BusEpisodeResult, ControllerError, EpisodeResult, attach_bus_metrics,
-                               attach_metrics, attach_stop_metrics, call_bus_controller, call_controller,
+                               attach_controller_metrics, attach_metrics, attach_stop_metrics,
+                               call_bus_controller, call_controller,
                                resolve_bus_controller, resolve_controller)
 from sim.suite.tasks import actuate, load, observe
 from sim.suite.trace import Trace, bus_columns
@@ -245,6 +246,7 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
         attach_bus_metrics(result, config, env.task.road.height_m)
     elif result.ok and not loop.finite():
         result.status, result.message = "failed", "diverged: the state holds non-finite values"
+    attach_controller_metrics(result, controller, metrics=record)
     return result
 
 

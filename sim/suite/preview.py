@@ -286,8 +286,10 @@ def check_run(config, road_name: str, controllers: dict, vehicle: str | None = N
     else:
         wanting = [name for name, c in controllers.items() if _uses_preview(c)]
         if wanting and len(controllers) == 1:
+            inner = getattr(controllers[wanting[0]], "controllers", None)
+            cls = type(inner[0] if inner else controllers[wanting[0]])
             warnings.append(f"preview: {', '.join(wanting)} without a road preview (preview.range_m is 0): "
-                            "the feedback part alone, the discrete LQR")
+                            f"{getattr(cls, 'without_preview', 'the feedback part alone, the discrete LQR')}")
     return warnings
 
 

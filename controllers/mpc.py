@@ -1,0 +1,221 @@
+"""``mpc``: constrained linear MPC of the sampled quarter bus, with road preview, solved by OSQP each period.
+
+Each control period it minimises ``controllers.lqr``'s cost (its references, sampled as ``preview_lqr`` does)
+over ``horizon`` periods, with the DARE terminal cost, subject to
+
+- hard: |F_k| <= the actuator's force limit; |F_k - F_(k-1)| <= rate T when there is a rate limit
+  (``rate_limit_n_s``; null: the config's ``actuator.rate_limit_n_s``, none when that is null too);
+- soft: the rattle space, -compression <= Y1 - Y2 <= rebound at every ``travel_stride``-th predicted step
+  (null travels: the config's ``nonlinear.compression_travel_m`` and ``rebound_travel_m``, the bump stops'),
+  a slack s >= 0 costing ``travel_slack_weight`` T ((s / travel_ref_m)^2 + s / travel_ref_m);
+
+and applies the plan's first force. The QP is ``controllers.mpc_qp``'s (the moves pre-stabilised by the LQR
+gain: a diagonal Hessian), built once with OSQP's matrices; each period only q, l and u change (the state
+estimate, the road ahead, the last force), and OSQP starts from the last solution (warm start).
+
+Road: the preview sensor's scan (``sim.suite.preview``; re-registered by its age as ``preview_lqr`` does),
+its rates within the horizon in the dynamics and those beyond in the terminal cost; without a sensor the road
+ahead is taken level (w = 0). The state estimate is ``lqr.py``'s (the tyre deflection from the accelerometers).
+
+Solve budget: at most ``max_iterations`` ADMM iterations (deterministic: the same episode gives the same
+forces; ``time_limit_s`` > 0 adds OSQP's wall-clock limit, which makes runs depend on the machine's load).
+A solve that ends other than "solved" (budget spent, inaccurate, infeasible) is a failure: the controller
+then applies the last solved plan shifted by the periods since (its last force held beyond its end), which
+kept every hard constraint, and counts it; ``episode_metrics`` (metrics.json's ``mpc_*``) reports the counts,
+and an episode with failures says so in its message. With no constraint active the first move is the discrete
+LQR's, and with a scan the preview LQR's (tests/test_mpc.py, to 1e-6).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from controllers.lqr import LQR, LQRParams, checked_design
+from controllers.mpc_qp import condense, qp_matrices
+from controllers.preview_lqr import _gain_and_loop
+from sim.errors import ConfigError
+
+_LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
+# The rattle space when the controller is built without a config (a null travel, controllers.make alone):
+# the default config's bump stops, nonlinear.compression_travel_m and rebound_travel_m.
+DEFAULT_TRAVEL_M = 0.08
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCParams(LQRParams):
+    """``LQRParams`` (the cost's references and the design model) and the MPC's own keys.
+
+    Attributes:
+        horizon: H, control periods predicted (>= 1).
+        compression_travel_m, rebound_travel_m: the rattle space from rest, m (null: the config's bump stops').
+        travel_slack_weight: the soft travel limit's weight, against the travel term of the cost (> 0).
+        travel_stride: the travel limit is imposed every this many predicted steps, and at the last (>= 1).
+        rate_limit_n_s: |dF/dt| bound, N/s (null: the config's actuator.rate_limit_n_s; none if that is null).
+        max_iterations: the solve budget, ADMM iterations (>= 1).
+        tolerance: OSQP's eps_abs and eps_rel (> 0).
+        polish: OSQP's solution polishing (the exact optimum on the active set found).
+        time_limit_s: OSQP's wall-clock limit per solve, s; 0: none (module text).
+    """
+
+    horizon: int = 20
+    compression_travel_m: float | None = None
+    rebound_travel_m: float | None = None
+    travel_slack_weight: float = 1000.0
+    travel_stride: int = 5
+    rate_limit_n_s: float | None = None
+    max_iterations: int = 200
+    tolerance: float = 1e-4
+    polish: bool = True
+    time_limit_s: float = 0.0
+
+    def __post_init__(self):
+        for name in _LQR_KEYS:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be > 0")
+        for name in ("horizon", "travel_stride", "max_iterations"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
+        if self.horizon > 500:
+            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 500 (the QP is dense in it)")
+        for name in ("compression_travel_m", "rebound_travel_m", "rate_limit_n_s"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"{name}: {value!r} must be > 0 (or null: the config's)")
+        for name in ("travel_slack_weight", "tolerance"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be > 0")
+        if not self.time_limit_s >= 0:
+            raise ValueError(f"time_limit_s: {self.time_limit_s!r} must be >= 0 (0: none)")
+
+
+class MPC(LQR):
+    """The constrained MPC of the module text (one quarter bus; a bus runs one per corner)."""
+
+    Params = MPCParams
+    vectorised = False  # one OSQP problem per instance
+    design_name = "mpc"
+    uses_preview = True
+    without_preview = "the road ahead taken level (w = 0), the constraints kept"  # sim.suite.preview's warning
+
+    @staticmethod
+    def defaults_from_config(config) -> dict:
+        """The keys a null takes from the config (``sim.suite.episode.build_controller``)."""
+        return {"compression_travel_m": config.nonlinear.compression_travel_m,
+                "rebound_travel_m": config.nonlinear.rebound_travel_m,
+                "rate_limit_n_s": config.actuator.rate_limit_n_s}
+
+    def __init__(self, params, control_period_s, force_limit_n=None):
+        super().__init__(params, control_period_s, force_limit_n)
+        import osqp
+
+        p, period = params, self.control_period_s
+        # The unconstrained law: the discrete LQR of lqr.py's cost (the first move when nothing is active).
+        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(p, period), discrete=True)
+        self._qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n, p.travel_ref_m)
+        self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
+        self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
+                             for value in (p.compression_travel_m, p.rebound_travel_m))
+        matrix_p, matrix_a, slack_linear = qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
+                                                       p.force_ref_n, self._rate is not None)
+        h, m = p.horizon, len(self._qp.points)
+        self._q = np.zeros(h + m)
+        self._q[h:] = slack_linear
+        self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
+        self._lower[-m:] = 0.0  # s >= 0
+        self._extension = {}  # beyond-horizon preview rates -> qe
+        self._solver = osqp.OSQP()
+        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                           polish=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
+                           check_termination=5, **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+        self.reset()
+        plan, status = self._solve(np.zeros(4), np.zeros(h), np.zeros(0), 0.0)
+        if plan is None:  # at rest on the level road: nothing can be active, so the constraints are infeasible
+            raise ConfigError(f"controllers.mpc: the QP at rest is not solved ({status}): the constraints "
+                              f"(force limit {force_limit_n}, rate {p.rate_limit_n_s}, travel {self._travel}) "
+                              "are infeasible at the start; allowed: limits > 0 that the rest state meets")
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self._plan = np.zeros(self.params.horizon)  # the last solved plan, N
+        self._age = 0  # periods since it was solved
+        self._force = 0.0  # F_(k-1), N
+        self.solves = self.failures = self.iterations_max = 0
+        self.failure_statuses = {}
+
+    def _road(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        """(w within the horizon, w beyond it), m/s: the scan's rates, re-registered by its age."""
+        h = self.params.horizon
+        scan = observation.get("road_preview")
+        if scan is None or np.size(scan) < 2:
+            return np.zeros(h), np.zeros(0)
+        scan = np.asarray(scan, dtype=float).ravel()
+        samples = len(scan) - 1
+        shift = int(round(float(np.asarray(observation.get("road_preview_age_s", 0.0))) / self.control_period_s))
+        if shift > 0:  # sample j + age is the road j periods ahead; beyond the scan's end, level
+            scan = scan[np.minimum(np.arange(samples + 1) + shift, samples)]
+        rates = np.diff(scan) / self.control_period_s
+        within = np.zeros(h)
+        within[:min(h, samples)] = rates[:h]
+        return within, rates[h:]
+
+    def _solve(self, x0, w, beyond, last_force):
+        """Sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
+        c, p = self._qp, self.params
+        h, m = c.horizon, len(c.points)
+        q = c.qx @ x0 + c.qw @ w
+        if len(beyond):
+            if len(beyond) not in self._extension:
+                self._extension[len(beyond)] = c.extension(len(beyond))
+            q = q + self._extension[len(beyond)] @ beyond
+        self._q[:h] = q
+        free = c.ux @ x0 + c.uw @ w  # the plan at v = 0, N
+        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
+        limit = np.inf if self.force_limit_n is None else self.force_limit_n
+        lower[:h], upper[:h] = (-limit - free) / fref, (limit - free) / fref
+        row = h
+        if self._rate is not None:
+            step = np.diff(free, prepend=last_force)
+            lower[row:row + h], upper[row:row + h] = (-self._rate - step) / fref, (self._rate - step) / fref
+            row += h
+        travel = c.tx @ x0 + c.tw @ w
+        lower[row:row + m] = (-self._travel[0] - travel) / sref
+        upper[row + m:row + 2 * m] = (self._travel[1] - travel) / sref
+        self._solver.update(q=self._q, l=lower, u=upper)
+        result = self._solver.solve(raise_error=False)
+        self.iterations_max = max(self.iterations_max, int(result.info.iter))
+        if result.info.status_val != self._solved:
+            return None, str(result.info.status)
+        return free + c.uv @ result.x[:h], "solved"
+
+    def __call__(self, observation):
+        x0 = np.array(self.state_estimate(observation), dtype=float)
+        w, beyond = self._road(observation)
+        plan, status = self._solve(x0, w, beyond, self._force)
+        self.solves += 1
+        if plan is None:  # the fallback of the module text: the last solved plan, shifted
+            self.failures += 1
+            self.failure_statuses[status] = self.failure_statuses.get(status, 0) + 1
+            self._age += 1
+            force = float(self._plan[min(self._age, len(self._plan) - 1)])
+        else:
+            self._plan, self._age = plan, 0
+            force = float(plan[0])
+        self._force = self.clip(force)  # the solver's tolerance, not the plan, may step past the limit
+        return self._force
+
+    def episode_metrics(self) -> dict:
+        """metrics.json's ``mpc_*`` of the episode so far: solves, failures, the most iterations a solve took."""
+        return {"mpc_solves": self.solves, "mpc_failed_solves": self.failures,
+                "mpc_max_iterations": self.iterations_max}
+
+    def episode_message(self) -> str:
+        """Empty, or the failures in one line (``sim.suite.episode.attach_controller_metrics``)."""
+        if not self.failures:
+            return ""
+        statuses = ", ".join(f"{status} {count}" for status, count in sorted(self.failure_statuses.items()))
+        return (f"mpc: {self.failures} of {self.solves} QP solves failed ({statuses}); the last solved plan, "
+                "shifted, ran instead")
