@@ -127,11 +127,13 @@ class MPC(LQR):
         self._extension = {}  # beyond-horizon preview rates -> qe
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                           polish=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=5, **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
+                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
+                           check_termination=min(5, p.max_iterations), **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         self.reset()
-        plan, status = self._solve(np.zeros(4), np.zeros(h), np.zeros(0), 0.0)
+        self._solver.update_settings(max_iter=max(p.max_iterations, 4000))  # the budget is not what is checked
+        plan, status = self.plan(np.zeros(4))
+        self._solver.update_settings(max_iter=p.max_iterations)
         if plan is None:  # at rest on the level road: nothing can be active, so the constraints are infeasible
             raise ConfigError(f"controllers.mpc: the QP at rest is not solved ({status}): the constraints "
                               f"(force limit {force_limit_n}, rate {p.rate_limit_n_s}, travel {self._travel}) "
@@ -146,21 +148,26 @@ class MPC(LQR):
         self.solves = self.failures = self.iterations_max = 0
         self.failure_statuses = {}
 
-    def _road(self, observation) -> tuple[np.ndarray, np.ndarray]:
-        """(w within the horizon, w beyond it), m/s: the scan's rates, re-registered by its age."""
-        h = self.params.horizon
+    def _road_rates(self, observation) -> np.ndarray:
+        """The scan's road rates w_0 .. w_(N-1), m/s, re-registered by its age (empty without a sensor)."""
         scan = observation.get("road_preview")
         if scan is None or np.size(scan) < 2:
-            return np.zeros(h), np.zeros(0)
+            return np.zeros(0)
         scan = np.asarray(scan, dtype=float).ravel()
         samples = len(scan) - 1
         shift = int(round(float(np.asarray(observation.get("road_preview_age_s", 0.0))) / self.control_period_s))
         if shift > 0:  # sample j + age is the road j periods ahead; beyond the scan's end, level
             scan = scan[np.minimum(np.arange(samples + 1) + shift, samples)]
-        rates = np.diff(scan) / self.control_period_s
+        return np.diff(scan) / self.control_period_s
+
+    def plan(self, x0, rates=(), last_force: float = 0.0):
+        """The optimal force plan, N (shape (H,)), from state x0 = (x1, x2, x3, x4) with the road rates ahead
+        (m/s; zero beyond them) and the last force; None when the solve fails. Also (its OSQP status)."""
+        h = self.params.horizon
+        rates = np.asarray(rates, dtype=float).ravel()
         within = np.zeros(h)
-        within[:min(h, samples)] = rates[:h]
-        return within, rates[h:]
+        within[:min(h, len(rates))] = rates[:h]
+        return self._solve(np.asarray(x0, dtype=float), within, rates[h:], float(last_force))
 
     def _solve(self, x0, w, beyond, last_force):
         """Sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
@@ -193,8 +200,7 @@ class MPC(LQR):
 
     def __call__(self, observation):
         x0 = np.array(self.state_estimate(observation), dtype=float)
-        w, beyond = self._road(observation)
-        plan, status = self._solve(x0, w, beyond, self._force)
+        plan, status = self.plan(x0, self._road_rates(observation), self._force)
         self.solves += 1
         if plan is None:  # the fallback of the module text: the last solved plan, shifted
             self.failures += 1
@@ -204,7 +210,11 @@ class MPC(LQR):
         else:
             self._plan, self._age = plan, 0
             force = float(plan[0])
-        self._force = self.clip(force)  # the solver's tolerance, not the plan, may step past the limit
+        # The plan meets the hard limits to the solver's tolerance (eps x F_ref, ~0.5 N); the force applied meets
+        # them exactly: projected on the rate's interval around the last force (which met the limit), then clipped.
+        if self._rate is not None:
+            force = min(max(force, self._force - self._rate), self._force + self._rate)
+        self._force = self.clip(force)
         return self._force
 
     def episode_metrics(self) -> dict:

@@ -1,0 +1,153 @@
+"""mpc (controllers.mpc): with no constraint active its first move is the discrete LQR's and the preview LQR's,
+each from a Riccati equation solved here; its forces keep the force and rate limits; bad input stops before any
+run in one line."""
+
+import numpy as np
+import pytest
+from scipy import linalg
+
+import controllers
+from controllers.lqr import LQRParams
+from controllers.preview_lqr import discrete_model
+from sim.analysis.preview import augmented_model
+from sim.config import load_config
+from sim.errors import ConfigError
+
+PERIOD_S = 0.001
+# Quarter-bus states (x1, x2, x3, x4) inside the rattle space: 1 cm travel, body and wheel moving.
+STATES = np.array([[0.01, 0.05, -0.001, 0.2], [-0.02, -0.1, 0.002, -0.4], [0.0, 0.3, 0.0, 0.0]])
+
+
+def _mpc(**params):
+    return controllers.make("mpc", PERIOD_S, params, force_limit_n=None)
+
+
+def _discrete_lqr_gain() -> np.ndarray:
+    """K of the discrete LQR on lqr.py's sampled cost, from scipy's DARE solved here."""
+    ad, bd, _, qd, rd, nd = discrete_model(LQRParams(), PERIOD_S)
+    p = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+    return np.linalg.solve(rd + bd.T @ p @ bd, bd.T @ p @ ad + nd.T).ravel()
+
+
+def _augmented_gain(samples: int) -> np.ndarray:
+    """The gain on (x, w_0 .. w_(N-1)) of the whole preview problem as one DARE (sim.analysis.preview)."""
+    a, b, q, r, s = augmented_model(LQRParams(), PERIOD_S, samples)
+    p = linalg.solve_discrete_are(a, b, q, r, s=s)
+    return np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a + s.T).ravel()
+
+
+@pytest.mark.parametrize("horizon", [1, 20, 50])
+def test_unconstrained_first_move_is_the_discrete_lqrs(horizon):
+    mpc, gain = _mpc(horizon=horizon), _discrete_lqr_gain()
+    for x0 in STATES:
+        plan, status = mpc.plan(x0)
+        expected = -gain @ x0
+        assert status == "solved" and abs(plan[0] - expected) <= 1e-6 * abs(expected), (plan[0], expected)
+
+
+@pytest.mark.parametrize("horizon, samples", [(50, 30), (20, 60)], ids=["scan-within-horizon", "scan-beyond-horizon"])
+def test_unconstrained_first_move_with_a_scan_is_the_preview_lqrs(horizon, samples):
+    """A road of rates up to 0.3 m/s (a 5 cm, 1 m dip at 10 m/s) over the scan; the preview LQR's law from the
+    augmented DARE, the terminal cost beyond a shorter horizon the same system's cost-to-go."""
+    mpc, gain = _mpc(horizon=horizon), _augmented_gain(samples)
+    rates = 0.3 * np.sin(np.arange(samples) / 7.0)
+    for x0 in STATES:
+        plan, status = mpc.plan(x0, rates)
+        expected = -gain @ np.concatenate([x0, rates])
+        assert status == "solved" and abs(plan[0] - expected) <= 1e-6 * abs(expected), (plan[0], expected)
+
+
+def test_the_controller_gives_the_preview_lqrs_force_on_the_same_observations():
+    """Through __call__ (the state estimate, the scan's rates re-registered by its age), against preview_lqr."""
+    mpc = _mpc(horizon=20)
+    preview = controllers.make("preview_lqr", PERIOD_S, {}, force_limit_n=None)
+    rng = np.random.default_rng(0)
+    for k in range(50):
+        observation = {"suspension_deflection": 0.01 * rng.standard_normal(), "body_velocity": 0.1 * rng.standard_normal(),
+                       "wheel_velocity": 0.3 * rng.standard_normal(), "body_acceleration": rng.standard_normal(),
+                       "wheel_acceleration": 10 * rng.standard_normal(),
+                       "road_preview": np.cumsum(1e-3 * rng.standard_normal(41)), "road_preview_age_s": (k % 3) * PERIOD_S}
+        got, expected = mpc(observation), preview(observation)
+        assert abs(got - expected) <= 1e-6 * abs(expected), (k, got, expected)
+
+
+def _episode_forces(config, road="bump"):
+    """The forces the mpc commands in an episode (before the actuator's own limits), and the result."""
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
+
+    inner = build_controller(config, "mpc")
+
+    class Recorder:
+        name, forces = "mpc", []
+
+        def reset(self):
+            inner.reset()
+
+        def __call__(self, observation):
+            self.forces.append(inner(observation))
+            return self.forces[-1]
+
+        def episode_metrics(self):
+            return inner.episode_metrics()
+
+        def episode_message(self):
+            return inner.episode_message()
+
+    recorder = Recorder()
+    result = run_fast_episode(config, recorder, road, 0)
+    return np.array(recorder.forces), result
+
+
+def test_the_force_limit_holds_and_is_reached_on_the_bump():
+    forces, result = _episode_forces(load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=2"]))
+    assert result.ok and result.metrics["mpc_failed_solves"] == 0 and result.metrics["mpc_solves"] == len(forces)
+    assert np.abs(forces).max() <= 1500.0 and np.abs(forces).max() == 1500.0  # active, never beyond
+
+
+def test_the_rate_limit_of_the_config_holds():
+    config = load_config(None, ["actuator.rate_limit_n_s=20000", "simulation.duration_s=2"])
+    forces, result = _episode_forces(config)
+    steps = np.abs(np.diff(np.concatenate([[0.0], forces]))) / PERIOD_S
+    assert result.ok and steps.max() <= 20000.0 * (1 + 1e-9) and steps.max() > 0.99 * 20000.0, steps.max()
+
+
+def test_a_failed_solve_runs_the_last_plan_shifted_and_is_counted():
+    """A budget of one ADMM iteration cannot solve a step with the limit active: each failure applies the last
+    solved plan's next force, and the episode's message and metrics say how many failed."""
+    config = load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=1",
+                                "controllers.mpc.max_iterations=1", "controllers.mpc.polish=false"])
+    forces, result = _episode_forces(config)
+    failures = result.metrics["mpc_failed_solves"]
+    assert result.ok and 0 < failures <= len(forces) and f"mpc: {failures} of {len(forces)} QP solves failed" \
+        in result.message
+    assert np.abs(forces).max() <= 1500.0
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"horizon": 0}, r"controllers.mpc.horizon: 0 must be an integer >= 1"),
+    ({"acc_ref_m_s2": -1.0}, r"controllers.mpc.acc_ref_m_s2: -1.0 must be > 0"),
+    ({"travel_slack_weight": -5.0}, r"controllers.mpc.travel_slack_weight: -5.0 must be > 0"),
+    ({"compression_travel_m": 0.0}, r"controllers.mpc.compression_travel_m: 0.0 must be > 0"),
+    ({"rate_limit_n_s": -1.0}, r"controllers.mpc.rate_limit_n_s: -1.0 must be > 0"),
+    ({"horizon": 2.5}, r"controllers.mpc.horizon: 2.5 must be an integer"),
+], ids=["horizon-0", "negative-weight", "negative-slack-weight", "no-rattle-space", "negative-rate", "horizon-float"])
+def test_bad_parameters_are_refused_in_one_line(params, match):
+    with pytest.raises(ConfigError, match=match):
+        controllers.make("mpc", PERIOD_S, params)
+
+
+@pytest.mark.parametrize("yaml, message", [
+    ("controllers:\n  mpc:\n    horizon: 0\n", "controllers.mpc.horizon: 0 must be an integer >= 1"),
+    ("controllers:\n  mpc:\n    force_ref_n: -5000.0\n", "controllers.mpc.force_ref_n: -5000.0 must be > 0"),
+    ("nonlinear:\n  rebound_travel_m: 0.0\n", "rebound_travel_m"),
+], ids=["horizon-0", "negative-weight", "no-rattle-space"])
+def test_bad_input_stops_sim_run_before_any_run(tmp_path, capsys, yaml, message):
+    from sim import run
+
+    config = tmp_path / "bad.yaml"
+    config.write_text(yaml)
+    code = run.main(["--config", str(config), "--ctrl", "mpc", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "out").exists()
