@@ -151,3 +151,26 @@ def test_bad_input_stops_sim_run_before_any_run(tmp_path, capsys, yaml, message)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_lean_loop_gives_the_suites_episode_and_metrics():
+    """The solve counts reach metrics.json through both loops (sim.suite.episode, sim.suite.fast_episode)."""
+    from sim.suite.episode import run_episode
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=0.5"])
+    slow, fast = run_episode(config, "mpc", "bump"), run_fast_episode(config, "mpc", "bump")
+    assert np.array_equal(slow.trace.to_array(), fast.trace.to_array())
+    assert slow.metrics == fast.metrics and fast.metrics["mpc_solves"] == 500
+
+
+def test_the_bus_runs_one_mpc_per_corner():
+    from sim.suite.episode import build_bus_controller
+    from sim.suite.fast_episode import run_fast_bus_episode
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.5", "actuator.force_limit_n=1500"])
+    bus = build_bus_controller(config, "mpc")
+    assert not bus.vectorised and len({id(c) for c in bus.controllers}) == 4
+    result = run_fast_bus_episode(config, bus, "pothole")
+    assert result.ok and result.metrics["mpc_solves"] == 4 * 500 and result.metrics["mpc_failed_solves"] == 0
+    assert max(result.metrics[f"{corner}_peak_force_n"] for corner in bus.corners) <= 1500.0
