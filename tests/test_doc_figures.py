@@ -78,6 +78,7 @@ _REALISTIC_C1 = "python -m sim.run --ctrl passive --config configs/realistic.yam
 _PAPER_PASSIVE = "python -m sim.run --ctrl passive --config configs/paper.yaml"
 _LIFTOFF_MECHANISMS = "python -m sim.analysis.liftoff_mechanisms"
 _BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole"
+_MPC_COMPARE = "python -m sim.analysis.mpc_compare"  # docs/robust.md: 36 episodes, ~20 s
 _EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
                   "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
                   "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
@@ -106,6 +107,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
+SLOW |= {_MPC_COMPARE}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 
 
@@ -357,6 +359,12 @@ TABLES = (
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",
             {c: c for c in ("p", "pd", "pid", "nn (shipped)", "nn (untrained)")}, {c: c for c in _EFFECTIVE_COLUMNS})
       for (vehicle, road), command in _EFFECTIVE.items()),
+    # issue 23: the mpc against LQR clipped to the same limit, every row (sim.analysis.mpc_compare)
+    Table("docs/robust.md", "`python -m sim.analysis.mpc_compare` (quarter bus", _MPC_COMPARE, "mpc horizon 50",
+          {f"{road} / {limit} / {preview} / {c}": f"{road} / {limit} / {preview} / {c}"
+           for road in ("bump", "dip", "step") for limit in ("1000", "2000") for preview in ("none", "0.5 m")
+           for c in ("lqr", "preview_lqr", "mpc")},
+          {c: c for c in ("J", "vs lqr %", "peak travel m", "peak F N", "Wk RMS m/s2", "failed solves")}, key_columns=4),
 )
 
 

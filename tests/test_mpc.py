@@ -39,10 +39,14 @@ def _augmented_gain(samples: int) -> np.ndarray:
 @pytest.mark.parametrize("horizon", [1, 20, 50])
 def test_unconstrained_first_move_is_the_discrete_lqrs(horizon):
     mpc, gain = _mpc(horizon=horizon), _discrete_lqr_gain()
+    errors = []
     for x0 in STATES:
         plan, status = mpc.plan(x0)
         expected = -gain @ x0
-        assert status == "solved" and abs(plan[0] - expected) <= 1e-6 * abs(expected), (plan[0], expected)
+        errors.append(abs(plan[0] - expected) / abs(expected))
+        assert status == "solved" and errors[-1] <= 1e-6, (plan[0], expected)
+    print(f"mpc horizon {horizon}, no scan: first move against the discrete LQR's, largest relative error "
+          f"{max(errors):.1e}")
 
 
 @pytest.mark.parametrize("horizon, samples", [(50, 30), (20, 60)], ids=["scan-within-horizon", "scan-beyond-horizon"])
@@ -51,10 +55,14 @@ def test_unconstrained_first_move_with_a_scan_is_the_preview_lqrs(horizon, sampl
     augmented DARE, the terminal cost beyond a shorter horizon the same system's cost-to-go."""
     mpc, gain = _mpc(horizon=horizon), _augmented_gain(samples)
     rates = 0.3 * np.sin(np.arange(samples) / 7.0)
+    errors = []
     for x0 in STATES:
         plan, status = mpc.plan(x0, rates)
         expected = -gain @ np.concatenate([x0, rates])
-        assert status == "solved" and abs(plan[0] - expected) <= 1e-6 * abs(expected), (plan[0], expected)
+        errors.append(abs(plan[0] - expected) / abs(expected))
+        assert status == "solved" and errors[-1] <= 1e-6, (plan[0], expected)
+    print(f"mpc horizon {horizon}, scan of {samples} rates: first move against the augmented DARE's preview LQR, "
+          f"largest relative error {max(errors):.1e}")
 
 
 def test_the_controller_gives_the_preview_lqrs_force_on_the_same_observations():
