@@ -41,6 +41,7 @@ _LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
 # The rattle space when the controller is built without a config (a null travel, controllers.make alone):
 # the default config's bump stops, nonlinear.compression_travel_m and rebound_travel_m.
 DEFAULT_TRAVEL_M = 0.08
+_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each reset
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,7 +129,8 @@ class MPC(LQR):
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
+                           check_termination=min(5, p.max_iterations), rho=_RHO,
+                           **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         self.reset()
         self._solver.update_settings(max_iter=max(p.max_iterations, 4000))  # the budget is not what is checked
@@ -142,6 +144,10 @@ class MPC(LQR):
 
     def reset(self) -> None:
         super().reset()
+        solver = getattr(self, "_solver", None)  # (LQR.__init__ resets before the solver exists)
+        if solver is not None:  # an episode starts from the same solver state whatever ran before it
+            solver.update_settings(rho=_RHO)  # undo the step size adapted in the last episode
+            solver.warm_start(x=np.zeros(len(self._q)), y=np.zeros(len(self._lower)))
         self._plan = np.zeros(self.params.horizon)  # the last solved plan, N
         self._age = 0  # periods since it was solved
         self._force = 0.0  # F_(k-1), N

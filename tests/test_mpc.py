@@ -172,6 +172,19 @@ def test_the_lean_loop_gives_the_suites_episode_and_metrics():
     assert slow.metrics == fast.metrics and fast.metrics["mpc_solves"] == 500
 
 
+def test_an_episode_does_not_depend_on_the_episodes_before_it():
+    """reset() restores OSQP's step size and warm start: the same controller's second episode (after one on
+    another road) is a fresh controller's, bit for bit."""
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=0.5"])
+    used = build_controller(config, "mpc")
+    run_fast_episode(config, used, "step")
+    again, fresh = run_fast_episode(config, used, "bump"), run_fast_episode(config, "mpc", "bump")
+    assert np.array_equal(again.trace.to_array(), fresh.trace.to_array())
+
+
 def test_the_bus_runs_one_mpc_per_corner():
     from sim.suite.episode import build_bus_controller
     from sim.suite.fast_episode import run_fast_bus_episode
