@@ -195,3 +195,38 @@ def test_the_bus_runs_one_mpc_per_corner():
     result = run_fast_bus_episode(config, bus, "pothole")
     assert result.ok and result.metrics["mpc_solves"] == 4 * 500 and result.metrics["mpc_failed_solves"] == 0
     assert max(result.metrics[f"{corner}_peak_force_n"] for corner in bus.corners) <= 1500.0
+
+
+def _cost(config, name, road):
+    from sim.analysis.preview import lqr_cost
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
+
+    controller = build_controller(config, name)
+    result = run_fast_episode(config, controller, road, 0)
+    assert result.ok, result.message
+    return lqr_cost(result.trace, controller.params, PERIOD_S), result.metrics
+
+
+@pytest.mark.parametrize("road, overrides", [
+    ("bump", []),
+    ("bump", ["preview.range_m=0.5", "roads.bump.height_m=-0.05", "roads.bump.length_m=1.0"]),
+], ids=["bump", "dip-with-preview"])
+def test_it_beats_lqr_clipped_to_the_same_limit_on_lqrs_cost(road, overrides):
+    """docs/robust.md's table (python -m sim.analysis.mpc_compare): J below clipped lqr's at 2 kN, H = 50. On the
+    dip without preview it does not (+0.08 %), and the table says so."""
+    config = load_config(None, ["actuator.force_limit_n=2000", "controllers.mpc.horizon=50", *overrides])
+    mpc, _ = _cost(config, "mpc", road)
+    lqr, _ = _cost(config, "lqr", road)
+    assert mpc < 0.995 * lqr, (mpc, lqr)
+
+
+def test_the_soft_travel_limit_takes_travel_off_the_step():
+    """The 10 cm step passes the 80 mm rattle space: the slack's cost makes the mpc hold the travel lower than
+    clipped lqr (at a higher J), and the lower the limit, the lower the peak."""
+    base = ["actuator.force_limit_n=2000", "simulation.duration_s=1.5"]
+    _, lqr = _cost(load_config(None, base), "lqr", "step")
+    _, mpc = _cost(load_config(None, base), "mpc", "step")
+    _, tight = _cost(load_config(None, [*base, "nonlinear.compression_travel_m=0.05", "nonlinear.rebound_travel_m=0.05"]),
+                     "mpc", "step")
+    assert tight["peak_deflection_m"] < mpc["peak_deflection_m"] < lqr["peak_deflection_m"] - 1e-3, (tight, mpc, lqr)
