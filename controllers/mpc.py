@@ -114,7 +114,7 @@ class MPC(LQR):
         p, period = params, self.control_period_s
         # The unconstrained law: the discrete LQR of lqr.py's cost (the first move when nothing is active).
         self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(p, period), discrete=True)
-        self._qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n, p.travel_ref_m)
+        self._qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n)
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))

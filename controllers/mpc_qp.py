@@ -65,8 +65,7 @@ class Condensed:
         return self.terminal @ columns
 
 
-def condense(p: LQRParams, period_s: float, horizon: int, stride: int, force_ref_n: float,
-             travel_ref_m: float) -> Condensed:
+def condense(p: LQRParams, period_s: float, horizon: int, stride: int, force_ref_n: float) -> Condensed:
     """The ``Condensed`` matrices of the module text for horizon H = ``horizon``."""
     ad, bd, ed, qd, rd, nd = discrete_model(p, period_s)
     _, _, _, riccati, _, gain = _design(p, period_s)

@@ -13,7 +13,6 @@ step (10 cm: the travel passes the 8 cm rattle space, the soft limit is active).
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from sim import cli
@@ -75,8 +74,11 @@ def main(argv=None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config override")
 
     def body(args) -> int:
+        if args.horizon < 1:
+            parser.error(f"--horizon: {args.horizon} must be an integer >= 1 (control periods)")
+        table = rows(args.horizon, args.set)  # bad input stops here, before anything is printed
         print(f"quarter bus, 5 s, mpc horizon {args.horizon}; J = sim.analysis.preview.lqr_cost (lqr's references)")
-        print(markdown(rows(args.horizon, args.set)), flush=True)
+        print(markdown(table), flush=True)
         return 0
 
     return cli.run_entry_point(PROG, parser, argv, body)
