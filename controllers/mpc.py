@@ -129,17 +129,18 @@ class MPC(LQR):
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), rho=_RHO,
-                           **({"time_limit": p.time_limit_s} if p.time_limit_s else {}))
+                           check_termination=min(5, p.max_iterations), rho=_RHO, time_limit=p.time_limit_s or 1e10)
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         self.reset()
-        self._solver.update_settings(max_iter=max(p.max_iterations, 4000))  # the budget is not what is checked
+        # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).
+        self._solver.update_settings(max_iter=max(p.max_iterations, 4000), time_limit=1e10)
         plan, status = self.plan(np.zeros(4))
-        self._solver.update_settings(max_iter=p.max_iterations)
-        if plan is None:  # at rest on the level road: nothing can be active, so the constraints are infeasible
-            raise ConfigError(f"controllers.mpc: the QP at rest is not solved ({status}): the constraints "
-                              f"(force limit {force_limit_n}, rate {p.rate_limit_n_s}, travel {self._travel}) "
-                              "are infeasible at the start; allowed: limits > 0 that the rest state meets")
+        self._solver.update_settings(max_iter=p.max_iterations, time_limit=p.time_limit_s or 1e10)
+        if plan is None:
+            what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
+            raise ConfigError(f"controllers.mpc: the constraints (force limit {force_limit_n} N, rate "
+                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} (OSQP: {status}); "
+                              "allowed: limits > 0, which the rest state meets")
         self.reset()
 
     def reset(self) -> None:

@@ -200,6 +200,8 @@ def _report(table: str, out, results) -> int:
     failed = [r for r in results if not r.ok]
     for result in failed:
         print(f"{PROG}: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
+    for result in (r for r in results if r.ok and r.message):  # a run that completed with a caveat (mpc's failed solves)
+        print(f"{PROG}: warning: {result.controller} on {result.road}: {result.message}", file=sys.stderr)
     return 1 if failed else 0
 
 

@@ -132,6 +132,22 @@ def test_a_failed_solve_runs_the_last_plan_shifted_and_is_counted():
     assert np.abs(forces).max() <= 1500.0
 
 
+def test_sim_run_says_when_solves_failed(tmp_path, capsys):
+    """The run completes (the fallback's forces are within the limits) and says how many solves failed: in the
+    table, on stderr and in metrics.json (the budget here: one ADMM iteration, too few once the limit is active)."""
+    import json
+
+    from sim import run
+
+    code = run.main(["--ctrl", "mpc", "--road", "bump", "--duration", "0.5", "--set", "actuator.force_limit_n=1500",
+                     "--set", "controllers.mpc.max_iterations=1", "--out", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    document = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    failed = document["metrics"]["mpc_failed_solves"]
+    assert code == 0 and failed > 0 and f"mpc: {failed} of 500 QP solves failed" in document["message"]
+    assert f"warning: mpc on bump: mpc: {failed} of 500" in captured.err and document["message"] in captured.out
+
+
 @pytest.mark.parametrize("params, match", [
     ({"horizon": 0}, r"controllers.mpc.horizon: 0 must be an integer >= 1"),
     ({"acc_ref_m_s2": -1.0}, r"controllers.mpc.acc_ref_m_s2: -1.0 must be > 0"),
