@@ -44,6 +44,8 @@ x_c, y_c the corner's place from the centre of mass (``models.bus.corner_positio
   modal skyhook gives exactly the decoupled skyhook's forces (a test).
 - ``full_lqr``: ``FullLQR``, the full-state LQR on the reference's 7-DOF (4-DOF)
   model, module text there.
+- ``full_mpc``: ``FullMPC``, full_lqr's cost and model as a constrained MPC (the corners' force and rate
+  limits, their rattle space), module text in ``controllers/mpc_coupled.py``.
 - ``nn_coupled``: ``NeuralCoupled``, the coupled neural scheme: one recurrent hybrid
   network for the whole bus, every station's signals in, every corner's force out,
   learning on line beside a P controller per corner (``controllers/nn_coupled.py``).
@@ -156,6 +158,7 @@ class RollSkyhook(ModalSkyhook):
 
 
 from controllers.full_lqr import FullLQR  # noqa: E402
+from controllers.mpc_coupled import FullMPC  # noqa: E402  (OSQP only when built)
 from controllers.nn_coupled import NeuralCoupled  # noqa: E402  (torch and numba only when built)
 
 # The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.episode.build_bus_controller builds them).
@@ -164,6 +167,7 @@ COUPLED: dict[str, type[WholeVehicleController]] = {
     "roll_skyhook": RollSkyhook,
     "full_lqr": FullLQR,
     "nn_coupled": NeuralCoupled,
+    "full_mpc": FullMPC,
 }
 
 

@@ -178,9 +178,10 @@ class FullLQR(WholeVehicleController):
             select[rest, :-1] = solve
             select[rest, -1] = -solve @ g[:, 2]
             select[2, -1] = 1.0
-            self.position_gain = self.gain[:, :n] @ select  # on (d, t_hat, phi)
+            self.position_map = select  # q from (d, t_hat, phi)
         else:
-            self.position_gain = self.gain[:, :n] @ np.linalg.pinv(g)  # on (d, t_hat)
+            self.position_map = np.linalg.pinv(g)  # q from (d, t_hat)
+        self.position_gain = self.gain[:, :n] @ self.position_map
         self.velocity_gain = self.gain[:, n:]
         stations = vehicle.stations
         self._m2, self._k1, self._c1, self._k2, self._c2 = (np.array([getattr(s, k) for s in stations])
@@ -194,6 +195,14 @@ class FullLQR(WholeVehicleController):
         self.tyre_deflection_estimate = np.zeros(len(self.corners))
 
     def __call__(self, observation):
+        positions, velocities = self.measured(observation)
+        force = -(self.position_gain @ positions + self.velocity_gain @ velocities)
+        self._force = np.asarray(self.clip(force), dtype=float)
+        return self._force
+
+    def measured(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        """((d, t_hat[, phi]), (body rates, Y2_c')) of the module text; advances the t_hat estimators, which
+        use the force last commanded (``_force``). q_hat = ``position_map`` @ the first."""
         d = np.asarray(observation["suspension_deflection"], dtype=float)
         suspension_force = -self._k1 * d - self._c1 * np.asarray(observation["suspension_velocity"], dtype=float) \
             + self._force
@@ -206,9 +215,7 @@ class FullLQR(WholeVehicleController):
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
         velocities = np.concatenate([self.body_rates(observation), np.asarray(observation["wheel_velocity"], dtype=float)])
         positions = [d, estimate, [float(observation["roll"])]] if self.roll_from_gyro else [d, estimate]
-        force = -(self.position_gain @ np.concatenate(positions) + self.velocity_gain @ velocities)
-        self._force = np.asarray(self.clip(force), dtype=float)
-        return self._force
+        return np.concatenate(positions), velocities
 
 
 __all__ = ["FullLQR", "FullLQRParams", "design", "lqr_gain", "modal_references"]

@@ -91,7 +91,58 @@ class MPCParams(LQRParams):
             raise ValueError(f"time_limit_s: {self.time_limit_s!r} must be >= 0 (0: none)")
 
 
-class MPC(LQR):
+class SolveCounts:
+    """What ``mpc`` and ``full_mpc`` share: OSQP's solve each period, the fallback to the last solved plan, the
+    counts of metrics.json and the message (module text). Set ``_solver``, ``_q``, ``_solved`` first."""
+
+    def reset_solver(self, solver, plan_shape) -> None:
+        """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
+        if solver is not None:
+            solver.update_settings(rho=_RHO)  # undo the step size adapted in the last episode
+            solver.warm_start(x=np.zeros(len(self._q)), y=np.zeros(len(self._lower)))
+        self._plan = np.zeros(plan_shape) if plan_shape else None  # the last solved plan, N
+        self._age = 0  # periods since it was solved
+        self.solves = self.failures = self.iterations_max = 0
+        self.failure_statuses = {}
+
+    def solve_counted(self, lower, upper, make_plan, q=None):
+        """Updates OSQP's bounds (and q), solves; (``make_plan(x)`` of the solution, or None; its status)."""
+        if q is None:
+            self._solver.update(l=lower, u=upper)
+        else:
+            self._solver.update(q=q, l=lower, u=upper)
+        result = self._solver.solve(raise_error=False)
+        self.iterations_max = max(self.iterations_max, int(result.info.iter))
+        if result.info.status_val != self._solved:
+            return None, str(result.info.status)
+        return make_plan(result.x), "solved"
+
+    def next_force(self, plan, status):
+        """The plan's first force, or (a failed solve, counted) the last solved plan's next one."""
+        self.solves += 1
+        if plan is None:  # the fallback of the module text: the last solved plan, shifted
+            self.failures += 1
+            self.failure_statuses[status] = self.failure_statuses.get(status, 0) + 1
+            self._age += 1
+            return self._plan[min(self._age, len(self._plan) - 1)]
+        self._plan, self._age = plan, 0
+        return plan[0]
+
+    def episode_metrics(self) -> dict:
+        """metrics.json's ``mpc_*`` of the episode so far: solves, failures, the most iterations a solve took."""
+        return {"mpc_solves": self.solves, "mpc_failed_solves": self.failures,
+                "mpc_max_iterations": self.iterations_max}
+
+    def episode_message(self) -> str:
+        """Empty, or the failures in one line (``sim.suite.episode.attach_controller_metrics``)."""
+        if not self.failures:
+            return ""
+        statuses = ", ".join(f"{status} {count}" for status, count in sorted(self.failure_statuses.items()))
+        return (f"mpc: {self.failures} of {self.solves} QP solves failed ({statuses}); the last solved plan, "
+                "shifted, ran instead")
+
+
+class MPC(SolveCounts, LQR):
     """The constrained MPC of the module text (one quarter bus; a bus runs one per corner)."""
 
     Params = MPCParams
@@ -145,15 +196,8 @@ class MPC(LQR):
 
     def reset(self) -> None:
         super().reset()
-        solver = getattr(self, "_solver", None)  # (LQR.__init__ resets before the solver exists)
-        if solver is not None:  # an episode starts from the same solver state whatever ran before it
-            solver.update_settings(rho=_RHO)  # undo the step size adapted in the last episode
-            solver.warm_start(x=np.zeros(len(self._q)), y=np.zeros(len(self._lower)))
-        self._plan = np.zeros(self.params.horizon)  # the last solved plan, N
-        self._age = 0  # periods since it was solved
+        self.reset_solver(getattr(self, "_solver", None), self.params.horizon)  # (LQR.__init__ resets first)
         self._force = 0.0  # F_(k-1), N
-        self.solves = self.failures = self.iterations_max = 0
-        self.failure_statuses = {}
 
     def _road_rates(self, observation) -> np.ndarray:
         """The scan's road rates w_0 .. w_(N-1), m/s, re-registered by its age (empty without a sensor)."""
@@ -198,41 +242,15 @@ class MPC(LQR):
         travel = c.tx @ x0 + c.tw @ w
         lower[row:row + m] = (-self._travel[0] - travel) / sref
         upper[row + m:row + 2 * m] = (self._travel[1] - travel) / sref
-        self._solver.update(q=self._q, l=lower, u=upper)
-        result = self._solver.solve(raise_error=False)
-        self.iterations_max = max(self.iterations_max, int(result.info.iter))
-        if result.info.status_val != self._solved:
-            return None, str(result.info.status)
-        return free + c.uv @ result.x[:h], "solved"
+        return self.solve_counted(lower, upper, lambda x: free + c.uv @ x[:h], self._q)
 
     def __call__(self, observation):
         x0 = np.array(self.state_estimate(observation), dtype=float)
         plan, status = self.plan(x0, self._road_rates(observation), self._force)
-        self.solves += 1
-        if plan is None:  # the fallback of the module text: the last solved plan, shifted
-            self.failures += 1
-            self.failure_statuses[status] = self.failure_statuses.get(status, 0) + 1
-            self._age += 1
-            force = float(self._plan[min(self._age, len(self._plan) - 1)])
-        else:
-            self._plan, self._age = plan, 0
-            force = float(plan[0])
+        force = float(self.next_force(plan, status))
         # The plan meets the hard limits to the solver's tolerance (eps x F_ref, ~0.5 N); the force applied meets
         # them exactly: projected on the rate's interval around the last force (which met the limit), then clipped.
         if self._rate is not None:
             force = min(max(force, self._force - self._rate), self._force + self._rate)
         self._force = self.clip(force)
         return self._force
-
-    def episode_metrics(self) -> dict:
-        """metrics.json's ``mpc_*`` of the episode so far: solves, failures, the most iterations a solve took."""
-        return {"mpc_solves": self.solves, "mpc_failed_solves": self.failures,
-                "mpc_max_iterations": self.iterations_max}
-
-    def episode_message(self) -> str:
-        """Empty, or the failures in one line (``sim.suite.episode.attach_controller_metrics``)."""
-        if not self.failures:
-            return ""
-        statuses = ", ".join(f"{status} {count}" for status, count in sorted(self.failure_statuses.items()))
-        return (f"mpc: {self.failures} of {self.solves} QP solves failed ({statuses}); the last solved plan, "
-                "shifted, ran instead")

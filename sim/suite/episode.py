@@ -150,20 +150,28 @@ def build_controller(config: Config, name: str) -> Controller:
 
         try:
             return OneStation(coupled.make_coupled(name, from_plant(config.plant), config.simulation.control_period_s,
-                                                   config.controllers.get(name), config.actuator.force_limit_n))
+                                                   _params(config, name, coupled.COUPLED[name]),
+                                                   config.actuator.force_limit_n))
         except ConfigError as error:
             raise blame_option(error, config.overrides, config.source) from None
     cls = controllers.controller_class(name)  # a lazily registered one is imported here
-    params = config.controllers.get(name)
-    from_config = getattr(cls, "defaults_from_config", None)  # keys whose null means the config's (mpc)
-    if callable(from_config):
-        params = dict(params or {})
-        params.update({key: value for key, value in from_config(config).items() if params.get(key) is None})
     try:
-        return controllers.make(name, config.simulation.control_period_s, params,
+        return controllers.make(name, config.simulation.control_period_s, _params(config, name, cls),
                                 config.actuator.force_limit_n, where=f"controllers.{name}")
     except ConfigError as error:
         raise blame_option(error, config.overrides, config.source) from None
+
+
+def _params(config: Config, name: str, cls: type):
+    """``controllers.<name>`` of the config, with the keys whose null means the config's own value filled in
+    (``cls.defaults_from_config``: mpc's and full_mpc's travels and rate limit)."""
+    params = config.controllers.get(name)
+    from_config = getattr(cls, "defaults_from_config", None)
+    if not callable(from_config):
+        return params
+    params = dict(params or {})
+    params.update({key: value for key, value in from_config(config).items() if params.get(key) is None})
+    return params
 
 
 def run_episode(config: Config, controller=None, road: str | None = None, seed: int | None = None,
@@ -266,6 +274,7 @@ def attach_controller_metrics(result, controller, metrics: bool = True) -> None:
     ``mpc_max_*`` the largest) to the metrics of a finished episode, and its ``episode_message()`` (the mpc's
     failed solves) to the result's message, so that a run with failures never reads as a clean success.
     ``metrics`` False: the message alone (a loop run without its record has no metrics)."""
+    controller = getattr(controller, "coupled", controller)  # a whole-vehicle one on the quarter bus (OneStation)
     parts = getattr(controller, "controllers", None) or [controller]  # a Decoupled bus: one per corner
     corners = getattr(controller, "corners", ()) if len(parts) > 1 else ()
     figures, messages = {}, []
@@ -334,7 +343,7 @@ def build_bus_controller(config: Config, name: str, vehicle: str | None = None,
     if coupled.is_coupled(name):
         try:
             return coupled.make_coupled(name, bus_parameters(config, vehicle), config.simulation.control_period_s,
-                                        config.controllers.get(name), config.actuator.force_limit_n)
+                                        _params(config, name, coupled.COUPLED[name]), config.actuator.force_limit_n)
         except ConfigError as error:
             raise blame_option(error, config.overrides, config.source) from None
     return Decoupled(lambda: build_controller(config, name), mb.CORNERS[vehicle], vectorise, name)

@@ -1,0 +1,224 @@
+"""``full_mpc``: the whole-vehicle constrained MPC, ``full_lqr``'s design model and cost under the corners' limits.
+
+Design model and cost: ``controllers.full_lqr``'s (the reference's 7-DOF, half bus 4-DOF, quarter bus 2-DOF
+model, road held level; its Bryson references), sampled at the control period with the forces held (ZOH) and
+the cost integrated exactly over each period (Van Loan, as ``preview_lqr`` samples lqr's), over ``horizon``
+periods with the DARE terminal cost. The state estimate is full_lqr's (``FullLQR.measured``, q from the
+suspension deflections and the estimated tyre deflections). Constraints, as ``controllers.mpc``'s per corner:
+|F_c| within the actuator's force limit and |F_c,k - F_c,k-1| within rate T (hard), each corner's suspension
+travel within the rattle space at every ``travel_stride``-th predicted step (soft, one slack per corner and
+point). No road preview: the model's road is level.
+
+The moves are pre-stabilised by the discrete LQR gain K, F_k = -K x_k + v_k: by the DARE the cost is
+x_0' P x_0 + sum_k v_k' (Rd + Bd'P Bd) v_k, the Hessian block diagonal (4 x 4 blocks on the full bus; checked
+when built), and the linear term zero: with no constraint active the optimum is v = 0, the first move the
+discrete full-state LQR's -K x (tests/test_mpc_coupled.py). Solve budget, fallback (the last solved plan
+shifted), counts in metrics.json and the message: ``controllers.mpc``'s, the same keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import linalg, sparse
+
+from controllers.full_lqr import FullLQR, FullLQRParams, design
+from controllers.lqr import checked_design
+from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, _RHO
+from sim.errors import ConfigError
+
+
+@dataclasses.dataclass(frozen=True)
+class FullMPCParams(FullLQRParams):
+    """``FullLQRParams`` (the cost) and the keys of ``controllers.mpc.MPCParams`` that apply (module text)."""
+
+    horizon: int = 20
+    compression_travel_m: float | None = None
+    rebound_travel_m: float | None = None
+    travel_slack_weight: float = 1000.0
+    travel_stride: int = 5
+    rate_limit_n_s: float | None = None
+    max_iterations: int = 1000  # mpc's 200 is too few here with a rate limit: 475 on the pothole (tests)
+    tolerance: float = 1e-4
+    polish: bool = True
+
+    def __post_init__(self):
+        for name in ("horizon", "travel_stride", "max_iterations"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
+        if self.horizon > 200:
+            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 200 (the QP is dense in it)")
+        super().__post_init__()  # every other number > 0 (or null), roll_angle
+
+
+def sampled(a, b, q, r, cross, period_s: float):
+    """(Ad, Bd, Qd, Rd, Nd): x' = A x + B F with F held over the period, and the cost x'Qx + 2x'N F + F'RF
+    integrated over it (Van Loan 1978)."""
+    n, m = b.shape
+    abar = np.zeros((n + m, n + m))
+    abar[:n, :n], abar[:n, n:] = a, b
+    held = linalg.expm(abar * period_s)
+    qbar = np.block([[q, cross], [cross.T, r]])
+    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
+    k = n + m
+    qd = van_loan[k:, k:].T @ van_loan[:k, k:]
+    qd = 0.5 * (qd + qd.T)
+    return held[:n, :n], held[:n, n:], qd[:n, :n], qd[n:, n:], qd[:n, n:]
+
+
+class FullMPC(SolveCounts, FullLQR):
+    """The constrained whole-vehicle MPC of the module text."""
+
+    Params = FullMPCParams
+    name = "full_mpc"
+
+    @staticmethod
+    def defaults_from_config(config) -> dict:
+        """The keys a null takes from the config (``sim.suite.episode``), as ``controllers.mpc``'s."""
+        return {"compression_travel_m": config.nonlinear.compression_travel_m,
+                "rebound_travel_m": config.nonlinear.rebound_travel_m,
+                "rate_limit_n_s": config.actuator.rate_limit_n_s}
+
+    def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
+        super().__init__(params, control_period_s, force_limit_n, bus)
+        import osqp
+
+        p, period = params, self.control_period_s
+        a, b, q, r, cross, g = design(self.vehicle, p)
+        ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
+
+        solution = {}
+
+        def solve():
+            solution["riccati"] = riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+            gain = np.linalg.solve(rd + bd.T @ riccati @ bd, bd.T @ riccati @ ad + nd.T)
+            return gain, ad - bd @ gain
+
+        gain = checked_design(self.name, p, solve, discrete=True)
+        riccati = solution["riccati"]
+        n = g.shape[1]
+        self.gain = gain  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
+        self.position_gain, self.velocity_gain = gain[:, :n] @ self.position_map, gain[:, n:]
+        travel_rows = np.hstack([g[: len(self.corners)], np.zeros((len(self.corners), n))])
+        self._qp = _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, p.horizon, p.travel_stride,
+                             p.force_ref_n)
+        self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
+        self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
+                             for value in (p.compression_travel_m, p.rebound_travel_m))
+        matrix_p, matrix_a, self._q = _qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
+                                                   p.force_ref_n, self._rate is not None)
+        rows = matrix_a.shape[0]
+        self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
+        self._lower[-len(self._qp.tx):] = 0.0  # s >= 0
+        self._solver = osqp.OSQP()
+        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
+                           check_termination=min(5, p.max_iterations), rho=_RHO)
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+        self.reset()
+        self._solver.update_settings(max_iter=max(p.max_iterations, 4000))
+        plan, status = self.plan(np.zeros(2 * n))
+        self._solver.update_settings(max_iter=p.max_iterations)
+        if plan is None:
+            raise ConfigError(f"controllers.{self.name}: the constraints (force limit {force_limit_n} N, rate "
+                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) leave the QP at rest unsolved "
+                              f"(OSQP: {status}); allowed: limits > 0, which the rest state meets")
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self.reset_solver(getattr(self, "_solver", None), (self.params.horizon, len(self.corners)))
+
+    def plan(self, x0, last_force=None):
+        """The force plan (H, corners), N, from x0 = (q, q') and the last forces; None when the solve fails.
+        Also (OSQP's status)."""
+        c, p = self._qp, self.params
+        h, m = p.horizon, len(self.corners)
+        last = np.zeros(m) if last_force is None else np.asarray(last_force, dtype=float)
+        free = c.ux @ x0  # the plan at v = 0, N, (H m,)
+        limit = np.inf if self.force_limit_n is None else self.force_limit_n
+        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
+        lower[:h * m], upper[:h * m] = (-limit - free) / fref, (limit - free) / fref
+        row = h * m
+        if self._rate is not None:
+            step = np.diff(free.reshape(h, m), axis=0, prepend=last[None]).ravel()
+            lower[row:row + h * m], upper[row:row + h * m] = (-self._rate - step) / fref, (self._rate - step) / fref
+            row += h * m
+        travel, k = c.tx @ x0, len(c.tx)
+        lower[row:row + k] = (-self._travel[0] - travel) / sref
+        upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
+        return self.solve_counted(lower, upper, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m))
+
+    def __call__(self, observation):
+        positions, velocities = self.measured(observation)
+        x0 = np.concatenate([self.position_map @ positions, velocities])
+        plan, status = self.plan(x0, self._force)
+        force = self.next_force(plan, status)
+        if self._rate is not None:  # exactly within the hard limits (controllers.mpc)
+            force = np.minimum(np.maximum(force, self._force - self._rate), self._force + self._rate)
+        self._force = np.asarray(self.clip(force), dtype=float)
+        return self._force
+
+
+@dataclasses.dataclass
+class _Condensed:
+    ux: np.ndarray  # (H m, 2n): the plan at v = 0 per unit state, F = ux x0 + uv v~
+    uv: np.ndarray  # (H m, H m), N per v~
+    tx: np.ndarray  # (M c, 2n): the travel at the points, m, t = tx x0 + tv v~
+    tv: np.ndarray
+    hessian: np.ndarray  # (m, m): Rd + Bd'P Bd, F_ref^2 times, divided by its mean diagonal (the cost's unit)
+    scale: float  # that mean diagonal, F_ref^2 (Rd + Bd'P Bd)
+
+
+def _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, horizon, stride, force_ref) -> _Condensed:
+    n, m = bd.shape
+    h = horizon
+    size = h * m + n  # z = (v, x0)
+    ac = ad - bd @ gain
+    states = np.zeros((h + 1, n, size))
+    states[0, :, h * m:] = np.eye(n)
+    for k in range(h):
+        states[k + 1] = ac @ states[k]
+        states[k + 1, :, k * m:(k + 1) * m] += bd
+    forces = -np.einsum("ij,kjz->kiz", gain, states[:h])
+    for k in range(h):
+        forces[k, :, k * m:(k + 1) * m] += np.eye(m)
+    hessian = rd + bd.T @ riccati @ bd
+    cost = np.zeros((h * m, h * m))  # the v-block of J (the DARE identity: kron(I, hessian))
+    for k in range(h):
+        x, f = states[k][:, :h * m], forces[k][:, :h * m]
+        cross = x.T @ nd @ f
+        cost += x.T @ qd @ x + cross + cross.T + f.T @ rd @ f
+    cost += states[h][:, :h * m].T @ riccati @ states[h][:, :h * m]
+    deviation = np.abs(cost - np.kron(np.eye(h), hessian)).max() / np.abs(hessian).max()
+    if not deviation < 1e-8:
+        raise ArithmeticError(f"the pre-stabilised Hessian is not block diagonal (deviation {deviation:.1e})")
+    points = np.arange(min(stride, h) - 1, h, stride)
+    if points[-1] != h - 1:
+        points = np.append(points, h - 1)
+    travel = np.einsum("ci,kiz->kcz", travel_rows, states[points + 1]).reshape(-1, size)
+    flat = forces.reshape(h * m, size)
+    scale = float(np.mean(np.diag(hessian))) * force_ref ** 2
+    return _Condensed(ux=flat[:, h * m:], uv=flat[:, :h * m] * force_ref, tx=travel[:, h * m:],
+                      tv=travel[:, :h * m] * force_ref, hessian=hessian * force_ref ** 2 / scale, scale=scale)
+
+
+def _qp_matrices(c: _Condensed, slack_weight, period_s, travel_ref_m, force_ref_n, rate_limited):
+    """(P, A, q) of OSQP in (v~, s~), as ``controllers.mpc_qp.qp_matrices`` (its slack cost and rows)."""
+    hm, k = c.uv.shape[0], len(c.tx)
+    m = len(c.hessian)
+    slack = 2.0 * slack_weight * period_s / c.scale
+    p = sparse.block_diag([sparse.kron(sparse.eye(hm // m), sparse.csc_matrix(2.0 * c.hessian)),
+                           sparse.diags(slack * np.ones(k))], format="csc")
+    zeros, eye = np.zeros((hm, k)), np.eye(k)
+    blocks = [np.hstack([c.uv / force_ref_n, zeros])]
+    if rate_limited:
+        difference = np.kron(np.eye(hm // m) - np.eye(hm // m, k=-1), np.eye(m))
+        blocks.append(np.hstack([difference @ c.uv / force_ref_n, zeros]))
+    travel = c.tv / travel_ref_m
+    blocks += [np.hstack([travel, eye]), np.hstack([travel, -eye]), np.hstack([np.zeros((k, hm)), eye])]
+    a = np.vstack(blocks)
+    a[np.abs(a) < 1e-14 * np.abs(a).max()] = 0.0
+    q = np.concatenate([np.zeros(hm), 0.5 * slack * np.ones(k)])
+    return sparse.triu(p, format="csc"), sparse.csc_matrix(a), q
