@@ -68,6 +68,7 @@ def test_the_corners_limits_hold_on_the_pothole():
     assert result.ok and result.metrics["mpc_solves"] == 1000 and result.metrics["mpc_failed_solves"] == 0
     assert np.abs(forces).max() == 1500.0 and 0.99 * 50000 < steps.max() <= 50000 * (1 + 1e-9)
     assert result.metrics["mpc_max_iterations"] > 200
+    print(f"full_mpc, 1.5 kN and 50 kN/s on the pothole: at most {result.metrics['mpc_max_iterations']} iterations")
 
 
 def test_a_smaller_budget_falls_back_counted_within_the_limits():
@@ -76,6 +77,7 @@ def test_a_smaller_budget_falls_back_counted_within_the_limits():
     result = run_fast_bus_episode(config, "full_mpc", "pothole")
     failed = result.metrics["mpc_failed_solves"]
     assert result.ok and failed > 0 and f"mpc: {failed} of 1000 QP solves failed" in result.message
+    print(f"full_mpc with a budget of 200 iterations: {result.message}")
     assert max(result.metrics[f"{c}_peak_force_n"] for c in ("fl", "fr", "rl", "rr")) <= 1500.0
 
 
