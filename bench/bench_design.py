@@ -1,0 +1,76 @@
+"""Cost of one exact evaluation of a linear design on an ISO road (sim.design.exact), the issue-22 budget.
+
+    python bench/bench_design.py [--calls 500] [--repeats 3]
+
+Prints per design, microseconds (best of the repeats), on the quarter bus, ISO C at 20 m/s, all six
+objectives (Wk cascaded):
+  1. ``exact_rms`` given the plant and the controller's continuous form (closed loop, poles, band integral);
+  2. a whole trial of each family as ``sim.design`` runs it: parameters -> controller -> form -> objectives;
+  3. the bare RK4 ``mujoco.mj_step`` of the quarter bus, for scale (what one 1 ms step of a simulation costs).
+The issue's budget: at most 1 ms per design on the quarter bus.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+# One BLAS thread: these matrices are 4-20 wide, and a threaded solve_triangular on a busy machine costs
+# 12 ms instead of 9 us (measured here; scipy 1.17, OpenBLAS): before numpy is imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+
+def _per_call_us(function, calls: int, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        started = time.perf_counter()
+        for _ in range(calls):
+            function()
+        best = min(best, time.perf_counter() - started)
+    return 1e6 * best / calls
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python bench/bench_design.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=500)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args(argv)
+
+    import mujoco
+
+    from models import quarter_bus as qb
+    from sim.config import load_config
+    from sim.design import exact as ex
+    from sim.design import families as fam
+
+    config = load_config()
+    road = ex.Road("C", 20.0)
+    context = fam.Context.of(config)
+    print(f"quarter bus, {road.label}, objectives {', '.join(ex.OBJECTIVES)}; best of {args.repeats} x "
+          f"{args.calls} calls")
+    for name in ("skyhook", "pid", "lqr"):
+        family = fam.FAMILIES[name]
+        plant, form = context.design(family, family.defaults(config))
+        exact = _per_call_us(lambda: ex.exact_rms(plant, form, road, context.static_load_n), args.calls,
+                             args.repeats)
+        trial = _per_call_us(lambda: context.evaluate(family, family.defaults(config), [road]), args.calls,
+                             args.repeats)
+        print(f"  {name:8s} exact_rms {exact:7.1f} us   whole trial {trial:7.1f} us")
+    family = fam.FAMILIES["passive"]
+    trial = _per_call_us(lambda: context.evaluate(family, family.defaults(config), [road]), args.calls,
+                         args.repeats)
+    print(f"  passive  whole trial (the plant rebuilt: c1, k1) {trial:7.1f} us")
+    model = qb.compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
+    data = mujoco.MjData(model)
+    step = _per_call_us(lambda: mujoco.mj_step(model, data), 20 * args.calls, args.repeats)
+    print(f"  bare mj_step (RK4, 1 ms) {step:.1f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

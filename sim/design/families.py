@@ -1,0 +1,95 @@
+"""The controller families a design study searches: each a registered linear controller and the
+parameters of it (or of the plant) that the study varies, with their units.
+
+A design is one family and a value for each of its parameters. ``Context.design`` turns it into
+the plant (``sim.analysis.frequency.reference_plant`` of Table 1 with the passive family's c1, k1)
+and the controller's continuous linear form, built as ``sim.run`` builds it (``controllers.make``
+from the config's ``controllers.<name>`` with the design's values over them), so that the config
+``sim.design.files`` writes for a front point reproduces the design exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import controllers
+from models.vehicle import from_plant
+from sim.analysis import frequency as fr
+from sim.analysis.metrics import static_tyre_load_n
+from sim.design import exact as ex
+
+
+@dataclasses.dataclass(frozen=True)
+class Family:
+    """A controller (``controller``, registered) and its searchable parameters {name: unit};
+    ``plant_parameters`` are keys of ``plant.*`` instead of ``controllers.<controller>.*``."""
+
+    name: str
+    controller: str
+    parameters: dict[str, str]
+    plant_parameters: tuple[str, ...] = ()
+
+    def defaults(self, config) -> dict[str, float]:
+        """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1)."""
+        own = config.controllers.get(self.controller) or {}
+        return {p: float(getattr(config.plant, p) if p in self.plant_parameters else own[p]) for p in self.parameters}
+
+    def config_changes(self, values: dict[str, float]) -> dict[str, float]:
+        """{dotted config key: value} that make a config run this design (``sim.run --config``)."""
+        return {(f"plant.{p}" if p in self.plant_parameters else f"controllers.{self.controller}.{p}"): float(v)
+                for p, v in values.items()}
+
+
+FAMILIES = {f.name: f for f in (
+    Family("passive", "passive", {"c1": "N s/m", "k1": "N/m"}, ("c1", "k1")),
+    Family("skyhook", "skyhook", {"c_sky": "N s/m"}),
+    Family("groundhook", "groundhook", {"c_ground": "N s/m"}),
+    Family("hybrid", "hybrid", {"c_sky": "N s/m", "c_ground": "N s/m"}),
+    Family("p", "p", {"kp": "N/m"}),
+    Family("pi", "pi", {"kp": "N/m", "ki": "N/(m s)"}),
+    Family("pd", "pd", {"kp": "N/m", "kd": "N s/m"}),
+    Family("pid", "pid", {"kp": "N/m", "ki": "N/(m s)", "kd": "N s/m"}),
+    Family("lqr", "lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
+)}
+
+
+@dataclasses.dataclass
+class Context:
+    """What every design of a study shares: the config, its plant and static tyre load."""
+
+    config: object
+    plant: object
+    static_load_n: float
+
+    @classmethod
+    def of(cls, config) -> "Context":
+        return cls(config, fr.reference_plant(from_plant(config.plant), config.simulation.control_period_s),
+                   static_tyre_load_n(config.plant))
+
+    def design(self, family: Family, values: dict[str, float]):
+        """(plant, continuous linear form) of ``family`` with ``values``."""
+        plant = self.plant
+        if family.plant_parameters:
+            changed = dataclasses.replace(self.config.plant, **{p: values[p] for p in family.plant_parameters})
+            plant = fr.reference_plant(from_plant(changed), self.config.simulation.control_period_s)
+        params = dict(self.config.controllers.get(family.controller) or {})
+        params.update({p: v for p, v in values.items() if p not in family.plant_parameters})
+        controller = controllers.make(family.controller, self.config.simulation.control_period_s, params,
+                                      None, where=f"design {family.name}")
+        return plant, fr.linear_form(controller, sampled=False)
+
+    def evaluate(self, family: Family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
+        """[{objective: RMS} per road], or None when the continuous loop is unstable."""
+        plant, form = self.design(family, values)
+        loop = ex.closed_loop(plant, form, self.static_load_n, objectives)
+        if max(_real_poles(loop)) >= 0.0:
+            return None
+        return [{name: math.sqrt(max(v, 0.0)) for name, v in zip(objectives, ex.road_mean_squares(loop, road))}
+                for road in roads]
+
+
+def _real_poles(loop: ex.Loop):
+    import numpy as np
+
+    return np.linalg.eigvals(loop.a).real
