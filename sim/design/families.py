@@ -67,8 +67,8 @@ class Context:
         return cls(config, fr.reference_plant(from_plant(config.plant), config.simulation.control_period_s),
                    static_tyre_load_n(config.plant))
 
-    def design(self, family: Family, values: dict[str, float]):
-        """(plant, continuous linear form) of ``family`` with ``values``."""
+    def design(self, family: Family, values: dict[str, float], sampled: bool = False):
+        """(plant, linear form) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``)."""
         plant = self.plant
         if family.plant_parameters:
             changed = dataclasses.replace(self.config.plant, **{p: values[p] for p in family.plant_parameters})
@@ -77,13 +77,16 @@ class Context:
         params.update({p: v for p, v in values.items() if p not in family.plant_parameters})
         controller = controllers.make(family.controller, self.config.simulation.control_period_s, params,
                                       None, where=f"design {family.name}")
-        return plant, fr.linear_form(controller, sampled=False)
+        return plant, fr.linear_form(controller, sampled=sampled)
 
     def evaluate(self, family: Family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
-        """[{objective: RMS} per road], or None when the continuous loop is unstable."""
+        """[{objective: RMS} per road], or None when the continuous loop is unstable, or the 1 kHz sampled
+        loop the simulator runs is (a derivative gain of 1e6 N s/m is stable in continuous time, not at 1 kHz)."""
         plant, form = self.design(family, values)
         loop = ex.closed_loop(plant, form, self.static_load_n, objectives)
         if max(_real_poles(loop)) >= 0.0:
+            return None
+        if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
             return None
         return [{name: math.sqrt(max(v, 0.0)) for name, v in zip(objectives, ex.road_mean_squares(loop, road))}
                 for road in roads]

@@ -1,0 +1,120 @@
+"""What ``python -m sim.design`` writes: the fronts (CSV, Parquet), the reference points, a config per
+front point that ``python -m sim.run --config`` runs, the figures (PNG) and the summary."""
+
+from __future__ import annotations
+
+import io
+import itertools
+
+import pandas as pd
+
+from sim.design.families import FAMILIES
+
+_LABELS = {"wk_rms_body_acc_m_s2": "Wk RMS body acceleration, m/s^2", "rms_body_acc_m_s2": "RMS body acceleration, m/s^2",
+           "rms_suspension_travel_m": "RMS suspension travel, m", "rms_tyre_deflection_m": "RMS tyre deflection, m",
+           "rms_tyre_load_ratio": "RMS dynamic tyre load / static", "rms_force_n": "RMS actuator force, N"}
+
+
+def point(family: str, parameters: dict, objectives: dict, constraints: dict, kind: str) -> dict:
+    """One row: a design, what it scores and how it meets the constraints (margin <= 0: met)."""
+    return {"kind": kind, "family": family, **{f"param_{k}": float(v) for k, v in parameters.items()},
+            **{k: float(v) for k, v in objectives.items()},
+            **{f"margin_{k}": float(v) for k, v in constraints.items()}}
+
+
+def table(rows: list[dict]) -> pd.DataFrame:
+    return pd.DataFrame(rows)
+
+
+def write_table(folder, stem: str, frame: pd.DataFrame) -> list[str]:
+    """``stem``.csv and ``stem``.parquet (pyarrow) through the output folder; the names written."""
+    folder.write_text(f"{stem}.csv", frame.to_csv(index=False, float_format="%.10g"))
+    buffer = io.BytesIO()
+    frame.to_parquet(buffer, index=False)
+    folder.write_bytes(f"{stem}.parquet", buffer.getvalue())
+    return [f"{stem}.csv", f"{stem}.parquet"]
+
+
+def design_config(study, family: str, parameters: dict, seed: int | None = None):
+    """The config that runs this design on the study's first road (``run.road: iso``), as a Config."""
+    from sim.config import from_mapping
+
+    data = study.config.to_dict()
+    spec = FAMILIES[family]
+    road = study.roads[0]
+    data["run"].update({"controller": spec.controller, "road": "iso"})
+    if seed is not None:
+        data["run"]["seed"] = int(seed)
+    data["simulation"]["duration_s"] = float(study.verify["duration_s"])
+    iso = data["roads"]["iso"]
+    iso.update({"road_class": road.road_class, "speed_m_s": road.speed_m_s, "waviness": road.waviness})
+    if road.band_cycles_m is not None:
+        iso.update({"n_min_cycles_m": road.band_cycles_m[0], "n_max_cycles_m": road.band_cycles_m[1]})
+    for key, value in spec.config_changes(parameters).items():
+        section, *rest = key.split(".")
+        target = data[section]
+        for part in rest[:-1]:
+            target = target.setdefault(part, {})
+        target[rest[-1]] = value
+    return from_mapping(data, f"{study.source} ({family})")
+
+
+def write_configs(folder, study, fronts: dict[str, list[dict]]) -> list[str]:
+    """configs/<family>_<k>.yaml for every front point (k along the front, from 0)."""
+    from sim.config import dump_config
+
+    written = []
+    for family, rows in fronts.items():
+        for k, row in enumerate(rows):
+            relative = f"configs/{family}_{k:03d}.yaml"
+            header = (f"# {study.name}: {family} front point {k} ({study.source}); python -m sim.run --config "
+                      f"{relative}\n")
+            folder.write_text(relative, header + dump_config(design_config(study, family, row["parameters"])))
+            written.append(relative)
+    return written
+
+
+def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[dict]) -> list[str]:
+    """figures/<a>__<b>.png: each pair of objectives, the families' fronts, the LQ front, the passive bus,
+    the config's gains (the paper's), and the constraint limits on the constrained axes (limit / sigmas)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pairs = list(itertools.combinations(study.objectives, 2)) or [(study.objectives[0], "rms_force_n")]
+    limits = {c.objective: c.limit / c.sigmas for c in study.constraints}
+    colours = dict(zip(FAMILIES, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2))
+    written = []
+    for x, y in pairs:
+        figure, axes = plt.subplots(figsize=(7.0, 5.0))
+        for family, rows in fronts.items():
+            if rows:
+                axes.plot([r["objectives"][x] for r in rows], [r["objectives"][y] for r in rows], "o-", ms=3,
+                          lw=1, color=colours[family], label=f"{family} front")
+        if lq:
+            axes.plot([r["objectives"][x] for r in lq], [r["objectives"][y] for r in lq], "k--", lw=1.2,
+                      label="LQ front (swept full-state LQR)")
+        for ref in references:
+            style = dict(marker="*", ms=13, color="k") if ref["family"] == "passive" else \
+                dict(marker="X", ms=8, color=colours.get(ref["family"], "grey"))
+            axes.plot(ref["objectives"][x], ref["objectives"][y], ls="none", label=ref["label"], **style)
+        for axis, name in (("x", x), ("y", y)):
+            if name in limits:
+                (axes.axvline if axis == "x" else axes.axhline)(limits[name], color="r", ls=":", lw=1)
+        axes.set_xscale("log")
+        axes.set_yscale("log")
+        axes.set_xlabel(_LABELS[x])
+        axes.set_ylabel(_LABELS[y])
+        roads = "; ".join(r.label for r in study.roads)
+        axes.set_title(f"{study.name}: {roads} (red dotted: 3-sigma limits)", fontsize=9)
+        axes.legend(fontsize=7, ncol=2)
+        axes.grid(True, which="both", alpha=0.3)
+        buffer = io.BytesIO()
+        figure.tight_layout()
+        figure.savefig(buffer, format="png", dpi=110)
+        plt.close(figure)
+        relative = f"figures/{x}__{y}.png"
+        folder.write_bytes(relative, buffer.getvalue())
+        written.append(relative)
+    return written

@@ -1,0 +1,134 @@
+"""The search of one family: Optuna's NSGA-II sampler over the family's ranges, every trial scored by
+the exact stationary statistics (``sim.design.families.Context.evaluate``), in an SQLite storage, so
+that a killed study resumes: the same command runs only the trials still missing (the sampler's
+generations are rebuilt from the storage; a resumed study is a valid NSGA-II run, not the same
+trials as an uninterrupted one).
+
+A trial's values are the study's objectives (each the worst over the roads); its constraints, for
+NSGA-II's constrained domination, sigmas x RMS / limit - 1 (<= 0 feasible), the worst over the roads.
+An unstable closed loop is infeasible (every constraint 1e9, every objective 1e9).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.design import exact as ex
+from sim.design.families import FAMILIES, Context
+
+UNSTABLE = 1e9
+
+
+def score(context: Context, study, family: str, values: dict[str, float]) -> dict:
+    """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads), "constraints"}."""
+    roads = [r for r in study.roads]
+    names = tuple(o for o in ex.OBJECTIVES if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
+                                                                                       for r in roads)))
+    per_road = context.evaluate(FAMILIES[family], values, roads, names)
+    if per_road is None:
+        return {"stable": False, "objectives": {n: UNSTABLE for n in names},
+                "constraints": {c.name: UNSTABLE for c in study.constraints}}
+    worst = {n: max(r[n] for r in per_road) for n in names}
+    margins = {c.name: c.sigmas * worst[c.objective] / c.limit - 1.0 for c in study.constraints}
+    return {"stable": True, "objectives": worst, "constraints": margins}
+
+
+def _suggest(trial, ranges) -> dict[str, float]:
+    return {p: trial.suggest_float(p, r.low, r.high, log=r.log) for p, r in ranges.items()}
+
+
+def open_storage(path):
+    """Optuna's SQLite storage at ``path``, in WAL mode with normal sync: a commit per trial costs 10 ms
+    instead of 55 (the fsync of every rollback journal), and a killed process still leaves a consistent
+    database (WAL survives a process's death; only a crash of the machine may lose the last trials)."""
+    import optuna
+    import sqlalchemy
+
+    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
+
+    def on_connect(connection, _record):
+        cursor = connection.cursor()
+        cursor.execute("PRAGMA journal_mode=WAL")
+        cursor.execute("PRAGMA synchronous=NORMAL")
+        cursor.close()
+
+    sqlalchemy.event.listen(storage.engine, "connect", on_connect)
+    storage.engine.dispose()  # the connection made while creating the tables had no pragma
+    return storage
+
+
+def run_family(study, family: str, storage, progress=None) -> list:
+    """Runs the trials of ``family`` still missing from ``storage``; returns every complete trial."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    context = Context.of(study.config)
+    ranges = study.families[family]
+    fixed = {p: v for p, v in FAMILIES[family].defaults(study.config).items() if p not in ranges}
+    sampler = optuna.samplers.NSGAIISampler(
+        population_size=int(study.search["population"]), seed=int(study.search["seed"]),
+        constraints_func=lambda t: [t.user_attrs["constraints"][c.name] for c in study.constraints])
+    handle = optuna.create_study(study_name=f"{study.name}/{family}", storage=storage, sampler=sampler,
+                                 directions=["minimize"] * len(study.objectives), load_if_exists=True)
+
+    def objective(trial):
+        values = {**fixed, **_suggest(trial, ranges)}
+        result = score(context, study, family, values)
+        trial.set_user_attr("stable", result["stable"])
+        trial.set_user_attr("objectives", result["objectives"])
+        trial.set_user_attr("constraints", result["constraints"])
+        trial.set_user_attr("parameters", values)
+        return [result["objectives"][o] for o in study.objectives]
+
+    done = len(complete_trials(handle))
+    missing = int(study.search["trials"]) - done
+    if missing > 0:
+        handle.optimize(objective, n_trials=missing, callbacks=[progress] if progress else None)
+    return complete_trials(handle)
+
+
+def complete_trials(handle) -> list:
+    import optuna
+
+    return [t for t in handle.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def feasible(trial) -> bool:
+    return bool(trial.user_attrs["stable"]) and all(m <= 0.0 for m in trial.user_attrs["constraints"].values())
+
+
+def pareto_mask(points: np.ndarray) -> np.ndarray:
+    """Non-dominated rows of ``points`` (minimise every column; duplicates kept once)."""
+    points = np.asarray(points, dtype=float)
+    keep = np.ones(len(points), dtype=bool)
+    for i in range(len(points)):
+        if not keep[i]:
+            continue
+        dominated = np.all(points <= points[i], axis=1) & np.any(points < points[i], axis=1)
+        if dominated.any():
+            keep[i] = False
+            continue
+        same = np.all(points == points[i], axis=1)
+        same[: i + 1] = False
+        keep[same] = False
+    return keep
+
+
+def front(trials, objectives) -> list:
+    """The feasible non-dominated trials, sorted by the first objective."""
+    good = [t for t in trials if feasible(t)]
+    if not good:
+        return []
+    values = np.array([[t.user_attrs["objectives"][o] for o in objectives] for t in good])
+    chosen = [t for t, k in zip(good, pareto_mask(values)) if k]
+    return sorted(chosen, key=lambda t: t.user_attrs["objectives"][objectives[0]])
+
+
+def spread(points: list, count: int) -> list:
+    """``count`` of ``points`` (sorted) evenly along the list, ends included."""
+    if count <= 0 or not points:
+        return []
+    if len(points) <= count:
+        return list(points)
+    picks = np.unique(np.round(np.linspace(0, len(points) - 1, count)).astype(int))
+    return [points[i] for i in picks]

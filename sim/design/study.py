@@ -1,0 +1,248 @@
+"""A design study file (docs/design.md): the vehicle, the roads, the objectives, the constraints and
+each family's parameter ranges; every error is one line (``ConfigError``, exit code 2) naming the
+file, the key, the value and what is allowed, before any work.
+
+    name: iso_c                 # optional; default the file's stem
+    vehicle: quarter_bus        # the quarter bus (the full bus: not yet)
+    base_config: null           # a config file merged over configs/default.yaml
+    roads: [{road_class: C, speed_m_s: 20.0}]   # waviness (2), band_cycles_m ([0.011, 2.83]; null: none)
+    objectives: [wk_rms_body_acc_m_s2, rms_suspension_travel_m]   # names of metrics.json
+    constraints:                # absent: all three, with their defaults; {}: none
+      travel: {sigmas: 3, limit_m: null}      # null: the config's rattle space, min(compression, rebound travel)
+      tyre_load: {sigmas: 3, limit: 1.0}      # dynamic tyre load over the static load: the tyre stays on the road
+      force: {sigmas: 3, limit_n: null}       # null: actuator.force_limit_n (none when that is null)
+    families:
+      skyhook: {c_sky: [100, 1.0e+5]}         # [low, high], log-uniform when low > 0; or [low, high, linear]
+    search: {trials: 300, population: 40, seed: 0}   # trials per family (Optuna NSGA-II)
+    verify: {points: 4, seeds: 3, duration_s: 60.0}  # MuJoCo runs of each family's front (0 points: none)
+
+With several roads every objective is its worst (largest) value over the roads, and every constraint
+must hold on each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import pathlib
+
+from sim.design import exact as ex
+from sim.design.families import FAMILIES
+from sim.errors import ConfigError, number_hint
+from sim.roads.iso8608 import ISO_BAND_CYCLES_M, ROAD_CLASSES
+
+_TOP = ("name", "vehicle", "base_config", "roads", "objectives", "constraints", "families", "search", "verify")
+_ROAD_KEYS = ("road_class", "speed_m_s", "waviness", "band_cycles_m")
+_CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"), "force": ("sigmas", "limit_n")}
+_SEARCH = {"trials": 300, "population": 40, "seed": 0}
+_VERIFY = {"points": 4, "seeds": 3, "duration_s": 60.0}
+VEHICLES = ("quarter_bus",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    low: float
+    high: float
+    log: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class Constraint:
+    """``sigmas`` x RMS of ``objective`` <= ``limit`` (in the objective's unit)."""
+
+    name: str
+    objective: str
+    sigmas: float
+    limit: float
+    source: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    name: str
+    source: str
+    digest: str
+    vehicle: str
+    base_config: pathlib.Path | None   # the config file under the study's (None: configs/default.yaml)
+    config: object
+    roads: tuple[ex.Road, ...]
+    objectives: tuple[str, ...]
+    constraints: tuple[Constraint, ...]
+    families: dict[str, dict[str, Range]]
+    search: dict
+    verify: dict
+
+
+class _Check:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, value, allowed: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {key}: {value!r} {allowed}{number_hint(value)}")
+
+    def number(self, key: str, value, positive: bool = False, integer: bool = False) -> float:
+        kind = int if integer else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value):
+            raise self.fail(key, value, "must be " + ("an integer" if integer else "a finite number"))
+        if positive and not value > 0:
+            raise self.fail(key, value, "must be > 0")
+        return value
+
+    def mapping(self, key: str, value, allowed) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(key, value, "must be a mapping")
+        for name in value:
+            if name not in allowed:
+                raise ConfigError(f"{self.source}: {key}.{name}: unknown key; allowed: {', '.join(allowed)}")
+        return value
+
+
+def load_study(path, vehicle: str | None = None) -> Study:
+    """Reads and checks a study file (module text); ``vehicle`` (``--vehicle``) replaces its own."""
+    from sim.config import load_config, read_yaml, resolve_path
+
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such study file")
+    data = read_yaml(path)
+    check = _Check(str(path))
+    check.mapping("study", data, _TOP)
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
+        raise check.fail("name", name, "must be a name of letters, digits, _ - .")
+    vehicle = vehicle or data.get("vehicle", "quarter_bus")
+    if vehicle not in VEHICLES:
+        raise check.fail("vehicle", vehicle, f"is not searched yet; allowed: {', '.join(VEHICLES)} (the half and "
+                                             "full bus: not built, docs/design.md)")
+    base = data.get("base_config")
+    if base is not None and not isinstance(base, str):
+        raise check.fail("base_config", base, "must be a path (a string)")
+    base = resolve_path(base, written_in=str(path)) if base else None
+    config = load_config(base)
+    roads = _roads(check, data.get("roads"))
+    objectives = _objectives(check, data.get("objectives"))
+    constraints = _constraints(check, data.get("constraints", {k: {} for k in _CONSTRAINTS}), config)
+    families = _families(check, data.get("families"))
+    search = _section(check, "search", data.get("search", {}), _SEARCH)
+    for key in ("trials", "population"):
+        if search[key] < 2:
+            raise check.fail(f"search.{key}", search[key], "must be >= 2")
+    verify = _section(check, "verify", data.get("verify", {}), _VERIFY)
+    if verify["points"] < 0 or verify["seeds"] < 1 or not verify["duration_s"] > 0:
+        raise check.fail("verify", data.get("verify"), "needs points >= 0, seeds >= 1 and duration_s > 0")
+    if any(r.band_cycles_m is None for r in roads):
+        bad = [o for o in objectives + tuple(c.objective for c in constraints) if o == "rms_tyre_load_ratio"]
+        if bad:
+            raise check.fail("roads", "band_cycles_m: null", "(white velocity) makes rms_tyre_load_ratio infinite "
+                                                            "(c2 W' enters the tyre force): leave it and tyre_load out")
+    digest = hashlib.sha256(json.dumps([data, config.to_dict()], sort_keys=True, default=str).encode()).hexdigest()
+    return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search, verify)
+
+
+def _section(check: _Check, key: str, value, defaults: dict) -> dict:
+    given = check.mapping(key, value or {}, defaults)
+    out = dict(defaults)
+    for name, default in defaults.items():
+        if name in given:
+            out[name] = check.number(f"{key}.{name}", given[name], integer=isinstance(default, int))
+    return out
+
+
+def _roads(check: _Check, value) -> tuple[ex.Road, ...]:
+    if not isinstance(value, list) or not value:
+        raise check.fail("roads", value, "must be a non-empty list of {road_class, speed_m_s, ...}")
+    roads = []
+    for i, road in enumerate(value):
+        key = f"roads[{i}]"
+        road = check.mapping(key, road, _ROAD_KEYS)
+        road_class = road.get("road_class")
+        if road_class not in tuple(ROAD_CLASSES):
+            raise check.fail(f"{key}.road_class", road_class, f"must be one of {', '.join(ROAD_CLASSES)}")
+        if "speed_m_s" not in road:
+            raise ConfigError(f"{check.source}: {key}.speed_m_s: missing")
+        speed = check.number(f"{key}.speed_m_s", road["speed_m_s"], positive=True)
+        waviness = check.number(f"{key}.waviness", road.get("waviness", 2.0), positive=True)
+        band = road.get("band_cycles_m", list(ISO_BAND_CYCLES_M))
+        if band is not None:
+            if not isinstance(band, list) or len(band) != 2:
+                raise check.fail(f"{key}.band_cycles_m", band, "must be [n_min, n_max] (cycles/m) or null")
+            low, high = (check.number(f"{key}.band_cycles_m", b, positive=True) for b in band)
+            if not low < high:
+                raise check.fail(f"{key}.band_cycles_m", band, "is empty or inverted: needs n_min < n_max")
+            band = (float(low), float(high))
+        elif waviness != 2.0:
+            raise check.fail(f"{key}.waviness", waviness, "must be 2 without band limits (the white-velocity road)")
+        roads.append(ex.Road(road_class, float(speed), float(waviness), band))
+    return tuple(roads)
+
+
+def _objectives(check: _Check, value) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ex.OBJECTIVES)}")
+    for name in value:
+        if name not in ex.OBJECTIVES:
+            raise check.fail("objectives", name, f"is not an objective; allowed: {', '.join(ex.OBJECTIVES)}")
+    if len(set(value)) != len(value):
+        raise check.fail("objectives", value, "names an objective twice")
+    return tuple(value)
+
+
+def _constraints(check: _Check, value, config) -> tuple[Constraint, ...]:
+    value = check.mapping("constraints", value if value is not None else {}, _CONSTRAINTS)
+    out = []
+    for name, given in value.items():
+        key = f"constraints.{name}"
+        sigma_key, limit_key = _CONSTRAINTS[name]
+        given = check.mapping(key, given or {}, _CONSTRAINTS[name])
+        sigmas = check.number(f"{key}.sigmas", given.get("sigmas", 3.0), positive=True)
+        limit = given.get(limit_key)
+        if name == "travel":
+            objective = "rms_suspension_travel_m"
+            default = min(config.nonlinear.compression_travel_m, config.nonlinear.rebound_travel_m)
+            source = "the config's rattle space, min(nonlinear.compression_travel_m, rebound_travel_m)"
+        elif name == "tyre_load":
+            objective, default, source = "rms_tyre_load_ratio", 1.0, "the static load: the tyre stays on the road"
+        else:
+            objective, default = "rms_force_n", config.actuator.force_limit_n
+            source = "actuator.force_limit_n"
+        if limit is None:
+            if default is None:
+                continue  # an unlimited actuator: no force constraint
+            limit = default
+        else:
+            source = "the study file"
+        limit = check.number(f"{key}.{limit_key}", limit)
+        if not limit > 0:
+            raise check.fail(f"{key}.{limit_key}", limit, "must be > 0: no design can meet it (an RMS is >= 0)")
+        out.append(Constraint(name, objective, float(sigmas), float(limit), source))
+    return tuple(out)
+
+
+def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
+    value = check.mapping("families", value, FAMILIES) if value is not None else None
+    if not value:
+        raise check.fail("families", value, f"must name at least one family; allowed: {', '.join(FAMILIES)}")
+    out = {}
+    for name, parameters in value.items():
+        family = FAMILIES[name]
+        parameters = check.mapping(f"families.{name}", parameters, family.parameters)
+        if not parameters:
+            raise check.fail(f"families.{name}", parameters, f"must give a range to at least one of "
+                                                            f"{', '.join(family.parameters)}")
+        out[name] = {}
+        for parameter, spec in parameters.items():
+            key = f"families.{name}.{parameter}"
+            if not isinstance(spec, list) or len(spec) not in (2, 3):
+                raise check.fail(key, spec, "must be [low, high] or [low, high, log|linear]")
+            low, high = (float(check.number(key, v)) for v in spec[:2])
+            if not low < high:
+                raise check.fail(key, spec, "is an empty or inverted range: needs low < high")
+            if low < 0 or (name == "lqr" or parameter in ("k1",)) and low <= 0:
+                raise check.fail(key, spec, "must be >= 0" + (" (> 0 for this parameter)" if low == 0 else ""))
+            scale = spec[2] if len(spec) == 3 else ("log" if low > 0 else "linear")
+            if scale not in ("log", "linear") or (scale == "log" and low <= 0):
+                raise check.fail(key, spec, "scale must be log (low > 0) or linear")
+            out[name][parameter] = Range(low, high, scale == "log")
+    return out

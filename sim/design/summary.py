@@ -1,0 +1,75 @@
+"""The study's summary (summary.md): the constraints and their sources, each family's search, its best
+values, and the equal-budget verdicts: the best Wk RMS body acceleration of each family among its
+feasible designs at no more than the passive bus's RMS travel, and at no more than a fixed RMS force."""
+
+from __future__ import annotations
+
+import math
+
+FORCE_BUDGETS_N = (1000.0, 2000.0, 5000.0)
+WK = "wk_rms_body_acc_m_s2"
+TRAVEL = "rms_suspension_travel_m"
+FORCE = "rms_force_n"
+
+
+def best_under(rows: list[dict], budget: dict[str, float], target: str = WK) -> float:
+    """min of ``target`` over ``rows`` (dicts of objectives) with every budget key at most its value; nan if none."""
+    values = [r[target] for r in rows if all(r[k] <= v * (1 + 1e-12) for k, v in budget.items())]
+    return min(values) if values else math.nan
+
+
+def verdicts(feasible: dict[str, list[dict]], passive: dict) -> list[dict]:
+    """[{family, at_passive_travel, at_force_<N>}]: the best Wk at each budget (rows: objectives of feasible designs)."""
+    out = []
+    for family, rows in feasible.items():
+        row = {"family": family, "at_passive_travel": best_under(rows, {TRAVEL: passive[TRAVEL]})}
+        for budget in FORCE_BUDGETS_N:
+            row[f"at_force_{budget:g}_n"] = best_under(rows, {FORCE: budget})
+        out.append(row)
+    return out
+
+
+def _cell(value: float, digits: int = 4) -> str:
+    return "-" if not math.isfinite(value) else f"{value:.{digits}g}"
+
+
+def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_rows: list[dict],
+             verification: list[dict], lq_count: int) -> str:
+    lines = [f"# Design study {study.name}", "", f"Study file: `{study.source}`; vehicle {study.vehicle}; roads: "
+             + "; ".join(r.label + f" (waviness {r.waviness:g})" for r in study.roads) + ".", "",
+             "Objectives (each the worst over the roads): " + ", ".join(f"`{o}`" for o in study.objectives) + ".", ""]
+    lines += ["| constraint | sigmas x RMS <= limit | source |", "|---|---|---|"]
+    lines += [f"| {c.name} | {c.sigmas:g} x `{c.objective}` <= {c.limit:g} | {c.source} |" for c in study.constraints]
+    if not study.constraints:
+        lines.append("| (none) | | |")
+    lines += ["", "| family | trials | stable | feasible | front points |", "|---|---|---|---|---|"]
+    lines += [f"| {f} | {c['trials']} | {c['stable']} | {c['feasible']} | {len(fronts.get(f, []))} |"
+              for f, c in counts.items()]
+    lines += ["", f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq).", ""]
+    lines += ["Reference points (the config's own gains: the paper's PID family of Section 4, the shipped "
+              "skyhook, LQR):", "", "| point | " + " | ".join(f"`{o}`" for o in (WK, TRAVEL, "rms_tyre_load_ratio", FORCE))
+              + " |", "|---|---|---|---|---|"]
+    for ref in references:
+        o = ref["objectives"]
+        lines.append(f"| {ref['label']} | " + " | ".join(_cell(o.get(k, math.nan)) for k in
+                                                         (WK, TRAVEL, "rms_tyre_load_ratio", FORCE)) + " |")
+    if verdict_rows:
+        lines += ["", "Equal budgets: the best Wk RMS body acceleration (m/s^2) of each family's feasible designs "
+                  "at no more than the passive bus's RMS travel, and at no more than an RMS force:", "",
+                  "| family | at passive travel | " + " | ".join(f"RMS force <= {b / 1000:g} kN" for b in FORCE_BUDGETS_N)
+                  + " |", "|---|---|" + "---|" * len(FORCE_BUDGETS_N)]
+        for row in verdict_rows:
+            lines.append(f"| {row['family']} | {_cell(row['at_passive_travel'])} | "
+                         + " | ".join(_cell(row[f"at_force_{b:g}_n"]) for b in FORCE_BUDGETS_N) + " |")
+    if verification:
+        inside = sum(r["inside"] for r in verification)
+        lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold the exact value of "
+                  "the sampled loop in their 95 % interval (verification.csv; exact: the search's continuous value):", "",
+                  "| family | objective | exact | sampled exact | simulated | 95 % CI +- | sim / exact - 1 "
+                  "| sim / sampled - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in verification:
+            lines.append(f"| {r['family']} | `{r['objective']}` | {_cell(r['exact'], 5)} | {_cell(r['sampled_exact'], 5)} "
+                         f"| {_cell(r['simulated_mean'], 5)} | {_cell(r['ci95_half'], 3)} | "
+                         f"{r['sim_over_exact'] * 100:+.2f} % | {r['sim_over_sampled'] * 100:+.2f} % | "
+                         f"{'yes' if r['inside'] else 'no'} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,65 @@
+"""Every final front point simulated in MuJoCo (``sim.suite.fast_episode``, the lean loop ``sim.run``
+runs), a few seeds of ``verify.duration_s`` on the study's first road, against the exact values.
+
+Three numbers per objective: the exact stationary RMS the search used (continuous loop, the ideal
+ISO spectrum over the band: ``sim.design.exact``); the exact RMS of the loop the simulator runs
+(the 1 kHz sampled loop on the lines the road generator sums, digital Wk:
+``sim.analysis.stationary.exact_rms``'s "generator"); and the simulated mean over the seeds with its
+95 % confidence interval (Student t over the seeds). ``inside`` says whether the exact value of the
+loop the simulator runs (the sampled one) lies in the interval; ``sim_over_exact`` is the simulated
+mean against the search's continuous value (the 1 kHz sampling moves stiff designs by a few per cent). The simulation starts at rest and fades the road in: its RMS falls short of the
+stationary one by about the start-up transient's share, and the actuator limit saturates the
+force in the rare peaks the 3-sigma force constraint allows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from sim.design import exact as ex
+from sim.design.families import FAMILIES, Context
+from sim.design.files import design_config
+
+
+def sampled_exact(config, controller: str) -> dict[str, float]:
+    """The sampled loop on the generator's lines (``sim.analysis.stationary``) of ``config``'s ISO road."""
+    from sim.analysis.stationary import exact_for_config
+
+    return exact_for_config(config, controller)["generator"]
+
+
+def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]:
+    """One row per objective of a front point: exact, sampled exact, simulated mean and CI, inside."""
+    from sim.suite.fast_episode import run_fast_episode
+
+    spec = FAMILIES[family]
+    context = Context.of(study.config)
+    exact = context.evaluate(spec, parameters, [study.roads[0]], tuple(objectives))[0]
+    runs = []
+    for seed in range(int(study.verify["seeds"])):
+        config = design_config(study, family, parameters, seed)
+        result = run_fast_episode(config, spec.controller, "iso", seed)
+        runs.append(result.metrics)
+    sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
+    rows = []
+    for name in objectives:
+        values = np.array([m[name] for m in runs], dtype=float)
+        mean = float(values.mean())
+        half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values))) \
+            if len(values) > 1 else math.nan
+        rows.append({"family": family, "objective": name, "exact": exact[name], "sampled_exact": sampled[name],
+                     "simulated_mean": mean, "ci95_half": half, "seeds": len(values),
+                     "inside": bool(abs(mean - sampled[name]) <= half) if math.isfinite(half) else False,
+                     "sim_over_exact": mean / exact[name] - 1.0 if exact[name] else math.nan,
+                     "sim_over_sampled": mean / sampled[name] - 1.0 if sampled[name] else math.nan,
+                     **{f"param_{k}": v for k, v in parameters.items()}})
+    return rows
+
+
+def objectives_checked(study) -> tuple[str, ...]:
+    """The study's objectives and its constraints' (each once), all with a metrics.json name."""
+    names = list(study.objectives) + [c.objective for c in study.constraints]
+    return tuple(dict.fromkeys(n for n in names if n in ex.OBJECTIVES))
