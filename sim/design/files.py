@@ -28,7 +28,7 @@ def table(rows: list[dict]) -> pd.DataFrame:
 
 def write_table(folder, stem: str, frame: pd.DataFrame) -> list[str]:
     """``stem``.csv and ``stem``.parquet (pyarrow) through the output folder; the names written."""
-    folder.write_text(f"{stem}.csv", frame.to_csv(index=False, float_format="%.10g"))
+    folder.write_text(f"{stem}.csv", frame.to_csv(index=False, float_format="%.12g"))
     buffer = io.BytesIO()
     frame.to_parquet(buffer, index=False)
     folder.write_bytes(f"{stem}.parquet", buffer.getvalue())

@@ -65,9 +65,8 @@ def run_family(study, family: str, storage, progress=None) -> list:
     context = Context.of(study.config)
     ranges = study.families[family]
     fixed = {p: v for p, v in FAMILIES[family].defaults(study.config).items() if p not in ranges}
-    sampler = optuna.samplers.NSGAIISampler(
-        population_size=int(study.search["population"]), seed=int(study.search["seed"]),
-        constraints_func=lambda t: [t.user_attrs["constraints"][c.name] for c in study.constraints])
+    sampler = optuna.samplers.NSGAIISampler(population_size=int(study.search["population"]),
+                                            seed=int(study.search["seed"]))  # constraints: Trial.set_constraint
     handle = optuna.create_study(study_name=f"{study.name}/{family}", storage=storage, sampler=sampler,
                                  directions=["minimize"] * len(study.objectives), load_if_exists=True)
 
@@ -78,6 +77,8 @@ def run_family(study, family: str, storage, progress=None) -> list:
         trial.set_user_attr("objectives", result["objectives"])
         trial.set_user_attr("constraints", result["constraints"])
         trial.set_user_attr("parameters", values)
+        for name, margin in result["constraints"].items():
+            trial.set_constraint(name, margin)
         return [result["objectives"][o] for o in study.objectives]
 
     done = len(complete_trials(handle))

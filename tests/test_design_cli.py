@@ -1,0 +1,143 @@
+"""python -m sim.design end to end: the outputs, a front point's config reproducing it, a rerun that
+computes nothing, a killed study resumed, bad input refused in one line, an all-infeasible study."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+
+import pandas as pd
+import pytest
+
+from sim.config import load_config
+from sim.design import __main__ as design
+from sim.design import exact as ex
+from sim.design.families import FAMILIES, Context
+
+_STUDY = """
+name: tiny
+roads: [{road_class: C, speed_m_s: 20.0}]
+objectives: [wk_rms_body_acc_m_s2, rms_suspension_travel_m]
+families:
+  skyhook: {c_sky: [100.0, 200000.0]}
+  pd: {kp: [100.0, 1000000.0], kd: [100.0, 300000.0]}
+search: {trials: TRIALS, population: 8, seed: 3}
+verify: {points: 0}
+"""
+
+
+def _write(tmp_path, text, name="study.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def _study(tmp_path, trials=24, **replace):
+    text = _STUDY.replace("TRIALS", str(trials))
+    for old, new in replace.items():
+        text = text.replace(old, new)
+    return _write(tmp_path, text)
+
+
+@pytest.mark.slow  # ~6 s: two searches, the LQ sweep (480 Riccati solves), the figures
+def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study.db",
+                 "figures/wk_rms_body_acc_m_s2__rms_suspension_travel_m.png"):
+        assert (out / name).is_file(), name
+    fronts = pd.read_csv(out / "fronts.csv")
+    assert set(fronts["family"]) == {"skyhook", "pd"}
+    assert (fronts.filter(like="margin_") <= 0).all().all()  # every front point is feasible
+    exact = pd.read_parquet(out / "fronts.parquet")  # every bit; the CSV holds 12 digits
+    assert exact.shape == fronts.shape
+    pd.testing.assert_frame_equal(fronts, exact, rtol=1e-11)
+    for family, rows in exact.groupby("family", sort=False):
+        row = rows.iloc[-1]
+        config = load_config(out / "configs" / f"{family}_{len(rows) - 1:03d}.yaml")
+        spec = FAMILIES[family]
+        assert config.run.controller == spec.controller and config.run.road == "iso"
+        values = spec.defaults(config)  # the design read back from the config alone
+        again = Context.of(config).evaluate(spec, values, [ex.Road("C", 20.0)])[0]
+        for objective in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_force_n"):
+            assert again[objective] == pytest.approx(row[objective], rel=1e-12)
+    assert "Equal budgets" in capsys.readouterr().out
+
+
+@pytest.mark.slow  # ~6 s: the study twice
+def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(tmp_path):
+    out = tmp_path / "out"
+    study = _study(tmp_path)
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    first = (out / "fronts.csv").read_text()
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert (out / "fronts.csv").read_text() == first
+    with sqlite3.connect(out / "study.db") as db:
+        assert db.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0] == 48
+
+
+@pytest.mark.slow
+def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path):
+    out = tmp_path / "out"
+    study = _study(tmp_path, trials=400)
+    command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots"]
+    process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": os.getcwd()}, stderr=subprocess.DEVNULL,
+                               stdout=subprocess.DEVNULL)
+    done = 0
+    deadline = time.monotonic() + 120
+    while done < 30 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+        try:
+            with sqlite3.connect(out / "study.db", timeout=1) as db:
+                done = db.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
+        except sqlite3.DatabaseError:
+            pass
+    assert process.poll() is None, "the study finished before it could be killed"
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    with sqlite3.connect(out / "study.db") as db:
+        kept = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
+    assert 30 <= len(kept) < 800
+    assert subprocess.run(command, env={**os.environ, "PYTHONPATH": os.getcwd()}).returncode == 0
+    with sqlite3.connect(out / "study.db") as db:
+        complete = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
+    assert len(complete) == 800 and set(kept) <= set(complete)
+
+
+@pytest.mark.parametrize("old, new, pattern", [
+    ("skyhook:", "flyhook:", r"families\.flyhook: unknown key; allowed: passive"),
+    ("c_sky:", "c_skye:", r"families\.skyhook\.c_skye: unknown key; allowed: c_sky"),
+    ("[wk_rms_body_acc_m_s2,", "[comfort,", r"objectives: 'comfort' is not an objective"),
+    ("verify:", "constraints: {rattle: {}}\nverify:", r"constraints\.rattle: unknown key; allowed: travel"),
+    ("[100.0, 200000.0]", "[100.0, 100.0]", r"empty or inverted range"),
+    ("[100.0, 200000.0]", "[200000.0, 100.0]", r"empty or inverted range"),
+    ("verify:", "constraints: {travel: {limit_m: 0.0}}\nverify:", r"limit_m: 0\.0 must be > 0: no design can meet it"),
+    ("road_class: C", "road_class: Z", r"roads\[0\]\.road_class: 'Z' must be one of"),
+])
+def test_bad_input_is_one_line_and_exit_2_before_any_work(tmp_path, capsys, old, new, pattern):
+    import re
+
+    out = tmp_path / "out"
+    code = design.main([str(_study(tmp_path, **{old: new})), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and re.search(pattern, err), err
+    assert not out.exists()
+
+
+def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, capsys):
+    study = _study(tmp_path, trials=8, **{"verify:": "constraints: {travel: {limit_m: 1.0e-5}}\nverify:"})
+    code = design.main([str(study), "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 1 and "every design of every family is infeasible" in capsys.readouterr().err
+    assert "Every design is infeasible" in (tmp_path / "out" / "summary.md").read_text()
+
+
+def test_the_output_of_another_study_is_kept_without_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert design.main([str(_study(tmp_path, trials=8)), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    other = _study(tmp_path, trials=10)
+    assert design.main([str(other), "--out", str(out), "--quiet"]) == 2
+    assert "holds the output of a different study" in capsys.readouterr().err
+    assert design.main([str(other), "--out", str(out), "--quiet", "--no-plots", "--force"]) == 0
