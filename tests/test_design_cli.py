@@ -141,3 +141,16 @@ def test_the_output_of_another_study_is_kept_without_force(tmp_path, capsys):
     assert design.main([str(other), "--out", str(out), "--quiet"]) == 2
     assert "holds the output of a different study" in capsys.readouterr().err
     assert design.main([str(other), "--out", str(out), "--quiet", "--no-plots", "--force"]) == 0
+
+
+@pytest.mark.slow  # ~15 s: four 30-s MuJoCo episodes and the sampled loop's exact values
+def test_the_front_points_simulated_in_mujoco_hold_the_sampled_loops_exact_value(tmp_path):
+    study = _study(tmp_path, **{"verify: {points: 0}": "verify: {points: 1, seeds: 2, duration_s: 30.0}"})
+    out = tmp_path / "out"
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    rows = pd.read_parquet(out / "verification.parquet")
+    assert set(rows["family"]) == {"skyhook", "pd"} and len(rows) == 2 * 4  # objectives and constrained ones
+    # a 30-s run from rest falls short of the stationary value by its start-up transient (measured: 0.2 to
+    # 3.7 %, the most for a lightly damped body mode): within 5 %, and never above it by more than 0.5 %
+    assert (rows["sim_over_sampled"].abs() < 0.05).all(), rows[["family", "objective", "sim_over_sampled"]]
+    assert (rows["sim_over_sampled"] < 0.005).all(), rows[["family", "objective", "sim_over_sampled"]]
