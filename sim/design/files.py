@@ -74,6 +74,18 @@ def write_configs(folder, study, fronts: dict[str, list[dict]]) -> list[str]:
     return written
 
 
+def _plane_front(rows: list[dict], x: str, y: str) -> tuple[list[float], list[float]]:
+    """The points of ``rows`` non-dominated in the (x, y) plane, in order of x."""
+    import numpy as np
+
+    from sim.design.search import pareto_mask
+
+    points = np.array([[r["objectives"][x], r["objectives"][y]] for r in rows])
+    kept = points[pareto_mask(points)]
+    kept = kept[np.argsort(kept[:, 0])]
+    return list(kept[:, 0]), list(kept[:, 1])
+
+
 def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[dict]) -> list[str]:
     """figures/<a>__<b>.png: each pair of objectives, the families' fronts, the LQ front, the passive bus,
     the config's gains (the paper's), and the constraint limits on the constrained axes (limit / sigmas)."""
@@ -89,12 +101,14 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
     for x, y in pairs:
         figure, axes = plt.subplots(figsize=(7.0, 5.0))
         for family, rows in fronts.items():
-            if rows:
-                axes.plot([r["objectives"][x] for r in rows], [r["objectives"][y] for r in rows], "o-", ms=3,
-                          lw=1, color=colours[family], label=f"{family} front")
+            if rows:  # every point of the family's front faint, its front in this plane as a line
+                axes.plot([r["objectives"][x] for r in rows], [r["objectives"][y] for r in rows], "o", ms=2,
+                          alpha=0.3, color=colours[family])
+                line = _plane_front(rows, x, y)
+                axes.plot(line[0], line[1], "o-", ms=3, lw=1, color=colours[family], label=f"{family} front")
         if lq:
-            axes.plot([r["objectives"][x] for r in lq], [r["objectives"][y] for r in lq], "k--", lw=1.2,
-                      label="LQ front (swept full-state LQR)")
+            line = _plane_front(lq, x, y)
+            axes.plot(line[0], line[1], "k--", lw=1.2, label="LQ front (swept full-state LQR)")
         for ref in references:
             style = dict(marker="*", ms=13, color="k") if ref["family"] == "passive" else \
                 dict(marker="X", ms=8, color=colours.get(ref["family"], "grey"))

@@ -33,6 +33,10 @@ def _cell(value: float, digits: int = 4) -> str:
     return "-" if not math.isfinite(value) else f"{value:.{digits}g}"
 
 
+def _percent(value: float) -> str:
+    return "-" if not math.isfinite(value) else f"{value * 100:+.2f} %"
+
+
 def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_rows: list[dict],
              verification: list[dict], lq_count: int) -> str:
     lines = [f"# Design study {study.name}", "", f"Study file: `{study.source}`; vehicle {study.vehicle}; roads: "
@@ -70,6 +74,6 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
         for r in verification:
             lines.append(f"| {r['family']} | `{r['objective']}` | {_cell(r['exact'], 5)} | {_cell(r['sampled_exact'], 5)} "
                          f"| {_cell(r['simulated_mean'], 5)} | {_cell(r['ci95_half'], 3)} | "
-                         f"{r['sim_over_exact'] * 100:+.2f} % | {r['sim_over_sampled'] * 100:+.2f} % | "
+                         f"{_percent(r['sim_over_exact'])} | {_percent(r['sim_over_sampled'])} | "
                          f"{'yes' if r['inside'] else 'no'} |")
     return "\n".join(lines) + "\n"
