@@ -50,7 +50,8 @@ def test_band_integral_matches_quadrature(name, waviness):
 
 @pytest.mark.parametrize("name", ["passive", "skyhook", "pid", "lqr"])
 def test_white_velocity_lyapunov_is_the_wide_band_limit(name):
-    """The closed form over 1e-6..1e9 rad/s (the tails: ~1e-9 of tyre deflection, H_v ~ 1/jw above the wheel) tends to the Lyapunov value (0..infinity) of the same loop."""
+    """The closed form over 1e-6..1e9 rad/s tends to the Lyapunov value (0..infinity) of the same loop
+    (the tails: ~1e-9 of the tyre deflection's, whose H_v ~ 1/jw above the wheel hop)."""
     loop = ex.closed_loop(PLANT, _form(name), STATIC, ("rms_suspension_travel_m", "rms_tyre_deflection_m",
                                                        "rms_force_n", "rms_body_acc_m_s2"))
     wide = ex.band_mean_squares(loop, 1e-6, 1e9)

@@ -100,13 +100,23 @@ _P_HOLD = "python -m sim.run --ctrl passive --road step --set plant.k1=206143.0 
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
+# docs/design.md (issue 22): the design study of the quarter bus on ISO C (3-4 min: its search and MuJoCo
+# verification) and the invariant point (~2 s)
+_DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
+_INVARIANT = "python -m sim.design.invariant"
+_DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
+_DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
+_DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
+_INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
+
 # the commands of more than ~10 s here (the others start Python and run one short episode)
 SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY,
         *_BUS_COMPARES.values(),
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
-SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
+SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}
+SLOW.add(_DESIGN)  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 
 
 def _metric(name: str) -> str:
@@ -146,6 +156,8 @@ def _mode(index: int, part: int) -> str:
 
 
 FIGURES = (
+    Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
+           r"MuJoCo verification: (\d+) of 72 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
            r"\| passive \| left \| ([\d.]+) \|"),
@@ -352,6 +364,19 @@ TABLES = (
     Table("docs/beyond.md", "per track. From `python -m sim.frequency --vehicle full_bus", _BUS_FREQUENCY,
           "passive modes (sim.analysis.reference)", {c: c for c in ("passive", "skyhook", "full_lqr", "modal_skyhook")},
           {"slowest closed-loop modes Hz (damping)": "slowest closed-loop modes Hz (damping)"}),
+    # issue 22: the design study's tables and the invariant point (the "minus passive's" column, 1e-13, is
+    # rounding: left out)
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_iso_c.yaml` (2,100 designs", _DESIGN,
+          "| family | trials", {f: f for f in _DESIGN_FAMILIES}, {c: c for c in ("trials", "stable", "feasible",
+                                                                                    "front points")}),
+    Table("docs/design.md", "The passive bus and the config's own gains", _DESIGN, "Reference points",
+          {c: c for c in ("passive bus (Table 1)", *(f"{f}, the config's gains" for f in _DESIGN_FAMILIES[1:]))},
+          {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "**Equal budgets.**", _DESIGN, "Equal budgets", {f: f for f in _DESIGN_FAMILIES},
+          {c: c for c in _DESIGN_BUDGETS}),
+    Table("docs/design.md", "prints it for every built-in linear controller", _INVARIANT, "f_t = sqrt(k2/m2)",
+          {c: c for c in ("passive", "skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "lqr")},
+          {c: c for c in _INVARIANT_COLUMNS}),
     # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",

@@ -81,7 +81,8 @@ class Context:
 
     def evaluate(self, family: Family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
         """[{objective: RMS} per road], or None when the continuous loop is unstable, or the 1 kHz sampled
-        loop the simulator runs is (a derivative gain of 1e6 N s/m is stable in continuous time, not at 1 kHz)."""
+        loop the simulator runs is (PD with kp = 1e4 N/m: stable in continuous time at any kd, at 1 kHz
+        only below 5e5-6e5 N s/m)."""
         plant, form = self.design(family, values)
         loop = ex.closed_loop(plant, form, self.static_load_n, objectives)
         if max(_real_poles(loop)) >= 0.0:

@@ -7,7 +7,8 @@ ISO spectrum over the band: ``sim.design.exact``); the exact RMS of the loop the
 ``sim.analysis.stationary.exact_rms``'s "generator"); and the simulated mean over the seeds with its
 95 % confidence interval (Student t over the seeds). ``inside`` says whether the exact value of the
 loop the simulator runs (the sampled one) lies in the interval; ``sim_over_exact`` is the simulated
-mean against the search's continuous value (the 1 kHz sampling moves stiff designs by a few per cent). The simulation starts at rest and fades the road in: its RMS falls short of the
+mean against the search's continuous value (the 1 kHz sampling moves stiff designs by a few per cent).
+The simulation starts at rest and fades the road in: its RMS falls short of the
 stationary one by about the start-up transient's share, and the actuator limit saturates the
 force in the rare peaks the 3-sigma force constraint allows.
 """
