@@ -127,6 +127,27 @@ def test_bad_input_is_one_line_and_exit_2_before_any_work(tmp_path, capsys, old,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("text, pattern", [
+    ("- skyhook\n- pd\n", r"study\.yaml: top level must be a mapping of keys, not list"),
+    ("families: {skyhook: [\n", r"not valid YAML at line \d+"),
+    (_STUDY.replace("speed_m_s: 20.0", "speed_m_s: 1e3"), r"speed_m_s: '1e3' must be a finite number \(YAML reads"),
+    (_STUDY.replace("TRIALS", "1"), r"search\.trials: 1 must be >= 2"),
+])
+def test_a_study_file_no_study_can_use_is_one_line(tmp_path, capsys, text, pattern):
+    import re
+
+    study = _write(tmp_path, text.replace("TRIALS", "8"))
+    code = design.main([str(study), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and re.search(pattern, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_missing_study_file_is_one_line(tmp_path, capsys):
+    assert design.main([str(tmp_path / "none.yaml"), "--quiet"]) == 2
+    assert "none.yaml: no such study file" in capsys.readouterr().err
+
+
 def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, capsys):
     study = _study(tmp_path, trials=8, **{"verify:": "constraints: {travel: {limit_m: 1.0e-5}}\nverify:"})
     code = design.main([str(study), "--out", str(tmp_path / "out"), "--quiet"])

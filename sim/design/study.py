@@ -103,9 +103,10 @@ def load_study(path, vehicle: str | None = None) -> Study:
     """Reads and checks a study file (module text); ``vehicle`` (``--vehicle``) replaces its own."""
     from sim.config import load_config, read_yaml, resolve_path
 
-    path = pathlib.Path(path)
+    given = pathlib.Path(path)
+    path = resolve_path(given)  # the working folder, then the shipped studies (configs/design/...)
     if not path.is_file():
-        raise ConfigError(f"{path}: no such study file")
+        raise ConfigError(f"{given}: no such study file")
     data = read_yaml(path)
     check = _Check(str(path))
     check.mapping("study", data, _TOP)
