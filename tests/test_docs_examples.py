@@ -67,6 +67,11 @@ RUN_AS: dict[str, tuple[str, str]] = {
         "python -m sim.benchmark --vehicle full_bus --duration 0.5 --seeds 1", _SHORT_WHY + ", one ISO seed"),
     "python -m sim.batch configs/sweeps/bus-robustness.yaml": (
         "python -m sim.batch configs/sweeps/bus-robustness.yaml --quiet", _SWEEP_WHY + " (the copy's sweep file, REWRITE)"),
+    # docs/design.md
+    "python -m sim.design configs/design/quarter_iso_c.yaml": (
+        "python -m sim.design configs/design/quarter_iso_c.yaml --no-verify --quiet",
+        "the search alone (~2 min): its 54 MuJoCo runs are tests/test_doc_figures.py's, which runs the whole command"),
+    "python bench/bench_design.py": ("python bench/bench_design.py --calls 20 --repeats 1", "fewer calls: a timing"),
     # docs/batch.md (my_sweep.yaml is its sweep-file block, saved with the reductions of SAVED)
     "python -m sim.batch my_sweep.yaml --out runs/sweeps/mine --workers 2": (
         "python -m sim.batch my_sweep.yaml --out runs/sweeps/mine --workers 2 --quiet", _SWEEP_WHY),
