@@ -64,3 +64,18 @@ def test_tyre_load_is_unbounded_on_white_velocity():
     loop = ex.closed_loop(PLANT, _form("passive"), STATIC, ("rms_tyre_load_ratio",))
     with pytest.raises(ex.UnboundedError, match="rms_tyre_load_ratio"):
         ex.white_velocity_mean_squares(loop)
+
+
+def test_nearly_repeated_poles_fall_back_to_a_solve_per_frequency(monkeypatch):
+    """Without an eigenbasis the band integral is Simpson on direct solves: the same value to 1e-6."""
+    form = _form("skyhook")
+    road = ex.Road("C", 20.0)
+    closed = ex.exact_rms(PLANT, form, road, STATIC)
+
+    def no_basis(loop):
+        raise np.linalg.LinAlgError("forced")
+
+    monkeypatch.setattr(ex, "_poles_residues", no_basis)
+    fallback = ex.exact_rms(PLANT, form, road, STATIC)
+    for key, value in closed.items():
+        assert fallback[key] == pytest.approx(value, rel=1e-6), key

@@ -16,7 +16,8 @@ never crosses a branch cut, since every a is off the real axis but the pole at 0
 limits (the white-velocity road, 0 to infinity) the same integral is pi G P G' with
 A P + P A' + f f' = 0 (``white_velocity_mean_squares``: the Lyapunov equation, an independent route,
 finite only when d1 = 0 and h0 = 0). Another waviness is integrated numerically (Simpson on
-4001 log-spaced points of the same pole-residue form).
+4001 log-spaced points of the same pole-residue form); a loop with nearly repeated poles (no
+eigenbasis) is integrated by Simpson on 20 001 points of a solve per frequency.
 
 Wk: the body acceleration is passed through the standard's analogue Wk (``sim.analysis.comfort``'s
 sections, cascaded as states), so ``wk_rms_body_acc_m_s2`` here is the analogue-weighted value; the
@@ -178,11 +179,18 @@ def road_mean_squares(loop: Loop, road: Road) -> np.ndarray:
         return 2.0 * math.pi * v * gd0 * N0_CYCLES_M**2 * white_velocity_mean_squares(loop)
     n1, n2 = road.band_cycles_m
     w1, w2 = 2.0 * math.pi * n1 * v, 2.0 * math.pi * n2 * v
-    if road.waviness == 2.0:
-        return 2.0 * math.pi * v * gd0 * N0_CYCLES_M**2 * band_mean_squares(loop, w1, w2)
-    omega = np.geomspace(w1, w2, 4001)
-    mu, rho = _poles_residues(loop)
-    h_v = loop.d1[:, None] + rho @ (1.0 / (1j * omega[None, :] - mu[:, None]))
+    try:
+        if road.waviness == 2.0:
+            return 2.0 * math.pi * v * gd0 * N0_CYCLES_M**2 * band_mean_squares(loop, w1, w2)
+        omega = np.geomspace(w1, w2, 4001)
+        mu, rho = _poles_residues(loop)
+        h_v = loop.d1[:, None] + rho @ (1.0 / (1j * omega[None, :] - mu[:, None]))
+    except np.linalg.LinAlgError:  # nearly repeated poles: no eigenbasis; a solve per frequency instead
+        omega = np.geomspace(w1, w2, 20001)
+        eye = np.eye(len(loop.a))
+        states = np.linalg.solve(1j * omega[:, None, None] * eye - loop.a, np.broadcast_to(
+            loop.f.astype(complex), (len(omega), len(loop.f)))[..., None])[..., 0]
+        h_v = (states @ loop.g.T).T + (loop.h0[:, None] / (1j * omega[None, :])) + loop.d1[:, None]
     h_d2 = np.abs(h_v) ** 2 * omega**2
     psd = gd0 * (omega / (2.0 * math.pi * v) / N0_CYCLES_M) ** (-road.waviness) / (2.0 * math.pi * v)
     return simpson(h_d2 * psd * omega, x=np.log(omega), axis=1)

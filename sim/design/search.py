@@ -6,7 +6,8 @@ trials as an uninterrupted one).
 
 A trial's values are the study's objectives (each the worst over the roads); its constraints, for
 NSGA-II's constrained domination, sigmas x RMS / limit - 1 (<= 0 feasible), the worst over the roads.
-An unstable closed loop is infeasible (every constraint 1e9, every objective 1e9).
+An unstable closed loop, or one with an infinite objective on the white-velocity road, is infeasible
+(every constraint 1e9, every objective 1e9).
 """
 
 from __future__ import annotations
@@ -21,10 +22,13 @@ UNSTABLE = 1e9
 
 def score(context: Context, study, family: str, values: dict[str, float]) -> dict:
     """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads), "constraints"}."""
-    roads = [r for r in study.roads]
+    roads = list(study.roads)
     names = tuple(o for o in ex.OBJECTIVES if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
                                                                                        for r in roads)))
-    per_road = context.evaluate(FAMILIES[family], values, roads, names)
+    try:
+        per_road = context.evaluate(FAMILIES[family], values, roads, names)
+    except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
+        per_road = None
     if per_road is None:
         return {"stable": False, "objectives": {n: UNSTABLE for n in names},
                 "constraints": {c.name: UNSTABLE for c in study.constraints}}
