@@ -104,6 +104,8 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
 # verification) and the invariant point (~2 s)
 _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
+_BUDGETS = "python -m sim.design.budgets"  # ~40 s
+_BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -116,7 +118,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}
-SLOW.add(_DESIGN)  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
+SLOW |= {_DESIGN, _BUDGETS}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 
 
 def _metric(name: str) -> str:
@@ -374,6 +376,10 @@ TABLES = (
           {c: c for c in _DESIGN_OBJECTIVES}),
     Table("docs/design.md", "**Equal budgets.**", _DESIGN, "Equal budgets", {f: f for f in _DESIGN_FAMILIES},
           {c: c for c in _DESIGN_BUDGETS}),
+    Table("docs/design.md", "RMS travel, the paper's PID's RMS travel, and an RMS force", _BUDGETS, "Best Wk RMS body",
+          {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
+          {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",
+                          "RMS force <= 5 kN")}, key_columns=2),
     Table("docs/design.md", "prints it for every built-in linear controller", _INVARIANT, "f_t = sqrt(k2/m2)",
           {c: c for c in ("passive", "skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "lqr")},
           {c: c for c in _INVARIANT_COLUMNS}),
