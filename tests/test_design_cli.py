@@ -2,6 +2,7 @@
 computes nothing, a killed study resumed, bad input refused in one line, an all-infeasible study."""
 
 import os
+import pathlib
 import signal
 import sqlite3
 import subprocess
@@ -17,6 +18,7 @@ from sim.design import __main__ as design
 from sim.design import exact as ex
 from sim.design.families import FAMILIES, Context
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 _STUDY = """
 name: tiny
 roads: [{road_class: C, speed_m_s: 20.0}]
@@ -84,7 +86,7 @@ def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path):
     out = tmp_path / "out"
     study = _study(tmp_path, trials=400)
     command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots"]
-    process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": os.getcwd()}, stderr=subprocess.DEVNULL,
+    process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": str(ROOT)}, stderr=subprocess.DEVNULL,
                                stdout=subprocess.DEVNULL)
     done = 0
     deadline = time.monotonic() + 120
@@ -101,7 +103,7 @@ def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path):
     with sqlite3.connect(out / "study.db") as db:
         kept = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
     assert 30 <= len(kept) < 800
-    assert subprocess.run(command, env={**os.environ, "PYTHONPATH": os.getcwd()}).returncode == 0
+    assert subprocess.run(command, env={**os.environ, "PYTHONPATH": str(ROOT)}).returncode == 0
     with sqlite3.connect(out / "study.db") as db:
         complete = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
     assert len(complete) == 800 and set(kept) <= set(complete)

@@ -72,6 +72,7 @@ def _prepare(out: pathlib.Path, study, force: bool):
 def _run(args) -> int:
     from tqdm import tqdm
 
+    from sim.design import exact as ex
     from sim.design import files, lq, search, summary, verify
     from sim.design.families import FAMILIES, Context
     from sim.design.study import load_study
@@ -105,6 +106,11 @@ def _run(args) -> int:
             label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains"
             references.append({"family": family, "label": label, "parameters": values, **result})
     passive = references[0]["objectives"]
+    if not args.no_verify and study.verify["points"] > 0:  # the NN as shipped, on the same axes (simulated)
+        simulated = verify.simulated_reference(study, "nn", tuple(ex.OBJECTIVES))
+        margins = {c.name: c.sigmas * simulated[c.objective] / c.limit - 1.0 for c in study.constraints}
+        references.append({"family": "nn", "label": f"nn as shipped (simulated, {study.verify['seeds']} seeds)",
+                           "parameters": {}, "stable": True, "objectives": simulated, "constraints": margins})
 
     written = files.write_table(folder, "fronts", files.table(
         [files.point(f, r["parameters"], r["objectives"], r["constraints"], "front") for f, rows in fronts.items()

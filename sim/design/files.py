@@ -35,14 +35,14 @@ def write_table(folder, stem: str, frame: pd.DataFrame) -> list[str]:
     return [f"{stem}.csv", f"{stem}.parquet"]
 
 
-def design_config(study, family: str, parameters: dict, seed: int | None = None):
-    """The config that runs this design on the study's first road (``run.road: iso``), as a Config."""
+def road_config(study, controller: str, changes: dict[str, float] | None = None, seed: int | None = None):
+    """The config that runs ``controller`` on the study's first road (``run.road: iso``) for
+    ``verify.duration_s``, with ``changes`` ({dotted key: value}) applied, as a Config."""
     from sim.config import from_mapping
 
     data = study.config.to_dict()
-    spec = FAMILIES[family]
     road = study.roads[0]
-    data["run"].update({"controller": spec.controller, "road": "iso"})
+    data["run"].update({"controller": controller, "road": "iso"})
     if seed is not None:
         data["run"]["seed"] = int(seed)
     data["simulation"]["duration_s"] = float(study.verify["duration_s"])
@@ -50,13 +50,19 @@ def design_config(study, family: str, parameters: dict, seed: int | None = None)
     iso.update({"road_class": road.road_class, "speed_m_s": road.speed_m_s, "waviness": road.waviness})
     if road.band_cycles_m is not None:
         iso.update({"n_min_cycles_m": road.band_cycles_m[0], "n_max_cycles_m": road.band_cycles_m[1]})
-    for key, value in spec.config_changes(parameters).items():
+    for key, value in (changes or {}).items():
         section, *rest = key.split(".")
         target = data[section]
         for part in rest[:-1]:
             target = target.setdefault(part, {})
         target[rest[-1]] = value
-    return from_mapping(data, f"{study.source} ({family})")
+    return from_mapping(data, f"{study.source} ({controller})")
+
+
+def design_config(study, family: str, parameters: dict, seed: int | None = None):
+    """The config that runs this design on the study's first road (``road_config``)."""
+    spec = FAMILIES[family]
+    return road_config(study, spec.controller, spec.config_changes(parameters), seed)
 
 
 def write_configs(folder, study, fronts: dict[str, list[dict]]) -> list[str]:

@@ -51,7 +51,7 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
               for f, c in counts.items()]
     lines += ["", f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq).", ""]
     lines += ["Reference points (the config's own gains: the paper's PID family of Section 4, the shipped "
-              "skyhook, LQR):", "", "| point | " + " | ".join(f"`{o}`" for o in (WK, TRAVEL, "rms_tyre_load_ratio", FORCE))
+              "skyhook, LQR; exact; the NN as shipped simulated in MuJoCo):", "", "| point | " + " | ".join(f"`{o}`" for o in (WK, TRAVEL, "rms_tyre_load_ratio", FORCE))
               + " |", "|---|---|---|---|---|"]
     for ref in references:
         o = ref["objectives"]

@@ -60,6 +60,17 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     return rows
 
 
+def simulated_reference(study, controller: str, objectives) -> dict:
+    """{objective: mean over the verification seeds} of ``controller`` as the config ships it (the NN:
+    nonlinear and learning on line, so it has no exact value), simulated on the study's first road."""
+    from sim.design.files import road_config
+    from sim.suite.fast_episode import run_fast_episode
+
+    runs = [run_fast_episode(road_config(study, controller, seed=seed), controller, "iso", seed).metrics
+            for seed in range(int(study.verify["seeds"]))]
+    return {name: float(np.mean([m[name] for m in runs])) for name in objectives}
+
+
 def objectives_checked(study) -> tuple[str, ...]:
     """The study's objectives and its constraints' (each once), all with a metrics.json name."""
     names = list(study.objectives) + [c.objective for c in study.constraints]
