@@ -2,7 +2,6 @@
 and one design's values on the nine roads are the exact evaluation's on each road."""
 
 import numpy as np
-import pytest
 
 from sim.config import load_config
 from sim.design import budgets
