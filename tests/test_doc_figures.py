@@ -158,6 +158,10 @@ def _mode(index: int, part: int) -> str:
 
 
 FIGURES = (
+    Figure("README.md", "3-sigma limits is 0.0304 m/s^2 for LQR", "0.0304", _DESIGN, r"^\| lqr \| (0\.\d+) \| 0\.\d+ \|"),
+    Figure("README.md", "and 0.0583 for skyhook (within its range)", "0.0583", _DESIGN, r"^\| skyhook \| (0\.\d+) \| 0\.\d+ \|"),
+    Figure("README.md", "against 1.517 for the paper's PID", "1.517", _DESIGN, r"^\| pid, the config's gains \| ([\d.]+) \|"),
+    Figure("README.md", "and 0.6582 for the passive bus", "0.6582", _DESIGN, r"^\| passive bus \(Table 1\) \| ([\d.]+) \|"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
