@@ -30,6 +30,12 @@ def check_recurrence_and_inputs(params, sensors) -> None:
     for name, scale in params.inputs.items():
         if name not in sensors:
             raise bad(f"inputs.{name}", scale, f"is not a sensor; choose from {', '.join(sensors)}")
+        if scale is None:  # the config merges mappings: null is how a --set takes a default input away
+            continue
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not (math.isfinite(scale) and scale > 0):
-            raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units)")
-    object.__setattr__(params, "inputs", {name: float(scale) for name, scale in params.inputs.items()})
+            raise bad(f"inputs.{name}", scale, "must be a number > 0 (the signal's scale, SI units), "
+                      "or null (not an input)")
+    kept = {name: float(scale) for name, scale in params.inputs.items() if scale is not None}
+    if not kept:
+        raise bad("inputs", dict(params.inputs), "leaves no input (every scale null); keep at least one sensor")
+    object.__setattr__(params, "inputs", kept)
