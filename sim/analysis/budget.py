@@ -1,0 +1,184 @@
+"""The nn against PD, PID, skyhook and LQR at an equal budget (issue 24): ``python -m sim.analysis.budget``.
+
+The shipped network (``controllers.nn``, learning on line) spends a budget on each road: an RMS
+suspension travel and an RMS actuator force. Each counterpart is tuned to the same budget by one
+stated one-dimensional scan of a factor s on its configured gains (configs/default.yaml):
+
+- pd: kp, kd times s; pid: kp, ki, kd times s; skyhook: c_sky times s;
+- lqr: force_ref_n times s (the force's weight in the cost 1/s^2 times its own, so the optimal gain
+  grows with s; the LQR stays the optimum of its cost). The cost's acceleration term holds the force
+  down as well (R = qa D^2 + qf: F moves the body), so the gain stops growing once qf << qa D^2, and
+  the LQR's force and travel saturate. Its gain K is stated, N/m, N s/m, N/m, N s/m on
+  (deflection, body velocity, tyre deflection, wheel velocity).
+
+The scan runs s over ``GRID`` (1e-3 to 1e2, ten a decade: the figures are not monotonic in s, PD's
+travel on the bump has a minimum near s = 0.15), takes the first interval from the smallest s whose
+ends fall on either side of the nn's figure (the smallest gains that spend the budget), and bisects it
+in log s until the figure is matched to ``TOLERANCE`` (1 %) or ``MAX_BISECTIONS`` halvings pass. A
+figure that no s of the grid reaches is said so, with the range the grid gives, and the grid's closest
+run is shown. Every run is ``sim.suite.fast_episode`` (bit for bit
+``python -m sim.run``'s) on configs/default.yaml: the 20 kN actuator, 1 kHz, 5 s; a tuned row is
+``python -m sim.run --ctrl C --road R --set <its gains>``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim import cli
+
+PROG = "python -m sim.analysis.budget"
+DURATION_S = 5.0
+GRID = tuple(10.0 ** (k / 10.0) for k in range(-30, 21))  # 1e-3 .. 1e2, ten a decade
+TOLERANCE = 0.01  # the matched figure within 1 % of the nn's
+MAX_BISECTIONS = 30
+ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
+         ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
+BUDGETS = (("RMS travel", "rms_suspension_travel_m"), ("RMS force", "rms_force_n"))
+COUNTERPARTS = ("pd", "pid", "skyhook", "lqr")
+SCANNED = {"pd": "kp, kd x s", "pid": "kp, ki, kd x s", "skyhook": "c_sky x s", "lqr": "force_ref_n x s"}
+
+
+def gain_overrides(controller: str, factor: float) -> list[str]:
+    """The ``--set`` options of ``controller``'s configured gains scaled by ``factor`` (module text)."""
+    from sim.config import load_config
+
+    params = load_config(None).controllers[controller]
+    if controller == "lqr":
+        return [f"controllers.lqr.force_ref_n={params['force_ref_n'] * factor!r}"]
+    keys = {"pd": ("kp", "kd"), "pid": ("kp", "ki", "kd"), "skyhook": ("c_sky",)}[controller]
+    return [f"controllers.{controller}.{k}={params[k] * factor!r}" for k in keys]
+
+
+def gains_text(controller: str, factor: float) -> str:
+    """The gains a factor gives, as the table states them."""
+    from sim.config import load_config
+
+    config = load_config(None, gain_overrides(controller, factor))
+    params = config.controllers[controller]
+    if controller == "lqr":
+        from controllers.lqr import LQRParams, lqr_gain
+
+        k = lqr_gain(LQRParams(**params))
+        return f"force_ref {params['force_ref_n']:.4g} N: K = " + ", ".join(f"{v:.4g}" for v in k)
+    return ", ".join(f"{k} {v:.4g}" for k, v in params.items())
+
+
+def run(controller: str, road: str, road_overrides=(), overrides=(), duration_s: float = DURATION_S) -> dict:
+    """The metrics of one 5-s episode of the quarter bus (default config), or None where it failed."""
+    from sim.config import load_config
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, [f"run.road={road}", f"simulation.duration_s={duration_s!r}",
+                                *road_overrides, *overrides])
+    with np.errstate(all="ignore"):
+        result = run_fast_episode(config, controller, road, None)
+    return result.metrics if result.ok else None
+
+
+@dataclass(frozen=True)
+class Match:
+    """A scan's outcome: the factor and its run's metrics (reached False: the grid's closest run), and
+    the range of the figure over the grid."""
+
+    reached: bool
+    factor: float | None
+    metrics: dict | None
+    grid_range: tuple[float, float]
+    runs: int
+
+
+def scan(controller: str, road: str, metric: str, target: float, road_overrides=(),
+         duration_s: float = DURATION_S) -> Match:
+    """The factor s of ``controller``'s gains whose run gives ``metric`` = ``target`` to ``TOLERANCE``."""
+    def figure(s):
+        m = run(controller, road, road_overrides, gain_overrides(controller, s), duration_s)
+        return (m, float("nan") if m is None else m[metric])
+
+    grid = [(s, *figure(s)) for s in GRID]
+    values = [v for _, _, v in grid if math.isfinite(v)]
+    runs = len(grid)
+    for (s0, m0, v0), (s1, _, v1) in zip(grid, [*grid[1:], (math.nan, None, math.nan)]):
+        if math.isfinite(v0) and abs(v0 / target - 1.0) <= TOLERANCE:
+            return Match(True, s0, m0, (min(values), max(values)), runs)
+        if not (math.isfinite(v0) and math.isfinite(v1)) or (v0 - target) * (v1 - target) > 0:
+            continue
+        low, high, low_value = math.log(s0), math.log(s1), v0
+        for _ in range(MAX_BISECTIONS):
+            mid = 0.5 * (low + high)
+            m, v = figure(math.exp(mid))
+            runs += 1
+            if not math.isfinite(v):
+                break
+            if abs(v / target - 1.0) <= TOLERANCE:
+                return Match(True, math.exp(mid), m, (min(values), max(values)), runs)
+            if (v - target) * (low_value - target) > 0:
+                low, low_value = mid, v
+            else:
+                high = mid
+        break  # the first bracket only: a later one would be another branch of the curve
+    if not values:
+        return Match(False, None, None, (math.nan, math.nan), runs)
+    s, m, _ = min((g for g in grid if math.isfinite(g[2])), key=lambda g: abs(g[2] - target))
+    return Match(False, s, m, (min(values), max(values)), runs)
+
+
+HEADER = ["controller", "budget", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
+          "VDV m/s1.75", "peak travel mm", "RMS tyre load", "overshoot %", "settling s"]
+
+
+def _figures(m: dict) -> list[str]:
+    settling = m["settling_time_s"]
+    return [f"{1e3 * m['rms_suspension_travel_m']:.2f}", f"{1e-3 * m['rms_force_n']:.2f}",
+            f"{m['wk_rms_body_acc_m_s2']:.3f}", f"{m['vdv_m_s1_75']:.3f}", f"{1e3 * m['peak_deflection_m']:.1f}",
+            f"{m['rms_tyre_load_ratio']:.3f}", f"{m['overshoot_pct']:.1f}", "> 5" if settling is None else f"{settling:.3f}"]
+
+
+def table(label: str, road: str, road_overrides) -> str:
+    nn = run("nn", road, road_overrides)
+    lines = ["| " + " | ".join(HEADER) + " |", "|---|---|---|---:|---|" + "---:|" * 8]
+
+    def row(cells):
+        lines.append("| " + " | ".join(cells) + " |")
+
+    from sim.config import load_config
+
+    kp = load_config(None).controllers["nn"]["kp"]
+    row(["nn (shipped)", "-", "-", "-", f"kp {kp:.4g} + the network"] + _figures(nn))
+    row(["passive", "-", "-", "-", "-"] + _figures(run("passive", road, road_overrides)))
+    for name in COUNTERPARTS:
+        row([name, "configured gains", SCANNED[name], "1", gains_text(name, 1.0)] + _figures(run(name, road, road_overrides)))
+    for budget, metric in BUDGETS:
+        for name in COUNTERPARTS:
+            match = scan(name, road, metric, nn[metric], road_overrides)
+            if match.reached:
+                row([name, f"= nn's {budget}", SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)]
+                    + _figures(match.metrics))
+            else:
+                unit, scale = ("mm", 1e3) if metric == "rms_suspension_travel_m" else ("kN", 1e-3)
+                low, high = (scale * v for v in match.grid_range)
+                row([name, f"nn's {budget} not reached (s in [1e-3, 1e2]: {low:.3g} to {high:.3g} {unit}); "
+                     "closest", SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)]
+                    + _figures(match.metrics))
+    return f"**quarter_bus, {label}, {DURATION_S:g} s**\n\n" + "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
+                        help="which road (default all)")
+    args, code = parser.parse_or_exit_code(argv)
+    if args is None:
+        return code
+    for label, road, overrides in ROADS:
+        if args.road in ("all", road):
+            print(table(label, road, overrides) + "\n", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
