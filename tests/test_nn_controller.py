@@ -70,13 +70,27 @@ def test_same_seed_same_episode():
     ("controllers.nn.n_linear=0", r"controllers.nn.n_linear: 0 must be >= 1"),
     ("controllers.nn.inputs.road_height=1.0", r"controllers.nn.inputs.road_height: 1.0 is not a sensor"),
     ("controllers.nn.inputs.body_velocity=0", r"controllers.nn.inputs.body_velocity: 0 must be a number > 0"),
+    ("controllers.nn.inputs={suspension_deflection: null, suspension_velocity: null, body_velocity: null, "
+     "body_acceleration: null}", r"controllers.nn.inputs: .* leaves no input \(every scale null\)"),
     ("controllers.nn.weights=3", r"controllers.nn.weights: 3 must be a string"),
     ("controllers.nn.learn_online=1", r"controllers.nn.learn_online: 1 must be true or false"),
     ("controllers.nn.eta=1", r"controllers.nn.eta: unknown key"),
-], ids=["update", "activation", "bound", "size", "sensor", "scale", "weights", "bool", "unknown"])
+], ids=["update", "activation", "bound", "size", "sensor", "scale", "no input", "weights", "bool", "unknown"])
 def test_bad_parameters_are_one_line_config_errors(override, message):
     with pytest.raises(ConfigError, match=message):
         build_controller(load_config(overrides=[override]), "nn")
+
+
+def test_a_null_scale_takes_an_input_away():
+    """The config merges mappings, so ``inputs.<sensor>: null`` is how a run keeps fewer inputs (the
+    input ablation of bench/nn_inputs.py): the network then has that many input weights."""
+    config = load_config(overrides=["controllers.nn.weights=null", "controllers.nn.inputs.body_velocity=null",
+                                    "controllers.nn.inputs.body_acceleration=null"])
+    controller = build_controller(config, "nn")
+    assert controller.input_names == ("suspension_deflection", "suspension_velocity")
+    assert controller.network.WI1.shape[1] == 2
+    with pytest.raises(ConfigError, match=r"weights were trained on inputs"):  # the shipped file has four
+        build_controller(load_config(overrides=["controllers.nn.inputs.body_velocity=null"]), "nn")
 
 
 # -- weights files --------------------------------------------------------------------------
