@@ -203,6 +203,8 @@ controllers:             # parameters of each registered controller
     init_seed: 0
     init_scale: 0.1
     learn_online: true   # Fig. 3: the network keeps learning during control
+    teacher: p           # feedback-error learning's teacher: p (Fig. 3: F_P = -kp (Y1 - Y2)) | skyhook (-c_sky Y1', a comfort teacher)
+    c_sky: 18400.0       # N s/m: the skyhook teacher's gain (controllers.skyhook's)
   rl:                    # the RL baseline (controllers/rl.py, docs/rl.md): a policy of python -m sim.train --ctrl rl
     weights: controllers/weights/rl_default.pt  # its period, spaces and force scale are in the file
   # Whole-vehicle (coupled) controllers of the half and full bus (controllers/coupled.py, docs/coupled.md)

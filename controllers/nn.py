@@ -52,6 +52,7 @@ PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
 SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
            "body_velocity", "wheel_acceleration", "wheel_velocity")
 UPDATES = ("plain", "normalised")
+TEACHERS = ("p", "skyhook")  # the feedback controller whose force is the network's error
 MAX_HIDDEN = 1000  # n_linear + n_nonlinear: ~7 n^2 sensitivities, 56 MB at the bound
 ACTIVATIONS = ("tanh",)
 
@@ -80,6 +81,10 @@ class NeuralParams:
         init_seed: seed of the initial weights when ``weights`` is null.
         init_scale: initial weights are uniform in [-init_scale, init_scale].
         learn_online: keep learning during control (Fig. 3); false freezes the weights.
+        teacher: the feedback controller beside the network, whose force is also its error (feedback-error
+            learning): ``p`` (Fig. 3: F_fb = -kp (Y1 - Y2)) or ``skyhook`` (F_fb = -c_sky Y1', a comfort
+            teacher, issue 24; kp is then unused).
+        c_sky: the skyhook teacher's gain, N s/m (``controllers.skyhook``'s default).
     """
 
     kp: float
@@ -100,12 +105,14 @@ class NeuralParams:
     init_seed: int = 0
     init_scale: float = 0.1
     learn_online: bool = True
+    teacher: str = "p"
+    c_sky: float = 18400.0
 
     def __post_init__(self):
         def bad(key, value, problem):
             return ValueError(f"{key}: {value!r} {problem}")
 
-        for key in ("kp", "learning_rate", "momentum", "leakage", "init_scale"):
+        for key in ("kp", "learning_rate", "momentum", "leakage", "init_scale", "c_sky"):
             if getattr(self, key) < 0:
                 raise bad(key, getattr(self, key), "must be >= 0")
         if not 0 <= self.momentum < 1:
@@ -122,6 +129,8 @@ class NeuralParams:
             raise bad("force_scale_n", self.force_scale_n, "must be > 0")
         if self.activation not in ACTIVATIONS:
             raise bad("activation", self.activation, f"must be one of {', '.join(ACTIVATIONS)}")
+        if self.teacher not in TEACHERS:
+            raise bad("teacher", self.teacher, f"must be one of {', '.join(TEACHERS)}")
         if self.update not in UPDATES:
             raise bad("update", self.update, f"must be one of {', '.join(UPDATES)}")
         check_recurrence_and_inputs(self, SENSORS)
@@ -211,6 +220,12 @@ class NeuralController(Controller):
         self.batch = None  # the n networks of a vectorised run, made at its first call
         self.components = (0.0, 0.0)
 
+    def feedback(self, observation):
+        """The teacher's force, N: Fig. 3's P controller, F_P = Kp (0 - (Y1 - Y2)) (R = 0), or the skyhook's."""
+        if self.params.teacher == "skyhook":
+            return -self.params.c_sky * np.asarray(observation["body_velocity"], dtype=float)
+        return -self.params.kp * np.asarray(observation["suspension_deflection"], dtype=float)
+
     def __call__(self, observation):
         if np.ndim(observation["suspension_deflection"]) != 0:
             return self._call_batch(observation)
@@ -218,7 +233,7 @@ class NeuralController(Controller):
         for i, name in enumerate(self.input_names):
             u[i] = observation[name]
         u *= self._inverse_scales
-        force_p = -self.params.kp * float(observation["suspension_deflection"])  # R = 0
+        force_p = float(self.feedback(observation))
         kernel = self.kernel
         force_nn = self.params.force_scale_n * kernel.forward(u)
         if self.params.learn_online:
@@ -242,7 +257,7 @@ class NeuralController(Controller):
         for i, name in enumerate(self.input_names):
             u[:, i] = observation[name]
         u *= self._inverse_scales
-        force_p = -params.kp * deflection  # R = 0
+        force_p = np.asarray(self.feedback(observation), dtype=float)
         y = batch.step(u, force_p / params.force_scale_n, params.learn_online, *self._learn_args)
         force_nn = params.force_scale_n * y
         self.components = (force_p, force_nn)

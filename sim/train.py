@@ -23,8 +23,9 @@ weights included, and writes it as a network with one output per station.
 An iteration is one control period (1 ms): ``--iterations`` (default: N of
 ``controllers.nn.iterations``, Table 2: 50,000) counts on-line weight updates.
 The progress bar shows the running error, the RMS of the P controller's force
-F_P (the network's training signal) over the last episode. The output file
-holds the weights, the full configuration and this training's description.
+F_P (the network's training signal; the skyhook force with ``controllers.nn.teacher:
+skyhook``) over the last episode. The output file holds the weights, the full
+configuration and this training's description.
 Training starts from the configured initial weights (``init_seed``) unless
 ``--weights FILE`` gives a file to go on from.
 """
@@ -154,11 +155,13 @@ def _train_network(args, argv) -> int:
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)
+    # the teacher's force: Fig. 3's F_P, or skyhook's with controllers.nn.teacher: skyhook (docs/nn.md)
+    signal = "F_P" if getattr(network.params, "teacher", "p") == "p" else "skyhook teacher's force"
     desc = f"training {args.ctrl}" + ("" if vehicle == "quarter_bus" else f" on the {vehicle}")
     with tqdm(total=episodes * steps_per_episode, unit="it", disable=args.quiet, file=sys.stderr, desc=desc) as bar:
         def progress(steps, rms):
             bar.update(steps)
-            bar.set_postfix_str(f"RMS F_P {rms:,.0f} N")
+            bar.set_postfix_str(f"RMS {signal} {rms:,.0f} N")
 
         log = training.train_online(config, controller, vehicle, episodes, args.seed, progress)
     if log.failed is not None:
@@ -170,7 +173,7 @@ def _train_network(args, argv) -> int:
     except OSError as error:
         raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
     print(f"trained {log.iterations} iterations ({episodes} episodes of {args.episode_s:g} s); "
-          f"RMS F_P in the last episode {running:,.0f} N; wrote {args.out}")
+          f"RMS {signal} in the last episode {running:,.0f} N; wrote {args.out}")
     return 0
 
 

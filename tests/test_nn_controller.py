@@ -81,6 +81,24 @@ def test_bad_parameters_are_one_line_config_errors(override, message):
         build_controller(load_config(overrides=[override]), "nn")
 
 
+def test_a_skyhook_teacher_is_the_skyhook_controller_beside_the_network():
+    """``teacher: skyhook`` (issue 24): the feedback force, which is also the network's error, is skyhook's
+    -c_sky Y1' (``controllers.skyhook`` computes it here, independently), on one bus and on three at once."""
+    config = load_config(overrides=["controllers.nn.teacher=skyhook", "controllers.nn.c_sky=12000.0",
+                                    "controllers.skyhook.c_sky=12000.0"])
+    network, skyhook = build_controller(config, "nn"), build_controller(config, "skyhook")
+    observation = {**_observation(), "body_velocity": np.array(0.23)}
+    force = network(observation)
+    assert network.components[0] == pytest.approx(skyhook(observation), rel=1e-15)
+    assert force == pytest.approx(sum(network.components))
+    three = {k: np.full(3, float(v)) * (np.arange(3) + 1.0) for k, v in observation.items()}
+    network = build_controller(config, "nn")
+    network(three)
+    np.testing.assert_allclose(network.components[0], -12000.0 * three["body_velocity"], rtol=1e-15)
+    with pytest.raises(ConfigError, match=r"controllers.nn.teacher: 'lqr' must be one of p, skyhook"):
+        build_controller(load_config(overrides=["controllers.nn.teacher=lqr"]), "nn")
+
+
 def test_a_null_scale_takes_an_input_away():
     """The config merges mappings, so ``inputs.<sensor>: null`` is how a run keeps fewer inputs (the
     input ablation of bench/nn_inputs.py): the network then has that many input weights."""

@@ -95,7 +95,6 @@ def train_online(config: Config, controller, vehicle: str, episodes: int, seed: 
         The log; training stops at a diverged episode, which ``failed`` names, its weights not kept.
     """
     random = np.random.RandomState(seed)
-    kp = _kp(controller)
     log = TrainingLog()
     for episode in range(episodes):
         road = random_vehicle_road(random, config, vehicle)
@@ -104,8 +103,7 @@ def train_online(config: Config, controller, vehicle: str, episodes: int, seed: 
             log.failed = f"training diverged in episode {episode + 1} ({describe_road(road)}): {result.message}"
             return log
         _keep_learnt(controller)
-        deflections = _deflections(result.trace, vehicle)
-        rms = float(np.sqrt(np.mean((kp * deflections) ** 2)))
+        rms = float(np.sqrt(np.mean(_teacher_force(controller, result.trace, vehicle) ** 2)))
         log.rms_force_p_n.append(rms)
         log.iterations += len(result.trace)
         if progress is not None:
@@ -137,8 +135,14 @@ def learning_network(controller):
     return controller if inner is None else inner[0]
 
 
-def _kp(controller) -> float:
-    return learning_network(controller).params.kp
+def _teacher_force(controller, trace, vehicle: str) -> np.ndarray:
+    """The teacher's force over the episode, N (the network's error times its unit): Fig. 3's F_P = -Kp (Y1 - Y2),
+    or -c_sky Y1' with ``controllers.nn.teacher: skyhook``."""
+    params = learning_network(controller).params
+    if getattr(params, "teacher", "p") == "skyhook":
+        stations = [""] if vehicle == "quarter_bus" else list(trace.corners)
+        return -params.c_sky * np.array([trace.station(s).Y1_dot for s in stations])
+    return -params.kp * _deflections(trace, vehicle)
 
 
 def _keep_learnt(controller) -> None:
