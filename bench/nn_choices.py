@@ -42,6 +42,13 @@ VARIANTS = (
      ["controllers.nn.update=plain", "controllers.nn.learning_rate=0.0001"], True),
     ("no recurrence bound", "beta + alpha ||WH||_1 <= 0.95", ["controllers.nn.recurrence_bound=null"], True),
     ("no leakage", "1e-6 per step", ["controllers.nn.leakage=0.0"], True),
+    # issue 24: the training signal and the input set (with seeds, comfort and the other roads: bench/nn_variants.py)
+    ("training signal: skyhook as the teacher (-c_sky Y1', 18 400 N s/m)",
+     "feedback-error learning, the P controller as teacher", ["controllers.nn.teacher=skyhook"], True),
+    ("inputs: the deflection alone (Fig. 3)", "deflection, its rate, body velocity, body acceleration",
+     [f"controllers.nn.inputs.{k}=null" for k in ("suspension_velocity", "body_velocity", "body_acceleration")], True),
+    ("inputs: the deflection and its rate", "deflection, its rate, body velocity, body acceleration",
+     [f"controllers.nn.inputs.{k}=null" for k in ("body_velocity", "body_acceleration")], True),
 )
 
 

@@ -127,7 +127,7 @@ def scan(controller: str, road: str, metric: str, target: float, road_overrides=
     return Match(False, s, m, (min(values), max(values)), runs)
 
 
-HEADER = ["controller", "budget", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
+HEADER = ["controller", "budget", "matched", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
           "VDV m/s1.75", "peak travel mm", "RMS tyre load", "overshoot %", "settling s"]
 
 
@@ -140,7 +140,7 @@ def _figures(m: dict) -> list[str]:
 
 def table(label: str, road: str, road_overrides) -> str:
     nn = run("nn", road, road_overrides)
-    lines = ["| " + " | ".join(HEADER) + " |", "|---|---|---|---:|---|" + "---:|" * 8]
+    lines = ["| " + " | ".join(HEADER) + " |", "|---|---|---|---|---:|---|" + "---:|" * 8]
 
     def row(cells):
         lines.append("| " + " | ".join(cells) + " |")
@@ -148,22 +148,21 @@ def table(label: str, road: str, road_overrides) -> str:
     from sim.config import load_config
 
     kp = load_config(None).controllers["nn"]["kp"]
-    row(["nn (shipped)", "-", "-", "-", f"kp {kp:.4g} + the network"] + _figures(nn))
-    row(["passive", "-", "-", "-", "-"] + _figures(run("passive", road, road_overrides)))
+    row(["nn (shipped)", "-", "-", "-", "-", f"kp {kp:.4g} + the network"] + _figures(nn))
+    row(["passive", "-", "-", "-", "-", "-"] + _figures(run("passive", road, road_overrides)))
     for name in COUNTERPARTS:
-        row([name, "configured gains", SCANNED[name], "1", gains_text(name, 1.0)] + _figures(run(name, road, road_overrides)))
+        row([name, "configured gains", "-", SCANNED[name], "1", gains_text(name, 1.0)] + _figures(run(name, road, road_overrides)))
     for budget, metric in BUDGETS:
         for name in COUNTERPARTS:
             match = scan(name, road, metric, nn[metric], road_overrides)
             if match.reached:
-                row([name, f"= nn's {budget}", SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)]
-                    + _figures(match.metrics))
+                row([name, f"nn's {budget}", "yes (1 %)", SCANNED[name], f"{match.factor:.4g}",
+                     gains_text(name, match.factor)] + _figures(match.metrics))
             else:
                 unit, scale = ("mm", 1e3) if metric == "rms_suspension_travel_m" else ("kN", 1e-3)
                 low, high = (scale * v for v in match.grid_range)
-                row([name, f"nn's {budget} not reached (s in [1e-3, 1e2]: {low:.3g} to {high:.3g} {unit}); "
-                     "closest", SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)]
-                    + _figures(match.metrics))
+                row([name, f"nn's {budget}", f"no: s in [1e-3, 1e2] gives {low:.3g} to {high:.3g} {unit}; the closest",
+                     SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)] + _figures(match.metrics))
     return f"**quarter_bus, {label}, {DURATION_S:g} s**\n\n" + "\n".join(lines)
 
 
