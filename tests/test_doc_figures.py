@@ -97,6 +97,12 @@ _RL_SWEEP = "python -m sim.batch configs/sweeps/rl.yaml"
 _EFFECTIVE = {(v, r): f"python -m sim.analysis.effective --vehicle {v} --road {r}"
               for v in ("quarter_bus", "full_bus") for r in ("step", "bump", "iso")}
 _P_HOLD = "python -m sim.run --ctrl passive --road step --set plant.k1=206143.0 --set plant.c1=286.9285"
+# issue 24: the nn against its counterparts at an equal budget (sim.analysis.budget), the input set and the teacher
+# with seeds (bench/nn_variants.py), the choices table's rows of both (bench/nn_choices.py)
+_BUDGET = {r: f"python -m sim.analysis.budget --road {r}" for r in ("step", "bump", "iso")}
+_VARIANTS = "python bench/nn_variants.py"
+_CHOICES = "python bench/nn_choices.py"
+_PD_TENTH = "python -m sim.run --ctrl pd --road bump --set controllers.pd.kp=12614.3 --set controllers.pd.kd=28345.2"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
 
@@ -107,6 +113,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
+SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # ~1 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
 def _metric(name: str) -> str:
@@ -161,6 +168,8 @@ FIGURES = (
     Figure("README.md", "needs about 124 kN at the step's rise", "124", _HOLDING, r"peak active force ([\d.]+) kN"),
     Figure("docs/nn.md", "(at t = 11 ms;", "11", _HOLDING, r"at t = ([\d.]+) ms"),
     Figure("docs/nn.md", "the tyre force then peaks at 140 kN", "140", _HOLDING, r"peak tyre force ([\d.]+) kN"),
+    Figure("docs/nn.md", "gives RMS travel 7.82 mm", "7.82", _PD_TENTH, _metric("RMS travel m"), 1e3),
+    Figure("docs/nn.md", "and Wk RMS 0.850 m/s²", "0.850", _PD_TENTH, _metric("Wk RMS acc m/s2")),
     Figure("docs/nn.md", "holds the overshoot to **0.88 %**", "0.88", _STIFF_PD, _metric("overshoot %")),
     Figure("docs/nn.md", "a peak force of **123 kN**", "123", _STIFF_PD, _metric("peak |F| N"), 1e-3),
     Figure("docs/nn.md", "(settling 0 s;", "0", _STIFF_PD, _metric("settling s")),
@@ -357,6 +366,32 @@ TABLES = (
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",
             {c: c for c in ("p", "pd", "pid", "nn (shipped)", "nn (untrained)")}, {c: c for c in _EFFECTIVE_COLUMNS})
       for (vehicle, road), command in _EFFECTIVE.items()),
+    # issue 24: every cell of every row of the equal-budget tables, the variants' tables and the choices' new rows
+    *(Table("docs/nn.md", f"`{command}`", command, f"**quarter_bus, {'ISO' if road == 'iso' else road}",
+            {k: k for k in ("nn (shipped) / -", "passive / -", *(f"{c} / {b}" for c in ("pd", "pid", "skyhook", "lqr")
+                                                                 for b in ("configured gains", "nn's RMS travel",
+                                                                           "nn's RMS force")))},
+            {c: c for c in ("matched", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
+                            "VDV m/s1.75", "peak travel mm", "RMS tyre load", "overshoot %", "settling s")},
+            key_columns=2)
+      for road, command in _BUDGET.items()),
+    *(Table("docs/nn.md", f"{label}, 5 s (`{_VARIANTS}`)", _VARIANTS, f"**nn inputs and teachers, {printed}",
+            {k: k for k in ("deflection alone (Fig. 3); FEL, P teacher, 50,000 steps",
+                            "deflection and its rate; FEL, P teacher, 50,000 steps",
+                            "today's: deflection, rate, body velocity, body acceleration; FEL, P teacher, 50,000 steps",
+                            "today's inputs; FEL, skyhook teacher, 50,000 steps",
+                            "today's inputs, not trained (initial weights, learning on line)", "P alone (no network)",
+                            "skyhook (the comfort teacher)", "lqr")},
+            {c: c for c in ("seeds", "Wk RMS m/s2", "VDV m/s1.75", "overshoot %", "settling s", "RMS travel mm",
+                            "RMS force kN")})
+      for label, printed in (("Step 0.1 m", "step"), ("Bump 0.08 m, 10 m/s", "bump"), ("ISO C, 20 m/s", "ISO"))),
+    Table("docs/nn.md", "overshoot % / settling s (\">5\": not settled; \"div t\": diverged at t s):", _CHOICES,
+          "| choice (one changed from the default)",
+          {k: k for k in ("project default (shipped weights)", "no leakage",
+                          "training signal: skyhook as the teacher (-c_sky Y1', 18 400 N s/m)",
+                          "inputs: the deflection alone (Fig. 3)", "inputs: the deflection and its rate")},
+          {c: c for c in ("project's choice", "unlimited, learning", "unlimited, frozen", "20 kN, learning",
+                          "20 kN, frozen", "NN overshoot < 1 %", "NN settling < 1 s")}),
 )
 
 
