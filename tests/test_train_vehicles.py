@@ -180,3 +180,18 @@ def test_shipped_weights_are_what_the_documented_command_writes(tmp_path, vehicl
         assert max(float((a[k] - b[k]).abs().max()) for k in rh.WEIGHT_NAMES) < 1e-12
     else:
         assert all(torch.equal(a[k], b[k]) for k in rh.WEIGHT_NAMES)
+
+
+def test_a_skyhook_teacher_trains_and_reports_its_force(tmp_path, capsys):
+    """``controllers.nn.teacher=skyhook`` (issue 24): the file records the teacher, and the line names the force it
+    reports (the skyhook teacher's, not F_P) and gives the file's figure."""
+    out = tmp_path / "sky.pt"
+    assert train.main(["--quiet", "--iterations", "2000", "--out", str(out), "--set",
+                       "controllers.nn.teacher=skyhook"]) == 0
+    printed = capsys.readouterr().out
+    assert "RMS skyhook teacher's force in the last episode" in printed
+    document = torch.load(out, weights_only=True)
+    assert document["config"]["controllers"]["nn"]["teacher"] == "skyhook"
+    rms_printed = float(printed.split("force in the last episode ")[1].split(" N")[0].replace(",", ""))
+    assert rms_printed == pytest.approx(document["training"]["last_episode_rms_force_p_n"], abs=0.5)
+    assert 0 < rms_printed < 20_000
