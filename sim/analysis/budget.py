@@ -19,6 +19,10 @@ figure that no s of the grid reaches is said so, with the range the grid gives, 
 run is shown. Every run is ``sim.suite.fast_episode`` (bit for bit
 ``python -m sim.run``'s) on configs/default.yaml: the 20 kN actuator, 1 kHz, 5 s; a tuned row is
 ``python -m sim.run --ctrl C --road R --set <its gains>``.
+
+``--vehicle full_bus``: the same on the full bus, every controller at every corner (decoupled, the nn with
+the full bus's own weights), the budget the worst corner's RMS travel and the largest corner RMS force, the
+figures the worst seat's Wk RMS and VDV and the worst corner's travel, tyre load, overshoot and settling.
 """
 
 from __future__ import annotations
@@ -38,7 +42,8 @@ TOLERANCE = 0.01  # the matched figure within 1 % of the nn's
 MAX_BISECTIONS = 30
 ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
          ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
-BUDGETS = (("RMS travel", "rms_suspension_travel_m"), ("RMS force", "rms_force_n"))
+BUDGETS = (("RMS travel", "rms_travel"), ("RMS force", "rms_force"))  # the worst station's, the largest
+VEHICLES = ("quarter_bus", "full_bus")
 COUNTERPARTS = ("pd", "pid", "skyhook", "lqr")
 SCANNED = {"pd": "kp, kd x s", "pid": "kp, ki, kd x s", "skyhook": "c_sky x s", "lqr": "force_ref_n x s"}
 
@@ -68,16 +73,29 @@ def gains_text(controller: str, factor: float) -> str:
     return ", ".join(f"{k} {v:.4g}" for k, v in params.items())
 
 
-def run(controller: str, road: str, road_overrides=(), overrides=(), duration_s: float = DURATION_S) -> dict:
-    """The metrics of one 5-s episode of the quarter bus (default config), or None where it failed."""
+def run(controller: str, road: str, road_overrides=(), overrides=(), duration_s: float = DURATION_S,
+        vehicle: str = "quarter_bus") -> dict | None:
+    """The figures of one episode (default config), or None where it failed: on the bus the worst seat's Wk RMS
+    and VDV, the worst corner's travel, tyre load, overshoot and settling, the largest corner RMS force
+    (``sim.analysis.effective.comfort``); the quarter bus's own metrics on the quarter bus."""
+    from sim.analysis.effective import comfort
     from sim.config import load_config
     from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.vehicles import vehicle_of
 
-    config = load_config(None, [f"run.road={road}", f"simulation.duration_s={duration_s!r}",
+    config = load_config(None, [f"run.vehicle={vehicle}", f"run.road={road}", f"simulation.duration_s={duration_s!r}",
                                 *road_overrides, *overrides])
     with np.errstate(all="ignore"):
-        result = run_fast_episode(config, controller, road, None)
-    return result.metrics if result.ok else None
+        result = run_fast_episode(config, controller, road, None, vehicle=vehicle)
+    if not result.ok:
+        return None
+    stations = vehicle_of(config).station_names
+    m = result.metrics
+    figures = comfort(m, stations)
+    settling = [m[f"{s}_settling_time_s" if s else "settling_time_s"] for s in stations]
+    figures["overshoot"] = max(m[f"{s}_overshoot_pct" if s else "overshoot_pct"] for s in stations)
+    figures["settling"] = None if None in settling else max(settling)
+    return figures
 
 
 @dataclass(frozen=True)
@@ -93,10 +111,11 @@ class Match:
 
 
 def scan(controller: str, road: str, metric: str, target: float, road_overrides=(),
-         duration_s: float = DURATION_S) -> Match:
-    """The factor s of ``controller``'s gains whose run gives ``metric`` = ``target`` to ``TOLERANCE``."""
+         duration_s: float = DURATION_S, vehicle: str = "quarter_bus") -> Match:
+    """The factor s of ``controller``'s gains whose run gives figure ``metric`` (a key of ``run``'s figures:
+    ``rms_travel``, ``rms_force``) = ``target`` to ``TOLERANCE``."""
     def figure(s):
-        m = run(controller, road, road_overrides, gain_overrides(controller, s), duration_s)
+        m = run(controller, road, road_overrides, gain_overrides(controller, s), duration_s, vehicle)
         return (m, float("nan") if m is None else m[metric])
 
     grid = [(s, *figure(s)) for s in GRID]
@@ -132,14 +151,17 @@ HEADER = ["controller", "budget", "matched", "scan", "factor s", "gains", "RMS t
 
 
 def _figures(m: dict) -> list[str]:
-    settling = m["settling_time_s"]
-    return [f"{1e3 * m['rms_suspension_travel_m']:.2f}", f"{1e-3 * m['rms_force_n']:.2f}",
-            f"{m['wk_rms_body_acc_m_s2']:.3f}", f"{m['vdv_m_s1_75']:.3f}", f"{1e3 * m['peak_deflection_m']:.1f}",
-            f"{m['rms_tyre_load_ratio']:.3f}", f"{m['overshoot_pct']:.1f}", "> 5" if settling is None else f"{settling:.3f}"]
+    settling = m["settling"]
+    return [f"{1e3 * m['rms_travel']:.2f}", f"{1e-3 * m['rms_force']:.2f}", f"{m['wk']:.3f}", f"{m['vdv']:.3f}",
+            f"{1e3 * m['peak_travel']:.1f}", f"{m['tyre']:.3f}", f"{m['overshoot']:.1f}",
+            "> 5" if settling is None else f"{settling:.3f}"]
 
 
-def table(label: str, road: str, road_overrides) -> str:
-    nn = run("nn", road, road_overrides)
+def table(label: str, road: str, road_overrides, vehicle: str = "quarter_bus") -> str:
+    def one(controller, overrides=()):
+        return run(controller, road, road_overrides, overrides, vehicle=vehicle)
+
+    nn = one("nn")
     lines = ["| " + " | ".join(HEADER) + " |", "|---|---|---|---|---:|---|" + "---:|" * 8]
 
     def row(cells):
@@ -149,25 +171,26 @@ def table(label: str, road: str, road_overrides) -> str:
 
     kp = load_config(None).controllers["nn"]["kp"]
     row(["nn (shipped)", "-", "-", "-", "-", f"kp {kp:.4g} + the network"] + _figures(nn))
-    row(["passive", "-", "-", "-", "-", "-"] + _figures(run("passive", road, road_overrides)))
+    row(["passive", "-", "-", "-", "-", "-"] + _figures(one("passive")))
     for name in COUNTERPARTS:
-        row([name, "configured gains", "-", SCANNED[name], "1", gains_text(name, 1.0)] + _figures(run(name, road, road_overrides)))
+        row([name, "configured gains", "-", SCANNED[name], "1", gains_text(name, 1.0)] + _figures(one(name)))
     for budget, metric in BUDGETS:
         for name in COUNTERPARTS:
-            match = scan(name, road, metric, nn[metric], road_overrides)
+            match = scan(name, road, metric, nn[metric], road_overrides, vehicle=vehicle)
             if match.reached:
                 row([name, f"nn's {budget}", "yes (1 %)", SCANNED[name], f"{match.factor:.4g}",
                      gains_text(name, match.factor)] + _figures(match.metrics))
             else:
-                unit, scale = ("mm", 1e3) if metric == "rms_suspension_travel_m" else ("kN", 1e-3)
+                unit, scale = ("mm", 1e3) if metric == "rms_travel" else ("kN", 1e-3)
                 low, high = (scale * v for v in match.grid_range)
                 row([name, f"nn's {budget}", f"no: s in [1e-3, 1e2] gives {low:.3g} to {high:.3g} {unit}; the closest",
                      SCANNED[name], f"{match.factor:.4g}", gains_text(name, match.factor)] + _figures(match.metrics))
-    return f"**quarter_bus, {label}, {DURATION_S:g} s**\n\n" + "\n".join(lines)
+    return f"**{vehicle}, {label}, {DURATION_S:g} s**\n\n" + "\n".join(lines)
 
 
 def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicle", choices=VEHICLES, default="quarter_bus", help="which vehicle (default quarter_bus)")
     parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
                         help="which road (default all)")
     args, code = parser.parse_or_exit_code(argv)
@@ -175,7 +198,7 @@ def main(argv=None) -> int:
         return code
     for label, road, overrides in ROADS:
         if args.road in ("all", road):
-            print(table(label, road, overrides) + "\n", flush=True)
+            print(table(label, road, overrides, args.vehicle) + "\n", flush=True)
     return 0
 
 
