@@ -99,7 +99,8 @@ _EFFECTIVE = {(v, r): f"python -m sim.analysis.effective --vehicle {v} --road {r
 _P_HOLD = "python -m sim.run --ctrl passive --road step --set plant.k1=206143.0 --set plant.c1=286.9285"
 # issue 24: the nn against its counterparts at an equal budget (sim.analysis.budget), the input set and the teacher
 # with seeds (bench/nn_variants.py), the choices table's rows of both (bench/nn_choices.py)
-_BUDGET = {r: f"python -m sim.analysis.budget --road {r}" for r in ("step", "bump", "iso")}
+_BUDGET = {("quarter_bus", r): f"python -m sim.analysis.budget --road {r}" for r in ("step", "bump", "iso")}
+_BUDGET |= {("full_bus", r): f"python -m sim.analysis.budget --vehicle full_bus --road {r}" for r in ("step", "bump", "iso")}
 _VARIANTS = "python bench/nn_variants.py"
 _CHOICES = "python bench/nn_choices.py"
 _PD_TENTH = "python -m sim.run --ctrl pd --road bump --set controllers.pd.kp=12614.3 --set controllers.pd.kd=28345.2"
@@ -113,7 +114,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # ~1 min each: scans of ~60 runs per row; 17 and 12 trainings
+SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
 def _metric(name: str) -> str:
@@ -367,14 +368,15 @@ TABLES = (
             {c: c for c in ("p", "pd", "pid", "nn (shipped)", "nn (untrained)")}, {c: c for c in _EFFECTIVE_COLUMNS})
       for (vehicle, road), command in _EFFECTIVE.items()),
     # issue 24: every cell of every row of the equal-budget tables, the variants' tables and the choices' new rows
-    *(Table("docs/nn.md", f"`{command}`", command, f"**quarter_bus, {'ISO' if road == 'iso' else road}",
+    *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
+            f"**{vehicle}, {'ISO' if road == 'iso' else road}",
             {k: k for k in ("nn (shipped) / -", "passive / -", *(f"{c} / {b}" for c in ("pd", "pid", "skyhook", "lqr")
                                                                  for b in ("configured gains", "nn's RMS travel",
                                                                            "nn's RMS force")))},
             {c: c for c in ("matched", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
                             "VDV m/s1.75", "peak travel mm", "RMS tyre load", "overshoot %", "settling s")},
             key_columns=2)
-      for road, command in _BUDGET.items()),
+      for (vehicle, road), command in _BUDGET.items()),
     *(Table("docs/nn.md", f"{label}, 5 s (`{_VARIANTS}`)", _VARIANTS, f"**nn inputs and teachers, {printed}",
             {k: k for k in ("deflection alone (Fig. 3); FEL, P teacher, 50,000 steps",
                             "deflection and its rate; FEL, P teacher, 50,000 steps",
