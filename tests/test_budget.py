@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -37,3 +39,11 @@ def test_the_gains_scale_by_the_factor():
     assert budget.gain_overrides("pid", 0.5) == ["controllers.pid.kp=63071.5", "controllers.pid.ki=83716.5",
                                                  "controllers.pid.kd=141726.0"]
     assert budget.gain_overrides("lqr", 2.0) == ["controllers.lqr.force_ref_n=10000.0"]
+
+
+@pytest.mark.parametrize("argv", [["--road", "moon"], ["--vehicle", "half_bus"]])
+def test_bad_input_is_one_line_and_exit_2_before_any_run(argv):
+    done = subprocess.run([sys.executable, "-m", "sim.analysis.budget", *argv], capture_output=True, text=True,
+                          timeout=60, check=False)
+    assert done.returncode == 2 and done.stdout == "" and "Traceback" not in done.stderr
+    assert done.stderr.count("\n") == 1 and argv[1] in done.stderr
