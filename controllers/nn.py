@@ -167,6 +167,8 @@ class NeuralController(Controller):
         self.kernel = CompiledRTRLKernel(self.sizes.n_inputs, params.n_linear, params.n_nonlinear,
                                  params.alpha, params.beta, self._initial_theta)
         self._u = np.zeros(self.sizes.n_inputs)
+        self._teacher_signal, self._teacher_gain = (("body_velocity", params.c_sky) if params.teacher == "skyhook"
+                                                    else ("suspension_deflection", params.kp))
         self._learn_args = (params.learning_rate, params.momentum, params.update == "normalised",
                             params.leakage, params.recurrence_bound)
         self.reset()
@@ -221,10 +223,9 @@ class NeuralController(Controller):
         self.components = (0.0, 0.0)
 
     def feedback(self, observation):
-        """The teacher's force, N: Fig. 3's P controller, F_P = Kp (0 - (Y1 - Y2)) (R = 0), or the skyhook's."""
-        if self.params.teacher == "skyhook":
-            return -self.params.c_sky * np.asarray(observation["body_velocity"], dtype=float)
-        return -self.params.kp * np.asarray(observation["suspension_deflection"], dtype=float)
+        """The teacher's force, N: Fig. 3's P controller, F_P = Kp (0 - (Y1 - Y2)) (R = 0), or the skyhook's
+        -c_sky Y1'; an array over buses for arrays."""
+        return -self._teacher_gain * np.asarray(observation[self._teacher_signal], dtype=float)
 
     def __call__(self, observation):
         if np.ndim(observation["suspension_deflection"]) != 0:
@@ -233,7 +234,7 @@ class NeuralController(Controller):
         for i, name in enumerate(self.input_names):
             u[i] = observation[name]
         u *= self._inverse_scales
-        force_p = float(self.feedback(observation))
+        force_p = -self._teacher_gain * float(observation[self._teacher_signal])  # feedback(), on a float: faster
         kernel = self.kernel
         force_nn = self.params.force_scale_n * kernel.forward(u)
         if self.params.learn_online:
