@@ -10,7 +10,7 @@ Rows (quarter bus, configs/default.yaml: 20 kN, 1 kHz; the network learning on l
   script checks that it gives that file's weights (seeds are not picked after looking: all are shown).
 - the training signal: today's network taught by skyhook instead of P (``controllers.nn.teacher=skyhook``:
   the feedback force beside the network and its error are -c_sky Y1', c_sky 18 400 N s/m, trained the
-  same way: a comfort teacher), the same network not trained (``controllers.nn.weights=null``, initial
+  same way: a comfort teacher), or by the LQR (``teacher=lqr``: -K x of controllers.lqr's default design), the same network not trained (``controllers.nn.weights=null``, initial
   weights from ``init_seed`` k, learning on line from the first step); and, one run each (no seed), the
   P controller alone (no network), skyhook (the comfort teacher) and LQR, with their configured gains.
 
@@ -104,7 +104,8 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     rows = []  # (label, seeds, [per-seed metrics by road])
     with tempfile.TemporaryDirectory() as folder:
-        for label, inputs in (*INPUT_SETS, ("today's inputs", ["controllers.nn.teacher=skyhook"])):
+        for label, inputs in (*INPUT_SETS, *((f"today's inputs", [f"controllers.nn.teacher={teacher}"])
+                                         for teacher in ("skyhook", "lqr"))):
             runs = []
             for seed in range(args.seeds):
                 path = pathlib.Path(folder) / f"w{len(rows)}_{seed}.pt"
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
                     print(f"note: seed 0 of today's inputs does not reproduce {SHIPPED.name} here", file=sys.stderr)
                 runs.append(evaluate([*inputs, f"controllers.nn.weights={json.dumps(str(path))}"]))
                 print(f"{label}, seed {seed}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
-            teacher = "skyhook" if "controllers.nn.teacher=skyhook" in inputs else "P"
+            teacher = next((o.split("=")[1] for o in inputs if o.startswith("controllers.nn.teacher=")), "P")
             rows.append((f"{label}; FEL, {teacher} teacher, {args.iterations:,} steps", args.seeds, runs))
     untrained = [evaluate(["controllers.nn.weights=null", f"controllers.nn.init_seed={seed}"])
                  for seed in range(args.seeds)]

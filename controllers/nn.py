@@ -52,7 +52,7 @@ PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
 SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
            "body_velocity", "wheel_acceleration", "wheel_velocity")
 UPDATES = ("plain", "normalised")
-TEACHERS = ("p", "skyhook")  # the feedback controller whose force is the network's error
+TEACHERS = ("p", "skyhook", "lqr")  # the feedback controller whose force is the network's error
 MAX_HIDDEN = 1000  # n_linear + n_nonlinear: ~7 n^2 sensitivities, 56 MB at the bound
 ACTIVATIONS = ("tanh",)
 
@@ -82,8 +82,9 @@ class NeuralParams:
         init_scale: initial weights are uniform in [-init_scale, init_scale].
         learn_online: keep learning during control (Fig. 3); false freezes the weights.
         teacher: the feedback controller beside the network, whose force is also its error (feedback-error
-            learning): ``p`` (Fig. 3: F_fb = -kp (Y1 - Y2)) or ``skyhook`` (F_fb = -c_sky Y1', a comfort
-            teacher, issue 24; kp is then unused).
+            learning): ``p`` (Fig. 3: F_fb = -kp (Y1 - Y2)), ``skyhook`` (F_fb = -c_sky Y1', a comfort
+            teacher, issue 24; kp is then unused) or ``lqr`` (F_fb = -K x of ``controllers.lqr`` with its
+            default design, the defaults of configs/default.yaml's ``controllers.lqr``; unclipped).
         c_sky: the skyhook teacher's gain, N s/m (``controllers.skyhook``'s default).
     """
 
@@ -169,6 +170,11 @@ class NeuralController(Controller):
         self._u = np.zeros(self.sizes.n_inputs)
         self._teacher_signal, self._teacher_gain = (("body_velocity", params.c_sky) if params.teacher == "skyhook"
                                                     else ("suspension_deflection", params.kp))
+        self._lqr = None
+        if params.teacher == "lqr":  # its tyre-deflection estimator keeps state: reset with the network
+            from controllers.lqr import LQR, LQRParams
+
+            self._lqr = LQR(LQRParams(), control_period_s, None)
         self._learn_args = (params.learning_rate, params.momentum, params.update == "normalised",
                             params.leakage, params.recurrence_bound)
         self.reset()
@@ -221,10 +227,14 @@ class NeuralController(Controller):
         self.kernel.reset_state()
         self.batch = None  # the n networks of a vectorised run, made at its first call
         self.components = (0.0, 0.0)
+        if self._lqr is not None:
+            self._lqr.reset()
 
     def feedback(self, observation):
         """The teacher's force, N: Fig. 3's P controller, F_P = Kp (0 - (Y1 - Y2)) (R = 0), or the skyhook's
-        -c_sky Y1'; an array over buses for arrays."""
+        -c_sky Y1' or the LQR's -K x; an array over buses for arrays."""
+        if self._lqr is not None:
+            return np.asarray(self._lqr(observation), dtype=float)
         return -self._teacher_gain * np.asarray(observation[self._teacher_signal], dtype=float)
 
     def __call__(self, observation):
@@ -234,7 +244,10 @@ class NeuralController(Controller):
         for i, name in enumerate(self.input_names):
             u[i] = observation[name]
         u *= self._inverse_scales
-        force_p = -self._teacher_gain * float(observation[self._teacher_signal])  # feedback(), on a float: faster
+        if self._lqr is None:  # feedback(), on a float: faster
+            force_p = -self._teacher_gain * float(observation[self._teacher_signal])
+        else:
+            force_p = float(self.feedback(observation))
         kernel = self.kernel
         force_nn = self.params.force_scale_n * kernel.forward(u)
         if self.params.learn_online:

@@ -155,8 +155,9 @@ def _train_network(args, argv) -> int:
     if episodes * steps_per_episode != iterations:
         print(f"{PROG}: {iterations} iterations rounded up to {episodes * steps_per_episode}, "
               f"{episodes} whole episodes of {steps_per_episode} steps", file=sys.stderr)
-    # the teacher's force: Fig. 3's F_P, or skyhook's with controllers.nn.teacher: skyhook (docs/nn.md)
-    signal = "F_P" if getattr(network.params, "teacher", "p") == "p" else "skyhook teacher's force"
+    # the teacher's force: Fig. 3's F_P, or skyhook's or the LQR's (controllers.nn.teacher, docs/nn.md)
+    teacher = getattr(network.params, "teacher", "p")
+    signal = "F_P" if teacher == "p" else f"{teacher} teacher's force"
     desc = f"training {args.ctrl}" + ("" if vehicle == "quarter_bus" else f" on the {vehicle}")
     with tqdm(total=episodes * steps_per_episode, unit="it", disable=args.quiet, file=sys.stderr, desc=desc) as bar:
         def progress(steps, rms):

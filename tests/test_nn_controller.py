@@ -95,8 +95,24 @@ def test_a_skyhook_teacher_is_the_skyhook_controller_beside_the_network():
     network = build_controller(config, "nn")
     network(three)
     np.testing.assert_allclose(network.components[0], -12000.0 * three["body_velocity"], rtol=1e-15)
-    with pytest.raises(ConfigError, match=r"controllers.nn.teacher: 'lqr' must be one of p, skyhook"):
-        build_controller(load_config(overrides=["controllers.nn.teacher=lqr"]), "nn")
+    with pytest.raises(ConfigError, match=r"controllers.nn.teacher: 'pid' must be one of p, skyhook, lqr"):
+        build_controller(load_config(overrides=["controllers.nn.teacher=pid"]), "nn")
+
+
+def test_an_lqr_teacher_is_the_lqr_controller_beside_the_network():
+    """``teacher: lqr``: the feedback force is controllers.lqr's (its default design, unclipped), its
+    tyre-deflection estimator carried from step to step and reset with the network."""
+    config = load_config(overrides=["controllers.nn.teacher=lqr", "actuator.force_limit_n=null"])
+    network, lqr = build_controller(config, "nn"), build_controller(config, "lqr")
+    steps = [{**_observation(deflection=0.01 * i, rate=0.1), "body_velocity": np.array(0.05 * i),
+              "wheel_acceleration": np.array(-2.0 * i), "wheel_velocity": np.array(0.3)} for i in range(1, 4)]
+    for observation in steps:
+        network(observation)
+        assert network.components[0] == pytest.approx(lqr(observation), rel=1e-14)
+    network.reset()
+    lqr.reset()
+    network(steps[2])
+    assert network.components[0] == pytest.approx(lqr(steps[2]), rel=1e-14)
 
 
 def test_a_null_scale_takes_an_input_away():

@@ -137,12 +137,18 @@ def learning_network(controller):
 
 def _teacher_force(controller, trace, vehicle: str) -> np.ndarray:
     """The teacher's force over the episode, N (the network's error times its unit): Fig. 3's F_P = -Kp (Y1 - Y2),
-    or -c_sky Y1' with ``controllers.nn.teacher: skyhook``."""
-    params = learning_network(controller).params
-    if getattr(params, "teacher", "p") == "skyhook":
-        stations = [""] if vehicle == "quarter_bus" else list(trace.corners)
-        return -params.c_sky * np.array([trace.station(s).Y1_dot for s in stations])
-    return -params.kp * _deflections(trace, vehicle)
+    -c_sky Y1' with ``controllers.nn.teacher: skyhook``, or with ``lqr`` -K x on the trace's true state (the
+    controller runs on its estimate of the tyre deflection Y2 - W: this figure is close, not its own)."""
+    network = learning_network(controller)
+    teacher = getattr(network.params, "teacher", "p")
+    if teacher == "p":
+        return -network.params.kp * _deflections(trace, vehicle)
+    stations = [""] if vehicle == "quarter_bus" else list(trace.corners)
+    one = [trace.station(s) for s in stations]
+    if teacher == "skyhook":
+        return -network.params.c_sky * np.array([s.Y1_dot for s in one])
+    k = network._lqr.gain
+    return -np.array([k[0] * (s.Y1 - s.Y2) + k[1] * s.Y1_dot + k[2] * (s.Y2 - s.W) + k[3] * s.Y2_dot for s in one])
 
 
 def _keep_learnt(controller) -> None:
