@@ -382,6 +382,7 @@ TABLES = (
                             "deflection and its rate; FEL, P teacher, 50,000 steps",
                             "today's: deflection, rate, body velocity, body acceleration; FEL, P teacher, 50,000 steps",
                             "today's inputs; FEL, skyhook teacher, 50,000 steps",
+                            "today's inputs; FEL, lqr teacher, 50,000 steps",
                             "today's inputs, not trained (initial weights, learning on line)", "P alone (no network)",
                             "skyhook (the comfort teacher)", "lqr")},
             {c: c for c in ("seeds", "Wk RMS m/s2", "VDV m/s1.75", "overshoot %", "settling s", "RMS travel mm",
