@@ -70,13 +70,61 @@ def test_same_seed_same_episode():
     ("controllers.nn.n_linear=0", r"controllers.nn.n_linear: 0 must be >= 1"),
     ("controllers.nn.inputs.road_height=1.0", r"controllers.nn.inputs.road_height: 1.0 is not a sensor"),
     ("controllers.nn.inputs.body_velocity=0", r"controllers.nn.inputs.body_velocity: 0 must be a number > 0"),
+    ("controllers.nn.inputs={suspension_deflection: null, suspension_velocity: null, body_velocity: null, "
+     "body_acceleration: null}", r"controllers.nn.inputs: .* leaves no input \(every scale null\)"),
     ("controllers.nn.weights=3", r"controllers.nn.weights: 3 must be a string"),
     ("controllers.nn.learn_online=1", r"controllers.nn.learn_online: 1 must be true or false"),
     ("controllers.nn.eta=1", r"controllers.nn.eta: unknown key"),
-], ids=["update", "activation", "bound", "size", "sensor", "scale", "weights", "bool", "unknown"])
+], ids=["update", "activation", "bound", "size", "sensor", "scale", "no input", "weights", "bool", "unknown"])
 def test_bad_parameters_are_one_line_config_errors(override, message):
     with pytest.raises(ConfigError, match=message):
         build_controller(load_config(overrides=[override]), "nn")
+
+
+def test_a_skyhook_teacher_is_the_skyhook_controller_beside_the_network():
+    """``teacher: skyhook`` (issue 24): the feedback force, which is also the network's error, is skyhook's
+    -c_sky Y1' (``controllers.skyhook`` computes it here, independently), on one bus and on three at once."""
+    config = load_config(overrides=["controllers.nn.teacher=skyhook", "controllers.nn.c_sky=12000.0",
+                                    "controllers.skyhook.c_sky=12000.0"])
+    network, skyhook = build_controller(config, "nn"), build_controller(config, "skyhook")
+    observation = {**_observation(), "body_velocity": np.array(0.23)}
+    force = network(observation)
+    assert network.components[0] == pytest.approx(skyhook(observation), rel=1e-15)
+    assert force == pytest.approx(sum(network.components))
+    three = {k: np.full(3, float(v)) * (np.arange(3) + 1.0) for k, v in observation.items()}
+    network = build_controller(config, "nn")
+    network(three)
+    np.testing.assert_allclose(network.components[0], -12000.0 * three["body_velocity"], rtol=1e-15)
+    with pytest.raises(ConfigError, match=r"controllers.nn.teacher: 'pid' must be one of p, skyhook, lqr"):
+        build_controller(load_config(overrides=["controllers.nn.teacher=pid"]), "nn")
+
+
+def test_an_lqr_teacher_is_the_lqr_controller_beside_the_network():
+    """``teacher: lqr``: the feedback force is controllers.lqr's (its default design, unclipped), its
+    tyre-deflection estimator carried from step to step and reset with the network."""
+    config = load_config(overrides=["controllers.nn.teacher=lqr", "actuator.force_limit_n=null"])
+    network, lqr = build_controller(config, "nn"), build_controller(config, "lqr")
+    steps = [{**_observation(deflection=0.01 * i, rate=0.1), "body_velocity": np.array(0.05 * i),
+              "wheel_acceleration": np.array(-2.0 * i), "wheel_velocity": np.array(0.3)} for i in range(1, 4)]
+    for observation in steps:
+        network(observation)
+        assert network.components[0] == pytest.approx(lqr(observation), rel=1e-14)
+    network.reset()
+    lqr.reset()
+    network(steps[2])
+    assert network.components[0] == pytest.approx(lqr(steps[2]), rel=1e-14)
+
+
+def test_a_null_scale_takes_an_input_away():
+    """The config merges mappings, so ``inputs.<sensor>: null`` is how a run keeps fewer inputs (the
+    input ablation of bench/nn_inputs.py): the network then has that many input weights."""
+    config = load_config(overrides=["controllers.nn.weights=null", "controllers.nn.inputs.body_velocity=null",
+                                    "controllers.nn.inputs.body_acceleration=null"])
+    controller = build_controller(config, "nn")
+    assert controller.input_names == ("suspension_deflection", "suspension_velocity")
+    assert controller.network.WI1.shape[1] == 2
+    with pytest.raises(ConfigError, match=r"weights were trained on inputs"):  # the shipped file has four
+        build_controller(load_config(overrides=["controllers.nn.inputs.body_velocity=null"]), "nn")
 
 
 # -- weights files --------------------------------------------------------------------------

@@ -95,7 +95,6 @@ def train_online(config: Config, controller, vehicle: str, episodes: int, seed: 
         The log; training stops at a diverged episode, which ``failed`` names, its weights not kept.
     """
     random = np.random.RandomState(seed)
-    kp = _kp(controller)
     log = TrainingLog()
     for episode in range(episodes):
         road = random_vehicle_road(random, config, vehicle)
@@ -104,8 +103,7 @@ def train_online(config: Config, controller, vehicle: str, episodes: int, seed: 
             log.failed = f"training diverged in episode {episode + 1} ({describe_road(road)}): {result.message}"
             return log
         _keep_learnt(controller)
-        deflections = _deflections(result.trace, vehicle)
-        rms = float(np.sqrt(np.mean((kp * deflections) ** 2)))
+        rms = float(np.sqrt(np.mean(_teacher_force(controller, result.trace, vehicle) ** 2)))
         log.rms_force_p_n.append(rms)
         log.iterations += len(result.trace)
         if progress is not None:
@@ -137,8 +135,20 @@ def learning_network(controller):
     return controller if inner is None else inner[0]
 
 
-def _kp(controller) -> float:
-    return learning_network(controller).params.kp
+def _teacher_force(controller, trace, vehicle: str) -> np.ndarray:
+    """The teacher's force over the episode, N (the network's error times its unit): Fig. 3's F_P = -Kp (Y1 - Y2),
+    -c_sky Y1' with ``controllers.nn.teacher: skyhook``, or with ``lqr`` -K x on the trace's true state (the
+    controller runs on its estimate of the tyre deflection Y2 - W: this figure is close, not its own)."""
+    network = learning_network(controller)
+    teacher = getattr(network.params, "teacher", "p")
+    if teacher == "p":
+        return -network.params.kp * _deflections(trace, vehicle)
+    stations = [""] if vehicle == "quarter_bus" else list(trace.corners)
+    one = [trace.station(s) for s in stations]
+    if teacher == "skyhook":
+        return -network.params.c_sky * np.array([s.Y1_dot for s in one])
+    k = network._lqr.gain
+    return -np.array([k[0] * (s.Y1 - s.Y2) + k[1] * s.Y1_dot + k[2] * (s.Y2 - s.W) + k[3] * s.Y2_dot for s in one])
 
 
 def _keep_learnt(controller) -> None:
