@@ -147,7 +147,7 @@ def test_coupled_weights_round_trip(tmp_path):
 @pytest.mark.parametrize("argv,words", [
     (["--ctrl", "nn_coupled"], "--ctrl nn_coupled trains the one network of a bus's stations"),
     (["--ctrl", "pid"], "--ctrl 'pid': only the nn, nn_coupled and rl controllers learn"),
-    (["--vehicle", "truck"], "run.vehicle: 'truck'"),
+    (["--vehicle", "truck"], "--vehicle 'truck': choose one of quarter_bus, half_bus, full_bus"),
 ])
 def test_bad_training_input_is_one_line_and_exit_2(tmp_path, capsys, argv, words):
     out = tmp_path / "w.pt"
