@@ -84,6 +84,8 @@ def _run(args) -> int:
         missing = len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})
         print(f"{args.sweep}: {sweep_module.describe(sweep)}; {missing} "
               f"to run in {len(todo)} chunks on {where}; output {out}/", file=sys.stderr)
+        for line in batch_exec.plan_lines(todo):  # with --quiet too: it says what the wait is for
+            print(line, file=sys.stderr)
         started = time.perf_counter()
         bar = tqdm(total=sum(len(c) for c in todo), unit="run", disable=args.quiet, file=sys.stderr,
                    smoothing=0.1)

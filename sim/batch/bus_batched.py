@@ -43,7 +43,7 @@ from controllers.decoupled import Decoupled
 from sim.batch import bus_compiled_loop, compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
-from sim.batch.eligibility import Fallback, can_batch
+from sim.batch.eligibility import BATCHED, COMPILED, TAKEN, Fallback, can_batch
 from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
@@ -233,6 +233,7 @@ class BatchedBusEpisodes:
             if not result.ok:
                 raise Fallback
             results.append(result)
+        TAKEN[(self.controller_name, BATCHED if mj is None else COMPILED)] += n
         return results
 
 

@@ -44,24 +44,33 @@ PASSIVE, PID, DAMPERS = 0, 1, 2
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
     """(law code, parameters) of ``controller`` when its law is compiled here, else None."""
+    return law_and_reason(controller)[0]
+
+
+def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
+    """``law_of``'s answer and, in words, why: the law compiled, or why the Python loop runs instead
+    (the sweep's plan prints it, ``sim.batch.execute.plan``)."""
     from controllers.base import Controller
     from controllers.passive import Passive
     from controllers.pid import PID as PIDController
     from controllers.skyhook import Dampers
 
     kind = type(controller)
-    if kind.clip is not Controller.clip or mj_step_address() is None:
-        return None
+    if kind.clip is not Controller.clip:
+        return None, f"{kind.__name__}: its own clip, which the compiled loop does not call"
+    if mj_step_address() is None:
+        return None, "MuJoCo's C mj_step not found in the bindings' library"
     if isinstance(controller, Passive) and kind.__call__ is Passive.__call__:
-        return PASSIVE, np.zeros(0)
+        return (PASSIVE, np.zeros(0)), "law passive"
     if isinstance(controller, PIDController) and kind.__call__ is PIDController.__call__ \
             and kind.reset is PIDController.reset:
-        return PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
-                              controller.setpoint_m])
+        return (PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
+                               controller.setpoint_m])), "law PID"
     if isinstance(controller, Dampers) and kind.__call__ is Dampers.__call__:
         params = controller.params
-        return DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])
-    return None
+        return (DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])), \
+            "law sky/ground dampers"
+    return None, f"{kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers are)"
 
 
 _LIBRARY: list = []  # [ctypes.CDLL or None], found once per process

@@ -8,7 +8,18 @@ the batched model for it would load MuJoCo, numba and scipy.signal there
 
 from __future__ import annotations
 
+import collections
+
 from sim.config import Config
+
+# The three loops a sweep's runs take (``sim.batch.execute.plan`` says which, and why).
+COMPILED = "compiled batched loop"
+BATCHED = "batched loop"
+ALONE = "episode loop, one run at a time"
+
+# Runs per (controller, loop) that this process has run: what the loops actually took, which the
+# tests hold against the printed plan (a local worker's or a dask worker's own count is its own).
+TAKEN: collections.Counter = collections.Counter()
 
 
 class Fallback(ValueError):
@@ -17,13 +28,14 @@ class Fallback(ValueError):
     Only this is caught to fall back; any other exception of the batched path is a bug, and raises."""
 
 
-def can_batch(config: Config, controller: str) -> bool:
-    """Whether ``controller`` runs in a batched model of ``config``'s vehicle: a vectorised controller
-    (``Controller.vectorised``; on the bus a decoupled one, run per corner) on the linear plant
-    (``nonlinear_switches``: stops and lift-off would couple the copies' solver, and the semi-active
-    damper and the nonlinear springs and dampers are elements the batched copies do not build), with
-    an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored here); the bus's
-    batched loop integrates with ``mj_RungeKutta``, so it needs RK4."""
+def batch_reason(config: Config, controller: str) -> str | None:
+    """Why ``controller`` cannot run in a batched model of ``config``'s vehicle, or None when it can:
+    a vectorised controller (``Controller.vectorised``; on the bus a decoupled one, run per corner)
+    on the linear plant (``nonlinear_switches``: stops and lift-off would couple the copies' solver,
+    and the semi-active damper and the nonlinear springs and dampers are elements the batched copies
+    do not build), with an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored
+    here); the bus's batched loop integrates with ``mj_RungeKutta``, so it needs RK4.
+    The sweep's plan (``sim.batch.execute.plan``) prints this reason as it is."""
     import controllers
     from controllers.coupled import is_coupled
     from sim.config import nonlinear_switches
@@ -31,10 +43,23 @@ def can_batch(config: Config, controller: str) -> bool:
     from sim.suite.realism import Realism
 
     if is_coupled(controller):  # a whole-vehicle controller on one station: the lean loop, run by run
-        return False
+        return f"{controller}: a whole-vehicle controller (one station, not per corner)"
     try:
         vectorised = bool(getattr(controllers.controller_class(controller), "vectorised", False))
     except UserError:  # an unknown name is refused elsewhere, with its own message
-        return False
-    return vectorised and Realism.from_config(config) is None and not nonlinear_switches(config) and (
-        config.run.vehicle == "quarter_bus" or config.simulation.integrator == "RK4")
+        return f"{controller}: not a registered controller"
+    if not vectorised:
+        return f"{controller}: not vectorised"
+    if Realism.from_config(config) is not None:
+        return "realism on (actuator dynamics or sensor noise)"
+    switches = nonlinear_switches(config)
+    if switches:
+        return "nonlinear plant (" + ", ".join(f"nonlinear.{name}" for name in switches) + ")"
+    if config.run.vehicle != "quarter_bus" and config.simulation.integrator != "RK4":
+        return f"integrator {config.simulation.integrator} (the bus's batched loop is RK4)"
+    return None
+
+
+def can_batch(config: Config, controller: str) -> bool:
+    """Whether ``controller`` runs in a batched model of ``config``'s vehicle (``batch_reason``)."""
+    return batch_reason(config, controller) is None

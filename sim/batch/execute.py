@@ -22,7 +22,7 @@ import signal
 from collections.abc import Callable, Iterable, Sequence
 
 from sim.batch import rows
-from sim.batch.eligibility import Fallback
+from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN, Fallback
 from sim.batch.sweep import Run
 from sim.errors import UserError
 
@@ -61,6 +61,7 @@ def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
     results = _run_batched(chunk)
     if results is not None:
         return [rows.result_row(run, result, names) for run, result in zip(chunk, results)]
+    TAKEN[(chunk[0].controller, ALONE)] += len(chunk)
     table = []
     for run in chunk:
         try:
@@ -72,13 +73,67 @@ def run_chunk(chunk: Sequence[Run], plugins: Sequence[str] = ()) -> list[dict]:
     return table
 
 
-def _run_batched(chunk: Sequence[Run]):
-    """The chunk's results from one batched model, or None: its runs cannot share one, or the model
-    cannot give every result of record (``Fallback``: then each run goes alone)."""
-    from sim.batch.eligibility import can_batch
+def plan(chunk: Sequence[Run]) -> tuple[str, str]:
+    """(loop, reason): the loop the runs of ``chunk`` take (``sim.batch.eligibility``'s COMPILED,
+    BATCHED or ALONE) and why, decided by the code that runs them (``_run_batched``, ``batch_reason``,
+    ``compiled_loop.law_and_reason``). A batched model that cannot give every result of record at run
+    time (``Fallback``: a diverged copy, a MuJoCo warning) still sends its runs alone; no plan foresees that."""
+    from sim.batch.eligibility import batch_reason
 
     first = chunk[0]
-    if not can_batch(first.config, first.controller):
+    reason = batch_reason(first.config, first.controller)
+    if reason is not None:
+        return ALONE, reason
+    if first.design is not None:
+        if len(chunk) < 2:
+            return ALONE, "a single bus run (a batched bus model needs two copies or more)"
+        if any(run.batch_key() != first.batch_key() for run in chunk):
+            return ALONE, "the runs differ in more than their plant"
+    from sim.batch import compiled_loop
+
+    if first.design is None:
+        from sim.suite.episode import build_controller
+
+        law, reason = compiled_loop.law_and_reason(build_controller(first.config, first.controller))
+    else:
+        from sim.batch import bus_compiled_loop
+        from sim.suite.episode import build_controller
+
+        # the bus's batched loop runs one vectorised instance over every corner of every copy
+        law, reason = compiled_loop.law_and_reason(build_controller(first.design, first.controller))
+        if law is not None and bus_compiled_loop.functions() is None:
+            law, reason = None, "MuJoCo's C functions of the bus's step not found in the bindings' library"
+    return (BATCHED, reason) if law is None else (COMPILED, reason)
+
+
+def plan_lines(chunks: Sequence[Sequence[Run]]) -> list[str]:
+    """One line per (controller, vehicle, loop, reason) of ``chunks``: its runs, their plant groups,
+    the loop and why (``plan``); a chunk's plan is decided once per batch key and chunk kind."""
+    decided: dict[tuple[str, bool], tuple[str, str]] = {}
+    groups: dict[tuple[str, str, str, str], tuple[list[int], dict[str, None]]] = {}
+    for chunk in chunks:
+        if not chunk:
+            continue
+        first = chunk[0]
+        key = (first.batch_key(), len(chunk) < 2)
+        if key not in decided:
+            decided[key] = plan(chunk)
+        count, plant_groups = groups.setdefault((first.controller, first.vehicle, *decided[key]), ([0], {}))
+        count[0] += len(chunk)
+        plant_groups.update(dict.fromkeys(run.plant_group for run in chunk))
+    lines = []
+    for (controller, vehicle, loop, reason), (count, plant_groups) in groups.items():
+        named = (f"plant group{'s' * (len(plant_groups) > 1)} {', '.join(plant_groups)}" if len(plant_groups) <= 3
+                 else f"{len(plant_groups)} plant groups")
+        lines.append(f"  {controller} on {vehicle}, {count[0]} run{'s' * (count[0] != 1)} ({named}): {loop}: {reason}")
+    return lines
+
+
+def _run_batched(chunk: Sequence[Run]):
+    """The chunk's results from one batched model, or None: its runs cannot share one (``plan``), or
+    the model cannot give every result of record (``Fallback``: then each run goes alone)."""
+    first = chunk[0]
+    if plan(chunk)[0] == ALONE:
         return None
     try:
         if first.design is None:  # the quarter bus: a diverged copy is run alone inside
@@ -86,8 +141,6 @@ def _run_batched(chunk: Sequence[Run]):
 
             return run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
                                         first.road, first.seed)
-        if len(chunk) < 2 or any(run.batch_key() != first.batch_key() for run in chunk):
-            return None
         from sim.batch.bus_batched import BatchedBusEpisodes
 
         return BatchedBusEpisodes([run.config for run in chunk], first.design, first.controller,

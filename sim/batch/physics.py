@@ -35,7 +35,7 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels
-from sim.batch.eligibility import Fallback, can_batch
+from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN, Fallback, can_batch
 from sim.batch import metrics as batch_metrics
 # build_batched_spec: sim.envs.vector builds its copies through this module's name.
 from sim.batch.copies import COPY_PREFIX, batched_model, build_batched_spec  # noqa: F401
@@ -291,6 +291,9 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
             result = run_fast_episode(copy_config, controller, road, seed)
             result.wall_time_s += wall_each
+            TAKEN[(controller, ALONE)] += 1
+        else:
+            TAKEN[(controller, BATCHED if law is None else COMPILED)] += 1
         results.append(result)
     return results
 

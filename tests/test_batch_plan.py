@@ -1,0 +1,95 @@
+"""The sweep's plan (``sim.batch.execute.plan``): the loop each group of runs takes and why, printed
+before the sweep starts, decided by the code that runs it, and the loop the runs then took."""
+
+from __future__ import annotations
+
+import pathlib
+
+from sim.batch import __main__ as batch_main
+from sim.batch import execute
+from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN
+from sim.batch.sweep import chunks, load_sweep
+
+
+def _sweep(tmp_path: pathlib.Path, controllers: list[str], vehicle: str = "quarter_bus", base: str = "",
+           road: str = "step", plants: str = "  - name: nominal\n  - name: m1\n    m1: {values: [-0.2, 0.2]}\n"
+           ) -> pathlib.Path:
+    """A tiny sweep file (0.2-s episodes), its base config ``base`` (YAML laid over the default)."""
+    lines = [f"vehicle: {vehicle}", "duration_s: 0.2", f"controllers: [{', '.join(controllers)}]",
+             f"roads: {{{road}: {{}}}}", "plants:", plants.rstrip("\n")]
+    if base:
+        (tmp_path / "base.yaml").write_text(base)
+        lines.insert(0, f"base_config: {tmp_path / 'base.yaml'}")
+    path = tmp_path / "sweep.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _plans(path: pathlib.Path) -> dict[str, tuple[str, str]]:
+    """controller -> (loop, reason) of each chunk of the sweep, as the sweep's main splits it."""
+    sweep = load_sweep(path)
+    answer = {}
+    for chunk in chunks(sweep.runs, 256, 4):
+        answer.setdefault(chunk[0].controller, set()).add(execute.plan(chunk))
+    assert all(len(plans) == 1 for plans in answer.values()), answer  # one plan per controller here
+    return {name: plans.pop() for name, plans in answer.items()}
+
+
+def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
+    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "mpc", "modal_skyhook"]))
+    assert plans["pid"] == (COMPILED, "law PID")
+    assert plans["skyhook"] == (COMPILED, "law sky/ground dampers")
+    assert plans["lqr"][0] == BATCHED and "its law is not compiled" in plans["lqr"][1]
+    assert plans["mpc"] == (ALONE, "mpc: not vectorised")
+    assert plans["modal_skyhook"][0] == ALONE and "whole-vehicle controller" in plans["modal_skyhook"][1]
+
+
+def test_realism_and_the_nonlinear_plant_send_runs_alone(tmp_path):
+    realism = _plans(_sweep(tmp_path, ["pid"], base="actuator: {bandwidth_hz: 20.0}\n"))
+    assert realism["pid"] == (ALONE, "realism on (actuator dynamics or sensor noise)")
+    nonlinear = _plans(_sweep(tmp_path, ["pid"], base="nonlinear: {bump_stops: true}\n"))
+    assert nonlinear["pid"] == (ALONE, "nonlinear plant (nonlinear.bump_stops)")
+
+
+BUS_PLANTS = "  - name: nominal\n  - name: mass\n    mass_kg: {values: [-0.2, 0.2]}\n"
+
+
+def test_the_bus_integrator_and_a_single_run(tmp_path):
+    bus = _plans(_sweep(tmp_path, ["pid", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS))
+    assert bus["pid"] == (COMPILED, "law PID")
+    assert bus["full_lqr"][0] == ALONE and "whole-vehicle" in bus["full_lqr"][1]
+    euler = _plans(_sweep(tmp_path, ["pid"], vehicle="full_bus", road="bump", plants=BUS_PLANTS,
+                          base="simulation: {integrator: Euler}\n"))
+    assert euler["pid"] == (ALONE, "integrator Euler (the bus's batched loop is RK4)")
+    single = _plans(_sweep(tmp_path, ["pid"], vehicle="full_bus", road="bump", plants="  - name: nominal\n"))
+    assert single["pid"][0] == ALONE and "single bus run" in single["pid"][1]
+
+
+def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
+    path = _sweep(tmp_path, ["pid", "lqr", "mpc"])
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    printed = capsys.readouterr().err.splitlines()
+    planned = {}
+    for line in printed[1:4]:  # after the sweep's line, before any work: one line per controller here
+        name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
+        planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
+    assert planned == {"pid": COMPILED, "lqr": BATCHED, "mpc": ALONE}
+    assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
+
+
+def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
+    """A batched model that cannot give the results of record (``Fallback``) sends its chunk alone,
+    and the count says so rather than repeating the plan."""
+    from sim.batch import eligibility
+
+    def refuse(*args, **kwargs):
+        raise eligibility.Fallback("refused for the test")
+
+    monkeypatch.setattr("sim.batch.physics.run_batched_episodes", refuse)
+    (chunk,) = chunks(load_sweep(_sweep(tmp_path, ["pid"])).runs, 256, 4)
+    assert execute.plan(chunk)[0] == COMPILED
+    TAKEN.clear()
+    table = execute.run_chunk(chunk)
+    assert [row["status"] for row in table] == ["ok"] * 3
+    assert dict(TAKEN) == {("pid", ALONE): 3}
