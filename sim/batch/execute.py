@@ -78,17 +78,10 @@ def plan(chunk: Sequence[Run]) -> tuple[str, str]:
     BATCHED or ALONE) and why, decided by the code that runs them (``_run_batched``, ``batch_reason``,
     ``compiled_loop.law_and_reason``). A batched model that cannot give every result of record at run
     time (``Fallback``: a diverged copy, a MuJoCo warning) still sends its runs alone; no plan foresees that."""
-    from sim.batch.eligibility import batch_reason
-
     first = chunk[0]
-    reason = batch_reason(first.config, first.controller)
+    reason = _alone_reason(chunk)
     if reason is not None:
         return ALONE, reason
-    if first.design is not None:
-        if len(chunk) < 2:
-            return ALONE, "a single bus run (a batched bus model needs two copies or more)"
-        if any(run.batch_key() != first.batch_key() for run in chunk):
-            return ALONE, "the runs differ in more than their plant"
     from sim.batch import compiled_loop
 
     if first.design is None:
@@ -129,11 +122,26 @@ def plan_lines(chunks: Sequence[Sequence[Run]]) -> list[str]:
     return lines
 
 
+def _alone_reason(chunk: Sequence[Run]) -> str | None:
+    """Why the runs of ``chunk`` cannot share a batched model (``plan``'s ALONE), or None."""
+    from sim.batch.eligibility import batch_reason
+
+    first = chunk[0]
+    reason = batch_reason(first.config, first.controller)
+    if reason is None and first.design is not None:
+        if len(chunk) < 2:
+            return "a single bus run (a batched bus model needs two copies or more)"
+        if any(run.batch_key() != first.batch_key() for run in chunk):
+            return "the runs differ in more than their plant"
+    return reason
+
+
 def _run_batched(chunk: Sequence[Run]):
     """The chunk's results from one batched model, or None: its runs cannot share one (``plan``), or
-    the model cannot give every result of record (``Fallback``: then each run goes alone)."""
+    the model cannot give every result of record (``Fallback``: then each run goes alone); whether
+    its loop is compiled is ``compiled_loop.law_and_reason``'s, asked by the batched model itself."""
     first = chunk[0]
-    if plan(chunk)[0] == ALONE:
+    if _alone_reason(chunk) is not None:
         return None
     try:
         if first.design is None:  # the quarter bus: a diverged copy is run alone inside
