@@ -14,8 +14,8 @@ from sim.batch.sweep import chunks, load_sweep
 def _sweep(tmp_path: pathlib.Path, controllers: list[str], vehicle: str = "quarter_bus", base: str = "",
            road: str = "step", plants: str = "  - name: nominal\n  - name: m1\n    m1: {values: [-0.2, 0.2]}\n"
            ) -> pathlib.Path:
-    """A tiny sweep file (0.2-s episodes), its base config ``base`` (YAML laid over the default)."""
-    lines = [f"vehicle: {vehicle}", "duration_s: 0.2", f"controllers: [{', '.join(controllers)}]",
+    """A tiny sweep file (0.3-s episodes: the bump starts at 0.2 s), its base config ``base`` (YAML laid over the default)."""
+    lines = [f"vehicle: {vehicle}", "duration_s: 0.3", f"controllers: [{', '.join(controllers)}]",
              f"roads: {{{road}: {{}}}}", "plants:", plants.rstrip("\n")]
     if base:
         (tmp_path / "base.yaml").write_text(base)
@@ -93,3 +93,15 @@ def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
     table = execute.run_chunk(chunk)
     assert [row["status"] for row in table] == ["ok"] * 3
     assert dict(TAKEN) == {("pid", ALONE): 3}
+
+
+def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys):
+    path = _sweep(tmp_path, ["pid", "lqr", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    planned = {}
+    for line in capsys.readouterr().err.splitlines()[1:4]:
+        name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
+        planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
+    assert planned == {"pid": COMPILED, "lqr": BATCHED, "full_lqr": ALONE}
+    assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
