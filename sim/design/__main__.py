@@ -31,7 +31,8 @@ def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("study", type=pathlib.Path, help="design study file (YAML), e.g. configs/design/quarter_iso_c.yaml")
     parser.add_argument("--out", type=pathlib.Path, metavar="DIR", help="output folder (default runs/design/<name>)")
-    parser.add_argument("--vehicle", metavar="V", help="the vehicle, replacing the study's (quarter_bus)")
+    parser.add_argument("--vehicle", metavar="V", help="the vehicle, replacing the study's (quarter_bus, half_bus, "
+                        "full_bus)")
     parser.add_argument("--force", action="store_true", help="replace the output of a different study in --out")
     parser.add_argument("--no-verify", action="store_true", help="skip the MuJoCo runs of the front points")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -74,7 +75,7 @@ def _run(args) -> int:
 
     from sim.design import exact as ex
     from sim.design import files, lq, search, summary, verify
-    from sim.design.families import FAMILIES, Context
+    from sim.design.families import FAMILIES, context_for
     from sim.design.study import load_study
 
     study = load_study(args.study, args.vehicle)
@@ -96,8 +97,9 @@ def _run(args) -> int:
         counts[family] = {"trials": len(trials), "stable": sum(bool(t.user_attrs["stable"]) for t in trials),
                           "feasible": len(good)}
     bar.close()
-    context = Context.of(study.config)
-    lq_front = lq.lq_front(context, study)
+    context = context_for(study)
+    bus = study.vehicle != "quarter_bus"
+    lq_front = [] if bus else lq.lq_front(context, study)  # the LQ limit: the quarter bus's (docs/design.md)
     references = []
     for family in ["passive", *[f for f in study.families if f != "passive"]]:
         values = FAMILIES[family].defaults(study.config)
@@ -106,7 +108,7 @@ def _run(args) -> int:
             label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains"
             references.append({"family": family, "label": label, "parameters": values, **result})
     passive = references[0]["objectives"]
-    if not args.no_verify and study.verify["points"] > 0:  # the NN as shipped, on the same axes (simulated)
+    if not args.no_verify and study.verify["points"] > 0 and not bus:  # the NN as shipped, on the same axes (simulated)
         simulated = verify.simulated_reference(study, "nn", tuple(ex.OBJECTIVES))
         margins = {c.name: c.sigmas * simulated[c.objective] / c.limit - 1.0 for c in study.constraints}
         references.append({"family": "nn", "label": f"nn as shipped (simulated, {study.verify['seeds']} seeds)",

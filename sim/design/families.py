@@ -29,6 +29,7 @@ class Family:
     controller: str
     parameters: dict[str, str]
     plant_parameters: tuple[str, ...] = ()
+    buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
 
     def defaults(self, config) -> dict[str, float]:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1)."""
@@ -51,7 +52,18 @@ FAMILIES = {f.name: f for f in (
     Family("pd", "pd", {"kp": "N/m", "kd": "N s/m"}),
     Family("pid", "pid", {"kp": "N/m", "ki": "N/(m s)", "kd": "N s/m"}),
     Family("lqr", "lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
+    Family("full_lqr", "full_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
+                                    "force_ref_n": "N"}, buses_only=True),
 )}
+
+
+def context_for(study):
+    """The ``Context`` of a quarter-bus study, the ``sim.design.bus.BusContext`` of a half or full bus's."""
+    if study.vehicle == "quarter_bus":
+        return Context.of(study.config)
+    from sim.design.bus import BusContext
+
+    return BusContext.of(study.config, study.vehicle)
 
 
 @dataclasses.dataclass

@@ -42,7 +42,7 @@ def road_config(study, controller: str, changes: dict[str, float] | None = None,
 
     data = study.config.to_dict()
     road = study.roads[0]
-    data["run"].update({"controller": controller, "road": "iso"})
+    data["run"].update({"controller": controller, "road": "iso", "vehicle": study.vehicle})
     if seed is not None:
         data["run"]["seed"] = int(seed)
     data["simulation"]["duration_s"] = float(study.verify["duration_s"])

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim.design import exact as ex
-from sim.design.families import FAMILIES, Context
+from sim.design.families import FAMILIES, Context, context_for
 
 UNSTABLE = 1e9
 
@@ -66,7 +66,7 @@ def run_family(study, family: str, storage, progress=None) -> list:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    context = Context.of(study.config)
+    context = context_for(study)
     ranges = study.families[family]
     fixed = {p: v for p, v in FAMILIES[family].defaults(study.config).items() if p not in ranges}
     sampler = optuna.samplers.NSGAIISampler(population_size=int(study.search["population"]),

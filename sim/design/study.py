@@ -3,7 +3,7 @@ each family's parameter ranges; every error is one line (``ConfigError``, exit c
 file, the key, the value and what is allowed, before any work.
 
     name: iso_c                 # optional; default the file's stem
-    vehicle: quarter_bus        # the quarter bus (the full bus: not yet)
+    vehicle: quarter_bus        # quarter_bus | half_bus | full_bus (sim.design.bus: the two-track road)
     base_config: null           # a config file merged over configs/default.yaml
     roads: [{road_class: C, speed_m_s: 20.0}]   # waviness (2), band_cycles_m ([0.011, 2.83]; null: none)
     objectives: [wk_rms_body_acc_m_s2, rms_suspension_travel_m]   # names of metrics.json
@@ -38,7 +38,7 @@ _ROAD_KEYS = ("road_class", "speed_m_s", "waviness", "band_cycles_m")
 _CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"), "force": ("sigmas", "limit_n")}
 _SEARCH = {"trials": 300, "population": 40, "seed": 0}
 _VERIFY = {"points": 4, "seeds": 3, "duration_s": 60.0}
-VEHICLES = ("quarter_bus",)
+VEHICLES = ("quarter_bus", "half_bus", "full_bus")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,8 +115,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
         raise check.fail("name", name, "must be a name of letters, digits, _ - .")
     vehicle = vehicle or data.get("vehicle", "quarter_bus")
     if vehicle not in VEHICLES:
-        raise check.fail("vehicle", vehicle, f"is not searched yet; allowed: {', '.join(VEHICLES)} (the half and "
-                                             "full bus: not built, docs/design.md)")
+        raise check.fail("vehicle", vehicle, f"is not a vehicle; allowed: {', '.join(VEHICLES)}")
     base = data.get("base_config")
     if base is not None and not isinstance(base, str):
         raise check.fail("base_config", base, "must be a path (a string)")
@@ -138,6 +137,12 @@ def load_study(path, vehicle: str | None = None) -> Study:
         if bad:
             raise check.fail("roads", "band_cycles_m: null", "(white velocity) makes rms_tyre_load_ratio infinite "
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
+    if vehicle != "quarter_bus":
+        _check_bus(check, vehicle, roads, families, config)
+    else:
+        only = [name for name in families if FAMILIES[name].buses_only]
+        if only:
+            raise check.fail("families", only[0], "is a whole-vehicle controller: it needs vehicle half_bus or full_bus")
     digest = hashlib.sha256(json.dumps([data, config.to_dict()], sort_keys=True, default=str).encode()).hexdigest()
     return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search, verify)
 
@@ -247,3 +252,19 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
             out[name][parameter] = Range(low, high, scale == "log")
     return out
+
+
+def _check_bus(check: _Check, vehicle: str, roads, families, config) -> None:
+    """What the bus's exact evaluation (``sim.design.bus``) cannot take: a road without band limits (its
+    integral is done on a frequency grid), or passive c1, k1 that a corner's own value would hide."""
+    for i, road in enumerate(roads):
+        if road.band_cycles_m is None:
+            raise check.fail(f"roads[{i}].band_cycles_m", None, f"must be a band on the {vehicle} (the white-velocity "
+                                                               "road is the quarter bus's LQ limit only)")
+    if "passive" in families:
+        for corner in ("fl", "fr", "rl", "rr"):
+            own = getattr(config.bus.corners, corner)
+            for key in families["passive"]:
+                if getattr(own, key) is not None:
+                    raise check.fail(f"base_config bus.corners.{corner}.{key}", getattr(own, key),
+                                     "must be null for the passive family (it sets plant.c1, k1 at every corner)")

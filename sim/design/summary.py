@@ -49,7 +49,10 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
     lines += ["", "| family | trials | stable | feasible | front points |", "|---|---|---|---|---|"]
     lines += [f"| {f} | {c['trials']} | {c['stable']} | {c['feasible']} | {len(fronts.get(f, []))} |"
               for f, c in counts.items()]
-    lines += ["", f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq).", ""]
+    bus = study.vehicle != "quarter_bus"
+    lines += ["", f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq)."
+              if not bus else f"LQ front: none on the {study.vehicle} (the limit is the quarter bus's); objectives: "
+              "the worst seat's, the worst corner's.", ""]
     lines += ["Reference points (the config's own gains: the paper's PID family of Section 4, the shipped "
               "skyhook, LQR; exact; the NN as shipped simulated in MuJoCo):", "", "| point | " + " | ".join(f"`{o}`" for o in (WK, TRAVEL, "rms_tyre_load_ratio", FORCE))
               + " |", "|---|---|---|---|---|"]
@@ -67,8 +70,10 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
                          + " | ".join(_cell(row[f"at_force_{b:g}_n"]) for b in FORCE_BUDGETS_N) + " |")
     if verification:
         inside = sum(r["inside"] for r in verification)
-        lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold the exact value of "
-                  "the sampled loop in their 95 % interval (verification.csv; exact: the search's continuous value):", "",
+        held = "the exact value of the continuous loop (no sampled one on the bus)" if bus else \
+            "the exact value of the sampled loop"
+        lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold {held} in their "
+                  "95 % interval (verification.csv; exact: the search's continuous value):", "",
                   "| family | objective | exact | sampled exact | simulated | 95 % CI +- | sim / exact - 1 "
                   "| sim / sampled - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
         for r in verification:

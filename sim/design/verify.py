@@ -21,7 +21,7 @@ import numpy as np
 from scipy import stats
 
 from sim.design import exact as ex
-from sim.design.families import FAMILIES, Context
+from sim.design.families import FAMILIES, context_for
 from sim.design.files import design_config
 
 
@@ -34,30 +34,51 @@ def sampled_exact(config, controller: str) -> dict[str, float]:
 
 def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]:
     """One row per objective of a front point: exact, sampled exact, simulated mean and CI, inside."""
-    from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
 
     spec = FAMILIES[family]
-    context = Context.of(study.config)
+    context = context_for(study)
     exact = context.evaluate(spec, parameters, [study.roads[0]], tuple(objectives))[0]
     runs = []
     for seed in range(int(study.verify["seeds"])):
         config = design_config(study, family, parameters, seed)
-        result = run_fast_episode(config, spec.controller, "iso", seed)
-        runs.append(result.metrics)
-    sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
+        if study.vehicle == "quarter_bus":
+            runs.append(run_fast_episode(config, spec.controller, "iso", seed).metrics)
+        else:
+            runs.append(bus_worst(run_fast_bus_episode(config, spec.controller, "iso", seed).metrics, config))
+    if study.vehicle == "quarter_bus":
+        sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
+    else:  # the bus's stationary values are the continuous loop's (sim.analysis.stationary): no sampled one
+        sampled = {name: math.nan for name in objectives}
     rows = []
-    for name in objectives:
+    for name in [n for n in objectives if n in runs[0]]:  # the bus's metrics have no unweighted seat RMS
         values = np.array([m[name] for m in runs], dtype=float)
         mean = float(values.mean())
+        reference = sampled[name] if math.isfinite(sampled[name]) else exact[name]  # the bus: the continuous value
         half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values))) \
             if len(values) > 1 else math.nan
         rows.append({"family": family, "objective": name, "exact": exact[name], "sampled_exact": sampled[name],
                      "simulated_mean": mean, "ci95_half": half, "seeds": len(values),
-                     "inside": bool(abs(mean - sampled[name]) <= half) if math.isfinite(half) else False,
+                     "inside": bool(abs(mean - reference) <= half) if math.isfinite(half) else False,
                      "sim_over_exact": mean / exact[name] - 1.0 if exact[name] else math.nan,
                      "sim_over_sampled": mean / sampled[name] - 1.0 if sampled[name] else math.nan,
                      **{f"param_{k}": v for k, v in parameters.items()}})
     return rows
+
+
+def bus_worst(metrics: dict, config) -> dict:
+    """The bus's metrics as the design's objectives: the worst seat's (Wk) RMS acceleration, the worst corner's
+    RMS travel, tyre deflection, tyre load ratio and force (``sim.design.bus``)."""
+    from models.bus import CORNERS
+    from sim.analysis.seats import seat_positions_m
+
+    seats = list(seat_positions_m(config))
+    out = {"wk_rms_body_acc_m_s2": max(metrics[f"seat_{s}_wk_rms_m_s2"] for s in seats)}  # (no unweighted seat RMS)
+    for name in ("rms_suspension_travel_m", "rms_tyre_deflection_m", "rms_tyre_load_ratio", "rms_force_n"):
+        keys = [f"{c}_{name}" for c in CORNERS[config.run.vehicle]]
+        if all(k in metrics for k in keys):
+            out[name] = max(metrics[k] for k in keys)
+    return out
 
 
 def simulated_reference(study, controller: str, objectives) -> dict:

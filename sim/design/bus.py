@@ -1,0 +1,187 @@
+"""Exact stationary statistics of a linear design on the half or full bus on the two-track ISO road.
+
+The bus's continuous closed loop (``sim.analysis.frequency_plant.reference_plant`` of the bus,
+the controller's ``VehicleLaw``: a station law at every corner, or ``full_lqr``'s whole-vehicle law)
+is x' = A x + B r, y = C x + D r, r = (W_c, W_c') for each corner c. Each output's response to
+corner c's road is H_c(jw) = C (jw - A)^-1 (b_c + jw b_c') + d_c + jw d_c', evaluated on all
+frequencies at once from one eigendecomposition of A (a residue matrix times 1 / (jw - lambda)).
+The front wheels meet their track's road, the rear ones wheelbase / v later; the right track is
+coherent with the left by rho(n) (``sim.roads.two_track.coherence``, the config's model). With
+h_L = H_fl + H_rl e^(-jw d), h_R = H_fr + H_rr e^(-jw d) an output's mean square is
+
+    integral over the band of Gd(n) (|h_L|^2 + |h_R|^2 + 2 rho(n) Re(h_L conj(h_R))) dn
+
+(the "expected" value of ``sim.analysis.stationary``, there summed on one run's lines k / L; here
+Simpson's rule on ``POINTS`` log-spaced frequencies of the ideal spectrum). The half bus runs on the
+left track alone (h_R = 0). A seat at (x, y) from the centre of mass has the acceleration
+Z'' - x theta'' + y phi''; its Wk-weighted value multiplies by the analogue |Wk(jw)|^2
+(``sim.design.exact.wk_state_space``). Objectives, as the quarter bus's names: the worst seat's
+(Wk) RMS acceleration, the worst corner's RMS travel, tyre deflection, dynamic tyre load over that
+corner's static load, and force.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+from scipy.integrate import simpson
+
+import controllers
+from sim.analysis import frequency as fr
+from sim.design import exact as ex
+
+POINTS = 2001  # log-spaced frequencies over the band: 1e-4 of the line sum on the lightly damped passive bus
+SEAT_OBJECTIVES = ("wk_rms_body_acc_m_s2", "rms_body_acc_m_s2")
+CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
+                  "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Grid:
+    """A road's frequencies as the bus meets them (module text)."""
+
+    n: np.ndarray        # cycles/m
+    omega: np.ndarray    # rad/s
+    weight: np.ndarray   # Gd(n) n: the integrand's factor on d(ln n)
+    rho: np.ndarray      # left-right coherence
+    late: np.ndarray     # exp(-j w wheelbase / v)
+    wk2: np.ndarray      # |Wk(jw)|^2, analogue
+
+
+@dataclasses.dataclass
+class BusContext:
+    """What every design of a bus study shares: the config, the bus, its plant, seats and static loads."""
+
+    config: object
+    vehicle: str
+    params: object
+    plant: object
+    seats: dict
+    static_load_n: dict
+
+    @classmethod
+    def of(cls, config, vehicle: str) -> "BusContext":
+        from models import bus as mb
+        from models.vehicle import from_bus
+        from sim.analysis.seats import seat_positions_m
+        from sim.suite.vehicles import bus_parameters
+
+        params = bus_parameters(config, vehicle)
+        plant = fr.reference_plant(from_bus(params), config.simulation.control_period_s)
+        static = {c: forces[1] for c, forces in mb.static_spring_forces_n(params).items()}
+        return cls(config, vehicle, params, plant, seat_positions_m(config), static)
+
+    def design(self, family, values: dict[str, float], sampled: bool = False):
+        """(plant, ``VehicleLaw``) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``).
+        The passive family's c1 and k1 are every corner's."""
+        from controllers.coupled import is_coupled, make_coupled
+        from models.vehicle import from_bus
+
+        plant, params = self.plant, self.params
+        if family.plant_parameters:
+            changed = {p: values[p] for p in family.plant_parameters}
+            params = dataclasses.replace(params, corners={c: dataclasses.replace(s, **changed)
+                                                          for c, s in params.corners.items()})
+            plant = fr.reference_plant(from_bus(params), self.config.simulation.control_period_s)
+        own = dict(self.config.controllers.get(family.controller) or {})
+        own.update({p: v for p, v in values.items() if p not in family.plant_parameters})
+        period = self.config.simulation.control_period_s
+        if is_coupled(family.controller):
+            law = fr.vehicle_law(make_coupled(family.controller, params, period, own, None,
+                                              where=f"design {family.name}"), plant.vehicle, sampled)
+        else:
+            controller = controllers.make(family.controller, period, own, None, where=f"design {family.name}")
+            form = fr.linear_form(controller, sampled=sampled)
+            law = fr.decoupled_law([form] * len(plant.vehicle.stations), plant.vehicle)
+        return plant, law
+
+    def evaluate(self, family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
+        """[{objective: RMS, worst seat or corner} per road], or None when the continuous or the 1 kHz
+        sampled loop is unstable."""
+        plant, law = self.design(family, values)
+        (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+        if np.max(np.linalg.eigvals(a).real) >= 0.0:
+            return None
+        if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
+            return None
+        rows, names = self._rows(plant, c, d, np.hstack([kx, kz]), kr, objectives)
+        out = []
+        for road in roads:
+            if road.band_cycles_m is None:
+                raise ValueError("the bus is evaluated on band-limited roads only")
+            rms = np.sqrt(np.maximum(self.mean_squares(a, b, rows, names, road), 0.0))
+            out.append({o: float(max(v for v, n in zip(rms, names) if n[0] == o)) for o in objectives})
+        return out
+
+    def _rows(self, plant, c, d, force_c, force_d, objectives):
+        """(C rows, D rows) of every seat's and corner's output the objectives need, and their (objective,
+        where, wk) names."""
+        index = {name: i for i, name in enumerate(plant.outputs)}
+        vehicle = plant.vehicle
+        rows_c, rows_d, names = [], [], []
+        for objective in objectives:
+            if objective in SEAT_OBJECTIVES:
+                for seat, (x, y) in self.seats.items():
+                    weights = {"Z_acc": 1.0, "pitch_acc": -x, "roll_acc": y}
+                    used = {k: w for k, w in weights.items() if k in index}
+                    rows_c.append(sum(w * c[index[k]] for k, w in used.items()))
+                    rows_d.append(sum(w * d[index[k]] for k, w in used.items()))
+                    names.append((objective, seat, objective == "wk_rms_body_acc_m_s2"))
+                continue
+            for i, station in enumerate(vehicle.stations):
+                base = CORNER_OUTPUTS[objective]
+                if base == "force":
+                    row_c, row_d = force_c[i], force_d[i]
+                else:
+                    row_c, row_d = c[index[vehicle.column(base, station.name)]], d[index[vehicle.column(base, station.name)]]
+                scale = 1.0 / self.static_load_n[station.name] if objective == "rms_tyre_load_ratio" else 1.0
+                rows_c.append(scale * row_c), rows_d.append(scale * row_d)
+                names.append((objective, station.name, False))
+        return (np.array(rows_c), np.array(rows_d)), names
+
+    def mean_squares(self, a, b, rows, names, road: ex.Road) -> np.ndarray:
+        """Each row's stationary mean square on the two-track ``road`` (module text)."""
+        grid = self.grid(road)
+        rc, rd = rows
+        jw = 1j * grid.omega
+        lam, v = np.linalg.eig(a)
+        if np.linalg.cond(v) < 1e12:
+            residues = np.einsum("ok,kr->ork", rc @ v, np.linalg.solve(v, b.astype(complex)))
+            h = residues @ (1.0 / (jw[None, :] - lam[:, None]))          # (outputs, road columns, frequencies)
+        else:  # nearly repeated poles: a solve per frequency
+            states = np.linalg.solve(jw[:, None, None] * np.eye(len(a)) - a, np.broadcast_to(b, (len(jw),) + b.shape))
+            h = np.einsum("ok,fkr->orf", rc, states)
+        h = h + rd[:, :, None]
+        per_station = h[:, 0::2] + jw * h[:, 1::2]                       # (outputs, stations, frequencies)
+        stations = [s.name for s in self.plant.vehicle.stations]
+        left = per_station[:, stations.index("fl")] + per_station[:, stations.index("rl")] * grid.late
+        right = (per_station[:, stations.index("fr")] + per_station[:, stations.index("rr")] * grid.late) \
+            if "fr" in stations else np.zeros_like(left)
+        density = np.abs(left) ** 2 + np.abs(right) ** 2 + 2.0 * grid.rho * np.real(left * np.conj(right))
+        wk = np.array([grid.wk2 if weighted else np.ones_like(grid.wk2) for _, _, weighted in names])
+        return simpson(density * wk * grid.weight, x=np.log(grid.n), axis=1)
+
+    def grid(self, road: ex.Road) -> _Grid:
+        return _grid(road, self.config.roads.iso.coherence_model, self._separation(), self.params.wheelbase_m)
+
+    def _separation(self) -> float:
+        given = self.config.roads.iso.coherence_separation_m
+        return float(given if given is not None else self.params.track_m)
+
+
+@functools.lru_cache(maxsize=32)
+def _grid(road: ex.Road, model: str, separation_m: float, wheelbase_m: float) -> _Grid:
+    from sim.roads.iso8608 import iso_psd_m3
+    from sim.roads.two_track import coherence
+
+    n = np.geomspace(*road.band_cycles_m, POINTS)
+    omega = 2.0 * math.pi * n * road.speed_m_s
+    aw, bw, cw, dw = ex.wk_state_space()
+    wk = dw[0, 0] + np.einsum("k,fk->f", cw[0], np.linalg.solve(
+        1j * omega[:, None, None] * np.eye(len(aw)) - aw, np.broadcast_to(bw, (len(omega),) + bw.shape))[..., 0])
+    return _Grid(n, omega, iso_psd_m3(n, road.road_class, road.waviness) * n,
+                 coherence(n, model, separation_m, road.waviness), np.exp(-1j * omega * wheelbase_m / road.speed_m_s),
+                 np.abs(wk) ** 2)
