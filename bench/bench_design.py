@@ -6,8 +6,10 @@ Prints per design, microseconds (best of the repeats), on the quarter bus, ISO C
 objectives (Wk cascaded):
   1. ``exact_rms`` given the plant and the controller's continuous form (closed loop, poles, band integral);
   2. a whole trial of each family as ``sim.design`` runs it: parameters -> controller -> form -> objectives;
-  3. the bare RK4 ``mujoco.mj_step`` of the quarter bus, for scale (what one 1 ms step of a simulation costs).
-The issue's budget: at most 1 ms per design on the quarter bus.
+  3. the bare RK4 ``mujoco.mj_step`` of the quarter bus, for scale (what one 1 ms step of a simulation costs);
+  4. the full bus (``sim.design.bus``, seven seats, four corners, the two-track road): the integral alone
+     (loop given) and a whole trial of each family, both stability checks included.
+The issue's budget: at most 1 ms per design on the quarter bus, 10 ms on the full bus.
 """
 
 from __future__ import annotations
@@ -69,7 +71,30 @@ def main(argv=None) -> int:
     data = mujoco.MjData(model)
     step = _per_call_us(lambda: mujoco.mj_step(model, data), 20 * args.calls, args.repeats)
     print(f"  bare mj_step (RK4, 1 ms) {step:.1f} us")
+    _full_bus(config, road, max(args.calls // 10, 5), args.repeats)
     return 0
+
+
+def _full_bus(config, road, calls: int, repeats: int) -> None:
+    import numpy as np
+
+    from sim.analysis import frequency as fr
+    from sim.design import exact as ex
+    from sim.design import families as fam
+    from sim.design.bus import BusContext
+
+    context = BusContext.of(config, "full_bus")
+    print(f"full bus, {road.label}, {len(context.seats)} seats, objectives {', '.join(ex.OBJECTIVES)}; best of "
+          f"{repeats} x {calls} calls")
+    for name in ("passive", "skyhook", "pid", "lqr", "full_lqr"):
+        family = fam.FAMILIES[name]
+        values = family.defaults(config)
+        plant, law = context.design(family, values)
+        (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+        rows, names = context._rows(plant, c, d, np.hstack([kx, kz]), kr, tuple(ex.OBJECTIVES))
+        integral = _per_call_us(lambda: context.mean_squares(a, b, rows, names, road), calls, repeats)
+        trial = _per_call_us(lambda: context.evaluate(family, values, [road]), calls, repeats)
+        print(f"  {name:8s} integral {integral / 1e3:6.2f} ms   whole trial {trial / 1e3:6.2f} ms")
 
 
 if __name__ == "__main__":

@@ -108,7 +108,7 @@ def test_a_full_bus_front_point_simulated_in_mujoco_holds_its_exact_value(tmp_pa
     import pandas as pd
 
     study = tmp_path / "study.yaml"
-    study.write_text(textwrap.dedent(_STUDY).replace("full_lqr: {travel_ref_m: [0.005, 0.5]}\n", "").replace(
+    study.write_text(textwrap.dedent(_STUDY).replace("  full_lqr: {travel_ref_m: [0.005, 0.5]}\n", "").replace(
         "verify: {points: 0}", "verify: {points: 1, seeds: 3, duration_s: 60.0}"))
     out = tmp_path / "out"
     assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0

@@ -33,7 +33,7 @@ import controllers
 from sim.analysis import frequency as fr
 from sim.design import exact as ex
 
-POINTS = 2001  # log-spaced frequencies over the band: 1e-4 of the line sum on the lightly damped passive bus
+POINTS = 1001  # log-spaced frequencies over the band: within 7e-6 of 8001 points on the lightly damped passive bus
 SEAT_OBJECTIVES = ("wk_rms_body_acc_m_s2", "rms_body_acc_m_s2")
 CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
                   "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
@@ -148,14 +148,16 @@ class BusContext:
         rc, rd = rows
         jw = 1j * grid.omega
         lam, v = np.linalg.eig(a)
-        if np.linalg.cond(v) < 1e12:
-            residues = np.einsum("ok,kr->ork", rc @ v, np.linalg.solve(v, b.astype(complex)))
-            h = residues @ (1.0 / (jw[None, :] - lam[:, None]))          # (outputs, road columns, frequencies)
+        if np.linalg.cond(v) < 1e12:  # jw / (jw - lam) = 1 + lam / (jw - lam): W' folds into W's residues
+            projected = np.linalg.solve(v, b.astype(complex))
+            per_road = projected[:, 0::2] + lam[:, None] * projected[:, 1::2]
+            residues = np.einsum("ok,ks->osk", rc @ v, per_road)
+            per_station = residues @ (1.0 / (jw[None, :] - lam[:, None]))  # (outputs, stations, frequencies)
+            per_station = per_station + (rc @ b[:, 1::2] + rd[:, 0::2])[:, :, None] + rd[:, 1::2, None] * jw
         else:  # nearly repeated poles: a solve per frequency
             states = np.linalg.solve(jw[:, None, None] * np.eye(len(a)) - a, np.broadcast_to(b, (len(jw),) + b.shape))
-            h = np.einsum("ok,fkr->orf", rc, states)
-        h = h + rd[:, :, None]
-        per_station = h[:, 0::2] + jw * h[:, 1::2]                       # (outputs, stations, frequencies)
+            h = np.einsum("ok,fkr->orf", rc, states) + rd[:, :, None]
+            per_station = h[:, 0::2] + jw * h[:, 1::2]                       # (outputs, stations, frequencies)
         stations = [s.name for s in self.plant.vehicle.stations]
         left = per_station[:, stations.index("fl")] + per_station[:, stations.index("rl")] * grid.late
         right = (per_station[:, stations.index("fr")] + per_station[:, stations.index("rr")] * grid.late) \
