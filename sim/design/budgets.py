@@ -10,6 +10,12 @@ RMS force of 1, 2 and 5 kN. A grid's best is an upper bound on the family's opti
 resolution: a factor 10^(1/8) per gain for the one- and two-gain families, coarser for PID and LQR).
 
     python -m sim.design.budgets
+    python -m sim.design.budgets --readme
+
+``--readme`` prints README's compact table instead: ISO C at 20 m/s, the quarter bus and the full bus
+(``sim.design.bus``: the worst seat's Wk, the worst corner's travel, tyre load and force, the coherent
+two-track road), each family's best Wk at no more than the passive bus's RMS travel and RMS tyre load
+(both), and at an RMS force of at most 1 kN; the full bus adds ``full_lqr`` (``FULL_GRIDS``).
 """
 
 from __future__ import annotations
@@ -41,6 +47,10 @@ GRIDS = {
     "pid": {"kp": _log(100.0, 1e6, 4), "ki": _log(100.0, 1e6, 4), "kd": _log(100.0, 1e6, 4)},
     "lqr": {"travel_ref_m": _log(1e-3, 1.0, 4), "tyre_ref_m": _log(1e-4, 0.1, 3), "force_ref_n": _log(100.0, 1e5, 4)},
 }
+
+
+FULL_GRIDS = {"full_lqr": GRIDS["lqr"]}  # the whole-vehicle LQR: the per-corner LQR's references
+README_FORCE_N = 1000.0
 
 
 def _roads():
@@ -107,10 +117,64 @@ def table(config) -> str:
     return "\n".join(lines)
 
 
-def main() -> int:
+def _grid_rms(context, family: str, grid: dict, config, road) -> np.ndarray:
+    """(designs, objectives) RMS of ``family``'s stable grid designs on ``road`` (the quarter bus's
+    ``evaluate``, or a ``BusContext``'s own, which checks both loops' stability too)."""
+    from sim.design.families import FAMILIES, Context
+
+    base = FAMILIES[family].defaults(config)
+    out = []
+    for point in itertools.product(*grid.values()):
+        values = {**base, **dict(zip(grid, point))}
+        if isinstance(context, Context):
+            rms = evaluate(context, family, values, [road])
+            rms = None if rms is None else rms[0]
+        else:
+            rms = context.evaluate(FAMILIES[family], values, [road], OBJECTIVES)
+            rms = None if rms is None else np.array([rms[0][o] for o in OBJECTIVES])
+        if rms is not None:
+            out.append(rms)
+    return np.array(out)
+
+
+def readme_table(config) -> str:
+    """README's table (module text)."""
+    from sim.design.bus import BusContext
+    from sim.design.exact import Road
+    from sim.design.families import Context
+
+    road = Road("C", 20.0)
+    columns, cells = [], {}
+    for vehicle, context in (("quarter bus", Context.of(config)), ("full bus", BusContext.of(config, "full_bus"))):
+        passive = _grid_rms(context, "passive", {}, config, road)[0]
+        cells[("passive bus (Table 1)", vehicle)] = (f"{passive[0]:.3g}", f"{passive[0]:.3g}")
+        grids = {**GRIDS, **(FULL_GRIDS if vehicle == "full bus" else {})}
+        for family, grid in grids.items():
+            rms = _grid_rms(context, family, grid, config, road)
+            ok = feasible_mask(rms, config)
+            at_passive = ok & (rms[:, 1] <= passive[1] * (1 + 1e-12)) & (rms[:, 2] <= passive[2] * (1 + 1e-12))
+            at_force = ok & (rms[:, 3] <= README_FORCE_N)
+            cells[(family, vehicle)] = tuple(f"{rms[m, 0].min():.3g}" if m.any() else "-" for m in (at_passive, at_force))
+        columns.append(vehicle)
+    lines = [f"Best Wk RMS body acceleration (m/s^2; the bus: its worst seat) of each family's feasible grid designs, "
+             f"ISO C at 20 m/s ('-': none; 'n/a': no such family)", "",
+             "| family | " + " | ".join(f"{v}: at passive travel and tyre load | {v}: RMS force <= "
+                                        f"{README_FORCE_N / 1000:g} kN" for v in columns) + " |",
+             "|---|" + "---|---|" * len(columns)]
+    for family in ("passive bus (Table 1)", *GRIDS, *FULL_GRIDS):
+        row = [cells.get((family, v), ("n/a", "n/a")) for v in columns]
+        lines.append(f"| {family} | " + " | ".join(f"{a} | {b}" for a, b in row) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
     from sim.config import load_config
 
-    print(table(load_config()))
+    argv = sys.argv[1:] if argv is None else argv
+    if argv not in ([], ["--readme"]):
+        print(f"python -m sim.design.budgets: error: {' '.join(argv)!r}: the only option is --readme", file=sys.stderr)
+        return 2
+    print(readme_table(load_config()) if argv else table(load_config()))
     return 0
 
 
