@@ -113,6 +113,7 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
 _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
+_BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
@@ -127,7 +128,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN, _BUDGETS}  # sim.design's study and its budgets: minutes
+SLOW |= {_DESIGN, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
@@ -397,6 +398,10 @@ TABLES = (
           {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
           {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",
                           "RMS force <= 5 kN")}, key_columns=2),
+    *(Table(page, "python -m sim.design.budgets --readme", _BUDGETS_README, "Best Wk RMS body",
+            {r: r for r in ("passive bus (Table 1)", "passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr")},
+            {f"{v}: {c}": f"{v}: {c}" for v in ("quarter bus", "full bus")
+             for c in ("at passive travel and tyre load", "RMS force <= 1 kN")}) for page in ("README.md", "docs/design.md")),
     Table("docs/design.md", "prints it for every built-in linear controller", _INVARIANT, "f_t = sqrt(k2/m2)",
           {c: c for c in ("passive", "skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "lqr")},
           {c: c for c in _INVARIANT_COLUMNS}),

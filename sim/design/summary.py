@@ -70,12 +70,13 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
                          + " | ".join(_cell(row[f"at_force_{b:g}_n"]) for b in FORCE_BUDGETS_N) + " |")
     if verification:
         inside = sum(r["inside"] for r in verification)
-        held = "the exact value of the continuous loop (no sampled one on the bus)" if bus else \
-            "the exact value of the sampled loop"
+        held = "the continuous loop's exact value on their seeds' own road lines (the bus: 'seeds' exact', no " \
+            "sampled loop's)" if bus else "the exact value of the sampled loop"
+        second = "seeds' exact" if bus else "sampled exact"
         lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold {held} in their "
                   "95 % interval (verification.csv; exact: the search's continuous value):", "",
-                  "| family | objective | exact | sampled exact | simulated | 95 % CI +- | sim / exact - 1 "
-                  "| sim / sampled - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
+                  f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 "
+                  f"| sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
         for r in verification:
             lines.append(f"| {r['family']} | `{r['objective']}` | {_cell(r['exact'], 5)} | {_cell(r['sampled_exact'], 5)} "
                          f"| {_cell(r['simulated_mean'], 5)} | {_cell(r['ci95_half'], 3)} | "

@@ -48,8 +48,11 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
             runs.append(bus_worst(run_fast_bus_episode(config, spec.controller, "iso", seed).metrics, config))
     if study.vehicle == "quarter_bus":
         sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
-    else:  # the bus's stationary values are the continuous loop's (sim.analysis.stationary): no sampled one
-        sampled = {name: math.nan for name in objectives}
+    else:  # no sampled loop's value on the bus: the continuous loop on each seed's own road lines instead
+        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed)
+                 for seed in range(int(study.verify["seeds"]))]
+        sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
+                   for name in objectives}
     rows = []
     for name in [n for n in objectives if n in runs[0]]:  # the bus's metrics have no unweighted seat RMS
         values = np.array([m[name] for m in runs], dtype=float)
@@ -64,6 +67,18 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
                      "sim_over_sampled": mean / sampled[name] - 1.0 if sampled[name] else math.nan,
                      **{f"param_{k}": v for k, v in parameters.items()}})
     return rows
+
+
+def seed_exact(config, controller: str, seed: int) -> dict[str, float]:
+    """The bus's continuous loop on the lines of seed ``seed``'s two-track road (``sim.analysis.stationary``'s
+    "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst."""
+    from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
+
+    seats = exact_seat_rms(config, seed, controller)
+    corners = exact_corner_rms(config, seed, controller)
+    metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in seats.items()}
+    metrics.update({f"{c}_{m}": v[m] for c, v in corners.items() for m in CORNER_METRICS})
+    return bus_worst(metrics, config)
 
 
 def bus_worst(metrics: dict, config) -> dict:
