@@ -116,6 +116,8 @@ _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
+_DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
+_DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
@@ -128,7 +130,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_DESIGN, _DESIGN_FULL, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
@@ -174,6 +176,8 @@ FIGURES = (
     Figure("README.md", "against 1.517 for the paper's PID", "1.517", _DESIGN, r"^\| pid, the config's gains \| ([\d.]+) \|"),
     Figure("README.md", "and 0.6582 for the passive bus", "0.6582", _DESIGN, r"^\| passive bus \(Table 1\) \| ([\d.]+) \|"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
+           r"MuJoCo verification: (\d+) of 72 simulated values"),
+    Figure("docs/design.md", "MuJoCo verification: 54 of 72 simulated values hold the continuous loop", "54", _DESIGN_FULL,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
@@ -398,10 +402,21 @@ TABLES = (
           {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
           {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",
                           "RMS force <= 5 kN")}, key_columns=2),
-    *(Table(page, "python -m sim.design.budgets --readme", _BUDGETS_README, "Best Wk RMS body",
+    Table("docs/design.md", "`python -m sim.design configs/design/full_iso_c.yaml` (1 200 designs", _DESIGN_FULL,
+          "| family | trials", {f: f for f in _DESIGN_FULL_FAMILIES},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "The passive bus and the config's own gains, exact, on the same road", _DESIGN_FULL,
+          "Reference points", {c: c for c in ("passive bus (Table 1)", *(f"{f}, the config's gains"
+                                                                        for f in _DESIGN_FULL_FAMILIES[1:]))},
+          {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
+          {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
+    *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",
             {r: r for r in ("passive bus (Table 1)", "passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr")},
             {f"{v}: {c}": f"{v}: {c}" for v in ("quarter bus", "full bus")
-             for c in ("at passive travel and tyre load", "RMS force <= 1 kN")}) for page in ("README.md", "docs/design.md")),
+             for c in ("at passive travel and tyre load", "RMS force <= 1 kN")})
+      for page, after in (("README.md", "python -m sim.design.budgets --readme`: the best"),
+                          ("docs/design.md", "`python -m sim.design.budgets --readme` (88 s wall)"))),
     Table("docs/design.md", "prints it for every built-in linear controller", _INVARIANT, "f_t = sqrt(k2/m2)",
           {c: c for c in ("passive", "skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "lqr")},
           {c: c for c in _INVARIANT_COLUMNS}),
