@@ -136,7 +136,8 @@ class BusContext:
                 if base == "force":
                     row_c, row_d = force_c[i], force_d[i]
                 else:
-                    row_c, row_d = c[index[vehicle.column(base, station.name)]], d[index[vehicle.column(base, station.name)]]
+                    k = index[vehicle.column(base, station.name)]
+                    row_c, row_d = c[k], d[k]
                 scale = 1.0 / self.static_load_n[station.name] if objective == "rms_tyre_load_ratio" else 1.0
                 rows_c.append(scale * row_c), rows_d.append(scale * row_d)
                 names.append((objective, station.name, False))
