@@ -36,3 +36,11 @@ def test_one_design_on_every_road_is_the_exact_evaluation_on_that_road():
         np.testing.assert_allclose(table[k], [exact[o] for o in budgets.OBJECTIVES], rtol=1e-12)
     # a class up is four times the PSD: every RMS doubles at the same speed
     np.testing.assert_allclose(table[3:6], 2 * table[:3], rtol=1e-12)
+
+
+def test_an_unknown_budgets_option_is_one_line_and_exit_2(capsys):
+    from sim.design import budgets
+
+    assert budgets.main(["--readme", "--bus"]) == 2
+    err = capsys.readouterr()
+    assert err.out == "" and len(err.err.strip().splitlines()) == 1 and "the only option is --readme" in err.err
