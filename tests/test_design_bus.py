@@ -103,6 +103,17 @@ def test_the_vehicle_option_is_checked_in_one_line(tmp_path, capsys):
     assert "vehicle: 'bicycle' is not a vehicle" in capsys.readouterr().err
 
 
+def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys):
+    """--vehicle changes the study: its trials in study.db are not the other vehicle's (refused without --force)."""
+    study = tmp_path / "study.yaml"
+    study.write_text(textwrap.dedent(_STUDY).replace("  full_lqr: {travel_ref_m: [0.005, 0.5]}\n", ""))
+    out = tmp_path / "out"
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert design.main([str(study), "--vehicle", "half_bus", "--out", str(out), "--quiet"]) == 2
+    assert "holds the output of a different study" in capsys.readouterr().err
+    assert design.main([str(study), "--vehicle", "full_bus", "--out", str(out), "--quiet", "--no-plots"]) == 0
+
+
 @pytest.mark.slow  # ~25 s loaded: 24 designs, then one full-bus design simulated for 3 x 60 s
 def test_a_full_bus_front_point_simulated_in_mujoco_holds_its_exact_value(tmp_path):
     import pandas as pd

@@ -143,7 +143,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:
             raise check.fail("families", only[0], "is a whole-vehicle controller: it needs vehicle half_bus or full_bus")
-    digest = hashlib.sha256(json.dumps([data, config.to_dict()], sort_keys=True, default=str).encode()).hexdigest()
+    given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
+    digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
     return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search, verify)
 
 
