@@ -103,6 +103,26 @@ def test_the_vehicle_option_is_checked_in_one_line(tmp_path, capsys):
     assert "vehicle: 'bicycle' is not a vehicle" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # ~6 s loaded: a search of two families
+def test_a_bus_front_points_config_reproduces_its_objectives(tmp_path):
+    import pandas as pd
+
+    study = tmp_path / "study.yaml"
+    study.write_text(textwrap.dedent(_STUDY).replace("skyhook: {c_sky: [1000.0, 100000.0]}",
+                                                     "passive: {c1: [1000.0, 20000.0], k1: [20000.0, 200000.0]}"))
+    out = tmp_path / "out"
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    fronts = pd.read_parquet(out / "fronts.parquet")
+    assert set(fronts["family"]) == {"passive", "full_lqr"}
+    for family, rows in fronts.groupby("family", sort=False):
+        config = load_config(out / "configs" / f"{family}_{len(rows) - 1:03d}.yaml")
+        assert config.run.vehicle == "full_bus" and config.run.controller == FAMILIES[family].controller
+        spec = FAMILIES[family]
+        again = BusContext.of(config, "full_bus").evaluate(spec, spec.defaults(config), [ROAD])[0]
+        for objective in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio"):
+            assert again[objective] == pytest.approx(rows.iloc[-1][objective], rel=1e-12), (family, objective)
+
+
 def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys):
     """--vehicle changes the study: its trials in study.db are not the other vehicle's (refused without --force)."""
     study = tmp_path / "study.yaml"
