@@ -100,7 +100,8 @@ def test_the_vehicle_option_is_checked_in_one_line(tmp_path, capsys):
     study = tmp_path / "study.yaml"
     study.write_text(textwrap.dedent(_STUDY))
     assert design.main([str(study), "--vehicle", "bicycle", "--out", str(tmp_path / "out"), "--quiet"]) == 2
-    assert "vehicle: 'bicycle' is not a vehicle" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--vehicle 'bicycle': is not a vehicle" in err and len(err.strip().splitlines()) == 1, err
 
 
 @pytest.mark.slow  # ~6 s loaded: a search of two families

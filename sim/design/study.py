@@ -113,6 +113,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
         raise check.fail("name", name, "must be a name of letters, digits, _ - .")
+    if vehicle is not None and vehicle not in VEHICLES:  # --vehicle's, named as the user gave it
+        raise ConfigError(f"--vehicle {vehicle!r}: is not a vehicle; allowed: {', '.join(VEHICLES)}")
     vehicle = vehicle or data.get("vehicle", "quarter_bus")
     if vehicle not in VEHICLES:
         raise check.fail("vehicle", vehicle, f"is not a vehicle; allowed: {', '.join(VEHICLES)}")
