@@ -22,14 +22,7 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
-
-def _best(function, repeats):
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - started)
-    return min(times)
+from timing import bare_quarter_bus_loop, best_of  # noqa: E402 - bench/ is the script's own folder
 
 
 class _Timed:
@@ -57,29 +50,20 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-    import mujoco
     import numpy as np
 
-    from models.quarter_bus import compile_model
     from sim.config import load_config
     from sim.suite.episode import build_controller
     from sim.suite.fast_episode import run_fast_episode
 
     config = load_config(None, args.set)
-    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
-    model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
-    data = mujoco.MjData(model)
+    steps, bare_loop = bare_quarter_bus_loop(config)
 
-    def bare_loop():
-        mujoco.mj_resetData(model, data)
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-
-    bare = _best(bare_loop, args.repeats)
+    bare = best_of(bare_loop, args.repeats)
     print(f"bare mj_step loop, {steps} steps                      {bare * 1e3:8.2f} ms")
     lqr = build_controller(config, "lqr")
     run_fast_episode(config, lqr, "bump", 0)
-    episode = _best(lambda: run_fast_episode(config, lqr, "bump", 0), args.repeats)
+    episode = best_of(lambda: run_fast_episode(config, lqr, "bump", 0), args.repeats)
     print(f"5-s lqr episode, bump                               {episode * 1e3:8.2f} ms  = {episode / bare:5.2f}x the bare loop")
     default_horizon = load_config().controllers["mpc"]["horizon"]
     for horizon in dict.fromkeys([args.horizon, default_horizon]):
@@ -88,7 +72,7 @@ def main(argv=None) -> int:
         mpc = build_controller(horizon_config, "mpc")
         build = time.perf_counter() - started
         run_fast_episode(horizon_config, mpc, "bump", 0)
-        episode = _best(lambda: run_fast_episode(horizon_config, mpc, "bump", 0), args.repeats)
+        episode = best_of(lambda: run_fast_episode(horizon_config, mpc, "bump", 0), args.repeats)
         failures = mpc.failures
         timed = _Timed(mpc)  # a run of its own: the timer's calls are not in the episode's time
         run_fast_episode(horizon_config, timed, "bump", 0)

@@ -18,18 +18,10 @@ import argparse
 import os
 import pathlib
 import sys
-import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
-
-def _best(function, repeats):
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - started)
-    return min(times)
+from timing import bare_quarter_bus_loop, best_of  # noqa: E402 - bench/ is the script's own folder
 
 
 def main(argv=None) -> int:
@@ -38,26 +30,17 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-    import mujoco
     import numpy as np
 
-    from models.quarter_bus import compile_model
     from sim.config import load_config
     from sim.suite.episode import build_controller, run_episode
     from sim.suite.fast_episode import run_fast_episode
     from sim.suite.tasks import OBSERVATIONS
 
     config = load_config()
-    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
-    model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
-    data = mujoco.MjData(model)
+    steps, bare_loop = bare_quarter_bus_loop(config)
 
-    def bare_loop():
-        mujoco.mj_resetData(model, data)
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-
-    bare = _best(bare_loop, args.repeats)
+    bare = best_of(bare_loop, args.repeats)
     step_us = bare / steps * 1e6
 
     controller = build_controller(config, "nn")
@@ -81,10 +64,10 @@ def main(argv=None) -> int:
         for observation in observations:
             controller(observation)
 
-    network_us = _best(network_loop, args.repeats) / steps * 1e6
-    call_us = _best(controller_loop, args.repeats) / steps * 1e6
-    fast = _best(lambda: run_fast_episode(config, "nn", "step", 0), args.repeats)
-    slow = _best(lambda: run_episode(config, "nn", "step", 0), max(1, args.repeats // 2))
+    network_us = best_of(network_loop, args.repeats) / steps * 1e6
+    call_us = best_of(controller_loop, args.repeats) / steps * 1e6
+    fast = best_of(lambda: run_fast_episode(config, "nn", "step", 0), args.repeats)
+    slow = best_of(lambda: run_episode(config, "nn", "step", 0), max(1, args.repeats // 2))
 
     print(f"bare RK4 mj_step of the quarter bus      {step_us:8.2f} us/step")
     print(f"nn forward + on-line update (rtrl)       {network_us:8.2f} us/step  = {network_us / step_us:5.2f}x mj_step (target <= 3x)")

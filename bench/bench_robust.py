@@ -19,14 +19,7 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
-
-def _best(function, repeats):
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - started)
-    return min(times)
+from timing import bare_quarter_bus_loop, best_of  # noqa: E402 - bench/ is the script's own folder
 
 
 def main(argv=None) -> int:
@@ -35,33 +28,24 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-    import mujoco
 
     from controllers.robust_design import RobustParams, synthesise
-    from models.quarter_bus import compile_model
     from sim.config import load_config
     from sim.suite.fast_episode import run_fast_episode
 
     config = load_config()
-    steps = round(config.simulation.duration_s / config.simulation.control_period_s)
-    model = compile_model(config.plant, config.simulation.timestep_s, config.simulation.integrator)
-    data = mujoco.MjData(model)
-
-    def bare_loop():
-        mujoco.mj_resetData(model, data)
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
+    steps, bare_loop = bare_quarter_bus_loop(config)
 
     for kind in ("hinf", "h2"):
         started = time.perf_counter()
         synthesise(kind, RobustParams(), kind)
         print(f"{kind} synthesis (balanced), once per process   {time.perf_counter() - started:8.2f} s")
-    bare = _best(bare_loop, args.repeats)
+    bare = best_of(bare_loop, args.repeats)
     print(f"bare mj_step loop, {steps} steps               {bare * 1e3:8.2f} ms")
     episodes = {}
     for name in ("lqr", "hinf", "h2"):
         run_fast_episode(config, name, "step", 0)  # the synthesis and the first call's imports, not timed
-        episodes[name] = _best(lambda: run_fast_episode(config, name, "step", 0), args.repeats)
+        episodes[name] = best_of(lambda: run_fast_episode(config, name, "step", 0), args.repeats)
         print(f"5-s {name:4} episode, sim.suite.fast_episode     {episodes[name] * 1e3:8.2f} ms  = "
               f"{episodes[name] / bare:5.2f}x the bare loop, {episodes[name] / episodes['lqr']:5.2f}x lqr's "
               "(target <= 1.5x)")
