@@ -82,6 +82,23 @@ def _mark(ax, marks) -> None:
                 color="0.35")
 
 
+def _bode_trace(axes, column, frequency, value, **style) -> None:
+    """One response's gain (dB, top row) and unwrapped phase (degrees, bottom row) in ``column``."""
+    label = style.pop("label", None)
+    axes[0, column].semilogx(frequency, 20 * np.log10(np.abs(value)), label=label, **style)
+    axes[1, column].semilogx(frequency, np.degrees(np.unwrap(np.angle(value))), **style)
+
+
+def _bode_column(axes, column, label, marks) -> None:
+    """A Bode column's titles, axis label, grids and marked frequencies."""
+    axes[0, column].set_title(f"{label}: gain, dB", fontsize=10)
+    axes[1, column].set_title("phase, degrees", fontsize=10)
+    axes[1, column].set_xlabel("frequency, Hz")
+    for ax in axes[:, column]:
+        ax.grid(True, which="both", alpha=0.3)
+        _mark(ax, marks)
+
+
 def quarter_figures(folder, frequency, responses, resonance, plant, wk) -> None:
     """The quarter bus's ``transmissibility.png`` (four panels) and ``bode.png``."""
     plt = _pyplot()
@@ -120,15 +137,8 @@ def quarter_figures(folder, frequency, responses, resonance, plant, wk) -> None:
                ("dynamic_tyre_force", "Ft/W, N/m"))
     for column, (output, label) in enumerate(outputs):
         for colour, (name, loops) in zip(colours, responses.items()):
-            value = loops["sampled"]["displacement"][output]
-            axes[0, column].semilogx(frequency, 20 * np.log10(np.abs(value)), color=colour, label=name)
-            axes[1, column].semilogx(frequency, np.degrees(np.unwrap(np.angle(value))), color=colour)
-        axes[0, column].set_title(f"{label}: gain, dB", fontsize=10)
-        axes[1, column].set_title("phase, degrees", fontsize=10)
-        axes[1, column].set_xlabel("frequency, Hz")
-        for ax in axes[:, column]:
-            ax.grid(True, which="both", alpha=0.3)
-            _mark(ax, marks)
+            _bode_trace(axes, column, frequency, loops["sampled"]["displacement"][output], color=colour, label=name)
+        _bode_column(axes, column, label, marks)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Bode: road displacement to each output, 1 kHz sampled loop (unlimited actuator)")
     fig.tight_layout()
@@ -189,17 +199,9 @@ def vehicle_figures(folder, frequency, responses, vehicle, static_tyre_n, marks)
     for column, (output, label) in enumerate(body):
         for colour, (name, loops) in zip(colours, responses.items()):
             for track, outputs in loops["sampled"].items():
-                value = outputs[output]
-                axes[0, column].semilogx(frequency, 20 * np.log10(np.abs(value)), color=colour,
-                                         ls=styles.get(track, "-"), label=f"{name}, {track}")
-                axes[1, column].semilogx(frequency, np.degrees(np.unwrap(np.angle(value))), color=colour,
-                                         ls=styles.get(track, "-"))
-        axes[0, column].set_title(f"{label}: gain, dB", fontsize=10)
-        axes[1, column].set_title("phase, degrees", fontsize=10)
-        axes[1, column].set_xlabel("frequency, Hz")
-        for ax in axes[:, column]:
-            ax.grid(True, which="both", alpha=0.3)
-            _mark(ax, marks)
+                _bode_trace(axes, column, frequency, outputs[output], color=colour, ls=styles.get(track, "-"),
+                            label=f"{name}, {track}")
+        _bode_column(axes, column, label, marks)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(f"Bode: each track's road displacement to the body, 1 kHz sampled loop (unlimited actuator)")
     fig.tight_layout()
