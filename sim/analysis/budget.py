@@ -16,7 +16,8 @@ travel on the bump has a minimum near s = 0.15), takes the first interval from t
 ends fall on either side of the nn's figure (the smallest gains that spend the budget), and bisects it
 in log s until the figure is matched to ``TOLERANCE`` (1 %) or ``MAX_BISECTIONS`` halvings pass. A
 figure that no s of the grid reaches is said so, with the range the grid gives, and the grid's closest
-run is shown. Every run is ``sim.suite.fast_episode`` (bit for bit
+run is shown. The grid is run only up to that first interval (the rest cannot change the answer), and a
+run is made once for both budgets' scans. Every run is ``sim.suite.fast_episode`` (bit for bit
 ``python -m sim.run``'s) on configs/default.yaml: the 20 kN actuator, 1 kHz, 5 s; a tuned row is
 ``python -m sim.run --ctrl C --road R --set <its gains>``.
 
@@ -27,6 +28,7 @@ figures the worst seat's Wk RMS and VDV and the worst corner's travel, tyre load
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -100,50 +102,73 @@ def run(controller: str, road: str, road_overrides=(), overrides=(), duration_s:
 
 @dataclass(frozen=True)
 class Match:
-    """A scan's outcome: the factor and its run's metrics (reached False: the grid's closest run), and
-    the range of the figure over the grid."""
+    """A scan's outcome: the factor and its run's metrics (reached False: the grid's closest run), the
+    range of the figure over the grid where it was not reached (None where it was: the walk stopped at the
+    first bracket), and how many distinct runs the scan needed."""
 
     reached: bool
     factor: float | None
     metrics: dict | None
-    grid_range: tuple[float, float]
+    grid_range: tuple[float, float] | None
     runs: int
+
+
+@functools.lru_cache(maxsize=None)
+def _run_at(controller: str, road: str, road_overrides: tuple, factor: float, duration_s: float,
+            vehicle: str) -> dict | None:
+    """``run`` at ``factor`` times the configured gains, once per process: both budgets' scans of one
+    controller walk the same grid, and a run is deterministic (bit for bit ``sim.run``'s)."""
+    return run(controller, road, road_overrides, gain_overrides(controller, factor), duration_s, vehicle)
 
 
 def scan(controller: str, road: str, metric: str, target: float, road_overrides=(),
          duration_s: float = DURATION_S, vehicle: str = "quarter_bus") -> Match:
     """The factor s of ``controller``'s gains whose run gives figure ``metric`` (a key of ``run``'s figures:
-    ``rms_travel``, ``rms_force``) = ``target`` to ``TOLERANCE``."""
+    ``rms_travel``, ``rms_force``) = ``target`` to ``TOLERANCE``.
+
+    The grid is walked from its smallest s and run only as far as the first bracket: what lies past it
+    cannot change the outcome (the first bracket is the answer), except where it is not reached, and
+    then the whole grid is run for its range and its closest run."""
+    road_overrides = tuple(road_overrides)
+    used = set()
+
     def figure(s):
-        m = run(controller, road, road_overrides, gain_overrides(controller, s), duration_s, vehicle)
+        used.add(s)
+        m = _run_at(controller, road, road_overrides, s, duration_s, vehicle)
         return (m, float("nan") if m is None else m[metric])
 
-    grid = [(s, *figure(s)) for s in GRID]
-    values = [v for _, _, v in grid if math.isfinite(v)]
-    runs = len(grid)
-    for (s0, m0, v0), (s1, _, v1) in zip(grid, [*grid[1:], (math.nan, None, math.nan)]):
+    grid = []  # (s, metrics, figure), run in order as the walk needs them
+
+    def at(k):
+        while len(grid) <= k < len(GRID):
+            grid.append((GRID[len(grid)], *figure(GRID[len(grid)])))
+        return grid[k] if k < len(GRID) else (math.nan, None, math.nan)
+
+    for k in range(len(GRID)):
+        (s0, m0, v0), (s1, _, v1) = at(k), at(k + 1)
         if math.isfinite(v0) and abs(v0 / target - 1.0) <= TOLERANCE:
-            return Match(True, s0, m0, (min(values), max(values)), runs)
+            return Match(True, s0, m0, None, len(used))
         if not (math.isfinite(v0) and math.isfinite(v1)) or (v0 - target) * (v1 - target) > 0:
             continue
         low, high, low_value = math.log(s0), math.log(s1), v0
         for _ in range(MAX_BISECTIONS):
             mid = 0.5 * (low + high)
             m, v = figure(math.exp(mid))
-            runs += 1
             if not math.isfinite(v):
                 break
             if abs(v / target - 1.0) <= TOLERANCE:
-                return Match(True, math.exp(mid), m, (min(values), max(values)), runs)
+                return Match(True, math.exp(mid), m, None, len(used))
             if (v - target) * (low_value - target) > 0:
                 low, low_value = mid, v
             else:
                 high = mid
         break  # the first bracket only: a later one would be another branch of the curve
+    at(len(GRID) - 1)  # not reached: the whole grid, for its range and its closest run
+    values = [v for _, _, v in grid if math.isfinite(v)]
     if not values:
-        return Match(False, None, None, (math.nan, math.nan), runs)
+        return Match(False, None, None, (math.nan, math.nan), len(used))
     s, m, _ = min((g for g in grid if math.isfinite(g[2])), key=lambda g: abs(g[2] - target))
-    return Match(False, s, m, (min(values), max(values)), runs)
+    return Match(False, s, m, (min(values), max(values)), len(used))
 
 
 HEADER = ["controller", "budget", "matched", "scan", "factor s", "gains", "RMS travel mm", "RMS force kN", "Wk RMS m/s2",
