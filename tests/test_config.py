@@ -1,8 +1,10 @@
 """Typed config: defaults, overlays, --set, and a one-line error for every bad value."""
 
 import math
+import pathlib
 
 import pytest
+import yaml
 
 from sim.config import dump_config, from_mapping, load_config, parse_set_option
 from sim.errors import ConfigError
@@ -34,6 +36,14 @@ def test_a_partial_file_is_laid_over_the_defaults(tmp_path):
 def test_dumped_config_reads_back_to_the_same_config(tmp_path):
     config = load_config("configs/paper.yaml", ["plant.c1=400", "controllers.pid.kp=1000"])
     assert load_config(write(tmp_path, dump_config(config))) == config
+
+
+@pytest.mark.parametrize("path", sorted(str(p) for p in pathlib.Path("configs").glob("*.yaml")))
+@pytest.mark.parametrize("overrides", [[], ["run.vehicle=full_bus", "plant.c1=400.5", "actuator.force_limit_n=null"]])
+def test_the_fast_yaml_emitter_writes_the_pure_python_emitters_text(path, overrides):
+    """dump_config uses libyaml's emitter for speed: its text must be PyYAML's own, byte for byte."""
+    config = load_config(path, overrides)
+    assert dump_config(config) == yaml.safe_dump(config.to_dict(), sort_keys=False)
 
 
 def test_set_options_apply_in_order():

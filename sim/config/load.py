@@ -110,9 +110,14 @@ def load_config(path: str | pathlib.Path | None = None, overrides: list[str] = (
     return dataclasses.replace(config, source=source, overrides=tuple(overrides))
 
 
+# libyaml's emitter where PyYAML was built with it: the same text as the pure-Python one (a test holds the
+# two equal on every shipped config) in a quarter of the time; sim.design writes a config per front point.
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def dump_config(config: Config) -> str:
     """Returns the config as YAML text that ``load_config`` reads back to the same config."""
-    return yaml.safe_dump(config.to_dict(), sort_keys=False)
+    return yaml.dump(config.to_dict(), Dumper=_DUMPER, sort_keys=False)
 
 
 def check_quarter_bus(config: Config, command: str) -> None:
