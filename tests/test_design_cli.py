@@ -4,7 +4,6 @@ computes nothing, a killed study resumed, bad input refused in one line, an all-
 import os
 import pathlib
 import signal
-import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -37,6 +36,16 @@ def _write(tmp_path, text, name="study.yaml"):
     return path
 
 
+def _complete(out) -> set:
+    """(study, trial number) of every complete trial in the output's journal, read by Optuna's own reader."""
+    import optuna
+
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "study.journal")))
+    return {(name, t.number) for name in optuna.get_all_study_names(storage)
+            for t in optuna.load_study(study_name=name, storage=storage).get_trials(
+                deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))}
+
+
 def _study(tmp_path, trials=24, **replace):
     text = _STUDY.replace("TRIALS", str(trials))
     for old, new in replace.items():
@@ -48,7 +57,7 @@ def _study(tmp_path, trials=24, **replace):
 def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(tmp_path, capsys):
     out = tmp_path / "out"
     assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet"]) == 0
-    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study.db",
+    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study.journal",
                  "figures/wk_rms_body_acc_m_s2__rms_suspension_travel_m.png"):
         assert (out / name).is_file(), name
     fronts = pd.read_csv(out / "fronts.csv")
@@ -77,8 +86,7 @@ def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(t
     first = (out / "fronts.csv").read_text()
     assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
     assert (out / "fronts.csv").read_text() == first
-    with sqlite3.connect(out / "study.db") as db:
-        assert db.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0] == 48
+    assert len(_complete(out)) == 48
 
 
 @pytest.mark.slow
@@ -92,20 +100,14 @@ def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path):
     deadline = time.monotonic() + 120
     while done < 30 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.2)
-        try:
-            with sqlite3.connect(out / "study.db", timeout=1) as db:
-                done = db.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
-        except sqlite3.DatabaseError:
-            pass
+        done = len(_complete(out)) if (out / "study.journal").exists() else 0
     assert process.poll() is None, "the study finished before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()
-    with sqlite3.connect(out / "study.db") as db:
-        kept = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
+    kept = _complete(out)
     assert 30 <= len(kept) < 800
     assert subprocess.run(command, env={**os.environ, "PYTHONPATH": str(ROOT)}).returncode == 0
-    with sqlite3.connect(out / "study.db") as db:
-        complete = db.execute("select trial_id from trials where state = 'COMPLETE'").fetchall()
+    complete = _complete(out)
     assert len(complete) == 800 and set(kept) <= set(complete)
 
 

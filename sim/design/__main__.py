@@ -1,7 +1,7 @@
 """``python -m sim.design STUDY.yaml``: Pareto fronts of linear controllers from the exact stationary statistics.
 
 Reads a design study (``sim.design.study``; docs/design.md), searches each family with Optuna's
-NSGA-II sampler in an SQLite storage in the output folder (a killed study resumes: the same command
+NSGA-II sampler in Optuna's journal file in the output folder (a killed study resumes: the same command
 runs only the missing trials), draws the LQ front (``sim.design.lq``), simulates the final front
 points in MuJoCo (``sim.design.verify``) and writes into ``--out DIR`` (default
 ``runs/design/<study name>``) the fronts (CSV, Parquet), a config per front point, the figures and
@@ -25,6 +25,7 @@ from sim.errors import UserError  # noqa: E402
 
 PROG = "python -m sim.design"
 NO_FEASIBLE_EXIT = 1
+JOURNAL = "study.journal"  # the trials (sim.design.journal): a rerun resumes from them
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -62,11 +63,11 @@ def _prepare(out: pathlib.Path, study, force: bool):
         what = "a different study (or this one edited)" if info else "another command"
         raise UserError(f"--out {str(out)!r}: holds the output of {what}; choose another --out, or add --force "
                         "to replace it")
-    folder = outputs.OutputFolder.open(out, PROG, replace=replace, may_differ=lambda r: r == "study.db",  # Optuna's
-                                       may_keep=lambda r: r.startswith("study.db-"))
+    folder = outputs.OutputFolder.open(out, PROG, replace=replace,
+                                       may_differ=lambda r: r == JOURNAL)  # appended to by Optuna's journal
     folder.write_text("study.json", json.dumps({"digest": study.digest, "source": study.source}, indent=2) + "\n")
-    if not (out / "study.db").exists():
-        folder.write_bytes("study.db", b"")  # an empty file is an empty SQLite database; recorded, then Optuna's
+    if not (out / JOURNAL).exists():
+        folder.write_bytes(JOURNAL, b"")  # an empty journal is an empty storage; recorded, then Optuna's
     return folder
 
 
@@ -81,7 +82,7 @@ def _run(args) -> int:
     study = load_study(args.study, args.vehicle)
     out = args.out or pathlib.Path("runs") / "design" / study.name
     folder = _prepare(out, study, args.force)
-    storage = search.open_storage((out / "study.db").resolve())
+    storage = search.open_storage((out / JOURNAL).resolve())
     total = int(study.search["trials"]) * len(study.families)
     print(f"{args.study}: {len(study.families)} families x {study.search['trials']} trials on "
           f"{'; '.join(r.label for r in study.roads)}; output {out}/", file=sys.stderr)

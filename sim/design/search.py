@@ -1,5 +1,5 @@
 """The search of one family: Optuna's NSGA-II sampler over the family's ranges, every trial scored by
-the exact stationary statistics (``sim.design.families.Context.evaluate``), in an SQLite storage, so
+the exact stationary statistics (``sim.design.families.Context.evaluate``), in Optuna's journal file, so
 that a killed study resumes: the same command runs only the trials still missing (the sampler's
 generations are rebuilt from the storage; a resumed study is a valid NSGA-II run, not the same
 trials as an uninterrupted one).
@@ -42,23 +42,10 @@ def _suggest(trial, ranges) -> dict[str, float]:
 
 
 def open_storage(path):
-    """Optuna's SQLite storage at ``path``, in WAL mode with normal sync: a commit per trial costs 10 ms
-    instead of 55 (the fsync of every rollback journal), and a killed process still leaves a consistent
-    database (WAL survives a process's death; only a crash of the machine may lose the last trials)."""
-    import optuna
-    import sqlalchemy
+    """The study's trial store at ``path``: Optuna's journal file (``sim.design.journal``)."""
+    from sim.design.journal import open_journal
 
-    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
-
-    def on_connect(connection, _record):
-        cursor = connection.cursor()
-        cursor.execute("PRAGMA journal_mode=WAL")
-        cursor.execute("PRAGMA synchronous=NORMAL")
-        cursor.close()
-
-    sqlalchemy.event.listen(storage.engine, "connect", on_connect)
-    storage.engine.dispose()  # the connection made while creating the tables had no pragma
-    return storage
+    return open_journal(path)
 
 
 def run_family(study, family: str, storage, progress=None) -> list:
