@@ -14,3 +14,10 @@ def _own_controller_registry(monkeypatch):
 
     monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))
     monkeypatch.setattr(registry, "_LAZY", dict(registry._LAZY))  # importing nn moves it from here
+
+
+def pytest_collection_modifyitems(config, items):
+    """The slow tier first (a stable sort: each file's order kept). pytest-xdist hands the tests out in this
+    order, so the minute-long ones start on every core at once instead of last on one: the whole suite took
+    23 min of wall for 27 min of CPU on two cores when the doc-figure scans came at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
