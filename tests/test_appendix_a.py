@@ -20,6 +20,7 @@ def references():
 
 @pytest.mark.parametrize("road", ["step", "bump"])
 @pytest.mark.parametrize("controller", ["passive", "pd"], ids=["open_loop", "pd_closed_loop"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_model_matches_appendix_a_and_converges(references, road, controller):
     expected = references[road, controller]
     coarse, peak = validation.relative_error(PAPER, road, controller, expected)

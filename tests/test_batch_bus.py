@@ -79,6 +79,7 @@ def test_the_plants_of_a_bus_sweep_change_the_bus_as_the_file_says(tmp_path):
     assert len({r.run_id for r in result.runs}) == len(result.runs)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_bus_sweep_gives_what_sim_run_gives_and_designs_on_the_nominal_bus(tmp_path):
     path = _write(tmp_path, _SWEEP)
     assert batch.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", *_ARGV]) == 0
@@ -133,6 +134,7 @@ def test_the_quarter_bus_lqr_of_a_sweep_is_designed_on_its_own_table_1_not_on_th
 
 
 @pytest.mark.cluster
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_bus_sweep_gives_one_table_locally_in_a_pool_and_on_a_cluster(tmp_path):
     from distributed import LocalCluster
 
@@ -147,6 +149,7 @@ def test_a_bus_sweep_gives_one_table_locally_in_a_pool_and_on_a_cluster(tmp_path
     pd.testing.assert_frame_equal(one, _table(tmp_path / "cluster"))
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_bus_sweep_resumes_after_ctrl_c_and_after_a_kill_with_the_identical_table(tmp_path, monkeypatch, capsys):
     text = _SWEEP.replace("[pid, nn, modal_skyhook, full_lqr]", "[nn, full_lqr]").replace(
         "    cg_x_m: {values: [-0.6]}", "    cg_x_m: {values: [-0.6, -0.3, 0.3]}")

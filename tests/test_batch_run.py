@@ -44,6 +44,7 @@ def _table(out) -> pd.DataFrame:
 
 
 @pytest.mark.cluster
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_run_gives_the_same_metrics_alone_in_a_local_batch_and_on_a_cluster(tmp_path):
     from distributed import LocalCluster
 
@@ -78,6 +79,7 @@ def test_a_run_gives_the_same_metrics_alone_in_a_local_batch_and_on_a_cluster(tm
                 assert got == pytest.approx(value, rel=1e-9, abs=1e-300), (row.run_id, name)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_computes_only_the_rest(tmp_path, monkeypatch, capsys):
     path = _write(tmp_path, _SWEEP)
     whole, resumed = tmp_path / "whole", tmp_path / "resumed"
@@ -108,6 +110,7 @@ def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_computes_only_the
     pd.testing.assert_frame_equal(_table(whole), _table(resumed))
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_killed_process_leaves_complete_chunks_and_a_rerun_gives_the_identical_table(tmp_path):
     text = _SWEEP.replace("controllers: [passive, pid, nn]", "controllers: [nn]").replace("draws: 3", "draws: 9")
     path = _write(tmp_path, text)

@@ -8,6 +8,7 @@ from sim import benchmark
 from sim.benchmark import tables
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_writes_and_prints_one_row_per_controller_and_scenario(tmp_path, capsys):
     out = tmp_path / "bench"
     code = benchmark.main(["--ctrl", "passive", "skyhook", "lqr", "--duration", "0.3", "--out", str(out)])

@@ -43,6 +43,7 @@ def full_bus(tmp_path_factory):
     return (out / "benchmark.md").read_text()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
     main, seats, exact, models = _tables(full_bus)
     assert len(main) == 3 * len(benchmark.BUS_SCENARIOS)

@@ -305,6 +305,7 @@ def test_a_frequency_band_the_loop_cannot_mean_is_one_line(tmp_path, capsys, opt
     assert not (tmp_path / "f").exists()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_widest_allowed_band_runs_without_a_numerical_warning(tmp_path):
     # pyproject turns RuntimeWarnings from sim.* into errors: the edges of the band compute cleanly
     assert frequency.main(["--fmin", "1e-4", "--fmax", "500", "--ctrl", "passive,pd", "--points", "20",
@@ -323,6 +324,7 @@ def test_a_200_km_two_track_road_is_refused_with_its_estimate():
 
 
 # -- diverging runs: one line each ------------------------------------------------------------------
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_ctrl_all_with_diverging_runs_reports_one_line_per_run(tmp_path, capsys):
     # unlimited force and gains 1e11 (inside the magnitude range): pd and skyhook leave MuJoCo's range
     argv = ["--vehicle", "half_bus", "--ctrl", "all", "--set", "actuator.force_limit_n=null",

@@ -128,6 +128,7 @@ def _short_paper(duration_s=1.5):
 
 @pytest.mark.parametrize("vehicle", BUSES)
 @pytest.mark.parametrize("road, controller", [("step", "passive"), ("pothole", "pd"), ("bumps", "pd")])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
     from sim.suite.vehicles import bus_parameters, with_vehicle
 

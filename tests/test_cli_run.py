@@ -37,6 +37,7 @@ def test_config_yaml_reproduces_the_run(tmp_path):
     assert (first / "trace.csv").read_bytes() == (second / "trace.csv").read_bytes()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_all_runs_every_controller_on_the_same_road(tmp_path, capsys):
     out = tmp_path / "all"
     assert run.main(["--ctrl", "all", "--out", str(out), *SHORT]) == 0
@@ -142,6 +143,7 @@ def test_controller_returning_nan_fails_cleanly(tmp_path, capsys):
     assert "non-finite force" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_module_entry_point_runs_as_a_subprocess(tmp_path):
     completed = subprocess.run([sys.executable, "-m", "sim.run", "--ctrl", "p", "--out", str(tmp_path / "o"),
                                 *SHORT], capture_output=True, text=True, timeout=120)
@@ -203,6 +205,7 @@ def test_out_replaces_an_earlier_run(tmp_path):
     ("return [1.0, 2.0]", "controller returned [1.0, 2.0]; the force in N must be one real number"),
     ("return '12'", "controller returned '12'"),
 ], ids=["raises", "two_forces", "text"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_failing_plugin_controller_fails_alone(tmp_path, capsys, body, reason):
     plugin = tmp_path / "broken_controller.py"
     name = f"broken_{abs(hash(body)) % 10**6}"
@@ -233,6 +236,7 @@ def test_validate_reports_bad_config_in_one_line(tmp_path, capsys, text, message
     assert len(err.strip().splitlines()) == 1 and __import__("re").search(message, err), err
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_compare_can_write_into_its_own_folder_again(tmp_path):
     from sim import compare
 

@@ -27,6 +27,7 @@ def _tables(text: str) -> dict[str, dict[str, list[str]]]:
 
 
 @pytest.mark.parametrize("vehicle", BUSES)
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_bus_comparison_has_its_rows_and_figures(tmp_path, capsys, vehicle):
     out = tmp_path / "cmp"
     assert compare.main(["--vehicle", vehicle, "--duration", "0.6", "--no-robustness", "--out", str(out)]) == 0

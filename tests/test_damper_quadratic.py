@@ -38,6 +38,7 @@ def test_the_table_meets_the_quadratic_at_its_points_and_is_odd():
     assert model.nu == 2 + 2 * n.quadratic_stages  # a rebound and a compression actuator per segment
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_model_quadratic_damper_meets_the_reference():
     config = _config()
     case = nonlinear_validation.case(config, "step", "passive", "quadratic damper")

@@ -33,6 +33,7 @@ def _worst(config, controller):
 @pytest.mark.parametrize("vehicle, family", [("full_bus", "passive"), ("full_bus", "skyhook"), ("full_bus", "pid"),
                                              ("full_bus", "lqr"), ("full_bus", "full_lqr"), ("half_bus", "hybrid"),
                                              ("half_bus", "full_lqr")])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_bus_design_values_are_the_stationary_modules_expected_values(vehicle, family):
     """Two routes: the design's eigendecomposition of the first-order closed loop integrated by Simpson on
     2001 log-spaced frequencies with the analogue Wk, and stationary's per-line solve of M, C, K summed on
@@ -48,6 +49,7 @@ def test_the_bus_design_values_are_the_stationary_modules_expected_values(vehicl
         assert got[name] == pytest.approx(value, rel=tolerance, abs=1e-12), name
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_changed_passive_suspension_is_every_corners():
     config = load_config(None, [*BASE, "run.vehicle=full_bus"])
     changed = load_config(None, [*BASE, "run.vehicle=full_bus", "plant.c1=6000", "plant.k1=150000"])

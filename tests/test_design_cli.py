@@ -152,6 +152,7 @@ def test_a_missing_study_file_is_one_line(tmp_path, capsys):
     assert "none.yaml: no such study file" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, capsys):
     study = _study(tmp_path, trials=8, **{"verify:": "constraints: {travel: {limit_m: 1.0e-5}}\nverify:"})
     code = design.main([str(study), "--out", str(tmp_path / "out"), "--quiet"])
@@ -159,6 +160,7 @@ def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, 
     assert "Every design is infeasible" in (tmp_path / "out" / "summary.md").read_text()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_output_of_another_study_is_kept_without_force(tmp_path, capsys):
     out = tmp_path / "out"
     assert design.main([str(_study(tmp_path, trials=8)), "--out", str(out), "--quiet", "--no-plots"]) == 0

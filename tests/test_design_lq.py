@@ -63,6 +63,7 @@ def test_the_lqr_is_the_optimum_of_its_own_weights_only():
     assert mismatched > bound * (1 + 1e-3)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_swept_lqr_gives_a_front_on_the_iso_road():
     """lq_front on a band-limited ISO road: stable, non-dominated, ordered along the first objective."""
     from sim.design.study import Study

@@ -15,6 +15,7 @@ SECONDS = 120.0
 
 
 @pytest.mark.parametrize("controller", ["skyhook", "pid"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_runs_vdv_is_the_gaussian_value_of_the_exact_wk_rms(controller):
     """Measured (one 120-s run each, seed 0): skyhook +0.32 %, PID -0.48 % from (3 T)^(1/4) x the exact Wk RMS (the
     lightly damped passive bus, not tested here: -4.4 % and +2.0 % on seeds 0 and 1, its narrow band's fourth

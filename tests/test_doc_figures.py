@@ -122,7 +122,8 @@ _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`r
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
-# the commands of more than ~10 s here (the others start Python and run one short episode)
+# the commands of more than ~10 s here (the others start Python and run one short episode): run first, so that
+# pytest-xdist starts them on every core at once
 SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY,
         *_BUS_COMPARES.values(),
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
@@ -589,8 +590,8 @@ def test_the_comparison_catches_a_changed_figure():
     assert not agrees("67.23 / 0.327", "67.23 / 0.326")
 
 
-@pytest.mark.parametrize("command", [pytest.param(c, marks=[pytest.mark.slow] if c in SLOW else [], id=c[:70])
-                                     for c in COMMANDS])
+@pytest.mark.slow  # every command is a process of 1 s to minutes (SLOW: the minute-long ones), the fast tier none
+@pytest.mark.parametrize("command", [pytest.param(c, id=c[:70]) for c in sorted(COMMANDS, key=lambda c: c not in SLOW)])
 def test_the_pages_figures_are_what_the_command_prints(command, tmp_path_factory):
     problems = problems_of(command, run(command, tmp_path_factory))
     assert not problems, "\n".join(problems)

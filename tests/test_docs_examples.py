@@ -422,7 +422,8 @@ def _cases():
         steps, _, _ = plan(page)
         for slow in (False, True):
             if any(step.slow == slow for step in steps):
-                marks = [pytest.mark.slow] if slow else []
+                # README's quick commands take ~20 s together: over the fast tier's share (pyproject.toml markers)
+                marks = [pytest.mark.slow] if slow or page == "README.md" else []
                 yield pytest.param(page, slow, marks=marks, id=f"{page}-{'slow' if slow else 'default'}")
 
 

@@ -17,6 +17,7 @@ SPEC = {"m1": {"uniform": [-0.2, 0.4]}, "k1": {"uniform": [-0.2, 0.2]}, "c1": {"
 
 
 @pytest.mark.parametrize("env_id", list(sim.envs.ENV_IDS.values()))
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_check_env_passes_for_every_id(env_id):
     env = gym.make(env_id, episode_s=0.5)
     with warnings.catch_warnings():

@@ -237,6 +237,7 @@ def test_rendering_returns_frames_of_the_moving_bus(vehicle, task):
 # -- the body's forces as the action (action="body", sim.envs.actions) -------------------------------
 
 @pytest.mark.parametrize("vehicle", BUSES)
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_body_actions_reach_the_corners_as_the_wanted_generalised_forces(vehicle):
     from controllers.coupled_base import corner_to_modal_map
     from sim.suite.vehicles import bus_parameters

@@ -8,6 +8,7 @@ import pytest
 
 
 @pytest.mark.parametrize("module", ["sim.envs", "sim.suite.roads", "sim.suite.tasks"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_import_on_a_headless_machine_prints_nothing(module):
     # No display and no MUJOCO_GL: dm_control then probes GLFW at import, which warned on stderr.
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL")}
@@ -59,6 +60,7 @@ def test_sb3_make_vec_env_and_evaluate_policy_run_every_id(env_id):
     venv.close()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_ppo_given_an_id_learns_a_rollout():
     from stable_baselines3 import PPO
 
@@ -87,6 +89,7 @@ def rendered():
 
 @pytest.mark.render
 @pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_render_returns_a_frame_of_the_scene(rendered, env_id):
     rest, moved, again, metadata = rendered[env_id]
     assert rest.shape == (270, 480, 3) and rest.dtype == np.uint8

@@ -91,6 +91,7 @@ def entry_point_run(tmp_path_factory):
     return code, out, printed.getvalue()
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_entry_point_writes_figures_and_csv(entry_point_run):
     code, out, printed = entry_point_run
     assert code == 0

@@ -98,6 +98,7 @@ def _reference_outputs(vehicle, kx, kw, frequency, weights):
     return {key: np.array(values) for key, values in out.items()}
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_every_continuous_csv_column_is_the_reference_solved_by_hand(entry_point_run):
     vehicle_name, code, _, _, rows = entry_point_run
     assert code == 0

@@ -31,6 +31,7 @@ def test_lyapunov_variance_of_the_road_is_the_integral_of_its_psd():
 
 
 @pytest.mark.parametrize("name", ["passive", "skyhook", "lqr"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_simulated_rms_matches_the_stationary_values_within_2_percent(name):
     gain = lyapunov.feedback_gain(name, dict(CONFIG.controllers.get(name) or {}))
     exact = lyapunov.stationary_rms(CONFIG.plant, gain, ROAD)

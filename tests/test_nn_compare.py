@@ -20,6 +20,7 @@ def test_compare_writes_figures_and_table(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_compare_robustness_table_has_every_plant(tmp_path):
     out = tmp_path / "cmp"
     assert compare.main(["--out", str(out), "--duration", "0.2"]) == 0

@@ -219,6 +219,7 @@ def test_paper_values_diverge_and_are_reported_as_failed():
     assert result.metrics == {}
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_pid_run_never_imports_torch(tmp_path):
     code = (
         "import sys; from sim import run; "

@@ -289,6 +289,7 @@ def _hostile_outputs(tmp_path):
 
 @pytest.mark.parametrize("module", ["sim.run", "sim.batch", "sim.compare", "sim.benchmark", "sim.train",
                                     "render.still", "render.compare", "render.ci_artifacts"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_an_output_path_that_cannot_be_written_is_one_line(tmp_path, capsys, module):
     sweep = tmp_path / "sweep.yaml"
     sweep.write_text("controllers: [pid]\nduration_s: 0.05\n")
@@ -378,6 +379,7 @@ def _osmesa_missing() -> bool:
 @pytest.mark.skipif(not _osmesa_missing(), reason="libOSMesa is installed here: nothing is missing")
 @pytest.mark.parametrize("platform", [None, "egl"], ids=["alone", "with_PYOPENGL_PLATFORM_egl"])
 @pytest.mark.parametrize("argv", [["render.still", "--time", "0.1"], ["sim.run", "--video"]])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_missing_osmesa_is_one_line_without_an_ignored_exception(tmp_path, argv, platform):
     env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
     env.update({"MUJOCO_GL": "osmesa", **({"PYOPENGL_PLATFORM": platform} if platform else {})})

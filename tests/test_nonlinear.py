@@ -182,6 +182,7 @@ def test_the_spring_table_meets_the_cubic_at_its_points_and_hardens():
     assert table.force_n(0.5 * n.table_start_m) == 0.0 and all(r > 0 for r in table.stiffness_n_m)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_model_spring_and_damper_meet_the_reference():
     config = _config()
     case = nonlinear_validation.case(config, "step", "passive", "spring + damper")

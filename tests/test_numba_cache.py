@@ -46,6 +46,7 @@ def _call(folder: pathlib.Path) -> tuple[float, int]:
 
 
 @pytest.mark.parametrize("edit", ["function", "constant"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_editing_an_inlined_dependency_recompiles_the_kernel_that_inlines_it(tmp_path, edit):
     (tmp_path / "kernel_module.py").write_text(_KERNEL)
     (tmp_path / "law_module.py").write_text(_LAW.format(gain=2.0, offset=1.0))

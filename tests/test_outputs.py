@@ -121,6 +121,7 @@ def test_an_output_file_edited_since_it_was_written_is_kept(tmp_path, capsys, co
 
 
 @pytest.mark.parametrize("command", ["sim.run", "sim.compare", "sim.benchmark", "sim.batch"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_manifest_lists_every_file_written_and_a_rerun_replaces_the_folder(tmp_path, capsys, command):
     out = tmp_path / "out"
     for _ in range(2):
@@ -199,6 +200,7 @@ sys.exit(run.main(["--ctrl", sys.argv[1], "--duration", "0.2", "--out", sys.argv
 """
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_two_runs_finishing_into_one_folder_at_once_each_leave_a_complete_folder(tmp_path):
     out = tmp_path / "shared"
     assert _run(out) == 0  # an earlier run, so both racers replace a folder
@@ -240,6 +242,7 @@ def test_no_folder_is_created_before_the_input_is_validated(tmp_path, capsys, co
 
 
 @pytest.mark.render
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_ci_artifacts_keep_other_files_and_never_overwrite_one(tmp_path, capsys):
     from render import ci_artifacts
 

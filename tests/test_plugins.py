@@ -24,6 +24,7 @@ def _readme_example():
     return name, code, command, config
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_readmes_plugin_example_runs_as_written(tmp_path):
     """In a fresh folder, as a reader would: the file README names, the command it prints, its config line."""
     import os
@@ -68,6 +69,7 @@ plants:
 
 
 @pytest.mark.cluster
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_a_plugin_controller_runs_in_a_sweep_on_local_workers_and_on_dask(tmp_path):
     from distributed import LocalCluster
 
@@ -126,6 +128,7 @@ def test_render_draws_the_iso_road_the_episode_drove():
     assert [drawn.height(t) for t in trace.t[::50]] == pytest.approx(list(trace.W[::50]), abs=1e-12)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_sim_compare_takes_a_plugin_controller(tmp_path, capsys):
     from sim import compare
 

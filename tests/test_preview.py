@@ -19,6 +19,7 @@ from sim.errors import ConfigError
 
 
 @pytest.mark.parametrize("period, n", [(0.001, 1), (0.001, 40), (0.002, 150)], ids=["1ms-N1", "1ms-N40", "2ms-N150"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_preview_gains_solve_the_augmented_riccati_equation(period, n):
     p = LQRParams()
     a, b, q, r, s = _augmented(p, period, n)
@@ -273,6 +274,7 @@ def test_on_the_bus_the_wheelbase_preview_hides_the_sensor_delay_from_the_rear_w
     assert wheelbase < own < blind  # 50 ms of the 600 ms wheelbase delay: the rear's scans are never late
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_benchmark_runs_preview_lqr_with_the_sensor_on(tmp_path, capsys):
     from sim import benchmark
 

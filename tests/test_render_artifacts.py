@@ -52,6 +52,7 @@ def _bus_region(frame, tile, index=0, columns=1):
 
 
 @pytest.mark.parametrize("name", list(ci_artifacts.VIDEOS))
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     _, manifest, videos = artifacts
     entry, frames = manifest[name], videos[name]

@@ -97,6 +97,7 @@ def test_the_rig_is_no_travelled_road():
 
 @pytest.mark.render
 @pytest.mark.parametrize("vehicle, camera", [("quarter_bus", "side"), ("full_bus", "three_quarter")])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_sim_run_hook_writes_a_video_and_still(tmp_path, vehicle, camera):
     """options.write_video_outputs, which sim.run --video calls, draws a result of every vehicle."""
     import argparse

@@ -55,6 +55,7 @@ def _h2(norm_at, fmax_hz, poles):
 
 @pytest.mark.parametrize("preset", list(PRESETS))
 @pytest.mark.parametrize("kind", ["hinf", "h2"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_projects_closed_loop_has_the_synthesised_norm(quarter_plant, kind, preset):
     controller = controllers.make(kind, PERIOD_S, {"preset": preset})
     reported = controller.synthesis

@@ -100,6 +100,7 @@ def _cosmetic_reason(path, run, carried) -> str | None:
 
 
 @pytest.mark.parametrize("base", _BASES)
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_every_key_of_the_schema_changes_the_run_id_or_is_cosmetic_with_a_reason(base):
     data = config_module.merge(config_module.load_config(None, []).to_dict(), _BASES[base], "", "test")
     data["controllers"].setdefault("skyhook", {"c_sky": 1000.0})  # another controller's section

@@ -168,6 +168,7 @@ def test_configured_but_off_is_the_actuator_bit_for_bit():
 
 
 @pytest.mark.parametrize("name", ["sa_skyhook", "pd"])
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_model_damper_meets_the_independent_reference(name):
     """sim.analysis.nonlinear integrates c' = (c_cmd - c) / tau and F = -c v without MuJoCo."""
     from sim.analysis import nonlinear_validation

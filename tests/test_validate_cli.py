@@ -12,6 +12,7 @@ from sim import validate
 SHORT = "simulation: {duration_s: 0.3}\n"  # the hump and the pothole start at 0.2 s
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_without_a_terminal_the_bar_is_off_and_the_tables_on_stdout(tmp_path, capsys):
     (tmp_path / "short.yaml").write_text(SHORT)
     assert validate.main(["--vehicle", "half_bus", "--config", str(tmp_path / "short.yaml")]) == 0
@@ -21,6 +22,7 @@ def test_without_a_terminal_the_bar_is_off_and_the_tables_on_stdout(tmp_path, ca
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a pseudo-terminal of Linux's termios")
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_on_a_terminal_the_bar_counts_every_run_on_stderr(tmp_path):
     import fcntl
     import struct

@@ -63,6 +63,7 @@ def _command(folder: pathlib.Path, *argv: str) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_sim_run_beside_the_users_models_render_configs_and_controllers(crowded):
     # The user's config path resolves from the working folder; the plugin there still imports.
     done = _command(crowded, "sim.run", "--plugin", "my_ctrl", "--ctrl", "folder_sky", "--config",
@@ -75,6 +76,7 @@ def test_sim_run_beside_the_users_models_render_configs_and_controllers(crowded)
     assert metrics["metrics"]["peak_force_n"] > 0  # the plugin's law, not passive
 
 
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_sim_batch_and_its_workers_beside_the_users_modules(crowded):
     (crowded / "sweep.yaml").write_text("duration_s: 0.1\ncontrollers: [folder_sky, passive]\nroads: {step: {}}\n")
     done = _command(crowded, "sim.batch", "sweep.yaml", "--plugin", "my_ctrl", "--workers", "2",
@@ -85,6 +87,7 @@ def test_sim_batch_and_its_workers_beside_the_users_modules(crowded):
 
 
 @pytest.mark.render
+@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_render_still_beside_the_users_models_configs_and_controllers(crowded):
     # render.py itself is the one name render's commands cannot protect, as sim.py is for sim's.
     (crowded / "render.py").unlink()
