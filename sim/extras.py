@@ -3,7 +3,8 @@
     gym = require("rl", "gymnasium")   # the module, or MissingExtraError naming the extra and the install
 
 ``rl``: Gymnasium and Stable-Baselines3 (``sim.envs``, ``python -m sim.train --ctrl rl``);
-``dev``: the tests' tools and python-control (the independent reference of ``sim.frequency``).
+``dev``: the tests' tools and python-control (the independent reference of ``sim.frequency``);
+``warp``: MuJoCo Warp (``python -m sim.batch --backend warp``, docs/warp.md).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from sim.errors import MissingExtraError
 EXTRAS = {
     "rl": ("gymnasium", "stable_baselines3"),
     "dev": ("pytest", "pytest_benchmark", "hypothesis"),
+    "warp": ("mujoco_warp", "warp"),
 }
 
 

@@ -1,0 +1,212 @@
+"""``--backend warp``: the quarter buses of a chunk as the worlds of one MuJoCo Warp model.
+
+The C batched loop (``sim.batch.physics``) attaches N copies to one MjModel; here the
+single bus of ``sim.batch.copies.copy_spec`` is loaded into MuJoCo Warp once
+(``mujoco_warp.put_model``) with one world per copy (``make_data(nworld=N)``). A copy's
+own plant (m1, m2, k1, k2, c1, c2 and the preloads that follow from them) goes into
+MuJoCo Warp's per-world model fields: every batched field (``batch_sizes``) on which the
+chunk's compiled plants differ gets one row per world; any other field that differs is
+refused (``_world_fields``), so no copy silently runs another's plant.
+
+Each control step is the C loop's, on the device (``sim.batch.warp_kernels``): the law
+(passive, PID, sky/ground dampers; ``compiled_loop.law_of``), the divergence check and
+clip, then per physics step the road drive from the same float64 table
+(``compiled_loop.road_table``) and ``mujoco_warp.step``. The trace comes back once at the
+end; body acceleration and the metrics are then computed as the C loop computes them
+(``sim.batch.metrics``). On a CUDA device one control step is captured as a graph.
+
+MuJoCo Warp computes in float32: the results agree with the C float64 loop to float32
+rounding (tests/test_warp_backend.py; docs/warp.md gives the measured figures), not bit for
+bit. A copy that diverged (a force past ``DIVERGED_FORCE_N``, a state past
+``DIVERGED_LIMIT`` or not finite) is run again alone through the C episode loop, whose
+result is the record, as in the C batched loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from models import quarter_bus as qb
+from sim import extras
+from sim.analysis import metrics as metrics_module
+from sim.batch import compiled_loop
+from sim.batch import metrics as batch_metrics
+from sim.batch.copies import copy_spec
+from sim.batch.physics import DIVERGED_FORCE_N, DIVERGED_LIMIT
+from sim.config import Config, PlantConfig
+
+_WARP_FLAGS = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_ROW_COLUMNS = 5  # F, Y1, Y1', Y2, Y2' per control step (warp_kernels.control)
+
+
+def require_warp():
+    """``(warp, mujoco_warp)``, or ``MissingExtraError``: one line naming the ``warp`` extra."""
+    mjw = extras.require("warp", "mujoco_warp", "--backend warp")
+    import warp as wp
+
+    wp.config.quiet = True  # its start-up banner and per-module compile lines are not this program's output
+    return wp, mjw
+
+
+def plant_model(plant, timestep_s: float, integrator: str) -> mujoco.MjModel:
+    """One bus as the worlds run it: ``copy_spec`` with the constraint stage and sensors off (no
+    constraints; the trace reads the state, body acceleration is computed after the loop)."""
+    spec = copy_spec(plant, timestep_s, integrator)
+    spec.option.disableflags |= _WARP_FLAGS
+    return spec.compile()
+
+
+def _world_fields(models: Sequence[mujoco.MjModel], warp_fields: set[str], batched: set[str]) -> dict[str, np.ndarray]:
+    """{field: one row per model} for every array field of MuJoCo Warp's model (``warp_fields``) on
+    which ``models`` differ (one it does not have, such as ``dof_M0``, it does not read).
+
+    Raises:
+        ValueError: a field that differs is not one of MuJoCo Warp's per-world (``batched``) fields.
+    """
+    fields = {}
+    first = models[0]
+    for name in dir(first):
+        value = getattr(first, name)
+        if name.startswith("_") or name not in warp_fields or not isinstance(value, np.ndarray):
+            continue
+        rows = [np.asarray(getattr(model, name)) for model in models]
+        if all(np.array_equal(rows[0], row) for row in rows[1:]):
+            continue
+        if name not in batched:
+            raise ValueError(f"model field {name} differs between the plants and is not per world in MuJoCo Warp")
+        fields[name] = np.stack(rows)
+    return fields
+
+
+def _per_world(spec) -> bool:
+    """Whether a ``mujoco_warp.Model`` field's array spec starts with the per-world "*" (``put_model``'s
+    ``batch_sizes``)."""
+    shape = getattr(spec, "shape", None)
+    return isinstance(shape, tuple) and shape[:1] == ("*",)
+
+
+@dataclasses.dataclass
+class WarpBuses:
+    """The chunk's plants as the worlds of one MuJoCo Warp model (module text)."""
+
+    plants: Sequence
+    timestep_s: float
+    integrator: str
+    device: str | None = None
+
+    def __post_init__(self):
+        wp, mjw = self.wp, self.mjw = require_warp()
+        self.n = n = len(self.plants)
+        distinct = list(dict.fromkeys(self.plants))
+        models = [plant_model(p, self.timestep_s, self.integrator) for p in distinct]
+        self.host = host = models[0]
+        which = np.array([distinct.index(p) for p in self.plants])
+        joint = lambda name: int(host.jnt_dofadr[host.joint(name).id])  # noqa: E731
+        self.body, self.wheel, self.road = joint(qb.BODY_JOINT), joint(qb.WHEEL_JOINT), joint(qb.ROAD_JOINT)
+        if not np.array_equal(host.jnt_qposadr, host.jnt_dofadr):
+            raise ValueError("every joint must have equal qpos and qvel addresses")
+        self.force_actuator = host.actuator(qb.ACTIVE_FORCE).id
+        self.road_actuator = host.actuator(qb.ROAD_DRIVE).id
+        self.road_mass = float(host.actuator_gear[self.road_actuator, 0])
+        self.gravity = -float(host.opt.gravity[2])
+        suspension, tyre = host.tendon(qb.SUSPENSION_TENDON).id, host.tendon(qb.TYRE_TENDON).id
+        per_copy = lambda read: np.array([read(models[i]) for i in which])  # noqa: E731
+        self.tyre = per_copy(lambda m: (m.tendon_lengthspring[tyre, 0], m.tendon_stiffness[tyre],
+                                        m.tendon_damping[tyre]))
+        self.suspension = per_copy(lambda m: (m.tendon_lengthspring[suspension, 0], m.tendon_stiffness[suspension],
+                                              m.tendon_damping[suspension]))
+        self.body_mass = per_copy(lambda m: m.body_mass[m.body("bus_body").id])
+        warp_fields = {f.name: f.type for f in dataclasses.fields(mjw.Model)}
+        batched = {name for name, spec in warp_fields.items() if _per_world(spec)}
+        fields = {name: rows[which] for name, rows in _world_fields(models, set(warp_fields), batched).items()}
+        with wp.ScopedDevice(self.device):
+            self.model = mjw.put_model(host, batch_sizes={name: n for name in fields})
+            for name, rows in fields.items():
+                getattr(self.model, name).assign(rows.astype(np.float32))
+            self.data = mjw.make_data(host, nworld=n)
+
+    def reset(self) -> None:
+        """Every world at rest (``qpos0``, no force): ``mj_resetData``'s state."""
+        self.mjw.reset_data(self.model, self.data)
+
+
+def bytes_per_world(host: mujoco.MjModel, steps: int) -> int:
+    """Memory per copy of a chunk: MuJoCo Warp's data for one world (the size of ``make_data``
+    for two worlds less one), the float32 trace on the device and the float64 rows and
+    metric temporaries on the host (about ten rows of ``steps``)."""
+    wp, mjw = require_warp()
+    with wp.ScopedDevice("cpu"):
+        sizes = [sum(a.capacity for a in _arrays(mjw.make_data(host, nworld=w))) for w in (1, 2)]
+    return int(sizes[1] - sizes[0]) + steps * (_ROW_COLUMNS * 4 + 10 * 8)
+
+
+def _arrays(value, seen=None):
+    """Every warp array under a MuJoCo Warp ``Data`` (its nested structs included)."""
+    import warp as wp
+
+    seen = set() if seen is None else seen
+    if id(value) in seen:
+        return
+    seen.add(id(value))
+    if isinstance(value, wp.array):
+        yield value
+    elif dataclasses.is_dataclass(value):
+        for field in dataclasses.fields(value):
+            yield from _arrays(getattr(value, field.name), seen)
+
+
+def run_warp_episodes(config: Config, plants: Sequence, controller: str, road: str, seed: int,
+                      device: str | None = None):
+    """``sim.batch.physics.run_batched_episodes`` through MuJoCo Warp: one result per plant, in order.
+
+    Raises:
+        ValueError: the controller's law is not one the Warp loop runs (``warp_reason``).
+    """
+    from sim.batch import warp_loop
+
+    return warp_loop.run(config, plants, controller, road, seed, device)
+
+
+def copy_config(config: Config, plant) -> Config:
+    return config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
+
+
+def body_acceleration(buses: WarpBuses, F, Y1, Y1_dot, Y2, Y2_dot, copies: slice) -> np.ndarray:
+    """Y1'' from the rows, as ``BatchedBuses.body_acceleration``: (f + F)/m1 - g, f the suspension's force."""
+    spring_length, stiffness, damping = (buses.suspension[copies, i][:, None] for i in range(3))
+    tendon_force = -stiffness * ((Y1 - Y2) - spring_length) - damping * (Y1_dot - Y2_dot)
+    return (tendon_force + F) / buses.body_mass[copies][:, None] - buses.gravity
+
+
+def metrics_of(buses: WarpBuses, plants, t, W, W_dot, F, Y1, Y1_dot, Y2, Y2_dot, road_height_m, block=16):
+    """(body_acc rows, the metrics of every copy) as ``run_batched_episodes`` computes them."""
+    body_acc = np.empty_like(Y1)
+    values = []
+    with np.errstate(over="ignore", invalid="ignore"):
+        for lo in range(0, len(plants), block):
+            part = slice(lo, min(lo + block, len(plants)))
+            body_acc[part] = body_acceleration(buses, F[part], Y1[part], Y1_dot[part], Y2[part], Y2_dot[part], part)
+            values += batch_metrics.compute_rows(
+                t, W, W_dot, Y1[part], Y1_dot[part], Y2[part], Y2_dot[part], F[part], body_acc[part], road_height_m,
+                [p.k2 for p in plants[part]], [p.c2 for p in plants[part]],
+                [metrics_module.static_tyre_load_n(p) for p in plants[part]])
+    return body_acc, values
+
+
+def law_and_limit(ctrl):
+    """(law code, gains, the controller's force limit or NaN) of a built controller, or None."""
+    law = compiled_loop.law_of(ctrl)
+    if law is None:
+        return None
+    return law[0], law[1], np.nan if ctrl.force_limit_n is None else float(ctrl.force_limit_n)
+
+
+def timed(function, *args):
+    started = time.perf_counter()
+    value = function(*args)
+    return value, time.perf_counter() - started
