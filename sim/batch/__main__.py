@@ -33,6 +33,9 @@ def build_parser() -> cli.ArgumentParser:
                         help="run on this dask.distributed scheduler's workers instead of locally")
     parser.add_argument("--chunk-size", type=int, default=_BATCHED_CHUNK, metavar="N",
                         help=f"buses per batched model, one task each (default {_BATCHED_CHUNK})")
+    parser.add_argument("--backend", choices=("c", "warp"), default="c",
+                        help="c: MuJoCo's C library on every core (default); warp: MuJoCo Warp on its default "
+                             "device, a GPU when there is one (the warp extra; docs/warp.md)")
     parser.add_argument("--force", action="store_true", help="replace the output of a different sweep in --out")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -62,16 +65,24 @@ def _run(args) -> int:
         raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
     if args.scheduler is not None:
         scheduler.parse_address(args.scheduler)  # a typo is told at once, before the sweep is read
-    if not args.scheduler and args.workers != 1:
+    warp = args.backend == "warp"
+    if warp:
+        from sim.batch import warp_cli
+
+        warp_cli.check_options(args.workers, args.scheduler)  # the package and the options, before the sweep
+    elif not args.scheduler and args.workers != 1:
         batch_exec.start_fork_server()  # the workers' imports, beside the sweep's reading below
     plugins = batch_exec.plugin_specs(args.plugin)
     batch_exec.load_plugins(plugins)  # before the sweep names its controllers
     sweep = sweep_module.load_sweep(args.sweep)
     batch_exec.check_controllers(sweep.runs)
     batch_exec.check_roads(sweep.runs)
+    if warp:
+        device = warp_cli.check(sweep, [len(c) for c in sweep_module.chunks(sweep.runs, args.chunk_size, _SINGLE_CHUNK)])
+        sweep = warp_cli.as_warp(sweep)  # its own sweep id: a folder never mixes the two backends' chunks
     client = scheduler.connect(args.scheduler) if args.scheduler is not None else None
     try:
-        out = args.out or pathlib.Path("runs") / "sweeps" / args.sweep.stem
+        out = args.out or pathlib.Path("runs") / "sweeps" / (args.sweep.stem + "-warp" * warp)
         folder = batch_results.prepare(out, sweep, args.force)
         done = batch_results.done_rows(folder)
         finished = set() if done is None else set(done["run_id"])
@@ -81,10 +92,11 @@ def _run(args) -> int:
         todo = [tuple(run for run in chunk if run.run_id not in finished) for chunk in todo]
         workers = args.workers or os.cpu_count() or 1
         where = f"scheduler {args.scheduler}" if client else f"{workers} local worker{'s' * (workers > 1)}"
+        where = f"MuJoCo Warp's {device} device" if warp else where
         missing = len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})
         print(f"{args.sweep}: {sweep_module.describe(sweep)}; {missing} "
               f"to run in {len(todo)} chunks on {where}; output {out}/", file=sys.stderr)
-        for line in batch_exec.plan_lines(todo):  # with --quiet too: it says what the wait is for
+        for line in (warp_cli.plan_lines(todo, device) if warp else batch_exec.plan_lines(todo)):  # with --quiet too: it says what the wait is for
             print(line, file=sys.stderr)
         started = time.perf_counter()
         bar = tqdm(total=sum(len(c) for c in todo), unit="run", disable=args.quiet, file=sys.stderr,
@@ -95,7 +107,9 @@ def _run(args) -> int:
             bar.update(len(chunk))
 
         try:
-            if client is not None:
+            if warp:
+                warp_cli.run_chunks(todo, on_chunk)
+            elif client is not None:
                 batch_exec.run_dask(client, todo, on_chunk, plugins)
             else:
                 batch_exec.run_local(todo, workers, on_chunk, plugins)

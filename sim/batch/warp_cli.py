@@ -1,0 +1,142 @@
+"""``python -m sim.batch SWEEP --backend warp``: the checks before any work, the plan and the chunk loop.
+
+Everything the Warp loop cannot run is refused in one line before the first chunk: the
+package missing (the ``warp`` extra), a vehicle other than the quarter bus, a controller
+whose law is not one of ``sim.batch.warp_kernels``', a plant or option the batched copies
+do not build (``batch_reason``), a model MuJoCo Warp refuses, and a chunk whose memory
+estimate (``warp_backend.bytes_per_world`` per copy) exceeds what the device has free.
+The chunks run one after the other in this process, each on the whole device.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable, Sequence
+
+from sim.batch.sweep import Sweep, short_digest
+from sim.errors import UserError
+
+OTHER = "use --backend c (the default), which runs every controller and vehicle"
+
+
+@dataclasses.dataclass(frozen=True)
+class WarpSweep(Sweep):
+    """A sweep whose results are the Warp loop's: its id differs from the C loop's, so that one
+    output folder never holds the two backends' chunks mixed (``results.prepare``)."""
+
+    @property
+    def sweep_id(self) -> str:
+        return short_digest([[run.run_id for run in self.runs], "backend warp"])
+
+
+def as_warp(sweep: Sweep) -> WarpSweep:
+    return WarpSweep(sweep.source, sweep.runs, sweep.swept_parameters)
+
+
+def check_options(workers, scheduler) -> None:
+    """The package is installed (else the one line of the ``warp`` extra) and no option of the C
+    backend's workers is given."""
+    from sim.batch.warp_backend import require_warp
+
+    if scheduler is not None or workers is not None:
+        raise UserError(f"--backend warp runs its chunks on one device in this process: "
+                        f"{'--scheduler' if scheduler is not None else '--workers'} does not apply")
+    require_warp()
+
+
+def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
+    """Refuses (``UserError``, one line) what the Warp loop cannot run; returns the device's name."""
+    from sim.batch import compiled_loop
+    from sim.batch.eligibility import batch_reason
+    from sim.batch.warp_backend import require_warp
+    from sim.suite.episode import build_controller
+
+    wp, _ = require_warp()
+    seen: dict[str, None] = {}
+    for run in sweep.runs:
+        key = run.batch_key()
+        if key in seen:
+            continue
+        seen[key] = None
+        where = f"--backend warp: {run.controller} on {run.vehicle}"
+        if run.design is not None:
+            raise UserError(f"{where}: the warp backend runs the quarter bus only; {OTHER}")
+        reason = batch_reason(run.config, run.controller)
+        if reason is not None:
+            raise UserError(f"{where}: {reason}; {OTHER}")
+        law, reason = compiled_loop.law_and_reason(build_controller(run.config, run.controller))
+        if law is None:
+            raise UserError(f"{where}: {reason}; the warp loop runs passive, the PID family and the "
+                            f"sky/ground dampers; {OTHER}")
+    device = wp.get_device()
+    _check_models_and_memory(sweep, max(chunk_lengths, default=0), device)
+    return str(device)
+
+
+def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
+    """MuJoCo Warp takes each distinct time base, and ``copies`` worlds fit the device's free memory."""
+    from sim.batch import warp_backend
+
+    _, mjw = warp_backend.require_warp()
+    largest = 0
+    bases = {(run.config.simulation.timestep_s, run.config.simulation.integrator, run.config.simulation.duration_s,
+              run.config.simulation.control_period_s): run.config.simulation for run in sweep.runs}
+    for simulation in bases.values():
+        host = warp_backend.plant_model(sweep.runs[0].config.plant, simulation.timestep_s, simulation.integrator)
+        try:
+            mjw.put_model(host)
+        except (NotImplementedError, ValueError) as error:
+            raise UserError(f"--backend warp: integrator {simulation.integrator}: MuJoCo Warp refuses the model "
+                            f"({' '.join(str(error).split())}); {OTHER}") from None
+        steps = round(simulation.duration_s / simulation.control_period_s)
+        largest = max(largest, warp_backend.bytes_per_world(host, steps))
+    need = largest * copies
+    free = free_memory(device)
+    if need > free:
+        raise UserError(f"--backend warp: a chunk of {copies} copies needs about {need / 2**30:.1f} GiB "
+                        f"({largest / 2**20:.2f} MiB per copy), {device} has {free / 2**30:.1f} GiB free; "
+                        "lower --chunk-size")
+
+
+def free_memory(device) -> int:
+    """Bytes free on ``device``: a GPU's own, else the host's available memory (/proc/meminfo)."""
+    if device.is_cuda:
+        return int(device.free_memory)
+    try:
+        with open("/proc/meminfo") as meminfo:
+            fields = dict(line.split(":", 1) for line in meminfo)
+        return int(fields["MemAvailable"].split()[0]) * 1024
+    except (OSError, KeyError, ValueError):
+        import os
+
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def plan_lines(chunks: Sequence[Sequence], device: str) -> list[str]:
+    """One line per controller: its runs and the loop (the Warp loop on ``device``)."""
+    from sim.batch.warp_loop import WARP
+
+    counts: dict[tuple[str, str], int] = {}
+    for chunk in chunks:
+        if chunk:
+            key = (chunk[0].controller, chunk[0].vehicle)
+            counts[key] = counts.get(key, 0) + len(chunk)
+    return [f"  {controller} on {vehicle}, {count} run{'s' * (count != 1)}: {WARP} on {device}"
+            for (controller, vehicle), count in counts.items()]
+
+
+def run_chunks(chunks: Sequence[Sequence], on_chunk: Callable[[Sequence, list], None]) -> None:
+    """Runs each chunk through ``warp_loop.run`` and hands its rows to ``on_chunk``, in order."""
+    import logging
+
+    from sim.batch import rows, warp_loop
+
+    logging.getLogger("absl").setLevel(logging.ERROR)
+    for chunk in chunks:
+        first = chunk[0]
+        names = rows.metric_names(first)
+        results = warp_loop.run(first.config, [run.config.plant for run in chunk], first.controller, first.road,
+                                first.seed)
+        on_chunk(chunk, [rows.result_row(run, result, names) for run, result in zip(chunk, results)])
+        sys.stderr.flush()
