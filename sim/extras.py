@@ -17,7 +17,7 @@ from sim.errors import MissingExtraError
 EXTRAS = {
     "rl": ("gymnasium", "stable_baselines3"),
     "dev": ("pytest", "pytest_benchmark", "hypothesis"),
-    "warp": ("mujoco_warp", "warp"),
+    "warp": ("mujoco_warp",),
 }
 
 

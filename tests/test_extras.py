@@ -87,6 +87,6 @@ def test_the_extras_are_pyproject_s():
     names = {extra: {d.split(">")[0].split("<")[0].split("=")[0].strip().lower() for d in deps}
              for extra, deps in declared.items()}
     imports = {"gymnasium": "gymnasium", "stable_baselines3": "stable-baselines3", "pytest": "pytest",
-               "pytest_benchmark": "pytest-benchmark", "hypothesis": "hypothesis"}
+               "pytest_benchmark": "pytest-benchmark", "hypothesis": "hypothesis", "mujoco_warp": "mujoco-warp"}
     for extra, modules in EXTRAS.items():
         assert {imports[m] for m in modules} <= names[extra], extra

@@ -46,10 +46,13 @@ _ROW_COLUMNS = 5  # F, Y1, Y1', Y2, Y2' per control step (warp_kernels.control)
 
 def require_warp():
     """``(warp, mujoco_warp)``, or ``MissingExtraError``: one line naming the ``warp`` extra."""
-    wp = extras.require("warp", "warp", "--backend warp")
-    # Warp's start-up banner and its line per module loaded are not this program's output; its warnings are.
+    mjw = extras.require("warp", "mujoco_warp", "--backend warp")
+    import warp as wp  # mujoco_warp's own dependency, there when it imports
+
+    # Warp's start-up banner (at its first use, not at import) and its line per module loaded are not
+    # this program's output; its warnings are.
     wp.config.log_level = wp.LOG_WARNING
-    return wp, extras.require("warp", "mujoco_warp", "--backend warp")
+    return wp, mjw
 
 
 def plant_model(plant, timestep_s: float, integrator: str) -> mujoco.MjModel:

@@ -1,0 +1,171 @@
+"""``--backend warp`` (sim.batch.warp_backend): MuJoCo Warp's float32 worlds against the C float64 loop.
+
+The reference is the C batched loop (``run_batched_episodes``, bit for bit the episode loop:
+tests/test_batch_compiled_loop.py) on the same plants, roads and controllers. The Warp
+traces are float32 arithmetic: the error of every column, as a fraction of that column's
+peak in the C trace, is held to ``TOLERANCE`` (measured on Warp's CPU device: at most
+1.2e-5, the PID's force on the bump, docs/warp.md). The tests that run Warp are slow (its CPU
+device costs about 13 ms per physics step whatever the worlds, and its kernels compile for
+about 30 s on first use); they skip, saying why, where mujoco_warp is not installed.
+"""
+
+import dataclasses
+import importlib.util
+import sys
+
+import numpy as np
+import pytest
+
+from sim.batch.__main__ import main
+
+HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
+needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
+                                                     "pip install -e '.[warp]')")
+TOLERANCE = 5e-5  # of each column's peak: float32 state and kernels against float64 (measured: up to 1.2e-5)
+COLUMNS = ("Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc")
+
+SWEEP = """description: a small sweep for the warp backend's tests
+base_config: configs/default.yaml
+duration_s: {duration}
+controllers: [{controllers}]
+roads:
+  step: {{}}
+seeds: [0]
+plants:
+  - name: nominal
+  - name: m1 +/-20 %
+    m1: {{values: [-0.2, 0.2]}}
+"""
+
+
+def _sweep(tmp_path, controllers="passive, pid, skyhook", duration=0.05):
+    path = tmp_path / "sweep.yaml"
+    path.write_text(SWEEP.format(controllers=controllers, duration=duration))
+    return path
+
+
+def _refused(capsys, tmp_path, argv, start):
+    out = tmp_path / "out"
+    code = main([*argv, "--out", str(out), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if not line.startswith("Warp CUDA warning")]
+    assert code == 2, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("python -m sim.batch: error: " + start), err
+    assert not out.exists()  # before any work
+    return lines[0]
+
+
+def test_without_mujoco_warp_the_option_says_how_to_install_it(monkeypatch, capsys, tmp_path):
+    monkeypatch.setitem(sys.modules, "mujoco_warp", None)
+    line = _refused(capsys, tmp_path, [str(_sweep(tmp_path)), "--backend", "warp"],
+                    "--backend warp needs the warp extra (mujoco_warp is not installed)")
+    assert "pip install -e '.[warp]' in a checkout, or pip install 'quarter-bus[warp]'" in line
+
+
+@needs_warp
+def test_a_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
+    line = _refused(capsys, tmp_path, [str(_sweep(tmp_path, "pid, lqr")), "--backend", "warp"],
+                    "--backend warp: lqr on quarter_bus: ")
+    assert "use --backend c" in line
+
+
+@needs_warp
+def test_a_vehicle_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["configs/sweeps/bus-robustness.yaml", "--backend", "warp"],
+             "--backend warp: passive on full_bus: the warp backend runs the quarter bus only")
+
+
+@needs_warp
+def test_workers_do_not_apply_to_the_warp_backend(capsys, tmp_path):
+    _refused(capsys, tmp_path, [str(_sweep(tmp_path)), "--backend", "warp", "--workers", "2"],
+             "--backend warp runs its chunks on one device in this process: --workers does not apply")
+
+
+@needs_warp
+def test_a_chunk_beyond_the_free_memory_is_refused(monkeypatch, capsys, tmp_path):
+    from sim.batch import warp_cli
+
+    monkeypatch.setattr(warp_cli, "free_memory", lambda device: 10_000)  # 10 kB: no copy fits
+    line = _refused(capsys, tmp_path, [str(_sweep(tmp_path)), "--backend", "warp"],
+                    "--backend warp: a chunk of 3 copies needs about ")
+    assert "lower --chunk-size" in line
+
+
+@needs_warp
+def test_the_memory_estimate_per_copy_is_the_worlds_data_and_the_trace():
+    from sim.batch import warp_backend
+    from sim.config import load_config
+
+    host = warp_backend.plant_model(load_config("configs/default.yaml").plant, 0.001, "RK4")
+    short, long = warp_backend.bytes_per_world(host, 0), warp_backend.bytes_per_world(host, 5000)
+    assert 1_000 < short < 1_000_000  # a 3-dof model's data per world: kilobytes
+    assert long - short == 5000 * (5 * 4 + 10 * 8)
+
+
+def _plants(config):
+    p = config.plant
+    return [p, dataclasses.replace(p, m1=p.m1 * 1.2, k1=p.k1 * 0.8, c2=p.c2 * 1.5),
+            dataclasses.replace(p, m1=p.m1 * 0.8, m2=p.m2 * 1.1, c1=p.c1 * 1.2, k2=p.k2 * 0.9)]
+
+
+def _worst_errors(reference, warp):
+    """{column: the largest |warp - C| over the copies, as a fraction of that copy's C peak}."""
+    worst = {}
+    for column in COLUMNS:
+        fractions = []
+        for c, w in zip(reference, warp):
+            a, b = getattr(c.trace, column), getattr(w.trace, column)
+            assert a.shape == b.shape
+            fractions.append(np.abs(a - b).max() / np.abs(a).max())
+        worst[column] = max(fractions)
+    return worst
+
+
+@needs_warp
+@pytest.mark.slow
+@pytest.mark.parametrize("road, controller, duration", [
+    ("step", "pid", 0.4), ("bump", "pid", 0.6), ("iso", "pid", 0.6), ("bump", "skyhook", 0.6),
+])
+def test_warp_traces_match_the_c_float64_loop_to_float32_rounding(road, controller, duration):
+    from sim.batch import warp_loop
+    from sim.batch.physics import run_batched_episodes
+    from sim.config import load_config
+
+    config = load_config("configs/default.yaml", [f"simulation.duration_s={duration}"])
+    plants = _plants(config)  # each world its own plant: the per-world model fields are exercised
+    reference = run_batched_episodes(config, plants, controller, road, 0)
+    warp = warp_loop.run(config, plants, controller, road, 0)
+    for c, w in zip(reference, warp):
+        assert w.status == "ok"
+        assert np.array_equal(c.trace.t, w.trace.t) and np.array_equal(c.trace.W, w.trace.W)
+        assert np.abs(c.trace.Y1).max() > 0.005  # the road moved the bus within the window
+    worst = _worst_errors(reference, warp)
+    assert max(worst.values()) < TOLERANCE, worst
+    assert max(worst.values()) > 1e-9, worst  # float32: were it bit for bit, the C loop ran twice
+    # different plants give different traces, so a world did not run another's plant
+    assert np.abs(warp[0].trace.Y1 - warp[1].trace.Y1).max() > 100 * TOLERANCE * np.abs(warp[0].trace.Y1).max()
+    for c, w in zip(reference, warp):
+        assert w.metrics["rms_body_acc_m_s2"] == pytest.approx(c.metrics["rms_body_acc_m_s2"], rel=1e-4)
+        assert w.metrics["peak_deflection_m"] == pytest.approx(c.metrics["peak_deflection_m"], rel=1e-4)
+
+
+@needs_warp
+@pytest.mark.slow
+def test_the_sweep_through_warp_gives_the_c_sweep_s_metrics(tmp_path, capsys):
+    import pandas as pd
+
+    sweep = _sweep(tmp_path, duration=0.2)
+    assert main([str(sweep), "--backend", "warp", "--out", str(tmp_path / "w"), "--quiet", "--no-plots"]) == 0
+    err = capsys.readouterr().err
+    assert "  pid on quarter_bus, 3 runs: warp batched loop on cpu" in err or "on cuda" in err, err
+    assert main([str(sweep), "--out", str(tmp_path / "c"), "--quiet", "--no-plots", "--workers", "1"]) == 0
+    warp = pd.read_parquet(tmp_path / "w" / "results.parquet").set_index("run_id").sort_index()
+    c = pd.read_parquet(tmp_path / "c" / "results.parquet").set_index("run_id").sort_index()
+    assert list(warp.index) == list(c.index) and len(c) == 9
+    assert (warp["status"] == "ok").all()
+    for column in ("rms_body_acc_m_s2", "peak_deflection_m", "peak_tyre_force_n"):
+        np.testing.assert_allclose(warp[column], c[column], rtol=1e-4)
+    # a C run's folder is another sweep's for the warp backend: the two never mix
+    code = main([str(sweep), "--backend", "warp", "--out", str(tmp_path / "c"), "--quiet", "--no-plots"])
+    assert code == 2 and "holds the output of a different sweep" in capsys.readouterr().err
