@@ -164,7 +164,7 @@ def test_the_sweep_through_warp_gives_the_c_sweep_s_metrics(tmp_path, capsys):
     c = pd.read_parquet(tmp_path / "c" / "results.parquet").set_index("run_id").sort_index()
     assert list(warp.index) == list(c.index) and len(c) == 9
     assert (warp["status"] == "ok").all()
-    for column in ("rms_body_acc_m_s2", "peak_deflection_m", "peak_tyre_force_n"):
+    for column in ("rms_body_acc_m_s2", "peak_deflection_m", "peak_dynamic_tyre_force_n"):
         np.testing.assert_allclose(warp[column], c[column], rtol=1e-4)
     # a C run's folder is another sweep's for the warp backend: the two never mix
     code = main([str(sweep), "--backend", "warp", "--out", str(tmp_path / "c"), "--quiet", "--no-plots"])

@@ -85,6 +85,51 @@ def _world_fields(models: Sequence[mujoco.MjModel], warp_fields: set[str], batch
     return fields
 
 
+def set_plant(model: mujoco.MjModel, data: mujoco.MjData, plant, gravity_m_s2: float) -> None:
+    """Writes ``plant`` into a compiled bus as ``build_spec`` sets it (``copies.set_plants`` for one
+    bus), then recomputes the constants that follow (``mj_setConst``)."""
+    model.body("bus_body").mass[0] = plant.m1
+    model.body("wheel").mass[0] = plant.m2
+    suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
+    for name, stiffness, damping, preload in ((qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
+                                              (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload)):
+        tendon = model.tendon(name).id
+        model.tendon_stiffness[tendon] = stiffness
+        model.tendon_damping[tendon] = damping
+        model.tendon_lengthspring[tendon] = (preload, preload)
+    mujoco.mj_setConst(model, data)
+
+
+def plant_fields(host: mujoco.MjModel, plants: Sequence, timestep_s: float, integrator: str,
+                 warp_fields: set[str], batched: set[str]) -> dict[str, np.ndarray]:
+    """{field: one row per plant} for the fields of MuJoCo Warp's model that depend on the plant.
+
+    Which fields those are is found by compiling a bus whose six parameters all differ from the
+    first plant's (``_world_fields``: one that is not per world is refused); each plant's rows
+    are then ``set_plant``'s on one compiled bus (compiling 100,000 Monte Carlo plants would cost
+    minutes), and the last plant's are checked against its own compiled model.
+    """
+    if len(plants) < 2:
+        return {}
+    first = plants[0]
+    probe = dataclasses.replace(first, m1=first.m1 * 1.1, m2=first.m2 * 1.2, k1=first.k1 * 1.3, k2=first.k2 * 1.4,
+                                c1=first.c1 * 1.5, c2=first.c2 * 1.6)
+    names = list(_world_fields([host, plant_model(probe, timestep_s, integrator)], warp_fields, batched))
+    scratch = plant_model(first, timestep_s, integrator)
+    data = mujoco.MjData(scratch)
+    gravity = -float(host.opt.gravity[2])
+    rows = {name: [] for name in names}
+    for plant in plants:
+        set_plant(scratch, data, plant, gravity)
+        for name in names:
+            rows[name].append(np.array(getattr(scratch, name)))
+    compiled = plant_model(plants[-1], timestep_s, integrator)
+    for name in names:
+        if not np.allclose(rows[name][-1], getattr(compiled, name), rtol=1e-12, atol=0.0):
+            raise ValueError(f"model field {name}: set_plant does not give the compiled plant's values")
+    return {name: np.stack(values) for name, values in rows.items()}
+
+
 def _per_world(spec) -> bool:
     """Whether a ``mujoco_warp.Model`` field's array spec starts with the per-world "*" (``put_model``'s
     ``batch_sizes``)."""
@@ -105,8 +150,7 @@ class WarpBuses:
         wp, mjw = self.wp, self.mjw = require_warp()
         self.n = n = len(self.plants)
         distinct = list(dict.fromkeys(self.plants))
-        models = [plant_model(p, self.timestep_s, self.integrator) for p in distinct]
-        self.host = host = models[0]
+        self.host = host = plant_model(distinct[0], self.timestep_s, self.integrator)
         which = np.array([distinct.index(p) for p in self.plants])
         joint = lambda name: int(host.jnt_dofadr[host.joint(name).id])  # noqa: E731
         self.body, self.wheel, self.road = joint(qb.BODY_JOINT), joint(qb.WHEEL_JOINT), joint(qb.ROAD_JOINT)
@@ -116,19 +160,21 @@ class WarpBuses:
         self.road_actuator = host.actuator(qb.ROAD_DRIVE).id
         self.road_mass = float(host.actuator_gear[self.road_actuator, 0])
         self.gravity = -float(host.opt.gravity[2])
-        suspension, tyre = host.tendon(qb.SUSPENSION_TENDON).id, host.tendon(qb.TYRE_TENDON).id
-        per_copy = lambda read: np.array([read(models[i]) for i in which])  # noqa: E731
-        self.tyre = per_copy(lambda m: (m.tendon_lengthspring[tyre, 0], m.tendon_stiffness[tyre],
-                                        m.tendon_damping[tyre]))
-        self.suspension = per_copy(lambda m: (m.tendon_lengthspring[suspension, 0], m.tendon_stiffness[suspension],
-                                              m.tendon_damping[suspension]))
-        self.body_mass = per_copy(lambda m: m.body_mass[m.body("bus_body").id])
         warp_fields = {f.name: f.type for f in dataclasses.fields(mjw.Model)}
         batched = {name for name, spec in warp_fields.items() if _per_world(spec)}
-        fields = {name: rows[which] for name, rows in _world_fields(models, set(warp_fields), batched).items()}
+        fields = plant_fields(host, distinct, self.timestep_s, self.integrator, set(warp_fields), batched)
+        per_copy = {name: rows[which] for name, rows in fields.items()}
+        read = lambda name: per_copy.get(name, np.broadcast_to(getattr(host, name), (n,) + getattr(host, name).shape))  # noqa: E731
+        suspension, tyre = host.tendon(qb.SUSPENSION_TENDON).id, host.tendon(qb.TYRE_TENDON).id
+        self.tyre = np.stack([read("tendon_lengthspring")[:, tyre, 0], read("tendon_stiffness")[:, tyre],
+                              read("tendon_damping")[:, tyre]], axis=1)
+        self.suspension = np.stack([read("tendon_lengthspring")[:, suspension, 0],
+                                    read("tendon_stiffness")[:, suspension], read("tendon_damping")[:, suspension]],
+                                   axis=1)
+        self.body_mass = read("body_mass")[:, host.body("bus_body").id].copy()
         with wp.ScopedDevice(self.device):
-            self.model = mjw.put_model(host, batch_sizes={name: n for name in fields})
-            for name, rows in fields.items():
+            self.model = mjw.put_model(host, batch_sizes={name: n for name in per_copy})
+            for name, rows in per_copy.items():
                 getattr(self.model, name).assign(rows.astype(np.float32))
             self.data = mjw.make_data(host, nworld=n)
 
