@@ -86,7 +86,8 @@ def test_workers_do_not_apply_to_the_warp_backend(capsys, tmp_path):
 def test_a_chunk_beyond_the_free_memory_is_refused(monkeypatch, capsys, tmp_path):
     from sim.batch import warp_cli
 
-    monkeypatch.setattr(warp_cli, "free_memory", lambda device: 10_000)  # 10 kB: no copy fits
+    monkeypatch.setattr(warp_cli, "host_memory", lambda: 10_000)  # 10 kB: no copy fits
+    monkeypatch.setattr(warp_cli, "free_memory", lambda device: 10_000)
     line = _refused(capsys, tmp_path, [str(_sweep(tmp_path)), "--backend", "warp"],
                     "--backend warp: a chunk of 3 copies needs about ")
     assert "lower --chunk-size" in line
@@ -98,9 +99,9 @@ def test_the_memory_estimate_per_copy_is_the_worlds_data_and_the_trace():
     from sim.config import load_config
 
     host = warp_backend.plant_model(load_config("configs/default.yaml").plant, 0.001, "RK4")
-    short, long = warp_backend.bytes_per_world(host, 0), warp_backend.bytes_per_world(host, 5000)
-    assert 1_000 < short < 1_000_000  # a 3-dof model's data per world: kilobytes
-    assert long - short == 5000 * (5 * 4 + 10 * 8)
+    (device, host_rows), (device_long, host_long) = (warp_backend.bytes_per_world(host, s) for s in (0, 5000))
+    assert 1_000 < device < 1_000_000 and host_rows == 0  # a 3-dof model's data per world: kilobytes
+    assert device_long - device == 5000 * 5 * 4 and host_long == 5000 * 10 * 8  # the rows, float32 and float64
 
 
 def _plants(config):

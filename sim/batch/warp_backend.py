@@ -183,14 +183,14 @@ class WarpBuses:
         self.mjw.reset_data(self.model, self.data)
 
 
-def bytes_per_world(host: mujoco.MjModel, steps: int) -> int:
-    """Memory per copy of a chunk: MuJoCo Warp's data for one world (the size of ``make_data``
-    for two worlds less one), the float32 trace on the device and the float64 rows and
-    metric temporaries on the host (about ten rows of ``steps``)."""
+def bytes_per_world(host: mujoco.MjModel, steps: int) -> tuple[int, int]:
+    """(device bytes, host bytes) per copy of a chunk: on the device MuJoCo Warp's data for one world
+    (the size of ``make_data`` for two worlds less one) and the float32 trace; on the host the
+    float64 rows and the metrics' temporaries (about ten rows of ``steps``)."""
     wp, mjw = require_warp()
     with wp.ScopedDevice("cpu"):
         sizes = [sum(a.capacity for a in _arrays(mjw.make_data(host, nworld=w))) for w in (1, 2)]
-    return int(sizes[1] - sizes[0]) + steps * (_ROW_COLUMNS * 4 + 10 * 8)
+    return int(sizes[1] - sizes[0]) + steps * _ROW_COLUMNS * 4, steps * 10 * 8
 
 
 def _arrays(value, seen=None):

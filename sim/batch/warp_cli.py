@@ -79,7 +79,7 @@ def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
     from sim.batch import warp_backend
 
     _, mjw = warp_backend.require_warp()
-    largest = 0
+    largest = (0, 0)
     bases = {(run.config.simulation.timestep_s, run.config.simulation.integrator, run.config.simulation.duration_s,
               run.config.simulation.control_period_s): run.config.simulation for run in sweep.runs}
     for simulation in bases.values():
@@ -90,19 +90,26 @@ def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
             raise UserError(f"--backend warp: integrator {simulation.integrator}: MuJoCo Warp refuses the model "
                             f"({' '.join(str(error).split())}); {OTHER}") from None
         steps = round(simulation.duration_s / simulation.control_period_s)
-        largest = max(largest, warp_backend.bytes_per_world(host, steps))
-    need = largest * copies
-    free = free_memory(device)
-    if need > free:
-        raise UserError(f"--backend warp: a chunk of {copies} copies needs about {need / 2**30:.1f} GiB "
-                        f"({largest / 2**20:.2f} MiB per copy), {device} has {free / 2**30:.1f} GiB free; "
-                        "lower --chunk-size")
+        largest = max(largest, warp_backend.bytes_per_world(host, steps), key=sum)
+    on_device, on_host = largest
+    # (bytes per copy, bytes free) of the device and the host; Warp's CPU device is the host's memory
+    needs = [(on_device, free_memory(device)), (on_host, host_memory())] if device.is_cuda else \
+        [(on_device + on_host, host_memory())]
+    for per_copy, free in needs:
+        if per_copy * copies > free:
+            where = f"{device}" if device.is_cuda and per_copy == on_device else "the host"
+            raise UserError(f"--backend warp: a chunk of {copies} copies needs about {per_copy * copies / 2**30:.1f} "
+                            f"GiB ({per_copy / 2**20:.2f} MiB per copy), {where} has {free / 2**30:.1f} GiB free; "
+                            "lower --chunk-size")
 
 
 def free_memory(device) -> int:
-    """Bytes free on ``device``: a GPU's own, else the host's available memory (/proc/meminfo)."""
-    if device.is_cuda:
-        return int(device.free_memory)
+    """Bytes free on a CUDA ``device``."""
+    return int(device.free_memory)
+
+
+def host_memory() -> int:
+    """The host's available memory, bytes (/proc/meminfo's MemAvailable)."""
     try:
         with open("/proc/meminfo") as meminfo:
             fields = dict(line.split(":", 1) for line in meminfo)
