@@ -6,7 +6,7 @@ single bus of ``sim.batch.copies.copy_spec`` is loaded into MuJoCo Warp once
 own plant (m1, m2, k1, k2, c1, c2 and the preloads that follow from them) goes into
 MuJoCo Warp's per-world model fields: every batched field (``batch_sizes``) on which the
 chunk's compiled plants differ gets one row per world; any other field that differs is
-refused (``_world_fields``), so no copy silently runs another's plant.
+refused (``plant_fields``), so no copy silently runs another's plant.
 
 Each control step is the C loop's, on the device (``sim.batch.warp_kernels``): the law
 (passive, PID, sky/ground dampers; ``compiled_loop.law_of``), the divergence check and
@@ -25,7 +25,6 @@ result is the record, as in the C batched loop.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Sequence
 
 import mujoco
@@ -37,7 +36,6 @@ from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import copy_spec
-from sim.batch.physics import DIVERGED_FORCE_N, DIVERGED_LIMIT
 from sim.config import Config, PlantConfig
 
 _WARP_FLAGS = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -208,19 +206,8 @@ def _arrays(value, seen=None):
             yield from _arrays(getattr(value, field.name), seen)
 
 
-def run_warp_episodes(config: Config, plants: Sequence, controller: str, road: str, seed: int,
-                      device: str | None = None):
-    """``sim.batch.physics.run_batched_episodes`` through MuJoCo Warp: one result per plant, in order.
-
-    Raises:
-        ValueError: the controller's law is not one the Warp loop runs (``warp_reason``).
-    """
-    from sim.batch import warp_loop
-
-    return warp_loop.run(config, plants, controller, road, seed, device)
-
-
 def copy_config(config: Config, plant) -> Config:
+    """``config`` with ``plant``: a copy's own run, for the C episode loop."""
     return config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
 
 
@@ -253,8 +240,3 @@ def law_and_limit(ctrl):
         return None
     return law[0], law[1], np.nan if ctrl.force_limit_n is None else float(ctrl.force_limit_n)
 
-
-def timed(function, *args):
-    started = time.perf_counter()
-    value = function(*args)
-    return value, time.perf_counter() - started
