@@ -170,3 +170,22 @@ def test_the_sweep_through_warp_gives_the_c_sweep_s_metrics(tmp_path, capsys):
     # a C run's folder is another sweep's for the warp backend: the two never mix
     code = main([str(sweep), "--backend", "warp", "--out", str(tmp_path / "c"), "--quiet", "--no-plots"])
     assert code == 2 and "holds the output of a different sweep" in capsys.readouterr().err
+
+
+@needs_warp
+@pytest.mark.slow
+def test_a_copy_past_the_divergence_bound_is_run_alone_by_the_c_episode_loop(monkeypatch):
+    from sim.batch import warp_loop
+    from sim.batch.eligibility import ALONE, TAKEN
+    from sim.config import load_config
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config("configs/default.yaml", ["simulation.duration_s=0.05"])
+    plants = _plants(config)
+    monkeypatch.setattr(warp_loop, "DIVERGED_LIMIT", 0.05)  # the step's 0.1 m drives every wheel past it
+    before = TAKEN[("pid", ALONE)]
+    results = warp_loop.run(config, plants, "pid", "step", 0)
+    assert TAKEN[("pid", ALONE)] - before == len(plants)
+    for plant, result in zip(plants, results):
+        alone = run_fast_episode(warp_loop.copy_config(config, plant), "pid", "step", 0)
+        assert np.array_equal(result.trace.Y1, alone.trace.Y1) and result.metrics == alone.metrics
