@@ -149,7 +149,8 @@ class WarpBuses:
         self.n = n = len(self.plants)
         distinct = list(dict.fromkeys(self.plants))
         self.host = host = plant_model(distinct[0], self.timestep_s, self.integrator)
-        which = np.array([distinct.index(p) for p in self.plants])
+        position = {plant: i for i, plant in enumerate(distinct)}
+        which = np.array([position[p] for p in self.plants])
         joint = lambda name: int(host.jnt_dofadr[host.joint(name).id])  # noqa: E731
         self.body, self.wheel, self.road = joint(qb.BODY_JOINT), joint(qb.WHEEL_JOINT), joint(qb.ROAD_JOINT)
         if not np.array_equal(host.jnt_qposadr, host.jnt_dofadr):
