@@ -20,6 +20,9 @@ from sim.errors import UserError
 
 PROG = "python -m sim.batch"
 _BATCHED_CHUNK = 256  # buses per batched model: per-step Python overhead under a quarter of mj_step
+# --backend warp: worlds per MuJoCo Warp model. Its kernel launches cost the same for 1 world or
+# 1,000 (docs/warp.md), so chunks are larger; 4,096 five-second episodes hold about 2 GB.
+_WARP_CHUNK = 4096
 _SINGLE_CHUNK = 4     # episodes per task for controllers run one at a time (~0.25 s each)
 INTERRUPTED_EXIT = 130
 
@@ -31,8 +34,9 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="run on this dask.distributed scheduler's workers instead of locally")
-    parser.add_argument("--chunk-size", type=int, default=_BATCHED_CHUNK, metavar="N",
-                        help=f"buses per batched model, one task each (default {_BATCHED_CHUNK})")
+    parser.add_argument("--chunk-size", type=int, metavar="N",
+                        help=f"buses per batched model, one task each (default {_BATCHED_CHUNK}; "
+                             f"{_WARP_CHUNK} with --backend warp)")
     parser.add_argument("--backend", choices=("c", "warp"), default="c",
                         help="c: MuJoCo's C library on every core (default); warp: MuJoCo Warp on its default "
                              "device, a GPU when there is one (the warp extra; docs/warp.md)")
@@ -59,6 +63,8 @@ def _run(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: must be >= 1")
+    if args.chunk_size is None:
+        args.chunk_size = _WARP_CHUNK if args.backend == "warp" else _BATCHED_CHUNK
     if args.chunk_size < 1:
         raise UserError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers is not None and args.scheduler:
