@@ -1,6 +1,6 @@
 """How far ``--backend warp``'s float32 traces are from the C float64 loop's: the table of docs/warp.md.
 
-    python bench/warp_agreement.py [--duration 1.0]
+    python bench/warp_agreement.py [--duration 1.0] [--integrator RK4]
 
 Three quarter buses (Table 1's and two with m1, m2, k1, k2, c1, c2 moved by 10-50 %), each a
 world of one MuJoCo Warp model on Warp's default device, against the same three in the C batched
@@ -33,6 +33,8 @@ def _plants(p):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=1.0, help="episode length, s (default 1)")
+    parser.add_argument("--integrator", default="RK4", choices=("RK4", "Euler", "implicit", "implicitfast"),
+                        help="both backends' integrator (default RK4, the configs')")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error("--duration must be > 0")
@@ -47,14 +49,19 @@ def main(argv=None) -> int:
     except UserError as error:
         print(f"warp_agreement: {error}", file=sys.stderr)
         return 2
-    config = load_config(None, [f"simulation.duration_s={args.duration!r}"])
+    config = load_config(None, [f"simulation.duration_s={args.duration!r}", f"simulation.integrator={args.integrator}"])
     plants = _plants(config.plant)
-    print(f"{args.duration:g}-s episodes, 3 plants, Warp device {wp.get_device()}: max |Warp - C| / C peak")
+    print(f"{args.duration:g}-s episodes, {args.integrator}, 3 plants, Warp device {wp.get_device()}: "
+          "max |Warp - C| / C peak")
     print("| road | controller | " + " | ".join(COLUMNS) + " | RMS body acc, relative |")
     print("|---|---|" + "---:|" * (len(COLUMNS) + 1))
     for road in ("step", "bump", "iso"):
         for controller in ("passive", "pid", "skyhook"):
-            reference = run_batched_episodes(config, plants, controller, road, 0)
+            try:
+                reference = run_batched_episodes(config, plants, controller, road, 0)
+            except UserError as error:  # a run too short for the bump, ...
+                print(f"warp_agreement: {error}", file=sys.stderr)
+                return 2
             warp = warp_loop.run(config, plants, controller, road, 0)
             cells = []
             for column in COLUMNS:

@@ -4,8 +4,8 @@ The C batched loop (``sim.batch.physics``) attaches N copies to one MjModel; her
 single bus of ``sim.batch.copies.copy_spec`` is loaded into MuJoCo Warp once
 (``mujoco_warp.put_model``) with one world per copy (``make_data(nworld=N)``). A copy's
 own plant (m1, m2, k1, k2, c1, c2 and the preloads that follow from them) goes into
-MuJoCo Warp's per-world model fields: every batched field (``batch_sizes``) on which the
-chunk's compiled plants differ gets one row per world; any other field that differs is
+MuJoCo Warp's per-world model fields: every per-world field (``batch_sizes``) that depends
+on the plant gets one row per world; a field that depends on it and is not per world is
 refused (``plant_fields``), so no copy silently runs another's plant.
 
 Each control step is the C loop's, on the device (``sim.batch.warp_kernels``): the law
