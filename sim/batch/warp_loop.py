@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop
 from sim.batch.eligibility import ALONE, TAKEN
 from sim.batch.physics import DIVERGED_FORCE_N, DIVERGED_LIMIT
@@ -24,10 +25,10 @@ from sim.suite.trace import Trace
 WARP = "warp batched loop"  # the loop's name in the sweep's plan and in TAKEN
 
 
-def run(config: Config, plants: Sequence, controller: str, road: str, seed: int, device: str | None = None,
-        rows_out: dict | None = None) -> list[EpisodeResult]:
-    """One ``EpisodeResult`` per plant, as ``run_batched_episodes`` (module text); ``rows_out``, when
-    given, receives the float64 rows (F, Y1, Y1_dot, Y2, Y2_dot: (copies, steps)) for the tests."""
+def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
+        device: str | None = None) -> list[EpisodeResult]:
+    """One ``EpisodeResult`` per plant, as ``run_batched_episodes`` (module text), on Warp's ``device``
+    (None: its default, a GPU when there is one)."""
     from sim.batch import warp_kernels as kernels
     from sim.suite.fast_episode import run_fast_episode
 
@@ -83,11 +84,10 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
             else:
                 wp.capture_launch(graph)
         wp.synchronize()
-        recorded = rows.numpy().astype(np.float64)  # (steps, 5, n)
+        recorded = rows.numpy()  # (steps, 5, n) float32; each column below becomes (n, steps) float64
         still_running = running.numpy().astype(bool)
-    F, Y1, Y1_dot, Y2, Y2_dot = (np.ascontiguousarray(recorded[:, c, :].T) for c in range(5))
-    if rows_out is not None:
-        rows_out.update(F=F, Y1=Y1, Y1_dot=Y1_dot, Y2=Y2, Y2_dot=Y2_dot)
+    F, Y1, Y1_dot, Y2, Y2_dot = (recorded[:, c, :].T.astype(np.float64, order="C") for c in range(5))
+    del recorded
     t_column = times[:steps * sub_steps:sub_steps].copy()
     w_column, w_rate_column = height[::sub_steps][:steps].copy(), rate[::sub_steps][:steps].copy()
     body_acc, values = metrics_of(buses, plants, t_column, w_column, w_rate_column, F, Y1, Y1_dot, Y2, Y2_dot,
@@ -98,8 +98,6 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
             & np.isfinite(F).all(axis=1)
     wall_each = (time.perf_counter() - started) / n
     results = []
-    from sim.analysis import metrics as metrics_module
-
     for i, plant in enumerate(plants):
         if still_running[i] and bounded[i] and metrics_module.all_finite(values[i]):
             trace = Trace(t_column.copy(), w_column.copy(), w_rate_column.copy(), Y1[i], Y1_dot[i], Y2[i],
