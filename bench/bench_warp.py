@@ -35,8 +35,9 @@ FIVE_SECOND_STEPS = 5000  # 1 kHz control for 5 s: the episodes of bench_batch.p
 
 def _plants(base, copies: int):
     rng = np.random.default_rng(1)
-    return [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)), k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)),
-                                c1=base.c1 * (1 + rng.uniform(-0.2, 0.2))) for _ in range(copies)]
+    return [dataclasses.replace(base, m1=base.m1 * (1 + rng.uniform(-0.2, 0.4)),
+                                k1=base.k1 * (1 + rng.uniform(-0.2, 0.2)), c1=base.c1 * (1 + rng.uniform(-0.2, 0.2)))
+            for _ in range(copies)]
 
 
 def _c_rate(config, plants, chunk: int = 256) -> float:

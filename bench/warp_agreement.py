@@ -69,7 +69,9 @@ def main(argv=None) -> int:
                 if min(peaks) == 0:
                     cells.append("-")
                     continue
-                cells.append(f"{max(np.abs(getattr(c.trace, column) - getattr(w.trace, column)).max() / peak for c, w, peak in zip(reference, warp, peaks)):.1e}")
+                errors = [np.abs(getattr(c.trace, column) - getattr(w.trace, column)).max() / peak
+                          for c, w, peak in zip(reference, warp, peaks)]
+                cells.append(f"{max(errors):.1e}")
             rms = max(abs(w.metrics["rms_body_acc_m_s2"] / c.metrics["rms_body_acc_m_s2"] - 1)
                       for c, w in zip(reference, warp))
             print(f"| {road} | {controller} | " + " | ".join(cells) + f" | {rms:.1e} |", flush=True)

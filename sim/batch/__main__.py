@@ -84,7 +84,8 @@ def _run(args) -> int:
     batch_exec.check_controllers(sweep.runs)
     batch_exec.check_roads(sweep.runs)
     if warp:
-        device = warp_cli.check(sweep, [len(c) for c in sweep_module.chunks(sweep.runs, args.chunk_size, _SINGLE_CHUNK)])
+        lengths = [len(chunk) for chunk in sweep_module.chunks(sweep.runs, args.chunk_size, _SINGLE_CHUNK)]
+        device = warp_cli.check(sweep, lengths)
         sweep = warp_cli.as_warp(sweep)  # its own sweep id: a folder never mixes the two backends' chunks
     client = scheduler.connect(args.scheduler) if args.scheduler is not None else None
     try:
@@ -102,7 +103,8 @@ def _run(args) -> int:
         missing = len(sweep.runs) - len(finished & {r.run_id for r in sweep.runs})
         print(f"{args.sweep}: {sweep_module.describe(sweep)}; {missing} "
               f"to run in {len(todo)} chunks on {where}; output {out}/", file=sys.stderr)
-        for line in (warp_cli.plan_lines(todo, device) if warp else batch_exec.plan_lines(todo)):  # with --quiet too: it says what the wait is for
+        # with --quiet too: it says what the wait is for
+        for line in (warp_cli.plan_lines(todo, device) if warp else batch_exec.plan_lines(todo)):
             print(line, file=sys.stderr)
         started = time.perf_counter()
         bar = tqdm(total=sum(len(c) for c in todo), unit="run", disable=args.quiet, file=sys.stderr,

@@ -163,7 +163,10 @@ class WarpBuses:
         batched = {name for name, spec in warp_fields.items() if _per_world(spec)}
         fields = plant_fields(host, distinct, self.timestep_s, self.integrator, set(warp_fields), batched)
         per_copy = {name: rows[which] for name, rows in fields.items()}
-        read = lambda name: per_copy.get(name, np.broadcast_to(getattr(host, name), (n,) + getattr(host, name).shape))  # noqa: E731
+
+        def read(name):  # one row per copy: its own where the field depends on the plant, else the host's
+            return per_copy.get(name, np.broadcast_to(getattr(host, name), (n,) + getattr(host, name).shape))
+
         suspension, tyre = host.tendon(qb.SUSPENSION_TENDON).id, host.tendon(qb.TYRE_TENDON).id
         self.tyre = np.stack([read("tendon_lengthspring")[:, tyre, 0], read("tendon_stiffness")[:, tyre],
                               read("tendon_damping")[:, tyre]], axis=1)
