@@ -189,3 +189,21 @@ def test_a_copy_past_the_divergence_bound_is_run_alone_by_the_c_episode_loop(mon
     for plant, result in zip(plants, results):
         alone = run_fast_episode(warp_loop.copy_config(config, plant), "pid", "step", 0)
         assert np.array_equal(result.trace.Y1, alone.trace.Y1) and result.metrics == alone.metrics
+
+
+@needs_warp
+def test_a_plant_field_that_is_not_per_world_in_mujoco_warp_is_refused():
+    import mujoco_warp
+
+    from sim.batch import warp_backend
+    from sim.config import load_config
+
+    plants = _plants(load_config("configs/default.yaml"))
+    host = warp_backend.plant_model(plants[0], 0.001, "RK4")
+    fields = {f.name for f in dataclasses.fields(mujoco_warp.Model)}
+    per_world = {f.name for f in dataclasses.fields(mujoco_warp.Model) if warp_backend._per_world(f.type)}
+    rows = warp_backend.plant_fields(host, plants, 0.001, "RK4", fields, per_world)
+    assert {"body_mass", "tendon_stiffness", "tendon_damping", "tendon_lengthspring"} <= set(rows)
+    assert all(len(values) == len(plants) for values in rows.values())
+    with pytest.raises(ValueError, match=r"model field \w+ differs between the plants and is not per world"):
+        warp_backend.plant_fields(host, plants, 0.001, "RK4", fields, per_world - {"body_mass"})
