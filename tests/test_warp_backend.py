@@ -48,7 +48,7 @@ def _refused(capsys, tmp_path, argv, start):
     out = tmp_path / "out"
     code = main([*argv, "--out", str(out), "--quiet", "--no-plots"])
     err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if not line.startswith("Warp CUDA warning")]
+    lines = err.splitlines()  # Warp's own line on a machine without a GPU is not among them (require_warp)
     assert code == 2, err
     assert len(lines) == 1 and "Traceback" not in err, err
     assert lines[0].startswith("python -m sim.batch: error: " + start), err

@@ -50,7 +50,35 @@ def require_warp():
     # Warp's start-up banner (at its first use, not at import) and its line per module loaded are not
     # this program's output; its warnings are.
     wp.config.log_level = wp.LOG_WARNING
+    _init_without_driver_notice(wp)
     return wp, mjw
+
+
+_NO_DRIVER = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver."
+
+
+def _init_without_driver_notice(wp) -> None:
+    """``wp.init()`` with its C library's stderr caught: on a machine without a GPU it writes one
+    line saying that there is none (the plan line names the device anyway), which would make every
+    refusal two lines; anything else it writes is passed on."""
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    with tempfile.TemporaryFile(mode="w+b") as caught:
+        saved = os.dup(2)
+        os.dup2(caught.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        text = caught.read().decode(errors="replace")
+    rest = "".join(line for line in text.splitlines(keepends=True) if not line.startswith(_NO_DRIVER))
+    if rest:
+        sys.stderr.write(rest)
 
 
 def plant_model(plant, timestep_s: float, integrator: str) -> mujoco.MjModel:
