@@ -171,7 +171,7 @@ def test_absurd_episodes_and_non_physical_plants_are_refused_at_make(task, optio
 
 def test_the_batched_env_refuses_a_road_bank_beyond_the_memory_limit():
     with pytest.raises(ConfigError, match=r"episode_s: 10000.0 s x num_envs 4096: every copy's road at every "
-                                          r"physics step \(40,960,008,192 values\): needs about 610 GiB of memory; "
+                                          r"physics step \(40,960,008,192 values\): needs about 916 GiB of memory; "
                                           r"the limit is 4 GiB"):
         gym.make_vec("quarter_bus/Step-v0", num_envs=4096, vectorization_mode="vector_entry_point", episode_s=1e4)
 
@@ -268,7 +268,7 @@ def _compare_vector_with_singles(task, n, steps, **options):
 def test_the_vector_env_equals_single_envs_copy_for_copy(task):
     venv, ends = _compare_vector_with_singles(task, 3, 65, episode_s=0.3, randomise=SPEC)
     assert ends == 6  # two episodes of 30 steps ended in each copy: autoreset went through
-    assert type(venv).__name__ == "BatchedQuarterBusEnv"
+    assert type(venv).__name__ == "BatchedVehicleEnv"
     assert len({p.m1 for p in venv.unwrapped.plants}) == 3  # a plant per copy
 
 

@@ -148,7 +148,7 @@ def test_zero_action_is_sim_run_s_passive_episode(vehicle, task):
 def test_the_vector_env_equals_single_envs_copy_for_copy(env_id):
     n, steps = 3, 65  # 30-step episodes: two autoresets in each copy
     venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", episode_s=0.3)
-    assert type(venv).__name__ == "BatchedBusEnv"
+    assert type(venv).__name__ == "BatchedVehicleEnv"
     singles = [gym.make(env_id, episode_s=0.3) for _ in range(n)]
     m = venv.single_action_space.shape[0]
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, m)).astype(np.float32)

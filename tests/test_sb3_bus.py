@@ -31,12 +31,12 @@ def test_ppo_through_the_batched_bus_env_wrapped_for_sb3():
     from gymnasium.vector import AutoresetMode
     from stable_baselines3 import PPO
 
-    from sim.envs.bus_vector import BatchedBusEnv
+    from sim.envs.vector import BatchedVehicleEnv
     from sim.envs.training import sb3_vec_env
 
     venv = gym.make_vec("full_bus/Bump-v0", num_envs=4, vectorization_mode="vector_entry_point",
                         autoreset_mode=AutoresetMode.SAME_STEP, **SHORT)
-    assert isinstance(venv.unwrapped, BatchedBusEnv)
+    assert isinstance(venv.unwrapped, BatchedVehicleEnv)
     env = sb3_vec_env(venv.unwrapped)
     env.seed(0)
     episodes = []

@@ -49,9 +49,8 @@ ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in VEHICLE_TASKS
 VEHICLE_ENV_IDS = {vehicle: {task: f"{vehicle}/{task.capitalize()}-v0" for task in tasks}
                    for vehicle, tasks in VEHICLE_TASKS.items()}
 ALL_ENV_IDS = tuple(env_id for ids in VEHICLE_ENV_IDS.values() for env_id in ids.values())
-# The batched plant of each vehicle (sim.batch.physics for the quarter bus, sim.batch.bus_batched for the bus).
-_VECTOR_ENTRY_POINTS = {"quarter_bus": "sim.envs.vector:BatchedQuarterBusEnv"}
-_BUS_VECTOR_ENTRY_POINT = "sim.envs.bus_vector:BatchedBusEnv"
+# Every vehicle's vector env: N copies in one MjModel (sim.envs.vector).
+_VECTOR_ENTRY_POINT = "sim.envs.vector:BatchedVehicleEnv"
 
 
 def register_all() -> None:
@@ -62,8 +61,7 @@ def register_all() -> None:
             if env_id in gym.registry:
                 continue
             kwargs = {"task": task} if vehicle == "quarter_bus" else {"task": task, "vehicle": vehicle}
-            gym.register(id=env_id, entry_point="sim.envs.quarter:VehicleEnv",
-                         vector_entry_point=_VECTOR_ENTRY_POINTS.get(vehicle, _BUS_VECTOR_ENTRY_POINT),
+            gym.register(id=env_id, entry_point="sim.envs.quarter:VehicleEnv", vector_entry_point=_VECTOR_ENTRY_POINT,
                          kwargs=kwargs, disable_env_checker=False)
 
 

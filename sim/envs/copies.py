@@ -82,6 +82,7 @@ class CopiesEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._started = False
+        self._draw_random = np.random.RandomState()  # re-seeded per episode: roads are drawn at once, kept by none
 
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
@@ -179,7 +180,8 @@ class CopiesEnv(VectorEnv):
                     self._np_randoms[i], _ = seeding.np_random()
                 seed = int(self._np_randoms[i].integers(2**32))
             episode_seeds.append(seed)
-            draws.append(self.setup.draw(np.random.RandomState(seed)))
+            self._draw_random.seed(seed)  # RandomState(seed)'s stream, without building one (100 us each)
+            draws.append(self.setup.draw(self._draw_random))
         self._force[index] = 0.0
         self._steps[index] = 0
         frames = self._start_copies(index, draws)

@@ -101,9 +101,7 @@ class SuiteStepper:
     def __init__(self, setup: Setup):
         self.setup = setup
         self._env = load(setup.vehicle, "step", {"config": setup.config, "random": 0})
-        if self._env.task.preview is not None:
-            raise ConfigError(f"{setup.config.source}: preview.range_m: {setup.config.preview.range_m!r}: the "
-                              f"{setup.vehicle}'s environments have no road-preview sensor; set it to 0")
+        check_no_preview(self._env, setup)
         self._keys = observation_names(setup.vehicle)
         self._joints = None
         self._started = False
@@ -152,6 +150,14 @@ class SuiteStepper:
             self._joints = [(model.joint(j).name, int(model.jnt_qposadr[j])) for j in range(model.njnt)]
         qpos = self._env.physics.data.qpos
         return {name: float(qpos[address]) for name, address in self._joints}
+
+
+def check_no_preview(env, setup: Setup) -> None:
+    """Refuses the bus's road-preview sensor (``preview.range_m`` > 0), ConfigError: the suite environment
+    ``env`` scans its first road, not each episode's."""
+    if env.task.preview is not None:
+        raise ConfigError(f"{setup.config.source}: preview.range_m: {setup.config.preview.range_m!r}: the "
+                          f"{setup.vehicle}'s environments have no road-preview sensor; set it to 0")
 
 
 def stepper(setup: Setup):

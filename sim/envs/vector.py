@@ -1,26 +1,29 @@
-"""``BatchedQuarterBusEnv``: N quarter buses in one MjModel as a ``gymnasium.vector.VectorEnv``.
+"""``BatchedVehicleEnv``: N copies of one vehicle (quarter, half or full bus) in one MjModel as a
+``gymnasium.vector.VectorEnv``, the vector entry point of every id (``quarter_bus/*-v0``, ``half_bus/*-v0``,
+``full_bus/*-v0``).
 
-The bookkeeping of the copies (seeds, autoreset, rewards) is ``sim.envs.copies.CopiesEnv``'s.
-The copies are ``sim.batch.physics``'s (``build_batched_spec``: N attached copies
-of models/quarter_bus.xml, no contacts, no constraints, sensors off while
-stepping) and are stepped by one ``mj_step``; the road plates are driven over all
-copies by ``sim.suite.physics.drive_road_plates``, the function the single bus and
-the lean loop call. Each copy has its own episode: its road, its plant (domain
-randomisation writes m1 ... c2 into that copy of the compiled model), its start
-time and step count, so that copies end and restart independently (autoreset).
+The bookkeeping of the copies (seeds, autoreset, rewards) is ``sim.envs.copies.CopiesEnv``'s. The
+copies are ``sim.batch.copies``'s (the quarter bus's ``build_batched_spec``, the bus's
+``build_batched_model``): copy i's qpos, qvel, qacc, ctrl and sensordata are the i-th equal block of
+the model's (``check_blocks``), so that every read and write is one numpy operation on (copies,
+block) views at the single vehicle's own addresses (``sim.suite.layout.StationLayout``), whatever
+the number of stations. One policy period is the single environment's step: the road plates driven
+before every physics step and after the last (``sim.suite.layout.drive_road_plates``'s operations,
+on every plate at once), one ``mj_step`` of all copies per physics step (sensors off: they feed
+nothing back), then ``mj_forward`` with the sensors on, and the observation read from
+(qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
+the single environment's reads, the same operations.
 
-Copy i, reset with seed s + i (``reset(seed=s)``) and then autoreset from its own
-``np_random``, is ``VehicleEnv`` reset with seed s + i and reset without a seed
-after each episode: the same draws of road and plant, the same physics to rounding
-(tests/test_envs.py). Two things differ from the single environment, both exact in
-the mathematics: each copy's road is tabulated at the physics time steps when its
-episode starts (one gather per drive instead of N Python calls), and the two
-accelerations of the observation are computed from the state, the force and the
-copy's constants (the single bus reads them from its accelerometers after a
-forward pass; they agree to about 1e-12).
+Each copy has its own episode: its road (``sim.envs.road_bank``: tabulated at its physics steps
+when its episode starts), its plant (the quarter bus's domain randomisation writes m1 ... c2 into
+that copy of the compiled model; the bus takes its plant from the config), its clock and step
+count, so that copies end and restart independently (autoreset). Copy i after ``reset(seed=s)``
+is ``VehicleEnv`` after ``reset(seed=s + i)``, and its autoresets are that environment's
+``reset()``: the same draws of road and plant, the same physics to rounding (the road's values at
+k h against its scalar ``at`` at the accumulated clock: a few ulps; tests/test_envs_vector.py).
 
-A MuJoCo warning belongs to the whole model: every copy then terminates as
-diverged (never seen with a bounded actuator).
+A MuJoCo warning belongs to the whole model: every copy then terminates as diverged (never seen
+with a bounded actuator).
 """
 
 from __future__ import annotations
@@ -34,166 +37,193 @@ require("rl", "gymnasium", "sim.envs")  # first: without the rl extra, one line 
 from gymnasium.vector import AutoresetMode  # noqa: E402
 
 from models import quarter_bus as qb  # noqa: E402
-from sim.batch.copies import COPY_PREFIX, build_batched_spec  # noqa: E402
-from sim.batch.physics import BatchedBuses  # noqa: E402
-from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
-from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
+from models.builder import element_name  # noqa: E402
 from sim import limits  # noqa: E402
-from sim.roads.profiles import SampledRoad  # noqa: E402
+from sim.batch.copies import COPY_PREFIX, build_batched_model, build_batched_spec, check_blocks  # noqa: E402
+from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
+from sim.envs.road_bank import BYTES_PER_VALUE, RoadBank  # noqa: E402
+from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
+from sim.envs.steppers import check_no_preview  # noqa: E402
+from sim.suite.tasks import load  # noqa: E402
 
-_ROAD_BANK_BYTES = 16  # per copy and physics step: the road's height and rate, float64
-
-
-class _RoadBank:
-    """Every copy's road tabulated at its episode's physics time steps: ``at(t)`` gives all copies'
-    (W, W') at model time t, each at its own episode time t - t0 (t0 a whole number of steps)."""
-
-    def __init__(self, n: int, columns: int, timestep_s: float):
-        self.heights = np.zeros(n * columns)  # row i: copy i's episode, flat for np.take
-        self.rates = np.zeros(n * columns)
-        self.columns = columns
-        self.row_start = np.arange(n, dtype=np.intp) * columns
-        self.start_step = np.zeros(n, dtype=np.intp)  # the model step at which each copy's episode began
-        self.h = timestep_s
-        self.grid = np.arange(columns) * timestep_s
-        self._index = np.zeros(n, dtype=np.intp)
-
-    def set(self, i: int, road, t0: float) -> None:
-        row = slice(i * self.columns, (i + 1) * self.columns)
-        if isinstance(road, SampledRoad):  # ISO and CSV roads: height and rate from one evaluation
-            value, slope = road.profile.values_slopes(road.speed_m_s * self.grid + road.start_m)
-            self.heights[row], self.rates[row] = value, road.speed_m_s * slope
-        else:
-            self.heights[row] = road.height(self.grid)
-            self.rates[row] = road.rate(self.grid)
-        self.start_step[i] = round(t0 / self.h)
-
-    def t0(self) -> np.ndarray:
-        return self.start_step * self.h
-
-    def at(self, t: float):
-        index = self._index
-        np.subtract(round(t / self.h), self.start_step, out=index)
-        np.minimum(index, self.columns - 1, out=index)  # a copy left running past its episode holds its end
-        index += self.row_start
-        return self.heights.take(index), self.rates.take(index)
+_SENSOR_BIT = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
-class BatchedQuarterBusEnv(CopiesEnv):
-    """``num_envs`` quarter buses stepped together (module text); options as ``VehicleEnv``.
+def _batched_model(setup: Setup, n: int) -> mujoco.MjModel:
+    """N copies of ``setup``'s vehicle in one compiled model (``sim.batch.copies``); the quarter bus's copies
+    are compiled from its plant, so that domain randomisation writes each copy's own into it."""
+    simulation = setup.config.simulation
+    if setup.vehicle == "quarter_bus":
+        return build_batched_spec([setup.base_plant] * n, simulation.timestep_s, simulation.integrator,
+                                  qb.STANDARD_GRAVITY_M_S2).compile()
+    return build_batched_model([setup.config] * n, setup.vehicle)
+
+
+class BatchedVehicleEnv(CopiesEnv):
+    """``num_envs`` copies of ``vehicle`` stepped together (module text); options as ``VehicleEnv``.
 
     Args:
         num_envs: the number of copies N (>= 1).
-        task, **options: as ``sim.envs.quarter.VehicleEnv`` (``randomise`` draws each copy's
-            plant per episode; the config must ask for an ideal actuator and perfect sensors).
+        task, vehicle, **options: as ``sim.envs.quarter.VehicleEnv`` (the config must ask for an ideal
+            actuator, perfect sensors and the linear plant; the bus's also for no road preview).
         autoreset_mode: Gymnasium's NEXT_STEP (the default), SAME_STEP or DISABLED.
-        max_episode_steps: ignored (``gymnasium.make_vec`` passes the spec's; the episode length
-            is ``episode_s``).
+        max_episode_steps: ignored (``gymnasium.make_vec`` passes the spec's; the episode length is ``episode_s``).
     """
 
-    def __init__(self, num_envs: int = 1, task: str = "step", render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, max_episode_steps=None,
-                 **options):
+    def __init__(self, num_envs: int = 1, task: str = "step", vehicle: str = "quarter_bus",
+                 render_mode: str | None = None, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+                 max_episode_steps=None, **options):
         autoreset_mode = vector_arguments(num_envs, render_mode, autoreset_mode)
         check_options(options)
-        setup = Setup(task, **options)
+        setup = Setup(task, vehicle=vehicle, **options)
         check_batchable(setup)
-        n = num_envs
-        columns = setup.steps * setup.substeps + 2
+        single = load(setup.vehicle, "step", {"config": setup.config, "random": 0})
+        self.layout = layout = single.physics.layout
+        if not layout.direct:  # as the single environment (sim.envs.steppers)
+            check_no_preview(single, setup)
+        n, stations = num_envs, layout.n
+        columns = setup.steps * setup.substeps + 2  # every physics step of an episode and the one ahead
         limits.check(f"episode_s: {setup.episode_s!r} s x num_envs {n}: every copy's road at every physics step "
-                     f"({n * columns:,} values)", n * columns * _ROAD_BANK_BYTES, 0.0)
+                     f"({n * columns * stations:,} values)", n * columns * stations * BYTES_PER_VALUE, 0.0)
         self._init_copies(n, setup, autoreset_mode)
-
-        simulation = setup.config.simulation
-        self.gravity_m_s2 = qb.STANDARD_GRAVITY_M_S2
-        self.model = model = build_batched_spec([setup.base_plant] * n, simulation.timestep_s,
-                                                simulation.integrator, self.gravity_m_s2).compile()
-        self._scratch = mujoco.MjData(model)
-        self._bank = _RoadBank(n, columns, simulation.timestep_s)
-        self.batch = batch = BatchedBuses(model, self._bank)
-        self.data = batch.data
-        self._dofs = np.arange(model.nv)
-        self._body = self._dofs[batch.body_dof]
-        self._wheel = self._dofs[batch.wheel_dof]
-        self._road = self._dofs[batch.road_dof]
-        self._force_ids = np.arange(model.nu)[batch.force_actuator]
-        self.wheel_mass = np.array([model.body(COPY_PREFIX.format(i) + "wheel").mass[0] for i in range(n)])
+        self.model = model = _batched_model(setup, n)
+        one = single.physics.model.ptr
+        for i in range(n):
+            check_blocks(model, one, i)
+        model.opt.disableflags = int(model.opt.disableflags) | _SENSOR_BIT  # on only for the observation's forward
+        self.data = data = mujoco.MjData(model)
+        self._scratch = None  # an MjData for mj_setConst, made when a plant is first written
+        nq = one.nq
+        self._qpos, self._qvel, self._qacc = (a.reshape(n, nq) for a in (data.qpos, data.qvel, data.qacc))
+        self._ctrl, self._act = data.ctrl.reshape(n, one.nu), data.act.reshape(n, one.na)
+        self._sensordata = data.sensordata.reshape(n, one.nsensordata)
+        rest = one.key("rest")
+        self._rest = (rest.qpos.copy(), rest.qvel.copy(), rest.act.copy())
+        # The observation's source, each copy's (qpos, qvel, qacc, sensordata, 0, 1) (StationLayout._gather).
+        self._sources = np.empty((n, 3 * nq + one.nsensordata + 2))
+        self._sources[:, -2:] = (0.0, 1.0)
+        self._blocks = [(self._sources[:, k * nq:(k + 1) * nq], a) for k, a in enumerate(
+            (self._qpos, self._qvel, self._qacc))] + [(self._sources[:, 3 * nq:-2], self._sensordata)]
+        # Each copy's tyres (their constants change with a written plant) and road plates' masses.
+        self._tyres = np.array([[model.tendon(COPY_PREFIX.format(i) + element_name(s, qb.TYRE_TENDON)).id
+                                 for s in layout.stations] for i in range(n)])
+        self._read_tyres(np.arange(n))
+        self._road_mass = np.tile(layout.road_mass, (n, 1))
+        self.gravity_m_s2 = -float(model.opt.gravity[2])
+        self._bank = RoadBank(n, columns, stations, float(model.opt.timestep))
+        self._h = float(model.opt.timestep)
+        self._time = np.zeros(n)  # each copy's episode time, s, advanced as MuJoCo advances its own
+        s = stations
+        self._body_acc, self._deflection = slice(2 * s, 3 * s), slice(0, s)  # the frame's columns (OBSERVATIONS)
+        self._warnings = data.warning.number  # a live view
+        self._warnings_before = 0
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _advance(self, forces: np.ndarray):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
-        setup, batch, model, data = self.setup, self.batch, self.model, self.data
-        force = forces[:, 0]
-        batch.ctrl[self._force_ids] = force
-        for substep in range(setup.substeps):
-            if substep:
-                batch.drive_road()
+        model, data = self.model, self.data
+        self._ctrl[:, self.layout.force_actuator] = forces
+        for _ in range(self.setup.substeps):
+            self._drive()
             mujoco.mj_step(model, data)
-        batch.drive_road()
-        state = np.stack([batch.qpos[self._body], batch.qpos[self._wheel],
-                          batch.qvel[self._body], batch.qvel[self._wheel]])
-        diverged = ~(np.abs(state) < DIVERGED_LIMIT).all(axis=0)  # NaN fails too
-        if batch.new_warnings():
+            self._time += self._h
+            self._bank.advance()
+        self._drive()
+        self._forward()
+        limit = DIVERGED_LIMIT
+        diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))  # NaN too
+        warnings = int(self._warnings.sum())
+        if warnings > self._warnings_before:
             diverged[:] = True
-            batch.warnings_before = int(data.warning.number.sum())
-        frame = self._frame(force)
-        return diverged, frame, self._terms(frame, force)
+            self._warnings_before = warnings
+        frames = self._read_frames()
+        return diverged, frames, self._terms(frames, forces)
 
     def _times(self) -> np.ndarray:
-        return self.data.time - self._bank.t0()
+        return self._time.copy()
 
     # -- the copies ---------------------------------------------------------------------------
     def _start_copies(self, index: np.ndarray, draws: list) -> np.ndarray:
         """Copies ``index`` at rest on their drawn roads, with their drawn plants; their first frames."""
-        batch, model = self.batch, self.model
-        if len(index) == self.num_envs:
-            self.data.time = 0.0  # every copy restarts: the model's clock too (no drift over training)
-        now = self.data.time
-        changed = False
+        changed = []
         for i, (road, plant) in zip(index, draws):
-            self._bank.set(i, road, now)
-            if plant != self.plants[i]:
-                self._set_plant(i, plant)
-                changed = True
+            self._bank.set(i, road)
+            if plant != self.plants[i]:  # the quarter bus's randomised plant (the bus's is the config's)
+                write_plant(self.model, COPY_PREFIX.format(i), plant, self.gravity_m_s2)
+                self.plants[i] = plant
+                changed.append(i)
         if changed:
-            mujoco.mj_setConst(model, self._scratch)
-        for dofs in (self._body, self._wheel, self._road):
-            batch.qpos[dofs[index]] = 0.0
-            batch.qvel[dofs[index]] = 0.0
-        batch.ctrl[self._force_ids[index]] = 0.0
-        batch.drive_road()  # idempotent for the copies that go on
-        return self._frame(np.zeros(self.num_envs))[index]
+            if self._scratch is None:
+                self._scratch = mujoco.MjData(self.model)
+            mujoco.mj_setConst(self.model, self._scratch)
+            self._read_tyres(np.array(changed))
+        qpos, qvel, act = self._rest
+        self._qpos[index], self._qvel[index], self._act[index] = qpos, qvel, act
+        self._ctrl[index] = 0.0
+        self._time[index] = 0.0
+        self._drive()  # idempotent for the copies that go on
+        self._forward()
+        return self._read_frames()[index]
 
-    def _set_plant(self, i: int, plant) -> None:
-        prefix = COPY_PREFIX.format(i)
-        write_plant(self.model, prefix, plant, self.gravity_m_s2)
-        batch, model = self.batch, self.model
-        suspension, tyre = model.tendon(prefix + qb.SUSPENSION_TENDON).id, model.tendon(prefix + qb.TYRE_TENDON).id
-        batch.suspension_stiffness[i] = model.tendon_stiffness[suspension]
-        batch.suspension_damping[i] = model.tendon_damping[suspension]
-        batch.suspension_spring_length[i] = model.tendon_lengthspring[suspension, 0]
-        batch.tyre_stiffness[i] = model.tendon_stiffness[tyre]
-        batch.tyre_damping[i] = model.tendon_damping[tyre]
-        batch.tyre_spring_length[i] = model.tendon_lengthspring[tyre, 0]
-        batch.body_mass[i] = plant.m1
-        self.wheel_mass[i] = plant.m2
-        self.plants[i] = plant
+    def _read_tyres(self, copies: np.ndarray) -> None:
+        """The tyre tendons' constants of ``copies`` from the model (each (n, stations) row)."""
+        model, tyres = self.model, self._tyres[copies]
+        if not hasattr(self, "_tyre_length"):
+            self._tyre_length, self._minus_tyre_stiffness, self._tyre_damping = (np.zeros(self._tyres.shape)
+                                                                                 for _ in range(3))
+        self._tyre_length[copies] = model.tendon_lengthspring[tyres, 0]
+        self._minus_tyre_stiffness[copies] = -model.tendon_stiffness[tyres]  # -k2 x stretch, as drive_road_plates
+        self._tyre_damping[copies] = model.tendon_damping[tyres]
 
-    def _frame(self, force: np.ndarray) -> np.ndarray:
-        """Every copy's observation (OBSERVATIONS order), (n, 6), at the current state with ``force``."""
-        batch = self.batch
-        qpos, qvel = batch.qpos, batch.qvel
-        y1, y2, w = qpos[self._body], qpos[self._wheel], qpos[self._road]
-        v1, v2, vw = qvel[self._body], qvel[self._wheel], qvel[self._road]
-        suspension = (-batch.suspension_stiffness * ((y1 - y2) - batch.suspension_spring_length)
-                      - batch.suspension_damping * (v1 - v2))
-        tyre = -batch.tyre_stiffness * ((y2 - w) - batch.tyre_spring_length) - batch.tyre_damping * (v2 - vw)
-        body_acc = (suspension + force) / batch.body_mass - batch.gravity
-        wheel_acc = (tyre - suspension - force) / self.wheel_mass - batch.gravity
-        return np.stack([y1 - y2, v1 - v2, body_acc, v1, wheel_acc, v2], axis=1)
+    def _drive(self) -> None:
+        """``drive_road_plates`` of every plate of every copy: W, W' at the copy's step, and the drive that
+        reaches the next step's W while cancelling the tyre's reaction (its operations, in its order; a
+        product's and a sum's operands may be swapped, which IEEE arithmetic gives the same)."""
+        layout, qpos, qvel = self.layout, self._qpos, self._qvel
+        height, rate, drive = self._bank.now()
+        qpos[:, layout.road_dof] = height
+        qvel[:, layout.road_dof] = rate
+        tyre_force = qpos[:, layout.wheel_dof] - height
+        tyre_force -= self._tyre_length  # the tendon's stretch
+        tyre_force *= self._minus_tyre_stiffness
+        damping = qvel[:, layout.wheel_dof] - rate
+        damping *= self._tyre_damping
+        tyre_force -= damping
+        tyre_force /= self._road_mass
+        tyre_force += drive
+        self._ctrl[:, layout.road_actuator] = tyre_force
 
-    def _terms(self, frame: np.ndarray, force: np.ndarray) -> np.ndarray:
-        batch = self.batch
-        tyre = batch.qpos[self._wheel] - batch.qpos[self._road]
-        terms = self.setup.reward_terms(frame[:, 2], frame[:, 0], tyre, force)
-        return np.stack([terms[t] for t in REWARD_TERMS])
+    def _forward(self) -> None:
+        """``mj_forward`` with the sensors computed (they are off while stepping)."""
+        model = self.model
+        flags = int(model.opt.disableflags)
+        model.opt.disableflags = flags & ~_SENSOR_BIT
+        try:
+            mujoco.mj_forward(model, self.data)
+        finally:
+            model.opt.disableflags = flags
+
+    def _read_frames(self) -> np.ndarray:
+        """Every copy's frame (``Setup.observation_names`` order), (n, names), at the forwarded state."""
+        for target, source in self._blocks:
+            target[...] = source
+        return self.layout.observation_table(self._sources)
+
+    def _terms(self, frames: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        """The reward's terms of every copy, (terms, n): each the mean of its stations' (sim.envs.setup)."""
+        layout = self.layout
+        tyre = self._qpos[:, layout.wheel_dof] - self._qpos[:, layout.road_dof]
+        terms = self.setup.reward_terms(frames[:, self._body_acc], frames[:, self._deflection], tyre, forces)
+        return np.stack([terms[t].mean(axis=1) for t in REWARD_TERMS])
+
+
+# The names of the two environments this one replaces: the quarter bus's (its vehicle by default), and the
+# half and full bus's (the full bus by default).
+BatchedQuarterBusEnv = BatchedVehicleEnv
+
+
+class BatchedBusEnv(BatchedVehicleEnv):
+    """``BatchedVehicleEnv`` of the full bus by default (its old name for the half and full bus)."""
+
+    def __init__(self, num_envs: int = 1, task: str = "step", vehicle: str = "full_bus", **options):
+        super().__init__(num_envs, task, vehicle, **options)

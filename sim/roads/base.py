@@ -34,6 +34,11 @@ class Road(abc.ABC):
         """(W(t), W'(t)) for one time: the simulator's per-step call, kept cheap."""
         return float(self.height(t)), float(self.rate(t))
 
+    def heights_and_rates(self, t):
+        """(``height(t)``, ``rate(t)``) for an array of t, the same numbers; a road that shares work between
+        the two (a profile's one evaluation, a ramp's phase) does it once (the batched env's road tables)."""
+        return self.height(t), self.rate(t)
+
 
 # A road step or bump rising within fewer physics steps than this is refused: the road plate
 # follows the profile to third order only within a step, and a rise in n steps changes the
@@ -111,6 +116,10 @@ class StepRoad(Road):
         _, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
         return (self.step_height_m * slope / self.rise_time_s)[()]
 
+    def heights_and_rates(self, t):
+        ramp, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
+        return (self.step_height_m * ramp)[()], (self.step_height_m * slope / self.rise_time_s)[()]
+
     def at(self, t: float) -> tuple[float, float]:
         s = (t - self.start_s) / self.rise_time_s
         if s <= 0.0:
@@ -157,6 +166,12 @@ class BumpRoad(Road):
         s, inside = self._phase(t)
         slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
         return np.where(inside, slope, 0.0)[()]
+
+    def heights_and_rates(self, t):
+        s, inside = self._phase(t)
+        slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
+        return (np.where(inside, 0.5 * self.bump_height_m * (1.0 - np.cos(2 * math.pi * s)), 0.0)[()],
+                np.where(inside, slope, 0.0)[()])
 
     def at(self, t: float) -> tuple[float, float]:
         s = (t * self.speed_m_s - self.start_m) / self.length_m

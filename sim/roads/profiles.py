@@ -126,6 +126,10 @@ class SampledRoad(Road):
         return (self.speed_m_s * self.profile.values_slopes(
             self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)[1])[()]
 
+    def heights_and_rates(self, t):
+        value, slope = self.profile.values_slopes(self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)
+        return value[()], (self.speed_m_s * slope)[()]
+
     def at(self, t: float) -> tuple[float, float]:
         value, slope = self.profile.value_slope(self.speed_m_s * t + self.start_m)
         return value, self.speed_m_s * slope

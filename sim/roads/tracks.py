@@ -83,6 +83,11 @@ class DelayedRoad(Road):
         late = t - self.delay_s
         return np.where(late > 0.0, self.road.rate(np.maximum(late, 0.0)), 0.0)[()]
 
+    def heights_and_rates(self, t):
+        late = np.asarray(t, dtype=float) - self.delay_s
+        heights, rates = self.road.heights_and_rates(np.maximum(late, 0.0))
+        return np.where(late > 0.0, heights, 0.0)[()], np.where(late > 0.0, rates, 0.0)[()]
+
     def at(self, t: float) -> tuple[float, float]:
         late = t - self.delay_s
         if late <= 0.0:

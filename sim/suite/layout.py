@@ -231,6 +231,14 @@ class StationLayout:
         self._direct_row = np.array([force + 1, road_dof, nq + road_dof, self.heave_dof, nq + self.heave_dof,
                                      wheel_dof, nq + wheel_dof, force, 2 * nq + self._sensors[2]])
         self.trace_source_width = force + 4
+        # ``observation_table``'s gather over (qpos, qvel, qacc, sensordata, 0, 1): the reads above as
+        # entries (a sensor less gravity, or a copied value), the pitching body's form.
+        sens, g = 3 * nq, self.gravity
+        deflection, rate, body_acc, wheel_acc = (sens + a for a in self._sensors)
+        self._obs_gather = self._gather([(deflection, None, 0.0, None, 0.0), (rate, None, 0.0, None, 0.0),
+                                         (body_acc, "one", g, None, 0.0), (nq + self.heave_dof, None, 0.0, None, 0.0),
+                                         (wheel_acc, "one", g, None, 0.0), (nq + wheel_dof, None, 0.0, None, 0.0)],
+                                        zero=3 * nq + model.nsensordata)
 
     @staticmethod
     def _gather(entries, zero: int):
@@ -286,6 +294,13 @@ class StationLayout:
         for i, key in enumerate(self._body_names):
             observation[key] = body[i, ...]
         return observation
+
+    def observation_table(self, sources: np.ndarray) -> np.ndarray:
+        """``observations`` of many copies at once, one row each, the values in ``sim.envs``' frame order (every
+        OBSERVATIONS entry at every station, then the body's): ``sources`` rows of (qpos, qvel, qacc,
+        sensordata, 0, 1) of one copy each. A body in heave alone's entries are its sensors' less
+        gravity or copied (x - 0.0 + 0.0: the same numbers, a -0.0 read as 0.0)."""
+        return self._evaluate(sources, self._obs_gather)
 
     def corner_observations(self, qpos, qvel, qacc, sensordata) -> dict:
         """``observations``' first entries, the quarter bus's OBSERVATIONS alone (each an array over

@@ -1,0 +1,67 @@
+"""Every copy's road at every physics step of its episode: what the batched environment drives its plates with.
+
+A copy's road (a ``sim.roads.base.Road`` on the quarter bus, a ``sim.roads.tracks.VehicleRoad`` of one
+road per station on the bus) is tabulated once when its episode starts, at the episode's physics
+times, by the roads' array functions: one vectorised evaluation per station instead of a Python
+call per station, copy and physics step. ``now()`` then gives every copy's W, W' and plate drive at
+its own step with three gathers; ``advance()`` moves every copy one physics step on. A copy
+stepped past its episode (the step before a NEXT_STEP autoreset) holds its road's last value.
+
+The times are the episode's clock as MuJoCo keeps it (0, h, h + h, ...: each step adds h, a
+sequential ``cumsum``), the times at which the single environment asks each station's ``at(t)``;
+the road's array functions (``Road.heights_and_rates``) and its scalar ``at`` do the same operations
+on an ISO or CSV road (bit for bit); a closed-form road's (``np.cos`` against ``math.cos``) agree to
+an ulp or so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BYTES_PER_VALUE = 24  # per copy, station and physics step: the road's height, rate and plate drive, float64
+
+
+class RoadBank:
+    """The roads of ``n`` copies of a vehicle of ``stations`` stations, ``columns`` physics steps of
+    ``timestep_s`` each (module text). Flat arrays, copy-major, then step, then station.
+
+    Beside W and W' each step holds the road plate's drive, 2 (W(k + 1) - W(k) - W'(k) h) / h^2: the
+    constant acceleration that takes the plate from W(k) to W(k + 1) over the step
+    (``sim.suite.layout.drive_road_plates``, the same operations on the same numbers).
+    """
+
+    def __init__(self, n: int, columns: int, stations: int, timestep_s: float):
+        self.columns, self.stations, self.h = columns, stations, float(timestep_s)
+        self.heights, self.rates, self.drives = (np.zeros(n * columns * stations) for _ in range(3))
+        self.times = np.concatenate([[0.0], np.cumsum(np.full(columns - 1, timestep_s))])  # the clock, s
+        first = (np.arange(n)[:, None] * columns) * stations + np.arange(stations)  # (n, stations): step 0
+        self._first, self._end = first, first + (columns - 1) * stations
+        self.index = first.copy()  # each copy's (and station's) entry at its step now
+        self._out = tuple(np.empty((n, stations)) for _ in range(3))
+
+    def set(self, i: int, road) -> None:
+        """Copy ``i``'s episode starts on ``road`` (its step back to 0)."""
+        roads = getattr(road, "roads", (road,))  # a VehicleRoad's stations, or the quarter bus's one road
+        rows = slice(i * self.columns * self.stations, (i + 1) * self.columns * self.stations)
+        heights, rates, drives = (table[rows].reshape(self.columns, self.stations)
+                                  for table in (self.heights, self.rates, self.drives))
+        for s, station_road in enumerate(roads):
+            heights[:, s], rates[:, s] = station_road.heights_and_rates(self.times)
+        ahead = np.concatenate([heights[1:], heights[-1:]])  # the last step holds its end
+        h = self.h
+        drives[:] = 2.0 * (ahead - heights - rates * h) / (h * h)
+        self.index[i] = self._first[i]
+
+    def now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every copy's W, W' and plate drive at its step, each (n, stations), m, m/s and m/s^2 (buffers that
+        the next call overwrites)."""
+        height, rate, drive = self._out
+        self.heights.take(self.index, out=height)
+        self.rates.take(self.index, out=rate)
+        self.drives.take(self.index, out=drive)
+        return height, rate, drive
+
+    def advance(self) -> None:
+        """Every copy one physics step on (a copy at its episode's last step stays there)."""
+        self.index += self.stations
+        np.minimum(self.index, self._end, out=self.index)
