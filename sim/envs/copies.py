@@ -140,7 +140,8 @@ class CopiesEnv(VectorEnv):
         terms[:, diverged] = 0.0
         penalty = np.where(diverged, reward, 0.0)
         frame[diverged] = 0.0
-        self._frames = np.roll(self._frames, -1, axis=1)
+        if setup.history > 1:  # the oldest frame out, the others one place on
+            self._frames[:, :-1] = self._frames[:, 1:].copy()
         self._frames[:, -1] = frame
         self._frames[diverged] = 0.0
         terminated = diverged

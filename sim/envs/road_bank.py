@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim.roads.tracks import DelayedRoad
+
 BYTES_PER_VALUE = 24  # per copy, station and physics step: the road's height, rate and plate drive, float64
 
 
@@ -45,8 +47,15 @@ class RoadBank:
         rows = slice(i * self.columns * self.stations, (i + 1) * self.columns * self.stations)
         heights, rates, drives = (table[rows].reshape(self.columns, self.stations)
                                   for table in (self.heights, self.rates, self.drives))
+        done = {}  # stations on the same road (both tracks of a one-track road, a rig) are tabulated once
         for s, station_road in enumerate(roads):
+            key = (id(station_road.road), station_road.delay_s) if isinstance(station_road, DelayedRoad) else id(
+                station_road)
+            if key in done:
+                heights[:, s], rates[:, s] = heights[:, done[key]], rates[:, done[key]]
+                continue
             heights[:, s], rates[:, s] = station_road.heights_and_rates(self.times)
+            done[key] = s
         ahead = np.concatenate([heights[1:], heights[-1:]])  # the last step holds its end
         h = self.h
         drives[:] = 2.0 * (ahead - heights - rates * h) / (h * h)

@@ -214,7 +214,7 @@ class BatchedVehicleEnv(CopiesEnv):
         layout = self.layout
         tyre = self._qpos[:, layout.wheel_dof] - self._qpos[:, layout.road_dof]
         terms = self.setup.reward_terms(frames[:, self._body_acc], frames[:, self._deflection], tyre, forces)
-        return np.stack([terms[t].mean(axis=1) for t in REWARD_TERMS])
+        return np.stack([terms[t] for t in REWARD_TERMS]).mean(axis=2)
 
 
 # The names of the two environments this one replaces: the quarter bus's (its vehicle by default), and the
