@@ -1,4 +1,5 @@
-"""The Gymnasium environments (sim.envs): check_env, seeds, reward, options, and the batched vector env."""
+"""The Gymnasium environments (sim.envs): check_env, seeds, reward, options (the vector env of every vehicle:
+tests/test_envs_vector.py)."""
 
 import warnings
 
@@ -169,13 +170,6 @@ def test_absurd_episodes_and_non_physical_plants_are_refused_at_make(task, optio
     assert isinstance(caught.value, UserError) and "\n" not in str(caught.value)
 
 
-def test_the_batched_env_refuses_a_road_bank_beyond_the_memory_limit():
-    with pytest.raises(ConfigError, match=r"episode_s: 10000.0 s x num_envs 4096: every copy's road at every "
-                                          r"physics step \(40,960,008,192 values\): needs about 916 GiB of memory; "
-                                          r"the limit is 4 GiB"):
-        gym.make_vec("quarter_bus/Step-v0", num_envs=4096, vectorization_mode="vector_entry_point", episode_s=1e4)
-
-
 def test_reset_takes_no_options_and_says_where_they_go():
     env = gym.make("quarter_bus/Step-v0", episode_s=0.1)
     with pytest.raises(UserError, match=r"reset options \['episode_s'\]: none are taken; give options to "
@@ -233,66 +227,6 @@ def test_the_randomise_spec_reads_like_a_sweep_file():
     random = np.random.RandomState(0)
     assert specs[1].draw(5e5, random) in (4e5, 6e5)
     assert set(OBSERVATION_SCALES) == set(OBSERVATIONS)
-
-
-# -- the vector environment over the batched model --------------------------------------------------
-
-def _compare_vector_with_singles(task, n, steps, **options):
-    venv = gym.make_vec(sim.envs.ENV_IDS[task], num_envs=n, vectorization_mode="vector_entry_point", **options)
-    singles = [gym.make(sim.envs.ENV_IDS[task], **options) for _ in range(n)]
-    observation, _ = venv.reset(seed=5)
-    expected = np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)])
-    np.testing.assert_allclose(observation, expected, rtol=1e-6, atol=1e-9)
-    rng = np.random.default_rng(2)
-    done = np.zeros(n, dtype=bool)
-    ends = 0
-    for _ in range(steps):
-        action = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
-        observation, reward, terminated, truncated, info = venv.step(action)
-        for i, env in enumerate(singles):
-            if done[i]:  # NEXT_STEP autoreset: this step restarts the copy, without a seed
-                single_obs, _ = env.reset()
-                single_reward, single_term, single_trunc = 0.0, False, False
-            else:
-                single_obs, single_reward, single_term, single_trunc, single_info = env.step(action[i])
-                assert info["reward_tyre"][i] == pytest.approx(single_info["reward_tyre"], rel=1e-6, abs=1e-12)
-            np.testing.assert_allclose(observation[i], single_obs, rtol=1e-5, atol=1e-9)
-            assert reward[i] == pytest.approx(single_reward, rel=1e-8, abs=1e-12)
-            assert (terminated[i], truncated[i]) == (single_term, single_trunc)
-        done = terminated | truncated
-        ends += int(done.sum())
-    return venv, ends
-
-
-@pytest.mark.parametrize("task", ["step", "iso", "random"])
-def test_the_vector_env_equals_single_envs_copy_for_copy(task):
-    venv, ends = _compare_vector_with_singles(task, 3, 65, episode_s=0.3, randomise=SPEC)
-    assert ends == 6  # two episodes of 30 steps ended in each copy: autoreset went through
-    assert type(venv).__name__ == "BatchedVehicleEnv"
-    assert len({p.m1 for p in venv.unwrapped.plants}) == 3  # a plant per copy
-
-
-def test_the_vector_env_checks_its_space_and_the_same_step_mode():
-    from gymnasium.vector import AutoresetMode
-
-    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                        episode_s=0.05, autoreset_mode=AutoresetMode.SAME_STEP)
-    assert venv.observation_space.shape == (2, 6) and venv.action_space.shape == (2, 1)
-    observation, _ = venv.reset(seed=0)
-    assert observation in venv.observation_space
-    for _ in range(5):
-        observation, _, _, truncated, info = venv.step(np.zeros((2, 1), dtype=np.float32))
-    assert truncated.all() and info["_final_obs"].all()
-    np.testing.assert_array_equal(observation, venv.reset(seed=0)[0] * 0 + observation)
-    assert np.abs(observation).max() < 1e-12  # restarted at rest, the same step
-    assert np.abs(info["final_obs"][0]).max() > 0
-    with pytest.raises(ValueError, match=r"shape \(2, 1\)"):
-        venv.step(np.zeros(3))
-    with pytest.raises(UserError, match="num_envs: 0 must be an integer"):
-        gym.make_vec("quarter_bus/Step-v0", num_envs=0, vectorization_mode="vector_entry_point")
-    with pytest.raises(ConfigError, match="ideal actuator and perfect"):
-        gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                     overrides=["actuator.bandwidth_hz=20"])
 
 
 def test_the_nonlinear_plant_runs_alone_but_not_batched_nor_randomised():

@@ -1,6 +1,7 @@
 """The half and full bus's Gymnasium environments: check_env on every id, seeds, the physics against the
-independent reference (sim.analysis.reference) and against sim.run's lean loop, the vector env against
-the single one, Stable-Baselines3's clients and rendering."""
+independent reference (sim.analysis.reference) and against sim.run's lean loop, Stable-Baselines3's
+clients, rendering and the body's forces as the action (the vector env of every vehicle:
+tests/test_envs_vector.py)."""
 
 import warnings
 
@@ -142,34 +143,6 @@ def test_zero_action_is_sim_run_s_passive_episode(vehicle, task):
                                    rtol=0, atol=1e-6)
     np.testing.assert_allclose(rows[:-1, names.index("heave")], trace["Z"], rtol=0, atol=1e-7)
     assert np.abs(rows[:, names.index("heave")]).max() > 1e-4  # the road moved the bus
-
-
-@pytest.mark.parametrize("env_id", ["half_bus/Step-v0", "full_bus/Iso-v0", "full_bus/Random-v0"])
-def test_the_vector_env_equals_single_envs_copy_for_copy(env_id):
-    n, steps = 3, 65  # 30-step episodes: two autoresets in each copy
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", episode_s=0.3)
-    assert type(venv).__name__ == "BatchedVehicleEnv"
-    singles = [gym.make(env_id, episode_s=0.3) for _ in range(n)]
-    m = venv.single_action_space.shape[0]
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, m)).astype(np.float32)
-    observation, _ = venv.reset(seed=10)
-    expected = [env.reset(seed=10 + i)[0] for i, env in enumerate(singles)]
-    np.testing.assert_allclose(observation, np.array(expected), rtol=1e-6, atol=1e-6)
-    restart = np.zeros(n, dtype=bool)
-    ends = 0
-    for k in range(steps):
-        observation, reward, terminated, truncated, _ = venv.step(actions[k])
-        for i, env in enumerate(singles):
-            if restart[i]:  # NEXT_STEP autoreset: this step restarts the copy, as reset() without a seed
-                single_obs, single_reward, single_term, single_trunc = env.reset()[0], 0.0, False, False
-            else:
-                single_obs, single_reward, single_term, single_trunc, _ = env.step(actions[k, i])
-            np.testing.assert_allclose(observation[i], single_obs, rtol=1e-6, atol=1e-9)
-            assert reward[i] == pytest.approx(single_reward, rel=1e-9, abs=1e-12)
-            assert (terminated[i], truncated[i]) == (single_term, single_trunc)
-        restart = terminated | truncated
-        ends += int(restart.sum())
-    assert ends == 2 * n
 
 
 def test_bus_options_that_are_the_quarter_bus_s_are_refused():

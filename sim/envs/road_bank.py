@@ -25,7 +25,8 @@ BYTES_PER_VALUE = 24  # per copy, station and physics step: the road's height, r
 
 class RoadBank:
     """The roads of ``n`` copies of a vehicle of ``stations`` stations, ``columns`` physics steps of
-    ``timestep_s`` each (module text). Flat arrays, copy-major, then step, then station.
+    ``timestep_s`` each (module text). Flat arrays, step-major, then copy, then station: copies at the
+    same step (all of them, unless some restarted alone) are read from one contiguous block.
 
     Beside W and W' each step holds the road plate's drive, 2 (W(k + 1) - W(k) - W'(k) h) / h^2: the
     constant acceleration that takes the plate from W(k) to W(k + 1) over the step
@@ -34,19 +35,19 @@ class RoadBank:
 
     def __init__(self, n: int, columns: int, stations: int, timestep_s: float):
         self.columns, self.stations, self.h = columns, stations, float(timestep_s)
-        self.heights, self.rates, self.drives = (np.zeros(n * columns * stations) for _ in range(3))
+        self._tables = np.zeros((3, columns, n, stations))
+        self.heights, self.rates, self.drives = (table.reshape(-1) for table in self._tables)
         self.times = np.concatenate([[0.0], np.cumsum(np.full(columns - 1, timestep_s))])  # the clock, s
-        first = (np.arange(n)[:, None] * columns) * stations + np.arange(stations)  # (n, stations): step 0
-        self._first, self._end = first, first + (columns - 1) * stations
+        first = np.arange(n * stations).reshape(n, stations)  # (n, stations): step 0
+        self._step, self._first = n * stations, first
+        self._end = first + (columns - 1) * self._step
         self.index = first.copy()  # each copy's (and station's) entry at its step now
         self._out = tuple(np.empty((n, stations)) for _ in range(3))
 
     def set(self, i: int, road) -> None:
         """Copy ``i``'s episode starts on ``road`` (its step back to 0)."""
         roads = getattr(road, "roads", (road,))  # a VehicleRoad's stations, or the quarter bus's one road
-        rows = slice(i * self.columns * self.stations, (i + 1) * self.columns * self.stations)
-        heights, rates, drives = (table[rows].reshape(self.columns, self.stations)
-                                  for table in (self.heights, self.rates, self.drives))
+        heights, rates = np.empty((2, self.columns, self.stations))
         done = {}  # stations on the same road (both tracks of a one-track road, a rig) are tabulated once
         for s, station_road in enumerate(roads):
             key = (id(station_road.road), station_road.delay_s) if isinstance(station_road, DelayedRoad) else id(
@@ -58,7 +59,7 @@ class RoadBank:
             done[key] = s
         ahead = np.concatenate([heights[1:], heights[-1:]])  # the last step holds its end
         h = self.h
-        drives[:] = 2.0 * (ahead - heights - rates * h) / (h * h)
+        self._tables[:, :, i] = heights, rates, 2.0 * (ahead - heights - rates * h) / (h * h)
         self.index[i] = self._first[i]
 
     def now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -72,5 +73,5 @@ class RoadBank:
 
     def advance(self) -> None:
         """Every copy one physics step on (a copy at its episode's last step stays there)."""
-        self.index += self.stations
+        self.index += self._step
         np.minimum(self.index, self._end, out=self.index)

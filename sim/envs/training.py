@@ -63,7 +63,7 @@ def observation_scales(history: int, names=None) -> np.ndarray:
 
 
 def sb3_vec_env(venv):
-    """Stable-Baselines3's VecEnv over a ``BatchedQuarterBusEnv`` in SAME_STEP autoreset mode, with the
+    """Stable-Baselines3's VecEnv over a ``BatchedVehicleEnv`` (any vehicle) in SAME_STEP autoreset mode, with the
     observations divided by ``OBSERVATION_SCALES`` and each finished episode's return in ``info["episode"]``."""
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 

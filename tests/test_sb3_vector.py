@@ -1,6 +1,6 @@
-"""A short PPO run on the full bus through Stable-Baselines3: by an id through SB3's own ``make_vec_env``
-(single environments in its DummyVecEnv) and through the project's batched vector env wrapped for SB3
-(``sim.envs.training.sb3_vec_env`` over ``sim.envs.bus_vector.BatchedBusEnv``), as docs/rl.md shows."""
+"""Short PPO runs through Stable-Baselines3: the batched vector env of every vehicle wrapped for SB3
+(``sim.envs.training.sb3_vec_env`` over ``sim.envs.vector.BatchedVehicleEnv``), and the full bus by an id
+through SB3's own ``make_vec_env`` (single environments in its DummyVecEnv), as docs/rl.md shows."""
 
 import numpy as np
 import pytest
@@ -12,6 +12,7 @@ import sim.envs  # noqa: E402,F401  (registers the ids)
 
 SHORT = {"episode_s": 0.3}  # 30 policy steps of 10 ms: the bump starts at 0.2 s, autoresets happen
 STEPS = 30
+STATIONS = {"quarter_bus": 1, "half_bus": 2, "full_bus": 4}
 
 
 @pytest.mark.slow  # about 5 s: two dm_control full-bus environments stepped one at a time
@@ -27,21 +28,29 @@ def test_ppo_through_make_vec_env_on_the_full_bus():
     venv.close()
 
 
-def test_ppo_through_the_batched_bus_env_wrapped_for_sb3():
+@pytest.mark.parametrize("vehicle", list(STATIONS))
+def test_ppo_through_the_batched_env_wrapped_for_sb3(vehicle):
     from gymnasium.vector import AutoresetMode
     from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+    from sim.envs.training import observation_scales, sb3_vec_env
     from sim.envs.vector import BatchedVehicleEnv
-    from sim.envs.training import sb3_vec_env
 
-    venv = gym.make_vec("full_bus/Bump-v0", num_envs=4, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec(f"{vehicle}/Bump-v0", num_envs=4, vectorization_mode="vector_entry_point",
                         autoreset_mode=AutoresetMode.SAME_STEP, **SHORT)
     assert isinstance(venv.unwrapped, BatchedVehicleEnv)
     env = sb3_vec_env(venv.unwrapped)
+    assert isinstance(env, VecEnv) and env.num_envs == 4 and env.action_space.shape == (STATIONS[vehicle],)
+    env.seed(0)
+    # The adapter's observations are the env's divided by the fixed scales (sim.envs.training).
+    raw = venv.unwrapped.reset(seed=0)[0]
+    env.seed(0)
+    scales = observation_scales(venv.unwrapped.setup.history, venv.unwrapped.setup.observation_names)
+    np.testing.assert_array_equal(env.reset(), raw / scales)
     env.seed(0)
     episodes = []
-
-    from stable_baselines3.common.callbacks import BaseCallback
 
     class Episodes(BaseCallback):
         def _on_step(self) -> bool:
