@@ -1,5 +1,5 @@
 """Speed of the Gymnasium environments: environment steps per second of the batched vector env
-(sim.envs.vector, N buses in one MjModel) against Gymnasium's SyncVectorEnv of N single
+(sim.envs.vector.BatchedVehicleEnv, N copies in one MjModel) against Gymnasium's SyncVectorEnv of N single
 environments and against the bare mj_step of the same batched model, all in this run.
 
     python bench/bench_gym.py [--env quarter_bus/Random-v0 | --vehicle full_bus] [--sizes 1 16 256] [--rounds 3]
@@ -14,8 +14,8 @@ autoresets every copy (new roads and plants drawn and tabulated); after each env
 machine; each is the best of --rounds episodes. The
 SyncVectorEnv figure steps for at least --seconds. By default the training roads and plants
 (quarter_bus/Random-v0 with the domain randomisation of sim.envs.training). ``--vehicle half_bus |
-full_bus`` benches that vehicle's ``<vehicle>/Random-v0`` (sim.envs.bus_vector: one action per corner;
-the bus takes no plant randomisation, so every copy is the config's bus). ``--no-sync`` leaves the
+full_bus`` benches that vehicle's ``<vehicle>/Random-v0`` (one action per corner; the bus takes no
+plant randomisation, so every copy is the config's bus). ``--no-sync`` leaves the
 SyncVectorEnv column out (at 256 full buses it builds 256 environments, minutes on two cores).
 """
 

@@ -2,14 +2,15 @@
 
 The quarter bus's ids are ``quarter_bus/<Task>-v0`` (below); the half and full bus's
 ``half_bus/<Task>-v0`` and ``full_bus/<Task>-v0``, one per road of the vehicle and Random
-(``VEHICLE_ENV_IDS``): the same ``sim.envs.quarter.VehicleEnv`` with one force per station,
-batched by ``sim.envs.bus_vector.BatchedBusEnv`` (docs/rl.md, "The half and full bus").
+(``VEHICLE_ENV_IDS``): the same ``sim.envs.quarter.VehicleEnv`` with one force per station. Every
+id's vector entry point is ``sim.envs.vector.BatchedVehicleEnv``, N copies of the vehicle in one
+MjModel (docs/rl.md, "The vector environment").
 
     import gymnasium as gym
     import sim.envs  # noqa: F401  (or gym.make("sim.envs:quarter_bus/Step-v0"))
 
     env = gym.make("quarter_bus/Step-v0")                      # sim.envs.quarter.VehicleEnv
-    envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedQuarterBusEnv:
+    envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedVehicleEnv:
                         vectorization_mode="vector_entry_point")  # 256 buses in one MjModel
 
 One id per road task of ``sim.suite.tasks`` (Step, Bump, Iso, Sine, Chirp, Bumps, Csv)

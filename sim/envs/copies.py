@@ -1,8 +1,7 @@
 """What every batched environment shares: N copies of one vehicle, each with its own episode.
 
-``CopiesEnv`` is the ``gymnasium.vector.VectorEnv`` bookkeeping of the batched environments
-(``sim.envs.vector``: the quarter bus in ``sim.batch.physics``'s model; ``sim.envs.bus_vector``:
-the half and full bus in ``sim.batch.bus_batched``'s): seeds, reset masks, the observation's
+``CopiesEnv`` is the ``gymnasium.vector.VectorEnv`` bookkeeping of the batched environment
+(``sim.envs.vector.BatchedVehicleEnv``, every vehicle): seeds, reset masks, the observation's
 history, rewards, termination on divergence, truncation at the episode's length and Gymnasium's
 three autoreset modes. A subclass advances its physics and starts its copies' episodes:
 

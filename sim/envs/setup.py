@@ -1,9 +1,9 @@
 """What the single and the batched Gymnasium environments share: options, roads, plants, reward.
 
 ``Setup`` resolves an environment's options once (config, task, period, episode
-length, history, reward weights, randomisation) so that ``QuarterBusEnv`` (one
-bus, through ``sim.suite.fast_episode``'s lean loop) and ``BatchedQuarterBusEnv``
-(N buses in one MjModel, ``sim.batch.physics``) draw the same road and plant from
+length, history, reward weights, randomisation) so that ``VehicleEnv`` (one
+vehicle, through ``sim.envs.steppers``) and ``BatchedVehicleEnv``
+(N copies in one MjModel, ``sim.envs.vector``) draw the same road and plant from
 the same seed and compute the same observation and reward. docs/rl.md has the
 spaces, units and the reward.
 """
