@@ -107,6 +107,8 @@ class BatchedVehicleEnv(CopiesEnv):
         # Each copy's tyres (their constants change with a written plant) and road plates' masses.
         self._tyres = np.array([[model.tendon(COPY_PREFIX.format(i) + element_name(s, qb.TYRE_TENDON)).id
                                  for s in layout.stations] for i in range(n)])
+        self._tyre_length, self._minus_tyre_stiffness, self._tyre_damping = (np.zeros(self._tyres.shape)
+                                                                             for _ in range(3))
         self._read_tyres(np.arange(n))
         self._road_mass = np.tile(layout.road_mass, (n, 1))
         self.gravity_m_s2 = -float(model.opt.gravity[2])
@@ -168,9 +170,6 @@ class BatchedVehicleEnv(CopiesEnv):
     def _read_tyres(self, copies: np.ndarray) -> None:
         """The tyre tendons' constants of ``copies`` from the model (each (n, stations) row)."""
         model, tyres = self.model, self._tyres[copies]
-        if not hasattr(self, "_tyre_length"):
-            self._tyre_length, self._minus_tyre_stiffness, self._tyre_damping = (np.zeros(self._tyres.shape)
-                                                                                 for _ in range(3))
         self._tyre_length[copies] = model.tendon_lengthspring[tyres, 0]
         self._minus_tyre_stiffness[copies] = -model.tendon_stiffness[tyres]  # -k2 x stretch, as drive_road_plates
         self._tyre_damping[copies] = model.tendon_damping[tyres]
