@@ -2,14 +2,15 @@
 
 The quarter bus's ids are ``quarter_bus/<Task>-v0`` (below); the half and full bus's
 ``half_bus/<Task>-v0`` and ``full_bus/<Task>-v0``, one per road of the vehicle and Random
-(``VEHICLE_ENV_IDS``): the same ``sim.envs.quarter.VehicleEnv`` with one force per station,
-batched by ``sim.envs.bus_vector.BatchedBusEnv`` (docs/rl.md, "The half and full bus").
+(``VEHICLE_ENV_IDS``): the same ``sim.envs.quarter.VehicleEnv`` with one force per station. Every
+id's vector entry point is ``sim.envs.vector.BatchedVehicleEnv``, N copies of the vehicle in one
+MjModel (docs/rl.md, "The vector environment").
 
     import gymnasium as gym
     import sim.envs  # noqa: F401  (or gym.make("sim.envs:quarter_bus/Step-v0"))
 
     env = gym.make("quarter_bus/Step-v0")                      # sim.envs.quarter.VehicleEnv
-    envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedQuarterBusEnv:
+    envs = gym.make_vec("quarter_bus/Iso-v0", num_envs=256,    # sim.envs.vector.BatchedVehicleEnv:
                         vectorization_mode="vector_entry_point")  # 256 buses in one MjModel
 
 One id per road task of ``sim.suite.tasks`` (Step, Bump, Iso, Sine, Chirp, Bumps, Csv)
@@ -49,9 +50,8 @@ ENV_IDS = {task: f"{NAMESPACE}/{task.capitalize()}-v0" for task in VEHICLE_TASKS
 VEHICLE_ENV_IDS = {vehicle: {task: f"{vehicle}/{task.capitalize()}-v0" for task in tasks}
                    for vehicle, tasks in VEHICLE_TASKS.items()}
 ALL_ENV_IDS = tuple(env_id for ids in VEHICLE_ENV_IDS.values() for env_id in ids.values())
-# The batched plant of each vehicle (sim.batch.physics for the quarter bus, sim.batch.bus_batched for the bus).
-_VECTOR_ENTRY_POINTS = {"quarter_bus": "sim.envs.vector:BatchedQuarterBusEnv"}
-_BUS_VECTOR_ENTRY_POINT = "sim.envs.bus_vector:BatchedBusEnv"
+# Every vehicle's vector env: N copies in one MjModel (sim.envs.vector).
+_VECTOR_ENTRY_POINT = "sim.envs.vector:BatchedVehicleEnv"
 
 
 def register_all() -> None:
@@ -62,8 +62,7 @@ def register_all() -> None:
             if env_id in gym.registry:
                 continue
             kwargs = {"task": task} if vehicle == "quarter_bus" else {"task": task, "vehicle": vehicle}
-            gym.register(id=env_id, entry_point="sim.envs.quarter:VehicleEnv",
-                         vector_entry_point=_VECTOR_ENTRY_POINTS.get(vehicle, _BUS_VECTOR_ENTRY_POINT),
+            gym.register(id=env_id, entry_point="sim.envs.quarter:VehicleEnv", vector_entry_point=_VECTOR_ENTRY_POINT,
                          kwargs=kwargs, disable_env_checker=False)
 
 

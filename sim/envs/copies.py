@@ -1,8 +1,7 @@
 """What every batched environment shares: N copies of one vehicle, each with its own episode.
 
-``CopiesEnv`` is the ``gymnasium.vector.VectorEnv`` bookkeeping of the batched environments
-(``sim.envs.vector``: the quarter bus in ``sim.batch.physics``'s model; ``sim.envs.bus_vector``:
-the half and full bus in ``sim.batch.bus_batched``'s): seeds, reset masks, the observation's
+``CopiesEnv`` is the ``gymnasium.vector.VectorEnv`` bookkeeping of the batched environment
+(``sim.envs.vector.BatchedVehicleEnv``, every vehicle): seeds, reset masks, the observation's
 history, rewards, termination on divergence, truncation at the episode's length and Gymnasium's
 three autoreset modes. A subclass advances its physics and starts its copies' episodes:
 
@@ -82,6 +81,7 @@ class CopiesEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._started = False
+        self._draw_random = np.random.RandomState()  # re-seeded per episode: roads are drawn at once, kept by none
 
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
@@ -139,7 +139,8 @@ class CopiesEnv(VectorEnv):
         terms[:, diverged] = 0.0
         penalty = np.where(diverged, reward, 0.0)
         frame[diverged] = 0.0
-        self._frames = np.roll(self._frames, -1, axis=1)
+        if setup.history > 1:  # the oldest frame out, the others one place on
+            self._frames[:, :-1] = self._frames[:, 1:].copy()
         self._frames[:, -1] = frame
         self._frames[diverged] = 0.0
         terminated = diverged
@@ -179,7 +180,8 @@ class CopiesEnv(VectorEnv):
                     self._np_randoms[i], _ = seeding.np_random()
                 seed = int(self._np_randoms[i].integers(2**32))
             episode_seeds.append(seed)
-            draws.append(self.setup.draw(np.random.RandomState(seed)))
+            self._draw_random.seed(seed)  # RandomState(seed)'s stream, without building one (100 us each)
+            draws.append(self.setup.draw(self._draw_random))
         self._force[index] = 0.0
         self._steps[index] = 0
         frames = self._start_copies(index, draws)
