@@ -122,6 +122,14 @@ _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`r
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
+# docs/robust.md (issue 23): each designed controller's exact stability on the robustness sweeps' plants
+_ROBUST_STABILITY = "python -m sim.analysis.robust_stability"
+_ROBUST_STABILITY_BUS = "python -m sim.analysis.robust_stability --sweep configs/sweeps/bus-robustness.yaml"
+_ROBUST_ROWS = ("passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr",
+                *(f"{c} {p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")))
+_ROBUST_ROWS_BUS = (*_ROBUST_ROWS[:9], "modal_skyhook", "roll_skyhook", "full_lqr", *_ROBUST_ROWS[9:])
+_ROBUST_COLUMNS = ("stable plants", "largest spectral radius", "on plant", "slowest decay, 1/s", "nominal plant's, 1/s")
+
 # the commands of more than ~10 s here (the others start Python and run one short episode): run first, so that
 # pytest-xdist starts them on every core at once
 SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEMI_ACTIVE_PD, _LYAPUNOV, _FREQUENCY, _BUS_FREQUENCY,
@@ -129,7 +137,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
-SLOW |= {_MPC_COMPARE}
+SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN, _DESIGN_FULL, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
@@ -426,6 +434,10 @@ TABLES = (
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",
             {c: c for c in ("p", "pd", "pid", "nn (shipped)", "nn (untrained)")}, {c: c for c in _EFFECTIVE_COLUMNS})
       for (vehicle, road), command in _EFFECTIVE.items()),
+    # issue 23: robust stability over the robustness sweeps' plants, every row (sim.analysis.robust_stability)
+    *(Table("docs/robust.md", f"`{command}`", command, "| controller |",
+            {c: c for c in rows}, {c: c for c in _ROBUST_COLUMNS})
+      for command, rows in ((_ROBUST_STABILITY, _ROBUST_ROWS), (_ROBUST_STABILITY_BUS, _ROBUST_ROWS_BUS))),
     # issue 23: the mpc against LQR clipped to the same limit, every row (sim.analysis.mpc_compare)
     Table("docs/robust.md", "`python -m sim.analysis.mpc_compare` (quarter bus", _MPC_COMPARE, "mpc horizon 50",
           {f"{road} / {limit} / {preview} / {c}": f"{road} / {limit} / {preview} / {c}"

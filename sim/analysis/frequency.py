@@ -228,10 +228,15 @@ def _sampled_response(plant: LinearPlant, law: VehicleLaw, omega, road):
     return x @ plant.c_out.T + force @ plant.d_out_force.T + d_out_road.T, force
 
 
+def sampled_loop_radius(plant: LinearPlant, form) -> float:
+    """The spectral radius of the discrete loop the simulator runs (the largest eigenvalue's modulus)."""
+    probe = _sampled_matrix(plant, as_law(plant, form))[0]
+    return float(np.max(np.abs(np.linalg.eigvals(probe))))
+
+
 def sampled_loop_stable(plant: LinearPlant, form) -> bool:
     """Whether the discrete loop the simulator runs is stable (every eigenvalue inside the unit circle)."""
-    probe = _sampled_matrix(plant, as_law(plant, form))[0]
-    return bool(np.max(np.abs(np.linalg.eigvals(probe))) < 1.0)
+    return sampled_loop_radius(plant, form) < 1.0
 
 
 def track_response(plant: LinearPlant, form, frequency_hz, stations: Sequence[int], speed_m_s: float,
