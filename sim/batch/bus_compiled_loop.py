@@ -25,7 +25,10 @@ from sim.batch.eligibility import Fallback
 # What the kernel returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
 DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
 _FUNCTIONS = ("mj_forwardSkip", "mj_checkPos", "mj_checkVel", "mj_checkAcc", "mj_RungeKutta", "mj_step", "mj_forward")
-_OBSERVED = (0, 1, 3, 5)  # suspension_deflection, suspension_velocity, body_velocity, wheel_velocity
+# The observations a law reads (rows of sim.suite.layout.OBSERVATIONS): deflection, its rate and the two
+# velocities; a law that reads the accelerometers (``compiled_loop.needs_accelerations``) all six.
+_OBSERVED = np.array([0, 1, 3, 5])
+_ALL_OBSERVED = np.arange(6)
 
 
 def functions() -> np.ndarray | None:
@@ -68,17 +71,17 @@ def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover 
 
 
 @cached_njit
-def _observe(observed, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
-    """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations of ``_OBSERVED``."""
+def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
+    """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations ``kinds``
+    (into their rows of ``observed``)."""
     n = x.shape[0]
-    for row in range(4):
-        kind = _OBSERVED[row]
+    for kind in kinds:
         for i in range(n):
             for corner in range(corners):
                 e = kind * corners + corner
                 value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
                          - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-                observed[row, i * corners + corner] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc,
+                observed[kind, i * corners + corner] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc,
                                                                                  sensordata)
 
 
@@ -102,20 +105,19 @@ def _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, 
 def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, steps, sub_steps, h,
              times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
              force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
-             a, b, x, cc, y, sources, skip_stage):  # pragma: no cover - compiled
+             a, b, x, cc, y, sources, skip_stage, kinds):  # pragma: no cover - compiled
     """The loop of ``BatchedBusEpisodes.run_batched``; returns (DONE, steps) or (why, step) for a Fallback.
     Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
     in step order, where the trace's own layout (a column per line) measured 1.7 times slower."""
     n = sources.shape[1]
     corners = x.shape[1] // 6
     total = n * corners
-    observed = np.empty((4, total))
+    observed = np.zeros((6, total))
     forces = np.empty(total)
     j = 0  # physics steps done
     for step in range(steps):
-        _observe(observed, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, cc, y)
-        compiled_loop.law(code, gains, memory, controller_limit, observed[0], observed[1], observed[2],
-                          observed[3], forces)
+        _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, cc, y)
+        compiled_loop.law(code, gains, memory, controller_limit, observed, forces)
         for f in range(total):
             if not np.isfinite(forces[f]):
                 return NON_FINITE_FORCE, step
@@ -208,7 +210,7 @@ def run(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuat
     a, b, x, cc, y = episodes._gather  # noqa: SLF001
     code, gains = controller_law
     corners = len(episodes.layouts[0].corners)
-    memory = np.zeros(episodes.n_copies * corners)
+    memory = compiled_loop.memory_for(controller_law, episodes.n_copies * corners)
     force_limit = np.nan if episodes.force_limit is None else float(episodes.force_limit)
     status, _ = _episode(
         mj, model._address, data._address, code, gains, memory,  # noqa: SLF001
@@ -219,7 +221,8 @@ def run(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuat
         force_actuator.astype(np.int64), data.qpos, data.qvel, data.qacc, data.sensordata, data.ctrl,
         data.warning.number, warnings_before, episodes.nq, episodes.ns,
         *(np.ascontiguousarray(v) for v in (a.astype(np.int64), b.astype(np.int64), x, cc.astype(np.int64), y)),
-        sources, int(mujoco.mjtStage.mjSTAGE_VEL))
+        sources, int(mujoco.mjtStage.mjSTAGE_VEL),
+        _ALL_OBSERVED if compiled_loop.needs_accelerations(controller_law) else _OBSERVED)
     if status == DONE and data.time != times[-1]:
         raise Fallback(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
     return status

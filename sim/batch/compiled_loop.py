@@ -3,17 +3,23 @@
 The Python loop of ``sim.batch.physics`` spends about 110 us per control step
 on 256 copies around 380 us of ``mj_step``: the controller's numpy calls, the
 loop's own bookkeeping and the road drive. For the controllers whose law is
-written out here (passive, the PID family and the skyhook family, each only in
+written out here (passive, the PID family, the skyhook family and the linear
+state-space controllers of ``sim.batch.linear_law``: lqr, hinf, h2; each only in
 its library form: a subclass that changes ``__call__``, ``reset`` or ``clip``
 keeps the Python loop) the whole episode runs in one numba call, which calls
 MuJoCo's ``mj_step`` from the C library the bindings loaded, with the
 bindings' own model and data pointers.
 
-Bit for bit the Python loop: every law, check and drive does the same IEEE
+Bit for bit the Python loop for passive, PID and the dampers (the linear
+state-space law sums its products in another order: to rounding, see
+``sim.batch.linear_law``): every law, check and drive does the same IEEE
 operations in the same order as the numpy code it replaces (the bounds by
 comparisons, which let NaN through as ``np.minimum`` / ``np.maximum`` do), and
 the road is read from a table of ``road.at`` at the times ``mj_step`` reaches,
 t += h from the reset; ``run`` checks the final ``data.time`` against that table.
+A law that reads the accelerometers gets them as the Python loop does (road
+plates at the step's time, then ``mj_forward``): MuJoCo's accelerometer on a
+slide joint is qacc + g, so (qacc + g) - g is its reading less gravity, bit for bit.
 Tests compare the two loops column by column and metric by metric.
 
 A MuJoCo *error* (not a warning) inside a compiled ``mj_step`` would have no
@@ -35,11 +41,11 @@ from numba.extending import intrinsic
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import loop_kernels
+from sim.batch import linear_law, loop_kernels
 from sim.batch.eligibility import Fallback
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS = 0, 1, 2
+PASSIVE, PID, DAMPERS, LINEAR = 0, 1, 2, 3
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -70,7 +76,23 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
         params = controller.params
         return (DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])), \
             "law sky/ground dampers"
-    return None, f"{kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers are)"
+    matrices, reason = linear_law.matrices_and_reason(controller)
+    if matrices is not None:
+        return (LINEAR, linear_law.pack(matrices)), reason
+    return None, (f"{kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers and the linear "
+                  "state-space lqr, hinf, h2 are)")
+
+
+def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
+    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a row each."""
+    code, gains = controller_law
+    return np.zeros((copies, linear_law.memory_width(gains) if code == LINEAR else 1))
+
+
+def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
+    """Whether ``law`` reads the accelerometers (rows 2 and 4 of its observations)."""
+    code, gains = controller_law
+    return code == LINEAR and linear_law.needs_accelerations(gains)
 
 
 _LIBRARY: list = []  # [ctypes.CDLL or None], found once per process
@@ -151,11 +173,12 @@ def road_table(road, time_s: float, h: float, sub_steps: int):
 
 
 @cached_njit
-def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_velocity, force):  # pragma: no cover
+def law(code, gains, memory, limit, observed, force):  # pragma: no cover - compiled
     """The controller's forces for every copy (or corner) into ``force``, as its ``__call__`` on
-    arrays of the observations suspension_deflection, suspension_velocity, body_velocity and
-    wheel_velocity; ``memory`` is its state (the PID's integral term), ``limit`` its force limit
-    (NaN: none)."""
+    arrays of the observations ``observed`` (rows in ``sim.suite.layout.OBSERVATIONS`` order; the
+    accelerations, rows 2 and 4, are read only by a law that ``needs_accelerations``);
+    ``memory`` is its state (``memory_for``: the PID's integral term, the linear law's z and last
+    force), ``limit`` its force limit (NaN: none)."""
     n = force.shape[0]
     if code == PASSIVE:
         for i in range(n):
@@ -163,46 +186,64 @@ def law(code, gains, memory, limit, deflection, rate, body_velocity, wheel_veloc
         return
     for i in range(n):
         if code == PID:  # controllers.pid.pid_law, as PID.__call__ runs it
-            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[i],
-                                           deflection[i], rate[i])
-            memory[i] = integral
-        else:  # DAMPERS: controllers.skyhook.Dampers.__call__
-            f = -gains[0] * body_velocity[i] + gains[1] * wheel_velocity[i]
-        force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
+            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[i, 0],
+                                           observed[0, i], observed[1, i])
+            memory[i, 0] = integral
+        elif code == DAMPERS:  # controllers.skyhook.Dampers.__call__
+            f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
+        else:  # LINEAR: sim.batch.linear_law, its last force the clipped one, as the controllers keep it
+            f = linear_law.step(gains, memory, observed, i)
+        f = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
+        if code == LINEAR:
+            memory[i, int(gains[0])] = f
+        force[i] = f
 
 
 @cached_njit
-def _episode(step_function, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit,
-             diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, ctrl,
-             warning_counts, warnings_before, addresses, tyre, road_mass, force, running,
-             force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
-    """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs)."""
-    body_adr, wheel_adr, road_adr, force_adr, road_actuator = (addresses[0], addresses[1], addresses[2],
-                                                               addresses[3], addresses[4])
-    spring_length, stiffness, damping = tyre[0], tyre[1], tyre[2]
+def _drive(w, w_rate, drive, qpos, qvel, ctrl, addresses, tyre, road_mass):  # pragma: no cover - compiled
+    """``sim.suite.physics.drive_road_plates`` of every copy at one time of the road table."""
+    wheel_adr, road_adr, road_actuator = addresses[1], addresses[2], addresses[4]
+    for i in range(wheel_adr.shape[0]):
+        qpos[road_adr[i]] = w
+        qvel[road_adr[i]] = w_rate
+        stretch = (qpos[wheel_adr[i]] - w) - tyre[0, i]
+        tyre_force = -tyre[1, i] * stretch - tyre[2, i] * (qvel[wheel_adr[i]] - w_rate)
+        ctrl[road_actuator[i]] = drive + tyre_force / road_mass
+
+
+@cached_njit
+def _episode(step_function, forward_function, model_ptr, data_ptr, code, gains, memory, controller_limit,
+             force_limit, diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel,
+             qacc, gravity, accelerations, ctrl, warning_counts, warnings_before, addresses, tyre, road_mass, force,
+             running, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
+    """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs).
+    ``accelerations``: the law reads the accelerometers (a forward pass per control step)."""
+    body_adr, wheel_adr, force_adr = addresses[0], addresses[1], addresses[3]
     n = force.shape[0]
     h_index = 0
     all_running = True
-    observed = np.empty((4, n))  # as sim.batch.physics.BatchedBuses.observe reads them
+    observed = np.zeros((6, n))  # as sim.batch.physics.BatchedBuses.observe reads them
     for k in range(steps):
+        if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
+            _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
+                   road_mass)
+            call_model_data(forward_function, model_ptr, data_ptr)
         for i in range(n):
             b, w = body_adr[i], wheel_adr[i]
             observed[0, i] = qpos[b] - qpos[w]
             observed[1, i] = qvel[b] - qvel[w]
-            observed[2, i] = qvel[b]
-            observed[3, i] = qvel[w]
-        law(code, gains, memory, controller_limit, observed[0], observed[1], observed[2], observed[3], force)
+            observed[3, i] = qvel[b]
+            observed[5, i] = qvel[w]
+            if accelerations:  # the accelerometer's reading, qacc + g, less gravity (module text)
+                observed[2, i] = (qacc[b] + gravity) - gravity
+                observed[4, i] = (qacc[w] + gravity) - gravity
+        law(code, gains, memory, controller_limit, observed, force)
         all_running = loop_kernels.apply_and_record(
             force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
             body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
         for _ in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
-            w, w_rate, drive = height[h_index], rate[h_index], acceleration[h_index]
-            for i in range(n):
-                qpos[road_adr[i]] = w
-                qvel[road_adr[i]] = w_rate
-                stretch = (qpos[wheel_adr[i]] - w) - spring_length[i]
-                tyre_force = -stiffness[i] * stretch - damping[i] * (qvel[wheel_adr[i]] - w_rate)
-                ctrl[road_actuator[i]] = drive + tyre_force / road_mass
+            _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
+                   road_mass)
             call_model_data(step_function, model_ptr, data_ptr)
             h_index += 1
         if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
@@ -230,7 +271,7 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
     h = model.opt.timestep
     times, height, rate, acceleration = road_table(batch.road, data.time, h, steps * sub_steps)
     code, gains = controller_law
-    memory = np.zeros(batch.n)
+    memory = memory_for(controller_law, batch.n)
     n = batch.n
     addresses = np.stack([np.arange(size)[where] for size, where in (
         (model.nq, batch.body_dof), (model.nq, batch.wheel_dof), (model.nq, batch.road_dof),
@@ -238,10 +279,11 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
     assert addresses.shape == (5, n)
     tyre = np.stack([batch.tyre_spring_length, batch.tyre_stiffness, batch.tyre_damping])
     rows, _ = _episode(
-        mj_step_address(), model._address, data._address, code, gains, memory,  # noqa: SLF001
-        np.nan if controller_limit is None else float(controller_limit),
+        mj_step_address(), mujoco_function("mj_forward"), model._address, data._address, code, gains,  # noqa: SLF001
+        memory, np.nan if controller_limit is None else float(controller_limit),
         np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps,
-        height, rate, acceleration, batch.qpos, batch.qvel, batch.ctrl, batch._warning_counts,  # noqa: SLF001
+        height, rate, acceleration, batch.qpos, batch.qvel, data.qacc, float(batch.gravity),
+        needs_accelerations(controller_law), batch.ctrl, batch._warning_counts,  # noqa: SLF001
         batch.warnings_before, addresses, tyre, float(batch.road_mass), force, running,
         force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if rows == steps and data.time != times[-1]:
