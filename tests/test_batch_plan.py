@@ -36,10 +36,12 @@ def _plans(path: pathlib.Path) -> dict[str, tuple[str, str]]:
 
 
 def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
-    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "mpc", "modal_skyhook"]))
+    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "hinf", "sa_skyhook", "mpc", "modal_skyhook"]))
     assert plans["pid"] == (COMPILED, "law PID")
     assert plans["skyhook"] == (COMPILED, "law sky/ground dampers")
-    assert plans["lqr"][0] == BATCHED and "its law is not compiled" in plans["lqr"][1]
+    assert plans["lqr"] == (COMPILED, "law linear state space (lqr: gain and tyre estimator)")
+    assert plans["hinf"][0] == COMPILED and plans["hinf"][1].startswith("law linear state space (hinf: ")
+    assert plans["sa_skyhook"][0] == BATCHED and "its law is not compiled" in plans["sa_skyhook"][1]
     assert plans["mpc"] == (ALONE, "mpc: not vectorised")
     assert plans["modal_skyhook"][0] == ALONE and "whole-vehicle controller" in plans["modal_skyhook"][1]
 
@@ -66,7 +68,7 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
 
 
 def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["pid", "lqr", "mpc"])
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "mpc"])
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     printed = capsys.readouterr().err.splitlines()
@@ -74,7 +76,7 @@ def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
     for line in printed[1:4]:  # after the sweep's line, before any work: one line per controller here
         name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"pid": COMPILED, "lqr": BATCHED, "mpc": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "mpc": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 
@@ -96,12 +98,12 @@ def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
 
 
 def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["pid", "lqr", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     planned = {}
     for line in capsys.readouterr().err.splitlines()[1:4]:
         name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"pid": COMPILED, "lqr": BATCHED, "full_lqr": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}

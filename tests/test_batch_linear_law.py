@@ -1,0 +1,182 @@
+"""The linear state-space law of the compiled loops (sim.batch.linear_law): lqr, hinf and h2 by their
+matrices, against the controllers themselves and against the Python batched loop and the lean loop.
+
+Not bit for bit (the law sums its products in another order than the numpy code): within 1e-12 of
+each trace column's peak and 1e-12 relative in every metric, by these tests."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.lqr import LQR
+from sim.batch import bus_batched, bus_compiled_loop, compiled_loop, linear_law
+from sim.batch import physics as batch_physics
+from sim.config import load_config
+from sim.suite.episode import build_bus_controller, build_controller, run_episode
+from sim.suite.fast_episode import run_fast_bus_episode
+from sim.suite.layout import OBSERVATIONS
+from sim.suite.tasks import load_task
+from tests.test_batch_physics import _plants
+
+_LINEAR = ["lqr", "hinf", "h2"]
+_TOLERANCE = 1e-12
+
+
+def _column_error(a, b) -> float:
+    """Largest difference of each trace column, relative to that column's largest value."""
+    a, b = a.to_array(), b.to_array()
+    assert a.shape == b.shape
+    scale = np.abs(b).max(axis=0)
+    scale[scale == 0] = 1.0
+    return float((np.abs(a - b) / scale).max())
+
+
+def _assert_close(results, references, tolerance=_TOLERANCE):
+    for a, b in zip(results, references, strict=True):
+        assert (a.status, a.message) == (b.status, b.message)
+        assert _column_error(a.trace, b.trace) <= tolerance
+        assert list(a.metrics) == list(b.metrics)
+        for name, value in b.metrics.items():
+            if value is None or value != value:
+                assert a.metrics[name] is None if value is None else a.metrics[name] != a.metrics[name], name
+            else:
+                assert a.metrics[name] == pytest.approx(value, rel=tolerance, abs=1e-300), name
+
+
+def _quarter_config(path=None, duration_s=0.6):
+    config = load_config(path)
+    return config.replace(simulation=dataclasses.replace(config.simulation, duration_s=duration_s))
+
+
+@pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
+@pytest.mark.parametrize("controller", _LINEAR)
+def test_the_law_gives_the_controllers_own_forces(controller, limit):
+    """Observation sequences of 5 copies through the controller's __call__ and through the compiled law;
+    the clipped case saturates, so the law's last force is the clipped one, as the controllers keep it."""
+    config = load_config(None, [f"actuator.force_limit_n={'null' if limit is None else limit}"])
+    python = build_controller(config, controller)
+    code, gains = compiled_loop.law_of(python)
+    assert code == compiled_loop.LINEAR
+    memory = compiled_loop.memory_for((code, gains), 5)
+    rng = np.random.default_rng(3)
+    scales = np.array([0.02, 0.3, 3.0, 0.3, 30.0, 0.5])[:, None]  # m, m/s, m/s^2 of OBSERVATIONS' rows
+    python.reset()
+    expected, got, force = [], [], np.empty(5)
+    for _ in range(300):
+        observed = rng.normal(size=(6, 5)) * scales
+        expected.append(np.asarray(python(dict(zip(OBSERVATIONS, observed))), dtype=float))
+        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        got.append(force.copy())
+    expected, got = np.array(expected), np.array(got)
+    if limit is not None:
+        assert (np.abs(expected) == limit).mean() > 0.02  # the clip was reached, often
+    assert np.abs(got - expected).max() <= _TOLERANCE * np.abs(expected).max()
+
+
+def test_what_is_not_linear_keeps_its_python_law():
+    config = load_config()
+    for name in ("preview_lqr", "sa_skyhook", "sa_hybrid_onoff"):
+        assert compiled_loop.law_of(build_controller(config, name)) is None, name
+
+    class Estimated(LQR):  # a subclass with its own estimator is not lqr's matrices
+        def state_estimate(self, observation):
+            return super().state_estimate(observation)
+
+    base = build_controller(config, "lqr")
+    assert compiled_loop.law_of(Estimated(base.params, base.control_period_s, base.force_limit_n)) is None
+
+
+def test_the_accelerometer_is_qacc_plus_gravity_bit_for_bit():
+    """What the compiled quarter bus relies on to read the accelerometers without the sensor pass."""
+    config = _quarter_config(duration_s=0.2)
+    env = load_task("iso", {"config": config, "random": 0})
+    batch = batch_physics.BatchedBuses(batch_physics.batched_model(_plants(config.plant, 4), 0.001), env.task.road)
+    batch.reset()
+    rng = np.random.default_rng(0)
+    g = batch.gravity
+    for _ in range(100):
+        batch.ctrl[batch.force_actuator] = rng.normal(0.0, 3000.0, batch.n)
+        batch.drive_road()
+        mujoco.mj_step(batch.model, batch.data)
+        batch._forward_done = False
+        for name, dof in (("body_acceleration", batch.body_dof), ("wheel_acceleration", batch.wheel_dof)):
+            np.testing.assert_array_equal(batch.observe(name), (batch.data.qacc[dof] + g) - g)
+
+
+@pytest.mark.parametrize("path", [None, "configs/paper.yaml"], ids=["limited-force", "paper-unlimited"])
+@pytest.mark.parametrize("road", ["step", "bump", "iso"])
+@pytest.mark.parametrize("controller", _LINEAR)
+def test_the_compiled_quarter_bus_loop_gives_the_python_loops_results(controller, road, path, monkeypatch):
+    config = _quarter_config(path)
+    plants = _plants(config.plant, 5)
+    ran = []
+    real = compiled_loop.run
+    monkeypatch.setattr(compiled_loop, "run", lambda *args: ran.append(1) or real(*args))
+    compiled = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
+    assert ran == [1]  # the compiled loop ran, not the Python one
+    python = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
+    _assert_close(compiled, python)
+
+
+@pytest.mark.parametrize("controller", _LINEAR)
+def test_each_compiled_quarter_bus_copy_gives_the_episode_loop(controller):
+    """Against ``sim.run``'s episode: the batched copies are other models than the single bus's, so to
+    1e-9 here as for every batched controller (tests/test_batch_physics.py)."""
+    config = _quarter_config(duration_s=0.5)
+    plants = _plants(config.plant, 3)
+    for plant, result in zip(plants, batch_physics.run_batched_episodes(config, plants, controller, "bump", 0)):
+        alone = run_episode(config.replace(plant=plant), controller, "bump", 0)
+        assert result.ok and alone.ok
+        assert _column_error(result.trace, alone.trace) <= 1e-9
+        for name, value in alone.metrics.items():
+            if value is None:
+                assert result.metrics[name] is None, name
+            else:
+                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+
+
+def _bus_configs(vehicle, count=3, duration_s=0.35):
+    base = load_config(None, [f"run.vehicle={vehicle}", f"simulation.duration_s={duration_s}"])
+    rng = np.random.default_rng(7)
+    configs = []
+    for _ in range(count):
+        fields = dict(mass_kg=base.bus.mass_kg * rng.uniform(0.8, 1.2), cg_x_m=rng.uniform(-0.5, 0.5))
+        if vehicle == "full_bus":
+            fields["cg_y_m"] = rng.uniform(-0.2, 0.2)
+        configs.append(base.replace(bus=dataclasses.replace(base.bus, **fields)))
+    return base, configs
+
+
+@pytest.mark.parametrize("road", ["pothole", "iso"])
+@pytest.mark.parametrize("vehicle", ["full_bus", "half_bus"])
+@pytest.mark.parametrize("controller", _LINEAR)
+def test_the_compiled_bus_loop_gives_the_python_loops_and_the_episode_loops_results(controller, vehicle, road,
+                                                                                     monkeypatch):
+    """On the bus the Python batched loop is the episode loop bit for bit (tests/test_bus_batched.py);
+    the compiled one is held to both."""
+    base, configs = _bus_configs(vehicle)
+    ran = []
+    real = bus_compiled_loop.run
+    monkeypatch.setattr(bus_compiled_loop, "run", lambda *args: ran.append(1) or real(*args))
+    episodes = lambda: bus_batched.BatchedBusEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
+    compiled = episodes().run_batched(compiled=True)
+    assert ran == [1]
+    _assert_close(compiled, episodes().run_batched(compiled=False))
+    if road == "pothole":
+        alone = [run_fast_bus_episode(config, build_bus_controller(base, controller, vehicle), road, 0, vehicle)
+                 for config in configs]
+        _assert_close(compiled, alone)
+
+
+def test_the_packed_matrices_read_back():
+    a, b, c, d, start = (np.arange(4.0).reshape(2, 2), np.ones((2, 7)), np.array([5.0, 6.0]), np.zeros(7),
+                         np.zeros((2, 7)))
+    packed = linear_law.pack((a, b, c, d, start))
+    assert packed[0] == 2 and linear_law.memory_width(packed) == 6 and len(packed) == 1 + 4 + 14 + 2 + 7 + 14
+    assert linear_law.needs_accelerations(packed)
+    b[:, [2, 4]] = 0.0
+    assert not linear_law.needs_accelerations(linear_law.pack((a, b, c, d, start)))
