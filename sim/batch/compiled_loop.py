@@ -79,14 +79,14 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
-    return None, (f"{kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers and the linear "
+    return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers and the linear "
                   "state-space lqr, hinf, h2 are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
-    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a row each."""
+    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a column each."""
     code, gains = controller_law
-    return np.zeros((copies, linear_law.memory_width(gains) if code == LINEAR else 1))
+    return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies))
 
 
 def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
@@ -184,19 +184,21 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
         for i in range(n):
             force[i] = 0.0
         return
+    if code == LINEAR:  # sim.batch.linear_law, its last force the clipped one, as the controllers keep it
+        linear_law.step(gains, memory, observed, force)
+        last = memory[int(gains[0])]
+        for i in range(n):
+            force[i] = loop_kernels.clip(force[i], limit)
+            last[i] = force[i]
+        return
     for i in range(n):
         if code == PID:  # controllers.pid.pid_law, as PID.__call__ runs it
-            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[i, 0],
+            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[0, i],
                                            observed[0, i], observed[1, i])
-            memory[i, 0] = integral
-        elif code == DAMPERS:  # controllers.skyhook.Dampers.__call__
+            memory[0, i] = integral
+        else:  # DAMPERS: controllers.skyhook.Dampers.__call__
             f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
-        else:  # LINEAR: sim.batch.linear_law, its last force the clipped one, as the controllers keep it
-            f = linear_law.step(gains, memory, observed, i)
-        f = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
-        if code == LINEAR:
-            memory[i, int(gains[0])] = f
-        force[i] = f
+        force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
 
 
 @cached_njit

@@ -82,12 +82,15 @@ def plan(chunk: Sequence[Run]) -> tuple[str, str]:
     reason = _alone_reason(chunk)
     if reason is not None:
         return ALONE, reason
+    from controllers.coupled import is_coupled
     from sim.batch import compiled_loop
 
     if first.design is None:
         from sim.suite.episode import build_controller
 
         law, reason = compiled_loop.law_and_reason(build_controller(first.config, first.controller))
+        if law is None and is_coupled(first.controller):  # physics.run_batched_episodes: compiled only
+            return ALONE, f"{first.controller}: a whole-vehicle controller whose law is not compiled ({reason})"
     else:
         from sim.batch import bus_compiled_loop
         from sim.suite.episode import build_controller

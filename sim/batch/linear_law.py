@@ -1,7 +1,9 @@
 """A linear state-space controller as the compiled loops run it: its matrices, and one step of it.
 
 A controller whose law is linear in its observations and its own last force (the
-built-in ``lqr``, ``hinf`` and ``h2``) is given to ``sim.batch.compiled_loop`` as
+built-in ``lqr``, ``hinf`` and ``h2``; on the quarter bus, where each reduces to its
+station law (``controllers.one_station``), the whole-vehicle ``modal_skyhook``,
+``roll_skyhook`` and ``full_lqr`` too) is given to ``sim.batch.compiled_loop`` as
 matrices on the inputs ``INPUTS`` (the six station observations of
 ``sim.suite.layout.OBSERVATIONS``, then the force the controller itself gave last,
 clipped by its own limit: the robust controllers subtract its direct part from the
@@ -12,12 +14,17 @@ accelerometers):
 ``lqr``'s is its sampled ``linear_form`` (state (x3_(k-1), Ft_(k-1))) with S0 its quasi-static
 start x3_0 = -Ft_0 / k2 (z_0 = (-Ft_0 / k2, Ft_0) gives that x3_0 through the recurrence);
 ``hinf`` / ``h2``'s are their Tustin-discretised (A_d, B_d, C_d, D_d) on y0 = y - D22 F_(k-1),
-with y0 written as a matrix on ``INPUTS``. Not bit for bit the numpy code: the products are
-summed in another order (numpy's matmul for the robust controllers, the estimator's own
-expression for lqr), so the loops agree to rounding (tests: 1e-12 of each trace column's peak).
+with y0 written as a matrix on ``INPUTS``; ``modal_skyhook`` / ``roll_skyhook`` on one station
+are F = -c_heave Y1' (pinv(T) = 1), bit for bit (the other products are zeros, which add exactly);
+``full_lqr`` on one station is its gains with the estimator of Ft = m2 Y2'' - k1 d - c1 d' + F_(k-1),
+state (t_(k-1), Ft_(k-1)) and S0 as lqr's. The others are not bit for bit the numpy code: the
+products are summed in another order (numpy's matmul for the robust controllers, the estimators'
+own expressions for lqr and full_lqr), so the loops agree to rounding (tests: 1e-12 of each trace
+column's peak, 1e-12 relative in each metric).
 
 Not linear, so not here: ``preview_lqr`` (its road-preview scan), the semi-active controllers
-(their dissipative clip is a switch on the sign of the relative velocity), the nn.
+(their dissipative clip is a switch on the sign of the relative velocity), the nn, and
+``modal_skyhook`` with ``saturation: forces`` or ``accelerations`` (a box-constrained least squares).
 """
 
 from __future__ import annotations
@@ -36,8 +43,11 @@ def matrices_and_reason(controller) -> tuple[tuple[np.ndarray, ...] | None, str]
     library form (a subclass that changes how it computes its force keeps the Python loop), and why."""
     from controllers.hinf import _Robust
     from controllers.lqr import LQR
+    from controllers.one_station import OneStation
 
     kind = type(controller)
+    if kind is OneStation:
+        return _one_station_matrices(controller.coupled)
     if isinstance(controller, LQR) and all(getattr(kind, name) is getattr(LQR, name)
                                            for name in ("__call__", "reset", "state_estimate")):
         return _lqr_matrices(controller), "law linear state space (lqr: gain and tyre estimator)"
@@ -45,6 +55,46 @@ def matrices_and_reason(controller) -> tuple[tuple[np.ndarray, ...] | None, str]
                                                for name in ("__call__", "reset")):
         return _robust_matrices(controller), f"law linear state space ({controller.kind}: {len(controller._a)} states)"
     return None, ""
+
+
+def _one_station_matrices(coupled) -> tuple[tuple[np.ndarray, ...] | None, str]:
+    """A whole-vehicle controller's matrices on the quarter bus's one station, when linear."""
+    from controllers.base import Controller
+    from controllers.coupled import FullLQR, ModalSkyhook
+
+    kind = type(coupled)
+    if kind.clip is not Controller.clip:
+        return None, ""
+    if isinstance(coupled, ModalSkyhook) and coupled.box is None and all(
+            getattr(kind, name) is getattr(ModalSkyhook, name) for name in ("__call__", "modal_forces", "reset")):
+        d = np.zeros(len(INPUTS))
+        d[INPUTS.index("body_velocity")] = -coupled.modal_damping[0] * coupled.distribution[0, 0]
+        n_z = np.zeros((0, len(INPUTS)))
+        return (np.zeros((0, 0)), n_z, np.zeros(0), d, n_z), f"law linear state space ({coupled.name}: static gain)"
+    if isinstance(coupled, FullLQR) and not coupled.roll_from_gyro and all(
+            getattr(kind, name) is getattr(FullLQR, name) for name in ("__call__", "measured", "reset")):
+        return _full_lqr_matrices(coupled), "law linear state space (full_lqr: gain and tyre estimator)"
+    return None, ""
+
+
+def _full_lqr_matrices(coupled) -> tuple[np.ndarray, ...]:
+    """``controllers.full_lqr`` on one station: F = -(P_d d + P_t t_k + V_h Z' + V_w Y2'), its t_k
+    estimated from Ft = m2 Y2'' - k1 d - c1 d' + F_(k-1) as ``FullLQR.measured`` does."""
+    column = {name: INPUTS.index(name) for name in INPUTS}
+    m2, k1, c1, k2 = (float(getattr(coupled, key)[0]) for key in ("_m2", "_k1", "_c1", "_k2"))
+    decay = float(coupled._decay[0])
+    g = (1.0 - decay) / (2.0 * k2)
+    tyre_force = np.zeros(len(INPUTS))
+    tyre_force[[column["wheel_acceleration"], column["suspension_deflection"], column["suspension_velocity"],
+                column["previous_force"]]] = (m2, -k1, -c1, 1.0)
+    (p_d, p_t), (v_heave, v_wheel) = coupled.position_gain[0], coupled.velocity_gain[0]
+    estimate_state, estimate_input = np.array([decay, -g]), -g * tyre_force  # t_k = these . (z_k, y_k)
+    d = -p_t * estimate_input
+    for name, gain in (("suspension_deflection", p_d), ("body_velocity", v_heave), ("wheel_velocity", v_wheel)):
+        d[column[name]] -= gain
+    a = np.array([estimate_state, [0.0, 0.0]])
+    start = np.vstack([-tyre_force / k2, tyre_force])
+    return a, np.vstack([estimate_input, tyre_force]), -p_t * estimate_state, d, start
 
 
 def _lqr_matrices(controller) -> tuple[np.ndarray, ...]:
@@ -82,7 +132,8 @@ def pack(matrices: tuple[np.ndarray, ...]) -> np.ndarray:
 
 
 def memory_width(parameters: np.ndarray) -> int:
-    """Numbers ``step`` keeps per copy: z, the last force, whether it has started, and room for the next z."""
+    """Rows of state ``step`` keeps (a column per copy): z, the last force, whether it has started,
+    and room for the next z while it is computed (no allocation per call)."""
     return 2 * int(parameters[0]) + 2
 
 
@@ -97,42 +148,57 @@ def needs_accelerations(parameters: np.ndarray) -> bool:
 
 
 @cached_njit
-def _input(observed, memory, i, j, n):  # pragma: no cover - compiled
-    """Input j of ``INPUTS`` for copy i: an observation, or the last force (kept in memory[i, n])."""
-    return observed[j, i] if j < observed.shape[0] else memory[i, n]
+def _input(observed, memory, j, n, i):  # pragma: no cover - compiled
+    """Input j of ``INPUTS`` of copy i: an observation, or the last force (row n of ``memory``)."""
+    return observed[j, i] if j < observed.shape[0] else memory[n, i]
 
 
 @cached_njit
-def step(parameters, memory, observed, i):  # pragma: no cover - compiled
-    """Copy i's force before its clip, advancing its state: the module text's recurrence on
-    ``observed[:, i]`` (the six observations) and the last force. ``memory[i]`` holds z, the last
-    force (the caller stores it, clipped), whether the law has started, and the next z while it is
-    computed (no allocation per call)."""
+def step(parameters, memory, observed, force):  # pragma: no cover - compiled
+    """Every copy's force before its clip into ``force``, advancing their states: the module text's
+    recurrence on ``observed`` (the six observations, a column per copy) and the last force.
+    ``memory`` (``memory_width`` rows, a column per copy) holds z, the last force (the caller
+    stores it, clipped), whether the law has started, then the next z while it is computed. The
+    copies are the inner loop (no dependency between them: the compiler vectorises it), and a
+    zero entry of the matrices is skipped (it adds nothing); each copy's sum runs in index order."""
     n = int(parameters[0])
     m = observed.shape[0] + 1
+    copies = force.shape[0]
     b0 = 1 + n * n
     c0 = b0 + n * m
     d0 = c0 + n
     s0 = d0 + m
-    if memory[i, n + 1] == 0.0:  # the first call: z_0 = S0 y_0
-        for r in range(n):
-            total = 0.0
-            for j in range(m):
-                total += parameters[s0 + r * m + j] * _input(observed, memory, i, j, n)
-            memory[i, r] = total
-        memory[i, n + 1] = 1.0
-    force = 0.0
+    for i in range(copies):
+        if memory[n + 1, i] == 0.0:  # the first call: z_0 = S0 y_0
+            for r in range(n):
+                total = 0.0
+                for j in range(m):
+                    total += parameters[s0 + r * m + j] * _input(observed, memory, j, n, i)
+                memory[r, i] = total
+            memory[n + 1, i] = 1.0
+    force[:] = 0.0
+    _accumulate(parameters, c0, d0, n, m, memory, observed, force)
     for r in range(n):
-        force += parameters[c0 + r] * memory[i, r]
+        out = memory[n + 2 + r]
+        out[:] = 0.0
+        _accumulate(parameters, 1 + r * n, b0 + r * m, n, m, memory, observed, out)
+    for r in range(n):
+        memory[r] = memory[n + 2 + r]
+
+
+@cached_njit
+def _accumulate(parameters, on_state, on_input, n, m, memory, observed, out):  # pragma: no cover - compiled
+    """out += parameters[on_state:][:n] . z + parameters[on_input:][:m] . y for every copy."""
+    copies = out.shape[0]
+    for col in range(n):
+        weight = parameters[on_state + col]
+        if weight != 0.0:
+            state = memory[col]
+            for i in range(copies):
+                out[i] += weight * state[i]
     for j in range(m):
-        force += parameters[d0 + j] * _input(observed, memory, i, j, n)
-    for r in range(n):
-        total = 0.0
-        for col in range(n):
-            total += parameters[1 + r * n + col] * memory[i, col]
-        for j in range(m):
-            total += parameters[b0 + r * m + j] * _input(observed, memory, i, j, n)
-        memory[i, n + 2 + r] = total
-    for r in range(n):
-        memory[i, r] = memory[i, n + 2 + r]
-    return force
+        weight = parameters[on_input + j]
+        if weight != 0.0:
+            values = observed[j] if j < m - 1 else memory[n]
+            for i in range(copies):
+                out[i] += weight * values[i]

@@ -256,6 +256,9 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     started = time.perf_counter()
     batch.reset()
     law = compiled_loop.law_of(ctrl) if compiled else None
+    if law is None and getattr(ctrl, "coupled", None) is not None:  # a whole-vehicle controller is not vectorised
+        raise Fallback(f"{controller}: a whole-vehicle controller runs batched only in the compiled loop "
+                       f"({compiled_loop.law_and_reason(ctrl)[1]})")
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
