@@ -15,6 +15,7 @@ import pytest
 from controllers.lqr import LQR
 from sim.batch import bus_batched, bus_compiled_loop, compiled_loop, linear_law
 from sim.batch import physics as batch_physics
+from sim.batch.eligibility import Fallback
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller, run_episode
 from sim.suite.fast_episode import run_fast_bus_episode
@@ -176,7 +177,85 @@ def test_the_packed_matrices_read_back():
     a, b, c, d, start = (np.arange(4.0).reshape(2, 2), np.ones((2, 7)), np.array([5.0, 6.0]), np.zeros(7),
                          np.zeros((2, 7)))
     packed = linear_law.pack((a, b, c, d, start))
-    assert packed[0] == 2 and linear_law.memory_width(packed) == 6 and len(packed) == 1 + 4 + 14 + 2 + 7 + 14
+    assert packed[0] == 2 and linear_law.memory_width(packed) == 6 and len(packed) == 2 + 4 + 14 + 2 + 7 + 14
     assert linear_law.needs_accelerations(packed)
     b[:, [2, 4]] = 0.0
     assert not linear_law.needs_accelerations(linear_law.pack((a, b, c, d, start)))
+
+
+_ONE_STATION = ["modal_skyhook", "roll_skyhook", "full_lqr"]
+
+
+@pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
+@pytest.mark.parametrize("controller", _ONE_STATION)
+def test_the_law_gives_a_whole_vehicle_controllers_own_forces_on_one_station(controller, limit):
+    """The quarter bus's whole-vehicle controllers (``controllers.one_station``), one copy: full_lqr's
+    estimator uses its own last force, clipped; the modal skyhooks are bit for bit."""
+    config = load_config(None, [f"actuator.force_limit_n={'null' if limit is None else limit}"])
+    python = build_controller(config, controller)
+    code, gains = compiled_loop.law_of(python)
+    memory = compiled_loop.memory_for((code, gains), 1)
+    rng = np.random.default_rng(5)
+    scales = np.array([0.02, 0.3, 3.0, 0.05, 30.0, 0.5])[:, None]
+    python.reset()
+    expected, got, force = [], [], np.empty(1)
+    for _ in range(300):
+        observed = rng.normal(size=(6, 1)) * scales
+        expected.append(python(dict(zip(OBSERVATIONS, observed))))
+        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        got.append(force[0])
+    expected, got = np.array(expected), np.array(got)
+    if limit is not None:
+        assert (np.abs(expected) == limit).mean() > 0.02
+    if controller == "full_lqr":
+        assert np.abs(got - expected).max() <= _TOLERANCE * np.abs(expected).max()
+    else:
+        np.testing.assert_array_equal(got, expected)
+
+
+@pytest.mark.parametrize("road", ["bump", "iso"])
+@pytest.mark.parametrize("controller", _ONE_STATION)
+def test_the_whole_vehicle_controllers_run_compiled_on_the_quarter_bus_as_in_the_episode_loop(controller, road):
+    """Batched only in the compiled loop (the Python batched loop does not take them): each copy against
+    ``sim.run``'s episode, to 1e-9 as every batched copy (other models than the single bus's)."""
+    config = _quarter_config(duration_s=0.5)
+    plants = _plants(config.plant, 3)
+    results = batch_physics.run_batched_episodes(config, plants, controller, road, 0)
+    for plant, result in zip(plants, results):
+        alone = run_episode(config.replace(plant=plant), controller, road, 0)
+        assert result.ok and alone.ok
+        assert _column_error(result.trace, alone.trace) <= 1e-9
+        for name, value in alone.metrics.items():
+            if value is None:
+                assert result.metrics[name] is None, name
+            else:
+                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+    with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no law
+        batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
+
+
+def test_the_compiled_modal_skyhook_on_one_station_is_the_compiled_skyhook_bit_for_bit():
+    config = _quarter_config(duration_s=0.5)
+    config = config.replace(controllers={**config.controllers, "skyhook": {"c_sky": 17000.0},
+                                         "modal_skyhook": {"c_corner": 17000.0}})
+    plants = _plants(config.plant, 4)
+    modal = batch_physics.run_batched_episodes(config, plants, "modal_skyhook", "iso", 0)
+    skyhook = batch_physics.run_batched_episodes(config, plants, "skyhook", "iso", 0)
+    for a, b in zip(modal, skyhook, strict=True):
+        np.testing.assert_array_equal(a.trace.to_array(), b.trace.to_array())
+        assert a.metrics == b.metrics
+
+
+def test_copies_with_other_laws_get_a_column_each():
+    one = linear_law.pack((np.eye(1), np.ones((1, 7)), np.ones(1), np.zeros(7), np.zeros((1, 7))))
+    other = linear_law.pack((2 * np.eye(1), np.ones((1, 7)), np.ones(1), np.zeros(7), np.zeros((1, 7))))
+    assert linear_law.per_copy([one, one.copy()]) is not None and linear_law.per_copy([one, one])[1] == 1.0
+    both = linear_law.per_copy([one, other, one])
+    assert both[:2].tolist() == [1.0, 3.0] and both[2:5].tolist() == [1.0, 2.0, 1.0]  # A's entry, copy by copy
+    observed, force = np.ones((6, 3)), np.empty(3)
+    memory = np.zeros((linear_law.memory_width(both), 3))
+    linear_law.step(both, memory, observed, force)  # z_0 = 0: F = 0; z_1 = A 0 + B y = 7 (six ones, last force 0)
+    linear_law.step(both, memory, observed, force)
+    np.testing.assert_array_equal(force, [6.0, 6.0, 6.0])
+    linear_law.step(both, memory, observed, force)  # z_2 = A z_1 + 6: 12, 18, 12
+    np.testing.assert_array_equal(force, [12.0, 18.0, 12.0])

@@ -43,7 +43,16 @@ def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
     assert plans["hinf"][0] == COMPILED and plans["hinf"][1].startswith("law linear state space (hinf: ")
     assert plans["sa_skyhook"][0] == BATCHED and "its law is not compiled" in plans["sa_skyhook"][1]
     assert plans["mpc"] == (ALONE, "mpc: not vectorised")
-    assert plans["modal_skyhook"][0] == ALONE and "whole-vehicle controller" in plans["modal_skyhook"][1]
+    assert plans["modal_skyhook"] == (COMPILED, "law linear state space (modal_skyhook: static gain)")
+
+
+def test_the_whole_vehicle_controllers_on_the_quarter_bus(tmp_path):
+    plans = _plans(_sweep(tmp_path, ["roll_skyhook", "full_lqr", "nn_coupled"]))
+    assert plans["roll_skyhook"] == (COMPILED, "law linear state space (roll_skyhook: static gain)")
+    assert plans["full_lqr"] == (COMPILED, "law linear state space (full_lqr: gain and tyre estimator)")
+    assert plans["nn_coupled"][0] == ALONE and "whole-vehicle controller" in plans["nn_coupled"][1]
+    boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], base="controllers: {modal_skyhook: {saturation: forces}}\n"))
+    assert boxed["modal_skyhook"][0] == ALONE and "law is not compiled" in boxed["modal_skyhook"][1]
 
 
 def test_realism_and_the_nonlinear_plant_send_runs_alone(tmp_path):

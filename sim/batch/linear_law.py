@@ -124,11 +124,29 @@ def _robust_matrices(controller) -> tuple[np.ndarray, ...]:
 
 
 def pack(matrices: tuple[np.ndarray, ...]) -> np.ndarray:
-    """The parameters ``step`` reads: (n_z, A, B, C, D, S0) flattened, row by row."""
+    """The parameters ``step`` reads: n_z, the width 1 (one law for every copy), then (A, B, C, D, S0)
+    flattened, row by row."""
     a, b, c, d, start = (np.asarray(m, dtype=float) for m in matrices)
     n = len(a)
     assert a.shape == (n, n) and b.shape == start.shape == (n, len(INPUTS)) and c.shape == (n,), "shapes"
-    return np.concatenate([[float(n)], a.ravel(), b.ravel(), c, d.reshape(len(INPUTS)), start.ravel()])
+    return np.concatenate([[float(n), 1.0], a.ravel(), b.ravel(), c, d.reshape(len(INPUTS)), start.ravel()])
+
+
+def per_copy(packed: list[np.ndarray]) -> np.ndarray:
+    """One parameter vector for copies whose laws are ``packed`` (``pack``, one per copy, the same
+    n_z): the first when all are equal, else width = copies, each entry followed by every copy's
+    (``full_lqr`` designed on each copy's own plant)."""
+    if all(np.array_equal(p, packed[0]) for p in packed[1:]):
+        return packed[0]
+    if any(p[0] != packed[0][0] or len(p) != len(packed[0]) for p in packed):
+        raise ValueError("the copies' linear laws have different numbers of states")
+    entries = np.stack([p[2:] for p in packed], axis=1)  # (entries, copies)
+    return np.concatenate([[packed[0][0], float(len(packed))], entries.ravel()])
+
+
+def _entries(parameters: np.ndarray) -> np.ndarray:
+    """(entries, width) of the parameters."""
+    return parameters[2:].reshape(-1, int(parameters[1]))
 
 
 def memory_width(parameters: np.ndarray) -> int:
@@ -140,17 +158,17 @@ def memory_width(parameters: np.ndarray) -> int:
 def needs_accelerations(parameters: np.ndarray) -> bool:
     """Whether the law reads an accelerometer (the quarter bus then runs a forward pass per step)."""
     n, m = int(parameters[0]), len(INPUTS)
-    a_end = 1 + n * n
-    b = parameters[a_end:a_end + n * m].reshape(n, m)
-    d = parameters[a_end + n * m + n:a_end + n * m + n + m]
-    start = parameters[a_end + n * m + n + m:].reshape(n, m)
-    return bool(np.any(np.concatenate([b, start, d[None]])[:, list(_ACCELERATIONS)] != 0.0))
+    used = np.any(_entries(parameters) != 0.0, axis=1)
+    b = used[n * n:n * n + n * m].reshape(n, m)
+    d = used[n * n + n * m + n:n * n + n * m + n + m]
+    start = used[n * n + n * m + n + m:].reshape(n, m)
+    return bool(np.any(np.concatenate([b, start, d[None]])[:, list(_ACCELERATIONS)]))
 
 
 @cached_njit
-def _input(observed, memory, j, n, i):  # pragma: no cover - compiled
-    """Input j of ``INPUTS`` of copy i: an observation, or the last force (row n of ``memory``)."""
-    return observed[j, i] if j < observed.shape[0] else memory[n, i]
+def _weight(parameters, width, entry, i):  # pragma: no cover - compiled
+    """Entry ``entry`` of the law of copy i."""
+    return parameters[2 + entry * width + (i if width > 1 else 0)]
 
 
 @cached_njit
@@ -160,11 +178,13 @@ def step(parameters, memory, observed, force):  # pragma: no cover - compiled
     ``memory`` (``memory_width`` rows, a column per copy) holds z, the last force (the caller
     stores it, clipped), whether the law has started, then the next z while it is computed. The
     copies are the inner loop (no dependency between them: the compiler vectorises it), and a
-    zero entry of the matrices is skipped (it adds nothing); each copy's sum runs in index order."""
+    zero entry of a law shared by every copy is skipped (it adds nothing); each copy's sum runs in
+    index order."""
     n = int(parameters[0])
+    width = int(parameters[1])
     m = observed.shape[0] + 1
     copies = force.shape[0]
-    b0 = 1 + n * n
+    b0 = n * n  # entries: A, B, C, D, S0
     c0 = b0 + n * m
     d0 = c0 + n
     s0 = d0 + m
@@ -173,32 +193,39 @@ def step(parameters, memory, observed, force):  # pragma: no cover - compiled
             for r in range(n):
                 total = 0.0
                 for j in range(m):
-                    total += parameters[s0 + r * m + j] * _input(observed, memory, j, n, i)
+                    y = observed[j, i] if j < m - 1 else memory[n, i]
+                    total += _weight(parameters, width, s0 + r * m + j, i) * y
                 memory[r, i] = total
             memory[n + 1, i] = 1.0
     force[:] = 0.0
-    _accumulate(parameters, c0, d0, n, m, memory, observed, force)
+    _accumulate(parameters, width, c0, d0, n, m, memory, observed, force)
     for r in range(n):
         out = memory[n + 2 + r]
         out[:] = 0.0
-        _accumulate(parameters, 1 + r * n, b0 + r * m, n, m, memory, observed, out)
+        _accumulate(parameters, width, r * n, b0 + r * m, n, m, memory, observed, out)
     for r in range(n):
         memory[r] = memory[n + 2 + r]
 
 
 @cached_njit
-def _accumulate(parameters, on_state, on_input, n, m, memory, observed, out):  # pragma: no cover - compiled
-    """out += parameters[on_state:][:n] . z + parameters[on_input:][:m] . y for every copy."""
-    copies = out.shape[0]
-    for col in range(n):
-        weight = parameters[on_state + col]
+def _accumulate(parameters, width, on_state, on_input, n, m, memory, observed, out):  # pragma: no cover
+    """out += (entries on_state.. of the law) . z + (entries on_input..) . y for every copy."""
+    for k in range(n):
+        _add(parameters, width, on_state + k, memory[k], out)
+    for j in range(m - 1):
+        _add(parameters, width, on_input + j, observed[j], out)
+    _add(parameters, width, on_input + m - 1, memory[n], out)  # the last force
+
+
+@cached_njit
+def _add(parameters, width, entry, values, out):  # pragma: no cover - compiled
+    """out += entry's weight (one, or one per copy) x values, copy by copy."""
+    base = 2 + entry * width
+    if width == 1:
+        weight = parameters[base]
         if weight != 0.0:
-            state = memory[col]
-            for i in range(copies):
-                out[i] += weight * state[i]
-    for j in range(m):
-        weight = parameters[on_input + j]
-        if weight != 0.0:
-            values = observed[j] if j < m - 1 else memory[n]
-            for i in range(copies):
+            for i in range(out.shape[0]):
                 out[i] += weight * values[i]
+    else:
+        for i in range(out.shape[0]):
+            out[i] += parameters[base + i] * values[i]

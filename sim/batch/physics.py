@@ -256,9 +256,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     started = time.perf_counter()
     batch.reset()
     law = compiled_loop.law_of(ctrl) if compiled else None
-    if law is None and getattr(ctrl, "coupled", None) is not None:  # a whole-vehicle controller is not vectorised
-        raise Fallback(f"{controller}: a whole-vehicle controller runs batched only in the compiled loop "
-                       f"({compiled_loop.law_and_reason(ctrl)[1]})")
+    if getattr(ctrl, "coupled", None) is not None:  # a whole-vehicle controller: not vectorised, and
+        law = _per_copy_law(config, plants, controller, law)  # designed on each copy's own plant
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
@@ -299,6 +298,23 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             TAKEN[(controller, BATCHED if law is None else COMPILED)] += 1
         results.append(result)
     return results
+
+
+def _per_copy_law(config: Config, plants: Sequence, controller: str, law):
+    """The compiled law of a whole-vehicle controller built for each copy's plant, as each run alone
+    builds it (``full_lqr``'s design model is the plant; ``linear_law.per_copy``).
+
+    Raises:
+        Fallback: its law is not compiled (the Python batched loop does not take it).
+    """
+    from sim.batch import linear_law
+
+    laws = [law] if law is None else [compiled_loop.law_of(build_controller(
+        config.replace(plant=PlantConfig(**dataclasses.asdict(plant))), controller)) for plant in plants]
+    if any(each is None or each[0] != compiled_loop.LINEAR for each in laws):
+        raise Fallback(f"{controller}: a whole-vehicle controller runs batched only in the compiled loop "
+                       "as a linear state-space law")
+    return compiled_loop.LINEAR, linear_law.per_copy([gains for _, gains in laws])
 
 
 def _python_loop(batch: BatchedBuses, ctrl, force_limit, steps: int, n_sub_steps: int, force, running,
