@@ -30,8 +30,14 @@ import sys
 import tempfile
 import time
 
-import mujoco
-import numpy as np
+# One BLAS thread: the controllers' designs solve 4-20-wide matrices (full_lqr's Riccati equation, once per
+# copy on the quarter bus); a threaded solve on a busy machine costs 16 ms instead of 0.9 (as sim.design).
+# Set before numpy is first imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 

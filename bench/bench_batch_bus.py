@@ -1,7 +1,7 @@
 """Speed of the batched bus (sim.batch.bus_batched) against the chunked path and its ceiling, in one run.
 
     python bench/bench_batch_bus.py [--copies 28] [--vehicle full_bus] [--controller pid] [--road pothole]
-                                    [--duration 5.0] [--repeat 3]
+                                    [--duration 5.0] [--repeat 3] [--python-loop]
 
 On one core, in this process, ``--repeat`` times in turn:
 
@@ -9,7 +9,8 @@ On one core, in this process, ``--repeat`` times in turn:
   loop steps) for an episode's physics steps, from rest: what the machine gives if nothing but the
   physics ran;
 - batched: ``BatchedBusEpisodes.run_batched`` of the same copies (the loop, the controller, the trace,
-  the metrics; the environments and the model are built before the clock starts);
+  the metrics; the environments and the model are built before the clock starts; the compiled loop
+  where the controller's law is compiled, and with ``--python-loop`` the Python loop it had before);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
   took before (each episode's environment included, as the sweep's chunk pays it).
 
@@ -23,13 +24,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import pathlib
 import statistics
 import sys
 import time
 
-import mujoco
-import numpy as np
+# One BLAS thread: the controllers' designs solve 4-20-wide matrices (full_lqr's Riccati equation, once per
+# copy on the quarter bus); a threaded solve on a busy machine costs 16 ms instead of 0.9 (as sim.design).
+# Set before numpy is first imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
@@ -63,6 +71,8 @@ def main(argv=None) -> int:
     parser.add_argument("--road", default="pothole")
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--python-loop", action="store_true",
+                        help="time the batched Python loop even where the controller's law is compiled")
     args = parser.parse_args(argv)
     if args.copies < 1 or args.repeat < 1 or not args.duration > 0:
         parser.error("--copies and --repeat must be >= 1, --duration > 0")
@@ -87,7 +97,7 @@ def main(argv=None) -> int:
                 mujoco.mj_step(model, data)
 
         figures["ceiling"].append(_timed(bare))
-        figures["batched"].append(_timed(episodes.run_batched))
+        figures["batched"].append(_timed(lambda: episodes.run_batched(compiled=not args.python_loop)))
 
         def chunked():
             for config in configs:
@@ -96,7 +106,8 @@ def main(argv=None) -> int:
 
         figures["chunked"].append(_timed(chunked))
     print(f"{n} x {args.vehicle}, {args.controller} on {args.road}, {args.duration:g} s episodes "
-          f"({episodes.steps} control steps, {physics_steps} physics steps), median of {args.repeat}:")
+          f"({episodes.steps} control steps, {physics_steps} physics steps), "
+          f"{'Python' if args.python_loop else 'compiled where the law is'} loop, median of {args.repeat}:")
     medians = {}
     for name, values in figures.items():
         wall = statistics.median(v[0] for v in values)

@@ -259,3 +259,31 @@ def test_copies_with_other_laws_get_a_column_each():
     np.testing.assert_array_equal(force, [6.0, 6.0, 6.0])
     linear_law.step(both, memory, observed, force)  # z_2 = A z_1 + 6: 12, 18, 12
     np.testing.assert_array_equal(force, [12.0, 18.0, 12.0])
+
+
+def test_mj_step_split_after_the_observations_forward_pass_is_mj_step_bit_for_bit():
+    """What the compiled quarter bus does for a law that reads the accelerometers (RK4): after the
+    observation's mj_forward with the old force, the checks, the acceleration stage with the new force
+    and mj_RungeKutta give mj_step's state to the last bit."""
+    config = _quarter_config(duration_s=0.2)
+    env = load_task("iso", {"config": config, "random": 0})
+    model = batch_physics.batched_model(_plants(config.plant, 4), 0.001)
+    batches = [batch_physics.BatchedBuses(model, env.task.road) for _ in range(2)]
+    for batch in batches:
+        batch.reset()
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        force = rng.normal(0.0, 3000.0, 4)
+        for batch in batches:
+            batch.drive_road()
+            mujoco.mj_forward(batch.model, batch.data)  # the observation's pass, the old force
+            batch.ctrl[batch.force_actuator] = force
+        whole, parts = batches[0].data, batches[1].data
+        mujoco.mj_step(model, whole)
+        mujoco.mj_checkPos(model, parts)
+        mujoco.mj_checkVel(model, parts)
+        mujoco.mj_forwardSkip(model, parts, mujoco.mjtStage.mjSTAGE_VEL, 1)
+        mujoco.mj_checkAcc(model, parts)
+        mujoco.mj_RungeKutta(model, parts, 4)
+        for name in ("time", "qpos", "qvel", "qacc"):
+            np.testing.assert_array_equal(getattr(parts, name), getattr(whole, name), err_msg=name)

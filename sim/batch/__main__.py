@@ -15,8 +15,14 @@ import pathlib
 import sys
 import time
 
-from sim import cli
-from sim.errors import UserError
+# One BLAS thread: the controllers' designs solve 4-20-wide matrices (full_lqr's Riccati equation, once per
+# copy on the quarter bus); a threaded solve on a busy machine costs 16 ms instead of 0.9 (as sim.design).
+# Set before numpy is first imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+from sim import cli  # noqa: E402
+from sim.errors import UserError  # noqa: E402
 
 PROG = "python -m sim.batch"
 _BATCHED_CHUNK = 256  # buses per batched model: per-step Python overhead under a quarter of mj_step

@@ -20,6 +20,11 @@ t += h from the reset; ``run`` checks the final ``data.time`` against that table
 A law that reads the accelerometers gets them as the Python loop does (road
 plates at the step's time, then ``mj_forward``): MuJoCo's accelerometer on a
 slide joint is qacc + g, so (qacc + g) - g is its reading less gravity, bit for bit.
+With RK4 the period's first ``mj_step`` then runs as its own calls (checks,
+``mj_forwardSkip`` of the acceleration stage with the new force, ``mj_RungeKutta``):
+its position and velocity stages are those the observation's forward pass just
+computed from the same state, so only the force's stage runs again (the bus's
+loop steps so too).
 Tests compare the two loops column by column and metric by metric.
 
 A MuJoCo *error* (not a warning) inside a compiled ``mj_step`` would have no
@@ -46,6 +51,9 @@ from sim.batch.eligibility import Fallback
 
 # Law codes of ``law``.
 PASSIVE, PID, DAMPERS, LINEAR = 0, 1, 2, 3
+# The MuJoCo functions ``_episode`` calls: mj_step, the observation's mj_forward, and mj_step's parts.
+_FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
+_ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)  # mj_forwardSkip from here: the acceleration stage
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -214,12 +222,14 @@ def _drive(w, w_rate, drive, qpos, qvel, ctrl, addresses, tyre, road_mass):  # p
 
 
 @cached_njit
-def _episode(step_function, forward_function, model_ptr, data_ptr, code, gains, memory, controller_limit,
-             force_limit, diverged_force, diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel,
-             qacc, gravity, accelerations, ctrl, warning_counts, warnings_before, addresses, tyre, road_mass, force,
-             running, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
+def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, diverged_force,
+             diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, qacc, gravity, accelerations,
+             split, ctrl, warning_counts, warnings_before, addresses, tyre, road_mass, force, running,
+             force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
     """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs).
-    ``accelerations``: the law reads the accelerometers (a forward pass per control step)."""
+    ``mj``: the addresses of ``_FUNCTIONS``. ``accelerations``: the law reads the accelerometers (a
+    forward pass per control step); ``split``: then the period's first ``mj_step`` (RK4) is run as its
+    parts, the forward pass's position and velocity stages kept (module text)."""
     body_adr, wheel_adr, force_adr = addresses[0], addresses[1], addresses[3]
     n = force.shape[0]
     h_index = 0
@@ -229,7 +239,7 @@ def _episode(step_function, forward_function, model_ptr, data_ptr, code, gains, 
         if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
             _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
                    road_mass)
-            call_model_data(forward_function, model_ptr, data_ptr)
+            call_model_data(mj[1], model_ptr, data_ptr)
         for i in range(n):
             b, w = body_adr[i], wheel_adr[i]
             observed[0, i] = qpos[b] - qpos[w]
@@ -243,10 +253,17 @@ def _episode(step_function, forward_function, model_ptr, data_ptr, code, gains, 
         all_running = loop_kernels.apply_and_record(
             force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
             body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
-        for _ in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
+        for sub in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
             _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
                    road_mass)
-            call_model_data(step_function, model_ptr, data_ptr)
+            if split and sub == 0:  # mj_step's own calls, its forward pass from the acceleration stage
+                call_model_data(mj[2], model_ptr, data_ptr)  # mj_checkPos
+                call_model_data(mj[3], model_ptr, data_ptr)  # mj_checkVel
+                call_model_data_int_int(mj[4], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)  # mj_forwardSkip
+                call_model_data(mj[5], model_ptr, data_ptr)  # mj_checkAcc
+                call_model_data_int(mj[6], model_ptr, data_ptr, 4)  # mj_RungeKutta
+            else:
+                call_model_data(mj[0], model_ptr, data_ptr)
             h_index += 1
         if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
             for i in range(n):
@@ -280,12 +297,14 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
         (model.nu, batch.force_actuator), (model.nu, batch.road_actuator))]).astype(np.int64)
     assert addresses.shape == (5, n)
     tyre = np.stack([batch.tyre_spring_length, batch.tyre_stiffness, batch.tyre_damping])
+    accelerations = needs_accelerations(controller_law)
+    split = accelerations and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     rows, _ = _episode(
-        mj_step_address(), mujoco_function("mj_forward"), model._address, data._address, code, gains,  # noqa: SLF001
-        memory, np.nan if controller_limit is None else float(controller_limit),
+        np.array([mujoco_function(name) for name in _FUNCTIONS], dtype=np.int64), model._address,  # noqa: SLF001
+        data._address, code, gains, memory, np.nan if controller_limit is None else float(controller_limit),  # noqa: SLF001
         np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps,
-        height, rate, acceleration, batch.qpos, batch.qvel, data.qacc, float(batch.gravity),
-        needs_accelerations(controller_law), batch.ctrl, batch._warning_counts,  # noqa: SLF001
+        height, rate, acceleration, batch.qpos, batch.qvel, data.qacc, float(batch.gravity), accelerations, split,
+        batch.ctrl, batch._warning_counts,  # noqa: SLF001
         batch.warnings_before, addresses, tyre, float(batch.road_mass), force, running,
         force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if rows == steps and data.time != times[-1]:
