@@ -87,8 +87,8 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
-    return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground dampers and the linear "
-                  "state-space lqr, hinf, h2 are)")
+    return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
+                  "dampers and the linear state-space laws of sim/batch/linear_law.py are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
