@@ -153,14 +153,15 @@ def _compiled_law_steps(copies):
     from sim.batch import compiled_loop
 
     gains = np.array([_WINDUP_GAINS["kp"], _WINDUP_GAINS["ki"], _WINDUP_GAINS["kd"], _WINDUP_PERIOD_S, 0.0])
-    memory, force = np.zeros(copies), np.zeros(copies)
+    memory, force = compiled_loop.memory_for((compiled_loop.PID, gains), copies), np.zeros(copies)
     forces, integrals = [], []
     for deflection, rate, steps in _WINDUP_PHASES:
+        observed = np.zeros((6, copies))  # rows: sim.suite.layout.OBSERVATIONS
+        observed[0], observed[1] = deflection, rate
         for _ in range(steps):
-            compiled_loop.law(compiled_loop.PID, gains, memory, _WINDUP_LIMIT_N, np.full(copies, deflection),
-                              np.full(copies, rate), np.zeros(copies), np.zeros(copies), force)
+            compiled_loop.law(compiled_loop.PID, gains, memory, _WINDUP_LIMIT_N, observed, force)
             forces.append(force.copy())
-            integrals.append(memory.copy())
+            integrals.append(memory[0].copy())
     return np.array(forces), np.array(integrals)
 
 
@@ -216,12 +217,14 @@ def test_the_one_pid_law_is_the_numpy_law_bit_for_bit(path, limit):
     expected_forces, expected_integrals = _numpy_pid_steps(deflections, rates, limit)
     kp, ki, kd, period, setpoint = _SHARED_GAINS
     if path == "compiled-law":
-        memory, force, forces, integrals = np.zeros(n), np.zeros(n), [], []
+        gains = np.array(_SHARED_GAINS)
+        memory, force, forces, integrals = compiled_loop.memory_for((compiled_loop.PID, gains), n), np.zeros(n), [], []
         for deflection, rate in zip(deflections, rates):
-            compiled_loop.law(compiled_loop.PID, np.array(_SHARED_GAINS), memory, np.nan if limit is None else limit,
-                              deflection, rate, np.zeros(n), np.zeros(n), force)
+            observed = np.zeros((6, n))  # rows: sim.suite.layout.OBSERVATIONS
+            observed[0], observed[1] = deflection, rate
+            compiled_loop.law(compiled_loop.PID, gains, memory, np.nan if limit is None else limit, observed, force)
             forces.append(force.copy())
-            integrals.append(memory.copy())
+            integrals.append(memory[0].copy())
     else:
         pid = controllers.make("pid", period, {"kp": kp, "ki": ki, "kd": kd, "setpoint_m": setpoint},
                                force_limit_n=limit)
