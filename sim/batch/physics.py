@@ -9,7 +9,10 @@ plates are driven with numpy over all copies exactly as
 strided views, and one vectorised controller (``Controller.vectorised``)
 computes all N forces at once. For passive, the PID family and the skyhook
 family the whole loop, ``mj_step`` included, is one compiled call instead
-(``sim.batch.compiled_loop``), bit for bit this one (``_python_loop``).
+(``sim.batch.compiled_loop``), bit for bit this one (``_python_loop``); for the
+linear state-space controllers (``sim.batch.linear_law``: lqr, hinf, h2, and the
+whole-vehicle modal_skyhook, roll_skyhook and full_lqr, which run batched only so)
+too, to rounding.
 
 The copies (``sim.batch.copies``: ``build_batched_spec``, ``batched_model``)
 do not interact, and leave out what is only drawn.
