@@ -116,3 +116,12 @@ def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys)
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
     assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
+
+
+def test_the_quarter_buss_whole_vehicle_linear_laws_take_the_compiled_loop_they_print(tmp_path, capsys):
+    path = _sweep(tmp_path, ["full_lqr", "modal_skyhook"])
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    printed = capsys.readouterr().err.splitlines()[1:3]
+    assert all(f": {COMPILED}: law linear state space (" in line for line in printed), printed
+    assert dict(TAKEN) == {("full_lqr", COMPILED): 3, ("modal_skyhook", COMPILED): 3}
