@@ -36,12 +36,23 @@ def _plans(path: pathlib.Path) -> dict[str, tuple[str, str]]:
 
 
 def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
-    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "mpc", "modal_skyhook"]))
+    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "hinf", "sa_skyhook", "mpc", "modal_skyhook"]))
     assert plans["pid"] == (COMPILED, "law PID")
     assert plans["skyhook"] == (COMPILED, "law sky/ground dampers")
-    assert plans["lqr"][0] == BATCHED and "its law is not compiled" in plans["lqr"][1]
+    assert plans["lqr"] == (COMPILED, "law linear state space (lqr: gain and tyre estimator)")
+    assert plans["hinf"][0] == COMPILED and plans["hinf"][1].startswith("law linear state space (hinf: ")
+    assert plans["sa_skyhook"][0] == BATCHED and "its law is not compiled" in plans["sa_skyhook"][1]
     assert plans["mpc"] == (ALONE, "mpc: not vectorised")
-    assert plans["modal_skyhook"][0] == ALONE and "whole-vehicle controller" in plans["modal_skyhook"][1]
+    assert plans["modal_skyhook"] == (COMPILED, "law linear state space (modal_skyhook: static gain)")
+
+
+def test_the_whole_vehicle_controllers_on_the_quarter_bus(tmp_path):
+    plans = _plans(_sweep(tmp_path, ["roll_skyhook", "full_lqr", "nn_coupled"]))
+    assert plans["roll_skyhook"] == (COMPILED, "law linear state space (roll_skyhook: static gain)")
+    assert plans["full_lqr"] == (COMPILED, "law linear state space (full_lqr: gain and tyre estimator)")
+    assert plans["nn_coupled"][0] == ALONE and "whole-vehicle controller" in plans["nn_coupled"][1]
+    boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], base="controllers: {modal_skyhook: {saturation: forces}}\n"))
+    assert boxed["modal_skyhook"][0] == ALONE and "law is not compiled" in boxed["modal_skyhook"][1]
 
 
 def test_realism_and_the_nonlinear_plant_send_runs_alone(tmp_path):
@@ -66,7 +77,7 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
 
 
 def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["pid", "lqr", "mpc"])
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "mpc"])
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     printed = capsys.readouterr().err.splitlines()
@@ -74,7 +85,7 @@ def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
     for line in printed[1:4]:  # after the sweep's line, before any work: one line per controller here
         name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"pid": COMPILED, "lqr": BATCHED, "mpc": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "mpc": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 
@@ -96,12 +107,21 @@ def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
 
 
 def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["pid", "lqr", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     planned = {}
     for line in capsys.readouterr().err.splitlines()[1:4]:
         name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"pid": COMPILED, "lqr": BATCHED, "full_lqr": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
+
+
+def test_the_quarter_buss_whole_vehicle_linear_laws_take_the_compiled_loop_they_print(tmp_path, capsys):
+    path = _sweep(tmp_path, ["full_lqr", "modal_skyhook"])
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    printed = capsys.readouterr().err.splitlines()[1:3]
+    assert all(f": {COMPILED}: law linear state space (" in line for line in printed), printed
+    assert dict(TAKEN) == {("full_lqr", COMPILED): 3, ("modal_skyhook", COMPILED): 3}
