@@ -70,6 +70,20 @@ def test_a_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
     assert "use --backend c" in line
 
 
+def test_a_compiled_law_without_a_warp_kernel_is_no_law_of_the_warp_loop():
+    """lqr has a compiled law (the linear state-space one), which warp_kernels does not write out: the Warp
+    loop must not take it (it would run as no force at all)."""
+    from sim.batch import warp_backend
+    from sim.batch.compiled_loop import law_of
+    from sim.config import load_config
+    from sim.suite.episode import build_controller
+
+    config = load_config(None)
+    assert law_of(build_controller(config, "lqr")) is not None
+    assert warp_backend.law_and_limit(build_controller(config, "lqr")) is None
+    assert warp_backend.law_and_limit(build_controller(config, "pid")) is not None
+
+
 @needs_warp
 def test_a_vehicle_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
     _refused(capsys, tmp_path, ["configs/sweeps/bus-robustness.yaml", "--backend", "warp"],

@@ -265,10 +265,16 @@ def metrics_of(buses: WarpBuses, plants, t, W, W_dot, F, Y1, Y1_dot, Y2, Y2_dot,
     return body_acc, values
 
 
+# The compiled loop's laws that sim.batch.warp_kernels writes out; any other (its linear state-space law) would
+# run there as no force at all, so it is refused.
+WARP_LAWS = (compiled_loop.PASSIVE, compiled_loop.PID, compiled_loop.DAMPERS)
+
+
 def law_and_limit(ctrl):
-    """(law code, gains, the controller's force limit or NaN) of a built controller, or None."""
+    """(law code, gains, the controller's force limit or NaN) of a built controller, or None where the Warp
+    loop has no kernel for its law."""
     law = compiled_loop.law_of(ctrl)
-    if law is None:
+    if law is None or law[0] not in WARP_LAWS:
         return None
     return law[0], law[1], np.nan if ctrl.force_limit_n is None else float(ctrl.force_limit_n)
 

@@ -49,7 +49,7 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
     """Refuses (``UserError``, one line) what the Warp loop cannot run; returns the device's name."""
     from sim.batch import compiled_loop
     from sim.batch.eligibility import batch_reason
-    from sim.batch.warp_backend import require_warp
+    from sim.batch.warp_backend import WARP_LAWS, require_warp
     from sim.suite.episode import build_controller
 
     wp, _ = require_warp()
@@ -66,6 +66,8 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
         if reason is not None:
             raise UserError(f"{where}: {reason}; {OTHER}")
         law, reason = compiled_loop.law_and_reason(build_controller(run.config, run.controller))
+        if law is not None and law[0] not in WARP_LAWS:
+            law, reason = None, "its law (a linear state-space one) has no Warp kernel"
         if law is None:
             raise UserError(f"{where}: {reason}; the warp loop runs passive, the PID family and the "
                             f"sky/ground dampers; {OTHER}")
