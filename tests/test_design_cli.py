@@ -40,10 +40,13 @@ def _complete(out) -> set:
     """(study, trial number) of every complete trial in the output's journal, read by Optuna's own reader."""
     import optuna
 
-    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "study.journal")))
-    return {(name, t.number) for name in optuna.get_all_study_names(storage)
-            for t in optuna.load_study(study_name=name, storage=storage).get_trials(
-                deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))}
+    done = set()
+    for path in sorted((out / "study").glob("*.journal")):  # one file per family (sim.design.journal)
+        storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(path)))
+        done |= {(name, t.number) for name in optuna.get_all_study_names(storage)
+                 for t in optuna.load_study(study_name=name, storage=storage).get_trials(
+                     deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))}
+    return done
 
 
 def _study(tmp_path, trials=24, **replace):
@@ -57,7 +60,7 @@ def _study(tmp_path, trials=24, **replace):
 def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(tmp_path, capsys):
     out = tmp_path / "out"
     assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet"]) == 0
-    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study.journal",
+    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study/skyhook.journal", "study/pd.journal",
                  "figures/wk_rms_body_acc_m_s2__rms_suspension_travel_m.png"):
         assert (out / name).is_file(), name
     fronts = pd.read_csv(out / "fronts.csv")
@@ -90,20 +93,25 @@ def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(t
 
 
 @pytest.mark.slow
-def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path):
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path, workers):
     out = tmp_path / "out"
     study = _study(tmp_path, trials=400)
-    command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots"]
+    command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots",
+               "--workers", workers]
     process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": str(ROOT)}, stderr=subprocess.DEVNULL,
                                stdout=subprocess.DEVNULL)
     done = 0
     deadline = time.monotonic() + 120
     while done < 30 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.2)
-        done = len(_complete(out)) if (out / "study.journal").exists() else 0
+        done = len(_complete(out)) if (out / "study").is_dir() else 0
     assert process.poll() is None, "the study finished before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()
+    sizes = {p.name: p.stat().st_size for p in (out / "study").glob("*.journal")}
+    time.sleep(1.0)  # no worker outlives the study, still appending to a journal
+    assert {p.name: p.stat().st_size for p in (out / "study").glob("*.journal")} == sizes
     kept = _complete(out)
     assert 30 <= len(kept) < 800
     assert subprocess.run(command, env={**os.environ, "PYTHONPATH": str(ROOT)}).returncode == 0

@@ -1,8 +1,9 @@
 """``python -m sim.design STUDY.yaml``: Pareto fronts of linear controllers from the exact stationary statistics.
 
 Reads a design study (``sim.design.study``; docs/design.md), searches each family with Optuna's
-NSGA-II sampler in Optuna's journal file in the output folder (a killed study resumes: the same command
-runs only the missing trials), draws the LQ front (``sim.design.lq``), simulates the final front
+NSGA-II sampler in its own journal file in the output folder (a killed study resumes: the same command
+runs only the missing trials), the families on ``--workers`` local processes or a dask cluster
+(``--scheduler``; ``sim.design.parallel``: the same outputs either way), draws the LQ front (``sim.design.lq``), simulates the final front
 points in MuJoCo (``sim.design.verify``) and writes into ``--out DIR`` (default
 ``runs/design/<study name>``) the fronts (CSV, Parquet), a config per front point, the figures and
 summary.md. Bad input is one line and exit code 2 before any work; a study whose every design is
@@ -25,7 +26,15 @@ from sim.errors import UserError  # noqa: E402
 
 PROG = "python -m sim.design"
 NO_FEASIBLE_EXIT = 1
-JOURNAL = "study.journal"  # the trials (sim.design.journal): a rerun resumes from them
+JOURNALS = "study"  # study/<family>.journal: each family's trials (sim.design.journal); a rerun resumes from them
+
+
+def journal_name(family: str) -> str:
+    return f"{JOURNALS}/{family}.journal"
+
+
+def _is_journal(relative: str) -> bool:
+    return relative.startswith(f"{JOURNALS}/") and relative.endswith(".journal")
 
 
 def build_parser() -> cli.ArgumentParser:
@@ -38,6 +47,10 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--no-verify", action="store_true", help="skip the MuJoCo runs of the front points")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes for the families' searches "
+                        "and the MuJoCo runs (default: every core; 1: all in this process)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run them on this dask.distributed scheduler's workers instead of locally")
     return parser
 
 
@@ -64,40 +77,80 @@ def _prepare(out: pathlib.Path, study, force: bool):
         raise UserError(f"--out {str(out)!r}: holds the output of {what}; choose another --out, or add --force "
                         "to replace it")
     folder = outputs.OutputFolder.open(out, PROG, replace=replace,
-                                       may_differ=lambda r: r == JOURNAL)  # appended to by Optuna's journal
+                                       may_differ=_is_journal)  # appended to by Optuna's journal
     folder.write_text("study.json", json.dumps({"digest": study.digest, "source": study.source}, indent=2) + "\n")
-    if not (out / JOURNAL).exists():
-        folder.write_bytes(JOURNAL, b"")  # an empty journal is an empty storage; recorded, then Optuna's
+    for family in study.families:
+        if not (out / journal_name(family)).exists():
+            folder.write_bytes(journal_name(family), b"")  # an empty journal is an empty storage; recorded first
     return folder
 
 
-def _run(args) -> int:
-    from tqdm import tqdm
+def _check_options(args) -> None:
+    """--workers and --scheduler, before the study is read (sim.batch's rules and messages)."""
+    from sim.batch import scheduler
 
-    from sim.design import exact as ex
-    from sim.design import files, lq, search, summary, verify
-    from sim.design.families import FAMILIES, context_for
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise UserError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    if args.scheduler is not None:
+        scheduler.parse_address(args.scheduler)  # a typo is told at once
+
+
+def _search(study, out, folder, workers, client, bar) -> dict:
+    """{family: its ``search.family_result``}, every family's search a task (``sim.design.parallel``)."""
+    from sim.design import parallel
+
+    families = list(study.families)
+    if client is None:
+        tasks = [(parallel.search_here, (study, f, str((out / journal_name(f)).resolve()))) for f in families]
+    else:
+        tasks = [(parallel.search_remote, (study, f, (out / journal_name(f)).read_bytes())) for f in families]
+
+    def done(index, result):
+        if client is not None:  # the worker's journal, written here (the cluster shares no files with us)
+            result, journal = result
+            folder.write_bytes(journal_name(families[index]), journal)
+            bar.update(result["ran"])
+
+    results = parallel.run_tasks(tasks, workers, client, on_tick=lambda: bar.update(1), on_done=done)
+    return {f: (r[0] if client is not None else r) for f, r in zip(families, results)}
+
+
+def _run(args) -> int:
+    from sim.batch import scheduler
     from sim.design.study import load_study
 
+    _check_options(args)
     study = load_study(args.study, args.vehicle)
+    client = scheduler.connect(args.scheduler) if args.scheduler is not None else None
+    try:
+        return _study(args, study, client)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _study(args, study, client) -> int:
+    from tqdm import tqdm
+
+    from sim.design import files, lq, parallel, search, summary
+    from sim.design.families import FAMILIES, context_for
+
     out = args.out or pathlib.Path("runs") / "design" / study.name
     folder = _prepare(out, study, args.force)
-    storage = search.open_storage((out / JOURNAL).resolve())
+    workers = args.workers or parallel.default_workers()
     total = int(study.search["trials"]) * len(study.families)
+    where = f"scheduler {args.scheduler}" if client else f"{min(workers, len(study.families))} local " \
+        f"process{'es' * (min(workers, len(study.families)) > 1)}"
     print(f"{args.study}: {len(study.families)} families x {study.search['trials']} trials on "
-          f"{'; '.join(r.label for r in study.roads)}; output {out}/", file=sys.stderr)
+          f"{'; '.join(r.label for r in study.roads)} ({where}); output {out}/", file=sys.stderr)
     bar = tqdm(total=total, unit="design", disable=args.quiet, file=sys.stderr)
-    fronts, counts, feasible_rows = {}, {}, {}
-    for family in study.families:
-        trials = search.run_family(study, family, storage, progress=lambda *_: bar.update(1))
-        chosen = search.front(trials, study.objectives)
-        fronts[family] = [{"parameters": t.user_attrs["parameters"], "objectives": t.user_attrs["objectives"],
-                           "constraints": t.user_attrs["constraints"]} for t in chosen]
-        good = [t for t in trials if search.feasible(t)]
-        feasible_rows[family] = [t.user_attrs["objectives"] for t in good]
-        counts[family] = {"trials": len(trials), "stable": sum(bool(t.user_attrs["stable"]) for t in trials),
-                          "feasible": len(good)}
+    results = _search(study, out, folder, workers, client, bar)
     bar.close()
+    fronts = {f: r["front"] for f, r in results.items()}
+    counts = {f: r["counts"] for f, r in results.items()}
+    feasible_rows = {f: r["feasible"] for f, r in results.items()}
     context = context_for(study)
     bus = study.vehicle != "quarter_bus"
     lq_front = [] if bus else lq.lq_front(context, study)  # the LQ limit: the quarter bus's (docs/design.md)
@@ -109,8 +162,8 @@ def _run(args) -> int:
             label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains"
             references.append({"family": family, "label": label, "parameters": values, **result})
     passive = references[0]["objectives"]
-    if not args.no_verify and study.verify["points"] > 0 and not bus:  # the NN as shipped, on the same axes (simulated)
-        simulated = verify.simulated_reference(study, "nn", tuple(ex.OBJECTIVES))
+    simulated, verification = _simulate(args, study, fronts, workers, client)
+    if simulated is not None:  # the NN as shipped, on the same axes (simulated)
         margins = {c.name: c.sigmas * simulated[c.objective] / c.limit - 1.0 for c in study.constraints}
         references.append({"family": "nn", "label": f"nn as shipped (simulated, {study.verify['seeds']} seeds)",
                            "parameters": {}, "stable": True, "objectives": simulated, "constraints": margins})
@@ -132,13 +185,9 @@ def _run(args) -> int:
     written += files.write_configs(folder, study, fronts)
     if not args.no_plots:
         written += files.write_figures(folder, study, fronts, lq_front, references)
-    verification = []
-    if not args.no_verify and study.verify["points"] > 0:
-        names = verify.objectives_checked(study)
-        picks = [(f, p) for f, rows in fronts.items() for p in search.spread(rows, int(study.verify["points"]))]
-        for family, chosen in tqdm(picks, unit="point", disable=args.quiet, file=sys.stderr, desc="MuJoCo"):
-            verification += verify.verify_point(study, family, chosen["parameters"], names)
+    if verification is not None:
         written += files.write_table(folder, "verification", files.table(verification))
+    verification = verification or []
     text = summary.markdown(study, counts, fronts, references, summary.verdicts(feasible_rows, passive),
                             verification, len(lq_front))
     folder.write_text("summary.md", text)
@@ -146,6 +195,28 @@ def _run(args) -> int:
     print(f"wrote {out}/: {', '.join(written[:6])}{' ...' if len(written) > 6 else ''}, summary.md "
           f"({sum(len(r) for r in fronts.values())} front points)")
     return 0
+
+
+def _simulate(args, study, fronts, workers, client):
+    """(the NN's simulated objectives or None, the verification rows or None): every MuJoCo run of the study,
+    the NN (quarter bus) and each family's verification points, as independent tasks (``sim.design.parallel``)."""
+    from tqdm import tqdm
+
+    from sim.design import exact as ex
+    from sim.design import parallel, search, verify
+
+    if args.no_verify or study.verify["points"] <= 0:
+        return None, None
+    nn = study.vehicle == "quarter_bus"
+    names = verify.objectives_checked(study)
+    picks = [(f, p) for f, rows in fronts.items() for p in search.spread(rows, int(study.verify["points"]))]
+    tasks = [(verify.simulated_reference, (study, "nn", ex.DESIGN_OBJECTIVES))] if nn else []
+    tasks += [(verify.verify_point, (study, family, chosen["parameters"], names)) for family, chosen in picks]
+    bar = tqdm(total=len(tasks), unit="point", disable=args.quiet, file=sys.stderr, desc="MuJoCo")
+    results = parallel.run_tasks(tasks, workers, client, on_done=lambda *_: bar.update(1))
+    bar.close()
+    rows = [row for result in results[1 if nn else 0:] for row in result]
+    return (results[0] if nn else None), rows
 
 
 if __name__ == "__main__":

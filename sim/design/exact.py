@@ -42,6 +42,12 @@ from sim.roads.iso8608 import ISO_BAND_CYCLES_M, N0_CYCLES_M, class_gd_m3
 OBJECTIVES = {"wk_rms_body_acc_m_s2": "body_acc", "rms_body_acc_m_s2": "body_acc",
               "rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
               "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
+# The metrics' mean(|F (Y1' - Y2')|) (sim.analysis.comfort), the quarter bus's only: from the force's and the
+# suspension velocity's variances and their covariance (``gaussian_mean_abs_product``). Its loop row is the
+# suspension velocity; the force's row comes with it.
+POWER = "mean_actuator_power_w"
+DESIGN_OBJECTIVES = (*OBJECTIVES, POWER)
+_VELOCITY = "suspension_velocity"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,8 +106,13 @@ def closed_loop(plant, form, static_load_n: float, objectives=tuple(OBJECTIVES))
     force_c = np.hstack([kx, kz])[0]
     out_c, out_d, scale = [], [], []
     for name in objectives:
-        source = OBJECTIVES[name]
-        if source == "force":
+        source = OBJECTIVES.get(name, _VELOCITY)
+        if source == _VELOCITY:  # d/dt of the travel C x (no road feedthrough): C (A x + B r)
+            travel = rows["suspension_travel"]
+            if np.any(d[travel] != 0.0):
+                raise ValueError("the suspension travel reads the road directly: no velocity row")
+            out_c.append(c[travel] @ a), out_d.append(c[travel] @ b)
+        elif source == "force":
             out_c.append(force_c), out_d.append(kr[0])
         else:
             out_c.append(c[rows[source]]), out_d.append(d[rows[source]])
@@ -140,18 +151,33 @@ def _log_span(a: np.ndarray, w1: float, w2: float) -> np.ndarray:
     return np.log(w2 - a) - np.log(w1 - a)
 
 
-def band_mean_squares(loop: Loop, w1: float, w2: float) -> np.ndarray:
-    """integral from w1 to w2 (rad/s, 0 < w1 < w2) of |H_v(jw)|^2 dw per output, in closed form (module text)."""
+def band_cross(loop: Loop, w1: float, w2: float, i: int, k: int) -> float:
+    """integral from w1 to w2 of Re(H_v,i conj(H_v,k)) dw: the one-sided cross-spectrum of outputs i and k
+    (``band_mean_squares``' terms with the second output's residues conjugated)."""
     mu, rho = _poles_residues(loop)
+    single, pair = _band_terms(mu, w1, w2)
+    d1 = loop.d1
+    total = d1[i] * d1[k] * (w2 - w1) + np.real(d1[i] * rho[k] @ single) + np.real(d1[k] * rho[i] @ single)
+    return float(total + np.real(np.einsum("j,k,jk->", rho[i], np.conj(rho[k]), pair)))
+
+
+def _band_terms(mu: np.ndarray, w1: float, w2: float):
+    """(integral of 1 / (jw - mu_j), integral of 1 / ((jw - mu_j) conj(jw - mu_k))) from w1 to w2."""
     a = -1j * mu                      # j w - mu = j (w - a)
     span = _log_span(a, w1, w2)
-    single = -1j * span               # integral of 1 / (jw - mu)
     diff = a[:, None] - np.conj(a)[None, :]
     same = np.abs(diff) < 1e-12 * (1.0 + np.abs(a))[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         pair = (span[:, None] - np.conj(span)[None, :]) / np.where(same, 1.0, diff)
     square = 1.0 / (w1 - a) - 1.0 / (w2 - a)  # integral of 1 / (w - a)^2, the one term with a = conj(a)
     pair = np.where(same, np.diag(square) @ same, pair) if same.any() else pair
+    return -1j * span, pair
+
+
+def band_mean_squares(loop: Loop, w1: float, w2: float) -> np.ndarray:
+    """integral from w1 to w2 (rad/s, 0 < w1 < w2) of |H_v(jw)|^2 dw per output, in closed form (module text)."""
+    mu, rho = _poles_residues(loop)
+    single, pair = _band_terms(mu, w1, w2)
     d1 = loop.d1
     total = (d1**2) * (w2 - w1) + 2.0 * np.real(d1[:, None] * rho * single[None, :]).sum(axis=1)
     total = total + np.real(np.einsum("oj,ok,jk->o", rho, np.conj(rho), pair))
@@ -196,11 +222,60 @@ def road_mean_squares(loop: Loop, road: Road) -> np.ndarray:
     return simpson(h_d2 * psd * omega, x=np.log(omega), axis=1)
 
 
+def road_cross(loop: Loop, road: Road, i: int, k: int) -> float:
+    """E[y_i y_k] on ``road``: ``road_mean_squares``' three routes for the cross term (module text)."""
+    gd0 = class_gd_m3(road.road_class)
+    v = road.speed_m_s
+    scale = 2.0 * math.pi * v * gd0 * N0_CYCLES_M**2
+    if road.band_cycles_m is None:
+        if road.waviness != 2.0:
+            raise ValueError("a road without band limits must have waviness 2 (white velocity)")
+        p = linalg.solve_continuous_lyapunov(loop.a, -np.outer(loop.f, loop.f))
+        return float(scale * math.pi * loop.g[i] @ p @ loop.g[k])
+    n1, n2 = road.band_cycles_m
+    w1, w2 = 2.0 * math.pi * n1 * v, 2.0 * math.pi * n2 * v
+    if road.waviness == 2.0:
+        try:
+            return float(scale * band_cross(loop, w1, w2, i, k))
+        except np.linalg.LinAlgError:
+            pass
+    omega = np.geomspace(w1, w2, 20001)  # another waviness, or no eigenbasis: a solve per frequency
+    states = np.linalg.solve(1j * omega[:, None, None] * np.eye(len(loop.a)) - loop.a, np.broadcast_to(
+        loop.f.astype(complex), (len(omega), len(loop.f)))[..., None])[..., 0]
+    h_v = (states @ loop.g[[i, k]].T).T + loop.h0[[i, k], None] / (1j * omega[None, :]) + loop.d1[[i, k], None]
+    psd = gd0 * (omega / (2.0 * math.pi * v) / N0_CYCLES_M) ** (-road.waviness) / (2.0 * math.pi * v)
+    return float(simpson(np.real(h_v[0] * np.conj(h_v[1])) * omega**2 * psd * omega, x=np.log(omega)))
+
+
+def gaussian_mean_abs_product(sigma_x: float, sigma_y: float, covariance: float) -> float:
+    """E|X Y| of zero-mean jointly Gaussian X, Y: (2/pi) sx sy (sqrt(1 - r^2) + r arcsin r), r their correlation."""
+    if sigma_x <= 0.0 or sigma_y <= 0.0:
+        return 0.0
+    r = min(max(covariance / (sigma_x * sigma_y), -1.0), 1.0)
+    return 2.0 / math.pi * sigma_x * sigma_y * (math.sqrt(1.0 - r * r) + r * math.asin(r))
+
+
+def loop_objectives(objectives) -> tuple[str, ...]:
+    """The loop's rows for ``objectives``: the power's needs the force's row too."""
+    objectives = tuple(objectives)
+    return objectives + ("rms_force_n",) if POWER in objectives and "rms_force_n" not in objectives else objectives
+
+
+def road_values(loop: Loop, road: Road, objectives) -> dict[str, float]:
+    """{objective: value} on ``road`` of a ``closed_loop`` built for ``loop_objectives(objectives)``: each RMS,
+    and the power's E|F v| from the stationary variances and covariance of F and v (Gaussian on a Gaussian road)."""
+    squares = road_mean_squares(loop, road)
+    values = {name: math.sqrt(max(value, 0.0)) for name, value in zip(loop.names, squares)}
+    if POWER in objectives:
+        i, k = loop.names.index("rms_force_n"), loop.names.index(POWER)
+        values[POWER] = gaussian_mean_abs_product(values["rms_force_n"], values[POWER], road_cross(loop, road, i, k))
+    return {name: values[name] for name in objectives}
+
+
 def exact_rms(plant, form, road: Road, static_load_n: float, objectives=tuple(OBJECTIVES)) -> dict[str, float]:
-    """{objective: stationary RMS} of the continuous ``form`` on ``plant`` and ``road``."""
-    loop = closed_loop(plant, form, static_load_n, objectives)
-    values = road_mean_squares(loop, road)
-    return {name: float(math.sqrt(max(value, 0.0))) for name, value in zip(objectives, values)}
+    """{objective: stationary value} of the continuous ``form`` on ``plant`` and ``road``."""
+    loop = closed_loop(plant, form, static_load_n, loop_objectives(objectives))
+    return {name: float(value) for name, value in road_values(loop, road, objectives).items()}
 
 
 def stable(plant, form) -> bool:

@@ -96,13 +96,15 @@ class Context:
         loop the simulator runs is (PD with kp = 1e4 N/m: stable in continuous time at any kd, at 1 kHz
         only below 5e5-6e5 N s/m)."""
         plant, form = self.design(family, values)
-        loop = ex.closed_loop(plant, form, self.static_load_n, objectives)
+        loop = ex.closed_loop(plant, form, self.static_load_n, ex.loop_objectives(objectives))
         if max(_real_poles(loop)) >= 0.0:
             return None
         if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
             return None
-        return [{name: math.sqrt(max(v, 0.0)) for name, v in zip(objectives, ex.road_mean_squares(loop, road))}
-                for road in roads]
+        if ex.POWER not in objectives:
+            return [{name: math.sqrt(max(v, 0.0)) for name, v in zip(objectives, ex.road_mean_squares(loop, road))}
+                    for road in roads]
+        return [ex.road_values(loop, road, objectives) for road in roads]
 
 
 def _real_poles(loop: ex.Loop):

@@ -12,7 +12,8 @@ from sim.design.families import FAMILIES
 
 _LABELS = {"wk_rms_body_acc_m_s2": "Wk RMS body acceleration, m/s^2", "rms_body_acc_m_s2": "RMS body acceleration, m/s^2",
            "rms_suspension_travel_m": "RMS suspension travel, m", "rms_tyre_deflection_m": "RMS tyre deflection, m",
-           "rms_tyre_load_ratio": "RMS dynamic tyre load / static", "rms_force_n": "RMS actuator force, N"}
+           "rms_tyre_load_ratio": "RMS dynamic tyre load / static", "rms_force_n": "RMS actuator force, N",
+           "mean_actuator_power_w": "mean actuator power mean(|F (Y1' - Y2')|), W"}
 
 
 def point(family: str, parameters: dict, objectives: dict, constraints: dict, kind: str) -> dict:

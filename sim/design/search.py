@@ -23,8 +23,9 @@ UNSTABLE = 1e9
 def score(context: Context, study, family: str, values: dict[str, float]) -> dict:
     """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads), "constraints"}."""
     roads = list(study.roads)
-    names = tuple(o for o in ex.OBJECTIVES if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
-                                                                                       for r in roads)))
+    everything = ex.DESIGN_OBJECTIVES if study.vehicle == "quarter_bus" else tuple(ex.OBJECTIVES)  # (bus: no power)
+    names = tuple(o for o in everything if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
+                                                                                   for r in roads)))
     try:
         per_road = context.evaluate(FAMILIES[family], values, roads, names)
     except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
@@ -39,13 +40,6 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
 
 def _suggest(trial, ranges) -> dict[str, float]:
     return {p: trial.suggest_float(p, r.low, r.high, log=r.log) for p, r in ranges.items()}
-
-
-def open_storage(path):
-    """The study's trial store at ``path``: Optuna's journal file (``sim.design.journal``)."""
-    from sim.design.journal import open_journal
-
-    return open_journal(path)
 
 
 def run_family(study, family: str, storage, progress=None) -> list:
@@ -77,6 +71,40 @@ def run_family(study, family: str, storage, progress=None) -> list:
     if missing > 0:
         handle.optimize(objective, n_trials=missing, callbacks=[progress] if progress else None)
     return complete_trials(handle)
+
+
+def search_family(study, family: str, journal, progress=None) -> dict:
+    """Runs the trials of ``family`` still missing from its own journal file ``journal``; its result as
+    plain data (``family_result``), which a worker process hands back. The file is this family's alone:
+    one process appends to it (``sim.design.journal``)."""
+    from sim.design.journal import open_journal
+
+    storage = open_journal(journal)
+    before = len(complete_trials_in(storage, study, family))
+    trials = run_family(study, family, storage, progress)
+    return {**family_result(study, trials), "ran": len(trials) - before}
+
+
+def complete_trials_in(storage, study, family: str) -> list:
+    """The complete trials of ``family`` already in ``storage`` (none when its study is not there yet)."""
+    import optuna
+
+    try:
+        handle = optuna.load_study(study_name=f"{study.name}/{family}", storage=storage)
+    except KeyError:
+        return []
+    return complete_trials(handle)
+
+
+def family_result(study, trials) -> dict:
+    """{"front": its front's points, "feasible": every feasible design's objectives, "counts"}."""
+    chosen = front(trials, study.objectives)
+    good = [t for t in trials if feasible(t)]
+    return {"front": [{"parameters": t.user_attrs["parameters"], "objectives": t.user_attrs["objectives"],
+                       "constraints": t.user_attrs["constraints"]} for t in chosen],
+            "feasible": [t.user_attrs["objectives"] for t in good],
+            "counts": {"trials": len(trials), "stable": sum(bool(t.user_attrs["stable"]) for t in trials),
+                       "feasible": len(good)}}
 
 
 def complete_trials(handle) -> list:

@@ -141,6 +141,9 @@ def load_study(path, vehicle: str | None = None) -> Study:
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
+        if ex.POWER in objectives:
+            raise check.fail("objectives", ex.POWER, f"is the quarter bus's only (the {vehicle}'s exact evaluation has "
+                                                     "no actuator power yet)")
     else:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:
@@ -189,10 +192,10 @@ def _roads(check: _Check, value) -> tuple[ex.Road, ...]:
 
 def _objectives(check: _Check, value) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ex.OBJECTIVES)}")
+        raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ex.DESIGN_OBJECTIVES)}")
     for name in value:
-        if name not in ex.OBJECTIVES:
-            raise check.fail("objectives", name, f"is not an objective; allowed: {', '.join(ex.OBJECTIVES)}")
+        if name not in ex.DESIGN_OBJECTIVES:
+            raise check.fail("objectives", name, f"is not an objective; allowed: {', '.join(ex.DESIGN_OBJECTIVES)}")
     if len(set(value)) != len(value):
         raise check.fail("objectives", value, "names an objective twice")
     return tuple(value)

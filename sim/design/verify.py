@@ -26,10 +26,31 @@ from sim.design.files import design_config
 
 
 def sampled_exact(config, controller: str) -> dict[str, float]:
-    """The sampled loop on the generator's lines (``sim.analysis.stationary``) of ``config``'s ISO road."""
+    """The sampled loop on the generator's lines (``sim.analysis.stationary``) of ``config``'s ISO road, the
+    mean actuator power included (``sampled_power``)."""
     from sim.analysis.stationary import exact_for_config
 
-    return exact_for_config(config, controller)["generator"]
+    return {**exact_for_config(config, controller)["generator"], ex.POWER: sampled_power(config, controller)}
+
+
+def sampled_power(config, controller: str) -> float:
+    """mean(|F (Y1' - Y2')|) of the 1 kHz sampled loop on the generator's lines of ``config``'s ISO road:
+    the force's and the travel rate's (jw x the travel's response) variances and covariance, line by line
+    as ``sim.analysis.stationary.exact_rms`` sums the mean squares, then ``ex.gaussian_mean_abs_product``."""
+    from sim.analysis import frequency as fr
+    from sim.analysis.stationary import IsoRoad
+    from sim.suite.episode import build_controller
+
+    simulation = config.simulation
+    plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
+    form = fr.linear_form(build_controller(config, controller), sampled=True)
+    road = IsoRoad.from_config(config)
+    n, gd = road.lines()
+    h = fr.response(plant, form, n * road.speed_m_s)
+    force, rate = h["force"], 2j * math.pi * n * road.speed_m_s * h["suspension_travel"]
+    mean = lambda values: float(np.sum(values * gd) / road.length_m)  # noqa: E731 - as exact_rms's lines
+    return ex.gaussian_mean_abs_product(math.sqrt(mean(np.abs(force) ** 2)), math.sqrt(mean(np.abs(rate) ** 2)),
+                                        mean(np.real(force * np.conj(rate))))
 
 
 def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]:
@@ -110,4 +131,4 @@ def simulated_reference(study, controller: str, objectives) -> dict:
 def objectives_checked(study) -> tuple[str, ...]:
     """The study's objectives and its constraints' (each once), all with a metrics.json name."""
     names = list(study.objectives) + [c.objective for c in study.constraints]
-    return tuple(dict.fromkeys(n for n in names if n in ex.OBJECTIVES))
+    return tuple(dict.fromkeys(n for n in names if n in ex.DESIGN_OBJECTIVES))
