@@ -85,6 +85,15 @@ def _prepare(out: pathlib.Path, study, force: bool):
     return folder
 
 
+def _replace_journal(folder, relative: str, data: bytes) -> None:
+    """A family's journal as a dask worker handed it back, renamed into place whole. Like the local workers'
+    appends it is not recorded in the manifest (a journal may differ from what was recorded), so the
+    manifest is the same whichever way the study ran."""
+    temporary = folder.temporary(relative)
+    temporary.write_bytes(data)
+    os.replace(temporary, folder.path / relative)
+
+
 def _check_options(args) -> None:
     """--workers and --scheduler, before the study is read (sim.batch's rules and messages)."""
     from sim.batch import scheduler
@@ -110,7 +119,7 @@ def _search(study, out, folder, workers, client, bar) -> dict:
     def done(index, result):
         if client is not None:  # the worker's journal, written here (the cluster shares no files with us)
             result, journal = result
-            folder.write_bytes(journal_name(families[index]), journal)
+            _replace_journal(folder, journal_name(families[index]), journal)
             bar.update(result["ran"])
 
     results = parallel.run_tasks(tasks, workers, client, on_tick=lambda: bar.update(1), on_done=done)
