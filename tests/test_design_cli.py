@@ -109,8 +109,9 @@ def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path, workers):
     assert process.poll() is None, "the study finished before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()
+    time.sleep(0.5)  # a worker ends the moment the study does (sim.design.parallel), not a trial later
     sizes = {p.name: p.stat().st_size for p in (out / "study").glob("*.journal")}
-    time.sleep(1.0)  # no worker outlives the study, still appending to a journal
+    time.sleep(1.0)  # and none outlives it, still appending to a journal
     assert {p.name: p.stat().st_size for p in (out / "study").glob("*.journal")} == sizes
     kept = _complete(out)
     assert 30 <= len(kept) < 800
@@ -180,11 +181,13 @@ def test_the_output_of_another_study_is_kept_without_force(tmp_path, capsys):
 
 @pytest.mark.slow  # ~15 s: four 30-s MuJoCo episodes and the sampled loop's exact values
 def test_the_front_points_simulated_in_mujoco_hold_the_sampled_loops_exact_value(tmp_path):
-    study = _study(tmp_path, **{"verify: {points: 0}": "verify: {points: 1, seeds: 2, duration_s: 30.0}"})
+    study = _study(tmp_path, **{"verify: {points: 0}": "verify: {points: 1, seeds: 2, duration_s: 30.0}",
+                                "rms_suspension_travel_m]": "rms_suspension_travel_m, mean_actuator_power_w]"})
     out = tmp_path / "out"
     assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
     rows = pd.read_parquet(out / "verification.parquet")
-    assert set(rows["family"]) == {"skyhook", "pd"} and len(rows) == 2 * 4  # objectives and constrained ones
+    assert set(rows["family"]) == {"skyhook", "pd"} and len(rows) == 2 * 5  # objectives and constrained ones
+    assert (rows["objective"] == "mean_actuator_power_w").sum() == 2  # the power too, against its sampled value
     # a 30-s run from rest falls short of the stationary value by its start-up transient (measured: 0.2 to
     # 3.7 %, the most for a lightly damped body mode): within 5 %, and never above it by more than 0.5 %
     assert (rows["sim_over_sampled"].abs() < 0.05).all(), rows[["family", "objective", "sim_over_sampled"]]

@@ -9,8 +9,10 @@ worker runs its family in a journal of its own temporary folder, seeded with the
 output folder held it, and hands the file back, which this process writes (a killed study keeps the
 families that came back; the cluster needs no shared file system).
 
-A local worker dies with the study (``PR_SET_PDEATHSIG`` on Linux): an orphan still appending to a
-journal while a resumed study appends to it too would make two writers of one file.
+A local worker dies with the study: a thread of its own waits on the main process (a pidfd where Linux
+has one, else a poll of its pid) and ends the worker the moment the study ends, killed or not. An orphan
+still appending to a journal while a resumed study appends to it too would make two writers of one file
+(the fork server's children outlive a killed main process otherwise: measured, they ran on).
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ import multiprocessing
 import os
 import pathlib
 import queue as queue_module
+import select
 import signal
-import sys
 import tempfile
+import time
 from typing import Callable, Sequence
 
 # What every local worker imports before its first task: loaded once in the fork server.
@@ -40,18 +43,32 @@ def worker_context():
     return context
 
 
-def _die_with_parent() -> None:
-    """Linux: SIGKILL this process when its parent (the fork server, which ends with the study) ends."""
-    if sys.platform.startswith("linux"):
-        import ctypes
+def _die_with(pid: int) -> None:
+    """Ends this process (``os._exit``) as soon as process ``pid`` (the study's main process) ends."""
+    import threading
 
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+    def watch():
+        try:
+            descriptor = os.pidfd_open(pid)  # readable once the process has exited (a zombie included)
+        except ProcessLookupError:
+            os._exit(1)
+        except (AttributeError, OSError):  # no pidfd here: poll
+            while True:
+                time.sleep(_POLL_S)
+                try:
+                    os.kill(pid, 0)
+                except ProcessLookupError:
+                    os._exit(1)
+        select.select([descriptor], [], [])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sim.design: end with the study", daemon=True).start()
 
 
-def _init_worker(ticks) -> None:
+def _init_worker(ticks, main_pid: int) -> None:
     global _ticks
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's: it stops the pool
-    _die_with_parent()
+    _die_with(main_pid)
     _ticks = ticks
 
 
@@ -106,7 +123,7 @@ def run_tasks(tasks: Sequence[tuple[Callable, tuple]], workers: int = 1, client=
         return results
     context = worker_context()
     ticks = context.Queue()
-    pool = context.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=(ticks,))
+    pool = context.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=(ticks, os.getpid()))
     try:
         pending = {i: pool.apply_async(function, args) for i, (function, args) in enumerate(tasks)}
         while pending:
