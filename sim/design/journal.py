@@ -1,11 +1,15 @@
-"""The design study's trial store: Optuna's journal file (``JournalStorage``), appended without a lock
-or an fsync per record.
+"""A design study's trial store: Optuna's journal file (``JournalStorage``), one file per family
+(``study/<family>.journal`` in the output folder), appended without a lock or an fsync per record.
 
 Optuna's SQLite storage cost 60 % of a study's search (a write per user attribute and per
 constraint, a read of every trial for each suggestion: 65 s of the quarter bus's 104 s); its
 journal replays the file once and keeps the trials in memory. Optuna's file backend locks and
-fsyncs every record; here one process owns the output folder (sim.design refuses another's
-output without --force), so a record is one ``write`` on a file opened for appending. A killed
+fsyncs every record; here no two processes ever append to one file: each family's search runs in
+one process (``sim.design.parallel``: this one, a local worker, or a dask worker on a copy that this
+process writes back whole), a local worker ends with the study, and sim.design refuses another
+command's output folder without --force. So a record is one ``write`` on a file opened for
+appending, and the lock is not needed. Two ``sim.design`` commands started on the same ``--out`` at
+once are not guarded against (as with the other commands' output folders). A killed
 process leaves whole records, and at most one cut short at the end, which ``open`` cuts off; a
 crash of the machine may lose the last records (as SQLite's WAL with normal sync did).
 """

@@ -1,0 +1,14 @@
+# A design study of the quarter bus on ISO 8608 class C at 20 m/s (python -m sim.design, docs/design.md):
+# comfort against the mean actuator power mean(|F (Y1' - Y2')|), the power exact from the stationary
+# covariance of the force and the suspension velocity, and checked in MuJoCo at three points a family.
+name: quarter_power
+vehicle: quarter_bus
+roads:
+  - {road_class: C, speed_m_s: 20.0}
+objectives: [wk_rms_body_acc_m_s2, mean_actuator_power_w]
+families:
+  skyhook: {c_sky: [100.0, 200000.0]}
+  pd: {kp: [100.0, 1000000.0], kd: [100.0, 1000000.0]}
+  lqr: {travel_ref_m: [0.001, 1.0], tyre_ref_m: [0.0001, 0.1], force_ref_n: [100.0, 100000.0]}
+search: {trials: 200, population: 40, seed: 0}
+verify: {points: 3, seeds: 3, duration_s: 60.0}
