@@ -127,7 +127,7 @@ def test_a_bus_front_points_config_reproduces_its_objectives(tmp_path):
 
 
 def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys):
-    """--vehicle changes the study: its trials in study.journal are not the other vehicle's (refused without --force)."""
+    """--vehicle changes the study: its trials in study/*.journal are not the other vehicle's (refused without --force)."""
     study = tmp_path / "study.yaml"
     study.write_text(textwrap.dedent(_STUDY).replace("  full_lqr: {travel_ref_m: [0.005, 0.5]}\n", ""))
     out = tmp_path / "out"

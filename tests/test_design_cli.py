@@ -60,7 +60,8 @@ def _study(tmp_path, trials=24, **replace):
 def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(tmp_path, capsys):
     out = tmp_path / "out"
     assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet"]) == 0
-    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md", "study/skyhook.journal", "study/pd.journal",
+    for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md",
+                 "study/skyhook.journal", "study/pd.journal",
                  "figures/wk_rms_body_acc_m_s2__rms_suspension_travel_m.png"):
         assert (out / name).is_file(), name
     fronts = pd.read_csv(out / "fronts.csv")

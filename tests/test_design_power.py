@@ -47,8 +47,8 @@ def test_power_matches_quadrature_of_the_frequency_response(name, waviness):
     force, rate = h["force"], 2j * math.pi * n * road.speed_m_s * h["suspension_travel"]
     weight = iso_psd_m3(n, "C", waviness) * n
     moment = lambda values: simpson(values * weight, x=np.log(n))  # noqa: E731
-    reference = ex.gaussian_mean_abs_product(math.sqrt(moment(np.abs(force) ** 2)), math.sqrt(moment(np.abs(rate) ** 2)),
-                                             moment(np.real(force * np.conj(rate))))
+    reference = ex.gaussian_mean_abs_product(math.sqrt(moment(np.abs(force) ** 2)),
+                                             math.sqrt(moment(np.abs(rate) ** 2)), moment(np.real(force * np.conj(rate))))
     value = ex.exact_rms(PLANT, form, road, STATIC, (ex.POWER,))[ex.POWER]
     assert value == pytest.approx(reference, rel=1e-9 if waviness == 2.0 else 1e-5)
     assert value > 1.0  # watts, not a vanishing term
@@ -73,6 +73,7 @@ def test_the_bus_refuses_the_power_objective_in_one_line(tmp_path):
 
     path = tmp_path / "bus.yaml"
     path.write_text("vehicle: full_bus\nroads: [{road_class: C, speed_m_s: 20.0}]\n"
-                    "objectives: [wk_rms_body_acc_m_s2, mean_actuator_power_w]\nfamilies: {skyhook: {c_sky: [100.0, 100000.0]}}\n")
+                    "objectives: [wk_rms_body_acc_m_s2, mean_actuator_power_w]\n"
+                    "families: {skyhook: {c_sky: [100.0, 100000.0]}}\n")
     with pytest.raises(ConfigError, match="mean_actuator_power_w.*quarter bus's only"):
         load_study(path)

@@ -3,9 +3,9 @@
 Reads a design study (``sim.design.study``; docs/design.md), searches each family with Optuna's
 NSGA-II sampler in its own journal file in the output folder (a killed study resumes: the same command
 runs only the missing trials), the families on ``--workers`` local processes or a dask cluster
-(``--scheduler``; ``sim.design.parallel``: the same outputs either way), draws the LQ front (``sim.design.lq``), simulates the final front
-points in MuJoCo (``sim.design.verify``) and writes into ``--out DIR`` (default
-``runs/design/<study name>``) the fronts (CSV, Parquet), a config per front point, the figures and
+(``--scheduler``; ``sim.design.parallel``: the same outputs either way), draws the LQ front
+(``sim.design.lq``), simulates the final front points in MuJoCo (``sim.design.verify``) and writes into
+``--out DIR`` (default ``runs/design/<study name>``) the fronts (CSV, Parquet), a config per front point, the figures and
 summary.md. Bad input is one line and exit code 2 before any work; a study whose every design is
 infeasible says so and exits 1.
 """
@@ -150,8 +150,7 @@ def _study(args, study, client) -> int:
     folder = _prepare(out, study, args.force)
     workers = args.workers or parallel.default_workers()
     total = int(study.search["trials"]) * len(study.families)
-    where = f"scheduler {args.scheduler}" if client else f"{min(workers, len(study.families))} local " \
-        f"process{'es' * (min(workers, len(study.families)) > 1)}"
+    where = f"scheduler {args.scheduler}" if client else f"{workers} local process{'es' * (workers > 1)}"
     print(f"{args.study}: {len(study.families)} families x {study.search['trials']} trials on "
           f"{'; '.join(r.label for r in study.roads)} ({where}); output {out}/", file=sys.stderr)
     bar = tqdm(total=total, unit="design", disable=args.quiet, file=sys.stderr)
