@@ -117,6 +117,7 @@ _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
+_DESIGN_POWER = "python -m sim.design configs/design/quarter_power.yaml"  # ~1 min: 9 points x 3 x 60 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -131,7 +132,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN, _DESIGN_FULL, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
@@ -180,6 +181,8 @@ FIGURES = (
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "MuJoCo verification: 54 of 72 simulated values hold the continuous loop", "54", _DESIGN_FULL,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
+    Figure("docs/design.md", "24 of 45 of all its simulated values hold", "24", _DESIGN_POWER,
+           r"MuJoCo verification: (\d+) of 45 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
            r"\| passive \| left \| ([\d.]+) \|"),
@@ -410,6 +413,12 @@ TABLES = (
           "Reference points", {c: c for c in ("passive bus (Table 1)", *(f"{f}, the config's gains"
                                                                         for f in _DESIGN_FULL_FAMILIES[1:]))},
           {c: c for c in _DESIGN_OBJECTIVES}),
+    # the power's rows of its verification table (a row: family / objective / exact value)
+    Table("docs/design.md", "three points a family simulated for 3 x 60 s) prints", _DESIGN_POWER, "MuJoCo verification:",
+          {r: r for r in (f"{f} / `mean_actuator_power_w` / {e}" for f, e in (
+              ("skyhook", "148.04"), ("skyhook", "86.631"), ("skyhook", "27.865"), ("pd", "111.66"), ("pd", "81.337"),
+              ("pd", "64.82"), ("lqr", "160.6"), ("lqr", "67.19"), ("lqr", "32.922")))},
+          {c: c for c in ("sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",
