@@ -151,10 +151,11 @@ def _log_span(a: np.ndarray, w1: float, w2: float) -> np.ndarray:
     return np.log(w2 - a) - np.log(w1 - a)
 
 
-def band_cross(loop: Loop, w1: float, w2: float, i: int, k: int) -> float:
+def band_cross(loop: Loop, w1: float, w2: float, i: int, k: int, poles=None) -> float:
     """integral from w1 to w2 of Re(H_v,i conj(H_v,k)) dw: the one-sided cross-spectrum of outputs i and k
-    (``band_mean_squares``' terms with the second output's residues conjugated)."""
-    mu, rho = _poles_residues(loop)
+    (``band_mean_squares``' terms with the second output's residues conjugated); ``poles``: the loop's
+    ``_poles_residues`` if already computed."""
+    mu, rho = poles or _poles_residues(loop)
     single, pair = _band_terms(mu, w1, w2)
     d1 = loop.d1
     total = d1[i] * d1[k] * (w2 - w1) + np.real(d1[i] * rho[k] @ single) + np.real(d1[k] * rho[i] @ single)
@@ -174,9 +175,9 @@ def _band_terms(mu: np.ndarray, w1: float, w2: float):
     return -1j * span, pair
 
 
-def band_mean_squares(loop: Loop, w1: float, w2: float) -> np.ndarray:
+def band_mean_squares(loop: Loop, w1: float, w2: float, poles=None) -> np.ndarray:
     """integral from w1 to w2 (rad/s, 0 < w1 < w2) of |H_v(jw)|^2 dw per output, in closed form (module text)."""
-    mu, rho = _poles_residues(loop)
+    mu, rho = poles or _poles_residues(loop)
     single, pair = _band_terms(mu, w1, w2)
     d1 = loop.d1
     total = (d1**2) * (w2 - w1) + 2.0 * np.real(d1[:, None] * rho * single[None, :]).sum(axis=1)
@@ -264,11 +265,24 @@ def loop_objectives(objectives) -> tuple[str, ...]:
 def road_values(loop: Loop, road: Road, objectives) -> dict[str, float]:
     """{objective: value} on ``road`` of a ``closed_loop`` built for ``loop_objectives(objectives)``: each RMS,
     and the power's E|F v| from the stationary variances and covariance of F and v (Gaussian on a Gaussian road)."""
-    squares = road_mean_squares(loop, road)
+    if POWER not in objectives:
+        squares = road_mean_squares(loop, road)
+        return {name: math.sqrt(max(value, 0.0)) for name, value in zip(loop.names, squares) if name in objectives}
+    i, k = loop.names.index("rms_force_n"), loop.names.index(POWER)
+    banded = road.band_cycles_m is not None and road.waviness == 2.0
+    try:  # the usual road: one eigendecomposition for the mean squares and the cross term
+        poles = _poles_residues(loop) if banded else None
+    except np.linalg.LinAlgError:
+        banded = False
+    if banded:
+        scale = 2.0 * math.pi * road.speed_m_s * class_gd_m3(road.road_class) * N0_CYCLES_M**2
+        w1, w2 = (2.0 * math.pi * n * road.speed_m_s for n in road.band_cycles_m)
+        squares = scale * band_mean_squares(loop, w1, w2, poles)
+        cross = scale * band_cross(loop, w1, w2, i, k, poles)
+    else:
+        squares, cross = road_mean_squares(loop, road), road_cross(loop, road, i, k)
     values = {name: math.sqrt(max(value, 0.0)) for name, value in zip(loop.names, squares)}
-    if POWER in objectives:
-        i, k = loop.names.index("rms_force_n"), loop.names.index(POWER)
-        values[POWER] = gaussian_mean_abs_product(values["rms_force_n"], values[POWER], road_cross(loop, road, i, k))
+    values[POWER] = gaussian_mean_abs_product(values["rms_force_n"], values[POWER], cross)
     return {name: values[name] for name in objectives}
 
 
