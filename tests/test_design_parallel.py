@@ -62,6 +62,7 @@ def test_a_dask_cluster_writes_what_one_process_writes_and_hands_the_journals_ba
     (["--workers", "0"], "--workers 0: must be >= 1"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"], "--workers and --scheduler exclude each other"),
     (["--scheduler", "tcp://host"], "--scheduler 'tcp://host': not a scheduler address: no ':PORT'"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "connection refused (nothing listens on that port)"),
 ])
 def test_bad_workers_or_scheduler_is_one_line_and_exit_2_before_any_work(tmp_path, capsys, options, pattern):
     study = tmp_path / "study.yaml"
