@@ -77,3 +77,15 @@ def test_the_bus_refuses_the_power_objective_in_one_line(tmp_path):
                     "families: {skyhook: {c_sky: [100.0, 100000.0]}}\n")
     with pytest.raises(ConfigError, match="mean_actuator_power_w.*quarter bus's only"):
         load_study(path)
+
+
+def test_without_an_eigenbasis_the_power_falls_back_to_a_solve_per_frequency(monkeypatch):
+    """Nearly repeated poles: the mean squares and the cross term by Simpson on direct solves, the same to 1e-6."""
+    road = ex.Road("C", 20.0)
+    closed = ex.exact_rms(PLANT, _form("skyhook"), road, STATIC, (ex.POWER,))[ex.POWER]
+
+    def no_basis(loop):
+        raise np.linalg.LinAlgError("forced")
+
+    monkeypatch.setattr(ex, "_poles_residues", no_basis)
+    assert ex.exact_rms(PLANT, _form("skyhook"), road, STATIC, (ex.POWER,))[ex.POWER] == pytest.approx(closed, rel=1e-6)
