@@ -129,15 +129,8 @@ def test_each_compiled_quarter_bus_copy_gives_the_episode_loop(controller):
     1e-9 here as for every batched controller (tests/test_batch_physics.py)."""
     config = _quarter_config(duration_s=0.5)
     plants = _plants(config.plant, 3)
-    for plant, result in zip(plants, batch_physics.run_batched_episodes(config, plants, controller, "bump", 0)):
-        alone = run_episode(config.replace(plant=plant), controller, "bump", 0)
-        assert result.ok and alone.ok
-        assert _column_error(result.trace, alone.trace) <= 1e-9
-        for name, value in alone.metrics.items():
-            if value is None:
-                assert result.metrics[name] is None, name
-            else:
-                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+    _each_copy_is_the_episode(config, plants, controller, "bump",
+                              batch_physics.run_batched_episodes(config, plants, controller, "bump", 0))
 
 
 def _bus_configs(vehicle, count=3, duration_s=0.35):
@@ -220,16 +213,8 @@ def test_the_whole_vehicle_controllers_run_compiled_on_the_quarter_bus_as_in_the
     ``sim.run``'s episode, to 1e-9 as every batched copy (other models than the single bus's)."""
     config = _quarter_config(duration_s=0.5)
     plants = _plants(config.plant, 3)
-    results = batch_physics.run_batched_episodes(config, plants, controller, road, 0)
-    for plant, result in zip(plants, results):
-        alone = run_episode(config.replace(plant=plant), controller, road, 0)
-        assert result.ok and alone.ok
-        assert _column_error(result.trace, alone.trace) <= 1e-9
-        for name, value in alone.metrics.items():
-            if value is None:
-                assert result.metrics[name] is None, name
-            else:
-                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+    _each_copy_is_the_episode(config, plants, controller, road,
+                              batch_physics.run_batched_episodes(config, plants, controller, road, 0))
     with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no law
         batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
 
@@ -287,3 +272,17 @@ def test_mj_step_split_after_the_observations_forward_pass_is_mj_step_bit_for_bi
         mujoco.mj_RungeKutta(model, parts, 4)
         for name in ("time", "qpos", "qvel", "qacc"):
             np.testing.assert_array_equal(getattr(parts, name), getattr(whole, name), err_msg=name)
+
+
+def _each_copy_is_the_episode(config, plants, controller, road, results):
+    """Each batched copy against ``sim.run``'s episode on its plant: traces and metrics to 1e-9 (the copies are
+    other models than the single bus's, tests/test_batch_physics.py)."""
+    for plant, result in zip(plants, results):
+        alone = run_episode(config.replace(plant=plant), controller, road, 0)
+        assert result.ok and alone.ok
+        assert _column_error(result.trace, alone.trace) <= 1e-9
+        for name, value in alone.metrics.items():
+            if value is None:
+                assert result.metrics[name] is None, name
+            else:
+                assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
