@@ -120,13 +120,12 @@ class SampledRoad(Road):
         return self._height_m
 
     def height(self, t):
-        return self.profile.values_slopes(self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)[0][()]
+        return self.heights_and_rates(t)[0]
 
     def rate(self, t):
-        return (self.speed_m_s * self.profile.values_slopes(
-            self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)[1])[()]
+        return self.heights_and_rates(t)[1]
 
-    def heights_and_rates(self, t):
+    def heights_and_rates(self, t):  # one evaluation of the profile for both
         value, slope = self.profile.values_slopes(self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)
         return value[()], (self.speed_m_s * slope)[()]
 
@@ -235,21 +234,20 @@ class BumpsRoad(Road):
         return max(abs(h) for h in self.heights_m)
 
     def height(self, t):
-        x = self.speed_m_s * np.asarray(t, dtype=float)
-        total = np.zeros_like(x)
-        for start, height, length in zip(self.starts_m, self.heights_m, self.lengths_m):
-            s = (x - start) / length
-            total = total + np.where((s > 0.0) & (s < 1.0), 0.5 * height * (1.0 - np.cos(2 * math.pi * s)), 0.0)
-        return total[()]
+        return self.heights_and_rates(t)[0]
 
     def rate(self, t):
+        return self.heights_and_rates(t)[1]
+
+    def heights_and_rates(self, t):
         x = self.speed_m_s * np.asarray(t, dtype=float)
-        total = np.zeros_like(x)
+        heights, rates = np.zeros_like(x), np.zeros_like(x)
         for start, height, length in zip(self.starts_m, self.heights_m, self.lengths_m):
             s = (x - start) / length
-            slope = math.pi * height * np.sin(2 * math.pi * s) * self.speed_m_s / length
-            total = total + np.where((s > 0.0) & (s < 1.0), slope, 0.0)
-        return total[()]
+            inside = (s > 0.0) & (s < 1.0)
+            heights = heights + np.where(inside, 0.5 * height * (1.0 - np.cos(2 * math.pi * s)), 0.0)
+            rates = rates + np.where(inside, math.pi * height * np.sin(2 * math.pi * s) * self.speed_m_s / length, 0.0)
+        return heights[()], rates[()]
 
     def at(self, t: float) -> tuple[float, float]:
         x = self.speed_m_s * t
