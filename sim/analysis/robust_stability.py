@@ -8,7 +8,9 @@ at the control period, the controller's sampled linear form, the actuator's one-
 ``sim.analysis.frequency.sampled_loop_radius``) is stable on that plant when its spectral radius is
 below 1. Printed per controller: how many of the sweep's plants hold it, the largest radius and the
 plant that gives it, and that radius as the slowest decay rate, -ln(radius) / control period (1/s;
-the passive bus's slowest mode, the body's heave, decays at about 0.5 /s).
+the passive bus's slowest mode, the body's heave, decays at about 0.1 /s). Printed to the digits that hold
+across machines: h2's synthesis moves in the 8th digit of the radius with OpenBLAS's kernels (its core
+type), the decay rate in the 4th.
 
 The sweep's linear controllers are checked (those with a linear form: passive, P to PID, the damper
 family, lqr) and hinf and h2 in each of their three presets; a controller without one (the nn) is
@@ -118,8 +120,8 @@ def table(sweep) -> str:
              "|---|---:|---:|---|---:|---:|"]
     for label, name, overrides in checked:
         r = check(sweep, name, overrides)
-        lines.append(f"| {label} | {r['stable']} of {r['plants']} | {r['radius']:.9f} | {r['worst']} | "
-                     f"{decay_rate(r['radius'], r['period_s']):.4f} | {decay_rate(r['nominal'], r['period_s']):.4f} |")
+        lines.append(f"| {label} | {r['stable']} of {r['plants']} | {r['radius']:.6f} | {r['worst']} | "
+                     f"{decay_rate(r['radius'], r['period_s']):#.3g} | {decay_rate(r['nominal'], r['period_s']):#.3g} |")
     note = f"\n\nNo linear form, not checked here: {', '.join(skipped)}." if skipped else ""
     return f"**{sweep.source}**\n\n" + "\n".join(lines) + note
 
