@@ -38,6 +38,10 @@ _CALL = ("import kernel_module; value = kernel_module.episode(1.0); "
 def _call(folder: pathlib.Path) -> tuple[float, int]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), str(_ROOT)])}
     env.pop("NUMBA_CACHE_DIR", None)
+    # No .pyc: the edit keeps the file's size and may fall in the same second as the first import, and
+    # Python would then take the stale bytecode (its check is mtime in seconds and size), GAIN still 2.0
+    # (seen once in CI: (4.0, 0) for (6.0, 0)). numba's cache, what this test is about, is kept.
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
     done = subprocess.run([sys.executable, "-c", _CALL], cwd=folder, env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr
