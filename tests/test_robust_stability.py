@@ -61,7 +61,7 @@ def test_the_nominal_plant_holds_every_design_and_lqr_holds_every_plant(plants):
 def test_the_preset_reaches_the_controller(plants):
     run = plants[("k1 +/-20 %", 0)]
     radii = {p: sampled_loop_radius(linearise_config(run.config, "quarter_bus"),
-                                    rs._form(run, "hinf", (f"controllers.hinf.preset={p}",))) for p in rs.PRESETS}
+                                    rs._form(run, "hinf", p)) for p in rs.PRESETS}
     assert len(set(radii.values())) == 3
 
 

@@ -48,31 +48,28 @@ def plants(sweep) -> list:
     return chosen
 
 
-def _form(run, controller: str, overrides=()):
-    """The sampled linear form of ``controller`` as the sweep builds it for ``run`` (NotLinearError if none)."""
-    import dataclasses
+def _with_preset(config, controller: str, preset: str | None):
+    """``config`` with ``controllers.<controller>.preset`` set (the robust controllers' three designs)."""
+    if preset is None:
+        return config
+    params = {**config.controllers.get(controller, {}), "preset": preset}
+    return config.replace(controllers={**config.controllers, controller: params})
 
+
+def _form(run, controller: str, preset: str | None = None):
+    """The sampled linear form of ``controller`` as the sweep builds it for ``run`` (NotLinearError if none)."""
     from sim.analysis import frequency_forms as fr
-    from sim.config import load_config
     from sim.suite.episode import build_bus_controller, build_controller
     from sim.suite.vehicles import vehicle_of
 
     if run.design is None:  # the quarter bus: the controller carries its own design model
-        config = run.config
-        if overrides:
-            config = dataclasses.replace(load_config(None, list(overrides)), plant=run.config.plant,
-                                         simulation=run.config.simulation)
-        return fr.linear_form(build_controller(config, controller), sampled=True)
-    design = run.design
-    if overrides:
-        extra = load_config(None, list(overrides))
-        design = design.replace(controllers={**design.controllers, **extra.controllers})
-    vehicle = run.config.run.vehicle
+        return fr.linear_form(build_controller(_with_preset(run.config, controller, preset), controller), sampled=True)
+    design, vehicle = _with_preset(run.design, controller, preset), run.config.run.vehicle
     return fr.vehicle_law(build_bus_controller(design, controller, vehicle), vehicle_of(design, vehicle),
                           sampled=True)
 
 
-def check(sweep, controller: str, overrides=()) -> dict:
+def check(sweep, controller: str, preset: str | None = None) -> dict:
     """{"stable": plants whose loop is stable, "plants": how many, "radius": the largest, "worst": its plant's
     name, "nominal": the nominal plant's radius} of ``controller`` over ``sweep``'s plants."""
     from sim.analysis.frequency import sampled_loop_radius
@@ -81,7 +78,7 @@ def check(sweep, controller: str, overrides=()) -> dict:
     rows = []
     for run in plants(sweep):
         plant = linearise_config(run.config, run.config.run.vehicle)
-        rows.append((sampled_loop_radius(plant, _form(run, controller, overrides)), run))
+        rows.append((sampled_loop_radius(plant, _form(run, controller, preset)), run))
     radius, worst = max(rows, key=lambda r: r[0])
     nominal = [r for r, run in rows if run.plant_group == "nominal"]
     return {"stable": sum(r < 1.0 for r, _ in rows), "plants": len(rows), "radius": radius,
@@ -90,7 +87,7 @@ def check(sweep, controller: str, overrides=()) -> dict:
 
 
 def controllers_of(sweep) -> tuple[list[tuple[str, str, tuple]], list[str]]:
-    """([(label, controller, overrides)] to check, [the sweep's controllers without a linear form])."""
+    """([(label, controller, preset)] to check, [the sweep's controllers without a linear form])."""
     from sim.analysis.frequency_forms import NotLinearError
 
     first = plants(sweep)[0]
@@ -103,9 +100,9 @@ def controllers_of(sweep) -> tuple[list[tuple[str, str, tuple]], list[str]]:
             skipped.append(name)
             continue
         if name not in ROBUST:
-            checked.append((name, name, ()))
+            checked.append((name, name, None))
     for name in ROBUST:
-        checked += [(f"{name} {preset}", name, (f"controllers.{name}.preset={preset}",)) for preset in PRESETS]
+        checked += [(f"{name} {preset}", name, preset) for preset in PRESETS]
     return checked, skipped
 
 
@@ -118,8 +115,8 @@ def table(sweep) -> str:
     checked, skipped = controllers_of(sweep)
     lines = ["| controller | stable plants | largest spectral radius | on plant | slowest decay, 1/s | nominal plant's, 1/s |",
              "|---|---:|---:|---|---:|---:|"]
-    for label, name, overrides in checked:
-        r = check(sweep, name, overrides)
+    for label, name, preset in checked:
+        r = check(sweep, name, preset)
         lines.append(f"| {label} | {r['stable']} of {r['plants']} | {r['radius']:.6f} | {r['worst']} | "
                      f"{decay_rate(r['radius'], r['period_s']):#.3g} | {decay_rate(r['nominal'], r['period_s']):#.3g} |")
     note = f"\n\nNo linear form, not checked here: {', '.join(skipped)}." if skipped else ""
