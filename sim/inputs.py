@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import pickle
 import stat
 from typing import Any
 
@@ -161,12 +162,34 @@ def _check_expanded(root, source: str) -> None:
     walk(root, 0)
 
 
+# The documents read so far, by their text: a config is read again for every load_config (the defaults
+# under every run of a sweep, a scan, a test), and its pure-Python parse (14 ms for default.yaml) cost
+# sim.analysis.budget 40 % of its time. The value is kept pickled, so that every caller gets its own copy
+# (20 us). Only what parsed is kept (an error is raised anew each time, naming its own source); texts of
+# at most _KEPT_TEXT characters, _KEPT_DOCUMENTS of them (then the store starts over).
+_PARSED: dict[str, bytes] = {}
+_KEPT_DOCUMENTS = 64
+_KEPT_TEXT = 256 * 1024
+
+
 def load_yaml(text: str, source: str) -> Any:
     """``yaml.safe_load(text)`` with the refusals of the module text.
 
     Raises:
         ConfigError: ``{source}: not valid YAML at line N: <problem>``.
     """
+    kept = _PARSED.get(text)
+    if kept is not None:
+        return pickle.loads(kept)
+    value = _parse_yaml(text, source)
+    if len(text) <= _KEPT_TEXT:
+        if len(_PARSED) >= _KEPT_DOCUMENTS:
+            _PARSED.clear()
+        _PARSED[text] = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    return value
+
+
+def _parse_yaml(text: str, source: str) -> Any:
     loader = None
     try:
         loader = _Loader(text)  # its reader refuses control characters already
