@@ -68,12 +68,6 @@ RUN_AS: dict[str, tuple[str, str]] = {
     "python -m sim.batch configs/sweeps/bus-robustness.yaml": (
         "python -m sim.batch configs/sweeps/bus-robustness.yaml --quiet", _SWEEP_WHY + " (the copy's sweep file, REWRITE)"),
     # docs/design.md
-    "python -m sim.design configs/design/quarter_iso_c.yaml": (
-        "python -m sim.design configs/design/quarter_iso_c.yaml --no-verify --quiet",
-        "the search alone (~2 min): its 54 MuJoCo runs are tests/test_doc_figures.py's, which runs the whole command"),
-    "python -m sim.design configs/design/quarter_power.yaml": (
-        "python -m sim.design configs/design/quarter_power.yaml --no-verify --quiet",
-        "the search alone: its 27 MuJoCo runs are tests/test_doc_figures.py's, which runs the whole command"),
     "python bench/bench_design.py": ("python bench/bench_design.py --calls 20 --repeats 1", "fewer calls: a timing"),
     # docs/batch.md (my_sweep.yaml is its sweep-file block, saved with the reductions of SAVED)
     "python -m sim.batch my_sweep.yaml --out runs/sweeps/mine --workers 2": (
@@ -161,6 +155,16 @@ IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.
 
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
+
+# Commands that tests/test_doc_figures.py runs whole, as the page writes them, checking their exit code, that
+# they print no traceback, and their figures: not run a second time here (docs/design.md's took 170 s of CPU
+# here, each study twice). Only commands whose output no later step of their page reads.
+RUN_BY_DOC_FIGURES = {
+    "docs/design.md": {
+        "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
+        "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
+        "python -m sim.design.budgets", "python -m sim.design.budgets --readme"},
+}
 
 # command -> (exit code, what each of its stderr lines says, one pattern a line, in order)
 EXIT: dict[str, tuple[int, tuple[str, ...]]] = {
@@ -316,7 +320,7 @@ def plan(page: str) -> tuple[list[Step], list[tuple[str, str]], dict[str, str]]:
             if command in NOT_HERE:
                 not_here.append((command, NOT_HERE[command]))
                 continue
-            if (page, command) in SAME_AS_EARLIER:
+            if (page, command) in SAME_AS_EARLIER or command in RUN_BY_DOC_FIGURES.get(page, ()):
                 continue
             run, why = RUN_AS.get(command, (command, ""))
             code, stderr = EXIT.get(command, (0, None))
@@ -458,6 +462,7 @@ def test_every_entry_of_the_plan_is_a_command_of_a_page():
             if block.kind == "shell":
                 written.update(shell_commands(block.text))
     planned = set(RUN_AS) | set(NOT_HERE) | set(EXIT) | {c for _, c in SAME_AS_EARLIER}
+    planned |= {c for commands in RUN_BY_DOC_FIGURES.values() for c in commands}
     planned |= SLOW
     assert planned - written == set(), f"planned but no page gives: {sorted(planned - written)}"
     for page, _, _, command, _, _ in FIGURES:
@@ -474,3 +479,16 @@ def test_the_plugin_examples_register_a_name_of_their_own():
             registered = re.search(r'@register\("(\w+)"\)', text).group(1)
             assert registered not in controllers.names(), f"{page}: the plugin example registers {registered!r}"
             assert any(f"--ctrl {registered}" in command for command in then)
+
+
+def test_a_command_left_to_the_figures_test_is_run_there_as_written():
+    """RUN_BY_DOC_FIGURES must not hide a command: each is one of tests/test_doc_figures.py's, run there whole
+    (exit 0 expected there as here), and a command of its page."""
+    from tests import test_doc_figures
+
+    for page, commands in RUN_BY_DOC_FIGURES.items():
+        written = {c for block in code_blocks(page) if block.kind == "shell" for c in shell_commands(block.text)}
+        for command in commands:
+            assert command in written, f"{page} no longer gives {command!r}"
+            assert command in test_doc_figures.COMMANDS, f"tests/test_doc_figures.py does not run {command!r}"
+            assert EXIT.get(command, (0,))[0] == test_doc_figures.EXIT.get(command, 0) == 0
