@@ -317,11 +317,15 @@ FIGURES = (
     *(Figure("docs/rl.md", f"| {scenario} | " + " | ".join(row) + " |", figure.strip("*"), _EVALUATE,
              r"^\| " + re.escape(printed) + r" \| " + controller + r" \| ([\d.]+) \|")
       for scenario, printed, row in (
-          ("step 0.1 m", "step 0.1 m", ("6.225", "0.903", "**0.874**", "8.492", "0.940")),
-          ("bump 0.08 m, 10 m/s", "bump 0.08 m, 10 m/s", ("2.212", "0.256", "**0.240**", "14.435", "0.248")),
-          ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("3.422", "0.496", "**0.478**", "9.048", "0.515")),
-          ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("8.961", "0.930", "**0.898**", "18.520", "0.963")))
-      for controller, figure in zip(("passive", "skyhook", "lqr", "nn", "rl"), row)),
+          ("step 0.1 m", "step 0.1 m", ("6.225", "0.903", "**0.874**", "1.158", "0.887", "1.032", "8.492", "0.940")),
+          ("bump 0.08 m, 10 m/s", "bump 0.08 m, 10 m/s",
+           ("2.212", "0.256", "**0.240**", "0.630", "0.268", "**0.240**", "14.435", "0.248")),
+          ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)",
+           ("3.422", "0.496", "**0.478**", "0.640", "0.491", "**0.478**", "9.048", "0.515")),
+          ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)",
+           ("8.961", "0.930", "**0.898**", "1.188", "0.918", "**0.898**", "18.520", "0.963")))
+      for controller, figure in zip(("passive", "skyhook", "lqr", "hinf", "h2", "mpc", "nn", "rl"), row)),
+    Figure("docs/rl.md", "(0.318 against 0.111)", "0.318", _EVALUATE, r"^\| step 0\.1 m \| mpc \| [\d.]+ \| ([\d.]+) \|"),
     Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.150", _EVALUATE,
            r"^\| step 0\.1 m \| rl \| [\d.]+ \| ([\d.]+) \|"),
     Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.111", _EVALUATE,

@@ -9,7 +9,7 @@ averaged over the 1-ms rows of each episode's trace, term by term:
 The episodes are ``sim.run``'s (``sim.suite.fast_episode``) on the scenarios of
 ``sim.benchmark`` (step, bump; ISO C and D over ``--seeds`` seeds from 0).
 
-    python -m sim.envs.evaluate [--ctrl passive skyhook lqr nn rl] [--seeds 1] [--config FILE]
+    python -m sim.envs.evaluate [--ctrl passive skyhook lqr hinf h2 mpc nn rl] [--seeds 1] [--config FILE]
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def episode_cost(trace, reward) -> dict[str, float]:
 
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=["passive", "skyhook", "lqr", "nn", "rl"])
+    parser.add_argument("--ctrl", nargs="+", metavar="NAME", default=["passive", "skyhook", "lqr", "hinf", "h2", "mpc", "nn", "rl"])
     parser.add_argument("--seeds", type=int, default=1, metavar="N", help="ISO roads: seeds 0 .. N-1 (default 1)")
     parser.add_argument("--config", type=pathlib.Path, metavar="FILE", help="YAML config over configs/default.yaml")
     return parser
