@@ -41,6 +41,17 @@ PRESETS = {
     "balanced": dict(acc_weight=1.0, travel_ref_m=0.05, tyre_ref_m=0.005, force_ref_n=5000.0),
     "road_holding": dict(acc_weight=0.3, travel_ref_m=0.05, tyre_ref_m=0.002, force_ref_n=5000.0),
 }
+for _name in PRESETS:  # the nominal designs: no uncertainty channel
+    PRESETS[_name].update(k1_radius=0.0, c1_radius=0.0, delta_scale=1.0)
+# The robust designs (hinf only): each nominal design's weights with the spring's and damper's uncertainty
+# pulled out as Delta, k1 within +/-20 % and c1 within +/-80 % (the robustness sweeps' widest: k1 +/-20 %, a
+# worn damper at a fifth), and the D-scale that minimises gamma (``best_delta_scale``, 3 digits).
+ROBUST_PRESETS = {"robust_comfort": 0.000859, "robust_balanced": 0.000603, "robust_road_holding": 0.000439}
+for _name, _scale in ROBUST_PRESETS.items():
+    PRESETS[_name] = {**PRESETS[_name.removeprefix("robust_")], "k1_radius": 0.2, "c1_radius": 0.8,
+                      "delta_scale": _scale}
+
+UNCERTAIN = ("k1_radius", "c1_radius")  # the relative uncertainty of the spring and the damper (Delta)
 MEASUREMENTS = ("suspension_deflection", "body_acceleration", "wheel_acceleration")
 PERFORMANCE = ("weighted_body_acc", "suspension_travel", "tyre_deflection", "force")
 
@@ -74,6 +85,9 @@ class RobustParams:
     body_acc_noise_m_s2: float = 0.01
     wheel_acc_noise_m_s2: float = 0.1
     norm_max: float | None = None
+    k1_radius: float | None = None
+    c1_radius: float | None = None
+    delta_scale: float | None = None
     m1: float = 2500.0
     m2: float = 320.0
     k1: float = 80000.0
@@ -87,6 +101,11 @@ class RobustParams:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if field.name in ("preset", "acc_weight_num", "acc_weight_den") or value is None:
+                continue
+            if field.name in UNCERTAIN:
+                if not 0.0 <= value < 1.0:
+                    raise ValueError(f"{field.name}: {value!r} must be in [0, 1): the relative change of "
+                                     f"{field.name[:2]} that the small-gain guarantee covers (0: none)")
                 continue
             if not value > 0:
                 raise ValueError(f"{field.name}: {value!r} must be > 0")
@@ -108,7 +127,8 @@ class RobustParams:
             object.__setattr__(self, "acc_weight_den", tuple(den))
 
     def weight(self, name: str) -> float:
-        """acc_weight, travel_ref_m, tyre_ref_m or force_ref_n: the value given, else the preset's."""
+        """acc_weight, travel_ref_m, tyre_ref_m, force_ref_n, k1_radius or c1_radius: the value given, else
+        the preset's."""
         value = getattr(self, name)
         return PRESETS[self.preset][name] if value is None else value
 
@@ -146,8 +166,14 @@ def design_lqr_params(params: RobustParams) -> LQRParams:
     return LQRParams(m1=params.m1, m2=params.m2, k1=params.k1, k2=params.k2, c1=params.c1, c2=params.c2)
 
 
+def uncertain(params: RobustParams) -> bool:
+    """Whether the generalised plant has the uncertainty channel (a radius of k1 or c1 above 0)."""
+    return any(params.weight(name) > 0.0 for name in UNCERTAIN)
+
+
 def generalised_plant(params: RobustParams):
-    """``control.StateSpace`` P: inputs (d, n1, n2, n3, F), outputs (z, y0) of the module text (D22 = 0)."""
+    """``control.StateSpace`` P: inputs (d, n1, n2, n3, [w_D], F), outputs (z, [z_D], y0) of the module text
+    (D22 = 0); the uncertainty channel (w_D, z_D) only when ``uncertain(params)``."""
     import control
 
     a_p, b_p, e_p, c_acc, d_acc = design_model(design_lqr_params(params))
@@ -155,25 +181,40 @@ def generalised_plant(params: RobustParams):
     n_p, n_w = len(a_p), len(a_w)
     q_a = params.weight("acc_weight")
     v_r = params.road_velocity_m_s
+    robust = uncertain(params)
+    n_in, n_out = 6 if robust else 5, 8 if robust else 7
+    y_row, f_col = n_out - 3, n_in - 1
     a = np.zeros((n_p + n_w, n_p + n_w))
     a[:n_p, :n_p] = a_p
     a[n_p:, :n_p] = np.outer(b_w, c_acc)
     a[n_p:, n_p:] = a_w
-    b = np.zeros((n_p + n_w, 5))
+    b = np.zeros((n_p + n_w, n_in))
+    c = np.zeros((n_out, n_p + n_w))
+    d = np.zeros((n_out, n_in))
     b[:n_p, 0] = e_p * v_r
-    b[:n_p, 4] = b_p
-    b[n_p:, 4] = b_w * d_acc
-    c = np.zeros((7, n_p + n_w))
-    d = np.zeros((7, 5))
-    c[0, :n_p], c[0, n_p:], d[0, 4] = q_a * d_w * c_acc, q_a * c_w, q_a * d_w * d_acc
+    # F, and w_D: the spring's and damper's error, a force between body and wheel as F is
+    forces = (f_col, 4) if robust else (f_col,)
+    for col in forces:
+        b[:n_p, col] = b_p
+        b[n_p:, col] = b_w * d_acc
+        d[0, col] = q_a * d_w * d_acc
+    c[0, :n_p], c[0, n_p:] = q_a * d_w * c_acc, q_a * c_w
     c[1, 0] = 1.0 / params.weight("travel_ref_m")
     c[2, 2] = 1.0 / params.weight("tyre_ref_m")
-    d[3, 4] = 1.0 / params.weight("force_ref_n")
-    c[4, 0] = 1.0                                            # suspension deflection
-    c[5, :n_p] = c_acc                                       # body acceleration less F / m1
-    c[6, :n_p] = a_p[3]                                      # wheel acceleration less -F / m2
-    d[4, 1], d[5, 2] = params.deflection_noise_m, params.body_acc_noise_m_s2
-    d[6, 0], d[6, 3] = e_p[3] * v_r, params.wheel_acc_noise_m_s2
+    d[3, f_col] = 1.0 / params.weight("force_ref_n")
+    if robust:  # z_D = r_k k1 (Y1 - Y2) + r_c c1 (Y1' - Y2'): what the spring and damper may be off by
+        alpha = params.weight("delta_scale")
+        c[4, 0] = alpha * params.weight("k1_radius") * params.k1
+        c[4, 1] = alpha * params.weight("c1_radius") * params.c1
+        c[4, 3] = -c[4, 1]
+        b[:, 4] /= alpha
+        d[:, 4] /= alpha
+        d[y_row + 1, 4], d[y_row + 2, 4] = d_acc / alpha, b_p[3] / alpha  # the accelerometers feel w_D
+    c[y_row, 0] = 1.0                                        # suspension deflection
+    c[y_row + 1, :n_p] = c_acc                               # body acceleration less F / m1
+    c[y_row + 2, :n_p] = a_p[3]                              # wheel acceleration less -F / m2
+    d[y_row, 1], d[y_row + 1, 2] = params.deflection_noise_m, params.body_acc_noise_m_s2
+    d[y_row + 2, 0], d[y_row + 2, 3] = e_p[3] * v_r, params.wheel_acc_noise_m_s2
     return control.ss(a, b, c, d)
 
 
@@ -192,7 +233,9 @@ class Synthesis:
         closed_loop: the synthesis's closed loop w -> z (``control.StateSpace``).
         gamma: hinfsyn's gamma (its bound on the H-infinity norm), or the H2 norm for h2.
         norm: the closed loop's norm from every input (H-infinity or H2, as synthesised).
-        road_norm: the same norm from the road input d alone.
+        road_norm: the same norm from the road input d to the performance channels z alone.
+        delta_norm: the H-infinity norm of the closed loop from w_D to z_D, the small-gain bound: below 1, the
+            loop is stable for every spring and damper within the radii (None: no uncertainty channel).
     """
 
     a: np.ndarray
@@ -203,6 +246,7 @@ class Synthesis:
     gamma: float
     norm: float
     road_norm: float
+    delta_norm: float | None = None
 
 
 def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
@@ -220,11 +264,17 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
     """
     import control
 
+    robust = uncertain(params)
+    if robust and kind != "hinf":
+        radius = next(n for n in UNCERTAIN if params.weight(n) > 0.0)
+        raise ConfigError(f"controllers.{name}.{radius}: {params.weight(radius)!r} asks for a small-gain guarantee, "
+                          f"which bounds an H-infinity norm; allowed: 0 for {kind} (the robust_* presets are "
+                          "controllers.hinf's)")
     plant = generalised_plant(params)
     scale = params.weight("force_ref_n")
     a, b, c, d = (np.array(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
-    b[:, 4] *= scale
-    d[:, 4] *= scale
+    b[:, -1] *= scale
+    d[:, -1] *= scale
     scaled = control.ss(a, b, c, d)
     try:
         with np.errstate(all="ignore"):
@@ -252,9 +302,15 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
                           f"closed-loop norm is {norm:.6g} for these weights; allowed: norm_max >= {norm:.6g}, "
                           "or other weights")
     gamma = getattr(controller, "gamma", norm)
+    delta_norm = float(control.norm(closed[4, 4], "inf")) if robust else None
+    if robust and not delta_norm < 1.0:
+        raise ConfigError(f"controllers.{name}: no H-infinity controller for these weights keeps the small-gain "
+                          f"bound below 1 on k1_radius {params.weight('k1_radius'):g}, c1_radius "
+                          f"{params.weight('c1_radius'):g} (it is {delta_norm:.4g}); allowed: smaller radii, or "
+                          "looser performance weights")
     return Synthesis(np.asarray(controller.A), np.asarray(controller.B), scale * np.asarray(controller.C).ravel(),
                      scale * np.asarray(controller.D).ravel(), closed, float(gamma), norm,
-                     float(control.norm(closed[:, 0], p)))
+                     float(control.norm(closed[:4, 0], p)), delta_norm)
 
 
 def _hinf_central(plant, gamma_max: float | None):
@@ -265,7 +321,8 @@ def _hinf_central(plant, gamma_max: float | None):
 
     def achieved(gamma):
         try:
-            out = slycot.sb10ad(plant.nstates, 5, 7, 1, 3, gamma, plant.A, plant.B, plant.C, plant.D, job=4)
+            out = slycot.sb10ad(plant.nstates, plant.ninputs, plant.noutputs, 1, 3, gamma, plant.A, plant.B,
+                                plant.C, plant.D, job=4)
         except (ValueError, ArithmeticError):
             return None
         closed = control.ss(*out[5:9])
@@ -283,3 +340,34 @@ def _hinf_central(plant, gamma_max: float | None):
         middle = math.sqrt(low * high)
         low, high = (low, middle) if achieved(middle) is not None else (middle, high)
     return achieved(min(1.05 * high, gamma_max or math.inf)) or achieved(high)
+
+
+def best_delta_scale(params: RobustParams, name: str = "hinf", decades: tuple[float, float] = (-5.0, 0.0),
+                     tolerance: float = 0.02) -> tuple[float, float]:
+    """(alpha, gamma): the D-scale of the uncertainty channel (``delta_scale``) that minimises the H-infinity
+    synthesis's gamma, a golden-section search on log10(alpha) within ``decades`` after a grid of whole decades
+    (a D-K iteration with a constant D: T_DD is the same for every alpha, the cross terms are not)."""
+    def gamma(log_alpha):
+        try:
+            return synthesise("hinf", dataclasses.replace(params, delta_scale=10.0 ** log_alpha), name).gamma
+        except ConfigError:
+            return math.inf
+
+    grid = np.arange(decades[0], decades[1] + 0.5)
+    values = [gamma(u) for u in grid]
+    best = int(np.argmin(values))
+    low, high = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = high - ratio * (high - low), low + ratio * (high - low)
+    ga, gb = gamma(a), gamma(b)
+    while high - low > tolerance:
+        if ga <= gb:
+            high, b, gb = b, a, ga
+            a = high - ratio * (high - low)
+            ga = gamma(a)
+        else:
+            low, a, ga = a, b, gb
+            b = low + ratio * (high - low)
+            gb = gamma(b)
+    u = a if ga <= gb else b
+    return float(round(10.0 ** u, 2 - int(math.floor(u)))), min(ga, gb)  # 3 significant digits
