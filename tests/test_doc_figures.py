@@ -127,7 +127,8 @@ _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/
 _ROBUST_STABILITY = "python -m sim.analysis.robust_stability"
 _ROBUST_STABILITY_BUS = "python -m sim.analysis.robust_stability --sweep configs/sweeps/bus-robustness.yaml"
 _ROBUST_ROWS = ("passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr",
-                *(f"{c} {p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")))
+                *(f"{c} {p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")),
+                *(f"hinf robust_{p}" for p in ("comfort", "balanced", "road_holding")))
 _ROBUST_ROWS_BUS = (*_ROBUST_ROWS[:9], "modal_skyhook", "roll_skyhook", "full_lqr", *_ROBUST_ROWS[9:])
 _ROBUST_COLUMNS = ("stable plants", "largest spectral radius", "on plant", "slowest decay, 1/s", "nominal plant's, 1/s")
 

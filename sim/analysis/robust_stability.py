@@ -13,7 +13,8 @@ across machines: h2's synthesis moves in the 8th digit of the radius with OpenBL
 type), the decay rate in the 4th.
 
 The sweep's linear controllers are checked (those with a linear form: passive, P to PID, the damper
-family, lqr) and hinf and h2 in each of their three presets; a controller without one (the nn) is
+family, lqr) and hinf and h2 in each of their three presets, hinf also in its three robust ones (k1 and
+c1 pulled out as an uncertainty, ``controllers.robust_design``); a controller without one (the nn) is
 left out and named. ``--sweep`` takes another sweep file (configs/sweeps/bus-robustness.yaml: the half
 or full bus, every corner's law and the whole-vehicle linear ones). The simulated side is
 ``python -m sim.batch``: every run of the sweep must finish (tests/test_robust_stability.py runs hinf
@@ -33,7 +34,8 @@ from sim import cli  # noqa: E402
 
 PROG = "python -m sim.analysis.robust_stability"
 DEFAULT_SWEEP = "configs/sweeps/robustness.yaml"
-PRESETS = ("comfort", "balanced", "road_holding")  # controllers.robust_design.PRESETS
+PRESETS = ("comfort", "balanced", "road_holding")  # controllers.robust_design.PRESETS, the nominal designs
+ROBUST_PRESETS = ("robust_comfort", "robust_balanced", "robust_road_holding")  # hinf's: k1 and c1 as Delta
 ROBUST = ("hinf", "h2")
 
 
@@ -102,7 +104,8 @@ def controllers_of(sweep) -> tuple[list[tuple[str, str, tuple]], list[str]]:
         if name not in ROBUST:
             checked.append((name, name, None))
     for name in ROBUST:
-        checked += [(f"{name} {preset}", name, preset) for preset in PRESETS]
+        presets = (*PRESETS, *ROBUST_PRESETS) if name == "hinf" else PRESETS
+        checked += [(f"{name} {preset}", name, preset) for preset in presets]
     return checked, skipped
 
 
