@@ -307,7 +307,7 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
         raise ConfigError(f"controllers.{name}: no H-infinity controller for these weights keeps the small-gain "
                           f"bound below 1 on k1_radius {params.weight('k1_radius'):g}, c1_radius "
                           f"{params.weight('c1_radius'):g} (it is {delta_norm:.4g}); allowed: smaller radii, or "
-                          "looser performance weights")
+                          "weights that leave the actuator more force (a larger force_ref_n)")
     return Synthesis(np.asarray(controller.A), np.asarray(controller.B), scale * np.asarray(controller.C).ravel(),
                      scale * np.asarray(controller.D).ravel(), closed, float(gamma), norm,
                      float(control.norm(closed[:4, 0], p)), delta_norm)

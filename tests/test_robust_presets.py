@@ -155,7 +155,21 @@ def test_the_softer_spring_in_mujoco_settles_under_the_robust_preset(quarter_pla
     config = rs._with_preset(config, "hinf", "robust_comfort")
     trace = run_fast_episode(config, "hinf", "step", 0).trace
     travel = np.abs(trace.Y1 - trace.Y2)
+    print(f"robust_comfort, k1 -20 %, step: peak travel {travel.max():.4g} m, the last 2 s at most "
+          f"{travel[-2000:].max():.3g} m")
     assert travel.max() > 0.03 and travel[-2000:].max() < 1e-3, (travel.max(), travel[-2000:].max())
+
+
+def test_a_design_the_bound_does_not_cover_stops_sim_run_before_any_run(tmp_path, capsys):
+    """A force so dear (F_ref 1 N) that the controller cannot hold the spring: the bound is above 1, refused."""
+    from sim import run
+
+    out = tmp_path / "out"
+    code = run.main(["--ctrl", "hinf", "--set", "controllers.hinf.preset=robust_comfort", "--set",
+                     "controllers.hinf.force_ref_n=1.0", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "keeps the small-gain bound below 1" in err[0], err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("params, match", [
@@ -184,3 +198,34 @@ def test_the_presets_are_the_nominal_weights_with_the_uncertainty():
                                                                "force_ref_n")} == {
             k: v for k, v in nominal.items() if k in ("acc_weight", "travel_ref_m", "tyre_ref_m", "force_ref_n")}
         assert PRESETS[name]["k1_radius"] == 0.2 and PRESETS[name]["c1_radius"] == 0.8
+
+
+@pytest.mark.parametrize("name, factors", [("m1", (0.5, 0.8, 1.4, 2.0, 4.0)), ("m2", (0.5, 2.0)), ("k2", (0.5, 2.0))])
+def test_the_masses_and_tyre_the_guarantee_leaves_out_are_checked_on_a_scan(designs, name, factors):
+    """Not covered by the small-gain bound (only k1 and c1 are Delta): the body mass, wheel mass and tyre rate,
+    each alone from half to 2 (m1: 4) times Table 1's, hold every robust preset's 1 kHz loop on the reference
+    plant (a scan, not a guarantee)."""
+    for factor in factors:
+        value = getattr(TABLE_1, name) * factor
+        config = load_config(None, ["actuator.force_limit_n=null", f"plant.{name}={value!r}"])
+        plant = fr.reference_plant(fr.linearise_config(config).vehicle, PERIOD_S)
+        for preset, controller in designs.items():
+            assert fr.sampled_loop_stable(plant, controller.linear_form(sampled=True)), (name, factor, preset)
+
+
+@pytest.mark.parametrize("preset", list(ROBUST_PRESETS))
+def test_the_slow_mode_is_the_step_responses_tail_in_mujoco(quarter_plants, preset):
+    """Table 1's plant, the 10 cm step, 20 s: the travel's tail (1 to 3 mm at 5 s) decays in MuJoCo at the exact
+    loop's slowest rate (about 0.1 /s, robust_stability's 'nominal plant's' column), to 3 %."""
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["simulation.duration_s=20", f"controllers.hinf.preset={preset}"])
+    run = quarter_plants[("nominal", 0)]
+    exact = -math.log(sampled_loop_radius(linearise_config(run.config, "quarter_bus"), rs._form(run, "hinf", preset)))
+    exact /= PERIOD_S
+    travel = (lambda tr: tr.Y1 - tr.Y2)(run_fast_episode(config, "hinf", "step", 0).trace)
+    at = {t: travel[round(t / PERIOD_S) - 1] for t in (2.0, 5.0, 10.0, 20.0)}
+    simulated = math.log(at[10.0] / at[20.0]) / 10.0
+    print(f"hinf {preset}, step: travel at 2, 5, 10, 20 s: " + ", ".join(f"{1e3 * v:.3g}" for v in at.values())
+          + f" mm; tail decays at {simulated:.4f} /s, exact {exact:.4f} /s")
+    assert simulated == pytest.approx(exact, rel=0.03)
