@@ -18,6 +18,15 @@ standard's parameters ``sim.analysis.comfort.WK_PARAMETERS``. Against the standa
 0.8 to 50 Hz and 19 % from 0.5 to 80 Hz (tests/test_robust.py prints and holds these figures); beyond,
 it over-weights (the band limits it drops), where a bus body's response is small.
 
+The robust presets (hinf's, ``ROBUST_PRESETS``) add the uncertainty channel of docs/robust.md: the spring's
+and damper's error, k1 r_k d_k (Y1 - Y2) + c1 r_c d_c (Y1' - Y2') with real |d| <= 1, is a force between body
+and wheel as F is, so it leaves the plant as z_D = alpha (r_k k1 x1 + r_c c1 (Y1' - Y2')) and comes back as
+w_D = Delta z_D / alpha where F enters (body, wheel, accelerometers). For real d_k, d_c the error is W(s) times
+a stable operator of gain <= 1, W(s) = r_k k1 + r_c c1 s, so by small gain the loop is stable for every k1
+and c1 within the radii when the closed loop's H-infinity norm w_D -> z_D (``Synthesis.delta_norm``) is below
+1; the synthesis refuses a design where it is not. alpha (``delta_scale``) is a constant D-scale: it leaves
+w_D -> z_D unchanged and balances the cross terms (``controllers.robust_dscale`` finds the gamma-minimising one).
+
 The accelerations feel F directly (D22 = (0, 1/m1, -1/m2)): the synthesis is done for y0 = y - D22 F
 (D22 = 0, as ``h2syn`` needs) and the controller forms y0 from its own force (``controllers.hinf``).
 Synthesis: ``control.hinfsyn`` (slycot SB10AD) or ``control.h2syn`` (SB10HD).
@@ -45,7 +54,7 @@ for _name in PRESETS:  # the nominal designs: no uncertainty channel
     PRESETS[_name].update(k1_radius=0.0, c1_radius=0.0, delta_scale=1.0)
 # The robust designs (hinf only): each nominal design's weights with the spring's and damper's uncertainty
 # pulled out as Delta, k1 within +/-20 % and c1 within +/-80 % (the robustness sweeps' widest: k1 +/-20 %, a
-# worn damper at a fifth), and the D-scale that minimises gamma (``best_delta_scale``, 3 digits).
+# worn damper at a fifth), and the D-scale that minimises gamma (``controllers.robust_dscale``, 3 digits).
 ROBUST_PRESETS = {"robust_comfort": 0.000859, "robust_balanced": 0.000603, "robust_road_holding": 0.000439}
 for _name, _scale in ROBUST_PRESETS.items():
     PRESETS[_name] = {**PRESETS[_name.removeprefix("robust_")], "k1_radius": 0.2, "c1_radius": 0.8,
@@ -70,6 +79,9 @@ class RobustParams:
         deflection_noise_m, body_acc_noise_m_s2, wheel_acc_noise_m_s2: e1, e2, e3, the sensors' noise weights.
         norm_max: the synthesis fails unless the closed loop's norm (gamma of H-infinity, or the H2 norm)
             is at most this; None: any.
+        k1_radius, c1_radius: r_k, r_c, the relative uncertainty of k1 and c1 pulled out as Delta (hinf only;
+            0 and 0: no uncertainty channel, the nominal design); None: the preset's.
+        delta_scale: alpha, the uncertainty channel's D-scale (module text); None: the preset's.
         m1, m2, k1, k2, c1, c2: the design model (Table 1), kg, N/m, N s/m.
     """
 
@@ -341,33 +353,3 @@ def _hinf_central(plant, gamma_max: float | None):
         low, high = (low, middle) if achieved(middle) is not None else (middle, high)
     return achieved(min(1.05 * high, gamma_max or math.inf)) or achieved(high)
 
-
-def best_delta_scale(params: RobustParams, name: str = "hinf", decades: tuple[float, float] = (-5.0, 0.0),
-                     tolerance: float = 0.02) -> tuple[float, float]:
-    """(alpha, gamma): the D-scale of the uncertainty channel (``delta_scale``) that minimises the H-infinity
-    synthesis's gamma, a golden-section search on log10(alpha) within ``decades`` after a grid of whole decades
-    (a D-K iteration with a constant D: T_DD is the same for every alpha, the cross terms are not)."""
-    def gamma(log_alpha):
-        try:
-            return synthesise("hinf", dataclasses.replace(params, delta_scale=10.0 ** log_alpha), name).gamma
-        except ConfigError:
-            return math.inf
-
-    grid = np.arange(decades[0], decades[1] + 0.5)
-    values = [gamma(u) for u in grid]
-    best = int(np.argmin(values))
-    low, high = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = high - ratio * (high - low), low + ratio * (high - low)
-    ga, gb = gamma(a), gamma(b)
-    while high - low > tolerance:
-        if ga <= gb:
-            high, b, gb = b, a, ga
-            a = high - ratio * (high - low)
-            ga = gamma(a)
-        else:
-            low, a, ga = a, b, gb
-            b = low + ratio * (high - low)
-            gb = gamma(b)
-    u = a if ga <= gb else b
-    return float(round(10.0 ** u, 2 - int(math.floor(u)))), min(ga, gb)  # 3 significant digits

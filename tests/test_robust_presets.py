@@ -121,8 +121,8 @@ def quarter_plants():
     return {(run.plant_group, run.draw): run for run in rs.plants(load_sweep(rs.DEFAULT_SWEEP))}
 
 
-@pytest.mark.parametrize("plant", [("k1 +/-20 %", 0), ("monte carlo", 76), ("monte carlo", 23), ("loaded (m1 +40 %)", 0)],
-                         ids=["k1-20%", "mc76", "mc23", "loaded"])
+@pytest.mark.parametrize("plant", [("k1 +/-20 %", 0), ("monte carlo", 76), ("monte carlo", 23),
+                                   ("loaded (m1 +40 %)", 0)], ids=["k1-20%", "mc76", "mc23", "loaded"])
 def test_mujoco_holds_the_robust_presets_where_the_nominal_ones_fail(quarter_plants, plant):
     """The exact 1 kHz loop on the MuJoCo plant (robust_stability's radius): below 1 for every robust preset on
     the quarter sweep's worst plants (monte carlo #76: the fastest growth of the nominal designs; #23: the
@@ -229,3 +229,16 @@ def test_the_slow_mode_is_the_step_responses_tail_in_mujoco(quarter_plants, pres
     print(f"hinf {preset}, step: travel at 2, 5, 10, 20 s: " + ", ".join(f"{1e3 * v:.3g}" for v in at.values())
           + f" mm; tail decays at {simulated:.4f} /s, exact {exact:.4f} /s")
     assert simulated == pytest.approx(exact, rel=0.03)
+
+
+@pytest.mark.slow  # 1 to 6 s a preset: some 15 syntheses each
+@pytest.mark.parametrize("preset", list(ROBUST_PRESETS))
+def test_the_search_finds_the_shipped_d_scale(preset):
+    from controllers.robust_design import RobustParams
+    from controllers.robust_dscale import best_delta_scale
+
+    alpha, gamma = best_delta_scale(RobustParams(preset=preset))
+    shipped = ROBUST_PRESETS[preset]
+    print(f"hinf {preset}: best delta_scale {alpha:g} (gamma {gamma:.6g}), shipped {shipped:g}")
+    assert alpha == pytest.approx(shipped, rel=0.01)
+    assert gamma == pytest.approx(controllers.make("hinf", PERIOD_S, {"preset": preset}).synthesis.gamma, rel=1e-12)
