@@ -242,3 +242,10 @@ def test_the_search_finds_the_shipped_d_scale(preset):
     print(f"hinf {preset}: best delta_scale {alpha:g} (gamma {gamma:.6g}), shipped {shipped:g}")
     assert alpha == pytest.approx(shipped, rel=0.01)
     assert gamma == pytest.approx(controllers.make("hinf", PERIOD_S, {"preset": preset}).synthesis.gamma, rel=1e-12)
+
+
+def test_the_commands_list_the_robust_presets_the_controller_has():
+    from sim.analysis import robust_price
+
+    assert rs.ROBUST_PRESETS == robust_price.ROBUST == tuple(ROBUST_PRESETS)
+    assert rs.PRESETS == robust_price.NOMINAL == tuple(p for p in PRESETS if p not in ROBUST_PRESETS)
