@@ -1,7 +1,7 @@
 """numba's on-disk cache, keyed on the source of everything a compiled function inlines.
 
 numba stamps a cached function with the hash of its own file only. A kernel that calls a
-compiled function of another module (``bus_compiled_loop._episode`` calls ``compiled_loop.law``)
+compiled function of another module (``compiled_loop._body_episode`` calls ``compiled_laws.law``)
 has that function compiled into it, so after the other module changes the cache still serves
 the old code. ``cached_njit`` is ``numba.njit(cache=True)`` with a stamp that hashes the
 function's file and, transitively, every module of the project that a module holding compiled

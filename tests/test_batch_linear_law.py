@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from controllers.lqr import LQR
-from sim.batch import bus_batched, bus_compiled_loop, compiled_loop, linear_law
+from sim.batch import bus_batched, compiled_loop, linear_law
 from sim.batch import physics as batch_physics
 from sim.batch.eligibility import Fallback
 from sim.config import load_config
@@ -115,8 +115,8 @@ def test_the_compiled_quarter_bus_loop_gives_the_python_loops_results(controller
     config = _quarter_config(path)
     plants = _plants(config.plant, 5)
     ran = []
-    real = compiled_loop.run
-    monkeypatch.setattr(compiled_loop, "run", lambda *args: ran.append(1) or real(*args))
+    real = compiled_loop.run_heave
+    monkeypatch.setattr(compiled_loop, "run_heave", lambda *args: ran.append(1) or real(*args))
     compiled = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
     assert ran == [1]  # the compiled loop ran, not the Python one
     python = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
@@ -154,8 +154,8 @@ def test_the_compiled_bus_loop_gives_the_python_loops_and_the_episode_loops_resu
     the compiled one is held to both."""
     base, configs = _bus_configs(vehicle)
     ran = []
-    real = bus_compiled_loop.run
-    monkeypatch.setattr(bus_compiled_loop, "run", lambda *args: ran.append(1) or real(*args))
+    real = compiled_loop.run_body
+    monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
     episodes = lambda: bus_batched.BatchedBusEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
     compiled = episodes().run_batched(compiled=True)
     assert ran == [1]

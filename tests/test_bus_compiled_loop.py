@@ -1,4 +1,4 @@
-"""The batched bus episode compiled whole (sim.batch.bus_compiled_loop) is the Python loop, bit for bit."""
+"""The batched bus episode compiled whole (sim.batch.compiled_loop.run_body) is the Python loop, bit for bit."""
 
 import dataclasses
 
@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.batch import bus_batched, bus_compiled_loop
+from sim.batch import bus_batched, compiled_loop
 from sim.config import load_config
 
 _LAWS = ["passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid"]
@@ -40,7 +40,7 @@ def _same(compiled, python):
 
 
 def test_the_compiled_loop_finds_every_mujoco_function_it_calls():
-    assert bus_compiled_loop.functions() is not None
+    assert compiled_loop.mujoco_functions() is not None
 
 
 @pytest.mark.parametrize("road", ["pothole", "iso"])
@@ -49,8 +49,8 @@ def test_the_compiled_loop_finds_every_mujoco_function_it_calls():
 def test_the_compiled_bus_loop_gives_the_python_loops_results_bit_for_bit(controller, vehicle, road, monkeypatch):
     base, configs = _configs(vehicle)
     ran = []
-    real = bus_compiled_loop.run
-    monkeypatch.setattr(bus_compiled_loop, "run", lambda *args: ran.append(1) or real(*args))
+    real = compiled_loop.run_body
+    monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
     compiled = _episodes(base, configs, controller, road, vehicle).run_batched(compiled=True)
     assert ran == [1]  # the compiled loop ran, not the Python one
     python = _episodes(base, configs, controller, road, vehicle).run_batched(compiled=False)
@@ -69,7 +69,7 @@ def test_a_mujoco_warning_in_the_compiled_loop_sends_the_chunk_to_the_runs_alone
     # The paper-like unlimited force with a derivative gain RK4 at 1 ms cannot hold: MuJoCo warns.
     base, configs = _configs("full_bus", count=2, extra=["controllers.pd.kd=1.0e+9", "actuator.force_limit_n=null"])
     statuses = []
-    real = bus_compiled_loop.run
+    real = compiled_loop.run_body
 
     def spy(*args):
         statuses.append(real(*args))
@@ -78,9 +78,9 @@ def test_a_mujoco_warning_in_the_compiled_loop_sends_the_chunk_to_the_runs_alone
     episodes = _episodes(base, configs, "pd", "pothole", "full_bus")
     import unittest.mock
 
-    with unittest.mock.patch.object(bus_compiled_loop, "run", spy):
+    with unittest.mock.patch.object(compiled_loop, "run_body", spy):
         results = episodes.run()
-    assert statuses == [bus_compiled_loop.WARNING] and episodes.fell_back
+    assert statuses == [compiled_loop.WARNING] and episodes.fell_back
     python = _episodes(base, configs, "pd", "pothole", "full_bus")
     _same(results, python.run(compiled=False))
     assert python.fell_back
@@ -91,7 +91,7 @@ def test_the_compiled_trace_tables_are_the_layouts_trace_rows():
     layouts = _episodes(base, configs, "pid", "pothole", "full_bus").layouts
     sources = np.random.default_rng(3).normal(size=(50, 3, layouts[0].trace_source_width))
     sources[:, :, -2:] = (0.0, 1.0)
-    tables = bus_compiled_loop.trace_tables(layouts, sources)
+    tables = compiled_loop.trace_tables(layouts, sources)
     for i, layout in enumerate(layouts):
         np.testing.assert_array_equal(tables[:, i, :].T, layout.trace_rows(sources[:, i]))
 
@@ -114,12 +114,12 @@ def test_the_road_tables_have_the_times_the_steps_reach():
     base, configs = _configs("full_bus", count=1)
     episodes = _episodes(base, configs, "pid", "iso", "full_bus")
     model, data = episodes.model, mujoco.MjData(episodes.model)
-    times, heights, rates, ahead = bus_compiled_loop.road_tables(episodes._roads, 0.0, model.opt.timestep, 100)
+    times, heights, rates, ahead = compiled_loop.road_tables([road.roads for road in episodes.roads_by_group], 0.0, model.opt.timestep, 100)
     reached = [data.time]
     for _ in range(100):
         mujoco.mj_step(model, data)
         reached.append(data.time)
     np.testing.assert_array_equal(times, reached)
-    road = episodes._roads[0]
+    road = episodes.roads_by_group[0]
     np.testing.assert_array_equal(heights[7, 0], road.values(times[7])[0])
     np.testing.assert_array_equal(ahead[7, 0], road.values(times[7] + model.opt.timestep)[0])

@@ -1,7 +1,7 @@
 """The compiled kernels' on-disk cache notices a change in a module that a kernel inlines.
 
 numba stamps a cached function with its own file only: before controllers.numba_cache, editing
-``compiled_loop.law`` left ``bus_compiled_loop._episode`` running the old law from the cache.
+``compiled_laws.law`` left ``compiled_loop._body_episode`` running the old law from the cache.
 Each step runs in a fresh interpreter, as a user's next command would."""
 
 import os
@@ -65,9 +65,9 @@ def test_editing_an_inlined_dependency_recompiles_the_kernel_that_inlines_it(tmp
 
 def test_the_project_s_kernels_are_cached_with_the_import_stamp():
     from controllers import numba_cache, rtrl_compiled, rtrl_coupled
-    from sim.batch import bus_compiled_loop, compiled_loop, loop_kernels
+    from sim.batch import compiled_laws, compiled_loop, linear_law, loop_kernels
 
-    for module in (rtrl_compiled, rtrl_coupled, bus_compiled_loop, compiled_loop, loop_kernels):
+    for module in (rtrl_compiled, rtrl_coupled, compiled_laws, compiled_loop, linear_law, loop_kernels):
         kernels = [value for value in vars(module).values() if hasattr(value, "py_func")
                    and value.py_func.__module__ == module.__name__]
         assert kernels, module.__name__

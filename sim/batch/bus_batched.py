@@ -16,7 +16,7 @@ sources copied each step and turned into each copy's ``BusTrace`` by its own
 ``StationLayout.trace_rows``, the metrics by ``attach_bus_metrics``. Elementwise IEEE
 operations in the same order give the same bits (tests/test_bus_batched.py). For the
 laws of ``sim.batch.compiled_loop`` the loop is one compiled call
-(``sim.batch.bus_compiled_loop``), and the traces and metrics of every copy are computed
+(``sim.batch.compiled_loop.run_body``), and the traces and metrics of every copy are computed
 at once (``trace_tables``, ``sim.batch.metrics.bus_rows``): the same numbers.
 
 Only what the lean loop does with plain arrays runs here: a decoupled
@@ -40,7 +40,7 @@ import mujoco
 import numpy as np
 
 from controllers.decoupled import Decoupled
-from sim.batch import bus_compiled_loop, compiled_loop
+from sim.batch import compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
 from sim.batch.eligibility import BATCHED, COMPILED, TAKEN, Fallback, can_batch
@@ -97,14 +97,14 @@ class BatchedBusEpisodes:
         self.layouts = [env.physics.layout for env in self.envs]
         # Copies whose road is built from the same inputs (vehicle_road reads the roads and simulation
         # sections, the wheelbase and track, and the seed's stream) share one road object's values.
-        keys, self._roads, group = {}, [], []
+        keys, self.roads_by_group, group = {}, [], []
         for config, env, road, seed in zip(self.configs, self.envs, self.roads, self.seeds):
             key = (road, seed, repr(config.roads), repr(config.simulation), config.bus.wheelbase_m, config.bus.track_m)
             if key not in keys:
-                keys[key] = len(self._roads)
-                self._roads.append(env.task.road)
+                keys[key] = len(self.roads_by_group)
+                self.roads_by_group.append(env.task.road)
             group.append(keys[key])
-        self._road_of_copy = np.array(group)
+        self.road_of_copy = np.array(group)
         self.n_sub_steps = self.envs[0]._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.data = mujoco.MjData(model)
 
@@ -120,10 +120,10 @@ class BatchedBusEpisodes:
 
     def _drive_road(self, t: float) -> None:
         """``StationLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
-        road_dof, wheel_dof, actuator, length, k, c, mass = self._plate_arrays
+        road_dof, wheel_dof, actuator, length, k, c, mass = self.plate_arrays
         h = self.timestep
         hh = h * h
-        roads, group = self._roads, self._road_of_copy  # each distinct road evaluated once
+        roads, group = self.roads_by_group, self.road_of_copy  # each distinct road evaluated once
         values = [road.values(t) for road in roads]
         w = np.array([v[0] for v in values], dtype=float)[group].ravel()
         w_dot = np.array([v[1] for v in values], dtype=float)[group].ravel()
@@ -143,7 +143,7 @@ class BatchedBusEpisodes:
         source[:, q:2 * q] = data.qvel.reshape(n, q)
         source[:, 2 * q:3 * q] = data.qacc.reshape(n, q)
         source[:, 3 * q:3 * q + s] = data.sensordata.reshape(n, s)
-        a, b, x, c, y = self._gather
+        a, b, x, c, y = self.gather
         values = source[:, a] - x * source[:, b] + y * source[:, c]  # (copies, 6 x corners)
         corners = len(self.layouts[0].corners)
         values = values.reshape(n, 6, corners).transpose(1, 0, 2).reshape(6, n * corners)
@@ -168,18 +168,18 @@ class BatchedBusEpisodes:
 
     def run_batched(self, compiled: bool = True) -> list[BusEpisodeResult]:
         """Every copy's result from the batched model; Fallback where only the runs alone can say.
-        ``compiled``: the loop in one compiled call (``sim.batch.bus_compiled_loop``) when the
+        ``compiled``: the loop in one compiled call (``sim.batch.compiled_loop.run_body``) when the
         controller's law is one of ``sim.batch.compiled_loop``'s, the same results bit for bit;
         False: ``_python_loop``."""
         model, data, n = self.model, self.data, self.n_copies
         corners = self.layouts[0].corners
         self.timestep = model.opt.timestep
-        self._plate_arrays = self._plates()
+        self.plate_arrays = self._plates()
         gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
         for g in gathers[1:]:
             if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
                 raise Fallback("the copies' observation addresses differ")
-        self._gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
+        self.gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
                         np.stack([g[4] for g in gathers]))
         self._source = np.empty((n, 3 * self.nq + self.ns + 2))
         self._source[:, -2:] = (0.0, 1.0)
@@ -200,12 +200,12 @@ class BatchedBusEpisodes:
         before = int(sum(data.warning.number.tolist()))
         inner = controller.controllers[0]
         law = compiled_loop.law_of(inner) if compiled else None
-        mj = bus_compiled_loop.functions() if law is not None else None
+        mj = compiled_loop.mujoco_functions() if law is not None else None
         sources = np.empty((self.steps, n, self.layouts[0].trace_source_width))  # each step's trace sources
         sources[:, :, -2:] = (0.0, 1.0)
         if mj is not None:
-            if bus_compiled_loop.run(self, law, inner.force_limit_n, mj, force_actuator, sources,
-                                     before) != bus_compiled_loop.DONE:
+            if compiled_loop.run_body(self, law, inner.force_limit_n, mj, force_actuator, sources,
+                                      before) != compiled_loop.DONE:
                 raise Fallback
         else:
             self._python_loop(controller, force_actuator, sources, before)
@@ -214,7 +214,7 @@ class BatchedBusEpisodes:
         if mj is None:
             traces = [BusTrace(corners, layout.trace_rows(sources[:, i])) for i, layout in enumerate(self.layouts)]
         else:  # every copy's trace in one table, and their figures at once: the same numbers
-            tables = bus_compiled_loop.trace_tables(self.layouts, sources)
+            tables = compiled_loop.trace_tables(self.layouts, sources)
             traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
             heights = {env.task.road.height_m for env in self.envs}
             if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
@@ -240,7 +240,7 @@ class BatchedBusEpisodes:
     def _python_loop(self, controller: Decoupled, force_actuator: np.ndarray, sources: np.ndarray,
                      before: int) -> None:
         """The episode of the reset and forwarded copies with any vectorised decoupled controller, filling
-        ``sources`` (``bus_compiled_loop._episode`` is this loop compiled for some laws); Fallback where
+        ``sources`` (``compiled_loop.run_body`` is this loop compiled for some laws); Fallback where
         only the runs alone can say."""
         model, data, n, q = self.model, self.data, self.n_copies, self.nq
         m = len(self.layouts[0].corners)

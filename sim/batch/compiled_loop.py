@@ -1,159 +1,68 @@
-"""The batched quarter-bus episode compiled whole: control law, bookkeeping, road drive and ``mj_step``.
+"""The batched episode of every vehicle compiled whole: control law, bookkeeping, road drive and MuJoCo.
 
-The Python loop of ``sim.batch.physics`` spends about 110 us per control step
-on 256 copies around 380 us of ``mj_step``: the controller's numpy calls, the
-loop's own bookkeeping and the road drive. For the controllers whose law is
-written out here (passive, the PID family, the skyhook family and the linear
-state-space controllers of ``sim.batch.linear_law``: lqr, hinf, h2; each only in
-its library form: a subclass that changes ``__call__``, ``reset`` or ``clip``
-keeps the Python loop) the whole episode runs in one numba call, which calls
-MuJoCo's ``mj_step`` from the C library the bindings loaded, with the
-bindings' own model and data pointers.
+The Python loops of ``sim.batch.physics`` (the quarter bus) and ``sim.batch.bus_batched`` (the
+half and full bus) spend as long in numpy calls as in MuJoCo (about 110 us per control step on
+256 quarter buses around 380 us of ``mj_step``; about 200 us on 28 full buses around 290 us).
+For the laws of ``sim.batch.compiled_laws`` (passive, the PID family, the sky/ground dampers, the
+linear state-space laws) the whole episode runs here in one numba call, which calls MuJoCo's C
+functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
 
-Bit for bit the Python loop for passive, PID and the dampers (the linear
-state-space law sums its products in another order: to rounding, see
-``sim.batch.linear_law``): every law, check and drive does the same IEEE
-operations in the same order as the numpy code it replaces (the bounds by
-comparisons, which let NaN through as ``np.minimum`` / ``np.maximum`` do), and
-the road is read from a table of ``road.at`` at the times ``mj_step`` reaches,
-t += h from the reset; ``run`` checks the final ``data.time`` against that table.
-A law that reads the accelerometers gets them as the Python loop does (road
-plates at the step's time, then ``mj_forward``): MuJoCo's accelerometer on a
-slide joint is qacc + g, so (qacc + g) - g is its reading less gravity, bit for bit.
-With RK4 the period's first ``mj_step`` then runs as its own calls (checks,
-``mj_forwardSkip`` of the acceleration stage with the new force, ``mj_RungeKutta``):
-its position and velocity stages are those the observation's forward pass just
-computed from the same state, so only the force's stage runs again (the bus's
-loop steps so too).
-Tests compare the two loops column by column and metric by metric.
+One road table (``road_tables``: each distinct road's station heights and rates at the times the
+steps reach, t += h from the reset, checked against ``data.time`` at the end), one road-plate
+drive (``_drive_road``: ``StationLayout.drive_road``'s and ``drive_road_plates``' operations, in
+their order) and one law call serve every vehicle; what differs is the step around them, each
+that vehicle's Python loop compiled, the same IEEE operations in the same order (bit for bit;
+the linear law to rounding, ``sim.batch.linear_law``):
 
-A MuJoCo *error* (not a warning) inside a compiled ``mj_step`` would have no
-Python frame to raise into; the quarter bus raises none (no contacts, no
-constraints, a fixed-size stack), and warnings are read from ``data.warning`` as
-the Python loop reads them.
+- ``run_heave``, the quarter bus (one station in heave, sensors off): the observation read from
+  the state, the force checked for divergence, applied and recorded (``loop_kernels``), then per
+  physics step the drive and ``mj_step``; a copy that diverges is frozen at rest, a MuJoCo warning
+  stops the loop (``sim.batch.physics`` runs those copies alone). A law that reads the
+  accelerometers gets them as the Python loop does (plates at the step's time, then
+  ``mj_forward``: MuJoCo's accelerometer on a slide joint is qacc + g, so (qacc + g) - g is its
+  reading less gravity, bit for bit); with RK4 the period's first ``mj_step`` then runs as its
+  parts (checks, ``mj_forwardSkip`` of the acceleration stage with the new force,
+  ``mj_RungeKutta``), the forward pass's position and velocity stages kept.
+- ``run_body``, the half and full bus (the lean loop's step, ``sim.suite.fast_episode``): every
+  corner's observation gathered (``StationLayout.corner_observations_of``), the forces bounded,
+  the acceleration stage, the trace's sources recorded, the checks, ``mj_RungeKutta``, the other
+  physics steps, the drive and ``mj_forward`` for the next observation; a non-finite force or a
+  warning returns its code, and ``sim.batch.bus_batched`` runs the chunk alone.
+
+A MuJoCo *error* (not a warning) inside a compiled call would have no Python frame to raise into;
+these models raise none (no contacts, no constraint solver between copies, a fixed-size stack).
+Tests compare each loop with its Python loop column by column and metric by metric.
 """
 
 from __future__ import annotations
 
-import ctypes
-import pathlib
-
 import mujoco
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
 
-from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels
+from sim.batch import loop_kernels
+# The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, law, law_and_reason, law_of,  # noqa: F401
+                                     memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
+from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
+from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
 
-# Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR = 0, 1, 2, 3
-# The MuJoCo functions ``_episode`` calls: mj_step, the observation's mj_forward, and mj_step's parts.
-_FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
+# What ``run_body`` returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
+DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
+# The MuJoCo functions the loops call, by index: mj_step, the observation's mj_forward, and mj_step's parts.
+FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
+_STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA = range(7)
 _ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)  # mj_forwardSkip from here: the acceleration stage
+# The observations a bus law reads (rows of sim.suite.layout.OBSERVATIONS): deflection, its rate and the
+# two velocities; a law that reads the accelerometers (``needs_accelerations``) all six.
+_OBSERVED = np.array([0, 1, 3, 5])
+_ALL_OBSERVED = np.arange(6)
 
 
-def law_of(controller) -> tuple[int, np.ndarray] | None:
-    """(law code, parameters) of ``controller`` when its law is compiled here, else None."""
-    return law_and_reason(controller)[0]
-
-
-def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
-    """``law_of``'s answer and, in words, why: the law compiled, or why the Python loop runs instead
-    (the sweep's plan prints it, ``sim.batch.execute.plan``)."""
-    from controllers.base import Controller
-    from controllers.passive import Passive
-    from controllers.pid import PID as PIDController
-    from controllers.skyhook import Dampers
-
-    kind = type(controller)
-    if kind.clip is not Controller.clip:
-        return None, f"{kind.__name__}: its own clip, which the compiled loop does not call"
-    if mj_step_address() is None:
-        return None, "MuJoCo's C mj_step not found in the bindings' library"
-    if isinstance(controller, Passive) and kind.__call__ is Passive.__call__:
-        return (PASSIVE, np.zeros(0)), "law passive"
-    if isinstance(controller, PIDController) and kind.__call__ is PIDController.__call__ \
-            and kind.reset is PIDController.reset:
-        return (PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
-                               controller.setpoint_m])), "law PID"
-    if isinstance(controller, Dampers) and kind.__call__ is Dampers.__call__:
-        params = controller.params
-        return (DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])), \
-            "law sky/ground dampers"
-    matrices, reason = linear_law.matrices_and_reason(controller)
-    if matrices is not None:
-        return (LINEAR, linear_law.pack(matrices)), reason
-    return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
-                  "dampers and the linear state-space laws of sim/batch/linear_law.py are)")
-
-
-def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
-    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a column each."""
-    code, gains = controller_law
-    return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies))
-
-
-def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
-    """Whether ``law`` reads the accelerometers (rows 2 and 4 of its observations)."""
-    code, gains = controller_law
-    return code == LINEAR and linear_law.needs_accelerations(gains)
-
-
-_LIBRARY: list = []  # [ctypes.CDLL or None], found once per process
-
-
-def mujoco_function(name: str) -> int | None:
-    """The address of MuJoCo's C function ``name`` in the libmujoco the bindings loaded (None if it
-    cannot be found: the Python loop then runs)."""
-    if not _LIBRARY:
-        library = None
-        files = sorted(pathlib.Path(mujoco.__file__).parent.glob("libmujoco.so*"))
-        if len(files) == 1 and hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address"):
-            # dlopen of a file already loaded returns that same library, not a second copy.
-            library = ctypes.CDLL(str(files[0]))
-        _LIBRARY.append(library)
-    return None if _LIBRARY[0] is None else ctypes.cast(getattr(_LIBRARY[0], name), ctypes.c_void_p).value
-
-
-def mj_step_address() -> int | None:
-    """``mujoco_function("mj_step")``."""
-    return mujoco_function("mj_step")
-
-
-def _codegen_call(int_arguments: int):
-    """Code that calls the C function at an address with (mjModel*, mjData*, int x ``int_arguments``)."""
-    def codegen(context, builder, signature, args):
-        pointer, integer = ir.IntType(8).as_pointer(), ir.IntType(32)
-        function_type = ir.FunctionType(ir.VoidType(), [pointer, pointer] + [integer] * int_arguments)
-        callee = builder.inttoptr(args[0], function_type.as_pointer())
-        ints = [builder.trunc(value, integer) for value in args[3:]]
-        builder.call(callee, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer), *ints])
-        return context.get_dummy_value()
-
-    return codegen
-
-
-# The address is an argument, not a global, so that numba can cache the compiled loops.
-@intrinsic
-def call_model_data(typingctx, function, model, data):
-    """Calls ``void f(const mjModel*, mjData*)`` at address ``function`` (mj_step, mj_forward, ...)."""
-    return types.void(types.intp, types.intp, types.intp), _codegen_call(0)
-
-
-@intrinsic
-def call_model_data_int(typingctx, function, model, data, value):
-    """Calls ``void f(const mjModel*, mjData*, int)`` at address ``function`` (mj_RungeKutta)."""
-    return types.void(types.intp, types.intp, types.intp, types.intp), _codegen_call(1)
-
-
-@intrinsic
-def call_model_data_int_int(typingctx, function, model, data, first, second):
-    """Calls ``void f(const mjModel*, mjData*, int, int)`` at address ``function`` (mj_forwardSkip)."""
-    return types.void(types.intp, types.intp, types.intp, types.intp, types.intp), _codegen_call(2)
+def mujoco_functions() -> np.ndarray | None:
+    """The addresses of ``FUNCTIONS``, or None when the compiled loop cannot call MuJoCo."""
+    return functions(FUNCTIONS)
 
 
 def step_times(time_s: float, h: float, steps: int) -> np.ndarray:
@@ -167,79 +76,72 @@ def step_times(time_s: float, h: float, steps: int) -> np.ndarray:
     return times
 
 
+def road_tables(roads, time_s: float, h: float, physics_steps: int):
+    """Times (``physics_steps`` + 1, t += h from ``time_s``) and, at each, every road's station heights,
+    rates and heights at t + h, shape (times, roads, stations): what ``_drive_road`` reads. ``roads``:
+    one sequence of station roads (each with ``at``) per distinct road. The height at t + h of one time
+    is the height at the next, the same float, so each station's road is evaluated once a time."""
+    times = step_times(time_s, h, physics_steps)
+    instants = times.tolist()
+    shape = (physics_steps + 1, len(roads), len(roads[0]))
+    heights, rates, ahead = np.empty(shape), np.empty(shape), np.empty(shape)
+    for g, stations in enumerate(roads):
+        for station, station_road in enumerate(stations):
+            at = station_road.at
+            values = np.array([at(t) for t in instants], dtype=float)
+            heights[:, g, station], rates[:, g, station] = values[:, 0], values[:, 1]
+            ahead[-1, g, station] = at(instants[-1] + h)[0]
+        ahead[:-1, g] = heights[1:, g]
+    return times, heights, rates, ahead
+
+
 def road_table(road, time_s: float, h: float, sub_steps: int):
-    """The plates' drive for each of ``sub_steps`` physics steps from ``time_s``, as
-    ``sim.suite.physics.drive_road_plates`` computes it: times (one more: the time after the last
-    step, ``step_times``), W, W' and the drive's constant acceleration at each step's start."""
-    times = step_times(time_s, h, sub_steps)
-    height, rate, acceleration = np.empty(sub_steps), np.empty(sub_steps), np.empty(sub_steps)
-    for j, t in enumerate(times[:-1].tolist()):
-        w, w_rate = road.at(t)
-        height[j], rate[j] = w, w_rate
-        acceleration[j] = 2.0 * (road.at(t + h)[0] - w - w_rate * h) / (h * h)
-    return times, height, rate, acceleration
+    """One road's drive for each of ``sub_steps`` physics steps from ``time_s``, as
+    ``sim.suite.physics.drive_road_plates`` computes it: times (one more, ``step_times``), W, W' and
+    the drive's constant acceleration 2 (W(t + h) - W - W' h) / h^2 at each step's start (the
+    operations of ``_drive_road``, element by element)."""
+    times, heights, rates, ahead = road_tables([[road]], time_s, h, sub_steps)
+    height, rate, next_height = heights[:-1, 0, 0], rates[:-1, 0, 0], ahead[:-1, 0, 0]
+    return times, height, rate, 2.0 * (next_height - height - rate * h) / (h * h)
 
 
 @cached_njit
-def law(code, gains, memory, limit, observed, force):  # pragma: no cover - compiled
-    """The controller's forces for every copy (or corner) into ``force``, as its ``__call__`` on
-    arrays of the observations ``observed`` (rows in ``sim.suite.layout.OBSERVATIONS`` order; the
-    accelerations, rows 2 and 4, are read only by a law that ``needs_accelerations``);
-    ``memory`` is its state (``memory_for``: the PID's integral term, the linear law's z and last
-    force), ``limit`` its force limit (NaN: none)."""
-    n = force.shape[0]
-    if code == PASSIVE:
-        for i in range(n):
-            force[i] = 0.0
-        return
-    if code == LINEAR:  # sim.batch.linear_law, its last force the clipped one, as the controllers keep it
-        linear_law.step(gains, memory, observed, force)
-        last = memory[int(gains[0])]
-        for i in range(n):
-            force[i] = loop_kernels.clip(force[i], limit)
-            last[i] = force[i]
-        return
-    for i in range(n):
-        if code == PID:  # controllers.pid.pid_law, as PID.__call__ runs it
-            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[0, i],
-                                           observed[0, i], observed[1, i])
-            memory[0, i] = integral
-        else:  # DAMPERS: controllers.skyhook.Dampers.__call__
-            f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
-        force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
+def _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, stations, h,
+                qpos, qvel, ctrl):  # pragma: no cover - compiled
+    """Every copy's road plates at the table's time j: copy i's road is ``group[i]``, its station s's
+    plate entry i * stations + s of the address and tyre arrays (``StationLayout.drive_road``)."""
+    hh = h * h
+    for i in range(group.shape[0]):
+        g = group[i]
+        for station in range(stations):
+            f = i * stations + station
+            w, w_dot, w_next = heights[j, g, station], rates[j, g, station], ahead[j, g, station]
+            qpos[road_dof[f]] = w
+            qvel[road_dof[f]] = w_dot
+            tyre_force = -k[f] * ((qpos[wheel_dof[f]] - w) - length[f]) - c[f] * (qvel[wheel_dof[f]] - w_dot)
+            ctrl[actuator[f]] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass[f]
 
 
 @cached_njit
-def _drive(w, w_rate, drive, qpos, qvel, ctrl, addresses, tyre, road_mass):  # pragma: no cover - compiled
-    """``sim.suite.physics.drive_road_plates`` of every copy at one time of the road table."""
-    wheel_adr, road_adr, road_actuator = addresses[1], addresses[2], addresses[4]
-    for i in range(wheel_adr.shape[0]):
-        qpos[road_adr[i]] = w
-        qvel[road_adr[i]] = w_rate
-        stretch = (qpos[wheel_adr[i]] - w) - tyre[0, i]
-        tyre_force = -tyre[1, i] * stretch - tyre[2, i] * (qvel[wheel_adr[i]] - w_rate)
-        ctrl[road_actuator[i]] = drive + tyre_force / road_mass
-
-
-@cached_njit
-def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, diverged_force,
-             diverged_limit, steps, sub_steps, height, rate, acceleration, qpos, qvel, qacc, gravity, accelerations,
-             split, ctrl, warning_counts, warnings_before, addresses, tyre, road_mass, force, running,
-             force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
+def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, diverged_force,
+                   diverged_limit, steps, sub_steps, h, heights, rates, ahead, group, plates, tyre, mass, qpos, qvel,
+                   qacc, gravity, accelerations, split, ctrl, warning_counts, warnings_before, addresses, force,
+                   running, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
     """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs).
-    ``mj``: the addresses of ``_FUNCTIONS``. ``accelerations``: the law reads the accelerometers (a
+    ``mj``: the addresses of ``FUNCTIONS``. ``accelerations``: the law reads the accelerometers (a
     forward pass per control step); ``split``: then the period's first ``mj_step`` (RK4) is run as its
     parts, the forward pass's position and velocity stages kept (module text)."""
-    body_adr, wheel_adr, force_adr = addresses[0], addresses[1], addresses[3]
+    body_adr, wheel_adr, force_adr = addresses[0], addresses[1], addresses[2]
+    road_dof, road_actuator = plates[0], plates[1]
     n = force.shape[0]
-    h_index = 0
+    j = 0  # physics steps done
     all_running = True
     observed = np.zeros((6, n))  # as sim.batch.physics.BatchedBuses.observe reads them
     for k in range(steps):
         if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
-            _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
-                   road_mass)
-            call_model_data(mj[1], model_ptr, data_ptr)
+            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
+                        tyre[2], mass, 1, h, qpos, qvel, ctrl)
+            call_model_data(mj[_FORWARD], model_ptr, data_ptr)
         for i in range(n):
             b, w = body_adr[i], wheel_adr[i]
             observed[0, i] = qpos[b] - qpos[w]
@@ -254,17 +156,17 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
             force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
             body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
         for sub in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
-            _drive(height[h_index], rate[h_index], acceleration[h_index], qpos, qvel, ctrl, addresses, tyre,
-                   road_mass)
+            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
+                        tyre[2], mass, 1, h, qpos, qvel, ctrl)
             if split and sub == 0:  # mj_step's own calls, its forward pass from the acceleration stage
-                call_model_data(mj[2], model_ptr, data_ptr)  # mj_checkPos
-                call_model_data(mj[3], model_ptr, data_ptr)  # mj_checkVel
-                call_model_data_int_int(mj[4], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)  # mj_forwardSkip
-                call_model_data(mj[5], model_ptr, data_ptr)  # mj_checkAcc
-                call_model_data_int(mj[6], model_ptr, data_ptr, 4)  # mj_RungeKutta
+                call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
+                call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
+                call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)
+                call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
+                call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
             else:
-                call_model_data(mj[0], model_ptr, data_ptr)
-            h_index += 1
+                call_model_data(mj[_STEP], model_ptr, data_ptr)
+            j += 1
         if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
             for i in range(n):
                 running[i] = False
@@ -275,12 +177,12 @@ def _episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, for
     return steps, all_running
 
 
-def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
-        diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
-        t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
-        Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
-    """Runs the episode of ``batch`` (reset) with ``controller_law`` (``law_of``), filling the columns and rows as
-    the Python loop does; returns the number of rows run.
+def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
+              diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
+              t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
+              Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
+    """Runs the episode of ``batch`` (a reset ``sim.batch.physics.BatchedBuses``) with ``controller_law``
+    (``law_of``), filling the columns and rows as its Python loop does; returns the number of rows run.
 
     Raises:
         Fallback: ``data.time`` did not advance as the road table assumed (the rows are then
@@ -288,30 +190,175 @@ def run(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_l
     """
     model, data = batch.model, batch.data
     h = model.opt.timestep
-    times, height, rate, acceleration = road_table(batch.road, data.time, h, steps * sub_steps)
+    physics_steps = steps * sub_steps
+    times, heights, rates, ahead = road_tables([[batch.road]], data.time, h, physics_steps)
     code, gains = controller_law
-    memory = memory_for(controller_law, batch.n)
     n = batch.n
     addresses = np.stack([np.arange(size)[where] for size, where in (
-        (model.nq, batch.body_dof), (model.nq, batch.wheel_dof), (model.nq, batch.road_dof),
-        (model.nu, batch.force_actuator), (model.nu, batch.road_actuator))]).astype(np.int64)
-    assert addresses.shape == (5, n)
+        (model.nq, batch.body_dof), (model.nq, batch.wheel_dof), (model.nu, batch.force_actuator))]).astype(np.int64)
+    plates = np.stack([np.arange(size)[where] for size, where in (
+        (model.nq, batch.road_dof), (model.nu, batch.road_actuator))]).astype(np.int64)
+    assert addresses.shape == (3, n) and plates.shape == (2, n)
     tyre = np.stack([batch.tyre_spring_length, batch.tyre_stiffness, batch.tyre_damping])
     accelerations = needs_accelerations(controller_law)
     split = accelerations and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    rows, _ = _episode(
-        np.array([mujoco_function(name) for name in _FUNCTIONS], dtype=np.int64), model._address,  # noqa: SLF001
-        data._address, code, gains, memory, np.nan if controller_limit is None else float(controller_limit),  # noqa: SLF001
-        np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps,
-        height, rate, acceleration, batch.qpos, batch.qvel, data.qacc, float(batch.gravity), accelerations, split,
-        batch.ctrl, batch._warning_counts,  # noqa: SLF001
-        batch.warnings_before, addresses, tyre, float(batch.road_mass), force, running,
+    rows, _ = _heave_episode(
+        mujoco_functions(), model._address, data._address, code, gains, memory_for(controller_law, n),  # noqa: SLF001
+        np.nan if controller_limit is None else float(controller_limit),
+        np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps, h,
+        heights, rates, ahead, np.zeros(n, dtype=np.int64), plates, tyre, np.full(n, float(batch.road_mass)),
+        batch.qpos, batch.qvel, data.qacc, float(batch.gravity), accelerations, split, batch.ctrl,
+        data.warning.number, batch.warnings_before, addresses, force, running,
         force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if rows == steps and data.time != times[-1]:
-        raise Fallback(f"data.time {data.time!r} after {steps * sub_steps} steps, the road table has "
-                           f"{times[-1]!r}")
-    control = times[:rows * sub_steps:sub_steps]
-    t_column[:rows] = control
-    w_column[:rows] = height[:rows * sub_steps:sub_steps]
-    w_rate_column[:rows] = rate[:rows * sub_steps:sub_steps]
+        raise Fallback(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
+    t_column[:rows] = times[:rows * sub_steps:sub_steps]
+    w_column[:rows] = heights[:rows * sub_steps:sub_steps, 0, 0]
+    w_rate_column[:rows] = rates[:rows * sub_steps:sub_steps, 0, 0]
     return rows
+
+
+@cached_njit
+def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
+    """Column ``column`` of copy i's (qpos, qvel, qacc, sensordata, 0, 1) row."""
+    if column < q:
+        return qpos[i * q + column]
+    if column < 2 * q:
+        return qvel[i * q + column - q]
+    if column < 3 * q:
+        return qacc[i * q + column - 2 * q]
+    if column < 3 * q + s:
+        return sensordata[i * s + column - 3 * q]
+    return 0.0 if column == 3 * q + s else 1.0
+
+
+@cached_njit
+def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
+    """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations ``kinds``
+    (into their rows of ``observed``)."""
+    n = x.shape[0]
+    for kind in kinds:
+        for i in range(n):
+            for corner in range(corners):
+                e = kind * corners + corner
+                value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                         - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+                observed[kind, i * corners + corner] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc,
+                                                                                 sensordata)
+
+
+@cached_njit
+def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, steps, sub_steps, h,
+                  times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
+                  force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
+                  a, b, x, cc, y, sources, kinds):  # pragma: no cover - compiled
+    """The loop of ``BatchedBusEpisodes._python_loop``; returns (DONE, steps) or (why, step) for a Fallback.
+    Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
+    in step order, where the trace's own layout (a column per line) measured 1.7 times slower."""
+    n = sources.shape[1]
+    corners = x.shape[1] // 6
+    total = n * corners
+    observed = np.zeros((6, total))
+    forces = np.empty(total)
+    j = 0  # physics steps done
+    for step in range(steps):
+        _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, cc, y)
+        law(code, gains, memory, controller_limit, observed, forces)
+        for f in range(total):
+            if not np.isfinite(forces[f]):
+                return NON_FINITE_FORCE, step
+        for f in range(total):
+            value = loop_kernels.clip(forces[f], force_limit)  # np.clip(forces, -limit, limit): finite
+            forces[f] = value
+            ctrl[force_actuator[f]] = value
+        call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)  # sensors skipped
+        for i in range(n):
+            for col in range(q):
+                sources[step, i, col] = qpos[i * q + col]
+                sources[step, i, q + col] = qvel[i * q + col]
+                sources[step, i, 2 * q + col] = qacc[i * q + col]
+            for corner in range(corners):
+                sources[step, i, 3 * q + corner] = forces[i * corners + corner]
+            sources[step, i, 3 * q + corners] = times[j]
+        call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
+        call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
+        call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
+        if warning_counts.sum() != warnings_before:
+            return WARNING, step
+        call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+        j += 1
+        for _ in range(1, sub_steps):
+            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
+                        corners, h, qpos, qvel, ctrl)
+            call_model_data(mj[_STEP], model_ptr, data_ptr)
+            j += 1
+        _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, corners, h,
+                    qpos, qvel, ctrl)
+        call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+        if warning_counts.sum() != warnings_before:
+            return WARNING, step
+    return DONE, steps
+
+
+def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuator: np.ndarray,
+             sources: np.ndarray, warnings_before: int) -> int:
+    """Runs the loop of ``episodes`` (a ``sim.batch.bus_batched.BatchedBusEpisodes`` reset and forwarded,
+    its plates and gather set) with ``controller_law`` (``law_of``), filling ``sources`` (steps, copies,
+    ``trace_source_width``: the last two columns 0 and 1 already); returns DONE, NON_FINITE_FORCE or WARNING.
+
+    Raises:
+        Fallback: ``data.time`` did not advance as the road table assumed.
+    """
+    model, data = episodes.model, episodes.data
+    h = model.opt.timestep
+    physics_steps = episodes.steps * episodes.n_sub_steps
+    times, heights, rates, ahead = road_tables([road.roads for road in episodes.roads_by_group], data.time, h,
+                                               physics_steps)
+    road_dof, wheel_dof, actuator, length, k, c, mass = episodes.plate_arrays
+    a, b, x, cc, y = episodes.gather
+    code, gains = controller_law
+    corners = len(episodes.layouts[0].corners)
+    status, _ = _body_episode(
+        mj, model._address, data._address, code, gains,  # noqa: SLF001
+        memory_for(controller_law, episodes.n_copies * corners),
+        np.nan if controller_limit is None else float(controller_limit),
+        np.nan if episodes.force_limit is None else float(episodes.force_limit), episodes.steps,
+        episodes.n_sub_steps, h, times, heights, rates, ahead, episodes.road_of_copy.astype(np.int64),
+        *(np.ascontiguousarray(v, dtype=np.int64) for v in (road_dof, wheel_dof, actuator)),
+        *(np.ascontiguousarray(v, dtype=float) for v in (length, k, c, mass)),
+        force_actuator.astype(np.int64), data.qpos, data.qvel, data.qacc, data.sensordata, data.ctrl,
+        data.warning.number, warnings_before, episodes.nq, episodes.ns,
+        *(np.ascontiguousarray(v) for v in (a.astype(np.int64), b.astype(np.int64), x, cc.astype(np.int64), y)),
+        sources, _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED)
+    if status == DONE and data.time != times[-1]:
+        raise Fallback(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
+    return status
+
+
+@cached_njit
+def _evaluate_tables(sources, a, b, x, c, y):  # pragma: no cover - compiled
+    """``StationLayout.trace_rows`` of every copy: out[e, i, r] = sources[r, i, a[e]] - x[i, e] sources[r, i, b[e]]
+    + y[i, e] sources[r, i, c[e]], element by element the same operations."""
+    rows, n, entries = sources.shape[0], sources.shape[1], a.shape[0]
+    out = np.empty((entries, n, rows))
+    for i in range(n):  # this order reads each source row once and keeps the written lines in cache
+        for r in range(rows):
+            for e in range(entries):
+                out[e, i, r] = (sources[r, i, a[e]] - x[i, e] * sources[r, i, b[e]]) + y[i, e] * sources[r, i, c[e]]
+    return out
+
+
+def trace_tables(layouts, sources: np.ndarray) -> np.ndarray:
+    """Every copy's ``layout.trace_rows(sources[:, i])`` at once, as one array (columns, copies, rows):
+    copy i's trace table is ``out[:, i, :].T``, and one column of every copy ``out[k]``, contiguous
+    (what ``sim.batch.metrics.bus_rows`` reads). A test holds it to ``trace_rows``.
+
+    Raises:
+        Fallback: the copies' gathers differ in more than their lever arms.
+    """
+    gathers = [layout._row_gather for layout in layouts]  # noqa: SLF001
+    a, b, _, c, _ = gathers[0]
+    if any(not (np.array_equal(g[0], a) and np.array_equal(g[1], b) and np.array_equal(g[3], c)) for g in gathers):
+        raise Fallback("the copies' trace addresses differ")
+    x, y = np.stack([g[2] for g in gathers]), np.stack([g[4] for g in gathers])
+    return _evaluate_tables(sources, a.astype(np.int64), b.astype(np.int64), x, c.astype(np.int64), y)

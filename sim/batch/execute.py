@@ -92,12 +92,11 @@ def plan(chunk: Sequence[Run]) -> tuple[str, str]:
         if law is None and is_coupled(first.controller):  # physics.run_batched_episodes: compiled only
             return ALONE, f"{first.controller}: a whole-vehicle controller whose law is not compiled ({reason})"
     else:
-        from sim.batch import bus_compiled_loop
         from sim.suite.episode import build_controller
 
         # the bus's batched loop runs one vectorised instance over every corner of every copy
         law, reason = compiled_loop.law_and_reason(build_controller(first.design, first.controller))
-        if law is not None and bus_compiled_loop.functions() is None:
+        if law is not None and compiled_loop.mujoco_functions() is None:
             law, reason = None, "MuJoCo's C functions of the bus's step not found in the bindings' library"
     return (BATCHED, reason) if law is None else (COMPILED, reason)
 

@@ -264,8 +264,8 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
-        rows = compiled_loop.run(batch, law, ctrl.force_limit_n, force_limit, DIVERGED_FORCE_N, DIVERGED_LIMIT,
-                                 *loop_arguments[1:])
+        rows = compiled_loop.run_heave(batch, law, ctrl.force_limit_n, force_limit, DIVERGED_FORCE_N,
+                                       DIVERGED_LIMIT, *loop_arguments[1:])
     else:
         rows = _python_loop(batch, ctrl, *loop_arguments)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]

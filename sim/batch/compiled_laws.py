@@ -1,0 +1,97 @@
+"""The control laws the compiled batched loop runs (``sim.batch.compiled_loop``), every vehicle.
+
+Passive, the PID family, the sky/ground dampers and the linear state-space laws of
+``sim.batch.linear_law`` (lqr, hinf, h2; on the quarter bus also modal_skyhook, roll_skyhook and
+full_lqr by their matrices), each only in its library form: a subclass that changes
+``__call__``, ``reset`` or ``clip`` keeps the Python loop. ``law`` computes the forces of every
+copy (or every corner of every copy) with the same IEEE operations in the same order as the
+controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers import pid_compiled
+from controllers.numba_cache import cached_njit
+from sim.batch import linear_law, loop_kernels
+from sim.batch.mujoco_calls import mj_step_address
+
+# Law codes of ``law``.
+PASSIVE, PID, DAMPERS, LINEAR = 0, 1, 2, 3
+
+
+def law_of(controller) -> tuple[int, np.ndarray] | None:
+    """(law code, parameters) of ``controller`` when its law is compiled here, else None."""
+    return law_and_reason(controller)[0]
+
+
+def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
+    """``law_of``'s answer and, in words, why: the law compiled, or why the Python loop runs instead
+    (the sweep's plan prints it, ``sim.batch.execute.plan``)."""
+    from controllers.base import Controller
+    from controllers.passive import Passive
+    from controllers.pid import PID as PIDController
+    from controllers.skyhook import Dampers
+
+    kind = type(controller)
+    if kind.clip is not Controller.clip:
+        return None, f"{kind.__name__}: its own clip, which the compiled loop does not call"
+    if mj_step_address() is None:
+        return None, "MuJoCo's C mj_step not found in the bindings' library"
+    if isinstance(controller, Passive) and kind.__call__ is Passive.__call__:
+        return (PASSIVE, np.zeros(0)), "law passive"
+    if isinstance(controller, PIDController) and kind.__call__ is PIDController.__call__ \
+            and kind.reset is PIDController.reset:
+        return (PID, np.array([controller.kp, controller.ki, controller.kd, controller.control_period_s,
+                               controller.setpoint_m])), "law PID"
+    if isinstance(controller, Dampers) and kind.__call__ is Dampers.__call__:
+        params = controller.params
+        return (DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])), \
+            "law sky/ground dampers"
+    matrices, reason = linear_law.matrices_and_reason(controller)
+    if matrices is not None:
+        return (LINEAR, linear_law.pack(matrices)), reason
+    return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
+                  "dampers and the linear state-space laws of sim/batch/linear_law.py are)")
+
+
+def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
+    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a column each."""
+    code, gains = controller_law
+    return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies))
+
+
+def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
+    """Whether ``law`` reads the accelerometers (rows 2 and 4 of its observations)."""
+    code, gains = controller_law
+    return code == LINEAR and linear_law.needs_accelerations(gains)
+
+
+@cached_njit
+def law(code, gains, memory, limit, observed, force):  # pragma: no cover - compiled
+    """The controller's forces for every copy (or corner) into ``force``, as its ``__call__`` on
+    arrays of the observations ``observed`` (rows in ``sim.suite.layout.OBSERVATIONS`` order; the
+    accelerations, rows 2 and 4, are read only by a law that ``needs_accelerations``);
+    ``memory`` is its state (``memory_for``: the PID's integral term, the linear law's z and last
+    force), ``limit`` its force limit (NaN: none)."""
+    n = force.shape[0]
+    if code == PASSIVE:
+        for i in range(n):
+            force[i] = 0.0
+        return
+    if code == LINEAR:  # sim.batch.linear_law, its last force the clipped one, as the controllers keep it
+        linear_law.step(gains, memory, observed, force)
+        last = memory[int(gains[0])]
+        for i in range(n):
+            force[i] = loop_kernels.clip(force[i], limit)
+            last[i] = force[i]
+        return
+    for i in range(n):
+        if code == PID:  # controllers.pid.pid_law, as PID.__call__ runs it
+            f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[0, i],
+                                           observed[0, i], observed[1, i])
+            memory[0, i] = integral
+        else:  # DAMPERS: controllers.skyhook.Dampers.__call__
+            f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
+        force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
