@@ -1,7 +1,7 @@
 """``--backend warp`` (sim.batch.warp_backend): MuJoCo Warp's float32 worlds against the C float64 loop.
 
 The reference is the C batched loop (``run_batched_episodes``, bit for bit the episode loop:
-tests/test_batch_compiled_loop.py) on the same plants, roads and controllers. The Warp
+tests/test_compiled_loop.py) on the same plants, roads and controllers. The Warp
 traces are float32 arithmetic: the error of every column, as a fraction of that column's
 peak in the C trace, is held to ``TOLERANCE`` (measured on Warp's CPU device: at most
 1.2e-5, the PID's force on the bump, docs/warp.md). The tests that run Warp are slow (its CPU
