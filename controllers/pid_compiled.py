@@ -1,5 +1,5 @@
 """The PID law of ``controllers.pid`` compiled with numba, for the compiled loops of ``sim.batch``
-(``compiled_loop.law`` calls ``law``).
+(``sim.batch.compiled_laws.law`` calls ``law``).
 
 ``law`` is ``controllers.pid.pid_law`` itself, compiled: one text of the law, so the Python
 controller and the compiled loops do the same IEEE operations in the same order
