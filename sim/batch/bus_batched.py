@@ -48,10 +48,24 @@ from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
 from sim.suite.fast_episode import run_fast_bus_episode
+from sim.suite.layout import drive_road_plates
 from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
 
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
+
+
+class _PlateRoads:
+    """Every plate's road of a batch as one road of ``drive_road_plates``: ``at(t)`` is each (copy, corner)
+    plate's height and rate, copy i's those of its road group ``group[i]``, each distinct road evaluated once."""
+
+    def __init__(self, roads, group: np.ndarray):
+        self.roads, self.group = roads, group
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        values = [road.values(t) for road in self.roads]
+        return (np.array([v[0] for v in values], dtype=float)[self.group].ravel(),
+                np.array([v[1] for v in values], dtype=float)[self.group].ravel())
 
 
 class BatchedBusEpisodes:
@@ -119,20 +133,10 @@ class BatchedBusEpisodes:
         return road.ravel(), wheel.ravel(), actuator.ravel(), *(rows[:, :, k].ravel() for k in range(3, 7))
 
     def _drive_road(self, t: float) -> None:
-        """``StationLayout.drive_road`` of every copy: the same operations, in the same order, on arrays."""
-        road_dof, wheel_dof, actuator, length, k, c, mass = self.plate_arrays
-        h = self.timestep
-        hh = h * h
-        roads, group = self.roads_by_group, self.road_of_copy  # each distinct road evaluated once
-        values = [road.values(t) for road in roads]
-        w = np.array([v[0] for v in values], dtype=float)[group].ravel()
-        w_dot = np.array([v[1] for v in values], dtype=float)[group].ravel()
-        w_next = np.array([road.values(t + h)[0] for road in roads], dtype=float)[group].ravel()
-        qpos, qvel, ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
-        qpos[road_dof] = w
-        qvel[road_dof] = w_dot
-        tyre_force = -k * ((qpos[wheel_dof] - w) - length) - c * (qvel[wheel_dof] - w_dot)
-        ctrl[actuator] = 2.0 * (w_next - w - w_dot * h) / hh + tyre_force / mass
+        """``drive_road_plates`` on every plate of every copy at once (the quarter bus's batch calls it too):
+        ``StationLayout.drive_road``'s operations, in its order, on arrays."""
+        drive_road_plates(self._plate_roads, t, self.timestep, self.data.qpos, self.data.qvel, self.data.ctrl,
+                          *self.plate_arrays)
 
     def _corner_observation(self) -> dict:
         """Every copy's ``StationLayout.corner_observations_of``, flattened copy by copy."""
@@ -175,6 +179,7 @@ class BatchedBusEpisodes:
         corners = self.layouts[0].corners
         self.timestep = model.opt.timestep
         self.plate_arrays = self._plates()
+        self._plate_roads = _PlateRoads(self.roads_by_group, self.road_of_copy)
         gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
         for g in gathers[1:]:
             if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
