@@ -30,7 +30,7 @@ def _design(kind: str, params: RobustParams, name: str) -> Synthesis:
     return synthesise(kind, params, name)
 
 
-class _Robust(Controller):
+class RobustController(Controller):
     """The synthesised controller of the module text. Vectorised over buses."""
 
     Params = RobustParams
@@ -83,13 +83,13 @@ class _Robust(Controller):
                                 s.c + s.d @ m @ np.outer(g, s.c), s.d @ m, sampled=False)
 
 
-class HInf(_Robust):
+class HInf(RobustController):
     """H-infinity output feedback (``controllers.robust_design``: SB10AD, verified gamma bisection)."""
 
     kind = "hinf"
 
 
-class H2(_Robust):
+class H2(RobustController):
     """H2 (LQG-like) output feedback (``control.h2syn``)."""
 
     kind = "h2"

@@ -41,7 +41,7 @@ _ACCELERATIONS = (list(OBSERVATIONS).index("body_acceleration"), list(OBSERVATIO
 def matrices_and_reason(controller) -> tuple[tuple[np.ndarray, ...] | None, str]:
     """(A, B, C, D, S0) on ``INPUTS`` of ``controller`` when its law is one of the module text's in its
     library form (a subclass that changes how it computes its force keeps the Python loop), and why."""
-    from controllers.hinf import _Robust
+    from controllers.hinf import RobustController
     from controllers.lqr import LQR
     from controllers.one_station import OneStation
 
@@ -51,7 +51,7 @@ def matrices_and_reason(controller) -> tuple[tuple[np.ndarray, ...] | None, str]
     if isinstance(controller, LQR) and all(getattr(kind, name) is getattr(LQR, name)
                                            for name in ("__call__", "reset", "state_estimate")):
         return _lqr_matrices(controller), "law linear state space (lqr: gain and tyre estimator)"
-    if isinstance(controller, _Robust) and all(getattr(kind, name) is getattr(_Robust, name)
+    if isinstance(controller, RobustController) and all(getattr(kind, name) is getattr(RobustController, name)
                                                for name in ("__call__", "reset")):
         return _robust_matrices(controller), f"law linear state space ({controller.kind}: {len(controller._a)} states)"
     return None, ""
