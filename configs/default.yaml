@@ -290,6 +290,11 @@ controllers:             # parameters of each registered controller
     init_seed: 0
     init_scale: 0.1
     learn_online: true
+  rl_coupled:            # one PPO policy for the whole vehicle (controllers/rl_coupled.py, docs/rl.md)
+    weights:             # per vehicle: the policy trained on it (python -m sim.train --vehicle V --ctrl rl)
+      quarter_bus: controllers/weights/rl_default.pt   # one station: rl's
+      half_bus: controllers/weights/rl_coupled_half_bus.pt
+      full_bus: controllers/weights/rl_coupled_full_bus.pt
 
 rl:                      # Gymnasium environments and the RL baseline (sim/envs, docs/rl.md)
   control_period_s: 0.01 # the policy acts at 100 Hz; the force is held in between (a multiple of timestep_s)

@@ -17,7 +17,7 @@ register_lazy("h2", "controllers.hinf:H2")
 register_lazy("mpc", "controllers.mpc:MPC")  # OSQP, imported only when used (docs/robust.md, "MPC")
 # The whole-vehicle controllers (controllers.coupled.COUPLED; a test holds the two lists equal):
 # a plugin may not take their names.
-for _name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled", "full_mpc"):
+for _name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled", "full_mpc", "rl_coupled"):
     reserve_whole_vehicle(_name, "controllers.coupled")
 
 __all__ = ["Controller", "controller_class", "make", "names", "register", "register_lazy"]

@@ -160,6 +160,7 @@ class RollSkyhook(ModalSkyhook):
 from controllers.full_lqr import FullLQR  # noqa: E402
 from controllers.mpc_coupled import FullMPC  # noqa: E402  (OSQP only when built)
 from controllers.nn_coupled import NeuralCoupled  # noqa: E402  (torch and numba only when built)
+from controllers.rl_coupled import RLCoupled  # noqa: E402  (torch only when built)
 
 # The whole-vehicle controllers, by name: beside controllers.registry's (sim.suite.episode.build_bus_controller builds them).
 COUPLED: dict[str, type[WholeVehicleController]] = {
@@ -168,6 +169,7 @@ COUPLED: dict[str, type[WholeVehicleController]] = {
     "full_lqr": FullLQR,
     "nn_coupled": NeuralCoupled,
     "full_mpc": FullMPC,
+    "rl_coupled": RLCoupled,
 }
 
 

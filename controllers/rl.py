@@ -35,8 +35,8 @@ class RLParams:
     weights: str = DEFAULT_WEIGHTS
 
 
-def policy_network(inputs: int, hidden, activation: str = "tanh"):
-    """The actor: inputs -> hidden layers (tanh) -> one output, the force fraction before clipping."""
+def policy_network(inputs: int, hidden, activation: str = "tanh", outputs: int = 1):
+    """The actor: inputs -> hidden layers (tanh) -> ``outputs`` (one per station), the force fractions before clipping."""
     import torch
 
     if activation != "tanh":
@@ -45,16 +45,18 @@ def policy_network(inputs: int, hidden, activation: str = "tanh"):
     for size in hidden:
         layers += [torch.nn.Linear(width, int(size)), torch.nn.Tanh()]
         width = int(size)
-    layers.append(torch.nn.Linear(width, 1))
+    layers.append(torch.nn.Linear(width, int(outputs)))
     return torch.nn.Sequential(*layers).double()
 
 
-def load_policy(path, observations) -> tuple[object, dict]:
-    """Reads a policy file for the observation names ``observations``; returns (network, the file's data).
+def load_policy(path, observations, policy_format: str = POLICY_FORMAT, outputs: int = 1,
+                key: str = "controllers.rl.weights") -> tuple[object, dict]:
+    """Reads a policy file of ``policy_format`` for the observation names ``observations`` and
+    ``outputs`` forces; returns (network, the file's data).
 
     Raises:
-        UserError: the file is missing or not a policy file, or it was trained on another
-            observation space (one line naming the file and both spaces).
+        UserError: the file is missing or not a policy file of that format, or it was trained on
+            another observation space (one line naming the file and both spaces).
     """
     import torch
 
@@ -62,15 +64,17 @@ def load_policy(path, observations) -> tuple[object, dict]:
 
     resolved = resolve_path(path)
     if not pathlib.Path(resolved).is_file():
-        raise UserError(f"controllers.rl.weights: {str(path)!r}: no such policy file "
+        raise UserError(f"{key}: {str(path)!r}: no such policy file "
                         "(python -m sim.train --ctrl rl --out FILE writes one)")
     try:
         data = torch.load(resolved, map_location="cpu", weights_only=True)
     except Exception as error:  # not a torch file, or pickled objects weights_only refuses
         raise UserError(f"{resolved}: not a policy file torch.load(weights_only=True) can read: "
                         f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}") from None
-    if not isinstance(data, dict) or data.get("format") != POLICY_FORMAT or any(k not in data for k in _KEYS):
-        raise UserError(f"{resolved}: not a {POLICY_FORMAT!r} file (python -m sim.train --ctrl rl writes one)")
+    if not isinstance(data, dict) or data.get("format") != policy_format or any(k not in data for k in _KEYS):
+        found = data.get("format") if isinstance(data, dict) and isinstance(data.get("format"), str) else None
+        raise UserError(f"{resolved}: not a {policy_format!r} file"
+                        + (f" but a {found!r} one" if found else "") + " (python -m sim.train --ctrl rl writes one)")
     observations = list(observations)
     history = data["history"]
     trained = list(data["observations"])
@@ -88,7 +92,11 @@ def load_policy(path, observations) -> tuple[object, dict]:
         if not isinstance(tensor, torch.Tensor) or tensor.is_sparse or tensor.is_complex() \
                 or not bool(torch.isfinite(tensor).all()):
             raise UserError(f"{resolved}: weights {name} must be finite real dense tensors")
-    network = policy_network(size, data["hidden"], data["activation"])
+    last = state.get(f"{2 * len(data['hidden'])}.weight")
+    if last is None or last.ndim != 2 or last.shape[0] != outputs:
+        shape = None if last is None else tuple(last.shape)
+        raise UserError(f"{resolved}: the network's output (weights {shape}) is not {outputs} force(s)")
+    network = policy_network(size, data["hidden"], data["activation"], outputs)
     try:
         network.load_state_dict({k: v.double() for k, v in state.items()})
     except RuntimeError as error:
@@ -96,6 +104,51 @@ def load_policy(path, observations) -> tuple[object, dict]:
                         f"{str(error).splitlines()[0]}") from None
     network.eval()
     return network, data
+
+
+class PolicyRunner:
+    """A policy file's network run as the Gymnasium environments run it (module text): ``forces(frame)`` on
+    each policy period's frame (the observation's values in the file's order; one row per bus when batched)
+    gives the forces, one column per output, that are then held for ``hold`` control periods.
+
+    Raises:
+        UserError: the policy's period is not a whole number of control periods.
+    """
+
+    def __init__(self, network, data: dict, control_period_s: float, weights):
+        import torch
+
+        self._torch = torch
+        self.network = network
+        self.history = int(data["history"])
+        self.scales = np.asarray(data["observation_scales"], dtype=float)
+        self.force_scale_n = float(data["force_scale_n"])
+        self.policy_period_s = float(data["control_period_s"])
+        ratio = self.policy_period_s / control_period_s
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise UserError(f"{weights}: the policy acts every {self.policy_period_s:g} s, which is not a whole "
+                            f"number of control periods of {control_period_s:g} s (simulation.control_period_s)")
+        self.hold = int(round(ratio))
+        self.training = data.get("training", {})
+        self.reset()
+
+    def reset(self) -> None:
+        self._frames = None
+
+    def forces(self, frame: np.ndarray) -> np.ndarray:
+        """(rows, outputs) forces, N, of ``frame`` (names,) or (rows, names): the last ``history`` frames
+        scaled, through the network, clipped to [-1, 1], times the force scale (non-finite: NaN)."""
+        if self._frames is None:
+            self._frames = np.repeat(frame[..., None, :], self.history, axis=-2)
+        else:
+            self._frames = np.concatenate([self._frames[..., 1:, :], frame[..., None, :]], axis=-2)
+        inputs = self._frames.reshape(*frame.shape[:-1], -1) / self.scales
+        with self._torch.no_grad():
+            output = self.network(self._torch.from_numpy(np.atleast_2d(inputs))).numpy()
+        force = np.clip(output, -1.0, 1.0) * self.force_scale_n
+        if not np.all(np.isfinite(force)):
+            force = np.where(np.isfinite(force), force, math.nan)
+        return force
 
 
 @register("rl")
@@ -107,43 +160,23 @@ class RLController(Controller):
 
     def __init__(self, params: RLParams, control_period_s: float, force_limit_n: float | None = None):
         super().__init__(params, control_period_s, force_limit_n)
-        import torch
-
         from sim.suite.tasks import OBSERVATIONS
 
-        self._torch = torch
         self.names = tuple(OBSERVATIONS)
-        self.network, data = load_policy(params.weights, self.names)
-        self.history = int(data["history"])
-        self.scales = np.asarray(data["observation_scales"], dtype=float)
-        self.force_scale_n = float(data["force_scale_n"])
-        self.policy_period_s = float(data["control_period_s"])
-        ratio = self.policy_period_s / self.control_period_s
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise UserError(f"{params.weights}: the policy acts every {self.policy_period_s:g} s, which is not a whole "
-                            f"number of control periods of {self.control_period_s:g} s (simulation.control_period_s)")
-        self.hold = int(round(ratio))
-        self.training = data.get("training", {})
+        network, data = load_policy(params.weights, self.names)
+        self.policy = PolicyRunner(network, data, control_period_s, params.weights)
+        self.hold = self.policy.hold
         self.reset()
 
     def reset(self) -> None:
         self._calls = 0
-        self._frames = None
+        self.policy.reset()
         self._force = 0.0
 
     def __call__(self, observation):
         if self._calls % self.hold == 0:
             frame = np.stack([np.asarray(observation[name], dtype=float) for name in self.names], axis=-1)
-            if self._frames is None:
-                self._frames = np.repeat(frame[..., None, :], self.history, axis=-2)
-            else:
-                self._frames = np.concatenate([self._frames[..., 1:, :], frame[..., None, :]], axis=-2)
-            inputs = self._frames.reshape(*frame.shape[:-1], -1) / self.scales
-            with self._torch.no_grad():
-                output = self.network(self._torch.from_numpy(np.atleast_2d(inputs))).numpy()[:, 0]
-            force = np.clip(output, -1.0, 1.0) * self.force_scale_n
-            if not np.all(np.isfinite(force)):
-                force = np.where(np.isfinite(force), force, math.nan)
+            force = self.policy.forces(frame)[:, 0]
             self._force = float(force[0]) if frame.ndim == 1 else force
         self._calls += 1
         return self.clip(self._force)

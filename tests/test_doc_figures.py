@@ -92,6 +92,9 @@ _EXACT_CORNERS = ("python -c \"from sim.config import load_config; from sim.anal
                   "print(exact_corner_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=600']), "
                   "controller='passive'))\"")
 _EVALUATE = "python -m sim.envs.evaluate"
+# docs/rl.md: the bus's whole-vehicle policies (rl_coupled) on the cost they were trained on
+_EVALUATE_BUS = {v: f"python -m sim.envs.evaluate --vehicle {v} --ctrl passive skyhook lqr full_lqr rl rl_coupled"
+                 for v in ("half_bus", "full_bus")}
 _VALIDATE_QUARTER_FULL = "python -m sim.validate --vehicle quarter_bus --full"
 _RL_SWEEP = "python -m sim.batch configs/sweeps/rl.yaml"
 # issue 24: the spring and damper each controller adds, per vehicle and road (sim.analysis.effective)
@@ -144,6 +147,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
+SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
@@ -330,6 +334,26 @@ FIGURES = (
           ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)",
            ("8.961", "0.930", "**0.898**", "1.188", "0.918", "**0.898**", "18.520", "0.963")))
       for controller, figure in zip(("passive", "skyhook", "lqr", "hinf", "h2", "mpc", "nn", "rl"), row)),
+    *(Figure("docs/rl.md", f"| {label} | {scenario} | " + " | ".join(row) + " |", figure.strip("*"),
+             _EVALUATE_BUS[vehicle],
+             r"^\| " + re.escape(printed) + r" \| " + controller + r" \| ([\d.]+) \|")
+      for vehicle, label, rows in (
+          ("half_bus", "half bus", (
+              ("step 0.1 m", "step 0.1 m", ("5.214", "0.928", "0.880", "**0.869**", "0.964", "1.352")),
+              ("hump 0.08 m, 10 m/s", "hump 0.08 m, 10 m/s", ("1.412", "0.244", "**0.226**", "0.234", "0.235", "0.375")),
+              ("pothole 0.05 m left, 10 m/s", "pothole 0.05 m left, 10 m/s",
+               ("0.301", "0.244", "0.233", "**0.229**", "0.241", "0.448")),
+              ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("3.561", "0.487", "**0.466**", "0.467", "0.502", "0.684")),
+              ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("6.261", "0.950", "0.899", "**0.887**", "0.979", "1.053")))),
+          ("full_bus", "full bus", (
+              ("step 0.1 m", "step 0.1 m", ("5.214", "0.928", "0.880", "**0.869**", "0.964", "1.994")),
+              ("hump 0.08 m, 10 m/s", "hump 0.08 m, 10 m/s", ("1.412", "0.244", "**0.226**", "0.234", "0.235", "0.703")),
+              ("pothole 0.05 m left, 10 m/s", "pothole 0.05 m left, 10 m/s",
+               ("0.135", "0.120", "0.112", "**0.107**", "0.118", "0.532")),
+              ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("3.187", "0.478", "**0.455**", "0.472", "0.494", "0.910")),
+              ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("6.072", "0.922", "**0.867**", "0.976", "0.938", "1.327")))))
+      for scenario, printed, row in rows
+      for controller, figure in zip(("passive", "skyhook", "lqr", "full_lqr", "rl", "rl_coupled"), row)),
     Figure("docs/rl.md", "(0.318 against 0.111)", "0.318", _EVALUATE, r"^\| step 0\.1 m \| mpc \| [\d.]+ \| ([\d.]+) \|"),
     Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.150", _EVALUATE,
            r"^\| step 0\.1 m \| rl \| [\d.]+ \| ([\d.]+) \|"),
