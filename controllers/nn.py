@@ -197,6 +197,7 @@ class NeuralController(Controller):
                 raise ConfigError(f"{path}: {name} has shape {found}, controllers.nn wants {shape} "
                                   f"({self.sizes.n_inputs} inputs, n_linear={self.sizes.n_linear}, "
                                   f"n_nonlinear={self.sizes.n_nonlinear})")
+        self._check_objective(path, document.get("training"))
         with rh.torch.no_grad():
             for name in rh.WEIGHT_NAMES:
                 getattr(self.network, name).copy_(document["weights"][name].to(rh.torch.float64))
@@ -207,6 +208,20 @@ class NeuralController(Controller):
             if gain > bound:
                 raise ConfigError(f"{path}: the weights break the recurrence bound: beta + alpha ||WH||_1 = "
                                   f"{gain:.4g} > controllers.nn.recurrence_bound {bound!r}")
+
+    def _check_objective(self, path: pathlib.Path, training) -> None:
+        """Weights trained off line on the comfort objective (``python -m sim.train --objective comfort``) are a
+        controller only beside the P term they were trained with and frozen: on-line feedback-error learning
+        would teach them the P term's objective instead."""
+        if not (isinstance(training, dict) and training.get("objective") == "comfort"):
+            return
+        kp = training.get("kp")
+        if kp != self.params.kp:
+            raise ConfigError(f"{path}: weights trained on the comfort objective beside kp={kp!r}; "
+                              f"controllers.nn.kp is {self.params.kp!r} (set it to {kp!r})")
+        if self.params.learn_online:
+            raise ConfigError(f"{path}: weights trained off line on the comfort objective run frozen; set "
+                              "controllers.nn.learn_online=false (configs/nn_comfort.yaml)")
 
     # -- the control loop ---------------------------------------------------------------
     def reset(self) -> None:

@@ -28,6 +28,10 @@ skyhook``) over the last episode. The output file holds the weights, the full
 configuration and this training's description.
 Training starts from the configured initial weights (``init_seed``) unless
 ``--weights FILE`` gives a file to go on from.
+
+``--objective comfort`` (nn, quarter bus) trains the same network off line instead, by gradient
+descent on a comfort cost through a differentiable rollout of the linear plant
+(``sim.train_comfort``, ``sim.suite.comfort_training``).
 """
 
 from __future__ import annotations
@@ -69,7 +73,10 @@ def build_parser() -> cli.ArgumentParser:
                         help="controller to train: nn, nn_coupled (half/full bus), or rl (PPO on sim.envs, docs/rl.md)")
     parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (nn, nn_coupled: default run.vehicle "
                         "of the config; rl: default quarter_bus)")
-    parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations)")
+    parser.add_argument("--objective", default="fel", help="nn: fel (feedback-error learning on line, the default) or "
+                        "comfort (off line through a differentiable rollout of the linear quarter bus, docs/nn.md)")
+    parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations); "
+                        "--objective comfort: gradient steps (default 2000)")
     parser.add_argument("--episode-s", type=float, metavar="S", help="length of a training episode, s (nn: 2, rl: 5)")
     parser.add_argument("--seed", type=cli.seed, default=0, metavar="N", help="seed of the random roads")
     parser.add_argument("--out", type=pathlib.Path, default=DEFAULT_OUT, metavar="FILE", help="weights file to write")
@@ -88,10 +95,18 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _train(args, argv) -> int:
+    from sim.train_comfort import OBJECTIVES, train_comfort
+
+    if args.objective not in OBJECTIVES:
+        raise UserError(f"--objective {args.objective!r}: choose one of {', '.join(OBJECTIVES)}")
     if args.ctrl == "rl":  # PPO on the batched Gymnasium env (sim.envs.train_cli, docs/rl.md)
+        if args.objective != "fel":
+            raise UserError(f"--objective {args.objective}: for --ctrl nn; --ctrl rl trains on its own reward")
         from sim.envs.train_cli import train_rl
 
         return train_rl(args, argv, PROG, _check_writable)
+    if args.objective == "comfort":
+        return train_comfort(args, argv, PROG, _network_config, _check_writable)
     return _train_network(args, argv)
 
 

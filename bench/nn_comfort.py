@@ -1,0 +1,144 @@
+"""The paper's network trained on the comfort objective directly (issue 24), with seeds: ``python bench/nn_comfort.py``.
+
+Every trained row is ``python -m sim.train --ctrl nn --objective comfort --seed k --set
+controllers.nn.init_seed=k`` (k = 0..4: the training roads and the initial weights; the off-line descent of
+``sim.suite.comfort_training``, 2000 gradient steps), with the P term of Fig. 3 beside the network
+(``controllers.nn.kp`` 126 143 N/m, the default) or without it (``--set controllers.nn.kp=0.0``), each run in
+MuJoCo by ``controllers.nn`` frozen (``learn_online=false``) beside the same P term. Beside them, one run each:
+the shipped ``nn`` (P-taught by feedback-error learning, learning on line, as ``sim.run --ctrl nn`` runs it),
+skyhook, the LQR and the passive bus, at their configured gains. Default config (20 kN), 5 s, on the 0.1 m
+step, the 0.08 m bump at 10 m/s and ISO C at 20 m/s (run.seed 0). Cells: mean +/- sample standard deviation
+[the worst seed: the largest value] (``bench/nn_variants.py``'s ``summary``).
+
+The shipped file ``controllers/weights/nn_comfort.pt`` is seed 0 with the P term, the default command's, a
+rule fixed before any seed was evaluated; the script says whether seed 0 gives that file's weights here.
+``--seeds N`` (default 5), ``--iterations N`` (gradient steps, default 2000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from nn_variants import ROADS, evaluate, same_weights, summary  # noqa: E402
+
+from sim.suite.comfort_training import DEFAULT_STEPS  # noqa: E402
+
+KP = 126143.0
+VARIANTS = (("P term beside (Fig. 3)", KP), ("no P term", 0.0))
+COLUMNS = (("Wk RMS m/s2", "wk_rms_body_acc_m_s2", 1.0, ".3f"), ("VDV m/s1.75", "vdv_m_s1_75", 1.0, ".3f"),
+           ("overshoot %", "overshoot_pct", 1.0, ".1f"), ("settling s", "settling_time_s", 1.0, ".3f"),
+           ("RMS travel mm", "rms_suspension_travel_m", 1e3, ".2f"), ("peak travel mm", "peak_deflection_m", 1e3, ".1f"),
+           ("RMS tyre load %", "rms_tyre_load_ratio", 100.0, ".2f"), ("RMS force kN", "rms_force_n", 1e-3, ".2f"))
+SHIPPED = ROOT / "controllers" / "weights" / "nn_comfort.pt"
+HELD_OUT_SEED = 100  # training_roads(100): roads no row was trained on (the rows train on seeds 0..4)
+
+
+def held_out_cost(overrides: list[str], controller: str = "nn") -> dict[str, float]:
+    """The training cost's terms of ``controller`` run in MuJoCo (fast_episode) on the held-out roads, 2 s each."""
+    import numpy as np
+    import torch
+
+    from sim.config import load_config
+    from sim.suite import comfort_rollout as cr
+    from sim.suite.comfort_training import training_roads
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["simulation.duration_s=2.0", *overrides])
+    columns = {"deflection": [], "tyre_deflection": [], "force": [], "body_acc": []}
+    for road in training_roads(HELD_OUT_SEED, 2.0):
+        with np.errstate(all="ignore"):
+            result = run_fast_episode(config, controller, "step", 0, road_profile=road)
+        if not result.ok:
+            raise RuntimeError(f"{controller} on a held-out road with {overrides}: {result.message}")
+        trace = result.trace
+        for name, values in (("deflection", trace["Y1"] - trace["Y2"]), ("tyre_deflection", trace["Y2"] - trace["W"]),
+                             ("force", trace["F"]), ("body_acc", trace["body_acc"])):
+            columns[name].append(values)
+    run = {name: torch.as_tensor(np.array(values).T) for name, values in columns.items()}
+    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1.0 / config.simulation.control_period_s),
+                                            run["force"].shape[0]))
+    return {name: float(value) for name, value in cr.cost_terms(run, h, cr.CostWeights()).items()}
+
+
+def frozen(path: pathlib.Path, kp: float) -> list[str]:
+    return [f"controllers.nn.weights={json.dumps(str(path))}", "controllers.nn.learn_online=false",
+            f"controllers.nn.kp={kp!r}"]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5, help="training seeds per row (default 5)")
+    parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS, help=f"gradient steps (default {DEFAULT_STEPS})")
+    args = parser.parse_args(argv)
+    if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000:
+        print("bench/nn_comfort.py: --seeds must be in 1..100 and --iterations in 1..100,000", file=sys.stderr)
+        return 2
+    import torch
+
+    from sim import train
+
+    started = time.perf_counter()
+    rows, costs = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for label, kp in VARIANTS:
+            runs, first, last = [], [], []
+            for seed in range(args.seeds):
+                path = pathlib.Path(folder) / f"c{kp:g}_{seed}.pt"
+                code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations",
+                                   str(args.iterations), "--seed", str(seed), "--out", str(path),
+                                   "--set", f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}"])
+                if code != 0:
+                    raise RuntimeError(f"training {label} seed {seed} failed ({code})")
+                if kp == KP and seed == 0 and args.iterations == DEFAULT_STEPS and SHIPPED.exists():
+                    same = same_weights(path, SHIPPED)
+                    print(f"note: seed 0 with the P term {'gives' if same else 'does NOT give'} {SHIPPED.name}'s "
+                          "weights here", file=sys.stderr)
+                training = torch.load(path, weights_only=True)["training"]
+                first.append(training["cost_first"])
+                last.append(training["cost_last"])
+                runs.append(evaluate(frozen(path, kp)))
+                runs[-1]["held_out"] = held_out_cost(frozen(path, kp))
+                print(f"{label}, seed {seed}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
+            rows.append((f"comfort-trained nn, {label}, frozen", args.seeds, runs))
+            costs.append((label, first, last))
+    for label, name in (("shipped nn (FEL, P teacher, learning on line)", "nn"), ("skyhook", "skyhook"),
+                        ("lqr", "lqr"), ("passive", "passive")):
+        metrics = evaluate([], name)
+        metrics["held_out"] = held_out_cost([], name)
+        rows.append((label, 1, [metrics]))
+    for road_label, road, _ in ROADS:
+        print(f"\n**comfort-trained nn, {road_label}, 5 s**\n")
+        print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
+        print("|---|---:|" + "---|" * len(COLUMNS))
+        for label, seeds, runs in rows:
+            cells = [summary([scale * r[road][metric] if r[road][metric] is not None else None for r in runs],
+                             digits, metric == "settling_time_s") for _, metric, scale, digits in COLUMNS]
+            print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
+    terms = ("total", "comfort", "travel", "tyre", "force", "stop")
+    print(f"\n**the training cost on held-out roads (training_roads({HELD_OUT_SEED}), 16 roads of 2 s), run in "
+          "MuJoCo**\n")
+    print("| controller | seeds | " + " | ".join(f"J {t}" if t == "total" else t for t in terms) + " |")
+    print("|---|---:|" + "---|" * len(terms))
+    for label, seeds, runs in rows:
+        print(f"| {label} | {seeds} | " + " | ".join(summary([r["held_out"][t] for r in runs], ".4f", False)
+                                                    for t in terms) + " |")
+    print("\n**the training cost (16 training roads, 2 s each), before and after the descent**\n")
+    print("| variant | seeds | cost at the initial weights | cost after training |")
+    print("|---|---:|---|---|")
+    for label, first, last in costs:
+        print(f"| {label} | {len(first)} | {summary(first, '.4g', False)} | {summary(last, '.4g', False)} |")
+    print(f"\n({time.perf_counter() - started:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""``python -m sim.train --ctrl nn --objective comfort``: the paper's network trained off line on the comfort
+cost through a differentiable rollout of the linear quarter bus (``sim.suite.comfort_training``, docs/nn.md).
+
+``--iterations`` counts gradient steps here (default ``comfort_training.DEFAULT_STEPS``), each over every
+training road; ``--seed`` draws the training roads; ``controllers.nn.init_seed`` (or ``--weights``) the
+starting weights; ``controllers.nn.kp`` the P term beside the network (0: none). The file is read by
+``controllers.nn`` with ``controllers.nn.learn_online: false`` and the same ``kp``
+(configs/nn_comfort.yaml): it refuses other settings.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from sim.errors import UserError
+
+OBJECTIVES = ("fel", "comfort")  # feedback-error learning on line (the paper's scheme) | off line on comfort
+
+
+def check_linear(config) -> None:
+    """The rollout is the linear quarter bus with ideal sensors and actuator: anything else is refused."""
+    from sim.errors import ConfigError
+    from sim.suite.comfort_rollout import OBSERVABLE
+
+    if config.run.vehicle != "quarter_bus":
+        raise UserError(f"--vehicle {config.run.vehicle}: --objective comfort trains on the quarter bus only "
+                        "(its linear rollout); use --vehicle quarter_bus")
+    on = [name for name, value in vars(config.nonlinear).items() if value is True]
+    if on:
+        raise ConfigError(f"nonlinear.{on[0]}: true; --objective comfort rolls out the linear plant: "
+                          "set every nonlinear switch false")
+    for key in ("bandwidth_hz", "rate_limit_n_s"):
+        if getattr(config.actuator, key) is not None:
+            raise ConfigError(f"actuator.{key}: {getattr(config.actuator, key)!r}; --objective comfort models an "
+                              "ideal actuator (null), clipped at actuator.force_limit_n")
+    noisy = [name for name, value in vars(config.sensors).items() if value]
+    if noisy:
+        raise ConfigError(f"sensors.{noisy[0]}: {getattr(config.sensors, noisy[0])!r}; --objective comfort "
+                          "models perfect sensors (0)")
+    params = config.controllers["nn"]
+    for name, scale in params["inputs"].items():
+        if scale is not None and name not in OBSERVABLE:
+            raise ConfigError(f"controllers.nn.inputs.{name}: {scale!r}; --objective comfort models the inputs "
+                              f"{', '.join(OBSERVABLE)} (set the others null)")
+
+
+def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
+    """Trains and writes the weights file; 1 (nothing written) if the descent fails."""
+    import torch
+    from tqdm import tqdm
+
+    from sim.suite import comfort_training
+    from sim.suite.episode import build_vehicle_controller
+
+    if args.ctrl != "nn":
+        raise UserError(f"--ctrl {args.ctrl!r}: --objective comfort trains the quarter bus's nn; use --ctrl nn")
+    config = network_config(args)
+    check_linear(config)
+    steps = args.iterations or comfort_training.DEFAULT_STEPS
+    controller = build_vehicle_controller(config, "nn", "quarter_bus")
+    check_writable(args.out)
+    network = controller.learnt_network()
+    torch.set_num_threads(1)  # tiny tensors: threads only add overhead (and the machine is shared)
+    with tqdm(total=steps, unit="step", disable=args.quiet, file=sys.stderr, desc="training nn on comfort") as bar:
+        def progress(done, cost):
+            bar.update(done)
+            bar.set_postfix_str(f"cost {cost:.4g}")
+
+        log = comfort_training.train(network, config, args.episode_s, args.seed, steps, progress=progress)
+    if log.failed is not None:
+        print(f"{prog}: {log.failed}; no weights written", file=sys.stderr)
+        return 1
+    params = controller.params
+    training = {
+        "objective": "comfort",
+        "method": "off line: Adam through the differentiable rollout of the linear quarter bus "
+                  "(sim/suite/comfort_rollout.py), full batch",
+        "iterations": steps,
+        "gradient_steps": steps,
+        "learning_rate": comfort_training.LEARNING_RATE,
+        "roads": f"training_roads() of sim/suite/comfort_training.py: {comfort_training.ROADS} roads, half ISO C "
+                 "at 10-25 m/s, half (1 - cos) bumps or holes +/-[0.02, 0.12] m",
+        "episode_s": args.episode_s,
+        "seed": args.seed,
+        "cost_weights": vars(comfort_training.cr.CostWeights()).copy(),
+        "cost_first": log.costs[0],
+        "cost_last": log.costs[-1],
+        "final_terms": log.final_terms,
+        "kp": params.kp,
+        "learn_online": False,
+        "started_from": args.weights or f"init_seed={params.init_seed}, init_scale={params.init_scale}",
+        "command": " ".join([prog, *(argv if argv is not None else sys.argv[1:])]),
+    }
+    from controllers import recurrent_hybrid as rh
+
+    try:
+        rh.save_weights(args.out, network, controller.input_names, config.to_dict(), training)
+    except OSError as error:
+        raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
+    print(f"trained {steps} gradient steps on the comfort cost; cost {log.costs[0]:.4g} -> {log.costs[-1]:.4g} "
+          f"(kp {params.kp:g}); wrote {args.out}; run it frozen: --set controllers.nn.learn_online=false")
+    return 0

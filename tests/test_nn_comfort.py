@@ -1,0 +1,187 @@
+"""The network trained on the comfort objective (issue 24): the differentiable rollout against MuJoCo and the
+reference, the Wk filter, the descent, and the weights file through sim.train and sim.run."""
+
+import numpy as np
+import pytest
+import torch
+
+from controllers import recurrent_hybrid as rh
+from models.vehicle import from_plant
+from sim import run, train
+from sim.analysis import reference as ref
+from sim.analysis.comfort import weighted_acceleration
+from sim.config import load_config
+from sim.roads.base import BumpRoad
+from sim.suite import comfort_rollout as cr
+from sim.suite import comfort_training
+from sim.suite.fast_episode import run_fast_episode
+
+STEPS = 1500
+ROAD = BumpRoad(0.08, 3.0, 10.0, 2.0)
+T = np.arange(STEPS) * 1e-3
+FORCES = 3000.0 * np.sin(2 * np.pi * 1.3 * T) + 1500.0 * np.sin(2 * np.pi * 7.0 * T)  # a fixed sequence, N
+
+
+class Replay:
+    """Applies FORCES, one per control period, whatever it observes."""
+
+    name = "replay"
+
+    def __init__(self):
+        self.k = 0
+
+    def reset(self):
+        self.k = 0
+
+    def __call__(self, observation):
+        self.k += 1
+        return FORCES[self.k - 1]
+
+
+def _config(*overrides):
+    return load_config(None, [f"simulation.duration_s={STEPS * 1e-3!r}", *overrides])
+
+
+def _held(matrices, free, forces):
+    """The rollout's plant (free response plus the held forces), in numpy."""
+    held, states = np.zeros(4), []
+    for k, force in enumerate(forces):
+        states.append(free[k] + held)
+        held = matrices.phi @ held + matrices.gamma * force
+    return np.array(states)
+
+
+def test_the_rollouts_plant_is_mujocos_and_the_references_for_a_fixed_force_sequence():
+    """The exact discretisation (ZOH force, the plate's quadratic drive) against MuJoCo's RK4 run: 1e-7 of
+    each column's peak (measured 1.7e-8 on Y2'); against the reference's continuous road (DOP853), which
+    MuJoCo's plate follows piecewise-quadratically: 1e-5 (measured below)."""
+    config = _config()
+    matrices = cr.loop_matrices(config.plant, config.simulation.timestep_s, config.simulation.control_period_s)
+    states = _held(matrices, cr.free_response(matrices, [ROAD], STEPS).free[:, 0], FORCES)
+    trace = run_fast_episode(config, Replay(), "bump", 0, road_profile=ROAD).trace
+    exact = ref.simulate(from_plant(config.plant), ref.profile_road(ROAD), 1e-3, STEPS, forces_n=FORCES[:, None])
+    for i, name in enumerate(("Y1", "Y1_dot", "Y2", "Y2_dot")):
+        peak = np.max(np.abs(trace[name]))
+        assert np.max(np.abs(states[:, i] - trace[name])) < 1e-7 * peak, name
+        assert np.max(np.abs(states[:, i] - exact[name])) < 1e-5 * peak, name
+    acc = states @ matrices.a[1] + FORCES / matrices.m1
+    assert np.max(np.abs(acc - trace["body_acc"])) < 1e-7 * np.max(np.abs(trace["body_acc"]))
+
+
+def test_the_rollout_of_the_shipped_network_is_the_frozen_nn_run_in_mujoco():
+    """The loop's sampling (the inputs at the period's start, the body acceleration under the last force, the P
+    term, the clip) and Eqs. 3-5 over a batch: the force of the frozen shipped nn to 1e-7 of its peak."""
+    config = _config("controllers.nn.learn_online=false")
+    params = config.controllers["nn"]
+    matrices = cr.loop_matrices(config.plant, 1e-3, 1e-3)
+    rows = cr.observation_rows(matrices, dict(params["inputs"]))
+    scheme = cr.Scheme(params["kp"], params["force_scale_n"], config.actuator.force_limit_n, params["alpha"],
+                       params["beta"])
+    weights = rh.load_weights("controllers/weights/nn_default.pt")["weights"]
+    other = BumpRoad(-0.05, 2.0, 15.0, 1.0)
+    simulated = cr.rollout(weights, scheme, matrices, rows, cr.free_response(matrices, [ROAD, other], STEPS))
+    for i, road in enumerate((ROAD, other)):
+        trace = run_fast_episode(config, "nn", "bump", 0, road_profile=road).trace
+        assert np.max(np.abs(trace["F"])) > 5000.0
+        np.testing.assert_allclose(simulated["force"][:, i].numpy(), trace["F"], rtol=0, atol=1e-7 * 20000.0)
+        np.testing.assert_allclose(simulated["body_acc"][:, i].numpy(), trace["body_acc"], rtol=0,
+                                   atol=1e-7 * np.max(np.abs(trace["body_acc"])))
+
+
+def test_the_state_space_wk_filter_is_comforts_filter():
+    acc = np.random.RandomState(1).standard_normal(3000)
+    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1000.0), acc.size))
+    ours = cr.weighted(torch.as_tensor(acc)[:, None], h)[:, 0].numpy()
+    expected = weighted_acceleration(acc, 1000.0)
+    assert np.max(np.abs(ours - expected)) < 1e-10 * np.max(np.abs(expected))
+
+
+def test_the_batched_network_step_is_the_network_of_record():
+    """The rollout's batched Eqs. 3-5 against RecurrentHybrid.forward, on the inputs the rollout fed it."""
+    network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
+    rh.initialise(network, 3, 0.3)
+    weights = {k: getattr(network, k).detach() for k in rh.WEIGHT_NAMES}
+    config = _config()
+    matrices = cr.loop_matrices(config.plant, 1e-3, 1e-3)
+    rows = cr.observation_rows(matrices, dict(config.controllers["nn"]["inputs"]))
+    scheme = cr.Scheme(0.0, 10000.0, None, 0.8, 0.8)
+    batch = cr.free_response(matrices, [ROAD], 300)
+    out = cr.rollout(weights, scheme, matrices, rows, batch)
+    x, force = out["state"][:, 0].numpy(), out["force"][:, 0].numpy()
+    previous = np.concatenate([[0.0], force[:-1]])
+    inputs = torch.as_tensor(x @ rows[:, :4].T + previous[:, None] * rows[:, 4])
+    with torch.no_grad():
+        y, _ = network(inputs)
+    np.testing.assert_allclose(force, 10000.0 * y[:, 0].numpy(), rtol=1e-12, atol=1e-9)
+
+
+def test_a_short_descent_reduces_the_cost_and_keeps_the_recurrence_bound():
+    config = load_config()
+    network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
+    rh.initialise(network, 0, 0.1)
+    log = comfort_training.train(network, config, 0.5, 0, 4, roads=2)
+    assert log.failed is None and len(log.costs) == 5
+    assert log.costs[-1] < 0.5 * log.costs[0], log.costs
+    assert network.recurrence_gain() <= 0.95
+
+
+def test_the_trained_file_runs_frozen_through_sim_run_and_refuses_otherwise(tmp_path, capsys):
+    out = tmp_path / "comfort.pt"
+    assert train.main(["--ctrl", "nn", "--objective", "comfort", "--iterations", "2", "--episode-s", "0.3",
+                       "--quiet", "--out", str(out)]) == 0
+    document = rh.load_weights(out)
+    assert document["training"]["objective"] == "comfort" and document["training"]["kp"] == 126143.0
+    assert document["training"]["cost_last"] < document["training"]["cost_first"]
+    capsys.readouterr()
+    base = ["--ctrl", "nn", "--duration", "0.3", "--out", str(tmp_path / "runs"), "--set",
+            f"controllers.nn.weights={out}"]
+    assert run.main([*base, "--set", "controllers.nn.learn_online=false"]) == 0
+    for extra, words in ((["--set", "controllers.nn.learn_online=false", "--set", "controllers.nn.kp=0.0"],
+                          "beside kp=126143.0; controllers.nn.kp is 0.0"),
+                         ([], "set controllers.nn.learn_online=false")):
+        capsys.readouterr()
+        assert run.main([*base, *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["--objective", "joy"], "--objective 'joy': choose one of fel, comfort"),
+    (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
+    (["--objective", "comfort", "--ctrl", "rl"], "--objective comfort: for --ctrl nn"),
+    (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
+    (["--objective", "comfort", "--set", "controllers.nn.inputs.wheel_velocity=0.1"],
+     "controllers.nn.inputs.wheel_velocity: 0.1; --objective comfort models the inputs"),
+])
+def test_bad_comfort_training_input_is_one_line_and_exit_2(tmp_path, capsys, argv, words):
+    out = tmp_path / "w.pt"
+    assert train.main([*argv, "--iterations", "2", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kp,limit", [(126143.0, 20000.0), (0.0, None), (126143.0, 3000.0)],
+                         ids=["p_term_20kN", "no_p_term_unlimited", "saturating"])
+def test_the_compiled_adjoint_is_autograds_gradient(kp, limit):
+    """The compiled rollout and its hand-written backward pass against torch.autograd through the readable rollout:
+    the cost to 1e-12, every weight's gradient to 1e-9 of its largest entry (measured 2e-13)."""
+    config = load_config()
+    scheme, matrices, rows, batch, h = comfort_training.setup(config, 0.6, 3, 4)
+    scheme = cr.Scheme(kp, scheme.force_scale_n, limit, scheme.alpha, scheme.beta)
+    network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
+    rh.initialise(network, 1, 0.1)
+    weights = {k: getattr(network, k) for k in rh.WEIGHT_NAMES}
+    simulated = cr.rollout(weights, scheme, matrices, rows, batch)
+    expected = cr.cost_terms(simulated, h, cr.CostWeights())
+    expected["total"].backward()
+    if limit == 3000.0:  # the clip is met: its mask is tested
+        assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.05
+    from sim.suite import comfort_adjoint
+
+    terms, grads = comfort_training.cost_and_gradient({k: v.detach().numpy() for k, v in weights.items()}, scheme,
+                                                      matrices, rows, batch, h, comfort_adjoint.inputs_of(batch, rows))
+    assert terms["total"] == pytest.approx(float(expected["total"].detach()), rel=1e-12)
+    for name in rh.WEIGHT_NAMES:
+        reference = weights[name].grad.numpy()
+        assert np.max(np.abs(grads[name] - reference)) <= 1e-9 * np.max(np.abs(reference)), name
