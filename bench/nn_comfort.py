@@ -18,6 +18,7 @@ rule fixed before any seed was evaluated; the script says whether seed 0 gives t
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import pathlib
 import sys
@@ -74,6 +75,25 @@ def frozen(path: pathlib.Path, kp: float) -> list[str]:
             f"controllers.nn.kp={kp!r}"]
 
 
+DESIGN_STUDY = ROOT / "configs" / "design" / "quarter_iso_c.yaml"
+DESIGN_OBJECTIVES = ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n")
+
+
+def design_point(changes: dict, controller: str = "nn") -> dict[str, float]:
+    """``controller`` on sim.design's axes as its verification simulates a point: the study's road (ISO C, 20
+    m/s), its seeds (3) of 60 s each (``sim.design.files.road_config``), the mean of each objective."""
+    import numpy as np
+
+    from sim.design.files import road_config
+    from sim.design.study import load_study
+    from sim.suite.fast_episode import run_fast_episode
+
+    study = load_study(DESIGN_STUDY)
+    runs = [run_fast_episode(road_config(study, controller, changes, seed), controller, "iso", seed).metrics
+            for seed in range(int(study.verify["seeds"]))]
+    return {name: float(np.mean([m[name] for m in runs])) for name in DESIGN_OBJECTIVES}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per row (default 5)")
@@ -93,9 +113,10 @@ def main(argv=None) -> int:
             runs, first, last = [], [], []
             for seed in range(args.seeds):
                 path = pathlib.Path(folder) / f"c{kp:g}_{seed}.pt"
-                code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations",
-                                   str(args.iterations), "--seed", str(seed), "--out", str(path),
-                                   "--set", f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}"])
+                with contextlib.redirect_stdout(sys.stderr):  # its "trained ..." line: progress, not a table
+                    code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations",
+                                       str(args.iterations), "--seed", str(seed), "--out", str(path), "--set",
+                                       f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}"])
                 if code != 0:
                     raise RuntimeError(f"training {label} seed {seed} failed ({code})")
                 if kp == KP and seed == 0 and args.iterations == DEFAULT_STEPS and SHIPPED.exists():
@@ -107,6 +128,8 @@ def main(argv=None) -> int:
                 last.append(training["cost_last"])
                 runs.append(evaluate(frozen(path, kp)))
                 runs[-1]["held_out"] = held_out_cost(frozen(path, kp))
+                runs[-1]["design"] = design_point({"controllers.nn.weights": str(path),
+                                                   "controllers.nn.learn_online": False, "controllers.nn.kp": kp})
                 print(f"{label}, seed {seed}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
             rows.append((f"comfort-trained nn, {label}, frozen", args.seeds, runs))
             costs.append((label, first, last))
@@ -114,6 +137,7 @@ def main(argv=None) -> int:
                         ("lqr", "lqr"), ("passive", "passive")):
         metrics = evaluate([], name)
         metrics["held_out"] = held_out_cost([], name)
+        metrics["design"] = design_point({}, name)
         rows.append((label, 1, [metrics]))
     for road_label, road, _ in ROADS:
         print(f"\n**comfort-trained nn, {road_label}, 5 s**\n")
@@ -131,6 +155,13 @@ def main(argv=None) -> int:
     for label, seeds, runs in rows:
         print(f"| {label} | {seeds} | " + " | ".join(summary([r["held_out"][t] for r in runs], ".4f", False)
                                                     for t in terms) + " |")
+    print(f"\n**on sim.design's axes: {DESIGN_STUDY.relative_to(ROOT)}'s road and verification (ISO C 20 m/s, "
+          "3 seeds of 60 s, the mean), simulated**\n")
+    print("| controller | seeds | " + " | ".join(f"`{name}`" for name in DESIGN_OBJECTIVES) + " |")
+    print("|---|---:|" + "---|" * len(DESIGN_OBJECTIVES))
+    for label, seeds, runs in rows:
+        print(f"| {label} | {seeds} | " + " | ".join(summary([r["design"][name] for r in runs], ".4g", False)
+                                                    for name in DESIGN_OBJECTIVES) + " |")
     print("\n**the training cost (16 training roads, 2 s each), before and after the descent**\n")
     print("| variant | seeds | cost at the initial weights | cost after training |")
     print("|---|---:|---|---|")

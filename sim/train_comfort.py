@@ -14,6 +14,7 @@ import sys
 
 from sim.errors import UserError
 
+MAX_EPISODE_S = 60.0  # 16 roads x 60 000 steps x ~25 numbers: ~200 MB for the backward pass
 OBJECTIVES = ("fel", "comfort")  # feedback-error learning on line (the paper's scheme) | off line on comfort
 
 
@@ -56,6 +57,9 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
         raise UserError(f"--ctrl {args.ctrl!r}: --objective comfort trains the quarter bus's nn; use --ctrl nn")
     config = network_config(args)
     check_linear(config)
+    if args.episode_s > MAX_EPISODE_S:
+        raise UserError(f"--episode-s {args.episode_s:g}: at most {MAX_EPISODE_S:g} s with --objective comfort (the "
+                        f"rollout keeps every step of its {comfort_training.ROADS} roads for the backward pass)")
     steps = args.iterations or comfort_training.DEFAULT_STEPS
     controller = build_vehicle_controller(config, "nn", "quarter_bus")
     check_writable(args.out)

@@ -104,6 +104,10 @@ _BUDGET = {("quarter_bus", r): f"python -m sim.analysis.budget --road {r}" for r
 _BUDGET |= {("full_bus", r): f"python -m sim.analysis.budget --vehicle full_bus --road {r}" for r in ("step", "bump", "iso")}
 _VARIANTS = "python bench/nn_variants.py"
 _CHOICES = "python bench/nn_choices.py"
+_COMFORT_BUMP = "python -m sim.run --ctrl nn --config configs/nn_comfort.yaml --road bump"  # the shipped seed
+_COMFORT = "python bench/nn_comfort.py"  # the network trained on the comfort objective directly, 5 seeds x 2
+_COMFORT_ROWS = ("comfort-trained nn, P term beside (Fig. 3), frozen", "comfort-trained nn, no P term, frozen",
+                 "shipped nn (FEL, P teacher, learning on line)", "skyhook", "lqr", "passive")
 _PD_TENTH = "python -m sim.run --ctrl pd --road bump --set controllers.pd.kp=12614.3 --set controllers.pd.kd=28345.2"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
@@ -142,6 +146,7 @@ SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
+SLOW |= {_COMFORT}  # ~9 min: 10 off-line trainings of ~35 s and 60-s design runs
 
 
 def _metric(name: str) -> str:
@@ -206,6 +211,8 @@ FIGURES = (
     Figure("README.md", "needs about 124 kN at the step's rise", "124", _HOLDING, r"peak active force ([\d.]+) kN"),
     Figure("docs/nn.md", "(at t = 11 ms;", "11", _HOLDING, r"at t = ([\d.]+) ms"),
     Figure("docs/nn.md", "the tyre force then peaks at 140 kN", "140", _HOLDING, r"peak tyre force ([\d.]+) kN"),
+    Figure("docs/nn.md", "on the 0.08 m bump it gives Wk RMS 0.5441 m/s²", "0.5441", _COMFORT_BUMP,
+           _metric("Wk RMS acc m/s2")),
     Figure("docs/nn.md", "gives RMS travel 7.82 mm", "7.82", _PD_TENTH, _metric("RMS travel m"), 1e3),
     Figure("docs/nn.md", "and Wk RMS 0.850 m/s²", "0.850", _PD_TENTH, _metric("Wk RMS acc m/s2")),
     Figure("docs/nn.md", "holds the overshoot to **0.88 %**", "0.88", _STIFF_PD, _metric("overshoot %")),
@@ -474,6 +481,20 @@ TABLES = (
             {c: c for c in ("seeds", "Wk RMS m/s2", "VDV m/s1.75", "overshoot %", "settling s", "RMS travel mm",
                             "RMS force kN")})
       for label, printed in (("Step 0.1 m", "step"), ("Bump 0.08 m, 10 m/s", "bump"), ("ISO C, 20 m/s", "ISO"))),
+    # issue 24: the network trained on the comfort objective directly, every cell of every row (bench/nn_comfort.py)
+    *(Table("docs/nn.md", f"{label}, 5 s (`{_COMFORT}`)", _COMFORT, f"**comfort-trained nn, {printed}",
+            {k: k for k in _COMFORT_ROWS},
+            {c: c for c in ("seeds", "Wk RMS m/s2", "VDV m/s1.75", "overshoot %", "settling s", "RMS travel mm",
+                            "peak travel mm", "RMS tyre load %", "RMS force kN")})
+      for label, printed in (("Comfort-trained: step 0.1 m", "step"), ("Comfort-trained: bump 0.08 m, 10 m/s", "bump"),
+                             ("Comfort-trained: ISO C, 20 m/s", "ISO"))),
+    Table("docs/nn.md", f"held-out roads (`{_COMFORT}`)", _COMFORT, "**the training cost on held-out roads",
+          {k: k for k in _COMFORT_ROWS}, {c: c for c in ("seeds", "J total", "comfort", "travel", "tyre", "force", "stop")}),
+    Table("docs/nn.md", f"on sim.design's axes (`{_COMFORT}`)", _COMFORT, "**on sim.design's axes",
+          {k: k for k in _COMFORT_ROWS}, {c: c for c in ("seeds", *_DESIGN_OBJECTIVES)}),
+    Table("docs/nn.md", f"before and after the descent (`{_COMFORT}`)", _COMFORT, "**the training cost (16",
+          {k: k for k in ("P term beside (Fig. 3)", "no P term")},
+          {c: c for c in ("seeds", "cost at the initial weights", "cost after training")}),
     Table("docs/nn.md", "overshoot % / settling s (\">5\": not settled; \"div t\": diverged at t s):", _CHOICES,
           "| choice (one changed from the default)",
           {k: k for k in ("project default (shipped weights)", "no leakage",

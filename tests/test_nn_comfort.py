@@ -53,8 +53,8 @@ def _held(matrices, free, forces):
 
 def test_the_rollouts_plant_is_mujocos_and_the_references_for_a_fixed_force_sequence():
     """The exact discretisation (ZOH force, the plate's quadratic drive) against MuJoCo's RK4 run: 1e-7 of
-    each column's peak (measured 1.7e-8 on Y2'); against the reference's continuous road (DOP853), which
-    MuJoCo's plate follows piecewise-quadratically: 1e-5 (measured below)."""
+    each column's peak (measured 1.7e-8, on Y2'); against the reference's continuous road (DOP853), which
+    MuJoCo's plate follows piecewise-quadratically: 1e-6 (measured 2.7e-7, on Y2', as MuJoCo's own run is)."""
     config = _config()
     matrices = cr.loop_matrices(config.plant, config.simulation.timestep_s, config.simulation.control_period_s)
     states = _held(matrices, cr.free_response(matrices, [ROAD], STEPS).free[:, 0], FORCES)
@@ -63,7 +63,7 @@ def test_the_rollouts_plant_is_mujocos_and_the_references_for_a_fixed_force_sequ
     for i, name in enumerate(("Y1", "Y1_dot", "Y2", "Y2_dot")):
         peak = np.max(np.abs(trace[name]))
         assert np.max(np.abs(states[:, i] - trace[name])) < 1e-7 * peak, name
-        assert np.max(np.abs(states[:, i] - exact[name])) < 1e-5 * peak, name
+        assert np.max(np.abs(states[:, i] - exact[name])) < 1e-6 * peak, name
     acc = states @ matrices.a[1] + FORCES / matrices.m1
     assert np.max(np.abs(acc - trace["body_acc"])) < 1e-7 * np.max(np.abs(trace["body_acc"]))
 
@@ -150,6 +150,8 @@ def test_the_trained_file_runs_frozen_through_sim_run_and_refuses_otherwise(tmp_
     (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
     (["--objective", "comfort", "--ctrl", "rl"], "--objective comfort: for --ctrl nn"),
     (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
+    (["--objective", "comfort", "--episode-s", "61"], "--episode-s 61: at most 60 s with --objective comfort"),
+    (["--objective", "comfort", "--set", "sensors.body_velocity_std_m_s=0.01"], "sensors.body_velocity_std_m_s: 0.01"),
     (["--objective", "comfort", "--set", "controllers.nn.inputs.wheel_velocity=0.1"],
      "controllers.nn.inputs.wheel_velocity: 0.1; --objective comfort models the inputs"),
 ])
@@ -185,3 +187,33 @@ def test_the_compiled_adjoint_is_autograds_gradient(kp, limit):
     for name in rh.WEIGHT_NAMES:
         reference = weights[name].grad.numpy()
         assert np.max(np.abs(grads[name] - reference)) <= 1e-9 * np.max(np.abs(reference)), name
+
+
+# -- the shipped file: configs/nn_comfort.yaml runs it; it is what its documented command writes -----------------
+
+SHIPPED = "controllers/weights/nn_comfort.pt"
+
+
+def test_the_shipped_comfort_weights_run_from_their_config_and_name_the_documented_command(tmp_path):
+    import pathlib
+
+    training = rh.load_weights(SHIPPED)["training"]
+    assert training["objective"] == "comfort" and training["seed"] == 0 and training["kp"] == 126143.0
+    page = pathlib.Path("docs/nn.md").read_text()
+    assert f"`{training['command'].replace(' --quiet', '')}`" in page, training["command"]
+    assert run.main(["--ctrl", "nn", "--config", "configs/nn_comfort.yaml", "--duration", "0.3", "--out",
+                     str(tmp_path / "runs")]) == 0
+
+
+@pytest.mark.slow  # about 45 s: the whole documented training
+def test_the_shipped_comfort_weights_are_what_their_command_writes(tmp_path):
+    """Seed 0's 2000 Adam steps again. The compiled kernels are scalar loops (no BLAS) and torch's part is the
+    cost's FFT: on this machine the weights come back bit for bit; elsewhere rounding may differ, so 1e-6."""
+    import shlex
+
+    argv = shlex.split(rh.load_weights(SHIPPED)["training"]["command"])[3:]  # after "python -m sim.train"
+    argv[argv.index("--out") + 1] = str(tmp_path / "again.pt")
+    assert train.main(argv) == 0
+    a, b = (rh.load_weights(p)["weights"] for p in (SHIPPED, tmp_path / "again.pt"))
+    for name in rh.WEIGHT_NAMES:
+        assert float((a[name] - b[name]).abs().max()) <= 1e-6 * float(a[name].abs().max()), name
