@@ -3,7 +3,8 @@
 Every trained row is ``python -m sim.train --ctrl nn --objective comfort --seed k --set
 controllers.nn.init_seed=k`` (k = 0..4: the training roads and the initial weights; the off-line descent of
 ``sim.suite.comfort_training``, 2000 gradient steps), with the P term of Fig. 3 beside the network
-(``controllers.nn.kp`` 126 143 N/m, the default) or without it (``--set controllers.nn.kp=0.0``), each run in
+(``controllers.nn.kp`` 126 143 N/m, the default) or without it (``--set controllers.nn.kp=0.0``), and without it
+and without the cost's travel barrier (``--no-barrier``), each run in
 MuJoCo by ``controllers.nn`` frozen (``learn_online=false``) beside the same P term. Beside them, one run each:
 the shipped ``nn`` (P-taught by feedback-error learning, learning on line, as ``sim.run --ctrl nn`` runs it),
 skyhook, the LQR and the passive bus, at their configured gains. Default config (20 kN), 5 s, on the 0.1 m
@@ -34,7 +35,8 @@ from nn_variants import ROADS, evaluate, same_weights, summary  # noqa: E402
 from sim.suite.comfort_training import DEFAULT_STEPS  # noqa: E402
 
 KP = 126143.0
-VARIANTS = (("P term beside (Fig. 3)", KP), ("no P term", 0.0))
+VARIANTS = (("P term beside (Fig. 3)", KP, []), ("no P term", 0.0, []),  # (label, kp, sim.train options)
+            ("no P term, no travel barrier", 0.0, ["--no-barrier"]))
 COLUMNS = (("Wk RMS m/s2", "wk_rms_body_acc_m_s2", 1.0, ".3f"), ("VDV m/s1.75", "vdv_m_s1_75", 1.0, ".3f"),
            ("overshoot %", "overshoot_pct", 1.0, ".1f"), ("settling s", "settling_time_s", 1.0, ".3f"),
            ("RMS travel mm", "rms_suspension_travel_m", 1e3, ".2f"), ("peak travel mm", "peak_deflection_m", 1e3, ".1f"),
@@ -109,17 +111,18 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     rows, costs = [], []
     with tempfile.TemporaryDirectory() as folder:
-        for label, kp in VARIANTS:
+        for label, kp, options in VARIANTS:
             runs, first, last = [], [], []
             for seed in range(args.seeds):
-                path = pathlib.Path(folder) / f"c{kp:g}_{seed}.pt"
+                path = pathlib.Path(folder) / f"c{len(rows)}_{seed}.pt"
                 with contextlib.redirect_stdout(sys.stderr):  # its "trained ..." line: progress, not a table
                     code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations",
                                        str(args.iterations), "--seed", str(seed), "--out", str(path), "--set",
-                                       f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}"])
+                                       f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}",
+                                       *options])
                 if code != 0:
                     raise RuntimeError(f"training {label} seed {seed} failed ({code})")
-                if kp == KP and seed == 0 and args.iterations == DEFAULT_STEPS and SHIPPED.exists():
+                if kp == KP and not options and seed == 0 and args.iterations == DEFAULT_STEPS and SHIPPED.exists():
                     same = same_weights(path, SHIPPED)
                     print(f"note: seed 0 with the P term {'gives' if same else 'does NOT give'} {SHIPPED.name}'s "
                           "weights here", file=sys.stderr)

@@ -75,6 +75,8 @@ def build_parser() -> cli.ArgumentParser:
                         "of the config; rl: default quarter_bus)")
     parser.add_argument("--objective", default="fel", help="nn: fel (feedback-error learning on line, the default) or "
                         "comfort (off line through a differentiable rollout of the linear quarter bus, docs/nn.md)")
+    parser.add_argument("--no-barrier", action="store_true", help="--objective comfort: leave the travel barrier "
+                        "beyond 0.06 m out of the cost (docs/nn.md)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations); "
                         "--objective comfort: gradient steps (default 2000)")
     parser.add_argument("--episode-s", type=float, metavar="S", help="length of a training episode, s (nn: 2, rl: 5)")
@@ -99,6 +101,8 @@ def _train(args, argv) -> int:
 
     if args.objective not in OBJECTIVES:
         raise UserError(f"--objective {args.objective!r}: choose one of {', '.join(OBJECTIVES)}")
+    if args.no_barrier and args.objective != "comfort":
+        raise UserError("--no-barrier: a term of --objective comfort's cost; add --objective comfort")
     if args.ctrl == "rl":  # PPO on the batched Gymnasium env (sim.envs.train_cli, docs/rl.md)
         if args.objective != "fel":
             raise UserError(f"--objective {args.objective}: for --ctrl nn; --ctrl rl trains on its own reward")

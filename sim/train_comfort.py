@@ -5,7 +5,7 @@ cost through a differentiable rollout of the linear quarter bus (``sim.suite.com
 training road; ``--seed`` draws the training roads; ``controllers.nn.init_seed`` (or ``--weights``) the
 starting weights; ``controllers.nn.kp`` the P term beside the network (0: none). The file is read by
 ``controllers.nn`` with ``controllers.nn.learn_online: false`` and the same ``kp``
-(configs/nn_comfort.yaml): it refuses other settings.
+(configs/nn_comfort.yaml): it refuses other settings. ``--no-barrier`` leaves the travel barrier out of the cost.
 """
 
 from __future__ import annotations
@@ -70,7 +70,8 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
             bar.update(done)
             bar.set_postfix_str(f"cost {cost:.4g}")
 
-        log = comfort_training.train(network, config, args.episode_s, args.seed, steps, progress=progress)
+        weights = comfort_training.cr.CostWeights(barrier=not args.no_barrier)
+        log = comfort_training.train(network, config, args.episode_s, args.seed, steps, weights, progress)
     if log.failed is not None:
         print(f"{prog}: {log.failed}; no weights written", file=sys.stderr)
         return 1
@@ -86,7 +87,7 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
                  "at 10-25 m/s, half (1 - cos) bumps or holes +/-[0.02, 0.12] m",
         "episode_s": args.episode_s,
         "seed": args.seed,
-        "cost_weights": vars(comfort_training.cr.CostWeights()).copy(),
+        "cost_weights": vars(weights).copy(),
         "cost_first": log.costs[0],
         "cost_last": log.costs[-1],
         "final_terms": log.final_terms,

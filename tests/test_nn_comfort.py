@@ -115,14 +115,19 @@ def test_the_batched_network_step_is_the_network_of_record():
     np.testing.assert_allclose(force, 10000.0 * y[:, 0].numpy(), rtol=1e-12, atol=1e-9)
 
 
-def test_a_short_descent_reduces_the_cost_and_keeps_the_recurrence_bound():
+@pytest.mark.parametrize("barrier", [True, False], ids=["barrier", "no_barrier"])
+def test_a_short_descent_reduces_the_cost_and_keeps_the_recurrence_bound(barrier):
     config = load_config()
     network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
     rh.initialise(network, 0, 0.1)
-    log = comfort_training.train(network, config, 0.5, 0, 4, roads=2)
+    weights = cr.CostWeights(barrier=barrier)
+    log = comfort_training.train(network, config, 0.5, 0, 4, weights, roads=2)
     assert log.failed is None and len(log.costs) == 5
     assert log.costs[-1] < 0.5 * log.costs[0], log.costs
     assert network.recurrence_gain() <= 0.95
+    terms = log.final_terms
+    parts = sum(v for k, v in terms.items() if k not in ("total", "stop"))
+    assert terms["total"] == pytest.approx(parts + (terms["stop"] if barrier else 0.0), rel=1e-12)
 
 
 def test_the_trained_file_runs_frozen_through_sim_run_and_refuses_otherwise(tmp_path, capsys):
@@ -150,6 +155,7 @@ def test_the_trained_file_runs_frozen_through_sim_run_and_refuses_otherwise(tmp_
     (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
     (["--objective", "comfort", "--ctrl", "rl"], "--objective comfort: for --ctrl nn"),
     (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
+    (["--no-barrier"], "--no-barrier: a term of --objective comfort's cost"),
     (["--objective", "comfort", "--episode-s", "61"], "--episode-s 61: at most 60 s with --objective comfort"),
     (["--objective", "comfort", "--set", "sensors.body_velocity_std_m_s=0.01"], "sensors.body_velocity_std_m_s: 0.01"),
     (["--objective", "comfort", "--set", "controllers.nn.inputs.wheel_velocity=0.1"],
@@ -217,3 +223,17 @@ def test_the_shipped_comfort_weights_are_what_their_command_writes(tmp_path):
     a, b = (rh.load_weights(p)["weights"] for p in (SHIPPED, tmp_path / "again.pt"))
     for name in rh.WEIGHT_NAMES:
         assert float((a[name] - b[name]).abs().max()) <= 1e-6 * float(a[name].abs().max()), name
+
+
+def test_the_barrier_counts_travel_beyond_60_mm_and_no_barrier_leaves_it_out():
+    """A record of constant 70 mm travel: the barrier's term is (10 mm / 2 mm)^2 = 25, the travel's (70/50)^2."""
+    steps = 100
+    run = {"deflection": torch.full((steps, 1), 0.07, dtype=torch.float64),
+           "tyre_deflection": torch.zeros(steps, 1, dtype=torch.float64),
+           "force": torch.zeros(steps, 1, dtype=torch.float64), "body_acc": torch.zeros(steps, 1, dtype=torch.float64)}
+    h = torch.zeros(steps, dtype=torch.float64)
+    with_barrier = cr.cost_terms(run, h, cr.CostWeights())
+    assert float(with_barrier["stop"]) == pytest.approx(25.0) and float(with_barrier["travel"]) == pytest.approx(1.96)
+    assert float(with_barrier["total"]) == pytest.approx(26.96)
+    without = cr.cost_terms(run, h, cr.CostWeights(barrier=False))
+    assert float(without["stop"]) == pytest.approx(25.0) and float(without["total"]) == pytest.approx(1.96)

@@ -239,10 +239,12 @@ class CostWeights:
     force_ref_n: float = 5000.0
     free_travel_m: float = 0.06
     stop_ref_m: float = 0.002
+    barrier: bool = True  # False: the barrier term left out (the LQR's Bryson cost on Wk alone)
 
 
 def cost_terms(run: dict[str, torch.Tensor], h: torch.Tensor, weights: CostWeights) -> dict[str, torch.Tensor]:
-    """Each term of the cost (``CostWeights``), a scalar over every road and time, and their sum ``total``."""
+    """Each term of the cost (``CostWeights``), a scalar over every road and time, and their sum ``total`` (without
+    ``stop`` when ``weights.barrier`` is false)."""
     a_w = weighted(run["body_acc"], h)
     s = run["deflection"]
     terms = {
@@ -252,5 +254,6 @@ def cost_terms(run: dict[str, torch.Tensor], h: torch.Tensor, weights: CostWeigh
         "force": torch.mean(run["force"] ** 2) / weights.force_ref_n ** 2,
         "stop": torch.mean(torch.relu(s.abs() - weights.free_travel_m) ** 2) / weights.stop_ref_m ** 2,
     }
-    terms["total"] = sum(terms.values())
+    # without the barrier its term stays a figure (how far the travel goes beyond), outside the total
+    terms["total"] = sum(v for k, v in terms.items() if weights.barrier or k != "stop")
     return terms
