@@ -39,7 +39,8 @@ VARIANTS = (("P term beside (Fig. 3)", KP, []), ("no P term", 0.0, []),  # (labe
             ("no P term, no travel barrier", 0.0, ["--no-barrier"]))
 COLUMNS = (("Wk RMS m/s2", "wk_rms_body_acc_m_s2", 1.0, ".3f"), ("VDV m/s1.75", "vdv_m_s1_75", 1.0, ".3f"),
            ("overshoot %", "overshoot_pct", 1.0, ".1f"), ("settling s", "settling_time_s", 1.0, ".3f"),
-           ("RMS travel mm", "rms_suspension_travel_m", 1e3, ".2f"), ("peak travel mm", "peak_deflection_m", 1e3, ".1f"),
+           ("RMS travel mm", "rms_suspension_travel_m", 1e3, ".2f"),
+           ("peak travel mm", "peak_deflection_m", 1e3, ".1f"),
            ("RMS tyre load %", "rms_tyre_load_ratio", 100.0, ".2f"), ("RMS force kN", "rms_force_n", 1e-3, ".2f"))
 SHIPPED = ROOT / "controllers" / "weights" / "nn_comfort.pt"
 HELD_OUT_SEED = 100  # training_roads(100): roads no row was trained on (the rows train on seeds 0..4)
@@ -99,7 +100,8 @@ def design_point(changes: dict, controller: str = "nn") -> dict[str, float]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per row (default 5)")
-    parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS, help=f"gradient steps (default {DEFAULT_STEPS})")
+    parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS,
+                        help=f"gradient steps (default {DEFAULT_STEPS})")
     args = parser.parse_args(argv)
     if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000:
         print("bench/nn_comfort.py: --seeds must be in 1..100 and --iterations in 1..100,000", file=sys.stderr)

@@ -107,7 +107,7 @@ _CHOICES = "python bench/nn_choices.py"
 _COMFORT_BUMP = "python -m sim.run --ctrl nn --config configs/nn_comfort.yaml --road bump"  # the shipped seed
 _COMFORT = "python bench/nn_comfort.py"  # the network trained on the comfort objective directly, 5 seeds x 2
 _COMFORT_ROWS = ("comfort-trained nn, P term beside (Fig. 3), frozen", "comfort-trained nn, no P term, frozen",
-                 "shipped nn (FEL, P teacher, learning on line)", "skyhook", "lqr", "passive")
+                 "comfort-trained nn, no P term, no travel barrier, frozen", "shipped nn (FEL, P teacher, learning on line)", "skyhook", "lqr", "passive")
 _PD_TENTH = "python -m sim.run --ctrl pd --road bump --set controllers.pd.kp=12614.3 --set controllers.pd.kd=28345.2"
 _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as v; from sim.config import load_config; "
                    "print(v.case(load_config('configs/paper.yaml'), 'step', 'pd', 'semi-active damper').relative_error)\"")
@@ -146,7 +146,7 @@ SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
-SLOW |= {_COMFORT}  # ~9 min: 10 off-line trainings of ~35 s and 60-s design runs
+SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
 
 
 def _metric(name: str) -> str:
@@ -493,7 +493,7 @@ TABLES = (
     Table("docs/nn.md", f"on sim.design's axes (`{_COMFORT}`)", _COMFORT, "**on sim.design's axes",
           {k: k for k in _COMFORT_ROWS}, {c: c for c in ("seeds", *_DESIGN_OBJECTIVES)}),
     Table("docs/nn.md", f"before and after the descent (`{_COMFORT}`)", _COMFORT, "**the training cost (16",
-          {k: k for k in ("P term beside (Fig. 3)", "no P term")},
+          {k: k for k in ("P term beside (Fig. 3)", "no P term", "no P term, no travel barrier")},
           {c: c for c in ("seeds", "cost at the initial weights", "cost after training")}),
     Table("docs/nn.md", "overshoot % / settling s (\">5\": not settled; \"div t\": diverged at t s):", _CHOICES,
           "| choice (one changed from the default)",

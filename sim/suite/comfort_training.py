@@ -16,9 +16,9 @@ Every road is one episode of ``episode_s`` (2 s), all of them in each gradient s
 time, plus the LQR's Bryson penalties on travel (0.05 m), tyre deflection (5 mm: the dynamic tyre load over
 k2) and force (5 kN) (``controllers.lqr``'s references, so the network and the LQR weigh the same trade-off,
 the LQR on unweighted Y1''), plus a barrier on travel beyond 0.06 m (of the 0.08 m rattle space of
-``nonlinear``'s bump stops): the network cannot win by riding on the stops (``--no-barrier``: left out). After each step the output
-weights are scaled back into the recurrence bound (``controllers.nn.recurrence_bound``), as the on-line rule
-does, so that ``controllers.nn`` accepts the file. The weights are then run frozen
+``nonlinear``'s bump stops): the network cannot win by riding on the stops (``--no-barrier``: left out).
+After each step the output weights are scaled back into the recurrence bound
+(``controllers.nn.recurrence_bound``), as the on-line rule does, so that ``controllers.nn`` accepts the file. The weights are then run frozen
 (``controllers.nn.learn_online: false``, configs/nn_comfort.yaml): the on-line rule would teach them the P
 term's objective.
 """
