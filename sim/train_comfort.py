@@ -103,5 +103,6 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
     except OSError as error:
         raise UserError(f"--out {str(args.out)!r}: cannot write: {error.strerror or error}") from None
     print(f"trained {steps} gradient steps on the comfort cost; cost {log.costs[0]:.4g} -> {log.costs[-1]:.4g} "
-          f"(kp {params.kp:g}); wrote {args.out}; run it frozen: --set controllers.nn.learn_online=false")
+          f"(kp {params.kp:g}); wrote {args.out}; run it frozen beside its P term: --set controllers.nn.weights="
+          f"{args.out} --set controllers.nn.learn_online=false --set controllers.nn.kp={params.kp!r}")
     return 0
