@@ -18,13 +18,21 @@ rule fixed before any seed was evaluated; the script says whether seed 0 gives t
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import json
-import pathlib
-import sys
-import tempfile
-import time
+import os
+
+# The trainings' outcomes hang on the last bits of BLAS's sums: a seed near the edge of two basins
+# ends in one or the other (docs/nn.md: how far the kernels OpenBLAS picks by itself move the table).
+# OpenBLAS's Haswell kernels, chosen before numpy loads (a user's own choice is kept), make the
+# table the same in every environment of an x86-64 machine.
+os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
+
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import json  # noqa: E402
+import pathlib  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
