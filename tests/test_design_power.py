@@ -1,7 +1,9 @@
 """The design objective mean_actuator_power_w, mean(|F (Y1' - Y2')|) as sim.analysis.comfort computes it, from
 the stationary covariance of F and the suspension velocity: the Gaussian E|X Y| against samples, the closed
 form's cross term against Simpson quadrature of the frequency response, the white-velocity road's Lyapunov
-value against the wide band, and the simulated value against both (tests/test_design_cli.py, slow)."""
+value against the wide band, and the simulated value against both (tests/test_design_cli.py, slow); on the half
+and full bus (the corners' sum) against the second-order equations on a road's lines, against the quarter bus's
+closed form on one station, and against a simulated full bus."""
 
 import math
 
@@ -68,24 +70,103 @@ def test_white_velocity_cross_term_is_the_wide_band_limit(name):
     assert wide * scale == pytest.approx(white, rel=1e-6)
 
 
-def test_the_bus_refuses_the_power_objective_in_one_line(tmp_path):
-    from sim.errors import ConfigError
+BUS_BASE = ["run.road=iso", "actuator.force_limit_n=null", "simulation.duration_s=600"]  # lines 1/12 000 m apart
 
+
+def _bus_power_by_lines(config, controller):
+    """The corners' summed power by sim.analysis.stationary_power: M, C, K solved per line of a 600-s road."""
+    from sim.analysis.stationary_power import exact_corner_power
+
+    return sum(c["expected_mean_actuator_power_w"] for c in exact_corner_power(config, controller=controller).values())
+
+
+@pytest.mark.parametrize("vehicle, family", [
+    ("full_bus", "skyhook"),
+    pytest.param("full_bus", "pid", marks=pytest.mark.slow),  # each ~1.5 s loaded (pyproject.toml markers)
+    pytest.param("full_bus", "lqr", marks=pytest.mark.slow),
+    pytest.param("full_bus", "full_lqr", marks=pytest.mark.slow),
+    pytest.param("half_bus", "hybrid", marks=pytest.mark.slow)])
+def test_the_bus_power_is_the_stationary_lines_value(vehicle, family):
+    """Two routes for the sum over corners of E|F_c v_c|: the design's first-order loop on 1 001 log-spaced
+    frequencies of the ideal spectrum (sim.design.bus), and the second-order equations on one 600-s road's
+    lines summed k / L (sim.analysis.stationary_power). Measured: skyhook 4.8e-4, PID 3.6e-6, LQR 4.1e-4,
+    full_lqr 2.5e-4, hybrid 8.1e-5 (the line sum's spacing, as the RMS values' 4.3e-4 in test_design_bus.py)."""
+    from sim.design.bus import BusContext
+    from sim.design.families import FAMILIES
+
+    config = load_config(None, [*BUS_BASE, f"run.vehicle={vehicle}"])
+    spec = FAMILIES[family]
+    got = BusContext.of(config, vehicle).evaluate(spec, spec.defaults(config), [ex.Road("C", 20.0)], (ex.POWER,))[0]
+    assert got[ex.POWER] == pytest.approx(_bus_power_by_lines(config, spec.controller), rel=1e-3)
+    assert got[ex.POWER] > 100.0  # watts over four (two) corners, not a vanishing term
+
+
+def test_the_bus_power_on_one_station_is_the_quarter_bus_closed_form():
+    """The bus's rows and cross-spectral integral laid on a one-station vehicle (the quarter bus: one track, no
+    rear wheel) against the quarter bus's pole-residue closed form (sim.design.exact.band_cross)."""
+    import types
+
+    from sim.design.bus import BusContext
+    from sim.design.families import FAMILIES, Context
+
+    bus = BusContext(CONFIG, "quarter_bus", types.SimpleNamespace(wheelbase_m=1.0, track_m=1.0), PLANT, {}, {"": STATIC})
+    quarter = Context.of(CONFIG)
+    for family in ("skyhook", "hybrid", "pid", "lqr"):
+        spec = FAMILIES[family]
+        for road in (ex.Road("C", 20.0), ex.Road("B", 10.0)):
+            got = bus.evaluate(spec, spec.defaults(CONFIG), [road], (ex.POWER,))[0][ex.POWER]
+            closed = quarter.evaluate(spec, spec.defaults(CONFIG), [road], (ex.POWER,))[0][ex.POWER]
+            assert got == pytest.approx(closed, rel=1e-9), (family, road.label)  # measured: within 3e-12
+
+
+def test_the_bus_power_is_summed_over_the_corners_and_zero_when_passive():
+    from sim.design.bus import BusContext
+    from sim.design.families import FAMILIES
+
+    config = load_config(None, [*BUS_BASE, "run.vehicle=full_bus"])
+    context = BusContext.of(config, "full_bus")
+    spec = FAMILIES["skyhook"]
+    plant, law = context.design(spec, spec.defaults(config))
+    (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+    corners = context.corner_powers(a, b, context._power_rows(plant, a, b, c, d, np.hstack([kx, kz]), kr),
+                                    ex.Road("C", 20.0))
+    total = context.evaluate(spec, spec.defaults(config), [ex.Road("C", 20.0)], (ex.POWER,))[0][ex.POWER]
+    assert len(corners) == 4 and min(corners) > 0.1 * max(corners)  # every corner spends
+    assert total == pytest.approx(sum(corners), rel=1e-12) and total > 1.5 * max(corners)
+    assert context.evaluate(FAMILIES["passive"], FAMILIES["passive"].defaults(config), [ex.Road("C", 20.0)],
+                            (ex.POWER,))[0][ex.POWER] == 0.0
+
+
+def test_a_bus_study_takes_the_power_objective(tmp_path):
     path = tmp_path / "bus.yaml"
     path.write_text("vehicle: full_bus\nroads: [{road_class: C, speed_m_s: 20.0}]\n"
                     "objectives: [wk_rms_body_acc_m_s2, mean_actuator_power_w]\n"
                     "families: {skyhook: {c_sky: [100.0, 100000.0]}}\n")
-    with pytest.raises(ConfigError, match="mean_actuator_power_w.*quarter bus's only"):
-        load_study(path)
+    assert load_study(path).objectives == ("wk_rms_body_acc_m_s2", ex.POWER)
 
 
-def test_without_an_eigenbasis_the_power_falls_back_to_a_solve_per_frequency(monkeypatch):
-    """Nearly repeated poles: the mean squares and the cross term by Simpson on direct solves, the same to 1e-6."""
-    road = ex.Road("C", 20.0)
-    closed = ex.exact_rms(PLANT, _form("skyhook"), road, STATIC, (ex.POWER,))[ex.POWER]
+@pytest.mark.slow  # ~25 s loaded: 12 designs, then one full-bus design simulated for 3 x 60 s
+def test_a_full_bus_front_points_simulated_power_holds_its_exact_value(tmp_path):
+    """The corners' summed mean(|F (Y1' - Y2')|) of sim.suite.fast_episode's full bus (3 seeds x 60 s, the metrics'
+    own per-corner values summed) against the continuous loop on each seed's road lines (sim.analysis.stationary_power)
+    and the search's value on the ideal spectrum. Measured: 409.3 W simulated (95 % CI +- 29), 419.2 W on the seeds'
+    lines (-2.4 %), 420.9 W exact (-2.8 %): short, as every simulated power of configs/design/full_power.yaml
+    (-0.5 to -4.9 %), by the start-up transient of a 60-s run from rest (docs/design.md)."""
+    import pandas as pd
 
-    def no_basis(loop):
-        raise np.linalg.LinAlgError("forced")
+    from sim.design import __main__ as design
 
-    monkeypatch.setattr(ex, "_poles_residues", no_basis)
-    assert ex.exact_rms(PLANT, _form("skyhook"), road, STATIC, (ex.POWER,))[ex.POWER] == pytest.approx(closed, rel=1e-6)
+    study = tmp_path / "study.yaml"
+    study.write_text("name: buspower\nvehicle: full_bus\nroads: [{road_class: C, speed_m_s: 20.0}]\n"
+                     "objectives: [wk_rms_body_acc_m_s2, mean_actuator_power_w]\n"
+                     "families: {skyhook: {c_sky: [1000.0, 100000.0]}}\n"
+                     "search: {trials: 12, population: 6, seed: 1}\nverify: {points: 1, seeds: 3, duration_s: 60.0}\n")
+    out = tmp_path / "out"
+    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots", "--workers", "1"]) == 0
+    rows = pd.read_parquet(out / "verification.parquet").set_index("objective")
+    power = rows.loc[ex.POWER]
+    fronts = pd.read_parquet(out / "fronts.parquet")
+    assert power["exact"] == pytest.approx(fronts[ex.POWER].iloc[0], rel=1e-12) and power["exact"] > 100.0
+    assert power["sampled_exact"] == pytest.approx(power["exact"], rel=0.02)  # the seeds' lines: within 1-2 %
+    assert power["inside"] and -0.05 < power["sim_over_sampled"] < 0.005, power
+    assert -0.05 < power["sim_over_exact"] < 0.005, power

@@ -17,7 +17,11 @@ left track alone (h_R = 0). A seat at (x, y) from the centre of mass has the acc
 Z'' - x theta'' + y phi''; its Wk-weighted value multiplies by the analogue |Wk(jw)|^2
 (``sim.design.exact.wk_state_space``). Objectives, as the quarter bus's names: the worst seat's
 (Wk) RMS acceleration, the worst corner's RMS travel, tyre deflection, dynamic tyre load over that
-corner's static load, and force.
+corner's static load, and force; and the mean actuator power summed over the corners (the sum of the
+corners' mean(|F_c v_c|), as ``sim.batch``'s ``total_mean_actuator_power_w``): at each corner E|F v| of the
+jointly Gaussian force and suspension velocity from their variances and covariance, the covariance the
+integral of the cross-spectral density Re(h_L,F conj h_L,v) + Re(h_R,F conj h_R,v)
++ rho Re(h_L,F conj h_R,v + h_R,F conj h_L,v).
 """
 
 from __future__ import annotations
@@ -107,14 +111,43 @@ class BusContext:
             return None
         if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
             return None
-        rows, names = self._rows(plant, c, d, np.hstack([kx, kz]), kr, objectives)
+        rms_objectives = tuple(o for o in objectives if o != ex.POWER)
+        rows, names = self._rows(plant, c, d, np.hstack([kx, kz]), kr, rms_objectives)
+        power_rows = self._power_rows(plant, a, b, c, d, np.hstack([kx, kz]), kr) if ex.POWER in objectives else None
         out = []
         for road in roads:
             if road.band_cycles_m is None:
                 raise ValueError("the bus is evaluated on band-limited roads only")
-            rms = np.sqrt(np.maximum(self.mean_squares(a, b, rows, names, road), 0.0))
-            out.append({o: float(max(v for v, n in zip(rms, names) if n[0] == o)) for o in objectives})
+            values = {}
+            if names:
+                rms = np.sqrt(np.maximum(self.mean_squares(a, b, rows, names, road), 0.0))
+                values = {o: float(max(v for v, n in zip(rms, names) if n[0] == o)) for o in rms_objectives}
+            if power_rows is not None:
+                values[ex.POWER] = sum(self.corner_powers(a, b, power_rows, road))
+            out.append({o: values[o] for o in objectives})
         return out
+
+    def _power_rows(self, plant, a, b, c, d, force_c, force_d):
+        """(C rows, D rows): every corner's force, then every corner's suspension velocity, the travel's row
+        through the loop (C (A x + B r): the travel reads no road, so its rate has no W'' term)."""
+        index = {name: i for i, name in enumerate(plant.outputs)}
+        travel = [index[plant.vehicle.column("suspension_travel", s.name)] for s in plant.vehicle.stations]
+        if np.any(d[travel] != 0.0):
+            raise ValueError("the suspension travel reads the road directly: no velocity row")
+        return np.vstack([force_c, c[travel] @ a]), np.vstack([force_d, c[travel] @ b])
+
+    def corner_powers(self, a, b, power_rows, road: ex.Road) -> list[float]:
+        """Each corner's mean(|F (Y1' - Y2')|): E|F v| of the jointly Gaussian force and suspension velocity
+        (``ex.gaussian_mean_abs_product``) from their variances and covariance on the two-track ``road``."""
+        m = len(self.plant.vehicle.stations)
+        left, right, grid = self.track_responses(a, b, power_rows, road)
+        powers = []
+        for i in range(m):
+            moments = [simpson(_cross_density(left, right, grid.rho, j, k) * grid.weight, x=np.log(grid.n))
+                       for j, k in ((i, i), (m + i, m + i), (i, m + i))]
+            powers.append(ex.gaussian_mean_abs_product(math.sqrt(max(moments[0], 0.0)),
+                                                       math.sqrt(max(moments[1], 0.0)), float(moments[2])))
+        return powers
 
     def _rows(self, plant, c, d, force_c, force_d, objectives):
         """(C rows, D rows) of every seat's and corner's output the objectives need, and their (objective,
@@ -145,6 +178,13 @@ class BusContext:
 
     def mean_squares(self, a, b, rows, names, road: ex.Road) -> np.ndarray:
         """Each row's stationary mean square on the two-track ``road`` (module text)."""
+        left, right, grid = self.track_responses(a, b, rows, road)
+        density = np.abs(left) ** 2 + np.abs(right) ** 2 + 2.0 * grid.rho * np.real(left * np.conj(right))
+        wk = np.array([grid.wk2 if weighted else np.ones_like(grid.wk2) for _, _, weighted in names])
+        return simpson(density * wk * grid.weight, x=np.log(grid.n), axis=1)
+
+    def track_responses(self, a, b, rows, road: ex.Road):
+        """(h_L, h_R, grid): each row's response to the left and the right track on ``road``'s frequencies."""
         grid = self.grid(road)
         rc, rd = rows
         jw = 1j * grid.omega
@@ -160,12 +200,12 @@ class BusContext:
             h = np.einsum("ok,fkr->orf", rc, states) + rd[:, :, None]
             per_station = h[:, 0::2] + jw * h[:, 1::2]                       # (outputs, stations, frequencies)
         stations = [s.name for s in self.plant.vehicle.stations]
+        if stations == [""]:  # one station (a quarter bus laid out as a vehicle): one track, no rear wheel
+            return per_station[:, 0], np.zeros_like(per_station[:, 0]), grid
         left = per_station[:, stations.index("fl")] + per_station[:, stations.index("rl")] * grid.late
         right = (per_station[:, stations.index("fr")] + per_station[:, stations.index("rr")] * grid.late) \
             if "fr" in stations else np.zeros_like(left)
-        density = np.abs(left) ** 2 + np.abs(right) ** 2 + 2.0 * grid.rho * np.real(left * np.conj(right))
-        wk = np.array([grid.wk2 if weighted else np.ones_like(grid.wk2) for _, _, weighted in names])
-        return simpson(density * wk * grid.weight, x=np.log(grid.n), axis=1)
+        return left, right, grid
 
     def grid(self, road: ex.Road) -> _Grid:
         return _grid(road, self.config.roads.iso.coherence_model, self._separation(), self.params.wheelbase_m)
@@ -173,6 +213,13 @@ class BusContext:
     def _separation(self) -> float:
         given = self.config.roads.iso.coherence_separation_m
         return float(given if given is not None else self.params.track_m)
+
+
+def _cross_density(left, right, rho, i: int, k: int) -> np.ndarray:
+    """The two-track cross-spectral density of rows i and k over Gd: Re(h_L,i conj h_L,k) + Re(h_R,i conj h_R,k)
+    + rho Re(h_L,i conj h_R,k + h_R,i conj h_L,k) (the mean square's density when i = k)."""
+    same = np.real(left[i] * np.conj(left[k]) + right[i] * np.conj(right[k]))
+    return same + rho * np.real(left[i] * np.conj(right[k]) + right[i] * np.conj(left[k]))
 
 
 @functools.lru_cache(maxsize=32)

@@ -16,6 +16,13 @@ _LABELS = {"wk_rms_body_acc_m_s2": "Wk RMS body acceleration, m/s^2", "rms_body_
            "mean_actuator_power_w": "mean actuator power mean(|F (Y1' - Y2')|), W"}
 
 
+def _label(objective: str, study) -> str:
+    """An axis's label; the bus's power is summed over the corners (``sim.design.bus``)."""
+    if objective == "mean_actuator_power_w" and study.vehicle != "quarter_bus":
+        return "mean actuator power, sum over corners of mean(|F (Y1' - Y2')|), W"
+    return _LABELS[objective]
+
+
 def point(family: str, parameters: dict, objectives: dict, constraints: dict, kind: str) -> dict:
     """One row: a design, what it scores and how it meets the constraints (margin <= 0: met)."""
     return {"kind": kind, "family": family, **{f"param_{k}": float(v) for k, v in parameters.items()},
@@ -125,8 +132,8 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
                 (axes.axvline if axis == "x" else axes.axhline)(limits[name], color="r", ls=":", lw=1)
         axes.set_xscale("log")
         axes.set_yscale("log")
-        axes.set_xlabel(_LABELS[x])
-        axes.set_ylabel(_LABELS[y])
+        axes.set_xlabel(_label(x, study))
+        axes.set_ylabel(_label(y, study))
         roads = "; ".join(r.label for r in study.roads)
         axes.set_title(f"{study.name}: {roads} (red dotted: 3-sigma limits)", fontsize=9)
         axes.legend(fontsize=7, ncol=2)

@@ -23,7 +23,10 @@ UNSTABLE = 1e9
 def score(context: Context, study, family: str, values: dict[str, float]) -> dict:
     """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads), "constraints"}."""
     roads = list(study.roads)
-    everything = ex.DESIGN_OBJECTIVES if study.vehicle == "quarter_bus" else tuple(ex.OBJECTIVES)  # (bus: no power)
+    # The quarter bus's trials all compute the power; the bus's only when the study names it (its trial stays at
+    # the bench's cost, and a bus study without it writes what it wrote before the bus had a power).
+    bus_power = (ex.POWER,) if ex.POWER in study.objectives else ()
+    everything = ex.DESIGN_OBJECTIVES if study.vehicle == "quarter_bus" else tuple(ex.OBJECTIVES) + bus_power
     names = tuple(o for o in everything if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
                                                                                    for r in roads)))
     try:

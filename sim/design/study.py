@@ -141,9 +141,6 @@ def load_study(path, vehicle: str | None = None) -> Study:
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
-        if ex.POWER in objectives:
-            raise check.fail("objectives", ex.POWER, f"is the quarter bus's only (the {vehicle}'s exact evaluation has "
-                                                     "no actuator power yet)")
     else:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:

@@ -70,7 +70,7 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     if study.vehicle == "quarter_bus":
         sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
     else:  # no sampled loop's value on the bus: the continuous loop on each seed's own road lines instead
-        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed)
+        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, ex.POWER in objectives)
                  for seed in range(int(study.verify["seeds"]))]
         sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
                    for name in objectives}
@@ -90,21 +90,26 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     return rows
 
 
-def seed_exact(config, controller: str, seed: int) -> dict[str, float]:
+def seed_exact(config, controller: str, seed: int, power: bool = False) -> dict[str, float]:
     """The bus's continuous loop on the lines of seed ``seed``'s two-track road (``sim.analysis.stationary``'s
-    "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst."""
+    "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst;
+    the corners' summed mean actuator power too when ``power``."""
     from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary_power import exact_corner_power
 
     seats = exact_seat_rms(config, seed, controller)
     corners = exact_corner_rms(config, seed, controller)
     metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in seats.items()}
     metrics.update({f"{c}_{m}": v[m] for c, v in corners.items() for m in CORNER_METRICS})
+    if power:  # another pass over the road's lines: only when the study checks the power
+        metrics.update({f"{c}_{ex.POWER}": v[ex.POWER] for c, v in exact_corner_power(config, seed, controller).items()})
     return bus_worst(metrics, config)
 
 
 def bus_worst(metrics: dict, config) -> dict:
     """The bus's metrics as the design's objectives: the worst seat's (Wk) RMS acceleration, the worst corner's
-    RMS travel, tyre deflection, tyre load ratio and force (``sim.design.bus``)."""
+    RMS travel, tyre deflection, tyre load ratio and force, and the corners' summed mean actuator power
+    (``sim.design.bus``)."""
     from models.bus import CORNERS
     from sim.analysis.seats import seat_positions_m
 
@@ -114,6 +119,9 @@ def bus_worst(metrics: dict, config) -> dict:
         keys = [f"{c}_{name}" for c in CORNERS[config.run.vehicle]]
         if all(k in metrics for k in keys):
             out[name] = max(metrics[k] for k in keys)
+    keys = [f"{c}_{ex.POWER}" for c in CORNERS[config.run.vehicle]]
+    if all(k in metrics for k in keys):
+        out[ex.POWER] = float(sum(metrics[k] for k in keys))  # summed, as sim.batch's total_mean_actuator_power_w
     return out
 
 
