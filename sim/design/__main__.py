@@ -152,7 +152,8 @@ def _study(args, study, client) -> int:
     total = int(study.search["trials"]) * len(study.families)
     where = f"scheduler {args.scheduler}" if client else f"{workers} local process{'es' * (workers > 1)}"
     print(f"{args.study}: {len(study.families)} families x {study.search['trials']} trials on "
-          f"{'; '.join(r.label for r in study.roads)} ({where}); output {out}/", file=sys.stderr)
+          f"{'; '.join(r.label for r in (*study.roads, *study.transient_roads))} ({where}); output {out}/",
+          file=sys.stderr)
     bar = tqdm(total=total, unit="design", disable=args.quiet, file=sys.stderr)
     results = _search(study, out, folder, workers, client, bar)
     bar.close()
@@ -161,7 +162,8 @@ def _study(args, study, client) -> int:
     feasible_rows = {f: r["feasible"] for f, r in results.items()}
     context = context_for(study)
     bus = study.vehicle != "quarter_bus"
-    lq_front = [] if bus else lq.lq_front(context, study)  # the LQ limit: the quarter bus's (docs/design.md)
+    # The LQ limit: the quarter bus's, on stationary objectives alone (docs/design.md)
+    lq_front = [] if bus or study.transient_roads else lq.lq_front(context, study)
     references = []
     for family in ["passive", *[f for f in study.families if f != "passive"]]:
         values = FAMILIES[family].defaults(study.config)
@@ -196,8 +198,8 @@ def _study(args, study, client) -> int:
     if verification is not None:
         written += files.write_table(folder, "verification", files.table(verification))
     verification = verification or []
-    text = summary.markdown(study, counts, fronts, references, summary.verdicts(feasible_rows, passive),
-                            verification, len(lq_front))
+    verdicts = summary.verdicts(feasible_rows, passive) if study.roads and not study.transient_roads else []
+    text = summary.markdown(study, counts, fronts, references, verdicts, verification, len(lq_front))
     folder.write_text("summary.md", text)
     print(text)
     print(f"wrote {out}/: {', '.join(written[:6])}{' ...' if len(written) > 6 else ''}, summary.md "
@@ -213,7 +215,7 @@ def _simulate(args, study, fronts, workers, client):
     from sim.design import exact as ex
     from sim.design import parallel, search, verify
 
-    if args.no_verify or study.verify["points"] <= 0:
+    if args.no_verify or study.verify["points"] <= 0 or not study.roads:  # (the exact values are the ISO roads')
         return None, None
     nn = study.vehicle == "quarter_bus"
     names = verify.objectives_checked(study)

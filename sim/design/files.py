@@ -20,6 +20,13 @@ def _label(objective: str, study) -> str:
     """An axis's label; the bus's power is summed over the corners (``sim.design.bus``)."""
     if objective == "mean_actuator_power_w" and study.vehicle != "quarter_bus":
         return "mean actuator power, sum over corners of mean(|F (Y1' - Y2')|), W"
+    if objective not in _LABELS:  # a transient one (sim.design.transient): the metric's own definition
+        from sim.analysis.metrics import METRICS
+
+        unit, definition = METRICS[objective]
+        worst = "" if study.vehicle == "quarter_bus" else (", worst seat" if objective == "vdv_m_s1_75"
+                                                            else ", worst corner")
+        return f"{objective}: {definition}, {unit} (simulated{worst})"
     return _LABELS[objective]
 
 
@@ -43,21 +50,33 @@ def write_table(folder, stem: str, frame: pd.DataFrame) -> list[str]:
     return [f"{stem}.csv", f"{stem}.parquet"]
 
 
-def road_config(study, controller: str, changes: dict[str, float] | None = None, seed: int | None = None):
-    """The config that runs ``controller`` on the study's first road (``run.road: iso``) for
-    ``verify.duration_s``, with ``changes`` ({dotted key: value}) applied, as a Config."""
+def first_road(study):
+    """The road a front point's config runs: the study's first ISO road, else its first deterministic one."""
+    return study.roads[0] if study.roads else study.transient_roads[0]
+
+
+def road_config(study, controller: str, changes: dict[str, float] | None = None, seed: int | None = None,
+                road=None):
+    """The config that runs ``controller`` on ``road`` (default ``first_road``): an ISO road (``run.road: iso``)
+    for ``verify.duration_s``, or a deterministic one (``sim.design.transient.TransientRoad``: ``run.road`` its
+    name) for its duration, with ``changes`` ({dotted key: value}) applied, as a Config."""
     from sim.config import from_mapping
+    from sim.design.transient import TransientRoad
 
     data = study.config.to_dict()
-    road = study.roads[0]
-    data["run"].update({"controller": controller, "road": "iso", "vehicle": study.vehicle})
+    road = road or first_road(study)
     if seed is not None:
         data["run"]["seed"] = int(seed)
-    data["simulation"]["duration_s"] = float(study.verify["duration_s"])
-    iso = data["roads"]["iso"]
-    iso.update({"road_class": road.road_class, "speed_m_s": road.speed_m_s, "waviness": road.waviness})
-    if road.band_cycles_m is not None:
-        iso.update({"n_min_cycles_m": road.band_cycles_m[0], "n_max_cycles_m": road.band_cycles_m[1]})
+    if isinstance(road, TransientRoad):
+        data["run"].update({"controller": controller, "road": road.road, "vehicle": study.vehicle})
+        data["simulation"]["duration_s"] = float(road.duration_s)
+    else:
+        data["run"].update({"controller": controller, "road": "iso", "vehicle": study.vehicle})
+        data["simulation"]["duration_s"] = float(study.verify["duration_s"])
+        iso = data["roads"]["iso"]
+        iso.update({"road_class": road.road_class, "speed_m_s": road.speed_m_s, "waviness": road.waviness})
+        if road.band_cycles_m is not None:
+            iso.update({"n_min_cycles_m": road.band_cycles_m[0], "n_max_cycles_m": road.band_cycles_m[1]})
     for key, value in (changes or {}).items():
         section, *rest = key.split(".")
         target = data[section]
@@ -67,10 +86,10 @@ def road_config(study, controller: str, changes: dict[str, float] | None = None,
     return from_mapping(data, f"{study.source} ({controller})")
 
 
-def design_config(study, family: str, parameters: dict, seed: int | None = None):
-    """The config that runs this design on the study's first road (``road_config``)."""
+def design_config(study, family: str, parameters: dict, seed: int | None = None, road=None):
+    """The config that runs this design on ``road``, default the study's first (``road_config``)."""
     spec = FAMILIES[family]
-    return road_config(study, spec.controller, spec.config_changes(parameters), seed)
+    return road_config(study, spec.controller, spec.config_changes(parameters), seed, road)
 
 
 def write_configs(folder, study, fronts: dict[str, list[dict]]) -> list[str]:
@@ -124,6 +143,8 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
             line = _plane_front(lq, x, y)
             axes.plot(line[0], line[1], "k--", lw=1.2, label="LQ front (swept full-state LQR)")
         for ref in references:
+            if max(ref["objectives"].get(x, 0.0), ref["objectives"].get(y, 0.0)) >= 1e9:  # not settled: off the axes
+                continue
             style = dict(marker="*", ms=13, color="k") if ref["family"] == "passive" else \
                 dict(marker="X", ms=8, color=colours.get(ref["family"], "grey"))
             axes.plot(ref["objectives"][x], ref["objectives"][y], ls="none", label=ref["label"], **style)
@@ -134,7 +155,7 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
         axes.set_yscale("log")
         axes.set_xlabel(_label(x, study))
         axes.set_ylabel(_label(y, study))
-        roads = "; ".join(r.label for r in study.roads)
+        roads = "; ".join(r.label for r in (*study.roads, *study.transient_roads))
         axes.set_title(f"{study.name}: {roads} (red dotted: 3-sigma limits)", fontsize=9)
         axes.legend(fontsize=7, ncol=2)
         axes.grid(True, which="both", alpha=0.3)

@@ -12,9 +12,12 @@ An unstable closed loop, or one with an infinite objective on the white-velocity
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sim.design import exact as ex
+from sim.design import transient as tr
 from sim.design.families import FAMILIES, Context, context_for
 
 UNSTABLE = 1e9
@@ -28,16 +31,26 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
     bus_power = (ex.POWER,) if ex.POWER in study.objectives else ()
     everything = ex.DESIGN_OBJECTIVES if study.vehicle == "quarter_bus" else tuple(ex.OBJECTIVES) + bus_power
     names = tuple(o for o in everything if not (o == "rms_tyre_load_ratio" and any(r.band_cycles_m is None
-                                                                                   for r in roads)))
-    try:
-        per_road = context.evaluate(FAMILIES[family], values, roads, names)
+                                                                                   for r in roads))) if roads else ()
+    simulated = tr.OBJECTIVES if study.transient_roads else {}
+    settling = tr.SETTLED if "settling_time_s" in study.objectives else None
+    failed = {"stable": False, "objectives": {n: UNSTABLE for n in (*names, *simulated)},
+              "constraints": {c.name: UNSTABLE for c in study.constraints} | ({settling: UNSTABLE} if settling else {})}
+    try:  # no ISO road: the loop's stability checks alone (an objective to build it with, no road)
+        per_road = context.evaluate(FAMILIES[family], values, roads, names or ("rms_force_n",))
     except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
         per_road = None
     if per_road is None:
-        return {"stable": False, "objectives": {n: UNSTABLE for n in names},
-                "constraints": {c.name: UNSTABLE for c in study.constraints}}
+        return failed
     worst = {n: max(r[n] for r in per_road) for n in names}
     margins = {c.name: c.sigmas * worst[c.objective] / c.limit - 1.0 for c in study.constraints}
+    if simulated:  # the deterministic roads, simulated (sim.design.transient)
+        transient = tr.evaluate(study, family, values)
+        if transient is None:  # the episode failed
+            return failed
+        if settling:  # not settled in the run (the metric's null): infeasible, the objective UNSTABLE
+            margins[settling] = 1.0 if math.isinf(transient["settling_time_s"]) else -1.0
+        worst.update({n: UNSTABLE if math.isinf(v) else v for n, v in transient.items()})
     return {"stable": True, "objectives": worst, "constraints": margins}
 
 

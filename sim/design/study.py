@@ -6,6 +6,8 @@ file, the key, the value and what is allowed, before any work.
     vehicle: quarter_bus        # quarter_bus | half_bus | full_bus (sim.design.bus: the two-track road)
     base_config: null           # a config file merged over configs/default.yaml
     roads: [{road_class: C, speed_m_s: 20.0}]   # waviness (2), band_cycles_m ([0.011, 2.83]; null: none)
+    #   or a deterministic road, {road: bump, duration_s: 5.0} (step | bump | pothole, as roads.<road> of the
+    #   config; duration default simulation.duration_s): its transient objectives simulated (sim.design.transient)
     objectives: [wk_rms_body_acc_m_s2, rms_suspension_travel_m]   # names of metrics.json
     constraints:                # absent: all three, with their defaults; {}: none
       travel: {sigmas: 3, limit_m: null}      # null: the config's rattle space, min(compression, rebound travel)
@@ -16,8 +18,9 @@ file, the key, the value and what is allowed, before any work.
     search: {trials: 300, population: 40, seed: 0}   # trials per family (Optuna NSGA-II)
     verify: {points: 4, seeds: 3, duration_s: 60.0}  # MuJoCo runs of each family's front (0 points: none)
 
-With several roads every objective is its worst (largest) value over the roads, and every constraint
-must hold on each.
+With several roads every objective is its worst (largest) value over the roads it is computed on (a
+stationary one over the ISO roads, a transient one over the deterministic roads), and every constraint
+(a stationary RMS) must hold on each ISO road; a study without an ISO road has no constraints by default.
 """
 
 from __future__ import annotations
@@ -29,12 +32,15 @@ import math
 import pathlib
 
 from sim.design import exact as ex
+from sim.design import transient as tr
 from sim.design.families import FAMILIES
 from sim.errors import ConfigError, number_hint
 from sim.roads.iso8608 import ISO_BAND_CYCLES_M, ROAD_CLASSES
 
 _TOP = ("name", "vehicle", "base_config", "roads", "objectives", "constraints", "families", "search", "verify")
 _ROAD_KEYS = ("road_class", "speed_m_s", "waviness", "band_cycles_m")
+_TRANSIENT_ROAD_KEYS = ("road", "duration_s")
+ALL_OBJECTIVES = (*ex.DESIGN_OBJECTIVES, *tr.OBJECTIVES)
 _CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"), "force": ("sigmas", "limit_n")}
 _SEARCH = {"trials": 300, "population": 40, "seed": 0}
 _VERIFY = {"points": 4, "seeds": 3, "duration_s": 60.0}
@@ -73,6 +79,7 @@ class Study:
     families: dict[str, dict[str, Range]]
     search: dict
     verify: dict
+    transient_roads: tuple[tr.TransientRoad, ...] = ()   # the deterministic roads (sim.design.transient)
 
 
 class _Check:
@@ -123,9 +130,13 @@ def load_study(path, vehicle: str | None = None) -> Study:
         raise check.fail("base_config", base, "must be a path (a string)")
     base = resolve_path(base, written_in=str(path)) if base else None
     config = load_config(base)
-    roads = _roads(check, data.get("roads"))
-    objectives = _objectives(check, data.get("objectives"))
-    constraints = _constraints(check, data.get("constraints", {k: {} for k in _CONSTRAINTS}), config)
+    roads, transient_roads = _roads(check, data.get("roads"), config)
+    objectives = _objectives(check, data.get("objectives"), roads, transient_roads)
+    if not roads and data.get("constraints"):
+        raise check.fail("constraints", data["constraints"], "are stationary RMS limits: they need an ISO road in "
+                                                            "roads (a study of deterministic roads alone has none)")
+    default = {k: {} for k in _CONSTRAINTS} if roads else {}
+    constraints = _constraints(check, data.get("constraints", default), config)
     families = _families(check, data.get("families"))
     search = _section(check, "search", data.get("search", {}), _SEARCH)
     for key in ("trials", "population"):
@@ -147,7 +158,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
             raise check.fail("families", only[0], "is a whole-vehicle controller: it needs vehicle half_bus or full_bus")
     given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
-    return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search, verify)
+    return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search,
+                 verify, transient_roads)
 
 
 def _section(check: _Check, key: str, value, defaults: dict) -> dict:
@@ -159,12 +171,16 @@ def _section(check: _Check, key: str, value, defaults: dict) -> dict:
     return out
 
 
-def _roads(check: _Check, value) -> tuple[ex.Road, ...]:
+def _roads(check: _Check, value, config) -> tuple[tuple[ex.Road, ...], tuple[tr.TransientRoad, ...]]:
+    """(the ISO roads, the deterministic roads) of ``roads``, in the file's order within each."""
     if not isinstance(value, list) or not value:
-        raise check.fail("roads", value, "must be a non-empty list of {road_class, speed_m_s, ...}")
-    roads = []
+        raise check.fail("roads", value, "must be a non-empty list of {road_class, speed_m_s, ...} or {road: bump}")
+    roads, transient = [], []
     for i, road in enumerate(value):
         key = f"roads[{i}]"
+        if isinstance(road, dict) and "road" in road:
+            transient.append(_transient_road(check, key, road, config))
+            continue
         road = check.mapping(key, road, _ROAD_KEYS)
         road_class = road.get("road_class")
         if road_class not in tuple(ROAD_CLASSES):
@@ -184,17 +200,35 @@ def _roads(check: _Check, value) -> tuple[ex.Road, ...]:
         elif waviness != 2.0:
             raise check.fail(f"{key}.waviness", waviness, "must be 2 without band limits (the white-velocity road)")
         roads.append(ex.Road(road_class, float(speed), float(waviness), band))
-    return tuple(roads)
+    return tuple(roads), tuple(transient)
 
 
-def _objectives(check: _Check, value) -> tuple[str, ...]:
+def _transient_road(check: _Check, key: str, road: dict, config) -> tr.TransientRoad:
+    road = check.mapping(key, road, _TRANSIENT_ROAD_KEYS)
+    if road["road"] not in tr.ROADS:
+        raise check.fail(f"{key}.road", road["road"], f"is not a deterministic road; allowed: {', '.join(tr.ROADS)} "
+                                                      "(an ISO road is {road_class, speed_m_s, ...})")
+    duration = check.number(f"{key}.duration_s", road.get("duration_s", config.simulation.duration_s), positive=True)
+    return tr.TransientRoad(road["road"], float(duration))
+
+
+def _objectives(check: _Check, value, roads, transient_roads) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ex.DESIGN_OBJECTIVES)}")
+        raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ALL_OBJECTIVES)}")
     for name in value:
-        if name not in ex.DESIGN_OBJECTIVES:
-            raise check.fail("objectives", name, f"is not an objective; allowed: {', '.join(ex.DESIGN_OBJECTIVES)}")
+        if name not in ALL_OBJECTIVES:
+            raise check.fail("objectives", name, f"is not an objective; allowed: {', '.join(ALL_OBJECTIVES)}")
+        if name in tr.OBJECTIVES and not transient_roads:
+            raise check.fail("objectives", name, "is a transient metric: it needs a deterministic road in roads "
+                                                 f"({{road: {' | '.join(tr.ROADS)}}}); an ISO road has no such metric")
+        if name not in tr.OBJECTIVES and not roads:
+            raise check.fail("objectives", name, "is a stationary metric: it needs an ISO road in roads "
+                                                 "({road_class, speed_m_s}); a deterministic road has no exact value")
     if len(set(value)) != len(value):
         raise check.fail("objectives", value, "names an objective twice")
+    if transient_roads and not any(name in tr.OBJECTIVES for name in value):
+        raise check.fail("roads", f"road: {transient_roads[0].road}", "has no objective to simulate: name a transient "
+                                                                      f"one ({', '.join(tr.OBJECTIVES)})")
     return tuple(value)
 
 

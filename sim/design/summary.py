@@ -39,8 +39,10 @@ def _percent(value: float) -> str:
 
 def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_rows: list[dict],
              verification: list[dict], lq_count: int) -> str:
+    roads = [r.label + f" (waviness {r.waviness:g})" for r in study.roads]
+    roads += [f"{r.label}, simulated" for r in study.transient_roads]
     lines = [f"# Design study {study.name}", "", f"Study file: `{study.source}`; vehicle {study.vehicle}; roads: "
-             + "; ".join(r.label + f" (waviness {r.waviness:g})" for r in study.roads) + ".", "",
+             + "; ".join(roads) + ".", "",
              "Objectives (each the worst over the roads): " + ", ".join(f"`{o}`" for o in study.objectives) + ".", ""]
     lines += ["| constraint | sigmas x RMS <= limit | source |", "|---|---|---|"]
     lines += [f"| {c.name} | {c.sigmas:g} x `{c.objective}` <= {c.limit:g} | {c.source} |" for c in study.constraints]
@@ -50,16 +52,24 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
     lines += [f"| {f} | {c['trials']} | {c['stable']} | {c['feasible']} | {len(fronts.get(f, []))} |"
               for f, c in counts.items()]
     bus = study.vehicle != "quarter_bus"
-    lines += ["", f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq)."
-              if not bus else f"LQ front: none on the {study.vehicle} (the limit is the quarter bus's); objectives: "
-              "the worst seat's, the worst corner's.", ""]
+    if study.transient_roads:
+        lq_line = "LQ front: none (transient objectives are simulated: the LQ limit is the stationary objectives')."
+    elif bus:
+        lq_line = (f"LQ front: none on the {study.vehicle} (the limit is the quarter bus's); objectives: the worst "
+                   "seat's, the worst corner's.")
+    else:
+        lq_line = f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq)."
+    lines += ["", lq_line, ""]
+    columns = study.objectives if study.transient_roads else (WK, TRAVEL, "rms_tyre_load_ratio", FORCE)
+    how = "the stationary objectives exact, the transient ones simulated" if study.transient_roads else \
+        "exact; the NN as shipped simulated in MuJoCo"
     lines += ["Reference points (the config's own gains: the paper's PID family of Section 4, the shipped "
-              "skyhook, LQR; exact; the NN as shipped simulated in MuJoCo):", "", "| point | " + " | ".join(f"`{o}`" for o in (WK, TRAVEL, "rms_tyre_load_ratio", FORCE))
-              + " |", "|---|---|---|---|---|"]
+              f"skyhook, LQR; {how}):", "", "| point | " + " | ".join(f"`{o}`" for o in columns)
+              + " |", "|---" * (len(columns) + 1) + "|"]
     for ref in references:
         o = ref["objectives"]
-        lines.append(f"| {ref['label']} | " + " | ".join(_cell(o.get(k, math.nan)) for k in
-                                                         (WK, TRAVEL, "rms_tyre_load_ratio", FORCE)) + " |")
+        lines.append(f"| {ref['label']} | " + " | ".join("not settled" if o.get(k, 0.0) >= 1e9 else
+                                                         _cell(o.get(k, math.nan)) for k in columns) + " |")
     if verdict_rows:
         lines += ["", "Equal budgets: the best Wk RMS body acceleration (m/s^2) of each family's feasible designs "
                   "at no more than the passive bus's RMS travel, and at no more than an RMS force:", "",
