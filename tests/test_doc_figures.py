@@ -118,6 +118,8 @@ _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
 _DESIGN_POWER = "python -m sim.design configs/design/quarter_power.yaml"  # ~1 min: 9 points x 3 x 60 s
+_DESIGN_FULL_POWER = "python -m sim.design configs/design/full_power.yaml"  # ~2 min: 12 full-bus points x 3 x 60 s
+_DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -140,7 +142,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
@@ -191,6 +193,8 @@ FIGURES = (
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "24 of 45 of all its simulated values hold", "24", _DESIGN_POWER,
            r"MuJoCo verification: (\d+) of 45 simulated values"),
+    Figure("docs/design.md", "(51 of 60 of all its simulated values hold their seeds'", "51", _DESIGN_FULL_POWER,
+           r"MuJoCo verification: (\d+) of 60 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
            r"\| passive \| left \| ([\d.]+) \|"),
@@ -427,6 +431,24 @@ TABLES = (
               ("skyhook", "148.04"), ("skyhook", "86.631"), ("skyhook", "27.865"), ("pd", "111.66"), ("pd", "81.337"),
               ("pd", "64.82"), ("lqr", "160.6"), ("lqr", "67.19"), ("lqr", "32.922")))},
           {c: c for c in ("sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
+    Table("docs/design.md", "`python -m sim.design configs/design/full_power.yaml` (the worst seat's", _DESIGN_FULL_POWER,
+          "| family | trials", {f: f for f in ("skyhook", "pd", "lqr", "full_lqr")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    # the full bus's power rows of its verification table (family / objective / exact value)
+    Table("docs/design.md", "and, the power's rows of its verification table (51 of 60", _DESIGN_FULL_POWER,
+          "MuJoCo verification:", {r: r for r in (f"{f} / `mean_actuator_power_w` / {e}" for f, e in (
+              ("skyhook", "574.53"), ("skyhook", "343.29"), ("skyhook", "137.71"), ("pd", "577.71"), ("pd", "481.19"),
+              ("pd", "415.37"), ("lqr", "684"), ("lqr", "305.51"), ("lqr", "143.17"), ("full_lqr", "738.43"),
+              ("full_lqr", "275.45"), ("full_lqr", "135.74")))},
+          {c: c for c in ("seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
+    # the transient objectives (simulated on the bump and the pothole): the search and the config's own gains
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_bump.yaml` (the quarter bus", _DESIGN_BUMP,
+          "| family | trials", {f: f for f in ("skyhook", "pd", "lqr")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "with the default 3-sigma constraints on the ISO road, and the config's own gains",
+          _DESIGN_BUMP, "Reference points", {c: c for c in ("passive bus (Table 1)", "skyhook, the config's gains",
+                                                            "pd, the config's gains", "lqr, the config's gains")},
+          {c: c for c in ("`wk_rms_body_acc_m_s2`", "`peak_deflection_m`", "`settling_time_s`")}),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",
