@@ -143,7 +143,8 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
             line = _plane_front(lq, x, y)
             axes.plot(line[0], line[1], "k--", lw=1.2, label="LQ front (swept full-state LQR)")
         for ref in references:
-            if max(ref["objectives"].get(x, 0.0), ref["objectives"].get(y, 0.0)) >= 1e9:  # not settled: off the axes
+            if x not in ref["objectives"] or y not in ref["objectives"] or \
+                    max(ref["objectives"][x], ref["objectives"][y]) >= 1e9:  # the NN: no transient; not settled
                 continue
             style = dict(marker="*", ms=13, color="k") if ref["family"] == "passive" else \
                 dict(marker="X", ms=8, color=colours.get(ref["family"], "grey"))
