@@ -32,9 +32,11 @@ class Family:
     buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
 
     def defaults(self, config) -> dict[str, float]:
-        """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1)."""
+        """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
+        skyhook's modal gains: the controller derives them from c_corner) is left out."""
         own = config.controllers.get(self.controller) or {}
-        return {p: float(getattr(config.plant, p) if p in self.plant_parameters else own[p]) for p in self.parameters}
+        values = {p: getattr(config.plant, p) if p in self.plant_parameters else own[p] for p in self.parameters}
+        return {p: float(v) for p, v in values.items() if v is not None}
 
     def config_changes(self, values: dict[str, float]) -> dict[str, float]:
         """{dotted config key: value} that make a config run this design (``sim.run --config``)."""
@@ -54,6 +56,10 @@ FAMILIES = {f.name: f for f in (
     Family("lqr", "lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
     Family("full_lqr", "full_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                                     "force_ref_n": "N"}, buses_only=True),
+    # Skyhook on the body's modes, distributed by pinv of the corner-to-modal map (controllers/coupled.py; linear
+    # between the force limits, so its continuous form is exact where the 3-sigma force constraint holds)
+    Family("modal_skyhook", "modal_skyhook", {"c_heave": "N s/m", "c_pitch": "N m s/rad", "c_roll": "N m s/rad",
+                                              "k_roll": "N m/rad"}, buses_only=True),
 )}
 
 

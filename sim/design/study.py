@@ -298,6 +298,12 @@ def _check_bus(check: _Check, vehicle: str, roads, families, config) -> None:
         if road.band_cycles_m is None:
             raise check.fail(f"roads[{i}].band_cycles_m", None, f"must be a band on the {vehicle} (the white-velocity "
                                                                "road is the quarter bus's LQ limit only)")
+    if vehicle == "half_bus":
+        rolled = [key for key in families.get("modal_skyhook", {}) if key in ("c_roll", "k_roll")]
+        if rolled:
+            given = families["modal_skyhook"][rolled[0]]
+            raise check.fail(f"families.modal_skyhook.{rolled[0]}", [given.low, given.high],
+                             "is a roll gain: the half bus has no roll (search c_heave, c_pitch)")
     if "passive" in families:
         for corner in ("fl", "fr", "rl", "rr"):
             own = getattr(config.bus.corners, corner)
