@@ -169,7 +169,8 @@ def _study(args, study, client) -> int:
         values = FAMILIES[family].defaults(study.config)
         result = search.score(context, study, family, values)
         if result["stable"]:
-            label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains"
+            label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains" + \
+                (" (simulated)" if FAMILIES[family].simulated else "")
             references.append({"family": family, "label": label, "parameters": values, **result})
     passive = references[0]["objectives"]
     simulated, verification = _simulate(args, study, fronts, workers, client)
@@ -214,12 +215,14 @@ def _simulate(args, study, fronts, workers, client):
 
     from sim.design import exact as ex
     from sim.design import parallel, search, verify
+    from sim.design.families import FAMILIES
 
     if args.no_verify or study.verify["points"] <= 0 or not study.roads:  # (the exact values are the ISO roads')
         return None, None
     nn = study.vehicle == "quarter_bus"
     names = verify.objectives_checked(study)
-    picks = [(f, p) for f, rows in fronts.items() for p in search.spread(rows, int(study.verify["points"]))]
+    picks = [(f, p) for f, rows in fronts.items() if not FAMILIES[f].simulated  # (a simulated family: no exact value)
+             for p in search.spread(rows, int(study.verify["points"]))]
     tasks = [(verify.simulated_reference, (study, "nn", ex.DESIGN_OBJECTIVES))] if nn else []
     tasks += [(verify.verify_point, (study, family, chosen["parameters"], names)) for family, chosen in picks]
     bar = tqdm(total=len(tasks), unit="point", disable=args.quiet, file=sys.stderr, desc="MuJoCo")

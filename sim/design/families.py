@@ -30,6 +30,7 @@ class Family:
     parameters: dict[str, str]
     plant_parameters: tuple[str, ...] = ()
     buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
+    simulated: bool = False    # no linear form (a semi-active clipped law): searched on simulation alone
 
     def defaults(self, config) -> dict[str, float]:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
@@ -60,6 +61,10 @@ FAMILIES = {f.name: f for f in (
     # between the force limits, so its continuous form is exact where the 3-sigma force constraint holds)
     Family("modal_skyhook", "modal_skyhook", {"c_heave": "N s/m", "c_pitch": "N m s/rad", "c_roll": "N m s/rad",
                                               "k_roll": "N m/rad"}, buses_only=True),
+    # The semi-active clipped laws (controllers/semi_active.py): nonlinear, so simulated (sim.design.simulated)
+    Family("sa_skyhook", "sa_skyhook", {"c_sky": "N s/m"}, simulated=True),
+    Family("sa_groundhook", "sa_groundhook", {"c_ground": "N s/m"}, simulated=True),
+    Family("sa_hybrid", "sa_hybrid", {"c_sky": "N s/m", "c_ground": "N s/m"}, simulated=True),
 )}
 
 

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from sim.design import exact as ex
+from sim.design import simulated as sm
 from sim.design import transient as tr
 from sim.design.families import FAMILIES, Context, context_for
 
@@ -36,13 +37,18 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
     settling = tr.SETTLED if "settling_time_s" in study.objectives else None
     failed = {"stable": False, "objectives": {n: UNSTABLE for n in (*names, *simulated)},
               "constraints": {c.name: UNSTABLE for c in study.constraints} | ({settling: UNSTABLE} if settling else {})}
-    try:  # no ISO road: the loop's stability checks alone (an objective to build it with, no road)
-        per_road = context.evaluate(FAMILIES[family], values, roads, names or ("rms_force_n",))
-    except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
-        per_road = None
-    if per_road is None:
-        return failed
-    worst = {n: max(r[n] for r in per_road) for n in names}
+    if FAMILIES[family].simulated:  # a nonlinear law: the ISO roads simulated too (sim.design.simulated)
+        worst = sm.evaluate(study, family, values, names)
+        if worst is None:  # an episode failed
+            return failed
+    else:
+        try:  # no ISO road: the loop's stability checks alone (an objective to build it with, no road)
+            per_road = context.evaluate(FAMILIES[family], values, roads, names or ("rms_force_n",))
+        except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
+            per_road = None
+        if per_road is None:
+            return failed
+        worst = {n: max(r[n] for r in per_road) for n in names}
     margins = {c.name: c.sigmas * worst[c.objective] / c.limit - 1.0 for c in study.constraints}
     if simulated:  # the deterministic roads, simulated (sim.design.transient)
         transient = tr.evaluate(study, family, values)

@@ -152,6 +152,10 @@ def load_study(path, vehicle: str | None = None) -> Study:
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
+        simulated = [name for name in families if FAMILIES[name].simulated]
+        if simulated and "rms_body_acc_m_s2" in objectives:
+            raise check.fail("objectives", "rms_body_acc_m_s2", f"has no simulated value on the {vehicle} (its metrics "
+                                                                f"have the seats' Wk RMS only), for {simulated[0]}")
     else:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:

@@ -1,0 +1,65 @@
+"""The semi-active clipped laws as design families (sim/design/simulated.py): no linear form, so their stationary
+objectives are simulated (the lean loop of sim.run, the verification's seeds); a front point's objectives are
+what ``python -m sim.run --config`` of its config prints; a clipped law is not the active law it clips."""
+
+import json
+import textwrap
+
+import pytest
+
+from sim.design import __main__ as design
+from sim.design import exact as ex
+from sim.design.families import FAMILIES, context_for
+from sim.design.search import score
+from sim.design.study import load_study
+
+_STUDY = """
+name: tinysa
+roads: [{road_class: C, speed_m_s: 20.0}]
+objectives: [wk_rms_body_acc_m_s2, rms_force_n]
+families:
+  sa_skyhook: {c_sky: [1000.0, 100000.0]}
+search: {trials: 4, population: 2, seed: 0}
+verify: {points: 1, seeds: 1, duration_s: 10.0}
+"""
+
+
+def _study(tmp_path, old="", new=""):
+    path = tmp_path / "study.yaml"
+    path.write_text(textwrap.dedent(_STUDY).replace(old, new) if old else textwrap.dedent(_STUDY))
+    return path
+
+
+@pytest.mark.slow  # ~8 s loaded: 4 designs and 2 reference points simulated for 10 s, then one sim.run
+def test_a_simulated_front_points_objectives_are_what_sim_run_prints(tmp_path):
+    import pandas as pd
+
+    from sim import run as sim_run
+
+    out = tmp_path / "out"
+    assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    fronts = pd.read_parquet(out / "fronts.parquet")
+    assert set(fronts["family"]) == {"sa_skyhook"}
+    assert "sa_skyhook" not in (out / "verification.csv").read_text()  # no exact value to verify against
+    k = len(fronts) - 1
+    assert sim_run.main(["--config", str(out / "configs" / f"sa_skyhook_{k:03d}.yaml"), "--out", str(tmp_path / "run")]) == 0
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())["metrics"]
+    for objective in ex.DESIGN_OBJECTIVES:
+        assert fronts.iloc[k][objective] == metrics[objective], objective
+
+
+def test_the_simulated_value_is_the_mean_over_the_seeds_and_not_the_active_laws(tmp_path):
+    """Two seeds of 10 s: the objective is their mean; the clipped skyhook's force is not the active skyhook's
+    exact one (measured 789 against 768 N RMS on 60 s in docs/design.md's reference points), nor its comfort."""
+    from sim.design.simulated import episode_objectives
+
+    study = load_study(_study(tmp_path, "seeds: 1", "seeds: 2"))
+    values = {"c_sky": 18400.0}
+    got = score(context_for(study), study, "sa_skyhook", values)
+    runs = [episode_objectives(study, "sa_skyhook", values, study.roads[0], seed) for seed in (0, 1)]
+    for name in ("wk_rms_body_acc_m_s2", "rms_force_n", "rms_suspension_travel_m", ex.POWER):
+        assert got["objectives"][name] == pytest.approx((runs[0][name] + runs[1][name]) / 2, rel=1e-12), name
+    assert runs[0]["rms_force_n"] != runs[1]["rms_force_n"]  # two roads
+    active = context_for(study).evaluate(FAMILIES["skyhook"], values, study.roads, ex.DESIGN_OBJECTIVES)[0]
+    assert abs(got["objectives"]["wk_rms_body_acc_m_s2"] / active["wk_rms_body_acc_m_s2"] - 1) > 0.1
+    assert set(got["constraints"]) == {"travel", "tyre_load", "force"} and got["stable"]
