@@ -63,3 +63,21 @@ def test_the_simulated_value_is_the_mean_over_the_seeds_and_not_the_active_laws(
     active = context_for(study).evaluate(FAMILIES["skyhook"], values, study.roads, ex.DESIGN_OBJECTIVES)[0]
     assert abs(got["objectives"]["wk_rms_body_acc_m_s2"] / active["wk_rms_body_acc_m_s2"] - 1) > 0.1
     assert set(got["constraints"]) == {"travel", "tyre_load", "force"} and got["stable"]
+
+
+@pytest.mark.parametrize("old, new, pattern", [
+    ("speed_m_s: 20.0}]", "speed_m_s: 20.0, band_cycles_m: null}]\nconstraints: {}",
+     r"roads: 'band_cycles_m: null' \(white velocity\) cannot be simulated, as sa_skyhook is"),
+    ("name: tinysa", "name: tinysa\nvehicle: full_bus", r"objectives: 'rms_body_acc_m_s2' has no simulated value"),
+])
+def test_a_bad_simulated_study_is_one_line_and_exit_2(tmp_path, capsys, old, new, pattern):
+    import re
+
+    text = _STUDY.replace(old, new)
+    if "full_bus" in new:
+        text = text.replace("objectives: [wk_rms_body_acc_m_s2, rms_force_n]", "objectives: [rms_body_acc_m_s2]")
+    path = tmp_path / "study.yaml"
+    path.write_text(textwrap.dedent(text))
+    assert design.main([str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(pattern, err), err

@@ -25,7 +25,9 @@ UNSTABLE = 1e9
 
 
 def score(context: Context, study, family: str, values: dict[str, float]) -> dict:
-    """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads), "constraints"}."""
+    """{"stable", "objectives" (every objective of ``ex.OBJECTIVES``, worst over the roads; a simulated family's
+    from its runs, ``sim.design.simulated``; with deterministic roads the transient ones, ``sim.design.transient``),
+    "constraints"}."""
     roads = list(study.roads)
     # The quarter bus's trials all compute the power; the bus's only when the study names it (its trial stays at
     # the bench's cost, and a bus study without it writes what it wrote before the bus had a power).

@@ -150,9 +150,12 @@ def load_study(path, vehicle: str | None = None) -> Study:
         if bad:
             raise check.fail("roads", "band_cycles_m: null", "(white velocity) makes rms_tyre_load_ratio infinite "
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
+    simulated = [name for name in families if FAMILIES[name].simulated]
+    if simulated and any(r.band_cycles_m is None for r in roads):
+        raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
+                                                        "is: give the family a band-limited road")
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
-        simulated = [name for name in families if FAMILIES[name].simulated]
         if simulated and "rms_body_acc_m_s2" in objectives:
             raise check.fail("objectives", "rms_body_acc_m_s2", f"has no simulated value on the {vehicle} (its metrics "
                                                                 f"have the seats' Wk RMS only), for {simulated[0]}")
