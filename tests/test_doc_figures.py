@@ -120,6 +120,7 @@ _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
 _DESIGN_POWER = "python -m sim.design configs/design/quarter_power.yaml"  # ~1 min: 9 points x 3 x 60 s
 _DESIGN_FULL_POWER = "python -m sim.design configs/design/full_power.yaml"  # ~2 min: 12 full-bus points x 3 x 60 s
 _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
+_DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -142,7 +143,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS}
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 
 
@@ -449,6 +450,14 @@ TABLES = (
           _DESIGN_BUMP, "Reference points", {c: c for c in ("passive bus (Table 1)", "skyhook, the config's gains",
                                                             "pd, the config's gains", "lqr, the config's gains")},
           {c: c for c in ("`wk_rms_body_acc_m_s2`", "`peak_deflection_m`", "`settling_time_s`")}),
+    # the semi-active clipped laws, simulated: the search and the config's own gains
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_semi_active.yaml` (the quarter bus",
+          _DESIGN_SEMI, "| family | trials", {f: f for f in ("skyhook", "sa_skyhook", "sa_hybrid")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "and the config's own gains (the clipped ones simulated):", _DESIGN_SEMI, "Reference points",
+          {c: c for c in ("passive bus (Table 1)", "skyhook, the config's gains",
+                          "sa_skyhook, the config's gains (simulated)", "sa_hybrid, the config's gains (simulated)",
+                          "nn as shipped (simulated, 3 seeds)")}, {c: c for c in _DESIGN_OBJECTIVES}),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",

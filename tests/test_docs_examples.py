@@ -77,6 +77,9 @@ RUN_AS: dict[str, tuple[str, str]] = {
     "python -m sim.design configs/design/full_power.yaml": (
         "python -m sim.design configs/design/full_power.yaml --no-verify --quiet",
         "the search alone: its 36 MuJoCo runs are tests/test_doc_figures.py's, which runs the whole command"),
+    "python -m sim.design configs/design/quarter_semi_active.yaml": (
+        "python -m sim.design configs/design/quarter_semi_active.yaml --no-verify --quiet",
+        "its clipped families simulated in the search; the 9 verification runs are tests/test_doc_figures.py's"),
     "python bench/bench_design.py": ("python bench/bench_design.py --calls 20 --repeats 1", "fewer calls: a timing"),
     # docs/batch.md (my_sweep.yaml is its sweep-file block, saved with the reductions of SAVED)
     "python -m sim.batch my_sweep.yaml --out runs/sweeps/mine --workers 2": (
