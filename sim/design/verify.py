@@ -70,7 +70,8 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     if study.vehicle == "quarter_bus":
         sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
     else:  # no sampled loop's value on the bus: the continuous loop on each seed's own road lines instead
-        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, ex.POWER in objectives)
+        power = ex.POWER in objectives
+        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, power)
                  for seed in range(int(study.verify["seeds"]))]
         sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
                    for name in objectives}
@@ -102,7 +103,8 @@ def seed_exact(config, controller: str, seed: int, power: bool = False) -> dict[
     metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in seats.items()}
     metrics.update({f"{c}_{m}": v[m] for c, v in corners.items() for m in CORNER_METRICS})
     if power:  # another pass over the road's lines: only when the study checks the power
-        metrics.update({f"{c}_{ex.POWER}": v[ex.POWER] for c, v in exact_corner_power(config, seed, controller).items()})
+        powers = exact_corner_power(config, seed, controller)
+        metrics.update({f"{c}_{ex.POWER}": v[ex.POWER] for c, v in powers.items()})
     return bus_worst(metrics, config)
 
 
