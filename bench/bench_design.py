@@ -8,7 +8,8 @@ objectives (Wk cascaded):
   2. a whole trial of each family as ``sim.design`` runs it: parameters -> controller -> form -> objectives;
   3. the bare RK4 ``mujoco.mj_step`` of the quarter bus, for scale (what one 1 ms step of a simulation costs);
   4. the full bus (``sim.design.bus``, seven seats, four corners, the two-track road): the integral alone
-     (loop given) and a whole trial of each family, both stability checks included.
+     (loop given) and a whole trial of each family, both stability checks included, without and with the
+     mean actuator power (each corner's force and suspension velocity, their cross-spectrum).
 The issue's budget: at most 1 ms per design on the quarter bus, 10 ms on the full bus.
 """
 
@@ -94,7 +95,10 @@ def _full_bus(config, road, calls: int, repeats: int) -> None:
         rows, names = context._rows(plant, c, d, np.hstack([kx, kz]), kr, tuple(ex.OBJECTIVES))
         integral = _per_call_us(lambda: context.mean_squares(a, b, rows, names, road), calls, repeats)
         trial = _per_call_us(lambda: context.evaluate(family, values, [road]), calls, repeats)
-        print(f"  {name:8s} integral {integral / 1e3:6.2f} ms   whole trial {trial / 1e3:6.2f} ms")
+        powered = _per_call_us(lambda: context.evaluate(family, values, [road], (*ex.OBJECTIVES, ex.POWER)), calls,
+                               repeats)
+        print(f"  {name:8s} integral {integral / 1e3:6.2f} ms   whole trial {trial / 1e3:6.2f} ms   "
+              f"with the corners' power {powered / 1e3:6.2f} ms")
 
 
 if __name__ == "__main__":
