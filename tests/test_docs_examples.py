@@ -163,7 +163,9 @@ RUN_BY_DOC_FIGURES = {
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
-        "python -m sim.design.budgets", "python -m sim.design.budgets --readme"},
+        "python -m sim.design.budgets", "python -m sim.design.budgets --readme",
+        "python -m sim.design configs/design/full_power.yaml", "python -m sim.design configs/design/quarter_bump.yaml",
+        "python -m sim.design configs/design/quarter_semi_active.yaml"},
 }
 
 # command -> (exit code, what each of its stderr lines says, one pattern a line, in order)
