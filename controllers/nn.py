@@ -140,6 +140,25 @@ class NeuralParams:
         return dataclasses.asdict(self)
 
 
+def check_comfort_weights(path, training, kp: float, learn_online: bool, section: str) -> None:
+    """Weights trained off line on the comfort objective (``python -m sim.train --objective comfort``) are a
+    controller only beside the P term they were trained with and frozen: on-line feedback-error learning
+    would teach them the P term's objective instead (``nn``, and ``nn_coupled`` given such a file).
+
+    Raises:
+        ConfigError: ``section``'s kp is not the training's, or it learns on line.
+    """
+    if not (isinstance(training, dict) and training.get("objective") == "comfort"):
+        return
+    trained_kp = training.get("kp")
+    if trained_kp != kp:
+        raise ConfigError(f"{path}: weights trained on the comfort objective beside kp={trained_kp!r}; "
+                          f"{section}.kp is {kp!r} (set it to {trained_kp!r})")
+    if learn_online:
+        raise ConfigError(f"{path}: weights trained off line on the comfort objective run frozen; set "
+                          f"{section}.learn_online=false (configs/nn_comfort.yaml)")
+
+
 class NeuralController(Controller):
     """F = F_P + F_NN of Fig. 3, learning on line; see the module text.
 
@@ -210,18 +229,7 @@ class NeuralController(Controller):
                                   f"{gain:.4g} > controllers.nn.recurrence_bound {bound!r}")
 
     def _check_objective(self, path: pathlib.Path, training) -> None:
-        """Weights trained off line on the comfort objective (``python -m sim.train --objective comfort``) are a
-        controller only beside the P term they were trained with and frozen: on-line feedback-error learning
-        would teach them the P term's objective instead."""
-        if not (isinstance(training, dict) and training.get("objective") == "comfort"):
-            return
-        kp = training.get("kp")
-        if kp != self.params.kp:
-            raise ConfigError(f"{path}: weights trained on the comfort objective beside kp={kp!r}; "
-                              f"controllers.nn.kp is {self.params.kp!r} (set it to {kp!r})")
-        if self.params.learn_online:
-            raise ConfigError(f"{path}: weights trained off line on the comfort objective run frozen; set "
-                              "controllers.nn.learn_online=false (configs/nn_comfort.yaml)")
+        check_comfort_weights(path, training, self.params.kp, self.params.learn_online, "controllers.nn")
 
     # -- the control loop ---------------------------------------------------------------
     def reset(self) -> None:

@@ -238,6 +238,9 @@ class NeuralCoupled(WholeVehicleController):
             document = rh.load_weights(path)
         except rh.WeightsError as error:
             raise ConfigError(str(error)) from None
+        from controllers.nn import check_comfort_weights
+
+        check_comfort_weights(path, document.get("training"), p.kp, p.learn_online, "controllers.nn_coupled")
         outputs = int(document["weights"]["WH1"].shape[0])
         if outputs > 1:  # a whole-vehicle network: every weight, the cross-station ones included
             return self._whole_vehicle_weights(path, document, outputs)

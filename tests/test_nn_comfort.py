@@ -150,6 +150,23 @@ def test_the_trained_file_runs_frozen_through_sim_run_and_refuses_otherwise(tmp_
         assert len(err.splitlines()) == 1 and words in err, err
 
 
+def test_nn_coupled_given_the_comfort_file_runs_it_frozen_beside_its_kp_only():
+    """nn_coupled places a decoupled file at every station and learns on line by default: a comfort-trained file
+    is refused as controllers.nn refuses it, and runs frozen beside the kp it was trained with."""
+    from sim.errors import ConfigError
+    from sim.suite.episode import build_vehicle_controller
+
+    shipped = "controllers.nn_coupled.weights=controllers/weights/nn_comfort.pt"
+    for extra, words in (([], "set controllers.nn_coupled.learn_online=false"),
+                         (["controllers.nn_coupled.learn_online=false", "controllers.nn_coupled.kp=0.0"],
+                          "controllers.nn_coupled.kp is 0.0")):
+        config = load_config(None, ["run.vehicle=full_bus", shipped, *extra])
+        with pytest.raises(ConfigError, match=words):
+            build_vehicle_controller(config, "nn_coupled")
+    frozen = load_config(None, ["run.vehicle=full_bus", shipped, "controllers.nn_coupled.learn_online=false"])
+    assert build_vehicle_controller(frozen, "nn_coupled").weights_path.name == "nn_comfort.pt"
+
+
 @pytest.mark.parametrize("argv,words", [
     (["--objective", "joy"], "--objective 'joy': choose one of fel, comfort"),
     (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
