@@ -65,6 +65,11 @@ MEASUREMENTS = ("suspension_deflection", "body_acceleration", "wheel_acceleratio
 PERFORMANCE = ("weighted_body_acc", "suspension_travel", "tyre_deflection", "force")
 
 
+class SynthesisError(ConfigError):
+    """The weights admit no controller (no stabilising solution, a norm or small-gain bound not met): a design
+    study counts such a design as infeasible, where a command refuses it in one line."""
+
+
 @dataclasses.dataclass(frozen=True)
 class RobustParams:
     """Weights of the generalised plant (module text) and the design model.
@@ -296,27 +301,27 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
                 controller = _hinf_central(scaled, params.norm_max)
     except Exception as error:  # slycot's ValueError / ArithmeticError: no stabilising solution
         text = " ".join(str(error).split())[:120]
-        raise ConfigError(f"controllers.{name}: the {kind} synthesis finds no stabilising controller for "
+        raise SynthesisError(f"controllers.{name}: the {kind} synthesis finds no stabilising controller for "
                           f"these weights ({text}); allowed: weights and a design model that leave the "
                           "plant stabilisable from F and every sensor noisy") from None
     if controller is None:
-        raise ConfigError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: no stabilising "
+        raise SynthesisError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: no stabilising "
                           f"{kind} controller has a closed-loop norm below it for these weights; allowed: a "
                           "larger norm_max, or other weights")
     closed = scaled.lft(controller, nu=1, ny=3)
     p = 2 if kind == "h2" else "inf"
     norm = float(control.norm(closed, p))
     if not np.all(np.linalg.eigvals(closed.A).real < 0) or not math.isfinite(norm):
-        raise ConfigError(f"controllers.{name}: the {kind} synthesis returned a closed loop that is not stable; "
+        raise SynthesisError(f"controllers.{name}: the {kind} synthesis returned a closed loop that is not stable; "
                           "allowed: weights that leave the plant stabilisable from F")
     if params.norm_max is not None and norm > params.norm_max:
-        raise ConfigError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: the {kind} synthesis's "
+        raise SynthesisError(f"controllers.{name}.norm_max: {params.norm_max!r} is infeasible: the {kind} synthesis's "
                           f"closed-loop norm is {norm:.6g} for these weights; allowed: norm_max >= {norm:.6g}, "
                           "or other weights")
     gamma = getattr(controller, "gamma", norm)
     delta_norm = float(control.norm(closed[4, 4], "inf")) if robust else None
     if robust and not delta_norm < 1.0:
-        raise ConfigError(f"controllers.{name}: no H-infinity controller for these weights keeps the small-gain "
+        raise SynthesisError(f"controllers.{name}: no H-infinity controller for these weights keeps the small-gain "
                           f"bound below 1 on k1_radius {params.weight('k1_radius'):g}, c1_radius "
                           f"{params.weight('c1_radius'):g} (it is {delta_norm:.4g}); allowed: smaller radii, or "
                           "weights that leave the actuator more force (a larger force_ref_n)")

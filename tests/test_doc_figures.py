@@ -126,6 +126,7 @@ _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "
 _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
 _DESIGN_POWER = "python -m sim.design configs/design/quarter_power.yaml"  # ~1 min: 9 points x 3 x 60 s
 _DESIGN_FULL_POWER = "python -m sim.design configs/design/full_power.yaml"  # ~2 min: 12 full-bus points x 3 x 60 s
+_DESIGN_ROBUST = "python -m sim.design configs/design/quarter_robust.yaml"  # ~1.5 min: 120 hinf syntheses
 _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
 _DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
@@ -156,6 +157,7 @@ EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
+SLOW |= {_DESIGN_ROBUST}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
@@ -202,6 +204,8 @@ FIGURES = (
     Figure("README.md", "and 0.0583 for skyhook (within its range)", "0.0583", _DESIGN, r"^\| skyhook \| (0\.\d+) \| 0\.\d+ \|"),
     Figure("README.md", "against 1.517 for the paper's PID", "1.517", _DESIGN, r"^\| pid, the config's gains \| ([\d.]+) \|"),
     Figure("README.md", "and 0.6582 for the passive bus", "0.6582", _DESIGN, r"^\| passive bus \(Table 1\) \| ([\d.]+) \|"),
+    Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
+           r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "MuJoCo verification: 54 of 72 simulated values hold the continuous loop", "54", _DESIGN_FULL,
@@ -455,6 +459,12 @@ TABLES = (
           {c: c for c in _DESIGN_OBJECTIVES}),
     Table("docs/design.md", "**Equal budgets.**", _DESIGN, "Equal budgets", {f: f for f in _DESIGN_FAMILIES},
           {c: c for c in _DESIGN_BUDGETS}),
+    # issue 23: hinf and h2 as families (their weights searched), beside lqr
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_robust.yaml` (the quarter bus", _DESIGN_ROBUST,
+          "| family | trials", {f: f for f in ("hinf", "h2", "lqr")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "**Equal budgets (robust families)**", _DESIGN_ROBUST, "Equal budgets",
+          {f: f for f in ("hinf", "h2", "lqr")}, {c: c for c in _DESIGN_BUDGETS}),
     Table("docs/design.md", "RMS travel, the paper's PID's RMS travel, and an RMS force", _BUDGETS, "Best Wk RMS body",
           {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
           {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",

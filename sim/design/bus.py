@@ -78,9 +78,13 @@ class BusContext:
         static = {c: forces[1] for c, forces in mb.static_spring_forces_n(params).items()}
         return cls(config, vehicle, params, plant, seat_positions_m(config), static)
 
-    def design(self, family, values: dict[str, float], sampled: bool = False):
-        """(plant, ``VehicleLaw``) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``).
-        The passive family's c1 and k1 are every corner's."""
+    def built(self, family, values: dict[str, float]):
+        """(plant, controller) of ``family`` with ``values``: a whole-vehicle controller, or the one every corner
+        runs. The passive family's c1 and k1 are every corner's.
+
+        Raises:
+            controllers.robust_design.SynthesisError: hinf or h2 weights that admit no controller.
+        """
         from controllers.coupled import is_coupled, make_coupled
         from models.vehicle import from_bus
 
@@ -94,22 +98,32 @@ class BusContext:
         own.update({p: v for p, v in values.items() if p not in family.plant_parameters})
         period = self.config.simulation.control_period_s
         if is_coupled(family.controller):
-            law = fr.vehicle_law(make_coupled(family.controller, params, period, own, None,
-                                              where=f"design {family.name}"), plant.vehicle, sampled)
-        else:
-            controller = controllers.make(family.controller, period, own, None, where=f"design {family.name}")
-            form = fr.linear_form(controller, sampled=sampled)
-            law = fr.decoupled_law([form] * len(plant.vehicle.stations), plant.vehicle)
-        return plant, law
+            return plant, make_coupled(family.controller, params, period, own, None, where=f"design {family.name}")
+        return plant, controllers.make(family.controller, period, own, None, where=f"design {family.name}")
+
+    def law(self, family, plant, controller, sampled: bool = False):
+        """The ``VehicleLaw`` of a built design: continuous, or the 1 kHz loop's (``sampled``)."""
+        from controllers.coupled import is_coupled
+
+        if is_coupled(family.controller):
+            return fr.vehicle_law(controller, plant.vehicle, sampled)
+        return fr.decoupled_law([fr.linear_form(controller, sampled=sampled)] * len(plant.vehicle.stations),
+                                plant.vehicle)
+
+    def design(self, family, values: dict[str, float], sampled: bool = False):
+        """(plant, ``VehicleLaw``) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``)."""
+        plant, controller = self.built(family, values)
+        return plant, self.law(family, plant, controller, sampled)
 
     def evaluate(self, family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
         """[{objective: RMS, worst seat or corner} per road], or None when the continuous or the 1 kHz
-        sampled loop is unstable."""
-        plant, law = self.design(family, values)
+        sampled loop is unstable. The controller is built once (an H-infinity design is a synthesis)."""
+        plant, controller = self.built(family, values)
+        law = self.law(family, plant, controller)
         (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
         if np.max(np.linalg.eigvals(a).real) >= 0.0:
             return None
-        if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
+        if not fr.sampled_loop_stable(plant, self.law(family, plant, controller, sampled=True)):
             return None
         rms_objectives = tuple(o for o in objectives if o != ex.POWER)
         rows, names = self._rows(plant, c, d, np.hstack([kx, kz]), kr, rms_objectives)

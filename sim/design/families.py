@@ -36,7 +36,7 @@ class Family:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
         skyhook's modal gains: the controller derives them from c_corner) is left out."""
         own = config.controllers.get(self.controller) or {}
-        values = {p: getattr(config.plant, p) if p in self.plant_parameters else own[p] for p in self.parameters}
+        values = {p: getattr(config.plant, p) if p in self.plant_parameters else own.get(p) for p in self.parameters}
         return {p: float(v) for p, v in values.items() if v is not None}
 
     def config_changes(self, values: dict[str, float]) -> dict[str, float]:
@@ -55,6 +55,11 @@ FAMILIES = {f.name: f for f in (
     Family("pd", "pd", {"kp": "N/m", "kd": "N s/m"}),
     Family("pid", "pid", {"kp": "N/m", "ki": "N/(m s)", "kd": "N s/m"}),
     Family("lqr", "lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
+    # H-infinity and H2 output feedback (controllers/hinf.py, docs/robust.md): the four performance weights of
+    # the generalised plant searched, each design a synthesis (about 0.6 s for hinf, 0.04 s for h2); weights that
+    # admit no controller make the design infeasible (controllers.robust_design.SynthesisError)
+    Family("hinf", "hinf", {"acc_weight": "-", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
+    Family("h2", "h2", {"acc_weight": "-", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
     Family("full_lqr", "full_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                                     "force_ref_n": "N"}, buses_only=True),
     # Skyhook on the body's modes, distributed by pinv of the corner-to-modal map (controllers/coupled.py; linear
@@ -90,8 +95,12 @@ class Context:
         return cls(config, fr.reference_plant(from_plant(config.plant), config.simulation.control_period_s),
                    static_tyre_load_n(config.plant))
 
-    def design(self, family: Family, values: dict[str, float], sampled: bool = False):
-        """(plant, linear form) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``)."""
+    def built(self, family: Family, values: dict[str, float]):
+        """(plant, controller) of ``family`` with ``values``, the controller as ``sim.run`` builds it.
+
+        Raises:
+            controllers.robust_design.SynthesisError: hinf or h2 weights that admit no controller.
+        """
         plant = self.plant
         if family.plant_parameters:
             changed = dataclasses.replace(self.config.plant, **{p: values[p] for p in family.plant_parameters})
@@ -100,17 +109,22 @@ class Context:
         params.update({p: v for p, v in values.items() if p not in family.plant_parameters})
         controller = controllers.make(family.controller, self.config.simulation.control_period_s, params,
                                       None, where=f"design {family.name}")
+        return plant, controller
+
+    def design(self, family: Family, values: dict[str, float], sampled: bool = False):
+        """(plant, linear form) of ``family`` with ``values``: continuous, or the 1 kHz loop's (``sampled``)."""
+        plant, controller = self.built(family, values)
         return plant, fr.linear_form(controller, sampled=sampled)
 
     def evaluate(self, family: Family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
         """[{objective: RMS} per road], or None when the continuous loop is unstable, or the 1 kHz sampled
         loop the simulator runs is (PD with kp = 1e4 N/m: stable in continuous time at any kd, at 1 kHz
-        only below 5e5-6e5 N s/m)."""
-        plant, form = self.design(family, values)
-        loop = ex.closed_loop(plant, form, self.static_load_n, ex.loop_objectives(objectives))
+        only below 5e5-6e5 N s/m). The controller is built once (an H-infinity design is a synthesis)."""
+        plant, controller = self.built(family, values)
+        loop = ex.closed_loop(plant, fr.linear_form(controller), self.static_load_n, ex.loop_objectives(objectives))
         if max(_real_poles(loop)) >= 0.0:
             return None
-        if not fr.sampled_loop_stable(plant, self.design(family, values, sampled=True)[1]):
+        if not fr.sampled_loop_stable(plant, fr.linear_form(controller, sampled=True)):
             return None
         if ex.POWER not in objectives:
             return [{name: math.sqrt(max(v, 0.0)) for name, v in zip(objectives, ex.road_mean_squares(loop, road))}

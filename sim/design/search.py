@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from controllers.robust_design import SynthesisError
 from sim.design import exact as ex
 from sim.design import simulated as sm
 from sim.design import transient as tr
@@ -47,6 +48,8 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
         try:  # no ISO road: the loop's stability checks alone (an objective to build it with, no road)
             per_road = context.evaluate(FAMILIES[family], values, roads, names or ("rms_force_n",))
         except ex.UnboundedError:  # an objective infinite on the white-velocity road (a W' feedthrough)
+            per_road = None
+        except SynthesisError:  # hinf or h2 weights that admit no controller: no design, as an unstable one
             per_road = None
         if per_road is None:
             return failed
