@@ -57,3 +57,16 @@ def test_the_synthesis_failures_are_synthesis_errors():
     with pytest.raises(ConfigError, match="norm_max: 0.01 is infeasible"):  # sim.run: one line, exit 2
         build_controller(load_config(None, ["controllers.hinf.norm_max=0.01"]), "hinf")
     assert np.isfinite(CONTEXT.evaluate(FAMILIES["h2"], {"force_ref_n": 3000.0}, [ROAD])[0]["rms_force_n"])
+
+
+def test_on_the_full_bus_each_corner_runs_the_synthesis_of_the_design():
+    """A full-bus design of hinf: the corners' synthesis of its weights, exact and finite, its force moved by the
+    force weight as the weight says (dearer force, less of it)."""
+    from sim.design.bus import BusContext
+
+    context = BusContext.of(load_config(None, ["run.vehicle=full_bus"]), "full_bus")
+    own = context.evaluate(FAMILIES["hinf"], {}, [ROAD])[0]
+    dear = context.evaluate(FAMILIES["hinf"], {"force_ref_n": 1000.0}, [ROAD])[0]  # force 5x dearer
+    cheap = context.evaluate(FAMILIES["hinf"], {"force_ref_n": 20000.0}, [ROAD])[0]
+    assert all(np.isfinite(v) for v in (*own.values(), *dear.values(), *cheap.values()))
+    assert dear["rms_force_n"] < own["rms_force_n"] < cheap["rms_force_n"]  # measured 815, 1199, 1215 N
