@@ -108,3 +108,13 @@ def test_the_bus_cost_is_the_environments_reward():
         assert cost[term] == pytest.approx(np.mean(rewards[term]), rel=1e-3), term  # measured 2-3e-4
     assert cost["force"] == 0.0 == np.max(rewards["force"])
     assert cost["total"] == pytest.approx(sum(cost[t] for t in rewards), rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, words", [(["--vehicle", "tram"], "--vehicle 'tram': choose one of quarter_bus, half_bus, full_bus"),
+                                         (["--vehicle", "full_bus", "--ctrl", "moon"], "unknown controller 'moon'")])
+def test_evaluate_refuses_a_bad_vehicle_or_controller_in_one_line(argv, words, capsys):
+    from sim.envs import evaluate
+
+    assert evaluate.main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1 and words in captured.err, captured.err
