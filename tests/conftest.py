@@ -20,10 +20,8 @@ def pytest_collection_modifyitems(config, items):
     """The slow tier first (a stable sort: each file's order kept). pytest-xdist hands the tests out in this
     order, so the minute-long ones start on every core at once instead of last on one: the whole suite took
     23 min of wall for 27 min of CPU on two cores when the doc-figure scans came at the end."""
-    items.sort(key=lambda item: (item.get_closest_marker("slow") is None, _LONGEST_FIRST.index(item.path.name)
-                                 if item.path.name in _LONGEST_FIRST else len(_LONGEST_FIRST)))
+    items.sort(key=lambda item: (item.get_closest_marker("slow") is None, item.path.name not in _LONGEST_FIRST))
 
 
-# the files of the minute-long runs, in this order (the doc-figure commands, the longest first in their file: a
-# 5-minute training bench; then the docs' slow commands), before the other slow ones
+# the files of the minute-long runs (the doc-figure scans and studies, the docs' slow commands), before the other slow ones
 _LONGEST_FIRST = ("test_doc_figures.py", "test_docs_examples.py")

@@ -711,17 +711,8 @@ def test_the_comparison_catches_a_changed_figure():
     assert not agrees("67.23 / 0.327", "67.23 / 0.326")
 
 
-# The longest commands first (CI at 178d8a5: nn_comfort's 331 s, started last, ran alone for the last 6 minutes
-# of the suite), then the other slow ones, then the rest.
-_LONGEST = (_COMFORT, _DESIGN_FULL, _DESIGN_SEMI, _DESIGN_FULL_POWER, _DESIGN)
-
-
-def _order(command: str):
-    return command not in SLOW, _LONGEST.index(command) if command in _LONGEST else len(_LONGEST)
-
-
 @pytest.mark.slow  # every command is a process of 1 s to minutes (SLOW: the minute-long ones), the fast tier none
-@pytest.mark.parametrize("command", [pytest.param(c, id=c[:70]) for c in sorted(COMMANDS, key=_order)])
+@pytest.mark.parametrize("command", [pytest.param(c, id=c[:70]) for c in sorted(COMMANDS, key=lambda c: c not in SLOW)])
 def test_the_pages_figures_are_what_the_command_prints(command, tmp_path_factory):
     problems = problems_of(command, run(command, tmp_path_factory))
     assert not problems, "\n".join(problems)
