@@ -7,6 +7,13 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_pytest_tmp(tmp_path_factory):
+    """The tests that call SB3's PPO as a user would log where pytest cleans up, not in an SB3-<date> folder of
+    the system's temp dir per run (SB3's default, even with verbose=0)."""
+    os.environ["SB3_LOGDIR"] = str(tmp_path_factory.mktemp("sb3_logs"))
+
+
 @pytest.fixture(autouse=True)
 def _own_controller_registry(monkeypatch):
     """A controller a test registers (a plugin) is gone after it: a later ``--ctrl all`` must not meet it."""

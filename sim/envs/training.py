@@ -178,6 +178,7 @@ def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: 
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
     from tqdm import tqdm
 
@@ -201,6 +202,8 @@ def train(config, timesteps: int, num_envs: int = 64, seed: int = 0, episode_s: 
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, learning_rate=schedule,
                 policy_kwargs=dict(net_arch=dict(pi=list(HIDDEN), vf=list(HIDDEN)), activation_fn=torch.nn.Tanh,
                                    log_std_init=LOG_STD_INIT), **settings)
+    # A logger with no outputs: SB3's default (verbose=0) still makes an empty tempdir/SB3-<date> folder per run.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     settings["learning_rate"] = f"{rate:g} x the fraction of --iterations left" if ANNEAL_LEARNING_RATE else rate
     returns: list[tuple[int, float]] = []
     started = time.perf_counter()
