@@ -93,12 +93,15 @@ roads:
     coherence_separation_m: null # m, the distance between the wheel tracks; null: bus.track_m
   sine:
     amplitude_m: 0.01
-    frequency_hz: 1.0    # e.g. a 10 m wavelength at 10 m/s
+    frequency_hz: 1.0    # a 10 m wavelength at 10 m/s
+    speed_m_s: 10.0      # W is a function of time; the speed places it on the road: half/full bus: the rear
+                         # wheels meet it wheelbase / speed later; the preview sensor looks ahead along it
   chirp:                 # linear sweep, then the end frequency
     amplitude_m: 0.005
     start_hz: 0.5
     end_hz: 20.0
     sweep_s: 5.0
+    speed_m_s: 10.0      # as the sine's
   bumps:                 # a sequence of equal (1 - cos) bumps
     count: 3
     height_m: 0.05

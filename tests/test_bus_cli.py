@@ -101,8 +101,6 @@ class WholeVehicle(Controller):
 
 @pytest.mark.parametrize("argv, message", [
     (["--vehicle", "truck"], r"run.vehicle: 'truck' must be one of quarter_bus, half_bus, full_bus"),
-    (["--vehicle", "full_bus", "--road", "sine"], r"run.road: 'sine' is not a road of run.vehicle full_bus; "
-                                                  r"choose one of step, bump, bumps, pothole, kerb, rig, iso, csv"),
     (["--road", "rig"], r"run.road: 'rig' is not a road of run.vehicle quarter_bus"),
     (["--vehicle", "full_bus", "--set", "bus.mass_kg=0"], r"bus.mass_kg: 0.0 must be > 0"),
     (["--vehicle", "full_bus", "--set", "bus.roll_inertia_kg_m2=-5"], r"bus.roll_inertia_kg_m2: -5.0 must be > 0"),
@@ -118,7 +116,7 @@ class WholeVehicle(Controller):
     (["--vehicle", "full_bus", "--set", "bus.corners.xx.k1=1.0"], r"bus.corners.xx: unknown key; allowed: fl, fr"),
     (["--road", "kerb", "--set", "roads.kerb.side=right"], r"roads.kerb.side: 'right' must be left for run.vehicle "
                                                            r"quarter_bus \(the quarter bus stands on the left track only\)"),
-], ids=["vehicle", "road-of-bus", "road-of-quarter", "mass", "inertia", "corner-mass", "cg-x", "cg-y", "half-cg-y",
+], ids=["vehicle", "road-of-quarter", "mass", "inertia", "corner-mass", "cg-x", "cg-y", "half-cg-y",
         "half-corner", "half-kerb", "corner-name", "quarter-kerb"])
 def test_bad_input_is_one_line_and_exit_code_2_before_any_work(tmp_path, capsys, argv, message):
     out = tmp_path / "o"

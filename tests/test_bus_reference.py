@@ -119,27 +119,37 @@ def test_same_road_on_both_tracks_makes_the_full_bus_the_half_bus(loaded, road, 
 
 
 # -- the error table on short runs (the full one: python -m sim.validate) ---------------------
-def _short_paper(duration_s=1.5):
+def _short_paper(duration_s=1.5, overrides=()):
     from sim.config import load_config
 
-    paper = load_config("configs/paper.yaml")
+    paper = load_config("configs/paper.yaml", list(overrides))
     return paper.replace(simulation=replace(paper.simulation, duration_s=duration_s))
 
 
+# The sine's and the chirp's rate jumps where a rear wheel meets them (from the level road, a wheelbase later):
+# MuJoCo's step takes the road plate's velocity jump to second order (a 10x smaller step, about 30x less error),
+# where the smooth roads converge at third order. The sine at 5 Hz: at its 1 Hz the 1 ms error (9e-9) is already
+# at the reference's floor, so no convergence shows.
+_RATE_JUMPS = {"sine": ("roads.sine.frequency_hz=5",), "chirp": ()}
+
+
 @pytest.mark.parametrize("vehicle", BUSES)
-@pytest.mark.parametrize("road, controller", [("step", "passive"), ("pothole", "pd"), ("bumps", "pd")])
+@pytest.mark.parametrize("road, controller", [("step", "passive"), ("pothole", "pd"), ("bumps", "pd"), ("sine", "pd"),
+                                              ("chirp", "passive")])
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_suite_runs_match_the_reference_and_converge(vehicle, road, controller):
     from sim.suite.vehicles import bus_parameters, with_vehicle
 
-    config = with_vehicle(_short_paper(), vehicle)
+    config = with_vehicle(_short_paper(overrides=_RATE_JUMPS.get(road, ())), vehicle)
     params = bus_parameters(config, vehicle)
     fine = config.replace(simulation=replace(config.simulation, timestep_s=config.simulation.timestep_s / 10))
     coarse_error, peak = bv.run_error(config, params, road, controller)
     fine_error, _ = bv.run_error(fine, params, road, controller)
     print(f"{vehicle} {road} {controller}: peak {peak:.5f} m, {coarse_error:.2e} at 1 ms, {fine_error:.2e} at 0.1 ms")
     assert coarse_error <= 1e-5 * 2  # the quarter bus's figure, 1.2e-5 on the step
-    if vehicle == "half_bus":  # exactly linear: third order, 1000x for a 10x smaller step
+    if road in _RATE_JUMPS:
+        assert fine_error < coarse_error / 20
+    elif vehicle == "half_bus":  # exactly linear: third order, 1000x for a 10x smaller step
         assert fine_error < coarse_error / 500
     else:  # down to the floor of the rotation's second-order terms (sim.analysis.validation.equal_inertia_cases)
         assert fine_error < min(coarse_error / 20, 1e-7)

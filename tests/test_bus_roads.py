@@ -26,7 +26,8 @@ def _ids(cases):
 def _speed(task: str) -> float:
     return {"step": CONFIG.roads.step.speed_m_s, "bump": CONFIG.roads.bump.speed_m_s, "bumps": CONFIG.roads.bumps.speed_m_s,
             "pothole": CONFIG.roads.pothole.speed_m_s, "kerb": CONFIG.roads.kerb.speed_m_s,
-            "iso": CONFIG.roads.iso.speed_m_s, "csv": CONFIG.roads.csv.speed_m_s}[task]
+            "iso": CONFIG.roads.iso.speed_m_s, "csv": CONFIG.roads.csv.speed_m_s, "sine": CONFIG.roads.sine.speed_m_s,
+            "chirp": CONFIG.roads.chirp.speed_m_s}[task]
 
 
 @pytest.mark.parametrize("vehicle, task", NOT_RIG, ids=_ids(NOT_RIG))
@@ -40,7 +41,10 @@ def test_rear_wheels_meet_the_front_road_wheelbase_over_speed_later(vehicle, tas
         front_road, rear_road = road.corner(front), road.corner(rear)
         assert [rear_road.at(t) for t in late] == [front_road.at(t - delay) for t in late]
         np.testing.assert_allclose(rear_road.height(late), front_road.height(TIMES), rtol=1e-9, atol=1e-15)
-        assert [rear_road.at(t) for t in TIMES[TIMES <= delay]] == [(0.0, 0.0)] * int(np.sum(TIMES <= delay))
+        before = TIMES[TIMES < delay - 1e-9]
+        assert [rear_road.at(t) for t in before] == [(0.0, 0.0)] * len(before)
+        # at the arrival (to a summed clock's rounding) the right limit: the sine's and the chirp's rate
+        assert rear_road.at(delay) == rear_road.at(delay - 1e-12) == front_road.at(0.0)
 
 
 @pytest.mark.parametrize("vehicle, task", BUS_CASES, ids=_ids(BUS_CASES))

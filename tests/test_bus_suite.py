@@ -60,8 +60,8 @@ def test_every_vehicle_is_a_domain_and_the_quarter_bus_keeps_its_tasks(config):
     assert env.action_spec().shape == (1,)
     with pytest.raises(UserError, match=r"unknown vehicle 'truck'; choose one of: quarter_bus, half_bus, full_bus"):
         load("truck", "step")
-    with pytest.raises(UserError, match=r"unknown task 'sine' of the full_bus; choose one of: step, bump, bumps, pothole"):
-        load("full_bus", "sine")
+    with pytest.raises(UserError, match=r"unknown task 'gravel' of the full_bus; choose one of: step, bump, bumps, pothole"):
+        load("full_bus", "gravel")
 
 
 def test_sim_suite_load_is_the_one_door_with_dm_control_s_signature(config):

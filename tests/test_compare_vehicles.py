@@ -72,7 +72,6 @@ def test_the_bus_robustness_changes_the_body_and_every_corner():
 
 @pytest.mark.parametrize("argv,words", [
     (["--vehicle", "truck"], "--vehicle 'truck': choose one of quarter_bus, half_bus, full_bus"),
-    (["--vehicle", "half_bus", "--road", "sine"], "--road 'sine': not a road of the half_bus; choose one of step,"),
     (["--road", "rig"], "--road 'rig': not a road of the quarter_bus"),
     (["--vehicle", "full_bus", "--ctrl", "nope"], "nope"),
 ])

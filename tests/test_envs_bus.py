@@ -148,8 +148,8 @@ def test_zero_action_is_sim_run_s_passive_episode(vehicle, task):
 def test_bus_options_that_are_the_quarter_bus_s_are_refused():
     with pytest.raises(UserError, match="randomise: the full_bus's environments take their plant from the config"):
         gym.make("full_bus/Step-v0", randomise={"m1": {"uniform": [0, 0.1]}})
-    with pytest.raises(UserError, match="unknown task 'sine' of the half_bus; choose one of: step, bump"):
-        sim.envs.quarter.VehicleEnv(task="sine", vehicle="half_bus")
+    with pytest.raises(UserError, match="unknown task 'gravel' of the half_bus; choose one of: step, bump"):
+        sim.envs.quarter.VehicleEnv(task="gravel", vehicle="half_bus")
     with pytest.raises(ConfigError, match="preview.range_m: 5.0: the half_bus's environments have no road-preview"):
         gym.make("half_bus/Step-v0", overrides=["preview.range_m=5"])
     with pytest.raises(ConfigError, match="ideal actuator and perfect"):

@@ -115,6 +115,28 @@ def test_a_perfect_sensor_scans_the_road_ahead():
         assert observations[k]["road_preview_age_s"] == 0.0
 
 
+def test_the_first_observation_holds_the_scan_of_step_0():
+    """With no delay the scan taken at t = 0 is delivered at once: on the default step (rising from t = 0) the
+    first observation is the rise ahead, not the level road assumed before any scan (a bug until 2026-12-24:
+    the level road's placeholder carried the step number 0 and so passed for that scan)."""
+    env, observations = _observations(_config("preview.range_m=0.5"), road="step", steps=2)
+    expected = env.task.road.height(0.001 * np.arange(51))
+    assert expected.max() > 0.09  # the 20 ms rise is within 0.5 m at 10 m/s
+    np.testing.assert_array_equal(observations[0]["road_preview"], expected)
+
+
+@pytest.mark.parametrize("road, speed", [("sine", 5.0), ("chirp", 20.0)])
+def test_on_the_sine_and_the_chirp_the_scan_looks_ahead_at_their_speed(road, speed):
+    """A function of time laid on the road at speed v: the sample d ahead is W(t + d / v), d = j v T."""
+    config = _config("preview.range_m=0.5", f"roads.{road}.speed_m_s={speed}")
+    env, observations = _observations(config, road=road)
+    samples = round(0.5 / (speed * 0.001)) + 1
+    for k in (0, 150, 300):
+        scan = observations[k]["road_preview"]
+        assert scan.shape == (samples,)
+        np.testing.assert_array_equal(scan, env.task.road.height(0.001 * (k + np.arange(samples))))
+
+
 def test_delay_noise_and_dropout():
     config = _config("preview.range_m=0.5", "preview.delay_s=0.01", "preview.noise_std_m=0.001",
                      "preview.dropout=0.3")
@@ -219,7 +241,7 @@ def test_the_sensor_changes_nothing_for_a_controller_that_ignores_it():
     (["--road", "iso", "--set", "preview.range_m=6"], r"preview.range_m: 6.0 m looks past the end of the iso road"),
     (["--road", "csv", "--duration", "20", "--set", "preview.range_m=2"],
      r"looks past the end of the csv road: the run ends at 200 m"),
-    (["--road", "sine", "--set", "preview.range_m=2"], r"the sine road has none"),
+    (["--vehicle", "half_bus", "--road", "rig", "--set", "preview.range_m=2"], r"the rig road has none"),
     (["--set", "preview.range_m=0.001"], r"shorter than one sample"),
     (["--set", "preview.rear=front"], r"preview.rear: .front. must be one of own, wheelbase, both"),
 ], ids=["negative", "dropout", "delay", "iso-end", "csv-end", "no-speed", "below-a-sample", "rear"])

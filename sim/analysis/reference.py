@@ -252,21 +252,42 @@ def cosine_bump(height_m: float, length_m: float, speed_m_s: float, start_m: flo
     return road
 
 
+def sine(amplitude_m: float, frequency_hz: float) -> Callable:
+    """W = A sin(2 pi f t) and its rate."""
+    omega = 2 * math.pi * frequency_hz
+    return lambda t: (amplitude_m * math.sin(omega * t), amplitude_m * omega * math.cos(omega * t))
+
+
+def chirp(amplitude_m: float, start_hz: float, end_hz: float, sweep_s: float) -> Callable:
+    """W = A sin(phi): the frequency rises linearly from ``start_hz`` to ``end_hz`` over ``sweep_s``, then stays."""
+    def road(t: float) -> tuple[float, float]:
+        if t < sweep_s:
+            frequency = start_hz + (end_hz - start_hz) * t / sweep_s
+            phase = 2 * math.pi * (start_hz * t + 0.5 * (end_hz - start_hz) * t * t / sweep_s)
+        else:
+            frequency = end_hz
+            phase = 2 * math.pi * (0.5 * (start_hz + end_hz) * sweep_s + end_hz * (t - sweep_s))
+        return amplitude_m * math.sin(phase), amplitude_m * 2 * math.pi * frequency * math.cos(phase)
+    return road
+
+
 def level(t: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
 def station_roads(stations: Sequence[str], left: Callable, right: Callable | None = None,
-                  rear_delay_s: float | None = None) -> StationRoad:
+                  rear_delay_s: float | None = None, arrival_s: float = 1e-9) -> StationRoad:
     """Every station's road: its track's profile (a name ending in l: the left, else the right), the rear
-    ones (a name starting with r) ``rear_delay_s`` later (None: none); zero up to t = 0."""
+    ones (a name starting with r) ``rear_delay_s`` later (None: none); zero before. A wheel on its profile's
+    start takes its right limit (a sine starts there with its slope), and a time within ``arrival_s`` of the
+    start counts as the start: the simulator's clock is a sum of steps (``sim.roads.tracks.DelayedRoad``)."""
     right = left if right is None else right
     def road(t: float) -> tuple[np.ndarray, np.ndarray]:
         values = []
         for station in stations:
             profile = left if station.endswith("l") else right
             late = t - rear_delay_s if (station.startswith("r") and rear_delay_s) else t
-            values.append(profile(late) if late > 0.0 else (0.0, 0.0))
+            values.append(profile(max(late, 0.0)) if late > -arrival_s else (0.0, 0.0))
         return np.array([v[0] for v in values]), np.array([v[1] for v in values])
     return road
 

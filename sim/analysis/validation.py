@@ -222,7 +222,8 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[ref.St
     """The road of bus task ``road`` in the reference's own terms, and its reference height, m.
 
     step: the (1 - cos) step on both tracks; bump: the hump across the whole width; bumps: the
-    humps of the sequence, each across the whole width (not in ``ROADS``' table; tests hold it);
+    humps of the sequence, each across the whole width (not in ``ROADS``' table; tests hold it, and the
+    sine and the chirp, laid on both tracks at their speeds, the same way);
     pothole: a (1 - cos) dip under the left track only. The rear wheels meet each
     wheelbase / speed later. Written here from the config's figures, independently of
     ``sim.roads``; ``error_table`` checks that each run recorded this very road.
@@ -246,6 +247,11 @@ def reference_road(config, params: bus.BusParameters, road: str) -> tuple[ref.St
             return sum(v[0] for v in values), sum(v[1] for v in values)
 
         return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.height_m)
+    if road in ("sine", "chirp"):
+        r = getattr(roads, road)
+        profile = (ref.sine(r.amplitude_m, r.frequency_hz) if road == "sine"
+                   else ref.chirp(r.amplitude_m, r.start_hz, r.end_hz, r.sweep_s))
+        return ref.station_roads(corners, profile, rear_delay_s=params.wheelbase_m / r.speed_m_s), abs(r.amplitude_m)
     if road == "pothole":
         r = roads.pothole
         profile = ref.cosine_bump(-r.depth_m, r.length_m, r.speed_m_s, r.start_m)

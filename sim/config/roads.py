@@ -50,6 +50,7 @@ class SineRoadConfig:
 
     amplitude_m: float = checked(nonzero)
     frequency_hz: float = checked(positive)
+    speed_m_s: float = checked(positive)  # the wavelength's speed: the bus's rear wheels, the preview's look-ahead
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,7 @@ class ChirpRoadConfig:
     start_hz: float = checked(positive)
     end_hz: float = checked(positive)
     sweep_s: float = checked(positive)
+    speed_m_s: float = checked(positive)  # as the sine's
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv", "pothole",
 RIG_ROAD_NAMES = ("step", "bump", "iso", "sine", "chirp", "bumps", "csv")
 # The vehicles (models.bus.VEHICLES) and the roads of the half and full bus (sim.suite.roads).
 VEHICLE_NAMES = ("quarter_bus", "half_bus", "full_bus")
-BUS_ROAD_NAMES = ("step", "bump", "bumps", "pothole", "kerb", "rig", "iso", "csv")
+BUS_ROAD_NAMES = ("step", "bump", "bumps", "pothole", "kerb", "rig", "iso", "sine", "chirp", "csv")
 VEHICLE_ROADS = {"quarter_bus": ROAD_NAMES, "half_bus": BUS_ROAD_NAMES, "full_bus": BUS_ROAD_NAMES}
 _ALL_ROADS = tuple(dict.fromkeys(ROAD_NAMES + BUS_ROAD_NAMES))
 _MAX_SEED = 2**32 - 1  # numpy's RandomState seeds

@@ -34,6 +34,7 @@ TRACK_OF_CORNER = {"fl": "left", "fr": "right", "rl": "left", "rr": "right"}
 FRONT_CORNERS = ("fl", "fr")
 TRACK_NAMES = ("left", "right")
 _LEVEL_M = 1e-12  # a CSV spline taken relative to its start height is 0 there to rounding
+ARRIVAL_ROUNDING_S = 1e-9  # a summed clock's error at a delayed wheel's arrival (DelayedRoad); far below any step
 
 
 class LevelRoad(Road):
@@ -54,7 +55,12 @@ class LevelRoad(Road):
 
 
 class DelayedRoad(Road):
-    """``road`` met ``delay_s`` later: W(t) = road(t - delay_s) for t > delay_s, level (0) before.
+    """``road`` met ``delay_s`` later: W(t) = road(t - delay_s) from t = delay_s on, level (0) before.
+
+    At the arrival the wheel takes the road's right limit (its rate there, the rate of the step that starts
+    then), and a time within ``ARRIVAL_ROUNDING_S`` before it counts as the arrival: MuJoCo's clock, summed
+    step by step, reaches 0.6 s as 0.59999999999995 at 0.1 ms. A road whose rate starts at 0 (every task's
+    but the sine's and the chirp's) has the same value on both sides.
 
     Args:
         road: the road the front wheel meets; it must start level, W(0) = 0.
@@ -76,23 +82,24 @@ class DelayedRoad(Road):
     def height(self, t):
         t = np.asarray(t, dtype=float)
         late = t - self.delay_s
-        return np.where(late > 0.0, self.road.height(np.maximum(late, 0.0)), 0.0)[()]
+        return np.where(late > -ARRIVAL_ROUNDING_S, self.road.height(np.maximum(late, 0.0)), 0.0)[()]
 
     def rate(self, t):
         t = np.asarray(t, dtype=float)
         late = t - self.delay_s
-        return np.where(late > 0.0, self.road.rate(np.maximum(late, 0.0)), 0.0)[()]
+        return np.where(late > -ARRIVAL_ROUNDING_S, self.road.rate(np.maximum(late, 0.0)), 0.0)[()]
 
     def heights_and_rates(self, t):
         late = np.asarray(t, dtype=float) - self.delay_s
         heights, rates = self.road.heights_and_rates(np.maximum(late, 0.0))
-        return np.where(late > 0.0, heights, 0.0)[()], np.where(late > 0.0, rates, 0.0)[()]
+        arrived = late > -ARRIVAL_ROUNDING_S
+        return np.where(arrived, heights, 0.0)[()], np.where(arrived, rates, 0.0)[()]
 
     def at(self, t: float) -> tuple[float, float]:
         late = t - self.delay_s
-        if late <= 0.0:
+        if late <= -ARRIVAL_ROUNDING_S:
             return 0.0, 0.0
-        return self.road.at(late)
+        return self.road.at(max(late, 0.0))
 
 
 class VehicleRoad:

@@ -47,9 +47,10 @@ OBSERVATIONS = collections.OrderedDict(
 )
 MAX_SAMPLES = 5000  # N: a scan is drawn and stored every period; the preview LQR's gains grow with it
 
-# Each road's speed key: a road without one (sine, chirp: functions of time; the rig: no travel) has no "ahead".
-_SPEED_KEYS = {"step": "step", "bump": "bump", "iso": "iso", "bumps": "bumps", "csv": "csv",
-               "pothole": "pothole", "kerb": "kerb"}
+# Each road's speed key: a road without one (the rig: no travel) has no "ahead". The sine and the chirp are
+# functions of time laid on the road at their speed_m_s: ahead by d is W(t + d / speed).
+_SPEED_KEYS = {"step": "step", "bump": "bump", "iso": "iso", "sine": "sine", "chirp": "chirp", "bumps": "bumps",
+               "csv": "csv", "pothole": "pothole", "kerb": "kerb"}
 
 
 def _error(config, message: str) -> ConfigError:
@@ -185,7 +186,7 @@ class RoadPreview:
         for i in self.sensors:
             if taken < 0 or (self.dropout > 0 and random.uniform() < self.dropout and k > 0):
                 continue  # nothing due yet, or this period's scan is lost: the last one stays
-            if self._delivered[i][1] != taken:
+            if self._delivered[i][1] != taken or not self._delivered[i][2]:  # the level road is no scan of step 0
                 self._delivered[i] = (self._scan(i, taken, random), taken, True)
                 if i in self._history:
                     self._history[i].append(self._delivered[i][:2])

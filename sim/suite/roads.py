@@ -3,8 +3,8 @@
 ``ROADS`` builds the quarter bus's road of each task (``config``, random state) -> ``Road``;
 ``TRACK_ROADS`` the half and full bus's (``config``, ``BusParameters``, random state) ->
 ``sim.roads.tracks.VehicleRoad``: the road on each track, each station reading its track at
-its own delay (a rear wheel wheelbase / speed after the front one). The bus's step, bump
-and rig are the quarter bus's roads, their checks included.
+its own delay (a rear wheel wheelbase / speed after the front one). The bus's step, bump,
+bumps, sine, chirp and rig are the quarter bus's roads, their checks included.
 """
 
 from __future__ import annotations
@@ -123,22 +123,15 @@ ROADS = collections.OrderedDict(step=step_road, bump=bump_road, iso=iso_road, si
 
 
 # The bus's: (config, parameters, random state) -> the VehicleRoad of that task.
-def _step_tracks(config: Config, params, random) -> VehicleRoad:
-    step = step_road(config, random)  # the quarter bus's step, its rise checked
-    return track_road(mb.CORNERS[params.vehicle], {"left": step, "right": step}, params.wheelbase_m,
-                      config.roads.step.speed_m_s, "step")
-
-
-def _bump_tracks(config: Config, params, random) -> VehicleRoad:
-    hump = bump_road(config, random)  # the quarter bus's hump, its rise checked
-    return track_road(mb.CORNERS[params.vehicle], {"left": hump, "right": hump}, params.wheelbase_m,
-                      config.roads.bump.speed_m_s, "bump")
-
-
-def _bumps_tracks(config: Config, params, random) -> VehicleRoad:
-    bumps = bumps_road(config, random)  # the quarter bus's sequence, its checks included, across the whole width
-    return track_road(mb.CORNERS[params.vehicle], {"left": bumps, "right": bumps}, params.wheelbase_m,
-                      config.roads.bumps.speed_m_s, "bumps")
+def _across_the_width(name: str):
+    """The bus task that lays the quarter bus's road ``name`` (its checks included) under both tracks, crossed at
+    ``roads.<name>.speed_m_s``: the rear wheels meet it wheelbase / speed later."""
+    def tracks(config: Config, params, random) -> VehicleRoad:
+        road = ROADS[name](config, random)
+        return track_road(mb.CORNERS[params.vehicle], {"left": road, "right": road}, params.wheelbase_m,
+                          getattr(config.roads, name).speed_m_s, name)
+    tracks.__name__ = f"_{name}_tracks"
+    return tracks
 
 
 def _pothole_tracks(config: Config, params, random) -> VehicleRoad:
@@ -196,8 +189,10 @@ def _csv_tracks(config: Config, params, random) -> VehicleRoad:
                       params.wheelbase_m, config.simulation.duration_s)
 
 
-TRACK_ROADS = collections.OrderedDict(step=_step_tracks, bump=_bump_tracks, bumps=_bumps_tracks, pothole=_pothole_tracks,
-                                      kerb=_kerb_tracks, rig=_rig_tracks, iso=_iso_tracks, csv=_csv_tracks)
+TRACK_ROADS = collections.OrderedDict(step=_across_the_width("step"), bump=_across_the_width("bump"),
+                                      bumps=_across_the_width("bumps"), pothole=_pothole_tracks, kerb=_kerb_tracks,
+                                      rig=_rig_tracks, iso=_iso_tracks, sine=_across_the_width("sine"),
+                                      chirp=_across_the_width("chirp"), csv=_csv_tracks)
 
 
 def vehicle_road(config: Config, task_name: str, vehicle: str | None = None, random=None) -> VehicleRoad:

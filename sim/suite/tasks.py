@@ -2,7 +2,7 @@
 
 The task owns the road, the observations and the reward; one ``VehicleTask`` serves the
 quarter, half and full bus. The vehicles are the domains (``DOMAINS``): ``quarter_bus`` has
-the tasks of ``TASKS`` (step, bump, iso, sine, chirp, bumps, csv); ``half_bus`` and
+the tasks of ``TASKS`` (step, bump, iso, sine, chirp, bumps, csv, pothole, kerb); ``half_bus`` and
 ``full_bus`` those of ``BUS_TASKS``:
 
 - ``step``: the paper's step on both tracks; the rear wheels meet it wheelbase / speed later;
@@ -11,6 +11,8 @@ the tasks of ``TASKS`` (step, bump, iso, sine, chirp, bumps, csv); ``half_bus`` 
 - ``kerb``: a (1 - cos) bump under one track (``roads.kerb``);
 - ``rig``: the in-phase four-post rig, the quarter-bus road ``roads.rig.road`` under every wheel at once;
 - ``iso``: two ISO 8608 tracks with the coherence of ``roads.iso.coherence_model`` (``sim.roads.two_track``);
+- ``sine``, ``chirp``: the quarter bus's, under both tracks, laid on the road at ``roads.sine.speed_m_s``
+  (``roads.chirp.speed_m_s``): the rear wheels meet them wheelbase / speed later;
 - ``csv``: a measured road, one height column per track (``roads.csv``).
 
 As ``dm_control.suite.load``::
@@ -216,8 +218,9 @@ _DOCS = {
     "bump": "A (1 - cos) bump crossed at constant speed (``roads.bump``), across the bus's whole width.",
     "iso": "An ISO 8608 random road (``roads.iso``), its phases drawn from ``random`` first; two coherent "
            "tracks on the bus (``sim.roads.two_track``).",
-    "sine": "A sinusoidal road W = A sin(2 pi f t) (``roads.sine``).",
-    "chirp": "A linear frequency sweep (``roads.chirp``).",
+    "sine": "A sinusoidal road W = A sin(2 pi f t) (``roads.sine``); on the bus under both tracks, the rear "
+            "wheels meeting it wheelbase / speed later.",
+    "chirp": "A linear frequency sweep (``roads.chirp``); on the bus as the sine.",
     "bumps": "A sequence of equal (1 - cos) bumps (``roads.bumps``), across the bus's whole width.",
     "csv": "A measured profile read from a CSV file (``roads.csv``; one height column per track on the bus).",
     "pothole": "A (1 - cos) dip under the left track only (``roads.pothole``).",
