@@ -277,7 +277,7 @@ def _csv_allowed(columns: tuple[str, ...]) -> str:
 _CSV_ALLOWED = _csv_allowed(("distance_m", "height_m"))
 
 
-def _is_number(text: str) -> bool:
+def is_number(text: str) -> bool:
     try:
         float(text)
     except ValueError:
@@ -326,7 +326,7 @@ def read_profile_csv(path: str | pathlib.Path, columns: tuple[str, ...] = ("dist
         try:
             x, *h = (float(cell) for cell in row)
         except ValueError:
-            if not distances and not header_seen and not any(_is_number(cell) for cell in row):
+            if not distances and not header_seen and not any(is_number(cell) for cell in row):
                 header_seen = True  # a header line: words only, never a mistyped first row
                 continue
             raise UserError(f"{path}: line {number}: {','.join(row)!r} is not {count} numbers; "

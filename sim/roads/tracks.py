@@ -225,7 +225,7 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
         UserError: one line naming the file, the line and the columns allowed
             (a file with the wrong number of tracks is refused here).
     """
-    from sim.roads.profiles import _is_number, check_profile_length, profile_road, read_profile_csv
+    from sim.roads.profiles import is_number, check_profile_length, profile_road, read_profile_csv
 
     names = tuple(dict.fromkeys(TRACK_OF_CORNER[c] for c in corners))
     single = ("distance_m", "height_m")
@@ -239,7 +239,7 @@ def csv_tracks(path, corners: Sequence[str], speed_m_s: float, start_m: float, w
                             f"'{','.join(columns)}' (one height per track) or '{','.join(single)}' (one "
                             "profile under both tracks)")
         columns = allowed[widths.index(len(first[1]))]
-    if first is not None and not any(_is_number(cell) for cell in first[1]) and len(first[1]) == len(columns) \
+    if first is not None and not any(is_number(cell) for cell in first[1]) and len(first[1]) == len(columns) \
             and [cell.strip() for cell in first[1]] != list(columns):
         raise UserError(f"{path}: line {first[0]}: header {','.join(first[1])!r} does not name the columns; "
                         f"allowed: {' or '.join(repr(','.join(c)) for c in allowed)}")
