@@ -219,7 +219,7 @@ def skyhook_responses(vehicle: Vehicle, frequency_hz, c_sky_n_s_m: float = 0.0) 
 
 
 @dataclasses.dataclass(frozen=True)
-class _Lines:
+class RoadLines:
     """The road's lines as one run drives them (module text): what every exact value sums over."""
 
     omega: np.ndarray       # w_k = 2 pi n_k v, rad/s
@@ -243,7 +243,9 @@ def linear_controller(config, controller: str):
     return fr.linear_form(build_controller(config, controller), sampled=False)
 
 
-def _setup(config, seed, controller):
+def two_track_setup(config, seed, controller):
+    """(bus parameters, each corner's force rows, the road's ``RoadLines``, the stations' responses) of
+    ``controller`` on the config's two-track ISO road with phases of ``seed``: what every exact bus value uses."""
     from sim.suite.vehicles import bus_parameters
 
     form = linear_controller(config, controller)
@@ -257,14 +259,14 @@ def _setup(config, seed, controller):
     left, right = line_phases(np.random.RandomState(config.run.seed if seed is None else seed), rho)
     f = n * road.speed_m_s
     omega = 2.0 * np.pi * f
-    lines = _Lines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
-                   np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
-                   fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2)
+    lines = RoadLines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
+                      np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
+                      fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2)
     h, g = station_responses(from_bus(params), f, form)
     return params, g, lines, h
 
 
-def _two_track_mean_squares(g: np.ndarray, corners, lines: _Lines) -> tuple[np.ndarray, np.ndarray]:
+def _two_track_mean_squares(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
     """(generator, expected) mean square per line of an output whose response to corner c's road is g[:, c]."""
     h_left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
     h_right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
@@ -294,7 +296,7 @@ def exact_seat_rms(config, seed: int | None = None, controller: str = "passive")
     """
     from sim.analysis.seats import seat_positions_m
 
-    params, _, lines, h = _setup(config, seed, controller)
+    params, _, lines, h = two_track_setup(config, seed, controller)
     vehicle = from_bus(params)
     corners = list(params.corners)
     out = {}
@@ -323,7 +325,7 @@ def exact_corner_rms(config, seed: int | None = None, controller: str = "passive
     """
     from models import bus as mb
 
-    params, force_rows, lines, h = _setup(config, seed, controller)
+    params, force_rows, lines, h = two_track_setup(config, seed, controller)
     eq = reference.equations(from_bus(params))
     corners, nb = list(eq.stations), eq.body_coordinates
     static = mb.static_spring_forces_n(params)

@@ -25,10 +25,10 @@ import numpy as np
 
 from models.vehicle import from_bus
 from sim.analysis import reference
-from sim.analysis.stationary import _Lines, _setup
+from sim.analysis.stationary import RoadLines, two_track_setup
 
 
-def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: _Lines) -> tuple[np.ndarray, np.ndarray]:
+def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
     """(generator, expected) E[y_i y_k] per line of two outputs whose responses to corner c's road are g[:, c]."""
     def tracks(g):
         left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
@@ -50,7 +50,7 @@ def exact_corner_power(config, seed: int | None = None, controller: str = "passi
     ``sim.analysis.stationary.exact_corner_rms``)."""
     from sim.design.exact import gaussian_mean_abs_product
 
-    params, force_rows, lines, h = _setup(config, seed, controller)
+    params, force_rows, lines, h = two_track_setup(config, seed, controller)
     eq = reference.equations(from_bus(params))
     corners, nb = list(eq.stations), eq.body_coordinates
     jw = 1j * lines.omega
