@@ -202,14 +202,14 @@ _BAD = [
     ("plants:\n  - {pitch_inertia_kg_m2: {values: [0.2]}}",
      r"plants\[0\]\.pitch_inertia_kg_m2: 153000\.0 exceeds roll_inertia_kg_m2 \+ yaw_inertia_kg_m2 = 138338 kg m\^2"),
     ("controllers: [modal_skyhookk]", r"controllers\[0\]: 'modal_skyhookk' is not a controller of the full_bus; choose from"),
-    ("roads: {sine: {}}", r"roads\.sine: unknown key; allowed: step, bump, bumps, pothole"),
+    ("roads: {gravel: {}}", r"roads\.gravel: unknown key; allowed: step, bump, bumps, pothole"),
     ("vehicle: truck", r"vehicle: 'truck' is not a vehicle; choose one of quarter_bus, half_bus, full_bus"),
 ]
 
 
 @pytest.mark.parametrize("change, message", _BAD, ids=[
     "quarter parameter", "corner parameter", "cg outside wheelbase", "cg drawn outside track", "cg relative",
-    "damper below zero", "inertia triangle", "unknown controller", "quarter road", "unknown vehicle"])
+    "damper below zero", "inertia triangle", "unknown controller", "unknown road", "unknown vehicle"])
 def test_bad_bus_sweep_input_is_one_line_and_exit_code_2_before_any_work(tmp_path, capsys, change, message):
     base = {"vehicle": "vehicle: full_bus", "controllers": "controllers: [pid]", "roads": "roads: {pothole: {}}",
             "plants": "plants:\n  - name: nominal"}

@@ -137,7 +137,7 @@ def test_render_compare_leaves_a_diverged_run_out(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("entry, argv, message", [
-    (still, ["--vehicle", "full_bus", "--road", "sine"], "'sine' is not a road of run.vehicle full_bus"),
+    (still, ["--vehicle", "full_bus", "--road", "gravel"], "'gravel' must be one of"),
     (still, ["--vehicle", "lorry"], "lorry"),
     (compare, ["--vehicle", "full_bus", "--road", "pothole", "--camera", "suspension"],
      "--camera 'suspension': unknown camera; choose one of: side, three_quarter"),
