@@ -7,7 +7,15 @@ periods with the DARE terminal cost. The state estimate is full_lqr's (``FullLQR
 suspension deflections and the estimated tyre deflections). Constraints, as ``controllers.mpc``'s per corner:
 |F_c| within the actuator's force limit and |F_c,k - F_c,k-1| within rate T (hard), each corner's suspension
 travel within the rattle space at every ``travel_stride``-th predicted step (soft, one slack per corner and
-point). No road preview: the model's road is level.
+point).
+
+Road preview (``controllers.mpc_coupled_preview``): with a scan in the observation (``sim.suite.preview``, one per
+corner), the model is written in the estimate's road-relative coordinates, the road rates within the horizon
+enter the plan and those beyond it the terminal cost, as ``controllers.mpc``'s; with no constraint active the
+first move is then the whole-vehicle preview LQR's (tests/test_mpc_coupled_preview.py). Each corner's scan is
+used as delivered: the rear wheels' share of the front wheels' road a wheelbase later is the sensor's
+(``preview.rear: wheelbase`` or ``both``), not re-derived here. Without a scan the QP is the level-road one,
+unchanged.
 
 The moves are pre-stabilised by the discrete LQR gain K, F_k = -K x_k + v_k: by the DARE the cost is
 x_0' P x_0 + sum_k v_k' (Rd + Bd'P Bd) v_k, the Hessian block diagonal (4 x 4 blocks on the full bus; checked
@@ -26,6 +34,7 @@ from scipy import linalg, sparse
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, _RHO
+from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
 from sim.errors import ConfigError
 
 
@@ -72,6 +81,8 @@ class FullMPC(SolveCounts, FullLQR):
 
     Params = FullMPCParams
     name = "full_mpc"
+    uses_preview = True
+    without_preview = "the road ahead taken level, the constraints kept"  # sim.suite.preview's warning
 
     @staticmethod
     def defaults_from_config(config) -> dict:
@@ -116,6 +127,12 @@ class FullMPC(SolveCounts, FullLQR):
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
                            check_termination=min(5, p.max_iterations), rho=_RHO)
         self._solved = osqp.SolverStatus.OSQP_SOLVED
+        road_input, self.warp_share = design_model(self.vehicle, self.position_map)
+        ed = sampled_road(a, b, road_input, period)
+        self._road = road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, p.horizon, self._qp.points,
+                                p.force_ref_n, self._qp.scale)
+        self._extension = {}  # periods of rates beyond the horizon -> qe
+        self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
         self.reset()
         self._solver.update_settings(max_iter=max(p.max_iterations, 4000))
         plan, status = self.plan(np.zeros(2 * n))
@@ -130,13 +147,24 @@ class FullMPC(SolveCounts, FullLQR):
         super().reset()
         self.reset_solver(getattr(self, "_solver", None), (self.params.horizon, len(self.corners)))
 
-    def plan(self, x0, last_force=None):
+    def plan(self, x0, last_force=None, rates=None):
         """The force plan (H, corners), N, from x0 = (q, q') and the last forces; None when the solve fails.
-        Also (OSQP's status)."""
+        Also (OSQP's status). ``rates``: the road rates ahead, (corners, N) m/s, zero beyond them; None: the
+        level road's QP (no preview)."""
         c, p = self._qp, self.params
         h, m = p.horizon, len(self.corners)
         last = np.zeros(m) if last_force is None else np.asarray(last_force, dtype=float)
         free = c.ux @ x0  # the plan at v = 0, N, (H m,)
+        q, travel = None, c.tx @ x0
+        if rates is not None:
+            within, beyond = self._split(rates)
+            free, travel = free + self._road.uw @ within, travel + self._road.tw @ within
+            q = self._q_road
+            q[:h * m] = self._road.qw @ within
+            if len(beyond):
+                if len(beyond) not in self._extension:
+                    self._extension[len(beyond)] = self._road.extension(len(beyond) // m)
+                q[:h * m] += self._extension[len(beyond)] @ beyond
         limit = np.inf if self.force_limit_n is None else self.force_limit_n
         lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
         lower[:h * m], upper[:h * m] = (-limit - free) / fref, (limit - free) / fref
@@ -145,15 +173,26 @@ class FullMPC(SolveCounts, FullLQR):
             step = np.diff(free.reshape(h, m), axis=0, prepend=last[None]).ravel()
             lower[row:row + h * m], upper[row:row + h * m] = (-self._rate - step) / fref, (self._rate - step) / fref
             row += h * m
-        travel, k = c.tx @ x0, len(c.tx)
+        k = len(c.tx)
         lower[row:row + k] = (-self._travel[0] - travel) / sref
         upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
-        return self.solve_counted(lower, upper, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m))
+        return self.solve_counted(lower, upper, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m), q)
+
+    def _split(self, rates):
+        """(w within the horizon, H c; w beyond it), time-major, from rates (corners, N)."""
+        h = self.params.horizon
+        rates = np.asarray(rates, dtype=float).reshape(len(self.corners), -1)
+        within = np.zeros((h, len(self.corners)))
+        within[:min(h, rates.shape[1])] = rates[:, :h].T
+        return within.ravel(), rates[:, h:].T.ravel()
 
     def __call__(self, observation):
         positions, velocities = self.measured(observation)
         x0 = np.concatenate([self.position_map @ positions, velocities])
-        plan, status = self.plan(x0, self._force)
+        scan = observation.get("road_preview")
+        rates = None if scan is None or np.shape(scan)[-1] < 2 else road_rates(
+            scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
+        plan, status = self.plan(x0, self._force, rates)
         force = self.next_force(plan, status)
         if self._rate is not None:  # exactly within the hard limits (controllers.mpc)
             force = np.minimum(np.maximum(force, self._force - self._rate), self._force + self._rate)
@@ -165,6 +204,7 @@ class FullMPC(SolveCounts, FullLQR):
 class _Condensed:
     ux: np.ndarray  # (H m, 2n): the plan at v = 0 per unit state, F = ux x0 + uv v~
     uv: np.ndarray  # (H m, H m), N per v~
+    points: np.ndarray  # the travel points' step indices (x_(k+1) for k in points)
     tx: np.ndarray  # (M c, 2n): the travel at the points, m, t = tx x0 + tv v~
     tv: np.ndarray
     hessian: np.ndarray  # (m, m): Rd + Bd'P Bd, F_ref^2 times, divided by its mean diagonal (the cost's unit)
@@ -200,7 +240,7 @@ def _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, horizon, stride, f
     travel = np.einsum("ci,kiz->kcz", travel_rows, states[points + 1]).reshape(-1, size)
     flat = forces.reshape(h * m, size)
     scale = float(np.mean(np.diag(hessian))) * force_ref ** 2
-    return _Condensed(ux=flat[:, h * m:], uv=flat[:, :h * m] * force_ref, tx=travel[:, h * m:],
+    return _Condensed(ux=flat[:, h * m:], uv=flat[:, :h * m] * force_ref, points=points, tx=travel[:, h * m:],
                       tv=travel[:, :h * m] * force_ref, hessian=hessian * force_ref ** 2 / scale, scale=scale)
 
 

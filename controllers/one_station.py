@@ -18,7 +18,7 @@ import numpy as np
 
 from controllers.base import Controller
 from controllers.coupled_base import WholeVehicleController
-from controllers.decoupled import CORNER_SENSORS
+from controllers.decoupled import CORNER_SENSORS, PREVIEW_SENSORS
 
 
 class OneStation(Controller):
@@ -48,4 +48,7 @@ class OneStation(Controller):
     def __call__(self, observation: Mapping[str, np.ndarray]) -> float:
         station = {key: np.reshape(np.asarray(observation[key], dtype=float), 1) for key in CORNER_SENSORS}
         station["heave_velocity"] = station["body_velocity"][0]
+        for key in PREVIEW_SENSORS:  # the road preview's scan, when the quarter bus has the sensor (full_mpc reads it)
+            if key in observation:
+                station[key] = observation[key]
         return float(self.coupled(station)[0])

@@ -79,6 +79,7 @@ _PAPER_PASSIVE = "python -m sim.run --ctrl passive --config configs/paper.yaml"
 _LIFTOFF_MECHANISMS = "python -m sim.analysis.liftoff_mechanisms"
 _BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole"
 _MPC_COMPARE = "python -m sim.analysis.mpc_compare"  # docs/robust.md: 36 episodes, ~20 s
+_FULL_MPC_COMPARE = "python -m sim.analysis.full_mpc_compare"  # docs/robust.md: 6 half-bus episodes, ~6 s
 _EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
                   "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
                   "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
@@ -539,6 +540,13 @@ TABLES = (
            for road in ("bump", "dip", "step") for limit in ("1000", "2000") for preview in ("none", "0.5 m")
            for c in ("lqr", "preview_lqr", "mpc")},
           {c: c for c in ("J", "vs lqr %", "peak travel m", "peak F N", "Wk RMS m/s2", "failed solves")}, key_columns=4),
+    # issue 23: full_mpc with and without road preview on the half bus (sim.analysis.full_mpc_compare)
+    Table("docs/robust.md", "`python -m sim.analysis.full_mpc_compare` (half bus", _FULL_MPC_COMPARE, "half bus, 2 s",
+          {f"{road} / {c} / {preview}": f"{road} / {c} / {preview}"
+           for road, c, preview in ((r, c, p) for r in ("bump", "pothole")
+                                    for c, p in (("full_lqr", "none"), ("full_mpc", "none"), ("full_mpc", "0.5 m")))},
+          {c: c for c in ("J", "vs full_lqr %", "peak travel m", "peak F N", "RMS heave m/s2", "failed solves")},
+          key_columns=3),
     # issue 24: every cell of every row of the equal-budget tables, the variants' tables and the choices' new rows
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",

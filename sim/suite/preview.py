@@ -287,7 +287,7 @@ def check_run(config, road_name: str, controllers: dict, vehicle: str | None = N
         wanting = [name for name, c in controllers.items() if _uses_preview(c)]
         if wanting and len(controllers) == 1:
             inner = getattr(controllers[wanting[0]], "controllers", None)
-            cls = type(inner[0] if inner else controllers[wanting[0]])
+            cls = type(inner[0] if inner else getattr(controllers[wanting[0]], "coupled", None) or controllers[wanting[0]])
             warnings.append(f"preview: {', '.join(wanting)} without a road preview (preview.range_m is 0): "
                             f"{getattr(cls, 'without_preview', 'the feedback part alone, the discrete LQR')}")
     return warnings
@@ -295,4 +295,5 @@ def check_run(config, road_name: str, controllers: dict, vehicle: str | None = N
 
 def _uses_preview(controller) -> bool:
     inner = getattr(controller, "controllers", None)  # controllers.decoupled.Decoupled
-    return bool(getattr(type(inner[0] if inner else controller), "uses_preview", False))
+    coupled = getattr(controller, "coupled", None)  # controllers.one_station.OneStation
+    return bool(getattr(type(inner[0] if inner else coupled or controller), "uses_preview", False))
