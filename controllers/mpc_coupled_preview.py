@@ -8,9 +8,9 @@ the static rest on the road when the road under the wheels is a plane). In x = (
     x' = A x + B_F F + E W' + D W,   E = B_W' - [S; 0],   D = B_W + A[:, q] S,
 
 A, B_F, B_W, B_W' the reference's (``sim.analysis.reference.state_matrices``). D W is the spring force of the
-road's warp (D S-planar roads give zero): zero on the quarter and half bus (two wheels always lie on a plane),
-and on the full bus it is the one part of the road left out of the design model, as full_lqr's least squares
-leave it out of the estimate (``design_model`` reports its size). The cost is full_lqr's, on x (the road's share
+road's warp (D W = 0 when the road under the wheels is a plane): D is zero on the quarter and half bus (two
+wheels always lie on a plane), and on the full bus it is the one part of the road left out of the design model,
+as full_lqr's least squares leave it out of the estimate (``design_model`` reports its size). The cost is full_lqr's, on x (the road's share
 left out, as ``preview_lqr``'s).
 
 Sampled as ``preview_lqr`` samples the quarter bus: F held, W' held at its mean over each period (the rates
