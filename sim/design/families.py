@@ -31,6 +31,7 @@ class Family:
     plant_parameters: tuple[str, ...] = ()
     buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
     simulated: bool = False    # no linear form (a semi-active clipped law): searched on simulation alone
+    integers: tuple[str, ...] = ()  # parameters that take whole numbers (mpc's horizon): searched as integers
 
     def defaults(self, config) -> dict[str, float]:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
@@ -41,8 +42,8 @@ class Family:
 
     def config_changes(self, values: dict[str, float]) -> dict[str, float]:
         """{dotted config key: value} that make a config run this design (``sim.run --config``)."""
-        return {(f"plant.{p}" if p in self.plant_parameters else f"controllers.{self.controller}.{p}"): float(v)
-                for p, v in values.items()}
+        return {(f"plant.{p}" if p in self.plant_parameters else f"controllers.{self.controller}.{p}"):
+                int(v) if p in self.integers else float(v) for p, v in values.items()}
 
 
 FAMILIES = {f.name: f for f in (
@@ -70,6 +71,10 @@ FAMILIES = {f.name: f for f in (
     Family("sa_skyhook", "sa_skyhook", {"c_sky": "N s/m"}, simulated=True),
     Family("sa_groundhook", "sa_groundhook", {"c_ground": "N s/m"}, simulated=True),
     Family("sa_hybrid", "sa_hybrid", {"c_sky": "N s/m", "c_ground": "N s/m"}, simulated=True),
+    # Constrained MPC (controllers/mpc.py): the actuator's force limit and the rattle space are constraints of its
+    # QP, which no linear form has, so simulated too, on deterministic roads where they bind (docs/design.md)
+    Family("mpc", "mpc", {"horizon": "periods", "acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
+                          "force_ref_n": "N"}, simulated=True, integers=("horizon",)),
 )}
 
 

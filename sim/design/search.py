@@ -65,8 +65,9 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
     return {"stable": True, "objectives": worst, "constraints": margins}
 
 
-def _suggest(trial, ranges) -> dict[str, float]:
-    return {p: trial.suggest_float(p, r.low, r.high, log=r.log) for p, r in ranges.items()}
+def _suggest(trial, ranges, integers=()) -> dict[str, float]:
+    return {p: trial.suggest_int(p, math.ceil(r.low), math.floor(r.high), log=r.log) if p in integers
+            else trial.suggest_float(p, r.low, r.high, log=r.log) for p, r in ranges.items()}
 
 
 def run_family(study, family: str, storage, progress=None) -> list:
@@ -83,7 +84,7 @@ def run_family(study, family: str, storage, progress=None) -> list:
                                  directions=["minimize"] * len(study.objectives), load_if_exists=True)
 
     def objective(trial):
-        values = {**fixed, **_suggest(trial, ranges)}
+        values = {**fixed, **_suggest(trial, ranges, FAMILIES[family].integers)}
         result = score(context, study, family, values)
         trial.set_user_attr("stable", result["stable"])
         trial.set_user_attr("objectives", result["objectives"])

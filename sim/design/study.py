@@ -289,8 +289,10 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
             low, high = (float(check.number(key, v)) for v in spec[:2])
             if not low < high:
                 raise check.fail(key, spec, "is an empty or inverted range: needs low < high")
-            if low < 0 or (name == "lqr" or parameter in ("k1",)) and low <= 0:
+            if low < 0 or (name in ("lqr", "mpc") or parameter in ("k1",)) and low <= 0:
                 raise check.fail(key, spec, "must be >= 0" + (" (> 0 for this parameter)" if low == 0 else ""))
+            if parameter in family.integers and not (1 <= math.ceil(low) <= math.floor(high) <= 500):
+                raise check.fail(key, spec, "must hold a whole number of periods, from 1 to 500")
             scale = spec[2] if len(spec) == 3 else ("log" if low > 0 else "linear")
             if scale not in ("log", "linear") or (scale == "log" and low <= 0):
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
