@@ -18,7 +18,7 @@ standard's parameters ``sim.analysis.comfort.WK_PARAMETERS``. Against the standa
 0.8 to 50 Hz and 19 % from 0.5 to 80 Hz (tests/test_robust.py prints and holds these figures); beyond,
 it over-weights (the band limits it drops), where a bus body's response is small.
 
-The robust presets (hinf's, ``ROBUST_PRESETS``) add the uncertainty channel of docs/robust.md: the spring's
+The robust presets (``ROBUST_PRESETS``, hinf's and h2's) add the uncertainty channel of docs/robust.md: the spring's
 and damper's error, k1 r_k d_k (Y1 - Y2) + c1 r_c d_c (Y1' - Y2') with real |d| <= 1, is a force between body
 and wheel as F is, so it leaves the plant as z_D = alpha (r_k k1 x1 + r_c c1 (Y1' - Y2')) and comes back as
 w_D = Delta z_D / alpha where F enters (body, wheel, accelerometers). For real d_k, d_c the error is W(s) times
@@ -26,6 +26,10 @@ a stable operator of gain <= 1, W(s) = r_k k1 + r_c c1 s, so by small gain the l
 and c1 within the radii when the closed loop's H-infinity norm w_D -> z_D (``Synthesis.delta_norm``) is below
 1; the synthesis refuses a design where it is not. alpha (``delta_scale``) is a constant D-scale: it leaves
 w_D -> z_D unchanged and balances the cross terms (``controllers.robust_dscale`` finds the gamma-minimising one).
+H2 on the same augmented plant minimises the 2-norm of every channel, w_D -> z_D among them, which bounds no
+loop gain: its design is robustly stable only where the bound, computed on its closed loop after the synthesis
+(the same H-infinity norm), is below 1, and it is refused where not; it takes hinf's alpha, which there weighs
+the channel's input against its output in the cost (docs/robust.md, "A robust h2").
 
 The accelerations feel F directly (D22 = (0, 1/m1, -1/m2)): the synthesis is done for y0 = y - D22 F
 (D22 = 0, as ``h2syn`` needs) and the controller forms y0 from its own force (``controllers.hinf``).
@@ -52,9 +56,9 @@ PRESETS = {
 }
 for _name in PRESETS:  # the nominal designs: no uncertainty channel
     PRESETS[_name].update(k1_radius=0.0, c1_radius=0.0, delta_scale=1.0)
-# The robust designs (hinf only): each nominal design's weights with the spring's and damper's uncertainty
+# The robust designs (hinf and h2): each nominal design's weights with the spring's and damper's uncertainty
 # pulled out as Delta, k1 within +/-20 % and c1 within +/-80 % (the robustness sweeps' widest: k1 +/-20 %, a
-# worn damper at a fifth), and the D-scale that minimises gamma (``controllers.robust_dscale``, 3 digits).
+# worn damper at a fifth), and the D-scale that minimises hinf's gamma (``controllers.robust_dscale``, 3 digits).
 ROBUST_PRESETS = {"robust_comfort": 0.000859, "robust_balanced": 0.000603, "robust_road_holding": 0.000439}
 for _name, _scale in ROBUST_PRESETS.items():
     PRESETS[_name] = {**PRESETS[_name.removeprefix("robust_")], "k1_radius": 0.2, "c1_radius": 0.8,
@@ -84,8 +88,8 @@ class RobustParams:
         deflection_noise_m, body_acc_noise_m_s2, wheel_acc_noise_m_s2: e1, e2, e3, the sensors' noise weights.
         norm_max: the synthesis fails unless the closed loop's norm (gamma of H-infinity, or the H2 norm)
             is at most this; None: any.
-        k1_radius, c1_radius: r_k, r_c, the relative uncertainty of k1 and c1 pulled out as Delta (hinf only;
-            0 and 0: no uncertainty channel, the nominal design); None: the preset's.
+        k1_radius, c1_radius: r_k, r_c, the relative uncertainty of k1 and c1 pulled out as Delta (0 and 0: no
+            uncertainty channel, the nominal design); None: the preset's.
         delta_scale: alpha, the uncertainty channel's D-scale (module text); None: the preset's.
         m1, m2, k1, k2, c1, c2: the design model (Table 1), kg, N/m, N s/m.
     """
@@ -282,11 +286,6 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
     import control
 
     robust = uncertain(params)
-    if robust and kind != "hinf":
-        radius = next(n for n in UNCERTAIN if params.weight(n) > 0.0)
-        raise ConfigError(f"controllers.{name}.{radius}: {params.weight(radius)!r} asks for a small-gain guarantee, "
-                          f"which bounds an H-infinity norm; allowed: 0 for {kind} (the robust_* presets are "
-                          "controllers.hinf's)")
     plant = generalised_plant(params)
     scale = params.weight("force_ref_n")
     a, b, c, d = (np.array(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
@@ -321,7 +320,8 @@ def synthesise(kind: str, params: RobustParams, name: str) -> Synthesis:
     gamma = getattr(controller, "gamma", norm)
     delta_norm = float(control.norm(closed[4, 4], "inf")) if robust else None
     if robust and not delta_norm < 1.0:
-        raise SynthesisError(f"controllers.{name}: no H-infinity controller for these weights keeps the small-gain "
+        raise SynthesisError(f"controllers.{name}: no {'H-infinity' if kind == 'hinf' else 'H2'} controller for these "
+                          "weights keeps the small-gain "
                           f"bound below 1 on k1_radius {params.weight('k1_radius'):g}, c1_radius "
                           f"{params.weight('c1_radius'):g} (it is {delta_norm:.4g}); allowed: smaller radii, or "
                           "weights that leave the actuator more force (a larger force_ref_n)")

@@ -141,12 +141,13 @@ _ROBUST_STABILITY = "python -m sim.analysis.robust_stability"
 _ROBUST_STABILITY_BUS = "python -m sim.analysis.robust_stability --sweep configs/sweeps/bus-robustness.yaml"
 _ROBUST_ROWS = ("passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr",
                 *(f"{c} {p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")),
-                *(f"hinf robust_{p}" for p in ("comfort", "balanced", "road_holding")))
+                *(f"{c} robust_{p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")))
 _ROBUST_ROWS_BUS = (*_ROBUST_ROWS[:9], "modal_skyhook", "roll_skyhook", "full_lqr", *_ROBUST_ROWS[9:])
-_ROBUST_PRICE = "python -m sim.analysis.robust_price"  # docs/robust.md: 20 runs, ~12 s
+_ROBUST_PRICE = "python -m sim.analysis.robust_price"  # docs/robust.md: 26 runs, ~15 s
 _ROBUST_PRICE_ROWS = ("lqr", *(f"hinf {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
                                                      "robust_balanced", "robust_road_holding")),
-                      *(f"h2 {p}" for p in ("comfort", "balanced", "road_holding")))
+                      *(f"h2 {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
+                                            "robust_balanced", "robust_road_holding")))
 _ROBUST_COLUMNS = ("stable plants", "largest spectral radius", "on plant", "slowest decay, 1/s", "nominal plant's, 1/s")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode): run first, so that
@@ -537,7 +538,7 @@ TABLES = (
             {c: c for c in rows}, {c: c for c in _ROBUST_COLUMNS})
       for command, rows in ((_ROBUST_STABILITY, _ROBUST_ROWS), (_ROBUST_STABILITY_BUS, _ROBUST_ROWS_BUS))),
     # issue 23: hinf (nominal and robust presets) and h2 against lqr on the bump and ISO C (sim.analysis.robust_price)
-    Table("docs/robust.md", "`python -m sim.analysis.robust_price` (20 runs", _ROBUST_PRICE, "quarter bus, default config",
+    Table("docs/robust.md", "`python -m sim.analysis.robust_price` (26 runs", _ROBUST_PRICE, "quarter bus, default config",
           {f"{road} / {c}": f"{road} / {c}" for road in ("bump", "iso C") for c in _ROBUST_PRICE_ROWS},
           {c: c for c in ("Wk RMS acc m/s2", "RMS acc m/s2", "peak travel m", "RMS tyre deflection m", "RMS F N",
                           "peak F N")}, key_columns=2),

@@ -8,7 +8,7 @@ import pytest
 from scipy import integrate, signal
 
 import controllers
-from controllers.robust_design import PRESETS, ROBUST_PRESETS, wk_rational
+from controllers.robust_design import PRESETS, wk_rational
 from sim.analysis import frequency as fr
 from sim.config import load_config
 from sim.errors import ConfigError
@@ -53,8 +53,7 @@ def _h2(norm_at, fmax_hz, poles):
     return math.sqrt(2.0 * (total + norm_at([fmax_hz])[0] ** 2 * fmax_hz))
 
 
-@pytest.mark.parametrize("kind, preset", [*(("hinf", p) for p in PRESETS),  # the robust presets are hinf's
-                                           *(("h2", p) for p in PRESETS if p not in ROBUST_PRESETS)])
+@pytest.mark.parametrize("kind, preset", [(kind, p) for kind in ("hinf", "h2") for p in PRESETS])
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_the_projects_closed_loop_has_the_synthesised_norm(quarter_plant, kind, preset):
     controller = controllers.make(kind, PERIOD_S, {"preset": preset})

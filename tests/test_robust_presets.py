@@ -1,7 +1,9 @@
-"""hinf's robust presets (controllers.robust_design.ROBUST_PRESETS): the spring's and damper's uncertainty pulled
-out as Delta. The small-gain bound the synthesis reports is the project's own loop's (an independent assembly from
-the reference's Appendix A plant), it is below 1, the loops it promises stable are, and MuJoCo agrees on the
-robustness sweeps' worst plants, where the nominal designs go unstable."""
+"""The robust presets of hinf and h2 (controllers.robust_design.ROBUST_PRESETS): the spring's and damper's
+uncertainty pulled out as Delta. The small-gain bound the synthesis reports is the project's own loop's (an
+independent assembly from the reference's Appendix A plant), it is below 1, the loops it promises stable are, and
+MuJoCo agrees on the robustness sweeps' worst plants, where the nominal designs go unstable. h2's synthesis does not
+bound it (its norm is a 2-norm): its bound is computed after the synthesis, and a design where it is not below 1 is
+refused."""
 
 from __future__ import annotations
 
@@ -56,14 +58,18 @@ def _force_to_travel(plant, form):
     return at
 
 
+KINDS = ("hinf", "h2")
+
+
 @pytest.fixture(scope="module")
 def designs():
-    return {p: controllers.make("hinf", PERIOD_S, {"preset": p}) for p in ROBUST_PRESETS}
+    return {(kind, p): controllers.make(kind, PERIOD_S, {"preset": p}) for kind in KINDS for p in ROBUST_PRESETS}
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("preset", list(ROBUST_PRESETS))
-def test_the_small_gain_bound_is_the_projects_loop_and_below_1(designs, preset):
-    controller = designs[preset]
+def test_the_small_gain_bound_is_the_projects_loop_and_below_1(designs, kind, preset):
+    controller = designs[kind, preset]
     p, s = controller.params, controller.synthesis
     transfer = _force_to_travel(_reference(), controller.linear_form())
 
@@ -75,9 +81,9 @@ def test_the_small_gain_bound_is_the_projects_loop_and_below_1(designs, preset):
     top = grid[np.argmax(weighted(grid))]
     ours = weighted([1e-9])[0] if top == grid[0] else fr.peak(weighted, top / 3, top * 3)[1]
     static = 1.0 / abs(transfer([1e-9])[0][0])
-    print(f"hinf {preset}: gamma {s.gamma:.6g} (closed loop {s.norm:.6g}), small-gain bound {s.delta_norm:.6g} "
-          f"(project's loop {ours:.6g}, peak at {top:.3g} Hz), static stiffness against a force between body and "
-          f"wheel {static:.4g} N/m (k1 {p.k1:g})")
+    print(f"{kind} {preset}: gamma {s.gamma:.6g} (closed loop {s.norm:.6g}, road input {s.road_norm:.6g}), small-gain "
+          f"bound {s.delta_norm:.6g} (project's loop {ours:.6g}, peak at {top:.3g} Hz), static stiffness against a "
+          f"force between body and wheel {static:.4g} N/m (k1 {p.k1:g})")
     assert ours == pytest.approx(s.delta_norm, rel=1e-6)
     assert s.delta_norm < 1.0 and s.norm <= s.gamma * (1 + 1e-9)
     assert static > (1 + p.weight("k1_radius")) * p.k1  # no cancelled spring: it holds more than k1
@@ -95,13 +101,19 @@ def test_the_nominal_design_has_the_bound_the_robust_one_cures():
 @pytest.mark.parametrize("k1_factor, c1_factor", [(0.8, 0.2), (0.8, 1.8), (1.2, 0.2), (1.2, 1.8), (0.05, 1.0),
                                                   (3.0, 1.0)])
 def test_the_loops_the_bound_covers_are_stable(designs, k1_factor, c1_factor):
-    """Real k1 and c1 inside the radii the bound covers (r / bound: beyond 4 for k1), continuous and 1 kHz sampled
-    loops on the reference plant; and the nominal design on the softer spring is not, so the check can fail."""
+    """Real k1 and c1 inside the radii the bound covers (r / bound: beyond 4 for hinf's k1, 1.1 to 1.7 for h2's),
+    continuous and 1 kHz sampled loops on the reference plant; and the nominal design on the softer spring is
+    not, so the check can fail. hinf's designs cover every case; h2's those within their own reach."""
     plant = _reference(k1_factor, c1_factor)
-    for preset, controller in designs.items():
-        assert (k1_factor - 1) ** 2 <= (controller.params.weight("k1_radius") / controller.synthesis.delta_norm) ** 2
-        assert fr.closed_loop_poles(plant, controller.linear_form()).real.max() < 0, preset
-        assert fr.sampled_loop_stable(plant, controller.linear_form(sampled=True)), preset
+    for (kind, preset), controller in designs.items():
+        p, bound = controller.params, controller.synthesis.delta_norm
+        covered = abs(k1_factor - 1) <= p.weight("k1_radius") / bound and abs(c1_factor - 1) <= p.weight(
+            "c1_radius") / bound
+        assert covered or kind == "h2", (kind, preset)
+        if not covered:
+            continue
+        assert fr.closed_loop_poles(plant, controller.linear_form()).real.max() < 0, (kind, preset)
+        assert fr.sampled_loop_stable(plant, controller.linear_form(sampled=True)), (kind, preset)
     if k1_factor < 1:
         nominal = controllers.make("hinf", PERIOD_S, {"preset": "comfort"})
         assert fr.closed_loop_poles(plant, nominal.linear_form()).real.max() > 0
@@ -172,13 +184,17 @@ def test_a_design_the_bound_does_not_cover_stops_sim_run_before_any_run(tmp_path
     assert not out.exists()
 
 
-@pytest.mark.parametrize("params, match", [
-    ({"preset": "robust_comfort"}, r"controllers.h2.k1_radius: 0.2 asks for a small-gain guarantee"),
-    ({"k1_radius": 0.1}, r"controllers.h2.k1_radius: 0.1 asks for a small-gain guarantee"),
-], ids=["h2-robust-preset", "h2-radius"])
-def test_h2_refuses_a_radius_in_one_line(params, match):
-    with pytest.raises(ConfigError, match=match):
-        controllers.make("h2", PERIOD_S, params)
+def test_h2_refuses_a_design_its_bound_does_not_cover_in_one_line(tmp_path, capsys):
+    """h2's synthesis minimises a 2-norm, so its bound is checked after it: a force so dear (F_ref 1 N) that the
+    controller cannot hold the spring leaves it above 1, refused before any run."""
+    from sim import run
+
+    out = tmp_path / "out"
+    code = run.main(["--ctrl", "h2", "--set", "controllers.h2.preset=robust_comfort", "--set",
+                     "controllers.h2.force_ref_n=1.0", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "no H2 controller for these weights keeps the small-gain bound" in err[0]
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("params, match", [
@@ -249,3 +265,22 @@ def test_the_commands_list_the_robust_presets_the_controller_has():
 
     assert rs.ROBUST_PRESETS == robust_price.ROBUST == tuple(ROBUST_PRESETS)
     assert rs.PRESETS == robust_price.NOMINAL == tuple(p for p in PRESETS if p not in ROBUST_PRESETS)
+
+
+@pytest.mark.parametrize("preset", list(ROBUST_PRESETS))
+def test_h2s_robust_presets_hold_the_sweeps_worst_plants_where_the_nominal_fails(quarter_plants, preset):
+    """The exact 1 kHz loop on the MuJoCo plants where h2 comfort grows fastest (quarter bus: Monte Carlo #76;
+    k1 -20 %) and the robust ones' largest radius (#23): every robust h2 below 1, the nominal above on the softer
+    spring; and its road-input H2 norm within 1 % of the nominal design's of the same weights."""
+    radii = {}
+    for key in (("monte carlo", 76), ("k1 +/-20 %", 0), ("monte carlo", 23)):
+        run = quarter_plants[key]
+        linear = linearise_config(run.config, "quarter_bus")
+        radii[key] = [sampled_loop_radius(linear, rs._form(run, "h2", p)) for p in (preset, "comfort")]
+    assert all(robust < 1.0 for robust, _ in radii.values()), radii
+    assert radii["monte carlo", 76][1] > 1.0 and radii["k1 +/-20 %", 0][1] > 1.0, radii
+    robust = controllers.make("h2", PERIOD_S, {"preset": preset}).synthesis
+    nominal = controllers.make("h2", PERIOD_S, {"preset": preset.removeprefix("robust_")}).synthesis
+    print(f"h2 {preset}: road-input H2 norm {robust.road_norm:.6g} against {nominal.road_norm:.6g} nominal "
+          f"({100 * (robust.road_norm / nominal.road_norm - 1):+.2f} %), bound {robust.delta_norm:.4g}")
+    assert nominal.road_norm < robust.road_norm < 1.01 * nominal.road_norm

@@ -5,7 +5,7 @@
 Quarter bus, default config (20 kN actuator, 5 s; ISO 8608 class C at 20 m/s, seed 0), each run as
 ``python -m sim.run --road ROAD --ctrl C --set controllers.C.preset=P`` runs it (the same lean loop,
 ``sim.suite.fast_episode``): lqr, then hinf in its three nominal and three robust presets, then h2 in
-its three (h2 has no robust preset: its norm bounds no loop gain). Printed per run: the Wk-weighted and
+its (its robust presets hold by the small-gain bound checked after the synthesis, docs/robust.md). Printed per run: the Wk-weighted and
 plain RMS body acceleration, the peak suspension travel, the RMS tyre deflection, the RMS and peak force.
 """
 
@@ -19,7 +19,7 @@ PROG = "python -m sim.analysis.robust_price"
 ROADS = {"bump": "bump", "iso C": "iso"}
 NOMINAL = ("comfort", "balanced", "road_holding")
 ROBUST = ("robust_comfort", "robust_balanced", "robust_road_holding")  # controllers.robust_design.ROBUST_PRESETS
-RUNS = (("lqr", None), *(("hinf", p) for p in (*NOMINAL, *ROBUST)), *(("h2", p) for p in NOMINAL))
+RUNS = (("lqr", None), *(("hinf", p) for p in (*NOMINAL, *ROBUST)), *(("h2", p) for p in (*NOMINAL, *ROBUST)))
 COLUMNS = {"Wk RMS acc m/s2": "wk_rms_body_acc_m_s2", "RMS acc m/s2": "rms_body_acc_m_s2",
            "peak travel m": "peak_deflection_m", "RMS tyre deflection m": "rms_tyre_deflection_m",
            "RMS F N": "rms_force_n", "peak F N": "peak_force_n"}

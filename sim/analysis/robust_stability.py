@@ -13,7 +13,7 @@ across machines: h2's synthesis moves in the 8th digit of the radius with OpenBL
 type), the decay rate in the 4th.
 
 The sweep's linear controllers are checked (those with a linear form: passive, P to PID, the damper
-family, lqr) and hinf and h2 in each of their three presets, hinf also in its three robust ones (k1 and
+family, lqr) and hinf and h2 in each of their three presets and their three robust ones (k1 and
 c1 pulled out as an uncertainty, ``controllers.robust_design``); a controller without one (the nn) is
 left out and named. ``--sweep`` takes another sweep file (configs/sweeps/bus-robustness.yaml: the half
 or full bus, every corner's law and the whole-vehicle linear ones). The simulated side is
@@ -35,7 +35,7 @@ from sim import cli  # noqa: E402
 PROG = "python -m sim.analysis.robust_stability"
 DEFAULT_SWEEP = "configs/sweeps/robustness.yaml"
 PRESETS = ("comfort", "balanced", "road_holding")  # controllers.robust_design.PRESETS, the nominal designs
-ROBUST_PRESETS = ("robust_comfort", "robust_balanced", "robust_road_holding")  # hinf's: k1 and c1 as Delta
+ROBUST_PRESETS = ("robust_comfort", "robust_balanced", "robust_road_holding")  # k1 and c1 as Delta
 ROBUST = ("hinf", "h2")
 
 
@@ -104,8 +104,7 @@ def controllers_of(sweep) -> tuple[list[tuple[str, str, tuple]], list[str]]:
         if name not in ROBUST:
             checked.append((name, name, None))
     for name in ROBUST:
-        presets = (*PRESETS, *ROBUST_PRESETS) if name == "hinf" else PRESETS
-        checked += [(f"{name} {preset}", name, preset) for preset in presets]
+        checked += [(f"{name} {preset}", name, preset) for preset in (*PRESETS, *ROBUST_PRESETS)]
     return checked, skipped
 
 
