@@ -144,10 +144,12 @@ _ROBUST_ROWS = ("passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hyb
                 *(f"{c} robust_{p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")))
 _ROBUST_ROWS_BUS = (*_ROBUST_ROWS[:9], "modal_skyhook", "roll_skyhook", "full_lqr", *_ROBUST_ROWS[9:])
 _ROBUST_PRICE = "python -m sim.analysis.robust_price"  # docs/robust.md: 26 runs, ~15 s
+_ROBUST_PRICE_BUS = "python -m sim.analysis.robust_price --vehicle full_bus"  # docs/robust.md: 28 runs, ~15 s CPU
 _ROBUST_PRICE_ROWS = ("lqr", *(f"hinf {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
                                                      "robust_balanced", "robust_road_holding")),
                       *(f"h2 {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
                                             "robust_balanced", "robust_road_holding")))
+_ROBUST_PRICE_BUS_ROWS = (_ROBUST_PRICE_ROWS[0], "full_lqr", *_ROBUST_PRICE_ROWS[1:])
 _ROBUST_COLUMNS = ("stable plants", "largest spectral radius", "on plant", "slowest decay, 1/s", "nominal plant's, 1/s")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode): run first, so that
@@ -157,7 +159,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
-SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
+SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE, _ROBUST_PRICE_BUS}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC}
@@ -542,6 +544,12 @@ TABLES = (
           {f"{road} / {c}": f"{road} / {c}" for road in ("bump", "iso C") for c in _ROBUST_PRICE_ROWS},
           {c: c for c in ("Wk RMS acc m/s2", "RMS acc m/s2", "peak travel m", "RMS tyre deflection m", "RMS F N",
                           "peak F N")}, key_columns=2),
+    # issue 23: the same on the full bus, one controller per corner (sim.analysis.robust_price --vehicle full_bus)
+    Table("docs/robust.md", "`python -m sim.analysis.robust_price --vehicle full_bus` (28 runs", _ROBUST_PRICE_BUS,
+          "full bus, default config", {f"{road} / {c}": f"{road} / {c}" for road in ("pothole", "iso C")
+                                       for c in _ROBUST_PRICE_BUS_ROWS},
+          {c: c for c in ("worst seat Wk RMS m/s2", "RMS heave acc m/s2", "RMS pitch acc rad/s2", "RMS roll acc rad/s2",
+                          "peak travel m", "RMS tyre deflection m", "RMS F N", "peak F N")}, key_columns=2),
     # issue 23: the mpc against LQR clipped to the same limit, every row (sim.analysis.mpc_compare)
     Table("docs/robust.md", "`python -m sim.analysis.mpc_compare` (quarter bus", _MPC_COMPARE, "mpc horizon 50",
           {f"{road} / {limit} / {preview} / {c}": f"{road} / {limit} / {preview} / {c}"

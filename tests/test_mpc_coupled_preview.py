@@ -110,3 +110,20 @@ def test_bad_input_is_one_line_and_exit_2(options, match, capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and match in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("module, argv, match", [
+    ("full_mpc_compare", ["--duration", "0"], "--duration: 0 s; allowed: more than 0, at most 60"),
+    ("full_mpc_compare", ["--set", "controllers.full_mpc.horizon=0"], "controllers.full_mpc.horizon: 0 must be"),
+    ("robust_price", ["--vehicle", "rig"], "--vehicle: 'rig' is not a vehicle; allowed: quarter_bus, half_bus"),
+])
+def test_the_table_commands_refuse_bad_input_in_one_line(module, argv, match, capsys):
+    import importlib
+
+    try:
+        code = importlib.import_module(f"sim.analysis.{module}").main(argv)
+    except SystemExit as stop:  # argparse's error: the process's exit code
+        code = stop.code
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and match in err[0] and not captured.out, (err, captured.out)
