@@ -20,6 +20,15 @@ def _discrete_gain(controller):
     a, b, q, r, cross, _ = design(controller.vehicle, controller.params)
     n, m = b.shape
     ad, bd, *_ = signal.cont2discrete((a, b, np.eye(n), np.zeros((n, m))), PERIOD_S, method="zoh")
+    qd, rd, nd = quadrature_cost(a, b, q, r, cross)
+    p = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+    return np.linalg.solve(rd + bd.T @ p @ bd, bd.T @ p @ ad + nd.T)
+
+
+def quadrature_cost(a, b, q, r, cross):
+    """(Qd, Rd, Nd): the cost x'Qx + 2x'N F + F'RF over one period with F held, by 8-point Gauss quadrature of
+    e^(A s) (not the Van Loan exponential the controllers use)."""
+    n, m = b.shape
     block = np.zeros((n + m, n + m))
     block[:n, :n], block[:n, n:] = a, b
     weights = np.block([[q, cross], [cross.T, r]])
@@ -28,9 +37,7 @@ def _discrete_gain(controller):
     for node, weight in zip(nodes, w):
         phi = linalg.expm(block * PERIOD_S * (node + 1) / 2)
         total += weight * PERIOD_S / 2 * phi.T @ weights @ phi
-    qd, rd, nd = total[:n, :n], total[n:, n:], total[:n, n:]
-    p = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
-    return np.linalg.solve(rd + bd.T @ p @ bd, bd.T @ p @ ad + nd.T)
+    return total[:n, :n], total[n:, n:], total[:n, n:]
 
 
 @pytest.mark.parametrize("vehicle", ["half_bus", "full_bus"])

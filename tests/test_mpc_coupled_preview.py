@@ -11,8 +11,8 @@ from controllers.full_lqr import design
 from sim.analysis import reference
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller
+from tests.test_mpc_coupled import PERIOD_S, quadrature_cost
 
-PERIOD_S = 0.001
 FREE = ["actuator.force_limit_n=null", "actuator.rate_limit_n_s=null", "controllers.full_mpc.compression_travel_m=10",
         "controllers.full_mpc.rebound_travel_m=10"]
 
@@ -30,15 +30,7 @@ def _preview_lqr_gain(controller, samples: int) -> np.ndarray:
     e[:half] -= s
     ad, bde, *_ = signal.cont2discrete((a, np.hstack([b, e]), np.eye(n), np.zeros((n, m + c))), PERIOD_S)
     bd, ed = bde[:, :m], bde[:, m:]
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = a, b
-    weights = np.block([[q, cross], [cross.T, r]])
-    nodes, w = np.polynomial.legendre.leggauss(8)
-    total = np.zeros_like(weights)
-    for node, weight in zip(nodes, w):
-        phi = linalg.expm(block * PERIOD_S * (node + 1) / 2)
-        total += weight * PERIOD_S / 2 * phi.T @ weights @ phi
-    qd, rd, nd = total[:n, :n], total[n:, n:], total[:n, n:]
+    qd, rd, nd = quadrature_cost(a, b, q, r, cross)
     size = n + samples * c
     big_a = np.zeros((size, size))
     big_a[:n, :n], big_a[:n, n:n + c] = ad, ed
