@@ -94,6 +94,8 @@ def test_with_the_force_limit_active_the_preview_beats_the_level_road_plan_on_th
 @pytest.mark.parametrize("options, match", [
     (["--set", "controllers.full_mpc.horizon=0"], "controllers.full_mpc.horizon: 0 must be an integer >= 1"),
     (["--road", "rig", "--set", "preview.range_m=0.5"], "the rig road has none"),
+    (["--vehicle", "quarter_bus", "--set", "preview.range_m=0.5", "--set", "preview.rear=wheelbase"],
+     "preview.rear: 'wheelbase' does nothing for run.vehicle quarter_bus"),  # one wheel: no rear to follow
 ])
 def test_bad_input_is_one_line_and_exit_2(options, match, capsys, tmp_path):
     from sim import run
