@@ -109,6 +109,7 @@ def test_bad_input_is_one_line_and_exit_2(options, match, capsys, tmp_path):
 @pytest.mark.parametrize("module, argv, match", [
     ("full_mpc_compare", ["--duration", "0"], "--duration: 0 s; allowed: more than 0, at most 60"),
     ("full_mpc_compare", ["--set", "controllers.full_mpc.horizon=0"], "controllers.full_mpc.horizon: 0 must be"),
+    ("full_mpc_compare", ["--vehicle", "quarter_bus"], "--vehicle: 'quarter_bus'; allowed: half_bus, full_bus"),
     ("robust_price", ["--vehicle", "rig"], "--vehicle: 'rig' is not a vehicle; allowed: quarter_bus, half_bus"),
 ])
 def test_the_table_commands_refuse_bad_input_in_one_line(module, argv, match, capsys):

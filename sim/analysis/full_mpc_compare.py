@@ -1,10 +1,10 @@
 """full_mpc with and without road preview on the half bus, on its own objective: docs/robust.md's table.
 
-    python -m sim.analysis.full_mpc_compare [--duration 2] [--set KEY=VALUE ...]
+    python -m sim.analysis.full_mpc_compare [--vehicle half_bus|full_bus] [--duration 2] [--set KEY=VALUE ...]
 
 The objective is the cost full_mpc (and full_lqr) minimise, evaluated on the recorded episode
 (``episode_cost``): J = sum_k T ((Z''/a_z)^2 + (theta''/a_theta)^2 [+ (phi''/a_phi)^2] + sum_c ((Y1_c - Y2_c)/s)^2
-+ ((Y2_c - W_c)/t)^2 + (F_c/F_r)^2) with full_lqr's references (``modal_references``). Half bus, default config
++ ((Y2_c - W_c)/t)^2 + (F_c/F_r)^2) with full_lqr's references (``modal_references``). Half bus (or ``--vehicle full_bus``), default config
 with a 2 kN force limit; for each road (the default bump; the bus's pothole) ``full_lqr`` (clipped), ``full_mpc``
 with the road level, and ``full_mpc`` with the 0.5 m scan ahead of each wheel (``preview.range_m``, every wheel
 its own sensor).
@@ -23,6 +23,7 @@ ROADS = ("bump", "pothole")
 LIMIT_N = 2000.0
 PREVIEW_M = 0.5  # 50 samples at 10 m/s and 1 kHz: 50 ms ahead
 RUNS = (("full_lqr", 0.0), ("full_mpc", 0.0), ("full_mpc", PREVIEW_M))
+VEHICLES = ("half_bus", "full_bus")
 
 
 def episode_cost(config, name: str, road: str) -> dict:
@@ -51,7 +52,7 @@ def episode_cost(config, name: str, road: str) -> dict:
             "failed solves": result.metrics.get("mpc_failed_solves", "-")}
 
 
-def rows(duration_s: float, overrides: list[str]) -> list[dict]:
+def rows(duration_s: float, overrides: list[str], vehicle: str = "half_bus") -> list[dict]:
     """One dict per road and run: J, its change against full_lqr's, and the metrics quoted."""
     from sim.config import load_config
 
@@ -59,7 +60,7 @@ def rows(duration_s: float, overrides: list[str]) -> list[dict]:
     for road in ROADS:
         baseline = None
         for name, preview in RUNS:
-            config = load_config(None, ["run.vehicle=half_bus", f"actuator.force_limit_n={LIMIT_N}",
+            config = load_config(None, [f"run.vehicle={vehicle}", f"actuator.force_limit_n={LIMIT_N}",
                                         f"simulation.duration_s={duration_s}", *overrides,
                                         f"preview.range_m={preview}"])
             row = episode_cost(config, name, road)
@@ -81,14 +82,17 @@ def markdown(table: list[dict]) -> str:
 
 def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicle", default="half_bus", help="half_bus (default) or full_bus")
     parser.add_argument("--duration", type=float, default=2.0, help="episode length, s (default 2)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config override")
 
     def body(args) -> int:
         if not 0 < args.duration <= 60:
             parser.error(f"--duration: {args.duration:g} s; allowed: more than 0, at most 60")
-        table = rows(args.duration, args.set)  # bad input stops here, before anything is printed
-        print(f"half bus, {args.duration:g} s, {LIMIT_N:g} N force limit; J = full_lqr's cost (its references)")
+        if args.vehicle not in VEHICLES:
+            parser.error(f"--vehicle: {args.vehicle!r}; allowed: {', '.join(VEHICLES)} (the quarter bus: mpc_compare)")
+        table = rows(args.duration, args.set, args.vehicle)  # bad input stops here, before anything is printed
+        print(f"{args.vehicle.replace('_', ' ')}, {args.duration:g} s, {LIMIT_N:g} N force limit; J = full_lqr's cost (its references)")
         print(markdown(table), flush=True)
         return 0
 
