@@ -79,6 +79,7 @@ _PAPER_PASSIVE = "python -m sim.run --ctrl passive --config configs/paper.yaml"
 _LIFTOFF_MECHANISMS = "python -m sim.analysis.liftoff_mechanisms"
 _BUS_POTHOLE_PASSIVE = "python -m sim.run --vehicle full_bus --ctrl passive --road pothole"
 _MPC_COMPARE = "python -m sim.analysis.mpc_compare"  # docs/robust.md: 36 episodes, ~20 s
+_FULL_MPC_COMPARE = "python -m sim.analysis.full_mpc_compare"  # docs/robust.md: 6 half-bus episodes, ~6 s
 _EXACT_SEATS_D = ("python -c \"from sim.config import load_config; from sim.analysis.stationary import exact_seat_rms; "
                   "print(exact_seat_rms(load_config(None, ['run.vehicle=full_bus', 'simulation.duration_s=60', "
                   "'roads.iso.road_class=D', 'roads.iso.speed_m_s=10'])))\"")
@@ -129,6 +130,7 @@ _DESIGN_FULL_POWER = "python -m sim.design configs/design/full_power.yaml"  # ~2
 _DESIGN_ROBUST = "python -m sim.design configs/design/quarter_robust.yaml"  # ~1.5 min: 120 hinf syntheses
 _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
 _DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
+_DESIGN_MPC = "python -m sim.design configs/design/quarter_mpc.yaml"  # ~14 s of CPU: 48 designs x 2.5 s of the bump
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -139,12 +141,15 @@ _ROBUST_STABILITY = "python -m sim.analysis.robust_stability"
 _ROBUST_STABILITY_BUS = "python -m sim.analysis.robust_stability --sweep configs/sweeps/bus-robustness.yaml"
 _ROBUST_ROWS = ("passive", "p", "pi", "pd", "pid", "skyhook", "groundhook", "hybrid", "lqr",
                 *(f"{c} {p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")),
-                *(f"hinf robust_{p}" for p in ("comfort", "balanced", "road_holding")))
+                *(f"{c} robust_{p}" for c in ("hinf", "h2") for p in ("comfort", "balanced", "road_holding")))
 _ROBUST_ROWS_BUS = (*_ROBUST_ROWS[:9], "modal_skyhook", "roll_skyhook", "full_lqr", *_ROBUST_ROWS[9:])
-_ROBUST_PRICE = "python -m sim.analysis.robust_price"  # docs/robust.md: 20 runs, ~12 s
+_ROBUST_PRICE = "python -m sim.analysis.robust_price"  # docs/robust.md: 26 runs, ~15 s
+_ROBUST_PRICE_BUS = "python -m sim.analysis.robust_price --vehicle full_bus"  # docs/robust.md: 28 runs, ~15 s CPU
 _ROBUST_PRICE_ROWS = ("lqr", *(f"hinf {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
                                                      "robust_balanced", "robust_road_holding")),
-                      *(f"h2 {p}" for p in ("comfort", "balanced", "road_holding")))
+                      *(f"h2 {p}" for p in ("comfort", "balanced", "road_holding", "robust_comfort",
+                                            "robust_balanced", "robust_road_holding")))
+_ROBUST_PRICE_BUS_ROWS = (_ROBUST_PRICE_ROWS[0], "full_lqr", *_ROBUST_PRICE_ROWS[1:])
 _ROBUST_COLUMNS = ("stable plants", "largest spectral radius", "on plant", "slowest decay, 1/s", "nominal plant's, 1/s")
 
 # the commands of more than ~10 s here (the others start Python and run one short episode): run first, so that
@@ -154,10 +159,10 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
         *(c for key, c in _EFFECTIVE.items() if key != ("quarter_bus", "bump"))}  # the quarter bus's bump: ~5 s
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
-SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
+SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE, _ROBUST_PRICE_BUS}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN_ROBUST}
+SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
@@ -508,6 +513,12 @@ TABLES = (
           {c: c for c in ("passive bus (Table 1)", "skyhook, the config's gains",
                           "sa_skyhook, the config's gains (simulated)", "sa_hybrid, the config's gains (simulated)",
                           "nn as shipped (simulated, 3 seeds)")}, {c: c for c in _DESIGN_OBJECTIVES}),
+    # mpc, simulated on the bump where its constraints bind, beside lqr (issue 23)
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_mpc.yaml` (the quarter bus", _DESIGN_MPC,
+          "| family | trials", {f: f for f in ("mpc", "lqr")}, {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "and the config's own gains (simulated):", _DESIGN_MPC, "Reference points",
+          {c: c for c in ("passive bus (Table 1)", "mpc, the config's gains (simulated)", "lqr, the config's gains")},
+          {c: c for c in ("`vdv_m_s1_75`", "`peak_deflection_m`")}),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",
@@ -529,16 +540,29 @@ TABLES = (
             {c: c for c in rows}, {c: c for c in _ROBUST_COLUMNS})
       for command, rows in ((_ROBUST_STABILITY, _ROBUST_ROWS), (_ROBUST_STABILITY_BUS, _ROBUST_ROWS_BUS))),
     # issue 23: hinf (nominal and robust presets) and h2 against lqr on the bump and ISO C (sim.analysis.robust_price)
-    Table("docs/robust.md", "`python -m sim.analysis.robust_price` (20 runs", _ROBUST_PRICE, "quarter bus, default config",
+    Table("docs/robust.md", "`python -m sim.analysis.robust_price` (26 runs", _ROBUST_PRICE, "quarter bus, default config",
           {f"{road} / {c}": f"{road} / {c}" for road in ("bump", "iso C") for c in _ROBUST_PRICE_ROWS},
           {c: c for c in ("Wk RMS acc m/s2", "RMS acc m/s2", "peak travel m", "RMS tyre deflection m", "RMS F N",
                           "peak F N")}, key_columns=2),
+    # issue 23: the same on the full bus, one controller per corner (sim.analysis.robust_price --vehicle full_bus)
+    Table("docs/robust.md", "`python -m sim.analysis.robust_price --vehicle full_bus` (28 runs", _ROBUST_PRICE_BUS,
+          "full bus, default config", {f"{road} / {c}": f"{road} / {c}" for road in ("pothole", "iso C")
+                                       for c in _ROBUST_PRICE_BUS_ROWS},
+          {c: c for c in ("worst seat Wk RMS m/s2", "RMS heave acc m/s2", "RMS pitch acc rad/s2", "RMS roll acc rad/s2",
+                          "peak travel m", "RMS tyre deflection m", "RMS F N", "peak F N")}, key_columns=2),
     # issue 23: the mpc against LQR clipped to the same limit, every row (sim.analysis.mpc_compare)
     Table("docs/robust.md", "`python -m sim.analysis.mpc_compare` (quarter bus", _MPC_COMPARE, "mpc horizon 50",
           {f"{road} / {limit} / {preview} / {c}": f"{road} / {limit} / {preview} / {c}"
            for road in ("bump", "dip", "step") for limit in ("1000", "2000") for preview in ("none", "0.5 m")
            for c in ("lqr", "preview_lqr", "mpc")},
           {c: c for c in ("J", "vs lqr %", "peak travel m", "peak F N", "Wk RMS m/s2", "failed solves")}, key_columns=4),
+    # issue 23: full_mpc with and without road preview on the half bus (sim.analysis.full_mpc_compare)
+    Table("docs/robust.md", "`python -m sim.analysis.full_mpc_compare` (half bus", _FULL_MPC_COMPARE, "half bus, 2 s",
+          {f"{road} / {c} / {preview}": f"{road} / {c} / {preview}"
+           for road, c, preview in ((r, c, p) for r in ("bump", "pothole")
+                                    for c, p in (("full_lqr", "none"), ("full_mpc", "none"), ("full_mpc", "0.5 m")))},
+          {c: c for c in ("J", "vs full_lqr %", "peak travel m", "peak F N", "RMS heave m/s2", "failed solves")},
+          key_columns=3),
     # issue 24: every cell of every row of the equal-budget tables, the variants' tables and the choices' new rows
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",
