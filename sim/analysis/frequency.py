@@ -141,7 +141,8 @@ def _zoh_road(eig, b_road: np.ndarray, period: float, omega: np.ndarray) -> np.n
 
 
 def response(plant: LinearPlant, form, frequency_hz: Sequence[float], kind: str = "displacement",
-             road_input: int = 0, weights: np.ndarray | None = None) -> dict[str, np.ndarray]:
+             road_input: int = 0, weights: np.ndarray | None = None,
+             force_ahead: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Complex response of every output of ``plant.outputs`` (and each station's force) per frequency.
 
     Args:
@@ -152,6 +153,8 @@ def response(plant: LinearPlant, form, frequency_hz: Sequence[float], kind: str 
         kind: "displacement" (per m of W) or "velocity" (per m/s of W').
         road_input: the one station whose road is the input (``weights`` None).
         weights: (K, m) complex factor of each station's road (``track_weights``); None: ``road_input`` alone.
+        force_ahead: (K,) or (K, forces) complex force F_k per unit of the input that the law adds from the road
+            ahead (a preview feed-forward: ``sim.analysis.preview.sampled_loop``); the sampled loop only.
     """
     frequency = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     omega = 2.0 * math.pi * frequency
@@ -160,6 +163,8 @@ def response(plant: LinearPlant, form, frequency_hz: Sequence[float], kind: str 
         weights = np.zeros((len(frequency), len(plant.vehicle.stations)), dtype=complex)
         weights[:, road_input] = 1.0
     road = _road_columns(omega, kind, weights)  # (K, 2m)
+    if force_ahead is not None and not law.sampled:
+        raise ValueError("force_ahead: a feed-forward of the road ahead is a term of the sampled loop only")
     if not law.sampled:
         (a, b, c, d), (kx, kz, kr) = _continuous_loop(plant, law)
         n = len(a)
@@ -168,7 +173,7 @@ def response(plant: LinearPlant, form, frequency_hz: Sequence[float], kind: str 
         values = states @ c.T + road @ d.T
         force = states[:, :len(plant.a)] @ kx.T + states[:, len(plant.a):] @ kz.T + road @ kr.T
     else:
-        values, force = _sampled_response(plant, law, omega, road)
+        values, force = _sampled_response(plant, law, omega, road, force_ahead)
     return {**dict(zip(plant.outputs, values.T)), **dict(zip(force_names(plant), force.T))}
 
 
@@ -207,14 +212,17 @@ def _sampled_matrix(plant: LinearPlant, law: VehicleLaw):
     return ad, gamma, (fx, fz, fp)
 
 
-def _sampled_response(plant: LinearPlant, law: VehicleLaw, omega, road):
-    """The discrete loop: state (x_k, z_k, F_(k-1)); outputs at t_k with F_k (module text)."""
+def _sampled_response(plant: LinearPlant, law: VehicleLaw, omega, road, force_ahead=None):
+    """The discrete loop: state (x_k, z_k, F_(k-1)); outputs at t_k with F_k (module text); ``force_ahead``
+    (``response``) enters F_k as the law's own road feedthrough does."""
     period = plant.control_period_s
     n, m = len(plant.a), len(law.a)
     ad, gamma, (fx, fz, fp) = _sampled_matrix(plant, law)
     psi = _zoh_road(_held(plant)[2], plant.b_road, period, omega) @ road[..., None]  # (K, n, 1)
     dyr = plant.d_obs_road @ road.T  # (n_obs, K)
     fr = law.d @ dyr  # (m_F, K)
+    if force_ahead is not None:
+        fr = fr + np.asarray(force_ahead, dtype=complex).reshape(len(omega), -1).T
     size = len(ad)
     bd = np.zeros((len(omega), size), dtype=complex)
     bd[:, :n] = psi[..., 0] + fr.T @ gamma.T

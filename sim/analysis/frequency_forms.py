@@ -137,26 +137,34 @@ def linear_form(controller, sampled: bool = False) -> LinearController:
         return LinearController(inputs, np.ones((1, 1)), np.array([[-ki * period, 0.0]]), np.array([1.0]),
                                 np.array([-kp - ki * period, -kd]), True)
     if isinstance(controller, LQR):
-        p = controller.params
-        k1, k2_gain, k3, k4 = controller.gain
-        inputs = ("suspension_deflection", "body_velocity", "wheel_velocity", "body_acceleration",
-                  "wheel_acceleration")
-        static = np.array([-k1, -k2_gain, -k4, 0.0, 0.0])
-        if not sampled:  # c2 x3' + k2 x3 = -Ft, Ft = m1 Y1'' + m2 Y2''
-            b = np.array([[0.0, 0.0, 0.0, -p.m1 / p.c2, -p.m2 / p.c2]])
-            return LinearController(inputs, np.array([[-p.k2 / p.c2]]), b, np.array([-k3]), static)
-        # controllers/lqr.py: x3_k = d x3_(k-1) - (1 - d) (Ft_(k-1) + Ft_k) / (2 k2); z_k = (x3_(k-1), Ft_(k-1)).
-        d = math.exp(-p.k2 / p.c2 * period)
-        g = (1.0 - d) / (2.0 * p.k2)
-        ft = np.array([0.0, 0.0, 0.0, p.m1, p.m2])
-        x3_state = np.array([d, -g])          # x3_k = x3_state . z_k + x3_input . y_k
-        x3_input = -g * ft
-        a = np.vstack([x3_state, [0.0, 0.0]])
-        b = np.vstack([x3_input, ft])
-        return LinearController(inputs, a, b, -k3 * x3_state, static - k3 * x3_input, True)
+        return lqr_form(controller, sampled)
     raise NotLinearError(f"controller {type(controller).__name__} has no linear state-space form; linear ones: "
                          "passive, p, pi, pd, pid, skyhook, groundhook, hybrid, lqr, or a plugin with linear_form(sampled); "
                          "on the half and full bus also full_lqr, modal_skyhook, roll_skyhook")
+
+
+def lqr_form(controller, sampled: bool = False) -> LinearController:
+    """The form of ``controllers.lqr``'s F = -K (x1, x2, x3_hat, x4) with its tyre-deflection estimator, for the
+    gain ``controller.gain`` (the continuous LQR's; ``controllers.preview_lqr``'s discrete one, whose preview
+    feed-forward is not part of it: ``sim.analysis.preview.sampled_loop``)."""
+    p = controller.params
+    period = controller.control_period_s
+    k1, k2_gain, k3, k4 = controller.gain
+    inputs = ("suspension_deflection", "body_velocity", "wheel_velocity", "body_acceleration",
+              "wheel_acceleration")
+    static = np.array([-k1, -k2_gain, -k4, 0.0, 0.0])
+    if not sampled:  # c2 x3' + k2 x3 = -Ft, Ft = m1 Y1'' + m2 Y2''
+        b = np.array([[0.0, 0.0, 0.0, -p.m1 / p.c2, -p.m2 / p.c2]])
+        return LinearController(inputs, np.array([[-p.k2 / p.c2]]), b, np.array([-k3]), static)
+    # controllers/lqr.py: x3_k = d x3_(k-1) - (1 - d) (Ft_(k-1) + Ft_k) / (2 k2); z_k = (x3_(k-1), Ft_(k-1)).
+    d = math.exp(-p.k2 / p.c2 * period)
+    g = (1.0 - d) / (2.0 * p.k2)
+    ft = np.array([0.0, 0.0, 0.0, p.m1, p.m2])
+    x3_state = np.array([d, -g])          # x3_k = x3_state . z_k + x3_input . y_k
+    x3_input = -g * ft
+    a = np.vstack([x3_state, [0.0, 0.0]])
+    b = np.vstack([x3_input, ft])
+    return LinearController(inputs, a, b, -k3 * x3_state, static - k3 * x3_input, True)
 
 
 def decoupled_law(forms, vehicle) -> VehicleLaw:

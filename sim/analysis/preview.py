@@ -87,3 +87,48 @@ def gain_check(params: LQRParams, period_s: float, n: int) -> tuple[float, float
     feedback, kf = feedback_gain(params, period_s), preview_gains(params, period_s, n)
     return (float(np.max(np.abs(gain[:4] - feedback) / np.abs(feedback))),
             float(np.max(np.abs(gain[4:] - kf)) / np.max(np.abs(kf))))
+
+
+def feedforward_samples(config, road_name: str = "iso") -> int:
+    """How many road rates w_k .. w_(k+M-1) the preview LQR's feed-forward reads on ``road_name`` with the sensor
+    of ``config``: N of its scan less the delay's d periods (a stale scan is re-registered and taken level beyond
+    its end: ``controllers.preview_lqr``), 0 without a sensor."""
+    from sim.suite.preview import sample_count
+
+    n = sample_count(config, road_name)
+    delay = round(config.preview.delay_s / config.simulation.control_period_s)
+    return max(n - delay, 0) if n else 0
+
+
+def ahead_force(controller, samples: int, used: int, frequency_hz) -> np.ndarray:
+    """F_ff of ``controller`` (a ``controllers.preview_lqr.PreviewLQR``) per m of a road W = e^(jwt) at t_k = k T:
+    -sum_(j < used) Kf_j w_(k+j), w_(k+j) = (q - 1) q^j / T, q = e^(jwT), Kf the gains of a ``samples``-sample scan."""
+    period = controller.control_period_s
+    q = np.exp(2j * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float)) * period)
+    if used < 1:
+        return np.zeros_like(q)
+    gains = controller.preview_gains(samples)[:used]
+    return -np.polyval(gains[::-1], q) * (q - 1.0) / period
+
+
+def sampled_loop(config, controller):
+    """(the 1 kHz loop's ``LinearController``, its road-ahead force as a function of the frequency or None) of
+    ``controller`` on the ISO road of ``config``: a preview LQR's feedback is the LQR's form with its discrete
+    gain, its feed-forward ``ahead_force`` (an input ``sim.analysis.frequency.response`` takes as force_ahead);
+    any other controller's form is ``linear_form``'s.
+
+    Raises:
+        sim.analysis.frequency.NotLinearError: no linear form, or a preview with noise or dropouts (random, so
+            not a linear function of the road).
+    """
+    from sim.analysis import frequency as fr
+    from sim.analysis.frequency_forms import lqr_form
+    from sim.suite.preview import sample_count
+
+    if not getattr(controller, "uses_preview", False):
+        return fr.linear_form(controller, sampled=True), None
+    if config.preview.range_m > 0 and (config.preview.noise_std_m > 0 or config.preview.dropout > 0):
+        raise fr.NotLinearError("preview_lqr with a noisy or lossy sensor (preview.noise_std_m, preview.dropout) "
+                                "has no exact linear loop: its scans are random")
+    samples, used = sample_count(config, "iso"), feedforward_samples(config)
+    return lqr_form(controller, sampled=True), (lambda f: ahead_force(controller, samples, used, f)) if used else None

@@ -94,9 +94,11 @@ class IsoRoad:
         return n, iso_psd_m3(n, self.road_class, self.waviness)
 
 
-def _sampled_mean_squares(plant, form, frequency_hz, static_load_n, sample_rate_hz) -> dict[str, np.ndarray]:
-    """|H|^2 of each metric's signal at ``frequency_hz`` (per m of road displacement)."""
-    h = fr.response(plant, form, frequency_hz)
+def _sampled_mean_squares(plant, form, frequency_hz, static_load_n, sample_rate_hz,
+                          ahead=None) -> dict[str, np.ndarray]:
+    """|H|^2 of each metric's signal at ``frequency_hz`` (per m of road displacement); ``ahead``: a preview's
+    force per m of road at those frequencies, a function of them (``sim.analysis.preview.sampled_loop``)."""
+    h = fr.response(plant, form, frequency_hz, force_ahead=None if ahead is None else ahead(frequency_hz))
     wk = fr.wk_gain(frequency_hz, sample_rate_hz)
     return {
         "rms_body_acc_m_s2": np.abs(h["body_acc"]) ** 2,
@@ -108,7 +110,7 @@ def _sampled_mean_squares(plant, form, frequency_hz, static_load_n, sample_rate_
     }
 
 
-def exact_rms(plant, form, road: IsoRoad, static_load_n: float) -> dict[str, dict[str, float]]:
+def exact_rms(plant, form, road: IsoRoad, static_load_n: float, ahead=None) -> dict[str, dict[str, float]]:
     """{"generator": {metric: RMS}, "ideal": {metric: RMS}} (module text).
 
     Args:
@@ -116,14 +118,15 @@ def exact_rms(plant, form, road: IsoRoad, static_load_n: float) -> dict[str, dic
         form: ``sim.analysis.frequency.linear_form`` (sampled: the loop the simulator runs).
         road: the ISO road.
         static_load_n: (m1 + m2) g, N, for the tyre-load ratio.
+        ahead: a preview feed-forward's force per m of road, a function of the frequency (``_sampled_mean_squares``).
     """
     rate = 1.0 / plant.control_period_s
     n, gd = road.lines()
-    lines = _sampled_mean_squares(plant, form, n * road.speed_m_s, static_load_n, rate)
+    lines = _sampled_mean_squares(plant, form, n * road.speed_m_s, static_load_n, rate, ahead)
     generator = {name: float(math.sqrt(np.sum(value * gd) / road.length_m)) for name, value in lines.items()}
     n_min, n_max = road.band_cycles_m
     grid = np.geomspace(n_min, n_max, 20001)
-    dense = _sampled_mean_squares(plant, form, grid * road.speed_m_s, static_load_n, rate)
+    dense = _sampled_mean_squares(plant, form, grid * road.speed_m_s, static_load_n, rate, ahead)
     psd = iso_psd_m3(grid, road.road_class, road.waviness)
     ideal = {name: float(math.sqrt(simpson(value * psd * grid, x=np.log(grid)))) for name, value in dense.items()}
     return {"generator": generator, "ideal": ideal}
@@ -136,12 +139,13 @@ def exact_for_config(config, name: str) -> dict[str, dict[str, float]]:
         sim.analysis.frequency.NotLinearError: ``name`` has no linear form.
     """
     from sim.analysis.metrics import static_tyre_load_n
+    from sim.analysis.preview import sampled_loop
     from sim.suite.episode import build_controller
 
     simulation = config.simulation
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
-    form = fr.linear_form(build_controller(config, name), sampled=True)
-    return exact_rms(plant, form, IsoRoad.from_config(config), static_tyre_load_n(config.plant))
+    form, ahead = sampled_loop(config, build_controller(config, name))  # (a preview LQR's feed-forward too)
+    return exact_rms(plant, form, IsoRoad.from_config(config), static_tyre_load_n(config.plant), ahead)
 
 
 # -- several stations: the reference's equations on the two-track road --------------------
