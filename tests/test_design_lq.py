@@ -38,7 +38,22 @@ def _designs(rng, family, count):
     return out
 
 
-@pytest.mark.parametrize("family", ["skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid"])
+BOUNDED = ("skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid")
+# The quarter bus's exact families this test leaves out, and why (test_every_family_is_bounded_or_excluded).
+EXCLUDED = {"passive": "a point of every case below (Table 1's)", "lqr": "the limit itself",
+            "preview_lqr": "it sees the road ahead, so it is not causal in the road and the limit does not bind it: "
+                           "it falls below (tests/test_design_preview.py, docs/design.md)",
+            "hinf": "not covered here (a synthesis per design, about 0.6 s)",
+            "h2": "not covered here (a synthesis per design, about 0.04 s)"}
+
+
+def test_every_family_is_bounded_or_excluded():
+    """A new quarter-bus family with exact values joins the bound's test or states why it does not."""
+    exact = {n for n, f in FAMILIES.items() if not f.simulated and not f.buses_only}
+    assert exact == set(BOUNDED) | set(EXCLUDED)
+
+
+@pytest.mark.parametrize("family", BOUNDED)
 def test_no_design_of_another_family_falls_below_the_lq_limit(family):
     rng = np.random.default_rng(22)
     designs = _designs(rng, family, 25)

@@ -31,18 +31,28 @@ class Family:
     plant_parameters: tuple[str, ...] = ()
     buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
     simulated: bool = False    # no linear form (a semi-active clipped law): searched on simulation alone
+    # {parameter: dotted config key} of parameters kept outside ``controllers.<controller>`` (preview_lqr's sensor)
+    config_keys: dict[str, str] = dataclasses.field(default_factory=dict)
+    sampled_only: bool = False  # exact on the 1 kHz loop only (preview_lqr: sim.design.preview)
 
     def defaults(self, config) -> dict[str, float]:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
         skyhook's modal gains: the controller derives them from c_corner) is left out."""
         own = config.controllers.get(self.controller) or {}
-        values = {p: getattr(config.plant, p) if p in self.plant_parameters else own.get(p) for p in self.parameters}
+        values = {p: getattr(config.plant, p) if p in self.plant_parameters else _dotted(config, self.config_keys[p])
+                  if p in self.config_keys else own.get(p) for p in self.parameters}
         return {p: float(v) for p, v in values.items() if v is not None}
 
     def config_changes(self, values: dict[str, float]) -> dict[str, float]:
         """{dotted config key: value} that make a config run this design (``sim.run --config``)."""
-        return {(f"plant.{p}" if p in self.plant_parameters else f"controllers.{self.controller}.{p}"): float(v)
-                for p, v in values.items()}
+        return {(f"plant.{p}" if p in self.plant_parameters else self.config_keys.get(p)
+                 or f"controllers.{self.controller}.{p}"): float(v) for p, v in values.items()}
+
+
+def _dotted(config, key: str):
+    for part in key.split("."):
+        config = getattr(config, part)
+    return config
 
 
 FAMILIES = {f.name: f for f in (
@@ -60,6 +70,11 @@ FAMILIES = {f.name: f for f in (
     # admit no controller make the design infeasible (controllers.robust_design.SynthesisError)
     Family("hinf", "hinf", {"acc_weight": "-", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
     Family("h2", "h2", {"acc_weight": "-", "travel_ref_m": "m", "tyre_ref_m": "m", "force_ref_n": "N"}),
+    # The discrete preview LQR (controllers/preview_lqr.py): the LQR's references and the sensor's range
+    # (preview.range_m, m ahead; N = round(range / (v T)) samples on each road), exact on the 1 kHz loop only
+    Family("preview_lqr", "preview_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
+                                          "force_ref_n": "N", "preview_m": "m"},
+           config_keys={"preview_m": "preview.range_m"}, sampled_only=True),
     Family("full_lqr", "full_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                                     "force_ref_n": "N"}, buses_only=True),
     # Skyhook on the body's modes, distributed by pinv of the corner-to-modal map (controllers/coupled.py; linear
@@ -106,7 +121,8 @@ class Context:
             changed = dataclasses.replace(self.config.plant, **{p: values[p] for p in family.plant_parameters})
             plant = fr.reference_plant(from_plant(changed), self.config.simulation.control_period_s)
         params = dict(self.config.controllers.get(family.controller) or {})
-        params.update({p: v for p, v in values.items() if p not in family.plant_parameters})
+        params.update({p: v for p, v in values.items()
+                       if p not in family.plant_parameters and p not in family.config_keys})
         controller = controllers.make(family.controller, self.config.simulation.control_period_s, params,
                                       None, where=f"design {family.name}")
         return plant, controller
@@ -121,6 +137,11 @@ class Context:
         loop the simulator runs is (PD with kp = 1e4 N/m: stable in continuous time at any kd, at 1 kHz
         only below 5e5-6e5 N s/m). The controller is built once (an H-infinity design is a synthesis)."""
         plant, controller = self.built(family, values)
+        if family.sampled_only:  # the preview LQR: its 1 kHz loop (sim.design.preview)
+            from sim.design import preview
+
+            range_m = values.get("preview_m", self.config.preview.range_m)
+            return preview.evaluate(self, controller, range_m, roads, tuple(objectives))
         loop = ex.closed_loop(plant, fr.linear_form(controller), self.static_load_n, ex.loop_objectives(objectives))
         if max(_real_poles(loop)) >= 0.0:
             return None

@@ -154,6 +154,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
     if simulated and any(r.band_cycles_m is None for r in roads):
         raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
                                                         "is: give the family a band-limited road")
+    if "preview_lqr" in families:
+        _check_preview(check, vehicle, roads, families["preview_lqr"], config)
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
         if simulated and "rms_body_acc_m_s2" in objectives:
@@ -289,13 +291,40 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
             low, high = (float(check.number(key, v)) for v in spec[:2])
             if not low < high:
                 raise check.fail(key, spec, "is an empty or inverted range: needs low < high")
-            if low < 0 or (name == "lqr" or parameter in ("k1",)) and low <= 0:
+            if low < 0 or (name in ("lqr", "preview_lqr") and parameter != "preview_m" or parameter in ("k1",)) \
+                    and low <= 0:
                 raise check.fail(key, spec, "must be >= 0" + (" (> 0 for this parameter)" if low == 0 else ""))
             scale = spec[2] if len(spec) == 3 else ("log" if low > 0 else "linear")
             if scale not in ("log", "linear") or (scale == "log" and low <= 0):
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
             out[name][parameter] = Range(low, high, scale == "log")
     return out
+
+
+def _check_preview(check: _Check, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
+    """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop) and its
+    sensor (``sim.suite.preview``) cannot take: the bus, the white-velocity road (the estimator reads c2 W'(t_k)), a
+    noisy or lossy sensor (random scans: no linear loop), a range of less than one sample or more than the
+    sensor's samples on a road."""
+    from sim.suite.preview import MAX_SAMPLES
+
+    key = "families.preview_lqr"
+    if vehicle != "quarter_bus":
+        raise check.fail(key, vehicle, "is searched on the quarter bus only (its exact loop is the quarter bus's)")
+    if any(r.band_cycles_m is None for r in roads) or not roads:
+        raise check.fail("roads", "band_cycles_m: null" if roads else "none", "preview_lqr needs band-limited ISO roads: "
+                         "on the white-velocity road its estimator reads c2 W'(t_k), of infinite variance")
+    if config.preview.noise_std_m > 0 or config.preview.dropout > 0:
+        raise check.fail("base_config preview", "noise_std_m/dropout > 0", "makes the scans random: preview_lqr has "
+                                                                           "no exact loop then; set both to 0")
+    given = ranges.get("preview_m")
+    low, high = (given.low, given.high) if given else (config.preview.range_m,) * 2
+    period = config.simulation.control_period_s
+    for road in roads:
+        sample = road.speed_m_s * period
+        if 0 < low < 0.5 * sample or round(high / sample) > MAX_SAMPLES:
+            raise check.fail(f"{key}.preview_m", [low, high], f"must be 0 or at least one sample ({sample:g} m at "
+                                                              f"{road.speed_m_s:g} m/s) and at most {MAX_SAMPLES} samples")
 
 
 def _check_bus(check: _Check, vehicle: str, roads, families, config) -> None:

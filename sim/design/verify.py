@@ -38,15 +38,16 @@ def sampled_power(config, controller: str) -> float:
     the force's and the travel rate's (jw x the travel's response) variances and covariance, line by line
     as ``sim.analysis.stationary.exact_rms`` sums the mean squares, then ``ex.gaussian_mean_abs_product``."""
     from sim.analysis import frequency as fr
+    from sim.analysis.preview import sampled_loop
     from sim.analysis.stationary import IsoRoad
     from sim.suite.episode import build_controller
 
     simulation = config.simulation
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
-    form = fr.linear_form(build_controller(config, controller), sampled=True)
+    form, ahead = sampled_loop(config, build_controller(config, controller))  # (a preview LQR's feed-forward too)
     road = IsoRoad.from_config(config)
     n, gd = road.lines()
-    h = fr.response(plant, form, n * road.speed_m_s)
+    h = fr.response(plant, form, n * road.speed_m_s, force_ahead=None if ahead is None else ahead(n * road.speed_m_s))
     force, rate = h["force"], 2j * math.pi * n * road.speed_m_s * h["suspension_travel"]
     mean = lambda values: float(np.sum(values * gd) / road.length_m)  # noqa: E731 - as exact_rms's lines
     return ex.gaussian_mean_abs_product(math.sqrt(mean(np.abs(force) ** 2)), math.sqrt(mean(np.abs(rate) ** 2)),
