@@ -129,6 +129,8 @@ _DESIGN_FULL_POWER = "python -m sim.design configs/design/full_power.yaml"  # ~2
 _DESIGN_ROBUST = "python -m sim.design configs/design/quarter_robust.yaml"  # ~1.5 min: 120 hinf syntheses
 _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
 _DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
+_DESIGN_PREVIEW = "python -m sim.design configs/design/quarter_preview.yaml"  # ~25 s of CPU: 400 designs, 3 x 3 x 30 s
+_PREVIEW_LIMIT = "python -m sim.design.preview"  # ~4 s: discrete Lyapunov equations of up to 304 states
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -157,7 +159,7 @@ EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN_ROBUST}
+SLOW |= {_DESIGN_ROBUST, _DESIGN_PREVIEW}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
@@ -508,6 +510,17 @@ TABLES = (
           {c: c for c in ("passive bus (Table 1)", "skyhook, the config's gains",
                           "sa_skyhook, the config's gains (simulated)", "sa_hybrid, the config's gains (simulated)",
                           "nn as shipped (simulated, 3 seeds)")}, {c: c for c in _DESIGN_OBJECTIVES}),
+    # the preview LQR as a family: below the LQ limit against the preview range, and its study beside the lqr's
+    Table("docs/design.md", "`sim.design.lq.lq_optimum`, the continuous LQR) prints:", _PREVIEW_LIMIT, "| weights",
+          {f"{w} / {r:g}": f"{w} / {r:g}" for w in ("the config's lqr (a 1, s 0.05 m, t 0.005 m, F 5 kN)",
+                                                   "comfort (a 1, s 0.2 m, t 0.02 m, F 20 kN)")
+           for r in (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3)},
+          {c: c for c in ("samples (1 kHz)", "sampled J / J*", "continuous J / J*")}, key_columns=2),
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_preview.yaml` (the quarter bus",
+          _DESIGN_PREVIEW, "| family | trials", {f: f for f in ("lqr", "preview_lqr")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "**Equal budgets (preview)**", _DESIGN_PREVIEW, "Equal budgets",
+          {f: f for f in ("lqr", "preview_lqr")}, {c: c for c in _DESIGN_BUDGETS}),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",

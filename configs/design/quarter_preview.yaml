@@ -12,5 +12,5 @@ families:
   lqr: {travel_ref_m: [0.001, 1.0], tyre_ref_m: [0.0001, 0.1], force_ref_n: [100.0, 100000.0]}
   preview_lqr: {travel_ref_m: [0.001, 1.0], tyre_ref_m: [0.0001, 0.1], force_ref_n: [100.0, 100000.0],
                 preview_m: [0.02, 4.0]}
-search: {trials: 80, population: 20, seed: 0}
-verify: {points: 2, seeds: 2, duration_s: 30.0}
+search: {trials: 200, population: 40, seed: 0}
+verify: {points: 1, seeds: 3, duration_s: 30.0}
