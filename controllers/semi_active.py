@@ -20,7 +20,10 @@ Continuous (clipped) laws: the ideal active law's force where it is dissipative,
 
 On-off (two-state) laws: the damper hard (c_on) when the ideal active law's force would dissipate,
 soft (c_off) otherwise, F = -c v: the simplest realisation of the same switching rule, for a valve
-with two settings (no single paper is taken for this form here):
+with two settings. The two-state skyhook damper switched by the sign of Y1' v is Karnopp's rule with a
+damper of two settings (Rakheja and Sankar, "Vibration and shock isolation performance of a semi-active
+'on-off' damper", J. Vib. Acoust. Stress Reliab. Des. 107 (1985) 398-403); the groundhook's and the
+hybrid's on-off forms are this project's, by the same rule:
 
 - ``sa_skyhook_onoff``: c_on when Y1' v > 0.
 - ``sa_groundhook_onoff``: c_on when Y2' v < 0.

@@ -81,3 +81,34 @@ def test_a_bad_simulated_study_is_one_line_and_exit_2(tmp_path, capsys, old, new
     assert design.main([str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and re.search(pattern, err), err
+
+
+def test_an_on_off_family_with_equal_settings_is_the_passive_damper_it_adds(tmp_path):
+    """sa_skyhook_onoff with c_on = c_off = 5 000 N s/m is a plain damper beside Table 1's: its simulated
+    objectives (one 20-s seed) are those of the passive bus with c1 + 5 000 N s/m on the same road (within 0.5 %:
+    the law's force is held over each period, the plant's damper is not; measured 0.03-0.1 % over 30 s); a hard
+    setting of 40 000 N s/m raises the Wk figure by half (the switching's jerk: docs/design.md)."""
+    import dataclasses
+
+    from sim.design.files import design_config
+    from sim.suite.fast_episode import run_fast_episode
+
+    study = load_study(_study(tmp_path, "sa_skyhook: {c_sky: [1000.0, 100000.0]}",
+                              "sa_skyhook_onoff: {c_on: [5000.0, 50000.0], c_off: [100.0, 5000.0]}"))
+    study = dataclasses.replace(study, verify={**study.verify, "duration_s": 20.0})
+    context = context_for(study)
+    got = score(context, study, "sa_skyhook_onoff", {"c_on": 5000.0, "c_off": 5000.0})["objectives"]
+    damper = {"c1": study.config.plant.c1 + 5000.0, "k1": study.config.plant.k1}
+    passive = run_fast_episode(design_config(study, "passive", damper, 0), "passive", "iso", 0).metrics
+    for name in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio"):
+        assert got[name] == pytest.approx(passive[name], rel=5e-3), name
+    hard = score(context, study, "sa_skyhook_onoff", {"c_on": 40000.0, "c_off": 5000.0})["objectives"]
+    assert hard["wk_rms_body_acc_m_s2"] > got["wk_rms_body_acc_m_s2"] * 1.3  # switching hard: measured 0.59 against 0.39
+
+def test_an_on_off_study_whose_ranges_allow_c_off_above_c_on_is_refused(tmp_path):
+    from sim.errors import ConfigError
+
+    path = _study(tmp_path, "sa_skyhook: {c_sky: [1000.0, 100000.0]}",
+                  "sa_skyhook_onoff: {c_on: [5000.0, 50000.0], c_off: [100.0, 8000.0]}")
+    with pytest.raises(ConfigError, match=r"families.sa_skyhook_onoff: .* needs c_off <= c_on in every design"):
+        load_study(path)

@@ -210,3 +210,30 @@ def test_the_benchmark_gives_no_linear_value_for_a_nonlinear_plant(config_file, 
     assert cells[::2] == ["nonlinear plant"] * len(tables.STATIONARY_COLUMNS)
     mean = sum(r.metrics["wk_rms_body_acc_m_s2"] for r in results) / 2
     assert cells[1].startswith(f"{mean:.3f} ± ")
+
+
+ON_OFF = {  # the switching surface of each on-off law, written independently of the module: "hard" where
+    # the ideal active force would dissipate (sign tests on Y1', Y2' = Y1' - v and v)
+    "sa_skyhook_onoff": lambda y1, y2, v: np.sign(y1) == np.sign(v),
+    "sa_groundhook_onoff": lambda y1, y2, v: np.sign(y2) == -np.sign(v),
+    "sa_hybrid_onoff": lambda y1, y2, v: np.sign(-18400.0 * y1 + 4000.0 * y2) == -np.sign(v),
+}
+
+
+@pytest.mark.parametrize("name", ON_OFF)
+def test_an_on_off_law_dissipates_and_is_c_on_or_c_off_either_side_of_its_surface(name):
+    """10 000 random states: F v <= 0 always (F on the body, v = Y1' - Y2'), F = -c_on v where the ideal law
+    dissipates and -c_off v elsewhere; and on a line across the surface the force jumps from one to the other."""
+    rng = np.random.default_rng(7)
+    y1, v = rng.normal(0, 0.5, 10_000), rng.normal(0, 0.3, 10_000)
+    law = controllers.make(name, 1e-3, None)
+    force = law({"body_velocity": y1, "wheel_velocity": y1 - v, "suspension_velocity": v})
+    assert np.all(force * v <= 0.0)
+    hard = ON_OFF[name](y1, y1 - v, v) & (v != 0)
+    assert 0.2 < hard.mean() < 0.8  # both sides drawn
+    assert np.array_equal(force, np.where(hard, -25000.0 * v, -1000.0 * v))
+    # across the surface at v = 0.2 m/s: the body's velocity from just below to just above where it switches
+    switch = {"sa_skyhook_onoff": 0.0, "sa_groundhook_onoff": 0.2, "sa_hybrid_onoff": -4000.0 * 0.2 / 14400.0}[name]
+    sides = [law({"body_velocity": switch + d, "wheel_velocity": switch + d - 0.2, "suspension_velocity": 0.2})
+             for d in (-1e-6, 1e-6)]
+    assert sorted(sides) == [-25000.0 * 0.2, -1000.0 * 0.2]

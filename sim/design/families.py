@@ -85,6 +85,12 @@ FAMILIES = {f.name: f for f in (
     Family("sa_skyhook", "sa_skyhook", {"c_sky": "N s/m"}, simulated=True),
     Family("sa_groundhook", "sa_groundhook", {"c_ground": "N s/m"}, simulated=True),
     Family("sa_hybrid", "sa_hybrid", {"c_sky": "N s/m", "c_ground": "N s/m"}, simulated=True),
+    # The on-off (two-state) laws of the same module: the damper's hard and soft settings searched (c_off <= c_on:
+    # the study refuses ranges that overlap), the hybrid's switching gains too
+    Family("sa_skyhook_onoff", "sa_skyhook_onoff", {"c_on": "N s/m", "c_off": "N s/m"}, simulated=True),
+    Family("sa_groundhook_onoff", "sa_groundhook_onoff", {"c_on": "N s/m", "c_off": "N s/m"}, simulated=True),
+    Family("sa_hybrid_onoff", "sa_hybrid_onoff", {"c_on": "N s/m", "c_off": "N s/m", "c_sky": "N s/m",
+                                                  "c_ground": "N s/m"}, simulated=True),
 )}
 
 

@@ -138,6 +138,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     default = {k: {} for k in _CONSTRAINTS} if roads else {}
     constraints = _constraints(check, data.get("constraints", default), config)
     families = _families(check, data.get("families"))
+    _check_on_off(check, families, config)
     search = _section(check, "search", data.get("search", {}), _SEARCH)
     for key in ("trials", "population"):
         if search[key] < 2:
@@ -299,6 +300,22 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
             out[name][parameter] = Range(low, high, scale == "log")
     return out
+
+
+def _check_on_off(check: _Check, families, config) -> None:
+    """An on-off law needs c_off <= c_on in every design (``controllers.semi_active.OnOffParams``): the searched
+    ranges (or the config's value of the one not searched) must not overlap."""
+    for name, ranges in families.items():
+        if not name.endswith("_onoff"):
+            continue
+        from controllers.semi_active import OnOffParams
+
+        own = {"c_on": OnOffParams.c_on, "c_off": OnOffParams.c_off, **(config.controllers.get(name) or {})}
+        on = ranges.get("c_on") or Range(float(own["c_on"]), float(own["c_on"]), False)
+        off = ranges.get("c_off") or Range(float(own["c_off"]), float(own["c_off"]), False)
+        if off.high > on.low:
+            raise check.fail(f"families.{name}", {"c_on": [on.low, on.high], "c_off": [off.low, off.high]},
+                             "needs c_off <= c_on in every design: c_off's range must end at or below c_on's start")
 
 
 def _check_preview(check: _Check, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
