@@ -145,6 +145,7 @@ def _study(args, study, client) -> int:
 
     from sim.design import files, lq, parallel, search, summary
     from sim.design.families import FAMILIES, context_for
+    from sim.design.simulated import is_simulated
 
     out = args.out or pathlib.Path("runs") / "design" / study.name
     folder = _prepare(out, study, args.force)
@@ -154,6 +155,8 @@ def _study(args, study, client) -> int:
     print(f"{args.study}: {len(study.families)} families x {study.search['trials']} trials on "
           f"{'; '.join(r.label for r in (*study.roads, *study.transient_roads))} ({where}); output {out}/",
           file=sys.stderr)
+    if study.nonlinear:
+        print(f"{args.study}: {summary.nonlinear_line(study)}", file=sys.stderr)
     bar = tqdm(total=total, unit="design", disable=args.quiet, file=sys.stderr)
     results = _search(study, out, folder, workers, client, bar)
     bar.close()
@@ -163,14 +166,15 @@ def _study(args, study, client) -> int:
     context = context_for(study)
     bus = study.vehicle != "quarter_bus"
     # The LQ limit: the quarter bus's, on stationary objectives alone (docs/design.md)
-    lq_front = [] if bus or study.transient_roads else lq.lq_front(context, study)
+    lq_front = [] if bus or study.transient_roads or study.nonlinear else lq.lq_front(context, study)
     references = []
     for family in ["passive", *[f for f in study.families if f != "passive"]]:
         values = FAMILIES[family].defaults(study.config)
         result = search.score(context, study, family, values)
         if result["stable"]:
-            label = "passive bus (Table 1)" if family == "passive" else f"{family}, the config's gains" + \
-                (" (simulated)" if FAMILIES[family].simulated else "")
+            label = ("passive bus (Table 1" + (", simulated)" if study.nonlinear else ")")) if family == "passive" \
+                else f"{family}, the config's gains" + \
+                (" (simulated)" if is_simulated(study, family) else "")
             references.append({"family": family, "label": label, "parameters": values, **result})
     passive = references[0]["objectives"]
     simulated, verification = _simulate(args, study, fronts, workers, client)
@@ -215,13 +219,13 @@ def _simulate(args, study, fronts, workers, client):
 
     from sim.design import exact as ex
     from sim.design import parallel, search, verify
-    from sim.design.families import FAMILIES
+    from sim.design.simulated import is_simulated
 
     if args.no_verify or study.verify["points"] <= 0 or not study.roads:  # (the exact values are the ISO roads')
         return None, None
     nn = study.vehicle == "quarter_bus"
     names = verify.objectives_checked(study)
-    picks = [(f, p) for f, rows in fronts.items() if not FAMILIES[f].simulated  # (a simulated family: no exact value)
+    picks = [(f, p) for f, rows in fronts.items() if not is_simulated(study, f)  # (simulated: no exact value)
              for p in search.spread(rows, int(study.verify["points"]))]
     tasks = [(verify.simulated_reference, (study, "nn", ex.DESIGN_OBJECTIVES))] if nn else []
     tasks += [(verify.verify_point, (study, family, chosen["parameters"], names)) for family, chosen in picks]

@@ -40,7 +40,7 @@ def score(context: Context, study, family: str, values: dict[str, float]) -> dic
     settling = tr.SETTLED if "settling_time_s" in study.objectives else None
     failed = {"stable": False, "objectives": {n: UNSTABLE for n in (*names, *simulated)},
               "constraints": {c.name: UNSTABLE for c in study.constraints} | ({settling: UNSTABLE} if settling else {})}
-    if FAMILIES[family].simulated:  # a nonlinear law: the ISO roads simulated too (sim.design.simulated)
+    if sm.is_simulated(study, family):  # a nonlinear law or plant: the ISO roads simulated too (sim.design.simulated)
         worst = sm.evaluate(study, family, values, names)
         if worst is None:  # an episode failed
             return failed

@@ -1,4 +1,5 @@
-"""The stationary objectives of a nonlinear family (the semi-active clipped laws) by simulation alone.
+"""The stationary objectives of a nonlinear family (the semi-active laws), or of any family on a nonlinear plant
+(a ``nonlinear.*`` switch of the study's config on: bump stops, tyre lift-off, ...), by simulation alone.
 
 A law that switches (``controllers/semi_active.py``: the ideal skyhook's, groundhook's or hybrid's force where
 it dissipates, else none) has no linear form, so no exact stationary statistics: each design is simulated on
@@ -14,6 +15,14 @@ are not verified again. An episode that fails (diverged) makes the design unstab
 from __future__ import annotations
 
 import numpy as np
+
+
+def is_simulated(study, family: str) -> bool:
+    """Whether ``family`` is searched on simulation in ``study``: a law with no linear form, or any family on a
+    nonlinear plant (``study.nonlinear``: the linear exact statistics do not describe it)."""
+    from sim.design.families import FAMILIES
+
+    return FAMILIES[family].simulated or bool(study.nonlinear)
 
 
 def episode_objectives(study, family: str, values: dict[str, float], road, seed: int) -> dict | None:

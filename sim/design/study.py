@@ -80,6 +80,7 @@ class Study:
     search: dict
     verify: dict
     transient_roads: tuple[tr.TransientRoad, ...] = ()   # the deterministic roads (sim.design.transient)
+    nonlinear: tuple[str, ...] = ()   # the config's nonlinear.* switches that are on: every family simulated
 
 
 class _Check:
@@ -151,7 +152,10 @@ def load_study(path, vehicle: str | None = None) -> Study:
         if bad:
             raise check.fail("roads", "band_cycles_m: null", "(white velocity) makes rms_tyre_load_ratio infinite "
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
-    simulated = [name for name in families if FAMILIES[name].simulated]
+    from sim.config import nonlinear_switches
+
+    nonlinear = tuple(nonlinear_switches(config))
+    simulated = [name for name in families if FAMILIES[name].simulated or nonlinear]
     if simulated and any(r.band_cycles_m is None for r in roads):
         raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
                                                         "is: give the family a band-limited road")
@@ -169,7 +173,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
     return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search,
-                 verify, transient_roads)
+                 verify, transient_roads, nonlinear)
 
 
 def _section(check: _Check, key: str, value, defaults: dict) -> dict:

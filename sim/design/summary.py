@@ -37,6 +37,14 @@ def _percent(value: float) -> str:
     return "-" if not math.isfinite(value) else f"{value * 100:+.2f} %"
 
 
+def nonlinear_line(study) -> str:
+    """What a study on a nonlinear plant does instead of the exact statistics (``sim.design.simulated``)."""
+    switches = ", ".join(f"nonlinear.{s}" for s in study.nonlinear)
+    return (f"Nonlinear plant ({switches}): every family is searched on simulation alone (the verification's "
+            f"{study.verify['seeds']} seed(s) of {study.verify['duration_s']:g} s per design and road), not by the "
+            "linear exact statistics; no LQ front, nothing to verify.")
+
+
 def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_rows: list[dict],
              verification: list[dict], lq_count: int) -> str:
     roads = [r.label + f" (waviness {r.waviness:g})" for r in study.roads]
@@ -52,7 +60,11 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
     lines += [f"| {f} | {c['trials']} | {c['stable']} | {c['feasible']} | {len(fronts.get(f, []))} |"
               for f, c in counts.items()]
     bus = study.vehicle != "quarter_bus"
-    if study.transient_roads:
+    if study.nonlinear:
+        lines += ["", nonlinear_line(study)]
+    if study.nonlinear:
+        lq_line = "LQ front: none (the plant is nonlinear: the LQ limit is the linear plant's)."
+    elif study.transient_roads:
         lq_line = "LQ front: none (transient objectives are simulated: the LQ limit is the stationary objectives')."
     elif bus:
         lq_line = (f"LQ front: none on the {study.vehicle} (the limit is the quarter bus's); objectives: the worst "
@@ -63,6 +75,8 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
     columns = study.objectives if study.transient_roads else (WK, TRAVEL, "rms_tyre_load_ratio", FORCE)
     how = "the stationary objectives exact, the transient ones simulated" if study.transient_roads else \
         "exact; the NN as shipped simulated in MuJoCo"
+    if study.nonlinear:
+        how = "all simulated in MuJoCo on the nonlinear plant"
     lines += ["Reference points (the config's own gains: the paper's PID family of Section 4, the shipped "
               f"skyhook, LQR; {how}):", "", "| point | " + " | ".join(f"`{o}`" for o in columns)
               + " |", "|---" * (len(columns) + 1) + "|"]
