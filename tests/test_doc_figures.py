@@ -131,6 +131,8 @@ _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5
 _DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
 _DESIGN_PREVIEW = "python -m sim.design configs/design/quarter_preview.yaml"  # ~25 s of CPU: 400 designs, 3 x 3 x 30 s
 _PREVIEW_LIMIT = "python -m sim.design.preview"  # ~4 s: discrete Lyapunov equations of up to 304 states
+_DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 s of CPU: 18 runs of 30 s
+_DESIGN_NONLINEAR = "python -m sim.design configs/design/quarter_nonlinear.yaml"  # ~10 s of CPU: 14 runs of 20 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
@@ -159,7 +161,7 @@ EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN_ROBUST, _DESIGN_PREVIEW}
+SLOW |= {_DESIGN_ROBUST, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
@@ -521,6 +523,19 @@ TABLES = (
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
     Table("docs/design.md", "**Equal budgets (preview)**", _DESIGN_PREVIEW, "Equal budgets",
           {f: f for f in ("lqr", "preview_lqr")}, {c: c for c in _DESIGN_BUDGETS}),
+    # the on-off laws and the nonlinear plant, simulated
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_onoff.yaml` (the quarter bus", _DESIGN_ONOFF,
+          "| family | trials", {f: f for f in ("sa_skyhook", "sa_skyhook_onoff")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "and the config's own gains (simulated):", _DESIGN_ONOFF, "Reference points",
+          {c: c for c in ("passive bus (Table 1)", "sa_skyhook, the config's gains (simulated)",
+                          "sa_skyhook_onoff, the config's gains (simulated)")}, {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "`python -m sim.design configs/design/quarter_nonlinear.yaml` (bump stops",
+          _DESIGN_NONLINEAR, "| family | trials", {f: f for f in ("passive", "skyhook")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "and, simulated on that plant:", _DESIGN_NONLINEAR, "Reference points",
+          {c: c for c in ("passive bus (Table 1, simulated)", "skyhook, the config's gains (simulated)")},
+          {c: c for c in _DESIGN_OBJECTIVES}),
     Table("docs/design.md", "**Equal budgets (full bus).**", _DESIGN_FULL, "Equal budgets",
           {f: f for f in _DESIGN_FULL_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
     *(Table(page, after, _BUDGETS_README, "Best Wk RMS body",
