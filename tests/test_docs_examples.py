@@ -165,7 +165,10 @@ RUN_BY_DOC_FIGURES = {
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
         "python -m sim.design.budgets", "python -m sim.design.budgets --readme",
         "python -m sim.design configs/design/full_power.yaml", "python -m sim.design configs/design/quarter_bump.yaml",
-        "python -m sim.design configs/design/quarter_semi_active.yaml"},
+        "python -m sim.design configs/design/quarter_semi_active.yaml",
+        "python -m sim.design configs/design/quarter_preview.yaml", "python -m sim.design.preview",
+        "python -m sim.design configs/design/quarter_onoff.yaml",
+        "python -m sim.design configs/design/quarter_nonlinear.yaml"},
 }
 
 # command -> (exit code, what each of its stderr lines says, one pattern a line, in order)
