@@ -39,7 +39,7 @@ def test_weights_without_a_controller_are_an_infeasible_design(monkeypatch):
 
     monkeypatch.setattr("sim.design.families.controllers.make", no_controller)
     study = type("Study", (), {"roads": [ROAD], "objectives": ("wk_rms_body_acc_m_s2",), "constraints": (),
-                               "vehicle": "quarter_bus", "transient_roads": ()})()
+                               "vehicle": "quarter_bus", "transient_roads": (), "nonlinear": ()})()
     scored = search.score(CONTEXT, study, "hinf", {"travel_ref_m": 0.03})
     assert scored["stable"] is False and set(scored["objectives"].values()) == {search.UNSTABLE}
 
