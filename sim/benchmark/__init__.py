@@ -218,7 +218,8 @@ class _QuarterBusPlan:
     def iso_rows(self, scenario, name: str, results, seeds) -> list[str]:
         """The row of the stationary table; returns the failures (none)."""
         self.stationary_rows.append((scenario.label, name,
-                                     tables.stationary_cells(self.configs[scenario], name, results)))
+                                     tables.stationary_cells(self.own.get((scenario, name), self.configs[scenario]),
+                                                             name, results)))  # (preview_lqr: with its sensor)
         return []
 
     def document(self, rows) -> list[str]:
