@@ -3,10 +3,7 @@ linear exact statistics; every design is simulated (sim.design.simulated), and t
 
 import textwrap
 
-import pytest
-
 from sim.design import __main__ as design
-from sim.design import exact as ex
 from sim.design.families import FAMILIES, context_for
 from sim.design.search import score
 from sim.design.simulated import episode_objectives, is_simulated

@@ -1,7 +1,6 @@
 """The preview LQR as a design family (sim.design.preview): its exact values on the 1 kHz loop against an
 independent route and MuJoCo, its config round trip, its refusals, and the white-velocity cost's two routes."""
 
-import numpy as np
 import pytest
 
 from controllers.lqr import LQRParams

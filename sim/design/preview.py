@@ -95,25 +95,31 @@ def velocity_intensity(road: ex.Road) -> float:
     return 2.0 * math.pi**2 * road.speed_m_s * class_gd_m3(road.road_class) * N0_CYCLES_M**2
 
 
+def _noise_covariance(a, e, t: float) -> np.ndarray:
+    """Sigma(t) = int_0^t e^(As) E E' e^(A's) ds (Van Loan: F22' F12 of expm([[-A, E E'], [0, A']] t))."""
+    size = len(a)
+    van_loan = linalg.expm(np.block([[-a, np.outer(e, e)], [np.zeros_like(a), a.T]]) * t)
+    return van_loan[size:, size:].T @ van_loan[:size, size:]
+
+
 def _period_maps(a, b, e, period_s):
-    """Gauss-Legendre nodes t and weights on [0, T], with e^(At), Gamma(t) = int_0^t e^(As) B ds, E(t) likewise and
-    Sigma(t) = int_0^t e^(As) E E' e^(A's) ds at each node (one exponential of a block matrix per node)."""
+    """Gauss-Legendre weights on [0, T] and, at each node t, (e^(At), Gamma(t) = int_0^t e^(As) B ds, E(t) likewise,
+    Sigma(t)): F and the period's mean road rate held over the period."""
     nodes, weights = np.polynomial.legendre.leggauss(_NODES)
     size = len(a)
-    block = np.zeros((2 * size + 2, 2 * size + 2))  # [[A, b, e], [0]] and Van Loan's [[-A, e e'], [0, A']]
+    block = np.zeros((size + 2, size + 2))  # [[A, B, E], [0, 0, 0], [0, 0, 0]]
     block[:size, :size], block[:size, size], block[:size, size + 1] = a, b, e
-    van_loan = np.block([[-a, np.outer(e, e)], [np.zeros_like(a), a.T]])
     out = []
     for t in 0.5 * period_s * (nodes + 1.0):
-        held = linalg.expm(block[:size + 2, :size + 2] * t)
-        vl = linalg.expm(van_loan * t)
-        out.append((held[:size, :size], held[:size, size], held[:size, size + 1], vl[size:, size:].T @ vl[:size, size:]))
+        held = linalg.expm(block * t)
+        out.append((held[:size, :size], held[:size, size], held[:size, size + 1], _noise_covariance(a, e, t)))
     return 0.5 * period_s * weights, out
 
 
 def white_velocity_cost(params, period_s: float, samples: int, road: ex.Road) -> float:
     """The time-averaged cost J of ``controllers.lqr`` (``params``' references) of the sampled preview law with a
-    scan of ``samples`` and the state measured, on the white-velocity ``road`` (module text; 0: the discrete LQR)."""
+    scan of ``samples`` and the state measured, on the white-velocity ``road`` (module text; 0: the discrete LQR).
+    The plant is the law's own design model (``params``' copy of Table 1), as in ``continuous_preview_cost``."""
     from controllers.lqr import cost_matrices, design_model
     from controllers.preview_lqr import discrete_model, feedback_gain, preview_gains
 
@@ -133,7 +139,7 @@ def white_velocity_cost(params, period_s: float, samples: int, road: ex.Road) ->
     loop[:4, 4] += ed.ravel()
     loop[4:-1, 5:] = np.eye(register - 1)  # the register shifts up; the road at the window's far end enters last
     weights, maps = _period_maps(a, b, e, period_s)
-    sigma_period = maps_sigma(a, e, period_s)
+    sigma_period = _noise_covariance(a, e, period_s)
     noise = np.zeros((size, size))
     noise[:4, :4] = sigma2 * (sigma_period - np.outer(ed, ed) / period_s)
     noise[-1, -1] = sigma2 / period_s
@@ -148,13 +154,6 @@ def white_velocity_cost(params, period_s: float, samples: int, road: ex.Road) ->
         averaged += w * m.T @ weight @ m
         constant += w * sigma2 * np.trace(q @ (sigma_t - np.outer(e_t, e_t) / period_s))
     return float((np.trace(averaged @ pick @ covariance @ pick.T) + constant) / period_s)
-
-
-def maps_sigma(a, e, period_s: float) -> np.ndarray:
-    """Sigma(T) = int_0^T e^(As) E E' e^(A's) ds (Van Loan)."""
-    size = len(a)
-    vl = linalg.expm(np.block([[-a, np.outer(e, e)], [np.zeros_like(a), a.T]]) * period_s)
-    return vl[size:, size:].T @ vl[:size, size:]
 
 
 def continuous_preview_cost(params, preview_s: float, road: ex.Road) -> float:
