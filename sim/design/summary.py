@@ -97,8 +97,12 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
         held = "the continuous loop's exact value on their seeds' own road lines (the bus: 'seeds' exact', no " \
             "sampled loop's)" if bus else "the exact value of the sampled loop"
         second = "seeds' exact" if bus else "sampled exact"
+        from sim.design.families import FAMILIES
+
+        sampled = sorted({r["family"] for r in verification if FAMILIES[r["family"]].sampled_only})
+        search = "the search's continuous value" + (f"; {', '.join(sampled)}'s the 1 kHz loop's" if sampled else "")
         lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold {held} in their "
-                  "95 % interval (verification.csv; exact: the search's continuous value):", "",
+                  f"95 % interval (verification.csv; exact: {search}):", "",
                   f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 "
                   f"| sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
         for r in verification:
