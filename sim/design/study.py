@@ -80,6 +80,7 @@ class Study:
     search: dict
     verify: dict
     transient_roads: tuple[tr.TransientRoad, ...] = ()   # the deterministic roads (sim.design.transient)
+    nonlinear: tuple[str, ...] = ()   # the config's nonlinear.* switches that are on: every family simulated
 
 
 class _Check:
@@ -138,6 +139,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     default = {k: {} for k in _CONSTRAINTS} if roads else {}
     constraints = _constraints(check, data.get("constraints", default), config)
     families = _families(check, data.get("families"))
+    _check_on_off(check, families, config)
     search = _section(check, "search", data.get("search", {}), _SEARCH)
     for key in ("trials", "population"):
         if search[key] < 2:
@@ -150,10 +152,15 @@ def load_study(path, vehicle: str | None = None) -> Study:
         if bad:
             raise check.fail("roads", "band_cycles_m: null", "(white velocity) makes rms_tyre_load_ratio infinite "
                                                             "(c2 W' enters the tyre force): leave it and tyre_load out")
-    simulated = [name for name in families if FAMILIES[name].simulated]
+    from sim.config import nonlinear_switches
+
+    nonlinear = tuple(nonlinear_switches(config))
+    simulated = [name for name in families if FAMILIES[name].simulated or nonlinear]
     if simulated and any(r.band_cycles_m is None for r in roads):
         raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
                                                         "is: give the family a band-limited road")
+    if "preview_lqr" in families:
+        _check_preview(check, vehicle, roads, families["preview_lqr"], config)
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
         if simulated and "rms_body_acc_m_s2" in objectives:
@@ -166,7 +173,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
     return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search,
-                 verify, transient_roads)
+                 verify, transient_roads, nonlinear)
 
 
 def _section(check: _Check, key: str, value, defaults: dict) -> dict:
@@ -289,7 +296,8 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
             low, high = (float(check.number(key, v)) for v in spec[:2])
             if not low < high:
                 raise check.fail(key, spec, "is an empty or inverted range: needs low < high")
-            if low < 0 or (name in ("lqr", "mpc") or parameter in ("k1",)) and low <= 0:
+            if low < 0 or (name in ("lqr", "mpc", "preview_lqr") and parameter != "preview_m" or parameter in ("k1",)) \
+                    and low <= 0:
                 raise check.fail(key, spec, "must be >= 0" + (" (> 0 for this parameter)" if low == 0 else ""))
             if parameter in family.integers and not (1 <= math.ceil(low) <= math.floor(high) <= 500):
                 raise check.fail(key, spec, "must hold a whole number of periods, from 1 to 500")
@@ -298,6 +306,48 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
             out[name][parameter] = Range(low, high, scale == "log")
     return out
+
+
+def _check_on_off(check: _Check, families, config) -> None:
+    """An on-off law needs c_off <= c_on in every design (``controllers.semi_active.OnOffParams``): the searched
+    ranges (or the config's value of the one not searched) must not overlap."""
+    for name, ranges in families.items():
+        if not name.endswith("_onoff"):
+            continue
+        from controllers.semi_active import OnOffParams
+
+        own = {"c_on": OnOffParams.c_on, "c_off": OnOffParams.c_off, **(config.controllers.get(name) or {})}
+        on = ranges.get("c_on") or Range(float(own["c_on"]), float(own["c_on"]), False)
+        off = ranges.get("c_off") or Range(float(own["c_off"]), float(own["c_off"]), False)
+        if off.high > on.low:
+            raise check.fail(f"families.{name}", {"c_on": [on.low, on.high], "c_off": [off.low, off.high]},
+                             "needs c_off <= c_on in every design: c_off's range must end at or below c_on's start")
+
+
+def _check_preview(check: _Check, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
+    """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop) and its
+    sensor (``sim.suite.preview``) cannot take: the bus, the white-velocity road (the estimator reads c2 W'(t_k)), a
+    noisy or lossy sensor (random scans: no linear loop), a range of less than one sample or more than the
+    sensor's samples on a road."""
+    from sim.suite.preview import MAX_SAMPLES
+
+    key = "families.preview_lqr"
+    if vehicle != "quarter_bus":
+        raise check.fail(key, vehicle, "is searched on the quarter bus only (its exact loop is the quarter bus's)")
+    if any(r.band_cycles_m is None for r in roads) or not roads:
+        raise check.fail("roads", "band_cycles_m: null" if roads else "none", "preview_lqr needs band-limited ISO roads: "
+                         "on the white-velocity road its estimator reads c2 W'(t_k), of infinite variance")
+    if config.preview.noise_std_m > 0 or config.preview.dropout > 0:
+        raise check.fail("base_config preview", "noise_std_m/dropout > 0", "makes the scans random: preview_lqr has "
+                                                                           "no exact loop then; set both to 0")
+    given = ranges.get("preview_m")
+    low, high = (given.low, given.high) if given else (config.preview.range_m,) * 2
+    period = config.simulation.control_period_s
+    for road in roads:
+        sample = road.speed_m_s * period
+        if 0 < low < 0.5 * sample or round(high / sample) > MAX_SAMPLES:
+            raise check.fail(f"{key}.preview_m", [low, high], f"must be 0 or at least one sample ({sample:g} m at "
+                                                              f"{road.speed_m_s:g} m/s) and at most {MAX_SAMPLES} samples")
 
 
 def _check_bus(check: _Check, vehicle: str, roads, families, config) -> None:
