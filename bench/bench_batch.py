@@ -6,7 +6,7 @@ RK4 at 1 ms), and the ceiling it is measured against, both in this run.
 
 ``--loop K`` times the batched loop alone instead, on one core, in this process: K times in turn
 bare ``mj_step`` of the chunk's model for an episode's 5,000 steps, then one chunk of the same
-episodes through ``sim.batch.physics.run_batched_episodes`` (env, controller, loop, metrics,
+episodes through ``sim.batch.batched.run_batched_episodes`` (env, controller, loop, metrics,
 results; with ``--python-loop`` the Python loop a controller without a compiled law gets, not the
 compiled one), so that both see the same load; it prints each pair's ratio and the median, in wall
 time and in this process's CPU time (``time.process_time``: on a shared, loaded machine the
@@ -56,7 +56,7 @@ plants:
 
 
 def _ceiling_us_per_copy_step(copies: int, steps: int = 2000) -> float:
-    from sim.batch.physics import batched_model
+    from sim.batch.copies import batched_model
     from sim.config import load_config
 
     plant = load_config().plant
@@ -90,7 +90,8 @@ def _ceiling_episodes_s(copies: int, workers: int, steps: int = 5000) -> tuple[f
 def _loop_ratios(pairs: int, copies: int, controller: str, compiled: bool = True) -> int:
     import dataclasses
 
-    from sim.batch.physics import batched_model, run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
+    from sim.batch.copies import batched_model
     from sim.config import load_config
 
     config = load_config()

@@ -1,4 +1,4 @@
-"""Speed of the batched bus (sim.batch.bus_batched) against the chunked path and its ceiling, in one run.
+"""Speed of the batched bus (sim.batch.batched) against the chunked path and its ceiling, in one run.
 
     python bench/bench_batch_bus.py [--copies 28] [--vehicle full_bus] [--controller pid] [--road pothole]
                                     [--duration 5.0] [--repeat 3] [--python-loop]
@@ -8,7 +8,7 @@ On one core, in this process, ``--repeat`` times in turn:
 - ceiling: bare ``mj_step`` of the batched model (``--copies`` perturbed buses, the model the batched
   loop steps) for an episode's physics steps, from rest: what the machine gives if nothing but the
   physics ran;
-- batched: ``BatchedBusEpisodes.run_batched`` of the same copies (the loop, the controller, the trace,
+- batched: ``BatchedEpisodes.run_batched`` of the same copies (the loop, the controller, the trace,
   the metrics; the environments and the model are built before the clock starts; the compiled loop
   where the controller's law is compiled, and with ``--python-loop`` the Python loop it had before);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
@@ -77,7 +77,7 @@ def main(argv=None) -> int:
     if args.copies < 1 or args.repeat < 1 or not args.duration > 0:
         parser.error("--copies and --repeat must be >= 1, --duration > 0")
 
-    from sim.batch.bus_batched import BatchedBusEpisodes
+    from sim.batch.batched import BatchedEpisodes
     from sim.config import load_config
     from sim.suite.episode import build_bus_controller
     from sim.suite.fast_episode import run_fast_bus_episode
@@ -88,9 +88,9 @@ def main(argv=None) -> int:
     roads, seeds = [args.road] * n, [0] * n
     figures = {"ceiling": [], "batched": [], "chunked": []}
     for _ in range(args.repeat):
-        episodes = BatchedBusEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
-        model, data = episodes.model, mujoco.MjData(episodes.model)
-        physics_steps = episodes.steps * episodes.n_sub_steps
+        episodes = BatchedEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
+        model, data = episodes.copies.model, mujoco.MjData(episodes.copies.model)
+        physics_steps = episodes.copies.steps * episodes.copies.n_sub_steps
 
         def bare():
             for _ in range(physics_steps):
@@ -106,7 +106,7 @@ def main(argv=None) -> int:
 
         figures["chunked"].append(_timed(chunked))
     print(f"{n} x {args.vehicle}, {args.controller} on {args.road}, {args.duration:g} s episodes "
-          f"({episodes.steps} control steps, {physics_steps} physics steps), "
+          f"({episodes.copies.steps} control steps, {physics_steps} physics steps), "
           f"{'Python' if args.python_loop else 'compiled where the law is'} loop, median of {args.repeat}:")
     medians = {}
     for name, values in figures.items():

@@ -7,7 +7,7 @@ Each figure is for five-second (``--duration``) nn episodes on the road step (1 
 at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py draws them from):
   1. bare ``mj_step`` of the ``--copies``-copy model, sensors off as the loop steps it, us per
      copy-step: the ceiling; timed before and after the rest, the faster kept (the machine is shared);
-  2. the batched chunk (``sim.batch.physics.run_batched_episodes``: one compiled nn call per control
+  2. the batched chunk (``sim.batch.batched.run_batched_episodes``: one compiled nn call per control
      step for all copies), us per copy-step and episodes/s, metrics included;
   3. ``--single`` of the same episodes one at a time (``sim.suite.fast_episode``, the path nn
      sweeps took before the nn was vectorised), episodes/s.
@@ -38,7 +38,7 @@ def _plants(base, count: int, seed: int = 1):
 
 
 def _bare_us_per_copy_step(plants, steps: int) -> float:
-    from sim.batch.physics import batched_model
+    from sim.batch.copies import batched_model
 
     model = batched_model(plants, 0.001)
     model.opt.disableflags = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     if args.copies < 1 or args.single < 1 or not args.duration > 0:
         parser.error("--copies and --single must be >= 1, --duration > 0")
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
     from sim.config import load_config
     from sim.suite.fast_episode import run_fast_episode
 

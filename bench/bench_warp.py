@@ -6,7 +6,7 @@ For each copy count, one chunk of that many quarter buses (Monte Carlo plants, a
 bench/bench_batch.py's) runs the PID on the road step through ``sim.batch.warp_loop``
 (every copy a world of one MuJoCo Warp model) on a GPU when Warp sees one
 (``wp.get_device("cuda")``), else on Warp's CPU device. In the same run, the C batched
-loop (``sim.batch.physics.run_batched_episodes``, chunks of 256 copies, this process,
+loop (``sim.batch.batched.run_batched_episodes``, chunks of 256 copies, this process,
 one core) runs ``--c-copies`` five-second episodes. Both include the model's set-up,
 the loop, the trace's transfer and the metrics; the Warp kernels' first-use compilation
 is timed apart (a warm-up chunk of 2 copies first).
@@ -42,7 +42,7 @@ def _plants(base, copies: int):
 
 def _c_rate(config, plants, chunk: int = 256) -> float:
     """Five-second episodes per second of the C batched loop over ``plants``, ``chunk`` copies at a time."""
-    from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
 
     run_batched_episodes(config, plants[:2], "pid", "step", 0)  # numba's compiled loop loaded
     started = time.perf_counter()

@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     if not args.duration > 0:
         parser.error("--duration must be > 0")
     from sim.batch import warp_loop
-    from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
     from sim.batch.warp_backend import require_warp
     from sim.config import load_config
     from sim.errors import UserError

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from controllers.lqr import LQR
-from sim.batch import bus_batched, compiled_loop, linear_law
-from sim.batch import physics as batch_physics
+from sim.batch import batched, compiled_loop, linear_law
+from sim.batch.copies import batched_model
+from sim.batch.heave_copies import BatchedBuses
 from sim.batch.eligibility import Fallback
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller, run_episode
@@ -95,7 +96,7 @@ def test_the_accelerometer_is_qacc_plus_gravity_bit_for_bit():
     """What the compiled quarter bus relies on to read the accelerometers without the sensor pass."""
     config = _quarter_config(duration_s=0.2)
     env = load_task("iso", {"config": config, "random": 0})
-    batch = batch_physics.BatchedBuses(batch_physics.batched_model(_plants(config.plant, 4), 0.001), env.task.road)
+    batch = BatchedBuses(batched_model(_plants(config.plant, 4), 0.001), env.task.road)
     batch.reset()
     rng = np.random.default_rng(0)
     g = batch.gravity
@@ -117,9 +118,9 @@ def test_the_compiled_quarter_bus_loop_gives_the_python_loops_results(controller
     ran = []
     real = compiled_loop.run_heave
     monkeypatch.setattr(compiled_loop, "run_heave", lambda *args: ran.append(1) or real(*args))
-    compiled = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
+    compiled = batched.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
     assert ran == [1]  # the compiled loop ran, not the Python one
-    python = batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
+    python = batched.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
     _assert_close(compiled, python)
 
 
@@ -130,7 +131,7 @@ def test_each_compiled_quarter_bus_copy_gives_the_episode_loop(controller):
     config = _quarter_config(duration_s=0.5)
     plants = _plants(config.plant, 3)
     _each_copy_is_the_episode(config, plants, controller, "bump",
-                              batch_physics.run_batched_episodes(config, plants, controller, "bump", 0))
+                              batched.run_batched_episodes(config, plants, controller, "bump", 0))
 
 
 def _bus_configs(vehicle, count=3, duration_s=0.35):
@@ -156,7 +157,7 @@ def test_the_compiled_bus_loop_gives_the_python_loops_and_the_episode_loops_resu
     ran = []
     real = compiled_loop.run_body
     monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
-    episodes = lambda: bus_batched.BatchedBusEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
+    episodes = lambda: batched.BatchedEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
     compiled = episodes().run_batched(compiled=True)
     assert ran == [1]
     _assert_close(compiled, episodes().run_batched(compiled=False))
@@ -214,9 +215,9 @@ def test_the_whole_vehicle_controllers_run_compiled_on_the_quarter_bus_as_in_the
     config = _quarter_config(duration_s=0.5)
     plants = _plants(config.plant, 3)
     _each_copy_is_the_episode(config, plants, controller, road,
-                              batch_physics.run_batched_episodes(config, plants, controller, road, 0))
+                              batched.run_batched_episodes(config, plants, controller, road, 0))
     with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no law
-        batch_physics.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
+        batched.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
 
 
 def test_the_compiled_modal_skyhook_on_one_station_is_the_compiled_skyhook_bit_for_bit():
@@ -224,8 +225,8 @@ def test_the_compiled_modal_skyhook_on_one_station_is_the_compiled_skyhook_bit_f
     config = config.replace(controllers={**config.controllers, "skyhook": {"c_sky": 17000.0},
                                          "modal_skyhook": {"c_corner": 17000.0}})
     plants = _plants(config.plant, 4)
-    modal = batch_physics.run_batched_episodes(config, plants, "modal_skyhook", "iso", 0)
-    skyhook = batch_physics.run_batched_episodes(config, plants, "skyhook", "iso", 0)
+    modal = batched.run_batched_episodes(config, plants, "modal_skyhook", "iso", 0)
+    skyhook = batched.run_batched_episodes(config, plants, "skyhook", "iso", 0)
     for a, b in zip(modal, skyhook, strict=True):
         np.testing.assert_array_equal(a.trace.to_array(), b.trace.to_array())
         assert a.metrics == b.metrics
@@ -252,8 +253,8 @@ def test_mj_step_split_after_the_observations_forward_pass_is_mj_step_bit_for_bi
     and mj_RungeKutta give mj_step's state to the last bit."""
     config = _quarter_config(duration_s=0.2)
     env = load_task("iso", {"config": config, "random": 0})
-    model = batch_physics.batched_model(_plants(config.plant, 4), 0.001)
-    batches = [batch_physics.BatchedBuses(model, env.task.road) for _ in range(2)]
+    model = batched_model(_plants(config.plant, 4), 0.001)
+    batches = [BatchedBuses(model, env.task.road) for _ in range(2)]
     for batch in batches:
         batch.reset()
     rng = np.random.default_rng(1)

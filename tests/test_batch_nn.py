@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
-from sim.batch import physics as batch_physics
+from sim.batch import batched
+from sim.batch.eligibility import can_batch
 from sim.config import load_config
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.trace import COLUMNS
@@ -45,7 +46,7 @@ def test_the_batch_kernel_refuses_weights_of_the_wrong_size():
 
 
 def test_nn_runs_in_a_batched_model():
-    assert batch_physics.can_batch(_config(), "nn")
+    assert can_batch(_config(), "nn")
 
 
 @pytest.mark.parametrize("road", ["step", "bump"])
@@ -58,7 +59,7 @@ def test_each_copy_of_a_batched_nn_run_is_the_single_run(road):
     plants = [dataclasses.replace(config.plant, **{name: getattr(config.plant, name) * rng.uniform(0.8, 1.4)
                                                    for name in ("m1", "m2", "k1", "k2", "c1", "c2")})
               for _ in range(3)]
-    results = batch_physics.run_batched_episodes(config, plants, "nn", road, seed=0)
+    results = batched.run_batched_episodes(config, plants, "nn", road, seed=0)
     acc = COLUMNS.index("body_acc")
     forces = []
     for plant, result in zip(plants, results):

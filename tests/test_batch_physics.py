@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import sim.suite.fast_episode
-from sim.batch import physics as batch_physics
+from sim.batch import batched
+from sim.batch.copies import batched_model, build_batched_spec
 from sim.config import load_config
 from sim.suite.episode import run_episode
 from sim.suite.trace import COLUMNS
@@ -63,7 +64,7 @@ def _assert_same_trace(batched, alone):
 def test_each_copy_gives_the_single_bus_episode(controller, road):
     config = _config()
     plants = _plants(config.plant, 5)
-    results = batch_physics.run_batched_episodes(config, plants, controller, road, seed=0)
+    results = batched.run_batched_episodes(config, plants, controller, road, seed=0)
     for plant, result in zip(plants, results):
         alone = run_episode(config.replace(plant=plant), controller, road, 0)
         assert result.ok and alone.ok
@@ -79,7 +80,7 @@ def test_a_large_sparse_batch_matches_too():
     # 80 copies: past MuJoCo's switch to sparse matrices (nv >= 60), unlike the 3-dof single bus.
     config = _config("configs/paper.yaml", duration_s=0.3)
     plants = _plants(config.plant, 80, seed=3)
-    results = batch_physics.run_batched_episodes(config, plants, "pid", "step", seed=0)
+    results = batched.run_batched_episodes(config, plants, "pid", "step", seed=0)
     for i in (0, 41, 79):
         alone = run_episode(config.replace(plant=plants[i]), "pid", "step", 0)
         assert _relative_error(results[i].trace, alone.trace) <= 1e-9
@@ -89,9 +90,9 @@ def test_plants_written_into_a_compiled_model_step_as_a_model_compiled_with_them
     config = _config()
     nominal = [config.plant] * 4
     plants = _plants(config.plant, 4, seed=1)
-    batch_physics.batched_model(nominal, 0.001)  # compiled once with other plants
-    patched = batch_physics.batched_model(plants, 0.001)
-    compiled = batch_physics.build_batched_spec(plants, 0.001).compile()
+    batched_model(nominal, 0.001)  # compiled once with other plants
+    patched = batched_model(plants, 0.001)
+    compiled = build_batched_spec(plants, 0.001).compile()
     for field in ("body_mass", "body_subtreemass", "tendon_stiffness", "tendon_damping", "tendon_lengthspring"):
         np.testing.assert_array_equal(getattr(patched, field), getattr(compiled, field), err_msg=field)
     states = []
@@ -107,12 +108,12 @@ def test_plants_written_into_a_compiled_model_step_as_a_model_compiled_with_them
 
 def test_the_batched_model_has_one_named_copy_per_plant_and_no_drawing_elements():
     config = _config()
-    model = batch_physics.build_batched_spec(_plants(config.plant, 3), 0.001).compile()
+    model = build_batched_spec(_plants(config.plant, 3), 0.001).compile()
     assert model.nq == model.nv == 9 and model.nu == 6 and model.ngeom == 0
     assert {model.body(i).name for i in range(1, model.nbody)} == {
         f"bus{i}/{name}" for i in range(3) for name in ("road_plate", "wheel", "bus_body")}
     with pytest.raises(ValueError, match="plants is empty"):
-        batch_physics.build_batched_spec([], 0.001)
+        build_batched_spec([], 0.001)
 
 
 @pytest.mark.parametrize("m1", [80.0, 1.0], ids=["slow-divergence", "fast-divergence"])
@@ -121,7 +122,7 @@ def test_a_diverging_copy_is_failed_alone_and_the_others_are_untouched(m1, monke
     config = _config("configs/paper.yaml")
     plants = [config.plant, dataclasses.replace(config.plant, m1=m1), dataclasses.replace(config.plant, m1=3000.0)]
     alone_calls = _count_runs_alone(monkeypatch)
-    results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0)
+    results = batched.run_batched_episodes(config, plants, "pd", "step", seed=0)
     assert alone_calls == [m1]  # only the diverging copy was run again alone
     diverged = run_episode(config.replace(plant=plants[1]), "pd", "step", 0)
     assert not diverged.ok
@@ -139,7 +140,7 @@ def test_a_model_wide_mujoco_warning_runs_every_live_copy_alone(compiled, monkey
     config = _config("configs/paper.yaml", duration_s=0.05)
     plants = [config.plant, dataclasses.replace(config.plant, m1=1e-4), dataclasses.replace(config.plant, m1=3000.0)]
     alone_calls = _count_runs_alone(monkeypatch)
-    results = batch_physics.run_batched_episodes(config, plants, "pd", "step", seed=0, compiled=compiled)
+    results = batched.run_batched_episodes(config, plants, "pd", "step", seed=0, compiled=compiled)
     assert alone_calls == [plant.m1 for plant in plants]  # every copy, not only the one that warned
     for plant, result in zip(plants, results):
         alone = run_episode(config.replace(plant=plant), "pd", "step", 0)
@@ -153,4 +154,4 @@ def test_a_controller_that_is_not_vectorised_is_refused(monkeypatch):
     monkeypatch.setattr(NeuralController, "vectorised", False)  # every quarter-bus controller is vectorised
     config = _config()
     with pytest.raises(ValueError, match="not vectorised"):
-        batch_physics.run_batched_episodes(config, [config.plant], "nn", "step", seed=0)
+        batched.run_batched_episodes(config, [config.plant], "nn", "step", seed=0)

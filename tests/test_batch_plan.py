@@ -97,7 +97,7 @@ def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise eligibility.Fallback("refused for the test")
 
-    monkeypatch.setattr("sim.batch.physics.run_batched_episodes", refuse)
+    monkeypatch.setattr("sim.batch.batched.run_batched_episodes", refuse)
     (chunk,) = chunks(load_sweep(_sweep(tmp_path, ["pid"])).runs, 256, 4)
     assert execute.plan(chunk)[0] == COMPILED
     TAKEN.clear()

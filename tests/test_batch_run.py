@@ -203,16 +203,15 @@ plants:
 @pytest.mark.parametrize("vehicle, parameter", [("quarter_bus", "m1"), ("full_bus", "mass_kg")])
 def test_a_batched_chunk_that_falls_back_is_run_bus_by_bus_and_a_bug_raises(tmp_path, monkeypatch, vehicle,
                                                                             parameter):
-    from sim.batch import bus_batched
+    from sim.batch import batched
     from sim.batch import execute as batch_exec
-    from sim.batch import physics as batch_physics
     from sim.batch.eligibility import Fallback
 
     text = f"vehicle: {vehicle}" + _FALLBACK_SWEEP.format(parameter=parameter)
     runs = sweep.load_sweep(_write(tmp_path, text)).runs
     expected = batch_exec.run_chunk(runs)
-    where, name = ((batch_physics, "run_batched_episodes") if vehicle == "quarter_bus"
-                   else (bus_batched.BatchedBusEpisodes, "run_batched"))
+    where, name = ((batched, "run_batched_episodes") if vehicle == "quarter_bus"
+                   else (batched.BatchedEpisodes, "run_batched"))
 
     def falls_back(*args, **kwargs):
         raise Fallback("a copy diverged")

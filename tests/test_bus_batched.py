@@ -1,4 +1,4 @@
-"""The batched bus (sim.batch.bus_batched): N perturbed buses in one MjModel give, copy by copy, the
+"""The batched bus (sim.batch.batched): N perturbed buses in one MjModel give, copy by copy, the
 trace and metrics of run_fast_bus_episode to the last bit; a sweep's chunks of vectorised decoupled
 controllers go to it, and give the rows the runs alone give."""
 
@@ -9,8 +9,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from sim.batch import bus_batched, execute, sweep
-from sim.batch.eligibility import can_batch
+from sim.batch import execute, sweep
+from sim.batch.batched import BatchedEpisodes
+from sim.batch.eligibility import Fallback, can_batch
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller
 from sim.suite.fast_episode import run_fast_bus_episode
@@ -34,7 +35,7 @@ def _plant(base, mass=1.0, cg_x=0.0, cg_y=0.0, roll=1.0, corner=None):
 
 
 def _assert_same_as_alone(vehicle, controller, configs, design, roads, seeds):
-    episodes = bus_batched.BatchedBusEpisodes(configs, design, controller, roads, seeds, vehicle)
+    episodes = BatchedEpisodes(configs, design, controller, roads, seeds, vehicle)
     results = episodes.run()
     assert not episodes.fell_back  # the batched model itself gave them, not the runs alone
     for config, road, seed, batched in zip(configs, roads, seeds, results):
@@ -74,8 +75,8 @@ def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_b
 def test_a_diverging_copy_sends_the_chunk_to_the_runs_alone():
     base = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.3"])
     configs = [base, _plant(base, 1.2)]
-    episodes = bus_batched.BatchedBusEpisodes(configs, base, "pid", ["pothole", "pothole"], [0, 0], "full_bus")
-    episodes.run_batched = lambda compiled=True: (_ for _ in ()).throw(bus_batched.Fallback())  # as a diverged copy raises it
+    episodes = BatchedEpisodes(configs, base, "pid", ["pothole", "pothole"], [0, 0], "full_bus")
+    episodes.run_batched = lambda compiled=True: (_ for _ in ()).throw(Fallback())  # as a diverged copy raises it
     results = episodes.run()
     assert episodes.fell_back
     alone = run_fast_bus_episode(configs[1], "pid", "pothole", 0, "full_bus")
@@ -106,13 +107,13 @@ def test_a_sweeps_vectorised_bus_chunks_run_batched_and_give_the_rows_of_the_run
     assert all(len(c) == 3 and len({r.batch_key() for r in c}) == 1 for c in batched) and len(batched) == 4
     assert all(len(c) <= 4 for c in chunks if c[0].controller == "nn")
     calls = []
-    original = bus_batched.BatchedBusEpisodes.run_batched
+    original = BatchedEpisodes.run_batched
     def counted(self):
         results = original(self)
         calls.append(len(results))  # only once the batched model has given every copy's result
         return results
 
-    monkeypatch.setattr(bus_batched.BatchedBusEpisodes, "run_batched", counted)
+    monkeypatch.setattr(BatchedEpisodes, "run_batched", counted)
     for chunk in batched:
         rows = execute.run_chunk(chunk)
         alone = [row for run in chunk for row in execute.run_chunk((run,))]  # a chunk of one: the lean loop

@@ -1,6 +1,6 @@
 """The batched episode compiled whole (sim.batch.compiled_loop) is each vehicle's Python batched loop,
-bit for bit: the quarter bus's (``run_heave``, sim.batch.physics) and the half and full bus's
-(``run_body``, sim.batch.bus_batched)."""
+bit for bit: the quarter bus's (``run_heave``, sim.batch.heave_copies) and the half and full bus's
+(``run_body``, sim.batch.body_copies), both through sim.batch.batched."""
 
 import dataclasses
 import unittest.mock
@@ -12,8 +12,8 @@ import pytest
 from controllers.pid import PID
 from controllers.registry import register
 from controllers.skyhook import Skyhook
-from sim.batch import bus_batched, compiled_loop
-from sim.batch import physics as batch_physics
+from sim.batch import batched, compiled_loop
+from sim.batch.copies import batched_model
 from sim.config import load_config
 from sim.suite.episode import build_controller
 from sim.suite.tasks import load_task as load
@@ -42,8 +42,7 @@ def _bus_configs(vehicle, count=3, duration_s=0.35, extra=()):  # the kerb start
 
 
 def _episodes(base, configs, controller, road, vehicle):
-    return bus_batched.BatchedBusEpisodes(configs, base, controller, [road] * len(configs), [0] * len(configs),
-                                          vehicle)
+    return batched.BatchedEpisodes(configs, base, controller, [road] * len(configs), [0] * len(configs), vehicle)
 
 
 def _batched(vehicle, controller, road, compiled, path=None):
@@ -51,7 +50,7 @@ def _batched(vehicle, controller, road, compiled, path=None):
     if vehicle == "quarter_bus":
         config = _config(path)
         assert compiled_loop.law_of(build_controller(config, controller)) is not None
-        return batch_physics.run_batched_episodes(config, _plants(config.plant, 6), controller, road, 0,
+        return batched.run_batched_episodes(config, _plants(config.plant, 6), controller, road, 0,
                                                   compiled=compiled)
     base, configs = _bus_configs(vehicle, extra=() if path is None else ["actuator.force_limit_n=null"])
     return _episodes(base, configs, controller, road, vehicle).run_batched(compiled=compiled)
@@ -96,11 +95,11 @@ def test_the_road_tables_have_the_times_the_steps_reach_and_the_roads_values(veh
     if vehicle == "quarter_bus":
         config = _config(duration_s=0.2)
         road = load("iso", {"config": config, "random": 0}).task.road
-        model, stations = batch_physics.batched_model(_plants(config.plant, 3), 0.001), [road]
+        model, stations = batched_model(_plants(config.plant, 3), 0.001), [road]
     else:
         base, configs = _bus_configs(vehicle, count=1)
         episodes = _episodes(base, configs, "pid", "iso", vehicle)
-        model, stations = episodes.model, episodes.roads_by_group[0].roads
+        model, stations = episodes.copies.model, episodes.copies.roads_by_group[0].roads
     data = mujoco.MjData(model)
     h = model.opt.timestep
     times, heights, rates, ahead = compiled_loop.road_tables([stations], 0.0, h, 200)
@@ -125,8 +124,8 @@ def test_the_road_tables_have_the_times_the_steps_reach_and_the_roads_values(veh
 def test_diverging_quarter_bus_copies_are_frozen_as_the_python_loop_freezes_them(m1):
     config = _config("configs/paper.yaml", duration_s=0.6)
     plants = [config.plant, dataclasses.replace(config.plant, m1=m1), dataclasses.replace(config.plant, m1=3000.0)]
-    compiled = batch_physics.run_batched_episodes(config, plants, "pd", "step", 0, compiled=True)
-    python = batch_physics.run_batched_episodes(config, plants, "pd", "step", 0, compiled=False)
+    compiled = batched.run_batched_episodes(config, plants, "pd", "step", 0, compiled=True)
+    python = batched.run_batched_episodes(config, plants, "pd", "step", 0, compiled=False)
     assert not compiled[1].ok
     _same(compiled, python)
 
@@ -134,8 +133,8 @@ def test_diverging_quarter_bus_copies_are_frozen_as_the_python_loop_freezes_them
 def test_two_bus_roads_and_a_sub_stepped_control_period_run_compiled_too():
     base, configs = _bus_configs("full_bus", extra=["simulation.control_period_s=0.002"])
     roads = ["pothole", "kerb", "pothole"]
-    runs = [bus_batched.BatchedBusEpisodes(configs, base, "pid", roads, [0, 0, 1], "full_bus") for _ in range(2)]
-    assert runs[0].n_sub_steps == 2
+    runs = [batched.BatchedEpisodes(configs, base, "pid", roads, [0, 0, 1], "full_bus") for _ in range(2)]
+    assert runs[0].copies.n_sub_steps == 2
     _same(runs[0].run_batched(compiled=True), runs[1].run_batched(compiled=False))
 
 
@@ -160,7 +159,7 @@ def test_a_mujoco_warning_in_the_compiled_bus_loop_sends_the_chunk_to_the_runs_a
 
 def test_the_compiled_trace_tables_are_the_layouts_trace_rows():
     base, configs = _bus_configs("full_bus", count=3)
-    layouts = _episodes(base, configs, "pid", "pothole", "full_bus").layouts
+    layouts = _episodes(base, configs, "pid", "pothole", "full_bus").copies.layouts
     sources = np.random.default_rng(3).normal(size=(50, 3, layouts[0].trace_source_width))
     sources[:, :, -2:] = (0.0, 1.0)
     tables = compiled_loop.trace_tables(layouts, sources)
@@ -175,7 +174,7 @@ def test_the_figures_of_every_bus_copy_at_once_are_each_copys_own():
     base, configs = _bus_configs("full_bus", count=3, duration_s=0.5)
     results = _episodes(base, configs, "skyhook", "iso", "full_bus").run_batched(compiled=False)
     traces = [result.trace for result in results]
-    height = _episodes(base, configs, "skyhook", "iso", "full_bus").envs[0].task.road.height_m
+    height = _episodes(base, configs, "skyhook", "iso", "full_bus").copies.envs[0].task.road.height_m
     for figures, result, config in zip(batch_metrics.bus_rows(traces, configs, "full_bus", height), results, configs):
         attach_bus_metrics(result, config, height)
         assert list(figures) == list(result.metrics)
@@ -209,7 +208,7 @@ def test_a_plugin_subclass_runs_batched_through_the_python_loop(monkeypatch):
     config = _config(duration_s=0.2)
     config = config.replace(controllers={**config.controllers, "doubled_pid_test": config.controllers["pid"]})
     plants = _plants(config.plant, 3)
-    doubled = batch_physics.run_batched_episodes(config, plants, "doubled_pid_test", "step", 0)
-    plain = batch_physics.run_batched_episodes(config, plants, "pid", "step", 0)
+    doubled = batched.run_batched_episodes(config, plants, "doubled_pid_test", "step", 0)
+    plain = batched.run_batched_episodes(config, plants, "pid", "step", 0)
     assert all(a.ok for a in doubled)
     assert not np.array_equal(doubled[0].trace.F, plain[0].trace.F)  # its own law ran, not the compiled PID's

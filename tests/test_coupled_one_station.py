@@ -184,7 +184,7 @@ def test_a_quarter_bus_sweep_runs_them(tmp_path, capsys):
     assert batch.main([str(sweep), "--out", str(out), "--workers", "1", "--quiet", "--no-plots"]) == 0
     rows = {row["controller"]: row for row in csv.DictReader((out / "results.csv").open())}
     assert rows.keys() == {"skyhook", "modal_skyhook", "full_lqr"} and all(r["status"] == "ok" for r in rows.values())
-    # skyhook runs in the batched model (sim.batch.physics), a whole-vehicle controller in the lean loop,
+    # skyhook runs in the batched model (sim.batch.batched), a whole-vehicle controller in the lean loop,
     # run by run: the same episode, its metrics summed in another order (measured: 1e-15 relative).
     figures = [k for k in rows["skyhook"] if k.endswith(("_m", "_m_s2", "_n", "_j", "_w"))]
     assert len(figures) > 8

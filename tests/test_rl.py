@@ -75,7 +75,7 @@ def test_the_rl_controller_in_sim_run_is_the_env_s_policy(short_training, tmp_pa
 
 @pytest.mark.slow  # short_training: a 49152-step PPO run
 def test_the_rl_controller_runs_batched_as_alone(short_training, tmp_path):
-    from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
     from sim.suite.fast_episode import run_fast_episode
     import controllers
 

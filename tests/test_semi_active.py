@@ -188,7 +188,7 @@ def test_the_model_damper_meets_the_independent_reference(name):
 def test_the_batched_model_and_the_environments_leave_the_new_plants_to_the_single_loop(option):
     """sim.batch mirrors the linear plant only: with either switch it runs the episodes one by one
     (run_fast_episode, which honours the switch), and the Gymnasium environments refuse it."""
-    from sim.batch.physics import can_batch
+    from sim.batch.eligibility import can_batch
     from sim.envs.setup import nonlinear_options
 
     config = load_config(PAPER, [option])

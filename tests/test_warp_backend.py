@@ -144,7 +144,7 @@ def _worst_errors(reference, warp):
 ])
 def test_warp_traces_match_the_c_float64_loop_to_float32_rounding(road, controller, duration):
     from sim.batch import warp_loop
-    from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import run_batched_episodes
     from sim.config import load_config
 
     config = load_config("configs/default.yaml", [f"simulation.duration_s={duration}"])

@@ -1,6 +1,6 @@
 """The batched episode of every vehicle compiled whole: control law, bookkeeping, road drive and MuJoCo.
 
-The Python loops of ``sim.batch.physics`` (the quarter bus) and ``sim.batch.bus_batched`` (the
+The Python loops of ``sim.batch.heave_copies`` (the quarter bus) and ``sim.batch.body_copies`` (the
 half and full bus) spend as long in numpy calls as in MuJoCo (about 110 us per control step on
 256 quarter buses around 380 us of ``mj_step``; about 200 us on 28 full buses around 290 us).
 For the laws of ``sim.batch.compiled_laws`` (passive, the PID family, the sky/ground dampers, the
@@ -17,7 +17,7 @@ the linear law to rounding, ``sim.batch.linear_law``):
 - ``run_heave``, the quarter bus (one station in heave, sensors off): the observation read from
   the state, the force checked for divergence, applied and recorded (``loop_kernels``), then per
   physics step the drive and ``mj_step``; a copy that diverges is frozen at rest, a MuJoCo warning
-  stops the loop (``sim.batch.physics`` runs those copies alone). A law that reads the
+  stops the loop (``sim.batch.batched`` runs those copies alone). A law that reads the
   accelerometers gets them as the Python loop does (plates at the step's time, then
   ``mj_forward``: MuJoCo's accelerometer on a slide joint is qacc + g, so (qacc + g) - g is its
   reading less gravity, bit for bit); with RK4 the period's first ``mj_step`` then runs as its
@@ -27,7 +27,7 @@ the linear law to rounding, ``sim.batch.linear_law``):
   corner's observation gathered (``StationLayout.corner_observations_of``), the forces bounded,
   the acceleration stage, the trace's sources recorded, the checks, ``mj_RungeKutta``, the other
   physics steps, the drive and ``mj_forward`` for the next observation; a non-finite force or a
-  warning returns its code, and ``sim.batch.bus_batched`` runs the chunk alone.
+  warning returns its code, and the chunk runs alone (``sim.batch.batched``).
 
 A MuJoCo *error* (not a warning) inside a compiled call would have no Python frame to raise into;
 these models raise none (no contacts, no constraint solver between copies, a fixed-size stack).
@@ -127,7 +127,7 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
                    diverged_limit, steps, sub_steps, h, heights, rates, ahead, group, plates, tyre, mass, qpos, qvel,
                    qacc, gravity, accelerations, split, ctrl, warning_counts, warnings_before, addresses, force,
                    running, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows):  # pragma: no cover - compiled
-    """The loop of ``sim.batch.physics._python_loop``; returns (rows run, whether every copy runs).
+    """The loop of ``sim.batch.heave_copies._python_loop``; returns (rows run, whether every copy runs).
     ``mj``: the addresses of ``FUNCTIONS``. ``accelerations``: the law reads the accelerometers (a
     forward pass per control step); ``split``: then the period's first ``mj_step`` (RK4) is run as its
     parts, the forward pass's position and velocity stages kept (module text)."""
@@ -136,7 +136,7 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
     n = force.shape[0]
     j = 0  # physics steps done
     all_running = True
-    observed = np.zeros((6, n))  # as sim.batch.physics.BatchedBuses.observe reads them
+    observed = np.zeros((6, n))  # as sim.batch.heave_copies.BatchedBuses.observe reads them
     for k in range(steps):
         if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
             _drive_road(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
@@ -181,7 +181,7 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
               diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
               t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
               Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
-    """Runs the episode of ``batch`` (a reset ``sim.batch.physics.BatchedBuses``) with ``controller_law``
+    """Runs the episode of ``batch`` (a reset ``sim.batch.heave_copies.BatchedBuses``) with ``controller_law``
     (``law_of``), filling the columns and rows as its Python loop does; returns the number of rows run.
 
     Raises:
@@ -234,7 +234,7 @@ def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover 
 
 @cached_njit
 def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
-    """``BatchedBusEpisodes._corner_observation``'s a - x b + y c for the observations ``kinds``
+    """``BodyCopies._corner_observation``'s a - x b + y c for the observations ``kinds``
     (into their rows of ``observed``)."""
     n = x.shape[0]
     for kind in kinds:
@@ -252,7 +252,7 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
                   times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
                   force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
                   a, b, x, cc, y, sources, kinds):  # pragma: no cover - compiled
-    """The loop of ``BatchedBusEpisodes._python_loop``; returns (DONE, steps) or (why, step) for a Fallback.
+    """The loop of ``BodyCopies._python_loop``; returns (DONE, steps) or (why, step) for a Fallback.
     Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
     in step order, where the trace's own layout (a column per line) measured 1.7 times slower."""
     n = sources.shape[1]
@@ -302,7 +302,7 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
 
 def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuator: np.ndarray,
              sources: np.ndarray, warnings_before: int) -> int:
-    """Runs the loop of ``episodes`` (a ``sim.batch.bus_batched.BatchedBusEpisodes`` reset and forwarded,
+    """Runs the loop of ``episodes`` (a ``sim.batch.body_copies.BodyCopies`` reset and forwarded,
     its plates and gather set) with ``controller_law`` (``law_of``), filling ``sources`` (steps, copies,
     ``trace_source_width``: the last two columns 0 and 1 already); returns DONE, NON_FINITE_FORCE or WARNING.
 

@@ -1,4 +1,4 @@
-"""Which runs share a batched model (``sim.batch.physics``, ``sim.batch.bus_batched``), decided
+"""Which runs share a batched model (``sim.batch.batched``), decided
 without importing it.
 
 The sweep's main process splits runs into chunks with this answer; importing

@@ -1,7 +1,7 @@
 """Runs the chunks of a sweep: one chunk in a worker, and the pools that hand chunks out.
 
 A chunk of runs that can share a batched model (``sim.batch.eligibility``) is
-one batched model (``sim.batch.physics``, ``sim.batch.bus_batched``); any other
+one batched model (``sim.batch.batched``); any other
 chunk runs its episodes one after the other through its vehicle's lean loop
 (``sim.suite.fast_episode``: bit for bit ``run_episode``).
 A bus run's controller is built from the run's ``design`` config, the sweep's
@@ -89,7 +89,7 @@ def plan(chunk: Sequence[Run]) -> tuple[str, str]:
         from sim.suite.episode import build_controller
 
         law, reason = compiled_loop.law_and_reason(build_controller(first.config, first.controller))
-        if law is None and is_coupled(first.controller):  # physics.run_batched_episodes: compiled only
+        if law is None and is_coupled(first.controller):  # heave_copies: compiled only
             return ALONE, f"{first.controller}: a whole-vehicle controller whose law is not compiled ({reason})"
     else:
         from sim.suite.episode import build_controller
@@ -145,17 +145,14 @@ def _run_batched(chunk: Sequence[Run]):
     first = chunk[0]
     if _alone_reason(chunk) is not None:
         return None
-    try:
-        if first.design is None:  # the quarter bus: a diverged copy is run alone inside
-            from sim.batch.physics import run_batched_episodes
+    from sim.batch.batched import BatchedEpisodes, run_batched_episodes
 
+    try:
+        if first.design is None:  # the quarter bus: the controller built on the first run's config
             return run_batched_episodes(first.config, [run.config.plant for run in chunk], first.controller,
                                         first.road, first.seed)
-        from sim.batch.bus_batched import BatchedBusEpisodes
-
-        return BatchedBusEpisodes([run.config for run in chunk], first.design, first.controller,
-                                  [run.road for run in chunk], [run.seed for run in chunk],
-                                  first.vehicle).run_batched()
+        return BatchedEpisodes([run.config for run in chunk], first.design, first.controller,
+                               [run.road for run in chunk], [run.seed for run in chunk], first.vehicle).run_batched()
     except Fallback:
         return None
 
@@ -175,7 +172,8 @@ def _run_alone(run: Run):
 
 
 # What every local worker imports before its first chunk: preloaded once in the fork server.
-_WORKER_MODULES = ["sim.batch.execute", "sim.batch.physics", "sim.batch.bus_batched", "sim.suite.fast_episode"]
+_WORKER_MODULES = ["sim.batch.execute", "sim.batch.batched", "sim.batch.heave_copies", "sim.batch.body_copies",
+                   "sim.suite.fast_episode"]
 
 
 def worker_context():

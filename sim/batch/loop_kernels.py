@@ -1,4 +1,4 @@
-"""The per-step bookkeeping of the batched loop (``sim.batch.physics``) compiled with numba.
+"""The per-step bookkeeping of the quarter bus's batched loop (``sim.batch.heave_copies``) compiled with numba.
 
 Between the controller call and ``mj_step`` the loop checks, clips, applies and
 records N forces and records N states: a dozen small numpy calls per step, a
@@ -11,6 +11,12 @@ code they replace. Compiled on first use and cached beside this file (``controll
 from __future__ import annotations
 
 from controllers.numba_cache import cached_njit
+
+# A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
+# MuJoCo's own 1e10, past which it resets the whole model, and far beyond any real bus.
+DIVERGED_LIMIT = 1e6
+# A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
+DIVERGED_FORCE_N = 1e9
 
 
 @cached_njit

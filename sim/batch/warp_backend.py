@@ -1,6 +1,6 @@
 """``--backend warp``: the quarter buses of a chunk as the worlds of one MuJoCo Warp model.
 
-The C batched loop (``sim.batch.physics``) attaches N copies to one MjModel; here the
+The C batched loop (``sim.batch.heave_copies``) attaches N copies to one MjModel; here the
 single bus of ``sim.batch.copies.copy_spec`` is loaded into MuJoCo Warp once
 (``mujoco_warp.put_model``) with one world per copy (``make_data(nworld=N)``). A copy's
 own plant (m1, m2, k1, k2, c1, c2 and the preloads that follow from them) goes into

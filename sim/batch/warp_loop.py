@@ -15,7 +15,7 @@ import numpy as np
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop
 from sim.batch.eligibility import ALONE, TAKEN
-from sim.batch.physics import DIVERGED_FORCE_N, DIVERGED_LIMIT
+from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
 from sim.batch.warp_backend import WarpBuses, copy_config, law_and_limit, metrics_of
 from sim.config import Config
 from sim.suite.episode import EpisodeResult, build_controller

@@ -314,7 +314,7 @@ class Setup:
 
 def write_plant(model, prefix: str, plant, gravity_m_s2: float) -> None:
     """Writes ``plant`` into the copy ``prefix`` of a compiled model as ``models.quarter_bus.build_spec``
-    sets it (``sim.batch.physics.set_plants`` for one copy); the caller runs ``mj_setConst``."""
+    sets it (``sim.batch.copies.set_plants`` for one copy); the caller runs ``mj_setConst``."""
     model.body(prefix + "bus_body").mass[0] = plant.m1
     model.body(prefix + "wheel").mass[0] = plant.m2
     suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)

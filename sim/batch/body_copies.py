@@ -1,4 +1,4 @@
-"""Many half or full buses in one MjModel, stepped together: the batched bus episode of sim.batch.
+"""The half and full bus's copies of the batched episode (``sim.batch.batched``): N buses in one MjModel.
 
 Each copy is the bus of its own (perturbed) config, ``models.bus.build_spec`` as
 ``sim.suite.vehicles.compile_bus`` calls it (so each copy's preloads and rest
@@ -26,9 +26,10 @@ no road preview, and the linear bus (a bump stop or tyre lift-off adds
 constraints, whose solver would couple the copies' iterations).
 ``sim.batch.eligibility.can_batch`` says whether a run qualifies; ``sim.batch.execute``
 runs the rest one by one.
-A copy that fails, or any MuJoCo warning (it belongs to the whole model), sends
-the whole chunk through ``run_fast_bus_episode`` one run at a time, whose
-results are the ones of record.
+A copy that fails gives None, and ``sim.batch.batched`` runs it again alone
+(``run_fast_bus_episode``, whose result is the one of record); a non-finite force or any
+MuJoCo warning (it belongs to the whole model) stops the loop (``Fallback``): every copy
+is then run alone.
 """
 
 from __future__ import annotations
@@ -43,11 +44,10 @@ from controllers.decoupled import Decoupled
 from sim.batch import compiled_loop
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
-from sim.batch.eligibility import BATCHED, COMPILED, TAKEN, Fallback, can_batch
+from sim.batch.eligibility import BATCHED, COMPILED, Fallback
 from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
-from sim.suite.fast_episode import run_fast_bus_episode
 from sim.suite.layout import drive_road_plates
 from sim.suite.trace import BusTrace
 from sim.suite.episode import build_controller
@@ -68,11 +68,12 @@ class _PlateRoads:
                 np.array([v[1] for v in values], dtype=float)[self.group].ravel())
 
 
-class BatchedBusEpisodes:
+class BodyCopies:
     """N bus episodes of one vehicle and one controller configuration, run at once (module text).
 
     Args:
-        configs: each copy's config (its plant), as the run's ``config``.
+        configs: each copy's config (its plant), as the run's ``config``; ``sim.batch.batched``
+            has checked that they share their timing and force limit and can batch.
         design: the config the controller is built from (the sweep's design, one for all copies).
         controller: a vectorised decoupled controller's name.
         roads, seeds: each copy's road task and seed.
@@ -85,14 +86,6 @@ class BatchedBusEpisodes:
         self.roads, self.seeds, self.vehicle = list(roads), list(seeds), vehicle
         self.n_copies = n_copies = len(self.configs)
         simulation = self.configs[0].simulation
-        for config in self.configs:
-            if (config.simulation.timestep_s, config.simulation.control_period_s, config.simulation.duration_s,
-                    config.actuator.force_limit_n) != (simulation.timestep_s, simulation.control_period_s,
-                                                       simulation.duration_s, self.configs[0].actuator.force_limit_n):
-                raise ValueError("the copies of a batch must share timestep, control period, duration and force limit")
-            if not can_batch(config, controller):
-                raise ValueError(f"controller {controller!r} on this config cannot run batched "
-                                 "(sim.batch.eligibility.can_batch)")
         self.steps = round(simulation.duration_s / simulation.control_period_s)
         self.force_limit = self.configs[0].actuator.force_limit_n
         # Each copy's own environment, reset as the lean loop resets it: its road and its rest state.
@@ -153,28 +146,12 @@ class BatchedBusEpisodes:
         values = values.reshape(n, 6, corners).transpose(1, 0, 2).reshape(6, n * corners)
         return dict(zip(bus_tasks.OBSERVATIONS, values))
 
-    def run(self, compiled: bool = True) -> list[BusEpisodeResult]:
-        """Every copy's result, as ``run_fast_bus_episode`` gives it (``compiled``: as ``run_batched``)."""
-        self.fell_back = False
-        try:
-            return self.run_batched(compiled)
-        except Fallback:
-            self.fell_back = True  # said by the attribute, so that a test can tell the two paths apart
-            return self.run_alone()
-
-    def run_alone(self) -> list[BusEpisodeResult]:
-        """Every copy through ``run_fast_bus_episode``, one after the other."""
-        from sim.suite.episode import build_bus_controller
-
-        return [run_fast_bus_episode(config, build_bus_controller(self.design, self.controller_name, self.vehicle),
-                                     road, seed, self.vehicle)
-                for config, road, seed in zip(self.configs, self.roads, self.seeds)]
-
-    def run_batched(self, compiled: bool = True) -> list[BusEpisodeResult]:
-        """Every copy's result from the batched model; Fallback where only the runs alone can say.
-        ``compiled``: the loop in one compiled call (``sim.batch.compiled_loop.run_body``) when the
-        controller's law is one of ``sim.batch.compiled_loop``'s, the same results bit for bit;
-        False: ``_python_loop``."""
+    def run(self, compiled: bool = True) -> tuple[list, str, float]:
+        """(every copy's result from the batched model, None for one that only its run alone can give;
+        the loop taken, ``BATCHED`` or ``COMPILED``; each copy's share of the wall time, s); Fallback
+        where only the runs alone can say. ``compiled``: the loop in one compiled call
+        (``sim.batch.compiled_loop.run_body``) when the controller's law is one of
+        ``sim.batch.compiled_loop``'s, the same results bit for bit; False: ``_python_loop``."""
         model, data, n = self.model, self.data, self.n_copies
         corners = self.layouts[0].corners
         self.timestep = model.opt.timestep
@@ -235,11 +212,8 @@ class BatchedBusEpisodes:
             result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,
                                       vehicle=self.vehicle, cpu_time_s=cpu / n)
             attach_bus_metrics(result, config, env.task.road.height_m, figures[i])
-            if not result.ok:
-                raise Fallback
-            results.append(result)
-        TAKEN[(self.controller_name, BATCHED if mj is None else COMPILED)] += n
-        return results
+            results.append(result if result.ok else None)
+        return results, BATCHED if mj is None else COMPILED, wall / n
 
 
     def _python_loop(self, controller: Decoupled, force_actuator: np.ndarray, sources: np.ndarray,
@@ -284,8 +258,3 @@ class BatchedBusEpisodes:
                 if int(sum(warnings.tolist())) != before:
                     raise Fallback
                 observation = self._corner_observation()
-
-def run_batched_bus_episodes(configs: Sequence[Config], design: Config, controller: str, roads: Sequence[str],
-                             seeds: Sequence[int], vehicle: str) -> list[BusEpisodeResult]:
-    """Every copy's ``BusEpisodeResult`` of one batched run (``BatchedBusEpisodes``)."""
-    return BatchedBusEpisodes(configs, design, controller, roads, seeds, vehicle).run()

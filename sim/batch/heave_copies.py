@@ -1,4 +1,4 @@
-"""Many independent quarter buses in one MjModel, stepped together: the batched episode of sim.batch.
+"""The quarter bus's copies of the batched episode (``sim.batch.batched``): one station in heave, N plants.
 
 A Python loop around one bus costs tens of microseconds per control step
 around a 6 us physics step. Here N copies of the mechanism
@@ -9,7 +9,7 @@ plates are driven with numpy over all copies exactly as
 strided views, and one vectorised controller (``Controller.vectorised``)
 computes all N forces at once. For passive, the PID family and the skyhook
 family the whole loop, ``mj_step`` included, is one compiled call instead
-(``sim.batch.compiled_loop``), bit for bit this one (``_python_loop``); for the
+(``sim.batch.compiled_loop.run_heave``), bit for bit this one (``_python_loop``); for the
 linear state-space controllers (``sim.batch.linear_law``: lqr, hinf, h2, and the
 whole-vehicle modal_skyhook, roll_skyhook and full_lqr, which run batched only so)
 too, to rounding.
@@ -19,9 +19,9 @@ do not interact, and leave out what is only drawn.
 
 A copy that diverges (a force beyond ``DIVERGED_FORCE_N`` or a state beyond
 ``DIVERGED_LIMIT``, non-finite ones included) is frozen at rest so that it cannot poison the others
-(MuJoCo resets the whole model when one value blows up) and is then run
-again alone through ``sim.suite.fast_episode``, whose result (status, message,
-trace) is the one of record. A MuJoCo warning belongs to the whole model:
+(MuJoCo resets the whole model when one value blows up); its result is then None, and
+``sim.batch.batched`` runs it again alone through ``sim.suite.fast_episode``, whose result (status,
+message, trace) is the one of record. A MuJoCo warning belongs to the whole model:
 every copy still running is then run alone the same way.
 """
 
@@ -38,10 +38,10 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels
-from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN, Fallback, can_batch
+from sim.batch.eligibility import BATCHED, COMPILED, Fallback
 from sim.batch import metrics as batch_metrics
-# build_batched_spec: sim.envs.vector builds its copies through this module's name.
-from sim.batch.copies import COPY_PREFIX, batched_model, build_batched_spec  # noqa: F401
+from sim.batch.copies import COPY_PREFIX, batched_model
+from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
 from sim.config import Config, PlantConfig
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.physics import drive_road_plates
@@ -49,11 +49,6 @@ from sim.suite.tasks import OBSERVATIONS
 from sim.suite.tasks import load_task as load
 from sim.suite.trace import Trace
 
-# A copy whose displacement (m) or velocity (m/s) leaves this bound is diverging. Well below
-# MuJoCo's own 1e10, past which it resets the whole model, and far beyond any real bus.
-DIVERGED_LIMIT = 1e6
-# A force beyond this is a diverging controller (MuJoCo zeroes every control past 1e10 N).
-DIVERGED_FORCE_N = 1e9
 _POST_BLOCK = 16  # copies per block of the trace's body_acc and the metrics after the loop
 def _index(addresses: Sequence[int]):
     """A slice when the addresses are evenly spaced (a strided view, no copies), else an array."""
@@ -216,12 +211,13 @@ class _Columns:
     body_acc: np.ndarray
 
 
-def run_batched_episodes(config: Config, plants: Sequence, controller: str, road: str,
-                         seed: int, compiled: bool = True) -> list[EpisodeResult]:
+def run_heave_copies(config: Config, plants: Sequence, controller: str, road: str, seed: int,
+                     compiled: bool = True) -> tuple[list, str, float]:
     """Runs ``controller`` on ``road`` once per plant, all in one model; see the module text.
 
     Args:
-        config: the common configuration (its plant is replaced by each of ``plants``).
+        config: the common configuration (its plant is replaced by each of ``plants``), the
+            controller's design.
         plants: one ``PlantParameters`` per episode.
         controller: a registered controller whose class is ``vectorised``.
         road, seed: the task and episode seed, as ``run_episode``.
@@ -229,19 +225,16 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             ``sim.batch.compiled_loop``'s (the same results, bit for bit); False: the Python loop.
 
     Returns:
-        One result per plant, in order, with the trace and metrics ``run_episode`` gives
-        (to rounding: the copies are different models, see docs/batch.md).
+        (one result per plant, in order, with the trace and metrics ``run_episode`` gives, to
+        rounding (the copies are different models, see docs/batch.md), or None for a copy that
+        only its run alone can give; the loop taken, ``BATCHED`` or ``COMPILED``; each copy's share
+        of the batch's wall time, s, which is each result's).
     """
-    from sim.suite.fast_episode import run_fast_episode
-
     simulation = config.simulation
     env = load(road, {"config": config, "random": seed})  # the task's road and force limit
     force_limit = env.task.force_limit_n
     steps = round(simulation.duration_s / simulation.control_period_s)
     n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
-    if not can_batch(config, controller):
-        raise ValueError(f"controller {controller!r} is not vectorised over a batch, or the config asks "
-                         "for actuator dynamics or sensor noise (sim.suite.realism), which only the single path runs")
     ctrl = build_controller(config, controller)
     model = batched_model(plants, simulation.timestep_s, simulation.integrator)
     batch = BatchedBuses(model, env.task.road)
@@ -286,21 +279,14 @@ def run_batched_episodes(config: Config, plants: Sequence, controller: str, road
             [np.isfinite(getattr(columns, f.name)).all(axis=1) for f in dataclasses.fields(_Columns)])
     wall_each = (time.perf_counter() - started) / n
     results = []
-    for i, plant in enumerate(plants):
+    for i in range(n):
         result = None
         if running[i] and finite[i] and metrics_module.all_finite(values[i]):
             trace = Trace(t_column.copy(), w_column.copy(), w_rate_column.copy(),
                           *(getattr(columns, f.name)[i] for f in dataclasses.fields(_Columns)))
             result = EpisodeResult(controller, road, trace, metrics=values[i], wall_time_s=wall_each)
-        if result is None:  # diverged here: the single-bus run decides, in its own words
-            copy_config = config.replace(plant=PlantConfig(**dataclasses.asdict(plant)))
-            result = run_fast_episode(copy_config, controller, road, seed)
-            result.wall_time_s += wall_each
-            TAKEN[(controller, ALONE)] += 1
-        else:
-            TAKEN[(controller, BATCHED if law is None else COMPILED)] += 1
         results.append(result)
-    return results
+    return results, BATCHED if law is None else COMPILED, wall_each
 
 
 def _per_copy_law(config: Config, plants: Sequence, controller: str, law):
