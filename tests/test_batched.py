@@ -1,0 +1,86 @@
+"""The batched episode's one door (sim.batch.batched) on every vehicle: a copy the batch cannot give is
+run again alone, that copy only, and its result is the run alone's; the others keep the batch's."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import sim.suite.fast_episode
+from sim.batch import body_copies
+from sim.batch.batched import BatchedEpisodes
+from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN
+from sim.config import load_config
+from tests.test_bus_batched import _plant
+
+
+def _copies(vehicle):
+    """(design, three copies' configs, roads, seeds): on the quarter bus the paper's unlimited PD with
+    m1 = 80 kg in copy 1, which diverges under RK4 at 1 ms; on the bus three perturbed buses."""
+    if vehicle == "quarter_bus":
+        design = load_config("configs/paper.yaml", ["simulation.duration_s=0.3"])
+        configs = [design.replace(plant=dataclasses.replace(design.plant, m1=m1)) for m1 in (design.plant.m1, 80.0,
+                                                                                            3000.0)]
+        return design, configs, ["step"] * 3, [0] * 3
+    design = load_config(None, [f"run.vehicle={vehicle}", "simulation.duration_s=0.3"])
+    configs = [design, _plant(design, 1.2, -0.4), _plant(design, 0.9, 0.3)]
+    return design, configs, ["pothole", "step", "pothole"], [0] * 3
+
+
+def _fail_copy_one_on_the_bus(monkeypatch, configs):
+    """The bus's copy 1 fails after the loop (as a non-finite trace would): its figures say failed."""
+    real = body_copies.attach_bus_metrics
+
+    def attach(result, config, *args):
+        real(result, config, *args)
+        if config is configs[1]:
+            result.status, result.message = "failed", "failed for the test"
+
+    monkeypatch.setattr(body_copies, "attach_bus_metrics", attach)
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled-loop", "python-loop"])
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "half_bus", "full_bus"])
+def test_a_copy_the_batch_cannot_give_is_run_alone_and_only_that_copy(vehicle, compiled, monkeypatch):
+    design, configs, roads, seeds = _copies(vehicle)
+    controller = "pd" if vehicle == "quarter_bus" else "pid"
+    clean = None if vehicle == "quarter_bus" else BatchedEpisodes(configs, design, controller, roads, seeds,
+                                                                  vehicle).run_batched(compiled)
+    if vehicle != "quarter_bus":
+        _fail_copy_one_on_the_bus(monkeypatch, configs)
+    alone_calls = []
+    for name in ("run_fast_episode", "run_fast_bus_episode"):
+        real = getattr(sim.suite.fast_episode, name)
+        monkeypatch.setattr(sim.suite.fast_episode, name,
+                            lambda *args, _real=real, **kwargs: alone_calls.append(args[0]) or _real(*args, **kwargs))
+    TAKEN.clear()
+    episodes = BatchedEpisodes(configs, design, controller, roads, seeds, vehicle)
+    results = episodes.run_batched(compiled)
+    assert alone_calls == [configs[1]] and not episodes.fell_back  # copy 1 alone, the batch kept
+    loop = COMPILED if compiled else BATCHED
+    assert TAKEN == {(controller, loop): 2, (controller, ALONE): 1}
+    alone = episodes.run_alone(1)
+    assert (results[1].status, results[1].message) == (alone.status, alone.message)
+    np.testing.assert_array_equal(results[1].trace.to_array(), alone.trace.to_array())
+    if vehicle == "quarter_bus":
+        assert not alone.ok and results[0].ok and results[2].ok  # the diverged copy is failed in its own words
+    else:  # the bus's other copies are the batch's, unchanged by copy 1's failure
+        assert results[1].ok  # the run alone's verdict, not the batch's
+        for i in (0, 2):
+            np.testing.assert_array_equal(results[i].trace.to_array(), clean[i].trace.to_array())
+            assert results[i].metrics.keys() == clean[i].metrics.keys()
+            for key, value in clean[i].metrics.items():
+                got = results[i].metrics[key]
+                assert got == value or (value != value and got != got), key  # NaN = NaN
+
+
+def test_a_batch_that_cannot_be_one_is_refused_with_its_reason():
+    design, configs, _, _ = _copies("quarter_bus")
+    with pytest.raises(ValueError, match="share one road and seed"):
+        BatchedEpisodes(configs, design, "pd", ["step", "bump", "step"], [0] * 3, "quarter_bus")
+    longer = design.replace(simulation=dataclasses.replace(design.simulation, duration_s=0.4))
+    with pytest.raises(ValueError, match="must share timestep, control period, duration"):
+        BatchedEpisodes([design, longer], design, "pd", ["step"] * 2, [0] * 2, "quarter_bus")
+    bus, bus_configs, roads, seeds = _copies("full_bus")
+    with pytest.raises(ValueError, match="cannot run batched: modal_skyhook: a whole-vehicle controller"):
+        BatchedEpisodes(bus_configs, bus, "modal_skyhook", roads, seeds, "full_bus")
