@@ -28,18 +28,15 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import pathlib
 
 from sim.design import exact as ex
 from sim.design import transient as tr
 from sim.design.families import FAMILIES
-from sim.errors import ConfigError, number_hint
-from sim.roads.iso8608 import ISO_BAND_CYCLES_M, ROAD_CLASSES
+from sim.design.study_roads import StudyCheck, study_roads
+from sim.errors import ConfigError
 
 _TOP = ("name", "vehicle", "base_config", "roads", "objectives", "constraints", "families", "search", "verify")
-_ROAD_KEYS = ("road_class", "speed_m_s", "waviness", "band_cycles_m")
-_TRANSIENT_ROAD_KEYS = ("road", "duration_s")
 ALL_OBJECTIVES = (*ex.DESIGN_OBJECTIVES, *tr.OBJECTIVES)
 _CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"), "force": ("sigmas", "limit_n")}
 _SEARCH = {"trials": 300, "population": 40, "seed": 0}
@@ -82,30 +79,6 @@ class Study:
     transient_roads: tuple[tr.TransientRoad, ...] = ()   # the deterministic roads (sim.design.transient)
 
 
-class _Check:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value, allowed: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {key}: {value!r} {allowed}{number_hint(value)}")
-
-    def number(self, key: str, value, positive: bool = False, integer: bool = False) -> float:
-        kind = int if integer else (int, float)
-        if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value):
-            raise self.fail(key, value, "must be " + ("an integer" if integer else "a finite number"))
-        if positive and not value > 0:
-            raise self.fail(key, value, "must be > 0")
-        return value
-
-    def mapping(self, key: str, value, allowed) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(key, value, "must be a mapping")
-        for name in value:
-            if name not in allowed:
-                raise ConfigError(f"{self.source}: {key}.{name}: unknown key; allowed: {', '.join(allowed)}")
-        return value
-
-
 def load_study(path, vehicle: str | None = None) -> Study:
     """Reads and checks a study file (module text); ``vehicle`` (``--vehicle``) replaces its own."""
     from sim.config import load_config, read_yaml, resolve_path
@@ -115,7 +88,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     if not path.is_file():
         raise ConfigError(f"{given}: no such study file")
     data = read_yaml(path)
-    check = _Check(str(path))
+    check = StudyCheck(str(path))
     check.mapping("study", data, _TOP)
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
@@ -130,7 +103,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
         raise check.fail("base_config", base, "must be a path (a string)")
     base = resolve_path(base, written_in=str(path)) if base else None
     config = load_config(base)
-    roads, transient_roads = _roads(check, data.get("roads"), config)
+    roads, transient_roads = study_roads(check, data.get("roads"), config)
     objectives = _objectives(check, data.get("objectives"), roads, transient_roads)
     if not roads and data.get("constraints"):
         raise check.fail("constraints", data["constraints"], "are stationary RMS limits: they need an ISO road in "
@@ -169,7 +142,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
                  verify, transient_roads)
 
 
-def _section(check: _Check, key: str, value, defaults: dict) -> dict:
+def _section(check: StudyCheck, key: str, value, defaults: dict) -> dict:
     given = check.mapping(key, value or {}, defaults)
     out = dict(defaults)
     for name, default in defaults.items():
@@ -178,48 +151,7 @@ def _section(check: _Check, key: str, value, defaults: dict) -> dict:
     return out
 
 
-def _roads(check: _Check, value, config) -> tuple[tuple[ex.Road, ...], tuple[tr.TransientRoad, ...]]:
-    """(the ISO roads, the deterministic roads) of ``roads``, in the file's order within each."""
-    if not isinstance(value, list) or not value:
-        raise check.fail("roads", value, "must be a non-empty list of {road_class, speed_m_s, ...} or {road: bump}")
-    roads, transient = [], []
-    for i, road in enumerate(value):
-        key = f"roads[{i}]"
-        if isinstance(road, dict) and "road" in road:
-            transient.append(_transient_road(check, key, road, config))
-            continue
-        road = check.mapping(key, road, _ROAD_KEYS)
-        road_class = road.get("road_class")
-        if road_class not in tuple(ROAD_CLASSES):
-            raise check.fail(f"{key}.road_class", road_class, f"must be one of {', '.join(ROAD_CLASSES)}")
-        if "speed_m_s" not in road:
-            raise ConfigError(f"{check.source}: {key}.speed_m_s: missing")
-        speed = check.number(f"{key}.speed_m_s", road["speed_m_s"], positive=True)
-        waviness = check.number(f"{key}.waviness", road.get("waviness", 2.0), positive=True)
-        band = road.get("band_cycles_m", list(ISO_BAND_CYCLES_M))
-        if band is not None:
-            if not isinstance(band, list) or len(band) != 2:
-                raise check.fail(f"{key}.band_cycles_m", band, "must be [n_min, n_max] (cycles/m) or null")
-            low, high = (check.number(f"{key}.band_cycles_m", b, positive=True) for b in band)
-            if not low < high:
-                raise check.fail(f"{key}.band_cycles_m", band, "is empty or inverted: needs n_min < n_max")
-            band = (float(low), float(high))
-        elif waviness != 2.0:
-            raise check.fail(f"{key}.waviness", waviness, "must be 2 without band limits (the white-velocity road)")
-        roads.append(ex.Road(road_class, float(speed), float(waviness), band))
-    return tuple(roads), tuple(transient)
-
-
-def _transient_road(check: _Check, key: str, road: dict, config) -> tr.TransientRoad:
-    road = check.mapping(key, road, _TRANSIENT_ROAD_KEYS)
-    if road["road"] not in tr.ROADS:
-        raise check.fail(f"{key}.road", road["road"], f"is not a deterministic road; allowed: {', '.join(tr.ROADS)} "
-                                                      "(an ISO road is {road_class, speed_m_s, ...})")
-    duration = check.number(f"{key}.duration_s", road.get("duration_s", config.simulation.duration_s), positive=True)
-    return tr.TransientRoad(road["road"], float(duration))
-
-
-def _objectives(check: _Check, value, roads, transient_roads) -> tuple[str, ...]:
+def _objectives(check: StudyCheck, value, roads, transient_roads) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
         raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ALL_OBJECTIVES)}")
     for name in value:
@@ -239,7 +171,7 @@ def _objectives(check: _Check, value, roads, transient_roads) -> tuple[str, ...]
     return tuple(value)
 
 
-def _constraints(check: _Check, value, config) -> tuple[Constraint, ...]:
+def _constraints(check: StudyCheck, value, config) -> tuple[Constraint, ...]:
     value = check.mapping("constraints", value if value is not None else {}, _CONSTRAINTS)
     out = []
     for name, given in value.items():
@@ -270,7 +202,7 @@ def _constraints(check: _Check, value, config) -> tuple[Constraint, ...]:
     return tuple(out)
 
 
-def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
+def _families(check: StudyCheck, value) -> dict[str, dict[str, Range]]:
     value = check.mapping("families", value, FAMILIES) if value is not None else None
     if not value:
         raise check.fail("families", value, f"must name at least one family; allowed: {', '.join(FAMILIES)}")
@@ -298,7 +230,7 @@ def _families(check: _Check, value) -> dict[str, dict[str, Range]]:
     return out
 
 
-def _check_bus(check: _Check, vehicle: str, roads, families, config) -> None:
+def _check_bus(check: StudyCheck, vehicle: str, roads, families, config) -> None:
     """What the bus's exact evaluation (``sim.design.bus``) cannot take: a road without band limits (its
     integral is done on a frequency grid), or passive c1, k1 that a corner's own value would hide."""
     for i, road in enumerate(roads):
