@@ -9,7 +9,7 @@ import pytest
 import sim.suite.fast_episode
 from sim.batch import body_copies
 from sim.batch.batched import BatchedEpisodes
-from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN
+from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN, Fallback
 from sim.config import load_config
 from tests.test_bus_batched import _plant
 
@@ -84,3 +84,17 @@ def test_a_batch_that_cannot_be_one_is_refused_with_its_reason():
     bus, bus_configs, roads, seeds = _copies("full_bus")
     with pytest.raises(ValueError, match="cannot run batched: modal_skyhook: a whole-vehicle controller"):
         BatchedEpisodes(bus_configs, bus, "modal_skyhook", roads, seeds, "full_bus")
+
+
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
+def test_a_fallback_of_the_whole_batch_runs_every_copy_alone(vehicle):
+    design, configs, roads, seeds = _copies(vehicle)
+    controller = "pd" if vehicle == "quarter_bus" else "pid"
+    episodes = BatchedEpisodes(configs, design, controller, roads, seeds, vehicle)
+    episodes.run_batched = lambda compiled=True: (_ for _ in ()).throw(Fallback())  # as a MuJoCo warning raises it
+    results = episodes.run()
+    assert episodes.fell_back
+    for i, result in enumerate(results):
+        alone = episodes.run_alone(i)
+        assert (result.status, result.message) == (alone.status, alone.message)
+        np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())

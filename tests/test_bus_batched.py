@@ -11,7 +11,7 @@ import pytest
 
 from sim.batch import execute, sweep
 from sim.batch.batched import BatchedEpisodes
-from sim.batch.eligibility import Fallback, can_batch
+from sim.batch.eligibility import can_batch
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller
 from sim.suite.fast_episode import run_fast_bus_episode
@@ -70,17 +70,6 @@ def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_b
                    "semi_active"):  # every nonlinear element: the batched copies would run the linear bus
         assert not can_batch(base.replace(nonlinear=dataclasses.replace(base.nonlinear, **{switch: True})),
                                         "pid"), switch
-
-
-def test_a_diverging_copy_sends_the_chunk_to_the_runs_alone():
-    base = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.3"])
-    configs = [base, _plant(base, 1.2)]
-    episodes = BatchedEpisodes(configs, base, "pid", ["pothole", "pothole"], [0, 0], "full_bus")
-    episodes.run_batched = lambda compiled=True: (_ for _ in ()).throw(Fallback())  # as a diverged copy raises it
-    results = episodes.run()
-    assert episodes.fell_back
-    alone = run_fast_bus_episode(configs[1], "pid", "pothole", 0, "full_bus")
-    np.testing.assert_array_equal(results[1].trace.to_array(), alone.trace.to_array())
 
 
 _SWEEP = """
