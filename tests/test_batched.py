@@ -11,7 +11,6 @@ from sim.batch import body_copies
 from sim.batch.batched import BatchedEpisodes
 from sim.batch.eligibility import ALONE, BATCHED, COMPILED, TAKEN, Fallback
 from sim.config import load_config
-from tests.test_bus_batched import _plant
 
 
 def _copies(vehicle):
@@ -23,7 +22,8 @@ def _copies(vehicle):
                                                                                             3000.0)]
         return design, configs, ["step"] * 3, [0] * 3
     design = load_config(None, [f"run.vehicle={vehicle}", "simulation.duration_s=0.3"])
-    configs = [design, _plant(design, 1.2, -0.4), _plant(design, 0.9, 0.3)]
+    configs = [design] + [design.replace(bus=dataclasses.replace(design.bus, mass_kg=design.bus.mass_kg * m, cg_x_m=x))
+                          for m, x in ((1.2, -0.4), (0.9, 0.3))]
     return design, configs, ["pothole", "step", "pothole"], [0] * 3
 
 
