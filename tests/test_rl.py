@@ -181,3 +181,16 @@ def test_sim_train_refuses_an_unknown_vehicle(capsys):
         assert train_cli.main(["--vehicle", "tram", "--ctrl", ctrl, "--quiet"]) == 2
         err = capsys.readouterr().err
         assert "--vehicle 'tram': choose one of quarter_bus, half_bus, full_bus" in err and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.slow  # a 64-step PPO run: ~1 s, with torch's and SB3's set-up ~7 s here
+def test_training_leaves_no_sb3_log_folder_in_the_temp_dir(tmp_path, monkeypatch):
+    """SB3's default logger makes an empty tempdir/SB3-<date> folder per learn() even with verbose=0; training
+    sets a logger with no outputs instead (the suite's own SB3_LOGDIR is taken away here to see it)."""
+    import tempfile
+
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    train(load_config(), 64, num_envs=2, seed=0, episode_s=0.5, progress=False, on_line=lambda line: None,
+          randomise={}, env_id="quarter_bus/Bump-v0")
+    assert list(tmp_path.glob("SB3-*")) == []
