@@ -1,11 +1,13 @@
-"""``python -m sim.train --ctrl nn --objective comfort``: the paper's network trained off line on the comfort
-cost through a differentiable rollout of the linear quarter bus (``sim.suite.comfort_training``, docs/nn.md).
+"""``python -m sim.train [--vehicle V] --ctrl nn --objective comfort``: the paper's network trained off line on
+the comfort cost through a differentiable rollout of the linear vehicle (``sim.suite.comfort_training``,
+docs/nn.md): the quarter bus, or the half or full bus with the one network at every corner (as ``nn`` runs
+there, ``controllers.decoupled``), on the worst seat's Wk-weighted acceleration.
 
 ``--iterations`` counts gradient steps here (default ``comfort_training.DEFAULT_STEPS``), each over every
 training road; ``--seed`` draws the training roads; ``controllers.nn.init_seed`` (or ``--weights``) the
 starting weights; ``controllers.nn.kp`` the P term beside the network (0: none). The file is read by
 ``controllers.nn`` with ``controllers.nn.learn_online: false`` and the same ``kp``
-(configs/nn_comfort.yaml): it refuses other settings. ``--no-barrier`` leaves the travel barrier out of the cost.
+(configs/nn_comfort.yaml, a file per vehicle): it refuses other settings. ``--no-barrier`` leaves the travel barrier out of the cost.
 """
 
 from __future__ import annotations
@@ -19,13 +21,10 @@ OBJECTIVES = ("fel", "comfort")  # feedback-error learning on line (the paper's 
 
 
 def check_linear(config) -> None:
-    """The rollout is the linear quarter bus with ideal sensors and actuator: anything else is refused."""
+    """The rollout is the linear vehicle with ideal sensors and actuator: anything else is refused."""
     from sim.errors import ConfigError
     from sim.suite.comfort_rollout import OBSERVABLE
 
-    if config.run.vehicle != "quarter_bus":
-        raise UserError(f"--vehicle {config.run.vehicle}: --objective comfort trains on the quarter bus only "
-                        "(its linear rollout); use --vehicle quarter_bus")
     on = [name for name, value in vars(config.nonlinear).items() if value is True]
     if on:
         raise ConfigError(f"nonlinear.{on[0]}: true; --objective comfort rolls out the linear plant: "
@@ -54,37 +53,46 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
     from sim.suite.episode import build_vehicle_controller
 
     if args.ctrl != "nn":
-        raise UserError(f"--ctrl {args.ctrl!r}: --objective comfort trains the quarter bus's nn; use --ctrl nn")
+        raise UserError(f"--ctrl {args.ctrl!r}: --objective comfort trains the decoupled nn (the same network at "
+                        "every corner on a bus); use --ctrl nn")
     config = network_config(args)
     check_linear(config)
     if args.episode_s > MAX_EPISODE_S:
         raise UserError(f"--episode-s {args.episode_s:g}: at most {MAX_EPISODE_S:g} s with --objective comfort (the "
                         f"rollout keeps every step of its {comfort_training.ROADS} roads for the backward pass)")
     steps = args.iterations or comfort_training.DEFAULT_STEPS
-    controller = build_vehicle_controller(config, "nn", "quarter_bus")
+    vehicle = config.run.vehicle
+    controller = build_vehicle_controller(config, "nn", "quarter_bus")  # the network alone: one station's
     check_writable(args.out)
     network = controller.learnt_network()
     torch.set_num_threads(1)  # tiny tensors: threads only add overhead (and the machine is shared)
-    with tqdm(total=steps, unit="step", disable=args.quiet, file=sys.stderr, desc="training nn on comfort") as bar:
+    desc = "training nn on comfort" + ("" if vehicle == "quarter_bus" else f" on the {vehicle}")
+    with tqdm(total=steps, unit="step", disable=args.quiet, file=sys.stderr, desc=desc) as bar:
         def progress(done, cost):
             bar.update(done)
             bar.set_postfix_str(f"cost {cost:.4g}")
 
         weights = comfort_training.cr.CostWeights(barrier=not args.no_barrier)
-        log = comfort_training.train(network, config, args.episode_s, args.seed, steps, weights, progress)
+        log = comfort_training.train(network, config, args.episode_s, args.seed, steps, weights, progress,
+                                     vehicle=vehicle)
     if log.failed is not None:
         print(f"{prog}: {log.failed}; no weights written", file=sys.stderr)
         return 1
     params = controller.params
     training = {
         "objective": "comfort",
-        "method": "off line: Adam through the differentiable rollout of the linear quarter bus "
-                  "(sim/suite/comfort_rollout.py), full batch",
+        "method": f"off line: Adam through the differentiable rollout of the linear {vehicle.replace('_', ' ')} "
+                  "(sim/suite/comfort_rollout.py), full batch"
+                  + ("" if vehicle == "quarter_bus" else "; one network, its weights shared by every corner, "
+                     "the comfort term the worst seat's Wk-weighted acceleration"),
+        "vehicle": vehicle,
         "iterations": steps,
         "gradient_steps": steps,
         "learning_rate": comfort_training.LEARNING_RATE,
         "roads": f"training_roads() of sim/suite/comfort_training.py: {comfort_training.ROADS} roads, half ISO C "
-                 "at 10-25 m/s, half (1 - cos) bumps or holes +/-[0.02, 0.12] m",
+                 "at 10-25 m/s, half (1 - cos) bumps or holes +/-[0.02, 0.12] m"
+                 + ("" if vehicle == "quarter_bus" else " (the bus's: ISO C on two coherent tracks, the bumps "
+                    "across the width or, on the full bus, under one track; the rear wheels wheelbase / speed later)"),
         "episode_s": args.episode_s,
         "seed": args.seed,
         "cost_weights": vars(weights).copy(),

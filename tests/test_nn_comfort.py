@@ -83,8 +83,8 @@ def test_the_rollout_of_the_shipped_network_is_the_frozen_nn_run_in_mujoco():
     for i, road in enumerate((ROAD, other)):
         trace = run_fast_episode(config, "nn", "bump", 0, road_profile=road).trace
         assert np.max(np.abs(trace["F"])) > 5000.0
-        np.testing.assert_allclose(simulated["force"][:, i].numpy(), trace["F"], rtol=0, atol=1e-7 * 20000.0)
-        np.testing.assert_allclose(simulated["body_acc"][:, i].numpy(), trace["body_acc"], rtol=0,
+        np.testing.assert_allclose(simulated["force"][:, i, 0].numpy(), trace["F"], rtol=0, atol=1e-7 * 20000.0)
+        np.testing.assert_allclose(simulated["body_acc"][:, i, 0].numpy(), trace["body_acc"], rtol=0,
                                    atol=1e-7 * np.max(np.abs(trace["body_acc"])))
 
 
@@ -107,9 +107,9 @@ def test_the_batched_network_step_is_the_network_of_record():
     scheme = cr.Scheme(0.0, 10000.0, None, 0.8, 0.8)
     batch = cr.free_response(matrices, [ROAD], 300)
     out = cr.rollout(weights, scheme, matrices, rows, batch)
-    x, force = out["state"][:, 0].numpy(), out["force"][:, 0].numpy()
+    x, force = out["state"][:, 0].numpy(), out["force"][:, 0, 0].numpy()
     previous = np.concatenate([[0.0], force[:-1]])
-    inputs = torch.as_tensor(x @ rows[:, :4].T + previous[:, None] * rows[:, 4])
+    inputs = torch.as_tensor(x @ rows[0, :, :4].T + previous[:, None] * rows[0, :, 4])
     with torch.no_grad():
         y, _ = network(inputs)
     np.testing.assert_allclose(force, 10000.0 * y[:, 0].numpy(), rtol=1e-12, atol=1e-9)

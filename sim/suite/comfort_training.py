@@ -41,8 +41,9 @@ DEFAULT_STEPS = 2000  # gradient steps when --iterations is not given (about 40 
 WEIGHTS = ("WI1", "WI2", "WH1", "WH2")
 
 
-def training_roads(seed: int, episode_s: float, count: int = ROADS) -> list:
-    """``count`` roads (module text) from ``np.random.RandomState(seed)``."""
+def training_roads(seed: int, episode_s: float, count: int = ROADS, config=None, vehicle: str = "quarter_bus") -> list:
+    """``count`` roads (module text) from ``np.random.RandomState(seed)``; on a bus (``config``'s ``vehicle``)
+    each one under its tracks (``bus_tracks``)."""
     from sim.roads.iso8608 import ISO_BAND_CYCLES_M, iso_road, road_length_m
     from sim.suite.training import random_road
 
@@ -52,12 +53,50 @@ def training_roads(seed: int, episode_s: float, count: int = ROADS) -> list:
         if i < count // 2:
             speed = random.uniform(*ISO_SPEEDS_M_S)
             length = road_length_m(speed, episode_s, 5.0, ISO_BAND_CYCLES_M[0])
+            if vehicle != "quarter_bus":
+                roads.append(_two_track_iso(config, vehicle, speed, random, length))
+                continue
             roads.append(iso_road("C", speed, random, length, 2.0, ISO_BAND_CYCLES_M, 5.0))
         else:
             while not hasattr(road := random_road(random), "length_m"):  # a bump: steps are not drawn here
                 pass
-            roads.append(road)
+            roads.append(road if vehicle == "quarter_bus" else _bump_tracks(config, vehicle, road, random))
     return roads
+
+
+def _two_track_iso(config, vehicle: str, speed: float, random, length: float):
+    """The bus's ISO C training road: the coherent two-track road (the config's coherence model, the bus's
+    track as the separation), the rear wheels wheelbase / speed later, as the ``iso`` task builds it."""
+    from models import bus as mb
+    from sim.roads.iso8608 import ISO_BAND_CYCLES_M
+    from sim.roads.tracks import track_road
+    from sim.roads.two_track import two_track_roads
+    from sim.suite.vehicles import bus_parameters
+
+    params, iso = bus_parameters(config, vehicle), config.roads.iso
+    separation = iso.coherence_separation_m if iso.coherence_separation_m is not None else params.track_m
+    corners = mb.CORNERS[vehicle]
+    tracks = two_track_roads("C", speed, random, length, 2.0, ISO_BAND_CYCLES_M, 5.0, iso.coherence_model,
+                             separation, right="fr" in corners)
+    return track_road(corners, tracks, params.wheelbase_m, speed, "training iso")
+
+
+def _bump_tracks(config, vehicle: str, bump, random):
+    """A training bump under the bus's tracks: across the width, or (the full bus, one more draw, as
+    ``sim.suite.training.random_vehicle_road`` draws it) under the left or the right track alone."""
+    from models import bus as mb
+    from sim.roads.tracks import LevelRoad, track_road
+    from sim.suite.training import TRACK_CHOICES
+    from sim.suite.vehicles import bus_parameters
+
+    tracks = {"left": bump, "right": bump}
+    if vehicle == "full_bus":
+        draw = random.uniform()
+        side = TRACK_CHOICES[0] if draw < 0.5 else TRACK_CHOICES[1] if draw < 0.75 else TRACK_CHOICES[2]
+        if side != "both":
+            tracks[TRACK_CHOICES[3 - TRACK_CHOICES.index(side)]] = LevelRoad()
+    return track_road(mb.CORNERS[vehicle], tracks, bus_parameters(config, vehicle).wheelbase_m, bump.speed_m_s,
+                      "training bump")
 
 
 @dataclasses.dataclass
@@ -69,17 +108,28 @@ class ComfortLog:
     failed: str | None = None
 
 
-def setup(config, episode_s: float, seed: int, roads: int = ROADS):
-    """(scheme, matrices, rows, batch, h) of the config's quarter bus on the training roads of ``seed``."""
+def plant_of(config, vehicle: str):
+    """What ``comfort_rollout.loop_matrices`` discretises: Table 1's plant, or the bus's ``Vehicle`` and seats."""
+    if vehicle == "quarter_bus":
+        return config.plant, None
+    from sim.analysis.seats import seat_positions_m
+    from sim.suite.vehicles import vehicle_of
+
+    return vehicle_of(config, vehicle), seat_positions_m(config)
+
+
+def setup(config, episode_s: float, seed: int, roads: int = ROADS, vehicle: str = "quarter_bus"):
+    """(scheme, matrices, rows, batch, h) of the config's ``vehicle`` on the training roads of ``seed``."""
     params = config.controllers["nn"]
     simulation = config.simulation
-    matrices = cr.loop_matrices(config.plant, simulation.timestep_s, simulation.control_period_s)
+    plant, seats = plant_of(config, vehicle)
+    matrices = cr.loop_matrices(plant, simulation.timestep_s, simulation.control_period_s, seats)
     steps = round(episode_s / simulation.control_period_s)
     inputs = {name: float(scale) for name, scale in params["inputs"].items() if scale is not None}
     rows = cr.observation_rows(matrices, inputs)
     scheme = cr.Scheme(float(params["kp"]), float(params["force_scale_n"]), config.actuator.force_limit_n,
                        float(params["alpha"]), float(params["beta"]))
-    batch = cr.free_response(matrices, training_roads(seed, episode_s, roads), steps)
+    batch = cr.free_response(matrices, training_roads(seed, episode_s, roads, config, vehicle), steps)
     h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1.0 / simulation.control_period_s), steps))
     return scheme, matrices, rows, batch, h
 
@@ -91,28 +141,28 @@ def cost_and_gradient(weights: dict[str, np.ndarray], scheme, matrices, rows, ba
     free_u, rows_x, rows_f = inputs
     limit = np.inf if scheme.force_limit_n is None else float(scheme.force_limit_n)
     wi1, wi2, wh1, wh2 = (np.ascontiguousarray(weights[k], dtype=float) for k in WEIGHTS)
+    travel, gamma = np.ascontiguousarray(matrices.deflection_rows()), np.ascontiguousarray(matrices.gamma_matrix)
     states, forces, us, x1s, x2s, mask = adjoint.forward(
-        batch.free, free_u, rows_x, rows_f, matrices.phi, matrices.gamma, wi1, wi2, wh1, wh2, scheme.alpha,
+        batch.free, free_u, rows_x, rows_f, travel, matrices.phi, gamma, wi1, wi2, wh1, wh2, scheme.alpha,
         scheme.beta, scheme.force_scale_n, scheme.kp, limit)
     x = torch.tensor(states, requires_grad=True)
     f = torch.tensor(forces, requires_grad=True)
-    run = {"deflection": x[..., 0] - x[..., 2], "tyre_deflection": x[..., 2] - torch.as_tensor(batch.heights),
-           "force": f, "body_acc": x @ torch.as_tensor(matrices.a[1]) + f / matrices.m1}
-    terms = cr.cost_terms(run, h, cost_weights)
+    terms = cr.cost_terms(cr.outputs(x, f, batch.heights, matrices), h, cost_weights)
     terms["total"].backward()
-    grads = adjoint.backward(x.grad.numpy(), f.grad.numpy(), us, x1s, x2s, mask, rows_x, rows_f, matrices.phi,
-                             matrices.gamma, wi1, wi2, wh1, wh2, scheme.alpha, scheme.beta, scheme.force_scale_n,
-                             scheme.kp)
+    grads = adjoint.backward(x.grad.numpy(), f.grad.numpy(), us, x1s, x2s, mask, rows_x, rows_f, travel,
+                             matrices.phi, gamma, wi1, wi2, wh1, wh2, scheme.alpha, scheme.beta,
+                             scheme.force_scale_n, scheme.kp)
     return {k: float(v.detach()) for k, v in terms.items()}, dict(zip(WEIGHTS, grads))
 
 
 def train(network, config, episode_s: float, seed: int, steps: int, weights: cr.CostWeights = cr.CostWeights(),
-          progress: Callable[[int, float], None] | None = None, roads: int = ROADS) -> ComfortLog:
+          progress: Callable[[int, float], None] | None = None, roads: int = ROADS,
+          vehicle: str = "quarter_bus") -> ComfortLog:
     """Descends the cost from ``network``'s weights (a ``RecurrentHybrid``, changed in place) for ``steps``.
 
     Training stops at a non-finite cost or gradient (``failed``), the last finite weights kept.
     """
-    scheme, matrices, rows, batch, h = setup(config, episode_s, seed, roads)
+    scheme, matrices, rows, batch, h = setup(config, episode_s, seed, roads, vehicle)
     inputs = adjoint.inputs_of(batch, rows)
     bound = config.controllers["nn"]["recurrence_bound"]
     parameters = [getattr(network, name) for name in WEIGHTS]
