@@ -169,7 +169,8 @@ def test_nn_coupled_given_the_comfort_file_runs_it_frozen_beside_its_kp_only():
 
 @pytest.mark.parametrize("argv,words", [
     (["--objective", "joy"], "--objective 'joy': choose one of fel, comfort"),
-    (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
+    (["--objective", "comfort", "--ctrl", "nn_coupled", "--vehicle", "half_bus"],
+     "--objective comfort trains the decoupled nn"),
     (["--objective", "comfort", "--ctrl", "rl"], "--objective comfort: for --ctrl nn"),
     (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
     (["--no-barrier"], "--no-barrier: a term of --objective comfort's cost"),
