@@ -12,9 +12,11 @@ standard deviation [the worst seed: the largest value] (``bench/nn_variants.py``
 columns are the worst seat's, the others the worst corner's.
 
 The shipped files ``controllers/weights/nn_comfort_<vehicle>.pt`` are seed 0 of the default command, a rule
-fixed before any seed was evaluated; the script says whether its seed 0 gives that file's weights here.
-``--seeds N`` (default 5), ``--iterations N`` (gradient steps, default 2000), ``--jobs N`` (trainings at
-once, default 2), ``--vehicle V`` (default both).
+fixed before any seed was evaluated. A training costs minutes (docs/nn.md), so seed 0's row is the shipped file
+itself (its recorded command and seed checked) unless ``--retrain-seed-0``, which trains it again and says
+whether it gives that file's weights here. ``--seeds N`` (default 5), ``--iterations N`` (gradient steps,
+default 2000), ``--jobs N`` (trainings at once, default 2), ``--vehicle V`` (default both), ``--folder DIR``
+(keep the trained files there; a file already there from the same command is used again: a long run resumes).
 """
 
 from __future__ import annotations
@@ -61,12 +63,37 @@ def shipped(vehicle: str) -> pathlib.Path:
     return ROOT / "controllers" / "weights" / f"nn_comfort_{vehicle}.pt"
 
 
+def training_argv(vehicle: str, seed: int, iterations: int, out: pathlib.Path) -> list[str]:
+    return ["--vehicle", vehicle, "--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations", str(iterations),
+            "--seed", str(seed), "--out", str(out), "--set", f"controllers.nn.init_seed={seed}"]
+
+
+def trained_by(path: pathlib.Path, argv: list[str]) -> bool:
+    """Whether ``path`` holds the weights that ``python -m sim.train`` with ``argv`` wrote."""
+    import torch
+
+    if not path.exists():
+        return False
+    return torch.load(path, weights_only=True)["training"]["command"] == " ".join(["python -m sim.train", *argv])
+
+
+def check_shipped(vehicle: str) -> None:
+    """The shipped file is seed 0 of the default command on ``vehicle`` (what seed 0's row stands for)."""
+    import torch
+
+    training = torch.load(shipped(vehicle), weights_only=True)["training"]
+    if (training.get("vehicle"), training["seed"], training["iterations"], training["kp"]) != (vehicle, 0,
+                                                                                              DEFAULT_STEPS, KP):
+        raise RuntimeError(f"{shipped(vehicle)} is not seed 0 of the default command: {training['command']}")
+
+
 def train(vehicle: str, seed: int, iterations: int, out: pathlib.Path) -> None:
-    """One training, in its own process (the trainings run side by side)."""
-    argv = [sys.executable, "-m", "sim.train", "--vehicle", vehicle, "--ctrl", "nn", "--objective", "comfort",
-            "--quiet", "--iterations", str(iterations), "--seed", str(seed), "--out", str(out), "--set",
-            f"controllers.nn.init_seed={seed}"]
-    done = subprocess.run(argv, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True)
+    """One training, in its own process (the trainings run side by side); a file from the same command is kept."""
+    argv = training_argv(vehicle, seed, iterations, out)
+    if trained_by(out, argv):
+        return
+    done = subprocess.run([sys.executable, "-m", "sim.train", *argv], cwd=ROOT,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"training {vehicle} seed {seed} failed ({done.returncode}): {done.stderr.strip()}")
 
@@ -104,6 +131,8 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS, help=f"gradient steps (default {DEFAULT_STEPS})")
     parser.add_argument("--jobs", type=int, default=2, help="trainings at once (default 2)")
     parser.add_argument("--vehicle", choices=VEHICLES, action="append", help="half_bus or full_bus (default both)")
+    parser.add_argument("--retrain-seed-0", action="store_true", help="train seed 0 again (else: the shipped file)")
+    parser.add_argument("--folder", type=pathlib.Path, help="keep the trained files here (and reuse them)")
     args = parser.parse_args(argv)
     if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000 or not 1 <= args.jobs <= 64:
         print("bench/nn_comfort_bus.py: --seeds must be in 1..100, --iterations in 1..100,000 and --jobs in 1..64",
@@ -113,10 +142,18 @@ def main(argv=None) -> int:
 
     vehicles = args.vehicle or list(VEHICLES)
     started = time.perf_counter()
-    with tempfile.TemporaryDirectory() as folder:
-        paths = {(v, k): pathlib.Path(folder) / f"{v}_{k}.pt" for v in vehicles for k in range(args.seeds)}
+    own_seed_0 = args.retrain_seed_0 or args.iterations != DEFAULT_STEPS
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = args.folder or pathlib.Path(scratch)
+        folder.mkdir(parents=True, exist_ok=True)
+        paths = {(v, k): folder / f"{v}_{k}.pt" for v in vehicles for k in range(args.seeds)}
+        if not own_seed_0:
+            for vehicle in vehicles:
+                check_shipped(vehicle)
+                paths[(vehicle, 0)] = shipped(vehicle)
+        todo = [(v, k, p) for (v, k), p in paths.items() if own_seed_0 or k > 0]
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-            for future in [pool.submit(train, v, k, args.iterations, p) for (v, k), p in paths.items()]:
+            for future in [pool.submit(train, v, k, args.iterations, p) for v, k, p in todo]:
                 future.result()
         cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
         print(f"{len(paths)} trainings: {time.perf_counter() - started:.0f} s wall, "
@@ -126,7 +163,7 @@ def main(argv=None) -> int:
             runs, first, last = [], [], []
             for seed in range(args.seeds):
                 path = paths[(vehicle, seed)]
-                if seed == 0 and args.iterations == DEFAULT_STEPS and shipped(vehicle).exists():
+                if seed == 0 and own_seed_0 and args.iterations == DEFAULT_STEPS and shipped(vehicle).exists():
                     same = same_weights(path, shipped(vehicle))
                     print(f"note: seed 0 {'gives' if same else 'does NOT give'} {shipped(vehicle).name}'s weights "
                           "here", file=sys.stderr)

@@ -29,9 +29,9 @@ configuration and this training's description.
 Training starts from the configured initial weights (``init_seed``) unless
 ``--weights FILE`` gives a file to go on from.
 
-``--objective comfort`` (nn, quarter bus) trains the same network off line instead, by gradient
-descent on a comfort cost through a differentiable rollout of the linear plant
-(``sim.train_comfort``, ``sim.suite.comfort_training``).
+``--objective comfort`` (nn, every vehicle: on a bus the one network at every corner) trains the same
+network off line instead, by gradient descent on a comfort cost through a differentiable rollout of the
+linear plant (``sim.train_comfort``, ``sim.suite.comfort_training``).
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def build_parser() -> cli.ArgumentParser:
     parser.add_argument("--vehicle", help="quarter_bus | half_bus | full_bus (nn, nn_coupled: default run.vehicle "
                         "of the config; rl: default quarter_bus)")
     parser.add_argument("--objective", default="fel", help="nn: fel (feedback-error learning on line, the default) or "
-                        "comfort (off line through a differentiable rollout of the linear quarter bus, docs/nn.md)")
+                        "comfort (off line through a differentiable rollout of the linear vehicle, docs/nn.md)")
     parser.add_argument("--no-barrier", action="store_true", help="--objective comfort: leave the travel barrier "
                         "beyond 0.06 m out of the cost (docs/nn.md)")
     parser.add_argument("--iterations", type=int, metavar="N", help="on-line steps (default: controllers.nn.iterations); "

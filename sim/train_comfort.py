@@ -7,7 +7,8 @@ there, ``controllers.decoupled``), on the worst seat's Wk-weighted acceleration.
 training road; ``--seed`` draws the training roads; ``controllers.nn.init_seed`` (or ``--weights``) the
 starting weights; ``controllers.nn.kp`` the P term beside the network (0: none). The file is read by
 ``controllers.nn`` with ``controllers.nn.learn_online: false`` and the same ``kp``
-(configs/nn_comfort.yaml, a file per vehicle): it refuses other settings. ``--no-barrier`` leaves the travel barrier out of the cost.
+(configs/nn_comfort.yaml, a file per vehicle): it refuses other settings. ``--no-barrier`` leaves the travel
+barrier out of the cost.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Off-line training of the paper's network on the comfort objective (issue 24): what
-``python -m sim.train --ctrl nn --objective comfort`` runs.
+``python -m sim.train [--vehicle V] --ctrl nn --objective comfort`` runs.
 
 The network of Fig. 3 (Eqs. 3-5, ``controllers.nn``'s sizes, inputs and scales, alpha = beta = 0.8), beside
 the P term F_P = -kp (Y1 - Y2) of the config (``controllers.nn.kp``; 0: no P term), is trained by gradient
-descent (Adam) through ``sim.suite.comfort_rollout``'s differentiable rollout of the linear quarter bus, the
+descent (Adam) through ``sim.suite.comfort_rollout``'s differentiable rollout of the linear vehicle, the
 1 kHz loop exactly discretised, on a fixed set of training roads drawn from ``seed``:
 
 - ``ROADS`` // 2 ISO 8608 class C roads (``sim.roads.iso8608.iso_road``, its 5 m fade-in) at a speed
@@ -11,12 +11,20 @@ descent (Adam) through ``sim.suite.comfort_rollout``'s differentiable rollout of
 - the rest (1 - cos) bumps or holes of ``sim.suite.training.random_road``'s bump draw: height +/-[0.02,
   0.12] m, length [1, 5] m, speed [5, 20] m/s, start [0, 3] m.
 
+On the half and full bus (``vehicle``) the same draws stand under the bus's tracks: the ISO roads as the coherent
+two-track road of the ``iso`` task (``sim.roads.two_track``, the config's coherence model, the bus's track as
+the separation), the bumps across the width or, on the full bus, under one track (one more draw, the odds of
+``sim.suite.training.random_vehicle_road``); the rear wheels meet the road wheelbase / speed later. The one
+network (one set of weights) runs at every corner, as ``nn`` runs decoupled on the bus.
+
 Every road is one episode of ``episode_s`` (2 s), all of them in each gradient step (full batch). The cost
 (``comfort_rollout.CostWeights``) is the Wk-weighted body acceleration's mean square over every road and
 time, plus the LQR's Bryson penalties on travel (0.05 m), tyre deflection (5 mm: the dynamic tyre load over
 k2) and force (5 kN) (``controllers.lqr``'s references, so the network and the LQR weigh the same trade-off,
 the LQR on unweighted Y1''), plus a barrier on travel beyond 0.06 m (of the 0.08 m rattle space of
-``nonlinear``'s bump stops): the network cannot win by riding on the stops (``--no-barrier``: left out).
+``nonlinear``'s bump stops): the network cannot win by riding on the stops (``--no-barrier``: left out). On a
+bus the comfort term is the worst seat's (the largest of the seats' mean squares: sim.design's
+``wk_rms_body_acc_m_s2``), the other terms the mean over every corner.
 After each step the output weights are scaled back into the recurrence bound
 (``controllers.nn.recurrence_bound``), as the on-line rule does, so that ``controllers.nn`` accepts the file. The weights are then run frozen
 (``controllers.nn.learn_online: false``, configs/nn_comfort.yaml): the on-line rule would teach them the P
