@@ -17,7 +17,9 @@ import sys
 
 from sim.errors import UserError
 
-MAX_EPISODE_S = 60.0  # 16 roads x 60 000 steps x ~25 numbers: ~200 MB for the backward pass
+# The backward pass keeps every step of the 16 roads: ~25 numbers a step on the quarter bus (60 s: ~200 MB), ~44 on
+# the half bus and ~86 on the full bus (the states, forces and every corner's network record): the same memory.
+MAX_EPISODE_S = {"quarter_bus": 60.0, "half_bus": 30.0, "full_bus": 15.0}
 OBJECTIVES = ("fel", "comfort")  # feedback-error learning on line (the paper's scheme) | off line on comfort
 
 
@@ -58,11 +60,13 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
                         "every corner on a bus); use --ctrl nn")
     config = network_config(args)
     check_linear(config)
-    if args.episode_s > MAX_EPISODE_S:
-        raise UserError(f"--episode-s {args.episode_s:g}: at most {MAX_EPISODE_S:g} s with --objective comfort (the "
+    vehicle = config.run.vehicle
+    longest = MAX_EPISODE_S[vehicle]
+    if args.episode_s > longest:
+        on = "" if vehicle == "quarter_bus" else f" on the {vehicle}"
+        raise UserError(f"--episode-s {args.episode_s:g}: at most {longest:g} s with --objective comfort{on} (the "
                         f"rollout keeps every step of its {comfort_training.ROADS} roads for the backward pass)")
     steps = args.iterations or comfort_training.DEFAULT_STEPS
-    vehicle = config.run.vehicle
     controller = build_vehicle_controller(config, "nn", "quarter_bus")  # the network alone: one station's
     check_writable(args.out)
     network = controller.learnt_network()

@@ -175,6 +175,8 @@ def test_nn_coupled_given_the_comfort_file_runs_it_frozen_beside_its_kp_only():
     (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
     (["--no-barrier"], "--no-barrier: a term of --objective comfort's cost"),
     (["--objective", "comfort", "--episode-s", "61"], "--episode-s 61: at most 60 s with --objective comfort"),
+    (["--objective", "comfort", "--vehicle", "full_bus", "--episode-s", "16"],
+     "--episode-s 16: at most 15 s with --objective comfort on the full_bus"),
     (["--objective", "comfort", "--set", "sensors.body_velocity_std_m_s=0.01"], "sensors.body_velocity_std_m_s: 0.01"),
     (["--objective", "comfort", "--set", "controllers.nn.inputs.wheel_velocity=0.1"],
      "controllers.nn.inputs.wheel_velocity: 0.1; --objective comfort models the inputs"),
