@@ -189,13 +189,18 @@ def test_bad_comfort_training_input_is_one_line_and_exit_2(tmp_path, capsys, arg
     assert not out.exists()
 
 
-@pytest.mark.parametrize("kp,limit", [(126143.0, 20000.0), (0.0, None), (126143.0, 3000.0)],
-                         ids=["p_term_20kN", "no_p_term_unlimited", "saturating"])
-def test_the_compiled_adjoint_is_autograds_gradient(kp, limit):
-    """The compiled rollout and its hand-written backward pass against torch.autograd through the readable rollout:
-    the cost to 1e-12, every weight's gradient to 1e-9 of its largest entry (measured 2e-13)."""
-    config = load_config()
-    scheme, matrices, rows, batch, h = comfort_training.setup(config, 0.6, 3, 4)
+@pytest.mark.parametrize("vehicle,kp,limit", [("quarter_bus", 126143.0, 20000.0), ("quarter_bus", 0.0, None),
+                                              ("quarter_bus", 126143.0, 3000.0), ("half_bus", 126143.0, 3000.0),
+                                              ("full_bus", 126143.0, 3000.0)],
+                         ids=["p_term_20kN", "no_p_term_unlimited", "saturating", "half_bus_saturating",
+                              "full_bus_saturating"])
+def test_the_compiled_adjoint_is_autograds_gradient(vehicle, kp, limit):
+    """The compiled rollout and its hand-written backward pass against torch.autograd through the readable rollout
+    (on a bus: every corner's network, the worst seat's term): the cost to 1e-12, every weight's gradient to 1e-9
+    of its largest entry (measured 2e-13)."""
+    config = load_config(None, [f"run.vehicle={vehicle}"])
+    duration, roads = (0.6, 4) if vehicle == "quarter_bus" else (0.4, 2)
+    scheme, matrices, rows, batch, h = comfort_training.setup(config, duration, 3, roads, vehicle)
     scheme = cr.Scheme(kp, scheme.force_scale_n, limit, scheme.alpha, scheme.beta)
     network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
     rh.initialise(network, 1, 0.1)
@@ -204,7 +209,7 @@ def test_the_compiled_adjoint_is_autograds_gradient(kp, limit):
     expected = cr.cost_terms(simulated, h, cr.CostWeights())
     expected["total"].backward()
     if limit == 3000.0:  # the clip is met: its mask is tested
-        assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.05
+        assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.02
     from sim.suite import comfort_adjoint
 
     terms, grads = comfort_training.cost_and_gradient({k: v.detach().numpy() for k, v in weights.items()}, scheme,

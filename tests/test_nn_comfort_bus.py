@@ -1,5 +1,6 @@
 """The network trained on the comfort objective on the half and full bus (issue 24): the N-station rollout against
-MuJoCo, its adjoint against autograd, the worst seat's term, and the files through sim.train and sim.run."""
+MuJoCo, the worst seat's term, the bus's training roads, and the files through sim.train and sim.run (the adjoint
+against autograd on the bus: tests/test_nn_comfort.py)."""
 
 import dataclasses
 
@@ -117,30 +118,6 @@ def test_the_rollout_of_a_frozen_network_at_every_corner_is_its_mujoco_run(vehic
         assert np.max(np.abs(trace[f"F_{corner}"])) > 500.0  # every corner's network works (the pothole's: one side)
         np.testing.assert_allclose(simulated["force"][:, 0, s].numpy(), trace[f"F_{corner}"], rtol=0,
                                    atol=1e-7 * 20000.0)
-
-
-@pytest.mark.parametrize("vehicle", ["half_bus", "full_bus"])
-def test_the_compiled_adjoint_is_autograds_gradient_on_the_bus(vehicle):
-    """The N-station kernels against torch.autograd through the readable rollout, the worst seat's term included:
-    the cost to 1e-12, every weight's gradient to 1e-9 of its largest entry, with the force clipped at times."""
-    from sim.suite import comfort_adjoint
-
-    config = load_config(None, [f"run.vehicle={vehicle}"])
-    scheme, matrices, rows, batch, h = comfort_training.setup(config, 0.4, 3, 2, vehicle)
-    scheme = dataclasses.replace(scheme, force_limit_n=3000.0)
-    network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
-    rh.initialise(network, 1, 0.1)
-    weights = {k: getattr(network, k) for k in rh.WEIGHT_NAMES}
-    simulated = cr.rollout(weights, scheme, matrices, rows, batch)
-    assert float((simulated["force"].detach().abs() == 3000.0).double().mean()) > 0.02
-    expected = cr.cost_terms(simulated, h, cr.CostWeights())
-    expected["total"].backward()
-    terms, grads = comfort_training.cost_and_gradient({k: v.detach().numpy() for k, v in weights.items()}, scheme,
-                                                      matrices, rows, batch, h, comfort_adjoint.inputs_of(batch, rows))
-    assert terms["total"] == pytest.approx(float(expected["total"].detach()), rel=1e-12)
-    for name in rh.WEIGHT_NAMES:
-        reference = weights[name].grad.numpy()
-        assert np.max(np.abs(grads[name] - reference)) <= 1e-9 * np.max(np.abs(reference)), name
 
 
 def test_the_comfort_term_is_the_worst_seats():
