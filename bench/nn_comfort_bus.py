@@ -152,12 +152,13 @@ def main(argv=None) -> int:
                 check_shipped(vehicle)
                 paths[(vehicle, 0)] = shipped(vehicle)
         todo = [(v, k, p) for (v, k), p in paths.items() if own_seed_0 or k > 0]
+        kept = sum(trained_by(p, training_argv(v, k, args.iterations, p)) for v, k, p in todo)
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
             for future in [pool.submit(train, v, k, args.iterations, p) for v, k, p in todo]:
                 future.result()
         cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
-        print(f"{len(paths)} trainings: {time.perf_counter() - started:.0f} s wall, "
-              f"{cpu.ru_utime:.0f} s user CPU", file=sys.stderr, flush=True)
+        print(f"{len(todo) - kept} trainings run ({kept} found in --folder, {len(paths) - len(todo)} shipped): "
+              f"{time.perf_counter() - started:.0f} s wall, {cpu.ru_utime:.0f} s user CPU", file=sys.stderr, flush=True)
         tables = {}
         for vehicle in vehicles:
             runs, first, last = [], [], []
