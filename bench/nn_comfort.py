@@ -60,7 +60,7 @@ def held_out_cost(overrides: list[str], controller: str = "nn") -> dict[str, flo
     import torch
 
     from sim.config import load_config
-    from sim.suite import comfort_rollout as cr
+    from sim.suite import comfort_cost as cc
     from sim.suite.comfort_training import training_roads
     from sim.suite.fast_episode import run_fast_episode
 
@@ -76,9 +76,9 @@ def held_out_cost(overrides: list[str], controller: str = "nn") -> dict[str, flo
                              ("force", trace["F"]), ("body_acc", trace["body_acc"])):
             columns[name].append(values)
     run = {name: torch.as_tensor(np.array(values).T) for name, values in columns.items()}
-    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1.0 / config.simulation.control_period_s),
+    h = torch.as_tensor(cc.impulse_response(cc.wk_state_space(1.0 / config.simulation.control_period_s),
                                             run["force"].shape[0]))
-    return {name: float(value) for name, value in cr.cost_terms(run, h, cr.CostWeights()).items()}
+    return {name: float(value) for name, value in cc.cost_terms(run, h, cc.CostWeights()).items()}
 
 
 def frozen(path: pathlib.Path, kp: float) -> list[str]:

@@ -77,7 +77,7 @@ def train_comfort(args, argv, prog: str, network_config, check_writable) -> int:
             bar.update(done)
             bar.set_postfix_str(f"cost {cost:.4g}")
 
-        weights = comfort_training.cr.CostWeights(barrier=not args.no_barrier)
+        weights = comfort_training.cc.CostWeights(barrier=not args.no_barrier)
         log = comfort_training.train(network, config, args.episode_s, args.seed, steps, weights, progress,
                                      vehicle=vehicle)
     if log.failed is not None:

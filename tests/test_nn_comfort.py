@@ -12,6 +12,7 @@ from sim.analysis import reference as ref
 from sim.analysis.comfort import weighted_acceleration
 from sim.config import load_config
 from sim.roads.base import BumpRoad
+from sim.suite import comfort_cost as cc
 from sim.suite import comfort_rollout as cr
 from sim.suite import comfort_training
 from sim.suite.fast_episode import run_fast_episode
@@ -90,8 +91,8 @@ def test_the_rollout_of_the_shipped_network_is_the_frozen_nn_run_in_mujoco():
 
 def test_the_state_space_wk_filter_is_comforts_filter():
     acc = np.random.RandomState(1).standard_normal(3000)
-    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1000.0), acc.size))
-    ours = cr.weighted(torch.as_tensor(acc)[:, None], h)[:, 0].numpy()
+    h = torch.as_tensor(cc.impulse_response(cc.wk_state_space(1000.0), acc.size))
+    ours = cc.weighted(torch.as_tensor(acc)[:, None], h)[:, 0].numpy()
     expected = weighted_acceleration(acc, 1000.0)
     assert np.max(np.abs(ours - expected)) < 1e-10 * np.max(np.abs(expected))
 
@@ -120,7 +121,7 @@ def test_a_short_descent_reduces_the_cost_and_keeps_the_recurrence_bound(barrier
     config = load_config()
     network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
     rh.initialise(network, 0, 0.1)
-    weights = cr.CostWeights(barrier=barrier)
+    weights = cc.CostWeights(barrier=barrier)
     log = comfort_training.train(network, config, 0.5, 0, 4, weights, roads=2)
     assert log.failed is None and len(log.costs) == 5
     assert log.costs[-1] < 0.5 * log.costs[0], log.costs
@@ -206,7 +207,7 @@ def test_the_compiled_adjoint_is_autograds_gradient(vehicle, kp, limit):
     rh.initialise(network, 1, 0.1)
     weights = {k: getattr(network, k) for k in rh.WEIGHT_NAMES}
     simulated = cr.rollout(weights, scheme, matrices, rows, batch)
-    expected = cr.cost_terms(simulated, h, cr.CostWeights())
+    expected = cc.cost_terms(simulated, h, cc.CostWeights())
     expected["total"].backward()
     if limit == 3000.0:  # the clip is met: its mask is tested
         assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.02
@@ -257,8 +258,8 @@ def test_the_barrier_counts_travel_beyond_60_mm_and_no_barrier_leaves_it_out():
            "tyre_deflection": torch.zeros(steps, 1, dtype=torch.float64),
            "force": torch.zeros(steps, 1, dtype=torch.float64), "body_acc": torch.zeros(steps, 1, dtype=torch.float64)}
     h = torch.zeros(steps, dtype=torch.float64)
-    with_barrier = cr.cost_terms(run, h, cr.CostWeights())
+    with_barrier = cc.cost_terms(run, h, cc.CostWeights())
     assert float(with_barrier["stop"]) == pytest.approx(25.0) and float(with_barrier["travel"]) == pytest.approx(1.96)
     assert float(with_barrier["total"]) == pytest.approx(26.96)
-    without = cr.cost_terms(run, h, cr.CostWeights(barrier=False))
+    without = cc.cost_terms(run, h, cc.CostWeights(barrier=False))
     assert float(without["stop"]) == pytest.approx(25.0) and float(without["total"]) == pytest.approx(1.96)

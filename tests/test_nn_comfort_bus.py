@@ -14,6 +14,7 @@ from models import bus as mb
 from sim import run, train
 from sim.analysis.seats import seat_acceleration
 from sim.config import load_config
+from sim.suite import comfort_cost as cc
 from sim.suite import comfort_rollout as cr
 from sim.suite import comfort_training
 from sim.suite.fast_episode import run_fast_bus_episode
@@ -126,10 +127,10 @@ def test_the_comfort_term_is_the_worst_seats():
     shake = torch.as_tensor(np.sin(2 * np.pi * 5.0 * np.arange(steps) * 1e-3))
     acc = torch.stack([shake, 2.0 * shake], dim=-1)[:, None, :]  # (T, B = 1, S = 2)
     zeros = torch.zeros(steps, 1, 2, dtype=torch.float64)
-    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1000.0), steps))
-    terms = cr.cost_terms({"deflection": zeros, "tyre_deflection": zeros, "force": zeros, "body_acc": acc}, h,
-                          cr.CostWeights())
-    second = float(torch.mean(cr.weighted(2.0 * shake[:, None], h) ** 2))
+    h = torch.as_tensor(cc.impulse_response(cc.wk_state_space(1000.0), steps))
+    terms = cc.cost_terms({"deflection": zeros, "tyre_deflection": zeros, "force": zeros, "body_acc": acc}, h,
+                          cc.CostWeights())
+    second = float(torch.mean(cc.weighted(2.0 * shake[:, None], h) ** 2))
     assert terms["comfort"].item() == pytest.approx(second, rel=1e-12)
 
 

@@ -18,7 +18,7 @@ the separation), the bumps across the width or, on the full bus, under one track
 network (one set of weights) runs at every corner, as ``nn`` runs decoupled on the bus.
 
 Every road is one episode of ``episode_s`` (2 s), all of them in each gradient step (full batch). The cost
-(``comfort_rollout.CostWeights``) is the Wk-weighted body acceleration's mean square over every road and
+(``comfort_cost.CostWeights``) is the Wk-weighted body acceleration's mean square over every road and
 time, plus the LQR's Bryson penalties on travel (0.05 m), tyre deflection (5 mm: the dynamic tyre load over
 k2) and force (5 kN) (``controllers.lqr``'s references, so the network and the LQR weigh the same trade-off,
 the LQR on unweighted Y1''), plus a barrier on travel beyond 0.06 m (of the 0.08 m rattle space of
@@ -40,6 +40,7 @@ import numpy as np
 import torch
 
 from sim.suite import comfort_adjoint as adjoint
+from sim.suite import comfort_cost as cc
 from sim.suite import comfort_rollout as cr
 
 ROADS = 16
@@ -138,12 +139,12 @@ def setup(config, episode_s: float, seed: int, roads: int = ROADS, vehicle: str 
     scheme = cr.Scheme(float(params["kp"]), float(params["force_scale_n"]), config.actuator.force_limit_n,
                        float(params["alpha"]), float(params["beta"]))
     batch = cr.free_response(matrices, training_roads(seed, episode_s, roads, config, vehicle), steps)
-    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1.0 / simulation.control_period_s), steps))
+    h = torch.as_tensor(cc.impulse_response(cc.wk_state_space(1.0 / simulation.control_period_s), steps))
     return scheme, matrices, rows, batch, h
 
 
 def cost_and_gradient(weights: dict[str, np.ndarray], scheme, matrices, rows, batch, h, inputs,
-                      cost_weights: cr.CostWeights = cr.CostWeights()):
+                      cost_weights: cc.CostWeights = cc.CostWeights()):
     """(the cost's terms (floats), dJ/dweights by name): the compiled rollout and its adjoint
     (``sim.suite.comfort_adjoint``), the cost's own derivatives by torch."""
     free_u, rows_x, rows_f = inputs
@@ -155,7 +156,7 @@ def cost_and_gradient(weights: dict[str, np.ndarray], scheme, matrices, rows, ba
         scheme.beta, scheme.force_scale_n, scheme.kp, limit)
     x = torch.tensor(states, requires_grad=True)
     f = torch.tensor(forces, requires_grad=True)
-    terms = cr.cost_terms(cr.outputs(x, f, batch.heights, matrices), h, cost_weights)
+    terms = cc.cost_terms(cr.outputs(x, f, batch.heights, matrices), h, cost_weights)
     terms["total"].backward()
     grads = adjoint.backward(x.grad.numpy(), f.grad.numpy(), us, x1s, x2s, mask, rows_x, rows_f, travel,
                              matrices.phi, gamma, wi1, wi2, wh1, wh2, scheme.alpha, scheme.beta,
@@ -163,7 +164,7 @@ def cost_and_gradient(weights: dict[str, np.ndarray], scheme, matrices, rows, ba
     return {k: float(v.detach()) for k, v in terms.items()}, dict(zip(WEIGHTS, grads))
 
 
-def train(network, config, episode_s: float, seed: int, steps: int, weights: cr.CostWeights = cr.CostWeights(),
+def train(network, config, episode_s: float, seed: int, steps: int, weights: cc.CostWeights = cc.CostWeights(),
           progress: Callable[[int, float], None] | None = None, roads: int = ROADS,
           vehicle: str = "quarter_bus") -> ComfortLog:
     """Descends the cost from ``network``'s weights (a ``RecurrentHybrid``, changed in place) for ``steps``.
