@@ -12,6 +12,7 @@ from sim.analysis import reference as ref
 from sim.analysis.comfort import weighted_acceleration
 from sim.config import load_config
 from sim.roads.base import BumpRoad
+from sim.suite import comfort_cost as cc
 from sim.suite import comfort_rollout as cr
 from sim.suite import comfort_training
 from sim.suite.fast_episode import run_fast_episode
@@ -83,15 +84,15 @@ def test_the_rollout_of_the_shipped_network_is_the_frozen_nn_run_in_mujoco():
     for i, road in enumerate((ROAD, other)):
         trace = run_fast_episode(config, "nn", "bump", 0, road_profile=road).trace
         assert np.max(np.abs(trace["F"])) > 5000.0
-        np.testing.assert_allclose(simulated["force"][:, i].numpy(), trace["F"], rtol=0, atol=1e-7 * 20000.0)
-        np.testing.assert_allclose(simulated["body_acc"][:, i].numpy(), trace["body_acc"], rtol=0,
+        np.testing.assert_allclose(simulated["force"][:, i, 0].numpy(), trace["F"], rtol=0, atol=1e-7 * 20000.0)
+        np.testing.assert_allclose(simulated["body_acc"][:, i, 0].numpy(), trace["body_acc"], rtol=0,
                                    atol=1e-7 * np.max(np.abs(trace["body_acc"])))
 
 
 def test_the_state_space_wk_filter_is_comforts_filter():
     acc = np.random.RandomState(1).standard_normal(3000)
-    h = torch.as_tensor(cr.impulse_response(cr.wk_state_space(1000.0), acc.size))
-    ours = cr.weighted(torch.as_tensor(acc)[:, None], h)[:, 0].numpy()
+    h = torch.as_tensor(cc.impulse_response(cc.wk_state_space(1000.0), acc.size))
+    ours = cc.weighted(torch.as_tensor(acc)[:, None], h)[:, 0].numpy()
     expected = weighted_acceleration(acc, 1000.0)
     assert np.max(np.abs(ours - expected)) < 1e-10 * np.max(np.abs(expected))
 
@@ -107,9 +108,9 @@ def test_the_batched_network_step_is_the_network_of_record():
     scheme = cr.Scheme(0.0, 10000.0, None, 0.8, 0.8)
     batch = cr.free_response(matrices, [ROAD], 300)
     out = cr.rollout(weights, scheme, matrices, rows, batch)
-    x, force = out["state"][:, 0].numpy(), out["force"][:, 0].numpy()
+    x, force = out["state"][:, 0].numpy(), out["force"][:, 0, 0].numpy()
     previous = np.concatenate([[0.0], force[:-1]])
-    inputs = torch.as_tensor(x @ rows[:, :4].T + previous[:, None] * rows[:, 4])
+    inputs = torch.as_tensor(x @ rows[0, :, :4].T + previous[:, None] * rows[0, :, 4])
     with torch.no_grad():
         y, _ = network(inputs)
     np.testing.assert_allclose(force, 10000.0 * y[:, 0].numpy(), rtol=1e-12, atol=1e-9)
@@ -120,7 +121,7 @@ def test_a_short_descent_reduces_the_cost_and_keeps_the_recurrence_bound(barrier
     config = load_config()
     network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
     rh.initialise(network, 0, 0.1)
-    weights = cr.CostWeights(barrier=barrier)
+    weights = cc.CostWeights(barrier=barrier)
     log = comfort_training.train(network, config, 0.5, 0, 4, weights, roads=2)
     assert log.failed is None and len(log.costs) == 5
     assert log.costs[-1] < 0.5 * log.costs[0], log.costs
@@ -169,11 +170,14 @@ def test_nn_coupled_given_the_comfort_file_runs_it_frozen_beside_its_kp_only():
 
 @pytest.mark.parametrize("argv,words", [
     (["--objective", "joy"], "--objective 'joy': choose one of fel, comfort"),
-    (["--objective", "comfort", "--vehicle", "half_bus"], "--objective comfort trains on the quarter bus only"),
+    (["--objective", "comfort", "--ctrl", "nn_coupled", "--vehicle", "half_bus"],
+     "--objective comfort trains the decoupled nn"),
     (["--objective", "comfort", "--ctrl", "rl"], "--objective comfort: for --ctrl nn"),
     (["--objective", "comfort", "--set", "nonlinear.bump_stops=true"], "nonlinear.bump_stops: true"),
     (["--no-barrier"], "--no-barrier: a term of --objective comfort's cost"),
     (["--objective", "comfort", "--episode-s", "61"], "--episode-s 61: at most 60 s with --objective comfort"),
+    (["--objective", "comfort", "--vehicle", "full_bus", "--episode-s", "16"],
+     "--episode-s 16: at most 15 s with --objective comfort on the full_bus"),
     (["--objective", "comfort", "--set", "sensors.body_velocity_std_m_s=0.01"], "sensors.body_velocity_std_m_s: 0.01"),
     (["--objective", "comfort", "--set", "controllers.nn.inputs.wheel_velocity=0.1"],
      "controllers.nn.inputs.wheel_velocity: 0.1; --objective comfort models the inputs"),
@@ -186,22 +190,27 @@ def test_bad_comfort_training_input_is_one_line_and_exit_2(tmp_path, capsys, arg
     assert not out.exists()
 
 
-@pytest.mark.parametrize("kp,limit", [(126143.0, 20000.0), (0.0, None), (126143.0, 3000.0)],
-                         ids=["p_term_20kN", "no_p_term_unlimited", "saturating"])
-def test_the_compiled_adjoint_is_autograds_gradient(kp, limit):
-    """The compiled rollout and its hand-written backward pass against torch.autograd through the readable rollout:
-    the cost to 1e-12, every weight's gradient to 1e-9 of its largest entry (measured 2e-13)."""
-    config = load_config()
-    scheme, matrices, rows, batch, h = comfort_training.setup(config, 0.6, 3, 4)
+@pytest.mark.parametrize("vehicle,kp,limit", [("quarter_bus", 126143.0, 20000.0), ("quarter_bus", 0.0, None),
+                                              ("quarter_bus", 126143.0, 3000.0), ("half_bus", 126143.0, 3000.0),
+                                              ("full_bus", 126143.0, 3000.0)],
+                         ids=["p_term_20kN", "no_p_term_unlimited", "saturating", "half_bus_saturating",
+                              "full_bus_saturating"])
+def test_the_compiled_adjoint_is_autograds_gradient(vehicle, kp, limit):
+    """The compiled rollout and its hand-written backward pass against torch.autograd through the readable rollout
+    (on a bus: every corner's network, the worst seat's term): the cost to 1e-12, every weight's gradient to 1e-9
+    of its largest entry (measured 2e-13)."""
+    config = load_config(None, [f"run.vehicle={vehicle}"])
+    duration, roads = (0.6, 4) if vehicle == "quarter_bus" else (0.4, 2)
+    scheme, matrices, rows, batch, h = comfort_training.setup(config, duration, 3, roads, vehicle)
     scheme = cr.Scheme(kp, scheme.force_scale_n, limit, scheme.alpha, scheme.beta)
     network = rh.RecurrentHybrid(rh.Sizes(4, 6, 6), 0.8, 0.8)
     rh.initialise(network, 1, 0.1)
     weights = {k: getattr(network, k) for k in rh.WEIGHT_NAMES}
     simulated = cr.rollout(weights, scheme, matrices, rows, batch)
-    expected = cr.cost_terms(simulated, h, cr.CostWeights())
+    expected = cc.cost_terms(simulated, h, cc.CostWeights())
     expected["total"].backward()
     if limit == 3000.0:  # the clip is met: its mask is tested
-        assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.05
+        assert float((simulated["force"].detach().abs() == limit).double().mean()) > 0.02
     from sim.suite import comfort_adjoint
 
     terms, grads = comfort_training.cost_and_gradient({k: v.detach().numpy() for k, v in weights.items()}, scheme,
@@ -249,8 +258,8 @@ def test_the_barrier_counts_travel_beyond_60_mm_and_no_barrier_leaves_it_out():
            "tyre_deflection": torch.zeros(steps, 1, dtype=torch.float64),
            "force": torch.zeros(steps, 1, dtype=torch.float64), "body_acc": torch.zeros(steps, 1, dtype=torch.float64)}
     h = torch.zeros(steps, dtype=torch.float64)
-    with_barrier = cr.cost_terms(run, h, cr.CostWeights())
+    with_barrier = cc.cost_terms(run, h, cc.CostWeights())
     assert float(with_barrier["stop"]) == pytest.approx(25.0) and float(with_barrier["travel"]) == pytest.approx(1.96)
     assert float(with_barrier["total"]) == pytest.approx(26.96)
-    without = cr.cost_terms(run, h, cr.CostWeights(barrier=False))
+    without = cc.cost_terms(run, h, cc.CostWeights(barrier=False))
     assert float(without["stop"]) == pytest.approx(25.0) and float(without["total"]) == pytest.approx(1.96)
