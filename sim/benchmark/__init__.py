@@ -217,9 +217,8 @@ class _QuarterBusPlan:
 
     def iso_rows(self, scenario, name: str, results, seeds) -> list[str]:
         """The row of the stationary table; returns the failures (none)."""
-        self.stationary_rows.append((scenario.label, name,
-                                     tables.stationary_cells(self.own.get((scenario, name), self.configs[scenario]),
-                                                             name, results)))  # (preview_lqr: with its sensor)
+        config = self.own.get((scenario, name), self.configs[scenario])  # a controller's own (preview_lqr's sensor)
+        self.stationary_rows.append((scenario.label, name, tables.stationary_cells(config, name, results)))
         return []
 
     def document(self, rows) -> list[str]:
