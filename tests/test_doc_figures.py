@@ -170,6 +170,9 @@ SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NO
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
+# pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
+# 2b046e1 stopped nn_comfort's bench at 900 s, its last rows unprinted, while another job held one of the two cores
+LONG = {_COMFORT: 2400}
 
 
 def _metric(name: str) -> str:
@@ -773,7 +776,8 @@ def test_the_comparison_catches_a_changed_figure():
 
 
 @pytest.mark.slow  # every command is a process of 1 s to minutes (SLOW: the minute-long ones), the fast tier none
-@pytest.mark.parametrize("command", [pytest.param(c, id=c[:70]) for c in sorted(COMMANDS, key=lambda c: c not in SLOW)])
+@pytest.mark.parametrize("command", [pytest.param(c, id=c[:70], marks=[pytest.mark.timeout(t) for t in [LONG.get(c)] if t])
+                                     for c in sorted(COMMANDS, key=lambda c: c not in SLOW)])
 def test_the_pages_figures_are_what_the_command_prints(command, tmp_path_factory):
     problems = problems_of(command, run(command, tmp_path_factory))
     assert not problems, "\n".join(problems)
