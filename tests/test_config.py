@@ -79,6 +79,7 @@ def test_config_is_frozen():
     ("simulation: {duration_s: 0.0025}", r"simulation.duration_s: 0.0025 must be a whole multiple of simulation.control_period_s"),
     ("actuator: {force_limit_n: -5}", r"actuator.force_limit_n: -5.0 must be > 0"),
     ("roads: {bump: {speed_m_s: 0}}", r"roads.bump.speed_m_s: 0.0 must be > 0"),
+    ("roads: {sine: {speed_m_s: -10}}", r"roads.sine.speed_m_s: -10.0 must be > 0"),
     ("plant: 3", r"config.yaml: plant: 3 is not a mapping of keys"),
     ("controllers: {pid: {kp: .nan}}", r"controllers.pid.kp: nan must be a finite number"),
     ("- a\n- b", r"config.yaml: top level must be a mapping of keys, not list"),
