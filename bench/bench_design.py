@@ -91,7 +91,7 @@ def _full_bus(config, road, calls: int, repeats: int) -> None:
         family = fam.FAMILIES[name]
         values = family.defaults(config)
         plant, law = context.design(family, values)
-        (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+        (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
         rows, names = context._rows(plant, c, d, np.hstack([kx, kz]), kr, tuple(ex.OBJECTIVES))
         integral = _per_call_us(lambda: context.mean_squares(a, b, rows, names, road), calls, repeats)
         trial = _per_call_us(lambda: context.evaluate(family, values, [road]), calls, repeats)

@@ -34,14 +34,14 @@ import numpy as np
 
 from controllers.lqr import LQR, LQRParams, checked_design
 from controllers.mpc_qp import condense, qp_matrices
-from controllers.preview_lqr import _gain_and_loop
+from controllers.preview_lqr import sampled_gain_and_loop
 from sim.errors import ConfigError
 
 _LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
 # The rattle space when the controller is built without a config (a null travel, controllers.make alone):
 # the default config's bump stops, nonlinear.compression_travel_m and rebound_travel_m.
 DEFAULT_TRAVEL_M = 0.08
-_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each reset
+OSQP_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each reset
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,7 +98,7 @@ class SolveCounts:
     def reset_solver(self, solver, plan_shape) -> None:
         """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
         if solver is not None:
-            solver.update_settings(rho=_RHO)  # undo the step size adapted in the last episode
+            solver.update_settings(rho=OSQP_RHO)  # undo the step size adapted in the last episode
             solver.warm_start(x=np.zeros(len(self._q)), y=np.zeros(len(self._lower)))
         self._plan = np.zeros(plan_shape) if plan_shape else None  # the last solved plan, N
         self._age = 0  # periods since it was solved
@@ -164,7 +164,7 @@ class MPC(SolveCounts, LQR):
 
         p, period = params, self.control_period_s
         # The unconstrained law: the discrete LQR of lqr.py's cost (the first move when nothing is active).
-        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(p, period), discrete=True)
+        self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(p, period), discrete=True)
         self._qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n)
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
@@ -180,7 +180,7 @@ class MPC(SolveCounts, LQR):
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), rho=_RHO, time_limit=p.time_limit_s or 1e10)
+                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO, time_limit=p.time_limit_s or 1e10)
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         self.reset()
         # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).

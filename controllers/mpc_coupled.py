@@ -33,7 +33,7 @@ from scipy import linalg, sparse
 
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, _RHO
+from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, OSQP_RHO
 from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
 from sim.errors import ConfigError
 
@@ -125,7 +125,7 @@ class FullMPC(SolveCounts, FullLQR):
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), rho=_RHO)
+                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         road_input, self.warp_share = design_model(self.vehicle, self.position_map)
         ed = sampled_road(a, b, road_input, period)

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import sparse
 
 from controllers.lqr import LQRParams
-from controllers.preview_lqr import _design, discrete_model
+from controllers.preview_lqr import discrete_design, discrete_model
 
 
 @dataclasses.dataclass
@@ -68,7 +68,7 @@ class Condensed:
 def condense(p: LQRParams, period_s: float, horizon: int, stride: int, force_ref_n: float) -> Condensed:
     """The ``Condensed`` matrices of the module text for horizon H = ``horizon``."""
     ad, bd, ed, qd, rd, nd = discrete_model(p, period_s)
-    _, _, _, riccati, _, gain = _design(p, period_s)
+    _, _, _, riccati, _, gain = discrete_design(p, period_s)
     ac = ad - bd @ gain
     h, n = horizon, 4
     size = h + n + h  # z = (v, x0, w)

@@ -67,7 +67,8 @@ def discrete_model(p: LQRParams, period_s: float):
 
 
 @functools.lru_cache(maxsize=32)
-def _design(p: LQRParams, period_s: float):
+def discrete_design(p: LQRParams, period_s: float):
+    """(Ad, Bd, Ed, P, G, K) of the sampled LQR: the model, the Riccati solution, (Rd + Bd' P Bd)^-1, K."""
     ad, bd, ed, qd, rd, nd = discrete_model(p, period_s)
     riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
     g = np.linalg.inv(rd + bd.T @ riccati @ bd)
@@ -77,12 +78,12 @@ def _design(p: LQRParams, period_s: float):
 
 def feedback_gain(p: LQRParams, period_s: float) -> np.ndarray:
     """K (shape (4,)) of F = -K x: the discrete LQR of the module text, N per state unit."""
-    return _design(p, period_s)[5].ravel().copy()
+    return discrete_design(p, period_s)[5].ravel().copy()
 
 
 def preview_gains(p: LQRParams, period_s: float, samples: int) -> np.ndarray:
     """Kf_j, j = 0 .. samples - 1 (shape (samples,)), N s/m: F_ff = -sum_j Kf_j w_(k+j) (module text)."""
-    ad, bd, ed, riccati, g, k = _design(p, period_s)
+    ad, bd, ed, riccati, g, k = discrete_design(p, period_s)
     closed_t = (ad - bd @ k).T
     gains = np.empty(samples)
     v = riccati @ ed  # (Ac')^j P Ed
@@ -93,8 +94,9 @@ def preview_gains(p: LQRParams, period_s: float, samples: int) -> np.ndarray:
     return gains
 
 
-def _gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np.ndarray]:
-    ad, bd, _, _, _, k = _design(p, period_s)
+def sampled_gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """K (shape (4,)) and the closed loop Ad - Bd K, the pair ``checked_design`` checks."""
+    ad, bd, _, _, _, k = discrete_design(p, period_s)
     return k.ravel().copy(), ad - bd @ k
 
 
@@ -113,7 +115,7 @@ class PreviewLQR(LQR):
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(params, control_period_s),
+        self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(params, control_period_s),
                                    discrete=True)
         self._preview = {}  # N -> Kf
 

@@ -127,7 +127,7 @@ def test_the_bus_power_is_summed_over_the_corners_and_zero_when_passive():
     context = BusContext.of(config, "full_bus")
     spec = FAMILIES["skyhook"]
     plant, law = context.design(spec, spec.defaults(config))
-    (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+    (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
     corners = context.corner_powers(a, b, context._power_rows(plant, a, b, c, d, np.hstack([kx, kz]), kr),
                                     ex.Road("C", 20.0))
     total = context.evaluate(spec, spec.defaults(config), [ex.Road("C", 20.0)], (ex.POWER,))[0][ex.POWER]

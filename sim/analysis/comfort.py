@@ -35,7 +35,7 @@ WF_PARAMETERS = dict(f1=0.08, f2=0.63, f3=math.inf, f4=0.25, q4=0.86, f5=0.0625,
 WEIGHTINGS = {"Wk": WK_PARAMETERS, "We": WE_PARAMETERS, "Wf": WF_PARAMETERS}
 
 
-def _analog_sections(p: dict, warp) -> list[tuple[list[float], list[float]]]:
+def analog_sections(p: dict, warp) -> list[tuple[list[float], list[float]]]:
     """(b, a) polynomials in s, highest power first, of each Wk section, with frequencies ``warp``ed."""
     w = {name: math.inf if math.isinf(p[name]) else warp(2.0 * math.pi * p[name])
          for name in ("f1", "f2", "f3", "f4", "f5", "f6")}
@@ -60,7 +60,7 @@ def analog_gain(weighting: str, frequency_hz) -> np.ndarray:
     """|W(j 2 pi f)| of ``weighting`` (Wk, We, Wf: ``WEIGHTINGS``), the standard's transfer function."""
     s = 2j * math.pi * np.asarray(frequency_hz, dtype=float)
     gain = np.ones_like(s)
-    for b, a in _analog_sections(WEIGHTINGS[weighting], lambda w: w):
+    for b, a in analog_sections(WEIGHTINGS[weighting], lambda w: w):
         gain = gain * np.polyval(b, s) / np.polyval(a, s)
     return np.abs(gain)
 
@@ -86,7 +86,7 @@ def _design(weighting: str, fs: float) -> np.ndarray:
     p = WEIGHTINGS[weighting]
     low_pass = 2.0 * math.pi * p["f2"] < 0.9 * math.pi * fs
     parameters = p if low_pass else dict(p, f2=0.25 * fs)  # f2 dropped below
-    sections = _analog_sections(parameters, lambda w: 2.0 * fs * math.tan(w / (2.0 * fs)))
+    sections = analog_sections(parameters, lambda w: 2.0 * fs * math.tan(w / (2.0 * fs)))
     if not low_pass:
         del sections[1]
     sos = []

@@ -93,7 +93,7 @@ def _road_columns(omega: np.ndarray, kind: str, weights: np.ndarray) -> np.ndarr
     return (weights[:, :, None] * pair[:, None, :]).reshape(len(omega), -1)
 
 
-def _continuous_loop(plant: LinearPlant, law: VehicleLaw):
+def continuous_loop(plant: LinearPlant, law: VehicleLaw):
     """(A, B_r, C, D_r) of the continuous closed loop, state (x, z), and (kx, kz, kr) of F = kx x + kz z + kr r
     (the algebraic loop of the accelerations solved)."""
     dy = law.d @ plant.d_obs_force
@@ -119,12 +119,12 @@ def closed_loop_poles(plant: LinearPlant, form) -> np.ndarray:
     """Eigenvalues of the continuous closed loop, rad/s."""
     if form.sampled:
         raise ValueError("closed_loop_poles takes the continuous form")
-    return np.linalg.eigvals(_continuous_loop(plant, as_law(plant, form))[0][0])
+    return np.linalg.eigvals(continuous_loop(plant, as_law(plant, form))[0][0])
 
 
 def closed_loop_modes(plant: LinearPlant, form) -> list[tuple[float, float]]:
     """(natural frequency Hz, damping ratio) of the continuous closed loop's modes, lowest first."""
-    return modes_of(_continuous_loop(plant, as_law(plant, form))[0][0])
+    return modes_of(continuous_loop(plant, as_law(plant, form))[0][0])
 
 
 def _zoh_road(eig, b_road: np.ndarray, period: float, omega: np.ndarray) -> np.ndarray:
@@ -166,7 +166,7 @@ def response(plant: LinearPlant, form, frequency_hz: Sequence[float], kind: str 
     if force_ahead is not None and not law.sampled:
         raise ValueError("force_ahead: a feed-forward of the road ahead is a term of the sampled loop only")
     if not law.sampled:
-        (a, b, c, d), (kx, kz, kr) = _continuous_loop(plant, law)
+        (a, b, c, d), (kx, kz, kr) = continuous_loop(plant, law)
         n = len(a)
         rhs = np.einsum("ij,kj->ki", b, road)[..., None]
         states = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - a, rhs)[..., 0]

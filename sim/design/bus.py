@@ -120,7 +120,7 @@ class BusContext:
         sampled loop is unstable. The controller is built once (an H-infinity design is a synthesis)."""
         plant, controller = self.built(family, values)
         law = self.law(family, plant, controller)
-        (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, law))
+        (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
         if np.max(np.linalg.eigvals(a).real) >= 0.0:
             return None
         if not fr.sampled_loop_stable(plant, self.law(family, plant, controller, sampled=True)):

@@ -1,6 +1,6 @@
 """Exact stationary RMS of a linear design on an ISO 8608 road, fast enough to search with.
 
-The continuous closed loop (``sim.analysis.frequency``'s ``_continuous_loop`` of the plant and the
+The continuous closed loop (``sim.analysis.frequency``'s ``continuous_loop`` of the plant and the
 controller's continuous linear form) gives every output's response to the road displacement,
 H_d(s) = C (sI - A)^-1 (b0 + s b1) + d0 + s d1, the road entering as (W, W'). On a road of
 waviness w the mean square is
@@ -72,10 +72,10 @@ class UnboundedError(ValueError):
 @functools.lru_cache(maxsize=1)
 def wk_state_space() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, C, D) of the analogue Wk of ISO 2631-1 (``sim.analysis.comfort``'s sections in cascade)."""
-    from sim.analysis.comfort import WK_PARAMETERS, _analog_sections
+    from sim.analysis.comfort import WK_PARAMETERS, analog_sections
 
     a, b, c, d = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.eye(1)
-    for num, den in _analog_sections(WK_PARAMETERS, lambda w: w):  # in series, section by section: a
+    for num, den in analog_sections(WK_PARAMETERS, lambda w: w):  # in series, section by section: a
         sa, sb, sc, sd = signal.tf2ss(num, den)                     # companion form of all 8 is ill-conditioned
         n, m = len(a), len(sa)
         big = np.zeros((n + m, n + m))
@@ -101,7 +101,7 @@ class Loop:
 def closed_loop(plant, form, static_load_n: float, objectives=tuple(OBJECTIVES)) -> Loop:
     """The ``Loop`` of ``form`` (continuous ``LinearController``) on the one-station ``plant``, with an output per
     objective (the tyre load over ``static_load_n``; Wk cascaded on the body acceleration)."""
-    (a, b, c, d), (kx, kz, kr) = fr._continuous_loop(plant, fr.as_law(plant, form))
+    (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, form))
     rows = {name: i for i, name in enumerate(plant.outputs)}
     force_c = np.hstack([kx, kz])[0]
     out_c, out_d, scale = [], [], []
