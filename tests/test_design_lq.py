@@ -5,6 +5,7 @@ designed for the same weights, q . E[z^2] >= J*(q), beyond the numerical toleran
 import numpy as np
 import pytest
 
+from controllers.robust_design import SynthesisError
 from sim.config import load_config
 from sim.design import exact as ex
 from sim.design import lq
@@ -26,25 +27,25 @@ def _designs(rng, family, count):
     ranges = {"skyhook": {"c_sky": (1e2, 2e5)}, "groundhook": {"c_ground": (1e2, 5e4)},
               "hybrid": {"c_sky": (1e2, 2e5), "c_ground": (1e2, 5e4)}, "p": {"kp": (1e2, 1e6)},
               "pi": {"kp": (1e2, 1e6), "ki": (1e2, 1e5)}, "pd": {"kp": (1e2, 1e6), "kd": (1e2, 1e5)},
-              "pid": {"kp": (1e2, 1e6), "ki": (1e2, 1e5), "kd": (1e2, 1e5)}}[family]
+              "pid": {"kp": (1e2, 1e6), "ki": (1e2, 1e5), "kd": (1e2, 1e5)},
+              **dict.fromkeys(("hinf", "h2"), {"acc_weight": (0.1, 10.0), "travel_ref_m": (1e-3, 0.3),
+                                               "tyre_ref_m": (3e-4, 3e-2), "force_ref_n": (300.0, 3e4)})}[family]
     out = []
     while len(out) < count:
         values = {**FAMILIES[family].defaults(CONTEXT.config),
                   **{p: float(10 ** rng.uniform(np.log10(lo), np.log10(hi))) for p, (lo, hi) in ranges.items()}}
         try:
             out.append(lq.mean_squares(CONTEXT, family, values, WHITE))
-        except ValueError:  # unstable: no stationary statistics
+        except (ValueError, SynthesisError):  # unstable (no stationary statistics), or no controller
             continue
     return out
 
 
-BOUNDED = ("skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid")
+BOUNDED = ("skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "hinf", "h2")
 # The quarter bus's exact families this test leaves out, and why (test_every_family_is_bounded_or_excluded).
 EXCLUDED = {"passive": "a point of every case below (Table 1's)", "lqr": "the limit itself",
             "preview_lqr": "it sees the road ahead, so it is not causal in the road and the limit does not bind it: "
-                           "it falls below (tests/test_design_preview.py, docs/design.md)",
-            "hinf": "not covered here (a synthesis per design, about 0.6 s)",
-            "h2": "not covered here (a synthesis per design, about 0.04 s)"}
+                           "it falls below (tests/test_design_preview.py, docs/design.md)"}
 
 
 def test_every_family_is_bounded_or_excluded():
@@ -66,6 +67,7 @@ def test_no_design_of_another_family_falls_below_the_lq_limit(family):
             closest = min(closest, ratio)
             assert ratio >= 1.0 - TOLERANCE, (family, weights, ratio)
     assert np.isfinite(closest)
+    print(f"{family}: closest approach {closest:.4f} J*")  # docs/design.md quotes these (pytest -s)
 
 
 def test_the_lqr_is_the_optimum_of_its_own_weights_only():
