@@ -43,4 +43,4 @@ def test_an_unknown_budgets_option_is_one_line_and_exit_2(capsys):
 
     assert budgets.main(["--readme", "--bus"]) == 2
     err = capsys.readouterr()
-    assert err.out == "" and len(err.err.strip().splitlines()) == 1 and "the only option is --readme" in err.err
+    assert err.out == "" and len(err.err.strip().splitlines()) == 1 and "unrecognized arguments: --bus" in err.err

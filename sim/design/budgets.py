@@ -35,17 +35,18 @@ FORCES_N = (1000.0, 2000.0, 5000.0)
 OBJECTIVES = ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n")
 
 
-def _log(low: float, high: float, per_decade: int) -> list[float]:
+def log_grid(low: float, high: float, per_decade: int) -> list[float]:
+    """``per_decade`` log-spaced values a decade from ``low`` to ``high``, both included."""
     return list(np.geomspace(low, high, int(round(math.log10(high / low) * per_decade)) + 1))
 
 
 GRIDS = {
-    "passive": {"c1": _log(100.0, 1e5, 8), "k1": _log(1e4, 4e5, 8)},
-    "skyhook": {"c_sky": _log(100.0, 1e6, 24)},
-    "hybrid": {"c_sky": _log(100.0, 1e6, 8), "c_ground": _log(100.0, 1e5, 8)},
-    "pd": {"kp": _log(100.0, 1e6, 8), "kd": _log(100.0, 1e6, 8)},
-    "pid": {"kp": _log(100.0, 1e6, 4), "ki": _log(100.0, 1e6, 4), "kd": _log(100.0, 1e6, 4)},
-    "lqr": {"travel_ref_m": _log(1e-3, 1.0, 4), "tyre_ref_m": _log(1e-4, 0.1, 3), "force_ref_n": _log(100.0, 1e5, 4)},
+    "passive": {"c1": log_grid(100.0, 1e5, 8), "k1": log_grid(1e4, 4e5, 8)},
+    "skyhook": {"c_sky": log_grid(100.0, 1e6, 24)},
+    "hybrid": {"c_sky": log_grid(100.0, 1e6, 8), "c_ground": log_grid(100.0, 1e5, 8)},
+    "pd": {"kp": log_grid(100.0, 1e6, 8), "kd": log_grid(100.0, 1e6, 8)},
+    "pid": {"kp": log_grid(100.0, 1e6, 4), "ki": log_grid(100.0, 1e6, 4), "kd": log_grid(100.0, 1e6, 4)},
+    "lqr": {"travel_ref_m": log_grid(1e-3, 1.0, 4), "tyre_ref_m": log_grid(1e-4, 0.1, 3), "force_ref_n": log_grid(100.0, 1e5, 4)},
 }
 
 
@@ -84,6 +85,18 @@ def feasible_mask(rms: np.ndarray, config) -> np.ndarray:
     return ok
 
 
+def best_within(rms: np.ndarray, ok: np.ndarray, limits) -> int | None:
+    """The index of the lowest Wk (column 0) among the designs ``ok`` marks feasible whose every
+    (column, limit) of ``limits`` holds, RMS <= limit (1e-12 relative slack: a limit that is a design's
+    own value admits it); None when none does. rms: (designs, objectives)."""
+    chosen = ok.copy()
+    for column, limit in limits:
+        chosen &= rms[:, column] <= limit * (1 + 1e-12)
+    if not chosen.any():
+        return None
+    return int(np.flatnonzero(chosen)[np.argmin(rms[chosen, 0])])
+
+
 def table(config) -> str:
     from sim.design.families import FAMILIES, Context
 
@@ -109,10 +122,10 @@ def table(config) -> str:
                      f"{pid[k, 0]:.4g}, travel {pid[k, 1]:.3g} m) | | | | | |")
         for family, (rms, ok) in best.items():
             cells = []
-            budgets = [(1, passive[k, 1]), (1, pid[k, 1])] + [(3, force) for force in FORCES_N]
-            for column, limit in budgets:
-                chosen = ok[:, k] & (rms[:, k, column] <= limit * (1 + 1e-12))
-                cells.append(f"{rms[chosen, k, 0].min():.4g}" if chosen.any() else "-")
+            budgets = [((1, passive[k, 1]),), ((1, pid[k, 1]),)] + [((3, force),) for force in FORCES_N]
+            for limits in budgets:
+                best_k = best_within(rms[:, k], ok[:, k], limits)
+                cells.append("-" if best_k is None else f"{rms[best_k, k, 0]:.4g}")
             lines.append(f"| {label} | {family} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -167,15 +180,51 @@ def readme_table(config) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    from sim.config import load_config
+PROG = "python -m sim.design.budgets"
 
-    argv = sys.argv[1:] if argv is None else argv
-    if argv not in ([], ["--readme"]):
-        print(f"python -m sim.design.budgets: error: {' '.join(argv)!r}: the only option is --readme", file=sys.stderr)
-        return 2
-    print(readme_table(load_config()) if argv else table(load_config()))
+
+def build_parser():
+    from sim import cli
+
+    parser = cli.ArgumentParser(prog=PROG, description="Equal-budget verdicts on ISO B, C and D at 10, 20, 30 m/s.")
+    parser.add_argument("--vehicle", choices=("quarter_bus", "half_bus", "full_bus"), default="quarter_bus",
+                        help="the bus: sim.design.bus_budgets (default: the quarter bus)")
+    parser.add_argument("--families", help="comma-separated families of the vehicle's grids (default: all)")
+    parser.add_argument("--simulate", action="store_true",
+                        help="instead: the NN as shipped and each family's grid best on ISO C at 20 m/s, simulated "
+                             "in MuJoCo (sim.design.budget_verify)")
+    parser.add_argument("--readme", action="store_true", help="README's table: ISO C at 20 m/s, quarter and full bus")
+    return parser
+
+
+def _run(args) -> int:
+    from sim.config import load_config
+    from sim.design import budget_verify, bus_budgets
+    from sim.errors import ConfigError
+
+    if args.readme and (args.vehicle != "quarter_bus" or args.families or args.simulate):
+        raise ConfigError("--readme: prints the quarter and the full bus's README table; it takes no other option")
+    families = None
+    if args.families is not None:
+        families = bus_budgets.check_families(args.vehicle, [f for f in args.families.split(",") if f] or [""])
+    config = load_config()
+    if args.readme:
+        print(readme_table(config))
+    elif args.simulate:
+        print(budget_verify.report(config, args.vehicle, families))
+    elif args.vehicle == "quarter_bus" and families is None:
+        print(table(config))
+    elif args.vehicle == "quarter_bus":
+        raise ConfigError("--families: the quarter bus's table has every family (it is the docs' table as it stands)")
+    else:
+        print(bus_budgets.table(config, args.vehicle, families))
     return 0
+
+
+def main(argv=None) -> int:
+    from sim import cli
+
+    return cli.run_entry_point(PROG, build_parser(), sys.argv[1:] if argv is None else argv, _run)
 
 
 if __name__ == "__main__":
