@@ -122,6 +122,9 @@ _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
+_BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
+_BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
+_BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
@@ -137,6 +140,7 @@ _DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 
 _DESIGN_NONLINEAR = "python -m sim.design configs/design/quarter_nonlinear.yaml"  # ~10 s of CPU: 14 runs of 20 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
+_DESIGN_ALL_OBJECTIVES = tuple(o.strip("`") for o in _DESIGN_OBJECTIVES)
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
@@ -168,6 +172,7 @@ SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of 
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_BUDGETS_FULL, _BUDGETS_FULL_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
@@ -481,6 +486,21 @@ TABLES = (
           {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
           {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",
                           "RMS force <= 5 kN")}, key_columns=2),
+    # the full bus's nine-road table, and its NN, PID and grid bests on ISO C at 20 m/s (simulated)
+    Table("docs/design.md", "`python -m sim.design.budgets --vehicle full_bus` (`sim/design/bus_budgets.py`", _BUDGETS_FULL,
+          "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},
+          {c: c for c in ("at passive travel", "at passive travel and tyre load", "at PID travel", "RMS force <= 1 kN",
+                          "RMS force <= 2 kN", "RMS force <= 5 kN")}, key_columns=2),
+    Table("docs/design.md", "on line, one network per corner: simulated, 3 seeds of 60 s", _BUDGETS_FULL_SIMULATE,
+          "The paper's PID (exact)", {c: c for c in ("passive bus (Table 1, exact)", "paper's pid (exact)",
+                                                     "nn as shipped (simulated)")}, {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "(**NN's budget (full bus)**", _BUDGETS_FULL_SIMULATE, "at the NN's mean budget",
+          {f: f for f in _BUS_BUDGET_FAMILIES}, {c: c for c in ("at NN travel", "at NN travel and force",
+                                                              "at passive travel", "its parameters there")}),
+    Table("docs/design.md", "3 seeds x 60 s, the 20 kN actuator; \"seeds' exact\" the continuous loop", _BUDGETS_FULL_SIMULATE,
+          "MuJoCo verification of each family's grid best", {f"{f} / `{o}`": f"{f} / `{o}`" for f in _BUS_BUDGET_FAMILIES
+                                                              for o in _DESIGN_ALL_OBJECTIVES},
+          {c: c for c in ("exact", "seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
     Table("docs/design.md", "`python -m sim.design configs/design/full_iso_c.yaml` (1 200 designs", _DESIGN_FULL,
           "| family | trials", {f: f for f in _DESIGN_FULL_FAMILIES},
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
