@@ -221,6 +221,17 @@ FIGURES = (
     Figure("README.md", "and 0.0583 for skyhook (within its range)", "0.0583", _DESIGN, r"^\| skyhook \| (0\.\d+) \| 0\.\d+ \|"),
     Figure("README.md", "against 1.517 for the paper's PID", "1.517", _DESIGN, r"^\| pid, the config's gains \| ([\d.]+) \|"),
     Figure("README.md", "and 0.6582 for the passive bus", "0.6582", _DESIGN, r"^\| passive bus \(Table 1\) \| ([\d.]+) \|"),
+    # README.md: the full bus's nine-road table and the NN on its axes (issue 22)
+    *(Figure("README.md", words, figure, _BUDGETS_FULL, _cell(f"C 20 m/s | {family}", column)) for words, figure, family, column in (
+        ("on C at 20 m/s the per-corner LQR 0.0088", "0.0088", "lqr", 0),
+        ("the whole-vehicle LQR 0.0106", "0.0106", "full_lqr", 0), ("modal skyhook 0.0143", "0.0143", "modal_skyhook", 0),
+        ("skyhook 0.0151 (the skyhook-type", "0.0151", "skyhook", 0),
+        ("modal skyhook leads there (0.115)", "0.115", "modal_skyhook", 3))),
+    Figure("README.md", "1.465 +- 0.031 m/s^2 against the PID's exact", "1.465 +- 0.031", _BUDGETS_FULL_SIMULATE,
+           r"^\| nn as shipped \(simulated\) \| ([\d.]+ \+- [\d.]+) \|"),
+    Figure("README.md", "against the PID's exact 1.505", "1.505", _BUDGETS_FULL_SIMULATE, r"^\| paper's pid \(exact\) \| ([\d.]+) \|"),
+    Figure("README.md", "where the LQR reaches 0.777 within the NN's travel", "0.777", _BUDGETS_FULL_SIMULATE,
+           r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
     Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
            r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
