@@ -164,7 +164,7 @@ RUN_BY_DOC_FIGURES = {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
         "python -m sim.design.budgets", "python -m sim.design.budgets --readme",
-        "python -m sim.design.budgets --vehicle full_bus", "python -m sim.design.budgets --vehicle full_bus --simulate",
+        "python -m sim.design.budgets --vehicle full_bus", "python -m sim.design.budgets --vehicle full_bus --simulate", "python -m sim.design.budgets --simulate",
         "python -m sim.design configs/design/full_power.yaml", "python -m sim.design configs/design/quarter_bump.yaml",
         "python -m sim.design configs/design/quarter_semi_active.yaml",
         "python -m sim.design configs/design/quarter_mpc.yaml",

@@ -14,7 +14,6 @@ Two tables, on the road of the shipped ISO C studies (``configs/design/quarter_i
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -39,23 +38,16 @@ def study_of(vehicle: str):
 
 
 def grid_on_road(context, vehicle: str, family: str) -> tuple[list[dict], np.ndarray]:
-    """(values, rms (designs, objectives)) of ``family``'s stable grid designs on ISO C at 20 m/s."""
+    """(values, rms (designs, objectives)) of ``family``'s stable grid designs on ISO C at 20 m/s: the bus's
+    nine-road grid (``bus_budgets``), or the quarter bus's (``budgets.grid_rms``)."""
     from sim.design import bus_budgets
-    from sim.design.budgets import evaluate as quarter_evaluate
+    from sim.design.budgets import grid_rms
     from sim.design.exact import Road
-    from sim.design.families import FAMILIES
 
-    if vehicle != "quarter_bus":
-        values, rms = bus_budgets.grid_rms(context, family, bus_budgets.bus_grids(vehicle)[family], (ROAD,))
-        return values, rms[:, 0]
-    base, grid = FAMILIES[family].defaults(context.config), GRIDS[family]
-    kept, out = [], []
-    for point in itertools.product(*grid.values()):
-        values = {**base, **dict(zip(grid, point))}
-        rms = quarter_evaluate(context, family, values, [Road(*ROAD)])
-        if rms is not None:
-            kept.append(values), out.append(rms[0])
-    return kept, np.array(out)
+    if vehicle == "quarter_bus":
+        return grid_rms(context, family, GRIDS[family], context.config, Road(*ROAD))
+    values, rms = bus_budgets.grid_rms(context, family, bus_budgets.bus_grids(vehicle)[family], (ROAD,))
+    return values, rms[:, 0]
 
 
 def simulated(study, controller: str) -> tuple[np.ndarray, np.ndarray]:
@@ -81,8 +73,8 @@ def _wk(rms: np.ndarray, index: int | None) -> str:
     return "-" if index is None else f"{rms[index, 0]:.4g}"
 
 
-def report(config, vehicle: str, families=None) -> str:
-    """Both tables (module text). ``config`` is unused beyond the study's own (the shipped default)."""
+def report(vehicle: str, families=None) -> str:
+    """Both tables (module text), on the shipped study's config (``study_of``)."""
     from sim.design import bus_budgets
     from sim.design.families import FAMILIES, context_for
     from sim.design.verify import verify_point
@@ -102,9 +94,11 @@ def report(config, vehicle: str, families=None) -> str:
              "| point | " + " | ".join(f"`{o}`" for o in OBJECTIVES) + " |", "|---|" + "---|" * len(OBJECTIVES),
              "| passive bus (Table 1, exact) | " + " | ".join(f"{v:.4g}" for v in own["passive"]) + " |",
              "| paper's pid (exact) | " + " | ".join(f"{v:.4g}" for v in own["pid"]) + " |",
-             "| nn as shipped (simulated) | " + " | ".join(f"{m:.4g} +- {h:.2g}" for m, h in zip(nn_mean, nn_half)) + " |",
+             "| nn as shipped (simulated) | "
+             + " | ".join(f"{m:.4g} +- {h:.2g}" for m, h in zip(nn_mean, nn_half)) + " |",
              "", f"Best Wk RMS (m/s^2) of each family's feasible grid designs at the NN's mean budget (travel "
-                 f"{nn_mean[1]:.4g} m, force {nn_mean[3]:.4g} N) and at the passive bus's travel ({own['passive'][1]:.4g} m)",
+                 f"{nn_mean[1]:.4g} m, force {nn_mean[3]:.4g} N) and at the passive bus's travel "
+                 f"({own['passive'][1]:.4g} m)",
              "", "| family | at NN travel | at NN travel and force | at passive travel | its parameters there |",
              "|---|---|---|---|---|"]
     verified = []

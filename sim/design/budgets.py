@@ -11,6 +11,11 @@ resolution: a factor 10^(1/8) per gain for the one- and two-gain families, coars
 
     python -m sim.design.budgets
     python -m sim.design.budgets --readme
+    python -m sim.design.budgets --vehicle full_bus [--families skyhook,lqr] [--simulate]
+
+``--vehicle half_bus`` / ``full_bus`` prints the bus's nine-road table (``sim.design.bus_budgets``);
+``--simulate`` the paper's PID, the NN as shipped and each family's grid best on ISO C at 20 m/s in MuJoCo
+(``sim.design.budget_verify``); ``--families`` limits either to some families of the vehicle's grids.
 
 ``--readme`` prints README's compact table instead: ISO C at 20 m/s, the quarter bus and the full bus
 (``sim.design.bus``: the worst seat's Wk, the worst corner's travel, tyre load and force, the coherent
@@ -130,13 +135,13 @@ def table(config) -> str:
     return "\n".join(lines)
 
 
-def _grid_rms(context, family: str, grid: dict, config, road) -> np.ndarray:
-    """(designs, objectives) RMS of ``family``'s stable grid designs on ``road`` (the quarter bus's
-    ``evaluate``, or a ``BusContext``'s own, which checks both loops' stability too)."""
+def grid_rms(context, family: str, grid: dict, config, road) -> tuple[list[dict], np.ndarray]:
+    """(values, rms): ``family``'s stable grid designs and their (designs, objectives) RMS on ``road`` (the
+    quarter bus's ``evaluate``, or a ``BusContext``'s own, which checks both loops' stability too)."""
     from sim.design.families import FAMILIES, Context
 
     base = FAMILIES[family].defaults(config)
-    out = []
+    kept, out = [], []
     for point in itertools.product(*grid.values()):
         values = {**base, **dict(zip(grid, point))}
         if isinstance(context, Context):
@@ -146,8 +151,8 @@ def _grid_rms(context, family: str, grid: dict, config, road) -> np.ndarray:
             rms = context.evaluate(FAMILIES[family], values, [road], OBJECTIVES)
             rms = None if rms is None else np.array([rms[0][o] for o in OBJECTIVES])
         if rms is not None:
-            out.append(rms)
-    return np.array(out)
+            kept.append(values), out.append(rms)
+    return kept, np.array(out)
 
 
 def readme_table(config) -> str:
@@ -159,11 +164,11 @@ def readme_table(config) -> str:
     road = Road("C", 20.0)
     columns, cells = [], {}
     for vehicle, context in (("quarter bus", Context.of(config)), ("full bus", BusContext.of(config, "full_bus"))):
-        passive = _grid_rms(context, "passive", {}, config, road)[0]
+        passive = grid_rms(context, "passive", {}, config, road)[1][0]
         cells[("passive bus (Table 1)", vehicle)] = (f"{passive[0]:.3g}", f"{passive[0]:.3g}")
         grids = {**GRIDS, **(FULL_GRIDS if vehicle == "full bus" else {})}
         for family, grid in grids.items():
-            rms = _grid_rms(context, family, grid, config, road)
+            _, rms = grid_rms(context, family, grid, config, road)
             ok = feasible_mask(rms, config)
             at_passive = ok & (rms[:, 1] <= passive[1] * (1 + 1e-12)) & (rms[:, 2] <= passive[2] * (1 + 1e-12))
             at_force = ok & (rms[:, 3] <= README_FORCE_N)
@@ -211,7 +216,7 @@ def _run(args) -> int:
     if args.readme:
         print(readme_table(config))
     elif args.simulate:
-        print(budget_verify.report(config, args.vehicle, families))
+        print(budget_verify.report(args.vehicle, families))
     elif args.vehicle == "quarter_bus" and families is None:
         print(table(config))
     elif args.vehicle == "quarter_bus":
