@@ -20,6 +20,7 @@ import numpy as np
 from scipy import stats
 
 from sim.design.budgets import GRIDS, OBJECTIVES, best_within, feasible_mask
+from sim.design.summary import verification_table
 
 ROAD = ("C", 20.0)
 STUDIES = {"quarter_bus": "configs/design/quarter_iso_c.yaml", "half_bus": "configs/design/full_iso_c.yaml",
@@ -116,19 +117,5 @@ def report(vehicle: str, families=None) -> str:
     inside = sum(r["inside"] for r in verified)
     second = "sampled exact" if vehicle == "quarter_bus" else "seeds' exact"
     lines += ["", f"MuJoCo verification of each family's grid best at passive travel ({seeds} x {duration:g} s): "
-                  f"{inside} of {len(verified)} simulated values hold the {second} value in their 95 % interval", "",
-              f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 | "
-              f"sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in verified:
-        lines.append(f"| {r['family']} | `{r['objective']}` | {_g(r['exact'], 5)} | {_g(r['sampled_exact'], 5)} | "
-                     f"{_g(r['simulated_mean'], 5)} | {_g(r['ci95_half'], 3)} | {_pc(r['sim_over_exact'])} | "
-                     f"{_pc(r['sim_over_sampled'])} | {'yes' if r['inside'] else 'no'} |")
-    return "\n".join(lines)
-
-
-def _g(value: float, digits: int) -> str:
-    return "-" if not math.isfinite(value) else f"{value:.{digits}g}"
-
-
-def _pc(value: float) -> str:
-    return "-" if not math.isfinite(value) else f"{value * 100:+.2f} %"
+                  f"{inside} of {len(verified)} simulated values hold the {second} value in their 95 % interval", ""]
+    return "\n".join(lines + verification_table(verified, second))

@@ -102,12 +102,18 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
         sampled = sorted({r["family"] for r in verification if FAMILIES[r["family"]].sampled_only})
         search = "the search's continuous value" + (f"; {', '.join(sampled)}'s the 1 kHz loop's" if sampled else "")
         lines += ["", f"MuJoCo verification: {inside} of {len(verification)} simulated values hold {held} in their "
-                  f"95 % interval (verification.csv; exact: {search}):", "",
-                  f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 "
-                  f"| sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
-        for r in verification:
-            lines.append(f"| {r['family']} | `{r['objective']}` | {_cell(r['exact'], 5)} | {_cell(r['sampled_exact'], 5)} "
-                         f"| {_cell(r['simulated_mean'], 5)} | {_cell(r['ci95_half'], 3)} | "
-                         f"{_percent(r['sim_over_exact'])} | {_percent(r['sim_over_sampled'])} | "
-                         f"{'yes' if r['inside'] else 'no'} |")
+                  f"95 % interval (verification.csv; exact: {search}):", ""] + verification_table(verification, second)
     return "\n".join(lines) + "\n"
+
+
+def verification_table(verification: list[dict], second: str) -> list[str]:
+    """The lines of the verification's table (``verify.verify_point``'s rows; ``second``: the name of the
+    reference the interval is checked against, "sampled exact" or "seeds' exact")."""
+    lines = [f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 "
+             f"| sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in verification:
+        lines.append(f"| {r['family']} | `{r['objective']}` | {_cell(r['exact'], 5)} | {_cell(r['sampled_exact'], 5)} "
+                     f"| {_cell(r['simulated_mean'], 5)} | {_cell(r['ci95_half'], 3)} | "
+                     f"{_percent(r['sim_over_exact'])} | {_percent(r['sim_over_sampled'])} | "
+                     f"{'yes' if r['inside'] else 'no'} |")
+    return lines
