@@ -63,6 +63,7 @@ def test_the_half_bus_has_no_roll_gain_and_the_full_bus_grids_have_the_coupled_f
     (["--vehicle", "half_bus", "--families", "sa_skyhook"], "'sa_skyhook': has no grid on the half_bus"),
     (["--families", "full_lqr"], "'full_lqr': has no grid on the quarter_bus"),
     (["--vehicle", "tram"], "argument --vehicle: invalid choice: 'tram'"),
+    (["--families", "lqr"], "--families: takes --simulate or a bus"),
     (["--readme", "--vehicle", "full_bus"], "--readme: prints the quarter and the full bus's README table"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, words):

@@ -220,7 +220,8 @@ def _run(args) -> int:
     elif args.vehicle == "quarter_bus" and families is None:
         print(table(config))
     elif args.vehicle == "quarter_bus":
-        raise ConfigError("--families: the quarter bus's table has every family (it is the docs' table as it stands)")
+        raise ConfigError("--families: takes --simulate or a bus (--vehicle half_bus, full_bus); the quarter bus's "
+                          "table has every family")
     else:
         print(bus_budgets.table(config, args.vehicle, families))
     return 0
