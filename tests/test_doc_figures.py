@@ -122,6 +122,10 @@ _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
+_BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
+_BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
+_BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quarter bus's 21 runs of 60 s
+_BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
 _DESIGN_FULL = "python -m sim.design configs/design/full_iso_c.yaml"  # ~4 min
@@ -137,6 +141,7 @@ _DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 
 _DESIGN_NONLINEAR = "python -m sim.design configs/design/quarter_nonlinear.yaml"  # ~10 s of CPU: 14 runs of 20 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
+_DESIGN_ALL_OBJECTIVES = tuple(o.strip("`") for o in _DESIGN_OBJECTIVES)
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
@@ -168,6 +173,7 @@ SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of 
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
+SLOW |= {_BUDGETS_FULL, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~13 min: 15 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
@@ -216,6 +222,17 @@ FIGURES = (
     Figure("README.md", "and 0.0583 for skyhook (within its range)", "0.0583", _DESIGN, r"^\| skyhook \| (0\.\d+) \| 0\.\d+ \|"),
     Figure("README.md", "against 1.517 for the paper's PID", "1.517", _DESIGN, r"^\| pid, the config's gains \| ([\d.]+) \|"),
     Figure("README.md", "and 0.6582 for the passive bus", "0.6582", _DESIGN, r"^\| passive bus \(Table 1\) \| ([\d.]+) \|"),
+    # README.md: the full bus's nine-road table and the NN on its axes (issue 22)
+    *(Figure("README.md", words, figure, _BUDGETS_FULL, _cell(f"C 20 m/s | {family}", column)) for words, figure, family, column in (
+        ("on C at 20 m/s the per-corner LQR 0.0088", "0.0088", "lqr", 0),
+        ("the whole-vehicle LQR 0.0106", "0.0106", "full_lqr", 0), ("modal skyhook 0.0143", "0.0143", "modal_skyhook", 0),
+        ("skyhook 0.0151 (the skyhook-type", "0.0151", "skyhook", 0),
+        ("modal skyhook leads there (0.115)", "0.115", "modal_skyhook", 3))),
+    Figure("README.md", "1.465 +- 0.031 m/s^2 against the PID's exact", "1.465 +- 0.031", _BUDGETS_FULL_SIMULATE,
+           r"^\| nn as shipped \(simulated\) \| ([\d.]+ \+- [\d.]+) \|"),
+    Figure("README.md", "against the PID's exact 1.505", "1.505", _BUDGETS_FULL_SIMULATE, r"^\| paper's pid \(exact\) \| ([\d.]+) \|"),
+    Figure("README.md", "where the LQR reaches 0.777 within the NN's travel", "0.777", _BUDGETS_FULL_SIMULATE,
+           r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
     Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
            r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
@@ -481,6 +498,31 @@ TABLES = (
           {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")},
           {c: c for c in ("at passive travel", "at PID travel", "RMS force <= 1 kN", "RMS force <= 2 kN",
                           "RMS force <= 5 kN")}, key_columns=2),
+    # the quarter bus's grid bests and the NN on ISO C at 20 m/s, simulated
+    Table("docs/design.md", "travel as the study's verification does, against the 1 kHz sampled loop's exact value", _BUDGETS_SIMULATE,
+          "at the NN's mean budget", {f: f for f in _DESIGN_FAMILIES if f != "groundhook"},
+          {c: c for c in ("at NN travel", "at NN travel and force", "at passive travel", "its parameters there")}),
+    Table("docs/design.md", "MuJoCo verification of each family's grid best at passive travel (3 x 60 s): 23 of 24",
+          _BUDGETS_SIMULATE,
+          "MuJoCo verification of each family's grid best", {f"{f} / `{o}`": f"{f} / `{o}`"
+                                                              for f in _DESIGN_FAMILIES if f != "groundhook"
+                                                              for o in _DESIGN_ALL_OBJECTIVES},
+          {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
+    # the full bus's nine-road table, and its NN, PID and grid bests on ISO C at 20 m/s (simulated)
+    Table("docs/design.md", "`python -m sim.design.budgets --vehicle full_bus` (`sim/design/bus_budgets.py`", _BUDGETS_FULL,
+          "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},
+          {c: c for c in ("at passive travel", "at passive travel and tyre load", "at PID travel", "RMS force <= 1 kN",
+                          "RMS force <= 2 kN", "RMS force <= 5 kN")}, key_columns=2),
+    Table("docs/design.md", "on line, one network per corner: simulated, 3 seeds of 60 s", _BUDGETS_FULL_SIMULATE,
+          "The paper's PID (exact)", {c: c for c in ("passive bus (Table 1, exact)", "paper's pid (exact)",
+                                                     "nn as shipped (simulated)")}, {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "(**NN's budget (full bus)**", _BUDGETS_FULL_SIMULATE, "at the NN's mean budget",
+          {f: f for f in _BUS_BUDGET_FAMILIES}, {c: c for c in ("at NN travel", "at NN travel and force",
+                                                              "at passive travel", "its parameters there")}),
+    Table("docs/design.md", "3 seeds x 60 s, the 20 kN actuator; \"seeds' exact\" the continuous loop", _BUDGETS_FULL_SIMULATE,
+          "MuJoCo verification of each family's grid best", {f"{f} / `{o}`": f"{f} / `{o}`" for f in _BUS_BUDGET_FAMILIES
+                                                              for o in _DESIGN_ALL_OBJECTIVES},
+          {c: c for c in ("exact", "seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
     Table("docs/design.md", "`python -m sim.design configs/design/full_iso_c.yaml` (1 200 designs", _DESIGN_FULL,
           "| family | trials", {f: f for f in _DESIGN_FULL_FAMILIES},
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
