@@ -97,12 +97,16 @@ def test_a_bus_sweep_gives_what_sim_run_gives_and_designs_on_the_nominal_bus(tmp
         assert sim_run.main(argv) == 0
         alone = json.loads((where / "metrics.json").read_text())["metrics"]
         designed_here = run_fast_bus_episode(run.config, build_bus_controller(run.design, run.controller))
-        for name in names:  # bit for bit
-            assert row[name] == designed_here.metrics[name] or (np.isnan(row[name]) and designed_here.metrics[name] is None)
+        # Bit for bit; the whole-vehicle modal_skyhook and full_lqr run in the compiled batched loop by their
+        # matrices (sim.batch.vehicle_law), whose products are summed in another order: to 1e-12 relative.
+        rel = 1e-12 if row["scheme"] == "coupled" else 0.0
+        same = lambda got, value: (np.isnan(got) and value is None) or got == pytest.approx(value, rel=rel, abs=0.0)  # noqa: E731
+        for name in names:
+            assert same(row[name], designed_here.metrics[name]), name
         if row["nominal_plant"] or row["scheme"] == "decoupled":
             # sim.run on the same config: the same controller (a decoupled one's parameters never
-            # depend on the bus), so the same numbers, bit for bit.
-            assert all(row[n] == alone[n] or (np.isnan(row[n]) and alone[n] is None) for n in names), run.controller
+            # depend on the bus), so the same numbers.
+            assert all(same(row[n], alone[n]) for n in names), run.controller
         else:
             # sim.run designs the coupled controller on the bus it is given (the loaded one); the
             # sweep designs it on the nominal bus and runs it on the loaded one: they differ.

@@ -20,7 +20,7 @@ from sim.batch.eligibility import Fallback
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller, run_episode
 from sim.suite.fast_episode import run_fast_bus_episode
-from sim.suite.layout import OBSERVATIONS
+from sim.suite.layout import OBSERVATIONS, body_observation_names
 from sim.suite.tasks import load_task
 from tests.test_batch_physics import _plants
 
@@ -287,3 +287,97 @@ def _each_copy_is_the_episode(config, plants, controller, road, results):
                 assert result.metrics[name] is None, name
             else:
                 assert result.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+
+
+# -- the whole-vehicle controllers on the half and full bus (sim.batch.vehicle_law) ----------------------
+
+_WHOLE_VEHICLE = ["modal_skyhook", "roll_skyhook", "full_lqr"]
+_BUS_LIMIT = 500.0  # N: every one of them reaches it on both roads within the 0.35 s (peaks 630-3900 N unlimited)
+
+
+def _bus_controller_config(vehicle, controller, limit, extra=()):
+    sets = [f"run.vehicle={vehicle}", f"actuator.force_limit_n={'null' if limit is None else limit}", *extra]
+    return load_config(None, sets)
+
+
+@pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
+@pytest.mark.parametrize("controller", [*_WHOLE_VEHICLE, "full_lqr-gyro"])
+@pytest.mark.parametrize("vehicle", ["full_bus", "half_bus"])
+def test_the_vehicle_law_gives_the_whole_vehicle_controllers_own_forces(vehicle, controller, limit):
+    """Random observations of 3 copies (every corner and the body) through each copy's own controller's
+    ``__call__`` and through the compiled law: to 1e-12 of the largest force (the law's products are
+    summed in another order); the clipped case saturates, so the law's last forces are the clipped ones."""
+    name, _, variant = controller.partition("-")
+    if variant and vehicle == "half_bus":
+        pytest.skip("roll_angle: gyro is a full-bus option (the half bus has no roll)")
+    extra = ["controllers.full_lqr.roll_angle=gyro"] if variant else []
+    config = _bus_controller_config(vehicle, name, limit, extra)
+    copies = 3
+    pythons = [build_bus_controller(config, name, vehicle) for _ in range(copies)]
+    code, gains = compiled_loop.law_of(pythons[0])
+    assert code == compiled_loop.VEHICLE
+    corners, body_names = pythons[0].corners, body_observation_names(vehicle)
+    p = len(corners)
+    memory = compiled_loop.memory_for((code, gains), copies, p)
+    rng = np.random.default_rng(11)
+    station_scales = np.array([0.02, 0.3, 3.0, 0.05, 30.0, 0.5])[:, None]
+    body_scales = {"heave": 0.02, "heave_velocity": 0.05, "pitch": 0.01, "pitch_rate": 0.05, "roll": 0.01,
+                   "roll_rate": 0.05}
+    body_scale = np.array([body_scales.get(key, 1.0) for key in body_names])[:, None]
+    expected, got, force = [], [], np.empty(copies * p)
+    for _ in range(300):
+        observed = rng.normal(size=(6, copies * p)) * station_scales
+        body = rng.normal(size=(len(body_names), copies)) * body_scale
+        forces = []
+        for i, python in enumerate(pythons):
+            observation = {key: observed[k, i * p:(i + 1) * p] for k, key in enumerate(OBSERVATIONS)}
+            observation.update({key: body[r, i] for r, key in enumerate(body_names)})
+            forces.append(np.asarray(python(observation), dtype=float))
+        expected.append(np.concatenate(forces))
+        compiled_loop.law_with_body(code, gains, memory, np.nan if limit is None else limit, observed, body, force)
+        got.append(force.copy())
+    expected, got = np.array(expected), np.array(got)
+    if limit is not None:
+        assert (np.abs(expected) == limit).mean() > 0.02  # the clip was reached, often
+    assert np.abs(got - expected).max() <= _TOLERANCE * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("limit", [_BUS_LIMIT, None], ids=["limited", "unlimited"])
+@pytest.mark.parametrize("road", ["pothole", "iso"])
+@pytest.mark.parametrize("controller", _WHOLE_VEHICLE)
+@pytest.mark.parametrize("vehicle", ["full_bus", "half_bus"])
+def test_the_compiled_bus_loop_gives_the_whole_vehicle_controllers_episode_loop(vehicle, controller, road, limit,
+                                                                              monkeypatch):
+    """Each copy against ``sim.run``'s episode loop (the controller designed on the design bus, as each run alone):
+    every trace column to 1e-12 of its peak, every metric to 1e-12 relative; the wrong body rate (pitch for
+    roll, heave for pitch) in the gather fails it (checked by hand)."""
+    base, configs = _bus_configs(vehicle)
+    limited = lambda config: config.replace(actuator=dataclasses.replace(config.actuator, force_limit_n=limit))  # noqa: E731
+    base, configs = limited(base), [limited(config) for config in configs]
+    ran = []
+    real = compiled_loop.run_body
+    monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
+    compiled = batched.BatchedEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle).run_batched()
+    assert ran == [1]  # the compiled loop ran, no copy alone
+    alone = [run_fast_bus_episode(config, build_bus_controller(base, controller, vehicle), road, 0, vehicle)
+             for config in configs]
+    _assert_close(compiled, alone)
+    forces = np.abs(np.array([result.trace.to_array()[:, [c.startswith("F_") for c in result.trace.columns]]
+                              for result in alone]))
+    if limit is not None:
+        assert (forces == limit).any()  # the clip was reached
+    else:
+        assert forces.max() > _BUS_LIMIT  # and where unlimited, passed
+
+
+def test_the_whole_vehicle_controllers_that_are_not_linear_keep_the_episode_loop():
+    config = _bus_controller_config("full_bus", "modal_skyhook", 3000.0,
+                                    ["controllers.modal_skyhook.saturation=forces"])
+    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "modal_skyhook"))
+    assert law is None and reason == ("modal_skyhook: saturation forces (a box-constrained least squares each "
+                                      "step, not a linear law)")
+    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "nn_coupled"))
+    assert law is None and "nn_coupled: its law is not compiled" in reason
+    base, configs = _bus_configs("half_bus")
+    with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no Python batched loop
+        batched.BatchedEpisodes(configs, base, "full_lqr", ["pothole"] * 3, [0] * 3, "half_bus").run_batched(False)

@@ -66,9 +66,18 @@ BUS_PLANTS = "  - name: nominal\n  - name: mass\n    mass_kg: {values: [-0.2, 0.
 
 
 def test_the_bus_integrator_and_a_single_run(tmp_path):
-    bus = _plans(_sweep(tmp_path, ["pid", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS))
+    bus = _plans(_sweep(tmp_path, ["pid", "full_lqr", "roll_skyhook", "nn_coupled"], vehicle="full_bus", road="bump",
+                        plants=BUS_PLANTS))
     assert bus["pid"] == (COMPILED, "law PID")
-    assert bus["full_lqr"][0] == ALONE and "whole-vehicle" in bus["full_lqr"][1]
+    assert bus["full_lqr"] == (COMPILED, "law linear state space (full_lqr: gain and 4 tyre estimators)")
+    assert bus["roll_skyhook"] == (COMPILED, "law linear state space (roll_skyhook: static gain through pinv(T))")
+    assert bus["nn_coupled"] == (ALONE, "nn_coupled: a whole-vehicle controller, not linear (of these only "
+                                        "modal_skyhook, roll_skyhook, full_lqr batch, compiled by their matrices)")
+    boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], vehicle="half_bus", road="bump", plants=BUS_PLANTS,
+                          base="controllers: {modal_skyhook: {saturation: accelerations}}\n"))
+    assert boxed["modal_skyhook"] == (ALONE, "modal_skyhook: a whole-vehicle controller whose law is not compiled "
+                                             "(modal_skyhook: saturation accelerations (a box-constrained least "
+                                             "squares each step, not a linear law))")
     euler = _plans(_sweep(tmp_path, ["pid"], vehicle="full_bus", road="bump", plants=BUS_PLANTS,
                           base="simulation: {integrator: Euler}\n"))
     assert euler["pid"] == (ALONE, "integrator Euler (the bus's batched loop is RK4)")
@@ -107,14 +116,15 @@ def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):
 
 
 def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "full_lqr"], vehicle="full_bus", road="bump", plants=BUS_PLANTS)
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "full_lqr", "nn_coupled"], vehicle="full_bus", road="bump",
+                  plants=BUS_PLANTS)
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     planned = {}
-    for line in capsys.readouterr().err.splitlines()[1:4]:
+    for line in capsys.readouterr().err.splitlines()[1:5]:
         name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": COMPILED, "nn_coupled": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 

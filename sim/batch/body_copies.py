@@ -40,6 +40,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from controllers.coupled import is_coupled
 from controllers.decoupled import Decoupled
 from sim.batch import compiled_loop
 from sim.batch import metrics as batch_metrics
@@ -50,7 +51,7 @@ from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
 from sim.suite.layout import drive_road_plates
 from sim.suite.trace import BusTrace
-from sim.suite.episode import build_controller
+from sim.suite.episode import build_bus_controller, build_controller
 
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
@@ -157,16 +158,28 @@ class BodyCopies:
         self.timestep = model.opt.timestep
         self.plate_arrays = self._plates()
         self._plate_roads = _PlateRoads(self.roads_by_group, self.road_of_copy)
-        gathers = [layout._corner_gather for layout in self.layouts]  # noqa: SLF001
+        # Every observation's gather (the corners', then the body's: what run_body reads), and the corners' alone.
+        gathers = [layout._obs_gather for layout in self.layouts]  # noqa: SLF001
         for g in gathers[1:]:
             if any(not np.array_equal(g[k], gathers[0][k]) for k in (0, 1, 3)):
                 raise Fallback("the copies' observation addresses differ")
-        self.gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
-                        np.stack([g[4] for g in gathers]))
+        self.observation_gather = (gathers[0][0], gathers[0][1], np.stack([g[2] for g in gathers]), gathers[0][3],
+                                   np.stack([g[4] for g in gathers]))
+        station_entries = 6 * len(corners)
+        self.gather = tuple(g[..., :station_entries] for g in self.observation_gather)
         self._source = np.empty((n, 3 * self.nq + self.ns + 2))
         self._source[:, -2:] = (0.0, 1.0)
-        controller = Decoupled(lambda: build_controller(self.design, self.controller_name),
-                               tuple(f"{i}.{c}" for i in range(n) for c in corners), True, self.controller_name)
+        if is_coupled(self.controller_name):  # one controller of the design bus, its law compiled for every copy
+            controller = inner = build_bus_controller(self.design, self.controller_name, self.vehicle)
+            law = compiled_loop.law_of(inner) if compiled else None
+            if law is None or law[0] != compiled_loop.VEHICLE:
+                raise Fallback(f"{self.controller_name}: a whole-vehicle controller runs batched only in the "
+                               "compiled loop, as a linear state-space law")
+        else:
+            controller = Decoupled(lambda: build_controller(self.design, self.controller_name),
+                                   tuple(f"{i}.{c}" for i in range(n) for c in corners), True, self.controller_name)
+            inner = controller.controllers[0]
+            law = compiled_loop.law_of(inner) if compiled else None
         controller.reset()
         started, cpu_started = time.perf_counter(), time.process_time()
         mujoco.mj_resetData(model, data)
@@ -180,9 +193,9 @@ class BodyCopies:
         force_actuator = np.concatenate([np.arange(self.nu)[layout.force_actuator] + i * self.nu
                                          for i, layout in enumerate(self.layouts)])
         before = int(sum(data.warning.number.tolist()))
-        inner = controller.controllers[0]
-        law = compiled_loop.law_of(inner) if compiled else None
         mj = compiled_loop.mujoco_functions() if law is not None else None
+        if mj is None and is_coupled(self.controller_name):
+            raise Fallback("MuJoCo's C functions of the bus's step not found in the bindings' library")
         sources = np.empty((self.steps, n, self.layouts[0].trace_source_width))  # each step's trace sources
         sources[:, :, -2:] = (0.0, 1.0)
         if mj is not None:

@@ -5,7 +5,10 @@ Passive, the PID family, the sky/ground dampers and the linear state-space laws 
 full_lqr by their matrices), each only in its library form: a subclass that changes
 ``__call__``, ``reset`` or ``clip`` keeps the Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
-controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law``).
+controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law``). On the half and
+full bus the whole-vehicle modal_skyhook, roll_skyhook and full_lqr are ``VEHICLE`` laws
+(``sim.batch.vehicle_law``: every corner and the body in, every corner's force out), which
+``law_with_body`` runs.
 """
 
 from __future__ import annotations
@@ -14,11 +17,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels
+from sim.batch import linear_law, loop_kernels, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR = 0, 1, 2, 3
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE = 0, 1, 2, 3, 4
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -52,20 +55,43 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
+    matrices, reason = vehicle_law.matrices_and_reason(controller)
+    if matrices is not None:
+        return (VEHICLE, vehicle_law.pack(matrices)), reason
+    if reason:
+        return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
                   "dampers and the linear state-space laws of sim/batch/linear_law.py are)")
 
 
-def memory_for(controller_law: tuple[int, np.ndarray], copies: int) -> np.ndarray:
-    """The zeroed state ``law`` keeps for ``copies`` copies (or corners), a column each."""
+def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
+    """The zeroed state ``law`` keeps for ``copies`` copies of ``corners`` corners, a column each
+    corner (a ``VEHICLE`` law: each copy)."""
     code, gains = controller_law
-    return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies))
+    if code == VEHICLE:
+        return np.zeros((vehicle_law.memory_width(gains), copies))
+    return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
 def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
     """Whether ``law`` reads the accelerometers (rows 2 and 4 of its observations)."""
     code, gains = controller_law
     return code == LINEAR and linear_law.needs_accelerations(gains)
+
+
+@cached_njit
+def law_with_body(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
+    """``law``, and a ``VEHICLE`` law, which also reads ``body`` (the body's observations, a column per
+    copy); ``force`` has the corners of each copy in turn, the clip and the last forces as ``law``'s."""
+    if code != VEHICLE:
+        law(code, gains, memory, limit, observed, force)
+        return
+    vehicle_law.step(gains, memory, observed, body, force)
+    corners = int(gains[1])
+    last = int(gains[0])  # memory's rows: z, then the last forces
+    for f in range(force.shape[0]):
+        force[f] = loop_kernels.clip(force[f], limit)
+        memory[last + f % corners, f // corners] = force[f]
 
 
 @cached_njit

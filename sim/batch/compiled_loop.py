@@ -24,7 +24,8 @@ the linear law to rounding, ``sim.batch.linear_law``):
   parts (checks, ``mj_forwardSkip`` of the acceleration stage with the new force,
   ``mj_RungeKutta``), the forward pass's position and velocity stages kept.
 - ``run_body``, the half and full bus (the lean loop's step, ``sim.suite.fast_episode``): every
-  corner's observation gathered (``StationLayout.corner_observations_of``), the forces bounded,
+  corner's observation gathered (``StationLayout.corner_observations_of``; for a whole-vehicle law,
+  ``sim.batch.vehicle_law``, the body's too, as ``StationLayout.observations_of``), the forces bounded,
   the acceleration stage, the trace's sources recorded, the checks, ``mj_RungeKutta``, the other
   physics steps, the drive and ``mj_forward`` for the next observation; a non-finite force or a
   warning returns its code, and the chunk runs alone (``sim.batch.batched``).
@@ -40,10 +41,10 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import loop_kernels
+from sim.batch import loop_kernels, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, law, law_and_reason, law_of,  # noqa: F401
-                                     memory_for, needs_accelerations)
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, VEHICLE, law, law_and_reason,  # noqa: F401
+                                     law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
@@ -58,6 +59,7 @@ _ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)  # mj_forwardSkip from he
 # two velocities; a law that reads the accelerometers (``needs_accelerations``) all six.
 _OBSERVED = np.array([0, 1, 3, 5])
 _ALL_OBSERVED = np.arange(6)
+_NONE = np.zeros(0, dtype=np.int64)  # no body observation (a station law)
 
 
 def mujoco_functions() -> np.ndarray | None:
@@ -248,22 +250,35 @@ def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b,
 
 
 @cached_njit
+def _observe_body(body, rows, first, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
+    """The body observations ``rows`` (entries first + row of the gather, as ``_observe``'s) of every copy."""
+    for row in rows:
+        e = first + row
+        for i in range(x.shape[0]):
+            value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                     - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+            body[row, i] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
+
+
+@cached_njit
 def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit, force_limit, steps, sub_steps, h,
                   times, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
                   force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
-                  a, b, x, cc, y, sources, kinds):  # pragma: no cover - compiled
+                  a, b, x, cc, y, sources, kinds, corners, body, body_rows):  # pragma: no cover - compiled
     """The loop of ``BodyCopies._python_loop``; returns (DONE, steps) or (why, step) for a Fallback.
     Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
-    in step order, where the trace's own layout (a column per line) measured 1.7 times slower."""
+    in step order, where the trace's own layout (a column per line) measured 1.7 times slower. The
+    gather (a, b, x, cc, y) is the station observations', then the body's (``body_rows`` of them are
+    read into ``body``, for a ``VEHICLE`` law)."""
     n = sources.shape[1]
-    corners = x.shape[1] // 6
     total = n * corners
     observed = np.zeros((6, total))
     forces = np.empty(total)
     j = 0  # physics steps done
     for step in range(steps):
         _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, cc, y)
-        law(code, gains, memory, controller_limit, observed, forces)
+        _observe_body(body, body_rows, 6 * corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, cc, y)
+        law_with_body(code, gains, memory, controller_limit, observed, body, forces)
         for f in range(total):
             if not np.isfinite(forces[f]):
                 return NON_FINITE_FORCE, step
@@ -315,12 +330,17 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
     times, heights, rates, ahead = road_tables([road.roads for road in episodes.roads_by_group], data.time, h,
                                                physics_steps)
     road_dof, wheel_dof, actuator, length, k, c, mass = episodes.plate_arrays
-    a, b, x, cc, y = episodes.gather
+    a, b, x, cc, y = episodes.observation_gather
     code, gains = controller_law
     corners = len(episodes.layouts[0].corners)
+    body_names = len(a) - 6 * corners
+    if code == VEHICLE:
+        kinds, body_rows = vehicle_law.used_inputs(gains, corners, body_names)
+    else:
+        kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
     status, _ = _body_episode(
         mj, model._address, data._address, code, gains,  # noqa: SLF001
-        memory_for(controller_law, episodes.n_copies * corners),
+        memory_for(controller_law, episodes.n_copies, corners),
         np.nan if controller_limit is None else float(controller_limit),
         np.nan if episodes.force_limit is None else float(episodes.force_limit), episodes.steps,
         episodes.n_sub_steps, h, times, heights, rates, ahead, episodes.road_of_copy.astype(np.int64),
@@ -329,7 +349,7 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
         force_actuator.astype(np.int64), data.qpos, data.qvel, data.qacc, data.sensordata, data.ctrl,
         data.warning.number, warnings_before, episodes.nq, episodes.ns,
         *(np.ascontiguousarray(v) for v in (a.astype(np.int64), b.astype(np.int64), x, cc.astype(np.int64), y)),
-        sources, _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED)
+        sources, kinds, corners, np.zeros((body_names, episodes.n_copies)), body_rows)
     if status == DONE and data.time != times[-1]:
         raise Fallback(f"data.time {data.time!r} after {physics_steps} steps, the road table has {times[-1]!r}")
     return status

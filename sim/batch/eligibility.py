@@ -17,11 +17,11 @@ COMPILED = "compiled batched loop"
 BATCHED = "batched loop"
 ALONE = "episode loop, one run at a time"
 
-# The whole-vehicle controllers whose law on the quarter bus's one station is linear
-# (``sim.batch.linear_law``): they run there in the compiled batched loop, by their matrices, and
-# nowhere else batched (the Python batched loop calls a controller on arrays of copies, which a
-# whole-vehicle controller does not take).
-COMPILED_ON_ONE_STATION = ("modal_skyhook", "roll_skyhook", "full_lqr")
+# The whole-vehicle controllers whose law is linear (on the quarter bus's one station
+# ``sim.batch.linear_law``, on the half and full bus ``sim.batch.vehicle_law``): they run in the
+# compiled batched loop, by their matrices, and in no other batched loop (the Python batched loop
+# calls a controller on arrays of copies, which a whole-vehicle controller does not take).
+COMPILED_WHOLE_VEHICLE = ("modal_skyhook", "roll_skyhook", "full_lqr")
 
 # Runs per (controller, loop) that this process has run: what the loops actually took, which the
 # tests hold against the printed plan (a local worker's or a dask worker's own count is its own).
@@ -36,8 +36,8 @@ class Fallback(ValueError):
 
 def batch_reason(config: Config, controller: str) -> str | None:
     """Why ``controller`` cannot run in a batched model of ``config``'s vehicle, or None when it can:
-    a vectorised controller (``Controller.vectorised``; on the bus a decoupled one, run per corner;
-    on the quarter bus also the whole-vehicle ``COMPILED_ON_ONE_STATION``, compiled only)
+    a vectorised controller (``Controller.vectorised``; on the bus a decoupled one, run per corner),
+    or a whole-vehicle one of ``COMPILED_WHOLE_VEHICLE`` (compiled only),
     on the linear plant (``nonlinear_switches``: stops and lift-off would couple the copies' solver,
     and the semi-active damper and the nonlinear springs and dampers are elements the batched copies
     do not build), with an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored
@@ -50,8 +50,9 @@ def batch_reason(config: Config, controller: str) -> str | None:
     from sim.suite.realism import Realism
 
     if is_coupled(controller):  # the lean loop, run by run, unless the compiled loop takes its matrices
-        if config.run.vehicle != "quarter_bus" or controller not in COMPILED_ON_ONE_STATION:
-            return f"{controller}: a whole-vehicle controller (one station, not per corner)"
+        if controller not in COMPILED_WHOLE_VEHICLE:
+            return (f"{controller}: a whole-vehicle controller, not linear (of these only "
+                    f"{', '.join(COMPILED_WHOLE_VEHICLE)} batch, compiled by their matrices)")
     else:
         try:
             vectorised = bool(getattr(controllers.controller_class(controller), "vectorised", False))

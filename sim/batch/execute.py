@@ -92,12 +92,18 @@ def plan(chunk: Sequence[Run]) -> tuple[str, str]:
         if law is None and is_coupled(first.controller):  # heave_copies: compiled only
             return ALONE, f"{first.controller}: a whole-vehicle controller whose law is not compiled ({reason})"
     else:
-        from sim.suite.episode import build_controller
+        from sim.suite.episode import build_bus_controller, build_controller
 
-        # the bus's batched loop runs one vectorised instance over every corner of every copy
-        law, reason = compiled_loop.law_and_reason(build_controller(first.design, first.controller))
+        # the bus's batched loop runs one vectorised instance over every corner of every copy; a whole-vehicle
+        # controller, built for the design bus, runs there compiled only
+        coupled = is_coupled(first.controller)
+        law, reason = compiled_loop.law_and_reason(
+            build_bus_controller(first.design, first.controller, first.vehicle) if coupled
+            else build_controller(first.design, first.controller))
         if law is not None and compiled_loop.mujoco_functions() is None:
             law, reason = None, "MuJoCo's C functions of the bus's step not found in the bindings' library"
+        if law is None and coupled:  # body_copies: compiled only
+            return ALONE, f"{first.controller}: a whole-vehicle controller whose law is not compiled ({reason})"
     return (BATCHED, reason) if law is None else (COMPILED, reason)
 
 
