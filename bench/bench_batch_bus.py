@@ -10,7 +10,9 @@ On one core, in this process, ``--repeat`` times in turn:
   physics ran;
 - batched: ``BatchedEpisodes.run_batched`` of the same copies (the loop, the controller, the trace,
   the metrics; the environments and the model are built before the clock starts; the compiled loop
-  where the controller's law is compiled, and with ``--python-loop`` the Python loop it had before);
+  where the controller's law is compiled, and with ``--python-loop`` the Python loop it had before;
+  a whole-vehicle controller, ``--controller full_lqr``, ``modal_skyhook``, ``roll_skyhook``, has no
+  Python batched loop: before its compiled law it ran one episode at a time, the chunked path);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
   took before (each episode's environment included, as the sweep's chunk pays it).
 
@@ -76,6 +78,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.copies < 1 or args.repeat < 1 or not args.duration > 0:
         parser.error("--copies and --repeat must be >= 1, --duration > 0")
+    from controllers.coupled import is_coupled
+
+    if args.python_loop and is_coupled(args.controller):
+        parser.error(f"--python-loop: {args.controller} is a whole-vehicle controller, which has no Python batched "
+                     "loop (it runs compiled or one episode at a time: the chunked figure)")
 
     from sim.batch.batched import BatchedEpisodes
     from sim.config import load_config
@@ -87,6 +94,7 @@ def main(argv=None) -> int:
     n = args.copies
     roads, seeds = [args.road] * n, [0] * n
     figures = {"ceiling": [], "batched": [], "chunked": []}
+    load_before = os.getloadavg()[0]  # the machine's load: on a shared one the wall figures hold others' work
     for _ in range(args.repeat):
         episodes = BatchedEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
         model, data = episodes.copies.model, mujoco.MjData(episodes.copies.model)
@@ -107,7 +115,8 @@ def main(argv=None) -> int:
         figures["chunked"].append(_timed(chunked))
     print(f"{n} x {args.vehicle}, {args.controller} on {args.road}, {args.duration:g} s episodes "
           f"({episodes.copies.steps} control steps, {physics_steps} physics steps), "
-          f"{'Python' if args.python_loop else 'compiled where the law is'} loop, median of {args.repeat}:")
+          f"{'Python' if args.python_loop else 'compiled where the law is'} loop, median of {args.repeat}, "
+          f"load average {load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at the end:")
     medians = {}
     for name, values in figures.items():
         wall = statistics.median(v[0] for v in values)

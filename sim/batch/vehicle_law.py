@@ -125,10 +125,17 @@ def pack(matrices: tuple[np.ndarray, ...]) -> np.ndarray:
     return np.concatenate([[float(n), float(p)], a.ravel(), b.ravel(), c.ravel(), d.ravel(), start.ravel()])
 
 
-def memory_width(parameters: np.ndarray) -> int:
-    """Rows of state ``step`` keeps per copy: z, the corners' last forces, whether it has started, the next z."""
+def _sizes(parameters: np.ndarray) -> tuple[int, int, int]:
+    """(n_z, corners p, inputs m) of packed parameters (their length is 2 + n^2 + p n + m (2 n + p))."""
     n, p = int(parameters[0]), int(parameters[1])
-    return 2 * n + p + 1
+    return n, p, (len(parameters) - 2 - n * n - p * n) // (2 * n + p)
+
+
+def memory_width(parameters: np.ndarray) -> int:
+    """Rows of state ``step`` keeps per copy: z, the corners' last forces, whether it has started, then its
+    work rows: the next z, the inputs y, the forces (each a contiguous row over the copies)."""
+    n, p, m = _sizes(parameters)
+    return 2 * n + p + 1 + m + p
 
 
 def used_inputs(parameters: np.ndarray, corners: int, body: int) -> tuple[np.ndarray, np.ndarray]:
@@ -144,23 +151,15 @@ def used_inputs(parameters: np.ndarray, corners: int, body: int) -> tuple[np.nda
 
 
 @cached_njit
-def _input(j, i, p, nb, n, observed, body, memory):  # pragma: no cover - compiled
-    """Input j of copy i (``inputs``' order)."""
-    if j < 6 * p:
-        return observed[j // p, i * p + j % p]
-    if j < 6 * p + nb:
-        return body[j - 6 * p, i]
-    return memory[n + j - 6 * p - nb, i]
-
-
-@cached_njit
 def step(parameters, memory, observed, body, force):  # pragma: no cover - compiled
     """Every copy's corner forces before their clip into ``force`` (copy i's corner c at i p + c),
     advancing the states: the module text's recurrence on ``observed`` (the six station observations,
     a column per corner of every copy), ``body`` (the body's, a column per copy) and the last forces.
     ``memory`` (``memory_width`` rows, a column per copy): z, the last forces (the caller stores them,
-    clipped), whether the law has started, the next z while it is computed. A zero weight is skipped;
-    the copies are the inner loop, and each sum runs in index order."""
+    clipped), whether the law has started, then the next z, the inputs and the forces while they are
+    computed. The inputs are first copied into rows of their own, so that every product runs over a
+    contiguous row of copies (the compiler vectorises it); a zero weight is skipped, and each sum runs
+    in index order: z's terms, then y's."""
     n, p = int(parameters[0]), int(parameters[1])
     nb, copies = body.shape[0], body.shape[1]
     m = 7 * p + nb
@@ -169,36 +168,51 @@ def step(parameters, memory, observed, body, force):  # pragma: no cover - compi
     d0 = c0 + p * n
     s0 = d0 + p * m
     started, after = n + p, n + p + 1
+    y0, f0 = after + n, after + n + m
+    for kind in range(6):  # y: the station observations kind by kind, corner by corner, the body's, the last forces
+        for c in range(p):
+            row = memory[y0 + kind * p + c]
+            for i in range(copies):
+                row[i] = observed[kind, i * p + c]
+    for r in range(nb):
+        memory[y0 + 6 * p + r] = body[r]
+    for c in range(p):
+        memory[y0 + 6 * p + nb + c] = memory[n + c]
     for i in range(copies):
         if memory[started, i] == 0.0:  # the first call: z_0 = S0 y_0
             for r in range(n):
                 total = 0.0
                 for j in range(m):
-                    total += parameters[s0 + r * m + j] * _input(j, i, p, nb, n, observed, body, memory)
+                    total += parameters[s0 + r * m + j] * memory[y0 + j, i]
                 memory[r, i] = total
             memory[started, i] = 1.0
-    force[:] = 0.0
     for c in range(p):
-        _accumulate(parameters, c0 + c * n, d0 + c * m, n, p, nb, m, memory, observed, body, force, c, p)
+        _accumulate(parameters, c0 + c * n, d0 + c * m, n, m, memory, y0, memory[f0 + c])
     for r in range(n):
-        memory[after + r] = 0.0
-        _accumulate(parameters, 2 + r * n, b0 + r * m, n, p, nb, m, memory, observed, body, memory[after + r], 0, 1)
+        _accumulate(parameters, 2 + r * n, b0 + r * m, n, m, memory, y0, memory[after + r])
     for r in range(n):
         memory[r] = memory[after + r]
+    for c in range(p):
+        out = memory[f0 + c]
+        for i in range(copies):
+            force[i * p + c] = out[i]
 
 
 @cached_njit
-def _accumulate(parameters, on_state, on_input, n, p, nb, m, memory, observed, body, out, offset,
-                stride):  # pragma: no cover - compiled
-    """out[i stride + offset] += (entries on_state..) . z_i + (entries on_input..) . y_i, every copy i."""
-    copies = body.shape[1]
+def _accumulate(parameters, on_state, on_input, n, m, memory, y0, out):  # pragma: no cover - compiled
+    """out = (entries on_state..) . z + (entries on_input..) . y (rows y0.. of memory), copy by copy."""
+    out[:] = 0.0
     for k in range(n):
         weight = parameters[on_state + k]
         if weight != 0.0:
-            for i in range(copies):
-                out[i * stride + offset] += weight * memory[k, i]
+            _add(weight, memory[k], out)
     for j in range(m):
         weight = parameters[on_input + j]
         if weight != 0.0:
-            for i in range(copies):
-                out[i * stride + offset] += weight * _input(j, i, p, nb, n, observed, body, memory)
+            _add(weight, memory[y0 + j], out)
+
+
+@cached_njit
+def _add(weight, values, out):  # pragma: no cover - compiled
+    for i in range(out.shape[0]):
+        out[i] += weight * values[i]
