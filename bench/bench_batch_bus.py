@@ -13,6 +13,8 @@ On one core, in this process, ``--repeat`` times in turn:
   where the controller's law is compiled, and with ``--python-loop`` the Python loop it had before;
   a whole-vehicle controller, ``--controller full_lqr``, ``modal_skyhook``, ``roll_skyhook``, has no
   Python batched loop: before its compiled law it ran one episode at a time, the chunked path);
+- loop: the compiled loop alone (``sim.batch.compiled_loop.run_body``, inside the batched figure: the
+  law, the gather, MuJoCo, the trace's sources; not the copies' resets, traces and metrics);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
   took before (each episode's environment included, as the sweep's chunk pays it).
 
@@ -84,6 +86,7 @@ def main(argv=None) -> int:
         parser.error(f"--python-loop: {args.controller} is a whole-vehicle controller, which has no Python batched "
                      "loop (it runs compiled or one episode at a time: the chunked figure)")
 
+    from sim.batch import compiled_loop
     from sim.batch.batched import BatchedEpisodes
     from sim.config import load_config
     from sim.suite.episode import build_bus_controller
@@ -93,7 +96,16 @@ def main(argv=None) -> int:
     configs = _plants(base, args.copies, args.vehicle)
     n = args.copies
     roads, seeds = [args.road] * n, [0] * n
-    figures = {"ceiling": [], "batched": [], "chunked": []}
+    figures = {"ceiling": [], "batched": [], "chunked": [], "loop": []}
+    run_body = compiled_loop.run_body
+
+    def timed_loop(*arguments):  # the compiled loop alone, inside the batched figure
+        took, cpu = time.perf_counter(), time.process_time()
+        status = run_body(*arguments)
+        figures["loop"].append((time.perf_counter() - took, time.process_time() - cpu))
+        return status
+
+    compiled_loop.run_body = timed_loop
     load_before = os.getloadavg()[0]  # the machine's load: on a shared one the wall figures hold others' work
     for _ in range(args.repeat):
         episodes = BatchedEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
@@ -119,13 +131,16 @@ def main(argv=None) -> int:
           f"load average {load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at the end:")
     medians = {}
     for name, values in figures.items():
+        if not values:  # the Python loop: no compiled loop to time
+            continue
         wall = statistics.median(v[0] for v in values)
         cpu = statistics.median(v[1] for v in values)
         medians[name] = (wall, cpu)
         print(f"  {name:8s} {n / wall:8.1f} episodes/s wall   {n / cpu:8.1f} episodes/s CPU")
     for label, index in (("wall", 0), ("CPU", 1)):
         ceiling, batched, chunked = (medians[k][index] for k in ("ceiling", "batched", "chunked"))
-        print(f"  {label}: batched = {ceiling / batched:.2f} of the ceiling, {chunked / batched:.1f}x the chunked path")
+        loop = f", its compiled loop alone {ceiling / medians['loop'][index]:.2f}" if "loop" in medians else ""
+        print(f"  {label}: batched = {ceiling / batched:.2f} of the ceiling{loop}, {chunked / batched:.1f}x the chunked path")
     return 0
 
 
