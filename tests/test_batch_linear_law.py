@@ -301,15 +301,14 @@ def _bus_controller_config(vehicle, controller, limit, extra=()):
 
 
 @pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
-@pytest.mark.parametrize("controller", [*_WHOLE_VEHICLE, "full_lqr-gyro"])
-@pytest.mark.parametrize("vehicle", ["full_bus", "half_bus"])
+@pytest.mark.parametrize("vehicle, controller", [(vehicle, name) for vehicle in ("full_bus", "half_bus")
+                                                 for name in _WHOLE_VEHICLE] + [("full_bus", "full_lqr-gyro")])
 def test_the_vehicle_law_gives_the_whole_vehicle_controllers_own_forces(vehicle, controller, limit):
     """Random observations of 3 copies (every corner and the body) through each copy's own controller's
     ``__call__`` and through the compiled law: to 1e-12 of the largest force (the law's products are
-    summed in another order); the clipped case saturates, so the law's last forces are the clipped ones."""
+    summed in another order); the clipped case saturates, so the law's last forces are the clipped ones.
+    ``full_lqr-gyro``: ``roll_angle: gyro``, the roll read from the ``roll`` observation (full bus only)."""
     name, _, variant = controller.partition("-")
-    if variant and vehicle == "half_bus":
-        pytest.skip("roll_angle: gyro is a full-bus option (the half bus has no roll)")
     extra = ["controllers.full_lqr.roll_angle=gyro"] if variant else []
     config = _bus_controller_config(vehicle, name, limit, extra)
     copies = 3

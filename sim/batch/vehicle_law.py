@@ -141,8 +141,8 @@ def memory_width(parameters: np.ndarray) -> int:
 def used_inputs(parameters: np.ndarray, corners: int, body: int) -> tuple[np.ndarray, np.ndarray]:
     """(the station observations' kinds, the body observations' rows) the law reads (a nonzero weight):
     the compiled loop gathers only these."""
-    n, p = int(parameters[0]), int(parameters[1])
-    m = 7 * p + body
+    n, p, m = _sizes(parameters)
+    assert p == corners and m == 7 * p + body, "the law's inputs are not this bus's"
     entries = parameters[2 + n * n:]
     b, d, start = entries[:n * m], entries[n * m + p * n:n * m + p * n + p * m], entries[n * m + p * n + p * m:]
     used = np.any(np.vstack([b.reshape(n, m), d.reshape(p, m), start.reshape(n, m)]) != 0.0, axis=0)
