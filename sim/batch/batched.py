@@ -44,7 +44,8 @@ class BatchedEpisodes:
         configs: each copy's config (its plant or bus), as its run alone's ``config``.
         design: the config the controller is built from (one for all copies; the quarter bus's copies
             are ``design``'s episode with their plants).
-        controller: a registered vectorised controller's name (on the bus a decoupled one).
+        controller: a registered vectorised controller's name (on the bus a decoupled one), or one of the
+            whole-vehicle controllers with a linear law (compiled only, ``sim.batch.eligibility``).
         roads, seeds: each copy's road task and seed (one road and seed for all quarter-bus copies).
         vehicle: quarter_bus, half_bus or full_bus.
 

@@ -21,7 +21,9 @@ at once (``trace_tables``, ``sim.batch.metrics.bus_rows``): the same numbers.
 
 Only what the lean loop does with plain arrays runs here: a decoupled
 vectorised controller (``Controller.vectorised``; the nn too, one network per
-corner of every copy in its batched kernel), no realism (noise draws),
+corner of every copy in its batched kernel) or, in the compiled loop only, a
+whole-vehicle one whose law is linear (``sim.batch.vehicle_law``: modal_skyhook,
+roll_skyhook, full_lqr, built once on ``design``), no realism (noise draws),
 no road preview, and the linear bus (a bump stop or tyre lift-off adds
 constraints, whose solver would couple the copies' iterations).
 ``sim.batch.eligibility.can_batch`` says whether a run qualifies; ``sim.batch.execute``
@@ -76,7 +78,8 @@ class BodyCopies:
         configs: each copy's config (its plant), as the run's ``config``; ``sim.batch.batched``
             has checked that they share their timing and force limit and can batch.
         design: the config the controller is built from (the sweep's design, one for all copies).
-        controller: a vectorised decoupled controller's name.
+        controller: a vectorised decoupled controller's name, or a whole-vehicle one with a linear law
+            (compiled only: ``run`` raises Fallback where its law is not compiled).
         roads, seeds: each copy's road task and seed.
         vehicle: half_bus or full_bus.
     """
