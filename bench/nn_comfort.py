@@ -12,8 +12,11 @@ step, the 0.08 m bump at 10 m/s and ISO C at 20 m/s (run.seed 0). Cells: mean +/
 [the worst seed: the largest value] (``bench/nn_variants.py``'s ``summary``).
 
 The shipped file ``controllers/weights/nn_comfort.pt`` is seed 0 with the P term, the default command's, a
-rule fixed before any seed was evaluated; the script says whether seed 0 gives that file's weights here.
-``--seeds N`` (default 5), ``--iterations N`` (gradient steps, default 2000).
+rule fixed before any seed was evaluated; seed 0's row is that file itself (its recorded command checked;
+tests/test_nn_comfort.py trains it again and compares the weights) unless ``--retrain-seed-0``, which trains it
+again and says whether it gives that file's weights here. ``--seeds N`` (default 5), ``--iterations N``
+(gradient steps, default 2000; another count trains seed 0 too), ``--jobs N`` (processes, default 2: the
+trainings are independent, one thread each).
 """
 
 from __future__ import annotations
@@ -105,53 +108,134 @@ def design_point(changes: dict, controller: str = "nn") -> dict[str, float]:
     return {name: float(np.mean([m[name] for m in runs])) for name in DESIGN_OBJECTIVES}
 
 
+def check_shipped() -> None:
+    """The shipped file is seed 0 of the P-term row's command (what seed 0's row stands for unless retrained)."""
+    import torch
+
+    training = torch.load(SHIPPED, weights_only=True)["training"]
+    if ((training["objective"], training["seed"], training["iterations"], training["kp"],
+         training["cost_weights"].get("barrier", True)) != ("comfort", 0, DEFAULT_STEPS, KP, True)
+            or training["started_from"] != "init_seed=0, init_scale=0.1"):
+        raise RuntimeError(f"{SHIPPED} is not seed 0 with the P term: {training['command']}")
+
+
+def trained_row(kp: float, options: list[str], seed: int, iterations: int, path: pathlib.Path | None,
+                folder: str) -> dict:
+    """One seed of a trained row: its training (``path`` None: train into ``folder``; else that file, the shipped
+    one), its runs in MuJoCo and its costs before and after the descent. A job of the pool: nothing shared."""
+    import torch
+
+    from sim import train
+
+    note = None
+    if path is None:
+        path = pathlib.Path(folder) / f"{kp!r}_{'_'.join(options)}_{seed}.pt"
+        with contextlib.redirect_stdout(sys.stderr):  # its "trained ..." line: progress, not a table
+            code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations", str(iterations),
+                               "--seed", str(seed), "--out", str(path), "--set", f"controllers.nn.init_seed={seed}",
+                               "--set", f"controllers.nn.kp={kp!r}", *options])
+        if code != 0:
+            raise RuntimeError(f"training kp={kp!r} {options} seed {seed} failed ({code})")
+        if kp == KP and not options and seed == 0 and iterations == DEFAULT_STEPS and SHIPPED.exists():
+            note = (f"note: seed 0 with the P term {'gives' if same_weights(path, SHIPPED) else 'does NOT give'} "
+                    f"{SHIPPED.name}'s weights here")
+    training = torch.load(path, weights_only=True)["training"]
+    run = evaluate(frozen(path, kp))
+    run["held_out"] = held_out_cost(frozen(path, kp))
+    run["design"] = design_point({"controllers.nn.weights": str(path), "controllers.nn.learn_online": False,
+                                  "controllers.nn.kp": kp})
+    return {"run": run, "first": training["cost_first"], "last": training["cost_last"], "note": note}
+
+
+def baseline_row(name: str) -> dict:
+    """One run of a controller at its configured gains (a job of the pool)."""
+    run = evaluate([], name)
+    run["held_out"] = held_out_cost([], name)
+    run["design"] = design_point({}, name)
+    return {"run": run}
+
+
+def one_thread() -> None:
+    """A worker's set-up: one torch thread (its BLAS's too: OMP_NUM_THREADS, set before the worker started)."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def run_jobs(jobs: list[tuple], workers: int, started: float) -> list[dict]:
+    """Each (label, function, *arguments) run, the results in the jobs' order. ``workers`` > 1: in as many spawned
+    processes, each on one thread (the trainings are independent and single-threaded: two of them on two cores
+    halve the wall time and print the same tables, measured to the digit, docs/nn.md); 1: here, one by one."""
+    def progress(label: str) -> None:
+        print(f"{label}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
+
+    if workers == 1:
+        results = []
+        for label, function, *arguments in jobs:
+            results.append(function(*arguments))
+            progress(label)
+        return results
+    import concurrent.futures
+    import multiprocessing
+
+    threads = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    saved = {name: os.environ.get(name) for name in threads}
+    os.environ.update(threads)  # the spawned workers inherit it: their BLAS starts with one thread
+    try:
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                    initializer=one_thread) as pool:
+            futures = {pool.submit(function, *arguments): label for label, function, *arguments in jobs}
+            try:
+                for future in concurrent.futures.as_completed(futures):
+                    future.result()  # a failed job stops the script here, its error printed
+                    progress(futures[future])
+            except BaseException:
+                pool.shutdown(cancel_futures=True)  # the queued jobs are dropped, the two running ones end
+                raise
+            return [future.result() for future in futures]
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per row (default 5)")
     parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS,
                         help=f"gradient steps (default {DEFAULT_STEPS})")
+    parser.add_argument("--jobs", type=int, default=2, help="processes the runs share (default 2; 1: this one)")
+    parser.add_argument("--retrain-seed-0", action="store_true",
+                        help=f"train seed 0 with the P term again (else: {SHIPPED.name}, its recorded command checked)")
     args = parser.parse_args(argv)
-    if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000:
-        print("bench/nn_comfort.py: --seeds must be in 1..100 and --iterations in 1..100,000", file=sys.stderr)
+    if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000 or not 1 <= args.jobs <= 64:
+        print("bench/nn_comfort.py: --seeds must be in 1..100, --iterations in 1..100,000 and --jobs in 1..64",
+              file=sys.stderr)
         return 2
-    import torch
-
-    from sim import train
-
     started = time.perf_counter()
-    rows, costs = [], []
+    shipped_seed_0 = not args.retrain_seed_0 and args.iterations == DEFAULT_STEPS
+    if shipped_seed_0:
+        check_shipped()
+    baselines = (("shipped nn (FEL, P teacher, learning on line)", "nn"), ("skyhook", "skyhook"), ("lqr", "lqr"),
+                 ("passive", "passive"))
     with tempfile.TemporaryDirectory() as folder:
-        for label, kp, options in VARIANTS:
-            runs, first, last = [], [], []
-            for seed in range(args.seeds):
-                path = pathlib.Path(folder) / f"c{len(rows)}_{seed}.pt"
-                with contextlib.redirect_stdout(sys.stderr):  # its "trained ..." line: progress, not a table
-                    code = train.main(["--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations",
-                                       str(args.iterations), "--seed", str(seed), "--out", str(path), "--set",
-                                       f"controllers.nn.init_seed={seed}", "--set", f"controllers.nn.kp={kp!r}",
-                                       *options])
-                if code != 0:
-                    raise RuntimeError(f"training {label} seed {seed} failed ({code})")
-                if kp == KP and not options and seed == 0 and args.iterations == DEFAULT_STEPS and SHIPPED.exists():
-                    same = same_weights(path, SHIPPED)
-                    print(f"note: seed 0 with the P term {'gives' if same else 'does NOT give'} {SHIPPED.name}'s "
-                          "weights here", file=sys.stderr)
-                training = torch.load(path, weights_only=True)["training"]
-                first.append(training["cost_first"])
-                last.append(training["cost_last"])
-                runs.append(evaluate(frozen(path, kp)))
-                runs[-1]["held_out"] = held_out_cost(frozen(path, kp))
-                runs[-1]["design"] = design_point({"controllers.nn.weights": str(path),
-                                                   "controllers.nn.learn_online": False, "controllers.nn.kp": kp})
-                print(f"{label}, seed {seed}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
-            rows.append((f"comfort-trained nn, {label}, frozen", args.seeds, runs))
-            costs.append((label, first, last))
-    for label, name in (("shipped nn (FEL, P teacher, learning on line)", "nn"), ("skyhook", "skyhook"),
-                        ("lqr", "lqr"), ("passive", "passive")):
-        metrics = evaluate([], name)
-        metrics["held_out"] = held_out_cost([], name)
-        metrics["design"] = design_point({}, name)
-        rows.append((label, 1, [metrics]))
+        jobs = [(f"{label}, seed {seed}", trained_row, kp, options, seed, args.iterations,
+                 SHIPPED if shipped_seed_0 and kp == KP and not options and seed == 0 else None, folder)
+                for label, kp, options in VARIANTS for seed in range(args.seeds)]
+        jobs.sort(key=lambda job: job[6] is not None)  # the trainings first: the pool's tail is then short runs
+        jobs += [(label, baseline_row, name) for label, name in baselines]
+        results = dict(zip((job[0] for job in jobs), run_jobs(jobs, args.jobs, started)))
+    for result in results.values():
+        if result.get("note"):
+            print(result["note"], file=sys.stderr)
+    rows, costs = [], []
+    for label, _, _ in VARIANTS:
+        seeds = [results[f"{label}, seed {seed}"] for seed in range(args.seeds)]
+        rows.append((f"comfort-trained nn, {label}, frozen", args.seeds, [r["run"] for r in seeds]))
+        costs.append((label, [r["first"] for r in seeds], [r["last"] for r in seeds]))
+    rows += [(label, 1, [results[label]["run"]]) for label, _ in baselines]
     for road_label, road, _ in ROADS:
         print(f"\n**comfort-trained nn, {road_label}, 5 s**\n")
         print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
