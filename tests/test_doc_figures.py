@@ -203,6 +203,14 @@ def _exact(name: str, key: str) -> str:
     return r"'" + re.escape(name) + r"': \{[^}]*?'" + re.escape(key) + r"': (?:np\.float64\()?([\d.e-]+)"
 
 
+def _peak(controller: str, part: int) -> str:
+    """Part ``part`` (0: the peak, 1: its frequency Hz, 2: the value at the passive body mode) of ``controller``'s
+    row of the peak table ``sim.frequency`` prints."""
+    numbers = [r"[\d.]+"] * 3
+    numbers[part] = r"([\d.]+)"
+    return r"\| " + re.escape(controller) + r" \| " + r" \| ".join(numbers) + r" \|"
+
+
 def _mode(index: int, part: int) -> str:
     """Part ``part`` (0: frequency Hz, 1: damping ratio) of mode ``index`` of a printed list of (f, zeta) pairs."""
     number = r"(?:np\.float64\()?{}\)?"
@@ -235,6 +243,16 @@ FIGURES = (
            r"\| passive \| left \| [\d.]+ \| [\d.]+ \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|"),
     Figure("docs/beyond.md", "full_lqr's are 0.5039, 77.98 and", "77.98", _BUS_FREQUENCY,
            r"\| full_lqr \| left \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|"),
+    # README.md and docs/beyond.md: the quarter bus's body transmissibility |Y1/W| at the passive body mode, and
+    # each controller's own peak (sim.frequency's peak table: peak, at Hz, at the passive body mode)
+    *(Figure(page, words, figure, _FREQUENCY, _peak(controller, part)) for page, words, figure, controller, part in (
+        ("README.md", "24.34 at 0.8355 Hz", "24.34", "passive", 0), ("README.md", "24.34 at 0.8355 Hz", "0.8355", "passive", 1),
+        ("README.md", "0.81 and 0.65", "0.81", "skyhook", 2), ("README.md", "0.81 and 0.65", "0.65", "lqr", 2),
+        ("docs/beyond.md", "peak of 24.34 at 0.8355 Hz", "24.34", "passive", 0),
+        ("docs/beyond.md", "0.836 Hz: 0.81 and 0.65", "0.81", "skyhook", 2),
+        ("docs/beyond.md", "0.836 Hz: 0.81 and 0.65", "0.65", "lqr", 2),
+        ("docs/beyond.md", "1.03 at 0.41 Hz", "1.03", "skyhook", 0), ("docs/beyond.md", "1.03 at 0.41 Hz", "0.41", "skyhook", 1),
+        ("docs/beyond.md", "1.06 at 0.37 Hz", "1.06", "lqr", 0), ("docs/beyond.md", "1.06 at 0.37 Hz", "0.37", "lqr", 1))),
     # docs/nn.md: the overshoot that holding Y1 - Y2 costs, through the paper's unlimited actuator
     # docs/nn.md: the force that holds Y1 = Y2 on the step, from the two masses riding the tyre together
     Figure("docs/nn.md", "that peaks at **124 kN**", "124", _HOLDING, r"peak active force ([\d.]+) kN"),

@@ -160,6 +160,7 @@ SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustn
 # they print no traceback, and their figures: not run a second time here (docs/design.md's took 170 s of CPU
 # here, each study twice). Only commands whose output no later step of their page reads.
 RUN_BY_DOC_FIGURES = {
+    "README.md": {"python -m sim.frequency --ctrl passive,skyhook,lqr,pd"},  # its peaks: test_doc_figures' FIGURES
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
@@ -213,8 +214,6 @@ REPRODUCES = {"python -m sim.run --config runs/pd-bump/config.yaml": ("runs/pd-b
 
 # (page, the text that gives the figure, the figure, command as written, a regex of its stdout whose group
 # is the figure): the printed value, rounded to the figure's decimals, must be the figure
-_FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
-_PEAKS = r"\| {} \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|"
 _LIFTOFF_BUMP = ("python -m sim.run --ctrl passive --road bump --config configs/paper.yaml --set nonlinear.tyre_liftoff=true "
                  "--set roads.bump.height_m=0.15 --set roads.bump.length_m=1.0 --out runs/liftoff-bump")
 _LIFTOFF_STEP = "python -m sim.run --ctrl passive --config configs/paper.yaml --set nonlinear.tyre_liftoff=true --out runs/liftoff-step"
@@ -230,16 +229,6 @@ FIGURES = (
      r"RMS Ft/static ([\d.]+)", 1),
     ("docs/nonlinear.md", "(0.2314 to 0.2311)", "0.2311", _LIFTOFF_STEP, _RMS_TYRE, 1),
     ("docs/nonlinear.md", "(0.2314 to 0.2311)", "0.2314", _LINEAR_FORMULA.format("step"), r"RMS Ft/static ([\d.]+)", 1),
-    ("README.md", "24.34 at 0.8355 Hz", "24.34", _FREQUENCY, _PEAKS.format("passive"), 1),
-    ("README.md", "24.34 at 0.8355 Hz", "0.8355", _FREQUENCY, _PEAKS.format("passive"), 2),
-    ("README.md", "0.81 and 0.65", "0.81", _FREQUENCY, _PEAKS.format("skyhook"), 3),
-    ("README.md", "0.81 and 0.65", "0.65", _FREQUENCY, _PEAKS.format("lqr"), 3),
-    ("docs/beyond.md", "peak of 24.34 at 0.8355 Hz", "24.34", _FREQUENCY, _PEAKS.format("passive"), 1),
-    ("docs/beyond.md", "0.81 and 0.65", "0.65", _FREQUENCY, _PEAKS.format("lqr"), 3),
-    ("docs/beyond.md", "1.03 at 0.41 Hz", "1.03", _FREQUENCY, _PEAKS.format("skyhook"), 1),
-    ("docs/beyond.md", "1.03 at 0.41 Hz", "0.41", _FREQUENCY, _PEAKS.format("skyhook"), 2),
-    ("docs/beyond.md", "1.06 at 0.37 Hz", "1.06", _FREQUENCY, _PEAKS.format("lqr"), 1),
-    ("docs/beyond.md", "1.06 at 0.37 Hz", "0.37", _FREQUENCY, _PEAKS.format("lqr"), 2),
 )
 
 
