@@ -156,11 +156,13 @@ IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
 
-# Commands that tests/test_doc_figures.py runs whole, as the page writes them, checking their exit code, that
-# they print no traceback, and their figures: not run a second time here (docs/design.md's took 170 s of CPU
-# here, each study twice). Only commands whose output no later step of their page reads.
+# Commands that tests/test_doc_figures.py (or tests/test_validate_figures.py) runs whole, as the page writes them,
+# checking their exit code, that they print no traceback, and their figures: not run a second time here
+# (docs/design.md's took 170 s of CPU here, each study twice). Only commands whose output no later step of their
+# page reads.
 RUN_BY_DOC_FIGURES = {
-    "README.md": {"python -m sim.frequency --ctrl passive,skyhook,lqr,pd"},  # its peaks: test_doc_figures' FIGURES
+    "README.md": {"python -m sim.frequency --ctrl passive,skyhook,lqr,pd",  # its peaks: test_doc_figures' FIGURES
+                  "python -m sim.validate"},  # run as written by tests/test_validate_figures.py, its figures checked
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
@@ -478,12 +480,13 @@ def test_the_plugin_examples_register_a_name_of_their_own():
 
 def test_a_command_left_to_the_figures_test_is_run_there_as_written():
     """RUN_BY_DOC_FIGURES must not hide a command: each is one of tests/test_doc_figures.py's, run there whole
-    (exit 0 expected there as here), and a command of its page."""
-    from tests import test_doc_figures
+    (exit 0 expected there as here), or tests/test_validate_figures.py's, and a command of its page."""
+    from tests import test_doc_figures, test_validate_figures
 
     for page, commands in RUN_BY_DOC_FIGURES.items():
         written = {c for block in code_blocks(page) if block.kind == "shell" for c in shell_commands(block.text)}
         for command in commands:
             assert command in written, f"{page} no longer gives {command!r}"
-            assert command in test_doc_figures.COMMANDS, f"tests/test_doc_figures.py does not run {command!r}"
+            assert command in (*test_doc_figures.COMMANDS, test_validate_figures.COMMAND), \
+                f"neither tests/test_doc_figures.py nor tests/test_validate_figures.py runs {command!r}"
             assert EXIT.get(command, (0,))[0] == test_doc_figures.EXIT.get(command, 0) == 0

@@ -8,16 +8,16 @@ docs/model.md, docs/bus.md, docs/semiactive.md and docs/validation.md that the d
 road, the semi-active and bump-stop rows).
 """
 
-import contextlib
-import io
+import os
 import pathlib
 import re
+import subprocess
+import sys
 
 import pytest
 
-from sim import validate
-
 ROOT = pathlib.Path(__file__).parents[1]
+COMMAND = "python -m sim.validate"  # README's, as written: tests/test_docs_examples.py leaves its run to this file
 README = (ROOT / "README.md").read_text()
 
 
@@ -58,10 +58,14 @@ def as_quoted(value: float, quoted: str) -> str:
 
 @pytest.fixture(scope="module")
 def output() -> str:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert validate.main(["--quiet"]) == 0
-    return out.getvalue()
+    """What README's command prints, run as written (exit 0 and no traceback: what tests/test_docs_examples.py
+    would check of it, CI's 14 s of CPU spent once)."""
+    path = os.pathsep.join([str(pathlib.Path(sys.executable).parent), os.environ.get("PATH", "")])
+    done = subprocess.run(["bash", "-c", COMMAND], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT), "PATH": path},
+                          capture_output=True, text=True, timeout=1800, check=False)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, \
+        f"{COMMAND}: exit {done.returncode}\n{done.stderr[-2000:]}"
+    return done.stdout
 
 
 @pytest.fixture(scope="module")
