@@ -31,6 +31,7 @@ def test_model_matches_appendix_a_and_converges(references, road, controller):
     assert fine < coarse / 10  # RK4 with a third-order road converges faster than linearly
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_reference_sees_the_tyre_damper_term(references):
     """Without c2 (W' - Y2') the reference would differ from the model by far more than the tolerance,
     so the comparison above does test that term."""

@@ -55,6 +55,7 @@ def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
     assert "python -m sim.run --vehicle full_bus --ctrl all --road pothole --duration 0.3" in full_bus
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_the_main_row_is_the_sim_run_commands_metrics_json(full_bus, tmp_path):
     main = _tables(full_bus)[0]
     for name in ("skyhook", "full_lqr"):
@@ -79,6 +80,7 @@ def test_the_main_row_is_the_sim_run_commands_metrics_json(full_bus, tmp_path):
                             f"{max(m[f'{c}_peak_force_n'] for c in corners):,.0f}"]
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_the_seat_table_is_every_seats_figure_beside_the_quarter_bus_on_the_same_road(full_bus, tmp_path):
     seats = _tables(full_bus)[1]
     bus = _sim_run_metrics(tmp_path, "skyhook", ["--vehicle", "full_bus", "--road", "iso", *ISO_C])
@@ -117,6 +119,7 @@ def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
     assert row[2] == f"{np.mean([exact_seat_rms(config, s, 'skyhook')[seat]['wk_rms_m_s2'] for s in (0, 1)]):.3f}"
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_the_three_models_table_is_stationary_and_bus_stationarys_exact_values(full_bus):
     from sim.analysis import stationary
     from sim.analysis.stationary import exact_seat_rms

@@ -48,6 +48,7 @@ def test_default_folder_names_the_vehicle(tmp_path, monkeypatch):
     assert (tmp_path / "runs" / "half_bus-passive-step" / "trace.csv").is_file()
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU (pyproject.toml markers; measured warm, 2026-12-24)
 def test_all_runs_every_controller_decoupled(tmp_path, capsys):
     out = tmp_path / "all"
     assert run.main(["--vehicle", "half_bus", "--ctrl", "all", "--road", "kerb", "--out", str(out), *SHORT]) == 0

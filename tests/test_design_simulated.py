@@ -83,6 +83,7 @@ def test_a_bad_simulated_study_is_one_line_and_exit_2(tmp_path, capsys, old, new
     assert len(err.strip().splitlines()) == 1 and re.search(pattern, err), err
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU (pyproject.toml markers; measured warm, 2026-12-24)
 def test_an_on_off_family_with_equal_settings_is_the_passive_damper_it_adds(tmp_path):
     """sa_skyhook_onoff with c_on = c_off = 5 000 N s/m is a plain damper beside Table 1's: its simulated
     objectives (one 20-s seed) are those of the passive bus with c1 + 5 000 N s/m on the same road (within 0.5 %:

@@ -193,8 +193,9 @@ SAVED: dict[tuple[str, str, int], tuple[str, list[tuple[str, str]], list[str]]] 
                                    ["python -m sim.batch bus_sweep.yaml --quiet"]),
 }
 
-# The default tier: README's quick commands and the plugin example of docs/controllers.md (about 30 s of
-# CPU: each command starts Python, MuJoCo and the project anew). Every other command is in the slow tier.
+# The default steps: README's quick commands and the plugin example of docs/controllers.md (about 30 s of
+# CPU: each command starts Python, MuJoCo and the project anew), run apart from the slow steps but themselves
+# marked slow (over ~1.5 s of CPU each page: _cases); every other command is in the slow steps.
 DEFAULT_PAGES = {"README.md", "docs/controllers.md"}
 SLOW = {  # README's commands that take more than ~10 s
     "python -m sim.run --ctrl all --config configs/paper.yaml", "python -m sim.compare", "python -m sim.benchmark",
@@ -426,8 +427,9 @@ def _cases():
         steps, _, _ = plan(page)
         for slow in (False, True):
             if any(step.slow == slow for step in steps):
-                # README's quick commands take ~20 s together: over the fast tier's share (pyproject.toml markers)
-                marks = [pytest.mark.slow] if slow or page == "README.md" else []
+                # README's quick commands take ~20 s together, controllers.md's plugin example 2.1 s of CPU: over
+                # the fast tier's share (pyproject.toml markers)
+                marks = [pytest.mark.slow] if slow or page in DEFAULT_PAGES else []
                 yield pytest.param(page, slow, marks=marks, id=f"{page}-{'slow' if slow else 'default'}")
 
 

@@ -138,6 +138,7 @@ def _wk_by_hand(f_hz):
     return np.abs(high * low * transition * step)
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_every_csv_column_is_appendix_a_at_its_frequency(entry_point_run):
     # The entry point's CSV, column by column, against the hand-written transfer functions: passive,
     # PD (Kp, Kd added to k1, c1) and skyhook; continuous loop to the CSV's 8 digits; the sampled loop

@@ -39,6 +39,7 @@ def test_the_passive_peak_is_appendix_as_peak_not_the_grids():
     assert np.max(fr.body_transmissibility(PLANT, form, grid)) < 0.96 * peak
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU (pyproject.toml markers; measured warm, 2026-12-24)
 def test_sim_frequency_prints_each_controllers_peak(tmp_path, capsys):
     assert entry.main(["--ctrl", "passive,skyhook", "--points", "20", "--out", str(tmp_path / "f")]) == 0
     printed = capsys.readouterr().out

@@ -133,6 +133,7 @@ def entry_files_columns(output, track):
     return column_names(output, track)
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_the_sampled_loop_is_the_continuous_one_at_low_frequency_and_exact_for_passive(entry_point_run):
     vehicle_name, code, _, printed, rows = entry_point_run
     assert code == 0
@@ -148,6 +149,7 @@ def test_the_sampled_loop_is_the_continuous_one_at_low_frequency_and_exact_for_p
         assert f"| {name} |" in printed and "UNSTABLE" not in printed
 
 
+@pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
 def test_seat_columns_are_the_body_motion_through_wk(entry_point_run):
     vehicle_name, code, _, _, rows = entry_point_run
     from sim.analysis.seats import seat_positions_m

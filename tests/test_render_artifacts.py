@@ -25,6 +25,8 @@ AFTER_BUMP_S = 0.6  # the bump (2 m ahead, 3 m long, 10 m/s) is behind the wheel
 
 
 CI_FOLDER = pathlib.Path(__file__).resolve().parent.parent / "artifacts"
+# every test reads the module fixture, whose fresh half renders the videos: 3.6 s of CPU (pyproject.toml markers)
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module", params=["fresh", "ci"])
@@ -52,7 +54,6 @@ def _bus_region(frame, tile, index=0, columns=1):
 
 
 @pytest.mark.parametrize("name", list(ci_artifacts.VIDEOS))
-@pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_video_decodes_with_frames_and_size_asked(artifacts, name):
     _, manifest, videos = artifacts
     entry, frames = manifest[name], videos[name]
