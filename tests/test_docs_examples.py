@@ -156,10 +156,13 @@ IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
 
-# Commands that tests/test_doc_figures.py runs whole, as the page writes them, checking their exit code, that
-# they print no traceback, and their figures: not run a second time here (docs/design.md's took 170 s of CPU
-# here, each study twice). Only commands whose output no later step of their page reads.
+# Commands that tests/test_doc_figures.py (or tests/test_validate_figures.py) runs whole, as the page writes them,
+# checking their exit code, that they print no traceback, and their figures: not run a second time here
+# (docs/design.md's took 170 s of CPU here, each study twice). Only commands whose output no later step of their
+# page reads.
 RUN_BY_DOC_FIGURES = {
+    "README.md": {"python -m sim.frequency --ctrl passive,skyhook,lqr,pd",  # its peaks: test_doc_figures' FIGURES
+                  "python -m sim.validate"},  # run as written by tests/test_validate_figures.py, its figures checked
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
@@ -191,8 +194,9 @@ SAVED: dict[tuple[str, str, int], tuple[str, list[tuple[str, str]], list[str]]] 
                                    ["python -m sim.batch bus_sweep.yaml --quiet"]),
 }
 
-# The default tier: README's quick commands and the plugin example of docs/controllers.md (about 30 s of
-# CPU: each command starts Python, MuJoCo and the project anew). Every other command is in the slow tier.
+# The default steps: README's quick commands and the plugin example of docs/controllers.md (about 30 s of
+# CPU: each command starts Python, MuJoCo and the project anew), run apart from the slow steps but themselves
+# marked slow (over ~1.5 s of CPU each page: _cases); every other command is in the slow steps.
 DEFAULT_PAGES = {"README.md", "docs/controllers.md"}
 SLOW = {  # README's commands that take more than ~10 s
     "python -m sim.run --ctrl all --config configs/paper.yaml", "python -m sim.compare", "python -m sim.benchmark",
@@ -214,8 +218,6 @@ REPRODUCES = {"python -m sim.run --config runs/pd-bump/config.yaml": ("runs/pd-b
 
 # (page, the text that gives the figure, the figure, command as written, a regex of its stdout whose group
 # is the figure): the printed value, rounded to the figure's decimals, must be the figure
-_FREQUENCY = "python -m sim.frequency --ctrl passive,skyhook,lqr,pd"
-_PEAKS = r"\| {} \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|"
 _LIFTOFF_BUMP = ("python -m sim.run --ctrl passive --road bump --config configs/paper.yaml --set nonlinear.tyre_liftoff=true "
                  "--set roads.bump.height_m=0.15 --set roads.bump.length_m=1.0 --out runs/liftoff-bump")
 _LIFTOFF_STEP = "python -m sim.run --ctrl passive --config configs/paper.yaml --set nonlinear.tyre_liftoff=true --out runs/liftoff-step"
@@ -231,16 +233,6 @@ FIGURES = (
      r"RMS Ft/static ([\d.]+)", 1),
     ("docs/nonlinear.md", "(0.2314 to 0.2311)", "0.2311", _LIFTOFF_STEP, _RMS_TYRE, 1),
     ("docs/nonlinear.md", "(0.2314 to 0.2311)", "0.2314", _LINEAR_FORMULA.format("step"), r"RMS Ft/static ([\d.]+)", 1),
-    ("README.md", "24.34 at 0.8355 Hz", "24.34", _FREQUENCY, _PEAKS.format("passive"), 1),
-    ("README.md", "24.34 at 0.8355 Hz", "0.8355", _FREQUENCY, _PEAKS.format("passive"), 2),
-    ("README.md", "0.81 and 0.65", "0.81", _FREQUENCY, _PEAKS.format("skyhook"), 3),
-    ("README.md", "0.81 and 0.65", "0.65", _FREQUENCY, _PEAKS.format("lqr"), 3),
-    ("docs/beyond.md", "peak of 24.34 at 0.8355 Hz", "24.34", _FREQUENCY, _PEAKS.format("passive"), 1),
-    ("docs/beyond.md", "0.81 and 0.65", "0.65", _FREQUENCY, _PEAKS.format("lqr"), 3),
-    ("docs/beyond.md", "1.03 at 0.41 Hz", "1.03", _FREQUENCY, _PEAKS.format("skyhook"), 1),
-    ("docs/beyond.md", "1.03 at 0.41 Hz", "0.41", _FREQUENCY, _PEAKS.format("skyhook"), 2),
-    ("docs/beyond.md", "1.06 at 0.37 Hz", "1.06", _FREQUENCY, _PEAKS.format("lqr"), 1),
-    ("docs/beyond.md", "1.06 at 0.37 Hz", "0.37", _FREQUENCY, _PEAKS.format("lqr"), 2),
 )
 
 
@@ -436,8 +428,9 @@ def _cases():
         steps, _, _ = plan(page)
         for slow in (False, True):
             if any(step.slow == slow for step in steps):
-                # README's quick commands take ~20 s together: over the fast tier's share (pyproject.toml markers)
-                marks = [pytest.mark.slow] if slow or page == "README.md" else []
+                # README's quick commands take ~20 s together, controllers.md's plugin example 2.1 s of CPU: over
+                # the fast tier's share (pyproject.toml markers)
+                marks = [pytest.mark.slow] if slow or page in DEFAULT_PAGES else []
                 yield pytest.param(page, slow, marks=marks, id=f"{page}-{'slow' if slow else 'default'}")
 
 
@@ -490,12 +483,13 @@ def test_the_plugin_examples_register_a_name_of_their_own():
 
 def test_a_command_left_to_the_figures_test_is_run_there_as_written():
     """RUN_BY_DOC_FIGURES must not hide a command: each is one of tests/test_doc_figures.py's, run there whole
-    (exit 0 expected there as here), and a command of its page."""
-    from tests import test_doc_figures
+    (exit 0 expected there as here), or tests/test_validate_figures.py's, and a command of its page."""
+    from tests import test_doc_figures, test_validate_figures
 
     for page, commands in RUN_BY_DOC_FIGURES.items():
         written = {c for block in code_blocks(page) if block.kind == "shell" for c in shell_commands(block.text)}
         for command in commands:
             assert command in written, f"{page} no longer gives {command!r}"
-            assert command in test_doc_figures.COMMANDS, f"tests/test_doc_figures.py does not run {command!r}"
+            assert command in (*test_doc_figures.COMMANDS, test_validate_figures.COMMAND), \
+                f"neither tests/test_doc_figures.py nor tests/test_validate_figures.py runs {command!r}"
             assert EXIT.get(command, (0,))[0] == test_doc_figures.EXIT.get(command, 0) == 0
