@@ -215,7 +215,7 @@ def test_a_plant_field_that_is_not_per_world_in_mujoco_warp_is_refused():
     plants = _plants(load_config("configs/default.yaml"))
     host = warp_backend.plant_model(plants[0], 0.001, "RK4")
     fields = {f.name for f in dataclasses.fields(mujoco_warp.Model)}
-    per_world = {f.name for f in dataclasses.fields(mujoco_warp.Model) if warp_backend._per_world(f.type)}
+    per_world = {f.name for f in dataclasses.fields(mujoco_warp.Model) if warp_backend.per_world(f.type)}
     rows = warp_backend.plant_fields(host, plants, 0.001, "RK4", fields, per_world)
     assert {"body_mass", "tendon_stiffness", "tendon_damping", "tendon_lengthspring"} <= set(rows)
     assert all(len(values) == len(plants) for values in rows.values())

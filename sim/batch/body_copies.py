@@ -68,6 +68,41 @@ class _PlateRoads:
                 np.array([v[1] for v in values], dtype=float)[self.group].ravel())
 
 
+def road_groups(configs: Sequence[Config], envs: Sequence, roads: Sequence[str], seeds: Sequence[int]):
+    """(one road object per group, each copy's group): copies whose road is built from the same inputs
+    (vehicle_road reads the roads and simulation sections, the wheelbase and track, and the seed's
+    stream) share one road object's values."""
+    keys, roads_by_group, group = {}, [], []
+    for config, env, road, seed in zip(configs, envs, roads, seeds):
+        key = (road, seed, repr(config.roads), repr(config.simulation), config.bus.wheelbase_m, config.bus.track_m)
+        if key not in keys:
+            keys[key] = len(roads_by_group)
+            roads_by_group.append(env.task.road)
+        group.append(keys[key])
+    return roads_by_group, np.array(group)
+
+
+def traces_and_figures(layouts: Sequence, configs: Sequence[Config], envs: Sequence, vehicle: str,
+                       sources: np.ndarray) -> tuple[list, list]:
+    """(each copy's ``BusTrace``, its figures or None where ``attach_bus_metrics`` computes them) from the
+    trace sources of every copy (steps, copies, ``trace_source_width``): one table
+    (``compiled_loop.trace_tables``) and the figures at once (``sim.batch.metrics.bus_rows``)."""
+    corners = layouts[0].corners
+    tables = compiled_loop.trace_tables(layouts, sources)
+    traces = [BusTrace(corners, tables[:, i, :].T) for i in range(len(layouts))]
+    figures = [None] * len(layouts)
+    heights = {env.task.road.height_m for env in envs}
+    if len(heights) == 1 and not configs[0].nonlinear.tyre_liftoff:
+        index = {name: i for i, name in enumerate(traces[0].columns)}  # the table's rows
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails its copy
+                figures = batch_metrics.bus_rows(traces, configs, vehicle, heights.pop(),
+                                                 lambda column: tables[index[column]])
+        except ValueError:  # the copies' seats differ: each copy's own figures (attach_bus_metrics)
+            pass
+    return traces, figures
+
+
 class BodyCopies:
     """N bus episodes of one vehicle and one controller configuration, run at once (module text).
 
@@ -102,16 +137,7 @@ class BodyCopies:
         for i, env in enumerate(self.envs):
             check_blocks(model, env.physics.model.ptr, i)
         self.layouts = [env.physics.layout for env in self.envs]
-        # Copies whose road is built from the same inputs (vehicle_road reads the roads and simulation
-        # sections, the wheelbase and track, and the seed's stream) share one road object's values.
-        keys, self.roads_by_group, group = {}, [], []
-        for config, env, road, seed in zip(self.configs, self.envs, self.roads, self.seeds):
-            key = (road, seed, repr(config.roads), repr(config.simulation), config.bus.wheelbase_m, config.bus.track_m)
-            if key not in keys:
-                keys[key] = len(self.roads_by_group)
-                self.roads_by_group.append(env.task.road)
-            group.append(keys[key])
-        self.road_of_copy = np.array(group)
+        self.roads_by_group, self.road_of_copy = road_groups(self.configs, self.envs, self.roads, self.seeds)
         self.n_sub_steps = self.envs[0]._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.data = mujoco.MjData(model)
 
@@ -192,21 +218,11 @@ class BodyCopies:
         else:
             self._python_loop(controller, force_actuator, sources, before)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
-        figures = [None] * n
         if mj is None:
             traces = [BusTrace(corners, layout.trace_rows(sources[:, i])) for i, layout in enumerate(self.layouts)]
+            figures = [None] * n
         else:  # every copy's trace in one table, and their figures at once: the same numbers
-            tables = compiled_loop.trace_tables(self.layouts, sources)
-            traces = [BusTrace(corners, tables[:, i, :].T) for i in range(n)]
-            heights = {env.task.road.height_m for env in self.envs}
-            if len(heights) == 1 and not self.configs[0].nonlinear.tyre_liftoff:
-                index = {name: i for i, name in enumerate(traces[0].columns)}  # the table's rows
-                try:
-                    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trace fails below
-                        figures = batch_metrics.bus_rows(traces, self.configs, self.vehicle, heights.pop(),
-                                                         lambda column: tables[index[column]])
-                except ValueError:  # the copies' seats differ: each copy's own figures below
-                    pass
+            traces, figures = traces_and_figures(self.layouts, self.configs, self.envs, self.vehicle, sources)
         results = []
         for i, (config, env, trace) in enumerate(zip(self.configs, self.envs, traces)):
             result = BusEpisodeResult(self.controller_name, self.roads[i], trace, wall_time_s=wall / n,

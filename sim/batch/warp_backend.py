@@ -38,7 +38,7 @@ from sim.batch import metrics as batch_metrics
 from sim.batch.copies import copy_spec
 from sim.config import Config, PlantConfig
 
-_WARP_FLAGS = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+WARP_FLAGS = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 _ROW_COLUMNS = 5  # F, Y1, Y1', Y2, Y2' per control step (warp_kernels.control)
 
 
@@ -85,11 +85,11 @@ def plant_model(plant, timestep_s: float, integrator: str) -> mujoco.MjModel:
     """One bus as the worlds run it: ``copy_spec`` with the constraint stage and sensors off (no
     constraints; the trace reads the state, body acceleration is computed after the loop)."""
     spec = copy_spec(plant, timestep_s, integrator)
-    spec.option.disableflags |= _WARP_FLAGS
+    spec.option.disableflags |= WARP_FLAGS
     return spec.compile()
 
 
-def _world_fields(models: Sequence[mujoco.MjModel], warp_fields: set[str], batched: set[str]) -> dict[str, np.ndarray]:
+def world_fields(models: Sequence[mujoco.MjModel], warp_fields: set[str], batched: set[str]) -> dict[str, np.ndarray]:
     """{field: one row per model} for every array field of MuJoCo Warp's model (``warp_fields``) on
     which ``models`` differ (one it does not have, such as ``dof_M0``, it does not read).
 
@@ -131,7 +131,7 @@ def plant_fields(host: mujoco.MjModel, plants: Sequence, timestep_s: float, inte
     """{field: one row per plant} for the fields of MuJoCo Warp's model that depend on the plant.
 
     Which fields those are is found by compiling a bus whose six parameters all differ from the
-    first plant's (``_world_fields``: one that is not per world is refused); each plant's rows
+    first plant's (``world_fields``: one that is not per world is refused); each plant's rows
     are then ``set_plant``'s on one compiled bus (compiling 100,000 Monte Carlo plants would cost
     minutes), and the last plant's are checked against its own compiled model.
     """
@@ -140,7 +140,7 @@ def plant_fields(host: mujoco.MjModel, plants: Sequence, timestep_s: float, inte
     first = plants[0]
     probe = dataclasses.replace(first, m1=first.m1 * 1.1, m2=first.m2 * 1.2, k1=first.k1 * 1.3, k2=first.k2 * 1.4,
                                 c1=first.c1 * 1.5, c2=first.c2 * 1.6)
-    names = list(_world_fields([host, plant_model(probe, timestep_s, integrator)], warp_fields, batched))
+    names = list(world_fields([host, plant_model(probe, timestep_s, integrator)], warp_fields, batched))
     scratch = plant_model(first, timestep_s, integrator)
     data = mujoco.MjData(scratch)
     gravity = -float(host.opt.gravity[2])
@@ -156,7 +156,7 @@ def plant_fields(host: mujoco.MjModel, plants: Sequence, timestep_s: float, inte
     return {name: np.stack(values) for name, values in rows.items()}
 
 
-def _per_world(spec) -> bool:
+def per_world(spec) -> bool:
     """Whether a ``mujoco_warp.Model`` field's array spec starts with the per-world "*" (``put_model``'s
     ``batch_sizes``)."""
     shape = getattr(spec, "shape", None)
@@ -188,7 +188,7 @@ class WarpBuses:
         self.road_mass = float(host.actuator_gear[self.road_actuator, 0])
         self.gravity = -float(host.opt.gravity[2])
         warp_fields = {f.name: f.type for f in dataclasses.fields(mjw.Model)}
-        batched = {name for name, spec in warp_fields.items() if _per_world(spec)}
+        batched = {name for name, spec in warp_fields.items() if per_world(spec)}
         fields = plant_fields(host, distinct, self.timestep_s, self.integrator, set(warp_fields), batched)
         per_copy = {name: rows[which] for name, rows in fields.items()}
 
@@ -213,14 +213,16 @@ class WarpBuses:
         self.mjw.reset_data(self.model, self.data)
 
 
-def bytes_per_world(host: mujoco.MjModel, steps: int) -> tuple[int, int]:
+def bytes_per_world(host: mujoco.MjModel, steps: int, row_floats: int = _ROW_COLUMNS,
+                    host_floats: int = 10) -> tuple[int, int]:
     """(device bytes, host bytes) per copy of a chunk: on the device MuJoCo Warp's data for one world
-    (the size of ``make_data`` for two worlds less one) and the float32 trace; on the host the
-    float64 rows and the metrics' temporaries (about ten rows of ``steps``)."""
+    (the size of ``make_data`` for two worlds less one) and the float32 trace (``row_floats`` a step);
+    on the host the float64 rows and the metrics' temporaries (``host_floats`` rows of ``steps``:
+    about ten for the quarter bus)."""
     wp, mjw = require_warp()
     with wp.ScopedDevice("cpu"):
         sizes = [sum(a.capacity for a in _arrays(mjw.make_data(host, nworld=w))) for w in (1, 2)]
-    return int(sizes[1] - sizes[0]) + steps * _ROW_COLUMNS * 4, steps * 10 * 8
+    return int(sizes[1] - sizes[0]) + steps * row_floats * 4, steps * host_floats * 8
 
 
 def _arrays(value, seen=None):

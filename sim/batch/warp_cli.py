@@ -1,9 +1,9 @@
 """``python -m sim.batch SWEEP --backend warp``: the checks before any work, the plan and the chunk loop.
 
 Everything the Warp loop cannot run is refused in one line before the first chunk: the
-package missing (the ``warp`` extra), a vehicle other than the quarter bus, a controller
-whose law is not one of ``sim.batch.warp_kernels``', a plant or option the batched copies
-do not build (``batch_reason``), a model MuJoCo Warp refuses, and a chunk whose memory
+package missing (the ``warp`` extra), a controller whose law is not one of
+``sim.batch.warp_kernels``' (on the bus: the law of the sweep's design, per corner), a plant or
+option the batched copies do not build (``batch_reason``), a model MuJoCo Warp refuses, and a chunk whose memory
 estimate (``warp_backend.bytes_per_world`` per copy) exceeds what the device has free.
 The chunks run one after the other in this process, each on the whole device.
 """
@@ -60,12 +60,11 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
             continue
         seen[key] = None
         where = f"--backend warp: {run.controller} on {run.vehicle}"
-        if run.design is not None:
-            raise UserError(f"{where}: the warp backend runs the quarter bus only; {OTHER}")
         reason = batch_reason(run.config, run.controller)
         if reason is not None:
             raise UserError(f"{where}: {reason}; {OTHER}")
-        law, reason = compiled_loop.law_and_reason(build_controller(run.config, run.controller))
+        design = run.config if run.design is None else run.design  # the bus's controller: the sweep's design
+        law, reason = compiled_loop.law_and_reason(build_controller(design, run.controller))
         if law is not None and law[0] not in WARP_LAWS:
             law, reason = None, "its law (a linear state-space one) has no Warp kernel"
         if law is None:
@@ -82,17 +81,18 @@ def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
 
     _, mjw = warp_backend.require_warp()
     largest = (0, 0)
-    bases = {(run.config.simulation.timestep_s, run.config.simulation.integrator, run.config.simulation.duration_s,
-              run.config.simulation.control_period_s): run.config.simulation for run in sweep.runs}
-    for simulation in bases.values():
-        host = warp_backend.plant_model(sweep.runs[0].config.plant, simulation.timestep_s, simulation.integrator)
+    bases = {(run.vehicle, run.config.simulation.timestep_s, run.config.simulation.integrator,
+              run.config.simulation.duration_s, run.config.simulation.control_period_s): run for run in sweep.runs}
+    for run in bases.values():
+        simulation = run.config.simulation
+        steps = round(simulation.duration_s / simulation.control_period_s)
         try:
+            host, per_copy = _host_and_bytes(run, steps)
             mjw.put_model(host)
         except (NotImplementedError, ValueError) as error:
-            raise UserError(f"--backend warp: integrator {simulation.integrator}: MuJoCo Warp refuses the model "
-                            f"({' '.join(str(error).split())}); {OTHER}") from None
-        steps = round(simulation.duration_s / simulation.control_period_s)
-        largest = max(largest, warp_backend.bytes_per_world(host, steps), key=sum)
+            raise UserError(f"--backend warp: {run.vehicle}, integrator {simulation.integrator}: MuJoCo Warp refuses "
+                            f"the model ({' '.join(str(error).split())}); {OTHER}") from None
+        largest = max(largest, per_copy, key=sum)
     on_device, on_host = largest
     # (bytes per copy, bytes free) of the device and the host; Warp's CPU device is the host's memory
     needs = [(on_device, free_memory(device)), (on_host, host_memory())] if device.is_cuda else \
@@ -103,6 +103,22 @@ def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
             raise UserError(f"--backend warp: a chunk of {copies} copies needs about {per_copy * copies / 2**30:.1f} "
                             f"GiB ({per_copy / 2**20:.2f} MiB per copy), {where} has {free / 2**30:.1f} GiB free; "
                             "lower --chunk-size")
+
+
+def _host_and_bytes(run, steps: int):
+    """(the model MuJoCo Warp loads for ``run``'s vehicle, its (device, host) bytes per copy)."""
+    from sim.batch import warp_backend, warp_body
+
+    if run.design is None:
+        host = warp_backend.plant_model(run.config.plant, run.config.simulation.timestep_s,
+                                        run.config.simulation.integrator)
+        return host, warp_backend.bytes_per_world(host, steps)
+    from sim.suite.trace import bus_columns
+
+    env = warp_body.load_envs([run.config], [run.road], [run.seed], run.vehicle)[0]
+    host = warp_body.host_model(env)
+    corners = env.physics.layout.corners
+    return host, warp_body.bytes_per_world(host, len(corners), len(bus_columns(corners)), steps)
 
 
 def free_memory(device) -> int:
@@ -139,13 +155,17 @@ def run_chunks(chunks: Sequence[Sequence], on_chunk: Callable[[Sequence, list], 
     """Runs each chunk through ``warp_loop.run`` and hands its rows to ``on_chunk``, in order."""
     import logging
 
-    from sim.batch import rows, warp_loop
+    from sim.batch import rows, warp_body_loop, warp_loop
 
     logging.getLogger("absl").setLevel(logging.ERROR)
     for chunk in chunks:
         first = chunk[0]
         names = rows.metric_names(first)
-        results = warp_loop.run(first.config, [run.config.plant for run in chunk], first.controller, first.road,
-                                first.seed)
+        if first.design is None:  # the quarter bus: one road and seed a chunk, the plants differ
+            results = warp_loop.run(first.config, [run.config.plant for run in chunk], first.controller, first.road,
+                                    first.seed)
+        else:  # the half and full bus: each copy its bus, road and seed, the controller the design's
+            results = warp_body_loop.run([run.config for run in chunk], first.design, first.controller,
+                                         [run.road for run in chunk], [run.seed for run in chunk], first.vehicle)
         on_chunk(chunk, [rows.result_row(run, result, names) for run, result in zip(chunk, results)])
         sys.stderr.flush()

@@ -50,8 +50,9 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
     times, height, rate, acceleration = compiled_loop.road_table(env.task.road, 0.0, h, steps * sub_steps)
     started = time.perf_counter()
     with wp.ScopedDevice(device):
-        table = wp.array(np.stack([height, rate, acceleration], axis=1), dtype=wp.float64)
-        tyre = wp.array(buses.tyre, dtype=wp.float64)
+        table = wp.array(np.stack([height, rate, acceleration], axis=1)[:, None, :], dtype=wp.float64)
+        tyre = wp.array(buses.tyre[:, None, :], dtype=wp.float64)
+        station = lambda *values: wp.array(np.array(values), dtype=wp.int32)  # noqa: E731 - the one station's
         counters = wp.zeros(2, dtype=wp.int32)
         memory = wp.zeros(n, dtype=wp.float64)
         running = wp.ones(n, dtype=wp.int32)
@@ -62,13 +63,14 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
         control_inputs = [code, gains_array, controller_limit, np.nan if force_limit is None else float(force_limit),
                           DIVERGED_FORCE_N, data.qpos, data.qvel, data.ctrl, buses.body, buses.wheel,
                           buses.force_actuator, memory, running, counters, rows]
-        drive_inputs = [table, counters, data.qpos, data.qvel, data.ctrl, buses.road, buses.wheel,
-                        buses.road_actuator, tyre, buses.road_mass]
+        drive_inputs = [table, counters, data.qpos, data.qvel, data.ctrl, station(buses.road), station(buses.wheel),
+                        station(buses.road_actuator), wp.zeros(n, dtype=wp.int32), tyre,
+                        wp.array([buses.road_mass], dtype=wp.float64)]
 
         def control_step():
             wp.launch(kernels.control, dim=n, inputs=control_inputs)
             for _ in range(sub_steps):
-                wp.launch(kernels.drive_road, dim=n, inputs=drive_inputs)
+                wp.launch(kernels.drive_road, dim=(n, 1), inputs=drive_inputs)
                 mjw.step(model, data)
                 wp.launch(kernels.advance, dim=1, inputs=[counters, 0])
             wp.launch(kernels.advance, dim=1, inputs=[counters, 1])
