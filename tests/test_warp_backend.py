@@ -85,9 +85,11 @@ def test_a_compiled_law_without_a_warp_kernel_is_no_law_of_the_warp_loop():
 
 
 @needs_warp
-def test_a_vehicle_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
-    _refused(capsys, tmp_path, ["configs/sweeps/bus-robustness.yaml", "--backend", "warp"],
-             "--backend warp: passive on full_bus: the warp backend runs the quarter bus only")
+def test_the_bus_robustness_sweep_is_refused_at_its_first_controller_without_a_warp_kernel(capsys, tmp_path):
+    """The half and full bus run (tests/test_warp_bus.py); the sweep's nn, whose law is not compiled, does not."""
+    line = _refused(capsys, tmp_path, ["configs/sweeps/bus-robustness.yaml", "--backend", "warp"],
+                    "--backend warp: nn on full_bus: ")
+    assert "the warp loop runs passive, the PID family and the sky/ground dampers" in line
 
 
 @needs_warp
