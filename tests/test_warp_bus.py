@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from sim.batch.__main__ import main
+from tests.test_warp_backend import SWEEP, _refused
 
 HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
 needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
@@ -50,18 +51,21 @@ def test_bus_traces_match_the_c_float64_loop_to_float32_rounding(vehicle, contro
     reference = BatchedEpisodes(configs, configs[0], controller, roads, seeds, vehicle).run_batched()
     warp = warp_body_loop.run(configs, configs[0], controller, roads, seeds, vehicle)
     worst = {}
-    for c, w in zip(reference, warp):
-        assert w.status == "ok" and c.trace.columns == w.trace.columns
-        for column in c.trace.columns:
-            a, b = np.asarray(c.trace[column]), np.asarray(w.trace[column])
-            if column == "t" or column.startswith("W"):  # the times and the plates: the road table's float64
-                assert np.array_equal(a, b), column
-                continue
-            assert np.abs(a).max() > 0, column  # every column moved: roll included (the off-centre bus)
-            worst[column] = max(worst.get(column, 0.0), np.abs(a - b).max() / np.abs(a).max())
+    for column in reference[0].trace.columns:
+        pairs = [(np.asarray(c.trace[column]), np.asarray(w.trace[column])) for c, w in zip(reference, warp)]
+        if column == "t" or column.startswith("W"):  # the times and the plates: the road table's float64
+            assert all(np.array_equal(a, b) for a, b in pairs), column
+            continue
+        scale = max(np.abs(a).max() for a, _ in pairs)
+        assert scale > 0, column  # every column moved in some copy: roll too (the off-centre bus, the ISO road)
+        for a, b in pairs:  # a copy's own peak; one that stays at 0 in C (roll on the step) against the others'
+            peak = np.abs(a).max() or scale
+            worst[column] = max(worst.get(column, 0.0), np.abs(a - b).max() / peak)
     assert max(worst.values()) < TOLERANCE, sorted(worst.items(), key=lambda kv: -kv[1])[:5]
     assert max(worst.values()) > 1e-9, worst  # float32: were it bit for bit, the C loop ran twice
-    assert np.abs(np.asarray(warp[1].trace["Y1_rl"])).max() > 0.005  # the road moved the rear within the window
+    assert all(w.status == "ok" for w in warp)
+    assert np.abs(np.asarray(warp[0].trace["Y1_fl"])).max() > 0.005  # the step moved the bus within the window
+    assert np.abs(np.asarray(warp[2].trace["Y1_rl"])).max() > 1e-4  # and the ISO road its rear
     for c, w in zip(reference, warp):  # the figures: the C loop's metric code on the converted trace
         assert set(w.metrics) == set(c.metrics)
         for name in ("rms_heave_acc_m_s2", "rms_pitch_rad", "fl_rms_body_acc_m_s2", "rl_rms_suspension_travel_m"):
@@ -115,34 +119,15 @@ def test_the_bus_memory_estimate_is_the_worlds_data_and_its_rows():
     assert host_long == 5000 * (41 + 10 + (3 * 11 + 4) // 2) * 8
 
 
-BUS_SWEEP = """description: a small bus sweep for the warp backend's tests
-base_config: configs/default.yaml
-vehicle: {vehicle}
-duration_s: 0.05
-controllers: [{controllers}]
-roads:
-  step: {{}}
-seeds: [0]
-plants:
-  - name: nominal
-  - name: mass +20 %
-    mass_kg: {{values: [0.2]}}
-"""
+# The quarter bus's sweep of tests/test_warp_backend.py on a bus: its plants the bus's mass.
+BUS_SWEEP = SWEEP.replace("base_config:", "vehicle: {vehicle}\nbase_config:").replace(
+    "m1 +/-20 %\n    m1: {{values: [-0.2, 0.2]}}", "mass +20 %\n    mass_kg: {{values: [0.2]}}")
 
 
 def _bus_sweep(tmp_path, controllers, vehicle="full_bus"):
     path = tmp_path / "bus.yaml"
-    path.write_text(BUS_SWEEP.format(controllers=controllers, vehicle=vehicle))
+    path.write_text(BUS_SWEEP.format(controllers=controllers, vehicle=vehicle, duration=0.05))
     return path
-
-
-def _refused_line(capsys, tmp_path, argv):
-    out = tmp_path / "out"
-    code = main([*argv, "--out", str(out), "--quiet", "--no-plots"])
-    err = capsys.readouterr().err
-    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
-    assert not out.exists()  # before any work
-    return err.strip()
 
 
 @needs_warp
@@ -151,8 +136,8 @@ def _refused_line(capsys, tmp_path, argv):
     ("full_lqr", "full_lqr: a whole-vehicle controller (one station, not per corner)"),
 ])
 def test_a_bus_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path, controller, reason):
-    line = _refused_line(capsys, tmp_path, [str(_bus_sweep(tmp_path, f"pid, {controller}")), "--backend", "warp"])
-    assert line.startswith(f"python -m sim.batch: error: --backend warp: {controller} on full_bus: {reason}"), line
+    line = _refused(capsys, tmp_path, [str(_bus_sweep(tmp_path, f"pid, {controller}")), "--backend", "warp"],
+                    f"--backend warp: {controller} on full_bus: {reason}")
     assert line.endswith("use --backend c (the default), which runs every controller and vehicle"), line
 
 

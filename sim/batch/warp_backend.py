@@ -163,6 +163,17 @@ def per_world(spec) -> bool:
     return isinstance(shape, tuple) and shape[:1] == ("*",)
 
 
+def load_worlds(host: mujoco.MjModel, per_copy: dict[str, np.ndarray], n: int, device: str | None):
+    """(MuJoCo Warp's model of ``host`` with ``n`` worlds, its data) on ``device``: each field of
+    ``per_copy`` (one row per world) per world, the others the host's."""
+    wp, mjw = require_warp()
+    with wp.ScopedDevice(device):
+        model = mjw.put_model(host, batch_sizes={name: n for name in per_copy})
+        for name, rows in per_copy.items():
+            getattr(model, name).assign(rows.astype(np.float32))
+        return model, mjw.make_data(host, nworld=n)
+
+
 @dataclasses.dataclass
 class WarpBuses:
     """The chunk's plants as the worlds of one MuJoCo Warp model (module text)."""
@@ -173,7 +184,8 @@ class WarpBuses:
     device: str | None = None
 
     def __post_init__(self):
-        wp, mjw = self.wp, self.mjw = require_warp()
+        self.wp, self.mjw = require_warp()
+        mjw = self.mjw
         self.n = n = len(self.plants)
         distinct = list(dict.fromkeys(self.plants))
         self.host = host = plant_model(distinct[0], self.timestep_s, self.integrator)
@@ -202,11 +214,7 @@ class WarpBuses:
                                     read("tendon_stiffness")[:, suspension], read("tendon_damping")[:, suspension]],
                                    axis=1)
         self.body_mass = read("body_mass")[:, host.body("bus_body").id].copy()
-        with wp.ScopedDevice(self.device):
-            self.model = mjw.put_model(host, batch_sizes={name: n for name in per_copy})
-            for name, rows in per_copy.items():
-                getattr(self.model, name).assign(rows.astype(np.float32))
-            self.data = mjw.make_data(host, nworld=n)
+        self.model, self.data = load_worlds(host, per_copy, n, self.device)
 
     def reset(self) -> None:
         """Every world at rest (``qpos0``, no force): ``mj_resetData``'s state."""

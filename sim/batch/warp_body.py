@@ -83,7 +83,8 @@ class WarpBodies:
     device: str | None = None
 
     def __post_init__(self):
-        wp, mjw = self.wp, self.mjw = warp_backend.require_warp()
+        self.wp, self.mjw = warp_backend.require_warp()
+        mjw = self.mjw
         self.n = n = len(self.configs)
         self.envs = envs = load_envs(self.configs, self.roads, self.seeds, self.vehicle)
         self.layouts = layouts = [env.physics.layout for env in envs]
@@ -113,11 +114,7 @@ class WarpBodies:
         if any(float(d.time) != self.start_time for d in start):
             raise ValueError("the copies' episodes start at different times")
         self.start = [np.stack([np.array(getattr(d, name)) for d in start]) for name in ("qpos", "qvel", "ctrl")]
-        with wp.ScopedDevice(self.device):
-            self.model = mjw.put_model(host, batch_sizes={name: n for name in fields})
-            for name, rows in fields.items():
-                getattr(self.model, name).assign(rows.astype(np.float32))
-            self.data = mjw.make_data(host, nworld=n)
+        self.model, self.data = warp_backend.load_worlds(host, fields, n, self.device)
 
     def reset(self) -> None:
         """Every world in its copy's reset state (``BodyCopies.run``'s: each environment's own reset)."""

@@ -28,7 +28,7 @@ from sim.batch.eligibility import ALONE, TAKEN
 from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
 from sim.batch.warp_backend import law_and_limit
 from sim.batch.warp_body import WarpBodies
-from sim.batch.warp_loop import WARP
+from sim.batch.warp_loop import WARP, run_steps
 from sim.config import Config
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics, build_bus_controller, build_controller
 
@@ -99,17 +99,7 @@ def run(configs: Sequence[Config], design: Config, controller: str, roads: Seque
                 wp.launch(kernels.advance, dim=1, inputs=[counters, 0])
             wp.launch(kernels.advance, dim=1, inputs=[counters, 1])
 
-        graph = None
-        if wp.get_device().is_cuda:  # one control step as a CUDA graph, as the quarter bus's loop
-            with wp.ScopedCapture() as capture:
-                control_step()
-            graph = capture.graph
-        for _ in range(steps):
-            if graph is None:
-                control_step()
-            else:
-                wp.capture_launch(graph)
-        wp.synchronize()
+        run_steps(wp, control_step, steps)  # on a CUDA device one graph, as the quarter bus's loop
         recorded = rows.numpy()  # (steps, n, 3 nq + corners) float32
         still_running = running.numpy().astype(bool)
     with np.errstate(invalid="ignore"):

@@ -25,6 +25,22 @@ from sim.suite.trace import Trace
 WARP = "warp batched loop"  # the loop's name in the sweep's plan and in TAKEN
 
 
+def run_steps(wp, control_step, steps: int) -> None:
+    """``control_step()`` ``steps`` times on the current device, then waits for it: on a CUDA device its
+    launches are captured once as a graph and replayed, not re-issued."""
+    graph = None
+    if wp.get_device().is_cuda:
+        with wp.ScopedCapture() as capture:
+            control_step()
+        graph = capture.graph
+    for _ in range(steps):
+        if graph is None:
+            control_step()
+        else:
+            wp.capture_launch(graph)
+    wp.synchronize()
+
+
 def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
         device: str | None = None) -> list[EpisodeResult]:
     """One ``EpisodeResult`` per plant, as ``run_batched_episodes`` (module text), on Warp's ``device``
@@ -75,17 +91,7 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
                 wp.launch(kernels.advance, dim=1, inputs=[counters, 0])
             wp.launch(kernels.advance, dim=1, inputs=[counters, 1])
 
-        graph = None
-        if wp.get_device().is_cuda:  # one control step as a CUDA graph: its launches are replayed, not re-issued
-            with wp.ScopedCapture() as capture:
-                control_step()
-            graph = capture.graph
-        for _ in range(steps):
-            if graph is None:
-                control_step()
-            else:
-                wp.capture_launch(graph)
-        wp.synchronize()
+        run_steps(wp, control_step, steps)
         recorded = rows.numpy()  # (steps, 5, n) float32; each column below becomes (n, steps) float64
         still_running = running.numpy().astype(bool)
     F, Y1, Y1_dot, Y2, Y2_dot = (recorded[:, c, :].T.astype(np.float64, order="C") for c in range(5))
