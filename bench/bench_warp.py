@@ -18,7 +18,7 @@ runs episodes of ``--duration`` (default 0.02 s) and of twice that: the differen
 cost per control step, the rest the fixed cost (set-up, metrics), and the five-second
 episode's time is the fixed cost plus 5,000 steps. Both measured times are printed.
 
-``--vehicle half_bus`` or ``full_bus``: the bus's PID on the pothole (the half bus: the bump),
+``--vehicle half_bus`` or ``full_bus``: the bus's PID on the step (a corner law each),
 Monte Carlo buses (bench/bench_batch_bus.py's: mass, centre of mass, every k1), through
 ``sim.batch.warp_body_loop`` against the C bus loop (``BatchedEpisodes``, chunks of 256);
 its default copies 100 and 1,000, the C loop's 28. The Warp chunk's time includes each copy's
@@ -72,7 +72,7 @@ class _Bus:
     copy's config, ``config`` the design and timing."""
 
     def __init__(self, vehicle: str):
-        self.vehicle, self.road = vehicle, "bump" if vehicle == "half_bus" else "pothole"
+        self.vehicle, self.road = vehicle, "step"  # the CPU device's short episodes end before a bump starts
 
     def plants(self, base, copies: int):
         from bench_batch_bus import _plants as bus_plants  # bench/, the script's own folder
