@@ -5,8 +5,8 @@ tests/test_bus_batched.py) on the same buses, roads and controller. One Warp chu
 copies, each its own bus and road (the step, the bump or the pothole, an ISO road), so that the
 per-world fields and the per-copy road tables are exercised at once. Every trace column's error,
 as a fraction of that column's peak in the C trace, is held to ``TOLERANCE``: measured on Warp's
-CPU device at most 4.7e-5 (the full bus's Y1_rr on the pothole, skyhook; docs/warp.md gives the
-table). The Warp runs are slow (about 10 to 40 ms per control step on the CPU device, and a
+CPU device in these chunks at most 6.3e-6 (half bus, F_rl) and 2.4e-5 (full bus, Y1_rr); in
+bench/warp_agreement.py's 1.2-s table at most 1.3e-4, a small roll rate (docs/warp.md). The Warp runs are slow (about 10 to 40 ms per control step on the CPU device, and a
 first-use compilation of the bus's kernels); they skip, saying why, without mujoco_warp.
 """
 
@@ -21,7 +21,7 @@ from tests.test_warp_backend import SWEEP, _refused
 HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
 needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
                                                      "pip install -e '.[warp]')")
-TOLERANCE = 2e-4  # of each column's peak: float32 state and kernels against float64 (measured: up to 4.7e-5)
+TOLERANCE = 2e-4  # of each column's peak: float32 state and kernels against float64 (measured here: up to 2.4e-5)
 # Each copy's bus (the full bus's third has its centre of mass off to the left: a roll coupling).
 PLANTS = {"half_bus": ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.mass_kg=8500", "bus.corners.rl.k1=70000"]),
           "full_bus": ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.cg_y_m=0.2", "bus.corners.rl.k1=70000"])}

@@ -3,7 +3,10 @@
 They are ``sim.batch.compiled_loop``'s road drive and laws (passive, PID, sky/ground dampers)
 written for MuJoCo Warp's batched state (``qpos``, ``qvel``, ``ctrl`` of shape (worlds, n)),
 so that a control step never leaves the device. The state is float32 (MuJoCo Warp's);
-the laws compute in float64 from it, as the C loop does from its float64 state.
+the laws compute in float64 from it, as the C loop does from its float64 state. One law
+(``_law``) and one road drive (``drive_road``, N stations) serve the quarter bus (``control``,
+``sim.batch.warp_loop``) and the half and full bus (``corner_control`` and ``record_state``,
+a law per corner, ``sim.batch.warp_body_loop``).
 
 The step counters live on the device (``counters``: [physics step, control step]), not in
 kernel arguments, so that a control step is the same launches every time and can be
