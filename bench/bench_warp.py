@@ -22,7 +22,10 @@ episode's time is the fixed cost plus 5,000 steps. Both measured times are print
 Monte Carlo buses (bench/bench_batch_bus.py's: mass, centre of mass, every k1), through
 ``sim.batch.warp_body_loop`` against the C bus loop (``BatchedEpisodes``, chunks of 256);
 its default copies 100 and 1,000, the C loop's 28. The Warp chunk's time includes each copy's
-environment (as the C loop's does).
+environment (as the C loop's does), which at 1,000 copies costs more than a short episode's loop
+and varies from run to run; so the cost per control step is the difference of the two loops' own
+times (``BusEpisodeResult.wall_time_s``, the set-up left out), and the five-second episode the
+short chunk's whole time plus the 4,980 further steps.
 """
 
 from __future__ import annotations
@@ -100,6 +103,7 @@ class _Bus:
         n = len(timed)
         started = time.perf_counter()
         results = warp_body_loop.run(timed, config, "pid", [self.road] * n, [0] * n, self.vehicle, device)
+        self.loop = sum(r.wall_time_s for r in results)  # the loop and the metrics, without the set-up
         return time.perf_counter() - started, sum(r.status != "ok" for r in results)
 
 
@@ -152,12 +156,13 @@ def main(argv=None) -> int:
     for copies in args.copies:
         chunk = plants(base, copies)
         wall, failed = warp_wall(short, chunk, str(device))
+        loop = runner.loop if bus else wall  # the bus: the per-step cost from the loops' own times (module text)
         if steps == FIVE_SECOND_STEPS:
-            wall2, per_step, episode = float("nan"), wall / steps, wall
+            wall2, per_step, episode = float("nan"), loop / steps, wall
         else:
             wall2, failed2 = warp_wall(double, chunk, str(device))
             failed += failed2
-            per_step = (wall2 - wall) / steps
+            per_step = ((runner.loop if bus else wall2) - loop) / steps
             episode = wall - steps * per_step + FIVE_SECOND_STEPS * per_step
         rate = copies / episode
         print(f"| {copies:,} | {wall:.2f} | {wall2:.2f} | {per_step:.4f} | {rate:.2f} | {c_rate:.2f} | "
