@@ -12,7 +12,8 @@ relative difference of the RMS body acceleration. These are float32 rounding: me
 of this machine's Warp device, not constants (tests/test_warp_backend.py holds them to 5e-5).
 
 ``--vehicle half_bus`` or ``full_bus``: three buses (the base config's, one 20 % heavier with its
-centre of mass 0.5 m back, one 15 % lighter with it 0.2 m left and softer springs), each on the
+centre of mass 0.5 m back, one at 8.5 t with it 0.3 m forward and its rear left spring at
+70 kN/m), each on the
 step, the bump (the half bus) or the pothole (the full bus, under the left track) and an ISO road,
 all nine in one Warp chunk per controller (``sim.batch.warp_body_loop``) against the C batched
 loop (``BatchedEpisodes``, bit for bit the episode loop). A cell is then the largest error over
@@ -97,7 +98,8 @@ def main(argv=None) -> int:
 
 
 # The bus's three buses (module text) and its roads: the bump under both tracks, the pothole under the left one.
-BUS_PLANTS = ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.mass_kg=8500", "bus.cg_x_m=0.3", "bus.corners.rl.k1=70000"])
+BUS_PLANTS = ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"],
+              ["bus.mass_kg=8500", "bus.cg_x_m=0.3", "bus.corners.rl.k1=70000"])
 BUS_ROADS = {"half_bus": ("step", "bump", "iso"), "full_bus": ("step", "pothole", "iso")}
 
 

@@ -6,8 +6,9 @@ copies, each its own bus and road (the step, the bump or the pothole, an ISO roa
 per-world fields and the per-copy road tables are exercised at once. Every trace column's error,
 as a fraction of that column's peak in the C trace, is held to ``TOLERANCE``: measured on Warp's
 CPU device in these chunks at most 6.3e-6 (half bus, F_rl) and 2.4e-5 (full bus, Y1_rr); in
-bench/warp_agreement.py's 1.2-s table at most 1.3e-4, a small roll rate (docs/warp.md). The Warp runs are slow (about 10 to 40 ms per control step on the CPU device, and a
-first-use compilation of the bus's kernels); they skip, saying why, without mujoco_warp.
+bench/warp_agreement.py's 1.2-s table at most 1.3e-4, a small roll rate (docs/warp.md). The Warp
+runs are slow (tens of ms per control step on the CPU device, and a first-use compilation of the
+bus's kernels); they skip, saying why, without mujoco_warp.
 """
 
 import importlib.util
