@@ -13,9 +13,8 @@ of this machine's Warp device, not constants (tests/test_warp_backend.py holds t
 
 ``--vehicle half_bus`` or ``full_bus``: three buses (the base config's, one 20 % heavier with its
 centre of mass 0.5 m back, one at 8.5 t with it 0.3 m forward and its rear left spring at
-70 kN/m), each on the
-step, the bump (the half bus) or the pothole (the full bus, under the left track) and an ISO road,
-all nine in one Warp chunk per controller (``sim.batch.warp_body_loop``) against the C batched
+70 kN/m), each on the step, the bump (the half bus) or the pothole (the full bus, under the left
+track) and an ISO road, all nine in one Warp chunk per controller (``sim.batch.warp_body_loop``) against the C batched
 loop (``BatchedEpisodes``, bit for bit the episode loop). A cell is then the largest error over
 the three buses and every corner of the column (``Y1`` is ``Y1_fl``, ``Y1_fr``, ...), and the
 relative difference of the heave's RMS acceleration. Its default 1.2 s lets the rear wheels
