@@ -25,6 +25,22 @@ from sim.suite.trace import Trace
 WARP = "warp batched loop"  # the loop's name in the sweep's plan and in TAKEN
 
 
+def run_steps(wp, control_step, steps: int) -> None:
+    """``control_step()`` ``steps`` times on the current device, then waits for it: on a CUDA device its
+    launches are captured once as a graph and replayed, not re-issued."""
+    graph = None
+    if wp.get_device().is_cuda:
+        with wp.ScopedCapture() as capture:
+            control_step()
+        graph = capture.graph
+    for _ in range(steps):
+        if graph is None:
+            control_step()
+        else:
+            wp.capture_launch(graph)
+    wp.synchronize()
+
+
 def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
         device: str | None = None) -> list[EpisodeResult]:
     """One ``EpisodeResult`` per plant, as ``run_batched_episodes`` (module text), on Warp's ``device``
@@ -50,8 +66,9 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
     times, height, rate, acceleration = compiled_loop.road_table(env.task.road, 0.0, h, steps * sub_steps)
     started = time.perf_counter()
     with wp.ScopedDevice(device):
-        table = wp.array(np.stack([height, rate, acceleration], axis=1), dtype=wp.float64)
-        tyre = wp.array(buses.tyre, dtype=wp.float64)
+        table = wp.array(np.stack([height, rate, acceleration], axis=1)[:, None, :], dtype=wp.float64)
+        tyre = wp.array(buses.tyre[:, None, :], dtype=wp.float64)
+        station = lambda *values: wp.array(np.array(values), dtype=wp.int32)  # noqa: E731 - the one station's
         counters = wp.zeros(2, dtype=wp.int32)
         memory = wp.zeros(n, dtype=wp.float64)
         running = wp.ones(n, dtype=wp.int32)
@@ -62,28 +79,19 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
         control_inputs = [code, gains_array, controller_limit, np.nan if force_limit is None else float(force_limit),
                           DIVERGED_FORCE_N, data.qpos, data.qvel, data.ctrl, buses.body, buses.wheel,
                           buses.force_actuator, memory, running, counters, rows]
-        drive_inputs = [table, counters, data.qpos, data.qvel, data.ctrl, buses.road, buses.wheel,
-                        buses.road_actuator, tyre, buses.road_mass]
+        drive_inputs = [table, counters, data.qpos, data.qvel, data.ctrl, station(buses.road), station(buses.wheel),
+                        station(buses.road_actuator), wp.zeros(n, dtype=wp.int32), tyre,
+                        wp.array([buses.road_mass], dtype=wp.float64)]
 
         def control_step():
             wp.launch(kernels.control, dim=n, inputs=control_inputs)
             for _ in range(sub_steps):
-                wp.launch(kernels.drive_road, dim=n, inputs=drive_inputs)
+                wp.launch(kernels.drive_road, dim=(n, 1), inputs=drive_inputs)
                 mjw.step(model, data)
                 wp.launch(kernels.advance, dim=1, inputs=[counters, 0])
             wp.launch(kernels.advance, dim=1, inputs=[counters, 1])
 
-        graph = None
-        if wp.get_device().is_cuda:  # one control step as a CUDA graph: its launches are replayed, not re-issued
-            with wp.ScopedCapture() as capture:
-                control_step()
-            graph = capture.graph
-        for _ in range(steps):
-            if graph is None:
-                control_step()
-            else:
-                wp.capture_launch(graph)
-        wp.synchronize()
+        run_steps(wp, control_step, steps)
         recorded = rows.numpy()  # (steps, 5, n) float32; each column below becomes (n, steps) float64
         still_running = running.numpy().astype(bool)
     F, Y1, Y1_dot, Y2, Y2_dot = (recorded[:, c, :].T.astype(np.float64, order="C") for c in range(5))
