@@ -134,7 +134,9 @@ def _bus_sweep(tmp_path, controllers, vehicle="full_bus"):
 @needs_warp
 @pytest.mark.parametrize("controller, reason", [
     ("lqr", "its law (a linear state-space one) has no Warp kernel"),
-    ("full_lqr", "full_lqr: a whole-vehicle controller (one station, not per corner)"),
+    # a whole-vehicle law: the C loop compiles it (sim.batch.vehicle_law), Warp has no kernel for it
+    ("full_lqr", "its law (a linear state-space one) has no Warp kernel"),
+    ("nn_coupled", "nn_coupled: "),
 ])
 def test_a_bus_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path, controller, reason):
     line = _refused(capsys, tmp_path, [str(_bus_sweep(tmp_path, f"pid, {controller}")), "--backend", "warp"],
