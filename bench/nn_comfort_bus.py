@@ -2,21 +2,23 @@
 
 Every trained row is ``python -m sim.train --vehicle V --ctrl nn --objective comfort --seed k --set
 controllers.nn.init_seed=k`` (k = 0..4: the training roads and the initial weights; the off-line descent of
-``sim.suite.comfort_training`` through the linear bus, 2000 gradient steps, the P term of Fig. 3 beside the
-network, the travel barrier on: the default command), the one network at every corner, run in MuJoCo frozen
-(``learn_online=false``) beside the same P term. Beside them, one run each at their configured gains: the
-shipped ``nn`` as ``sim.run --ctrl nn`` runs it on that bus (P-taught, learning on line), ``full_lqr`` (the
-whole-vehicle LQR), ``lqr`` at every corner, skyhook and the passive bus. Default config (20 kN), 5 s, on the
-0.08 m bump at 10 m/s and ISO C at 20 m/s (the coherent two-track road, run.seed 0). Cells: mean +/- sample
-standard deviation [the worst seed: the largest value] (``bench/nn_variants.py``'s ``summary``); the comfort
-columns are the worst seat's, the others the worst corner's.
+``sim.suite.comfort_training`` through the linear bus, 2000 gradient steps), the one network at every corner, run
+in MuJoCo frozen (``learn_online=false``) beside the P term it was trained with. Two variants (``--variant``):
+``p``, the default command (the P term of Fig. 3 beside the network, the travel barrier on), and ``no_p``, the
+quarter bus's most comfortable one (``--set controllers.nn.kp=0.0 --no-barrier``: no P term, no travel barrier).
+Beside them, one run each at their configured gains: the shipped ``nn`` as ``sim.run --ctrl nn`` runs it on that
+bus (P-taught, learning on line), ``full_lqr`` (the whole-vehicle LQR), ``lqr`` at every corner, skyhook and the
+passive bus. Default config (20 kN), 5 s, on the 0.08 m bump at 10 m/s and ISO C at 20 m/s (the coherent
+two-track road, run.seed 0). Cells: mean +/- sample standard deviation [the worst seed: the largest value]
+(``bench/nn_variants.py``'s ``summary``); the comfort columns are the worst seat's, the others the worst corner's.
 
-The shipped files ``controllers/weights/nn_comfort_<vehicle>.pt`` are seed 0 of the default command, a rule
-fixed before any seed was evaluated. A training costs minutes (docs/nn.md), so seed 0's row is the shipped file
-itself (its recorded command and seed checked) unless ``--retrain-seed-0``, which trains it again and says
-whether it gives that file's weights here. ``--seeds N`` (default 5), ``--iterations N`` (gradient steps,
-default 2000), ``--jobs N`` (trainings at once, default 2), ``--vehicle V`` (default both), ``--folder DIR``
-(keep the trained files there; a file already there from the same command is used again: a long run resumes).
+The shipped files ``controllers/weights/nn_comfort_<vehicle>.pt`` are seed 0 of the default command (``p``), a
+rule fixed before any seed was evaluated. A training costs minutes (docs/nn.md), so seed 0's row of ``p`` is the
+shipped file itself (its recorded command and seed checked) unless ``--retrain-seed-0``, which trains it again and
+says whether it gives that file's weights here; ``no_p`` has no shipped file and trains all its seeds.
+``--seeds N`` (default 5), ``--iterations N`` (gradient steps, default 2000), ``--jobs N`` (trainings at once,
+default 2), ``--vehicle V`` (default both), ``--variant p|no_p`` (default both), ``--folder DIR`` (keep the
+trained files there; a file already there from the same command is used again: a long run resumes).
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ import os
 
 os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")  # as bench/nn_comfort.py: the trainings hang on BLAS's sums
 
-import argparse  # noqa: E402
 import concurrent.futures  # noqa: E402
 import json  # noqa: E402
 import pathlib  # noqa: E402
@@ -45,6 +46,10 @@ from sim.suite.comfort_training import DEFAULT_STEPS  # noqa: E402
 
 VEHICLES = ("half_bus", "full_bus")
 KP = 126143.0
+# name: (row label, kp, sim.train's options beside the default command, file name's tag in --folder)
+VARIANTS = {"p": ("comfort-trained nn, P term beside (Fig. 3), frozen", KP, [], ""),
+            "no_p": ("comfort-trained nn, no P term, no travel barrier, frozen", 0.0,
+                     ["--set", "controllers.nn.kp=0.0", "--no-barrier"], "nop_nb_")}
 DURATION_S = 5.0
 ROADS = (("bump 0.08 m, 10 m/s", "bump", []),
          ("ISO C, 20 m/s", "iso", ["roads.iso.road_class=C", "roads.iso.speed_m_s=20.0"]))
@@ -63,9 +68,9 @@ def shipped(vehicle: str) -> pathlib.Path:
     return ROOT / "controllers" / "weights" / f"nn_comfort_{vehicle}.pt"
 
 
-def training_argv(vehicle: str, seed: int, iterations: int, out: pathlib.Path) -> list[str]:
+def training_argv(vehicle: str, seed: int, iterations: int, out: pathlib.Path, variant: str = "p") -> list[str]:
     return ["--vehicle", vehicle, "--ctrl", "nn", "--objective", "comfort", "--quiet", "--iterations", str(iterations),
-            "--seed", str(seed), "--out", str(out), "--set", f"controllers.nn.init_seed={seed}"]
+            "--seed", str(seed), "--out", str(out), "--set", f"controllers.nn.init_seed={seed}", *VARIANTS[variant][2]]
 
 
 def trained_by(path: pathlib.Path, argv: list[str]) -> bool:
@@ -87,15 +92,15 @@ def check_shipped(vehicle: str) -> None:
         raise RuntimeError(f"{shipped(vehicle)} is not seed 0 of the default command: {training['command']}")
 
 
-def train(vehicle: str, seed: int, iterations: int, out: pathlib.Path) -> None:
+def train(vehicle: str, seed: int, iterations: int, out: pathlib.Path, variant: str = "p") -> None:
     """One training, in its own process (the trainings run side by side); a file from the same command is kept."""
-    argv = training_argv(vehicle, seed, iterations, out)
+    argv = training_argv(vehicle, seed, iterations, out, variant)
     if trained_by(out, argv):
         return
     done = subprocess.run([sys.executable, "-m", "sim.train", *argv], cwd=ROOT,
                           env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True)
     if done.returncode != 0:
-        raise RuntimeError(f"training {vehicle} seed {seed} failed ({done.returncode}): {done.stderr.strip()}")
+        raise RuntimeError(f"training {vehicle} {variant} seed {seed} failed ({done.returncode}): {done.stderr.strip()}")
 
 
 def evaluate(vehicle: str, overrides: list[str], controller: str = "nn") -> dict[str, dict[str, float]]:
@@ -120,65 +125,85 @@ def evaluate(vehicle: str, overrides: list[str], controller: str = "nn") -> dict
     return out
 
 
-def frozen(path: pathlib.Path) -> list[str]:
+def frozen(path: pathlib.Path, kp: float = KP) -> list[str]:
     return [f"controllers.nn.weights={json.dumps(str(path))}", "controllers.nn.learn_online=false",
-            f"controllers.nn.kp={KP!r}"]
+            f"controllers.nn.kp={kp!r}"]
+
+
+def trained_files(vehicles, variants, seeds: int, own_seed_0: bool, folder: pathlib.Path) -> dict:
+    """(vehicle, variant, seed) -> the weights file of that row: in ``folder``, or the shipped file for seed 0 of
+    ``p`` unless ``own_seed_0``."""
+    paths = {(v, n, k): folder / f"{v}_{VARIANTS[n][3]}{k}.pt" for v in vehicles for n in variants for k in range(seeds)}
+    if not own_seed_0 and "p" in variants:
+        for vehicle in vehicles:
+            check_shipped(vehicle)
+            paths[(vehicle, "p", 0)] = shipped(vehicle)
+    return paths
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    from sim import cli
+
+    parser = cli.ArgumentParser(prog="bench/nn_comfort_bus.py", description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per vehicle (default 5)")
     parser.add_argument("--iterations", type=int, default=DEFAULT_STEPS, help=f"gradient steps (default {DEFAULT_STEPS})")
     parser.add_argument("--jobs", type=int, default=2, help="trainings at once (default 2)")
     parser.add_argument("--vehicle", choices=VEHICLES, action="append", help="half_bus or full_bus (default both)")
+    parser.add_argument("--variant", choices=tuple(VARIANTS), action="append",
+                        help="p (the P term beside, the barrier on) or no_p (neither; default both)")
     parser.add_argument("--retrain-seed-0", action="store_true", help="train seed 0 again (else: the shipped file)")
     parser.add_argument("--folder", type=pathlib.Path, help="keep the trained files here (and reuse them)")
-    args = parser.parse_args(argv)
+    args, code = parser.parse_or_exit_code(argv)
+    if args is None:
+        return code
     if not 1 <= args.seeds <= 100 or not 1 <= args.iterations <= 100_000 or not 1 <= args.jobs <= 64:
         print("bench/nn_comfort_bus.py: --seeds must be in 1..100, --iterations in 1..100,000 and --jobs in 1..64",
               file=sys.stderr)
         return 2
     import torch
 
-    vehicles = args.vehicle or list(VEHICLES)
+    vehicles = list(dict.fromkeys(args.vehicle or VEHICLES))
+    variants = [n for n in VARIANTS if n in (args.variant or VARIANTS)]
     started = time.perf_counter()
     own_seed_0 = args.retrain_seed_0 or args.iterations != DEFAULT_STEPS
     with tempfile.TemporaryDirectory() as scratch:
         folder = args.folder or pathlib.Path(scratch)
         folder.mkdir(parents=True, exist_ok=True)
-        paths = {(v, k): folder / f"{v}_{k}.pt" for v in vehicles for k in range(args.seeds)}
-        if not own_seed_0:
-            for vehicle in vehicles:
-                check_shipped(vehicle)
-                paths[(vehicle, 0)] = shipped(vehicle)
-        todo = [(v, k, p) for (v, k), p in paths.items() if own_seed_0 or k > 0]
-        kept = sum(trained_by(p, training_argv(v, k, args.iterations, p)) for v, k, p in todo)
+        paths = trained_files(vehicles, variants, args.seeds, own_seed_0, folder)
+        todo = [(v, n, k, p) for (v, n, k), p in paths.items() if p.parent == folder]
+        kept = sum(trained_by(p, training_argv(v, k, args.iterations, p, n)) for v, n, k, p in todo)
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-            for future in [pool.submit(train, v, k, args.iterations, p) for v, k, p in todo]:
+            for future in [pool.submit(train, v, k, args.iterations, p, n) for v, n, k, p in todo]:
                 future.result()
         cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
         print(f"{len(todo) - kept} trainings run ({kept} found in --folder, {len(paths) - len(todo)} shipped): "
               f"{time.perf_counter() - started:.0f} s wall, {cpu.ru_utime:.0f} s user CPU", file=sys.stderr, flush=True)
         tables = {}
         for vehicle in vehicles:
-            runs, first, last = [], [], []
-            for seed in range(args.seeds):
-                path = paths[(vehicle, seed)]
-                if seed == 0 and own_seed_0 and args.iterations == DEFAULT_STEPS and shipped(vehicle).exists():
-                    same = same_weights(path, shipped(vehicle))
-                    print(f"note: seed 0 {'gives' if same else 'does NOT give'} {shipped(vehicle).name}'s weights "
-                          "here", file=sys.stderr)
-                training = torch.load(path, weights_only=True)["training"]
-                first.append(training["cost_first"])
-                last.append(training["cost_last"])
-                runs.append(evaluate(vehicle, frozen(path)))
-            rows = [("comfort-trained nn, P term beside (Fig. 3), frozen", args.seeds, runs),
-                    ("its seed 0 (the default command: the shipped file)", 1, runs[:1])]
+            rows, costs = [], []
+            for variant in variants:
+                label, kp, _, _ = VARIANTS[variant]
+                runs, first, last = [], [], []
+                for seed in range(args.seeds):
+                    path = paths[(vehicle, variant, seed)]
+                    if (variant, seed) == ("p", 0) and own_seed_0 and args.iterations == DEFAULT_STEPS \
+                            and shipped(vehicle).exists():
+                        same = same_weights(path, shipped(vehicle))
+                        print(f"note: seed 0 {'gives' if same else 'does NOT give'} {shipped(vehicle).name}'s "
+                              "weights here", file=sys.stderr)
+                    training = torch.load(path, weights_only=True)["training"]
+                    first.append(training["cost_first"])
+                    last.append(training["cost_last"])
+                    runs.append(evaluate(vehicle, frozen(path, kp)))
+                rows.append((label, args.seeds, runs))
+                if variant == "p":
+                    rows.append(("its seed 0 (the default command: the shipped file)", 1, runs[:1]))
+                costs.append((label.removeprefix("comfort-trained nn, ").removesuffix(", frozen"), first, last))
             rows += [(label, 1, [evaluate(vehicle, [], name)]) for label, name in BASELINES]
-            tables[vehicle] = (rows, first, last)
+            tables[vehicle] = (rows, costs)
             print(f"{vehicle}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
     for vehicle in vehicles:
-        rows, first, last = tables[vehicle]
+        rows, costs = tables[vehicle]
         for road_label, road, _ in ROADS:
             print(f"\n**comfort-trained nn on the {vehicle.replace('_', ' ')}, {road_label}, {DURATION_S:g} s**\n")
             print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
@@ -189,9 +214,10 @@ def main(argv=None) -> int:
                 print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
         print(f"\n**the training cost on the {vehicle.replace('_', ' ')} (16 training roads, 2 s each), before and "
               "after the descent**\n")
-        print("| seeds | cost at the initial weights | cost after training |")
-        print("|---:|---|---|")
-        print(f"| {len(first)} | {summary(first, '.4g', False)} | {summary(last, '.4g', False)} |")
+        print("| variant | seeds | cost at the initial weights | cost after training |")
+        print("|---|---:|---|---|")
+        for label, first, last in costs:
+            print(f"| {label} | {len(first)} | {summary(first, '.4g', False)} | {summary(last, '.4g', False)} |")
     print(f"\n({time.perf_counter() - started:.0f} s)")
     return 0
 
