@@ -110,6 +110,11 @@ _VARIANTS = "python bench/nn_variants.py"
 _CHOICES = "python bench/nn_choices.py"
 _COMFORT_BUMP = "python -m sim.run --ctrl nn --config configs/nn_comfort.yaml --road bump"  # the shipped seed
 _COMFORT = "python bench/nn_comfort.py"  # the network trained on the comfort objective directly, 5 seeds x 2
+# issue 24: the bus's shipped networks on both objectives (~9 s of CPU a vehicle: 21 bus runs of 5 s)
+_BUS_OBJECTIVES = {v: f"python -m sim.analysis.bus_objectives --vehicle {v}" for v in ("half_bus", "full_bus")}
+_BUS_OBJECTIVES_ROWS = ("nn (nn_{v}.pt: FEL, P teacher, learning on line)",
+                        "comfort-trained nn (nn_comfort_{v}.pt, frozen, P term beside)", "p", "pd", "pid", "passive",
+                        "full_lqr")
 _COMFORT_ROWS = ("comfort-trained nn, P term beside (Fig. 3), frozen", "comfort-trained nn, no P term, frozen",
                  "comfort-trained nn, no P term, no travel barrier, frozen", "shipped nn (FEL, P teacher, learning on line)", "skyhook", "lqr", "passive")
 _PD_TENTH = "python -m sim.run --ctrl pd --road bump --set controllers.pd.kp=12614.3 --set controllers.pd.kd=28345.2"
@@ -629,6 +634,14 @@ TABLES = (
     Table("docs/nn.md", f"before and after the descent (`{_COMFORT}`)", _COMFORT, "**the training cost (16",
           {k: k for k in ("P term beside (Fig. 3)", "no P term", "no P term, no travel barrier")},
           {c: c for c in ("seeds", "cost at the initial weights", "cost after training")}),
+    # issue 24: the bus's shipped networks on both objectives, every cell of every row (sim.analysis.bus_objectives)
+    *(Table("docs/nn.md", f"{vehicle.replace('_', ' ').capitalize()}, {label}, 5 s (`{command}`)", command,
+            f"**{vehicle}, {label}, 5 s**", {r.format(v=vehicle): r.format(v=vehicle) for r in _BUS_OBJECTIVES_ROWS},
+            {c: c for c in ("overshoot % (worst corner)", "settling s (worst corner)", "worst seat Wk RMS m/s2",
+                            "worst seat VDV m/s1.75", "RMS travel mm", "peak travel mm", "RMS tyre load %",
+                            "RMS force kN")})
+      for vehicle, command in _BUS_OBJECTIVES.items()
+      for label in ("step 0.1 m", "bump 0.08 m, 10 m/s", "ISO C, 20 m/s")),
     Table("docs/nn.md", "overshoot % / settling s (\">5\": not settled; \"div t\": diverged at t s):", _CHOICES,
           "| choice (one changed from the default)",
           {k: k for k in ("project default (shipped weights)", "no leakage",
