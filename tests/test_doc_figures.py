@@ -128,6 +128,7 @@ _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
+_BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
 _BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quarter bus's 21 runs of 60 s
 _BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
@@ -178,7 +179,7 @@ SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of 
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
-SLOW |= {_BUDGETS_FULL, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
+SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_COMFORT}  # ~11 min of CPU on two processes: 14 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
@@ -533,6 +534,10 @@ TABLES = (
           {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
     # the full bus's nine-road table, and its NN, PID and grid bests on ISO C at 20 m/s (simulated)
     Table("docs/design.md", "`python -m sim.design.budgets --vehicle full_bus` (`sim/design/bus_budgets.py`", _BUDGETS_FULL,
+          "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},
+          {c: c for c in ("at passive travel", "at passive travel and tyre load", "at PID travel", "RMS force <= 1 kN",
+                          "RMS force <= 2 kN", "RMS force <= 5 kN")}, key_columns=2),
+    Table("docs/design.md", "`python -m sim.design.budgets --vehicle half_bus` (the same grids and rules", _BUDGETS_HALF,
           "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},
           {c: c for c in ("at passive travel", "at passive travel and tyre load", "at PID travel", "RMS force <= 1 kN",
                           "RMS force <= 2 kN", "RMS force <= 5 kN")}, key_columns=2),
