@@ -141,6 +141,7 @@ _DESIGN_ROBUST = "python -m sim.design configs/design/quarter_robust.yaml"  # ~1
 _DESIGN_BUMP = "python -m sim.design configs/design/quarter_bump.yaml"  # ~1-2.5 min: 300 designs x 2 simulated roads
 _DESIGN_SEMI = "python -m sim.design configs/design/quarter_semi_active.yaml"  # ~2-4 min: 32 designs x 3 x 60 s
 _DESIGN_MPC = "python -m sim.design configs/design/quarter_mpc.yaml"  # ~14 s of CPU: 48 designs x 2.5 s of the bump
+_DESIGN_FULL_MPC = "python -m sim.design configs/design/half_mpc.yaml"  # ~30 s of CPU: 48 half-bus designs x 2.5 s
 _DESIGN_PREVIEW = "python -m sim.design configs/design/quarter_preview.yaml"  # ~25 s of CPU: 400 designs, 3 x 3 x 30 s
 _PREVIEW_LIMIT = "python -m sim.design.preview"  # ~4 s: discrete Lyapunov equations of up to 304 states
 _DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 s of CPU: 18 runs of 30 s
@@ -177,7 +178,7 @@ EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE, _ROBUST_PRICE_BUS}
 SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
-SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
+SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
@@ -595,6 +596,13 @@ TABLES = (
           "| family | trials", {f: f for f in ("mpc", "lqr")}, {c: c for c in ("trials", "stable", "feasible", "front points")}),
     Table("docs/design.md", "and the config's own gains (simulated on that bump at 2 kN):", _DESIGN_MPC, "Reference points",
           {c: c for c in ("passive bus (Table 1)", "mpc, the config's gains (simulated)", "lqr, the config's gains")},
+          {c: c for c in ("`vdv_m_s1_75`", "`peak_deflection_m`")}),
+    Table("docs/design.md", "`python -m sim.design configs/design/half_mpc.yaml` (quarter_mpc.yaml's study", _DESIGN_FULL_MPC,
+          "| family | trials", {f: f for f in ("full_mpc", "full_lqr")},
+          {c: c for c in ("trials", "stable", "feasible", "front points")}),
+    Table("docs/design.md", "and the config's own gains (simulated on that bump at 2 kN per corner, the half bus):",
+          _DESIGN_FULL_MPC, "Reference points",
+          {c: c for c in ("passive bus (Table 1)", "full_mpc, the config's gains (simulated)", "full_lqr, the config's gains")},
           {c: c for c in ("`vdv_m_s1_75`", "`peak_deflection_m`")}),
     # the preview LQR as a family: below the LQ limit against the preview range, and its study beside the lqr's
     Table("docs/design.md", "`sim.design.lq.lq_optimum`, the continuous LQR) prints:", _PREVIEW_LIMIT, "| weights",

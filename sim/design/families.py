@@ -32,6 +32,7 @@ class Family:
     buses_only: bool = False   # a whole-vehicle controller (full_lqr): no quarter-bus form
     simulated: bool = False    # no linear form (a semi-active clipped law): searched on simulation alone
     integers: tuple[str, ...] = ()  # parameters that take whole numbers (mpc's horizon): searched as integers
+    integer_max: int = 500  # their largest value (full_mpc's dense QP: 200, as its config allows)
     # {parameter: dotted config key} of parameters kept outside ``controllers.<controller>`` (preview_lqr's sensor)
     config_keys: dict[str, str] = dataclasses.field(default_factory=dict)
     sampled_only: bool = False  # exact on the 1 kHz loop only (preview_lqr: sim.design.preview)
@@ -91,6 +92,11 @@ FAMILIES = {f.name: f for f in (
     # QP, which no linear form has, so simulated too, on deterministic roads where they bind (docs/design.md)
     Family("mpc", "mpc", {"horizon": "periods", "acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                           "force_ref_n": "N"}, simulated=True, integers=("horizon",)),
+    # The whole-vehicle constrained MPC (controllers/mpc_coupled.py) of the half and full bus: full_lqr's cost
+    # references and the horizon, the corners' force limits and rattle space in its QP; simulated as mpc is
+    Family("full_mpc", "full_mpc", {"horizon": "periods", "acc_ref_m_s2": "m/s^2", "travel_ref_m": "m",
+                                    "tyre_ref_m": "m", "force_ref_n": "N"}, buses_only=True, simulated=True,
+           integers=("horizon",), integer_max=200),
     # The on-off (two-state) laws of the same module: the damper's hard and soft settings searched (c_off <= c_on:
     # the study refuses ranges that overlap), the hybrid's switching gains too
     Family("sa_skyhook_onoff", "sa_skyhook_onoff", {"c_on": "N s/m", "c_off": "N s/m"}, simulated=True),

@@ -41,6 +41,9 @@ _TOP = ("name", "vehicle", "base_config", "roads", "objectives", "constraints", 
 ALL_OBJECTIVES = (*ex.DESIGN_OBJECTIVES, *tr.OBJECTIVES)
 _CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"), "force": ("sigmas", "limit_n")}
 _SEARCH = {"trials": 300, "population": 40, "seed": 0}
+# Families whose every parameter (the cost references and weights; preview_lqr's range aside) the config
+# requires > 0, so that a study's range may not reach 0 either
+_POSITIVE_FAMILIES = ("lqr", "mpc", "preview_lqr", "full_lqr", "full_mpc", "hinf", "h2")
 _VERIFY = {"points": 4, "seeds": 3, "duration_s": 60.0}
 VEHICLES = ("quarter_bus", "half_bus", "full_bus")
 
@@ -229,11 +232,11 @@ def _families(check: StudyCheck, value) -> dict[str, dict[str, Range]]:
             low, high = (float(check.number(key, v)) for v in spec[:2])
             if not low < high:
                 raise check.fail(key, spec, "is an empty or inverted range: needs low < high")
-            if low < 0 or (name in ("lqr", "mpc", "preview_lqr") and parameter != "preview_m" or parameter in ("k1",)) \
+            if low < 0 or (name in _POSITIVE_FAMILIES and parameter != "preview_m" or parameter in ("k1",)) \
                     and low <= 0:
                 raise check.fail(key, spec, "must be >= 0" + (" (> 0 for this parameter)" if low == 0 else ""))
-            if parameter in family.integers and not (1 <= math.ceil(low) <= math.floor(high) <= 500):
-                raise check.fail(key, spec, "must hold a whole number of periods, from 1 to 500")
+            if parameter in family.integers and not (1 <= math.ceil(low) <= math.floor(high) <= family.integer_max):
+                raise check.fail(key, spec, f"must hold a whole number of periods, from 1 to {family.integer_max}")
             scale = spec[2] if len(spec) == 3 else ("log" if low > 0 else "linear")
             if scale not in ("log", "linear") or (scale == "log" and low <= 0):
                 raise check.fail(key, spec, "scale must be log (low > 0) or linear")
