@@ -96,6 +96,8 @@ _EVALUATE = "python -m sim.envs.evaluate"
 # docs/rl.md: the bus's whole-vehicle policies (rl_coupled) on the cost they were trained on
 _EVALUATE_BUS = {v: f"python -m sim.envs.evaluate --vehicle {v} --ctrl passive skyhook lqr full_lqr rl rl_coupled"
                  for v in ("half_bus", "full_bus")}
+_EVALUATE_BUS_ROBUST = {v: f"python -m sim.envs.evaluate --vehicle {v} --ctrl hinf h2 mpc full_mpc"
+                        for v in ("half_bus", "full_bus")}  # docs/rl.md: 45 s and 90 s of CPU
 _VALIDATE_QUARTER_FULL = "python -m sim.validate --vehicle quarter_bus --full"
 _RL_SWEEP = "python -m sim.batch configs/sweeps/rl.yaml"
 # issue 24: the spring and damper each controller adds, per vehicle and road (sim.analysis.effective)
@@ -176,7 +178,7 @@ SLOW = {_SEATS_SKYHOOK, _SEATS_PASSIVE, _PAPER_ALL, _DEFAULT_ALL, _COMPARE, _SEM
 # a command that ends with another exit code than 0, by design (its one stderr line says why)
 EXIT = {_PAPER_ALL: 1, _NN_10_KN: 1}
 SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE, _ROBUST_PRICE_BUS}
-SLOW |= {*_EVALUATE_BUS.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
+SLOW |= {*_EVALUATE_BUS.values(), *_EVALUATE_BUS_ROBUST.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
@@ -424,6 +426,28 @@ FIGURES = (
               ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("6.072", "0.922", "**0.867**", "0.976", "0.938", "1.327")))))
       for scenario, printed, row in rows
       for controller, figure in zip(("passive", "skyhook", "lqr", "full_lqr", "rl", "rl_coupled"), row)),
+    # docs/rl.md: the robust and predictive controllers on the bus's environments' cost (issue 23)
+    *(Figure("docs/rl.md", f"| {label} | {scenario} | " + " | ".join(row) + " |", figure.strip("*"),
+             _EVALUATE_BUS_ROBUST[vehicle],
+             r"^\| " + re.escape(printed) + r" \| " + controller + r" \| ([\d.]+) \|")
+      for vehicle, label, rows in (
+          ("half_bus", "half bus", (
+              ("step 0.1 m", "step 0.1 m", ("1.086", "**0.864**", "1.004", "1.040")),
+              ("hump 0.08 m, 10 m/s", "hump 0.08 m, 10 m/s", ("0.542", "0.239", "**0.225**", "0.234")),
+              ("pothole 0.05 m left, 10 m/s", "pothole 0.05 m left, 10 m/s", ("0.267", "0.232", "0.233", "**0.229**")),
+              ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("0.582", "0.467", "**0.466**", "0.467")),
+              ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("1.108", "0.888", "0.899", "**0.887**")),
+          )),
+          ("full_bus", "full bus", (
+              ("step 0.1 m", "step 0.1 m", ("1.086", "**0.864**", "1.004", "1.040")),
+              ("hump 0.08 m, 10 m/s", "hump 0.08 m, 10 m/s", ("0.542", "0.239", "**0.225**", "0.234")),
+              ("pothole 0.05 m left, 10 m/s", "pothole 0.05 m left, 10 m/s", ("0.125", "0.113", "0.113", "**0.107**")),
+              ("ISO C, 20 m/s", "ISO C, 20 m/s (seed 0, 60 s)", ("0.551", "0.458", "**0.456**", "0.471")),
+              ("ISO D, 10 m/s", "ISO D, 10 m/s (seed 0, 60 s)", ("1.044", "**0.861**", "0.867", "0.973")),
+          )),
+      )
+      for scenario, printed, row in rows
+      for controller, figure in zip(("hinf", "h2", "mpc", "full_mpc"), row)),
     Figure("docs/rl.md", "(0.318 against 0.111)", "0.318", _EVALUATE, r"^\| step 0\.1 m \| mpc \| [\d.]+ \| ([\d.]+) \|"),
     Figure("docs/rl.md", "(the cost's comfort term: 0.150 against 0.111 on the step)", "0.150", _EVALUATE,
            r"^\| step 0\.1 m \| rl \| [\d.]+ \| ([\d.]+) \|"),
