@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")  # as bench/nn_comfort.py: the trainings hang on BLAS's sums
+if __name__ == "__main__":  # run as the command only: a test that imports this module must not change the
+    # environment its worker's later subprocesses inherit (their BLAS would pick other kernels than its own)
+    os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")  # as bench/nn_comfort.py: the trainings hang on BLAS's sums
 
 import concurrent.futures  # noqa: E402
 import json  # noqa: E402

@@ -115,3 +115,47 @@ def test_the_private_reach_finder_finds_both_forms():
     assert _private_reaches(source, "sim.probe") == ["from sim.analysis.comfort import _design",
                                                       "fr._x (sim.analysis.frequency)"]
     assert _private_reaches(source, "sim.analysis.frequency") == ["from sim.analysis.comfort import _design"]
+
+
+def _bench_modules_tests_import() -> list[str]:
+    """The bench/ scripts a test module imports (``import name`` with bench/ on the path, or by file)."""
+    stems = {p.stem for p in (ROOT / "bench").glob("*.py")}
+    found = set()
+    for test in (ROOT / "tests").glob("*.py"):
+        text = test.read_text()
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.Import):
+                found.update(a.name for a in node.names if a.name in stems)
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value.endswith(".py") \
+                    and node.value[:-3] in stems and '"bench"' in text:
+                found.add(node.value[:-3])
+    return sorted(found)
+
+
+@pytest.mark.slow  # imports torch and the benches in a subprocess (~10 s)
+def test_a_bench_module_a_test_imports_leaves_the_environment_alone():
+    """CI's 2 cores run the tests in xdist workers whose later subprocesses (sim.design's spawned workers, the
+    doc-figure commands) inherit the worker's os.environ: a bench module that sets OPENBLAS_CORETYPE on import
+    made those subprocesses' BLAS use other kernels than the worker's own, and 1e-12 checks between the two
+    failed (CI at d526a01). The pins belong under ``if __name__ == "__main__"``."""
+    import os
+    import sys
+
+    modules = _bench_modules_tests_import()
+    assert {"nn_comfort_bus", "nn_bus_design", "bench_loops", "nonlinear_verdict"} <= set(modules), modules
+    probe = ("import importlib.util, os, sys\n"
+             "changed = []\n"
+             f"for name in {modules!r}:\n"
+             "    before = dict(os.environ)\n"
+             "    spec = importlib.util.spec_from_file_location(name, os.path.join('bench', name + '.py'))\n"
+             "    module = importlib.util.module_from_spec(spec)\n"
+             "    sys.path.insert(0, 'bench')\n"
+             "    spec.loader.exec_module(module)\n"
+             "    changed += [f'{name}: {k}' for k in set(os.environ) ^ set(before) | {k for k in before\n"
+             "                if os.environ.get(k) != before[k]}]\n"
+             "print('\\n'.join(changed))\n")
+    keep = {k: v for k, v in os.environ.items() if k in ("HOME", "PATH", "MUJOCO_GL", "PYTHONPATH")}
+    done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, env=keep,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "", f"bench modules that change os.environ on import: {done.stdout}"
