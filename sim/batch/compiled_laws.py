@@ -1,6 +1,7 @@
 """The control laws the compiled batched loop runs (``sim.batch.compiled_loop``), every vehicle.
 
-Passive, the PID family, the sky/ground dampers and the linear state-space laws of
+Passive, the PID family, the sky/ground dampers, the semi-active laws (``sim.batch.semi_active_law``)
+and the linear state-space laws of
 ``sim.batch.linear_law`` (lqr, hinf, h2; on the quarter bus also modal_skyhook, roll_skyhook and
 full_lqr by their matrices), each only in its library form: a subclass that changes
 ``__call__``, ``reset`` or ``clip`` keeps the Python loop. ``law`` computes the forces of every
@@ -17,11 +18,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, vehicle_law
+from sim.batch import linear_law, loop_kernels, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE = 0, 1, 2, 3, 4
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE = 0, 1, 2, 3, 4, 5
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -52,6 +53,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
         params = controller.params
         return (DAMPERS, np.array([getattr(params, "c_sky", 0.0), getattr(params, "c_ground", 0.0)])), \
             "law sky/ground dampers"
+    parameters, reason = semi_active_law.parameters_and_reason(controller)
+    if parameters is not None:
+        return (SEMI_ACTIVE, parameters), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -61,7 +65,7 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     if reason:
         return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
-                  "dampers and the linear state-space laws of sim/batch/linear_law.py are)")
+                  "dampers, the semi-active laws and the linear state-space laws of sim/batch/linear_law.py are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
@@ -118,6 +122,8 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
             f, integral = pid_compiled.law(gains[0], gains[1], gains[2], gains[3], gains[4], limit, memory[0, i],
                                            observed[0, i], observed[1, i])
             memory[0, i] = integral
+        elif code == SEMI_ACTIVE:  # controllers.semi_active: Y1', Y2', v
+            f = semi_active_law.force(gains, observed[3, i], observed[5, i], observed[1, i])
         else:  # DAMPERS: controllers.skyhook.Dampers.__call__
             f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
         force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
