@@ -81,8 +81,8 @@ def test_the_law_gives_the_controllers_own_forces(controller, limit):
 
 def test_what_is_not_linear_keeps_its_python_law():
     config = load_config()
-    for name in ("preview_lqr", "sa_skyhook", "sa_hybrid_onoff"):
-        assert compiled_loop.law_of(build_controller(config, name)) is None, name
+    for name in ("sa_skyhook", "sa_hybrid_onoff"):  # compiled as their own laws (tests/test_compiled_semi_active.py)
+        assert compiled_loop.law_of(build_controller(config, name))[0] == compiled_loop.SEMI_ACTIVE, name
 
     class Estimated(LQR):  # a subclass with its own estimator is not lqr's matrices
         def state_estimate(self, observation):

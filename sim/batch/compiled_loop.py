@@ -43,8 +43,8 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, VEHICLE, law, law_and_reason,  # noqa: F401
-                                     law_of, law_with_body, memory_for, needs_accelerations)
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
+                                     law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too

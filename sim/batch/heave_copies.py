@@ -232,6 +232,8 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
     """
     simulation = config.simulation
     env = load(road, {"config": config, "random": seed})  # the task's road and force limit
+    if env.task.preview is not None:  # no copy has the sensor: preview_lqr's scan would be missing (as the bus's)
+        raise ValueError("a road preview cannot run batched")
     force_limit = env.task.force_limit_n
     steps = round(simulation.duration_s / simulation.control_period_s)
     n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count

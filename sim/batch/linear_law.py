@@ -1,7 +1,7 @@
 """A linear state-space controller as the compiled loops run it: its matrices, and one step of it.
 
 A controller whose law is linear in its observations and its own last force (the
-built-in ``lqr``, ``hinf`` and ``h2``; on the quarter bus, where each reduces to its
+built-in ``lqr``, ``hinf`` and ``h2``, and ``preview_lqr`` without a road-preview scan; on the quarter bus, where each reduces to its
 station law (``controllers.one_station``), the whole-vehicle ``modal_skyhook``,
 ``roll_skyhook`` and ``full_lqr`` too) is given to ``sim.batch.compiled_loop`` as
 matrices on the inputs ``INPUTS`` (the six station observations of
@@ -13,6 +13,9 @@ accelerometers):
 
 ``lqr``'s is its sampled ``linear_form`` (state (x3_(k-1), Ft_(k-1))) with S0 its quasi-static
 start x3_0 = -Ft_0 / k2 (z_0 = (-Ft_0 / k2, Ft_0) gives that x3_0 through the recurrence);
+``preview_lqr``'s the same with its discrete gain: the batched loops have no road-preview sensor
+(a sweep refuses ``preview.range_m`` > 0, the bus's copies refuse a preview), and without a scan
+its feed-forward is absent, F = -K x_hat, clipped;
 ``hinf`` / ``h2``'s are their Tustin-discretised (A_d, B_d, C_d, D_d) on y0 = y - D22 F_(k-1),
 with y0 written as a matrix on ``INPUTS``; ``modal_skyhook`` / ``roll_skyhook`` on one station
 are F = -c_heave Y1' (pinv(T) = 1), bit for bit (the other products are zeros, which add exactly);
@@ -22,8 +25,9 @@ products are summed in another order (numpy's matmul for the robust controllers,
 own expressions for lqr and full_lqr), so the loops agree to rounding (tests: 1e-12 of each trace
 column's peak, 1e-12 relative in each metric).
 
-Not linear, so not here: ``preview_lqr`` (its road-preview scan), the semi-active controllers
-(their dissipative clip is a switch on the sign of the relative velocity), the nn, and
+Not linear, so not here: ``preview_lqr``'s feed-forward on a road-preview scan (no batched loop has
+the sensor), the semi-active controllers (their dissipative clip is a switch on the sign of the
+relative velocity: ``sim.batch.semi_active_law``), the nn, and
 ``modal_skyhook`` with ``saturation: forces`` or ``accelerations`` (a box-constrained least squares).
 """
 
@@ -44,10 +48,15 @@ def matrices_and_reason(controller) -> tuple[tuple[np.ndarray, ...] | None, str]
     from controllers.hinf import RobustController
     from controllers.lqr import LQR
     from controllers.one_station import OneStation
+    from controllers.preview_lqr import PreviewLQR
 
     kind = type(controller)
     if kind is OneStation:
         return _one_station_matrices(controller.coupled)
+    if isinstance(controller, PreviewLQR) and all(getattr(kind, name) is getattr(PreviewLQR, name)
+                                                  for name in ("__call__", "reset", "state_estimate", "feedforward")):
+        return _lqr_matrices(controller), ("law linear state space (preview_lqr: its discrete gain and the tyre "
+                                           "estimator; no road-preview sensor in the batched loops)")
     if isinstance(controller, LQR) and all(getattr(kind, name) is getattr(LQR, name)
                                            for name in ("__call__", "reset", "state_estimate")):
         return _lqr_matrices(controller), "law linear state space (lqr: gain and tyre estimator)"
@@ -98,9 +107,10 @@ def _full_lqr_matrices(coupled) -> tuple[np.ndarray, ...]:
 
 
 def _lqr_matrices(controller) -> tuple[np.ndarray, ...]:
-    from sim.analysis.frequency_forms import linear_form
+    """lqr's, or preview_lqr's without a scan: the same estimator, each its own gain (``lqr_form``)."""
+    from sim.analysis.frequency_forms import lqr_form
 
-    form = linear_form(controller, sampled=True).on_observations()
+    form = lqr_form(controller, sampled=True).on_observations()
     n = len(form.a)
     b, d = np.zeros((n, len(INPUTS))), np.zeros(len(INPUTS))
     b[:, :len(OBSERVATIONS)], d[:len(OBSERVATIONS)] = form.b, form.d
