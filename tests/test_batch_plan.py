@@ -36,12 +36,16 @@ def _plans(path: pathlib.Path) -> dict[str, tuple[str, str]]:
 
 
 def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
-    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "hinf", "sa_skyhook", "mpc", "modal_skyhook"]))
+    plans = _plans(_sweep(tmp_path, ["pid", "skyhook", "lqr", "hinf", "sa_skyhook", "preview_lqr", "nn", "mpc",
+                                     "modal_skyhook"]))
     assert plans["pid"] == (COMPILED, "law PID")
     assert plans["skyhook"] == (COMPILED, "law sky/ground dampers")
     assert plans["lqr"] == (COMPILED, "law linear state space (lqr: gain and tyre estimator)")
     assert plans["hinf"][0] == COMPILED and plans["hinf"][1].startswith("law linear state space (hinf: ")
-    assert plans["sa_skyhook"][0] == BATCHED and "its law is not compiled" in plans["sa_skyhook"][1]
+    assert plans["sa_skyhook"] == (COMPILED, "law semi-active (sa_skyhook)")
+    assert plans["preview_lqr"][0] == COMPILED
+    assert plans["preview_lqr"][1].startswith("law linear state space (preview_lqr: ")
+    assert plans["nn"][0] == BATCHED and "its law is not compiled" in plans["nn"][1]
     assert plans["mpc"] == (ALONE, "mpc: not vectorised")
     assert plans["modal_skyhook"] == (COMPILED, "law linear state space (modal_skyhook: static gain)")
 
@@ -86,15 +90,15 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
 
 
 def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "mpc"])
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "nn", "mpc"])
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     printed = capsys.readouterr().err.splitlines()
     planned = {}
-    for line in printed[1:4]:  # after the sweep's line, before any work: one line per controller here
+    for line in printed[1:5]:  # after the sweep's line, before any work: one line per controller here
         name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "mpc": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "nn": BATCHED, "mpc": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 
@@ -124,7 +128,7 @@ def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys)
     for line in capsys.readouterr().err.splitlines()[1:5]:
         name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": BATCHED, "full_lqr": COMPILED, "nn_coupled": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "full_lqr": COMPILED, "nn_coupled": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 

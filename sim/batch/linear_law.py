@@ -1,8 +1,9 @@
 """A linear state-space controller as the compiled loops run it: its matrices, and one step of it.
 
 A controller whose law is linear in its observations and its own last force (the
-built-in ``lqr``, ``hinf`` and ``h2``, and ``preview_lqr`` without a road-preview scan; on the quarter bus, where each reduces to its
-station law (``controllers.one_station``), the whole-vehicle ``modal_skyhook``,
+built-in ``lqr``, ``hinf`` and ``h2``, and ``preview_lqr`` without a road-preview scan;
+on the quarter bus, where each reduces to its station law (``controllers.one_station``),
+the whole-vehicle ``modal_skyhook``,
 ``roll_skyhook`` and ``full_lqr`` too) is given to ``sim.batch.compiled_loop`` as
 matrices on the inputs ``INPUTS`` (the six station observations of
 ``sim.suite.layout.OBSERVATIONS``, then the force the controller itself gave last,
