@@ -68,6 +68,9 @@ def test_a_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path):
     line = _refused(capsys, tmp_path, [str(_sweep(tmp_path, "pid, lqr")), "--backend", "warp"],
                     "--backend warp: lqr on quarter_bus: ")
     assert "use --backend c" in line
+    line = _refused(capsys, tmp_path, [str(_sweep(tmp_path, "pid, sa_skyhook")), "--backend", "warp"],
+                    "--backend warp: sa_skyhook on quarter_bus: its law (a semi-active one) has no Warp kernel")
+    assert "use --backend c" in line
 
 
 def test_a_compiled_law_without_a_warp_kernel_is_no_law_of_the_warp_loop():
@@ -79,8 +82,9 @@ def test_a_compiled_law_without_a_warp_kernel_is_no_law_of_the_warp_loop():
     from sim.suite.episode import build_controller
 
     config = load_config(None)
-    assert law_of(build_controller(config, "lqr")) is not None
-    assert warp_backend.law_and_limit(build_controller(config, "lqr")) is None
+    for name in ("lqr", "preview_lqr", "sa_skyhook", "sa_hybrid_onoff"):  # linear or semi-active: no Warp kernel
+        assert law_of(build_controller(config, name)) is not None, name
+        assert warp_backend.law_and_limit(build_controller(config, name)) is None, name
     assert warp_backend.law_and_limit(build_controller(config, "pid")) is not None
 
 

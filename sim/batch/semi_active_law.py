@@ -39,7 +39,7 @@ def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
         if isinstance(controller, library) and getattr(kind, method) is getattr(library, method) \
                 and kind.force is library.force:
             p = controller.params
-            values = [float(getattr(p, name, 0.0)) for name in ("c_sky", "c_ground", "c_on", "c_off")]
+            values = [float(getattr(p, key, 0.0)) for key in ("c_sky", "c_ground", "c_on", "c_off")]
             return np.array([float(code), *values]), f"law semi-active ({name})"
     return None, ""
 
