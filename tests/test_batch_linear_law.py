@@ -55,7 +55,7 @@ def _quarter_config(path=None, duration_s=0.6):
 
 
 @pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
-@pytest.mark.parametrize("controller", _LINEAR)
+@pytest.mark.parametrize("controller", [*_LINEAR, "preview_lqr"])  # preview_lqr: tests/test_compiled_preview_lqr.py
 def test_the_law_gives_the_controllers_own_forces(controller, limit):
     """Observation sequences of 5 copies through the controller's __call__ and through the compiled law;
     the clipped case saturates, so the law's last force is the clipped one, as the controllers keep it."""

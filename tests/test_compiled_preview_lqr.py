@@ -1,7 +1,8 @@
 """preview_lqr in the compiled batched loop, every vehicle: without a road-preview scan (the batched loops have
 no such sensor: a sweep refuses ``preview.range_m`` > 0) it is the discrete LQR with its own gain, run as a
 linear state-space law (sim.batch.linear_law), to rounding: 1e-12 of each trace column's peak, 1e-12 relative
-in each metric, against its own ``__call__``, the Python batched loop and ``sim.run``'s episode loop."""
+in each metric, against its own ``__call__`` (tests/test_batch_linear_law.py), the Python batched loop and
+``sim.run``'s episode loop."""
 
 from __future__ import annotations
 
@@ -13,35 +14,17 @@ from sim.batch import batched, compiled_loop
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller
 from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
-from sim.suite.layout import OBSERVATIONS
+from tests.compiled_support import compiled_and_python
 from tests.test_batch_linear_law import _assert_close, _bus_configs, _column_error, _quarter_config
 from tests.test_batch_physics import _plants
 
-_TOLERANCE = 1e-12
-
-
-@pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
-def test_the_law_gives_the_controllers_own_forces(limit):
-    config = load_config(None, [f"actuator.force_limit_n={'null' if limit is None else limit}"])
-    python = build_controller(config, "preview_lqr")
-    code, gains = compiled_loop.law_of(python)
-    assert code == compiled_loop.LINEAR
-    lqr = compiled_loop.law_of(build_controller(config, "lqr"))[1]
-    assert len(lqr) == len(gains) and not np.array_equal(lqr, gains)  # its own (discrete) gain, not lqr's
-    memory = compiled_loop.memory_for((code, gains), 5)
-    rng = np.random.default_rng(4)
-    scales = np.array([0.02, 0.3, 3.0, 0.3, 30.0, 0.5])[:, None]
-    python.reset()
-    expected, got, force = [], [], np.empty(5)
-    for _ in range(300):
-        observed = rng.normal(size=(6, 5)) * scales
-        expected.append(np.asarray(python(dict(zip(OBSERVATIONS, observed))), dtype=float))
-        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
-        got.append(force.copy())
-    expected, got = np.array(expected), np.array(got)
-    if limit is not None:
-        assert (np.abs(expected) == limit).mean() > 0.02
-    assert np.abs(got - expected).max() <= _TOLERANCE * np.abs(expected).max()
+def test_its_law_has_its_own_gain_not_lqrs():
+    """Its forces against its own ``__call__``: tests/test_batch_linear_law.py (parametrised with it)."""
+    config = load_config()
+    code, gains = compiled_loop.law_of(build_controller(config, "preview_lqr"))
+    lqr = compiled_loop.law_of(build_controller(config, "lqr"))
+    assert code == lqr[0] == compiled_loop.LINEAR and len(lqr[1]) == len(gains)
+    assert not np.array_equal(lqr[1], gains)  # its own (discrete) gain
 
 
 def test_a_subclass_with_its_own_feedforward_keeps_the_python_loop():
@@ -57,12 +40,9 @@ def test_a_subclass_with_its_own_feedforward_keeps_the_python_loop():
 def test_the_quarter_bus_compiled_is_the_python_loop_and_each_copy_the_episode_loop(path, road, monkeypatch):
     config = _quarter_config(path, duration_s=0.5)
     plants = _plants(config.plant, 4)
-    ran = []
-    real = compiled_loop.run_heave
-    monkeypatch.setattr(compiled_loop, "run_heave", lambda *args: ran.append(1) or real(*args))
-    compiled = batched.run_batched_episodes(config, plants, "preview_lqr", road, 0, compiled=True)
-    assert ran == [1]
-    _assert_close(compiled, batched.run_batched_episodes(config, plants, "preview_lqr", road, 0, compiled=False))
+    compiled, python = compiled_and_python(monkeypatch, "quarter_bus", lambda compiled: batched.run_batched_episodes(
+        config, plants, "preview_lqr", road, 0, compiled=compiled))
+    _assert_close(compiled, python)
     _assert_close(compiled, [run_fast_episode(config.replace(plant=plant), "preview_lqr", road, 0) for plant in plants])
     lqr = batched.run_batched_episodes(config, plants, "lqr", road, 0)  # another controller: the test can fail
     assert min(_column_error(a.trace, b.trace) for a, b in zip(compiled, lqr)) > 1e-3
@@ -77,12 +57,8 @@ def test_a_preview_sensor_is_refused_by_the_batched_copies():
 @pytest.mark.parametrize("vehicle,road", [("full_bus", "step"), ("full_bus", "iso"), ("half_bus", "bump")])
 def test_the_bus_compiled_is_the_python_loop_and_the_episode_loop(vehicle, road, monkeypatch):
     base, configs = _bus_configs(vehicle)
-    ran = []
-    real = compiled_loop.run_body
-    monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
-    episodes = lambda: batched.BatchedEpisodes(configs, base, "preview_lqr", [road] * 3, [0] * 3, vehicle)  # noqa: E731
-    compiled = episodes().run_batched(compiled=True)
-    assert ran == [1]
-    _assert_close(compiled, episodes().run_batched(compiled=False))
+    compiled, python = compiled_and_python(monkeypatch, vehicle, lambda compiled: batched.BatchedEpisodes(
+        configs, base, "preview_lqr", [road] * 3, [0] * 3, vehicle).run_batched(compiled=compiled))
+    _assert_close(compiled, python)
     _assert_close(compiled, [run_fast_bus_episode(config, build_bus_controller(base, "preview_lqr", vehicle), road, 0,
                                                   vehicle) for config in configs])

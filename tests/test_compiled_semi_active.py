@@ -15,6 +15,7 @@ from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller
 from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
 from sim.suite.layout import OBSERVATIONS
+from tests.compiled_support import compiled_and_python
 from tests.test_batch_physics import _plants
 
 SEMI_ACTIVE = ["sa_skyhook", "sa_groundhook", "sa_hybrid", "sa_skyhook_onoff", "sa_groundhook_onoff",
@@ -77,13 +78,9 @@ def _same(a, b):
 def test_the_quarter_bus_compiled_is_the_python_loop_and_each_copy_the_episode_loop(controller, road, monkeypatch):
     config = load_config(None, _sets("quarter_bus", LIMIT_N, 0.4))  # the bump starts at 0.2 s
     plants = _plants(config.plant, 4)
-    ran = []
-    real = compiled_loop.run_heave
-    monkeypatch.setattr(compiled_loop, "run_heave", lambda *args: ran.append(1) or real(*args))
-    compiled = batched.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
-    assert ran == [1]  # the compiled loop ran
-    for a, b in zip(compiled, batched.run_batched_episodes(config, plants, controller, road, 0, compiled=False),
-                    strict=True):
+    compiled, python = compiled_and_python(monkeypatch, "quarter_bus", lambda compiled: batched.run_batched_episodes(
+        config, plants, controller, road, 0, compiled=compiled))
+    for a, b in zip(compiled, python, strict=True):
         _same(a, b)
     assert max(np.abs(r.trace.F).max() for r in compiled) == LIMIT_N  # the clip was reached
     acceleration = compiled[0].trace.columns.index("body_acc")
@@ -122,13 +119,9 @@ def test_the_bus_compiled_is_the_python_loop_and_the_episode_loop_bit_for_bit(co
     """Three perturbed buses (mass, centre of mass): the bus's Python batched loop is the episode loop
     bit for bit (tests/test_bus_batched.py), and so is the compiled one."""
     base, configs = _bus_configs(vehicle, limit)
-    ran = []
-    real = compiled_loop.run_body
-    monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
-    episodes = lambda: batched.BatchedEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
-    compiled = episodes().run_batched(compiled=True)
-    assert ran == [1]
-    for a, b in zip(compiled, episodes().run_batched(compiled=False), strict=True):
+    compiled, python = compiled_and_python(monkeypatch, vehicle, lambda compiled: batched.BatchedEpisodes(
+        configs, base, controller, [road] * 3, [0] * 3, vehicle).run_batched(compiled=compiled))
+    for a, b in zip(compiled, python, strict=True):
         _same(a, b)
     if limit is not None:  # the clip was reached
         forces = [k for k, name in enumerate(compiled[0].trace.columns) if name.startswith("F_")]
