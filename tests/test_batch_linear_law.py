@@ -55,7 +55,7 @@ def _quarter_config(path=None, duration_s=0.6):
 
 
 @pytest.mark.parametrize("limit", [150.0, None], ids=["clipped", "unlimited"])
-@pytest.mark.parametrize("controller", _LINEAR)
+@pytest.mark.parametrize("controller", [*_LINEAR, "preview_lqr"])  # preview_lqr: tests/test_compiled_preview_lqr.py
 def test_the_law_gives_the_controllers_own_forces(controller, limit):
     """Observation sequences of 5 copies through the controller's __call__ and through the compiled law;
     the clipped case saturates, so the law's last force is the clipped one, as the controllers keep it."""
@@ -81,8 +81,8 @@ def test_the_law_gives_the_controllers_own_forces(controller, limit):
 
 def test_what_is_not_linear_keeps_its_python_law():
     config = load_config()
-    for name in ("preview_lqr", "sa_skyhook", "sa_hybrid_onoff"):
-        assert compiled_loop.law_of(build_controller(config, name)) is None, name
+    for name in ("sa_skyhook", "sa_hybrid_onoff"):  # compiled as their own laws (tests/test_compiled_semi_active.py)
+        assert compiled_loop.law_of(build_controller(config, name))[0] == compiled_loop.SEMI_ACTIVE, name
 
     class Estimated(LQR):  # a subclass with its own estimator is not lqr's matrices
         def state_estimate(self, observation):
