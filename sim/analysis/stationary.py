@@ -232,6 +232,7 @@ class RoadLines:
     delta: np.ndarray       # this seed's right-minus-left phase on the line
     late: np.ndarray        # exp(-j w_k wheelbase / v): the rear wheels' delay
     wk: np.ndarray          # |Wk|^2 of the digital filter at the trace's rate
+    frequency_hz: np.ndarray  # w_k / (2 pi) as the lines' n_k v
 
 
 def linear_controller(config, controller: str):
@@ -254,6 +255,14 @@ def two_track_setup(config, seed, controller):
 
     form = linear_controller(config, controller)
     params = bus_parameters(config)
+    lines = road_lines(config, seed, params)
+    h, g = station_responses(from_bus(params), lines.frequency_hz, form)
+    return params, g, lines, h
+
+
+def road_lines(config, seed, params) -> RoadLines:
+    """The ``RoadLines`` of the config's two-track ISO road with phases of ``seed`` (None: ``run.seed``) on the bus
+    of ``params`` (``sim.suite.vehicles.bus_parameters``: its wheelbase and track)."""
     road = config.roads.iso
     length = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
                            road.length_m)
@@ -263,11 +272,9 @@ def two_track_setup(config, seed, controller):
     left, right = line_phases(np.random.RandomState(config.run.seed if seed is None else seed), rho)
     f = n * road.speed_m_s
     omega = 2.0 * np.pi * f
-    lines = RoadLines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
-                      np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
-                      fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2)
-    h, g = station_responses(from_bus(params), f, form)
-    return params, g, lines, h
+    return RoadLines(omega, iso_psd_m3(n, road.road_class, road.waviness) / length, rho, right - left,
+                     np.exp(-1j * omega * params.wheelbase_m / road.speed_m_s),
+                     fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2, f)
 
 
 def _two_track_mean_squares(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:

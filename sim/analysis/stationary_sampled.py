@@ -1,0 +1,143 @@
+"""Exact stationary statistics of the bus's 1 kHz sampled loop on the two-track ISO road.
+
+``sim.analysis.stationary`` sums the bus's continuous loop over one run's road lines; the quarter
+bus's ``exact_rms`` the 1 kHz loop the simulator runs. This is the bus's 1 kHz loop: the plant
+(``sim.analysis.frequency_plant.reference_plant`` of the bus, a seat output per seat) under the
+controller's sampled ``VehicleLaw`` (``sim.analysis.frequency.vehicle_law``: each corner's station
+law, or the whole-vehicle full_lqr, modal_skyhook, roll_skyhook), the forces held over each period,
+the accelerometers one period late, the road integrated exactly within the period
+(``sim.analysis.frequency.response``, sampled: exact at the samples t_k).
+
+The wheelbase delay is exact, not a whole number of periods: on a line of angular frequency w the
+rear wheel's road is the front one's sinusoid d / v later, e^(-j w d / v) W(t), a continuous-time
+sinusoid like the front's, and the sampled loop's response to a sinusoid of any phase is exact. So
+each track is one input, the front station's road times 1 and the rear one's times e^(-j w d / v)
+(``sim.analysis.frequency.track_response``), giving each output's h_L and h_R; the right track's
+line has the left's phase plus delta_k (the coherence: ``sim.analysis.stationary``'s module text):
+
+    generator:  sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 Re(h_L conj(h_R) e^(-j delta_k)))
+    expected:   sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 rho(n_k) Re(h_L conj(h_R)))
+
+the cross term of two outputs likewise (``track_cross``). A seat's Wk-weighted value multiplies by
+the digital Wk filter at the trace's rate. Each corner's mean actuator power is E|F v| of the jointly
+Gaussian force and suspension velocity, v's response jw times the travel's (as the quarter bus's
+``sim.design.verify.sampled_power``). A one-station vehicle has one road (h_R = 0): the quarter bus's
+``sim.analysis.stationary.exact_rms`` generator values (tests/test_stationary_sampled.py, 1e-12).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.analysis import frequency as fr
+from sim.analysis.stationary import RoadLines, road_lines
+
+CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
+                  "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
+POWER = "mean_actuator_power_w"
+
+
+def track_responses(plant, law, frequency_hz, speed_m_s: float) -> tuple[dict, dict]:
+    """({output: h_L}, {output: h_R}) of the sampled ``law`` on ``plant`` (every output and force of
+    ``fr.response``): the response to the left track's road and to the right's, each station at its delay
+    (``fr.track_weights``); a one-station vehicle's one road is the left, and a track the vehicle lacks is 0."""
+    found = fr.tracks(plant.vehicle)
+    if "road" in found:
+        left = fr.response(plant, law, frequency_hz)
+        return left, {name: np.zeros_like(h) for name, h in left.items()}
+    left = fr.track_response(plant, law, frequency_hz, found["left"], speed_m_s)
+    if "right" not in found:
+        return left, {name: np.zeros_like(h) for name, h in left.items()}
+    return left, fr.track_response(plant, law, frequency_hz, found["right"], speed_m_s)
+
+
+def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[float, float]:
+    """(generator, expected) E[y_i y_k] of two outputs from their track responses, summed over the lines."""
+    same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
+    phased = np.real(left_i * np.conj(right_k) * np.exp(-1j * lines.delta)
+                     + right_i * np.conj(left_k) * np.exp(1j * lines.delta))
+    between = np.real(left_i * np.conj(right_k) + right_i * np.conj(left_k))
+    return float(np.sum(lines.weight * (same + phased))), float(np.sum(lines.weight * (same + lines.rho * between)))
+
+
+def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: dict,
+                static_load_n: dict) -> dict[str, dict]:
+    """{"generator": {metric: value}, "expected": {...}} of the sampled loop on ``lines`` (module text), the keys
+    a run's metrics: for each {output: (RMS key, Wk RMS key)} of ``accelerations`` (the bus: each seat's
+    ``seat_<s>_acc``), those two; for each station c, ``<c>_`` (none on one station) + each of ``CORNER_OUTPUTS``
+    and ``POWER`` (``static_load_n[c]``: its static tyre load)."""
+    left, right = track_responses(plant, law, lines.frequency_hz, speed_m_s)
+    squares = {"generator": {}, "expected": {}}
+    powers = {"generator": {}, "expected": {}}
+
+    def cross(i, k, weight=1.0):  # (generator, expected) E[y_i y_k], y given by (h_L, h_R) pairs
+        return track_cross(i[0] * weight, i[1] * weight, k[0] * weight, k[1] * weight, lines)
+
+    pair = lambda name: (left[name], right[name])  # noqa: E731
+    for output, keys in accelerations.items():
+        acc = pair(output)
+        for key, weight in zip(keys, (1.0, np.sqrt(lines.wk))):
+            for kind, value in zip(squares, cross(acc, acc, weight)):
+                squares[kind][key] = value
+    for station in plant.vehicle.stations:
+        column = lambda base: plant.vehicle.column(base, station.name)  # noqa: E731
+        prefix = f"{station.name}_" if station.name else ""
+        for metric, base in CORNER_OUTPUTS.items():
+            scale = 1.0 / static_load_n[station.name] if metric == "rms_tyre_load_ratio" else 1.0
+            for kind, value in zip(squares, cross(pair(column(base)), pair(column(base)), scale)):
+                squares[kind][prefix + metric] = value
+        force = pair(column("force"))
+        velocity = tuple(1j * lines.omega * h for h in pair(column("suspension_travel")))
+        for kind, f2, v2, fv in zip(powers, cross(force, force), cross(velocity, velocity), cross(force, velocity)):
+            powers[kind][prefix + POWER] = _gaussian_power(f2, v2, fv)
+    return {kind: {**{key: math.sqrt(max(value, 0.0)) for key, value in squares[kind].items()}, **powers[kind]}
+            for kind in squares}
+
+
+def _gaussian_power(force_square: float, velocity_square: float, cross: float) -> float:
+    from sim.design.exact import gaussian_mean_abs_product
+
+    return gaussian_mean_abs_product(math.sqrt(max(force_square, 0.0)), math.sqrt(max(velocity_square, 0.0)), cross)
+
+
+def bus_plant(config, vehicle: str | None = None):
+    """(the bus's ``reference_plant`` with a ``seat_<s>_acc`` output per seat, its parameters): the plant of
+    ``vehicle`` (default ``run.vehicle``) of ``config`` at its control period."""
+    from models.vehicle import from_bus
+    from sim.analysis.seats import seat_positions_m
+    from sim.suite.vehicles import bus_parameters
+
+    params = bus_parameters(config, vehicle)
+    plant = fr.reference_plant(from_bus(params), config.simulation.control_period_s)
+    return plant.with_seats(seat_positions_m(config)), params
+
+
+def sampled_law(config, controller: str, vehicle):
+    """The 1 kHz ``VehicleLaw`` of ``controller`` of ``config`` on ``vehicle`` (a ``models.vehicle.Vehicle``): each
+    corner's station law, or a whole-vehicle one's; NotLinearError if it has none."""
+    from sim.suite.episode import build_bus_controller
+
+    return fr.vehicle_law(build_bus_controller(config, controller), vehicle, sampled=True)
+
+
+def exact_bus_sampled(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
+    """{"generator": {metric: value}, "expected": {...}} of ``controller`` (a linear one, unlimited force) on the
+    bus of ``config`` (``run.vehicle``) and its two-track ISO road with the phases of ``seed`` (module text;
+    arguments as ``sim.analysis.stationary.exact_seat_rms``).
+
+    Raises:
+        sim.analysis.frequency.NotLinearError: ``controller`` has no linear form.
+        ValueError: its 1 kHz loop is unstable.
+    """
+    from models import bus as mb
+
+    plant, params = bus_plant(config)
+    law = sampled_law(config, controller, plant.vehicle)
+    if not fr.sampled_loop_stable(plant, law):
+        raise ValueError(f"{controller}: the 1 kHz sampled loop is unstable")
+    static = {c: forces[1] for c, forces in mb.static_spring_forces_n(params).items()}
+    seats = {name: (f"{name[:-len('_acc')]}_rms_m_s2", f"{name[:-len('_acc')]}_wk_rms_m_s2")
+             for name in plant.outputs if name.startswith("seat_")}
+    return line_values(plant, law, road_lines(config, seed, params), config.roads.iso.speed_m_s, seats, static)
