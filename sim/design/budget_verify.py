@@ -8,8 +8,9 @@ Two tables, on the road of the shipped ISO C studies (``configs/design/quarter_i
   (``sim.design.bus_budgets.BUS_GRIDS``, the quarter bus's ``budgets.GRIDS``) at no more than the NN's
   mean RMS travel, and at no more than its travel and its RMS force.
 - Each family's grid best at the passive bus's travel simulated as ``sim.design``'s verification
-  simulates a front point (``sim.design.verify.verify_point``: the exact continuous value, the seeds'
-  own exact value, the simulated mean and its interval).
+  simulates a front point (``sim.design.verify.verify_point``: the exact continuous value, the 1 kHz sampled
+  loop's exact value (the bus: on each seed's own two-track road lines, averaged), the simulated mean and its
+  interval).
 """
 
 from __future__ import annotations
@@ -115,7 +116,6 @@ def report(vehicle: str, families=None) -> str:
         if at_passive is not None:
             verified += verify_point(study, name, values[at_passive], OBJECTIVES)
     inside = sum(r["inside"] for r in verified)
-    second = "sampled exact" if vehicle == "quarter_bus" else "seeds' exact"
     lines += ["", f"MuJoCo verification of each family's grid best at passive travel ({seeds} x {duration:g} s): "
-                  f"{inside} of {len(verified)} simulated values hold the {second} value in their 95 % interval", ""]
-    return "\n".join(lines + verification_table(verified, second))
+                  f"{inside} of {len(verified)} simulated values hold the sampled exact value in their 95 % interval", ""]
+    return "\n".join(lines + verification_table(verified, "sampled exact"))

@@ -94,9 +94,9 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
                          + " | ".join(_cell(row[f"at_force_{b:g}_n"]) for b in FORCE_BUDGETS_N) + " |")
     if verification:
         inside = sum(r["inside"] for r in verification)
-        held = "the continuous loop's exact value on their seeds' own road lines (the bus: 'seeds' exact', no " \
-            "sampled loop's)" if bus else "the exact value of the sampled loop"
-        second = "seeds' exact" if bus else "sampled exact"
+        held = "the exact value of the sampled loop on their seeds' own two-track road lines" if bus \
+            else "the exact value of the sampled loop"
+        second = "sampled exact"
         from sim.design.families import FAMILIES
 
         sampled = sorted({r["family"] for r in verification if FAMILIES[r["family"]].sampled_only})
@@ -108,7 +108,7 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
 
 def verification_table(verification: list[dict], second: str) -> list[str]:
     """The lines of the verification's table (``verify.verify_point``'s rows; ``second``: the name of the
-    reference the interval is checked against, "sampled exact" or "seeds' exact")."""
+    reference the interval is checked against, "sampled exact")."""
     lines = [f"| family | objective | exact | {second} | simulated | 95 % CI +- | sim / exact - 1 "
              f"| sim / {second.split()[0]} - 1 | inside |", "|---|---|---|---|---|---|---|---|---|"]
     for r in verification:

@@ -4,7 +4,8 @@ runs), a few seeds of ``verify.duration_s`` on the study's first road, against t
 Three numbers per objective: the exact stationary RMS the search used (continuous loop, the ideal
 ISO spectrum over the band: ``sim.design.exact``); the exact RMS of the loop the simulator runs
 (the 1 kHz sampled loop on the lines the road generator sums, digital Wk:
-``sim.analysis.stationary.exact_rms``'s "generator"); and the simulated mean over the seeds with its
+``sim.analysis.stationary.exact_rms``'s "generator"; the bus: ``sim.analysis.stationary_sampled`` on each
+seed's own two-track road lines, averaged over the seeds as the runs are); and the simulated mean over the seeds with its
 95 % confidence interval (Student t over the seeds). ``inside`` says whether the exact value of the
 loop the simulator runs (the sampled one) lies in the interval; ``sim_over_exact`` is the simulated
 mean against the search's continuous value (the 1 kHz sampling moves stiff designs by a few per cent).
@@ -70,7 +71,7 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
             runs.append(bus_worst(run_fast_bus_episode(config, spec.controller, "iso", seed).metrics, config))
     if study.vehicle == "quarter_bus":
         sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
-    else:  # no sampled loop's value on the bus: the continuous loop on each seed's own road lines instead
+    else:  # the bus: its sampled loop on each seed's own two-track road lines, averaged as the runs are
         power = ex.POWER in objectives
         seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, power)
                  for seed in range(int(study.verify["seeds"]))]
@@ -80,7 +81,7 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     for name in [n for n in objectives if n in runs[0]]:  # the bus's metrics have no unweighted seat RMS
         values = np.array([m[name] for m in runs], dtype=float)
         mean = float(values.mean())
-        reference = sampled[name] if math.isfinite(sampled[name]) else exact[name]  # the bus: the continuous value
+        reference = sampled[name] if math.isfinite(sampled[name]) else exact[name]
         half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values))) \
             if len(values) > 1 else math.nan
         rows.append({"family": family, "objective": name, "exact": exact[name], "sampled_exact": sampled[name],
@@ -93,19 +94,14 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
 
 
 def seed_exact(config, controller: str, seed: int, power: bool = False) -> dict[str, float]:
-    """The bus's continuous loop on the lines of seed ``seed``'s two-track road (``sim.analysis.stationary``'s
-    "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst;
-    the corners' summed mean actuator power too when ``power``."""
-    from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
-    from sim.analysis.stationary_power import exact_corner_power
+    """The bus's 1 kHz sampled loop on the lines of seed ``seed``'s two-track road (``sim.analysis.stationary_sampled``'s
+    "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst; the
+    corners' summed mean actuator power only when ``power`` (as the study checks it)."""
+    from sim.analysis.stationary_sampled import POWER, exact_bus_sampled
 
-    seats = exact_seat_rms(config, seed, controller)
-    corners = exact_corner_rms(config, seed, controller)
-    metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in seats.items()}
-    metrics.update({f"{c}_{m}": v[m] for c, v in corners.items() for m in CORNER_METRICS})
-    if power:  # another pass over the road's lines: only when the study checks the power
-        powers = exact_corner_power(config, seed, controller)
-        metrics.update({f"{c}_{ex.POWER}": v[ex.POWER] for c, v in powers.items()})
+    metrics = exact_bus_sampled(config, seed, controller)["generator"]
+    if not power:
+        metrics = {k: v for k, v in metrics.items() if not k.endswith(POWER)}
     return bus_worst(metrics, config)
 
 
