@@ -236,6 +236,39 @@ def _sampled_response(plant: LinearPlant, law: VehicleLaw, omega, road, force_ah
     return x @ plant.c_out.T + force @ plant.d_out_force.T + d_out_road.T, force
 
 
+def sampled_responses(plant: LinearPlant, form, frequency_hz, weights: Sequence[np.ndarray]) -> list[dict]:
+    """``response`` of the sampled loop (displacement input) for each road weighting of ``weights`` ((K, m) each,
+    ``track_weights``), from one eigendecomposition of the discrete loop's matrix and one road integral for all:
+    states = V (V^-1 b_d / (q - lambda)) (V of the balanced matrix), a few times faster than a solve per frequency
+    (a loop without a well-conditioned eigenbasis is solved so)."""
+    frequency = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    omega, law = 2.0 * math.pi * frequency, as_law(plant, form)
+    if not law.sampled:
+        raise ValueError("sampled_responses takes the sampled form")
+    ad, gamma, (fx, fz, fp) = _sampled_matrix(plant, law)
+    balanced, scale = linalg.matrix_balance(ad, permute=False)  # metres against newtons: an eigenbasis of this
+    lam, vectors = np.linalg.eig(balanced)
+    if np.linalg.cond(vectors) > 1e6:  # nearly defective (full_lqr's four like estimators): ~1e-10 lost at most
+        return [response(plant, form, frequency, weights=w) for w in weights]
+    inverse = np.linalg.solve(vectors, np.diag(1.0 / np.diag(scale)))  # V^-1 S^-1, ad = S V L V^-1 S^-1
+    vectors = scale @ vectors
+    zoh = _zoh_road(_held(plant)[2], plant.b_road, plant.control_period_s, omega)  # (K, n, 2m)
+    n, m = len(plant.a), len(law.a)
+    resolvent = 1.0 / (np.exp(1j * omega * plant.control_period_s)[:, None] - lam[None, :])
+    out = []
+    for w in weights:
+        road = _road_columns(omega, "displacement", w)
+        feed = (law.d @ plant.d_obs_road @ road.T).T  # (K, forces): F_k's road feedthrough
+        bd = np.hstack([np.einsum("kil,kl->ki", zoh, road) + feed @ gamma.T, (law.b @ plant.d_obs_road @ road.T).T,
+                        feed])
+        states = ((bd @ inverse.T) * resolvent) @ vectors.T
+        x, z, p = states[:, :n], states[:, n:n + m], states[:, n + m:]
+        force = x @ fx.T + z @ fz.T + p @ fp.T + feed
+        values = x @ plant.c_out.T + force @ plant.d_out_force.T + road @ plant.d_out_road.T
+        out.append({**dict(zip(plant.outputs, values.T)), **dict(zip(force_names(plant), force.T))})
+    return out
+
+
 def sampled_loop_radius(plant: LinearPlant, form) -> float:
     """The spectral radius of the discrete loop the simulator runs (the largest eigenvalue's modulus)."""
     probe = _sampled_matrix(plant, as_law(plant, form))[0]

@@ -42,15 +42,15 @@ POWER = "mean_actuator_power_w"
 def track_responses(plant, law, frequency_hz, speed_m_s: float) -> tuple[dict, dict]:
     """({output: h_L}, {output: h_R}) of the sampled ``law`` on ``plant`` (every output and force of
     ``fr.response``): the response to the left track's road and to the right's, each station at its delay
-    (``fr.track_weights``); a one-station vehicle's one road is the left, and a track the vehicle lacks is 0."""
+    (``fr.track_weights``; ``fr.sampled_responses``); a one-station vehicle's one road is the left, and a track the
+    vehicle lacks is 0."""
     found = fr.tracks(plant.vehicle)
-    if "road" in found:
-        left = fr.response(plant, law, frequency_hz)
-        return left, {name: np.zeros_like(h) for name, h in left.items()}
-    left = fr.track_response(plant, law, frequency_hz, found["left"], speed_m_s)
-    if "right" not in found:
-        return left, {name: np.zeros_like(h) for name, h in left.items()}
-    return left, fr.track_response(plant, law, frequency_hz, found["right"], speed_m_s)
+    weights = [None] if "road" in found else [fr.track_weights(plant.vehicle, found[track], frequency_hz, speed_m_s)
+                                              for track in ("left", "right") if track in found]
+    responses = fr.sampled_responses(plant, law, frequency_hz, weights)
+    if len(responses) == 1:
+        responses.append({name: np.zeros_like(h) for name, h in responses[0].items()})
+    return responses[0], responses[1]
 
 
 def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[float, float]:

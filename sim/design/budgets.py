@@ -11,9 +11,10 @@ resolution: a factor 10^(1/8) per gain for the one- and two-gain families, coars
 
     python -m sim.design.budgets
     python -m sim.design.budgets --readme
-    python -m sim.design.budgets --vehicle full_bus [--families skyhook,lqr] [--simulate]
+    python -m sim.design.budgets --vehicle full_bus [--families skyhook,lqr] [--simulate | --sampled]
 
-``--vehicle half_bus`` / ``full_bus`` prints the bus's nine-road table (``sim.design.bus_budgets``);
+``--vehicle half_bus`` / ``full_bus`` prints the bus's nine-road table (``sim.design.bus_budgets``; ``--sampled``:
+every design on the 1 kHz sampled loop);
 ``--simulate`` the paper's PID, the NN as shipped and each family's grid best on ISO C at 20 m/s in MuJoCo
 (``sim.design.budget_verify``); ``--families`` limits either to some families of the vehicle's grids.
 
@@ -199,6 +200,8 @@ def build_parser():
                         help="instead: the NN as shipped and each family's grid best on ISO C at 20 m/s, simulated "
                              "in MuJoCo (sim.design.budget_verify)")
     parser.add_argument("--readme", action="store_true", help="README's table: ISO C at 20 m/s, quarter and full bus")
+    parser.add_argument("--sampled", action="store_true",
+                        help="the bus's nine-road table with every design on the 1 kHz sampled loop (sim.design.bus_sampled)")
     return parser
 
 
@@ -207,8 +210,11 @@ def _run(args) -> int:
     from sim.design import budget_verify, bus_budgets
     from sim.errors import ConfigError
 
-    if args.readme and (args.vehicle != "quarter_bus" or args.families or args.simulate):
+    if args.readme and (args.vehicle != "quarter_bus" or args.families or args.simulate or args.sampled):
         raise ConfigError("--readme: prints the quarter and the full bus's README table; it takes no other option")
+    if args.sampled and (args.vehicle == "quarter_bus" or args.simulate):
+        raise ConfigError("--sampled: the bus's nine-road table on the 1 kHz loop; it takes --vehicle half_bus or "
+                          "full_bus (and --families), not --simulate (whose verification is the sampled loop's already)")
     families = None
     if args.families is not None:
         families = bus_budgets.check_families(args.vehicle, [f for f in args.families.split(",") if f] or [""])
@@ -223,7 +229,7 @@ def _run(args) -> int:
         raise ConfigError("--families: takes --simulate or a bus (--vehicle half_bus, full_bus); the quarter bus's "
                           "table has every family")
     else:
-        print(bus_budgets.table(config, args.vehicle, families))
+        print(bus_budgets.table(config, args.vehicle, families, args.sampled))
     return 0
 
 

@@ -115,16 +115,22 @@ class BusContext:
         plant, controller = self.built(family, values)
         return plant, self.law(family, plant, controller, sampled)
 
-    def evaluate(self, family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES)):
+    def evaluate(self, family, values: dict[str, float], roads, objectives=tuple(ex.OBJECTIVES), sampled: bool = False):
         """[{objective: RMS, worst seat or corner} per road], or None when the continuous or the 1 kHz
-        sampled loop is unstable. The controller is built once (an H-infinity design is a synthesis)."""
+        sampled loop is unstable: the continuous loop's values, or with ``sampled`` the 1 kHz loop's
+        (``sim.design.bus_sampled``). The controller is built once (an H-infinity design is a synthesis)."""
         plant, controller = self.built(family, values)
         law = self.law(family, plant, controller)
         (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
         if np.max(np.linalg.eigvals(a).real) >= 0.0:
             return None
-        if not fr.sampled_loop_stable(plant, self.law(family, plant, controller, sampled=True)):
+        sampled_law = self.law(family, plant, controller, sampled=True)
+        if not fr.sampled_loop_stable(plant, sampled_law):
             return None
+        if sampled:
+            from sim.design import bus_sampled
+
+            return bus_sampled.road_values(self, plant, sampled_law, roads, tuple(objectives))
         rms_objectives = tuple(o for o in objectives if o != ex.POWER)
         rows, names = self._rows(plant, c, d, np.hstack([kx, kz]), kr, rms_objectives)
         power_rows = self._power_rows(plant, a, b, c, d, np.hstack([kx, kz]), kr) if ex.POWER in objectives else None

@@ -15,6 +15,9 @@ exact in floating point (tests/test_design_bus_budgets.py holds the nine roads t
 on each road to 1e-12). The grids are coarser than the quarter bus's (``BUS_GRIDS``: a full-bus design
 costs ~3 ms a speed against the quarter bus's 0.3 ms): a grid's best is an upper bound on the family's
 optimum.
+
+``--sampled`` evaluates every design on the 1 kHz sampled loop instead (``sim.design.bus_sampled``: the digital Wk,
+a solve per frequency, about twice the continuous form's time), the loop the simulator runs.
 """
 
 from __future__ import annotations
@@ -62,30 +65,31 @@ def check_families(vehicle: str, names) -> tuple[str, ...]:
     return tuple(names)
 
 
-def evaluate(context, family: str, values: dict, roads=ROADS) -> np.ndarray | None:
+def evaluate(context, family: str, values: dict, roads=ROADS, sampled: bool = False) -> np.ndarray | None:
     """(roads, ``OBJECTIVES``) RMS of one bus design on ``roads`` ((class, speed) pairs), or None when its
-    continuous or its 1 kHz loop is unstable: each speed integrated once on class A and scaled (module text)."""
+    continuous or its 1 kHz loop is unstable: each speed integrated once on class A and scaled (module text); the
+    continuous loop's values, or the 1 kHz loop's (``sampled``: ``sim.design.bus_sampled``)."""
     from sim.design.exact import Road
     from sim.design.families import FAMILIES
 
     speeds = tuple(dict.fromkeys(speed for _, speed in roads))
-    rows = context.evaluate(FAMILIES[family], values, [Road("A", speed) for speed in speeds], OBJECTIVES)
+    rows = context.evaluate(FAMILIES[family], values, [Road("A", speed) for speed in speeds], OBJECTIVES, sampled)
     if rows is None:
         return None
     base = {speed: np.array([row[o] for o in OBJECTIVES]) for speed, row in zip(speeds, rows)}
     return np.array([CLASS_SCALE[c] * base[speed] for c, speed in roads])
 
 
-def grid_rms(context, family: str, grid: dict, roads=ROADS) -> tuple[list[dict], np.ndarray]:
+def grid_rms(context, family: str, grid: dict, roads=ROADS, sampled: bool = False) -> tuple[list[dict], np.ndarray]:
     """(values, rms): every stable design of ``family``'s grid (its config's other values kept) and its
-    (designs, roads, objectives) RMS."""
+    (designs, roads, objectives) RMS (``sampled``: the 1 kHz loop's)."""
     from sim.design.families import FAMILIES
 
     base = FAMILIES[family].defaults(context.config)
     kept, out = [], []
     for point in itertools.product(*grid.values()):
         values = {**base, **dict(zip(grid, point))}
-        rms = evaluate(context, family, values, roads)
+        rms = evaluate(context, family, values, roads, sampled)
         if rms is not None:
             kept.append(values), out.append(rms)
     return kept, np.array(out).reshape(len(out), len(roads), len(OBJECTIVES))
@@ -101,21 +105,23 @@ def budget_limits(passive: np.ndarray, pid: np.ndarray) -> list[tuple[tuple[int,
             + [((3, force),) for force in FORCES_N])
 
 
-def table(config, vehicle: str, families=None) -> str:
-    """The nine-road table of ``vehicle`` (module text)."""
+def table(config, vehicle: str, families=None, sampled: bool = False) -> str:
+    """The nine-road table of ``vehicle`` (module text); ``sampled``: every value the 1 kHz loop's."""
     from sim.design.bus import BusContext
     from sim.design.families import FAMILIES
 
     context = BusContext.of(config, vehicle)
-    passive = evaluate(context, "passive", FAMILIES["passive"].defaults(config))
-    pid = evaluate(context, "pid", FAMILIES["pid"].defaults(config))
+    passive = evaluate(context, "passive", FAMILIES["passive"].defaults(config), sampled=sampled)
+    pid = evaluate(context, "pid", FAMILIES["pid"].defaults(config), sampled=sampled)
     grids = bus_grids(vehicle)
     results = {}
     for family in families or grids:
-        _, rms = grid_rms(context, family, grids[family])
+        _, rms = grid_rms(context, family, grids[family], sampled=sampled)
         results[family] = (rms, feasible_mask(rms, config))
+    loop = "; every design on the 1 kHz sampled loop" if sampled else ""
     lines = [f"Best Wk RMS body acceleration (m/s^2) of the {vehicle}'s worst seat, each family's feasible grid designs "
-             "at each budget (the worst corner's travel, tyre load and force); '-': none feasible within it", "",
+             f"at each budget (the worst corner's travel, tyre load and force{loop}); '-': none feasible within it",
+             "",
              "| road | family | " + " | ".join(COLUMNS) + " |", "|---|---|" + "---|" * len(COLUMNS)]
     for k, (road_class, speed) in enumerate(ROADS):
         label = f"{road_class} {speed:g} m/s"

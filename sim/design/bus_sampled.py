@@ -1,0 +1,68 @@
+"""A bus design's exact stationary statistics on the 1 kHz sampled loop the simulator runs, over the ideal band.
+
+``sim.design.bus.BusContext.evaluate`` integrates the continuous loop; with ``sampled`` it comes here: the
+same two-track road (the wheelbase delay, the coherence rho(n): the "expected" value) and the same Simpson
+rule on ``sim.design.bus.POINTS`` log-spaced frequencies, but each track's response is the sampled loop's
+(``sim.analysis.stationary_sampled.track_responses``: the plant held over each period, the controller's
+own recurrence, exact at the samples) and the seats' Wk is the digital filter at the control rate (the
+metrics' own, as the quarter bus's sampled values have it). A solve per frequency: about 3 times the
+continuous form's cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import simpson
+
+from sim.analysis import frequency as fr
+from sim.analysis.stationary_sampled import track_responses
+from sim.design import exact as ex
+
+
+def road_values(context, plant, law, roads, objectives) -> list[dict[str, float]]:
+    """[{objective: value, worst seat or corner (power: summed over the corners)} per road] of the sampled ``law``
+    on ``plant`` (a ``BusContext`` design's), its loop already found stable."""
+    from sim.design.bus import CORNER_OUTPUTS, SEAT_OBJECTIVES
+
+    seated = plant.with_seats(context.seats)
+    stations = [s.name for s in plant.vehicle.stations]
+    rate = 1.0 / plant.control_period_s
+    out = []
+    for road in roads:
+        if road.band_cycles_m is None:
+            raise ValueError("the bus is evaluated on band-limited roads only")
+        grid = context.grid(road)
+        frequency = grid.omega / (2.0 * np.pi)
+        left, right = track_responses(seated, law, frequency, road.speed_m_s)
+        wk2 = fr.wk_gain(frequency, rate) ** 2
+
+        def moment(i, k, weight=1.0):  # E[y_i y_k] over the band, i and k (h_L, h_R) pairs
+            same = np.real(i[0] * np.conj(k[0]) + i[1] * np.conj(k[1]))
+            between = np.real(i[0] * np.conj(k[1]) + i[1] * np.conj(k[0]))
+            return float(simpson((same + grid.rho * between) * weight * grid.weight, x=np.log(grid.n)))
+
+        pair = lambda name: (left[name], right[name])  # noqa: E731
+        column = lambda base, s: plant.vehicle.column(base, s)  # noqa: E731
+        values = {}
+        for objective in objectives:
+            if objective in SEAT_OBJECTIVES:
+                weight = wk2 if objective == "wk_rms_body_acc_m_s2" else 1.0
+                squares = [moment(pair(f"seat_{seat}_acc"), pair(f"seat_{seat}_acc"), weight) for seat in context.seats]
+            elif objective == ex.POWER:
+                values[objective] = sum(_power(moment, pair(column("force", s)), pair(column("suspension_travel", s)),
+                                               grid.omega) for s in stations)
+                continue
+            else:
+                squares = [moment(pair(column(CORNER_OUTPUTS[objective], s)), pair(column(CORNER_OUTPUTS[objective], s)))
+                           / (context.static_load_n[s] ** 2 if objective == "rms_tyre_load_ratio" else 1.0)
+                           for s in stations]
+            values[objective] = float(np.sqrt(max(max(squares), 0.0)))
+        out.append(values)
+    return out
+
+
+def _power(moment, force, travel, omega) -> float:
+    """One corner's E|F v|: v's response jw times the travel's (``sim.analysis.stationary_sampled``)."""
+    velocity = tuple(1j * omega * h for h in travel)
+    return ex.gaussian_mean_abs_product(np.sqrt(max(moment(force, force), 0.0)),
+                                        np.sqrt(max(moment(velocity, velocity), 0.0)), moment(force, velocity))
