@@ -127,3 +127,14 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
         print(f"{name}: worst seat simulated {worst:.5g}, sampled exact {max(exact[k] for k in seats):.5g}, "
               f"continuous {continuous:.5g}")
         assert continuous > 1.10 * worst
+
+
+@pytest.mark.parametrize("argv, words", [(["--ctrl", "nn"], "--ctrl 'nn'"), (["--ctrl", "pi"], "1 kHz loop is unstable"),
+                                         (["--ctrl", "preview_lqr", "--set", "preview.range_m=2.0"], "feed-forward"),
+                                         (["--vehicle", "quarter_bus"], "--vehicle")])
+def test_the_command_refuses_what_it_has_no_sampled_loop_of_in_one_line(argv, words, capsys):
+    from sim.analysis.stationary_sampled import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err

@@ -119,7 +119,12 @@ def sampled_law(config, controller: str, vehicle):
     corner's station law, or a whole-vehicle one's; NotLinearError if it has none."""
     from sim.suite.episode import build_bus_controller
 
-    return fr.vehicle_law(build_bus_controller(config, controller), vehicle, sampled=True)
+    built = build_bus_controller(config, controller)
+    previewing = [c for c in getattr(built, "controllers", [built]) if getattr(c, "uses_preview", False)]
+    if previewing and config.preview.range_m > 0:  # its form would be the feedback alone
+        raise fr.NotLinearError(f"{controller}: the preview feed-forward of the road ahead has no form on the bus's "
+                                "sampled loop here (the quarter bus's: sim.analysis.preview.sampled_loop)")
+    return fr.vehicle_law(built, vehicle, sampled=True)
 
 
 def exact_bus_sampled(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
@@ -141,3 +146,70 @@ def exact_bus_sampled(config, seed: int | None = None, controller: str = "passiv
     seats = {name: (f"{name[:-len('_acc')]}_rms_m_s2", f"{name[:-len('_acc')]}_wk_rms_m_s2")
              for name in plant.outputs if name.startswith("seat_")}
     return line_values(plant, law, road_lines(config, seed, params), config.roads.iso.speed_m_s, seats, static)
+
+
+# -- python -m sim.analysis.stationary_sampled: the continuous and the sampled loop side by side -----------
+PROG = "python -m sim.analysis.stationary_sampled"
+DEFAULT_CONTROLLERS = "skyhook,hybrid,pd,pid,lqr,full_lqr,modal_skyhook"
+
+
+def table(config, controllers, seed: int | None = None) -> str:
+    """The worst seat's Wk and the worst corner's travel, tyre load and force of each linear ``controllers`` on the
+    config's bus and road with the phases of ``seed``: the continuous loop's generator value
+    (``sim.analysis.stationary``) beside the sampled loop's (``exact_bus_sampled``), unlimited force."""
+    from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
+    from sim.design.verify import bus_worst
+
+    names = ("wk_rms_body_acc_m_s2", *CORNER_METRICS)
+    lines = ["| controller | " + " | ".join(f"`{n}`: continuous | sampled | sampled / continuous - 1" for n in names)
+             + " |", "|---|" + "---|---|---|" * len(names)]
+    for name in controllers:
+        sampled = bus_worst(exact_bus_sampled(config, seed, name)["generator"], config)
+        continuous = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
+        continuous.update({f"{c}_{m}": v[m] for c, v in exact_corner_rms(config, seed, name).items() for m in CORNER_METRICS})
+        continuous = bus_worst(continuous, config)
+        cells = [f"{continuous[n]:.5g} | {sampled[n]:.5g} | "
+                 + (f"{sampled[n] / continuous[n] - 1:+.2%}" if continuous[n] else "-") for n in names]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import sys
+
+    from sim import cli
+
+    parser = cli.ArgumentParser(prog=PROG, description="The bus's exact stationary values: continuous and 1 kHz loop.")
+    parser.add_argument("--vehicle", choices=("half_bus", "full_bus"), default="full_bus")
+    parser.add_argument("--ctrl", default=DEFAULT_CONTROLLERS, help=f"comma-separated linear controllers "
+                                                                    f"(default {DEFAULT_CONTROLLERS})")
+    parser.add_argument("--seed", type=cli.seed, default=0, help="the road's phases (default 0)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config override")
+    return cli.run_entry_point(PROG, parser, sys.argv[1:] if argv is None else argv, _run)
+
+
+def _run(args) -> int:
+    from sim.config import load_config
+    from sim.errors import UserError
+
+    config = load_config(None, ["actuator.force_limit_n=null", "simulation.duration_s=60", *args.set,
+                                f"run.vehicle={args.vehicle}"])
+    plant, _ = bus_plant(config)
+    names = [n for n in args.ctrl.split(",") if n] or [""]
+    for name in names:  # every controller checked before any work: one line naming it
+        try:
+            law = sampled_law(config, name, plant.vehicle)
+        except fr.NotLinearError as error:
+            raise UserError(f"--ctrl {name!r}: {error}") from None
+        if not fr.sampled_loop_stable(plant, law):
+            raise UserError(f"--ctrl {name!r}: its 1 kHz loop is unstable with these gains; allowed: a stable one")
+    road = config.roads.iso
+    print(f"The {args.vehicle} on ISO {road.road_class} at {road.speed_m_s:g} m/s, the {config.simulation.duration_s:g}-s "
+          f"road of seed {args.seed} (its lines), unlimited force: worst seat, worst corner")
+    print()
+    print(table(config, names, args.seed))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
