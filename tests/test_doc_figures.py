@@ -129,6 +129,7 @@ _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
+_STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
 _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
 _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
@@ -557,6 +558,11 @@ TABLES = (
                                                               for f in _DESIGN_FAMILIES if f != "groundhook"
                                                               for o in _DESIGN_ALL_OBJECTIVES},
           {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
+    # the bus's continuous and 1 kHz loop's exact values (docs/ride.md)
+    Table("docs/ride.md", "At the config's gains the two loops differ little", _STATIONARY_SAMPLED, "The full_bus on ISO C",
+          {c: c for c in ("skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")},
+          {f"{k}: {v}": f"{k}: {v}" for k in ("seat Wk m/s^2", "travel m", "tyre load", "force N")
+           for v in ("continuous", "1 kHz", "1 kHz / continuous - 1")}),
     # the full bus's nine-road table, and its NN, PID and grid bests on ISO C at 20 m/s (simulated)
     Table("docs/design.md", "`python -m sim.design.budgets --vehicle full_bus` (`sim/design/bus_budgets.py`", _BUDGETS_FULL,
           "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},

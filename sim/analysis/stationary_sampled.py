@@ -161,7 +161,8 @@ def table(config, controllers, seed: int | None = None) -> str:
     from sim.design.verify import bus_worst
 
     names = ("wk_rms_body_acc_m_s2", *CORNER_METRICS)
-    lines = ["| controller | " + " | ".join(f"`{n}`: continuous | sampled | sampled / continuous - 1" for n in names)
+    labels = ("seat Wk m/s^2", "travel m", "tyre load", "force N")
+    lines = ["| controller | " + " | ".join(f"{k}: continuous | {k}: 1 kHz | {k}: 1 kHz / continuous - 1" for k in labels)
              + " |", "|---|" + "---|---|---|" * len(names)]
     for name in controllers:
         sampled = bus_worst(exact_bus_sampled(config, seed, name)["generator"], config)
