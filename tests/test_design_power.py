@@ -148,9 +148,10 @@ def test_a_bus_study_takes_the_power_objective(tmp_path):
 @pytest.mark.slow  # ~25 s loaded: 12 designs, then one full-bus design simulated for 3 x 60 s
 def test_a_full_bus_front_points_simulated_power_holds_its_exact_value(tmp_path):
     """The corners' summed mean(|F (Y1' - Y2')|) of sim.suite.fast_episode's full bus (3 seeds x 60 s, the metrics'
-    own per-corner values summed) against the continuous loop on each seed's road lines (sim.analysis.stationary_power)
-    and the search's value on the ideal spectrum. Measured: 409.3 W simulated (95 % CI +- 29), 419.2 W on the seeds'
-    lines (-2.4 %), 420.9 W exact (-2.8 %): short, as every simulated power of configs/design/full_power.yaml
+    own per-corner values summed) against the 1 kHz loop on each seed's road lines (sim.analysis.stationary_sampled)
+    and the search's value on the ideal spectrum. Measured (with the continuous loop on the seeds' lines, before the
+    bus had a sampled value): 409.3 W simulated (95 % CI +- 29), 419.2 W on the seeds' lines (-2.4 %), 420.9 W exact
+    (-2.8 %): short, as every simulated power of configs/design/full_power.yaml
     (-0.5 to -4.9 %), by the start-up transient of a 60-s run from rest (docs/design.md)."""
     import pandas as pd
 
