@@ -257,7 +257,7 @@ FIGURES = (
            r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
-    Figure("docs/design.md", "MuJoCo verification: 54 of 72 simulated values hold the continuous loop", "54", _DESIGN_FULL,
+    Figure("docs/design.md", "MuJoCo verification: 61 of 72 simulated values hold the exact value of the sampled loop on", "61", _DESIGN_FULL,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "24 of 45 of all its simulated values hold", "24", _DESIGN_POWER,
            r"MuJoCo verification: (\d+) of 45 simulated values"),
