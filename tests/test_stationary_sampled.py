@@ -59,21 +59,22 @@ def test_a_stiff_skyhook_on_the_sampled_loop_tends_to_the_continuous_one_as_the_
     assert gaps[2] < 3e-3
 
 
-@pytest.mark.parametrize("name", ["skyhook", "pid", "lqr"])
+@pytest.mark.parametrize("name", ["skyhook", "pid", "lqr", "preview_lqr"])
 def test_one_station_is_the_quarter_buss_sampled_loop(name):
     """A one-station vehicle (the quarter bus as a Vehicle) through the two-track sums is the quarter bus's sampled
     ``exact_rms`` on the same plant and lines to 1e-12, and its power the verification's ``sampled_power`` (the
-    MuJoCo-linearised plant) to 1e-6."""
+    MuJoCo-linearised plant) to 1e-6; the preview LQR (a 1-m scan) with its feed-forward of the road ahead."""
     from models.vehicle import from_plant
     from sim.analysis import frequency as fr
     from sim.analysis.metrics import static_tyre_load_n
     from sim.analysis.stationary_sampled import line_values
+    from sim.analysis.preview import sampled_loop
     from sim.design.verify import sampled_power
     from sim.suite.episode import build_controller
 
-    config = _config("quarter_bus")
+    config = _config("quarter_bus", "preview.range_m=1.0")
     plant = fr.reference_plant(from_plant(config.plant), config.simulation.control_period_s)
-    form = fr.linear_form(build_controller(config, name), sampled=True)
+    form, ahead = sampled_loop(config, build_controller(config, name))
     road = stationary.IsoRoad.from_config(config)
     n, gd = road.lines()
     f = n * road.speed_m_s
@@ -82,8 +83,8 @@ def test_one_station_is_the_quarter_buss_sampled_loop(name):
                                  fr.wk_gain(f, 1.0 / plant.control_period_s) ** 2, f)
     static = static_tyre_load_n(config.plant)
     values = line_values(plant, fr.decoupled_law([form], plant.vehicle), lines, road.speed_m_s,
-                         {"body_acc": ("rms_body_acc_m_s2", "wk_rms_body_acc_m_s2")}, {"": static})
-    quarter = stationary.exact_rms(plant, form, road, static)["generator"]
+                         {"body_acc": ("rms_body_acc_m_s2", "wk_rms_body_acc_m_s2")}, {"": static}, ahead)
+    quarter = stationary.exact_rms(plant, form, road, static, ahead)["generator"]
     for key, value in quarter.items():
         assert values["generator"][key] == pytest.approx(value, rel=1e-12), key
         assert values["expected"][key] == values["generator"][key]  # one track: no phases
@@ -101,18 +102,21 @@ def test_a_controller_without_a_linear_form_or_a_stable_sampled_loop_is_refused(
 
 @pytest.mark.slow
 def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
-    """Two 60-s full-bus runs (seed 0, ~5 s each quiet, ~12 s loaded) of the stiffest skyhook-type grid bests, the
+    """Three 60-s full-bus runs (seed 0, ~3-5 s of CPU each) of the stiffest skyhook-type grid bests, the
     per-corner skyhook (c_sky 1e6) and modal skyhook (c_heave 4e6, c_pitch 4e7, c_roll 4e6): every seat's Wk RMS
     within 1 % of its sampled exact value on the run's own lines (the worst seat's within 0.5 %), every corner's
     travel, tyre load and force within 2 %, while the continuous loop's worst seat is > 10 % above the run. Measured
     (both alike): the seats -0.68 to +0.01 %, the worst -0.26 %; the rear corners' travel and force -1.3 to
-    -1.8 %: the run's start (the rear wheels on level road for the first wheelbase / v = 0.3 s, the 5-m fade-in)."""
+    -1.8 %: the run's start (the rear wheels on level road for the first wheelbase / v = 0.3 s, the 5-m fade-in).
+    And the config's preview LQR with a 1-m scan at every corner (its feed-forward in the sampled loop): the same
+    tolerances (measured: seats -0.60 to -0.04 %, corners down to -1.3 %; without the scan alike)."""
     from sim.analysis.stationary_sampled import bus_plant
     from sim.suite.fast_episode import run_fast_bus_episode
 
     cases = {"skyhook": [STIFF_SKYHOOK],
              "modal_skyhook": ["controllers.modal_skyhook.c_heave=4000000", "controllers.modal_skyhook.c_pitch=40000000",
-                               "controllers.modal_skyhook.c_roll=4000000"]}
+                               "controllers.modal_skyhook.c_roll=4000000"],
+             "preview_lqr": ["preview.range_m=1.0"]}  # every corner its own 1-m scan: the feed-forward carried
     for name, changes in cases.items():
         config = _config("full_bus", *changes)
         exact = exact_bus_sampled(config, 0, name)["generator"]
@@ -126,6 +130,8 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
         for corner in corners:
             for metric in stationary.CORNER_METRICS:
                 assert metrics[f"{corner}_{metric}"] == pytest.approx(exact[f"{corner}_{metric}"], rel=0.02)
+        if name == "preview_lqr":  # no continuous form
+            continue
         worst = max(metrics[k] for k in seats)
         continuous = max(v["wk_rms_m_s2"] for v in stationary.exact_seat_rms(config, 0, name).values())
         print(f"{name}: worst seat simulated {worst:.5g}, sampled exact {max(exact[k] for k in seats):.5g}, "
@@ -134,7 +140,7 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
 
 
 @pytest.mark.parametrize("argv, words", [(["--ctrl", "sa_skyhook"], "--ctrl 'sa_skyhook'"), (["--ctrl", "pi"], "1 kHz loop is unstable"),
-                                         (["--ctrl", "preview_lqr", "--set", "preview.range_m=2.0"], "feed-forward"),
+                                         (["--ctrl", "preview_lqr", "--set", "preview.range_m=2.0", "--set", "preview.rear=wheelbase"], "front wheels"),
                                          (["--vehicle", "quarter_bus"], "--vehicle")])
 def test_the_command_refuses_what_it_has_no_sampled_loop_of_in_one_line(argv, words, capsys):
     from sim.analysis.stationary_sampled import main

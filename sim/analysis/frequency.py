@@ -236,11 +236,13 @@ def _sampled_response(plant: LinearPlant, law: VehicleLaw, omega, road, force_ah
     return x @ plant.c_out.T + force @ plant.d_out_force.T + d_out_road.T, force
 
 
-def sampled_responses(plant: LinearPlant, form, frequency_hz, weights: Sequence[np.ndarray]) -> list[dict]:
+def sampled_responses(plant: LinearPlant, form, frequency_hz, weights: Sequence[np.ndarray],
+                      force_ahead: Sequence[np.ndarray] | None = None) -> list[dict]:
     """``response`` of the sampled loop (displacement input) for each road weighting of ``weights`` ((K, m) each,
     ``track_weights``), from one eigendecomposition of the discrete loop's matrix and one road integral for all:
     states = V (V^-1 b_d / (q - lambda)) (V of the balanced matrix), a few times faster than a solve per frequency
-    (a loop without a well-conditioned eigenbasis is solved so)."""
+    (a loop without a well-conditioned eigenbasis is solved so); ``force_ahead``: each weighting's (K, forces) force
+    from the road ahead (``response``'s)."""
     frequency = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     omega, law = 2.0 * math.pi * frequency, as_law(plant, form)
     if not law.sampled:
@@ -248,17 +250,20 @@ def sampled_responses(plant: LinearPlant, form, frequency_hz, weights: Sequence[
     ad, gamma, (fx, fz, fp) = _sampled_matrix(plant, law)
     balanced, scale = linalg.matrix_balance(ad, permute=False)  # metres against newtons: an eigenbasis of this
     lam, vectors = np.linalg.eig(balanced)
+    ahead = [None] * len(weights) if force_ahead is None else list(force_ahead)
     if np.linalg.cond(vectors) > 1e6:  # nearly defective (full_lqr's four like estimators): ~1e-10 lost at most
-        return [response(plant, form, frequency, weights=w) for w in weights]
+        return [response(plant, form, frequency, weights=w, force_ahead=f) for w, f in zip(weights, ahead)]
     inverse = np.linalg.solve(vectors, np.diag(1.0 / np.diag(scale)))  # V^-1 S^-1, ad = S V L V^-1 S^-1
     vectors = scale @ vectors
     zoh = _zoh_road(_held(plant)[2], plant.b_road, plant.control_period_s, omega)  # (K, n, 2m)
     n, m = len(plant.a), len(law.a)
     resolvent = 1.0 / (np.exp(1j * omega * plant.control_period_s)[:, None] - lam[None, :])
     out = []
-    for w in weights:
+    for w, extra in zip(weights, ahead):
         road = _road_columns(omega, "displacement", w)
         feed = (law.d @ plant.d_obs_road @ road.T).T  # (K, forces): F_k's road feedthrough
+        if extra is not None:
+            feed = feed + np.asarray(extra, dtype=complex).reshape(len(omega), -1)
         bd = np.hstack([np.einsum("kil,kl->ki", zoh, road) + feed @ gamma.T, (law.b @ plant.d_obs_road @ road.T).T,
                         feed])
         states = ((bd @ inverse.T) * resolvent) @ vectors.T

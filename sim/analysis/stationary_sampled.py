@@ -39,15 +39,20 @@ CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_defl
 POWER = "mean_actuator_power_w"
 
 
-def track_responses(plant, law, frequency_hz, speed_m_s: float) -> tuple[dict, dict]:
+def track_responses(plant, law, frequency_hz, speed_m_s: float, ahead=None) -> tuple[dict, dict]:
     """({output: h_L}, {output: h_R}) of the sampled ``law`` on ``plant`` (every output and force of
     ``fr.response``): the response to the left track's road and to the right's, each station at its delay
     (``fr.track_weights``; ``fr.sampled_responses``); a one-station vehicle's one road is the left, and a track the
-    vehicle lacks is 0."""
+    vehicle lacks is 0. ``ahead``: a preview's force per m of a corner's own road ahead, a function of the
+    frequency (``sampled_law``): each corner's feed-forward on a track is it times that corner's weight."""
     found = fr.tracks(plant.vehicle)
     weights = [None] if "road" in found else [fr.track_weights(plant.vehicle, found[track], frequency_hz, speed_m_s)
                                               for track in ("left", "right") if track in found]
-    responses = fr.sampled_responses(plant, law, frequency_hz, weights)
+    force_ahead = None
+    if ahead is not None:
+        own = np.asarray(ahead(np.atleast_1d(frequency_hz)), dtype=complex)
+        force_ahead = [own[:, None] * (np.ones((len(own), 1)) if w is None else w) for w in weights]
+    responses = fr.sampled_responses(plant, law, frequency_hz, weights, force_ahead)
     if len(responses) == 1:
         responses.append({name: np.zeros_like(h) for name, h in responses[0].items()})
     return responses[0], responses[1]
@@ -63,12 +68,12 @@ def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[flo
 
 
 def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: dict,
-                static_load_n: dict) -> dict[str, dict]:
+                static_load_n: dict, ahead=None) -> dict[str, dict]:
     """{"generator": {metric: value}, "expected": {...}} of the sampled loop on ``lines`` (module text), the keys
     a run's metrics: for each {output: (RMS key, Wk RMS key)} of ``accelerations`` (the bus: each seat's
     ``seat_<s>_acc``), those two; for each station c, ``<c>_`` (none on one station) + each of ``CORNER_OUTPUTS``
-    and ``POWER`` (``static_load_n[c]``: its static tyre load)."""
-    left, right = track_responses(plant, law, lines.frequency_hz, speed_m_s)
+    and ``POWER`` (``static_load_n[c]``: its static tyre load); ``ahead``: ``track_responses``'."""
+    left, right = track_responses(plant, law, lines.frequency_hz, speed_m_s, ahead)
     squares = {"generator": {}, "expected": {}}
     powers = {"generator": {}, "expected": {}}
 
@@ -115,16 +120,36 @@ def bus_plant(config, vehicle: str | None = None):
 
 
 def sampled_law(config, controller: str, vehicle):
-    """The 1 kHz ``VehicleLaw`` of ``controller`` of ``config`` on ``vehicle`` (a ``models.vehicle.Vehicle``): each
-    corner's station law, or a whole-vehicle one's; NotLinearError if it has none."""
+    """(the 1 kHz ``VehicleLaw`` of ``controller`` of ``config`` on ``vehicle`` (a ``models.vehicle.Vehicle``), its
+    feed-forward of the road ahead or None): each corner's station law, or a whole-vehicle one's; a preview LQR's
+    feedback is the LQR's form with its discrete gain, its feed-forward each corner's own scan of its own road
+    (``preview.rear: own``): ``sim.analysis.preview.ahead_force`` per m of that corner's road.
+
+    Raises:
+        sim.analysis.frequency.NotLinearError: no linear form; a preview from the front wheels' scans (``rear``
+            wheelbase or both: not built), or with noise or dropouts (random scans).
+    """
+    from sim.analysis.frequency_forms import decoupled_law, lqr_form
+    from sim.analysis.preview import ahead_force, feedforward_samples
     from sim.suite.episode import build_bus_controller
+    from sim.suite.preview import sample_count
 
     built = build_bus_controller(config, controller)
-    previewing = [c for c in getattr(built, "controllers", [built]) if getattr(c, "uses_preview", False)]
-    if previewing and config.preview.range_m > 0:  # its form would be the feedback alone
-        raise fr.NotLinearError(f"{controller}: the preview feed-forward of the road ahead has no form on the bus's "
-                                "sampled loop here (the quarter bus's: sim.analysis.preview.sampled_loop)")
-    return fr.vehicle_law(built, vehicle, sampled=True)
+    corners = getattr(built, "controllers", None)
+    if not (corners and getattr(corners[0], "uses_preview", False)):
+        return fr.vehicle_law(built, vehicle, sampled=True), None
+    corners = corners * (len(vehicle.stations) if built.vectorised else 1)
+    law = decoupled_law([lqr_form(c, sampled=True) for c in corners], vehicle)
+    samples = sample_count(config, "iso", config.run.vehicle)
+    if not samples:
+        return law, None
+    preview = config.preview
+    if preview.rear != "own" or preview.noise_std_m > 0 or preview.dropout > 0:
+        raise fr.NotLinearError(f"{controller}: a preview from the front wheels' scans (preview.rear "
+                                f"{preview.rear!r}) or with noise or dropouts has no exact sampled loop here; allowed: "
+                                "rear: own, noise_std_m 0, dropout 0")
+    used = feedforward_samples(config)
+    return law, (lambda f: ahead_force(corners[0], samples, used, f)) if used else None
 
 
 def exact_bus_sampled(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
@@ -139,13 +164,13 @@ def exact_bus_sampled(config, seed: int | None = None, controller: str = "passiv
     from models import bus as mb
 
     plant, params = bus_plant(config)
-    law = sampled_law(config, controller, plant.vehicle)
+    law, ahead = sampled_law(config, controller, plant.vehicle)
     if not fr.sampled_loop_stable(plant, law):
         raise ValueError(f"{controller}: the 1 kHz sampled loop is unstable")
     static = {c: forces[1] for c, forces in mb.static_spring_forces_n(params).items()}
     seats = {name: (f"{name[:-len('_acc')]}_rms_m_s2", f"{name[:-len('_acc')]}_wk_rms_m_s2")
              for name in plant.outputs if name.startswith("seat_")}
-    return line_values(plant, law, road_lines(config, seed, params), config.roads.iso.speed_m_s, seats, static)
+    return line_values(plant, law, road_lines(config, seed, params), config.roads.iso.speed_m_s, seats, static, ahead)
 
 
 # -- python -m sim.analysis.stationary_sampled: the continuous and the sampled loop side by side -----------
@@ -199,7 +224,7 @@ def _run(args) -> int:
     names = [n for n in args.ctrl.split(",") if n] or [""]
     for name in names:  # every controller checked before any work: one line naming it
         try:
-            law = sampled_law(config, name, plant.vehicle)
+            law = sampled_law(config, name, plant.vehicle)[0]
         except fr.NotLinearError as error:
             raise UserError(f"--ctrl {name!r}: {error}") from None
         if not fr.sampled_loop_stable(plant, law):
