@@ -261,7 +261,7 @@ FIGURES = (
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "24 of 45 of all its simulated values hold", "24", _DESIGN_POWER,
            r"MuJoCo verification: (\d+) of 45 simulated values"),
-    Figure("docs/design.md", "(51 of 60 of all its simulated values hold their seeds'", "51", _DESIGN_FULL_POWER,
+    Figure("docs/design.md", "(53 of 60 of all its simulated values hold their sampled", "53", _DESIGN_FULL_POWER,
            r"MuJoCo verification: (\d+) of 60 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
@@ -601,12 +601,12 @@ TABLES = (
           "| family | trials", {f: f for f in ("skyhook", "pd", "lqr", "full_lqr")},
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
     # the full bus's power rows of its verification table (family / objective / exact value)
-    Table("docs/design.md", "and, the power's rows of its verification table (51 of 60", _DESIGN_FULL_POWER,
+    Table("docs/design.md", "and, the power's rows of its verification table (53 of 60", _DESIGN_FULL_POWER,
           "MuJoCo verification:", {r: r for r in (f"{f} / `mean_actuator_power_w` / {e}" for f, e in (
               ("skyhook", "574.53"), ("skyhook", "343.29"), ("skyhook", "137.71"), ("pd", "577.71"), ("pd", "481.19"),
               ("pd", "415.37"), ("lqr", "684"), ("lqr", "305.51"), ("lqr", "143.17"), ("full_lqr", "738.43"),
               ("full_lqr", "275.45"), ("full_lqr", "135.74")))},
-          {c: c for c in ("seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
+          {c: c for c in ("sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
     # the transient objectives (simulated on the bump and the pothole): the search and the config's own gains
     Table("docs/design.md", "`python -m sim.design configs/design/quarter_bump.yaml` (the quarter bus", _DESIGN_BUMP,
           "| family | trials", {f: f for f in ("skyhook", "pd", "lqr")},
