@@ -130,6 +130,7 @@ _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
+_BUDGETS_FULL_SAMPLED_SKYHOOK = "python -m sim.design.budgets --vehicle full_bus --sampled --families skyhook"  # ~10 s
 _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
 _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
@@ -251,6 +252,10 @@ FIGURES = (
     Figure("README.md", "against the PID's exact 1.505", "1.505", _BUDGETS_FULL_SIMULATE, r"^\| paper's pid \(exact\) \| ([\d.]+) \|"),
     Figure("README.md", "where the LQR reaches 0.777 within the NN's travel", "0.777", _BUDGETS_FULL_SIMULATE,
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
+    Figure("README.md", "`--sampled` gives skyhook 0.0128", "0.0128", _BUDGETS_FULL_SAMPLED_SKYHOOK,
+           r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
+    Figure("docs/design.md", "skyhook 0.01278 against 0.01509", "0.01278", _BUDGETS_FULL_SAMPLED_SKYHOOK,
+           r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
     Figure("docs/design.md", "grid best at passive travel (3 x 60 s): 25 of 32", "25", _BUDGETS_FULL_SIMULATE,
            r"grid best at passive travel \(3 x 60 s\): (\d+) of 32 simulated values hold"),
     Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
