@@ -81,3 +81,20 @@ def test_sampled_without_a_bus_table_is_refused_in_one_line(argv, capsys):
     assert budgets.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--" in err
+
+
+def test_the_preview_lqr_family_on_the_bus_is_its_sampled_loop_with_every_corners_feed_forward(full_bus):
+    """preview_lqr on the full bus (every corner its own scan): the band integral is the expected value of a 600-s
+    road's lines through ``exact_bus_sampled`` (the feed-forward assembled per track there too) to 0.1 %; a 1-m
+    scan moves every objective (the feed-forward is in the loop), and the study takes the family on the bus."""
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+    from sim.design.verify import bus_worst
+
+    family = FAMILIES["preview_lqr"]
+    values = {name: _values("preview_lqr", preview_m=r) for name, r in (("none", 0.0), ("1 m", 1.0))}
+    band = {k: full_bus.evaluate(family, v, [ROAD], OBJECTIVES)[0] for k, v in values.items()}
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=600", "preview.range_m=1.0"])
+    lines = bus_worst(exact_bus_sampled(config, 0, "preview_lqr")["expected"], config)
+    for name in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n"):
+        assert band["1 m"][name] == pytest.approx(lines[name], rel=1e-3), name
+        assert abs(band["1 m"][name] / band["none"][name] - 1.0) > 1e-3, name

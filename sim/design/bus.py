@@ -95,7 +95,7 @@ class BusContext:
                                                           for c, s in params.corners.items()})
             plant = fr.reference_plant(from_bus(params), self.config.simulation.control_period_s)
         own = dict(self.config.controllers.get(family.controller) or {})
-        own.update({p: v for p, v in values.items() if p not in family.plant_parameters})
+        own.update({p: v for p, v in values.items() if p not in family.plant_parameters and p not in family.config_keys})
         period = self.config.simulation.control_period_s
         if is_coupled(family.controller):
             return plant, make_coupled(family.controller, params, period, own, None, where=f"design {family.name}")
@@ -120,6 +120,11 @@ class BusContext:
         sampled loop is unstable: the continuous loop's values, or with ``sampled`` the 1 kHz loop's
         (``sim.design.bus_sampled``). The controller is built once (an H-infinity design is a synthesis)."""
         plant, controller = self.built(family, values)
+        if family.sampled_only:  # the preview LQR: its 1 kHz loop with every corner's feed-forward
+            from sim.design import bus_sampled
+
+            range_m = values.get("preview_m", self.config.preview.range_m)
+            return bus_sampled.preview_values(self, plant, controller, range_m, roads, tuple(objectives))
         law = self.law(family, plant, controller)
         (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
         if np.max(np.linalg.eigvals(a).real) >= 0.0:

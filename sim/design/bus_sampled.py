@@ -19,9 +19,33 @@ from sim.analysis.stationary_sampled import track_responses
 from sim.design import exact as ex
 
 
-def road_values(context, plant, law, roads, objectives) -> list[dict[str, float]]:
+def preview_values(context, plant, controller, range_m: float, roads, objectives) -> list[dict[str, float]] | None:
+    """``road_values`` of a built ``controllers.preview_lqr.PreviewLQR`` at every corner, each with its own scan of
+    ``range_m`` (``preview.rear: own``): the feedback the LQR's form with its discrete gain, the feed-forward each
+    corner's ``sim.analysis.preview.ahead_force`` on its own road, N = round(range / (v T)) samples on each road,
+    the scan's delay d periods off (as ``sim.design.preview``); None when the loop is unstable."""
+    from sim.analysis.frequency_forms import lqr_form
+    from sim.analysis.preview import ahead_force
+    from sim.design.preview import road_samples
+
+    law = fr.decoupled_law([lqr_form(controller, sampled=True)] * len(plant.vehicle.stations), plant.vehicle)
+    if not fr.sampled_loop_stable(plant, law):
+        return None
+    period = controller.control_period_s
+    delay = round(context.config.preview.delay_s / period)
+    out = []
+    for road in roads:
+        samples = road_samples(range_m, road.speed_m_s, period)
+        used = max(samples - delay, 0)
+        ahead = (lambda f, n=samples, m=used: ahead_force(controller, n, m, f)) if used else None
+        out += road_values(context, plant, law, [road], objectives, ahead)
+    return out
+
+
+def road_values(context, plant, law, roads, objectives, ahead=None) -> list[dict[str, float]]:
     """[{objective: value, worst seat or corner (power: summed over the corners)} per road] of the sampled ``law``
-    on ``plant`` (a ``BusContext`` design's), its loop already found stable."""
+    on ``plant`` (a ``BusContext`` design's), its loop already found stable; ``ahead``: a preview's force per m of
+    a corner's own road (``sim.analysis.stationary_sampled.track_responses``)."""
     from sim.design.bus import CORNER_OUTPUTS, SEAT_OBJECTIVES
 
     seated = plant.with_seats(context.seats)
@@ -33,7 +57,7 @@ def road_values(context, plant, law, roads, objectives) -> list[dict[str, float]
             raise ValueError("the bus is evaluated on band-limited roads only")
         grid = context.grid(road)
         frequency = grid.omega / (2.0 * np.pi)
-        left, right = track_responses(seated, law, frequency, road.speed_m_s)
+        left, right = track_responses(seated, law, frequency, road.speed_m_s, ahead)
         wk2 = fr.wk_gain(frequency, rate) ** 2
 
         def moment(i, k, weight=1.0):  # E[y_i y_k] over the band, i and k (h_L, h_R) pairs

@@ -261,15 +261,17 @@ def _check_on_off(check: StudyCheck, families, config) -> None:
 
 
 def _check_preview(check: StudyCheck, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
-    """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop) and its
-    sensor (``sim.suite.preview``) cannot take: the bus, the white-velocity road (the estimator reads c2 W'(t_k)), a
+    """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop; the bus's,
+    ``sim.design.bus_sampled``) and its sensor (``sim.suite.preview``) cannot take: a bus's rear wheels reading the
+    front wheels' scans, the white-velocity road (the estimator reads c2 W'(t_k)), a
     noisy or lossy sensor (random scans: no linear loop), a range of less than one sample or more than the
     sensor's samples on a road."""
     from sim.suite.preview import MAX_SAMPLES
 
     key = "families.preview_lqr"
-    if vehicle != "quarter_bus":
-        raise check.fail(key, vehicle, "is searched on the quarter bus only (its exact loop is the quarter bus's)")
+    if vehicle != "quarter_bus" and config.preview.rear != "own":
+        raise check.fail("base_config preview.rear", config.preview.rear, f"on the {vehicle} preview_lqr is exact with "
+                         "every wheel's own scan only (sim.analysis.stationary_sampled); set rear: own")
     if any(r.band_cycles_m is None for r in roads) or not roads:
         raise check.fail("roads", "band_cycles_m: null" if roads else "none", "preview_lqr needs band-limited ISO roads: "
                          "on the white-velocity road its estimator reads c2 W'(t_k), of infinite variance")
