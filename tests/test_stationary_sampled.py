@@ -102,8 +102,9 @@ def test_a_controller_without_a_linear_form_or_a_stable_sampled_loop_is_refused(
 
 @pytest.mark.slow
 def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
-    """Three 60-s full-bus runs (seed 0, ~3-5 s of CPU each) of the stiffest skyhook-type grid bests, the
-    per-corner skyhook (c_sky 1e6) and modal skyhook (c_heave 4e6, c_pitch 4e7, c_roll 4e6): every seat's Wk RMS
+    """Four 60-s runs (seed 0, ~2-5 s of CPU each) of the stiffest skyhook-type grid bests, the full bus's
+    per-corner skyhook (c_sky 1e6) and modal skyhook (c_heave 4e6, c_pitch 4e7, c_roll 4e6), and the half bus's
+    modal skyhook (measured 0.006061 simulated, 0.006070 sampled, 0.009140 continuous): every seat's Wk RMS
     within 1 % of its sampled exact value on the run's own lines (the worst seat's within 0.5 %), every corner's
     travel, tyre load and force within 2 %, while the continuous loop's worst seat is > 10 % above the run. Measured
     (both alike): the seats -0.68 to +0.01 %, the worst -0.26 %; the rear corners' travel and force -1.3 to
@@ -113,12 +114,13 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
     from sim.analysis.stationary_sampled import bus_plant
     from sim.suite.fast_episode import run_fast_bus_episode
 
-    cases = {"skyhook": [STIFF_SKYHOOK],
-             "modal_skyhook": ["controllers.modal_skyhook.c_heave=4000000", "controllers.modal_skyhook.c_pitch=40000000",
-                               "controllers.modal_skyhook.c_roll=4000000"],
-             "preview_lqr": ["preview.range_m=1.0"]}  # every corner its own 1-m scan: the feed-forward carried
-    for name, changes in cases.items():
-        config = _config("full_bus", *changes)
+    modal = ["controllers.modal_skyhook.c_heave=4000000", "controllers.modal_skyhook.c_pitch=40000000"]
+    cases = [("full_bus", "skyhook", [STIFF_SKYHOOK]),
+             ("full_bus", "modal_skyhook", [*modal, "controllers.modal_skyhook.c_roll=4000000"]),
+             ("half_bus", "modal_skyhook", modal),  # 34 % below its continuous Wk on the 1 kHz loop
+             ("full_bus", "preview_lqr", ["preview.range_m=1.0"])]  # every corner its own 1-m scan
+    for vehicle, name, changes in cases:
+        config = _config(vehicle, *changes)
         exact = exact_bus_sampled(config, 0, name)["generator"]
         metrics = run_fast_bus_episode(config, name, "iso", 0).metrics
         seats = [k for k in exact if k.endswith("_wk_rms_m_s2")]
@@ -134,7 +136,7 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
             continue
         worst = max(metrics[k] for k in seats)
         continuous = max(v["wk_rms_m_s2"] for v in stationary.exact_seat_rms(config, 0, name).values())
-        print(f"{name}: worst seat simulated {worst:.5g}, sampled exact {max(exact[k] for k in seats):.5g}, "
+        print(f"{vehicle} {name}: worst seat simulated {worst:.5g}, sampled exact {max(exact[k] for k in seats):.5g}, "
               f"continuous {continuous:.5g}")
         assert continuous > 1.10 * worst
 
