@@ -129,6 +129,8 @@ _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
+_STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
+_BUDGETS_FULL_SAMPLED_SKYHOOK = "python -m sim.design.budgets --vehicle full_bus --sampled --families skyhook"  # ~10 s
 _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
 _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
@@ -250,15 +252,21 @@ FIGURES = (
     Figure("README.md", "against the PID's exact 1.505", "1.505", _BUDGETS_FULL_SIMULATE, r"^\| paper's pid \(exact\) \| ([\d.]+) \|"),
     Figure("README.md", "where the LQR reaches 0.777 within the NN's travel", "0.777", _BUDGETS_FULL_SIMULATE,
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
+    Figure("README.md", "`--sampled` gives skyhook 0.0128", "0.0128", _BUDGETS_FULL_SAMPLED_SKYHOOK,
+           r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
+    Figure("docs/design.md", "skyhook 0.01278 against 0.01509", "0.01278", _BUDGETS_FULL_SAMPLED_SKYHOOK,
+           r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
+    Figure("docs/design.md", "grid best at passive travel (3 x 60 s): 25 of 32", "25", _BUDGETS_FULL_SIMULATE,
+           r"grid best at passive travel \(3 x 60 s\): (\d+) of 32 simulated values hold"),
     Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
            r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
-    Figure("docs/design.md", "MuJoCo verification: 54 of 72 simulated values hold the continuous loop", "54", _DESIGN_FULL,
+    Figure("docs/design.md", "MuJoCo verification: 61 of 72 simulated values hold the exact value of the sampled loop on", "61", _DESIGN_FULL,
            r"MuJoCo verification: (\d+) of 72 simulated values"),
     Figure("docs/design.md", "24 of 45 of all its simulated values hold", "24", _DESIGN_POWER,
            r"MuJoCo verification: (\d+) of 45 simulated values"),
-    Figure("docs/design.md", "(51 of 60 of all its simulated values hold their seeds'", "51", _DESIGN_FULL_POWER,
+    Figure("docs/design.md", "(53 of 60 of all its simulated values hold their sampled", "53", _DESIGN_FULL_POWER,
            r"MuJoCo verification: (\d+) of 60 simulated values"),
     # docs/beyond.md: the full bus's body transmissibility peaks per track
     Figure("docs/beyond.md", "left track gives a heave peak |Z/W| 8.591 at 0.8352 Hz", "8.591", _BUS_FREQUENCY,
@@ -557,6 +565,11 @@ TABLES = (
                                                               for f in _DESIGN_FAMILIES if f != "groundhook"
                                                               for o in _DESIGN_ALL_OBJECTIVES},
           {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
+    # the bus's continuous and 1 kHz loop's exact values (docs/ride.md)
+    Table("docs/ride.md", "At the config's gains the two loops differ little", _STATIONARY_SAMPLED, "The full_bus on ISO C",
+          {c: c for c in ("skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")},
+          {f"{k}: {v}": f"{k}: {v}" for k in ("seat Wk m/s^2", "travel m", "tyre load", "force N")
+           for v in ("continuous", "1 kHz", "1 kHz / continuous - 1")}),
     # the full bus's nine-road table, and its NN, PID and grid bests on ISO C at 20 m/s (simulated)
     Table("docs/design.md", "`python -m sim.design.budgets --vehicle full_bus` (`sim/design/bus_budgets.py`", _BUDGETS_FULL,
           "Best Wk RMS body", {f"{r} / {f}": f"{r} / {f}" for r in _BUDGET_ROADS for f in _BUS_BUDGET_FAMILIES},
@@ -572,10 +585,10 @@ TABLES = (
     Table("docs/design.md", "(**NN's budget (full bus)**", _BUDGETS_FULL_SIMULATE, "at the NN's mean budget",
           {f: f for f in _BUS_BUDGET_FAMILIES}, {c: c for c in ("at NN travel", "at NN travel and force",
                                                               "at passive travel", "its parameters there")}),
-    Table("docs/design.md", "3 seeds x 60 s, the 20 kN actuator; \"seeds' exact\" the continuous loop", _BUDGETS_FULL_SIMULATE,
+    Table("docs/design.md", "3 seeds x 60 s, the 20 kN actuator; \"sampled exact\" the 1 kHz sampled loop's", _BUDGETS_FULL_SIMULATE,
           "MuJoCo verification of each family's grid best", {f"{f} / `{o}`": f"{f} / `{o}`" for f in _BUS_BUDGET_FAMILIES
                                                               for o in _DESIGN_ALL_OBJECTIVES},
-          {c: c for c in ("exact", "seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
+          {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
     Table("docs/design.md", "`python -m sim.design configs/design/full_iso_c.yaml` (1 200 designs", _DESIGN_FULL,
           "| family | trials", {f: f for f in _DESIGN_FULL_FAMILIES},
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
@@ -593,12 +606,12 @@ TABLES = (
           "| family | trials", {f: f for f in ("skyhook", "pd", "lqr", "full_lqr")},
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
     # the full bus's power rows of its verification table (family / objective / exact value)
-    Table("docs/design.md", "and, the power's rows of its verification table (51 of 60", _DESIGN_FULL_POWER,
+    Table("docs/design.md", "and, the power's rows of its verification table (53 of 60", _DESIGN_FULL_POWER,
           "MuJoCo verification:", {r: r for r in (f"{f} / `mean_actuator_power_w` / {e}" for f, e in (
               ("skyhook", "574.53"), ("skyhook", "343.29"), ("skyhook", "137.71"), ("pd", "577.71"), ("pd", "481.19"),
               ("pd", "415.37"), ("lqr", "684"), ("lqr", "305.51"), ("lqr", "143.17"), ("full_lqr", "738.43"),
               ("full_lqr", "275.45"), ("full_lqr", "135.74")))},
-          {c: c for c in ("seeds' exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
+          {c: c for c in ("sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=3),
     # the transient objectives (simulated on the bump and the pothole): the search and the config's own gains
     Table("docs/design.md", "`python -m sim.design configs/design/quarter_bump.yaml` (the quarter bus", _DESIGN_BUMP,
           "| family | trials", {f: f for f in ("skyhook", "pd", "lqr")},
