@@ -66,7 +66,6 @@ for _name, _scale in ROBUST_PRESETS.items():
 
 UNCERTAIN = ("k1_radius", "c1_radius")  # the relative uncertainty of the spring and the damper (Delta)
 MEASUREMENTS = ("suspension_deflection", "body_acceleration", "wheel_acceleration")
-PERFORMANCE = ("weighted_body_acc", "suspension_travel", "tyre_deflection", "force")
 
 
 class SynthesisError(ConfigError):

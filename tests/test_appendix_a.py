@@ -96,7 +96,7 @@ def test_the_simulators_road_drive_is_what_makes_the_model_accurate(references):
 def _light_plate_error(expected, cancel: bool, mass_kg: float = 1000.0) -> float:
     from models import quarter_bus as qb
     from sim.suite.physics import Physics
-    from sim.suite.tasks import QuarterBusTask
+    from sim.suite.tasks import VehicleTask
     from sim.suite.trace import TraceRecorder
 
     class Uncancelled(Physics):
@@ -110,7 +110,7 @@ def _light_plate_error(expected, cancel: bool, mass_kg: float = 1000.0) -> float
     spec.body("road_plate").mass = mass_kg
     spec.actuator(qb.ROAD_DRIVE).gear = [mass_kg, 0, 0, 0, 0, 0]
     physics = (Physics if cancel else Uncancelled).from_mujoco_model(spec.compile())
-    task = QuarterBusTask(validation._road_of(PAPER, "step"))
+    task = VehicleTask(validation._road_of(PAPER, "step"))
     task.recorder = TraceRecorder(5000)
     with physics.reset_context():
         task.initialize_episode(physics)

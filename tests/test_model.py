@@ -9,7 +9,7 @@ from models import quarter_bus as qb
 from sim.config import load_config
 from sim.suite.physics import Physics
 from sim.roads.base import StepRoad
-from sim.suite.tasks import QuarterBusTask
+from sim.suite.tasks import VehicleTask
 
 TABLE_1 = qb.PlantParameters(m1=2500.0, m2=320.0, k1=80000.0, k2=500000.0, c1=350.0, c2=15020.0)
 
@@ -71,7 +71,7 @@ def test_rest_state_does_not_move(gravity):
     """Gravity acts, but the preloaded springs hold it: on a flat road nothing moves without input."""
     model = qb.compile_model(load_config().plant, 0.001, gravity_m_s2=gravity)
     physics = Physics.from_mujoco_model(model)
-    task = QuarterBusTask(StepRoad(step_height_m=0.0, rise_time_s=0.02))
+    task = VehicleTask(StepRoad(step_height_m=0.0, rise_time_s=0.02))
     with physics.reset_context():
         task.initialize_episode(physics)
     for _ in range(5000):

@@ -29,7 +29,6 @@ from sim.suite.tasks import DOMAINS, OBSERVATIONS, body_observation_names
 # The tasks with an environment id, per vehicle: the suite's roads of that vehicle and "random"
 # (training: ``sim.envs.roads``). Gymnasium ids are <vehicle>/<Name>-v0 (``sim.envs.ENV_IDS``).
 VEHICLE_TASKS = {vehicle: (*tasks, "random") for vehicle, tasks in DOMAINS.items()}
-TASK_NAMES = VEHICLE_TASKS["quarter_bus"]
 REWARD_TERMS = ("comfort", "travel", "tyre", "force")
 PLANT_PARAMETERS = ("m1", "m2", "k1", "k2", "c1", "c2")
 _SPEC_KINDS = ("uniform", "normal", "values")

@@ -32,7 +32,6 @@ from sim.roads.base import Road
 # The track each corner runs on, and the corners that meet the road first.
 TRACK_OF_CORNER = {"fl": "left", "fr": "right", "rl": "left", "rr": "right"}
 FRONT_CORNERS = ("fl", "fr")
-TRACK_NAMES = ("left", "right")
 _LEVEL_M = 1e-12  # a CSV spline taken relative to its start height is 0 there to rounding
 ARRIVAL_ROUNDING_S = 1e-9  # a summed clock's error at a delayed wheel's arrival (DelayedRoad); far below any step
 

@@ -1,6 +1,6 @@
 """A realistic actuator and noisy sensors, between the controller and the bus.
 
-The task (``sim.suite.tasks.QuarterBusTask``) calls ``Realism.actuate`` on each
+The task (``sim.suite.tasks.VehicleTask``) calls ``Realism.actuate`` on each
 command and ``Realism.observe`` on each observation when the config asks for
 any of it (``configs/realistic.yaml``); with an ideal actuator and perfect
 sensors (``configs/default.yaml``, ``configs/paper.yaml``) there is no

@@ -128,9 +128,6 @@ class VehicleTask(control.Task):
                                                margin=height, sigmoid="gaussian", value_at_margin=0.1)))
 
 
-QuarterBusTask = BusTask = VehicleTask  # the names of the twins this replaces, while callers move
-
-
 def actuate(action, stations, force_limit_n, realism, time_s: float) -> list[float]:
     """The forces applied for ``action`` (one per station), N, a list in station order: checked, through
     each station's actuator, bounded. A few floats: Python arithmetic costs less than numpy calls."""

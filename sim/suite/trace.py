@@ -29,7 +29,6 @@ BODY_UNITS = {"heave": ("m", "m/s", "m/s^2"), "pitch": ("rad", "rad/s", "rad/s^2
               "roll": ("rad", "rad/s", "rad/s^2")}
 # The quarter bus's columns (one station, unsuffixed), the default of ``Trace``'s array form.
 COLUMNS = ("t", *STATION_COLUMNS)
-UNITS = ("s", *STATION_UNITS)
 
 
 def columns(vehicle) -> tuple[str, ...]:

@@ -94,11 +94,6 @@ def compile_bus(config: Config, vehicle: str | None = None):
     return compile_vehicle(config, vehicle)
 
 
-def compile_quarter_bus(config: Config):
-    """``compile_vehicle`` of ``config``'s quarter bus."""
-    return compile_vehicle(config, "quarter_bus")
-
-
 def vehicle_of(config: Config, vehicle: str | None = None) -> Vehicle:
     """The ``models.vehicle.Vehicle`` of ``vehicle`` (default ``run.vehicle``) of ``config``."""
     vehicle = vehicle or config.run.vehicle
