@@ -181,12 +181,9 @@ def build_spec(vehicle: Vehicle, timestep_s: float, integrator: str = "RK4",
 
 
 def compile_model(vehicle: Vehicle, timestep_s: float, integrator: str = "RK4",
-                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
-                  bump_stops: qb.BumpStops | None = None, suspension: qb.SuspensionNonlinearity | None = None,
-                  semi_active: qb.SemiActiveDamper | None = None) -> mujoco.MjModel:
-    """Compiles ``build_spec``."""
-    return build_spec(vehicle, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension,
-                      semi_active).compile()
+                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjModel:
+    """Compiles ``build_spec`` (``add_ons``: its ``tyre_liftoff``, ``bump_stops``, ``suspension``, ``semi_active``)."""
+    return build_spec(vehicle, timestep_s, integrator, gravity_m_s2, **add_ons).compile()
 
 
 def _set_station(spec: mujoco.MjSpec, prefix: str, station, preloads: tuple[float, float]) -> None:

@@ -188,24 +188,16 @@ def static_corner_loads_n(params: BusParameters, gravity_m_s2: float = qb.STANDA
 
 
 def build_spec(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
-               bump_stops: qb.BumpStops | None = None,
-               suspension: qb.SuspensionNonlinearity | None = None,
-               semi_active: qb.SemiActiveDamper | None = None) -> mujoco.MjSpec:
+               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjSpec:
     """The spec of the bus of ``params``: ``models.builder.build_spec`` of ``models.vehicle.from_bus(params)``
-    (the bus's door, for the callers that hold its ``BusParameters``)."""
+    (the bus's door, for the callers that hold its ``BusParameters``; ``add_ons`` as that function's)."""
     from models import builder  # below models.vehicle, which reads this module
     from models.vehicle import from_bus
 
-    return builder.build_spec(from_bus(params), timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops,
-                              suspension, semi_active)
+    return builder.build_spec(from_bus(params), timestep_s, integrator, gravity_m_s2, **add_ons)
 
 
 def compile_model(params: BusParameters, timestep_s: float, integrator: str = "RK4",
-                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, tyre_liftoff: bool = False,
-                  bump_stops: qb.BumpStops | None = None,
-                  suspension: qb.SuspensionNonlinearity | None = None,
-                  semi_active: qb.SemiActiveDamper | None = None) -> mujoco.MjModel:
+                  gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjModel:
     """Compiles ``build_spec``."""
-    return build_spec(params, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension,
-                      semi_active).compile()
+    return build_spec(params, timestep_s, integrator, gravity_m_s2, **add_ons).compile()

@@ -62,28 +62,18 @@ def static_deflections_m(plant: PlantParameters, gravity_m_s2: float) -> tuple[f
     return suspension, tyre
 
 
-def build_spec(
-    plant: PlantParameters,
-    timestep_s: float,
-    integrator: str = "RK4",
-    gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
-    tyre_liftoff: bool = False,
-    bump_stops: BumpStops | None = None,
-    suspension: SuspensionNonlinearity | None = None,
-    semi_active: SemiActiveDamper | None = None,
-) -> mujoco.MjSpec:
+def build_spec(plant: PlantParameters, timestep_s: float, integrator: str = "RK4",
+               gravity_m_s2: float = STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjSpec:
     """The spec of the quarter bus of ``plant``: ``models.builder.build_spec`` of
     ``models.vehicle.from_plant(plant)`` (the quarter bus's door, for the callers that hold its plant).
 
-    ``tyre_liftoff``: the tyre pushes but cannot pull (``make_tyre_one_sided``);
-    False leaves the paper's linear tyre, the model unchanged. ``semi_active``: the
-    active force becomes a continuously variable damper (``make_damper_semi_active``).
+    ``add_ons`` (``tyre_liftoff``, ``bump_stops``, ``suspension``, ``semi_active``): as
+    ``models.builder.build_spec``'s; none leaves the paper's linear plant, the model unchanged.
     """
     from models import builder  # above this module: it builds with the mechanisms below
     from models.vehicle import from_plant
 
-    return builder.build_spec(from_plant(plant), timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops,
-                              suspension, semi_active)
+    return builder.build_spec(from_plant(plant), timestep_s, integrator, gravity_m_s2, **add_ons)
 
 
 @dataclass(frozen=True)
@@ -304,16 +294,7 @@ def make_tyre_one_sided(spec: mujoco.MjSpec, prefix: str, k2: float, c2: float, 
     actuator.forcerange = [0.0, 1.0e300]
 
 
-def compile_model(
-    plant: PlantParameters,
-    timestep_s: float,
-    integrator: str = "RK4",
-    gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
-    tyre_liftoff: bool = False,
-    bump_stops: BumpStops | None = None,
-    suspension: SuspensionNonlinearity | None = None,
-    semi_active: SemiActiveDamper | None = None,
-) -> mujoco.MjModel:
-    """Compiles the scene with ``plant`` and the simulation options applied."""
-    return build_spec(plant, timestep_s, integrator, gravity_m_s2, tyre_liftoff, bump_stops, suspension,
-                      semi_active).compile()
+def compile_model(plant: PlantParameters, timestep_s: float, integrator: str = "RK4",
+                  gravity_m_s2: float = STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjModel:
+    """Compiles the scene with ``plant`` and the simulation options applied (``build_spec``)."""
+    return build_spec(plant, timestep_s, integrator, gravity_m_s2, **add_ons).compile()
