@@ -95,6 +95,13 @@ class SolveCounts:
     """What ``mpc`` and ``full_mpc`` share: OSQP's solve each period, the fallback to the last solved plan, the
     counts of metrics.json and the message (module text). Set ``_solver``, ``_q``, ``_solved`` first."""
 
+    @staticmethod
+    def defaults_from_config(config) -> dict:
+        """The keys a null takes from the config (``sim.suite.episode``, both controllers)."""
+        return {"compression_travel_m": config.nonlinear.compression_travel_m,
+                "rebound_travel_m": config.nonlinear.rebound_travel_m,
+                "rate_limit_n_s": config.actuator.rate_limit_n_s}
+
     def reset_solver(self, solver, plan_shape) -> None:
         """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
         if solver is not None:
@@ -150,13 +157,6 @@ class MPC(SolveCounts, LQR):
     design_name = "mpc"
     uses_preview = True
     without_preview = "the road ahead taken level (w = 0), the constraints kept"  # sim.suite.preview's warning
-
-    @staticmethod
-    def defaults_from_config(config) -> dict:
-        """The keys a null takes from the config (``sim.suite.episode.build_controller``)."""
-        return {"compression_travel_m": config.nonlinear.compression_travel_m,
-                "rebound_travel_m": config.nonlinear.rebound_travel_m,
-                "rate_limit_n_s": config.actuator.rate_limit_n_s}
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)

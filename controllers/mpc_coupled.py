@@ -84,13 +84,6 @@ class FullMPC(SolveCounts, FullLQR):
     uses_preview = True
     without_preview = "the road ahead taken level, the constraints kept"  # sim.suite.preview's warning
 
-    @staticmethod
-    def defaults_from_config(config) -> dict:
-        """The keys a null takes from the config (``sim.suite.episode``), as ``controllers.mpc``'s."""
-        return {"compression_travel_m": config.nonlinear.compression_travel_m,
-                "rebound_travel_m": config.nonlinear.rebound_travel_m,
-                "rate_limit_n_s": config.actuator.rate_limit_n_s}
-
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
         import osqp
