@@ -14,7 +14,7 @@ descent (Adam) through ``sim.suite.comfort_rollout``'s differentiable rollout of
 On the half and full bus (``vehicle``) the same draws stand under the bus's tracks: the ISO roads as the coherent
 two-track road of the ``iso`` task (``sim.roads.two_track``, the config's coherence model, the bus's track as
 the separation), the bumps across the width or, on the full bus, under one track (one more draw, the odds of
-``sim.suite.training.random_vehicle_road``); the rear wheels meet the road wheelbase / speed later. The one
+``sim.suite.training.under_tracks``); the rear wheels meet the road wheelbase / speed later. The one
 network (one set of weights) runs at every corner, as ``nn`` runs decoupled on the bus.
 
 Every road is one episode of ``episode_s`` (2 s), all of them in each gradient step (full batch). The cost
@@ -52,9 +52,9 @@ WEIGHTS = ("WI1", "WI2", "WH1", "WH2")
 
 def training_roads(seed: int, episode_s: float, count: int = ROADS, config=None, vehicle: str = "quarter_bus") -> list:
     """``count`` roads (module text) from ``np.random.RandomState(seed)``; on a bus (``config``'s ``vehicle``)
-    each one under its tracks (``bus_tracks``)."""
+    each one under its tracks (``sim.suite.training.under_tracks``)."""
     from sim.roads.iso8608 import ISO_BAND_CYCLES_M, iso_road, road_length_m
-    from sim.suite.training import random_road
+    from sim.suite.training import random_road, under_tracks
 
     random = np.random.RandomState(seed)
     roads = []
@@ -69,7 +69,8 @@ def training_roads(seed: int, episode_s: float, count: int = ROADS, config=None,
         else:
             while not hasattr(road := random_road(random), "length_m"):  # a bump: steps are not drawn here
                 pass
-            roads.append(road if vehicle == "quarter_bus" else _bump_tracks(config, vehicle, road, random))
+            roads.append(road if vehicle == "quarter_bus" else under_tracks(random, config, vehicle, road,
+                                                                            "training bump"))
     return roads
 
 
@@ -88,24 +89,6 @@ def _two_track_iso(config, vehicle: str, speed: float, random, length: float):
     tracks = two_track_roads("C", speed, random, length, 2.0, ISO_BAND_CYCLES_M, 5.0, iso.coherence_model,
                              separation, right="fr" in corners)
     return track_road(corners, tracks, params.wheelbase_m, speed, "training iso")
-
-
-def _bump_tracks(config, vehicle: str, bump, random):
-    """A training bump under the bus's tracks: across the width, or (the full bus, one more draw, as
-    ``sim.suite.training.random_vehicle_road`` draws it) under the left or the right track alone."""
-    from models import bus as mb
-    from sim.roads.tracks import LevelRoad, track_road
-    from sim.suite.training import TRACK_CHOICES
-    from sim.suite.vehicles import bus_parameters
-
-    tracks = {"left": bump, "right": bump}
-    if vehicle == "full_bus":
-        draw = random.uniform()
-        side = TRACK_CHOICES[0] if draw < 0.5 else TRACK_CHOICES[1] if draw < 0.75 else TRACK_CHOICES[2]
-        if side != "both":
-            tracks[TRACK_CHOICES[3 - TRACK_CHOICES.index(side)]] = LevelRoad()
-    return track_road(mb.CORNERS[vehicle], tracks, bus_parameters(config, vehicle).wheelbase_m, bump.speed_m_s,
-                      "training bump")
 
 
 @dataclasses.dataclass

@@ -46,8 +46,12 @@ def random_road(random):
 def random_vehicle_road(random, config: Config, vehicle: str):
     """One training road of ``vehicle``: ``random_road`` (the quarter bus's), or it under the bus's tracks."""
     road = random_road(random)
-    if vehicle == "quarter_bus":
-        return road
+    return road if vehicle == "quarter_bus" else under_tracks(random, config, vehicle, road, "training")
+
+
+def under_tracks(random, config: Config, vehicle: str, road, label: str):
+    """``road`` under the bus's tracks: across the width, or (the full bus, one more draw from ``random``)
+    under the left or the right track alone (``TRACK_CHOICES``)."""
     from models import bus as mb
     from sim.roads.tracks import LevelRoad, track_road
     from sim.suite.vehicles import bus_parameters
@@ -59,7 +63,7 @@ def random_vehicle_road(random, config: Config, vehicle: str):
         if side != "both":
             tracks[TRACK_CHOICES[3 - TRACK_CHOICES.index(side)]] = LevelRoad()  # the other track level
     speed = getattr(road, "speed_m_s", config.roads.step.speed_m_s)  # a bump's own; a step's from the config
-    return track_road(mb.CORNERS[vehicle], tracks, bus_parameters(config, vehicle).wheelbase_m, speed, "training")
+    return track_road(mb.CORNERS[vehicle], tracks, bus_parameters(config, vehicle).wheelbase_m, speed, label)
 
 
 def describe_road(road) -> str:
