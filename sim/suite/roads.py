@@ -51,8 +51,9 @@ def bump_road(config: Config, random: np.random.RandomState) -> Road:
     return _crossed_bump(config, "bump", config.roads.bump.height_m)
 
 
-def iso_road(config: Config, random: np.random.RandomState) -> Road:
-    from sim.roads.iso8608 import iso_road as generate, road_length_m
+def iso_length_m(config: Config) -> float:
+    """The ISO profile's length, m (``sim.roads.iso8608.road_length_m``), every vehicle's."""
+    from sim.roads.iso8608 import road_length_m
 
     road = config.roads.iso
     driven_m = road.speed_m_s * config.simulation.duration_s
@@ -62,8 +63,14 @@ def iso_road(config: Config, random: np.random.RandomState) -> Road:
         raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
                           f"distance driven, speed x duration = {driven_m:g} m; make it at least that long, "
                           "or null to follow the run")
-    length_m = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
-                             road.length_m)
+    return road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
+                         road.length_m)
+
+
+def iso_road(config: Config, random: np.random.RandomState) -> Road:
+    from sim.roads.iso8608 import iso_road as generate
+
+    road, length_m = config.roads.iso, iso_length_m(config)
     return generate(road.road_class, road.speed_m_s, random, length_m, road.waviness,
                     (road.n_min_cycles_m, road.n_max_cycles_m), road.fade_in_m)
 
@@ -158,17 +165,9 @@ def _rig_tracks(config: Config, params, random) -> VehicleRoad:
 
 
 def _iso_tracks(config: Config, params, random) -> VehicleRoad:
-    from sim.roads.iso8608 import road_length_m
     from sim.roads.two_track import two_track_roads
 
-    road = config.roads.iso
-    driven_m = road.speed_m_s * config.simulation.duration_s
-    if road.length_m is not None and driven_m > road.length_m:  # the quarter bus's rule (iso_road)
-        raise ConfigError(f"{config.source}: roads.iso.length_m: {road.length_m!r} m is shorter than the "
-                          f"distance driven, speed x duration = {driven_m:g} m; make it at least that long, "
-                          "or null to follow the run")
-    length_m = road_length_m(road.speed_m_s, config.simulation.duration_s, road.fade_in_m, road.n_min_cycles_m,
-                             road.length_m)
+    road, length_m = config.roads.iso, iso_length_m(config)
     if params.wheelbase_m >= length_m:
         raise ConfigError(f"{config.source}: bus.wheelbase_m: {params.wheelbase_m!r} m makes the rear wheels' delay "
                           f"({params.wheelbase_m / road.speed_m_s:g} s) longer than the generated profile "
