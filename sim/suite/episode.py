@@ -145,19 +145,15 @@ def build_controller(config: Config, name: str) -> Controller:
     limit): a registered one, or a whole-vehicle one of ``controllers.coupled`` built for the one-station
     vehicle of ``config.plant`` (``controllers.one_station``)."""
     check_quarter_bus_controller(name)
-    if coupled.is_coupled(name):
-        from controllers.one_station import OneStation
-
-        try:
-            return OneStation(coupled.make_coupled(name, from_plant(config.plant), config.simulation.control_period_s,
-                                                   _params(config, name, coupled.COUPLED[name]),
-                                                   config.actuator.force_limit_n))
-        except ConfigError as error:
-            raise blame_option(error, config.overrides, config.source) from None
-    cls = controllers.controller_class(name)  # a lazily registered one is imported here
+    period, limit = config.simulation.control_period_s, config.actuator.force_limit_n
     try:
-        return controllers.make(name, config.simulation.control_period_s, _params(config, name, cls),
-                                config.actuator.force_limit_n, where=f"controllers.{name}")
+        if coupled.is_coupled(name):
+            from controllers.one_station import OneStation
+
+            return OneStation(coupled.make_coupled(name, from_plant(config.plant), period,
+                                                   _params(config, name, coupled.COUPLED[name]), limit))
+        cls = controllers.controller_class(name)  # a lazily registered one is imported here
+        return controllers.make(name, period, _params(config, name, cls), limit, where=f"controllers.{name}")
     except ConfigError as error:
         raise blame_option(error, config.overrides, config.source) from None
 
@@ -295,13 +291,17 @@ def attach_controller_metrics(result, controller, metrics: bool = True) -> None:
 
 def attach_metrics(result: EpisodeResult, plant, road_height_m: float, tyre_liftoff: bool = False) -> None:
     """Gives a finished episode its metrics, or marks it failed if its trace is not finite."""
-    trace = result.trace
-    values = metrics_module.compute(trace, road_height_m, plant.k2, plant.c2,
-                                    metrics_module.static_tyre_load_n(plant), tyre_liftoff)
-    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(trace.to_array())))):
+    _keep_finite(result, metrics_module.compute(result.trace, road_height_m, plant.k2, plant.c2,
+                                                metrics_module.static_tyre_load_n(plant), tyre_liftoff))
+
+
+def _keep_finite(result: EpisodeResult, values: dict) -> bool:
+    """``values`` become the result's metrics, or the result fails if they or its trace are not finite."""
+    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
-    else:
-        result.metrics = values
+        return False
+    result.metrics = values
+    return True
 
 
 @dataclass
@@ -379,8 +379,5 @@ def attach_bus_metrics(result: BusEpisodeResult, config: Config, road_height_m: 
         from sim.analysis import seats  # the passengers' ISO 2631-1 figures (docs/ride.md)
 
         values.update(seats.compute(result.trace, config))
-    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
-        result.status, result.message = "failed", "diverged: the trace holds non-finite values"
-    else:
-        result.metrics = values
+    if _keep_finite(result, values):
         attach_stop_metrics(result, config)
