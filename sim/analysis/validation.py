@@ -297,20 +297,27 @@ def run_error(config, params: bus.BusParameters, road: str, controller: str) -> 
 
 
 def _bus_table(config, vehicle: str, refinement: int, refined, on_case) -> list[ErrorCase]:
-    from sim.suite.vehicles import bus_parameters, with_vehicle
+    from sim.suite.vehicles import with_vehicle
 
-    config = with_vehicle(config, vehicle)
+    runs = [(road, c, refined is None or (road, c) in refined) for road in ROADS for c in CONTROLLERS]
+    return _bus_cases(with_vehicle(config, vehicle), vehicle, runs, refinement, on_case)
+
+
+def _bus_cases(config, vehicle: str, runs, refinement: int, on_case, shown: str | None = None) -> list[ErrorCase]:
+    """The rows of ``runs``, (road, controller, refine): at the config's time step and, where ``refine``, at one
+    ``refinement`` times smaller; ``shown``: the road's name in the table (default the road's)."""
+    from sim.suite.vehicles import bus_parameters
+
     params = bus_parameters(config, vehicle)
     fine = config.replace(simulation=replace(config.simulation,
                                              timestep_s=config.simulation.timestep_s / refinement))
     cases = []
-    for road in ROADS:
-        for controller in CONTROLLERS:
-            for current in ((config, fine) if refined is None or (road, controller) in refined else (config,)):
-                error, peak = run_error(current, params, road, controller)
-                cases.append(ErrorCase(vehicle, road, controller, current.simulation.timestep_s, error, peak))
-                if on_case is not None:
-                    on_case(cases[-1])
+    for road, controller, refine in runs:
+        for current in ((config, fine) if refine else (config,)):
+            error, peak = run_error(current, params, road, controller)
+            cases.append(ErrorCase(vehicle, shown or road, controller, current.simulation.timestep_s, error, peak))
+            if on_case is not None:
+                on_case(cases[-1])
     return cases
 
 
@@ -324,22 +331,12 @@ def equal_inertia_cases(config, refinement: int = 10, controllers=CONTROLLERS, o
     exactly linear, so these rows show the integration's own convergence, free of them.
     Each of ``controllers`` at both time steps; ``on_case(case)`` after each run.
     """
-    from sim.suite.vehicles import bus_parameters, with_vehicle
+    from sim.suite.vehicles import with_vehicle
 
     config = with_vehicle(config, "full_bus")
     config = config.replace(bus=replace(config.bus, yaw_inertia_kg_m2=config.bus.pitch_inertia_kg_m2))
-    params = bus_parameters(config, "full_bus")
-    fine = config.replace(simulation=replace(config.simulation,
-                                             timestep_s=config.simulation.timestep_s / refinement))
-    cases = []
-    for controller in controllers:
-        for current in (config, fine):
-            error, peak = run_error(current, params, "pothole", controller)
-            cases.append(ErrorCase("full_bus", "pothole, Izz = Iyy", controller, current.simulation.timestep_s,
-                                   error, peak))
-            if on_case is not None:
-                on_case(cases[-1])
-    return cases
+    return _bus_cases(config, "full_bus", [("pothole", c, True) for c in controllers], refinement, on_case,
+                      "pothole, Izz = Iyy")
 
 
 def trace_road_difference(config, vehicle: str, road: str = "step") -> float:
