@@ -36,14 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim import cli
+from sim.analysis.report import road_tables
 
 PROG = "python -m sim.analysis.budget"
 DURATION_S = 5.0
 GRID = tuple(10.0 ** (k / 10.0) for k in range(-30, 21))  # 1e-3 .. 1e2, ten a decade
 TOLERANCE = 0.01  # the matched figure within 1 % of the nn's
 MAX_BISECTIONS = 30
-ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
-         ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
 BUDGETS = (("RMS travel", "rms_travel"), ("RMS force", "rms_force"))  # the worst station's, the largest
 VEHICLES = ("quarter_bus", "full_bus")
 COUNTERPARTS = ("pd", "pid", "skyhook", "lqr")
@@ -216,15 +215,8 @@ def table(label: str, road: str, road_overrides, vehicle: str = "quarter_bus") -
 def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", choices=VEHICLES, default="quarter_bus", help="which vehicle (default quarter_bus)")
-    parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
-                        help="which road (default all)")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    for label, road, overrides in ROADS:
-        if args.road in ("all", road):
-            print(table(label, road, overrides, args.vehicle) + "\n", flush=True)
-    return 0
+    return road_tables(parser, argv, lambda args: (args.vehicle,),
+                       lambda vehicle, label, road, overrides: table(label, road, overrides, vehicle))
 
 
 if __name__ == "__main__":

@@ -28,12 +28,11 @@ import pathlib
 import sys
 
 from sim import cli
+from sim.analysis.report import road_tables
 
 PROG = "python -m sim.analysis.bus_objectives"
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 VEHICLES = ("half_bus", "full_bus")
-ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
-         ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
 PAPER_ROADS = ("step", "bump")  # roads with a height for the deflection to settle after
 COMFORT_CONFIG = ROOT / "configs" / "nn_comfort.yaml"
 HEADER = ("controller", "overshoot % (worst corner)", "settling s (worst corner)", "worst seat Wk RMS m/s2",
@@ -88,16 +87,7 @@ def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", choices=VEHICLES, action="append",
                         help="half_bus or full_bus (repeatable; default both)")
-    parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
-                        help="which road (default all)")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    for vehicle in args.vehicle or VEHICLES:
-        for label, road, overrides in ROADS:
-            if args.road in ("all", road):
-                print(table(vehicle, label, road, overrides) + "\n", flush=True)
-    return 0
+    return road_tables(parser, argv, lambda args: args.vehicle or VEHICLES, table)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim import cli
+from sim.analysis.report import road_tables
 
 PROG = "python -m sim.analysis.effective"
 # (label, controller, overrides): "nn untrained" is the network with its random initial weights
@@ -35,8 +36,6 @@ PROG = "python -m sim.analysis.effective"
 CONTROLLERS = (("p", "p", ()), ("pd", "pd", ()), ("pid", "pid", ()), ("nn (shipped)", "nn", ()),
                ("nn (untrained)", "nn", ("controllers.nn.weights=null",)))
 # (label, road, overrides): the 0.1 m step, the 0.08 m x 3 m bump at 10 m/s, ISO 8608 class C at 20 m/s.
-ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
-         ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
 VEHICLES = ("quarter_bus", "full_bus")
 DURATION_S = 5.0
 
@@ -222,16 +221,7 @@ def table(vehicle: str, label: str, road: str, overrides) -> str:
 def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", choices=(*VEHICLES, "all"), default="all", help="which vehicle (default all)")
-    parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
-                        help="which road (default all)")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    for vehicle in VEHICLES if args.vehicle == "all" else (args.vehicle,):
-        for label, road, overrides in ROADS:
-            if args.road in ("all", road):
-                print(table(vehicle, label, road, overrides) + "\n", flush=True)
-    return 0
+    return road_tables(parser, argv, lambda args: VEHICLES if args.vehicle == "all" else (args.vehicle,), table)
 
 
 if __name__ == "__main__":

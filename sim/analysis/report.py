@@ -11,6 +11,10 @@ from collections.abc import Sequence
 
 from sim.analysis.metrics import BODY_METRICS, METRICS, metric_name
 
+# The roads of the analysis commands' tables (budget, effective, bus_objectives): (label, task, config overrides).
+ANALYSIS_ROADS = (("step 0.1 m", "step", ()), ("bump 0.08 m, 10 m/s", "bump", ()),
+                  ("ISO C, 20 m/s", "iso", ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0")))
+
 # Short column titles for the tables.
 TITLES = {
     "peak_deflection_m": "peak |Y1-Y2| m",
@@ -120,3 +124,19 @@ def _station_columns_table(result, vehicle, duration_s: float | None) -> str:
                   BODY_METRICS[name][2]] for name in body_metric_names(vehicle)]
     table = station_table + "\n\n" + markdown(["body", "value", "definition"], body_rows, {0, 2})
     return table if ok else f"{table}\n\n{result.message}"
+
+
+def road_tables(parser, argv, vehicles_of, table) -> int:
+    """The ``main`` of an analysis command of one table per vehicle and road: adds ``--road`` (one of
+    ``ANALYSIS_ROADS``, or all) to ``parser``, parses ``argv`` (bad input: one line, exit code 2) and prints
+    ``table(vehicle, label, task, overrides)`` for each vehicle of ``vehicles_of(args)`` and each road chosen."""
+    parser.add_argument("--road", choices=(*(r for _, r, _ in ANALYSIS_ROADS), "all"), default="all",
+                        help="which road (default all)")
+    args, code = parser.parse_or_exit_code(argv)
+    if args is None:
+        return code
+    for vehicle in vehicles_of(args):
+        for label, road, overrides in ANALYSIS_ROADS:
+            if args.road in ("all", road):
+                print(table(vehicle, label, road, overrides) + "\n", flush=True)
+    return 0
