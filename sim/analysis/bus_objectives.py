@@ -28,7 +28,7 @@ import pathlib
 import sys
 
 from sim import cli
-from sim.analysis.report import road_tables
+from sim.analysis.report import pipe_table, road_tables
 
 PROG = "python -m sim.analysis.bus_objectives"
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -75,12 +75,9 @@ def cells(figures: dict | None, road: str) -> list[str]:
 def table(vehicle: str, label: str, road: str, road_overrides) -> str:
     from sim.analysis.budget import DURATION_S, run
 
-    lines = [f"**{vehicle}, {label}, {DURATION_S:g} s**", "", "| " + " | ".join(HEADER) + " |",
-             "|---|" + "---:|" * (len(HEADER) - 1)]
-    for row_label, controller, overrides in rows(vehicle):
-        figures = run(controller, road, road_overrides, overrides, vehicle=vehicle)
-        lines.append("| " + " | ".join([row_label, *cells(figures, road)]) + " |")
-    return "\n".join(lines)
+    body = [[row_label, *cells(run(controller, road, road_overrides, overrides, vehicle=vehicle), road)]
+            for row_label, controller, overrides in rows(vehicle)]
+    return "\n".join([f"**{vehicle}, {label}, {DURATION_S:g} s**", "", *pipe_table(HEADER, body)])
 
 
 def main(argv=None) -> int:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim import cli
-from sim.analysis.report import road_tables
+from sim.analysis.report import pipe_table, road_tables
 
 PROG = "python -m sim.analysis.effective"
 # (label, controller, overrides): "nn untrained" is the network with its random initial weights
@@ -213,8 +213,7 @@ def format_row(row: Row) -> list[str]:
 
 
 def table(vehicle: str, label: str, road: str, overrides) -> str:
-    lines = ["| " + " | ".join(HEADER) + " |", "|---|" + "---:|" * (len(HEADER) - 1)]
-    lines += ["| " + " | ".join(format_row(r)) + " |" for r in rows(vehicle, road, overrides)]
+    lines = pipe_table(HEADER, [format_row(r) for r in rows(vehicle, road, overrides)])
     return f"**{vehicle}, {label}, {DURATION_S:g} s**\n\n" + "\n".join(lines)
 
 

@@ -17,6 +17,7 @@ import sys
 import numpy as np
 
 from sim import cli
+from sim.analysis.report import pipe_table
 
 PROG = "python -m sim.analysis.full_mpc_compare"
 ROADS = ("bump", "pothole")
@@ -71,13 +72,12 @@ def rows(duration_s: float, overrides: list[str], vehicle: str = "half_bus") -> 
 
 
 def markdown(table: list[dict]) -> str:
-    lines = ["| road | controller | preview | J | vs full_lqr % | peak travel m | peak F N | RMS heave m/s2 "
-             "| failed solves |", "|---|---|---|---:|---:|---:|---:|---:|---:|"]
-    for r in table:
-        lines.append(f"| {r['road']} | {r['controller']} | {r['preview']} | {r['J']:.5f} | {r['vs full_lqr %']:+.2f} "
-                     f"| {r['peak travel m']:.4f} | {r['peak F N']:.0f} | {r['RMS heave m/s2']:.4f} "
-                     f"| {r['failed solves']} |")
-    return "\n".join(lines)
+    header = ["road", "controller", "preview", "J", "vs full_lqr %", "peak travel m", "peak F N", "RMS heave m/s2",
+              "failed solves"]
+    return "\n".join(pipe_table(header, [
+        [r["road"], r["controller"], r["preview"], f"{r['J']:.5f}", f"{r['vs full_lqr %']:+.2f}",
+         f"{r['peak travel m']:.4f}", f"{r['peak F N']:.0f}", f"{r['RMS heave m/s2']:.4f}", f"{r['failed solves']}"]
+        for r in table], 3))
 
 
 def main(argv=None) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 
 from sim import cli
+from sim.analysis.report import pipe_table
 
 PROG = "python -m sim.analysis.mpc_compare"
 ROADS = {"bump": ("bump", []), "dip": ("bump", ["roads.bump.height_m=-0.05", "roads.bump.length_m=1.0"]),
@@ -57,15 +58,10 @@ def rows(horizon: int, overrides: list[str]) -> list[dict]:
 
 
 def markdown(table: list[dict]) -> str:
-    columns = list(table[0])
-    rule = "|".join("---" if i < 4 else "---:" for i in range(len(columns)))
-    lines = ["| " + " | ".join(columns) + " |", f"|{rule}|"]
-    for row in table:
-        cells = [row["road"], row["limit N"], row["preview"], row["controller"], f"{row['J']:.5f}",
-                 f"{row['vs lqr %']:+.2f}", f"{row['peak travel m']:.4f}", f"{row['peak F N']:.0f}",
-                 f"{row['Wk RMS m/s2']:.4f}", str(row["failed solves"])]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return "\n".join(pipe_table(list(table[0]), [
+        [row["road"], row["limit N"], row["preview"], row["controller"], f"{row['J']:.5f}", f"{row['vs lqr %']:+.2f}",
+         f"{row['peak travel m']:.4f}", f"{row['peak F N']:.0f}", f"{row['Wk RMS m/s2']:.4f}",
+         str(row["failed solves"])] for row in table], 4))
 
 
 def main(argv=None) -> int:

@@ -15,6 +15,7 @@ import argparse
 import sys
 
 from sim import cli
+from sim.analysis.report import pipe_table
 
 PROG = "python -m sim.analysis.nonlinear_effects"
 QUARTER = ("passive", "p", "pi", "pd", "pid", "nn", "skyhook", "groundhook", "hybrid", "lqr", "rl", "preview_lqr",
@@ -46,11 +47,6 @@ QUARTER_HEADER = ["controller", "flights", "airborne s", "stop hits", "peak stop
                   "settling s", "Wk RMS acc m/s2", "peak dyn. tyre N", "peak F N"]
 
 
-def _table(header, rows) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" if i == 0 else "---:" for i in range(len(header))) + "|"]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
-
-
 def quarter_tables(config_path: str, names, seeds: int) -> str:
     from sim.benchmark import CONTROLLER_OVERRIDES  # a controller that needs a sensor on (preview_lqr)
     from sim.config import load_config
@@ -79,7 +75,7 @@ def quarter_tables(config_path: str, names, seeds: int) -> str:
             rows.append(row)
         seeds_text = f", seeds 0..{seeds - 1} (means)" if road == "iso" else ""
         command = f"{config_path}, {duration:g} s{seeds_text}"
-        parts.append(f"**{label}** ({command})\n\n" + _table(QUARTER_HEADER, rows))
+        parts.append(f"**{label}** ({command})\n\n" + "\n".join(pipe_table(QUARTER_HEADER, rows)))
     return "\n\n".join(parts)
 
 
@@ -105,7 +101,7 @@ def bus_tables(config_path: str, names) -> str:
             rows.append([name, *(f"{m[f'{c}_airborne_count']:.0f} ({m[f'{c}_airborne_time_s']:.3f})" for c in corners),
                          *(f"{m[f'{c}_stop_hits']:.0f} ({m[f'{c}_peak_stop_force_n']:,.0f})" for c in corners),
                          f"{1000 * max(m[f'{c}_peak_deflection_m'] for c in corners):.1f}"])
-        parts.append(f"**full bus, {label}** ({config_path}, {duration:g} s)\n\n" + _table(header, rows))
+        parts.append(f"**full bus, {label}** ({config_path}, {duration:g} s)\n\n" + "\n".join(pipe_table(header, rows)))
     return "\n\n".join(parts)
 
 

@@ -126,6 +126,13 @@ def _station_columns_table(result, vehicle, duration_s: float | None) -> str:
     return table if ok else f"{table}\n\n{result.message}"
 
 
+def pipe_table(header, rows, text_columns: int = 1) -> list[str]:
+    """The lines of a markdown table: the first ``text_columns`` columns text, the others numbers
+    (right-aligned); every cell a string as it is, no padding."""
+    rule = ["---"] * text_columns + ["---:"] * (len(header) - text_columns)
+    return ["| " + " | ".join(header) + " |", "|" + "|".join(rule) + "|", *("| " + " | ".join(r) + " |" for r in rows)]
+
+
 def road_tables(parser, argv, vehicles_of, table) -> int:
     """The ``main`` of an analysis command of one table per vehicle and road: adds ``--road`` (one of
     ``ANALYSIS_ROADS``, or all) to ``parser``, parses ``argv`` (bad input: one line, exit code 2) and prints

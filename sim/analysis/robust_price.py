@@ -19,6 +19,7 @@ from __future__ import annotations
 import sys
 
 from sim import cli
+from sim.analysis.report import pipe_table
 
 PROG = "python -m sim.analysis.robust_price"
 ROADS = {"bump": "bump", "iso C": "iso"}
@@ -82,10 +83,8 @@ def rows(overrides: list[str], vehicle: str = "quarter_bus") -> list[dict]:
 
 def markdown(table: list[dict], vehicle: str = "quarter_bus") -> str:
     names = columns(vehicle)
-    lines = ["| road | controller | " + " | ".join(names) + " |", "|---|---|" + "---:|" * len(names)]
-    for row in table:
-        lines.append(f"| {row['road']} | {row['controller']} | " + " | ".join(f"{row[c]:.4g}" for c in names) + " |")
-    return "\n".join(lines)
+    return "\n".join(pipe_table(["road", "controller", *names],
+                                 [[row["road"], row["controller"], *(f"{row[c]:.4g}" for c in names)] for row in table], 2))
 
 
 def main(argv=None) -> int:

@@ -13,6 +13,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from sim.analysis.report import pipe_table
+
 
 # -- the figures of a row: functions of (metrics, corners, seats) ----------------------------
 TIE = 1e-9  # seats this close (relative) to the worst are as bad: a symmetric road's left and right seats
@@ -64,19 +66,13 @@ class Column:
         return value if isinstance(value, str) else self.form.format(value * self.scale)
 
 
-def _markdown(header, rows) -> list[str]:
-    """A markdown table: the first two columns text, the others numbers."""
-    return ["| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (len(header) - 2),
-            *("| " + " | ".join(row) + " |" for row in rows)]
-
-
 def main_table(rows, cols) -> list[str]:
     """``rows``: (scenario label, controller, metrics or None for a failed run, corners, seats)."""
     cells = []
     for label, name, metrics, corners, seats in rows:
         cells.append([label, name, *((c.cell(metrics, corners, seats) for c in cols) if metrics is not None
                                      else ["failed", *[""] * (len(cols) - 1)])])
-    return _markdown(["scenario", "controller", *(c.title for c in cols)], cells)
+    return pipe_table(["scenario", "controller", *(c.title for c in cols)], cells, 2)
 
 
 # The quarter bus's main table: (metric, column title, scale, format).
@@ -171,9 +167,7 @@ def stationary_text(rows, seeds, duration_s: float) -> list[str]:
              + (" 'no form': a linear whole-vehicle law sim.analysis.stationary has no form for (on one station "
                 "modal and roll skyhook are skyhook, full_lqr is lqr's design)." if any(
                  "no form" in cells for _, _, cells in rows) else ""),
-             "",
-             "| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (2 * len(STATIONARY_COLUMNS))]
-    lines += ["| " + " | ".join([scenario, name, *cells]) + " |" for scenario, name, cells in rows]
+             "", *pipe_table(header, [[scenario, name, *cells] for scenario, name, cells in rows], 2)]
     return [*lines, ""]
 
 
@@ -236,7 +230,7 @@ def seat_table(rows, seats) -> list[str]:
             row += [f"{quarter_wk:.3f}", _percent(quarter_wk, max(wk)), _percent(quarter_wk, min(wk)),
                     _percent(quarter_wk, everyone)]
         cells.append(row)
-    return _markdown(header, cells)
+    return pipe_table(header, cells, 2)
 
 
 EXACT_COLUMNS = (  # (title, exact value from the seat and corner dicts, metric of a run, scale, format)
@@ -296,7 +290,7 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
             f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
             "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
             "limit was reached; 'nonlinear plant', 'not linear' (actuator dynamics or sensor noise): the config "
-            "leaves the linear model.", "", *_markdown(header, rows)]
+            "leaves the linear model.", "", *pipe_table(header, rows, 2)]
 
 
 def not_linear(config, name: str) -> str:
@@ -352,6 +346,6 @@ def models_table(rows) -> list[str]:
     return ["ISO roads, the three models on the same road, exact (seed-free): the quarter bus's Wk RMS "
             "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.stationary, "
             "expected over the right track's phases), m/s2; 'all seats': the RMS over the seats; "
-            "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *_markdown(header, rows)]
+            "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *pipe_table(header, rows, 2)]
 
 
