@@ -130,8 +130,8 @@ def test_accessors_are_the_named_joint_and_sensor_values(config):
     assert physics.corner_positions_m() == mb.corner_positions_m(params)
     z, theta, phi = (float(named.qpos[j][0]) for j in ("body_heave", "body_pitch", "body_roll"))
     expected = [z - x * theta + y * phi for x, y in mb.corner_positions_m(params).values()]
-    np.testing.assert_allclose(physics.body_point_displacement(), expected, rtol=0, atol=1e-15)
-    deflection = physics.body_point_displacement() - physics.wheel_displacement()
+    np.testing.assert_allclose(physics.body_displacement(), expected, rtol=0, atol=1e-15)
+    deflection = physics.body_displacement() - physics.wheel_displacement()
     np.testing.assert_allclose(physics.suspension_deflection(), deflection, rtol=0, atol=1e-14)
     np.testing.assert_allclose(physics.tyre_deflection(), physics.wheel_displacement() - physics.road_height(),
                                rtol=0, atol=1e-14)

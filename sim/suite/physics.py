@@ -129,8 +129,6 @@ class Physics(dm_mujoco.Physics):
         """Y1, m: the body point above each station, Z - x theta + y phi."""
         return self._station(self.layout.body_points(self.data.qpos))
 
-    body_point_displacement = body_displacement  # the bus's name
-
     def body_velocity(self):
         """Y1', m/s."""
         return self._station(self.layout.body_points(self.data.qvel))
