@@ -34,7 +34,6 @@ from sim.errors import UserError
 
 PROG = "python -m sim.compare"
 PAPER_CONFIG = pathlib.Path(str(importlib.resources.files("configs") / "paper.yaml"))  # package data
-FIGURE_CONTROLLERS = ("nn", "pi", "pd", "pid", "passive")
 TABLE_CONTROLLERS = ("nn", "nn-frozen", "nn-table2", "pi", "pd", "pid", "passive")
 ROBUST_CONTROLLERS = ("nn", "pi", "pd", "pid")
 BUS_CONTROLLERS = ("nn-quarter", "nn_coupled", "nn_coupled-quarter")  # the bus's rows beside TABLE_CONTROLLERS
@@ -248,7 +247,7 @@ def figure(results, title, path) -> None:
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    shown = [r for r in results if r.controller != "nn-table2" and len(r.trace)]  # FIGURE_CONTROLLERS and --ctrl
+    shown = [r for r in results if r.controller != "nn-table2" and len(r.trace)]  # all but Table 2's diverging nn
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     bus = shown and _vehicle(shown[0]) != "quarter_bus"
     for result in shown:

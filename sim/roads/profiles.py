@@ -274,9 +274,6 @@ def _csv_allowed(columns: tuple[str, ...]) -> str:
     return f"rows of {count} finite numbers '{','.join(columns)}', distances strictly increasing"
 
 
-_CSV_ALLOWED = _csv_allowed(("distance_m", "height_m"))
-
-
 def is_number(text: str) -> bool:
     try:
         float(text)
