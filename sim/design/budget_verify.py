@@ -56,15 +56,16 @@ def simulated(study, controller: str) -> tuple[np.ndarray, np.ndarray]:
     config ships it (the bus: the worst seat and corner, ``verify.bus_worst``)."""
     from sim.design.files import road_config
     from sim.design.verify import bus_worst
-    from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.seeded_runs import run_bus_seeds
 
-    runs = []
-    for seed in range(int(study.verify["seeds"])):
-        config = road_config(study, controller, seed=seed)
-        if study.vehicle == "quarter_bus":
-            runs.append(run_fast_episode(config, controller, "iso", seed).metrics)
-        else:
-            runs.append(bus_worst(run_fast_bus_episode(config, controller, "iso", seed).metrics, config))
+    seeds = range(int(study.verify["seeds"]))
+    configs = [road_config(study, controller, seed=seed) for seed in seeds]
+    if study.vehicle == "quarter_bus":
+        runs = [run_fast_episode(config, controller, "iso", seed).metrics for config, seed in zip(configs, seeds)]
+    else:  # the seeds batched where that is bit for bit the lean loop
+        runs = [bus_worst(result.metrics, config)
+                for result, config in zip(run_bus_seeds(configs, controller, "iso", seeds), configs)]
     values = np.array([[m[o] for o in OBJECTIVES] for m in runs], dtype=float)
     half = stats.t.ppf(0.975, len(values) - 1) * values.std(axis=0, ddof=1) / math.sqrt(len(values))
     return values.mean(axis=0), half

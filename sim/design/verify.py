@@ -56,18 +56,19 @@ def sampled_power(config, controller: str) -> float:
 
 def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]:
     """One row per objective of a front point: exact, sampled exact, simulated mean and CI, inside."""
-    from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
+    from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.seeded_runs import run_bus_seeds
 
     spec = FAMILIES[family]
     context = context_for(study)
     exact = context.evaluate(spec, parameters, [study.roads[0]], tuple(objectives))[0]
-    runs = []
-    for seed in range(int(study.verify["seeds"])):
-        config = design_config(study, family, parameters, seed)
-        if study.vehicle == "quarter_bus":
-            runs.append(run_fast_episode(config, spec.controller, "iso", seed).metrics)
-        else:
-            runs.append(bus_worst(run_fast_bus_episode(config, spec.controller, "iso", seed).metrics, config))
+    seeds = range(int(study.verify["seeds"]))
+    configs = [design_config(study, family, parameters, seed) for seed in seeds]
+    if study.vehicle == "quarter_bus":
+        runs = [run_fast_episode(config, spec.controller, "iso", seed).metrics for config, seed in zip(configs, seeds)]
+    else:  # the seeds batched where that is bit for bit the lean loop
+        runs = [bus_worst(result.metrics, config)
+                for result, config in zip(run_bus_seeds(configs, spec.controller, "iso", seeds), configs)]
     if study.vehicle == "quarter_bus":
         sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
     else:  # no sampled loop's value on the bus: the continuous loop on each seed's own road lines instead
