@@ -53,30 +53,40 @@ class PiecewiseCubic:
         self._break_list = breaks.tolist()
         self.end_value = float(((self.c3[-1] * steps[-1] + self.c2[-1]) * steps[-1] + self.c1[-1]) * steps[-1]
                                + self.c0[-1])
+        self._views()
+
+    def _views(self) -> None:
+        """Memoryviews of the coefficients for ``value_slope``: one element read as a Python float, a few times
+        cheaper than a numpy scalar and its arithmetic (both IEEE doubles: the same numbers, the same results)."""
+        self._c3, self._c2, self._c1, self._c0, self._d3, self._d2 = (
+            memoryview(row) for row in (self.c3, self.c2, self.c1, self.c0, self.d3, self.d2))
+
+    def __getstate__(self) -> dict:  # a memoryview does not pickle: rebuilt from the arrays
+        return {k: v for k, v in self.__dict__.items() if not isinstance(v, memoryview)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._views()
 
     def _wrap(self, x):
         return self.start + (x - self.start) % self.period
 
-    def _index(self, x: float) -> int:
-        n = len(self.c0)
-        if self.uniform_step is not None:
-            i = int((x - self.start) / self.uniform_step)
-        else:
-            i = bisect.bisect_right(self._break_list, x) - 1
-        return min(max(i, 0), n - 1)
-
     def value_slope(self, x: float) -> tuple[float, float]:
         """(p(x), p'(x)) for one x, m and m/m."""
         if self.periodic:
-            x = self._wrap(x)
+            x = self.start + (x - self.start) % self.period  # _wrap's, inline (the per-step call)
         elif x <= self.start:
             return float(self.c0[0]), 0.0
         elif x >= self.end:
             return self.end_value, 0.0
-        i = self._index(x)
+        if self.uniform_step is not None:  # _index's, inline
+            i = min(max(int((x - self.start) / self.uniform_step), 0), len(self._break_list) - 2)
+        else:
+            i = min(max(bisect.bisect_right(self._break_list, x) - 1, 0), len(self._break_list) - 2)
         s = x - self._break_list[i]
-        c3, c2, c1, c0 = self.c3[i], self.c2[i], self.c1[i], self.c0[i]
-        return float(((c3 * s + c2) * s + c1) * s + c0), float((self.d3[i] * s + self.d2[i]) * s + c1)
+        c1 = self._c1[i]
+        return (float(((self._c3[i] * s + self._c2[i]) * s + c1) * s + self._c0[i]),
+                float((self._d3[i] * s + self._d2[i]) * s + c1))
 
     def values_slopes(self, x) -> tuple[np.ndarray, np.ndarray]:
         """(p(x), p'(x)) for an array of x."""
