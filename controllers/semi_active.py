@@ -86,6 +86,8 @@ class _SemiActive(Controller):
         y1 = np.asarray(observation["body_velocity"], dtype=float)
         y2 = np.asarray(observation["wheel_velocity"], dtype=float)
         v = np.asarray(observation["suspension_velocity"], dtype=float)
+        if y1.ndim == y2.ndim == v.ndim == 0:  # one bus: the laws on Python floats, the same IEEE operations
+            return self.clip(self.force(float(y1), float(y2), float(v)))  # (np.where costs more than the step)
         return self.clip(self.force(y1, y2, v)[()])
 
     def force(self, y1, y2, v):
@@ -93,10 +95,14 @@ class _SemiActive(Controller):
 
 
 def _sky(c_sky, y1, v):
+    if isinstance(y1, float):  # one bus (_SemiActive.__call__)
+        return -c_sky * y1 if y1 * v > 0 else 0.0
     return np.where(y1 * v > 0, -c_sky * y1, 0.0)
 
 
 def _ground(c_ground, y2, v):
+    if isinstance(y2, float):
+        return c_ground * y2 if y2 * v < 0 else 0.0
     return np.where(y2 * v < 0, c_ground * y2, 0.0)
 
 
@@ -137,6 +143,8 @@ class _OnOff(_SemiActive):
         raise NotImplementedError
 
     def force(self, y1, y2, v):
+        if isinstance(v, float):  # one bus (_SemiActive.__call__)
+            return -(self.params.c_on if self.on(y1, y2, v) else self.params.c_off) * v
         return -np.where(self.on(y1, y2, v), self.params.c_on, self.params.c_off) * v
 
 

@@ -98,6 +98,20 @@ def test_each_law_asks_by_hand_in_each_quadrant(name):
     assert np.allclose(batch, BY_HAND[name], atol=1e-9)
 
 
+@pytest.mark.parametrize("name", LAWS)
+def test_one_bus_s_float_path_is_the_array_path_bit_for_bit(name):
+    """One bus's observation (0-d arrays) takes the laws on Python floats; the arrays' np.where gives the same
+    doubles, every sign and a zero product included."""
+    law = controllers.make(name, 1e-3, None, 5000.0)  # a limit: the clip of both paths too
+    y1, y2, v = np.random.RandomState(3).normal(0.0, 0.4, (3, 400))
+    y1[:20], y2[20:40], v[40:60] = 0.0, 0.0, 0.0
+    batch = law({"body_velocity": y1, "wheel_velocity": y2, "suspension_velocity": v})
+    one = [law({"body_velocity": np.array(a), "wheel_velocity": np.array(b), "suspension_velocity": np.array(c)})
+           for a, b, c in zip(y1, y2, v)]
+    assert all(type(f) is float for f in one)
+    assert np.array_equal(np.array(one), batch) and np.signbit(one).tolist() == np.signbit(batch).tolist()
+
+
 def _check_dissipative(F, rate, damper=DAMPER):
     """Independent of the model's actuator: from the trace's own F and Y1' - Y2'."""
     assert np.all(F * rate <= 0.0)
