@@ -100,7 +100,8 @@ class Controller(abc.ABC):
         limit = self.force_limit_n
         if limit is None:
             return force
-        if np.ndim(force) == 0:  # one bus: np.clip costs more than the network's whole step
+        # One bus: np.clip costs more than the network's whole step (a float, np.float64 too, skips np.ndim)
+        if isinstance(force, float) or np.ndim(force) == 0:
             return float(min(max(force, -limit), limit))
         return np.minimum(np.maximum(force, -limit), limit)  # np.clip's result, at a third of its cost
 
