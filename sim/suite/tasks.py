@@ -134,7 +134,8 @@ QuarterBusTask = BusTask = VehicleTask  # the names of the twins this replaces, 
 def actuate(action, stations, force_limit_n, realism, time_s: float) -> list[float]:
     """The forces applied for ``action`` (one per station), N, a list in station order: checked, through
     each station's actuator, bounded. A few floats: Python arithmetic costs less than numpy calls."""
-    values = np.asarray(action, dtype=float).reshape(-1).tolist()
+    # one force as a float (the quarter bus's clip gives one): the same number, without three numpy calls
+    values = [float(action)] if isinstance(action, float) else np.asarray(action, dtype=float).reshape(-1).tolist()
     if len(values) != len(stations):
         raise DivergenceError(f"controller returned {len(values)} forces at t={time_s:.4f} s; "
                               f"the vehicle needs {len(stations)} ({', '.join(map(repr, stations))})")
