@@ -25,11 +25,9 @@ from sim.roads.base import Road
 class PiecewiseCubic:
     """p(x) = ((c3 s + c2) s + c1) s + c0 with s = x - x_i on [x_i, x_(i+1)], and its slope.
 
-    ``value_slope`` (one float) and ``values_slopes`` (arrays) do the same
-    floating-point operations in the same order, so they agree bit for bit.
-    Outside [x_0, x_n] the profile either repeats (``periodic``) or holds its
-    end values with zero slope (the end intervals must then have zero end slopes
-    for the profile to stay C1).
+    ``value_slope`` (one float) and ``values_slopes`` (arrays) do the same floating-point operations in the
+    same order, so they agree bit for bit. Outside [x_0, x_n] the profile either repeats (``periodic``) or
+    holds its end values with zero slope (the end intervals must then have zero end slopes to stay C1).
 
     Args:
         breaks: x_0 < ... < x_n, m.
@@ -53,36 +51,27 @@ class PiecewiseCubic:
         self._break_list = breaks.tolist()
         self.end_value = float(((self.c3[-1] * steps[-1] + self.c2[-1]) * steps[-1] + self.c1[-1]) * steps[-1]
                                + self.c0[-1])
-        self._views()
-
-    def _views(self) -> None:
-        """Memoryviews of the coefficients for ``value_slope``: one element read as a Python float, a few times
-        cheaper than a numpy scalar and its arithmetic (both IEEE doubles: the same numbers, the same results)."""
-        self._c3, self._c2, self._c1, self._c0, self._d3, self._d2 = (
-            memoryview(row) for row in (self.c3, self.c2, self.c1, self.c0, self.d3, self.d2))
+        self.__setstate__({})
 
     def __getstate__(self) -> dict:  # a memoryview does not pickle: rebuilt from the arrays
         return {k: v for k, v in self.__dict__.items() if not isinstance(v, memoryview)}
 
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._views()
-
-    def _wrap(self, x):
-        return self.start + (x - self.start) % self.period
+    def __setstate__(self, state: dict) -> None:  # value_slope's memoryviews: an element read as a Python float
+        self.__dict__.update(state)  # (both IEEE doubles: a numpy scalar's numbers and results, a few times cheaper)
+        self._c3, self._c2, self._c1, self._c0, self._d3, self._d2 = map(memoryview, (
+            self.c3, self.c2, self.c1, self.c0, self.d3, self.d2))
 
     def value_slope(self, x: float) -> tuple[float, float]:
         """(p(x), p'(x)) for one x, m and m/m."""
         if self.periodic:
-            x = self.start + (x - self.start) % self.period  # _wrap's, inline (the per-step call)
+            x = self.start + (x - self.start) % self.period
         elif x <= self.start:
             return float(self.c0[0]), 0.0
         elif x >= self.end:
             return self.end_value, 0.0
-        if self.uniform_step is not None:  # _index's, inline
-            i = min(max(int((x - self.start) / self.uniform_step), 0), len(self._break_list) - 2)
-        else:
-            i = min(max(bisect.bisect_right(self._break_list, x) - 1, 0), len(self._break_list) - 2)
+        i = int((x - self.start) / self.uniform_step) if self.uniform_step is not None else \
+            bisect.bisect_right(self._break_list, x) - 1
+        i = min(max(i, 0), len(self._break_list) - 2)
         s = x - self._break_list[i]
         c1 = self._c1[i]
         return (float(((self._c3[i] * s + self._c2[i]) * s + c1) * s + self._c0[i]),
@@ -92,7 +81,7 @@ class PiecewiseCubic:
         """(p(x), p'(x)) for an array of x."""
         x = np.asarray(x, dtype=float)
         if self.periodic:
-            x = self._wrap(x)
+            x = self.start + (x - self.start) % self.period
         n = len(self.c0)
         if self.uniform_step is not None:
             i = np.clip(((x - self.start) / self.uniform_step).astype(np.int64), 0, n - 1)
