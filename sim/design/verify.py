@@ -1,5 +1,6 @@
 """Every final front point simulated in MuJoCo (``sim.suite.fast_episode``, the lean loop ``sim.run``
-runs), a few seeds of ``verify.duration_s`` on the study's first road, against the exact values.
+runs; a bus's seeds in one compiled batch where that gives the lean loop's results bit for bit,
+``sim.suite.seeded_runs``), a few seeds of ``verify.duration_s`` on the study's first road, against the exact values.
 
 Three numbers per objective: the exact stationary RMS the search used (continuous loop, the ideal
 ISO spectrum over the band: ``sim.design.exact``); the exact RMS of the loop the simulator runs
