@@ -3,8 +3,9 @@
 Every trained row is ``python -m sim.train --vehicle V --ctrl nn --objective comfort --seed k --set
 controllers.nn.init_seed=k`` (k = 0..4: the training roads and the initial weights; the off-line descent of
 ``sim.suite.comfort_training`` through the linear bus, 2000 gradient steps), the one network at every corner, run
-in MuJoCo frozen (``learn_online=false``) beside the P term it was trained with. Two variants (``--variant``):
-``p``, the default command (the P term of Fig. 3 beside the network, the travel barrier on), and ``no_p``, the
+in MuJoCo frozen (``learn_online=false``) beside the P term it was trained with. Three variants (``--variant``),
+the quarter bus's three rows: ``p``, the default command (the P term of Fig. 3 beside the network, the travel
+barrier on), ``no_p_barrier`` (``--set controllers.nn.kp=0.0``: no P term, the barrier on) and ``no_p``, the
 quarter bus's most comfortable one (``--set controllers.nn.kp=0.0 --no-barrier``: no P term, no travel barrier).
 Beside them, one run each at their configured gains: the shipped ``nn`` as ``sim.run --ctrl nn`` runs it on that
 bus (P-taught, learning on line), ``full_lqr`` (the whole-vehicle LQR), ``lqr`` at every corner, skyhook and the
@@ -15,10 +16,11 @@ two-track road, run.seed 0). Cells: mean +/- sample standard deviation [the wors
 The shipped files ``controllers/weights/nn_comfort_<vehicle>.pt`` are seed 0 of the default command (``p``), a
 rule fixed before any seed was evaluated. A training costs minutes (docs/nn.md), so seed 0's row of ``p`` is the
 shipped file itself (its recorded command and seed checked) unless ``--retrain-seed-0``, which trains it again and
-says whether it gives that file's weights here; ``no_p`` has no shipped file and trains all its seeds.
+says whether it gives that file's weights here; the no-P variants have no shipped file and train all their seeds.
 ``--seeds N`` (default 5), ``--iterations N`` (gradient steps, default 2000), ``--jobs N`` (trainings at once,
-default 2), ``--vehicle V`` (default both), ``--variant p|no_p`` (default both), ``--folder DIR`` (keep the
-trained files there; a file already there from the same command is used again: a long run resumes).
+default 2), ``--vehicle V`` (default both), ``--variant p|no_p_barrier|no_p`` (repeatable; default all three),
+``--folder DIR`` (keep the trained files there, ``<vehicle>_<k>.pt``, ``<vehicle>_nop_<k>.pt`` and
+``<vehicle>_nop_nb_<k>.pt``; a file already there from the same command is used again: a long run resumes).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ VEHICLES = ("half_bus", "full_bus")
 KP = 126143.0
 # name: (row label, kp, sim.train's options beside the default command, file name's tag in --folder)
 VARIANTS = {"p": ("comfort-trained nn, P term beside (Fig. 3), frozen", KP, [], ""),
+            "no_p_barrier": ("comfort-trained nn, no P term, frozen", 0.0, ["--set", "controllers.nn.kp=0.0"], "nop_"),
             "no_p": ("comfort-trained nn, no P term, no travel barrier, frozen", 0.0,
                      ["--set", "controllers.nn.kp=0.0", "--no-barrier"], "nop_nb_")}
 DURATION_S = 5.0
@@ -152,7 +155,8 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="trainings at once (default 2)")
     parser.add_argument("--vehicle", choices=VEHICLES, action="append", help="half_bus or full_bus (default both)")
     parser.add_argument("--variant", choices=tuple(VARIANTS), action="append",
-                        help="p (the P term beside, the barrier on) or no_p (neither; default both)")
+                        help="p (the P term beside, the barrier on), no_p_barrier (no P term, the barrier on) or "
+                             "no_p (neither); repeatable, default all three")
     parser.add_argument("--retrain-seed-0", action="store_true", help="train seed 0 again (else: the shipped file)")
     parser.add_argument("--folder", type=pathlib.Path, help="keep the trained files here (and reuse them)")
     args, code = parser.parse_or_exit_code(argv)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import pathlib
 import sys
 import tempfile
@@ -50,19 +49,7 @@ COLUMNS = (("Wk RMS m/s2", "wk_rms_body_acc_m_s2", 1.0, ".3f"), ("VDV m/s1.75", 
 SHIPPED = ROOT / "controllers" / "weights" / "nn_default.pt"
 DURATION_S = 5.0
 
-
-def summary(values: list[float | None], digits: str, settling: bool) -> str:
-    """"mean +/- sd [worst]"; a None (not settled) counts as 5 s, making the mean a lower bound."""
-    unsettled = any(v is None for v in values)
-    if all(v is None for v in values):
-        return "> 5"
-    numbers = [DURATION_S if v is None else v for v in values]
-    mean = sum(numbers) / len(numbers)
-    worst = "> 5" if unsettled else f"{max(numbers):{digits}}"
-    if len(numbers) == 1:
-        return f"{'>= ' if unsettled else ''}{mean:{digits}}"
-    sd = math.sqrt(sum((v - mean) ** 2 for v in numbers) / (len(numbers) - 1))
-    return f"{'>= ' if unsettled and settling else ''}{mean:{digits}} +/- {sd:{digits}} [{worst}]"
+from sim.analysis.seed_summary import summary  # noqa: E402,F401 (the bench scripts import it from here)
 
 
 def evaluate(overrides: list[str], controller: str = "nn") -> dict[str, dict]:

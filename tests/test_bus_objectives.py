@@ -70,3 +70,76 @@ def test_bad_input_is_one_line_and_exit_2(argv, named):
                           text=True, timeout=60, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.count("\n") == 1 and named in done.stderr and "Traceback" not in done.stderr
+
+
+def _tiny_seeds(folder: pathlib.Path, seeds: int) -> list[pathlib.Path]:
+    """``seeds`` two-step trainings of the no-P variant with the barrier, named as bench/nn_comfort_bus.py names them."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import nn_comfort_bus
+
+    from sim import train
+
+    paths = []
+    for seed in range(seeds):
+        path = folder / f"half_bus_nop_{seed}.pt"
+        assert train.main(nn_comfort_bus.training_argv("half_bus", seed, 2, path, "no_p_barrier")) == 0
+        paths.append(path)
+    return paths
+
+
+def test_the_seed_rows_are_each_seed_s_run_frozen_without_the_p_term(tmp_path):
+    """--folder: the no-P seeds' step row against runs made here (frozen, kp 0), the worst corner's overshoot and
+    RMS force from the trace, the worst seat's Wk from the seats' metrics, then mean, sample sd and worst."""
+    import statistics
+
+    from controllers import recurrent_hybrid as rh
+    from sim.config import load_config
+    from sim.suite.fast_episode import run_fast_bus_episode
+
+    paths = _tiny_seeds(tmp_path, 2)
+    for seed, path in enumerate(paths):
+        training = rh.load_weights(path)["training"]
+        assert training["kp"] == 0.0 and training["cost_weights"]["barrier"] is True and training["seed"] == seed
+    from sim.analysis import bus_seed_rows
+
+    files = bus_seed_rows.seed_files(tmp_path, "half_bus")  # what main runs after the seven rows of the step table
+    assert files == {"nop": paths}
+    seed_table = bus_seed_rows.table("half_bus", tmp_path, files, [bo.ROADS[0]])
+    lines = [line for line in seed_table.splitlines() if line.startswith("| ")]
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert len(lines) == 2  # the header and one row: one road, one variant in the folder
+    row = dict(zip(header, (c.strip() for c in lines[1].strip("|").split("|"))))
+    assert row["controller"] == "comfort-trained nn, no P term, frozen" and row["seeds"] == "2"
+    figures = {"overshoot": [], "force": [], "wk": []}
+    for path in paths:
+        config = load_config(None, ["run.vehicle=half_bus", "run.road=step", "simulation.duration_s=5.0",
+                                    f"controllers.nn.weights={path}", "controllers.nn.learn_online=false",
+                                    "controllers.nn.kp=0.0"])
+        result = run_fast_bus_episode(config, "nn", "step", None, "half_bus")
+        trace = result.trace
+        figures["overshoot"].append(max(np.max(np.abs(trace[f"Y1_{c}"] - trace[f"Y2_{c}"])) for c in ("fl", "rl")) * 1e3)
+        figures["force"].append(max(np.sqrt(np.mean(trace[f"F_{c}"] ** 2)) for c in ("fl", "rl")) / 1e3)
+        figures["wk"].append(max(v for k, v in result.metrics.items() if k.startswith("seat_") and k.endswith("_wk_rms_m_s2")))
+    for column, name, digits in (("overshoot % (worst corner)", "overshoot", ".1f"), ("RMS force kN", "force", ".2f"),
+                                 ("worst seat Wk RMS m/s2", "wk", ".3f")):
+        values = figures[name]
+        assert row[column] == (f"{statistics.mean(values):{digits}} +/- {statistics.stdev(values):{digits}} "
+                               f"[{max(values):{digits}}]"), column
+    assert figures["force"][0] > 0.0 and figures["wk"][0] != figures["wk"][1]  # two seeds, two networks
+
+
+def test_a_bad_folder_is_one_line_and_exit_2_before_any_run(tmp_path, capsys):
+    import shutil
+
+    (tmp_path / "empty").mkdir()
+    seed = _tiny_seeds(tmp_path, 1)[0]
+    shutil.copy(seed, tmp_path / "half_bus_nop_nb_0.pt")  # the barrier's seed under the no-barrier name
+    (tmp_path / "corrupt").mkdir()
+    (tmp_path / "corrupt" / "full_bus_nop_3.pt").write_bytes(b"not torch")
+    capsys.readouterr()
+    for folder, named in ((tmp_path / "missing", "not a folder"), (tmp_path / "empty", "no seed file of the half_bus"),
+                          (tmp_path, "half_bus_nop_nb_0.pt is not seed 0"), (tmp_path / "corrupt", "full_bus_nop_3.pt")):
+        vehicle = "full_bus" if folder.name == "corrupt" else "half_bus"
+        assert bo.main(["--vehicle", vehicle, "--road", "step", "--folder", str(folder)]) == 2
+        printed = capsys.readouterr()
+        assert printed.out == "" and printed.err.count("\n") == 1 and named in printed.err, printed.err

@@ -60,3 +60,18 @@ def test_bad_input_is_one_line_and_exit_2_before_any_training(argv, named, capsy
     assert bench.main(argv) == 2
     printed = capsys.readouterr()
     assert printed.out == "" and printed.err.count("\n") == 1 and named in printed.err
+
+
+def test_the_no_p_variant_with_the_barrier_drops_only_the_p_term_and_is_named_as_bus_objectives_reads_it(tmp_path):
+    from sim.analysis import bus_seed_rows
+
+    out = tmp_path / "w.pt"
+    default = bench.training_argv("full_bus", 2, 2000, out)
+    assert bench.training_argv("full_bus", 2, 2000, out, "no_p_barrier") == [*default, "--set", "controllers.nn.kp=0.0"]
+    paths = bench.trained_files(["full_bus"], ["no_p_barrier", "no_p"], 1, False, tmp_path)
+    assert paths == {("full_bus", "no_p_barrier", 0): tmp_path / "full_bus_nop_0.pt",
+                     ("full_bus", "no_p", 0): tmp_path / "full_bus_nop_nb_0.pt"}
+    # sim.analysis.bus_objectives --folder finds these files by the same tags and labels them alike
+    assert [(tag + "_", label) for tag, label, _ in bus_seed_rows.VARIANTS] == \
+        [(bench.VARIANTS[n][3], bench.VARIANTS[n][0]) for n in ("no_p_barrier", "no_p")]
+    assert list(bench.VARIANTS) == ["p", "no_p_barrier", "no_p"]  # the default prints all three, the quarter bus's order

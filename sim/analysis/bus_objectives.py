@@ -19,6 +19,11 @@ Two objectives, each stated where the road defines it:
 
 Beside them the budget each spends: the worst corner's RMS and peak travel and RMS dynamic tyre load over the
 static load, and the largest corner RMS force (``sim.analysis.budget.run``'s figures).
+
+``--folder DIR`` adds, after each vehicle's tables, the no-P-term variant's training seeds on both objectives
+(``sim.analysis.bus_seed_rows``): the files ``<vehicle>_nop_<k>.pt`` (the travel barrier on) and
+``<vehicle>_nop_nb_<k>.pt`` (off) that ``python bench/nn_comfort_bus.py --variant no_p_barrier|no_p --folder DIR``
+trains (they are not shipped), each run frozen with no P term; cells mean +/- sd [worst] over the seeds.
 """
 
 from __future__ import annotations
@@ -90,13 +95,23 @@ def main(argv=None) -> int:
                         help="half_bus or full_bus (repeatable; default both)")
     parser.add_argument("--road", choices=(*(r for _, r, _ in ROADS), "all"), default="all",
                         help="which road (default all)")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    for vehicle in args.vehicle or VEHICLES:
-        for label, road, overrides in ROADS:
-            if args.road in ("all", road):
-                print(table(vehicle, label, road, overrides) + "\n", flush=True)
+    parser.add_argument("--folder", type=pathlib.Path,
+                        help="bench/nn_comfort_bus.py's --folder: add its no-P seeds' rows")
+    return cli.run_entry_point(PROG, parser, argv, body)
+
+
+def body(args) -> int:
+    from sim.analysis import bus_seed_rows
+
+    vehicles = list(dict.fromkeys(args.vehicle or VEHICLES))
+    roads = [r for r in ROADS if args.road in ("all", r[1])]
+    # every seed file checked before any run: bad input is one line and nothing printed
+    seeds = {v: bus_seed_rows.seed_files(args.folder, v) for v in vehicles} if args.folder is not None else {}
+    for vehicle in vehicles:
+        for label, road, overrides in roads:
+            print(table(vehicle, label, road, overrides) + "\n", flush=True)
+        if vehicle in seeds:
+            print(bus_seed_rows.table(vehicle, args.folder, seeds[vehicle], roads) + "\n", flush=True)
     return 0
 
 
