@@ -10,9 +10,10 @@ learns on line), so they are simulated, not searched. Rows:
 - ``nn``: the full bus's own weights (``nn_full_bus.pt``), P-taught, learning on line (``sim.run``'s default);
 - the comfort-trained network, seed 0 of the default command (``nn_comfort_full_bus.pt``, the P term beside),
   frozen, as ``configs/nn_comfort.yaml`` runs it;
-- with ``--folder``: the files ``full_bus_nop_nb_<k>.pt`` there, seeds of ``python bench/nn_comfort_bus.py
-  --vehicle full_bus --variant no_p --folder DIR`` (no P term, no barrier), each simulated alike, then the mean
-  over the seeds +/- their sample standard deviation [the worst];
+- with ``--folder``: the files ``full_bus_nop_nb_<k>.pt`` (no P term, no barrier) and ``full_bus_nop_<k>.pt``
+  (no P term, the barrier on) there, seeds of ``python bench/nn_comfort_bus.py --vehicle full_bus --variant no_p
+  --variant no_p_barrier --folder DIR``, each simulated alike, then the mean over the seeds +/- their sample
+  standard deviation [the worst];
 - passive, skyhook, lqr and full_lqr at the config's gains, simulated alike: beside the exact values that
   ``python -m sim.design configs/design/full_iso_c.yaml`` prints for them (docs/design.md), the simulation's own
   bias (the 60-s runs' start-up transient).
@@ -76,12 +77,16 @@ def frozen(path: pathlib.Path, kp: float) -> dict:
     return {"controllers.nn.weights": str(path), "controllers.nn.learn_online": False, "controllers.nn.kp": kp}
 
 
-def seed_files(folder: pathlib.Path | None) -> list[pathlib.Path]:
-    """The no-P full-bus seeds in ``folder``, by seed."""
+SEED_VARIANTS = (("nop_nb", "comfort-trained nn, no P term, no travel barrier, frozen"),  # (file tag, row label)
+                 ("nop", "comfort-trained nn, no P term, frozen"))
+
+
+def seed_files(folder: pathlib.Path | None, tag: str = "nop_nb") -> list[pathlib.Path]:
+    """The no-P full-bus seeds of the variant ``tag`` in ``folder``, by seed."""
     if folder is None:
         return []
-    found = [(int(m.group(1)), p) for p in folder.glob("full_bus_nop_nb_*.pt")
-             if (m := re.fullmatch(r"full_bus_nop_nb_(\d+)\.pt", p.name))]
+    found = [(int(m.group(1)), p) for p in folder.glob(f"full_bus_{tag}_*.pt")
+             if (m := re.fullmatch(rf"full_bus_{tag}_(\d+)\.pt", p.name))]
     return [p for _, p in sorted(found)]
 
 
@@ -115,16 +120,19 @@ def main(argv=None) -> int:
             mean, half = interval([scale * r[name] for r in runs])
             cells.append(f"{mean:{digits}} +- {half:{digits}}")
         print(f"| {label} | {len(runs)} | " + " | ".join(cells) + " |", flush=True)
-    files = seed_files(args.folder)
-    if files:
-        means = [{name: interval([r[name] for r in simulate(study, "nn", frozen(path, 0.0))])[0]
-                  for _, name, _, _ in OBJECTIVES} for path in files]
-        print(f"\n**the no-P, no-barrier variant's training seeds on full_iso_c's axes (the mean of each seed's "
+    found = [(label, seed_files(args.folder, tag)) for tag, label in SEED_VARIANTS]
+    if any(files for _, files in found):
+        print(f"\n**the no-P variants' training seeds on full_iso_c's axes (the mean of each seed's "
               f"{study.verify['seeds']} runs; across seeds: mean +/- sd [worst])**\n")
         print("| variant | training seeds | " + " | ".join(label for label, *_ in OBJECTIVES) + " |")
         print("|---|---:|" + "---|" * len(OBJECTIVES))
+    for label, files in found:
+        if not files:
+            continue
+        means = [{name: interval([r[name] for r in simulate(study, "nn", frozen(path, 0.0))])[0]
+                  for _, name, _, _ in OBJECTIVES} for path in files]
         cells = [summary([scale * m[name] for m in means], digits, False) for _, name, scale, digits in OBJECTIVES]
-        print(f"| comfort-trained nn, no P term, no travel barrier, frozen | {len(files)} | " + " | ".join(cells) + " |")
+        print(f"| {label} | {len(files)} | " + " | ".join(cells) + " |", flush=True)
     return 0
 
 

@@ -22,7 +22,9 @@ def test_the_interval_is_student_t_over_the_seeds():
 def test_the_seed_files_are_the_no_p_full_bus_ones_in_seed_order(tmp_path):
     for name in ("full_bus_nop_nb_10.pt", "full_bus_nop_nb_2.pt", "half_bus_nop_nb_0.pt", "full_bus_1.pt"):
         (tmp_path / name).write_bytes(b"")
+    (tmp_path / "full_bus_nop_4.pt").write_bytes(b"")
     assert [p.name for p in bench.seed_files(tmp_path)] == ["full_bus_nop_nb_2.pt", "full_bus_nop_nb_10.pt"]
+    assert [p.name for p in bench.seed_files(tmp_path, "nop")] == ["full_bus_nop_4.pt"]  # the barrier's variant
     assert bench.seed_files(None) == []
 
 
