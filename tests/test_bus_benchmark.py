@@ -94,10 +94,10 @@ def test_the_seat_table_is_every_seats_figure_beside_the_quarter_bus_on_the_same
     assert next(r for r in seats if r[1] == "full_lqr")[9] == "-"  # a whole-vehicle controller has no quarter bus
 
 
-def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
+def test_the_exact_columns_are_the_sampled_loops_beside_the_seeds_mean(tmp_path):
     from scipy import stats
 
-    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary_sampled import exact_bus_sampled
     from sim.config import load_config
 
     out = tmp_path / "bench"
@@ -111,12 +111,48 @@ def test_the_exact_columns_are_bus_stationarys_beside_the_seeds_mean(tmp_path):
             for s in (0, 1)]
     travel = [max(m[f"{c}_rms_suspension_travel_m"] for c in ("fl", "fr", "rl", "rr")) * 1000 for m in runs]
     half = stats.t.ppf(0.975, 1) * np.std(travel, ddof=1) / np.sqrt(2)
-    exact = np.mean([max(v["rms_suspension_travel_m"] for v in exact_corner_rms(config, s, "skyhook").values())
-                     for s in (0, 1)]) * 1000
+    sampled = [exact_bus_sampled(config, s, "skyhook")["generator"] for s in (0, 1)]
+    exact = np.mean([max(g[f"{c}_rms_suspension_travel_m"] for c in ("fl", "fr", "rl", "rr")) for g in sampled]) * 1000
     assert row[4:6] == [f"{exact:.2f}", f"{np.mean(travel):.2f} ± {half:.2f}"]
     seat = max(runs[0], key=lambda k: np.mean([m[k] for m in runs]) if k.endswith("_wk_rms_m_s2") else -1)
-    seat = seat[len("seat_"):-len("_wk_rms_m_s2")]
-    assert row[2] == f"{np.mean([exact_seat_rms(config, s, 'skyhook')[seat]['wk_rms_m_s2'] for s in (0, 1)]):.3f}"
+    assert row[2] == f"{np.mean([g[seat] for g in sampled]):.3f}"
+
+
+def test_the_exact_figures_are_exact_bus_sampleds_to_1e_12():
+    """The benchmark's exact values of a stiff law (skyhook at c_sky = 1e6 N s/m: the continuous loop's worst seat ~15 %
+    off) are the sampled loop's, not ``sim.analysis.stationary``'s; unlimited force, as the exact column's note says."""
+    from sim.analysis.stationary import exact_seat_rms
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+
+    base = ["run.vehicle=full_bus", "simulation.duration_s=60", "roads.iso.road_class=D", "roads.iso.speed_m_s=10",
+            "controllers.skyhook.c_sky=1000000"]
+    seeds, corners = (0, 1), ("fl", "fr", "rl", "rr")
+    figures, mark = bench_tables.exact_figures(load_config(None, base), "skyhook", seeds, "driver", corners)
+    sampled = [exact_bus_sampled(load_config(None, [*base, "actuator.force_limit_n=null"]), s, "skyhook")["generator"]
+               for s in seeds]
+    expected = [np.mean([g["seat_driver_wk_rms_m_s2"] for g in sampled]),
+                *(np.mean([max(g[f"{c}_{m}"] for c in corners) for g in sampled])
+                  for m in ("rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n"))]
+    assert mark == "" and np.allclose(figures, expected, rtol=1e-12, atol=0.0)
+    continuous = np.mean([exact_seat_rms(load_config(None, base), s, "skyhook")["driver"]["wk_rms_m_s2"] for s in seeds])
+    assert abs(figures[0] / continuous - 1) > 0.1  # the switch matters: the continuous loop's is another figure
+
+
+def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
+    from sim.analysis import frequency, stationary_sampled
+    from sim.analysis.stationary import exact_seat_rms
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5"])
+    assert bench_tables.exact_figures(config, "pi", (0,), "driver", ("fl",)) == (None, "1 kHz unstable")
+
+    def no_form(*args):
+        raise frequency.NotLinearError("no sampled form")
+
+    monkeypatch.setattr(stationary_sampled, "exact_bus_sampled", no_form)
+    figures, mark = bench_tables.exact_figures(config, "skyhook", (0,), "driver", ("fl",))
+    assert mark == bench_tables.CONTINUOUS == " (continuous)"
+    unlimited = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5", "actuator.force_limit_n=null"])
+    assert figures[0] == exact_seat_rms(unlimited, 0, "skyhook")["driver"]["wk_rms_m_s2"]
 
 
 @pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)

@@ -3,8 +3,9 @@
 The main table is one row per scenario and controller of ``Column`` cells, functions of the run's
 metrics, its corners and its seats (the quarter bus: one station "", no seats). The ISO roads'
 tables set the exact stationary values beside the seeds' mean and 95 % interval: the quarter
-bus's from ``sim.analysis.stationary``; the bus's from ``sim.analysis.stationary``, with each
-seat against the quarter bus's figure and the three models on the same road.
+bus's from ``sim.analysis.stationary``, the bus's from ``sim.analysis.stationary_sampled`` (both the
+1 kHz sampled loop the runs are), with each seat against the quarter bus's figure and the three models
+on the same road (the buses' seed-free values still the continuous loop's).
 """
 
 from __future__ import annotations
@@ -233,44 +234,70 @@ def seat_table(rows, seats) -> list[str]:
     return pipe_table(header, cells, 2)
 
 
-EXACT_COLUMNS = (  # (title, exact value from the seat and corner dicts, metric of a run, scale, format)
-    ("worst seat Wk RMS m/s2", lambda seat, corner, s: seat[s]["wk_rms_m_s2"],
-     lambda m, corners, s: m[f"seat_{s}_wk_rms_m_s2"], 1.0, "{:.3f}"),
-    ("max RMS travel mm", lambda seat, corner, s: max(v["rms_suspension_travel_m"] for v in corner.values()),
-     _over_corners("rms_suspension_travel_m"), 1000.0, "{:.2f}"),
-    ("max RMS Ft/static", lambda seat, corner, s: max(v["rms_tyre_load_ratio"] for v in corner.values()),
-     _over_corners("rms_tyre_load_ratio"), 1.0, "{:.4f}"),
-    ("max RMS F N", lambda seat, corner, s: max(v["rms_force_n"] for v in corner.values()),
-     _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
+EXACT_COLUMNS = (  # (title, the figure of a run's or the exact metrics at the worst seat s, scale, format)
+    ("worst seat Wk RMS m/s2", lambda m, corners, s: m[f"seat_{s}_wk_rms_m_s2"], 1.0, "{:.3f}"),
+    ("max RMS travel mm", _over_corners("rms_suspension_travel_m"), 1000.0, "{:.2f}"),
+    ("max RMS Ft/static", _over_corners("rms_tyre_load_ratio"), 1.0, "{:.4f}"),
+    ("max RMS F N", _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
 )
+CONTINUOUS = " (continuous)"  # marks the continuous loop's value: the controller has no 1 kHz sampled form
+
+
+def exact_metrics(config, seed, name: str) -> tuple[dict, str]:
+    """(the exact stationary generator values of ``name`` on the bus of ``config`` and the road of ``seed``, keyed
+    as a run's metrics; "" or why they are not the 1 kHz loop's): the 1 kHz sampled loop the simulator runs
+    (``exact_bus_sampled``); where ``name`` has no sampled form, the continuous loop's (``sim.analysis.stationary``),
+    marked ``CONTINUOUS``; None and "1 kHz unstable" where the sampled loop is unstable."""
+    from sim.analysis.frequency import NotLinearError
+    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+
+    try:
+        return exact_bus_sampled(config, seed, name)["generator"], ""
+    except NotLinearError:
+        pass
+    except ValueError as error:  # its 1 kHz loop is unstable: no stationary value, whatever the continuous one says
+        if "unstable" not in str(error):
+            raise
+        return None, "1 kHz unstable"
+    metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
+    metrics.update({f"{c}_{k}": v for c, values in exact_corner_rms(config, seed, name).items() for k, v in values.items()})
+    return metrics, CONTINUOUS
+
+
+def exact_figures(config, name: str, seeds, seat, corners) -> tuple[list[float] | None, str]:
+    """(each ``EXACT_COLUMNS`` figure's exact value (``exact_metrics``, unlimited force) at ``seat`` and over
+    ``corners``, averaged over the roads of ``seeds`` as the runs are, unscaled; ``exact_metrics``' mark), or
+    (None, why) where the sampled loop is unstable."""
+    exact, mark = [], ""
+    for seed in seeds:
+        metrics, mark = exact_metrics(_unlimited(config), seed, name)
+        if metrics is None:
+            return None, mark
+        exact.append(metrics)
+    return [sum(metric(m, corners, seat) for m in exact) / len(exact) if seat is not None or index else None
+            for index, (_, metric, _, _) in enumerate(EXACT_COLUMNS)], mark
 
 
 def exact_cells(config, name: str, results, seeds) -> list[str]:
-    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of a controller ``has_exact_values``.
-
-    The exact value of each seed's road (its right-left phases), averaged over the seeds as the runs are;
-    the worst seat is the one the runs' mean names.
-    """
-    from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
-
-    unlimited = _unlimited(config)
+    """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of a controller ``has_exact_values``:
+    ``exact_figures``; the worst seat is the one the runs' mean names."""
     limit = config.actuator.force_limit_n
     saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
                                           for r in results for c in r.corners)
     note = not_linear(config, name) or ("saturates" if saturates else "")
     seat = worst_seat(mean_metrics(results), [s.name for s in config.bus.seats])
-    exact = [] if note else [(exact_seat_rms(unlimited, seed, name), exact_corner_rms(unlimited, seed, name))
-                             for seed in seeds]
+    exact, mark = (None, "") if note else exact_figures(config, name, seeds, seat, results[0].corners)
+    note = note or ("" if exact is not None else mark)
     cells = []
-    for index, (_, value, metric, scale, form) in enumerate(EXACT_COLUMNS):
+    for index, (_, metric, scale, form) in enumerate(EXACT_COLUMNS):
         if seat is None and index == 0:  # no seats
             cells += ["-", "-"]
             continue
         runs = [metric(r.metrics, r.corners, seat) * scale for r in results]
         half = interval(runs)
         spread = "" if half is None else f" ± {form.format(half)}"
-        exact_text = note or form.format(sum(value(s, c, seat) for s, c in exact) / len(exact) * scale)
-        cells += [exact_text, f"{form.format(sum(runs) / len(runs))}{spread}"]
+        cells += [note or form.format(exact[index] * scale) + mark, f"{form.format(sum(runs) / len(runs))}{spread}"]
     return cells
 
 
@@ -283,14 +310,15 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
     header = ["scenario", "controller"]
     for title, *_ in EXACT_COLUMNS:
         header += [f"{title}: exact", "mean ± 95 %"]
-    return ["ISO roads, the decoupled controllers with a linear form (sim.analysis.stationary): the "
-            "exact stationary value of the linear bus on each seed's two-track road (its lines, the rear wheels' "
-            "delay, the right track's phases; the controller continuous, the 1 kHz sampling left out; unlimited "
-            "force), averaged over the "
+    return ["ISO roads, the decoupled controllers with a linear form: the exact stationary value of the "
+            "linear bus on each seed's two-track road (sim.analysis.stationary_sampled: its lines, the rear wheels' "
+            "delay, the right track's phases, the 1 kHz sampled loop, unlimited force; a value marked '(continuous)': "
+            "the controller has no sampled form, the continuous loop's, sim.analysis.stationary), averaged over the "
             f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
             "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
-            "limit was reached; 'nonlinear plant', 'not linear' (actuator dynamics or sensor noise): the config "
-            "leaves the linear model.", "", *pipe_table(header, rows, 2)]
+            "limit was reached; '1 kHz unstable': the sampled loop has no stationary state; 'nonlinear plant', "
+            "'not linear' (actuator dynamics or sensor noise): the config leaves the linear model.", "",
+            *pipe_table(header, rows, 2)]
 
 
 def not_linear(config, name: str) -> str:
