@@ -195,3 +195,25 @@ def test_a_skyhook_teacher_trains_and_reports_its_force(tmp_path, capsys):
     rms_printed = float(printed.split("force in the last episode ")[1].split(" N")[0].replace(",", ""))
     assert rms_printed == pytest.approx(document["training"]["last_episode_rms_force_p_n"], abs=0.5)
     assert 0 < rms_printed < 20_000
+
+
+def test_a_skyhook_teacher_teaches_the_bus_corners(tmp_path):
+    """``controllers.nn.teacher=skyhook`` on the half bus (issue 24, bench/nn_teacher_bus.py): the recorded training
+    signal is -c_sky Y1' of the corners' bodies in the replayed episode (not F_P of their deflections), and the
+    weights learnt differ from the P teacher's of the same seed."""
+    sky = _train(tmp_path, "half_bus", "nn", "--iterations", "2000", "--set", "controllers.nn.teacher=skyhook",
+                 name="sky.pt")
+    p_taught = _train(tmp_path, "half_bus", "nn", "--iterations", "2000", name="p.pt")
+    recorded = torch.load(sky, weights_only=True)["training"]["last_episode_rms_force_p_n"]
+    config = load_config(None, ["run.vehicle=half_bus", "run.controller=nn", "simulation.duration_s=2.0",
+                                "controllers.nn.weights=null", "controllers.nn.teacher=skyhook"])
+    road = training.random_vehicle_road(np.random.RandomState(0), config, "half_bus")  # episode 1 of seed 0
+    result = run_fast_bus_episode(config, build_vehicle_controller(config, "nn"), "step", 0, road_profile=road)
+    assert result.ok
+    corners = [result.trace.station(c) for c in result.trace.corners]
+    body_velocity = np.concatenate([s.Y1_dot for s in corners])
+    assert recorded == pytest.approx(18_400.0 * np.sqrt(np.mean(body_velocity ** 2)), rel=1e-9)
+    deflection = np.concatenate([s.Y1 - s.Y2 for s in corners])
+    assert recorded < 0.5 * 126_143.0 * np.sqrt(np.mean(deflection ** 2))  # not the P controller's force
+    a, b = _weights(sky), _weights(p_taught)
+    assert max(float((a[k] - b[k]).abs().max()) for k in rh.WEIGHT_NAMES) > 1e-6
