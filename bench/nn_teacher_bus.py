@@ -19,8 +19,10 @@ trained files, ``<vehicle>_<teacher>_<k>.pt``; a file there from the same comman
 
 from __future__ import annotations
 
+import contextlib
 import json
 import pathlib
+import resource
 import sys
 import tempfile
 import time
@@ -76,8 +78,11 @@ def main(argv=None) -> int:
                 for seed in range(args.seeds):  # one training at a time: each is ~10-20 s of one core
                     path = folder / f"{vehicle}_{teacher}_{seed}.pt"
                     options = training_argv(vehicle, teacher, seed, args.iterations, path)
-                    if not trained_by(path, options) and train.main(options) != 0:
-                        raise RuntimeError(f"training {vehicle} {teacher} teacher seed {seed} failed")
+                    if not trained_by(path, options):
+                        with contextlib.redirect_stdout(sys.stderr):  # its "trained ..." line: not in the tables
+                            code = train.main(options)
+                        if code != 0:
+                            raise RuntimeError(f"training {vehicle} {teacher} teacher seed {seed} failed ({code})")
                     runs.append(evaluate(vehicle, taught(path, teacher)))
                     print(f"{vehicle}, {teacher} teacher, seed {seed}: {time.perf_counter() - started:.0f} s",
                           file=sys.stderr, flush=True)
@@ -95,7 +100,8 @@ def main(argv=None) -> int:
                 cells = [summary([scale * r[road][metric] for r in runs], digits, False)
                          for _, metric, scale, digits in COLUMNS]
                 print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
-    print(f"\n({time.perf_counter() - started:.0f} s)")
+    cpu = resource.getrusage(resource.RUSAGE_SELF)
+    print(f"\n({time.perf_counter() - started:.0f} s wall, {cpu.ru_utime:.0f} s user CPU)")
     return 0
 
 
