@@ -135,6 +135,19 @@ def frozen(path: pathlib.Path, kp: float = KP) -> list[str]:
             f"controllers.nn.kp={kp!r}"]
 
 
+def print_road_tables(title: str, rows) -> None:
+    """One markdown table a road of ``ROADS``, headed "``title``, <road>, 5 s"; ``rows``: (label, seeds, runs), a
+    run being ``evaluate``'s figures by road (also bench/nn_teacher_bus.py's tables)."""
+    for road_label, road, _ in ROADS:
+        print(f"\n**{title}, {road_label}, {DURATION_S:g} s**\n")
+        print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
+        print("|---|---:|" + "---|" * len(COLUMNS))
+        for label, seeds, runs in rows:
+            cells = [summary([scale * r[road][metric] for r in runs], digits, False)
+                     for _, metric, scale, digits in COLUMNS]
+            print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
+
+
 def trained_files(vehicles, variants, seeds: int, own_seed_0: bool, folder: pathlib.Path) -> dict:
     """(vehicle, variant, seed) -> the weights file of that row: in ``folder``, or the shipped file for seed 0 of
     ``p`` unless ``own_seed_0``."""
@@ -210,14 +223,7 @@ def main(argv=None) -> int:
             print(f"{vehicle}: {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
     for vehicle in vehicles:
         rows, costs = tables[vehicle]
-        for road_label, road, _ in ROADS:
-            print(f"\n**comfort-trained nn on the {vehicle.replace('_', ' ')}, {road_label}, {DURATION_S:g} s**\n")
-            print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
-            print("|---|---:|" + "---|" * len(COLUMNS))
-            for label, seeds, runs in rows:
-                cells = [summary([scale * r[road][metric] for r in runs], digits, False)
-                         for _, metric, scale, digits in COLUMNS]
-                print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
+        print_road_tables(f"comfort-trained nn on the {vehicle.replace('_', ' ')}", rows)
         print(f"\n**the training cost on the {vehicle.replace('_', ' ')} (16 training roads, 2 s each), before and "
               "after the descent**\n")
         print("| variant | seeds | cost at the initial weights | cost after training |")

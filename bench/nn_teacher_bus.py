@@ -31,8 +31,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from nn_comfort_bus import BASELINES, COLUMNS, DURATION_S, ROADS, VEHICLES, evaluate, trained_by  # noqa: E402
-from nn_variants import summary  # noqa: E402
+from nn_comfort_bus import BASELINES, VEHICLES, evaluate, print_road_tables, trained_by  # noqa: E402
 
 TEACHERS = ("skyhook", "lqr")
 ITERATIONS = 50_000  # Table 2's N, the shipped bus network's
@@ -91,15 +90,7 @@ def main(argv=None) -> int:
             rows += [(label, 1, [evaluate(vehicle, [], name)]) for label, name in BASELINES]
             tables[vehicle] = rows
     for vehicle, rows in tables.items():
-        for road_label, road, _ in ROADS:
-            print(f"\n**nn taught by a comfort teacher on the {vehicle.replace('_', ' ')}, {road_label}, "
-                  f"{DURATION_S:g} s**\n")
-            print("| controller | seeds | " + " | ".join(c for c, *_ in COLUMNS) + " |")
-            print("|---|---:|" + "---|" * len(COLUMNS))
-            for label, seeds, runs in rows:
-                cells = [summary([scale * r[road][metric] for r in runs], digits, False)
-                         for _, metric, scale, digits in COLUMNS]
-                print(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
+        print_road_tables(f"nn taught by a comfort teacher on the {vehicle.replace('_', ' ')}", rows)
     cpu = resource.getrusage(resource.RUSAGE_SELF)
     print(f"\n({time.perf_counter() - started:.0f} s wall, {cpu.ru_utime:.0f} s user CPU)")
     return 0
