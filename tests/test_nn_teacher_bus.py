@@ -1,0 +1,35 @@
+"""bench/nn_teacher_bus.py (issue 24): its trainings are the documented sim.train command with the teacher, its tables
+are the tables alone, and bad input is one line and exit 2."""
+
+import pathlib
+import sys
+
+import pytest
+import torch
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+import nn_teacher_bus  # noqa: E402
+
+
+def test_a_short_run_trains_with_the_teacher_and_prints_the_tables_alone(tmp_path, capsys):
+    assert nn_teacher_bus.main(["--seeds", "1", "--iterations", "2000", "--vehicle", "half_bus", "--teacher",
+                                "skyhook", "--folder", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    document = torch.load(tmp_path / "half_bus_skyhook_0.pt", weights_only=True)
+    assert document["config"]["controllers"]["nn"]["teacher"] == "skyhook"
+    assert document["training"]["vehicle"] == "half_bus" and document["training"]["seed"] == 0
+    assert "--set controllers.nn.teacher=skyhook --set controllers.nn.init_seed=0" in document["training"]["command"]
+    assert out.count("**nn taught by a comfort teacher on the half bus, ") == 2  # the bump and ISO C
+    assert out.count("| nn, FEL, skyhook teacher, 2,000 steps, learning on line | 1 |") == 2
+    assert out.count("| skyhook | 1 |") == 2 and out.count("| lqr (every corner) | 1 |") == 2
+    assert "trained 2000 iterations" not in out  # the training's line goes to stderr
+
+
+@pytest.mark.parametrize("argv", [["--seeds", "0"], ["--iterations", "0"], ["--teacher", "p"],
+                                  ["--vehicle", "quarter_bus"]])
+def test_bad_input_is_one_line_and_exit_2(argv, capsys):
+    assert nn_teacher_bus.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
