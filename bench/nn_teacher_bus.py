@@ -8,7 +8,8 @@ skyhook``: the feedback force beside the network and its error -c_sky Y1', c_sky
 (each corner's copy learns on its own signals, the next episode starts from their mean). It is then run as the
 quarter bus's variant is (``bench/nn_variants.py``): beside its teacher, learning on line. Beside them, one run
 each at their configured gains: the teacher alone (``skyhook``; ``lqr`` at every corner), the shipped ``nn``
-(P-taught, learning on line), ``full_lqr`` and the passive bus (``bench/nn_comfort_bus.py``'s baselines).
+(P-taught, learning on line), ``full_lqr`` and the passive bus (``bench/nn_comfort_bus.py``'s baselines), and
+skyhook at 10 and 100 times its c_sky (the teacher made stiff: what the network's force is measured against).
 
 Roads, columns and cells are ``bench/nn_comfort_bus.py``'s: default config (20 kN), 5 s, the 0.08 m bump at
 10 m/s and ISO C at 20 m/s; the comfort columns the worst seat's, the others the worst corner's; mean +/- sample
@@ -35,6 +36,10 @@ from nn_comfort_bus import BASELINES, VEHICLES, evaluate, print_road_tables, tra
 
 TEACHERS = ("skyhook", "lqr")
 ITERATIONS = 50_000  # Table 2's N, the shipped bus network's
+C_SKY = 18_400.0  # N s/m: controllers.skyhook's, the teacher's c_sky
+# skyhook at these multiples of c_sky: the teacher stiffened towards "hold the body still", which FEL drives the
+# network to (docs/nn.md); chosen after a scan of 1.5 to 100, both shown, to compare at the network's force
+HIGH_GAINS = (10, 100)
 
 
 def training_argv(vehicle: str, teacher: str, seed: int, iterations: int, out: pathlib.Path) -> list[str]:
@@ -88,6 +93,8 @@ def main(argv=None) -> int:
                 rows.append((f"nn, FEL, {teacher} teacher, {args.iterations:,} steps, learning on line", args.seeds,
                              runs))
             rows += [(label, 1, [evaluate(vehicle, [], name)]) for label, name in BASELINES]
+            rows += [(f"skyhook, c_sky x {g} ({g * C_SKY:,.0f} N s/m)", 1,
+                      [evaluate(vehicle, [f"controllers.skyhook.c_sky={g * C_SKY!r}"], "skyhook")]) for g in HIGH_GAINS]
             tables[vehicle] = rows
     for vehicle, rows in tables.items():
         print_road_tables(f"nn taught by a comfort teacher on the {vehicle.replace('_', ' ')}", rows)
