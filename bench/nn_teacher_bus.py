@@ -14,8 +14,10 @@ skyhook at 10 and 100 times its c_sky (the teacher made stiff: what the network'
 Roads, columns and cells are ``bench/nn_comfort_bus.py``'s: default config (20 kN), 5 s, the 0.08 m bump at
 10 m/s and ISO C at 20 m/s; the comfort columns the worst seat's, the others the worst corner's; mean +/- sample
 standard deviation [the worst seed]. ``--seeds N`` (default 5), ``--iterations N`` (default 50 000), ``--vehicle
-V`` (repeatable, default both), ``--teacher skyhook|lqr`` (repeatable, default both), ``--folder DIR`` (keep the
-trained files, ``<vehicle>_<teacher>_<k>.pt``; a file there from the same command is used again).
+V`` (repeatable, default both), ``--teacher skyhook|lqr|p`` (repeatable, default skyhook and lqr; ``p``: Fig. 3's
+P controller, the teacher of the shipped ``nn_half_bus.pt`` and ``nn_full_bus.pt``, whose seed 0 is that file bit for
+bit: its spread over seeds), ``--folder DIR`` (keep the trained files, ``<vehicle>_<teacher>_<k>.pt``; a file there
+from the same command is used again).
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from nn_comfort_bus import BASELINES, VEHICLES, evaluate, print_road_tables, trained_by  # noqa: E402
 
-TEACHERS = ("skyhook", "lqr")
+TEACHERS = ("p", "skyhook", "lqr")
+DEFAULT_TEACHERS = ("skyhook", "lqr")  # the comfort teachers; ``p``: the shipped bus network's own training, seeded
 ITERATIONS = 50_000  # Table 2's N, the shipped bus network's
 C_SKY = 18_400.0  # N s/m: controllers.skyhook's, the teacher's c_sky
 # skyhook at these multiples of c_sky: the teacher stiffened towards "hold the body still", which FEL drives the
@@ -60,7 +63,7 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="training seeds per row (default 5)")
     parser.add_argument("--iterations", type=int, default=ITERATIONS, help=f"on-line steps (default {ITERATIONS:,})")
     parser.add_argument("--vehicle", choices=VEHICLES, action="append", help="half_bus or full_bus (default both)")
-    parser.add_argument("--teacher", choices=TEACHERS, action="append", help="skyhook or lqr (default both)")
+    parser.add_argument("--teacher", choices=TEACHERS, action="append", help="skyhook, lqr or p (default skyhook and lqr)")
     parser.add_argument("--folder", type=pathlib.Path, help="keep the trained files here (and reuse them)")
     args, code = parser.parse_or_exit_code(argv)
     if args is None:
@@ -69,7 +72,7 @@ def main(argv=None) -> int:
         print("bench/nn_teacher_bus.py: --seeds must be in 1..100 and --iterations in 1..10,000,000", file=sys.stderr)
         return 2
     vehicles = list(dict.fromkeys(args.vehicle or VEHICLES))
-    teachers = [t for t in TEACHERS if t in (args.teacher or TEACHERS)]
+    teachers = [t for t in TEACHERS if t in (args.teacher or DEFAULT_TEACHERS)]
     started = time.perf_counter()
     tables = {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -97,7 +100,8 @@ def main(argv=None) -> int:
                       [evaluate(vehicle, [f"controllers.skyhook.c_sky={g * C_SKY!r}"], "skyhook")]) for g in HIGH_GAINS]
             tables[vehicle] = rows
     for vehicle, rows in tables.items():
-        print_road_tables(f"nn taught by a comfort teacher on the {vehicle.replace('_', ' ')}", rows)
+        by = "the P controller" if teachers == ["p"] else "its teacher" if "p" in teachers else "a comfort teacher"
+        print_road_tables(f"nn taught by {by} on the {vehicle.replace('_', ' ')}", rows)
     cpu = resource.getrusage(resource.RUSAGE_SELF)
     print(f"\n({time.perf_counter() - started:.0f} s wall, {cpu.ru_utime:.0f} s user CPU)")
     return 0

@@ -27,9 +27,22 @@ def test_a_short_run_trains_with_the_teacher_and_prints_the_tables_alone(tmp_pat
     assert "trained 2000 iterations" not in out  # the training's line goes to stderr
 
 
-@pytest.mark.parametrize("argv", [["--seeds", "0"], ["--iterations", "0"], ["--teacher", "p"],
+@pytest.mark.parametrize("argv", [["--seeds", "0"], ["--iterations", "0"], ["--teacher", "pid"],
                                   ["--vehicle", "quarter_bus"]])
 def test_bad_input_is_one_line_and_exit_2(argv, capsys):
     assert nn_teacher_bus.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.slow  # one 50,000-step bus training, about 10 s
+def test_the_p_teachers_seed_0_is_the_shipped_bus_network_bit_for_bit(tmp_path):
+    from sim import train
+
+    path = tmp_path / "half_bus_p_0.pt"
+    assert train.main(nn_teacher_bus.training_argv("half_bus", "p", 0, nn_teacher_bus.ITERATIONS, path)) == 0
+    trained = torch.load(path, weights_only=False)
+    shipped = torch.load(ROOT / "controllers" / "weights" / "nn_half_bus.pt", weights_only=False)
+    assert trained["sizes"] == shipped["sizes"] and trained["inputs"] == shipped["inputs"]
+    for name, tensor in shipped["weights"].items():
+        assert torch.equal(trained["weights"][name], tensor), name
