@@ -25,10 +25,5 @@ def _own_controller_registry(monkeypatch):
 
 def pytest_collection_modifyitems(config, items):
     """The slow tier first (a stable sort: each file's order kept). pytest-xdist hands the tests out in this
-    order, so the minute-long ones start on every core at once instead of last on one: the whole suite took
-    23 min of wall for 27 min of CPU on two cores when the doc-figure scans came at the end."""
-    items.sort(key=lambda item: (item.get_closest_marker("slow") is None, item.path.name not in _LONGEST_FIRST))
-
-
-# the files of the minute-long runs (the doc-figure scans and studies, the docs' slow commands), before the other slow ones
-_LONGEST_FIRST = ("test_doc_figures.py", "test_docs_examples.py")
+    order, so the long ones start on every core at once instead of last on one."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

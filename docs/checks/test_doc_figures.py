@@ -10,8 +10,8 @@ The test checks that the page still holds the words and still names the command,
 once as the page writes it (in a temporary folder that sees the checkout's ``configs/`` and
 ``bench/``, so that what it writes lands there), and compares each printed value rounded as the
 page rounds it. Only deterministic figures are here (no timings); a command of more than ~10 s is
-in the slow tier. tests/test_docs_examples.py's ``FIGURES`` holds the figures of the pages' code
-blocks and tests/test_validate_figures.py those of ``python -m sim.validate``.
+in the slow tier. docs/checks/test_docs_examples.py's ``FIGURES`` holds the figures of the pages' code
+blocks and docs/checks/test_validate_figures.py those of ``python -m sim.validate``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @dataclasses.dataclass(frozen=True)

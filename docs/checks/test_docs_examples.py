@@ -9,7 +9,8 @@ fewer seeds or draws: the table says which and why); a command that cannot run h
 ``NOT_HERE`` with the reason, which the test prints as its skip reason. Each command must end with
 its expected exit code (0 unless ``EXIT`` says otherwise, then with the stderr lines it gives, one
 for each run that says why) and never with a traceback. The commands that take long run in the ``slow`` tier (all but ``DEFAULT_PAGES`` and, of those, ``SLOW``);
-README's test command runs both tiers (``-m "not slow"`` leaves the slow one out).
+``python -m pytest docs/checks`` runs both tiers (``-m "not slow"`` leaves the slow one out); CI runs it after README's
+test command.
 
 ``FIGURES``: figures that a page gives beside the command that prints them, checked against that
 command's output when it runs here.
@@ -28,7 +29,7 @@ import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAGES = ("README.md", *(f"docs/{path.name}" for path in sorted((ROOT / "docs").glob("*.md"))))
 SHELL, PYTHON, FILES = ("bash", "sh", ""), ("python",), ("yaml",)
 _FENCE = re.compile(r"^```([\w+-]*)\s*$")
@@ -142,7 +143,7 @@ REWRITE: dict[str, list[tuple[str, str]]] = {
 NOT_HERE: dict[str, str] = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[dev,rl]' "
     "&& python -m sim.run --ctrl pid": "installs from the package index into a new venv: CI runs it (.ci/run)",
-    ". .venv/bin/activate && python -m pytest -q -n auto": "the test suite itself (this test is part of it): CI runs it (.ci/run)",
+    ". .venv/bin/activate && python -m pytest -q -n auto": "the test suite (tests/): CI runs it (.ci/run)",
     "pip install -e '.[dev,rl]'": "installs from the package index: CI's set-up command installs the same extras",
     "python -m sim.batch my_sweep.yaml --scheduler tcp://10.0.0.5:8786":
         "needs a dask.distributed cluster at that address (tests/test_batch_run.py runs a LocalCluster)",
@@ -156,13 +157,13 @@ IN_CI = ("python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.
 # a command that another page gives too and runs there: run once (README.md runs this one)
 SAME_AS_EARLIER = {("docs/batch.md", "python -m sim.batch configs/sweeps/robustness.yaml")}
 
-# Commands that tests/test_doc_figures.py (or tests/test_validate_figures.py) runs whole, as the page writes them,
+# Commands that docs/checks/test_doc_figures.py (or docs/checks/test_validate_figures.py) runs whole, as the page writes them,
 # checking their exit code, that they print no traceback, and their figures: not run a second time here
 # (docs/design.md's took 170 s of CPU here, each study twice). Only commands whose output no later step of their
 # page reads.
 RUN_BY_DOC_FIGURES = {
     "README.md": {"python -m sim.frequency --ctrl passive,skyhook,lqr,pd",  # its peaks: test_doc_figures' FIGURES
-                  "python -m sim.validate"},  # run as written by tests/test_validate_figures.py, its figures checked
+                  "python -m sim.validate"},  # run as written by docs/checks/test_validate_figures.py, its figures checked
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
@@ -482,14 +483,15 @@ def test_the_plugin_examples_register_a_name_of_their_own():
 
 
 def test_a_command_left_to_the_figures_test_is_run_there_as_written():
-    """RUN_BY_DOC_FIGURES must not hide a command: each is one of tests/test_doc_figures.py's, run there whole
-    (exit 0 expected there as here), or tests/test_validate_figures.py's, and a command of its page."""
-    from tests import test_doc_figures, test_validate_figures
+    """RUN_BY_DOC_FIGURES must not hide a command: each is one of docs/checks/test_doc_figures.py's, run there whole
+    (exit 0 expected there as here), or docs/checks/test_validate_figures.py's, and a command of its page."""
+    import test_doc_figures  # this folder is on sys.path (pytest prepends a test file's folder without __init__.py)
+    import test_validate_figures
 
     for page, commands in RUN_BY_DOC_FIGURES.items():
         written = {c for block in code_blocks(page) if block.kind == "shell" for c in shell_commands(block.text)}
         for command in commands:
             assert command in written, f"{page} no longer gives {command!r}"
             assert command in (*test_doc_figures.COMMANDS, test_validate_figures.COMMAND), \
-                f"neither tests/test_doc_figures.py nor tests/test_validate_figures.py runs {command!r}"
+                f"neither docs/checks/test_doc_figures.py nor docs/checks/test_validate_figures.py runs {command!r}"
             assert EXIT.get(command, (0,))[0] == test_doc_figures.EXIT.get(command, 0) == 0

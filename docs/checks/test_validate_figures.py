@@ -16,8 +16,8 @@ import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).parents[1]
-COMMAND = "python -m sim.validate"  # README's, as written: tests/test_docs_examples.py leaves its run to this file
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+COMMAND = "python -m sim.validate"  # README's, as written: docs/checks/test_docs_examples.py leaves its run to this file
 README = (ROOT / "README.md").read_text()
 
 
@@ -58,7 +58,7 @@ def as_quoted(value: float, quoted: str) -> str:
 
 @pytest.fixture(scope="module")
 def output() -> str:
-    """What README's command prints, run as written (exit 0 and no traceback: what tests/test_docs_examples.py
+    """What README's command prints, run as written (exit 0 and no traceback: what docs/checks/test_docs_examples.py
     would check of it, CI's 14 s of CPU spent once)."""
     path = os.pathsep.join([str(pathlib.Path(sys.executable).parent), os.environ.get("PATH", "")])
     done = subprocess.run(["bash", "-c", COMMAND], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT), "PATH": path},
