@@ -50,8 +50,10 @@ def test_one_row_per_controller_and_scenario_and_the_iso_tables(full_bus):
     assert all(len(row) == 2 + len(bench_tables.BUS_COLUMNS) for row in main)
     iso = [s for s in benchmark.BUS_SCENARIOS if s.road == "iso"]
     assert len(seats) == 3 * len(iso) and all(len(row) == 2 + 7 + 4 for row in seats)
-    assert [row[1] for row in exact] == ["passive", "skyhook"] * len(iso)  # the controllers with exact values
-    assert [row[1] for row in models] == ["passive", "skyhook"] * len(iso) and all(len(r) == 11 for r in models)
+    names = ["passive", "skyhook", "full_lqr"] * len(iso)  # the controllers with exact values, the coupled one too
+    assert [row[1] for row in exact] == names and all(re.fullmatch(r"[\d.]+", row[2]) for row in exact)
+    assert [row[1] for row in models] == names and all(len(r) == 11 for r in models)
+    assert all(r[2] == r[5] == r[8] == r[9] == "-" and r[3] != "-" for r in models if r[1] == "full_lqr")  # no quarter bus
     assert "python -m sim.run --vehicle full_bus --ctrl all --road pothole --duration 0.3" in full_bus
 
 
@@ -156,23 +158,43 @@ def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
 
 
 @pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
-def test_the_three_models_table_is_stationary_and_bus_stationarys_exact_values(full_bus):
+def test_the_three_models_table_is_the_sampled_loops_expected_values(full_bus):
     from sim.analysis import stationary
-    from sim.analysis.stationary import exact_seat_rms
+    from sim.analysis.stationary_sampled import exact_bus_sampled
     from sim.config import load_config
 
-    row = next(r for r in _tables(full_bus)[3] if r[0] == "ISO D, 10 m/s" and r[1] == "passive")
+    row = next(r for r in _tables(full_bus)[3] if r[0] == "ISO D, 10 m/s" and r[1] == "skyhook")
     base = ["roads.iso.road_class=D", "roads.iso.speed_m_s=10", f"simulation.duration_s={DURATION}",
             "actuator.force_limit_n=null"]
-    quarter = stationary.exact_for_config(load_config(None, base), "passive")["generator"]["wk_rms_body_acc_m_s2"]
+    quarter = stationary.exact_for_config(load_config(None, base), "skyhook")["generator"]["wk_rms_body_acc_m_s2"]
     assert row[2] == f"{quarter:.3f}"
     for column, vehicle in ((3, "half_bus"), (6, "full_bus")):
-        seats = exact_seat_rms(load_config(None, [*base, f"run.vehicle={vehicle}"]), controller="passive")
-        wk = {name: v["expected_wk_rms_m_s2"] for name, v in seats.items()}
-        worst = max(wk, key=wk.get)
-        assert row[column] == f"{worst} {wk[worst]:.3f}"
+        expected = exact_bus_sampled(load_config(None, [*base, f"run.vehicle={vehicle}"]), None, "skyhook")["expected"]
+        wk = {k[len("seat_"):-len("_wk_rms_m_s2")]: v for k, v in expected.items() if k.endswith("_wk_rms_m_s2")}
+        worst = bench_tables.worst_seats({f"seat_{k}_wk_rms_m_s2": v for k, v in wk.items()}, list(wk))
+        assert row[column] == f"{' = '.join(worst)} {wk[worst[0]]:.3f}"
         assert row[column + 1] == f"{np.sqrt(np.mean(np.square(list(wk.values())))):.3f}"
-        assert row[column + 2] == f"{100 * (quarter / wk[worst] - 1):+.0f} %"
+        assert row[column + 2] == f"{100 * (quarter / wk[worst[0]] - 1):+.0f} %"
+
+
+def test_the_three_models_bus_cells_are_exact_bus_sampleds_expected_to_1e_12():
+    """A stiff skyhook (c_sky = 1e6 N s/m), whose continuous loop is >10 % off: the three models' bus cells are the
+    1 kHz loop's seed-free expected values, as the exact column's are that loop's; full_lqr has its own now."""
+    from sim.analysis.stationary import exact_seat_rms
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+
+    base = ["simulation.duration_s=60", "roads.iso.road_class=D", "roads.iso.speed_m_s=10",
+            "controllers.skyhook.c_sky=1000000"]
+    for vehicle, name in (("half_bus", "skyhook"), ("full_bus", "full_lqr")):
+        config = load_config(None, [*base, f"run.vehicle={vehicle}"])
+        seats, mark = bench_tables.expected_seats(config, name)
+        unlimited = load_config(None, [*base, f"run.vehicle={vehicle}", "actuator.force_limit_n=null"])
+        expected = exact_bus_sampled(unlimited, None, name)["expected"]
+        assert mark == "" and seats.keys() == {s.name for s in config.bus.seats}
+        assert all(abs(v - expected[f"seat_{s}_wk_rms_m_s2"]) <= 1e-12 * v for s, v in seats.items())
+    continuous = exact_seat_rms(load_config(None, [*base, "run.vehicle=half_bus"]), None, "skyhook")
+    seats = bench_tables.expected_seats(load_config(None, [*base, "run.vehicle=half_bus"]), "skyhook")[0]
+    assert abs(seats["driver"] / continuous["driver"]["expected_wk_rms_m_s2"] - 1) > 0.1
 
 
 def test_seats_alike_on_a_symmetric_road_are_named_together():
@@ -252,10 +274,24 @@ def test_a_config_beyond_the_linear_model_gets_no_exact_value(tmp_path):
     assert bench_tables.not_linear(load_config(None, ["actuator.bandwidth_hz=10"]), "passive") == ""
 
 
-def test_exact_values_are_for_the_decoupled_linear_controllers():
-    config = load_config(None, ["run.vehicle=full_bus"])
-    assert [n for n in ("passive", "pd", "lqr", "skyhook", "full_lqr", "modal_skyhook")
-            if bench_tables.has_exact_values(config, n)] == ["passive", "pd", "lqr", "skyhook"]
+@pytest.mark.parametrize("vehicle", ["half_bus", "full_bus"])
+def test_exact_values_are_for_every_controller_with_a_sampled_form_the_coupled_too(vehicle):
+    config = load_config(None, [f"run.vehicle={vehicle}"])
+    names = ("passive", "pd", "lqr", "skyhook", "sa_skyhook", "full_lqr", "modal_skyhook", "roll_skyhook", "nn_coupled")
+    assert [n for n in names if bench_tables.has_exact_values(config, n)] == [
+        "passive", "pd", "lqr", "skyhook", "full_lqr", "modal_skyhook", "roll_skyhook"]
+
+
+def test_a_coupled_controllers_exact_figures_are_exact_bus_sampleds():
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+
+    base = ["run.vehicle=full_bus", "simulation.duration_s=60"]
+    corners = ("fl", "fr", "rl", "rr")
+    figures, mark = bench_tables.exact_figures(load_config(None, base), "modal_skyhook", (0,), "driver", corners)
+    sampled = exact_bus_sampled(load_config(None, [*base, "actuator.force_limit_n=null"]), 0, "modal_skyhook")["generator"]
+    expected = [sampled["seat_driver_wk_rms_m_s2"], *(max(sampled[f"{c}_{m}"] for c in corners)
+                                                    for m in ("rms_suspension_travel_m", "rms_tyre_load_ratio", "rms_force_n"))]
+    assert mark == "" and np.allclose(figures, expected, rtol=1e-12, atol=0.0)
 
 
 @pytest.mark.parametrize("switch", ["tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric",

@@ -27,9 +27,8 @@ against the quarter bus's 1.5, the NN's 18 s), each ISO row the seeds' mean. ``b
 2. ISO roads: every seat's Wk RMS beside the quarter bus's on the same road (the bus's left
    track is the quarter bus's road seed for seed, ``sim.roads.two_track``): how far the quarter
    bus's figure is from the worst seat, the best and the RMS over all seats;
-3. ISO roads: the exact stationary values of ``sim.analysis.stationary`` (the decoupled
-   controllers with a linear form) beside the seeds' mean and its 95 % interval;
-4. ISO roads, the same controllers: the quarter, half and full bus on the same road, exact.
+3. ISO roads: the 1 kHz loop's exact stationary values (``tables.has_exact_values``) beside the seeds' mean, 95 %;
+4. ISO roads, the same controllers: the quarter, half and full bus on the same road, exact (the 1 kHz loop).
 
 Each scenario's figures are those of the ``python -m sim.run`` command printed under the tables
 (the same episodes, the lean loops ``sim.run`` runs). Writes ``DIR/benchmark.md`` (default
@@ -255,6 +254,8 @@ class _BusPlan:
                     for v, scenarios in ((args.vehicle, BUS_SCENARIOS), ("quarter_bus", self.iso))
                     for s, c in _configs(args, v, scenarios, CONTROLLER_OVERRIDES[n]).items()}
         self.buses = {v: _models_configs(args, v, self.iso) for v in ("half_bus", "full_bus")}
+        self.buses_own = {(v, n): _models_configs(args, v, self.iso, CONTROLLER_OVERRIDES[n]) for n in args.ctrl
+                          if n in CONTROLLER_OVERRIDES for v in ("half_bus", "full_bus")}  # the three models' too
         self.corners = ()
         self.seat_rows, self.exact_rows, self.model_rows = [], [], []
         self._check()
@@ -263,9 +264,8 @@ class _BusPlan:
         """Every controller, road and size, before any work (one line, exit 2)."""
         from sim import limits
         from sim.suite import preview
-        from sim.suite.episode import build_bus_controller
+        from sim.suite.episode import build_bus_controller, build_controller, check_controller_sections
         from sim.suite.roads import vehicle_road
-        from sim.suite.episode import build_controller, check_controller_sections
 
         args, configs = self.args, self.configs
         for scenario, config in configs.items():  # the roads' own checks first (one seed: they hold for all)
@@ -315,8 +315,8 @@ class _BusPlan:
         self.seat_rows.append((label, name, tables.mean_metrics(results), quarter_wk))
         if tables.has_exact_values(config, name):
             self.exact_rows.append([scenario.label, name, *tables.exact_cells(config, name, results, seeds)])
-            self.model_rows.append(tables.models_row(scenario.label, name, self.quarter_configs[scenario],
-                                                     *(self.buses[v][scenario] for v in ("half_bus", "full_bus"))))
+            self.model_rows.append(tables.models_row(scenario.label, name, self.config(scenario, name, "quarter_bus"), *(
+                self.buses_own.get((v, name), self.buses[v])[scenario] for v in ("half_bus", "full_bus"))))
         return failures
 
     def document(self, rows) -> list[str]:
@@ -369,13 +369,13 @@ def _configs(args, vehicle: str, scenarios, extra=()) -> dict:
             for s in scenarios}
 
 
-def _models_configs(args, vehicle: str, scenarios) -> dict:
-    """The configs of the three models' table: {scenario: config, or None where the user's config does not
-    make that vehicle (e.g. a centre of mass off the centre line, which the half bus cannot have)."""
+def _models_configs(args, vehicle: str, scenarios, extra=()) -> dict:
+    """The configs of the three models' table, with ``extra`` (a controller's overrides): {scenario: config, or None
+    where the user's config does not make that vehicle (e.g. a centre of mass off the centre line, on the half bus)}."""
     from sim.errors import ConfigError
 
     try:
-        return _configs(args, vehicle, scenarios)
+        return _configs(args, vehicle, scenarios, extra)
     except ConfigError:
         return dict.fromkeys(scenarios)
 

@@ -5,7 +5,7 @@ metrics, its corners and its seats (the quarter bus: one station "", no seats). 
 tables set the exact stationary values beside the seeds' mean and 95 % interval: the quarter
 bus's from ``sim.analysis.stationary``, the bus's from ``sim.analysis.stationary_sampled`` (both the
 1 kHz sampled loop the runs are), with each seat against the quarter bus's figure and the three models
-on the same road (the buses' seed-free values still the continuous loop's).
+on the same road (seed-free, the 1 kHz loop's too).
 """
 
 from __future__ import annotations
@@ -198,11 +198,19 @@ def bus_columns(corners) -> tuple[Column, ...]:
 
 
 def has_exact_values(config, name: str) -> bool:
-    """Whether ``sim.analysis.stationary`` computes ``name``: a decoupled controller with a linear form."""
+    """Whether the bus's exact values cover ``name``: it has a 1 kHz sampled form (``sim.analysis.stationary_sampled``:
+    the decoupled linear laws, preview_lqr with each wheel's own scan, full_lqr, full_mpc's unconstrained form,
+    modal and roll skyhook) or, decoupled, a continuous one (``sim.analysis.stationary``)."""
     from controllers.coupled import is_coupled
-    from sim.analysis.stationary import linear_controller
     from sim.analysis.frequency import NotLinearError
+    from sim.analysis.stationary import linear_controller
+    from sim.analysis.stationary_sampled import bus_plant, sampled_law
 
+    try:
+        sampled_law(config, name, bus_plant(config)[0].vehicle)
+        return True
+    except NotLinearError:
+        pass
     if is_coupled(name):
         return False
     try:
@@ -243,25 +251,28 @@ EXACT_COLUMNS = (  # (title, the figure of a run's or the exact metrics at the w
 CONTINUOUS = " (continuous)"  # marks the continuous loop's value: the controller has no 1 kHz sampled form
 
 
-def exact_metrics(config, seed, name: str) -> tuple[dict, str]:
-    """(the exact stationary generator values of ``name`` on the bus of ``config`` and the road of ``seed``, keyed
-    as a run's metrics; "" or why they are not the 1 kHz loop's): the 1 kHz sampled loop the simulator runs
-    (``exact_bus_sampled``); where ``name`` has no sampled form, the continuous loop's (``sim.analysis.stationary``),
-    marked ``CONTINUOUS``; None and "1 kHz unstable" where the sampled loop is unstable."""
+def exact_metrics(config, seed, name: str, kind: str = "generator") -> tuple[dict, str]:
+    """(the exact stationary ``kind`` values ("generator": the road of ``seed``; "expected": over the right track's
+    phases) of ``name`` on the bus of ``config``, keyed as a run's metrics; "" or why they are not the 1 kHz loop's):
+    the 1 kHz sampled loop the simulator runs (``exact_bus_sampled``); where ``name`` has no sampled form, the
+    continuous loop's (``sim.analysis.stationary``), marked ``CONTINUOUS``; None and "1 kHz unstable" where the
+    sampled loop is unstable."""
     from sim.analysis.frequency import NotLinearError
     from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
     from sim.analysis.stationary_sampled import exact_bus_sampled
 
     try:
-        return exact_bus_sampled(config, seed, name)["generator"], ""
+        return exact_bus_sampled(config, seed, name)[kind], ""
     except NotLinearError:
         pass
     except ValueError as error:  # its 1 kHz loop is unstable: no stationary value, whatever the continuous one says
         if "unstable" not in str(error):
             raise
         return None, "1 kHz unstable"
-    metrics = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
-    metrics.update({f"{c}_{k}": v for c, values in exact_corner_rms(config, seed, name).items() for k, v in values.items()})
+    prefix = "" if kind == "generator" else "expected_"
+    metrics = {f"seat_{s}_wk_rms_m_s2": v[f"{prefix}wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
+    metrics.update({f"{c}_{k[len(prefix):]}": v for c, values in exact_corner_rms(config, seed, name).items()
+                    for k, v in values.items() if k.startswith(prefix) and (prefix or not k.startswith("expected_"))})
     return metrics, CONTINUOUS
 
 
@@ -310,7 +321,7 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
     header = ["scenario", "controller"]
     for title, *_ in EXACT_COLUMNS:
         header += [f"{title}: exact", "mean ± 95 %"]
-    return ["ISO roads, the decoupled controllers with a linear form: the exact stationary value of the "
+    return ["ISO roads, the controllers with a linear form: the exact stationary value of the "
             "linear bus on each seed's two-track road (sim.analysis.stationary_sampled: its lines, the rear wheels' "
             "delay, the right track's phases, the 1 kHz sampled loop, unlimited force; a value marked '(continuous)': "
             "the controller has no sampled form, the continuous loop's, sim.analysis.stationary), averaged over the "
@@ -338,42 +349,51 @@ def _unlimited(config):
     return config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
 
 
+def expected_seats(config, name: str) -> tuple[dict[str, float] | None, str]:
+    """({seat: exact Wk RMS expected over the right track's phases} of ``name`` on the bus of ``config``, unlimited
+    force; ``exact_metrics``' mark): the 1 kHz sampled loop's, seed-free; (None, "1 kHz unstable") where it is."""
+    metrics, mark = exact_metrics(_unlimited(config), None, name, "expected")
+    return (None if metrics is None else {s.name: metrics[f"seat_{s.name}_wk_rms_m_s2"] for s in config.bus.seats}), mark
+
+
 def models_row(label: str, name: str, quarter_config, half_config, full_config) -> list[str]:
     """One road and controller: the exact Wk RMS of the quarter bus, the half bus's and the full bus's seats.
 
-    Seed-free: the quarter bus's value does not depend on the phases (``sim.analysis.stationary``, its
-    1 kHz sampled loop); the buses' are the expected values over the right track's phases
-    (``sim.analysis.stationary``'s ``expected_wk_rms_m_s2``; the controller continuous). All unlimited force.
+    Seed-free, unlimited force, the 1 kHz sampled loop the runs are: the quarter bus's value does not depend on
+    the phases (``sim.analysis.stationary``); the buses' are the expected values over the right track's phases
+    (``exact_metrics``' "expected": ``exact_bus_sampled``, or the continuous loop's marked ``CONTINUOUS``). A
+    whole-vehicle controller has no quarter bus ("-"): on one station it is a decoupled law of its own row.
     """
+    from controllers.coupled import is_coupled
     from sim.analysis import stationary
-    from sim.analysis.stationary import exact_seat_rms
 
     note = not_linear(quarter_config, name)
     if note:
         return [label, name, note, *[""] * 8]
-    quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
-    cells, worst = [label, name, f"{quarter_wk:.3f}"], {}
+    quarter_wk = None if is_coupled(name) else \
+        stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
+    cells, worst = [label, name, "-" if quarter_wk is None else f"{quarter_wk:.3f}"], {}
+    versus = lambda top: "-" if quarter_wk is None else _percent(quarter_wk, top)  # noqa: E731
     for vehicle, config in (("half", half_config), ("full", full_config)):
-        seats = {} if config is None else {
-            s: v["expected_wk_rms_m_s2"] for s, v in exact_seat_rms(_unlimited(config), None, name).items()}
+        seats, mark = ({}, "") if config is None else expected_seats(config, name)
         if not seats:
-            cells += ["-", "-", "-"] + (["-", "-"] if vehicle == "full" else [])
+            cells += [mark or "-", *["" if mark else "-"] * (2 if vehicle == "half" else 4)]
             continue
         worst[vehicle] = top = max(seats.values())
         everyone = math.sqrt(sum(v * v for v in seats.values()) / len(seats))
         cells += [f"{' = '.join(worst_seats({f'seat_{k}_wk_rms_m_s2': v for k, v in seats.items()}, list(seats)))} "
-                  f"{top:.3f}", f"{everyone:.3f}", _percent(quarter_wk, top)]
+                  f"{top:.3f}{mark}", f"{everyone:.3f}", versus(top)]
         if vehicle == "full":
-            cells += [_percent(quarter_wk, everyone), _percent(worst["half"], top) if "half" in worst else "-"]
+            cells += [versus(everyone), _percent(worst["half"], top) if "half" in worst else "-"]
     return cells
 
 
 def models_table(rows) -> list[str]:
     header = ["scenario", "controller", "quarter bus", "half bus: worst seat", "all seats", "quarter vs worst",
               "full bus: worst seat", "all seats", "quarter vs worst", "quarter vs all", "half vs full, worst"]
-    return ["ISO roads, the three models on the same road, exact (seed-free): the quarter bus's Wk RMS "
-            "(sim.analysis.stationary), the half bus's and the full bus's seats (sim.analysis.stationary, "
-            "expected over the right track's phases), m/s2; 'all seats': the RMS over the seats; "
-            "'vs': one / the other - 1 (negative: the first understates the vibration).", "", *pipe_table(header, rows, 2)]
-
-
+    return ["ISO roads, the three models on the same road, exact (seed-free, the 1 kHz sampled loop, unlimited "
+            "force): the quarter bus's Wk RMS (sim.analysis.stationary), the half bus's and the full bus's seats "
+            "(sim.analysis.stationary_sampled, expected over the right track's phases; a value marked '(continuous)': "
+            "the continuous loop's, sim.analysis.stationary), m/s2; 'all seats': the RMS over the seats; "
+            "'vs': one / the other - 1 (negative: the first understates the vibration); '-' under the quarter bus: "
+            "a whole-vehicle controller (on one station a decoupled law of its own row).", "", *pipe_table(header, rows, 2)]
