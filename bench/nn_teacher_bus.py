@@ -1,9 +1,11 @@
-"""The network taught by a comfort teacher on the half and full bus (issue 24), with seeds: ``python bench/nn_teacher_bus.py``.
+"""The network taught by skyhook, the LQR or the P controller on the half and full bus (issue 24), with seeds.
+
+``python bench/nn_teacher_bus.py``: the comfort teachers (skyhook, LQR) by default, ``--teacher p`` the shipped one's.
 
 Every trained row is ``python -m sim.train --vehicle V --ctrl nn --iterations 50000 --seed k --set
 controllers.nn.teacher=T --set controllers.nn.init_seed=k`` (k = 0..4: the training roads and the initial
 weights): feedback-error learning on line, as the shipped P-taught bus network is trained, with skyhook (``T =
-skyhook``: the feedback force beside the network and its error -c_sky Y1', c_sky 18 400 N s/m) or the LQR
+skyhook``: the feedback force beside the network and its error -c_sky Y1', the config's controllers.nn.c_sky) or the LQR
 (``lqr``: -K x of controllers.lqr's default design) in the P controller's place; the one network at every corner
 (each corner's copy learns on its own signals, the next episode starts from their mean). It is then run as the
 quarter bus's variant is (``bench/nn_variants.py``): beside its teacher, learning on line. Beside them, one run
@@ -39,10 +41,16 @@ from nn_comfort_bus import BASELINES, VEHICLES, evaluate, print_road_tables, tra
 TEACHERS = ("p", "skyhook", "lqr")
 DEFAULT_TEACHERS = ("skyhook", "lqr")  # the comfort teachers; ``p``: the shipped bus network's own training, seeded
 ITERATIONS = 50_000  # Table 2's N, the shipped bus network's
-C_SKY = 18_400.0  # N s/m: controllers.skyhook's, the teacher's c_sky
 # skyhook at these multiples of c_sky: the teacher stiffened towards "hold the body still", which FEL drives the
 # network to (docs/nn.md); chosen after a scan of 1.5 to 100, both shown, to compare at the network's force
 HIGH_GAINS = (10, 100)
+
+
+def skyhook_c_sky() -> float:
+    """N s/m: the config's controllers.skyhook.c_sky, the skyhook the stiff rows multiply (``evaluate`` runs it)."""
+    from sim.config import load_config
+
+    return float(load_config(None).controllers["skyhook"]["c_sky"])
 
 
 def training_argv(vehicle: str, teacher: str, seed: int, iterations: int, out: pathlib.Path) -> list[str]:
@@ -96,8 +104,9 @@ def main(argv=None) -> int:
                 rows.append((f"nn, FEL, {teacher} teacher, {args.iterations:,} steps, learning on line", args.seeds,
                              runs))
             rows += [(label, 1, [evaluate(vehicle, [], name)]) for label, name in BASELINES]
-            rows += [(f"skyhook, c_sky x {g} ({g * C_SKY:,.0f} N s/m)", 1,
-                      [evaluate(vehicle, [f"controllers.skyhook.c_sky={g * C_SKY!r}"], "skyhook")]) for g in HIGH_GAINS]
+            c_sky = skyhook_c_sky()
+            rows += [(f"skyhook, c_sky x {g} ({g * c_sky:,.0f} N s/m)", 1,
+                      [evaluate(vehicle, [f"controllers.skyhook.c_sky={g * c_sky!r}"], "skyhook")]) for g in HIGH_GAINS]
             tables[vehicle] = rows
     for vehicle, rows in tables.items():
         by = "the P controller" if teachers == ["p"] else "its teacher" if "p" in teachers else "a comfort teacher"

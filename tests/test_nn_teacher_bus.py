@@ -25,6 +25,17 @@ def test_a_short_run_trains_with_the_teacher_and_prints_the_tables_alone(tmp_pat
     assert out.count("| nn, FEL, skyhook teacher, 2,000 steps, learning on line | 1 |") == 2
     assert out.count("| skyhook | 1 |") == 2 and out.count("| lqr (every corner) | 1 |") == 2
     assert "trained 2000 iterations" not in out  # the training's line goes to stderr
+    assert out.count("| skyhook, c_sky x 10 (184,000 N s/m) | 1 |") == 2  # the config's c_sky, 18 400, times 10
+
+
+def test_the_stiff_rows_multiply_the_configs_skyhook_gain(monkeypatch):
+    from controllers.skyhook import SkyhookParams
+    from sim import config as sim_config
+
+    assert nn_teacher_bus.skyhook_c_sky() == SkyhookParams().c_sky == 18_400.0
+    real = sim_config.load_config
+    monkeypatch.setattr(sim_config, "load_config", lambda path, overrides=(): real(path, ["controllers.skyhook.c_sky=9000"]))
+    assert nn_teacher_bus.skyhook_c_sky() == 9000.0  # read from the config, not written in the bench
 
 
 @pytest.mark.parametrize("argv", [["--seeds", "0"], ["--iterations", "0"], ["--teacher", "pid"],
