@@ -33,7 +33,7 @@ import pathlib
 import sys
 
 from sim import cli
-from sim.analysis.report import ANALYSIS_ROADS, pipe_table
+from sim.analysis.report import ANALYSIS_ROADS, pipe_table, road_tables
 
 PROG = "python -m sim.analysis.bus_objectives"
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -89,26 +89,29 @@ def main(argv=None) -> int:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", choices=VEHICLES, action="append",
                         help="half_bus or full_bus (repeatable; default both)")
-    parser.add_argument("--road", choices=(*(r for _, r, _ in ANALYSIS_ROADS), "all"), default="all",
-                        help="which road (default all)")
     parser.add_argument("--folder", type=pathlib.Path,
                         help="bench/nn_comfort_bus.py's --folder: add its no-P seeds' rows")
-    return cli.run_entry_point(PROG, parser, argv, body)
+    return road_tables(parser, argv, vehicles, table, seed_files, seed_table)
 
 
-def body(args) -> int:
+def vehicles(args) -> list[str]:
+    return list(dict.fromkeys(args.vehicle or VEHICLES))
+
+
+def seed_files(args) -> tuple[pathlib.Path | None, dict]:
+    """(--folder, each vehicle's seed files there): every file checked before any run, so that bad input is one
+    line and nothing printed (``sim.analysis.bus_seed_rows.seed_files``)."""
     from sim.analysis import bus_seed_rows
 
-    vehicles = list(dict.fromkeys(args.vehicle or VEHICLES))
-    roads = [r for r in ANALYSIS_ROADS if args.road in ("all", r[1])]
-    # every seed file checked before any run: bad input is one line and nothing printed
-    seeds = {v: bus_seed_rows.seed_files(args.folder, v) for v in vehicles} if args.folder is not None else {}
-    for vehicle in vehicles:
-        for label, road, overrides in roads:
-            print(table(vehicle, label, road, overrides) + "\n", flush=True)
-        if vehicle in seeds:
-            print(bus_seed_rows.table(vehicle, args.folder, seeds[vehicle], roads) + "\n", flush=True)
-    return 0
+    return args.folder, ({} if args.folder is None else {v: bus_seed_rows.seed_files(args.folder, v) for v in vehicles(args)})
+
+
+def seed_table(vehicle: str, roads, found) -> str | None:
+    """The no-P seeds' rows of ``vehicle`` after its tables (``sim.analysis.bus_seed_rows.table``), or None."""
+    from sim.analysis import bus_seed_rows
+
+    folder, files = found
+    return bus_seed_rows.table(vehicle, folder, files[vehicle], roads) if vehicle in files else None
 
 
 if __name__ == "__main__":

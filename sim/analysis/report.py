@@ -133,17 +133,27 @@ def pipe_table(header, rows, text_columns: int = 1) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "|".join(rule) + "|", *("| " + " | ".join(r) + " |" for r in rows)]
 
 
-def road_tables(parser, argv, vehicles_of, table) -> int:
+def road_tables(parser, argv, vehicles_of, table, check=None, after=None) -> int:
     """The ``main`` of an analysis command of one table per vehicle and road: adds ``--road`` (one of
-    ``ANALYSIS_ROADS``, or all) to ``parser``, parses ``argv`` (bad input: one line, exit code 2) and prints
-    ``table(vehicle, label, task, overrides)`` for each vehicle of ``vehicles_of(args)`` and each road chosen."""
+    ``ANALYSIS_ROADS``, or all) to ``parser`` and runs, as ``sim.cli.run_entry_point`` (bad input, a ``UserError``
+    anywhere: one line, exit code 2), ``table(vehicle, label, task, overrides)`` for each vehicle of
+    ``vehicles_of(args)`` and each road chosen, printed. ``check(args)``: run before the first table, so that what
+    it refuses prints nothing; ``after(vehicle, roads, checked)``, with the chosen ``ANALYSIS_ROADS`` rows and
+    ``check``'s value: a text printed after each vehicle's tables, or None."""
+    from sim import cli
+
     parser.add_argument("--road", choices=(*(r for _, r, _ in ANALYSIS_ROADS), "all"), default="all",
                         help="which road (default all)")
-    args, code = parser.parse_or_exit_code(argv)
-    if args is None:
-        return code
-    for vehicle in vehicles_of(args):
-        for label, road, overrides in ANALYSIS_ROADS:
-            if args.road in ("all", road):
+
+    def body(args) -> int:
+        checked = None if check is None else check(args)
+        roads = [r for r in ANALYSIS_ROADS if args.road in ("all", r[1])]
+        for vehicle in vehicles_of(args):
+            for label, road, overrides in roads:
                 print(table(vehicle, label, road, overrides) + "\n", flush=True)
-    return 0
+            text = None if after is None else after(vehicle, roads, checked)
+            if text is not None:
+                print(text + "\n", flush=True)
+        return 0
+
+    return cli.run_entry_point(parser.prog, parser, argv, body)
