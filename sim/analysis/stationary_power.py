@@ -5,7 +5,7 @@ lines k / L), for the cross term of two outputs instead of one output's mean squ
 The metric is mean(|F_c (Y1_c' - Y2_c')|) (``sim.analysis.comfort``). On a stationary Gaussian road the
 force F_c and the suspension velocity v_c are jointly Gaussian with zero mean, so the mean is
 E|F v| = (2/pi) sigma_F sigma_v (sqrt(1 - r^2) + r arcsin r), r = E[F v] / (sigma_F sigma_v)
-(``sim.design.exact.gaussian_mean_abs_product``). On one line of amplitude a the two outputs' responses
+(``sim.design.exact.mean_power``). On one line of amplitude a the two outputs' responses
 to the left and the right track are h_L, h_R (the front corner's road, the rear one's delayed), the
 right track's phase delta from the left's, so
 
@@ -18,8 +18,6 @@ coherence model's mean over the phases). The mean square of one output (i = k) i
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -48,7 +46,7 @@ def exact_corner_power(config, seed: int | None = None, controller: str = "passi
     """{corner: {"mean_actuator_power_w": the generator's value, "expected_mean_actuator_power_w"}} of a linear
     ``controller`` (unlimited force) on ``config``'s bus and ISO road (module text; arguments as
     ``sim.analysis.stationary.exact_corner_rms``)."""
-    from sim.design.exact import gaussian_mean_abs_product
+    from sim.design.exact import mean_power
 
     params, force_rows, lines, h = two_track_setup(config, seed, controller)
     eq = reference.equations(from_bus(params))
@@ -58,11 +56,8 @@ def exact_corner_power(config, seed: int | None = None, controller: str = "passi
     for i, corner in enumerate(corners):
         velocity = jw[:, None] * (np.einsum("j,fjc->fc", eq.body_point(i), h) - h[:, nb + i, :])  # Y1_c' - Y2_c'
         force = np.einsum("fj,fjc->fc", force_rows[:, i, :], h)
-        values = {}
-        for k, key in enumerate(("mean_actuator_power_w", "expected_mean_actuator_power_w")):
-            sigma_f = math.sqrt(max(float(np.sum(two_track_cross(force, force, corners, lines)[k])), 0.0))
-            sigma_v = math.sqrt(max(float(np.sum(two_track_cross(velocity, velocity, corners, lines)[k])), 0.0))
-            values[key] = gaussian_mean_abs_product(sigma_f, sigma_v,
-                                                    float(np.sum(two_track_cross(force, velocity, corners, lines)[k])))
-        out[corner] = values
+        moments = [[float(np.sum(m)) for m in two_track_cross(i, k, corners, lines)]
+                   for i, k in ((force, force), (velocity, velocity), (force, velocity))]  # each (generator, expected)
+        out[corner] = {key: mean_power(*(m[kind] for m in moments))
+                       for kind, key in enumerate(("mean_actuator_power_w", "expected_mean_actuator_power_w"))}
     return out

@@ -93,18 +93,22 @@ def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: d
             scale = 1.0 / static_load_n[station.name] if metric == "rms_tyre_load_ratio" else 1.0
             for kind, value in zip(squares, cross(pair(column(base)), pair(column(base)), scale)):
                 squares[kind][prefix + metric] = value
-        force = pair(column("force"))
-        velocity = tuple(1j * lines.omega * h for h in pair(column("suspension_travel")))
-        for kind, f2, v2, fv in zip(powers, cross(force, force), cross(velocity, velocity), cross(force, velocity)):
-            powers[kind][prefix + POWER] = _gaussian_power(f2, v2, fv)
+        for kind, value in zip(powers, corner_power(cross, pair(column("force")), pair(column("suspension_travel")),
+                                                    lines.omega)):
+            powers[kind][prefix + POWER] = value
     return {kind: {**{key: math.sqrt(max(value, 0.0)) for key, value in squares[kind].items()}, **powers[kind]}
             for kind in squares}
 
 
-def _gaussian_power(force_square: float, velocity_square: float, cross: float) -> float:
-    from sim.design.exact import gaussian_mean_abs_product
+def corner_power(moment, force, travel, omega):
+    """A corner's mean actuator power E|F v| (``sim.design.exact.mean_power``), v's response jw times the travel's:
+    ``force``, ``travel`` its responses as (h_L, h_R) pairs, ``moment(i, k)`` E[y_i y_k] of two such outputs (a
+    number, or a tuple of them: then a power each). ``line_values``' and ``sim.design.bus_sampled``'s."""
+    from sim.design.exact import mean_power
 
-    return gaussian_mean_abs_product(math.sqrt(max(force_square, 0.0)), math.sqrt(max(velocity_square, 0.0)), cross)
+    velocity = tuple(1j * omega * h for h in travel)
+    moments = (moment(force, force), moment(velocity, velocity), moment(force, velocity))
+    return tuple(map(mean_power, *moments)) if isinstance(moments[0], tuple) else mean_power(*moments)
 
 
 def bus_plant(config, vehicle: str | None = None):

@@ -163,15 +163,14 @@ class BusContext:
 
     def corner_powers(self, a, b, power_rows, road: ex.Road) -> list[float]:
         """Each corner's mean(|F (Y1' - Y2')|): E|F v| of the jointly Gaussian force and suspension velocity
-        (``ex.gaussian_mean_abs_product``) from their variances and covariance on the two-track ``road``."""
+        (``ex.mean_power``) from their variances and covariance on the two-track ``road``."""
         m = len(self.plant.vehicle.stations)
         left, right, grid = self.track_responses(a, b, power_rows, road)
         powers = []
         for i in range(m):
             moments = [simpson(_cross_density(left, right, grid.rho, j, k) * grid.weight, x=np.log(grid.n))
                        for j, k in ((i, i), (m + i, m + i), (i, m + i))]
-            powers.append(ex.gaussian_mean_abs_product(math.sqrt(max(moments[0], 0.0)),
-                                                       math.sqrt(max(moments[1], 0.0)), float(moments[2])))
+            powers.append(ex.mean_power(moments[0], moments[1], float(moments[2])))
         return powers
 
     def _rows(self, plant, c, d, force_c, force_d, objectives):

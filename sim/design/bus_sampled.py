@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import simpson
 
 from sim.analysis import frequency as fr
-from sim.analysis.stationary_sampled import track_responses
+from sim.analysis.stationary_sampled import corner_power, track_responses
 from sim.design import exact as ex
 
 
@@ -73,8 +73,8 @@ def road_values(context, plant, law, roads, objectives, ahead=None) -> list[dict
                 weight = wk2 if objective == "wk_rms_body_acc_m_s2" else 1.0
                 squares = [moment(pair(f"seat_{seat}_acc"), pair(f"seat_{seat}_acc"), weight) for seat in context.seats]
             elif objective == ex.POWER:
-                values[objective] = sum(_power(moment, pair(column("force", s)), pair(column("suspension_travel", s)),
-                                               grid.omega) for s in stations)
+                values[objective] = sum(corner_power(moment, pair(column("force", s)),
+                                                     pair(column("suspension_travel", s)), grid.omega) for s in stations)
                 continue
             else:
                 squares = [moment(pair(column(CORNER_OUTPUTS[objective], s)), pair(column(CORNER_OUTPUTS[objective], s)))
@@ -84,9 +84,3 @@ def road_values(context, plant, law, roads, objectives, ahead=None) -> list[dict
         out.append(values)
     return out
 
-
-def _power(moment, force, travel, omega) -> float:
-    """One corner's E|F v|: v's response jw times the travel's (``sim.analysis.stationary_sampled``)."""
-    velocity = tuple(1j * omega * h for h in travel)
-    return ex.gaussian_mean_abs_product(np.sqrt(max(moment(force, force), 0.0)),
-                                        np.sqrt(max(moment(velocity, velocity), 0.0)), moment(force, velocity))

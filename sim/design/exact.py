@@ -256,6 +256,12 @@ def gaussian_mean_abs_product(sigma_x: float, sigma_y: float, covariance: float)
     return 2.0 / math.pi * sigma_x * sigma_y * (math.sqrt(1.0 - r * r) + r * math.asin(r))
 
 
+def mean_power(force_square: float, velocity_square: float, cross: float) -> float:
+    """Mean actuator power E|F v| of the zero-mean jointly Gaussian force F and suspension velocity v from E[F^2],
+    E[v^2] and E[F v] (``gaussian_mean_abs_product``; a mean square rounded below 0 is 0): every exact route's."""
+    return gaussian_mean_abs_product(math.sqrt(max(force_square, 0.0)), math.sqrt(max(velocity_square, 0.0)), cross)
+
+
 def loop_objectives(objectives) -> tuple[str, ...]:
     """The loop's rows for ``objectives``: the power's needs the force's row too."""
     objectives = tuple(objectives)
