@@ -146,6 +146,9 @@ def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
 
     config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5"])
     assert bench_tables.exact_figures(config, "pi", (0,), "driver", ("fl",)) == (None, "1 kHz unstable")
+    assert bench_tables.expected_seats(config, "pi") == (None, "1 kHz unstable")  # the three models' table too
+    quarter = load_config(None, ["simulation.duration_s=5"])
+    assert bench_tables.models_row("r", "pi", quarter, None, config)[3:] == ["-"] * 3 + ["1 kHz unstable"] + [""] * 4
 
     def no_form(*args):
         raise frequency.NotLinearError("no sampled form")
@@ -155,6 +158,10 @@ def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
     assert mark == bench_tables.CONTINUOUS == " (continuous)"
     unlimited = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5", "actuator.force_limit_n=null"])
     assert figures[0] == exact_seat_rms(unlimited, 0, "skyhook")["driver"]["wk_rms_m_s2"]
+    seats, mark = bench_tables.expected_seats(config, "skyhook")
+    assert mark == bench_tables.CONTINUOUS and seats == {
+        s: v["expected_wk_rms_m_s2"] for s, v in exact_seat_rms(unlimited, None, "skyhook").items()}
+    assert bench_tables.models_row("r", "skyhook", quarter, None, config)[6].endswith(" (continuous)")
 
 
 @pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
