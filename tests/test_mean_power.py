@@ -1,4 +1,5 @@
-"""The exact mean actuator power E|F v|: one helper (sim.design.exact.mean_power) behind every exact route (issue 22)."""
+"""The exact mean actuator power E|F v|: one helper (sim.design.exact.mean_power) behind the bus's four exact routes
+(issue 22)."""
 
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ def test_a_corner_power_is_one_value_per_kind_of_moment():
     assert corner_power(lambda i, k: (one(i, k), 4.0 * one(i, k)), force, travel, omega) == (single, 4.0 * single)
 
 
-def test_every_exact_route_takes_the_power_from_the_one_helper(monkeypatch):
+def test_every_bus_route_takes_the_power_from_the_one_helper(monkeypatch):
     """The bus's sampled lines, its continuous lines (stationary_power) and the design's band integral (continuous
     and sampled) all go through ``mean_power``: with it replaced, each gives the replacement's value."""
     from sim.analysis.stationary_power import exact_corner_power
