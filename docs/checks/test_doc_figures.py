@@ -130,6 +130,7 @@ _INVARIANT = "python -m sim.design.invariant"
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
+_START_TRANSIENT = "python bench/start_transient.py --set controllers.skyhook.c_sky=1000000"  # ~10 s: 3 full-bus runs
 _BUDGETS_FULL_SAMPLED_SKYHOOK = "python -m sim.design.budgets --vehicle full_bus --sampled --families skyhook"  # ~10 s
 _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CPU: 4 569 designs x 3 speeds
 _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
@@ -186,6 +187,7 @@ SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
+SLOW |= {_START_TRANSIENT}  # ~10 s of CPU: three 60-s full-bus runs beside their synthesised steady states
 SLOW |= {_COMFORT}  # ~11 min of CPU on two processes: 14 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
 # 2b046e1 stopped nn_comfort's bench at 900 s, its last rows unprinted, while another job held one of the two cores
@@ -258,6 +260,11 @@ FIGURES = (
            r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
     Figure("docs/design.md", "grid best at passive travel (3 x 60 s): 25 of 32", "25", _BUDGETS_FULL_SIMULATE,
            r"grid best at passive travel \(3 x 60 s\): (\d+) of 32 simulated values hold"),
+    # docs/design.md: the verification's start, measured (issue 22)
+    Figure("docs/design.md", "(seed 0: -0.172 %, the rest", "-0.172", _START_TRANSIENT, r"^\| from 0 s \| ([+-][\d.]+) /"),
+    Figure("docs/design.md", "from 2 s on it is the steady state to 0.001 %", "0.001", _START_TRANSIENT,
+           r"^\| from 2 s \| \+?(-?[\d.]+) /"),
+    Figure("docs/design.md", "its lines to 3.8e-09 of its RMS", "3.8e-09", _START_TRANSIENT, r"largest gap / RMS ([\d.e+-]+)"),
     Figure("docs/design.md", "holds all 36 simulated values", "36", _DESIGN_ROBUST,
            r"MuJoCo verification: (\d+) of 36 simulated values hold"),
     Figure("docs/design.md", "MuJoCo verification: 66 of 72 simulated values hold the exact value", "66", _DESIGN,
