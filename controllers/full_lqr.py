@@ -47,6 +47,7 @@ F = -K_q pinv(G) (d, t) - K_v q'.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -152,6 +153,29 @@ def _gain_and_loop(bus: BusParameters | Vehicle, p: FullLQRParams) -> tuple[np.n
     return gain, a - b @ gain
 
 
+@functools.lru_cache(maxsize=16)
+def _cached_design(name: str, vehicle, params: FullLQRParams, roll_from_gyro: bool) -> tuple[np.ndarray, ...]:
+    """(K, position_map, position_gain, velocity_gain) of ``FullLQR``, once per vehicle and parameters in a
+    process (a Riccati solve, a pole check and a pseudo-inverse: ~10 ms on a busy machine, more than an
+    episode's control law); read-only, copied by each controller. A refused design raises each time."""
+    gain = checked_design(name, params, lambda: _gain_and_loop(vehicle, params))
+    *_, g = design(vehicle, params)
+    n = g.shape[1]
+    if roll_from_gyro:  # q = S (d, t, phi): phi given, the rest the least squares of (d, t) - G_phi phi
+        rest = [i for i in range(n) if i != 2]
+        solve = np.linalg.pinv(g[:, rest])
+        position_map = np.zeros((n, g.shape[0] + 1))
+        position_map[rest, :-1] = solve
+        position_map[rest, -1] = -solve @ g[:, 2]
+        position_map[2, -1] = 1.0  # q from (d, t_hat, phi)
+    else:
+        position_map = np.linalg.pinv(g)  # q from (d, t_hat)
+    matrices = (gain, position_map, gain[:, :n] @ position_map, gain[:, n:])
+    for matrix in matrices:
+        matrix.flags.writeable = False
+    return matrices
+
+
 class FullLQR(WholeVehicleController):
     """F = -K x_hat, clipped per corner to the force limit; x_hat of the module text.
 
@@ -166,23 +190,10 @@ class FullLQR(WholeVehicleController):
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
-        vehicle = self.vehicle
-        self.gain = checked_design(self.name, params, lambda: _gain_and_loop(vehicle, params))
-        *_, g = design(vehicle, params)
-        n = g.shape[1]
         self.roll_from_gyro = self.full and params.roll_angle == "gyro"
-        if self.roll_from_gyro:  # q = S (d, t, phi): phi given, the rest the least squares of (d, t) - G_phi phi
-            rest = [i for i in range(n) if i != 2]
-            solve = np.linalg.pinv(g[:, rest])
-            select = np.zeros((n, g.shape[0] + 1))
-            select[rest, :-1] = solve
-            select[rest, -1] = -solve @ g[:, 2]
-            select[2, -1] = 1.0
-            self.position_map = select  # q from (d, t_hat, phi)
-        else:
-            self.position_map = np.linalg.pinv(g)  # q from (d, t_hat)
-        self.position_gain = self.gain[:, :n] @ self.position_map
-        self.velocity_gain = self.gain[:, n:]
+        self.gain, self.position_map, self.position_gain, self.velocity_gain = (
+            m.copy() for m in _cached_design(self.name, self.vehicle, params, self.roll_from_gyro))
+        vehicle = self.vehicle
         stations = vehicle.stations
         self._m2, self._k1, self._c1, self._k2, self._c2 = (np.array([getattr(s, k) for s in stations])
                                                             for k in ("m2", "k1", "c1", "k2", "c2"))

@@ -30,6 +30,21 @@ def _design(kind: str, params: RobustParams, name: str) -> Synthesis:
     return synthesise(kind, params, name)
 
 
+@functools.lru_cache(maxsize=16)
+def _discrete(kind: str, params: RobustParams, period_s: float) -> tuple[np.ndarray, ...]:
+    """(A_d, B_d, C_d, D_d) of the module text, once per design and period in a process (a few small
+    solves, ~10 ms on a busy machine: more than an episode's control law); read-only, copied by each controller."""
+    from scipy import signal
+
+    s = _design(kind, params, kind)
+    a_d, b_d, c_d, d_d, _ = signal.cont2discrete((s.a, s.b, s.c.reshape(1, -1), s.d.reshape(1, -1)), period_s,
+                                                 method="bilinear")
+    matrices = (a_d, b_d, c_d.ravel(), d_d.ravel())
+    for matrix in matrices:
+        matrix.flags.writeable = False
+    return matrices
+
+
 class RobustController(Controller):
     """The synthesised controller of the module text. Vectorised over buses."""
 
@@ -39,13 +54,8 @@ class RobustController(Controller):
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        from scipy import signal
-
         self.synthesis = _design(self.kind, params, self.kind)
-        s = self.synthesis
-        a_d, b_d, c_d, d_d, _ = signal.cont2discrete((s.a, s.b, s.c.reshape(1, -1), s.d.reshape(1, -1)),
-                                                     self.control_period_s, method="bilinear")
-        self._a, self._b, self._c, self._d = a_d, b_d, c_d.ravel(), d_d.ravel()
+        self._a, self._b, self._c, self._d = (m.copy() for m in _discrete(self.kind, params, self.control_period_s))
         self._feedthrough = force_feedthrough(params)
         self.reset()
 

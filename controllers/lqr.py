@@ -41,6 +41,7 @@ tyre's own time constant (30 ms) and does not depend on the actuator.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -149,6 +150,55 @@ def _gain_and_loop(p: LQRParams) -> tuple[np.ndarray, np.ndarray]:
     return gain, a - np.outer(b, gain)
 
 
+@functools.lru_cache(maxsize=32)
+def cached_design(name: str, params, solve) -> np.ndarray:
+    """``checked_design(name, params, lambda: solve(params))``, once per (name, parameters, design) in a
+    process (a read-only gain: copy it): a Riccati solve and a pole check cost ~10 ms on a busy machine,
+    more than a whole episode's control law. A refused design is not cached (it raises each time)."""
+    gain = checked_design(name, params, lambda: solve(params))
+    gain.flags.writeable = False
+    return gain
+
+
+# Up to this many buses (a bus's corners), the LQR runs on Python floats (``LQR.feedback_floats``).
+_FLOAT_PATH_MAX = 8
+# What the state estimate reads, in ``float_inputs``' order.
+_ESTIMATOR_INPUTS = ("suspension_deflection", "body_velocity", "body_acceleration", "wheel_acceleration",
+                     "wheel_velocity")
+
+
+def float_inputs(observation, keys) -> tuple[list, bool] | None:
+    """([each key's values as a list of Python floats], one bus) when every value is one float64 (a 0-d
+    array, np.float64 or float) or every one an array of the same shape (n,), n <= ``_FLOAT_PATH_MAX``;
+    else None (numpy's path: other shapes, dtypes, broadcasting)."""
+    lists, shape = [], None
+    for key in keys:
+        value = observation[key]
+        kind = type(value)
+        if kind is np.ndarray and value.dtype.char == "d" and value.ndim <= 1 and value.size <= _FLOAT_PATH_MAX:
+            items = value.tolist()
+            value_shape = value.shape
+        elif kind is float or kind is np.float64:
+            items, value_shape = float(value), ()
+        else:
+            return None
+        if shape is None:
+            shape = value_shape
+        elif value_shape != shape:
+            return None
+        lists.append([items] if value_shape == () else items)
+    return lists, shape == ()
+
+
+def _floats_of(value, n: int) -> list:
+    """A state kept as a number (one bus) or an array, as ``n`` Python floats."""
+    if type(value) is float:
+        return [value] * n
+    if type(value) is np.ndarray and value.shape == (n,):
+        return value.tolist()
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,)).tolist()
+
+
 @register("lqr")
 class LQR(Controller):
     """F = -K (x1, x2, x3_hat, x4), clipped to the force limit; see the module text.
@@ -162,7 +212,7 @@ class LQR(Controller):
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        self.gain = checked_design(self.design_name, params, lambda: _gain_and_loop(params))
+        self.gain = cached_design(self.design_name, params, _gain_and_loop).copy()
         rate = params.k2 / params.c2
         self._decay = math.exp(-rate * control_period_s)
         self.reset()
@@ -172,13 +222,49 @@ class LQR(Controller):
         self.tyre_deflection_estimate = 0.0
 
     def __call__(self, observation):
+        if type(self).state_estimate is LQR.state_estimate:  # a subclass's own estimate keeps the numpy path
+            inputs = float_inputs(observation, _ESTIMATOR_INPUTS)
+            if inputs is not None:
+                return self.feedback_floats(*inputs)
         x1, x2, x3, x4 = self.state_estimate(observation)
         k1, k2, k3, k4 = self.gain
         force = -(k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
         return self.clip(force[()])
 
+    def feedback_floats(self, values: list, one: bool):
+        """``__call__`` on ``float_inputs``' lists: the same operations in the same order on Python floats
+        (IEEE doubles, so the same numbers), for a fraction of the cost of some fifteen numpy calls."""
+        k1, k2, k3, k4 = self.gain.tolist()
+        forces = [-(k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
+                  for x1, x2, x3, x4 in zip(*self._estimate_floats(values, one))]
+        return self.clip(forces[0]) if one else self.clip(np.array(forces))
+
+    def _estimate_floats(self, values: list, one: bool) -> tuple[list, list, list, list]:
+        """``state_estimate``'s arithmetic per bus on ``float_inputs``' lists; the state kept as numbers for
+        one bus, arrays for several."""
+        p = self.params
+        deflections, body_velocities, body_accelerations, wheel_accelerations, wheel_velocities = values
+        m1, m2, k2, decay = p.m1, p.m2, p.k2, self._decay
+        tyre_forces = [m1 * body + m2 * wheel for body, wheel in zip(body_accelerations, wheel_accelerations)]
+        if self._tyre_force is None:
+            estimates = [-force / k2 for force in tyre_forces]
+        else:
+            n = len(tyre_forces)
+            previous, held = _floats_of(self._tyre_force, n), _floats_of(self.tyre_deflection_estimate, n)
+            estimates = [decay * estimate - (1.0 - decay) * (0.5 * (before + force)) / k2
+                         for estimate, before, force in zip(held, previous, tyre_forces)]
+        if one:
+            self._tyre_force, self.tyre_deflection_estimate = tyre_forces[0], estimates[0]
+        else:
+            self._tyre_force, self.tyre_deflection_estimate = np.array(tyre_forces), np.array(estimates)
+        return deflections, body_velocities, estimates, wheel_velocities
+
     def state_estimate(self, observation) -> tuple:
         """(x1, x2, x3_hat, x4) of the module text from ``observation``; advances the x3 estimator."""
+        inputs = float_inputs(observation, _ESTIMATOR_INPUTS)
+        if inputs is not None:
+            columns = self._estimate_floats(*inputs)
+            return tuple(column[0] for column in columns) if inputs[1] else tuple(np.array(c) for c in columns)
         p = self.params
         tyre_force = (p.m1 * np.asarray(observation["body_acceleration"], dtype=float)
                       + p.m2 * np.asarray(observation["wheel_acceleration"], dtype=float))

@@ -100,6 +100,14 @@ def sampled_gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np
     return k.ravel().copy(), ad - bd @ k
 
 
+@functools.lru_cache(maxsize=32)
+def _sampled_design(name: str, p: LQRParams, period_s: float) -> np.ndarray:
+    """The checked discrete gain, once per (name, parameters, period) in a process (read-only: copy it)."""
+    gain = checked_design(name, p, lambda: sampled_gain_and_loop(p, period_s), discrete=True)
+    gain.flags.writeable = False
+    return gain
+
+
 @register("preview_lqr")
 class PreviewLQR(LQR):
     """F = -K x_hat - sum_j Kf_j w_(k+j), clipped to the force limit; see the module text.
@@ -115,8 +123,7 @@ class PreviewLQR(LQR):
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(params, control_period_s),
-                                   discrete=True)
+        self.gain = _sampled_design(self.design_name, params, self.control_period_s).copy()
         self._preview = {}  # N -> Kf
 
     def linear_form(self, sampled: bool = False):
@@ -149,10 +156,11 @@ class PreviewLQR(LQR):
         return force.reshape(scan.shape[:-1])[()]
 
     def __call__(self, observation):
+        scan = observation.get("road_preview")
+        if scan is None:  # no sensor: the discrete LQR's feedback alone (the float path included)
+            return super().__call__(observation)
         x1, x2, x3, x4 = self.state_estimate(observation)
         k1, k2, k3, k4 = self.gain
         force = -(k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
-        scan = observation.get("road_preview")
-        if scan is not None:
-            force = force + self.feedforward(scan, observation.get("road_preview_age_s", 0.0))
+        force = force + self.feedforward(scan, observation.get("road_preview_age_s", 0.0))
         return self.clip(np.asarray(force)[()])
