@@ -106,6 +106,10 @@ def load_policy(path, observations, policy_format: str = POLICY_FORMAT, outputs:
     return network, data
 
 
+# Up to this many rows (buses or a bus's corners) a policy call runs on one thread (PolicyRunner.evaluate).
+_ONE_THREAD_ROWS = 16
+
+
 class PolicyRunner:
     """A policy file's network run as the Gymnasium environments run it (module text): ``forces(frame)`` on
     each policy period's frame (the observation's values in the file's order; one row per bus when batched)
@@ -142,13 +146,30 @@ class PolicyRunner:
             self._frames = np.repeat(frame[..., None, :], self.history, axis=-2)
         else:
             self._frames = np.concatenate([self._frames[..., 1:, :], frame[..., None, :]], axis=-2)
-        inputs = self._frames.reshape(*frame.shape[:-1], -1) / self.scales
-        with self._torch.no_grad():
-            output = self.network(self._torch.from_numpy(np.atleast_2d(inputs))).numpy()
+        inputs = np.atleast_2d(self._frames.reshape(*frame.shape[:-1], -1) / self.scales)
+        output = self.evaluate(self._torch.from_numpy(inputs))
         force = np.clip(output, -1.0, 1.0) * self.force_scale_n
         if not np.all(np.isfinite(force)):
             force = np.where(np.isfinite(force), force, math.nan)
         return force
+
+
+    def evaluate(self, inputs):
+        """The network on ``inputs`` (rows, size), without gradients. A few rows (a bus's corners) run on one
+        thread: torch's intra-op threads cost ~1.4 ms of CPU a call for 4 rows on a busy 2-core machine
+        (their wake-up and spin), 30 times the arithmetic, and give the same numbers for these sizes
+        (tests/test_rl_threads.py); the process's thread count is restored after."""
+        torch = self._torch
+        threads = torch.get_num_threads()
+        if 1 < len(inputs) <= _ONE_THREAD_ROWS and threads > 1:
+            torch.set_num_threads(1)
+            try:
+                with torch.no_grad():
+                    return self.network(inputs).numpy()
+            finally:
+                torch.set_num_threads(threads)
+        with torch.no_grad():
+            return self.network(inputs).numpy()
 
 
 @register("rl")
