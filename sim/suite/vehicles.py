@@ -6,6 +6,7 @@ one MjSpec builder, of ``vehicle_of``: the ``Vehicle`` every per-station name an
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 from models import builder
@@ -74,16 +75,31 @@ def compile_vehicle(config: Config, vehicle: str | None = None):
     become one ConfigError line naming the section of the values (``plant``, or ``bus``)."""
     vehicle = vehicle or config.run.vehicle
     simulation = config.simulation
-    try:
-        return builder.compile_model(vehicle_of(config, vehicle), simulation.timestep_s, simulation.integrator,
-                                     tyre_liftoff=config.nonlinear.tyre_liftoff,
-                                     bump_stops=nonlinear.bump_stops(config.nonlinear),
-                                     suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
-                                     semi_active=nonlinear.semi_active_damper(config.nonlinear))
-    except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
-        section = "plant" if vehicle == "quarter_bus" else "bus"
-        raise ConfigError(f"{config.source}: {section}: MuJoCo cannot compile the model with these "
-                          f"values: {' '.join(str(error).split())}") from None
+    arguments = (vehicle_of(config, vehicle), simulation.timestep_s, simulation.integrator)
+    add_ons = dict(tyre_liftoff=config.nonlinear.tyre_liftoff, bump_stops=nonlinear.bump_stops(config.nonlinear),
+                   suspension=nonlinear.suspension_nonlinearity(config.nonlinear),
+                   semi_active=nonlinear.semi_active_damper(config.nonlinear))
+    # Compiling costs ~5 ms, a copy ~0.2 ms: each model is compiled once per process and copied
+    # (mj_copyModel: the same model, every number), so that a caller that rewrites its model
+    # rewrites its own. Keyed on the reprs (every number exactly, -0.0 apart from 0.0).
+    key = repr((arguments, add_ons))
+    compiled = _COMPILED.get(key)
+    if compiled is None:
+        try:
+            compiled = builder.compile_model(*arguments, **add_ons)
+        except ValueError as error:  # MuJoCo refuses the values, e.g. a mass below its minimum
+            section = "plant" if vehicle == "quarter_bus" else "bus"
+            raise ConfigError(f"{config.source}: {section}: MuJoCo cannot compile the model with these "
+                              f"values: {' '.join(str(error).split())}") from None
+        if len(_COMPILED) >= _COMPILED_MAX:
+            _COMPILED.pop(next(iter(_COMPILED)))  # the oldest
+        _COMPILED[key] = compiled
+    return copy.copy(compiled)
+
+
+# compile_vehicle's models, by the repr of their arguments (a sweep's plants each their own), oldest first.
+_COMPILED: dict = {}
+_COMPILED_MAX = 16
 
 
 def compile_bus(config: Config, vehicle: str | None = None):
