@@ -46,9 +46,17 @@ class OneStation(Controller):
         self.coupled.reset()
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> float:
-        station = {key: np.reshape(np.asarray(observation[key], dtype=float), 1) for key in CORNER_SENSORS}
+        station = {key: _one_station(observation[key]) for key in CORNER_SENSORS}
         station["heave_velocity"] = station["body_velocity"][0]
         for key in PREVIEW_SENSORS:  # the road preview's scan, when the quarter bus has the sensor (full_mpc reads it)
             if key in observation:
                 station[key] = observation[key]
         return float(self.coupled(station)[0])
+
+
+def _one_station(value) -> np.ndarray:
+    """``value`` as an array of one station: a float64 array's view (the quarter bus's 0-d values: a
+    seventh of the cost of ``np.reshape(np.asarray(value, dtype=float), 1)``, the same number), else that."""
+    if type(value) is np.ndarray and value.dtype.char == "d":
+        return value.reshape(1)
+    return np.reshape(np.asarray(value, dtype=float), 1)
