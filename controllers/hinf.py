@@ -22,6 +22,7 @@ import functools
 import numpy as np
 
 from controllers.base import Controller
+from controllers.lqr import float_inputs
 from controllers.robust_design import MEASUREMENTS, RobustParams, Synthesis, force_feedthrough, synthesise
 
 
@@ -57,6 +58,7 @@ class RobustController(Controller):
         self.synthesis = _design(self.kind, params, self.kind)
         self._a, self._b, self._c, self._d = (m.copy() for m in _discrete(self.kind, params, self.control_period_s))
         self._feedthrough = force_feedthrough(params)
+        self._feedthrough_floats = self._feedthrough.tolist()
         self.reset()
 
     def reset(self) -> None:
@@ -64,6 +66,9 @@ class RobustController(Controller):
         self._force = 0.0  # F_(k-1), N
 
     def __call__(self, observation):
+        inputs = float_inputs(observation, MEASUREMENTS)
+        if inputs is not None and inputs[1] and (self._state is None or self._state.ndim == 1):
+            return self._call_one(*(values[0] for values in inputs[0]))
         y = [np.asarray(observation[key], dtype=float) for key in MEASUREMENTS]
         g = self._feedthrough
         y0 = np.array([y[0], y[1] - g[1] * self._force, y[2] - g[2] * self._force])
@@ -73,6 +78,18 @@ class RobustController(Controller):
         self._state = self._a @ self._state + self._b @ y0
         force = self.clip(force[()] if np.ndim(force) == 0 else force)
         self._force = force
+        return force
+
+    def _call_one(self, deflection: float, body_acceleration: float, wheel_acceleration: float) -> float:
+        """``__call__`` of one bus from its measurements as Python floats: y0 built from floats (the same
+        numbers), then the same four products on the same arrays (numpy's BLAS calls, so bit for bit)."""
+        g, previous = self._feedthrough_floats, self._force
+        y0 = np.array([deflection, body_acceleration - g[1] * previous, wheel_acceleration - g[2] * previous])
+        if self._state is None:
+            self._state = np.zeros(len(self._a))
+        force = self._c @ self._state + self._d @ y0
+        self._state = self._a @ self._state + self._b @ y0
+        self._force = force = self.clip(float(force))
         return force
 
     def linear_form(self, sampled: bool = False):
