@@ -146,6 +146,8 @@ class EpisodeLoop:
                 and self.preview is None:  # with a preview sensor, the whole observation (its draws in order)
             call, controller, observe_next = call_bus_controller, controller.corner_forces, self.corner_observation
             observation = {key: observation[key] for key in CORNER_SENSORS}
+        elif not self.realism and self.preview is None:  # observe would return the reading as it is
+            observe_next = self.read
         else:
             observe_next = self.observation
         step = self.step
