@@ -92,7 +92,7 @@ def compile_vehicle(config: Config, vehicle: str | None = None):
             raise ConfigError(f"{config.source}: {section}: MuJoCo cannot compile the model with these "
                               f"values: {' '.join(str(error).split())}") from None
         if len(_COMPILED) >= _COMPILED_MAX:
-            _COMPILED.pop(next(iter(_COMPILED)))  # the oldest
+            _COMPILED.pop(next(iter(_COMPILED)), None)  # the oldest
         _COMPILED[key] = compiled
     return copy.copy(compiled)
 
