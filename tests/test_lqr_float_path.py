@@ -65,31 +65,17 @@ def test_cached_designs_are_each_controllers_own():
     np.testing.assert_array_equal(H2(RobustParams(), 1e-3)._a, original)
 
 
-class _NumpyRobust(H2):
-    """The robust controllers' numpy law before the float path (module text of controllers/hinf.py)."""
-
-    def __call__(self, observation):
-        y = [np.asarray(observation[key], dtype=float) for key in ("suspension_deflection", "body_acceleration",
-                                                                  "wheel_acceleration")]
-        g = self._feedthrough
-        y0 = np.array([y[0], y[1] - g[1] * self._force, y[2] - g[2] * self._force])
-        if self._state is None:
-            self._state = np.zeros((len(self._a),) + y0.shape[1:])
-        force = self._c @ self._state + self._d @ y0
-        self._state = self._a @ self._state + self._b @ y0
-        force = self.clip(force[()] if np.ndim(force) == 0 else force)
-        self._force = force
-        return force
-
-
 @pytest.mark.parametrize("limit", [None, 2000.0])
 def test_robust_one_bus_path_is_the_numpy_law_bit_for_bit(limit):
-    fast, reference = H2(RobustParams(), 1e-3, limit), _NumpyRobust(RobustParams(), 1e-3, limit)
+    """One bus's float path against the numpy law it replaced (still the path of 0-d values it cannot
+    read as floats: here the same numbers as object arrays), 300 calls, force and state to the last bit."""
+    fast, reference = H2(RobustParams(), 1e-3, limit), H2(RobustParams(), 1e-3, limit)
     forces = []
     for values in _observations(300, 1, seed=2):
         observation = {key: np.array(v[0]) for key, v in zip(KEYS, values)}
         force = fast(observation)
-        assert type(force) is float and force == reference(observation)
+        assert type(force) is float
+        assert force == reference({key: np.array(v[0], dtype=object) for key, v in zip(KEYS, values)})
         forces.append(force)
     np.testing.assert_array_equal(fast._state, reference._state)
     if limit is not None:
