@@ -99,3 +99,19 @@ def test_a_plugin_controller_enters_the_benchmark(tmp_path):
     text = (out / "benchmark.md").read_text()
     assert "| step 0.1 m | bench_sky |" in text and "| ISO C, 20 m/s | bench_sky | not linear |" in text
     assert f"--plugin {plugin}" in text
+
+
+def test_a_loop_unstable_at_1_khz_has_no_exact_value_on_the_quarter_bus():
+    """PD with kd = 1e6 N s/m is stable in continuous time but not as the 1 kHz loop the runs are (spectral
+    radius 2.49): its frequency response still integrates to a finite RMS, which the benchmark used to print."""
+    from sim.analysis import frequency as fr
+    from sim.analysis import stationary
+    from sim.config import load_config
+
+    base = load_config()
+    stiff = base.replace(controllers={**base.controllers, "pd": {**base.controllers["pd"], "kd": 1e6}})
+    with pytest.raises(fr.UnstableLoopError, match="pd: the 1 kHz sampled loop is unstable"):
+        stationary.exact_for_config(stiff, "pd")
+    assert tables.models_row("ISO C", "pd", stiff, None, None)[2] == tables.UNSTABLE
+    assert tables.models_row("ISO C", "pd", base, None, None)[2] == \
+        f"{stationary.exact_for_config(base, 'pd')['generator']['wk_rms_body_acc_m_s2']:.3f}"

@@ -285,6 +285,17 @@ def sampled_loop_stable(plant: LinearPlant, form) -> bool:
     return sampled_loop_radius(plant, form) < 1.0
 
 
+class UnstableLoopError(ValueError):
+    """The sampled loop the simulator runs is unstable: it has no stationary statistics (whatever the
+    frequency response of the continuous loop, or of the unstable one, would integrate to)."""
+
+
+def require_stable_sampled_loop(plant: LinearPlant, form, controller: str) -> None:
+    """Raises ``UnstableLoopError`` naming ``controller`` where ``sampled_loop_stable`` is False."""
+    if not sampled_loop_stable(plant, form):
+        raise UnstableLoopError(f"{controller}: the 1 kHz sampled loop is unstable")
+
+
 def track_response(plant: LinearPlant, form, frequency_hz, stations: Sequence[int], speed_m_s: float,
                    kind: str = "displacement") -> dict[str, np.ndarray]:
     """``response`` to one road under ``stations`` (a track of ``tracks``), each at its delay (``track_weights``)."""

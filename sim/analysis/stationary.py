@@ -137,6 +137,7 @@ def exact_for_config(config, name: str) -> dict[str, dict[str, float]]:
 
     Raises:
         sim.analysis.frequency.NotLinearError: ``name`` has no linear form.
+        sim.analysis.frequency.UnstableLoopError: its sampled loop is unstable (no stationary values).
     """
     from sim.analysis.metrics import static_tyre_load_n
     from sim.analysis.preview import sampled_loop
@@ -145,6 +146,7 @@ def exact_for_config(config, name: str) -> dict[str, dict[str, float]]:
     simulation = config.simulation
     plant = fr.linearise(config.plant, simulation.control_period_s, simulation.timestep_s, simulation.integrator)
     form, ahead = sampled_loop(config, build_controller(config, name))  # (a preview LQR's feed-forward too)
+    fr.require_stable_sampled_loop(plant, form, name)
     return exact_rms(plant, form, IsoRoad.from_config(config), static_tyre_load_n(config.plant), ahead)
 
 

@@ -163,14 +163,13 @@ def exact_bus_sampled(config, seed: int | None = None, controller: str = "passiv
 
     Raises:
         sim.analysis.frequency.NotLinearError: ``controller`` has no linear form.
-        ValueError: its 1 kHz loop is unstable.
+        sim.analysis.frequency.UnstableLoopError: its 1 kHz loop is unstable.
     """
     from models import bus as mb
 
     plant, params = bus_plant(config)
     law, ahead = sampled_law(config, controller, plant.vehicle)
-    if not fr.sampled_loop_stable(plant, law):
-        raise ValueError(f"{controller}: the 1 kHz sampled loop is unstable")
+    fr.require_stable_sampled_loop(plant, law, controller)
     static = {c: forces[1] for c, forces in mb.static_spring_forces_n(params).items()}
     seats = {name: (f"{name[:-len('_acc')]}_rms_m_s2", f"{name[:-len('_acc')]}_wk_rms_m_s2")
              for name in plant.outputs if name.startswith("seat_")}

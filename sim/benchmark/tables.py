@@ -117,8 +117,8 @@ def interval(values) -> float | None:
 
 def stationary_cells(config, name: str, results) -> list[str]:
     """Exact | mean +/- 95 % of each ``STATIONARY_COLUMNS`` metric, for an ISO row."""
+    from controllers.coupled import COUPLED
     from sim.analysis import frequency, stationary
-
     from sim.config import nonlinear_switches
 
     limit = config.actuator.force_limit_n
@@ -126,16 +126,14 @@ def stationary_cells(config, name: str, results) -> list[str]:
         # linear plant's, not this one's (the semi-active damper's F = -c s' is no linear loop, whatever the law)
         return [cell for metric, _, scale, form in STATIONARY_COLUMNS
                 for cell in ("nonlinear plant", mean_cell([r.metrics[metric] * scale for r in results], form))]
-    from controllers.coupled import COUPLED
-
     try:
         if name in COUPLED:  # a whole-vehicle law: sim.analysis.stationary has no form for it (linear or not)
             raise frequency.NotLinearError(name)
-        unlimited = config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
-        exact = stationary.exact_for_config(unlimited, name)["generator"]
-        note = ""
+        exact, note = stationary.exact_for_config(_unlimited(config), name)["generator"], ""
     except frequency.NotLinearError:
         exact, note = None, "no form" if getattr(COUPLED.get(name), "linear_law", False) else "not linear"
+    except frequency.UnstableLoopError:
+        exact, note = None, UNSTABLE
     if exact is not None and limit is not None and any(r.metrics["peak_force_n"] >= limit * (1 - 1e-9)
                                                        for r in results):
         exact, note = None, "saturates"
@@ -249,15 +247,16 @@ EXACT_COLUMNS = (  # (title, the figure of a run's or the exact metrics at the w
     ("max RMS F N", _over_corners("rms_force_n"), 1.0, "{:,.0f}"),
 )
 CONTINUOUS = " (continuous)"  # marks the continuous loop's value: the controller has no 1 kHz sampled form
+UNSTABLE = "1 kHz unstable"  # the sampled loop the runs are has no stationary state
 
 
 def exact_metrics(config, seed, name: str, kind: str = "generator") -> tuple[dict, str]:
     """(the exact stationary ``kind`` values ("generator": the road of ``seed``; "expected": over the right track's
     phases) of ``name`` on the bus of ``config``, keyed as a run's metrics; "" or why they are not the 1 kHz loop's):
     the 1 kHz sampled loop the simulator runs (``exact_bus_sampled``); where ``name`` has no sampled form, the
-    continuous loop's (``sim.analysis.stationary``), marked ``CONTINUOUS``; None and "1 kHz unstable" where the
+    continuous loop's (``sim.analysis.stationary``), marked ``CONTINUOUS``; None and ``UNSTABLE`` where the
     sampled loop is unstable."""
-    from sim.analysis.frequency import NotLinearError
+    from sim.analysis.frequency import NotLinearError, UnstableLoopError
     from sim.analysis.stationary import exact_corner_rms, exact_seat_rms
     from sim.analysis.stationary_sampled import exact_bus_sampled
 
@@ -265,10 +264,8 @@ def exact_metrics(config, seed, name: str, kind: str = "generator") -> tuple[dic
         return exact_bus_sampled(config, seed, name)[kind], ""
     except NotLinearError:
         pass
-    except ValueError as error:  # its 1 kHz loop is unstable: no stationary value, whatever the continuous one says
-        if "unstable" not in str(error):
-            raise
-        return None, "1 kHz unstable"
+    except UnstableLoopError:  # no stationary value, whatever the continuous one says
+        return None, UNSTABLE
     prefix = "" if kind == "generator" else "expected_"
     metrics = {f"seat_{s}_wk_rms_m_s2": v[f"{prefix}wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
     metrics.update({f"{c}_{k[len(prefix):]}": v for c, values in exact_corner_rms(config, seed, name).items()
@@ -281,8 +278,7 @@ def exact_figures(config, name: str, seeds, seat, corners) -> tuple[list[float] 
     ``corners``, averaged over the roads of ``seeds`` as the runs are, unscaled; ``exact_metrics``' mark), or
     (None, why) where the sampled loop is unstable."""
     exact, mark = [], ""
-    for seed in seeds:
-        metrics, mark = exact_metrics(_unlimited(config), seed, name)
+    for metrics, mark in (exact_metrics(_unlimited(config), seed, name) for seed in seeds):
         if metrics is None:
             return None, mark
         exact.append(metrics)
@@ -334,9 +330,8 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
 
 def not_linear(config, name: str) -> str:
     """Why the linear exact values do not apply to ``name`` under ``config`` ("" where they do)."""
-    from sim.suite.realism import Realism
-
     from sim.config import nonlinear_switches
+    from sim.suite.realism import Realism
 
     if nonlinear_switches(config):  # every nonlinear.* switch, the semi-active and quadratic dampers too
         return "nonlinear plant"
@@ -351,7 +346,7 @@ def _unlimited(config):
 
 def expected_seats(config, name: str) -> tuple[dict[str, float] | None, str]:
     """({seat: exact Wk RMS expected over the right track's phases} of ``name`` on the bus of ``config``, unlimited
-    force; ``exact_metrics``' mark): the 1 kHz sampled loop's, seed-free; (None, "1 kHz unstable") where it is."""
+    force; ``exact_metrics``' mark): the 1 kHz sampled loop's, seed-free; (None, ``UNSTABLE``) where it is."""
     metrics, mark = exact_metrics(_unlimited(config), None, name, "expected")
     return (None if metrics is None else {s.name: metrics[f"seat_{s.name}_wk_rms_m_s2"] for s in config.bus.seats}), mark
 
@@ -366,13 +361,19 @@ def models_row(label: str, name: str, quarter_config, half_config, full_config) 
     """
     from controllers.coupled import is_coupled
     from sim.analysis import stationary
+    from sim.analysis.frequency import UnstableLoopError
 
     note = not_linear(quarter_config, name)
     if note:
         return [label, name, note, *[""] * 8]
-    quarter_wk = None if is_coupled(name) else \
-        stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
-    cells, worst = [label, name, "-" if quarter_wk is None else f"{quarter_wk:.3f}"], {}
+    quarter_wk, quarter_cell = None, "-"
+    try:
+        if not is_coupled(name):
+            quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
+            quarter_cell = f"{quarter_wk:.3f}"
+    except UnstableLoopError:
+        quarter_cell = UNSTABLE
+    cells, worst = [label, name, quarter_cell], {}
     versus = lambda top: "-" if quarter_wk is None else _percent(quarter_wk, top)  # noqa: E731
     for vehicle, config in (("half", half_config), ("full", full_config)):
         seats, mark = ({}, "") if config is None else expected_seats(config, name)

@@ -22,6 +22,7 @@ import math
 import numpy as np
 from scipy import stats
 
+from sim.analysis import frequency as fr
 from sim.design import exact as ex
 from sim.design.families import FAMILIES, context_for
 from sim.design.files import design_config
@@ -39,7 +40,6 @@ def sampled_power(config, controller: str) -> float:
     """mean(|F (Y1' - Y2')|) of the 1 kHz sampled loop on the generator's lines of ``config``'s ISO road:
     the force's and the travel rate's (jw x the travel's response) variances and covariance, line by line
     as ``sim.analysis.stationary.exact_rms`` sums the mean squares, then ``ex.gaussian_mean_abs_product``."""
-    from sim.analysis import frequency as fr
     from sim.analysis.preview import sampled_loop
     from sim.analysis.stationary import IsoRoad
     from sim.suite.episode import build_controller
@@ -71,14 +71,17 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     else:  # the seeds batched where that is bit for bit the lean loop
         runs = [bus_worst(result.metrics, config)
                 for result, config in zip(run_bus_seeds(configs, spec.controller, "iso", seeds), configs)]
-    if study.vehicle == "quarter_bus":
-        sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
-    else:  # the bus: its sampled loop on each seed's own two-track road lines, averaged as the runs are
-        power = ex.POWER in objectives
-        seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, power)
-                 for seed in range(int(study.verify["seeds"]))]
-        sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
-                   for name in objectives}
+    try:
+        if study.vehicle == "quarter_bus":
+            sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
+        else:  # the bus: its sampled loop on each seed's own two-track road lines, averaged as the runs are
+            power = ex.POWER in objectives
+            seeds = [seed_exact(design_config(study, family, parameters, seed), spec.controller, seed, power)
+                     for seed in range(int(study.verify["seeds"]))]
+            sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
+                       for name in objectives}
+    except fr.UnstableLoopError:  # stable as searched (the continuous loop), not at 1 kHz: no sampled value
+        sampled = dict.fromkeys(objectives, math.nan)
     rows = []
     for name in [n for n in objectives if n in runs[0]]:  # the bus's metrics have no unweighted seat RMS
         values = np.array([m[name] for m in runs], dtype=float)
