@@ -260,6 +260,13 @@ class NeuralController(Controller):
             return np.asarray(self._lqr(observation), dtype=float)
         return -self._teacher_gain * np.asarray(observation[self._teacher_signal], dtype=float)
 
+    def teacher_and_inputs(self) -> tuple[tuple[str, float] | None, tuple[str, ...], np.ndarray]:
+        """What ``_call_batch`` reads, for the compiled batched loop (``sim.batch.nn_law``): the teacher's
+        (observation, gain), F_fb = -gain * observation (None for the lqr teacher, whose estimator keeps a
+        state of its own), the network's input names and the inverse scales they are multiplied by."""
+        teacher = None if self._lqr is not None else (self._teacher_signal, self._teacher_gain)
+        return teacher, self.input_names, self._inverse_scales.copy()
+
     def __call__(self, observation):
         if np.ndim(observation["suspension_deflection"]) != 0:
             return self._call_batch(observation)

@@ -103,16 +103,27 @@ class CompiledRTRLKernel(RTRLKernel):
 
 
 @cached_njit(fastmath=False)
-def _step_batch(theta, WI, WH, velocity, h, S, q, a, y, u, errors, learn, learning_rate, momentum, normalised,
+def step_one(theta, velocity, h, S, q, a, u, y, error, learn, learning_rate, momentum, normalised, leakage, bound,
+             alpha, beta, n_linear):  # pragma: no cover - compiled
+    """One network whose weights are the flat row ``theta`` (WI row-major, then WH): ``_forward`` from the
+    last output ``y``, then (if ``learn``) ``_learn`` from ``error``, the single kernel's operations in its
+    order; returns the new y. What ``_step_batch`` and the compiled batched loop (``sim.batch.nn_law``) run."""
+    wh_start = S.shape[0] * u.shape[0]
+    output = _forward(theta[:wh_start].reshape((S.shape[0], u.shape[0])), theta[wh_start:], h, S, q, a, u, alpha,
+                      beta, y, n_linear)
+    if learn:
+        _learn(theta, velocity, q, error, learning_rate, momentum, normalised, leakage, bound, alpha, beta, wh_start)
+    return output
+
+
+@cached_njit(fastmath=False)
+def _step_batch(theta, velocity, h, S, q, a, y, u, errors, learn, learning_rate, momentum, normalised,
                 leakage, bound, alpha, beta, n_linear):  # pragma: no cover - compiled
-    """``_forward`` then (if ``learn``) ``_learn`` for every copy c: the single kernel's functions on
-    copy c's rows, so each copy does the single kernel's operations in its order (bit for bit)."""
-    wh_start = WI.shape[1] * WI.shape[2]
+    """``step_one`` for every copy c on copy c's rows, so each copy does the single kernel's operations
+    in its order (bit for bit)."""
     for c in range(theta.shape[0]):
-        y[c] = _forward(WI[c], WH[c], h[c], S[c], q[c], a[c], u[c], alpha, beta, y[c], n_linear)
-        if learn:
-            _learn(theta[c], velocity[c], q[c], errors[c], learning_rate, momentum, normalised, leakage, bound,
-                   alpha, beta, wh_start)
+        y[c] = step_one(theta[c], velocity[c], h[c], S[c], q[c], a[c], u[c], y[c], errors[c], learn, learning_rate,
+                        momentum, normalised, leakage, bound, alpha, beta, n_linear)
 
 
 class CompiledRTRLBatch:
@@ -148,7 +159,7 @@ class CompiledRTRLBatch:
         """Advances every copy with its input row ``u[c]`` and (if ``learn``) learns from ``errors[c]``,
         as ``forward`` then ``learn`` of the single kernel; returns y of every copy (a view: copy to keep)."""
         bound = math.nan if recurrence_bound is None else float(recurrence_bound)
-        _step_batch(self.theta, self.WI, self.WH, self.velocity, self.h, self.S, self.q, self._a, self.y,
+        _step_batch(self.theta, self.velocity, self.h, self.S, self.q, self._a, self.y,
                     np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(errors, dtype=np.float64),
                     bool(learn), float(learning_rate), float(momentum), bool(normalised), float(leakage), bound,
                     self.alpha, self.beta, self.n_linear)

@@ -18,11 +18,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, semi_active_law, vehicle_law
+from sim.batch import linear_law, loop_kernels, nn_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE = 0, 1, 2, 3, 4, 5
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN = 0, 1, 2, 3, 4, 5, 6
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -56,6 +56,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     parameters, reason = semi_active_law.parameters_and_reason(controller)
     if parameters is not None:
         return (SEMI_ACTIVE, parameters), reason
+    parameters, reason = nn_law.parameters_and_reason(controller)
+    if parameters is not None or reason:
+        return (None if parameters is None else (NN, parameters)), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -65,7 +68,8 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     if reason:
         return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
-                  "dampers, the semi-active laws and the linear state-space laws of sim/batch/linear_law.py are)")
+                  "dampers, the semi-active laws, the linear state-space laws of sim/batch/linear_law.py and the "
+                  "nn are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
@@ -74,12 +78,16 @@ def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int
     code, gains = controller_law
     if code == VEHICLE:
         return np.zeros((vehicle_law.memory_width(gains), copies))
+    if code == NN:  # a row per network (sim.batch.nn_law)
+        return nn_law.memory_for(gains, copies * corners)
     return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
 def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
     """Whether ``law`` reads the accelerometers (rows 2 and 4 of its observations)."""
     code, gains = controller_law
+    if code == NN:
+        return nn_law.needs_accelerations(gains)
     return code == LINEAR and linear_law.needs_accelerations(gains)
 
 
@@ -106,6 +114,9 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
     ``memory`` is its state (``memory_for``: the PID's integral term, the linear law's z and last
     force), ``limit`` its force limit (NaN: none)."""
     n = force.shape[0]
+    if code == NN:  # sim.batch.nn_law: the network and its teacher, learning on line, its clip its own
+        nn_law.step(gains, memory, limit, observed, force)
+        return
     if code == PASSIVE:
         for i in range(n):
             force[i] = 0.0

@@ -43,7 +43,7 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
                                      law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
@@ -182,9 +182,10 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
 def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
               diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
               t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
-              Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
+              Y1_dot_rows, Y2_rows, Y2_dot_rows, memory: np.ndarray | None = None) -> int:
     """Runs the episode of ``batch`` (a reset ``sim.batch.heave_copies.BatchedBuses``) with ``controller_law``
     (``law_of``), filling the columns and rows as its Python loop does; returns the number of rows run.
+    ``memory``: the law's state (``memory_for``, which the law then leaves as it ends), or None for a fresh one.
 
     Raises:
         Fallback: ``data.time`` did not advance as the road table assumed (the rows are then
@@ -205,7 +206,8 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
     accelerations = needs_accelerations(controller_law)
     split = accelerations and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     rows, _ = _heave_episode(
-        mujoco_functions(), model._address, data._address, code, gains, memory_for(controller_law, n),  # noqa: SLF001
+        mujoco_functions(), model._address, data._address, code, gains,  # noqa: SLF001
+        memory_for(controller_law, n) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
         np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps, h,
         heights, rates, ahead, np.zeros(n, dtype=np.int64), plates, tyre, np.full(n, float(batch.road_mass)),

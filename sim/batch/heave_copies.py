@@ -37,7 +37,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
-from sim.batch import compiled_loop, loop_kernels
+from sim.batch import compiled_loop, loop_kernels, nn_law
 from sim.batch.eligibility import BATCHED, COMPILED, Fallback
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import COPY_PREFIX, batched_model
@@ -259,8 +259,11 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
+        memory = compiled_loop.memory_for(law, n)
         rows = compiled_loop.run_heave(batch, law, ctrl.force_limit_n, force_limit, DIVERGED_FORCE_N,
-                                       DIVERGED_LIMIT, *loop_arguments[1:])
+                                       DIVERGED_LIMIT, *loop_arguments[1:], memory)
+        if law[0] == compiled_loop.NN:  # the networks as the Python loop leaves them in the controller
+            nn_law.hand_back(ctrl, law[1], memory)
     else:
         rows = _python_loop(batch, ctrl, *loop_arguments)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]
