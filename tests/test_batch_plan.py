@@ -45,7 +45,7 @@ def test_each_loop_and_its_reason_on_the_quarter_bus(tmp_path):
     assert plans["sa_skyhook"] == (COMPILED, "law semi-active (sa_skyhook)")
     assert plans["preview_lqr"][0] == COMPILED
     assert plans["preview_lqr"][1].startswith("law linear state space (preview_lqr: ")
-    assert plans["nn"][0] == BATCHED and "its law is not compiled" in plans["nn"][1]
+    assert plans["nn"] == (COMPILED, "law nn (4 inputs, 6 + 6 hidden, teacher p, learning on line)")
     assert plans["mpc"] == (ALONE, "mpc: not vectorised")
     assert plans["modal_skyhook"] == (COMPILED, "law linear state space (modal_skyhook: static gain)")
 
@@ -90,15 +90,15 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
 
 
 def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
-    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "nn", "mpc"])
+    path = _sweep(tmp_path, ["lqr", "sa_skyhook", "nn", "rl", "mpc"])
     TAKEN.clear()
     assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
     printed = capsys.readouterr().err.splitlines()
     planned = {}
-    for line in printed[1:5]:  # after the sweep's line, before any work: one line per controller here
+    for line in printed[1:6]:  # after the sweep's line, before any work: one line per controller here
         name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "nn": BATCHED, "mpc": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "nn": COMPILED, "rl": BATCHED, "mpc": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 

@@ -90,9 +90,9 @@ def test_a_compiled_law_without_a_warp_kernel_is_no_law_of_the_warp_loop():
 
 @needs_warp
 def test_the_bus_robustness_sweep_is_refused_at_its_first_controller_without_a_warp_kernel(capsys, tmp_path):
-    """The half and full bus run (tests/test_warp_bus.py); the sweep's nn, whose law is not compiled, does not."""
+    """The half and full bus run (tests/test_warp_bus.py); the sweep's nn, whose law has no Warp kernel, does not."""
     line = _refused(capsys, tmp_path, ["configs/sweeps/bus-robustness.yaml", "--backend", "warp"],
-                    "--backend warp: nn on full_bus: ")
+                    "--backend warp: nn on full_bus: its law (the nn's) has no Warp kernel")
     assert "the warp loop runs passive, the PID family and the sky/ground dampers" in line
 
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from controllers.coupled import is_coupled
 from controllers.decoupled import Decoupled
-from sim.batch import compiled_loop
+from sim.batch import compiled_loop, nn_law
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
 from sim.batch.eligibility import BATCHED, COMPILED, Fallback
@@ -228,9 +228,12 @@ class BodyCopies:
         sources = np.empty((self.steps, n, self.layouts[0].trace_source_width))  # each step's trace sources
         sources[:, :, -2:] = (0.0, 1.0)
         if mj is not None:
+            memory = compiled_loop.memory_for(law, n, len(corners))
             if compiled_loop.run_body(self, law, inner.force_limit_n, mj, force_actuator, sources,
-                                      before) != compiled_loop.DONE:
+                                      before, memory) != compiled_loop.DONE:
                 raise Fallback
+            if law[0] == compiled_loop.NN:  # every corner's network, as the Python loop leaves them
+                nn_law.hand_back(inner, law[1], memory)
         else:
             self._python_loop(controller, force_actuator, sources, before)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started

@@ -318,10 +318,11 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
 
 
 def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuator: np.ndarray,
-             sources: np.ndarray, warnings_before: int) -> int:
+             sources: np.ndarray, warnings_before: int, memory: np.ndarray | None = None) -> int:
     """Runs the loop of ``episodes`` (a ``sim.batch.body_copies.BodyCopies`` reset and forwarded,
     its plates and gather set) with ``controller_law`` (``law_of``), filling ``sources`` (steps, copies,
     ``trace_source_width``: the last two columns 0 and 1 already); returns DONE, NON_FINITE_FORCE or WARNING.
+    ``memory``: as ``run_heave``'s.
 
     Raises:
         Fallback: ``data.time`` did not advance as the road table assumed.
@@ -342,7 +343,7 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
         kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
     status, _ = _body_episode(
         mj, model._address, data._address, code, gains,  # noqa: SLF001
-        memory_for(controller_law, episodes.n_copies, corners),
+        memory_for(controller_law, episodes.n_copies, corners) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
         np.nan if episodes.force_limit is None else float(episodes.force_limit), episodes.steps,
         episodes.n_sub_steps, h, times, heights, rates, ahead, episodes.road_of_copy.astype(np.int64),

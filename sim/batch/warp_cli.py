@@ -66,8 +66,9 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
         design = run.config if run.design is None else run.design  # the bus's controller: the sweep's design
         law, reason = compiled_loop.law_and_reason(build_controller(design, run.controller))
         if law is not None and law[0] not in WARP_LAWS:
-            kind = "semi-active" if law[0] == compiled_loop.SEMI_ACTIVE else "linear state-space"
-            law, reason = None, f"its law (a {kind} one) has no Warp kernel"
+            kind = {compiled_loop.SEMI_ACTIVE: "a semi-active one", compiled_loop.NN: "the nn's"}.get(
+                law[0], "a linear state-space one")
+            law, reason = None, f"its law ({kind}) has no Warp kernel"
         if law is None:
             raise UserError(f"{where}: {reason}; the warp loop runs passive, the PID family and the "
                             f"sky/ground dampers; {OTHER}")
