@@ -1,5 +1,6 @@
-"""Speed of the nn controller in sim.batch: a batched chunk of nn episodes against the same episodes
-one at a time, and against bare ``mj_step`` of the same batched model, all in this run, on one core.
+"""Speed of the nn controller in sim.batch: a batched chunk of nn episodes, compiled whole and through the
+Python loop, against the same episodes one at a time and against bare ``mj_step`` of the same batched
+model, all in this run, on one core; and issue 25's verdict on the compiled chunk.
 
     python bench/bench_batch_nn.py [--copies 256] [--single 8] [--duration 5.0]
 
@@ -7,12 +8,20 @@ Each figure is for five-second (``--duration``) nn episodes on the road step (1 
 at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py draws them from):
   1. bare ``mj_step`` of the ``--copies``-copy model, sensors off as the loop steps it, us per
      copy-step: the ceiling; timed before and after the rest, the faster kept (the machine is shared);
-  2. the batched chunk (``sim.batch.batched.run_batched_episodes``: one compiled nn call per control
-     step for all copies), us per copy-step and episodes/s, metrics included;
-  3. ``--single`` of the same episodes one at a time (``sim.suite.fast_episode``, the path nn
-     sweeps took before the nn was vectorised), episodes/s.
+  2. the nn kernel alone (``sim.batch.nn_law.step``: every copy's inputs, teacher, forward pass, RTRL
+     step and clip, what the compiled loop calls once a control step), on observations of the inputs'
+     own scales, us per copy-step;
+  3. the accelerometers' forward pass as the compiled loop adds it (``mj_forward``, then the step's
+     own parts from the acceleration stage: ``sim.batch.compiled_loop``'s RK4 split), less bare
+     ``mj_step``: what reading Y1'' costs, us per copy-step;
+  4. the batched chunk (``sim.batch.batched.run_batched_episodes``), compiled whole (and its loop alone,
+     ``compiled_loop.run_heave``) and through the Python loop, us per copy-step and episodes/s,
+     metrics included;
+  5. ``--single`` of the same episodes one at a time (``sim.suite.fast_episode``), episodes/s.
 Wall times, then this process's CPU time (``time.process_time``), which a shared machine's other
-processes do not inflate.
+processes do not inflate. The verdict is issue 25's: the compiled chunk's cost per copy-step at most
+the ceiling plus 1.2 times the kernel's (no overhead beyond the two kernels); the accelerometers'
+forward pass is a third cost, which the issue's sum leaves out, so it is also given with it counted.
 """
 
 from __future__ import annotations
@@ -37,19 +46,90 @@ def _plants(base, count: int, seed: int = 1):
                                 c1=base.c1 * (1 + rng.uniform(-0.2, 0.2))) for _ in range(count)]
 
 
-def _bare_us_per_copy_step(plants, steps: int) -> float:
+def _model(plants):
     from sim.batch.copies import batched_model
 
     model = batched_model(plants, 0.001)
     model.opt.disableflags = int(model.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-    data = mujoco.MjData(model)
-    best = np.inf
+    return model, mujoco.MjData(model)
+
+
+def _best_us_per_copy_step(step, copies: int, steps: int) -> np.ndarray:
+    """(wall, CPU) us per copy-step of ``steps`` calls of ``step``, each the best of three."""
+    best = np.full(2, np.inf)
     for _ in range(3):
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         for _ in range(steps):
-            mujoco.mj_step(model, data)
-        best = min(best, (time.perf_counter() - started) / steps / len(plants))
-    return best * 1e6
+            step()
+        best = np.minimum(best, [time.perf_counter() - started, time.process_time() - cpu])
+    return best / steps / copies * 1e6
+
+
+def _bare_us_per_copy_step(plants, steps: int) -> np.ndarray:
+    model, data = _model(plants)
+    return _best_us_per_copy_step(lambda: mujoco.mj_step(model, data), len(plants), steps)
+
+
+def _forward_and_step_us_per_copy_step(plants, steps: int) -> np.ndarray:
+    """mj_forward, then mj_step's parts from the acceleration stage, as the compiled loop runs them."""
+    model, data = _model(plants)
+    stage = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+    def step():
+        mujoco.mj_forward(model, data)
+        mujoco.mj_checkPos(model, data)
+        mujoco.mj_checkVel(model, data)
+        mujoco.mj_forwardSkip(model, data, stage, 1)
+        mujoco.mj_checkAcc(model, data)
+        mujoco.mj_RungeKutta(model, data, 4)
+
+    return _best_us_per_copy_step(step, len(plants), steps)
+
+
+def _kernel_us_per_copy_step(config, copies: int, steps: int) -> np.ndarray:
+    """``nn_law.step`` of ``copies`` networks alone, each learning on line from its own observations."""
+    from sim.batch import compiled_loop, nn_law
+    from sim.suite.episode import build_controller
+    from sim.suite.layout import OBSERVATIONS
+
+    controller = build_controller(config, "nn")
+    _, parameters = compiled_loop.law_of(controller)
+    memory = nn_law.memory_for(parameters, copies)
+    scales = np.array([controller.params.inputs.get(name, 0.01) for name in OBSERVATIONS])
+    rng = np.random.default_rng(0)
+    observed = [np.ascontiguousarray(rng.normal(size=(len(OBSERVATIONS), copies)) * scales[:, None])
+                for _ in range(50)]
+    force = np.empty(copies)
+    limit = float(controller.force_limit_n)
+    nn_law.step(parameters, memory, limit, observed[0], force)  # compiled (or loaded)
+    count = iter(range(10 ** 9))
+    return _best_us_per_copy_step(lambda: nn_law.step(parameters, memory, limit, observed[next(count) % 50], force),
+                                  copies, steps)
+
+
+def _timed_chunk(config, plants, compiled: bool):
+    """(wall s, CPU s, the compiled loop's own (wall, CPU) s or None, results) of one batched chunk."""
+    from sim.batch import compiled_loop
+    from sim.batch.batched import run_batched_episodes
+
+    loop = []
+    real = compiled_loop.run_heave
+
+    def timed(*args):
+        started, cpu = time.perf_counter(), time.process_time()
+        rows = real(*args)
+        loop.append(np.array([time.perf_counter() - started, time.process_time() - cpu]))
+        return rows
+
+    compiled_loop.run_heave = timed
+    try:
+        started, cpu = time.perf_counter(), time.process_time()
+        results = run_batched_episodes(config, plants, "nn", "step", 0, compiled=compiled)
+        wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+    finally:
+        compiled_loop.run_heave = real
+    assert bool(loop) == compiled, "the chunk did not take the loop asked for"
+    return wall, cpu, (loop[0] if loop else None), results
 
 
 def main(argv=None) -> int:
@@ -68,33 +148,52 @@ def main(argv=None) -> int:
     config = load_config()
     config = config.replace(simulation=dataclasses.replace(config.simulation, duration_s=args.duration))
     steps = round(args.duration / config.simulation.control_period_s)
+    copy_steps = steps * args.copies
     plants = _plants(config.plant, args.copies)
-    run_batched_episodes(config, plants[:2], "nn", "step", 0)  # numba compiled (or loaded), models built
+    for compiled in (True, False):  # numba compiled (or loaded), models built
+        run_batched_episodes(config, plants[:2], "nn", "step", 0, compiled=compiled)
     run_fast_episode(config.replace(plant=plants[0]), "nn", "step", 0)
 
-    bare = _bare_us_per_copy_step(plants, min(steps, 2000))
-    started, cpu = time.perf_counter(), time.process_time()
-    results = run_batched_episodes(config, plants, "nn", "step", 0)
-    batched_s, batched_cpu = time.perf_counter() - started, time.process_time() - cpu
+    timing_steps = min(steps, 2000)
+    bare = _bare_us_per_copy_step(plants, timing_steps)
+    kernel = _kernel_us_per_copy_step(config, args.copies, timing_steps)
+    with_forward = _forward_and_step_us_per_copy_step(plants, timing_steps)
+    chunks = {compiled: _timed_chunk(config, plants, compiled) for compiled in (True, False)}
     started, cpu = time.perf_counter(), time.process_time()
     for plant in plants[: args.single]:
         run_fast_episode(config.replace(plant=plant), "nn", "step", 0)
-    single_s, single_cpu = time.perf_counter() - started, time.process_time() - cpu
-    bare = min(bare, _bare_us_per_copy_step(plants, min(steps, 2000)))
-    failed = sum(not r.ok for r in results)
+    single = np.array([time.perf_counter() - started, time.process_time() - cpu]) / args.single  # s per episode
+    bare = np.minimum(bare, _bare_us_per_copy_step(plants, timing_steps))
+    kernel = np.minimum(kernel, _kernel_us_per_copy_step(config, args.copies, timing_steps))
+    with_forward = np.minimum(with_forward, _forward_and_step_us_per_copy_step(plants, timing_steps))
+    forward = np.maximum(with_forward - bare, 0.0)  # below the timing's noise it is none
+    failed = sum(not r.ok for chunk in chunks.values() for r in chunk[3])
 
-    batched_us = batched_s / (steps * args.copies) * 1e6
-    batched_rate, single_rate = args.copies / batched_s, args.single / single_s
-    ceiling = 1e6 / (bare * steps)
-    print(f"bare mj_step of the {args.copies}-copy model: {bare:.3f} us per copy-step (one core) "
-          f"= ceiling {ceiling:.1f} episodes/s")
-    print(f"batched nn, {args.copies} copies: {batched_s:.2f} s = {batched_us:.3f} us per copy-step = "
-          f"{batched_rate:.1f} episodes/s = {batched_rate / ceiling:.2f} of the ceiling ({failed} not ok)")
-    print(f"nn one at a time, {args.single} episodes: {single_s:.2f} s = {single_rate:.2f} episodes/s; "
-          f"batched is {batched_rate / single_rate:.1f}x")
-    print(f"CPU time of this process: batched {batched_cpu / (steps * args.copies) * 1e6:.3f} us per copy-step, "
-          f"one at a time {single_cpu / args.single:.3f} s per episode; batched is "
-          f"{(single_cpu / args.single) / (batched_cpu / args.copies):.1f}x")
+    print(f"load average {os.getloadavg()[0]:.1f} (1 min) on {os.cpu_count()} cores; each figure wall [CPU time of "
+          "this process, which the machine's other processes do not inflate]")
+    us = lambda pair: f"{pair[0]:.3f} [{pair[1]:.3f}] us per copy-step"  # noqa: E731
+    print(f"bare mj_step of the {args.copies}-copy model (the ceiling): {us(bare)} = {1e6 / (bare[0] * steps):.1f} "
+          "episodes/s")
+    print(f"nn kernel alone (sim.batch.nn_law.step), {args.copies} networks: {us(kernel)}")
+    print(f"the accelerometers' forward pass (mj_forward, then the step from the acceleration stage): "
+          f"{us(with_forward)} with the step, {us(forward)} beyond bare mj_step")
+    for compiled, (wall, cpu, loop, _) in chunks.items():
+        cost = np.array([wall, cpu]) / copy_steps * 1e6
+        print(f"batched nn, {'compiled' if compiled else 'Python loop'}, {args.copies} copies: {wall:.2f} s = "
+              f"{us(cost)} = {bare[0] / cost[0]:.2f} [{bare[1] / cost[1]:.2f}] of bare mj_step; "
+              f"{single[0] * 1e6 / steps / cost[0]:.1f}x [{single[1] * 1e6 / steps / cost[1]:.1f}x] one at a time")
+    compiled_cost = np.array(chunks[True][:2]) / copy_steps * 1e6
+    loop_cost = chunks[True][2] / copy_steps * 1e6
+    print(f"  the compiled loop alone (run_heave, no metrics): {us(loop_cost)}; the compiled chunk is "
+          f"{chunks[False][0] / chunks[True][0]:.2f}x the Python loop's speed ({failed} not ok)")
+    print(f"nn one at a time, {args.single} episodes: {single[0]:.3f} [{single[1]:.3f}] s per episode")
+    bound = bare + 1.2 * kernel
+    for what, cost, bound_now, extra in (("chunk, wall", compiled_cost[0], bound[0], forward[0]),
+                                         ("chunk, CPU", compiled_cost[1], bound[1], forward[1]),
+                                         ("loop alone, CPU", loop_cost[1], bound[1], forward[1])):
+        print(f"issue 25 ({what}): {cost:.3f} <= ceiling + 1.2 x kernel = {bound_now:.3f} us per "
+              f"copy-step: {'met' if cost <= bound_now else 'NOT met'}; with the forward pass counted too, <= "
+              f"{bound_now + extra:.3f}: {'met' if cost <= bound_now + extra else 'NOT met'}")
     return 0
 
 

@@ -4,7 +4,9 @@ The numpy kernel spends its ~15 us per step in the overhead of about twenty
 small numpy calls, not in arithmetic (a 12 x 60 sensitivity matrix). These
 loops do the same operations in compiled code. Sums run in a different order
 from numpy's, so results agree to rounding (tests: 1e-12 against
-``torch.autograd`` and the numpy kernel), not bit for bit.
+``torch.autograd`` and the numpy kernel), not bit for bit. ``step_one`` (one network's forward pass
+and update on a flat row of weights) is what ``CompiledRTRLBatch`` and the compiled batched loop
+(``sim.batch.nn_law``) both run, so a batch's copy is the single kernel's run bit for bit.
 Compiled on first use and cached beside this file (``controllers.numba_cache.cached_njit``).
 """
 

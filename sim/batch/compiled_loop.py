@@ -4,7 +4,7 @@ The Python loops of ``sim.batch.heave_copies`` (the quarter bus) and ``sim.batch
 half and full bus) spend as long in numpy calls as in MuJoCo (about 110 us per control step on
 256 quarter buses around 380 us of ``mj_step``; about 200 us on 28 full buses around 290 us).
 For the laws of ``sim.batch.compiled_laws`` (passive, the PID family, the sky/ground dampers, the
-linear state-space laws) the whole episode runs here in one numba call, which calls MuJoCo's C
+linear state-space laws, the nn) the whole episode runs here in one numba call, which calls MuJoCo's C
 functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
 
 One road table (``road_tables``: each distinct road's station heights and rates at the times the

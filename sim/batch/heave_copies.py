@@ -12,7 +12,8 @@ family the whole loop, ``mj_step`` included, is one compiled call instead
 (``sim.batch.compiled_loop.run_heave``), bit for bit this one (``_python_loop``); for the
 linear state-space controllers (``sim.batch.linear_law``: lqr, hinf, h2, and the
 whole-vehicle modal_skyhook, roll_skyhook and full_lqr, which run batched only so)
-too, to rounding.
+too, to rounding; for the nn (``sim.batch.nn_law``) bit for bit, its learnt networks handed back to
+the controller as this loop leaves them.
 
 The copies (``sim.batch.copies``: ``build_batched_spec``, ``batched_model``)
 do not interact, and leave out what is only drawn.
