@@ -37,11 +37,7 @@ def activate(h, S, a, n_linear):  # pragma: no cover - compiled
 
 
 @cached_njit(fastmath=False)
-def _forward(WI, WH, h, S, q, q_next, a, u, alpha, beta, y, n_linear):  # pragma: no cover - compiled
-    """Eqs. (3)-(5) and the sensitivities, one pass over S a row at a time (it is read once, not three
-    times): each element gets beta S + alpha q, its input, then its neuron's slope, and the new q sums
-    WH[i] S[i, p] over the rows in their order, into ``q_next`` while the rows still read the last q:
-    per element the operations of ``activate`` and the column sums, in their order (bit for bit)."""
+def _forward(WI, WH, h, S, q, a, u, alpha, beta, y, n_linear):  # pragma: no cover - compiled
     n, n_inputs = WI.shape
     n_params = S.shape[1]
     for i in range(n):
@@ -49,27 +45,17 @@ def _forward(WI, WH, h, S, q, q_next, a, u, alpha, beta, y, n_linear):  # pragma
         for k in range(n_inputs):
             total += WI[i, k] * u[k]
         a[i] = total + beta * h[i] + alpha * y
-    for p in range(n_params):
-        q_next[p] = 0.0
     for i in range(n):
-        row = S[i]
         for p in range(n_params):
-            row[p] = beta * row[p] + alpha * q[p]
+            S[i, p] = beta * S[i, p] + alpha * q[p]
         for k in range(n_inputs):
-            row[i * n_inputs + k] += u[k]
-        if i < n_linear:
-            h[i] = a[i]
-        else:
-            value = math.tanh(a[i])
-            h[i] = value
-            slope = 1.0 - value * value
-            for p in range(n_params):
-                row[p] *= slope
-        weight = WH[i]
-        for p in range(n_params):
-            q_next[p] += weight * row[p]
+            S[i, i * n_inputs + k] += u[k]
+    activate(h, S, a, n_linear)
     for p in range(n_params):
-        q[p] = q_next[p]
+        total = 0.0
+        for i in range(n):
+            total += WH[i] * S[i, p]
+        q[p] = total
     offset = n * n_inputs
     output = 0.0
     for i in range(n):
@@ -107,8 +93,7 @@ class CompiledRTRLKernel(RTRLKernel):
     """``RTRLKernel`` with ``forward`` and ``learn`` compiled; same state, same API."""
 
     def forward(self, u: np.ndarray) -> float:
-        self.y = _forward(self.WI, self.WH, self.h, self.S, self.q, self._alpha_q, self._a,
-                          np.asarray(u, dtype=np.float64),
+        self.y = _forward(self.WI, self.WH, self.h, self.S, self.q, self._a, np.asarray(u, dtype=np.float64),
                           self.alpha, self.beta, self.y, self.n_linear)
         return self.y
 
@@ -120,27 +105,27 @@ class CompiledRTRLKernel(RTRLKernel):
 
 
 @cached_njit(fastmath=False)
-def step_one(theta, velocity, h, S, q, q_next, a, u, y, error, learn, learning_rate, momentum, normalised, leakage, bound,
+def step_one(theta, velocity, h, S, q, a, u, y, error, learn, learning_rate, momentum, normalised, leakage, bound,
              alpha, beta, n_linear):  # pragma: no cover - compiled
     """One network whose weights are the flat row ``theta`` (WI row-major, then WH): ``_forward`` from the
     last output ``y``, then (if ``learn``) ``_learn`` from ``error``, the single kernel's operations in its
     order; returns the new y. What ``_step_batch`` and the compiled batched loop (``sim.batch.nn_law``) run."""
     wh_start = S.shape[0] * u.shape[0]
-    output = _forward(theta[:wh_start].reshape((S.shape[0], u.shape[0])), theta[wh_start:], h, S, q, q_next, a, u,
-                      alpha, beta, y, n_linear)
+    output = _forward(theta[:wh_start].reshape((S.shape[0], u.shape[0])), theta[wh_start:], h, S, q, a, u, alpha,
+                      beta, y, n_linear)
     if learn:
         _learn(theta, velocity, q, error, learning_rate, momentum, normalised, leakage, bound, alpha, beta, wh_start)
     return output
 
 
 @cached_njit(fastmath=False)
-def _step_batch(theta, velocity, h, S, q, q_next, a, y, u, errors, learn, learning_rate, momentum, normalised,
+def _step_batch(theta, velocity, h, S, q, a, y, u, errors, learn, learning_rate, momentum, normalised,
                 leakage, bound, alpha, beta, n_linear):  # pragma: no cover - compiled
     """``step_one`` for every copy c on copy c's rows, so each copy does the single kernel's operations
     in its order (bit for bit)."""
     for c in range(theta.shape[0]):
-        y[c] = step_one(theta[c], velocity[c], h[c], S[c], q[c], q_next[c], a[c], u[c], y[c], errors[c], learn,
-                        learning_rate, momentum, normalised, leakage, bound, alpha, beta, n_linear)
+        y[c] = step_one(theta[c], velocity[c], h[c], S[c], q[c], a[c], u[c], y[c], errors[c], learn, learning_rate,
+                        momentum, normalised, leakage, bound, alpha, beta, n_linear)
 
 
 class CompiledRTRLBatch:
@@ -169,7 +154,6 @@ class CompiledRTRLBatch:
         self.y = np.zeros(n_copies)
         self.S = np.zeros((n_copies, n, self.n_params))
         self.q = np.zeros((n_copies, self.n_params))
-        self._q_next = np.zeros((n_copies, self.n_params))  # the forward pass's scratch
         self._a = np.zeros((n_copies, n))
 
     def step(self, u: np.ndarray, errors: np.ndarray, learn: bool, learning_rate: float, momentum: float,
@@ -177,7 +161,7 @@ class CompiledRTRLBatch:
         """Advances every copy with its input row ``u[c]`` and (if ``learn``) learns from ``errors[c]``,
         as ``forward`` then ``learn`` of the single kernel; returns y of every copy (a view: copy to keep)."""
         bound = math.nan if recurrence_bound is None else float(recurrence_bound)
-        _step_batch(self.theta, self.velocity, self.h, self.S, self.q, self._q_next, self._a, self.y,
+        _step_batch(self.theta, self.velocity, self.h, self.S, self.q, self._a, self.y,
                     np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(errors, dtype=np.float64),
                     bool(learn), float(learning_rate), float(momentum), bool(normalised), float(leakage), bound,
                     self.alpha, self.beta, self.n_linear)

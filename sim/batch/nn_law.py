@@ -64,8 +64,7 @@ def _layout(parameters: np.ndarray) -> dict[str, tuple[int, int]]:
     """Each state array's (start, length) in a network's row of ``memory``."""
     n_inputs, n = int(parameters[0]), int(parameters[2])
     n_params = n * n_inputs + n
-    sizes = dict(theta=n_params, velocity=n_params, q=n_params, q_next=n_params, h=n, a=n, S=n * n_params, y=1,
-                 u=n_inputs)
+    sizes = dict(theta=n_params, velocity=n_params, q=n_params, h=n, a=n, S=n * n_params, y=1, u=n_inputs)
     starts = np.cumsum([0, *sizes.values()])
     return {name: (int(start), size) for (name, size), start in zip(sizes.items(), starts)}
 
@@ -88,7 +87,7 @@ def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
                               parameters[-_layout(parameters)["theta"][1]:])
     for name, (start, size) in _layout(parameters).items():
         if name != "u":
-            target = getattr(batch, {"a": "_a", "q_next": "_q_next"}.get(name, name))
+            target = getattr(batch, "_a" if name == "a" else name)
             target[...] = memory[:, start:start + size].reshape(target.shape)
     controller.batch = batch
 
@@ -104,7 +103,7 @@ def step(parameters, memory, limit, observed, force):  # pragma: no cover - comp
     leakage, bound = parameters[12], parameters[13]
     scales = _HEADER + n_inputs
     n_params = n * n_inputs + n
-    h0 = 4 * n_params  # the order of _layout: theta, velocity, q, q_next, h, a, S, y, u
+    h0 = 3 * n_params  # the order of _layout: theta, velocity, q, h, a, S, y, u
     s0 = h0 + 2 * n
     y0 = s0 + n * n_params
     for c in range(force.shape[0]):
@@ -114,8 +113,7 @@ def step(parameters, memory, limit, observed, force):  # pragma: no cover - comp
             u[k] = observed[int(parameters[_HEADER + k]), c] * parameters[scales + k]
         feedback = -gain * observed[teacher, c]
         y = step_one(row[:n_params], row[n_params:2 * n_params], row[h0:h0 + n], row[s0:y0].reshape((n, n_params)),
-                     row[2 * n_params:3 * n_params], row[3 * n_params:h0], row[h0 + n:s0], u, row[y0],
-                     feedback / scale, learn, learning_rate, momentum, normalised, leakage, bound, alpha, beta,
+                     row[2 * n_params:h0], row[h0 + n:s0], u, row[y0], feedback / scale, learn, learning_rate, momentum, normalised, leakage, bound, alpha, beta,
                      n_linear)
         row[y0] = y
         force[c] = loop_kernels.clip(feedback + scale * y, limit)
