@@ -91,6 +91,7 @@ def test_the_plan_and_the_reasons_of_the_nns_that_keep_the_python_loop():
     law, reason = compiled_loop.law_and_reason(build_controller(_config("controllers.nn.teacher=lqr"), "nn"))
     assert law is None and reason == "nn with teacher lqr: its teacher's tyre estimator is not compiled"
     base = build_controller(config, "nn")
-    subclass = type("Halved", (NeuralController,), {"__call__": lambda self, o: 0.5 * NeuralController.__call__(self, o)})
+    halved = lambda self, observation: 0.5 * NeuralController.__call__(self, observation)  # noqa: E731
+    subclass = type("Halved", (NeuralController,), {"__call__": halved})
     law, reason = compiled_loop.law_and_reason(subclass(base.params, base.control_period_s, base.force_limit_n))
     assert law is None and reason == "Halved: its own __call__, which the compiled loop does not run"

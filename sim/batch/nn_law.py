@@ -113,7 +113,7 @@ def step(parameters, memory, limit, observed, force):  # pragma: no cover - comp
             u[k] = observed[int(parameters[_HEADER + k]), c] * parameters[scales + k]
         feedback = -gain * observed[teacher, c]
         y = step_one(row[:n_params], row[n_params:2 * n_params], row[h0:h0 + n], row[s0:y0].reshape((n, n_params)),
-                     row[2 * n_params:h0], row[h0 + n:s0], u, row[y0], feedback / scale, learn, learning_rate, momentum, normalised, leakage, bound, alpha, beta,
-                     n_linear)
+                     row[2 * n_params:h0], row[h0 + n:s0], u, row[y0], feedback / scale, learn, learning_rate,
+                     momentum, normalised, leakage, bound, alpha, beta, n_linear)
         row[y0] = y
         force[c] = loop_kernels.clip(feedback + scale * y, limit)
