@@ -19,7 +19,7 @@ def _configs(vehicle: str, *changes: str, seeds=(0, 1, 2)) -> list:
 @pytest.mark.slow  # ~3 s of CPU, most of it numba's cached loop loaded (more on a loaded machine)
 @pytest.mark.parametrize("vehicle, controller, changes", [
     ("full_bus", "pid", ("controllers.pid.ki=40000.0",)), ("full_bus", "skyhook", ()),
-    ("half_bus", "passive", ("bus.corners.rl.k1=90000.0",))])
+    ("half_bus", "passive", ("bus.corners.rl.k1=90000.0",)), ("full_bus", "nn", ())])
 def test_batched_seeds_are_the_lean_loop_s_results_bit_for_bit(vehicle, controller, changes):
     configs = _configs(vehicle, *changes)
     assert batches_bit_for_bit(configs, controller)

@@ -3,7 +3,7 @@ the lean loop's results (``sim.suite.fast_episode.run_fast_bus_episode``), at ab
 
 The bus's compiled batched loop (``sim.batch.batched.BatchedEpisodes``, ``sim.batch.body_copies``) runs the
 lean loop's step on arrays, the same IEEE operations in the same order; for the laws it runs bit for bit
-(passive, the PID family, the sky/ground dampers: ``BIT_FOR_BIT``) its results are the lean loop's, every
+(passive, the PID family, the sky/ground dampers, the nn: ``BIT_FOR_BIT``) its results are the lean loop's, every
 metric to the last bit (tests/test_seeded_runs.py holds them equal), and the seeds' copies share one model
 build and one compiled call. Anything else (a linear or whole-vehicle law, which the compiled loop runs to
 rounding; a nonlinear plant, realism, another integrator: ``sim.batch.eligibility.batch_reason``; configs that
@@ -36,7 +36,7 @@ def _seedless(config: Config) -> Config:
 
 def batches_bit_for_bit(configs: Sequence[Config], controller: str) -> bool:
     """Whether ``run_bus_seeds`` runs these in one compiled batch (module text)."""
-    from sim.batch.compiled_laws import DAMPERS, PASSIVE, PID
+    from sim.batch.compiled_laws import DAMPERS, NN, PASSIVE, PID
     from sim.batch.eligibility import batch_reason
 
     if configs[0].run.vehicle == "quarter_bus":  # its batched copies are other models: to rounding only
@@ -46,7 +46,7 @@ def batches_bit_for_bit(configs: Sequence[Config], controller: str) -> bool:
         return False
     if batch_reason(configs[0], controller) is not None:
         return False
-    return _law_code(configs[0], controller) in (PASSIVE, PID, DAMPERS)
+    return _law_code(configs[0], controller) in (PASSIVE, PID, DAMPERS, NN)
 
 
 def run_bus_seeds(configs: Sequence[Config], controller: str, road: str, seeds: Sequence[int]) -> list:
