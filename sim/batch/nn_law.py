@@ -9,7 +9,8 @@ teacher's -c_sky Y1'), the network's forward pass and on-line RTRL step from the
 on the same operands, so each copy's forces and weights are the Python loop's bit for bit.
 
 Each network's state is a row of ``memory`` (``memory_for``): its weights, momentum, RTRL
-sensitivities, hidden state, last output and an input buffer, the layout ``_layout`` says;
+sensitivities, hidden state and last output, and two buffers (the pre-activations, the inputs), the
+layout ``_layout`` says;
 ``hand_back`` gives the controller those networks at the end, as its own ``batch``, as the
 Python loop leaves it. The lqr teacher keeps the Python loop (its tyre estimator has its own state).
 """
@@ -86,8 +87,8 @@ def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
     batch = CompiledRTRLBatch(memory.shape[0], int(parameters[0]), p.n_linear, p.n_nonlinear, p.alpha, p.beta,
                               parameters[-_layout(parameters)["theta"][1]:])
     for name, (start, size) in _layout(parameters).items():
-        if name != "u":
-            target = getattr(batch, "_a" if name == "a" else name)
+        if name not in ("a", "u"):  # those two are scratch, written before they are read each step
+            target = getattr(batch, name)
             target[...] = memory[:, start:start + size].reshape(target.shape)
     controller.batch = batch
 
