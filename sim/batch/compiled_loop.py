@@ -4,7 +4,7 @@ The Python loops of ``sim.batch.heave_copies`` (the quarter bus) and ``sim.batch
 half and full bus) spend as long in numpy calls as in MuJoCo (about 110 us per control step on
 256 quarter buses around 380 us of ``mj_step``; about 200 us on 28 full buses around 290 us).
 For the laws of ``sim.batch.compiled_laws`` (passive, the PID family, the sky/ground dampers, the
-linear state-space laws) the whole episode runs here in one numba call, which calls MuJoCo's C
+linear state-space laws, the nn) the whole episode runs here in one numba call, which calls MuJoCo's C
 functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
 
 One road table (``road_tables``: each distinct road's station heights and rates at the times the
@@ -43,7 +43,7 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
                                      law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
@@ -182,9 +182,10 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
 def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, force_limit, diverged_force: float,
               diverged_limit: float, steps: int, sub_steps: int, force: np.ndarray, running: np.ndarray,
               t_column: np.ndarray, w_column: np.ndarray, w_rate_column: np.ndarray, force_rows, Y1_rows,
-              Y1_dot_rows, Y2_rows, Y2_dot_rows) -> int:
+              Y1_dot_rows, Y2_rows, Y2_dot_rows, memory: np.ndarray | None = None) -> int:
     """Runs the episode of ``batch`` (a reset ``sim.batch.heave_copies.BatchedBuses``) with ``controller_law``
     (``law_of``), filling the columns and rows as its Python loop does; returns the number of rows run.
+    ``memory``: the law's state (``memory_for``, which the law then leaves as it ends), or None for a fresh one.
 
     Raises:
         Fallback: ``data.time`` did not advance as the road table assumed (the rows are then
@@ -205,7 +206,8 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
     accelerations = needs_accelerations(controller_law)
     split = accelerations and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     rows, _ = _heave_episode(
-        mujoco_functions(), model._address, data._address, code, gains, memory_for(controller_law, n),  # noqa: SLF001
+        mujoco_functions(), model._address, data._address, code, gains,  # noqa: SLF001
+        memory_for(controller_law, n) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
         np.nan if force_limit is None else float(force_limit), diverged_force, diverged_limit, steps, sub_steps, h,
         heights, rates, ahead, np.zeros(n, dtype=np.int64), plates, tyre, np.full(n, float(batch.road_mass)),
@@ -316,10 +318,11 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
 
 
 def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_actuator: np.ndarray,
-             sources: np.ndarray, warnings_before: int) -> int:
+             sources: np.ndarray, warnings_before: int, memory: np.ndarray | None = None) -> int:
     """Runs the loop of ``episodes`` (a ``sim.batch.body_copies.BodyCopies`` reset and forwarded,
     its plates and gather set) with ``controller_law`` (``law_of``), filling ``sources`` (steps, copies,
     ``trace_source_width``: the last two columns 0 and 1 already); returns DONE, NON_FINITE_FORCE or WARNING.
+    ``memory``: as ``run_heave``'s.
 
     Raises:
         Fallback: ``data.time`` did not advance as the road table assumed.
@@ -340,7 +343,7 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
         kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
     status, _ = _body_episode(
         mj, model._address, data._address, code, gains,  # noqa: SLF001
-        memory_for(controller_law, episodes.n_copies, corners),
+        memory_for(controller_law, episodes.n_copies, corners) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
         np.nan if episodes.force_limit is None else float(episodes.force_limit), episodes.steps,
         episodes.n_sub_steps, h, times, heights, rates, ahead, episodes.road_of_copy.astype(np.int64),
