@@ -53,7 +53,7 @@ import numpy as np
 from scipy import linalg
 
 from controllers.coupled_base import WholeVehicleController, as_vehicle, corner_to_modal_map
-from controllers.lqr import checked_design
+from controllers.lqr import checked_design, tyre_deflection_step
 from models.bus import BusParameters
 from models.vehicle import Vehicle
 from sim.analysis import reference
@@ -207,11 +207,7 @@ class FullLQR(WholeVehicleController):
         suspension_force = -self._k1 * d - self._c1 * np.asarray(observation["suspension_velocity"], dtype=float) \
             + self._force
         tyre_force = self._m2 * np.asarray(observation["wheel_acceleration"], dtype=float) + suspension_force
-        if self._tyre_force is None:
-            estimate = -tyre_force / self._k2
-        else:
-            mean = 0.5 * (self._tyre_force + tyre_force)
-            estimate = self._decay * self.tyre_deflection_estimate - (1.0 - self._decay) * mean / self._k2
+        estimate = tyre_deflection_step(self._tyre_force, self.tyre_deflection_estimate, tyre_force, self._decay, self._k2)
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
         velocities = np.concatenate([self.body_rates(observation), np.asarray(observation["wheel_velocity"], dtype=float)])
         positions = [d, estimate, [float(observation["roll"])]] if self.roll_from_gyro else [d, estimate]

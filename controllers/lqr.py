@@ -143,6 +143,14 @@ def checked_design(name: str, params, solve, discrete: bool = False):
                       "model) within about 1e6 of the defaults, the cost's terms weighed against each other")
 
 
+def tyre_deflection_step(previous_force, previous_estimate, tyre_force, decay, k2):
+    """x3_hat of the module text after a period of tyre force ``tyre_force`` (full_lqr's t_hat: per corner)."""
+    if previous_force is None:
+        return -tyre_force / k2
+    mean_force = 0.5 * (previous_force + tyre_force)
+    return decay * previous_estimate - (1.0 - decay) * mean_force / k2
+
+
 def _gain_and_loop(p: LQRParams) -> tuple[np.ndarray, np.ndarray]:
     a, b, *_ = design_model(p)
     gain = lqr_gain(p)
@@ -182,11 +190,7 @@ class LQR(Controller):
         p = self.params
         tyre_force = (p.m1 * np.asarray(observation["body_acceleration"], dtype=float)
                       + p.m2 * np.asarray(observation["wheel_acceleration"], dtype=float))
-        if self._tyre_force is None:
-            estimate = -tyre_force / p.k2
-        else:
-            mean_force = 0.5 * (self._tyre_force + tyre_force)
-            estimate = self._decay * self.tyre_deflection_estimate - (1.0 - self._decay) * mean_force / p.k2
+        estimate = tyre_deflection_step(self._tyre_force, self.tyre_deflection_estimate, tyre_force, self._decay, p.k2)
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
         return (np.asarray(observation["suspension_deflection"], dtype=float),
                 np.asarray(observation["body_velocity"], dtype=float), estimate,
