@@ -45,7 +45,30 @@ OSQP_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each
 
 
 @dataclasses.dataclass(frozen=True)
-class MPCParams(LQRParams):
+class ConstraintKeys:
+    """The keys ``mpc`` and ``full_mpc`` share (``MPCParams``'s attributes; full_mpc's own budget default)."""
+
+    horizon: int = 20
+    compression_travel_m: float | None = None
+    rebound_travel_m: float | None = None
+    travel_slack_weight: float = 1000.0
+    travel_stride: int = 5
+    rate_limit_n_s: float | None = None
+    max_iterations: int = 200
+    tolerance: float = 1e-4
+    polish: bool = True
+
+    def check_counts(self, max_horizon: int) -> None:
+        """The whole-number keys >= 1, the horizon at most ``max_horizon`` periods."""
+        for name in ("horizon", "travel_stride", "max_iterations"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
+        if self.horizon > max_horizon:
+            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to {max_horizon} (the QP is dense in it)")
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCParams(ConstraintKeys, LQRParams):
     """``LQRParams`` (the cost's references and the design model) and the MPC's own keys.
 
     Attributes:
@@ -60,26 +83,13 @@ class MPCParams(LQRParams):
         time_limit_s: OSQP's wall-clock limit per solve, s; 0: none (module text).
     """
 
-    horizon: int = 20
-    compression_travel_m: float | None = None
-    rebound_travel_m: float | None = None
-    travel_slack_weight: float = 1000.0
-    travel_stride: int = 5
-    rate_limit_n_s: float | None = None
-    max_iterations: int = 200
-    tolerance: float = 1e-4
-    polish: bool = True
     time_limit_s: float = 0.0
 
     def __post_init__(self):
         for name in _LQR_KEYS:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: {getattr(self, name)!r} must be > 0")
-        for name in ("horizon", "travel_stride", "max_iterations"):
-            if not getattr(self, name) >= 1:
-                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
-        if self.horizon > 500:
-            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 500 (the QP is dense in it)")
+        self.check_counts(500)
         for name in ("compression_travel_m", "rebound_travel_m", "rate_limit_n_s"):
             value = getattr(self, name)
             if value is not None and not value > 0:

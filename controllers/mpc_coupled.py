@@ -33,31 +33,19 @@ from scipy import linalg, sparse
 
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, OSQP_RHO
+from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
 from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
 from sim.errors import ConfigError
 
 
 @dataclasses.dataclass(frozen=True)
-class FullMPCParams(FullLQRParams):
+class FullMPCParams(ConstraintKeys, FullLQRParams):
     """``FullLQRParams`` (the cost) and the keys of ``controllers.mpc.MPCParams`` that apply (module text)."""
 
-    horizon: int = 20
-    compression_travel_m: float | None = None
-    rebound_travel_m: float | None = None
-    travel_slack_weight: float = 1000.0
-    travel_stride: int = 5
-    rate_limit_n_s: float | None = None
     max_iterations: int = 1000  # mpc's 200 is too few here with a rate limit: 475 on the pothole (tests)
-    tolerance: float = 1e-4
-    polish: bool = True
 
     def __post_init__(self):
-        for name in ("horizon", "travel_stride", "max_iterations"):
-            if not getattr(self, name) >= 1:
-                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
-        if self.horizon > 200:
-            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 200 (the QP is dense in it)")
+        self.check_counts(200)
         super().__post_init__()  # every other number > 0 (or null), roll_angle
 
 
