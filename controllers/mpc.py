@@ -179,11 +179,10 @@ class MPC(SolveCounts, LQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, slack_linear = qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
-                                                       p.force_ref_n, self._rate is not None)
-        h, m = p.horizon, len(self._qp.points)
-        self._q = np.zeros(h + m)
-        self._q[h:] = slack_linear
+        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, np.ones((1, 1)), self._qp.hessian_scale,
+                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
+                                                  self._rate is not None)
+        m = len(self._qp.points)
         self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
         self._lower[-m:] = 0.0  # s >= 0
         self._extension = {}  # beyond-horizon preview rates -> qe

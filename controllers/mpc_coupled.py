@@ -29,12 +29,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import linalg, sparse
+from scipy import linalg
 
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
 from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
+from controllers.mpc_qp import qp_matrices
 from sim.errors import ConfigError
 
 
@@ -98,8 +99,9 @@ class FullMPC(SolveCounts, FullLQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, self._q = _qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
-                                                   p.force_ref_n, self._rate is not None)
+        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, self._qp.hessian, self._qp.scale,
+                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
+                                                  self._rate is not None)
         rows = matrix_a.shape[0]
         self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
         self._lower[-len(self._qp.tx):] = 0.0  # s >= 0
@@ -224,22 +226,3 @@ def _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, horizon, stride, f
     return _Condensed(ux=flat[:, h * m:], uv=flat[:, :h * m] * force_ref, points=points, tx=travel[:, h * m:],
                       tv=travel[:, :h * m] * force_ref, hessian=hessian * force_ref ** 2 / scale, scale=scale)
 
-
-def _qp_matrices(c: _Condensed, slack_weight, period_s, travel_ref_m, force_ref_n, rate_limited):
-    """(P, A, q) of OSQP in (v~, s~), as ``controllers.mpc_qp.qp_matrices`` (its slack cost and rows)."""
-    hm, k = c.uv.shape[0], len(c.tx)
-    m = len(c.hessian)
-    slack = 2.0 * slack_weight * period_s / c.scale
-    p = sparse.block_diag([sparse.kron(sparse.eye(hm // m), sparse.csc_matrix(2.0 * c.hessian)),
-                           sparse.diags(slack * np.ones(k))], format="csc")
-    zeros, eye = np.zeros((hm, k)), np.eye(k)
-    blocks = [np.hstack([c.uv / force_ref_n, zeros])]
-    if rate_limited:
-        difference = np.kron(np.eye(hm // m) - np.eye(hm // m, k=-1), np.eye(m))
-        blocks.append(np.hstack([difference @ c.uv / force_ref_n, zeros]))
-    travel = c.tv / travel_ref_m
-    blocks += [np.hstack([travel, eye]), np.hstack([travel, -eye]), np.hstack([np.zeros((k, hm)), eye])]
-    a = np.vstack(blocks)
-    a[np.abs(a) < 1e-14 * np.abs(a).max()] = 0.0
-    q = np.concatenate([np.zeros(hm), 0.5 * slack * np.ones(k)])
-    return sparse.triu(p, format="csc"), sparse.csc_matrix(a), q

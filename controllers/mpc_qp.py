@@ -105,27 +105,30 @@ def condense(p: LQRParams, period_s: float, horizon: int, stride: int, force_ref
     )
 
 
-def qp_matrices(c: Condensed, slack_weight: float, period_s: float, travel_ref_m: float, force_ref_n: float,
+def qp_matrices(uv: np.ndarray, tv: np.ndarray, hessian: np.ndarray, hessian_scale: float, slack_weight: float,
+                period_s: float, travel_ref_m: float, force_ref_n: float,
                 rate_limited: bool) -> tuple[sparse.csc_matrix, sparse.csc_matrix, np.ndarray]:
-    """(P, A, q_s) of OSQP (P upper triangular; q_s the slacks' linear term), in the scaled variables of the
-    module text.
+    """(P, A, q) of OSQP (P upper triangular; q zero but for the slacks' linear term), in the scaled variables
+    of the module text, for m forces a period (``mpc``: m = 1; ``full_mpc``: one per corner): ``uv`` and ``tv``
+    the plan's and the travel points' rows per v~ (``Condensed``'s), ``hessian`` a period's (m, m) block of the
+    scaled cost (``mpc``'s: [[1]]), ``hessian_scale`` the cost's unit.
 
     A slack costs ``slack_weight`` T ((s / s_ref)^2 + s / s_ref) per travel point, in the cost's units (the
     travel term of the stage cost is T (x1 / s_ref)^2: a slack weighs ``slack_weight`` times the travel it
     exceeds by). The linear part keeps s >= 0 active (a nonzero multiplier) while the limit is not reached,
     so that OSQP's polishing always has an active set (without one it prints a line to stdout).
     """
-    h, m = c.horizon, len(c.points)
-    slack = 2.0 * slack_weight * period_s / c.hessian_scale  # s = s_ref s~: (s/s_ref)^2 = s~^2
-    p = sparse.diags(np.concatenate([2.0 * np.ones(h), slack * np.ones(m)])).tocsc()
-    linear = 0.5 * slack * np.ones(m)
-    zeros, eye = np.zeros((h, m)), np.eye(m)
-    blocks = [np.hstack([c.uv / force_ref_n, zeros])]
-    if rate_limited:
-        difference = np.eye(h) - np.eye(h, k=-1)
-        blocks.append(np.hstack([difference @ c.uv / force_ref_n, zeros]))
-    travel = c.tv / travel_ref_m
-    blocks += [np.hstack([travel, eye]), np.hstack([travel, -eye]), np.hstack([np.zeros((m, h)), eye])]
+    hm, k, m = uv.shape[0], len(tv), len(hessian)
+    slack = 2.0 * slack_weight * period_s / hessian_scale  # s = s_ref s~: (s/s_ref)^2 = s~^2
+    p = sparse.block_diag([sparse.kron(sparse.eye(hm // m), sparse.csc_matrix(2.0 * hessian)),
+                           sparse.diags(slack * np.ones(k))], format="csc")
+    zeros, eye = np.zeros((hm, k)), np.eye(k)
+    blocks = [np.hstack([uv / force_ref_n, zeros])]
+    if rate_limited:  # F_k - F_(k-1), per force
+        difference = np.kron(np.eye(hm // m) - np.eye(hm // m, k=-1), np.eye(m))
+        blocks.append(np.hstack([difference @ uv / force_ref_n, zeros]))
+    travel = tv / travel_ref_m
+    blocks += [np.hstack([travel, eye]), np.hstack([travel, -eye]), np.hstack([np.zeros((k, hm)), eye])]
     a = np.vstack(blocks)
     a[np.abs(a) < 1e-14 * np.abs(a).max()] = 0.0  # the closed loop's far-off terms: structural zeros
-    return p, sparse.csc_matrix(a), linear
+    return sparse.triu(p, format="csc"), sparse.csc_matrix(a), np.concatenate([np.zeros(hm), 0.5 * slack * np.ones(k)])
