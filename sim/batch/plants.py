@@ -200,8 +200,3 @@ def plant_columns(config: Config, vehicle: str) -> dict[str, float]:
     for corner, values in corner_values(config, vehicle).items():
         row.update({f"{corner}.{p}": float(v) for p, v in values.items()})
     return row
-
-
-def plant_key(config: Config) -> dict:
-    """The parts of a config a bus plant changes, for the run id."""
-    return {"bus": dataclasses.asdict(config.bus), "plant": dataclasses.asdict(config.plant)}

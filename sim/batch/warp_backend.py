@@ -288,3 +288,12 @@ def law_and_limit(ctrl):
         return None
     return law[0], law[1], np.nan if ctrl.force_limit_n is None else float(ctrl.force_limit_n)
 
+
+def warp_law(ctrl, controller: str):
+    """``law_and_limit`` of a controller the Warp loops run; ValueError for one they do not."""
+    law = law_and_limit(ctrl)
+    if law is None:
+        raise ValueError(f"controller {controller!r}: its law is not one the warp loop runs "
+                         "(passive, the PID family, the sky/ground dampers)")
+    return law
+

@@ -26,7 +26,7 @@ from sim.batch import compiled_loop
 from sim.batch.body_copies import traces_and_figures
 from sim.batch.eligibility import ALONE, TAKEN
 from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
-from sim.batch.warp_backend import law_and_limit
+from sim.batch.warp_backend import warp_law
 from sim.batch.warp_body import WarpBodies
 from sim.batch.warp_loop import WARP, run_steps
 from sim.config import Config
@@ -51,11 +51,7 @@ def run(configs: Sequence[Config], design: Config, controller: str, roads: Seque
     the controller built from ``design``, on Warp's ``device`` (None: its default)."""
     from sim.batch import warp_kernels as kernels
 
-    law = law_and_limit(build_controller(design, controller))
-    if law is None:
-        raise ValueError(f"controller {controller!r}: its law is not one the warp loop runs "
-                         "(passive, the PID family, the sky/ground dampers)")
-    code, gains, controller_limit = law
+    code, gains, controller_limit = warp_law(build_controller(design, controller), controller)
     configs = list(configs)
     simulation = configs[0].simulation
     if simulation.integrator != "RK4":

@@ -16,7 +16,7 @@ from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop
 from sim.batch.eligibility import ALONE, TAKEN
 from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
-from sim.batch.warp_backend import WarpBuses, copy_config, law_and_limit, metrics_of
+from sim.batch.warp_backend import WarpBuses, copy_config, metrics_of, warp_law
 from sim.config import Config
 from sim.suite.episode import EpisodeResult, build_controller
 from sim.suite.tasks import load_task
@@ -54,11 +54,7 @@ def run(config: Config, plants: Sequence, controller: str, road: str, seed: int,
     steps = round(simulation.duration_s / simulation.control_period_s)
     sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
     ctrl = build_controller(config, controller)
-    law = law_and_limit(ctrl)
-    if law is None:
-        raise ValueError(f"controller {controller!r}: its law is not one the warp loop runs "
-                         "(passive, the PID family, the sky/ground dampers)")
-    code, gains, controller_limit = law
+    code, gains, controller_limit = warp_law(ctrl, controller)
     plants = list(plants)
     buses = WarpBuses(plants, simulation.timestep_s, simulation.integrator, device)
     wp, mjw, n = buses.wp, buses.mjw, buses.n
