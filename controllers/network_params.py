@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+UPDATES = ("plain", "normalised")  # the weight update of both networks (controllers.nn's module text)
+ACTIVATIONS = ("tanh",)
+
 
 def check_recurrence_and_inputs(params, sensors) -> None:
     """The checks the decoupled and the coupled network's parameters share (``NeuralParams``,

@@ -42,7 +42,7 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
-from controllers.network_params import check_recurrence_and_inputs
+from controllers.network_params import ACTIVATIONS, UPDATES, check_recurrence_and_inputs
 from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
 from sim.config import resolve_path
 from sim.errors import ConfigError
@@ -51,10 +51,8 @@ PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
 # The sensor signals of sim.suite.tasks.OBSERVATIONS (a test checks they match).
 SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
            "body_velocity", "wheel_acceleration", "wheel_velocity")
-UPDATES = ("plain", "normalised")
 TEACHERS = ("p", "skyhook", "lqr")  # the feedback controller whose force is the network's error
 MAX_HIDDEN = 1000  # n_linear + n_nonlinear: ~7 n^2 sensitivities, 56 MB at the bound
-ACTIVATIONS = ("tanh",)
 
 
 @dataclasses.dataclass(frozen=True)

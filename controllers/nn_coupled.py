@@ -51,13 +51,11 @@ import numpy as np
 
 from controllers.coupled_base import WholeVehicleController
 from controllers.decoupled import CORNER_SENSORS
-from controllers.network_params import check_recurrence_and_inputs
+from controllers.network_params import ACTIVATIONS, UPDATES, check_recurrence_and_inputs
 from sim.errors import ConfigError
 
-UPDATES = ("plain", "normalised")  # as controllers.nn
 COUPLINGS = ("full", "none")
 OUTPUT_FEEDBACKS = ("station", "all")
-ACTIVATIONS = ("tanh",)
 _BOUND_ROUNDING = 1e-12  # the recurrence gain of loaded weights may exceed the bound by this (rounding)
 MAX_HIDDEN_PER_STATION = 100  # RTRL holds hidden x weights sensitivities: ~25 MB on the full bus at the bound
 
