@@ -207,7 +207,8 @@ class FullLQR(WholeVehicleController):
         suspension_force = -self._k1 * d - self._c1 * np.asarray(observation["suspension_velocity"], dtype=float) \
             + self._force
         tyre_force = self._m2 * np.asarray(observation["wheel_acceleration"], dtype=float) + suspension_force
-        estimate = tyre_deflection_step(self._tyre_force, self.tyre_deflection_estimate, tyre_force, self._decay, self._k2)
+        estimate = tyre_deflection_step(self._tyre_force, self.tyre_deflection_estimate, tyre_force, self._decay,
+                                        self._k2)
         self._tyre_force, self.tyre_deflection_estimate = tyre_force, estimate
         velocities = np.concatenate([self.body_rates(observation), np.asarray(observation["wheel_velocity"], dtype=float)])
         positions = [d, estimate, [float(observation["roll"])]] if self.roll_from_gyro else [d, estimate]

@@ -34,7 +34,7 @@ import numpy as np
 
 from controllers.lqr import LQR, LQRParams, checked_design
 from controllers.mpc_qp import condense, qp_matrices
-from controllers.preview_lqr import sampled_gain_and_loop
+from controllers.preview_lqr import sampled_gain_and_loop, scan_rates
 from sim.errors import ConfigError
 
 _LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
@@ -213,12 +213,7 @@ class MPC(SolveCounts, LQR):
         scan = observation.get("road_preview")
         if scan is None or np.size(scan) < 2:
             return np.zeros(0)
-        scan = np.asarray(scan, dtype=float).ravel()
-        samples = len(scan) - 1
-        shift = int(round(float(np.asarray(observation.get("road_preview_age_s", 0.0))) / self.control_period_s))
-        if shift > 0:  # sample j + age is the road j periods ahead; beyond the scan's end, level
-            scan = scan[np.minimum(np.arange(samples + 1) + shift, samples)]
-        return np.diff(scan) / self.control_period_s
+        return scan_rates(np.ravel(scan), observation.get("road_preview_age_s", 0.0), self.control_period_s)[0]
 
     def plan(self, x0, rates=(), last_force: float = 0.0):
         """The optimal force plan, N (shape (H,)), from state x0 = (x1, x2, x3, x4) with the road rates ahead

@@ -34,8 +34,9 @@ from scipy import linalg
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
-from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
+from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
 from controllers.mpc_qp import qp_matrices
+from controllers.preview_lqr import scan_rates
 from sim.errors import ConfigError
 
 
@@ -173,7 +174,7 @@ class FullMPC(SolveCounts, FullLQR):
         positions, velocities = self.measured(observation)
         x0 = np.concatenate([self.position_map @ positions, velocities])
         scan = observation.get("road_preview")
-        rates = None if scan is None or np.shape(scan)[-1] < 2 else road_rates(
+        rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
         plan, status = self.plan(x0, self._force, rates)
         force = self.next_force(plan, status)

@@ -95,12 +95,3 @@ def road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, horizon, poin
     unit = 2.0 * force_ref / scale  # q of OSQP in v~ = v / F_ref, the cost divided by ``scale``
     return RoadTerms(uw=forces.reshape(h * m, size)[:, h * m:], tw=travel[:, h * m:], qw=unit * cross_vw,
                      terminal=unit * states[h][:, :h * m].T, closed_t=ac.T, riccati_ed=riccati @ ed)
-
-
-def road_rates(scan, age_s, period_s: float) -> np.ndarray:
-    """The scans' rates (corners, N), m/s: each corner's scan re-registered by its age (``controllers.mpc``)."""
-    rows = np.atleast_2d(np.asarray(scan, dtype=float))
-    samples = rows.shape[1] - 1
-    shift = np.rint(np.broadcast_to(np.asarray(age_s, dtype=float), rows.shape[:1]) / period_s).astype(int)
-    index = np.minimum(np.arange(samples + 1)[None, :] + np.maximum(shift, 0)[:, None], samples)
-    return np.diff(np.take_along_axis(rows, index, axis=1), axis=1) / period_s

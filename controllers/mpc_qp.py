@@ -1,4 +1,5 @@
-"""The quadratic program of ``controllers.mpc``: the sampled quarter bus over a horizon, condensed once.
+"""The quadratic program of ``controllers.mpc``: the sampled quarter bus over a horizon, condensed once
+(``qp_matrices`` also builds ``full_mpc``'s, m forces a period).
 
 Plant and cost are ``controllers.preview_lqr``'s sampled ones (``discrete_model``): x_(k+1) = Ad x_k + Bd F_k
 + Ed w_k with the road rate w_k, and the stage cost x'Qd x + 2 x'Nd F + F'Rd F, over H steps, with the

@@ -100,6 +100,19 @@ def sampled_gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np
     return k.ravel().copy(), ad - bd @ k
 
 
+def scan_rates(scan, age_s, period_s: float) -> np.ndarray:
+    """The road rates (rows, N), m/s, of scans of N + 1 heights (one, or rows of them) ``age_s`` old (one age, or
+    one a row): each re-registered by its age, the road level beyond its end (module text)."""
+    rows = np.atleast_2d(np.asarray(scan, dtype=float))
+    samples = rows.shape[1] - 1
+    ages = np.broadcast_to(np.asarray(age_s, dtype=float).reshape(-1), rows.shape[:1])
+    shift = np.rint(ages / period_s).astype(np.int64)
+    if np.any(shift):
+        index = np.minimum(np.arange(samples + 1)[None, :] + np.maximum(shift, 0)[:, None], samples)
+        rows = np.take_along_axis(rows, index, axis=1)
+    return np.diff(rows, axis=1) / period_s
+
+
 @register("preview_lqr")
 class PreviewLQR(LQR):
     """F = -K x_hat - sum_j Kf_j w_(k+j), clipped to the force limit; see the module text.
@@ -136,16 +149,10 @@ class PreviewLQR(LQR):
     def feedforward(self, scan, age_s) -> np.ndarray:
         """-sum_j Kf_j w_(k+j) from a scan (N + 1 heights, m; or (n, N + 1)) ``age_s`` old, N."""
         scan = np.asarray(scan, dtype=float)
-        rows = np.atleast_2d(scan)
-        samples = rows.shape[-1] - 1
-        if samples < 1:
+        if scan.shape[-1] < 2:
             return np.zeros(scan.shape[:-1])[()]
-        shift = np.rint(np.asarray(age_s, dtype=float).reshape(-1) / self.control_period_s).astype(np.int64)
-        if np.any(shift):  # re-register a stale scan; beyond its end the road is taken level
-            index = np.minimum(np.arange(samples + 1)[None, :] + np.maximum(shift, 0)[:, None], samples)
-            rows = np.take_along_axis(rows, np.broadcast_to(index, rows.shape), axis=-1)
-        rates = np.diff(rows, axis=-1) / self.control_period_s  # w_k .. w_(k+N-1), m/s
-        force = -(rates @ self.preview_gains(samples))
+        rates = scan_rates(scan, age_s, self.control_period_s)  # w_k .. w_(k+N-1), m/s
+        force = -(rates @ self.preview_gains(rates.shape[1]))
         return force.reshape(scan.shape[:-1])[()]
 
     def __call__(self, observation):

@@ -18,7 +18,7 @@ line has the left's phase plus delta_k (the coherence: ``sim.analysis.stationary
     generator:  sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 Re(h_L conj(h_R) e^(-j delta_k)))
     expected:   sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 rho(n_k) Re(h_L conj(h_R)))
 
-the cross term of two outputs likewise (``track_cross``). A seat's Wk-weighted value multiplies by
+the cross term of two outputs likewise (``stationary_power.track_cross``). A seat's Wk-weighted value multiplies by
 the digital Wk filter at the trace's rate. Each corner's mean actuator power is E|F v| of the jointly
 Gaussian force and suspension velocity, v's response jw times the travel's (as the quarter bus's
 ``sim.design.verify.sampled_power``). A one-station vehicle has one road (h_R = 0): the quarter bus's
