@@ -36,7 +36,7 @@ from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
 from controllers.mpc_qp import qp_matrices
-from controllers.preview_lqr import scan_rates
+from controllers.preview_lqr import sampled, scan_rates
 from sim.errors import ConfigError
 
 
@@ -49,21 +49,6 @@ class FullMPCParams(ConstraintKeys, FullLQRParams):
     def __post_init__(self):
         self.check_counts(200)
         super().__post_init__()  # every other number > 0 (or null), roll_angle
-
-
-def sampled(a, b, q, r, cross, period_s: float):
-    """(Ad, Bd, Qd, Rd, Nd): x' = A x + B F with F held over the period, and the cost x'Qx + 2x'N F + F'RF
-    integrated over it (Van Loan 1978)."""
-    n, m = b.shape
-    abar = np.zeros((n + m, n + m))
-    abar[:n, :n], abar[:n, n:] = a, b
-    held = linalg.expm(abar * period_s)
-    qbar = np.block([[q, cross], [cross.T, r]])
-    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
-    k = n + m
-    qd = van_loan[k:, k:].T @ van_loan[:k, k:]
-    qd = 0.5 * (qd + qd.T)
-    return held[:n, :n], held[:n, n:], qd[:n, :n], qd[n:, n:], qd[:n, n:]
 
 
 class FullMPC(SolveCounts, FullLQR):

@@ -45,6 +45,21 @@ from controllers.lqr import LQR, LQRParams, checked_design, cost_matrices, desig
 from controllers.registry import register
 
 
+def sampled(a, b, q, r, cross, period_s: float):
+    """(Ad, Bd, Qd, Rd, Nd): x' = A x + B F with F held over the period, and the cost x'Qx + 2x'N F + F'RF
+    integrated over it (Van Loan 1978)."""
+    n, m = b.shape
+    abar = np.zeros((n + m, n + m))
+    abar[:n, :n], abar[:n, n:] = a, b
+    held = linalg.expm(abar * period_s)
+    qbar = np.block([[q, cross], [cross.T, r]])
+    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
+    k = n + m
+    qd = van_loan[k:, k:].T @ van_loan[:k, k:]
+    qd = 0.5 * (qd + qd.T)
+    return held[:n, :n], held[:n, n:], qd[:n, :n], qd[n:, n:], qd[:n, n:]
+
+
 def discrete_model(p: LQRParams, period_s: float):
     """(Ad, Bd, Ed, Qd, Rd, Nd) of the module text; Bd, Ed and Nd are columns."""
     a, b, e, _, _ = design_model(p)
@@ -54,16 +69,8 @@ def discrete_model(p: LQRParams, period_s: float):
     block = np.zeros((size + 2, size + 2))
     block[:size, :size], block[:size, size], block[:size, size + 1] = a, b, e
     held = linalg.expm(block * period_s)
-    ad, bd, ed = held[:size, :size], held[:size, size:size + 1], held[:size, size + 1:size + 2]
-    # Van Loan: expm([[-Abar', Qbar], [0, Abar]] T) = [[., F12], [0, F22]], Qd_bar = F22' F12 (x and F only).
-    abar = np.zeros((size + 1, size + 1))
-    abar[:size, :size], abar[:size, size:] = a, b.reshape(size, 1)
-    qbar = np.block([[q, n], [n.T, r]])
-    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
-    m = size + 1
-    qd_bar = van_loan[m:, m:].T @ van_loan[:m, m:]
-    qd_bar = 0.5 * (qd_bar + qd_bar.T)
-    return ad, bd, ed, qd_bar[:size, :size], qd_bar[size:, size:], qd_bar[:size, size:]
+    _, _, qd, rd, nd = sampled(a, b.reshape(size, 1), q, r, n, period_s)  # the cost: x and F only
+    return held[:size, :size], held[:size, size:size + 1], held[:size, size + 1:size + 2], qd, rd, nd
 
 
 @functools.lru_cache(maxsize=32)
