@@ -277,18 +277,11 @@ def road_lines(config, seed, params) -> RoadLines:
                      fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2, f)
 
 
-def track_sums(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
-    """(h_L, h_R) per line of an output whose response to corner c's road is g[:, c]: to each track's road, its
-    rear corner's delayed (a vehicle without a right track: h_R = 0)."""
-    left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
-    right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
-        else np.zeros_like(left)
-    return left, right
-
-
 def _two_track_mean_squares(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
     """(generator, expected) mean square per line of an output whose response to corner c's road is g[:, c]."""
-    h_left, h_right = track_sums(g, corners, lines)
+    h_left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
+    h_right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
+        else np.zeros_like(h_left)
     base = np.abs(h_left) ** 2 + np.abs(h_right) ** 2
     cross = h_left * np.conj(h_right)
     return (lines.weight * (base + 2.0 * np.real(cross * np.exp(-1j * lines.delta))),

@@ -25,39 +25,44 @@ import numpy as np
 
 from models.vehicle import from_bus
 from sim.analysis import reference
-from sim.analysis.stationary import RoadLines, track_sums, two_track_setup
+from sim.analysis.stationary import RoadLines, two_track_setup
 
 
-def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[float, float]:
-    """(generator, expected) E[y_i y_k] of two outputs from their track responses, summed over the lines."""
+def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
+    """(generator, expected) E[y_i y_k] per line of two outputs whose responses to corner c's road are g[:, c]."""
+    def tracks(g):
+        left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
+        right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
+            else np.zeros_like(left)
+        return left, right
+
+    (left_i, right_i), (left_k, right_k) = tracks(g_i), tracks(g_k)
     same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
-    phased = np.real(left_i * np.conj(right_k) * np.exp(-1j * lines.delta)
-                     + right_i * np.conj(left_k) * np.exp(1j * lines.delta))
-    between = np.real(left_i * np.conj(right_k) + right_i * np.conj(left_k))
-    return float(np.sum(lines.weight * (same + phased))), float(np.sum(lines.weight * (same + lines.rho * between)))
-
-
-def gaussian_power(force_square: float, velocity_square: float, cross: float) -> float:
-    """E|F v| of jointly Gaussian F and v from E[F^2], E[v^2] and E[F v] (module text)."""
-    from sim.design.exact import gaussian_mean_abs_product
-
-    return gaussian_mean_abs_product(math.sqrt(max(force_square, 0.0)), math.sqrt(max(velocity_square, 0.0)), cross)
+    out_of_phase = left_i * np.conj(right_k) * np.exp(-1j * lines.delta) \
+        + right_i * np.conj(left_k) * np.exp(1j * lines.delta)
+    between = left_i * np.conj(right_k) + right_i * np.conj(left_k)
+    return lines.weight * (same + np.real(out_of_phase)), lines.weight * (same + lines.rho * np.real(between))
 
 
 def exact_corner_power(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
     """{corner: {"mean_actuator_power_w": the generator's value, "expected_mean_actuator_power_w"}} of a linear
     ``controller`` (unlimited force) on ``config``'s bus and ISO road (module text; arguments as
     ``sim.analysis.stationary.exact_corner_rms``)."""
+    from sim.design.exact import gaussian_mean_abs_product
+
     params, force_rows, lines, h = two_track_setup(config, seed, controller)
     eq = reference.equations(from_bus(params))
     corners, nb = list(eq.stations), eq.body_coordinates
     jw = 1j * lines.omega
     out = {}
     for i, corner in enumerate(corners):
-        velocity = track_sums(jw[:, None] * (np.einsum("j,fjc->fc", eq.body_point(i), h) - h[:, nb + i, :]), corners,
-                              lines)  # Y1_c' - Y2_c'
-        force = track_sums(np.einsum("fj,fjc->fc", force_rows[:, i, :], h), corners, lines)
-        crosses = [track_cross(*a, *b, lines) for a, b in ((force, force), (velocity, velocity), (force, velocity))]
-        out[corner] = {key: gaussian_power(*(c[k] for c in crosses))
-                       for k, key in enumerate(("mean_actuator_power_w", "expected_mean_actuator_power_w"))}
+        velocity = jw[:, None] * (np.einsum("j,fjc->fc", eq.body_point(i), h) - h[:, nb + i, :])  # Y1_c' - Y2_c'
+        force = np.einsum("fj,fjc->fc", force_rows[:, i, :], h)
+        values = {}
+        for k, key in enumerate(("mean_actuator_power_w", "expected_mean_actuator_power_w")):
+            sigma_f = math.sqrt(max(float(np.sum(two_track_cross(force, force, corners, lines)[k])), 0.0))
+            sigma_v = math.sqrt(max(float(np.sum(two_track_cross(velocity, velocity, corners, lines)[k])), 0.0))
+            values[key] = gaussian_mean_abs_product(sigma_f, sigma_v,
+                                                    float(np.sum(two_track_cross(force, velocity, corners, lines)[k])))
+        out[corner] = values
     return out

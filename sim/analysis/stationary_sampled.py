@@ -33,7 +33,6 @@ import numpy as np
 
 from sim.analysis import frequency as fr
 from sim.analysis.stationary import RoadLines, road_lines
-from sim.analysis.stationary_power import gaussian_power, track_cross
 
 CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
                   "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
@@ -57,6 +56,15 @@ def track_responses(plant, law, frequency_hz, speed_m_s: float, ahead=None) -> t
     if len(responses) == 1:
         responses.append({name: np.zeros_like(h) for name, h in responses[0].items()})
     return responses[0], responses[1]
+
+
+def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[float, float]:
+    """(generator, expected) E[y_i y_k] of two outputs from their track responses, summed over the lines."""
+    same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
+    phased = np.real(left_i * np.conj(right_k) * np.exp(-1j * lines.delta)
+                     + right_i * np.conj(left_k) * np.exp(1j * lines.delta))
+    between = np.real(left_i * np.conj(right_k) + right_i * np.conj(left_k))
+    return float(np.sum(lines.weight * (same + phased))), float(np.sum(lines.weight * (same + lines.rho * between)))
 
 
 def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: dict,
@@ -88,9 +96,15 @@ def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: d
         force = pair(column("force"))
         velocity = tuple(1j * lines.omega * h for h in pair(column("suspension_travel")))
         for kind, f2, v2, fv in zip(powers, cross(force, force), cross(velocity, velocity), cross(force, velocity)):
-            powers[kind][prefix + POWER] = gaussian_power(f2, v2, fv)
+            powers[kind][prefix + POWER] = _gaussian_power(f2, v2, fv)
     return {kind: {**{key: math.sqrt(max(value, 0.0)) for key, value in squares[kind].items()}, **powers[kind]}
             for kind in squares}
+
+
+def _gaussian_power(force_square: float, velocity_square: float, cross: float) -> float:
+    from sim.design.exact import gaussian_mean_abs_product
+
+    return gaussian_mean_abs_product(math.sqrt(max(force_square, 0.0)), math.sqrt(max(velocity_square, 0.0)), cross)
 
 
 def bus_plant(config, vehicle: str | None = None):
