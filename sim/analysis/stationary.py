@@ -277,11 +277,28 @@ def road_lines(config, seed, params) -> RoadLines:
                      fr.wk_gain(f, 1.0 / config.simulation.control_period_s) ** 2, f)
 
 
+def track_sums(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
+    """(h_L, h_R) per line of an output whose response to corner c's road is g[:, c]: to each track's road, its
+    rear corner's delayed (a vehicle without a right track: h_R = 0)."""
+    left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
+    right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
+        else np.zeros_like(left)
+    return left, right
+
+
+def line_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
+    """(generator, expected) E[y_i y_k] per line of two outputs from their (h_L, h_R) (``stationary_power``'s
+    module text)."""
+    same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
+    out_of_phase = left_i * np.conj(right_k) * np.exp(-1j * lines.delta) \
+        + right_i * np.conj(left_k) * np.exp(1j * lines.delta)
+    between = left_i * np.conj(right_k) + right_i * np.conj(left_k)
+    return lines.weight * (same + np.real(out_of_phase)), lines.weight * (same + lines.rho * np.real(between))
+
+
 def _two_track_mean_squares(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
     """(generator, expected) mean square per line of an output whose response to corner c's road is g[:, c]."""
-    h_left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
-    h_right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
-        else np.zeros_like(h_left)
+    h_left, h_right = track_sums(g, corners, lines)
     base = np.abs(h_left) ** 2 + np.abs(h_right) ** 2
     cross = h_left * np.conj(h_right)
     return (lines.weight * (base + 2.0 * np.real(cross * np.exp(-1j * lines.delta))),

@@ -25,23 +25,12 @@ import numpy as np
 
 from models.vehicle import from_bus
 from sim.analysis import reference
-from sim.analysis.stationary import RoadLines, two_track_setup
+from sim.analysis.stationary import RoadLines, line_cross, track_sums, two_track_setup
 
 
 def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
     """(generator, expected) E[y_i y_k] per line of two outputs whose responses to corner c's road are g[:, c]."""
-    def tracks(g):
-        left = g[:, corners.index("fl")] + g[:, corners.index("rl")] * lines.late
-        right = (g[:, corners.index("fr")] + g[:, corners.index("rr")] * lines.late) if "fr" in corners \
-            else np.zeros_like(left)
-        return left, right
-
-    (left_i, right_i), (left_k, right_k) = tracks(g_i), tracks(g_k)
-    same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
-    out_of_phase = left_i * np.conj(right_k) * np.exp(-1j * lines.delta) \
-        + right_i * np.conj(left_k) * np.exp(1j * lines.delta)
-    between = left_i * np.conj(right_k) + right_i * np.conj(left_k)
-    return lines.weight * (same + np.real(out_of_phase)), lines.weight * (same + lines.rho * np.real(between))
+    return line_cross(*track_sums(g_i, corners, lines), *track_sums(g_k, corners, lines), lines)
 
 
 def exact_corner_power(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:

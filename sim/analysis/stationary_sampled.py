@@ -18,7 +18,7 @@ line has the left's phase plus delta_k (the coherence: ``sim.analysis.stationary
     generator:  sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 Re(h_L conj(h_R) e^(-j delta_k)))
     expected:   sum_k Gd(n_k) / L (|h_L|^2 + |h_R|^2 + 2 rho(n_k) Re(h_L conj(h_R)))
 
-the cross term of two outputs likewise (``stationary_power.track_cross``). A seat's Wk-weighted value multiplies by
+the cross term of two outputs likewise (``track_cross``). A seat's Wk-weighted value multiplies by
 the digital Wk filter at the trace's rate. Each corner's mean actuator power is E|F v| of the jointly
 Gaussian force and suspension velocity, v's response jw times the travel's (as the quarter bus's
 ``sim.design.verify.sampled_power``). A one-station vehicle has one road (h_R = 0): the quarter bus's
@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from sim.analysis import frequency as fr
-from sim.analysis.stationary import RoadLines, road_lines
+from sim.analysis.stationary import RoadLines, line_cross, road_lines
 
 CORNER_OUTPUTS = {"rms_suspension_travel_m": "suspension_travel", "rms_tyre_deflection_m": "tyre_deflection",
                   "rms_tyre_load_ratio": "dynamic_tyre_force", "rms_force_n": "force"}
@@ -60,11 +60,8 @@ def track_responses(plant, law, frequency_hz, speed_m_s: float, ahead=None) -> t
 
 def track_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[float, float]:
     """(generator, expected) E[y_i y_k] of two outputs from their track responses, summed over the lines."""
-    same = np.real(left_i * np.conj(left_k) + right_i * np.conj(right_k))
-    phased = np.real(left_i * np.conj(right_k) * np.exp(-1j * lines.delta)
-                     + right_i * np.conj(left_k) * np.exp(1j * lines.delta))
-    between = np.real(left_i * np.conj(right_k) + right_i * np.conj(left_k))
-    return float(np.sum(lines.weight * (same + phased))), float(np.sum(lines.weight * (same + lines.rho * between)))
+    generator, expected = line_cross(left_i, right_i, left_k, right_k, lines)
+    return float(np.sum(generator)), float(np.sum(expected))
 
 
 def line_values(plant, law, lines: RoadLines, speed_m_s: float, accelerations: dict,
