@@ -101,12 +101,6 @@ def preview_gains(p: LQRParams, period_s: float, samples: int) -> np.ndarray:
     return gains
 
 
-def sampled_gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """K (shape (4,)) and the closed loop Ad - Bd K, the pair ``checked_design`` checks."""
-    ad, bd, _, _, _, k = discrete_design(p, period_s)
-    return k.ravel().copy(), ad - bd @ k
-
-
 def scan_rates(scan, age_s, period_s: float) -> np.ndarray:
     """The road rates (rows, N), m/s, of scans of N + 1 heights (one, or rows of them) ``age_s`` old (one age, or
     one a row): each re-registered by its age, the road level beyond its end (module text)."""
@@ -118,6 +112,12 @@ def scan_rates(scan, age_s, period_s: float) -> np.ndarray:
         index = np.minimum(np.arange(samples + 1)[None, :] + np.maximum(shift, 0)[:, None], samples)
         rows = np.take_along_axis(rows, index, axis=1)
     return np.diff(rows, axis=1) / period_s
+
+
+def sampled_gain_and_loop(p: LQRParams, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """K (shape (4,)) and the closed loop Ad - Bd K, the pair ``checked_design`` checks."""
+    ad, bd, _, _, _, k = discrete_design(p, period_s)
+    return k.ravel().copy(), ad - bd @ k
 
 
 @register("preview_lqr")
