@@ -34,7 +34,7 @@ import numpy as np
 
 from controllers.lqr import LQR, LQRParams, checked_design
 from controllers.mpc_qp import condense, qp_matrices
-from controllers.preview_lqr import sampled_gain_and_loop
+from controllers.preview_lqr import sampled_gain_and_loop, scan_rates
 from sim.errors import ConfigError
 
 _LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
@@ -45,7 +45,30 @@ OSQP_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each
 
 
 @dataclasses.dataclass(frozen=True)
-class MPCParams(LQRParams):
+class ConstraintKeys:
+    """The keys ``mpc`` and ``full_mpc`` share (``MPCParams``'s attributes; full_mpc's own budget default)."""
+
+    horizon: int = 20
+    compression_travel_m: float | None = None
+    rebound_travel_m: float | None = None
+    travel_slack_weight: float = 1000.0
+    travel_stride: int = 5
+    rate_limit_n_s: float | None = None
+    max_iterations: int = 200
+    tolerance: float = 1e-4
+    polish: bool = True
+
+    def check_counts(self, max_horizon: int) -> None:
+        """The whole-number keys >= 1, the horizon at most ``max_horizon`` periods."""
+        for name in ("horizon", "travel_stride", "max_iterations"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
+        if self.horizon > max_horizon:
+            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to {max_horizon} (the QP is dense in it)")
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCParams(ConstraintKeys, LQRParams):
     """``LQRParams`` (the cost's references and the design model) and the MPC's own keys.
 
     Attributes:
@@ -60,26 +83,13 @@ class MPCParams(LQRParams):
         time_limit_s: OSQP's wall-clock limit per solve, s; 0: none (module text).
     """
 
-    horizon: int = 20
-    compression_travel_m: float | None = None
-    rebound_travel_m: float | None = None
-    travel_slack_weight: float = 1000.0
-    travel_stride: int = 5
-    rate_limit_n_s: float | None = None
-    max_iterations: int = 200
-    tolerance: float = 1e-4
-    polish: bool = True
     time_limit_s: float = 0.0
 
     def __post_init__(self):
         for name in _LQR_KEYS:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: {getattr(self, name)!r} must be > 0")
-        for name in ("horizon", "travel_stride", "max_iterations"):
-            if not getattr(self, name) >= 1:
-                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
-        if self.horizon > 500:
-            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 500 (the QP is dense in it)")
+        self.check_counts(500)
         for name in ("compression_travel_m", "rebound_travel_m", "rate_limit_n_s"):
             value = getattr(self, name)
             if value is not None and not value > 0:
@@ -169,11 +179,10 @@ class MPC(SolveCounts, LQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, slack_linear = qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
-                                                       p.force_ref_n, self._rate is not None)
-        h, m = p.horizon, len(self._qp.points)
-        self._q = np.zeros(h + m)
-        self._q[h:] = slack_linear
+        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, np.ones((1, 1)), self._qp.hessian_scale,
+                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
+                                                  self._rate is not None)
+        m = len(self._qp.points)
         self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
         self._lower[-m:] = 0.0  # s >= 0
         self._extension = {}  # beyond-horizon preview rates -> qe
@@ -204,12 +213,7 @@ class MPC(SolveCounts, LQR):
         scan = observation.get("road_preview")
         if scan is None or np.size(scan) < 2:
             return np.zeros(0)
-        scan = np.asarray(scan, dtype=float).ravel()
-        samples = len(scan) - 1
-        shift = int(round(float(np.asarray(observation.get("road_preview_age_s", 0.0))) / self.control_period_s))
-        if shift > 0:  # sample j + age is the road j periods ahead; beyond the scan's end, level
-            scan = scan[np.minimum(np.arange(samples + 1) + shift, samples)]
-        return np.diff(scan) / self.control_period_s
+        return scan_rates(np.ravel(scan), observation.get("road_preview_age_s", 0.0), self.control_period_s)[0]
 
     def plan(self, x0, rates=(), last_force: float = 0.0):
         """The optimal force plan, N (shape (H,)), from state x0 = (x1, x2, x3, x4) with the road rates ahead

@@ -29,51 +29,26 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import linalg, sparse
+from scipy import linalg
 
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, SolveCounts, OSQP_RHO
-from controllers.mpc_coupled_preview import design_model, road_rates, road_terms, sampled_road
+from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
+from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
+from controllers.mpc_qp import qp_matrices
+from controllers.preview_lqr import sampled, scan_rates
 from sim.errors import ConfigError
 
 
 @dataclasses.dataclass(frozen=True)
-class FullMPCParams(FullLQRParams):
+class FullMPCParams(ConstraintKeys, FullLQRParams):
     """``FullLQRParams`` (the cost) and the keys of ``controllers.mpc.MPCParams`` that apply (module text)."""
 
-    horizon: int = 20
-    compression_travel_m: float | None = None
-    rebound_travel_m: float | None = None
-    travel_slack_weight: float = 1000.0
-    travel_stride: int = 5
-    rate_limit_n_s: float | None = None
     max_iterations: int = 1000  # mpc's 200 is too few here with a rate limit: 475 on the pothole (tests)
-    tolerance: float = 1e-4
-    polish: bool = True
 
     def __post_init__(self):
-        for name in ("horizon", "travel_stride", "max_iterations"):
-            if not getattr(self, name) >= 1:
-                raise ValueError(f"{name}: {getattr(self, name)!r} must be an integer >= 1")
-        if self.horizon > 200:
-            raise ValueError(f"horizon: {self.horizon!r} periods; allowed: 1 to 200 (the QP is dense in it)")
+        self.check_counts(200)
         super().__post_init__()  # every other number > 0 (or null), roll_angle
-
-
-def sampled(a, b, q, r, cross, period_s: float):
-    """(Ad, Bd, Qd, Rd, Nd): x' = A x + B F with F held over the period, and the cost x'Qx + 2x'N F + F'RF
-    integrated over it (Van Loan 1978)."""
-    n, m = b.shape
-    abar = np.zeros((n + m, n + m))
-    abar[:n, :n], abar[:n, n:] = a, b
-    held = linalg.expm(abar * period_s)
-    qbar = np.block([[q, cross], [cross.T, r]])
-    van_loan = linalg.expm(np.block([[-abar.T, qbar], [np.zeros_like(abar), abar]]) * period_s)
-    k = n + m
-    qd = van_loan[k:, k:].T @ van_loan[:k, k:]
-    qd = 0.5 * (qd + qd.T)
-    return held[:n, :n], held[:n, n:], qd[:n, :n], qd[n:, n:], qd[:n, n:]
 
 
 class FullMPC(SolveCounts, FullLQR):
@@ -110,8 +85,9 @@ class FullMPC(SolveCounts, FullLQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, self._q = _qp_matrices(self._qp, p.travel_slack_weight, period, p.travel_ref_m,
-                                                   p.force_ref_n, self._rate is not None)
+        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, self._qp.hessian, self._qp.scale,
+                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
+                                                  self._rate is not None)
         rows = matrix_a.shape[0]
         self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
         self._lower[-len(self._qp.tx):] = 0.0  # s >= 0
@@ -183,7 +159,7 @@ class FullMPC(SolveCounts, FullLQR):
         positions, velocities = self.measured(observation)
         x0 = np.concatenate([self.position_map @ positions, velocities])
         scan = observation.get("road_preview")
-        rates = None if scan is None or np.shape(scan)[-1] < 2 else road_rates(
+        rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
         plan, status = self.plan(x0, self._force, rates)
         force = self.next_force(plan, status)
@@ -236,22 +212,3 @@ def _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, horizon, stride, f
     return _Condensed(ux=flat[:, h * m:], uv=flat[:, :h * m] * force_ref, points=points, tx=travel[:, h * m:],
                       tv=travel[:, :h * m] * force_ref, hessian=hessian * force_ref ** 2 / scale, scale=scale)
 
-
-def _qp_matrices(c: _Condensed, slack_weight, period_s, travel_ref_m, force_ref_n, rate_limited):
-    """(P, A, q) of OSQP in (v~, s~), as ``controllers.mpc_qp.qp_matrices`` (its slack cost and rows)."""
-    hm, k = c.uv.shape[0], len(c.tx)
-    m = len(c.hessian)
-    slack = 2.0 * slack_weight * period_s / c.scale
-    p = sparse.block_diag([sparse.kron(sparse.eye(hm // m), sparse.csc_matrix(2.0 * c.hessian)),
-                           sparse.diags(slack * np.ones(k))], format="csc")
-    zeros, eye = np.zeros((hm, k)), np.eye(k)
-    blocks = [np.hstack([c.uv / force_ref_n, zeros])]
-    if rate_limited:
-        difference = np.kron(np.eye(hm // m) - np.eye(hm // m, k=-1), np.eye(m))
-        blocks.append(np.hstack([difference @ c.uv / force_ref_n, zeros]))
-    travel = c.tv / travel_ref_m
-    blocks += [np.hstack([travel, eye]), np.hstack([travel, -eye]), np.hstack([np.zeros((k, hm)), eye])]
-    a = np.vstack(blocks)
-    a[np.abs(a) < 1e-14 * np.abs(a).max()] = 0.0
-    q = np.concatenate([np.zeros(hm), 0.5 * slack * np.ones(k)])
-    return sparse.triu(p, format="csc"), sparse.csc_matrix(a), q
