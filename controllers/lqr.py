@@ -254,13 +254,11 @@ class LQR(Controller):
         deflections, body_velocities, body_accelerations, wheel_accelerations, wheel_velocities = values
         m1, m2, k2, decay = p.m1, p.m2, p.k2, self._decay
         tyre_forces = [m1 * body + m2 * wheel for body, wheel in zip(body_accelerations, wheel_accelerations)]
-        if self._tyre_force is None:
-            estimates = [-force / k2 for force in tyre_forces]
-        else:
-            n = len(tyre_forces)
-            previous, held = _floats_of(self._tyre_force, n), _floats_of(self.tyre_deflection_estimate, n)
-            estimates = [decay * estimate - (1.0 - decay) * (0.5 * (before + force)) / k2
-                         for estimate, before, force in zip(held, previous, tyre_forces)]
+        n = len(tyre_forces)
+        previous = [None] * n if self._tyre_force is None else _floats_of(self._tyre_force, n)
+        held = _floats_of(self.tyre_deflection_estimate, n)
+        estimates = [tyre_deflection_step(before, estimate, force, decay, k2)
+                     for estimate, before, force in zip(held, previous, tyre_forces)]
         if one:
             self._tyre_force, self.tyre_deflection_estimate = tyre_forces[0], estimates[0]
         else:
