@@ -36,24 +36,32 @@ def _run(tmp_path, name, *options) -> dict[str, bytes]:
     return _files(out)
 
 
-@pytest.mark.slow  # ~10 s: the study twice, a fork server and two workers
-def test_two_local_workers_write_what_one_process_writes(tmp_path):
-    one = _run(tmp_path, "one", "--workers", "1")
-    two = _run(tmp_path, "two", "--workers", "2")
+@pytest.fixture(scope="module")
+def study_folder(tmp_path_factory):
+    """(the folder, the study run there in one process): the reference both the local workers and the dask
+    cluster are held to, run once; they run the same study file there (its path is in the outputs)."""
+    folder = tmp_path_factory.mktemp("design_parallel")
+    return folder, _run(folder, "one", "--workers", "1")
+
+
+@pytest.mark.slow  # ~5 s: the study on a fork server and two workers (and the one-process run, shared)
+def test_two_local_workers_write_what_one_process_writes(study_folder):
+    folder, one = study_folder
+    two = _run(folder, "two", "--workers", "2")
     assert set(one) == set(two) and "verification.csv" in one and "fronts.parquet" in one
     assert [name for name in one if one[name] != two[name]] == []
 
 
 @pytest.mark.slow
 @pytest.mark.cluster
-def test_a_dask_cluster_writes_what_one_process_writes_and_hands_the_journals_back(tmp_path):
+def test_a_dask_cluster_writes_what_one_process_writes_and_hands_the_journals_back(study_folder):
     from distributed import LocalCluster
 
-    one = _run(tmp_path, "one", "--workers", "1")
+    folder, one = study_folder
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       protocol="tcp://", host="127.0.0.1") as cluster:
-        dask = _run(tmp_path, "dask", "--scheduler", cluster.scheduler_address)
-        again = _run(tmp_path, "dask", "--scheduler", cluster.scheduler_address)  # resumed: nothing left to run
+        dask = _run(folder, "dask", "--scheduler", cluster.scheduler_address)
+        again = _run(folder, "dask", "--scheduler", cluster.scheduler_address)  # resumed: nothing left to run
     assert [name for name in one if one[name] != dask.get(name)] == [] and set(one) == set(dask)
     assert again == dask
 
