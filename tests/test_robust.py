@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate, signal
+from scipy import signal
 
 import controllers
 from controllers.robust_design import PRESETS, wk_rational
@@ -42,14 +42,23 @@ def _weighted(plant, controller, sampled):
 def _h2(norm_at, fmax_hz, poles):
     """sqrt(2 * integral_0^inf ||T(j 2 pi f)||^2 df): quadrature on a log axis cut at every decade and every
     pole's frequency up to ``fmax_hz``, and beyond it the tail of a response that falls as 1/f (the tyre's
-    deflection per road velocity), ||T(fmax)||^2 fmax."""
+    deflection per road velocity), ||T(fmax)||^2 fmax. Each cut's span is composite Gauss-Legendre (32 nodes a
+    piece), every node in one call of the response: 64 pieces a span, checked against 32 pieces to 1e-10
+    (scipy's adaptive quad, one frequency a call, took 35,000 calls and 10 s of CPU a preset for the same)."""
     cuts = sorted({*range(-8, int(math.log10(fmax_hz)) + 1), math.log10(fmax_hz),
                    *(math.log10(abs(p) / (2 * math.pi)) for p in poles if 1e-8 < abs(p) / (2 * math.pi) < fmax_hz)})
-    total = 0.0
-    for low, high in zip(cuts[:-1], cuts[1:]):
-        value, _ = integrate.quad(lambda u: norm_at([10 ** u])[0] ** 2 * 10 ** u * math.log(10), low, high,
-                                  epsabs=0, epsrel=1e-12, limit=400)
-        total += value
+    nodes, weights = np.polynomial.legendre.leggauss(32)
+
+    def integral(pieces):
+        edges = np.concatenate([np.linspace(low, high, pieces + 1)[:-1] for low, high in zip(cuts[:-1], cuts[1:])]
+                               + [[cuts[-1]]])
+        half = np.diff(edges)[:, None] / 2.0
+        u = (edges[:-1, None] + half * (nodes[None, :] + 1.0)).ravel()  # log10 of the frequency
+        integrand = norm_at(10.0 ** u) ** 2 * 10.0 ** u * math.log(10)
+        return float(np.sum(integrand.reshape(half.shape[0], -1) * weights[None, :] * half))
+
+    total, coarse = integral(64), integral(32)
+    assert abs(total - coarse) <= 1e-10 * total, (total, coarse)  # the quadrature converged
     return math.sqrt(2.0 * (total + norm_at([fmax_hz])[0] ** 2 * fmax_hz))
 
 
