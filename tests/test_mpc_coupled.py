@@ -96,3 +96,14 @@ def test_a_horizon_of_zero_stops_sim_run_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "controllers.full_mpc.horizon: 0 must be an integer >= 1" in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_polishing_can_be_switched_off_as_on_the_quarter_bus():
+    """``polish: false`` is a switch, not a number: full_mpc's parameter check (every number > 0, inherited from
+    full_lqr's) refused it with "polish: False must be > 0"; it reaches OSQP's settings now."""
+    from controllers.mpc_coupled import FullMPCParams
+
+    base = {"horizon": 5}
+    assert FullMPCParams(**base, polish=False).polish is False and FullMPCParams(**base).polish is True
+    with pytest.raises(ValueError, match="tolerance: 0.0 must be > 0"):
+        FullMPCParams(**base, tolerance=0.0)
