@@ -51,13 +51,13 @@ def seed_gaps(config, unlimited, controller: str, seed: int) -> tuple[dict[float
     from sim.suite.roads import vehicle_road
 
     plant, params = bus_plant(unlimited)
-    law, _ = sampled_law(unlimited, controller, plant.vehicle)
+    law, ahead = sampled_law(unlimited, controller, plant.vehicle)  # a preview's feed-forward too
     speed, rate = config.roads.iso.speed_m_s, 1.0 / config.simulation.control_period_s
     lines = road_lines(unlimited, seed, params)
     period = road_period_samples(config)
     k = np.rint(lines.frequency_hz * period / rate).astype(int)  # line k: k cycles a road period
     left_phase, right_phase = line_phases(np.random.RandomState(seed), lines.rho)
-    h_left, h_right = track_responses(plant, law, lines.frequency_hz, speed)
+    h_left, h_right = track_responses(plant, law, lines.frequency_hz, speed, ahead)
     amplitude = np.sqrt(2.0 * lines.weight)
     lead = int(FILTER_LEAD_S * rate)
 

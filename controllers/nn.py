@@ -305,6 +305,11 @@ class NeuralController(Controller):
         self.components = (force_p, force_nn)
         return self.clip(force_p + force_nn)
 
+    def adopt_batch(self, batch: CompiledRTRLBatch) -> None:
+        """Takes ``batch`` (networks a compiled loop ran) as its own, as ``_call_batch`` leaves them: the next call on
+        as many buses goes on from them."""
+        self.batch, self._u_batch = batch, np.empty((batch.n_copies, self.sizes.n_inputs))
+
     # -- weights ------------------------------------------------------------------------
     def learnt_network(self) -> rh.RecurrentHybrid:
         """The torch network with the weights learnt so far."""

@@ -100,11 +100,11 @@ def test_the_seed_rows_are_each_seed_s_run_frozen_without_the_p_term(tmp_path):
     for seed, path in enumerate(paths):
         training = rh.load_weights(path)["training"]
         assert training["kp"] == 0.0 and training["cost_weights"]["barrier"] is True and training["seed"] == seed
-    from sim.analysis import bus_seed_rows
+    from sim.analysis import bus_seed_rows, report
 
     files = bus_seed_rows.seed_files(tmp_path, "half_bus")  # what main runs after the seven rows of the step table
     assert files == {"nop": paths}
-    seed_table = bus_seed_rows.table("half_bus", tmp_path, files, [bo.ANALYSIS_ROADS[0]])
+    seed_table = bus_seed_rows.table("half_bus", tmp_path, files, [report.ANALYSIS_ROADS[0]])
     lines = [line for line in seed_table.splitlines() if line.startswith("| ")]
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     assert len(lines) == 2  # the header and one row: one road, one variant in the folder

@@ -12,6 +12,7 @@ from sim.batch import batched, body_copies, compiled_loop, heave_copies
 from sim.config import load_config
 from sim.suite.episode import build_controller
 from sim.suite.fast_episode import run_fast_episode
+from sim.suite.layout import OBSERVATIONS
 from sim.suite.trace import COLUMNS
 from tests.compiled_support import compiled_and_python
 from tests.test_batch_physics import _plants
@@ -60,6 +61,8 @@ def test_the_quarter_buss_compiled_nn_is_the_python_loops_and_the_episode_loops(
     _same(compiled, python)
     assert [type(c) for c in built] == [NeuralController] * 2
     _same_networks(*built)
+    after = [c({name: np.full(3, 0.01) for name in OBSERVATIONS}) for c in built]  # one more step, no reset
+    np.testing.assert_array_equal(*after)  # the compiled loop's networks go on as the Python loop's do
     assert not np.array_equal(built[0].batch.theta[0], built[0].batch.theta[1]) or variant != "default"
     assert not np.array_equal(compiled[0].trace.F, compiled[1].trace.F)
     acc = COLUMNS.index("body_acc")  # the batch computes it from the suspension's force, to rounding

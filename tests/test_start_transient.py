@@ -32,6 +32,17 @@ def test_a_stiff_skyhooks_run_is_the_steady_state_once_its_start_has_died_out():
     assert gaps[0.0][0] < -0.5 and abs(gaps[2.0][0]) < 0.01 and abs(gaps[10.0][0]) < 0.01
 
 
+def test_a_preview_lqrs_steady_state_has_its_feed_forward():
+    """preview_lqr with a 2-m scan on the half bus (10 s): from 5 s on the run is the steady state of the loop
+    with the scan's feed-forward (without it the bench read a 23 % 'start transient' that was the preview's)."""
+    from sim.config import load_config
+
+    common = ["run.vehicle=half_bus", "simulation.duration_s=10", "preview.range_m=2.0"]
+    gaps, _ = start_transient.seed_gaps(load_config(None, common),
+                                        load_config(None, [*common, "actuator.force_limit_n=null"]), "preview_lqr", 0)
+    assert abs(gaps[5.0][0]) < 0.01 and abs(gaps[5.0][1]) < 0.01, gaps[5.0]
+
+
 @pytest.mark.parametrize("argv, named", [(["--ctrl", "sa_skyhook"], "--ctrl 'sa_skyhook'"), (["--seeds", "0"], "--seeds 0"),
                                          (["--set", "roads.iso.speed_m_s=7.3"], "whole number")])
 def test_bad_input_is_one_line_and_exit_2(argv, named, capsys):

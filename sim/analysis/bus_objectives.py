@@ -33,7 +33,7 @@ import pathlib
 import sys
 
 from sim import cli
-from sim.analysis.report import ANALYSIS_ROADS, pipe_table, road_tables
+from sim.analysis.report import pipe_table, road_tables
 
 PROG = "python -m sim.analysis.bus_objectives"
 ROOT = pathlib.Path(__file__).resolve().parents[2]

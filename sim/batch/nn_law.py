@@ -82,7 +82,7 @@ def memory_for(parameters: np.ndarray, networks: int) -> np.ndarray:
 
 def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
     """Makes the networks of ``memory`` the controller's ``batch``, as the Python loop leaves it (the
-    weights each learnt: what ``keep_learnt`` averages)."""
+    weights each learnt: what ``keep_learnt`` averages; ``components`` stays at rest: the loop keeps no F_P, F_NN)."""
     p = controller.params
     batch = CompiledRTRLBatch(memory.shape[0], int(parameters[0]), p.n_linear, p.n_nonlinear, p.alpha, p.beta,
                               parameters[-_layout(parameters)["theta"][1]:])
@@ -90,7 +90,7 @@ def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
         if name not in ("a", "u"):  # those two are scratch, written before they are read each step
             target = getattr(batch, name)
             target[...] = memory[:, start:start + size].reshape(target.shape)
-    controller.batch = batch
+    controller.adopt_batch(batch)
 
 
 @cached_njit(fastmath=False)

@@ -80,13 +80,15 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
                      for seed in range(int(study.verify["seeds"]))]
             sampled = {name: float(np.mean([e[name] for e in seeds])) if name in seeds[0] else math.nan
                        for name in objectives}
-    except fr.UnstableLoopError:  # stable as searched (the continuous loop), not at 1 kHz: no sampled value
-        sampled = dict.fromkeys(objectives, math.nan)
+    except fr.UnstableLoopError:  # stable as searched (the continuous loop), not at 1 kHz: no sampled value,
+        sampled, unstable = dict.fromkeys(objectives, math.nan), True  # and no value the runs can sit inside
+    else:
+        unstable = False
     rows = []
     for name in [n for n in objectives if n in runs[0]]:  # the bus's metrics have no unweighted seat RMS
         values = np.array([m[name] for m in runs], dtype=float)
         mean = float(values.mean())
-        reference = sampled[name] if math.isfinite(sampled[name]) else exact[name]
+        reference = math.nan if unstable else sampled[name] if math.isfinite(sampled[name]) else exact[name]
         half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values))) \
             if len(values) > 1 else math.nan
         rows.append({"family": family, "objective": name, "exact": exact[name], "sampled_exact": sampled[name],
