@@ -53,10 +53,13 @@ def _paper(duration_s=2.0, **bus_changes):
                          bus=replace(paper.bus, **bus_changes))
 
 
+# The lean loop (sim.suite.fast_episode): the episode of sim.suite.episode.run_episode bit for bit on every
+# vehicle, the rig, the step and the bump included (tests/test_fast_episode.py, tests/test_bus_suite.py), at a
+# fraction of its cost: these tests are about the model's reductions, not the loop.
 def _bus_run(config, controller, road, vehicle):
-    from sim.suite.episode import run_episode as run_bus_episode
+    from sim.suite.fast_episode import run_fast_bus_episode
 
-    result = run_bus_episode(config, controller, road, vehicle=vehicle)
+    result = run_fast_bus_episode(config, controller, road, vehicle=vehicle)
     assert result.ok, result.message
     return result.trace
 
@@ -64,11 +67,11 @@ def _bus_run(config, controller, road, vehicle):
 @pytest.mark.parametrize("road", ["step", "bump"])
 @pytest.mark.parametrize("controller", ["passive", "pd"])
 def test_four_post_rig_moves_the_symmetric_full_bus_in_pure_heave_as_the_quarter_bus(road, controller):
-    from sim.suite.episode import run_episode
+    from sim.suite.fast_episode import run_fast_episode
 
     config = _paper()
     config = config.replace(roads=replace(config.roads, rig=replace(config.roads.rig, road=road)))
-    quarter = run_episode(config, controller, road)
+    quarter = run_fast_episode(config, controller, road)
     assert quarter.ok, quarter.message
     quarter = quarter.trace
     full = _bus_run(config, controller, "rig", "full_bus")
