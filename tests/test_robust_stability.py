@@ -29,7 +29,8 @@ def _rate(run, controller):
     return math.log(radius) / run.config.simulation.control_period_s
 
 
-@pytest.mark.parametrize("controller", ["hinf", "pi"])
+# pi's mode grows at ~0.1 /s: 90 s of simulated time, about 2.2 s of CPU (slow); hinf's, ~1 /s, in 12 s.
+@pytest.mark.parametrize("controller", ["hinf", pytest.param("pi", marks=pytest.mark.slow)])
 def test_a_growing_mode_grows_in_mujoco_at_the_exact_rate(plants, controller):
     """The softer spring (k1 -20 %) under hinf, a Monte Carlo plant under the paper's PI: the sampled loop
     is unstable, and the unlimited-force MuJoCo run after the step grows at that rate (to 2 %)."""
@@ -49,10 +50,14 @@ def test_a_growing_mode_grows_in_mujoco_at_the_exact_rate(plants, controller):
     assert simulated == pytest.approx(rate, rel=0.02)
 
 
-def test_the_nominal_plant_holds_every_design_and_lqr_holds_every_plant(plants):
+def test_the_nominal_plant_holds_every_design(plants):
     nominal = plants[("nominal", 0)]
     for controller in ("hinf", "h2", "pi", "lqr", "pid"):
         assert _rate(nominal, controller) < 0.0, controller
+
+
+@pytest.mark.slow  # 88 plants linearised in MuJoCo, about 4 s of CPU (pyproject.toml markers)
+def test_lqr_holds_every_plant():
     sweep = load_sweep(rs.DEFAULT_SWEEP)
     result = rs.check(sweep, "lqr")
     assert result["stable"] == result["plants"] == 88
