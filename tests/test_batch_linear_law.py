@@ -18,8 +18,8 @@ from sim.batch.copies import batched_model
 from sim.batch.heave_copies import BatchedBuses
 from sim.batch.eligibility import Fallback
 from sim.config import load_config
-from sim.suite.episode import build_bus_controller, build_controller, run_episode
-from sim.suite.fast_episode import run_fast_bus_episode
+from sim.suite.episode import build_bus_controller, build_controller
+from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
 from sim.suite.layout import OBSERVATIONS, body_observation_names
 from sim.suite.tasks import load_task
 from tests.test_batch_physics import _plants
@@ -279,7 +279,8 @@ def _each_copy_is_the_episode(config, plants, controller, road, results):
     """Each batched copy against ``sim.run``'s episode on its plant: traces and metrics to 1e-9 (the copies are
     other models than the single bus's, tests/test_batch_physics.py)."""
     for plant, result in zip(plants, results):
-        alone = run_episode(config.replace(plant=plant), controller, road, 0)
+        # sim.run's lean loop: run_episode bit for bit (tests/test_fast_episode.py), at a fraction of its cost
+        alone = run_fast_episode(config.replace(plant=plant), controller, road, 0)
         assert result.ok and alone.ok
         assert _column_error(result.trace, alone.trace) <= 1e-9
         for name, value in alone.metrics.items():

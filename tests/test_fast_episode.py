@@ -20,6 +20,22 @@ def test_traces_are_bit_identical(config_path, road, name):
     assert fast.metrics == slow.metrics
 
 
+# The batch's tests hold each copy against the lean loop (sim.run's episode, and what runs a copy the batch cannot
+# give): these tie it to run_episode for the rest of the batched controllers, on the random road, and on the bump
+# where no other test does (skyhook's: below; the whole-vehicle ones': tests/test_coupled_one_station.py).
+_BATCHED = ["skyhook", "groundhook", "hybrid", "lqr", "hinf", "h2", "modal_skyhook", "roll_skyhook", "full_lqr"]
+_BATCHED_CASES = [(n, "iso") for n in _BATCHED] + [(n, "bump") for n in ("groundhook", "hybrid", "lqr", "hinf", "h2")]
+
+
+@pytest.mark.parametrize("name, road", _BATCHED_CASES, ids=["-".join(c) for c in _BATCHED_CASES])
+def test_traces_are_bit_identical_for_the_batched_controllers(name, road):
+    config = load_config(None, ["simulation.duration_s=0.5"])
+    slow, fast = run_episode(config, name, road, 0), run_fast_episode(config, name, road, 0)
+    assert slow.status == fast.status == "ok"
+    np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
+    assert fast.metrics == slow.metrics
+
+
 def test_sub_stepped_control_is_bit_identical():
     config = load_config(None, ["simulation.duration_s=0.5", "simulation.control_period_s=0.004"])
     slow, fast = run_episode(config, "pid", "bump", 0), run_fast_episode(config, "pid", "bump", 0)
