@@ -5,6 +5,12 @@ import os
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# One BLAS (and OpenMP) thread per test process, set before numpy loads OpenBLAS: the suite's matrices are small,
+# and OpenBLAS's threads spin on every call on a shared 2-core machine (tests/test_design_lq.py's 25 H-infinity
+# syntheses: 11.5 s of CPU with its default threads, 0.95 s with one). pytest-xdist's workers are the suite's
+# parallelism; the project's entry points do the same (sim/batch/__main__.py, sim/design/__main__.py).
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
 
 @pytest.fixture(autouse=True, scope="session")
