@@ -47,6 +47,7 @@ from sim.envs.steppers import check_no_preview  # noqa: E402
 from sim.suite.tasks import load  # noqa: E402
 
 _SENSOR_BIT = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_VELOCITY_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
 def _batched_model(setup: Setup, n: int) -> mujoco.MjModel:
@@ -57,6 +58,24 @@ def _batched_model(setup: Setup, n: int) -> mujoco.MjModel:
         return build_batched_spec([setup.base_plant] * n, simulation.timestep_s, simulation.integrator,
                                   qb.STANDARD_GRAVITY_M_S2).compile()
     return build_batched_model([setup.config] * n, setup.vehicle)
+
+
+def _step_forwarded(model: mujoco.MjModel, data: mujoco.MjData, warnings: np.ndarray) -> None:
+    """``mj_step`` (RK4) of a state whose positions and velocities are already forwarded: the observation's
+    ``mj_forward`` of the last env step (or of a copy's start) ran at this qpos and qvel, and the drive since
+    rewrote them with the same numbers, so only the new forces' stages are left (``mj_forwardSkip`` from
+    mjSTAGE_VEL). ``mj_step``'s own sequence otherwise (checks, forward, check, integrator): the same
+    numbers, without its position and velocity stages a second time (2 % of an env step). RK4 only (the
+    config's integrator; another steps with mj_step)."""
+    before = int(warnings.sum())
+    mujoco.mj_checkPos(model, data)
+    mujoco.mj_checkVel(model, data)
+    if int(warnings.sum()) == before:
+        mujoco.mj_forwardSkip(model, data, _VELOCITY_STAGE, 1)  # sensors off, as mj_step's forward with them off
+    else:  # a bad state was reset (a warning: every copy ends as diverged): forwarded from scratch, as mj_step
+        mujoco.mj_forward(model, data)
+    mujoco.mj_checkAcc(model, data)
+    mujoco.mj_RungeKutta(model, data, 4)
 
 
 class BatchedVehicleEnv(CopiesEnv):
@@ -118,6 +137,7 @@ class BatchedVehicleEnv(CopiesEnv):
         s = stations
         self._body_acc, self._deflection = slice(2 * s, 3 * s), slice(0, s)  # the frame's columns (OBSERVATIONS)
         self._warnings = data.warning.number  # a live view
+        self._rk4 = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4)  # _step_forwarded's
         self._warnings_before = 0
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
@@ -125,9 +145,12 @@ class BatchedVehicleEnv(CopiesEnv):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
         model, data = self.model, self.data
         self._ctrl[:, self.layout.force_actuator] = forces
-        for _ in range(self.setup.substeps):
+        for step in range(self.setup.substeps):
             self._drive()
-            mujoco.mj_step(model, data)
+            if step or not self._rk4:
+                mujoco.mj_step(model, data)
+            else:
+                _step_forwarded(model, data, self._warnings)
             self._time += self._h
             self._bank.advance()
         self._drive()
