@@ -4,7 +4,8 @@ A copy's road (a ``sim.roads.base.Road`` on the quarter bus, a ``sim.roads.track
 road per station on the bus) is tabulated once when its episode starts, at the episode's physics
 times, by the roads' array functions: one vectorised evaluation per station instead of a Python
 call per station, copy and physics step. ``now()`` then gives every copy's W, W' and plate drive at
-its own step with three gathers; ``advance()`` moves every copy one physics step on. A copy
+its own step with three gathers (while every copy is at the same step, as when all started together:
+three views of one block each); ``advance()`` moves every copy one physics step on. A copy
 stepped past its episode (the step before a NEXT_STEP autoreset) holds its road's last value.
 
 The times are the episode's clock as MuJoCo keeps it (0, h, h + h, ...: each step adds h, a
@@ -41,8 +42,9 @@ class RoadBank:
         first = np.arange(n * stations).reshape(n, stations)  # (n, stations): step 0
         self._step, self._first = n * stations, first
         self._end = first + (columns - 1) * self._step
-        self.index = first.copy()  # each copy's (and station's) entry at its step now
+        self._index = first.copy()  # each copy's (and station's) entry at its step now (_indices)
         self._out = tuple(np.empty((n, stations)) for _ in range(3))
+        self._step_now = 0  # the step of every copy while they are all at the same one (None: they are not)
 
     def set(self, i: int, road) -> None:
         """Copy ``i``'s episode starts on ``road`` (its step back to 0)."""
@@ -60,18 +62,31 @@ class RoadBank:
         ahead = np.concatenate([heights[1:], heights[-1:]])  # the last step holds its end
         h = self.h
         self._tables[:, :, i] = heights, rates, 2.0 * (ahead - heights - rates * h) / (h * h)
-        self.index[i] = self._first[i]
+        self._indices()[i] = self._first[i]
+        self._step_now = 0 if (self._index == self._first).all() else None  # a restart of all copies aligns them
+
+    def _indices(self) -> np.ndarray:
+        """Each copy's and station's entry in the flat tables, brought up to date (while the copies are at
+        the same step, ``advance`` moves only ``_step_now``)."""
+        if self._step_now is not None:
+            np.add(self._first, self._step_now * self._step, out=self._index)
+        return self._index
 
     def now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every copy's W, W' and plate drive at its step, each (n, stations), m, m/s and m/s^2 (buffers that
-        the next call overwrites)."""
+        """Every copy's W, W' and plate drive at its step, each (n, stations), m, m/s and m/s^2 (views of the
+        tables or buffers that the next call overwrites: read them, do not write them)."""
+        if self._step_now is not None:  # every copy at the same step: one contiguous block of each table
+            return tuple(self._tables[:, self._step_now])
         height, rate, drive = self._out
-        self.heights.take(self.index, out=height)
-        self.rates.take(self.index, out=rate)
-        self.drives.take(self.index, out=drive)
+        self.heights.take(self._index, out=height)
+        self.rates.take(self._index, out=rate)
+        self.drives.take(self._index, out=drive)
         return height, rate, drive
 
     def advance(self) -> None:
         """Every copy one physics step on (a copy at its episode's last step stays there)."""
-        self.index += self._step
-        np.minimum(self.index, self._end, out=self.index)
+        if self._step_now is not None:
+            self._step_now = min(self._step_now + 1, self.columns - 1)
+            return
+        self._index += self._step
+        np.minimum(self._index, self._end, out=self._index)
