@@ -7,7 +7,8 @@ import pytest
 pytest.importorskip("gymnasium", reason="the rl extra (gymnasium) is not installed")
 
 
-def test_aligned_and_scattered_copies_read_their_own_steps():
+def test_aligned_and_scattered_copies_read_their_own_steps(monkeypatch):
+    from sim.envs import road_bank
     from sim.envs.road_bank import RoadBank
     from sim.roads.base import BumpRoad, StepRoad
     from sim.roads.profiles import SineRoad
@@ -15,6 +16,7 @@ def test_aligned_and_scattered_copies_read_their_own_steps():
     h, columns = 1e-3, 12
     roads = [StepRoad(0.1, 0.002, 0.05), BumpRoad(-0.05, 0.004, 10.0, 1.0), SineRoad(0.01, 30.0)]
     clock = np.concatenate([[0.0], np.cumsum(np.full(columns - 1, h))])
+    monkeypatch.setattr(road_bank, "STAGING_BYTES", 2 * road_bank.BYTES_PER_VALUE * columns)  # 2 copies a write
     bank = RoadBank(3, columns, 1, h)
     steps = np.zeros(3, dtype=int)  # each copy's step, kept here by hand
     on = list(roads)
@@ -34,8 +36,7 @@ def test_aligned_and_scattered_copies_read_their_own_steps():
             bank.advance()
             np.minimum(steps + 1, columns - 1, out=steps)
 
-    for copy, road in enumerate(roads):  # all start together: aligned
-        bank.set(copy, road)
+    bank.set_many([2, 0, 1], [roads[2], roads[0], roads[1]])  # all start together, in two writes: aligned
     advance(columns + 2)  # past the end: every copy holds its last step
     on[1] = roads[2]
     bank.set(1, roads[2])  # one copy restarts alone: the copies' steps differ

@@ -22,6 +22,7 @@ import numpy as np
 from sim.roads.tracks import DelayedRoad
 
 BYTES_PER_VALUE = 24  # per copy, station and physics step: the road's height, rate and plate drive, float64
+STAGING_BYTES = 8 << 20  # set_many's buffer of a few copies' tables: in cache, beside the tables
 
 
 class RoadBank:
@@ -45,11 +46,42 @@ class RoadBank:
         self._index = first.copy()  # each copy's (and station's) entry at its step now (_indices)
         self._out = tuple(np.empty((n, stations)) for _ in range(3))
         self._step_now = 0  # the step of every copy while they are all at the same one (None: they are not)
+        # set_many's buffer: up to STAGING_BYTES of copies (at least one: no more than one copy's own
+        # temporaries once were), made when first needed.
+        self._chunk = max(1, min(n, STAGING_BYTES // (BYTES_PER_VALUE * columns * stations)))
+        self._buffer = None
 
     def set(self, i: int, road) -> None:
         """Copy ``i``'s episode starts on ``road`` (its step back to 0)."""
+        self.set_many([i], [road])
+
+    def set_many(self, index, roads) -> None:
+        """Copies ``index`` (distinct) start their episodes on ``roads``, one each (their steps back to 0).
+        A few copies at a time are tabulated copy by copy into a small buffer, then written into the
+        step-major tables at once: written one copy at a time, each value would be a cache line of its own."""
+        index = np.asarray(index, dtype=int)
+        for start in range(0, len(index), self._chunk):
+            part = index[start:start + self._chunk]
+            staging = self._staging(len(part))
+            for j, road in enumerate(roads[start:start + len(part)]):
+                self._tabulate(road, staging[j, 0], staging[j, 1])
+            heights, rates = staging[:, 0], staging[:, 1]
+            ahead = np.concatenate([heights[:, 1:], heights[:, -1:]], axis=1)  # the last step holds its end
+            h = self.h
+            staging[:, 2] = 2.0 * (ahead - heights - rates * h) / (h * h)
+            self._tables[:, :, part] = staging.transpose(1, 2, 0, 3)
+        self._indices()[index] = self._first[index]
+        self._step_now = 0 if (self._index == self._first).all() else None  # a restart of all copies aligns them
+
+    def _staging(self, copies: int) -> np.ndarray:
+        """The buffer of ``copies`` copies' (height, rate, drive) tables, (copies, 3, columns, stations)."""
+        if self._buffer is None or len(self._buffer) < copies:
+            self._buffer = np.empty((copies, 3, self.columns, self.stations))
+        return self._buffer[:copies]
+
+    def _tabulate(self, road, heights: np.ndarray, rates: np.ndarray) -> None:
+        """W and W' of ``road`` (each station's) at the episode's clock into ``heights``, ``rates`` (columns, stations)."""
         roads = getattr(road, "roads", (road,))  # a VehicleRoad's stations, or the quarter bus's one road
-        heights, rates = np.empty((2, self.columns, self.stations))
         done = {}  # stations on the same road (both tracks of a one-track road, a rig) are tabulated once
         for s, station_road in enumerate(roads):
             key = (id(station_road.road), station_road.delay_s) if isinstance(station_road, DelayedRoad) else id(
@@ -59,11 +91,6 @@ class RoadBank:
                 continue
             heights[:, s], rates[:, s] = station_road.heights_and_rates(self.times)
             done[key] = s
-        ahead = np.concatenate([heights[1:], heights[-1:]])  # the last step holds its end
-        h = self.h
-        self._tables[:, :, i] = heights, rates, 2.0 * (ahead - heights - rates * h) / (h * h)
-        self._indices()[i] = self._first[i]
-        self._step_now = 0 if (self._index == self._first).all() else None  # a restart of all copies aligns them
 
     def _indices(self) -> np.ndarray:
         """Each copy's and station's entry in the flat tables, brought up to date (while the copies are at

@@ -171,8 +171,8 @@ class BatchedVehicleEnv(CopiesEnv):
     def _start_copies(self, index: np.ndarray, draws: list) -> np.ndarray:
         """Copies ``index`` at rest on their drawn roads, with their drawn plants; their first frames."""
         changed = []
-        for i, (road, plant) in zip(index, draws):
-            self._bank.set(i, road)
+        self._bank.set_many(index, [road for road, _ in draws])
+        for i, (_, plant) in zip(index, draws):
             if plant != self.plants[i]:  # the quarter bus's randomised plant (the bus's is the config's)
                 write_plant(self.model, COPY_PREFIX.format(i), plant, self.gravity_m_s2)
                 self.plants[i] = plant
