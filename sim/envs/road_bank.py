@@ -69,7 +69,10 @@ class RoadBank:
             ahead = np.concatenate([heights[:, 1:], heights[:, -1:]], axis=1)  # the last step holds its end
             h = self.h
             staging[:, 2] = 2.0 * (ahead - heights - rates * h) / (h * h)
-            self._tables[:, :, part] = staging.transpose(1, 2, 0, 3)
+            if (np.diff(part) == 1).all():  # consecutive copies (all restarting): one block, 15 times a gather
+                np.copyto(self._tables[:, :, part[0]:part[-1] + 1], staging.transpose(1, 2, 0, 3))
+            else:
+                self._tables[:, :, part] = staging.transpose(1, 2, 0, 3)
         self._indices()[index] = self._first[index]
         self._step_now = 0 if (self._index == self._first).all() else None  # a restart of all copies aligns them
 
@@ -80,7 +83,7 @@ class RoadBank:
         return self._buffer[:copies]
 
     def _tabulate(self, road, heights: np.ndarray, rates: np.ndarray) -> None:
-        """W and W' of ``road`` (each station's) at the episode's clock into ``heights``, ``rates`` (columns, stations)."""
+        """W and W' of each station of ``road`` at the episode's clock into ``heights``, ``rates`` (columns, stations)."""
         roads = getattr(road, "roads", (road,))  # a VehicleRoad's stations, or the quarter bus's one road
         done = {}  # stations on the same road (both tracks of a one-track road, a rig) are tabulated once
         for s, station_road in enumerate(roads):
