@@ -130,6 +130,13 @@ class BatchedVehicleEnv(CopiesEnv):
                                                                              for _ in range(3))
         self._read_tyres(np.arange(n))
         self._road_mass = np.tile(layout.road_mass, (n, 1))
+        self._drive_buffers = np.empty((2, n, stations))  # _drive's tyre force and damping
+        plates = ((self._qpos, layout.road_dof), (self._qvel, layout.road_dof), (self._qpos, layout.wheel_dof),
+                  (self._qvel, layout.wheel_dof), (self._ctrl, layout.road_actuator))
+        # (copies, stations) views of each plate's and wheel's qpos, qvel and its drive's ctrl (evenly spaced
+        # addresses, every vehicle's: sim.suite.layout._index's slices); None: _drive indexes each time.
+        self._plate_views = (tuple(array[:, index] for array, index in plates)
+                             if all(isinstance(index, slice) for _, index in plates) else None)
         self.gravity_m_s2 = -float(model.opt.gravity[2])
         self._bank = RoadBank(n, columns, stations, float(model.opt.timestep))
         self._h = float(model.opt.timestep)
@@ -201,19 +208,25 @@ class BatchedVehicleEnv(CopiesEnv):
         """``drive_road_plates`` of every plate of every copy: W, W' at the copy's step, and the drive that
         reaches the next step's W while cancelling the tyre's reaction (its operations, in its order; a
         product's and a sum's operands may be swapped, which IEEE arithmetic gives the same)."""
-        layout, qpos, qvel = self.layout, self._qpos, self._qvel
         height, rate, drive = self._bank.now()
-        qpos[:, layout.road_dof] = height
-        qvel[:, layout.road_dof] = rate
-        tyre_force = qpos[:, layout.wheel_dof] - height
-        tyre_force -= self._tyre_length  # the tendon's stretch
-        tyre_force *= self._minus_tyre_stiffness
-        damping = qvel[:, layout.wheel_dof] - rate
+        force, damping = self._drive_buffers
+        if self._plate_views is None:  # addresses not evenly spaced: numpy's fancy indexing, copies
+            layout, qpos, qvel = self.layout, self._qpos, self._qvel
+            qpos[:, layout.road_dof], qvel[:, layout.road_dof] = height, rate
+            wheel, wheel_rate, ctrl = qpos[:, layout.wheel_dof], qvel[:, layout.wheel_dof], force
+        else:
+            road, road_rate, wheel, wheel_rate, ctrl = self._plate_views
+            road[...], road_rate[...] = height, rate
+        np.subtract(wheel, height, out=force)
+        force -= self._tyre_length  # the tendon's stretch
+        force *= self._minus_tyre_stiffness
+        np.subtract(wheel_rate, rate, out=damping)
         damping *= self._tyre_damping
-        tyre_force -= damping
-        tyre_force /= self._road_mass
-        tyre_force += drive
-        self._ctrl[:, layout.road_actuator] = tyre_force
+        force -= damping
+        force /= self._road_mass
+        np.add(force, drive, out=ctrl)
+        if self._plate_views is None:
+            self._ctrl[:, self.layout.road_actuator] = ctrl
 
     def _forward(self) -> None:
         """``mj_forward`` with the sensors computed (they are off while stepping)."""
