@@ -131,6 +131,7 @@ class BatchedVehicleEnv(CopiesEnv):
         self._read_tyres(np.arange(n))
         self._road_mass = np.tile(layout.road_mass, (n, 1))
         self._drive_buffers = np.empty((2, n, stations))  # _drive's tyre force and damping
+        self._terms_buffer = np.empty((len(REWARD_TERMS), n, stations))  # _terms' stations' terms
         plates = ((self._qpos, layout.road_dof), (self._qvel, layout.road_dof), (self._qpos, layout.wheel_dof),
                   (self._qvel, layout.wheel_dof), (self._ctrl, layout.road_actuator))
         # (copies, stations) views of each plate's and wheel's qpos, qvel and its drive's ctrl (evenly spaced
@@ -162,8 +163,11 @@ class BatchedVehicleEnv(CopiesEnv):
             self._bank.advance()
         self._drive()
         self._forward()
-        limit = DIVERGED_LIMIT
-        diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))  # NaN too
+        limit, data = DIVERGED_LIMIT, self.data
+        if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it: then per copy
+            diverged = np.zeros(self.num_envs, dtype=bool)
+        else:
+            diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
         warnings = int(self._warnings.sum())
         if warnings > self._warnings_before:
             diverged[:] = True
@@ -249,7 +253,10 @@ class BatchedVehicleEnv(CopiesEnv):
         layout = self.layout
         tyre = self._qpos[:, layout.wheel_dof] - self._qpos[:, layout.road_dof]
         terms = self.setup.reward_terms(frames[:, self._body_acc], frames[:, self._deflection], tyre, forces)
-        return np.stack([terms[t] for t in REWARD_TERMS]).mean(axis=2)
+        stacked = self._terms_buffer
+        for j, t in enumerate(REWARD_TERMS):
+            stacked[j] = terms[t]
+        return stacked.mean(axis=2)
 
 
 # The names of the two environments this one replaces: the quarter bus's (its vehicle by default), and the
