@@ -83,7 +83,7 @@ class RoadBank:
         return self._buffer[:copies]
 
     def _tabulate(self, road, heights: np.ndarray, rates: np.ndarray) -> None:
-        """Each station's W and W' of ``road`` at the episode's clock into ``heights``, ``rates``, (columns, stations)."""
+        """Each station's W and W' of ``road`` at the clock into ``heights``, ``rates``, each (columns, stations)."""
         roads = getattr(road, "roads", (road,))  # a VehicleRoad's stations, or the quarter bus's one road
         done = {}  # stations on the same road (both tracks of a one-track road, a rig) are tabulated once
         for s, station_road in enumerate(roads):

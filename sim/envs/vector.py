@@ -10,7 +10,9 @@ block) views at the single vehicle's own addresses (``sim.suite.layout.StationLa
 the number of stations. One policy period is the single environment's step: the road plates driven
 before every physics step and after the last (``sim.suite.layout.drive_road_plates``'s operations,
 on every plate at once), one ``mj_step`` of all copies per physics step (sensors off: they feed
-nothing back), then ``mj_forward`` with the sensors on, and the observation read from
+nothing back; the first of a period skips the position and velocity stages that the last observation's
+forward computed at the same state, ``_step_forwarded``), then ``mj_forward`` with the sensors on, and the
+observation read from
 (qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
 the single environment's reads, the same operations.
 
