@@ -125,9 +125,6 @@ class BatchedVehicleEnv(CopiesEnv):
         self._sources[:, -2:] = (0.0, 1.0)
         self._blocks = [(self._sources[:, k * nq:(k + 1) * nq], a) for k, a in enumerate(
             (self._qpos, self._qvel, self._qacc))] + [(self._sources[:, 3 * nq:-2], self._sensordata)]
-        a, b, _, c, _ = layout.observation_gather
-        self._columns = np.concatenate([a, b, c])  # every entry's a, then b, then c: one gather
-        self._frame_buffers = (np.empty((n, 3 * len(a))), np.empty((n, len(a))), np.empty((n, len(a))))
         # Each copy's tyres (their constants change with a written plant) and road plates' masses.
         self._tyres = np.array([[model.tendon(COPY_PREFIX.format(i) + element_name(s, qb.TYRE_TENDON)).id
                                  for s in layout.stations] for i in range(n)])
@@ -248,20 +245,10 @@ class BatchedVehicleEnv(CopiesEnv):
             model.opt.disableflags = flags
 
     def _read_frames(self) -> np.ndarray:
-        """Every copy's frame (``Setup.observation_names`` order), (n, names), at the forwarded state: the
-        layout's ``observation_table``, its operations, with one gather of the source columns into buffers
-        (a buffer the next call overwrites)."""
+        """Every copy's frame (``Setup.observation_names`` order), (n, names), at the forwarded state."""
         for target, source in self._blocks:
             target[...] = source
-        gathered, product, frames = self._frame_buffers
-        np.take(self._sources, self._columns, axis=1, out=gathered)
-        a, b, c = np.split(gathered, 3, axis=1)
-        _, _, x, _, y = self.layout.observation_gather
-        np.multiply(x, b, out=product)
-        np.subtract(a, product, out=frames)
-        np.multiply(y, c, out=product)
-        frames += product
-        return frames
+        return self.layout.observation_table(self._sources)
 
     def _terms(self, frames: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """The reward's terms of every copy, (terms, n): each the mean of its stations' (sim.envs.setup)."""

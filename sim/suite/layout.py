@@ -302,11 +302,6 @@ class StationLayout:
         gravity or copied (x - 0.0 + 0.0: the same numbers, a -0.0 read as 0.0)."""
         return self._evaluate(sources, self._obs_gather)
 
-    @property
-    def observation_gather(self) -> tuple:
-        """``observation_table``'s entries a - x b + y c: the source columns a, b, c and coefficients x, y."""
-        return self._obs_gather
-
     def corner_observations(self, qpos, qvel, qacc, sensordata) -> dict:
         """``observations``' first entries, the quarter bus's OBSERVATIONS alone (each an array over
         the corners), the same numbers: all that a decoupled controller reads (``controllers.decoupled``)."""
