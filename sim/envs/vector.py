@@ -10,7 +10,9 @@ block) views at the single vehicle's own addresses (``sim.suite.layout.StationLa
 the number of stations. One policy period is the single environment's step: the road plates driven
 before every physics step and after the last (``sim.suite.layout.drive_road_plates``'s operations,
 on every plate at once), one ``mj_step`` of all copies per physics step (sensors off: they feed
-nothing back), then ``mj_forward`` with the sensors on, and the observation read from
+nothing back; the first of a period skips the position and velocity stages that the last observation's
+forward computed at the same state, ``_step_forwarded``), then ``mj_forward`` with the sensors on, and the
+observation read from
 (qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
 the single environment's reads, the same operations.
 
@@ -47,6 +49,7 @@ from sim.envs.steppers import check_no_preview  # noqa: E402
 from sim.suite.tasks import load  # noqa: E402
 
 _SENSOR_BIT = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_VELOCITY_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
 def _batched_model(setup: Setup, n: int) -> mujoco.MjModel:
@@ -57,6 +60,24 @@ def _batched_model(setup: Setup, n: int) -> mujoco.MjModel:
         return build_batched_spec([setup.base_plant] * n, simulation.timestep_s, simulation.integrator,
                                   qb.STANDARD_GRAVITY_M_S2).compile()
     return build_batched_model([setup.config] * n, setup.vehicle)
+
+
+def _step_forwarded(model: mujoco.MjModel, data: mujoco.MjData, warnings: np.ndarray) -> None:
+    """``mj_step`` (RK4) of a state whose positions and velocities are already forwarded: the observation's
+    ``mj_forward`` of the last env step (or of a copy's start) ran at this qpos and qvel, and the drive since
+    rewrote them with the same numbers, so only the new forces' stages are left (``mj_forwardSkip`` from
+    mjSTAGE_VEL). ``mj_step``'s own sequence otherwise (checks, forward, check, integrator): the same
+    numbers, without its position and velocity stages a second time (2 % of an env step). RK4 only (the
+    config's integrator; another steps with mj_step)."""
+    before = int(warnings.sum())
+    mujoco.mj_checkPos(model, data)
+    mujoco.mj_checkVel(model, data)
+    if int(warnings.sum()) == before:
+        mujoco.mj_forwardSkip(model, data, _VELOCITY_STAGE, 1)  # sensors off, as mj_step's forward with them off
+    else:  # a bad state was reset (a warning: every copy ends as diverged): forwarded from scratch, as mj_step
+        mujoco.mj_forward(model, data)
+    mujoco.mj_checkAcc(model, data)
+    mujoco.mj_RungeKutta(model, data, 4)
 
 
 class BatchedVehicleEnv(CopiesEnv):
@@ -111,6 +132,14 @@ class BatchedVehicleEnv(CopiesEnv):
                                                                              for _ in range(3))
         self._read_tyres(np.arange(n))
         self._road_mass = np.tile(layout.road_mass, (n, 1))
+        self._drive_buffers = np.empty((2, n, stations))  # _drive's tyre force and damping
+        self._terms_buffer = np.empty((len(REWARD_TERMS), n, stations))  # _terms' stations' terms
+        plates = ((self._qpos, layout.road_dof), (self._qvel, layout.road_dof), (self._qpos, layout.wheel_dof),
+                  (self._qvel, layout.wheel_dof), (self._ctrl, layout.road_actuator))
+        # (copies, stations) views of each plate's and wheel's qpos, qvel and its drive's ctrl (evenly spaced
+        # addresses, every vehicle's: sim.suite.layout._index's slices); None: _drive indexes each time.
+        self._plate_views = (tuple(array[:, index] for array, index in plates)
+                             if all(isinstance(index, slice) for _, index in plates) else None)
         self.gravity_m_s2 = -float(model.opt.gravity[2])
         self._bank = RoadBank(n, columns, stations, float(model.opt.timestep))
         self._h = float(model.opt.timestep)
@@ -118,6 +147,7 @@ class BatchedVehicleEnv(CopiesEnv):
         s = stations
         self._body_acc, self._deflection = slice(2 * s, 3 * s), slice(0, s)  # the frame's columns (OBSERVATIONS)
         self._warnings = data.warning.number  # a live view
+        self._rk4 = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4)  # _step_forwarded's
         self._warnings_before = 0
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
@@ -125,15 +155,21 @@ class BatchedVehicleEnv(CopiesEnv):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
         model, data = self.model, self.data
         self._ctrl[:, self.layout.force_actuator] = forces
-        for _ in range(self.setup.substeps):
+        for step in range(self.setup.substeps):
             self._drive()
-            mujoco.mj_step(model, data)
+            if step or not self._rk4:
+                mujoco.mj_step(model, data)
+            else:
+                _step_forwarded(model, data, self._warnings)
             self._time += self._h
             self._bank.advance()
         self._drive()
         self._forward()
-        limit = DIVERGED_LIMIT
-        diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))  # NaN too
+        limit, data = DIVERGED_LIMIT, self.data
+        if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it: then per copy
+            diverged = np.zeros(self.num_envs, dtype=bool)
+        else:
+            diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
         warnings = int(self._warnings.sum())
         if warnings > self._warnings_before:
             diverged[:] = True
@@ -148,8 +184,8 @@ class BatchedVehicleEnv(CopiesEnv):
     def _start_copies(self, index: np.ndarray, draws: list) -> np.ndarray:
         """Copies ``index`` at rest on their drawn roads, with their drawn plants; their first frames."""
         changed = []
-        for i, (road, plant) in zip(index, draws):
-            self._bank.set(i, road)
+        self._bank.set_many(index, [road for road, _ in draws])
+        for i, (_, plant) in zip(index, draws):
             if plant != self.plants[i]:  # the quarter bus's randomised plant (the bus's is the config's)
                 write_plant(self.model, COPY_PREFIX.format(i), plant, self.gravity_m_s2)
                 self.plants[i] = plant
@@ -178,19 +214,25 @@ class BatchedVehicleEnv(CopiesEnv):
         """``drive_road_plates`` of every plate of every copy: W, W' at the copy's step, and the drive that
         reaches the next step's W while cancelling the tyre's reaction (its operations, in its order; a
         product's and a sum's operands may be swapped, which IEEE arithmetic gives the same)."""
-        layout, qpos, qvel = self.layout, self._qpos, self._qvel
         height, rate, drive = self._bank.now()
-        qpos[:, layout.road_dof] = height
-        qvel[:, layout.road_dof] = rate
-        tyre_force = qpos[:, layout.wheel_dof] - height
-        tyre_force -= self._tyre_length  # the tendon's stretch
-        tyre_force *= self._minus_tyre_stiffness
-        damping = qvel[:, layout.wheel_dof] - rate
+        force, damping = self._drive_buffers
+        if self._plate_views is None:  # addresses not evenly spaced: numpy's fancy indexing, copies
+            layout, qpos, qvel = self.layout, self._qpos, self._qvel
+            qpos[:, layout.road_dof], qvel[:, layout.road_dof] = height, rate
+            wheel, wheel_rate, ctrl = qpos[:, layout.wheel_dof], qvel[:, layout.wheel_dof], force
+        else:
+            road, road_rate, wheel, wheel_rate, ctrl = self._plate_views
+            road[...], road_rate[...] = height, rate
+        np.subtract(wheel, height, out=force)
+        force -= self._tyre_length  # the tendon's stretch
+        force *= self._minus_tyre_stiffness
+        np.subtract(wheel_rate, rate, out=damping)
         damping *= self._tyre_damping
-        tyre_force -= damping
-        tyre_force /= self._road_mass
-        tyre_force += drive
-        self._ctrl[:, layout.road_actuator] = tyre_force
+        force -= damping
+        force /= self._road_mass
+        np.add(force, drive, out=ctrl)
+        if self._plate_views is None:
+            self._ctrl[:, self.layout.road_actuator] = ctrl
 
     def _forward(self) -> None:
         """``mj_forward`` with the sensors computed (they are off while stepping)."""
@@ -213,7 +255,10 @@ class BatchedVehicleEnv(CopiesEnv):
         layout = self.layout
         tyre = self._qpos[:, layout.wheel_dof] - self._qpos[:, layout.road_dof]
         terms = self.setup.reward_terms(frames[:, self._body_acc], frames[:, self._deflection], tyre, forces)
-        return np.stack([terms[t] for t in REWARD_TERMS]).mean(axis=2)
+        stacked = self._terms_buffer
+        for j, t in enumerate(REWARD_TERMS):
+            stacked[j] = terms[t]
+        return stacked.mean(axis=2)
 
 
 # The names of the two environments this one replaces: the quarter bus's (its vehicle by default), and the
