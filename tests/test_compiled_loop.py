@@ -160,7 +160,7 @@ def test_a_mujoco_warning_in_the_compiled_bus_loop_sends_the_chunk_to_the_runs_a
 def test_the_compiled_trace_tables_are_the_layouts_trace_rows():
     base, configs = _bus_configs("full_bus", count=3)
     layouts = _episodes(base, configs, "pid", "pothole", "full_bus").copies.layouts
-    sources = np.random.default_rng(3).normal(size=(50, 3, layouts[0].trace_source_width))
+    sources = np.random.default_rng(3).normal(size=(150, 3, layouts[0].trace_source_width))  # > 2 blocks
     sources[:, :, -2:] = (0.0, 1.0)
     tables = compiled_loop.trace_tables(layouts, sources)
     for i, layout in enumerate(layouts):

@@ -52,7 +52,7 @@ from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
 from sim.suite.layout import drive_road_plates
-from sim.suite.trace import BusTrace
+from sim.suite.trace import BusTrace, Trace, bus_columns
 from sim.suite.episode import build_bus_controller, build_controller
 
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
@@ -90,9 +90,9 @@ def traces_and_figures(layouts: Sequence, configs: Sequence[Config], envs: Seque
     """(each copy's ``BusTrace``, its figures or None where ``attach_bus_metrics`` computes them) from the
     trace sources of every copy (steps, copies, ``trace_source_width``): one table
     (``compiled_loop.trace_tables``) and the figures at once (``sim.batch.metrics.bus_rows``)."""
-    corners = layouts[0].corners
+    names = bus_columns(layouts[0].corners)
     tables = compiled_loop.trace_tables(layouts, sources)
-    traces = [BusTrace(corners, tables[:, i, :].T) for i in range(len(layouts))]
+    traces = [Trace.from_columns(names, tables[:, i, :]) for i in range(len(layouts))]  # its rows, not copies
     figures = [None] * len(layouts)
     heights = {env.task.road.height_m for env in envs}
     if len(heights) == 1 and not configs[0].nonlinear.tyre_liftoff:

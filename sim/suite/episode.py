@@ -297,7 +297,7 @@ def attach_metrics(result: EpisodeResult, plant, road_height_m: float, tyre_lift
 
 def _keep_finite(result: EpisodeResult, values: dict) -> bool:
     """``values`` become the result's metrics, or the result fails if they or its trace are not finite."""
-    if not (metrics_module.all_finite(values) and bool(np.all(np.isfinite(result.trace.to_array())))):
+    if not (metrics_module.all_finite(values) and result.trace.all_finite()):
         result.status, result.message = "failed", "diverged: the trace holds non-finite values"
         return False
     result.metrics = values

@@ -102,6 +102,17 @@ class Trace:
         trace._set(names, [table[:, i].copy() for i in range(len(names))])
         return trace
 
+    @classmethod
+    def from_columns(cls, names: Sequence[str], arrays: Sequence[np.ndarray]) -> "Trace":
+        """A trace with columns ``names`` holding ``arrays`` themselves, not copies (``sim.batch``'s traces:
+        each copy's columns are its own rows of one table, which no other copy shares)."""
+        names = tuple(names)
+        if len(arrays) != len(names) or len({len(a) for a in arrays}) > 1:
+            raise ValueError(f"{len(names)} columns need as many arrays of one length, got {len(arrays)}")
+        trace = cls.__new__(cls)
+        trace._set(names, list(arrays))
+        return trace
+
     def _set(self, names: tuple[str, ...], arrays: list) -> None:
         self.__dict__.update(columns=names, _arrays=dict(zip(names, arrays)), stations=stations_of(names))
 
@@ -146,6 +157,11 @@ class Trace:
                                  "use trace.station(s).deflection")
         station = self.stations[0]
         return self[f"Y1_{station}" if station else "Y1"] - self[f"Y2_{station}" if station else "Y2"]
+
+    def all_finite(self) -> bool:
+        """Whether every value of every column is finite (``np.isfinite(to_array()).all()``, with no table
+        built: the episodes' failure check)."""
+        return all(bool(np.isfinite(array).all()) for array in self._arrays.values())
 
     def to_array(self) -> np.ndarray:
         """The rows as an (n, len(columns)) array."""
