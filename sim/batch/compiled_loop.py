@@ -89,10 +89,8 @@ def road_tables(roads, time_s: float, h: float, physics_steps: int):
     heights, rates, ahead = np.empty(shape), np.empty(shape), np.empty(shape)
     for g, stations in enumerate(roads):
         for station, station_road in enumerate(stations):
-            at = station_road.at
-            values = np.array([at(t) for t in instants], dtype=float)
-            heights[:, g, station], rates[:, g, station] = values[:, 0], values[:, 1]
-            ahead[-1, g, station] = at(instants[-1] + h)[0]
+            heights[:, g, station], rates[:, g, station] = station_road.at_times(times)  # at's floats
+            ahead[-1, g, station] = station_road.at(instants[-1] + h)[0]
         ahead[:-1, g] = heights[1:, g]
     return times, heights, rates, ahead
 

@@ -8,6 +8,7 @@ difference of W would be wrong at the edges of a rise.
 from __future__ import annotations
 
 import abc
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -38,6 +39,15 @@ class Road(abc.ABC):
         """(``height(t)``, ``rate(t)``) for an array of t, the same numbers; a road that shares work between
         the two (a profile's one evaluation, a ramp's phase) does it once (the batched env's road tables)."""
         return self.height(t), self.rate(t)
+
+    def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(W, W') as ``at`` gives them at each of ``times`` (a 1-D array), the same floats bit for bit: the
+        compiled loop's road table (``sim.batch.compiled_loop.road_tables``). Here ``at`` once a time; a road
+        whose array functions do ``at``'s operations (a profile, level road) overrides it with them. A
+        closed-form road keeps the calls: ``np.cos`` and ``math.cos`` may differ by an ulp."""
+        flat = np.fromiter(itertools.chain.from_iterable(map(self.at, np.asarray(times, dtype=float).tolist())),
+                           dtype=float, count=2 * len(times))
+        return flat[0::2].copy(), flat[1::2].copy()
 
 
 # A road step or bump rising within fewer physics steps than this is refused: the road plate

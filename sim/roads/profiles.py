@@ -132,6 +132,10 @@ class SampledRoad(Road):
         value, slope = self.profile.value_slope(self.speed_m_s * t + self.start_m)
         return value, self.speed_m_s * slope
 
+    def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:  # values_slopes: value_slope's operations
+        heights, rates = self.heights_and_rates(np.asarray(times, dtype=float))
+        return np.array(heights, dtype=float, ndmin=1), np.array(rates, dtype=float, ndmin=1)
+
 
 @dataclass(frozen=True)
 class SineRoad(Road):

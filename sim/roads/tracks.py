@@ -52,6 +52,9 @@ class LevelRoad(Road):
     def at(self, t: float) -> tuple[float, float]:
         return 0.0, 0.0
 
+    def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(len(times)), np.zeros(len(times))
+
 
 class DelayedRoad(Road):
     """``road`` met ``delay_s`` later: W(t) = road(t - delay_s) from t = delay_s on, level (0) before.
@@ -99,6 +102,12 @@ class DelayedRoad(Road):
         if late <= -ARRIVAL_ROUNDING_S:
             return 0.0, 0.0
         return self.road.at(max(late, 0.0))
+
+    def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:  # at's branches, on arrays
+        late = np.asarray(times, dtype=float) - self.delay_s
+        heights, rates = self.road.at_times(np.maximum(late, 0.0))
+        arrived = late > -ARRIVAL_ROUNDING_S
+        return np.where(arrived, heights, 0.0), np.where(arrived, rates, 0.0)
 
 
 class VehicleRoad:
