@@ -88,3 +88,17 @@ def test_the_recorder_grows_and_keeps_its_rows():
     assert recorder.trace().to_array().tolist() == rows.tolist()
     recorder.clear()
     assert len(recorder.trace()) == 0
+
+
+def test_a_trace_of_columns_holds_them_and_says_whether_all_are_finite():
+    names = st.columns(VEHICLES["half_bus"])
+    rows = np.random.default_rng(1).standard_normal((len(names), 6))  # one row per column, as sim.batch's table
+    trace = st.Trace.from_columns(names, rows)
+    assert trace.columns == names and np.shares_memory(trace["Z"], rows)
+    assert trace.to_array().tobytes() == rows.T.copy().tobytes()
+    assert trace.all_finite()
+    for bad in (np.nan, np.inf, -np.inf):  # any one value anywhere fails, as np.isfinite(to_array()).all()
+        rows[names.index("pitch_acc"), 4] = bad
+        assert not trace.all_finite() and not np.isfinite(trace.to_array()).all()
+    with pytest.raises(ValueError, match="columns need as many arrays of one length"):
+        st.Trace.from_columns(names, rows[:-1])
