@@ -13,6 +13,7 @@ in the tree itself, so an interrupted round leaves nothing mutated. ``--tests-fr
     python bench/mutations.py --only pid nn_eta   # the mutations whose id starts with one of these
     python bench/mutations.py --tests-from 3318bd6
     python bench/mutations.py --list
+    python bench/mutations.py --check             # every mutation still finds its text (no tests run)
 
 Measured on 2026-12-23 (2 shared cores; about 20 minutes a round):
 
@@ -64,7 +65,7 @@ def M(id, area, what, edits, tests, fresh_numba=False):  # noqa: N802 - the tabl
 MUTATIONS = [
     # -- the five of issue 20's review -------------------------------------------------------------
     M("iso_waviness", "roads", "the quarter-bus iso task ignores roads.iso.waviness (always 2)",
-      [("sim/suite/tasks.py", "length_m, road.waviness,", "length_m, 2.0,")],
+      [("sim/suite/roads.py", "length_m, road.waviness,", "length_m, 2.0,")],
       ["tests/test_iso_roads.py"]),
     M("pid_antiwindup", "controllers", "anti-windup removed from every copy of the PID law (integral clamp kept)",
       [("controllers/pid.py", "integral = np.where(winding_up, self._integral, integral)", "pass"),
@@ -81,7 +82,7 @@ MUTATIONS = [
         "self._learn_args = (params.learning_rate * (params.update == \"plain\"), params.momentum,")],
       ["tests/test_nn_controller.py", "tests/test_nn_network.py"]),
     M("frequency_csv_swap", "analysis", "sim.frequency's CSV: the W and W' magnitude columns swapped",
-      [("sim/frequency.py", "row += [f\"{abs(value):.8g}\", f\"{math.degrees(np.angle(value)):.4f}\",\n"
+      [("sim/analysis/frequency_files.py", "row += [f\"{abs(value):.8g}\", f\"{math.degrees(np.angle(value)):.4f}\",\n"
                             "                            f\"{abs(kinds['velocity'][output][i]):.8g}\"]",
         "row += [f\"{abs(kinds['velocity'][output][i]):.8g}\", f\"{math.degrees(np.angle(value)):.4f}\",\n"
         "                            f\"{abs(value):.8g}\"]")],
@@ -92,20 +93,20 @@ MUTATIONS = [
         "tyre = plant.m1 * gravity_m_s2 / plant.k2")],
       ["tests/test_model.py"]),
     M("tyre_damping_c1", "physics", "the tyre tendon gets c1 instead of c2",
-      [("models/quarter_bus.py", "(TYRE_TENDON, plant.k2, plant.c2, tyre_preload)",
-        "(TYRE_TENDON, plant.k2, plant.c1, tyre_preload)")],
+      [("models/builder.py", "(qb.TYRE_TENDON, station.k2, station.c2, preloads[1])",
+        "(qb.TYRE_TENDON, station.k2, station.c1, preloads[1])")],
       ["tests/test_model.py", "tests/test_appendix_a.py::test_trace_rows_satisfy_appendix_a"]),
     M("gravity_fixed", "physics", "the model's gravity is 9.8 whatever gravity_m_s2 (the preloads use it)",
-      [("models/quarter_bus.py", "spec.option.gravity = [0.0, 0.0, -gravity_m_s2]",
+      [("models/builder.py", "spec.option.gravity = [0.0, 0.0, -gravity_m_s2]",
         "spec.option.gravity = [0.0, 0.0, -9.8]")],
       ["tests/test_model.py"]),
     M("road_plate_drive", "physics", "the road plate's drive reaches half of W(t + h) (factor 1 for 2)",
-      [("sim/suite/physics.py", "acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)",
+      [("sim/suite/layout.py", "acceleration = 2.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)",
         "acceleration = 1.0 * (road.at(t + h)[0] - height - rate * h) / (h * h)")],
       ["tests/test_model.py", "tests/test_appendix_a.py"]),
     M("body_acc_gravity", "physics", "the body accelerometer keeps gravity (a constant offset of g)",
-      [("sim/suite/physics.py", 'return self._sensor("body_accelerometer", 2) - self._gravity',
-        'return self._sensor("body_accelerometer", 2)')],
+      [("sim/suite/physics.py", "return float(self.data.sensordata[layout._sensors[2]]) - layout.gravity",
+        "return float(self.data.sensordata[layout._sensors[2]])")],
       ["tests/test_model.py", "tests/test_tasks.py", "-k", "not every_controller"]),
     M("wheel_mass_batch", "batch", "the batched copies' wheel mass is m1 (sim.batch.copies.set_plants)",
       [("sim/batch/copies.py", 'model.body(prefix + "wheel").mass[0] = plant.m2',
@@ -244,9 +245,9 @@ MUTATIONS = [
         "            force = fractions * (0.5 * setup.force_scale_n)")],
       ["tests/test_envs.py", "-k", "not check_env"]),
     # -- a second round, aimed at what every copy shares ----------------------------------------
-    M("trace_road_rate", "physics", "the trace records the wheel's velocity as W'",
-      [("sim/suite/trace.py", "            physics.road_rate(),\n", "            physics.wheel_velocity(),\n")],
-      ["tests/test_appendix_a.py", "-k", "recorded or rows"]),
+    M("trace_road_rate", "physics", "the lean loop's trace records the wheel's velocity as W'",
+      [("sim/suite/layout.py", "road_dof, nq + road_dof, self.heave_dof", "road_dof, nq + wheel_dof, self.heave_dof")],
+      ["tests/test_appendix_a.py", "tests/test_fast_episode.py", "-k", "recorded or rows or bit_identical"]),
     M("realism_noise_std", "physics", "each sensor's noise has half its configured standard deviation",
       [("sim/suite/realism.py", "observation[name] + std * random.standard_normal()",
         "observation[name] + 0.5 * std * random.standard_normal()")],
@@ -262,11 +263,11 @@ MUTATIONS = [
       [("sim/analysis/comfort.py", "[1.0, math.sqrt(2) * w1, w1 * w1]", "[1.0, 2.0 * w1, w1 * w1]")],
       ["tests/test_comfort.py", "tests/test_ride_comfort.py", "-k", "not sim_run and not outside"]),
     M("sweep_relative", "batch", "a relative sweep value is a factor x, not (1 + x)",
-      [("sim/batch/sweep.py", "to_value = (lambda x: nominal * (1.0 + x)) if relative",
+      [("sim/batch/sweep_keys.py", "to_value = (lambda x: nominal * (1.0 + x)) if relative",
         "to_value = (lambda x: nominal * x) if relative")],
       ["tests/test_batch_sweep.py", "-k", "not scheduler"]),
     M("sweep_normal_std", "batch", "a sweep's normal draws have twice the configured standard deviation",
-      [("sim/batch/sweep.py", "rng.normal(a, b, count)", "rng.normal(a, 2.0 * b, count)")],
+      [("sim/batch/sweep_keys.py", "rng.normal(a, b, count)", "rng.normal(a, 2.0 * b, count)")],
       ["tests/test_batch_sweep.py", "-k", "not scheduler"]),
     M("run_id_controller", "batch", "the run id leaves out the run's controller section (issue 20's fifth)",
       [("sim/batch/sweep.py", 'data["controllers"] = {run["controller"]: data["controllers"].get(run["controller"])}',
@@ -324,6 +325,13 @@ def _undo(tree: pathlib.Path, originals: dict) -> None:
         os.utime(tree / path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
 
 
+def stale(tree: pathlib.Path = ROOT) -> list[str]:
+    """'id: path' of every edit whose text ``tree`` no longer holds: the library moved on and the
+    mutation would stop the round (tests/test_mutations_apply.py keeps the table current)."""
+    return [f"{m.id}: {path}" for m in MUTATIONS for path, old, _ in m.edits
+            if not (tree / path).is_file() or old not in (tree / path).read_text()]
+
+
 def _needs_fresh_cache(tree: pathlib.Path, mutation: Mutation) -> bool:
     return mutation.fresh_numba or any("numba" in (tree / path).read_text() for path, _, _ in mutation.edits)
 
@@ -349,6 +357,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", metavar="ID", help="mutations whose id starts with one of these")
     parser.add_argument("--tests-from", metavar="REV", help="run the tests/ of git revision REV")
     parser.add_argument("--list", action="store_true", help="list the mutations and exit")
+    parser.add_argument("--check", action="store_true", help="check that every mutation finds its text, and exit")
     parser.add_argument("--verbose", action="store_true", help="print each pytest run's tail")
     args = parser.parse_args(argv)
     chosen = [m for m in MUTATIONS if not args.only or any(m.id.startswith(prefix) for prefix in args.only)]
@@ -356,6 +365,12 @@ def main(argv: list[str] | None = None) -> int:
         for m in chosen:
             print(f"{m.id:26} {m.area:12} {m.what}")
         return 0
+    if args.check:
+        missing = stale()
+        for line in missing:
+            print(f"stale mutation {line}", file=sys.stderr)
+        print(f"{len(MUTATIONS) - len({line.split(':')[0] for line in missing})} of {len(MUTATIONS)} mutations apply")
+        return 1 if missing else 0
     if not chosen:
         print(f"bench/mutations.py: no mutation id starts with {args.only}", file=sys.stderr)
         return 2

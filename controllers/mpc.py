@@ -23,7 +23,10 @@ A solve that ends other than "solved" (budget spent, inaccurate, infeasible) is 
 then applies the last solved plan shifted by the periods since (its last force held beyond its end), which
 kept every hard constraint, and counts it; ``episode_metrics`` (metrics.json's ``mpc_*``) reports the counts,
 and an episode with failures says so in its message. With no constraint active the first move is the discrete
-LQR's, and with a scan the preview LQR's (tests/test_mpc.py, to 1e-6).
+LQR's, and with a scan the preview LQR's (tests/test_mpc.py, to 1e-6). ``mpc_constrained_periods`` counts the
+periods whose unconstrained optimum (v = -P_vv^-1 q_v, no slack) breaks a bound: in a run where it is 0 the
+controller was its unconstrained linear law throughout, and only then do the linear law's exact values
+(``sim.benchmark``'s exact tables) describe it.
 """
 
 from __future__ import annotations
@@ -119,11 +122,29 @@ class SolveCounts:
             solver.warm_start(x=np.zeros(len(self._q)), y=np.zeros(len(self._lower)))
         self._plan = np.zeros(plan_shape) if plan_shape else None  # the last solved plan, N
         self._age = 0  # periods since it was solved
-        self.solves = self.failures = self.iterations_max = 0
+        self.solves = self.failures = self.iterations_max = self.constrained = 0
         self.failure_statuses = {}
+
+    def keep_unconstrained(self, matrix_a, hessian, v_size: int) -> None:
+        """Keeps what ``solve_counted`` needs to tell whether a bound acted: OSQP's A, the (m, m) block of its
+        P for v repeated each period (``qp_matrices``: P_vv = kron(I, 2 hessian)) and the count of v."""
+        self._a_matrix, self._v_size = matrix_a, v_size
+        self._inverse_hessian = np.linalg.inv(2.0 * np.asarray(hessian, dtype=float))
+
+    def _unconstrained_breaks_a_bound(self, lower, upper, q) -> bool:
+        """Whether the optimum without constraints, (v*, 0) with v* = -P_vv^-1 q_v, leaves [lower, upper]. When
+        it does not, it is the QP's optimum (it minimises over s >= 0 alone, a larger set): no bound acted."""
+        size, m = self._v_size, self._inverse_hessian.shape[0]
+        x = np.zeros(self._a_matrix.shape[1])
+        x[:size] = -(q[:size].reshape(-1, m) @ self._inverse_hessian.T).ravel()
+        values = self._a_matrix @ x
+        slack = 1e-9 * (1.0 + np.abs(values))
+        return bool(np.any(values < lower - slack) or np.any(values > upper + slack))
 
     def solve_counted(self, lower, upper, make_plan, q=None):
         """Updates OSQP's bounds (and q), solves; (``make_plan(x)`` of the solution, or None; its status)."""
+        if self._unconstrained_breaks_a_bound(lower, upper, self._q if q is None else q):
+            self.constrained += 1
         if q is None:
             self._solver.update(l=lower, u=upper)
         else:
@@ -148,7 +169,7 @@ class SolveCounts:
     def episode_metrics(self) -> dict:
         """metrics.json's ``mpc_*`` of the episode so far: solves, failures, the most iterations a solve took."""
         return {"mpc_solves": self.solves, "mpc_failed_solves": self.failures,
-                "mpc_max_iterations": self.iterations_max}
+                "mpc_max_iterations": self.iterations_max, "mpc_constrained_periods": self.constrained}
 
     def episode_message(self) -> str:
         """Empty, or the failures in one line (``sim.suite.episode.attach_controller_metrics``)."""
@@ -185,6 +206,7 @@ class MPC(SolveCounts, LQR):
         m = len(self._qp.points)
         self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
         self._lower[-m:] = 0.0  # s >= 0
+        self.keep_unconstrained(matrix_a, np.ones((1, 1)), p.horizon)
         self._extension = {}  # beyond-horizon preview rates -> qe
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,

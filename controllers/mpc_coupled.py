@@ -91,6 +91,7 @@ class FullMPC(SolveCounts, FullLQR):
         rows = matrix_a.shape[0]
         self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
         self._lower[-len(self._qp.tx):] = 0.0  # s >= 0
+        self.keep_unconstrained(matrix_a, self._qp.hessian, p.horizon * len(self.corners))
         self._solver = osqp.OSQP()
         self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
                            polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,

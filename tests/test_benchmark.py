@@ -5,7 +5,7 @@ import re
 import pytest
 
 from sim import benchmark
-from sim.benchmark import tables
+from sim.benchmark import tables, three_models
 
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
@@ -112,6 +112,6 @@ def test_a_loop_unstable_at_1_khz_has_no_exact_value_on_the_quarter_bus():
     stiff = base.replace(controllers={**base.controllers, "pd": {**base.controllers["pd"], "kd": 1e6}})
     with pytest.raises(fr.UnstableLoopError, match="pd: the 1 kHz sampled loop is unstable"):
         stationary.exact_for_config(stiff, "pd")
-    assert tables.models_row("ISO C", "pd", stiff, None, None)[2] == tables.UNSTABLE
-    assert tables.models_row("ISO C", "pd", base, None, None)[2] == \
+    assert three_models.models_row("ISO C", "pd", stiff, None, None)[2] == tables.UNSTABLE
+    assert three_models.models_row("ISO C", "pd", base, None, None)[2] == \
         f"{stationary.exact_for_config(base, 'pd')['generator']['wk_rms_body_acc_m_s2']:.3f}"

@@ -8,6 +8,7 @@ import pytest
 
 from sim import benchmark
 from sim.benchmark import tables as bench_tables
+from sim.benchmark import three_models
 from sim import run as sim_run
 from sim.config import load_config
 
@@ -146,9 +147,9 @@ def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
 
     config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5"])
     assert bench_tables.exact_figures(config, "pi", (0,), "driver", ("fl",)) == (None, "1 kHz unstable")
-    assert bench_tables.expected_seats(config, "pi") == (None, "1 kHz unstable")  # the three models' table too
+    assert three_models.expected_seats(config, "pi") == (None, "1 kHz unstable")  # the three models' table too
     quarter = load_config(None, ["simulation.duration_s=5"])
-    assert bench_tables.models_row("r", "pi", quarter, None, config)[3:] == ["-"] * 3 + ["1 kHz unstable"] + [""] * 4
+    assert three_models.models_row("r", "pi", quarter, None, config)[3:] == ["-"] * 3 + ["1 kHz unstable"] + [""] * 4
 
     def no_form(*args):
         raise frequency.NotLinearError("no sampled form")
@@ -158,10 +159,10 @@ def test_an_unstable_sampled_loop_or_no_sampled_form_says_so(monkeypatch):
     assert mark == bench_tables.CONTINUOUS == " (continuous)"
     unlimited = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=5", "actuator.force_limit_n=null"])
     assert figures[0] == exact_seat_rms(unlimited, 0, "skyhook")["driver"]["wk_rms_m_s2"]
-    seats, mark = bench_tables.expected_seats(config, "skyhook")
+    seats, mark = three_models.expected_seats(config, "skyhook")
     assert mark == bench_tables.CONTINUOUS and seats == {
         s: v["expected_wk_rms_m_s2"] for s, v in exact_seat_rms(unlimited, None, "skyhook").items()}
-    assert bench_tables.models_row("r", "skyhook", quarter, None, config)[6].endswith(" (continuous)")
+    assert three_models.models_row("r", "skyhook", quarter, None, config)[6].endswith(" (continuous)")
 
 
 @pytest.mark.slow  # over ~1.5 s of CPU with its module fixture's run (it alone in the fast tier paid for it)
@@ -194,13 +195,13 @@ def test_the_three_models_bus_cells_are_exact_bus_sampleds_expected_to_1e_12():
             "controllers.skyhook.c_sky=1000000"]
     for vehicle, name in (("half_bus", "skyhook"), ("full_bus", "full_lqr")):
         config = load_config(None, [*base, f"run.vehicle={vehicle}"])
-        seats, mark = bench_tables.expected_seats(config, name)
+        seats, mark = three_models.expected_seats(config, name)
         unlimited = load_config(None, [*base, f"run.vehicle={vehicle}", "actuator.force_limit_n=null"])
         expected = exact_bus_sampled(unlimited, None, name)["expected"]
         assert mark == "" and seats.keys() == {s.name for s in config.bus.seats}
         assert all(abs(v - expected[f"seat_{s}_wk_rms_m_s2"]) <= 1e-12 * v for s, v in seats.items())
     continuous = exact_seat_rms(load_config(None, [*base, "run.vehicle=half_bus"]), None, "skyhook")
-    seats = bench_tables.expected_seats(load_config(None, [*base, "run.vehicle=half_bus"]), "skyhook")[0]
+    seats = three_models.expected_seats(load_config(None, [*base, "run.vehicle=half_bus"]), "skyhook")[0]
     assert abs(seats["driver"] / continuous["driver"]["expected_wk_rms_m_s2"] - 1) > 0.1
 
 
@@ -308,3 +309,20 @@ def test_no_exact_value_for_any_nonlinear_plant(switch):
     config = load_config(None, ["run.vehicle=full_bus", f"nonlinear.{switch}=true"])
     assert bench_tables.not_linear(config, "skyhook") == "nonlinear plant"
     assert bench_tables.not_linear(load_config(None, ["run.vehicle=full_bus"]), "skyhook") == ""
+
+
+@pytest.mark.parametrize("travel, acted", [("0.08", False), ("0.006", True)])
+def test_an_mpcs_exact_cells_say_when_its_constraints_acted(travel, acted):
+    """full_mpc's exact values are its unconstrained law's: the cells give them only for runs in which no bound
+    acted (metrics.json's mpc_constrained_periods, counted by the controller), else 'constraints acted'. A 6-mm
+    rattle space acts on ISO C at 20 m/s (RMS travel ~12 mm); the 8-cm one and the force limit (20 kN) do not."""
+    from sim.suite.episode import build_bus_controller
+    from sim.suite.fast_episode import run_fast_bus_episode
+
+    config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=0.5", *(s for s in ISO_C if s != "--set"),
+                                f"controllers.full_mpc.compression_travel_m={travel}",
+                                f"controllers.full_mpc.rebound_travel_m={travel}"])
+    result = run_fast_bus_episode(config, build_bus_controller(config, "full_mpc"), "iso", 0)
+    assert result.ok and (result.metrics["mpc_constrained_periods"] > 0) == acted
+    exact = bench_tables.exact_cells(config, "full_mpc", [result], (0,))[0::2]
+    assert all(c == "constraints acted" for c in exact) if acted else all(re.fullmatch(r"[0-9.,]+", c) for c in exact)

@@ -45,6 +45,7 @@ def test_unconstrained_first_move_is_the_discrete_lqrs(horizon):
         expected = -gain @ x0
         errors.append(abs(plan[0] - expected) / abs(expected))
         assert status == "solved" and errors[-1] <= 1e-6, (plan[0], expected)
+    assert mpc.constrained == 0  # no bound acted: the count that admits the LQR's exact values says so
     print(f"mpc horizon {horizon}, no scan: first move against the discrete LQR's, largest relative error "
           f"{max(errors):.1e}")
 
@@ -111,6 +112,25 @@ def test_the_force_limit_holds_and_is_reached_on_the_bump():
     forces, result = _episode_forces(load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=2"]))
     assert result.ok and result.metrics["mpc_failed_solves"] == 0 and result.metrics["mpc_solves"] == len(forces)
     assert np.abs(forces).max() <= 1500.0 and np.abs(forces).max() == 1500.0  # active, never beyond
+    assert 0 < result.metrics["mpc_constrained_periods"] < len(forces)
+
+
+def test_a_period_counts_as_constrained_exactly_when_its_first_move_leaves_the_unconstrained_laws():
+    """The count (``mpc_constrained_periods``) tells whether a bound acted from the unconstrained optimum alone;
+    checked here against what the QP did: where it counts, the plan's first force is not the discrete LQR's
+    (by more than OSQP's tolerance), and where it does not, it is (to 1e-6, as above)."""
+    mpc = controllers.make("mpc", PERIOD_S, {"max_iterations": 4000}, force_limit_n=1500.0)
+    gain = _discrete_lqr_gain()
+    counted = []
+    for scale in (0.01, 0.1, 0.3, 1.0, 3.0, 10.0):  # the LQR's force for the largest far beyond 1.5 kN
+        for x0 in STATES * scale:
+            before = mpc.constrained
+            plan, status = mpc.plan(x0)
+            expected, acted = -gain @ x0, mpc.constrained > before
+            counted.append(acted)
+            error = abs(plan[0] - expected) / max(abs(expected), 1.0)
+            assert status == "solved" and (error > 1e-4 if acted else error <= 1e-6), (scale, x0, plan[0], expected)
+    assert any(counted) and not all(counted)
 
 
 def test_the_rate_limit_of_the_config_holds():

@@ -53,6 +53,7 @@ def test_unconstrained_first_move_is_the_discrete_full_lqrs(vehicle):
         expected = -gain @ x0
         error = np.abs(plan[0] - expected).max() / np.abs(expected).max()
         assert status == "solved" and error <= 1e-6, (plan[0], expected)
+    assert controller.constrained == 0  # no bound acted, and the count says so
 
 
 def test_the_corners_limits_hold_on_the_pothole():
@@ -75,6 +76,7 @@ def test_the_corners_limits_hold_on_the_pothole():
     assert result.ok and result.metrics["mpc_solves"] == 1000 and result.metrics["mpc_failed_solves"] == 0
     assert np.abs(forces).max() == 1500.0 and 0.99 * 50000 < steps.max() <= 50000 * (1 + 1e-9)
     assert result.metrics["mpc_max_iterations"] > 200
+    assert 0 < result.metrics["mpc_constrained_periods"] <= 4 * 1000  # summed over the corners
     print(f"full_mpc, 1.5 kN and 50 kN/s on the pothole: at most {result.metrics['mpc_max_iterations']} iterations")
 
 

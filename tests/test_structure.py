@@ -148,7 +148,7 @@ def test_a_bench_module_a_test_imports_leaves_the_environment_alone():
              f"for name in {modules!r}:\n"
              "    before = dict(os.environ)\n"
              "    spec = importlib.util.spec_from_file_location(name, os.path.join('bench', name + '.py'))\n"
-             "    module = importlib.util.module_from_spec(spec)\n"
+             "    module = sys.modules[name] = importlib.util.module_from_spec(spec)  # dataclasses look it up\n"
              "    sys.path.insert(0, 'bench')\n"
              "    spec.loader.exec_module(module)\n"
              "    changed += [f'{name}: {k}' for k in set(os.environ) ^ set(before) | {k for k in before\n"

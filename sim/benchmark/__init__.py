@@ -45,7 +45,7 @@ import time
 from dataclasses import dataclass
 
 from sim import cli, outputs
-from sim.benchmark import tables
+from sim.benchmark import tables, three_models
 from sim.errors import UserError
 
 PROG = "python -m sim.benchmark"
@@ -315,7 +315,7 @@ class _BusPlan:
         self.seat_rows.append((label, name, tables.mean_metrics(results), quarter_wk))
         if tables.has_exact_values(config, name):
             self.exact_rows.append([scenario.label, name, *tables.exact_cells(config, name, results, seeds)])
-            self.model_rows.append(tables.models_row(scenario.label, name, self.config(scenario, name, "quarter_bus"), *(
+            self.model_rows.append(three_models.models_row(scenario.label, name, self.config(scenario, name, "quarter_bus"), *(
                 self.buses_own.get((v, name), self.buses[v])[scenario] for v in ("half_bus", "full_bus"))))
         return failures
 
@@ -345,7 +345,7 @@ class _BusPlan:
                       "skyhook: skyhook; full_lqr: lqr; nn_coupled: nn).", "", *tables.seat_table(self.seat_rows, seats), ""]
         if self.exact_rows:
             lines += [*tables.exact_table(self.exact_rows, seeds, iso_config.simulation.duration_s), "",
-                      *tables.models_table(self.model_rows), ""]
+                      *three_models.models_table(self.model_rows), ""]
         lines += ["Each scenario's figures, for every controller:", "",
                   *(f"- {s.label}: `{run_command(s, args)}`" for s in BUS_SCENARIOS),
                   *(f"- {s.label}, the quarter bus: `{run_command(s, quarter_args)}`" for s in iso),

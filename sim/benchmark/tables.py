@@ -121,7 +121,6 @@ def stationary_cells(config, name: str, results) -> list[str]:
     from sim.analysis import frequency, stationary
     from sim.config import nonlinear_switches
 
-    limit = config.actuator.force_limit_n
     if nonlinear_switches(config):  # lift-off, stops, a nonlinear spring or damper: the exact values are the
         # linear plant's, not this one's (the semi-active damper's F = -c s' is no linear loop, whatever the law)
         return [cell for metric, _, scale, form in STATIONARY_COLUMNS
@@ -129,19 +128,28 @@ def stationary_cells(config, name: str, results) -> list[str]:
     try:
         if name in COUPLED:  # a whole-vehicle law: sim.analysis.stationary has no form for it (linear or not)
             raise frequency.NotLinearError(name)
-        exact, note = stationary.exact_for_config(_unlimited(config), name)["generator"], ""
+        exact, note = stationary.exact_for_config(unlimited(config), name)["generator"], ""
     except frequency.NotLinearError:
         exact, note = None, "no form" if getattr(COUPLED.get(name), "linear_law", False) else "not linear"
     except frequency.UnstableLoopError:
         exact, note = None, UNSTABLE
-    if exact is not None and limit is not None and any(r.metrics["peak_force_n"] >= limit * (1 - 1e-9)
-                                                       for r in results):
-        exact, note = None, "saturates"
+    left = left_the_linear_law(config, results, [r.metrics["peak_force_n"] for r in results])
+    if exact is not None and left:
+        exact, note = None, left
     cells = []
     for metric, _, scale, form in STATIONARY_COLUMNS:
         values = [r.metrics[metric] * scale for r in results]
         cells += [note or form.format(exact[metric] * scale), mean_cell(values, form)]
     return cells
+
+
+def left_the_linear_law(config, results, peak_forces) -> str:
+    """'saturates' (a peak force at the limit) or CONSTRAINED (an MPC's bound acted: it is its unconstrained law
+    only while none does, controllers.mpc) where the runs were not the linear law the exact values are; else ""."""
+    limit = config.actuator.force_limit_n
+    if limit is not None and any(peak >= limit * (1 - 1e-9) for peak in peak_forces):
+        return "saturates"
+    return CONSTRAINED if any(r.metrics.get("mpc_constrained_periods", 0) > 0 for r in results) else ""
 
 
 def mean_cell(values, form: str) -> str:
@@ -165,7 +173,8 @@ def stationary_text(rows, seeds, duration_s: float) -> list[str]:
              "critical) takes ~10 s to fill; 'saturates': the force limit was reached, the linear value does not apply."
              + (" 'no form': a linear whole-vehicle law sim.analysis.stationary has no form for (on one station "
                 "modal and roll skyhook are skyhook, full_lqr is lqr's design)." if any(
-                 "no form" in cells for _, _, cells in rows) else ""),
+                 "no form" in cells for _, _, cells in rows) else "")
+             + (f" '{CONSTRAINED}': {CONSTRAINED_MEANS}." if any(CONSTRAINED in cells for _, _, cells in rows) else ""),
              "", *pipe_table(header, [[scenario, name, *cells] for scenario, name, cells in rows], 2)]
     return [*lines, ""]
 
@@ -219,7 +228,8 @@ def has_exact_values(config, name: str) -> bool:
 
 
 # -- the bus's ISO roads: the seats against the quarter bus, and the exact values ------------
-def _percent(quarter_value: float, bus_value: float) -> str:
+def percent_change(quarter_value: float, bus_value: float) -> str:
+    """quarter / bus - 1, in whole per cent with its sign."""
     return f"{100.0 * (quarter_value / bus_value - 1.0):+.0f} %"
 
 
@@ -234,8 +244,8 @@ def seat_table(rows, seats) -> list[str]:
             row += ["-", "", "", ""]
         else:
             everyone = math.sqrt(sum(v * v for v in wk) / len(wk))
-            row += [f"{quarter_wk:.3f}", _percent(quarter_wk, max(wk)), _percent(quarter_wk, min(wk)),
-                    _percent(quarter_wk, everyone)]
+            row += [f"{quarter_wk:.3f}", percent_change(quarter_wk, max(wk)), percent_change(quarter_wk, min(wk)),
+                    percent_change(quarter_wk, everyone)]
         cells.append(row)
     return pipe_table(header, cells, 2)
 
@@ -248,6 +258,8 @@ EXACT_COLUMNS = (  # (title, the figure of a run's or the exact metrics at the w
 )
 CONTINUOUS = " (continuous)"  # marks the continuous loop's value: the controller has no 1 kHz sampled form
 UNSTABLE = "1 kHz unstable"  # the sampled loop the runs are has no stationary state
+CONSTRAINED, CONSTRAINED_MEANS = "constraints acted", ("an MPC's force, rate or travel bound acted in some period "
+                                                       "(mpc_constrained_periods): its unconstrained law's value does not apply")
 
 
 def exact_metrics(config, seed, name: str, kind: str = "generator") -> tuple[dict, str]:
@@ -278,7 +290,7 @@ def exact_figures(config, name: str, seeds, seat, corners) -> tuple[list[float] 
     ``corners``, averaged over the roads of ``seeds`` as the runs are, unscaled; ``exact_metrics``' mark), or
     (None, why) where the sampled loop is unstable."""
     exact, mark = [], ""
-    for metrics, mark in (exact_metrics(_unlimited(config), seed, name) for seed in seeds):
+    for metrics, mark in (exact_metrics(unlimited(config), seed, name) for seed in seeds):
         if metrics is None:
             return None, mark
         exact.append(metrics)
@@ -289,10 +301,8 @@ def exact_figures(config, name: str, seeds, seat, corners) -> tuple[list[float] 
 def exact_cells(config, name: str, results, seeds) -> list[str]:
     """Exact | mean +/- 95 % of each ``EXACT_COLUMNS`` figure, for an ISO row of a controller ``has_exact_values``:
     ``exact_figures``; the worst seat is the one the runs' mean names."""
-    limit = config.actuator.force_limit_n
-    saturates = limit is not None and any(r.metrics[f"{c}_peak_force_n"] >= limit * (1 - 1e-9)
-                                          for r in results for c in r.corners)
-    note = not_linear(config, name) or ("saturates" if saturates else "")
+    note = not_linear(config, name) or left_the_linear_law(
+        config, results, [r.metrics[f"{c}_peak_force_n"] for r in results for c in r.corners])
     seat = worst_seat(mean_metrics(results), [s.name for s in config.bus.seats])
     exact, mark = (None, "") if note else exact_figures(config, name, seeds, seat, results[0].corners)
     note = note or ("" if exact is not None else mark)
@@ -324,7 +334,8 @@ def exact_table(rows, seeds, duration_s: float) -> list[str]:
             f"seeds as the runs are, beside the mean of {_episodes(seeds, duration_s)} and its 95 % confidence interval (Student's t). A run starts at rest: passive "
             "falls short by the start-up's share (body modes damped 2 %, ~10 s to fill); 'saturates': the force "
             "limit was reached; '1 kHz unstable': the sampled loop has no stationary state; 'nonlinear plant', "
-            "'not linear' (actuator dynamics or sensor noise): the config leaves the linear model.", "",
+            "'not linear' (actuator dynamics or sensor noise): the config leaves the linear model."
+            + (f" '{CONSTRAINED}': {CONSTRAINED_MEANS}." if any(CONSTRAINED in row for row in rows) else ""), "",
             *pipe_table(header, rows, 2)]
 
 
@@ -340,61 +351,6 @@ def not_linear(config, name: str) -> str:
     return ""
 
 
-def _unlimited(config):
+def unlimited(config):
+    """``config`` with no force limit (the exact values' loop)."""
     return config.replace(actuator=type(config.actuator)(**{**config.actuator.__dict__, "force_limit_n": None}))
-
-
-def expected_seats(config, name: str) -> tuple[dict[str, float] | None, str]:
-    """({seat: exact Wk RMS expected over the right track's phases} of ``name`` on the bus of ``config``, unlimited
-    force; ``exact_metrics``' mark): the 1 kHz sampled loop's, seed-free; (None, ``UNSTABLE``) where it is."""
-    metrics, mark = exact_metrics(_unlimited(config), None, name, "expected")
-    return (None if metrics is None else {s.name: metrics[f"seat_{s.name}_wk_rms_m_s2"] for s in config.bus.seats}), mark
-
-
-def models_row(label: str, name: str, quarter_config, half_config, full_config) -> list[str]:
-    """One road and controller: the exact Wk RMS of the quarter bus, the half bus's and the full bus's seats.
-
-    Seed-free, unlimited force, the 1 kHz sampled loop the runs are: the quarter bus's value does not depend on
-    the phases (``sim.analysis.stationary``); the buses' are the expected values over the right track's phases
-    (``exact_metrics``' "expected": ``exact_bus_sampled``, or the continuous loop's marked ``CONTINUOUS``). A
-    whole-vehicle controller has no quarter bus ("-"): on one station it is a decoupled law of its own row.
-    """
-    from controllers.coupled import is_coupled
-    from sim.analysis import stationary
-    from sim.analysis.frequency import UnstableLoopError
-
-    note = not_linear(quarter_config, name)
-    if note:
-        return [label, name, note, *[""] * 8]
-    quarter_wk, quarter_cell = None, "-"
-    try:
-        if not is_coupled(name):
-            quarter_wk = stationary.exact_for_config(_unlimited(quarter_config), name)["generator"]["wk_rms_body_acc_m_s2"]
-            quarter_cell = f"{quarter_wk:.3f}"
-    except UnstableLoopError:
-        quarter_cell = UNSTABLE
-    cells, worst = [label, name, quarter_cell], {}
-    versus = lambda top: "-" if quarter_wk is None else _percent(quarter_wk, top)  # noqa: E731
-    for vehicle, config in (("half", half_config), ("full", full_config)):
-        seats, mark = ({}, "") if config is None else expected_seats(config, name)
-        if not seats:
-            cells += [mark or "-", *["" if mark else "-"] * (2 if vehicle == "half" else 4)]
-            continue
-        worst[vehicle] = top = max(seats.values())
-        everyone = math.sqrt(sum(v * v for v in seats.values()) / len(seats))
-        cells += [f"{' = '.join(worst_seats({f'seat_{k}_wk_rms_m_s2': v for k, v in seats.items()}, list(seats)))} "
-                  f"{top:.3f}{mark}", f"{everyone:.3f}", versus(top)]
-        if vehicle == "full":
-            cells += [versus(everyone), _percent(worst["half"], top) if "half" in worst else "-"]
-    return cells
-
-
-def models_table(rows) -> list[str]:
-    header = ["scenario", "controller", "quarter bus", "half bus: worst seat", "all seats", "quarter vs worst",
-              "full bus: worst seat", "all seats", "quarter vs worst", "quarter vs all", "half vs full, worst"]
-    return ["ISO roads, the three models on the same road, exact (seed-free, the 1 kHz sampled loop, unlimited "
-            "force): the quarter bus's Wk RMS (sim.analysis.stationary), the half bus's and the full bus's seats "
-            "(sim.analysis.stationary_sampled, expected over the right track's phases; a value marked '(continuous)': "
-            "the continuous loop's, sim.analysis.stationary), m/s2; 'all seats': the RMS over the seats; "
-            "'vs': one / the other - 1 (negative: the first understates the vibration); '-' under the quarter bus: "
-            "a whole-vehicle controller (on one station a decoupled law of its own row).", "", *pipe_table(header, rows, 2)]
