@@ -236,7 +236,7 @@ def _run(args) -> int:
 def _print_generated_road(args, config) -> None:
     """The road ``--road iso`` really drives is not this filtered noise: its exact values (like with like)."""
     from sim.analysis import stationary
-    from sim.analysis.frequency import linear_form, linearise
+    from sim.analysis.frequency import linear_form, linearise, sampled_loop_stable
     from sim.analysis.metrics import static_tyre_load_n
     from sim.suite.episode import build_controller
 
@@ -252,8 +252,11 @@ def _print_generated_road(args, config) -> None:
     pairs = (("body_acc_m_s2", "rms_body_acc_m_s2"), ("suspension_travel_m", "rms_suspension_travel_m"),
              ("tyre_deflection_m", "rms_tyre_deflection_m"))
     for name in args.ctrl:
-        exact = stationary.exact_rms(plant, linear_form(build_controller(config, name), sampled=True), road,
-                                     static_tyre_load_n(config.plant))
+        form = linear_form(build_controller(config, name), sampled=True)
+        if not sampled_loop_stable(plant, form):  # no stationary state to compare (a config's gains can do this)
+            print(f"| {name} | - | 1 kHz unstable | - | - | - |")
+            continue
+        exact = stationary.exact_rms(plant, form, road, static_tyre_load_n(config.plant))
         filtered = stationary_rms(config.plant, feedback_gain(name, dict(config.controllers.get(name) or {})),
                                   ShapingFilter(class_gd_m3(args.road_class), args.speed))
         for output, metric in pairs:

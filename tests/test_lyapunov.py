@@ -47,3 +47,16 @@ def test_simulated_rms_matches_the_stationary_values_within_2_percent(name):
 def test_a_saturating_or_nonlinear_controller_is_refused():
     with pytest.raises(ValueError, match="'nn' is not a linear state feedback"):
         lyapunov.feedback_gain("nn", {})
+
+
+def test_the_generated_roads_table_says_when_a_1_khz_loop_is_unstable(capsys):
+    """PD with kd = 1e6 N s/m is stable in continuous time but not at 1 kHz (spectral radius 2.49): its row says
+    so instead of a finite 'exact' RMS that no run reaches (the runs diverge)."""
+    import argparse
+
+    from sim.config import load_config
+
+    config = load_config(None, ["actuator.force_limit_n=null", "controllers.pd.kd=1000000"])
+    lyapunov._print_generated_road(argparse.Namespace(road_class="C", speed=20.0, ctrl=["pd", "passive"]), config)  # noqa: SLF001
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| pd") or line.startswith("| passive")]
+    assert rows[0] == "| pd | - | 1 kHz unstable | - | - | - |" and len(rows) == 1 + 4
