@@ -26,6 +26,11 @@ Measured on 2026-12-23 (2 shared cores; about 20 minutes a round):
     python bench/mutations.py --only run_id numba_stamp   # the run id and the compiled cache (lead)
         caught 3 of 3 (100 %); the first escaped 3318bd6's suite (issue 20), which had the second
         and third bugs in its code (tests/test_run_id.py and tests/test_numba_cache.py fail there)
+    python bench/mutations.py --only iso_waviness frequency_csv_swap tyre_damping_c1 gravity_fixed \
+        road_plate_drive body_acc_gravity trace_road_rate sweep_relative sweep_normal_std
+        (2026-12-25: the nine whose code had moved during issue 21, pointed at where it is now)
+        caught 9 of 9; trace_road_rate only once tests/test_fast_episode.py was among its tests (the mutated
+        row is the lean loop's; the dm_control loop's trace_row, which tests/test_appendix_a.py reads, is another)
 
 numba's on-disk cache does not see a change in a function that a compiled loop inlines from
 another file; a mutation of a file that holds compiled code (or that compiled code imports from)
