@@ -47,3 +47,17 @@ def test_what_does_not_batch_runs_seed_by_seed_as_before():
     runs = run_bus_seeds(configs, "lqr", "iso", [0, 1])
     assert [r.metrics for r in runs] == [run_fast_bus_episode(c, "lqr", "iso", s).metrics
                                          for s, c in enumerate(configs)]
+
+
+@pytest.mark.slow  # ~2 s of CPU: three 0.6-s full-bus runs batched, then alone
+def test_copies_on_other_iso_roads_batch_bit_for_bit():
+    """Configs that differ in their ISO road's class and speed batch (sim.design.nn_roads: nine roads at once),
+    each copy on its own road, the lean loop's results to the last bit."""
+    roads = (("roads.iso.road_class=B", "roads.iso.speed_m_s=10.0"), ("roads.iso.road_class=D", "roads.iso.speed_m_s=30.0"),
+             ("roads.iso.road_class=C", "roads.iso.speed_m_s=20.0"))
+    configs = [_configs("full_bus", *road, seeds=(seed,))[0] for seed, road in enumerate(roads)]
+    assert batches_bit_for_bit(configs, "nn")
+    batched = run_bus_seeds(configs, "nn", "iso", [0, 1, 2])
+    alone = [run_fast_bus_episode(config, "nn", "iso", seed) for seed, config in enumerate(configs)]
+    assert [r.metrics for r in batched] == [r.metrics for r in alone]
+    assert alone[0].metrics["rms_force_n"] < alone[1].metrics["rms_force_n"]  # B 10 and D 30: other roads

@@ -12,11 +12,14 @@ resolution: a factor 10^(1/8) per gain for the one- and two-gain families, coars
     python -m sim.design.budgets
     python -m sim.design.budgets --readme
     python -m sim.design.budgets --vehicle full_bus [--families skyhook,lqr] [--simulate | --sampled]
+    python -m sim.design.budgets [--vehicle full_bus] --simulate --nine-roads
 
 ``--vehicle half_bus`` / ``full_bus`` prints the bus's nine-road table (``sim.design.bus_budgets``; ``--sampled``:
 every design on the 1 kHz sampled loop);
 ``--simulate`` the paper's PID, the NN as shipped and each family's grid best on ISO C at 20 m/s in MuJoCo
-(``sim.design.budget_verify``); ``--families`` limits either to some families of the vehicle's grids.
+(``sim.design.budget_verify``); with ``--nine-roads`` the NN on all nine roads beside the PID's exact values and each
+family's grid best at the NN's travel (``sim.design.nn_roads``); ``--families`` limits any of these to some
+families of the vehicle's grids.
 
 ``--readme`` prints README's compact table instead: ISO C at 20 m/s, the quarter bus and the full bus
 (``sim.design.bus``: the worst seat's Wk, the worst corner's travel, tyre load and force, the coherent
@@ -199,6 +202,9 @@ def build_parser():
     parser.add_argument("--simulate", action="store_true",
                         help="instead: the NN as shipped and each family's grid best on ISO C at 20 m/s, simulated "
                              "in MuJoCo (sim.design.budget_verify)")
+    parser.add_argument("--nine-roads", action="store_true",
+                        help="with --simulate: the NN on all nine roads, each family's grid best at its travel "
+                             "(sim.design.nn_roads)")
     parser.add_argument("--readme", action="store_true", help="README's table: ISO C at 20 m/s, quarter and full bus")
     parser.add_argument("--sampled", action="store_true",
                         help="the bus's nine-road table with every design on the 1 kHz sampled loop (sim.design.bus_sampled)")
@@ -207,7 +213,7 @@ def build_parser():
 
 def _run(args) -> int:
     from sim.config import load_config
-    from sim.design import budget_verify, bus_budgets
+    from sim.design import budget_verify, bus_budgets, nn_roads
     from sim.errors import ConfigError
 
     if args.readme and (args.vehicle != "quarter_bus" or args.families or args.simulate or args.sampled):
@@ -215,12 +221,16 @@ def _run(args) -> int:
     if args.sampled and (args.vehicle == "quarter_bus" or args.simulate):
         raise ConfigError("--sampled: the bus's nine-road table on the 1 kHz loop; it takes --vehicle half_bus or "
                           "full_bus (and --families), not --simulate (whose verification is the sampled loop's already)")
+    if args.nine_roads and not args.simulate:
+        raise ConfigError("--nine-roads: places the simulated NN on the nine roads; it takes --simulate")
     families = None
     if args.families is not None:
         families = bus_budgets.check_families(args.vehicle, [f for f in args.families.split(",") if f] or [""])
     config = load_config()
     if args.readme:
         print(readme_table(config))
+    elif args.simulate and args.nine_roads:
+        print(nn_roads.report(args.vehicle, families))
     elif args.simulate:
         print(budget_verify.report(args.vehicle, families))
     elif args.vehicle == "quarter_bus" and families is None:

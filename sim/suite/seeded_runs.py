@@ -5,9 +5,11 @@ The bus's compiled batched loop (``sim.batch.batched.BatchedEpisodes``, ``sim.ba
 lean loop's step on arrays, the same IEEE operations in the same order; for the laws it runs bit for bit
 (passive, the PID family, the sky/ground dampers, the nn: ``BIT_FOR_BIT``) its results are the lean loop's, every
 metric to the last bit (tests/test_seeded_runs.py holds them equal), and the seeds' copies share one model
-build and one compiled call. Anything else (a linear or whole-vehicle law, which the compiled loop runs to
-rounding; a nonlinear plant, realism, another integrator: ``sim.batch.eligibility.batch_reason``; configs that
-differ in more than their seed) runs in the lean loop, seed by seed, as before.
+build and one compiled call; so do configs that differ in their ISO road's class and speed too (each copy
+crosses its own road: ``sim.design.nn_roads`` runs nine roads' seeds in one call). Anything else (a linear or
+whole-vehicle law, which the compiled loop runs to rounding; a nonlinear plant, realism, another integrator:
+``sim.batch.eligibility.batch_reason``; configs that differ in more than their seed and ISO road) runs in the lean
+loop, seed by seed, as before.
 """
 
 from __future__ import annotations
@@ -31,7 +33,10 @@ def _law_code(config: Config, controller: str) -> int | None:
 
 
 def _seedless(config: Config) -> Config:
-    return config.replace(run=dataclasses.replace(config.run, seed=0))
+    """``config`` with its seed and its ISO road's class and speed set aside (the batched copies' own per copy)."""
+    iso = dataclasses.replace(config.roads.iso, road_class="A", speed_m_s=1.0)
+    return config.replace(run=dataclasses.replace(config.run, seed=0),
+                          roads=dataclasses.replace(config.roads, iso=iso))
 
 
 def batches_bit_for_bit(configs: Sequence[Config], controller: str) -> bool:
@@ -51,7 +56,8 @@ def batches_bit_for_bit(configs: Sequence[Config], controller: str) -> bool:
 
 def run_bus_seeds(configs: Sequence[Config], controller: str, road: str, seeds: Sequence[int]) -> list:
     """``run_fast_bus_episode(config, controller, road, seed)`` of each (config, seed), the same results (module
-    text). ``configs``: one per seed, of one bus (``run.vehicle``), the same but for ``run.seed``."""
+    text). ``configs``: one per seed, of one bus (``run.vehicle``), the same but for ``run.seed`` (and the ISO road's
+    class and speed)."""
     from sim.suite.fast_episode import run_fast_bus_episode
 
     configs, seeds = list(configs), [int(seed) for seed in seeds]

@@ -1,0 +1,46 @@
+"""sim.design.nn_roads: the NN placed on a road other than ISO C at 20 m/s, its runs on that road (the paper's PID
+simulated there meets its exact row), the class-scaled grid values the exact ones on each road, and the option
+refused in one line without --simulate."""
+
+import numpy as np
+import pytest
+
+from sim.design import budgets, nn_roads
+from sim.design.budget_verify import study_of
+from sim.design.families import FAMILIES, context_for
+
+B10, C20 = ("B", 10.0), ("C", 20.0)
+STUDY = study_of("quarter_bus")
+CONTEXT = context_for(STUDY)
+
+
+def _exact(family: str, road) -> np.ndarray:
+    rms = nn_roads.exact_on_roads(CONTEXT, "quarter_bus", family, FAMILIES[family].defaults(STUDY.config))
+    return rms[budgets.ROADS.index(road)]
+
+
+def test_class_scaled_values_are_the_exact_evaluation_on_each_road():
+    values = {**FAMILIES["lqr"].defaults(STUDY.config), "travel_ref_m": 0.03}
+    scaled = nn_roads.exact_on_roads(CONTEXT, "quarter_bus", "lqr", values)
+    direct = budgets.evaluate(CONTEXT, "lqr", values, budgets._roads())
+    np.testing.assert_allclose(scaled, direct, rtol=1e-12)
+
+
+@pytest.mark.slow  # ~4 s of CPU: 6 quarter-bus runs of 10 s in the compiled loop (more when numba compiles)
+def test_the_pid_and_the_nn_are_run_on_b_at_10_m_s():
+    """The road the runs cross is B at 10 m/s: the PID (linear) simulated there meets its exact B 10 row (3 x 10 s:
+    the sample's spread, some 5 %), not its C 20 row (2.9 times higher); the NN, a P-term teacher's network, sits
+    near the PID's exact B 10 row (0.54 against 0.52 at 3 x 60 s) and far from the C 20 one."""
+    pid_b10, pid_c20 = _exact("pid", B10), _exact("pid", C20)
+    mean, half = nn_roads.simulated_on_roads(STUDY, "pid", roads=(B10,), duration_s=10.0)
+    np.testing.assert_allclose(mean[0], pid_b10, rtol=0.12)
+    assert np.all(half[0] > 0) and mean[0, 0] < 0.5 * pid_c20[0]
+    nn_mean, nn_half = nn_roads.simulated_on_roads(STUDY, "nn", roads=(B10,), duration_s=10.0)
+    assert abs(nn_mean[0, 0] / pid_b10[0] - 1) < 0.15 and nn_mean[0, 0] < 0.5 * pid_c20[0]
+    assert np.all(np.isfinite(nn_half)) and nn_mean[0, 1] > pid_b10[1]  # the NN lets more travel through
+
+
+def test_nine_roads_without_simulate_is_one_line_and_exit_2(capsys):
+    assert budgets.main(["--nine-roads"]) == 2
+    err = capsys.readouterr()
+    assert err.out == "" and len(err.err.strip().splitlines()) == 1 and "--nine-roads" in err.err
