@@ -136,6 +136,10 @@ _BUDGETS_FULL = "python -m sim.design.budgets --vehicle full_bus"  # ~30 s of CP
 _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
 _BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quarter bus's 21 runs of 60 s
+# the NN on the nine roads (issue 22): ~50 s of CPU (quarter: 27 compiled runs of 60 s, ~15 s, and the grids on
+# three speeds), ~75 s (full bus: 27 copies batched in one compiled call, and its grids)
+_NN_ROADS = {v: f"python -m sim.design.budgets{'' if v == 'quarter_bus' else ' --vehicle ' + v} --simulate --nine-roads"
+             for v in ("quarter_bus", "full_bus")}
 _BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
@@ -151,9 +155,12 @@ _DESIGN_PREVIEW = "python -m sim.design configs/design/quarter_preview.yaml"  # 
 _PREVIEW_LIMIT = "python -m sim.design.preview"  # ~4 s: discrete Lyapunov equations of up to 304 states
 _DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 s of CPU: 18 runs of 30 s
 _DESIGN_NONLINEAR = "python -m sim.design configs/design/quarter_nonlinear.yaml"  # ~10 s of CPU: 14 runs of 20 s
+# ISO D at 20 m/s on the linear plant: the twin of quarter_nonlinear_d.yaml (~74 s of CPU: not checked), ~6 s of CPU
+_DESIGN_NONLINEAR_D_LINEAR = "python -m sim.design configs/design/quarter_nonlinear_d_linear.yaml"
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_ALL_OBJECTIVES = tuple(o.strip("`") for o in _DESIGN_OBJECTIVES)
+_NN_ROADS_COLUMNS = tuple(f"{who} `{o}`" for who in ("nn", "pid") for o in _DESIGN_ALL_OBJECTIVES)
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
@@ -185,7 +192,7 @@ SLOW |= {*_EVALUATE_BUS.values(), *_EVALUATE_BUS_ROBUST.values()}  # ~1.5 min of
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
-SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
+SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE, *_NN_ROADS.values()}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
 SLOW |= {_START_TRANSIENT}  # ~10 s of CPU: three 60-s full-bus runs beside their synthesised steady states
 SLOW |= {_COMFORT}  # ~11 min of CPU on two processes: 14 off-line trainings of ~35 s and 60-s design runs
@@ -254,6 +261,10 @@ FIGURES = (
     Figure("README.md", "against the PID's exact 1.505", "1.505", _BUDGETS_FULL_SIMULATE, r"^\| paper's pid \(exact\) \| ([\d.]+) \|"),
     Figure("README.md", "where the LQR reaches 0.777 within the NN's travel", "0.777", _BUDGETS_FULL_SIMULATE,
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
+    Figure("README.md", "within its travel on 7 of 7 roads with a feasible design", "7 of 7", _NN_ROADS["full_bus"],
+           r"below the NN's interval at its travel on (\d+ of \d+) roads"),
+    Figure("README.md", "(C 20 m/s: 0.531 of the NN's Wk)", "0.531", _NN_ROADS["full_bus"],
+           r"^\| C 20 m/s \| [\d.]+ \| [\d.]+ \|(?: [^|]+ \|){8} ([\d.]+) \|"),
     Figure("README.md", "`--sampled` gives skyhook 0.0128", "0.0128", _BUDGETS_FULL_SAMPLED_SKYHOOK,
            r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
     Figure("docs/design.md", "skyhook 0.01278 against 0.01509", "0.01278", _BUDGETS_FULL_SAMPLED_SKYHOOK,
@@ -572,6 +583,22 @@ TABLES = (
                                                               for f in _DESIGN_FAMILIES if f != "groundhook"
                                                               for o in _DESIGN_ALL_OBJECTIVES},
           {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
+    # the NN on the nine roads, beside the PID's exact values and each family's grid best at its travel (issue 22)
+    *(Table("docs/design.md", f"**The NN on the nine roads ({name})**", _NN_ROADS[vehicle], "The NN as shipped (simulated",
+            {r: r for r in _BUDGET_ROADS}, {c: c for c in _NN_ROADS_COLUMNS}) for vehicle, name in (
+        ("quarter_bus", "quarter bus"), ("full_bus", "full bus"))),
+    *(Table("docs/design.md", f"**At the NN's travel ({name})**", _NN_ROADS[vehicle], "at no more than the NN's mean RMS",
+            {r: r for r in _BUDGET_ROADS}, {c: c for c in ("nn Wk", "nn travel m", *families, "lowest / nn",
+                                                           "tyre limit waived")})
+      for vehicle, name, families in (("quarter_bus", "quarter bus", ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")),
+                                      ("full_bus", "full bus", _BUS_BUDGET_FAMILIES))),
+    # the linear plant's twin of the ISO D 20 m/s nonlinear study: its references and equal budgets (issue 22)
+    Table("docs/design.md", "**ISO D 20 m/s, linear plant: the references**", _DESIGN_NONLINEAR_D_LINEAR,
+          "Reference points (the config's own gains", {r: r for r in ("passive bus (Table 1)", "skyhook, the config's gains",
+                                                                      "lqr, the config's gains")},
+          {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "**ISO D 20 m/s, linear plant: equal budgets**", _DESIGN_NONLINEAR_D_LINEAR,
+          "Equal budgets: the best Wk", {f: f for f in ("passive", "skyhook", "lqr")}, {c: c for c in _DESIGN_BUDGETS}),
     # the bus's continuous and 1 kHz loop's exact values (docs/ride.md)
     Table("docs/ride.md", "At the config's gains the two loops differ little", _STATIONARY_SAMPLED, "The full_bus on ISO C",
           {c: c for c in ("skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")},
