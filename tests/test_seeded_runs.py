@@ -49,7 +49,7 @@ def test_what_does_not_batch_runs_seed_by_seed_as_before():
                                          for s, c in enumerate(configs)]
 
 
-@pytest.mark.slow  # ~2 s of CPU: three 0.6-s full-bus runs batched, then alone
+@pytest.mark.slow  # ~3 s of CPU: three 0.6-s full-bus runs batched, then alone (more when numba loads its loop)
 def test_copies_on_other_iso_roads_batch_bit_for_bit():
     """Configs that differ in their ISO road's class and speed batch (sim.design.nn_roads: nine roads at once),
     each copy on its own road, the lean loop's results to the last bit."""
@@ -60,4 +60,7 @@ def test_copies_on_other_iso_roads_batch_bit_for_bit():
     batched = run_bus_seeds(configs, "nn", "iso", [0, 1, 2])
     alone = [run_fast_bus_episode(config, "nn", "iso", seed) for seed, config in enumerate(configs)]
     assert [r.metrics for r in batched] == [r.metrics for r in alone]
-    assert alone[0].metrics["rms_force_n"] < alone[1].metrics["rms_force_n"]  # B 10 and D 30: other roads
+    from sim.design.verify import bus_worst
+
+    force = [bus_worst(r.metrics, c)["rms_force_n"] for r, c in zip(alone, configs)]
+    assert force[0] < force[2] < force[1]  # B 10, C 20 and D 30: each copy on its own road
