@@ -44,3 +44,20 @@ def test_nine_roads_without_simulate_is_one_line_and_exit_2(capsys):
     assert budgets.main(["--nine-roads"]) == 2
     err = capsys.readouterr()
     assert err.out == "" and len(err.err.strip().splitlines()) == 1 and "--nine-roads" in err.err
+
+
+def test_the_iso_d_nonlinear_study_and_its_linear_twin_differ_only_by_the_plant():
+    """configs/design/quarter_nonlinear_d.yaml and its twin draw the same designs (docs/design.md, "Where the
+    nonlinearities bind"): the same road, families, ranges, search and constraints, the stops and lift-off on in
+    one only."""
+    from sim.design.study import load_study
+
+    nonlinear = load_study("configs/design/quarter_nonlinear_d.yaml")
+    linear = load_study("configs/design/quarter_nonlinear_d_linear.yaml")
+    assert [(r.road_class, r.speed_m_s) for r in nonlinear.roads] == [("D", 20.0)]
+    for field in ("vehicle", "roads", "objectives", "constraints", "families", "search", "verify"):
+        assert getattr(nonlinear, field) == getattr(linear, field), field
+    assert set(nonlinear.nonlinear) == {"bump_stops", "tyre_liftoff"} and linear.nonlinear == ()
+    # there the linear plant's passive bus breaks both limits it would need: 3 sigma of travel and of tyre load
+    passive = _exact("passive", ("D", 20.0))
+    assert 3 * passive[1] > 3 * 0.08 and 3 * passive[2] > 1.0
