@@ -90,7 +90,8 @@ def test_the_exact_sampled_loop_is_what_mujoco_runs():
 
 @pytest.mark.parametrize("change, message", [
     ({"roads": [{"road_class": "C", "speed_m_s": 20.0, "band_cycles_m": None}]}, "white-velocity road"),
-    ({"vehicle": "full_bus", "base_config": "rear.yaml"}, "rear: own"),
+    ({"base_config": "noisy.yaml"}, "makes the scans random"),
+    ({"families": {"preview_lqr_wheelbase": {"preview_m": [0.0, 2.0, "linear"]}}}, "needs vehicle half_bus or full_bus"),
     ({"families": {"preview_lqr": {"preview_m": [0.001, 1.0]}}}, "at least one sample"),
 ])
 def test_the_study_refuses_what_the_family_cannot_take(tmp_path, change, message):
@@ -100,9 +101,9 @@ def test_the_study_refuses_what_the_family_cannot_take(tmp_path, change, message
 
     data = {"roads": [{"road_class": "C", "speed_m_s": 20.0}], "objectives": ["wk_rms_body_acc_m_s2"],
             "constraints": {}, "families": {"preview_lqr": {"preview_m": [0.0, 2.0, "linear"]}}, **change}
-    if "base_config" in data:  # the bus's rear wheels reading the front wheels' scans
-        (tmp_path / "rear.yaml").write_text("run: {vehicle: full_bus}\npreview: {rear: wheelbase}\n")
-        data["base_config"] = str(tmp_path / "rear.yaml")
+    if "base_config" in data:  # a noisy sensor: random scans
+        (tmp_path / "noisy.yaml").write_text("preview: {noise_std_m: 0.001}\n")
+        data["base_config"] = str(tmp_path / "noisy.yaml")
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=message):

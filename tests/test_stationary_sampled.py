@@ -143,7 +143,7 @@ def test_long_mujoco_runs_hold_the_sampled_values_and_not_the_continuous_ones():
 
 @pytest.mark.parametrize("argv, words", [
     (["--ctrl", "sa_skyhook"], "--ctrl 'sa_skyhook'"), (["--ctrl", "pi"], "1 kHz loop is unstable"),
-    (["--ctrl", "preview_lqr", "--set", "preview.range_m=2.0", "--set", "preview.rear=wheelbase"], "front wheels"),
+    (["--ctrl", "preview_lqr", "--set", "preview.range_m=2.0", "--set", "preview.noise_std_m=0.001"], "random scans"),
     (["--vehicle", "quarter_bus"], "--vehicle")])
 def test_the_command_refuses_what_it_has_no_sampled_loop_of_in_one_line(argv, words, capsys):
     from sim.analysis.stationary_sampled import main

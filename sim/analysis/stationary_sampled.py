@@ -44,12 +44,15 @@ def track_responses(plant, law, frequency_hz, speed_m_s: float, ahead=None) -> t
     ``fr.response``): the response to the left track's road and to the right's, each station at its delay
     (``fr.track_weights``; ``fr.sampled_responses``); a one-station vehicle's one road is the left, and a track the
     vehicle lacks is 0. ``ahead``: a preview's force per m of a corner's own road ahead, a function of the
-    frequency (``sampled_law``): each corner's feed-forward on a track is it times that corner's weight."""
+    frequency (``sampled_law``): each corner's feed-forward on a track is it times that corner's weight; or a
+    ``sim.analysis.preview_bus.BusFeedforward`` (a rear wheel reading the front's scans): its ``forces``."""
     found = fr.tracks(plant.vehicle)
     weights = [None] if "road" in found else [fr.track_weights(plant.vehicle, found[track], frequency_hz, speed_m_s)
                                               for track in ("left", "right") if track in found]
     force_ahead = None
-    if ahead is not None:
+    if hasattr(ahead, "forces"):
+        force_ahead = [ahead.forces(frequency_hz, w) for w in weights]
+    elif ahead is not None:
         own = np.asarray(ahead(np.atleast_1d(frequency_hz)), dtype=complex)
         force_ahead = [own[:, None] * (np.ones((len(own), 1)) if w is None else w) for w in weights]
     responses = fr.sampled_responses(plant, law, frequency_hz, weights, force_ahead)
@@ -124,11 +127,11 @@ def sampled_law(config, controller: str, vehicle):
     """(the 1 kHz ``VehicleLaw`` of ``controller`` of ``config`` on ``vehicle`` (a ``models.vehicle.Vehicle``), its
     feed-forward of the road ahead or None): each corner's station law, or a whole-vehicle one's; a preview LQR's
     feedback is the LQR's form with its discrete gain, its feed-forward each corner's own scan of its own road
-    (``preview.rear: own``): ``sim.analysis.preview.ahead_force`` per m of that corner's road.
+    (``preview.rear: own``): ``sim.analysis.preview.ahead_force`` per m of that corner's road; with ``rear``
+    wheelbase or both, the rear corners' scans the front's record (``sim.analysis.preview_bus``).
 
     Raises:
-        sim.analysis.frequency.NotLinearError: no linear form; a preview from the front wheels' scans (``rear``
-            wheelbase or both: not built), or with noise or dropouts (random scans).
+        sim.analysis.frequency.NotLinearError: no linear form; a preview with noise or dropouts (random scans).
     """
     from sim.analysis.frequency_forms import decoupled_law, lqr_form
     from sim.analysis.preview import ahead_force, feedforward_samples
@@ -145,10 +148,15 @@ def sampled_law(config, controller: str, vehicle):
     if not samples:
         return law, None
     preview = config.preview
-    if preview.rear != "own" or preview.noise_std_m > 0 or preview.dropout > 0:
-        raise fr.NotLinearError(f"{controller}: a preview from the front wheels' scans (preview.rear "
-                                f"{preview.rear!r}) or with noise or dropouts has no exact sampled loop here; allowed: "
-                                "rear: own, noise_std_m 0, dropout 0")
+    if preview.noise_std_m > 0 or preview.dropout > 0:
+        raise fr.NotLinearError(f"{controller}: a preview with noise or dropouts (preview.noise_std_m, "
+                                "preview.dropout) has random scans, no exact sampled loop; allowed: both 0")
+    if preview.rear != "own":
+        from sim.analysis.preview_bus import BusFeedforward, rear_lag
+
+        period = config.simulation.control_period_s
+        lag = rear_lag(config.bus.wheelbase_m, config.roads.iso.speed_m_s, period)
+        return law, BusFeedforward(corners[0], vehicle, samples, round(preview.delay_s / period), preview.rear, lag)
     used = feedforward_samples(config)
     return law, (lambda f: ahead_force(corners[0], samples, used, f)) if used else None
 

@@ -124,7 +124,8 @@ class BusContext:
             from sim.design import bus_sampled
 
             range_m = values.get("preview_m", self.config.preview.range_m)
-            return bus_sampled.preview_values(self, plant, controller, range_m, roads, tuple(objectives))
+            rear = family.fixed.get("preview.rear", self.config.preview.rear)
+            return bus_sampled.preview_values(self, plant, controller, range_m, roads, tuple(objectives), rear)
         law = self.law(family, plant, controller)
         (a, b, c, d), (kx, kz, kr) = fr.continuous_loop(plant, fr.as_law(plant, law))
         if np.max(np.linalg.eigvals(a).real) >= 0.0:

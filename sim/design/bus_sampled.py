@@ -19,13 +19,17 @@ from sim.analysis.stationary_sampled import corner_power, track_responses
 from sim.design import exact as ex
 
 
-def preview_values(context, plant, controller, range_m: float, roads, objectives) -> list[dict[str, float]] | None:
-    """``road_values`` of a built ``controllers.preview_lqr.PreviewLQR`` at every corner, each with its own scan of
-    ``range_m`` (``preview.rear: own``): the feedback the LQR's form with its discrete gain, the feed-forward each
-    corner's ``sim.analysis.preview.ahead_force`` on its own road, N = round(range / (v T)) samples on each road,
-    the scan's delay d periods off (as ``sim.design.preview``); None when the loop is unstable."""
+def preview_values(context, plant, controller, range_m: float, roads, objectives,
+                   rear: str = "own") -> list[dict[str, float]] | None:
+    """``road_values`` of a built ``controllers.preview_lqr.PreviewLQR`` at every corner with a scan of ``range_m``:
+    the feedback the LQR's form with its discrete gain, the feed-forward each corner's
+    ``sim.analysis.preview.ahead_force`` on its own road (``rear`` own), N = round(range / (v T)) samples on each
+    road, the scan's delay d periods off (as ``sim.design.preview``); with ``rear`` wheelbase or both the rear
+    corners read the front's record, m = round(wheelbase / (v T)) periods old (``sim.analysis.preview_bus``);
+    None when the loop is unstable."""
     from sim.analysis.frequency_forms import lqr_form
     from sim.analysis.preview import ahead_force
+    from sim.analysis.preview_bus import BusFeedforward, rear_lag
     from sim.design.preview import road_samples
 
     law = fr.decoupled_law([lqr_form(controller, sampled=True)] * len(plant.vehicle.stations), plant.vehicle)
@@ -37,7 +41,11 @@ def preview_values(context, plant, controller, range_m: float, roads, objectives
     for road in roads:
         samples = road_samples(range_m, road.speed_m_s, period)
         used = max(samples - delay, 0)
-        ahead = (lambda f, n=samples, m=used: ahead_force(controller, n, m, f)) if used else None
+        if rear != "own" and samples:
+            lag = rear_lag(context.params.wheelbase_m, road.speed_m_s, period)
+            ahead = BusFeedforward(controller, plant.vehicle, samples, delay, rear, lag)
+        else:
+            ahead = (lambda f, n=samples, m=used: ahead_force(controller, n, m, f)) if used else None
         out += road_values(context, plant, law, [road], objectives, ahead)
     return out
 

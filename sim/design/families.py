@@ -36,6 +36,8 @@ class Family:
     # {parameter: dotted config key} of parameters kept outside ``controllers.<controller>`` (preview_lqr's sensor)
     config_keys: dict[str, str] = dataclasses.field(default_factory=dict)
     sampled_only: bool = False  # exact on the 1 kHz loop only (preview_lqr: sim.design.preview)
+    # {dotted config key: value} every design of the family sets (preview_lqr_wheelbase's preview.rear)
+    fixed: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def defaults(self, config) -> dict[str, float]:
         """The config's own values of the parameters (the paper's gains, Table 1's c1 and k1); a null one (modal
@@ -47,9 +49,9 @@ class Family:
 
     def config_changes(self, values: dict[str, float]) -> dict[str, float]:
         """{dotted config key: value} that make a config run this design (``sim.run --config``)."""
-        return {(f"plant.{p}" if p in self.plant_parameters else self.config_keys.get(p)
-                 or f"controllers.{self.controller}.{p}"): int(v) if p in self.integers else float(v)
-                for p, v in values.items()}
+        return {**self.fixed, **{(f"plant.{p}" if p in self.plant_parameters else self.config_keys.get(p)
+                                  or f"controllers.{self.controller}.{p}"): int(v) if p in self.integers else float(v)
+                                 for p, v in values.items()}}
 
 
 def _dotted(config, key: str):
@@ -78,6 +80,12 @@ FAMILIES = {f.name: f for f in (
     Family("preview_lqr", "preview_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                                           "force_ref_n": "N", "preview_m": "m"},
            config_keys={"preview_m": "preview.range_m"}, sampled_only=True),
+    # The same on a bus with the rear wheels reading the front wheels' scans (preview.rear: wheelbase; the family
+    # above takes the config's rear, own by default): exact on the 1 kHz loop too (sim.analysis.preview_bus)
+    Family("preview_lqr_wheelbase", "preview_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
+                                                    "force_ref_n": "N", "preview_m": "m"},
+           buses_only=True, config_keys={"preview_m": "preview.range_m"}, sampled_only=True,
+           fixed={"preview.rear": "wheelbase"}),
     Family("full_lqr", "full_lqr", {"acc_ref_m_s2": "m/s^2", "travel_ref_m": "m", "tyre_ref_m": "m",
                                     "force_ref_n": "N"}, buses_only=True),
     # Skyhook on the body's modes, distributed by pinv of the corner-to-modal map (controllers/coupled.py; linear

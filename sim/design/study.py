@@ -43,7 +43,7 @@ _CONSTRAINTS = {"travel": ("sigmas", "limit_m"), "tyre_load": ("sigmas", "limit"
 _SEARCH = {"trials": 300, "population": 40, "seed": 0}
 # Families whose every parameter (the cost references and weights; preview_lqr's range aside) the config
 # requires > 0, so that a study's range may not reach 0 either
-_POSITIVE_FAMILIES = ("lqr", "mpc", "preview_lqr", "full_lqr", "full_mpc", "hinf", "h2")
+_POSITIVE_FAMILIES = ("lqr", "mpc", "preview_lqr", "preview_lqr_wheelbase", "full_lqr", "full_mpc", "hinf", "h2")
 _VERIFY = {"points": 4, "seeds": 3, "duration_s": 60.0}
 VEHICLES = ("quarter_bus", "half_bus", "full_bus")
 
@@ -136,8 +136,9 @@ def load_study(path, vehicle: str | None = None) -> Study:
     if simulated and any(r.band_cycles_m is None for r in roads):
         raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
                                                         "is: give the family a band-limited road")
-    if "preview_lqr" in families:
-        _check_preview(check, vehicle, roads, families["preview_lqr"], config)
+    for name in ("preview_lqr", "preview_lqr_wheelbase"):
+        if name in families:
+            _check_preview(check, name, roads, families[name], config)
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
         if simulated and "rms_body_acc_m_s2" in objectives:
@@ -146,7 +147,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
     else:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:
-            raise check.fail("families", only[0], "is a whole-vehicle controller: it needs vehicle half_bus or full_bus")
+            what = "reads the front wheels' scans at the rear" if FAMILIES[only[0]].fixed else "is a whole-vehicle controller"
+            raise check.fail("families", only[0], f"{what}: it needs vehicle half_bus or full_bus")
     given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
     return Study(name, str(path), digest[:16], vehicle, base, config, roads, objectives, constraints, families, search,
@@ -260,23 +262,19 @@ def _check_on_off(check: StudyCheck, families, config) -> None:
                              "needs c_off <= c_on in every design: c_off's range must end at or below c_on's start")
 
 
-def _check_preview(check: StudyCheck, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
+def _check_preview(check: StudyCheck, family: str, roads, ranges: dict[str, Range], config) -> None:
     """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop; the bus's,
-    ``sim.design.bus_sampled``) and its sensor (``sim.suite.preview``) cannot take: a bus's rear wheels reading the
-    front wheels' scans, the white-velocity road (the estimator reads c2 W'(t_k)), a
-    noisy or lossy sensor (random scans: no linear loop), a range of less than one sample or more than the
-    sensor's samples on a road."""
+    ``sim.design.bus_sampled`` with any ``preview.rear``) and its sensor (``sim.suite.preview``) cannot take: the
+    white-velocity road (the estimator reads c2 W'(t_k)), a noisy or lossy sensor (random scans: no linear loop),
+    a range of less than one sample or more than the sensor's samples on a road."""
     from sim.suite.preview import MAX_SAMPLES
 
-    key = "families.preview_lqr"
-    if vehicle != "quarter_bus" and config.preview.rear != "own":
-        raise check.fail("base_config preview.rear", config.preview.rear, f"on the {vehicle} preview_lqr is exact with "
-                         "every wheel's own scan only (sim.analysis.stationary_sampled); set rear: own")
+    key = f"families.{family}"
     if any(r.band_cycles_m is None for r in roads) or not roads:
-        raise check.fail("roads", "band_cycles_m: null" if roads else "none", "preview_lqr needs band-limited ISO roads: "
+        raise check.fail("roads", "band_cycles_m: null" if roads else "none", f"{family} needs band-limited ISO roads: "
                          "on the white-velocity road its estimator reads c2 W'(t_k), of infinite variance")
     if config.preview.noise_std_m > 0 or config.preview.dropout > 0:
-        raise check.fail("base_config preview", "noise_std_m/dropout > 0", "makes the scans random: preview_lqr has "
+        raise check.fail("base_config preview", "noise_std_m/dropout > 0", f"makes the scans random: {family} has "
                                                                            "no exact loop then; set both to 0")
     given = ranges.get("preview_m")
     low, high = (given.low, given.high) if given else (config.preview.range_m,) * 2
