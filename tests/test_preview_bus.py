@@ -79,7 +79,8 @@ def test_the_front_record_is_the_rear_wheels_own_scan_without_delay_and_longer_w
         assert wheelbase[name] == pytest.approx(own[name], rel=1e-9), name
     delayed = BusContext.of(load_config(None, ["preview.delay_s=0.05"]), "full_bus")
     late_own, late_wheelbase = _evaluate(delayed, "preview_lqr"), _evaluate(delayed, "preview_lqr_wheelbase")
-    both = BusContext.of(load_config(None, ["run.vehicle=full_bus", "preview.delay_s=0.05", "preview.rear=both"]), "full_bus")
+    fused = load_config(None, ["run.vehicle=full_bus", "preview.delay_s=0.05", "preview.rear=both"])
+    both = BusContext.of(fused, "full_bus")
     late_both = _evaluate(both, "preview_lqr")
     for name in OBJECTIVES:
         assert late_both[name] == pytest.approx(late_wheelbase[name], rel=1e-9), name
@@ -125,3 +126,34 @@ def test_a_60_s_mujoco_run_holds_the_exact_sampled_value():
         for metric in stationary.CORNER_METRICS:
             key = f"{corner}_{metric}"
             assert metrics[key] == pytest.approx(exact[key], rel=0.02), key
+
+
+def test_the_shipped_study_loads_and_the_quarter_bus_refuses_the_wheelbase_family(tmp_path):
+    """configs/design/full_preview.yaml: the three families on the full bus with the 2-m sensor 50 ms late; its
+    front point's config runs the wheelbase family with preview.rear wheelbase (sim.design.files), and the family
+    is the bus's."""
+    import yaml
+
+    from sim.design.files import design_config
+    from sim.design.study import load_study
+    from sim.errors import ConfigError
+
+    study = load_study("configs/design/full_preview.yaml")
+    assert set(study.families) == {"lqr", "preview_lqr", "preview_lqr_wheelbase"}
+    assert (study.config.preview.range_m, study.config.preview.delay_s, study.config.preview.rear) == (2.0, 0.05, "own")
+    values = {**FAMILIES["preview_lqr_wheelbase"].defaults(study.config), "preview_m": 2.0}
+    config = design_config(study, "preview_lqr_wheelbase", values, 0)
+    assert (config.preview.rear, config.preview.range_m, config.run.controller) == ("wheelbase", 2.0, "preview_lqr")
+    data = {"vehicle": "quarter_bus", "roads": [{"road_class": "C", "speed_m_s": 20.0}], "constraints": {},
+            "objectives": ["wk_rms_body_acc_m_s2"], "families": {"preview_lqr_wheelbase": {"preview_m": [0.0, 2.0]}}}
+    (tmp_path / "q.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="reads the front wheels' scans at the rear: it needs vehicle half_bus"):
+        load_study(tmp_path / "q.yaml")
+
+
+def test_the_command_refuses_a_bad_speed_in_one_line(capsys):
+    from sim.analysis.preview_bus import main
+
+    assert main(["--speed", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--speed 0.0" in err

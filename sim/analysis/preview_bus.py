@@ -49,7 +49,8 @@ class BusFeedforward:
     def __init__(self, controller, vehicle, samples: int, delay_periods: int, rear: str, lag: int):
         if rear not in REARS:
             raise ValueError(f"rear {rear!r}: choose one of {', '.join(REARS)}")
-        self.controller, self.samples, self.delay, self.rear, self.lag = controller, int(samples), int(delay_periods), rear, int(lag)
+        self.controller, self.samples, self.delay = controller, int(samples), int(delay_periods)
+        self.rear, self.lag = rear, int(lag)
         names = [s.name for s in vehicle.stations]
         # rear station index -> its track's front station index, as sim.suite.preview.for_bus pairs them
         self.fronts = {i: names.index("f" + n[1:]) for i, n in enumerate(names) if n.startswith("r")} \
@@ -90,3 +91,77 @@ def _fused(q, n: int, parts) -> np.ndarray:
     (a, va), (b, vb) = (_aligned(q, n, p) for p in parts)
     farther = a if parts[0][2] <= parts[1][2] else b
     return np.where(va & vb, 0.5 * (a + b), np.where(va, a, np.where(vb, b, farther)))
+
+
+# -- python -m sim.analysis.preview_bus: what the front's record gives the rear seats (docs/design.md) ---------
+PROG = "python -m sim.analysis.preview_bus"
+WEIGHTS = (("config", ()), ("comfort", ("controllers.preview_lqr.travel_ref_m=0.2",
+                                        "controllers.preview_lqr.tyre_ref_m=0.02",
+                                        "controllers.preview_lqr.force_ref_n=20000")))
+ROWS = ((0.0, "own", 0.0), (2.0, "own", 0.0), (2.0, "wheelbase", 0.0), (2.0, "own", 0.05), (2.0, "wheelbase", 0.05),
+        (2.0, "both", 0.05))  # (range m, rear, delay s)
+
+
+def table(base: list[str], seed: int = 0) -> str:
+    """The worst front-half and rear-half seat's Wk RMS and the worst front and rear corner's RMS travel and force
+    of the preview LQR at every corner (``WEIGHTS``) for each of ``ROWS``, on the full bus's 60-s ISO road of
+    ``seed`` (``sim.analysis.stationary_sampled.exact_bus_sampled``'s generator values: what ``sim.run --vehicle
+    full_bus --ctrl preview_lqr --road iso --duration 60 --seed 0`` with those ``--set`` options measures, within
+    its run's start)."""
+    from sim.analysis.stationary_sampled import exact_bus_sampled
+    from sim.config import load_config
+
+    lines = ["| weights | range m | rear | delay ms | previewed front / rear | front seats Wk | rear seats Wk | "
+             "front travel mm | rear travel mm | front force N | rear force N |", "|---|" + "---|" * 10]
+    for label, weights in WEIGHTS:
+        for range_m, rear, delay in ROWS:
+            config = load_config(None, [*base, *weights, f"preview.range_m={range_m}", f"preview.rear={rear}",
+                                        f"preview.delay_s={delay}"])
+            values = exact_bus_sampled(config, seed, "preview_lqr")["generator"]
+            period, speed = config.simulation.control_period_s, config.roads.iso.speed_m_s
+            n, d = round(range_m / (speed * period)), round(delay / period)
+            m = rear_lag(config.bus.wheelbase_m, speed, period)
+            back = n - (max(d - m, 0) if rear != "own" else d)
+            seats = {s.name: s.x_m for s in config.bus.seats}
+            worst = lambda keep: max(values[f"seat_{s}_wk_rms_m_s2"] for s, x in seats.items() if keep(x))  # noqa: E731
+            corner = lambda row, key: max(values[f"{row}{side}_{key}"] for side in "lr")  # noqa: E731
+            lines.append(f"| {label} | {range_m:g} | {rear} | {delay * 1e3:g} | {max(n - d, 0)} / {max(back, 0)} | "
+                         f"{worst(lambda x: x > 0):.4f} | {worst(lambda x: x < 0):.4f} | "
+                         f"{corner('f', 'rms_suspension_travel_m') * 1e3:.3f} | "
+                         f"{corner('r', 'rms_suspension_travel_m') * 1e3:.3f} | "
+                         f"{corner('f', 'rms_force_n'):.1f} | {corner('r', 'rms_force_n'):.1f} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import sys
+
+    from sim import cli
+
+    parser = cli.ArgumentParser(prog=PROG, description="The full bus's preview LQR with the rear wheels' own scans "
+                                                       "and with the front's record: exact 1 kHz values.")
+    parser.add_argument("--speed", type=float, default=20.0, help="the ISO road's speed, m/s (default 20)")
+    return cli.run_entry_point(PROG, parser, sys.argv[1:] if argv is None else argv, _run)
+
+
+def _run(args) -> int:
+    from sim.config import load_config
+    from sim.errors import UserError
+
+    if not 0 < args.speed <= 60:
+        raise UserError(f"--speed {args.speed!r}: allowed: a speed above 0 and at most 60 m/s")
+    base = ["run.vehicle=full_bus", "simulation.duration_s=60", "actuator.force_limit_n=null",
+            f"roads.iso.speed_m_s={args.speed:g}"]
+    config = load_config(None, base)
+    period, wheelbase = config.simulation.control_period_s, config.bus.wheelbase_m
+    lag = rear_lag(wheelbase, args.speed, period)
+    print(f"The full bus on ISO {config.roads.iso.road_class} at {args.speed:g} m/s, the 60-s road of seed 0 (its "
+          f"lines), unlimited force, the 1 kHz loop: the rear wheels' record m = {lag} periods old, "
+          f"{(wheelbase / args.speed - lag * period) * 1e3:+.3g} ms off their road (wheelbase / v - m T)")
+    print()
+    print(table(base))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -129,7 +129,8 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
 
     pairs = list(itertools.combinations(study.objectives, 2)) or [(study.objectives[0], "rms_force_n")]
     limits = {c.objective: c.limit / c.sigmas for c in study.constraints}
-    colours = dict(zip(FAMILIES, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2))
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]  # as many times over as there are families
+    colours = dict(zip(FAMILIES, cycle * -(-len(FAMILIES) // len(cycle))))
     written = []
     for x, y in pairs:
         figure, axes = plt.subplots(figsize=(7.0, 5.0))

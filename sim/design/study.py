@@ -136,9 +136,9 @@ def load_study(path, vehicle: str | None = None) -> Study:
     if simulated and any(r.band_cycles_m is None for r in roads):
         raise check.fail("roads", "band_cycles_m: null", f"(white velocity) cannot be simulated, as {simulated[0]} "
                                                         "is: give the family a band-limited road")
-    for name in ("preview_lqr", "preview_lqr_wheelbase"):
-        if name in families:
-            _check_preview(check, name, roads, families[name], config)
+    for previewing in ("preview_lqr", "preview_lqr_wheelbase"):
+        if previewing in families:
+            _check_preview(check, previewing, roads, families[previewing], config)
     if vehicle != "quarter_bus":
         _check_bus(check, vehicle, roads, families, config)
         if simulated and "rms_body_acc_m_s2" in objectives:
@@ -147,7 +147,8 @@ def load_study(path, vehicle: str | None = None) -> Study:
     else:
         only = [name for name in families if FAMILIES[name].buses_only]
         if only:
-            what = "reads the front wheels' scans at the rear" if FAMILIES[only[0]].fixed else "is a whole-vehicle controller"
+            what = ("reads the front wheels' scans at the rear" if FAMILIES[only[0]].fixed
+                    else "is a whole-vehicle controller")
             raise check.fail("families", only[0], f"{what}: it needs vehicle half_bus or full_bus")
     given = [data, config.to_dict()] + ([vehicle] if vehicle != data.get("vehicle", "quarter_bus") else [])  # --vehicle
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()
