@@ -149,12 +149,15 @@ _DESIGN_MPC = "python -m sim.design configs/design/quarter_mpc.yaml"  # ~14 s of
 _DESIGN_FULL_MPC = "python -m sim.design configs/design/half_mpc.yaml"  # ~30 s of CPU: 48 half-bus designs x 2.5 s
 _DESIGN_PREVIEW = "python -m sim.design configs/design/quarter_preview.yaml"  # ~25 s of CPU: 400 designs, 3 x 3 x 30 s
 _PREVIEW_LIMIT = "python -m sim.design.preview"  # ~4 s: discrete Lyapunov equations of up to 304 states
+_PREVIEW_BUS = "python -m sim.analysis.preview_bus"  # ~10 s of CPU: twelve full-bus 60-s roads' line sums
+_DESIGN_FULL_PREVIEW = "python -m sim.design configs/design/full_preview.yaml"  # minutes: 600 designs, 9 x 60 s
 _DESIGN_ONOFF = "python -m sim.design configs/design/quarter_onoff.yaml"  # ~20 s of CPU: 18 runs of 30 s
 _DESIGN_NONLINEAR = "python -m sim.design configs/design/quarter_nonlinear.yaml"  # ~10 s of CPU: 14 runs of 20 s
 _DESIGN_FULL_FAMILIES = ("passive", "skyhook", "pd", "pid", "lqr", "full_lqr")
 _DESIGN_OBJECTIVES = ("`wk_rms_body_acc_m_s2`", "`rms_suspension_travel_m`", "`rms_tyre_load_ratio`", "`rms_force_n`")
 _DESIGN_ALL_OBJECTIVES = tuple(o.strip("`") for o in _DESIGN_OBJECTIVES)
 _DESIGN_BUDGETS = ("at passive travel", "RMS force <= 1 kN", "RMS force <= 2 kN", "RMS force <= 5 kN")
+_FULL_PREVIEW_FAMILIES = ("lqr", "preview_lqr", "preview_lqr_wheelbase")
 _INVARIANT_COLUMNS = ("c2 = 0: abs(Y1''/W), s^-2", "c2 = 15020: abs(Y1''/W)", "/ passive's - 1")
 
 # docs/robust.md (issue 23): each designed controller's exact stability on the robustness sweeps' plants
@@ -184,6 +187,7 @@ SLOW |= {_MPC_COMPARE, _ROBUST_STABILITY, _ROBUST_STABILITY_BUS, _ROBUST_PRICE, 
 SLOW |= {*_EVALUATE_BUS.values(), *_EVALUATE_BUS_ROBUST.values()}  # ~1.5 min of CPU each: 60-s ISO episodes of the bus
 SLOW |= {_EVALUATE, _VALIDATE_QUARTER_FULL, _RL_SWEEP}  # the figure audit's: 25 s, ~30 s and ~20 s of CPU
 SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN_ONOFF, _DESIGN_NONLINEAR}
+SLOW |= {_PREVIEW_BUS, _DESIGN_FULL_PREVIEW}  # the preview LQR on the bus: ~10 s, and the full bus's study
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
@@ -659,6 +663,26 @@ TABLES = (
           {c: c for c in ("trials", "stable", "feasible", "front points")}),
     Table("docs/design.md", "**Equal budgets (preview)**", _DESIGN_PREVIEW, "Equal budgets",
           {f: f for f in ("lqr", "preview_lqr")}, {c: c for c in _DESIGN_BUDGETS}),
+    # the preview LQR on the bus: the rear wheels' own scans against the front's record, and the full bus's study
+    Table("docs/design.md", "**What the front's record gives the rear seats.**", _PREVIEW_BUS, "| weights",
+          {f"{w} / {r} / {rear} / {d}": f"{w} / {r} / {rear} / {d}" for w in ("config", "comfort") for r, rear, d in (
+              ("0", "own", "0"), ("2", "own", "0"), ("2", "wheelbase", "0"), ("2", "own", "50"), ("2", "wheelbase", "50"),
+              ("2", "both", "50"))},
+          {c: c for c in ("previewed front / rear", "front seats Wk", "rear seats Wk", "front travel mm",
+                          "rear travel mm", "front force N", "rear force N")}, key_columns=4),
+    Table("docs/design.md", "`python -m sim.design configs/design/full_preview.yaml` (the full bus", _DESIGN_FULL_PREVIEW,
+          "| family | trials", {f: f for f in _FULL_PREVIEW_FAMILIES}, {c: c for c in ("trials", "stable", "feasible",
+                                                                                       "front points")}),
+    Table("docs/design.md", "**Equal budgets (preview on the full bus)**", _DESIGN_FULL_PREVIEW, "Equal budgets",
+          {f: f for f in _FULL_PREVIEW_FAMILIES}, {c: c for c in _DESIGN_BUDGETS}),
+    Table("docs/design.md", "and the config's own gains, exact (the preview families'", _DESIGN_FULL_PREVIEW,
+          "Reference points", {c: c for c in ("passive bus (Table 1)", *(f"{f}, the config's gains"
+                                                                        for f in _FULL_PREVIEW_FAMILIES))},
+          {c: c for c in _DESIGN_OBJECTIVES}),
+    Table("docs/design.md", "**The verification (preview on the full bus)**",
+          _DESIGN_FULL_PREVIEW, "MuJoCo verification:",
+          {f"{f} / `{o}`": f"{f} / `{o}`" for f in _FULL_PREVIEW_FAMILIES for o in _DESIGN_ALL_OBJECTIVES},
+          {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside")}, key_columns=2),
     # the on-off laws and the nonlinear plant, simulated
     Table("docs/design.md", "`python -m sim.design configs/design/quarter_onoff.yaml` (the quarter bus", _DESIGN_ONOFF,
           "| family | trials", {f: f for f in ("sa_skyhook", "sa_skyhook_onoff")},

@@ -95,11 +95,19 @@ def _fused(q, n: int, parts) -> np.ndarray:
 
 # -- python -m sim.analysis.preview_bus: what the front's record gives the rear seats (docs/design.md) ---------
 PROG = "python -m sim.analysis.preview_bus"
-WEIGHTS = (("config", ()), ("comfort", ("controllers.preview_lqr.travel_ref_m=0.2",
-                                        "controllers.preview_lqr.tyre_ref_m=0.02",
-                                        "controllers.preview_lqr.force_ref_n=20000")))
 ROWS = ((0.0, "own", 0.0), (2.0, "own", 0.0), (2.0, "wheelbase", 0.0), (2.0, "own", 0.05), (2.0, "wheelbase", 0.05),
         (2.0, "both", 0.05))  # (range m, rear, delay s)
+
+
+def _references(travel_m: float, tyre_m: float, force_n: float) -> tuple[str, ...]:
+    return tuple(f"controllers.preview_lqr.{key}={value:g}" for key, value in
+                 (("travel_ref_m", travel_m), ("tyre_ref_m", tyre_m), ("force_ref_n", force_n)))
+
+
+# (label, the LQR's references, rows): the config's, the comfort weights of docs/design.md, and the best design at
+# the passive travel of configs/design/full_preview.yaml's preview_lqr_wheelbase (the same design both ways)
+WEIGHTS = (("config", (), ROWS), ("comfort", _references(0.2, 0.02, 20000.0), ROWS),
+           ("study best", _references(0.4261, 0.04149, 84443.0), ROWS[3:5]))
 
 
 def table(base: list[str], seed: int = 0) -> str:
@@ -113,8 +121,8 @@ def table(base: list[str], seed: int = 0) -> str:
 
     lines = ["| weights | range m | rear | delay ms | previewed front / rear | front seats Wk | rear seats Wk | "
              "front travel mm | rear travel mm | front force N | rear force N |", "|---|" + "---|" * 10]
-    for label, weights in WEIGHTS:
-        for range_m, rear, delay in ROWS:
+    for label, weights, rows in WEIGHTS:
+        for range_m, rear, delay in rows:
             config = load_config(None, [*base, *weights, f"preview.range_m={range_m}", f"preview.rear={rear}",
                                         f"preview.delay_s={delay}"])
             values = exact_bus_sampled(config, seed, "preview_lqr")["generator"]
@@ -126,7 +134,7 @@ def table(base: list[str], seed: int = 0) -> str:
             worst = lambda keep: max(values[f"seat_{s}_wk_rms_m_s2"] for s, x in seats.items() if keep(x))  # noqa: E731
             corner = lambda row, key: max(values[f"{row}{side}_{key}"] for side in "lr")  # noqa: E731
             lines.append(f"| {label} | {range_m:g} | {rear} | {delay * 1e3:g} | {max(n - d, 0)} / {max(back, 0)} | "
-                         f"{worst(lambda x: x > 0):.4f} | {worst(lambda x: x < 0):.4f} | "
+                         f"{worst(lambda x: x > 0):.5f} | {worst(lambda x: x < 0):.5f} | "
                          f"{corner('f', 'rms_suspension_travel_m') * 1e3:.3f} | "
                          f"{corner('r', 'rms_suspension_travel_m') * 1e3:.3f} | "
                          f"{corner('f', 'rms_force_n'):.1f} | {corner('r', 'rms_force_n'):.1f} |")
