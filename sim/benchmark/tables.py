@@ -197,7 +197,7 @@ def bus_columns(corners) -> tuple[Column, ...]:
 
 def has_exact_values(config, name: str) -> bool:
     """Whether the bus's exact values cover ``name``: it has a 1 kHz sampled form (``sim.analysis.stationary_sampled``:
-    the decoupled linear laws, preview_lqr with each wheel's own scan, full_lqr, full_mpc's unconstrained form,
+    the decoupled linear laws, preview_lqr with any preview.rear and a noiseless sensor, full_lqr, full_mpc's unconstrained form,
     modal and roll skyhook) or, decoupled, a continuous one (``sim.analysis.stationary``)."""
     from controllers.coupled import is_coupled
     from sim.analysis.frequency import NotLinearError
