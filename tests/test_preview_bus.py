@@ -27,18 +27,21 @@ def full_bus():
     return BusContext.of(load_config(), "full_bus")
 
 
-@pytest.mark.parametrize("rear, speed, delay", [("wheelbase", 20.0, 0), ("wheelbase", 23.0, 20), ("both", 23.0, 20),
-                                                ("both", 20.0, 7), ("own", 23.0, 20), ("wheelbase", 7.0, 870)])
-def test_the_frequency_form_is_the_sensor_and_the_controller_run_on_a_sinusoid(full_bus, rear, speed, delay):
+@pytest.mark.parametrize("vehicle, rear, speed, delay", [
+    ("full_bus", "wheelbase", 20.0, 0), ("full_bus", "wheelbase", 23.0, 20), ("full_bus", "both", 23.0, 20),
+    ("full_bus", "both", 20.0, 7), ("full_bus", "own", 23.0, 20), ("full_bus", "wheelbase", 7.0, 870),
+    ("half_bus", "both", 23.0, 20)])
+def test_the_frequency_form_is_the_sensor_and_the_controller_run_on_a_sinusoid(full_bus, vehicle, rear, speed, delay):
     """On a 3-Hz sinusoid on the left track (the rear wheel wheelbase / v later, exactly), the feed-forward the
     controller computes each period from the sensor's observations settles to Re(F e^(jwTk)) of ``forces``, to 1e-9
     of its amplitude: at 23 m/s the lag 6 / 0.023 = 260.87 periods rounds to 261 (the record 0.13 ms off the rear
-    road), at 7 m/s the delay (870 periods) exceeds the lag (857): the
-    front has no preview left, the rear 27 of its 40 samples."""
-    vehicle = full_bus.plant.vehicle
+    road), at 7 m/s the delay (870 periods) exceeds the lag (857): the front has no preview left, the rear 27 of
+    its 40 samples; the half bus (stations fl, rl) likewise."""
+    context = full_bus if vehicle == "full_bus" else BusContext.of(load_config(), vehicle)
+    vehicle = context.plant.vehicle
     controller = controllers.make("preview_lqr", PERIOD, COMFORT, None)
     n, frequency = 40, 3.0
-    lag = rear_lag(full_bus.params.wheelbase_m, speed, PERIOD)
+    lag = rear_lag(context.params.wheelbase_m, speed, PERIOD)
     left = fr.tracks(vehicle)["left"]
     weights = fr.track_weights(vehicle, left, [frequency], speed)  # (1, stations)
     steps = lag + delay + n + 400
