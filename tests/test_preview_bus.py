@@ -160,3 +160,14 @@ def test_the_command_refuses_a_bad_speed_in_one_line(capsys):
     assert main(["--speed", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--speed 0.0" in err
+
+
+def test_the_stationary_command_prints_the_preview_lqr_on_the_sampled_loop_alone(capsys):
+    """``python -m sim.analysis.stationary_sampled --ctrl preview_lqr`` with a scan (it stopped with a traceback
+    before: the preview LQR has no continuous form): its continuous cells are "-", its 1 kHz cells printed."""
+    from sim.analysis.stationary_sampled import main
+
+    assert main(["--ctrl", "preview_lqr", "--set", "preview.range_m=1", "--set", "preview.rear=wheelbase"]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("| preview_lqr |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1::3] == ["-"] * 4 and all(float(c) > 0 for c in cells[2::3]), row

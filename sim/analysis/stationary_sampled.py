@@ -189,7 +189,8 @@ DEFAULT_CONTROLLERS = "skyhook,hybrid,pd,pid,lqr,full_lqr,modal_skyhook"
 def table(config, controllers, seed: int | None = None) -> str:
     """The worst seat's Wk and the worst corner's travel, tyre load and force of each linear ``controllers`` on the
     config's bus and road with the phases of ``seed``: the continuous loop's generator value
-    (``sim.analysis.stationary``) beside the sampled loop's (``exact_bus_sampled``), unlimited force."""
+    (``sim.analysis.stationary``; "-" for a preview LQR with a scan, which has none) beside the sampled loop's
+    (``exact_bus_sampled``), unlimited force."""
     from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
     from sim.design.verify import bus_worst
 
@@ -199,10 +200,15 @@ def table(config, controllers, seed: int | None = None) -> str:
              + " |", "|---|" + "---|---|---|" * len(names)]
     for name in controllers:
         sampled = bus_worst(exact_bus_sampled(config, seed, name)["generator"], config)
-        continuous = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in exact_seat_rms(config, seed, name).items()}
-        continuous.update({f"{c}_{m}": v[m] for c, v in exact_corner_rms(config, seed, name).items() for m in CORNER_METRICS})
-        continuous = bus_worst(continuous, config)
-        cells = [f"{continuous[n]:.5g} | {sampled[n]:.5g} | "
+        try:
+            seats = exact_seat_rms(config, seed, name)
+            continuous = {f"seat_{s}_wk_rms_m_s2": v["wk_rms_m_s2"] for s, v in seats.items()}
+            continuous.update({f"{c}_{m}": v[m] for c, v in exact_corner_rms(config, seed, name).items()
+                               for m in CORNER_METRICS})
+            continuous = bus_worst(continuous, config)
+        except fr.NotLinearError:  # the preview LQR with a scan: its feed-forward is on the sampled loop only
+            continuous = dict.fromkeys(names)
+        cells = [("-" if continuous[n] is None else f"{continuous[n]:.5g}") + f" | {sampled[n]:.5g} | "
                  + (f"{sampled[n] / continuous[n] - 1:+.2%}" if continuous[n] else "-") for n in names]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
