@@ -49,7 +49,7 @@ from controllers.rtrl_compiled import activate
 
 
 @cached_njit(fastmath=False)
-def _forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear):  # pragma: no cover - compiled
+def forward_step(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear):  # pragma: no cover - compiled
     n, n_inputs = WI.shape
     n_out, n_params = Q.shape
     y_sum = 0.0
@@ -94,7 +94,7 @@ def _forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear)
 
 
 @cached_njit(fastmath=False)
-def _learn(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, normalised, leakage, bound,
+def learn_step(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, normalised, leakage, bound,
            alpha, beta, wh_start, n_hidden, bound_per_output):  # pragma: no cover - compiled
     n_out, n_params = Q.shape
     for o in range(n_out):
@@ -213,7 +213,7 @@ class CoupledRTRLKernel:
 
     def forward(self, u: np.ndarray) -> np.ndarray:
         """Advances Eqs. (3)-(5) by one step with input ``u``; returns y (the kernel's own array); updates S, Q."""
-        _forward(self.WI, self.WH, self.h, self.S, self.Q, self._a, self.y, self._qsum,
+        forward_step(self.WI, self.WH, self.h, self.S, self.Q, self._a, self.y, self._qsum,
                  np.asarray(u, dtype=np.float64), self.feedback_of, self.alpha, self.beta, self.n_linear)
         return self.y
 
@@ -222,7 +222,7 @@ class CoupledRTRLKernel:
         """One on-line step that moves y along ``error`` (one per output); module text."""
         self._error[:] = error
         bound = math.nan if recurrence_bound is None else float(recurrence_bound)
-        _learn(self.theta, self.velocity, self.Q, self.free, self._error, self._gram, self._x, float(learning_rate),
+        learn_step(self.theta, self.velocity, self.Q, self.free, self._error, self._gram, self._x, float(learning_rate),
                float(momentum), bool(normalised), float(leakage), bound, self.alpha, self.beta,
                self.n_hidden * self.n_inputs, self.n_hidden, self.bound_per_output)
 

@@ -23,7 +23,8 @@ Only what the lean loop does with plain arrays runs here: a decoupled
 vectorised controller (``Controller.vectorised``; the nn too, one network per
 corner of every copy in its batched kernel) or, in the compiled loop only, a
 whole-vehicle one whose law is linear (``sim.batch.vehicle_law``: modal_skyhook,
-roll_skyhook, full_lqr, built once on ``design``), no realism (noise draws),
+roll_skyhook, full_lqr, built once on ``design``) or nn_coupled (``sim.batch.nn_coupled_law``, a network
+per copy, each copy's learnt network in ``learnt_networks`` after ``run``), no realism (noise draws),
 no road preview, and the linear bus (a bump stop or tyre lift-off adds
 constraints, whose solver would couple the copies' iterations).
 ``sim.batch.eligibility.can_batch`` says whether a run qualifies; ``sim.batch.execute``
@@ -44,7 +45,7 @@ import numpy as np
 
 from controllers.coupled import is_coupled
 from controllers.decoupled import Decoupled
-from sim.batch import compiled_loop, nn_law
+from sim.batch import compiled_loop, nn_coupled_law, nn_law
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
 from sim.batch.eligibility import BATCHED, COMPILED, Fallback
@@ -144,6 +145,7 @@ class BodyCopies:
         self.roads_by_group, self.road_of_copy = road_groups(self.configs, self.envs, self.roads, self.seeds)
         self.n_sub_steps = self.envs[0]._n_sub_steps  # noqa: SLF001 - the Environment's own count
         self.data = mujoco.MjData(model)
+        self.learnt_networks = None  # nn_coupled's network of each copy after run (nn_coupled_law.hand_back)
 
     def _plates(self):
         """Per (copy, corner) arrays of drive_road's addresses (flat) and tyre constants."""
@@ -201,9 +203,9 @@ class BodyCopies:
         if is_coupled(self.controller_name):  # one controller of the design bus, its law compiled for every copy
             controller = inner = build_bus_controller(self.design, self.controller_name, self.vehicle)
             law = compiled_loop.law_of(inner) if compiled else None
-            if law is None or law[0] != compiled_loop.VEHICLE:
+            if law is None or law[0] not in (compiled_loop.VEHICLE, compiled_loop.NN_COUPLED):
                 raise Fallback(f"{self.controller_name}: a whole-vehicle controller runs batched only in the "
-                               "compiled loop, as a linear state-space law")
+                               "compiled loop, as a linear state-space law or nn_coupled's network")
         else:
             controller = Decoupled(lambda: build_controller(self.design, self.controller_name),
                                    tuple(f"{i}.{c}" for i in range(n) for c in corners), True, self.controller_name)
@@ -234,6 +236,8 @@ class BodyCopies:
                 raise Fallback
             if law[0] == compiled_loop.NN:  # every corner's network, as the Python loop leaves them
                 nn_law.hand_back(inner, law[1], memory)
+            elif law[0] == compiled_loop.NN_COUPLED:  # each copy's network, as its episode leaves it
+                self.learnt_networks = nn_coupled_law.hand_back(inner, law[1], memory)
         else:
             self._python_loop(controller, force_actuator, sources, before)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started

@@ -4,7 +4,8 @@ Passive, the PID family, the sky/ground dampers, the semi-active laws (``sim.bat
 the linear state-space laws of
 ``sim.batch.linear_law`` (lqr, hinf, h2; on the quarter bus also modal_skyhook, roll_skyhook and
 full_lqr by their matrices) and the paper's network (``sim.batch.nn_law``: the nn, learning on line,
-a network per copy or bus corner), each only in its library form: a subclass that changes
+a network per copy or bus corner; ``sim.batch.nn_coupled_law``: the half and full bus's coupled network,
+one per copy), each only in its library form: a subclass that changes
 ``__call__``, ``reset`` or ``clip`` keeps the Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
 controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law``). On the half and
@@ -19,11 +20,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, nn_law, semi_active_law, vehicle_law
+from sim.batch import linear_law, loop_kernels, nn_coupled_law, nn_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN = 0, 1, 2, 3, 4, 5, 6
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED = 0, 1, 2, 3, 4, 5, 6, 7
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -60,6 +61,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     parameters, reason = nn_law.parameters_and_reason(controller)
     if parameters is not None or reason:
         return (None if parameters is None else (NN, parameters)), reason
+    parameters, reason = nn_coupled_law.parameters_and_reason(controller)
+    if parameters is not None or reason:
+        return (None if parameters is None else (NN_COUPLED, parameters)), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -69,8 +73,8 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     if reason:
         return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
-                  "dampers, the semi-active laws, the linear state-space laws of sim/batch/linear_law.py and the "
-                  "nn are)")
+                  "dampers, the semi-active laws, the linear state-space laws of sim/batch/linear_law.py, the "
+                  "nn and, on the half and full bus, nn_coupled are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
@@ -81,6 +85,8 @@ def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int
         return np.zeros((vehicle_law.memory_width(gains), copies))
     if code == NN:  # a row per network (sim.batch.nn_law)
         return nn_law.memory_for(gains, copies * corners)
+    if code == NN_COUPLED:  # a row per copy's network (sim.batch.nn_coupled_law)
+        return nn_coupled_law.memory_for(gains, copies)
     return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
@@ -89,6 +95,8 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
     code, gains = controller_law
     if code == NN:
         return nn_law.needs_accelerations(gains)
+    if code == NN_COUPLED:
+        return nn_coupled_law.needs_accelerations(gains)
     return code == LINEAR and linear_law.needs_accelerations(gains)
 
 
@@ -117,6 +125,9 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
     n = force.shape[0]
     if code == NN:  # sim.batch.nn_law: the network and its teacher, learning on line, its clip its own
         nn_law.step(gains, memory, limit, observed, force)
+        return
+    if code == NN_COUPLED:  # sim.batch.nn_coupled_law: a network per copy, every corner's force, clipped
+        nn_coupled_law.step(gains, memory, limit, observed, force)
         return
     if code == PASSIVE:
         for i in range(n):

@@ -4,7 +4,7 @@ The Python loops of ``sim.batch.heave_copies`` (the quarter bus) and ``sim.batch
 half and full bus) spend as long in numpy calls as in MuJoCo (about 110 us per control step on
 256 quarter buses around 380 us of ``mj_step``; about 200 us on 28 full buses around 290 us).
 For the laws of ``sim.batch.compiled_laws`` (passive, the PID family, the sky/ground dampers, the
-linear state-space laws, the nn) the whole episode runs here in one numba call, which calls MuJoCo's C
+linear state-space laws, the nn, nn_coupled) the whole episode runs here in one numba call, which calls MuJoCo's C
 functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
 
 One road table (``road_tables``: each distinct road's station heights and rates at the times the
@@ -43,8 +43,8 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import loop_kernels, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,  # noqa: F401
-                                     law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, SEMI_ACTIVE, VEHICLE,  # noqa: F401
+                                     law, law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
