@@ -376,8 +376,8 @@ def test_the_whole_vehicle_controllers_that_are_not_linear_keep_the_episode_loop
     law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "modal_skyhook"))
     assert law is None and reason == ("modal_skyhook: saturation forces (a box-constrained least squares each "
                                       "step, not a linear law)")
-    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "nn_coupled"))
-    assert law is None and "nn_coupled: its law is not compiled" in reason
+    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "full_mpc"))
+    assert law is None and "full_mpc: its law is not compiled" in reason
     base, configs = _bus_configs("half_bus")
     with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no Python batched loop
         batched.BatchedEpisodes(configs, base, "full_lqr", ["pothole"] * 3, [0] * 3, "half_bus").run_batched(False)

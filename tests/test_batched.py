@@ -82,8 +82,8 @@ def test_a_batch_that_cannot_be_one_is_refused_with_its_reason():
     with pytest.raises(ValueError, match="must share timestep, control period, duration"):
         BatchedEpisodes([design, longer], design, "pd", ["step"] * 2, [0] * 2, "quarter_bus")
     bus, bus_configs, roads, seeds = _copies("full_bus")
-    with pytest.raises(ValueError, match="cannot run batched: nn_coupled: a whole-vehicle controller, not linear"):
-        BatchedEpisodes(bus_configs, bus, "nn_coupled", roads, seeds, "full_bus")
+    with pytest.raises(ValueError, match="cannot run batched: full_mpc: a whole-vehicle controller, not linear"):
+        BatchedEpisodes(bus_configs, bus, "full_mpc", roads, seeds, "full_bus")
 
 
 @pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
