@@ -16,11 +16,14 @@ On one core, in this process, ``--repeat`` times in turn:
 - loop: the compiled loop alone (``sim.batch.compiled_loop.run_body``, inside the batched figure: the
   law, the gather, MuJoCo, the trace's sources; not the copies' resets, traces and metrics);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
-  took before (each episode's environment included, as the sweep's chunk pays it).
+  took before (each episode's environment included, as the sweep's chunk pays it);
+- network (``nn_coupled`` only): its compiled law alone (``sim.batch.nn_coupled_law.step``: every copy's
+  inputs, P term, forward pass and RTRL step) on random observations, for the episode's control steps.
 
-It prints episodes/s of each (wall and CPU time, ``time.process_time``: on a shared machine the wall
-time also holds other processes' slices) and the batched loop's share of its ceiling, the median of
-the repeats. The copies are the plants of a Monte Carlo group like configs/sweeps/bus-robustness.yaml's
+It prints episodes/s of each and its CPU time per copy-step (one control step of one bus: the
+control period is the physics step in the default config) (wall and CPU time, ``time.process_time``:
+on a shared machine the wall time also holds other processes' slices) and the batched loop's share
+of its ceiling, the median of the repeats. The copies are the plants of a Monte Carlo group like configs/sweeps/bus-robustness.yaml's
 (mass +-20 %, centre of mass +-0.5 m / +-0.2 m, every k1 +-20 %), drawn with a fixed seed.
 """
 
@@ -67,6 +70,27 @@ def _timed(function):
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
+def _network_alone(controller, copies: int, steps: int) -> tuple[float, float]:
+    """(wall, CPU) of ``steps`` calls of the controller's compiled law on ``copies`` copies (random
+    observations of the deflection's and rates' size; the first call, compiling, not timed)."""
+    from sim.batch import compiled_loop
+
+    law = compiled_loop.law_of(controller)
+    corners = len(controller.corners)
+    memory = compiled_loop.memory_for(law, copies, corners)
+    observed = np.random.default_rng(0).normal(size=(6, copies * corners)) * np.array(
+        [0.004, 0.05, 2.0, 0.05, 20.0, 0.5])[:, None]
+    body, force = np.zeros((0, copies)), np.empty(copies * corners)
+    limit = np.nan if controller.force_limit_n is None else float(controller.force_limit_n)
+    compiled_loop.law_with_body(*law, memory.copy(), limit, observed, body, force)
+
+    def calls():
+        for _ in range(steps):
+            compiled_loop.law_with_body(*law, memory, limit, observed, body, force)
+
+    return _timed(calls)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--copies", type=int, default=28)
@@ -96,7 +120,7 @@ def main(argv=None) -> int:
     configs = _plants(base, args.copies, args.vehicle)
     n = args.copies
     roads, seeds = [args.road] * n, [0] * n
-    figures = {"ceiling": [], "batched": [], "chunked": [], "loop": []}
+    figures = {"ceiling": [], "batched": [], "chunked": [], "loop": [], "network": []}
     run_body = compiled_loop.run_body
 
     def timed_loop(*arguments):  # the compiled loop alone, inside the batched figure
@@ -125,6 +149,9 @@ def main(argv=None) -> int:
                                      0, args.vehicle)
 
         figures["chunked"].append(_timed(chunked))
+        if args.controller == "nn_coupled":
+            figures["network"].append(_network_alone(build_bus_controller(base, args.controller, args.vehicle), n,
+                                                     episodes.copies.steps))
     print(f"{n} x {args.vehicle}, {args.controller} on {args.road}, {args.duration:g} s episodes "
           f"({episodes.copies.steps} control steps, {physics_steps} physics steps), "
           f"{'Python' if args.python_loop else 'compiled where the law is'} loop, median of {args.repeat}, "
@@ -136,7 +163,8 @@ def main(argv=None) -> int:
         wall = statistics.median(v[0] for v in values)
         cpu = statistics.median(v[1] for v in values)
         medians[name] = (wall, cpu)
-        print(f"  {name:8s} {n / wall:8.1f} episodes/s wall   {n / cpu:8.1f} episodes/s CPU")
+        print(f"  {name:8s} {n / wall:8.1f} episodes/s wall   {n / cpu:8.1f} episodes/s CPU   "
+              f"{1e6 * cpu / (n * episodes.copies.steps):8.2f} us CPU per copy-step")
     for label, index in (("wall", 0), ("CPU", 1)):
         ceiling, batched, chunked = (medians[k][index] for k in ("ceiling", "batched", "chunked"))
         loop = f", its compiled loop alone {ceiling / medians['loop'][index]:.2f}" if "loop" in medians else ""
