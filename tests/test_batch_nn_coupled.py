@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim.batch import batched, compiled_loop, nn_coupled_law
-from sim.batch.eligibility import batch_reason
+from sim.batch.eligibility import COMPILED, TAKEN, batch_reason
 from sim.config import load_config
 from sim.suite.episode import build_bus_controller
 from sim.suite.fast_episode import run_fast_bus_episode
@@ -85,9 +85,10 @@ def test_the_compiled_bus_loop_gives_nn_coupleds_episode_loop(vehicle, road, mon
     ran = []
     real = compiled_loop.run_body
     monkeypatch.setattr(compiled_loop, "run_body", lambda *args: ran.append(1) or real(*args))
+    TAKEN.clear()
     episodes = batched.BatchedEpisodes(configs, base, "nn_coupled", [road] * 2, [0] * 2, vehicle)
     results = episodes.run_batched()
-    assert ran == [1]  # the compiled loop ran, no copy alone
+    assert ran == [1] and TAKEN == {("nn_coupled", COMPILED): 2}  # the compiled loop ran, no copy alone
     for i, config in enumerate(configs):
         controller = build_bus_controller(base, "nn_coupled", vehicle)
         alone = run_fast_bus_episode(config, controller, road, 0, vehicle)
