@@ -20,11 +20,12 @@ On one core, in this process, ``--repeat`` times in turn:
 - network (``nn_coupled`` only): its compiled law alone (``sim.batch.nn_coupled_law.step``: every copy's
   inputs, P term, forward pass and RTRL step) on random observations, for the episode's control steps.
 
-It prints episodes/s of each and its CPU time per copy-step (one control step of one bus: the
-control period is the physics step in the default config) (wall and CPU time, ``time.process_time``:
-on a shared machine the wall time also holds other processes' slices) and the batched loop's share
-of its ceiling, the median of the repeats. The copies are the plants of a Monte Carlo group like configs/sweeps/bus-robustness.yaml's
-(mass +-20 %, centre of mass +-0.5 m / +-0.2 m, every k1 +-20 %), drawn with a fixed seed.
+It prints episodes/s of each (wall and CPU time, ``time.process_time``: on a shared machine the wall
+time also holds other processes' slices), its CPU time per copy-step (one control step of one bus; in
+the default config the control period is the physics step) and the batched loop's share of its
+ceiling, the median of the repeats. The copies are the plants of a Monte Carlo group like
+configs/sweeps/bus-robustness.yaml's (mass +-20 %, centre of mass +-0.5 m / +-0.2 m, every k1 +-20 %),
+drawn with a fixed seed.
 """
 
 from __future__ import annotations

@@ -120,7 +120,8 @@ def step(parameters, memory, limit, observed, force):  # pragma: no cover - comp
     n_out, per_station, n_linear, n = int(parameters[0]), int(parameters[1]), int(parameters[2]), int(parameters[3])
     alpha, beta, scale, kp = parameters[4], parameters[5], parameters[6], parameters[7]
     learn, learning_rate, momentum = parameters[8] != 0.0, parameters[9], parameters[10]
-    normalised, leakage, bound, per_output = parameters[11] != 0.0, parameters[12], parameters[13], parameters[14] != 0.0
+    normalised, leakage, bound = parameters[11] != 0.0, parameters[12], parameters[13]
+    per_output = parameters[14] != 0.0
     n_inputs = n_out * per_station
     n_params = n * n_inputs + n_out * n
     scales = _HEADER + per_station
