@@ -102,9 +102,58 @@ def test_the_compiled_bus_loop_gives_nn_coupleds_episode_loop(vehicle, road, mon
         _assert_same_network(episodes.copies.learnt_networks[i], controller.kernel)
 
 
-def test_the_quarter_bus_and_a_changed_controller_keep_the_episode_loop():
-    quarter = load_config(None, [])
-    assert "nn_coupled on the quarter bus" in batch_reason(quarter, "nn_coupled")
+def test_the_quarter_bus_runs_its_one_station_in_the_compiled_loop(monkeypatch):
+    """Three plants (m1 +-15 %) on the bump, 0.3 s, against each run alone through ``sim.run``'s episode loop:
+    every trace column bit for bit but ``body_acc`` (the batch computes Y1'' from the suspension's force for
+    every controller: to 1e-12 of its peak), every metric bit for bit or, where it reads Y1'', to 1e-12
+    relative; one copy's controller is handed back as its episode leaves it."""
+    from controllers.one_station import OneStation
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
+    from sim.suite.trace import COLUMNS
+
+    config = load_config(None, ["simulation.duration_s=0.3"])
+    assert batch_reason(config, "nn_coupled") is None
+    (code, gains), reason = compiled_loop.law_and_reason(build_controller(config, "nn_coupled"))
+    assert code == compiled_loop.NN_COUPLED and reason.startswith("law nn_coupled (1 x 4 inputs, 6 + 6 hidden")
+    assert compiled_loop.needs_accelerations((code, gains))  # body_acceleration is one of its inputs
+    plants = [dataclasses.replace(config.plant, m1=config.plant.m1 * f) for f in (0.85, 1.0, 1.15)]
+    ran = []
+    real = compiled_loop.run_heave
+    monkeypatch.setattr(compiled_loop, "run_heave", lambda *args: ran.append(1) or real(*args))
+    compiled = batched.run_batched_episodes(config, plants, "nn_coupled", "bump", 0)
+    assert ran == [1]
+    acc = COLUMNS.index("body_acc")
+    for plant, result in zip(plants, compiled, strict=True):
+        alone = run_fast_episode(config.replace(plant=plant), "nn_coupled", "bump", 0)
+        assert alone.ok and result.ok
+        a, b = result.trace.to_array(), alone.trace.to_array()
+        np.testing.assert_array_equal(np.delete(a, acc, axis=1), np.delete(b, acc, axis=1))
+        assert np.abs(a[:, acc] - b[:, acc]).max() <= 1e-12 * np.abs(b[:, acc]).max()
+        assert list(result.metrics) == list(alone.metrics)
+        for name, value in alone.metrics.items():
+            got = result.metrics[name]
+            if value is None or value != value:
+                assert got is None if value is None else got != got, name
+            else:
+                assert got == pytest.approx(value, rel=1e-12, abs=1e-300), name
+    one = build_controller(config, "nn_coupled")
+    assert isinstance(one, OneStation)
+    memory = compiled_loop.memory_for((code, gains), 1)
+    python = build_controller(config, "nn_coupled")
+    force = np.empty(1)
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        observed = rng.normal(size=(6, 1)) * np.array([0.004, 0.05, 2.0, 0.05, 20.0, 0.5])[:, None]
+        expected = python({key: observed[k, 0] for k, key in enumerate(OBSERVATIONS)})
+        compiled_loop.law(code, gains, memory, np.nan, observed, force)
+        assert force[0] == expected
+    nn_coupled_law.hand_back(one, gains, memory)
+    _assert_same_network(one.coupled.kernel, python.coupled.kernel)
+    assert one.components == python.components
+
+
+def test_a_changed_controller_keeps_the_episode_loop():
     assert batch_reason(_config("full_bus", None), "nn_coupled") is None
     from controllers.nn_coupled import NeuralCoupled
 

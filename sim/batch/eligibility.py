@@ -22,7 +22,7 @@ ALONE = "episode loop, one run at a time"
 # compiled batched loop, by their matrices, and in no other batched loop (the Python batched loop
 # calls a controller on arrays of copies, which a whole-vehicle controller does not take).
 COMPILED_WHOLE_VEHICLE = ("modal_skyhook", "roll_skyhook", "full_lqr")
-# nn_coupled on the half and full bus runs there too, a network per copy (``sim.batch.nn_coupled_law``).
+# nn_coupled runs there too, every vehicle, a network per copy (``sim.batch.nn_coupled_law``).
 COMPILED_NETWORK = "nn_coupled"
 
 # Runs per (controller, loop) that this process has run: what the loops actually took, which the
@@ -39,8 +39,7 @@ class Fallback(ValueError):
 def batch_reason(config: Config, controller: str) -> str | None:
     """Why ``controller`` cannot run in a batched model of ``config``'s vehicle, or None when it can:
     a vectorised controller (``Controller.vectorised``; on the bus a decoupled one, run per corner),
-    or a whole-vehicle one of ``COMPILED_WHOLE_VEHICLE`` or, on the half and full bus, ``COMPILED_NETWORK``
-    (compiled only),
+    or a whole-vehicle one of ``COMPILED_WHOLE_VEHICLE`` or ``COMPILED_NETWORK`` (compiled only),
     on the linear plant (``nonlinear_switches``: stops and lift-off would couple the copies' solver,
     and the semi-active damper and the nonlinear springs and dampers are elements the batched copies
     do not build), with an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored
@@ -53,13 +52,10 @@ def batch_reason(config: Config, controller: str) -> str | None:
     from sim.suite.realism import Realism
 
     if is_coupled(controller):  # the lean loop, run by run, unless the compiled loop takes its law
-        if controller == COMPILED_NETWORK and config.run.vehicle == "quarter_bus":
-            return (f"{controller} on the quarter bus: its one-station network is not compiled (the nn, its "
-                    "one-station form, is)")
         if controller not in (*COMPILED_WHOLE_VEHICLE, COMPILED_NETWORK):
             return (f"{controller}: a whole-vehicle controller, not linear (of these only "
                     f"{', '.join(COMPILED_WHOLE_VEHICLE)} batch, compiled by their matrices, and "
-                    f"{COMPILED_NETWORK} on the half and full bus, a network per copy)")
+                    f"{COMPILED_NETWORK}, a network per copy)")
     else:
         try:
             vectorised = bool(getattr(controllers.controller_class(controller), "vectorised", False))

@@ -38,7 +38,7 @@ import numpy as np
 
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
-from sim.batch import compiled_loop, loop_kernels, nn_law
+from sim.batch import compiled_loop, loop_kernels, nn_coupled_law, nn_law
 from sim.batch.eligibility import BATCHED, COMPILED, Fallback
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import COPY_PREFIX, batched_model
@@ -255,8 +255,8 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
     started = time.perf_counter()
     batch.reset()
     law = compiled_loop.law_of(ctrl) if compiled else None
-    if getattr(ctrl, "coupled", None) is not None:  # a whole-vehicle controller: not vectorised, and
-        law = _per_copy_law(config, plants, controller, law)  # designed on each copy's own plant
+    if getattr(ctrl, "coupled", None) is not None and (law is None or law[0] != compiled_loop.NN_COUPLED):
+        law = _per_copy_law(config, plants, controller, law)  # not vectorised, designed on each copy's own plant
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
     if law is not None:  # the whole loop in one compiled call (sim.batch.compiled_loop)
@@ -265,6 +265,8 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
                                        DIVERGED_LIMIT, *loop_arguments[1:], memory)
         if law[0] == compiled_loop.NN:  # the networks as the Python loop leaves them in the controller
             nn_law.hand_back(ctrl, law[1], memory)
+        elif law[0] == compiled_loop.NN_COUPLED:  # nn_coupled's one station: a network per copy, learnt
+            nn_coupled_law.hand_back(ctrl, law[1], memory)
     else:
         rows = _python_loop(batch, ctrl, *loop_arguments)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]

@@ -1,5 +1,5 @@
 """The coupled neural scheme (``controllers.nn_coupled``: one recurrent hybrid network for the whole bus) as
-the compiled bus loop runs it: one network per copy, learning on line.
+the compiled loops run it: one network per copy, learning on line.
 
 ``NeuralCoupled.__call__`` per copy, in its order: the inputs u (station by station, each observation times
 its inverse scale), F_P,c = -Kp (Y1 - Y2)_c at every corner, the network's forward pass and, learning on
@@ -11,7 +11,8 @@ bit (tests/test_batch_nn_coupled.py).
 Each copy's network is a row of ``memory`` (``memory_for``, the layout ``_layout`` says): its weights,
 momentum, hidden state, outputs, the sensitivities S and Q, the kernel's scratch, and the last (F_P, F_NN)
 (the controller's ``components``). ``hand_back`` makes those networks kernels again, as the episode leaves
-its own. The law reads the corners' observations only (no body observation); its parameters
+its own. The law reads the corners' observations only (no body observation), so the quarter bus's
+one station (``controllers.one_station``) runs it too, in ``run_heave``; its parameters
 (``parameters_and_reason``) hold the sizes and constants, the input rows, the inverse scales, the
 output-feedback pattern, the learning mask and the initial weights.
 """
@@ -32,13 +33,21 @@ _HEADER = 15  # the scalar parameters before the input rows
 _METHODS = ("__call__", "reset", "clip", "keep_learnt")
 
 
+def _network_of(controller):
+    """The ``NeuralCoupled`` of ``controller``: itself, or on the quarter bus the one ``OneStation`` wraps."""
+    from controllers.one_station import OneStation
+
+    return controller.coupled if type(controller) is OneStation else controller
+
+
 def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
-    """The law's parameters of ``controller`` when it is the library's ``NeuralCoupled`` on the half or full
-    bus (a subclass that changes how it computes its force keeps the episode loop), and why; (None, "") for
-    any other controller."""
+    """The law's parameters of ``controller`` when it is the library's ``NeuralCoupled`` (on the quarter bus
+    behind ``OneStation``, its one station; a subclass that changes how it computes its force keeps the
+    episode loop), and why; (None, "") for any other controller."""
     from controllers.nn_coupled import NeuralCoupled
 
-    if not isinstance(controller, NeuralCoupled) or controller.body_dofs == ("heave",):
+    controller = _network_of(controller)
+    if not isinstance(controller, NeuralCoupled):
         return None, ""
     kind = type(controller)
     changed = [name for name in _METHODS if getattr(kind, name) is not getattr(NeuralCoupled, name)]
@@ -95,6 +104,7 @@ def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> list[Co
     momentum, state, sensitivities); with one copy the controller's own kernel and ``components`` are set
     to it, the controller then as its episode leaves it. One controller holds one network, so with several
     copies the list is the hand-back (``keep_learnt`` of a copy: ``controller.kernel.theta[:] = kernel.theta``)."""
+    controller = _network_of(controller)
     layout, own = _layout(parameters), controller.kernel
     kernels = []
     for row in memory:
