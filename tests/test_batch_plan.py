@@ -54,8 +54,8 @@ def test_the_whole_vehicle_controllers_on_the_quarter_bus(tmp_path):
     plans = _plans(_sweep(tmp_path, ["roll_skyhook", "full_lqr", "nn_coupled"]))
     assert plans["roll_skyhook"] == (COMPILED, "law linear state space (roll_skyhook: static gain)")
     assert plans["full_lqr"] == (COMPILED, "law linear state space (full_lqr: gain and tyre estimator)")
-    assert plans["nn_coupled"] == (ALONE, "nn_coupled on the quarter bus: its one-station network is not compiled "
-                                          "(the nn, its one-station form, is)")
+    assert plans["nn_coupled"] == (COMPILED, "law nn_coupled (1 x 4 inputs, 6 + 6 hidden, coupling full, output "
+                                             "feedback station, learning on line; a network per copy)")
     boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], base="controllers: {modal_skyhook: {saturation: forces}}\n"))
     assert boxed["modal_skyhook"][0] == ALONE and "law is not compiled" in boxed["modal_skyhook"][1]
 
@@ -80,7 +80,7 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
                                            "feedback station, learning on line; a network per copy)")
     assert bus["full_mpc"] == (ALONE, "full_mpc: a whole-vehicle controller, not linear (of these only "
                                       "modal_skyhook, roll_skyhook, full_lqr batch, compiled by their matrices, and "
-                                      "nn_coupled on the half and full bus, a network per copy)")
+                                      "nn_coupled, a network per copy)")
     boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], vehicle="half_bus", road="bump", plants=BUS_PLANTS,
                           base="controllers: {modal_skyhook: {saturation: accelerations}}\n"))
     assert boxed["modal_skyhook"] == (ALONE, "modal_skyhook: a whole-vehicle controller whose law is not compiled "
