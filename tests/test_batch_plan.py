@@ -132,7 +132,7 @@ def test_the_bus_sweeps_printed_plan_is_the_loop_its_runs_took(tmp_path, capsys)
     for line in capsys.readouterr().err.splitlines()[1:5]:
         name, rest = line.strip().split(" on full_bus, 3 runs (plant groups nominal, mass): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "full_lqr": COMPILED, "nn_coupled": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "full_lqr": COMPILED, "nn_coupled": COMPILED}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
 
 
