@@ -137,7 +137,7 @@ def _bus_sweep(tmp_path, controllers, vehicle="full_bus"):
     # a whole-vehicle law: the C loop compiles it (sim.batch.vehicle_law), Warp has no kernel for it
     ("full_lqr", "its law (a linear state-space one) has no Warp kernel"),
     ("nn", "its law (the nn's) has no Warp kernel"),  # the C loop compiles it (sim.batch.nn_law)
-    ("nn_coupled", "nn_coupled: "),
+    ("nn_coupled", "its law (nn_coupled's network) has no Warp kernel"),  # the C loop compiles it (nn_coupled_law)
 ])
 def test_a_bus_controller_the_warp_loop_cannot_run_is_refused(capsys, tmp_path, controller, reason):
     line = _refused(capsys, tmp_path, [str(_bus_sweep(tmp_path, f"pid, {controller}")), "--backend", "warp"],

@@ -47,10 +47,11 @@ def check_options(workers, scheduler) -> None:
 
 def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
     """Refuses (``UserError``, one line) what the Warp loop cannot run; returns the device's name."""
+    from controllers.coupled import is_coupled
     from sim.batch import compiled_loop
     from sim.batch.eligibility import batch_reason
     from sim.batch.warp_backend import WARP_LAWS, require_warp
-    from sim.suite.episode import build_controller
+    from sim.suite.episode import build_bus_controller, build_controller
 
     wp, _ = require_warp()
     seen: dict[str, None] = {}
@@ -63,11 +64,15 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
         reason = batch_reason(run.config, run.controller)
         if reason is not None:
             raise UserError(f"{where}: {reason}; {OTHER}")
-        design = run.config if run.design is None else run.design  # the bus's controller: the sweep's design
-        law, reason = compiled_loop.law_and_reason(build_controller(design, run.controller))
+        if run.design is None:
+            controller = build_controller(run.config, run.controller)
+        else:  # the bus's controller, of the sweep's design: a whole-vehicle one built for the bus (execute.plan)
+            controller = (build_bus_controller(run.design, run.controller, run.vehicle) if is_coupled(run.controller)
+                          else build_controller(run.design, run.controller))
+        law, reason = compiled_loop.law_and_reason(controller)
         if law is not None and law[0] not in WARP_LAWS:
-            kind = {compiled_loop.SEMI_ACTIVE: "a semi-active one", compiled_loop.NN: "the nn's"}.get(
-                law[0], "a linear state-space one")
+            kind = {compiled_loop.SEMI_ACTIVE: "a semi-active one", compiled_loop.NN: "the nn's",
+                    compiled_loop.NN_COUPLED: "nn_coupled's network"}.get(law[0], "a linear state-space one")
             law, reason = None, f"its law ({kind}) has no Warp kernel"
         if law is None:
             raise UserError(f"{where}: {reason}; the warp loop runs passive, the PID family and the "
