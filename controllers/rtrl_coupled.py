@@ -32,6 +32,9 @@ on the network's own contraction: beta + alpha ||WH||_1 <= rho with J all
 ones (every hidden neuron sees every output), beta + alpha ||WH_o||_1 <= rho
 for each output o with the station feedback.
 
+``forward_step`` and ``learn_step`` are the step's two halves, on plain arrays: the kernel calls them,
+and so does the compiled batched loop (``sim.batch.nn_coupled_law``, a network per copy).
+
 Tests check the sensitivities and one update against ``torch.autograd`` to
 1e-12 and, with the cross-station weights held at zero, that the kernel gives
 the four decoupled networks of ``controllers.rtrl_compiled`` (tests/test_nn_coupled.py).

@@ -4,8 +4,9 @@ Passive, the PID family, the sky/ground dampers, the semi-active laws (``sim.bat
 the linear state-space laws of
 ``sim.batch.linear_law`` (lqr, hinf, h2; on the quarter bus also modal_skyhook, roll_skyhook and
 full_lqr by their matrices) and the paper's network (``sim.batch.nn_law``: the nn, learning on line,
-a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's network, one per copy), each only in its library form: a subclass that changes
-``__call__``, ``reset`` or ``clip`` keeps the Python loop. ``law`` computes the forces of every
+a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's network, one per copy),
+each only in its library form: a subclass that changes ``__call__``, ``reset`` or ``clip`` keeps the
+Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
 controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law``). On the half and
 full bus the whole-vehicle modal_skyhook, roll_skyhook and full_lqr are ``VEHICLE`` laws
