@@ -2,7 +2,10 @@
 Python loop, against the same episodes one at a time and against bare ``mj_step`` of the same batched
 model, all in this run, on one core; and issue 25's verdict on the compiled chunk.
 
-    python bench/bench_batch_nn.py [--copies 256] [--single 8] [--duration 5.0]
+    python bench/bench_batch_nn.py [--copies 256] [--single 8] [--duration 5.0] [--controller nn|nn_coupled]
+
+``--controller nn_coupled``: the coupled network on the quarter bus's one station (``sim.batch.nn_coupled_law``,
+the nn's network in the coupled kernel); it has no Python batched loop, so that chunk is left out.
 
 Each figure is for five-second (``--duration``) nn episodes on the road step (1 kHz control, RK4
 at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py draws them from):
@@ -86,28 +89,30 @@ def _forward_and_step_us_per_copy_step(plants, steps: int) -> np.ndarray:
     return _best_us_per_copy_step(step, len(plants), steps)
 
 
-def _kernel_us_per_copy_step(config, copies: int, steps: int) -> np.ndarray:
-    """``nn_law.step`` of ``copies`` networks alone, each learning on line from its own observations."""
-    from sim.batch import compiled_loop, nn_law
+def _kernel_us_per_copy_step(config, copies: int, steps: int, name: str = "nn") -> np.ndarray:
+    """The controller's compiled law (``nn_law.step``, ``nn_coupled_law.step``) of ``copies`` networks alone,
+    each learning on line from its own observations."""
+    from sim.batch import compiled_loop
     from sim.suite.episode import build_controller
     from sim.suite.layout import OBSERVATIONS
 
-    controller = build_controller(config, "nn")
-    _, parameters = compiled_loop.law_of(controller)
-    memory = nn_law.memory_for(parameters, copies)
+    controller = build_controller(config, name)
+    code, parameters = compiled_loop.law_of(controller)
+    memory = compiled_loop.memory_for((code, parameters), copies)
     scales = np.array([controller.params.inputs.get(name, 0.01) for name in OBSERVATIONS])
     rng = np.random.default_rng(0)
     observed = [np.ascontiguousarray(rng.normal(size=(len(OBSERVATIONS), copies)) * scales[:, None])
                 for _ in range(50)]
     force = np.empty(copies)
     limit = float(controller.force_limit_n)
-    nn_law.step(parameters, memory, limit, observed[0], force)  # compiled (or loaded)
+    law = compiled_loop.law
+    law(code, parameters, memory, limit, observed[0], force)  # compiled (or loaded)
     count = iter(range(10 ** 9))
-    return _best_us_per_copy_step(lambda: nn_law.step(parameters, memory, limit, observed[next(count) % 50], force),
+    return _best_us_per_copy_step(lambda: law(code, parameters, memory, limit, observed[next(count) % 50], force),
                                   copies, steps)
 
 
-def _timed_chunk(config, plants, compiled: bool):
+def _timed_chunk(config, plants, compiled: bool, name: str = "nn"):
     """(wall s, CPU s, the compiled loop's own (wall, CPU) s or None, results) of one batched chunk."""
     from sim.batch import compiled_loop
     from sim.batch.batched import run_batched_episodes
@@ -124,7 +129,7 @@ def _timed_chunk(config, plants, compiled: bool):
     compiled_loop.run_heave = timed
     try:
         started, cpu = time.perf_counter(), time.process_time()
-        results = run_batched_episodes(config, plants, "nn", "step", 0, compiled=compiled)
+        results = run_batched_episodes(config, plants, name, "step", 0, compiled=compiled)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     finally:
         compiled_loop.run_heave = real
@@ -137,6 +142,7 @@ def main(argv=None) -> int:
     parser.add_argument("--copies", type=int, default=256)
     parser.add_argument("--single", type=int, default=8)
     parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--controller", choices=("nn", "nn_coupled"), default="nn")
     args = parser.parse_args(argv)
     if args.copies < 1 or args.single < 1 or not args.duration > 0:
         parser.error("--copies and --single must be >= 1, --duration > 0")
@@ -150,21 +156,23 @@ def main(argv=None) -> int:
     steps = round(args.duration / config.simulation.control_period_s)
     copy_steps = steps * args.copies
     plants = _plants(config.plant, args.copies)
-    for compiled in (True, False):  # numba compiled (or loaded), models built
-        run_batched_episodes(config, plants[:2], "nn", "step", 0, compiled=compiled)
-    run_fast_episode(config.replace(plant=plants[0]), "nn", "step", 0)
+    name = args.controller
+    loops = (True, False) if name == "nn" else (True,)  # nn_coupled has no Python batched loop
+    for compiled in loops:  # numba compiled (or loaded), models built
+        run_batched_episodes(config, plants[:2], name, "step", 0, compiled=compiled)
+    run_fast_episode(config.replace(plant=plants[0]), name, "step", 0)
 
     timing_steps = min(steps, 2000)
     bare = _bare_us_per_copy_step(plants, timing_steps)
-    kernel = _kernel_us_per_copy_step(config, args.copies, timing_steps)
+    kernel = _kernel_us_per_copy_step(config, args.copies, timing_steps, name)
     with_forward = _forward_and_step_us_per_copy_step(plants, timing_steps)
-    chunks = {compiled: _timed_chunk(config, plants, compiled) for compiled in (True, False)}
+    chunks = {compiled: _timed_chunk(config, plants, compiled, name) for compiled in loops}
     started, cpu = time.perf_counter(), time.process_time()
     for plant in plants[: args.single]:
-        run_fast_episode(config.replace(plant=plant), "nn", "step", 0)
+        run_fast_episode(config.replace(plant=plant), name, "step", 0)
     single = np.array([time.perf_counter() - started, time.process_time() - cpu]) / args.single  # s per episode
     bare = np.minimum(bare, _bare_us_per_copy_step(plants, timing_steps))
-    kernel = np.minimum(kernel, _kernel_us_per_copy_step(config, args.copies, timing_steps))
+    kernel = np.minimum(kernel, _kernel_us_per_copy_step(config, args.copies, timing_steps, name))
     with_forward = np.minimum(with_forward, _forward_and_step_us_per_copy_step(plants, timing_steps))
     forward = np.maximum(with_forward - bare, 0.0)  # below the timing's noise it is none
     failed = sum(not r.ok for chunk in chunks.values() for r in chunk[3])
@@ -174,19 +182,21 @@ def main(argv=None) -> int:
     us = lambda pair: f"{pair[0]:.3f} [{pair[1]:.3f}] us per copy-step"  # noqa: E731
     print(f"bare mj_step of the {args.copies}-copy model (the ceiling): {us(bare)} = {1e6 / (bare[0] * steps):.1f} "
           "episodes/s")
-    print(f"nn kernel alone (sim.batch.nn_law.step), {args.copies} networks: {us(kernel)}")
+    print(f"{name} kernel alone (sim.batch.{name}_law.step), {args.copies} networks: {us(kernel)}")
     print(f"the accelerometers' forward pass (mj_forward, then the step from the acceleration stage): "
           f"{us(with_forward)} with the step, {us(forward)} beyond bare mj_step")
     for compiled, (wall, cpu, loop, _) in chunks.items():
         cost = np.array([wall, cpu]) / copy_steps * 1e6
-        print(f"batched nn, {'compiled' if compiled else 'Python loop'}, {args.copies} copies: {wall:.2f} s = "
+        print(f"batched {name}, {'compiled' if compiled else 'Python loop'}, {args.copies} copies: {wall:.2f} s = "
               f"{us(cost)} = {bare[0] / cost[0]:.2f} [{bare[1] / cost[1]:.2f}] of bare mj_step; "
               f"{single[0] * 1e6 / steps / cost[0]:.1f}x [{single[1] * 1e6 / steps / cost[1]:.1f}x] one at a time")
     compiled_cost = np.array(chunks[True][:2]) / copy_steps * 1e6
     loop_cost = chunks[True][2] / copy_steps * 1e6
+    python = (f"{chunks[False][0] / chunks[True][0]:.2f}x the Python loop's speed" if False in chunks
+              else "(no Python batched loop)")
     print(f"  the compiled loop alone (run_heave, no metrics): {us(loop_cost)}; the compiled chunk is "
-          f"{chunks[False][0] / chunks[True][0]:.2f}x the Python loop's speed ({failed} not ok)")
-    print(f"nn one at a time, {args.single} episodes: {single[0]:.3f} [{single[1]:.3f}] s per episode")
+          f"{python} ({failed} not ok)")
+    print(f"{name} one at a time, {args.single} episodes: {single[0]:.3f} [{single[1]:.3f}] s per episode")
     bound = bare + 1.2 * kernel
     for what, cost, bound_now, extra in (("chunk, wall", compiled_cost[0], bound[0], forward[0]),
                                          ("chunk, CPU", compiled_cost[1], bound[1], forward[1]),
