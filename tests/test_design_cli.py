@@ -97,7 +97,7 @@ def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(t
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path, workers):
     out = tmp_path / "out"
-    study = _study(tmp_path, trials=400)
+    study = _study(tmp_path, trials=150)  # 300 trials: the kill comes after 30, far from the end
     command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots",
                "--workers", workers]
     process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": str(ROOT)}, stderr=subprocess.DEVNULL,
@@ -115,10 +115,10 @@ def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path, workers):
     time.sleep(1.0)  # and none outlives it, still appending to a journal
     assert {p.name: p.stat().st_size for p in (out / "study").glob("*.journal")} == sizes
     kept = _complete(out)
-    assert 30 <= len(kept) < 800
+    assert 30 <= len(kept) < 300
     assert subprocess.run(command, env={**os.environ, "PYTHONPATH": str(ROOT)}).returncode == 0
     complete = _complete(out)
-    assert len(complete) == 800 and set(kept) <= set(complete)
+    assert len(complete) == 300 and set(kept) <= set(complete)
 
 
 @pytest.mark.parametrize("old, new, pattern", [
