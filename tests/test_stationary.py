@@ -12,8 +12,7 @@ from sim.analysis import seats, stationary
 from sim.analysis.stationary import CORNER_METRICS, exact_corner_rms, exact_seat_rms
 from sim.config import load_config
 from sim.roads.iso8608 import class_gd_m3, iso_psd_m3, sinusoid_profile
-from sim.suite.fast_episode import run_fast_bus_episode
-from sim.suite.fast_episode import run_fast_episode
+from sim.batch.batched import BatchedEpisodes
 
 CONFIG = load_config(None, ["actuator.force_limit_n=null", "run.road=iso", "simulation.duration_s=600"])
 BASE = ["run.road=iso", "actuator.force_limit_n=null"]
@@ -133,15 +132,25 @@ def test_the_linear_forms_loop_is_the_skyhook_damping():
     assert np.allclose(g[:, 0, 0], -9000.0 * 2j * np.pi * f)  # F_fl = -c Y1_fl', Y1_fl = Z - x theta + y phi
 
 
-def _check_run(vehicle, name, seconds, seed=None, rel=0.02):
-    """One episode against the exact values of its road: the quarter bus's metrics (1 kHz sampled loop, its
-    generator), the bus's every seat and corner (this seed's right-left phases; continuous controller)."""
+def _long_runs(config, name, seeds):
+    """The episodes of ``config``'s vehicle on its ISO road, one per seed, in one batched model through the compiled
+    loop (``sim.batch``): the lean episode loop's results to rounding (tests/test_batch*.py hold the two equal;
+    measured on 60 s: the metrics to 1e-11 relative), two to four times cheaper over minutes of road."""
+    vehicle = config.run.vehicle
+    return BatchedEpisodes([config] * len(seeds), config, name, ["iso"] * len(seeds), list(seeds),
+                           vehicle).run_batched()
+
+
+def _check_run(vehicle, name, seconds, seeds=(None,), rel=0.02):
+    """Episodes (one per seed, run together) against the exact values of their road: the quarter bus's metrics
+    (1 kHz sampled loop, its generator; seed 0), the bus's every seat and corner (each seed's right-left phases;
+    continuous controller). Returns each seed's (result, exact values)."""
     if vehicle == "quarter_bus":
         config = CONFIG.replace(simulation=type(CONFIG.simulation)(**{**CONFIG.simulation.__dict__,
                                                                        "duration_s": seconds}))
         exact = stationary.exact_for_config(config, name)
         started = time.perf_counter()
-        result = run_fast_episode(config, name, "iso", 0)
+        result, = _long_runs(config, name, [0])
         print(f"{name}: {seconds:g}-s episode in {time.perf_counter() - started:.1f} s")
         assert result.ok
         for metric in stationary.METRIC_NAMES:
@@ -150,25 +159,30 @@ def _check_run(vehicle, name, seconds, seed=None, rel=0.02):
                 continue
             assert result.metrics[metric] == pytest.approx(exact["generator"][metric], rel=rel), metric
             assert exact["ideal"][metric] == pytest.approx(exact["generator"][metric], rel=0.002), metric
-        return result, exact
+        return [(result, exact)]
     config = load_config(None, [*BASE, f"run.vehicle={vehicle}", f"simulation.duration_s={seconds}"])
-    seed = config.run.seed if seed is None else seed
-    exact, corners = exact_seat_rms(config, seed, name), exact_corner_rms(config, seed, name)
+    seeds = [config.run.seed if seed is None else seed for seed in seeds]
     start = time.perf_counter()
-    result = run_fast_bus_episode(config, name, "iso", seed)
-    print(f"{name}: {seconds:g}-s {vehicle} episode in {time.perf_counter() - start:.1f} s")
-    assert result.ok
-    for seat, (x, y) in seats.seat_positions_m(config).items():
-        rms = float(np.sqrt(np.mean(seats.seat_acceleration(result.trace, x, y) ** 2)))
-        assert rms == pytest.approx(exact[seat]["rms_m_s2"], rel=rel), seat
-        assert result.metrics[f"seat_{seat}_wk_rms_m_s2"] == pytest.approx(exact[seat]["wk_rms_m_s2"], rel=rel)
-    for corner, values in corners.items():
-        for metric in CORNER_METRICS:
-            if metric == "rms_force_n" and name == "passive":
-                assert values[metric] == 0.0 and result.metrics[f"{corner}_{metric}"] == 0.0
-                continue
-            assert result.metrics[f"{corner}_{metric}"] == pytest.approx(values[metric], rel=rel), (corner, metric)
-    return result, (exact, corners)
+    results = _long_runs(config, name, seeds)
+    print(f"{name}: {len(seeds)} {seconds:g}-s {vehicle} episodes in {time.perf_counter() - start:.1f} s")
+    checked = []
+    for seed, result in zip(seeds, results):
+        exact, corners = exact_seat_rms(config, seed, name), exact_corner_rms(config, seed, name)
+        assert result.ok
+        for seat, (x, y) in seats.seat_positions_m(config).items():
+            rms = float(np.sqrt(np.mean(seats.seat_acceleration(result.trace, x, y) ** 2)))
+            assert rms == pytest.approx(exact[seat]["rms_m_s2"], rel=rel), (seed, seat)
+            assert result.metrics[f"seat_{seat}_wk_rms_m_s2"] == pytest.approx(exact[seat]["wk_rms_m_s2"],
+                                                                               rel=rel), (seed, seat)
+        for corner, values in corners.items():
+            for metric in CORNER_METRICS:
+                if metric == "rms_force_n" and name == "passive":
+                    assert values[metric] == 0.0 and result.metrics[f"{corner}_{metric}"] == 0.0
+                    continue
+                assert result.metrics[f"{corner}_{metric}"] == pytest.approx(values[metric], rel=rel), \
+                    (seed, corner, metric)
+        checked.append((result, (exact, corners)))
+    return checked
 
 
 @pytest.mark.slow
@@ -179,17 +193,19 @@ def _check_run(vehicle, name, seconds, seed=None, rel=0.02):
     ("full_bus", "passive", 600.0, 0.02), ("half_bus", "full_lqr", 60.0, 0.02),
 ])
 def test_a_long_run_is_within_its_exact_value(vehicle, name, seconds, rel):
-    """One episode each: the quarter bus 600 s (about 12 s on a quiet 2-core machine, 35 s under load) to 1 %;
-    the bus 60 s (about 4 s quiet, 9 s loaded), passive 600 s (about 36 s quiet: its body modes, damping
-    ratio 0.02, take 9 to 13 s to build up from rest, so a short run falls short) to 2 % at every seat and
-    corner. The bus's exact values leave the 1 kHz sampling out (continuous controllers)."""
+    """One episode each, through the compiled batched loop (``_long_runs``): the quarter bus 600 s to 1 %; the bus
+    60 s, passive 600 s (its body modes, damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run
+    falls short) to 2 % at every seat and corner. The bus's exact values leave the 1 kHz sampling out (continuous
+    controllers). Measured at a load average of 13 on 2 cores, CPU per 60 s of road: the quarter bus's lqr 0.6 s
+    (1.8 s through the lean episode loop), the full bus's passive 1.2 s (2.7 s)."""
     _check_run(vehicle, name, seconds, rel=rel)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["full_lqr", "modal_skyhook"])
 def test_a_whole_vehicle_controllers_runs_hold_its_exact_values_in_their_interval(name):
-    """Three 60-s full-bus episodes (seeds 0-2, about 4 s each quiet, 13 s loaded): each within 3 % of its
+    """Three 60-s full-bus episodes (seeds 0-2, in one batched model: full_lqr's 3.0 s of CPU at a load average
+    of 13, 10.5 s through the lean episode loop one by one): each within 3 % of its
     seed's exact values (modal_skyhook, as the decoupled skyhook it equals here, leaves a corner's travel
     2.0 % short on one seed: its slowest closed-loop mode, 0.25 Hz, builds up over tens of seconds), and the worst seat's Wk RMS and the largest RMS travel averaged over the seeds
     inside the runs' mean +/- its 95 % interval (Student's t), as sim.benchmark's table prints them,
@@ -198,11 +214,8 @@ def test_a_whole_vehicle_controllers_runs_hold_its_exact_values_in_their_interva
     0.1874 +/- 0.0004 against 0.1880, 0.3 % short."""
     from sim.benchmark.tables import interval
 
-    runs, exact = [], []
-    for seed in range(3):
-        result, (seat_values, corner_values) = _check_run("full_bus", name, 60.0, seed, rel=0.03)
-        runs.append(result.metrics)
-        exact.append((seat_values, corner_values))
+    checked = _check_run("full_bus", name, 60.0, seeds=(0, 1, 2), rel=0.03)
+    runs, exact = [result.metrics for result, _ in checked], [values for _, values in checked]
     worst = max(exact[0][0], key=lambda s: exact[0][0][s]["wk_rms_m_s2"])
     figures = {
         "worst seat Wk RMS": ([m[f"seat_{worst}_wk_rms_m_s2"] for m in runs],
