@@ -1,6 +1,7 @@
 """The library's layout rules (issue 21): no module over 400 lines, no module reaching into another's
 private names, no import circle among the modules' top-level imports."""
 import ast
+import functools
 import pathlib
 import subprocess
 
@@ -32,6 +33,8 @@ def _ours(module: str | None) -> bool:
 
 FILES = _library_files()
 MODULES = {_module_name(f) for f in FILES}
+# each library file parsed once for the rules below (~1.2 s of CPU for the ~200 files), the trees only read
+_parse = functools.lru_cache(maxsize=None)(ast.parse)
 
 
 def test_the_library_is_found():
@@ -45,7 +48,7 @@ def test_no_module_is_over_400_lines():
 
 def _private_reaches(source: str, own: str) -> list[str]:
     """``from m import _x`` and ``alias._x`` where ``alias`` names another project module than ``own``."""
-    tree = ast.parse(source)
+    tree = _parse(source)
     aliases = {}
     found = []
     for node in ast.walk(tree):
@@ -74,7 +77,7 @@ def test_no_module_imports_another_modules_private_names():
 def _top_level_imports(path: pathlib.Path) -> set[str]:
     """The project modules a module imports when it is imported (not those imported inside functions)."""
     edges = set()
-    for node in ast.parse(path.read_text()).body:
+    for node in _parse(path.read_text()).body:
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and _ours(node.module):
