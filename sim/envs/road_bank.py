@@ -113,6 +113,26 @@ class RoadBank:
         self.drives.take(self._index, out=drive)
         return height, rate, drive
 
+    def entries(self) -> np.ndarray:
+        """Each copy's and station's entry in the flat tables at its step, flat (copy-major): the bank's own
+        array, which compiled code moves on as ``advance`` does (``min(entry + stride, last)`` per physics
+        step, ``last_entries``), then tells the bank with ``moved``."""
+        return self._indices().reshape(-1)
+
+    @property
+    def stride(self) -> int:
+        """How far one physics step moves an entry."""
+        return self._step
+
+    def last_entries(self) -> np.ndarray:
+        """Each copy's and station's entry at its episode's last step, flat (copy-major)."""
+        return self._end.reshape(-1)
+
+    def moved(self, steps: int) -> None:
+        """``entries()`` were moved ``steps`` physics steps on (``advance`` that many times)."""
+        if self._step_now is not None:
+            self._step_now = min(self._step_now + steps, self.columns - 1)
+
     def advance(self) -> None:
         """Every copy one physics step on (a copy at its episode's last step stays there)."""
         if self._step_now is not None:

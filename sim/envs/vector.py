@@ -42,6 +42,7 @@ from models import quarter_bus as qb  # noqa: E402
 from models.builder import element_name  # noqa: E402
 from sim import limits  # noqa: E402
 from sim.batch.copies import COPY_PREFIX, build_batched_model, build_batched_spec, check_blocks  # noqa: E402
+from sim.envs import compiled_period  # noqa: E402
 from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
 from sim.envs.road_bank import BYTES_PER_VALUE, RoadBank  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
@@ -149,21 +150,23 @@ class BatchedVehicleEnv(CopiesEnv):
         self._warnings = data.warning.number  # a live view
         self._rk4 = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4)  # _step_forwarded's
         self._warnings_before = 0
+        # The compiled period's arguments (sim.envs.compiled_period); compiled_period False: the Python period.
+        self._mj = compiled_period.mujoco_functions()
+        self.compiled_period = self._mj is not None
+        if self.compiled_period:
+            self._period_addresses = tuple(compiled_period.copy_addresses(np.arange(size)[index], n, size) for
+                                           index, size in ((layout.force_actuator, one.nu), (layout.road_dof, nq),
+                                                           (layout.wheel_dof, nq), (layout.road_actuator, one.nu)))
+            self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
+                                                               self._tyre_damping, self._road_mass))
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _advance(self, forces: np.ndarray):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
-        model, data = self.model, self.data
-        self._ctrl[:, self.layout.force_actuator] = forces
-        for step in range(self.setup.substeps):
-            self._drive()
-            if step or not self._rk4:
-                mujoco.mj_step(model, data)
-            else:
-                _step_forwarded(model, data, self._warnings)
-            self._time += self._h
-            self._bank.advance()
-        self._drive()
+        if self.compiled_period:
+            self._period_compiled(forces)
+        else:
+            self._period_python(forces)
         self._forward()
         limit, data = DIVERGED_LIMIT, self.data
         if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it: then per copy
@@ -176,6 +179,32 @@ class BatchedVehicleEnv(CopiesEnv):
             self._warnings_before = warnings
         frames = self._read_frames()
         return diverged, frames, self._terms(frames, forces)
+
+    def _period_python(self, forces: np.ndarray) -> None:
+        """The period's physics, up to the plates driven for the observation (``sim.envs.compiled_period``)."""
+        model, data = self.model, self.data
+        self._ctrl[:, self.layout.force_actuator] = forces
+        for step in range(self.setup.substeps):
+            self._drive()
+            if step or not self._rk4:
+                mujoco.mj_step(model, data)
+            else:
+                _step_forwarded(model, data, self._warnings)
+            self._time += self._h
+            self._bank.advance()
+        self._drive()
+
+    def _period_compiled(self, forces: np.ndarray) -> None:
+        """``_period_python`` in one compiled call (``sim.envs.compiled_period.period``)."""
+        bank, data, substeps = self._bank, self.data, self.setup.substeps
+        force_actuator, road_dof, wheel_dof, road_actuator = self._period_addresses
+        compiled_period.period(
+            self._mj, self.model._address, data._address,  # noqa: SLF001
+            np.ascontiguousarray(forces, dtype=float).reshape(-1), force_actuator, substeps, self._rk4, self._h,
+            self._time, bank.heights, bank.rates, bank.drives, bank.entries(), bank.stride, bank.last_entries(),
+            road_dof, wheel_dof, road_actuator, *self._period_tyres, data.qpos, data.qvel, data.ctrl,
+            self._warnings)
+        bank.moved(substeps)
 
     def _times(self) -> np.ndarray:
         return self._time.copy()

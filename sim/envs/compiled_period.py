@@ -1,0 +1,84 @@
+"""The vector env's physics of one policy period in one compiled call: the forces written, then per physics
+step the road plates driven and MuJoCo stepped, the clocks and the road tables' entries moved on, and the
+plates driven once more for the observation's forward (``sim.envs.vector.BatchedVehicleEnv._advance``).
+
+The Python period (``BatchedVehicleEnv._advance_python``) makes about 30 numpy calls and ten MuJoCo calls per
+period, each a few microseconds on 256 copies, around every copy's physics; here they are one numba call,
+which calls MuJoCo's C functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
+The operations are the Python period's, element by element in its order: the drive's
+((wheel - W) - length) (-k2) - (wheel' - W') c2, over the plate's mass, plus the table's drive
+(``BatchedVehicleEnv._drive``); the first physics step as ``sim.envs.vector._step_forwarded`` with RK4
+(checks, ``mj_forwardSkip`` from the velocity stage, or ``mj_forward`` after a warning's reset, the
+acceleration check, ``mj_RungeKutta``), the others ``mj_step``. The same numbers bit for bit
+(tests/test_envs_compiled.py holds the two periods' rollouts equal).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from controllers.numba_cache import cached_njit
+from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
+
+# The MuJoCo functions the period calls, by index.
+FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
+_STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA = range(7)
+_VELOCITY_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+
+def mujoco_functions() -> np.ndarray | None:
+    """The addresses of ``FUNCTIONS``, or None when compiled code cannot call MuJoCo (the Python period runs)."""
+    return functions(FUNCTIONS)
+
+
+def copy_addresses(offsets: np.ndarray, n: int, block: int) -> np.ndarray:
+    """Flat addresses (copies x stations, copy-major) of a single vehicle's ``offsets`` in each of ``n``
+    equal blocks of ``block`` entries (qpos, qvel, ctrl of ``sim.batch.copies``' models)."""
+    return (np.arange(n)[:, None] * block + np.asarray(offsets, dtype=np.int64)[None, :]).reshape(-1)
+
+
+@cached_njit
+def _drive(heights, rates, drives, index, road_dof, wheel_dof, road_actuator, length, minus_k, damping, mass,
+           qpos, qvel, ctrl):  # pragma: no cover - compiled
+    """``BatchedVehicleEnv._drive`` of every plate f (copy-major): W, W' at the table's entry index[f]."""
+    for f in range(index.shape[0]):
+        e = index[f]
+        w, w_dot = heights[e], rates[e]
+        qpos[road_dof[f]] = w
+        qvel[road_dof[f]] = w_dot
+        force = ((qpos[wheel_dof[f]] - w) - length[f]) * minus_k[f]
+        force = force - (qvel[wheel_dof[f]] - w_dot) * damping[f]
+        ctrl[road_actuator[f]] = force / mass[f] + drives[e]
+
+
+@cached_njit
+def period(mj, model_ptr, data_ptr, forces, force_actuator, substeps, rk4, h, time, heights, rates, drives, index,
+           step, end, road_dof, wheel_dof, road_actuator, length, minus_k, damping, mass, qpos, qvel, ctrl,
+           warning_counts):  # pragma: no cover - compiled
+    """One policy period of every copy (module text). ``forces``: (copies x stations) flat, at
+    ``force_actuator``; ``index``: each plate's road entry now, moved on by ``step`` up to ``end`` per physics
+    step (``sim.envs.road_bank.RoadBank.advance``), left at the period's end; ``time``: each copy's clock."""
+    for f in range(forces.shape[0]):
+        ctrl[force_actuator[f]] = forces[f]
+    for sub in range(substeps):
+        _drive(heights, rates, drives, index, road_dof, wheel_dof, road_actuator, length, minus_k, damping, mass,
+               qpos, qvel, ctrl)
+        if sub == 0 and rk4:  # sim.envs.vector._step_forwarded
+            before = warning_counts.sum()
+            call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
+            call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
+            if warning_counts.sum() == before:
+                call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _VELOCITY_STAGE, 1)
+            else:
+                call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+            call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
+            call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+        else:
+            call_model_data(mj[_STEP], model_ptr, data_ptr)
+        for i in range(time.shape[0]):
+            time[i] += h
+        for f in range(index.shape[0]):
+            index[f] = min(index[f] + step, end[f])
+    _drive(heights, rates, drives, index, road_dof, wheel_dof, road_actuator, length, minus_k, damping, mass,
+           qpos, qvel, ctrl)
