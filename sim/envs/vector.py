@@ -157,27 +157,35 @@ class BatchedVehicleEnv(CopiesEnv):
             self._period_addresses = tuple(compiled_period.copy_addresses(np.arange(size)[index], n, size) for
                                            index, size in ((layout.force_actuator, one.nu), (layout.road_dof, nq),
                                                            (layout.wheel_dof, nq), (layout.road_actuator, one.nu)))
+            a, b, x, c, y = layout._obs_gather  # noqa: SLF001 - observation_table's, as sim.batch.body_copies
+            self._frame_gather = (*(np.ascontiguousarray(v, dtype=np.int64) for v in (a, b)), np.asarray(x, float),
+                                  np.ascontiguousarray(c, dtype=np.int64), np.asarray(y, float))
             self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
                                                                self._tyre_damping, self._road_mass))
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _advance(self, forces: np.ndarray):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
+        limit, data = DIVERGED_LIMIT, self.data
         if self.compiled_period:
             self._period_compiled(forces)
+            self._forward()
+            frames, bounded = self._frames_compiled()
         else:
             self._period_python(forces)
-        self._forward()
-        limit, data = DIVERGED_LIMIT, self.data
-        if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it: then per copy
+            self._forward()
+            frames = None
+            bounded = np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit  # a NaN fails it
+        if bounded:
             diverged = np.zeros(self.num_envs, dtype=bool)
-        else:
+        else:  # then per copy
             diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
         warnings = int(self._warnings.sum())
         if warnings > self._warnings_before:
             diverged[:] = True
             self._warnings_before = warnings
-        frames = self._read_frames()
+        if frames is None:
+            frames = self._read_frames()
         return diverged, frames, self._terms(frames, forces)
 
     def _period_python(self, forces: np.ndarray) -> None:
@@ -205,6 +213,14 @@ class BatchedVehicleEnv(CopiesEnv):
             road_dof, wheel_dof, road_actuator, *self._period_tyres, data.qpos, data.qvel, data.ctrl,
             self._warnings)
         bank.moved(substeps)
+
+    def _frames_compiled(self) -> tuple[np.ndarray, bool]:
+        """``_read_frames`` in one compiled call, and whether every qpos and qvel is within DIVERGED_LIMIT."""
+        data, (a, b, x, c, y) = self.data, self._frame_gather
+        frames = np.empty((self.num_envs, len(a)))
+        bounded = compiled_period.frames(frames, a, b, x, c, y, self._qpos.shape[1], self._sensordata.shape[1],
+                                         data.qpos, data.qvel, data.qacc, data.sensordata, DIVERGED_LIMIT)
+        return frames, bounded
 
     def _times(self) -> np.ndarray:
         return self._time.copy()
