@@ -112,3 +112,21 @@ def frames(out, a, b, x, c, y, q, s, qpos, qvel, qacc, sensordata, limit):  # pr
         if not (abs(qpos[k]) < limit and abs(qvel[k]) < limit):
             return False
     return True
+
+
+@cached_njit
+def reward_terms(out, frames, body_acc, deflection, qpos, wheel_dof, road_dof, forces, weights,
+                 references):  # pragma: no cover - compiled
+    """``sim.envs.setup.Setup.reward_terms`` of every copy and station into ``out`` (REWARD_TERMS, copies,
+    stations): -w (v / ref)^2 of the body's acceleration above the station (frame column body_acc + s), the
+    deflection (deflection + s), the tyre's (qpos of the wheel less the plate's) and the force, the same
+    operations (numpy's square of a float64 is its product with itself)."""
+    stations = out.shape[2]
+    for i in range(out.shape[1]):
+        for s in range(stations):
+            f = i * stations + s
+            values = (frames[i, body_acc + s], frames[i, deflection + s], qpos[wheel_dof[f]] - qpos[road_dof[f]],
+                      forces[f])
+            for j in range(4):
+                ratio = values[j] / references[j]
+                out[j, i, s] = -weights[j] * (ratio * ratio)

@@ -160,6 +160,9 @@ class BatchedVehicleEnv(CopiesEnv):
             a, b, x, c, y = layout._obs_gather  # noqa: SLF001 - observation_table's, as sim.batch.body_copies
             self._frame_gather = (*(np.ascontiguousarray(v, dtype=np.int64) for v in (a, b)), np.asarray(x, float),
                                   np.ascontiguousarray(c, dtype=np.int64), np.asarray(y, float))
+            reward = setup.reward  # each term's weight and reference, REWARD_TERMS' order (Setup.reward_terms)
+            self._reward_scales = (np.array([getattr(reward, t) for t in REWARD_TERMS], dtype=float), np.array(
+                [reward.acc_ref_m_s2, reward.travel_ref_m, reward.tyre_ref_m, reward.force_ref_n], dtype=float))
             self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
                                                                self._tyre_damping, self._road_mass))
 
@@ -171,10 +174,11 @@ class BatchedVehicleEnv(CopiesEnv):
             self._period_compiled(forces)
             self._forward()
             frames, bounded = self._frames_compiled()
+            terms = self._terms_compiled(frames, forces)
         else:
             self._period_python(forces)
             self._forward()
-            frames = None
+            frames = terms = None
             bounded = np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit  # a NaN fails it
         if bounded:
             diverged = np.zeros(self.num_envs, dtype=bool)
@@ -186,7 +190,8 @@ class BatchedVehicleEnv(CopiesEnv):
             self._warnings_before = warnings
         if frames is None:
             frames = self._read_frames()
-        return diverged, frames, self._terms(frames, forces)
+            terms = self._terms(frames, forces)
+        return diverged, frames, terms
 
     def _period_python(self, forces: np.ndarray) -> None:
         """The period's physics, up to the plates driven for the observation (``sim.envs.compiled_period``)."""
@@ -221,6 +226,14 @@ class BatchedVehicleEnv(CopiesEnv):
         bounded = compiled_period.frames(frames, a, b, x, c, y, self._qpos.shape[1], self._sensordata.shape[1],
                                          data.qpos, data.qvel, data.qacc, data.sensordata, DIVERGED_LIMIT)
         return frames, bounded
+
+    def _terms_compiled(self, frames: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        """``_terms`` with the terms computed in one compiled call (their mean over the stations numpy's)."""
+        compiled_period.reward_terms(
+            self._terms_buffer, frames, self._body_acc.start, self._deflection.start, self.data.qpos,
+            self._period_addresses[2], self._period_addresses[1], np.ascontiguousarray(forces, dtype=float).reshape(-1),
+            *self._reward_scales)
+        return self._terms_buffer.mean(axis=2)
 
     def _times(self) -> np.ndarray:
         return self._time.copy()
