@@ -14,7 +14,11 @@ nothing back; the first of a period skips the position and velocity stages that 
 forward computed at the same state, ``_step_forwarded``), then ``mj_forward`` with the sensors on, and the
 observation read from
 (qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
-the single environment's reads, the same operations.
+the single environment's reads, the same operations. Where compiled code can call MuJoCo
+(``sim.envs.compiled_period.mujoco_functions``), the period's physics (forces, drives, physics steps,
+clocks), the frames' gather with the divergence bound, and the reward's terms run as three compiled calls
+around that ``mj_forward`` (``compiled_period``; ``compiled_period = False`` on an instance runs the numpy
+period, the same numbers bit for bit: tests/test_envs_compiled.py).
 
 Each copy has its own episode: its road (``sim.envs.road_bank``: tabulated at its physics steps
 when its episode starts), its plant (the quarter bus's domain randomisation writes m1 ... c2 into
