@@ -221,7 +221,7 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
 
 
 @cached_njit
-def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
+def source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
     """Column ``column`` of copy i's (qpos, qvel, qacc, sensordata, 0, 1) row."""
     if column < q:
         return qpos[i * q + column]
@@ -243,9 +243,9 @@ def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b,
         for i in range(n):
             for corner in range(corners):
                 e = kind * corners + corner
-                value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
-                         - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-                observed[kind, i * corners + corner] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc,
+                value = (source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                         - x[i, e] * source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+                observed[kind, i * corners + corner] = value + y[i, e] * source(i, c[e], q, s, qpos, qvel, qacc,
                                                                                  sensordata)
 
 
@@ -255,9 +255,9 @@ def _observe_body(body, rows, first, q, s, qpos, qvel, qacc, sensordata, a, b, x
     for row in rows:
         e = first + row
         for i in range(x.shape[0]):
-            value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
-                     - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-            body[row, i] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
+            value = (source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                     - x[i, e] * source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+            body[row, i] = value + y[i, e] * source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
 
 
 @cached_njit

@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
+from sim.batch.compiled_loop import source  # a copy's observation source, column by column
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 
 # The MuJoCo functions the period calls, by index.
@@ -85,29 +86,15 @@ def period(mj, model_ptr, data_ptr, forces, force_actuator, substeps, rk4, h, ti
 
 
 @cached_njit
-def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
-    """Column ``column`` of copy i's observation source (qpos, qvel, qacc, sensordata, 0, 1)."""
-    if column < q:
-        return qpos[i * q + column]
-    if column < 2 * q:
-        return qvel[i * q + column - q]
-    if column < 3 * q:
-        return qacc[i * q + column - 2 * q]
-    if column < 3 * q + s:
-        return sensordata[i * s + column - 3 * q]
-    return 0.0 if column == 3 * q + s else 1.0
-
-
-@cached_njit
 def frames(out, a, b, x, c, y, q, s, qpos, qvel, qacc, sensordata, limit):  # pragma: no cover - compiled
     """Every copy's frame into ``out`` (copies, entries): ``StationLayout.observation_table``'s
     source[a] - x source[b] + y source[c] of each copy's (qpos, qvel, qacc, sensordata, 0, 1), read in
     place; returns whether every qpos and qvel is within ``limit`` (a NaN is not)."""
     for i in range(out.shape[0]):
         for e in range(a.shape[0]):
-            value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
-                     - x[e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-            out[i, e] = value + y[e] * _source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
+            value = (source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                     - x[e] * source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+            out[i, e] = value + y[e] * source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
     for k in range(qpos.shape[0]):
         if not (abs(qpos[k]) < limit and abs(qvel[k]) < limit):
             return False
