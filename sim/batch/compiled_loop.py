@@ -48,6 +48,7 @@ from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACT
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
+from sim.batch.source_columns import source
 
 # What ``run_body`` returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
 DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
@@ -218,20 +219,6 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
     w_column[:rows] = heights[:rows * sub_steps:sub_steps, 0, 0]
     w_rate_column[:rows] = rates[:rows * sub_steps:sub_steps, 0, 0]
     return rows
-
-
-@cached_njit
-def source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
-    """Column ``column`` of copy i's (qpos, qvel, qacc, sensordata, 0, 1) row."""
-    if column < q:
-        return qpos[i * q + column]
-    if column < 2 * q:
-        return qvel[i * q + column - q]
-    if column < 3 * q:
-        return qacc[i * q + column - 2 * q]
-    if column < 3 * q + s:
-        return sensordata[i * s + column - 3 * q]
-    return 0.0 if column == 3 * q + s else 1.0
 
 
 @cached_njit

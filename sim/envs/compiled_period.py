@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch.compiled_loop import source  # a copy's observation source, column by column
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
+from sim.batch.source_columns import source
 
 # The MuJoCo functions the period calls, by index.
 FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
