@@ -48,6 +48,7 @@ from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, P
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
 from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
+from sim.batch.source_columns import source
 
 # What ``run_body`` returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
 DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
@@ -221,20 +222,6 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
 
 
 @cached_njit
-def _source(i, column, q, s, qpos, qvel, qacc, sensordata):  # pragma: no cover - compiled
-    """Column ``column`` of copy i's (qpos, qvel, qacc, sensordata, 0, 1) row."""
-    if column < q:
-        return qpos[i * q + column]
-    if column < 2 * q:
-        return qvel[i * q + column - q]
-    if column < 3 * q:
-        return qacc[i * q + column - 2 * q]
-    if column < 3 * q + s:
-        return sensordata[i * s + column - 3 * q]
-    return 0.0 if column == 3 * q + s else 1.0
-
-
-@cached_njit
 def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b, x, c, y):  # pragma: no cover
     """``BodyCopies._corner_observation``'s a - x b + y c for the observations ``kinds``
     (into their rows of ``observed``)."""
@@ -243,9 +230,9 @@ def _observe(observed, kinds, corners, q, s, qpos, qvel, qacc, sensordata, a, b,
         for i in range(n):
             for corner in range(corners):
                 e = kind * corners + corner
-                value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
-                         - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-                observed[kind, i * corners + corner] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc,
+                value = (source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                         - x[i, e] * source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+                observed[kind, i * corners + corner] = value + y[i, e] * source(i, c[e], q, s, qpos, qvel, qacc,
                                                                                  sensordata)
 
 
@@ -255,9 +242,9 @@ def _observe_body(body, rows, first, q, s, qpos, qvel, qacc, sensordata, a, b, x
     for row in rows:
         e = first + row
         for i in range(x.shape[0]):
-            value = (_source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
-                     - x[i, e] * _source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
-            body[row, i] = value + y[i, e] * _source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
+            value = (source(i, a[e], q, s, qpos, qvel, qacc, sensordata)
+                     - x[i, e] * source(i, b[e], q, s, qpos, qvel, qacc, sensordata))
+            body[row, i] = value + y[i, e] * source(i, c[e], q, s, qpos, qvel, qacc, sensordata)
 
 
 @cached_njit

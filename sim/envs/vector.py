@@ -14,7 +14,11 @@ nothing back; the first of a period skips the position and velocity stages that 
 forward computed at the same state, ``_step_forwarded``), then ``mj_forward`` with the sensors on, and the
 observation read from
 (qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
-the single environment's reads, the same operations.
+the single environment's reads, the same operations. Where compiled code can call MuJoCo
+(``sim.envs.compiled_period.mujoco_functions``), the period's physics (forces, drives, physics steps,
+clocks), the frames' gather with the divergence bound, and the reward's terms run as three compiled calls
+around that ``mj_forward`` (``compiled_period``; ``compiled_period = False`` on an instance runs the numpy
+period, the same numbers bit for bit: tests/test_envs_compiled.py).
 
 Each copy has its own episode: its road (``sim.envs.road_bank``: tabulated at its physics steps
 when its episode starts), its plant (the quarter bus's domain randomisation writes m1 ... c2 into
@@ -42,6 +46,7 @@ from models import quarter_bus as qb  # noqa: E402
 from models.builder import element_name  # noqa: E402
 from sim import limits  # noqa: E402
 from sim.batch.copies import COPY_PREFIX, build_batched_model, build_batched_spec, check_blocks  # noqa: E402
+from sim.envs import compiled_period  # noqa: E402
 from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
 from sim.envs.road_bank import BYTES_PER_VALUE, RoadBank  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
@@ -149,10 +154,51 @@ class BatchedVehicleEnv(CopiesEnv):
         self._warnings = data.warning.number  # a live view
         self._rk4 = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4)  # _step_forwarded's
         self._warnings_before = 0
+        # The compiled period's arguments (sim.envs.compiled_period); compiled_period False: the Python period.
+        self._mj = compiled_period.mujoco_functions()
+        self.compiled_period = self._mj is not None
+        if self.compiled_period:
+            self._period_addresses = tuple(compiled_period.copy_addresses(np.arange(size)[index], n, size) for
+                                           index, size in ((layout.force_actuator, one.nu), (layout.road_dof, nq),
+                                                           (layout.wheel_dof, nq), (layout.road_actuator, one.nu)))
+            a, b, x, c, y = layout._obs_gather  # noqa: SLF001 - observation_table's, as sim.batch.body_copies
+            self._frame_gather = (*(np.ascontiguousarray(v, dtype=np.int64) for v in (a, b)), np.asarray(x, float),
+                                  np.ascontiguousarray(c, dtype=np.int64), np.asarray(y, float))
+            reward = setup.reward  # each term's weight and reference, REWARD_TERMS' order (Setup.reward_terms)
+            self._reward_scales = (np.array([getattr(reward, t) for t in REWARD_TERMS], dtype=float), np.array(
+                [reward.acc_ref_m_s2, reward.travel_ref_m, reward.tyre_ref_m, reward.force_ref_n], dtype=float))
+            self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
+                                                               self._tyre_damping, self._road_mass))
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _advance(self, forces: np.ndarray):
         """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
+        limit, data = DIVERGED_LIMIT, self.data
+        if self.compiled_period:
+            self._period_compiled(forces)
+            self._forward()
+            frames, bounded = self._frames_compiled()
+            terms = self._terms_compiled(frames, forces)
+        else:
+            self._period_python(forces)
+            self._forward()
+            frames = terms = None
+            bounded = np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit  # a NaN fails it
+        if bounded:
+            diverged = np.zeros(self.num_envs, dtype=bool)
+        else:  # then per copy
+            diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
+        warnings = int(self._warnings.sum())
+        if warnings > self._warnings_before:
+            diverged[:] = True
+            self._warnings_before = warnings
+        if frames is None:
+            frames = self._read_frames()
+            terms = self._terms(frames, forces)
+        return diverged, frames, terms
+
+    def _period_python(self, forces: np.ndarray) -> None:
+        """The period's physics, up to the plates driven for the observation (``sim.envs.compiled_period``)."""
         model, data = self.model, self.data
         self._ctrl[:, self.layout.force_actuator] = forces
         for step in range(self.setup.substeps):
@@ -164,18 +210,34 @@ class BatchedVehicleEnv(CopiesEnv):
             self._time += self._h
             self._bank.advance()
         self._drive()
-        self._forward()
-        limit, data = DIVERGED_LIMIT, self.data
-        if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it: then per copy
-            diverged = np.zeros(self.num_envs, dtype=bool)
-        else:
-            diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
-        warnings = int(self._warnings.sum())
-        if warnings > self._warnings_before:
-            diverged[:] = True
-            self._warnings_before = warnings
-        frames = self._read_frames()
-        return diverged, frames, self._terms(frames, forces)
+
+    def _period_compiled(self, forces: np.ndarray) -> None:
+        """``_period_python`` in one compiled call (``sim.envs.compiled_period.period``)."""
+        bank, data, substeps = self._bank, self.data, self.setup.substeps
+        force_actuator, road_dof, wheel_dof, road_actuator = self._period_addresses
+        compiled_period.period(
+            self._mj, self.model._address, data._address,  # noqa: SLF001
+            np.ascontiguousarray(forces, dtype=float).reshape(-1), force_actuator, substeps, self._rk4, self._h,
+            self._time, bank.heights, bank.rates, bank.drives, bank.entries(), bank.stride, bank.last_entries(),
+            road_dof, wheel_dof, road_actuator, *self._period_tyres, data.qpos, data.qvel, data.ctrl,
+            self._warnings)
+        bank.moved(substeps)
+
+    def _frames_compiled(self) -> tuple[np.ndarray, bool]:
+        """``_read_frames`` in one compiled call, and whether every qpos and qvel is within DIVERGED_LIMIT."""
+        data, (a, b, x, c, y) = self.data, self._frame_gather
+        frames = np.empty((self.num_envs, len(a)))
+        bounded = compiled_period.frames(frames, a, b, x, c, y, self._qpos.shape[1], self._sensordata.shape[1],
+                                         data.qpos, data.qvel, data.qacc, data.sensordata, DIVERGED_LIMIT)
+        return frames, bounded
+
+    def _terms_compiled(self, frames: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        """``_terms`` with the terms computed in one compiled call (their mean over the stations numpy's)."""
+        compiled_period.reward_terms(
+            self._terms_buffer, frames, self._body_acc.start, self._deflection.start, self.data.qpos,
+            self._period_addresses[2], self._period_addresses[1], np.ascontiguousarray(forces, dtype=float).reshape(-1),
+            *self._reward_scales)
+        return self._terms_buffer.mean(axis=2)
 
     def _times(self) -> np.ndarray:
         return self._time.copy()
