@@ -65,6 +65,14 @@ def _imported_modules(path: pathlib.Path, package: str, mtime_ns: int, size: int
 
 
 def _module_file(name: str) -> pathlib.Path | None:
+    top, _, rest = name.partition(".")
+    if top in _PROJECT_PACKAGES and rest:  # by its path: find_spec("a.b.c") imports a.b (controllers.nn: torch)
+        root = _module_file(top)
+        if root is None:
+            return None
+        base = root.parent.joinpath(*rest.split("."))
+        found = [path for path in (base.parent / f"{base.name}.py", base / "__init__.py") if path.is_file()]
+        return found[0].resolve() if found else None
     try:
         spec = importlib.util.find_spec(name)
     except (ImportError, ValueError, AttributeError):
