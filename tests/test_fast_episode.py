@@ -29,8 +29,9 @@ _BATCHED_CASES = [(n, "iso") for n in _BATCHED] + [(n, "bump") for n in ("ground
 
 @pytest.mark.parametrize("name, road", _BATCHED_CASES, ids=["-".join(c) for c in _BATCHED_CASES])
 def test_traces_are_bit_identical_for_the_batched_controllers(name, road):
+    """The Python lean loop (the compiled one against it, the linear laws to 1e-12: tests/test_compiled_episode.py)."""
     config = load_config(None, ["simulation.duration_s=0.5"])
-    slow, fast = run_episode(config, name, road, 0), run_fast_episode(config, name, road, 0)
+    slow, fast = run_episode(config, name, road, 0), run_fast_episode(config, name, road, 0, compiled=False)
     assert slow.status == fast.status == "ok"
     np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
     assert fast.metrics == slow.metrics

@@ -9,7 +9,7 @@ functions (``sim.batch.mujoco_calls``) with the bindings' own model and data poi
 
 One road table (``road_tables``: each distinct road's station heights and rates at the times the
 steps reach, t += h from the reset, checked against ``data.time`` at the end), one road-plate
-drive (``_drive_road``: ``StationLayout.drive_road``'s and ``drive_road_plates``' operations, in
+drive (``drive_plates``: ``StationLayout.drive_road``'s and ``drive_road_plates``' operations, in
 their order) and one law call serve every vehicle; what differs is the step around them, each
 that vehicle's Python loop compiled, the same IEEE operations in the same order (bit for bit;
 the linear law to rounding, ``sim.batch.linear_law``):
@@ -80,7 +80,7 @@ def step_times(time_s: float, h: float, steps: int) -> np.ndarray:
 
 def road_tables(roads, time_s: float, h: float, physics_steps: int):
     """Times (``physics_steps`` + 1, t += h from ``time_s``) and, at each, every road's station heights,
-    rates and heights at t + h, shape (times, roads, stations): what ``_drive_road`` reads. ``roads``:
+    rates and heights at t + h, shape (times, roads, stations): what ``drive_plates`` reads. ``roads``:
     one sequence of station roads (each with ``at``) per distinct road. The height at t + h of one time
     is the height at the next, the same float, so each station's road is evaluated once a time."""
     times = step_times(time_s, h, physics_steps)
@@ -99,14 +99,14 @@ def road_table(road, time_s: float, h: float, sub_steps: int):
     """One road's drive for each of ``sub_steps`` physics steps from ``time_s``, as
     ``sim.suite.physics.drive_road_plates`` computes it: times (one more, ``step_times``), W, W' and
     the drive's constant acceleration 2 (W(t + h) - W - W' h) / h^2 at each step's start (the
-    operations of ``_drive_road``, element by element)."""
+    operations of ``drive_plates``, element by element)."""
     times, heights, rates, ahead = road_tables([[road]], time_s, h, sub_steps)
     height, rate, next_height = heights[:-1, 0, 0], rates[:-1, 0, 0], ahead[:-1, 0, 0]
     return times, height, rate, 2.0 * (next_height - height - rate * h) / (h * h)
 
 
 @cached_njit
-def _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, stations, h,
+def drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, stations, h,
                 qpos, qvel, ctrl):  # pragma: no cover - compiled
     """Every copy's road plates at the table's time j: copy i's road is ``group[i]``, its station s's
     plate entry i * stations + s of the address and tyre arrays (``StationLayout.drive_road``)."""
@@ -139,7 +139,7 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
     observed = np.zeros((6, n))  # as sim.batch.heave_copies.BatchedBuses.observe reads them
     for k in range(steps):
         if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
-            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
+            drive_plates(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
                         tyre[2], mass, 1, h, qpos, qvel, ctrl)
             call_model_data(mj[_FORWARD], model_ptr, data_ptr)
         for i in range(n):
@@ -156,7 +156,7 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
             force, running, all_running, force_limit, diverged_force, ctrl, force_adr, k, qpos, qvel,
             body_adr, wheel_adr, force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
         for sub in range(sub_steps):  # sim.suite.physics.drive_road_plates, then mj_step
-            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
+            drive_plates(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
                         tyre[2], mass, 1, h, qpos, qvel, ctrl)
             if split and sub == 0:  # mj_step's own calls, its forward pass from the acceleration stage
                 call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
@@ -303,11 +303,11 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
         call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
         j += 1
         for _ in range(1, sub_steps):
-            _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
+            drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
                         corners, h, qpos, qvel, ctrl)
             call_model_data(mj[_STEP], model_ptr, data_ptr)
             j += 1
-        _drive_road(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, corners, h,
+        drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, corners, h,
                     qpos, qvel, ctrl)
         call_model_data(mj[_FORWARD], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:

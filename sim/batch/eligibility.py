@@ -45,9 +45,7 @@ def batch_reason(config: Config, controller: str) -> str | None:
     The sweep's plan (``sim.batch.execute.plan``) prints this reason as it is."""
     import controllers
     from controllers.coupled import is_coupled
-    from sim.config import nonlinear_switches
     from sim.errors import UserError
-    from sim.suite.realism import Realism
 
     if is_coupled(controller):  # the lean loop, run by run, unless the compiled loop takes its matrices
         if controller not in COMPILED_WHOLE_VEHICLE:
@@ -60,6 +58,15 @@ def batch_reason(config: Config, controller: str) -> str | None:
             return f"{controller}: not a registered controller"
         if not vectorised:
             return f"{controller}: not vectorised"
+    return plant_reason(config)
+
+
+def plant_reason(config: Config) -> str | None:
+    """``batch_reason``'s half that is the config's: realism, the nonlinear plant, the bus's integrator
+    (the compiled episode of one run, ``sim.batch.compiled_episode``, holds a run to it too)."""
+    from sim.config import nonlinear_switches
+    from sim.suite.realism import Realism
+
     if Realism.from_config(config) is not None:
         return "realism on (actuator dynamics or sensor noise)"
     switches = nonlinear_switches(config)

@@ -93,6 +93,19 @@ def hand_back(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
     controller.adopt_batch(batch)
 
 
+def hand_back_one(controller, parameters: np.ndarray, memory: np.ndarray) -> None:
+    """Makes the one network of ``memory`` the controller's own ``kernel``, as the lean loop's single calls
+    leave it (``sim.batch.compiled_episode``: one quarter bus); ``components`` stays at rest, as in ``hand_back``."""
+    kernel = controller.kernel
+    row = memory[0]
+    for name, (start, size) in _layout(parameters).items():
+        if name == "y":
+            kernel.y = float(row[start])
+        elif name not in ("a", "u"):  # scratch, as in hand_back
+            target = getattr(kernel, name)
+            target[...] = row[start:start + size].reshape(target.shape)  # in place: WI and WH view theta
+
+
 @cached_njit(fastmath=False)
 def step(parameters, memory, limit, observed, force):  # pragma: no cover - compiled
     """Every network's force into ``force`` (module text); ``observed``: a column per network, its rows

@@ -45,6 +45,7 @@ class EpisodeResult:
         status: "ok", or "failed" when the run diverged.
         message: why it failed (empty when ok).
         wall_time_s: seconds spent in the control loop.
+        loop: which loop ran it, and why not the compiled one (``sim.suite.fast_episode``); empty: not said.
     """
 
     controller: str
@@ -54,6 +55,7 @@ class EpisodeResult:
     status: str = "ok"
     message: str = ""
     wall_time_s: float = 0.0
+    loop: str = ""
 
     @property
     def ok(self) -> bool:

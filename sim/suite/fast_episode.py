@@ -20,7 +20,10 @@ arrays, through the same functions (``sim.suite.tasks.actuate`` and ``observe``,
   floating-point operations on the same inputs.
 
 Tests check that the traces are bit for bit those of ``run_episode`` (tests/test_fast_episode.py,
-tests/test_bus_suite.py); a change to the task's step must be mirrored here. ``sim.run`` runs
+tests/test_bus_suite.py); a change to the task's step must be mirrored here, and in its compiled
+form: a run the compiled batched loop would take (its eligibility and its laws) runs this step in
+one numba call (``sim.batch.compiled_episode``: the same trace and metrics, the linear state-space
+laws to 1e-12; the result's ``loop`` says which ran, and why not the compiled one). ``sim.run`` runs
 this loop for every vehicle::
 
     from sim.config import load_config
@@ -52,6 +55,8 @@ from sim.suite.episode import (BusEpisodeResult, ControllerError, EpisodeResult,
 from sim.suite.tasks import actuate, load, observe
 from sim.suite.trace import Trace, bus_columns
 
+# EpisodeResult.loop: which loop ran the episode (sim.batch.compiled_episode's names, without importing it).
+LOOP_COMPILED, LOOP_PYTHON = "compiled episode loop", "episode loop"
 # mj_forwardSkip's stage: positions and velocities are current, the accelerations are redone.
 _ACCELERATION_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
@@ -103,6 +108,12 @@ class EpisodeLoop:
 
     def _use_sources(self, sources: np.ndarray) -> None:
         self.sources, self._flat = sources, memoryview(sources.reshape(-1))
+
+    def adopt_sources(self, sources: np.ndarray, rows: int) -> None:
+        """Takes the first ``rows`` trace sources of ``sources`` (C-contiguous, ``trace_source_width``
+        columns, the last two 0 and 1) as its own: the compiled episode's (``sim.batch.compiled_episode``)."""
+        self._use_sources(sources)
+        self.rows = rows
 
     def _record(self, forces) -> None:
         """A trace row's source (``StationLayout.trace_rows``): its arrays, the forces and the time,
@@ -213,8 +224,10 @@ class EpisodeLoop:
 
 
 def _run(config: Config, vehicle: str, name: str, controller, call, road: str, seed: int, record: bool,
-         road_profile) -> EpisodeResult:
-    """The episode of ``controller`` on ``vehicle``, its result as ``run_episode`` gives it."""
+         road_profile, compiled: bool = True, why: str = "") -> EpisodeResult:
+    """The episode of ``controller`` on ``vehicle``, its result as ``run_episode`` gives it: in one compiled
+    call where the run qualifies (``sim.batch.compiled_episode``, the same result), else ``EpisodeLoop.run``
+    (``compiled`` False: always; ``why``: the reason said in the result's ``loop``)."""
     env = load(vehicle, road, {"config": config, "random": seed, "record": True})
     if road_profile is not None:
         if vehicle != "quarter_bus" and tuple(road_profile.corners) != mb.CORNERS[vehicle]:
@@ -229,10 +242,21 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
     started, cpu_started = time.perf_counter(), time.process_time()
     observation = env.reset().observation
     loop = EpisodeLoop(env, record, steps)
-    try:
-        loop.run(controller, observation, steps, call)
-    except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
-        status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
+    plan = None
+    if compiled:
+        from sim.batch import compiled_episode
+
+        plan, why = compiled_episode.plan(config, name, controller, loop)
+    if plan is not None:
+        stopped = compiled_episode.run(loop, plan, steps, record)
+        if stopped is not None:  # the Python loop's result is the one of record (its failure, its message)
+            return _run(config, vehicle, name, controller, call, road, seed, record, road_profile, False,
+                        f"the compiled loop stopped: {stopped}")
+    else:
+        try:
+            loop.run(controller, observation, steps, call)
+        except (PhysicsError, DivergenceError, FloatingPointError, ControllerError) as error:
+            status, message = "failed", f"diverged at t={env.physics.data.time:.4f} s: {error}"
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
     names = bus_columns(env.task.corners)
     trace = loop.trace() if record else Trace.from_table(names, np.zeros((0, len(names))))
@@ -241,6 +265,7 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
     else:
         result = BusEpisodeResult(name, road, trace, status=status, message=message, wall_time_s=wall,
                                   vehicle=vehicle, cpu_time_s=cpu)
+    result.loop = LOOP_COMPILED if plan is not None else f"{LOOP_PYTHON} ({why})" if why else LOOP_PYTHON
     if result.ok and record and vehicle == "quarter_bus":
         attach_metrics(result, config.plant, env.task.road.height_m, config.nonlinear.tyre_liftoff)
         attach_stop_metrics(result, config)
@@ -253,7 +278,8 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
 
 
 def run_fast_episode(config: Config, controller=None, road: str | None = None, seed: int | None = None,
-                     road_profile=None, record: bool = True, vehicle: str | None = None) -> EpisodeResult:
+                     road_profile=None, record: bool = True, vehicle: str | None = None,
+                     compiled: bool = True) -> EpisodeResult:
     """Runs one episode as ``sim.suite.episode.run_episode`` does, with the same result, faster.
 
     Args:
@@ -263,23 +289,27 @@ def run_fast_episode(config: Config, controller=None, road: str | None = None, s
         record: keep the trace and compute the metrics; False runs the loop alone
             (the result then has an empty trace and no metrics).
         vehicle: quarter_bus, half_bus or full_bus; None: the quarter bus (the callers of its own loop).
+        compiled: the episode in one compiled call where the run qualifies (``sim.batch.compiled_episode``:
+            the same result, the linear state-space laws to 1e-12); False: the Python loop always.
 
     Returns:
         The episode's result (a ``BusEpisodeResult`` on the bus), with the same trace, metrics and
         status as ``run_episode``.
     """
     if vehicle not in (None, "quarter_bus"):
-        return run_fast_bus_episode(config, controller, road, seed, vehicle, record, road_profile)
+        return run_fast_bus_episode(config, controller, road, seed, vehicle, record, road_profile, compiled)
     name, controller = resolve_controller(config, controller)
     return _run(config, "quarter_bus", name, controller, call_controller, road or config.run.road,
-                config.run.seed if seed is None else seed, record, road_profile)
+                config.run.seed if seed is None else seed, record, road_profile, compiled)
 
 
 def run_fast_bus_episode(config: Config, controller=None, road: str | None = None, seed: int | None = None,
-                         vehicle: str | None = None, record: bool = True, road_profile=None) -> BusEpisodeResult:
+                         vehicle: str | None = None, record: bool = True, road_profile=None,
+                         compiled: bool = True) -> BusEpisodeResult:
     """``run_fast_episode`` of a bus (``vehicle``: half_bus or full_bus, default ``run.vehicle``).
 
     Args:
+        compiled: as ``run_fast_episode``'s.
         controller: a ``Decoupled`` or whole-vehicle controller, a registered name, or None.
         road_profile: a ``sim.roads.tracks.VehicleRoad`` that replaces the task's road.
     """
@@ -288,4 +318,4 @@ def run_fast_bus_episode(config: Config, controller=None, road: str | None = Non
         raise ValueError(f"vehicle {vehicle!r} is not a bus; the quarter bus runs run_fast_episode")
     controller = resolve_bus_controller(config, controller, vehicle)
     return _run(config, vehicle, controller.name, controller, call_bus_controller, road or config.run.road,
-                config.run.seed if seed is None else seed, record, road_profile)
+                config.run.seed if seed is None else seed, record, road_profile, compiled)
