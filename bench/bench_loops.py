@@ -6,7 +6,8 @@ loop of the same model, measured in the same run (issue 25's bench table).
 For each vehicle and each controller of ``--ctrl all`` (``sim.suite.episode.controller_names``):
 the CPU time (``time.process_time``: the other programs of a shared machine do not count) of one
 whole episode as ``sim.run`` runs it (``run_fast_episode`` / ``run_fast_bus_episode``: environment
-build, loop, trace and metrics), best of R, divided by the best of R of the bare ``mj_step`` loop of
+build, loop, trace and metrics; the loop compiled whole where the run qualifies, ``sim.batch.compiled_episode``,
+which each row names), best of R, divided by the best of R of the bare ``mj_step`` loop of
 that vehicle's compiled model over the same number of physics steps. The repeats interleave the bare
 loop and every controller, so a busy moment of the machine costs each alike; one untimed episode per
 controller first warms numba's and the controllers' caches. Each row names the issue's target where
@@ -55,7 +56,7 @@ def _bare_loop(config):
 
 
 def _episode(config, name: str, road: str):
-    from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
+    from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode  # the compiled loop where it qualifies
 
     if config.run.vehicle == "quarter_bus":
         return lambda: run_fast_episode(config, name, road, 0)
@@ -68,27 +69,30 @@ def _cpu(body):
     return time.process_time() - started, value
 
 
-def measure(vehicle: str, ctrl: str, repeats: int) -> tuple[list[tuple[str, float, float]], float, int]:
-    """[(controller, best CPU s of its episode, its multiple of the bare loop)], the bare loop's best CPU s,
-    and the steps of an episode."""
+def measure(vehicle: str, ctrl: str, repeats: int) -> tuple[list[tuple[str, float, float, str]], float, int]:
+    """[(controller, best CPU s of its episode, its multiple of the bare loop, the loop it took)], the bare
+    loop's best CPU s, and the steps of an episode."""
     from sim.config import load_config
     from sim.suite.episode import controller_names
+    from sim.suite.fast_episode import LOOP_COMPILED
 
     config = load_config(None, [f"run.vehicle={vehicle}", "simulation.duration_s=5.0", f"run.controller={ctrl}"])
     names = controller_names(config)
     bare, steps = _bare_loop(config)
     episodes = {name: _episode(config, name, ROADS[vehicle]) for name in names}
+    loops = {}
     for name, body in episodes.items():  # warm: numba's kernels, weights, the controllers' designs
         result = body()
         if not result.ok:
             raise SystemExit(f"bench_loops: {vehicle} {name}: the episode failed: {result.message}")
+        loops[name] = "compiled" if result.loop == LOOP_COMPILED else "Python"
     bare()
     best = {name: float("inf") for name in ["bare", *names]}
     for _ in range(repeats):
         best["bare"] = min(best["bare"], _cpu(bare)[0])
         for name, body in episodes.items():
             best[name] = min(best[name], _cpu(body)[0])
-    return [(name, best[name], best[name] / best["bare"]) for name in names], best["bare"], steps
+    return [(name, best[name], best[name] / best["bare"], loops[name]) for name in names], best["bare"], steps
 
 
 def verdict(vehicle: str, name: str, ratio: float) -> str:
@@ -120,12 +124,12 @@ def main(argv=None) -> int:
         rows, bare, steps = measure(vehicle, args.ctrl, args.repeats)
         print(f"\n{vehicle}, {ROADS[vehicle]} road, {steps} steps: bare mj_step loop {bare * 1e3:.2f} ms "
               f"({bare / steps * 1e6:.2f} us/step)\n")
-        print("| controller | episode ms | x bare | target |")
-        print("|---|---:|---:|---|")
-        for name, seconds, ratio in rows:
+        print("| controller | loop | episode ms | x bare | target |")
+        print("|---|---|---:|---:|---|")
+        for name, seconds, ratio, loop in rows:
             text = verdict(vehicle, name, ratio)
             missed += "NOT" in text
-            print(f"| {name} | {seconds * 1e3:.1f} | {ratio:.2f} | {text} |")
+            print(f"| {name} | {loop} | {seconds * 1e3:.1f} | {ratio:.2f} | {text} |")
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end; {missed} row(s) NOT met")
     return 0
 

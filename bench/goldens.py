@@ -45,7 +45,8 @@ _DEFAULT_GOLDENS = _ROOT / "bench" / "goldens.json"
 _SKIPPED_SUFFIXES = (".png", ".mp4", ".parquet")  # parquet: its CSV twin is compared
 _SKIPPED_NAMES = (".quarter-bus-output",  # the manifest: the hashes of the files compared here
                   "sweep.json")           # a sweep's id and code version: they name the code
-_CODE_COLUMNS = ("run_id", "code_version", "wall_time_s")  # name the code or the clock, not the result
+# Name the code or the clock, not the result (sim.run's "loop": the loop that ran the same episode).
+_CODE_COLUMNS = ("run_id", "code_version", "wall_time_s", "loop")
 
 _SMALL_SWEEP = """
 duration_s: 1.0

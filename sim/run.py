@@ -223,6 +223,7 @@ def _write_result(folder: pathlib.Path, result, units: dict | None = None, vehic
         "units": units or {name: unit for name, (unit, _) in METRICS.items()},
         "rows": len(result.trace),
         "wall_time_s": result.wall_time_s,
+        "loop": result.loop,  # the compiled episode loop, or the Python one and why (sim.suite.fast_episode)
     }
     (folder / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
 

@@ -30,7 +30,9 @@ def test_a_row_is_the_episode_over_the_bare_loop(capsys):
     assert _bench().main(["--vehicle", "quarter_bus", "--ctrl", "pid", "--repeats", "1"]) == 0
     printed = capsys.readouterr().out
     bare = float(re.search(r"bare mj_step loop ([\d.]+) ms", printed).group(1))
-    episode, ratio, verdict = re.search(r"\| pid \| ([\d.]+) \| ([\d.]+) \| (.+?) \|", printed).groups()
+    loop, episode, ratio, verdict = re.search(r"\| pid \| (\w+) \| ([\d.]+) \| ([\d.]+) \| (.+?) \|",
+                                              printed).groups()
+    assert loop == "compiled"  # the PID's run qualifies (sim.batch.compiled_episode)
     # the episode steps the same model 5,000 times and more: it cannot cost less than the bare loop
     assert float(ratio) > 1.0
     assert abs(float(episode) / bare - float(ratio)) <= 0.01 * float(ratio) + 0.01
