@@ -157,7 +157,7 @@ LEAN_CASES = [("full_bus", "pothole", "pid"), ("full_bus", "kerb", "skyhook"), (
 @pytest.mark.parametrize("vehicle, road, name", LEAN_CASES, ids=["-".join(c) for c in LEAN_CASES])
 def test_lean_loop_is_bit_for_bit_the_environment(config, vehicle, road, name):
     slow = run_bus_episode(config, name, road, 3, vehicle)
-    fast = run_fast_bus_episode(config, name, road, 3, vehicle)
+    fast = run_fast_bus_episode(config, name, road, 3, vehicle, compiled=False)  # the compiled loop: its own tests
     assert slow.status == fast.status == "ok"
     np.testing.assert_array_equal(fast.trace.to_array(), slow.trace.to_array())
     assert fast.metrics == slow.metrics

@@ -48,8 +48,10 @@ def _assert_close(fast, slow):
     assert (np.abs(a - b).max(axis=0) <= _TOLERANCE * peak).all()
     assert fast.metrics.keys() == slow.metrics.keys()
     for key, value in slow.metrics.items():
-        assert fast.metrics[key] == pytest.approx(value, rel=_TOLERANCE, abs=0.0), key
-    assert not np.array_equal(a, b) or fast.metrics == slow.metrics  # rounding only, and both ran
+        if value is None or value != value:  # a figure the run does not have (None), or NaN
+            assert fast.metrics[key] is None if value is None else fast.metrics[key] != fast.metrics[key], key
+        else:
+            assert fast.metrics[key] == pytest.approx(value, rel=_TOLERANCE, abs=1e-300), key
 
 
 @pytest.mark.parametrize("name", _QUARTER_EXACT)

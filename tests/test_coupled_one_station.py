@@ -145,8 +145,8 @@ def test_nn_coupled_components_are_the_nns():
 def test_the_dm_control_environment_gives_the_lean_loops_episode(name):
     """sim.load's environment (run_episode steps it) and sim.run's lean loop: the same trace, bit for bit."""
     config = _config(duration="0.3")
-    slow, fast = run_episode(config, name, "bump", 0), run_fast_episode(config, name, "bump", 0)
-    assert slow.ok and fast.ok and slow.controller == fast.controller == name
+    slow, fast = run_episode(config, name, "bump", 0), run_fast_episode(config, name, "bump", 0, compiled=False)
+    assert slow.ok and fast.ok and slow.controller == fast.controller == name  # the compiled loop's: its own tests
     assert np.array_equal(slow.trace.to_array(), fast.trace.to_array())
 
 
@@ -161,7 +161,7 @@ def test_sim_load_drives_them_as_any_quarter_bus_controller():
     timestep = env.reset()
     while not timestep.last():
         timestep = env.step(controller(timestep.observation))
-    fast = run_fast_episode(config, "full_lqr", "bump", 0).trace.to_array()
+    fast = run_fast_episode(config, "full_lqr", "bump", 0, compiled=False).trace.to_array()
     assert np.array_equal(env.task.recorder.trace().to_array(), fast)
 
 
