@@ -93,7 +93,8 @@ def test_the_nn_hands_back_the_networks_it_learnt():
     assert not np.array_equal(fast.kernel.theta, build_controller(load_config(), "nn").kernel.theta)  # it learnt
     (_, fast), (_, slow) = _pair("nn", "full_bus", "pothole")  # a network per corner
     for name in ("theta", "velocity", "h", "S", "q", "y"):
-        np.testing.assert_array_equal(getattr(fast.controllers[0].batch, name), getattr(slow.controllers[0].batch, name))
+        np.testing.assert_array_equal(getattr(fast.controllers[0].batch, name),
+                                      getattr(slow.controllers[0].batch, name))
 
 
 def test_a_run_the_compiled_loop_cannot_finish_is_the_python_loops():

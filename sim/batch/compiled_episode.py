@@ -3,9 +3,10 @@
 ``sim.suite.fast_episode.EpisodeLoop`` spends most of a step in Python around a few microseconds
 of MuJoCo (the controller's call, ``actuate``, the road drive, the trace's copy). For a run the
 compiled batched loop would take (``sim.batch.eligibility.plant_reason``, the config's half of its
-``batch_reason``, and a law of ``sim.batch.compiled_laws``), ``run`` runs the same episode on the lean loop's own environment
-(its model and data, reset as the lean loop resets them) in one compiled call, which fills the
-lean loop's trace sources; ``EpisodeLoop.trace`` and the metrics are then the lean loop's own:
+``batch_reason``, and a law of ``sim.batch.compiled_laws``: ``plan``), ``run`` runs the same episode
+on the lean loop's own environment (its model and data, reset as the lean loop resets them) in one
+compiled call, which fills the lean loop's trace sources; ``EpisodeLoop.trace`` and the metrics are
+then the lean loop's own:
 
 - the quarter bus, ``_quarter_episode``: ``EpisodeLoop.step`` compiled. The observation is read
   as ``StationLayout.reader`` reads it (the sensors, the accelerometers less gravity, the two

@@ -244,6 +244,10 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
     loop = EpisodeLoop(env, record, steps)
     plan = None
     if compiled:
+        from sim.batch.eligibility import plant_reason  # before numba's import, which a refused run spares
+
+        why = plant_reason(config) or ""
+    if compiled and not why:
         from sim.batch import compiled_episode
 
         plan, why = compiled_episode.plan(config, name, controller, loop)
