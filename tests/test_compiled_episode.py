@@ -117,6 +117,25 @@ def test_a_run_that_does_not_qualify_says_why(name, overrides, reason):
     assert result.loop.startswith(f"{LOOP_PYTHON} (") and reason in result.loop, result.loop
 
 
+def test_a_wrapped_controller_keeps_the_python_loop():
+    """A user's recorder around a library controller calls it itself: the compiled law would skip the calls."""
+    class Recording:
+        def __init__(self, inner):
+            self.inner, self.calls = inner, 0
+
+        def reset(self):
+            self.inner.reset()
+
+        def __call__(self, observation):
+            self.calls += 1
+            return self.inner(observation)
+
+    config = load_config(None, ["simulation.duration_s=0.05"])
+    recorder = Recording(build_controller(config, "lqr"))
+    result = run_fast_episode(config, recorder, "step", 0)
+    assert result.loop == f"{LOOP_PYTHON} (Recording: not a controllers.base.Controller)" and recorder.calls == 50
+
+
 def test_sim_run_writes_the_loop_into_metrics_json(tmp_path):
     from sim import run
 

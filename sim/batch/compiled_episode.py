@@ -36,7 +36,8 @@ import numpy as np
 
 from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, nn_law
-from sim.batch.compiled_laws import NN, VEHICLE, law, law_and_reason, memory_for
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law, law_and_reason,
+                                     memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, plant_reason
 from sim.batch.loop_kernels import clip
@@ -48,6 +49,9 @@ _STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA
                                                       "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta"))
 _ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
+# The laws run here; any other keeps the Python loop. The nn's networks are handed back (training carries them
+# on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
+_RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN)
 
 
 @dataclass
@@ -63,6 +67,7 @@ class Plan:
 def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
     """(the plan, or None for the Python loop; why, in words) of ``controller`` (registered as ``name``)
     on ``loop`` (a reset ``EpisodeLoop``): the compiled batched loop's eligibility, for one run."""
+    from controllers.base import Controller
     from controllers.decoupled import Decoupled
 
     # The batch's eligibility: the config's part as it is; a controller's, that its law is compiled in its
@@ -82,9 +87,13 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         if not controller.vectorised:
             return None, f"{name}: one controller per corner (not vectorised)"
         target = controller.controllers[0]
+    if not isinstance(target, Controller):  # a wrapper of the user's (a recorder, a spy): its own call
+        return None, f"{type(target).__name__}: not a controllers.base.Controller"
     found, reason = law_and_reason(target)
     if found is None:
         return None, reason
+    if found[0] not in _RUNS:  # a law whose state this module does not hand back (a network it does not know)
+        return None, f"{name}: {reason}, which the compiled episode does not run"
     if (found[0] == VEHICLE) != (not loop.layout.direct and target is controller):  # a bus's whole-vehicle law
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
     if compiled_loop.mujoco_functions() is None:
