@@ -127,6 +127,7 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
 # verification) and the invariant point (~2 s)
 _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
+_BUS_LQ = "python -m sim.design.bus_lq_table"  # ~20 s of CPU: four DAREs of 308 to 508 states
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
@@ -194,6 +195,7 @@ SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE, *_NN_ROADS.values()}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
+SLOW |= {_BUS_LQ}  # ~20 s of CPU
 SLOW |= {_START_TRANSIENT}  # ~10 s of CPU: three 60-s full-bus runs beside their synthesised steady states
 SLOW |= {_COMFORT}  # ~11 min of CPU on two processes: 14 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
@@ -710,6 +712,14 @@ TABLES = (
     Table("docs/design.md", "prints it for every built-in linear controller", _INVARIANT, "f_t = sqrt(k2/m2)",
           {c: c for c in ("passive", "skyhook", "groundhook", "hybrid", "p", "pi", "pd", "pid", "lqr")},
           {c: c for c in _INVARIANT_COLUMNS}),
+    # issue 22: the half bus's LQ limit with the wheelbase delay line, every row
+    Table("docs/design.md", "`python -m sim.design.bus_lq_table` (ISO C at 20 m/s", _BUS_LQ, "| law |",
+          {r: r for r in ("J*: the LQ limit (the front's last m rates in the model)", "discrete LQR of the bus alone",
+                          "full_lqr (its continuous gain, held)", "lqr at each corner", "skyhook, c_sky 18400 N s/m",
+                          "passive", *(f"{k}, N = {n}" for n in (10, 50, 200)
+                                       for k in ("optimum with the front's scan",
+                                                 "preview_lqr, each corner its own scan")))},
+          {c: c for c in ("J, 1/s", "J / J*")}),
     # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
             f"**{vehicle}, {'ISO' if road == 'iso' else road}",
