@@ -54,6 +54,25 @@ def test_the_wheelbase_delay_is_whole_periods_or_refused():
         bl.wheelbase_delay(vehicle(), 7.0, PERIOD)
 
 
+def test_the_held_road_is_near_the_continuous_white_road_on_the_passive_bus():
+    """An independent route to the road's intensity and the delay: the continuous passive half bus on the white
+    road, E[x x'] = Phi (L(ef ef' + er er') + e^(A tau) Y + (e^(A tau) Y)'), A Y + Y A' + ef er' = 0; the held
+    road lacks the white road's content above the control rate (measured: -0.16 % at 20 m/s, -0.15 % at 60)."""
+    from scipy import linalg
+
+    p = FullLQRParams()
+    for speed in (20.0, 60.0):
+        model = bl.line_model(vehicle(), p, speed, PERIOD)
+        a, _, e, q, *_ = bl.road_relative(vehicle(), p)
+        ef, er = e[:, model.front], e[:, model.rear]
+        y = linalg.solve_continuous_lyapunov(a, -np.outer(ef, er))
+        delayed = linalg.expm(a * model.delay * PERIOD) @ y
+        sigma = linalg.solve_continuous_lyapunov(a, -(np.outer(ef, ef) + np.outer(er, er))) + delayed + delayed.T
+        continuous = model.variance * PERIOD * float(np.sum(q * sigma))
+        held = bl.vehicle_law_cost(model, np.zeros((2, model.states)))
+        assert -3e-3 < held / continuous - 1.0 < -5e-4, speed
+
+
 def test_the_bound_is_its_own_laws_cost_by_lyapunov_and_by_the_frequency_route():
     model = bl.line_model(vehicle(), FullLQRParams(), 60.0, PERIOD)
     best, gain = bl.optimum(model)

@@ -93,20 +93,21 @@ def line_model(vehicle, params: FullLQRParams, speed_m_s: float, period_s: float
     front, rear = int(np.argmax(xs)), int(np.argmin(xs))
     a, b, e, q, r, cross, _ = road_relative(vehicle, params)
     nx, nf = b.shape
-    inputs = np.hstack([b, e[:, [front]], e[:, [rear]]])  # (F, w_f, w_r), held
-    zeros = np.zeros((nx, 2))
-    r_all = linalg.block_diag(r, np.zeros((2, 2)))
-    ad, bd_all, qd, rd_all, nd_all = sampled(a, inputs, q, r_all, np.hstack([cross, zeros]), period_s)
-    # The cost's w-blocks: Van Loan's with the state's response to the held rates (its own zero weight aside).
+    inputs = np.hstack([b, e[:, [front]], e[:, [rear]]])  # (F, w_f, w_r), each held over the period
+    # The rates carry no weight of their own, but the state's response to them within the period does: Van Loan
+    # gives the per-period cost over (x, F, w_f, w_r) whole.
+    ad, bd_all, qd, rd_all, nd_all = sampled(a, inputs, q, linalg.block_diag(r, np.zeros((2, 2))),
+                                             np.hstack([cross, np.zeros((nx, 2))]), period_s)
     size = delay + preview
     big = nx + size
-    lf = preview - 1 if preview else None  # the front rate's line index (None: the new input)
-    lr = preview - 1 + delay
-    # Per-period variables v = (X, F, w_new): the front rate is S_f v, the rear S_r v.
-    def select(index):  # a row over (X, F, w_new)
+    lf = preview - 1 if preview else None  # the front rate's line index (None: the new input itself)
+    lr = preview - 1 + delay  # the rear's
+
+    def select(index):  # the row picking a rate out of the period's variables (X, F, w_new)
         row = np.zeros(big + nf + 1)
         row[nx + index if index is not None else big + nf] = 1.0
         return row
+
     lift = np.zeros((nx + nf + 2, big + nf + 1))  # (x, F, w_f, w_r) from (X, F, w_new)
     lift[:nx, :nx] = np.eye(nx)
     lift[nx:nx + nf, big:big + nf] = np.eye(nf)
