@@ -63,14 +63,26 @@ def test_the_held_road_is_near_the_continuous_white_road_on_the_passive_bus():
     p = FullLQRParams()
     for speed in (20.0, 60.0):
         model = bl.line_model(vehicle(), p, speed, PERIOD)
-        a, _, e, q, *_ = bl.road_relative(vehicle(), p)
+        a, b, e, q, r, cross, _ = bl.road_relative(vehicle(), p)
         ef, er = e[:, model.front], e[:, model.rear]
-        y = linalg.solve_continuous_lyapunov(a, -np.outer(ef, er))
-        delayed = linalg.expm(a * model.delay * PERIOD) @ y
-        sigma = linalg.solve_continuous_lyapunov(a, -(np.outer(ef, ef) + np.outer(er, er))) + delayed + delayed.T
-        continuous = model.variance * PERIOD * float(np.sum(q * sigma))
-        held = bl.vehicle_law_cost(model, np.zeros((2, model.states)))
-        assert -3e-3 < held / continuous - 1.0 < -5e-4, speed
+
+        def continuous_cost(gain):  # the continuous loop of F = -gain x on the continuous white road
+            closed = a - b @ gain
+            y = linalg.solve_continuous_lyapunov(closed, -np.outer(ef, er))
+            delayed = linalg.expm(closed * model.delay * PERIOD) @ y
+            sigma = (linalg.solve_continuous_lyapunov(closed, -(np.outer(ef, ef) + np.outer(er, er)))
+                     + delayed + delayed.T)
+            lift = np.vstack([np.eye(a.shape[0]), -gain])
+            weight = lift.T @ np.block([[q, cross], [cross.T, r]]) @ lift
+            return model.variance * PERIOD * float(np.sum(weight * sigma))
+
+        passive = np.zeros((2, model.states))
+        held = bl.vehicle_law_cost(model, passive) / continuous_cost(passive) - 1.0
+        assert -3e-3 < held < -5e-4, speed
+        gain = lqr_gain(vehicle(), p)  # the continuous loop is not the 1 kHz one: printed, not held
+        print(f"{speed:g} m/s: passive, the held road's cost / the white road's - 1: {held:+.3%}; full_lqr's continuous "
+              f"loop on the white road / its 1 kHz loop on the held road - 1: "
+              f"{continuous_cost(gain) / bl.vehicle_law_cost(model, gain) - 1.0:+.3%}")
 
 
 def test_the_bound_is_its_own_laws_cost_by_lyapunov_and_by_the_frequency_route():

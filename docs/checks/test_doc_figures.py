@@ -128,6 +128,7 @@ _SEMI_ACTIVE_PD = ("python -c \"from sim.analysis import nonlinear_validation as
 _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUS_LQ = "python -m sim.design.bus_lq_table"  # ~20 s of CPU: four DAREs of 308 to 508 states
+_BUS_LQ_60 = "python -m sim.design.bus_lq_table --speed 60"  # ~6 s of CPU
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
@@ -273,6 +274,9 @@ FIGURES = (
            r"^\| C 20 m/s \| skyhook \| ([\d.]+) \|"),
     Figure("docs/design.md", "grid best at passive travel (3 x 60 s): 25 of 32", "25", _BUDGETS_FULL_SIMULATE,
            r"grid best at passive travel \(3 x 60 s\): (\d+) of 32 simulated values hold"),
+    # docs/design.md: the half bus's LQ limit at 60 m/s (issue 22)
+    Figure("docs/design.md", "`python -m sim.design.bus_lq_table --speed 60`, 1.02714", "1.02714", _BUS_LQ_60,
+           r"^\| discrete LQR of the bus alone \| [\d.]+ \| ([\d.]+) \|"),
     # docs/design.md: the verification's start, measured (issue 22)
     Figure("docs/design.md", "(seed 0: -0.172 %, the rest", "-0.172", _START_TRANSIENT, r"^\| from 0 s \| ([+-][\d.]+) /"),
     Figure("docs/design.md", "from 2 s on it is the steady state to 0.001 %", "0.001", _START_TRANSIENT,
@@ -716,9 +720,8 @@ TABLES = (
     Table("docs/design.md", "`python -m sim.design.bus_lq_table` (ISO C at 20 m/s", _BUS_LQ, "| law |",
           {r: r for r in ("J*: the LQ limit (the front's last m rates in the model)", "discrete LQR of the bus alone",
                           "full_lqr (its continuous gain, held)", "lqr at each corner", "skyhook, c_sky 18400 N s/m",
-                          "passive", *(f"{k}, N = {n}" for n in (10, 50, 200)
-                                       for k in ("optimum with the front's scan",
-                                                 "preview_lqr, each corner its own scan")))},
+                          "passive", *(f"optimum with the front's scan, N = {n}" for n in (10, 50, 200)),
+                          *(f"preview_lqr, each corner its own scan, N = {n}" for n in (10, 50, 140, 160, 200)))},
           {c: c for c in ("J, 1/s", "J / J*")}),
     # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,

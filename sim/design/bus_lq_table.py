@@ -14,7 +14,8 @@ from sim import cli
 from sim.errors import UserError
 
 PROG = "python -m sim.design.bus_lq_table"
-SCANS = (10, 50, 200)  # preview samples of the front wheel's scan: 0.2, 1 and 4 m at 20 m/s
+SCANS = (10, 50, 140, 160, 200)  # preview samples of a scan: 0.2, 1, 2.8, 3.2 and 4 m at 20 m/s
+OPTIMUM_SCANS = (10, 50, 200)  # those with the optimum's DARE too (~5 s each)
 
 
 def rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
@@ -48,7 +49,8 @@ def rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
     for samples in SCANS:
         scanned = bl.line_model(vehicle, params, speed_m_s, period, road_class, preview=samples)
         own = bl.corner_law(scanned, vehicle, params, feedback_gain(corner, period), preview_gains(corner, period, samples))
-        out.append((f"optimum with the front's scan, N = {samples}", bl.optimum(scanned)[0]))
+        if samples in OPTIMUM_SCANS:
+            out.append((f"optimum with the front's scan, N = {samples}", bl.optimum(scanned)[0]))
         out.append((f"preview_lqr, each corner its own scan, N = {samples}", bl.law_cost(scanned, own)))
     return out
 
