@@ -720,7 +720,7 @@ TABLES = (
     Table("docs/design.md", "`python -m sim.design.bus_lq_table` (ISO C at 20 m/s", _BUS_LQ, "| law |",
           {r: r for r in ("J*: the LQ limit (the front's last m rates in the model)", "discrete LQR of the bus alone",
                           "full_lqr (its continuous gain, held)", "lqr at each corner", "skyhook, c_sky 18400 N s/m",
-                          "passive", *(f"optimum with the front's scan, N = {n}" for n in (10, 50, 200)),
+                          "passive", *(f"optimum with the front's scan, N = {n}" for n in (1, 10, 50, 200)),
                           *(f"preview_lqr, each corner its own scan, N = {n}" for n in (10, 50, 140, 160, 200)))},
           {c: c for c in ("J, 1/s", "J / J*")}),
     # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)

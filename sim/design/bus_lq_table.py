@@ -14,8 +14,10 @@ from sim import cli
 from sim.errors import UserError
 
 PROG = "python -m sim.design.bus_lq_table"
-SCANS = (10, 50, 140, 160, 200)  # preview samples of a scan: 0.2, 1, 2.8, 3.2 and 4 m at 20 m/s
-OPTIMUM_SCANS = (10, 50, 200)  # those with the optimum's DARE too (~5 s each)
+SCANS = (10, 50, 140, 160, 200)  # preview_lqr's samples of a scan: 0.2, 1, 2.8, 3.2 and 4 m at 20 m/s
+# the optimum's (a DARE, ~5 s each); N = 1 is what a law learns more than the state history where a measurement has
+# the road rate's feedthrough (the wheel accelerometer's c2 W' / m2) sampled at the period's start
+OPTIMUM_SCANS = (1, 10, 50, 200)
 
 
 def rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
@@ -46,12 +48,14 @@ def rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
            (f"skyhook, c_sky {c_sky:g} N s/m", bl.vehicle_law_cost(model, bl.corner_law(
                model, vehicle, params, [0.0, c_sky, 0.0, 0.0])[:, :model.states])),
            ("passive", bl.vehicle_law_cost(model, 0.0 * lqr_gain(vehicle, params)))]
-    for samples in SCANS:
+    for samples in sorted({*SCANS, *OPTIMUM_SCANS}):
         scanned = bl.line_model(vehicle, params, speed_m_s, period, road_class, preview=samples)
-        own = bl.corner_law(scanned, vehicle, params, feedback_gain(corner, period), preview_gains(corner, period, samples))
         if samples in OPTIMUM_SCANS:
             out.append((f"optimum with the front's scan, N = {samples}", bl.optimum(scanned)[0]))
-        out.append((f"preview_lqr, each corner its own scan, N = {samples}", bl.law_cost(scanned, own)))
+        if samples in SCANS:
+            own = bl.corner_law(scanned, vehicle, params, feedback_gain(corner, period),
+                                preview_gains(corner, period, samples))
+            out.append((f"preview_lqr, each corner its own scan, N = {samples}", bl.law_cost(scanned, own)))
     return out
 
 
