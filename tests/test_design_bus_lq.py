@@ -134,17 +134,44 @@ def test_the_table_refuses_a_speed_of_no_whole_delay(capsys):
     assert len(err) == 1 and "--speed 7" in err[0] and "whole number" in err[0]
 
 
+def drawn_designs(model, rng) -> dict[str, np.ndarray]:
+    """Gains on the bus's states of designs drawn over the decades the families span: full_lqr and lqr (8
+    reference sets, acc_ref 1 m/s^2, as sim.design.lq's sweep), skyhook, hybrid and PD (8 each)."""
+    laws = {}
+    for i in range(8):
+        p = FullLQRParams(travel_ref_m=10 ** rng.uniform(-3, 0), tyre_ref_m=10 ** rng.uniform(-4, -1),
+                          force_ref_n=10 ** rng.uniform(2, 5))
+        laws[f"full_lqr {i}"] = lqr_gain(vehicle(), p)
+        laws[f"lqr {i}"] = bl.corner_law(model, vehicle(), p, corner_lqr_gain(corner_params(p)))[:, :model.states]
+    for i in range(8):
+        c_sky, c_ground = 10 ** rng.uniform(3, 5), 10 ** rng.uniform(2, 4)
+        kp, kd = 10 ** rng.uniform(3, 6), 10 ** rng.uniform(2, 5)
+        for name, corner in ((f"skyhook {i}", [0.0, c_sky, 0.0, 0.0]), (f"hybrid {i}", [0.0, c_sky, 0.0, -c_ground]),
+                             (f"pd {i}", [kp, kd, 0.0, -kd])):  # F = -K (d, Y1', t, Y2'); PD: F = -kp d - kd d'
+            laws[name] = bl.corner_law(model, vehicle(), FullLQRParams(), corner)[:, :model.states]
+    return laws
+
+
 @pytest.mark.slow
 def test_no_design_of_the_bus_families_falls_below_the_swept_bound():
-    """20 m/s (m = 300): three weight vectors, full_lqr and lqr with those references, six skyhooks, passive."""
-    closest = {}
+    """20 m/s (m = 300): three weight vectors; full_lqr and lqr with those references, six skyhooks, passive, and
+    every drawn design (``drawn_designs``) on each; unstable designs skipped."""
+    closest, stable = {}, 0
+    rng = np.random.default_rng(22)
+    drawn = None
     for p in (FullLQRParams(), FullLQRParams(travel_ref_m=0.01, force_ref_n=2000.0),
               FullLQRParams(tyre_ref_m=0.002, force_ref_n=20000.0)):
         model = bl.line_model(vehicle(), p, 20.0, PERIOD)
         best, _ = bl.optimum(model)
-        for name, gain in vehicle_laws(model, p, c_sky=np.geomspace(1e3, 1e5, 6)).items():
-            ratio = bl.vehicle_law_cost(model, gain) / best
+        drawn = drawn or drawn_designs(model, rng)  # the gains do not depend on the weights being checked
+        for name, gain in {**vehicle_laws(model, p, c_sky=np.geomspace(1e3, 1e5, 6)), **drawn}.items():
+            cost = bl.vehicle_law_cost(model, gain)
+            if not np.isfinite(cost):
+                continue
+            stable += 1
+            ratio = cost / best
             family = name.split()[0]
             closest[family] = min(closest.get(family, np.inf), ratio)
             assert ratio >= 1.0 - TOLERANCE, (p, name, ratio)
-    print("closest approach, cost / J*:", {k: round(v, 5) for k, v in closest.items()})
+    assert stable > 120
+    print(f"{stable} stable designs; closest approach, cost / J*:", {k: round(float(v), 5) for k, v in closest.items()})
