@@ -59,11 +59,16 @@ class LineModel:
 
 
 def wheelbase_delay(vehicle, speed_m_s: float, period_s: float) -> int:
-    """m = wheelbase / (v T), refused unless an integer to 1e-9 (the line's delay must be whole periods)."""
+    """m = wheelbase / (v T) of the half bus ``vehicle`` (``delay_periods``)."""
     xs = [s.x_m for s in vehicle.stations]
     if len(xs) != 2:
         raise ValueError(f"the line model is the half bus's (two stations), not {len(xs)}")
-    periods = (max(xs) - min(xs)) / (speed_m_s * period_s)
+    return delay_periods(max(xs) - min(xs), speed_m_s, period_s)
+
+
+def delay_periods(wheelbase_m: float, speed_m_s: float, period_s: float) -> int:
+    """m = wheelbase / (v T), refused unless an integer to 1e-9 (the line's delay must be whole periods)."""
+    periods = wheelbase_m / (speed_m_s * period_s)
     if abs(periods - round(periods)) > 1e-9 * periods or round(periods) < 1:
         raise ValueError(f"wheelbase / (v T) = {periods:.6g} periods at {speed_m_s:g} m/s: not a whole number >= 1; "
                          "allowed: a speed that makes it one (6 m at 20 m/s: 300)")
@@ -132,7 +137,8 @@ def optimum(model: LineModel) -> tuple[float, np.ndarray]:
     """(J* per second, K of F = -K X): the discrete LQR of the line model (scipy's DARE)."""
     p = linalg.solve_discrete_are(model.a, model.b, model.q, model.r, s=model.n)
     k = np.linalg.solve(model.r + model.b.T @ p @ model.b, model.b.T @ p @ model.a + model.n.T)
-    return (model.variance * float(model.g @ p @ model.g) + model.constant) / model.period_s, k
+    g = model.g.reshape(model.g.shape[0], -1)  # a column per white input (the full bus: a line each)
+    return (model.variance * float(np.trace(g.T @ p @ g)) + model.constant) / model.period_s, k
 
 
 def law_cost(model: LineModel, gain: np.ndarray) -> float:
@@ -140,7 +146,8 @@ def law_cost(model: LineModel, gain: np.ndarray) -> float:
     closed = model.a - model.b @ gain
     if np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0:
         return math.inf
-    sigma = linalg.solve_discrete_lyapunov(closed, model.variance * np.outer(model.g, model.g))
+    g = model.g.reshape(model.g.shape[0], -1)
+    sigma = linalg.solve_discrete_lyapunov(closed, model.variance * g @ g.T)
     weight = model.q - model.n @ gain - gain.T @ model.n.T + gain.T @ model.r @ gain
     return (float(np.sum(weight * sigma)) + model.constant) / model.period_s
 

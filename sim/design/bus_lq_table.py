@@ -59,8 +59,36 @@ def rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
     return out
 
 
-def table(config, speed_m_s: float = 20.0, road_class: str = "C") -> str:
-    found = rows(config, speed_m_s, road_class)
+def full_rows(config, speed_m_s: float, road_class: str) -> list[tuple[str, float]]:
+    """[(law, J per second)] on the full bus (``sim.design.bus_lq_full``), J* of independent tracks first."""
+    from controllers.full_lqr import FullLQRParams, lqr_gain
+    from models.vehicle import from_bus
+    from sim.design import bus_lq as bl
+    from sim.design import bus_lq_full as bf
+    from sim.suite.episode import build_bus_controller
+    from sim.suite.vehicles import bus_parameters
+
+    vehicle = from_bus(bus_parameters(config, "full_bus"))
+    period = config.simulation.control_period_s
+    params = FullLQRParams()
+    c_sky = build_bus_controller(config, "skyhook", "full_bus").controllers[0].params.c_sky
+    out = []
+    for coherent, road in ((False, "independent tracks"), (True, "coherent tracks")):
+        try:
+            model = bf.full_line_model(vehicle, params, speed_m_s, period, road_class, coherent)
+        except ValueError as error:
+            raise UserError(f"--speed {speed_m_s:g}: {error}") from None
+        out += [(f"J*, {road}", bl.optimum(model)[0]),
+                (f"full_lqr, {road}", bl.law_cost(model, bl.padded(model, lqr_gain(vehicle, params))))]
+        if not coherent:
+            out += [(f"skyhook, c_sky {c_sky:g} N s/m, {road}",
+                     bl.law_cost(model, bl.padded(model, bf.skyhook_gain(vehicle, c_sky)))),
+                    (f"passive, {road}", bl.law_cost(model, 0.0 * bl.padded(model, lqr_gain(vehicle, params))))]
+    return out
+
+
+def table(config, speed_m_s: float = 20.0, road_class: str = "C", vehicle: str = "half_bus") -> str:
+    found = (full_rows if vehicle == "full_bus" else rows)(config, speed_m_s, road_class)
     best = found[0][1]
     lines = ["| law | J, 1/s | J / J* |", "|---|---|---|"]
     lines += [f"| {name} | {value:.6g} | {value / best:.5f} |" for name, value in found]
@@ -70,6 +98,8 @@ def table(config, speed_m_s: float = 20.0, road_class: str = "C") -> str:
 def build_parser() -> cli.ArgumentParser:
     parser = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--speed", type=float, default=20.0, help="m/s (wheelbase / (v T) whole; default 20)")
+    parser.add_argument("--vehicle", default="half_bus", choices=["half_bus", "full_bus"],
+                        help="half_bus (default) or full_bus (J / J* against the independent tracks' J*)")
     parser.add_argument("--road-class", default="C", choices=list("ABCDEFGH"), help="ISO 8608 class (default C)")
     return parser
 
@@ -79,7 +109,7 @@ def _run(args) -> int:
 
     if not args.speed > 0:
         raise UserError(f"--speed {args.speed:g}: must be > 0 m/s")
-    print(table(load_config(), args.speed, args.road_class))
+    print(table(load_config(), args.speed, args.road_class, args.vehicle))
     return 0
 
 
