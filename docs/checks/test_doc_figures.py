@@ -129,6 +129,8 @@ _DESIGN = "python -m sim.design configs/design/quarter_iso_c.yaml"
 _INVARIANT = "python -m sim.design.invariant"
 _BUS_LQ = "python -m sim.design.bus_lq_table"  # ~20 s of CPU: four DAREs of 308 to 508 states
 _BUS_LQ_60 = "python -m sim.design.bus_lq_table --speed 60"  # ~6 s of CPU
+_BUS_LQ_FULL = "python -m sim.design.bus_lq_table --vehicle full_bus"  # ~18 s of CPU: a DARE of 614 states
+_BUS_LQ_FULL_60 = "python -m sim.design.bus_lq_table --vehicle full_bus --speed 60"  # ~4 s of CPU
 _BUDGETS = "python -m sim.design.budgets"  # ~40 s
 _BUDGETS_README = "python -m sim.design.budgets --readme"  # ~90 s: the full bus's grids
 _STATIONARY_SAMPLED = "python -m sim.analysis.stationary_sampled"  # ~5 s of CPU: 7 controllers, two loops each
@@ -196,7 +198,7 @@ SLOW |= {_DESIGN_ROBUST, _DESIGN_MPC, _DESIGN_FULL_MPC, _DESIGN_PREVIEW, _DESIGN
 SLOW |= {_DESIGN, _DESIGN_FULL, _DESIGN_POWER, _DESIGN_FULL_POWER, _DESIGN_BUMP, _DESIGN_SEMI, _BUDGETS, _BUDGETS_README}  # sim.design's study and its budgets: minutes
 SLOW |= {_BUDGETS_FULL, _BUDGETS_HALF, _BUDGETS_FULL_SIMULATE, _BUDGETS_SIMULATE, *_NN_ROADS.values()}  # the full bus's nine-road grids; the NN and the grids' bests simulated
 SLOW |= {*_BUDGET.values(), _VARIANTS, _CHOICES}  # 1-2 min each: scans of ~60 runs per row; 17 and 12 trainings
-SLOW |= {_BUS_LQ}  # ~20 s of CPU
+SLOW |= {_BUS_LQ, _BUS_LQ_FULL}  # ~20 s of CPU each
 SLOW |= {_START_TRANSIENT}  # ~10 s of CPU: three 60-s full-bus runs beside their synthesised steady states
 SLOW |= {_COMFORT}  # ~11 min of CPU on two processes: 14 off-line trainings of ~35 s and 60-s design runs
 # pytest-timeout's limit (pyproject: 900 s, a hang guard) for a command that needs more on a shared machine: CI at
@@ -277,6 +279,8 @@ FIGURES = (
     # docs/design.md: the half bus's LQ limit at 60 m/s (issue 22)
     Figure("docs/design.md", "`python -m sim.design.bus_lq_table --speed 60`, 1.02714", "1.02714", _BUS_LQ_60,
            r"^\| discrete LQR of the bus alone \| [\d.]+ \| ([\d.]+) \|"),
+    Figure("docs/design.md", "at 60 m/s, m = 100, `full_lqr` is 1.08861 J*", "1.08861", _BUS_LQ_FULL_60,
+           r"^\| full_lqr, independent tracks \| [\d.]+ \| ([\d.]+) \|"),
     # docs/design.md: the verification's start, measured (issue 22)
     Figure("docs/design.md", "(seed 0: -0.172 %, the rest", "-0.172", _START_TRANSIENT, r"^\| from 0 s \| ([+-][\d.]+) /"),
     Figure("docs/design.md", "from 2 s on it is the steady state to 0.001 %", "0.001", _START_TRANSIENT,
@@ -722,6 +726,11 @@ TABLES = (
                           "full_lqr (its continuous gain, held)", "lqr at each corner", "skyhook, c_sky 18400 N s/m",
                           "passive", *(f"optimum with the front's scan, N = {n}" for n in (1, 10, 50, 200)),
                           *(f"preview_lqr, each corner its own scan, N = {n}" for n in (10, 50, 140, 160, 200)))},
+          {c: c for c in ("J, 1/s", "J / J*")}),
+    Table("docs/design.md", "`python -m sim.design.bus_lq_table --vehicle full_bus` (ISO C at 20 m/s", _BUS_LQ_FULL,
+          "| law |", {r: r for r in (*(f"{k}, {t}" for t in ("independent tracks", "coherent tracks")
+                                        for k in ("J*", "full_lqr")), "skyhook, c_sky 18400 N s/m, independent tracks",
+                                      "passive, independent tracks")},
           {c: c for c in ("J, 1/s", "J / J*")}),
     # issue 24: the spring and damper each controller adds, every cell of every row (sim.analysis.effective)
     *(Table("docs/nn.md" if vehicle == "quarter_bus" else "docs/coupled.md", f"`{command}`", command,
