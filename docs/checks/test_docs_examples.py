@@ -167,6 +167,7 @@ RUN_BY_DOC_FIGURES = {
     "docs/design.md": {
         "python -m sim.design configs/design/quarter_iso_c.yaml", "python -m sim.design configs/design/full_iso_c.yaml",
         "python -m sim.design configs/design/quarter_power.yaml", "python -m sim.design.invariant",
+        "python -m sim.design.bus_lq_table", "python -m sim.design.bus_lq_table --vehicle full_bus",
         "python -m sim.design.budgets", "python -m sim.design.budgets --readme",
         "python -m sim.design.budgets --vehicle full_bus", "python -m sim.design.budgets --vehicle full_bus --simulate", "python -m sim.design.budgets --simulate",
         "python -m sim.design configs/design/full_power.yaml", "python -m sim.design configs/design/quarter_bump.yaml",
