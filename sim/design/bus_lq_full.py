@@ -40,6 +40,8 @@ def outputs(vehicle, params: FullLQRParams):
     """(A_e, B_e, C_e, D_e, weights, u): x_e = (x_rel, omega), inputs (F, w per station); z = C_e x_e + D_e F with
     z = (body accelerations, travels, tyre deflections), J = z' diag(weights) z + F'F / F_r^2; u the warp
     direction over the stations (module text)."""
+    if params.roll_ref_rad is not None:
+        raise ValueError("roll_ref_rad: the line model has full_lqr's default terms only (null roll_ref_rad)")
     a, b_w, b_wd, b_f = reference.state_matrices(vehicle)
     eq = reference.equations(vehicle)
     n, nb, nc = len(eq.coordinates), eq.body_coordinates, len(eq.stations)
