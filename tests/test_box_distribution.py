@@ -123,7 +123,9 @@ def test_modal_skyhook_redistributes_only_when_asked():
 def test_redistribution_changes_nothing_when_no_corner_saturates_and_acts_when_one_does():
     def trace(*overrides):
         config = load_config(None, ["run.vehicle=full_bus", "simulation.duration_s=1.0", *overrides])
-        return run_fast_bus_episode(config, "roll_skyhook", "kerb", seed=0).trace.to_array()
+        # The Python loop both times: the box modes run there only, and the compiled episode the default takes
+        # agrees with it to rounding (a linear law's sums in another order), not bit for bit.
+        return run_fast_bus_episode(config, "roll_skyhook", "kerb", seed=0, compiled=False).trace.to_array()
 
     on = "controllers.roll_skyhook.saturation=accelerations"
     assert np.array_equal(trace(), trace(on))  # 20 kN: the kerb's 3.5 kN peak never saturates

@@ -151,7 +151,9 @@ def test_a_mujoco_warning_in_the_compiled_bus_loop_sends_the_chunk_to_the_runs_a
     episodes = _episodes(base, configs, "pd", "pothole", "full_bus")
     with unittest.mock.patch.object(compiled_loop, "run_body", spy):
         results = episodes.run()
-    assert statuses == [compiled_loop.WARNING] and episodes.fell_back
+    # The chunk warns, and so does each copy run alone (sim.run's compiled episode, one copy of run_body),
+    # whose Python loop then gives the result of record.
+    assert statuses == [compiled_loop.WARNING] * 3 and episodes.fell_back
     python = _episodes(base, configs, "pd", "pothole", "full_bus")
     _same(results, python.run(compiled=False))
     assert python.fell_back
