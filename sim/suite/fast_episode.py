@@ -23,7 +23,7 @@ Tests check that the traces are bit for bit those of ``run_episode`` (tests/test
 tests/test_bus_suite.py); a change to the task's step must be mirrored here, and in its compiled
 form: a run the compiled batched loop would take (its eligibility and its laws) runs this step in
 one numba call (``sim.batch.compiled_episode``: the same trace and metrics, the linear state-space
-laws to 1e-12; the result's ``loop`` says which ran, and why not the compiled one). ``sim.run`` runs
+laws to rounding, docs/batch.md; the result's ``loop`` says which ran, and why not the compiled one). ``sim.run`` runs
 this loop for every vehicle::
 
     from sim.config import load_config
@@ -294,7 +294,7 @@ def run_fast_episode(config: Config, controller=None, road: str | None = None, s
             (the result then has an empty trace and no metrics).
         vehicle: quarter_bus, half_bus or full_bus; None: the quarter bus (the callers of its own loop).
         compiled: the episode in one compiled call where the run qualifies (``sim.batch.compiled_episode``:
-            the same result, the linear state-space laws to 1e-12); False: the Python loop always.
+            the same result, the linear state-space laws to rounding); False: the Python loop always.
 
     Returns:
         The episode's result (a ``BusEpisodeResult`` on the bus), with the same trace, metrics and
