@@ -298,13 +298,10 @@ def line_cross(left_i, right_i, left_k, right_k, lines: RoadLines) -> tuple[np.n
     return lines.weight * (same + np.real(out_of_phase)), lines.weight * (same + lines.rho * np.real(between))
 
 
-def _two_track_mean_squares(g: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
-    """(generator, expected) mean square per line of an output whose response to corner c's road is g[:, c]."""
-    h_left, h_right = track_sums(g, corners, lines)
-    base = np.abs(h_left) ** 2 + np.abs(h_right) ** 2
-    cross = h_left * np.conj(h_right)
-    return (lines.weight * (base + 2.0 * np.real(cross * np.exp(-1j * lines.delta))),
-            lines.weight * (base + 2.0 * lines.rho * np.real(cross)))
+def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
+    """(generator, expected) E[y_i y_k] per line of two outputs whose responses to corner c's road are g[:, c];
+    with g_k = g_i the output's mean square."""
+    return line_cross(*track_sums(g_i, corners, lines), *track_sums(g_k, corners, lines), lines)
 
 
 def _rms(mean_square: np.ndarray) -> float:
@@ -335,7 +332,7 @@ def exact_seat_rms(config, seed: int | None = None, controller: str = "passive")
         for j, dof in enumerate(vehicle.body_dofs):
             row[j] = {"heave": 1.0, "pitch": -x, "roll": y}[dof]
         g = -(lines.omega**2)[:, None] * np.einsum("j,fjc->fc", row, h)  # seat acceleration per corner road
-        generator, expected = _two_track_mean_squares(g, corners, lines)
+        generator, expected = two_track_cross(g, g, corners, lines)
         out[seat] = {"rms_m_s2": _rms(generator), "wk_rms_m_s2": _rms(generator * lines.wk),
                      "expected_rms_m_s2": _rms(expected), "expected_wk_rms_m_s2": _rms(expected * lines.wk)}
     return out
@@ -373,6 +370,6 @@ def exact_corner_rms(config, seed: int | None = None, controller: str = "passive
                    "rms_force_n": np.einsum("fj,fjc->fc", force_rows[:, i, :], h)}
         out[corner] = {}
         for name, g in outputs.items():
-            generator, expected = _two_track_mean_squares(g, corners, lines)
+            generator, expected = two_track_cross(g, g, corners, lines)
             out[corner][name], out[corner][f"expected_{name}"] = _rms(generator), _rms(expected)
     return out

@@ -13,8 +13,8 @@ right track's phase delta from the left's, so
                                        + h_L,i conj h_R,k e^(-j delta) + h_R,i conj h_L,k e^(j delta))
 
 ("generator": that run's road, its phases), or with rho(n) for the phase factors ("expected": the
-coherence model's mean over the phases). The mean square of one output (i = k) is
-``stationary._two_track_mean_squares``'s.
+coherence model's mean over the phases). The mean square of one output is the case i = k
+(``stationary.two_track_cross``, which both use).
 """
 
 from __future__ import annotations
@@ -23,12 +23,7 @@ import numpy as np
 
 from models.vehicle import from_bus
 from sim.analysis import reference
-from sim.analysis.stationary import RoadLines, line_cross, track_sums, two_track_setup
-
-
-def two_track_cross(g_i: np.ndarray, g_k: np.ndarray, corners, lines: RoadLines) -> tuple[np.ndarray, np.ndarray]:
-    """(generator, expected) E[y_i y_k] per line of two outputs whose responses to corner c's road are g[:, c]."""
-    return line_cross(*track_sums(g_i, corners, lines), *track_sums(g_k, corners, lines), lines)
+from sim.analysis.stationary import two_track_cross, two_track_setup
 
 
 def exact_corner_power(config, seed: int | None = None, controller: str = "passive") -> dict[str, dict[str, float]]:
