@@ -42,7 +42,7 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
-from controllers.network_params import ACTIVATIONS, UPDATES, check_recurrence_and_inputs
+from controllers.network_params import check_network_params
 from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
 from sim.config import resolve_path
 from sim.errors import ConfigError
@@ -108,31 +108,9 @@ class NeuralParams:
     c_sky: float = 18400.0
 
     def __post_init__(self):
-        def bad(key, value, problem):
-            return ValueError(f"{key}: {value!r} {problem}")
-
-        for key in ("kp", "learning_rate", "momentum", "leakage", "init_scale", "c_sky"):
-            if getattr(self, key) < 0:
-                raise bad(key, getattr(self, key), "must be >= 0")
-        if not 0 <= self.momentum < 1:
-            raise bad("momentum", self.momentum, "must be in [0, 1)")
-        if not 0 <= self.leakage < 1:
-            raise bad("leakage", self.leakage, "must be in [0, 1)")
-        for key in ("n_linear", "n_nonlinear", "iterations"):
-            if getattr(self, key) < 1:
-                raise bad(key, getattr(self, key), "must be >= 1")
-        if self.n_linear + self.n_nonlinear > MAX_HIDDEN:
-            raise bad("n_nonlinear", self.n_nonlinear, f"with n_linear={self.n_linear!r} makes more than {MAX_HIDDEN} "
-                      "hidden neurons (RTRL holds hidden x weights sensitivities: memory grows as the square)")
-        if self.force_scale_n <= 0:
-            raise bad("force_scale_n", self.force_scale_n, "must be > 0")
-        if self.activation not in ACTIVATIONS:
-            raise bad("activation", self.activation, f"must be one of {', '.join(ACTIVATIONS)}")
-        if self.teacher not in TEACHERS:
-            raise bad("teacher", self.teacher, f"must be one of {', '.join(TEACHERS)}")
-        if self.update not in UPDATES:
-            raise bad("update", self.update, f"must be one of {', '.join(UPDATES)}")
-        check_recurrence_and_inputs(self, SENSORS)
+        check_network_params(self, SENSORS, non_negative=("kp", "learning_rate", "init_scale", "c_sky"),
+                             counts=("n_linear", "n_nonlinear", "iterations"), hidden_limit=MAX_HIDDEN,
+                             choices=(("teacher", TEACHERS),))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -51,7 +51,7 @@ import numpy as np
 
 from controllers.coupled_base import WholeVehicleController
 from controllers.decoupled import CORNER_SENSORS
-from controllers.network_params import ACTIVATIONS, UPDATES, check_recurrence_and_inputs
+from controllers.network_params import check_network_params
 from sim.errors import ConfigError
 
 COUPLINGS = ("full", "none")
@@ -104,29 +104,10 @@ class NeuralCoupledParams:
     learn_online: bool = True
 
     def __post_init__(self):
-        def bad(key, value, problem):
-            return ValueError(f"{key}: {value!r} {problem}")
-
-        for key in ("kp", "learning_rate", "init_scale"):
-            if getattr(self, key) < 0:
-                raise bad(key, getattr(self, key), "must be >= 0")
-        for key in ("momentum", "leakage"):
-            if not 0 <= getattr(self, key) < 1:
-                raise bad(key, getattr(self, key), "must be in [0, 1)")
-        for key in ("n_linear_per_station", "n_nonlinear_per_station"):
-            if getattr(self, key) < 1:
-                raise bad(key, getattr(self, key), "must be >= 1")
-        if self.n_linear_per_station + self.n_nonlinear_per_station > MAX_HIDDEN_PER_STATION:
-            raise bad("n_nonlinear_per_station", self.n_nonlinear_per_station,
-                      f"with n_linear_per_station={self.n_linear_per_station!r} makes more than "
-                      f"{MAX_HIDDEN_PER_STATION} hidden neurons a station (RTRL memory grows as the square)")
-        if self.force_scale_n <= 0:
-            raise bad("force_scale_n", self.force_scale_n, "must be > 0")
-        for key, allowed in (("activation", ACTIVATIONS), ("update", UPDATES), ("coupling", COUPLINGS),
-                             ("output_feedback", OUTPUT_FEEDBACKS)):
-            if getattr(self, key) not in allowed:
-                raise bad(key, getattr(self, key), f"must be one of {', '.join(allowed)}")
-        check_recurrence_and_inputs(self, CORNER_SENSORS)
+        check_network_params(self, CORNER_SENSORS, non_negative=("kp", "learning_rate", "init_scale"),
+                             counts=("n_linear_per_station", "n_nonlinear_per_station"),
+                             hidden_limit=MAX_HIDDEN_PER_STATION, per_station=True,
+                             choices=(("coupling", COUPLINGS), ("output_feedback", OUTPUT_FEEDBACKS)))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
