@@ -29,12 +29,13 @@ OBSERVATION_NAMES = tuple(OBSERVATIONS)
 
 
 @dataclasses.dataclass(frozen=True)
-class LinearController:
-    """F from the observations ``inputs``: z' = A z + B y, F = C z + D y (or z_(k+1) = A z_k + B y_k).
+class VehicleLaw:
+    """Forces from the observations ``inputs``: z' = A z + B y, F = C z + D y (or z_(k+1) = A z_k + B y_k).
 
     Attributes:
-        inputs: observation names (``sim.suite.tasks.OBSERVATIONS``), the columns of B and D.
-        a, b, c, d: the state-space matrices (n_z x n_z, n_z x n_y, n_z, n_y); n_z may be 0.
+        inputs: observation names (a vehicle's: ``sim.analysis.frequency_plant.row_names``), the columns of B and D.
+        a, b, c, d: (n_z x n_z, n_z x n_y, m x n_z, m x n_y), m the stations; n_z may be 0. A station law
+            (``LinearController``) has one force: C and D are then vectors (n_z, n_y).
         sampled: False: continuous time; True: one step per control period, the form the controller runs.
     """
 
@@ -45,6 +46,27 @@ class LinearController:
     d: np.ndarray
     sampled: bool = False
 
+    def on(self, names: tuple[str, ...]) -> "VehicleLaw":
+        """The same law with B and D spread over the observations ``names`` (a plant's), as float arrays."""
+        unknown = [name for name in self.inputs if name not in names]
+        if unknown:
+            raise ValueError(f"linear form inputs {unknown} are not observations here; choose from "
+                             f"{', '.join(names)}")
+        columns = [names.index(name) for name in self.inputs]
+        states, forces = len(self.a), np.shape(self.d)[:-1]  # forces: () for a station law
+        b = np.zeros((states, len(names)))
+        d = np.zeros(forces + (len(names),))
+        b[:, columns] = np.asarray(self.b, dtype=float).reshape(states, len(self.inputs))
+        d[..., columns] = np.asarray(self.d, dtype=float)
+        return dataclasses.replace(self, inputs=tuple(names), b=b, d=d,
+                                   a=np.asarray(self.a, dtype=float).reshape(states, states),
+                                   c=np.asarray(self.c, dtype=float).reshape(forces + (states,)))
+
+
+class LinearController(VehicleLaw):
+    """A station law: one station's F from that station's observations (``sim.suite.layout.OBSERVATIONS``);
+    C and D are vectors (``VehicleLaw``'s attributes)."""
+
     @classmethod
     def static(cls, gains: dict[str, float], sampled: bool = False) -> "LinearController":
         """F = sum of gain x observation, no state."""
@@ -54,47 +76,7 @@ class LinearController:
 
     def on_observations(self) -> "LinearController":
         """The same controller with B and D spread over all of ``OBSERVATION_NAMES``."""
-        unknown = [name for name in self.inputs if name not in OBSERVATION_NAMES]
-        if unknown:
-            raise ValueError(f"linear form inputs {unknown} are not observations; choose from "
-                             f"{', '.join(OBSERVATION_NAMES)}")
-        columns = [OBSERVATION_NAMES.index(name) for name in self.inputs]
-        b = np.zeros((len(self.a), len(OBSERVATION_NAMES)))
-        d = np.zeros(len(OBSERVATION_NAMES))
-        b[:, columns] = np.asarray(self.b, dtype=float).reshape(len(self.a), len(self.inputs))
-        d[columns] = np.asarray(self.d, dtype=float)
-        return dataclasses.replace(self, inputs=OBSERVATION_NAMES, a=np.asarray(self.a, dtype=float).reshape(
-            len(self.a), len(self.a)), b=b, c=np.asarray(self.c, dtype=float).reshape(len(self.a)), d=d)
-
-
-@dataclasses.dataclass(frozen=True)
-class VehicleLaw:
-    """Every station's force from the vehicle's observations: z' = A z + B y, F = C z + D y.
-
-    Attributes:
-        inputs: observation names (``sim.analysis.frequency_plant.row_names``), the columns of B and D.
-        a, b, c, d: (n_z x n_z, n_z x n_y, m x n_z, m x n_y), m the stations.
-        sampled: as ``LinearController``.
-    """
-
-    inputs: tuple[str, ...]
-    a: np.ndarray
-    b: np.ndarray
-    c: np.ndarray
-    d: np.ndarray
-    sampled: bool = False
-
-    def on(self, names: tuple[str, ...]) -> "VehicleLaw":
-        """The same law with B and D spread over the observations ``names`` (a plant's)."""
-        unknown = [name for name in self.inputs if name not in names]
-        if unknown:
-            raise ValueError(f"linear form inputs {unknown} are not observations of this vehicle; choose from "
-                             f"{', '.join(names)}")
-        columns = [names.index(name) for name in self.inputs]
-        b = np.zeros((len(self.a), len(names)))
-        d = np.zeros((len(self.d), len(names)))
-        b[:, columns], d[:, columns] = self.b, self.d
-        return dataclasses.replace(self, inputs=tuple(names), b=b, d=d)
+        return self.on(OBSERVATION_NAMES)
 
 
 class NotLinearError(ValueError):

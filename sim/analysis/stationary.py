@@ -175,7 +175,8 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
     for i in range(corners):
         points[i, 0] = eq.body_point(i)
         points[i, 1, nb + i] = 1.0
-    rows = _observation_rows(vehicle, points, form.inputs) if isinstance(form, fr.VehicleLaw) else None
+    whole = form is not None and not isinstance(form, fr.LinearController)  # a VehicleLaw's
+    rows = _observation_rows(vehicle, points, form.inputs) if whole else None
     h_out, g_out = [], []
     for omega in 2.0 * np.pi * np.asarray(frequency_hz, dtype=float):
         jw = 1j * omega
