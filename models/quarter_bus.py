@@ -62,6 +62,21 @@ def static_deflections_m(plant: PlantParameters, gravity_m_s2: float) -> tuple[f
     return suspension, tyre
 
 
+def write_plant(model: mujoco.MjModel, prefix: str, plant: PlantParameters, gravity_m_s2: float) -> None:
+    """Writes ``plant``'s masses, springs, dampers and spring preloads into the quarter bus ``prefix`` (""
+    for a lone one, ``bus<i>/`` for a batched copy) of a compiled model, as ``build_spec`` sets them; the
+    caller then runs ``mujoco.mj_setConst`` (once for all copies)."""
+    model.body(prefix + "bus_body").mass[0] = plant.m1
+    model.body(prefix + "wheel").mass[0] = plant.m2
+    suspension_preload, tyre_preload = static_deflections_m(plant, gravity_m_s2)
+    for name, stiffness, damping, preload in ((SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
+                                              (TYRE_TENDON, plant.k2, plant.c2, tyre_preload)):
+        tendon = model.tendon(prefix + name).id
+        model.tendon_stiffness[tendon] = stiffness
+        model.tendon_damping[tendon] = damping
+        model.tendon_lengthspring[tendon] = (preload, preload)
+
+
 def build_spec(plant: PlantParameters, timestep_s: float, integrator: str = "RK4",
                gravity_m_s2: float = STANDARD_GRAVITY_M_S2, **add_ons) -> mujoco.MjSpec:
     """The spec of the quarter bus of ``plant``: ``models.builder.build_spec`` of

@@ -110,18 +110,7 @@ def set_plants(model: mujoco.MjModel, plants: Sequence, gravity_m_s2: float) -> 
     """Writes each copy's m1, m2, k1, k2, c1, c2 (and the spring preloads) into ``model``,
     as ``build_spec`` sets them, then recomputes the constants that depend on them."""
     for i, plant in enumerate(plants):
-        prefix = COPY_PREFIX.format(i)
-        model.body(prefix + "bus_body").mass[0] = plant.m1
-        model.body(prefix + "wheel").mass[0] = plant.m2
-        suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
-        for name, stiffness, damping, preload in (
-            (qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
-            (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload),
-        ):
-            tendon = model.tendon(prefix + name).id
-            model.tendon_stiffness[tendon] = stiffness
-            model.tendon_damping[tendon] = damping
-            model.tendon_lengthspring[tendon] = (preload, preload)
+        qb.write_plant(model, COPY_PREFIX.format(i), plant, gravity_m_s2)
     data = mujoco.MjData(model)
     mujoco.mj_setConst(model, data)  # body_subtreemass and the other derived constants
 

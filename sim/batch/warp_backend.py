@@ -114,15 +114,7 @@ def world_fields(models: Sequence[mujoco.MjModel], warp_fields: set[str], batche
 def set_plant(model: mujoco.MjModel, data: mujoco.MjData, plant, gravity_m_s2: float) -> None:
     """Writes ``plant`` into a compiled bus as ``build_spec`` sets it (``copies.set_plants`` for one
     bus), then recomputes the constants that follow (``mj_setConst``)."""
-    model.body("bus_body").mass[0] = plant.m1
-    model.body("wheel").mass[0] = plant.m2
-    suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
-    for name, stiffness, damping, preload in ((qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
-                                              (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload)):
-        tendon = model.tendon(name).id
-        model.tendon_stiffness[tendon] = stiffness
-        model.tendon_damping[tendon] = damping
-        model.tendon_lengthspring[tendon] = (preload, preload)
+    qb.write_plant(model, "", plant, gravity_m_s2)
     mujoco.mj_setConst(model, data)
 
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from models import quarter_bus as qb
+from models.quarter_bus import write_plant  # noqa: F401  (sim.envs' door to it: steppers, vector)
 from sim.config import Config, PlantConfig, RewardConfig, check_quarter_bus, load_config
 from sim.errors import ConfigError, UserError
 from sim.envs.roads import RANDOM_ISO_SPEEDS_M_S, episode_road, random_iso_length_m
@@ -309,20 +309,6 @@ class Setup:
             "tyre": -r.tyre * (tyre_deflection / r.tyre_ref_m) ** 2,
             "force": -r.force * (force / r.force_ref_n) ** 2,
         }
-
-
-def write_plant(model, prefix: str, plant, gravity_m_s2: float) -> None:
-    """Writes ``plant`` into the copy ``prefix`` of a compiled model as ``models.quarter_bus.build_spec``
-    sets it (``sim.batch.copies.set_plants`` for one copy); the caller runs ``mj_setConst``."""
-    model.body(prefix + "bus_body").mass[0] = plant.m1
-    model.body(prefix + "wheel").mass[0] = plant.m2
-    suspension_preload, tyre_preload = qb.static_deflections_m(plant, gravity_m_s2)
-    for name, stiffness, damping, preload in ((qb.SUSPENSION_TENDON, plant.k1, plant.c1, suspension_preload),
-                                              (qb.TYRE_TENDON, plant.k2, plant.c2, tyre_preload)):
-        tendon = model.tendon(prefix + name).id
-        model.tendon_stiffness[tendon] = stiffness
-        model.tendon_damping[tendon] = damping
-        model.tendon_lengthspring[tendon] = (preload, preload)
 
 
 def nonlinear_options(config: Config) -> list[str]:

@@ -210,7 +210,7 @@ class StationLayout:
 
     def with_tyres_of(self, model: mujoco.MjModel) -> "StationLayout":
         """This layout with the tyre constants ``model`` holds now (its plant rewritten since it was
-        compiled: the Gymnasium environment's drawn plants, ``sim.envs.setup.write_plant``)."""
+        compiled: the Gymnasium environment's drawn plants, ``models.quarter_bus.write_plant``)."""
         layout = copy.copy(self)
         layout._read_tyres(model)
         return layout
