@@ -26,23 +26,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-# The metrics of the summary table and its plots, with short titles.
-SUMMARY_METRICS = {
-    "overshoot_pct": "overshoot %",
-    "settling_time_s": "settling s",
-    "rms_body_acc_m_s2": "RMS acc m/s2",
-    "peak_body_acc_m_s2": "peak acc m/s2",
-    "peak_dynamic_tyre_force_n": "peak tyre N",
-    "peak_force_n": "peak abs(F) N",
-    "actuator_energy_j": "energy J",
-    "wk_rms_body_acc_m_s2": "Wk RMS acc m/s2",
-    "rms_suspension_travel_m": "RMS travel m",
-    "rms_tyre_load_ratio": "RMS Ft/static",
-}
+from sim.analysis.report import TITLES
+
+# The metrics of the summary table and its plots, with the report's short titles (abs(F): a "|" splits a cell).
+SUMMARY_METRICS = {name: TITLES[name].replace("|F|", "abs(F)") for name in (
+    "overshoot_pct", "settling_time_s", "rms_body_acc_m_s2", "peak_body_acc_m_s2", "peak_dynamic_tyre_force_n",
+    "peak_force_n", "actuator_energy_j", "wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio")}
 # Repeated runs (the same controller, road and plant, the seeds differ): mean +/- 95 % interval.
 REPEAT_METRICS = ("wk_rms_body_acc_m_s2", "rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_tyre_load_ratio",
                   "rms_force_n")
-_REPEAT_TITLES = {"rms_force_n": "RMS F N"}
 _PLOT_METRICS = ("overshoot_pct", "settling_time_s", "rms_body_acc_m_s2", "peak_force_n")
 
 # The figures of the summary: name -> title. Each is a metric of the bus episode or a whole-bus
@@ -138,7 +130,7 @@ def _repeated_runs(table: pd.DataFrame) -> list[str]:
     keys = ["road", "controller", *varied]
     metrics = [name for name in REPEAT_METRICS if name in ok]
     lines = ["### repeated runs: mean ± 95 % confidence interval over the seeds (Student's t)", "",
-             "| " + " | ".join([*keys, "seeds"]) + " | " + " | ".join(SUMMARY_METRICS.get(m, _REPEAT_TITLES.get(m, m)) for m in metrics) + " |",
+             "| " + " | ".join([*keys, "seeds"]) + " | " + " | ".join(SUMMARY_METRICS.get(m, TITLES[m]) for m in metrics) + " |",
              "|" + "---|" * len(keys) + "---:|" + "---:|" * len(metrics)]
     for group, rows in ok.groupby(keys, sort=False):
         if rows["seed"].nunique() < 2:
