@@ -48,7 +48,7 @@ from sim.batch import sweep_keys
 from sim.batch.plants import PLANT_PARAMETERS, plant_columns, plant_space
 from sim.config import Config, resolve_path
 from sim import limits
-from sim.errors import ConfigError, UserError
+from sim.errors import ConfigError, KeyCheck, UserError
 
 _TOP_KEYS = ("description", "vehicle", "base_config", "duration_s", "controllers", "roads", "seeds", "plants")
 
@@ -267,7 +267,7 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
 
 def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
     """Builds the runs of a sweep from plain data (see ``load_sweep``)."""
-    check = sweep_keys.Checker(source)
+    check = KeyCheck(source)
     for name in data:
         if name not in _TOP_KEYS:
             raise ConfigError(f"{source}: {name}: unknown key; allowed: {', '.join(_TOP_KEYS)}")
@@ -292,7 +292,7 @@ def expand(data: Mapping[str, Any], source: str = "<sweep>") -> Sweep:
                           "python -m sim.batch has no road-preview sensor; run preview with python -m sim.run "
                           "or sim.benchmark")
     if "duration_s" in data:
-        duration = check.number("duration_s", data["duration_s"], positive=True)
+        duration = float(check.number("duration_s", data["duration_s"], positive=True))
         duration_data = {"simulation": {"duration_s": duration}}
         base_data = config_module.merge(base_data, duration_data, "", source)
         try:

@@ -1,14 +1,14 @@
 """The keys of a sweep file, each checked like a config: vehicle, controllers, roads, plants.
 
 Every error is one ConfigError that names the sweep file, the dotted key, the value and what
-is allowed (``Checker``); ``sim.batch.sweep.expand`` reads a file's keys through these.
+is allowed (``sim.errors.KeyCheck``); ``sim.batch.sweep.expand`` reads a file's keys through these.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -16,48 +16,12 @@ import numpy as np
 import controllers
 from sim import config as config_module
 from sim import limits
-from sim.errors import ConfigError, UserError
+from sim.errors import ConfigError, KeyCheck, UserError
 
 _SPEC_KINDS = ("values", "grid", "uniform", "normal")
 
 
-class Checker:
-    """Raises ConfigError naming the sweep file, the dotted key, the value and what is allowed."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value: Any, problem: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {key}: {value!r} {problem}")
-
-    def number(self, key: str, value: Any, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(key, value, "must be a finite number")
-        if positive and value <= 0:
-            raise self.fail(key, value, "must be > 0")
-        return float(value)
-
-    def integer(self, key: str, value: Any, minimum: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(key, value, f"must be an integer >= {minimum}")
-        return value
-
-    def mapping(self, key: str, value: Any, allowed: Sequence[str]) -> Mapping:
-        if not isinstance(value, Mapping):
-            raise self.fail(key, value, "must be a mapping of keys")
-        for name in value:
-            if name not in allowed:
-                raise ConfigError(f"{self.source}: {key}.{name}: unknown key; allowed: {', '.join(allowed)}")
-        return value
-
-    def nonempty_list(self, key: str, value: Any) -> list:
-        if not isinstance(value, list) or not value:
-            raise self.fail(key, value, "must be a non-empty list")
-        return value
-
-
-
-def sweep_vehicle(check: Checker, data: Mapping, base_data: Mapping) -> str:
+def sweep_vehicle(check: KeyCheck, data: Mapping, base_data: Mapping) -> str:
     """The sweep's ``vehicle`` (default quarter_bus); a bus base config needs it said in the sweep."""
     if "vehicle" not in data:
         configured = base_data.get("run", {}).get("vehicle", "quarter_bus")
@@ -80,7 +44,7 @@ def vehicle_controllers(vehicle: str) -> list[str]:
     return list(vehicle_controller_names(vehicle))
 
 
-def controllers_of(check: Checker, value: Any, vehicle: str = "quarter_bus") -> list[str]:
+def controllers_of(check: KeyCheck, value: Any, vehicle: str = "quarter_bus") -> list[str]:
     known = vehicle_controllers(vehicle)
     if value == "all":
         return known
@@ -103,7 +67,7 @@ def controllers_of(check: Checker, value: Any, vehicle: str = "quarter_bus") -> 
     return names
 
 
-def roads_of(check: Checker, value: Any, base_data: Mapping, vehicle: str = "quarter_bus") -> list[tuple[str, tuple]]:
+def roads_of(check: KeyCheck, value: Any, base_data: Mapping, vehicle: str = "quarter_bus") -> list[tuple[str, tuple]]:
     known = list(config_module.VEHICLE_ROADS[vehicle])
     roads = check.mapping("roads", value, known)
     if not roads:
@@ -133,7 +97,7 @@ def roads_of(check: Checker, value: Any, base_data: Mapping, vehicle: str = "qua
     return expanded
 
 
-def plant_groups(check: Checker, groups: Any, space):
+def plant_groups(check: KeyCheck, groups: Any, space):
     """[(group name, draw, plant section)] and the swept parameter names, from ``space``
     (``sim.batch.plants.plant_space``)."""
     groups = check.nonempty_list("plants", groups)
@@ -182,7 +146,7 @@ def plant_groups(check: Checker, groups: Any, space):
     return plants, tuple(p for p in space.names if p in swept)
 
 
-def _parameter_spec(check: Checker, key: str, value: Any, space, parameter: str):
+def _parameter_spec(check: KeyCheck, key: str, value: Any, space, parameter: str):
     """Returns (kind, spec, relative): for values/grid the values (absolute, or a factor: see
     ``space.nominal``); for uniform/normal a draw rule."""
     spec = check.mapping(key, value, (*_SPEC_KINDS, "relative"))
@@ -201,18 +165,18 @@ def _parameter_spec(check: Checker, key: str, value: Any, space, parameter: str)
     return kind, rule, relative
 
 
-def _spec_values(check: Checker, key: str, kind: str, spec: Mapping, relative: bool, nominal: float):
+def _spec_values(check: KeyCheck, key: str, kind: str, spec: Mapping, relative: bool, nominal: float):
     raw = spec[kind]
     to_value = (lambda x: nominal * (1.0 + x)) if relative else (lambda x: x)
     if kind == "values":
         listed = check.nonempty_list(f"{key}.values", raw)
-        values = [check.number(f"{key}.values[{i}]", v) for i, v in enumerate(listed)]
+        values = [float(check.number(f"{key}.values[{i}]", v)) for i, v in enumerate(listed)]
         return kind, [to_value(v) for v in values]
     if not isinstance(raw, list) or len(raw) != (3 if kind == "grid" else 2):
         shape = "[start, stop, count]" if kind == "grid" else ("[low, high]" if kind == "uniform" else "[mean, std]")
         raise check.fail(f"{key}.{kind}", raw, f"must be {shape}")
     if kind == "grid":
-        start, stop = (check.number(f"{key}.grid", v) for v in raw[:2])
+        start, stop = (float(check.number(f"{key}.grid", v)) for v in raw[:2])
         count = check.integer(f"{key}.grid count", raw[2], 1)
         check_runs(check, f"{key}.grid", count, "grid points")
         if stop < start:
@@ -220,7 +184,7 @@ def _spec_values(check: Checker, key: str, kind: str, spec: Mapping, relative: b
         if count > 1 and stop == start:
             raise check.fail(f"{key}.grid", raw, "is an empty range: start == stop with count > 1")
         return kind, [to_value(float(v)) for v in np.linspace(start, stop, count)]
-    a, b = (check.number(f"{key}.{kind}", v) for v in raw)
+    a, b = (float(check.number(f"{key}.{kind}", v)) for v in raw)
     if kind == "uniform" and not b > a:
         raise check.fail(f"{key}.uniform", raw, "is an empty or negative range: high must be > low")
     if kind == "normal" and not b > 0:
@@ -228,7 +192,7 @@ def _spec_values(check: Checker, key: str, kind: str, spec: Mapping, relative: b
     return kind, (a, b, nominal if relative else None)
 
 
-def check_runs(check: Checker, key: str, count: int, unit: str) -> None:
+def check_runs(check: KeyCheck, key: str, count: int, unit: str) -> None:
     """Refuses a sweep (or a part of it) beyond ``limits.MAX_SWEEP_RUNS``, before it is expanded."""
     limits.check_count(f"{check.source}: {key}", count, limits.MAX_SWEEP_RUNS, unit, limits.SWEEP_RUN_BYTES)
 

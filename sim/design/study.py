@@ -34,8 +34,8 @@ import pathlib
 from sim.design import exact as ex
 from sim.design import transient as tr
 from sim.design.families import FAMILIES
-from sim.design.study_roads import StudyCheck, study_roads
-from sim.errors import ConfigError
+from sim.design.study_roads import study_roads
+from sim.errors import ConfigError, KeyCheck
 
 _TOP = ("name", "vehicle", "base_config", "roads", "objectives", "constraints", "families", "search", "verify")
 ALL_OBJECTIVES = (*ex.DESIGN_OBJECTIVES, *tr.OBJECTIVES)
@@ -93,7 +93,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
     if not path.is_file():
         raise ConfigError(f"{given}: no such study file")
     data = read_yaml(path)
-    check = StudyCheck(str(path))
+    check = KeyCheck(str(path))
     check.mapping("study", data, _TOP)
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
@@ -153,7 +153,7 @@ def load_study(path, vehicle: str | None = None) -> Study:
                  verify, transient_roads, nonlinear)
 
 
-def _section(check: StudyCheck, key: str, value, defaults: dict) -> dict:
+def _section(check: KeyCheck, key: str, value, defaults: dict) -> dict:
     given = check.mapping(key, value or {}, defaults)
     out = dict(defaults)
     for name, default in defaults.items():
@@ -162,7 +162,7 @@ def _section(check: StudyCheck, key: str, value, defaults: dict) -> dict:
     return out
 
 
-def _objectives(check: StudyCheck, value, roads, transient_roads) -> tuple[str, ...]:
+def _objectives(check: KeyCheck, value, roads, transient_roads) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
         raise check.fail("objectives", value, f"must be a non-empty list of: {', '.join(ALL_OBJECTIVES)}")
     for name in value:
@@ -182,7 +182,7 @@ def _objectives(check: StudyCheck, value, roads, transient_roads) -> tuple[str, 
     return tuple(value)
 
 
-def _constraints(check: StudyCheck, value, config) -> tuple[Constraint, ...]:
+def _constraints(check: KeyCheck, value, config) -> tuple[Constraint, ...]:
     value = check.mapping("constraints", value if value is not None else {}, _CONSTRAINTS)
     out = []
     for name, given in value.items():
@@ -213,7 +213,7 @@ def _constraints(check: StudyCheck, value, config) -> tuple[Constraint, ...]:
     return tuple(out)
 
 
-def _families(check: StudyCheck, value) -> dict[str, dict[str, Range]]:
+def _families(check: KeyCheck, value) -> dict[str, dict[str, Range]]:
     value = check.mapping("families", value, FAMILIES) if value is not None else None
     if not value:
         raise check.fail("families", value, f"must name at least one family; allowed: {', '.join(FAMILIES)}")
@@ -244,7 +244,7 @@ def _families(check: StudyCheck, value) -> dict[str, dict[str, Range]]:
     return out
 
 
-def _check_on_off(check: StudyCheck, families, config) -> None:
+def _check_on_off(check: KeyCheck, families, config) -> None:
     """An on-off law needs c_off <= c_on in every design (``controllers.semi_active.OnOffParams``): the searched
     ranges (or the config's value of the one not searched) must not overlap."""
     for name, ranges in families.items():
@@ -260,7 +260,7 @@ def _check_on_off(check: StudyCheck, families, config) -> None:
                              "needs c_off <= c_on in every design: c_off's range must end at or below c_on's start")
 
 
-def _check_preview(check: StudyCheck, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
+def _check_preview(check: KeyCheck, vehicle: str, roads, ranges: dict[str, Range], config) -> None:
     """What the preview LQR's exact evaluation (``sim.design.preview``, the quarter bus's 1 kHz loop; the bus's,
     ``sim.design.bus_sampled``) and its sensor (``sim.suite.preview``) cannot take: a bus's rear wheels reading the
     front wheels' scans, the white-velocity road (the estimator reads c2 W'(t_k)), a
@@ -288,7 +288,7 @@ def _check_preview(check: StudyCheck, vehicle: str, roads, ranges: dict[str, Ran
                                                               f"{road.speed_m_s:g} m/s) and at most {MAX_SAMPLES} samples")
 
 
-def _check_bus(check: StudyCheck, vehicle: str, roads, families, config) -> None:
+def _check_bus(check: KeyCheck, vehicle: str, roads, families, config) -> None:
     """What the bus's exact evaluation (``sim.design.bus``) cannot take: a road without band limits (its
     integral is done on a frequency grid), or passive c1, k1 that a corner's own value would hide."""
     for i, road in enumerate(roads):

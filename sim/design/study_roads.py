@@ -1,5 +1,5 @@
 """The roads of a design study file (``roads:``, docs/design.md; ``sim.design.study``), and the
-one-line checks every section of the file uses (``StudyCheck``).
+one-line checks every section of the file uses (``sim.errors.KeyCheck``).
 
 A road is an ISO 8608 road, ``{road_class, speed_m_s, waviness, band_cycles_m}`` (``sim.design.exact.Road``),
 or a deterministic one, ``{road: bump, duration_s: 5.0}`` (``sim.design.transient.TransientRoad``).
@@ -7,44 +7,16 @@ or a deterministic one, ``{road: bump, duration_s: 5.0}`` (``sim.design.transien
 
 from __future__ import annotations
 
-import math
-
 from sim.design import exact as ex
 from sim.design import transient as tr
-from sim.errors import ConfigError, number_hint
+from sim.errors import ConfigError, KeyCheck
 from sim.roads.iso8608 import ISO_BAND_CYCLES_M, ROAD_CLASSES
 
 ROAD_KEYS = ("road_class", "speed_m_s", "waviness", "band_cycles_m")
 TRANSIENT_ROAD_KEYS = ("road", "duration_s")
 
 
-class StudyCheck:
-    """The one-line errors of a study file (``ConfigError``: the file, the key, the value, what is allowed)."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value, allowed: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {key}: {value!r} {allowed}{number_hint(value)}")
-
-    def number(self, key: str, value, positive: bool = False, integer: bool = False) -> float:
-        kind = int if integer else (int, float)
-        if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value):
-            raise self.fail(key, value, "must be " + ("an integer" if integer else "a finite number"))
-        if positive and not value > 0:
-            raise self.fail(key, value, "must be > 0")
-        return value
-
-    def mapping(self, key: str, value, allowed) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(key, value, "must be a mapping")
-        for name in value:
-            if name not in allowed:
-                raise ConfigError(f"{self.source}: {key}.{name}: unknown key; allowed: {', '.join(allowed)}")
-        return value
-
-
-def study_roads(check: StudyCheck, value, config) -> tuple[tuple[ex.Road, ...], tuple[tr.TransientRoad, ...]]:
+def study_roads(check: KeyCheck, value, config) -> tuple[tuple[ex.Road, ...], tuple[tr.TransientRoad, ...]]:
     """(the ISO roads, the deterministic roads) of ``roads``, in the file's order within each."""
     if not isinstance(value, list) or not value:
         raise check.fail("roads", value, "must be a non-empty list of {road_class, speed_m_s, ...} or {road: bump}")
@@ -76,7 +48,7 @@ def study_roads(check: StudyCheck, value, config) -> tuple[tuple[ex.Road, ...], 
     return tuple(roads), tuple(transient)
 
 
-def _transient_road(check: StudyCheck, key: str, road: dict, config) -> tr.TransientRoad:
+def _transient_road(check: KeyCheck, key: str, road: dict, config) -> tr.TransientRoad:
     road = check.mapping(key, road, TRANSIENT_ROAD_KEYS)
     if road["road"] not in tr.ROADS:
         raise check.fail(f"{key}.road", road["road"], f"is not a deterministic road; allowed: {', '.join(tr.ROADS)} "
