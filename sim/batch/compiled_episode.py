@@ -20,8 +20,8 @@ then the lean loop's own:
 
 The same IEEE operations in the same order, so the trace and metrics are the lean loop's bit for
 bit, but for the linear state-space laws (lqr, preview_lqr, hinf, h2, full_lqr, the modal and
-roll skyhooks), whose matrix products round otherwise (``sim.batch.linear_law``: within 1e-12
-relative). A non-finite force, a MuJoCo warning or a clock that did not run as the road table
+roll skyhooks), whose matrix products round otherwise (``sim.batch.linear_law``; measured within 4e-13
+relative, the bus seats' MSDV within 3.3e-10, and figures that are zero but for rounding not at all: docs/batch.md). A non-finite force, a MuJoCo warning or a clock that did not run as the road table
 assumed stops the compiled call (``run`` returns the reason), and the caller runs the episode
 again in the Python loop, whose result (its failure and message) is the one of record. Tests:
 tests/test_compiled_episode.py.
