@@ -117,7 +117,7 @@ MUTATIONS = [
       [("models/quarter_bus.py", 'model.body(prefix + "wheel").mass[0] = plant.m2',
         'model.body(prefix + "wheel").mass[0] = plant.m1')],
       ["tests/test_batch_physics.py", "-k", "plants_written or each_copy"]),
-    M("env_plant_damping", "envs", "the plant writer the Gymnasium env uses (models.quarter_bus.write_plant) puts c1 on the tyre",
+    M("env_plant_damping", "envs", "the env's plant writer (models.quarter_bus.write_plant) puts c1 on the tyre",
       [("models/quarter_bus.py", "(TYRE_TENDON, plant.k2, plant.c2, tyre_preload)",
         "(TYRE_TENDON, plant.k2, plant.c1, tyre_preload)")],
       ["tests/test_envs.py", "-k", "not check_env"]),
