@@ -24,7 +24,7 @@ def test_batched_seeds_are_the_lean_loop_s_results_bit_for_bit(vehicle, controll
     configs = _configs(vehicle, *changes)
     assert batches_bit_for_bit(configs, controller)
     batched = run_bus_seeds(configs, controller, "iso", [0, 1, 2])
-    alone = [run_fast_bus_episode(config, controller, "iso", seed) for seed, config in enumerate(configs)]
+    alone = [run_fast_bus_episode(config, controller, "iso", seed, compiled=False) for seed, config in enumerate(configs)]
     assert [r.metrics for r in batched] == [r.metrics for r in alone]
     for a, b in zip(batched, alone):
         assert a.trace.columns == b.trace.columns
@@ -58,7 +58,7 @@ def test_copies_on_other_iso_roads_batch_bit_for_bit():
     configs = [_configs("full_bus", *road, seeds=(seed,))[0] for seed, road in enumerate(roads)]
     assert batches_bit_for_bit(configs, "nn")
     batched = run_bus_seeds(configs, "nn", "iso", [0, 1, 2])
-    alone = [run_fast_bus_episode(config, "nn", "iso", seed) for seed, config in enumerate(configs)]
+    alone = [run_fast_bus_episode(config, "nn", "iso", seed, compiled=False) for seed, config in enumerate(configs)]
     assert [r.metrics for r in batched] == [r.metrics for r in alone]
     from sim.design.verify import bus_worst
 
