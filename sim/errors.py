@@ -19,6 +19,10 @@ class DivergenceError(RuntimeError):
     """The simulation left the finite numbers or MuJoCo raised a warning."""
 
 
+class RunsFailedError(RuntimeError):
+    """Episodes a command needs failed (diverged, or the controller raised): one line and exit code 1, not a bug."""
+
+
 def number_hint(value) -> str:
     """Explains a number that YAML read as text: PyYAML (YAML 1.1) reads ``1e3`` and ``2.5e3``
     as strings; only a signed exponent after a decimal point (``2.5e+3``) is a float."""

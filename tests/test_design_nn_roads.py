@@ -61,3 +61,16 @@ def test_the_iso_d_nonlinear_study_and_its_linear_twin_differ_only_by_the_plant(
     # there the linear plant's passive bus breaks both limits it would need: 3 sigma of travel and of tyre load
     passive = _exact("passive", ("D", 20.0))
     assert 3 * passive[1] > 3 * 0.08 and 3 * passive[2] > 1.0
+
+
+def test_a_failed_episode_is_one_line_and_exit_1_not_an_internal_error(monkeypatch, capsys):
+    """A diverged NN run on one road ends the nine-road table with one line naming the road and seed, exit 1,
+    nothing on stdout and no traceback (before, a RuntimeError: the 'internal error' path)."""
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(nn_roads, "_runs", lambda configs, seeds, controller: [
+        SimpleNamespace(ok=k != 1, metrics={}) for k in range(len(configs))])
+    assert budgets.main(["--simulate", "--nine-roads"]) == 1
+    err = capsys.readouterr()
+    assert err.out == "" and "Traceback" not in err.err and "internal error" not in err.err
+    assert len(err.err.strip().splitlines()) == 1 and "nn: episodes failed on" in err.err and "seed" in err.err

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import stats
 
 from sim.design.budgets import GRIDS, OBJECTIVES, ROADS, best_within, feasible_mask
+from sim.errors import RunsFailedError
 
 SPEEDS = tuple(dict.fromkeys(speed for _, speed in ROADS))
 
@@ -70,7 +71,7 @@ def simulated_on_roads(study, controller: str, roads=ROADS, duration_s: float | 
     results = _runs(configs, seeds, controller)
     failed = [f"{roads[k][0]} {roads[k][1]:g} m/s seed {s}" for r, s, k in zip(results, seeds, which) if not r.ok]
     if failed:
-        raise RuntimeError(f"{controller}: episodes failed on {', '.join(failed)}")
+        raise RunsFailedError(f"{controller}: episodes failed on {', '.join(failed)}")
     rows = [r.metrics if study.vehicle == "quarter_bus" else bus_worst(r.metrics, c) for r, c in zip(results, configs)]
     values = np.array([[m[o] for o in OBJECTIVES] for m in rows], dtype=float)
     which, n = np.array(which), int(study.verify["seeds"])
