@@ -96,7 +96,8 @@ def test_a_bus_sweep_gives_what_sim_run_gives_and_designs_on_the_nominal_bus(tmp
             argv += ["--set", "bus.mass_kg=12000", "--set", "bus.cg_x_m=-0.6"]
         assert sim_run.main(argv) == 0
         alone = json.loads((where / "metrics.json").read_text())["metrics"]
-        designed_here = run_fast_bus_episode(run.config, build_bus_controller(run.design, run.controller))
+        designed_here = run_fast_bus_episode(run.config, build_bus_controller(run.design, run.controller),
+                                             compiled=False)  # the Python loop: not the batch's own kernel
         # Bit for bit; the whole-vehicle modal_skyhook and full_lqr run in the compiled batched loop by their
         # matrices (sim.batch.vehicle_law), whose products are summed in another order: to 1e-12 relative.
         rel = 1e-12 if row["scheme"] == "coupled" else 0.0

@@ -63,7 +63,7 @@ def test_each_copy_of_a_batched_nn_run_is_the_single_run(road):
     acc = COLUMNS.index("body_acc")
     forces = []
     for plant, result in zip(plants, results):
-        alone = run_fast_episode(config.replace(plant=plant), "nn", road, 0)
+        alone = run_fast_episode(config.replace(plant=plant), "nn", road, 0, compiled=False)  # the Python loop
         assert result.ok and alone.ok
         a, b = result.trace.to_array(), alone.trace.to_array()
         np.testing.assert_array_equal(np.delete(a, acc, axis=1), np.delete(b, acc, axis=1))

@@ -68,7 +68,7 @@ def test_each_copy_gives_the_single_bus_episode(controller, road):
     results = batched.run_batched_episodes(config, plants, controller, road, seed=0)
     for plant, result in zip(plants, results):
         # sim.run's lean loop: run_episode bit for bit (tests/test_fast_episode.py), at a fraction of its cost
-        alone = run_fast_episode(config.replace(plant=plant), controller, road, 0)
+        alone = run_fast_episode(config.replace(plant=plant), controller, road, 0, compiled=False)
         assert result.ok and alone.ok
         assert _relative_error(result.trace, alone.trace) <= 1e-9
         for name, value in alone.metrics.items():
@@ -84,7 +84,7 @@ def test_a_large_sparse_batch_matches_too():
     plants = _plants(config.plant, 80, seed=3)
     results = batched.run_batched_episodes(config, plants, "pid", "step", seed=0)
     for i in (0, 41, 79):
-        alone = run_fast_episode(config.replace(plant=plants[i]), "pid", "step", 0)  # run_episode's, faster
+        alone = run_fast_episode(config.replace(plant=plants[i]), "pid", "step", 0, compiled=False)  # run_episode's
         assert _relative_error(results[i].trace, alone.trace) <= 1e-9
 
 
