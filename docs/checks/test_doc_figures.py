@@ -141,9 +141,9 @@ _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
 _BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quarter bus's 21 runs of 60 s
 # the NN on the nine roads (issue 22): ~50 s of CPU (quarter: 27 compiled runs of 60 s, ~15 s, and the grids on
-# three speeds), 58-79 s (full bus: 27 copies batched in one compiled call, and its grids)
+# three speeds), 58-79 s (full bus: 27 copies batched in one compiled call, and its grids), 34 s (half bus, the same)
 _NN_ROADS = {v: f"python -m sim.design.budgets{'' if v == 'quarter_bus' else ' --vehicle ' + v} --simulate --nine-roads"
-             for v in ("quarter_bus", "full_bus")}
+             for v in ("quarter_bus", "half_bus", "full_bus")}
 _BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
@@ -600,11 +600,12 @@ TABLES = (
     # the NN on the nine roads, beside the PID's exact values and each family's grid best at its travel (issue 22)
     *(Table("docs/design.md", f"**The NN on the nine roads ({name})**", _NN_ROADS[vehicle], "The NN as shipped (simulated",
             {r: r for r in _BUDGET_ROADS}, {c: c for c in _NN_ROADS_COLUMNS}) for vehicle, name in (
-        ("quarter_bus", "quarter bus"), ("full_bus", "full bus"))),
+        ("quarter_bus", "quarter bus"), ("half_bus", "half bus"), ("full_bus", "full bus"))),
     *(Table("docs/design.md", f"**At the NN's travel ({name})**", _NN_ROADS[vehicle], "at no more than the NN's mean RMS",
             {r: r for r in _BUDGET_ROADS}, {c: c for c in ("nn Wk", "nn travel m", *families, "lowest / nn",
                                                            "tyre limit waived")})
       for vehicle, name, families in (("quarter_bus", "quarter bus", ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")),
+                                      ("half_bus", "half bus", _BUS_BUDGET_FAMILIES),
                                       ("full_bus", "full bus", _BUS_BUDGET_FAMILIES))),
     # the linear plant's twin of the ISO D 20 m/s nonlinear study: its references and equal budgets (issue 22)
     Table("docs/design.md", "**ISO D 20 m/s, linear plant: the references**", _DESIGN_NONLINEAR_D_LINEAR,

@@ -170,7 +170,7 @@ RUN_BY_DOC_FIGURES = {
         "python -m sim.design.bus_lq_table", "python -m sim.design.bus_lq_table --vehicle full_bus",
         "python -m sim.design.budgets", "python -m sim.design.budgets --readme",
         "python -m sim.design.budgets --vehicle full_bus", "python -m sim.design.budgets --vehicle full_bus --simulate", "python -m sim.design.budgets --simulate",
-        "python -m sim.design.budgets --simulate --nine-roads", "python -m sim.design.budgets --vehicle full_bus --simulate --nine-roads",
+        "python -m sim.design.budgets --simulate --nine-roads", "python -m sim.design.budgets --vehicle full_bus --simulate --nine-roads", "python -m sim.design.budgets --vehicle half_bus --simulate --nine-roads",
         "python -m sim.design configs/design/full_power.yaml", "python -m sim.design configs/design/quarter_bump.yaml",
         "python -m sim.design configs/design/quarter_semi_active.yaml",
         "python -m sim.design configs/design/quarter_mpc.yaml",
