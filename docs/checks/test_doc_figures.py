@@ -272,6 +272,8 @@ FIGURES = (
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
     Figure("README.md", "within its travel on 7 of 7 roads with a feasible design", "7 of 7", _NN_ROADS["full_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
+    Figure("README.md", "(`--vehicle half_bus`) the same: 7 of 7", "7 of 7", _NN_ROADS["half_bus"],
+           r"below the NN's interval at its travel on (\d+ of \d+) roads"),
     Figure("README.md", "(C 20 m/s: 0.531 of the NN's Wk)", "0.531", _NN_ROADS["full_bus"],
            r"^\| C 20 m/s \| [\d.]+ \| [\d.]+ \|(?: [^|]+ \|){8} ([\d.]+) \|"),
     Figure("README.md", "`--sampled` gives skyhook 0.0128", "0.0128", _BUDGETS_FULL_SAMPLED_SKYHOOK,
