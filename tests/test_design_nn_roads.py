@@ -74,3 +74,18 @@ def test_a_failed_episode_is_one_line_and_exit_1_not_an_internal_error(monkeypat
     err = capsys.readouterr()
     assert err.out == "" and "Traceback" not in err.err and "internal error" not in err.err
     assert len(err.err.strip().splitlines()) == 1 and "nn: episodes failed on" in err.err and "seed" in err.err
+
+
+@pytest.mark.slow  # ~8 s of CPU: 3 quarter-bus runs of 60 s and the 1 kHz loop's exact value
+def test_a_roads_lowest_design_is_simulated_on_that_road():
+    """verify_lowest runs the design on the road it was chosen on (B 10 m/s here), not the study's C 20: its exact
+    Wk is the B 10 value of the nine-road evaluation (C 20's is 3 times higher), and the runs sit near the 1 kHz
+    sampled loop's value there (3 x 60 s: within 2 %)."""
+    values = {**FAMILIES["lqr"].defaults(STUDY.config), "travel_ref_m": 0.03}
+    rows = nn_roads.verify_lowest(STUDY, {budgets.ROADS.index(B10): ("lqr", values)})
+    assert [(r["road"], r["objective"]) for r in rows] == [(0, o) for o in budgets.OBJECTIVES[:2]]
+    on_roads = nn_roads.exact_on_roads(CONTEXT, "quarter_bus", "lqr", values)
+    assert rows[0]["exact"] == pytest.approx(on_roads[0, 0], rel=1e-9)
+    assert rows[0]["exact"] < 0.5 * on_roads[budgets.ROADS.index(C20), 0]
+    for r in rows:
+        assert abs(r["simulated_mean"] / r["sampled_exact"] - 1) < 0.02, r["objective"]

@@ -9,7 +9,11 @@ weights, learning on line as it runs):
 - each family's best Wk of its grid (the quarter bus's ``budgets.GRIDS``, the bus's ``bus_budgets.BUS_GRIDS``),
   feasible under the nine-road tables' 3-sigma limits, at no more than the NN's mean RMS travel on that road; and
   the lowest of all at no more than the NN's travel and tyre load with the 3-sigma tyre-load limit waived (on D
-  at 20 and 30 m/s no design meets it, the NN neither: the wheel would lift on the nonlinear plant).
+  at 20 and 30 m/s no design meets it, the NN neither: the wheel would lift on the nonlinear plant);
+- that lowest design of each road simulated on that road as ``sim.design`` verifies a front point
+  (``verify.verify_point``: its Wk and travel, exact, the 1 kHz sampled loop's exact value, the runs' mean and
+  interval), and whether the runs keep the verdict (their Wk interval below the NN's, their mean travel within
+  the NN's mean).
 
 The runs take the compiled batched loop (``sim.batch.nn_law``): the bus's 27 copies (9 roads x 3 seeds) in one
 call, which gives the lean loop's results bit for bit (``sim.suite.seeded_runs``); the quarter bus's runs one
@@ -103,16 +107,30 @@ def grids_of(vehicle: str, families=None) -> dict:
     return {name: grids[name] for name in (families or grids)}
 
 
-def grid_on_roads(context, vehicle: str, family: str, grid: dict) -> np.ndarray:
-    """(designs, nine roads, objectives) exact RMS of ``family``'s stable grid designs."""
+def grid_on_roads(context, vehicle: str, family: str, grid: dict) -> tuple[list[dict], np.ndarray]:
+    """(values, rms (designs, nine roads, objectives)) of ``family``'s stable grid designs, exact."""
     import itertools
 
     from sim.design.families import FAMILIES
 
     base = FAMILIES[family].defaults(context.config)
-    out = [exact_on_roads(context, vehicle, family, {**base, **dict(zip(grid, point))})
-           for point in itertools.product(*grid.values())]
-    return np.array([r for r in out if r is not None]).reshape(-1, len(ROADS), len(OBJECTIVES))
+    designs = [{**base, **dict(zip(grid, point))} for point in itertools.product(*grid.values())]
+    out = [(values, exact_on_roads(context, vehicle, family, values)) for values in designs]
+    kept = [(values, rms) for values, rms in out if rms is not None]
+    return [v for v, _ in kept], np.array([r for _, r in kept]).reshape(-1, len(ROADS), len(OBJECTIVES))
+
+
+def verify_lowest(study, lowest: dict[int, tuple[str, dict]]) -> list[dict]:
+    """``verify.verify_point``'s Wk and travel rows of each road's lowest design at the NN's travel ({road index:
+    (family, values)}), simulated on that road with the study's seeds, each row with its ``road`` index."""
+    from sim.design.verify import verify_point
+
+    rows = []
+    for k, (family, values) in sorted(lowest.items()):
+        road = dataclasses.replace(study.roads[0], road_class=ROADS[k][0], speed_m_s=ROADS[k][1])
+        on_road = dataclasses.replace(study, roads=(road, *study.roads[1:]))
+        rows += [{**r, "road": k} for r in verify_point(on_road, family, values, OBJECTIVES[:2])]
+    return rows
 
 
 def _number(value: float, digits: str = ".4g") -> str:
@@ -143,15 +161,17 @@ def report(vehicle: str, families=None) -> str:
         lines.append(f"| {_label(k)} | " + " | ".join(f"{_number(m)} +- {_number(h, '.2g')}" for m, h in zip(nn_mean[k], nn_half[k]))
                      + " | " + " | ".join(_number(v) for v in pid[k]) + " |")
     grids = grids_of(vehicle, families)
-    best, waived = {}, [[] for _ in ROADS]
+    best, waived, chosen = {}, [[] for _ in ROADS], {}
     for name, grid in grids.items():
-        rms = grid_on_roads(context, vehicle, name, grid)
+        values, rms = grid_on_roads(context, vehicle, name, grid)
         ok = feasible_mask(rms, study.config)
         no_tyre = feasible_mask(np.where(np.arange(len(OBJECTIVES)) == 2, 0.0, rms), study.config)
         best[name] = []
         for k in range(len(ROADS)):
             b = best_within(rms[:, k], ok[:, k], ((1, nn_mean[k, 1]),))
             best[name].append(None if b is None else float(rms[b, k, 0]))
+            if b is not None and (k not in chosen or rms[b, k, 0] < chosen[k][2]):
+                chosen[k] = (name, values[b], float(rms[b, k, 0]))  # the lowest of all families so far
             b = best_within(rms[:, k], no_tyre[:, k], ((1, nn_mean[k, 1]), (2, nn_mean[k, 2])))
             if b is not None:
                 waived[k].append((float(rms[b, k, 0]), name))
@@ -176,4 +196,31 @@ def report(vehicle: str, families=None) -> str:
     lines += ["", f"A grid design below the NN's interval at its travel on {len(below)} of "
                   f"{len(ROADS) - len(empty)} roads with a feasible design; none feasible on "
                   f"{', '.join(empty) or 'none'}"]
-    return "\n".join(lines)
+    return "\n".join(lines + _verified_lines(study, {k: v[:2] for k, v in chosen.items()}, nn_mean, nn_half))
+
+
+def _verified_lines(study, lowest: dict, nn_mean: np.ndarray, nn_half: np.ndarray) -> list[str]:
+    """The lowest design of each road simulated (``verify_lowest``), and whether the runs keep the verdict: their Wk
+    interval below the NN's, their mean travel within the NN's mean."""
+    rows = verify_lowest(study, lowest)
+    seeds, duration = int(study.verify["seeds"]), float(study.verify["duration_s"])
+    lines = ["", f"Each road's lowest design at the NN's travel simulated ({seeds} x {duration:g} s on that road; the "
+                 f"verdict: its simulated Wk interval below the NN's, its simulated mean travel within the NN's mean)",
+             "", "| road | family | objective | exact | sampled exact | simulated | 95 % CI +- | sim / sampled - 1 | "
+                 "inside | against the nn |", "|---|---|---|---|---|---|---|---|---|---|"]
+    kept = dict.fromkeys(lowest, True)
+    for r in rows:
+        k, wk = r["road"], r["objective"] == OBJECTIVES[0]
+        if wk:
+            holds = r["simulated_mean"] + r["ci95_half"] < nn_mean[k, 0] - nn_half[k, 0]
+            verdict = f"Wk below its interval: {'yes' if holds else 'no'}"
+        else:
+            holds = r["simulated_mean"] <= nn_mean[k, 1]
+            verdict = f"travel within its mean: {'yes' if holds else 'no'} ({r['simulated_mean'] / nn_mean[k, 1] - 1:+.2%})"
+        kept[k] &= holds
+        lines.append(f"| {_label(k)} | {r['family']} | `{r['objective']}` | {_number(r['exact'])} | "
+                     f"{_number(r['sampled_exact'])} | {_number(r['simulated_mean'])} | {_number(r['ci95_half'], '.2g')} | "
+                     f"{r['sim_over_sampled']:+.2%} | {'yes' if r['inside'] else 'no'} | {verdict} |")
+    inside = sum(r["inside"] for r in rows)
+    return lines + ["", f"Simulated, the lowest design keeps the verdict on {sum(kept.values())} of {len(kept)} roads; "
+                        f"{inside} of {len(rows)} simulated values hold the sampled exact value in their 95 % interval"]
