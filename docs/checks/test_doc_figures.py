@@ -144,6 +144,11 @@ _BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quar
 # three speeds), 58-79 s (full bus: 27 copies batched in one compiled call, and its grids), 34 s (half bus, the same)
 _NN_ROADS = {v: f"python -m sim.design.budgets{'' if v == 'quarter_bus' else ' --vehicle ' + v} --simulate --nine-roads"
              for v in ("quarter_bus", "half_bus", "full_bus")}
+# the rows of each road's lowest design simulated (road / family / objective): the LQR's but the half bus's D 10 full_lqr
+_NN_LOWEST_ROWS = {v: tuple(f"{road} / {'full_lqr' if (v, road) == ('half_bus', 'D 10 m/s') else 'lqr'} / `{o}`"
+                            for road in ("B 10 m/s", "B 20 m/s", "B 30 m/s", "C 10 m/s", "C 20 m/s", "C 30 m/s", "D 10 m/s")
+                            for o in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m"))
+                   for v in ("quarter_bus", "half_bus", "full_bus")}
 _BUS_BUDGET_FAMILIES = ("passive", "skyhook", "hybrid", "pd", "pid", "lqr", "full_lqr", "modal_skyhook")
 _BUDGET_ROADS = tuple(f"{c} {v} m/s" for c in "BCD" for v in (10, 20, 30))
 _DESIGN_FAMILIES = ("passive", "skyhook", "groundhook", "hybrid", "pd", "pid", "lqr")
@@ -272,6 +277,18 @@ FIGURES = (
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
     Figure("README.md", "within its travel on 7 of 7 roads with a feasible design", "7 of 7", _NN_ROADS["full_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
+    Figure("docs/design.md", "quarter bus: 6 of 7;", "6 of 7", _NN_ROADS["quarter_bus"],
+           r"keeps the verdict on (\d+ of \d+) roads"),
+    Figure("docs/design.md", "(quarter bus: 14 of 14;", "14 of 14",
+           _NN_ROADS["quarter_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
+    Figure("docs/design.md", "half bus: 7 of 7;", "7 of 7", _NN_ROADS["half_bus"],
+           r"keeps the verdict on (\d+ of \d+) roads"),
+    Figure("docs/design.md", "half bus: 14 of 14;", "14 of 14",
+           _NN_ROADS["half_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
+    Figure("docs/design.md", "full bus: 7 of 7)", "7 of 7", _NN_ROADS["full_bus"],
+           r"keeps the verdict on (\d+ of \d+) roads"),
+    Figure("docs/design.md", "full bus: 14 of 14)", "14 of 14",
+           _NN_ROADS["full_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
     Figure("README.md", "(`--vehicle half_bus`) the same: 7 of 7", "7 of 7", _NN_ROADS["half_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
     Figure("README.md", "(C 20 m/s: 0.531 of the NN's Wk)", "0.531", _NN_ROADS["full_bus"],
@@ -609,6 +626,12 @@ TABLES = (
       for vehicle, name, families in (("quarter_bus", "quarter bus", ("passive", "skyhook", "hybrid", "pd", "pid", "lqr")),
                                       ("half_bus", "half bus", _BUS_BUDGET_FAMILIES),
                                       ("full_bus", "full bus", _BUS_BUDGET_FAMILIES))),
+    # each road's lowest design at the NN's travel, simulated on that road (issue 22)
+    *(Table("docs/design.md", f"**Simulated on its road ({name})**", _NN_ROADS[vehicle], "Each road's lowest design at",
+            {r: r for r in _NN_LOWEST_ROWS[vehicle]},
+            {c: c for c in ("exact", "sampled exact", "simulated", "95 % CI +-", "inside", "against the nn")},
+            key_columns=3)
+      for vehicle, name in (("quarter_bus", "quarter bus"), ("half_bus", "half bus"), ("full_bus", "full bus"))),
     # the linear plant's twin of the ISO D 20 m/s nonlinear study: its references and equal budgets (issue 22)
     Table("docs/design.md", "**ISO D 20 m/s, linear plant: the references**", _DESIGN_NONLINEAR_D_LINEAR,
           "Reference points (the config's own gains", {r: r for r in ("passive bus (Table 1)", "skyhook, the config's gains",
