@@ -164,9 +164,9 @@ def _study(args, study, client) -> int:
     counts = {f: r["counts"] for f, r in results.items()}
     feasible_rows = {f: r["feasible"] for f, r in results.items()}
     context = context_for(study)
-    bus = study.vehicle != "quarter_bus"
-    # The LQ limit: the quarter bus's, on stationary objectives alone (docs/design.md)
-    lq_front = [] if bus or study.transient_roads or study.nonlinear else lq.lq_front(context, study)
+    # The LQ front, on stationary objectives alone: the quarter bus's swept lqr, the bus's swept full_lqr (a
+    # reference curve there, not a bound: docs/design.md)
+    lq_front = [] if study.transient_roads or study.nonlinear else lq.lq_front(context, study)
     references = []
     for family in ["passive", *[f for f in study.families if f != "passive"]]:
         values = FAMILIES[family].defaults(study.config)
@@ -187,7 +187,8 @@ def _study(args, study, client) -> int:
         [files.point(f, r["parameters"], r["objectives"], r["constraints"], "front") for f, rows in fronts.items()
          for r in rows]))
     written += files.write_table(folder, "lq_front", files.table(
-        [files.point("lqr", r["parameters"], r["objectives"], r["constraints"], "lq_front") for r in lq_front]))
+        [files.point(lq.front_family(study.vehicle), r["parameters"], r["objectives"], r["constraints"], "lq_front")
+         for r in lq_front]))
     written += files.write_table(folder, "references", files.table(
         [files.point(r["family"], r["parameters"], r["objectives"], r["constraints"], r["label"])
          for r in references]))

@@ -142,7 +142,8 @@ def write_figures(folder, study, fronts: dict, lq: list[dict], references: list[
                 axes.plot(line[0], line[1], "o-", ms=3, lw=1, color=colours[family], label=f"{family} front")
         if lq:
             line = _plane_front(lq, x, y)
-            axes.plot(line[0], line[1], "k--", lw=1.2, label="LQ front (swept full-state LQR)")
+            axes.plot(line[0], line[1], "k--", lw=1.2, label="LQ front (swept full-state LQR)" if study.vehicle ==
+                      "quarter_bus" else "swept full_lqr (a reference, not a bound)")
         for ref in references:
             if x not in ref["objectives"] or y not in ref["objectives"] or \
                     max(ref["objectives"][x], ref["objectives"][y]) >= 1e9:  # the NN: no transient; not settled

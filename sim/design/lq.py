@@ -10,6 +10,12 @@ sweeps the references (acc_ref fixed at 1 m/s^2, the rest on log grids) and eval
 on a study's roads and objectives, the front drawn in every figure. On a band-limited ISO road or
 for Wk-weighted acceleration and the tyre load ratio the swept LQR is a reference curve, not a
 proven bound (the bound would need the Wk and road-shaping filters' states in the design model).
+
+On the half and full bus the swept law is the whole-vehicle ``full_lqr`` (``front_family``) over the same
+references, each design scored by the bus's exact evaluation (``sim.design.bus``) on the study's road: a
+reference curve, never a bound, even on the white-velocity road, since the rear wheels meet the front wheels'
+road wheelbase / v later and a causal law can use that (the bus's LQ limit with the front wheels' road in a
+delay line is ``sim.design.bus_lq``, on the held white road and in the quadratic cost only).
 """
 
 from __future__ import annotations
@@ -52,22 +58,29 @@ def lq_optimum(context: Context, weights, road: ex.Road) -> float:
     return quadratic_cost(mean_squares(context, "lqr", values, road), weights)
 
 
-def lq_designs(context: Context):
-    """The swept LQR references (acc_ref 1 m/s^2), every one a design of the ``lqr`` family."""
-    base = FAMILIES["lqr"].defaults(context.config)
+def front_family(vehicle: str) -> str:
+    """The family the LQ front sweeps: the quarter bus's ``lqr``, the half and full bus's ``full_lqr``."""
+    return "lqr" if vehicle == "quarter_bus" else "full_lqr"
+
+
+def lq_designs(context: Context, family: str = "lqr"):
+    """The swept LQR references (acc_ref 1 m/s^2), every one a design of ``family`` (``lqr`` or ``full_lqr``:
+    the same four references)."""
+    base = FAMILIES[family].defaults(context.config)
     for travel, tyre, force in itertools.product(TRAVEL_REFS_M, TYRE_REFS_M, FORCE_REFS_N):
         yield {**base, "acc_ref_m_s2": 1.0, "travel_ref_m": float(travel), "tyre_ref_m": float(tyre),
                "force_ref_n": float(force)}
 
 
 def lq_front(context: Context, study) -> list[dict]:
-    """[{"parameters", "objectives"}] of the swept LQR on ``study``'s roads, its non-dominated stable designs
-    in the study's objectives (constraints not applied: the limit is drawn whole)."""
+    """[{"parameters", "objectives"}] of the swept LQR (``front_family``) on ``study``'s roads, its non-dominated
+    stable designs in the study's objectives (constraints not applied: the limit is drawn whole)."""
     from sim.design.search import pareto_mask, score
 
+    family = front_family(study.vehicle)
     rows = []
-    for values in lq_designs(context):
-        result = score(context, study, "lqr", values)
+    for values in lq_designs(context, family):
+        result = score(context, study, family, values)
         if result["stable"]:
             rows.append({"parameters": values, "objectives": result["objectives"],
                          "constraints": result["constraints"]})
