@@ -126,8 +126,12 @@ def test_a_bus_front_points_config_reproduces_its_objectives(tmp_path):
             assert again[objective] == pytest.approx(rows.iloc[-1][objective], rel=1e-12), (family, objective)
 
 
-def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys):
+def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys, monkeypatch):
     """--vehicle changes the study: its trials in study/*.journal are not the other vehicle's (refused without --force)."""
+    from sim.design import lq
+
+    for name in ("TRAVEL_REFS_M", "TYRE_REFS_M", "FORCE_REFS_N"):  # the bus's LQ line, 2 designs (its own test's)
+        monkeypatch.setattr(lq, name, getattr(lq, name)[:2 if name == "TRAVEL_REFS_M" else 1])
     study = tmp_path / "study.yaml"
     study.write_text(textwrap.dedent(_STUDY).replace("  full_lqr: {travel_ref_m: [0.005, 0.5]}\n", ""))
     out = tmp_path / "out"

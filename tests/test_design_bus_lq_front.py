@@ -117,7 +117,7 @@ def test_the_bus_study_writes_and_draws_its_lq_front(tmp_path, monkeypatch, caps
     assert (out / "figures" / "wk_rms_body_acc_m_s2__rms_suspension_travel_m.png").stat().st_size > 0
 
 
-@pytest.mark.slow  # ~5 s loaded: the whole sweep, 480 full-bus designs, each evaluated twice
+@pytest.mark.slow  # ~10 s of CPU loaded: the whole sweep, 480 full-bus designs, each evaluated twice
 def test_the_whole_sweep_on_the_full_bus():
     study = _study("full_bus")
     front = lq.lq_front(BusContext.of(study.config, "full_bus"), study)
