@@ -69,7 +69,8 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
     elif bus:
         lq_line = (f"LQ front: {lq_count} non-dominated of the swept whole-vehicle LQR (full_lqr) designs "
                    "(sim.design.lq): a reference curve, not a bound (the rear wheels meet the front wheels' road "
-                   "later; the bus's LQ limit is sim.design.bus_lq's); objectives: the worst seat's, the worst corner's.")
+                   "later; the bus's LQ limit is sim.design.bus_lq's); objectives: the worst seat's, the worst "
+                   "corner's.")
     else:
         lq_line = f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq)."
     lines += ["", lq_line, ""]
