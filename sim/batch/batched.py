@@ -76,14 +76,20 @@ class BatchedEpisodes:
 
             self.copies = BodyCopies(self.configs, design, controller, self.roads, self.seeds, vehicle)
         self.fell_back = False
+        self.learnt_networks = None  # nn_coupled's network of each copy after a batched run (every vehicle)
 
     def _run_copies(self, compiled: bool) -> tuple[list, str, float]:
         if self.copies is not None:
-            return self.copies.run(compiled)
+            ran = self.copies.run(compiled)
+            self.learnt_networks = self.copies.learnt_networks
+            return ran
         from sim.batch.heave_copies import run_heave_copies
 
-        return run_heave_copies(self.design, [config.plant for config in self.configs], self.controller,
-                                self.roads[0], self.seeds[0], compiled)
+        networks = []
+        ran = run_heave_copies(self.design, [config.plant for config in self.configs], self.controller,
+                               self.roads[0], self.seeds[0], compiled, networks)
+        self.learnt_networks = networks or None
+        return ran
 
     def run_batched(self, compiled: bool = True) -> list:
         """Every copy's result of record: the batched model's, a copy it cannot give run alone

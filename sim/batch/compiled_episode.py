@@ -23,8 +23,11 @@ bit, but for the linear state-space laws (lqr, preview_lqr, hinf, h2, full_lqr, 
 roll skyhooks), whose matrix products round otherwise (``sim.batch.linear_law``; measured within 4e-13
 relative, the bus seats' MSDV within 3.3e-10, and figures that are zero but for rounding not at all: docs/batch.md). A non-finite force, a MuJoCo warning or a clock that did not run as the road table
 assumed stops the compiled call (``run`` returns the reason), and the caller runs the episode
-again in the Python loop, whose result (its failure and message) is the one of record. Tests:
-tests/test_compiled_episode.py.
+again in the Python loop, whose result (its failure and message) is the one of record (its times
+both tries'). The nn's and nn_coupled's networks are handed back to the controller as the Python
+loop leaves them. Not recording, the trace sources are one row, overwritten each step. A model
+with nq != nv keeps the Python loop (the trace rows and the plates read qvel at qpos's addresses).
+Tests: tests/test_compiled_episode.py, tests/test_compiled_episode_nn_coupled.py.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import compiled_loop, nn_law
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law, law_and_reason,
-                                     memory_for)
+from sim.batch import compiled_loop, nn_coupled_law, nn_law
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,
+                                     law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, plant_reason
 from sim.batch.loop_kernels import clip
@@ -52,6 +55,7 @@ _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 # The laws run here; any other keeps the Python loop. The nn's networks are handed back (training carries them
 # on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
 _RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN)
+_RUNS += (NN_COUPLED,)  # nn_coupled's network, handed back as the nn's (its kernel and components)
 
 
 @dataclass
@@ -94,8 +98,15 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         return None, reason
     if found[0] not in _RUNS:  # a law whose state this module does not hand back (a network it does not know)
         return None, f"{name}: {reason}, which the compiled episode does not run"
-    if (found[0] == VEHICLE) != (not loop.layout.direct and target is controller):  # a bus's whole-vehicle law
+    # A VEHICLE law is the half or full bus's own controller's, any other a station's (a Decoupled bus's corner
+    # controller, or the quarter bus's); nn_coupled's is the controller's own on every vehicle (the quarter
+    # bus's behind controllers.one_station).
+    bus_own = target is controller and not loop.layout.direct
+    if not (target is controller if found[0] == NN_COUPLED else (found[0] == VEHICLE) == bus_own):
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
+    if loop.model.nq != loop.model.nv:  # the trace rows, the plates and the gathers read qvel at qpos's addresses
+        return None, f"nq {loop.model.nq} != nv {loop.model.nv} (a ball or free joint): the compiled loops read " \
+                     "qvel at qpos's addresses"
     if compiled_loop.mujoco_functions() is None:
         return None, "MuJoCo's C functions not found in the bindings' library"
     return Plan(found, target, getattr(target, "force_limit_n", None)), reason
@@ -103,24 +114,28 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
 
 def run(loop, the_plan: Plan, steps: int, record: bool) -> str | None:
     """Runs the episode of ``loop`` (reset, not stepped) as ``the_plan`` says, filling its trace sources
-    (``EpisodeLoop.adopt_sources``) and handing the nn's networks back to it; returns None, or why the
-    compiled call stopped (the caller then runs the episode again in the Python loop)."""
+    (``EpisodeLoop.adopt_sources``; with ``record`` False one row, not adopted) and handing the nn's and
+    nn_coupled's networks back to the controller; returns None, or why the compiled call stopped (the
+    caller then runs the episode again in the Python loop)."""
     memory = memory_for(the_plan.law, 1, len(loop.corners))
     try:
         if loop.layout.direct:
             status, rows, sources = _run_quarter(loop, the_plan, memory, steps, record)
         else:
-            status, rows, sources = _run_bus(loop, the_plan, memory, steps)
+            status, rows, sources = _run_bus(loop, the_plan, memory, steps, record)
     except Fallback as stop:
         return str(stop)
     if status != DONE:
         return _STOPS[status] + ("" if rows is None else f" at control step {rows}")
-    loop.adopt_sources(sources, rows)
+    if record:
+        loop.adopt_sources(sources, rows)
     if the_plan.law[0] == NN:
         if loop.layout.direct:
             nn_law.hand_back_one(the_plan.target, the_plan.law[1], memory)
         else:  # the corners' networks, as the vectorised controller's batch (sim.batch.body_copies)
             nn_law.hand_back(the_plan.target, the_plan.law[1], memory)
+    elif the_plan.law[0] == NN_COUPLED:  # the one copy's network: the controller's kernel and components
+        nn_coupled_law.hand_back(the_plan.target, the_plan.law[1], memory)
     return None
 
 
@@ -135,7 +150,7 @@ def _run_quarter(loop, the_plan: Plan, memory, steps: int, record: bool):
     road_dof, wheel_dof, actuator, *tyre = layout._plates[0]  # noqa: SLF001 - the layout's one plate
     deflection, rate, body_acc, wheel_acc = layout._sensors  # noqa: SLF001 - what its reader reads
     reads = np.array([deflection, rate, body_acc, loop.body_dof, wheel_acc, loop.wheel_dof], dtype=np.int64)
-    sources = np.empty((max(steps, 1), layout.trace_source_width))
+    sources = np.empty((max(steps, 1) if record else 1, layout.trace_source_width))  # not recording: one row
     sources[:, -2:] = (0.0, 1.0)
     code, gains = the_plan.law
     status, rows = _quarter_episode(
@@ -186,7 +201,7 @@ def _quarter_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_li
             call_model_data(mj[_FORWARD], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:
             return WARNING, step
-        row = sources[step]
+        row = sources[min(step, sources.shape[0] - 1)]  # one row when not recording: the last step's
         row[:nq] = qpos
         row[nq:2 * nq] = qvel
         row[2 * nq:2 * nq + ns] = sensordata
@@ -235,14 +250,14 @@ class _OneBus:
     road_of_copy: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
 
 
-def _run_bus(loop, the_plan: Plan, memory, steps: int):
+def _run_bus(loop, the_plan: Plan, memory, steps: int, record: bool):
     model, layout = loop.model, loop.layout
     plates = np.array(layout._plates)  # noqa: SLF001 - each corner's (road dof, wheel dof, drive, tyre constants)
     a, b, x, c, y = layout._obs_gather  # noqa: SLF001 - the observations' gather (corners, then the body)
     bus = _OneBus(model, loop.data, steps, loop.n_sub_steps, loop.force_limit, [layout], [loop.road],
                   (*(plates[:, k].astype(np.int64) for k in range(3)), *(plates[:, k] for k in range(3, 7))),
                   (a, b, x[None, :], c, y[None, :]), model.nq, model.nsensordata)
-    sources = np.empty((max(steps, 1), 1, layout.trace_source_width))
+    sources = np.empty((max(steps, 1) if record else 1, 1, layout.trace_source_width))  # not recording: one row
     sources[:, :, -2:] = (0.0, 1.0)
     force_actuator = np.arange(model.nu)[layout.force_actuator].astype(np.int64)
     status = compiled_loop.run_body(bus, the_plan.law, the_plan.controller_limit, compiled_loop.mujoco_functions(),

@@ -274,14 +274,15 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
             forces[f] = value
             ctrl[force_actuator[f]] = value
         call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)  # sensors skipped
+        r = min(step, sources.shape[0] - 1)  # fewer rows than steps (one episode not recorded): the last step's
         for i in range(n):
             for col in range(q):
-                sources[step, i, col] = qpos[i * q + col]
-                sources[step, i, q + col] = qvel[i * q + col]
-                sources[step, i, 2 * q + col] = qacc[i * q + col]
+                sources[r, i, col] = qpos[i * q + col]
+                sources[r, i, q + col] = qvel[i * q + col]
+                sources[r, i, 2 * q + col] = qacc[i * q + col]
             for corner in range(corners):
-                sources[step, i, 3 * q + corner] = forces[i * corners + corner]
-            sources[step, i, 3 * q + corners] = times[j]
+                sources[r, i, 3 * q + corner] = forces[i * corners + corner]
+            sources[r, i, 3 * q + corners] = times[j]
         call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
         call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
         call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
@@ -306,7 +307,8 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
              sources: np.ndarray, warnings_before: int, memory: np.ndarray | None = None) -> int:
     """Runs the loop of ``episodes`` (a ``sim.batch.body_copies.BodyCopies`` reset and forwarded,
     its plates and gather set) with ``controller_law`` (``law_of``), filling ``sources`` (steps, copies,
-    ``trace_source_width``: the last two columns 0 and 1 already); returns DONE, NON_FINITE_FORCE or WARNING.
+    ``trace_source_width``: the last two columns 0 and 1 already; fewer rows than steps: the last row takes
+    every later step's, as one episode that does not record asks); returns DONE, NON_FINITE_FORCE or WARNING.
     ``memory``: as ``run_heave``'s.
 
     Raises:

@@ -213,7 +213,7 @@ class _Columns:
 
 
 def run_heave_copies(config: Config, plants: Sequence, controller: str, road: str, seed: int,
-                     compiled: bool = True) -> tuple[list, str, float]:
+                     compiled: bool = True, networks: list | None = None) -> tuple[list, str, float]:
     """Runs ``controller`` on ``road`` once per plant, all in one model; see the module text.
 
     Args:
@@ -224,6 +224,8 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
         road, seed: the task and episode seed, as ``run_episode``.
         compiled: run the loop compiled whole when the controller's law is one of
             ``sim.batch.compiled_loop``'s (the same results, bit for bit); False: the Python loop.
+        networks: a list that receives nn_coupled's learnt network of each copy, in order (a
+            ``CoupledRTRLKernel`` each, as ``BodyCopies.learnt_networks``); None: they are not kept.
 
     Returns:
         (one result per plant, in order, with the trace and metrics ``run_episode`` gives, to
@@ -266,7 +268,9 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
         if law[0] == compiled_loop.NN:  # the networks as the Python loop leaves them in the controller
             nn_law.hand_back(ctrl, law[1], memory)
         elif law[0] == compiled_loop.NN_COUPLED:  # nn_coupled's one station: a network per copy, learnt
-            nn_coupled_law.hand_back(ctrl, law[1], memory)
+            learnt = nn_coupled_law.hand_back(ctrl, law[1], memory)
+            if networks is not None:
+                networks.extend(learnt)
     else:
         rows = _python_loop(batch, ctrl, *loop_arguments)
     t_column, w_column, w_rate_column = t_column[:rows], w_column[:rows], w_rate_column[:rows]

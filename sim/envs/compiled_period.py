@@ -33,6 +33,14 @@ def mujoco_functions() -> np.ndarray | None:
     return functions(FUNCTIONS)
 
 
+def check_dofs(model) -> None:
+    """Raises ValueError unless ``model`` (one copy) has as many position as velocity coordinates: the period,
+    the frames and the Python period read qvel and qacc at qpos's addresses (a ball or free joint breaks that)."""
+    if model.nq != model.nv:
+        raise ValueError(f"the vector env's vehicle has nq {model.nq} != nv {model.nv} (a ball or free joint): "
+                         "its copies are read at one address for qpos, qvel and qacc")
+
+
 def copy_addresses(offsets: np.ndarray, n: int, block: int) -> np.ndarray:
     """Flat addresses (copies x stations, copy-major) of a single vehicle's ``offsets`` in each of ``n``
     equal blocks of ``block`` entries (qpos, qvel, ctrl of ``sim.batch.copies``' models)."""

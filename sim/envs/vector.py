@@ -114,6 +114,7 @@ class BatchedVehicleEnv(CopiesEnv):
         self._init_copies(n, setup, autoreset_mode)
         self.model = model = _batched_model(setup, n)
         one = single.physics.model.ptr
+        compiled_period.check_dofs(one)
         for i in range(n):
             check_blocks(model, one, i)
         model.opt.disableflags = int(model.opt.disableflags) | _SENSOR_BIT  # on only for the observation's forward

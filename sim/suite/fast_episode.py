@@ -254,8 +254,13 @@ def _run(config: Config, vehicle: str, name: str, controller, call, road: str, s
     if plan is not None:
         stopped = compiled_episode.run(loop, plan, steps, record)
         if stopped is not None:  # the Python loop's result is the one of record (its failure, its message)
-            return _run(config, vehicle, name, controller, call, road, seed, record, road_profile, False,
-                        f"the compiled loop stopped: {stopped}")
+            tried, tried_cpu = time.perf_counter() - started, time.process_time() - cpu_started
+            result = _run(config, vehicle, name, controller, call, road, seed, record, road_profile, False,
+                          f"the compiled loop stopped: {stopped}")
+            result.wall_time_s += tried  # the times of both tries: what the episode cost
+            if vehicle != "quarter_bus":
+                result.cpu_time_s += tried_cpu
+            return result
     else:
         try:
             loop.run(controller, observation, steps, call)
