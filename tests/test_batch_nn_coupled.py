@@ -91,7 +91,7 @@ def test_the_compiled_bus_loop_gives_nn_coupleds_episode_loop(vehicle, road, mon
     assert ran == [1] and TAKEN == {("nn_coupled", COMPILED): 2}  # the compiled loop ran, no copy alone
     for i, config in enumerate(configs):
         controller = build_bus_controller(base, "nn_coupled", vehicle)
-        alone = run_fast_bus_episode(config, controller, road, 0, vehicle)
+        alone = run_fast_bus_episode(config, controller, road, 0, vehicle, compiled=False)  # not the same law
         assert (results[i].status, results[i].message) == (alone.status, alone.message) and alone.ok
         assert results[i].trace.columns == alone.trace.columns
         np.testing.assert_array_equal(results[i].trace.to_array(), alone.trace.to_array())
@@ -125,7 +125,7 @@ def test_the_quarter_bus_runs_its_one_station_in_the_compiled_loop(monkeypatch):
     assert ran == [1]
     acc = COLUMNS.index("body_acc")
     for plant, result in zip(plants, compiled, strict=True):
-        alone = run_fast_episode(config.replace(plant=plant), "nn_coupled", "bump", 0)
+        alone = run_fast_episode(config.replace(plant=plant), "nn_coupled", "bump", 0, compiled=False)
         assert alone.ok and result.ok
         a, b = result.trace.to_array(), alone.trace.to_array()
         np.testing.assert_array_equal(np.delete(a, acc, axis=1), np.delete(b, acc, axis=1))

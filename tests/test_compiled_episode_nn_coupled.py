@@ -163,6 +163,6 @@ def test_the_quarter_bus_batch_keeps_each_copys_learnt_network(monkeypatch):
     assert all(r.ok for r in results) and len(episodes.learnt_networks) == 2
     for one, network in zip(configs, episodes.learnt_networks, strict=True):
         alone = build_controller(one, "nn_coupled")
-        assert run_fast_episode(one, alone, "bump", 0).ok
+        assert run_fast_episode(one, alone, "bump", 0, compiled=False).ok  # the Python loop: not the same law
         _assert_same_network(network, alone.coupled.kernel)
     assert not np.array_equal(episodes.learnt_networks[0].theta, episodes.learnt_networks[1].theta)
