@@ -39,7 +39,8 @@ def _assert_same_as_alone(vehicle, controller, configs, design, roads, seeds):
     results = episodes.run()
     assert not episodes.fell_back  # the batched model itself gave them, not the runs alone
     for config, road, seed, batched in zip(configs, roads, seeds, results):
-        alone = run_fast_bus_episode(config, build_bus_controller(design, controller, vehicle), road, seed, vehicle)
+        alone = run_fast_bus_episode(config, build_bus_controller(design, controller, vehicle), road, seed, vehicle,
+                                     compiled=False)  # the Python loop, not the batch's own kernel
         assert alone.ok and batched.ok
         np.testing.assert_array_equal(batched.trace.to_array(), alone.trace.to_array())  # bit for bit
         assert batched.metrics.keys() == alone.metrics.keys()

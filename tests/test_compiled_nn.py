@@ -67,7 +67,7 @@ def test_the_quarter_buss_compiled_nn_is_the_python_loops_and_the_episode_loops(
     assert not np.array_equal(compiled[0].trace.F, compiled[1].trace.F)
     acc = COLUMNS.index("body_acc")  # the batch computes it from the suspension's force, to rounding
     for plant, result in zip(plants, compiled):
-        alone = run_fast_episode(config.replace(plant=plant), "nn", "bump", 0).trace.to_array()
+        alone = run_fast_episode(config.replace(plant=plant), "nn", "bump", 0, compiled=False).trace.to_array()
         np.testing.assert_array_equal(np.delete(result.trace.to_array(), acc, axis=1), np.delete(alone, acc, axis=1))
 
 

@@ -43,7 +43,8 @@ def test_the_quarter_bus_compiled_is_the_python_loop_and_each_copy_the_episode_l
     compiled, python = compiled_and_python(monkeypatch, "quarter_bus", lambda compiled: batched.run_batched_episodes(
         config, plants, "preview_lqr", road, 0, compiled=compiled))
     _assert_close(compiled, python)
-    _assert_close(compiled, [run_fast_episode(config.replace(plant=plant), "preview_lqr", road, 0) for plant in plants])
+    _assert_close(compiled, [run_fast_episode(config.replace(plant=plant), "preview_lqr", road, 0, compiled=False)
+                              for plant in plants])
     lqr = batched.run_batched_episodes(config, plants, "lqr", road, 0)  # another controller: the test can fail
     assert min(_column_error(a.trace, b.trace) for a, b in zip(compiled, lqr)) > 1e-3
 
@@ -61,4 +62,4 @@ def test_the_bus_compiled_is_the_python_loop_and_the_episode_loop(vehicle, road,
         configs, base, "preview_lqr", [road] * 3, [0] * 3, vehicle).run_batched(compiled=compiled))
     _assert_close(compiled, python)
     _assert_close(compiled, [run_fast_bus_episode(config, build_bus_controller(base, "preview_lqr", vehicle), road, 0,
-                                                  vehicle) for config in configs])
+                                                  vehicle, compiled=False) for config in configs])

@@ -85,7 +85,7 @@ def test_the_quarter_bus_compiled_is_the_python_loop_and_each_copy_the_episode_l
     assert max(np.abs(r.trace.F).max() for r in compiled) == LIMIT_N  # the clip was reached
     acceleration = compiled[0].trace.columns.index("body_acc")
     for plant, result in zip(plants, compiled):  # sim.run's loop on each copy's plant
-        alone = run_fast_episode(config.replace(plant=plant), controller, road, 0)
+        alone = run_fast_episode(config.replace(plant=plant), controller, road, 0, compiled=False)
         a, b = result.trace.to_array(), alone.trace.to_array()
         rest = [k for k in range(a.shape[1]) if k != acceleration]
         assert _bits(a[:, rest]) == _bits(b[:, rest])  # every state, the force, the road, the time
@@ -128,4 +128,4 @@ def test_the_bus_compiled_is_the_python_loop_and_the_episode_loop_bit_for_bit(co
         assert max(np.abs(r.trace.to_array()[:, forces]).max() for r in compiled) == limit
     for config, result in zip(configs, compiled):
         _same(result, run_fast_bus_episode(config, build_bus_controller(base, controller, vehicle), road, 0,
-                                           vehicle))
+                                           vehicle, compiled=False))
