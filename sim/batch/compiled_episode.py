@@ -34,7 +34,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
@@ -44,13 +43,9 @@ from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, P
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, plant_reason
 from sim.batch.loop_kernels import clip
-from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int
+from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
+                                     VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
 
-# compiled_loop.FUNCTIONS by index: mj_step, mj_forward, and mj_step's parts.
-_STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA = (
-    compiled_loop.FUNCTIONS.index(name) for name in ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel",
-                                                      "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta"))
-_ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 # The laws run here; any other keeps the Python loop. The nn's networks are handed back (training carries them
 # on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
@@ -196,9 +191,9 @@ def _quarter_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_li
         f = clip(f, force_limit)  # actuate's bound
         ctrl[force_adr] = f
         if rk4:  # the state is the last mj_forward's: the acceleration stage alone
-            call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, skip_sensors)
+            call_model_data_int_int(mj[FORWARD_SKIP], model_ptr, data_ptr, VELOCITY_STAGE, skip_sensors)
         elif record:
-            call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+            call_model_data(mj[FORWARD], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:
             return WARNING, step
         row = sources[min(step, sources.shape[0] - 1)]  # one row when not recording: the last step's
@@ -208,23 +203,23 @@ def _quarter_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_li
         row[2 * nq + ns] = f
         row[2 * nq + ns + 1] = times[j]
         if rk4:
-            call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
-            call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
+            call_model_data(mj[CHECK_POS], model_ptr, data_ptr)
+            call_model_data(mj[CHECK_VEL], model_ptr, data_ptr)
             if warning_counts.sum() != warnings_before:
                 return WARNING, step
-            call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
-            call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+            call_model_data(mj[CHECK_ACC], model_ptr, data_ptr)
+            call_model_data_int(mj[RUNGE_KUTTA], model_ptr, data_ptr, 4)
         else:
-            call_model_data(mj[_STEP], model_ptr, data_ptr)
+            call_model_data(mj[STEP], model_ptr, data_ptr)
         j += 1
         for _ in range(1, sub_steps):
             drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, 1, h,
                          qpos, qvel, ctrl)
-            call_model_data(mj[_STEP], model_ptr, data_ptr)
+            call_model_data(mj[STEP], model_ptr, data_ptr)
             j += 1
         drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, 1, h,
                      qpos, qvel, ctrl)
-        call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+        call_model_data(mj[FORWARD], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:
             return WARNING, step
     return DONE, steps

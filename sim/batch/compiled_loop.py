@@ -46,26 +46,18 @@ from sim.batch import loop_kernels, vehicle_law
 from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, SEMI_ACTIVE, VEHICLE,  # noqa: F401
                                      law, law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
-from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
-from sim.batch.mujoco_calls import mj_step_address, mujoco_function  # noqa: F401 - public here too
+from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
+                                     VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
+from sim.batch.mujoco_calls import FUNCTIONS, mj_step_address, mujoco_function, mujoco_functions  # noqa: F401 - public here too
 from sim.batch.source_columns import source
 
 # What ``run_body`` returns: the episode ran, or the Python loop's Fallback (a non-finite force, a warning).
 DONE, NON_FINITE_FORCE, WARNING = 0, 1, 2
-# The MuJoCo functions the loops call, by index: mj_step, the observation's mj_forward, and mj_step's parts.
-FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
-_STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA = range(7)
-_ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)  # mj_forwardSkip from here: the acceleration stage
 # The observations a bus law reads (rows of sim.suite.layout.OBSERVATIONS): deflection, its rate and the
 # two velocities; a law that reads the accelerometers (``needs_accelerations``) all six.
 _OBSERVED = np.array([0, 1, 3, 5])
 _ALL_OBSERVED = np.arange(6)
 _NONE = np.zeros(0, dtype=np.int64)  # no body observation (a station law)
-
-
-def mujoco_functions() -> np.ndarray | None:
-    """The addresses of ``FUNCTIONS``, or None when the compiled loop cannot call MuJoCo."""
-    return functions(FUNCTIONS)
 
 
 def step_times(time_s: float, h: float, steps: int) -> np.ndarray:
@@ -142,7 +134,7 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
         if accelerations:  # BatchedBuses.observe: the plates at this step's time, then mj_forward
             drive_plates(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
                         tyre[2], mass, 1, h, qpos, qvel, ctrl)
-            call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+            call_model_data(mj[FORWARD], model_ptr, data_ptr)
         for i in range(n):
             b, w = body_adr[i], wheel_adr[i]
             observed[0, i] = qpos[b] - qpos[w]
@@ -160,13 +152,13 @@ def _heave_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limi
             drive_plates(j, heights, rates, ahead, group, road_dof, wheel_adr, road_actuator, tyre[0], tyre[1],
                         tyre[2], mass, 1, h, qpos, qvel, ctrl)
             if split and sub == 0:  # mj_step's own calls, its forward pass from the acceleration stage
-                call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
-                call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
-                call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)
-                call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
-                call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+                call_model_data(mj[CHECK_POS], model_ptr, data_ptr)
+                call_model_data(mj[CHECK_VEL], model_ptr, data_ptr)
+                call_model_data_int_int(mj[FORWARD_SKIP], model_ptr, data_ptr, VELOCITY_STAGE, 1)
+                call_model_data(mj[CHECK_ACC], model_ptr, data_ptr)
+                call_model_data_int(mj[RUNGE_KUTTA], model_ptr, data_ptr, 4)
             else:
-                call_model_data(mj[_STEP], model_ptr, data_ptr)
+                call_model_data(mj[STEP], model_ptr, data_ptr)
             j += 1
         if warning_counts.sum() > warnings_before:  # the model's: every live copy is run alone
             for i in range(n):
@@ -273,7 +265,7 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
             value = loop_kernels.clip(forces[f], force_limit)  # np.clip(forces, -limit, limit): finite
             forces[f] = value
             ctrl[force_actuator[f]] = value
-        call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _ACCELERATION_STAGE, 1)  # sensors skipped
+        call_model_data_int_int(mj[FORWARD_SKIP], model_ptr, data_ptr, VELOCITY_STAGE, 1)  # sensors skipped
         r = min(step, sources.shape[0] - 1)  # fewer rows than steps (one episode not recorded): the last step's
         for i in range(n):
             for col in range(q):
@@ -283,21 +275,21 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
             for corner in range(corners):
                 sources[r, i, 3 * q + corner] = forces[i * corners + corner]
             sources[r, i, 3 * q + corners] = times[j]
-        call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
-        call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
-        call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
+        call_model_data(mj[CHECK_POS], model_ptr, data_ptr)
+        call_model_data(mj[CHECK_VEL], model_ptr, data_ptr)
+        call_model_data(mj[CHECK_ACC], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:
             return WARNING, step
-        call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+        call_model_data_int(mj[RUNGE_KUTTA], model_ptr, data_ptr, 4)
         j += 1
         for _ in range(1, sub_steps):
             drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass,
                         corners, h, qpos, qvel, ctrl)
-            call_model_data(mj[_STEP], model_ptr, data_ptr)
+            call_model_data(mj[STEP], model_ptr, data_ptr)
             j += 1
         drive_plates(j, heights, rates, ahead, group, road_dof, wheel_dof, actuator, length, k, c, mass, corners, h,
                     qpos, qvel, ctrl)
-        call_model_data(mj[_FORWARD], model_ptr, data_ptr)
+        call_model_data(mj[FORWARD], model_ptr, data_ptr)
         if warning_counts.sum() != warnings_before:
             return WARNING, step
     return DONE, steps

@@ -18,6 +18,11 @@ from numba import types
 from numba.extending import intrinsic
 
 _LIBRARY: list = []  # [ctypes.CDLL or None], found once per process
+# The functions the compiled loops call (sim.batch.compiled_loop, compiled_episode, sim.envs.compiled_period), by
+# index into ``mujoco_functions()``: mj_step, the observation's mj_forward, and mj_step's parts.
+FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
+STEP, FORWARD, CHECK_POS, CHECK_VEL, FORWARD_SKIP, CHECK_ACC, RUNGE_KUTTA = range(7)
+VELOCITY_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)  # mj_forwardSkip from here: the acceleration stage
 
 
 def mujoco_function(name: str) -> int | None:
@@ -42,6 +47,11 @@ def functions(names) -> np.ndarray | None:
     """The addresses of ``names`` (int64), or None when one cannot be found."""
     addresses = [mujoco_function(name) for name in names]
     return None if None in addresses else np.array(addresses, dtype=np.int64)
+
+
+def mujoco_functions() -> np.ndarray | None:
+    """The addresses of ``FUNCTIONS``, or None when compiled code cannot call MuJoCo (the Python loop runs)."""
+    return functions(FUNCTIONS)
 
 
 def _codegen_call(int_arguments: int):

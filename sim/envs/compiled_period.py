@@ -15,22 +15,14 @@ acceleration check, ``mj_RungeKutta``), the others ``mj_step``. The same numbers
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
+from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
+                                     VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
+from sim.batch.mujoco_calls import mujoco_functions  # noqa: F401 - the vector env reads it here
 from sim.batch.source_columns import source
 
-# The MuJoCo functions the period calls, by index.
-FUNCTIONS = ("mj_step", "mj_forward", "mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_RungeKutta")
-_STEP, _FORWARD, _CHECK_POS, _CHECK_VEL, _FORWARD_SKIP, _CHECK_ACC, _RUNGE_KUTTA = range(7)
-_VELOCITY_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
-
-
-def mujoco_functions() -> np.ndarray | None:
-    """The addresses of ``FUNCTIONS``, or None when compiled code cannot call MuJoCo (the Python period runs)."""
-    return functions(FUNCTIONS)
 
 
 def check_dofs(model) -> None:
@@ -75,16 +67,16 @@ def period(mj, model_ptr, data_ptr, forces, force_actuator, substeps, rk4, h, ti
                qpos, qvel, ctrl)
         if sub == 0 and rk4:  # sim.envs.vector._step_forwarded
             before = warning_counts.sum()
-            call_model_data(mj[_CHECK_POS], model_ptr, data_ptr)
-            call_model_data(mj[_CHECK_VEL], model_ptr, data_ptr)
+            call_model_data(mj[CHECK_POS], model_ptr, data_ptr)
+            call_model_data(mj[CHECK_VEL], model_ptr, data_ptr)
             if warning_counts.sum() == before:
-                call_model_data_int_int(mj[_FORWARD_SKIP], model_ptr, data_ptr, _VELOCITY_STAGE, 1)
+                call_model_data_int_int(mj[FORWARD_SKIP], model_ptr, data_ptr, VELOCITY_STAGE, 1)
             else:
-                call_model_data(mj[_FORWARD], model_ptr, data_ptr)
-            call_model_data(mj[_CHECK_ACC], model_ptr, data_ptr)
-            call_model_data_int(mj[_RUNGE_KUTTA], model_ptr, data_ptr, 4)
+                call_model_data(mj[FORWARD], model_ptr, data_ptr)
+            call_model_data(mj[CHECK_ACC], model_ptr, data_ptr)
+            call_model_data_int(mj[RUNGE_KUTTA], model_ptr, data_ptr, 4)
         else:
-            call_model_data(mj[_STEP], model_ptr, data_ptr)
+            call_model_data(mj[STEP], model_ptr, data_ptr)
         for i in range(time.shape[0]):
             time[i] += h
         for f in range(index.shape[0]):
