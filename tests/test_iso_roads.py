@@ -209,3 +209,44 @@ def test_iso_task_road_psd_slope_follows_the_configured_waviness(waviness):
     # and the level at n0 = 0.1 cycles/m is class C's Gd(n0) = 256e-6 m^3, whatever w
     near = (n > 0.08) & (n < 0.125)
     assert np.mean(psd[near] * (n[near] / 0.1) ** waviness) == pytest.approx(256e-6, rel=0.25)
+
+
+def _scipy_profile(road_class, length, random, fade_in):
+    """sinusoid_profile as it was written before its lean path: scipy's CubicHermiteSpline, the ramp over
+    every node (the reference of the test below)."""
+    import math
+
+    from scipy.interpolate import CubicHermiteSpline
+
+    from sim.roads.iso8608 import _slope_spectrum
+
+    nodes = int(round(length / 0.01))
+    k = np.arange(int(math.ceil(0.011 * length - 1e-9)), int(math.floor(2.83 * length + 1e-9)) + 1)
+    k = k[k > 0]
+    spectrum = np.zeros(nodes, dtype=complex)
+    spectrum[k] = np.sqrt(2.0 * iso_psd_m3(k / length, road_class) / length) * np.exp(
+        1j * random.uniform(0.0, 2.0 * math.pi, size=len(k)))
+    values = np.fft.ifft(spectrum).real * nodes
+    slopes = np.fft.ifft(_slope_spectrum(spectrum, k, length)).real * nodes
+    x = np.arange(nodes + 1) * (length / nodes)
+    values, slopes = np.append(values, values[0]), np.append(slopes, slopes[0])
+    if fade_in > 0:
+        s = np.clip(x / fade_in, 0.0, 1.0)
+        ramp = 0.5 * (1.0 - np.cos(math.pi * s))
+        ramp_slope = np.where(s < 1.0, 0.5 * math.pi * np.sin(math.pi * s) / fade_in, 0.0)
+        values, slopes = ramp * values, ramp * slopes + ramp_slope * values
+        values[-1], slopes[-1] = values[0], slopes[0]
+    return x, CubicHermiteSpline(x, values, slopes).c
+
+
+@pytest.mark.parametrize("seed, length, fade_in", [(0, 100.0, 5.0), (1, 135.0, 5.0), (2, 91.0, 0.0),
+                                                   (3, 117.0, 2.5), (4, 100.0, 150.0), (5, 3.0, 5.0)])
+def test_profile_is_the_scipy_hermite_bit_for_bit(seed, length, fade_in):
+    """The lean profile (the Hermite's coefficients computed here, the fade-in's ramp over its own nodes
+    alone) gives scipy's CubicHermiteSpline of the ramp over every node bit for bit: the same roads."""
+    x, reference = _scipy_profile("C", length, np.random.RandomState(seed), fade_in)
+    profile = sinusoid_profile(lambda n: iso_psd_m3(n, "C"), (0.011, 2.83), length, np.random.RandomState(seed),
+                               0.01, fade_in)
+    assert np.array_equal(profile.breaks, x)
+    for row, name in zip(reference, ("c3", "c2", "c1", "c0")):
+        assert getattr(profile, name).tobytes() == row.tobytes(), name

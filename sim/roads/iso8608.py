@@ -32,8 +32,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
-
 from sim.roads.profiles import PiecewiseCubic, SampledRoad
 
 N0_CYCLES_M = 0.1  # reference spatial frequency of ISO 8608
@@ -97,13 +95,31 @@ def sinusoid_profile(psd: Callable[[np.ndarray], np.ndarray], band_cycles_m: tup
     x = np.arange(nodes + 1) * (length_m / nodes)
     values, slopes = np.append(values, values[0]), np.append(slopes, slopes[0])
     if fade_in_m > 0:
-        s = np.clip(x / fade_in_m, 0.0, 1.0)
+        # The ramp over the nodes before fade_in_m; beyond, its value is 1 and its slope 0, and the
+        # products ramp x value and ramp x slope + 0 x value those nodes' own numbers: left as they are.
+        ramped = min(int(np.searchsorted(x, fade_in_m, side="left")), nodes + 1)
+        s = np.clip(x[:ramped] / fade_in_m, 0.0, 1.0)
         ramp = 0.5 * (1.0 - np.cos(math.pi * s))
         ramp_slope = np.where(s < 1.0, 0.5 * math.pi * np.sin(math.pi * s) / fade_in_m, 0.0)
-        values, slopes = ramp * values, ramp * slopes + ramp_slope * values
+        head = values[:ramped].copy()
+        values[:ramped], slopes[:ramped] = ramp * head, ramp * slopes[:ramped] + ramp_slope * head
         values[-1], slopes[-1] = values[0], slopes[0]  # the ramp is not repeated: the period closes at 0
-    spline = CubicHermiteSpline(x, values, slopes)
-    return PiecewiseCubic(x, spline.c, periodic=True)
+    return PiecewiseCubic(x, hermite_coefficients(x, values, slopes), periodic=True)
+
+
+def hermite_coefficients(x: np.ndarray, values: np.ndarray, slopes: np.ndarray) -> np.ndarray:
+    """The (4, len(x) - 1) coefficients (c3, c2, c1, c0) of the C1 cubic Hermite through ``values`` and
+    ``slopes`` at the increasing ``x``: scipy's ``CubicHermiteSpline(x, values, slopes).c``, its operations in
+    its order (the same numbers bit for bit, tests/test_iso_roads.py), without its checks of the inputs,
+    which a profile built here meets (finite, x increasing)."""
+    dx = np.diff(x)
+    slope = np.diff(values) / dx
+    t = (slopes[:-1] + slopes[1:] - 2 * slope) / dx
+    c = np.empty((4, len(dx)))
+    np.divide(t, dx, out=c[0])
+    np.subtract((slope - slopes[:-1]) / dx, t, out=c[1])
+    c[2], c[3] = slopes[:-1], values[:-1]
+    return c
 
 
 def _slope_spectrum(spectrum: np.ndarray, k: np.ndarray, length_m: float) -> np.ndarray:

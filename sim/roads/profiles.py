@@ -44,11 +44,12 @@ class PiecewiseCubic:
         self.start, self.end = float(breaks[0]), float(breaks[-1])
         self.period = self.end - self.start
         steps = np.diff(breaks)
-        # A uniform grid is indexed by division, anything else by bisection.
-        self.uniform_step = float(steps[0]) if np.allclose(steps, steps[0], rtol=1e-9, atol=0) else None
+        # A uniform grid is indexed by division, anything else by bisection (within 1e-9 of the first
+        # step: np.allclose(steps, steps[0], rtol=1e-9, atol=0)'s test, without its general machinery).
+        first = steps[0]
+        self.uniform_step = float(first) if bool((np.abs(steps - first) <= 1e-9 * abs(first)).all()) else None
         self.c3, self.c2, self.c1, self.c0 = (row.copy() for row in coefficients)
         self.d3, self.d2 = 3.0 * self.c3, 2.0 * self.c2  # slope coefficients
-        self._break_list = breaks.tolist()
         self.end_value = float(((self.c3[-1] * steps[-1] + self.c2[-1]) * steps[-1] + self.c1[-1]) * steps[-1]
                                + self.c0[-1])
         self.__setstate__({})
@@ -58,8 +59,8 @@ class PiecewiseCubic:
 
     def __setstate__(self, state: dict) -> None:  # value_slope's memoryviews: an element read as a Python float
         self.__dict__.update(state)  # (both IEEE doubles: a numpy scalar's numbers and results, a few times cheaper)
-        self._c3, self._c2, self._c1, self._c0, self._d3, self._d2 = map(memoryview, (
-            self.c3, self.c2, self.c1, self.c0, self.d3, self.d2))
+        self._c3, self._c2, self._c1, self._c0, self._d3, self._d2, self._break_list = map(memoryview, (
+            self.c3, self.c2, self.c1, self.c0, self.d3, self.d2, self.breaks))
 
     def value_slope(self, x: float) -> tuple[float, float]:
         """(p(x), p'(x)) for one x, m and m/m."""
