@@ -128,27 +128,35 @@ class CopiesEnv(VectorEnv):
         else:
             force = fractions * setup.force_scale_n
         resetting = self._autoreset.copy()  # NEXT_STEP: these copies restart now, their actions ignored
-        force[resetting] = 0.0
+        any_resetting = bool(resetting.any())
+        if any_resetting:
+            force[resetting] = 0.0
         self._force = force
         with np.errstate(over="ignore", invalid="ignore"):
             diverged, frame, terms = self._advance(force)
             self._steps += 1
-        diverged &= ~resetting
+        if any_resetting:
+            diverged &= ~resetting
         reward = terms.sum(axis=0)
-        reward[diverged] = -setup.reward.divergence_penalty
-        terms[:, diverged] = 0.0
-        penalty = np.where(diverged, reward, 0.0)
-        frame[diverged] = 0.0
+        any_diverged = bool(diverged.any())  # the masked writes below change nothing without a diverged copy
+        if any_diverged:
+            reward[diverged] = -setup.reward.divergence_penalty
+            terms[:, diverged] = 0.0
+            penalty = np.where(diverged, reward, 0.0)
+            frame[diverged] = 0.0
+        else:
+            penalty = np.zeros(n)
         if setup.history > 1:  # the oldest frame out, the others one place on
             self._frames[:, :-1] = self._frames[:, 1:].copy()
         self._frames[:, -1] = frame
-        self._frames[diverged] = 0.0
+        if any_diverged:
+            self._frames[diverged] = 0.0
         terminated = diverged
         truncated = ~diverged & (self._steps >= setup.steps) & ~resetting
         done = terminated | truncated
         info = self._info(force, np.concatenate([terms, penalty[None]]))
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            if resetting.any():
+            if any_resetting:
                 index = np.flatnonzero(resetting)
                 self._reset_copies(index, [None] * len(index))
                 reward[resetting] = 0.0
@@ -192,13 +200,15 @@ class CopiesEnv(VectorEnv):
         return self._frames.reshape(self.num_envs, -1).astype(np.float32)
 
     def _info(self, force: np.ndarray, terms: np.ndarray) -> dict:
-        info = {f"reward_{t}": terms[j].copy() for j, t in enumerate(REWARD_TERMS)}
-        info["reward_divergence"] = terms[len(REWARD_TERMS)].copy()
-        force = np.array(force, dtype=float)
-        info["force_n"] = force[:, 0].copy() if self._stations == 1 else force
+        terms = np.array(terms, dtype=float)  # one copy, whose rows the info holds (its callers' arrays are fresh)
+        info = {f"reward_{t}": terms[j] for j, t in enumerate(REWARD_TERMS)}
+        info["reward_divergence"] = terms[len(REWARD_TERMS)]
+        force = np.asarray(force, dtype=float)
+        info["force_n"] = force[:, 0].copy() if self._stations == 1 else force.copy()
         info["time_s"] = self._times()
+        present = np.ones(self.num_envs, dtype=bool)
         for key in INFO_KEYS:
-            info[f"_{key}"] = np.ones(self.num_envs, dtype=bool)
+            info[f"_{key}"] = present.copy()
         return info
 
     def close_extras(self, **kwargs):

@@ -237,6 +237,8 @@ class BatchedVehicleEnv(CopiesEnv):
             self._terms_buffer, frames, self._body_acc.start, self._deflection.start, self.data.qpos,
             self._period_addresses[2], self._period_addresses[1], np.ascontiguousarray(forces, dtype=float).reshape(-1),
             *self._reward_scales)
+        if self._terms_buffer.shape[2] == 1:  # one station: the mean of one value, (0.0 + x) / 1 (a -0.0 read as 0.0)
+            return self._terms_buffer[:, :, 0] + 0.0
         return self._terms_buffer.mean(axis=2)
 
     def _times(self) -> np.ndarray:
