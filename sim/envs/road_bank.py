@@ -19,10 +19,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.numba_cache import cached_njit
 from sim.roads.tracks import DelayedRoad
 
 BYTES_PER_VALUE = 24  # per copy, station and physics step: the road's height, rate and plate drive, float64
 STAGING_BYTES = 8 << 20  # set_many's buffer of a few copies' tables: in cache, beside the tables
+
+
+@cached_njit
+def _write_tables(tables, staging, part, h):  # pragma: no cover - compiled
+    """Copies ``part``'s heights and rates (``staging[j, 0]``, ``staging[j, 1]``, each (columns, stations)) into
+    the step-major ``tables`` (3, columns, n, stations) at copy ``part[j]``, with each step's plate drive
+    2 (W(k + 1) - W(k) - W'(k) h) / h^2 (the last step's W(k + 1) its own W: it holds its end), the
+    operations of numpy's ``2.0 * (ahead - heights - rates * h) / (h * h)`` in its order: the same numbers.
+    Step by step, the copies within (the tables' order), so that the writes of a step are one run."""
+    hh = h * h
+    columns, stations = staging.shape[2], staging.shape[3]
+    for k in range(columns):
+        ahead = k + 1 if k + 1 < columns else k
+        for j in range(part.shape[0]):
+            i = part[j]
+            for s in range(stations):
+                w, r = staging[j, 0, k, s], staging[j, 1, k, s]
+                tables[0, k, i, s] = w
+                tables[1, k, i, s] = r
+                tables[2, k, i, s] = 2.0 * ((staging[j, 0, ahead, s] - w) - r * h) / hh
 
 
 class RoadBank:
@@ -58,21 +79,15 @@ class RoadBank:
     def set_many(self, index, roads) -> None:
         """Copies ``index`` (distinct) start their episodes on ``roads``, one each (their steps back to 0).
         A few copies at a time are tabulated copy by copy into a small buffer, then written into the
-        step-major tables at once: written one copy at a time, each value would be a cache line of its own."""
+        step-major tables with their drives in one compiled pass (``_write_tables``): written one copy at a
+        time, each value would be a cache line of its own."""
         index = np.asarray(index, dtype=int)
         for start in range(0, len(index), self._chunk):
             part = index[start:start + self._chunk]
             staging = self._staging(len(part))
             for j, road in enumerate(roads[start:start + len(part)]):
                 self._tabulate(road, staging[j, 0], staging[j, 1])
-            heights, rates = staging[:, 0], staging[:, 1]
-            ahead = np.concatenate([heights[:, 1:], heights[:, -1:]], axis=1)  # the last step holds its end
-            h = self.h
-            staging[:, 2] = 2.0 * (ahead - heights - rates * h) / (h * h)
-            if (np.diff(part) == 1).all():  # consecutive copies (all restarting): one block, 15 times a gather
-                np.copyto(self._tables[:, :, part[0]:part[-1] + 1], staging.transpose(1, 2, 0, 3))
-            else:
-                self._tables[:, :, part] = staging.transpose(1, 2, 0, 3)
+            _write_tables(self._tables, staging, part, self.h)
         self._indices()[index] = self._first[index]
         self._step_now = 0 if (self._index == self._first).all() else None  # a restart of all copies aligns them
 
