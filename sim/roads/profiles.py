@@ -44,8 +44,7 @@ class PiecewiseCubic:
         self.start, self.end = float(breaks[0]), float(breaks[-1])
         self.period = self.end - self.start
         steps = np.diff(breaks)
-        # A uniform grid is indexed by division, anything else by bisection (within 1e-9 of the first
-        # step: np.allclose(steps, steps[0], rtol=1e-9, atol=0)'s test, without its general machinery).
+        # A uniform grid (np.allclose(steps, steps[0], rtol=1e-9, atol=0)'s test) by division, else by bisection.
         first = steps[0]
         self.uniform_step = float(first) if bool((np.abs(steps - first) <= 1e-9 * abs(first)).all()) else None
         self.c3, self.c2, self.c1, self.c0 = (row.copy() for row in coefficients)
