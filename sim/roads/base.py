@@ -94,10 +94,17 @@ def check_reached(start_s: float, duration_s: float, key: str, what: str, source
 
 
 def _cosine_ramp(s):
-    """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s."""
-    s = np.clip(s, 0.0, 1.0)
+    """0 -> 1 over s in [0, 1] as (1 - cos(pi s))/2, and its derivative in s. The cosine and sine only inside
+    (0, 1): at s <= 0 the ramp is (1 - cos 0)/2 = 0.0, at s >= 1 (1 - cos pi)/2 = 1.0 and the slope 0.0, the
+    numbers the formula gives there (tests/test_road_at_times.py holds it to the formula everywhere)."""
+    s = np.asarray(np.clip(s, 0.0, 1.0))
     inside = (s > 0.0) & (s < 1.0)
-    return 0.5 * (1.0 - np.cos(math.pi * s)), np.where(inside, 0.5 * math.pi * np.sin(math.pi * s), 0.0)
+    ramp = np.where(s >= 1.0, 1.0, 0.0)
+    slope = np.zeros(ramp.shape)
+    within = s[inside]
+    ramp[inside] = 0.5 * (1.0 - np.cos(math.pi * within))
+    slope[inside] = 0.5 * math.pi * np.sin(math.pi * within)
+    return ramp, slope
 
 
 @dataclass(frozen=True)
@@ -169,19 +176,18 @@ class BumpRoad(Road):
         return s, (s > 0.0) & (s < 1.0)
 
     def height(self, t):
-        s, inside = self._phase(t)
-        return np.where(inside, 0.5 * self.bump_height_m * (1.0 - np.cos(2 * math.pi * s)), 0.0)[()]
+        return self.heights_and_rates(t)[0]
 
     def rate(self, t):
-        s, inside = self._phase(t)
-        slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
-        return np.where(inside, slope, 0.0)[()]
+        return self.heights_and_rates(t)[1]
 
-    def heights_and_rates(self, t):
+    def heights_and_rates(self, t):  # the cosine and sine only on the bump (0.0 off it, as np.where gave)
         s, inside = self._phase(t)
-        slope = math.pi * self.bump_height_m * np.sin(2 * math.pi * s) / self.duration_s
-        return (np.where(inside, 0.5 * self.bump_height_m * (1.0 - np.cos(2 * math.pi * s)), 0.0)[()],
-                np.where(inside, slope, 0.0)[()])
+        s = np.asarray(s)
+        height, rate, within = np.zeros(s.shape), np.zeros(s.shape), s[inside]
+        height[inside] = 0.5 * self.bump_height_m * (1.0 - np.cos(2 * math.pi * within))
+        rate[inside] = math.pi * self.bump_height_m * np.sin(2 * math.pi * within) / self.duration_s
+        return height[()], rate[()]
 
     def at(self, t: float) -> tuple[float, float]:
         s = (t * self.speed_m_s - self.start_m) / self.length_m
