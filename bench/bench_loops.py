@@ -1,7 +1,7 @@
 """Every controller's 5-s episode through ``sim.run``'s lean loop as a multiple of the bare ``mj_step``
 loop of the same model, measured in the same run (issue 25's bench table).
 
-    python bench/bench_loops.py [--vehicle quarter_bus full_bus] [--ctrl all] [--repeats R]
+    python bench/bench_loops.py [--vehicle quarter_bus full_bus] [--ctrl all] [--repeats R] [--python]
 
 For each vehicle and each controller of ``--ctrl all`` (``sim.suite.episode.controller_names``):
 the CPU time (``time.process_time``: the other programs of a shared machine do not count) of one
@@ -12,7 +12,8 @@ that vehicle's compiled model over the same number of physics steps. The repeats
 loop and every controller, so a busy moment of the machine costs each alike; one untimed episode per
 controller first warms numba's and the controllers' caches. Each row names the issue's target where
 it sets one (quarter-bus PID <= 2x, nn <= 2.5x, full-bus decoupled PID <= 2.5x) and the bound every
-controller is held to (<= 3x), and says met or NOT met.
+controller is held to (<= 3x), and says met or NOT met. ``--python`` times each controller's episode in
+the Python loop too (``compiled=False``), interleaved with the rest: a before and after in one run.
 """
 
 from __future__ import annotations
@@ -55,12 +56,12 @@ def _bare_loop(config):
     return bare, steps
 
 
-def _episode(config, name: str, road: str):
+def _episode(config, name: str, road: str, compiled: bool = True):
     from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode  # the compiled loop where it qualifies
 
     if config.run.vehicle == "quarter_bus":
-        return lambda: run_fast_episode(config, name, road, 0)
-    return lambda: run_fast_bus_episode(config, name, road, 0)
+        return lambda: run_fast_episode(config, name, road, 0, compiled=compiled)
+    return lambda: run_fast_bus_episode(config, name, road, 0, compiled=compiled)
 
 
 def _cpu(body):
@@ -69,9 +70,11 @@ def _cpu(body):
     return time.process_time() - started, value
 
 
-def measure(vehicle: str, ctrl: str, repeats: int) -> tuple[list[tuple[str, float, float, str]], float, int]:
+def measure(vehicle: str, ctrl: str, repeats: int,
+            python: bool = False) -> tuple[list[tuple[str, float, float, str]], float, int]:
     """[(controller, best CPU s of its episode, its multiple of the bare loop, the loop it took)], the bare
-    loop's best CPU s, and the steps of an episode."""
+    loop's best CPU s, and the steps of an episode; ``python``: each controller's Python loop too, as a row
+    of its own, ``NAME (Python loop)``."""
     from sim.config import load_config
     from sim.suite.episode import controller_names
     from sim.suite.fast_episode import LOOP_COMPILED
@@ -80,6 +83,9 @@ def measure(vehicle: str, ctrl: str, repeats: int) -> tuple[list[tuple[str, floa
     names = controller_names(config)
     bare, steps = _bare_loop(config)
     episodes = {name: _episode(config, name, ROADS[vehicle]) for name in names}
+    if python:
+        episodes.update({f"{name} (Python loop)": _episode(config, name, ROADS[vehicle], False) for name in names})
+        names = list(episodes)
     loops = {}
     for name, body in episodes.items():  # warm: numba's kernels, weights, the controllers' designs
         result = body()
@@ -107,6 +113,7 @@ def main(argv=None) -> int:
     parser.add_argument("--vehicle", nargs="+", default=["quarter_bus", "full_bus"], choices=tuple(ROADS))
     parser.add_argument("--ctrl", default="all", help="a controller, or all (default)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--python", action="store_true", help="each controller's Python loop too (before/after)")
     args = parser.parse_args(argv)
     if args.repeats < 1:
         print(f"bench_loops: --repeats {args.repeats}: must be >= 1", file=sys.stderr)
@@ -121,14 +128,14 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} cores")
     missed = 0
     for vehicle in args.vehicle:
-        rows, bare, steps = measure(vehicle, args.ctrl, args.repeats)
+        rows, bare, steps = measure(vehicle, args.ctrl, args.repeats, args.python)
         print(f"\n{vehicle}, {ROADS[vehicle]} road, {steps} steps: bare mj_step loop {bare * 1e3:.2f} ms "
               f"({bare / steps * 1e6:.2f} us/step)\n")
         print("| controller | loop | episode ms | x bare | target |")
         print("|---|---|---:|---:|---|")
         for name, seconds, ratio, loop in rows:
-            text = verdict(vehicle, name, ratio)
-            missed += "NOT" in text
+            text = verdict(vehicle, name.split(" (")[0], ratio)
+            missed += "NOT" in text and "(Python loop)" not in name
             print(f"| {name} | {loop} | {seconds * 1e3:.1f} | {ratio:.2f} | {text} |")
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end; {missed} row(s) NOT met")
     return 0

@@ -79,8 +79,8 @@ def test_the_bus_integrator_and_a_single_run(tmp_path):
     assert bus["nn_coupled"] == (COMPILED, "law nn_coupled (4 x 4 inputs, 24 + 24 hidden, coupling full, output "
                                            "feedback station, learning on line; a network per copy)")
     assert bus["full_mpc"] == (ALONE, "full_mpc: a whole-vehicle controller, not linear (of these only "
-                                      "modal_skyhook, roll_skyhook, full_lqr batch, compiled by their matrices, and "
-                                      "nn_coupled, a network per copy)")
+                                      "modal_skyhook, roll_skyhook, full_lqr batch, compiled by their matrices, "
+                                      "nn_coupled, a network per copy, and rl_coupled, a policy per copy)")
     boxed = _plans(_sweep(tmp_path, ["modal_skyhook"], vehicle="half_bus", road="bump", plants=BUS_PLANTS,
                           base="controllers: {modal_skyhook: {saturation: accelerations}}\n"))
     assert boxed["modal_skyhook"] == (ALONE, "modal_skyhook: a whole-vehicle controller whose law is not compiled "

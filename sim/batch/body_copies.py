@@ -203,9 +203,10 @@ class BodyCopies:
         if is_coupled(self.controller_name):  # one controller of the design bus, its law compiled for every copy
             controller = inner = build_bus_controller(self.design, self.controller_name, self.vehicle)
             law = compiled_loop.law_of(inner) if compiled else None
-            if law is None or law[0] not in (compiled_loop.VEHICLE, compiled_loop.NN_COUPLED):
+            if law is None or law[0] not in (compiled_loop.VEHICLE, compiled_loop.NN_COUPLED,
+                                             compiled_loop.RL_COUPLED):
                 raise Fallback(f"{self.controller_name}: a whole-vehicle controller runs batched only in the "
-                               "compiled loop, as a linear state-space law or nn_coupled's network")
+                               "compiled loop, as a linear state-space law, nn_coupled's network or rl_coupled's policy")
         else:
             controller = Decoupled(lambda: build_controller(self.design, self.controller_name),
                                    tuple(f"{i}.{c}" for i in range(n) for c in corners), True, self.controller_name)

@@ -36,8 +36,8 @@ import numpy as np
 
 from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, nn_law
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law, law_and_reason,
-                                     memory_for)
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE, VEHICLE, law,
+                                     law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, plant_reason
 from sim.batch.loop_kernels import clip
@@ -51,7 +51,8 @@ _ACCELERATION_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 # The laws run here; any other keeps the Python loop. The nn's networks are handed back (training carries them
 # on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
-_RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN)
+_RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, RL, RL_COUPLED)
+_WHOLE_VEHICLE = (VEHICLE, RL_COUPLED)  # a bus's whole-vehicle laws (they read the body too)
 
 
 @dataclass
@@ -94,7 +95,7 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         return None, reason
     if found[0] not in _RUNS:  # a law whose state this module does not hand back (a network it does not know)
         return None, f"{name}: {reason}, which the compiled episode does not run"
-    if (found[0] == VEHICLE) != (not loop.layout.direct and target is controller):  # a bus's whole-vehicle law
+    if (found[0] in _WHOLE_VEHICLE) != (not loop.layout.direct and target is controller):  # a bus's whole-vehicle law
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
     if compiled_loop.mujoco_functions() is None:
         return None, "MuJoCo's C functions not found in the bindings' library"

@@ -4,7 +4,9 @@ Passive, the PID family, the sky/ground dampers, the semi-active laws (``sim.bat
 the linear state-space laws of
 ``sim.batch.linear_law`` (lqr, hinf, h2; on the quarter bus also modal_skyhook, roll_skyhook and
 full_lqr by their matrices) and the paper's network (``sim.batch.nn_law``: the nn, learning on line,
-a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's network, one per copy),
+a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's network, one per copy) and
+the PPO policies (``sim.batch.rl_law``: rl, a network per station; rl_coupled, one per copy, ``RL_COUPLED`` on
+the half and full bus, which ``law_with_body`` runs: it reads the body too),
 each only in its library form: a subclass that changes ``__call__``, ``reset`` or ``clip`` keeps the
 Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
@@ -20,11 +22,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, nn_coupled_law, nn_law, semi_active_law, vehicle_law
+from sim.batch import linear_law, loop_kernels, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED = 0, 1, 2, 3, 4, 5, 6, 7
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED, RL, RL_COUPLED = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -64,6 +66,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     parameters, reason = nn_coupled_law.parameters_and_reason(controller)
     if parameters is not None or reason:
         return (None if parameters is None else (NN_COUPLED, parameters)), reason
+    parameters, coupled, reason = rl_law.parameters_and_reason(controller)
+    if parameters is not None or reason:
+        return (None if parameters is None else (RL_COUPLED if coupled else RL, parameters)), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -87,6 +92,8 @@ def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int
         return nn_law.memory_for(gains, copies * corners)
     if code == NN_COUPLED:  # a row per copy's network (sim.batch.nn_coupled_law)
         return nn_coupled_law.memory_for(gains, copies)
+    if code in (RL, RL_COUPLED):  # a row per network: each station's (rl), each copy's (rl_coupled on a bus)
+        return rl_law.memory_for(gains, copies * corners // int(gains[0]))
     return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
@@ -97,6 +104,8 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
         return nn_law.needs_accelerations(gains)
     if code == NN_COUPLED:
         return nn_coupled_law.needs_accelerations(gains)
+    if code in (RL, RL_COUPLED):
+        return rl_law.needs_accelerations(gains)
     return code == LINEAR and linear_law.needs_accelerations(gains)
 
 
@@ -104,6 +113,9 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
 def law_with_body(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
     """``law``, and a ``VEHICLE`` law, which also reads ``body`` (the body's observations, a column per
     copy); ``force`` has the corners of each copy in turn, the clip and the last forces as ``law``'s."""
+    if code == RL_COUPLED:  # sim.batch.rl_law: a policy per copy, its frame the corners' and the body's
+        rl_law.step(gains, memory, limit, observed, body, force)
+        return
     if code != VEHICLE:
         law(code, gains, memory, limit, observed, force)
         return
@@ -128,6 +140,9 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
         return
     if code == NN_COUPLED:  # sim.batch.nn_coupled_law: a network per copy, every corner's force, clipped
         nn_coupled_law.step(gains, memory, limit, observed, force)
+        return
+    if code == RL:  # sim.batch.rl_law: a policy per station (no body observation: ``observed`` stands in)
+        rl_law.step(gains, memory, limit, observed, observed, force)
         return
     if code == PASSIVE:
         for i in range(n):

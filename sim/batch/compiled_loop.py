@@ -41,9 +41,10 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import loop_kernels, vehicle_law
+from sim.batch import loop_kernels, rl_law, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, SEMI_ACTIVE, VEHICLE,  # noqa: F401
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED,  # noqa: F401
+                                     SEMI_ACTIVE, VEHICLE,
                                      law, law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import call_model_data, call_model_data_int, call_model_data_int_int, functions
@@ -324,6 +325,8 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
     body_names = len(a) - 6 * corners
     if code == VEHICLE:
         kinds, body_rows = vehicle_law.used_inputs(gains, corners, body_names)
+    elif code == RL_COUPLED:
+        kinds, body_rows = rl_law.used_inputs(gains, corners)
     else:
         kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
     status, _ = _body_episode(

@@ -24,6 +24,8 @@ ALONE = "episode loop, one run at a time"
 COMPILED_WHOLE_VEHICLE = ("modal_skyhook", "roll_skyhook", "full_lqr")
 # nn_coupled runs there too, every vehicle, a network per copy (``sim.batch.nn_coupled_law``).
 COMPILED_NETWORK = "nn_coupled"
+# and rl_coupled, a policy per copy (``sim.batch.rl_law``).
+COMPILED_POLICY = "rl_coupled"
 
 # Runs per (controller, loop) that this process has run: what the loops actually took, which the
 # tests hold against the printed plan (a local worker's or a dask worker's own count is its own).
@@ -39,7 +41,7 @@ class Fallback(ValueError):
 def batch_reason(config: Config, controller: str) -> str | None:
     """Why ``controller`` cannot run in a batched model of ``config``'s vehicle, or None when it can:
     a vectorised controller (``Controller.vectorised``; on the bus a decoupled one, run per corner),
-    or a whole-vehicle one of ``COMPILED_WHOLE_VEHICLE`` or ``COMPILED_NETWORK`` (compiled only),
+    or a whole-vehicle one of ``COMPILED_WHOLE_VEHICLE``, ``COMPILED_NETWORK`` or ``COMPILED_POLICY`` (compiled only),
     on the linear plant (``nonlinear_switches``: stops and lift-off would couple the copies' solver,
     and the semi-active damper and the nonlinear springs and dampers are elements the batched copies
     do not build), with an ideal actuator and perfect sensors (``sim.suite.realism`` is not mirrored
@@ -50,10 +52,10 @@ def batch_reason(config: Config, controller: str) -> str | None:
     from sim.errors import UserError
 
     if is_coupled(controller):  # the lean loop, run by run, unless the compiled loop takes its law
-        if controller not in (*COMPILED_WHOLE_VEHICLE, COMPILED_NETWORK):
+        if controller not in (*COMPILED_WHOLE_VEHICLE, COMPILED_NETWORK, COMPILED_POLICY):
             return (f"{controller}: a whole-vehicle controller, not linear (of these only "
-                    f"{', '.join(COMPILED_WHOLE_VEHICLE)} batch, compiled by their matrices, and "
-                    f"{COMPILED_NETWORK}, a network per copy)")
+                    f"{', '.join(COMPILED_WHOLE_VEHICLE)} batch, compiled by their matrices, "
+                    f"{COMPILED_NETWORK}, a network per copy, and {COMPILED_POLICY}, a policy per copy)")
     else:
         try:
             vectorised = bool(getattr(controllers.controller_class(controller), "vectorised", False))

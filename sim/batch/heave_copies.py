@@ -255,7 +255,8 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
     started = time.perf_counter()
     batch.reset()
     law = compiled_loop.law_of(ctrl) if compiled else None
-    if getattr(ctrl, "coupled", None) is not None and (law is None or law[0] != compiled_loop.NN_COUPLED):
+    if getattr(ctrl, "coupled", None) is not None and (law is None or law[0] not in (compiled_loop.NN_COUPLED,
+                                                                                     compiled_loop.RL)):
         law = _per_copy_law(config, plants, controller, law)  # not vectorised, designed on each copy's own plant
     loop_arguments = (force_limit, steps, n_sub_steps, force, running, t_column, w_column, w_rate_column,
                       force_rows, Y1_rows, Y1_dot_rows, Y2_rows, Y2_dot_rows)
