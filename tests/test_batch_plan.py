@@ -102,8 +102,15 @@ def test_the_printed_plan_is_the_loop_the_runs_took(tmp_path, capsys):
     for line in printed[1:6]:  # after the sweep's line, before any work: one line per controller here
         name, rest = line.strip().split(" on quarter_bus, 3 runs (plant groups nominal, m1): ")
         planned[name] = next(loop for loop in (COMPILED, BATCHED, ALONE) if rest.startswith(loop + ": "))
-    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "nn": COMPILED, "rl": BATCHED, "mpc": ALONE}
+    assert planned == {"lqr": COMPILED, "sa_skyhook": COMPILED, "nn": COMPILED, "rl": COMPILED, "mpc": ALONE}
     assert dict(TAKEN) == {(name, loop): 3 for name, loop in planned.items()}
+    # the batched loop, not compiled: the nn with the lqr teacher (its tyre estimator is not compiled)
+    path = _sweep(tmp_path, ["nn"], base="controllers: {nn: {teacher: lqr}}\n")
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out2"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    line = capsys.readouterr().err.splitlines()[1]
+    assert f": {BATCHED}: nn with teacher lqr" in line, line
+    assert dict(TAKEN) == {("nn", BATCHED): 3}
 
 
 def test_a_chunk_that_falls_back_is_counted_alone(tmp_path, monkeypatch):

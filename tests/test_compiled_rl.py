@@ -195,3 +195,23 @@ def test_a_changed_controller_keeps_the_python_loop():
     assert law[0] == compiled_loop.RL and reason.startswith("law rl policy")
     coupled = compiled_loop.law_of(build_bus_controller(_config("full_bus"), "rl_coupled", "full_bus"))
     assert coupled[0] == compiled_loop.RL_COUPLED and rl_law.needs_accelerations(coupled[1])
+
+
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
+def test_a_sweep_prints_the_law_and_takes_the_compiled_loop(vehicle, tmp_path, capsys):
+    from sim.batch import __main__ as batch_main
+    from sim.batch.eligibility import COMPILED, TAKEN
+    from tests.test_batch_plan import BUS_PLANTS, _sweep
+
+    plants = {"plants": BUS_PLANTS} if vehicle != "quarter_bus" else {}
+    path = _sweep(tmp_path, ["rl", "rl_coupled"], vehicle=vehicle, road="bump", **plants)
+    TAKEN.clear()
+    assert batch_main.main([str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots", "--quiet"]) == 0
+    printed = capsys.readouterr().err.splitlines()[1:3]
+    shape = "33 x 64 x 64 x 4" if vehicle == "full_bus" else "6 x 64 x 64 x 1"
+    assert printed[0].endswith(f": {COMPILED}: law rl policy (rl: 6 x 64 x 64 x 1 tanh MLP, 1 frame, held 10 "
+                               "control periods; a network per station)"), printed
+    assert printed[1].endswith(f": {COMPILED}: law rl policy (rl_coupled: {shape} tanh MLP, 1 frame, held 10 "
+                               f"control periods; a network per {'copy' if vehicle == 'full_bus' else 'station'})"), \
+        printed
+    assert dict(TAKEN) == {("rl", COMPILED): 3, ("rl_coupled", COMPILED): 3}

@@ -99,8 +99,8 @@ def parameters_and_reason(controller) -> tuple[np.ndarray | None, bool, str]:
     assert len(header) == _HEADER
     parameters = np.concatenate([np.array(header + widths, dtype=float), entries, runner.scales,
                                  *(np.concatenate([w.ravel(), b]) for w, b in weights)])
-    shape = " x ".join(str(w) for w in widths)
-    return parameters, coupled, (f"law rl policy ({name}: {shape} tanh MLP, {runner.history} frames, held "
+    shape, frames = " x ".join(str(w) for w in widths), f"{runner.history} frame{'s' * (runner.history != 1)}"
+    return parameters, coupled, (f"law rl policy ({name}: {shape} tanh MLP, {frames}, held "
                                  f"{runner.hold} control periods; "
                                  f"{'a network per copy' if coupled else 'a network per station'})")
 
