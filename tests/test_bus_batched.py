@@ -65,10 +65,11 @@ def test_every_copy_of_a_batched_half_bus_is_the_run_alone_bit_for_bit():
 def test_only_vectorised_decoupled_controllers_on_the_linear_noiseless_bus_run_batched():
     base = load_config(None, ["run.vehicle=full_bus"])
     assert all(can_batch(base, name) for name in ("passive", "pid", "skyhook", "groundhook", "lqr", "nn"))
-    # the whole-vehicle ones with a linear law (sim.batch.vehicle_law) and nn_coupled (sim.batch.nn_coupled_law):
-    # compiled only; the others not at all
-    assert all(can_batch(base, name) for name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled"))
-    assert not any(can_batch(base, name) for name in ("full_mpc", "rl_coupled"))
+    # the whole-vehicle ones with a linear law (sim.batch.vehicle_law), nn_coupled (sim.batch.nn_coupled_law) and
+    # rl_coupled (sim.batch.rl_law): compiled only; the others not at all
+    assert all(can_batch(base, name) for name in ("modal_skyhook", "roll_skyhook", "full_lqr", "nn_coupled",
+                                                  "rl_coupled"))
+    assert not can_batch(base, "full_mpc")
     for switch in ("tyre_liftoff", "bump_stops", "spring_hardening", "damper_asymmetric", "damper_quadratic",
                    "semi_active"):  # every nonlinear element: the batched copies would run the linear bus
         assert not can_batch(base.replace(nonlinear=dataclasses.replace(base.nonlinear, **{switch: True})),
