@@ -22,8 +22,9 @@ product (BLAS) sums in another order, so the forces agree to rounding, not bit f
 Parameters (``parameters_and_reason``): the header (outputs per network, frame length, history, hold,
 force scale, layers), the layer widths, the frame's entries (e < 6 p: observation kind e // p of the
 network's corner e % p; else body row e - 6 p), the scales, then each layer's weights (row-major,
-out x in) and bias. Memory (``memory_for``): a row per network: the call count, the held forces,
-the frames, the scaled inputs and two layer buffers.
+out x in) and bias. Memory (``memory_for``): a row per network: the call count, the held forces and
+the frames. A policy step runs every network's layer at once, a column per network (each network's
+sums still in index order), so that the products vectorise over the networks.
 """
 
 from __future__ import annotations
@@ -118,8 +119,8 @@ def _entries(parameters: np.ndarray) -> np.ndarray:
 
 def memory_for(parameters: np.ndarray, networks: int) -> np.ndarray:
     """A row per network, at rest (``PolicyRunner.reset``: no frames, no calls; the held force 0)."""
-    outputs, names, history, _, widths = _sizes(parameters)
-    return np.zeros((networks, 1 + outputs + 2 * names * history + 2 * int(widths.max())))
+    outputs, names, history, _, _ = _sizes(parameters)
+    return np.zeros((networks, 1 + outputs + names * history))
 
 
 def needs_accelerations(parameters: np.ndarray) -> bool:
@@ -150,17 +151,18 @@ def step(parameters, memory, limit, observed, body, force):  # pragma: no cover 
     s0 = e0 + names
     p0 = s0 + names * history  # the first layer's weights
     size = names * history
-    f0 = 1 + outputs  # memory: calls, held forces, frames, inputs, two layer buffers
+    f0 = 1 + outputs  # memory: calls, held forces, frames
     i0 = f0 + size
     width = 0
     for k in range(layers + 1):
         width = max(width, int(parameters[w0 + k]))
-    a0 = i0 + size
-    b0 = a0 + width
-    for net in range(memory.shape[0]):
-        row = memory[net]
-        calls = row[0]
-        if calls % hold == 0.0:
+    networks = memory.shape[0]
+    if networks > 0 and memory[0, 0] % hold == 0.0:  # a policy step (every network's count is the same)
+        layer_in = np.empty((width, networks))  # a column per network: each product runs over a row of
+        layer_out = np.empty((width, networks))  # networks, which vectorises without reordering any sum
+        for net in range(networks):
+            row = memory[net]
+            calls = row[0]
             frames = row[f0:i0]
             start = 0 if calls == 0.0 else size - names
             if calls != 0.0:  # the oldest frame out
@@ -174,31 +176,38 @@ def step(parameters, memory, limit, observed, body, force):  # pragma: no cover 
                     value = body[e - 6 * outputs, net]
                 for k in range(start + n, size, names):  # the first call: every frame this one
                     frames[k] = value
-            x = row[i0:a0]
             for k in range(size):
-                x[k] = frames[k] / parameters[s0 + k]
-            offset = p0
-            y = x
-            for layer in range(layers):
-                n_in, n_out = int(parameters[w0 + layer]), int(parameters[w0 + layer + 1])
-                out = row[a0:a0 + n_out] if layer % 2 == 0 else row[b0:b0 + n_out]
-                bias = offset + n_out * n_in
-                for o in range(n_out):
-                    total = 0.0
-                    for k in range(n_in):
-                        total += parameters[offset + o * n_in + k] * y[k]
-                    total = total + parameters[bias + o]
-                    out[o] = math.tanh(total) if layer < layers - 1 else total
-                offset = bias + n_out
-                y = out
+                layer_in[k, net] = frames[k] / parameters[s0 + k]
+        offset = p0
+        for layer in range(layers):
+            n_in, n_out = int(parameters[w0 + layer]), int(parameters[w0 + layer + 1])
+            bias = offset + n_out * n_in
+            for o in range(n_out):  # each network's sum in index order, then the bias
+                total = layer_out[o]
+                for net in range(networks):
+                    total[net] = 0.0
+                for k in range(n_in):
+                    weight = parameters[offset + o * n_in + k]
+                    source = layer_in[k]
+                    for net in range(networks):
+                        total[net] += weight * source[net]
+                b = parameters[bias + o]
+                for net in range(networks):
+                    value = total[net] + b
+                    total[net] = math.tanh(value) if layer < layers - 1 else value
+            offset = bias + n_out
+            layer_in, layer_out = layer_out, layer_in
+        for net in range(networks):
             for p in range(outputs):
-                fraction = y[p]
+                fraction = layer_in[p, net]
                 if fraction < -1.0:
                     fraction = -1.0
                 elif fraction > 1.0:
                     fraction = 1.0
                 value = fraction * scale
-                row[1 + p] = value if np.isfinite(value) else np.nan
-        row[0] = calls + 1.0
+                memory[net, 1 + p] = value if np.isfinite(value) else np.nan
+    for net in range(networks):
+        row = memory[net]
+        row[0] = row[0] + 1.0
         for p in range(outputs):
             force[net * outputs + p] = loop_kernels.clip(row[1 + p], limit)
