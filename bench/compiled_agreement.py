@@ -6,8 +6,8 @@ For each vehicle, controller and road: one episode through ``sim.run``'s lean lo
 (``run_fast_episode``) and one in its Python loop (``compiled=False``); prints the loop the first
 took, the largest difference of the force columns and of every trace column, each relative to that
 column's peak in the Python loop, whether the forces are bit for bit, and the largest relative
-difference of a metric (with its name), and of a metric other than the seats' MSDV. Figures of docs/batch.md ("rl and rl_coupled in the compiled
-loop"); a deterministic script, no timing.
+difference of a metric (with its name), and of a metric other than the seats' MSDV. Figures of
+docs/batch.md ("rl and rl_coupled in the compiled loop"); a deterministic script, no timing.
 """
 
 from __future__ import annotations
