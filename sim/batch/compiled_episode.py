@@ -38,8 +38,8 @@ import numpy as np
 
 from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, nn_coupled_law, nn_law
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, SEMI_ACTIVE, VEHICLE, law,
-                                     law_and_reason, memory_for)
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
+                                     VEHICLE, law, law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, plant_reason
 from sim.batch.loop_kernels import clip
@@ -49,8 +49,9 @@ from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FO
 _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 # The laws run here; any other keeps the Python loop. The nn's networks are handed back (training carries them
 # on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
-_RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN)
+_RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, RL, RL_COUPLED)
 _RUNS += (NN_COUPLED,)  # nn_coupled's network, handed back as the nn's (its kernel and components)
+_WHOLE_VEHICLE = (VEHICLE, RL_COUPLED)  # a bus's whole-vehicle laws (they read the body too)
 
 
 @dataclass
@@ -93,11 +94,11 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         return None, reason
     if found[0] not in _RUNS:  # a law whose state this module does not hand back (a network it does not know)
         return None, f"{name}: {reason}, which the compiled episode does not run"
-    # A VEHICLE law is the half or full bus's own controller's, any other a station's (a Decoupled bus's corner
-    # controller, or the quarter bus's); nn_coupled's is the controller's own on every vehicle (the quarter
-    # bus's behind controllers.one_station).
+    # A VEHICLE or RL_COUPLED law is the half or full bus's own controller's, any other a station's (a Decoupled
+    # bus's corner controller, or the quarter bus's); nn_coupled's is the controller's own on every vehicle (the
+    # quarter bus's behind controllers.one_station).
     bus_own = target is controller and not loop.layout.direct
-    if not (target is controller if found[0] == NN_COUPLED else (found[0] == VEHICLE) == bus_own):
+    if not (target is controller if found[0] == NN_COUPLED else (found[0] in _WHOLE_VEHICLE) == bus_own):
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
     if loop.model.nq != loop.model.nv:  # the trace rows, the plates and the gathers read qvel at qpos's addresses
         return None, f"nq {loop.model.nq} != nv {loop.model.nv} (a ball or free joint): the compiled loops read " \
