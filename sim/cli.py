@@ -13,7 +13,7 @@ import traceback
 import warnings
 
 from sim import PROJECT_PACKAGES
-from sim.errors import UserError
+from sim.errors import RunsFailedError, UserError
 
 USER_ERROR_EXIT = 2
 FAILED_EXIT = 1        # a run that failed: it diverged, or a file could not be written while working
@@ -85,7 +85,7 @@ def run_entry_point(prog: str, parser: ArgumentParser, argv, body) -> int:
     return ``body(args)``.
 
     Every way out is one line on stderr and an exit code: bad input (a ``UserError`` anywhere)
-    2; a file that cannot be read or written while working (``OSError``), or memory that runs out
+    2; episodes the command needs that failed (``RunsFailedError``) 1; a file that cannot be read or written while working (``OSError``), or memory that runs out
     in spite of ``sim.limits``, 1; Ctrl-C 130 (the commands write through staging folders and
     temporary files, so nothing half-written is left). Anything else is a bug of the project:
     a line that says so and how to report it, then the traceback, and exit code 1.
@@ -101,6 +101,9 @@ def run_entry_point(prog: str, parser: ArgumentParser, argv, body) -> int:
         return body(args)
     except UserError as error:
         return report_user_error(prog, error)
+    except RunsFailedError as error:  # episodes the command needs diverged: a result, not a bug
+        print(f"{prog}: {one_line(str(error))}", file=sys.stderr)
+        return FAILED_EXIT
     except KeyboardInterrupt:
         print(f"{prog}: interrupted (Ctrl-C); nothing half-written was left", file=sys.stderr)
         return INTERRUPTED_EXIT

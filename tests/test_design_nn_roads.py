@@ -89,3 +89,21 @@ def test_a_roads_lowest_design_is_simulated_on_that_road():
     assert rows[0]["exact"] < 0.5 * on_roads[budgets.ROADS.index(C20), 0]
     for r in rows:
         assert abs(r["simulated_mean"] / r["sampled_exact"] - 1) < 0.02, r["objective"]
+
+
+def test_a_failed_verification_run_stops_with_its_road_and_seed(monkeypatch):
+    """A lowest design whose run of seed 1 fails gives no row and no verdict: RunsFailedError names the family, the
+    road and the seed (sim.cli prints it in one line, exit 1). Before, the failed run's empty metrics raised a
+    KeyError (the internal-error path), or, on seed 0, the road counted as keeping the verdict with no row."""
+    import sim.suite.fast_episode
+    from types import SimpleNamespace
+
+    from sim.errors import RunsFailedError
+
+    def failing(config, controller, road, seed, *args, **kwargs):
+        return SimpleNamespace(ok=seed != 1, message="diverged at t=1.2 s", metrics={})
+
+    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", failing)
+    values = FAMILIES["lqr"].defaults(STUDY.config)
+    with pytest.raises(RunsFailedError, match=r"lqr .* on ISO B at 10 m/s: .*seed 1 \(diverged at t=1.2 s\)"):
+        nn_roads.verify_lowest(STUDY, {budgets.ROADS.index(B10): ("lqr", values)})

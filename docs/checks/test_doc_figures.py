@@ -141,7 +141,8 @@ _BUDGETS_HALF = "python -m sim.design.budgets --vehicle half_bus"  # ~9 s of CPU
 _BUDGETS_FULL_SIMULATE = "python -m sim.design.budgets --vehicle full_bus --simulate"  # ~100 s: 27 runs of 60 s
 _BUDGETS_SIMULATE = "python -m sim.design.budgets --simulate"  # ~50 s: the quarter bus's 21 runs of 60 s
 # the NN on the nine roads (issue 22): ~50 s of CPU (quarter: 27 compiled runs of 60 s, ~15 s, and the grids on
-# three speeds), 58-79 s (full bus: 27 copies batched in one compiled call, and its grids), 34 s (half bus, the same)
+# three speeds), 58-79 s (full bus: 27 copies batched in one compiled call, and its grids), 34 s (half bus, the same);
+# each 15-30 s more with the lowest designs simulated (54, 91 and 54 s in all)
 _NN_ROADS = {v: f"python -m sim.design.budgets{'' if v == 'quarter_bus' else ' --vehicle ' + v} --simulate --nine-roads"
              for v in ("quarter_bus", "half_bus", "full_bus")}
 # the rows of each road's lowest design simulated (road / family / objective): the LQR's but the half bus's D 10 full_lqr

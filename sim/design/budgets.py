@@ -213,9 +213,8 @@ def build_parser():
 
 def _run(args) -> int:
     from sim.config import load_config
-    from sim import cli
     from sim.design import budget_verify, bus_budgets, nn_roads
-    from sim.errors import ConfigError, RunsFailedError
+    from sim.errors import ConfigError
 
     if args.readme and (args.vehicle != "quarter_bus" or args.families or args.simulate or args.sampled):
         raise ConfigError("--readme: prints the quarter and the full bus's README table; it takes no other option")
@@ -231,12 +230,7 @@ def _run(args) -> int:
     if args.readme:
         print(readme_table(config))
     elif args.simulate and args.nine_roads:
-        try:
-            text = nn_roads.report(args.vehicle, families)
-        except RunsFailedError as error:  # a diverged run is a result, not a bug: one line, nothing printed
-            print(f"{PROG}: {' '.join(str(error).split())}", file=sys.stderr)
-            return cli.FAILED_EXIT
-        print(text)
+        print(nn_roads.report(args.vehicle, families))  # a failed run: RunsFailedError, one line and exit 1
     elif args.simulate:
         print(budget_verify.report(args.vehicle, families))
     elif args.vehicle == "quarter_bus" and families is None:

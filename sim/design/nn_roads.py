@@ -208,7 +208,7 @@ def _verified_lines(study, lowest: dict, nn_mean: np.ndarray, nn_half: np.ndarra
                  f"verdict: its simulated Wk interval below the NN's, its simulated mean travel within the NN's mean)",
              "", "| road | family | objective | exact | sampled exact | simulated | 95 % CI +- | sim / sampled - 1 | "
                  "inside | against the nn |", "|---|---|---|---|---|---|---|---|---|---|"]
-    kept = dict.fromkeys(lowest, True)
+    held = {k: [] for k in lowest}  # each road's two verdicts (Wk, travel); a road keeps it when both hold
     for r in rows:
         k, wk = r["road"], r["objective"] == OBJECTIVES[0]
         if wk:
@@ -217,10 +217,11 @@ def _verified_lines(study, lowest: dict, nn_mean: np.ndarray, nn_half: np.ndarra
         else:
             holds = r["simulated_mean"] <= nn_mean[k, 1]
             verdict = f"travel within its mean: {'yes' if holds else 'no'} ({r['simulated_mean'] / nn_mean[k, 1] - 1:+.2%})"
-        kept[k] &= holds
+        held[k].append(holds)
         lines.append(f"| {_label(k)} | {r['family']} | `{r['objective']}` | {_number(r['exact'])} | "
                      f"{_number(r['sampled_exact'])} | {_number(r['simulated_mean'])} | {_number(r['ci95_half'], '.2g')} | "
                      f"{r['sim_over_sampled']:+.2%} | {'yes' if r['inside'] else 'no'} | {verdict} |")
     inside = sum(r["inside"] for r in rows)
-    return lines + ["", f"Simulated, the lowest design keeps the verdict on {sum(kept.values())} of {len(kept)} roads; "
+    kept = sum(len(h) == 2 and all(h) for h in held.values())
+    return lines + ["", f"Simulated, the lowest design keeps the verdict on {kept} of {len(held)} roads; "
                         f"{inside} of {len(rows)} simulated values hold the sampled exact value in their 95 % interval"]

@@ -26,6 +26,7 @@ from sim.analysis import frequency as fr
 from sim.design import exact as ex
 from sim.design.families import FAMILIES, context_for
 from sim.design.files import design_config
+from sim.errors import RunsFailedError
 
 
 def sampled_exact(config, controller: str) -> dict[str, float]:
@@ -67,10 +68,16 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     seeds = range(int(study.verify["seeds"]))
     configs = [design_config(study, family, parameters, seed) for seed in seeds]
     if study.vehicle == "quarter_bus":
-        runs = [run_fast_episode(config, spec.controller, "iso", seed).metrics for config, seed in zip(configs, seeds)]
+        results = [run_fast_episode(config, spec.controller, "iso", seed) for config, seed in zip(configs, seeds)]
     else:  # the seeds batched where that is bit for bit the lean loop
-        runs = [bus_worst(result.metrics, config)
-                for result, config in zip(run_bus_seeds(configs, spec.controller, "iso", seeds), configs)]
+        results = run_bus_seeds(configs, spec.controller, "iso", seeds)
+    failed = [f"seed {seed} ({' '.join(str(r.message).split())})" for seed, r in zip(seeds, results) if not r.ok]
+    if failed:  # no row from a run that failed: the command stops with one line (sim.cli), exit 1
+        road = study.roads[0]
+        raise RunsFailedError(f"{family} {parameters} on ISO {road.road_class} at {road.speed_m_s:g} m/s: the "
+                              f"verification's runs failed: {', '.join(failed)}")
+    runs = [r.metrics if study.vehicle == "quarter_bus" else bus_worst(r.metrics, config)
+            for r, config in zip(results, configs)]
     try:
         if study.vehicle == "quarter_bus":
             sampled = sampled_exact(design_config(study, family, parameters, 0), spec.controller)
