@@ -28,8 +28,8 @@ def _bench():
 def test_the_rows_sum_per_file_and_per_tier(tmp_path, capsys):
     bench = _bench()
     rows = bench.phases(LOG)
-    assert rows == [(12.5, "call", "tests/test_a.py::test_long[x-1]"), (2.25, "setup", "tests/test_a.py::test_long[x-1]"),
-                    (0.75, "call", "tests/test_b.py::test_short"), (0.5, "teardown", "tests/test_b.py::test_short")]
+    long, short = "tests/test_a.py::test_long[x-1]", "tests/test_b.py::test_short"
+    assert rows == [(12.5, "call", long), (2.25, "setup", long), (0.75, "call", short), (0.5, "teardown", short)]
     assert bench.per_file(rows) == {"tests/test_a.py": 14.75, "tests/test_b.py": 1.25}
     (tmp_path / "suite.log").write_text(LOG)
     (tmp_path / "fast.log").write_text("tests/test_b.py::test_short\n\n1 test collected\n")
