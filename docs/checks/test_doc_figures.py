@@ -290,7 +290,7 @@ FIGURES = (
            r"keeps the verdict on (\d+ of \d+) roads"),
     Figure("docs/design.md", "full bus: 14 of 14)", "14 of 14",
            _NN_ROADS["full_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
-    Figure("README.md", "(`--vehicle half_bus`) the same: 7 of 7", "7 of 7", _NN_ROADS["half_bus"],
+    Figure("README.md", "--nine-roads`) the same: 7 of 7", "7 of 7", _NN_ROADS["half_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
     Figure("README.md", "(C 20 m/s: 0.531 of the NN's Wk)", "0.531", _NN_ROADS["full_bus"],
            r"^\| C 20 m/s \| [\d.]+ \| [\d.]+ \|(?: [^|]+ \|){8} ([\d.]+) \|"),
