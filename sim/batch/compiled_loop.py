@@ -246,7 +246,9 @@ def _body_episode(mj, model_ptr, data_ptr, code, gains, memory, controller_limit
                   force_actuator, qpos, qvel, qacc, sensordata, ctrl, warning_counts, warnings_before, q, s,
                   a, b, x, cc, y, sources, kinds, corners, body, body_rows):  # pragma: no cover - compiled
     """The loop of ``BodyCopies._python_loop``; returns (DONE, steps) or (why, step) for a Fallback.
-    Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[step, i]: written
+    Each step's trace sources (qpos, qvel, qacc, forces, time) of copy i go to sources[r, i] with r = min(step,
+    last row): the step's own row when recording (a row per step), else the last row (fewer rows than steps,
+    overwritten each step): written
     in step order, where the trace's own layout (a column per line) measured 1.7 times slower. The
     gather (a, b, x, cc, y) is the station observations', then the body's (``body_rows`` of them are
     read into ``body``, for a ``VEHICLE`` law)."""
