@@ -98,3 +98,27 @@ def test_a_fallback_of_the_whole_batch_runs_every_copy_alone(vehicle):
         alone = episodes.run_alone(i)
         assert (result.status, result.message) == (alone.status, alone.message)
         np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())
+
+
+def test_the_learnt_networks_are_this_runs_and_none_for_a_copy_run_alone():
+    """nn_coupled's networks after a compiled batched run; None in the place of a copy run alone (the batch's
+    frozen network is not its result of record), and None after a Fallback (not the last run's list)."""
+    design = load_config(None, ["simulation.duration_s=0.3"])
+    configs = [design.replace(plant=dataclasses.replace(design.plant, m1=design.plant.m1 * f)) for f in (0.85, 1.15)]
+    episodes = BatchedEpisodes(configs, design, "nn_coupled", ["bump"] * 2, [0] * 2)
+    assert all(r.ok for r in episodes.run()) and not episodes.fell_back
+    assert len(episodes.learnt_networks) == 2 and all(n is not None for n in episodes.learnt_networks)
+    real = episodes._run_copies
+
+    def copy_one_alone(compiled):
+        results, loop, wall_each = real(compiled)
+        results[1] = None  # as a diverged copy: run again alone
+        return results, loop, wall_each
+
+    episodes._run_copies = copy_one_alone
+    episodes.run()
+    assert episodes.learnt_networks[0] is not None and episodes.learnt_networks[1] is None
+    del episodes._run_copies
+    results = episodes.run(compiled=False)  # nn_coupled is not the Python batched loop's: a Fallback
+    assert episodes.fell_back and all(r.ok for r in results)
+    assert episodes.learnt_networks is None

@@ -76,12 +76,16 @@ class BatchedEpisodes:
 
             self.copies = BodyCopies(self.configs, design, controller, self.roads, self.seeds, vehicle)
         self.fell_back = False
-        self.learnt_networks = None  # nn_coupled's network of each copy after a batched run (every vehicle)
+        # nn_coupled's network of each copy after the last run in the compiled batched loop (every vehicle): a list,
+        # in copy order, None in the place of a copy run alone (its run alone's controller is not kept); None after
+        # any other run (another controller, a Fallback, the Python loop, which nn_coupled does not take).
+        self.learnt_networks = None
 
     def _run_copies(self, compiled: bool) -> tuple[list, str, float]:
         if self.copies is not None:
             ran = self.copies.run(compiled)
-            self.learnt_networks = self.copies.learnt_networks
+            networks = self.copies.learnt_networks
+            self.learnt_networks = None if networks is None else list(networks)
             return ran
         from sim.batch.heave_copies import run_heave_copies
 
@@ -99,9 +103,12 @@ class BatchedEpisodes:
         Raises:
             Fallback: only the runs alone can give the batch's results.
         """
+        self.learnt_networks = None  # this run's, or none (a Fallback below leaves none)
         results, loop, wall_each = self._run_copies(compiled)
         for i, result in enumerate(results):
             if result is None:
+                if self.learnt_networks is not None:  # the batch's frozen network is not this copy's of record
+                    self.learnt_networks[i] = None
                 results[i] = self.run_alone(i)
                 results[i].wall_time_s += wall_each
                 TAKEN[(self.controller, ALONE)] += 1

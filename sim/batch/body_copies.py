@@ -185,6 +185,7 @@ class BodyCopies:
         (``sim.batch.compiled_loop.run_body``) when the controller's law is one of
         ``sim.batch.compiled_loop``'s, the same results bit for bit; False: ``_python_loop``."""
         model, data, n = self.model, self.data, self.n_copies
+        self.learnt_networks = None  # this run's (nn_coupled in the compiled loop), or none
         corners = self.layouts[0].corners
         self.timestep = model.opt.timestep
         self.plate_arrays = self._plates()
