@@ -150,3 +150,16 @@ def test_the_quarter_buss_whole_vehicle_linear_laws_take_the_compiled_loop_they_
     printed = capsys.readouterr().err.splitlines()[1:3]
     assert all(f": {COMPILED}: law linear state space (" in line for line in printed), printed
     assert dict(TAKEN) == {("full_lqr", COMPILED): 3, ("modal_skyhook", COMPILED): 3}
+
+
+def test_a_model_with_nq_not_nv_sends_its_runs_alone_and_the_plan_says_why(tmp_path, monkeypatch):
+    """No project model has a ball or free joint: one given in place of the vehicle's model."""
+    import mujoco
+
+    free = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><geom size=".1" mass="1"/></body></worldbody></mujoco>')
+    (chunk,) = chunks(load_sweep(_sweep(tmp_path, ["pid"])).runs, 256, 4)
+    assert execute.plan(chunk)[0] == COMPILED
+    monkeypatch.setattr("sim.suite.vehicles.compile_vehicle", lambda *args, **kwargs: free)
+    assert execute.plan(chunk) == (ALONE, "nq 7 != nv 6 (a ball or free joint): the batched loops read qvel at "
+                                          "qpos's addresses")

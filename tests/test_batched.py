@@ -100,6 +100,46 @@ def test_a_fallback_of_the_whole_batch_runs_every_copy_alone(vehicle):
         np.testing.assert_array_equal(result.trace.to_array(), alone.trace.to_array())
 
 
+def _free_joint_model():
+    """A model with nq 7 != nv 6 (a free joint), which no project model has."""
+    import mujoco
+
+    return mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><geom size=".1" mass="1"/></body></worldbody></mujoco>')
+
+
+def test_the_dofs_reason_names_a_ball_or_free_joint():
+    from types import SimpleNamespace
+
+    from sim.batch.eligibility import dofs_reason
+
+    assert dofs_reason(SimpleNamespace(nq=4, nv=4)) is None
+    assert dofs_reason(_free_joint_model()) == ("nq 7 != nv 6 (a ball or free joint): the batched loops read qvel "
+                                                "at qpos's addresses")
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled-loop", "python-loop"])
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
+def test_a_model_with_nq_not_nv_sends_every_copy_alone_with_its_reason(vehicle, compiled, monkeypatch):
+    """Both batched loops, compiled and Python, read qvel at qpos's addresses: a Fallback saying so, then
+    the runs alone (the episode loop) give every result."""
+    from sim.batch import heave_copies
+
+    design, configs, roads, seeds = _copies(vehicle)
+    controller = "pd" if vehicle == "quarter_bus" else "pid"
+    episodes = BatchedEpisodes(configs[::2], design, controller, roads[::2], seeds[::2], vehicle)
+    if vehicle == "quarter_bus":
+        monkeypatch.setattr(heave_copies, "batched_model", lambda *args, **kwargs: _free_joint_model())
+    else:
+        episodes.copies.model = _free_joint_model()
+    with pytest.raises(Fallback, match=r"^nq 7 != nv 6 \(a ball or free joint\)"):
+        episodes.run_batched(compiled)
+    results = episodes.run(compiled)
+    assert episodes.fell_back and len(results) == 2
+    for i, result in enumerate(results):
+        np.testing.assert_array_equal(result.trace.to_array(), episodes.run_alone(i).trace.to_array())
+
+
 def test_the_learnt_networks_are_this_runs_and_none_for_a_copy_run_alone():
     """nn_coupled's networks after a compiled batched run; None in the place of a copy run alone (the batch's
     frozen network is not its result of record), and None after a Fallback (not the last run's list)."""

@@ -48,7 +48,7 @@ from controllers.decoupled import Decoupled
 from sim.batch import compiled_loop, nn_coupled_law, nn_law
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import build_batched_model, check_blocks
-from sim.batch.eligibility import BATCHED, COMPILED, Fallback
+from sim.batch.eligibility import BATCHED, COMPILED, Fallback, dofs_reason
 from sim.config import Config
 from sim.suite import tasks as bus_tasks
 from sim.suite.episode import BusEpisodeResult, attach_bus_metrics
@@ -186,6 +186,9 @@ class BodyCopies:
         ``sim.batch.compiled_loop``'s, the same results bit for bit; False: ``_python_loop``."""
         model, data, n = self.model, self.data, self.n_copies
         self.learnt_networks = None  # this run's (nn_coupled in the compiled loop), or none
+        reason = dofs_reason(model)
+        if reason is not None:
+            raise Fallback(reason)
         corners = self.layouts[0].corners
         self.timestep = model.opt.timestep
         self.plate_arrays = self._plates()

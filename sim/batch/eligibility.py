@@ -82,6 +82,19 @@ def plant_reason(config: Config) -> str | None:
     return None
 
 
+def dofs_reason(model) -> str | None:
+    """Why no batched loop can step ``model`` (one copy of the vehicle, or the batched model), or None: a
+    model with nq != nv (a ball or free joint). Every batched loop, compiled (``sim.batch.compiled_loop``'s
+    ``run_heave``, ``run_body``) and Python (``heave_copies._python_loop``, ``BodyCopies._python_loop``),
+    reads qvel at qpos's addresses, so such runs go alone, to the episode loop (whose compiled episode keeps
+    the Python loop for the same reason, ``sim.batch.compiled_episode.plan``). The sweep's plan
+    (``sim.batch.execute.plan``) prints this reason; the batched loops raise ``Fallback`` with it."""
+    if model.nq != model.nv:
+        return (f"nq {model.nq} != nv {model.nv} (a ball or free joint): the batched loops read qvel at "
+                "qpos's addresses")
+    return None
+
+
 def can_batch(config: Config, controller: str) -> bool:
     """Whether ``controller`` runs in a batched model of ``config``'s vehicle (``batch_reason``)."""
     return batch_reason(config, controller) is None

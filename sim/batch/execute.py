@@ -131,8 +131,9 @@ def plan_lines(chunks: Sequence[Sequence[Run]]) -> list[str]:
 
 
 def _alone_reason(chunk: Sequence[Run]) -> str | None:
-    """Why the runs of ``chunk`` cannot share a batched model (``plan``'s ALONE), or None."""
-    from sim.batch.eligibility import batch_reason
+    """Why the runs of ``chunk`` cannot share a batched model (``plan``'s ALONE), or None: ``batch_reason``,
+    then the vehicle's model (``dofs_reason``, of the first run's model: the copies are the one vehicle)."""
+    from sim.batch.eligibility import batch_reason, dofs_reason
 
     first = chunk[0]
     reason = batch_reason(first.config, first.controller)
@@ -141,6 +142,10 @@ def _alone_reason(chunk: Sequence[Run]) -> str | None:
             return "a single bus run (a batched bus model needs two copies or more)"
         if any(run.batch_key() != first.batch_key() for run in chunk):
             return "the runs differ in more than their plant"
+    if reason is None:
+        from sim.suite import vehicles  # the module, so that a test can give it a model with a free joint
+
+        reason = dofs_reason(vehicles.compile_vehicle(first.config, first.vehicle))
     return reason
 
 

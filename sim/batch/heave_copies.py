@@ -39,7 +39,7 @@ import numpy as np
 from models import quarter_bus as qb
 from sim.analysis import metrics as metrics_module
 from sim.batch import compiled_loop, loop_kernels, nn_coupled_law, nn_law
-from sim.batch.eligibility import BATCHED, COMPILED, Fallback
+from sim.batch.eligibility import BATCHED, COMPILED, Fallback, dofs_reason
 from sim.batch import metrics as batch_metrics
 from sim.batch.copies import COPY_PREFIX, batched_model
 from sim.batch.loop_kernels import DIVERGED_FORCE_N, DIVERGED_LIMIT
@@ -242,6 +242,9 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
     n_sub_steps = env._n_sub_steps  # noqa: SLF001 - the Environment's own count
     ctrl = build_controller(config, controller)
     model = batched_model(plants, simulation.timestep_s, simulation.integrator)
+    reason = dofs_reason(model)
+    if reason is not None:
+        raise Fallback(reason)
     batch = BatchedBuses(model, env.task.road)
     n = batch.n
     # One row per copy (copies, steps), written a column per step: each copy's trace is then a
