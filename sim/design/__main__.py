@@ -205,7 +205,7 @@ def _study(args, study, client) -> int:
         written += files.write_table(folder, "verification", files.table(verification))
     verification = verification or []
     verdicts = summary.verdicts(feasible_rows, passive) if study.roads and not study.transient_roads else []
-    text = summary.markdown(study, counts, fronts, references, verdicts, verification, len(lq_front))
+    text = summary.markdown(study, counts, fronts, references, verdicts, verification, len(lq_front), lq_front)
     folder.write_text("summary.md", text)
     print(text)
     print(f"wrote {out}/: {', '.join(written[:6])}{' ...' if len(written) > 6 else ''}, summary.md "

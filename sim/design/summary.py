@@ -29,6 +29,28 @@ def verdicts(feasible: dict[str, list[dict]], passive: dict) -> list[dict]:
     return out
 
 
+def _dominates(a: list[float], b: list[float]) -> bool:
+    return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
+
+
+def bus_lq_line(study, lq_rows: list[dict], fronts: dict, passive: dict) -> str:
+    """What docs/design.md quotes of the bus's LQ line (``lq_rows``: ``sim.design.lq.lq_front``'s): its points and
+    feasible ones, per family how many front points lie below it (dominate a point of it in the study's
+    objectives), and its best feasible Wk at the passive bus's travel and at each force budget."""
+    feasible = [r["objectives"] for r in lq_rows if all(m <= 0.0 for m in r["constraints"].values())]
+    line = [[r["objectives"][o] for o in study.objectives] for r in lq_rows]
+    below = []
+    for family, rows in fronts.items():
+        points = [[r["objectives"][o] for o in study.objectives] for r in rows]
+        count = sum(any(_dominates(p, q) for q in line) for p in points)
+        below.append(f"{family} {count} of {len(points)}")
+    budgets = [f"at passive travel {_cell(best_under(feasible, {TRAVEL: passive[TRAVEL]}))}"]
+    budgets += [f"at RMS force <= {b / 1000:g} kN {_cell(best_under(feasible, {FORCE: b}))}" for b in FORCE_BUDGETS_N]
+    return (f"The line: {len(lq_rows)} points, {len(feasible)} feasible; front points below it (no worse in every "
+            f"objective than one of its points, better in one): {', '.join(below)}; its best feasible Wk: "
+            f"{', '.join(budgets)}.")
+
+
 def _cell(value: float, digits: int = 4) -> str:
     return "-" if not math.isfinite(value) else f"{value:.{digits}g}"
 
@@ -46,7 +68,9 @@ def nonlinear_line(study) -> str:
 
 
 def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_rows: list[dict],
-             verification: list[dict], lq_count: int) -> str:
+             verification: list[dict], lq_count: int, lq_rows: list[dict] | None = None) -> str:
+    """The summary's text; ``lq_rows`` (the bus's LQ front, with ``references[0]`` the passive bus) adds
+    ``bus_lq_line`` (the quarter bus's text is unchanged)."""
     roads = [r.label + f" (waviness {r.waviness:g})" for r in study.roads]
     roads += [f"{r.label}, simulated" for r in study.transient_roads]
     lines = [f"# Design study {study.name}", "", f"Study file: `{study.source}`; vehicle {study.vehicle}; roads: "
@@ -71,6 +95,8 @@ def markdown(study, counts: dict, fronts: dict, references: list[dict], verdict_
                    "(sim.design.lq): a reference curve, not a bound (the rear wheels meet the front wheels' road "
                    "later; the bus's LQ limit is sim.design.bus_lq's); objectives: the worst seat's, the worst "
                    "corner's.")
+        if lq_rows and WK in study.objectives and TRAVEL in study.objectives and references:
+            lq_line += "\n\n" + bus_lq_line(study, lq_rows, fronts, references[0]["objectives"])
     else:
         lq_line = f"LQ front: {lq_count} non-dominated of the swept full-state LQR designs (sim.design.lq)."
     lines += ["", lq_line, ""]
