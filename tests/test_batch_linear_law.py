@@ -22,31 +22,11 @@ from sim.suite.episode import build_bus_controller, build_controller
 from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
 from sim.suite.layout import OBSERVATIONS, body_observation_names
 from sim.suite.tasks import load_task
+from tests.compiled_support import assert_close, column_error
 from tests.test_batch_physics import _plants
 
 _LINEAR = ["lqr", "hinf", "h2"]
 _TOLERANCE = 1e-12
-
-
-def _column_error(a, b) -> float:
-    """Largest difference of each trace column, relative to that column's largest value."""
-    a, b = a.to_array(), b.to_array()
-    assert a.shape == b.shape
-    scale = np.abs(b).max(axis=0)
-    scale[scale == 0] = 1.0
-    return float((np.abs(a - b) / scale).max())
-
-
-def _assert_close(results, references, tolerance=_TOLERANCE):
-    for a, b in zip(results, references, strict=True):
-        assert (a.status, a.message) == (b.status, b.message)
-        assert _column_error(a.trace, b.trace) <= tolerance
-        assert list(a.metrics) == list(b.metrics)
-        for name, value in b.metrics.items():
-            if value is None or value != value:
-                assert a.metrics[name] is None if value is None else a.metrics[name] != a.metrics[name], name
-            else:
-                assert a.metrics[name] == pytest.approx(value, rel=tolerance, abs=1e-300), name
 
 
 def _quarter_config(path=None, duration_s=0.6):
@@ -121,7 +101,7 @@ def test_the_compiled_quarter_bus_loop_gives_the_python_loops_results(controller
     compiled = batched.run_batched_episodes(config, plants, controller, road, 0, compiled=True)
     assert ran == [1]  # the compiled loop ran, not the Python one
     python = batched.run_batched_episodes(config, plants, controller, road, 0, compiled=False)
-    _assert_close(compiled, python)
+    assert_close(compiled, python)
 
 
 @pytest.mark.parametrize("controller", _LINEAR)
@@ -160,11 +140,11 @@ def test_the_compiled_bus_loop_gives_the_python_loops_and_the_episode_loops_resu
     episodes = lambda: batched.BatchedEpisodes(configs, base, controller, [road] * 3, [0] * 3, vehicle)  # noqa: E731
     compiled = episodes().run_batched(compiled=True)
     assert ran == [1]
-    _assert_close(compiled, episodes().run_batched(compiled=False))
+    assert_close(compiled, episodes().run_batched(compiled=False))
     if road == "pothole":
         alone = [run_fast_bus_episode(config, build_bus_controller(base, controller, vehicle), road, 0, vehicle)
                  for config in configs]
-        _assert_close(compiled, alone)
+        assert_close(compiled, alone)
 
 
 def test_the_packed_matrices_read_back():
@@ -282,7 +262,7 @@ def _each_copy_is_the_episode(config, plants, controller, road, results):
         # sim.run's lean loop: run_episode bit for bit (tests/test_fast_episode.py), at a fraction of its cost
         alone = run_fast_episode(config.replace(plant=plant), controller, road, 0)
         assert result.ok and alone.ok
-        assert _column_error(result.trace, alone.trace) <= 1e-9
+        assert column_error(result.trace, alone.trace) <= 1e-9
         for name, value in alone.metrics.items():
             if value is None:
                 assert result.metrics[name] is None, name
@@ -361,7 +341,7 @@ def test_the_compiled_bus_loop_gives_the_whole_vehicle_controllers_episode_loop(
     assert ran == [1]  # the compiled loop ran, no copy alone
     alone = [run_fast_bus_episode(config, build_bus_controller(base, controller, vehicle), road, 0, vehicle)
              for config in configs]
-    _assert_close(compiled, alone)
+    assert_close(compiled, alone)
     forces = np.abs(np.array([result.trace.to_array()[:, [c.startswith("F_") for c in result.trace.columns]]
                               for result in alone]))
     if limit is not None:

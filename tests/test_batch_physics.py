@@ -13,6 +13,7 @@ from sim.config import load_config
 from sim.suite.episode import run_episode
 from sim.suite.fast_episode import run_fast_episode
 from sim.suite.trace import COLUMNS
+from tests.compiled_support import column_error
 
 _DURATION_S = 0.6
 
@@ -42,15 +43,6 @@ def _count_runs_alone(monkeypatch) -> list:
     return calls
 
 
-def _relative_error(batched, alone) -> float:
-    """Largest difference of each trace column, relative to that column's largest value."""
-    a, b = batched.to_array(), alone.to_array()
-    assert a.shape == b.shape
-    scale = np.abs(b).max(axis=0)
-    scale[scale == 0] = 1.0
-    return float((np.abs(a - b) / scale).max())
-
-
 def _assert_same_trace(batched, alone):
     """States and forces bit for bit; body_acc, which the batch computes from the suspension's
     force rather than reading the accelerometer, to rounding."""
@@ -70,7 +62,7 @@ def test_each_copy_gives_the_single_bus_episode(controller, road):
         # sim.run's lean loop: run_episode bit for bit (tests/test_fast_episode.py), at a fraction of its cost
         alone = run_fast_episode(config.replace(plant=plant), controller, road, 0, compiled=False)
         assert result.ok and alone.ok
-        assert _relative_error(result.trace, alone.trace) <= 1e-9
+        assert column_error(result.trace, alone.trace) <= 1e-9
         for name, value in alone.metrics.items():
             if value is None:
                 assert result.metrics[name] is None
@@ -85,7 +77,7 @@ def test_a_large_sparse_batch_matches_too():
     results = batched.run_batched_episodes(config, plants, "pid", "step", seed=0)
     for i in (0, 41, 79):
         alone = run_fast_episode(config.replace(plant=plants[i]), "pid", "step", 0, compiled=False)  # run_episode's
-        assert _relative_error(results[i].trace, alone.trace) <= 1e-9
+        assert column_error(results[i].trace, alone.trace) <= 1e-9
 
 
 def test_plants_written_into_a_compiled_model_step_as_a_model_compiled_with_them():

@@ -15,7 +15,8 @@ from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller
 from sim.suite.fast_episode import run_fast_bus_episode, run_fast_episode
 from tests.compiled_support import compiled_and_python
-from tests.test_batch_linear_law import _assert_close, _bus_configs, _column_error, _quarter_config
+from tests.compiled_support import assert_close, column_error
+from tests.test_batch_linear_law import _bus_configs, _quarter_config
 from tests.test_batch_physics import _plants
 
 def test_its_law_has_its_own_gain_not_lqrs():
@@ -42,11 +43,11 @@ def test_the_quarter_bus_compiled_is_the_python_loop_and_each_copy_the_episode_l
     plants = _plants(config.plant, 4)
     compiled, python = compiled_and_python(monkeypatch, "quarter_bus", lambda compiled: batched.run_batched_episodes(
         config, plants, "preview_lqr", road, 0, compiled=compiled))
-    _assert_close(compiled, python)
-    _assert_close(compiled, [run_fast_episode(config.replace(plant=plant), "preview_lqr", road, 0, compiled=False)
+    assert_close(compiled, python)
+    assert_close(compiled, [run_fast_episode(config.replace(plant=plant), "preview_lqr", road, 0, compiled=False)
                               for plant in plants])
     lqr = batched.run_batched_episodes(config, plants, "lqr", road, 0)  # another controller: the test can fail
-    assert min(_column_error(a.trace, b.trace) for a, b in zip(compiled, lqr)) > 1e-3
+    assert min(column_error(a.trace, b.trace) for a, b in zip(compiled, lqr)) > 1e-3
 
 
 def test_a_preview_sensor_is_refused_by_the_batched_copies():
@@ -60,6 +61,6 @@ def test_the_bus_compiled_is_the_python_loop_and_the_episode_loop(vehicle, road,
     base, configs = _bus_configs(vehicle)
     compiled, python = compiled_and_python(monkeypatch, vehicle, lambda compiled: batched.BatchedEpisodes(
         configs, base, "preview_lqr", [road] * 3, [0] * 3, vehicle).run_batched(compiled=compiled))
-    _assert_close(compiled, python)
-    _assert_close(compiled, [run_fast_bus_episode(config, build_bus_controller(base, "preview_lqr", vehicle), road, 0,
+    assert_close(compiled, python)
+    assert_close(compiled, [run_fast_bus_episode(config, build_bus_controller(base, "preview_lqr", vehicle), road, 0,
                                                   vehicle, compiled=False) for config in configs])

@@ -19,6 +19,7 @@ from sim.config import load_config
 from sim.suite.episode import build_bus_controller, build_controller
 from sim.suite.fast_episode import LOOP_COMPILED, run_fast_episode
 from sim.suite.layout import OBSERVATIONS
+from tests.compiled_support import assert_close, column_error
 from tests.test_batch_physics import _plants
 
 pytest.importorskip("torch", reason="the rl policies are torch networks")
@@ -26,27 +27,6 @@ pytest.importorskip("torch", reason="the rl policies are torch networks")
 _TOLERANCE = 1e-12
 _VEHICLES = ["quarter_bus", "half_bus", "full_bus"]
 _SCALES = np.array([0.02, 0.3, 3.0, 0.3, 30.0, 0.5])[:, None]  # m, m/s, m/s^2 of OBSERVATIONS' rows
-
-
-def _column_error(a, b) -> float:
-    """Largest difference of each trace column, relative to that column's largest value."""
-    a, b = a.to_array(), b.to_array()
-    assert a.shape == b.shape
-    scale = np.abs(b).max(axis=0)
-    scale[scale == 0] = 1.0
-    return float((np.abs(a - b) / scale).max())
-
-
-def _assert_close(results, references):
-    for a, b in zip(results, references, strict=True):
-        assert (a.status, a.message) == (b.status, b.message)
-        assert _column_error(a.trace, b.trace) <= _TOLERANCE
-        assert list(a.metrics) == list(b.metrics)
-        for name, value in b.metrics.items():
-            if value is None or value != value:
-                assert a.metrics[name] is None if value is None else a.metrics[name] != a.metrics[name], name
-            else:
-                assert a.metrics[name] == pytest.approx(value, rel=_TOLERANCE, abs=1e-300), name
 
 
 def _config(vehicle="quarter_bus", duration_s=0.5, *overrides):
@@ -148,7 +128,7 @@ def test_the_compiled_episode_gives_the_episode_loops(vehicle, controller, road)
     assert compiled.loop.startswith(LOOP_COMPILED), compiled.loop
     python = run_fast_episode(config, controller, road=road, vehicle=vehicle, compiled=False)
     assert not python.loop.startswith(LOOP_COMPILED)
-    _assert_close([compiled], [python])
+    assert_close([compiled], [python])
 
 
 @pytest.mark.parametrize("controller", ["rl", "rl_coupled"])
@@ -161,10 +141,10 @@ def test_the_compiled_quarter_bus_loop_gives_the_python_loops(controller, monkey
     compiled = batched.run_batched_episodes(config, plants, controller, "iso", 0, compiled=True)
     assert ran == [1]
     if controller == "rl":  # the Python batched loop runs the vectorised controller; rl_coupled has none
-        _assert_close(compiled, batched.run_batched_episodes(config, plants, controller, "iso", 0, compiled=False))
+        assert_close(compiled, batched.run_batched_episodes(config, plants, controller, "iso", 0, compiled=False))
     alone = [run_fast_episode(config.replace(plant=plant), controller, road="iso", compiled=False) for plant in plants]
     for a, b in zip(compiled, alone, strict=True):  # other models than the single bus's: 1e-9 (test_batch_physics)
-        assert _column_error(a.trace, b.trace) <= 1e-9
+        assert column_error(a.trace, b.trace) <= 1e-9
 
 
 @pytest.mark.parametrize("controller", ["rl", "rl_coupled"])
@@ -180,7 +160,7 @@ def test_the_compiled_bus_loop_gives_the_episode_loops(vehicle, controller, monk
     assert ran == [1]
     alone = [run_fast_episode(config, build_bus_controller(base, controller, vehicle), road="iso", seed=0,
                               vehicle=vehicle, compiled=False) for config in configs]
-    _assert_close(compiled, alone)
+    assert_close(compiled, alone)
 
 
 def test_a_changed_controller_keeps_the_python_loop():
