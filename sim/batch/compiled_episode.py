@@ -41,7 +41,7 @@ from sim.batch import compiled_loop, nn_coupled_law, nn_law
 from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
                                      VEHICLE, law, law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
-from sim.batch.eligibility import Fallback, plant_reason
+from sim.batch.eligibility import Fallback, dofs_reason, plant_reason
 from sim.batch.loop_kernels import clip
 from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
                                      VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
@@ -100,9 +100,8 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
     bus_own = target is controller and not loop.layout.direct
     if not (target is controller if found[0] == NN_COUPLED else (found[0] in _WHOLE_VEHICLE) == bus_own):
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
-    if loop.model.nq != loop.model.nv:  # the trace rows, the plates and the gathers read qvel at qpos's addresses
-        return None, f"nq {loop.model.nq} != nv {loop.model.nv} (a ball or free joint): the compiled loops read " \
-                     "qvel at qpos's addresses"
+    if dofs_reason(loop.model) is not None:  # the trace rows, the plates and the gathers read qvel at qpos's addresses
+        return None, dofs_reason(loop.model)
     if compiled_loop.mujoco_functions() is None:
         return None, "MuJoCo's C functions not found in the bindings' library"
     return Plan(found, target, getattr(target, "force_limit_n", None)), reason
