@@ -107,3 +107,24 @@ def test_a_failed_verification_run_stops_with_its_road_and_seed(monkeypatch):
     values = FAMILIES["lqr"].defaults(STUDY.config)
     with pytest.raises(RunsFailedError, match=r"lqr .* on ISO B at 10 m/s: .*seed 1 \(diverged at t=1.2 s\)"):
         nn_roads.verify_lowest(STUDY, {budgets.ROADS.index(B10): ("lqr", values)})
+
+
+def test_a_design_study_keeps_a_point_whose_runs_failed_as_not_inside(monkeypatch):
+    """sim.design's verification (``verify_point_kept``) does not stop the study on a failed run: the point's rows
+    have no value (NaN, 0 seeds, not inside) and the table prints them as '-', so the fronts already computed are
+    kept and the count of values inside says the point failed."""
+    import math
+
+    import sim.suite.fast_episode
+    from types import SimpleNamespace
+
+    from sim.design import verify
+    from sim.design.summary import verification_table
+
+    monkeypatch.setattr(sim.suite.fast_episode, "run_fast_episode", lambda config, controller, road, seed, *a, **k:
+                        SimpleNamespace(ok=seed != 2, message="diverged", metrics={}))
+    values = FAMILIES["lqr"].defaults(STUDY.config)
+    rows = verify.verify_point_kept(STUDY, "lqr", values, budgets.OBJECTIVES[:2])
+    assert [r["objective"] for r in rows] == list(budgets.OBJECTIVES[:2])
+    assert all(r["seeds"] == 0 and not r["inside"] and math.isnan(r["simulated_mean"]) for r in rows)
+    assert all(line.endswith("| - | - | - | - | - | - | no |") for line in verification_table(rows, "sampled exact")[2:])

@@ -229,11 +229,14 @@ def _simulate(args, study, fronts, workers, client):
     picks = [(f, p) for f, rows in fronts.items() if not is_simulated(study, f)  # (simulated: no exact value)
              for p in search.spread(rows, int(study.verify["points"]))]
     tasks = [(verify.simulated_reference, (study, "nn", ex.DESIGN_OBJECTIVES))] if nn else []
-    tasks += [(verify.verify_point, (study, family, chosen["parameters"], names)) for family, chosen in picks]
+    tasks += [(verify.verify_point_kept, (study, family, chosen["parameters"], names)) for family, chosen in picks]
     bar = tqdm(total=len(tasks), unit="point", disable=args.quiet, file=sys.stderr, desc="MuJoCo")
     results = parallel.run_tasks(tasks, workers, client, on_done=lambda *_: bar.update(1))
     bar.close()
     rows = [row for result in results[1 if nn else 0:] for row in result]
+    for family, chosen in [p for p, result in zip(picks, results[1 if nn else 0:]) if result and not result[0]["seeds"]]:
+        print(f"{PROG}: {family} verification point {chosen['parameters']}: its runs failed (no simulated value, "
+              "not inside; the fronts are kept)", file=sys.stderr)
     return (results[0] if nn else None), rows
 
 

@@ -107,6 +107,19 @@ def verify_point(study, family: str, parameters: dict, objectives) -> list[dict]
     return rows
 
 
+def verify_point_kept(study, family: str, parameters: dict, objectives) -> list[dict]:
+    """``verify_point``, or, where the design's runs failed, one row per objective with no value (NaN, ``seeds``
+    0, not inside): a study keeps its fronts and says which point failed (``sim.design``'s verification; the
+    nine-road tables, whose verdicts rest on the runs, stop instead)."""
+    try:
+        return verify_point(study, family, parameters, objectives)
+    except RunsFailedError:
+        return [{"family": family, "objective": name, "exact": math.nan, "sampled_exact": math.nan,
+                 "simulated_mean": math.nan, "ci95_half": math.nan, "seeds": 0, "inside": False,
+                 "sim_over_exact": math.nan, "sim_over_sampled": math.nan,
+                 **{f"param_{k}": v for k, v in parameters.items()}} for name in objectives]
+
+
 def seed_exact(config, controller: str, seed: int, power: bool = False) -> dict[str, float]:
     """The bus's 1 kHz sampled loop on the lines of seed ``seed``'s two-track road (``sim.analysis.stationary_sampled``'s
     "generator" values: exact over the run's road, whatever its phases), as ``bus_worst`` takes the worst; the
