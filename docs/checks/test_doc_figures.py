@@ -278,18 +278,13 @@ FIGURES = (
            r"^\| lqr \| ([\d.]+) \| [\d.]+ \| [\d.]+ \|"),
     Figure("README.md", "within its travel on 7 of 7 roads with a feasible design", "7 of 7", _NN_ROADS["full_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
-    Figure("docs/design.md", "quarter bus: 6 of 7;", "6 of 7", _NN_ROADS["quarter_bus"],
-           r"keeps the verdict on (\d+ of \d+) roads"),
-    Figure("docs/design.md", "(quarter bus: 14 of 14;", "14 of 14",
-           _NN_ROADS["quarter_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
-    Figure("docs/design.md", "half bus: 7 of 7;", "7 of 7", _NN_ROADS["half_bus"],
-           r"keeps the verdict on (\d+ of \d+) roads"),
-    Figure("docs/design.md", "half bus: 14 of 14;", "14 of 14",
-           _NN_ROADS["half_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
-    Figure("docs/design.md", "full bus: 7 of 7)", "7 of 7", _NN_ROADS["full_bus"],
-           r"keeps the verdict on (\d+ of \d+) roads"),
-    Figure("docs/design.md", "full bus: 14 of 14)", "14 of 14",
-           _NN_ROADS["full_bus"], r"(\d+ of \d+) simulated values hold the sampled exact value"),
+    # each road's lowest design simulated: the roads that keep the verdict, the values inside their intervals
+    *(Figure("docs/design.md", words, figure, _NN_ROADS[vehicle], printed)
+      for vehicle, kept, end in (("quarter_bus", "6 of 7", ";"), ("half_bus", "7 of 7", ";"), ("full_bus", "7 of 7", ")"))
+      for words, figure, printed in (
+          (f"{vehicle.replace('_', ' ')}: {kept}{end}", kept, r"keeps the verdict on (\d+ of \d+) roads"),
+          (("(" if vehicle == "quarter_bus" else "") + f"{vehicle.replace('_', ' ')}: 14 of 14{end}", "14 of 14",
+           r"(\d+ of \d+) simulated values hold the sampled exact value"))),
     Figure("README.md", "--nine-roads`) the same: 7 of 7", "7 of 7", _NN_ROADS["half_bus"],
            r"below the NN's interval at its travel on (\d+ of \d+) roads"),
     Figure("README.md", "(C 20 m/s: 0.531 of the NN's Wk)", "0.531", _NN_ROADS["full_bus"],
