@@ -114,6 +114,39 @@ def test_a_chunk_beyond_the_free_memory_is_refused(monkeypatch, capsys, tmp_path
 
 
 @needs_warp
+def test_a_model_with_nq_not_nv_is_refused_by_the_warp_loop(monkeypatch, capsys, tmp_path):
+    """Its kernels read qvel at qpos's addresses, as the C batched loops do (``dofs_reason``); no project model
+    has a ball or free joint: one given in place of the vehicle's."""
+    import mujoco
+
+    from sim.batch import warp_cli
+
+    free = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><geom size=".1" mass="1"/></body></worldbody></mujoco>')
+    monkeypatch.setattr(warp_cli, "_host_and_bytes", lambda run, steps: (free, (1, 1)))
+    line = _refused(capsys, tmp_path, [str(_sweep(tmp_path)), "--backend", "warp"],
+                    "--backend warp: quarter_bus: nq 7 != nv 6 (a ball or free joint)")
+    assert "use --backend c" in line
+
+
+def test_refusing_a_warp_law_leaves_torch_unimported():
+    """The Warp refusal asks each controller for its compiled law; the nn's check must not import torch (the
+    nn's module, and with it torch, is loaded only where an nn controller exists)."""
+    import subprocess
+
+    code = ("import sys\n"
+            "from sim.batch.compiled_loop import law_and_reason\n"
+            "from sim.config import load_config\n"
+            "from sim.suite.episode import build_controller\n"
+            "config = load_config(None)\n"
+            "for name in ('pid', 'lqr', 'skyhook'):\n"
+            "    law_and_reason(build_controller(config, name))\n"
+            "print('torch' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False"]
+
+
+@needs_warp
 def test_the_memory_estimate_per_copy_is_the_worlds_data_and_the_trace():
     from sim.batch import warp_backend
     from sim.config import load_config

@@ -17,6 +17,8 @@ Python loop leaves it. The lqr teacher keeps the Python loop (its tyre estimator
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from controllers.numba_cache import cached_njit
@@ -31,11 +33,10 @@ _HEADER = 14  # the scalar parameters before the input rows, the inverse scales 
 def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
     """The law's parameters of ``controller`` when it is the library's ``NeuralController`` (a subclass
     that changes how it computes its force keeps the Python loop), and why; (None, "") for any other."""
-    from controllers.nn import NeuralController
-
-    kind = type(controller)
-    if not isinstance(controller, NeuralController):
+    nn_module = sys.modules.get("controllers.nn")  # not imported: no NeuralController exists (and torch stays out)
+    if nn_module is None or not isinstance(controller, nn_module.NeuralController):
         return None, ""
+    NeuralController, kind = nn_module.NeuralController, type(controller)
     changed = [name for name in ("__call__", "_call_batch", "feedback", "reset", "reset_state", "teacher_and_inputs")
                if getattr(kind, name) is not getattr(NeuralController, name)]
     if changed:

@@ -85,6 +85,7 @@ def check(sweep: Sweep, chunk_lengths: Sequence[int]) -> str:
 def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
     """MuJoCo Warp takes each distinct time base, and ``copies`` worlds fit the device's free memory."""
     from sim.batch import warp_backend
+    from sim.batch.eligibility import dofs_reason
 
     _, mjw = warp_backend.require_warp()
     largest = (0, 0)
@@ -99,6 +100,8 @@ def _check_models_and_memory(sweep: Sweep, copies: int, device) -> None:
         except (NotImplementedError, ValueError) as error:
             raise UserError(f"--backend warp: {run.vehicle}, integrator {simulation.integrator}: MuJoCo Warp refuses "
                             f"the model ({' '.join(str(error).split())}); {OTHER}") from None
+        if dofs_reason(host) is not None:  # the kernels read qvel at qpos's addresses, as the C loops do
+            raise UserError(f"--backend warp: {run.vehicle}: {dofs_reason(host)}; {OTHER}")
         largest = max(largest, per_copy, key=sum)
     on_device, on_host = largest
     # (bytes per copy, bytes free) of the device and the host; Warp's CPU device is the host's memory
