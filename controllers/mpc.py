@@ -32,10 +32,13 @@ controller was its unconstrained linear law throughout, and only then do the lin
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
 from controllers.lqr import LQR, LQRParams, checked_design
+from controllers import mpc_period
+from controllers.mpc_active_set import SOLVED, STATUS_NAMES
 from controllers.mpc_qp import condense, qp_matrices
 from controllers.preview_lqr import sampled_gain_and_loop, scan_rates
 from sim.errors import ConfigError
@@ -45,6 +48,7 @@ _LQR_KEYS = tuple(f.name for f in dataclasses.fields(LQRParams))
 # the default config's bump stops, nonlinear.compression_travel_m and rebound_travel_m.
 DEFAULT_TRAVEL_M = 0.08
 OSQP_RHO = 0.1  # OSQP's initial ADMM step size (its default), set again at each reset
+SOLVERS = ("active_set", "osqp")  # MPCParams.solver: controllers.mpc_active_set's exact method, or OSQP's ADMM
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +91,7 @@ class MPCParams(ConstraintKeys, LQRParams):
     """
 
     time_limit_s: float = 0.0
+    solver: str = "active_set"
 
     def __post_init__(self):
         for name in _LQR_KEYS:
@@ -102,6 +107,8 @@ class MPCParams(ConstraintKeys, LQRParams):
                 raise ValueError(f"{name}: {getattr(self, name)!r} must be > 0")
         if not self.time_limit_s >= 0:
             raise ValueError(f"time_limit_s: {self.time_limit_s!r} must be >= 0 (0: none)")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: {self.solver!r}; allowed: {', '.join(SOLVERS)}")
 
 
 class SolveCounts:
@@ -180,55 +187,79 @@ class SolveCounts:
                 "shifted, ran instead")
 
 
+@functools.lru_cache(maxsize=32)
+def _built(p: MPCParams, period: float, decay: float):
+    """(Condensed, the rate a period or None, the travels, OSQP's P, A and q, ``mpc_period.pack``'s vector) of
+    the design: a sweep or a bus builds the same mpc many times (its expm's dominate). Read-only: copied where
+    an instance changes them."""
+    qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n)
+    rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
+    travel = tuple(DEFAULT_TRAVEL_M if value is None else value
+                   for value in (p.compression_travel_m, p.rebound_travel_m))
+    matrix_p, matrix_a, q = qp_matrices(qp.uv, qp.tv, np.ones((1, 1)), qp.hessian_scale, p.travel_slack_weight, period,
+                                        p.travel_ref_m, p.force_ref_n, rate is not None)
+    gains = mpc_period.pack(qp, matrix_a, matrix_p.diagonal(), q[p.horizon:], travel, rate, p.force_ref_n,
+                            p.travel_ref_m, p.max_iterations, (p.m1, p.m2, p.k2, decay))
+    return qp, rate, travel, matrix_p, matrix_a, q, gains
+
+
 class MPC(SolveCounts, LQR):
     """The constrained MPC of the module text (one quarter bus; a bus runs one per corner)."""
 
     Params = MPCParams
-    vectorised = False  # one OSQP problem per instance
+    vectorised = False  # one QP per instance
     design_name = "mpc"
     uses_preview = True
     without_preview = "the road ahead taken level (w = 0), the constraints kept"  # sim.suite.preview's warning
 
     def __init__(self, params, control_period_s, force_limit_n=None):
         super().__init__(params, control_period_s, force_limit_n)
-        import osqp
-
         p, period = params, self.control_period_s
         # The unconstrained law: the discrete LQR of lqr.py's cost (the first move when nothing is active).
         self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(p, period), discrete=True)
-        self._qp = condense(p, period, p.horizon, p.travel_stride, p.force_ref_n)
-        self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
-        self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
-                             for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, np.ones((1, 1)), self._qp.hessian_scale,
-                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
-                                                  self._rate is not None)
+        self._qp, self._rate, self._travel, matrix_p, matrix_a, q, gains = _built(p, period, float(self._decay))
+        self._q = q.copy()
         m = len(self._qp.points)
         self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
         self._lower[-m:] = 0.0  # s >= 0
         self.keep_unconstrained(matrix_a, np.ones((1, 1)), p.horizon)
         self._extension = {}  # beyond-horizon preview rates -> qe
-        self._solver = osqp.OSQP()
-        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO, time_limit=p.time_limit_s or 1e10)
-        self._solved = osqp.SolverStatus.OSQP_SOLVED
+        self._limit = np.nan if force_limit_n is None else float(force_limit_n)
+        self._solver = None
+        if p.solver == "active_set":
+            self.gains = gains.copy()  # (its budget entry is set for the start check below)
+        else:
+            import osqp
+
+            self._solver = osqp.OSQP()
+            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
+                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO,
+                               time_limit=p.time_limit_s or 1e10)
+            self._solved = osqp.SolverStatus.OSQP_SOLVED
         self.reset()
         # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).
-        self._solver.update_settings(max_iter=max(p.max_iterations, 4000), time_limit=1e10)
+        self._set_budget(max(p.max_iterations, 4000), 1e10)
         plan, status = self.plan(np.zeros(4))
-        self._solver.update_settings(max_iter=p.max_iterations, time_limit=p.time_limit_s or 1e10)
+        self._set_budget(p.max_iterations, p.time_limit_s or 1e10)
         if plan is None:
             what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
             raise ConfigError(f"controllers.mpc: the constraints (force limit {force_limit_n} N, rate "
-                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} (OSQP: {status}); "
+                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} ({p.solver}: {status}); "
                               "allowed: limits > 0, which the rest state meets")
         self.reset()
+
+    def _set_budget(self, iterations: int, seconds: float) -> None:
+        if self._solver is None:
+            self.gains[mpc_period.BUDGET] = iterations
+        else:
+            self._solver.update_settings(max_iter=iterations, time_limit=seconds)
 
     def reset(self) -> None:
         super().reset()
         self.reset_solver(getattr(self, "_solver", None), self.params.horizon)  # (LQR.__init__ resets first)
         self._force = 0.0  # F_(k-1), N
+        self.period_state = mpc_period.state_for(self.params.horizon)  # the active-set path's (controllers.mpc_period)
 
     def _road_rates(self, observation) -> np.ndarray:
         """The scan's road rates w_0 .. w_(N-1), m/s, re-registered by its age (empty without a sensor)."""
@@ -237,24 +268,44 @@ class MPC(SolveCounts, LQR):
             return np.zeros(0)
         return scan_rates(np.ravel(scan), observation.get("road_preview_age_s", 0.0), self.control_period_s)[0]
 
-    def plan(self, x0, rates=(), last_force: float = 0.0):
-        """The optimal force plan, N (shape (H,)), from state x0 = (x1, x2, x3, x4) with the road rates ahead
-        (m/s; zero beyond them) and the last force; None when the solve fails. Also (its OSQP status)."""
+    def _road_terms(self, rates):
+        """(w, the H rates within the horizon, zero beyond the scan; the rates beyond it)."""
         h = self.params.horizon
         rates = np.asarray(rates, dtype=float).ravel()
         within = np.zeros(h)
         within[:min(h, len(rates))] = rates[:h]
-        return self._solve(np.asarray(x0, dtype=float), within, rates[h:], float(last_force))
+        return within, rates[h:]
+
+    def _beyond_term(self, beyond) -> np.ndarray:
+        """The linear term of the road beyond the horizon (H,): qe @ beyond (``Condensed.extension``)."""
+        if not len(beyond):
+            return np.zeros(self.params.horizon)
+        if len(beyond) not in self._extension:
+            self._extension[len(beyond)] = self._qp.extension(len(beyond))
+        return self._extension[len(beyond)] @ beyond
+
+    def plan(self, x0, rates=(), last_force: float = 0.0):
+        """The optimal force plan, N (shape (H,)), from state x0 = (x1, x2, x3, x4) with the road rates ahead
+        (m/s; zero beyond them) and the last force; None when the solve fails. Also (its solver status)."""
+        within, beyond = self._road_terms(rates)
+        x0 = np.asarray(x0, dtype=float)
+        if self._solver is not None:
+            return self._solve(x0, within, beyond, float(last_force))
+        plan = np.empty(self.params.horizon)
+        status, iterations, broke = mpc_period.solve_plan(self.gains, x0, within, self._beyond_term(beyond),
+                                                          float(last_force), self._limit, plan)
+        self.period_state[mpc_period.CONSTRAINED] += bool(broke)
+        self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
+        self.sync_counts()
+        return (plan, "solved") if status == SOLVED else (None, STATUS_NAMES[status])
 
     def _solve(self, x0, w, beyond, last_force):
-        """Sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
+        """OSQP: sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
         c, p = self._qp, self.params
         h, m = c.horizon, len(c.points)
         q = c.qx @ x0 + c.qw @ w
         if len(beyond):
-            if len(beyond) not in self._extension:
-                self._extension[len(beyond)] = c.extension(len(beyond))
-            q = q + self._extension[len(beyond)] @ beyond
+            q = q + self._beyond_term(beyond)
         self._q[:h] = q
         free = c.ux @ x0 + c.uw @ w  # the plan at v = 0, N
         lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
@@ -272,6 +323,11 @@ class MPC(SolveCounts, LQR):
 
     def __call__(self, observation):
         x0 = np.array(self.state_estimate(observation), dtype=float)
+        if self._solver is None:  # controllers.mpc_period: the compiled episode's law calls the same function
+            within, beyond = self._road_terms(self._road_rates(observation))
+            self._force = mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond),
+                                            self._limit)
+            return self._force
         plan, status = self.plan(x0, self._road_rates(observation), self._force)
         force = float(self.next_force(plan, status))
         # The plan meets the hard limits to the solver's tolerance (eps x F_ref, ~0.5 N); the force applied meets
@@ -280,3 +336,22 @@ class MPC(SolveCounts, LQR):
             force = min(max(force, self._force - self._rate), self._force + self._rate)
         self._force = self.clip(force)
         return self._force
+
+    def sync_counts(self) -> None:
+        """The active-set path's counts (kept in ``state`` by ``controllers.mpc_period``) as ``SolveCounts``'."""
+        if self._solver is not None:
+            return
+        s = self.period_state
+        self.solves, self.failures = int(s[mpc_period.SOLVES]), int(s[mpc_period.FAILURES])
+        self.iterations_max, self.constrained = int(s[mpc_period.ITERATIONS_MAX]), int(s[mpc_period.CONSTRAINED])
+        self.failure_statuses = {name: int(s[index]) for name, index in
+                                 (("infeasible", mpc_period.N_INFEASIBLE),
+                                  ("iteration limit reached", mpc_period.N_ITERATIONS)) if s[index]}
+
+    def episode_metrics(self) -> dict:
+        self.sync_counts()
+        return super().episode_metrics()
+
+    def episode_message(self) -> str:
+        self.sync_counts()
+        return super().episode_message()

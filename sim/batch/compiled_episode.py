@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import compiled_loop, nn_coupled_law, nn_law
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
+from sim.batch import compiled_loop, mpc_law, nn_coupled_law, nn_law
+from sim.batch.compiled_laws import (DAMPERS, LINEAR, MPC, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
                                      VEHICLE, law, law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, dofs_reason, plant_reason
@@ -51,6 +51,7 @@ _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 # on); the PID's integral and a linear law's state are not (``reset`` starts every episode afresh).
 _RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, RL, RL_COUPLED)
 _RUNS += (NN_COUPLED,)  # nn_coupled's network, handed back as the nn's (its kernel and components)
+_RUNS += (MPC,)  # mpc's period state (its counts, last plan, estimator), handed back
 _WHOLE_VEHICLE = (VEHICLE, RL_COUPLED)  # a bus's whole-vehicle laws (they read the body too)
 
 
@@ -62,6 +63,7 @@ class Plan:
     law: tuple
     target: object
     controller_limit: float | None
+    stations: tuple = ()  # an mpc's: the controllers whose state ``memory``'s columns are (handed back)
 
 
 def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
@@ -84,7 +86,7 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         if type(controller).__call__ is not Decoupled.__call__ or \
                 type(controller).corner_forces is not Decoupled.corner_forces:
             return None, f"{type(controller).__name__}: its own __call__ or corner_forces"
-        if not controller.vectorised:
+        if not controller.vectorised and not _one_mpc_law(controller.controllers):
             return None, f"{name}: one controller per corner (not vectorised)"
         target = controller.controllers[0]
     if not isinstance(target, Controller):  # a wrapper of the user's (a recorder, a spy): its own call
@@ -104,7 +106,17 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
         return None, dofs_reason(loop.model)
     if compiled_loop.mujoco_functions() is None:
         return None, "MuJoCo's C functions not found in the bindings' library"
-    return Plan(found, target, getattr(target, "force_limit_n", None)), reason
+    stations = (tuple(controller.controllers) if isinstance(controller, Decoupled) else (target,)) \
+        if found[0] == MPC else ()
+    return Plan(found, target, getattr(target, "force_limit_n", None), stations), reason
+
+
+def _one_mpc_law(corners) -> bool:
+    """Whether a bus's corner controllers (one per corner) are mpcs of one compiled law and one force limit:
+    ``sim.batch.mpc_law`` then runs them as one law, a state column per corner."""
+    laws = [law_and_reason(corner)[0] for corner in corners]
+    return all(found is not None and found[0] == MPC and np.array_equal(found[1], laws[0][1]) for found in laws) \
+        and len({getattr(corner, "force_limit_n", None) for corner in corners}) == 1
 
 
 def run(loop, the_plan: Plan, steps: int, record: bool) -> str | None:
@@ -131,6 +143,9 @@ def run(loop, the_plan: Plan, steps: int, record: bool) -> str | None:
             nn_law.hand_back(the_plan.target, the_plan.law[1], memory)
     elif the_plan.law[0] == NN_COUPLED:  # the one copy's network: the controller's kernel and components
         nn_coupled_law.hand_back(the_plan.target, the_plan.law[1], memory)
+    elif the_plan.law[0] == MPC:  # each station's counts of metrics.json, its last plan, its estimate
+        for column, station in enumerate(the_plan.stations):
+            mpc_law.hand_back(station, memory[:, column])
     return None
 
 

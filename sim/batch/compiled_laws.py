@@ -6,7 +6,8 @@ the linear state-space laws of
 full_lqr by their matrices) and the paper's network (``sim.batch.nn_law``: the nn, learning on line,
 a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's network, one per copy) and
 the PPO policies (``sim.batch.rl_law``: rl, a network per station; rl_coupled, one per copy, ``RL_COUPLED`` on
-the half and full bus, which ``law_with_body`` runs: it reads the body too),
+the half and full bus, which ``law_with_body`` runs: it reads the body too), ``mpc`` with its exact
+active-set QP (``sim.batch.mpc_law``, the controller's own numba period; run by the compiled episode),
 each only in its library form: a subclass that changes ``__call__``, ``reset`` or ``clip`` keeps the
 Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
@@ -22,11 +23,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
+from sim.batch import linear_law, loop_kernels, mpc_law, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED, RL, RL_COUPLED = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED, RL, RL_COUPLED, MPC = range(11)
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -69,6 +70,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     parameters, coupled, reason = rl_law.parameters_and_reason(controller)
     if parameters is not None or reason:
         return (None if parameters is None else (RL_COUPLED if coupled else RL, parameters)), reason
+    parameters, reason = mpc_law.parameters_and_reason(controller)
+    if parameters is not None or reason:
+        return (None if parameters is None else (MPC, parameters)), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -79,7 +83,7 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
         return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
                   "dampers, the semi-active laws, the linear state-space laws of sim/batch/linear_law.py, the "
-                  "nn and nn_coupled are)")
+                  "nn, nn_coupled and mpc are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
@@ -94,6 +98,8 @@ def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int
         return nn_coupled_law.memory_for(gains, copies)
     if code in (RL, RL_COUPLED):  # a row per network: each station's (rl), each copy's (rl_coupled on a bus)
         return rl_law.memory_for(gains, copies * corners // int(gains[0]))
+    if code == MPC:  # a column of the period state per station (sim.batch.mpc_law)
+        return mpc_law.memory_for(gains, copies * corners)
     return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
@@ -106,7 +112,7 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
         return nn_coupled_law.needs_accelerations(gains)
     if code in (RL, RL_COUPLED):
         return rl_law.needs_accelerations(gains)
-    return code == LINEAR and linear_law.needs_accelerations(gains)
+    return code == MPC or (code == LINEAR and linear_law.needs_accelerations(gains))
 
 
 @cached_njit
@@ -143,6 +149,9 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
         return
     if code == RL:  # sim.batch.rl_law: a policy per station (no body observation: ``observed`` stands in)
         rl_law.step(gains, memory, limit, observed, observed, force)
+        return
+    if code == MPC:  # sim.batch.mpc_law: lqr's estimate, the QP, the fallback, the rate and the clip its own
+        mpc_law.step(gains, memory, limit, observed, force)
         return
     if code == PASSIVE:
         for i in range(n):
