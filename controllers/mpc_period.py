@@ -66,35 +66,69 @@ def _dot(matrix, row, x):  # pragma: no cover - compiled
 
 
 @cached_njit
-def solve_plan(gains, x0, w, q_extra, last_force, limit, plan):  # pragma: no cover - compiled
-    """The optimal force plan (N) into ``plan`` from state x0, the road rates ``w`` (H) and ``q_extra`` (H, the
-    road beyond the horizon's linear term), the last force and the force limit (NaN: none); (status, iterations,
-    whether the unconstrained optimum broke a bound)."""
+def _matrices(gains):  # pragma: no cover - compiled
+    """Views of ``pack``'s vector: (D's diagonal, c's slack part, A, spans, ux, uw, uv, tx, tw, qx, qw)."""
     h, m, rows, n = int(gains[0]), int(gains[1]), int(gains[2]), int(gains[3])
-    rated, rate, compression, rebound = gains[4] != 0.0, gains[5], gains[6], gains[7]
-    fref, sref, budget = gains[8], gains[9], int(gains[BUDGET])
     o = _HEADER
-    d = gains[o:o + n]
-    o += n
-    c_slack = gains[o:o + m]
-    o += m
+    d, c_slack = gains[o:o + n], gains[o + n:o + n + m]
+    o += n + m
     a = gains[o:o + rows * n].reshape((rows, n))
     o += rows * n
     ux = gains[o:o + 4 * h].reshape((h, 4))
-    o += 4 * h
-    uw = gains[o:o + h * h].reshape((h, h))
-    o += h * h
-    uv = gains[o:o + h * h].reshape((h, h))
-    o += h * h
+    uw = gains[o + 4 * h:o + 4 * h + h * h].reshape((h, h))
+    uv = gains[o + 4 * h + h * h:o + 4 * h + 2 * h * h].reshape((h, h))
+    o += 4 * h + 2 * h * h
     tx = gains[o:o + 4 * m].reshape((m, 4))
-    o += 4 * m
-    tw = gains[o:o + m * h].reshape((m, h))
-    o += m * h
+    tw = gains[o + 4 * m:o + 4 * m + m * h].reshape((m, h))
+    o += 4 * m + m * h
     qx = gains[o:o + 4 * h].reshape((h, 4))
-    o += 4 * h
-    qw = gains[o:o + h * h].reshape((h, h))
-    o += h * h
+    qw = gains[o + 4 * h:o + 4 * h + h * h].reshape((h, h))
+    o += 4 * h + h * h
     spans = gains[o:o + 2 * rows].reshape((rows, 2))
+    return d, c_slack, a, spans, ux, uw, uv, tx, tw, qx, qw
+
+
+@cached_njit
+def problem(gains, x0, w, q_extra, last_force, limit, c, lower, upper, free):  # pragma: no cover - compiled
+    """The period's QP (``mpc_active_set``'s module text) into ``c``, ``lower`` and ``upper`` and the plan at
+    v = 0 (N) into ``free``, from state x0, the road rates ``w`` (H), ``q_extra`` (H, the linear term of the
+    road beyond the horizon), the last force and the force limit (NaN: none)."""
+    h, m = int(gains[0]), int(gains[1])
+    rated, rate, compression, rebound = gains[4] != 0.0, gains[5], gains[6], gains[7]
+    fref, sref = gains[8], gains[9]
+    _, c_slack, _, _, ux, uw, _, tx, tw, qx, qw = _matrices(gains)
+    bound = np.inf if np.isnan(limit) else limit
+    road = False  # a level road (w = 0, nothing beyond) adds exact zeros: skipped (the same in both loops)
+    for k in range(h):
+        road = road or w[k] != 0.0 or q_extra[k] != 0.0
+    for j in range(m):
+        c[j] = c_slack[j]
+    for k in range(h):
+        free[k] = _dot(ux, k, x0)
+        c[m + k] = _dot(qx, k, x0)
+        if road:
+            free[k] += _dot(uw, k, w)
+            c[m + k] += _dot(qw, k, w) + q_extra[k]
+        lower[k], upper[k] = (-bound - free[k]) / fref, (bound - free[k]) / fref
+    row = h
+    if rated:
+        for k in range(h):
+            step = free[k] - (last_force if k == 0 else free[k - 1])
+            lower[row + k], upper[row + k] = (-rate - step) / fref, (rate - step) / fref
+        row += h
+    for j in range(m):
+        travel = _dot(tx, j, x0) + _dot(tw, j, w) if road else _dot(tx, j, x0)
+        lower[row + j], upper[row + j] = (-compression - travel) / sref, np.inf
+        lower[row + m + j], upper[row + m + j] = -np.inf, (rebound - travel) / sref
+        lower[row + 2 * m + j], upper[row + 2 * m + j] = 0.0, np.inf
+
+
+@cached_njit
+def solve_plan(gains, x0, w, q_extra, last_force, limit, plan):  # pragma: no cover - compiled
+    """The optimal force plan (N) into ``plan`` (``problem``'s arguments); (status, iterations, whether the
+    unconstrained optimum broke a bound)."""
+    h, m, rows, n = int(gains[0]), int(gains[1]), int(gains[2]), int(gains[3])
+    d, _, a, spans, _, _, uv, _, _, _, _ = _matrices(gains)
     work = np.empty(2 * n * n + 6 * n + 3 * rows)
     jmat = work[:n * n].reshape((n, n))
     rmat = work[n * n:2 * n * n].reshape((n, n))
@@ -104,32 +138,9 @@ def solve_plan(gains, x0, w, q_extra, last_force, limit, plan):  # pragma: no co
     e += 6 * n
     lower, upper, values = work[e:e + rows], work[e + rows:e + 2 * rows], work[e + 2 * rows:e + 3 * rows]
     active = np.empty(n, dtype=np.int64)
-    bound = np.inf if np.isnan(limit) else limit
-    road = False  # a level road (w = 0, nothing beyond) adds exact zeros: skipped (the same in both loops)
-    for k in range(h):
-        road = road or w[k] != 0.0 or q_extra[k] != 0.0
-    for j in range(m):
-        c[j] = c_slack[j]
-    for k in range(h):
-        plan[k] = _dot(ux, k, x0)  # the plan at v = 0 (``free``), N
-        c[m + k] = _dot(qx, k, x0)
-        if road:
-            plan[k] += _dot(uw, k, w)
-            c[m + k] += _dot(qw, k, w) + q_extra[k]
-        lower[k], upper[k] = (-bound - plan[k]) / fref, (bound - plan[k]) / fref
-    row = h
-    if rated:
-        for k in range(h):
-            step = plan[k] - (last_force if k == 0 else plan[k - 1])
-            lower[row + k], upper[row + k] = (-rate - step) / fref, (rate - step) / fref
-        row += h
-    for j in range(m):
-        travel = _dot(tx, j, x0) + _dot(tw, j, w) if road else _dot(tx, j, x0)
-        lower[row + j], upper[row + j] = (-compression - travel) / sref, np.inf
-        lower[row + m + j], upper[row + m + j] = -np.inf, (rebound - travel) / sref
-        lower[row + 2 * m + j], upper[row + 2 * m + j] = 0.0, np.inf
-    status, iterations, broke = solve(d, c, a, spans, lower, upper, m, budget, z, jmat, rmat, active, u, d_vec,
-                                      z_step, r_vec, values)
+    problem(gains, x0, w, q_extra, last_force, limit, c, lower, upper, plan)
+    status, iterations, broke = solve(d, c, a, spans, lower, upper, m, int(gains[BUDGET]), z, jmat, rmat, active,
+                                      u, d_vec, z_step, r_vec, values)
     if status == SOLVED:
         for k in range(h):  # uv is lower triangular (F_k depends on v_0 .. v_k): its exact zeros skipped
             total = 0.0
@@ -137,6 +148,12 @@ def solve_plan(gains, x0, w, q_extra, last_force, limit, plan):  # pragma: no co
                 total += uv[k, j] * z[m + j]
             plan[k] += total
     return status, iterations, broke
+
+
+def matrices(gains: np.ndarray) -> dict:
+    """``pack``'s vector by name (views): d, c_slack, a, spans, ux, uw, uv, tx, tw, qx, qw (tests)."""
+    names = ("d", "c_slack", "a", "spans", "ux", "uw", "uv", "tx", "tw", "qx", "qw")
+    return dict(zip(names, _matrices(gains), strict=True))
 
 
 @cached_njit

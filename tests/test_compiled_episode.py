@@ -107,7 +107,7 @@ def test_a_run_the_compiled_loop_cannot_finish_is_the_python_loops():
 
 
 @pytest.mark.parametrize("name, overrides, reason", [
-    ("mpc", [], "its law is not compiled"),
+    ("mpc", ["controllers.mpc.solver=osqp"], "mpc: solver osqp"),
     ("pid", ["actuator.bandwidth_hz=10.0"], "realism"),
     ("pid", ["nonlinear.bump_stops=true"], "nonlinear"),
 ])

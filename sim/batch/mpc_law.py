@@ -45,11 +45,13 @@ def hand_back(controller, column: np.ndarray) -> None:
     """The controller as the Python loop leaves it, from its column of ``memory``: its period state, last force
     and x3 estimator."""
     state = np.array(column, dtype=float)
-    controller.period_state = state
     controller._force = float(state[mpc_period.LAST_FORCE])  # noqa: SLF001 - the controller's own state
     if state[mpc_period.TYRE_FORCE] == state[mpc_period.TYRE_FORCE]:  # one call made (not NaN)
         controller._tyre_force = float(state[mpc_period.TYRE_FORCE])  # noqa: SLF001 - as _estimate_floats keeps it
         controller.tyre_deflection_estimate = float(state[mpc_period.TYRE_ESTIMATE])
+    # the estimator is the controller's own attributes in the Python loop: its entries as they are left there
+    state[mpc_period.TYRE_FORCE], state[mpc_period.TYRE_ESTIMATE] = np.nan, 0.0
+    controller.period_state = state
 
 
 @cached_njit
