@@ -180,7 +180,7 @@ controllers:             # parameters of each registered controller
     k2: 500000.0
     c1: 350.0
     c2: 15020.0
-  mpc:                   # controllers/mpc.py: lqr's cost over a horizon under the actuator's limits, OSQP each period (docs/robust.md "MPC")
+  mpc:                   # controllers/mpc.py: lqr's cost over a horizon under the actuator's limits, one QP each period (docs/robust.md "MPC")
     horizon: 20          # control periods predicted (20 ms at 1 kHz: --ctrl all runs it); bench/bench_mpc.py times 50
     acc_ref_m_s2: 1.0    # the cost: lqr's references (Bryson), and below its design model (not linked to plant.*)
     travel_ref_m: 0.05
@@ -197,10 +197,11 @@ controllers:             # parameters of each registered controller
     travel_slack_weight: 1000.0  # a slack s costs this x T ((s/travel_ref)^2 + s/travel_ref): 1000 x the travel term
     travel_stride: 5             # the travel limit at every 5th predicted step and the last
     rate_limit_n_s: null         # hard |dF/dt| bound, N/s; null: actuator.rate_limit_n_s (none if null)
-    max_iterations: 200          # the solve budget (ADMM iterations; deterministic); past it: the last plan, counted
-    tolerance: 1.0e-4            # OSQP eps_abs = eps_rel
-    polish: true                 # OSQP polishing: the exact optimum on the active set
-    time_limit_s: 0.0            # OSQP wall-clock limit per solve, s; 0: none (a limit makes runs depend on load)
+    solver: active_set           # active_set: exact dual active-set QP, compiled (controllers/mpc_active_set.py) | osqp
+    max_iterations: 200          # the solve budget (active-set changes, osqp: ADMM iterations); past it: the last plan, counted
+    tolerance: 1.0e-4            # osqp only: eps_abs = eps_rel
+    polish: true                 # osqp only: polishing, the exact optimum on the active set
+    time_limit_s: 0.0            # osqp only: wall-clock limit per solve, s; 0: none (a limit makes runs depend on load)
   nn:                    # the neural controller of Fig. 3 (controllers/nn.py, docs/nn.md)
     kp: 126143.0         # N/m, the P controller beside the network (Section 4's Kp)
     learning_rate: 0.01  # eta of the normalised step: y moves by ~eta * F_P / force_scale_n per step

@@ -1,4 +1,4 @@
-"""``mpc``: constrained linear MPC of the sampled quarter bus, with road preview, solved by OSQP each period.
+"""``mpc``: constrained linear MPC of the sampled quarter bus, with road preview, one exact QP solve each period.
 
 Each control period it minimises ``controllers.lqr``'s cost (its references, sampled as ``preview_lqr`` does)
 over ``horizon`` periods, with the DARE terminal cost, subject to
@@ -10,23 +10,29 @@ over ``horizon`` periods, with the DARE terminal cost, subject to
   a slack s >= 0 costing ``travel_slack_weight`` T ((s / travel_ref_m)^2 + s / travel_ref_m);
 
 and applies the plan's first force. The QP is ``controllers.mpc_qp``'s (the moves pre-stabilised by the LQR
-gain: a diagonal Hessian), built once with OSQP's matrices; each period only q, l and u change (the state
-estimate, the road ahead, the last force), and OSQP starts from the last solution (warm start).
+gain: a diagonal Hessian), built once (and cached per design); each period only q and the bounds change (the
+state estimate, the road ahead, the last force).
+
+Solver (``solver``): ``active_set`` (the default), ``controllers.mpc_active_set``'s dual active-set method in
+numba, exact to rounding, through ``controllers.mpc_period.period`` (the period's whole arithmetic after the
+state estimate, which the compiled episode's law, ``sim.batch.mpc_law``, calls too: the two loops agree bit for
+bit); or ``osqp``, OSQP's ADMM (``tolerance``, ``polish``, ``time_limit_s`` are its keys), warm-started from the
+last solution, which polished returns the same optimum (tests/test_mpc_active_set.py: to 1e-6 N, measured 1e-11).
 
 Road: the preview sensor's scan (``sim.suite.preview``; re-registered by its age as ``preview_lqr`` does),
 its rates within the horizon in the dynamics and those beyond in the terminal cost; without a sensor the road
 ahead is taken level (w = 0). The state estimate is ``lqr.py``'s (the tyre deflection from the accelerometers).
 
-Solve budget: at most ``max_iterations`` ADMM iterations (deterministic: the same episode gives the same
-forces; ``time_limit_s`` > 0 adds OSQP's wall-clock limit, which makes runs depend on the machine's load).
-A solve that ends other than "solved" (budget spent, inaccurate, infeasible) is a failure: the controller
-then applies the last solved plan shifted by the periods since (its last force held beyond its end), which
-kept every hard constraint, and counts it; ``episode_metrics`` (metrics.json's ``mpc_*``) reports the counts,
-and an episode with failures says so in its message. With no constraint active the first move is the discrete
-LQR's, and with a scan the preview LQR's (tests/test_mpc.py, to 1e-6). ``mpc_constrained_periods`` counts the
-periods whose unconstrained optimum (v = -P_vv^-1 q_v, no slack) breaks a bound: in a run where it is 0 the
-controller was its unconstrained linear law throughout, and only then do the linear law's exact values
-(``sim.benchmark``'s exact tables) describe it.
+Solve budget: at most ``max_iterations`` iterations (active set: constraints added or dropped; osqp: ADMM
+iterations), deterministic: the same episode gives the same forces (osqp's ``time_limit_s`` > 0 adds a
+wall-clock limit, which makes runs depend on the machine's load). A solve that ends other than "solved"
+(budget spent, infeasible; osqp: inaccurate too) is a failure: the controller then applies the last solved plan
+shifted by the periods since (its last force held beyond its end), which kept every hard constraint, and
+counts it; ``episode_metrics`` (metrics.json's ``mpc_*``) reports the counts, and an episode with failures says
+so in its message. With no constraint active the first move is the discrete LQR's, and with a scan the preview
+LQR's (tests/test_mpc.py, to 1e-6). ``mpc_constrained_periods`` counts the periods whose unconstrained optimum
+(v = -P_vv^-1 q_v, no slack) breaks a bound: in a run where it is 0 the controller was its unconstrained linear
+law throughout, and only then do the linear law's exact values (``sim.benchmark``'s exact tables) describe it.
 """
 
 from __future__ import annotations
@@ -84,10 +90,11 @@ class MPCParams(ConstraintKeys, LQRParams):
         travel_slack_weight: the soft travel limit's weight, against the travel term of the cost (> 0).
         travel_stride: the travel limit is imposed every this many predicted steps, and at the last (>= 1).
         rate_limit_n_s: |dF/dt| bound, N/s (null: the config's actuator.rate_limit_n_s; none if that is null).
-        max_iterations: the solve budget, ADMM iterations (>= 1).
-        tolerance: OSQP's eps_abs and eps_rel (> 0).
-        polish: OSQP's solution polishing (the exact optimum on the active set found).
-        time_limit_s: OSQP's wall-clock limit per solve, s; 0: none (module text).
+        max_iterations: the solve budget, iterations (>= 1; active set: constraints added or dropped, osqp: ADMM).
+        tolerance: OSQP's eps_abs and eps_rel (> 0; osqp only).
+        polish: OSQP's solution polishing (the exact optimum on the active set found; osqp only).
+        time_limit_s: OSQP's wall-clock limit per solve, s; 0: none (module text; osqp only).
+        solver: active_set (exact, compiled: the default) or osqp (module text).
     """
 
     time_limit_s: float = 0.0
