@@ -118,7 +118,7 @@ def test_the_force_limit_holds_and_is_reached_on_the_bump():
 def test_a_period_counts_as_constrained_exactly_when_its_first_move_leaves_the_unconstrained_laws():
     """The count (``mpc_constrained_periods``) tells whether a bound acted from the unconstrained optimum alone;
     checked here against what the QP did: where it counts, the plan's first force is not the discrete LQR's
-    (by more than OSQP's tolerance), and where it does not, it is (to 1e-6, as above)."""
+    (by more than 1e-4), and where it does not, it is (to 1e-6, as above)."""
     mpc = controllers.make("mpc", PERIOD_S, {"max_iterations": 4000}, force_limit_n=1500.0)
     gain = _discrete_lqr_gain()
     counted = []
@@ -141,8 +141,9 @@ def test_the_rate_limit_of_the_config_holds():
 
 
 def test_a_failed_solve_runs_the_last_plan_shifted_and_is_counted():
-    """A budget of one ADMM iteration cannot solve a step with the limit active: each failure applies the last
-    solved plan's next force, and the episode's message and metrics say how many failed."""
+    """A budget of one iteration (the active-set solver's: one constraint added) cannot solve a step with the limit
+    active: each failure applies the last solved plan's next force, and the episode's message and metrics say how
+    many failed."""
     config = load_config(None, ["actuator.force_limit_n=1500", "simulation.duration_s=1",
                                 "controllers.mpc.max_iterations=1", "controllers.mpc.polish=false"])
     forces, result = _episode_forces(config)
@@ -154,7 +155,7 @@ def test_a_failed_solve_runs_the_last_plan_shifted_and_is_counted():
 
 def test_sim_run_says_when_solves_failed(tmp_path, capsys):
     """The run completes (the fallback's forces are within the limits) and says how many solves failed: in the
-    table, on stderr and in metrics.json (the budget here: one ADMM iteration, too few once the limit is active)."""
+    table, on stderr and in metrics.json (the budget here: one iteration, too few once the limit is active)."""
     import json
 
     from sim import run
