@@ -73,7 +73,7 @@ def main(argv=None) -> int:
         build = time.perf_counter() - started
         run_fast_episode(horizon_config, mpc, "bump", 0)
         episode = best_of(lambda: run_fast_episode(horizon_config, mpc, "bump", 0), args.repeats)
-        failures = mpc.failures
+        failures = mpc.episode_metrics()["mpc_failed_solves"]
         timed = _Timed(mpc)  # a run of its own: the timer's calls are not in the episode's time
         run_fast_episode(horizon_config, timed, "bump", 0)
         calls = np.array(timed.calls) * 1e6
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
               f"{episode / bare:5.2f}x the bare loop{target}")
         print(f"    per call: median {np.median(calls):6.1f} us, mean {calls.mean():6.1f} us, "
               f"99 % {np.percentile(calls, 99):6.1f} us, "
-              f"max {calls.max():7.1f} us; most iterations {mpc.iterations_max}; failed solves "
+              f"max {calls.max():7.1f} us; most iterations {mpc.episode_metrics()['mpc_max_iterations']}; failed solves "
               f"{failures}; build {build * 1e3:.1f} ms")
     return 0
 
