@@ -176,7 +176,9 @@ def test_sim_run_says_when_solves_failed(tmp_path, capsys):
     ({"compression_travel_m": 0.0}, r"controllers.mpc.compression_travel_m: 0.0 must be > 0"),
     ({"rate_limit_n_s": -1.0}, r"controllers.mpc.rate_limit_n_s: -1.0 must be > 0"),
     ({"horizon": 2.5}, r"controllers.mpc.horizon: 2.5 must be an integer"),
-], ids=["horizon-0", "negative-weight", "negative-slack-weight", "no-rattle-space", "negative-rate", "horizon-float"])
+    ({"solver": "qpoases"}, r"controllers.mpc.solver: 'qpoases'; allowed: active_set, osqp"),
+], ids=["horizon-0", "negative-weight", "negative-slack-weight", "no-rattle-space", "negative-rate", "horizon-float",
+        "unknown-solver"])
 def test_bad_parameters_are_refused_in_one_line(params, match):
     with pytest.raises(ConfigError, match=match):
         controllers.make("mpc", PERIOD_S, params)

@@ -25,9 +25,10 @@ relative, the bus seats' MSDV within 3.3e-10, and figures that are zero but for 
 assumed stops the compiled call (``run`` returns the reason), and the caller runs the episode
 again in the Python loop, whose result (its failure and message) is the one of record (its times
 both tries'). The nn's and nn_coupled's networks are handed back to the controller as the Python
-loop leaves them. Not recording, the trace sources are one row, overwritten each step. A model
-with nq != nv keeps the Python loop (the trace rows and the plates read qvel at qpos's addresses).
-Tests: tests/test_compiled_episode.py, tests/test_compiled_episode_nn_coupled.py.
+loop leaves them, and mpc's period state (its counts, last plan, estimate: ``sim.batch.mpc_law``; a bus's
+corner mpcs of one design run as one law, a state column per corner). Not recording, the trace
+sources are one row, overwritten each step. A model with nq != nv keeps the Python loop (the trace rows and the plates read qvel at qpos's addresses).
+Tests: tests/test_compiled_episode.py, tests/test_compiled_episode_nn_coupled.py, tests/test_compiled_episode_mpc.py.
 """
 
 from __future__ import annotations
