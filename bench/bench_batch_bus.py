@@ -1,7 +1,7 @@
 """Speed of the batched bus (sim.batch.batched) against the chunked path and its ceiling, in one run.
 
     python bench/bench_batch_bus.py [--copies 28] [--vehicle full_bus] [--controller pid] [--road pothole]
-                                    [--duration 5.0] [--repeat 3] [--python-loop]
+                                    [--duration 5.0] [--repeat 3] [--python-loop] [--no-chunked]
 
 On one core, in this process, ``--repeat`` times in turn:
 
@@ -16,14 +16,18 @@ On one core, in this process, ``--repeat`` times in turn:
 - loop: the compiled loop alone (``sim.batch.compiled_loop.run_body``, inside the batched figure: the
   law, the gather, MuJoCo, the trace's sources; not the copies' resets, traces and metrics);
 - chunked: the same episodes one after the other through ``run_fast_bus_episode``, the path a bus chunk
-  took before (each episode's environment included, as the sweep's chunk pays it);
+  took before (each episode's environment included, as the sweep's chunk pays it); left out with
+  ``--no-chunked``;
 - network (``nn_coupled`` only): its compiled law alone (``sim.batch.nn_coupled_law.step``: every copy's
   inputs, P term, forward pass and RTRL step) on random observations, for the episode's control steps.
 
 It prints episodes/s of each (wall and CPU time, ``time.process_time``: on a shared machine the wall
 time also holds other processes' slices), its CPU time per copy-step (one control step of one bus; in
-the default config the control period is the physics step) and the batched loop's share of its
-ceiling, the median of the repeats. The copies are the plants of a Monte Carlo group like
+the default config the control period is the physics step), the median of the repeats; then the
+batched loop's share of its ceiling as each repetition's own ratio (the two timed one after the other,
+so that both see the same load), median [min-max], with issue 25's verdict (at least 0.85; how many
+repetitions fell under it). A first untimed run of two copies and one chunked episode compiles (or
+loads) numba's kernels before the clock starts. The copies are the plants of a Monte Carlo group like
 configs/sweeps/bus-robustness.yaml's (mass +-20 %, centre of mass +-0.5 m / +-0.2 m, every k1 +-20 %),
 drawn with a fixed seed.
 """
@@ -48,6 +52,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+from timing import ratio_verdict, spread  # noqa: E402 - bench/ is the script's own folder
 
 
 def _plants(base, copies: int, vehicle: str):
@@ -100,6 +105,8 @@ def main(argv=None) -> int:
     parser.add_argument("--road", default="pothole")
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--no-chunked", action="store_true",
+                        help="leave the chunked path out (the slowest figure; the verdict does not need it)")
     parser.add_argument("--python-loop", action="store_true",
                         help="time the batched Python loop even where the controller's law is compiled")
     args = parser.parse_args(argv)
@@ -124,13 +131,28 @@ def main(argv=None) -> int:
     figures = {"ceiling": [], "batched": [], "chunked": [], "loop": [], "network": []}
     run_body = compiled_loop.run_body
 
+    inside = []  # the batched figure is being timed (the chunked path's single episodes call run_body too)
+
     def timed_loop(*arguments):  # the compiled loop alone, inside the batched figure
         took, cpu = time.perf_counter(), time.process_time()
         status = run_body(*arguments)
-        figures["loop"].append((time.perf_counter() - took, time.process_time() - cpu))
+        if inside:
+            figures["loop"].append((time.perf_counter() - took, time.process_time() - cpu))
         return status
 
+    def batched_run(episodes):
+        inside.append(True)
+        try:
+            episodes.run_batched(compiled=not args.python_loop)
+        finally:
+            inside.clear()
+
     compiled_loop.run_body = timed_loop
+    # numba's kernels compiled or loaded, the road tables built: not in the first repetition's figures
+    BatchedEpisodes(configs[:2], base, args.controller, roads[:2], seeds[:2], args.vehicle).run_batched(
+        compiled=not args.python_loop)
+    run_fast_bus_episode(configs[0], build_bus_controller(base, args.controller, args.vehicle), args.road, 0,
+                         args.vehicle)
     load_before = os.getloadavg()[0]  # the machine's load: on a shared one the wall figures hold others' work
     for _ in range(args.repeat):
         episodes = BatchedEpisodes(configs, base, args.controller, roads, seeds, args.vehicle)
@@ -142,14 +164,15 @@ def main(argv=None) -> int:
                 mujoco.mj_step(model, data)
 
         figures["ceiling"].append(_timed(bare))
-        figures["batched"].append(_timed(lambda: episodes.run_batched(compiled=not args.python_loop)))
+        figures["batched"].append(_timed(lambda: batched_run(episodes)))
 
         def chunked():
             for config in configs:
                 run_fast_bus_episode(config, build_bus_controller(base, args.controller, args.vehicle), args.road,
                                      0, args.vehicle)
 
-        figures["chunked"].append(_timed(chunked))
+        if not args.no_chunked:
+            figures["chunked"].append(_timed(chunked))
         if args.controller == "nn_coupled":
             figures["network"].append(_network_alone(build_bus_controller(base, args.controller, args.vehicle), n,
                                                      episodes.copies.steps))
@@ -166,10 +189,19 @@ def main(argv=None) -> int:
         medians[name] = (wall, cpu)
         print(f"  {name:8s} {n / wall:8.1f} episodes/s wall   {n / cpu:8.1f} episodes/s CPU   "
               f"{1e6 * cpu / (n * episodes.copies.steps):8.2f} us CPU per copy-step")
+    print("  each repetition's own ratio (ceiling and batched timed one after the other), median [min-max]:")
     for label, index in (("wall", 0), ("CPU", 1)):
-        ceiling, batched, chunked = (medians[k][index] for k in ("ceiling", "batched", "chunked"))
-        loop = f", its compiled loop alone {ceiling / medians['loop'][index]:.2f}" if "loop" in medians else ""
-        print(f"  {label}: batched = {ceiling / batched:.2f} of the ceiling{loop}, {chunked / batched:.1f}x the chunked path")
+        ratios = [c[index] / b[index] for c, b in zip(figures["ceiling"], figures["batched"], strict=True)]
+        chunked = ""
+        if figures["chunked"]:
+            times = statistics.median(c[index] / b[index] for c, b in zip(figures["chunked"], figures["batched"],
+                                                                          strict=True))
+            chunked = f"; {times:.1f}x the chunked path"
+        loop = ""
+        if figures["loop"]:
+            alone = [c[index] / o[index] for c, o in zip(figures["ceiling"], figures["loop"], strict=True)]
+            loop = f", its compiled loop alone {spread(alone)}"
+        print(f"  {label}: batched {ratio_verdict(ratios, 0.85)}{loop}{chunked}")
     return 0
 
 

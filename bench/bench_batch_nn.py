@@ -3,6 +3,7 @@ Python loop, against the same episodes one at a time and against bare ``mj_step`
 model, all in this run, on one core; and issue 25's verdict on the compiled chunk.
 
     python bench/bench_batch_nn.py [--copies 256] [--single 8] [--duration 5.0] [--controller nn|nn_coupled]
+                                   [--repeat 5]
 
 ``--controller nn_coupled``: the coupled network on the quarter bus's one station (``sim.batch.nn_coupled_law``,
 the nn's network in the coupled kernel); it has no Python batched loop, so that chunk is left out.
@@ -10,7 +11,7 @@ the nn's network in the coupled kernel); it has no Python batched loop, so that 
 Each figure is for five-second (``--duration``) nn episodes on the road step (1 kHz control, RK4
 at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py draws them from):
   1. bare ``mj_step`` of the ``--copies``-copy model, sensors off as the loop steps it, us per
-     copy-step: the ceiling; timed before and after the rest, the faster kept (the machine is shared);
+     copy-step: the ceiling;
   2. the nn kernel alone (``sim.batch.nn_law.step``: every copy's inputs, teacher, forward pass, RTRL
      step and clip, what the compiled loop calls once a control step), on observations of the inputs'
      own scales, us per copy-step;
@@ -21,10 +22,14 @@ at 1 ms) of Monte Carlo plants (m1, k1, c1 from the ranges bench/bench_batch.py 
      ``compiled_loop.run_heave``) and through the Python loop, us per copy-step and episodes/s,
      metrics included;
   5. ``--single`` of the same episodes one at a time (``sim.suite.fast_episode``), episodes/s.
-Wall times, then this process's CPU time (``time.process_time``), which a shared machine's other
-processes do not inflate. The verdict is issue 25's: the compiled chunk's cost per copy-step at most
-the ceiling plus 1.2 times the kernel's (no overhead beyond the two kernels); the accelerometers'
-forward pass is a third cost, which the issue's sum leaves out, so it is also given with it counted.
+Figures 1-4 are timed ``--repeat`` rounds, each round every figure once in turn (1-3 over 2,000
+steps), so that all see the same load (the machine is shared); each is printed as the median
+[min-max] over the rounds, in wall time, then this process's CPU time (``time.process_time``),
+which the machine's other processes inflate less. The verdict is issue 25's, on each round's own
+figures: the compiled chunk's cost per copy-step at most the ceiling plus 1.2 times the kernel's
+(no overhead beyond the two kernels), printed as cost / bound, median [min-max], met when the
+median is at most 1; the accelerometers' forward pass is a third cost, which the issue's sum
+leaves out, so it is also given with it counted.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+from timing import interleaved, load_average, spread  # noqa: E402 - bench/ is the script's own folder
 
 
 def _plants(base, count: int, seed: int = 1):
@@ -57,23 +63,20 @@ def _model(plants):
     return model, mujoco.MjData(model)
 
 
-def _best_us_per_copy_step(step, copies: int, steps: int) -> np.ndarray:
-    """(wall, CPU) us per copy-step of ``steps`` calls of ``step``, each the best of three."""
-    best = np.full(2, np.inf)
-    for _ in range(3):
-        started, cpu = time.perf_counter(), time.process_time()
+def _repeated(step, steps: int):
+    """A function that calls ``step()`` ``steps`` times."""
+    def calls():
         for _ in range(steps):
             step()
-        best = np.minimum(best, [time.perf_counter() - started, time.process_time() - cpu])
-    return best / steps / copies * 1e6
+    return calls
 
 
-def _bare_us_per_copy_step(plants, steps: int) -> np.ndarray:
+def _bare_step(plants):
     model, data = _model(plants)
-    return _best_us_per_copy_step(lambda: mujoco.mj_step(model, data), len(plants), steps)
+    return lambda: mujoco.mj_step(model, data)
 
 
-def _forward_and_step_us_per_copy_step(plants, steps: int) -> np.ndarray:
+def _forward_and_step(plants):
     """mj_forward, then mj_step's parts from the acceleration stage, as the compiled loop runs them."""
     model, data = _model(plants)
     stage = int(mujoco.mjtStage.mjSTAGE_VEL)
@@ -86,10 +89,10 @@ def _forward_and_step_us_per_copy_step(plants, steps: int) -> np.ndarray:
         mujoco.mj_checkAcc(model, data)
         mujoco.mj_RungeKutta(model, data, 4)
 
-    return _best_us_per_copy_step(step, len(plants), steps)
+    return step
 
 
-def _kernel_us_per_copy_step(config, copies: int, steps: int, name: str = "nn") -> np.ndarray:
+def _kernel_step(config, copies: int, name: str = "nn"):
     """The controller's compiled law (``nn_law.step``, ``nn_coupled_law.step``) of ``copies`` networks alone,
     each learning on line from its own observations."""
     from sim.batch import compiled_loop
@@ -108,8 +111,7 @@ def _kernel_us_per_copy_step(config, copies: int, steps: int, name: str = "nn") 
     law = compiled_loop.law
     law(code, parameters, memory, limit, observed[0], force)  # compiled (or loaded)
     count = iter(range(10 ** 9))
-    return _best_us_per_copy_step(lambda: law(code, parameters, memory, limit, observed[next(count) % 50], force),
-                                  copies, steps)
+    return lambda: law(code, parameters, memory, limit, observed[next(count) % 50], force)
 
 
 def _timed_chunk(config, plants, compiled: bool, name: str = "nn"):
@@ -143,9 +145,10 @@ def main(argv=None) -> int:
     parser.add_argument("--single", type=int, default=8)
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--controller", choices=("nn", "nn_coupled"), default="nn")
+    parser.add_argument("--repeat", type=int, default=5, help="rounds of every figure, in turn (default 5)")
     args = parser.parse_args(argv)
-    if args.copies < 1 or args.single < 1 or not args.duration > 0:
-        parser.error("--copies and --single must be >= 1, --duration > 0")
+    if args.copies < 1 or args.single < 1 or args.repeat < 1 or not args.duration > 0:
+        parser.error("--copies, --single and --repeat must be >= 1, --duration > 0")
     os.environ.setdefault("MUJOCO_GL", "egl")
     from sim.batch.batched import run_batched_episodes
     from sim.config import load_config
@@ -163,47 +166,55 @@ def main(argv=None) -> int:
     run_fast_episode(config.replace(plant=plants[0]), name, "step", 0)
 
     timing_steps = min(steps, 2000)
-    bare = _bare_us_per_copy_step(plants, timing_steps)
-    kernel = _kernel_us_per_copy_step(config, args.copies, timing_steps, name)
-    with_forward = _forward_and_step_us_per_copy_step(plants, timing_steps)
-    chunks = {compiled: _timed_chunk(config, plants, compiled, name) for compiled in loops}
+    functions = {"ceiling": _repeated(_bare_step(plants), timing_steps),
+                 "kernel": _repeated(_kernel_step(config, args.copies, name), timing_steps),
+                 "forward": _repeated(_forward_and_step(plants), timing_steps)}
+    chunks = {compiled: [] for compiled in loops}
+    for compiled in loops:
+        functions[compiled] = lambda compiled=compiled: chunks[compiled].append(
+            _timed_chunk(config, plants, compiled, name))
+    load = [load_average()]
+    times = interleaved(functions, args.repeat)  # every figure once a round, in turn
     started, cpu = time.perf_counter(), time.process_time()
     for plant in plants[: args.single]:
         run_fast_episode(config.replace(plant=plant), name, "step", 0)
     single = np.array([time.perf_counter() - started, time.process_time() - cpu]) / args.single  # s per episode
-    bare = np.minimum(bare, _bare_us_per_copy_step(plants, timing_steps))
-    kernel = np.minimum(kernel, _kernel_us_per_copy_step(config, args.copies, timing_steps, name))
-    with_forward = np.minimum(with_forward, _forward_and_step_us_per_copy_step(plants, timing_steps))
+    load.append(load_average())
+    per_step = 1e6 / (timing_steps * args.copies)
+    bare, kernel, with_forward = (times[k] * per_step for k in ("ceiling", "kernel", "forward"))  # (rounds, 2) us
     forward = np.maximum(with_forward - bare, 0.0)  # below the timing's noise it is none
-    failed = sum(not r.ok for chunk in chunks.values() for r in chunk[3])
+    cost = {compiled: np.array([c[:2] for c in chunks[compiled]]) / copy_steps * 1e6 for compiled in loops}
+    loop_cost = np.array([c[2] for c in chunks[True]]) / copy_steps * 1e6
+    failed = sum(not r.ok for rounds in chunks.values() for chunk in rounds for r in chunk[3])
 
-    print(f"load average {os.getloadavg()[0]:.1f} (1 min) on {os.cpu_count()} cores; each figure wall [CPU time of "
-          "this process, which the machine's other processes do not inflate]")
-    us = lambda pair: f"{pair[0]:.3f} [{pair[1]:.3f}] us per copy-step"  # noqa: E731
-    print(f"bare mj_step of the {args.copies}-copy model (the ceiling): {us(bare)} = {1e6 / (bare[0] * steps):.1f} "
-          "episodes/s")
+    print(f"{args.repeat} rounds, each timing every figure once in turn (ceiling, kernel, forward pass, the "
+          f"chunks); load average {load[0]:.1f} at the start, {load[1]:.1f} at the end, on {os.cpu_count()} "
+          "cores; each figure the median [min-max] over the rounds, wall, then CPU time of this process "
+          "(time.process_time), which the machine's other processes inflate less")
+    us = lambda pair: f"wall {spread(pair[:, 0])}, CPU {spread(pair[:, 1])} us per copy-step"  # noqa: E731
+    print(f"bare mj_step of the {args.copies}-copy model (the ceiling): {us(bare)}")
     print(f"{name} kernel alone (sim.batch.{name}_law.step), {args.copies} networks: {us(kernel)}")
     print(f"the accelerometers' forward pass (mj_forward, then the step from the acceleration stage): "
           f"{us(with_forward)} with the step, {us(forward)} beyond bare mj_step")
-    for compiled, (wall, cpu, loop, _) in chunks.items():
-        cost = np.array([wall, cpu]) / copy_steps * 1e6
-        print(f"batched {name}, {'compiled' if compiled else 'Python loop'}, {args.copies} copies: {wall:.2f} s = "
-              f"{us(cost)} = {bare[0] / cost[0]:.2f} [{bare[1] / cost[1]:.2f}] of bare mj_step; "
-              f"{single[0] * 1e6 / steps / cost[0]:.1f}x [{single[1] * 1e6 / steps / cost[1]:.1f}x] one at a time")
-    compiled_cost = np.array(chunks[True][:2]) / copy_steps * 1e6
-    loop_cost = chunks[True][2] / copy_steps * 1e6
-    python = (f"{chunks[False][0] / chunks[True][0]:.2f}x the Python loop's speed" if False in chunks
+    for compiled in loops:
+        ratio = bare / cost[compiled]
+        print(f"batched {name}, {'compiled' if compiled else 'Python loop'}, {args.copies} copies: {us(cost[compiled])}"
+              f" = wall {spread(ratio[:, 0])}, CPU {spread(ratio[:, 1])} of bare mj_step; "
+              f"{single[1] * 1e6 / steps / np.median(cost[compiled][:, 1]):.1f}x one at a time (CPU)")
+    python = (f"{spread(cost[False][:, 1] / cost[True][:, 1])}x the Python loop's speed (CPU)" if False in cost
               else "(no Python batched loop)")
     print(f"  the compiled loop alone (run_heave, no metrics): {us(loop_cost)}; the compiled chunk is "
           f"{python} ({failed} not ok)")
     print(f"{name} one at a time, {args.single} episodes: {single[0]:.3f} [{single[1]:.3f}] s per episode")
-    bound = bare + 1.2 * kernel
-    for what, cost, bound_now, extra in (("chunk, wall", compiled_cost[0], bound[0], forward[0]),
-                                         ("chunk, CPU", compiled_cost[1], bound[1], forward[1]),
-                                         ("loop alone, CPU", loop_cost[1], bound[1], forward[1])):
-        print(f"issue 25 ({what}): {cost:.3f} <= ceiling + 1.2 x kernel = {bound_now:.3f} us per "
-              f"copy-step: {'met' if cost <= bound_now else 'NOT met'}; with the forward pass counted too, <= "
-              f"{bound_now + extra:.3f}: {'met' if cost <= bound_now + extra else 'NOT met'}")
+    bound = bare + 1.2 * kernel  # each round's own
+    for what, mine, index in (("chunk, wall", cost[True], 0), ("chunk, CPU", cost[True], 1),
+                              ("loop alone, CPU", loop_cost, 1)):
+        over = mine[:, index] / bound[:, index]
+        with_forward_counted = mine[:, index] / (bound[:, index] + forward[:, index])
+        verdict = lambda r: (f"{spread(r)}: {'met' if np.median(r) <= 1 else 'NOT met'} "  # noqa: E731
+                             f"({int(np.sum(r > 1))} of {len(r)} rounds over)")
+        print(f"issue 25 ({what}): cost / (ceiling + 1.2 x kernel) = {verdict(over)}; with the forward pass "
+              f"counted too {verdict(with_forward_counted)}")
     return 0
 
 
