@@ -35,6 +35,15 @@ for each output o with the station feedback.
 ``forward_step`` and ``learn_step`` are the step's two halves, on plain arrays: the kernel calls them,
 and so does the compiled batched loop (``sim.batch.nn_coupled_law``, a network per copy).
 
+Cost (the full bus: S is 48 x 960): the step is S' and Q' = WH S', a pass over S each. S' is one
+pass per row (self-feedback, output feedback, E(u) and the tanh slope together); Q' takes four rows
+of S into two outputs at a time, so that each row is read once per two outputs instead of once per
+output and sum; the Gram matrix runs four of its sums side by side (four chains of additions, not
+one), and Q' x goes output by output. Every element's sum adds its terms in the same order as the
+plain loops (row by row, output by output, weight by weight), so results are those loops' bit for
+bit (``uint64`` indices only keep numba from testing for negative indices, which blocks vector
+instructions); a zero output weight is still skipped, never added.
+
 Tests check the sensitivities and one update against ``torch.autograd`` to
 1e-12 and, with the cross-station weights held at zero, that the kernel gives
 the four decoupled networks of ``controllers.rtrl_compiled`` (tests/test_nn_coupled.py).
@@ -48,7 +57,6 @@ import numpy as np
 
 from controllers.numba_cache import cached_njit
 from controllers.rtrl import NORMALISE_EPS
-from controllers.rtrl_compiled import activate
 
 
 @cached_njit(fastmath=False)
@@ -58,37 +66,83 @@ def forward_step(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_lin
     y_sum = 0.0
     for o in range(n_out):
         y_sum += y[o]
-    for p in range(n_params):
-        total = 0.0
+    summed = False  # J all ones: a neuron fed the sum of the outputs, its sensitivities' sum sum_o Q_o
+    for i in range(n):
+        summed |= feedback_of[i] < 0
+    if summed:
+        for p in range(n_params):  # output by output (each element's sum in the order of o)
+            qsum[p] = 0.0
         for o in range(n_out):
-            total += Q[o, p]
-        qsum[p] = total
+            for p in range(n_params):
+                qsum[p] += Q[o, p]
     for i in range(n):
         total = 0.0
         for k in range(n_inputs):
             total += WI[i, k] * u[k]
         o = feedback_of[i]
         a[i] = total + beta * h[i] + alpha * (y_sum if o < 0 else y[o])
+    # S' = g (beta S + alpha Jf Q + E(u)), a row in one pass: each element's operations in that order
+    # (uint64 indices: no test for a negative index, so that the loops that start past 0 compile to vector
+    # instructions)
+    fed_sum = qsum.reshape((1, n_params))
     for i in range(n):
         o = feedback_of[i]
-        if o < 0:
-            for p in range(n_params):
-                S[i, p] = beta * S[i, p] + alpha * qsum[p]
+        fed = Q if o >= 0 else fed_sum
+        r = max(o, 0)
+        start, stop, end = np.uint64(i * n_inputs), np.uint64((i + 1) * n_inputs), np.uint64(n_params)
+        if i < n_linear:
+            for p in range(start):
+                S[i, p] = beta * S[i, p] + alpha * fed[r, p]
+            for p in range(start, stop):
+                S[i, p] = beta * S[i, p] + alpha * fed[r, p] + u[p - start]
+            for p in range(stop, end):
+                S[i, p] = beta * S[i, p] + alpha * fed[r, p]
         else:
-            for p in range(n_params):
-                S[i, p] = beta * S[i, p] + alpha * Q[o, p]
-        for k in range(n_inputs):
-            S[i, i * n_inputs + k] += u[k]
-    activate(h, S, a, n_linear)
+            h[i] = value = math.tanh(a[i])
+            slope = 1.0 - value * value
+            for p in range(start):
+                S[i, p] = (beta * S[i, p] + alpha * fed[r, p]) * slope
+            for p in range(start, stop):
+                S[i, p] = (beta * S[i, p] + alpha * fed[r, p] + u[p - start]) * slope
+            for p in range(stop, end):
+                S[i, p] = (beta * S[i, p] + alpha * fed[r, p]) * slope
+    for i in range(n_linear):
+        h[i] = a[i]
     offset = n * n_inputs
     for o in range(n_out):
         for p in range(n_params):
             Q[o, p] = 0.0
-        for i in range(n):
-            weight = WH[o, i]
-            if weight != 0.0:  # a held cross-station weight adds nothing (and costs nothing)
+    # Q' = WH S', four rows of S into two outputs in one pass over the columns (each row is read once for
+    # both); each element's sum still adds the rows one by one in row order, and skips a zero weight (a
+    # held cross-station weight adds nothing)
+    for first in range(0, n, 4):
+        i0, i1, i2, i3 = first, first + 1, first + 2, first + 3
+        four = first + 4 <= n
+        o = 0
+        while o < n_out:
+            whole = four and WH[o, i0] != 0.0 and WH[o, i1] != 0.0 and WH[o, i2] != 0.0 and WH[o, i3] != 0.0
+            if whole and o + 1 < n_out and WH[o + 1, i0] != 0.0 and WH[o + 1, i1] != 0.0 and \
+                    WH[o + 1, i2] != 0.0 and WH[o + 1, i3] != 0.0:
+                w0, w1, w2, w3 = WH[o, i0], WH[o, i1], WH[o, i2], WH[o, i3]
+                v0, v1, v2, v3 = WH[o + 1, i0], WH[o + 1, i1], WH[o + 1, i2], WH[o + 1, i3]
                 for p in range(n_params):
-                    Q[o, p] += weight * S[i, p]
+                    s0, s1, s2, s3 = S[i0, p], S[i1, p], S[i2, p], S[i3, p]
+                    Q[o, p] = Q[o, p] + w0 * s0 + w1 * s1 + w2 * s2 + w3 * s3
+                    Q[o + 1, p] = Q[o + 1, p] + v0 * s0 + v1 * s1 + v2 * s2 + v3 * s3
+                o += 2
+                continue
+            if whole:
+                w0, w1, w2, w3 = WH[o, i0], WH[o, i1], WH[o, i2], WH[o, i3]
+                for p in range(n_params):
+                    Q[o, p] = Q[o, p] + w0 * S[i0, p] + w1 * S[i1, p] + w2 * S[i2, p] + w3 * S[i3, p]
+            else:
+                for i in range(first, min(first + 4, n)):
+                    weight = WH[o, i]
+                    if weight != 0.0:
+                        for p in range(n_params):
+                            Q[o, p] += weight * S[i, p]
+            o += 1
+    for o in range(n_out):
         output = 0.0
         for i in range(n):
             Q[o, offset + o * n + i] += h[i]
@@ -97,20 +151,51 @@ def forward_step(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_lin
 
 
 @cached_njit(fastmath=False)
-def learn_step(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, normalised, leakage, bound,
+def _pair(k):  # pragma: no cover - compiled
+    """(o, r), r <= o, of the k-th element of a lower triangle read row by row."""
+    o = 0
+    while k > o:
+        k -= o + 1
+        o += 1
+    return o, k
+
+
+@cached_njit(fastmath=False)
+def learn_step(theta, velocity, Q, free, error, gram, x, qx, learning_rate, momentum, normalised, leakage, bound,
            alpha, beta, wh_start, n_hidden, bound_per_output):  # pragma: no cover - compiled
+    """The on-line step (module text) on Q' from ``forward_step``; ``gram``, ``x`` and ``qx`` (one per
+    weight: Q' x) are scratch (the kernel and the batched loop lend ``forward_step``'s ``qsum`` as ``qx``)."""
     n_out, n_params = Q.shape
     for o in range(n_out):
         x[o] = learning_rate * error[o]
     if normalised:
-        for o in range(n_out):
-            for r in range(o + 1):
-                total = 0.0
-                for p in range(n_params):
-                    if free[p]:
-                        total += Q[o, p] * Q[r, p]
-                gram[o, r] = total
-                gram[r, o] = total
+        # the Gram matrix Q Q' (free weights), four of its sums at a time: each sums over p in order, as
+        # before, but four independent chains of additions run side by side instead of one after another
+        n_pairs = n_out * (n_out + 1) // 2
+        whole = n_pairs - n_pairs % 4
+        for first in range(0, whole, 4):
+            o0, r0 = _pair(first)
+            o1, r1 = _pair(first + 1)
+            o2, r2 = _pair(first + 2)
+            o3, r3 = _pair(first + 3)
+            t0 = t1 = t2 = t3 = 0.0
+            for p in range(n_params):
+                if free[p]:
+                    t0 += Q[o0, p] * Q[r0, p]
+                    t1 += Q[o1, p] * Q[r1, p]
+                    t2 += Q[o2, p] * Q[r2, p]
+                    t3 += Q[o3, p] * Q[r3, p]
+            gram[o0, r0] = gram[r0, o0] = t0
+            gram[o1, r1] = gram[r1, o1] = t1
+            gram[o2, r2] = gram[r2, o2] = t2
+            gram[o3, r3] = gram[r3, o3] = t3
+        for k in range(whole, n_pairs):
+            o, r = _pair(k)
+            total = 0.0
+            for p in range(n_params):
+                if free[p]:
+                    total += Q[o, p] * Q[r, p]
+            gram[o, r] = gram[r, o] = total
         for o in range(n_out):
             gram[o, o] = NORMALISE_EPS + gram[o, o]
         # Gaussian elimination without pivoting (the matrix is symmetric positive definite): on a
@@ -128,14 +213,13 @@ def learn_step(theta, velocity, Q, free, error, gram, x, learning_rate, momentum
                 total -= gram[r, c] * x[c]
             x[r] = total / gram[r, r]
     keep = 1.0 - leakage
+    for p in range(n_params):  # Q' x, output by output (each element's sum in the order of o)
+        qx[p] = 0.0
+    for o in range(n_out):
+        for p in range(n_params):
+            qx[p] += x[o] * Q[o, p]
     for p in range(n_params):
-        if free[p]:
-            total = 0.0
-            for o in range(n_out):
-                total += x[o] * Q[o, p]
-            step = total + momentum * velocity[p]
-        else:
-            step = 0.0
+        step = qx[p] + momentum * velocity[p] if free[p] else 0.0
         velocity[p] = step
         theta[p] = (theta[p] + step) * keep
     if bound == bound:  # not NaN: a recurrence bound is set
@@ -225,9 +309,9 @@ class CoupledRTRLKernel:
         """One on-line step that moves y along ``error`` (one per output); module text."""
         self._error[:] = error
         bound = math.nan if recurrence_bound is None else float(recurrence_bound)
-        learn_step(self.theta, self.velocity, self.Q, self.free, self._error, self._gram, self._x, float(learning_rate),
-               float(momentum), bool(normalised), float(leakage), bound, self.alpha, self.beta,
-               self.n_hidden * self.n_inputs, self.n_hidden, self.bound_per_output)
+        learn_step(self.theta, self.velocity, self.Q, self.free, self._error, self._gram, self._x, self._qsum,
+                   float(learning_rate), float(momentum), bool(normalised), float(leakage), bound, self.alpha,
+                   self.beta, self.n_hidden * self.n_inputs, self.n_hidden, self.bound_per_output)
 
     def recurrence_gain(self) -> float:
         """The bound the learning step keeps: beta + alpha ||WH||_1 (J all ones) or its largest per-output value."""

@@ -170,6 +170,7 @@ def step(parameters, memory, limit, observed, force):  # pragma: no cover - comp
             for s in range(n_out):
                 error[s] = force_p[s] / scale
             learn_step(theta, row[n_params:h0], q, free, error, row[g0:x0].reshape((n_out, n_out)), row[x0:e0],
-                       learning_rate, momentum, normalised, leakage, bound, alpha, beta, n * n_inputs, n, per_output)
+                       row[qs0:g0], learning_rate, momentum, normalised, leakage, bound, alpha, beta, n * n_inputs, n,
+                       per_output)
         for s in range(n_out):
             force[i * n_out + s] = loop_kernels.clip(force_p[s] + force_nn[s], limit)
