@@ -169,33 +169,61 @@ def learn_step(theta, velocity, Q, free, error, gram, x, qx, learning_rate, mome
     for o in range(n_out):
         x[o] = learning_rate * error[o]
     if normalised:
-        # the Gram matrix Q Q' (free weights), four of its sums at a time: each sums over p in order, as
-        # before, but four independent chains of additions run side by side instead of one after another
-        n_pairs = n_out * (n_out + 1) // 2
-        whole = n_pairs - n_pairs % 4
-        for first in range(0, whole, 4):
-            o0, r0 = _pair(first)
-            o1, r1 = _pair(first + 1)
-            o2, r2 = _pair(first + 2)
-            o3, r3 = _pair(first + 3)
-            t0 = t1 = t2 = t3 = 0.0
+        # the Gram matrix Q Q' (free weights). Up to four outputs: its ten sums side by side from one
+        # read of each column (an output past the last is the last again: its sums are computed twice);
+        # more: four at a time. Each sums over p in order, as one sum after another would.
+        if 2 <= n_out <= 4:
+            a1, a2, a3 = 1, min(2, n_out - 1), min(3, n_out - 1)
+            g00 = g10 = g11 = g20 = g21 = g22 = g30 = g31 = g32 = g33 = 0.0
             for p in range(n_params):
                 if free[p]:
-                    t0 += Q[o0, p] * Q[r0, p]
-                    t1 += Q[o1, p] * Q[r1, p]
-                    t2 += Q[o2, p] * Q[r2, p]
-                    t3 += Q[o3, p] * Q[r3, p]
-            gram[o0, r0] = gram[r0, o0] = t0
-            gram[o1, r1] = gram[r1, o1] = t1
-            gram[o2, r2] = gram[r2, o2] = t2
-            gram[o3, r3] = gram[r3, o3] = t3
-        for k in range(whole, n_pairs):
-            o, r = _pair(k)
-            total = 0.0
-            for p in range(n_params):
-                if free[p]:
-                    total += Q[o, p] * Q[r, p]
-            gram[o, r] = gram[r, o] = total
+                    q0, q1, q2, q3 = Q[0, p], Q[a1, p], Q[a2, p], Q[a3, p]
+                    g00 += q0 * q0
+                    g10 += q1 * q0
+                    g11 += q1 * q1
+                    g20 += q2 * q0
+                    g21 += q2 * q1
+                    g22 += q2 * q2
+                    g30 += q3 * q0
+                    g31 += q3 * q1
+                    g32 += q3 * q2
+                    g33 += q3 * q3
+            gram[0, 0] = g00
+            gram[a1, 0] = gram[0, a1] = g10
+            gram[a1, a1] = g11
+            gram[a2, 0] = gram[0, a2] = g20
+            gram[a2, a1] = gram[a1, a2] = g21
+            gram[a2, a2] = g22
+            gram[a3, 0] = gram[0, a3] = g30
+            gram[a3, a1] = gram[a1, a3] = g31
+            gram[a3, a2] = gram[a2, a3] = g32
+            gram[a3, a3] = g33
+        else:
+            n_pairs = n_out * (n_out + 1) // 2
+            whole = n_pairs - n_pairs % 4
+            for first in range(0, whole, 4):
+                o0, r0 = _pair(first)
+                o1, r1 = _pair(first + 1)
+                o2, r2 = _pair(first + 2)
+                o3, r3 = _pair(first + 3)
+                t0 = t1 = t2 = t3 = 0.0
+                for p in range(n_params):
+                    if free[p]:
+                        t0 += Q[o0, p] * Q[r0, p]
+                        t1 += Q[o1, p] * Q[r1, p]
+                        t2 += Q[o2, p] * Q[r2, p]
+                        t3 += Q[o3, p] * Q[r3, p]
+                gram[o0, r0] = gram[r0, o0] = t0
+                gram[o1, r1] = gram[r1, o1] = t1
+                gram[o2, r2] = gram[r2, o2] = t2
+                gram[o3, r3] = gram[r3, o3] = t3
+            for k in range(whole, n_pairs):
+                o, r = _pair(k)
+                total = 0.0
+                for p in range(n_params):
+                    if free[p]:
+                        total += Q[o, p] * Q[r, p]
+                gram[o, r] = gram[r, o] = total
         for o in range(n_out):
             gram[o, o] = NORMALISE_EPS + gram[o, o]
         # Gaussian elimination without pivoting (the matrix is symmetric positive definite): on a
