@@ -56,10 +56,31 @@ def _study(tmp_path, trials=24, **replace):
     return _write(tmp_path, text)
 
 
-@pytest.mark.slow  # ~6 s: two searches, the LQ sweep (480 Riccati solves), the figures
-def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(tmp_path, capsys):
-    out = tmp_path / "out"
-    assert design.main([str(_study(tmp_path)), "--out", str(out), "--quiet"]) == 0
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """(the study file, its output folder, what it printed): the 24-trial study run once, figures included, for the
+    tests that read a finished study's output or run a command on a copy of it (shutil.copytree: the same study
+    file, another output folder)."""
+    import contextlib
+    import io
+
+    folder = tmp_path_factory.mktemp("design_cli")
+    study, out, printed = _study(folder), folder / "out", io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert design.main([str(study), "--out", str(out), "--quiet"]) == 0
+    return study, out, printed.getvalue()
+
+
+def _copy(finished, tmp_path):
+    import shutil
+
+    study, out, _ = finished
+    return study, shutil.copytree(out, tmp_path / "out")
+
+
+@pytest.mark.slow  # ~6 s: two searches, the LQ sweep (480 Riccati solves), the figures (the module's one study)
+def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(finished):
+    _, out, printed = finished
     for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md",
                  "study/skyhook.journal", "study/pd.journal",
                  "figures/wk_rms_body_acc_m_s2__rms_suspension_travel_m.png"):
@@ -79,15 +100,14 @@ def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_po
         again = Context.of(config).evaluate(spec, values, [ex.Road("C", 20.0)])[0]
         for objective in ("wk_rms_body_acc_m_s2", "rms_suspension_travel_m", "rms_force_n"):
             assert again[objective] == pytest.approx(row[objective], rel=1e-12)
-    assert "Equal budgets" in capsys.readouterr().out
+    assert "Equal budgets" in printed
 
 
-@pytest.mark.slow  # ~6 s: the study twice
-def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(tmp_path):
-    out = tmp_path / "out"
-    study = _study(tmp_path)
-    assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
+@pytest.mark.slow  # ~3 s: the finished study (the module's) run again on a copy
+def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(finished, tmp_path):
+    study, out = _copy(finished, tmp_path)
     first = (out / "fronts.csv").read_text()
+    assert len(_complete(out)) == 48
     assert design.main([str(study), "--out", str(out), "--quiet", "--no-plots"]) == 0
     assert (out / "fronts.csv").read_text() == first
     assert len(_complete(out)) == 48
@@ -171,13 +191,13 @@ def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, 
 
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
-def test_the_output_of_another_study_is_kept_without_force(tmp_path, capsys):
-    out = tmp_path / "out"
-    assert design.main([str(_study(tmp_path, trials=8)), "--out", str(out), "--quiet", "--no-plots"]) == 0
+def test_the_output_of_another_study_is_kept_without_force(finished, tmp_path, capsys):
+    _, out = _copy(finished, tmp_path)  # the output of the module's 24-trial study
     other = _study(tmp_path, trials=10)
     assert design.main([str(other), "--out", str(out), "--quiet"]) == 2
     assert "holds the output of a different study" in capsys.readouterr().err
     assert design.main([str(other), "--out", str(out), "--quiet", "--no-plots", "--force"]) == 0
+    assert len(_complete(out)) == 20  # the other study's trials alone: the kept one's journals replaced
 
 
 @pytest.mark.slow  # ~15 s: four 30-s MuJoCo episodes and the sampled loop's exact values
