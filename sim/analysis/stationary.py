@@ -177,24 +177,28 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
         points[i, 1, nb + i] = 1.0
     whole = form is not None and not isinstance(form, fr.LinearController)  # a VehicleLaw's
     rows = _observation_rows(vehicle, points, form.inputs) if whole else None
-    h_out, g_out = [], []
-    for omega in 2.0 * np.pi * np.asarray(frequency_hz, dtype=float):
-        jw = 1j * omega
-        g = np.zeros((corners, len(eq.coordinates)), dtype=complex)
-        if form is not None:
-            gain = form.d.astype(complex)
-            if len(form.a):
-                gain = gain + form.c @ np.linalg.solve(jw * np.eye(len(form.a)) - form.a, form.b)
-        if rows is not None:  # a whole-vehicle law: F = K(jw) y, y = sum over powers of (jw)^p rows_p q
-            g = gain @ sum(jw**power * rows[power] for power in range(3))
-        elif form is not None:
-            for k, name in enumerate(form.inputs):
-                power, body, wheel = _OBSERVATION_ROWS[name]
-                g += gain[k] * jw**power * (body * points[:, 0] + wheel * points[:, 1])
-        dynamic = eq.stiffness - omega**2 * eq.mass + 1j * omega * eq.damping - eq.force_input @ g
-        h_out.append(np.linalg.solve(dynamic, eq.road_stiffness + 1j * omega * eq.road_damping))
-        g_out.append(g)
-    return np.array(h_out), np.array(g_out)
+    # Every frequency at once, element by element the operations of one frequency (numpy's stacked solve and
+    # matmul run LAPACK and BLAS on each frequency's matrices): the values of a loop over the frequencies.
+    omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
+    jw = 1j * omega
+    g = np.zeros((len(omega), corners, len(eq.coordinates)), dtype=complex)
+    if form is not None:
+        gain = np.broadcast_to(form.d.astype(complex), (len(omega), *form.d.shape))
+        if len(form.a):
+            b = form.b if form.b.ndim == 2 else form.b[:, None]
+            resolvent = np.linalg.solve(jw[:, None, None] * np.eye(len(form.a)) - form.a,
+                                        np.broadcast_to(b, (len(omega), *b.shape)))
+            gain = gain + (form.c @ resolvent if form.b.ndim == 2 else (form.c @ resolvent)[..., 0])
+    if rows is not None:  # a whole-vehicle law: F = K(jw) y, y = sum over powers of (jw)^p rows_p q
+        g = gain @ sum(jw[:, None, None]**power * rows[power] for power in range(3))
+    elif form is not None:
+        for k, name in enumerate(form.inputs):
+            power, body, wheel = _OBSERVATION_ROWS[name]
+            g += (gain[:, k] * jw**power)[:, None, None] * (body * points[:, 0] + wheel * points[:, 1])
+    dynamic = (eq.stiffness - (omega**2)[:, None, None] * eq.mass + (1j * omega)[:, None, None] * eq.damping
+               - eq.force_input @ g)
+    h = np.linalg.solve(dynamic, eq.road_stiffness + (1j * omega)[:, None, None] * eq.road_damping)
+    return h, g
 
 
 def _observation_rows(vehicle: Vehicle, points: np.ndarray, names) -> np.ndarray:
