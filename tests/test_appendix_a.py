@@ -86,6 +86,7 @@ def test_poles_of_the_linearised_mujoco_model():
     np.testing.assert_allclose(poles, EXPECTED_POLES, atol=6e-4)
 
 
+@pytest.mark.slow  # ~3 s of CPU beyond its module fixture (measured 3.1-3.2 s at load 6-7): the road drives' runs
 def test_the_simulators_road_drive_is_what_makes_the_model_accurate(references):
     errors = validation.road_drive_errors(PAPER, "step", references["step", "passive"])
     print("road drive errors:", errors)

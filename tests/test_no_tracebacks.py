@@ -346,6 +346,7 @@ def test_ctrl_c_in_sim_run_is_one_line_exit_130_and_nothing_half_written(tmp_pat
     assert not out.exists() and list((tmp_path / "runs").iterdir()) == []  # no staging folder either
 
 
+@pytest.mark.slow  # 2.1 s of CPU in its sim.run process (measured at load 6-7): the imports of a fresh interpreter
 def test_ctrl_c_of_a_sim_run_process_is_one_line_exit_130(tmp_path):
     """SIGINT from the terminal, to the real process, while it runs a long episode."""
     out = tmp_path / "runs" / "long"

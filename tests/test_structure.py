@@ -69,6 +69,7 @@ def _private_reaches(source: str, own: str) -> list[str]:
     return found
 
 
+@pytest.mark.slow  # 2.2-2.5 s of CPU (measured at load 6-7): every module's syntax tree
 def test_no_module_imports_another_modules_private_names():
     reaches = {str(f.relative_to(ROOT)): r for f in FILES if (r := _private_reaches(f.read_text(), _module_name(f)))}
     assert not reaches, f"private names used across modules: {reaches}"
