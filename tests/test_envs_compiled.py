@@ -21,7 +21,9 @@ def _rollout(env_id, compiled, steps, mode=AutoresetMode.NEXT_STEP, **options):
     venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point", episode_s=0.2,
                         autoreset_mode=mode, **options)
     venv.unwrapped.compiled_period = compiled
-    actions = np.random.default_rng(4).uniform(-1, 1, (steps, *venv.action_space.shape)).astype(np.float32)
+    # beyond the box too (clipped), with its bounds and both zeros exactly
+    actions = np.random.default_rng(4).uniform(-1.5, 1.5, (steps, *venv.action_space.shape)).astype(np.float32)
+    actions.reshape(-1)[::7], actions.reshape(-1)[3::7], actions.reshape(-1)[5::11] = -0.0, 1.0, -1.0
     observation, _ = venv.reset(seed=7)
     arrays = [observation]
     for k, action in enumerate(actions):
@@ -38,8 +40,11 @@ def _rollout(env_id, compiled, steps, mode=AutoresetMode.NEXT_STEP, **options):
     ("quarter_bus/Iso-v0", AutoresetMode.DISABLED, {}),
     ("half_bus/Random-v0", AutoresetMode.NEXT_STEP, {}),
     ("full_bus/Random-v0", AutoresetMode.DISABLED, {}),
+    ("quarter_bus/Random-v0", AutoresetMode.SAME_STEP, {"randomise": SPEC, "history": 3}),
+    ("half_bus/Iso-v0", AutoresetMode.SAME_STEP, {"action": "body"}),
+    ("full_bus/Step-v0", AutoresetMode.NEXT_STEP, {"action": "body", "history": 1}),
 ])
-def test_the_compiled_period_is_the_python_period_bit_for_bit(env_id, mode, options):
+def test_the_compiled_step_is_the_python_step_bit_for_bit(env_id, mode, options):
     # 45 steps of 20-step episodes: two autoresets (or, DISABLED, one masked reset) in each copy.
     compiled, python = (_rollout(env_id, flag, 45, mode, **options) for flag in (True, False))
     assert len(compiled) == len(python)
@@ -72,3 +77,39 @@ def test_a_mutated_period_is_seen():
         observations.append(observation)
     assert observations[0][0].tobytes() == observations[1][0].tobytes()
     assert observations[0][1].tobytes() != observations[1][1].tobytes()
+
+
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
+def test_a_non_finite_action_is_refused_before_anything_moves(vehicle):
+    # compiled_step checks the whole action before it writes a force: the refused step leaves no trace.
+    venvs = [gym.make_vec(f"{vehicle}/Iso-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_s=0.2)
+             for _ in range(2)]
+    good = np.full(venvs[0].action_space.shape, 0.5, np.float32)
+    bad = good.copy()
+    bad[1, -1] = np.nan
+    results = []
+    for k, venv in enumerate(venvs):
+        venv.reset(seed=3)
+        venv.step(good)
+        if k == 0:
+            with pytest.raises(ValueError, match="must be finite"):
+                venv.step(bad)
+        results.append(venv.step(good))
+    for a, b in zip(results[0][:4], results[1][:4]):
+        assert a.tobytes() == b.tobytes()
+    assert results[0][4]["time_s"].tobytes() == results[1][4]["time_s"].tobytes()
+    assert np.allclose(results[0][4]["time_s"], 0.02, rtol=1e-12, atol=0)  # two steps of 10 ms, not three
+
+
+def test_the_disable_flags_view_is_the_model_s():
+    from sim.envs import compiled_step
+
+    venv = gym.make_vec("quarter_bus/Step-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    model = venv.unwrapped.model
+    flags = compiled_step.disable_flags(model)
+    assert flags.dtype == np.int32 and flags.shape == (1,) and int(flags[0]) == int(model.opt.disableflags)
+    before = int(model.opt.disableflags)
+    flags[0] = before ^ 4
+    assert int(model.opt.disableflags) == before ^ 4  # the model's own memory
+    flags[0] = before
+    assert int(model.opt.disableflags) == before

@@ -121,13 +121,49 @@ class CopiesEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise UserError("call reset() before step()")
+        n = self.num_envs
+        resetting = self._autoreset  # NEXT_STEP: these copies restart now, their actions ignored
+        observation, reward, terminated, truncated, done, info, any_resetting = self._core(actions, resetting)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            if any_resetting:  # their reward and info are zeros already (_core)
+                index = np.flatnonzero(resetting)
+                self._reset_copies(index, [None] * len(index))
+                observation = None
+            self._autoreset = done
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            if observation is None:
+                observation = self._observation()
+            final_obs, final_info = np.full(n, None, dtype=object), np.full(n, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = observation[i]
+                final_info[i] = {key: info[key][i] for key in INFO_KEYS}
+            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+            info["final_info"] = final_info
+            info["_final_info"] = done.copy()
+            index = np.flatnonzero(done)
+            self._reset_copies(index, [None] * len(index))
+            observation = None
+        elif self.autoreset_mode == AutoresetMode.DISABLED:
+            self._autoreset = done  # stepping them again is the caller's error (reset with reset_mask)
+        if observation is None:
+            observation = self._observation()
+        return observation, reward, terminated, truncated, info
+
+    def _core(self, actions, resetting: np.ndarray):
+        """The step up to the autoreset: (observation or None, reward, terminated, truncated, done, info, whether
+        a copy of ``resetting`` restarts now), NEXT_STEP's restarting copies' reward and info already zeros.
+        ``_core_python``'s numpy operations; a subclass may compute the same numbers otherwise."""
+        return self._core_python(actions, resetting)
+
+    def _core_python(self, actions, resetting: np.ndarray):
+        """``_core`` in numpy operations around ``_advance``."""
         setup, n = self.setup, self.num_envs
         fractions = check_action(actions, (n, setup.actions.size))
         if setup.actions.body:  # the body's forces to the corners, within their limits (sim.envs.actions)
             force = setup.actions.forces(fractions)
         else:
             force = fractions * setup.force_scale_n
-        resetting = self._autoreset.copy()  # NEXT_STEP: these copies restart now, their actions ignored
+        resetting = resetting.copy()
         any_resetting = bool(resetting.any())
         if any_resetting:
             force[resetting] = 0.0
@@ -155,28 +191,11 @@ class CopiesEnv(VectorEnv):
         truncated = ~diverged & (self._steps >= setup.steps) & ~resetting
         done = terminated | truncated
         info = self._info(force, np.concatenate([terms, penalty[None]]))
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            if any_resetting:
-                index = np.flatnonzero(resetting)
-                self._reset_copies(index, [None] * len(index))
-                reward[resetting] = 0.0
-                for key in INFO_KEYS:
-                    info[key][resetting] = 0.0
-            self._autoreset = done
-        elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            observation = self._observation()
-            final_obs, final_info = np.full(n, None, dtype=object), np.full(n, None, dtype=object)
-            for i in np.flatnonzero(done):
-                final_obs[i] = observation[i]
-                final_info[i] = {key: info[key][i] for key in INFO_KEYS}
-            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
-            info["final_info"] = final_info
-            info["_final_info"] = done.copy()
-            index = np.flatnonzero(done)
-            self._reset_copies(index, [None] * len(index))
-        elif self.autoreset_mode == AutoresetMode.DISABLED:
-            self._autoreset = done  # stepping them again is the caller's error (reset with reset_mask)
-        return self._observation(), reward, terminated, truncated, info
+        if any_resetting and self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            reward[resetting] = 0.0
+            for key in INFO_KEYS:
+                info[key][resetting] = 0.0
+        return None, reward, terminated, truncated, done, info, any_resetting
 
     # -- the copies ---------------------------------------------------------------------------
     def _reset_copies(self, index: np.ndarray, seeds: list) -> list[int]:

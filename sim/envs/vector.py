@@ -15,10 +15,12 @@ forward computed at the same state, ``_step_forwarded``), then ``mj_forward`` wi
 observation read from
 (qpos, qvel, qacc, sensordata) through the layout's gather (``StationLayout.observation_table``):
 the single environment's reads, the same operations. Where compiled code can call MuJoCo
-(``sim.envs.compiled_period.mujoco_functions``), the period's physics (forces, drives, physics steps,
-clocks), the frames' gather with the divergence bound, and the reward's terms run as three compiled calls
-around that ``mj_forward`` (``compiled_period``; ``compiled_period = False`` on an instance runs the numpy
-period, the same numbers bit for bit: tests/test_envs_compiled.py).
+(``sim.envs.compiled_period.mujoco_functions``), the whole env step runs as two compiled calls around
+that ``mj_forward`` (``sim.envs.compiled_step``): the action's check, clip and forces with the period's
+physics (forces, drives, physics steps, clocks: ``compiled_period.period``), then the frames' gather with the
+divergence bound, the reward's terms and the step's bookkeeping (reward, penalty, history, termination,
+truncation, info, the float32 observation); ``compiled_period = False`` on an instance runs the numpy step
+(``CopiesEnv._core_python``) and period, the same numbers bit for bit: tests/test_envs_compiled.py.
 
 Each copy has its own episode: its road (``sim.envs.road_bank``: tabulated at its physics steps
 when its episode starts), its plant (the quarter bus's domain randomisation writes m1 ... c2 into
@@ -46,8 +48,9 @@ from models import quarter_bus as qb  # noqa: E402
 from models.builder import element_name  # noqa: E402
 from sim import limits  # noqa: E402
 from sim.batch.copies import COPY_PREFIX, build_batched_model, build_batched_spec, check_blocks  # noqa: E402
-from sim.envs import compiled_period  # noqa: E402
+from sim.envs import compiled_period, compiled_step  # noqa: E402
 from sim.envs.copies import CopiesEnv, check_batchable, vector_arguments  # noqa: E402
+from sim.envs.quarter import INFO_KEYS, check_action  # noqa: E402
 from sim.envs.road_bank import BYTES_PER_VALUE, RoadBank  # noqa: E402
 from sim.envs.setup import DIVERGED_LIMIT, REWARD_TERMS, Setup, check_options, write_plant  # noqa: E402
 from sim.envs.steppers import check_no_preview  # noqa: E402
@@ -154,10 +157,11 @@ class BatchedVehicleEnv(CopiesEnv):
         self._body_acc, self._deflection = slice(2 * s, 3 * s), slice(0, s)  # the frame's columns (OBSERVATIONS)
         self._warnings = data.warning.number  # a live view
         self._rk4 = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4)  # _step_forwarded's
-        self._warnings_before = 0
+        self._warnings_seen = np.zeros(1, dtype=np.int64)  # the warnings counted so far (every copy diverged)
         # The compiled period's arguments (sim.envs.compiled_period); compiled_period False: the Python period.
         self._mj = compiled_period.mujoco_functions()
-        self.compiled_period = self._mj is not None
+        self._disable_flags = compiled_step.disable_flags(model)  # for the observation's forward, compiled
+        self.compiled_period = self._mj is not None and self._disable_flags is not None
         if self.compiled_period:
             self._period_addresses = tuple(compiled_period.copy_addresses(np.arange(size)[index], n, size) for
                                            index, size in ((layout.force_actuator, one.nu), (layout.road_dof, nq),
@@ -170,33 +174,51 @@ class BatchedVehicleEnv(CopiesEnv):
                 [reward.acc_ref_m_s2, reward.travel_ref_m, reward.tyre_ref_m, reward.force_ref_n], dtype=float))
             self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
                                                                self._tyre_damping, self._road_mass))
+            self._step_arguments(len(a))
+
+    def _step_arguments(self, entries: int) -> None:
+        """``_core``'s compiled calls' arguments that stay (arrays written in place), built once."""
+        setup, n, bank, data, one_q = self.setup, self.num_envs, self._bank, self.data, self._qpos.shape[1]
+        force_actuator, road_dof, wheel_dof, road_actuator = self._period_addresses
+        # the force, frame, diverged copies and (one station) reward terms of a step, rewritten every step
+        self._force_now, frame, diverged = np.zeros((n, self._stations)), np.empty((n, entries)), np.empty(n, bool)
+        self._terms_now = np.empty((len(REWARD_TERMS), n))
+        self._advance_arguments = (
+            setup.force_scale_n, not setup.actions.body, self._force_now, self._mj, self.model._address,  # noqa: SLF001
+            data._address, force_actuator, setup.substeps, self._rk4, self._h, self._time, bank.heights,  # noqa: SLF001
+            bank.rates, bank.drives, bank.stride, bank.last_entries(), road_dof, wheel_dof, road_actuator,
+            *self._period_tyres, data.qpos, data.qvel, data.ctrl, self._warnings, self._disable_flags, _SENSOR_BIT)
+        self._observe_arguments = (
+            frame, *self._frame_gather, one_q, self._sensordata.shape[1], data.qpos, data.qvel, data.qacc,
+            data.sensordata, DIVERGED_LIMIT, diverged, self._warnings, self._warnings_seen, self._terms_buffer,
+            self._body_acc.start, self._deflection.start, wheel_dof, road_dof, self._force_now, *self._reward_scales,
+            self._terms_now)
+        self._settle_arguments = (setup.reward.divergence_penalty, self._steps, setup.steps, self._frames)
+        # compiled_step.whole's: advance's, then observe's and settle's not among them
+        self._whole_arguments = (*self._advance_arguments, frame, *self._frame_gather, one_q, self._sensordata.shape[1],
+                                 data.qacc, data.sensordata, DIVERGED_LIMIT, diverged, self._warnings_seen,
+                                 self._terms_buffer, self._body_acc.start, self._deflection.start,
+                                 *self._reward_scales, self._terms_now, *self._settle_arguments)
+        self._info_rows = (*(f"reward_{t}" for t in REWARD_TERMS), "reward_divergence")
+        self._present_keys = tuple(f"_{key}" for key in INFO_KEYS)
 
     # -- CopiesEnv's physics --------------------------------------------------------------------
     def _advance(self, forces: np.ndarray):
-        """Every copy one policy period on: the forces held, the road plates driven at each physics step."""
+        """Every copy one policy period on: the forces held, the road plates driven at each physics step (the
+        Python period, ``compiled_period = False``; else ``_core_compiled`` runs the whole step)."""
         limit, data = DIVERGED_LIMIT, self.data
-        if self.compiled_period:
-            self._period_compiled(forces)
-            self._forward()
-            frames, bounded = self._frames_compiled()
-            terms = self._terms_compiled(frames, forces)
-        else:
-            self._period_python(forces)
-            self._forward()
-            frames = terms = None
-            bounded = np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit  # a NaN fails it
-        if bounded:
+        self._period_python(forces)
+        self._forward()
+        if np.abs(data.qpos).max() < limit and np.abs(data.qvel).max() < limit:  # a NaN fails it
             diverged = np.zeros(self.num_envs, dtype=bool)
         else:  # then per copy
             diverged = ~((np.abs(self._qpos) < limit).all(axis=1) & (np.abs(self._qvel) < limit).all(axis=1))
         warnings = int(self._warnings.sum())
-        if warnings > self._warnings_before:
+        if warnings > self._warnings_seen[0]:
             diverged[:] = True
-            self._warnings_before = warnings
-        if frames is None:
-            frames = self._read_frames()
-            terms = self._terms(frames, forces)
-        return diverged, frames, terms
+            self._warnings_seen[0] = warnings
+        frames = self._read_frames()
+        return diverged, frames, self._terms(frames, forces)
 
     def _period_python(self, forces: np.ndarray) -> None:
         """The period's physics, up to the plates driven for the observation (``sim.envs.compiled_period``)."""
@@ -212,35 +234,47 @@ class BatchedVehicleEnv(CopiesEnv):
             self._bank.advance()
         self._drive()
 
-    def _period_compiled(self, forces: np.ndarray) -> None:
-        """``_period_python`` in one compiled call (``sim.envs.compiled_period.period``)."""
-        bank, data, substeps = self._bank, self.data, self.setup.substeps
-        force_actuator, road_dof, wheel_dof, road_actuator = self._period_addresses
-        compiled_period.period(
-            self._mj, self.model._address, data._address,  # noqa: SLF001
-            np.ascontiguousarray(forces, dtype=float).reshape(-1), force_actuator, substeps, self._rk4, self._h,
-            self._time, bank.heights, bank.rates, bank.drives, bank.entries(), bank.stride, bank.last_entries(),
-            road_dof, wheel_dof, road_actuator, *self._period_tyres, data.qpos, data.qvel, data.ctrl,
-            self._warnings)
-        bank.moved(substeps)
-
-    def _frames_compiled(self) -> tuple[np.ndarray, bool]:
-        """``_read_frames`` in one compiled call, and whether every qpos and qvel is within DIVERGED_LIMIT."""
-        data, (a, b, x, c, y) = self.data, self._frame_gather
-        frames = np.empty((self.num_envs, len(a)))
-        bounded = compiled_period.frames(frames, a, b, x, c, y, self._qpos.shape[1], self._sensordata.shape[1],
-                                         data.qpos, data.qvel, data.qacc, data.sensordata, DIVERGED_LIMIT)
-        return frames, bounded
-
-    def _terms_compiled(self, frames: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """``_terms`` with the terms computed in one compiled call (their mean over the stations numpy's)."""
-        compiled_period.reward_terms(
-            self._terms_buffer, frames, self._body_acc.start, self._deflection.start, self.data.qpos,
-            self._period_addresses[2], self._period_addresses[1], np.ascontiguousarray(forces, dtype=float).reshape(-1),
-            *self._reward_scales)
-        if self._terms_buffer.shape[2] == 1:  # one station: the mean of one value, (0.0 + x) / 1 (a -0.0 read as 0.0)
-            return self._terms_buffer[:, :, 0] + 0.0
-        return self._terms_buffer.mean(axis=2)
+    def _core(self, actions, resetting: np.ndarray):
+        """``CopiesEnv._core`` in compiled calls around the observation's ``mj_forward`` (``sim.envs.compiled_step``),
+        where compiled code can call MuJoCo; else in numpy (the same numbers)."""
+        if not self.compiled_period:
+            return self._core_python(actions, resetting)
+        setup, n = self.setup, self.num_envs
+        values, shape = np.asarray(actions, dtype=np.float64), (n, setup.actions.size)
+        if values.size != n * setup.actions.size:
+            check_action(actions, shape)  # its error
+        values = values.reshape(shape)
+        if setup.actions.body:  # the body's forces to the corners (sim.envs.actions), in numpy
+            values = setup.actions.forces(check_action(actions, shape))
+        # info: the reward's terms, the divergence's, the time, then the reward; flags: terminated, truncated,
+        # done, then the info's presence (True)
+        info_block, flags = np.empty((len(REWARD_TERMS) + 3, n)), np.ones((3 + len(INFO_KEYS), n), dtype=bool)
+        force_n = np.empty((n, self._stations))
+        observation = np.empty((n, setup.observation_size), dtype=np.float32)
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        if self._stations == 1:  # one call
+            code = compiled_step.whole(values, resetting, self._bank.entries(), next_step, info_block, force_n, flags,
+                                       observation, *self._whole_arguments)
+            if code < 0:
+                check_action(actions, shape)  # its error: a value is not finite (nothing was written)
+            any_resetting = code > 0
+            self._bank.moved(setup.substeps)
+        else:  # the stations' mean between two calls, numpy's (its summation order and zeros' signs)
+            if not compiled_step.advance(values, resetting, self._bank.entries(), *self._advance_arguments):
+                check_action(actions, shape)
+            self._bank.moved(setup.substeps)
+            compiled_step.observe(*self._observe_arguments)
+            with np.errstate(over="ignore", invalid="ignore"):
+                terms = self._terms_buffer.mean(axis=2)
+            any_resetting = compiled_step.settle(
+                terms, self._observe_arguments[13], resetting, next_step, *self._settle_arguments,
+                self._observe_arguments[0], self._force_now, self._time, info_block, force_n, flags, observation)
+        self._force = self._force_now
+        info = dict(zip(self._info_rows, info_block))
+        info["force_n"] = force_n.reshape(n) if self._stations == 1 else force_n
+        info["time_s"] = info_block[-2]
+        info.update(zip(self._present_keys, flags[3:]))
+        return observation, info_block[-1], flags[0], flags[1], flags[2], info, any_resetting
 
     def _times(self) -> np.ndarray:
         return self._time.copy()
