@@ -1,9 +1,10 @@
-"""The vector env's physics of one policy period in one compiled call: the forces written, then per physics
+"""The vector env's physics of one policy period as compiled functions: the forces written, then per physics
 step the road plates driven and MuJoCo stepped, the clocks and the road tables' entries moved on, and the
-plates driven once more for the observation's forward (``sim.envs.vector.BatchedVehicleEnv._advance``).
+plates driven once more for the observation's forward; the frames' gather and the reward's terms after it.
+``sim.envs.compiled_step`` calls them within its env step.
 
-The Python period (``BatchedVehicleEnv._advance_python``) makes about 30 numpy calls and ten MuJoCo calls per
-period, each a few microseconds on 256 copies, around every copy's physics; here they are one numba call,
+The Python period (``BatchedVehicleEnv._period_python``) makes about 30 numpy calls and ten MuJoCo calls per
+period, each a few microseconds on 256 copies, around every copy's physics; here they are compiled code,
 which calls MuJoCo's C functions (``sim.batch.mujoco_calls``) with the bindings' own model and data pointers.
 The operations are the Python period's, element by element in its order: the drive's
 ((wheel - W) - length) (-k2) - (wheel' - W') c2, over the plate's mass, plus the table's drive

@@ -1,17 +1,18 @@
-"""The vector env's step around its physics in compiled calls (``BatchedVehicleEnv._core_compiled``).
+"""The vector env's step around its physics in compiled calls (``BatchedVehicleEnv._core``).
 
 ``CopiesEnv._core_python``'s numpy operations are about 60 calls per env step, each a few microseconds on
 256 copies but more with the caches cold from the physics (the quarter bus's 8-9 % of an env step); here
-they are element loops in two numba calls (three on the bus), before and after the observation's ``mj_forward``:
+they are element loops in one numba call on the quarter bus (``whole``), three on the bus:
 
 * ``advance``: the action checked finite (nothing written if not: Python then raises check_action's
   error), clipped to [-1, 1] as ``np.clip`` (max, then min) and scaled to newtons, the copies restarting
-  now held at 0 N, then ``sim.envs.compiled_period.period``;
+  now held at 0 N, ``sim.envs.compiled_period.period``, and the observation's ``mj_forward`` with the
+  sensors on (the model's disable flags written in its own memory, ``disable_flags``);
 * ``observe``: the frames and the divergence bound (``compiled_period.frames``), each copy's own bound
   when one is broken, a MuJoCo warning's every copy diverged, and the reward's terms
   (``compiled_period.reward_terms``; one station: its terms + 0.0, numpy's mean of one value; more:
-  the caller's numpy mean);
-* ``settle`` (with one station in the same call as ``observe``: ``finish``): the reward (the terms summed in order from 0.0, as numpy's sum over them), the divergence
+  the caller's numpy mean between ``observe`` and ``settle``);
+* ``settle``: the reward (the terms summed in order from 0.0, as numpy's sum over them), the divergence
   penalty and the diverged copies' zeros, the observation's history moved on, termination and truncation,
   the info's arrays, ``NEXT_STEP``'s zeros of the restarting copies, and the float32 observation.
 

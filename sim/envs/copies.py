@@ -11,6 +11,10 @@ three autoreset modes. A subclass advances its physics and starts its copies' ep
   their first frames;
 * ``_times()``: each copy's episode time, s.
 
+A step is ``_core`` (the action to the reward, termination, truncation and info: ``_core_python``'s numpy
+operations around ``_advance``, which a subclass may compute otherwise with the same numbers, as the vector
+env's compiled step does) and then the autoreset.
+
 Copy i after ``reset(seed=s)`` draws its episodes as the single environment after
 ``reset(seed=s + i)`` and its autoresets as that environment's ``reset()``.
 """
