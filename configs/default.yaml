@@ -257,16 +257,17 @@ controllers:             # parameters of each registered controller
     force_ref_n: 5000.0
     roll_ref_rad: null           # rad: the roll option, a term (phi/ref)^2 in J (null: none; full bus only)
     roll_angle: estimated        # phi of the state estimate: estimated (relative to the road's plane) | gyro (in space)
-  full_mpc:              # controllers/mpc_coupled.py: full_lqr's model and cost as a constrained MPC, one OSQP solve per period (docs/robust.md)
+  full_mpc:              # controllers/mpc_coupled.py: full_lqr's model and cost as a constrained MPC, one exact QP solve per period (docs/robust.md)
     horizon: 20          # control periods predicted; the cost's references are full_lqr's keys (here their defaults)
     compression_travel_m: null   # each corner's soft rattle space, m; null: nonlinear.compression_travel_m
     rebound_travel_m: null
     travel_slack_weight: 1000.0  # as controllers.mpc's
     travel_stride: 5
     rate_limit_n_s: null         # hard |dF/dt| per corner, N/s; null: actuator.rate_limit_n_s
-    max_iterations: 1000         # 475 needed on the pothole with 1.5 kN and 50 kN/s (tests/test_mpc_coupled.py)
-    tolerance: 1.0e-4
-    polish: true
+    max_iterations: 1000         # the solve budget; on the pothole with 1.5 kN and 50 kN/s: 131 active-set, 475 osqp (tests/test_mpc_coupled.py)
+    tolerance: 1.0e-4            # osqp only
+    polish: true                 # osqp only
+    solver: active_set           # active_set: the exact QP (controllers/mpc_coupled_period.py) | osqp: OSQP's ADMM
   nn_coupled:            # one recurrent hybrid network for the whole bus (controllers/nn_coupled.py, docs/coupled.md)
     kp: 126143.0         # N/m, the P controller beside the network at every corner (as controllers.nn)
     learning_rate: 0.01  # the normalised step moves each y_c by ~eta * F_P,c / force_scale_n (as nn)

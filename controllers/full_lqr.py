@@ -101,7 +101,7 @@ class FullLQRParams:
             if field.name == "roll_angle":
                 if value not in ("estimated", "gyro"):
                     raise ValueError(f"roll_angle: {value!r} must be 'estimated' or 'gyro'")
-            elif value is not None and not isinstance(value, bool) and not value > 0:  # (a switch: full_mpc's polish)
+            elif value is not None and not isinstance(value, (bool, str)) and not value > 0:  # (full_mpc's polish, solver)
                 raise ValueError(f"{field.name}: {value!r} must be > 0")
 
 

@@ -180,13 +180,27 @@ class SolveCounts:
         self._plan, self._age = plan, 0
         return plan[0]
 
+    def sync_counts(self) -> None:
+        """The active-set path's counts (kept in ``period_state`` by ``controllers.mpc_period`` and
+        ``controllers.mpc_coupled_period``, the same entries) as ``SolveCounts``' attributes."""
+        if self._solver is not None:
+            return
+        s = self.period_state
+        self.solves, self.failures = int(s[mpc_period.SOLVES]), int(s[mpc_period.FAILURES])
+        self.iterations_max, self.constrained = int(s[mpc_period.ITERATIONS_MAX]), int(s[mpc_period.CONSTRAINED])
+        self.failure_statuses = {name: int(s[index]) for name, index in
+                                 (("infeasible", mpc_period.N_INFEASIBLE),
+                                  ("iteration limit reached", mpc_period.N_ITERATIONS)) if s[index]}
+
     def episode_metrics(self) -> dict:
         """metrics.json's ``mpc_*`` of the episode so far: solves, failures, the most iterations a solve took."""
+        self.sync_counts()
         return {"mpc_solves": self.solves, "mpc_failed_solves": self.failures,
                 "mpc_max_iterations": self.iterations_max, "mpc_constrained_periods": self.constrained}
 
     def episode_message(self) -> str:
         """Empty, or the failures in one line (``sim.suite.episode.attach_controller_metrics``)."""
+        self.sync_counts()
         if not self.failures:
             return ""
         statuses = ", ".join(f"{status} {count}" for status, count in sorted(self.failure_statuses.items()))
@@ -343,22 +357,3 @@ class MPC(SolveCounts, LQR):
             force = min(max(force, self._force - self._rate), self._force + self._rate)
         self._force = self.clip(force)
         return self._force
-
-    def sync_counts(self) -> None:
-        """The active-set path's counts (kept in ``state`` by ``controllers.mpc_period``) as ``SolveCounts``'."""
-        if self._solver is not None:
-            return
-        s = self.period_state
-        self.solves, self.failures = int(s[mpc_period.SOLVES]), int(s[mpc_period.FAILURES])
-        self.iterations_max, self.constrained = int(s[mpc_period.ITERATIONS_MAX]), int(s[mpc_period.CONSTRAINED])
-        self.failure_statuses = {name: int(s[index]) for name, index in
-                                 (("infeasible", mpc_period.N_INFEASIBLE),
-                                  ("iteration limit reached", mpc_period.N_ITERATIONS)) if s[index]}
-
-    def episode_metrics(self) -> dict:
-        self.sync_counts()
-        return super().episode_metrics()
-
-    def episode_message(self) -> str:
-        self.sync_counts()
-        return super().episode_message()

@@ -33,7 +33,10 @@ from scipy import linalg
 
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, ConstraintKeys, SolveCounts
+from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
+from controllers.mpc_active_set import SOLVED, STATUS_NAMES
+from controllers.mpc_coupled_period import BUDGET, pack, period, solve_plan, state_for, whitening
+from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
@@ -44,10 +47,13 @@ from sim.errors import ConfigError
 class FullMPCParams(ConstraintKeys, FullLQRParams):
     """``FullLQRParams`` (the cost) and the keys of ``controllers.mpc.MPCParams`` that apply (module text)."""
 
-    max_iterations: int = 1000  # mpc's 200 is too few here with a rate limit: 475 on the pothole (tests)
+    max_iterations: int = 1000  # osqp: mpc's 200 is too few here with a rate limit: 475 on the pothole (tests)
+    solver: str = "active_set"  # or osqp (controllers.mpc's MPCParams.solver)
 
     def __post_init__(self):
         self.check_counts(200)
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: {self.solver!r}; allowed: {', '.join(SOLVERS)}")
         super().__post_init__()  # every other number > 0 (or null), roll_angle
 
 
@@ -61,8 +67,6 @@ class FullMPC(SolveCounts, FullLQR):
 
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
-        import osqp
-
         p, period = params, self.control_period_s
         a, b, q, r, cross, g = design(self.vehicle, p)
         ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
@@ -76,65 +80,104 @@ class FullMPC(SolveCounts, FullLQR):
 
         gain = checked_design(self.name, p, solve, discrete=True)
         riccati = solution["riccati"]
-        n = g.shape[1]
+        n, m = g.shape[1], len(self.corners)
         self.gain = gain  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
         self.position_gain, self.velocity_gain = gain[:, :n] @ self.position_map, gain[:, n:]
-        travel_rows = np.hstack([g[: len(self.corners)], np.zeros((len(self.corners), n))])
-        self._qp = _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, p.horizon, p.travel_stride,
-                             p.force_ref_n)
+        travel_rows = np.hstack([g[:m], np.zeros((m, n))])
+        self._qp = c = _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, p.horizon, p.travel_stride,
+                                 p.force_ref_n)
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        matrix_p, matrix_a, self._q = qp_matrices(self._qp.uv, self._qp.tv, self._qp.hessian, self._qp.scale,
-                                                  p.travel_slack_weight, period, p.travel_ref_m, p.force_ref_n,
-                                                  self._rate is not None)
-        rows = matrix_a.shape[0]
-        self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
-        self._lower[-len(self._qp.tx):] = 0.0  # s >= 0
-        self.keep_unconstrained(matrix_a, self._qp.hessian, p.horizon * len(self.corners))
-        self._solver = osqp.OSQP()
-        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
-                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
-        self._solved = osqp.SolverStatus.OSQP_SOLVED
         road_input, self.warp_share = design_model(self.vehicle, self.position_map)
         ed = sampled_road(a, b, road_input, period)
-        self._road = road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, p.horizon, self._qp.points,
-                                p.force_ref_n, self._qp.scale)
-        self._extension = {}  # periods of rates beyond the horizon -> qe
+        self._road = road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, p.horizon, c.points,
+                                p.force_ref_n, c.scale)
+        self._extension = {}  # periods of rates beyond the horizon -> qe (the active set's: transformed)
+        self._limit = np.nan if force_limit_n is None else float(force_limit_n)
+        self._solver = None
+        if p.solver == "active_set":  # controllers.mpc_coupled_period: y = whitening^-1 v~, Hessian 2 I
+            self._whitening = white = whitening(c.hessian, p.horizon)
+            uv, tv, hessian = c.uv @ white, c.tv @ white, np.eye(m)
+        else:
+            uv, tv, hessian = c.uv, c.tv, c.hessian
+        matrix_p, matrix_a, self._q = qp_matrices(uv, tv, hessian, c.scale, p.travel_slack_weight, period,
+                                                  p.travel_ref_m, p.force_ref_n, self._rate is not None)
+        rows = matrix_a.shape[0]
+        self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
+        self._lower[-len(c.tx):] = 0.0  # s >= 0
+        self.keep_unconstrained(matrix_a, hessian, p.horizon * m)
+        if p.solver == "active_set":
+            self.gains = pack(c.ux, self._road.uw, uv, c.tx, self._road.tw, matrix_a, matrix_p.diagonal(),
+                              self._q[p.horizon * m:], self._travel, self._rate, p.force_ref_n, p.travel_ref_m,
+                              p.max_iterations, m)
+        else:
+            import osqp
+
+            self._solver = osqp.OSQP()
+            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
+                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
+            self._solved = osqp.SolverStatus.OSQP_SOLVED
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
         self.reset()
-        self._solver.update_settings(max_iter=max(p.max_iterations, 4000))
+        self._set_budget(max(p.max_iterations, 4000))
         plan, status = self.plan(np.zeros(2 * n))
-        self._solver.update_settings(max_iter=p.max_iterations)
+        self._set_budget(p.max_iterations)
         if plan is None:
             raise ConfigError(f"controllers.{self.name}: the constraints (force limit {force_limit_n} N, rate "
                               f"{p.rate_limit_n_s} N/s, travel {self._travel} m) leave the QP at rest unsolved "
-                              f"(OSQP: {status}); allowed: limits > 0, which the rest state meets")
+                              f"({p.solver}: {status}); allowed: limits > 0, which the rest state meets")
         self.reset()
+
+    def _set_budget(self, iterations: int) -> None:
+        if self._solver is None:
+            self.gains[BUDGET] = iterations
+        else:
+            self._solver.update_settings(max_iter=iterations)
 
     def reset(self) -> None:
         super().reset()
-        self.reset_solver(getattr(self, "_solver", None), (self.params.horizon, len(self.corners)))
+        h, m = self.params.horizon, len(self.corners)
+        self.reset_solver(getattr(self, "_solver", None), (h, m))
+        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_coupled_period)
+
+    def _moves_term(self, within, beyond) -> np.ndarray:
+        """The moves' linear term q_v of the road (scaled; the active set's: transformed, module text there)."""
+        m = len(self.corners)
+        if len(beyond) and len(beyond) not in self._extension:
+            extension = self._road.extension(len(beyond) // m)
+            self._extension[len(beyond)] = extension if self._solver is not None else self._whitening.T @ extension
+        if self._solver is not None:
+            return self._road.qw @ within + (self._extension[len(beyond)] @ beyond if len(beyond) else 0.0)
+        if not hasattr(self, "_qw_white"):
+            self._qw_white = self._whitening.T @ self._road.qw
+        term = self._qw_white @ within
+        return term + self._extension[len(beyond)] @ beyond if len(beyond) else term
 
     def plan(self, x0, last_force=None, rates=None):
         """The force plan (H, corners), N, from x0 = (q, q') and the last forces; None when the solve fails.
-        Also (OSQP's status). ``rates``: the road rates ahead, (corners, N) m/s, zero beyond them; None: the
-        level road's QP (no preview)."""
+        Also (the solver's status). ``rates``: the road rates ahead, (corners, N) m/s, zero beyond them; None:
+        the level road's QP (no preview)."""
         c, p = self._qp, self.params
         h, m = p.horizon, len(self.corners)
         last = np.zeros(m) if last_force is None else np.asarray(last_force, dtype=float)
-        free = c.ux @ x0  # the plan at v = 0, N, (H m,)
-        q, travel = None, c.tx @ x0
+        x0 = np.asarray(x0, dtype=float)
+        within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
+        moves = self._moves_term(within, beyond) if rates is not None else np.zeros(h * m)
+        if self._solver is None:
+            plan = np.empty(h * m)
+            status, iterations, broke = solve_plan(self.gains, x0, within, moves, last, self._limit, plan)
+            self.period_state[CONSTRAINED] += bool(broke)
+            self.period_state[ITERATIONS_MAX] = max(self.period_state[ITERATIONS_MAX], iterations)
+            self.sync_counts()
+            return (plan.reshape(h, m), "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+        free, travel = c.ux @ x0, c.tx @ x0  # the plan at v = 0, N, (H m,)
+        q = None
         if rates is not None:
-            within, beyond = self._split(rates)
             free, travel = free + self._road.uw @ within, travel + self._road.tw @ within
             q = self._q_road
-            q[:h * m] = self._road.qw @ within
-            if len(beyond):
-                if len(beyond) not in self._extension:
-                    self._extension[len(beyond)] = self._road.extension(len(beyond) // m)
-                q[:h * m] += self._extension[len(beyond)] @ beyond
+            q[:h * m] = moves
         limit = np.inf if self.force_limit_n is None else self.force_limit_n
         lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
         lower[:h * m], upper[:h * m] = (-limit - free) / fref, (limit - free) / fref
@@ -162,6 +205,14 @@ class FullMPC(SolveCounts, FullLQR):
         scan = observation.get("road_preview")
         rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
+        if self._solver is None:  # controllers.mpc_coupled_period: a compiled episode's law calls the same function
+            h, m = self.params.horizon, len(self.corners)
+            within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
+            moves = self._moves_term(within, beyond) if rates is not None else within
+            force = np.empty(m)
+            period(self.gains, self.period_state, x0, within, moves, self._limit, force)
+            self._force = force
+            return force
         plan, status = self.plan(x0, self._force, rates)
         force = self.next_force(plan, status)
         if self._rate is not None:  # exactly within the hard limits (controllers.mpc)

@@ -56,11 +56,13 @@ def test_unconstrained_first_move_is_the_discrete_full_lqrs(vehicle):
     assert controller.constrained == 0  # no bound acted, and the count says so
 
 
-def test_the_corners_limits_hold_on_the_pothole():
+@pytest.mark.parametrize("solver, needed", [("active_set", 100), ("osqp", 200)])
+def test_the_corners_limits_hold_on_the_pothole(solver, needed):
     """1.5 kN and 50 kN/s per corner: both reached, never passed; the default budget (1000 iterations) suffices,
-    where 200 (mpc's) leaves 32 of the 1000 solves to the fallback (the next test)."""
+    where a smaller one (active set: 100 constraints added or dropped; osqp: 200 ADMM iterations, mpc's) leaves
+    solves to the fallback (the next test)."""
     config = load_config(None, ["run.vehicle=full_bus", "actuator.force_limit_n=1500", "actuator.rate_limit_n_s=50000",
-                                "simulation.duration_s=1"])
+                                "simulation.duration_s=1", f"controllers.full_mpc.solver={solver}"])
     controller = build_bus_controller(config, "full_mpc")
     forces = []
     inner = controller.__call__
@@ -75,18 +77,21 @@ def test_the_corners_limits_hold_on_the_pothole():
     steps = np.abs(np.diff(np.vstack([np.zeros(4), forces]), axis=0)) / PERIOD_S
     assert result.ok and result.metrics["mpc_solves"] == 1000 and result.metrics["mpc_failed_solves"] == 0
     assert np.abs(forces).max() == 1500.0 and 0.99 * 50000 < steps.max() <= 50000 * (1 + 1e-9)
-    assert result.metrics["mpc_max_iterations"] > 200
+    assert result.metrics["mpc_max_iterations"] > needed
     assert 0 < result.metrics["mpc_constrained_periods"] <= 4 * 1000  # summed over the corners
-    print(f"full_mpc, 1.5 kN and 50 kN/s on the pothole: at most {result.metrics['mpc_max_iterations']} iterations")
+    print(f"full_mpc ({solver}), 1.5 kN and 50 kN/s on the pothole: at most {result.metrics['mpc_max_iterations']} "
+          "iterations")
 
 
-def test_a_smaller_budget_falls_back_counted_within_the_limits():
+@pytest.mark.parametrize("solver, budget", [("active_set", 100), ("osqp", 200)])
+def test_a_smaller_budget_falls_back_counted_within_the_limits(solver, budget):
     config = load_config(None, ["run.vehicle=full_bus", "actuator.force_limit_n=1500", "actuator.rate_limit_n_s=50000",
-                                "simulation.duration_s=1", "controllers.full_mpc.max_iterations=200"])
+                                "simulation.duration_s=1", f"controllers.full_mpc.max_iterations={budget}",
+                                f"controllers.full_mpc.solver={solver}"])
     result = run_fast_bus_episode(config, "full_mpc", "pothole")
     failed = result.metrics["mpc_failed_solves"]
     assert result.ok and failed > 0 and f"mpc: {failed} of 1000 QP solves failed" in result.message
-    print(f"full_mpc with a budget of 200 iterations: {result.message}")
+    print(f"full_mpc ({solver}) with a budget of {budget} iterations: {result.message}")
     assert max(result.metrics[f"{c}_peak_force_n"] for c in ("fl", "fr", "rl", "rr")) <= 1500.0
 
 
