@@ -115,8 +115,8 @@ def _objective(controller, plan, x0, rates, last):
 def test_it_is_no_worse_than_osqps_polished_optimum_and_mostly_agrees(vehicle):
     """Both keep the hard limits (to 1e-9 N and 1e-6 N); the exact plan's cost never exceeds OSQP's (eps 1e-10,
     polished) by more than rounding; the plans agree to 1e-6 N in most cases. Where they do not, OSQP's is the
-    costlier (its polish settled on another active set, its ADMM stalled short of 1e-10: measured 1e-4 of the
-    cost higher, 14 N apart on the half bus): the QP is strictly convex, so only one plan is its optimum."""
+    costlier (its polish settled on another active set, its ADMM stalled short of 1e-10: measured up to 6e-6 of
+    the cost higher, up to 14 N apart on the half bus): the QP is strictly convex, so only one plan is its optimum."""
     exact, reference = _controller(vehicle), _osqp(vehicle)
     agree, count = 0, 0
     for x0, rates, last in _cases(exact, 30, seed=1):
