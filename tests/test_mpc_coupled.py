@@ -105,6 +105,16 @@ def test_a_horizon_of_zero_stops_sim_run_in_one_line(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+def test_an_unknown_solver_stops_sim_run_in_one_line(tmp_path, capsys):
+    from sim import run
+
+    code = run.main(["--vehicle", "full_bus", "--ctrl", "full_mpc", "--set", "controllers.full_mpc.solver=qp",
+                     "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "controllers.full_mpc.solver: 'qp'; allowed: active_set, osqp" in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
 def test_polishing_can_be_switched_off_as_on_the_quarter_bus():
     """``polish: false`` is a switch, not a number: full_mpc's parameter check (every number > 0, inherited from
     full_lqr's) refused it with "polish: False must be > 0"; it reaches OSQP's settings now."""
