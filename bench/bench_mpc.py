@@ -6,10 +6,11 @@ Prints, for the default config's 5-s quarter-bus episode on the bump (1 kHz cont
   1. the bare mj_step loop of the same steps, ms;
   2. lqr's episode and mpc's (horizon 50, and the config's 20), ms, each as a multiple of (1)
      (issue 23's target: the 50-step mpc episode at most 20 x the bare loop);
-  3. the mpc's time per control call, us (the state estimate, the QP's vectors, OSQP's update and solve):
-     median, mean, 99th percentile and largest (on a shared machine the tail is the scheduler's: a call
-     preempted for a time slice of a few ms), and the most ADMM iterations a solve took;
-  4. the one-off build (the condensed matrices, OSQP's setup and factorisation, the rest check), ms.
+  3. the mpc's time per control call, us (the state estimate, the QP's vectors, the solve: the active-set
+     solver's by default, OSQP's update and solve with ``--set controllers.mpc.solver=osqp``): median, mean,
+     99th percentile and largest (on a shared machine the tail is the scheduler's: a call preempted for a
+     time slice of a few ms), and the most iterations a solve took (constraints added or dropped; OSQP: ADMM);
+  4. the one-off build (the condensed matrices, OSQP's setup when it is the solver, the rest check), ms.
 """
 
 from __future__ import annotations

@@ -198,7 +198,7 @@ controllers:             # parameters of each registered controller
     travel_stride: 5             # the travel limit at every 5th predicted step and the last
     rate_limit_n_s: null         # hard |dF/dt| bound, N/s; null: actuator.rate_limit_n_s (none if null)
     solver: active_set           # active_set: exact dual active-set QP, compiled (controllers/mpc_active_set.py) | osqp
-    max_iterations: 200          # the solve budget (active-set changes, osqp: ADMM iterations); past it: the last plan, counted
+    max_iterations: 1000         # the solve budget (active-set changes, osqp: ADMM iterations); past it: the last plan, counted
     tolerance: 1.0e-4            # osqp only: eps_abs = eps_rel
     polish: true                 # osqp only: polishing, the exact optimum on the active set
     time_limit_s: 0.0            # osqp only: wall-clock limit per solve, s; 0: none (a limit makes runs depend on load)

@@ -17,7 +17,7 @@ Solver (``solver``): ``active_set`` (the default), ``controllers.mpc_active_set`
 numba, exact to rounding, through ``controllers.mpc_period.period`` (the period's whole arithmetic after the
 state estimate, which the compiled episode's law, ``sim.batch.mpc_law``, calls too: the two loops agree bit for
 bit); or ``osqp``, OSQP's ADMM (``tolerance``, ``polish``, ``time_limit_s`` are its keys), warm-started from the
-last solution, which polished returns the same optimum (tests/test_mpc_active_set.py: to 1e-6 N, measured 1e-11).
+last solution, which polished returns the same optimum (tests/test_mpc_active_set.py: to 1e-6 N, measured 1e-11; on harder states OSQP's own accuracy, ~1e-4 N).
 
 Road: the preview sensor's scan (``sim.suite.preview``; re-registered by its age as ``preview_lqr`` does),
 its rates within the horizon in the dynamics and those beyond in the terminal cost; without a sensor the road
@@ -67,7 +67,7 @@ class ConstraintKeys:
     travel_slack_weight: float = 1000.0
     travel_stride: int = 5
     rate_limit_n_s: float | None = None
-    max_iterations: int = 200
+    max_iterations: int = 1000  # the active set needs ~H on a binding limit, up to ~8 H on hard states (docs/robust.md)
     tolerance: float = 1e-4
     polish: bool = True
 
