@@ -103,11 +103,11 @@ def interleaved(functions: dict, repeats: int) -> dict:
 
 
 def spread(values) -> str:
-    """'median [min-max]' of ``values`` (two decimals)."""
+    """'median [min-max]' of ``values`` (three decimals: a median of 0.8496 must not print as the target 0.85)."""
     import numpy as np
 
     values = np.asarray(values, dtype=float)
-    return f"{np.median(values):.2f} [{values.min():.2f}-{values.max():.2f}]"
+    return f"{np.median(values):.3f} [{values.min():.3f}-{values.max():.3f}]"
 
 
 def ratio_verdict(ratios, target: float, what: str = "of the ceiling") -> str:

@@ -273,3 +273,19 @@ def test_the_road_table_holds_each_station_s_road_at_the_episode_s_clock():
         bank.advance()
     bank.set(2, VehicleRoad(("fl", "rl"), roads[:2], 0.1))  # copy 2 restarts alone: its step back to 0
     assert bank.now()[0][2, 1] == roads[1].height(clock)[0] and bank.now()[0][0, 1] == roads[1].height(clock)[-1]
+
+
+@pytest.mark.parametrize("vehicle", ["quarter_bus", "full_bus"])
+def test_a_vector_env_refuses_a_copy_or_a_pickle_in_one_line(vehicle):
+    """Its compiled step holds the MjModel's and MjData's addresses: a deep copy stepped the original's memory
+    (and crashed once the original was freed; session 38's review). Refused, saying what to do instead."""
+    import copy
+    import pickle
+
+    venv = _vector(vehicle, n=2)
+    for attempt in (lambda: copy.deepcopy(venv.unwrapped), lambda: pickle.dumps(venv.unwrapped)):
+        with pytest.raises(TypeError, match=r"^a batched vector env cannot be copied or pickled .*gymnasium\.make_vec"):
+            attempt()
+    venv.reset(seed=0)
+    venv.step(np.zeros(venv.action_space.shape))  # the env itself still steps
+    venv.close()

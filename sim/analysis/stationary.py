@@ -178,7 +178,9 @@ def station_responses(vehicle: Vehicle, frequency_hz, form=None) -> tuple[np.nda
     whole = form is not None and not isinstance(form, fr.LinearController)  # a VehicleLaw's
     rows = _observation_rows(vehicle, points, form.inputs) if whole else None
     # Every frequency at once, element by element the operations of one frequency (numpy's stacked solve and
-    # matmul run LAPACK and BLAS on each frequency's matrices): the values of a loop over the frequencies.
+    # matmul run LAPACK and BLAS on each frequency's matrices): a loop over the frequencies' values to the last
+    # bit or so. Not always that bit: an array's jw**2 is the product jw * jw, the scalar's went through the
+    # complex pow (up to 1.7e-16 relative on a 257-point grid; 1 line of 296 on the bus's two-track grid, 4e-17).
     omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     jw = 1j * omega
     g = np.zeros((len(omega), corners, len(eq.coordinates)), dtype=complex)

@@ -88,6 +88,12 @@ def _step_forwarded(model: mujoco.MjModel, data: mujoco.MjData, warnings: np.nda
     mujoco.mj_RungeKutta(model, data, 4)
 
 
+# The compiled step holds the MjModel's and MjData's addresses (and views of their memory) from the build: a
+# copy or an unpickled env would step the original's memory, or freed memory once the original is gone.
+_NO_COPY = ("a batched vector env cannot be copied or pickled (its compiled step holds MuJoCo's memory "
+            "addresses); make another with gymnasium.make_vec(id, num_envs=N, vectorization_mode='vector_entry_point')")
+
+
 class BatchedVehicleEnv(CopiesEnv):
     """``num_envs`` copies of ``vehicle`` stepped together (module text); options as ``VehicleEnv``.
 
@@ -175,6 +181,12 @@ class BatchedVehicleEnv(CopiesEnv):
             self._period_tyres = tuple(a.reshape(-1) for a in (self._tyre_length, self._minus_tyre_stiffness,
                                                                self._tyre_damping, self._road_mass))
             self._step_arguments(len(a))
+
+    def __deepcopy__(self, memo):
+        raise TypeError(_NO_COPY)
+
+    def __reduce_ex__(self, protocol):
+        raise TypeError(_NO_COPY)
 
     def _step_arguments(self, entries: int) -> None:
         """``_core``'s compiled calls' arguments that stay (arrays written in place), built once."""
