@@ -35,12 +35,17 @@ from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
 from controllers.mpc_active_set import SOLVED, STATUS_NAMES
-from controllers.mpc_coupled_period import BUDGET, pack, period, solve_plan, state_for, whitening
+from controllers.mpc_coupled_estimate import estimate
+from controllers.mpc_coupled_estimate import pack as pack_estimator
+from controllers.mpc_coupled_estimate import state_for as estimator_state
+from controllers.mpc_coupled_period import BUDGET, LAST, pack, period, solve_plan, state_for, whitening
 from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
 from sim.errors import ConfigError
+
+_SENSORS = ("suspension_deflection", "suspension_velocity", "wheel_acceleration", "wheel_velocity")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,6 +125,8 @@ class FullMPC(SolveCounts, FullLQR):
                                max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
             self._solved = osqp.SolverStatus.OSQP_SOLVED
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
+        self.estimator = pack_estimator(self._m2, self._k1, self._c1, self._k2, self._decay, self.position_map,
+                                        len(self.body_dofs))  # controllers.mpc_coupled_estimate
         self.reset()
         self._set_budget(max(p.max_iterations, 4000))
         plan, status = self.plan(np.zeros(2 * n))
@@ -141,6 +148,7 @@ class FullMPC(SolveCounts, FullLQR):
         h, m = self.params.horizon, len(self.corners)
         self.reset_solver(getattr(self, "_solver", None), (h, m))
         self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_coupled_period)
+        self.estimator_state = estimator_state(m)  # its estimator's (controllers.mpc_coupled_estimate)
 
     def _moves_term(self, within, beyond) -> np.ndarray:
         """The moves' linear term q_v of the road (scaled; the active set's: transformed, module text there)."""
@@ -200,8 +208,17 @@ class FullMPC(SolveCounts, FullLQR):
         return within.ravel(), rates[:, h:].T.ravel()
 
     def __call__(self, observation):
-        positions, velocities = self.measured(observation)
-        x0 = np.concatenate([self.position_map @ positions, velocities])
+        if self._solver is None:  # the estimate in numba (controllers.mpc_coupled_estimate), as a compiled episode's
+            m, state = len(self.corners), self.estimator_state
+            x0 = np.empty(self.position_map.shape[0] + len(self.body_dofs) + m)
+            estimate(self.estimator, state, self.period_state[LAST:LAST + m],
+                     *(np.asarray(observation[key], dtype=float) for key in _SENSORS),
+                     np.array(self.body_rates(observation)), float(observation["roll"]) if self.roll_from_gyro else 0.0,
+                     x0)
+            self._tyre_force, self.tyre_deflection_estimate = state[1:1 + m].copy(), state[1 + m:].copy()
+        else:
+            positions, velocities = self.measured(observation)
+            x0 = np.concatenate([self.position_map @ positions, velocities])
         scan = observation.get("road_preview")
         rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
