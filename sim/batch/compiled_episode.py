@@ -26,9 +26,11 @@ assumed stops the compiled call (``run`` returns the reason), and the caller run
 again in the Python loop, whose result (its failure and message) is the one of record (its times
 both tries'). The nn's and nn_coupled's networks are handed back to the controller as the Python
 loop leaves them, and mpc's period state (its counts, last plan, estimate: ``sim.batch.mpc_law``; a bus's
-corner mpcs of one design run as one law, a state column per corner). Not recording, the trace
+corner mpcs of one design run as one law, a state column per corner), and full_mpc's (its period and
+estimator state: ``sim.batch.full_mpc_law``). Not recording, the trace
 sources are one row, overwritten each step. A model with nq != nv keeps the Python loop (the trace rows and the plates read qvel at qpos's addresses).
-Tests: tests/test_compiled_episode.py, tests/test_compiled_episode_nn_coupled.py, tests/test_compiled_episode_mpc.py.
+Tests: tests/test_compiled_episode.py, tests/test_compiled_episode_nn_coupled.py, tests/test_compiled_episode_mpc.py,
+tests/test_compiled_episode_full_mpc.py.
 """
 
 from __future__ import annotations
@@ -38,8 +40,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import compiled_loop, mpc_law, nn_coupled_law, nn_law
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, MPC, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
+from sim.batch import compiled_loop, full_mpc_law, mpc_law, nn_coupled_law, nn_law
+from sim.batch.compiled_laws import (DAMPERS, FULL_MPC, LINEAR, MPC, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
                                      VEHICLE, law, law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, dofs_reason, plant_reason
@@ -53,6 +55,7 @@ _STOPS = {NON_FINITE_FORCE: "a non-finite force", WARNING: "a MuJoCo warning"}
 _RUNS = (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, RL, RL_COUPLED)
 _RUNS += (NN_COUPLED,)  # nn_coupled's network, handed back as the nn's (its kernel and components)
 _RUNS += (MPC,)  # mpc's period state (its counts, last plan, estimator), handed back
+_RUNS += (FULL_MPC,)  # full_mpc's period and estimator state, handed back as mpc's
 _WHOLE_VEHICLE = (VEHICLE, RL_COUPLED)  # a bus's whole-vehicle laws (they read the body too)
 
 
@@ -98,10 +101,10 @@ def plan(config, name: str, controller, loop) -> tuple[Plan | None, str]:
     if found[0] not in _RUNS:  # a law whose state this module does not hand back (a network it does not know)
         return None, f"{name}: {reason}, which the compiled episode does not run"
     # A VEHICLE or RL_COUPLED law is the half or full bus's own controller's, any other a station's (a Decoupled
-    # bus's corner controller, or the quarter bus's); nn_coupled's is the controller's own on every vehicle (the
-    # quarter bus's behind controllers.one_station).
+    # bus's corner controller, or the quarter bus's); nn_coupled's and full_mpc's are the controller's own on every
+    # vehicle (the quarter bus's behind controllers.one_station).
     bus_own = target is controller and not loop.layout.direct
-    if not (target is controller if found[0] == NN_COUPLED else (found[0] in _WHOLE_VEHICLE) == bus_own):
+    if not (target is controller if found[0] in (NN_COUPLED, FULL_MPC) else (found[0] in _WHOLE_VEHICLE) == bus_own):
         return None, f"{name}: {reason} is not a law of this vehicle's loop"
     if dofs_reason(loop.model) is not None:  # the trace rows, the plates and the gathers read qvel at qpos's addresses
         return None, dofs_reason(loop.model)
@@ -147,6 +150,8 @@ def run(loop, the_plan: Plan, steps: int, record: bool) -> str | None:
     elif the_plan.law[0] == MPC:  # each station's counts of metrics.json, its last plan, its estimate
         for column, station in enumerate(the_plan.stations):
             mpc_law.hand_back(station, memory[:, column])
+    elif the_plan.law[0] == FULL_MPC:  # its counts of metrics.json, its last plan, its estimators
+        full_mpc_law.hand_back(the_plan.target, memory[:, 0])
     return None
 
 

@@ -8,6 +8,7 @@ a network per copy or bus corner; ``sim.batch.nn_coupled_law``: nn_coupled's net
 the PPO policies (``sim.batch.rl_law``: rl, a network per station; rl_coupled, one per copy, ``RL_COUPLED`` on
 the half and full bus, which ``law_with_body`` runs: it reads the body too), ``mpc`` with its exact
 active-set QP (``sim.batch.mpc_law``, the controller's own numba period; run by the compiled episode),
+``full_mpc`` likewise (``sim.batch.full_mpc_law``, ``FULL_MPC``: on the half and full bus ``law_with_body`` runs it),
 each only in its library form: a subclass that changes ``__call__``, ``reset`` or ``clip`` keeps the
 Python loop. ``law`` computes the forces of every
 copy (or every corner of every copy) with the same IEEE operations in the same order as the
@@ -23,11 +24,11 @@ import numpy as np
 
 from controllers import pid_compiled
 from controllers.numba_cache import cached_njit
-from sim.batch import linear_law, loop_kernels, mpc_law, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
+from sim.batch import full_mpc_law, linear_law, loop_kernels, mpc_law, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
 # Law codes of ``law``.
-PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED, RL, RL_COUPLED, MPC = range(11)
+PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE, NN, NN_COUPLED, RL, RL_COUPLED, MPC, FULL_MPC = range(12)
 
 
 def law_of(controller) -> tuple[int, np.ndarray] | None:
@@ -73,6 +74,9 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
     parameters, reason = mpc_law.parameters_and_reason(controller)
     if parameters is not None or reason:
         return (None if parameters is None else (MPC, parameters)), reason
+    parameters, reason = full_mpc_law.parameters_and_reason(controller)
+    if parameters is not None or reason:
+        return (None if parameters is None else (FULL_MPC, parameters)), reason
     matrices, reason = linear_law.matrices_and_reason(controller)
     if matrices is not None:
         return (LINEAR, linear_law.pack(matrices)), reason
@@ -83,7 +87,7 @@ def law_and_reason(controller) -> tuple[tuple[int, np.ndarray] | None, str]:
         return None, reason
     return None, (f"{getattr(controller, 'name', None) or kind.__name__}: its law is not compiled (passive, PID, sky/ground "
                   "dampers, the semi-active laws, the linear state-space laws of sim/batch/linear_law.py, the "
-                  "nn, nn_coupled and mpc are)")
+                  "nn, nn_coupled, mpc and full_mpc are)")
 
 
 def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int = 1) -> np.ndarray:
@@ -100,6 +104,8 @@ def memory_for(controller_law: tuple[int, np.ndarray], copies: int, corners: int
         return rl_law.memory_for(gains, copies * corners // int(gains[0]))
     if code == MPC:  # a column of the period state per station (sim.batch.mpc_law)
         return mpc_law.memory_for(gains, copies * corners)
+    if code == FULL_MPC:  # a column per copy: the period state and the estimators' (sim.batch.full_mpc_law)
+        return full_mpc_law.memory_for(gains, copies)
     return np.zeros((linear_law.memory_width(gains) if code == LINEAR else 1, copies * corners))
 
 
@@ -112,7 +118,7 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
         return nn_coupled_law.needs_accelerations(gains)
     if code in (RL, RL_COUPLED):
         return rl_law.needs_accelerations(gains)
-    return code == MPC or (code == LINEAR and linear_law.needs_accelerations(gains))
+    return code in (MPC, FULL_MPC) or (code == LINEAR and linear_law.needs_accelerations(gains))
 
 
 @cached_njit
@@ -121,6 +127,9 @@ def law_with_body(code, gains, memory, limit, observed, body, force):  # pragma:
     copy); ``force`` has the corners of each copy in turn, the clip and the last forces as ``law``'s."""
     if code == RL_COUPLED:  # sim.batch.rl_law: a policy per copy, its frame the corners' and the body's
         rl_law.step(gains, memory, limit, observed, body, force)
+        return
+    if code == FULL_MPC:  # sim.batch.full_mpc_law: the estimate and the QP per copy, its clip its own
+        full_mpc_law.step(gains, memory, limit, observed, body, force)
         return
     if code != VEHICLE:
         law(code, gains, memory, limit, observed, force)
@@ -152,6 +161,9 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
         return
     if code == MPC:  # sim.batch.mpc_law: lqr's estimate, the QP, the fallback, the rate and the clip its own
         mpc_law.step(gains, memory, limit, observed, force)
+        return
+    if code == FULL_MPC:  # the quarter bus's full_mpc (no body observation: the station's body velocity)
+        full_mpc_law.step(gains, memory, limit, observed, observed, force)
         return
     if code == PASSIVE:
         for i in range(n):

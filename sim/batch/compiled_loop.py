@@ -41,9 +41,9 @@ import mujoco
 import numpy as np
 
 from controllers.numba_cache import cached_njit
-from sim.batch import loop_kernels, rl_law, vehicle_law
+from sim.batch import full_mpc_law, loop_kernels, rl_law, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
-from sim.batch.compiled_laws import (DAMPERS, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED,  # noqa: F401
+from sim.batch.compiled_laws import (DAMPERS, FULL_MPC, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED,  # noqa: F401
                                      SEMI_ACTIVE, VEHICLE,
                                      law, law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
@@ -323,6 +323,8 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
         kinds, body_rows = vehicle_law.used_inputs(gains, corners, body_names)
     elif code == RL_COUPLED:
         kinds, body_rows = rl_law.used_inputs(gains, corners)
+    elif code == FULL_MPC:  # every station observation; the body's rates (and phi) the design reads
+        kinds, body_rows = _ALL_OBSERVED, full_mpc_law.body_rows(gains, False)
     else:
         kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
     status, _ = _body_episode(
