@@ -27,6 +27,7 @@ shifted), counts in metrics.json and the message: ``controllers.mpc``'s, the sam
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy import linalg
@@ -73,20 +74,10 @@ class FullMPC(SolveCounts, FullLQR):
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
         p, period = params, self.control_period_s
-        a, b, q, r, cross, g = design(self.vehicle, p)
-        ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
-
-        solution = {}
-
-        def solve():
-            solution["riccati"] = riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
-            gain = np.linalg.solve(rd + bd.T @ riccati @ bd, bd.T @ riccati @ ad + nd.T)
-            return gain, ad - bd @ gain
-
-        gain = checked_design(self.name, p, solve, discrete=True)
-        riccati = solution["riccati"]
+        a, b, g, ad, bd, qd, rd, nd, riccati, gain, road_input, self.warp_share, ed = _sampled_design(
+            self.name, self.vehicle, p, period, self.position_map.tobytes(), self.position_map.shape)
         n, m = g.shape[1], len(self.corners)
-        self.gain = gain  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
+        self.gain = gain.copy()  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
         self.position_gain, self.velocity_gain = gain[:, :n] @ self.position_map, gain[:, n:]
         travel_rows = np.hstack([g[:m], np.zeros((m, n))])
         self._qp = c = _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, p.horizon, p.travel_stride,
@@ -94,8 +85,6 @@ class FullMPC(SolveCounts, FullLQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        road_input, self.warp_share = design_model(self.vehicle, self.position_map)
-        ed = sampled_road(a, b, road_input, period)
         self._road = road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, p.horizon, c.points,
                                 p.force_ref_n, c.scale)
         self._extension = {}  # periods of rates beyond the horizon -> qe (the active set's: transformed)
@@ -236,6 +225,31 @@ class FullMPC(SolveCounts, FullLQR):
             force = np.minimum(np.maximum(force, self._force - self._rate), self._force + self._rate)
         self._force = np.asarray(self.clip(force), dtype=float)
         return self._force
+
+
+@functools.lru_cache(maxsize=16)
+def _sampled_design(name, vehicle, params, period, position_map, shape) -> tuple:
+    """(A, B, G, the sampled Ad, Bd, Qd, Rd, Nd, the DARE's P, its gain K, the road's E, warp share, Ed) of
+    ``FullMPC``: the exponentials and the Riccati solve, once per vehicle, parameters, period and position map
+    (its bytes and shape) in a process (~40 ms on a busy machine, a third of a quarter-bus episode); read-only.
+    A refused design raises each time."""
+    a, b, q, r, cross, g = design(vehicle, params)
+    ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
+    solution = {}
+
+    def solve():
+        solution["riccati"] = riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+        gain = np.linalg.solve(rd + bd.T @ riccati @ bd, bd.T @ riccati @ ad + nd.T)
+        return gain, ad - bd @ gain
+
+    gain = checked_design(name, params, solve, discrete=True)
+    road_input, warp_share = design_model(vehicle, np.frombuffer(position_map).reshape(shape))
+    ed = sampled_road(a, b, road_input, period)
+    matrices = (a, b, g, ad, bd, qd, rd, nd, solution["riccati"], gain, road_input)
+    for matrix in matrices:
+        matrix.flags.writeable = False
+    ed.flags.writeable = False
+    return (*matrices, warp_share, ed)
 
 
 @dataclasses.dataclass
