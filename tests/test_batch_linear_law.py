@@ -356,8 +356,11 @@ def test_the_whole_vehicle_controllers_that_are_not_linear_keep_the_episode_loop
     law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "modal_skyhook"))
     assert law is None and reason == ("modal_skyhook: saturation forces (a box-constrained least squares each "
                                       "step, not a linear law)")
-    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "full_mpc"))
-    assert law is None and "full_mpc: its law is not compiled" in reason
+    law, reason = compiled_loop.law_and_reason(build_bus_controller(config, "full_mpc"))  # the episode's law only:
+    assert law[0] == compiled_loop.FULL_MPC and reason.startswith("law full_mpc")  # sweeps refuse it by name
+    osqp = _bus_controller_config("full_bus", "full_mpc", 3000.0, ["controllers.full_mpc.solver=osqp"])
+    law, reason = compiled_loop.law_and_reason(build_bus_controller(osqp, "full_mpc"))
+    assert law is None and reason == "full_mpc: solver osqp (the compiled law is the active-set solver's)"
     base, configs = _bus_configs("half_bus")
     with pytest.raises(Fallback, match="only in the compiled loop"):  # compiled=False: no Python batched loop
         batched.BatchedEpisodes(configs, base, "full_lqr", ["pothole"] * 3, [0] * 3, "half_bus").run_batched(False)
