@@ -89,7 +89,8 @@ def hand_back(controller, column: np.ndarray) -> None:
     m = len(coupled.corners)
     coupled.period_state = np.array(column[:size], dtype=float)
     coupled.estimator_state = state = np.array(column[size:], dtype=float)
-    coupled._force = coupled.period_state[mpc_coupled_period.LAST:mpc_coupled_period.LAST + m].copy()  # noqa: SLF001 - the controller's own state
+    last = mpc_coupled_period.LAST
+    coupled._force = coupled.period_state[last:last + m].copy()  # noqa: SLF001 - the controller's own state
     if state[0] != 0.0:  # one call made: as FullMPC.__call__ leaves them
         coupled._tyre_force, coupled.tyre_deflection_estimate = state[1:1 + m].copy(), state[1 + m:].copy()  # noqa: SLF001
     coupled.sync_counts()
