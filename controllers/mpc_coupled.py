@@ -27,6 +27,7 @@ shifted), counts in metrics.json and the message: ``controllers.mpc``'s, the sam
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy import linalg
@@ -35,12 +36,17 @@ from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
 from controllers.mpc_active_set import SOLVED, STATUS_NAMES
-from controllers.mpc_coupled_period import BUDGET, pack, period, solve_plan, state_for, whitening
+from controllers.mpc_coupled_estimate import estimate
+from controllers.mpc_coupled_estimate import pack as pack_estimator
+from controllers.mpc_coupled_estimate import state_for as estimator_state
+from controllers.mpc_coupled_period import BUDGET, LAST, pack, period, solve_plan, state_for, whitening
 from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
 from sim.errors import ConfigError
+
+_SENSORS = ("suspension_deflection", "suspension_velocity", "wheel_acceleration", "wheel_velocity")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,20 +74,10 @@ class FullMPC(SolveCounts, FullLQR):
     def __init__(self, params, control_period_s, force_limit_n=None, bus=None):
         super().__init__(params, control_period_s, force_limit_n, bus)
         p, period = params, self.control_period_s
-        a, b, q, r, cross, g = design(self.vehicle, p)
-        ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
-
-        solution = {}
-
-        def solve():
-            solution["riccati"] = riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
-            gain = np.linalg.solve(rd + bd.T @ riccati @ bd, bd.T @ riccati @ ad + nd.T)
-            return gain, ad - bd @ gain
-
-        gain = checked_design(self.name, p, solve, discrete=True)
-        riccati = solution["riccati"]
+        a, b, g, ad, bd, qd, rd, nd, riccati, gain, road_input, self.warp_share, ed = _sampled_design(
+            self.name, self.vehicle, p, period, self.position_map.tobytes(), self.position_map.shape)
         n, m = g.shape[1], len(self.corners)
-        self.gain = gain  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
+        self.gain = gain.copy()  # the unconstrained law: the discrete full-state LQR (sim.frequency's form)
         self.position_gain, self.velocity_gain = gain[:, :n] @ self.position_map, gain[:, n:]
         travel_rows = np.hstack([g[:m], np.zeros((m, n))])
         self._qp = c = _condense(ad, bd, qd, rd, nd, riccati, gain, travel_rows, p.horizon, p.travel_stride,
@@ -89,8 +85,6 @@ class FullMPC(SolveCounts, FullLQR):
         self._rate = None if p.rate_limit_n_s is None else p.rate_limit_n_s * period
         self._travel = tuple(DEFAULT_TRAVEL_M if value is None else value
                              for value in (p.compression_travel_m, p.rebound_travel_m))
-        road_input, self.warp_share = design_model(self.vehicle, self.position_map)
-        ed = sampled_road(a, b, road_input, period)
         self._road = road_terms(ad, bd, ed, qd, rd, nd, riccati, gain, travel_rows, p.horizon, c.points,
                                 p.force_ref_n, c.scale)
         self._extension = {}  # periods of rates beyond the horizon -> qe (the active set's: transformed)
@@ -120,6 +114,8 @@ class FullMPC(SolveCounts, FullLQR):
                                max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
             self._solved = osqp.SolverStatus.OSQP_SOLVED
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
+        self.estimator = pack_estimator(self._m2, self._k1, self._c1, self._k2, self._decay, self.position_map,
+                                        len(self.body_dofs))  # controllers.mpc_coupled_estimate
         self.reset()
         self._set_budget(max(p.max_iterations, 4000))
         plan, status = self.plan(np.zeros(2 * n))
@@ -141,6 +137,7 @@ class FullMPC(SolveCounts, FullLQR):
         h, m = self.params.horizon, len(self.corners)
         self.reset_solver(getattr(self, "_solver", None), (h, m))
         self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_coupled_period)
+        self.estimator_state = estimator_state(m)  # its estimator's (controllers.mpc_coupled_estimate)
 
     def _moves_term(self, within, beyond) -> np.ndarray:
         """The moves' linear term q_v of the road (scaled; the active set's: transformed, module text there)."""
@@ -200,8 +197,17 @@ class FullMPC(SolveCounts, FullLQR):
         return within.ravel(), rates[:, h:].T.ravel()
 
     def __call__(self, observation):
-        positions, velocities = self.measured(observation)
-        x0 = np.concatenate([self.position_map @ positions, velocities])
+        if self._solver is None:  # the estimate in numba (controllers.mpc_coupled_estimate), as a compiled episode's
+            m, state = len(self.corners), self.estimator_state
+            x0 = np.empty(self.position_map.shape[0] + len(self.body_dofs) + m)
+            estimate(self.estimator, state, self.period_state[LAST:LAST + m],
+                     *(np.asarray(observation[key], dtype=float) for key in _SENSORS),
+                     np.array(self.body_rates(observation)), float(observation["roll"]) if self.roll_from_gyro else 0.0,
+                     x0)
+            self._tyre_force, self.tyre_deflection_estimate = state[1:1 + m].copy(), state[1 + m:].copy()
+        else:
+            positions, velocities = self.measured(observation)
+            x0 = np.concatenate([self.position_map @ positions, velocities])
         scan = observation.get("road_preview")
         rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
@@ -219,6 +225,31 @@ class FullMPC(SolveCounts, FullLQR):
             force = np.minimum(np.maximum(force, self._force - self._rate), self._force + self._rate)
         self._force = np.asarray(self.clip(force), dtype=float)
         return self._force
+
+
+@functools.lru_cache(maxsize=16)
+def _sampled_design(name, vehicle, params, period, position_map, shape) -> tuple:
+    """(A, B, G, the sampled Ad, Bd, Qd, Rd, Nd, the DARE's P, its gain K, the road's E, warp share, Ed) of
+    ``FullMPC``: the exponentials and the Riccati solve, once per vehicle, parameters, period and position map
+    (its bytes and shape) in a process (~40 ms on a busy machine, a third of a quarter-bus episode); read-only.
+    A refused design raises each time."""
+    a, b, q, r, cross, g = design(vehicle, params)
+    ad, bd, qd, rd, nd = sampled(a, b, q, r, cross, period)
+    solution = {}
+
+    def solve():
+        solution["riccati"] = riccati = linalg.solve_discrete_are(ad, bd, qd, rd, s=nd)
+        gain = np.linalg.solve(rd + bd.T @ riccati @ bd, bd.T @ riccati @ ad + nd.T)
+        return gain, ad - bd @ gain
+
+    gain = checked_design(name, params, solve, discrete=True)
+    road_input, warp_share = design_model(vehicle, np.frombuffer(position_map).reshape(shape))
+    ed = sampled_road(a, b, road_input, period)
+    matrices = (a, b, g, ad, bd, qd, rd, nd, solution["riccati"], gain, road_input)
+    for matrix in matrices:
+        matrix.flags.writeable = False
+    ed.flags.writeable = False
+    return (*matrices, warp_share, ed)
 
 
 @dataclasses.dataclass
