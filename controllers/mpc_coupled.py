@@ -170,7 +170,7 @@ class FullMPC(SolveCounts, FullLQR):
             self.sync_counts()
             return (plan.reshape(h, m), "solved") if status == SOLVED else (None, STATUS_NAMES[status])
         free, travel = c.ux @ x0, c.tx @ x0  # the plan at v = 0, N, (H m,)
-        q = None
+        q = self._q  # the level road's: OSQP keeps the last q it was given, maybe a preview call's
         if rates is not None:
             free, travel = free + self._road.uw @ within, travel + self._road.tw @ within
             q = self._q_road

@@ -198,3 +198,18 @@ def test_an_infeasible_solve_and_a_spent_budget_take_the_shifted_plan_and_are_co
     status, iterations, broke = period_module.solve_plan(tight.gains, 10 * x0, level, level, np.zeros(m), LIMIT_N,
                                                          np.empty(h * m))
     assert (status, iterations, broke) == (ITERATIONS, 1, True)
+
+
+def test_osqps_level_road_plan_does_not_keep_a_preview_calls_road_term():
+    """OSQP keeps the last q it was given: a level-road solve after a preview one must set the level q again
+    (session 38's review: the reference of the comparison above solved the previous call's QP, 239 N off)."""
+    config = load_config(None, ["run.vehicle=full_bus", "controllers.full_mpc.solver=osqp",
+                                "controllers.full_mpc.tolerance=1.0e-10", "controllers.full_mpc.max_iterations=200000"])
+    reference = build_bus_controller(config, "full_mpc")
+    rng = np.random.default_rng(0)
+    x0 = rng.standard_normal(reference.gain.shape[1]) * 0.01
+    before, _ = reference.plan(x0)
+    ahead, _ = reference.plan(x0, None, rng.normal(size=(4, 30)) * 0.5)
+    after, _ = reference.plan(x0)
+    assert np.abs(ahead - before).max() > 10.0  # the road ahead moves the plan
+    assert np.abs(after - before).max() < 1e-6
