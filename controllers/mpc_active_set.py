@@ -173,3 +173,19 @@ def solve(d, c, a, spans, lower, upper, slacks, max_iterations, z, work_j, work_
                     work_r[k, j], work_r[k + 1, j] = cos * x + sin * y, cos * y - sin * x
                 _rotate(work_j, k, k + 1, cos, sin)
             q -= 1
+
+
+@cached_njit
+def solve_alone(d, c, a, spans, lower, upper, slacks, max_iterations, z):  # pragma: no cover - compiled
+    """``solve`` with its work arrays allocated here (one control period's solve: ``mpc_period`` and
+    ``mpc_coupled_period`` call it); the same return values."""
+    n, rows = z.shape[0], a.shape[0]
+    work = np.empty(2 * n * n + 5 * n + rows)
+    jmat = work[:n * n].reshape((n, n))
+    rmat = work[n * n:2 * n * n].reshape((n, n))
+    e = 2 * n * n
+    u, d_vec, z_step, r_vec = work[e:e + n], work[e + n:e + 2 * n], work[e + 2 * n:e + 3 * n], work[e + 3 * n:e + 4 * n]
+    values = work[e + 4 * n:e + 4 * n + rows]
+    active = np.empty(n, dtype=np.int64)
+    return solve(d, c, a, spans, lower, upper, slacks, max_iterations, z, jmat, rmat, active, u, d_vec, z_step, r_vec,
+                 values)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.mpc_active_set import INFEASIBLE, SOLVED, solve
+from controllers.mpc_active_set import INFEASIBLE, SOLVED, solve_alone
 from controllers.mpc_period import AGE, CONSTRAINED, FAILURES, ITERATIONS_MAX, N_INFEASIBLE, N_ITERATIONS, SOLVES
 from controllers.numba_cache import cached_njit
 
@@ -139,18 +139,9 @@ def solve_plan(gains, x0, w, q_moves, last, limit, plan):  # pragma: no cover - 
     whether the unconstrained optimum broke a bound)."""
     h, m, rows, n, k = int(gains[0]), int(gains[1]), int(gains[2]), int(gains[3]), int(gains[12])
     d, _, a, spans, _, _, uv, _, _ = _matrices(gains)
-    work = np.empty(2 * n * n + 6 * n + 3 * rows)
-    jmat = work[:n * n].reshape((n, n))
-    rmat = work[n * n:2 * n * n].reshape((n, n))
-    e = 2 * n * n
-    z, u, d_vec = work[e:e + n], work[e + n:e + 2 * n], work[e + 2 * n:e + 3 * n]
-    z_step, r_vec, c = work[e + 3 * n:e + 4 * n], work[e + 4 * n:e + 5 * n], work[e + 5 * n:e + 6 * n]
-    e += 6 * n
-    lower, upper, values = work[e:e + rows], work[e + rows:e + 2 * rows], work[e + 2 * rows:e + 3 * rows]
-    active = np.empty(n, dtype=np.int64)
+    z, c, lower, upper = np.empty(n), np.empty(n), np.empty(rows), np.empty(rows)
     problem(gains, x0, w, q_moves, last, limit, c, lower, upper, plan)
-    status, iterations, broke = solve(d, c, a, spans, lower, upper, k, int(gains[BUDGET]), z, jmat, rmat, active,
-                                      u, d_vec, z_step, r_vec, values)
+    status, iterations, broke = solve_alone(d, c, a, spans, lower, upper, k, int(gains[BUDGET]), z)
     if status == SOLVED:
         for i in range(h * m):  # uv~ is block lower triangular (module text): its exact zeros skipped
             total = 0.0
