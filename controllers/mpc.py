@@ -42,6 +42,7 @@ import functools
 
 import numpy as np
 
+from controllers.base import Controller
 from controllers.lqr import LQR, LQRParams, checked_design
 from controllers import mpc_period
 from controllers.mpc_active_set import SOLVED, STATUS_NAMES
@@ -348,6 +349,8 @@ class MPC(SolveCounts, LQR):
             within, beyond = self._road_terms(self._road_rates(observation))
             self._force = mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond),
                                             self._limit)
+            if type(self).clip is not Controller.clip:  # a subclass's own clip, after the period's (the library's)
+                self._force = self.period_state[mpc_period.LAST_FORCE] = self.clip(self._force)
             return self._force
         plan, status = self.plan(x0, self._road_rates(observation), self._force)
         force = float(self.next_force(plan, status))

@@ -32,6 +32,7 @@ import functools
 import numpy as np
 from scipy import linalg
 
+from controllers.base import Controller
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
@@ -217,6 +218,8 @@ class FullMPC(SolveCounts, FullLQR):
             moves = self._moves_term(within, beyond) if rates is not None else within
             force = np.empty(m)
             period(self.gains, self.period_state, x0, within, moves, self._limit, force)
+            if type(self).clip is not Controller.clip:  # a subclass's own clip, after the period's (the library's)
+                force = self.period_state[LAST:LAST + m] = np.asarray(self.clip(force), dtype=float)
             self._force = force
             return force
         plan, status = self.plan(x0, self._force, rates)

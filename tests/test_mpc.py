@@ -269,3 +269,48 @@ def test_the_soft_travel_limit_takes_travel_off_the_step():
     _, tight = _cost(load_config(None, [*base, "nonlinear.compression_travel_m=0.05", "nonlinear.rebound_travel_m=0.05"]),
                      "mpc", "step")
     assert tight["peak_deflection_m"] < mpc["peak_deflection_m"] < lqr["peak_deflection_m"] - 1e-3, (tight, mpc, lqr)
+
+
+@pytest.mark.parametrize("name", ["mpc", "full_mpc"])
+@pytest.mark.parametrize("solver", ["active_set", "osqp"])
+def test_a_subclass_s_own_clip_bounds_the_force_it_applies_and_the_rate_it_steps_from(name, solver):
+    """A subclass that narrows ``clip`` to 700 N (the actuator allows 1500): each solver's force stays within it,
+    and the rate limit counts from the force applied, not the period's own clip."""
+    from sim.batch.compiled_laws import law_of
+    from sim.suite.episode import build_controller
+    from sim.suite.fast_episode import run_fast_episode
+
+    config = load_config(None, ["actuator.force_limit_n=1500", "actuator.rate_limit_n_s=200000",
+                                "simulation.duration_s=1", f"controllers.{name}.solver={solver}"])
+    inner = build_controller(config, name)
+    target = getattr(inner, "coupled", inner)  # the quarter bus's full_mpc is a FullMPC behind controllers.one_station
+    target.__class__ = type("Narrower", (type(target),), {"clip": lambda self, force: np.clip(force, -700.0, 700.0)})
+    assert law_of(inner) is None  # the compiled loop refuses it: the Python loop calls its clip
+    forces = []
+
+    class Recorder:
+        def __getattr__(self, key):  # reset, episode_metrics, ... are the controller's
+            return getattr(inner, key)
+
+        def __call__(self, observation):
+            forces.append(float(np.ravel(inner(observation))[0]))
+            return forces[-1]
+
+    Recorder.name = name
+    result = run_fast_episode(config, Recorder(), "bump", 0)
+    steps = np.abs(np.diff(np.concatenate([[0.0], forces]))) / PERIOD_S
+    assert result.ok and np.abs(forces).max() == 700.0, np.abs(forces).max()
+    assert steps.max() <= 200000.0 * (1 + 1e-9), steps.max()
+
+
+def test_a_subclass_with_its_own_road_terms_keeps_the_python_loop():
+    """The compiled law takes the road level (no preview in a compiled episode): a subclass that reads the road
+    otherwise is refused there, with the reason."""
+    from controllers.mpc import MPC
+    from sim.batch.compiled_laws import law_and_reason
+
+    mpc = _mpc()
+    assert law_and_reason(mpc)[0] is not None
+    mpc.__class__ = type("OwnRoad", (MPC,), {"_road_rates": lambda self, observation: np.full(5, 0.1)})
+    law, reason = law_and_reason(mpc)
+    assert law is None and reason == "OwnRoad: its own __call__, reset, road terms or state estimate"

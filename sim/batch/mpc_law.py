@@ -28,9 +28,10 @@ def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
     if not isinstance(controller, MPC):
         return None, ""
     kind = type(controller)
-    if kind.__call__ is not MPC.__call__ or kind.reset is not MPC.reset or kind.state_estimate is not \
-            LQR.state_estimate or kind._estimate_floats is not LQR._estimate_floats:  # noqa: SLF001 - the library's
-        return None, f"{kind.__name__}: its own __call__, reset or state estimate"
+    if any(getattr(kind, key) is not getattr(MPC, key) for key in ("__call__", "reset", "_road_rates", "_road_terms",
+                                                                     "_beyond_term")) or \
+            kind.state_estimate is not LQR.state_estimate or kind._estimate_floats is not LQR._estimate_floats:  # noqa: SLF001
+        return None, f"{kind.__name__}: its own __call__, reset, road terms or state estimate"
     if controller.params.solver != "active_set":
         return None, f"mpc: solver {controller.params.solver} (the compiled law is the active-set solver's)"
     return controller.gains, "law mpc (the active-set QP, controllers.mpc_period)"
