@@ -9,6 +9,10 @@ code imports (found in its import statements, so constants imported by name coun
 Library modules (the standard library, numpy, numba ...) are left out: their versions are
 numba's own business.
 
+``variant`` makes a second cached dispatcher from a cached function's source with some of its globals
+replaced (``sim.batch.compiled_laws.for_law``: a kernel that calls one family of control laws only), cached
+under its own name.
+
 The locators are numba's own (``NUMBA_CACHE_DIR``, the ``__pycache__`` beside the file, the
 user-wide cache), with the stamp replaced; they take only functions marked by ``cached_njit``.
 """
@@ -22,6 +26,7 @@ import importlib.util
 import pathlib
 import sys
 import sysconfig
+import types
 
 import numba
 from numba.core import caching
@@ -41,6 +46,28 @@ def cached_njit(function=None, **options):
         return numba.njit(cache=True, **options)(function)
 
     return decorate if function is None else decorate(function)
+
+
+_VARIANTS: dict = {}
+
+
+def variant(kernel, suffix: str, **names):
+    """``kernel`` (a ``cached_njit`` dispatcher) compiled from the same source with the globals ``names``
+    replaced (by the values given), one dispatcher per (kernel, suffix), made once. numba names a cache file
+    by module, qualified name and line, so the variant's qualified name is the kernel's with ``__suffix``:
+    each variant caches apart, under the kernel's source stamp (its file and what that imports). The globals
+    are the module's as they are when the variant is made."""
+    key = (kernel, suffix)
+    if key not in _VARIANTS:
+        py_func = kernel.py_func
+        function = types.FunctionType(py_func.__code__, {**py_func.__globals__, **names},
+                                      f"{py_func.__name__}__{suffix}", py_func.__defaults__, py_func.__closure__)
+        function.__qualname__ = f"{py_func.__qualname__}__{suffix}"
+        function.__doc__ = py_func.__doc__
+        function.__kwdefaults__ = py_func.__kwdefaults__
+        options = {name: value for name, value in kernel.targetoptions.items() if name != "nopython"}
+        _VARIANTS[key] = cached_njit(function, **options)
+    return _VARIANTS[key]
 
 
 def _is_library(name: str, path: pathlib.Path) -> bool:

@@ -88,12 +88,16 @@ def test_a_run_without_its_record_keeps_one_trace_row(vehicle, road, monkeypatch
     and the episode ends as the Python loop's (status, the controller's learnt network)."""
     shapes = []
     if vehicle == "quarter_bus":
-        real = compiled_episode._quarter_episode  # noqa: SLF001 - spied on: the sources it is handed
+        real = compiled_episode.for_law  # the quarter bus's kernel (of the law's family) spied on: its sources
 
-        def spy(*args):
-            shapes.append(args[-1].shape)
-            return real(*args)
-        monkeypatch.setattr(compiled_episode, "_quarter_episode", spy)
+        def spy_for_law(kernel, code):
+            kernel = real(kernel, code)
+
+            def spy(*args):
+                shapes.append(args[-1].shape)
+                return kernel(*args)
+            return spy
+        monkeypatch.setattr(compiled_episode, "for_law", spy_for_law)
     else:
         real = compiled_loop.run_body
 

@@ -42,7 +42,7 @@ import numpy as np
 from controllers.numba_cache import cached_njit
 from sim.batch import compiled_loop, full_mpc_law, mpc_law, nn_coupled_law, nn_law
 from sim.batch.compiled_laws import (DAMPERS, FULL_MPC, LINEAR, MPC, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED, SEMI_ACTIVE,
-                                     VEHICLE, law, law_and_reason, memory_for)
+                                     VEHICLE, for_law, law, law_and_reason, memory_for)
 from sim.batch.compiled_loop import DONE, NON_FINITE_FORCE, WARNING, drive_plates, road_tables
 from sim.batch.eligibility import Fallback, dofs_reason, plant_reason
 from sim.batch.loop_kernels import clip
@@ -169,7 +169,7 @@ def _run_quarter(loop, the_plan: Plan, memory, steps: int, record: bool):
     sources = np.empty((max(steps, 1) if record else 1, layout.trace_source_width))  # not recording: one row
     sources[:, -2:] = (0.0, 1.0)
     code, gains = the_plan.law
-    status, rows = _quarter_episode(
+    status, rows = for_law(_quarter_episode, code)(  # the kernel with the law's family alone compiled in
         compiled_loop.mujoco_functions(), model._address, data._address, code, gains, memory,  # noqa: SLF001
         _limit(the_plan.controller_limit), _limit(loop.force_limit), steps, loop.n_sub_steps, h,
         loop.rk4, loop.skip_sensors, record, heights, rates, ahead,

@@ -16,6 +16,11 @@ controller's own numpy code (the linear law to rounding: ``sim.batch.linear_law`
 full bus the whole-vehicle modal_skyhook, roll_skyhook and full_lqr are ``VEHICLE`` laws
 (``sim.batch.vehicle_law``: every corner and the body in, every corner's force out), which
 ``law_with_body`` runs.
+
+``law`` and ``law_with_body`` dispatch on the law's code to every law; a kernel that called them would have every
+law compiled into it, whichever runs (a first PID run from a fresh clone paid for mpc's QP solvers). The kernels
+run ``for_law(kernel, code)``: the kernel's source with these two bound to one family's law (``FAMILIES``: core,
+nn, rl, mpc), compiled and cached apart (``controllers.numba_cache.variant``).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import pid_compiled
-from controllers.numba_cache import cached_njit
+from controllers.numba_cache import cached_njit, variant
 from sim.batch import full_mpc_law, linear_law, loop_kernels, mpc_law, nn_coupled_law, nn_law, rl_law, semi_active_law, vehicle_law
 from sim.batch.mujoco_calls import mj_step_address
 
@@ -121,25 +126,39 @@ def needs_accelerations(controller_law: tuple[int, np.ndarray]) -> bool:
     return code in (MPC, FULL_MPC) or (code == LINEAR and linear_law.needs_accelerations(gains))
 
 
+# The law families: a kernel that calls ``law`` or ``law_with_body`` compiles only the family of the law it
+# runs (``for_law``), so a PID run compiles none of the networks or mpc's QP solvers.
+FAMILIES = {"core": (PASSIVE, PID, DAMPERS, LINEAR, VEHICLE, SEMI_ACTIVE), "nn": (NN, NN_COUPLED),
+            "rl": (RL, RL_COUPLED), "mpc": (MPC, FULL_MPC)}
+_FAMILY_OF = {code: family for family, codes in FAMILIES.items() for code in codes}
+
+
+def family_of(code: int) -> str:
+    """The family (a key of ``FAMILIES``) of the law ``code``."""
+    return _FAMILY_OF[code]
+
+
+def for_law(kernel, code: int):
+    """``kernel`` (a ``cached_njit`` function that calls ``law`` or ``law_with_body``) compiled with only the
+    family of law ``code`` (``numba_cache.variant``: the same source, cached under its own name)."""
+    family = family_of(code)
+    with_body = _WITH_BODY[family]
+    return variant(kernel, family, law=variant(law, family, law_with_body=with_body), law_with_body=with_body)
+
+
 @cached_njit
 def law_with_body(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
-    """``law``, and a ``VEHICLE`` law, which also reads ``body`` (the body's observations, a column per
-    copy); ``force`` has the corners of each copy in turn, the clip and the last forces as ``law``'s."""
-    if code == RL_COUPLED:  # sim.batch.rl_law: a policy per copy, its frame the corners' and the body's
-        rl_law.step(gains, memory, limit, observed, body, force)
-        return
-    if code == FULL_MPC:  # sim.batch.full_mpc_law: the estimate and the QP per copy, its clip its own
-        full_mpc_law.step(gains, memory, limit, observed, body, force)
-        return
-    if code != VEHICLE:
-        law(code, gains, memory, limit, observed, force)
-        return
-    vehicle_law.step(gains, memory, observed, body, force)
-    corners = int(gains[1])
-    last = int(gains[0])  # memory's rows: z, then the last forces
-    for f in range(force.shape[0]):
-        force[f] = loop_kernels.clip(force[f], limit)
-        memory[last + f % corners, f // corners] = force[f]
+    """``law``, and a law that also reads ``body`` (the body's observations, a column per copy: ``VEHICLE``,
+    ``RL_COUPLED`` and the bus's ``FULL_MPC``); ``force`` has the corners of each copy in turn, the clip and the
+    last forces as ``law``'s. Every family's; ``for_law`` compiles one."""
+    if code == NN or code == NN_COUPLED:
+        nn_family(code, gains, memory, limit, observed, body, force)
+    elif code == RL or code == RL_COUPLED:
+        rl_family(code, gains, memory, limit, observed, body, force)
+    elif code == MPC or code == FULL_MPC:
+        mpc_family(code, gains, memory, limit, observed, body, force)
+    else:
+        core_family(code, gains, memory, limit, observed, body, force)
 
 
 @cached_njit
@@ -148,22 +167,54 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
     arrays of the observations ``observed`` (rows in ``sim.suite.layout.OBSERVATIONS`` order; the
     accelerations, rows 2 and 4, are read only by a law that ``needs_accelerations``);
     ``memory`` is its state (``memory_for``: the PID's integral term, the linear law's z and last
-    force), ``limit`` its force limit (NaN: none)."""
-    n = force.shape[0]
-    if code == NN:  # sim.batch.nn_law: the network and its teacher, learning on line, its clip its own
+    force), ``limit`` its force limit (NaN: none). A station's law: no body observation (``observed``
+    stands in: rl's policy and the quarter bus's full_mpc read the station's own)."""
+    law_with_body(code, gains, memory, limit, observed, observed, force)
+
+
+@cached_njit
+def nn_family(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
+    """NN (``sim.batch.nn_law``: the network and its teacher, learning on line, its clip its own) and
+    NN_COUPLED (``sim.batch.nn_coupled_law``: a network per copy, every corner's force, clipped)."""
+    if code == NN:
         nn_law.step(gains, memory, limit, observed, force)
-        return
-    if code == NN_COUPLED:  # sim.batch.nn_coupled_law: a network per copy, every corner's force, clipped
+    else:
         nn_coupled_law.step(gains, memory, limit, observed, force)
-        return
-    if code == RL:  # sim.batch.rl_law: a policy per station (no body observation: ``observed`` stands in)
+
+
+@cached_njit
+def rl_family(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
+    """RL (``sim.batch.rl_law``: a policy per station, ``observed`` for the body) and RL_COUPLED (a policy per
+    copy, its frame the corners' and the body's)."""
+    if code == RL_COUPLED:
+        rl_law.step(gains, memory, limit, observed, body, force)
+    else:
         rl_law.step(gains, memory, limit, observed, observed, force)
-        return
-    if code == MPC:  # sim.batch.mpc_law: lqr's estimate, the QP, the fallback, the rate and the clip its own
+
+
+@cached_njit
+def mpc_family(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
+    """MPC (``sim.batch.mpc_law``: lqr's estimate, the QP, the fallback, the rate and the clip its own) and
+    FULL_MPC (``sim.batch.full_mpc_law``: the estimate and the QP per copy, ``body`` its body observations;
+    the quarter bus's: ``observed``, the station's body velocity)."""
+    if code == FULL_MPC:
+        full_mpc_law.step(gains, memory, limit, observed, body, force)
+    else:
         mpc_law.step(gains, memory, limit, observed, force)
-        return
-    if code == FULL_MPC:  # the quarter bus's full_mpc (no body observation: the station's body velocity)
-        full_mpc_law.step(gains, memory, limit, observed, observed, force)
+
+
+@cached_njit
+def core_family(code, gains, memory, limit, observed, body, force):  # pragma: no cover - compiled
+    """PASSIVE, PID, DAMPERS, LINEAR, SEMI_ACTIVE (``observed`` alone) and VEHICLE (``sim.batch.vehicle_law``:
+    every corner and the body in, every corner's force out)."""
+    n = force.shape[0]
+    if code == VEHICLE:
+        vehicle_law.step(gains, memory, observed, body, force)
+        corners = int(gains[1])
+        last = int(gains[0])  # memory's rows: z, then the last forces
+        for f in range(n):
+            force[f] = loop_kernels.clip(force[f], limit)
+            memory[last + f % corners, f // corners] = force[f]
         return
     if code == PASSIVE:
         for i in range(n):
@@ -186,3 +237,6 @@ def law(code, gains, memory, limit, observed, force):  # pragma: no cover - comp
         else:  # DAMPERS: controllers.skyhook.Dampers.__call__
             f = -gains[0] * observed[3, i] + gains[1] * observed[5, i]
         force[i] = loop_kernels.clip(f, limit)  # Controller.clip (none for a NaN limit)
+
+
+_WITH_BODY = {"core": core_family, "nn": nn_family, "rl": rl_family, "mpc": mpc_family}

@@ -45,7 +45,8 @@ from sim.batch import full_mpc_law, loop_kernels, rl_law, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
 from sim.batch.compiled_laws import (DAMPERS, FULL_MPC, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED,  # noqa: F401
                                      SEMI_ACTIVE, VEHICLE,
-                                     law, law_and_reason, law_of, law_with_body, memory_for, needs_accelerations)
+                                     for_law, law, law_and_reason, law_of, law_with_body, memory_for,
+                                     needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
                                      VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
@@ -197,7 +198,7 @@ def run_heave(batch, controller_law: tuple[int, np.ndarray], controller_limit, f
     tyre = np.stack([batch.tyre_spring_length, batch.tyre_stiffness, batch.tyre_damping])
     accelerations = needs_accelerations(controller_law)
     split = accelerations and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    rows, _ = _heave_episode(
+    rows, _ = for_law(_heave_episode, code)(  # the kernel with the law's family alone compiled in
         mujoco_functions(), model._address, data._address, code, gains,  # noqa: SLF001
         memory_for(controller_law, n) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
@@ -327,7 +328,7 @@ def run_body(episodes, controller_law, controller_limit, mj: np.ndarray, force_a
         kinds, body_rows = _ALL_OBSERVED, full_mpc_law.body_rows(gains, False)
     else:
         kinds, body_rows = _ALL_OBSERVED if needs_accelerations(controller_law) else _OBSERVED, _NONE
-    status, _ = _body_episode(
+    status, _ = for_law(_body_episode, code)(  # the kernel with the law's family alone compiled in
         mj, model._address, data._address, code, gains,  # noqa: SLF001
         memory_for(controller_law, episodes.n_copies, corners) if memory is None else memory,
         np.nan if controller_limit is None else float(controller_limit),
