@@ -91,6 +91,7 @@ def _imported_modules(path: pathlib.Path, package: str, mtime_ns: int, size: int
     return tuple(names)
 
 
+@functools.lru_cache(maxsize=None)  # where a module's file lies does not change in a process; its text may (digest)
 def _module_file(name: str) -> pathlib.Path | None:
     top, _, rest = name.partition(".")
     if top in _PROJECT_PACKAGES and rest:  # by its path: find_spec("a.b.c") imports a.b (controllers.nn: torch)
