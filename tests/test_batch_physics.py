@@ -100,6 +100,48 @@ def test_plants_written_into_a_compiled_model_step_as_a_model_compiled_with_them
     np.testing.assert_array_equal(states[0], states[1])
 
 
+def test_a_model_handed_to_a_worker_is_the_one_it_steps_and_two_sizes_are_kept(monkeypatch):
+    import pickle
+    import signal
+
+    from sim.batch import copies, execute
+    from sim.batch.sweep import expand
+
+    config = _config()
+    plants = _plants(config.plant, 4, seed=2)
+    mine = copies.batched_model(plants, 0.001)
+    handed = pickle.loads(pickle.dumps(mine))  # as a local worker gets it (execute._start_worker's initargs)
+    execute._start_worker((handed, 4, 0.001, "RK4"))  # noqa: SLF001 - the pool's initializer
+    compiled = []
+    real = copies.build_batched_spec
+    monkeypatch.setattr(copies, "build_batched_spec", lambda *a, **k: compiled.append(len(a[0])) or real(*a, **k))
+    assert copies.batched_model(plants, 0.001) is handed and compiled == []
+    three = copies.batched_model(plants[:3], 0.001)  # a chunk one shorter: compiled once, kept beside the other
+    assert copies.batched_model(plants, 0.001) is handed and copies.batched_model(plants[:3], 0.001) is three
+    assert compiled == [3]
+    copies.batched_model(plants[:2], 0.001)  # a third size: the oldest of the two goes
+    assert copies.batched_model(plants[:3], 0.001) is three and compiled == [3, 2]
+    assert copies.batched_model(plants, 0.001) is not handed and compiled == [3, 2, 4]
+    assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # the worker leaves Ctrl-C to the main process
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sweep = expand({"duration_s": 0.1, "controllers": ["passive", "pid"], "roads": {"step": {}},
+                    "plants": [{"name": "m1", "m1": {"values": [-0.1, 0.0, 0.1]}}]})
+    model, size, timestep_s, integrator = execute._shared_model([sweep.runs[:1], sweep.runs[3:]])  # noqa: SLF001
+    assert (size, timestep_s, integrator) == (3, 0.001, "RK4") and model.nbody == 1 + 3 * 3
+    assert execute._shared_model([sweep.runs[:1]]) is None  # noqa: SLF001 - a run alone needs none
+
+
+def test_the_copies_share_one_read_only_copy_of_the_time_and_road_columns():
+    config = _config(duration_s=0.2)
+    results = batched.run_batched_episodes(config, _plants(config.plant, 3), "pid", "step", seed=0)
+    alone = run_fast_episode(config, "pid", "step", 0)
+    for name in ("t", "W", "W_dot"):
+        first = results[0].trace[name]
+        assert all(result.trace[name] is first for result in results) and not first.flags.writeable
+        np.testing.assert_array_equal(first, alone.trace[name])
+    assert results[0].trace.Y1.flags.writeable and not np.shares_memory(results[0].trace.Y1, results[1].trace.Y1)
+
+
 def test_the_batched_model_has_one_named_copy_per_plant_and_no_drawing_elements():
     config = _config()
     model = build_batched_spec(_plants(config.plant, 3), 0.001).compile()

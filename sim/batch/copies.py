@@ -83,6 +83,13 @@ def build_batched_spec(plants: Sequence, timestep_s: float, integrator: str = "R
 
 
 _COMPILED: dict[tuple, mujoco.MjModel] = {}
+# Sizes kept at a time: a sweep's chunks of one group differ in length by one at most (sim.batch.sweep.chunks),
+# so two sizes never compile again chunk after chunk; a model of 512 copies holds tens of MB.
+_KEPT_SIZES = 2
+
+
+def _key(copies: int, timestep_s: float, integrator: str, gravity_m_s2: float) -> tuple:
+    return (int(copies), float(timestep_s), integrator, float(gravity_m_s2))
 
 
 def batched_model(plants: Sequence, timestep_s: float, integrator: str = "RK4",
@@ -91,19 +98,30 @@ def batched_model(plants: Sequence, timestep_s: float, integrator: str = "RK4",
 
     Building and compiling N copies costs a quarter of stepping them through a
     5-s episode (0.5 s for 256, nearly all of it ``MjSpec.attach``), so the model
-    of each size is compiled once per process from ``build_batched_spec`` and
-    each batch only writes its plants into the compiled copies (``set_plants``).
-    A test checks that the result steps bit for bit like a model compiled with
-    those plants.
+    of each size is compiled once per process from ``build_batched_spec`` (or
+    handed over by ``keep_model``) and each batch only writes its plants into the
+    compiled copies (``set_plants``). A test checks that the result steps bit for
+    bit like a model compiled with those plants.
     """
-    key = (len(plants), float(timestep_s), integrator, float(gravity_m_s2))
-    model = _COMPILED.get(key)
+    key = _key(len(plants), timestep_s, integrator, gravity_m_s2)
+    model = _COMPILED.pop(key, None)
     if model is None:  # copies of one plant: one copy_spec, and set_plants writes the others below
         model = build_batched_spec([plants[0]] * len(plants), timestep_s, integrator, gravity_m_s2).compile()
-        _COMPILED.clear()  # one size at a time: a model of 512 copies holds tens of MB
-        _COMPILED[key] = model
+    keep_model(model, len(plants), timestep_s, integrator, gravity_m_s2)
     set_plants(model, plants, gravity_m_s2)
     return model
+
+
+def keep_model(model: mujoco.MjModel, copies: int, timestep_s: float, integrator: str = "RK4",
+               gravity_m_s2: float = qb.STANDARD_GRAVITY_M_S2) -> None:
+    """Keeps ``model`` (``batched_model``'s of ``copies`` copies and these options, or a copy of one:
+    unpickled in another process) as the compiled model of its size, the latest of the ``_KEPT_SIZES``
+    kept: a process handed one compiles none of that size (``sim.batch.execute.run_local``'s workers)."""
+    key = _key(copies, timestep_s, integrator, gravity_m_s2)
+    _COMPILED.pop(key, None)
+    _COMPILED[key] = model
+    while len(_COMPILED) > _KEPT_SIZES:
+        del _COMPILED[next(iter(_COMPILED))]
 
 
 def set_plants(model: mujoco.MjModel, plants: Sequence, gravity_m_s2: float) -> None:

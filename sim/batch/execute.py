@@ -210,9 +210,35 @@ def start_fork_server() -> None:
         forkserver.ensure_running()
 
 
-def _ignore_interrupt() -> None:
-    """Workers leave Ctrl-C to the main process, which stops them and keeps what is written."""
+def _start_worker(shared=None) -> None:
+    """Workers leave Ctrl-C to the main process, which stops them and keeps what is written; each
+    keeps the batched model ``shared`` (``_shared_model``), so that none compiles it again."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if shared is not None:
+        from sim.batch.copies import keep_model
+
+        model, copies, timestep_s, integrator = shared
+        keep_model(model, copies, timestep_s, integrator)
+
+
+def _shared_model(chunks: Sequence[Sequence[Run]]):
+    """(model, copies, timestep, integrator) of the quarter bus's batched model of the first chunk that
+    runs in one (``plan``), compiled here once for every local worker (1 to 1.5 s each on this machine's
+    cores, 1.4 MB pickled; ``copies.batched_model``, whose plants each chunk writes), or None."""
+    from sim.batch.copies import batched_model
+    from sim.batch.eligibility import can_batch
+
+    tried = set()
+    for chunk in chunks:
+        first = chunk[0]
+        if first.design is not None or len(chunk) < 2 or first.batch_key() in tried:
+            continue
+        tried.add(first.batch_key())
+        if can_batch(first.config, first.controller) and plan(chunk)[0] != ALONE:
+            simulation = first.config.simulation
+            model = batched_model([run.config.plant for run in chunk], simulation.timestep_s, simulation.integrator)
+            return model, len(chunk), simulation.timestep_s, simulation.integrator
+    return None
 
 
 def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[[Sequence[Run], list], None],
@@ -226,7 +252,7 @@ def run_local(chunks: Sequence[Sequence[Run]], workers: int, on_chunk: Callable[
             on_chunk(chunk, run_chunk(chunk, plugins))
         return
     context = worker_context()
-    pool = context.Pool(min(workers, len(chunks)), initializer=_ignore_interrupt)
+    pool = context.Pool(min(workers, len(chunks)), initializer=_start_worker, initargs=(_shared_model(chunks),))
     try:
         items = [(index, chunk, tuple(plugins)) for index, chunk in enumerate(chunks)]
         for index, rows in pool.imap_unordered(_indexed_chunk, items):

@@ -295,11 +295,15 @@ def run_heave_copies(config: Config, plants: Sequence, controller: str, road: st
             [np.isfinite(getattr(columns, f.name)).all(axis=1) for f in dataclasses.fields(_Columns)])
     wall_each = (time.perf_counter() - started) / n
     results = []
+    # The columns every copy shares, one read-only copy for all (three copies per copy cost 15-45 ms a
+    # 250-copy chunk, most of its results' time); each copy's own columns are its rows of the table.
+    shared = [column.copy() for column in (t_column, w_column, w_rate_column)]
+    for column in shared:
+        column.flags.writeable = False
     for i in range(n):
         result = None
         if running[i] and finite[i] and metrics_module.all_finite(values[i]):
-            trace = Trace(t_column.copy(), w_column.copy(), w_rate_column.copy(),
-                          *(getattr(columns, f.name)[i] for f in dataclasses.fields(_Columns)))
+            trace = Trace(*shared, *(getattr(columns, f.name)[i] for f in dataclasses.fields(_Columns)))
             result = EpisodeResult(controller, road, trace, metrics=values[i], wall_time_s=wall_each)
         results.append(result)
     return results, BATCHED if law is None else COMPILED, wall_each
