@@ -176,17 +176,26 @@ def _worst_errors(reference, warp):
     return worst
 
 
+# Shorter lead-ins, the same events (Warp's CPU device costs ~40 ms of CPU a control step here): the bump
+# starts 0.5 m ahead (the default 2 m: 0.15 s more of the bus at rest on level road), the window still ending
+# 0.1 s after it; the ISO road's amplitude ramps in over 2 m (the default 5 m: 0.15 s more of a faint road),
+# the window still holding 0.35 s of the whole road after the ramp.
+BUMP_NEAR = ["roads.bump.start_m=0.5"]
+ISO_SHORT_RAMP = ["roads.iso.fade_in_m=2.0"]
+
+
 @needs_warp
 @pytest.mark.slow
-@pytest.mark.parametrize("road, controller, duration", [
-    ("step", "pid", 0.4), ("bump", "pid", 0.6), ("iso", "pid", 0.6), ("bump", "skyhook", 0.6),
+@pytest.mark.parametrize("road, controller, duration, overrides", [
+    ("step", "pid", 0.4, []), ("bump", "pid", 0.45, BUMP_NEAR), ("iso", "pid", 0.45, ISO_SHORT_RAMP),
+    ("bump", "skyhook", 0.45, BUMP_NEAR),
 ])
-def test_warp_traces_match_the_c_float64_loop_to_float32_rounding(road, controller, duration):
+def test_warp_traces_match_the_c_float64_loop_to_float32_rounding(road, controller, duration, overrides):
     from sim.batch import warp_loop
     from sim.batch.batched import run_batched_episodes
     from sim.config import load_config
 
-    config = load_config("configs/default.yaml", [f"simulation.duration_s={duration}"])
+    config = load_config("configs/default.yaml", [f"simulation.duration_s={duration}", *overrides])
     plants = _plants(config)  # each world its own plant: the per-world model fields are exercised
     reference = run_batched_episodes(config, plants, controller, road, 0)
     warp = warp_loop.run(config, plants, controller, road, 0)
@@ -209,7 +218,9 @@ def test_warp_traces_match_the_c_float64_loop_to_float32_rounding(road, controll
 def test_the_sweep_through_warp_gives_the_c_sweep_s_metrics(tmp_path, capsys):
     import pandas as pd
 
-    sweep = _sweep(tmp_path, duration=0.2)
+    # 50 ms of the step (its 20-ms rise within): the test is the CLI's way through Warp, each run's row and its
+    # metrics in C's table; how well float32 follows float64 over a window is the trace test's above
+    sweep = _sweep(tmp_path, duration=0.05)
     assert main([str(sweep), "--backend", "warp", "--out", str(tmp_path / "w"), "--quiet", "--no-plots"]) == 0
     err = capsys.readouterr().err
     assert "  pid on quarter_bus, 3 runs: warp batched loop on cpu" in err or "on cuda" in err, err

@@ -5,8 +5,8 @@ tests/test_bus_batched.py) on the same buses, roads and controller. One Warp chu
 copies, each its own bus and road (the step, the bump or the pothole, an ISO road), so that the
 per-world fields and the per-copy road tables are exercised at once. Every trace column's error,
 as a fraction of that column's peak in the C trace, is held to ``TOLERANCE``: measured on Warp's
-CPU device in these chunks at most 6.3e-6 (half bus, F_rl) and 2.4e-5 (full bus, Y1_rr); in
-bench/warp_agreement.py's 1.2-s table at most 1.3e-4, a small roll rate (docs/warp.md). The Warp
+CPU device in these chunks at most 1.1e-5 (half bus, Y1_rl) and 4.0e-5 (full bus, Y1_rl: a rear corner, which
+moves little in the 0.35 s before the rear wheels meet the step); in bench/warp_agreement.py's 1.2-s table at most 1.3e-4, a small roll rate (docs/warp.md). The Warp
 runs are slow (tens of ms per control step on the CPU device, and a first-use compilation of the
 bus's kernels); they skip, saying why, without mujoco_warp.
 """
@@ -22,7 +22,7 @@ from tests.test_warp_backend import SWEEP, _refused
 HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
 needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
                                                      "pip install -e '.[warp]')")
-TOLERANCE = 2e-4  # of each column's peak: float32 state and kernels against float64 (measured here: up to 2.4e-5)
+TOLERANCE = 2e-4  # of each column's peak: float32 state and kernels against float64 (measured here: up to 4.0e-5)
 # Each copy's bus (the full bus's third has its centre of mass off to the left: a roll coupling).
 PLANTS = {"half_bus": ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.mass_kg=8500", "bus.corners.rl.k1=70000"]),
           "full_bus": ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.cg_y_m=0.2", "bus.corners.rl.k1=70000"])}
@@ -37,13 +37,20 @@ def _copies(vehicle, overrides):
     return configs, list(ROADS[vehicle]), [0] * len(configs)
 
 
+# Shorter lead-ins, the same events (tens of ms of CPU a control step on Warp's CPU device): the bump and the
+# pothole start 0.5 m ahead of the front wheels (the default 2 m: 0.15 s more of the bus at rest on level road),
+# the ISO road's amplitude ramps in over 2 m (the default 5 m), and the window is 0.15 s shorter than 0.5 s: the
+# bump still ends at its end, the pothole 0.2 s before it, the ISO road still 0.25 s whole within it.
+NEAR = ["simulation.duration_s=0.35", "roads.bump.start_m=0.5", "roads.pothole.start_m=0.5", "roads.iso.fade_in_m=2.0"]
+
+
 @needs_warp
 @pytest.mark.slow
 @pytest.mark.parametrize("vehicle, controller, overrides", [
-    ("half_bus", "pid", ["simulation.duration_s=0.5"]),
+    ("half_bus", "pid", NEAR),
     # two physics steps per control step: the loop's other physics steps (drive and mujoco_warp.step)
-    ("full_bus", "skyhook", ["simulation.duration_s=0.5", "simulation.control_period_s=0.002"]),
-])
+    ("full_bus", "skyhook", [*NEAR, "simulation.control_period_s=0.002"]),
+], ids=["half_bus-pid", "full_bus-skyhook-2-physics-steps"])
 def test_bus_traces_match_the_c_float64_loop_to_float32_rounding(vehicle, controller, overrides):
     from sim.batch import warp_body_loop
     from sim.batch.batched import BatchedEpisodes
