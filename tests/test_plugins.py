@@ -26,7 +26,9 @@ def _readme_example():
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
 def test_readmes_plugin_example_runs_as_written(tmp_path):
-    """In a fresh folder, as a reader would: the file README names, the command it prints, its config line."""
+    """In a fresh folder, as a reader would: the file README names, the command it prints with its config line.
+    The command as printed, without the config, is docs/checks/test_docs_examples.py's (README's saved block,
+    its exit code and stderr): here it runs once, with the config file, whose values must reach the run."""
     import os
     import subprocess
     import sys
@@ -36,11 +38,10 @@ def test_readmes_plugin_example_runs_as_written(tmp_path):
     (tmp_path / "mine.yaml").write_text(config + "\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     argv = [sys.executable, *shlex.split(command)[1:]]  # "python" is this interpreter
-    for extra, out in (([], "o1"), (["--config", "mine.yaml"], "o2")):
-        done = subprocess.run([*argv, *extra, "--duration", "0.5", "--out", out], cwd=tmp_path, env=env,
-                              capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, done.stderr
-        assert "soft_sky" in done.stdout
+    done = subprocess.run([*argv, "--config", "mine.yaml", "--duration", "0.5", "--out", "o2"], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "soft_sky" in done.stdout
     written = (tmp_path / "o2" / "config.yaml").read_text()
     assert "soft_sky" in written and "5000" in written
 
