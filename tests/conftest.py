@@ -33,3 +33,22 @@ def pytest_collection_modifyitems(config, items):
     """The slow tier first (a stable sort: each file's order kept). pytest-xdist hands the tests out in this
     order, so the long ones start on every core at once instead of last on one."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
+@pytest.fixture
+def one_two_track_setup(monkeypatch):
+    """sim.analysis.stationary's road set-up (its per-line solves of the bus, most of an exact value's CPU) computed
+    once per (config, seed, controller) while the test runs: ``exact_seat_rms``, ``exact_corner_rms`` and
+    ``exact_corner_power`` of one design each compute it whole, the same arrays, which all only read."""
+    from sim.analysis import stationary, stationary_power
+
+    solve, done = stationary.two_track_setup, {}
+
+    def once(config, seed, controller):
+        key = (id(config), seed, controller)
+        if key not in done:
+            done[key] = (config, solve(config, seed, controller))  # the config held: its id stays its own
+        return done[key][1]
+
+    monkeypatch.setattr(stationary, "two_track_setup", once)
+    monkeypatch.setattr(stationary_power, "two_track_setup", once)

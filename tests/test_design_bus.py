@@ -34,6 +34,7 @@ def _worst(config, controller):
                                              ("full_bus", "lqr"), ("full_bus", "full_lqr"), ("half_bus", "hybrid"),
                                              ("half_bus", "full_lqr")])
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
+@pytest.mark.usefixtures("one_two_track_setup")  # seats and corners: one set-up
 def test_the_bus_design_values_are_the_stationary_modules_expected_values(vehicle, family):
     """Two routes: the design's eigendecomposition of the first-order closed loop integrated by Simpson on
     2001 log-spaced frequencies with the analogue Wk, and stationary's per-line solve of M, C, K summed on
@@ -50,6 +51,7 @@ def test_the_bus_design_values_are_the_stationary_modules_expected_values(vehicl
 
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
+@pytest.mark.usefixtures("one_two_track_setup")  # seats and corners: one set-up
 def test_a_changed_passive_suspension_is_every_corners():
     config = load_config(None, [*BASE, "run.vehicle=full_bus"])
     changed = load_config(None, [*BASE, "run.vehicle=full_bus", "plant.c1=6000", "plant.k1=150000"])

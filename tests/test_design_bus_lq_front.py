@@ -75,7 +75,7 @@ def test_the_bus_lq_front_is_full_lqrs_exact_non_dominated_designs(vehicle, monk
 
 
 @pytest.mark.slow  # ~20 s of CPU loaded: three full-bus designs' per-line solves on a 1 200-s road
-def test_the_bus_lq_front_points_are_the_stationary_modules_values(monkeypatch):
+def test_the_bus_lq_front_points_are_the_stationary_modules_values(monkeypatch, one_two_track_setup):
     """An independent route (tests/test_design_bus.py's): sim.analysis.stationary's per-line solve of M, C, K on a
     road's lines, summed k / L, the 1 kHz digital Wk, against the design's eigendecomposition with the analogue
     Wk. Three points of the line (its ends and middle): the worst seat's Wk and the worst corner's travel within

@@ -22,7 +22,7 @@ BASE = ["run.road=iso", "actuator.force_limit_n=null", "simulation.duration_s=60
     ("full_bus", {"c_heave": 150000.0, "k_roll": 300000.0}), ("full_bus", {"c_pitch": 1.5e6, "c_roll": 40000.0}),
     ("half_bus", {"c_heave": 30000.0, "c_pitch": 400000.0})])
 @pytest.mark.slow  # 1.5-7 s each (the line sums; loaded): the fast tier is the quick check (pyproject.toml markers)
-def test_the_modal_skyhooks_design_values_are_the_stationary_modules(vehicle, values):
+def test_the_modal_skyhooks_design_values_are_the_stationary_modules(vehicle, values, one_two_track_setup):
     """The design's first-order loop on 1 001 frequencies of the ideal spectrum against the second-order
     equations on one 600-s road's lines (sim.analysis.stationary, the 1 kHz digital Wk). Measured on the first:
     Wk 2.3e-5, travel 6.4e-4, tyre load 5e-6, force 1.05e-3 (the line sum's spacing)."""

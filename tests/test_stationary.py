@@ -192,6 +192,7 @@ def _check_run(vehicle, name, seconds, seeds=(None,), rel=0.02):
     ("full_bus", "skyhook", 60.0, 0.02), ("full_bus", "lqr", 60.0, 0.02), ("full_bus", "pd", 60.0, 0.02),
     ("full_bus", "passive", 600.0, 0.02), ("half_bus", "full_lqr", 60.0, 0.02),
 ])
+@pytest.mark.usefixtures("one_two_track_setup")  # seats and corners: one set-up
 def test_a_long_run_is_within_its_exact_value(vehicle, name, seconds, rel):
     """One episode each, through the compiled batched loop (``_long_runs``): the quarter bus 600 s to 1 %; the bus
     60 s, passive 600 s (its body modes, damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run
@@ -203,6 +204,7 @@ def test_a_long_run_is_within_its_exact_value(vehicle, name, seconds, rel):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["full_lqr", "modal_skyhook"])
+@pytest.mark.usefixtures("one_two_track_setup")  # seats and corners: one set-up
 def test_a_whole_vehicle_controllers_runs_hold_its_exact_values_in_their_interval(name):
     """Three 60-s full-bus episodes (seeds 0-2, in one batched model: full_lqr's 3.0 s of CPU at a load average
     of 13, 10.5 s through the lean episode loop one by one): each within 3 % of its

@@ -32,6 +32,7 @@ def _continuous(config, seed, name):
 
 
 @pytest.mark.parametrize("vehicle", ["half_bus", "full_bus"])
+@pytest.mark.usefixtures("one_two_track_setup")  # seats, corners and power: one set-up
 def test_the_passive_bus_has_no_sampling_so_it_is_the_continuous_loop(vehicle):
     """No controller, nothing held: the sampled loop's values are the continuous reference's (another route: M, C, K
     solved per line, each corner's road summed with the wheelbase delay and the coherence) to 1e-10, seed 3's phases."""
@@ -44,6 +45,7 @@ def test_the_passive_bus_has_no_sampling_so_it_is_the_continuous_loop(vehicle):
         assert sampled["expected"][f"seat_{seat}_wk_rms_m_s2"] == pytest.approx(values["expected_wk_rms_m_s2"], rel=1e-10)
 
 
+@pytest.mark.usefixtures("one_two_track_setup")  # seats, corners and power: one set-up
 def test_a_stiff_skyhook_on_the_sampled_loop_tends_to_the_continuous_one_as_the_period_shrinks():
     """c_sky = 1e6 N s/m on the full bus: at 1 kHz the worst seat's Wk is 15 % below the continuous loop's; the gap
     falls about tenfold a decade of T (first order in T), to under 0.2 % at 100 kHz, in every output."""
