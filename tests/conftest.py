@@ -52,3 +52,11 @@ def one_two_track_setup(monkeypatch):
 
     monkeypatch.setattr(stationary, "two_track_setup", once)
     monkeypatch.setattr(stationary_power, "two_track_setup", once)
+
+
+@pytest.fixture
+def small_lq_sweep(monkeypatch):
+    """tests/design_support.py's ``use_small_lq_sweep`` while the test runs."""
+    from tests.design_support import use_small_lq_sweep
+
+    use_small_lq_sweep(monkeypatch)

@@ -109,6 +109,7 @@ def test_the_vehicle_option_is_checked_in_one_line(tmp_path, capsys):
 
 
 @pytest.mark.slow  # ~6 s loaded: a search of two families
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_a_bus_front_points_config_reproduces_its_objectives(tmp_path):
     import pandas as pd
 
@@ -144,6 +145,7 @@ def test_another_vehicle_is_another_study_for_the_output_folder(tmp_path, capsys
 
 
 @pytest.mark.slow  # ~25 s loaded: 24 designs, then one full-bus design simulated for 3 x 60 s
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_a_full_bus_front_point_simulated_in_mujoco_holds_its_exact_value(tmp_path):
     import pandas as pd
 

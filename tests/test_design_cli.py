@@ -16,6 +16,7 @@ from sim.config import load_config
 from sim.design import __main__ as design
 from sim.design import exact as ex
 from sim.design.families import FAMILIES, Context
+from tests.design_support import use_small_lq_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 _STUDY = """
@@ -66,7 +67,8 @@ def finished(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("design_cli")
     study, out, printed = _study(folder), folder / "out", io.StringIO()
-    with contextlib.redirect_stdout(printed):
+    with contextlib.redirect_stdout(printed), pytest.MonkeyPatch.context() as patcher:
+        use_small_lq_sweep(patcher)  # not this module's subject (tests/design_support.py)
         assert design.main([str(study), "--out", str(out), "--quiet"]) == 0
     return study, out, printed.getvalue()
 
@@ -78,7 +80,7 @@ def _copy(finished, tmp_path):
     return study, shutil.copytree(out, tmp_path / "out")
 
 
-@pytest.mark.slow  # ~6 s: two searches, the LQ sweep (480 Riccati solves), the figures (the module's one study)
+@pytest.mark.slow  # two searches, the LQ sweep (cut to 18 designs), the figures (the module's one study)
 def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_point(finished):
     _, out, printed = finished
     for name in ("fronts.csv", "fronts.parquet", "lq_front.csv", "references.csv", "summary.md",
@@ -104,6 +106,7 @@ def test_a_study_writes_fronts_configs_figures_and_each_config_reproduces_its_po
 
 
 @pytest.mark.slow  # ~3 s: the finished study (the module's) run again on a copy
+@pytest.mark.usefixtures("small_lq_sweep")  # as the finished study's run: its lq_front.csv the same
 def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(finished, tmp_path):
     study, out = _copy(finished, tmp_path)
     first = (out / "fronts.csv").read_text()
@@ -118,8 +121,11 @@ def test_a_finished_study_run_again_computes_nothing_and_writes_the_same_front(f
 def test_a_killed_study_resumes_with_only_the_missing_trials(tmp_path, workers):
     out = tmp_path / "out"
     study = _study(tmp_path, trials=150)  # 300 trials: the kill comes after 30, far from the end
-    command = [sys.executable, "-m", "sim.design", str(study), "--out", str(out), "--quiet", "--no-plots",
-               "--workers", workers]
+    # sim.design's main in a process of its own, as python -m sim.design runs it, with the LQ sweep cut (written after
+    # the searches, not this test's subject: tests/design_support.py); docs/checks runs python -m sim.design itself
+    main = ("import sys, types; from sim.design.__main__ import main; from tests.design_support import "
+            "use_small_lq_sweep; use_small_lq_sweep(types.SimpleNamespace(setattr=setattr)); sys.exit(main(sys.argv[1:]))")
+    command = [sys.executable, "-c", main, str(study), "--out", str(out), "--quiet", "--no-plots", "--workers", workers]
     process = subprocess.Popen(command, env={**os.environ, "PYTHONPATH": str(ROOT)}, stderr=subprocess.DEVNULL,
                                stdout=subprocess.DEVNULL)
     done = 0
@@ -183,6 +189,7 @@ def test_a_missing_study_file_is_one_line(tmp_path, capsys):
 
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, capsys):
     study = _study(tmp_path, trials=8, **{"verify:": "constraints: {travel: {limit_m: 1.0e-5}}\nverify:"})
     code = design.main([str(study), "--out", str(tmp_path / "out"), "--quiet"])
@@ -191,6 +198,7 @@ def test_a_study_whose_every_design_is_infeasible_says_so_and_exits_1(tmp_path, 
 
 
 @pytest.mark.slow  # over ~1.5 s: the fast tier is the quick check (pyproject.toml markers)
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_the_output_of_another_study_is_kept_without_force(finished, tmp_path, capsys):
     _, out = _copy(finished, tmp_path)  # the output of the module's 24-trial study
     other = _study(tmp_path, trials=10)
@@ -201,6 +209,7 @@ def test_the_output_of_another_study_is_kept_without_force(finished, tmp_path, c
 
 
 @pytest.mark.slow  # ~15 s: four 30-s MuJoCo episodes and the sampled loop's exact values
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_the_front_points_simulated_in_mujoco_hold_the_sampled_loops_exact_value(tmp_path):
     study = _study(tmp_path, **{"verify: {points: 0}": "verify: {points: 1, seeds: 2, duration_s: 30.0}",
                                 "rms_suspension_travel_m]": "rms_suspension_travel_m, mean_actuator_power_w]"})

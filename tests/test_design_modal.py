@@ -70,6 +70,7 @@ verify: {points: 0}
 
 
 @pytest.mark.slow  # ~5 s loaded: a search of 12 designs
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_a_modal_front_points_config_reproduces_its_objectives(tmp_path):
     import pandas as pd
 

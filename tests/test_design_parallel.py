@@ -7,6 +7,7 @@ import textwrap
 import pytest
 
 from sim.design import __main__ as design
+from tests.design_support import use_small_lq_sweep
 
 _STUDY = """
 name: tiny-parallel
@@ -34,6 +35,15 @@ def _run(tmp_path, name, *options) -> dict[str, bytes]:
     journals = sorted(p.name for p in (out / "study").glob("*.journal"))
     assert journals == ["passive.journal", "pd.journal", "skyhook.journal"]  # one file per family
     return _files(out)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _small_lq_sweep():
+    """Every run of the module's study with the LQ sweep cut (tests/design_support.py): written in the main
+    process, not by the workers, its lq_front.csv is compared with the rest."""
+    with pytest.MonkeyPatch.context() as patcher:
+        use_small_lq_sweep(patcher)
+        yield
 
 
 @pytest.fixture(scope="module")

@@ -146,6 +146,7 @@ def test_a_bus_study_takes_the_power_objective(tmp_path):
 
 
 @pytest.mark.slow  # ~25 s loaded: 12 designs, then one full-bus design simulated for 3 x 60 s
+@pytest.mark.usefixtures("small_lq_sweep")  # the LQ sweep cut: not this test's subject (tests/design_support.py)
 def test_a_full_bus_front_points_simulated_power_holds_its_exact_value(tmp_path):
     """The corners' summed mean(|F (Y1' - Y2')|) of sim.suite.fast_episode's full bus (3 seeds x 60 s, the metrics'
     own per-corner values summed) against the 1 kHz loop on each seed's road lines (sim.analysis.stationary_sampled)
