@@ -19,8 +19,15 @@ import pytest
 from sim.batch.__main__ import main
 
 HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
-needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
-                                                     "pip install -e '.[warp]')")
+
+
+def needs_warp(test):
+    """Skipped, saying why, without mujoco_warp; and in the slow tier: mujoco_warp's import and Warp's start cost
+    about 7 s of CPU in each process that runs one (measured: 7.3 s of 15.9 for these files' fast cases)."""
+    skip = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: pip install -e '.[warp]')")
+    return pytest.mark.slow(skip(test))
+
+
 TOLERANCE = 5e-5  # of each column's peak: float32 state and kernels against float64 (measured: up to 1.2e-5)
 COLUMNS = ("Y1", "Y1_dot", "Y2", "Y2_dot", "F", "body_acc")
 

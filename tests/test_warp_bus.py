@@ -11,17 +11,12 @@ runs are slow (tens of ms per control step on the CPU device, and a first-use co
 bus's kernels); they skip, saying why, without mujoco_warp.
 """
 
-import importlib.util
-
 import numpy as np
 import pytest
 
 from sim.batch.__main__ import main
-from tests.test_warp_backend import SWEEP, _refused
+from tests.test_warp_backend import SWEEP, _refused, needs_warp
 
-HAS_WARP = importlib.util.find_spec("mujoco_warp") is not None
-needs_warp = pytest.mark.skipif(not HAS_WARP, reason="mujoco_warp is not installed (the warp extra: "
-                                                     "pip install -e '.[warp]')")
 TOLERANCE = 2e-4  # of each column's peak: float32 state and kernels against float64 (measured here: up to 4.0e-5)
 # Each copy's bus (the full bus's third has its centre of mass off to the left: a roll coupling).
 PLANTS = {"half_bus": ([], ["bus.mass_kg=12000", "bus.cg_x_m=-0.5"], ["bus.mass_kg=8500", "bus.corners.rl.k1=70000"]),
