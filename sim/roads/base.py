@@ -24,21 +24,22 @@ class Road(abc.ABC):
         """The road's reference height, m: overshoot and settling are relative to it."""
 
     @abc.abstractmethod
+    def heights_and_rates(self, t):
+        """(W(t) in m, W'(t) in m/s) for scalar or array t, in one evaluation: work the two share (a profile's
+        one lookup, a ramp's phase) is done once (the batched env's road tables)."""
+
     def height(self, t):
         """W(t), m."""
+        return self.heights_and_rates(t)[0]
 
-    @abc.abstractmethod
     def rate(self, t):
         """W'(t), m/s."""
+        return self.heights_and_rates(t)[1]
 
     def at(self, t: float) -> tuple[float, float]:
         """(W(t), W'(t)) for one time: the simulator's per-step call, kept cheap."""
-        return float(self.height(t)), float(self.rate(t))
-
-    def heights_and_rates(self, t):
-        """(``height(t)``, ``rate(t)``) for an array of t, the same numbers; a road that shares work between
-        the two (a profile's one evaluation, a ramp's phase) does it once (the batched env's road tables)."""
-        return self.height(t), self.rate(t)
+        height, rate = self.heights_and_rates(t)
+        return float(height), float(rate)
 
     def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:
         """(W, W') as ``at`` gives them at each of ``times`` (a 1-D array), the same floats bit for bit: the
@@ -125,14 +126,6 @@ class StepRoad(Road):
     def height_m(self) -> float:
         return abs(self.step_height_m)
 
-    def height(self, t):
-        ramp, _ = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
-        return (self.step_height_m * ramp)[()]
-
-    def rate(self, t):
-        _, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
-        return (self.step_height_m * slope / self.rise_time_s)[()]
-
     def heights_and_rates(self, t):
         ramp, slope = _cosine_ramp((np.asarray(t, dtype=float) - self.start_s) / self.rise_time_s)
         return (self.step_height_m * ramp)[()], (self.step_height_m * slope / self.rise_time_s)[()]
@@ -174,12 +167,6 @@ class BumpRoad(Road):
     def _phase(self, t):
         s = (np.asarray(t, dtype=float) * self.speed_m_s - self.start_m) / self.length_m
         return s, (s > 0.0) & (s < 1.0)
-
-    def height(self, t):
-        return self.heights_and_rates(t)[0]
-
-    def rate(self, t):
-        return self.heights_and_rates(t)[1]
 
     def heights_and_rates(self, t):  # the cosine and sine only on the bump (0.0 off it, as np.where gave)
         s, inside = self._phase(t)

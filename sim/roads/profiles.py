@@ -118,12 +118,6 @@ class SampledRoad(Road):
     def height_m(self) -> float:
         return self._height_m
 
-    def height(self, t):
-        return self.heights_and_rates(t)[0]
-
-    def rate(self, t):
-        return self.heights_and_rates(t)[1]
-
     def heights_and_rates(self, t):  # one evaluation of the profile for both
         value, slope = self.profile.values_slopes(self.speed_m_s * np.asarray(t, dtype=float) + self.start_m)
         return value[()], (self.speed_m_s * slope)[()]
@@ -153,12 +147,9 @@ class SineRoad(Road):
     def height_m(self) -> float:
         return abs(self.amplitude_m)
 
-    def height(self, t):
-        return (self.amplitude_m * np.sin(2.0 * math.pi * self.frequency_hz * np.asarray(t, dtype=float)))[()]
-
-    def rate(self, t):
-        omega = 2.0 * math.pi * self.frequency_hz
-        return (self.amplitude_m * omega * np.cos(omega * np.asarray(t, dtype=float)))[()]
+    def heights_and_rates(self, t):
+        omega, t = 2.0 * math.pi * self.frequency_hz, np.asarray(t, dtype=float)
+        return (self.amplitude_m * np.sin(omega * t))[()], (self.amplitude_m * omega * np.cos(omega * t))[()]
 
     def at(self, t: float) -> tuple[float, float]:
         omega = 2.0 * math.pi * self.frequency_hz
@@ -192,12 +183,9 @@ class ChirpRoad(Road):
         frequency = np.where(t < sweep, f0 + (f1 - f0) * during / sweep, f1)
         return phase, 2.0 * math.pi * frequency
 
-    def height(self, t):
-        return (self.amplitude_m * np.sin(self._phase(t)[0]))[()]
-
-    def rate(self, t):
+    def heights_and_rates(self, t):
         phase, omega = self._phase(t)
-        return (self.amplitude_m * omega * np.cos(phase))[()]
+        return (self.amplitude_m * np.sin(phase))[()], (self.amplitude_m * omega * np.cos(phase))[()]
 
     def at(self, t: float) -> tuple[float, float]:
         f0, f1, sweep = self.start_hz, self.end_hz, self.sweep_s
@@ -235,12 +223,6 @@ class BumpsRoad(Road):
     @property
     def height_m(self) -> float:
         return max(abs(h) for h in self.heights_m)
-
-    def height(self, t):
-        return self.heights_and_rates(t)[0]
-
-    def rate(self, t):
-        return self.heights_and_rates(t)[1]
 
     def heights_and_rates(self, t):
         x = self.speed_m_s * np.asarray(t, dtype=float)

@@ -43,11 +43,9 @@ class LevelRoad(Road):
     def height_m(self) -> float:
         return 0.0
 
-    def height(self, t):
-        return np.zeros_like(np.asarray(t, dtype=float))[()]
-
-    def rate(self, t):
-        return np.zeros_like(np.asarray(t, dtype=float))[()]
+    def heights_and_rates(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.zeros_like(t)[()], np.zeros_like(t)[()]
 
     def at(self, t: float) -> tuple[float, float]:
         return 0.0, 0.0
@@ -80,16 +78,6 @@ class DelayedRoad(Road):
     @property
     def height_m(self) -> float:
         return self.road.height_m
-
-    def height(self, t):
-        t = np.asarray(t, dtype=float)
-        late = t - self.delay_s
-        return np.where(late > -ARRIVAL_ROUNDING_S, self.road.height(np.maximum(late, 0.0)), 0.0)[()]
-
-    def rate(self, t):
-        t = np.asarray(t, dtype=float)
-        late = t - self.delay_s
-        return np.where(late > -ARRIVAL_ROUNDING_S, self.road.rate(np.maximum(late, 0.0)), 0.0)[()]
 
     def heights_and_rates(self, t):
         late = np.asarray(t, dtype=float) - self.delay_s
