@@ -223,14 +223,6 @@ def _observation_rows(vehicle: Vehicle, points: np.ndarray, names) -> np.ndarray
     return rows
 
 
-def skyhook_responses(vehicle: Vehicle, frequency_hz, c_sky_n_s_m: float = 0.0) -> np.ndarray:
-    """q per unit road height under each station with decoupled skyhook F_s = -c_sky Y1_s' (0: passive)."""
-    from sim.analysis.frequency import LinearController
-
-    form = LinearController.static({"body_velocity": -c_sky_n_s_m}) if c_sky_n_s_m else None
-    return station_responses(vehicle, frequency_hz, form)[0]
-
-
 @dataclasses.dataclass(frozen=True)
 class RoadLines:
     """The road's lines as one run drives them (module text): what every exact value sums over."""
