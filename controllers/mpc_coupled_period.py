@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.mpc_active_set import INFEASIBLE, SOLVED, solve_alone
-from controllers.mpc_period import AGE, CONSTRAINED, FAILURES, ITERATIONS_MAX, N_INFEASIBLE, N_ITERATIONS, SOLVES
+from controllers.mpc_period import (AGE, CONSTRAINED, FAILURES, ITERATIONS_MAX, N_INFEASIBLE, N_ITERATIONS, SOLVES,
+                                    row_dot)
 from controllers.numba_cache import cached_njit
 
 LAST = 10  # the state vector: mpc_period's counts (its entries 0-7), then the m last forces, then the plan (H m)
@@ -93,14 +94,6 @@ def matrices(gains: np.ndarray) -> dict:
 
 
 @cached_njit
-def _dot(matrix, row, x):  # pragma: no cover - compiled
-    total = 0.0
-    for j in range(x.shape[0]):
-        total += matrix[row, j] * x[j]
-    return total
-
-
-@cached_njit
 def problem(gains, x0, w, q_moves, last, limit, c, lower, upper, free):  # pragma: no cover - compiled
     """The period's QP (``mpc_active_set``'s module text) into ``c``, ``lower`` and ``upper`` and the plan at
     y = 0 (N, time-major) into ``free``, from state x0, the road rates ``w`` (H m, time-major), ``q_moves``
@@ -118,7 +111,7 @@ def problem(gains, x0, w, q_moves, last, limit, c, lower, upper, free):  # pragm
         c[j] = c_slack[j]
     for i in range(hm):
         c[k + i] = q_moves[i]
-        free[i] = _dot(ux, i, x0) + _dot(uw, i, w) if road else _dot(ux, i, x0)
+        free[i] = row_dot(ux, i, x0) + row_dot(uw, i, w) if road else row_dot(ux, i, x0)
         lower[i], upper[i] = (-bound - free[i]) / fref, (bound - free[i]) / fref
     row = hm
     if rated:
@@ -127,7 +120,7 @@ def problem(gains, x0, w, q_moves, last, limit, c, lower, upper, free):  # pragm
             lower[row + i], upper[row + i] = (-rate - step) / fref, (rate - step) / fref
         row += hm
     for j in range(k):
-        travel = _dot(tx, j, x0) + _dot(tw, j, w) if road else _dot(tx, j, x0)
+        travel = row_dot(tx, j, x0) + row_dot(tw, j, w) if road else row_dot(tx, j, x0)
         lower[row + j], upper[row + j] = (-compression - travel) / sref, np.inf
         lower[row + k + j], upper[row + k + j] = -np.inf, (rebound - travel) / sref
         lower[row + 2 * k + j], upper[row + 2 * k + j] = 0.0, np.inf

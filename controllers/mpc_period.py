@@ -58,7 +58,8 @@ def _spans(a: np.ndarray) -> np.ndarray:
 
 
 @cached_njit
-def _dot(matrix, row, x):  # pragma: no cover - compiled
+def row_dot(matrix, row, x):  # pragma: no cover - compiled
+    """matrix[row] . x, summed in index order (both period modules' matrix-vector rows)."""
     total = 0.0
     for j in range(x.shape[0]):
         total += matrix[row, j] * x[j]
@@ -104,11 +105,11 @@ def problem(gains, x0, w, q_extra, last_force, limit, c, lower, upper, free):  #
     for j in range(m):
         c[j] = c_slack[j]
     for k in range(h):
-        free[k] = _dot(ux, k, x0)
-        c[m + k] = _dot(qx, k, x0)
+        free[k] = row_dot(ux, k, x0)
+        c[m + k] = row_dot(qx, k, x0)
         if road:
-            free[k] += _dot(uw, k, w)
-            c[m + k] += _dot(qw, k, w) + q_extra[k]
+            free[k] += row_dot(uw, k, w)
+            c[m + k] += row_dot(qw, k, w) + q_extra[k]
         lower[k], upper[k] = (-bound - free[k]) / fref, (bound - free[k]) / fref
     row = h
     if rated:
@@ -117,7 +118,7 @@ def problem(gains, x0, w, q_extra, last_force, limit, c, lower, upper, free):  #
             lower[row + k], upper[row + k] = (-rate - step) / fref, (rate - step) / fref
         row += h
     for j in range(m):
-        travel = _dot(tx, j, x0) + _dot(tw, j, w) if road else _dot(tx, j, x0)
+        travel = row_dot(tx, j, x0) + row_dot(tw, j, w) if road else row_dot(tx, j, x0)
         lower[row + j], upper[row + j] = (-compression - travel) / sref, np.inf
         lower[row + m + j], upper[row + m + j] = -np.inf, (rebound - travel) / sref
         lower[row + 2 * m + j], upper[row + 2 * m + j] = 0.0, np.inf
