@@ -42,15 +42,12 @@ import numpy as np
 
 from controllers import recurrent_hybrid as rh
 from controllers.base import Controller
+from controllers.decoupled import CORNER_SENSORS
 from controllers.network_params import check_network_params
 from controllers.rtrl_compiled import CompiledRTRLBatch, CompiledRTRLKernel
 from sim.config import resolve_path
 from sim.errors import ConfigError
 
-PROJECT_ROOT = pathlib.Path(__file__).resolve().parent.parent
-# The sensor signals of sim.suite.tasks.OBSERVATIONS (a test checks they match).
-SENSORS = ("suspension_deflection", "suspension_velocity", "body_acceleration",
-           "body_velocity", "wheel_acceleration", "wheel_velocity")
 TEACHERS = ("p", "skyhook", "lqr")  # the feedback controller whose force is the network's error
 MAX_HIDDEN = 1000  # n_linear + n_nonlinear: ~7 n^2 sensitivities, 56 MB at the bound
 
@@ -108,7 +105,7 @@ class NeuralParams:
     c_sky: float = 18400.0
 
     def __post_init__(self):
-        check_network_params(self, SENSORS, non_negative=("kp", "learning_rate", "init_scale", "c_sky"),
+        check_network_params(self, CORNER_SENSORS, non_negative=("kp", "learning_rate", "init_scale", "c_sky"),
                              counts=("n_linear", "n_nonlinear", "iterations"), hidden_limit=MAX_HIDDEN,
                              choices=(("teacher", TEACHERS),))
 

@@ -1,5 +1,6 @@
 """The neural controller of Fig. 3: config, weights files, the CLI, and torch staying out of pid runs."""
 
+import pathlib
 import pickle
 import re
 import subprocess
@@ -18,6 +19,8 @@ from sim.suite.episode import build_controller, run_episode
 from sim.errors import ConfigError
 from sim.suite.tasks import OBSERVATIONS
 
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
 SHORT = ["--duration", "0.3"]
 
 
@@ -25,10 +28,6 @@ def _observation(deflection=0.01, rate=-0.1):
     values = dict.fromkeys(OBSERVATIONS, 0.0)
     values.update(suspension_deflection=deflection, suspension_velocity=rate, body_acceleration=0.5)
     return {name: np.array(value) for name, value in values.items()}
-
-
-def test_sensors_are_the_task_observations():
-    assert nn_controller.SENSORS == tuple(OBSERVATIONS)
 
 
 def test_nn_is_registered_lazily():
@@ -145,7 +144,7 @@ def test_weights_round_trip(tmp_path):
 
 
 def test_shipped_weights_load_and_name_their_training():
-    document = rh.load_weights(nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt")
+    document = rh.load_weights(ROOT / "controllers/weights/nn_default.pt")
     assert document["training"]["iterations"] >= 50000
     assert document["config"]["controllers"]["nn"]["update"] == "normalised"
 
@@ -157,7 +156,7 @@ def _bad_weights(kind, path):
     if kind == "corrupt":
         target.write_bytes(b"\x80\x04 this is not a torch file")
     elif kind == "truncated":
-        good = (nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt").read_bytes()
+        good = (ROOT / "controllers/weights/nn_default.pt").read_bytes()
         target.write_bytes(good[: len(good) // 2])
     elif kind == "other_network":
         torch.save(torch.nn.Linear(4, 1).state_dict(), target)
@@ -171,7 +170,7 @@ def _bad_weights(kind, path):
     elif kind == "pickle":
         target.write_bytes(pickle.dumps({"format": rh.FORMAT, "payload": object}))
     elif kind in ("complex", "sparse", "unbounded"):
-        good = nn_controller.PROJECT_ROOT / "controllers/weights/nn_default.pt"
+        good = ROOT / "controllers/weights/nn_default.pt"
         document = torch.load(good, weights_only=True)
         if kind == "complex":
             document["weights"]["WH1"] = document["weights"]["WH1"].to(torch.complex128)
@@ -226,7 +225,7 @@ def test_pid_run_never_imports_torch(tmp_path):
         f"rc = run.main(['--ctrl', 'pid', '--duration', '0.05', '--out', {str(tmp_path / 'pid')!r}]); "
         "assert rc == 0; assert 'torch' not in sys.modules, 'torch imported'; print('no torch')"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=nn_controller.PROJECT_ROOT)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     assert "no torch" in done.stdout
 
