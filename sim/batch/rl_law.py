@@ -125,10 +125,7 @@ def memory_for(parameters: np.ndarray, networks: int) -> np.ndarray:
 
 def needs_accelerations(parameters: np.ndarray) -> bool:
     """Whether the frame holds an accelerometer (a station's or the body's)."""
-    outputs = int(parameters[0])
-    entries = _entries(parameters)
-    station = entries[entries < 6 * outputs] // outputs
-    body = entries[entries >= 6 * outputs] - 6 * outputs
+    station, body = used_inputs(parameters, int(parameters[0]))
     return bool(np.isin(station, [2, 4]).any() or np.isin(body, [2, 5, 8]).any())
 
 
