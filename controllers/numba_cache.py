@@ -26,12 +26,14 @@ import importlib.util
 import pathlib
 import sys
 import sysconfig
+import threading
 import types
 
 import numba
 from numba.core import caching
 
 _MARK = "_quarter_bus_import_stamp"
+_ALSO = "_quarter_bus_stamp_also"  # a variant's replaced globals' (file, module): in its stamp too
 _PROJECT_PACKAGES = ("models", "controllers", "sim", "render", "configs")
 _LIBRARY_DIRS = tuple(pathlib.Path(sysconfig.get_paths()[key]).resolve()
                       for key in ("stdlib", "platstdlib", "purelib", "platlib"))
@@ -49,25 +51,35 @@ def cached_njit(function=None, **options):
 
 
 _VARIANTS: dict = {}
+_VARIANTS_LOCK = threading.Lock()  # a dask worker's threads: one dispatcher per variant, compiled once
 
 
 def variant(kernel, suffix: str, **names):
     """``kernel`` (a ``cached_njit`` dispatcher) compiled from the same source with the globals ``names``
     replaced (by the values given), one dispatcher per (kernel, suffix), made once. numba names a cache file
     by module, qualified name and line, so the variant's qualified name is the kernel's with ``__suffix``:
-    each variant caches apart, under the kernel's source stamp (its file and what that imports). The globals
-    are the module's as they are when the variant is made."""
+    each variant caches apart, under the kernel's source stamp (its file and what that imports) and that of
+    each replaced global that is a compiled function (its module may be one the kernel's does not import).
+    The globals are the module's as they are when the variant is made."""
     key = (kernel, suffix)
-    if key not in _VARIANTS:
-        py_func = kernel.py_func
-        function = types.FunctionType(py_func.__code__, {**py_func.__globals__, **names},
-                                      f"{py_func.__name__}__{suffix}", py_func.__defaults__, py_func.__closure__)
-        function.__qualname__ = f"{py_func.__qualname__}__{suffix}"
-        function.__doc__ = py_func.__doc__
-        function.__kwdefaults__ = py_func.__kwdefaults__
-        options = {name: value for name, value in kernel.targetoptions.items() if name != "nopython"}
-        _VARIANTS[key] = cached_njit(function, **options)
+    with _VARIANTS_LOCK:
+        if key not in _VARIANTS:
+            _VARIANTS[key] = _make_variant(kernel, suffix, names)
     return _VARIANTS[key]
+
+
+def _make_variant(kernel, suffix: str, names: dict):
+    py_func = kernel.py_func
+    function = types.FunctionType(py_func.__code__, {**py_func.__globals__, **names},
+                                  f"{py_func.__name__}__{suffix}", py_func.__defaults__, py_func.__closure__)
+    function.__qualname__ = f"{py_func.__qualname__}__{suffix}"
+    function.__doc__ = py_func.__doc__
+    function.__kwdefaults__ = py_func.__kwdefaults__
+    also = [((value.py_func.__code__.co_filename, value.py_func.__module__), *getattr(value.py_func, _ALSO, ()))
+            for value in names.values() if hasattr(value, "py_func")]  # a replacement that is a variant: its own
+    setattr(function, _ALSO, tuple(dict.fromkeys(pair for pairs in also for pair in pairs)))
+    options = {name: value for name, value in kernel.targetoptions.items() if name != "nopython"}
+    return cached_njit(function, **options)
 
 
 def _is_library(name: str, path: pathlib.Path) -> bool:
@@ -116,17 +128,31 @@ def _file_digest(path: pathlib.Path, mtime_ns: int, size: int) -> bytes:
     return hashlib.sha256(path.read_bytes()).digest()
 
 
-def source_stamp(py_file: str, module_name: str) -> str:
+def _package(path: pathlib.Path, module_name: str) -> str:
+    return module_name if path.name == "__init__.py" else module_name.rpartition(".")[0]
+
+
+def source_stamp(py_file: str, module_name: str, also: tuple = ()) -> str:
     """sha256 over the function's file and every project module reached through the imports of
-    modules that use numba (a module that does not compile code inlines nothing of its imports)."""
+    modules that use numba (a module that does not compile code inlines nothing of its imports);
+    then, of ``also`` ((file, module) pairs: a variant's replaced globals), each not reached yet and
+    what it reaches (after the rest: a variant whose globals the kernel's module imports keeps its stamp)."""
     start = pathlib.Path(py_file).resolve()
-    package = module_name.rpartition(".")[0] if not start.name == "__init__.py" else module_name
-    seen, todo, digest = {start}, [(start, package)], hashlib.sha256()
-    while todo:
+    seen, todo, digest = {start}, [(start, _package(start, module_name))], hashlib.sha256()
+    starts = {start}
+    pending = [(pathlib.Path(file).resolve(), module) for file, module in also]
+    while todo or pending:
+        if not todo:
+            path, module = pending.pop(0)
+            if path not in seen:
+                seen.add(path)
+                starts.add(path)
+                todo.append((path, _package(path, module)))
+            continue
         path, package = todo.pop()
         stat = path.stat()
         digest.update(str(path).encode() + b"\0" + _file_digest(path, stat.st_mtime_ns, stat.st_size))
-        if path != start and b"numba" not in path.read_bytes():
+        if path not in starts and b"numba" not in path.read_bytes():
             continue
         for name in _imported_modules(path, package, stat.st_mtime_ns, stat.st_size):
             found = _module_file(name)
@@ -140,7 +166,7 @@ class _ImportStampMixin:
     """A numba locator that stamps with ``source_stamp`` and takes marked functions only."""
 
     def get_source_stamp(self):
-        return source_stamp(self._py_file, self._module_name)
+        return source_stamp(self._py_file, self._module_name, self._also)
 
     @classmethod
     def from_function(cls, py_func, py_file):
@@ -149,6 +175,7 @@ class _ImportStampMixin:
         locator = super().from_function(py_func, py_file)
         if locator is not None:
             locator._module_name = py_func.__module__
+            locator._also = getattr(py_func, _ALSO, ())
         return locator
 
 

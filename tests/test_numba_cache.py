@@ -138,3 +138,56 @@ def test_a_pid_run_compiles_the_core_laws_alone(tmp_path, vehicle):
     found = json.loads(done.stdout.strip().splitlines()[-1])
     assert found["loop"] == "compiled episode loop", found
     assert found["compiled"] == [] and found["core"], found
+
+
+_FAR_LAW = textwrap.dedent("""
+    from controllers.numba_cache import cached_njit
+
+    @cached_njit
+    def far_law(x):
+        return x * {factor}
+""")
+_FAR_CALL = ("import kernel_module, far_module; from controllers.numba_cache import variant; "
+             "kernel = variant(kernel_module.episode, 'far', law=far_module.far_law); value = kernel(1.0); "
+             "print(value, sum(kernel.stats.cache_hits.values()))")
+
+
+@pytest.mark.slow  # fresh interpreters: over ~1.5 s
+def test_a_variant_notices_an_edit_of_a_replacement_that_the_kernel_s_module_does_not_import(tmp_path):
+    """The variant's stamp covers its replaced globals' modules too: ``far_module`` is not among the kernel
+    module's imports, so the kernel's stamp alone would serve (1 * 7) * 2 after the edit to 11."""
+    (tmp_path / "kernel_module.py").write_text(_KERNEL)
+    (tmp_path / "law_module.py").write_text(_LAW.format(gain=2.0, offset=1.0))
+    (tmp_path / "far_module.py").write_text(_FAR_LAW.format(factor=7.0))
+    assert _call(tmp_path, _FAR_CALL) == (14.0, 0)
+    assert _call(tmp_path, _FAR_CALL) == (14.0, 1)
+    (tmp_path / "far_module.py").write_text(_FAR_LAW.format(factor=11.0))
+    assert _call(tmp_path, _FAR_CALL) == (22.0, 0)
+    assert _call(tmp_path, _FAR_CALL) == (22.0, 1)
+
+
+def test_threads_asking_for_one_variant_at_once_share_one_dispatcher():
+    """A dask worker's threads run chunks at once: each asking ``for_law`` for the same family's kernel gets the
+    same dispatcher (so it compiles once), not one each (seen: 7 of 8 threads made their own)."""
+    import threading
+
+    from controllers import numba_cache
+    from sim.batch import compiled_laws
+
+    got, barrier = [], threading.Barrier(8)
+    kernel = numba_cache.cached_njit(lambda code: code)  # never called: nothing compiles
+
+    def ask():
+        barrier.wait()
+        got.append(numba_cache.variant(kernel, "threads", law=compiled_laws.core_family))
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=ask) for _ in range(8)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert len({id(found) for found in got}) == 1, len({id(found) for found in got})
