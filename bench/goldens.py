@@ -37,6 +37,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import sys
 import tempfile
 
@@ -100,7 +101,10 @@ def _run_case(module: str, argv: list[str], out: pathlib.Path, root: str) -> str
         raise SystemExit(f"goldens: {module} {' '.join(argv)} exited {code}")
     if module == "sim.batch":  # its table is summary.md; the line after it has the wall-clock time
         return ""
-    return printed.getvalue().replace(str(out), "{out}").replace(str(_ROOT), root)
+    text = printed.getvalue().replace(str(out), "{out}").replace(str(_ROOT), root)
+    if module == "sim.benchmark":  # its last line ends with the wall-clock time: "wrote .../benchmark.md (381 s)"
+        text = re.sub(r"^(wrote .*benchmark\.md) \(\d+ s\)$", r"\1", text, flags=re.MULTILINE)
+    return text
 
 
 def _without_code(data):
