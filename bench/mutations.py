@@ -282,7 +282,7 @@ MUTATIONS = [
       [("sim/batch/sweep.py", "    data[\"files\"] = files\n", "    data[\"files\"] = files\n    data.pop(\"nonlinear\")\n")],
       ["tests/test_run_id.py"]),
     M("numba_stamp_imports", "batch", "the compiled kernels' cache stamp hashes each kernel's own file only",
-      [("controllers/numba_cache.py", 'if path != start and b"numba" not in path.read_bytes():', "if True:")],
+      [("controllers/numba_cache.py", 'if path not in starts and b"numba" not in path.read_bytes():', "if True:")],
       ["tests/test_numba_cache.py"]),
     M("env_divergence_sign", "envs", "a diverged step is rewarded +penalty in both envs",
       [("sim/envs/quarter.py", "reward = -self.setup.reward.divergence_penalty", "reward = self.setup.reward.divergence_penalty"),
