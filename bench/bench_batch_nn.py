@@ -108,7 +108,7 @@ def _kernel_step(config, copies: int, name: str = "nn"):
                 for _ in range(50)]
     force = np.empty(copies)
     limit = float(controller.force_limit_n)
-    law = compiled_loop.law
+    law = compiled_loop.law_for(code)
     law(code, parameters, memory, limit, observed[0], force)  # compiled (or loaded)
     count = iter(range(10 ** 9))
     return lambda: law(code, parameters, memory, limit, observed[next(count) % 50], force)

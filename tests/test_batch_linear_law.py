@@ -51,7 +51,7 @@ def test_the_law_gives_the_controllers_own_forces(controller, limit):
     for _ in range(300):
         observed = rng.normal(size=(6, 5)) * scales
         expected.append(np.asarray(python(dict(zip(OBSERVATIONS, observed))), dtype=float))
-        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        compiled_loop.law_for(code)(code, gains, memory, np.nan if limit is None else limit, observed, force)
         got.append(force.copy())
     expected, got = np.array(expected), np.array(got)
     if limit is not None:
@@ -176,7 +176,7 @@ def test_the_law_gives_a_whole_vehicle_controllers_own_forces_on_one_station(con
     for _ in range(300):
         observed = rng.normal(size=(6, 1)) * scales
         expected.append(python(dict(zip(OBSERVATIONS, observed))))
-        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        compiled_loop.law_for(code)(code, gains, memory, np.nan if limit is None else limit, observed, force)
         got.append(force[0])
     expected, got = np.array(expected), np.array(got)
     if limit is not None:
@@ -314,7 +314,7 @@ def test_the_vehicle_law_gives_the_whole_vehicle_controllers_own_forces(vehicle,
             observation.update({key: body[r, i] for r, key in enumerate(body_names)})
             forces.append(np.asarray(python(observation), dtype=float))
         expected.append(np.concatenate(forces))
-        compiled_loop.law_with_body(code, gains, memory, np.nan if limit is None else limit, observed, body, force)
+        compiled_loop.law_with_body_for(code)(code, gains, memory, np.nan if limit is None else limit, observed, body, force)
         got.append(force.copy())
     expected, got = np.array(expected), np.array(got)
     if limit is not None:

@@ -58,7 +58,7 @@ def test_the_law_gives_each_copys_own_controllers_forces_and_networks(vehicle, l
         expected.append(np.concatenate([np.asarray(python({key: observed[k, i * p:(i + 1) * p]
                                                            for k, key in enumerate(OBSERVATIONS)}), dtype=float)
                                         for i, python in enumerate(pythons)]))
-        compiled_loop.law_with_body(code, gains, memory, np.nan if limit is None else limit, observed,
+        compiled_loop.law_with_body_for(code)(code, gains, memory, np.nan if limit is None else limit, observed,
                                     np.zeros((0, copies)), force)
         got.append(force.copy())
     np.testing.assert_array_equal(np.array(got), np.array(expected))
@@ -146,7 +146,7 @@ def test_the_quarter_bus_runs_its_one_station_in_the_compiled_loop(monkeypatch):
     for _ in range(30):
         observed = rng.normal(size=(6, 1)) * np.array([0.004, 0.05, 2.0, 0.05, 20.0, 0.5])[:, None]
         expected = python({key: observed[k, 0] for k, key in enumerate(OBSERVATIONS)})
-        compiled_loop.law(code, gains, memory, np.nan, observed, force)
+        compiled_loop.law_for(code)(code, gains, memory, np.nan, observed, force)
         assert force[0] == expected
     nn_coupled_law.hand_back(one, gains, memory)
     _assert_same_network(one.coupled.kernel, python.coupled.kernel)

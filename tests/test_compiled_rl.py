@@ -63,7 +63,7 @@ def _forces(python, law, limit, steps=300, copies=5, seed=3):
     for _ in range(steps):
         observed = rng.normal(size=(6, copies)) * _SCALES
         expected.append(np.asarray(python(dict(zip(OBSERVATIONS, observed))), dtype=float))
-        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        compiled_loop.law_for(code)(code, gains, memory, np.nan if limit is None else limit, observed, force)
         got.append(force.copy())
     return np.array(expected), np.array(got)
 

@@ -47,7 +47,7 @@ def test_the_law_gives_the_controllers_own_forces_bit_for_bit(controller, limit)
         observed = rng.normal(size=(6, 7)) * np.array([0.02, 0.3, 3.0, 0.3, 30.0, 0.5])[:, None]
         observed[[1, 3, 5]] *= rng.uniform(size=(3, 7)) > 1 / 3
         expected = np.asarray(python(dict(zip(OBSERVATIONS, observed))), dtype=float)
-        compiled_loop.law(code, gains, memory, np.nan if limit is None else limit, observed, force)
+        compiled_loop.law_for(code)(code, gains, memory, np.nan if limit is None else limit, observed, force)
         assert _bits(force) == _bits(expected)
         clipped += int(np.sum(np.abs(expected) == LIMIT_N))
     assert clipped > 50 if limit is not None else clipped == 0

@@ -159,7 +159,7 @@ def _compiled_law_steps(copies):
         observed = np.zeros((6, copies))  # rows: sim.suite.layout.OBSERVATIONS
         observed[0], observed[1] = deflection, rate
         for _ in range(steps):
-            compiled_loop.law(compiled_loop.PID, gains, memory, _WINDUP_LIMIT_N, observed, force)
+            compiled_loop.law_for(compiled_loop.PID)(compiled_loop.PID, gains, memory, _WINDUP_LIMIT_N, observed, force)
             forces.append(force.copy())
             integrals.append(memory[0].copy())
     return np.array(forces), np.array(integrals)
@@ -222,7 +222,7 @@ def test_the_one_pid_law_is_the_numpy_law_bit_for_bit(path, limit):
         for deflection, rate in zip(deflections, rates):
             observed = np.zeros((6, n))  # rows: sim.suite.layout.OBSERVATIONS
             observed[0], observed[1] = deflection, rate
-            compiled_loop.law(compiled_loop.PID, gains, memory, np.nan if limit is None else limit, observed, force)
+            compiled_loop.law_for(compiled_loop.PID)(compiled_loop.PID, gains, memory, np.nan if limit is None else limit, observed, force)
             forces.append(force.copy())
             integrals.append(memory[0].copy())
     else:

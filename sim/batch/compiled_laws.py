@@ -141,9 +141,19 @@ def family_of(code: int) -> str:
 def for_law(kernel, code: int):
     """``kernel`` (a ``cached_njit`` function that calls ``law`` or ``law_with_body``) compiled with only the
     family of law ``code`` (``numba_cache.variant``: the same source, cached under its own name)."""
-    family = family_of(code)
-    with_body = _WITH_BODY[family]
-    return variant(kernel, family, law=variant(law, family, law_with_body=with_body), law_with_body=with_body)
+    return variant(kernel, family_of(code), law=law_for(code), law_with_body=law_with_body_for(code))
+
+
+def law_for(code: int):
+    """``law`` with only the family of law ``code`` compiled in: what a kernel's ``for_law`` version calls, and
+    what a caller from Python should call (``law`` itself compiles every family's laws: about 35 s of CPU from
+    a cold cache, mpc's QP solvers among them)."""
+    return variant(law, family_of(code), law_with_body=law_with_body_for(code))
+
+
+def law_with_body_for(code: int):
+    """``law_with_body``'s counterpart of ``law_for``: the family's own dispatcher (the same arguments)."""
+    return _WITH_BODY[family_of(code)]
 
 
 @cached_njit

@@ -45,8 +45,8 @@ from sim.batch import full_mpc_law, loop_kernels, rl_law, vehicle_law
 # The laws by this module's name too: sim.batch.warp_* and the sweep's plan read them here.
 from sim.batch.compiled_laws import (DAMPERS, FULL_MPC, LINEAR, NN, NN_COUPLED, PASSIVE, PID, RL, RL_COUPLED,  # noqa: F401
                                      SEMI_ACTIVE, VEHICLE,
-                                     for_law, law, law_and_reason, law_of, law_with_body, memory_for,
-                                     needs_accelerations)
+                                     for_law, law, law_and_reason, law_for, law_of, law_with_body, law_with_body_for,
+                                     memory_for, needs_accelerations)
 from sim.batch.eligibility import Fallback
 from sim.batch.mujoco_calls import (CHECK_ACC, CHECK_POS, CHECK_VEL, FORWARD, FORWARD_SKIP, RUNGE_KUTTA, STEP,
                                      VELOCITY_STAGE, call_model_data, call_model_data_int, call_model_data_int_int)
