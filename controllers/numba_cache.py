@@ -60,12 +60,17 @@ def variant(kernel, suffix: str, **names):
     by module, qualified name and line, so the variant's qualified name is the kernel's with ``__suffix``:
     each variant caches apart, under the kernel's source stamp (its file and what that imports) and that of
     each replaced global that is a compiled function (its module may be one the kernel's does not import).
-    The globals are the module's as they are when the variant is made."""
+    The globals are the module's as they are when the variant is made. A suffix names one set of
+    replacements: asking again with other ones is an error, not the first set's dispatcher."""
     key = (kernel, suffix)
     with _VARIANTS_LOCK:
         if key not in _VARIANTS:
-            _VARIANTS[key] = _make_variant(kernel, suffix, names)
-    return _VARIANTS[key]
+            _VARIANTS[key] = (_make_variant(kernel, suffix, names), names)
+    made, replaced = _VARIANTS[key]
+    if replaced.keys() != names.keys() or any(replaced[name] is not value for name, value in names.items()):
+        raise ValueError(f"numba_cache.variant: {kernel.py_func.__qualname__}__{suffix} was made with other "
+                         f"replacements of {sorted(replaced)}; give each set of replacements its own suffix")
+    return made
 
 
 def _make_variant(kernel, suffix: str, names: dict):

@@ -191,3 +191,18 @@ def test_threads_asking_for_one_variant_at_once_share_one_dispatcher():
     finally:
         sys.setswitchinterval(interval)
     assert len({id(found) for found in got}) == 1, len({id(found) for found in got})
+
+
+def test_a_suffix_asked_again_with_other_replacements_is_an_error():
+    """A variant is made once per (kernel, suffix): a second set of replacements under the same suffix would get
+    the first set's dispatcher, silently running other code; it is refused (the same set gets the same one)."""
+    from controllers import numba_cache
+    from sim.batch import compiled_laws
+
+    kernel = numba_cache.cached_njit(lambda code: code)  # never called: nothing compiles
+    first = numba_cache.variant(kernel, "once", law=compiled_laws.core_family)
+    assert numba_cache.variant(kernel, "once", law=compiled_laws.core_family) is first
+    with pytest.raises(ValueError, match="made with other replacements"):
+        numba_cache.variant(kernel, "once", law=compiled_laws.nn_family)
+    with pytest.raises(ValueError, match="made with other replacements"):
+        numba_cache.variant(kernel, "once", law=compiled_laws.core_family, law_with_body=compiled_laws.core_family)
