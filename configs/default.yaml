@@ -267,7 +267,7 @@ controllers:             # parameters of each registered controller
     max_iterations: 1000         # the solve budget; on the pothole with 1.5 kN and 50 kN/s: 131 active-set, 475 osqp (tests/test_mpc_coupled.py)
     tolerance: 1.0e-4            # osqp only
     polish: true                 # osqp only
-    solver: active_set           # active_set: the exact QP (controllers/mpc_coupled_period.py) | osqp: OSQP's ADMM
+    solver: active_set           # active_set: the exact QP (controllers/mpc_period.py) | osqp: OSQP's ADMM
   nn_coupled:            # one recurrent hybrid network for the whole bus (controllers/nn_coupled.py, docs/coupled.md)
     kp: 126143.0         # N/m, the P controller beside the network at every corner (as controllers.nn)
     learning_rate: 0.01  # the normalised step moves each y_c by ~eta * F_P,c / force_scale_n (as nn)

@@ -182,8 +182,8 @@ class SolveCounts:
         return plan[0]
 
     def sync_counts(self) -> None:
-        """The active-set path's counts (kept in ``period_state`` by ``controllers.mpc_period`` and
-        ``controllers.mpc_coupled_period``, the same entries) as ``SolveCounts``' attributes."""
+        """The active-set path's counts (kept in ``period_state`` by ``controllers.mpc_period``, mpc's and
+        full_mpc's) as ``SolveCounts``' attributes."""
         if self._solver is not None:
             return
         s = self.period_state
@@ -220,8 +220,9 @@ def _built(p: MPCParams, period: float, decay: float):
                    for value in (p.compression_travel_m, p.rebound_travel_m))
     matrix_p, matrix_a, q = qp_matrices(qp.uv, qp.tv, np.ones((1, 1)), qp.hessian_scale, p.travel_slack_weight, period,
                                         p.travel_ref_m, p.force_ref_n, rate is not None)
-    gains = mpc_period.pack(qp, matrix_a, matrix_p.diagonal(), q[p.horizon:], travel, rate, p.force_ref_n,
-                            p.travel_ref_m, p.max_iterations, (p.m1, p.m2, p.k2, decay))
+    gains = mpc_period.pack(qp.ux, qp.uw, qp.uv, qp.tx, qp.tw, matrix_a, matrix_p.diagonal(), q[p.horizon:], travel,
+                            rate, p.force_ref_n, p.travel_ref_m, p.max_iterations, state_terms=(qp.qx, qp.qw),
+                            estimator=(p.m1, p.m2, p.k2, decay))
     return qp, rate, travel, matrix_p, matrix_a, q, gains
 
 
@@ -315,7 +316,7 @@ class MPC(SolveCounts, LQR):
             return self._solve(x0, within, beyond, float(last_force))
         plan = np.empty(self.params.horizon)
         status, iterations, broke = mpc_period.solve_plan(self.gains, x0, within, self._beyond_term(beyond),
-                                                          float(last_force), self._limit, plan)
+                                                          np.full(1, float(last_force)), self._limit, plan)
         self.period_state[mpc_period.CONSTRAINED] += bool(broke)
         self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
         self.sync_counts()
@@ -347,10 +348,11 @@ class MPC(SolveCounts, LQR):
         x0 = np.array(self.state_estimate(observation), dtype=float)
         if self._solver is None:  # controllers.mpc_period: the compiled episode's law calls the same function
             within, beyond = self._road_terms(self._road_rates(observation))
-            self._force = mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond),
-                                            self._limit)
+            force = np.empty(1)
+            mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond), self._limit, force)
+            self._force = float(force[0])
             if type(self).clip is not Controller.clip:  # a subclass's own clip, after the period's (the library's)
-                self._force = self.period_state[mpc_period.LAST_FORCE] = self.clip(self._force)
+                self._force = self.period_state[mpc_period.LAST] = self.clip(self._force)
             return self._force
         plan, status = self.plan(x0, self._road_rates(observation), self._force)
         force = float(self.next_force(plan, status))

@@ -177,8 +177,7 @@ def solve(d, c, a, spans, lower, upper, slacks, max_iterations, z, work_j, work_
 
 @cached_njit
 def solve_alone(d, c, a, spans, lower, upper, slacks, max_iterations, z):  # pragma: no cover - compiled
-    """``solve`` with its work arrays allocated here (one control period's solve: ``mpc_period`` and
-    ``mpc_coupled_period`` call it); the same return values."""
+    """``solve`` with its work arrays allocated here (one control period's solve: ``mpc_period`` calls it); the same return values."""
     n, rows = z.shape[0], a.shape[0]
     work = np.empty(2 * n * n + 5 * n + rows)
     jmat = work[:n * n].reshape((n, n))

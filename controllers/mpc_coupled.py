@@ -40,9 +40,9 @@ from controllers.mpc_active_set import SOLVED, STATUS_NAMES
 from controllers.mpc_coupled_estimate import estimate
 from controllers.mpc_coupled_estimate import pack as pack_estimator
 from controllers.mpc_coupled_estimate import state_for as estimator_state
-from controllers.mpc_coupled_period import BUDGET, LAST, pack, period, solve_plan, state_for, whitening
-from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
+from controllers.mpc_period import (BUDGET, CONSTRAINED, ITERATIONS_MAX, LAST, pack, period, solve_plan, state_for,
+                                    whitening)
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
 from sim.errors import ConfigError
@@ -91,7 +91,7 @@ class FullMPC(SolveCounts, FullLQR):
         self._extension = {}  # periods of rates beyond the horizon -> qe (the active set's: transformed)
         self._limit = np.nan if force_limit_n is None else float(force_limit_n)
         self._solver = None
-        if p.solver == "active_set":  # controllers.mpc_coupled_period: y = whitening^-1 v~, Hessian 2 I
+        if p.solver == "active_set":  # controllers.mpc_period: y = whitening^-1 v~, Hessian 2 I
             self._whitening = white = whitening(c.hessian, p.horizon)
             uv, tv, hessian = c.uv @ white, c.tv @ white, np.eye(m)
         else:
@@ -105,7 +105,7 @@ class FullMPC(SolveCounts, FullLQR):
         if p.solver == "active_set":
             self.gains = pack(c.ux, self._road.uw, uv, c.tx, self._road.tw, matrix_a, matrix_p.diagonal(),
                               self._q[p.horizon * m:], self._travel, self._rate, p.force_ref_n, p.travel_ref_m,
-                              p.max_iterations, m)
+                              p.max_iterations, forces=m)
         else:
             import osqp
 
@@ -137,7 +137,7 @@ class FullMPC(SolveCounts, FullLQR):
         super().reset()
         h, m = self.params.horizon, len(self.corners)
         self.reset_solver(getattr(self, "_solver", None), (h, m))
-        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_coupled_period)
+        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_period)
         self.estimator_state = estimator_state(m)  # its estimator's (controllers.mpc_coupled_estimate)
 
     def _moves_term(self, within, beyond) -> np.ndarray:
@@ -212,7 +212,7 @@ class FullMPC(SolveCounts, FullLQR):
         scan = observation.get("road_preview")
         rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
-        if self._solver is None:  # controllers.mpc_coupled_period: a compiled episode's law calls the same function
+        if self._solver is None:  # controllers.mpc_period: a compiled episode's law calls the same function
             h, m = self.params.horizon, len(self.corners)
             within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
             moves = self._moves_term(within, beyond) if rates is not None else within

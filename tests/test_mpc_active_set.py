@@ -33,12 +33,13 @@ def _solved(mpc, x0, rates, last):
     """(z, d, c, A, lower, upper, free, status): the period's QP (controllers.mpc_period.problem) solved."""
     g = mpc.gains
     parts = mpc_period.matrices(g)
-    h, m, rows, n = (int(value) for value in g[:4])
+    h, rows, n, k = (int(g[i]) for i in (0, 2, 3, 12))  # k: the travel points, a slack each
     within, beyond = mpc._road_terms(rates)  # noqa: SLF001 - the controller's own road terms
     c, lower, upper, free = np.empty(n), np.empty(rows), np.empty(rows), np.empty(h)
-    mpc_period.problem(g, x0, within, mpc._beyond_term(beyond), last, LIMIT_N, c, lower, upper, free)  # noqa: SLF001
+    beyond_term = mpc._beyond_term(beyond)  # noqa: SLF001
+    mpc_period.problem(g, x0, within, beyond_term, np.full(1, last), LIMIT_N, c, lower, upper, free)
     z = np.empty(n)
-    status, _, _ = solve(parts["d"], c, parts["a"], parts["spans"], lower, upper, m, 500, z, np.empty((n, n)),
+    status, _, _ = solve(parts["d"], c, parts["a"], parts["spans"], lower, upper, k, 500, z, np.empty((n, n)),
                          np.empty((n, n)), np.empty(n, dtype=np.int64), *(np.empty(n) for _ in range(4)),
                          np.empty(rows))
     return z, parts["d"], c, parts["a"], lower, upper, free, status
@@ -126,15 +127,17 @@ def test_an_infeasible_solve_and_a_spent_budget_take_the_shifted_plan_and_are_co
     x0 = np.array([0.005, 0.1, 0.0, 0.2])
     level = np.zeros(h)
     state = mpc_period.state_for(h)
-    first = mpc_period.period(mpc.gains, state, x0, level, level, LIMIT_N)
-    plan = state[mpc_period.PLAN:].copy()
-    assert first == plan[0] and state[mpc_period.FAILURES] == 0
-    state[mpc_period.LAST_FORCE] = 3 * LIMIT_N  # no F_0 within the rate of it and the limit
-    status, _, _ = mpc_period.solve_plan(mpc.gains, x0, level, level, 3 * LIMIT_N, LIMIT_N, np.empty(h))
+    first, forced = np.empty(1), np.empty(1)
+    mpc_period.period(mpc.gains, state, x0, level, level, LIMIT_N, first)
+    plan = state[mpc_period.LAST + 1:].copy()
+    assert first[0] == plan[0] and state[mpc_period.FAILURES] == 0
+    state[mpc_period.LAST] = 3 * LIMIT_N  # no F_0 within the rate of it and the limit
+    status, _, _ = mpc_period.solve_plan(mpc.gains, x0, level, level, np.full(1, 3 * LIMIT_N), LIMIT_N, np.empty(h))
     assert status == INFEASIBLE
-    forced = mpc_period.period(mpc.gains, state, x0, level, level, LIMIT_N)
+    mpc_period.period(mpc.gains, state, x0, level, level, LIMIT_N, forced)
     assert state[mpc_period.FAILURES] == state[mpc_period.N_INFEASIBLE] == 1
-    assert forced == min(max(plan[1], 3 * LIMIT_N - RATE_N_S * PERIOD_S), LIMIT_N)
+    assert forced[0] == min(max(plan[1], 3 * LIMIT_N - RATE_N_S * PERIOD_S), LIMIT_N)
     tight = _mpc(max_iterations=1)
-    status, iterations, broke = mpc_period.solve_plan(tight.gains, 10 * x0, level, level, 0.0, LIMIT_N, np.empty(h))
+    status, iterations, broke = mpc_period.solve_plan(tight.gains, 10 * x0, level, level, np.zeros(1), LIMIT_N,
+                                                      np.empty(h))
     assert (status, iterations, broke) == (ITERATIONS, 1, True)

@@ -1,4 +1,4 @@
-"""full_mpc's exact QP (controllers.mpc_coupled_period, the active-set solver of controllers.mpc_active_set on the
+"""full_mpc's exact QP (controllers.mpc_period, the active-set solver of controllers.mpc_active_set on the
 QP whitened to a diagonal Hessian): its optimum meets the KKT conditions of the whitened QP with the force, rate
 and travel limits active (half and full bus); its plans are no worse than OSQP's polished optimum of the original
 QP (qp_matrices of the unwhitened rows) and agree with it where OSQP's polish found the active set; its plans
@@ -10,7 +10,7 @@ import functools
 import numpy as np
 import pytest
 
-from controllers import mpc_coupled_period as period_module
+from controllers import mpc_period as period_module
 from controllers.mpc_period import FAILURES, N_INFEASIBLE
 from controllers.mpc_active_set import INFEASIBLE, ITERATIONS, SOLVED, solve
 from sim.config import load_config
@@ -45,7 +45,7 @@ def _cases(controller, count: int, seed: int = 0):
 
 
 def _problem(controller, x0, rates, last):
-    """(d, c, A, lower, upper, slacks, free): the period's whitened QP (mpc_coupled_period.problem)."""
+    """(d, c, A, lower, upper, slacks, free): the period's whitened QP (mpc_period.problem)."""
     g = controller.gains
     parts = period_module.matrices(g)
     h, m, rows, n, k = (int(g[i]) for i in (0, 1, 2, 3, 12))

@@ -2,7 +2,7 @@
 
 The law is the controller's own two numba functions, the very ones ``FullMPC.__call__`` calls: the state
 estimate (``controllers.mpc_coupled_estimate.estimate``: full_lqr's tyre estimators and q = position_map @
-(d, t_hat[, phi]) summed in index order) and the period (``controllers.mpc_coupled_period.period``: the QP,
+(d, t_hat[, phi]) summed in index order) and the period (``controllers.mpc_period.period``: the QP,
 the fallback, the rate and the clip), so the compiled episode gives the Python loop's forces, counts and
 metrics bit for bit. Without a road-preview sensor (the compiled episode has none) the road ahead is level:
 w = 0, as ``FullMPC.__call__`` passes it then. The half and full bus's controller reads the body's rates (and
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import mpc_coupled_estimate, mpc_coupled_period
+from controllers import mpc_coupled_estimate, mpc_period
 from controllers.numba_cache import cached_njit
 
 _HEADER = 8  # len(period gains), len(estimator), body rates, phi's body row (-1: none), the rates' body rows (3)
@@ -62,14 +62,14 @@ def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
     header[:4] = (len(coupled.gains), len(coupled.estimator), len(rows), roll)
     header[4:4 + len(rows)] = rows
     return np.concatenate([header, coupled.gains, coupled.estimator]), \
-        "law full_mpc (the active-set QP, controllers.mpc_coupled_period)"
+        "law full_mpc (the active-set QP, controllers.mpc_period)"
 
 
 def memory_for(parameters: np.ndarray, copies: int) -> np.ndarray:
     """A column per copy: the zeroed period state, then the zeroed estimator state."""
     gains = parameters[_HEADER:_HEADER + int(parameters[0])]
     h, m = int(gains[0]), int(gains[1])
-    column = np.concatenate([mpc_coupled_period.state_for(h, m), mpc_coupled_estimate.state_for(m)])
+    column = np.concatenate([mpc_period.state_for(h, m), mpc_coupled_estimate.state_for(m)])
     return np.repeat(column[:, None], copies, axis=1)
 
 
@@ -89,7 +89,7 @@ def hand_back(controller, column: np.ndarray) -> None:
     m = len(coupled.corners)
     coupled.period_state = np.array(column[:size], dtype=float)
     coupled.estimator_state = state = np.array(column[size:], dtype=float)
-    last = mpc_coupled_period.LAST
+    last = mpc_period.LAST
     coupled._force = coupled.period_state[last:last + m].copy()  # noqa: SLF001 - the controller's own state
     if state[0] != 0.0:  # one call made: as FullMPC.__call__ leaves them
         coupled._tyre_force, coupled.tyre_deflection_estimate = state[1:1 + m].copy(), state[1 + m:].copy()  # noqa: SLF001
@@ -105,7 +105,7 @@ def step(parameters, memory, limit, observed, body, force):  # pragma: no cover 
     gains = parameters[_HEADER:_HEADER + ng]
     estimator = parameters[_HEADER + ng:_HEADER + ng + ne]
     h, m, n = int(gains[0]), int(gains[1]), int(estimator[1])
-    size = mpc_coupled_period.LAST + m + h * m
+    size = mpc_period.LAST + m + h * m
     level = np.zeros(h * m)  # w and the moves' term: no scan
     x0 = np.empty(n + nb + m)
     rates = np.empty(nb)
@@ -117,9 +117,9 @@ def step(parameters, memory, limit, observed, body, force):  # pragma: no cover 
             rates[j] = body[int(parameters[4 + j]), i]
         roll = body[roll_row, i] if roll_row >= 0 else 0.0
         first = i * m
-        mpc_coupled_estimate.estimate(estimator, column[size:], state[mpc_coupled_period.LAST:mpc_coupled_period.LAST + m],
+        mpc_coupled_estimate.estimate(estimator, column[size:], state[mpc_period.LAST:mpc_period.LAST + m],
                                       observed[0, first:first + m], observed[1, first:first + m],
                                       observed[4, first:first + m], observed[5, first:first + m], rates, roll, x0)
-        mpc_coupled_period.period(gains, state, x0, level, level, limit, out)
+        mpc_period.period(gains, state, x0, level, level, limit, out)
         for c in range(m):
             force[first + c] = out[c]

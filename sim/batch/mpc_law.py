@@ -16,8 +16,6 @@ import numpy as np
 from controllers import mpc_period
 from controllers.numba_cache import cached_njit
 
-_M1, _M2, _K2, _DECAY = 11, 12, 13, 14  # the parameter vector's estimator entries (mpc_period.pack)
-
 
 def parameters_and_reason(controller) -> tuple[np.ndarray | None, str]:
     """(the parameter vector, "law mpc") of an ``mpc`` in its library form with the active-set solver; (None,
@@ -46,7 +44,7 @@ def hand_back(controller, column: np.ndarray) -> None:
     """The controller as the Python loop leaves it, from its column of ``memory``: its period state, last force
     and x3 estimator."""
     state = np.array(column, dtype=float)
-    controller._force = float(state[mpc_period.LAST_FORCE])  # noqa: SLF001 - the controller's own state
+    controller._force = float(state[mpc_period.LAST])  # noqa: SLF001 - the controller's own state
     if state[mpc_period.TYRE_FORCE] == state[mpc_period.TYRE_FORCE]:  # one call made (not NaN)
         controller._tyre_force = float(state[mpc_period.TYRE_FORCE])  # noqa: SLF001 - as _estimate_floats keeps it
         controller.tyre_deflection_estimate = float(state[mpc_period.TYRE_ESTIMATE])
@@ -59,9 +57,10 @@ def hand_back(controller, column: np.ndarray) -> None:
 def step(gains, memory, limit, observed, force):  # pragma: no cover - compiled
     """Each station's force into ``force`` (module text); its state in its column of ``memory``."""
     h = int(gains[0])
-    m1, m2, k2, decay = gains[_M1], gains[_M2], gains[_K2], gains[_DECAY]
+    e = mpc_period.ESTIMATOR  # the parameter vector's (m1, m2, k2, decay): mpc_period.pack
+    m1, m2, k2, decay = gains[e], gains[e + 1], gains[e + 2], gains[e + 3]
     level = np.zeros(h)  # w and the term beyond the horizon: no scan
-    x0 = np.empty(4)
+    x0, out = np.empty(4), np.empty(1)
     for i in range(force.shape[0]):
         state = memory[:, i]
         tyre_force = m1 * observed[2, i] + m2 * observed[4, i]
@@ -73,4 +72,5 @@ def step(gains, memory, limit, observed, force):  # pragma: no cover - compiled
             estimate = decay * state[mpc_period.TYRE_ESTIMATE] - (1.0 - decay) * mean_force / k2
         state[mpc_period.TYRE_FORCE], state[mpc_period.TYRE_ESTIMATE] = tyre_force, estimate
         x0[0], x0[1], x0[2], x0[3] = observed[0, i], observed[3, i], estimate, observed[5, i]
-        force[i] = mpc_period.period(gains, state, x0, level, level, limit)
+        mpc_period.period(gains, state, x0, level, level, limit, out)
+        force[i] = out[0]
