@@ -130,6 +130,19 @@ class SolveCounts:
                 "rebound_travel_m": config.nonlinear.rebound_travel_m,
                 "rate_limit_n_s": config.actuator.rate_limit_n_s}
 
+    def start_osqp(self, matrix_p, matrix_a, rows_s: int, **settings) -> None:
+        """OSQP set up on the QP (P, ``self._q``, A), the bounds open but s >= 0 (its last ``rows_s`` rows)."""
+        import osqp
+
+        p = self.params
+        self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
+        self._lower[-rows_s:] = 0.0  # s >= 0
+        self._solver = osqp.OSQP()
+        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
+                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO, **settings)
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+
     def reset_solver(self, solver, plan_shape) -> None:
         """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
         if solver is not None:
@@ -169,6 +182,23 @@ class SolveCounts:
         if result.info.status_val != self._solved:
             return None, str(result.info.status)
         return make_plan(result.x), "solved"
+
+    def solve_bounded(self, free, travel, last, make_plan, q=None):
+        """``solve_counted`` with the bounds of the module text: the force limit and the rate (around the
+        ``last`` forces, m) from the plan at v = 0 (``free``, N, H m time-major), the travel limits from the
+        travels there (``travel``, m, a point a row)."""
+        p, lower, upper = self.params, self._lower, self._upper
+        fref, sref, hm, k = p.force_ref_n, p.travel_ref_m, len(free), len(travel)
+        limit = np.inf if self.force_limit_n is None else self.force_limit_n
+        lower[:hm], upper[:hm] = (-limit - free) / fref, (limit - free) / fref
+        row = hm
+        if self._rate is not None:
+            step = np.diff(free.reshape(-1, len(last)), axis=0, prepend=last[None]).ravel()
+            lower[row:row + hm], upper[row:row + hm] = (-self._rate - step) / fref, (self._rate - step) / fref
+            row += hm
+        lower[row:row + k] = (-self._travel[0] - travel) / sref
+        upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
+        return self.solve_counted(lower, upper, make_plan, q)
 
     def next_force(self, plan, status):
         """The plan's first force, or (a failed solve, counted) the last solved plan's next one."""
@@ -242,9 +272,6 @@ class MPC(SolveCounts, LQR):
         self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(p, period), discrete=True)
         self._qp, self._rate, self._travel, matrix_p, matrix_a, q, gains = _built(p, period, float(self._decay))
         self._q = q.copy()
-        m = len(self._qp.points)
-        self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
-        self._lower[-m:] = 0.0  # s >= 0
         self.keep_unconstrained(matrix_a, np.ones((1, 1)), p.horizon)
         self._extension = {}  # beyond-horizon preview rates -> qe
         self._limit = np.nan if force_limit_n is None else float(force_limit_n)
@@ -252,14 +279,7 @@ class MPC(SolveCounts, LQR):
         if p.solver == "active_set":
             self.gains = gains.copy()  # (its budget entry is set for the start check below)
         else:
-            import osqp
-
-            self._solver = osqp.OSQP()
-            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
-                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO,
-                               time_limit=p.time_limit_s or 1e10)
-            self._solved = osqp.SolverStatus.OSQP_SOLVED
+            self.start_osqp(matrix_p, matrix_a, len(self._qp.points), time_limit=p.time_limit_s or 1e10)
         self.reset()
         # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).
         self._set_budget(max(p.max_iterations, 4000), 1e10)
@@ -324,25 +344,14 @@ class MPC(SolveCounts, LQR):
 
     def _solve(self, x0, w, beyond, last_force):
         """OSQP: sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
-        c, p = self._qp, self.params
-        h, m = c.horizon, len(c.points)
+        c, h = self._qp, self._qp.horizon
         q = c.qx @ x0 + c.qw @ w
         if len(beyond):
             q = q + self._beyond_term(beyond)
         self._q[:h] = q
         free = c.ux @ x0 + c.uw @ w  # the plan at v = 0, N
-        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
-        limit = np.inf if self.force_limit_n is None else self.force_limit_n
-        lower[:h], upper[:h] = (-limit - free) / fref, (limit - free) / fref
-        row = h
-        if self._rate is not None:
-            step = np.diff(free, prepend=last_force)
-            lower[row:row + h], upper[row:row + h] = (-self._rate - step) / fref, (self._rate - step) / fref
-            row += h
-        travel = c.tx @ x0 + c.tw @ w
-        lower[row:row + m] = (-self._travel[0] - travel) / sref
-        upper[row + m:row + 2 * m] = (self._travel[1] - travel) / sref
-        return self.solve_counted(lower, upper, lambda x: free + c.uv @ x[:h], self._q)
+        return self.solve_bounded(free, c.tx @ x0 + c.tw @ w, np.full(1, last_force), lambda x: free + c.uv @ x[:h],
+                                  self._q)
 
     def __call__(self, observation):
         x0 = np.array(self.state_estimate(observation), dtype=float)

@@ -35,7 +35,7 @@ from scipy import linalg
 from controllers.base import Controller
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
+from controllers.mpc import DEFAULT_TRAVEL_M, SOLVERS, ConstraintKeys, SolveCounts
 from controllers.mpc_active_set import SOLVED, STATUS_NAMES
 from controllers.mpc_coupled_estimate import estimate
 from controllers.mpc_coupled_estimate import pack as pack_estimator
@@ -98,22 +98,13 @@ class FullMPC(SolveCounts, FullLQR):
             uv, tv, hessian = c.uv, c.tv, c.hessian
         matrix_p, matrix_a, self._q = qp_matrices(uv, tv, hessian, c.scale, p.travel_slack_weight, period,
                                                   p.travel_ref_m, p.force_ref_n, self._rate is not None)
-        rows = matrix_a.shape[0]
-        self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
-        self._lower[-len(c.tx):] = 0.0  # s >= 0
         self.keep_unconstrained(matrix_a, hessian, p.horizon * m)
         if p.solver == "active_set":
             self.gains = pack(c.ux, self._road.uw, uv, c.tx, self._road.tw, matrix_a, matrix_p.diagonal(),
                               self._q[p.horizon * m:], self._travel, self._rate, p.force_ref_n, p.travel_ref_m,
                               p.max_iterations, forces=m)
         else:
-            import osqp
-
-            self._solver = osqp.OSQP()
-            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
-                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
-            self._solved = osqp.SolverStatus.OSQP_SOLVED
+            self.start_osqp(matrix_p, matrix_a, len(c.tx))
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
         self.estimator = pack_estimator(self._m2, self._k1, self._c1, self._k2, self._decay, self.position_map,
                                         len(self.body_dofs))  # controllers.mpc_coupled_estimate
@@ -176,18 +167,7 @@ class FullMPC(SolveCounts, FullLQR):
             free, travel = free + self._road.uw @ within, travel + self._road.tw @ within
             q = self._q_road
             q[:h * m] = moves
-        limit = np.inf if self.force_limit_n is None else self.force_limit_n
-        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
-        lower[:h * m], upper[:h * m] = (-limit - free) / fref, (limit - free) / fref
-        row = h * m
-        if self._rate is not None:
-            step = np.diff(free.reshape(h, m), axis=0, prepend=last[None]).ravel()
-            lower[row:row + h * m], upper[row:row + h * m] = (-self._rate - step) / fref, (self._rate - step) / fref
-            row += h * m
-        k = len(c.tx)
-        lower[row:row + k] = (-self._travel[0] - travel) / sref
-        upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
-        return self.solve_counted(lower, upper, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m), q)
+        return self.solve_bounded(free, travel, last, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m), q)
 
     def _split(self, rates):
         """(w within the horizon, H c; w beyond it), time-major, from rates (corners, N)."""
