@@ -143,6 +143,27 @@ class SolveCounts:
                            check_termination=min(5, p.max_iterations), rho=OSQP_RHO, **settings)
         self._solved = osqp.SolverStatus.OSQP_SOLVED
 
+    def check_start(self, name: str, rest, force_limit_n, time_limit_s=None) -> None:
+        """The start: at ``rest`` on the level road, with the budget lifted (the budget is not what is checked),
+        else a ConfigError; then reset. ``time_limit_s``: OSQP's per solve (mpc's), or None."""
+        p = self.params
+        self.reset()
+        self._set_budget(max(p.max_iterations, 4000), None if time_limit_s is None else 1e10)
+        plan, status = self.plan(rest)
+        self._set_budget(p.max_iterations, time_limit_s)
+        if plan is None:
+            what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
+            raise ConfigError(f"controllers.{name}: the constraints (force limit {force_limit_n} N, rate "
+                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} ({p.solver}: {status}); "
+                              "allowed: limits > 0, which the rest state meets")
+        self.reset()
+
+    def _set_budget(self, iterations: int, seconds=None) -> None:
+        if self._solver is None:
+            self.gains[mpc_period.BUDGET] = iterations
+        else:
+            self._solver.update_settings(max_iter=iterations, **({} if seconds is None else {"time_limit": seconds}))
+
     def reset_solver(self, solver, plan_shape) -> None:
         """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
         if solver is not None:
@@ -280,23 +301,7 @@ class MPC(SolveCounts, LQR):
             self.gains = gains.copy()  # (its budget entry is set for the start check below)
         else:
             self.start_osqp(matrix_p, matrix_a, len(self._qp.points), time_limit=p.time_limit_s or 1e10)
-        self.reset()
-        # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).
-        self._set_budget(max(p.max_iterations, 4000), 1e10)
-        plan, status = self.plan(np.zeros(4))
-        self._set_budget(p.max_iterations, p.time_limit_s or 1e10)
-        if plan is None:
-            what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
-            raise ConfigError(f"controllers.mpc: the constraints (force limit {force_limit_n} N, rate "
-                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} ({p.solver}: {status}); "
-                              "allowed: limits > 0, which the rest state meets")
-        self.reset()
-
-    def _set_budget(self, iterations: int, seconds: float) -> None:
-        if self._solver is None:
-            self.gains[mpc_period.BUDGET] = iterations
-        else:
-            self._solver.update_settings(max_iter=iterations, time_limit=seconds)
+        self.check_start("mpc", np.zeros(4), force_limit_n, p.time_limit_s or 1e10)
 
     def reset(self) -> None:
         super().reset()

@@ -41,11 +41,9 @@ from controllers.mpc_coupled_estimate import estimate
 from controllers.mpc_coupled_estimate import pack as pack_estimator
 from controllers.mpc_coupled_estimate import state_for as estimator_state
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
-from controllers.mpc_period import (BUDGET, CONSTRAINED, ITERATIONS_MAX, LAST, pack, period, solve_plan, state_for,
-                                    whitening)
+from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX, LAST, pack, period, solve_plan, state_for, whitening
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
-from sim.errors import ConfigError
 
 _SENSORS = ("suspension_deflection", "suspension_velocity", "wheel_acceleration", "wheel_velocity")
 
@@ -108,21 +106,7 @@ class FullMPC(SolveCounts, FullLQR):
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
         self.estimator = pack_estimator(self._m2, self._k1, self._c1, self._k2, self._decay, self.position_map,
                                         len(self.body_dofs))  # controllers.mpc_coupled_estimate
-        self.reset()
-        self._set_budget(max(p.max_iterations, 4000))
-        plan, status = self.plan(np.zeros(2 * n))
-        self._set_budget(p.max_iterations)
-        if plan is None:
-            raise ConfigError(f"controllers.{self.name}: the constraints (force limit {force_limit_n} N, rate "
-                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) leave the QP at rest unsolved "
-                              f"({p.solver}: {status}); allowed: limits > 0, which the rest state meets")
-        self.reset()
-
-    def _set_budget(self, iterations: int) -> None:
-        if self._solver is None:
-            self.gains[BUDGET] = iterations
-        else:
-            self._solver.update_settings(max_iter=iterations)
+        self.check_start(self.name, np.zeros(2 * n), force_limit_n)
 
     def reset(self) -> None:
         super().reset()
