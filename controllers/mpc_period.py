@@ -50,11 +50,12 @@ def state_for(horizon: int, forces: int = 1) -> np.ndarray:
 
 
 def pack(ux, uw, uv, tx, tw, matrix_a, diagonal, slack_linear, travel, rate, force_ref_n, travel_ref_m,
-         max_iterations, forces: int = 1, state_terms=None, estimator=(np.nan, np.nan, np.nan, np.nan)) -> np.ndarray:
+         max_iterations, forces: int = 1, state_terms=None, estimator=(0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
     """The parameter vector of ``period``: the plan's and travel's rows (``uv``, and the A of ``matrix_a``, in
     the solver's variables), OSQP's A, P's diagonal and q's slack part (``qp_matrices``, variables (v or y, s)),
     ``travel`` (compression, rebound) m, ``rate`` N a period or None, ``forces`` m, ``state_terms`` (qx, qw) of
-    the moves' linear term or None (module text), ``estimator`` (m1, m2, k2, decay) of mpc's compiled law."""
+    the moves' linear term or None (module text), ``estimator`` (m1, m2, k2, decay) of mpc's compiled law
+    (zeros: none, full_mpc's)."""
     hm, k, nx = uv.shape[0], tx.shape[0], ux.shape[1]
     a = np.asarray(matrix_a.toarray(), dtype=float)
     order = np.r_[hm:hm + k, 0:hm]  # slacks first
