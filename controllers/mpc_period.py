@@ -9,13 +9,13 @@ clip per force, its state (the counts, the last forces, the plan) in one float64
 the compiled episodes' laws (``sim.batch.mpc_law``, ``sim.batch.full_mpc_law``) all call ``period``: the same
 bits in both loops.
 
-The QP's moves' linear term: ``mpc``'s is qx x0 + qw w + q_extra (its rows ``state_terms`` of ``pack``, the
-road beyond the horizon q_extra); ``full_mpc``'s is zero but for the road's, passed whole as ``q``. Its Hessian
-is block diagonal, 2 kron(I_H, Hb), Hb the scaled (m, m) block Rd + Bd'P Bd of a period's m forces, not
-diagonal as the active-set solver wants: with Hb = L L' (Cholesky) and v~ = kron(I_H, L^-T) y (``whitening``)
-the cost is y' y, the same QP in y, its Hessian 2 I, the plan's and the travel's rows times the block diagonal
-factor (F = ux x0 + uw w + uv~ y, uv~ = uv kron(I, L^-T), still block lower triangular: F_k depends on y_0 ..
-y_k), the linear term kron(I, L^-1) q_v. The optimum in F is the QP's, whatever the variables
+The QP's moves' linear term: ``mpc``'s is qx x0 + qw w + q_extra (its rows ``state_terms`` of ``pack``, the road
+beyond the horizon q_extra); ``full_mpc``'s is zero but for the road's, passed whole as ``q``. mpc's Hessian is
+diagonal (2 I); full_mpc's is block diagonal, 2 kron(I_H, Hb), Hb the scaled (m, m) block Rd + Bd'P Bd of a period's
+m forces, not diagonal as the active-set solver wants: with Hb = L L' (Cholesky) and v~ = kron(I_H, L^-T) y
+(``whitening``) the cost is y' y, the same QP in y, its Hessian 2 I, the plan's and the travel's rows times the
+block diagonal factor (F = ux x0 + uw w + uv~ y, uv~ = uv kron(I, L^-T), still block lower triangular: F_k depends
+on y_0 .. y_k), the linear term kron(I, L^-1) q_v. The optimum in F is the QP's, whatever the variables
 (tests/test_mpc_coupled_active_set.py: OSQP's polished optimum on the original QP).
 """
 
