@@ -221,6 +221,16 @@ class SolveCounts:
         upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
         return self.solve_counted(lower, upper, make_plan, q)
 
+    def solve_period_plan(self, x0, w, q, last):
+        """The active-set path's plan (N, H m time-major; ``mpc_period.solve_plan``'s arguments), its counts kept;
+        None when the solve fails. Also (its status)."""
+        plan = np.empty(len(w))
+        status, iterations, broke = mpc_period.solve_plan(self.gains, x0, w, q, last, self._limit, plan)
+        self.period_state[mpc_period.CONSTRAINED] += bool(broke)
+        self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
+        self.sync_counts()
+        return (plan, "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+
     def next_force(self, plan, status):
         """The plan's first force, or (a failed solve, counted) the last solved plan's next one."""
         self.solves += 1
@@ -339,13 +349,7 @@ class MPC(SolveCounts, LQR):
         x0 = np.asarray(x0, dtype=float)
         if self._solver is not None:
             return self._solve(x0, within, beyond, float(last_force))
-        plan = np.empty(self.params.horizon)
-        status, iterations, broke = mpc_period.solve_plan(self.gains, x0, within, self._beyond_term(beyond),
-                                                          np.full(1, float(last_force)), self._limit, plan)
-        self.period_state[mpc_period.CONSTRAINED] += bool(broke)
-        self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
-        self.sync_counts()
-        return (plan, "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+        return self.solve_period_plan(x0, within, self._beyond_term(beyond), np.full(1, float(last_force)))
 
     def _solve(self, x0, w, beyond, last_force):
         """OSQP: sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""

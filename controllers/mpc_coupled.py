@@ -36,12 +36,11 @@ from controllers.base import Controller
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
 from controllers.mpc import DEFAULT_TRAVEL_M, SOLVERS, ConstraintKeys, SolveCounts
-from controllers.mpc_active_set import SOLVED, STATUS_NAMES
 from controllers.mpc_coupled_estimate import estimate
 from controllers.mpc_coupled_estimate import pack as pack_estimator
 from controllers.mpc_coupled_estimate import state_for as estimator_state
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
-from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX, LAST, pack, period, solve_plan, state_for, whitening
+from controllers.mpc_period import LAST, pack, period, state_for, whitening
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
 
@@ -139,12 +138,8 @@ class FullMPC(SolveCounts, FullLQR):
         within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
         moves = self._moves_term(within, beyond) if rates is not None else np.zeros(h * m)
         if self._solver is None:
-            plan = np.empty(h * m)
-            status, iterations, broke = solve_plan(self.gains, x0, within, moves, last, self._limit, plan)
-            self.period_state[CONSTRAINED] += bool(broke)
-            self.period_state[ITERATIONS_MAX] = max(self.period_state[ITERATIONS_MAX], iterations)
-            self.sync_counts()
-            return (plan.reshape(h, m), "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+            plan, status = self.solve_period_plan(x0, within, moves, last)
+            return (None if plan is None else plan.reshape(h, m)), status
         free, travel = c.ux @ x0, c.tx @ x0  # the plan at v = 0, N, (H m,)
         q = self._q  # the level road's: OSQP keeps the last q it was given, maybe a preview call's
         if rates is not None:
