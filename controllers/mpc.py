@@ -130,6 +130,40 @@ class SolveCounts:
                 "rebound_travel_m": config.nonlinear.rebound_travel_m,
                 "rate_limit_n_s": config.actuator.rate_limit_n_s}
 
+    def start_osqp(self, matrix_p, matrix_a, rows_s: int, **settings) -> None:
+        """OSQP set up on the QP (P, ``self._q``, A), the bounds open but s >= 0 (its last ``rows_s`` rows)."""
+        import osqp
+
+        p = self.params
+        self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
+        self._lower[-rows_s:] = 0.0  # s >= 0
+        self._solver = osqp.OSQP()
+        self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
+                           polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance, max_iter=p.max_iterations,
+                           check_termination=min(5, p.max_iterations), rho=OSQP_RHO, **settings)
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+
+    def check_start(self, name: str, rest, force_limit_n, time_limit_s=None) -> None:
+        """The start: at ``rest`` on the level road, with the budget lifted (the budget is not what is checked),
+        else a ConfigError; then reset. ``time_limit_s``: OSQP's per solve (mpc's), or None."""
+        p = self.params
+        self.reset()
+        self._set_budget(max(p.max_iterations, 4000), None if time_limit_s is None else 1e10)
+        plan, status = self.plan(rest)
+        self._set_budget(p.max_iterations, time_limit_s)
+        if plan is None:
+            what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
+            raise ConfigError(f"controllers.{name}: the constraints (force limit {force_limit_n} N, rate "
+                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} ({p.solver}: {status}); "
+                              "allowed: limits > 0, which the rest state meets")
+        self.reset()
+
+    def _set_budget(self, iterations: int, seconds=None) -> None:
+        if self._solver is None:
+            self.gains[mpc_period.BUDGET] = iterations
+        else:
+            self._solver.update_settings(max_iter=iterations, **({} if seconds is None else {"time_limit": seconds}))
+
     def reset_solver(self, solver, plan_shape) -> None:
         """An episode starts from the same solver state whatever ran before it; no plan yet (zeros)."""
         if solver is not None:
@@ -170,6 +204,33 @@ class SolveCounts:
             return None, str(result.info.status)
         return make_plan(result.x), "solved"
 
+    def solve_bounded(self, free, travel, last, make_plan, q=None):
+        """``solve_counted`` with the bounds of the module text: the force limit and the rate (around the
+        ``last`` forces, m) from the plan at v = 0 (``free``, N, H m time-major), the travel limits from the
+        travels there (``travel``, m, a point a row)."""
+        p, lower, upper = self.params, self._lower, self._upper
+        fref, sref, hm, k = p.force_ref_n, p.travel_ref_m, len(free), len(travel)
+        limit = np.inf if self.force_limit_n is None else self.force_limit_n
+        lower[:hm], upper[:hm] = (-limit - free) / fref, (limit - free) / fref
+        row = hm
+        if self._rate is not None:
+            step = np.diff(free.reshape(-1, len(last)), axis=0, prepend=last[None]).ravel()
+            lower[row:row + hm], upper[row:row + hm] = (-self._rate - step) / fref, (self._rate - step) / fref
+            row += hm
+        lower[row:row + k] = (-self._travel[0] - travel) / sref
+        upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
+        return self.solve_counted(lower, upper, make_plan, q)
+
+    def solve_period_plan(self, x0, w, q, last):
+        """The active-set path's plan (N, H m time-major; ``mpc_period.solve_plan``'s arguments), its counts kept;
+        None when the solve fails. Also (its status)."""
+        plan = np.empty(len(w))
+        status, iterations, broke = mpc_period.solve_plan(self.gains, x0, w, q, last, self._limit, plan)
+        self.period_state[mpc_period.CONSTRAINED] += bool(broke)
+        self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
+        self.sync_counts()
+        return (plan, "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+
     def next_force(self, plan, status):
         """The plan's first force, or (a failed solve, counted) the last solved plan's next one."""
         self.solves += 1
@@ -182,8 +243,8 @@ class SolveCounts:
         return plan[0]
 
     def sync_counts(self) -> None:
-        """The active-set path's counts (kept in ``period_state`` by ``controllers.mpc_period`` and
-        ``controllers.mpc_coupled_period``, the same entries) as ``SolveCounts``' attributes."""
+        """The active-set path's counts (kept in ``period_state`` by ``controllers.mpc_period``, mpc's and
+        full_mpc's) as ``SolveCounts``' attributes."""
         if self._solver is not None:
             return
         s = self.period_state
@@ -220,8 +281,9 @@ def _built(p: MPCParams, period: float, decay: float):
                    for value in (p.compression_travel_m, p.rebound_travel_m))
     matrix_p, matrix_a, q = qp_matrices(qp.uv, qp.tv, np.ones((1, 1)), qp.hessian_scale, p.travel_slack_weight, period,
                                         p.travel_ref_m, p.force_ref_n, rate is not None)
-    gains = mpc_period.pack(qp, matrix_a, matrix_p.diagonal(), q[p.horizon:], travel, rate, p.force_ref_n,
-                            p.travel_ref_m, p.max_iterations, (p.m1, p.m2, p.k2, decay))
+    gains = mpc_period.pack(qp.ux, qp.uw, qp.uv, qp.tx, qp.tw, matrix_a, matrix_p.diagonal(), q[p.horizon:], travel,
+                            rate, p.force_ref_n, p.travel_ref_m, p.max_iterations, state_terms=(qp.qx, qp.qw),
+                            estimator=(p.m1, p.m2, p.k2, decay))
     return qp, rate, travel, matrix_p, matrix_a, q, gains
 
 
@@ -241,9 +303,6 @@ class MPC(SolveCounts, LQR):
         self.gain = checked_design(self.design_name, params, lambda: sampled_gain_and_loop(p, period), discrete=True)
         self._qp, self._rate, self._travel, matrix_p, matrix_a, q, gains = _built(p, period, float(self._decay))
         self._q = q.copy()
-        m = len(self._qp.points)
-        self._lower, self._upper = np.full(matrix_a.shape[0], -np.inf), np.full(matrix_a.shape[0], np.inf)
-        self._lower[-m:] = 0.0  # s >= 0
         self.keep_unconstrained(matrix_a, np.ones((1, 1)), p.horizon)
         self._extension = {}  # beyond-horizon preview rates -> qe
         self._limit = np.nan if force_limit_n is None else float(force_limit_n)
@@ -251,31 +310,8 @@ class MPC(SolveCounts, LQR):
         if p.solver == "active_set":
             self.gains = gains.copy()  # (its budget entry is set for the start check below)
         else:
-            import osqp
-
-            self._solver = osqp.OSQP()
-            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
-                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO,
-                               time_limit=p.time_limit_s or 1e10)
-            self._solved = osqp.SolverStatus.OSQP_SOLVED
-        self.reset()
-        # The start: at rest on the level road, with the budget lifted (the budget is not what is checked).
-        self._set_budget(max(p.max_iterations, 4000), 1e10)
-        plan, status = self.plan(np.zeros(4))
-        self._set_budget(p.max_iterations, p.time_limit_s or 1e10)
-        if plan is None:
-            what = "are infeasible at the start" if "infeasible" in status else "leave the QP at rest unsolved"
-            raise ConfigError(f"controllers.mpc: the constraints (force limit {force_limit_n} N, rate "
-                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) {what} ({p.solver}: {status}); "
-                              "allowed: limits > 0, which the rest state meets")
-        self.reset()
-
-    def _set_budget(self, iterations: int, seconds: float) -> None:
-        if self._solver is None:
-            self.gains[mpc_period.BUDGET] = iterations
-        else:
-            self._solver.update_settings(max_iter=iterations, time_limit=seconds)
+            self.start_osqp(matrix_p, matrix_a, len(self._qp.points), time_limit=p.time_limit_s or 1e10)
+        self.check_start("mpc", np.zeros(4), force_limit_n, p.time_limit_s or 1e10)
 
     def reset(self) -> None:
         super().reset()
@@ -313,44 +349,28 @@ class MPC(SolveCounts, LQR):
         x0 = np.asarray(x0, dtype=float)
         if self._solver is not None:
             return self._solve(x0, within, beyond, float(last_force))
-        plan = np.empty(self.params.horizon)
-        status, iterations, broke = mpc_period.solve_plan(self.gains, x0, within, self._beyond_term(beyond),
-                                                          float(last_force), self._limit, plan)
-        self.period_state[mpc_period.CONSTRAINED] += bool(broke)
-        self.period_state[mpc_period.ITERATIONS_MAX] = max(self.period_state[mpc_period.ITERATIONS_MAX], iterations)
-        self.sync_counts()
-        return (plan, "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+        return self.solve_period_plan(x0, within, self._beyond_term(beyond), np.full(1, float(last_force)))
 
     def _solve(self, x0, w, beyond, last_force):
         """OSQP: sets q, l, u for this state and road, solves; (the force plan, N, or None; OSQP's status)."""
-        c, p = self._qp, self.params
-        h, m = c.horizon, len(c.points)
+        c, h = self._qp, self._qp.horizon
         q = c.qx @ x0 + c.qw @ w
         if len(beyond):
             q = q + self._beyond_term(beyond)
         self._q[:h] = q
         free = c.ux @ x0 + c.uw @ w  # the plan at v = 0, N
-        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
-        limit = np.inf if self.force_limit_n is None else self.force_limit_n
-        lower[:h], upper[:h] = (-limit - free) / fref, (limit - free) / fref
-        row = h
-        if self._rate is not None:
-            step = np.diff(free, prepend=last_force)
-            lower[row:row + h], upper[row:row + h] = (-self._rate - step) / fref, (self._rate - step) / fref
-            row += h
-        travel = c.tx @ x0 + c.tw @ w
-        lower[row:row + m] = (-self._travel[0] - travel) / sref
-        upper[row + m:row + 2 * m] = (self._travel[1] - travel) / sref
-        return self.solve_counted(lower, upper, lambda x: free + c.uv @ x[:h], self._q)
+        return self.solve_bounded(free, c.tx @ x0 + c.tw @ w, np.full(1, last_force), lambda x: free + c.uv @ x[:h],
+                                  self._q)
 
     def __call__(self, observation):
         x0 = np.array(self.state_estimate(observation), dtype=float)
         if self._solver is None:  # controllers.mpc_period: the compiled episode's law calls the same function
             within, beyond = self._road_terms(self._road_rates(observation))
-            self._force = mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond),
-                                            self._limit)
+            force = np.empty(1)
+            mpc_period.period(self.gains, self.period_state, x0, within, self._beyond_term(beyond), self._limit, force)
+            self._force = float(force[0])
             if type(self).clip is not Controller.clip:  # a subclass's own clip, after the period's (the library's)
-                self._force = self.period_state[mpc_period.LAST_FORCE] = self.clip(self._force)
+                self._force = self.period_state[mpc_period.LAST] = self.clip(self._force)
             return self._force
         plan, status = self.plan(x0, self._road_rates(observation), self._force)
         force = float(self.next_force(plan, status))

@@ -35,17 +35,14 @@ from scipy import linalg
 from controllers.base import Controller
 from controllers.full_lqr import FullLQR, FullLQRParams, design
 from controllers.lqr import checked_design
-from controllers.mpc import DEFAULT_TRAVEL_M, OSQP_RHO, SOLVERS, ConstraintKeys, SolveCounts
-from controllers.mpc_active_set import SOLVED, STATUS_NAMES
+from controllers.mpc import DEFAULT_TRAVEL_M, SOLVERS, ConstraintKeys, SolveCounts
 from controllers.mpc_coupled_estimate import estimate
 from controllers.mpc_coupled_estimate import pack as pack_estimator
 from controllers.mpc_coupled_estimate import state_for as estimator_state
-from controllers.mpc_coupled_period import BUDGET, LAST, pack, period, solve_plan, state_for, whitening
-from controllers.mpc_period import CONSTRAINED, ITERATIONS_MAX
 from controllers.mpc_coupled_preview import design_model, road_terms, sampled_road
+from controllers.mpc_period import LAST, pack, period, state_for, whitening
 from controllers.mpc_qp import qp_matrices
 from controllers.preview_lqr import sampled, scan_rates
-from sim.errors import ConfigError
 
 _SENSORS = ("suspension_deflection", "suspension_velocity", "wheel_acceleration", "wheel_velocity")
 
@@ -91,53 +88,30 @@ class FullMPC(SolveCounts, FullLQR):
         self._extension = {}  # periods of rates beyond the horizon -> qe (the active set's: transformed)
         self._limit = np.nan if force_limit_n is None else float(force_limit_n)
         self._solver = None
-        if p.solver == "active_set":  # controllers.mpc_coupled_period: y = whitening^-1 v~, Hessian 2 I
+        if p.solver == "active_set":  # controllers.mpc_period: y = whitening^-1 v~, Hessian 2 I
             self._whitening = white = whitening(c.hessian, p.horizon)
             uv, tv, hessian = c.uv @ white, c.tv @ white, np.eye(m)
         else:
             uv, tv, hessian = c.uv, c.tv, c.hessian
         matrix_p, matrix_a, self._q = qp_matrices(uv, tv, hessian, c.scale, p.travel_slack_weight, period,
                                                   p.travel_ref_m, p.force_ref_n, self._rate is not None)
-        rows = matrix_a.shape[0]
-        self._lower, self._upper = np.full(rows, -np.inf), np.full(rows, np.inf)
-        self._lower[-len(c.tx):] = 0.0  # s >= 0
         self.keep_unconstrained(matrix_a, hessian, p.horizon * m)
         if p.solver == "active_set":
             self.gains = pack(c.ux, self._road.uw, uv, c.tx, self._road.tw, matrix_a, matrix_p.diagonal(),
                               self._q[p.horizon * m:], self._travel, self._rate, p.force_ref_n, p.travel_ref_m,
-                              p.max_iterations, m)
+                              p.max_iterations, forces=m)
         else:
-            import osqp
-
-            self._solver = osqp.OSQP()
-            self._solver.setup(matrix_p, self._q, matrix_a, self._lower, self._upper, verbose=False,
-                               polishing=p.polish, eps_abs=p.tolerance, eps_rel=p.tolerance,
-                               max_iter=p.max_iterations, check_termination=min(5, p.max_iterations), rho=OSQP_RHO)
-            self._solved = osqp.SolverStatus.OSQP_SOLVED
+            self.start_osqp(matrix_p, matrix_a, len(c.tx))
         self._q_road = self._q.copy()  # q with the road's linear term (self._q: the level road's)
         self.estimator = pack_estimator(self._m2, self._k1, self._c1, self._k2, self._decay, self.position_map,
                                         len(self.body_dofs))  # controllers.mpc_coupled_estimate
-        self.reset()
-        self._set_budget(max(p.max_iterations, 4000))
-        plan, status = self.plan(np.zeros(2 * n))
-        self._set_budget(p.max_iterations)
-        if plan is None:
-            raise ConfigError(f"controllers.{self.name}: the constraints (force limit {force_limit_n} N, rate "
-                              f"{p.rate_limit_n_s} N/s, travel {self._travel} m) leave the QP at rest unsolved "
-                              f"({p.solver}: {status}); allowed: limits > 0, which the rest state meets")
-        self.reset()
-
-    def _set_budget(self, iterations: int) -> None:
-        if self._solver is None:
-            self.gains[BUDGET] = iterations
-        else:
-            self._solver.update_settings(max_iter=iterations)
+        self.check_start(self.name, np.zeros(2 * n), force_limit_n)
 
     def reset(self) -> None:
         super().reset()
         h, m = self.params.horizon, len(self.corners)
         self.reset_solver(getattr(self, "_solver", None), (h, m))
-        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_coupled_period)
+        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_period)
         self.estimator_state = estimator_state(m)  # its estimator's (controllers.mpc_coupled_estimate)
 
     def _moves_term(self, within, beyond) -> np.ndarray:
@@ -164,30 +138,15 @@ class FullMPC(SolveCounts, FullLQR):
         within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
         moves = self._moves_term(within, beyond) if rates is not None else np.zeros(h * m)
         if self._solver is None:
-            plan = np.empty(h * m)
-            status, iterations, broke = solve_plan(self.gains, x0, within, moves, last, self._limit, plan)
-            self.period_state[CONSTRAINED] += bool(broke)
-            self.period_state[ITERATIONS_MAX] = max(self.period_state[ITERATIONS_MAX], iterations)
-            self.sync_counts()
-            return (plan.reshape(h, m), "solved") if status == SOLVED else (None, STATUS_NAMES[status])
+            plan, status = self.solve_period_plan(x0, within, moves, last)
+            return (None if plan is None else plan.reshape(h, m)), status
         free, travel = c.ux @ x0, c.tx @ x0  # the plan at v = 0, N, (H m,)
         q = self._q  # the level road's: OSQP keeps the last q it was given, maybe a preview call's
         if rates is not None:
             free, travel = free + self._road.uw @ within, travel + self._road.tw @ within
             q = self._q_road
             q[:h * m] = moves
-        limit = np.inf if self.force_limit_n is None else self.force_limit_n
-        lower, upper, fref, sref = self._lower, self._upper, p.force_ref_n, p.travel_ref_m
-        lower[:h * m], upper[:h * m] = (-limit - free) / fref, (limit - free) / fref
-        row = h * m
-        if self._rate is not None:
-            step = np.diff(free.reshape(h, m), axis=0, prepend=last[None]).ravel()
-            lower[row:row + h * m], upper[row:row + h * m] = (-self._rate - step) / fref, (self._rate - step) / fref
-            row += h * m
-        k = len(c.tx)
-        lower[row:row + k] = (-self._travel[0] - travel) / sref
-        upper[row + k:row + 2 * k] = (self._travel[1] - travel) / sref
-        return self.solve_counted(lower, upper, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m), q)
+        return self.solve_bounded(free, travel, last, lambda x: (free + c.uv @ x[:h * m]).reshape(h, m), q)
 
     def _split(self, rates):
         """(w within the horizon, H c; w beyond it), time-major, from rates (corners, N)."""
@@ -212,7 +171,7 @@ class FullMPC(SolveCounts, FullLQR):
         scan = observation.get("road_preview")
         rates = None if scan is None or np.shape(scan)[-1] < 2 else scan_rates(
             scan, observation.get("road_preview_age_s", 0.0), self.control_period_s)
-        if self._solver is None:  # controllers.mpc_coupled_period: a compiled episode's law calls the same function
+        if self._solver is None:  # controllers.mpc_period: a compiled episode's law calls the same function
             h, m = self.params.horizon, len(self.corners)
             within, beyond = self._split(rates) if rates is not None else (np.zeros(h * m), np.zeros(0))
             moves = self._moves_term(within, beyond) if rates is not None else within
