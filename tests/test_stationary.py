@@ -1,5 +1,5 @@
 """Exact stationary statistics on the ISO road the generator drives, every vehicle: the quarter bus's
-metrics against 600-s MuJoCo runs, the bus's seats and corners on the two-track road against long runs,
+metrics against 200-s and 600-s MuJoCo runs, the bus's seats and corners on the two-track road against long runs,
 the whole-vehicle linear controllers (full_lqr, modal_skyhook) among them, and their runs' intervals."""
 
 import time
@@ -186,14 +186,16 @@ def _check_run(vehicle, name, seconds, seeds=(None,), rel=0.02):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("vehicle, name, seconds, rel", [
-    ("quarter_bus", "passive", 600.0, 0.01), ("quarter_bus", "skyhook", 600.0, 0.01),
-    ("quarter_bus", "lqr", 600.0, 0.01),
+    ("quarter_bus", "passive", 600.0, 0.01), ("quarter_bus", "skyhook", 200.0, 0.01),
+    ("quarter_bus", "lqr", 200.0, 0.01),
     ("full_bus", "skyhook", 60.0, 0.02), ("full_bus", "lqr", 60.0, 0.02), ("full_bus", "pd", 60.0, 0.02),
     ("full_bus", "passive", 600.0, 0.02), ("half_bus", "full_lqr", 60.0, 0.02),
 ])
 @pytest.mark.usefixtures("one_two_track_setup")  # seats and corners: one set-up
 def test_a_long_run_is_within_its_exact_value(vehicle, name, seconds, rel):
-    """One episode each, through the compiled batched loop (``_long_runs``): the quarter bus 600 s to 1 %; the bus
+    """One episode each, through the compiled batched loop (``_long_runs``): the quarter bus to 1 %, passive 600 s
+    (measured: 0.40 % short at 600 s, 2.4 % at 200 s: its body mode fills for about 10 s), skyhook and LQR 200 s
+    (measured, seed 0, worst metric: 0.063 % and 0.062 % at 200 s, 0.020 % and 0.016 % at 600 s); the bus
     60 s, passive 600 s (its body modes, damping ratio 0.02, take 9 to 13 s to build up from rest, so a short run
     falls short) to 2 % at every seat and corner. The bus's exact values leave the 1 kHz sampling out (continuous
     controllers). Measured at a load average of 13 on 2 cores, CPU per 60 s of road: the quarter bus's lqr 0.6 s
