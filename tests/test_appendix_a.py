@@ -12,10 +12,19 @@ PAPER = load_config("configs/paper.yaml")
 TOLERANCE = 1e-3  # of max(peak |Y1 - Y2|, road height), at the default time step
 
 
+class _References(dict):
+    """``validation.reference`` of PAPER per (road, controller), each solved the first time a test asks for it
+    (0.8 s of CPU each: the fast tier's one user needs one of the four)."""
+
+    def __missing__(self, key):
+        road, controller = key
+        self[key] = value = validation.reference(PAPER, road, controller)
+        return value
+
+
 @pytest.fixture(scope="module")
 def references():
-    return {(road, ctrl): validation.reference(PAPER, road, ctrl)
-            for road in ("step", "bump") for ctrl in ("passive", "pd")}
+    return _References()
 
 
 @pytest.mark.parametrize("road", ["step", "bump"])
