@@ -4,25 +4,26 @@
 by side, but every element's sum must add its terms in the plain loops' order (row by row, output by
 output, weight by weight) and skip a zero output weight, so that traces and learnt networks stay what
 they were. The plain loops are written out here (the kernel before it was blocked), compiled by numba
-as the kernel is, and both are run on the same networks: every size case of the blocks (hidden counts
-that are not a multiple of four, one to four outputs), J all ones and the station feedback, held
-cross-station weights, zero weights, the plain and the normalised step.
+as the kernel is (and cached on disk as it is, ``cached_njit``: 1 s of CPU to compile), and both are run on
+the same networks: every size case of the blocks (hidden counts that are not a multiple of four, one to four
+outputs), J all ones and the station feedback, held cross-station weights, zero weights, the plain and the
+normalised step.
 """
 
 import math
 
-import numba
 import numpy as np
 import pytest
 
 from controllers.nn_coupled import Layout
+from controllers.numba_cache import cached_njit
 from controllers.rtrl import NORMALISE_EPS
 from controllers.rtrl_coupled import CoupledRTRLKernel
 
 _STATE = ("theta", "velocity", "h", "y", "S", "Q")
 
 
-@numba.njit(fastmath=False)
+@cached_njit(fastmath=False)
 def _plain_forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_linear):
     n, n_inputs = WI.shape
     n_out, n_params = Q.shape
@@ -69,7 +70,7 @@ def _plain_forward(WI, WH, h, S, Q, a, y, qsum, u, feedback_of, alpha, beta, n_l
         y[o] = output
 
 
-@numba.njit(fastmath=False)
+@cached_njit(fastmath=False)
 def _plain_learn(theta, velocity, Q, free, error, gram, x, learning_rate, momentum, normalised, leakage, bound,
                  alpha, beta, wh_start, n_hidden, bound_per_output):
     n_out, n_params = Q.shape
