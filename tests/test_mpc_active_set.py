@@ -141,3 +141,23 @@ def test_an_infeasible_solve_and_a_spent_budget_take_the_shifted_plan_and_are_co
     status, iterations, broke = mpc_period.solve_plan(tight.gains, 10 * x0, level, level, np.zeros(1), LIMIT_N,
                                                       np.empty(h))
     assert (status, iterations, broke) == (ITERATIONS, 1, True)
+
+
+def test_each_failed_solve_takes_the_next_force_of_the_last_solved_plan():
+    """The fallback's shift itself: after a solved period, failed solves (a budget of one iteration) apply the
+    last solved plan's forces 1, 2, 3 in turn, each projected on the rate around the last force (the infeasible
+    case above cannot tell: its clip to the limit gives the limit whatever force the plan holds)."""
+    mpc = _mpc()
+    h, rate = mpc.params.horizon, RATE_N_S * PERIOD_S
+    x0, level, state, force = np.array([0.0025, 0.05, 0.0, 0.1]), np.zeros(h), mpc_period.state_for(h), np.empty(1)
+    mpc_period.period(mpc.gains, state, x0, level, level, LIMIT_N, force)
+    plan, last = state[mpc_period.LAST + 1:].copy(), force[0]
+    assert np.abs(np.diff(plan[:4])).min() > 1.0  # N: taking another of its forces would show
+    spent = mpc.gains.copy()
+    spent[mpc_period.BUDGET] = 1
+    for k in (1, 2, 3):
+        mpc_period.period(spent, state, 10 * x0, level, level, LIMIT_N, force)
+        assert state[mpc_period.N_ITERATIONS] == state[mpc_period.AGE] == k
+        last = min(max(min(max(plan[k], last - rate), last + rate), -LIMIT_N), LIMIT_N)
+        assert force[0] == last, k
+    np.testing.assert_array_equal(state[mpc_period.LAST + 1:], plan)  # the stored plan is the solved one

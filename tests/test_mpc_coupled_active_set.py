@@ -213,3 +213,25 @@ def test_osqps_level_road_plan_does_not_keep_a_preview_calls_road_term():
     after, _ = reference.plan(x0)
     assert np.abs(ahead - before).max() > 10.0  # the road ahead moves the plan
     assert np.abs(after - before).max() < 1e-6
+
+
+def test_each_failed_solve_takes_the_next_forces_of_the_last_solved_plan():
+    """The fallback's shift itself (full bus): after a solved period, failed solves (a budget of one iteration)
+    apply the last solved plan's forces of steps 1, 2, 3 in turn, each corner's projected on the rate around its
+    last force (the infeasible case above cannot tell: its clip gives the limit whatever the plan holds)."""
+    controller = _controller("full_bus")
+    g, h, m = controller.gains, controller.params.horizon, len(controller.corners)
+    size, rate = controller.gain.shape[1], RATE_N_S * PERIOD_S
+    x0 = np.r_[0.0025 * np.ones(size // 2), 0.05 * np.ones(size // 2)]
+    level, state, force = np.zeros(h * m), period_module.state_for(h, m), np.empty(m)
+    period_module.period(g, state, x0, level, level, LIMIT_N, force)
+    plan, last = state[period_module.LAST + m:].reshape(h, m).copy(), force.copy()
+    assert np.abs(np.diff(plan[:4], axis=0)).min() > 1.0  # N: taking another step's forces would show
+    spent = g.copy()
+    spent[period_module.BUDGET] = 1
+    for k in (1, 2, 3):
+        period_module.period(spent, state, 10 * x0, level, level, LIMIT_N, force)
+        assert state[FAILURES] == state[period_module.AGE] == k and state[N_INFEASIBLE] == 0
+        last = np.clip(np.minimum(np.maximum(plan[k], last - rate), last + rate), -LIMIT_N, LIMIT_N)
+        np.testing.assert_array_equal(force, last, err_msg=str(k))
+    np.testing.assert_array_equal(state[period_module.LAST + m:].reshape(h, m), plan)
