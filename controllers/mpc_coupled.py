@@ -111,7 +111,7 @@ class FullMPC(SolveCounts, FullLQR):
         super().reset()
         h, m = self.params.horizon, len(self.corners)
         self.reset_solver(getattr(self, "_solver", None), (h, m))
-        self.period_state = state_for(h, m)  # the active-set path's (controllers.mpc_period)
+        self.period_state = state_for(h, m, estimator=False)  # the active-set path's (controllers.mpc_period)
         self.estimator_state = estimator_state(m)  # its estimator's (controllers.mpc_coupled_estimate)
 
     def _moves_term(self, within, beyond) -> np.ndarray:

@@ -42,10 +42,13 @@ def whitening(hessian: np.ndarray, horizon: int) -> np.ndarray:
     return np.kron(np.eye(horizon), np.linalg.inv(factor).T)
 
 
-def state_for(horizon: int, forces: int = 1) -> np.ndarray:
-    """A zeroed state (an episode's start): no plan (zeros), last forces zero, no estimator call yet."""
+def state_for(horizon: int, forces: int = 1, estimator: bool = True) -> np.ndarray:
+    """A zeroed state (an episode's start): no plan (zeros), last forces zero; with ``estimator`` (mpc's
+    compiled law) no estimator call yet (a NaN tyre force), else (full_mpc, which estimates apart) zeros only,
+    so that two fresh states compare equal."""
     state = np.zeros(LAST + forces + horizon * forces)
-    state[TYRE_FORCE] = np.nan
+    if estimator:
+        state[TYRE_FORCE] = np.nan
     return state
 
 

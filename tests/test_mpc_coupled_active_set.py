@@ -181,7 +181,7 @@ def test_an_infeasible_solve_and_a_spent_budget_take_the_shifted_plan_and_are_co
     size = controller.gain.shape[1]
     x0 = np.r_[0.005 * np.ones(size // 2), 0.1 * np.ones(size // 2)]
     level = np.zeros(h * m)
-    state = period_module.state_for(h, m)
+    state = period_module.state_for(h, m, estimator=False)
     first = np.empty(m)
     period_module.period(g, state, x0, level, level, LIMIT_N, first)
     plan = state[period_module.LAST + m:].reshape(h, m).copy()
@@ -223,7 +223,7 @@ def test_each_failed_solve_takes_the_next_forces_of_the_last_solved_plan():
     g, h, m = controller.gains, controller.params.horizon, len(controller.corners)
     size, rate = controller.gain.shape[1], RATE_N_S * PERIOD_S
     x0 = np.r_[0.0025 * np.ones(size // 2), 0.05 * np.ones(size // 2)]
-    level, state, force = np.zeros(h * m), period_module.state_for(h, m), np.empty(m)
+    level, state, force = np.zeros(h * m), period_module.state_for(h, m, estimator=False), np.empty(m)
     period_module.period(g, state, x0, level, level, LIMIT_N, force)
     plan, last = state[period_module.LAST + m:].reshape(h, m).copy(), force.copy()
     assert np.abs(np.diff(plan[:4], axis=0)).min() > 1.0  # N: taking another step's forces would show
@@ -235,3 +235,12 @@ def test_each_failed_solve_takes_the_next_forces_of_the_last_solved_plan():
         last = np.clip(np.minimum(np.maximum(plan[k], last - rate), last + rate), -LIMIT_N, LIMIT_N)
         np.testing.assert_array_equal(force, last, err_msg=str(k))
     np.testing.assert_array_equal(state[period_module.LAST + m:].reshape(h, m), plan)
+
+
+def test_a_fresh_state_is_zeros_and_two_compare_equal():
+    """full_mpc's period state at an episode's start holds no NaN (mpc's no-estimate-yet mark is mpc's own), so
+    that two fresh states, or a reset controller's and a new one's, compare equal."""
+    controller = _controller("full_bus")
+    controller.reset()
+    fresh = period_module.state_for(controller.params.horizon, 4, estimator=False)
+    assert not fresh.any() and np.array_equal(controller.period_state, fresh)

@@ -69,7 +69,7 @@ def memory_for(parameters: np.ndarray, copies: int) -> np.ndarray:
     """A column per copy: the zeroed period state, then the zeroed estimator state."""
     gains = parameters[_HEADER:_HEADER + int(parameters[0])]
     h, m = int(gains[0]), int(gains[1])
-    column = np.concatenate([mpc_period.state_for(h, m), mpc_coupled_estimate.state_for(m)])
+    column = np.concatenate([mpc_period.state_for(h, m, estimator=False), mpc_coupled_estimate.state_for(m)])
     return np.repeat(column[:, None], copies, axis=1)
 
 
