@@ -88,11 +88,12 @@ def _network_alone(controller, copies: int, steps: int) -> tuple[float, float]:
         [0.004, 0.05, 2.0, 0.05, 20.0, 0.5])[:, None]
     body, force = np.zeros((0, copies)), np.empty(copies * corners)
     limit = np.nan if controller.force_limit_n is None else float(controller.force_limit_n)
-    compiled_loop.law_with_body_for(law[0])(*law, memory.copy(), limit, observed, body, force)
+    law_with_body = compiled_loop.law_with_body_for(law[0])  # looked up once: the timed loop calls the law alone
+    law_with_body(*law, memory.copy(), limit, observed, body, force)
 
     def calls():
         for _ in range(steps):
-            compiled_loop.law_with_body_for(law[0])(*law, memory, limit, observed, body, force)
+            law_with_body(*law, memory, limit, observed, body, force)
 
     return _timed(calls)
 
